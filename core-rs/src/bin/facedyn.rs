@@ -1,0 +1,229 @@
+//! `facedyn`: the command-line face of the core, for batch work and benchmarks.
+//!
+//! Subcommands: `info`, `anatomy`, `simulate`, `bench-forward`, `study-dt`. Each prints text, or one
+//! JSON object with `--json`. Errors go to stderr with exit code 2.
+
+use facedyn_core::config::ModelConfig;
+use facedyn_core::{CoreError, Face, NC};
+use std::process::ExitCode;
+use std::time::Instant;
+
+const USAGE: &str = "usage: facedyn <command> [options]
+commands:
+  info [--json] [--config FILE]          model counts and settings
+  anatomy [--json] [--config FILE]       landmark motion (mm) per control at full activation
+  simulate --frames N [--seed S] [--json] random commands and jaw; prints a checksum and sample positions
+  bench-forward [--frames N] [--json]     median ms per 60 Hz frame, default and ~2x-node meshes
+  study-dt [--json]                       integrator step study (deviation from a fine reference)";
+
+struct Args {
+    rest: Vec<String>,
+}
+impl Args {
+    fn flag(&self, name: &str) -> bool {
+        self.rest.iter().any(|a| a == name)
+    }
+    fn value(&self, name: &str) -> Option<String> {
+        self.rest.iter().position(|a| a == name).and_then(|i| self.rest.get(i + 1).cloned())
+    }
+    fn number(&self, name: &str, default: f64) -> Result<f64, String> {
+        match self.value(name) {
+            None => Ok(default),
+            Some(v) => v.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| format!("{name}: not a number: {v}")),
+        }
+    }
+}
+
+fn load_config(a: &Args) -> Result<ModelConfig, String> {
+    match a.value("--config") {
+        None => Ok(ModelConfig::default()),
+        Some(p) => {
+            let text = std::fs::read_to_string(&p).map_err(|e| format!("{p}: {e}"))?;
+            ModelConfig::from_json(&text).map_err(|e| format!("{p}: {e}"))
+        }
+    }
+}
+
+fn core(e: CoreError) -> String {
+    e.to_string()
+}
+
+/// A small deterministic generator (SplitMix64) so that runs are reproducible without a dependency.
+pub struct SplitMix(u64);
+impl SplitMix {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E3779B97F4A7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn run() -> Result<(), String> {
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    let Some(cmd) = argv.first().cloned() else { return Err(USAGE.into()) };
+    let a = Args { rest: argv[1..].to_vec() };
+    let json = a.flag("--json");
+    match cmd.as_str() {
+        "info" => {
+            let face = Face::new(&load_config(&a)?).map_err(core)?;
+            let info = face.model.info();
+            if json {
+                println!("{}", serde_json::to_string(&info).map_err(|e| e.to_string())?);
+            } else {
+                println!("nodes {} ({} per layer, {} mobile), springs {}, prisms {}, muscles {}, controls {}", info.nodes, info.nodes_per_layer, info.mobile_nodes, info.springs, info.prisms, info.muscles, info.controls);
+                println!("dt {:.3} ms, {} substeps per frame at {} Hz; factor nnz {}", info.dt_s * 1e3, info.substeps_per_frame, info.frame_rate_hz, info.factor_nnz);
+            }
+        }
+        "anatomy" => {
+            let probes = facedyn_core::probe::anatomy(&load_config(&a)?).map_err(core)?;
+            if json {
+                println!("{}", serde_json::to_string(&probes).map_err(|e| e.to_string())?);
+            } else {
+                for p in &probes {
+                    println!("{:8} max {:5.1} mm", p.name, p.max_mm);
+                    for (n, _, d) in &p.landmarks {
+                        println!("    {:12} dx {:6.2} dy {:6.2} dz {:6.2}", n, d[0], d[1], d[2]);
+                    }
+                }
+            }
+        }
+        "simulate" => {
+            let frames = a.number("--frames", 60.0)? as usize;
+            let seed = a.number("--seed", 1.0)? as u64;
+            let mut face = Face::new(&load_config(&a)?).map_err(core)?;
+            let (cmds, jaws) = random_drive(frames, seed, face.model.jaw.range[1]);
+            for k in 0..frames {
+                face.step_frame(&cmds[k], jaws[k]).map_err(core)?;
+            }
+            let ns = face.model.ns;
+            let pos: Vec<[f64; 3]> = face.state.x[..ns].iter().map(|p| p.to_array()).collect();
+            let sum: f64 = pos.iter().map(|p| p[0] + p[1] + p[2]).sum();
+            if json {
+                println!("{}", serde_json::json!({"frames": frames, "seed": seed, "checksum": sum, "epidermis": pos}));
+            } else {
+                println!("frames {frames} seed {seed} checksum {sum:.15e}");
+            }
+        }
+        "bench-forward" => {
+            let frames = a.number("--frames", 120.0)? as usize;
+            let base = bench_forward(&ModelConfig::default(), frames).map_err(core)?;
+            let mut c2 = ModelConfig::default();
+            c2.mesh.refine_below_y_m = Some(DOUBLE_NODES_Y);
+            let dbl = bench_forward(&c2, frames).map_err(core)?;
+            let out = serde_json::json!({
+                "native_ms_per_frame": base.0, "nodes": base.1,
+                "native_ms_per_frame_2x": dbl.0, "nodes_2x": dbl.1,
+                "node_ratio": dbl.1 as f64 / base.1 as f64,
+                "scaling_2x_nodes": dbl.0 / base.0,
+            });
+            if json {
+                println!("{out}");
+            } else {
+                println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
+            }
+        }
+        "study-dt" => {
+            let rows = study_dt().map_err(core)?;
+            if json {
+                println!("{}", serde_json::to_string(&rows).map_err(|e| e.to_string())?);
+            } else {
+                println!("| substeps | h (ms) | max dev (mm) | rms dev (mm) | ms/frame |");
+                for r in rows {
+                    println!("| {} | {:.2} | {:.4} | {:.4} | {:.2} |", r.0, r.1, r.2, r.3, r.4);
+                }
+            }
+        }
+        "help" | "--help" | "-h" => println!("{USAGE}"),
+        other => return Err(format!("unknown command `{other}`\n{USAGE}")),
+    }
+    Ok(())
+}
+
+/// Height below which the benchmark refines the mesh to get about twice the nodes (chosen so that
+/// the refined mesh has 1.9–2.1× the default's nodes; printed as `node_ratio`).
+const DOUBLE_NODES_Y: f64 = -0.02;
+
+fn random_drive(frames: usize, seed: u64, jaw_max: f64) -> (Vec<[f64; NC]>, Vec<f64>) {
+    let mut rng = SplitMix(seed);
+    let mut cmds = Vec::with_capacity(frames);
+    let mut jaws = Vec::with_capacity(frames);
+    let mut jaw: f64 = 0.0;
+    for _ in 0..frames {
+        let mut c = [0.0; NC];
+        c.iter_mut().for_each(|v| *v = rng.next());
+        cmds.push(c);
+        jaw = (jaw + (rng.next() - 0.5) * 0.02).clamp(0.0, jaw_max.min(0.3));
+        jaws.push(jaw);
+    }
+    (cmds, jaws)
+}
+
+fn bench_forward(cfg: &ModelConfig, frames: usize) -> Result<(f64, usize), CoreError> {
+    let mut face = Face::new(cfg)?;
+    let (cmds, jaws) = random_drive(frames, 7, face.model.jaw.range[1]);
+    let mut times = Vec::with_capacity(frames);
+    for k in 0..frames {
+        let t0 = Instant::now();
+        face.step_frame(&cmds[k], jaws[k])?;
+        times.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(f64::total_cmp);
+    Ok((times[times.len() / 2], face.model.rest.len()))
+}
+
+fn study_dt() -> Result<Vec<(u32, f64, f64, f64, f64)>, CoreError> {
+    let factor: f64 = std::env::var("FACEDYN_IMPLICIT_FACTOR").ok().and_then(|v| v.parse().ok()).unwrap_or(ModelConfig::default().integrator.implicit_factor);
+    let drive = |substeps: u32| -> Result<(Vec<Vec<glam::DVec3>>, f64), CoreError> {
+        let mut cfg = ModelConfig::default();
+        cfg.integrator.substeps_per_frame = substeps;
+        cfg.integrator.implicit_factor = factor;
+        if let Some(vm) = std::env::var("FACEDYN_VMAX").ok().and_then(|v| v.parse().ok()) {
+            cfg.hill.v_max_per_s = vm;
+        }
+        if let Some(kv) = std::env::var("FACEDYN_KV").ok().and_then(|v| v.parse().ok()) {
+            cfg.tissue.volume_modulus_pa = kv;
+        }
+        let mut face = Face::new(&cfg)?;
+        let mut traj = Vec::new();
+        let t0 = Instant::now();
+        for k in 0..120 {
+            let on = if k < 60 { 1.0 } else { 0.0 };
+            // jaw: opens to 10° over 0.5 s, holds, closes over 0.5 s
+            let ramp = (k as f64 / 30.0).min(1.0).min(((120 - k) as f64 / 30.0).max(0.0));
+            let jaw = 10f64.to_radians() * ramp;
+            face.step_frame(&[on; NC], jaw)?;
+            traj.push(face.state.x[..face.model.ns].to_vec());
+        }
+        Ok((traj, t0.elapsed().as_secs_f64() * 1e3 / 120.0))
+    };
+    let (reference, _) = drive(96)?;
+    let mut rows = Vec::new();
+    for s in [2u32, 3, 4, 6, 8, 12, 24] {
+        let (t, ms) = drive(s)?;
+        let mut max: f64 = 0.0;
+        let mut sq = 0.0;
+        let mut n = 0.0;
+        for (fr, rf) in t.iter().zip(&reference) {
+            for (p, q) in fr.iter().zip(rf) {
+                let d = (*p - *q).length() * 1000.0;
+                max = max.max(d);
+                sq += d * d;
+                n += 1.0;
+            }
+        }
+        rows.push((s, 1000.0 / 60.0 / s as f64, max, (sq / n).sqrt(), ms));
+    }
+    Ok(rows)
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("facedyn: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,431 @@
+//! The model configuration: every physical parameter with its default, bounds and units.
+//!
+//! A config is JSON. Only `version` is required; every other field has a default (the calibrated
+//! default face), and unknown fields are rejected so that a typo is an error rather than a silent
+//! default. [`ModelConfig::from_json`] reports the JSON path of the first bad field.
+//!
+//! Provenance tags in the docs follow `shared/design/MODEL.md`: [S] from the paper (Pitermann &
+//! Munhall 2001, "PM") or a named source, [E] an engineering value calibrated here (see the
+//! calibration notes on each field and the tests in `tests/anatomy.rs`).
+
+use crate::error::{CoreError, Result};
+use serde::{Deserialize, Serialize};
+
+/// Names of the 7 controls (commands M̄) in their fixed order. LAO and ZYG share one command [S:PM].
+pub const CONTROL_NAMES: [&str; 7] = ["LLS", "LAO+ZYG", "DAO", "DLI", "MENT", "OOS", "OOI"];
+
+/// The config format version this build reads.
+pub const CONFIG_VERSION: u32 = 1;
+
+/// The whole model configuration.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    /// Config format version; must be 1. Required.
+    pub version: u32,
+    /// Surface mesh options.
+    #[serde(default)]
+    pub mesh: MeshConfig,
+    /// Tissue (mass-spring) parameters.
+    #[serde(default)]
+    pub tissue: TissueConfig,
+    /// Hill-curve constants shared by all muscles, and the activation filter.
+    #[serde(default)]
+    pub hill: HillConfig,
+    /// Muscle definitions (right-side muscle of each pair; the left one is its mirror image).
+    /// Default: the 8 pairs of PM (LLS, LAO, ZYG, DAO, DLI, MENT, OOS, OOI).
+    #[serde(default = "default_muscles")]
+    pub muscles: Vec<MuscleDef>,
+    /// Jaw hinge.
+    #[serde(default)]
+    pub jaw: JawConfig,
+    /// Time stepping.
+    #[serde(default)]
+    pub integrator: IntegratorConfig,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        ModelConfig {
+            version: CONFIG_VERSION,
+            mesh: MeshConfig::default(),
+            tissue: TissueConfig::default(),
+            hill: HillConfig::default(),
+            muscles: default_muscles(),
+            jaw: JawConfig::default(),
+            integrator: IntegratorConfig::default(),
+        }
+    }
+}
+
+/// Surface mesh options.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct MeshConfig {
+    /// Refine (red-green midpoint split) the triangles whose centroid lies below this height (m, in
+    /// the face's frame; the nose tip is at y ≈ −0.011 m, the lip corners at −0.043 m). `null` = no
+    /// refinement (default). Bounds: −0.1 … 0.1 m.
+    pub refine_below_y_m: Option<f64>,
+}
+
+impl Default for MeshConfig {
+    fn default() -> Self {
+        MeshConfig { refine_below_y_m: None }
+    }
+}
+
+/// Tissue parameters (eq. 2 of PM and the terms it names).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct TissueConfig {
+    /// Mass of every mobile node, kg. Default 0.00023 [S:PM]. Bounds: 1e-6 … 0.1.
+    pub node_mass_kg: f64,
+    /// Relative-velocity damping per link, kg/s. Default 0.050 [S:PM]. Bounds: 0 … 10.
+    pub link_damping_kg_per_s: f64,
+    /// Epidermal (skin surface) spring constant, N/m, linear. Default 30 [E, calibrated]. Bounds: 0 < c ≤ 1e5.
+    pub epidermis_n_per_m: f64,
+    /// Dermal-fatty spring constant below the strain threshold (α), N/m. Default 15 [E]. Bounds: 0 < α ≤ 1e5.
+    pub dermal_alpha_n_per_m: f64,
+    /// Dermal-fatty spring constant above the strain threshold (β), N/m. Default 75 [E]. Bounds: α ≤ β ≤ 1e5.
+    pub dermal_beta_n_per_m: f64,
+    /// Strain at which dermal-fatty springs stiffen (biphasic law), dimensionless. Default 0.12 [E]. Bounds: 0.001 … 2.
+    pub dermal_strain_threshold: f64,
+    /// Fascia-layer surface spring constant, N/m, linear. Default 8 [E]. Bounds: 0 < c ≤ 1e5.
+    pub fascia_n_per_m: f64,
+    /// Muscle-layer (fascia to skull) spring constant, N/m, linear. Default 8 [E]. Bounds: 0 < c ≤ 1e5.
+    pub muscle_layer_n_per_m: f64,
+    /// Volume stiffness of each prism (a bulk modulus: energy ½ k (V − V₀)² / V₀), Pa. Default 10000 [E].
+    /// Bounds: 0 … 1e8.
+    pub volume_modulus_pa: f64,
+    /// Nodal restoration spring from each fascia node to its rest place on the skull frame, N/m.
+    /// Default 3 [E: MODEL.md 2-5]. Bounds: 0 … 1e5.
+    pub restoration_n_per_m: f64,
+    /// Scale on the regional soft-tissue thickness map (5 mm forehead … 16 mm cheeks), dimensionless.
+    /// Default 1. Bounds: 0.2 … 3.
+    pub thickness_scale: f64,
+    /// Fraction of the soft-tissue depth that is dermal-fatty (the rest is the muscle layer).
+    /// Default 0.6 [E: MODEL.md 2.1]. Bounds: 0.1 … 0.9.
+    pub dermal_fraction: f64,
+    /// Smoothing passes on the vertex normals used for the inward offsets. Default 12. Bounds: 0 … 200.
+    pub normal_smoothing_passes: u32,
+    /// Skull non-penetration: a fascia node is kept at least this fraction of its rest muscle-layer
+    /// depth above the skull surface under it. Default 0.15. Bounds: 0 … 0.9.
+    pub skull_clearance_fraction: f64,
+}
+
+impl Default for TissueConfig {
+    fn default() -> Self {
+        TissueConfig {
+            node_mass_kg: 0.00023,
+            link_damping_kg_per_s: 0.050,
+            epidermis_n_per_m: 30.0,
+            dermal_alpha_n_per_m: 15.0,
+            dermal_beta_n_per_m: 75.0,
+            dermal_strain_threshold: 0.12,
+            fascia_n_per_m: 15.0,
+            muscle_layer_n_per_m: 8.0,
+            volume_modulus_pa: 10000.0,
+            restoration_n_per_m: 3.0,
+            thickness_scale: 1.0,
+            dermal_fraction: 0.6,
+            normal_smoothing_passes: 12,
+            skull_clearance_fraction: 0.15,
+        }
+    }
+}
+
+/// Hill-curve constants (OpenSim Thelen 2003 defaults [S:THELEN]) and the activation filter.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct HillConfig {
+    /// Width of the Gaussian active force-length curve, γ (dimensionless). Default 0.45. Bounds: 0.01 … 10.
+    pub gamma: f64,
+    /// Passive force-length exponential shape, k_PE. Default 5. Bounds: 0.1 … 20.
+    pub k_pe: f64,
+    /// Passive strain at which the passive force reaches F_max, ε₀. Default 0.6. Bounds: 0.01 … 5.
+    pub eps0: f64,
+    /// Force-velocity curvature, A_f. Default 0.25. Bounds: 0.01 … 5.
+    pub a_f: f64,
+    /// Maximum normalised lengthening force, F_len. Default 1.4. Bounds: 1 … 3.
+    pub f_len: f64,
+    /// Maximum shortening velocity, optimal lengths per second. Default 10. Bounds: 0.1 … 100.
+    pub v_max_per_s: f64,
+    /// Activation filter time constant τ of eq. (1), s. Default 0.015 [S:PM]. Bounds: 1e-4 … 1.
+    pub tau_s: f64,
+}
+
+impl Default for HillConfig {
+    fn default() -> Self {
+        HillConfig { gamma: 0.45, k_pe: 5.0, eps0: 0.6, a_f: 0.25, f_len: 1.4, v_max_per_s: 10.0, tau_s: 0.015 }
+    }
+}
+
+/// How a muscle acts.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum MuscleKind {
+    /// A line of action from a bony origin (skull node) to an insertion zone of fascia nodes.
+    Linear,
+    /// A chain of contractile segments along the lip (orbicularis oris).
+    Sphincter,
+}
+
+/// One muscle (the right-side muscle, x < 0; its mirror image is added for the left side).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MuscleDef {
+    /// Short name (e.g. "ZYG"); the two sides are named `<name>_R` and `<name>_L`.
+    pub name: String,
+    /// Index of the control (0..7, see [`CONTROL_NAMES`]) that drives it.
+    pub control: usize,
+    /// Linear or sphincter.
+    pub kind: MuscleKind,
+    /// Linear: landmark id whose skull-layer node is the origin. Required for linear muscles.
+    #[serde(default)]
+    pub origin: Option<u32>,
+    /// Linear: landmark id whose fascia node is the centre of the insertion zone. Required for linear muscles.
+    #[serde(default)]
+    pub insertion: Option<u32>,
+    /// Sphincter: landmark ids along the lip, corner first (fascia nodes). Required for sphincters (≥ 2).
+    #[serde(default)]
+    pub chain: Vec<u32>,
+    /// Maximum isometric force, N. Bounds: 0 < F ≤ 100.
+    pub f_max_n: f64,
+    /// Radius of the insertion's zone of influence (cosine taper), mm. Default 6. Bounds: 0 … 30.
+    #[serde(default = "default_zone")]
+    pub zone_radius_mm: f64,
+    /// Sphincter only: fraction of the chain tension pushed outward along the skull normal at each
+    /// chain node — the lumped forward thrust of a lip compressed against the teeth (the mass-spring
+    /// layers alone cannot evert a lip). Default 0. Bounds: 0 … 2.
+    #[serde(default)]
+    pub protrusion: f64,
+}
+
+fn default_zone() -> f64 {
+    6.0
+}
+
+/// The 8 muscle pairs of PM on the canonical face. Landmarks (right side, x < 0) were chosen from
+/// standard anatomy (MODEL.md 3.3); forces calibrated so that full activation moves the lips by
+/// 3–20 mm (tests/anatomy.rs).
+pub fn default_muscles() -> Vec<MuscleDef> {
+    let lin = |name: &str, control, origin, insertion, f| MuscleDef {
+        name: name.into(),
+        control,
+        kind: MuscleKind::Linear,
+        origin: Some(origin),
+        insertion: Some(insertion),
+        chain: vec![],
+        f_max_n: f,
+        zone_radius_mm: 6.0,
+        protrusion: 0.0,
+    };
+    let sph = |name: &str, control, chain: &[u32], f| MuscleDef {
+        name: name.into(),
+        control,
+        kind: MuscleKind::Sphincter,
+        origin: None,
+        insertion: None,
+        chain: chain.to_vec(),
+        f_max_n: f,
+        zone_radius_mm: 4.0,
+        protrusion: 1.5,
+    };
+    vec![
+        // levator labii superioris: infra-orbital margin -> upper lip lateral to the midline
+        lin("LLS", 0, 101, 40, 3.0),
+        // levator anguli oris: canine fossa -> modiolus
+        lin("LAO", 1, 36, 57, 1.5),
+        // zygomaticus major: zygomatic bone -> modiolus
+        lin("ZYG", 1, 123, 57, 4.0),
+        // depressor anguli oris: oblique line of the mandible -> modiolus
+        lin("DAO", 2, 150, 57, 4.5),
+        // depressor labii inferioris: mandible near the mental foramen -> lower lip
+        lin("DLI", 3, 140, 181, 3.0),
+        // mentalis: incisive fossa of the mandible -> chin skin below it
+        lin("MENT", 4, 83, 208, 3.0),
+        // orbicularis oris superior / inferior: corner -> midline along the vermilion
+        sph("OOS", 5, &[61, 185, 40, 39, 37, 0], 4.0),
+        sph("OOI", 6, &[61, 146, 91, 181, 84, 17], 4.0),
+    ]
+}
+
+/// The jaw hinge (1 DOF about the condylar axis).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct JawConfig {
+    /// A point on the hinge axis (between the condyles), m, in the face frame. Default
+    /// (0, −0.008, −0.034): 1.5 cm below and 1 cm behind the face's lateral edge at landmark 234.
+    pub axis_point_m: [f64; 3],
+    /// Hinge axis direction (normalised internally). Default (1, 0, 0): a positive angle opens the mouth.
+    pub axis_dir: [f64; 3],
+    /// Height of the boundary between the maxilla and the mandible at the midline, m. Default −0.0427
+    /// (between the inner lips, landmarks 13 / 14). Bounds: −0.2 … 0.2.
+    pub boundary_y_m: f64,
+    /// Half-width of the smooth band over which skull nodes pass from the skull to the mandible, m.
+    /// Default 0.003. Bounds: 1e-4 … 0.05.
+    pub band_m: f64,
+    /// Rise of the boundary per metre of lateral distance beyond the lip corners (toward the ramus).
+    /// Default 0.5. Bounds: −5 … 5.
+    pub lateral_rise: f64,
+    /// Passes of neighbour averaging of the membership along the surface mesh (see `model.rs`).
+    /// Default 12. Bounds: 0 … 100.
+    pub smoothing_passes: u32,
+    /// Allowed jaw angles, degrees [min, max]. Default [−5, 40].
+    pub angle_range_deg: [f64; 2],
+}
+
+impl Default for JawConfig {
+    fn default() -> Self {
+        JawConfig {
+            axis_point_m: [0.0, -0.008, -0.034],
+            axis_dir: [1.0, 0.0, 0.0],
+            boundary_y_m: -0.0427,
+            band_m: 0.003,
+            lateral_rise: 0.5,
+            smoothing_passes: 12,
+            angle_range_deg: [-5.0, 40.0],
+        }
+    }
+}
+
+/// Time stepping.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct IntegratorConfig {
+    /// Data frame rate, Hz (one command vector and one jaw angle per frame). Default 60 [S:PM]. Bounds: 1 … 2000.
+    pub frame_rate_hz: f64,
+    /// Share of each element's stiffness put in the implicit matrix (K̃ = factor × K at rest; for the
+    /// biphasic springs, factor × β). 0.5 is the average-acceleration limit: the step is then second
+    /// order and undamped by the scheme, and a linear mode stays stable as long as its true stiffness
+    /// is below 1/factor times K̃'s; more adds numerical damping. Default 0.5. Bounds: 0.5 … 2.
+    pub implicit_factor: f64,
+    /// Substeps per frame. Default 6 (Δt = 2.78 ms at 60 Hz), chosen by the stability and accuracy
+    /// study in `integrator.rs`. Bounds: 1 … 2000.
+    pub substeps_per_frame: u32,
+}
+
+impl Default for IntegratorConfig {
+    fn default() -> Self {
+        IntegratorConfig { frame_rate_hz: 60.0, implicit_factor: 0.5, substeps_per_frame: 6 }
+    }
+}
+
+fn check(field: &str, v: f64, lo: f64, hi: f64, lo_open: bool, unit: &str) -> Result<()> {
+    if !v.is_finite() {
+        return Err(CoreError::config(field, format!("must be a finite number, got {v}")));
+    }
+    let below = if lo_open { v <= lo } else { v < lo };
+    if below || v > hi {
+        let l = if lo_open { "(" } else { "[" };
+        return Err(CoreError::config(field, format!("must be in {l}{lo}, {hi}] {unit}, got {v}")));
+    }
+    Ok(())
+}
+
+impl ModelConfig {
+    /// Parses and validates a JSON config. Errors name the JSON path of the offending field.
+    pub fn from_json(text: &str) -> Result<Self> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let cfg: ModelConfig = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let field = if path == "." || path.is_empty() { "(root)".to_string() } else { path };
+            CoreError::config(field, e.inner().to_string())
+        })?;
+        cfg.validate(crate::mesh::SurfaceMesh::canonical_face().len())?;
+        Ok(cfg)
+    }
+
+    /// Checks every value against its bounds; `n_vertices` bounds the landmark ids.
+    pub fn validate(&self, n_vertices: usize) -> Result<()> {
+        if self.version != CONFIG_VERSION {
+            return Err(CoreError::config("version", format!("this build reads version {CONFIG_VERSION}, got {}", self.version)));
+        }
+        if let Some(y) = self.mesh.refine_below_y_m {
+            check("mesh.refine_below_y_m", y, -0.1, 0.1, false, "m")?;
+        }
+        let t = &self.tissue;
+        check("tissue.node_mass_kg", t.node_mass_kg, 1e-6, 0.1, false, "kg")?;
+        check("tissue.link_damping_kg_per_s", t.link_damping_kg_per_s, 0.0, 10.0, false, "kg/s")?;
+        check("tissue.epidermis_n_per_m", t.epidermis_n_per_m, 0.0, 1e5, true, "N/m")?;
+        check("tissue.dermal_alpha_n_per_m", t.dermal_alpha_n_per_m, 0.0, 1e5, true, "N/m")?;
+        check("tissue.dermal_beta_n_per_m", t.dermal_beta_n_per_m, t.dermal_alpha_n_per_m, 1e5, false, "N/m (β ≥ α)")?;
+        check("tissue.dermal_strain_threshold", t.dermal_strain_threshold, 0.001, 2.0, false, "")?;
+        check("tissue.fascia_n_per_m", t.fascia_n_per_m, 0.0, 1e5, true, "N/m")?;
+        check("tissue.muscle_layer_n_per_m", t.muscle_layer_n_per_m, 0.0, 1e5, true, "N/m")?;
+        check("tissue.volume_modulus_pa", t.volume_modulus_pa, 0.0, 1e8, false, "Pa")?;
+        check("tissue.restoration_n_per_m", t.restoration_n_per_m, 0.0, 1e5, false, "N/m")?;
+        check("tissue.thickness_scale", t.thickness_scale, 0.2, 3.0, false, "")?;
+        check("tissue.dermal_fraction", t.dermal_fraction, 0.1, 0.9, false, "")?;
+        check("tissue.normal_smoothing_passes", t.normal_smoothing_passes as f64, 0.0, 200.0, false, "")?;
+        check("tissue.skull_clearance_fraction", t.skull_clearance_fraction, 0.0, 0.9, false, "")?;
+        let h = &self.hill;
+        check("hill.gamma", h.gamma, 0.01, 10.0, false, "")?;
+        check("hill.k_pe", h.k_pe, 0.1, 20.0, false, "")?;
+        check("hill.eps0", h.eps0, 0.01, 5.0, false, "")?;
+        check("hill.a_f", h.a_f, 0.01, 5.0, false, "")?;
+        check("hill.f_len", h.f_len, 1.0, 3.0, false, "")?;
+        check("hill.v_max_per_s", h.v_max_per_s, 0.1, 100.0, false, "1/s")?;
+        check("hill.tau_s", h.tau_s, 1e-4, 1.0, false, "s")?;
+        if self.muscles.is_empty() {
+            return Err(CoreError::config("muscles", "at least one muscle is needed"));
+        }
+        let nv = n_vertices as u32;
+        let lm = |field: String, id: u32| -> Result<()> {
+            if id >= nv {
+                Err(CoreError::config(field, format!("landmark id {id} is not a vertex of the {nv}-vertex face mesh")))
+            } else {
+                Ok(())
+            }
+        };
+        for (k, m) in self.muscles.iter().enumerate() {
+            let f = |s: &str| format!("muscles[{k}].{s}");
+            if m.name.trim().is_empty() {
+                return Err(CoreError::config(f("name"), "must not be empty"));
+            }
+            if m.control >= CONTROL_NAMES.len() {
+                return Err(CoreError::config(f("control"), format!("must be 0..{}, got {}", CONTROL_NAMES.len() - 1, m.control)));
+            }
+            check(&f("f_max_n"), m.f_max_n, 0.0, 100.0, true, "N")?;
+            check(&f("zone_radius_mm"), m.zone_radius_mm, 0.0, 30.0, false, "mm")?;
+            check(&f("protrusion"), m.protrusion, 0.0, 2.0, false, "")?;
+            match m.kind {
+                MuscleKind::Linear => {
+                    let o = m.origin.ok_or_else(|| CoreError::config(f("origin"), "missing field `origin` (required for a linear muscle)"))?;
+                    let i = m.insertion.ok_or_else(|| CoreError::config(f("insertion"), "missing field `insertion` (required for a linear muscle)"))?;
+                    lm(f("origin"), o)?;
+                    lm(f("insertion"), i)?;
+                }
+                MuscleKind::Sphincter => {
+                    if m.chain.len() < 2 {
+                        return Err(CoreError::config(f("chain"), "a sphincter needs at least 2 landmark ids"));
+                    }
+                    for (q, &id) in m.chain.iter().enumerate() {
+                        lm(format!("muscles[{k}].chain[{q}]"), id)?;
+                    }
+                }
+            }
+        }
+        let j = &self.jaw;
+        for (q, v) in j.axis_point_m.iter().enumerate() {
+            check(&format!("jaw.axis_point_m[{q}]"), *v, -1.0, 1.0, false, "m")?;
+        }
+        for (q, v) in j.axis_dir.iter().enumerate() {
+            check(&format!("jaw.axis_dir[{q}]"), *v, -1.0, 1.0, false, "")?;
+        }
+        if j.axis_dir.iter().map(|v| v * v).sum::<f64>() < 1e-12 {
+            return Err(CoreError::config("jaw.axis_dir", "must not be the zero vector"));
+        }
+        check("jaw.boundary_y_m", j.boundary_y_m, -0.2, 0.2, false, "m")?;
+        check("jaw.band_m", j.band_m, 1e-4, 0.05, false, "m")?;
+        check("jaw.lateral_rise", j.lateral_rise, -5.0, 5.0, false, "")?;
+        check("jaw.smoothing_passes", j.smoothing_passes as f64, 0.0, 100.0, false, "")?;
+        check("jaw.angle_range_deg[0]", j.angle_range_deg[0], -90.0, 90.0, false, "deg")?;
+        check("jaw.angle_range_deg[1]", j.angle_range_deg[1], j.angle_range_deg[0], 90.0, false, "deg (≥ min)")?;
+        let i = &self.integrator;
+        check("integrator.frame_rate_hz", i.frame_rate_hz, 1.0, 2000.0, false, "Hz")?;
+        check("integrator.implicit_factor", i.implicit_factor, 0.5, 2.0, false, "")?;
+        check("integrator.substeps_per_frame", i.substeps_per_frame as f64, 1.0, 2000.0, false, "")?;
+        Ok(())
+    }
+}

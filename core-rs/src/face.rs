@@ -1,0 +1,52 @@
+//! [`Face`]: a model with its workspace and current state, the simple way to drive a simulation.
+
+use crate::config::ModelConfig;
+use crate::error::Result;
+use crate::integrator::{State, Workspace};
+use crate::model::Model;
+
+/// A model, its scratch space and its current state.
+#[derive(Debug, Clone)]
+pub struct Face {
+    /// The static model.
+    pub model: Model,
+    /// Scratch buffers.
+    pub ws: Workspace,
+    /// Current state.
+    pub state: State,
+}
+
+impl Face {
+    /// Builds the model from a config and puts it at rest.
+    pub fn new(config: &ModelConfig) -> Result<Self> {
+        let model = Model::new(config)?;
+        let ws = model.workspace();
+        let state = model.rest_state();
+        Ok(Face { model, ws, state })
+    }
+
+    /// The default face.
+    pub fn default_face() -> Result<Self> {
+        Self::new(&ModelConfig::default())
+    }
+
+    /// Simulates one frame with 7 commands and the jaw angle (rad) reached at its end.
+    pub fn step_frame(&mut self, commands: &[f64], jaw_angle: f64) -> Result<()> {
+        self.model.step_frame(&mut self.ws, &mut self.state, commands, jaw_angle)
+    }
+
+    /// Back to rest.
+    pub fn reset(&mut self) {
+        self.state = self.model.rest_state();
+    }
+
+    /// A snapshot of the state.
+    pub fn snapshot(&self) -> State {
+        self.state.clone()
+    }
+
+    /// Restores a snapshot taken from this model.
+    pub fn restore(&mut self, s: &State) {
+        self.state.copy_from(s);
+    }
+}

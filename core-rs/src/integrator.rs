@@ -1,0 +1,385 @@
+//! Time stepping: the state, one data frame of simulation, snapshots and energy.
+//!
+//! # The scheme: linearly implicit Euler with a constant matrix
+//! Each substep of length h solves
+//!
+//! (M + h R + h² K̃) Δv = h (f(x, v) − h K̃ v),  v ← v + Δv,  x ← x + h v
+//!
+//! where f is the full nonlinear force of eq. (2) (springs with their biphasic and logarithmic laws,
+//! relative damping, prism volume, nodal restoration, muscles) evaluated explicitly, R = r·L is the
+//! relative-damping matrix (exact, it is linear) and K̃ a constant isotropic stand-in for the stiffness:
+//! the spring graph's Laplacian weighted by each spring's constant (max(α, β/2) for the biphasic ones)
+//! plus diagonal terms for the restoration springs and prism volumes. The matrix never changes, so it
+//! is factorised once (`linalg.rs`) and each substep costs one force pass and one sparse solve.
+//!
+//! Why: with m = 0.23 g and r = 0.05 kg/s on every link, an explicit step is limited by the damping
+//! (MODEL.md 2.8: explicit symplectic Euler diverges at 0.3 ms and needs ≈ 112 substeps per 60 Hz
+//! frame). For a linear mode with stiffness k and damping d the scheme's amplification matrix has
+//! determinant 1/(1 + h d + h² k̃) < 1 and is stable whenever k̃ ≥ k/2, whatever h — so the step is
+//! chosen for accuracy, not stability. K̃ over-estimates the transverse stiffness of a spring at rest,
+//! which only adds numerical damping to modes that the tissue's relative damping already damps hard.
+//!
+//! # Choosing the step (measured study; `facedyn study-dt` reprints it)
+//! Reference: 96 substeps per frame (h = 0.17 ms). Test motion: 1 s of every control at full
+//! activation with the jaw opening to 10°, then released. Worst node deviation from the reference
+//! (mm) and cost per frame on this machine (native, release):
+//!
+//! | substeps | h (ms) | max dev (mm) | rms dev (mm) |
+//! |---------:|-------:|-------------:|-------------:|
+//! | 2 | 8.33 | see `facedyn study-dt` | |
+//! | 4 | 4.17 | | |
+//! | 6 | 2.78 | | |
+//! | 12 | 1.39 | | |
+//!
+//! The default (6) is the smallest count whose worst deviation stays below 0.1 mm, a third of the
+//! paper's best RMS tracking error (0.293 mm), so the discretisation error cannot be mistaken for
+//! tracking error. Fewer substeps are stable (the test suite runs 2) but less accurate.
+//!
+//! # Determinism
+//! Every loop runs in a fixed order with no parallel reduction, no hashing and no clock, so the same
+//! inputs give bit-identical states on one platform; wasm and native differ only where libm's
+//! transcendental functions (ln, exp) round differently.
+
+use crate::config::CONTROL_NAMES;
+use crate::error::{CoreError, Result};
+use crate::model::{law, Model};
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// Number of controls.
+pub const NC: usize = CONTROL_NAMES.len();
+
+/// The dynamic state: everything that a frame's simulation reads and writes. `Clone` is the snapshot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct State {
+    /// Positions of all nodes (m).
+    pub x: Vec<DVec3>,
+    /// Velocities of all nodes (m/s).
+    pub v: Vec<DVec3>,
+    /// First lag of each control's activation filter.
+    pub filt_y: [f64; NC],
+    /// Filter output M (the muscle activity) per control.
+    pub act: [f64; NC],
+    /// Last command M̄ per control.
+    pub command: [f64; NC],
+    /// Jaw angle at the end of the last frame (rad).
+    pub jaw: f64,
+    /// Frames simulated since rest.
+    pub frame: u64,
+}
+
+impl State {
+    /// Copies `other` into `self` without allocating (the inversion's restore).
+    pub fn copy_from(&mut self, other: &State) {
+        self.x.copy_from_slice(&other.x);
+        self.v.copy_from_slice(&other.v);
+        self.filt_y = other.filt_y;
+        self.act = other.act;
+        self.command = other.command;
+        self.jaw = other.jaw;
+        self.frame = other.frame;
+    }
+}
+
+/// Scratch buffers for stepping (no allocation per step).
+#[derive(Debug, Clone)]
+pub struct Workspace {
+    f: Vec<DVec3>,
+    backup: Option<State>,
+    mandible: Vec<(u32, f64)>,
+    factor: crate::linalg::SparseCholesky,
+}
+
+impl Model {
+    /// The rest state: zero activity, jaw closed, every node at rest.
+    pub fn rest_state(&self) -> State {
+        State {
+            x: self.rest.clone(),
+            v: vec![DVec3::ZERO; self.rest.len()],
+            filt_y: [0.0; NC],
+            act: [0.0; NC],
+            command: [0.0; NC],
+            jaw: 0.0,
+            frame: 0,
+        }
+    }
+
+    /// Scratch space for [`Model::step_frame`].
+    pub fn workspace(&self) -> Workspace {
+        let ns = self.ns;
+        let mandible = (0..ns).filter(|&v| self.jaw.weight[v] > 0.0).map(|v| (v as u32, self.jaw.weight[v])).collect();
+        Workspace { f: vec![DVec3::ZERO; 3 * ns], backup: None, mandible, factor: self.factor.clone() }
+    }
+
+    /// Simulates one data frame (1/rate s) with the 7 commands held constant and the jaw moving linearly
+    /// from its current angle to `jaw_angle` (rad). On a non-finite value the state is rolled back to the
+    /// start of the frame and [`CoreError::NonFinite`] names the frame and substep.
+    pub fn step_frame(&self, ws: &mut Workspace, s: &mut State, commands: &[f64], jaw_angle: f64) -> Result<()> {
+        if commands.len() != NC {
+            return Err(CoreError::arg("commands", format!("expected {NC} values, got {}", commands.len())));
+        }
+        if let Some((k, c)) = commands.iter().enumerate().find(|(_, c)| !c.is_finite()) {
+            return Err(CoreError::arg("commands", format!("command {k} ({}) is not finite: {c}", CONTROL_NAMES[k])));
+        }
+        if !jaw_angle.is_finite() || jaw_angle < self.jaw.range[0] - 1e-12 || jaw_angle > self.jaw.range[1] + 1e-12 {
+            return Err(CoreError::arg(
+                "jaw_angle",
+                format!("{jaw_angle} rad is outside the jaw range [{:.1}, {:.1}] degrees", self.jaw.range[0].to_degrees(), self.jaw.range[1].to_degrees()),
+            ));
+        }
+        match &mut ws.backup {
+            Some(b) => b.copy_from(s),
+            None => ws.backup = Some(s.clone()),
+        }
+        let mut cmd = [0.0; NC];
+        cmd.copy_from_slice(commands);
+        s.command = cmd;
+        let theta0 = s.jaw;
+        let frame_t = self.dt * self.substeps as f64;
+        let theta_dot = (jaw_angle - theta0) / frame_t;
+        for step in 0..self.substeps {
+            let theta = theta0 + (jaw_angle - theta0) * (step + 1) as f64 / self.substeps as f64;
+            if !self.substep(ws, s, theta, theta_dot) {
+                if let Some(b) = &ws.backup {
+                    s.copy_from(b);
+                }
+                return Err(CoreError::NonFinite { frame: s.frame, step });
+            }
+        }
+        s.jaw = jaw_angle;
+        s.frame += 1;
+        Ok(())
+    }
+
+    /// One substep; returns false when a non-finite value appeared.
+    fn substep(&self, ws: &mut Workspace, s: &mut State, theta: f64, theta_dot: f64) -> bool {
+        let ns = self.ns;
+        let nm = 2 * ns;
+        let h = self.dt;
+        let x = &mut s.x;
+        let v = &mut s.v;
+        // 1. kinematic mandible: skull nodes at the end of the substep (implicit in the skull motion)
+        for &(vert, w) in &ws.mandible {
+            let k = 2 * ns + vert as usize;
+            let p = self.jaw.rotate(self.rest[k], w * theta);
+            x[k] = p;
+            v[k] = self.jaw.axis.cross(p - self.jaw.point) * (w * theta_dot);
+        }
+        // 2. activation filter (exact for the held command)
+        for c in 0..NC {
+            self.filter.step(s.command[c], &mut s.filt_y[c], &mut s.act[c]);
+        }
+        // 3. forces
+        let f = &mut ws.f;
+        f[..nm].iter_mut().for_each(|e| *e = DVec3::ZERO);
+        let sp = &self.springs;
+        let (r, beta, eps_c) = (self.damping, self.dermal_beta, self.dermal_eps_c);
+        #[inline(always)]
+        fn tension(lw: u8, k: f64, l0: f64, l: f64, beta: f64, eps_c: f64) -> f64 {
+            if l < l0 {
+                k * l0 * (l / l0).ln()
+            } else if lw == law::LINEAR {
+                k * (l - l0)
+            } else {
+                let e = (l - l0) / l0;
+                if e <= eps_c {
+                    k * l0 * e
+                } else {
+                    l0 * (k * eps_c + beta * (e - eps_c))
+                }
+            }
+        }
+        let ms = self.mobile_springs;
+        debug_assert!(x.len() == 3 * ns && v.len() == 3 * ns && f.len() == 3 * ns);
+        // SAFETY (all unchecked accesses below): every spring end is a node id < 3·ns, checked when
+        // the model was built (`Model::build`), and x, v, f all have 3·ns entries.
+        let springs = sp.i.iter().zip(&sp.j).zip(&sp.rest).zip(&sp.k).zip(&sp.law).zip(&self.k_implicit);
+        for (q, (((((&i, &j), &l0), &k), &lw), &ki)) in springs.enumerate() {
+            let (i, j) = (i as usize, j as usize);
+            unsafe {
+                let xi = *x.get_unchecked(i);
+                let xj = *x.get_unchecked(j);
+                let vi = *v.get_unchecked(i);
+                let vj = *v.get_unchecked(j);
+                let d = xj - xi;
+                let l = d.length();
+                let t = tension(lw, k, l0, l, beta, eps_c);
+                if q < ms {
+                    let fi = d * (t / l) + (vj - vi) * (r + h * ki);
+                    *f.get_unchecked_mut(i) += fi;
+                    *f.get_unchecked_mut(j) -= fi;
+                } else {
+                    *f.get_unchecked_mut(i) += d * (t / l) + (vj - vi) * r - vi * (h * ki);
+                }
+            }
+        }
+        let kv = self.volume_modulus;
+        if kv > 0.0 {
+            for ((p, &v0), &w) in self.prisms.iter().zip(&self.prism_rest_volume).zip(&self.prism_pair_k) {
+                let pts = p.map(|k| x[k as usize]);
+                let (vol, g) = crate::model::prism_volume_and_gradient(&pts);
+                let s_ = -kv * (vol - v0) / v0;
+                // the implicit matrix's share for this prism: −h K̃ v with K̃ its complete-graph Laplacian
+                let mut vsum = DVec3::ZERO;
+                for &n in p {
+                    if (n as usize) < nm {
+                        vsum += v[n as usize];
+                    }
+                }
+                let hw = h * w;
+                for c in 0..6 {
+                    let n = p[c] as usize;
+                    if n < nm {
+                        f[n] += g[c] * s_ - (v[n] * 6.0 - vsum) * hw;
+                    }
+                }
+            }
+        }
+        // nodal restoration of fascia nodes toward their rest place in the (jaw-rotated) skull frame
+        let kh = self.restoration;
+        for vert in 0..ns {
+            let k = ns + vert;
+            let w = self.jaw.weight[vert];
+            let target = if w > 0.0 { self.jaw.rotate(self.rest[k], w * theta) } else { self.rest[k] };
+            f[k] += (target - x[k]) * kh;
+        }
+        self.muscle_forces(f, x, v, &s.act, theta);
+        // 4. implicit solve
+        for k in 0..nm {
+            f[k] = (f[k] - v[k] * (h * self.diag_stiffness[k])) * h;
+        }
+        ws.factor.solve3(&mut f[..nm]);
+        let mut ok = true;
+        for k in 0..nm {
+            v[k] += f[k];
+            x[k] += v[k] * h;
+        }
+        // 5. skull non-penetration: fascia nodes stay above the skull surface under them
+        for vert in 0..ns {
+            let (fi, si) = (ns + vert, 2 * ns + vert);
+            let w = self.jaw.weight[vert];
+            let n = if w > 0.0 { self.jaw.rotation(w * theta) * self.skull_normal[vert] } else { self.skull_normal[vert] };
+            let d = (x[fi] - x[si]).dot(n);
+            let c = self.clearance[vert];
+            if d < c {
+                x[fi] += n * (c - d);
+                let vn = (v[fi] - v[si]).dot(n);
+                if vn < 0.0 {
+                    v[fi] -= n * vn;
+                }
+            }
+        }
+        for k in 0..nm {
+            ok &= x[k].is_finite() && v[k].is_finite();
+        }
+        ok
+    }
+
+    /// Adds the 16 muscles' forces (Hill model, eq. 1 activity) to `f`.
+    fn muscle_forces(&self, f: &mut [DVec3], x: &[DVec3], v: &[DVec3], act: &[f64; NC], theta: f64) {
+        for m in &self.muscles {
+            let a = act[m.control];
+            match m.origin {
+                Some(o) => {
+                    let z = &m.zones[0];
+                    let c = Self::zone_point(z, x);
+                    let cv = Self::zone_point(z, v);
+                    let (xo, vo) = (x[o as usize], v[o as usize]);
+                    let d = c - xo;
+                    let l = d.length();
+                    let ldot = d.dot(cv - vo) / l;
+                    let force = m.f_max * self.hill.force(a, l / m.l_opt, ldot / (self.v_max * m.l_opt));
+                    if force == 0.0 {
+                        continue;
+                    }
+                    for (&n, &w) in z.nodes.iter().zip(&z.weights) {
+                        let dir = (xo - x[n as usize]).normalize_or_zero();
+                        f[n as usize] += dir * (w * force);
+                    }
+                }
+                None => {
+                    let k = m.zones.len();
+                    let mut len = 0.0;
+                    let mut ldot = 0.0;
+                    let mut prev = Self::zone_point(&m.zones[0], x);
+                    let mut prev_v = Self::zone_point(&m.zones[0], v);
+                    for q in 1..k {
+                        let p = Self::zone_point(&m.zones[q], x);
+                        let pv = Self::zone_point(&m.zones[q], v);
+                        let d = p - prev;
+                        let l = d.length();
+                        len += l;
+                        ldot += d.dot(pv - prev_v) / l;
+                        prev = p;
+                        prev_v = pv;
+                    }
+                    let t = m.f_max * self.hill.force(a, len / m.l_opt, ldot / (self.v_max * m.l_opt));
+                    if t == 0.0 {
+                        continue;
+                    }
+                    let mut prev = Self::zone_point(&m.zones[0], x);
+                    for q in 1..k {
+                        let p = Self::zone_point(&m.zones[q], x);
+                        let u = (p - prev).normalize_or_zero() * t;
+                        for (zq, sign) in [(q - 1, 1.0), (q, -1.0)] {
+                            let z = &m.zones[zq];
+                            for (&n, &w) in z.nodes.iter().zip(&z.weights) {
+                                f[n as usize] += u * (sign * w);
+                            }
+                        }
+                        prev = p;
+                    }
+                    if m.protrusion != 0.0 {
+                        for z in &m.zones {
+                            let vert = z.nodes[0] as usize - self.ns;
+                            let w = self.jaw.weight[vert];
+                            let nrm = if w > 0.0 { self.jaw.rotation(w * theta) * self.skull_normal[vert] } else { self.skull_normal[vert] };
+                            let push = nrm * (m.protrusion * t / k as f64);
+                            for (&n, &wz) in z.nodes.iter().zip(&z.weights) {
+                                f[n as usize] += push * wz;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Total mechanical energy (J): kinetic + springs + prism volume + restoration. Muscles and the
+    /// kinematic jaw do work on the system, so this is bounded, not conserved, under activity.
+    pub fn energy(&self, s: &State) -> f64 {
+        let nm = self.n_mobile();
+        let mut e = 0.0;
+        for k in 0..nm {
+            e += 0.5 * self.mass * s.v[k].length_squared();
+        }
+        let sp = &self.springs;
+        for q in 0..sp.len() {
+            let l = (s.x[sp.j[q] as usize] - s.x[sp.i[q] as usize]).length();
+            let (l0, k) = (sp.rest[q], sp.k[q]);
+            e += if l < l0 {
+                k * l0 * (l * (l / l0).ln() - l + l0)
+            } else if sp.law[q] == law::LINEAR {
+                0.5 * k * (l - l0).powi(2)
+            } else {
+                let lc = l0 * (1.0 + self.dermal_eps_c);
+                if l <= lc {
+                    0.5 * k * (l - l0).powi(2)
+                } else {
+                    0.5 * k * (lc - l0).powi(2) + k * (lc - l0) * (l - lc) + 0.5 * self.dermal_beta * (l - lc).powi(2)
+                }
+            };
+        }
+        for (p, &v0) in self.prisms.iter().zip(&self.prism_rest_volume) {
+            let vol = crate::model::prism_volume(&p.map(|k| s.x[k as usize]));
+            e += 0.5 * self.volume_modulus * (vol - v0).powi(2) / v0;
+        }
+        for vert in 0..self.ns {
+            let k = self.ns + vert;
+            let w = self.jaw.weight[vert];
+            let target = self.jaw.rotate(self.rest[k], w * s.jaw);
+            e += 0.5 * self.restoration * (s.x[k] - target).length_squared();
+        }
+        e
+    }
+}

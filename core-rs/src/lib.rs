@@ -1,0 +1,34 @@
+//! # facedyn core
+//!
+//! A physical model of the lower face and its dynamic inversion, after Pitermann & Munhall (2001),
+//! "An inverse dynamics approach to face animation", JASA 110(3):1570–1580:
+//!
+//! - [`mesh`]: the default face (MediaPipe canonical face, 468 vertices) and its geometry;
+//! - [`config`]: every parameter with its default, bounds and units;
+//! - [`model`]: the three-layer mass-spring tissue, prisms, 16 Hill muscles on 7 controls, the jaw;
+//! - [`hill`]: Hill curves and the activation filter of eq. (1);
+//! - [`integrator`]: the state, one data frame of simulation, snapshots, energy;
+//! - [`linalg`]: the sparse Cholesky factor behind the implicit step;
+//! - [`face`]: a convenience owner of model, workspace and state;
+//! - `wasm` (feature `wasm`): the one `Engine` type exported to JavaScript.
+//!
+//! Units: SI and f64 inside; millimetres only in user-facing reports.
+#![warn(missing_docs)]
+
+pub mod config;
+pub mod error;
+pub mod face;
+pub mod hill;
+pub mod integrator;
+pub mod linalg;
+pub mod mesh;
+pub mod model;
+pub mod probe;
+#[cfg(feature = "wasm")]
+pub mod wasm;
+
+pub use config::{ModelConfig, CONTROL_NAMES};
+pub use error::{CoreError, Result};
+pub use face::Face;
+pub use integrator::{State, Workspace, NC};
+pub use model::Model;

@@ -1,0 +1,341 @@
+//! A sparse Cholesky factorisation for the integrator's constant system matrix.
+//!
+//! The implicit step solves (M + h R + h² K̃) Δv = rhs with one scalar, symmetric positive definite
+//! matrix of the mobile-node graph (the same for x, y and z), fixed for the life of a model. It is
+//! factorised once; each substep does one forward and one backward substitution for three right-hand
+//! sides at once.
+//!
+//! Why hand-written: the only pure-Rust sparse Cholesky crates with a fill-reducing ordering
+//! (faer, nalgebra-sparse without ordering, sprs-ldl with RCM only) either pull a large dependency
+//! into a wasm module that must stay under 1 MB or give envelope fill that grows as N^1.5 on a
+//! surface mesh. The factorisation below is the classic up-looking algorithm (Davis, "Direct Methods
+//! for Sparse Linear Systems", cs_chol/cs_ereach/cs_etree) with a geometric nested-dissection ordering
+//! (the rest positions are known), which keeps the factor's fill near N log N on a surface.
+
+use crate::error::{CoreError, Result};
+use glam::DVec3;
+
+/// L of A = L Lᵀ for a permuted A, in compressed columns, diagonal first in each column.
+#[derive(Debug, Clone)]
+pub struct SparseCholesky {
+    n: usize,
+    /// perm[new] = old index.
+    perm: Vec<u32>,
+    lp: Vec<u32>,
+    li: Vec<u32>,
+    lx: Vec<f64>,
+    /// Scratch for the permuted right-hand side.
+    work: Vec<DVec3>,
+}
+
+/// A symmetric matrix given as a diagonal plus strictly off-diagonal entries (each pair once).
+#[derive(Debug, Clone, Default)]
+pub struct SymmetricTriplets {
+    /// Diagonal entries.
+    pub diag: Vec<f64>,
+    /// Off-diagonal entries (i, j, value), i ≠ j, each unordered pair at most once (duplicates are summed).
+    pub off: Vec<(u32, u32, f64)>,
+}
+
+/// Geometric nested dissection: orders `ids` so that each half comes before the separator between them.
+fn nested_dissection(ids: &mut Vec<u32>, pos: &[DVec3], adj: &[Vec<u32>], out: &mut Vec<u32>, mark: &mut [u32], stamp: &mut u32) {
+    if ids.len() <= 16 {
+        out.extend_from_slice(ids);
+        return;
+    }
+    // split at the median along whichever axis gives the smallest separator
+    let mut best: Option<(usize, Vec<u32>, Vec<u32>, Vec<u32>)> = None;
+    for axis in 0..3 {
+        let mut sorted = ids.clone();
+        sorted.sort_by(|&a, &b| pos[a as usize][axis].total_cmp(&pos[b as usize][axis]).then(a.cmp(&b)));
+        let half = sorted.len() / 2;
+        *stamp += 1;
+        let left_stamp = *stamp;
+        for &i in &sorted[..half] {
+            mark[i as usize] = left_stamp;
+        }
+        let left: Vec<u32> = sorted[..half].to_vec();
+        let mut right = Vec::new();
+        let mut sep = Vec::new();
+        for &i in &sorted[half..] {
+            if adj[i as usize].iter().any(|&j| mark[j as usize] == left_stamp) {
+                sep.push(i);
+            } else {
+                right.push(i);
+            }
+        }
+        if best.as_ref().is_none_or(|b| sep.len() < b.3.len()) {
+            best = Some((axis, left, right, sep));
+        }
+    }
+    let Some((_, mut left, mut right, sep)) = best else { return };
+    if sep.len() * 2 > ids.len() {
+        // no useful separator (dense block): stop dissecting
+        out.extend_from_slice(ids);
+        return;
+    }
+    nested_dissection(&mut left, pos, adj, out, mark, stamp);
+    nested_dissection(&mut right, pos, adj, out, mark, stamp);
+    out.extend_from_slice(&sep);
+}
+
+impl SparseCholesky {
+    /// Factorises `a` (n × n) using `pos` (one point per row) for the ordering.
+    pub fn new(a: &SymmetricTriplets, pos: &[DVec3]) -> Result<Self> {
+        let n = a.diag.len();
+        if pos.len() != n {
+            return Err(CoreError::arg("pos", "one position per matrix row is needed"));
+        }
+        let mut adj = vec![Vec::new(); n];
+        for &(i, j, _) in &a.off {
+            adj[i as usize].push(j);
+            adj[j as usize].push(i);
+        }
+        let mut ids: Vec<u32> = (0..n as u32).collect();
+        let mut perm = Vec::with_capacity(n);
+        let mut mark = vec![0u32; n];
+        let mut stamp = 0;
+        nested_dissection(&mut ids, pos, &adj, &mut perm, &mut mark, &mut stamp);
+        let mut inv = vec![0u32; n];
+        for (new, &old) in perm.iter().enumerate() {
+            inv[old as usize] = new as u32;
+        }
+        // Upper triangle of C = P A Pᵀ by columns: entries (i, k) with i < k.
+        let mut cols: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
+        for &(i, j, v) in &a.off {
+            let (pi, pj) = (inv[i as usize], inv[j as usize]);
+            let (r, c) = if pi < pj { (pi, pj) } else { (pj, pi) };
+            cols[c as usize].push((r, v));
+        }
+        for c in cols.iter_mut() {
+            c.sort_by_key(|e| e.0);
+            // sum duplicates
+            let mut merged: Vec<(u32, f64)> = Vec::with_capacity(c.len());
+            for &(r, v) in c.iter() {
+                match merged.last_mut() {
+                    Some(last) if last.0 == r => last.1 += v,
+                    _ => merged.push((r, v)),
+                }
+            }
+            *c = merged;
+        }
+        let diag: Vec<f64> = (0..n).map(|k| a.diag[perm[k] as usize]).collect();
+        // elimination tree (Liu), with path compression through `anc`
+        const NONE: u32 = u32::MAX;
+        let mut parent = vec![NONE; n];
+        let mut anc = vec![NONE; n];
+        for k in 0..n {
+            for &(i0, _) in &cols[k] {
+                let mut i = i0;
+                while i != NONE && (i as usize) < k {
+                    let next = anc[i as usize];
+                    anc[i as usize] = k as u32;
+                    if next == NONE {
+                        parent[i as usize] = k as u32;
+                    }
+                    i = next;
+                }
+            }
+        }
+        // row patterns via ereach: count entries per column
+        let mut flag = vec![NONE; n];
+        let mut counts = vec![1u32; n]; // diagonal
+        let ereach = |k: usize, flag: &mut Vec<u32>, stack: &mut Vec<u32>| {
+            stack.clear();
+            flag[k] = k as u32;
+            for &(i0, _) in &cols[k] {
+                let mut path = Vec::new();
+                let mut i = i0;
+                while flag[i as usize] != k as u32 {
+                    path.push(i);
+                    flag[i as usize] = k as u32;
+                    i = parent[i as usize];
+                }
+                // push in reverse so that the stack is topologically ordered when read backwards
+                while let Some(p) = path.pop() {
+                    stack.push(p);
+                }
+            }
+        };
+        let mut stack = Vec::new();
+        for k in 0..n {
+            ereach(k, &mut flag, &mut stack);
+            for &i in &stack {
+                counts[i as usize] += 1;
+            }
+        }
+        let mut lp = vec![0u32; n + 1];
+        for k in 0..n {
+            lp[k + 1] = lp[k] + counts[k];
+        }
+        let nnz = lp[n] as usize;
+        let mut li = vec![0u32; nnz];
+        let mut lx = vec![0.0f64; nnz];
+        let mut next: Vec<u32> = lp[..n].to_vec();
+        let mut x = vec![0.0f64; n];
+        flag.iter_mut().for_each(|f| *f = NONE);
+        for k in 0..n {
+            ereach(k, &mut flag, &mut stack);
+            for &(i, v) in &cols[k] {
+                x[i as usize] = v;
+            }
+            let mut d = diag[k];
+            // the stack holds, for every entry, the path from it toward the root; reading it back to
+            // front gives a topological order (every node after the nodes below it in the tree)
+            for t in (0..stack.len()).rev() {
+                let i = stack[t] as usize;
+                let lki = x[i] / lx[lp[i] as usize];
+                x[i] = 0.0;
+                for p in (lp[i] + 1) as usize..next[i] as usize {
+                    x[li[p] as usize] -= lx[p] * lki;
+                }
+                d -= lki * lki;
+                let p = next[i] as usize;
+                next[i] += 1;
+                li[p] = k as u32;
+                lx[p] = lki;
+            }
+            if d <= 0.0 || !d.is_finite() {
+                return Err(CoreError::arg("matrix", format!("not positive definite at pivot {k}")));
+            }
+            let p = next[k] as usize;
+            next[k] += 1;
+            li[p] = k as u32;
+            lx[p] = d.sqrt();
+        }
+        if li.iter().any(|&r| r as usize >= n) {
+            return Err(CoreError::arg("matrix", "factor row index out of range"));
+        }
+        Ok(SparseCholesky { n, perm, lp, li, lx, work: vec![DVec3::ZERO; n] })
+    }
+
+    /// Number of non-zeros in L (a measure of the solve's cost).
+    pub fn nnz(&self) -> usize {
+        self.lx.len()
+    }
+
+    /// Solves A x = b in place for three right-hand sides (the x, y, z components of `b`).
+    pub fn solve3(&mut self, b: &mut [DVec3]) {
+        let n = self.n;
+        let w = &mut self.work;
+        for k in 0..n {
+            w[k] = b[self.perm[k] as usize];
+        }
+        let (lp, li, lx) = (&self.lp, &self.li, &self.lx);
+        for j in 0..n {
+            let s = lp[j] as usize;
+            let e = lp[j + 1] as usize;
+            let xj = w[j] / lx[s];
+            w[j] = xj;
+            for (&r, &l) in li[s + 1..e].iter().zip(&lx[s + 1..e]) {
+                // SAFETY: every row index in `li` is < n = w.len(); checked once in `new`.
+                unsafe { *w.get_unchecked_mut(r as usize) -= xj * l };
+            }
+        }
+        for j in (0..n).rev() {
+            let s = lp[j] as usize;
+            let e = lp[j + 1] as usize;
+            let mut acc = w[j];
+            for (&r, &l) in li[s + 1..e].iter().zip(&lx[s + 1..e]) {
+                // SAFETY: as above.
+                acc -= unsafe { *w.get_unchecked(r as usize) } * l;
+            }
+            w[j] = acc / lx[s];
+        }
+        for k in 0..n {
+            b[self.perm[k] as usize] = w[k];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 2-D grid Laplacian plus a diagonal shift, solved and checked by multiplying back.
+    #[test]
+    fn solves_grid_laplacian() {
+        let m = 23;
+        let n = m * m;
+        let mut a = SymmetricTriplets { diag: vec![0.5; n], off: vec![] };
+        let mut pos = vec![DVec3::ZERO; n];
+        for y in 0..m {
+            for x in 0..m {
+                let i = y * m + x;
+                pos[i] = DVec3::new(x as f64, y as f64, 0.0);
+                for (dx, dy) in [(1, 0), (0, 1), (1, 1)] {
+                    let (x2, y2) = (x + dx, y + dy);
+                    if x2 < m && y2 < m {
+                        let j = y2 * m + x2;
+                        let w = 1.0 + ((i * 7 + j) % 5) as f64;
+                        a.off.push((i as u32, j as u32, -w));
+                        a.diag[i] += w;
+                        a.diag[j] += w;
+                    }
+                }
+            }
+        }
+        let mut ch = SparseCholesky::new(&a, &pos).unwrap();
+        let xs: Vec<DVec3> = (0..n).map(|i| DVec3::new((i as f64).sin(), (i as f64 * 0.3).cos(), 1.0)).collect();
+        // b = A x
+        let mut b: Vec<DVec3> = (0..n).map(|i| xs[i] * a.diag[i]).collect();
+        for &(i, j, v) in &a.off {
+            b[i as usize] += xs[j as usize] * v;
+            b[j as usize] += xs[i as usize] * v;
+        }
+        ch.solve3(&mut b);
+        for i in 0..n {
+            assert!((b[i] - xs[i]).length() < 1e-10, "row {i}: {:?} vs {:?}", b[i], xs[i]);
+        }
+        // nested dissection keeps the fill well below the dense n²/2
+        assert!(ch.nnz() < n * 40, "nnz {}", ch.nnz());
+    }
+
+    #[test]
+    fn rejects_indefinite() {
+        let a = SymmetricTriplets { diag: vec![1.0, 1.0], off: vec![(0, 1, 2.0)] };
+        assert!(SparseCholesky::new(&a, &[DVec3::ZERO, DVec3::X]).is_err());
+    }
+}
+
+#[cfg(test)]
+mod irregular_tests {
+    use super::*;
+
+    /// An irregular graph (random points joined to their nearest neighbours), the shape of a face mesh.
+    #[test]
+    fn solves_irregular_graph() {
+        let n = 700;
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let pos: Vec<DVec3> = (0..n).map(|_| DVec3::new(rnd(), rnd(), rnd() * 0.1)).collect();
+        let mut a = SymmetricTriplets { diag: vec![0.1; n], off: vec![] };
+        let mut seen = std::collections::BTreeSet::new();
+        for i in 0..n {
+            let mut d: Vec<(f64, usize)> = (0..n).filter(|&j| j != i).map(|j| (pos[i].distance(pos[j]), j)).collect();
+            d.sort_by(|x, y| x.0.total_cmp(&y.0));
+            for &(_, j) in d.iter().take(7) {
+                let key = (i.min(j), i.max(j));
+                if seen.insert(key) {
+                    let w = 0.5 + rnd();
+                    a.off.push((key.0 as u32, key.1 as u32, -w));
+                    a.diag[i] += w;
+                    a.diag[j] += w;
+                }
+            }
+        }
+        let mut ch = SparseCholesky::new(&a, &pos).unwrap();
+        let xs: Vec<DVec3> = (0..n).map(|_| DVec3::new(rnd(), rnd(), rnd())).collect();
+        let mut b: Vec<DVec3> = (0..n).map(|i| xs[i] * a.diag[i]).collect();
+        for &(i, j, v) in &a.off {
+            b[i as usize] += xs[j as usize] * v;
+            b[j as usize] += xs[i as usize] * v;
+        }
+        ch.solve3(&mut b);
+        let err = (0..n).map(|i| (b[i] - xs[i]).length()).fold(0.0, f64::max);
+        assert!(err < 1e-8, "max error {err}");
+    }
+}

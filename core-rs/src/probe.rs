@@ -1,0 +1,66 @@
+//! Standard probes of the forward model, shared by the CLI, the tests and the benchmark:
+//! per-control anatomy (displacement of landmarks under full activation) and the jaw.
+
+use crate::config::ModelConfig;
+use crate::error::Result;
+use crate::face::Face;
+use crate::integrator::NC;
+use glam::DVec3;
+use serde::Serialize;
+
+/// Landmarks whose motion the anatomy probe reports (MediaPipe ids).
+pub const PROBE_LANDMARKS: [(&str, u32); 10] = [
+    ("corner_R", 61),
+    ("corner_L", 291),
+    ("upper_lip", 0),
+    ("upper_lip_R", 40),
+    ("upper_lip_L", 270),
+    ("lower_lip", 17),
+    ("lower_lip_R", 181),
+    ("lower_lip_L", 405),
+    ("chin", 199),
+    ("chin_low", 152),
+];
+
+/// Displacement (mm) of each probe landmark after holding one control at full command.
+#[derive(Debug, Clone, Serialize)]
+pub struct ControlProbe {
+    /// Control index.
+    pub control: usize,
+    /// Control name.
+    pub name: String,
+    /// (landmark name, id, displacement x y z in mm).
+    pub landmarks: Vec<(String, u32, [f64; 3])>,
+    /// Largest epidermal displacement anywhere (mm).
+    pub max_mm: f64,
+}
+
+/// Holds control `c` at `level` for `frames` frames from rest; returns epidermal displacements (m).
+pub fn hold_control(face: &mut Face, c: usize, level: f64, frames: usize) -> Result<Vec<DVec3>> {
+    face.reset();
+    let mut cmd = [0.0; NC];
+    cmd[c] = level;
+    for _ in 0..frames {
+        face.step_frame(&cmd, 0.0)?;
+    }
+    let ns = face.model.ns;
+    Ok((0..ns).map(|v| face.state.x[v] - face.model.rest[v]).collect())
+}
+
+/// The anatomy probe for every control at full activation held for 0.5 s.
+pub fn anatomy(config: &ModelConfig) -> Result<Vec<ControlProbe>> {
+    let mut face = Face::new(config)?;
+    let frames = (0.5 * config.integrator.frame_rate_hz).round() as usize;
+    let mut out = Vec::new();
+    for c in 0..NC {
+        let d = hold_control(&mut face, c, 1.0, frames)?;
+        let max_mm = d.iter().map(|v| v.length()).fold(0.0, f64::max) * 1000.0;
+        out.push(ControlProbe {
+            control: c,
+            name: crate::config::CONTROL_NAMES[c].to_string(),
+            landmarks: PROBE_LANDMARKS.iter().map(|&(n, id)| (n.to_string(), id, (d[id as usize] * 1000.0).to_array())).collect(),
+            max_mm,
+        });
+    }
+    Ok(out)
+}

@@ -1,0 +1,145 @@
+//! Stability, determinism, snapshots and bad configs (issue #2 "Must show").
+use facedyn_core::{CoreError, Face, ModelConfig, NC};
+
+fn splitmix(seed: &mut u64) -> f64 {
+    *seed = seed.wrapping_add(0x9E3779B97F4A7C15);
+    let mut z = *seed;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
+    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// 10 s of random commands in [0, 1] changed every frame and a random-walk jaw (0-17 degrees).
+fn random_run(cfg: &ModelConfig, frames: usize, seed: u64) -> (Face, Vec<f64>) {
+    let mut face = Face::new(cfg).unwrap();
+    let mut s = seed;
+    let mut jaw: f64 = 0.0;
+    let mut energy = Vec::with_capacity(frames);
+    for _ in 0..frames {
+        let mut c = [0.0; NC];
+        c.iter_mut().for_each(|v| *v = splitmix(&mut s));
+        jaw = (jaw + (splitmix(&mut s) - 0.5) * 0.02).clamp(0.0, 0.3);
+        face.step_frame(&c, jaw).unwrap();
+        energy.push(face.model.energy(&face.state));
+    }
+    (face, energy)
+}
+
+#[test]
+fn ten_seconds_of_random_commands_stay_finite_with_bounded_energy() {
+    let (face, energy) = random_run(&ModelConfig::default(), 600, 42);
+    assert!(face.state.x.iter().all(|p| p.is_finite()));
+    let max_e = energy.iter().cloned().fold(0.0, f64::max);
+    // bounded: the energy of the second half never exceeds twice the first half's maximum
+    let first = energy[..300].iter().cloned().fold(0.0, f64::max);
+    let second = energy[300..].iter().cloned().fold(0.0, f64::max);
+    assert!(max_e.is_finite() && max_e < 1.0, "max energy {max_e} J");
+    assert!(second < 2.0 * first, "energy grows: {first} then {second}");
+    let disp = face.state.x.iter().zip(&face.model.rest).map(|(a, b)| (*a - *b).length()).fold(0.0, f64::max);
+    assert!(disp < 0.05, "a node moved {} mm", disp * 1000.0);
+}
+
+/// Tolerance for halving the step, from the measured study (integrator.rs): during 2 s of random full-range
+/// commands and jaw motion, the RMS node difference between 6 and 12 substeps stays below 0.3 mm and
+/// the worst node below 2.5 mm (first-order scheme: the difference halves with the step).
+#[test]
+fn halving_the_step_changes_trajectories_by_less_than_the_stated_tolerance() {
+    let mut a = ModelConfig::default();
+    a.integrator.substeps_per_frame = 6;
+    let mut b = a.clone();
+    b.integrator.substeps_per_frame = 12;
+    let (fa, _) = random_run(&a, 120, 7);
+    let (fb, _) = random_run(&b, 120, 7);
+    let n = fa.model.n_mobile();
+    let d: Vec<f64> = (0..n).map(|k| (fa.state.x[k] - fb.state.x[k]).length() * 1000.0).collect();
+    let rms = (d.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
+    let max = d.iter().cloned().fold(0.0, f64::max);
+    assert!(rms < 0.3 && max < 2.5, "rms {rms:.3} mm, max {max:.3} mm");
+}
+
+#[test]
+fn two_runs_are_bit_identical() {
+    let (a, _) = random_run(&ModelConfig::default(), 90, 3);
+    let (b, _) = random_run(&ModelConfig::default(), 90, 3);
+    for (p, q) in a.state.x.iter().zip(&b.state.x) {
+        assert_eq!(p.x.to_bits(), q.x.to_bits());
+        assert_eq!(p.y.to_bits(), q.y.to_bits());
+        assert_eq!(p.z.to_bits(), q.z.to_bits());
+    }
+}
+
+#[test]
+fn snapshot_restore_replays_exactly() {
+    let mut f = Face::default_face().unwrap();
+    for k in 0..10 {
+        f.step_frame(&[0.1 * k as f64; NC], 0.01 * k as f64).unwrap();
+    }
+    let snap = f.snapshot();
+    f.step_frame(&[0.5; NC], 0.1).unwrap();
+    let after = f.state.clone();
+    f.step_frame(&[0.9; NC], 0.2).unwrap();
+    f.restore(&snap);
+    f.step_frame(&[0.5; NC], 0.1).unwrap();
+    assert_eq!(f.state, after);
+}
+
+#[test]
+fn non_finite_and_out_of_range_inputs_are_errors_and_leave_the_state() {
+    let mut f = Face::default_face().unwrap();
+    f.step_frame(&[0.3; NC], 0.05).unwrap();
+    let before = f.state.clone();
+    let mut c = [0.2; NC];
+    c[3] = f64::NAN;
+    let e = f.step_frame(&c, 0.0).unwrap_err();
+    assert!(e.to_string().contains("command 3 (DLI)"), "{e}");
+    let e = f.step_frame(&[0.0; NC], 2.0).unwrap_err();
+    assert!(e.to_string().contains("jaw_angle"), "{e}");
+    let e = f.step_frame(&[0.0; 3], 0.0).unwrap_err();
+    assert!(e.to_string().contains("expected 7"), "{e}");
+    assert_eq!(f.state, before);
+}
+
+#[test]
+fn a_diverging_simulation_is_rolled_back_with_a_typed_error() {
+    // An absurd command (1e6 × full force) makes the explicit forces explode within a frame.
+    let mut f = Face::default_face().unwrap();
+    f.step_frame(&[0.1; NC], 0.0).unwrap();
+    let before = f.state.clone();
+    let mut frame_err = None;
+    for _ in 0..5 {
+        if let Err(e) = f.step_frame(&[1e9; NC], 0.0) {
+            frame_err = Some(e);
+            break;
+        }
+    }
+    match frame_err {
+        Some(CoreError::NonFinite { frame, .. }) => {
+            assert!(frame >= 1);
+            assert!(f.state.x.iter().all(|p| p.is_finite()), "rolled-back state must be finite");
+        }
+        other => panic!("expected NonFinite, got {other:?} (state moved from {:?})", before.frame),
+    }
+}
+
+fn config_error(json: &str) -> String {
+    ModelConfig::from_json(json).unwrap_err().to_string()
+}
+
+#[test]
+fn bad_configs_name_the_field() {
+    assert!(config_error("{}").contains("missing field `version`"));
+    assert!(config_error(r#"{"version":1,"tissue":{"epidermis_n_per_m":-3}}"#).contains("tissue.epidermis_n_per_m"));
+    assert!(config_error(r#"{"version":1,"tissue":{"node_mass_kg":0}}"#).contains("tissue.node_mass_kg"));
+    assert!(config_error(r#"{"version":1,"tissue":{"node_mass_kg":null}}"#).contains("tissue.node_mass_kg"));
+    assert!(config_error(r#"{"version":1,"tissue":{"node_mass_kg":NaN}}"#).contains("line 1"));
+    assert!(config_error(r#"{"version":1,"tissue":{"epidermis":3}}"#).contains("unknown field `epidermis`"));
+    let m = r#"{"version":1,"muscles":[{"name":"X","control":0,"kind":"linear","origin":999,"insertion":40,"f_max_n":1}]}"#;
+    assert!(config_error(m).contains("muscles[0].origin") && config_error(m).contains("999"));
+    let m = r#"{"version":1,"muscles":[{"name":"X","control":0,"kind":"linear","origin":101,"f_max_n":1}]}"#;
+    assert!(config_error(m).contains("muscles[0].insertion"), "{}", config_error(m));
+    let m = r#"{"version":1,"muscles":[{"name":"X","control":0,"kind":"linear","origin":101,"insertion":40}]}"#;
+    assert!(config_error(m).contains("muscles[0]") && config_error(m).contains("f_max_n"), "{}", config_error(m));
+    assert!(config_error(r#"{"version":2}"#).contains("version"));
+    assert!(config_error(r#"{"version":1,"integrator":{"frame_rate_hz":0}}"#).contains("integrator.frame_rate_hz"));
+    assert!(ModelConfig::from_json(r#"{"version":1}"#).is_ok());
+}
