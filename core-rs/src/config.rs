@@ -273,6 +273,11 @@ pub struct JawConfig {
     pub smoothing_passes: u32,
     /// Allowed jaw angles, degrees [min, max]. Default [−5, 40].
     pub angle_range_deg: [f64; 2],
+    /// Fastest jaw rotation a frame may ask for, degrees per second. Default 240: measured on the default
+    /// face with a full LAO+ZYG command, jaw sweeps at 240°/s stay stable and at 360°/s the tissue at the
+    /// commissures tears (the kinematic mandible outruns it). Speech jaw rotation stays well below
+    /// ~150°/s. A faster frame is refused with an error naming it. Bounds: 1 … 5000.
+    pub max_speed_deg_per_s: f64,
 }
 
 impl Default for JawConfig {
@@ -285,6 +290,7 @@ impl Default for JawConfig {
             lateral_rise: 0.5,
             smoothing_passes: 12,
             angle_range_deg: [-5.0, 40.0],
+            max_speed_deg_per_s: 240.0,
         }
     }
 }
@@ -422,6 +428,7 @@ impl ModelConfig {
         check("jaw.smoothing_passes", j.smoothing_passes as f64, 0.0, 100.0, false, "")?;
         check("jaw.angle_range_deg[0]", j.angle_range_deg[0], -90.0, 90.0, false, "deg")?;
         check("jaw.angle_range_deg[1]", j.angle_range_deg[1], j.angle_range_deg[0], 90.0, false, "deg (≥ min)")?;
+        check("jaw.max_speed_deg_per_s", j.max_speed_deg_per_s, 1.0, 5000.0, false, "deg/s")?;
         let i = &self.integrator;
         check("integrator.frame_rate_hz", i.frame_rate_hz, 1.0, 2000.0, false, "Hz")?;
         check("integrator.implicit_factor", i.implicit_factor, 0.5, 2.0, false, "")?;

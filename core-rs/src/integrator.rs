@@ -127,6 +127,20 @@ impl Model {
                 format!("{jaw_angle} rad is outside the jaw range [{:.1}, {:.1}] degrees", self.jaw.range[0].to_degrees(), self.jaw.range[1].to_degrees()),
             ));
         }
+        let frame_t = self.dt * self.substeps as f64;
+        let speed = (jaw_angle - s.jaw).abs() / frame_t;
+        if speed > self.jaw.max_speed * (1.0 + 1e-9) {
+            return Err(CoreError::arg(
+                "jaw_angle",
+                format!(
+                    "frame {} asks the jaw to turn {:.1}° in one frame ({:.0}°/s), faster than the model's limit of {:.0}°/s (jaw.max_speed_deg_per_s): smooth or resample the jaw trace",
+                    s.frame,
+                    (jaw_angle - s.jaw).to_degrees(),
+                    speed.to_degrees(),
+                    self.jaw.max_speed.to_degrees()
+                ),
+            ));
+        }
         match &mut ws.backup {
             Some(b) => b.copy_from(s),
             None => ws.backup = Some(s.clone()),
@@ -135,7 +149,6 @@ impl Model {
         cmd.copy_from_slice(commands);
         s.command = cmd;
         let theta0 = s.jaw;
-        let frame_t = self.dt * self.substeps as f64;
         let theta_dot = (jaw_angle - theta0) / frame_t;
         for step in 0..self.substeps {
             let theta = theta0 + (jaw_angle - theta0) * (step + 1) as f64 / self.substeps as f64;

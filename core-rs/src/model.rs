@@ -104,6 +104,8 @@ pub struct Jaw {
     pub weight: Vec<f64>,
     /// Allowed angle range (rad).
     pub range: [f64; 2],
+    /// Fastest allowed rotation (rad/s).
+    pub max_speed: f64,
 }
 
 impl Jaw {
@@ -465,6 +467,7 @@ impl Model {
             axis: DVec3::from_array(j.axis_dir).normalize(),
             weight,
             range: [j.angle_range_deg[0].to_radians(), j.angle_range_deg[1].to_radians()],
+            max_speed: j.max_speed_deg_per_s.to_radians(),
         };
 
         // muscles: map landmark ids of the base mesh to this surface (ids are kept by refinement)

@@ -64,3 +64,28 @@ pub fn anatomy(config: &ModelConfig) -> Result<Vec<ControlProbe>> {
     }
     Ok(out)
 }
+
+/// The deterministic random drive shared by the CLI (`facedyn simulate`), the benchmark and the wasm
+/// agreement test: commands uniform in [0, 1] changed every frame, the jaw a bounded random walk
+/// (0 … min(jaw max, 0.3 rad)). SplitMix64, so that every platform draws the same numbers.
+pub fn random_drive(frames: usize, seed: u64, jaw_max: f64) -> (Vec<[f64; NC]>, Vec<f64>) {
+    let mut state = seed;
+    let mut next = || {
+        state = state.wrapping_add(0x9E3779B97F4A7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut cmds = Vec::with_capacity(frames);
+    let mut jaws = Vec::with_capacity(frames);
+    let mut jaw: f64 = 0.0;
+    for _ in 0..frames {
+        let mut c = [0.0; NC];
+        c.iter_mut().for_each(|v| *v = next());
+        cmds.push(c);
+        jaw = (jaw + (next() - 0.5) * 0.02).clamp(0.0, jaw_max.min(0.3));
+        jaws.push(jaw);
+    }
+    (cmds, jaws)
+}

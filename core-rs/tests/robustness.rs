@@ -77,7 +77,7 @@ fn snapshot_restore_replays_exactly() {
     let snap = f.snapshot();
     f.step_frame(&[0.5; NC], 0.1).unwrap();
     let after = f.state.clone();
-    f.step_frame(&[0.9; NC], 0.2).unwrap();
+    f.step_frame(&[0.9; NC], 0.12).unwrap();
     f.restore(&snap);
     f.step_frame(&[0.5; NC], 0.1).unwrap();
     assert_eq!(f.state, after);
@@ -94,6 +94,8 @@ fn non_finite_and_out_of_range_inputs_are_errors_and_leave_the_state() {
     assert!(e.to_string().contains("command 3 (DLI)"), "{e}");
     let e = f.step_frame(&[0.0; NC], 2.0).unwrap_err();
     assert!(e.to_string().contains("jaw_angle"), "{e}");
+    let e = f.step_frame(&[0.0; NC], 0.3).unwrap_err();
+    assert!(e.to_string().contains("faster than the model's limit"), "{e}");
     let e = f.step_frame(&[0.0; 3], 0.0).unwrap_err();
     assert!(e.to_string().contains("expected 7"), "{e}");
     assert_eq!(f.state, before);

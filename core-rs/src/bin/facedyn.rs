@@ -48,18 +48,6 @@ fn core(e: CoreError) -> String {
     e.to_string()
 }
 
-/// A small deterministic generator (SplitMix64) so that runs are reproducible without a dependency.
-pub struct SplitMix(u64);
-impl SplitMix {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E3779B97F4A7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 fn run() -> Result<(), String> {
     let argv: Vec<String> = std::env::args().skip(1).collect();
     let Some(cmd) = argv.first().cloned() else { return Err(USAGE.into()) };
@@ -93,7 +81,7 @@ fn run() -> Result<(), String> {
             let frames = a.number("--frames", 60.0)? as usize;
             let seed = a.number("--seed", 1.0)? as u64;
             let mut face = Face::new(&load_config(&a)?).map_err(core)?;
-            let (cmds, jaws) = random_drive(frames, seed, face.model.jaw.range[1]);
+            let (cmds, jaws) = facedyn_core::probe::random_drive(frames, seed, face.model.jaw.range[1]);
             for k in 0..frames {
                 face.step_frame(&cmds[k], jaws[k]).map_err(core)?;
             }
@@ -145,24 +133,9 @@ fn run() -> Result<(), String> {
 /// the refined mesh has 1.9–2.1× the default's nodes; printed as `node_ratio`).
 const DOUBLE_NODES_Y: f64 = -0.02;
 
-fn random_drive(frames: usize, seed: u64, jaw_max: f64) -> (Vec<[f64; NC]>, Vec<f64>) {
-    let mut rng = SplitMix(seed);
-    let mut cmds = Vec::with_capacity(frames);
-    let mut jaws = Vec::with_capacity(frames);
-    let mut jaw: f64 = 0.0;
-    for _ in 0..frames {
-        let mut c = [0.0; NC];
-        c.iter_mut().for_each(|v| *v = rng.next());
-        cmds.push(c);
-        jaw = (jaw + (rng.next() - 0.5) * 0.02).clamp(0.0, jaw_max.min(0.3));
-        jaws.push(jaw);
-    }
-    (cmds, jaws)
-}
-
 fn bench_forward(cfg: &ModelConfig, frames: usize) -> Result<(f64, usize), CoreError> {
     let mut face = Face::new(cfg)?;
-    let (cmds, jaws) = random_drive(frames, 7, face.model.jaw.range[1]);
+    let (cmds, jaws) = facedyn_core::probe::random_drive(frames, 7, face.model.jaw.range[1]);
     let mut times = Vec::with_capacity(frames);
     for k in 0..frames {
         let t0 = Instant::now();

@@ -1,0 +1,219 @@
+//! The JavaScript surface: one [`Engine`] type (feature `wasm`).
+//!
+//! Boundary contract (mirrored in `web/src/worker/protocol.ts`):
+//! - control plane as JSON strings (`new Engine(configJson)`, `infoJson()`, `defaultConfigJson()`);
+//! - data plane as typed arrays: `triangleIndices()` → Uint32Array (3 per triangle, epidermal vertex
+//!   ids); `writePositions(out)` fills a caller's Float32Array with the epidermal vertices, x y z per
+//!   vertex, in metres; `writePositionsF64(out)` the same in Float64Array (tests);
+//!   `writeMuscleLines(out)` fills 6 floats per muscle segment (start xyz, end xyz) and returns the
+//!   segment count; `muscleSegmentOwners()` gives the muscle index of each segment;
+//!   `activations()` → Float64Array of the 7 filtered activities;
+//! - `stepFrame(commands: Float64Array(7), jawAngleRad)` simulates one data frame;
+//! - `snapshot()` → Uint8Array and `restore(bytes)` save and restore the dynamic state.
+//!
+//! Every error is a JS `Error` carrying [`CoreError`]'s message; nothing here panics on user input.
+#![allow(non_snake_case)]
+
+use crate::config::ModelConfig;
+use crate::error::CoreError;
+use crate::face::Face;
+use crate::integrator::{State, NC};
+use glam::DVec3;
+use wasm_bindgen::prelude::*;
+
+fn js(e: CoreError) -> JsError {
+    JsError::new(&e.to_string())
+}
+
+/// The face model with its current state, driven from JavaScript (one per worker).
+#[wasm_bindgen]
+pub struct Engine {
+    face: Face,
+}
+
+const SNAPSHOT_MAGIC: &[u8; 4] = b"FDS1";
+
+#[wasm_bindgen]
+impl Engine {
+    /// Builds the model from a JSON config (`{"version":1}` is the default face).
+    #[wasm_bindgen(constructor)]
+    pub fn new(config_json: &str) -> Result<Engine, JsError> {
+        let cfg = ModelConfig::from_json(config_json).map_err(js)?;
+        Ok(Engine { face: Face::new(&cfg).map_err(js)? })
+    }
+
+    /// The full default config as JSON (every parameter with its default value).
+    pub fn defaultConfigJson() -> String {
+        serde_json::to_string(&ModelConfig::default()).unwrap_or_default()
+    }
+
+    /// Model counts and settings as JSON (see `ModelInfo`).
+    pub fn infoJson(&self) -> String {
+        serde_json::to_string(&self.face.model.info()).unwrap_or_default()
+    }
+
+    /// Epidermal vertex count (length of `writePositions`'s array is 3 × this).
+    pub fn vertexCount(&self) -> u32 {
+        self.face.model.ns as u32
+    }
+
+    /// Triangle indices of the epidermis, 3 per triangle.
+    pub fn triangleIndices(&self) -> Vec<u32> {
+        self.face.model.surface.triangles.iter().flatten().copied().collect()
+    }
+
+    /// Texture coordinates, 2 per epidermal vertex.
+    pub fn uvs(&self) -> Vec<f32> {
+        self.face.model.surface.uv.iter().flat_map(|u| [u[0] as f32, u[1] as f32]).collect()
+    }
+
+    /// Simulates one data frame with 7 commands and the jaw angle (rad) reached at its end.
+    pub fn stepFrame(&mut self, commands: &[f64], jaw_angle_rad: f64) -> Result<(), JsError> {
+        self.face.step_frame(commands, jaw_angle_rad).map_err(js)
+    }
+
+    /// Runs the shared deterministic random drive (see `probe::random_drive`) for `frames` frames from rest.
+    pub fn simulateRandom(&mut self, frames: u32, seed: u32) -> Result<(), JsError> {
+        self.face.reset();
+        let (cmds, jaws) = crate::probe::random_drive(frames as usize, seed as u64, self.face.model.jaw.range[1]);
+        for k in 0..frames as usize {
+            self.face.step_frame(&cmds[k], jaws[k]).map_err(js)?;
+        }
+        Ok(())
+    }
+
+    /// Back to rest.
+    pub fn reset(&mut self) {
+        self.face.reset();
+    }
+
+    /// Frames simulated since rest.
+    pub fn frame(&self) -> f64 {
+        self.face.state.frame as f64
+    }
+
+    /// Current jaw angle (rad).
+    pub fn jawAngle(&self) -> f64 {
+        self.face.state.jaw
+    }
+
+    /// Filtered activity M of the 7 controls.
+    pub fn activations(&self) -> Vec<f64> {
+        self.face.state.act.to_vec()
+    }
+
+    /// Fills `out` (length 3 × vertexCount) with the epidermal positions in metres.
+    pub fn writePositions(&self, out: &mut [f32]) -> Result<(), JsError> {
+        let ns = self.face.model.ns;
+        if out.len() != 3 * ns {
+            return Err(js(CoreError::arg("out", format!("expected a Float32Array of {} values, got {}", 3 * ns, out.len()))));
+        }
+        for (v, p) in self.face.state.x[..ns].iter().enumerate() {
+            out[3 * v] = p.x as f32;
+            out[3 * v + 1] = p.y as f32;
+            out[3 * v + 2] = p.z as f32;
+        }
+        Ok(())
+    }
+
+    /// Like `writePositions`, in f64 (for exact comparisons).
+    pub fn writePositionsF64(&self, out: &mut [f64]) -> Result<(), JsError> {
+        let ns = self.face.model.ns;
+        if out.len() != 3 * ns {
+            return Err(js(CoreError::arg("out", format!("expected a Float64Array of {} values, got {}", 3 * ns, out.len()))));
+        }
+        for (v, p) in self.face.state.x[..ns].iter().enumerate() {
+            out[3 * v..3 * v + 3].copy_from_slice(&p.to_array());
+        }
+        Ok(())
+    }
+
+    /// Number of muscle line segments (origin→insertion, or one per chain link).
+    pub fn muscleSegmentCount(&self) -> u32 {
+        self.face.model.muscle_segments(&self.face.state.x).len() as u32
+    }
+
+    /// Muscle index of each segment.
+    pub fn muscleSegmentOwners(&self) -> Vec<u32> {
+        self.face.model.muscle_segments(&self.face.state.x).iter().map(|s| s.0 as u32).collect()
+    }
+
+    /// Fills `out` (6 floats per segment) with the segments' end points; returns the segment count.
+    pub fn writeMuscleLines(&self, out: &mut [f32]) -> Result<u32, JsError> {
+        let segs = self.face.model.muscle_segments(&self.face.state.x);
+        if out.len() != 6 * segs.len() {
+            return Err(js(CoreError::arg("out", format!("expected {} values, got {}", 6 * segs.len(), out.len()))));
+        }
+        for (k, (_, a, b)) in segs.iter().enumerate() {
+            for (c, v) in a.to_array().iter().chain(b.to_array().iter()).enumerate() {
+                out[6 * k + c] = *v as f32;
+            }
+        }
+        Ok(segs.len() as u32)
+    }
+
+    /// The dynamic state as bytes ("FDS1", node count, then little-endian f64s).
+    pub fn snapshot(&self) -> Vec<u8> {
+        let s = &self.face.state;
+        let mut out = Vec::with_capacity(16 + s.x.len() * 48 + 8 * (3 * NC + 2));
+        out.extend_from_slice(SNAPSHOT_MAGIC);
+        out.extend_from_slice(&(s.x.len() as u32).to_le_bytes());
+        out.extend_from_slice(&s.frame.to_le_bytes());
+        let mut put = |v: f64| out.extend_from_slice(&v.to_le_bytes());
+        for p in s.x.iter().chain(&s.v) {
+            put(p.x);
+            put(p.y);
+            put(p.z);
+        }
+        for k in 0..NC {
+            put(s.filt_y[k]);
+            put(s.act[k]);
+            put(s.command[k]);
+        }
+        put(s.jaw);
+        out
+    }
+
+    /// Restores a state saved by `snapshot` on a model of the same size.
+    pub fn restore(&mut self, bytes: &[u8]) -> Result<(), JsError> {
+        let n = self.face.state.x.len();
+        let want = 16 + n * 48 + 8 * (3 * NC + 1);
+        let bad = |r: String| js(CoreError::Decode { what: "snapshot".into(), reason: r });
+        if bytes.len() < 16 || &bytes[..4] != SNAPSHOT_MAGIC {
+            return Err(bad("not a facedyn snapshot (bad magic)".into()));
+        }
+        let count = u32::from_le_bytes([bytes[4], bytes[5], bytes[6], bytes[7]]) as usize;
+        if count != n || bytes.len() != want {
+            return Err(bad(format!("snapshot has {count} nodes and {} bytes; this model needs {n} nodes and {want} bytes", bytes.len())));
+        }
+        let mut frame = [0u8; 8];
+        frame.copy_from_slice(&bytes[8..16]);
+        let mut off = 16;
+        let mut get = || {
+            let mut b = [0u8; 8];
+            b.copy_from_slice(&bytes[off..off + 8]);
+            off += 8;
+            f64::from_le_bytes(b)
+        };
+        let mut s = State { frame: u64::from_le_bytes(frame), ..self.face.state.clone() };
+        for k in 0..2 * n {
+            let p = DVec3::new(get(), get(), get());
+            if k < n {
+                s.x[k] = p;
+            } else {
+                s.v[k - n] = p;
+            }
+        }
+        for k in 0..NC {
+            s.filt_y[k] = get();
+            s.act[k] = get();
+            s.command[k] = get();
+        }
+        s.jaw = get();
+        if s.x.iter().chain(&s.v).any(|p| !p.is_finite()) {
+            return Err(bad("snapshot holds non-finite values".into()));
+        }
+        self.face.restore(&s);
+        Ok(())
+    }
+}

@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Every test of the project, as `npm test` runs it: cargo (unit + integration), the wasm build under
+# Node (vitest, the same module the browser loads), the TypeScript unit tests, a type check, and the
+# browser end-to-end test in headless Chromium. Ends with one line "tests: N passed, M failed".
+set -uo pipefail
+cd "$(dirname "$0")/.."
+export FACEDYN_SHARED="${FACEDYN_SHARED:-$(cd .. && pwd)/shared}"
+mkdir -p target
+LOG=target/test-logs
+rm -rf "$LOG"; mkdir -p "$LOG"
+failed_step=""
+step() { # name, command...
+  local name=$1; shift
+  echo "=== $name"
+  if ! "$@" 2>&1 | tee "$LOG/$name.log"; then failed_step="${failed_step} $name"; fi
+}
+set -e
+bash scripts/setup.sh
+set +e
+step cargo bash -c 'cd core-rs && cargo test --release'
+step wasm-build bash scripts/build-wasm.sh
+step native-reference bash -c 'cd core-rs && ./target/release/facedyn simulate --frames 60 --seed 5 --json > target/native-sim.json && echo "native reference written"'
+step vitest npx vitest run
+step typecheck npx tsc --noEmit -p web/tsconfig.json
+step e2e bash -c 'bash scripts/setup-browser.sh && npx vite build --config web/vite.config.ts && node tests/e2e/run.mjs'
+
+passed=0; failed=0
+for f in $(grep -ho "test result: [a-zA-Z]*\. [0-9]* passed; [0-9]* failed" "$LOG/cargo.log" | sed 's/.*\. \([0-9]*\) passed; \([0-9]*\) failed/\1:\2/'); do
+  passed=$((passed + ${f%%:*})); failed=$((failed + ${f##*:}))
+done
+v=$(sed 's/\x1b\[[0-9;]*m//g' "$LOG/vitest.log" | grep -E "^ +Tests " | tail -1)
+vp=$(echo "$v" | grep -o "[0-9]* passed" | grep -o "[0-9]*" || true); vf=$(echo "$v" | grep -o "[0-9]* failed" | grep -o "[0-9]*" || true)
+passed=$((passed + ${vp:-0})); failed=$((failed + ${vf:-0}))
+e=$(grep -E "^e2e: [0-9]+ passed, [0-9]+ failed" "$LOG/e2e.log" | tail -1)
+ep=$(echo "$e" | sed -n 's/^e2e: \([0-9]*\) passed, \([0-9]*\) failed.*/\1/p'); ef=$(echo "$e" | sed -n 's/^e2e: \([0-9]*\) passed, \([0-9]*\) failed.*/\2/p')
+passed=$((passed + ${ep:-0})); failed=$((failed + ${ef:-0}))
+if [ -n "$failed_step" ] && [ "$failed" -eq 0 ]; then failed=1; fi
+[ -n "$failed_step" ] && echo "failed steps:$failed_step"
+echo "tests: $passed passed, $failed failed"
+[ -z "$failed_step" ] && [ "$failed" -eq 0 ]

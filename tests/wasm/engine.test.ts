@@ -1,0 +1,110 @@
+// The wasm Engine under Node: the browser build, driven through its JS API.
+import { describe, expect, it } from 'vitest';
+import { existsSync, readFileSync } from 'node:fs';
+import { fileURLToPath } from 'node:url';
+import { loadCore } from './load';
+
+const Engine = loadCore();
+
+describe('Engine', () => {
+  it('builds the default face and reports its counts', () => {
+    const e = new Engine('{"version":1}');
+    const info = JSON.parse(e.infoJson());
+    expect(info.nodes).toBe(3 * 468);
+    expect(info.nodes_per_layer).toBe(468);
+    expect(info.muscles).toBe(16);
+    expect(info.controls).toBe(7);
+    expect(info.control_names).toEqual(['LLS', 'LAO+ZYG', 'DAO', 'DLI', 'MENT', 'OOS', 'OOI']);
+    expect(e.triangleIndices().length).toBe(3 * info.triangles);
+    e.free();
+  });
+
+  it('moves the face under a command and comes back to rest', () => {
+    const e = new Engine('{"version":1}');
+    const rest = new Float32Array(468 * 3);
+    e.writePositions(rest);
+    const cmd = new Float64Array([0, 1, 0, 0, 0, 0, 0]);
+    for (let k = 0; k < 30; k++) e.stepFrame(cmd, 0);
+    const moved = new Float32Array(468 * 3);
+    e.writePositions(moved);
+    // lip corner 61 rises (y up) by millimetres under LAO+ZYG
+    expect(moved[61 * 3 + 1] - rest[61 * 3 + 1]).toBeGreaterThan(0.001);
+    expect(e.activations()[1]).toBeGreaterThan(0.9);
+    e.reset();
+    const back = new Float32Array(468 * 3);
+    e.writePositions(back);
+    expect(Array.from(back)).toEqual(Array.from(rest));
+    e.free();
+  });
+
+  it('names the bad field of a config as a JS error', () => {
+    expect(() => new Engine('{}')).toThrow(/missing field `version`/);
+    expect(() => new Engine('{"version":1,"tissue":{"epidermis_n_per_m":-1}}')).toThrow(/tissue\.epidermis_n_per_m/);
+    expect(() => new Engine('{"version":1,"tissue":{"node_mass_kg":0}}')).toThrow(/tissue\.node_mass_kg/);
+    expect(() => new Engine('{"version":1,"tissue":{"node_mass_kg":null}}')).toThrow(/tissue\.node_mass_kg/);
+    expect(() => new Engine(JSON.stringify({ version: 1, tissue: { volume_modulus_pa: NaN } }))).toThrow(/tissue\.volume_modulus_pa/);
+    expect(() =>
+      new Engine('{"version":1,"muscles":[{"name":"X","control":0,"kind":"linear","origin":4000,"insertion":40,"f_max_n":1}]}'),
+    ).toThrow(/muscles\[0\]\.origin.*4000/);
+    expect(() => new Engine('not json')).toThrow(/invalid config/);
+  });
+
+  it('rejects bad per-frame input with an error and keeps its state', () => {
+    const e = new Engine('{"version":1}');
+    e.stepFrame(new Float64Array(7).fill(0.2), 0.05);
+    const snap = e.snapshot();
+    expect(() => e.stepFrame(new Float64Array([0, 0, NaN, 0, 0, 0, 0]), 0)).toThrow(/command 2 \(DAO\)/);
+    expect(() => e.stepFrame(new Float64Array(3), 0)).toThrow(/expected 7/);
+    expect(() => e.stepFrame(new Float64Array(7), 3)).toThrow(/jaw_angle/);
+    expect(() => e.writePositions(new Float32Array(5))).toThrow(/expected a Float32Array of 1404/);
+    expect(Array.from(e.snapshot())).toEqual(Array.from(snap));
+    e.free();
+  });
+
+  it('snapshot and restore round-trip, and tampered snapshots are refused', () => {
+    const e = new Engine('{"version":1}');
+    for (let k = 0; k < 5; k++) e.stepFrame(new Float64Array([0.5, 0, 0, 0, 0.3, 0, 0]), 0.02 * k);
+    const snap = e.snapshot();
+    e.stepFrame(new Float64Array(7).fill(0.7), 0.1);
+    const a = new Float64Array(1404);
+    e.writePositionsF64(a);
+    e.restore(snap);
+    e.stepFrame(new Float64Array(7).fill(0.7), 0.1);
+    const b = new Float64Array(1404);
+    e.writePositionsF64(b);
+    expect(Array.from(b)).toEqual(Array.from(a));
+    expect(() => e.restore(new Uint8Array([1, 2, 3]))).toThrow(/bad magic/);
+    const cut = snap.slice(0, snap.length - 8);
+    expect(() => e.restore(cut)).toThrow(/bytes/);
+    e.free();
+  });
+
+  it('is deterministic and agrees with the native build', () => {
+    const run = () => {
+      const e = new Engine('{"version":1}');
+      e.simulateRandom(60, 5);
+      const out = new Float64Array(1404);
+      e.writePositionsF64(out);
+      e.free();
+      return out;
+    };
+    const a = run();
+    const b = run();
+    expect(Array.from(a)).toEqual(Array.from(b));
+    // scripts/test.sh writes the native result of the same drive (facedyn simulate --frames 60 --seed 5)
+    const ref = fileURLToPath(new URL('../../core-rs/target/native-sim.json', import.meta.url));
+    expect(existsSync(ref), `${ref} (made by scripts/test.sh)`).toBe(true);
+    const native = JSON.parse(readFileSync(ref, 'utf8')) as { epidermis: number[][] };
+    let maxDiff = 0;
+    let identical = true;
+    native.epidermis.forEach((p, v) => {
+      for (let c = 0; c < 3; c++) {
+        const d = Math.abs(p[c] - a[3 * v + c]);
+        if (d !== 0) identical = false;
+        maxDiff = Math.max(maxDiff, d);
+      }
+    });
+    console.log(`native vs wasm after 60 random frames: max |Δ| = ${maxDiff.toExponential(3)} m (${identical ? 'bit-identical' : 'not bit-identical'})`);
+    expect(maxDiff).toBeLessThan(1e-9);
+  });
+});

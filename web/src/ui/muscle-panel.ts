@@ -1,0 +1,76 @@
+// One slider per control (command M̄, 0–1) plus the jaw; shows the filtered activity under each.
+
+export interface MusclePanel {
+  values(): { commands: number[]; jawDeg: number };
+  set(commands: number[], jawDeg: number): void;
+  showActivity(activations: Float64Array): void;
+}
+
+const TITLES: Record<string, string> = {
+  LLS: 'levator labii superioris: raises the upper lip',
+  'LAO+ZYG': 'levator anguli oris + zygomaticus major (one command): raise and widen the corners',
+  DAO: 'depressor anguli oris: lowers the corners',
+  DLI: 'depressor labii inferioris: lowers the lower lip',
+  MENT: 'mentalis: raises the chin and the lower lip',
+  OOS: 'orbicularis oris superior: purses the upper lip',
+  OOI: 'orbicularis oris inferior: purses the lower lip',
+};
+
+export function createMusclePanel(host: HTMLElement, controlNames: string[], jawMaxDeg: number, onChange: () => void): MusclePanel {
+  host.replaceChildren();
+  const inputs: HTMLInputElement[] = [];
+  const outputs: HTMLOutputElement[] = [];
+  const bars: HTMLSpanElement[] = [];
+  const row = (label: string, title: string, min: number, max: number, step: number, id: string) => {
+    const div = document.createElement('div');
+    div.className = 'slider';
+    const l = document.createElement('label');
+    l.textContent = label;
+    l.title = title;
+    l.htmlFor = id;
+    const input = document.createElement('input');
+    input.type = 'range';
+    input.id = id;
+    input.min = String(min);
+    input.max = String(max);
+    input.step = String(step);
+    input.value = '0';
+    input.title = title;
+    const out = document.createElement('output');
+    out.htmlFor.add(id);
+    out.textContent = '0';
+    input.addEventListener('input', () => {
+      out.textContent = Number(input.value).toFixed(2);
+      onChange();
+    });
+    div.append(l, input, out);
+    const bar = document.createElement('div');
+    bar.className = 'bar';
+    const fillBar = document.createElement('span');
+    bar.append(fillBar);
+    div.append(document.createElement('span'), bar);
+    host.append(div);
+    return { input, out, fillBar };
+  };
+  controlNames.forEach((name, k) => {
+    const r = row(name, TITLES[name] ?? name, 0, 1, 0.01, `ctl-${k}`);
+    inputs.push(r.input);
+    outputs.push(r.out);
+    bars.push(r.fillBar);
+  });
+  const jaw = row('jaw (°)', 'jaw opening about the condylar hinge, degrees', 0, jawMaxDeg, 0.1, 'ctl-jaw');
+  return {
+    values: () => ({ commands: inputs.map((i) => Number(i.value)), jawDeg: Number(jaw.input.value) }),
+    set(commands, jawDeg) {
+      commands.forEach((c, k) => {
+        inputs[k].value = String(c);
+        outputs[k].textContent = c.toFixed(2);
+      });
+      jaw.input.value = String(jawDeg);
+      jaw.out.textContent = jawDeg.toFixed(1);
+    },
+    showActivity(a) {
+      for (let k = 0; k < bars.length; k++) bars[k].style.width = `${Math.max(0, Math.min(1, a[k])) * 100}%`;
+    },
+  };
+}

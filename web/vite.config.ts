@@ -1,0 +1,11 @@
+import { defineConfig } from 'vite';
+
+// The app lives in web/; `npm run build` writes a static site with relative paths to dist/.
+export default defineConfig({
+  root: __dirname,
+  base: './',
+  publicDir: '../public',
+  build: { outDir: '../dist', emptyOutDir: true, target: 'es2022', chunkSizeWarningLimit: 800 },
+  worker: { format: 'es' },
+  server: { port: 5173 },
+});
