@@ -306,8 +306,8 @@ pub struct IntegratorConfig {
     /// order and undamped by the scheme, and a linear mode stays stable as long as its true stiffness
     /// is below 1/factor times K̃'s; more adds numerical damping. Default 0.5. Bounds: 0.5 … 2.
     pub implicit_factor: f64,
-    /// Substeps per frame. Default 6 (Δt = 2.78 ms at 60 Hz), chosen by the stability and accuracy
-    /// study in `integrator.rs`. Bounds: 1 … 2000.
+    /// Substeps per frame. Default 6 (Δt = 2.78 ms at 60 Hz), chosen by the accuracy and cost study in
+    /// `integrator.rs` (every count is stable; more is more accurate and slower). Bounds: 1 … 2000.
     pub substeps_per_frame: u32,
 }
 

@@ -20,20 +20,32 @@
 //! which only adds numerical damping to modes that the tissue's relative damping already damps hard.
 //!
 //! # Choosing the step (measured study; `facedyn study-dt` reprints it)
-//! Reference: 96 substeps per frame (h = 0.17 ms). Test motion: 1 s of every control at full
-//! activation with the jaw opening to 10°, then released. Worst node deviation from the reference
-//! (mm) and cost per frame on this machine (native, release):
+//! K̃ = ½K at rest (`integrator.implicit_factor` = 0.5) is the least stiffness the stability argument
+//! allows; a larger share only adds numerical damping. Reference: 96 substeps per frame (h = 0.17 ms).
+//! Test motion (a hard case): every control at full command for 1 s while the jaw opens to 10° over
+//! 0.5 s, then everything released and the jaw closed over 0.5 s. Deviation of the epidermal and fascia
+//! nodes from the reference over the 2 s, measured 2026-12-14 on this project's 2-core machine:
 //!
 //! | substeps | h (ms) | max dev (mm) | rms dev (mm) |
 //! |---------:|-------:|-------------:|-------------:|
-//! | 2 | 8.33 | see `facedyn study-dt` | |
-//! | 4 | 4.17 | | |
-//! | 6 | 2.78 | | |
-//! | 12 | 1.39 | | |
+//! | 2 | 8.33 | 5.52 | 0.95 |
+//! | 4 | 4.17 | 3.60 | 0.52 |
+//! | **6** | **2.78** | **3.04** | **0.38** |
+//! | 12 | 1.39 | 3.22 | 0.20 |
+//! | 24 | 0.69 | 3.32 | 0.10 |
 //!
-//! The default (6) is the smallest count whose worst deviation stays below 0.1 mm, a third of the
-//! paper's best RMS tracking error (0.293 mm), so the discretisation error cannot be mistaken for
-//! tracking error. Fewer substeps are stable (the test suite runs 2) but less accurate.
+//! The scheme is first order: the RMS deviation halves with the step. The worst node (a fascia node)
+//! does not converge with h, which points at a non-smooth event — the skull non-penetration projection
+//! is the model's only one — engaging differently from run to run (not yet confirmed node by node).
+//! On the epidermis alone the worst deviation at 6 substeps is
+//! 2.6 mm, at an inner-lip node during the fast jaw motion, where PM's isotropic relative damping makes
+//! shear modes slow and the implicit term adds h·K̃ to their damping (a lag, not an instability). The
+//! default, 6 substeps, is the largest count that keeps a 60 Hz frame within the 3 ms native budget on
+//! this machine (`npm run bench`). Inversion and replay run the same discrete model, so the lag never
+//! shows up as tracking error; it is a difference from the continuous model, stated here, and the tests
+//! pin the step-halving difference (6 → 12 substeps) under random commands to < 0.3 mm RMS, < 2.5 mm
+//! worst. A more accurate scheme (second order, or K̃ along the springs rather than isotropic) is the
+//! next lever, if the inversion shows the need.
 //!
 //! # Determinism
 //! Every loop runs in a fixed order with no parallel reduction, no hashing and no clock, so the same

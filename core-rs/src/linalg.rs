@@ -43,29 +43,33 @@ fn nested_dissection(ids: &mut Vec<u32>, pos: &[DVec3], adj: &[Vec<u32>], out: &
         out.extend_from_slice(ids);
         return;
     }
-    // split at the median along whichever axis gives the smallest separator
-    let mut best: Option<(usize, Vec<u32>, Vec<u32>, Vec<u32>)> = None;
+    // Try splits at several quantiles along each axis; keep the one with the smallest separator, with
+    // a penalty for imbalance (on a mesh denser in one region the median cut is rarely the shortest).
+    let mut best: Option<(f64, Vec<u32>, Vec<u32>, Vec<u32>)> = None;
     for axis in 0..3 {
         let mut sorted = ids.clone();
         sorted.sort_by(|&a, &b| pos[a as usize][axis].total_cmp(&pos[b as usize][axis]).then(a.cmp(&b)));
-        let half = sorted.len() / 2;
-        *stamp += 1;
-        let left_stamp = *stamp;
-        for &i in &sorted[..half] {
-            mark[i as usize] = left_stamp;
-        }
-        let left: Vec<u32> = sorted[..half].to_vec();
-        let mut right = Vec::new();
-        let mut sep = Vec::new();
-        for &i in &sorted[half..] {
-            if adj[i as usize].iter().any(|&j| mark[j as usize] == left_stamp) {
-                sep.push(i);
-            } else {
-                right.push(i);
+        for frac in [0.35, 0.4, 0.45, 0.5, 0.55, 0.6, 0.65] {
+            let cut = ((sorted.len() as f64 * frac) as usize).clamp(1, sorted.len() - 1);
+            *stamp += 1;
+            let left_stamp = *stamp;
+            for &i in &sorted[..cut] {
+                mark[i as usize] = left_stamp;
             }
-        }
-        if best.as_ref().is_none_or(|b| sep.len() < b.3.len()) {
-            best = Some((axis, left, right, sep));
+            let mut right = Vec::new();
+            let mut sep = Vec::new();
+            for &i in &sorted[cut..] {
+                if adj[i as usize].iter().any(|&j| mark[j as usize] == left_stamp) {
+                    sep.push(i);
+                } else {
+                    right.push(i);
+                }
+            }
+            let big = cut.max(right.len()) as f64 / ids.len() as f64;
+            let score = sep.len() as f64 * (1.0 + 2.0 * (big - 0.5));
+            if best.as_ref().is_none_or(|b| score < b.0) {
+                best = Some((score, sorted[..cut].to_vec(), right, sep));
+            }
         }
     }
     let Some((_, mut left, mut right, sep)) = best else { return };

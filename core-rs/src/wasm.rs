@@ -29,6 +29,7 @@ fn js(e: CoreError) -> JsError {
 #[wasm_bindgen]
 pub struct Engine {
     face: Face,
+    drive: (Vec<[f64; NC]>, Vec<f64>),
 }
 
 const SNAPSHOT_MAGIC: &[u8; 4] = b"FDS1";
@@ -39,7 +40,7 @@ impl Engine {
     #[wasm_bindgen(constructor)]
     pub fn new(config_json: &str) -> Result<Engine, JsError> {
         let cfg = ModelConfig::from_json(config_json).map_err(js)?;
-        Ok(Engine { face: Face::new(&cfg).map_err(js)? })
+        Ok(Engine { face: Face::new(&cfg).map_err(js)?, drive: (Vec::new(), Vec::new()) })
     }
 
     /// The full default config as JSON (every parameter with its default value).
@@ -80,6 +81,21 @@ impl Engine {
             self.face.step_frame(&cmds[k], jaws[k]).map_err(js)?;
         }
         Ok(())
+    }
+
+    /// Prepares the shared random drive for `stepPrepared` (benchmarks time each frame from JS).
+    pub fn prepareRandomDrive(&mut self, frames: u32, seed: u32) {
+        self.drive = crate::probe::random_drive(frames as usize, seed as u64, self.face.model.jaw.range[1]);
+    }
+
+    /// Steps frame `k` of the prepared drive.
+    pub fn stepPrepared(&mut self, k: u32) -> Result<(), JsError> {
+        let k = k as usize;
+        if k >= self.drive.0.len() {
+            return Err(js(CoreError::arg("k", format!("the prepared drive has {} frames", self.drive.0.len()))));
+        }
+        let (c, j) = (self.drive.0[k], self.drive.1[k]);
+        self.face.step_frame(&c, j).map_err(js)
     }
 
     /// Back to rest.

@@ -14,7 +14,8 @@ commands:
   anatomy [--json] [--config FILE]       landmark motion (mm) per control at full activation
   simulate --frames N [--seed S] [--json] random commands and jaw; prints a checksum and sample positions
   bench-forward [--frames N] [--json]     median ms per 60 Hz frame, default and ~2x-node meshes
-  study-dt [--json]                       integrator step study (deviation from a fine reference)";
+                                          (the 2x mesh is {\"mesh\":{\"refine_below_y_m\":-0.02}})
+  study-dt [--json] [--config FILE]       integrator step study (deviation from a 96-substep reference)";
 
 struct Args {
     rest: Vec<String>,
@@ -113,7 +114,7 @@ fn run() -> Result<(), String> {
             }
         }
         "study-dt" => {
-            let rows = study_dt().map_err(core)?;
+            let rows = study_dt(&load_config(&a)?).map_err(core)?;
             if json {
                 println!("{}", serde_json::to_string(&rows).map_err(|e| e.to_string())?);
             } else {
@@ -131,11 +132,16 @@ fn run() -> Result<(), String> {
 
 /// Height below which the benchmark refines the mesh to get about twice the nodes (chosen so that
 /// the refined mesh has 1.9–2.1× the default's nodes; printed as `node_ratio`).
-const DOUBLE_NODES_Y: f64 = -0.02;
+pub const DOUBLE_NODES_Y: f64 = -0.02;
 
 fn bench_forward(cfg: &ModelConfig, frames: usize) -> Result<(f64, usize), CoreError> {
     let mut face = Face::new(cfg)?;
     let (cmds, jaws) = facedyn_core::probe::random_drive(frames, 7, face.model.jaw.range[1]);
+    // warm-up (caches, branch predictors), then time every frame from rest
+    for k in 0..frames.min(20) {
+        face.step_frame(&cmds[k], jaws[k])?;
+    }
+    face.reset();
     let mut times = Vec::with_capacity(frames);
     for k in 0..frames {
         let t0 = Instant::now();
@@ -146,18 +152,10 @@ fn bench_forward(cfg: &ModelConfig, frames: usize) -> Result<(f64, usize), CoreE
     Ok((times[times.len() / 2], face.model.rest.len()))
 }
 
-fn study_dt() -> Result<Vec<(u32, f64, f64, f64, f64)>, CoreError> {
-    let factor: f64 = std::env::var("FACEDYN_IMPLICIT_FACTOR").ok().and_then(|v| v.parse().ok()).unwrap_or(ModelConfig::default().integrator.implicit_factor);
+fn study_dt(base: &ModelConfig) -> Result<Vec<(u32, f64, f64, f64, f64)>, CoreError> {
     let drive = |substeps: u32| -> Result<(Vec<Vec<glam::DVec3>>, f64), CoreError> {
-        let mut cfg = ModelConfig::default();
+        let mut cfg = base.clone();
         cfg.integrator.substeps_per_frame = substeps;
-        cfg.integrator.implicit_factor = factor;
-        if let Some(vm) = std::env::var("FACEDYN_VMAX").ok().and_then(|v| v.parse().ok()) {
-            cfg.hill.v_max_per_s = vm;
-        }
-        if let Some(kv) = std::env::var("FACEDYN_KV").ok().and_then(|v| v.parse().ok()) {
-            cfg.tissue.volume_modulus_pa = kv;
-        }
         let mut face = Face::new(&cfg)?;
         let mut traj = Vec::new();
         let t0 = Instant::now();
@@ -167,7 +165,7 @@ fn study_dt() -> Result<Vec<(u32, f64, f64, f64, f64)>, CoreError> {
             let ramp = (k as f64 / 30.0).min(1.0).min(((120 - k) as f64 / 30.0).max(0.0));
             let jaw = 10f64.to_radians() * ramp;
             face.step_frame(&[on; NC], jaw)?;
-            traj.push(face.state.x[..face.model.ns].to_vec());
+            traj.push(face.state.x[..face.model.n_mobile()].to_vec());
         }
         Ok((traj, t0.elapsed().as_secs_f64() * 1e3 / 120.0))
     };

@@ -1,0 +1,75 @@
+// `npm run bench [-- --json]`: the forward simulation's speed natively and in wasm under Node, measured in
+// one run and interleaved (native, wasm, native, wasm; the faster of each pair is kept) because these
+// machines are shared and noisy. Prints one JSON object with --json.
+import { execFileSync } from 'node:child_process';
+import { existsSync, readFileSync, statSync } from 'node:fs';
+import { fileURLToPath } from 'node:url';
+import os from 'node:os';
+
+const root = fileURLToPath(new URL('..', import.meta.url));
+const json = process.argv.includes('--json');
+const frames = 240;
+const log = (...a) => { if (!json) console.log(...a); };
+
+const bin = `${root}core-rs/target/release/facedyn`;
+log('building the native CLI and the wasm module…');
+execFileSync('cargo', ['build', '--release', '--quiet'], { cwd: `${root}core-rs`, stdio: json ? 'ignore' : 'inherit' });
+const wasmPath = `${root}web/src/core-pkg/facedyn_core_bg.wasm`;
+execFileSync('bash', [`${root}scripts/build-wasm.sh`], { stdio: json ? 'ignore' : 'inherit' });
+if (!existsSync(wasmPath)) throw new Error(`${wasmPath} missing after the build`);
+
+const { initSync, Engine } = await import(`${root}web/src/core-pkg/facedyn_core.js`);
+initSync({ module: readFileSync(wasmPath) });
+
+function native() {
+  return JSON.parse(execFileSync(bin, ['bench-forward', '--json', '--frames', String(frames)], { encoding: 'utf8' }));
+}
+function median(a) {
+  const s = [...a].sort((x, y) => x - y);
+  return s[Math.floor(s.length / 2)];
+}
+function wasm(config) {
+  const e = new Engine(config);
+  const nodes = JSON.parse(e.infoJson()).nodes;
+  e.prepareRandomDrive(frames, 7);
+  for (let k = 0; k < 20; k++) e.stepPrepared(k);
+  e.reset();
+  const t = [];
+  for (let k = 0; k < frames; k++) {
+    const t0 = performance.now();
+    e.stepPrepared(k);
+    t.push(performance.now() - t0);
+  }
+  e.free();
+  return { ms: median(t), nodes };
+}
+const DOUBLE = '{"version":1,"mesh":{"refine_below_y_m":-0.02}}';
+const runs = [];
+for (let r = 0; r < 2; r++) {
+  const n = native();
+  const w = wasm('{"version":1}');
+  const w2 = wasm(DOUBLE);
+  runs.push({ n, w, w2 });
+  log(`run ${r + 1}: native ${n.native_ms_per_frame.toFixed(3)} ms, wasm ${w.ms.toFixed(3)} ms per frame`);
+}
+const best = (f) => Math.min(...runs.map(f));
+const nativeMs = best((r) => r.n.native_ms_per_frame);
+const native2x = best((r) => r.n.native_ms_per_frame_2x);
+const wasmMs = best((r) => r.w.ms);
+const wasm2x = best((r) => r.w2.ms);
+const out = {
+  forward: {
+    native_ms_per_frame: +nativeMs.toFixed(4),
+    wasm_ms_per_frame: +wasmMs.toFixed(4),
+    wasm_over_native: +(wasmMs / nativeMs).toFixed(3),
+    scaling_2x_nodes: +(native2x / nativeMs).toFixed(3),
+    scaling_2x_nodes_wasm: +(wasm2x / wasmMs).toFixed(3),
+    nodes: runs[0].n.nodes,
+    nodes_2x: runs[0].n.nodes_2x,
+    node_ratio: +runs[0].n.node_ratio.toFixed(3),
+    frames_timed: frames,
+  },
+  wasm_bytes: statSync(wasmPath).size,
+  machine: { cpus: os.cpus().length, cpu: os.cpus()[0]?.model, node: process.version },
+};
+console.log(json ? JSON.stringify(out) : JSON.stringify(out, null, 2));
