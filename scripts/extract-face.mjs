@@ -31,40 +31,36 @@ function varint(buf, pos) {
   do { b = buf[pos++]; v += (b & 0x7f) * 2 ** shift; shift += 7; } while (b & 0x80);
   return [v, pos];
 }
-/** Returns the first length-delimited field `num` of a protobuf message. */
-function field(buf, num) {
+/** Calls visit(fieldNumber, wireType, pos, len) for every record of a protobuf message. */
+function walk(buf, visit) {
   let pos = 0;
   while (pos < buf.length) {
     let key; [key, pos] = varint(buf, pos);
     const f = Math.floor(key / 8), wt = key & 7;
     if (wt === 0) { [, pos] = varint(buf, pos); }
     else if (wt === 1) pos += 8;
-    else if (wt === 5) pos += 4;
+    else if (wt === 5) { visit(f, wt, pos, 4); pos += 4; }
     else if (wt === 2) {
       let len; [len, pos] = varint(buf, pos);
-      if (f === num) return buf.subarray(pos, pos + len);
+      visit(f, wt, pos, len);
       pos += len;
     } else throw new Error(`unsupported wire type ${wt}`);
   }
-  throw new Error(`field ${num} not found`);
 }
-/** Collects every fixed32 float of field `num` (accepting the packed form too). */
+/** The first length-delimited field `num` of a message. */
+function field(buf, num) {
+  let out = null;
+  walk(buf, (f, wt, pos, len) => { if (!out && f === num && wt === 2) out = buf.subarray(pos, pos + len); });
+  if (!out) throw new Error(`field ${num} not found`);
+  return out;
+}
+/** Every float of field `num`, stored unpacked (one fixed32 record each) or packed. */
 function floatsOf(buf, num) {
-  const out = [];
   const dv = new DataView(buf.buffer, buf.byteOffset, buf.length);
-  let pos = 0;
-  while (pos < buf.length) {
-    let key; [key, pos] = varint(buf, pos);
-    const f = Math.floor(key / 8), wt = key & 7;
-    if (wt === 0) { [, pos] = varint(buf, pos); }
-    else if (wt === 1) pos += 8;
-    else if (wt === 5) { if (f === num) out.push(dv.getFloat32(pos, true)); pos += 4; }
-    else if (wt === 2) {
-      let len; [len, pos] = varint(buf, pos);
-      if (f === num) for (let q = 0; q < len; q += 4) out.push(dv.getFloat32(pos + q, true));
-      pos += len;
-    } else throw new Error(`unsupported wire type ${wt}`);
-  }
+  const out = [];
+  walk(buf, (f, wt, pos, len) => {
+    if (f === num) for (let q = 0; q < len; q += 4) out.push(dv.getFloat32(pos + q, true));
+  });
   return out;
 }
 const mesh = field(pb, 1);

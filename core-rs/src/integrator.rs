@@ -98,7 +98,10 @@ impl State {
 pub struct Workspace {
     f: Vec<DVec3>,
     backup: Option<State>,
+    /// Surface vertices on the mandible (weight > 0) and their weights.
     mandible: Vec<(u32, f64)>,
+    /// Per surface vertex, the jaw rotation of its column this substep (identity off the mandible).
+    rot: Vec<glam::DMat3>,
     factor: crate::linalg::SparseCholesky,
 }
 
@@ -120,7 +123,7 @@ impl Model {
     pub fn workspace(&self) -> Workspace {
         let ns = self.ns;
         let mandible = (0..ns).filter(|&v| self.jaw.weight[v] > 0.0).map(|v| (v as u32, self.jaw.weight[v])).collect();
-        Workspace { f: vec![DVec3::ZERO; 3 * ns], backup: None, mandible, factor: self.factor.clone() }
+        Workspace { f: vec![DVec3::ZERO; 3 * ns], backup: None, mandible, rot: vec![glam::DMat3::IDENTITY; ns], factor: self.factor.clone() }
     }
 
     /// Simulates one data frame (1/rate s) with the 7 commands held constant and the jaw moving linearly
@@ -184,12 +187,16 @@ impl Model {
         let x = &mut s.x;
         let v = &mut s.v;
         // 1. kinematic mandible: skull nodes at the end of the substep (implicit in the skull motion)
+        // (each mandible vertex's rotation is computed once here and reused below)
         for &(vert, w) in &ws.mandible {
+            let r = self.jaw.rotation(w * theta);
+            ws.rot[vert as usize] = r;
             let k = 2 * ns + vert as usize;
-            let p = self.jaw.rotate(self.rest[k], w * theta);
+            let p = self.jaw.point + r * (self.rest[k] - self.jaw.point);
             x[k] = p;
             v[k] = self.jaw.axis.cross(p - self.jaw.point) * (w * theta_dot);
         }
+        let rot = &ws.rot;
         // 2. activation filter (exact for the held command)
         for c in 0..NC {
             self.filter.step(s.command[c], &mut s.filt_y[c], &mut s.act[c]);
@@ -264,11 +271,10 @@ impl Model {
         let kh = self.restoration;
         for vert in 0..ns {
             let k = ns + vert;
-            let w = self.jaw.weight[vert];
-            let target = if w > 0.0 { self.jaw.rotate(self.rest[k], w * theta) } else { self.rest[k] };
+            let target = if self.jaw.weight[vert] > 0.0 { self.jaw.point + rot[vert] * (self.rest[k] - self.jaw.point) } else { self.rest[k] };
             f[k] += (target - x[k]) * kh;
         }
-        self.muscle_forces(f, x, v, &s.act, theta);
+        self.muscle_forces(f, x, v, &s.act, rot);
         // 4. implicit solve
         for k in 0..nm {
             f[k] = (f[k] - v[k] * (h * self.diag_stiffness[k])) * h;
@@ -282,8 +288,7 @@ impl Model {
         // 5. skull non-penetration: fascia nodes stay above the skull surface under them
         for vert in 0..ns {
             let (fi, si) = (ns + vert, 2 * ns + vert);
-            let w = self.jaw.weight[vert];
-            let n = if w > 0.0 { self.jaw.rotation(w * theta) * self.skull_normal[vert] } else { self.skull_normal[vert] };
+            let n = rot[vert] * self.skull_normal[vert];
             let d = (x[fi] - x[si]).dot(n);
             let c = self.clearance[vert];
             if d < c {
@@ -301,7 +306,7 @@ impl Model {
     }
 
     /// Adds the 16 muscles' forces (Hill model, eq. 1 activity) to `f`.
-    fn muscle_forces(&self, f: &mut [DVec3], x: &[DVec3], v: &[DVec3], act: &[f64; NC], theta: f64) {
+    fn muscle_forces(&self, f: &mut [DVec3], x: &[DVec3], v: &[DVec3], act: &[f64; NC], rot: &[glam::DMat3]) {
         for m in &self.muscles {
             let a = act[m.control];
             match m.origin {
@@ -357,8 +362,7 @@ impl Model {
                     if m.protrusion != 0.0 {
                         for z in &m.zones {
                             let vert = z.nodes[0] as usize - self.ns;
-                            let w = self.jaw.weight[vert];
-                            let nrm = if w > 0.0 { self.jaw.rotation(w * theta) * self.skull_normal[vert] } else { self.skull_normal[vert] };
+                            let nrm = rot[vert] * self.skull_normal[vert];
                             let push = nrm * (m.protrusion * t / k as f64);
                             for (&n, &wz) in z.nodes.iter().zip(&z.weights) {
                                 f[n as usize] += push * wz;
