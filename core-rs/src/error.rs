@@ -16,8 +16,9 @@ pub enum CoreError {
         /// What is wrong with it.
         reason: String,
     },
-    /// The simulation produced a non-finite value; the state was rolled back to the start of the frame.
-    #[error("simulation became non-finite at frame {frame}, substep {step} (state rolled back to the start of the frame)")]
+    /// The simulation produced a non-finite value or a node left the face (> 10 cm from rest); the state
+    /// was rolled back to the start of the frame.
+    #[error("simulation became non-finite or exploded at frame {frame}, substep {step} (state rolled back to the start of the frame)")]
     NonFinite {
         /// Data frame index (0-based) being simulated.
         frame: u64,

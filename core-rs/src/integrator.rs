@@ -299,8 +299,11 @@ impl Model {
                 }
             }
         }
+        // A node 10 cm from its rest place is an explosion (huge commands), not a face: fail the step
+        // like a non-finite value, so that callers (the inversion's trial commands) see an error.
+        const MAX_DISPLACEMENT_SQ: f64 = 0.1 * 0.1;
         for k in 0..nm {
-            ok &= x[k].is_finite() && v[k].is_finite();
+            ok &= x[k].is_finite() && v[k].is_finite() && (x[k] - self.rest[k]).length_squared() < MAX_DISPLACEMENT_SQ;
         }
         ok
     }

@@ -17,11 +17,14 @@
 
 pub mod config;
 pub mod error;
+pub mod experiment;
 pub mod face;
 pub mod hill;
 pub mod integrator;
 pub mod linalg;
+pub mod inversion;
 pub mod mesh;
+pub mod metrics;
 pub mod model;
 pub mod probe;
 #[cfg(feature = "wasm")]

@@ -15,6 +15,8 @@ commands:
   simulate --frames N [--seed S] [--json] random commands and jaw; prints a checksum and sample positions
   bench-forward [--frames N] [--json]     median ms per 60 Hz frame, default and ~2x-node meshes
                                           (the 2x mesh is {\"mesh\":{\"refine_below_y_m\":-0.02}})
+  experiment1 [--solver powell|gauss-newton] [--constraint none|positive|bounds] [--w-size W] [--w-change W] [--json]
+                                          PM Experiment 1: Tables I-III beside the paper's
   study-dt [--json] [--config FILE]       integrator step study (deviation from a 96-substep reference)";
 
 struct Args {
@@ -122,6 +124,56 @@ fn run() -> Result<(), String> {
                 for r in rows {
                     println!("| {} | {:.2} | {:.4} | {:.4} | {:.2} |", r.0, r.1, r.2, r.3, r.4);
                 }
+            }
+        }
+        "experiment1" => {
+            use facedyn_core::inversion::track::{Constraint, InversionOptions, Solver};
+            let solver = match a.value("--solver").as_deref() {
+                None | Some("gauss-newton") => Solver::GaussNewton,
+                Some("powell") => Solver::Powell,
+                Some(o) => return Err(format!("--solver: expected powell or gauss-newton, got `{o}`")),
+            };
+            let constraint = match a.value("--constraint").as_deref() {
+                None => if solver == Solver::Powell { Constraint::None } else { Constraint::Bounds },
+                Some("none") => Constraint::None,
+                Some("positive") => Constraint::Positive,
+                Some("bounds") => Constraint::Bounds,
+                Some(o) => return Err(format!("--constraint: expected none, positive or bounds, got `{o}`")),
+            };
+            let mut opt = InversionOptions::new(solver, constraint);
+            opt.w_size = a.number("--w-size", 0.0)?;
+            opt.w_change = a.number("--w-change", 0.0)?;
+            if opt.w_size < 0.0 || opt.w_change < 0.0 {
+                return Err("--w-size and --w-change must be >= 0".into());
+            }
+            let t0 = Instant::now();
+            let r = facedyn_core::experiment::experiment1(&opt).map_err(core)?;
+            let seconds = t0.elapsed().as_secs_f64();
+            if json {
+                let mut v = serde_json::to_value(&r).map_err(|e| e.to_string())?;
+                v["seconds"] = serde_json::json!(seconds);
+                println!("{v}");
+            } else {
+                println!("Experiment 1 ({:?}, constraint {:?}): {} frames, {:.1} evaluations per frame, {:.2} s", solver, constraint, r.frames, r.evals_per_frame, seconds);
+                if let Some(s) = &r.stopped {
+                    println!("  stopped: {s}");
+                }
+                println!("Table I  Pearson r, synthetic vs inverted commands (paper)");
+                for row in &r.table1 {
+                    println!("  {:8} {:6.3}  ({:5.2})", row.control, row.r, row.paper);
+                }
+                println!("Table II 3-D correlation of the replay: tracked mean {:.3} (paper 0.895), held-out mean {:.3} (paper 0.851)", r.table2.mean_used, r.table2.mean_unused);
+                for (id, rho) in &r.table2.used {
+                    print!(" {id}:{rho:.3}");
+                }
+                println!("  | held out:");
+                for (id, rho) in &r.table2.unused {
+                    print!(" {id}:{rho:.3}");
+                }
+                println!();
+                let t = &r.table3;
+                println!("Table III RMS (mm): min {:.4} q1 {:.4} median {:.4} q3 {:.4} max {:.4}; movement {:.3}", t.min, t.q1, t.median, t.q3, t.max, t.movement);
+                println!("          paper: median 0.293 (positive 0.339), max 0.490 (0.663), movement 2.024");
             }
         }
         "help" | "--help" | "-h" => println!("{USAGE}"),

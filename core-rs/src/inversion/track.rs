@@ -1,0 +1,405 @@
+//! The per-frame dynamic inversion (PM section I.C, eqs. 3–4) and its frame loop.
+//!
+//! For frame k the saved state S_k is restored, one data frame is simulated with trial commands, and
+//! the cost is E = Σ |n_i − m_i|² over the tracked nodes with a marker in that frame (a missing marker,
+//! NaN, drops out), plus optional regularisation w_a Σ u² + w_d Σ (u − u_prev)² (weights in m², default
+//! 0: the paper's cost). The previous frame's answer seeds the next; rest seeds the first.
+
+use super::{powell, solve_spd, PowellOptions};
+use crate::error::{CoreError, Result};
+use crate::integrator::{State, Workspace, NC};
+use crate::model::Model;
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// Which minimiser.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Solver {
+    /// Powell's direction set with Brent line searches (the paper's method).
+    Powell,
+    /// Bounded Gauss-Newton / Levenberg-Marquardt with a Jacobian reused across frames (default).
+    GaussNewton,
+}
+
+/// How commands are constrained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Constraint {
+    /// Unconstrained (PM's first analysis).
+    None,
+    /// PM eq. (4): E′ = 10⁶ (1 + |Σ negative commands|) when a command is negative.
+    Positive,
+    /// A box [lower, upper] on every command, handled inside the solver.
+    Bounds,
+}
+
+/// Options of an inversion. Weights are in m² (the cost's unit) per unit command².
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct InversionOptions {
+    /// Solver.
+    pub solver: Solver,
+    /// Constraint mode.
+    pub constraint: Constraint,
+    /// Box for `Bounds` (and the Gauss-Newton projection under `Positive`): default [0, 1].
+    pub lower: f64,
+    /// Upper bound.
+    pub upper: f64,
+    /// Weight of Σ u² (activation size). Default 0.
+    pub w_size: f64,
+    /// Weight of Σ (u − u_prev)² (change from the previous frame). Default 0.
+    pub w_change: f64,
+    /// Evaluation cap per frame (Powell default 4000, Gauss-Newton 40).
+    pub max_evals_per_frame: usize,
+    /// The run stops as diverged when a frame's RMS exceeds this (mm). Default 20.
+    pub divergence_rms_mm: f64,
+    /// ... or when a command's magnitude exceeds this. Default 1000.
+    pub divergence_command: f64,
+}
+
+impl InversionOptions {
+    /// Defaults for a solver and constraint.
+    pub fn new(solver: Solver, constraint: Constraint) -> Self {
+        InversionOptions {
+            solver,
+            constraint,
+            lower: 0.0,
+            upper: 1.0,
+            w_size: 0.0,
+            w_change: 0.0,
+            max_evals_per_frame: if solver == Solver::Powell { 4000 } else { 40 },
+            divergence_rms_mm: 20.0,
+            divergence_command: 1000.0,
+        }
+    }
+}
+
+/// One frame's outcome.
+#[derive(Debug, Clone, Serialize)]
+pub struct FrameReport {
+    /// Data frame index (1-based: the frame reached).
+    pub frame: usize,
+    /// √(E/N) in mm over the tracked markers present.
+    pub rms_mm: f64,
+    /// Simulations of one frame spent on it.
+    pub evals: usize,
+    /// Solver iterations.
+    pub iters: usize,
+    /// The commands found.
+    pub commands: [f64; NC],
+}
+
+/// A whole inversion.
+#[derive(Debug, Clone, Serialize)]
+pub struct InversionResult {
+    /// Commands per frame solved (as many as frames completed).
+    pub commands: Vec<[f64; NC]>,
+    /// Per-frame reports.
+    pub reports: Vec<FrameReport>,
+    /// Total one-frame simulations.
+    pub evals: usize,
+    /// Why the run stopped early, if it did (divergence, cancel).
+    pub stopped: Option<String>,
+}
+
+/// Marker targets in the model's frame: for each frame, one position per tracked node (NaN = missing),
+/// and the jaw angle (rad).
+pub struct Targets<'a> {
+    /// Tracked node ids (epidermal nodes).
+    pub nodes: &'a [u32],
+    /// Per frame, per tracked node, the marker position (m).
+    pub positions: &'a [Vec<DVec3>],
+    /// Per frame, the jaw angle at its end (rad).
+    pub jaw: &'a [f64],
+}
+
+/// The per-frame problem: restores `start` into `trial` and simulates one frame. Counts evaluations.
+struct FrameProblem<'a> {
+    model: &'a Model,
+    ws: &'a mut Workspace,
+    start: &'a State,
+    trial: &'a mut State,
+    nodes: &'a [u32],
+    target: &'a [DVec3],
+    jaw: f64,
+    prev: [f64; NC],
+    opt: &'a InversionOptions,
+    evals: usize,
+}
+
+impl FrameProblem<'_> {
+    /// Residuals (tracked nodes − markers, 3 per present marker, then regularisation rows) into `r`;
+    /// returns false when the simulation failed.
+    fn residuals(&mut self, u: &[f64], r: &mut Vec<f64>) -> bool {
+        self.evals += 1;
+        r.clear();
+        self.trial.copy_from(self.start);
+        if self.model.step_frame(self.ws, self.trial, u, self.jaw).is_err() {
+            return false;
+        }
+        for (k, &n) in self.nodes.iter().enumerate() {
+            let m = self.target[k];
+            if m.is_finite() {
+                let d = self.trial.x[n as usize] - m;
+                r.extend_from_slice(&[d.x, d.y, d.z]);
+            }
+        }
+        if self.opt.w_size > 0.0 {
+            let s = self.opt.w_size.sqrt();
+            r.extend(u.iter().map(|v| s * v));
+        }
+        if self.opt.w_change > 0.0 {
+            let s = self.opt.w_change.sqrt();
+            r.extend(u.iter().zip(&self.prev).map(|(v, p)| s * (v - p)));
+        }
+        true
+    }
+
+    fn present(&self) -> usize {
+        self.target.iter().filter(|m| m.is_finite()).count()
+    }
+}
+
+fn tracking_cost(r: &[f64], n3: usize) -> f64 {
+    r[..n3].iter().map(|v| v * v).sum()
+}
+
+/// Inverts frames 0..K of `targets` from `start`. `progress` is called after each frame and may return
+/// false to cancel (what is done is kept).
+pub fn invert(model: &Model, start: &State, targets: &Targets, opt: &InversionOptions, progress: &mut dyn FnMut(&FrameReport) -> bool) -> Result<InversionResult> {
+    let frames = targets.positions.len();
+    if targets.jaw.len() != frames {
+        return Err(CoreError::arg("targets.jaw", format!("{} jaw angles for {frames} frames", targets.jaw.len())));
+    }
+    if targets.nodes.iter().any(|&n| n as usize >= model.ns) {
+        return Err(CoreError::arg("targets.nodes", "a tracked node is not an epidermal node"));
+    }
+    let mut ws = model.workspace();
+    let mut cur = start.clone();
+    let mut trial = start.clone();
+    let mut best = start.clone();
+    let mut u = [0.0; NC];
+    let mut result = InversionResult { commands: Vec::new(), reports: Vec::new(), evals: 0, stopped: None };
+    let mut jac: Option<Vec<f64>> = None; // 3N × NC, row-major, reused across frames (Gauss-Newton)
+    let mut direc: Option<Vec<Vec<f64>>> = None; // Powell's direction set, warm-started across frames
+    let (lo, hi) = (opt.lower, opt.upper);
+    'frames: for k in 0..frames {
+        if targets.positions[k].len() != targets.nodes.len() {
+            return Err(CoreError::arg("targets.positions", format!("frame {k} has {} positions for {} nodes", targets.positions[k].len(), targets.nodes.len())));
+        }
+        let mut pb = FrameProblem { model, ws: &mut ws, start: &cur, trial: &mut trial, nodes: targets.nodes, target: &targets.positions[k], jaw: targets.jaw[k], prev: u, opt, evals: 0 };
+        let n_present = pb.present();
+        let n3 = 3 * n_present;
+        let mut iters = 0;
+        let mut r = Vec::new();
+        match opt.solver {
+            Solver::Powell => {
+                let positive = opt.constraint == Constraint::Positive;
+                let mut cost = |x: &[f64]| -> f64 {
+                    if positive && x.iter().any(|v| *v < 0.0) {
+                        return 1e6 * (1.0 + x.iter().filter(|v| **v < 0.0).sum::<f64>().abs());
+                    }
+                    let mut rr = Vec::new();
+                    if !pb.residuals(x, &mut rr) {
+                        return f64::INFINITY;
+                    }
+                    rr.iter().map(|v| v * v).sum()
+                };
+                let po = PowellOptions {
+                    ftol: 1e-8,
+                    line_tol: 2e-4,
+                    max_iter: 200,
+                    bounds: if opt.constraint == Constraint::Bounds { Some((vec![lo; NC], vec![hi; NC])) } else { None },
+                };
+                let mut capped = CappedObjective { f: &mut cost, left: opt.max_evals_per_frame };
+                let res = powell(&mut capped, &u, direc.take(), &po);
+                iters = res.iters;
+                direc = Some(res.direc);
+                u.copy_from_slice(&res.x);
+                if !pb.residuals(&u, &mut r) {
+                    r.clear();
+                }
+                best.copy_from(pb.trial);
+            }
+            Solver::GaussNewton => {
+                let project = matches!(opt.constraint, Constraint::Bounds | Constraint::Positive);
+                let clamp = |v: f64| if project { v.clamp(lo, hi) } else { v };
+                let mut x: Vec<f64> = u.iter().map(|v| clamp(*v)).collect();
+                if !pb.residuals(&x, &mut r) {
+                    result.evals += pb.evals;
+                    result.stopped = Some(format!(
+                        "the inversion diverged at frame {}: the previous frame's commands (largest |command| {:.3e}) make the simulation fail; the {} frames before it are kept",
+                        k + 1,
+                        u.iter().map(|v| v.abs()).fold(0.0, f64::max),
+                        k
+                    ));
+                    break 'frames;
+                }
+                best.copy_from(pb.trial);
+                let mut cost = r.iter().map(|v| v * v).sum::<f64>();
+                let m = r.len();
+                let mut fresh = false;
+                let fd = |pb: &mut FrameProblem, x: &[f64], r0: &[f64]| -> Option<Vec<f64>> {
+                    let mut j = vec![0.0; r0.len() * NC];
+                    let mut rr = Vec::new();
+                    for c in 0..NC {
+                        let h = 1e-3;
+                        let mut xp = x.to_vec();
+                        // step into the box
+                        xp[c] = if project && x[c] + h > hi { x[c] - h } else { x[c] + h };
+                        let dh = xp[c] - x[c];
+                        if !pb.residuals(&xp, &mut rr) || rr.len() != r0.len() {
+                            return None;
+                        }
+                        for i in 0..r0.len() {
+                            j[i * NC + c] = (rr[i] - r0[i]) / dh;
+                        }
+                    }
+                    Some(j)
+                };
+                if jac.as_ref().is_none_or(|j| j.len() != m * NC) {
+                    jac = fd(&mut pb, &x, &r);
+                    fresh = true;
+                }
+                let mut lambda = 1e-9;
+                let mut rn = Vec::new();
+                while pb.evals < opt.max_evals_per_frame && cost > 0.0 {
+                    iters += 1;
+                    let Some(j) = jac.as_ref() else { break };
+                    // normal equations with Levenberg-Marquardt damping; fixed variables at active bounds
+                    let mut free = [true; NC];
+                    let mut step = vec![0.0; NC];
+                    for _pass in 0..NC {
+                        let idx: Vec<usize> = (0..NC).filter(|&c| free[c]).collect();
+                        let nf = idx.len();
+                        if nf == 0 {
+                            break;
+                        }
+                        let mut h = vec![0.0; nf * nf];
+                        let mut g = vec![0.0; nf];
+                        for i in 0..m {
+                            for (a, &ca) in idx.iter().enumerate() {
+                                let ja = j[i * NC + ca];
+                                g[a] -= ja * r[i];
+                                for (b, &cb) in idx.iter().enumerate() {
+                                    h[a * nf + b] += ja * j[i * NC + cb];
+                                }
+                            }
+                        }
+                        let scale = (0..nf).map(|a| h[a * nf + a]).fold(0.0, f64::max).max(1e-30);
+                        for a in 0..nf {
+                            h[a * nf + a] += lambda * h[a * nf + a] + 1e-12 * scale;
+                        }
+                        let Some(d) = solve_spd(&h, &g, nf) else { break };
+                        step.iter_mut().for_each(|s| *s = 0.0);
+                        let mut changed = false;
+                        for (a, &c) in idx.iter().enumerate() {
+                            step[c] = d[a];
+                            if project && ((x[c] <= lo && d[a] < 0.0) || (x[c] >= hi && d[a] > 0.0)) {
+                                free[c] = false;
+                                changed = true;
+                            }
+                        }
+                        if !changed {
+                            break;
+                        }
+                        step.iter_mut().zip(&free).for_each(|(s, f)| if !f { *s = 0.0 });
+                    }
+                    let xn: Vec<f64> = (0..NC).map(|c| clamp(x[c] + step[c])).collect();
+                    let dx: Vec<f64> = (0..NC).map(|c| xn[c] - x[c]).collect();
+                    let dn = dx.iter().map(|v| v * v).sum::<f64>();
+                    if dn < 1e-24 {
+                        break;
+                    }
+                    let ok = pb.residuals(&xn, &mut rn) && rn.len() == m;
+                    let cn = if ok { rn.iter().map(|v| v * v).sum::<f64>() } else { f64::INFINITY };
+                    if cn < cost {
+                        // Broyden's rank-one update keeps J current for the next step and frame
+                        if let Some(jm) = jac.as_mut() {
+                            for i in 0..m {
+                                let pred: f64 = (0..NC).map(|c| jm[i * NC + c] * dx[c]).sum();
+                                let corr = (rn[i] - r[i] - pred) / dn;
+                                for c in 0..NC {
+                                    jm[i * NC + c] += corr * dx[c];
+                                }
+                            }
+                        }
+                        let rel = (cost - cn) / cost;
+                        x = xn;
+                        std::mem::swap(&mut r, &mut rn);
+                        cost = cn;
+                        best.copy_from(pb.trial);
+                        lambda = (lambda / 3.0).max(1e-12);
+                        if rel < 1e-3 {
+                            break;
+                        }
+                    } else if !fresh {
+                        jac = fd(&mut pb, &x, &r);
+                        fresh = true;
+                    } else {
+                        lambda *= 10.0;
+                        if lambda > 1e6 {
+                            break;
+                        }
+                    }
+                }
+                u.copy_from_slice(&x);
+            }
+        }
+        result.evals += pb.evals;
+        let evals = pb.evals;
+        let tracked = if r.len() >= n3 { tracking_cost(&r, n3) } else { f64::INFINITY };
+        let rms_mm = if n_present > 0 { (tracked / n_present as f64).sqrt() * 1000.0 } else { 0.0 };
+        let big = u.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        if !rms_mm.is_finite() || rms_mm > opt.divergence_rms_mm || big > opt.divergence_command || !u.iter().all(|v| v.is_finite()) {
+            result.stopped = Some(format!(
+                "the inversion diverged at frame {}: RMS {:.3e} mm, largest |command| {:.3e} (limits {} mm, {}); the {} frames before it are kept",
+                k + 1,
+                rms_mm,
+                big,
+                opt.divergence_rms_mm,
+                opt.divergence_command,
+                k
+            ));
+            break;
+        }
+        cur.copy_from(&best);
+        let rep = FrameReport { frame: k + 1, rms_mm, evals, iters, commands: u };
+        result.commands.push(u);
+        let go_on = progress(&rep);
+        result.reports.push(rep);
+        if !go_on {
+            result.stopped = Some(format!("cancelled after frame {}", k + 1));
+            break;
+        }
+    }
+    Ok(result)
+}
+
+/// Stops an objective after a number of evaluations (returns +∞ beyond the cap).
+struct CappedObjective<'a> {
+    f: &'a mut dyn FnMut(&[f64]) -> f64,
+    left: usize,
+}
+
+impl super::Objective for CappedObjective<'_> {
+    fn cost(&mut self, x: &[f64]) -> f64 {
+        if self.left == 0 {
+            return f64::INFINITY;
+        }
+        self.left -= 1;
+        (self.f)(x)
+    }
+}
+
+/// Replays commands from `start` (the animation): epidermal positions after each frame.
+pub fn replay(model: &Model, start: &State, commands: &[[f64; NC]], jaw: &[f64]) -> Result<Vec<Vec<DVec3>>> {
+    let mut ws = model.workspace();
+    let mut s = start.clone();
+    let mut out = Vec::with_capacity(commands.len());
+    for (k, c) in commands.iter().enumerate() {
+        model.step_frame(&mut ws, &mut s, c, jaw[k])?;
+        out.push(s.x[..model.ns].to_vec());
+    }
+    Ok(out)
+}

@@ -1,0 +1,115 @@
+//! The paper's statistics (PM eqs. 5–7, Tables I–III): 3-D centroid, 3-D SD, 3-D correlation, per-frame
+//! RMS, the Table III distribution summary and Pearson correlations.
+
+use glam::DVec3;
+use serde::Serialize;
+
+/// Eq. (5): the centroid of a 3-D trajectory.
+pub fn centroid(v: &[DVec3]) -> DVec3 {
+    v.iter().copied().sum::<DVec3>() / v.len() as f64
+}
+
+/// Eq. (6): σ_v = √(Σ|v_i − μ_v|² / (n − 1)).
+pub fn sd3(v: &[DVec3]) -> f64 {
+    let mu = centroid(v);
+    (v.iter().map(|p| (*p - mu).length_squared()).sum::<f64>() / (v.len() as f64 - 1.0)).sqrt()
+}
+
+/// Eq. (7) with one normalisation throughout: ρ = ((1/(n−1)) Σ (v_i − μ_v)·(w_i − μ_w)) / (σ_v σ_w),
+/// σ from eq. (6). ρ(v, v) = 1 and ρ(v, point reflection of v) = −1, as the paper says of eq. (7).
+/// Printed literally (numerator (1/n) Σ v_i·w_i − μ_v·μ_w with σ over n − 1) the same quantity comes out
+/// (n−1)/n times smaller, so a perfect match would read 0.972 for the paper's 36 samples:
+/// [`corr3_as_printed`] keeps that form for comparison. The tables use this one.
+pub fn corr3(v: &[DVec3], w: &[DVec3]) -> f64 {
+    corr3_as_printed(v, w) * v.len() as f64 / (v.len() as f64 - 1.0)
+}
+
+/// Eq. (7) exactly as printed (see [`corr3`]).
+pub fn corr3_as_printed(v: &[DVec3], w: &[DVec3]) -> f64 {
+    let n = v.len() as f64;
+    let dot = v.iter().zip(w).map(|(a, b)| a.dot(*b)).sum::<f64>() / n;
+    (dot - centroid(v).dot(centroid(w))) / (sd3(v) * sd3(w))
+}
+
+/// Pearson r of two scalar series.
+pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len() as f64;
+    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        sab += (x - ma) * (y - mb);
+        saa += (x - ma).powi(2);
+        sbb += (y - mb).powi(2);
+    }
+    sab / (saa * sbb).sqrt()
+}
+
+/// Table III: distribution of the per-frame RMS error (mm) and the movement amplitude (mm).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct RmsSummary {
+    /// Smallest per-frame RMS.
+    pub min: f64,
+    /// First quartile.
+    pub q1: f64,
+    /// Median.
+    pub median: f64,
+    /// Third quartile.
+    pub q3: f64,
+    /// Largest.
+    pub max: f64,
+    /// Movement amplitude: 2 × RMS over tracked nodes of their 3-D SD (eq. 6).
+    pub movement: f64,
+}
+
+/// Quantile by linear interpolation between order statistics (type 7, as R and numpy default).
+pub fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let h = (sorted.len() - 1) as f64 * q;
+    let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
+    sorted[lo] + (sorted[hi] - sorted[lo]) * (h - lo as f64)
+}
+
+/// Table III summary from per-frame RMS values (mm) and the tracked nodes' trajectories (mm).
+pub fn rms_summary(rms_mm: &[f64], tracked_mm: &[Vec<DVec3>]) -> RmsSummary {
+    let mut s = rms_mm.to_vec();
+    s.sort_by(f64::total_cmp);
+    let sds: Vec<f64> = tracked_mm.iter().map(|t| sd3(t)).collect();
+    let movement = 2.0 * (sds.iter().map(|x| x * x).sum::<f64>() / sds.len() as f64).sqrt();
+    RmsSummary { min: s[0], q1: quantile(&s, 0.25), median: quantile(&s, 0.5), q3: quantile(&s, 0.75), max: s[s.len() - 1], movement }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn traj() -> Vec<DVec3> {
+        (0..20).map(|k| DVec3::new((k as f64 * 0.3).sin(), (k as f64 * 0.17).cos() * 2.0, k as f64 * 0.05)).collect()
+    }
+
+    #[test]
+    fn correlation_with_itself_and_its_point_reflection() {
+        let v = traj();
+        let mu = centroid(&v);
+        let refl: Vec<DVec3> = v.iter().map(|p| mu * 2.0 - *p).collect();
+        assert!((corr3(&v, &v) - 1.0).abs() < 1e-12);
+        assert!((corr3(&v, &refl) + 1.0).abs() < 1e-12);
+        // as printed, eq. (7) gives (n-1)/n for identical trajectories
+        assert!((corr3_as_printed(&v, &v) - 19.0 / 20.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn table3_summary_on_a_known_set() {
+        let rms = [0.1, 0.4, 0.2, 0.3, 0.5];
+        let t = vec![vec![DVec3::ZERO, DVec3::new(2.0, 0.0, 0.0)], vec![DVec3::ZERO, DVec3::new(0.0, 4.0, 0.0)]];
+        let s = rms_summary(&rms, &t);
+        assert_eq!((s.min, s.q1, s.median, s.q3, s.max), (0.1, 0.2, 0.3, 0.4, 0.5));
+        // sd3 of the two trajectories: √2 and √8; movement = 2 √((2 + 8)/2) = 2√5
+        assert!((s.movement - 2.0 * 5f64.sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn pearson_of_linear_series() {
+        let a = [1.0, 2.0, 3.0, 4.0];
+        assert!((pearson(&a, &[2.0, 4.0, 6.0, 8.0]) - 1.0).abs() < 1e-12);
+        assert!((pearson(&a, &[-1.0, -2.0, -3.0, -4.0]) + 1.0).abs() < 1e-12);
+    }
+}

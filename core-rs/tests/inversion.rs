@@ -1,0 +1,57 @@
+//! Issue #3: the inversion on the paper's Experiment 1, and a diverging inversion.
+use facedyn_core::experiment::{experiment1, TRACKED};
+use facedyn_core::inversion::track::{invert, Constraint, InversionOptions, Solver, Targets};
+use facedyn_core::{Model, ModelConfig, NC};
+
+#[test]
+fn experiment1_with_gauss_newton_reaches_the_targets() {
+    let r = experiment1(&InversionOptions::new(Solver::GaussNewton, Constraint::Bounds)).unwrap();
+    assert_eq!(r.frames, 36, "{:?}", r.stopped);
+    assert!(r.table2.mean_used >= 0.95, "tracked mean rho {}", r.table2.mean_used);
+    assert!(r.table2.mean_unused >= 0.95, "held-out mean rho {}", r.table2.mean_unused);
+    assert!(r.table3.median <= 0.1, "RMS median {} mm", r.table3.median);
+    assert!(r.commands.iter().flatten().all(|u| (0.0..=1.0).contains(u)), "bounds violated");
+}
+
+#[test]
+fn a_diverging_inversion_stops_with_a_report_and_no_nan() {
+    // targets 4 cm in front of the face cannot be reached: the unconstrained commands run away
+    let model = Model::new(&ModelConfig::default()).unwrap();
+    let rest = model.rest_state();
+    let frames = 10;
+    let positions: Vec<Vec<glam::DVec3>> = (0..frames)
+        .map(|k| TRACKED.iter().map(|&n| model.rest[n as usize] + glam::DVec3::new(0.0, 0.0, 0.004 * (k + 1) as f64)).collect())
+        .collect();
+    let jaw = vec![0.0; frames];
+    let targets = Targets { nodes: &TRACKED, positions: &positions, jaw: &jaw };
+    let mut opt = InversionOptions::new(Solver::GaussNewton, Constraint::None);
+    opt.divergence_rms_mm = 5.0;
+    let r = invert(&model, &rest, &targets, &opt, &mut |_| true).unwrap();
+    let msg = r.stopped.expect("the run must stop");
+    assert!(msg.contains("diverged at frame"), "{msg}");
+    assert!(r.commands.len() < frames);
+    assert!(r.commands.iter().flatten().all(|u| u.is_finite()));
+    assert!(r.reports.iter().all(|f| f.rms_mm.is_finite() && f.rms_mm <= 5.0));
+}
+
+#[test]
+fn missing_markers_drop_out_and_cancel_keeps_what_is_done() {
+    let model = Model::new(&ModelConfig::default()).unwrap();
+    let rest = model.rest_state();
+    let mut positions: Vec<Vec<glam::DVec3>> = (0..4).map(|_| TRACKED.iter().map(|&n| model.rest[n as usize]).collect()).collect();
+    positions[1][3] = glam::DVec3::NAN;
+    let jaw = vec![0.0; 4];
+    let targets = Targets { nodes: &TRACKED, positions: &positions, jaw: &jaw };
+    let opt = InversionOptions::new(Solver::GaussNewton, Constraint::Bounds);
+    let mut seen = 0;
+    let r = invert(&model, &rest, &targets, &opt, &mut |_| {
+        seen += 1;
+        seen < 3
+    })
+    .unwrap();
+    assert_eq!(r.commands.len(), 3);
+    assert!(r.stopped.unwrap().contains("cancelled after frame 3"));
+    // at rest targets the answer is rest
+    assert!(r.commands.iter().flatten().all(|u| u.abs() < 1e-6), "{:?}", r.commands);
+    let _ = NC;
+}
