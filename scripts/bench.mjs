@@ -57,7 +57,26 @@ const nativeMs = best((r) => r.n.native_ms_per_frame);
 const native2x = best((r) => r.n.native_ms_per_frame_2x);
 const wasmMs = best((r) => r.w.ms);
 const wasm2x = best((r) => r.w2.ms);
+// Inversion: Experiment 1 with each solver (box constraint), natively and in wasm; over_forward divides
+// the inversion's time per data frame by one forward frame's time measured in the same run.
+log('inverting Experiment 1 with each solver, native then wasm (Powell takes a few minutes)…');
+const inv = JSON.parse(execFileSync(bin, ['bench-inversion'], { encoding: 'utf8', maxBuffer: 1 << 26 }));
+const inversion = {};
+for (const solver of ['gauss-newton', 'powell']) {
+  const n = inv[solver];
+  const t0 = performance.now();
+  const w = JSON.parse(Engine.experiment1Json(solver, 'bounds'));
+  const wms = (performance.now() - t0) / Math.max(1, w.frames);
+  inversion[solver] = {
+    native: { evals_per_frame: +n.evals_per_frame.toFixed(2), ms_per_frame: +n.ms_per_frame.toFixed(3), over_forward: +n.over_forward.toFixed(2), rms_median_mm: +n.rms_median_mm.toPrecision(3) },
+    wasm: { evals_per_frame: +w.evals_per_frame.toFixed(2), ms_per_frame: +wms.toFixed(3), over_forward: +(wms / wasmMs).toFixed(2), rms_median_mm: +w.table3.median.toPrecision(3) },
+  };
+  log(`${solver}: native ${n.ms_per_frame.toFixed(1)} ms/frame (${n.evals_per_frame.toFixed(1)} evals), wasm ${wms.toFixed(1)} ms/frame`);
+}
+inversion.gauss_newton_evals_over_powell = +(inv['gauss-newton'].evals_per_frame / inv.powell.evals_per_frame).toFixed(4);
+
 const out = {
+  inversion,
   forward: {
     native_ms_per_frame: +nativeMs.toFixed(4),
     wasm_ms_per_frame: +wasmMs.toFixed(4),

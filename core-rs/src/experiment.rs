@@ -46,6 +46,8 @@ pub struct Experiment1 {
     pub stopped: Option<String>,
     /// The inverted commands.
     pub commands: Vec<[f64; NC]>,
+    /// Per frame: (RMS mm reached by the solver, evaluations).
+    pub frames_report: Vec<(f64, usize)>,
 }
 
 /// A row of Table I.
@@ -113,6 +115,7 @@ pub fn experiment1(opt: &InversionOptions) -> Result<Experiment1> {
         evals_per_frame: res.evals as f64 / n.max(1) as f64,
         frames: n,
         stopped: res.stopped,
+        frames_report: res.reports.iter().map(|r| (r.rms_mm, r.evals)).collect(),
         commands: res.commands,
     })
 }

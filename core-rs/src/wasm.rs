@@ -30,6 +30,23 @@ fn js(e: CoreError) -> JsError {
 pub struct Engine {
     face: Face,
     drive: (Vec<[f64; NC]>, Vec<f64>),
+    /// Loaded trajectory: per frame, per marker, position (m, model frame; NaN = missing).
+    traj: Vec<Vec<DVec3>>,
+    marker_names: Vec<String>,
+    rate_hz: f64,
+    /// (marker index, epidermal node) pairs used in the inversion and held out of it.
+    tracked: Vec<(usize, u32)>,
+    held_out: Vec<(usize, u32)>,
+    inversion: Option<crate::inversion::track::Inversion>,
+}
+
+/// Correspondences as sent by the UI.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Correspondences {
+    tracked: Vec<(usize, u32)>,
+    #[serde(default, rename = "heldOut")]
+    held_out: Vec<(usize, u32)>,
 }
 
 const SNAPSHOT_MAGIC: &[u8; 4] = b"FDS1";
@@ -40,7 +57,16 @@ impl Engine {
     #[wasm_bindgen(constructor)]
     pub fn new(config_json: &str) -> Result<Engine, JsError> {
         let cfg = ModelConfig::from_json(config_json).map_err(js)?;
-        Ok(Engine { face: Face::new(&cfg).map_err(js)?, drive: (Vec::new(), Vec::new()) })
+        Ok(Engine {
+            face: Face::new(&cfg).map_err(js)?,
+            drive: (Vec::new(), Vec::new()),
+            traj: Vec::new(),
+            marker_names: Vec::new(),
+            rate_hz: 0.0,
+            tracked: Vec::new(),
+            held_out: Vec::new(),
+            inversion: None,
+        })
     }
 
     /// The full default config as JSON (every parameter with its default value).
@@ -96,6 +122,152 @@ impl Engine {
         }
         let (c, j) = (self.drive.0[k], self.drive.1[k]);
         self.face.step_frame(&c, j).map_err(js)
+    }
+
+    /// Runs the paper's Experiment 1 (`solver`: "powell" | "gauss-newton"; `constraint`: "none" |
+    /// "positive" | "bounds") and returns its report as JSON (Tables I–III, evaluations per frame).
+    pub fn experiment1Json(solver: &str, constraint: &str) -> Result<String, JsError> {
+        use crate::inversion::track::{Constraint, InversionOptions, Solver};
+        let s = match solver {
+            "powell" => Solver::Powell,
+            "gauss-newton" => Solver::GaussNewton,
+            o => return Err(js(CoreError::arg("solver", format!("expected powell or gauss-newton, got `{o}`")))),
+        };
+        let c = match constraint {
+            "none" => Constraint::None,
+            "positive" => Constraint::Positive,
+            "bounds" => Constraint::Bounds,
+            o => return Err(js(CoreError::arg("constraint", format!("expected none, positive or bounds, got `{o}`")))),
+        };
+        let r = crate::experiment::experiment1(&InversionOptions::new(s, c)).map_err(js)?;
+        serde_json::to_string(&r).map_err(|e| JsError::new(&e.to_string()))
+    }
+
+    /// Loads a marker trajectory already in the model's frame: `data` is frames × markers × 3 (metres;
+    /// NaN = missing), `names_json` a JSON array of marker names, `rate_hz` the frame rate (it must be the
+    /// model's, see `infoJson().frame_rate_hz`). Clears correspondences and any inversion.
+    pub fn loadTrajectory(&mut self, data: &[f64], names_json: &str, rate_hz: f64) -> Result<u32, JsError> {
+        let names: Vec<String> = serde_json::from_str(names_json).map_err(|e| js(CoreError::arg("names", e.to_string())))?;
+        let m = names.len();
+        if m == 0 {
+            return Err(js(CoreError::arg("names", "no marker")));
+        }
+        if data.is_empty() || data.len() % (3 * m) != 0 {
+            return Err(js(CoreError::arg("data", format!("{} values is not frames × {m} markers × 3", data.len()))));
+        }
+        let model_rate = self.face.model.config.integrator.frame_rate_hz;
+        if !(rate_hz.is_finite() && (rate_hz - model_rate).abs() < 1e-9) {
+            return Err(js(CoreError::arg("rate_hz", format!("{rate_hz} Hz; the model runs at {model_rate} Hz (resample first)"))));
+        }
+        if let Some(i) = data.iter().position(|v| v.is_infinite()) {
+            return Err(js(CoreError::arg("data", format!("value {i} is infinite"))));
+        }
+        self.traj = data.chunks(3 * m).map(|f| f.chunks(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect()).collect();
+        self.marker_names = names;
+        self.rate_hz = rate_hz;
+        self.tracked.clear();
+        self.held_out.clear();
+        self.inversion = None;
+        Ok(self.traj.len() as u32)
+    }
+
+    /// Sets `{"tracked": [[marker, node], ...], "heldOut": [[marker, node], ...]}` (epidermal node ids).
+    pub fn setCorrespondences(&mut self, json: &str) -> Result<(), JsError> {
+        let c: Correspondences = serde_json::from_str(json).map_err(|e| js(CoreError::arg("correspondences", e.to_string())))?;
+        let m = self.marker_names.len();
+        let ns = self.face.model.ns as u32;
+        for (list, what) in [(&c.tracked, "tracked"), (&c.held_out, "heldOut")] {
+            for &(mk, node) in list.iter() {
+                if mk >= m {
+                    return Err(js(CoreError::arg(what, format!("marker {mk} does not exist ({m} markers loaded)"))));
+                }
+                if node >= ns {
+                    return Err(js(CoreError::arg(what, format!("node {node} is not an epidermal node (0..{ns})"))));
+                }
+            }
+        }
+        if c.tracked.is_empty() {
+            return Err(js(CoreError::arg("tracked", "at least one tracked marker is needed")));
+        }
+        self.tracked = c.tracked;
+        self.held_out = c.held_out;
+        self.inversion = None;
+        Ok(())
+    }
+
+    /// Starts an inversion from rest with options JSON (`InversionOptions` fields; `{}` or
+    /// `{"solver":"gauss-newton","constraint":"bounds"}` for the defaults).
+    pub fn startInversion(&mut self, options_json: &str) -> Result<(), JsError> {
+        use crate::inversion::track::{Constraint, Inversion, InversionOptions, Solver};
+        if self.tracked.is_empty() {
+            return Err(js(CoreError::arg("correspondences", "load a trajectory and set correspondences first")));
+        }
+        let v: serde_json::Value = serde_json::from_str(options_json).map_err(|e| js(CoreError::arg("options", e.to_string())))?;
+        let solver: Solver = serde_json::from_value(v.get("solver").cloned().unwrap_or(serde_json::json!("gauss-newton"))).map_err(|e| js(CoreError::arg("options.solver", e.to_string())))?;
+        let constraint: Constraint = serde_json::from_value(v.get("constraint").cloned().unwrap_or(serde_json::json!("bounds"))).map_err(|e| js(CoreError::arg("options.constraint", e.to_string())))?;
+        let mut opt = InversionOptions::new(solver, constraint);
+        if let Some(w) = v.get("w_size").and_then(|x| x.as_f64()) {
+            opt.w_size = w;
+        }
+        if let Some(w) = v.get("w_change").and_then(|x| x.as_f64()) {
+            opt.w_change = w;
+        }
+        let nodes: Vec<u32> = self.tracked.iter().map(|t| t.1).collect();
+        let rest = self.face.model.rest_state();
+        self.inversion = Some(Inversion::new(&self.face.model, &rest, &nodes, &opt).map_err(js)?);
+        Ok(())
+    }
+
+    /// Inverts the next frame; returns its report as JSON, or "null" when every frame is done or the run
+    /// stopped (see `inversionReportJson().stopped`).
+    pub fn invertNextFrame(&mut self) -> Result<String, JsError> {
+        let Some(inv) = self.inversion.as_mut() else {
+            return Err(js(CoreError::arg("inversion", "call startInversion first")));
+        };
+        let k = inv.result.commands.len();
+        if k >= self.traj.len() || inv.stopped() {
+            return Ok("null".into());
+        }
+        let target: Vec<DVec3> = self.tracked.iter().map(|&(mk, _)| self.traj[k][mk]).collect();
+        match inv.solve_frame(&self.face.model, &target, 0.0).map_err(js)? {
+            Some(rep) => serde_json::to_string(&rep).map_err(|e| JsError::new(&e.to_string())),
+            None => Ok("null".into()),
+        }
+    }
+
+    /// The solved commands so far, frames × 7.
+    pub fn inversionCommands(&self) -> Vec<f64> {
+        self.inversion.as_ref().map(|i| i.result.commands.iter().flatten().copied().collect()).unwrap_or_default()
+    }
+
+    /// Replays the solved commands and reports, as JSON: per-frame RMS (mm), the Table III summary, the 3-D
+    /// correlation (eq. 7) of every tracked and held-out marker, evaluations, and why the run stopped.
+    pub fn inversionReportJson(&self) -> Result<String, JsError> {
+        let Some(inv) = self.inversion.as_ref() else {
+            return Err(js(CoreError::arg("inversion", "call startInversion first")));
+        };
+        let cmds = &inv.result.commands;
+        let n = cmds.len();
+        let model = &self.face.model;
+        let replayed = crate::inversion::track::replay(model, &model.rest_state(), cmds, &vec![0.0; n]).map_err(js)?;
+        let corr = |list: &[(usize, u32)]| -> Vec<serde_json::Value> {
+            list.iter()
+                .map(|&(mk, node)| {
+                    let a: Vec<DVec3> = (0..n).map(|k| self.traj[k][mk] * 1000.0).collect();
+                    let b: Vec<DVec3> = (0..n).map(|k| replayed[k][node as usize] * 1000.0).collect();
+                    let rho = if n > 2 && a.iter().all(|p| p.is_finite()) { crate::metrics::corr3(&a, &b) } else { f64::NAN };
+                    serde_json::json!({"marker": self.marker_names[mk], "node": node, "rho": if rho.is_finite() { serde_json::json!(rho) } else { serde_json::Value::Null }})
+                })
+                .collect()
+        };
+        let rms: Vec<f64> = inv.result.reports.iter().map(|r| r.rms_mm).collect();
+        let tracked_mm: Vec<Vec<DVec3>> = self.tracked.iter().map(|&(mk, _)| (0..n).map(|k| self.traj[k][mk] * 1000.0).filter(|p| p.is_finite()).collect()).collect();
+        let table3 = if n > 1 { serde_json::to_value(crate::metrics::rms_summary(&rms, &tracked_mm)).ok() } else { None };
+        Ok(serde_json::json!({
+            "frames": n, "total_frames": self.traj.len(), "evals": inv.result.evals, "stopped": inv.result.stopped,
+            "rms_mm": rms, "table3": table3, "tracked": corr(&self.tracked), "held_out": corr(&self.held_out),
+        })
+        .to_string())
     }
 
     /// Back to rest.

@@ -17,6 +17,7 @@ commands:
                                           (the 2x mesh is {\"mesh\":{\"refine_below_y_m\":-0.02}})
   experiment1 [--solver powell|gauss-newton] [--constraint none|positive|bounds] [--w-size W] [--w-change W] [--json]
                                           PM Experiment 1: Tables I-III beside the paper's
+  bench-inversion                         Experiment 1 per solver: evals, ms per frame, over_forward (JSON)
   study-dt [--json] [--config FILE]       integrator step study (deviation from a 96-substep reference)";
 
 struct Args {
@@ -143,6 +144,10 @@ fn run() -> Result<(), String> {
             let mut opt = InversionOptions::new(solver, constraint);
             opt.w_size = a.number("--w-size", 0.0)?;
             opt.w_change = a.number("--w-change", 0.0)?;
+            opt.powell_ftol = a.number("--ftol", opt.powell_ftol)?;
+            if let Some(m) = a.value("--max-evals") {
+                opt.max_evals_per_frame = m.parse().map_err(|_| format!("--max-evals: not a count: {m}"))?;
+            }
             if opt.w_size < 0.0 || opt.w_change < 0.0 {
                 return Err("--w-size and --w-change must be >= 0".into());
             }
@@ -175,6 +180,24 @@ fn run() -> Result<(), String> {
                 println!("Table III RMS (mm): min {:.4} q1 {:.4} median {:.4} q3 {:.4} max {:.4}; movement {:.3}", t.min, t.q1, t.median, t.q3, t.max, t.movement);
                 println!("          paper: median 0.293 (positive 0.339), max 0.490 (0.663), movement 2.024");
             }
+        }
+        "bench-inversion" => {
+            // Experiment 1 with each solver, and the forward cost of one frame measured in the same run
+            use facedyn_core::inversion::track::{Constraint, InversionOptions, Solver};
+            let fwd = bench_forward(&ModelConfig::default(), 120).map_err(core)?.0;
+            let mut out = serde_json::Map::new();
+            for (name, solver, constraint) in [("gauss-newton", Solver::GaussNewton, Constraint::Bounds), ("powell", Solver::Powell, Constraint::Bounds)] {
+                let t0 = Instant::now();
+                let r = facedyn_core::experiment::experiment1(&InversionOptions::new(solver, constraint)).map_err(core)?;
+                let ms = t0.elapsed().as_secs_f64() * 1e3 / r.frames.max(1) as f64;
+                out.insert(name.into(), serde_json::json!({
+                    "constraint": "bounds", "frames": r.frames, "evals_per_frame": r.evals_per_frame,
+                    "ms_per_frame": ms, "over_forward": ms / fwd, "rms_median_mm": r.table3.median,
+                    "rho_used": r.table2.mean_used, "rho_unused": r.table2.mean_unused, "stopped": r.stopped,
+                }));
+            }
+            out.insert("forward_ms_per_frame".into(), serde_json::json!(fwd));
+            println!("{}", serde_json::Value::Object(out));
         }
         "help" | "--help" | "-h" => println!("{USAGE}"),
         other => return Err(format!("unknown command `{other}`\n{USAGE}")),

@@ -267,6 +267,13 @@ pub fn powell(obj: &mut dyn Objective, x0: &[f64], direc: Option<Vec<Vec<f64>>>,
     let mut xi = direc.filter(|d| d.len() == n && d.iter().all(|r| r.len() == n && r.iter().all(|v| v.is_finite()))).unwrap_or_else(|| {
         (0..n).map(|i| (0..n).map(|j| if i == j { 1.0 } else { 0.0 }).collect()).collect()
     });
+    // a direction that collapsed (a line search that could not move, e.g. against a bound) would make
+    // the set lose rank: put the unit vector back in its place
+    for (i, d) in xi.iter_mut().enumerate() {
+        if d.iter().map(|v| v * v).sum::<f64>() < 1e-20 {
+            *d = (0..n).map(|j| if i == j { 1.0 } else { 0.0 }).collect();
+        }
+    }
     let mut p = x0.to_vec();
     let mut fret = clean(obj.cost(&p));
     let mut pt = p.clone();
@@ -300,8 +307,12 @@ pub fn powell(obj: &mut dyn Objective, x0: &[f64], direc: Option<Vec<Vec<f64>>>,
             let t = 2.0 * (fp - 2.0 * fret + fptt) * (fp - fret - del).powi(2) - del * (fp - fptt).powi(2);
             if t < 0.0 {
                 fret = linmin(obj, &mut p, &mut xit, fret, opt);
-                xi[ibig] = xi[n - 1].clone();
-                xi[n - 1] = xit;
+                // NR replaces the direction of largest decrease by the new one; skip it when the line
+                // search did not move (t = 0 scales the new direction to zero: the set would lose rank)
+                if xit.iter().map(|v| v * v).sum::<f64>() > 1e-24 {
+                    xi[ibig] = xi[n - 1].clone();
+                    xi[n - 1] = xit;
+                }
             }
         }
     }

@@ -49,8 +49,14 @@ pub struct InversionOptions {
     pub w_size: f64,
     /// Weight of Σ (u − u_prev)² (change from the previous frame). Default 0.
     pub w_change: f64,
+    /// Powell's fractional tolerance on a sweep's cost decrease (NR ftol). Default 1e-8.
+    pub powell_ftol: f64,
     /// Evaluation cap per frame (Powell default 4000, Gauss-Newton 40).
     pub max_evals_per_frame: usize,
+    /// Gauss-Newton stops a frame once its tracking RMS is below this (mm). Default 0 (off): on
+    /// Experiment 1, stopping at 2 µm left activation-filter state errors that later frames could not
+    /// undo (33 residuals, 7 unknowns) and the RMS median rose from 0.0005 to 0.07 mm.
+    pub tol_rms_mm: f64,
     /// The run stops as diverged when a frame's RMS exceeds this (mm). Default 20.
     pub divergence_rms_mm: f64,
     /// ... or when a command's magnitude exceeds this. Default 1000.
@@ -67,7 +73,9 @@ impl InversionOptions {
             upper: 1.0,
             w_size: 0.0,
             w_change: 0.0,
+            powell_ftol: 1e-8,
             max_evals_per_frame: if solver == Solver::Powell { 4000 } else { 40 },
+            tol_rms_mm: 0.0,
             divergence_rms_mm: 20.0,
             divergence_command: 1000.0,
         }
@@ -164,30 +172,79 @@ fn tracking_cost(r: &[f64], n3: usize) -> f64 {
     r[..n3].iter().map(|v| v * v).sum()
 }
 
-/// Inverts frames 0..K of `targets` from `start`. `progress` is called after each frame and may return
-/// false to cancel (what is done is kept).
-pub fn invert(model: &Model, start: &State, targets: &Targets, opt: &InversionOptions, progress: &mut dyn FnMut(&FrameReport) -> bool) -> Result<InversionResult> {
-    let frames = targets.positions.len();
-    if targets.jaw.len() != frames {
-        return Err(CoreError::arg("targets.jaw", format!("{} jaw angles for {frames} frames", targets.jaw.len())));
-    }
-    if targets.nodes.iter().any(|&n| n as usize >= model.ns) {
-        return Err(CoreError::arg("targets.nodes", "a tracked node is not an epidermal node"));
-    }
-    let mut ws = model.workspace();
-    let mut cur = start.clone();
-    let mut trial = start.clone();
-    let mut best = start.clone();
-    let mut u = [0.0; NC];
-    let mut result = InversionResult { commands: Vec::new(), reports: Vec::new(), evals: 0, stopped: None };
-    let mut jac: Option<Vec<f64>> = None; // 3N × NC, row-major, reused across frames (Gauss-Newton)
-    let mut direc: Option<Vec<Vec<f64>>> = None; // Powell's direction set, warm-started across frames
-    let (lo, hi) = (opt.lower, opt.upper);
-    'frames: for k in 0..frames {
-        if targets.positions[k].len() != targets.nodes.len() {
-            return Err(CoreError::arg("targets.positions", format!("frame {k} has {} positions for {} nodes", targets.positions[k].len(), targets.nodes.len())));
+/// A running inversion: solves one frame per call (so that a worker can report progress and cancel
+/// between frames), seeding each frame with the previous answer.
+#[derive(Debug, Clone)]
+pub struct Inversion {
+    opt: InversionOptions,
+    nodes: Vec<u32>,
+    ws: Workspace,
+    cur: State,
+    trial: State,
+    best: State,
+    u: [f64; NC],
+    jac: Option<Vec<f64>>,
+    direc: Option<Vec<Vec<f64>>>,
+    done: bool,
+    /// Everything solved so far.
+    pub result: InversionResult,
+}
+
+impl Inversion {
+    /// Starts an inversion of the tracked epidermal `nodes` from `start` (usually rest).
+    pub fn new(model: &Model, start: &State, nodes: &[u32], opt: &InversionOptions) -> Result<Self> {
+        if nodes.is_empty() {
+            return Err(CoreError::arg("nodes", "at least one tracked node is needed"));
         }
-        let mut pb = FrameProblem { model, ws: &mut ws, start: &cur, trial: &mut trial, nodes: targets.nodes, target: &targets.positions[k], jaw: targets.jaw[k], prev: u, opt, evals: 0 };
+        if let Some(n) = nodes.iter().find(|&&n| n as usize >= model.ns) {
+            return Err(CoreError::arg("nodes", format!("node {n} is not an epidermal node (0..{})", model.ns)));
+        }
+        if !(opt.lower <= opt.upper) || !opt.lower.is_finite() || !opt.upper.is_finite() {
+            return Err(CoreError::arg("bounds", format!("lower {} must be ≤ upper {}", opt.lower, opt.upper)));
+        }
+        if !(opt.w_size >= 0.0 && opt.w_change >= 0.0) {
+            return Err(CoreError::arg("weights", "regularisation weights must be ≥ 0"));
+        }
+        Ok(Inversion {
+            opt: opt.clone(),
+            nodes: nodes.to_vec(),
+            ws: model.workspace(),
+            cur: start.clone(),
+            trial: start.clone(),
+            best: start.clone(),
+            u: [0.0; NC],
+            jac: None,
+            direc: None,
+            done: false,
+            result: InversionResult { commands: Vec::new(), reports: Vec::new(), evals: 0, stopped: None },
+        })
+    }
+
+    /// The state reached after the last solved frame.
+    pub fn state(&self) -> &State {
+        &self.cur
+    }
+
+    /// True once the run has stopped (divergence); further calls return `Ok(None)`.
+    pub fn stopped(&self) -> bool {
+        self.done
+    }
+
+    /// Solves the next frame: `target` holds one marker position per tracked node (NaN = missing),
+    /// `jaw` the jaw angle (rad) at the frame's end. Returns the frame's report, or `None` when the
+    /// run stopped (see `result.stopped`).
+    pub fn solve_frame(&mut self, model: &Model, target: &[DVec3], jaw: f64) -> Result<Option<FrameReport>> {
+        if self.done {
+            return Ok(None);
+        }
+        if target.len() != self.nodes.len() {
+            return Err(CoreError::arg("target", format!("{} positions for {} tracked nodes", target.len(), self.nodes.len())));
+        }
+        let k = self.result.commands.len();
+        let (opt, lo, hi) = (&self.opt, self.opt.lower, self.opt.upper);
+        let mut u = self.u;
+        let (jac, direc, best) = (&mut self.jac, &mut self.direc, &mut self.best);
+        let mut pb = FrameProblem { model, ws: &mut self.ws, start: &self.cur, trial: &mut self.trial, nodes: &self.nodes, target, jaw, prev: u, opt, evals: 0 };
         let n_present = pb.present();
         let n3 = 3 * n_present;
         let mut iters = 0;
@@ -206,7 +263,7 @@ pub fn invert(model: &Model, start: &State, targets: &Targets, opt: &InversionOp
                     rr.iter().map(|v| v * v).sum()
                 };
                 let po = PowellOptions {
-                    ftol: 1e-8,
+                    ftol: opt.powell_ftol,
                     line_tol: 2e-4,
                     max_iter: 200,
                     bounds: if opt.constraint == Constraint::Bounds { Some((vec![lo; NC], vec![hi; NC])) } else { None },
@@ -214,7 +271,7 @@ pub fn invert(model: &Model, start: &State, targets: &Targets, opt: &InversionOp
                 let mut capped = CappedObjective { f: &mut cost, left: opt.max_evals_per_frame };
                 let res = powell(&mut capped, &u, direc.take(), &po);
                 iters = res.iters;
-                direc = Some(res.direc);
+                *direc = Some(res.direc);
                 u.copy_from_slice(&res.x);
                 if !pb.residuals(&u, &mut r) {
                     r.clear();
@@ -226,14 +283,15 @@ pub fn invert(model: &Model, start: &State, targets: &Targets, opt: &InversionOp
                 let clamp = |v: f64| if project { v.clamp(lo, hi) } else { v };
                 let mut x: Vec<f64> = u.iter().map(|v| clamp(*v)).collect();
                 if !pb.residuals(&x, &mut r) {
-                    result.evals += pb.evals;
-                    result.stopped = Some(format!(
+                    self.result.evals += pb.evals;
+                    self.result.stopped = Some(format!(
                         "the inversion diverged at frame {}: the previous frame's commands (largest |command| {:.3e}) make the simulation fail; the {} frames before it are kept",
                         k + 1,
                         u.iter().map(|v| v.abs()).fold(0.0, f64::max),
                         k
                     ));
-                    break 'frames;
+                    self.done = true;
+                    return Ok(None);
                 }
                 best.copy_from(pb.trial);
                 let mut cost = r.iter().map(|v| v * v).sum::<f64>();
@@ -258,12 +316,14 @@ pub fn invert(model: &Model, start: &State, targets: &Targets, opt: &InversionOp
                     Some(j)
                 };
                 if jac.as_ref().is_none_or(|j| j.len() != m * NC) {
-                    jac = fd(&mut pb, &x, &r);
+                    *jac = fd(&mut pb, &x, &r);
                     fresh = true;
                 }
                 let mut lambda = 1e-9;
                 let mut rn = Vec::new();
-                while pb.evals < opt.max_evals_per_frame && cost > 0.0 {
+                let tol_cost = (opt.tol_rms_mm / 1000.0).powi(2) * n_present as f64;
+                let tracked_cost = |r: &[f64]| tracking_cost(r, n3.min(r.len()));
+                while pb.evals < opt.max_evals_per_frame && cost > 0.0 && tracked_cost(&r) > tol_cost {
                     iters += 1;
                     let Some(j) = jac.as_ref() else { break };
                     // normal equations with Levenberg-Marquardt damping; fixed variables at active bounds
@@ -334,7 +394,7 @@ pub fn invert(model: &Model, start: &State, targets: &Targets, opt: &InversionOp
                             break;
                         }
                     } else if !fresh {
-                        jac = fd(&mut pb, &x, &r);
+                        *jac = fd(&mut pb, &x, &r);
                         fresh = true;
                     } else {
                         lambda *= 10.0;
@@ -346,13 +406,14 @@ pub fn invert(model: &Model, start: &State, targets: &Targets, opt: &InversionOp
                 u.copy_from_slice(&x);
             }
         }
-        result.evals += pb.evals;
+        self.result.evals += pb.evals;
         let evals = pb.evals;
         let tracked = if r.len() >= n3 { tracking_cost(&r, n3) } else { f64::INFINITY };
         let rms_mm = if n_present > 0 { (tracked / n_present as f64).sqrt() * 1000.0 } else { 0.0 };
         let big = u.iter().map(|v| v.abs()).fold(0.0, f64::max);
         if !rms_mm.is_finite() || rms_mm > opt.divergence_rms_mm || big > opt.divergence_command || !u.iter().all(|v| v.is_finite()) {
-            result.stopped = Some(format!(
+            self.done = true;
+            self.result.stopped = Some(format!(
                 "the inversion diverged at frame {}: RMS {:.3e} mm, largest |command| {:.3e} (limits {} mm, {}); the {} frames before it are kept",
                 k + 1,
                 rms_mm,
@@ -361,19 +422,37 @@ pub fn invert(model: &Model, start: &State, targets: &Targets, opt: &InversionOp
                 opt.divergence_command,
                 k
             ));
-            break;
+            return Ok(None);
         }
-        cur.copy_from(&best);
+        self.cur.copy_from(&self.best);
+        self.u = u;
         let rep = FrameReport { frame: k + 1, rms_mm, evals, iters, commands: u };
-        result.commands.push(u);
-        let go_on = progress(&rep);
-        result.reports.push(rep);
-        if !go_on {
-            result.stopped = Some(format!("cancelled after frame {}", k + 1));
-            break;
+        self.result.commands.push(u);
+        self.result.reports.push(rep.clone());
+        Ok(Some(rep))
+    }
+}
+
+/// Inverts every frame of `targets` from `start`. `progress` is called after each frame and may return
+/// false to cancel (what is done is kept).
+pub fn invert(model: &Model, start: &State, targets: &Targets, opt: &InversionOptions, progress: &mut dyn FnMut(&FrameReport) -> bool) -> Result<InversionResult> {
+    let frames = targets.positions.len();
+    if targets.jaw.len() != frames {
+        return Err(CoreError::arg("targets.jaw", format!("{} jaw angles for {frames} frames", targets.jaw.len())));
+    }
+    let mut inv = Inversion::new(model, start, targets.nodes, opt)?;
+    for k in 0..frames {
+        match inv.solve_frame(model, &targets.positions[k], targets.jaw[k])? {
+            None => break,
+            Some(rep) => {
+                if !progress(&rep) {
+                    inv.result.stopped = Some(format!("cancelled after frame {}", k + 1));
+                    break;
+                }
+            }
         }
     }
-    Ok(result)
+    Ok(inv.result)
 }
 
 /// Stops an objective after a number of evaluations (returns +∞ beyond the cap).
