@@ -54,6 +54,7 @@ fn halving_the_step_changes_trajectories_by_less_than_the_stated_tolerance() {
     let d: Vec<f64> = (0..n).map(|k| (fa.state.x[k] - fb.state.x[k]).length() * 1000.0).collect();
     let rms = (d.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
     let max = d.iter().cloned().fold(0.0, f64::max);
+    println!("halving the step (6 -> 12 substeps), 2 s random drive: rms {rms:.3} mm, max {max:.3} mm");
     assert!(rms < 0.3 && max < 2.5, "rms {rms:.3} mm, max {max:.3} mm");
 }
 
