@@ -43,8 +43,8 @@
 //! default, 6 substeps, is the largest count that keeps a 60 Hz frame within the 3 ms native budget on
 //! this machine (`npm run bench`). Inversion and replay run the same discrete model, so the lag never
 //! shows up as tracking error; it is a difference from the continuous model, stated here, and the tests
-//! pin the step-halving difference (6 → 12 substeps) under random commands to < 0.3 mm RMS, < 2.5 mm
-//! worst. A more accurate scheme (second order, or K̃ along the springs rather than isotropic) is the
+//! pin the step-halving difference (6 → 12 substeps) under random commands to < 0.15 mm RMS, < 0.6 mm
+//! worst (measured 0.068 mm and 0.315 mm). A more accurate scheme (second order, or K̃ along the springs rather than isotropic) is the
 //! next lever, if the inversion shows the need.
 //!
 //! # Determinism

@@ -39,9 +39,9 @@ fn ten_seconds_of_random_commands_stay_finite_with_bounded_energy() {
     assert!(disp < 0.05, "a node moved {} mm", disp * 1000.0);
 }
 
-/// Tolerance for halving the step, from the measured study (integrator.rs): during 2 s of random full-range
-/// commands and jaw motion, the RMS node difference between 6 and 12 substeps stays below 0.3 mm and
-/// the worst node below 2.5 mm (first-order scheme: the difference halves with the step).
+/// Tolerance for halving the step: during 2 s of random full-range commands and jaw motion, the node
+/// difference between 6 and 12 substeps stays below 0.15 mm RMS and 0.6 mm worst (measured 2026-12-14:
+/// 0.068 mm and 0.315 mm; first-order scheme, so the difference halves with the step).
 #[test]
 fn halving_the_step_changes_trajectories_by_less_than_the_stated_tolerance() {
     let mut a = ModelConfig::default();
@@ -55,7 +55,7 @@ fn halving_the_step_changes_trajectories_by_less_than_the_stated_tolerance() {
     let rms = (d.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
     let max = d.iter().cloned().fold(0.0, f64::max);
     println!("halving the step (6 -> 12 substeps), 2 s random drive: rms {rms:.3} mm, max {max:.3} mm");
-    assert!(rms < 0.3 && max < 2.5, "rms {rms:.3} mm, max {max:.3} mm");
+    assert!(rms < 0.15 && max < 0.6, "rms {rms:.3} mm, max {max:.3} mm");
 }
 
 #[test]

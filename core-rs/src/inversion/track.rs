@@ -252,11 +252,11 @@ impl Inversion {
         match opt.solver {
             Solver::Powell => {
                 let positive = opt.constraint == Constraint::Positive;
+                let mut rr = Vec::new();
                 let mut cost = |x: &[f64]| -> f64 {
                     if positive && x.iter().any(|v| *v < 0.0) {
                         return 1e6 * (1.0 + x.iter().filter(|v| **v < 0.0).sum::<f64>().abs());
                     }
-                    let mut rr = Vec::new();
                     if !pb.residuals(x, &mut rr) {
                         return f64::INFINITY;
                     }
@@ -281,7 +281,15 @@ impl Inversion {
             Solver::GaussNewton => {
                 let project = matches!(opt.constraint, Constraint::Bounds | Constraint::Positive);
                 let clamp = |v: f64| if project { v.clamp(lo, hi) } else { v };
-                let mut x: Vec<f64> = u.iter().map(|v| clamp(*v)).collect();
+                // seed: the previous answer extrapolated linearly from the two before (a smooth command
+                // series is then seeded closer than by the previous answer alone)
+                let n_done = self.result.commands.len();
+                let mut x: Vec<f64> = if n_done >= 2 {
+                    let (a, b) = (self.result.commands[n_done - 1], self.result.commands[n_done - 2]);
+                    (0..NC).map(|c| clamp(2.0 * a[c] - b[c])).collect()
+                } else {
+                    u.iter().map(|v| clamp(*v)).collect()
+                };
                 if !pb.residuals(&x, &mut r) {
                     self.result.evals += pb.evals;
                     self.result.stopped = Some(format!(
@@ -320,6 +328,7 @@ impl Inversion {
                     fresh = true;
                 }
                 let mut lambda = 1e-9;
+                let mut rejected = 0;
                 let mut rn = Vec::new();
                 let tol_cost = (opt.tol_rms_mm / 1000.0).powi(2) * n_present as f64;
                 let tracked_cost = |r: &[f64]| tracking_cost(r, n3.min(r.len()));
@@ -393,9 +402,13 @@ impl Inversion {
                         if rel < 1e-3 {
                             break;
                         }
-                    } else if !fresh {
+                    } else if !fresh && rejected >= 1 {
+                        // two rejections with a carried-over Jacobian: refresh it (7 evaluations)
                         *jac = fd(&mut pb, &x, &r);
                         fresh = true;
+                    } else if !fresh {
+                        rejected += 1;
+                        lambda = (lambda * 100.0).max(1e-3);
                     } else {
                         lambda *= 10.0;
                         if lambda > 1e6 {
