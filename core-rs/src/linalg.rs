@@ -9,8 +9,9 @@
 //! (faer, nalgebra-sparse without ordering, sprs-ldl with RCM only) either pull a large dependency
 //! into a wasm module that must stay under 1 MB or give envelope fill that grows as N^1.5 on a
 //! surface mesh. The factorisation below is the classic up-looking algorithm (Davis, "Direct Methods
-//! for Sparse Linear Systems", cs_chol/cs_ereach/cs_etree) with a geometric nested-dissection ordering
-//! (the rest positions are known), which keeps the factor's fill near N log N on a surface.
+//! for Sparse Linear Systems", cs_chol/cs_ereach/cs_etree) with the better (fewer non-zeros) of two
+//! fill-reducing orderings: a geometric nested dissection (the rest positions are known) and a plain
+//! minimum degree.
 
 use crate::error::{CoreError, Result};
 use glam::DVec3;
@@ -83,6 +84,84 @@ fn nested_dissection(ids: &mut Vec<u32>, pos: &[DVec3], adj: &[Vec<u32>], out: &
     out.extend_from_slice(&sep);
 }
 
+/// Minimum-degree ordering on the explicit elimination graph (lowest id on ties, so deterministic):
+/// each step eliminates a node of least degree and joins its neighbours into a clique. Quadratic in the
+/// worst case, fine for the few thousand nodes of a face and done once per model.
+fn minimum_degree(adj: &[Vec<u32>]) -> Vec<u32> {
+    let n = adj.len();
+    let mut g: Vec<std::collections::BTreeSet<u32>> = adj.iter().map(|v| v.iter().copied().collect()).collect();
+    let mut alive = vec![true; n];
+    let mut order = Vec::with_capacity(n);
+    // buckets by degree for the selection
+    let mut by_degree: std::collections::BTreeSet<(usize, u32)> = (0..n).map(|i| (g[i].len(), i as u32)).collect();
+    while let Some(&(d, v)) = by_degree.iter().next() {
+        by_degree.remove(&(d, v));
+        let v = v as usize;
+        alive[v] = false;
+        order.push(v as u32);
+        let nb: Vec<u32> = g[v].iter().copied().filter(|&u| alive[u as usize]).collect();
+        for &u in &nb {
+            let u = u as usize;
+            by_degree.remove(&(g[u].len(), u as u32));
+            g[u].remove(&(v as u32));
+        }
+        for (i, &a) in nb.iter().enumerate() {
+            for &b in &nb[i + 1..] {
+                g[a as usize].insert(b);
+                g[b as usize].insert(a);
+            }
+        }
+        for &u in &nb {
+            by_degree.insert((g[u as usize].len(), u));
+        }
+        g[v].clear();
+    }
+    order
+}
+
+/// Non-zeros of the Cholesky factor for an ordering (symbolic elimination via the elimination tree's
+/// row counts; cheap enough to compare orderings).
+fn factor_nnz(adj: &[Vec<u32>], perm: &[u32]) -> usize {
+    let n = adj.len();
+    let mut inv = vec![0u32; n];
+    for (new, &old) in perm.iter().enumerate() {
+        inv[old as usize] = new as u32;
+    }
+    const NONE: u32 = u32::MAX;
+    let mut parent = vec![NONE; n];
+    let mut anc = vec![NONE; n];
+    let mut flag = vec![NONE; n];
+    let mut nnz = 0usize;
+    for k in 0..n {
+        let old = perm[k] as usize;
+        flag[k] = k as u32;
+        nnz += 1;
+        for &j in &adj[old] {
+            let mut i = inv[j as usize];
+            if i as usize >= k {
+                continue;
+            }
+            // etree with path compression
+            let mut t = i;
+            while t != NONE && (t as usize) < k {
+                let next = anc[t as usize];
+                anc[t as usize] = k as u32;
+                if next == NONE {
+                    parent[t as usize] = k as u32;
+                }
+                t = next;
+            }
+            // row pattern of L(k, :): walk up from i until a node already flagged for this row
+            while flag[i as usize] != k as u32 {
+                flag[i as usize] = k as u32;
+                nnz += 1;
+                i = parent[i as usize];
+            }
+        }
+    }
+    nnz
+}
+
 impl SparseCholesky {
     /// Factorises `a` (n × n) using `pos` (one point per row) for the ordering.
     pub fn new(a: &SymmetricTriplets, pos: &[DVec3]) -> Result<Self> {
@@ -96,10 +175,13 @@ impl SparseCholesky {
             adj[j as usize].push(i);
         }
         let mut ids: Vec<u32> = (0..n as u32).collect();
-        let mut perm = Vec::with_capacity(n);
+        let mut nd = Vec::with_capacity(n);
         let mut mark = vec![0u32; n];
         let mut stamp = 0;
-        nested_dissection(&mut ids, pos, &adj, &mut perm, &mut mark, &mut stamp);
+        nested_dissection(&mut ids, pos, &adj, &mut nd, &mut mark, &mut stamp);
+        // keep whichever ordering fills the factor less
+        let md = minimum_degree(&adj);
+        let perm = if factor_nnz(&adj, &md) < factor_nnz(&adj, &nd) { md } else { nd };
         let mut inv = vec![0u32; n];
         for (new, &old) in perm.iter().enumerate() {
             inv[old as usize] = new as u32;
