@@ -76,9 +76,14 @@ pub struct Table2 {
 
 /// Runs Experiment 1 on the default face with the given inversion options.
 pub fn experiment1(opt: &InversionOptions) -> Result<Experiment1> {
+    experiment1_frames(opt, 36)
+}
+
+/// Experiment 1 on the first `frames` (≤ 36) samples of the wave.
+pub fn experiment1_frames(opt: &InversionOptions, frames: usize) -> Result<Experiment1> {
     let model = Model::new(&ModelConfig::default())?;
     let rest = model.rest_state();
-    let wave = triangle_wave();
+    let wave: Vec<f64> = triangle_wave().into_iter().take(frames.clamp(3, 36)).collect();
     let synth: Vec<[f64; NC]> = wave.iter().map(|&w| [w; NC]).collect();
     let jaw = vec![0.0; wave.len()];
     let original = replay(&model, &rest, &synth, &jaw)?;

@@ -55,3 +55,14 @@ fn missing_markers_drop_out_and_cancel_keeps_what_is_done() {
     assert!(r.commands.iter().flatten().all(|u| u.abs() < 1e-6), "{:?}", r.commands);
     let _ = NC;
 }
+
+#[test]
+fn powell_follows_the_first_nine_frames_of_experiment1() {
+    // the rising ramp, the top of the triangle (commands on the box's bound) and the start of the fall,
+    // where NR's line tolerance (2e-4) let Powell drift off the true commands (0.013 then 0.061 mm)
+    let r = facedyn_core::experiment::experiment1_frames(&InversionOptions::new(Solver::Powell, Constraint::Bounds), 9).unwrap();
+    assert_eq!(r.frames, 9, "{:?}", r.stopped);
+    let worst = r.frames_report.iter().map(|f| f.0).fold(0.0, f64::max);
+    assert!(worst < 0.01, "worst frame RMS {worst} mm");
+    assert!(r.commands.iter().flatten().all(|u| (0.0..=1.0).contains(u)));
+}

@@ -145,6 +145,7 @@ fn run() -> Result<(), String> {
             opt.w_size = a.number("--w-size", 0.0)?;
             opt.w_change = a.number("--w-change", 0.0)?;
             opt.powell_ftol = a.number("--ftol", opt.powell_ftol)?;
+            opt.powell_line_tol = a.number("--line-tol", opt.powell_line_tol)?;
             if let Some(m) = a.value("--max-evals") {
                 opt.max_evals_per_frame = m.parse().map_err(|_| format!("--max-evals: not a count: {m}"))?;
             }
@@ -152,7 +153,11 @@ fn run() -> Result<(), String> {
                 return Err("--w-size and --w-change must be >= 0".into());
             }
             let t0 = Instant::now();
-            let r = facedyn_core::experiment::experiment1(&opt).map_err(core)?;
+            let frames = a.number("--frames", 36.0)?;
+            if !(3.0..=36.0).contains(&frames) {
+                return Err("--frames: 3 to 36".into());
+            }
+            let r = facedyn_core::experiment::experiment1_frames(&opt, frames as usize).map_err(core)?;
             let seconds = t0.elapsed().as_secs_f64();
             if json {
                 let mut v = serde_json::to_value(&r).map_err(|e| e.to_string())?;

@@ -51,6 +51,11 @@ pub struct InversionOptions {
     pub w_change: f64,
     /// Powell's fractional tolerance on a sweep's cost decrease (NR ftol). Default 1e-8.
     pub powell_ftol: f64,
+    /// Powell's fractional line-search tolerance. Default 1e-6, not NR linmin's 2e-4: on Experiment 1,
+    /// 2e-4 let Powell settle, from the first frame past the command bound, on command mixes off the
+    /// true path (RMS 0.013 mm, then growing to 0.5 mm as the filter state drifted); at 1e-6 it stays on
+    /// it (≤ 0.0001 mm). MODEL.md 7.3 advises 1e-5–1e-6 for 7-D activations.
+    pub powell_line_tol: f64,
     /// Evaluation cap per frame (Powell default 4000, Gauss-Newton 40).
     pub max_evals_per_frame: usize,
     /// Gauss-Newton stops a frame once its tracking RMS is below this (mm). Default 0 (off): on
@@ -74,6 +79,7 @@ impl InversionOptions {
             w_size: 0.0,
             w_change: 0.0,
             powell_ftol: 1e-8,
+            powell_line_tol: 1e-6,
             max_evals_per_frame: if solver == Solver::Powell { 4000 } else { 40 },
             tol_rms_mm: 0.0,
             divergence_rms_mm: 20.0,
@@ -264,7 +270,7 @@ impl Inversion {
                 };
                 let po = PowellOptions {
                     ftol: opt.powell_ftol,
-                    line_tol: 2e-4,
+                    line_tol: opt.powell_line_tol,
                     max_iter: 200,
                     bounds: if opt.constraint == Constraint::Bounds { Some((vec![lo; NC], vec![hi; NC])) } else { None },
                 };
