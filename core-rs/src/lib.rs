@@ -23,6 +23,7 @@ pub mod hill;
 pub mod integrator;
 pub mod linalg;
 pub mod inversion;
+pub mod io;
 pub mod mesh;
 pub mod metrics;
 pub mod model;

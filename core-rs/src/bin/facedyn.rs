@@ -18,6 +18,7 @@ commands:
   experiment1 [--solver powell|gauss-newton] [--constraint none|positive|bounds] [--w-size W] [--w-change W] [--json]
                                           PM Experiment 1: Tables I-III beside the paper's
   bench-inversion                         Experiment 1 per solver: evals, ms per frame, over_forward (JSON)
+  import FILE [--format auto|trc] [--json] marker file summary (TRC so far)
   study-dt [--json] [--config FILE]       integrator step study (deviation from a 96-substep reference)";
 
 struct Args {
@@ -203,6 +204,37 @@ fn run() -> Result<(), String> {
             }
             out.insert("forward_ms_per_frame".into(), serde_json::json!(fwd));
             println!("{}", serde_json::Value::Object(out));
+        }
+        "import" => {
+            let Some(path) = a.rest.first().filter(|p| !p.starts_with("--")).cloned() else {
+                return Err("import: give a file: facedyn import FILE [--format auto|trc] [--json]".into());
+            };
+            let bytes = std::fs::read(&path).map_err(|e| format!("{path}: {e}"))?;
+            if bytes.is_empty() {
+                return Err(format!("{path}: the file is empty (0 bytes)"));
+            }
+            let format = a.value("--format").unwrap_or_else(|| "auto".into());
+            let is_trc = match format.as_str() {
+                "trc" => true,
+                "auto" => bytes.starts_with(b"PathFileType") || bytes.get(..200).is_some_and(|h| String::from_utf8_lossy(h).trim_start().starts_with("PathFileType")),
+                "c3d" | "ndi" | "csv" => return Err(format!("{path}: the {format} importer is not written yet (issue #4); TRC is supported")),
+                o => return Err(format!("--format: expected auto, trc, c3d, ndi or csv, got `{o}`")),
+            };
+            if !is_trc {
+                return Err(format!("{path}: not recognised as TRC (it does not start with `PathFileType`); C3D, NDI and CSV importers are not written yet (issue #4)"));
+            }
+            let text = String::from_utf8(bytes).map_err(|e| format!("{path}: not UTF-8 text at byte {}", e.utf8_error().valid_up_to()))?;
+            let t = facedyn_core::io::trc::read(&text).map_err(|e| format!("{path}: {e}"))?;
+            let out = serde_json::json!({"format": "trc", "markers": t.markers(), "frames": t.frames(), "rate_hz": t.rate_hz,
+                "units": t.units.as_str(), "missing_samples": t.missing_samples(), "names": t.names, "warnings": t.warnings});
+            if json {
+                println!("{out}");
+            } else {
+                println!("{path}: TRC, {} markers, {} frames at {} Hz, {}, {} missing samples", t.markers(), t.frames(), t.rate_hz, t.units.as_str(), t.missing_samples());
+                for w in &t.warnings {
+                    println!("  warning: {w}");
+                }
+            }
         }
         "help" | "--help" | "-h" => println!("{USAGE}"),
         other => return Err(format!("unknown command `{other}`\n{USAGE}")),
