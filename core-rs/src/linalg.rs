@@ -119,6 +119,22 @@ fn minimum_degree(adj: &[Vec<u32>]) -> Vec<u32> {
     order
 }
 
+const NONE: u32 = u32::MAX;
+
+/// One step of Liu's elimination-tree algorithm with path compression: row k has an entry in column i
+/// (i < k), so every root on i's path becomes a child of k.
+fn etree_link(parent: &mut [u32], anc: &mut [u32], i: u32, k: u32) {
+    let mut t = i;
+    while t != NONE && t < k {
+        let next = anc[t as usize];
+        anc[t as usize] = k;
+        if next == NONE {
+            parent[t as usize] = k;
+        }
+        t = next;
+    }
+}
+
 /// Non-zeros of the Cholesky factor for an ordering (symbolic elimination via the elimination tree's
 /// row counts; cheap enough to compare orderings).
 fn factor_nnz(adj: &[Vec<u32>], perm: &[u32]) -> usize {
@@ -127,7 +143,6 @@ fn factor_nnz(adj: &[Vec<u32>], perm: &[u32]) -> usize {
     for (new, &old) in perm.iter().enumerate() {
         inv[old as usize] = new as u32;
     }
-    const NONE: u32 = u32::MAX;
     let mut parent = vec![NONE; n];
     let mut anc = vec![NONE; n];
     let mut flag = vec![NONE; n];
@@ -141,16 +156,7 @@ fn factor_nnz(adj: &[Vec<u32>], perm: &[u32]) -> usize {
             if i as usize >= k {
                 continue;
             }
-            // etree with path compression
-            let mut t = i;
-            while t != NONE && (t as usize) < k {
-                let next = anc[t as usize];
-                anc[t as usize] = k as u32;
-                if next == NONE {
-                    parent[t as usize] = k as u32;
-                }
-                t = next;
-            }
+            etree_link(&mut parent, &mut anc, i, k as u32);
             // row pattern of L(k, :): walk up from i until a node already flagged for this row
             while flag[i as usize] != k as u32 {
                 flag[i as usize] = k as u32;
@@ -207,20 +213,11 @@ impl SparseCholesky {
         }
         let diag: Vec<f64> = (0..n).map(|k| a.diag[perm[k] as usize]).collect();
         // elimination tree (Liu), with path compression through `anc`
-        const NONE: u32 = u32::MAX;
         let mut parent = vec![NONE; n];
         let mut anc = vec![NONE; n];
         for k in 0..n {
             for &(i0, _) in &cols[k] {
-                let mut i = i0;
-                while i != NONE && (i as usize) < k {
-                    let next = anc[i as usize];
-                    anc[i as usize] = k as u32;
-                    if next == NONE {
-                        parent[i as usize] = k as u32;
-                    }
-                    i = next;
-                }
+                etree_link(&mut parent, &mut anc, i0, k as u32);
             }
         }
         // row patterns via ereach: count entries per column
