@@ -487,7 +487,6 @@ impl Model {
             weights.iter_mut().for_each(|w| *w /= s);
             Zone { nodes, weights }
         };
-        let zone_point = |z: &Zone, x: &[DVec3]| z.nodes.iter().zip(&z.weights).map(|(&n, &w)| x[n as usize] * w).sum::<DVec3>();
         let mut muscles = Vec::new();
         for def in &cfg.muscles {
             for side in ["R", "L"] {
@@ -502,7 +501,7 @@ impl Model {
                     }
                     MuscleKind::Sphincter => (None, def.chain.iter().map(|&c| zone(m(c), r)).collect()),
                 };
-                let pts: Vec<DVec3> = zones.iter().map(|z| zone_point(z, &rest)).collect();
+                let pts: Vec<DVec3> = zones.iter().map(|z| Self::zone_point(z, &rest)).collect();
                 let l_opt = match origin {
                     Some(o) => (rest[o as usize] - pts[0]).length(),
                     None => pts.windows(2).map(|w| (w[1] - w[0]).length()).sum(),

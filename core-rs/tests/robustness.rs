@@ -1,25 +1,14 @@
 //! Stability, determinism, snapshots and bad configs (issue #2 "Must show").
 use facedyn_core::{CoreError, Face, ModelConfig, NC};
 
-fn splitmix(seed: &mut u64) -> f64 {
-    *seed = seed.wrapping_add(0x9E3779B97F4A7C15);
-    let mut z = *seed;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
-    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-}
-
-/// 10 s of random commands in [0, 1] changed every frame and a random-walk jaw (0-17 degrees).
+/// 10 s of random commands in [0, 1] changed every frame and a random-walk jaw (0-17 degrees): the
+/// shared drive of `probe::random_drive`.
 fn random_run(cfg: &ModelConfig, frames: usize, seed: u64) -> (Face, Vec<f64>) {
     let mut face = Face::new(cfg).unwrap();
-    let mut s = seed;
-    let mut jaw: f64 = 0.0;
+    let (cmds, jaws) = facedyn_core::probe::random_drive(frames, seed, face.model.jaw.range[1]);
     let mut energy = Vec::with_capacity(frames);
-    for _ in 0..frames {
-        let mut c = [0.0; NC];
-        c.iter_mut().for_each(|v| *v = splitmix(&mut s));
-        jaw = (jaw + (splitmix(&mut s) - 0.5) * 0.02).clamp(0.0, 0.3);
-        face.step_frame(&c, jaw).unwrap();
+    for k in 0..frames {
+        face.step_frame(&cmds[k], jaws[k]).unwrap();
         energy.push(face.model.energy(&face.state));
     }
     (face, energy)
