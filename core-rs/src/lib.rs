@@ -27,6 +27,7 @@ pub mod io;
 pub mod mesh;
 pub mod metrics;
 pub mod model;
+pub mod pipeline;
 pub mod probe;
 #[cfg(feature = "wasm")]
 pub mod wasm;

@@ -18,7 +18,14 @@ commands:
   experiment1 [--solver powell|gauss-newton] [--constraint none|positive|bounds] [--w-size W] [--w-change W] [--json]
                                           PM Experiment 1: Tables I-III beside the paper's
   bench-inversion                         Experiment 1 per solver: evals, ms per frame, over_forward (JSON)
-  import FILE [--format auto|trc] [--json] marker file summary (TRC so far)
+  import FILE [--format auto|c3d|trc|ndi|ndi-float|csv] [--rate HZ] [--json]
+                                          marker file summary (format sniffed from the content)
+  prepare FILE [--head A,B,C] [--jaw A,B] [--held-out A,B] [--track A:node,B:node] [--rate HZ]
+          [--fill-gaps N] [--lowpass HZ] [--frames FIRST:LAST] [--amplitude X] [--time-scale X]
+          [--options FILE.json] [--out FILE.csv] [--json]
+                                          head motion, gaps, resampling, registration, correspondences
+  invert FILE [prepare options] [--solver S] [--constraint C] [--w-size W] [--w-change W] [--json]
+                                          prepare, invert every frame, replay, per-marker correlations
   study-dt [--json] [--config FILE]       integrator step study (deviation from a 96-substep reference)";
 
 struct Args {
@@ -46,6 +53,80 @@ fn load_config(a: &Args) -> Result<ModelConfig, String> {
             let text = std::fs::read_to_string(&p).map_err(|e| format!("{p}: {e}"))?;
             ModelConfig::from_json(&text).map_err(|e| format!("{p}: {e}"))
         }
+    }
+}
+
+fn read_marker_file(a: &Args, cmd: &str) -> Result<(String, facedyn_core::io::Format, facedyn_core::io::Trajectory), String> {
+    let Some(path) = a.rest.first().filter(|p| !p.starts_with("--")).cloned() else {
+        return Err(format!("{cmd}: give a file: facedyn {cmd} FILE [options]"));
+    };
+    let bytes = std::fs::read(&path).map_err(|e| format!("{path}: {e}"))?;
+    let format = facedyn_core::io::Format::parse(&a.value("--format").unwrap_or_else(|| "auto".into())).map_err(|e| format!("--format: {e}"))?;
+    let csv = facedyn_core::io::csv::CsvOptions { rate_hz: a.value("--file-rate").map(|v| v.parse::<f64>().map_err(|_| format!("--file-rate: not a number: {v}"))).transpose()?, units: None };
+    let (f, t) = facedyn_core::io::read_bytes(&bytes, format, &csv).map_err(|e| format!("{path}: {e}"))?;
+    Ok((path, f, t))
+}
+
+fn names(a: &Args, flag: &str) -> Vec<String> {
+    a.value(flag).map(|v| v.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect()).unwrap_or_default()
+}
+
+fn prepare_options(a: &Args) -> Result<facedyn_core::io::prepare::PrepareOptions, String> {
+    let mut o: facedyn_core::io::prepare::PrepareOptions = match a.value("--options") {
+        Some(p) => {
+            let text = std::fs::read_to_string(&p).map_err(|e| format!("{p}: {e}"))?;
+            let de = &mut serde_json::Deserializer::from_str(&text);
+            serde_path_to_error::deserialize(de).map_err(|e| format!("{p}: at `{}`: {}", e.path(), e.inner()))?
+        }
+        None => Default::default(),
+    };
+    for (flag, field) in [("--head", &mut o.head), ("--jaw", &mut o.jaw), ("--held-out", &mut o.held_out)] {
+        let v = names(a, flag);
+        if !v.is_empty() {
+            *field = v;
+        }
+    }
+    for pair in names(a, "--track") {
+        let (m, n) = pair.rsplit_once(':').ok_or_else(|| format!("--track: `{pair}` should be MARKER:NODE"))?;
+        let node: u32 = n.parse().map_err(|_| format!("--track: node `{n}` is not a whole number"))?;
+        o.correspondences.push((m.to_string(), node));
+    }
+    if let Some(v) = a.value("--rate") {
+        o.rate_hz = Some(v.parse().map_err(|_| format!("--rate: not a number: {v}"))?);
+    }
+    if let Some(v) = a.value("--fill-gaps") {
+        o.fill_gaps = v.parse().map_err(|_| format!("--fill-gaps: not a whole number: {v}"))?;
+    }
+    if let Some(v) = a.value("--lowpass") {
+        o.lowpass_hz = Some(v.parse().map_err(|_| format!("--lowpass: not a number: {v}"))?);
+    }
+    if let Some(v) = a.value("--frames") {
+        let (x, y) = v.split_once(':').ok_or_else(|| format!("--frames: `{v}` should be FIRST:LAST"))?;
+        let p = |s: &str| s.parse::<usize>().map_err(|_| format!("--frames: `{s}` is not a whole number"));
+        o.frame_range = Some([p(x)?, p(y)?]);
+    }
+    o.amplitude = a.number("--amplitude", o.amplitude)?;
+    o.time_scale = a.number("--time-scale", o.time_scale)?;
+    Ok(o)
+}
+
+fn parse_solver(a: &Args) -> Result<facedyn_core::inversion::track::Solver, String> {
+    use facedyn_core::inversion::track::Solver;
+    match a.value("--solver").as_deref() {
+        None | Some("gauss-newton") | Some("gn") => Ok(Solver::GaussNewton),
+        Some("powell") => Ok(Solver::Powell),
+        Some(o) => Err(format!("--solver: expected powell or gauss-newton, got `{o}`")),
+    }
+}
+
+fn parse_constraint(a: &Args, default: facedyn_core::inversion::track::Constraint) -> Result<facedyn_core::inversion::track::Constraint, String> {
+    use facedyn_core::inversion::track::Constraint;
+    match a.value("--constraint").as_deref() {
+        None => Ok(default),
+        Some("bounds") => Ok(Constraint::Bounds),
+        Some("positive") => Ok(Constraint::Positive),
+        Some("none") => Ok(Constraint::None),
+        Some(o) => Err(format!("--constraint: expected none, positive or bounds, got `{o}`")),
     }
 }
 
@@ -130,18 +211,8 @@ fn run() -> Result<(), String> {
         }
         "experiment1" => {
             use facedyn_core::inversion::track::{Constraint, InversionOptions, Solver};
-            let solver = match a.value("--solver").as_deref() {
-                None | Some("gauss-newton") => Solver::GaussNewton,
-                Some("powell") => Solver::Powell,
-                Some(o) => return Err(format!("--solver: expected powell or gauss-newton, got `{o}`")),
-            };
-            let constraint = match a.value("--constraint").as_deref() {
-                None => if solver == Solver::Powell { Constraint::None } else { Constraint::Bounds },
-                Some("none") => Constraint::None,
-                Some("positive") => Constraint::Positive,
-                Some("bounds") => Constraint::Bounds,
-                Some(o) => return Err(format!("--constraint: expected none, positive or bounds, got `{o}`")),
-            };
+            let solver = parse_solver(&a)?;
+            let constraint = parse_constraint(&a, if solver == Solver::Powell { Constraint::None } else { Constraint::Bounds })?;
             let mut opt = InversionOptions::new(solver, constraint);
             opt.w_size = a.number("--w-size", 0.0)?;
             opt.w_change = a.number("--w-change", 0.0)?;
@@ -206,34 +277,100 @@ fn run() -> Result<(), String> {
             println!("{}", serde_json::Value::Object(out));
         }
         "import" => {
-            let Some(path) = a.rest.first().filter(|p| !p.starts_with("--")).cloned() else {
-                return Err("import: give a file: facedyn import FILE [--format auto|trc] [--json]".into());
-            };
-            let bytes = std::fs::read(&path).map_err(|e| format!("{path}: {e}"))?;
-            if bytes.is_empty() {
-                return Err(format!("{path}: the file is empty (0 bytes)"));
-            }
-            let format = a.value("--format").unwrap_or_else(|| "auto".into());
-            let is_trc = match format.as_str() {
-                "trc" => true,
-                "auto" => bytes.starts_with(b"PathFileType") || bytes.get(..200).is_some_and(|h| String::from_utf8_lossy(h).trim_start().starts_with("PathFileType")),
-                "c3d" | "ndi" | "csv" => return Err(format!("{path}: the {format} importer is not written yet (issue #4); TRC is supported")),
-                o => return Err(format!("--format: expected auto, trc, c3d, ndi or csv, got `{o}`")),
-            };
-            if !is_trc {
-                return Err(format!("{path}: not recognised as TRC (it does not start with `PathFileType`); C3D, NDI and CSV importers are not written yet (issue #4)"));
-            }
-            let text = String::from_utf8(bytes).map_err(|e| format!("{path}: not UTF-8 text at byte {}", e.utf8_error().valid_up_to()))?;
-            let t = facedyn_core::io::trc::read(&text).map_err(|e| format!("{path}: {e}"))?;
-            let out = serde_json::json!({"format": "trc", "markers": t.markers(), "frames": t.frames(), "rate_hz": t.rate_hz,
-                "units": t.units.as_str(), "missing_samples": t.missing_samples(), "names": t.names, "warnings": t.warnings});
+            let (path, fmt, t) = read_marker_file(&a, "import")?;
+            let out = facedyn_core::io::summary_json(fmt, &t);
             if json {
                 println!("{out}");
             } else {
-                println!("{path}: TRC, {} markers, {} frames at {} Hz, {}, {} missing samples", t.markers(), t.frames(), t.rate_hz, t.units.as_str(), t.missing_samples());
+                println!("{path}: {}, {} markers, {} frames at {} Hz, {}, {} missing samples", fmt.as_str(), t.markers(), t.frames(), t.rate_hz, t.units.as_str(), t.missing_samples());
                 for w in &t.warnings {
                     println!("  warning: {w}");
                 }
+            }
+        }
+        "prepare" => {
+            let (path, _fmt, t) = read_marker_file(&a, "prepare")?;
+            let opts = prepare_options(&a)?;
+            let face = Face::new(&load_config(&a)?).map_err(core)?;
+            let p = facedyn_core::io::prepare::prepare(&t, &face.model, &opts).map_err(|e| format!("{path}: {e}"))?;
+            if let Some(out) = a.value("--out") {
+                let tr = facedyn_core::io::Trajectory { names: p.names.clone(), rate_hz: p.rate_hz, units: facedyn_core::io::Units::Mm, data: p.data.iter().map(|v| v * 1e3).collect(), warnings: vec![] };
+                std::fs::write(&out, facedyn_core::io::csv::write(&tr)).map_err(|e| format!("{out}: {e}"))?;
+            }
+            let mut v = serde_json::to_value(&p).map_err(|e| e.to_string())?;
+            v["head_residual_mm_per_frame"] = serde_json::json!(p.head_residual_mm.iter().map(|x| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null }).collect::<Vec<_>>());
+            if json {
+                println!("{v}");
+            } else {
+                println!("{path}: {} markers, {} frames at {} Hz after preparation", p.names.len(), p.frames, p.rate_hz);
+                for s in &p.steps {
+                    println!("  {s}");
+                }
+                if !p.head_residual_mm.is_empty() {
+                    let h = &p.head_residual;
+                    println!("  head-fit residual (mm): min {:.3}, median {:.3}, p95 {:.3}, max {:.3}", h.min, h.median, h.p95, h.max);
+                }
+                println!("  gaps: {}", p.gaps.len());
+                for g in p.gaps.iter().take(20) {
+                    println!("    {} from frame {} for {} frames{}", g.marker, g.first, g.length, if g.filled { " (filled)" } else { "" });
+                }
+                for c in &p.correspondences {
+                    println!("  {:<16} node {:>3}  {:>6.2} mm  {:?}", c.name, c.node, c.distance_mm, c.role);
+                }
+                for w in &p.warnings {
+                    println!("  warning: {w}");
+                }
+            }
+        }
+        "invert" => {
+            use facedyn_core::inversion::track::{invert, InversionOptions, Targets};
+            use facedyn_core::io::prepare::Role;
+            let (path, _fmt, t) = read_marker_file(&a, "invert")?;
+            let opts = prepare_options(&a)?;
+            let face = Face::new(&load_config(&a)?).map_err(core)?;
+            let model = &face.model;
+            let p = facedyn_core::io::prepare::prepare(&t, model, &opts).map_err(|e| format!("{path}: {e}"))?;
+            let solver = parse_solver(&a)?;
+            let constraint = parse_constraint(&a, facedyn_core::inversion::track::Constraint::Bounds)?;
+            let mut io = InversionOptions::new(solver, constraint);
+            io.w_size = a.number("--w-size", 0.0)?;
+            io.w_change = a.number("--w-change", 0.0)?;
+            let tracked = p.pairs(Role::Tracked);
+            let held = p.pairs(Role::HeldOut);
+            let traj: Vec<Vec<glam::DVec3>> = (0..p.frames).map(|f| p.frame(f)).collect();
+            let pos = facedyn_core::pipeline::targets(&traj, &tracked);
+            let nodes: Vec<u32> = tracked.iter().map(|c| c.1).collect();
+            let t0 = Instant::now();
+            let r = invert(model, &model.rest_state(), &Targets { nodes: &nodes, positions: &pos, jaw: &p.jaw }, &io, &mut |rep| {
+                if !json && (rep.frame + 1) % 50 == 0 {
+                    eprintln!("  frame {} RMS {:.3} mm, {} evals", rep.frame + 1, rep.rms_mm, rep.evals);
+                }
+                true
+            })
+            .map_err(core)?;
+            let secs = t0.elapsed().as_secs_f64();
+            let rms: Vec<f64> = r.reports.iter().map(|x| x.rms_mm).collect();
+            let ev = facedyn_core::pipeline::evaluate(model, &traj, &p.names, &p.jaw, &r.commands, &rms, &tracked, &held).map_err(core)?;
+            let n = r.commands.len().max(1);
+            let out = serde_json::json!({"file": path, "frames": r.commands.len(), "total_frames": p.frames, "seconds": secs,
+                "frames_per_second": r.commands.len() as f64 / secs, "evals_per_frame": r.evals as f64 / n as f64, "stopped": r.stopped,
+                "evaluation": ev, "preparation": {"steps": p.steps, "registration": p.registration, "head_residual": p.head_residual, "jaw_deg": p.jaw_deg, "warnings": p.warnings}});
+            if json {
+                println!("{out}");
+            } else {
+                println!("{path}: {} of {} frames inverted in {secs:.1} s ({:.1} frames/s), {:.1} evals/frame", r.commands.len(), p.frames, r.commands.len() as f64 / secs, r.evals as f64 / n as f64);
+                if let Some(s) = &r.stopped {
+                    println!("  stopped: {s}");
+                }
+                if let Some(t3) = &ev.table3 {
+                    println!("  RMS (mm): min {:.3} q1 {:.3} median {:.3} q3 {:.3} max {:.3}; movement {:.2} mm", t3.min, t3.q1, t3.median, t3.q3, t3.max, t3.movement);
+                }
+                for (label, list) in [("tracked", &ev.tracked), ("held-out", &ev.held_out)] {
+                    for f in list.iter() {
+                        println!("  {label:<9} {:<14} node {:>3}  rho {}  rms {}", f.marker, f.node, f.rho.map(|x| format!("{x:.3}")).unwrap_or("-".into()), f.rms_mm.map(|x| format!("{x:.2} mm")).unwrap_or("-".into()));
+                    }
+                }
+                println!("  mean rho: tracked {}, held-out {}", ev.mean_rho_tracked.map(|x| format!("{x:.3}")).unwrap_or("-".into()), ev.mean_rho_held_out.map(|x| format!("{x:.3}")).unwrap_or("-".into()));
             }
         }
         "help" | "--help" | "-h" => println!("{USAGE}"),

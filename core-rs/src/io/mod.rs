@@ -1,12 +1,18 @@
-//! Marker data in: one trajectory type and an adapter per format (issue #4; TRC so far).
+//! Marker data in: one trajectory type, an adapter per format (C3D, TRC, NDI export and float file,
+//! CSV) chosen by content sniffing, and the preparation steps (head motion, gaps, resampling,
+//! registration to the model) in [`prepare`].
 
+pub mod c3d;
+pub mod csv;
+pub mod ndi;
+pub mod prepare;
 pub mod trc;
 
 use crate::error::{CoreError, Result};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Length unit of a recording.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Units {
     /// Millimetres.
@@ -99,4 +105,150 @@ impl Trajectory {
         }
         Ok(())
     }
+}
+
+/// Rejects empty and duplicate marker names (the reason, for the caller to place).
+pub(crate) fn check_names(names: &[String]) -> std::result::Result<(), String> {
+    let mut seen = std::collections::BTreeSet::new();
+    for (k, n) in names.iter().enumerate() {
+        if n.trim().is_empty() {
+            return Err(format!("marker {} has an empty name", k + 1));
+        }
+        if !seen.insert(n.as_str()) {
+            return Err(format!("duplicate marker name `{n}`"));
+        }
+    }
+    Ok(())
+}
+
+/// Parses coordinate cells (empty or `NaN` = missing; a marker with any missing axis is missing as a
+/// whole) onto `out`. `fail(index, why)` places an error.
+pub(crate) fn parse_cells(cells: &[&str], out: &mut Vec<f64>, fail: impl Fn(usize, String) -> CoreError) -> Result<()> {
+    for (k, tri) in cells.chunks(3).enumerate() {
+        let mut p = [0.0; 3];
+        let mut missing = false;
+        for (a, cell) in tri.iter().enumerate() {
+            let s = cell.trim().trim_matches('"');
+            if s.is_empty() || s.eq_ignore_ascii_case("nan") {
+                missing = true;
+                continue;
+            }
+            let v: f64 = s.parse().map_err(|_| fail(3 * k + a, format!("not a number: `{}`", s.chars().take(40).collect::<String>())))?;
+            if !v.is_finite() {
+                return Err(fail(3 * k + a, format!("`{s}` is not a finite coordinate")));
+            }
+            p[a] = v;
+        }
+        out.extend_from_slice(if missing { &[f64::NAN; 3] } else { &p });
+    }
+    Ok(())
+}
+
+/// A marker file format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Format {
+    /// C3D (binary).
+    C3d,
+    /// TRC text.
+    Trc,
+    /// NDI First Principles text export.
+    NdiExport,
+    /// NDI float file (binary).
+    NdiFloat,
+    /// Wide CSV.
+    Csv,
+}
+
+impl Format {
+    /// Parses a `--format` value (`auto` → None).
+    pub fn parse(s: &str) -> Result<Option<Format>> {
+        Ok(match s {
+            "auto" => None,
+            "c3d" => Some(Format::C3d),
+            "trc" => Some(Format::Trc),
+            "ndi" | "ndi-export" | "tsv" => Some(Format::NdiExport),
+            "ndi-float" | "n3d" | "dat" => Some(Format::NdiFloat),
+            "csv" => Some(Format::Csv),
+            o => return Err(CoreError::arg("format", format!("expected auto, c3d, trc, ndi, ndi-float or csv, got `{o}`"))),
+        })
+    }
+    /// Short name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Format::C3d => "c3d",
+            Format::Trc => "trc",
+            Format::NdiExport => "ndi",
+            Format::NdiFloat => "ndi-float",
+            Format::Csv => "csv",
+        }
+    }
+}
+
+/// Largest file accepted (bytes): about 40 minutes of 60 markers at 100 Hz as text.
+pub const MAX_FILE_BYTES: usize = 512 * 1024 * 1024;
+
+/// Decides the format from the content (not the extension).
+pub fn detect(bytes: &[u8]) -> Result<Format> {
+    if bytes.is_empty() {
+        return Err(CoreError::Decode { what: "marker file".into(), reason: "the file is empty (0 bytes)".into() });
+    }
+    if bytes.len() >= 512 && bytes[1] == 0x50 && bytes[0] >= 2 {
+        let p = (bytes[0] as usize - 1) * 512 + 3;
+        if bytes.get(p).is_some_and(|b| (84..=86).contains(b)) {
+            return Ok(Format::C3d);
+        }
+    }
+    if ndi::looks_like_float_file(bytes) {
+        return Ok(Format::NdiFloat);
+    }
+    let text = as_text(bytes)?;
+    let t = text.trim_start_matches('\u{feff}').trim_start();
+    if t.starts_with("PathFileType") {
+        Ok(Format::Trc)
+    } else if ndi::looks_like_export(t) {
+        Ok(Format::NdiExport)
+    } else {
+        Ok(Format::Csv)
+    }
+}
+
+/// The bytes as UTF-8 text, or an error naming the first byte that is not text.
+fn as_text(bytes: &[u8]) -> Result<&str> {
+    match std::str::from_utf8(bytes) {
+        Ok(s) => {
+            if let Some(i) = s.bytes().position(|b| b == 0 || (b < 0x20 && !matches!(b, b'\t' | b'\n' | b'\r'))) {
+                return Err(CoreError::Decode { what: format!("marker file byte {i}"), reason: format!("binary data (byte 0x{:02x}) in what should be a text file, and not a C3D or NDI float file", bytes[i]) });
+            }
+            Ok(s)
+        }
+        Err(e) => Err(CoreError::Decode { what: format!("marker file byte {}", e.valid_up_to()), reason: "not UTF-8 text, and not a C3D or NDI float file".into() }),
+    }
+}
+
+/// Reads a marker file of the given format (or sniffed when `None`).
+pub fn read_bytes(bytes: &[u8], format: Option<Format>, csv_opts: &csv::CsvOptions) -> Result<(Format, Trajectory)> {
+    if bytes.len() > MAX_FILE_BYTES {
+        return Err(CoreError::Decode { what: "marker file".into(), reason: format!("{} bytes is over the {} MB limit", bytes.len(), MAX_FILE_BYTES >> 20) });
+    }
+    let f = match format {
+        Some(f) => f,
+        None => detect(bytes)?,
+    };
+    let t = match f {
+        Format::C3d => c3d::read(bytes)?,
+        Format::NdiFloat => ndi::read_float_file(bytes)?,
+        Format::Trc => trc::read(as_text(bytes)?)?,
+        Format::NdiExport => ndi::read_export(as_text(bytes)?)?,
+        Format::Csv => csv::read(as_text(bytes)?, csv_opts)?,
+    };
+    Ok((f, t))
+}
+
+/// The summary `facedyn import` prints.
+pub fn summary_json(format: Format, t: &Trajectory) -> serde_json::Value {
+    serde_json::json!({
+        "format": format.as_str(), "markers": t.markers(), "frames": t.frames(), "rate_hz": t.rate_hz,
+        "units": t.units.as_str(), "missing_samples": t.missing_samples(), "names": t.names, "warnings": t.warnings,
+    })
 }

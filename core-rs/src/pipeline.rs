@@ -1,0 +1,81 @@
+//! Recording → inversion → report, shared by the CLI and the wasm `Engine`: the targets of a prepared
+//! recording for a set of correspondences, and the evaluation of solved commands (replay, per-marker
+//! 3-D correlation of eq. 7 for tracked and held-out markers apart, the Table III summary).
+
+use crate::inversion::track::replay;
+use crate::metrics::{corr3, rms_summary};
+use crate::{Model, Result, NC};
+use glam::DVec3;
+use serde::Serialize;
+
+/// One marker's fit.
+#[derive(Debug, Clone, Serialize)]
+pub struct MarkerFit {
+    /// Marker name.
+    pub marker: String,
+    /// Node it is compared with.
+    pub node: u32,
+    /// 3-D correlation (eq. 7) between the marker and node trajectories (None when undefined: a
+    /// marker missing in some frame, or fewer than 3 frames).
+    pub rho: Option<f64>,
+    /// RMS distance marker – node over the frames (mm).
+    pub rms_mm: Option<f64>,
+}
+
+/// The evaluation of an inversion.
+#[derive(Debug, Clone, Serialize)]
+pub struct Evaluation {
+    /// Frames evaluated.
+    pub frames: usize,
+    /// Tracked markers.
+    pub tracked: Vec<MarkerFit>,
+    /// Held-out markers.
+    pub held_out: Vec<MarkerFit>,
+    /// Mean ρ of tracked markers (those defined).
+    pub mean_rho_tracked: Option<f64>,
+    /// Mean ρ of held-out markers.
+    pub mean_rho_held_out: Option<f64>,
+    /// Table III summary of the per-frame RMS (mm).
+    pub table3: Option<crate::metrics::RmsSummary>,
+}
+
+/// Per-frame targets of `pairs` (marker, node) from frames × markers points.
+pub fn targets(traj: &[Vec<DVec3>], pairs: &[(usize, u32)]) -> Vec<Vec<DVec3>> {
+    traj.iter().map(|f| pairs.iter().map(|&(m, _)| f[m]).collect()).collect()
+}
+
+fn fits(traj: &[Vec<DVec3>], replayed: &[Vec<DVec3>], names: &[String], pairs: &[(usize, u32)]) -> Vec<MarkerFit> {
+    let n = replayed.len();
+    pairs
+        .iter()
+        .map(|&(mk, node)| {
+            let a: Vec<DVec3> = (0..n).map(|k| traj[k][mk] * 1000.0).collect();
+            let b: Vec<DVec3> = (0..n).map(|k| replayed[k][node as usize] * 1000.0).collect();
+            let complete = a.iter().all(|p| p.is_finite());
+            let rho = if n > 2 && complete { Some(corr3(&a, &b)).filter(|r| r.is_finite()) } else { None };
+            let d: Vec<f64> = a.iter().zip(&b).filter(|(p, _)| p.is_finite()).map(|(p, q)| p.distance_squared(*q)).collect();
+            let rms_mm = if d.is_empty() { None } else { Some((d.iter().sum::<f64>() / d.len() as f64).sqrt()) };
+            MarkerFit { marker: names[mk].clone(), node, rho, rms_mm }
+        })
+        .collect()
+}
+
+fn mean(v: &[MarkerFit]) -> Option<f64> {
+    let r: Vec<f64> = v.iter().filter_map(|f| f.rho).collect();
+    if r.is_empty() {
+        None
+    } else {
+        Some(r.iter().sum::<f64>() / r.len() as f64)
+    }
+}
+
+/// Replays `commands` from rest with `jaw` and compares with the recording.
+pub fn evaluate(model: &Model, traj: &[Vec<DVec3>], names: &[String], jaw: &[f64], commands: &[[f64; NC]], rms_mm: &[f64], tracked: &[(usize, u32)], held_out: &[(usize, u32)]) -> Result<Evaluation> {
+    let n = commands.len();
+    let replayed = replay(model, &model.rest_state(), commands, &jaw[..n])?;
+    let t = fits(traj, &replayed, names, tracked);
+    let h = fits(traj, &replayed, names, held_out);
+    let tracked_mm: Vec<Vec<DVec3>> = tracked.iter().map(|&(mk, _)| (0..n).map(|k| traj[k][mk] * 1000.0).filter(|p| p.is_finite()).collect()).collect();
+    let table3 = if n > 1 && rms_mm.len() == n { Some(rms_summary(rms_mm, &tracked_mm)) } else { None };
+    Ok(Evaluation { frames: n, mean_rho_tracked: mean(&t), mean_rho_held_out: mean(&h), tracked: t, held_out: h, table3 })
+}
