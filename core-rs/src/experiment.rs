@@ -74,6 +74,15 @@ pub struct Table2 {
     pub mean_unused: f64,
 }
 
+/// Experiment 1's synthetic recording on `model`: the triangle-wave commands (frames × 7) and, per frame,
+/// the positions of the tracked then the held-out nodes (m).
+pub fn synthetic_recording(model: &Model) -> Result<(Vec<[f64; NC]>, Vec<Vec<DVec3>>)> {
+    let synth: Vec<[f64; NC]> = triangle_wave().iter().map(|&w| [w; NC]).collect();
+    let frames = replay(model, &model.rest_state(), &synth, &vec![0.0; synth.len()])?;
+    let markers = frames.iter().map(|f| TRACKED.iter().chain(HELD_OUT.iter()).map(|&n| f[n as usize]).collect()).collect();
+    Ok((synth, markers))
+}
+
 /// Runs Experiment 1 on the default face with the given inversion options.
 pub fn experiment1(opt: &InversionOptions) -> Result<Experiment1> {
     experiment1_frames(opt, 36)

@@ -37,6 +37,10 @@ pub struct Engine {
     /// (marker index, epidermal node) pairs used in the inversion and held out of it.
     tracked: Vec<(usize, u32)>,
     held_out: Vec<(usize, u32)>,
+    /// Jaw angle per loaded frame (rad).
+    jaw: Vec<f64>,
+    /// The last imported recording (file units), kept so that `prepare` can be re-run with new options.
+    raw: Option<crate::io::Trajectory>,
     inversion: Option<crate::inversion::track::Inversion>,
 }
 
@@ -65,6 +69,8 @@ impl Engine {
             rate_hz: 0.0,
             tracked: Vec::new(),
             held_out: Vec::new(),
+            jaw: Vec::new(),
+            raw: None,
             inversion: None,
         })
     }
@@ -167,8 +173,104 @@ impl Engine {
         self.rate_hz = rate_hz;
         self.tracked.clear();
         self.held_out.clear();
+        self.jaw = vec![0.0; self.traj.len()];
         self.inversion = None;
         Ok(self.traj.len() as u32)
+    }
+
+    /// Imports a marker file's bytes (`format`: "auto" sniffs the content; or c3d, trc, ndi, ndi-float,
+    /// csv; `rate_hz` > 0 is used for a CSV without a time column). Returns the summary JSON (format,
+    /// markers, frames, rate, units, missing samples, names, warnings, gaps). The recording is kept for
+    /// `prepare`; what was loaded before stays until `prepare` succeeds. Errors name line, column or byte.
+    pub fn importFile(&mut self, bytes: &[u8], format: &str, rate_hz: f64) -> Result<String, JsError> {
+        let f = crate::io::Format::parse(format).map_err(js)?;
+        let csv = crate::io::csv::CsvOptions { rate_hz: if rate_hz > 0.0 && rate_hz.is_finite() { Some(rate_hz) } else { None }, units: None };
+        let (fmt, t) = crate::io::read_bytes(bytes, f, &csv).map_err(js)?;
+        let mut v = crate::io::summary_json(fmt, &t);
+        v["gaps"] = serde_json::to_value(crate::io::prepare::find_gaps(&t)).unwrap_or_default();
+        self.raw = Some(t);
+        Ok(v.to_string())
+    }
+
+    /// Prepares the imported recording (`PrepareOptions` JSON, `{}` = defaults: no head correction, the
+    /// model's rate, least-squares registration, suggested correspondences) and loads it as the
+    /// inversion target with the suggested tracked / held-out markers and the jaw angles. Returns the
+    /// report JSON (steps, head-fit residual per frame, gaps, registration, correspondences with roles,
+    /// warnings). On error nothing loaded before is lost.
+    pub fn prepare(&mut self, options_json: &str) -> Result<String, JsError> {
+        let raw = self.raw.as_ref().ok_or_else(|| js(CoreError::arg("prepare", "import a file first")))?;
+        let de = &mut serde_json::Deserializer::from_str(options_json);
+        let o: crate::io::prepare::PrepareOptions = serde_path_to_error::deserialize(de).map_err(|e| js(CoreError::arg(&format!("options.{}", e.path()), e.inner().to_string())))?;
+        let p = crate::io::prepare::prepare(raw, &self.face.model, &o).map_err(js)?;
+        let model_rate = self.face.model.config.integrator.frame_rate_hz;
+        if (p.rate_hz - model_rate).abs() > 1e-9 {
+            return Err(js(CoreError::arg("rate_hz", format!("{} Hz; the model runs at {model_rate} Hz", p.rate_hz))));
+        }
+        self.traj = (0..p.frames).map(|f| p.frame(f)).collect();
+        self.marker_names = p.names.clone();
+        self.rate_hz = p.rate_hz;
+        self.tracked = p.pairs(crate::io::prepare::Role::Tracked);
+        self.held_out = p.pairs(crate::io::prepare::Role::HeldOut);
+        self.jaw = p.jaw.clone();
+        self.inversion = None;
+        let mut v = serde_json::to_value(&p).map_err(|e| JsError::new(&e.to_string()))?;
+        v["head_residual_mm_per_frame"] = serde_json::json!(p.head_residual_mm.iter().map(|x| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null }).collect::<Vec<_>>());
+        Ok(v.to_string())
+    }
+
+    /// Loads Experiment 1's synthetic recording (the demo): 36 frames of the triangle wave on all
+    /// muscles, markers on 11 tracked nodes (right side and midline) and 8 held-out nodes (left side),
+    /// named `n<id>`, jaw at rest. Returns `{"frames", "names", "tracked", "heldOut", "synthetic"}` (the
+    /// synthetic commands, frames × 7, for Table I).
+    pub fn loadExperiment1(&mut self) -> Result<String, JsError> {
+        use crate::experiment::{synthetic_recording, HELD_OUT, TRACKED};
+        let (synth, markers) = synthetic_recording(&self.face.model).map_err(js)?;
+        self.traj = markers;
+        self.marker_names = TRACKED.iter().chain(HELD_OUT.iter()).map(|n| format!("n{n}")).collect();
+        self.rate_hz = self.face.model.config.integrator.frame_rate_hz;
+        self.tracked = TRACKED.iter().enumerate().map(|(k, &n)| (k, n)).collect();
+        self.held_out = HELD_OUT.iter().enumerate().map(|(k, &n)| (TRACKED.len() + k, n)).collect();
+        self.jaw = vec![0.0; self.traj.len()];
+        self.inversion = None;
+        Ok(serde_json::json!({"frames": self.traj.len(), "names": self.marker_names, "tracked": self.tracked, "heldOut": self.held_out, "synthetic": synth}).to_string())
+    }
+
+    /// Fills `out` (3 × vertexCount) with the epidermis of the running inversion's last solved frame.
+    pub fn writeInversionPositions(&self, out: &mut [f32]) -> Result<(), JsError> {
+        let ns = self.face.model.ns;
+        let Some(inv) = self.inversion.as_ref() else { return Err(js(CoreError::arg("inversion", "no inversion running"))) };
+        if out.len() != 3 * ns {
+            return Err(js(CoreError::arg("out", format!("expected {} values, got {}", 3 * ns, out.len()))));
+        }
+        for (v, p) in inv.state().x[..ns].iter().enumerate() {
+            out[3 * v] = p.x as f32;
+            out[3 * v + 1] = p.y as f32;
+            out[3 * v + 2] = p.z as f32;
+        }
+        Ok(())
+    }
+
+    /// The loaded targets (model frame, metres), frames × markers × 3, NaN = missing.
+    pub fn targets(&self) -> Vec<f64> {
+        self.traj.iter().flat_map(|f| f.iter().flat_map(|p| p.to_array())).collect()
+    }
+
+    /// The jaw angle per loaded frame (rad).
+    pub fn jawSeries(&self) -> Vec<f64> {
+        self.jaw.clone()
+    }
+
+    /// Sets the jaw angle per loaded frame (rad; length = frames), e.g. from a stimulus link.
+    pub fn setJawSeries(&mut self, jaw: &[f64]) -> Result<(), JsError> {
+        if jaw.len() != self.traj.len() {
+            return Err(js(CoreError::arg("jaw", format!("{} angles for {} frames", jaw.len(), self.traj.len()))));
+        }
+        if let Some(i) = jaw.iter().position(|v| !v.is_finite()) {
+            return Err(js(CoreError::arg("jaw", format!("angle {i} is not finite"))));
+        }
+        self.jaw = jaw.to_vec();
+        self.inversion = None;
+        Ok(())
     }
 
     /// Sets `{"tracked": [[marker, node], ...], "heldOut": [[marker, node], ...]}` (epidermal node ids).
@@ -218,6 +320,24 @@ impl Engine {
         Ok(())
     }
 
+    /// Starts an inversion that continues one interrupted after `done.length / 7` frames (`done`: the
+    /// solved commands, frames × 7): they are replayed and the next `invertNextFrame` solves the frame
+    /// after them. Same options as `startInversion`.
+    pub fn resumeInversion(&mut self, options_json: &str, done: &[f64]) -> Result<(), JsError> {
+        self.startInversion(options_json)?;
+        if done.len() % NC != 0 {
+            return Err(js(CoreError::arg("done", format!("{} values is not frames × {NC}", done.len()))));
+        }
+        let cmds: Vec<[f64; NC]> = done.chunks(NC).map(|c| std::array::from_fn(|i| c[i])).collect();
+        let Some(inv) = self.inversion.take() else { return Ok(()) };
+        let opt = inv_options(&inv);
+        let nodes: Vec<u32> = self.tracked.iter().map(|t| t.1).collect();
+        let targets = crate::pipeline::targets(&self.traj, &self.tracked);
+        let rest = self.face.model.rest_state();
+        self.inversion = Some(crate::inversion::track::Inversion::resume(&self.face.model, &rest, &nodes, &opt, &cmds, &targets, &self.jaw).map_err(js)?);
+        Ok(())
+    }
+
     /// Inverts the next frame; returns its report as JSON, or "null" when every frame is done or the run
     /// stopped (see `inversionReportJson().stopped`).
     pub fn invertNextFrame(&mut self) -> Result<String, JsError> {
@@ -229,7 +349,8 @@ impl Engine {
             return Ok("null".into());
         }
         let target: Vec<DVec3> = self.tracked.iter().map(|&(mk, _)| self.traj[k][mk]).collect();
-        match inv.solve_frame(&self.face.model, &target, 0.0).map_err(js)? {
+        let jaw = self.jaw.get(k).copied().unwrap_or(0.0);
+        match inv.solve_frame(&self.face.model, &target, jaw).map_err(js)? {
             Some(rep) => serde_json::to_string(&rep).map_err(|e| JsError::new(&e.to_string())),
             None => Ok("null".into()),
         }
@@ -247,25 +368,12 @@ impl Engine {
             return Err(js(CoreError::arg("inversion", "call startInversion first")));
         };
         let cmds = &inv.result.commands;
-        let n = cmds.len();
-        let model = &self.face.model;
-        let replayed = crate::inversion::track::replay(model, &model.rest_state(), cmds, &vec![0.0; n]).map_err(js)?;
-        let corr = |list: &[(usize, u32)]| -> Vec<serde_json::Value> {
-            list.iter()
-                .map(|&(mk, node)| {
-                    let a: Vec<DVec3> = (0..n).map(|k| self.traj[k][mk] * 1000.0).collect();
-                    let b: Vec<DVec3> = (0..n).map(|k| replayed[k][node as usize] * 1000.0).collect();
-                    let rho = if n > 2 && a.iter().all(|p| p.is_finite()) { crate::metrics::corr3(&a, &b) } else { f64::NAN };
-                    serde_json::json!({"marker": self.marker_names[mk], "node": node, "rho": if rho.is_finite() { serde_json::json!(rho) } else { serde_json::Value::Null }})
-                })
-                .collect()
-        };
         let rms: Vec<f64> = inv.result.reports.iter().map(|r| r.rms_mm).collect();
-        let tracked_mm: Vec<Vec<DVec3>> = self.tracked.iter().map(|&(mk, _)| (0..n).map(|k| self.traj[k][mk] * 1000.0).filter(|p| p.is_finite()).collect()).collect();
-        let table3 = if n > 1 { serde_json::to_value(crate::metrics::rms_summary(&rms, &tracked_mm)).ok() } else { None };
+        let ev = crate::pipeline::evaluate(&self.face.model, &self.traj, &self.marker_names, &self.jaw, cmds, &rms, &self.tracked, &self.held_out).map_err(js)?;
         Ok(serde_json::json!({
-            "frames": n, "total_frames": self.traj.len(), "evals": inv.result.evals, "stopped": inv.result.stopped,
-            "rms_mm": rms, "table3": table3, "tracked": corr(&self.tracked), "held_out": corr(&self.held_out),
+            "frames": cmds.len(), "total_frames": self.traj.len(), "evals": inv.result.evals, "stopped": inv.result.stopped,
+            "rms_mm": rms, "table3": ev.table3, "tracked": ev.tracked, "held_out": ev.held_out,
+            "mean_rho_tracked": ev.mean_rho_tracked, "mean_rho_held_out": ev.mean_rho_held_out,
         })
         .to_string())
     }
@@ -404,4 +512,8 @@ impl Engine {
         self.face.restore(&s);
         Ok(())
     }
+}
+
+fn inv_options(inv: &crate::inversion::track::Inversion) -> crate::inversion::track::InversionOptions {
+    inv.options().clone()
 }

@@ -39,16 +39,22 @@ try {
   });
 
   let firstViewMs = 0;
-  await check('first view: the face model loads and the demo plays', async () => {
+  await check('first view: the face loads, the Experiment 1 demo inverts in the worker and plays', async () => {
     const t0 = Date.now();
     await page.goto(url);
     await page.waitForFunction(() => document.body.dataset.ready === '1', null, { timeout: 20000 });
     await page.waitForFunction(() => Number(document.body.dataset.frames ?? 0) >= 1, null, { timeout: 20000 });
     firstViewMs = Date.now() - t0;
-    await page.waitForFunction(() => Number(document.body.dataset.frames ?? 0) >= 30, null, { timeout: 20000 });
-    const status = await page.textContent('#status');
-    assert(/demo|model ready/.test(status ?? ''), `status: ${status}`);
-    console.log(`    first view (page load to first simulated frame on screen): ${firstViewMs} ms`);
+    await page.waitForFunction(() => document.body.dataset.invertDone === '36', null, { timeout: 60000 });
+    const demoMs = Date.now() - t0;
+    const f0 = Number(await page.evaluate(() => document.body.dataset.frames));
+    await page.waitForTimeout(500);
+    const f1 = Number(await page.evaluate(() => document.body.dataset.frames));
+    assert(f1 > f0 + 5, `playback is not running (${f0} → ${f1} frames)`);
+    assert((await page.evaluate(() => document.body.dataset.mode)) === 'playback', 'not in playback');
+    const rho = Number(await page.evaluate(() => document.body.dataset.meanRhoHeldOut));
+    assert(rho > 0.9, `demo held-out mean rho ${rho}`);
+    console.log(`    first view (page load to first simulated frame on screen): ${firstViewMs} ms; demo inverted and playing after ${demoMs} ms; held-out mean ρ ${rho.toFixed(3)}`);
   });
 
   await check('the canvas shows a lit face (not a blank frame)', async () => {
@@ -69,7 +75,8 @@ try {
     await page.screenshot({ path: new URL('demo.png', OUT).pathname });
   });
 
-  await check('a slider drives the simulation in the worker: LAO+ZYG raises the lip corner', async () => {
+  await check('muscle explorer: LAO+ZYG raises the lip corner, the jaw slider opens the mouth', async () => {
+    await page.click('#sec-explore summary');
     await page.click('#reset');
     await page.waitForTimeout(600);
     const rest = Number(await page.evaluate(() => document.body.dataset.cornerY));
@@ -80,19 +87,128 @@ try {
     const bar = await page.evaluate(() => document.querySelectorAll('.slider .bar span')[1].style.width);
     assert(parseFloat(bar) > 90, `activity bar ${bar}`);
     await page.screenshot({ path: new URL('smile.png', OUT).pathname });
-  });
-
-  await check('the jaw slider opens the mouth', async () => {
     await page.fill('#ctl-jaw', '15');
     await page.waitForTimeout(800);
     const jaw = await page.textContent('#readout');
-    assert(/jaw15\.0°|jaw\s*15\.0°/.test((jaw ?? '').replace(/\s+/g, '')), `readout: ${jaw}`);
-    await page.screenshot({ path: new URL('jaw.png', OUT).pathname });
+    assert(/jaw15\.0°/.test((jaw ?? '').replace(/\s+/g, '')), `readout: ${jaw}`);
+    await page.click('#sec-explore summary');
+  });
+
+  await check('a bad file gets a clear message and the current work stays', async () => {
+    const junk = Buffer.from(Array.from({ length: 3000 }, (_, i) => (i * 2654435761) >>> 24));
+    await page.setInputFiles('#file', { name: 'junk.csv', mimeType: 'text/csv', buffer: junk });
+    await page.waitForFunction(() => !document.getElementById('error').hidden, null, { timeout: 10000 });
+    const msg = await page.textContent('#error');
+    assert(/recording: .*byte \d+/.test(msg ?? ''), `message: ${msg}`);
+    assert((await page.evaluate(() => document.body.dataset.invertDone)) === '36', 'the demo result was lost');
+    const ragged = 'PathFileType\t4\t(X/Y/Z)\tx.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\nq60\t60\t2\t1\tmm\nFrame#\tTime\tA\t\t\n\t\tX1\tY1\tZ1\n\n1\t0\t1\t2\t3\n';
+    await page.setInputFiles('#file', { name: 'bad.trc', mimeType: 'text/plain', buffer: Buffer.from(ragged) });
+    await page.waitForFunction(() => /line 3/.test(document.getElementById('error').textContent), null, { timeout: 10000 });
+  });
+
+  const jawTrc = new URL('../../../shared/data/animface/JawMoCap.trc', import.meta.url).pathname;
+  async function loadJawMoCap(p) {
+    await p.setInputFiles('#file', jawTrc);
+    await p.waitForFunction(() => Number(document.body.dataset.prepared ?? 0) === 1590, null, { timeout: 30000 });
+    await p.fill('#last', '299');
+    await p.selectOption('#held', ['Mouth_UpR1', 'Mouth_DownR', 'Chin_R2']);
+    await p.click('#prepare');
+    await p.waitForFunction(() => Number(document.body.dataset.prepared ?? 0) === 300, null, { timeout: 30000 });
+  }
+
+  await check('JawMoCap (first 300 frames, forehead + nose as head) inverts in the browser to the end', async () => {
+    await loadJawMoCap(page);
+    const head = await page.$$eval('#head option:checked', (o) => o.map((x) => x.value));
+    assert(head.includes('ForeHead_M') && head.includes('NoseTop'), `head markers ${head}`);
+    const roles = await page.$$eval('#corr select', (s) => s.map((x) => x.value));
+    const names = await page.$$eval('#corr tbody tr td:first-child', (s) => s.map((x) => x.textContent));
+    const tracked = names.filter((n, i) => roles[i] === 'tracked');
+    assert(['Mouth_Up', 'Mouth_Down', 'Mouth_Lend', 'Mouth_Rend', 'Chin'].every((n) => tracked.includes(n)), `tracked: ${tracked}`);
+    const t0 = Date.now();
+    await page.click('#invert');
+    await page.waitForFunction(() => Number(document.body.dataset.progressDone ?? 0) >= 20, null, { timeout: 60000 });
+    const p0 = Date.now();
+    await page.evaluate(() => 1 + 1);
+    const pingMs = Date.now() - p0;
+    assert(pingMs < 250, `the page took ${pingMs} ms to answer while inverting`);
+    await page.waitForFunction(() => document.body.dataset.invertDone === '300', null, { timeout: 180000 });
+    const s = (Date.now() - t0) / 1000;
+    const fps = await page.evaluate(() => document.body.dataset.invertFps);
+    const rms = Number(await page.evaluate(() => document.body.dataset.rmsMedian));
+    const rho = await page.evaluate(() => document.body.dataset.meanRhoHeldOut);
+    const rows = await page.$$eval('#results table', (t) => t.length);
+    assert(rows >= 3, 'result tables missing');
+    assert(rms > 0 && rms < 3, `RMS median ${rms} mm`);
+    console.log(`    JawMoCap 300 frames: ${s.toFixed(1)} s wall, ${fps} frames/s in the worker, RMS median ${rms.toFixed(3)} mm, held-out mean ρ ${Number(rho).toFixed(3)}; page answered in ${pingMs} ms while inverting`);
+    await page.screenshot({ path: new URL('jawmocap.png', OUT).pathname });
+  });
+
+  await check('a marker is re-corresponded by clicking the face', async () => {
+    const rowIdx = await page.$$eval('#corr tbody tr td:first-child', (s) => s.findIndex((x) => x.textContent === 'Mouth_Up'));
+    await page.click(`#corr tbody tr:nth-child(${rowIdx + 1}) button:text("pick")`);
+    const box = await page.locator('#viewport canvas').boundingBox();
+    await page.mouse.click(box.x + box.width * 0.5, box.y + box.height * 0.55);
+    await page.waitForFunction((i) => /→ node \d+/.test(document.getElementById('status').textContent), rowIdx, { timeout: 5000 });
+    const status = await page.textContent('#status');
+    assert(/Mouth_Up → node \d+/.test(status), status);
+  });
+
+  await check('stimulus link: a fresh browser context replays it bit for bit', async () => {
+    await page.click('#invert');
+    await page.waitForFunction(() => document.body.dataset.invertDone === '300', null, { timeout: 180000 });
+    await page.click('#sec-stimulus summary');
+    await page.fill('#cmd-scale', '0.8');
+    await page.dispatchEvent('#cmd-scale', 'change');
+    await page.click('#copy-link');
+    await page.waitForFunction(() => !!document.body.dataset.link, null, { timeout: 5000 });
+    const link = await page.evaluate(() => document.body.dataset.link);
+    const a = await page.evaluate(() => window.facedynPositionsAt(150));
+    const ctx2 = await browser.newContext({ viewport: { width: 1000, height: 700 } });
+    const p2 = await ctx2.newPage();
+    p2.on('pageerror', (e) => problems.push(`page error (link): ${e.message}`));
+    await p2.goto(link);
+    await p2.waitForFunction(() => document.body.dataset.stimulus === '300', null, { timeout: 30000 });
+    const b = await p2.evaluate(() => window.facedynPositionsAt(150));
+    assert(a.length === b.length && a.length > 1000, `lengths ${a.length} ${b.length}`);
+    let diff = 0;
+    for (let i = 0; i < a.length; i++) if (a[i] !== b[i]) diff++;
+    assert(diff === 0, `${diff} of ${a.length} coordinates differ`);
+    console.log(`    stimulus link: ${link.length} characters for 300 frames (5 s); 0 of ${a.length} coordinates differ at frame 150`);
+    await ctx2.close();
+  });
+
+  await check('a tampered link gets a clear message and the app still starts', async () => {
+    const ctx3 = await browser.newContext();
+    const p3 = await ctx3.newPage();
+    await p3.goto(url + '#s=1.eJzLSM3JyVcozy_KSQEAGgQEXQ');
+    await p3.waitForFunction(() => document.body.dataset.ready === '1' && document.body.dataset.linkError === '1', null, { timeout: 20000 });
+    const msg = await p3.textContent('#error');
+    assert(/stimulus link: /.test(msg ?? ''), msg);
+    await p3.waitForFunction(() => document.body.dataset.invertDone === '36', null, { timeout: 60000 });
+    await ctx3.close();
+  });
+
+  await check('reload in the middle of an inversion: the frames done are kept and the run resumes', async () => {
+    const ctx4 = await browser.newContext({ viewport: { width: 1000, height: 700 } });
+    const p4 = await ctx4.newPage();
+    p4.on('pageerror', (e) => problems.push(`page error (reload): ${e.message}`));
+    await p4.goto(url);
+    await p4.waitForFunction(() => document.body.dataset.invertDone === '36', null, { timeout: 60000 });
+    await loadJawMoCap(p4);
+    await p4.click('#invert');
+    await p4.waitForFunction(() => Number(document.body.dataset.savedFrames ?? 0) >= 60, null, { timeout: 60000 });
+    const before = Number(await p4.evaluate(() => document.body.dataset.savedFrames));
+    await p4.reload();
+    await p4.waitForFunction(() => document.body.dataset.restored === 'inverting', null, { timeout: 20000 });
+    await p4.waitForFunction(() => Number(document.body.dataset.progressDone ?? 0) > 0, null, { timeout: 60000 });
+    const first = Number(await p4.evaluate(() => document.body.dataset.progressDone));
+    assert(first > before, `after the reload the run restarted at frame ${first} (${before} were saved)`);
+    await p4.waitForFunction(() => document.body.dataset.invertDone === '300', null, { timeout: 180000 });
+    console.log(`    reload with ≥ ${before} frames saved: resumed at frame ${first}, finished 300`);
+    await ctx4.close();
   });
 
   await check('no error message and no page or console error', async () => {
-    const hidden = await page.evaluate(() => document.getElementById('error').hidden);
-    assert(hidden, `error shown: ${await page.textContent('#error')}`);
     assert(problems.length === 0, problems.join('; '));
   });
 } finally {

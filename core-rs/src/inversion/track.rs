@@ -226,6 +226,43 @@ impl Inversion {
         })
     }
 
+    /// Resumes a run whose first frames were solved before (e.g. an inversion interrupted by a page
+    /// reload): replays `done` commands with their jaw angles and targets, recording each frame's RMS,
+    /// so that the next `solve_frame` continues from the same state and seed. (The Broyden Jacobian or
+    /// Powell directions are rebuilt on the next frame, so the continuation is equivalent, not
+    /// bit-identical, to an uninterrupted run.)
+    pub fn resume(model: &Model, start: &State, nodes: &[u32], opt: &InversionOptions, done: &[[f64; NC]], targets: &[Vec<DVec3>], jaw: &[f64]) -> Result<Self> {
+        let mut inv = Inversion::new(model, start, nodes, opt)?;
+        if done.len() > targets.len() || done.len() > jaw.len() {
+            return Err(CoreError::arg("done", format!("{} solved frames but only {} targets / {} jaw angles", done.len(), targets.len(), jaw.len())));
+        }
+        for (k, c) in done.iter().enumerate() {
+            if !c.iter().all(|v| v.is_finite()) {
+                return Err(CoreError::arg("done", format!("frame {}: non-finite command", k + 1)));
+            }
+            model.step_frame(&mut inv.ws, &mut inv.cur, c, jaw[k])?;
+            let (mut sq, mut n) = (0.0, 0usize);
+            for (i, &v) in nodes.iter().enumerate() {
+                let m = targets[k].get(i).copied().unwrap_or(DVec3::NAN);
+                if m.is_finite() {
+                    sq += inv.cur.x[v as usize].distance_squared(m);
+                    n += 1;
+                }
+            }
+            let rms_mm = if n > 0 { (sq / n as f64).sqrt() * 1000.0 } else { 0.0 };
+            inv.result.commands.push(*c);
+            inv.result.reports.push(FrameReport { frame: k + 1, rms_mm, evals: 0, iters: 0, commands: *c });
+            inv.u = *c;
+        }
+        inv.best.copy_from(&inv.cur);
+        Ok(inv)
+    }
+
+    /// The options of this run.
+    pub fn options(&self) -> &InversionOptions {
+        &self.opt
+    }
+
     /// The state reached after the last solved frame.
     pub fn state(&self) -> &State {
         &self.cur

@@ -2,12 +2,32 @@
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 
+/** A marker shown over the face: its measured position, the node it is compared with, its role. */
+export interface MarkerView {
+  /** measured position (m), or null when missing in this frame */
+  p: [number, number, number] | null;
+  /** epidermal node it corresponds to, or −1 */
+  node: number;
+  role: 'tracked' | 'held-out' | 'head' | 'unused';
+  selected: boolean;
+}
+
 export interface Viewer {
   setMesh(triangles: Uint32Array, vertexCount: number, segmentOwners: Uint32Array, muscleControls: number[]): void;
   update(positions: Float32Array, muscleLines: Float32Array, activations: Float64Array): void;
   setMusclesVisible(v: boolean): void;
+  /** Markers over the face with error lines to their nodes (drawn with the last positions). */
+  setMarkers(markers: MarkerView[]): void;
+  setMarkersVisible(v: boolean): void;
+  /** 'face': the shaded skin; 'points': white dots on black (a point-light display). */
+  setMode(m: 'face' | 'points'): void;
+  /** Called with the nearest epidermal vertex when the face is clicked (not dragged). */
+  onPick(cb: (vertex: number) => void): void;
+  canvas: HTMLCanvasElement;
   dispose(): void;
 }
+
+const ROLE_COLOR: Record<MarkerView['role'], number> = { tracked: 0x4fd1ff, 'held-out': 0xffd24f, head: 0xb07cff, unused: 0x7d8790 };
 
 /** Blue (inactive) → orange → red (full activity). */
 export function activationColor(a: number, out: THREE.Color): THREE.Color {
@@ -45,6 +65,26 @@ export function createViewer(host: HTMLElement): Viewer {
   // the lines' bounding sphere would be computed once from the zero-filled buffers: never cull them
   lines.frustumCulled = false;
   scene.add(lines);
+  // markers (spheres as points), error lines, and the point-light dots
+  const markerGeom = new THREE.BufferGeometry();
+  const markerPts = new THREE.Points(markerGeom, new THREE.PointsMaterial({ size: 7, sizeAttenuation: false, vertexColors: true, depthTest: false }));
+  markerPts.renderOrder = 2;
+  markerPts.frustumCulled = false;
+  scene.add(markerPts);
+  const errGeom = new THREE.BufferGeometry();
+  const errLines = new THREE.LineSegments(errGeom, new THREE.LineBasicMaterial({ color: 0xff5050, depthTest: false }));
+  errLines.renderOrder = 2;
+  errLines.frustumCulled = false;
+  scene.add(errLines);
+  const dotGeom = new THREE.BufferGeometry();
+  const dots = new THREE.Points(dotGeom, new THREE.PointsMaterial({ size: 4, sizeAttenuation: false, color: 0xffffff }));
+  dots.visible = false;
+  dots.frustumCulled = false;
+  scene.add(dots);
+  let markers: MarkerView[] = [];
+  let markersVisible = true;
+  let pickCb: ((v: number) => void) | null = null;
+  let vertexCount = 0;
   let owners = new Uint32Array(0);
   let controlOf: number[] = [];
   const tmp = new THREE.Color();
@@ -63,12 +103,54 @@ export function createViewer(host: HTMLElement): Viewer {
     if (!geometry.index) return;
     renderer.render(scene, camera);
   }
+  function drawMarkers() {
+    if (!markersVisible) return;
+    const pos = geometry.getAttribute('position') as THREE.BufferAttribute | undefined;
+    const shown = markers.filter((m) => m.p !== null);
+    const mp = new Float32Array(shown.length * 3);
+    const mc = new Float32Array(shown.length * 3);
+    const el: number[] = [];
+    shown.forEach((m, i) => {
+      mp.set(m.p!, 3 * i);
+      tmp.setHex(m.selected ? 0xffffff : ROLE_COLOR[m.role]);
+      mc.set([tmp.r, tmp.g, tmp.b], 3 * i);
+      if (pos && m.node >= 0 && m.node < vertexCount && (m.role === 'tracked' || m.role === 'held-out' || m.selected)) {
+        el.push(...m.p!, pos.getX(m.node), pos.getY(m.node), pos.getZ(m.node));
+      }
+    });
+    markerGeom.setAttribute('position', new THREE.BufferAttribute(mp, 3));
+    markerGeom.setAttribute('color', new THREE.BufferAttribute(mc, 3));
+    errGeom.setAttribute('position', new THREE.BufferAttribute(new Float32Array(el), 3));
+  }
+  // Picking: a click (not a drag) on the skin → the nearest vertex of the hit triangle.
+  const ray = new THREE.Raycaster();
+  let down: { x: number; y: number } | null = null;
+  renderer.domElement.addEventListener('pointerdown', (e) => (down = { x: e.clientX, y: e.clientY }));
+  renderer.domElement.addEventListener('pointerup', (e) => {
+    if (!down || Math.hypot(e.clientX - down.x, e.clientY - down.y) > 4 || !pickCb || !geometry.index) return;
+    const r = renderer.domElement.getBoundingClientRect();
+    ray.setFromCamera(new THREE.Vector2(((e.clientX - r.left) / r.width) * 2 - 1, -((e.clientY - r.top) / r.height) * 2 + 1), camera);
+    const hit = ray.intersectObject(mesh, false)[0];
+    if (!hit || !hit.face) return;
+    const pos = geometry.getAttribute('position') as THREE.BufferAttribute;
+    let best = -1;
+    let bd = Infinity;
+    for (const v of [hit.face.a, hit.face.b, hit.face.c]) {
+      const d = hit.point.distanceToSquared(new THREE.Vector3(pos.getX(v), pos.getY(v), pos.getZ(v)));
+      if (d < bd) {
+        bd = d;
+        best = v;
+      }
+    }
+    if (best >= 0) pickCb(best);
+  });
   const ro = new ResizeObserver(resize);
   ro.observe(host);
   resize();
 
   return {
-    setMesh(triangles, vertexCount, segmentOwners, muscleControls) {
+    setMesh(triangles, vertexCount_, segmentOwners, muscleControls) {
+      vertexCount = vertexCount_;
       geometry.setIndex(new THREE.BufferAttribute(Uint32Array.from(triangles), 1));
       geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(vertexCount * 3), 3));
       geometry.setAttribute('normal', new THREE.BufferAttribute(new Float32Array(vertexCount * 3), 3));
@@ -77,6 +159,7 @@ export function createViewer(host: HTMLElement): Viewer {
       controlOf = muscleControls;
       lineGeom.setAttribute('position', new THREE.BufferAttribute(new Float32Array(owners.length * 6), 3));
       lineGeom.setAttribute('color', new THREE.BufferAttribute(new Float32Array(owners.length * 6), 3));
+      dotGeom.setAttribute('position', geometry.getAttribute('position'));
     },
     update(positions, muscleLines, activations) {
       const pos = geometry.getAttribute('position') as THREE.BufferAttribute;
@@ -98,8 +181,32 @@ export function createViewer(host: HTMLElement): Viewer {
         }
       }
       lc.needsUpdate = true;
+      drawMarkers();
       render();
     },
+    setMarkers(m) {
+      markers = m;
+      drawMarkers();
+      render();
+    },
+    setMarkersVisible(v) {
+      markersVisible = v;
+      markerPts.visible = v;
+      errLines.visible = v;
+      render();
+    },
+    setMode(m) {
+      const points = m === 'points';
+      mesh.visible = !points;
+      dots.visible = points;
+      scene.background = new THREE.Color(points ? 0x000000 : 0x101418);
+      if (points) lines.visible = false;
+      render();
+    },
+    onPick(cb) {
+      pickCb = cb;
+    },
+    canvas: renderer.domElement,
     setMusclesVisible(v) {
       lines.visible = v;
       render();

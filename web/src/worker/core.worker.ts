@@ -1,5 +1,11 @@
-// The core worker: owns the wasm Engine, steps the simulation at the data rate while running, and
-// streams positions back in transferred buffers (a small pool handed back by the main thread).
+// The core worker: owns the wasm Engine. Three modes:
+// - explore: steps the simulation at the data rate with the sliders' commands;
+// - invert: solves one frame per call in chunks of ~40 ms, posting progress and the solved face, and
+//   reading messages (Cancel) between chunks;
+// - playback: re-simulates the solved commands (× a command scale) from rest. Only commands, jaw angles
+//   and a state snapshot every SNAP_EVERY frames are kept — never every vertex of every frame — and a
+//   seek restores the nearest snapshot and steps forward (the simulation is deterministic, so the
+//   result is bit-identical to stepping from rest).
 import init, { Engine } from '../core-pkg/facedyn_core.js';
 import { PROTOCOL_VERSION, allFinite, type Event, type ModelInfo, type Request } from './protocol';
 
@@ -11,9 +17,24 @@ let jawNow = 0; // the jaw the simulation is given, slewed toward the target
 /** The UI's jaw slider is slewed at 180°/s: a slider jump is not a physiological jaw movement, and the
  * model refuses rotations faster than its jaw.max_speed_deg_per_s (240°/s by default). */
 const JAW_SLEW_RAD_PER_S = (180 * Math.PI) / 180;
+const SNAP_EVERY = 120;
 let running = true;
+let mode: 'explore' | 'invert' | 'playback' = 'explore';
 const pool: { positions: Float32Array; muscleLines: Float32Array }[] = [];
 let timer: ReturnType<typeof setInterval> | null = null;
+
+// playback state
+let playCommands: Float64Array<ArrayBufferLike> = new Float64Array(0); // frames × 7 (unscaled)
+let playJaw: Float64Array<ArrayBufferLike> = new Float64Array(0);
+let commandScale = 1;
+let playFrame = -1; // the frame the engine state is at (-1 = rest)
+let playing = false;
+let speed = 1;
+let carry = 0;
+let snapshots = new Map<number, Uint8Array>(); // frame index → state after that frame
+
+// inversion state
+let invertJob: { total: number; t0: number; cancelled: boolean; evals: number } | null = null;
 
 function post(e: Event, transfer: Transferable[] = []) {
   (self as unknown as Worker).postMessage(e, transfer);
@@ -23,23 +44,45 @@ function fail(where: string, err: unknown) {
   post({ type: 'error', where, message: err instanceof Error ? err.message : String(err) });
 }
 
-function tick() {
-  if (!engine || !info || !running) return;
+function frameCount() {
+  return playJaw.length;
+}
+
+function scaledCommands(k: number): Float64Array {
+  const c = playCommands.subarray(7 * k, 7 * k + 7);
+  if (commandScale === 1) return c;
+  return c.map((v) => v * commandScale);
+}
+
+/** Brings the engine to the state after frame `k` (−1 = rest) from the nearest snapshot. */
+function goTo(k: number) {
+  if (!engine) return;
+  if (k === playFrame) return;
+  let from = -1;
+  if (k > playFrame && playFrame >= 0 && k - playFrame < SNAP_EVERY) from = playFrame;
+  else {
+    for (let s = Math.floor(k / SNAP_EVERY) * SNAP_EVERY + SNAP_EVERY - 1; s >= 0; s -= SNAP_EVERY) {
+      if (s <= k && snapshots.has(s)) {
+        from = s;
+        break;
+      }
+    }
+    if (from >= 0) engine.restore(snapshots.get(from)!);
+    else engine.reset();
+  }
+  for (let f = from + 1; f <= k; f++) {
+    engine.stepFrame(scaledCommands(f), playJaw[f]);
+    if ((f + 1) % SNAP_EVERY === 0 && !snapshots.has(f)) snapshots.set(f, engine.snapshot());
+  }
+  playFrame = k;
+}
+
+function send(kind: 'explore' | 'invert' | 'playback', frame: number, ms: number, fromInversion = false) {
+  if (!engine) return;
   const buf = pool.pop();
   if (!buf) return; // the main thread still holds every buffer: skip a display frame, not a sim frame
-  const t0 = performance.now();
-  try {
-    const maxStep = JAW_SLEW_RAD_PER_S / info.frame_rate_hz;
-    jawNow += Math.max(-maxStep, Math.min(maxStep, jawRad - jawNow));
-    engine.stepFrame(commands, jawNow);
-  } catch (err) {
-    pool.push(buf);
-    running = false;
-    fail('simulation', err);
-    return;
-  }
-  const ms = performance.now() - t0;
-  engine.writePositions(buf.positions);
+  if (fromInversion) engine.writeInversionPositions(buf.positions);
+  else engine.writePositions(buf.positions);
   engine.writeMuscleLines(buf.muscleLines);
   if (!allFinite(buf.positions)) {
     pool.push(buf);
@@ -48,23 +91,114 @@ function tick() {
     return;
   }
   post(
-    {
-      type: 'frame',
-      frame: engine.frame(),
-      positions: buf.positions,
-      muscleLines: buf.muscleLines,
-      activations: new Float64Array(engine.activations()),
-      jawDeg: (engine.jawAngle() * 180) / Math.PI,
-      msPerFrame: ms,
-    },
+    { type: 'frame', mode: kind, frame, positions: buf.positions, muscleLines: buf.muscleLines, activations: new Float64Array(engine.activations()), jawDeg: (engine.jawAngle() * 180) / Math.PI, msPerFrame: ms },
     [buf.positions.buffer, buf.muscleLines.buffer],
   );
+}
+
+function tick() {
+  if (!engine || !info || !running) return;
+  if (mode === 'explore') {
+    if (pool.length === 0) return;
+    const t0 = performance.now();
+    try {
+      const maxStep = JAW_SLEW_RAD_PER_S / info.frame_rate_hz;
+      jawNow += Math.max(-maxStep, Math.min(maxStep, jawRad - jawNow));
+      engine.stepFrame(commands, jawNow);
+    } catch (err) {
+      running = false;
+      fail('simulation', err);
+      return;
+    }
+    send('explore', engine.frame(), performance.now() - t0);
+  } else if (mode === 'playback' && playing && frameCount() > 0) {
+    if (pool.length === 0) return;
+    carry += speed;
+    const steps = Math.min(4, Math.floor(carry));
+    if (steps < 1) return;
+    carry -= steps;
+    const t0 = performance.now();
+    try {
+      let k = playFrame + steps;
+      if (k >= frameCount()) k = 0; // loop
+      goTo(k);
+    } catch (err) {
+      playing = false;
+      fail('playback', err);
+      return;
+    }
+    send('playback', playFrame, (performance.now() - t0) / steps);
+  }
+}
+
+function invertChunk() {
+  if (!engine || !invertJob) return;
+  const job = invertJob;
+  if (job.cancelled) return finishInversion(`cancelled after frame ${engine.inversionCommands().length / 7}`);
+  const t0 = performance.now();
+  let last: { frame: number; rms_mm: number; evals: number; commands: number[] } | null = null;
+  const fresh: number[] = [];
+  const rmsSeries: number[] = [];
+  let from = -1;
+  let finished: string | null | undefined;
+  try {
+    while (performance.now() - t0 < 40) {
+      const r = engine.invertNextFrame();
+      if (r === 'null') {
+        finished = null;
+        break;
+      }
+      last = JSON.parse(r);
+      if (from < 0) from = last!.frame - 1;
+      fresh.push(...last!.commands);
+      rmsSeries.push(last!.rms_mm);
+      job.evals += last!.evals;
+    }
+  } catch (err) {
+    fail('inversion', err);
+    finished = err instanceof Error ? err.message : String(err);
+  }
+  if (last) {
+    post({ type: 'progress', done: last.frame, total: job.total, rms: last.rms_mm, evals: job.evals, elapsedMs: performance.now() - job.t0, from, newCommands: Float64Array.from(fresh), rmsSeries });
+    send('invert', last.frame - 1, 0, true);
+  }
+  if (finished !== undefined) return finishInversion(finished);
+  setTimeout(invertChunk, 0);
+}
+
+function finishInversion(stopped: string | null) {
+  if (!engine || !invertJob) return;
+  const elapsedMs = performance.now() - invertJob.t0;
+  invertJob = null;
+  let reportJson = '{}';
+  try {
+    reportJson = engine.inversionReportJson();
+  } catch (err) {
+    fail('report', err);
+  }
+  const report = JSON.parse(reportJson);
+  const cmds = new Float64Array(engine.inversionCommands());
+  const jaw = new Float64Array(engine.jawSeries()).slice(0, cmds.length / 7);
+  const why = stopped ?? report.stopped ?? null;
+  post({ type: 'inverted', reportJson, commands: cmds.slice(), jaw: jaw.slice(), stopped: why, elapsedMs });
+  startPlayback(cmds, jaw);
+}
+
+function startPlayback(cmds: Float64Array, jaw: Float64Array) {
+  playCommands = cmds;
+  playJaw = jaw;
+  snapshots = new Map();
+  playFrame = -1;
+  engine?.reset();
+  mode = 'playback';
+  playing = jaw.length > 0;
+  carry = 0;
 }
 
 self.onmessage = async (ev: MessageEvent<Request>) => {
   const msg = ev.data;
   if (!msg || msg.v !== PROTOCOL_VERSION) {
-    fail('protocol', new Error(`unsupported message ${JSON.stringify(msg?.type)}`));
+    fail('protocol', new Error(`unsupported message ${JSON.stringify((msg as { type?: string })?.type)}`));
     return;
   }
   try {
@@ -88,11 +222,20 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         commands = Float64Array.from(msg.commands);
         jawRad = (msg.jawDeg * Math.PI) / 180;
         break;
+      case 'explore':
+        if (invertJob) invertJob.cancelled = true;
+        if (mode !== 'explore') {
+          engine?.reset();
+          jawNow = 0;
+        }
+        mode = 'explore';
+        break;
       case 'reset':
         engine?.reset();
         commands = new Float64Array(7);
         jawRad = 0;
         jawNow = 0;
+        playFrame = -1;
         break;
       case 'run':
         running = msg.running;
@@ -100,6 +243,111 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
       case 'returnBuffer':
         pool.push({ positions: msg.positions, muscleLines: msg.muscleLines });
         break;
+      case 'importFile': {
+        if (!engine) throw new Error('the model is not ready yet');
+        const summaryJson = engine.importFile(new Uint8Array(msg.bytes), msg.format, msg.rateHz);
+        post({ type: 'imported', summaryJson, name: msg.name });
+        break;
+      }
+      case 'prepare': {
+        if (!engine) throw new Error('the model is not ready yet');
+        const reportJson = engine.prepare(msg.optionsJson);
+        const t = new Float32Array(engine.targets());
+        const jaw = new Float64Array(engine.jawSeries());
+        const markers = jaw.length > 0 ? t.length / 3 / jaw.length : 0;
+        post({ type: 'prepared', reportJson, targets: t, markers, frames: jaw.length, jaw }, [t.buffer]);
+        break;
+      }
+      case 'loadDemo': {
+        if (!engine) throw new Error('the model is not ready yet');
+        const json = engine.loadExperiment1();
+        const t = new Float32Array(engine.targets());
+        const frames = JSON.parse(json).frames as number;
+        post({ type: 'demo', json, targets: t, markers: t.length / 3 / frames, frames }, [t.buffer]);
+        break;
+      }
+      case 'setCorrespondences':
+        engine?.setCorrespondences(JSON.stringify({ tracked: msg.tracked, heldOut: msg.heldOut }));
+        break;
+      case 'invert': {
+        if (!engine) throw new Error('the model is not ready yet');
+        if (invertJob) throw new Error('an inversion is already running');
+        const opts = JSON.stringify(msg.options);
+        if (msg.resume && msg.resume.length > 0) engine.resumeInversion(opts, msg.resume);
+        else engine.startInversion(opts);
+        mode = 'invert';
+        const total = engine.jawSeries().length;
+        invertJob = { total, t0: performance.now(), cancelled: false, evals: 0 };
+        setTimeout(invertChunk, 0);
+        break;
+      }
+      case 'cancel':
+        if (invertJob) invertJob.cancelled = true;
+        break;
+      case 'play':
+        playing = msg.playing;
+        speed = Math.max(0.05, Math.min(4, msg.speed));
+        if (mode !== 'playback' && frameCount() > 0) mode = 'playback';
+        break;
+      case 'seek': {
+        if (frameCount() === 0) break;
+        mode = 'playback';
+        const k = Math.max(0, Math.min(frameCount() - 1, Math.round(msg.frame)));
+        const t0 = performance.now();
+        goTo(k);
+        send('playback', k, performance.now() - t0);
+        break;
+      }
+      case 'loadStimulus': {
+        if (msg.commands.length !== 7 * msg.jaw.length) throw new Error(`${msg.commands.length / 7} command frames for ${msg.jaw.length} jaw angles`);
+        if (invertJob) invertJob.cancelled = true;
+        commandScale = msg.commandScale;
+        startPlayback(msg.commands, msg.jaw);
+        post({ type: 'stimulus', frames: msg.jaw.length });
+        break;
+      }
+      case 'setCommandScale':
+        if (!Number.isFinite(msg.scale) || msg.scale < 0 || msg.scale > 3) throw new Error(`command scale must be between 0 and 3, got ${msg.scale}`);
+        commandScale = msg.scale;
+        snapshots = new Map();
+        if (frameCount() > 0) {
+          const k = Math.max(0, playFrame);
+          playFrame = -1;
+          engine?.reset();
+          goTo(k);
+        }
+        break;
+      case 'frameAt': {
+        // Positions (f64, metres) after frame `frame` of the playback, re-simulated from rest: the
+        // stimulus-link test compares these bit for bit.
+        if (!engine || frameCount() === 0) throw new Error('nothing to play');
+        const k = Math.max(0, Math.min(frameCount() - 1, msg.frame));
+        engine.reset();
+        playFrame = -1;
+        for (let f = 0; f <= k; f++) engine.stepFrame(scaledCommands(f), playJaw[f]);
+        playFrame = k;
+        const out = new Float64Array(engine.vertexCount() * 3);
+        engine.writePositionsF64(out);
+        post({ type: 'positionsAt', id: msg.id, frame: k, positions: out });
+        break;
+      }
+      case 'nodeTrajectories': {
+        // Replayed positions (m) of the given nodes for every frame, frames × nodes × 3.
+        if (!engine || frameCount() === 0) throw new Error('nothing to export: invert first');
+        const n = frameCount();
+        const out = new Float64Array(n * msg.nodes.length * 3);
+        const all = new Float64Array(engine.vertexCount() * 3);
+        engine.reset();
+        for (let f = 0; f < n; f++) {
+          engine.stepFrame(scaledCommands(f), playJaw[f]);
+          engine.writePositionsF64(all);
+          msg.nodes.forEach((v, j) => out.set(all.subarray(3 * v, 3 * v + 3), (f * msg.nodes.length + j) * 3));
+        }
+        engine.reset();
+        playFrame = -1;
+        post({ type: 'nodeTrajectories', id: msg.id, data: out, frames: n }, [out.buffer]);
+        break;
+      }
     }
   } catch (err) {
     fail(msg.type, err);

@@ -4,9 +4,11 @@
 // - positions: Float32Array, 3 floats (x y z, metres, face frame: Y up, +Z toward the viewer) per
 //   epidermal vertex, in vertex-id order;
 // - muscleLines: Float32Array, 6 floats (start xyz, end xyz) per muscle segment;
-// - activations: Float64Array, the 7 filtered activities M in control order.
+// - activations: Float64Array, the 7 filtered activities M in control order;
+// - targets: Float32Array frames × markers × 3 (metres, model frame, NaN = missing);
+// - commands: Float64Array frames × 7; jaw: Float64Array frames (rad).
 
-export const PROTOCOL_VERSION = 1;
+export const PROTOCOL_VERSION = 2;
 
 /** The model description sent once after the worker has built the engine. */
 export interface ModelInfo {
@@ -27,17 +29,44 @@ export interface ModelInfo {
   version: string;
 }
 
-export type Request =
-  | { v: typeof PROTOCOL_VERSION; type: 'init'; configJson: string }
-  | { v: typeof PROTOCOL_VERSION; type: 'setCommands'; commands: number[]; jawDeg: number }
-  | { v: typeof PROTOCOL_VERSION; type: 'reset' }
-  | { v: typeof PROTOCOL_VERSION; type: 'run'; running: boolean }
-  | { v: typeof PROTOCOL_VERSION; type: 'returnBuffer'; positions: Float32Array; muscleLines: Float32Array };
+export interface InvertOptions {
+  solver: 'gauss-newton' | 'powell';
+  constraint: 'bounds' | 'positive' | 'none';
+  w_size: number;
+  w_change: number;
+}
+
+export type Pair = [number, number];
+
+type V = { v: typeof PROTOCOL_VERSION };
+export type Request = V &
+  (
+    | { type: 'init'; configJson: string }
+    | { type: 'setCommands'; commands: number[]; jawDeg: number }
+    | { type: 'reset' }
+    | { type: 'run'; running: boolean }
+    | { type: 'explore' }
+    | { type: 'returnBuffer'; positions: Float32Array; muscleLines: Float32Array }
+    | { type: 'importFile'; bytes: ArrayBuffer; name: string; format: string; rateHz: number }
+    | { type: 'prepare'; optionsJson: string }
+    | { type: 'loadDemo' }
+    | { type: 'setCorrespondences'; tracked: Pair[]; heldOut: Pair[] }
+    | { type: 'invert'; options: InvertOptions; resume?: Float64Array }
+    | { type: 'cancel' }
+    | { type: 'play'; playing: boolean; speed: number }
+    | { type: 'seek'; frame: number }
+    | { type: 'loadStimulus'; commands: Float64Array; jaw: Float64Array; commandScale: number }
+    | { type: 'setCommandScale'; scale: number }
+    | { type: 'frameAt'; frame: number; id: number }
+    | { type: 'nodeTrajectories'; nodes: number[]; id: number }
+  );
 
 export type Event =
   | { type: 'ready'; info: ModelInfo; triangles: Uint32Array; segmentOwners: Uint32Array }
   | {
       type: 'frame';
+      mode: 'explore' | 'invert' | 'playback';
+      /** playback / inversion: the data frame shown (0-based); explore: frames since rest */
       frame: number;
       positions: Float32Array;
       muscleLines: Float32Array;
@@ -45,6 +74,14 @@ export type Event =
       jawDeg: number;
       msPerFrame: number;
     }
+  | { type: 'imported'; summaryJson: string; name: string }
+  | { type: 'prepared'; reportJson: string; targets: Float32Array; markers: number; frames: number; jaw: Float64Array }
+  | { type: 'demo'; json: string; targets: Float32Array; markers: number; frames: number }
+  | { type: 'progress'; done: number; total: number; rms: number; evals: number; elapsedMs: number; from: number; newCommands: Float64Array; rmsSeries: number[] }
+  | { type: 'inverted'; reportJson: string; commands: Float64Array; jaw: Float64Array; stopped: string | null; elapsedMs: number }
+  | { type: 'stimulus'; frames: number }
+  | { type: 'positionsAt'; id: number; frame: number; positions: Float64Array }
+  | { type: 'nodeTrajectories'; id: number; data: Float64Array; frames: number }
   | { type: 'error'; where: string; message: string };
 
 /** Validates the 7 commands and the jaw angle before they reach the worker. */
@@ -55,6 +92,16 @@ export function checkCommands(commands: number[], jawDeg: number, jawRange: [num
   }
   if (!Number.isFinite(jawDeg)) return 'the jaw angle is not a finite number';
   if (jawDeg < jawRange[0] || jawDeg > jawRange[1]) return `jaw angle ${jawDeg}° is outside [${jawRange[0]}, ${jawRange[1]}]°`;
+  return null;
+}
+
+/** Checks inversion options from the form. */
+export function checkInvertOptions(o: InvertOptions): string | null {
+  if (!['gauss-newton', 'powell'].includes(o.solver)) return `unknown solver ${o.solver}`;
+  if (!['bounds', 'positive', 'none'].includes(o.constraint)) return `unknown constraint ${o.constraint}`;
+  for (const k of ['w_size', 'w_change'] as const) {
+    if (!Number.isFinite(o[k]) || o[k] < 0 || o[k] > 1e6) return `${k} must be a number between 0 and 1e6, got ${o[k]}`;
+  }
   return null;
 }
 

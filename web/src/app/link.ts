@@ -1,0 +1,218 @@
+// Stimulus links: the solved command series, jaw angles, rate, model id and version, manipulations and
+// view settings — not the marker data — quantised, delta + varint coded, deflated (fflate) and put in
+// the URL hash as `#s=1.<base64url>`. Opening the link replays the animation exactly: the forward
+// simulation is deterministic, and the app itself plays the quantised commands once a stimulus is made.
+//
+// Decoding is bounded: at most MAX_LINK_CHARS characters, MAX_INFLATED bytes after inflation (counted
+// while streaming, so a deflate bomb stops early), MAX_FRAMES frames; every field is checked, and any
+// problem is a LinkError saying what is wrong.
+import { Inflate, deflateSync } from 'fflate';
+
+export const LINK_VERSION = 1;
+export const MODEL_ID = 'facedyn-default-face';
+export const MAX_LINK_CHARS = 400_000;
+export const MAX_INFLATED = 8 * 1024 * 1024;
+export const MAX_FRAMES = 216_000; // one hour at 60 Hz
+/** Command quantum (1e-4 of full activation) and jaw quantum (1e-5 rad = 0.00057°). */
+export const CMD_SCALE = 10_000;
+export const JAW_SCALE = 100_000;
+const MAGIC = [0x46, 0x44, 0x53, 0x54]; // "FDST"
+
+export interface Stimulus {
+  model: { id: string; version: string };
+  rateHz: number;
+  /** frames × 7, quantised */
+  commands: Float64Array;
+  /** frames, rad, quantised */
+  jaw: Float64Array;
+  commandScale: number;
+  view: { mode: 'face' | 'points' };
+  /** what was done to the recording before and after inversion (free-form, shown to the user) */
+  manipulation: { amplitude: number; timeScale: number; frameRange: [number, number] | null; lowpassHz: number | null; source: string };
+}
+
+export class LinkError extends Error {}
+
+export function quantizeCommands(c: Float64Array): Float64Array {
+  return c.map((v) => Math.round(v * CMD_SCALE) / CMD_SCALE);
+}
+export function quantizeJaw(j: Float64Array): Float64Array {
+  return j.map((v) => Math.round(v * JAW_SCALE) / JAW_SCALE);
+}
+
+function pushVarint(out: number[], v: number) {
+  // zigzag for signed integers up to ±2^31
+  let z = v >= 0 ? v * 2 : -v * 2 - 1;
+  while (z >= 0x80) {
+    out.push((z % 0x80) | 0x80);
+    z = Math.floor(z / 0x80);
+  }
+  out.push(z);
+}
+
+function b64url(bytes: Uint8Array): string {
+  let s = '';
+  for (let i = 0; i < bytes.length; i += 0x8000) s += String.fromCharCode(...bytes.subarray(i, i + 0x8000));
+  return btoa(s).replace(/\+/g, '-').replace(/\//g, '_').replace(/=+$/, '');
+}
+
+function unb64url(s: string): Uint8Array {
+  if (!/^[A-Za-z0-9_-]*$/.test(s)) throw new LinkError('the link contains characters that are not base64url');
+  const pad = s.length % 4 === 0 ? '' : '='.repeat(4 - (s.length % 4));
+  let bin: string;
+  try {
+    bin = atob(s.replace(/-/g, '+').replace(/_/g, '/') + pad);
+  } catch {
+    throw new LinkError('the link is not valid base64url (truncated?)');
+  }
+  const out = new Uint8Array(bin.length);
+  for (let i = 0; i < bin.length; i++) out[i] = bin.charCodeAt(i);
+  return out;
+}
+
+export function encodeStimulus(s: Stimulus): string {
+  const frames = s.jaw.length;
+  if (s.commands.length !== 7 * frames) throw new LinkError(`${s.commands.length / 7} command frames for ${frames} jaw angles`);
+  const header = JSON.stringify({ model: s.model, rate_hz: s.rateHz, frames, command_scale: s.commandScale, view: s.view, manipulation: s.manipulation });
+  const hb = new TextEncoder().encode(header);
+  const out: number[] = [...MAGIC, LINK_VERSION];
+  pushVarint(out, hb.length);
+  out.push(...hb);
+  for (let c = 0; c < 7; c++) {
+    let prev = 0;
+    for (let f = 0; f < frames; f++) {
+      const q = Math.round(s.commands[7 * f + c] * CMD_SCALE);
+      pushVarint(out, q - prev);
+      prev = q;
+    }
+  }
+  let prev = 0;
+  for (let f = 0; f < frames; f++) {
+    const q = Math.round(s.jaw[f] * JAW_SCALE);
+    pushVarint(out, q - prev);
+    prev = q;
+  }
+  return `s=${LINK_VERSION}.${b64url(deflateSync(Uint8Array.from(out), { level: 9 }))}`;
+}
+
+function inflateBounded(data: Uint8Array): Uint8Array {
+  const chunks: Uint8Array[] = [];
+  let total = 0;
+  let done = false;
+  const inf = new Inflate((chunk, final) => {
+    total += chunk.length;
+    if (total > MAX_INFLATED) throw new LinkError(`the link inflates to more than ${MAX_INFLATED >> 20} MB`);
+    chunks.push(chunk);
+    if (final) done = true;
+  });
+  try {
+    // feed in pieces so that an oversized stream stops early
+    for (let i = 0; i < data.length; i += 4096) inf.push(data.subarray(i, i + 4096), i + 4096 >= data.length);
+    if (data.length === 0) inf.push(new Uint8Array(0), true);
+  } catch (e) {
+    if (e instanceof LinkError) throw e;
+    throw new LinkError('the link data is corrupt (it does not inflate)');
+  }
+  if (!done) throw new LinkError('the link data is truncated (the compressed stream does not end)');
+  const out = new Uint8Array(total);
+  let o = 0;
+  for (const c of chunks) {
+    out.set(c, o);
+    o += c.length;
+  }
+  return out;
+}
+
+class Reader {
+  i = 0;
+  constructor(private b: Uint8Array) {}
+  byte(): number {
+    if (this.i >= this.b.length) throw new LinkError(`the link data ends early (byte ${this.i})`);
+    return this.b[this.i++];
+  }
+  varint(): number {
+    let v = 0;
+    let mul = 1;
+    for (let k = 0; k < 6; k++) {
+      const b = this.byte();
+      v += (b & 0x7f) * mul;
+      if (b < 0x80) return v % 2 === 0 ? v / 2 : -(v + 1) / 2;
+      mul *= 0x80;
+    }
+    throw new LinkError(`a number in the link is too long (byte ${this.i})`);
+  }
+  bytes(n: number): Uint8Array {
+    if (this.i + n > this.b.length) throw new LinkError(`the link data ends early (needs ${n} bytes at byte ${this.i})`);
+    const s = this.b.subarray(this.i, this.i + n);
+    this.i += n;
+    return s;
+  }
+  get left() {
+    return this.b.length - this.i;
+  }
+}
+
+const isNum = (x: unknown): x is number => typeof x === 'number' && Number.isFinite(x);
+
+/** Decodes a hash (with or without the leading `#`). Throws LinkError with a clear message. */
+export function decodeStimulus(hash: string, expected: { modelVersion: string; rateHz: number }): Stimulus {
+  const h = hash.startsWith('#') ? hash.slice(1) : hash;
+  if (h.length > MAX_LINK_CHARS) throw new LinkError(`the link is ${h.length} characters long; at most ${MAX_LINK_CHARS} are accepted`);
+  const m = /^s=(\d+)\.(.*)$/.exec(h);
+  if (!m) throw new LinkError('this is not a facedyn stimulus link (it must start with #s=1.)');
+  if (Number(m[1]) !== LINK_VERSION) throw new LinkError(`stimulus link version ${m[1]} is not supported (this app reads version ${LINK_VERSION})`);
+  if (m[2].length === 0) throw new LinkError('the link has no data (truncated?)');
+  const r = new Reader(inflateBounded(unb64url(m[2])));
+  for (const x of MAGIC) if (r.byte() !== x) throw new LinkError('the link data is not a facedyn stimulus (bad magic)');
+  const ver = r.byte();
+  if (ver !== LINK_VERSION) throw new LinkError(`stimulus data version ${ver} is not supported`);
+  const hl = r.varint();
+  if (hl < 2 || hl > 64 * 1024) throw new LinkError(`the link header length ${hl} is out of range`);
+  let head: Record<string, unknown>;
+  try {
+    head = JSON.parse(new TextDecoder('utf-8', { fatal: true }).decode(r.bytes(hl)));
+  } catch (e) {
+    if (e instanceof LinkError) throw e;
+    throw new LinkError('the link header is not valid JSON');
+  }
+  if (typeof head !== 'object' || head === null) throw new LinkError('the link header is not an object');
+  const model = head.model as { id?: unknown; version?: unknown } | undefined;
+  if (!model || typeof model.id !== 'string' || typeof model.version !== 'string') throw new LinkError('the link does not say which model it is for');
+  if (model.id !== MODEL_ID) throw new LinkError(`the link is for another model (“${model.id.slice(0, 60)}”), not ${MODEL_ID}`);
+  if (model.version !== expected.modelVersion) throw new LinkError(`the link was made with model version ${model.version.slice(0, 30)}; this app has ${expected.modelVersion}, so it would not replay exactly`);
+  const rate = head.rate_hz;
+  if (!isNum(rate) || rate !== expected.rateHz) throw new LinkError(`the link's frame rate ${String(rate)} Hz is not the model's ${expected.rateHz} Hz`);
+  const frames = head.frames;
+  if (!isNum(frames) || !Number.isInteger(frames) || frames < 1 || frames > MAX_FRAMES) throw new LinkError(`the link's frame count ${String(frames)} is not between 1 and ${MAX_FRAMES}`);
+  const cs = head.command_scale;
+  if (!isNum(cs) || cs < 0 || cs > 3) throw new LinkError(`the link's command scale ${String(cs)} is not between 0 and 3`);
+  const view = head.view as { mode?: unknown } | undefined;
+  const mode = view?.mode;
+  if (mode !== 'face' && mode !== 'points') throw new LinkError(`the link's view mode ${String(mode)} is not face or points`);
+  const man = (head.manipulation ?? {}) as Record<string, unknown>;
+  const amplitude = isNum(man.amplitude) ? man.amplitude : 1;
+  const timeScale = isNum(man.timeScale) ? man.timeScale : 1;
+  const fr = Array.isArray(man.frameRange) && man.frameRange.length === 2 && man.frameRange.every(isNum) ? (man.frameRange as [number, number]) : null;
+  const lowpassHz = isNum(man.lowpassHz) ? man.lowpassHz : null;
+  const source = typeof man.source === 'string' ? man.source.slice(0, 200) : '';
+  // at least one byte per value must remain: refuse before allocating
+  if (r.left < 8 * frames) throw new LinkError(`the link data is truncated: ${frames} frames need at least ${8 * frames} bytes, ${r.left} remain`);
+  const commands = new Float64Array(7 * frames);
+  for (let c = 0; c < 7; c++) {
+    let q = 0;
+    for (let f = 0; f < frames; f++) {
+      q += r.varint();
+      if (Math.abs(q) > 3 * CMD_SCALE * 10) throw new LinkError(`command ${c} at frame ${f} is out of range`);
+      commands[7 * f + c] = q / CMD_SCALE;
+    }
+  }
+  const jaw = new Float64Array(frames);
+  let q = 0;
+  for (let f = 0; f < frames; f++) {
+    q += r.varint();
+    if (Math.abs(q) > Math.PI * JAW_SCALE) throw new LinkError(`the jaw angle at frame ${f} is out of range`);
+    jaw[f] = q / JAW_SCALE;
+  }
+  if (r.left !== 0) throw new LinkError(`the link has ${r.left} unexpected bytes after the data`);
+  return { model: { id: model.id, version: model.version }, rateHz: rate, commands, jaw, commandScale: cs, view: { mode }, manipulation: { amplitude, timeScale, frameRange: fr, lowpassHz, source } };
+}
