@@ -16,6 +16,7 @@
 #![warn(missing_docs)]
 
 pub mod config;
+pub mod emg;
 pub mod error;
 pub mod experiment;
 pub mod face;

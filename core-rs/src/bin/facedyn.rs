@@ -26,6 +26,8 @@ commands:
                                           head motion, gaps, resampling, registration, correspondences
   invert FILE [prepare options] [--solver S] [--constraint C] [--w-size W] [--w-change W] [--json]
                                           prepare, invert every frame, replay, per-marker correlations
+  emg EMG.csv [--emg-rate HZ] [--cutoff HZ] [--markers FILE [prepare options]] [--json]
+                                          EMG → commands (rectify, low-pass, resample); forward; Table IV
   study-dt [--json] [--config FILE]       integrator step study (deviation from a 96-substep reference)";
 
 struct Args {
@@ -218,6 +220,9 @@ fn run() -> Result<(), String> {
             opt.w_change = a.number("--w-change", 0.0)?;
             opt.powell_ftol = a.number("--ftol", opt.powell_ftol)?;
             opt.powell_line_tol = a.number("--line-tol", opt.powell_line_tol)?;
+            opt.tol_rms_mm = a.number("--tol-rms", opt.tol_rms_mm)?;
+            opt.broyden_on_reject = !a.flag("--no-broyden-on-reject");
+            opt.rejects_before_refresh = a.number("--rejects", opt.rejects_before_refresh as f64)? as usize;
             if let Some(m) = a.value("--max-evals") {
                 opt.max_evals_per_frame = m.parse().map_err(|_| format!("--max-evals: not a count: {m}"))?;
             }
@@ -371,6 +376,71 @@ fn run() -> Result<(), String> {
                     }
                 }
                 println!("  mean rho: tracked {}, held-out {}", ev.mean_rho_tracked.map(|x| format!("{x:.3}")).unwrap_or("-".into()), ev.mean_rho_held_out.map(|x| format!("{x:.3}")).unwrap_or("-".into()));
+            }
+        }
+        "emg" => {
+            use facedyn_core::inversion::track::{invert, replay, InversionOptions, Targets};
+            use facedyn_core::io::prepare::Role;
+            let Some(path) = a.rest.first().filter(|p| !p.starts_with("--")).cloned() else {
+                return Err("emg: give an EMG CSV: facedyn emg EMG.csv [--emg-rate HZ] [--cutoff HZ] [--markers FILE ...] [--json]".into());
+            };
+            let text = std::fs::read_to_string(&path).map_err(|e| format!("{path}: {e}"))?;
+            let emg_rate = a.value("--emg-rate").map(|v| v.parse::<f64>().map_err(|_| format!("--emg-rate: not a number: {v}"))).transpose()?;
+            let emg = facedyn_core::emg::read_csv(&text, emg_rate).map_err(|e| format!("{path}: {e}"))?;
+            let face = Face::new(&load_config(&a)?).map_err(core)?;
+            let model = &face.model;
+            let rate = model.config.integrator.frame_rate_hz;
+            let (cmds, env) = facedyn_core::emg::commands(&emg, rate, a.number("--cutoff", 6.0)?).map_err(|e| format!("{path}: {e}"))?;
+            let mut out = serde_json::json!({"file": path, "emg_rate_hz": emg.rate_hz, "envelope": env});
+            // forward: the face driven by the EMG commands
+            let mut frames_used = cmds.len();
+            let mut markers_report = serde_json::Value::Null;
+            let mut table4 = serde_json::Value::Null;
+            let mut jaw = vec![0.0; cmds.len()];
+            if let Some(mpath) = a.value("--markers") {
+                let bytes = std::fs::read(&mpath).map_err(|e| format!("{mpath}: {e}"))?;
+                let (_, t) = facedyn_core::io::read_bytes(&bytes, None, &Default::default()).map_err(|e| format!("{mpath}: {e}"))?;
+                let p = facedyn_core::io::prepare::prepare(&t, model, &prepare_options(&a)?).map_err(|e| format!("{mpath}: {e}"))?;
+                frames_used = p.frames.min(cmds.len());
+                jaw = p.jaw[..frames_used].to_vec();
+                let tracked = p.pairs(Role::Tracked);
+                let held = p.pairs(Role::HeldOut);
+                let traj: Vec<Vec<glam::DVec3>> = (0..frames_used).map(|f| p.frame(f)).collect();
+                let pos = facedyn_core::pipeline::targets(&traj, &tracked);
+                let nodes: Vec<u32> = tracked.iter().map(|c| c.1).collect();
+                let io = InversionOptions::new(parse_solver(&a)?, parse_constraint(&a, facedyn_core::inversion::track::Constraint::Bounds)?);
+                let r = invert(model, &model.rest_state(), &Targets { nodes: &nodes, positions: &pos, jaw: &jaw }, &io, &mut |_| true).map_err(core)?;
+                let n = r.commands.len();
+                let rows: Vec<serde_json::Value> = (0..NC)
+                    .map(|c| {
+                        let e: Vec<f64> = cmds[..n].iter().map(|u| u[c]).collect();
+                        let i: Vec<f64> = r.commands.iter().map(|u| u[c]).collect();
+                        let rr = facedyn_core::metrics::pearson(&e, &i);
+                        serde_json::json!({"control": facedyn_core::CONTROL_NAMES[c], "r": if rr.is_finite() { serde_json::json!(rr) } else { serde_json::Value::Null }})
+                    })
+                    .collect();
+                table4 = serde_json::json!(rows);
+                let rms: Vec<f64> = vec![];
+                let emg_fit = facedyn_core::pipeline::evaluate(model, &traj, &p.names, &jaw, &cmds[..n], &rms, &tracked, &held).map_err(core)?;
+                let inv_fit = facedyn_core::pipeline::evaluate(model, &traj, &p.names, &jaw, &r.commands, &r.reports.iter().map(|x| x.rms_mm).collect::<Vec<_>>(), &tracked, &held).map_err(core)?;
+                markers_report = serde_json::json!({"file": mpath, "frames": n, "emg_driven": emg_fit, "inverted": inv_fit});
+            }
+            let replayed = replay(model, &model.rest_state(), &cmds[..frames_used], &jaw).map_err(core)?;
+            let range = |v: usize| -> f64 { replayed.iter().map(|f| f[v].distance(model.rest[v]) * 1000.0).fold(0.0, f64::max) };
+            out["forward"] = serde_json::json!({"frames": frames_used, "max_displacement_mm": {"upper_lip_0": range(0), "lower_lip_17": range(17), "right_corner_61": range(61), "left_corner_291": range(291)}});
+            out["table4"] = table4.clone();
+            out["markers"] = markers_report;
+            if json {
+                println!("{out}");
+            } else {
+                println!("{path}: {} channels at {} Hz → {} frames of commands (low-pass {} Hz)", emg.names.len(), emg.rate_hz, env.frames, env.cutoff_hz);
+                println!("  forward: {}", out["forward"]);
+                if let Some(rows) = table4.as_array() {
+                    println!("  Table IV (r, EMG vs inverted commands):");
+                    for row in rows {
+                        println!("    {:<8} {}", row["control"].as_str().unwrap_or(""), row["r"].as_f64().map(|x| format!("{x:.3}")).unwrap_or("-".into()));
+                    }
+                }
             }
         }
         "help" | "--help" | "-h" => println!("{USAGE}"),

@@ -62,6 +62,12 @@ pub struct InversionOptions {
     /// Experiment 1, stopping at 2 µm left activation-filter state errors that later frames could not
     /// undo (33 residuals, 7 unknowns) and the RMS median rose from 0.0005 to 0.07 mm.
     pub tol_rms_mm: f64,
+    /// Gauss-Newton: also update the Jacobian (Broyden) from rejected steps. Default true.
+    pub broyden_on_reject: bool,
+    /// Gauss-Newton: rejected steps with a carried-over Jacobian before it is recomputed by finite
+    /// differences (7 evaluations). Default 4 (Experiment 1: 2 → 9.3 evaluations per frame, 4 with the
+    /// update from rejected steps → 7.3, at the same fit).
+    pub rejects_before_refresh: usize,
     /// The run stops as diverged when a frame's RMS exceeds this (mm). Default 20.
     pub divergence_rms_mm: f64,
     /// ... or when a command's magnitude exceeds this. Default 1000.
@@ -82,6 +88,8 @@ impl InversionOptions {
             powell_line_tol: 1e-6,
             max_evals_per_frame: if solver == Solver::Powell { 4000 } else { 40 },
             tol_rms_mm: 0.0,
+            broyden_on_reject: true,
+            rejects_before_refresh: 4,
             divergence_rms_mm: 20.0,
             divergence_command: 1000.0,
         }
@@ -425,8 +433,9 @@ impl Inversion {
                     }
                     let ok = pb.residuals(&xn, &mut rn) && rn.len() == m;
                     let cn = if ok { rn.iter().map(|v| v * v).sum::<f64>() } else { f64::INFINITY };
-                    if cn < cost {
-                        // Broyden's rank-one update keeps J current for the next step and frame
+                    if ok && opt.broyden_on_reject || cn < cost {
+                        // Broyden's rank-one update keeps J current for the next step and frame; a
+                        // rejected step's residuals are information about J too (secant along dx)
                         if let Some(jm) = jac.as_mut() {
                             for i in 0..m {
                                 let pred: f64 = (0..NC).map(|c| jm[i * NC + c] * dx[c]).sum();
@@ -436,6 +445,8 @@ impl Inversion {
                                 }
                             }
                         }
+                    }
+                    if cn < cost {
                         let rel = (cost - cn) / cost;
                         x = xn;
                         std::mem::swap(&mut r, &mut rn);
@@ -445,8 +456,8 @@ impl Inversion {
                         if rel < 1e-3 {
                             break;
                         }
-                    } else if !fresh && rejected >= 1 {
-                        // two rejections with a carried-over Jacobian: refresh it (7 evaluations)
+                    } else if !fresh && rejected + 1 >= opt.rejects_before_refresh {
+                        // repeated rejections with a carried-over Jacobian: refresh it (7 evaluations)
                         *jac = fd(&mut pb, &x, &r);
                         fresh = true;
                     } else if !fresh {

@@ -427,12 +427,12 @@ pub fn fill_gaps(t: &mut Trajectory, gaps: &mut [Gap], max_len: usize) -> usize 
     filled
 }
 
-/// Second-order Butterworth low-pass run forwards and backwards (zero phase, 4th-order magnitude) over
-/// each run of present samples, with odd reflection at the ends (as filtfilt does).
-pub fn lowpass(t: &mut Trajectory, cutoff_hz: f64) -> Result<()> {
-    let fs = t.rate_hz;
-    if !(cutoff_hz.is_finite() && cutoff_hz > 0.0 && cutoff_hz < fs / 2.0) {
-        return Err(bad("lowpass_hz", format!("{cutoff_hz} Hz: the cutoff must be above 0 and below half the rate ({} Hz)", fs / 2.0)));
+/// Zero-phase low-pass of one series in place: a second-order Butterworth run forwards and backwards
+/// (4th-order magnitude, no lag), with odd reflection of 3 × fs / fc samples at each end (as filtfilt
+/// does). Series shorter than 4 samples are left alone. The caller checks 0 < fc < fs / 2.
+pub fn filtfilt(x: &mut [f64], fs: f64, cutoff_hz: f64) {
+    if x.len() < 4 {
+        return;
     }
     let wc = (std::f64::consts::PI * cutoff_hz / fs).tan();
     let k1 = std::f64::consts::SQRT_2 * wc;
@@ -453,6 +453,29 @@ pub fn lowpass(t: &mut Trajectory, cutoff_hz: f64) -> Result<()> {
         }
         y
     };
+    let pad = (3 * (fs / cutoff_hz).ceil() as usize).min(x.len() - 1);
+    let l = x.len() - 1;
+    let mut ext = Vec::with_capacity(x.len() + 2 * pad);
+    for i in (1..=pad).rev() {
+        ext.push(2.0 * x[0] - x[i]);
+    }
+    ext.extend_from_slice(x);
+    for i in 1..=pad {
+        ext.push(2.0 * x[l] - x[l - i]);
+    }
+    let mut y = run(&ext);
+    y.reverse();
+    let mut z = run(&y);
+    z.reverse();
+    x.copy_from_slice(&z[pad..pad + x.len()]);
+}
+
+/// [`filtfilt`] over each run of present samples of every marker coordinate.
+pub fn lowpass(t: &mut Trajectory, cutoff_hz: f64) -> Result<()> {
+    let fs = t.rate_hz;
+    if !(cutoff_hz.is_finite() && cutoff_hz > 0.0 && cutoff_hz < fs / 2.0) {
+        return Err(bad("lowpass_hz", format!("{cutoff_hz} Hz: the cutoff must be above 0 and below half the rate ({} Hz)", fs / 2.0)));
+    }
     let (m, n) = (t.markers(), t.frames());
     for k in 0..m {
         for a in 0..3 {
@@ -466,26 +489,10 @@ pub fn lowpass(t: &mut Trajectory, cutoff_hz: f64) -> Result<()> {
                 while f < n && t.data[(f * m + k) * 3 + a].is_finite() {
                     f += 1;
                 }
-                let seg: Vec<f64> = (s..f).map(|g| t.data[(g * m + k) * 3 + a]).collect();
-                if seg.len() < 4 {
-                    continue;
-                }
-                let pad = (3 * (fs / cutoff_hz).ceil() as usize).min(seg.len() - 1);
-                let mut x = Vec::with_capacity(seg.len() + 2 * pad);
-                for i in (1..=pad).rev() {
-                    x.push(2.0 * seg[0] - seg[i]);
-                }
-                x.extend_from_slice(&seg);
-                let l = seg.len() - 1;
-                for i in 1..=pad {
-                    x.push(2.0 * seg[l] - seg[l - i]);
-                }
-                let mut y = run(&x);
-                y.reverse();
-                let mut z = run(&y);
-                z.reverse();
+                let mut seg: Vec<f64> = (s..f).map(|g| t.data[(g * m + k) * 3 + a]).collect();
+                filtfilt(&mut seg, fs, cutoff_hz);
                 for (i, g) in (s..f).enumerate() {
-                    t.data[(g * m + k) * 3 + a] = z[pad + i];
+                    t.data[(g * m + k) * 3 + a] = seg[i];
                 }
             }
         }
