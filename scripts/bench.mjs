@@ -1,6 +1,8 @@
 // `npm run bench [-- --json]`: the forward simulation's speed natively and in wasm under Node, measured in
 // one run and interleaved (native, wasm, native, wasm; the faster of each pair is kept) because these
-// machines are shared and noisy. Prints one JSON object with --json.
+// machines are shared and noisy; then the inversion per solver, and the browser budgets
+// (scripts/bench-browser.mjs; --no-browser skips them, BENCH_LONG_FRAMES sets the long recording's
+// length, default 36,000 frames). Prints one JSON object with --json.
 import { execFileSync } from 'node:child_process';
 import { existsSync, readFileSync, statSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
@@ -75,7 +77,17 @@ for (const solver of ['gauss-newton', 'powell']) {
 }
 inversion.gauss_newton_evals_over_powell = +(inv['gauss-newton'].evals_per_frame / inv.powell.evals_per_frame).toFixed(4);
 
+// Browser budgets (first view; the 10-minute recording's memory), unless --no-browser.
+let browser = null;
+if (!process.argv.includes('--no-browser')) {
+  log('building the site and measuring it in headless chromium (the long recording takes ~15 min)…');
+  execFileSync('npx', ['vite', 'build', '--config', 'web/vite.config.ts'], { cwd: root, stdio: 'ignore' });
+  const longFrames = process.env.BENCH_LONG_FRAMES ?? '36000';
+  browser = JSON.parse(execFileSync('node', [`${root}scripts/bench-browser.mjs`, '--json', '--long-frames', longFrames], { encoding: 'utf8', stdio: ['ignore', 'pipe', json ? 'ignore' : 'inherit'], maxBuffer: 1 << 24 }));
+}
+
 const out = {
+  browser,
   inversion,
   forward: {
     native_ms_per_frame: +nativeMs.toFixed(4),

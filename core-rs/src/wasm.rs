@@ -255,6 +255,28 @@ impl Engine {
         self.traj.iter().flat_map(|f| f.iter().flat_map(|p| p.to_array())).collect()
     }
 
+    /// Fills `out` (Float32Array, frames × markers × 3) with the loaded targets (m, NaN = missing),
+    /// without the intermediate Float64Array of `targets()` (35 MB for a 10-minute recording).
+    pub fn writeTargetsF32(&self, out: &mut [f32]) -> Result<(), JsError> {
+        let n: usize = self.traj.iter().map(|f| 3 * f.len()).sum();
+        if out.len() != n {
+            return Err(js(CoreError::arg("out", format!("expected {n} values, got {}", out.len()))));
+        }
+        let mut i = 0;
+        for p in self.traj.iter().flatten() {
+            out[i] = p.x as f32;
+            out[i + 1] = p.y as f32;
+            out[i + 2] = p.z as f32;
+            i += 3;
+        }
+        Ok(())
+    }
+
+    /// Number of markers of the loaded targets.
+    pub fn markerCount(&self) -> usize {
+        self.marker_names.len()
+    }
+
     /// The jaw angle per loaded frame (rad).
     pub fn jawSeries(&self) -> Vec<f64> {
         self.jaw.clone()
@@ -450,24 +472,14 @@ impl Engine {
 
     /// The dynamic state as bytes ("FDS1", node count, then little-endian f64s).
     pub fn snapshot(&self) -> Vec<u8> {
-        let s = &self.face.state;
-        let mut out = Vec::with_capacity(16 + s.x.len() * 48 + 8 * (3 * NC + 2));
-        out.extend_from_slice(SNAPSHOT_MAGIC);
-        out.extend_from_slice(&(s.x.len() as u32).to_le_bytes());
-        out.extend_from_slice(&s.frame.to_le_bytes());
-        let mut put = |v: f64| out.extend_from_slice(&v.to_le_bytes());
-        for p in s.x.iter().chain(&s.v) {
-            put(p.x);
-            put(p.y);
-            put(p.z);
-        }
-        for k in 0..NC {
-            put(s.filt_y[k]);
-            put(s.act[k]);
-            put(s.command[k]);
-        }
-        put(s.jaw);
-        out
+        encode_state(&self.face.state)
+    }
+
+    /// The running inversion's state after its last solved frame, in `snapshot`'s format: playback can
+    /// restore it (the inversion's states are the replay's, bit for bit).
+    pub fn inversionSnapshot(&self) -> Result<Vec<u8>, JsError> {
+        let inv = self.inversion.as_ref().ok_or_else(|| js(CoreError::arg("inversion", "no inversion running")))?;
+        Ok(encode_state(inv.state()))
     }
 
     /// Restores a state saved by `snapshot` on a model of the same size.
@@ -516,4 +528,24 @@ impl Engine {
 
 fn inv_options(inv: &crate::inversion::track::Inversion) -> crate::inversion::track::InversionOptions {
     inv.options().clone()
+}
+
+fn encode_state(s: &State) -> Vec<u8> {
+    let mut out = Vec::with_capacity(16 + s.x.len() * 48 + 8 * (3 * NC + 2));
+    out.extend_from_slice(SNAPSHOT_MAGIC);
+    out.extend_from_slice(&(s.x.len() as u32).to_le_bytes());
+    out.extend_from_slice(&s.frame.to_le_bytes());
+    let mut put = |v: f64| out.extend_from_slice(&v.to_le_bytes());
+    for p in s.x.iter().chain(&s.v) {
+        put(p.x);
+        put(p.y);
+        put(p.z);
+    }
+    for k in 0..NC {
+        put(s.filt_y[k]);
+        put(s.act[k]);
+        put(s.command[k]);
+    }
+    put(s.jaw);
+    out
 }

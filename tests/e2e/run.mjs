@@ -163,7 +163,7 @@ try {
     await page.waitForFunction(() => !!document.body.dataset.link, null, { timeout: 5000 });
     const link = await page.evaluate(() => document.body.dataset.link);
     const a = await page.evaluate(() => window.facedynPositionsAt(150));
-    const ctx2 = await browser.newContext({ viewport: { width: 1000, height: 700 } });
+    const ctx2 = await browser.newContext({ viewport: { width: 1000, height: 700 }, acceptDownloads: true });
     const p2 = await ctx2.newPage();
     p2.on('pageerror', (e) => problems.push(`page error (link): ${e.message}`));
     await p2.goto(link);
@@ -174,6 +174,14 @@ try {
     for (let i = 0; i < a.length; i++) if (a[i] !== b[i]) diff++;
     assert(diff === 0, `${diff} of ${a.length} coordinates differ`);
     console.log(`    stimulus link: ${link.length} characters for 300 frames (5 s); 0 of ${a.length} coordinates differ at frame 150`);
+    // the stimulus as a video (MediaRecorder, WebM, at the data rate)
+    await p2.click('#sec-stimulus summary');
+    const [dl] = await Promise.all([p2.waitForEvent('download', { timeout: 60000 }), p2.click('#video')]);
+    const path = await dl.path();
+    const { statSync } = await import('node:fs');
+    const size = statSync(path).size;
+    assert(/\.webm$/.test(dl.suggestedFilename()) && size > 10000, `video ${dl.suggestedFilename()} ${size} bytes`);
+    console.log(`    video: ${dl.suggestedFilename()}, ${(size / 1024).toFixed(0)} KB for 5 s`);
     await ctx2.close();
   });
 

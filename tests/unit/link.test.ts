@@ -59,8 +59,8 @@ describe('stimulus link', () => {
   });
 
   it('quantisation is what the link keeps: decode(encode(x)) = quantize(x) bit for bit', () => {
-    const c = Float64Array.from({ length: 70 }, (_, i) => Math.random() * 1.2 - 0.1);
-    const j = Float64Array.from({ length: 10 }, () => Math.random() * 0.5);
+    const c = Float64Array.from({ length: 70 }, (_, i) => ((i * 0.6180339887498949) % 1) * 1.2 - 0.1);
+    const j = Float64Array.from({ length: 10 }, (_, i) => ((i * 0.7548776662466927) % 1) * 0.5);
     const s = { ...stimulus(10), commands: quantizeCommands(c), jaw: quantizeJaw(j) };
     const d = decodeStimulus(encodeStimulus(s), EXPECT);
     for (let i = 0; i < 70; i++) expect(Object.is(d.commands[i], s.commands[i])).toBe(true);

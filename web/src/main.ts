@@ -42,6 +42,9 @@ let playing = true;
 let stimulus: Stimulus | null = null;
 let pendingResume: Float64Array | null = null;
 let lastSave = 0;
+let lastPlot = 0;
+let lastProgressUi = 0;
+let resumedFrom = 0;
 const waiters = new Map<number, (e: Event) => void>();
 let nextId = 1;
 const frameWaiters: { frame: number; resolve: () => void }[] = [];
@@ -129,7 +132,8 @@ async function loadFile(f: File) {
   const bytes = await f.arrayBuffer();
   status.textContent = `reading ${f.name}…`;
   pendingResume = null;
-  send({ type: 'importFile', bytes: bytes.slice(0), name: f.name, format: 'auto', rateHz: 0 }, []);
+  const copy = bytes.slice(0);
+  send({ type: 'importFile', bytes: copy, name: f.name, format: 'auto', rateHz: 0 }, [copy]);
   pendingFile = { name: f.name, bytes, format: 'auto' };
 }
 let pendingFile: { name: string; bytes: ArrayBuffer; format: string } | null = null;
@@ -384,6 +388,7 @@ function startInversion(resume: Float64Array | null) {
   stopTour();
   stimulus = null;
   result = { commands: resume ? Array.from(resume) : [], rms: [], report: null, jaw: null, done: false, options: o, elapsedMs: 0 };
+  resumedFrom = resume ? resume.length / 7 : 0;
   inverting = true;
   mode = 'invert';
   ($('cancel') as HTMLButtonElement).disabled = false;
@@ -404,13 +409,19 @@ function onProgress(e: Extract<Event, { type: 'progress' }>) {
   result.rms.length = Math.min(result.rms.length, e.from);
   while (result.rms.length < e.from) result.rms.push(NaN);
   result.rms.push(...e.rmsSeries);
-  const left = ((e.total - e.done) * e.elapsedMs) / Math.max(1, e.done - (result.rms.filter(Number.isNaN).length));
+  const solvedHere = e.done - resumedFrom;
+  const left = ((e.total - e.done) * e.elapsedMs) / Math.max(1, solvedHere);
+  body.progressDone = String(e.done);
+  if (performance.now() - lastSave > 150) persist('inverting');
+  if (performance.now() - lastProgressUi < 200 && e.done < e.total) return;
+  lastProgressUi = performance.now();
   ($('progress') as HTMLProgressElement).value = e.done / e.total;
   $('progress-text').textContent = `${e.done} / ${e.total} frames · RMS ${fmt(e.rms)} mm · ${(e.evals / Math.max(1, e.done)).toFixed(1)} evals/frame · ${(e.elapsedMs / 1000).toFixed(1)} s · ~${(left / 1000).toFixed(0)} s left`;
   status.textContent = `inverting: frame ${e.done} of ${e.total}`;
-  body.progressDone = String(e.done);
-  drawResultPlots();
-  if (performance.now() - lastSave > 150) persist('inverting');
+  if (performance.now() - lastPlot > 400) {
+    lastPlot = performance.now();
+    drawResultPlots();
+  }
 }
 
 function onInverted(e: Extract<Event, { type: 'inverted' }>) {
@@ -711,7 +722,8 @@ async function restoreWork(): Promise<boolean> {
   }
   if (w.status !== 'prepared' && w.commands) pendingResume = w.commands;
   restoringOptions = w.prepareOptions;
-  send({ type: 'importFile', bytes: w.bytes.slice(0), name: w.fileName, format: w.format, rateHz: 0 });
+  const copy = w.bytes.slice(0);
+  send({ type: 'importFile', bytes: copy, name: w.fileName, format: w.format, rateHz: 0 }, [copy]);
   body.restored = w.status;
   return true;
 }

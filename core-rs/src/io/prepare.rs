@@ -737,7 +737,7 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
         steps.push(format!("resampled {} Hz → {rate_out} Hz{}", t.rate_hz, if o.time_scale != 1.0 { format!(", time × {}", o.time_scale) } else { String::new() }));
         resample(&t, rate_out, o.time_scale)
     } else {
-        t.clone()
+        t // moved, not copied: a 10-minute recording is 35 MB
     };
     let nout = rs.frames();
 

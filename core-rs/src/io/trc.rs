@@ -51,7 +51,8 @@ pub fn read(text: &str) -> Result<Trajectory> {
         }
     }
     let m = names.len();
-    let mut data = Vec::new();
+    // one row per remaining line at most: bounded by the file's size
+    let mut data = Vec::with_capacity(lines.len().saturating_sub(5) * 3 * m);
     let mut frames = 0usize;
     for (li, line) in lines.iter().enumerate().skip(5) {
         let lineno = li + 1;

@@ -19,6 +19,7 @@ let jawNow = 0; // the jaw the simulation is given, slewed toward the target
 const JAW_SLEW_RAD_PER_S = (180 * Math.PI) / 180;
 const SNAP_EVERY = 120;
 let running = true;
+let owed: { frame: number; ms: number } | null = null;
 let mode: 'explore' | 'invert' | 'playback' = 'explore';
 const pool: { positions: Float32Array; muscleLines: Float32Array }[] = [];
 let timer: ReturnType<typeof setInterval> | null = null;
@@ -34,6 +35,8 @@ let carry = 0;
 let snapshots = new Map<number, Uint8Array>(); // frame index → state after that frame
 
 // inversion state
+let lastInvertFrame = 0;
+let invertSnapshots = new Map<number, Uint8Array>();
 let invertJob: { total: number; t0: number; cancelled: boolean; evals: number } | null = null;
 
 function post(e: Event, transfer: Transferable[] = []) {
@@ -80,7 +83,12 @@ function goTo(k: number) {
 function send(kind: 'explore' | 'invert' | 'playback', frame: number, ms: number, fromInversion = false) {
   if (!engine) return;
   const buf = pool.pop();
-  if (!buf) return; // the main thread still holds every buffer: skip a display frame, not a sim frame
+  if (!buf) {
+    // the main thread still holds every buffer: skip a display frame, not a sim frame — but a frame
+    // asked for (a seek) is owed and sent when a buffer comes back
+    if (kind === 'playback' && !playing) owed = { frame, ms };
+    return;
+  }
   if (fromInversion) engine.writeInversionPositions(buf.positions);
   else engine.writePositions(buf.positions);
   engine.writeMuscleLines(buf.muscleLines);
@@ -149,6 +157,8 @@ function invertChunk() {
         break;
       }
       last = JSON.parse(r);
+      // the inversion passes through every state of the replay: keep a snapshot every SNAP_EVERY frames
+      if (last!.frame % SNAP_EVERY === 0) invertSnapshots.set(last!.frame - 1, engine.inversionSnapshot());
       if (from < 0) from = last!.frame - 1;
       fresh.push(...last!.commands);
       rmsSeries.push(last!.rms_mm);
@@ -159,8 +169,11 @@ function invertChunk() {
     finished = err instanceof Error ? err.message : String(err);
   }
   if (last) {
+    const showFace = performance.now() - lastInvertFrame > 150;
+    if (showFace) lastInvertFrame = performance.now();
     post({ type: 'progress', done: last.frame, total: job.total, rms: last.rms_mm, evals: job.evals, elapsedMs: performance.now() - job.t0, from, newCommands: Float64Array.from(fresh), rmsSeries });
-    send('invert', last.frame - 1, 0, true);
+    // the solved face at ~7 frames per second: drawing costs the inversion time (software GL)
+    if (showFace) send('invert', last.frame - 1, 0, true);
   }
   if (finished !== undefined) return finishInversion(finished);
   setTimeout(invertChunk, 0);
@@ -181,7 +194,10 @@ function finishInversion(stopped: string | null) {
   const jaw = new Float64Array(engine.jawSeries()).slice(0, cmds.length / 7);
   const why = stopped ?? report.stopped ?? null;
   post({ type: 'inverted', reportJson, commands: cmds.slice(), jaw: jaw.slice(), stopped: why, elapsedMs });
+  const snaps = invertSnapshots;
+  invertSnapshots = new Map();
   startPlayback(cmds, jaw);
+  if (commandScale === 1) snapshots = snaps;
 }
 
 function startPlayback(cmds: Float64Array, jaw: Float64Array) {
@@ -242,6 +258,11 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         break;
       case 'returnBuffer':
         pool.push({ positions: msg.positions, muscleLines: msg.muscleLines });
+        if (owed && mode === 'playback' && owed.frame === playFrame) {
+          const o = owed;
+          owed = null;
+          send('playback', o.frame, o.ms);
+        } else owed = null;
         break;
       case 'importFile': {
         if (!engine) throw new Error('the model is not ready yet');
@@ -252,18 +273,21 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
       case 'prepare': {
         if (!engine) throw new Error('the model is not ready yet');
         const reportJson = engine.prepare(msg.optionsJson);
-        const t = new Float32Array(engine.targets());
         const jaw = new Float64Array(engine.jawSeries());
-        const markers = jaw.length > 0 ? t.length / 3 / jaw.length : 0;
+        const markers = engine.markerCount();
+        const t = new Float32Array(jaw.length * markers * 3);
+        engine.writeTargetsF32(t);
         post({ type: 'prepared', reportJson, targets: t, markers, frames: jaw.length, jaw }, [t.buffer]);
         break;
       }
       case 'loadDemo': {
         if (!engine) throw new Error('the model is not ready yet');
         const json = engine.loadExperiment1();
-        const t = new Float32Array(engine.targets());
         const frames = JSON.parse(json).frames as number;
-        post({ type: 'demo', json, targets: t, markers: t.length / 3 / frames, frames }, [t.buffer]);
+        const markers = engine.markerCount();
+        const t = new Float32Array(frames * markers * 3);
+        engine.writeTargetsF32(t);
+        post({ type: 'demo', json, targets: t, markers, frames }, [t.buffer]);
         break;
       }
       case 'setCorrespondences':
@@ -276,6 +300,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         if (msg.resume && msg.resume.length > 0) engine.resumeInversion(opts, msg.resume);
         else engine.startInversion(opts);
         mode = 'invert';
+        invertSnapshots = new Map();
         const total = engine.jawSeries().length;
         invertJob = { total, t0: performance.now(), cancelled: false, evals: 0 };
         setTimeout(invertChunk, 0);

@@ -1,0 +1,179 @@
+// Browser budgets, measured in headless Debian chromium on the built site (dist/):
+// - first view: page load → first simulated frame on screen (median of 3 fresh contexts);
+// - a long recording: JawMoCap.trc played forward and backward until LONG_FRAMES frames (default
+//   36,000 = 10 min at 60 Hz), loaded, prepared, inverted to the end in the worker and played; the peak
+//   resident memory of all chromium processes (sampled every second from /proc) and the inversion's
+//   frames per second are reported.
+// Usage: node scripts/bench-browser.mjs [--json] [--long-frames N]   (N = 0 skips the long run)
+import { chromium } from 'playwright-core';
+import { readFileSync, readdirSync, existsSync } from 'node:fs';
+import { fileURLToPath } from 'node:url';
+import { startServer } from './serve.mjs';
+
+const root = fileURLToPath(new URL('..', import.meta.url));
+const json = process.argv.includes('--json');
+const li = process.argv.indexOf('--long-frames');
+const LONG = li > 0 ? Number(process.argv[li + 1]) : 36000;
+const log = (...a) => { if (!json) console.error(...a); };
+const shared = process.env.FACEDYN_SHARED ?? `${root}../shared`;
+
+function rssOfTree(rootPid, byType = null) {
+  // every descendant of the browser process (renderers, GPU, utility), in bytes; with `byType`, also
+  // summed per chromium process type (renderer = the page, its worker and the wasm memory)
+  const kids = new Map();
+  const rss = new Map();
+  const type = new Map();
+  for (const d of readdirSync('/proc')) {
+    if (!/^\d+$/.test(d)) continue;
+    try {
+      const st = readFileSync(`/proc/${d}/stat`, 'utf8');
+      const ppid = Number(st.slice(st.lastIndexOf(')') + 2).split(' ')[1]);
+      (kids.get(ppid) ?? kids.set(ppid, []).get(ppid)).push(Number(d));
+      // PSS: shared pages divided among the processes sharing them, so that the sum is not inflated
+      const m = /Pss:\s+(\d+) kB/.exec(readFileSync(`/proc/${d}/smaps_rollup`, 'utf8'));
+      rss.set(Number(d), m ? Number(m[1]) * 1024 : 0);
+      if (byType) {
+        const cmd = readFileSync(`/proc/${d}/cmdline`, 'utf8');
+        const t = /--type=([a-z-]+)/.exec(cmd);
+        type.set(Number(d), t ? t[1] : /chrom/.test(cmd) ? 'browser' : 'other');
+      }
+    } catch {}
+  }
+  let total = 0;
+  const stack = [rootPid];
+  while (stack.length) {
+    const p = stack.pop();
+    total += rss.get(p) ?? 0;
+    if (byType && p !== rootPid) byType[type.get(p)] = (byType[type.get(p)] ?? 0) + (rss.get(p) ?? 0);
+    stack.push(...(kids.get(p) ?? []));
+  }
+  return total;
+}
+
+function longTrc(frames) {
+  const text = readFileSync(`${shared}/data/animface/JawMoCap.trc`, 'utf8');
+  const lines = text.split('\n');
+  const rows = lines.slice(5).filter((l) => l.trim() !== '' && /^\d/.test(l));
+  const out = lines.slice(0, 5);
+  const hdr = out[2].split('\t');
+  hdr[2] = String(frames);
+  hdr[7] = String(frames);
+  out[2] = hdr.join('\t');
+  out.push('');
+  let k = 0;
+  let dir = 1;
+  for (let f = 0; f < frames; f++) {
+    const cells = rows[k].split('\t');
+    cells[0] = String(f + 1);
+    cells[1] = (f / 60).toFixed(5);
+    out.push(cells.join('\t'));
+    if (k + dir < 0 || k + dir >= rows.length) dir = -dir;
+    k += dir;
+  }
+  return out.join('\n') + '\n';
+}
+
+if (!existsSync(`${root}dist/index.html`)) throw new Error('dist/ is missing: run `npm run build` first');
+const server = await startServer(0, true);
+const url = `http://127.0.0.1:${server.address().port}/`;
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
+  args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
+});
+const out = {};
+try {
+  const times = [];
+  for (let r = 0; r < 3; r++) {
+    const ctx = await browser.newContext({ viewport: { width: 1280, height: 800 } });
+    const page = await ctx.newPage();
+    const t0 = Date.now();
+    await page.goto(url + '?still');
+    await page.waitForFunction(() => Number(document.body.dataset.frames ?? 0) >= 1, null, { timeout: 30000 });
+    times.push(Date.now() - t0);
+    await ctx.close();
+  }
+  times.sort((a, b) => a - b);
+  out.first_view_ms = times[1];
+  out.first_view_ms_runs = times;
+  log(`first view: ${times.join(', ')} ms`);
+
+  if (LONG > 0) {
+    // chromium is a child of this node process: its whole tree minus node itself
+    const self = () => { const m = /Pss:\s+(\d+) kB/.exec(readFileSync('/proc/self/smaps_rollup', 'utf8')); return m ? Number(m[1]) * 1024 : 0; };
+    const chromiumRss = () => rssOfTree(process.pid) - self();
+    const ctx = await browser.newContext({ viewport: { width: 1280, height: 800 } });
+    const page = await ctx.newPage();
+    await page.goto(url + '?still');
+    await page.waitForFunction(() => document.body.dataset.ready === '1', null, { timeout: 30000 });
+    let peak = chromiumRss();
+    const base = peak;
+    const typesAt = () => {
+      const t = {};
+      rssOfTree(process.pid, t);
+      return t;
+    };
+    const baseTypes = typesAt();
+    let peakRenderer = baseTypes.renderer ?? 0;
+    let peakTypes = baseTypes;
+    const sampler = setInterval(() => {
+      peak = Math.max(peak, chromiumRss());
+      const t = typesAt();
+      if ((t.renderer ?? 0) > peakRenderer) {
+        peakRenderer = t.renderer;
+        peakTypes = t;
+      }
+    }, 3000);
+    const trc = Buffer.from(longTrc(LONG));
+    log(`long recording: ${LONG} frames, ${(trc.length / 2 ** 20).toFixed(1)} MB of TRC`);
+    const t0 = Date.now();
+    await page.setInputFiles('#file', { name: `long-${LONG}.trc`, mimeType: 'text/plain', buffer: trc });
+    await page.waitForFunction((n) => Number(document.body.dataset.prepared ?? 0) === n, LONG, { timeout: 300000 });
+    const loadS = (Date.now() - t0) / 1000;
+    log(`loaded and prepared in ${loadS.toFixed(1)} s; inverting…`);
+    const t1 = Date.now();
+    await page.click('#invert');
+    let last = 0;
+    for (;;) {
+      const done = await page.evaluate(() => document.body.dataset.invertDone);
+      if (done) break;
+      await page.waitForTimeout(5000);
+      const p = Number(await page.evaluate(() => document.body.dataset.progressDone ?? 0));
+      if (p - last >= 3000) {
+        log(`  ${p} / ${LONG} frames, peak ${(peak / 2 ** 20).toFixed(0)} MB`);
+        last = p;
+      }
+    }
+    const invS = (Date.now() - t1) / 1000;
+    // play, then seek around (snapshot restore + re-simulation)
+    await page.waitForTimeout(5000);
+    for (const f of [LONG - 1, Math.floor(LONG / 2), 17, LONG - 500]) {
+      await page.fill('#scrub', String(f));
+      await page.dispatchEvent('#scrub', 'input');
+      await page.waitForFunction((k) => Number(document.body.dataset.playFrame) === k, f, { timeout: 60000 });
+    }
+    clearInterval(sampler);
+    peak = Math.max(peak, chromiumRss());
+    const heap = await page.evaluate(() => (performance.memory ? performance.memory.usedJSHeapSize : null));
+    out.long = {
+      frames: LONG,
+      trc_mb: +(trc.length / 2 ** 20).toFixed(1),
+      load_prepare_s: +loadS.toFixed(1),
+      invert_s: +invS.toFixed(1),
+      invert_frames_per_s: +(LONG / invS).toFixed(1),
+      worker_fps_reported: Number(await page.evaluate(() => document.body.dataset.invertFps)),
+      rms_median_mm: Number(await page.evaluate(() => document.body.dataset.rmsMedian)),
+      peak_pss_mb_all_chromium_processes: +(peak / 2 ** 20).toFixed(0),
+      idle_pss_mb_before_loading: +(base / 2 ** 20).toFixed(0),
+      peak_renderer_pss_mb: +(peakRenderer / 2 ** 20).toFixed(0),
+      by_process_type_at_renderer_peak_mb: Object.fromEntries(Object.entries(peakTypes).map(([k, v]) => [k, +(v / 2 ** 20).toFixed(0)])),
+      idle_by_process_type_mb: Object.fromEntries(Object.entries(baseTypes).map(([k, v]) => [k, +(v / 2 ** 20).toFixed(0)])),
+      main_thread_js_heap_mb: heap ? +(heap / 2 ** 20).toFixed(0) : null,
+    };
+    log(JSON.stringify(out.long));
+    await ctx.close();
+  }
+} finally {
+  await browser.close();
+  server.close();
+}
+console.log(JSON.stringify(out));
