@@ -17,9 +17,9 @@ step() { # name, command...
 set -e
 bash scripts/setup.sh
 set +e
-step cargo bash -c 'cd core-rs && cargo test --release'
+step cargo bash -c 'cd core-rs && cargo test --profile ci'
 step wasm-build bash scripts/build-wasm.sh
-step native-reference bash -c 'cd core-rs && ./target/release/facedyn simulate --frames 60 --seed 5 --json > target/native-sim.json && echo "native reference written"'
+step native-reference bash -c 'cd core-rs && ./target/ci/facedyn simulate --frames 60 --seed 5 --json > target/native-sim.json && echo "native reference written"'
 step vitest npx vitest run
 step typecheck npx tsc --noEmit -p web/tsconfig.json
 step e2e bash -c 'bash scripts/setup-browser.sh && npx vite build --config web/vite.config.ts && node tests/e2e/run.mjs'
