@@ -2,7 +2,7 @@
 //! recording for a set of correspondences, and the evaluation of solved commands (replay, per-marker
 //! 3-D correlation of eq. 7 for tracked and held-out markers apart, the Table III summary).
 
-use crate::inversion::track::replay;
+use crate::inversion::track::replay_nodes;
 use crate::metrics::{corr3, rms_summary};
 use crate::{Model, Result, NC};
 use glam::DVec3;
@@ -44,13 +44,15 @@ pub fn targets(traj: &[Vec<DVec3>], pairs: &[(usize, u32)]) -> Vec<Vec<DVec3>> {
     traj.iter().map(|f| pairs.iter().map(|&(m, _)| f[m]).collect()).collect()
 }
 
-fn fits(traj: &[Vec<DVec3>], replayed: &[Vec<DVec3>], names: &[String], pairs: &[(usize, u32)]) -> Vec<MarkerFit> {
+/// `replayed[k][j]` is the position of `pairs[offset + j]`'s node at frame k.
+fn fits(traj: &[Vec<DVec3>], replayed: &[Vec<DVec3>], names: &[String], pairs: &[(usize, u32)], offset: usize) -> Vec<MarkerFit> {
     let n = replayed.len();
     pairs
         .iter()
-        .map(|&(mk, node)| {
+        .enumerate()
+        .map(|(j, &(mk, node))| {
             let a: Vec<DVec3> = (0..n).map(|k| traj[k][mk] * 1000.0).collect();
-            let b: Vec<DVec3> = (0..n).map(|k| replayed[k][node as usize] * 1000.0).collect();
+            let b: Vec<DVec3> = (0..n).map(|k| replayed[k][offset + j] * 1000.0).collect();
             let complete = a.iter().all(|p| p.is_finite());
             let rho = if n > 2 && complete { Some(corr3(&a, &b)).filter(|r| r.is_finite()) } else { None };
             let d: Vec<f64> = a.iter().zip(&b).filter(|(p, _)| p.is_finite()).map(|(p, q)| p.distance_squared(*q)).collect();
@@ -72,9 +74,10 @@ fn mean(v: &[MarkerFit]) -> Option<f64> {
 /// Replays `commands` from rest with `jaw` and compares with the recording.
 pub fn evaluate(model: &Model, traj: &[Vec<DVec3>], names: &[String], jaw: &[f64], commands: &[[f64; NC]], rms_mm: &[f64], tracked: &[(usize, u32)], held_out: &[(usize, u32)]) -> Result<Evaluation> {
     let n = commands.len();
-    let replayed = replay(model, &model.rest_state(), commands, &jaw[..n])?;
-    let t = fits(traj, &replayed, names, tracked);
-    let h = fits(traj, &replayed, names, held_out);
+    let nodes: Vec<u32> = tracked.iter().chain(held_out).map(|p| p.1).collect();
+    let replayed = replay_nodes(model, &model.rest_state(), commands, &jaw[..n], &nodes)?;
+    let t = fits(traj, &replayed, names, tracked, 0);
+    let h = fits(traj, &replayed, names, held_out, tracked.len());
     let tracked_mm: Vec<Vec<DVec3>> = tracked.iter().map(|&(mk, _)| (0..n).map(|k| traj[k][mk] * 1000.0).filter(|p| p.is_finite()).collect()).collect();
     let table3 = if n > 1 && rms_mm.len() == n { Some(rms_summary(rms_mm, &tracked_mm)) } else { None };
     Ok(Evaluation { frames: n, mean_rho_tracked: mean(&t), mean_rho_held_out: mean(&h), tracked: t, held_out: h, table3 })

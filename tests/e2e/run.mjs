@@ -107,13 +107,13 @@ try {
   });
 
   const jawTrc = new URL('../../../shared/data/animface/JawMoCap.trc', import.meta.url).pathname;
-  async function loadJawMoCap(p) {
+  async function loadJawMoCap(p, frames = 300) {
     await p.setInputFiles('#file', jawTrc);
     await p.waitForFunction(() => Number(document.body.dataset.prepared ?? 0) === 1590, null, { timeout: 30000 });
-    await p.fill('#last', '299');
+    await p.fill('#last', String(frames - 1));
     await p.selectOption('#held', ['Mouth_UpR1', 'Mouth_DownR', 'Chin_R2']);
     await p.click('#prepare');
-    await p.waitForFunction(() => Number(document.body.dataset.prepared ?? 0) === 300, null, { timeout: 30000 });
+    await p.waitForFunction((n) => Number(document.body.dataset.prepared ?? 0) === n, frames, { timeout: 30000 });
   }
 
   await check('JawMoCap (first 300 frames, forehead + nose as head) inverts in the browser to the end', async () => {
@@ -154,7 +154,10 @@ try {
   });
 
   await check('stimulus link: a fresh browser context replays it bit for bit', async () => {
+    await page.waitForSelector('#invert:not([disabled])', { timeout: 60000 });
     await page.click('#invert');
+    const started = await page.evaluate(() => document.body.dataset.invertDone);
+    assert(started === '', `the inversion did not start: ${await page.textContent('#error')} / ${await page.textContent('#status')}`);
     await page.waitForFunction(() => document.body.dataset.invertDone === '300', null, { timeout: 180000 });
     await page.click('#sec-stimulus summary');
     await page.fill('#cmd-scale', '0.8');
@@ -175,7 +178,7 @@ try {
     assert(diff === 0, `${diff} of ${a.length} coordinates differ`);
     console.log(`    stimulus link: ${link.length} characters for 300 frames (5 s); 0 of ${a.length} coordinates differ at frame 150`);
     // the stimulus as a video (MediaRecorder, WebM, at the data rate)
-    await p2.click('#sec-stimulus summary');
+    await p2.evaluate(() => (document.getElementById('sec-stimulus').open = true));
     const [dl] = await Promise.all([p2.waitForEvent('download', { timeout: 60000 }), p2.click('#video')]);
     const path = await dl.path();
     const { statSync } = await import('node:fs');
@@ -202,17 +205,17 @@ try {
     p4.on('pageerror', (e) => problems.push(`page error (reload): ${e.message}`));
     await p4.goto(url);
     await p4.waitForFunction(() => document.body.dataset.invertDone === '36', null, { timeout: 60000 });
-    await loadJawMoCap(p4);
+    await loadJawMoCap(p4, 1590); // the whole take, so that the reload comes mid-way
     await p4.click('#invert');
     await p4.waitForFunction(() => Number(document.body.dataset.savedFrames ?? 0) >= 60, null, { timeout: 60000 });
     const before = Number(await p4.evaluate(() => document.body.dataset.savedFrames));
     await p4.reload();
-    await p4.waitForFunction(() => document.body.dataset.restored === 'inverting', null, { timeout: 20000 });
+    await p4.waitForFunction(() => document.body.dataset.restored === 'inverting', null, { timeout: 60000 });
     await p4.waitForFunction(() => Number(document.body.dataset.progressDone ?? 0) > 0, null, { timeout: 60000 });
     const first = Number(await p4.evaluate(() => document.body.dataset.progressDone));
     assert(first > before, `after the reload the run restarted at frame ${first} (${before} were saved)`);
-    await p4.waitForFunction(() => document.body.dataset.invertDone === '300', null, { timeout: 180000 });
-    console.log(`    reload with ≥ ${before} frames saved: resumed at frame ${first}, finished 300`);
+    await p4.waitForFunction(() => document.body.dataset.invertDone === '1590', null, { timeout: 300000 });
+    console.log(`    reload with ≥ ${before} frames saved: resumed at frame ${first}, finished all 1590`);
     await ctx4.close();
   });
 

@@ -538,7 +538,7 @@ $('export-report').addEventListener('click', () => {
   download(`${baseName()}-report.json`, JSON.stringify(report, null, 1), 'application/json');
 });
 function baseName() {
-  return (rec?.name ?? 'facedyn-demo').replace(/\.[^.]*$/, '').replace(/[^A-Za-z0-9_-]/g, '_');
+  return (rec?.name ?? (stimulus?.manipulation.source || 'facedyn-demo')).replace(/\.[^.]*$/, '').replace(/[^A-Za-z0-9_-]/g, '_');
 }
 
 // ---- 6 · stimulus ----

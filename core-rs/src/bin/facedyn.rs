@@ -379,7 +379,7 @@ fn run() -> Result<(), String> {
             }
         }
         "emg" => {
-            use facedyn_core::inversion::track::{invert, replay, InversionOptions, Targets};
+            use facedyn_core::inversion::track::{invert, replay_nodes, InversionOptions, Targets};
             use facedyn_core::io::prepare::Role;
             let Some(path) = a.rest.first().filter(|p| !p.starts_with("--")).cloned() else {
                 return Err("emg: give an EMG CSV: facedyn emg EMG.csv [--emg-rate HZ] [--cutoff HZ] [--markers FILE ...] [--json]".into());
@@ -425,9 +425,10 @@ fn run() -> Result<(), String> {
                 let inv_fit = facedyn_core::pipeline::evaluate(model, &traj, &p.names, &jaw, &r.commands, &r.reports.iter().map(|x| x.rms_mm).collect::<Vec<_>>(), &tracked, &held).map_err(core)?;
                 markers_report = serde_json::json!({"file": mpath, "frames": n, "emg_driven": emg_fit, "inverted": inv_fit});
             }
-            let replayed = replay(model, &model.rest_state(), &cmds[..frames_used], &jaw).map_err(core)?;
-            let range = |v: usize| -> f64 { replayed.iter().map(|f| f[v].distance(model.rest[v]) * 1000.0).fold(0.0, f64::max) };
-            out["forward"] = serde_json::json!({"frames": frames_used, "max_displacement_mm": {"upper_lip_0": range(0), "lower_lip_17": range(17), "right_corner_61": range(61), "left_corner_291": range(291)}});
+            let probe = [0u32, 17, 61, 291];
+            let replayed = replay_nodes(model, &model.rest_state(), &cmds[..frames_used], &jaw, &probe).map_err(core)?;
+            let range = |j: usize| -> f64 { replayed.iter().map(|f| f[j].distance(model.rest[probe[j] as usize]) * 1000.0).fold(0.0, f64::max) };
+            out["forward"] = serde_json::json!({"frames": frames_used, "max_displacement_mm": {"upper_lip_0": range(0), "lower_lip_17": range(1), "right_corner_61": range(2), "left_corner_291": range(3)}});
             out["table4"] = table4.clone();
             out["markers"] = markers_report;
             if json {

@@ -538,6 +538,25 @@ impl super::Objective for CappedObjective<'_> {
     }
 }
 
+/// Replays commands from `start` keeping only the given nodes: per frame, their positions (m). Memory
+/// is frames × nodes, not frames × vertices (a 10-minute recording replayed whole would be 400 MB).
+pub fn replay_nodes(model: &Model, start: &State, commands: &[[f64; NC]], jaw: &[f64], nodes: &[u32]) -> Result<Vec<Vec<DVec3>>> {
+    if jaw.len() < commands.len() {
+        return Err(CoreError::arg("jaw", format!("{} jaw angles for {} frames", jaw.len(), commands.len())));
+    }
+    if let Some(n) = nodes.iter().find(|&&n| n as usize >= model.ns) {
+        return Err(CoreError::arg("nodes", format!("node {n} is not an epidermal node")));
+    }
+    let mut ws = model.workspace();
+    let mut s = start.clone();
+    let mut out = Vec::with_capacity(commands.len());
+    for (k, c) in commands.iter().enumerate() {
+        model.step_frame(&mut ws, &mut s, c, jaw[k])?;
+        out.push(nodes.iter().map(|&n| s.x[n as usize]).collect());
+    }
+    Ok(out)
+}
+
 /// Replays commands from `start` (the animation): epidermal positions after each frame.
 pub fn replay(model: &Model, start: &State, commands: &[[f64; NC]], jaw: &[f64]) -> Result<Vec<Vec<DVec3>>> {
     let mut ws = model.workspace();
