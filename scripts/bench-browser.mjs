@@ -6,7 +6,8 @@
 //   frames per second are reported.
 // Usage: node scripts/bench-browser.mjs [--json] [--long-frames N]   (N = 0 skips the long run)
 import { chromium } from 'playwright-core';
-import { readFileSync, readdirSync, existsSync } from 'node:fs';
+import { readFileSync, readdirSync, existsSync, writeFileSync, unlinkSync } from 'node:fs';
+import os from 'node:os';
 import { fileURLToPath } from 'node:url';
 import { startServer } from './serve.mjs';
 
@@ -126,7 +127,11 @@ try {
     const trc = Buffer.from(longTrc(LONG));
     log(`long recording: ${LONG} frames, ${(trc.length / 2 ** 20).toFixed(1)} MB of TRC`);
     const t0 = Date.now();
-    await page.setInputFiles('#file', { name: `long-${LONG}.trc`, mimeType: 'text/plain', buffer: trc });
+    // from a file on disk, as a file picker gives it: a buffer would be pushed through the DevTools
+    // protocol into the page as base64 and counted in the renderer (measured: 890 vs 364 MB)
+    const path = `${os.tmpdir()}/facedyn-long-${LONG}.trc`;
+    writeFileSync(path, trc);
+    await page.setInputFiles('#file', path);
     await page.waitForFunction((n) => Number(document.body.dataset.prepared ?? 0) === n, LONG, { timeout: 300000 });
     const loadS = (Date.now() - t0) / 1000;
     log(`loaded and prepared in ${loadS.toFixed(1)} s; inverting…`);
@@ -169,6 +174,7 @@ try {
       idle_by_process_type_mb: Object.fromEntries(Object.entries(baseTypes).map(([k, v]) => [k, +(v / 2 ** 20).toFixed(0)])),
       main_thread_js_heap_mb: heap ? +(heap / 2 ** 20).toFixed(0) : null,
     };
+    unlinkSync(path);
     log(JSON.stringify(out.long));
     await ctx.close();
   }
