@@ -213,9 +213,7 @@ impl Engine {
         self.held_out = p.pairs(crate::io::prepare::Role::HeldOut);
         self.jaw = p.jaw.clone();
         self.inversion = None;
-        let mut v = serde_json::to_value(&p).map_err(|e| JsError::new(&e.to_string()))?;
-        v["head_residual_mm_per_frame"] = serde_json::json!(p.head_residual_mm.iter().map(|x| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null }).collect::<Vec<_>>());
-        Ok(v.to_string())
+        Ok(p.report_json().to_string())
     }
 
     /// Loads Experiment 1's synthetic recording (the demo): 36 frames of the triangle wave on all
@@ -322,20 +320,11 @@ impl Engine {
     /// Starts an inversion from rest with options JSON (`InversionOptions` fields; `{}` or
     /// `{"solver":"gauss-newton","constraint":"bounds"}` for the defaults).
     pub fn startInversion(&mut self, options_json: &str) -> Result<(), JsError> {
-        use crate::inversion::track::{Constraint, Inversion, InversionOptions, Solver};
+        use crate::inversion::track::Inversion;
         if self.tracked.is_empty() {
             return Err(js(CoreError::arg("correspondences", "load a trajectory and set correspondences first")));
         }
-        let v: serde_json::Value = serde_json::from_str(options_json).map_err(|e| js(CoreError::arg("options", e.to_string())))?;
-        let solver: Solver = serde_json::from_value(v.get("solver").cloned().unwrap_or(serde_json::json!("gauss-newton"))).map_err(|e| js(CoreError::arg("options.solver", e.to_string())))?;
-        let constraint: Constraint = serde_json::from_value(v.get("constraint").cloned().unwrap_or(serde_json::json!("bounds"))).map_err(|e| js(CoreError::arg("options.constraint", e.to_string())))?;
-        let mut opt = InversionOptions::new(solver, constraint);
-        if let Some(w) = v.get("w_size").and_then(|x| x.as_f64()) {
-            opt.w_size = w;
-        }
-        if let Some(w) = v.get("w_change").and_then(|x| x.as_f64()) {
-            opt.w_change = w;
-        }
+        let opt = inversion_options(options_json)?;
         let nodes: Vec<u32> = self.tracked.iter().map(|t| t.1).collect();
         let rest = self.face.model.rest_state();
         self.inversion = Some(Inversion::new(&self.face.model, &rest, &nodes, &opt).map_err(js)?);
@@ -346,13 +335,14 @@ impl Engine {
     /// solved commands, frames × 7): they are replayed and the next `invertNextFrame` solves the frame
     /// after them. Same options as `startInversion`.
     pub fn resumeInversion(&mut self, options_json: &str, done: &[f64]) -> Result<(), JsError> {
-        self.startInversion(options_json)?;
+        if self.tracked.is_empty() {
+            return Err(js(CoreError::arg("correspondences", "load a trajectory and set correspondences first")));
+        }
+        let opt = inversion_options(options_json)?;
         if done.len() % NC != 0 {
             return Err(js(CoreError::arg("done", format!("{} values is not frames × {NC}", done.len()))));
         }
         let cmds: Vec<[f64; NC]> = done.chunks(NC).map(|c| std::array::from_fn(|i| c[i])).collect();
-        let Some(inv) = self.inversion.take() else { return Ok(()) };
-        let opt = inv_options(&inv);
         let nodes: Vec<u32> = self.tracked.iter().map(|t| t.1).collect();
         let targets = crate::pipeline::targets(&self.traj, &self.tracked);
         let rest = self.face.model.rest_state();
@@ -526,8 +516,20 @@ impl Engine {
     }
 }
 
-fn inv_options(inv: &crate::inversion::track::Inversion) -> crate::inversion::track::InversionOptions {
-    inv.options().clone()
+/// `InversionOptions` from the UI's JSON (`solver`, `constraint`, `w_size`, `w_change`; `{}` = defaults).
+fn inversion_options(options_json: &str) -> Result<crate::inversion::track::InversionOptions, JsError> {
+    use crate::inversion::track::{Constraint, InversionOptions, Solver};
+    let v: serde_json::Value = serde_json::from_str(options_json).map_err(|e| js(CoreError::arg("options", e.to_string())))?;
+    let solver: Solver = serde_json::from_value(v.get("solver").cloned().unwrap_or(serde_json::json!("gauss-newton"))).map_err(|e| js(CoreError::arg("options.solver", e.to_string())))?;
+    let constraint: Constraint = serde_json::from_value(v.get("constraint").cloned().unwrap_or(serde_json::json!("bounds"))).map_err(|e| js(CoreError::arg("options.constraint", e.to_string())))?;
+    let mut opt = InversionOptions::new(solver, constraint);
+    if let Some(w) = v.get("w_size").and_then(|x| x.as_f64()) {
+        opt.w_size = w;
+    }
+    if let Some(w) = v.get("w_change").and_then(|x| x.as_f64()) {
+        opt.w_change = w;
+    }
+    Ok(opt)
 }
 
 fn encode_state(s: &State) -> Vec<u8> {

@@ -436,7 +436,7 @@ function onInverted(e: Extract<Event, { type: 'inverted' }>) {
   setTransport(e.jaw.length);
   drawResultPlots();
   renderResults();
-  for (const id of ['export-commands', 'export-nodes', 'export-report', 'copy-link', 'video', 'pngs']) ($(id) as HTMLButtonElement).disabled = e.jaw.length === 0;
+  setExports(e.jaw.length > 0);
   const n = e.jaw.length;
   const fps = n / Math.max(1e-3, e.elapsedMs / 1000);
   status.textContent = e.stopped ? `stopped: ${e.stopped} — ${n} frames kept` : `inverted ${n} frames in ${(e.elapsedMs / 1000).toFixed(1)} s (${fps.toFixed(0)} frames/s) — playing`;
@@ -448,9 +448,13 @@ function onInverted(e: Extract<Event, { type: 'inverted' }>) {
 }
 
 // ---- 5 · results ----
+const EXPORTS = ['export-commands', 'export-nodes', 'export-report', 'copy-link', 'video', 'pngs'];
+function setExports(on: boolean, ids: string[] = EXPORTS) {
+  for (const id of ids) ($(id) as HTMLButtonElement).disabled = !on;
+}
 function setResultsEmpty() {
   $('results').replaceChildren(el('p', { class: 'hint' }, 'Invert a recording to see the fit.'));
-  for (const id of ['export-commands', 'export-nodes', 'export-report', 'copy-link', 'video', 'pngs']) ($(id) as HTMLButtonElement).disabled = true;
+  setExports(false);
 }
 interface Fit {
   marker: string;
@@ -524,8 +528,6 @@ $('export-nodes').addEventListener('click', async () => {
 });
 $('export-report').addEventListener('click', () => {
   if (!result) return;
-  const { targets: _t, ...prepRest } = prep ?? ({} as Record<string, unknown>);
-  void _t;
   const report = {
     facedyn: { model: MODEL_ID, version: info?.version },
     recording: rec ? { name: rec.name, ...rec.summary } : prep?.demo ? 'demo: Experiment 1 (synthetic)' : null,
@@ -533,7 +535,7 @@ $('export-report').addEventListener('click', () => {
     correspondences: { ...pairs(), names: prep?.names },
     inversion: { options: result.options, seconds: result.elapsedMs / 1000, report: result.report },
     created: new Date().toISOString(),
-    prep: { frames: (prepRest as { frames?: number }).frames },
+    prep: { frames: prep?.frames },
   };
   download(`${baseName()}-report.json`, JSON.stringify(report, null, 1), 'application/json');
 });
@@ -600,7 +602,7 @@ function openLink(hash: string): boolean {
     result = { commands: Array.from(s.commands), rms: [], report: null, jaw: s.jaw, done: true, options: invertOptions(), elapsedMs: 0 };
     setTransport(s.jaw.length);
     drawResultPlots();
-    for (const id of ['export-commands', 'copy-link', 'video', 'pngs']) ($(id) as HTMLButtonElement).disabled = false;
+    setExports(true, ['export-commands', 'copy-link', 'video', 'pngs']);
     const m = s.manipulation;
     status.textContent = `stimulus: ${s.jaw.length} frames (${(s.jaw.length / s.rateHz).toFixed(1)} s)${m.source ? ` from ${m.source}` : ''}`;
     $('stimulus-text').textContent = `amplitude × ${m.amplitude}, time × ${m.timeScale}, commands × ${s.commandScale}${m.frameRange ? `, frames ${m.frameRange[0]}–${m.frameRange[1]}` : ''}${m.lowpassHz ? `, low-pass ${m.lowpassHz} Hz` : ''}`;

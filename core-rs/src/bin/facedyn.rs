@@ -302,8 +302,7 @@ fn run() -> Result<(), String> {
                 let tr = facedyn_core::io::Trajectory { names: p.names.clone(), rate_hz: p.rate_hz, units: facedyn_core::io::Units::Mm, data: p.data.iter().map(|v| v * 1e3).collect(), warnings: vec![] };
                 std::fs::write(&out, facedyn_core::io::csv::write(&tr)).map_err(|e| format!("{out}: {e}"))?;
             }
-            let mut v = serde_json::to_value(&p).map_err(|e| e.to_string())?;
-            v["head_residual_mm_per_frame"] = serde_json::json!(p.head_residual_mm.iter().map(|x| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null }).collect::<Vec<_>>());
+            let v = p.report_json();
             if json {
                 println!("{v}");
             } else {

@@ -266,11 +266,6 @@ impl Inversion {
         Ok(inv)
     }
 
-    /// The options of this run.
-    pub fn options(&self) -> &InversionOptions {
-        &self.opt
-    }
-
     /// The state reached after the last solved frame.
     pub fn state(&self) -> &State {
         &self.cur

@@ -235,6 +235,14 @@ impl Prepared {
     pub fn pairs(&self, role: Role) -> Vec<(usize, u32)> {
         self.correspondences.iter().filter(|c| c.role == role).map(|c| (c.marker, c.node)).collect()
     }
+    /// The report as JSON: every serialised field plus `head_residual_mm_per_frame` (null where the
+    /// head fit failed). What `facedyn prepare --json` prints and the wasm `prepare` returns.
+    pub fn report_json(&self) -> serde_json::Value {
+        let mut v = serde_json::to_value(self).unwrap_or_default();
+        v["head_residual_mm_per_frame"] = self.head_residual_mm.iter().map(|x| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null }).collect();
+        v
+    }
+
     /// Frame `f`'s targets as points.
     pub fn frame(&self, f: usize) -> Vec<DVec3> {
         let m = self.names.len();
@@ -678,9 +686,6 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     let mut head_residual_mm = Vec::new();
     let head: Vec<usize> = o.head.iter().map(|h| find(h, "head")).collect::<Result<_>>()?;
     if !head.is_empty() {
-        if head.len() < 3 {
-            return Err(bad("head", format!("{} head markers; at least 3 are needed for a rigid fit", head.len())));
-        }
         let (res, lost) = remove_head_motion(&mut t, &head, rf)?;
         head_residual_mm = res;
         if lost > 0 {

@@ -44,12 +44,7 @@ pub fn read(text: &str) -> Result<Trajectory> {
     if names.is_empty() {
         return Err(err(4, "no marker"));
     }
-    let mut seen = std::collections::BTreeSet::new();
-    for n in &names {
-        if !seen.insert(n.as_str()) {
-            return Err(err(4, format!("duplicate marker name `{n}`")));
-        }
-    }
+    super::check_names(&names).map_err(|r| err(4, r))?;
     let m = names.len();
     // one row per remaining line at most: bounded by the file's size
     let mut data = Vec::with_capacity(lines.len().saturating_sub(5) * 3 * m);
@@ -67,19 +62,7 @@ pub fn read(text: &str) -> Result<Trajectory> {
         if let Some((c, extra)) = cells.iter().enumerate().skip(2 + 3 * m).find(|(_, s)| !s.trim().is_empty()) {
             return Err(err(lineno, format!("column {}: unexpected value `{}` after the last marker", c + 1, extra.trim())));
         }
-        for (c, cell) in cells[2..2 + 3 * m].iter().enumerate() {
-            let s = cell.trim();
-            let v = if s.is_empty() || s.eq_ignore_ascii_case("nan") {
-                f64::NAN
-            } else {
-                let v: f64 = s.parse().map_err(|_| err(lineno, format!("column {}: not a number: `{s}`", c + 3)))?;
-                if !v.is_finite() {
-                    return Err(err(lineno, format!("column {}: {s} is not a finite coordinate", c + 3)));
-                }
-                v
-            };
-            data.push(v);
-        }
+        super::parse_cells(&cells[2..2 + 3 * m], &mut data, |c, why| err(lineno, format!("column {}: {why}", c + 3)))?;
         frames += 1;
     }
     if frames == 0 {
