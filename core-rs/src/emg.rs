@@ -8,7 +8,7 @@
 use crate::config::CONTROL_NAMES;
 use crate::error::{CoreError, Result};
 use crate::integrator::NC;
-use crate::io::prepare::filtfilt;
+use crate::preprocess::filtfilt;
 use serde::Serialize;
 
 fn err(line: usize, reason: impl Into<String>) -> CoreError {

@@ -5,7 +5,7 @@ use crate::config::{ModelConfig, CONTROL_NAMES};
 use crate::error::Result;
 use crate::integrator::NC;
 use crate::inversion::track::{invert, replay, InversionOptions, Targets};
-use crate::metrics::{corr3, pearson, rms_summary, RmsSummary};
+use crate::metrics::{corr3, pearson, rms_between, rms_summary, RmsSummary};
 use crate::model::Model;
 use glam::DVec3;
 use serde::Serialize;
@@ -43,7 +43,7 @@ pub struct Experiment1 {
     /// Frames inverted.
     pub frames: usize,
     /// Early stop, if any.
-    pub stopped: Option<String>,
+    pub stopped: Option<crate::inversion::track::Stop>,
     /// The inverted commands.
     pub commands: Vec<[f64; NC]>,
     /// Per frame: (RMS mm reached by the solver, evaluations).
@@ -65,13 +65,13 @@ pub struct Table1Row {
 #[derive(Debug, Clone, Serialize)]
 pub struct Table2 {
     /// Tracked nodes: (landmark id, ρ).
-    pub used: Vec<(u32, f64)>,
+    pub tracked: Vec<(u32, f64)>,
     /// Held-out nodes: (landmark id, ρ).
-    pub unused: Vec<(u32, f64)>,
+    pub held_out: Vec<(u32, f64)>,
     /// Mean over the tracked nodes (paper 0.895).
-    pub mean_used: f64,
+    pub mean_tracked: f64,
     /// Mean over the held-out nodes (paper 0.851).
-    pub mean_unused: f64,
+    pub mean_held_out: f64,
 }
 
 /// Experiment 1's synthetic recording on `model`: the triangle-wave commands (frames × 7) and, per frame,
@@ -109,21 +109,17 @@ pub fn experiment1_frames(opt: &InversionOptions, frames: usize) -> Result<Exper
         })
         .collect();
     let rho = |ids: &[u32]| -> Vec<(u32, f64)> { ids.iter().map(|&id| (id, corr3(&traj(&original, id), &traj(&resynth, id)))).collect() };
-    let used = rho(&TRACKED);
-    let unused = rho(&HELD_OUT);
+    let tracked = rho(&TRACKED);
+    let held_out = rho(&HELD_OUT);
     let mean = |v: &[(u32, f64)]| v.iter().map(|x| x.1).sum::<f64>() / v.len() as f64;
     // per-frame RMS of the replay against the synthetic markers (tracked nodes), mm
-    let rms: Vec<f64> = (0..n)
-        .map(|k| {
-            let e: f64 = TRACKED.iter().map(|&id| (resynth[k][id as usize] - original[k][id as usize]).length_squared()).sum();
-            (e / TRACKED.len() as f64).sqrt() * 1000.0
-        })
-        .collect();
+    let nodes = |f: &[DVec3]| -> Vec<DVec3> { TRACKED.iter().map(|&id| f[id as usize]).collect() };
+    let rms: Vec<f64> = (0..n).map(|k| rms_between(&nodes(&original[k]), &nodes(&resynth[k])).unwrap_or(0.0) * 1000.0).collect();
     let tracked_mm: Vec<Vec<DVec3>> = TRACKED.iter().map(|&id| traj(&original, id)).collect();
     Ok(Experiment1 {
         options: opt.clone(),
         table1,
-        table2: Table2 { mean_used: mean(&used), mean_unused: mean(&unused), used, unused },
+        table2: Table2 { mean_tracked: mean(&tracked), mean_held_out: mean(&held_out), tracked, held_out },
         table3: if n > 1 { rms_summary(&rms, &tracked_mm) } else { RmsSummary { min: 0.0, q1: 0.0, median: 0.0, q3: 0.0, max: 0.0, movement: 0.0 } },
         paper_table3: serde_json::json!({"none": {"median": 0.293, "max": 0.490}, "positive": {"median": 0.339, "max": 0.663}, "movement": 2.024}),
         evals_per_frame: res.evals as f64 / n.max(1) as f64,

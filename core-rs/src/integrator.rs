@@ -54,7 +54,8 @@
 
 use crate::config::CONTROL_NAMES;
 use crate::error::{CoreError, Result};
-use crate::model::{law, Model};
+use crate::forces::{add_muscle_forces, prism_volume, prism_volume_and_gradient, spring_energy, spring_tension};
+use crate::model::Model;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -102,7 +103,8 @@ pub struct Workspace {
     mandible: Vec<(u32, f64)>,
     /// Per surface vertex, the jaw rotation of its column this substep (identity off the mandible).
     rot: Vec<glam::DMat3>,
-    factor: crate::linalg::SparseCholesky,
+    /// Scratch of the sparse solve (the factor itself is the model's, never written).
+    work: Vec<DVec3>,
 }
 
 impl Model {
@@ -123,7 +125,7 @@ impl Model {
     pub fn workspace(&self) -> Workspace {
         let ns = self.ns;
         let mandible = (0..ns).filter(|&v| self.jaw.weight[v] > 0.0).map(|v| (v as u32, self.jaw.weight[v])).collect();
-        Workspace { f: vec![DVec3::ZERO; 3 * ns], backup: None, mandible, rot: vec![glam::DMat3::IDENTITY; ns], factor: self.factor.clone() }
+        Workspace { f: vec![DVec3::ZERO; 3 * ns], backup: None, mandible, rot: vec![glam::DMat3::IDENTITY; ns], work: vec![DVec3::ZERO; self.factor.order()] }
     }
 
     /// Simulates one data frame (1/rate s) with the 7 commands held constant and the jaw moving linearly
@@ -206,21 +208,6 @@ impl Model {
         f[..nm].iter_mut().for_each(|e| *e = DVec3::ZERO);
         let sp = &self.springs;
         let (r, beta, eps_c) = (self.damping, self.dermal_beta, self.dermal_eps_c);
-        #[inline(always)]
-        fn tension(lw: u8, k: f64, l0: f64, l: f64, beta: f64, eps_c: f64) -> f64 {
-            if l < l0 {
-                k * l0 * (l / l0).ln()
-            } else if lw == law::LINEAR {
-                k * (l - l0)
-            } else {
-                let e = (l - l0) / l0;
-                if e <= eps_c {
-                    k * l0 * e
-                } else {
-                    l0 * (k * eps_c + beta * (e - eps_c))
-                }
-            }
-        }
         let ms = self.mobile_springs;
         debug_assert!(x.len() == 3 * ns && v.len() == 3 * ns && f.len() == 3 * ns);
         // SAFETY (all unchecked accesses below): every spring end is a node id < 3·ns, checked when
@@ -235,7 +222,7 @@ impl Model {
                 let vj = *v.get_unchecked(j);
                 let d = xj - xi;
                 let l = d.length();
-                let t = tension(lw, k, l0, l, beta, eps_c);
+                let t = spring_tension(lw, k, l0, l, beta, eps_c);
                 if q < ms {
                     let fi = d * (t / l) + (vj - vi) * (r + h * ki);
                     *f.get_unchecked_mut(i) += fi;
@@ -249,7 +236,7 @@ impl Model {
         if kv > 0.0 {
             for ((p, &v0), &w) in self.prisms.iter().zip(&self.prism_rest_volume).zip(&self.prism_pair_k) {
                 let pts = p.map(|k| x[k as usize]);
-                let (vol, g) = crate::model::prism_volume_and_gradient(&pts);
+                let (vol, g) = prism_volume_and_gradient(&pts);
                 let s_ = -kv * (vol - v0) / v0;
                 // the implicit matrix's share for this prism: −h K̃ v with K̃ its complete-graph Laplacian
                 let mut vsum = DVec3::ZERO;
@@ -274,12 +261,12 @@ impl Model {
             let target = if self.jaw.weight[vert] > 0.0 { self.jaw.point + rot[vert] * (self.rest[k] - self.jaw.point) } else { self.rest[k] };
             f[k] += (target - x[k]) * kh;
         }
-        self.muscle_forces(f, x, v, &s.act, rot);
+        add_muscle_forces(self, f, x, v, &s.act, rot);
         // 4. implicit solve
         for k in 0..nm {
             f[k] = (f[k] - v[k] * (h * self.diag_stiffness[k])) * h;
         }
-        ws.factor.solve3(&mut f[..nm]);
+        self.factor.solve3(&mut f[..nm], &mut ws.work);
         let mut ok = true;
         for k in 0..nm {
             v[k] += f[k];
@@ -308,75 +295,6 @@ impl Model {
         ok
     }
 
-    /// Adds the 16 muscles' forces (Hill model, eq. 1 activity) to `f`.
-    fn muscle_forces(&self, f: &mut [DVec3], x: &[DVec3], v: &[DVec3], act: &[f64; NC], rot: &[glam::DMat3]) {
-        for m in &self.muscles {
-            let a = act[m.control];
-            match m.origin {
-                Some(o) => {
-                    let z = &m.zones[0];
-                    let c = Self::zone_point(z, x);
-                    let cv = Self::zone_point(z, v);
-                    let (xo, vo) = (x[o as usize], v[o as usize]);
-                    let d = c - xo;
-                    let l = d.length();
-                    let ldot = d.dot(cv - vo) / l;
-                    let force = m.f_max * self.hill.force(a, l / m.l_opt, ldot / (self.v_max * m.l_opt));
-                    if force == 0.0 {
-                        continue;
-                    }
-                    for (&n, &w) in z.nodes.iter().zip(&z.weights) {
-                        let dir = (xo - x[n as usize]).normalize_or_zero();
-                        f[n as usize] += dir * (w * force);
-                    }
-                }
-                None => {
-                    let k = m.zones.len();
-                    let mut len = 0.0;
-                    let mut ldot = 0.0;
-                    let mut prev = Self::zone_point(&m.zones[0], x);
-                    let mut prev_v = Self::zone_point(&m.zones[0], v);
-                    for q in 1..k {
-                        let p = Self::zone_point(&m.zones[q], x);
-                        let pv = Self::zone_point(&m.zones[q], v);
-                        let d = p - prev;
-                        let l = d.length();
-                        len += l;
-                        ldot += d.dot(pv - prev_v) / l;
-                        prev = p;
-                        prev_v = pv;
-                    }
-                    let t = m.f_max * self.hill.force(a, len / m.l_opt, ldot / (self.v_max * m.l_opt));
-                    if t == 0.0 {
-                        continue;
-                    }
-                    let mut prev = Self::zone_point(&m.zones[0], x);
-                    for q in 1..k {
-                        let p = Self::zone_point(&m.zones[q], x);
-                        let u = (p - prev).normalize_or_zero() * t;
-                        for (zq, sign) in [(q - 1, 1.0), (q, -1.0)] {
-                            let z = &m.zones[zq];
-                            for (&n, &w) in z.nodes.iter().zip(&z.weights) {
-                                f[n as usize] += u * (sign * w);
-                            }
-                        }
-                        prev = p;
-                    }
-                    if m.protrusion != 0.0 {
-                        for z in &m.zones {
-                            let vert = z.nodes[0] as usize - self.ns;
-                            let nrm = rot[vert] * self.skull_normal[vert];
-                            let push = nrm * (m.protrusion * t / k as f64);
-                            for (&n, &wz) in z.nodes.iter().zip(&z.weights) {
-                                f[n as usize] += push * wz;
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    }
-
     /// Total mechanical energy (J): kinetic + springs + prism volume + restoration. Muscles and the
     /// kinematic jaw do work on the system, so this is bounded, not conserved, under activity.
     pub fn energy(&self, s: &State) -> f64 {
@@ -389,21 +307,10 @@ impl Model {
         for q in 0..sp.len() {
             let l = (s.x[sp.j[q] as usize] - s.x[sp.i[q] as usize]).length();
             let (l0, k) = (sp.rest[q], sp.k[q]);
-            e += if l < l0 {
-                k * l0 * (l * (l / l0).ln() - l + l0)
-            } else if sp.law[q] == law::LINEAR {
-                0.5 * k * (l - l0).powi(2)
-            } else {
-                let lc = l0 * (1.0 + self.dermal_eps_c);
-                if l <= lc {
-                    0.5 * k * (l - l0).powi(2)
-                } else {
-                    0.5 * k * (lc - l0).powi(2) + k * (lc - l0) * (l - lc) + 0.5 * self.dermal_beta * (l - lc).powi(2)
-                }
-            };
+            e += spring_energy(sp.law[q], k, l0, l, self.dermal_beta, self.dermal_eps_c);
         }
         for (p, &v0) in self.prisms.iter().zip(&self.prism_rest_volume) {
-            let vol = crate::model::prism_volume(&p.map(|k| s.x[k as usize]));
+            let vol = prism_volume(&p.map(|k| s.x[k as usize]));
             e += 0.5 * self.volume_modulus * (vol - v0).powi(2) / v0;
         }
         for vert in 0..self.ns {

@@ -6,10 +6,13 @@
 //! - [`mesh`]: the default face (MediaPipe canonical face, 468 vertices) and its geometry;
 //! - [`config`]: every parameter with its default, bounds and units;
 //! - [`model`]: the three-layer mass-spring tissue, prisms, 16 Hill muscles on 7 controls, the jaw;
-//! - [`hill`]: Hill curves and the activation filter of eq. (1);
+//! - [`hill`]: Hill curves and the activation filter of eq. (1); [`forces`]: springs, prisms, muscles;
 //! - [`integrator`]: the state, one data frame of simulation, snapshots, energy;
 //! - [`linalg`]: the sparse Cholesky factor behind the implicit step;
 //! - [`face`]: a convenience owner of model, workspace and state;
+//! - [`io`]: marker file formats; [`preprocess`]: from a recording to inversion targets;
+//! - [`inversion`]: the solvers and the per-frame inversion; [`evaluation`] and [`metrics`]: the fit;
+//! - [`study`]: the whole job, recording → report, behind the CLI and the `Engine`;
 //! - `wasm` (feature `wasm`): the one `Engine` type exported to JavaScript.
 //!
 //! Units: SI and f64 inside; millimetres only in user-facing reports.
@@ -18,8 +21,10 @@
 pub mod config;
 pub mod emg;
 pub mod error;
+pub mod evaluation;
 pub mod experiment;
 pub mod face;
+pub mod forces;
 pub mod hill;
 pub mod integrator;
 pub mod linalg;
@@ -28,8 +33,10 @@ pub mod io;
 pub mod mesh;
 pub mod metrics;
 pub mod model;
-pub mod pipeline;
+pub mod preprocess;
 pub mod probe;
+pub mod snapshot;
+pub mod study;
 #[cfg(feature = "wasm")]
 pub mod wasm;
 
@@ -38,3 +45,4 @@ pub use error::{CoreError, Result};
 pub use face::Face;
 pub use integrator::{State, Workspace, NC};
 pub use model::Model;
+pub use study::Study;

@@ -25,8 +25,6 @@ pub struct SparseCholesky {
     lp: Vec<u32>,
     li: Vec<u32>,
     lx: Vec<f64>,
-    /// Scratch for the permuted right-hand side.
-    work: Vec<DVec3>,
 }
 
 /// A symmetric matrix given as a diagonal plus strictly off-diagonal entries (each pair once).
@@ -289,7 +287,7 @@ impl SparseCholesky {
         if li.iter().any(|&r| r as usize >= n) {
             return Err(CoreError::arg("matrix", "factor row index out of range"));
         }
-        Ok(SparseCholesky { n, perm, lp, li, lx, work: vec![DVec3::ZERO; n] })
+        Ok(SparseCholesky { n, perm, lp, li, lx })
     }
 
     /// Number of non-zeros in L (a measure of the solve's cost).
@@ -297,10 +295,17 @@ impl SparseCholesky {
         self.lx.len()
     }
 
-    /// Solves A x = b in place for three right-hand sides (the x, y, z components of `b`).
-    pub fn solve3(&mut self, b: &mut [DVec3]) {
+    /// Order of the matrix.
+    pub fn order(&self) -> usize {
+        self.n
+    }
+
+    /// Solves A x = b in place for three right-hand sides (the x, y, z components of `b`); `work` is
+    /// scratch of [`Self::order`] entries (the caller's, so that the factor itself is never written
+    /// and many workspaces share one).
+    pub fn solve3(&self, b: &mut [DVec3], work: &mut [DVec3]) {
         let n = self.n;
-        let w = &mut self.work;
+        let w = &mut work[..n];
         for k in 0..n {
             w[k] = b[self.perm[k] as usize];
         }
@@ -366,7 +371,7 @@ mod tests {
             b[i as usize] += xs[j as usize] * v;
             b[j as usize] += xs[i as usize] * v;
         }
-        ch.solve3(&mut b);
+        ch.solve3(&mut b, &mut vec![DVec3::ZERO; ch.order()]);
         for i in 0..n {
             assert!((b[i] - xs[i]).length() < 1e-10, "row {i}: {:?} vs {:?}", b[i], xs[i]);
         }
@@ -417,7 +422,7 @@ mod irregular_tests {
             b[i as usize] += xs[j as usize] * v;
             b[j as usize] += xs[i as usize] * v;
         }
-        ch.solve3(&mut b);
+        ch.solve3(&mut b, &mut vec![DVec3::ZERO; ch.order()]);
         let err = (0..n).map(|i| (b[i] - xs[i]).length()).fold(0.0, f64::max);
         assert!(err < 1e-8, "max error {err}");
     }

@@ -44,6 +44,23 @@ pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
     sab / (saa * sbb).sqrt()
 }
 
+/// RMS distance between `a[i]` and `b[i]` over the pairs where `a[i]` is present (finite), in the
+/// points' units; `None` when none is. The one per-frame / per-marker RMS of the crate.
+pub fn rms_between(a: &[DVec3], b: &[DVec3]) -> Option<f64> {
+    let (mut sq, mut n) = (0.0, 0usize);
+    for (p, q) in a.iter().zip(b) {
+        if p.is_finite() {
+            sq += p.distance_squared(*q);
+            n += 1;
+        }
+    }
+    if n == 0 {
+        None
+    } else {
+        Some((sq / n as f64).sqrt())
+    }
+}
+
 /// Table III: distribution of the per-frame RMS error (mm) and the movement amplitude (mm).
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct RmsSummary {

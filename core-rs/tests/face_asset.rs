@@ -1,10 +1,8 @@
 //! The default face asset (our extraction from @mediapipe/face_mesh) against the shared reference OBJ.
+mod common;
+use common::shared;
 use facedyn_core::mesh::CANONICAL_FACE_JSON;
-use std::path::PathBuf;
 
-fn shared() -> PathBuf {
-    std::env::var("FACEDYN_SHARED").map(PathBuf::from).unwrap_or_else(|_| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared"))
-}
 
 #[test]
 fn asset_matches_the_reference_obj() {

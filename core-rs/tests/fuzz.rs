@@ -2,7 +2,8 @@
 //! proptest (not cargo-fuzz: it needs a nightly toolchain and libFuzzer, and this runs inside `cargo
 //! test` in CI). Case counts: FACEDYN_FUZZ_CASES (default 3000 per property); the closing note of issue
 //! #4 states a longer run.
-use facedyn_core::io::{c3d, csv, ndi, read_bytes, trc, Format, Trajectory, Units};
+mod common;
+use facedyn_core::io::{c3d, csv, ndi, read_bytes, trc, Format};
 use proptest::prelude::*;
 
 fn cases() -> u32 {
@@ -10,15 +11,7 @@ fn cases() -> u32 {
 }
 
 fn seed_files() -> Vec<Vec<u8>> {
-    let mut data = Vec::new();
-    for f in 0..4 {
-        for k in 0..3 {
-            for a in 0..3 {
-                data.push(if (f, k) == (2, 1) { f64::NAN } else { 10.0 * k as f64 + a as f64 + 0.5 * f as f64 });
-            }
-        }
-    }
-    let t = Trajectory { names: vec!["A".into(), "B".into(), "C".into()], rate_hz: 60.0, units: Units::Mm, data, warnings: vec![] };
+    let t = common::small(&["A", "B", "C"], 4, 60.0);
     vec![
         c3d::write_float_intel(&t),
         c3d::write_variant(&t, "dec", false),

@@ -1,14 +1,14 @@
 //! Issue #3: the inversion on the paper's Experiment 1, and a diverging inversion.
 use facedyn_core::experiment::{experiment1, TRACKED};
 use facedyn_core::inversion::track::{invert, Constraint, InversionOptions, Solver, Targets};
-use facedyn_core::{Model, ModelConfig, NC};
+use facedyn_core::{Model, ModelConfig};
 
 #[test]
 fn experiment1_with_gauss_newton_reaches_the_targets() {
     let r = experiment1(&InversionOptions::new(Solver::GaussNewton, Constraint::Bounds)).unwrap();
     assert_eq!(r.frames, 36, "{:?}", r.stopped);
-    assert!(r.table2.mean_used >= 0.95, "tracked mean rho {}", r.table2.mean_used);
-    assert!(r.table2.mean_unused >= 0.95, "held-out mean rho {}", r.table2.mean_unused);
+    assert!(r.table2.mean_tracked >= 0.95, "tracked mean rho {}", r.table2.mean_tracked);
+    assert!(r.table2.mean_held_out >= 0.95, "held-out mean rho {}", r.table2.mean_held_out);
     assert!(r.table3.median <= 0.1, "RMS median {} mm", r.table3.median);
     assert!(r.commands.iter().flatten().all(|u| (0.0..=1.0).contains(u)), "bounds violated");
 }
@@ -27,7 +27,7 @@ fn a_diverging_inversion_stops_with_a_report_and_no_nan() {
     let mut opt = InversionOptions::new(Solver::GaussNewton, Constraint::None);
     opt.divergence_rms_mm = 5.0;
     let r = invert(&model, &rest, &targets, &opt, &mut |_| true).unwrap();
-    let msg = r.stopped.expect("the run must stop");
+    let msg = r.stopped.expect("the run must stop").to_string();
     assert!(msg.contains("diverged at frame"), "{msg}");
     assert!(r.commands.len() < frames);
     assert!(r.commands.iter().flatten().all(|u| u.is_finite()));
@@ -50,10 +50,9 @@ fn missing_markers_drop_out_and_cancel_keeps_what_is_done() {
     })
     .unwrap();
     assert_eq!(r.commands.len(), 3);
-    assert!(r.stopped.unwrap().contains("cancelled after frame 3"));
+    assert_eq!(r.stopped.unwrap().to_string(), "cancelled after 3 frames");
     // at rest targets the answer is rest
     assert!(r.commands.iter().flatten().all(|u| u.abs() < 1e-6), "{:?}", r.commands);
-    let _ = NC;
 }
 
 #[test]

@@ -1,31 +1,16 @@
 //! Issue #4: C3D, NDI (export and float file) and CSV import on the shared fixtures and on files made
 //! here in every variant; content sniffing; round trips; bad input named by line, column or byte.
+mod common;
 use facedyn_core::io::{c3d, csv, detect, ndi, read_bytes, trc, Format, Trajectory, Units};
-use std::path::PathBuf;
 
-fn shared() -> PathBuf {
-    std::env::var("FACEDYN_SHARED").map(PathBuf::from).unwrap_or_else(|_| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared"))
-}
 
 fn read_file(rel: &str) -> (Format, Trajectory) {
-    let bytes = std::fs::read(shared().join(rel)).unwrap();
-    read_bytes(&bytes, None, &Default::default()).unwrap_or_else(|e| panic!("{rel}: {e}"))
+    common::read_shared(rel)
 }
 
 /// A small synthetic recording: 3 markers, 5 frames, one missing sample.
 fn synth() -> Trajectory {
-    let mut data = Vec::new();
-    for f in 0..5 {
-        for k in 0..3 {
-            for a in 0..3 {
-                data.push(100.0 * k as f64 + 10.0 * a as f64 + 0.123456789 * f as f64 - 250.0);
-            }
-        }
-    }
-    for v in &mut data[(2 * 3 + 1) * 3..(2 * 3 + 1) * 3 + 3] {
-        *v = f64::NAN;
-    }
-    Trajectory { names: vec!["Lip_Up".into(), "Chin".into(), "Nose tip".into()], rate_hz: 100.0, units: Units::Mm, data, warnings: vec![] }
+    common::small(&["Lip_Up", "Chin", "Nose tip"], 5, 100.0)
 }
 
 fn same(a: &Trajectory, b: &Trajectory, tol: f64) {
@@ -208,4 +193,19 @@ fn a_billion_declared_frames_in_a_small_file_reads_what_is_there() {
     b[at..at + 2].copy_from_slice(&(-1i16).to_le_bytes());
     let r = c3d::read(&b).unwrap();
     assert_eq!(r.frames(), 5);
+}
+
+#[test]
+fn c3d_point_frames_past_the_header_range_are_block_padding() {
+    // a vendor's file: the header's range 1 … 5, POINT:FRAMES 6, the data padded with a zero frame
+    let t = synth();
+    let mut b = c3d::write_float_intel(&t);
+    let at = b.windows(6).position(|w| w == b"FRAMES").unwrap() + 6 + 2 + 2;
+    b[at..at + 2].copy_from_slice(&6i16.to_le_bytes());
+    let frame_bytes = 3 * 4 * 4;
+    b.extend(std::iter::repeat_n(0u8, frame_bytes));
+    let r = c3d::read(&b).unwrap();
+    assert_eq!(r.frames(), 5, "the padding was read as a frame");
+    assert!(r.warnings.iter().any(|w| w.contains("POINT:FRAMES says 6") && w.contains("read 5")), "{:?}", r.warnings);
+    same(&t, &r, 1e-4);
 }

@@ -1,26 +1,14 @@
 //! Issue #4: head-motion correction, gaps, resampling and low-pass, registration to the model, jaw angle.
-use facedyn_core::io::prepare::{self, prepare, PrepareOptions, Registration, Role};
+mod common;
+use common::shared;
+use facedyn_core::preprocess::{self as prepare, prepare, PrepareOptions, Registration, Role};
 use facedyn_core::io::{trc, Trajectory, Units};
 use facedyn_core::Face;
 use glam::{DMat3, DVec3};
-use std::path::PathBuf;
 
-fn shared() -> PathBuf {
-    std::env::var("FACEDYN_SHARED").map(PathBuf::from).unwrap_or_else(|_| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared"))
-}
 
-/// Markers on model nodes (mm), moving with a random drive; names N<node>.
 fn synthetic(face: &mut Face, nodes: &[u32], frames: usize) -> Trajectory {
-    let (cmds, jaws) = facedyn_core::probe::random_drive(frames, 11, 0.1);
-    let mut data = Vec::new();
-    for (c, jaw) in cmds.iter().zip(&jaws) {
-        face.step_frame(c, *jaw).unwrap();
-        for &v in nodes {
-            data.extend((face.state.x[v as usize] * 1000.0).to_array());
-        }
-    }
-    face.reset();
-    Trajectory { names: nodes.iter().map(|v| format!("N{v}")).collect(), rate_hz: 60.0, units: Units::Mm, data, warnings: vec![] }
+    common::markers_on_nodes(face, nodes, frames)
 }
 
 const MARKERS: [u32; 12] = [10, 151, 9, 1, 0, 17, 61, 291, 199, 152, 205, 425];

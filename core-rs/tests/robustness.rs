@@ -96,9 +96,10 @@ fn a_diverging_simulation_is_rolled_back_with_a_typed_error() {
     // An absurd command (1e6 × full force) makes the explicit forces explode within a frame.
     let mut f = Face::default_face().unwrap();
     f.step_frame(&[0.1; NC], 0.0).unwrap();
-    let before = f.state.clone();
     let mut frame_err = None;
+    let mut before = f.state.clone();
     for _ in 0..5 {
+        before = f.state.clone();
         if let Err(e) = f.step_frame(&[1e9; NC], 0.0) {
             frame_err = Some(e);
             break;
@@ -107,9 +108,10 @@ fn a_diverging_simulation_is_rolled_back_with_a_typed_error() {
     match frame_err {
         Some(CoreError::NonFinite { frame, .. }) => {
             assert!(frame >= 1);
-            assert!(f.state.x.iter().all(|p| p.is_finite()), "rolled-back state must be finite");
+            // rolled back: exactly the state at the start of the failing frame, not merely finite
+            assert_eq!(f.state, before, "the state after the error is not the one before the frame");
         }
-        other => panic!("expected NonFinite, got {other:?} (state moved from {:?})", before.frame),
+        other => panic!("expected NonFinite, got {other:?} (frame {})", before.frame),
     }
 }
 

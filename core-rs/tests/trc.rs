@@ -1,10 +1,8 @@
 //! Issue #4 (first part): TRC import on the AnimFace recordings, round trip, and bad input.
+mod common;
+use common::shared;
 use facedyn_core::io::{trc, Units};
-use std::path::PathBuf;
 
-fn shared() -> PathBuf {
-    std::env::var("FACEDYN_SHARED").map(PathBuf::from).unwrap_or_else(|_| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared"))
-}
 
 #[test]
 fn every_animface_take_imports_with_the_right_numbers() {

@@ -56,7 +56,7 @@ describe('import and prepare in wasm', () => {
     f.prepare(JSON.stringify({ head: HEAD, jaw: ['Chin', 'Chin_L1', 'Chin_R1'], frame_range: [0, 39], held_out: ['Mouth_DownR'] }));
     f.resumeInversion('{}', done);
     const next = JSON.parse(f.invertNextFrame());
-    expect(next.frame).toBe(21);
+    expect(next.frame).toBe(20); // 0-based: the 21st frame
     const rep = JSON.parse(f.inversionReportJson());
     expect(rep.frames).toBe(21);
     expect(rep.held_out[0].marker).toBe('Mouth_DownR');

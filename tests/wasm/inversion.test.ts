@@ -36,6 +36,8 @@ describe('inversion in wasm', () => {
     for (;;) {
       const r = JSON.parse(e.invertNextFrame());
       if (r === null) break;
+      expect(r.frame).toBe(done); // 0-based
+      expect(['converged', 'target-reached', 'small-step', 'max-evaluations', 'damping-limit']).toContain(r.termination);
       done++;
       expect(Number.isFinite(r.rms_mm)).toBe(true);
     }
@@ -62,18 +64,21 @@ describe('inversion in wasm', () => {
     expect(() => e.setCorrespondences('{"tracked":[[5,0]]}')).toThrow(/marker 5 does not exist/);
     expect(() => e.setCorrespondences('{"tracked":[[0,9999]]}')).toThrow(/node 9999/);
     expect(() => e.setCorrespondences('{"tracked":[]}')).toThrow(/at least one/);
-    expect(() => e.invertNextFrame()).toThrow(/startInversion/);
+    expect(() => e.invertNextFrame()).toThrow(/start an inversion first/);
     expect(() => e.startInversion('{}')).toThrow(/correspondences/);
     e.setCorrespondences('{"tracked":[[0,61]]}');
     expect(() => e.startInversion('{"solver":"newton"}')).toThrow(/options\.solver/);
+    expect(() => e.startInversion('{"solvr":"powell"}')).toThrow(/unknown field `solvr`/);
+    expect(() => e.startInversion('{"w_size":-1}')).toThrow(/options\.w_size/);
+    expect(() => e.startInversion('{"lower":2,"upper":1}')).toThrow(/options\.lower/);
     e.free();
   });
 
   it("runs the paper's Experiment 1 in wasm", () => {
     const r = JSON.parse(Engine.experiment1Json('gauss-newton', 'bounds'));
     expect(r.frames).toBe(36);
-    expect(r.table2.mean_used).toBeGreaterThan(0.95);
-    expect(r.table2.mean_unused).toBeGreaterThan(0.95);
+    expect(r.table2.mean_tracked).toBeGreaterThan(0.95);
+    expect(r.table2.mean_held_out).toBeGreaterThan(0.95);
     expect(r.table3.median).toBeLessThan(0.1);
   });
 });

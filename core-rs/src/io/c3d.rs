@@ -243,6 +243,15 @@ pub fn read(bytes: &[u8]) -> Result<Trajectory> {
     let frame_bytes = (points * 4 + analog_per_frame) * word;
     let avail = bytes.len().saturating_sub(dstart);
     let present = (avail / frame_bytes) as u64;
+    // Some vendors' files declare one frame more in POINT:FRAMES than the header's first…last range,
+    // with the data section padded to whole blocks: the extra "frame" is block padding. When the data
+    // hold the header's range, trust it (the header cannot be trusted past 65535 frames: u16).
+    let declared = if hdr_declared > 0 && declared != hdr_declared && declared <= 65535 && present >= hdr_declared {
+        warnings.push(format!("POINT:FRAMES says {declared} frames, the header's frame range {h_first} … {h_last} holds {hdr_declared}: read {hdr_declared}"));
+        hdr_declared
+    } else {
+        declared
+    };
     let mut frames = declared.min(present) as usize;
     if present < declared {
         // The data section is padded to whole 512-byte blocks: trailing all-zero frames of a file that

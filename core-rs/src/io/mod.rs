@@ -1,11 +1,10 @@
 //! Marker data in: one trajectory type, an adapter per format (C3D, TRC, NDI export and float file,
-//! CSV) chosen by content sniffing, and the preparation steps (head motion, gaps, resampling,
-//! registration to the model) in [`prepare`].
+//! CSV) chosen by content sniffing. Only the formats live here: what is done to a recording before the
+//! inversion is in [`crate::preprocess`].
 
 pub mod c3d;
 pub mod csv;
 pub mod ndi;
-pub mod prepare;
 pub mod trc;
 
 use crate::error::{CoreError, Result};

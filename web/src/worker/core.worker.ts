@@ -7,7 +7,7 @@
 //   seek restores the nearest snapshot and steps forward (the simulation is deterministic, so the
 //   result is bit-identical to stepping from rest).
 import init, { Engine } from '../core-pkg/facedyn_core.js';
-import { PROTOCOL_VERSION, allFinite, type Event, type ModelInfo, type Request } from './protocol';
+import { PROTOCOL_VERSION, allFinite, type Event, type FrameReport, type ModelInfo, type Request } from './protocol';
 
 let engine: Engine | null = null;
 let info: ModelInfo | null = null;
@@ -142,9 +142,9 @@ function tick() {
 function invertChunk() {
   if (!engine || !invertJob) return;
   const job = invertJob;
-  if (job.cancelled) return finishInversion(`cancelled after frame ${engine.inversionCommands().length / 7}`);
+  if (job.cancelled) return finishInversion(`cancelled after ${engine.inversionCommands().length / 7} frames`);
   const t0 = performance.now();
-  let last: { frame: number; rms_mm: number; evals: number; commands: number[] } | null = null;
+  let last: FrameReport | null = null;
   const fresh: number[] = [];
   const rmsSeries: number[] = [];
   let from = -1;
@@ -158,8 +158,9 @@ function invertChunk() {
       }
       last = JSON.parse(r);
       // the inversion passes through every state of the replay: keep a snapshot every SNAP_EVERY frames
-      if (last!.frame % SNAP_EVERY === 0) invertSnapshots.set(last!.frame - 1, engine.inversionSnapshot());
-      if (from < 0) from = last!.frame - 1;
+      // (frames are 0-based: the snapshot after frame k, for k + 1 a multiple of SNAP_EVERY)
+      if ((last!.frame + 1) % SNAP_EVERY === 0) invertSnapshots.set(last!.frame, engine.inversionSnapshot());
+      if (from < 0) from = last!.frame;
       fresh.push(...last!.commands);
       rmsSeries.push(last!.rms_mm);
       job.evals += last!.evals;
@@ -171,9 +172,9 @@ function invertChunk() {
   if (last) {
     const showFace = performance.now() - lastInvertFrame > 150;
     if (showFace) lastInvertFrame = performance.now();
-    post({ type: 'progress', done: last.frame, total: job.total, rms: last.rms_mm, evals: job.evals, elapsedMs: performance.now() - job.t0, from, newCommands: Float64Array.from(fresh), rmsSeries });
+    post({ type: 'progress', done: last.frame + 1, total: job.total, rms: last.rms_mm, evals: job.evals, elapsedMs: performance.now() - job.t0, from, newCommands: Float64Array.from(fresh), rmsSeries });
     // the solved face at ~7 frames per second: drawing costs the inversion time (software GL)
-    if (showFace) send('invert', last.frame - 1, 0, true);
+    if (showFace) send('invert', last.frame, 0, true);
   }
   if (finished !== undefined) return finishInversion(finished);
   setTimeout(invertChunk, 0);

@@ -38,6 +38,19 @@ export interface InvertOptions {
 
 export type Pair = [number, number];
 
+/** Why the solver stopped on a frame (the core's `Termination`). */
+export type Termination = 'converged' | 'target-reached' | 'small-step' | 'max-evaluations' | 'max-iterations' | 'damping-limit' | 'jacobian-failed' | 'replayed';
+
+/** One solved frame, as the core's `invertNextFrame` reports it (frames are 0-based). */
+export interface FrameReport {
+  frame: number;
+  rms_mm: number;
+  evals: number;
+  iters: number;
+  termination: Termination;
+  commands: number[];
+}
+
 type V = { v: typeof PROTOCOL_VERSION };
 export type Request = V &
   (

@@ -1,9 +1,8 @@
-//! Recording → inversion → report, shared by the CLI and the wasm `Engine`: the targets of a prepared
-//! recording for a set of correspondences, and the evaluation of solved commands (replay, per-marker
-//! 3-D correlation of eq. 7 for tracked and held-out markers apart, the Table III summary).
+//! The evaluation of solved commands, used by [`crate::study::Study`]: replay, per-marker 3-D
+//! correlation (eq. 7) for tracked and held-out markers apart, per-marker RMS, the Table III summary.
 
 use crate::inversion::track::replay_nodes;
-use crate::metrics::{corr3, rms_summary};
+use crate::metrics::{corr3, rms_between, rms_summary};
 use crate::{Model, Result, NC};
 use glam::DVec3;
 use serde::Serialize;
@@ -55,8 +54,7 @@ fn fits(traj: &[Vec<DVec3>], replayed: &[Vec<DVec3>], names: &[String], pairs: &
             let b: Vec<DVec3> = (0..n).map(|k| replayed[k][offset + j] * 1000.0).collect();
             let complete = a.iter().all(|p| p.is_finite());
             let rho = if n > 2 && complete { Some(corr3(&a, &b)).filter(|r| r.is_finite()) } else { None };
-            let d: Vec<f64> = a.iter().zip(&b).filter(|(p, _)| p.is_finite()).map(|(p, q)| p.distance_squared(*q)).collect();
-            let rms_mm = if d.is_empty() { None } else { Some((d.iter().sum::<f64>() / d.len() as f64).sqrt()) };
+            let rms_mm = rms_between(&a, &b);
             MarkerFit { marker: names[mk].clone(), node, rho, rms_mm }
         })
         .collect()

@@ -1,0 +1,208 @@
+//! The command line, declared with clap: one meaning per flag. `--frames N` is always a count;
+//! `--range FIRST:LAST` crops a recording; `--file-rate HZ` is the rate of a file without one (CSV),
+//! `--rate HZ` the rate the recording is resampled to.
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+/// facedyn: muscle-driven face animation from motion capture (Pitermann & Munhall 2001).
+#[derive(Parser)]
+#[command(name = "facedyn", version, about, disable_help_subcommand = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// `--json` and `--config`, shared by every command.
+#[derive(Args, Clone)]
+pub struct Common {
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Model config (JSON; `{"version": 1}` is the default face).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+}
+
+/// How a marker file is read.
+#[derive(Args, Clone)]
+pub struct ReadArgs {
+    /// The marker file (C3D, TRC, NDI export or float file, CSV).
+    pub file: PathBuf,
+    /// Format: auto (sniffed from the content), c3d, trc, ndi, ndi-float, csv.
+    #[arg(long, default_value = "auto")]
+    pub format: String,
+    /// Frame rate of a file that has none (a CSV without a time column), Hz.
+    #[arg(long, value_name = "HZ")]
+    pub file_rate: Option<f64>,
+}
+
+/// What the preparation does (every field of `PrepareOptions`; a JSON file gives the rest).
+#[derive(Args, Clone, Default)]
+pub struct PrepareArgs {
+    /// `PrepareOptions` as JSON; the flags below override its fields.
+    #[arg(long, value_name = "FILE.json")]
+    pub options: Option<PathBuf>,
+    /// Head markers (≥ 3) for head-motion correction.
+    #[arg(long, value_delimiter = ',', value_name = "A,B,C")]
+    pub head: Vec<String>,
+    /// Jaw markers for the jaw angle.
+    #[arg(long, value_delimiter = ',', value_name = "A,B")]
+    pub jaw: Vec<String>,
+    /// Markers compared but not fitted.
+    #[arg(long, value_delimiter = ',', value_name = "A,B")]
+    pub held_out: Vec<String>,
+    /// Correspondences MARKER:NODE (then only these are tracked).
+    #[arg(long, value_delimiter = ',', value_name = "M:NODE,…")]
+    pub track: Vec<String>,
+    /// Rate to resample to (Hz; default the model's).
+    #[arg(long, value_name = "HZ")]
+    pub rate: Option<f64>,
+    /// Fill gaps up to N frames.
+    #[arg(long, value_name = "N")]
+    pub fill_gaps: Option<usize>,
+    /// Zero-phase low-pass cutoff (Hz).
+    #[arg(long, value_name = "HZ")]
+    pub lowpass: Option<f64>,
+    /// Frames kept, 0-based and inclusive, in the file's frames.
+    #[arg(long, value_name = "FIRST:LAST")]
+    pub range: Option<String>,
+    /// The rest (reference) frame, 0-based.
+    #[arg(long, value_name = "N")]
+    pub reference_frame: Option<usize>,
+    /// Scale of the motion about the rest frame.
+    #[arg(long, value_name = "X")]
+    pub amplitude: Option<f64>,
+    /// Playback time scale (2 = twice as slow).
+    #[arg(long, value_name = "X")]
+    pub time_scale: Option<f64>,
+}
+
+/// How the inversion runs (every field of `InversionOptions`; a JSON file gives the rest).
+#[derive(Args, Clone, Default)]
+pub struct InvertArgs {
+    /// `InversionOptions` as JSON; the flags below override its fields.
+    #[arg(long, value_name = "FILE.json")]
+    pub inversion_options: Option<PathBuf>,
+    /// powell or gauss-newton (default).
+    #[arg(long)]
+    pub solver: Option<String>,
+    /// none, positive or bounds (default bounds; Experiment 1 with Powell: none).
+    #[arg(long)]
+    pub constraint: Option<String>,
+    /// Weight of Σ u² (m²).
+    #[arg(long, value_name = "W")]
+    pub w_size: Option<f64>,
+    /// Weight of Σ (u − u_prev)² (m²).
+    #[arg(long, value_name = "W")]
+    pub w_change: Option<f64>,
+    /// Evaluation budget per frame.
+    #[arg(long, value_name = "N")]
+    pub max_evals: Option<usize>,
+    /// Powell's sweep tolerance.
+    #[arg(long, value_name = "X")]
+    pub ftol: Option<f64>,
+    /// Powell's line-search tolerance.
+    #[arg(long, value_name = "X")]
+    pub line_tol: Option<f64>,
+    /// Gauss-Newton's RMS stop (mm).
+    #[arg(long, value_name = "MM")]
+    pub tol_rms: Option<f64>,
+    /// Gauss-Newton: rejected steps before the Jacobian is recomputed.
+    #[arg(long, value_name = "N")]
+    pub rejects: Option<usize>,
+    /// Gauss-Newton: no Broyden update from rejected steps.
+    #[arg(long)]
+    pub no_broyden_on_reject: bool,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Node, spring, prism, muscle counts; step; factor size.
+    Info(Common),
+    /// Landmark motion (mm) per control held at full command for 0.5 s.
+    Anatomy(Common),
+    /// A deterministic random drive; a checksum and the epidermis.
+    Simulate {
+        #[command(flatten)]
+        common: Common,
+        /// Frames to simulate.
+        #[arg(long, default_value_t = 60)]
+        frames: usize,
+        /// Seed of the drive.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Median ms per 60 Hz frame on the default and a ~2×-node mesh.
+    BenchForward {
+        #[command(flatten)]
+        common: Common,
+        /// Frames timed.
+        #[arg(long, default_value_t = 120)]
+        frames: usize,
+    },
+    /// Integrator step study (deviation from a 96-substep reference).
+    StudyDt(Common),
+    /// The paper's Experiment 1: Tables I–III beside the paper's.
+    Experiment1 {
+        #[command(flatten)]
+        common: Common,
+        #[command(flatten)]
+        invert: InvertArgs,
+        /// Frames of the triangle wave inverted (3 … 36).
+        #[arg(long, default_value_t = 36)]
+        frames: usize,
+    },
+    /// Experiment 1 per solver: evaluations, ms per frame, over_forward (JSON).
+    BenchInversion,
+    /// A marker file's summary.
+    Import {
+        #[command(flatten)]
+        common: Common,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
+    /// Head motion, gaps, resampling, registration, correspondences, jaw.
+    Prepare {
+        #[command(flatten)]
+        common: Common,
+        #[command(flatten)]
+        read: ReadArgs,
+        #[command(flatten)]
+        prepare: PrepareArgs,
+        /// Write the prepared targets (mm) as CSV.
+        #[arg(long, value_name = "FILE.csv")]
+        out: Option<PathBuf>,
+    },
+    /// Prepare, invert every frame, replay: frames/s, Table III, ρ per marker.
+    Invert {
+        #[command(flatten)]
+        common: Common,
+        #[command(flatten)]
+        read: ReadArgs,
+        #[command(flatten)]
+        prepare: PrepareArgs,
+        #[command(flatten)]
+        invert: InvertArgs,
+    },
+    /// EMG → commands (rectify, low-pass, resample); forward; Table IV with --markers.
+    Emg {
+        #[command(flatten)]
+        common: Common,
+        /// The EMG CSV (one column per control, optional time column).
+        file: PathBuf,
+        /// EMG rate when the CSV has no time column (Hz).
+        #[arg(long, value_name = "HZ")]
+        emg_rate: Option<f64>,
+        /// Envelope low-pass cutoff (Hz).
+        #[arg(long, default_value_t = 6.0, value_name = "HZ")]
+        cutoff: f64,
+        /// A marker recording of the same utterance: inverted and compared (Table IV).
+        #[arg(long, value_name = "FILE")]
+        markers: Option<PathBuf>,
+        #[command(flatten)]
+        prepare: PrepareArgs,
+        #[command(flatten)]
+        invert: InvertArgs,
+    },
+}

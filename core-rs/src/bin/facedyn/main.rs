@@ -1,0 +1,143 @@
+//! `facedyn`: the command-line face of the core, for batch work and benchmarks. Every command that
+//! touches a recording drives [`facedyn_core::Study`], the same type the wasm `Engine` drives. Text by
+//! default, one JSON object with `--json`; errors on stderr with exit code 2.
+
+mod args;
+mod bench;
+mod commands;
+
+use args::{Cli, Command, Common, InvertArgs, PrepareArgs, ReadArgs};
+use clap::Parser;
+use facedyn_core::inversion::track::{Constraint, InversionOptions, Solver};
+use facedyn_core::io::{csv::CsvOptions, Format};
+use facedyn_core::preprocess::PrepareOptions;
+use facedyn_core::{ModelConfig, Study};
+use std::process::ExitCode;
+
+/// A CLI error: the message printed after `facedyn: `.
+pub type Fail = String;
+
+pub fn core(e: facedyn_core::CoreError) -> Fail {
+    e.to_string()
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T, Fail> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let de = &mut serde_json::Deserializer::from_str(&text);
+    serde_path_to_error::deserialize(de).map_err(|e| format!("{}: at `{}`: {}", path.display(), e.path(), e.inner()))
+}
+
+pub fn load_config(c: &Common) -> Result<ModelConfig, Fail> {
+    match &c.config {
+        None => Ok(ModelConfig::default()),
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            ModelConfig::from_json(&text).map_err(|e| format!("{}: {e}", p.display()))
+        }
+    }
+}
+
+/// A study on the configured model with the file imported.
+pub fn study_with(c: &Common, r: &ReadArgs) -> Result<(Study, Format), Fail> {
+    let mut study = Study::new(&load_config(c)?).map_err(core)?;
+    let bytes = std::fs::read(&r.file).map_err(|e| format!("{}: {e}", r.file.display()))?;
+    let format = Format::parse(&r.format).map_err(|e| format!("--format: {e}"))?;
+    let csv = CsvOptions { rate_hz: r.file_rate, units: None };
+    let (f, _) = study.import(&bytes, format, &csv).map_err(|e| format!("{}: {e}", r.file.display()))?;
+    Ok((study, f))
+}
+
+pub fn prepare_options(a: &PrepareArgs) -> Result<PrepareOptions, Fail> {
+    let mut o: PrepareOptions = match &a.options {
+        Some(p) => read_json(p)?,
+        None => Default::default(),
+    };
+    for (v, field) in [(&a.head, &mut o.head), (&a.jaw, &mut o.jaw), (&a.held_out, &mut o.held_out)] {
+        if !v.is_empty() {
+            *field = v.clone();
+        }
+    }
+    for pair in &a.track {
+        let (m, n) = pair.rsplit_once(':').ok_or_else(|| format!("--track: `{pair}` should be MARKER:NODE"))?;
+        let node: u32 = n.parse().map_err(|_| format!("--track: node `{n}` is not a whole number"))?;
+        o.correspondences.push((m.to_string(), node));
+    }
+    if let Some(r) = &a.range {
+        let (x, y) = r.split_once(':').ok_or_else(|| format!("--range: `{r}` should be FIRST:LAST"))?;
+        let p = |s: &str| s.parse::<usize>().map_err(|_| format!("--range: `{s}` is not a whole number"));
+        o.frame_range = Some([p(x)?, p(y)?]);
+    }
+    o.rate_hz = a.rate.or(o.rate_hz);
+    o.fill_gaps = a.fill_gaps.unwrap_or(o.fill_gaps);
+    o.lowpass_hz = a.lowpass.or(o.lowpass_hz);
+    o.reference_frame = a.reference_frame.unwrap_or(o.reference_frame);
+    o.amplitude = a.amplitude.unwrap_or(o.amplitude);
+    o.time_scale = a.time_scale.unwrap_or(o.time_scale);
+    Ok(o)
+}
+
+/// Inversion options from the flags; `constraint` is the default constraint for the chosen solver.
+pub fn inversion_options(a: &InvertArgs, constraint: impl Fn(Solver) -> Constraint) -> Result<InversionOptions, Fail> {
+    let mut o: InversionOptions = match &a.inversion_options {
+        Some(p) => read_json(p)?,
+        None => InversionOptions::default(),
+    };
+    if let Some(s) = &a.solver {
+        o.solver = Solver::parse(s).map_err(|e| format!("--solver: {e}"))?;
+        o.constraint = constraint(o.solver);
+    }
+    if let Some(c) = &a.constraint {
+        o.constraint = Constraint::parse(c).map_err(|e| format!("--constraint: {e}"))?;
+    }
+    o.w_size = a.w_size.unwrap_or(o.w_size);
+    o.w_change = a.w_change.unwrap_or(o.w_change);
+    o.max_evals_per_frame = a.max_evals.or(o.max_evals_per_frame);
+    o.powell_ftol = a.ftol.unwrap_or(o.powell_ftol);
+    o.powell_line_tol = a.line_tol.unwrap_or(o.powell_line_tol);
+    o.tol_rms_mm = a.tol_rms.unwrap_or(o.tol_rms_mm);
+    o.rejects_before_refresh = a.rejects.unwrap_or(o.rejects_before_refresh);
+    if a.no_broyden_on_reject {
+        o.broyden_on_reject = false;
+    }
+    o.validate().map_err(core)?;
+    Ok(o)
+}
+
+pub fn print_json(v: &impl serde::Serialize) -> Result<(), Fail> {
+    println!("{}", serde_json::to_string(v).map_err(|e| e.to_string())?);
+    Ok(())
+}
+
+fn run(cli: Cli) -> Result<(), Fail> {
+    match cli.command {
+        Command::Info(c) => commands::info(&c),
+        Command::Anatomy(c) => commands::anatomy(&c),
+        Command::Simulate { common, frames, seed } => commands::simulate(&common, frames, seed),
+        Command::BenchForward { common, frames } => bench::forward(&common, frames),
+        Command::StudyDt(c) => bench::study_dt(&c),
+        Command::Experiment1 { common, invert, frames } => commands::experiment1(&common, &invert, frames),
+        Command::BenchInversion => bench::inversion(),
+        Command::Import { common, read } => commands::import(&common, &read),
+        Command::Prepare { common, read, prepare, out } => commands::prepare(&common, &read, &prepare, out.as_deref()),
+        Command::Invert { common, read, prepare, invert } => commands::invert(&common, &read, &prepare, &invert),
+        Command::Emg { common, file, emg_rate, cutoff, markers, prepare, invert } => commands::emg(&common, &file, emg_rate, cutoff, markers.as_deref(), &prepare, &invert),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("facedyn: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,196 @@
+//! The force laws, beside the Hill curves of [`crate::hill`]: the tissue springs (linear and
+//! biphasic in tension, logarithmic in compression, PM eq. 2 and the dermal-fatty law), the prisms'
+//! volume (bilinear side faces), and the muscles acting on their insertion zones.
+
+use crate::integrator::NC;
+use crate::model::{law, Model};
+use glam::DVec3;
+
+/// Tension (N) of a spring of law `lw`, constant `k` (N/m, α for the biphasic law), rest length `l0`,
+/// length `l` (m): k l⁰ ln(l/l⁰) in compression (→ −∞ as l → 0); in tension k (l − l⁰), or for the
+/// biphasic law k l⁰ ε up to the strain `eps_c` and l⁰ (k ε_c + β (ε − ε_c)) beyond it.
+#[inline(always)]
+pub fn spring_tension(lw: u8, k: f64, l0: f64, l: f64, beta: f64, eps_c: f64) -> f64 {
+    if l < l0 {
+        k * l0 * (l / l0).ln()
+    } else if lw == law::LINEAR {
+        k * (l - l0)
+    } else {
+        let e = (l - l0) / l0;
+        if e <= eps_c {
+            k * l0 * e
+        } else {
+            l0 * (k * eps_c + beta * (e - eps_c))
+        }
+    }
+}
+
+/// Energy (J) stored in a spring of [`spring_tension`]'s law at length `l`.
+pub fn spring_energy(lw: u8, k: f64, l0: f64, l: f64, beta: f64, eps_c: f64) -> f64 {
+    if l < l0 {
+        k * l0 * (l * (l / l0).ln() - l + l0)
+    } else if lw == law::LINEAR {
+        0.5 * k * (l - l0).powi(2)
+    } else {
+        let lc = l0 * (1.0 + eps_c);
+        if l <= lc {
+            0.5 * k * (l - l0).powi(2)
+        } else {
+            0.5 * k * (lc - l0).powi(2) + k * (lc - l0) * (l - lc) + 0.5 * beta * (l - lc).powi(2)
+        }
+    }
+}
+
+/// Volume of a prism [a b c | a' b' c'] (top triangle counter-clockwise seen from outside, bottom
+/// offset inward) whose three side faces are bilinear patches; positive for a well-formed prism.
+///
+/// By the divergence theorem V = ⅓ Σ_faces ∫ x·n dA, and for a bilinear patch that flux is exactly
+/// S·c̄ (its vector area ½ d₁×d₂ of the diagonals times the mean of its corners), which equals the mean
+/// of its two triangulations. Unlike a split into tetrahedra this does not depend on where the
+/// triangle's vertex list starts or on its winding, so mirror-image prisms get mirror-image forces.
+pub fn prism_volume(p: &[DVec3; 6]) -> f64 {
+    prism_volume_and_gradient(p).0
+}
+
+/// [`prism_volume`] and its gradient with respect to the six corners.
+#[inline]
+pub fn prism_volume_and_gradient(p: &[DVec3; 6]) -> (f64, [DVec3; 6]) {
+    // work relative to the centroid (the value is translation invariant; this keeps digits)
+    let o = (p[0] + p[1] + p[2] + p[3] + p[4] + p[5]) / 6.0;
+    let q = p.map(|x| x - o);
+    let mut g = [DVec3::ZERO; 6];
+    let mut v6 = 0.0; // 6 V
+    // caps: top (0,1,2), bottom (3,5,4) — outward
+    for [i, j, k] in [[0usize, 1, 2], [3, 5, 4]] {
+        let jk = q[j].cross(q[k]);
+        v6 += q[i].dot(jk);
+        g[i] += jk;
+        g[j] += q[k].cross(q[i]);
+        g[k] += q[i].cross(q[j]);
+    }
+    // side quads, outward order (a, a', b', b) for top edge a→b
+    for [a, b] in [[0usize, 1], [1, 2], [2, 0]] {
+        let (p0, p1, p2, p3) = (a, a + 3, b + 3, b);
+        let d1 = q[p2] - q[p0];
+        let d2 = q[p3] - q[p1];
+        let gq = d1.cross(d2);
+        let c = (q[p0] + q[p1] + q[p2] + q[p3]) * 0.25;
+        v6 += gq.dot(c);
+        let e2 = d2.cross(c);
+        let e1 = c.cross(d1);
+        let quarter = gq * 0.25;
+        g[p0] += quarter - e2;
+        g[p2] += quarter + e2;
+        g[p1] += quarter - e1;
+        g[p3] += quarter + e1;
+    }
+    let sixth = 1.0 / 6.0;
+    (v6 * sixth, g.map(|x| x * sixth))
+}
+
+/// Adds the muscles' forces (Hill model, eq. 1 activity `act`) to `f`; `rot` is each surface vertex's
+/// jaw rotation this substep (the orbicularis' forward thrust follows the rotated skull normal).
+pub fn add_muscle_forces(model: &Model, f: &mut [DVec3], x: &[DVec3], v: &[DVec3], act: &[f64; NC], rot: &[glam::DMat3]) {
+    for m in &model.muscles {
+        let a = act[m.control];
+        match m.origin {
+            Some(o) => {
+                let z = &m.zones[0];
+                let c = Model::zone_point(z, x);
+                let cv = Model::zone_point(z, v);
+                let (xo, vo) = (x[o as usize], v[o as usize]);
+                let d = c - xo;
+                let l = d.length();
+                let ldot = d.dot(cv - vo) / l;
+                let force = m.f_max * model.hill.force(a, l / m.l_opt, ldot / (model.v_max * m.l_opt));
+                if force == 0.0 {
+                    continue;
+                }
+                for (&n, &w) in z.nodes.iter().zip(&z.weights) {
+                    let dir = (xo - x[n as usize]).normalize_or_zero();
+                    f[n as usize] += dir * (w * force);
+                }
+            }
+            None => {
+                let k = m.zones.len();
+                let mut len = 0.0;
+                let mut ldot = 0.0;
+                let mut prev = Model::zone_point(&m.zones[0], x);
+                let mut prev_v = Model::zone_point(&m.zones[0], v);
+                for q in 1..k {
+                    let p = Model::zone_point(&m.zones[q], x);
+                    let pv = Model::zone_point(&m.zones[q], v);
+                    let d = p - prev;
+                    let l = d.length();
+                    len += l;
+                    ldot += d.dot(pv - prev_v) / l;
+                    prev = p;
+                    prev_v = pv;
+                }
+                let t = m.f_max * model.hill.force(a, len / m.l_opt, ldot / (model.v_max * m.l_opt));
+                if t == 0.0 {
+                    continue;
+                }
+                let mut prev = Model::zone_point(&m.zones[0], x);
+                for q in 1..k {
+                    let p = Model::zone_point(&m.zones[q], x);
+                    let u = (p - prev).normalize_or_zero() * t;
+                    for (zq, sign) in [(q - 1, 1.0), (q, -1.0)] {
+                        let z = &m.zones[zq];
+                        for (&n, &w) in z.nodes.iter().zip(&z.weights) {
+                            f[n as usize] += u * (sign * w);
+                        }
+                    }
+                    prev = p;
+                }
+                if m.protrusion != 0.0 {
+                    for z in &m.zones {
+                        let vert = z.nodes[0] as usize - model.ns;
+                        let nrm = rot[vert] * model.skull_normal[vert];
+                        let push = nrm * (m.protrusion * t / k as f64);
+                        for (&n, &wz) in z.nodes.iter().zip(&z.weights) {
+                            f[n as usize] += push * wz;
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_tension_is_the_energy_derivative() {
+        let (l0, k, beta, eps) = (0.01, 3.0, 30.0, 0.6);
+        for lw in [law::LINEAR, law::BIPHASIC] {
+            for l in [0.003, 0.009, 0.0101, 0.015, 0.017, 0.03] {
+                let h = 1e-8;
+                let num = (spring_energy(lw, k, l0, l + h, beta, eps) - spring_energy(lw, k, l0, l - h, beta, eps)) / (2.0 * h);
+                let t = spring_tension(lw, k, l0, l, beta, eps);
+                assert!((num - t).abs() <= 1e-6 * t.abs().max(1e-3), "law {lw}, l {l}: dE/dl {num} vs T {t}");
+            }
+        }
+        assert_eq!(spring_tension(law::LINEAR, k, l0, l0, beta, eps), 0.0);
+        assert!(spring_tension(law::LINEAR, k, l0, 1e-9, beta, eps) < -0.1, "compression to nothing costs ever more");
+    }
+
+    #[test]
+    fn a_unit_prism_has_the_volume_of_its_shape_and_the_gradient_of_it() {
+        // a right prism over the triangle (0,0) (1,0) (0,1), height 1: volume ½
+        let top = [DVec3::new(0.0, 0.0, 1.0), DVec3::new(1.0, 0.0, 1.0), DVec3::new(0.0, 1.0, 1.0)];
+        let p = [top[0], top[1], top[2], top[0] - DVec3::Z, top[1] - DVec3::Z, top[2] - DVec3::Z];
+        let (v, g) = prism_volume_and_gradient(&p);
+        assert!((v - 0.5).abs() < 1e-12, "{v}");
+        for c in 0..6 {
+            for a in 0..3 {
+                let mut q = p;
+                q[c][a] += 1e-7;
+                let num = (prism_volume(&q) - v) / 1e-7;
+                assert!((num - g[c][a]).abs() < 1e-6, "corner {c} axis {a}: {num} vs {}", g[c][a]);
+            }
+        }
+    }
+}

@@ -1,0 +1,377 @@
+//! The face model: three node layers, springs, prisms, muscles and the jaw, built from a
+//! [`ModelConfig`] on the epidermal surface (PM section I.A, eq. 2).
+//!
+//! Node ids are layer-major: `layer * nodes_per_layer + surface_vertex`, layer 0 = epidermis,
+//! 1 = fascia, 2 = skull. Layers 0 and 1 are mobile (point masses); skull nodes are fixed, except the
+//! mandible's, which rotate with the jaw. All arrays are flat (structure of arrays) with `u32` ids.
+//!
+//! ```
+//! use facedyn_core::{Model, ModelConfig, NC};
+//!
+//! let model = Model::new(&ModelConfig::default())?;
+//! assert_eq!(model.rest.len(), 3 * model.ns); // epidermis, fascia, skull
+//! let (mut ws, mut s) = (model.workspace(), model.rest_state());
+//! // the upper lip's elevator (LLS, control 0) at full command for half a second
+//! let mut u = [0.0; NC];
+//! u[0] = 1.0;
+//! for _ in 0..30 {
+//!     model.step_frame(&mut ws, &mut s, &u, 0.0)?;
+//! }
+//! let corner = 61; // MediaPipe vertex 61: the right mouth corner
+//! assert!(s.x[corner].y > model.rest[corner].y + 0.0015, "the corner rises by more than 1.5 mm");
+//! # Ok::<(), facedyn_core::CoreError>(())
+//! ```
+
+use crate::config::{ModelConfig, MuscleKind, CONTROL_NAMES};
+use crate::error::Result;
+use crate::hill::{ActivationFilter, HillCurves};
+use crate::linalg::SparseCholesky;
+use crate::mesh::SurfaceMesh;
+use glam::{DMat3, DVec3};
+use serde::Serialize;
+
+mod build;
+
+/// Spring law ids stored per spring.
+pub mod law {
+    /// T = c (l − l⁰) in tension; logarithmic compression.
+    pub const LINEAR: u8 = 0;
+    /// Continuous biphasic (α below the strain threshold, β above); logarithmic compression.
+    pub const BIPHASIC: u8 = 1;
+}
+
+/// Which tissue a spring belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SpringLayer {
+    /// Along the skin surface.
+    Epidermis,
+    /// Epidermis to fascia (vertical and crossed).
+    DermalFatty,
+    /// Along the fascia surface.
+    Fascia,
+    /// Fascia to skull (vertical and crossed).
+    MuscleLayer,
+}
+
+/// All springs, as parallel arrays.
+#[derive(Debug, Clone, Default)]
+pub struct Springs {
+    /// First node.
+    pub i: Vec<u32>,
+    /// Second node.
+    pub j: Vec<u32>,
+    /// Rest length l⁰ (m).
+    pub rest: Vec<f64>,
+    /// Law id ([`law`]).
+    pub law: Vec<u8>,
+    /// Spring constant c (α for biphasic), N/m.
+    pub k: Vec<f64>,
+    /// Layer of each spring (for reports).
+    pub layer: Vec<SpringLayer>,
+}
+
+impl Springs {
+    /// Number of springs.
+    pub fn len(&self) -> usize {
+        self.i.len()
+    }
+    /// True when there is none.
+    pub fn is_empty(&self) -> bool {
+        self.i.is_empty()
+    }
+}
+
+/// A weighted group of fascia nodes (an insertion zone or a chain point); weights sum to 1.
+#[derive(Debug, Clone, Serialize)]
+pub struct Zone {
+    /// Node ids.
+    pub nodes: Vec<u32>,
+    /// Weights (sum 1).
+    pub weights: Vec<f64>,
+}
+
+/// One muscle of the 16.
+#[derive(Debug, Clone, Serialize)]
+pub struct Muscle {
+    /// Name with side, e.g. `ZYG_R`.
+    pub name: String,
+    /// Driving control (0..7).
+    pub control: usize,
+    /// Linear or sphincter.
+    pub kind: MuscleKind,
+    /// Maximum isometric force (N).
+    pub f_max: f64,
+    /// Linear: skull node id of the origin.
+    pub origin: Option<u32>,
+    /// Linear: one zone (the insertion). Sphincter: one zone per chain point.
+    pub zones: Vec<Zone>,
+    /// Optimal length = rest length of the line or chain (m).
+    pub l_opt: f64,
+    /// Sphincter forward thrust factor.
+    pub protrusion: f64,
+}
+
+/// The jaw hinge.
+#[derive(Debug, Clone)]
+pub struct Jaw {
+    /// Point on the axis (m).
+    pub point: DVec3,
+    /// Unit axis.
+    pub axis: DVec3,
+    /// Mandible membership per surface vertex, 0 (skull) … 1 (mandible).
+    pub weight: Vec<f64>,
+    /// Allowed angle range (rad).
+    pub range: [f64; 2],
+    /// Fastest allowed rotation (rad/s).
+    pub max_speed: f64,
+}
+
+impl Jaw {
+    /// Rotation matrix for angle `theta` (rad) about the axis (Rodrigues).
+    pub fn rotation(&self, theta: f64) -> DMat3 {
+        DMat3::from_axis_angle(self.axis, theta)
+    }
+    /// Rotates `p` by `theta` about the hinge.
+    pub fn rotate(&self, p: DVec3, theta: f64) -> DVec3 {
+        self.point + self.rotation(theta) * (p - self.point)
+    }
+}
+
+/// The static (never changing) part of the face model.
+#[derive(Debug, Clone)]
+pub struct Model {
+    /// The configuration it was built from.
+    pub config: ModelConfig,
+    /// Epidermal surface.
+    pub surface: SurfaceMesh,
+    /// Nodes per layer (= surface vertices).
+    pub ns: usize,
+    /// Rest positions of all 3·ns nodes.
+    pub rest: Vec<DVec3>,
+    /// Springs.
+    pub springs: Springs,
+    /// Prisms: [top a, b, c, bottom a, b, c] node ids (epidermis→fascia and fascia→skull).
+    pub prisms: Vec<[u32; 6]>,
+    /// Rest volume of each prism (m³).
+    pub prism_rest_volume: Vec<f64>,
+    /// Muscles (16 by default).
+    pub muscles: Vec<Muscle>,
+    /// Jaw hinge.
+    pub jaw: Jaw,
+    /// Outward skull-surface normal under each surface vertex, at rest.
+    pub skull_normal: Vec<DVec3>,
+    /// Minimum height of each fascia node above the skull surface (m).
+    pub clearance: Vec<f64>,
+    /// Soft-tissue depth under each surface vertex (m).
+    pub depth: Vec<f64>,
+    /// Mobile nodes' diagonal stiffness (restoration) used in the implicit matrix (N/m).
+    pub(crate) diag_stiffness: Vec<f64>,
+    /// Per prism, the pair stiffness of its complete-graph Laplacian in the implicit matrix (N/m).
+    pub prism_pair_k: Vec<f64>,
+    /// Spring constants used in the implicit matrix (N/m): factor × c (linear), factor × β (biphasic).
+    pub(crate) k_implicit: Vec<f64>,
+    /// Springs `0..mobile_springs` join two mobile nodes; the rest join a fascia node (`i`) to a skull node (`j`).
+    pub mobile_springs: usize,
+    /// Node mass (kg), link damping (kg/s), restoration (N/m), volume modulus (Pa).
+    pub(crate) mass: f64,
+    pub(crate) damping: f64,
+    pub(crate) restoration: f64,
+    pub(crate) volume_modulus: f64,
+    pub(crate) dermal_beta: f64,
+    pub(crate) dermal_eps_c: f64,
+    /// Substep (s) and substeps per frame.
+    pub dt: f64,
+    /// Substeps per data frame.
+    pub substeps: u32,
+    /// Hill curves.
+    pub hill: HillCurves,
+    /// Activation filter for one substep.
+    pub filter: ActivationFilter,
+    /// Maximum shortening velocity (l_opt/s).
+    pub v_max: f64,
+    /// Factor of the implicit matrix.
+    pub(crate) factor: SparseCholesky,
+}
+
+/// Counts and settings reported by `facedyn info --json` and `Engine.info_json()`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ModelInfo {
+    /// All nodes (3 layers).
+    pub nodes: usize,
+    /// Nodes per layer.
+    pub nodes_per_layer: usize,
+    /// Mobile nodes (epidermis + fascia).
+    pub mobile_nodes: usize,
+    /// Springs.
+    pub springs: usize,
+    /// Springs per tissue layer.
+    pub springs_by_layer: std::collections::BTreeMap<String, usize>,
+    /// Prisms (two per surface triangle).
+    pub prisms: usize,
+    /// Surface triangles.
+    pub triangles: usize,
+    /// Muscles.
+    pub muscles: usize,
+    /// Controls.
+    pub controls: usize,
+    /// Control names.
+    pub control_names: Vec<String>,
+    /// Muscle names, controls and kinds.
+    pub muscle_list: Vec<MuscleInfo>,
+    /// Substep (s).
+    pub dt_s: f64,
+    /// Substeps per frame.
+    pub substeps_per_frame: u32,
+    /// Frame rate (Hz).
+    pub frame_rate_hz: f64,
+    /// Non-zeros of the implicit matrix's Cholesky factor.
+    pub factor_nnz: usize,
+    /// Jaw angle range (degrees).
+    pub jaw_range_deg: [f64; 2],
+    /// Crate version.
+    pub version: String,
+}
+
+/// Per-muscle summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct MuscleInfo {
+    /// Name with side.
+    pub name: String,
+    /// Control index.
+    pub control: usize,
+    /// linear / sphincter.
+    pub kind: MuscleKind,
+    /// Rest (optimal) length, mm.
+    pub rest_length_mm: f64,
+    /// Maximum force, N.
+    pub f_max_n: f64,
+}
+
+pub use crate::forces::{prism_volume, prism_volume_and_gradient};
+
+impl Model {
+    /// Builds the model on the default face.
+    pub fn new(config: &ModelConfig) -> Result<Self> {
+        let base = SurfaceMesh::canonical_face();
+        config.validate(base.len())?;
+        let surface = match config.mesh.refine_below_y_m {
+            Some(y) => base.refine_below(y),
+            None => base,
+        };
+        Self::build(config, surface)
+    }
+
+    /// Builds the model on `surface`, stage by stage: tissue layers, springs, prisms, jaw, muscles, the
+    /// implicit matrix and its factor (each stage in `build.rs`).
+    fn build(cfg: &ModelConfig, surface: SurfaceMesh) -> Result<Self> {
+        let t = &cfg.tissue;
+        let base = SurfaceMesh::canonical_face();
+        let (rest, depth, normals) = build::layers(&surface, &base, t);
+        let (springs, mobile_springs) = build::springs(&surface, &rest, t)?;
+        let (prisms, prism_rest_volume) = build::prisms(&surface, &rest)?;
+        let ns = surface.len();
+        let clearance: Vec<f64> = (0..ns).map(|v| depth[v] * (1.0 - t.dermal_fraction) * t.skull_clearance_fraction).collect();
+        let jaw = build::jaw(&surface, &base, &cfg.jaw);
+        let muscles = build::muscles(cfg, &base, &rest, ns)?;
+        let ic = &cfg.integrator;
+        let substeps = ic.substeps_per_frame;
+        let dt = 1.0 / ic.frame_rate_hz / substeps as f64;
+        let m = build::matrix(cfg, &surface, &springs, &prisms, &prism_rest_volume, &rest, dt)?;
+        Ok(Model {
+            config: cfg.clone(),
+            surface,
+            ns,
+            rest,
+            springs,
+            mobile_springs,
+            prisms,
+            prism_rest_volume,
+            muscles,
+            jaw,
+            // the smoothed normals of the offset surface equal the surface's by construction
+            skull_normal: normals,
+            clearance,
+            depth,
+            diag_stiffness: m.diag_stiffness,
+            prism_pair_k: m.prism_pair_k,
+            k_implicit: m.k_implicit,
+            mass: t.node_mass_kg,
+            damping: t.link_damping_kg_per_s,
+            restoration: t.restoration_n_per_m,
+            volume_modulus: t.volume_modulus_pa,
+            dermal_beta: t.dermal_beta_n_per_m,
+            dermal_eps_c: t.dermal_strain_threshold,
+            dt,
+            substeps,
+            hill: HillCurves::new(&cfg.hill),
+            filter: ActivationFilter::new(dt, cfg.hill.tau_s),
+            v_max: cfg.hill.v_max_per_s,
+            factor: m.factor,
+        })
+    }
+
+    /// Number of mobile nodes (epidermis + fascia).
+    pub fn n_mobile(&self) -> usize {
+        2 * self.ns
+    }
+
+    /// Model counts and settings.
+    pub fn info(&self) -> ModelInfo {
+        let mut by = std::collections::BTreeMap::new();
+        for l in &self.springs.layer {
+            let key = serde_json::to_value(l).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
+            *by.entry(key).or_insert(0) += 1;
+        }
+        ModelInfo {
+            nodes: self.rest.len(),
+            nodes_per_layer: self.ns,
+            mobile_nodes: self.n_mobile(),
+            springs: self.springs.i.len(),
+            springs_by_layer: by,
+            prisms: self.prisms.len(),
+            triangles: self.surface.triangles.len(),
+            muscles: self.muscles.len(),
+            controls: CONTROL_NAMES.len(),
+            control_names: CONTROL_NAMES.iter().map(|s| s.to_string()).collect(),
+            muscle_list: self
+                .muscles
+                .iter()
+                .map(|m| MuscleInfo { name: m.name.clone(), control: m.control, kind: m.kind, rest_length_mm: m.l_opt * 1000.0, f_max_n: m.f_max })
+                .collect(),
+            dt_s: self.dt,
+            substeps_per_frame: self.substeps,
+            frame_rate_hz: self.config.integrator.frame_rate_hz,
+            factor_nnz: self.factor.nnz(),
+            jaw_range_deg: [self.jaw.range[0].to_degrees(), self.jaw.range[1].to_degrees()],
+            version: env!("CARGO_PKG_VERSION").to_string(),
+        }
+    }
+
+    /// Position of a zone (weighted mean of its nodes).
+    pub fn zone_point(z: &Zone, x: &[DVec3]) -> DVec3 {
+        let mut p = DVec3::ZERO;
+        for (&n, &w) in z.nodes.iter().zip(&z.weights) {
+            p += x[n as usize] * w;
+        }
+        p
+    }
+
+    /// Muscle lines for display: for each muscle, consecutive point pairs (origin→insertion, or chain
+    /// segments), as (muscle index, start, end).
+    pub fn muscle_segments(&self, x: &[DVec3]) -> Vec<(usize, DVec3, DVec3)> {
+        let mut out = Vec::new();
+        for (k, m) in self.muscles.iter().enumerate() {
+            let pts: Vec<DVec3> = m.zones.iter().map(|z| Self::zone_point(z, x)).collect();
+            match m.origin {
+                Some(o) => out.push((k, x[o as usize], pts[0])),
+                None => {
+                    for w in pts.windows(2) {
+                        out.push((k, w[0], w[1]));
+                    }
+                }
+            }
+        }
+        out
+    }
+}

@@ -1,0 +1,106 @@
+//! Correspondences: the model's moving region, nearest epidermal nodes, each marker's role, and the
+//! inversion targets (a corresponded marker's target is its node's rest position plus the registered
+//! displacement of the marker from its rest frame, PM section IV.A).
+
+use super::register::Similarity;
+use super::{present, pt, set, Correspondence, Role};
+use crate::model::Model;
+use glam::DVec3;
+
+/// Epidermal nodes the model can move, below the nose tip (MediaPipe vertex 1): those displaced more than
+/// 3 mm after 0.4 s of every control at full command, plus the mandible (jaw weight > 0.05). Markers
+/// elsewhere (brows, eyes, forehead) are not tracked by default: the model has no muscle for them.
+pub fn mobile_region(model: &Model) -> Vec<bool> {
+    let ns = model.ns;
+    let mut ws = model.workspace();
+    let mut s = model.rest_state();
+    let full = [1.0; crate::NC];
+    let frames = (0.4 * model.config.integrator.frame_rate_hz).ceil() as usize;
+    let mut ok = true;
+    for _ in 0..frames {
+        if model.step_frame(&mut ws, &mut s, &full, 0.0).is_err() {
+            ok = false;
+            break;
+        }
+    }
+    let nose_y = model.rest.get(1).map_or(f64::INFINITY, |p| p.y);
+    (0..ns).map(|v| model.rest[v].y < nose_y && (model.jaw.weight.get(v).is_some_and(|w| *w > 0.05) || (ok && s.x[v].distance(model.rest[v]) > 3e-3))).collect()
+}
+
+/// The epidermal node nearest to `p` and its distance (m).
+pub fn nearest_node(model: &Model, p: DVec3) -> (u32, f64) {
+    let mut best = (0u32, f64::INFINITY);
+    for v in 0..model.ns {
+        let d = model.rest[v].distance_squared(p);
+        if d < best.1 {
+            best = (v as u32, d);
+        }
+    }
+    (best.0, best.1.sqrt())
+}
+
+
+/// Each marker's node and role, and the RMS (mm) of the tracked markers' rest distances to their
+/// nodes. `head` and `held` are marker indices; `chosen` the user's correspondences (if any, only they
+/// are tracked); `fixed` the pairs whose node is set (chosen, or anchored by name); otherwise a marker
+/// within 10 mm of the moving skin is tracked.
+#[allow(clippy::too_many_arguments)]
+pub fn assign(model: &Model, names: &[String], rest: &[DVec3], sim: &Similarity, region: &[bool], head: &[usize], held: &[usize], chosen: &[(usize, u32)], fixed: &[(usize, u32)]) -> (Vec<Correspondence>, f64) {
+    let mut correspondences = Vec::new();
+    let mut sq = Vec::new();
+    for (k, name) in names.iter().enumerate() {
+        let reg = sim.apply(rest[k]);
+        let (node, dist) = match fixed.iter().find(|c| c.0 == k) {
+            Some(c) => (c.1, if present(reg) { reg.distance(model.rest[c.1 as usize]) } else { f64::NAN }),
+            None if present(reg) => nearest_node(model, reg),
+            None => (0, f64::NAN),
+        };
+        let role = if head.contains(&k) {
+            Role::Head
+        } else if held.contains(&k) {
+            Role::HeldOut
+        } else if !chosen.is_empty() {
+            if chosen.iter().any(|c| c.0 == k) {
+                Role::Tracked
+            } else {
+                Role::Unused
+            }
+        } else if region[node as usize] && (fixed.iter().any(|c| c.0 == k) || (dist.is_finite() && dist < 0.01)) {
+            Role::Tracked
+        } else {
+            Role::Unused
+        };
+        if role == Role::Tracked && dist.is_finite() {
+            sq.push(dist * dist);
+        }
+        correspondences.push(Correspondence { marker: k, name: name.clone(), node, distance_mm: dist * 1e3, role });
+    }
+    let rms_mm = if sq.is_empty() { f64::NAN } else { (sq.iter().sum::<f64>() / sq.len() as f64).sqrt() * 1e3 };
+    (correspondences, rms_mm)
+}
+
+/// The inversion targets (m, frames × markers × 3, NaN = missing) from the resampled data `rs`
+/// (`frames` × `m`): tracked and held-out markers are their node's rest plus the registered
+/// displacement from `rest`; the others their registered positions.
+pub fn targets(model: &Model, rs: &[f64], frames: usize, m: usize, rest: &[DVec3], sim: &Similarity, correspondences: &[Correspondence]) -> Vec<f64> {
+    let mut data = vec![f64::NAN; frames * m * 3];
+    for f in 0..frames {
+        for c in correspondences {
+            let k = c.marker;
+            let p = pt(rs, m, f, k);
+            if !present(p) {
+                continue;
+            }
+            let out = if c.role == Role::Tracked || c.role == Role::HeldOut {
+                if !present(rest[k]) {
+                    continue;
+                }
+                model.rest[c.node as usize] + sim.linear(p - rest[k])
+            } else {
+                sim.apply(p)
+            };
+            set(&mut data, m, f, k, out);
+        }
+    }
+    data
+}

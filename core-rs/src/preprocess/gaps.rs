@@ -1,0 +1,68 @@
+//! Gaps: runs of missing frames per marker, reported and optionally filled by cubic Hermite
+//! interpolation.
+
+use super::{present, pt, set};
+use crate::io::Trajectory;
+use serde::Serialize;
+
+/// One gap: a marker missing for `length` frames from `first`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Gap {
+    /// Marker name.
+    pub marker: String,
+    /// First missing frame (0-based, file frames).
+    pub first: usize,
+    /// Number of frames missing.
+    pub length: usize,
+    /// Whether it was filled.
+    pub filled: bool,
+}
+
+/// Gaps of every marker: runs of missing frames.
+pub fn find_gaps(t: &Trajectory) -> Vec<Gap> {
+    let (m, n) = (t.markers(), t.frames());
+    let mut out = Vec::new();
+    for k in 0..m {
+        let mut f = 0;
+        while f < n {
+            if !present(pt(&t.data, m, f, k)) {
+                let s = f;
+                while f < n && !present(pt(&t.data, m, f, k)) {
+                    f += 1;
+                }
+                out.push(Gap { marker: t.names[k].clone(), first: s, length: f - s, filled: false });
+            } else {
+                f += 1;
+            }
+        }
+    }
+    out
+}
+
+/// Fills interior gaps of up to `max_len` frames by cubic Hermite interpolation from the two frames on
+/// each side (linear when only one is present). Returns how many gaps were filled; marks them in `gaps`.
+pub fn fill_gaps(t: &mut Trajectory, gaps: &mut [Gap], max_len: usize) -> usize {
+    let (m, n) = (t.markers(), t.frames());
+    let mut filled = 0;
+    for g in gaps.iter_mut() {
+        if g.length > max_len || g.first == 0 || g.first + g.length >= n {
+            continue;
+        }
+        let Some(k) = t.names.iter().position(|x| *x == g.marker) else { continue };
+        let (a, b) = (g.first - 1, g.first + g.length);
+        let pa = pt(&t.data, m, a, k);
+        let pb = pt(&t.data, m, b, k);
+        let span = (b - a) as f64;
+        let va = if a >= 1 && present(pt(&t.data, m, a - 1, k)) { pa - pt(&t.data, m, a - 1, k) } else { (pb - pa) / span };
+        let vb = if b + 1 < n && present(pt(&t.data, m, b + 1, k)) { pt(&t.data, m, b + 1, k) - pb } else { (pb - pa) / span };
+        for f in g.first..b {
+            let s = (f - a) as f64 / span;
+            let (h00, h10, h01, h11) = (2.0 * s.powi(3) - 3.0 * s * s + 1.0, s.powi(3) - 2.0 * s * s + s, -2.0 * s.powi(3) + 3.0 * s * s, s.powi(3) - s * s);
+            let p = pa * h00 + va * span * h10 + pb * h01 + vb * span * h11;
+            set(&mut t.data, m, f, k, p);
+        }
+        g.filled = true;
+        filled += 1;
+    }
+    filled
+}

@@ -1,0 +1,408 @@
+//! From a recording to an inversion target: each stage in its own module, composed by [`prepare`].
+//!
+//! - [`gaps`]: runs of missing frames, reported and optionally filled;
+//! - [`rigid`]: Kabsch and head-motion removal (and the anatomical frame);
+//! - [`signal`]: zero-phase low-pass and resampling (shared with the EMG path);
+//! - [`register`]: recording → model (two-marker or least squares);
+//! - [`correspond`]: the moving region, nearest nodes, roles and targets;
+//! - [`jaw`]: the jaw angle from jaw markers.
+//!
+//! The target handed to the inversion follows the paper (section IV.A): a corresponded marker's target
+//! is its node's rest position plus the registered *displacement* of the marker from its rest frame, so
+//! the model at rest matches the talker at rest exactly and only motion is fitted.
+
+pub mod correspond;
+pub mod gaps;
+pub mod jaw;
+pub mod register;
+pub mod rigid;
+pub mod signal;
+
+pub use correspond::mobile_region;
+pub use gaps::{fill_gaps, find_gaps, Gap};
+pub use register::{Registration, RegistrationReport, LANDMARK_HINTS};
+pub use rigid::{kabsch, remove_head_motion};
+pub use signal::{filtfilt, lowpass, resample};
+
+use crate::error::{CoreError, Result};
+use crate::io::{Trajectory, Units};
+use crate::model::Model;
+use glam::{DQuat, DVec3};
+use serde::{Deserialize, Serialize};
+
+pub(crate) fn bad(name: &str, reason: impl Into<String>) -> CoreError {
+    CoreError::arg(name, reason)
+}
+
+/// What `prepare` does. All fields optional in JSON (`{}` = defaults).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PrepareOptions {
+    /// Head markers (≥ 3) for head-motion correction; empty = none. Default: empty.
+    pub head: Vec<String>,
+    /// Frame the head (and the rest pose) is referred to, 0-based. Default 0.
+    pub reference_frame: usize,
+    /// Anatomical frame `[origin, protrusion point, lateral point]` (e.g. the bite plane); empty = the
+    /// recording's own axes (which must be Y up, X lateral, +Z toward the viewer).
+    pub anatomical: Vec<String>,
+    /// First and last frame kept (0-based, inclusive, in the file's frames). Default: all.
+    pub frame_range: Option<[usize; 2]>,
+    /// Fill gaps up to this many frames by cubic interpolation (0 = never). Default 0. Bounds 0 … 1000.
+    pub fill_gaps: usize,
+    /// Scale of marker motion about the rest frame (1 = as recorded). Default 1. Bounds 0 … 5.
+    pub amplitude: f64,
+    /// Playback time scale (2 = twice as slow, 0.5 = twice as fast). Default 1. Bounds 0.1 … 10.
+    pub time_scale: f64,
+    /// Zero-phase Butterworth low-pass cutoff (Hz), applied at the file's rate; None = none. Bounds:
+    /// 0 < cutoff < rate / 2.
+    pub lowpass_hz: Option<f64>,
+    /// Rate to resample to (Hz); None = the model's frame rate.
+    pub rate_hz: Option<f64>,
+    /// Registration method. Default least squares.
+    pub registration: Registration,
+    /// Corresponded markers: name → epidermal node. Empty = suggested (nearest node, mobile region).
+    pub correspondences: Vec<(String, u32)>,
+    /// Markers kept out of the fit and reported apart. Default none.
+    pub held_out: Vec<String>,
+    /// Jaw markers whose rotation about the hinge gives the jaw angle; empty = jaw at rest.
+    pub jaw: Vec<String>,
+    /// Units to assume when the file's are wrong. Default: the file's.
+    pub units: Option<Units>,
+    /// Anchor the least-squares registration on markers whose names say what they are (see
+    /// [`LANDMARK_HINTS`]) when at least 4 are found and no correspondences are given. Default true.
+    pub name_hints: bool,
+}
+
+impl Default for PrepareOptions {
+    fn default() -> Self {
+        PrepareOptions {
+            head: Vec::new(),
+            reference_frame: 0,
+            anatomical: Vec::new(),
+            frame_range: None,
+            fill_gaps: 0,
+            amplitude: 1.0,
+            time_scale: 1.0,
+            lowpass_hz: None,
+            rate_hz: None,
+            registration: Registration::LeastSquares,
+            correspondences: Vec::new(),
+            held_out: Vec::new(),
+            jaw: Vec::new(),
+            units: None,
+            name_hints: true,
+        }
+    }
+}
+
+/// Role of a marker in the inversion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Role {
+    /// In the cost.
+    Tracked,
+    /// Compared, not fitted.
+    HeldOut,
+    /// Head reference.
+    Head,
+    /// Not used (outside the model's moving region or too far from the skin).
+    Unused,
+}
+
+/// A marker's correspondence.
+#[derive(Debug, Clone, Serialize)]
+pub struct Correspondence {
+    /// Marker index.
+    pub marker: usize,
+    /// Marker name.
+    pub name: String,
+    /// Nearest (or chosen) epidermal node.
+    pub node: u32,
+    /// Distance from the registered rest marker to the node (mm).
+    pub distance_mm: f64,
+    /// Role.
+    pub role: Role,
+}
+
+/// Summary statistics of a series (mm).
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct Summary {
+    /// Minimum.
+    pub min: f64,
+    /// Median.
+    pub median: f64,
+    /// 95th percentile.
+    pub p95: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+pub(crate) fn summary(v: &[f64]) -> Summary {
+    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    if s.is_empty() {
+        return Summary::default();
+    }
+    s.sort_by(f64::total_cmp);
+    let q = |p: f64| crate::metrics::quantile(&s, p);
+    Summary { min: s[0], median: q(0.5), p95: q(0.95), max: s[s.len() - 1] }
+}
+
+/// What `prepare` produced and did.
+#[derive(Debug, Clone, Serialize)]
+pub struct Prepared {
+    /// Marker names (all markers of the file).
+    pub names: Vec<String>,
+    /// Output frame rate (Hz).
+    pub rate_hz: f64,
+    /// Targets in the model frame (m), frames × markers × 3, NaN = missing. Corresponded markers carry
+    /// node rest + registered displacement; others their registered positions.
+    #[serde(skip)]
+    pub data: Vec<f64>,
+    /// Number of output frames.
+    pub frames: usize,
+    /// Jaw angle per output frame (rad), zeros when no jaw markers.
+    #[serde(skip)]
+    pub jaw: Vec<f64>,
+    /// Jaw angle summary (degrees): min / median / p95 / max.
+    pub jaw_deg: Summary,
+    /// Head-fit residual per file frame (mm RMS over head markers), empty without head correction.
+    #[serde(skip)]
+    pub head_residual_mm: Vec<f64>,
+    /// Its summary.
+    pub head_residual: Summary,
+    /// Every gap of the (cropped) recording.
+    pub gaps: Vec<Gap>,
+    /// Registration.
+    pub registration: RegistrationReport,
+    /// One per marker.
+    pub correspondences: Vec<Correspondence>,
+    /// Steps applied, in order, for the stimulus description.
+    pub steps: Vec<String>,
+    /// Warnings.
+    pub warnings: Vec<String>,
+}
+
+impl Prepared {
+    /// `(marker, node)` pairs of a role.
+    pub fn pairs(&self, role: Role) -> Vec<(usize, u32)> {
+        self.correspondences.iter().filter(|c| c.role == role).map(|c| (c.marker, c.node)).collect()
+    }
+    /// The report as JSON: every serialised field plus `head_residual_mm_per_frame` (null where the
+    /// head fit failed). What `facedyn prepare --json` prints and the wasm `prepare` returns.
+    pub fn report_json(&self) -> serde_json::Value {
+        let mut v = serde_json::to_value(self).unwrap_or_default();
+        v["head_residual_mm_per_frame"] = self.head_residual_mm.iter().map(|x| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null }).collect();
+        v
+    }
+
+    /// Frame `f`'s targets as points.
+    pub fn frame(&self, f: usize) -> Vec<DVec3> {
+        let m = self.names.len();
+        self.data[f * 3 * m..(f + 1) * 3 * m].chunks(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect()
+    }
+}
+
+pub(crate) fn pt(data: &[f64], m: usize, f: usize, k: usize) -> DVec3 {
+    let i = (f * m + k) * 3;
+    DVec3::new(data[i], data[i + 1], data[i + 2])
+}
+pub(crate) fn set(data: &mut [f64], m: usize, f: usize, k: usize, p: DVec3) {
+    let i = (f * m + k) * 3;
+    data[i] = p.x;
+    data[i + 1] = p.y;
+    data[i + 2] = p.z;
+}
+pub(crate) fn present(p: DVec3) -> bool {
+    p.is_finite()
+}
+
+
+fn list(names: &[String]) -> String {
+    if names.len() <= 12 {
+        names.join(", ")
+    } else {
+        format!("{}, … ({} markers)", names[..12].join(", "), names.len())
+    }
+}
+
+/// The options' own bounds; returns the output rate.
+fn check(model: &Model, o: &PrepareOptions) -> Result<f64> {
+    if !(o.amplitude.is_finite() && (0.0..=5.0).contains(&o.amplitude)) {
+        return Err(bad("amplitude", format!("{}: must be between 0 and 5", o.amplitude)));
+    }
+    if !(o.time_scale.is_finite() && (0.1..=10.0).contains(&o.time_scale)) {
+        return Err(bad("time_scale", format!("{}: must be between 0.1 and 10", o.time_scale)));
+    }
+    if o.fill_gaps > 1000 {
+        return Err(bad("fill_gaps", format!("{} frames: at most 1000", o.fill_gaps)));
+    }
+    let rate_out = o.rate_hz.unwrap_or(model.config.integrator.frame_rate_hz);
+    if !(rate_out.is_finite() && rate_out > 0.0 && rate_out <= 2000.0) {
+        return Err(bad("rate_hz", format!("{rate_out}: must be a positive rate up to 2000 Hz")));
+    }
+    Ok(rate_out)
+}
+
+/// The frame range of `t0` in metres; returns it and the first frame kept.
+fn crop(t0: &Trajectory, o: &PrepareOptions, steps: &mut Vec<String>) -> Result<(Trajectory, usize)> {
+    let (n0, m) = (t0.frames(), t0.markers());
+    let (first, last) = match o.frame_range {
+        Some([a, b]) => {
+            if a > b || b >= n0 {
+                return Err(bad("frame_range", format!("[{a}, {b}] is not within the recording's frames 0 … {}", n0 - 1)));
+            }
+            (a, b)
+        }
+        None => (0, n0 - 1),
+    };
+    let mut t = Trajectory { names: t0.names.clone(), rate_hz: t0.rate_hz, units: o.units.unwrap_or(t0.units), data: t0.data[first * 3 * m..(last + 1) * 3 * m].to_vec(), warnings: Vec::new() };
+    if o.frame_range.is_some() {
+        steps.push(format!("frames {first} … {last} of {n0}"));
+    }
+    if t.frames() < 2 {
+        return Err(bad("frame_range", "at least 2 frames are needed"));
+    }
+    let unit = t.units.to_metres();
+    for v in t.data.iter_mut() {
+        *v *= unit;
+    }
+    Ok((t, first))
+}
+
+/// Gaps of the cropped recording in file frames, filled up to `o.fill_gaps` frames.
+fn gaps_stage(t: &mut Trajectory, first: usize, o: &PrepareOptions, steps: &mut Vec<String>) -> Vec<Gap> {
+    let mut gaps = find_gaps(t);
+    if o.fill_gaps > 0 {
+        let k = fill_gaps(t, &mut gaps, o.fill_gaps);
+        steps.push(format!("filled {k} gaps of ≤ {} frames", o.fill_gaps));
+    }
+    for g in gaps.iter_mut() {
+        g.first += first;
+    }
+    gaps
+}
+
+/// Motion about frame `rf` scaled by `amplitude`.
+fn scale_motion(t: &mut Trajectory, rf: usize, amplitude: f64) {
+    let (m, n) = (t.markers(), t.frames());
+    for f in 0..n {
+        for k in 0..m {
+            let (p, r) = (pt(&t.data, m, f, k), pt(&t.data, m, rf, k));
+            if present(p) && present(r) {
+                set(&mut t.data, m, f, k, r + (p - r) * amplitude);
+            }
+        }
+    }
+}
+
+/// Runs the preparation on a recording for a model: crop and units, gaps, head motion, anatomical frame,
+/// amplitude, low-pass, resampling, registration, correspondences and roles, targets, jaw.
+pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Prepared> {
+    t0.validate()?;
+    let mut warnings = t0.warnings.clone();
+    let mut steps = Vec::new();
+    let find = |name: &str, what: &str| -> Result<usize> {
+        t0.names.iter().position(|n| n == name).ok_or_else(|| bad(what, format!("no marker named `{name}` (the file has {})", list(&t0.names))))
+    };
+    let finds = |names: &[String], what: &str| -> Result<Vec<usize>> { names.iter().map(|h| find(h, what)).collect() };
+    let rate_out = check(model, o)?;
+    let (mut t, first) = crop(t0, o, &mut steps)?;
+    let (n, m) = (t.frames(), t.markers());
+    let rf = o.reference_frame;
+    if rf >= n {
+        return Err(bad("reference_frame", format!("{rf} is past the last frame ({})", n - 1)));
+    }
+    let gaps = gaps_stage(&mut t, first, o, &mut steps);
+    let head = finds(&o.head, "head")?;
+    let mut head_residual_mm = Vec::new();
+    if !head.is_empty() {
+        let (res, lost) = remove_head_motion(&mut t, &head, rf)?;
+        head_residual_mm = res;
+        if lost > 0 {
+            warnings.push(format!("{lost} frames have fewer than 3 head markers: marked missing"));
+        }
+        steps.push(format!("head motion removed (rigid fit of {} to frame {rf})", o.head.join(", ")));
+    }
+    if !o.anatomical.is_empty() {
+        let ids = finds(&o.anatomical, "anatomical")?;
+        let ids: [usize; 3] = ids.try_into().map_err(|_| bad("anatomical", "give three markers: origin, protrusion point, lateral point"))?;
+        rigid::anatomical_frame(&mut t, ids, rf)?;
+        steps.push(format!("anatomical frame: origin {}, protrusion {}, lateral {}", o.anatomical[0], o.anatomical[1], o.anatomical[2]));
+    }
+    if o.amplitude != 1.0 {
+        scale_motion(&mut t, rf, o.amplitude);
+        steps.push(format!("motion amplitude × {}", o.amplitude));
+    }
+    if let Some(fc) = o.lowpass_hz {
+        lowpass(&mut t, fc)?;
+        steps.push(format!("zero-phase low-pass at {fc} Hz (Butterworth, 2nd order each way)"));
+    }
+    // the rest pose (for registration and the rest offset) before resampling
+    let rest: Vec<DVec3> = (0..m).map(|k| pt(&t.data, m, rf, k)).collect();
+    let rs = if (t.rate_hz - rate_out).abs() > 1e-9 || o.time_scale != 1.0 {
+        steps.push(format!("resampled {} Hz → {rate_out} Hz{}", t.rate_hz, if o.time_scale != 1.0 { format!(", time × {}", o.time_scale) } else { String::new() }));
+        resample(&t, rate_out, o.time_scale)
+    } else {
+        t // moved, not copied: a 10-minute recording is 35 MB
+    };
+    let nout = rs.frames();
+    // registration
+    let held = finds(&o.held_out, "held_out")?;
+    let mut chosen: Vec<(usize, u32)> = Vec::new();
+    for (name, node) in &o.correspondences {
+        let k = find(name, "correspondences")?;
+        if *node as usize >= model.ns {
+            return Err(bad("correspondences", format!("node {node} for `{name}` is not an epidermal node (0 … {})", model.ns - 1)));
+        }
+        chosen.push((k, *node));
+    }
+    let usable: Vec<usize> = (0..m).filter(|&k| present(rest[k])).collect();
+    let region = mobile_region(model);
+    if usable.len() < 3 {
+        return Err(bad("reference_frame", format!("only {} markers are present in the reference frame {rf}; at least 3 are needed to register", usable.len())));
+    }
+    let anchors: Vec<(usize, u32)> = if chosen.is_empty() && o.name_hints { usable.iter().filter_map(|&k| register::hint_node(&t0.names[k]).map(|v| (k, v))).collect() } else { Vec::new() };
+    let anchored = anchors.len() >= 4 && o.registration == Registration::LeastSquares;
+    if anchored {
+        steps.push(format!("registration anchored on {}", anchors.iter().map(|(k, v)| format!("{} → {v}", t0.names[*k])).collect::<Vec<_>>().join(", ")));
+    }
+    let fixed: Vec<(usize, u32)> = if anchored { chosen.iter().chain(&anchors).copied().collect() } else { chosen.clone() };
+    let (sim, method) = match &o.registration {
+        Registration::TwoMarker { a, node_a, b, node_b } => {
+            let (ka, kb) = (find(a, "registration.a")?, find(b, "registration.b")?);
+            (register::two_marker(model, &rest, (a, ka, *node_a), (b, kb, *node_b))?, "two-marker")
+        }
+        Registration::LeastSquares => (register::least_squares(model, &rest, &usable, if anchored { &anchors } else { &chosen }, &region), "least-squares"),
+    };
+    // correspondences, roles, targets
+    let (correspondences, rms_mm) = correspond::assign(model, &t0.names, &rest, &sim, &region, &head, &held, &chosen, &fixed);
+    if !correspondences.iter().any(|c| c.role == Role::Tracked) {
+        return Err(bad("correspondences", "no marker lies within 10 mm of the model's moving skin after registration: choose correspondences by hand"));
+    }
+    steps.push(format!("registered ({method}): scale {:.3} {:.3} {:.3}, RMS {:.2} mm", sim.d.x, sim.d.y, sim.d.z, rms_mm));
+    let data = correspond::targets(model, &rs.data, nout, m, &rest, &sim, &correspondences);
+    let jaw_ids = finds(&o.jaw, "jaw")?;
+    let jaw = if jaw_ids.is_empty() {
+        vec![0.0; nout]
+    } else {
+        steps.push(format!("jaw angle from {}", o.jaw.join(", ")));
+        jaw::angles(model, &rs.data, nout, m, &jaw_ids, &rest, &sim, rate_out, &mut warnings)
+    };
+    let jaw_deg = summary(&jaw.iter().map(|v| v.to_degrees()).collect::<Vec<_>>());
+    let q = DQuat::from_mat3(&sim.r);
+    Ok(Prepared {
+        names: t0.names.clone(),
+        rate_hz: rate_out,
+        data,
+        frames: nout,
+        jaw,
+        jaw_deg,
+        head_residual: summary(&head_residual_mm),
+        head_residual_mm,
+        gaps,
+        registration: RegistrationReport { method: method.into(), scale: sim.d.to_array(), rotation: q.to_array(), translation: sim.t.to_array(), rms_mm },
+        correspondences,
+        steps,
+        warnings,
+    })
+}

@@ -1,0 +1,386 @@
+//! One job from a recording to its report: recording → preparation → correspondences → model →
+//! inversion → evaluation. The CLI (`facedyn invert`, `emg`), the wasm `Engine` and the tests all drive
+//! this one type, one frame at a time ([`Study::step`]) or all at once ([`Study::run`]).
+//!
+//! Each step clears what follows it: a new recording or preparation drops the targets' inversion, new
+//! correspondences or jaw angles drop the inversion. What a failed step would have replaced is kept.
+//!
+//! ```
+//! use facedyn_core::study::Study;
+//! use facedyn_core::inversion::track::InversionOptions;
+//! use facedyn_core::ModelConfig;
+//!
+//! let mut study = Study::new(&ModelConfig::default())?;
+//! study.load_experiment1()?; // the paper's synthetic recording: 36 frames, 11 tracked markers
+//! study.truncate(4)?;        // keep the doctest short
+//! study.start_inversion(&InversionOptions::default())?;
+//! while let Some(frame) = study.step()? {
+//!     assert!(frame.rms_mm < 0.01, "frame {}: {} mm", frame.frame, frame.rms_mm);
+//! }
+//! let report = study.evaluate()?;
+//! assert_eq!(report.frames, 4);
+//! assert!(report.mean_rho_tracked.unwrap() > 0.9);
+//! # Ok::<(), facedyn_core::CoreError>(())
+//! ```
+
+use crate::config::ModelConfig;
+use crate::error::{CoreError, Result};
+use crate::evaluation::{evaluate, Evaluation};
+use crate::integrator::NC;
+use crate::inversion::track::{FrameReport, Inversion, InversionOptions, Stop};
+use crate::io::{csv::CsvOptions, Format, Trajectory};
+use crate::model::Model;
+use crate::preprocess::{prepare, PrepareOptions, Prepared, Role};
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// The targets an inversion fits: per frame, per marker, a position in the model's frame (m, NaN =
+/// missing), with the jaw angle per frame and the roles of the markers.
+#[derive(Debug, Clone, Default)]
+struct Targets {
+    names: Vec<String>,
+    rate_hz: f64,
+    frames: Vec<Vec<DVec3>>,
+    jaw: Vec<f64>,
+    tracked: Vec<(usize, u32)>,
+    held_out: Vec<(usize, u32)>,
+}
+
+/// A study: the model, the recording, its preparation, the targets and their inversion.
+pub struct Study {
+    model: Model,
+    recording: Option<(Format, Trajectory)>,
+    prepared: Option<Prepared>,
+    targets: Targets,
+    inversion: Option<Inversion>,
+}
+
+/// Everything needed to rebuild a study's targets and inversion (not the model: it comes from the
+/// config), as JSON. Positions in metres, frames × markers × 3, NaN written as `null`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudySnapshot {
+    /// Marker names.
+    pub names: Vec<String>,
+    /// Frame rate (Hz).
+    pub rate_hz: f64,
+    /// Targets (m), frames × markers × 3; `None` = missing.
+    pub targets: Vec<Option<f64>>,
+    /// Jaw angle per frame (rad).
+    pub jaw: Vec<f64>,
+    /// (marker, node) pairs tracked.
+    pub tracked: Vec<(usize, u32)>,
+    /// (marker, node) pairs held out.
+    pub held_out: Vec<(usize, u32)>,
+    /// The inversion's options and solved commands, if one was started.
+    pub inversion: Option<(InversionOptions, Vec<[f64; NC]>)>,
+}
+
+impl Study {
+    /// A study on the model built from `config`.
+    pub fn new(config: &ModelConfig) -> Result<Self> {
+        Ok(Study::with_model(Model::new(config)?))
+    }
+
+    /// A study on a model already built.
+    pub fn with_model(model: Model) -> Self {
+        Study { model, recording: None, prepared: None, targets: Targets::default(), inversion: None }
+    }
+
+    /// The model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// Imports a marker file's bytes (`format` None = sniffed). The recording replaces the last one; the
+    /// loaded targets stay until [`Study::prepare`] succeeds. On error nothing changes.
+    pub fn import(&mut self, bytes: &[u8], format: Option<Format>, csv: &CsvOptions) -> Result<(Format, &Trajectory)> {
+        let (f, t) = crate::io::read_bytes(bytes, format, csv)?;
+        self.set_recording(f, t);
+        let (f, t) = self.recording.as_ref().map(|(f, t)| (*f, t)).ok_or_else(|| CoreError::arg("recording", "lost"))?;
+        Ok((f, t))
+    }
+
+    /// Sets the recording (already read).
+    pub fn set_recording(&mut self, format: Format, t: Trajectory) {
+        self.recording = Some((format, t));
+    }
+
+    /// The recording imported, if any.
+    pub fn recording(&self) -> Option<&Trajectory> {
+        self.recording.as_ref().map(|r| &r.1)
+    }
+
+    /// Prepares the recording and loads the result as the targets, with the suggested tracked and
+    /// held-out markers and the jaw angles. The recording must be at the model's rate after preparation.
+    /// On error the targets loaded before stay.
+    pub fn prepare(&mut self, o: &PrepareOptions) -> Result<&Prepared> {
+        let raw = self.recording().ok_or_else(|| CoreError::arg("prepare", "import a recording first"))?;
+        let mut p = prepare(raw, &self.model, o)?;
+        let model_rate = self.model.config.integrator.frame_rate_hz;
+        if (p.rate_hz - model_rate).abs() > 1e-9 {
+            return Err(CoreError::arg("rate_hz", format!("{} Hz; the model runs at {model_rate} Hz", p.rate_hz)));
+        }
+        let frames = (0..p.frames).map(|f| p.frame(f)).collect();
+        // the points now live in the targets: the report keeps no second copy (35 MB for 10 minutes)
+        p.data = Vec::new();
+        self.targets = Targets { names: p.names.clone(), rate_hz: p.rate_hz, frames, jaw: p.jaw.clone(), tracked: p.pairs(Role::Tracked), held_out: p.pairs(Role::HeldOut) };
+        self.inversion = None;
+        self.prepared = Some(p);
+        self.prepared.as_ref().ok_or_else(|| CoreError::arg("prepare", "lost"))
+    }
+
+    /// The last preparation's report (its points are in the targets).
+    pub fn prepared(&self) -> Option<&Prepared> {
+        self.prepared.as_ref()
+    }
+
+    /// Loads targets already in the model's frame (frames × markers, m, NaN = missing) at the model's
+    /// rate, with the jaw at rest and no correspondences yet. Clears the preparation and the inversion.
+    pub fn load_targets(&mut self, names: Vec<String>, rate_hz: f64, frames: Vec<Vec<DVec3>>) -> Result<usize> {
+        let m = names.len();
+        if m == 0 {
+            return Err(CoreError::arg("names", "no marker"));
+        }
+        if frames.is_empty() {
+            return Err(CoreError::arg("data", "no frame"));
+        }
+        if let Some(f) = frames.iter().position(|f| f.len() != m) {
+            return Err(CoreError::arg("data", format!("frame {f} has {} markers, not {m}", frames[f].len())));
+        }
+        let model_rate = self.model.config.integrator.frame_rate_hz;
+        if !(rate_hz.is_finite() && (rate_hz - model_rate).abs() < 1e-9) {
+            return Err(CoreError::arg("rate_hz", format!("{rate_hz} Hz; the model runs at {model_rate} Hz (resample first)")));
+        }
+        for (f, fr) in frames.iter().enumerate() {
+            if let Some(k) = fr.iter().position(|p| p.to_array().iter().any(|v| v.is_infinite())) {
+                return Err(CoreError::arg("data", format!("frame {f}, marker {k} (`{}`): infinite coordinate", names[k])));
+            }
+        }
+        let n = frames.len();
+        self.targets = Targets { names, rate_hz, frames, jaw: vec![0.0; n], tracked: Vec::new(), held_out: Vec::new() };
+        self.prepared = None;
+        self.inversion = None;
+        Ok(n)
+    }
+
+    /// Loads the paper's Experiment 1 recording (the demo): 36 frames of the triangle wave on every
+    /// muscle, markers `n<id>` on 11 tracked and 8 held-out nodes, jaw at rest. Returns the synthetic
+    /// commands (for Table I).
+    pub fn load_experiment1(&mut self) -> Result<Vec<[f64; NC]>> {
+        use crate::experiment::{synthetic_recording, HELD_OUT, TRACKED};
+        let (synth, markers) = synthetic_recording(&self.model)?;
+        let names = TRACKED.iter().chain(HELD_OUT.iter()).map(|n| format!("n{n}")).collect();
+        self.load_targets(names, self.model.config.integrator.frame_rate_hz, markers)?;
+        let tracked = TRACKED.iter().enumerate().map(|(k, &n)| (k, n)).collect();
+        let held = HELD_OUT.iter().enumerate().map(|(k, &n)| (TRACKED.len() + k, n)).collect();
+        self.set_correspondences(tracked, held)?;
+        Ok(synth)
+    }
+
+    /// Keeps the first `frames` frames of the targets (and of the jaw); drops the inversion.
+    pub fn truncate(&mut self, frames: usize) -> Result<()> {
+        if frames == 0 || frames > self.frames() {
+            return Err(CoreError::arg("frames", format!("{frames}: keep 1 … {} frames", self.frames())));
+        }
+        self.targets.frames.truncate(frames);
+        self.targets.jaw.truncate(frames);
+        self.inversion = None;
+        Ok(())
+    }
+
+    /// Frames of the targets.
+    pub fn frames(&self) -> usize {
+        self.targets.frames.len()
+    }
+    /// Marker names of the targets.
+    pub fn names(&self) -> &[String] {
+        &self.targets.names
+    }
+    /// Frame rate of the targets (Hz; 0 before any).
+    pub fn rate_hz(&self) -> f64 {
+        self.targets.rate_hz
+    }
+    /// The targets, frames × markers (m, NaN = missing).
+    pub fn targets(&self) -> &[Vec<DVec3>] {
+        &self.targets.frames
+    }
+    /// The jaw angle per frame (rad).
+    pub fn jaw(&self) -> &[f64] {
+        &self.targets.jaw
+    }
+    /// (marker, node) pairs tracked.
+    pub fn tracked(&self) -> &[(usize, u32)] {
+        &self.targets.tracked
+    }
+    /// (marker, node) pairs held out.
+    pub fn held_out(&self) -> &[(usize, u32)] {
+        &self.targets.held_out
+    }
+
+    /// Sets the jaw angle per frame (rad, one per frame, finite). Drops the inversion.
+    pub fn set_jaw(&mut self, jaw: Vec<f64>) -> Result<()> {
+        if jaw.len() != self.frames() {
+            return Err(CoreError::arg("jaw", format!("{} angles for {} frames", jaw.len(), self.frames())));
+        }
+        if let Some(i) = jaw.iter().position(|v| !v.is_finite()) {
+            return Err(CoreError::arg("jaw", format!("angle {i} is not finite")));
+        }
+        self.targets.jaw = jaw;
+        self.inversion = None;
+        Ok(())
+    }
+
+    /// Sets the tracked and held-out (marker, epidermal node) pairs. Drops the inversion.
+    pub fn set_correspondences(&mut self, tracked: Vec<(usize, u32)>, held_out: Vec<(usize, u32)>) -> Result<()> {
+        let m = self.targets.names.len();
+        let ns = self.model.ns as u32;
+        for (list, what) in [(&tracked, "tracked"), (&held_out, "held_out")] {
+            for &(mk, node) in list.iter() {
+                if mk >= m {
+                    return Err(CoreError::arg(what, format!("marker {mk} does not exist ({m} markers loaded)")));
+                }
+                if node >= ns {
+                    return Err(CoreError::arg(what, format!("node {node} is not an epidermal node (0..{ns})")));
+                }
+            }
+        }
+        if tracked.is_empty() {
+            return Err(CoreError::arg("tracked", "at least one tracked marker is needed"));
+        }
+        self.targets.tracked = tracked;
+        self.targets.held_out = held_out;
+        self.inversion = None;
+        Ok(())
+    }
+
+    fn tracked_nodes(&self) -> Result<Vec<u32>> {
+        if self.targets.tracked.is_empty() {
+            return Err(CoreError::arg("correspondences", "load a recording and set correspondences first"));
+        }
+        Ok(self.targets.tracked.iter().map(|t| t.1).collect())
+    }
+
+    /// The tracked markers' targets per frame, in the tracked order.
+    fn tracked_targets(&self, k: usize) -> Vec<DVec3> {
+        self.targets.tracked.iter().map(|&(mk, _)| self.targets.frames[k][mk]).collect()
+    }
+
+    /// Starts an inversion from rest.
+    pub fn start_inversion(&mut self, opt: &InversionOptions) -> Result<()> {
+        let nodes = self.tracked_nodes()?;
+        self.inversion = Some(Inversion::new(&self.model, &self.model.rest_state(), &nodes, opt)?);
+        Ok(())
+    }
+
+    /// Starts an inversion that continues one interrupted after `done.len()` frames (their commands
+    /// are replayed; the next [`Study::step`] solves the frame after them).
+    pub fn resume_inversion(&mut self, opt: &InversionOptions, done: &[[f64; NC]]) -> Result<()> {
+        let nodes = self.tracked_nodes()?;
+        let targets: Vec<Vec<DVec3>> = (0..done.len().min(self.frames())).map(|k| self.tracked_targets(k)).collect();
+        self.inversion = Some(Inversion::resume(&self.model, &self.model.rest_state(), &nodes, opt, done, &targets, &self.targets.jaw)?);
+        Ok(())
+    }
+
+    /// The running (or finished) inversion.
+    pub fn inversion(&self) -> Option<&Inversion> {
+        self.inversion.as_ref()
+    }
+
+    /// Solves the next frame; `None` when every frame is done or the run stopped.
+    pub fn step(&mut self) -> Result<Option<FrameReport>> {
+        let k = self.inversion.as_ref().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?.result.commands.len();
+        if k >= self.frames() {
+            return Ok(None);
+        }
+        let target = self.tracked_targets(k);
+        let jaw = self.targets.jaw[k];
+        let inv = self.inversion.as_mut().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
+        inv.solve_frame(&self.model, &target, jaw)
+    }
+
+    /// Solves every remaining frame; `progress` after each may return false to cancel (what is done
+    /// is kept). Returns why the run stopped early, if it did.
+    pub fn run(&mut self, progress: &mut dyn FnMut(&FrameReport) -> bool) -> Result<Option<Stop>> {
+        while let Some(rep) = self.step()? {
+            if !progress(&rep) {
+                if let Some(inv) = self.inversion.as_mut() {
+                    inv.cancel();
+                }
+                break;
+            }
+        }
+        Ok(self.inversion.as_ref().and_then(|i| i.result.stopped.clone()))
+    }
+
+    /// The solved commands so far.
+    pub fn commands(&self) -> &[[f64; NC]] {
+        self.inversion.as_ref().map_or(&[], |i| &i.result.commands)
+    }
+
+    /// The inversion's evaluation: the solved commands replayed and compared with every tracked and
+    /// held-out marker.
+    pub fn evaluate(&self) -> Result<Evaluation> {
+        let inv = self.inversion.as_ref().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
+        let rms: Vec<f64> = inv.result.reports.iter().map(|r| r.rms_mm).collect();
+        self.evaluate_commands(&inv.result.commands, &rms)
+    }
+
+    /// Any commands (e.g. EMG-driven) replayed and compared with the markers; `rms_mm` per frame for
+    /// the Table III summary (empty: none).
+    pub fn evaluate_commands(&self, commands: &[[f64; NC]], rms_mm: &[f64]) -> Result<Evaluation> {
+        if commands.len() > self.frames() {
+            return Err(CoreError::arg("commands", format!("{} frames of commands for {} frames of targets", commands.len(), self.frames())));
+        }
+        evaluate(&self.model, &self.targets.frames, &self.targets.names, &self.targets.jaw, commands, rms_mm, &self.targets.tracked, &self.targets.held_out)
+    }
+
+    /// The inversion's report as JSON: frames, evaluations, why it stopped, the per-frame RMS and
+    /// termination, and the evaluation (what `facedyn invert --json` prints under `evaluation` and the
+    /// `Engine`'s `inversionReportJson` returns).
+    pub fn report_json(&self) -> Result<serde_json::Value> {
+        let inv = self.inversion.as_ref().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
+        let ev = self.evaluate()?;
+        let r = &inv.result;
+        Ok(serde_json::json!({
+            "frames": r.commands.len(), "total_frames": self.frames(), "evals": r.evals, "stopped": r.stopped,
+            "rms_mm": r.reports.iter().map(|x| x.rms_mm).collect::<Vec<_>>(),
+            "termination": r.reports.iter().map(|x| x.termination).collect::<Vec<_>>(),
+            "table3": ev.table3, "tracked": ev.tracked, "held_out": ev.held_out,
+            "mean_rho_tracked": ev.mean_rho_tracked, "mean_rho_held_out": ev.mean_rho_held_out,
+        }))
+    }
+
+    /// The targets and inversion as a snapshot.
+    pub fn snapshot(&self) -> StudySnapshot {
+        let t = &self.targets;
+        StudySnapshot {
+            names: t.names.clone(),
+            rate_hz: t.rate_hz,
+            targets: t.frames.iter().flatten().flat_map(|p| p.to_array()).map(|v| v.is_finite().then_some(v)).collect(),
+            jaw: t.jaw.clone(),
+            tracked: t.tracked.clone(),
+            held_out: t.held_out.clone(),
+            inversion: self.inversion.as_ref().map(|i| (i.options().clone(), i.result.commands.clone())),
+        }
+    }
+
+    /// Restores a snapshot's targets, correspondences and (replayed) inversion, checking each part.
+    pub fn restore(&mut self, s: &StudySnapshot) -> Result<()> {
+        let m = s.names.len();
+        if m == 0 || s.targets.len() % (3 * m) != 0 {
+            return Err(CoreError::Decode { what: "study snapshot".into(), reason: format!("{} values is not frames × {m} markers × 3", s.targets.len()) });
+        }
+        let v = |x: Option<f64>| x.unwrap_or(f64::NAN);
+        let frames = s.targets.chunks(3 * m).map(|f| f.chunks(3).map(|p| DVec3::new(v(p[0]), v(p[1]), v(p[2]))).collect()).collect();
+        self.load_targets(s.names.clone(), s.rate_hz, frames)?;
+        self.set_jaw(s.jaw.clone())?;
+        if !s.tracked.is_empty() {
+            self.set_correspondences(s.tracked.clone(), s.held_out.clone())?;
+        }
+        if let Some((opt, done)) = &s.inversion {
+            self.resume_inversion(opt, done)?;
+        }
+        Ok(())
+    }
+}
