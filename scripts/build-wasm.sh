@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds core-rs to WebAssembly (feature `wasm`), generates the JS bindings (--target web) into
 # web/src/core-pkg/ and optimises the module with binaryen's wasm-opt from npm (Debian's binaryen 108
-# produces broken modules: TOOLCHAIN.md). Prints the module's size.
+# produces broken modules: docs/toolchain.md). Prints the module's size.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=web/src/core-pkg

@@ -2,7 +2,7 @@
 // 852-triangle tessellation from the npm package @mediapipe/face_mesh@0.4.1657299874 and writes
 // the default model asset core-rs/assets/canonical_face.json (metres, Y up, face toward +Z).
 //
-// Where the data lives (see ../shared/design/MODEL.md, "Default face"):
+// Where the data lives in the package:
 // - face_mesh_solution_packed_assets.data holds geometry_pipeline_metadata_landmarks.binarypb; the
 //   loader script beside it lists each packed file's start and end byte.
 // - That protobuf (GeometryPipelineMetadata) has field 1 = canonical_mesh (Mesh3d), whose field 3 is

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs Debian's chromium for the browser end-to-end test, idempotently (playwright-core drives it;
-# no browser is ever downloaded by a test tool: TOOLCHAIN.md).
+# no browser is ever downloaded by a test tool: docs/toolchain.md).
 set -euo pipefail
 if [ -x /usr/bin/chromium ]; then exit 0; fi
 if [ "$(id -u)" -ne 0 ]; then echo "[setup-browser] need root to apt-get install chromium" >&2; exit 1; fi

@@ -13,7 +13,7 @@ fi
 
 if ! command -v wasm-bindgen >/dev/null 2>&1 || ! wasm-bindgen --version | grep -q " ${WB_VERSION}\$"; then
   echo "[setup] installing wasm-bindgen-cli ${WB_VERSION} (about 3 minutes on 2 cores)"
-  # Without --locked: the CLI's lockfile pins a dependency version the registry mirror lacks (TOOLCHAIN.md).
+  # Without --locked: the CLI's lockfile pins a dependency version the registry mirror lacks (docs/toolchain.md).
   cargo install wasm-bindgen-cli --version "${WB_VERSION}"
 fi
 

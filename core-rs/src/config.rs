@@ -4,7 +4,7 @@
 //! default face), and unknown fields are rejected so that a typo is an error rather than a silent
 //! default. [`ModelConfig::from_json`] reports the JSON path of the first bad field.
 //!
-//! Provenance tags in the docs follow `shared/design/MODEL.md`: [S] from the paper (Pitermann &
+//! Provenance tags in the docs (`docs/model-notes.md`): [S] from the paper (Pitermann &
 //! Munhall 2001, "PM") or a named source, [E] an engineering value calibrated here (see the
 //! calibration notes on each field and the tests in `tests/anatomy.rs`).
 
@@ -90,7 +90,7 @@ pub struct TissueConfig {
     pub dermal_beta_n_per_m: f64,
     /// Strain at which dermal-fatty springs stiffen (biphasic law), dimensionless. Default 0.12 [E]. Bounds: 0.001 … 2.
     pub dermal_strain_threshold: f64,
-    /// Fascia-layer surface spring constant, N/m, linear. Default 8 [E]. Bounds: 0 < c ≤ 1e5.
+    /// Fascia-layer surface spring constant, N/m, linear. Default 15 [E]. Bounds: 0 < c ≤ 1e5.
     pub fascia_n_per_m: f64,
     /// Muscle-layer (fascia to skull) spring constant, N/m, linear. Default 8 [E]. Bounds: 0 < c ≤ 1e5.
     pub muscle_layer_n_per_m: f64,
@@ -98,13 +98,13 @@ pub struct TissueConfig {
     /// Bounds: 0 … 1e8.
     pub volume_modulus_pa: f64,
     /// Nodal restoration spring from each fascia node to its rest place on the skull frame, N/m.
-    /// Default 3 [E: MODEL.md 2-5]. Bounds: 0 … 1e5.
+    /// Default 3 [E: docs/model-notes.md §2.5]. Bounds: 0 … 1e5.
     pub restoration_n_per_m: f64,
     /// Scale on the regional soft-tissue thickness map (5 mm forehead … 16 mm cheeks), dimensionless.
     /// Default 1. Bounds: 0.2 … 3.
     pub thickness_scale: f64,
     /// Fraction of the soft-tissue depth that is dermal-fatty (the rest is the muscle layer).
-    /// Default 0.6 [E: MODEL.md 2.1]. Bounds: 0.1 … 0.9.
+    /// Default 0.6 [E: docs/model-notes.md §2.1]. Bounds: 0.1 … 0.9.
     pub dermal_fraction: f64,
     /// Smoothing passes on the vertex normals used for the inward offsets. Default 12. Bounds: 0 … 200.
     pub normal_smoothing_passes: u32,
@@ -206,7 +206,7 @@ fn default_zone() -> f64 {
 }
 
 /// The 8 muscle pairs of PM on the canonical face. Landmarks (right side, x < 0) were chosen from
-/// standard anatomy (MODEL.md 3.3); forces calibrated so that full activation moves the lips by
+/// standard anatomy (docs/model-notes.md §3.3); forces calibrated so that full activation moves the lips by
 /// 3–20 mm (tests/anatomy.rs).
 pub fn default_muscles() -> Vec<MuscleDef> {
     let lin = |name: &str, control, origin, insertion, f| MuscleDef {
@@ -434,5 +434,42 @@ impl ModelConfig {
         check("integrator.implicit_factor", i.implicit_factor, 0.5, 2.0, false, "")?;
         check("integrator.substeps_per_frame", i.substeps_per_frame as f64, 1.0, 2000.0, false, "")?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every `Default N` written in a field's doc comment is the value the code sets: the docs are read
+    /// from this file's source and compared with the serialised default config.
+    #[test]
+    fn documented_defaults_are_the_defaults() {
+        let src = include_str!("config.rs");
+        let defaults = serde_json::to_value(ModelConfig::default()).unwrap();
+        let sections = [("TissueConfig", "tissue"), ("HillConfig", "hill"), ("JawConfig", "jaw"), ("IntegratorConfig", "integrator")];
+        let (mut section, mut doc, mut checked) = (None, String::new(), 0);
+        for line in src.lines().map(str::trim) {
+            if let Some(name) = line.strip_prefix("pub struct ").and_then(|r| r.split_whitespace().next()) {
+                section = sections.iter().find(|s| s.0 == name).map(|s| s.1);
+                doc.clear();
+            } else if let Some(d) = line.strip_prefix("///") {
+                doc.push_str(d);
+                doc.push(' ');
+            } else if let (Some(sec), Some(field)) = (section, line.strip_prefix("pub ").and_then(|r| r.split(':').next())) {
+                if let Some(pos) = doc.find("Default ") {
+                    let num: String = doc[pos + 8..].chars().take_while(|c| c.is_ascii_digit() || matches!(c, '.' | '-' | 'e')).collect();
+                    let num = num.trim_end_matches('.');
+                    if let (Ok(want), Some(got)) = (num.parse::<f64>(), defaults[sec][field].as_f64()) {
+                        assert_eq!(got, want, "{sec}.{field}: the doc says Default {want}, the code sets {got}");
+                        checked += 1;
+                    }
+                }
+                doc.clear();
+            } else if !line.starts_with("#[") {
+                doc.clear();
+            }
+        }
+        assert!(checked >= 20, "only {checked} documented defaults were found to check");
     }
 }

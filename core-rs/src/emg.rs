@@ -35,7 +35,7 @@ pub fn read_csv(text: &str, rate_hz: Option<f64>) -> Result<Emg> {
         return Err(err(1, "the file is empty"));
     };
     let header = lines[hi];
-    let delim = [',', '\t', ';'].into_iter().max_by_key(|d| header.matches(*d).count()).unwrap_or(',');
+    let delim = crate::io::csv::sniff_delimiter(header, lines.get(hi + 1).copied());
     let titles: Vec<String> = header.split(delim).map(|s| s.trim().trim_matches('"').to_string()).collect();
     let mut time_col = None;
     let mut names = Vec::new();
@@ -43,7 +43,7 @@ pub fn read_csv(text: &str, rate_hz: Option<f64>) -> Result<Emg> {
     let mut control = Vec::new();
     for (c, t) in titles.iter().enumerate() {
         let low = t.to_ascii_lowercase();
-        if low == "time" || low.starts_with("time (") || low.starts_with("time [") || low == "t" {
+        if crate::io::csv::is_time_title(&low) {
             time_col = Some(c);
             continue;
         }
@@ -96,14 +96,7 @@ pub fn read_csv(text: &str, rate_hz: Option<f64>) -> Result<Emg> {
     }
     let rate = match (rate_hz, times.len()) {
         (Some(r), _) => r,
-        (None, t) if t >= 2 => {
-            let span = times[t - 1] - times[0];
-            if !(span > 0.0) {
-                return Err(err(hi + 1, "the time column does not increase"));
-            }
-            let r = (t - 1) as f64 / span;
-            if (r - r.round()).abs() < 1e-4 * r { r.round() } else { r }
-        }
+        (None, t) if t >= 2 => crate::io::csv::rate_from_times(&times).ok_or_else(|| err(hi + 1, "the time column does not increase"))?,
         _ => return Err(err(hi + 1, "the EMG rate is unknown: add a `time` column or give --emg-rate")),
     };
     if !(rate.is_finite() && rate > 0.0) {

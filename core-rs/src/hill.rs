@@ -5,7 +5,7 @@
 //!
 //! F = F_max [ a · f_L(l̃) · f_V(ṽ) + f_PE(l̃) ]
 //!
-//! Curves (OpenSim Thelen 2003 constants, MODEL.md 3.2):
+//! Curves (OpenSim Thelen 2003 constants, docs/model-notes.md §3.2):
 //! - active force-length f_L = exp(−(l̃ − 1)² / γ);
 //! - passive f_PE = (exp(k_PE (l̃ − 1)/ε₀) − 1) / (exp(k_PE) − 1) for l̃ > 1, else 0;
 //! - force-velocity, shortening (ṽ ≤ 0): f_V = (1 + ṽ)/(1 − ṽ/A_f), 0 below ṽ = −1; lengthening (ṽ > 0):
@@ -85,7 +85,7 @@ impl HillCurves {
 
 /// The critically damped second-order activation filter of PM eq. (1), τ² M̈ + 2τ Ṁ + M = M̄, written as
 /// two identical first-order lags y' = (M̄ − y)/τ, M' = (y − M)/τ and discretised exactly for a command
-/// M̄ held constant over the step (MODEL.md section 5), so it has no step-size restriction.
+/// M̄ held constant over the step (docs/model-notes.md §5), so it has no step-size restriction.
 #[derive(Debug, Clone, Copy)]
 pub struct ActivationFilter {
     /// e^(−Δt/τ)
@@ -130,7 +130,7 @@ mod tests {
 
     #[test]
     fn filter_after_one_frame_reaches_30_percent() {
-        // MODEL.md 1.2 [D]: a step has reached 30.5 % after one 60 Hz frame.
+        // docs/model-notes.md §1.2 [D]: a step has reached 30.5 % after one 60 Hz frame.
         let f = ActivationFilter::new(1.0 / 60.0, 0.015);
         let (mut y, mut m) = (0.0, 0.0);
         f.step(1.0, &mut y, &mut m);

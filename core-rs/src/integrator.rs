@@ -13,7 +13,7 @@
 //! is factorised once (`linalg.rs`) and each substep costs one force pass and one sparse solve.
 //!
 //! Why: with m = 0.23 g and r = 0.05 kg/s on every link, an explicit step is limited by the damping
-//! (MODEL.md 2.8: explicit symplectic Euler diverges at 0.3 ms and needs ≈ 112 substeps per 60 Hz
+//! (docs/model-notes.md §2.8: explicit symplectic Euler diverges at 0.3 ms and needs ≈ 112 substeps per 60 Hz
 //! frame). For a linear mode with stiffness k and damping d the scheme's amplification matrix has
 //! determinant 1/(1 + h d + h² k̃) < 1 and is stable whenever k̃ ≥ k/2, whatever h — so the step is
 //! chosen for accuracy, not stability. K̃ over-estimates the transverse stiffness of a spring at rest,

@@ -1,4 +1,4 @@
-//! C3D reader (points only; analog samples are skipped). Facts: DATA-FORMATS.md C1.
+//! C3D reader (points only; analog samples are skipped). Facts: docs/data-formats.md §C1.
 //!
 //! Why a parser of our own rather than the `c3dio` crate (0.8, which reads every c3d.org sample and has
 //! `from_bytes`): (1) a truncated file must still import with "N of M declared frames present" — the

@@ -22,7 +22,9 @@ pub struct CsvOptions {
     pub units: Option<Units>,
 }
 
-fn sniff_delimiter(header: &str, next: Option<&str>) -> char {
+/// The delimiter (comma, tab or semicolon) that splits the header most, among those the next line has
+/// as many of. Shared with the EMG reader.
+pub fn sniff_delimiter(header: &str, next: Option<&str>) -> char {
     let mut best = (',', 0usize);
     for d in [',', '\t', ';'] {
         let n = header.matches(d).count();
@@ -105,7 +107,7 @@ pub fn read(text: &str, opts: &CsvOptions) -> Result<Trajectory> {
             frame_col = Some(c);
             continue;
         }
-        if time_col.is_none() && (low == "time" || low.starts_with("time (") || low.starts_with("time [") || low == "t" || low == "time_s") {
+        if time_col.is_none() && is_time_title(&low) {
             time_col = Some(c);
             continue;
         }
@@ -168,16 +170,7 @@ pub fn read(text: &str, opts: &CsvOptions) -> Result<Trajectory> {
     let mut warnings = Vec::new();
     let rate = match rate {
         Some(r) => r,
-        None if times.len() >= 2 => {
-            let span = times[times.len() - 1] - times[0];
-            if !(span > 0.0) {
-                return Err(err(hno, "the time column does not increase"));
-            }
-            let r = (times.len() - 1) as f64 / span;
-            // Times printed with few digits give e.g. 59.9999; snap to a whole number of Hz within 1e-4.
-            let rr = r.round();
-            if (r - rr).abs() < 1e-4 * r { rr } else { r }
-        }
+        None if times.len() >= 2 => rate_from_times(&times).ok_or_else(|| err(hno, "the time column does not increase"))?,
         None => return Err(err(hno, "the frame rate is unknown: add a `time` column, a `# rate_hz: 60` line, or give the rate")),
     };
     if !(rate.is_finite() && rate > 0.0) {
@@ -194,6 +187,23 @@ pub fn read(text: &str, opts: &CsvOptions) -> Result<Trajectory> {
     let t = Trajectory { names, rate_hz: rate, units, data, warnings };
     t.validate()?;
     Ok(t)
+}
+
+/// A lower-case column title that names the time column (`time`, `time (s)`, `time [s]`, `t`, `time_s`).
+pub fn is_time_title(low: &str) -> bool {
+    low == "time" || low.starts_with("time (") || low.starts_with("time [") || low == "t" || low == "time_s"
+}
+
+/// The rate (Hz) of samples at `times` (s, ≥ 2): (n − 1) / span, snapped to a whole number of Hz within
+/// 1e-4 (times printed with few digits give e.g. 59.9999). `None` when the times do not increase.
+pub fn rate_from_times(times: &[f64]) -> Option<f64> {
+    let span = times[times.len() - 1] - times[0];
+    if !(span > 0.0) {
+        return None;
+    }
+    let r = (times.len() - 1) as f64 / span;
+    let rr = r.round();
+    Some(if (r - rr).abs() < 1e-4 * r { rr } else { r })
 }
 
 /// A face's markers span about 0.1–0.2 m: the bounding-box diagonal of the first complete frame decides.

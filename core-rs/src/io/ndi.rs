@@ -1,5 +1,5 @@
 //! NDI OPTOTRAK: the First Principles text export (TSV or CSV) and the binary float file
-//! (.dat / NDF / N3D, filetype byte 32). Facts: DATA-FORMATS.md C3. Hand-written: both are a page of
+//! (.dat / NDF / N3D, filetype byte 32). Facts: docs/data-formats.md §C3. Hand-written: both are a page of
 //! layout, and no crate here reads either.
 
 use super::{Trajectory, Units};

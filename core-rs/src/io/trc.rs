@@ -1,4 +1,4 @@
-//! TRC (OpenSim / Motion Analysis) read and write. Layout and real-file quirks: DATA-FORMATS.md C2
+//! TRC (OpenSim / Motion Analysis) read and write. Layout and real-file quirks: docs/data-formats.md §C2
 //! (tab-delimited; header line 2 names the fields of line 3; marker names on line 4 over the first of
 //! their three columns; X1/Y1/Z1 line; then rows `frame time x y z …`; empty or NaN cells = missing;
 //! padded fields and trailing tabs). Hand-written: a line-oriented text format of a page, for which the
