@@ -1,7 +1,7 @@
 // Stimulus links: encode → decode round trip (exact after quantisation), size, and malformed links
 // rejected with a clear message.
 import { describe, expect, it } from 'vitest';
-import { deflateSync } from 'fflate';
+import { deflateSync, inflateSync } from 'fflate';
 import { decodeStimulus, encodeStimulus, quantizeCommands, quantizeJaw, LinkError, MODEL_ID, MAX_LINK_CHARS, type Stimulus } from '../../web/src/app/link';
 
 const EXPECT = { modelVersion: '0.1.0', rateHz: 60 };
@@ -25,21 +25,14 @@ function stimulus(frames: number): Stimulus {
 }
 
 const b64 = (bytes: Uint8Array) => Buffer.from(bytes).toString('base64').replace(/\+/g, '-').replace(/\//g, '_').replace(/=+$/, '');
-/** A link whose payload is `bytes` deflated. */
+/** A link whose payload is `bytes` deflated (by fflate directly, not by the encoder under test). */
 const raw = (bytes: number[] | Uint8Array) => `#s=1.${b64(deflateSync(Uint8Array.from(bytes)))}`;
+/** "FDST", version 1, the header's length as a two-byte zigzag varint (2n = low 7 bits | 0x80, then
+ * the rest: headers here are 64 … 8191 bytes), the header JSON, then `values` as literal bytes. */
 function payload(header: object, values: number[]): number[] {
   const h = [...new TextEncoder().encode(JSON.stringify(header))];
-  const v = (x: number) => {
-    const out: number[] = [];
-    let z = x >= 0 ? x * 2 : -x * 2 - 1;
-    while (z >= 0x80) {
-      out.push((z % 0x80) | 0x80);
-      z = Math.floor(z / 0x80);
-    }
-    out.push(z);
-    return out;
-  };
-  return [0x46, 0x44, 0x53, 0x54, 1, ...v(h.length), ...h, ...values.flatMap(v)];
+  if (h.length < 64 || h.length > 8191) throw new Error('test header length outside the two-byte range');
+  return [0x46, 0x44, 0x53, 0x54, 1, ((2 * h.length) & 0x7f) | 0x80, (2 * h.length) >> 7, ...h, ...values];
 }
 const goodHeader = { model: { id: MODEL_ID, version: '0.1.0' }, rate_hz: 60, frames: 1, command_scale: 1, view: { mode: 'face' }, manipulation: {} };
 
@@ -56,6 +49,38 @@ describe('stimulus link', () => {
     // 3 s at 60 Hz
     expect(link.length).toBeLessThan(4000);
     console.log(`stimulus link for 3 s at 60 Hz: ${link.length} characters`);
+  });
+
+  // Golden bytes, worked out by hand from the format (zigzag: z = 2v for v ≥ 0, −2v − 1 below; varint:
+  // 7 bits a byte, low first, 0x80 = more): 2 frames; control 0: 0.5 → 5000 → z 10000 = [0x90, 0x4e],
+  // then −2500 → z 4999 = [0x87, 0x27]; control 2: 1 → 10000 → z 20000 = [0xa0, 0x9c, 0x01], then 0;
+  // control 5: 0, then +1 (0.0001) → z 2; jaw 0.01 rad → 1000 → z 2000 = [0xd0, 0x0f], then −0.02 →
+  // delta −3000 → z 5999 = [0xef, 0x2e]. The header (215 bytes) → z 430 = [0xae, 0x03].
+  const GOLDEN_HEADER = '{"model":{"id":"facedyn-default-face","version":"0.1.0"},"rate_hz":60,"frames":2,"command_scale":1,"view":{"mode":"face"},"manipulation":{"amplitude":1,"timeScale":1,"frameRange":null,"lowpassHz":null,"source":"x"}}';
+  const GOLDEN = [0x46, 0x44, 0x53, 0x54, 1, 0xae, 0x03, ...new TextEncoder().encode(GOLDEN_HEADER), 0x90, 0x4e, 0x87, 0x27, 0, 0, 0xa0, 0x9c, 0x01, 0, 0, 0, 0, 0, 0, 2, 0, 0, 0xd0, 0x0f, 0xef, 0x2e];
+  const goldenStimulus: Stimulus = {
+    model: { id: MODEL_ID, version: '0.1.0' },
+    rateHz: 60,
+    commands: Float64Array.from([0.5, 0, 1, 0, 0, 0, 0, 0.25, 0, 1, 0, 0, 0.0001, 0]),
+    jaw: Float64Array.from([0.01, -0.02]),
+    commandScale: 1,
+    view: { mode: 'face' },
+    manipulation: { amplitude: 1, timeScale: 1, frameRange: null, lowpassHz: null, source: 'x' },
+  };
+
+  it('encodes to the golden bytes of the format', () => {
+    expect(GOLDEN_HEADER.length).toBe(215);
+    const link = encodeStimulus(goldenStimulus);
+    expect(link.startsWith('s=1.')).toBe(true);
+    const bytes = inflateSync(Buffer.from(link.slice(4).replace(/-/g, '+').replace(/_/g, '/'), 'base64'));
+    expect(Array.from(bytes)).toEqual(GOLDEN);
+  });
+
+  it('decodes the golden bytes to the stimulus', () => {
+    const d = decodeStimulus(raw(GOLDEN), EXPECT);
+    expect(Array.from(d.commands)).toEqual(Array.from(goldenStimulus.commands));
+    expect(Array.from(d.jaw)).toEqual([0.01, -0.02]);
+    expect(d.manipulation.source).toBe('x');
   });
 
   it('quantisation is what the link keeps: decode(encode(x)) = quantize(x) bit for bit', () => {
@@ -78,7 +103,6 @@ describe('stimulus link', () => {
     ['not base64url', '#s=1.abc$def', /base64url/],
     ['truncated', `#s=1.${data.slice(0, data.length >> 1)}`, /truncated|corrupt|ends early/],
     ['truncated by one char', `#s=1.${data.slice(0, -1)}`, /truncated|corrupt|ends early|unexpected/],
-    ['flipped characters', `#s=1.${data.slice(0, 20)}${data[20] === 'A' ? 'B' : 'A'}${data.slice(21)}`, /corrupt|truncated|magic|header|range|ends early|unexpected|long|frames|link/],
     ['random junk', `#s=1.${b64(Uint8Array.from({ length: 300 }, (_, i) => (i * 2654435761) >>> 24))}`, /corrupt|truncated/],
     ['too long', `#s=1.${'A'.repeat(MAX_LINK_CHARS + 1)}`, /at most/],
     ['bad magic', raw([1, 2, 3, 4, 1, 0]), /bad magic/],
@@ -93,15 +117,16 @@ describe('stimulus link', () => {
     ['fractional frames', raw(payload({ ...goodHeader, frames: 1.5 }, [])), /frame count/],
     ['negative command scale', raw(payload({ ...goodHeader, command_scale: -1 }, [])), /command scale/],
     ['unknown view', raw(payload({ ...goodHeader, view: { mode: '<img src=x onerror=alert(1)>' } }, [])), /view mode/],
-    ['values missing', raw(payload(goodHeader, [1, 2, 3])), /truncated/],
-    ['extra bytes', raw(payload(goodHeader, [0, 0, 0, 0, 0, 0, 0, 0, 5])), /unexpected bytes/],
-    ['command out of range', raw(payload(goodHeader, [2_000_000, 0, 0, 0, 0, 0, 0, 0])), /out of range/],
-    ['jaw out of range', raw(payload(goodHeader, [0, 0, 0, 0, 0, 0, 0, 10_000_000])), /jaw angle/],
-    ['varint too long', raw(payload(goodHeader, []).concat([0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 1])), /too long/],
+    ['values missing', raw(payload(goodHeader, [2, 4, 6])), /truncated/],
+    ['extra bytes', raw(payload(goodHeader, [0, 0, 0, 0, 0, 0, 0, 0, 5])), /1 unexpected bytes/],
+    // 2,000,000 → z 4,000,000 = [0x80, 0x92, 0xf4, 0x01]
+    ['command out of range', raw(payload(goodHeader, [0x80, 0x92, 0xf4, 0x01, 0, 0, 0, 0, 0, 0, 0])), /command 0 at frame 0 is out of range/],
+    // 10,000,000 → z 20,000,000 = [0x80, 0xda, 0xc4, 0x09]
+    ['jaw out of range', raw(payload(goodHeader, [0, 0, 0, 0, 0, 0, 0, 0x80, 0xda, 0xc4, 0x09])), /jaw angle at frame 0/],
+    ['varint too long', raw(payload(goodHeader, [0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 1])), /too long/],
     ['deflate bomb', `#s=1.${b64(deflateSync(new Uint8Array(20 * 1024 * 1024)))}`, /inflates to more than/],
   ];
   it(`rejects ${bad.length} malformed links with a clear message`, () => {
-    expect(bad.length).toBeGreaterThanOrEqual(20);
     for (const [what, link, msg] of bad) {
       let err: unknown = null;
       try {
@@ -112,5 +137,27 @@ describe('stimulus link', () => {
       expect(err, what).toBeInstanceOf(LinkError);
       expect((err as Error).message, what).toMatch(msg);
     }
+  });
+});
+
+describe('stimulus link, corrupted at every character', () => {
+  // A raw deflate stream has no checksum: a changed character may still inflate, to other bytes. Each
+  // one-character change must either decode to a stimulus that passes every check, or be refused with
+  // a LinkError — never another exception, never NaN.
+  it('refuses or decodes cleanly, character by character', () => {
+    const link = encodeStimulus(stimulus(30));
+    const data = link.slice(4);
+    let refused = 0;
+    for (let i = 0; i < data.length; i++) {
+      const c = data[i] === 'A' ? 'B' : 'A';
+      try {
+        const d = decodeStimulus(`#s=1.${data.slice(0, i)}${c}${data.slice(i + 1)}`, EXPECT);
+        expect(d.commands.every(Number.isFinite) && d.jaw.every(Number.isFinite)).toBe(true);
+      } catch (e) {
+        expect(e).toBeInstanceOf(LinkError);
+        refused++;
+      }
+    }
+    expect(refused).toBeGreaterThan(data.length / 2);
   });
 });

@@ -1,0 +1,127 @@
+// Fuzzing the two things a page takes from outside: stimulus links (decodeStimulus on mutated and
+// random links) and the wasm Engine (random sequences of its calls with random and mutated arguments:
+// marker files, options JSON, arrays of wrong lengths, NaN). Every call must either work or throw a
+// JS Error; a panic crossing the wasm boundary shows as a WebAssembly.RuntimeError and fails the run.
+// Time per part from FUZZ_SECONDS (default 10); a seed from FUZZ_SEED (default: the clock) is printed
+// so that a failure can be replayed.
+import { describe, expect, it } from 'vitest';
+import { readFileSync } from 'node:fs';
+import { fileURLToPath } from 'node:url';
+import { decodeStimulus, encodeStimulus, LinkError, MODEL_ID, quantizeCommands, quantizeJaw } from '../../web/src/app/link';
+import { loadCore } from '../wasm/load';
+
+const SECONDS = Number(process.env.FUZZ_SECONDS ?? 10);
+const SEED = Number(process.env.FUZZ_SEED ?? Date.now() % 2 ** 31);
+const SHARED = process.env.FACEDYN_SHARED ?? fileURLToPath(new URL('../../../shared', import.meta.url));
+
+/** xorshift32: reproducible from the seed. */
+function rng(seed: number) {
+  let s = seed >>> 0 || 1;
+  const next = () => {
+    s ^= s << 13;
+    s >>>= 0;
+    s ^= s >>> 17;
+    s ^= s << 5;
+    s >>>= 0;
+    return s / 2 ** 32;
+  };
+  return { next, int: (n: number) => Math.floor(next() * n), pick: <T>(a: T[]) => a[Math.floor(next() * a.length)] };
+}
+
+function mutate(r: ReturnType<typeof rng>, bytes: Uint8Array): Uint8Array {
+  const b = Uint8Array.from(bytes);
+  const edits = 1 + r.int(8);
+  for (let k = 0; k < edits; k++) b[r.int(b.length)] = r.int(256);
+  return r.next() < 0.3 ? b.subarray(0, r.int(b.length + 1)) : b;
+}
+
+const report = (what: string, n: number, extra = '') => console.log(`fuzz ${what}: ${n} cases in ${SECONDS} s (seed ${SEED})${extra}`);
+
+describe('fuzz', () => {
+  it('stimulus links: mutated or random, refused with a LinkError or decoded to finite values', () => {
+    const r = rng(SEED);
+    const expectAt = { modelVersion: '0.1.0', rateHz: 60 };
+    const frames = 120;
+    const c = new Float64Array(7 * frames).map((_, i) => Math.abs(Math.sin(i * 0.37)));
+    const j = new Float64Array(frames).map((_, i) => 0.1 * Math.sin(i * 0.05));
+    const good = encodeStimulus({ model: { id: MODEL_ID, version: '0.1.0' }, rateHz: 60, commands: quantizeCommands(c), jaw: quantizeJaw(j), commandScale: 1, view: { mode: 'face' }, manipulation: { amplitude: 1, timeScale: 1, frameRange: null, lowpassHz: null, source: 'fuzz' } });
+    const alphabet = 'ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_=.#$%s';
+    const t0 = Date.now();
+    let n = 0;
+    let decoded = 0;
+    while (Date.now() - t0 < SECONDS * 1000) {
+      let link: string;
+      const kind = r.int(3);
+      if (kind === 0) {
+        const chars = good.split('');
+        for (let k = 1 + r.int(6); k > 0; k--) chars[4 + r.int(chars.length - 4)] = r.pick(alphabet.split(''));
+        link = chars.join('');
+      } else if (kind === 1) link = good.slice(0, r.int(good.length + 1));
+      else link = 's=1.' + Array.from({ length: r.int(400) }, () => r.pick(alphabet.split(''))).join('');
+      try {
+        const d = decodeStimulus(link, expectAt);
+        expect(d.commands.every(Number.isFinite) && d.jaw.every(Number.isFinite)).toBe(true);
+        decoded++;
+      } catch (e) {
+        if (!(e instanceof LinkError)) throw new Error(`seed ${SEED}, case ${n}: ${String(e)} for ${link.slice(0, 200)}`);
+      }
+      n++;
+    }
+    report('link decoder', n, `, ${decoded} decoded`);
+    expect(n).toBeGreaterThan(0);
+  });
+
+  it('Engine: random call sequences never panic across the boundary', () => {
+    const Engine = loadCore();
+    const r = rng(SEED ^ 0x5bd1e995);
+    const files = ['data/animface/JawMoCap.trc', 'data/optotrak-c3d/Optotrak.c3d', 'data/ndi-first-principles/test_optotrak_trimmed.tsv'].map((p) => readFileSync(`${SHARED}/${p}`));
+    const small = files.map((f) => f.subarray(0, Math.min(f.length, 60_000)));
+    const json = ['{}', '{"solver":"powell"}', '{"solver":"x"}', '{"w_size":-1}', '{"max_evals_per_frame":3}', 'null', '[', '{"frame_range":[0,30]}', '{"head":["ForeHead_M","ForeHead_L","ForeHead_R","NoseTop"],"frame_range":[0,20]}', '{"lowpass_hz":1e9}', '{"units":"km"}', '{"fill_gaps":5,"frame_range":[3,40]}'];
+    const nums = [0, -1, 1, 0.5, NaN, Infinity, -Infinity, 1e300, 2, 7, 60, 1e-12];
+    const arr = (n: number) => Float64Array.from({ length: n }, () => r.pick(nums));
+    let e = new Engine('{"version":1}');
+    const calls: [string, () => unknown][] = [
+      ['importFile', () => e.importFile(mutate(r, r.pick(small)), r.pick(['auto', 'c3d', 'trc', 'ndi', 'csv', 'ndi-float', 'xyz']), r.pick(nums))],
+      ['importFile ok', () => e.importFile(r.pick(small), 'auto', 0)],
+      ['prepare', () => e.prepare(r.pick(json))],
+      ['loadExperiment1', () => e.loadExperiment1()],
+      ['loadTrajectory', () => e.loadTrajectory(arr(3 * r.int(12)), r.pick(['["a"]', '["a","b"]', '[]', 'x']), r.pick([60, 30, NaN]))],
+      ['setCorrespondences', () => e.setCorrespondences(r.pick(['{"tracked":[[0,61]]}', '{"tracked":[[0,1e9]]}', '{"tracked":[]}', '{}', '{"tracked":[[0,61]],"heldOut":[[1,291]]}']))],
+      ['setJawSeries', () => e.setJawSeries(arr(r.int(40)))],
+      ['startInversion', () => e.startInversion(r.pick(json))],
+      ['resumeInversion', () => e.resumeInversion(r.pick(json), arr(7 * r.int(4)))],
+      ['invertNextFrame', () => e.invertNextFrame()],
+      ['inversionReportJson', () => e.inversionReportJson()],
+      ['inversionCommands', () => e.inversionCommands()],
+      ['stepFrame', () => e.stepFrame(arr(r.pick([7, 7, 7, 6])), r.pick([0, 0.05, 0.3, -1, NaN]))],
+      ['snapshot/restore', () => e.restore(r.next() < 0.5 ? e.snapshot() : mutate(r, e.snapshot()))],
+      ['writePositions', () => e.writePositions(new Float32Array(r.pick([3 * 468, 10])))],
+      ['writeTargetsF32', () => e.writeTargetsF32(new Float32Array(r.int(100)))],
+      ['writeInversionPositions', () => e.writeInversionPositions(new Float32Array(3 * 468))],
+      ['reset', () => e.reset()],
+    ];
+    const t0 = Date.now();
+    let n = 0;
+    let threw = 0;
+    const trail: string[] = [];
+    while (Date.now() - t0 < SECONDS * 1000) {
+      const [name, call] = r.pick(calls);
+      trail.push(name);
+      if (trail.length > 30) trail.shift();
+      try {
+        call();
+      } catch (err) {
+        if (err instanceof WebAssembly.RuntimeError || !(err instanceof Error)) throw new Error(`seed ${SEED}: a panic crossed the boundary in ${name} after ${trail.join(' → ')}: ${String(err)}`);
+        threw++;
+      }
+      n++;
+      if (n % 500 === 0) {
+        e.free();
+        e = new Engine('{"version":1}');
+      }
+    }
+    e.free();
+    report('Engine calls', n, `, ${threw} refused with an error`);
+    expect(n).toBeGreaterThan(0);
+  });
+});
