@@ -53,6 +53,8 @@ pub struct Study {
     prepared: Option<Prepared>,
     targets: Targets,
     inversion: Option<Inversion>,
+    /// The true commands of a synthetic recording (Experiment 1), for Table I.
+    reference: Option<Vec<[f64; NC]>>,
 }
 
 /// Everything needed to rebuild a study's targets and inversion (not the model: it comes from the
@@ -84,7 +86,7 @@ impl Study {
 
     /// A study on a model already built.
     pub fn with_model(model: Model) -> Self {
-        Study { model, recording: None, prepared: None, targets: Targets::default(), inversion: None }
+        Study { model, recording: None, prepared: None, targets: Targets::default(), inversion: None, reference: None }
     }
 
     /// The model.
@@ -126,6 +128,7 @@ impl Study {
         p.data = Vec::new();
         self.targets = Targets { names: p.names.clone(), rate_hz: p.rate_hz, frames, jaw: p.jaw.clone(), tracked: p.pairs(Role::Tracked), held_out: p.pairs(Role::HeldOut) };
         self.inversion = None;
+        self.reference = None;
         self.prepared = Some(p);
         self.prepared.as_ref().ok_or_else(|| CoreError::arg("prepare", "lost"))
     }
@@ -161,6 +164,7 @@ impl Study {
         self.targets = Targets { names, rate_hz, frames, jaw: vec![0.0; n], tracked: Vec::new(), held_out: Vec::new() };
         self.prepared = None;
         self.inversion = None;
+        self.reference = None;
         Ok(n)
     }
 
@@ -175,6 +179,7 @@ impl Study {
         let tracked = TRACKED.iter().enumerate().map(|(k, &n)| (k, n)).collect();
         let held = HELD_OUT.iter().enumerate().map(|(k, &n)| (TRACKED.len() + k, n)).collect();
         self.set_correspondences(tracked, held)?;
+        self.reference = Some(synth.clone());
         Ok(synth)
     }
 
@@ -348,7 +353,24 @@ impl Study {
             "termination": r.reports.iter().map(|x| x.termination).collect::<Vec<_>>(),
             "table3": ev.table3, "tracked": ev.tracked, "held_out": ev.held_out,
             "mean_rho_tracked": ev.mean_rho_tracked, "mean_rho_held_out": ev.mean_rho_held_out,
+            "table1": self.table1(),
         }))
+    }
+
+    /// With a synthetic recording's true commands: per control, Pearson r between them and the
+    /// inverted ones (the paper's Table I; `null` where undefined), else `null`.
+    pub fn table1(&self) -> Option<Vec<(String, Option<f64>)>> {
+        let (truth, cmds) = (self.reference.as_ref()?, self.commands());
+        let n = cmds.len().min(truth.len());
+        let rows = (0..NC)
+            .map(|c| {
+                let a: Vec<f64> = truth[..n].iter().map(|u| u[c]).collect();
+                let b: Vec<f64> = cmds[..n].iter().map(|u| u[c]).collect();
+                let r = crate::metrics::pearson(&a, &b);
+                (crate::CONTROL_NAMES[c].to_string(), r.is_finite().then_some(r))
+            })
+            .collect();
+        Some(rows)
     }
 
     /// The targets and inversion as a snapshot.

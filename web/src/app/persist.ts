@@ -1,0 +1,46 @@
+// Persistence of the work in IndexedDB (store.ts): saved after each step and during an inversion;
+// restored on load, an interrupted inversion resuming from its last saved frame.
+import { S } from './state';
+import { loadWork, saveWork, type Work } from './store';
+import { $, body, send, showError, status } from '../ui/page';
+import { pairs } from '../ui/correspondences';
+
+export function persist(state: Work['status']) {
+  const { rec, prep, result } = S;
+  if (!rec || !prep || prep.demo) return;
+  S.lastSave = performance.now();
+  const w: Work = {
+    version: 1,
+    fileName: rec.name,
+    bytes: rec.bytes,
+    format: rec.format,
+    prepareOptions: S.lastPrepareOptions,
+    correspondences: pairs(),
+    invertOptions: result?.options ?? null,
+    commands: result ? Float64Array.from(result.commands) : null,
+    status: state,
+    savedAt: Date.now(),
+  };
+  saveWork(w, (n) => (body.savedFrames = String(n))).catch((e) => showError('saving the work', e instanceof Error ? e.message : String(e)));
+}
+
+/** Restores the saved work, if any: the file is imported again and the rest follows the events. */
+export async function restoreWork(): Promise<boolean> {
+  const w = await loadWork();
+  if (!w) return false;
+  status.textContent = `restoring ${w.fileName}…`;
+  S.pendingFile = { name: w.fileName, bytes: w.bytes, format: w.format };
+  S.savedCorrespondences = w.correspondences;
+  if (w.invertOptions) {
+    ($('solver') as HTMLSelectElement).value = w.invertOptions.solver;
+    ($('constraint') as HTMLSelectElement).value = w.invertOptions.constraint;
+    ($('w-size') as HTMLInputElement).value = String(w.invertOptions.w_size);
+    ($('w-change') as HTMLInputElement).value = String(w.invertOptions.w_change);
+  }
+  if (w.status !== 'prepared' && w.commands) S.pendingResume = w.commands;
+  S.restoringOptions = w.prepareOptions;
+  const copy = w.bytes.slice(0);
+  send({ type: 'importFile', bytes: copy, name: w.fileName, format: w.format, rateHz: 0 }, [copy]);
+  body.restored = w.status;
+  return true;
+}

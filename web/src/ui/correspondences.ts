@@ -1,0 +1,95 @@
+// 3 · Correspondences: every marker with its node, role and distance; *pick* then click the face sets a
+// marker's node; markers are drawn over the face with error lines to their nodes.
+import { S, type Role } from '../app/state';
+import { persist } from '../app/persist';
+import type { MarkerView } from '../viewer/viewer';
+import type { Pair } from '../worker/protocol';
+import { el, fmt, table } from './dom';
+import { $, clearError, send, showError, status, viewer } from './page';
+import type { PrepReport } from './prepare';
+import { setResultsEmpty } from './results';
+
+/** The tracked and held-out (marker, node) pairs. */
+export function pairs(): { tracked: Pair[]; heldOut: Pair[] } {
+  const t: Pair[] = [];
+  const h: Pair[] = [];
+  S.roles.forEach((r, k) => {
+    if (S.nodes[k] < 0) return;
+    if (r === 'tracked') t.push([k, S.nodes[k]]);
+    else if (r === 'held-out') h.push([k, S.nodes[k]]);
+  });
+  return { tracked: t, heldOut: h };
+}
+
+/** The markers of `frame` for the viewer. */
+export function markerViews(frame: number): MarkerView[] {
+  const prep = S.prep;
+  if (!prep || frame < 0 || frame >= prep.frames) return [];
+  const m = prep.markers;
+  return prep.names.map((_, k) => {
+    const i = (frame * m + k) * 3;
+    const p: [number, number, number] = [prep.targets[i], prep.targets[i + 1], prep.targets[i + 2]];
+    return { p: p.every(Number.isFinite) ? p : null, node: S.nodes[k] ?? -1, role: S.roles[k] ?? 'unused', selected: k === S.selected };
+  });
+}
+
+/** Applies saved correspondences (a restored session). */
+export function applyCorrespondences(c: { tracked: Pair[]; heldOut: Pair[] }) {
+  if (!S.prep) return;
+  S.roles = S.roles.map((r) => (r === 'head' ? 'head' : 'unused'));
+  for (const [k, n] of c.tracked) if (k < S.roles.length) [S.roles[k], S.nodes[k]] = ['tracked', n];
+  for (const [k, n] of c.heldOut) if (k < S.roles.length) [S.roles[k], S.nodes[k]] = ['held-out', n];
+  send({ type: 'setCorrespondences', ...c });
+  renderCorrespondences();
+}
+
+function correspondencesChanged() {
+  const p = pairs();
+  if (p.tracked.length === 0) return showError('correspondences', 'at least one marker must be tracked');
+  clearError();
+  send({ type: 'setCorrespondences', ...p });
+  S.result = null;
+  setResultsEmpty();
+  renderCorrespondences();
+  viewer.setMarkers(markerViews(Math.max(0, S.showFrame)));
+  persist('prepared');
+}
+
+/** The table of markers, roles and nodes. */
+export function renderCorrespondences() {
+  const prep = S.prep;
+  if (!prep) return;
+  const rows = prep.names.map((name, k) => {
+    const sel = el('select', { 'aria-label': `role of ${name}` }, ...(['tracked', 'held-out', 'head', 'unused'] as Role[]).map((r) => el('option', { value: r, selected: S.roles[k] === r }, r)));
+    sel.addEventListener('change', () => {
+      S.roles[k] = sel.value as Role;
+      correspondencesChanged();
+    });
+    const pick = el('button', { type: 'button', class: k === S.selected ? 'small on' : 'small', title: 'then click the face' }, k === S.selected ? 'click face…' : 'pick');
+    pick.addEventListener('click', () => {
+      S.selected = S.selected === k ? -1 : k;
+      renderCorrespondences();
+      viewer.setMarkers(markerViews(Math.max(0, S.showFrame)));
+    });
+    const clear = el('button', { type: 'button', class: 'small', title: 'no node: not used' }, '×');
+    clear.addEventListener('click', () => {
+      S.nodes[k] = -1;
+      S.roles[k] = S.roles[k] === 'head' ? 'head' : 'unused';
+      correspondencesChanged();
+    });
+    const c = (prep.report as unknown as PrepReport | null)?.correspondences?.[k];
+    return [name, sel, S.nodes[k] >= 0 ? String(S.nodes[k]) : '–', c && S.nodes[k] === c.node ? fmt(c.distance_mm, 1) : '', pick, clear];
+  });
+  const t = table(['marker', 'role', 'node', 'mm', '', ''], rows, 'data corr');
+  t.querySelectorAll('tbody tr').forEach((tr, k) => tr.classList.toggle('sel', k === S.selected));
+  $('corr').replaceChildren(t);
+}
+
+viewer.onPick((v) => {
+  if (!S.prep || S.selected < 0 || !S.info) return;
+  S.nodes[S.selected] = v;
+  if (S.roles[S.selected] === 'unused' || S.roles[S.selected] === 'head') S.roles[S.selected] = 'tracked';
+  status.textContent = `${S.prep.names[S.selected]} → node ${v}`;
+  S.selected = -1;
+  correspondencesChanged();
+});

@@ -1,0 +1,66 @@
+// What every panel uses: element lookup, the status line and error box, the `document.body.dataset`
+// automation surface, the 3-D viewer, and the worker client (typed requests, replies by id, waits for a
+// played frame).
+import { createViewer } from '../viewer/viewer';
+import { el } from './dom';
+import { PROTOCOL_VERSION, type Event, type Request } from '../worker/protocol';
+
+export const $ = <T extends HTMLElement = HTMLElement>(id: string) => document.getElementById(id) as T;
+export const num = (id: string) => Number(($(id) as HTMLInputElement).value);
+export const status = $('status');
+export const body = document.body.dataset;
+const errorBox = $('error');
+
+export function showError(where: string, message: string) {
+  errorBox.hidden = false;
+  errorBox.textContent = `${where}: ${message}`;
+  body.lastError = `${where}: ${message}`;
+}
+export function clearError() {
+  errorBox.hidden = true;
+}
+export function openSection(id: string) {
+  ($(id) as HTMLDetailsElement).open = true;
+}
+export function setReadout(rows: [string, string][]) {
+  $('readout').replaceChildren(...rows.flatMap(([k, v]) => [el('dt', {}, k), el('dd', {}, v)]));
+}
+
+export const viewer = createViewer($('viewport'));
+
+// ---- the worker client ----
+export const worker = new Worker(new URL('../worker/core.worker.ts', import.meta.url), { type: 'module' });
+export type Msg = Request extends unknown ? (Request extends infer R ? (R extends unknown ? Omit<R, 'v'> : never) : never) : never;
+export const send = (r: Msg, transfer: Transferable[] = []) => worker.postMessage({ v: PROTOCOL_VERSION, ...r } as Request, transfer);
+
+const waiters = new Map<number, (e: Event) => void>();
+const frameWaiters: { frame: number; resolve: () => void }[] = [];
+const ids = { next: 1 };
+
+/** Sends a request that the worker answers with an event carrying the same id. */
+export function request(r: Msg & { id: number }): Promise<Event> {
+  const id = ids.next++;
+  return new Promise((resolve) => {
+    waiters.set(id, resolve);
+    send({ ...r, id } as Msg);
+  });
+}
+/** Called with every reply that carries an id. */
+export function resolveRequest(id: number, e: Event) {
+  const w = waiters.get(id);
+  waiters.delete(id);
+  w?.(e);
+}
+/** Resolves when frame `frame` has been shown in playback. */
+export function waitFrame(frame: number): Promise<void> {
+  return new Promise((resolve) => frameWaiters.push({ frame, resolve }));
+}
+/** Called with every playback frame shown. */
+export function frameShown(frame: number) {
+  for (let i = frameWaiters.length - 1; i >= 0; i--) {
+    if (frameWaiters[i].frame === frame) {
+      frameWaiters[i].resolve();
+      frameWaiters.splice(i, 1);
+    }
+  }
+}

@@ -1,0 +1,106 @@
+// 2 · Prepare: the form's options go to the core's preparation; its report (steps, head-fit residual,
+// jaw range, gaps, warnings) is shown and the prepared targets become what is inverted.
+import { S, type Role } from '../app/state';
+import { persist } from '../app/persist';
+import { createPlot, type Plot } from './plots';
+import { el, fmt } from './dom';
+import { $, body, clearError, num, openSection, send, showError, status, viewer } from './page';
+import { applyCorrespondences, markerViews, renderCorrespondences } from './correspondences';
+import { startInversion } from './invert';
+import { setResultsEmpty } from './results';
+import { stopTour } from './explorer';
+
+/** The core's preparation report (`Prepared::report_json`). */
+export interface PrepReport {
+  steps: string[];
+  warnings: string[];
+  frames: number;
+  rate_hz: number;
+  head_residual: { min: number; median: number; p95: number; max: number };
+  head_residual_mm_per_frame: (number | null)[];
+  jaw_deg: { min: number; median: number; p95: number; max: number };
+  gaps: { marker: string; first: number; length: number; filled: boolean }[];
+  registration: { method: string; scale: number[]; rms_mm: number };
+  correspondences: { marker: number; name: string; node: number; distance_mm: number; role: Role }[];
+}
+
+const plots: { head: Plot | null } = { head: null };
+
+function prepareOptions(): Record<string, unknown> {
+  const multi = (id: string) => Array.from(($(id) as HTMLSelectElement).selectedOptions).map((o) => o.value);
+  const lp = ($('lowpass') as HTMLInputElement).value;
+  const o: Record<string, unknown> = {
+    head: multi('head'),
+    jaw: multi('jaw'),
+    held_out: multi('held'),
+    frame_range: [num('first'), num('last')],
+    fill_gaps: num('fill'),
+    amplitude: num('amplitude'),
+    time_scale: num('time-scale'),
+  };
+  if (lp !== '' && Number(lp) > 0) o.lowpass_hz = Number(lp);
+  return o;
+}
+
+/** Prepares with `options` (null: the form's). */
+export function runPrepare(options: Record<string, unknown> | null) {
+  clearError();
+  S.lastPrepareOptions = options ?? prepareOptions();
+  for (const k of ['frame_range', 'fill_gaps', 'amplitude', 'time_scale']) {
+    const v = S.lastPrepareOptions[k];
+    if (Array.isArray(v) ? !v.every((x) => Number.isInteger(x) && x >= 0) : !Number.isFinite(v as number)) return showError('prepare', `${k.replace('_', ' ')} is not a valid number`);
+  }
+  send({ type: 'prepare', optionsJson: JSON.stringify(S.lastPrepareOptions) });
+}
+$('prepare').addEventListener('click', () => runPrepare(null));
+
+/** The worker prepared the recording: show the report, load the targets, clear what followed. */
+export function onPrepared(reportJson: string, targets: Float32Array, markers: number, nFrames: number, jaw: Float64Array) {
+  const r = JSON.parse(reportJson) as PrepReport;
+  stopTour();
+  S.prep = { names: r.correspondences.map((c) => c.name), targets, markers, frames: nFrames, jaw, report: r as unknown as Record<string, unknown>, demo: false };
+  S.roles = r.correspondences.map((c) => c.role);
+  S.nodes = r.correspondences.map((c) => c.node);
+  S.selected = -1;
+  S.result = null;
+  $('prepare-report').replaceChildren(
+    el('ol', { class: 'steps' }, ...r.steps.map((s) => el('li', {}, s))),
+    r.head_residual_mm_per_frame.length ? el('p', {}, `head-fit residual: median ${fmt(r.head_residual.median)} mm, 95 % ${fmt(r.head_residual.p95)} mm, max ${fmt(r.head_residual.max)} mm`) : el('p', { class: 'hint' }, 'no head-motion correction (choose ≥ 3 head markers)'),
+    el('p', {}, `jaw: ${fmt(r.jaw_deg.min, 1)}° … ${fmt(r.jaw_deg.max, 1)}°; gaps: ${r.gaps.length}`),
+    ...r.warnings.map((w) => el('p', { class: 'warn' }, `⚠ ${w}`)),
+  );
+  if (r.head_residual_mm_per_frame.length && S.info) {
+    plots.head ??= createPlot($('plot-head'), 'head-fit residual per frame', ['residual'], ['#b07cff'], 'mm');
+    const rate = (S.rec?.summary.rate_hz as number) ?? S.info.frame_rate_hz;
+    plots.head.set(
+      r.head_residual_mm_per_frame.map((_, k) => k / rate),
+      [r.head_residual_mm_per_frame],
+    );
+  }
+  renderCorrespondences();
+  openSection('sec-corr');
+  openSection('sec-invert');
+  setResultsEmpty();
+  const nTracked = S.roles.filter((x) => x === 'tracked').length;
+  status.textContent = `prepared: ${nFrames} frames, ${nTracked} tracked markers — press Invert`;
+  body.prepared = String(nFrames);
+  S.mode = 'explore';
+  viewer.setMarkers(markerViews(0));
+  S.showFrame = 0;
+  if (S.savedCorrespondences) {
+    applyCorrespondences(S.savedCorrespondences);
+    S.savedCorrespondences = null;
+  }
+  persist('prepared');
+  if (S.pendingResume) {
+    const resume = S.pendingResume;
+    S.pendingResume = null;
+    startInversion(resume);
+  }
+}
+
+/** The preparation failed: say so; what was prepared before stays. */
+export function onPrepareFailed(message: string) {
+  showError('prepare', message);
+  S.pendingResume = null;
+}

@@ -1,0 +1,111 @@
+// 1 · Recording: a file chosen or dropped is sent to the worker; its summary fills the panel and the
+// prepare form's marker lists, and the preparation runs.
+import { S } from '../app/state';
+import { clearWork } from '../app/store';
+import { dl, el } from './dom';
+import { $, clearError, openSection, send, showError, status } from './page';
+import { runPrepare } from './prepare';
+import { startDemo } from './explorer';
+
+const MAX_FILE_BYTES = 512 * 1024 * 1024;
+
+async function loadFile(f: File) {
+  clearError();
+  if (f.size === 0) return showError('recording', `${f.name} is empty (0 bytes)`);
+  if (f.size > MAX_FILE_BYTES) return showError('recording', `${f.name} is ${(f.size / 2 ** 20).toFixed(0)} MB; at most ${MAX_FILE_BYTES / 2 ** 20} MB are accepted`);
+  const bytes = await f.arrayBuffer();
+  status.textContent = `reading ${f.name}…`;
+  S.pendingResume = null;
+  const copy = bytes.slice(0);
+  send({ type: 'importFile', bytes: copy, name: f.name, format: 'auto', rateHz: 0 }, [copy]);
+  S.pendingFile = { name: f.name, bytes, format: 'auto' };
+}
+$('file').addEventListener('change', (ev) => {
+  const f = (ev.target as HTMLInputElement).files?.[0];
+  if (f) void loadFile(f);
+});
+const drop = $('drop');
+drop.addEventListener('dragover', (e) => {
+  e.preventDefault();
+  drop.classList.add('over');
+});
+drop.addEventListener('dragleave', () => drop.classList.remove('over'));
+drop.addEventListener('drop', (e) => {
+  e.preventDefault();
+  drop.classList.remove('over');
+  const f = e.dataTransfer?.files?.[0];
+  if (f) void loadFile(f);
+});
+$('demo').addEventListener('click', () => startDemo());
+$('clear-work').addEventListener('click', async () => {
+  await clearWork();
+  history.replaceState(null, '', location.pathname + location.search);
+  location.reload();
+});
+
+/** Puts saved preparation options back in the form (a restored session). */
+export function applyPrepareOptionsToForm(o: Record<string, unknown>) {
+  const setMulti = (id: string, v: unknown) => {
+    const want = new Set(Array.isArray(v) ? v.map(String) : []);
+    for (const opt of Array.from(($(id) as HTMLSelectElement).options)) opt.selected = want.has(opt.value);
+  };
+  setMulti('head', o.head);
+  setMulti('jaw', o.jaw);
+  setMulti('held', o.held_out);
+  const fr = o.frame_range as [number, number] | undefined;
+  if (fr) {
+    ($('first') as HTMLInputElement).value = String(fr[0]);
+    ($('last') as HTMLInputElement).value = String(fr[1]);
+  }
+  for (const [id, k] of [['fill', 'fill_gaps'], ['amplitude', 'amplitude'], ['time-scale', 'time_scale'], ['lowpass', 'lowpass_hz']] as const) {
+    if (typeof o[k] === 'number') ($(id) as HTMLInputElement).value = String(o[k]);
+  }
+}
+
+/** The worker read the file: show its summary, fill the prepare form, prepare. */
+export function onImported(summaryJson: string, name: string, restore: Record<string, unknown> | null) {
+  const s = JSON.parse(summaryJson) as { format: string; markers: number; frames: number; rate_hz: number; units: string; missing_samples: number; names: string[]; warnings: string[]; gaps: { marker: string; first: number; length: number }[] };
+  if (!S.pendingFile || S.pendingFile.name !== name) return;
+  S.rec = { name, bytes: S.pendingFile.bytes, format: S.pendingFile.format, summary: s };
+  S.pendingFile = null;
+  $('summary').replaceChildren(
+    dl([
+      ['file', name],
+      ['format', s.format],
+      ['markers', String(s.markers)],
+      ['frames', `${s.frames} (${(s.frames / s.rate_hz).toFixed(2)} s)`],
+      ['rate', `${s.rate_hz} Hz`],
+      ['units', s.units],
+      ['missing', `${s.missing_samples} samples in ${s.gaps.length} gaps`],
+    ]),
+    ...s.warnings.map((w) => el('p', { class: 'warn' }, `⚠ ${w}`)),
+  );
+  // the prepare form: marker lists, with suggestions from the names
+  const fill = (id: string, pick: (n: string) => boolean) => {
+    const sel = $(id) as HTMLSelectElement;
+    sel.replaceChildren(...s.names.map((n) => el('option', { value: n, selected: pick(n) }, n)));
+  };
+  const headish = (n: string) => /^(forehead|fore_?head|head|glabella|nasion|nosetop|nose_?bridge|ear|temple|hd)/i.test(n.replace(/[ .-]/g, '_'));
+  const heads = s.names.filter(headish);
+  fill('head', (n) => heads.length >= 3 && headish(n));
+  fill('jaw', (n) => /^chin$|^chin_?[lr]1$|^menton$|^pogonion$/i.test(n));
+  fill('held', () => false);
+  ($('first') as HTMLInputElement).value = '0';
+  ($('last') as HTMLInputElement).value = String(s.frames - 1);
+  ($('last') as HTMLInputElement).max = String(s.frames - 1);
+  openSection('sec-prepare');
+  status.textContent = `${name}: ${s.markers} markers, ${s.frames} frames — preparing…`;
+  if (restore) {
+    applyPrepareOptionsToForm(restore);
+    runPrepare(restore);
+  } else runPrepare(null);
+}
+
+/** The worker could not read the file: say so and keep what was loaded. */
+export function onImportFailed(message: string) {
+  S.pendingFile = null;
+  S.pendingResume = null;
+  showError('recording', message);
+  openSection('sec-recording');
+  status.textContent = S.rec ? `kept ${S.rec.name}` : S.prep?.demo ? 'kept the demo' : 'no recording loaded';
+}

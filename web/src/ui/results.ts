@@ -1,0 +1,123 @@
+// 5 · Results: the commands and jaw per frame and the RMS over time (click a plot to seek), the
+// Table III summary, per-marker ρ for tracked and held-out markers, Table I for the demo (from the
+// core's report), and the exports.
+import { S } from '../app/state';
+import { MODEL_ID } from '../app/link';
+import type { Event } from '../worker/protocol';
+import { download, el, fmt, table } from './dom';
+import { createPlot, CONTROL_COLORS, type Plot } from './plots';
+import { $, body, request } from './page';
+import { pairs } from './correspondences';
+import { seek } from './transport';
+import { baseName } from './stimulus';
+
+const plots: { act: Plot | null; rms: Plot | null } = { act: null, rms: null };
+
+/** Creates the result plots once the model is known. */
+export function createResultPlots() {
+  if (!S.info || plots.act) return;
+  plots.act = createPlot($('plot-act'), 'commands (inverted)', [...S.info.control_names, 'jaw (°/10)'], [...CONTROL_COLORS, '#ffffff'], 'M̄', (i) => seek(i));
+  plots.rms = createPlot($('plot-rms'), 'RMS error of the tracked markers', ['RMS'], ['#ff6b6b'], 'mm', (i) => seek(i));
+}
+/** Marks frame `k` on the plots. */
+export function markPlots(k: number) {
+  plots.act?.mark(k);
+  plots.rms?.mark(k);
+}
+export function drawResultPlots() {
+  const { result, info } = S;
+  if (!result || !info || !plots.act || !plots.rms) return;
+  const n = result.commands.length / 7;
+  const x = Array.from({ length: n }, (_, k) => k / info.frame_rate_hz);
+  const ys = info.control_names.map((_, c) => Array.from({ length: n }, (_, k) => result.commands[7 * k + c]));
+  const jaw = S.prep?.jaw ?? new Float64Array(n);
+  ys.push(Array.from({ length: n }, (_, k) => ((jaw[k] ?? 0) * 180) / Math.PI / 10));
+  plots.act.set(x, ys);
+  plots.rms.set(x, [result.rms.slice(0, n)]);
+}
+
+const EXPORTS = ['export-commands', 'export-nodes', 'export-report', 'copy-link', 'video', 'pngs'];
+export function setExports(on: boolean, ids: string[] = EXPORTS) {
+  for (const id of ids) ($(id) as HTMLButtonElement).disabled = !on;
+}
+export function setResultsEmpty() {
+  $('results').replaceChildren(el('p', { class: 'hint' }, 'Invert a recording to see the fit.'));
+  setExports(false);
+}
+
+interface Fit {
+  marker: string;
+  node: number;
+  rho: number | null;
+  rms_mm: number | null;
+}
+interface Report {
+  table3: Record<string, number> | null;
+  tracked: Fit[];
+  held_out: Fit[];
+  mean_rho_tracked: number | null;
+  mean_rho_held_out: number | null;
+  table1: [string, number | null][] | null;
+}
+
+export function renderResults() {
+  if (!S.result?.report) return;
+  const r = S.result.report as unknown as Report;
+  const t3 = r.table3;
+  const fits = (list: Fit[]) => table(['marker', 'node', 'ρ (eq. 7)', 'RMS mm'], list.map((f) => [f.marker, String(f.node), fmt(f.rho), fmt(f.rms_mm, 2)]));
+  const parts: Node[] = [
+    el('h3', {}, 'RMS error per frame (Table III)'),
+    t3 ? table(['min', 'Q1', 'median', 'Q3', 'max', 'movement'], [[t3.min, t3.q1, t3.median, t3.q3, t3.max, t3.movement].map((x) => fmt(x))]) : el('p', {}, '–'),
+    el('h3', {}, `Tracked markers — mean ρ ${fmt(r.mean_rho_tracked)}`),
+    fits(r.tracked),
+    el('h3', {}, `Held-out markers — mean ρ ${fmt(r.mean_rho_held_out)}`),
+    r.held_out.length ? fits(r.held_out) : el('p', { class: 'hint' }, 'none: give some markers the role held-out to test the model on markers it was not fitted to'),
+  ];
+  // a synthetic recording (the demo) knows its true commands: the core reports Table I
+  if (r.table1) parts.unshift(el('h3', {}, 'Commands recovered (Table I: r synthetic vs inverted)'), table(['control', 'r'], r.table1.map(([name, v]) => [name, fmt(v)])));
+  $('results').replaceChildren(...parts);
+  body.meanRhoHeldOut = String(r.mean_rho_held_out ?? '');
+  body.rmsMedian = String(t3?.median ?? '');
+}
+
+function csvName(s: string) {
+  return /[",\n]/.test(s) ? `"${s.replace(/"/g, '""')}"` : s;
+}
+$('export-commands').addEventListener('click', () => {
+  const { result, info } = S;
+  if (!result || !info) return;
+  const n = result.commands.length / 7;
+  const jaw = result.jaw ?? new Float64Array(n);
+  const lines = [['frame', 'time_s', ...info.control_names, 'jaw_deg'].join(',')];
+  for (let k = 0; k < n; k++) lines.push([k, (k / info.frame_rate_hz).toString(), ...result.commands.slice(7 * k, 7 * k + 7), ((jaw[k] * 180) / Math.PI).toString()].join(','));
+  download(`${baseName()}-commands.csv`, lines.join('\n') + '\n', 'text/csv');
+});
+$('export-nodes').addEventListener('click', async () => {
+  const { result, prep, info } = S;
+  if (!result || !prep || !info) return;
+  const p = pairs();
+  const list = [...p.tracked, ...p.heldOut];
+  const e = (await request({ type: 'nodeTrajectories', nodes: list.map((x) => x[1]), id: 0 })) as Extract<Event, { type: 'nodeTrajectories' }>;
+  const head = ['frame', 'time_s', ...list.flatMap(([k, n]) => ['x', 'y', 'z'].map((a) => csvName(`${prep.names[k]}@${n}_${a}_mm`)))];
+  const lines = [head.join(',')];
+  for (let f = 0; f < e.frames; f++) {
+    const row: (string | number)[] = [f, f / info.frame_rate_hz];
+    for (let j = 0; j < list.length; j++) for (let a = 0; a < 3; a++) row.push(e.data[(f * list.length + j) * 3 + a] * 1000);
+    lines.push(row.join(','));
+  }
+  download(`${baseName()}-nodes.csv`, lines.join('\n') + '\n', 'text/csv');
+});
+$('export-report').addEventListener('click', () => {
+  const { result, rec, prep, info } = S;
+  if (!result) return;
+  const report = {
+    facedyn: { model: MODEL_ID, version: info?.version },
+    recording: rec ? { name: rec.name, ...rec.summary } : prep?.demo ? 'demo: Experiment 1 (synthetic)' : null,
+    preparation: { options: S.lastPrepareOptions, report: prep?.report ?? null },
+    correspondences: { ...pairs(), names: prep?.names },
+    inversion: { options: result.options, seconds: result.elapsedMs / 1000, report: result.report },
+    created: new Date().toISOString(),
+    prep: { frames: prep?.frames },
+  };
+  download(`${baseName()}-report.json`, JSON.stringify(report, null, 1), 'application/json');
+});

@@ -1,0 +1,149 @@
+// 6 · Stimulus: a command scale, the stimulus link (decoded when the page opens with one), a WebM of
+// the face or the point-light display with the speech audio at an offset, or a PNG sequence.
+import { zipSync } from 'fflate';
+import { S } from '../app/state';
+import { decodeStimulus, encodeStimulus, quantizeCommands, quantizeJaw, LinkError, MODEL_ID, type Stimulus } from '../app/link';
+import { download } from './dom';
+import { $, body, clearError, num, openSection, send, showError, status, viewer, waitFrame } from './page';
+import { drawResultPlots, setExports } from './results';
+import { play, seek, setTransport } from './transport';
+import { invertOptions } from './invert';
+
+/** The file name stem of exports. */
+export function baseName() {
+  return (S.rec?.name ?? (S.stimulus?.manipulation.source || 'facedyn-demo')).replace(/\.[^.]*$/, '').replace(/[^A-Za-z0-9_-]/g, '_');
+}
+
+function currentStimulus(): Stimulus | null {
+  const { info, result } = S;
+  if (!info) return null;
+  if (S.stimulus) return S.stimulus;
+  if (!result?.done || !result.jaw) return null;
+  const o = S.lastPrepareOptions as { amplitude?: number; time_scale?: number; frame_range?: [number, number]; lowpass_hz?: number };
+  return {
+    model: { id: MODEL_ID, version: info.version },
+    rateHz: info.frame_rate_hz,
+    commands: quantizeCommands(Float64Array.from(result.commands)),
+    jaw: quantizeJaw(result.jaw),
+    commandScale: num('cmd-scale'),
+    view: { mode: ($('view-mode') as HTMLSelectElement).value as 'face' | 'points' },
+    manipulation: { amplitude: o.amplitude ?? 1, timeScale: o.time_scale ?? 1, frameRange: o.frame_range ?? null, lowpassHz: o.lowpass_hz ?? null, source: S.rec?.name ?? (S.prep?.demo ? 'demo: Experiment 1' : '') },
+  };
+}
+
+$('copy-link').addEventListener('click', async () => {
+  const s = currentStimulus();
+  if (!s) return showError('stimulus', 'invert a recording first');
+  s.commandScale = num('cmd-scale');
+  s.view.mode = ($('view-mode') as HTMLSelectElement).value as 'face' | 'points';
+  const hash = encodeStimulus(s);
+  // from now on the app plays exactly what the link holds (the quantised commands)
+  S.stimulus = s;
+  send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, commandScale: s.commandScale });
+  history.replaceState(null, '', `#${hash}`);
+  const url = location.href;
+  ($('link-out') as HTMLInputElement).value = url;
+  $('stimulus-text').textContent = `link: ${url.length} characters for ${s.jaw.length} frames (${(s.jaw.length / s.rateHz).toFixed(1)} s)`;
+  body.link = url;
+  try {
+    await navigator.clipboard.writeText(url);
+    status.textContent = 'stimulus link copied';
+  } catch {
+    status.textContent = 'stimulus link ready (copy it from the box)';
+  }
+});
+$('cmd-scale').addEventListener('change', () => {
+  const v = num('cmd-scale');
+  if (!Number.isFinite(v) || v < 0 || v > 3) return showError('stimulus', `command scale must be between 0 and 3, got ${v}`);
+  clearError();
+  if (S.stimulus) S.stimulus.commandScale = v;
+  send({ type: 'setCommandScale', scale: v });
+});
+
+/** Opens a stimulus link; false (with the error shown) when it cannot be read. */
+export function openLink(hash: string): boolean {
+  const info = S.info;
+  if (!info) return false;
+  try {
+    const s = decodeStimulus(hash, { modelVersion: info.version, rateHz: info.frame_rate_hz });
+    S.stimulus = s;
+    ($('cmd-scale') as HTMLInputElement).value = String(s.commandScale);
+    ($('view-mode') as HTMLSelectElement).value = s.view.mode;
+    viewer.setMode(s.view.mode);
+    send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, commandScale: s.commandScale });
+    S.mode = 'playback';
+    S.playing = true;
+    S.result = { commands: Array.from(s.commands), rms: [], report: null, jaw: s.jaw, done: true, options: invertOptions(), elapsedMs: 0 };
+    setTransport(s.jaw.length);
+    drawResultPlots();
+    setExports(true, ['export-commands', 'copy-link', 'video', 'pngs']);
+    const m = s.manipulation;
+    status.textContent = `stimulus: ${s.jaw.length} frames (${(s.jaw.length / s.rateHz).toFixed(1)} s)${m.source ? ` from ${m.source}` : ''}`;
+    $('stimulus-text').textContent = `amplitude × ${m.amplitude}, time × ${m.timeScale}, commands × ${s.commandScale}${m.frameRange ? `, frames ${m.frameRange[0]}–${m.frameRange[1]}` : ''}${m.lowpassHz ? `, low-pass ${m.lowpassHz} Hz` : ''}`;
+    openSection('sec-stimulus');
+    body.stimulus = String(s.jaw.length);
+    return true;
+  } catch (e) {
+    showError('stimulus link', e instanceof LinkError ? e.message : `could not read the link (${e instanceof Error ? e.message : String(e)})`);
+    body.linkError = '1';
+    return false;
+  }
+}
+
+$('video').addEventListener('click', async () => {
+  const s = currentStimulus();
+  if (!s || !S.info) return;
+  if (typeof MediaRecorder === 'undefined') return showError('video', 'this browser has no MediaRecorder; use the PNG sequence');
+  const n = s.jaw.length;
+  const stream = viewer.canvas.captureStream(S.info.frame_rate_hz);
+  const audioFile = ($('audio') as HTMLInputElement).files?.[0];
+  let audioCtx: AudioContext | null = null;
+  let src: AudioBufferSourceNode | null = null;
+  if (audioFile) {
+    try {
+      audioCtx = new AudioContext();
+      const buf = await audioCtx.decodeAudioData(await audioFile.arrayBuffer());
+      src = audioCtx.createBufferSource();
+      src.buffer = buf;
+      const dest = audioCtx.createMediaStreamDestination();
+      src.connect(dest);
+      stream.addTrack(dest.stream.getAudioTracks()[0]);
+    } catch (e) {
+      return showError('audio', `could not decode ${audioFile.name}: ${e instanceof Error ? e.message : String(e)}`);
+    }
+  }
+  const mime = ['video/webm;codecs=vp9,opus', 'video/webm;codecs=vp8,opus', 'video/webm'].find((m) => MediaRecorder.isTypeSupported(m)) ?? 'video/webm';
+  const recorder = new MediaRecorder(stream, { mimeType: mime });
+  const chunks: Blob[] = [];
+  recorder.ondataavailable = (ev) => ev.data.size && chunks.push(ev.data);
+  const stopped = new Promise((r) => (recorder.onstop = r));
+  seek(0);
+  await waitFrame(0);
+  recorder.start();
+  const offset = num('audio-offset') || 0;
+  if (src && audioCtx) src.start(audioCtx.currentTime + Math.max(0, offset), Math.max(0, -offset));
+  play(true, 1);
+  status.textContent = `recording video: ${(n / s.rateHz).toFixed(1)} s…`;
+  await new Promise((r) => setTimeout(r, (n / s.rateHz) * 1000 + 150));
+  recorder.stop();
+  await stopped;
+  src?.stop();
+  void audioCtx?.close();
+  download(`${baseName()}-stimulus.webm`, new Blob(chunks, { type: mime }), mime);
+  status.textContent = 'video saved';
+});
+$('pngs').addEventListener('click', async () => {
+  const s = currentStimulus();
+  if (!s) return;
+  const n = Math.min(s.jaw.length, 3000);
+  const files: Record<string, Uint8Array> = {};
+  for (let f = 0; f < n; f++) {
+    seek(f);
+    await waitFrame(f);
+    const blob = await new Promise<Blob | null>((r) => viewer.canvas.toBlob(r, 'image/png'));
+    if (blob) files[`frame-${String(f).padStart(5, '0')}.png`] = new Uint8Array(await blob.arrayBuffer());
+    if (f % 30 === 0) status.textContent = `PNG ${f + 1} / ${n}`;
+  }
+  download(`${baseName()}-frames.zip`, zipSync(files, { level: 0 }), 'application/zip');
+  status.textContent = n < s.jaw.length ? `saved the first ${n} frames as PNG (the sequence is capped at 3000)` : `saved ${n} PNG frames`;
+});

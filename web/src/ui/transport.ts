@@ -1,0 +1,49 @@
+// Transport: play/pause (space), the scrub bar, speed, view mode, markers and muscle lines.
+import { S } from '../app/state';
+import { $, send, viewer } from './page';
+
+const scrub = $('scrub') as HTMLInputElement;
+const speed = () => Number(($('speed') as HTMLSelectElement).value);
+
+/** The transport for `n` frames. */
+export function setTransport(n: number) {
+  scrub.max = String(Math.max(0, n - 1));
+  ($('play') as HTMLButtonElement).textContent = S.playing ? '❚❚' : '▶';
+}
+/** Frames the transport spans. */
+export function transportFrames() {
+  return Number(scrub.max) + 1;
+}
+/** Pauses and shows frame `k`. */
+export function seek(k: number) {
+  if (!S.result && !S.stimulus) return;
+  S.playing = false;
+  send({ type: 'play', playing: false, speed: speed() });
+  send({ type: 'seek', frame: k });
+  setTransport(transportFrames());
+}
+/** Shows frame `k` (0-based) on the scrub bar and its label. */
+export function showOnTransport(k: number) {
+  scrub.value = String(k);
+  $('frame-label').textContent = S.info ? `${k + 1} / ${transportFrames()} · ${(k / S.info.frame_rate_hz).toFixed(2)} s` : '';
+}
+export function play(on: boolean, at = speed()) {
+  S.playing = on;
+  send({ type: 'play', playing: on, speed: at });
+}
+
+$('play').addEventListener('click', () => {
+  play(!S.playing);
+  setTransport(transportFrames());
+});
+scrub.addEventListener('input', () => seek(Number(scrub.value)));
+$('speed').addEventListener('change', () => send({ type: 'play', playing: S.playing, speed: speed() }));
+$('view-mode').addEventListener('change', () => viewer.setMode(($('view-mode') as HTMLSelectElement).value as 'face' | 'points'));
+($('show-markers') as HTMLInputElement).addEventListener('change', (ev) => viewer.setMarkersVisible((ev.target as HTMLInputElement).checked));
+($('show-muscles') as HTMLInputElement).addEventListener('change', (ev) => viewer.setMusclesVisible((ev.target as HTMLInputElement).checked));
+document.addEventListener('keydown', (e) => {
+  if (e.code === 'Space' && !(e.target instanceof HTMLInputElement || e.target instanceof HTMLSelectElement || e.target instanceof HTMLButtonElement)) {
+    e.preventDefault();
+    $('play').click();
+  }
+});
