@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Every test of the project, as `npm test` runs it: cargo (unit + integration), the wasm build under
+# Every test of the project, as `npm test` runs it: cargo (unit, integration and doctests, with the
+# `wasm` feature so that the Engine's doctest runs natively too), the wasm build under
 # Node (vitest, the same module the browser loads), the TypeScript unit tests, a type check, and the
 # browser end-to-end test in headless Chromium. Ends with one line "tests: N passed, M failed".
 set -uo pipefail
@@ -17,7 +18,7 @@ step() { # name, command...
 set -e
 bash scripts/setup.sh
 set +e
-step cargo bash -c 'cd core-rs && cargo test --profile ci'
+step cargo bash -c 'cd core-rs && cargo test --profile ci --features wasm'
 step wasm-build bash scripts/build-wasm.sh
 step native-reference bash -c 'cd core-rs && ./target/ci/facedyn simulate --frames 60 --seed 5 --json > target/native-sim.json && echo "native reference written"'
 step vitest npx vitest run

@@ -186,8 +186,7 @@ impl Engine {
     /// report JSON (steps, head-fit residual per frame, gaps, registration, correspondences with roles,
     /// warnings). On error nothing loaded before is lost.
     pub fn prepare(&mut self, options_json: &str) -> Result<String, JsError> {
-        let de = &mut serde_json::Deserializer::from_str(options_json);
-        let o: PrepareOptions = serde_path_to_error::deserialize(de).map_err(|e| js(CoreError::arg(format!("options.{}", e.path()), e.inner().to_string())))?;
+        let o = PrepareOptions::from_json(options_json).map_err(js)?;
         Ok(self.study.prepare(&o).map_err(js)?.report_json().to_string())
     }
 

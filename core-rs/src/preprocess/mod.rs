@@ -225,17 +225,41 @@ fn list(names: &[String]) -> String {
     }
 }
 
-/// The options' own bounds; returns the output rate.
+impl PrepareOptions {
+    /// From JSON (`{}` = defaults); an unknown or malformed field is refused with its path, then
+    /// [`Self::validate`].
+    pub fn from_json(text: &str) -> Result<Self> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let o: PrepareOptions = serde_path_to_error::deserialize(de).map_err(|e| CoreError::arg(format!("options.{}", e.path()), e.inner().to_string()))?;
+        o.validate()?;
+        Ok(o)
+    }
+
+    /// Checks the options' own bounds (those that do not depend on the recording); the error names the
+    /// field.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.amplitude.is_finite() && (0.0..=5.0).contains(&self.amplitude)) {
+            return Err(bad("amplitude", format!("{}: must be between 0 and 5", self.amplitude)));
+        }
+        if !(self.time_scale.is_finite() && (0.1..=10.0).contains(&self.time_scale)) {
+            return Err(bad("time_scale", format!("{}: must be between 0.1 and 10", self.time_scale)));
+        }
+        if self.fill_gaps > 1000 {
+            return Err(bad("fill_gaps", format!("{} frames: at most 1000", self.fill_gaps)));
+        }
+        if let Some(r) = self.rate_hz.filter(|r| !(r.is_finite() && *r > 0.0 && *r <= 2000.0)) {
+            return Err(bad("rate_hz", format!("{r}: must be a positive rate up to 2000 Hz")));
+        }
+        if let Some(f) = self.lowpass_hz.filter(|f| !(f.is_finite() && *f > 0.0)) {
+            return Err(bad("lowpass_hz", format!("{f} Hz: the cutoff must be above 0")));
+        }
+        Ok(())
+    }
+}
+
+/// The options' bounds; returns the output rate.
 fn check(model: &Model, o: &PrepareOptions) -> Result<f64> {
-    if !(o.amplitude.is_finite() && (0.0..=5.0).contains(&o.amplitude)) {
-        return Err(bad("amplitude", format!("{}: must be between 0 and 5", o.amplitude)));
-    }
-    if !(o.time_scale.is_finite() && (0.1..=10.0).contains(&o.time_scale)) {
-        return Err(bad("time_scale", format!("{}: must be between 0.1 and 10", o.time_scale)));
-    }
-    if o.fill_gaps > 1000 {
-        return Err(bad("fill_gaps", format!("{} frames: at most 1000", o.fill_gaps)));
-    }
+    o.validate()?;
     let rate_out = o.rate_hz.unwrap_or(model.config.integrator.frame_rate_hz);
     if !(rate_out.is_finite() && rate_out > 0.0 && rate_out <= 2000.0) {
         return Err(bad("rate_hz", format!("{rate_out}: must be a positive rate up to 2000 Hz")));
