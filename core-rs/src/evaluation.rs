@@ -2,7 +2,7 @@
 //! correlation (eq. 7) for tracked and held-out markers apart, per-marker RMS, the Table III summary.
 
 use crate::inversion::track::replay_nodes;
-use crate::metrics::{corr3, rms_between, rms_summary};
+use crate::metrics::{corr3_checked, rms_between, rms_summary};
 use crate::{Model, Result, NC};
 use glam::DVec3;
 use serde::Serialize;
@@ -53,7 +53,7 @@ fn fits(traj: &[Vec<DVec3>], replayed: &[Vec<DVec3>], names: &[String], pairs: &
             let a: Vec<DVec3> = (0..n).map(|k| traj[k][mk] * 1000.0).collect();
             let b: Vec<DVec3> = (0..n).map(|k| replayed[k][offset + j] * 1000.0).collect();
             let complete = a.iter().all(|p| p.is_finite());
-            let rho = if n > 2 && complete { Some(corr3(&a, &b)).filter(|r| r.is_finite()) } else { None };
+            let rho = if complete { corr3_checked(&a, &b) } else { None };
             let rms_mm = rms_between(&a, &b);
             MarkerFit { marker: names[mk].clone(), node, rho, rms_mm }
         })

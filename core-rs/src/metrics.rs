@@ -31,6 +31,33 @@ pub fn corr3_as_printed(v: &[DVec3], w: &[DVec3]) -> f64 {
     (dot - centroid(v).dot(centroid(w))) / (sd3(v) * sd3(w))
 }
 
+/// Eq. (7) for measured trajectories: computed on centred points (no cancellation however far the
+/// points sit from the origin), `None` when either trajectory has (numerically) no variance — a marker
+/// that does not move has no correlation, not a huge one — or when fewer than 3 points, and clamped to
+/// [−1, 1] against rounding.
+pub fn corr3_checked(v: &[DVec3], w: &[DVec3]) -> Option<f64> {
+    let n = v.len();
+    if n < 3 || w.len() != n {
+        return None;
+    }
+    let (mv, mw) = (centroid(v), centroid(w));
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (a, b) in v.iter().zip(w) {
+        let (a, b) = (*a - mv, *b - mw);
+        sab += a.dot(b);
+        saa += a.length_squared();
+        sbb += b.length_squared();
+    }
+    // a spread below 1e-9 of the points' magnitude is rounding, not motion
+    let scale = |m: DVec3| 1e-9 * (1.0 + m.abs().max_element());
+    let (sv, sw) = ((saa / (n as f64 - 1.0)).sqrt(), (sbb / (n as f64 - 1.0)).sqrt());
+    if !(sv > scale(mv) && sw > scale(mw)) {
+        return None;
+    }
+    let r = sab / (saa * sbb).sqrt();
+    r.is_finite().then(|| r.clamp(-1.0, 1.0))
+}
+
 /// Pearson r of two scalar series.
 pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len() as f64;
@@ -97,6 +124,27 @@ pub fn rms_summary(rms_mm: &[f64], tracked_mm: &[Vec<DVec3>]) -> RmsSummary {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_checked_correlation_is_none_without_motion_and_stays_in_range() {
+        let still = vec![DVec3::new(100.0, -50.0, 20.0); 40];
+        let moving: Vec<DVec3> = (0..40).map(|k| DVec3::new(k as f64, (k as f64 * 0.3).sin(), 0.0)).collect();
+        assert_eq!(corr3_checked(&still, &moving), None, "a marker that does not move has no ρ");
+        assert_eq!(corr3_checked(&moving[..2], &moving[..2]), None);
+        // far from the origin, a 1 µm motion: the printed form cancels, the checked one does not
+        let far: Vec<DVec3> = moving.iter().map(|p| *p * 1e-3 + DVec3::splat(1e6)).collect();
+        let r = corr3_checked(&far, &moving).unwrap();
+        assert!((r - 1.0).abs() < 1e-6, "{r}");
+        let flipped: Vec<DVec3> = moving.iter().map(|p| -*p).collect();
+        assert_eq!(corr3_checked(&moving, &flipped), Some(-1.0));
+        for s in 0..50u64 {
+            let a: Vec<DVec3> = (0..20).map(|k| DVec3::new(((k * 7 + s) % 13) as f64, ((k * 3 + s) % 5) as f64, 1e3)).collect();
+            let b: Vec<DVec3> = (0..20).map(|k| DVec3::new(((k * 11 + s) % 17) as f64, 0.5, ((k + s) % 3) as f64)).collect();
+            let r = corr3_checked(&a, &b).unwrap();
+            assert!((-1.0..=1.0).contains(&r), "{r}");
+            assert!((r - corr3(&a, &b)).abs() < 1e-9, "the checked ρ is eq. (7)");
+        }
+    }
 
     fn traj() -> Vec<DVec3> {
         (0..20).map(|k| DVec3::new((k as f64 * 0.3).sin(), (k as f64 * 0.17).cos() * 2.0, k as f64 * 0.05)).collect()

@@ -156,8 +156,8 @@ impl Study {
             return Err(CoreError::arg("rate_hz", format!("{rate_hz} Hz; the model runs at {model_rate} Hz (resample first)")));
         }
         for (f, fr) in frames.iter().enumerate() {
-            if let Some(k) = fr.iter().position(|p| p.to_array().iter().any(|v| v.is_infinite())) {
-                return Err(CoreError::arg("data", format!("frame {f}, marker {k} (`{}`): infinite coordinate", names[k])));
+            if let Some(k) = fr.iter().position(|p| p.to_array().iter().any(|v| v.is_infinite() || v.abs() > crate::io::MAX_COORDINATE_M)) {
+                return Err(CoreError::arg("data", format!("frame {f}, marker {k} (`{}`): coordinate {} m is beyond ±{} m", names[k], fr[k], crate::io::MAX_COORDINATE_M)));
             }
         }
         let n = frames.len();

@@ -99,12 +99,22 @@ impl Trajectory {
         if self.data.len() % (3 * self.names.len()) != 0 {
             return Err(CoreError::Decode { what: "trajectory".into(), reason: "data is not frames × markers × 3".into() });
         }
-        if self.data.iter().any(|v| v.is_infinite()) {
-            return Err(CoreError::Decode { what: "trajectory".into(), reason: "infinite coordinate".into() });
+        // a face is a few decimetres across: a coordinate past ±10 m is a corrupt sample or wrong units
+        let limit = MAX_COORDINATE_M / self.units.to_metres();
+        if let Some(i) = self.data.iter().position(|v| v.is_infinite() || v.abs() > limit) {
+            let m = self.names.len();
+            let (f, k) = (i / (3 * m), (i / 3) % m);
+            return Err(CoreError::Decode {
+                what: "trajectory".into(),
+                reason: format!("marker `{}` at frame {f}: coordinate {} {} is beyond ±{MAX_COORDINATE_M} m (a corrupt sample or the wrong units)", self.names[k], self.data[i], self.units.as_str()),
+            });
         }
         Ok(())
     }
 }
+
+/// Largest coordinate accepted (m).
+pub const MAX_COORDINATE_M: f64 = 10.0;
 
 /// Rejects empty and duplicate marker names (the reason, for the caller to place).
 pub(crate) fn check_names(names: &[String]) -> std::result::Result<(), String> {

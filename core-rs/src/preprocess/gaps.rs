@@ -66,3 +66,50 @@ pub fn fill_gaps(t: &mut Trajectory, gaps: &mut [Gap], max_len: usize) -> usize 
     }
     filled
 }
+
+/// A tracking glitch: marker `marker` at frame `frame` jumped away and back.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Glitch {
+    /// Marker name.
+    pub marker: String,
+    /// Frame (0-based, of the trajectory given).
+    pub frame: usize,
+    /// How far it jumped (mm).
+    pub jump_mm: f64,
+}
+
+/// Masks single-frame jumps as missing: a sample more than `threshold` (the trajectory's units) from
+/// both neighbours, while the neighbours are within `threshold` of each other (a face cannot move there
+/// and back in two frames; a marker swap or a reflection can). The first and last frames count when the
+/// jump is from the one neighbour they have and that neighbour agrees with the next. Returns what was
+/// masked; `to_mm` converts the trajectory's units to mm for the report.
+pub fn mask_glitches(t: &mut Trajectory, threshold: f64, to_mm: f64) -> Vec<Glitch> {
+    let (m, n) = (t.markers(), t.frames());
+    let mut out = Vec::new();
+    if n < 3 {
+        return out;
+    }
+    for k in 0..m {
+        for f in 0..n {
+            let p = pt(&t.data, m, f, k);
+            if !present(p) {
+                continue;
+            }
+            // the two samples that should agree with each other and not with p
+            let (a, b) = match f {
+                0 => (pt(&t.data, m, 1, k), pt(&t.data, m, 2, k)),
+                _ if f == n - 1 => (pt(&t.data, m, n - 2, k), pt(&t.data, m, n - 3, k)),
+                _ => (pt(&t.data, m, f - 1, k), pt(&t.data, m, f + 1, k)),
+            };
+            if !(present(a) && present(b)) {
+                continue;
+            }
+            let jump = p.distance(a).min(if f == 0 || f == n - 1 { f64::INFINITY } else { p.distance(b) });
+            if jump > threshold && a.distance(b) < threshold {
+                out.push(Glitch { marker: t.names[k].clone(), frame: f, jump_mm: jump * to_mm });
+                set(&mut t.data, m, f, k, glam::DVec3::NAN);
+            }
+        }
+    }
+    out
+}

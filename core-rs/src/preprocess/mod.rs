@@ -19,7 +19,7 @@ pub mod rigid;
 pub mod signal;
 
 pub use correspond::mobile_region;
-pub use gaps::{fill_gaps, find_gaps, Gap};
+pub use gaps::{fill_gaps, find_gaps, mask_glitches, Gap, Glitch};
 pub use register::{Registration, RegistrationReport, LANDMARK_HINTS};
 pub use rigid::{kabsch, remove_head_motion};
 pub use signal::{filtfilt, lowpass, resample};
@@ -29,6 +29,11 @@ use crate::io::{Trajectory, Units};
 use crate::model::Model;
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
+
+/// A single-frame jump past this (m) is a tracking glitch, not motion.
+pub const GLITCH_M: f64 = 0.02;
+/// A recording whose markers all stay within this (m) of the rest frame does not move.
+pub const STILL_M: f64 = 1e-5;
 
 pub(crate) fn bad(name: &str, reason: impl Into<String>) -> CoreError {
     CoreError::arg(name, reason)
@@ -336,6 +341,12 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     if rf >= n {
         return Err(bad("reference_frame", format!("{rf} is past the last frame ({})", n - 1)));
     }
+    // tracking glitches first, so that they become gaps (and can be filled) and never reach a fit
+    let glitches = mask_glitches(&mut t, GLITCH_M, 1e3);
+    if !glitches.is_empty() {
+        let list: Vec<String> = glitches.iter().take(8).map(|g| format!("{} at frame {} ({:.0} mm)", g.marker, g.frame + first, g.jump_mm)).collect();
+        warnings.push(format!("{} single-frame jumps over {:.0} mm (tracking glitches) masked as missing: {}{}", glitches.len(), GLITCH_M * 1e3, list.join(", "), if glitches.len() > 8 { ", …" } else { "" }));
+    }
     let gaps = gaps_stage(&mut t, first, o, &mut steps);
     let head = finds(&o.head, "head")?;
     let mut head_residual_mm = Vec::new();
@@ -363,6 +374,10 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     }
     // the rest pose (for registration and the rest offset) before resampling
     let rest: Vec<DVec3> = (0..m).map(|k| pt(&t.data, m, rf, k)).collect();
+    let moved = (0..n).flat_map(|f| (0..m).map(move |k| (f, k))).map(|(f, k)| pt(&t.data, m, f, k).distance(rest[k])).filter(|d| d.is_finite()).fold(0.0, f64::max);
+    if moved < STILL_M {
+        warnings.push(format!("the recording does not move: no marker is more than {:.3} mm from its place in the rest frame {rf} (nothing for the inversion to follow)", moved * 1e3));
+    }
     let rs = if (t.rate_hz - rate_out).abs() > 1e-9 || o.time_scale != 1.0 {
         steps.push(format!("resampled {} Hz → {rate_out} Hz{}", t.rate_hz, if o.time_scale != 1.0 { format!(", time × {}", o.time_scale) } else { String::new() }));
         resample(&t, rate_out, o.time_scale)

@@ -1,0 +1,77 @@
+//! Degenerate recordings get warnings, refusals or masks, never nonsense: a recording that does not
+//! move, coordinates past ±10 m, a one-frame tracking glitch.
+mod common;
+use facedyn_core::inversion::track::InversionOptions;
+use facedyn_core::io::{trc, Format};
+use facedyn_core::preprocess::PrepareOptions;
+use facedyn_core::{ModelConfig, Study};
+
+fn jaw_take(frames: usize) -> facedyn_core::io::Trajectory {
+    let (_, mut t) = common::read_shared("data/animface/JawMoCap.trc");
+    t.data.truncate(frames * 3 * t.markers());
+    t
+}
+
+fn invert(t: facedyn_core::io::Trajectory) -> (Study, serde_json::Value) {
+    let mut s = Study::new(&ModelConfig::default()).unwrap();
+    s.set_recording(Format::Trc, t);
+    let o = PrepareOptions { head: ["ForeHead_M", "ForeHead_L", "ForeHead_R", "NoseTop"].map(String::from).to_vec(), held_out: vec!["Mouth_DownR".into()], ..Default::default() };
+    s.prepare(&o).unwrap();
+    s.start_inversion(&InversionOptions::default()).unwrap();
+    s.run(&mut |_| true).unwrap();
+    let r = s.report_json().unwrap();
+    (s, r)
+}
+
+#[test]
+fn a_recording_that_does_not_move_is_warned_about_and_has_no_correlation() {
+    let mut t = jaw_take(60);
+    let m = t.markers();
+    let first: Vec<f64> = t.data[..3 * m].to_vec();
+    for f in 1..60 {
+        t.data[3 * m * f..3 * m * (f + 1)].copy_from_slice(&first);
+    }
+    let (s, r) = invert(t);
+    let w = &s.prepared().unwrap().warnings;
+    assert!(w.iter().any(|x| x.contains("does not move")), "{w:?}");
+    for list in ["tracked", "held_out"] {
+        for fit in r[list].as_array().unwrap() {
+            assert!(fit["rho"].is_null(), "{}: ρ {} for a marker that does not move", fit["marker"], fit["rho"]);
+        }
+    }
+    assert!(r["mean_rho_tracked"].is_null() && r["mean_rho_held_out"].is_null());
+    assert_eq!(r["frames"], 60);
+}
+
+#[test]
+fn coordinates_past_ten_metres_are_refused_with_the_marker_and_frame() {
+    let mut t = jaw_take(10);
+    let m = t.markers();
+    t.data[(7 * m + 3) * 3 + 1] = 1e308;
+    let e = facedyn_core::io::trc::read(&trc::write(&t, "x.trc")).unwrap_err().to_string();
+    assert!(e.contains(&format!("marker `{}` at frame 7", t.names[3])) && e.contains("10 m"), "{e}");
+    // in metres, in the model's frame: the Study refuses it too
+    let mut s = Study::new(&ModelConfig::default()).unwrap();
+    let frames = vec![vec![glam::DVec3::new(0.0, 11.0, 0.0)], vec![glam::DVec3::ZERO]];
+    let e = s.load_targets(vec!["A".into()], 60.0, frames).unwrap_err().to_string();
+    assert!(e.contains("frame 0") && e.contains("`A`"), "{e}");
+}
+
+#[test]
+fn a_one_frame_glitch_is_masked_and_the_inversion_goes_on() {
+    let frames = 200;
+    let clean = jaw_take(frames);
+    let mut t = clean.clone();
+    let m = t.markers();
+    let k = t.names.iter().position(|n| n == "Mouth_Up").unwrap();
+    t.data[(50 * m + k) * 3 + 1] += 45.0; // 45 mm up for one frame: a marker swap
+    let (s, r) = invert(t);
+    let w = &s.prepared().unwrap().warnings;
+    assert!(w.iter().any(|x| x.contains("1 single-frame jumps") && x.contains("Mouth_Up at frame 50")), "{w:?}");
+    assert_eq!(r["frames"], frames, "the inversion ran to the end: {}", r["stopped"]);
+    assert!(r["stopped"].is_null());
+    let (_, rc) = invert(clean);
+    let (a, b) = (r["table3"]["median"].as_f64().unwrap(), rc["table3"]["median"].as_f64().unwrap());
+    assert!((a - b).abs() < 0.05, "RMS median {a} mm with the glitch masked vs {b} mm without it");
+    assert!(r["rms_mm"].as_array().unwrap().iter().all(|v| v.as_f64().is_some_and(|x| x < 10.0)));
+}
