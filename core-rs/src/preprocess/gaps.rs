@@ -113,3 +113,48 @@ pub fn mask_glitches(t: &mut Trajectory, threshold: f64, to_mm: f64) -> Vec<Glit
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::Units;
+
+    fn line(frames: usize, at: &[(usize, f64)]) -> Trajectory {
+        // one marker moving 1 mm a frame along x, with jumps added in y
+        let mut data: Vec<f64> = (0..frames).flat_map(|f| [f as f64, 0.0, 0.0]).collect();
+        for &(f, dy) in at {
+            data[3 * f + 1] += dy;
+        }
+        Trajectory { names: vec!["M".into()], rate_hz: 100.0, units: Units::Mm, data, warnings: vec![] }
+    }
+
+    #[test]
+    fn one_frame_jumps_are_masked_and_real_motion_is_not() {
+        let mut t = line(10, &[(4, 30.0), (0, -25.0)]);
+        let g = mask_glitches(&mut t, 20.0, 1.0);
+        assert_eq!(g.iter().map(|g| g.frame).collect::<Vec<_>>(), vec![0, 4], "{g:?}");
+        assert!(t.data[12].is_nan() && t.data[0].is_nan());
+        assert!(g.iter().all(|g| g.jump_mm > 20.0));
+        // a step that stays (the marker moved for good) and fast but steady motion are kept
+        let mut step = line(10, &[]);
+        for f in 5..10 {
+            step.data[3 * f + 1] += 30.0;
+        }
+        assert!(mask_glitches(&mut step, 20.0, 1.0).is_empty());
+        let mut fast = Trajectory { data: (0..10).flat_map(|f| [25.0 * f as f64, 0.0, 0.0]).collect(), ..line(10, &[]) };
+        assert!(mask_glitches(&mut fast, 20.0, 1.0).is_empty(), "25 mm a frame, steadily, is motion");
+    }
+
+    #[test]
+    fn gaps_are_found_and_interior_ones_filled() {
+        let mut t = line(12, &[]);
+        for f in [3, 4, 10, 11] {
+            t.data[3 * f..3 * f + 3].fill(f64::NAN);
+        }
+        let mut g = find_gaps(&t);
+        assert_eq!(g.iter().map(|g| (g.first, g.length)).collect::<Vec<_>>(), vec![(3, 2), (10, 2)]);
+        assert_eq!(fill_gaps(&mut t, &mut g, 5), 1, "a gap at the end cannot be filled");
+        assert!((t.data[9] - 3.0).abs() < 1e-9 && (t.data[12] - 4.0).abs() < 1e-9, "a straight line is filled exactly");
+        assert!(t.data[30].is_nan());
+    }
+}
