@@ -33,7 +33,7 @@ pub struct ReadArgs {
     #[arg(long, default_value = "auto")]
     pub format: String,
     /// Frame rate of a file that has none (a CSV without a time column), Hz.
-    #[arg(long, value_name = "HZ")]
+    #[arg(long, allow_negative_numbers = true, value_name = "HZ")]
     pub file_rate: Option<f64>,
 }
 
@@ -56,13 +56,13 @@ pub struct PrepareArgs {
     #[arg(long, value_delimiter = ',', value_name = "M:NODE,…")]
     pub track: Vec<String>,
     /// Rate to resample to (Hz; default the model's).
-    #[arg(long, value_name = "HZ")]
+    #[arg(long, allow_negative_numbers = true, value_name = "HZ")]
     pub rate: Option<f64>,
     /// Fill gaps up to N frames.
     #[arg(long, value_name = "N")]
     pub fill_gaps: Option<usize>,
     /// Zero-phase low-pass cutoff (Hz).
-    #[arg(long, value_name = "HZ")]
+    #[arg(long, allow_negative_numbers = true, value_name = "HZ")]
     pub lowpass: Option<f64>,
     /// Frames kept, 0-based and inclusive, in the file's frames.
     #[arg(long, value_name = "FIRST:LAST")]
@@ -71,10 +71,10 @@ pub struct PrepareArgs {
     #[arg(long, value_name = "N")]
     pub reference_frame: Option<usize>,
     /// Scale of the motion about the rest frame.
-    #[arg(long, value_name = "X")]
+    #[arg(long, allow_negative_numbers = true, value_name = "X")]
     pub amplitude: Option<f64>,
     /// Playback time scale (2 = twice as slow).
-    #[arg(long, value_name = "X")]
+    #[arg(long, allow_negative_numbers = true, value_name = "X")]
     pub time_scale: Option<f64>,
 }
 
@@ -91,22 +91,22 @@ pub struct InvertArgs {
     #[arg(long)]
     pub constraint: Option<String>,
     /// Weight of Σ u² (m²).
-    #[arg(long, value_name = "W")]
+    #[arg(long, allow_negative_numbers = true, value_name = "W")]
     pub w_size: Option<f64>,
     /// Weight of Σ (u − u_prev)² (m²).
-    #[arg(long, value_name = "W")]
+    #[arg(long, allow_negative_numbers = true, value_name = "W")]
     pub w_change: Option<f64>,
     /// Evaluation budget per frame.
     #[arg(long, value_name = "N")]
     pub max_evals: Option<usize>,
     /// Powell's sweep tolerance.
-    #[arg(long, value_name = "X")]
+    #[arg(long, allow_negative_numbers = true, value_name = "X")]
     pub ftol: Option<f64>,
     /// Powell's line-search tolerance.
-    #[arg(long, value_name = "X")]
+    #[arg(long, allow_negative_numbers = true, value_name = "X")]
     pub line_tol: Option<f64>,
     /// Gauss-Newton's RMS stop (mm).
-    #[arg(long, value_name = "MM")]
+    #[arg(long, allow_negative_numbers = true, value_name = "MM")]
     pub tol_rms: Option<f64>,
     /// Gauss-Newton: rejected steps before the Jacobian is recomputed.
     #[arg(long, value_name = "N")]
@@ -192,10 +192,10 @@ pub enum Command {
         /// The EMG CSV (one column per control, optional time column).
         file: PathBuf,
         /// EMG rate when the CSV has no time column (Hz).
-        #[arg(long, value_name = "HZ")]
+        #[arg(long, allow_negative_numbers = true, value_name = "HZ")]
         emg_rate: Option<f64>,
         /// Envelope low-pass cutoff (Hz).
-        #[arg(long, default_value_t = 6.0, value_name = "HZ")]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 6.0, value_name = "HZ")]
         cutoff: f64,
         /// A marker recording of the same utterance: inverted and compared (Table IV).
         #[arg(long, value_name = "FILE")]
