@@ -261,7 +261,7 @@ impl Study {
 
     fn tracked_nodes(&self) -> Result<Vec<u32>> {
         if self.targets.tracked.is_empty() {
-            return Err(CoreError::arg("correspondences", "load a recording and set correspondences first"));
+            return Err(CoreError::arg("correspondences", "no tracked marker: load a recording and give correspondences (in the app: pick a marker, then click the face; in the CLI: --track MARKER:NODE)"));
         }
         Ok(self.targets.tracked.iter().map(|t| t.1).collect())
     }

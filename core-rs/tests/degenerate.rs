@@ -75,3 +75,22 @@ fn a_one_frame_glitch_is_masked_and_the_inversion_goes_on() {
     assert!((a - b).abs() < 0.05, "RMS median {a} mm with the glitch masked vs {b} mm without it");
     assert!(r["rms_mm"].as_array().unwrap().iter().all(|v| v.as_f64().is_some_and(|x| x < 10.0)));
 }
+
+#[test]
+fn a_recording_with_no_marker_on_the_moving_skin_is_prepared_with_nothing_tracked() {
+    // three forehead markers: registered to the face, but no muscle moves them
+    let mut face = facedyn_core::Face::default_face().unwrap();
+    let t = common::markers_on_nodes(&mut face, &[10, 151, 9, 108], 30);
+    let mut s = Study::new(&ModelConfig::default()).unwrap();
+    s.set_recording(Format::Trc, t);
+    let p = s.prepare(&PrepareOptions::default()).unwrap();
+    assert!(p.warnings.iter().any(|w| w.contains("none is tracked yet") && w.contains("--track")), "{:?}", p.warnings);
+    assert!(s.tracked().is_empty());
+    let e = s.start_inversion(&InversionOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("no tracked marker") && e.contains("click the face"), "{e}");
+    // by hand: the first marker on its node, and the inversion runs
+    s.set_correspondences(vec![(0, 10)], vec![]).unwrap();
+    s.start_inversion(&InversionOptions::default()).unwrap();
+    s.step().unwrap();
+    assert_eq!(s.inversion().unwrap().result.commands.len() + usize::from(s.inversion().unwrap().stopped()), 1, "one frame solved, or a stop that says why");
+}

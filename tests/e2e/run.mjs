@@ -106,6 +106,21 @@ try {
     await page.waitForFunction(() => /line 3/.test(document.getElementById('error').textContent), null, { timeout: 10000 });
   });
 
+  await check('a recording that fails to prepare shows its error and nothing of the demo; the app stays usable', async () => {
+    // two markers: it imports, but three are needed to register it to the face
+    const two = 'PathFileType\t4\t(X/Y/Z)\ttwo.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n60\t60\t3\t2\tmm\nFrame#\tTime\tP\t\t\tQ\t\t\n\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n\n1\t0\t1\t2\t3\t40\t2\t3\n2\t0.0167\t1\t2.5\t3\t40\t2\t3\n3\t0.0333\t1\t3\t3\t40\t2\t3\n';
+    await page.setInputFiles('#file', { name: 'two.trc', mimeType: 'text/plain', buffer: Buffer.from(two) });
+    await page.waitForFunction(() => /^prepare: /.test(document.getElementById('error').textContent ?? ''), null, { timeout: 10000 });
+    const msg = await page.textContent('#error');
+    assert(/at least 3/.test(msg ?? ''), `message: ${msg}`);
+    const d = await page.evaluate(() => ({ ...document.body.dataset }));
+    assert(d.prepared === undefined && d.invertDone === undefined && d.rmsMedian === undefined, `stale values shown: ${JSON.stringify(d)}`);
+    const rows = await page.$$eval('#corr tbody tr td:first-child', (s) => s.map((x) => x.textContent));
+    assert(rows.length === 0, `the correspondence table still lists ${rows.slice(0, 4)}`);
+    assert(await page.isDisabled('#invert'), 'Invert is enabled with nothing prepared');
+    assert(!/n0|n37/.test((await page.textContent('#results')) ?? ''), 'the demo results are still shown');
+  });
+
   const jawTrc = new URL('../../../shared/data/animface/JawMoCap.trc', import.meta.url).pathname;
   async function loadJawMoCap(p, frames = 300) {
     await p.setInputFiles('#file', jawTrc);

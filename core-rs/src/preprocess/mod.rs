@@ -416,7 +416,8 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     // correspondences, roles, targets
     let (correspondences, rms_mm) = correspond::assign(model, &t0.names, &rest, &sim, &region, &head, &held, &chosen, &fixed);
     if !correspondences.iter().any(|c| c.role == Role::Tracked) {
-        return Err(bad("correspondences", "no marker lies within 10 mm of the model's moving skin after registration: choose correspondences by hand"));
+        // not an error: the recording is prepared and the user assigns nodes by hand
+        warnings.push("no marker lies within 10 mm of the model's moving skin after registration, so none is tracked yet: give correspondences by hand (in the app: pick a marker, then click the face; in the CLI: --track MARKER:NODE)".into());
     }
     steps.push(format!("registered ({method}): scale {:.3} {:.3} {:.3}, RMS {:.2} mm", sim.d.x, sim.d.y, sim.d.z, rms_mm));
     let data = correspond::targets(model, &rs.data, nout, m, &rest, &sim, &correspondences);

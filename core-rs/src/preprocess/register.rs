@@ -109,7 +109,9 @@ pub fn fit_similarity(p: &[DVec3], q: &[DVec3], r0: DMat3, d0: DVec3) -> (DMat3,
             dd[a] = if sxx > 1e-12 { sxy / sxx } else { 1.0 };
             tt[a] = my - dd[a] * mx;
         }
-        let mean = (dd[0] + dd[1] + dd[2]) / 3.0;
+        // a degenerate cloud (three markers, nearly collinear) can ask for a negative scale — a mirror
+        // image — or none: the scale stays positive, at least 0.05
+        let mean = ((dd[0] + dd[1] + dd[2]) / 3.0).abs().max(0.05);
         for a in 0..3 {
             dd[a] = dd[a].clamp(0.6 * mean, 1.4 * mean);
         }

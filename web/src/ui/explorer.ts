@@ -36,6 +36,7 @@ export function onDemo(e: Extract<Event, { type: 'demo' }>) {
   $('prepare-report').replaceChildren(el('p', { class: 'hint' }, 'The demo is already in the model frame: nothing to prepare.'));
   renderCorrespondences();
   setResultsEmpty();
+  ($('invert') as HTMLButtonElement).disabled = false;
   startInversion(null);
 }
 

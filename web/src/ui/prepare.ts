@@ -81,8 +81,9 @@ export function onPrepared(reportJson: string, targets: Float32Array, markers: n
   openSection('sec-corr');
   openSection('sec-invert');
   setResultsEmpty();
+  ($('invert') as HTMLButtonElement).disabled = false;
   const nTracked = S.roles.filter((x) => x === 'tracked').length;
-  status.textContent = `prepared: ${nFrames} frames, ${nTracked} tracked markers — press Invert`;
+  status.textContent = nTracked > 0 ? `prepared: ${nFrames} frames, ${nTracked} tracked markers — press Invert` : `prepared: ${nFrames} frames; no marker is tracked yet — pick a marker in the table, then click the face`;
   body.prepared = String(nFrames);
   S.mode = 'explore';
   viewer.setMarkers(markerViews(0));
@@ -99,8 +100,31 @@ export function onPrepared(reportJson: string, targets: Float32Array, markers: n
   }
 }
 
-/** The preparation failed: say so; what was prepared before stays. */
+/** A new recording: nothing prepared, inverted or played of the one before (or of the demo) stays. */
+export function clearAfterRecording() {
+  stopTour();
+  S.prep = null;
+  S.roles = [];
+  S.nodes = [];
+  S.selected = -1;
+  S.result = null;
+  S.stimulus = null;
+  S.mode = 'explore';
+  send({ type: 'explore' });
+  viewer.setMarkers([]);
+  $('prepare-report').replaceChildren(el('p', { class: 'hint' }, 'preparing…'));
+  $('corr').replaceChildren(el('p', { class: 'hint' }, 'The correspondences appear once the recording is prepared.'));
+  setResultsEmpty();
+  for (const k of ['prepared', 'invertDone', 'rmsMedian', 'meanRhoHeldOut', 'progressDone', 'playFrame']) delete body[k];
+  ($('invert') as HTMLButtonElement).disabled = true;
+}
+
+/** The preparation failed: say so and what to do next; nothing stale is shown. */
 export function onPrepareFailed(message: string) {
   showError('prepare', message);
   S.pendingResume = null;
+  if (!S.prep) {
+    $('prepare-report').replaceChildren(el('p', { class: 'warn' }, `⚠ ${message}`), el('p', { class: 'hint' }, 'Change the options above (head markers, frame range, low-pass) and press Prepare again.'));
+    $('corr').replaceChildren(el('p', { class: 'hint' }, 'Nothing to correspond yet: the recording is not prepared.'));
+  }
 }

@@ -4,7 +4,7 @@ import { S } from '../app/state';
 import { clearWork } from '../app/store';
 import { dl, el } from './dom';
 import { $, clearError, openSection, send, showError, status } from './page';
-import { runPrepare } from './prepare';
+import { clearAfterRecording, runPrepare } from './prepare';
 import { startDemo } from './explorer';
 
 const MAX_FILE_BYTES = 512 * 1024 * 1024;
@@ -68,6 +68,7 @@ export function onImported(summaryJson: string, name: string, restore: Record<st
   if (!S.pendingFile || S.pendingFile.name !== name) return;
   S.rec = { name, bytes: S.pendingFile.bytes, format: S.pendingFile.format, summary: s };
   S.pendingFile = null;
+  clearAfterRecording();
   $('summary').replaceChildren(
     dl([
       ['file', name],
