@@ -42,6 +42,27 @@ pub struct ModelConfig {
     /// Time stepping.
     #[serde(default)]
     pub integrator: IntegratorConfig,
+    /// The default face adapted to a talker (a thin-plate-spline warp of every layer, the muscles and the
+    /// jaw hinge); absent = the default face.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adapt: Option<AdaptConfig>,
+}
+
+/// The warp of the default face to a talker: epidermal nodes and where they are on the talker at rest.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct AdaptConfig {
+    /// (epidermal node id, its place on the talker at rest in the model's frame, m). At least 4, not in
+    /// one plane. Required.
+    pub landmarks: Vec<(u32, [f64; 3])>,
+    /// Smoothing λ of the thin-plate spline (m): 0 interpolates the landmarks; more lets a noisy one
+    /// off. Default 0.0005. Bounds: 0 … 0.1.
+    #[serde(default = "default_adapt_smoothing")]
+    pub smoothing_m: f64,
+}
+
+fn default_adapt_smoothing() -> f64 {
+    0.0005
 }
 
 impl Default for ModelConfig {
@@ -54,6 +75,7 @@ impl Default for ModelConfig {
             muscles: default_muscles(),
             jaw: JawConfig::default(),
             integrator: IntegratorConfig::default(),
+            adapt: None,
         }
     }
 }
@@ -429,6 +451,20 @@ impl ModelConfig {
         check("jaw.angle_range_deg[0]", j.angle_range_deg[0], -90.0, 90.0, false, "deg")?;
         check("jaw.angle_range_deg[1]", j.angle_range_deg[1], j.angle_range_deg[0], 90.0, false, "deg (≥ min)")?;
         check("jaw.max_speed_deg_per_s", j.max_speed_deg_per_s, 1.0, 5000.0, false, "deg/s")?;
+        if let Some(a) = &self.adapt {
+            check("adapt.smoothing_m", a.smoothing_m, 0.0, 0.1, false, "m")?;
+            if a.landmarks.len() < 4 {
+                return Err(CoreError::config("adapt.landmarks", format!("{} landmarks: at least 4 are needed", a.landmarks.len())));
+            }
+            for (q, (node, p)) in a.landmarks.iter().enumerate() {
+                if *node as usize >= n_vertices {
+                    return Err(CoreError::config(format!("adapt.landmarks[{q}]"), format!("node {node} is not an epidermal node (0 … {})", n_vertices - 1)));
+                }
+                for (k, v) in p.iter().enumerate() {
+                    check(&format!("adapt.landmarks[{q}][1][{k}]"), *v, -1.0, 1.0, false, "m")?;
+                }
+            }
+        }
         let i = &self.integrator;
         check("integrator.frame_rate_hz", i.frame_rate_hz, 1.0, 2000.0, false, "Hz")?;
         check("integrator.implicit_factor", i.implicit_factor, 0.5, 2.0, false, "")?;

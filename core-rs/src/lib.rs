@@ -35,6 +35,7 @@ pub mod metrics;
 pub mod model;
 pub mod preprocess;
 pub mod probe;
+pub mod warp;
 pub mod snapshot;
 pub mod study;
 #[cfg(feature = "wasm")]

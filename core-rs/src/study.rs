@@ -48,7 +48,10 @@ struct Targets {
 
 /// A study: the model, the recording, its preparation, the targets and their inversion.
 pub struct Study {
-    model: Model,
+    /// The default face (recordings are prepared against it).
+    generic: Model,
+    /// The face adapted to the talker, when the preparation asked for it.
+    adapted: Option<Model>,
     recording: Option<(Format, Trajectory)>,
     prepared: Option<Prepared>,
     targets: Targets,
@@ -86,12 +89,18 @@ impl Study {
 
     /// A study on a model already built.
     pub fn with_model(model: Model) -> Self {
-        Study { model, recording: None, prepared: None, targets: Targets::default(), inversion: None, reference: None }
+        Study { generic: model, adapted: None, recording: None, prepared: None, targets: Targets::default(), inversion: None, reference: None }
     }
 
-    /// The model.
+    /// The model the targets are fitted with: the face adapted to the talker when the preparation
+    /// adapted it, else the default face.
     pub fn model(&self) -> &Model {
-        &self.model
+        self.adapted.as_ref().unwrap_or(&self.generic)
+    }
+
+    /// The default face, whatever the preparation did.
+    pub fn generic_model(&self) -> &Model {
+        &self.generic
     }
 
     /// Imports a marker file's bytes (`format` None = sniffed). The recording replaces the last one; the
@@ -118,17 +127,27 @@ impl Study {
     /// On error the targets loaded before stay.
     pub fn prepare(&mut self, o: &PrepareOptions) -> Result<&Prepared> {
         let raw = self.recording().ok_or_else(|| CoreError::arg("prepare", "import a recording first"))?;
-        let mut p = prepare(raw, &self.model, o)?;
-        let model_rate = self.model.config.integrator.frame_rate_hz;
+        let mut p = prepare(raw, &self.generic, o)?;
+        let model_rate = self.generic.config.integrator.frame_rate_hz;
         if (p.rate_hz - model_rate).abs() > 1e-9 {
             return Err(CoreError::arg("rate_hz", format!("{} Hz; the model runs at {model_rate} Hz", p.rate_hz)));
         }
+        // the talker's face, built before anything is replaced (a warp that folds the tissue is an error)
+        let adapted = match &p.adapt {
+            Some(a) => {
+                let mut cfg = self.generic.config.clone();
+                cfg.adapt = Some(a.config.clone());
+                Some(Model::new(&cfg)?)
+            }
+            None => None,
+        };
         let frames = (0..p.frames).map(|f| p.frame(f)).collect();
         // the points now live in the targets: the report keeps no second copy (35 MB for 10 minutes)
         p.data = Vec::new();
         self.targets = Targets { names: p.names.clone(), rate_hz: p.rate_hz, frames, jaw: p.jaw.clone(), tracked: p.pairs(Role::Tracked), held_out: p.pairs(Role::HeldOut) };
         self.inversion = None;
         self.reference = None;
+        self.adapted = adapted;
         self.prepared = Some(p);
         self.prepared.as_ref().ok_or_else(|| CoreError::arg("prepare", "lost"))
     }
@@ -151,7 +170,7 @@ impl Study {
         if let Some(f) = frames.iter().position(|f| f.len() != m) {
             return Err(CoreError::arg("data", format!("frame {f} has {} markers, not {m}", frames[f].len())));
         }
-        let model_rate = self.model.config.integrator.frame_rate_hz;
+        let model_rate = self.generic.config.integrator.frame_rate_hz;
         if !(rate_hz.is_finite() && (rate_hz - model_rate).abs() < 1e-9) {
             return Err(CoreError::arg("rate_hz", format!("{rate_hz} Hz; the model runs at {model_rate} Hz (resample first)")));
         }
@@ -162,6 +181,7 @@ impl Study {
         }
         let n = frames.len();
         self.targets = Targets { names, rate_hz, frames, jaw: vec![0.0; n], tracked: Vec::new(), held_out: Vec::new() };
+        self.adapted = None;
         self.prepared = None;
         self.inversion = None;
         self.reference = None;
@@ -173,9 +193,9 @@ impl Study {
     /// commands (for Table I).
     pub fn load_experiment1(&mut self) -> Result<Vec<[f64; NC]>> {
         use crate::experiment::{synthetic_recording, HELD_OUT, TRACKED};
-        let (synth, markers) = synthetic_recording(&self.model)?;
+        let (synth, markers) = synthetic_recording(&self.generic)?;
         let names = TRACKED.iter().chain(HELD_OUT.iter()).map(|n| format!("n{n}")).collect();
-        self.load_targets(names, self.model.config.integrator.frame_rate_hz, markers)?;
+        self.load_targets(names, self.generic.config.integrator.frame_rate_hz, markers)?;
         let tracked = TRACKED.iter().enumerate().map(|(k, &n)| (k, n)).collect();
         let held = HELD_OUT.iter().enumerate().map(|(k, &n)| (TRACKED.len() + k, n)).collect();
         self.set_correspondences(tracked, held)?;
@@ -239,7 +259,7 @@ impl Study {
     /// Sets the tracked and held-out (marker, epidermal node) pairs. Drops the inversion.
     pub fn set_correspondences(&mut self, tracked: Vec<(usize, u32)>, held_out: Vec<(usize, u32)>) -> Result<()> {
         let m = self.targets.names.len();
-        let ns = self.model.ns as u32;
+        let ns = self.model().ns as u32;
         for (list, what) in [(&tracked, "tracked"), (&held_out, "held_out")] {
             for &(mk, node) in list.iter() {
                 if mk >= m {
@@ -274,7 +294,7 @@ impl Study {
     /// Starts an inversion from rest.
     pub fn start_inversion(&mut self, opt: &InversionOptions) -> Result<()> {
         let nodes = self.tracked_nodes()?;
-        self.inversion = Some(Inversion::new(&self.model, &self.model.rest_state(), &nodes, opt)?);
+        self.inversion = Some(Inversion::new(self.model(), &self.model().rest_state(), &nodes, opt)?);
         Ok(())
     }
 
@@ -283,7 +303,7 @@ impl Study {
     pub fn resume_inversion(&mut self, opt: &InversionOptions, done: &[[f64; NC]]) -> Result<()> {
         let nodes = self.tracked_nodes()?;
         let targets: Vec<Vec<DVec3>> = (0..done.len().min(self.frames())).map(|k| self.tracked_targets(k)).collect();
-        self.inversion = Some(Inversion::resume(&self.model, &self.model.rest_state(), &nodes, opt, done, &targets, &self.targets.jaw)?);
+        self.inversion = Some(Inversion::resume(self.model(), &self.model().rest_state(), &nodes, opt, done, &targets, &self.targets.jaw)?);
         Ok(())
     }
 
@@ -300,8 +320,9 @@ impl Study {
         }
         let target = self.tracked_targets(k);
         let jaw = self.targets.jaw[k];
+        let model = self.adapted.as_ref().unwrap_or(&self.generic);
         let inv = self.inversion.as_mut().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
-        inv.solve_frame(&self.model, &target, jaw)
+        inv.solve_frame(model, &target, jaw)
     }
 
     /// Solves every remaining frame; `progress` after each may return false to cancel (what is done
@@ -337,7 +358,7 @@ impl Study {
         if commands.len() > self.frames() {
             return Err(CoreError::arg("commands", format!("{} frames of commands for {} frames of targets", commands.len(), self.frames())));
         }
-        evaluate(&self.model, &self.targets.frames, &self.targets.names, &self.targets.jaw, commands, rms_mm, &self.targets.tracked, &self.targets.held_out)
+        evaluate(self.model(), &self.targets.frames, &self.targets.names, &self.targets.jaw, commands, rms_mm, &self.targets.tracked, &self.targets.held_out)
     }
 
     /// The inversion's report as JSON: frames, evaluations, why it stopped, the per-frame RMS and

@@ -80,6 +80,15 @@ fn write_f32(points: &[DVec3], out: &mut [f32]) -> Result<(), JsError> {
     Ok(())
 }
 
+impl Engine {
+    /// The explorer's and playback's state on the study's model (the talker's face once adapted).
+    fn sync_model(&mut self) {
+        let m = self.study.model();
+        self.ws = m.workspace();
+        self.state = m.rest_state();
+    }
+}
+
 #[wasm_bindgen]
 impl Engine {
     /// Builds the model from a JSON config (`{"version":1}` is the default face).
@@ -164,7 +173,9 @@ impl Engine {
             return Err(js(CoreError::arg("data", format!("{} values is not frames × {m} markers × 3", data.len()))));
         }
         let frames = data.chunks(3 * m).map(|f| f.chunks(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect()).collect();
-        Ok(self.study.load_targets(names, rate_hz, frames).map_err(js)? as u32)
+        let n = self.study.load_targets(names, rate_hz, frames).map_err(js)?;
+        self.sync_model();
+        Ok(n as u32)
     }
 
     /// Imports a marker file's bytes (`format`: "auto" sniffs the content; or c3d, trc, ndi, ndi-float,
@@ -187,7 +198,9 @@ impl Engine {
     /// warnings). On error nothing loaded before is lost.
     pub fn prepare(&mut self, options_json: &str) -> Result<String, JsError> {
         let o = PrepareOptions::from_json(options_json).map_err(js)?;
-        Ok(self.study.prepare(&o).map_err(js)?.report_json().to_string())
+        let report = self.study.prepare(&o).map_err(js)?.report_json().to_string();
+        self.sync_model();
+        Ok(report)
     }
 
     /// Loads Experiment 1's synthetic recording (the demo): 36 frames of the triangle wave on all
@@ -196,6 +209,7 @@ impl Engine {
     /// synthetic commands, frames × 7, for Table I).
     pub fn loadExperiment1(&mut self) -> Result<String, JsError> {
         let synth = self.study.load_experiment1().map_err(js)?;
+        self.sync_model();
         let s = &self.study;
         Ok(serde_json::json!({"frames": s.frames(), "names": s.names(), "tracked": s.tracked(), "heldOut": s.held_out(), "synthetic": synth}).to_string())
     }

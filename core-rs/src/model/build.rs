@@ -3,7 +3,7 @@
 //! the implicit matrix with its factor.
 
 use super::{law, Jaw, Model, Muscle, SpringLayer, Springs, Zone};
-use crate::config::{JawConfig, ModelConfig, MuscleKind, TissueConfig};
+use crate::config::{AdaptConfig, JawConfig, ModelConfig, MuscleKind, TissueConfig};
 use crate::error::{CoreError, Result};
 use crate::forces::{prism_volume, prism_volume_and_gradient};
 use crate::linalg::{SparseCholesky, SymmetricTriplets};
@@ -309,4 +309,26 @@ pub(super) fn matrix(cfg: &ModelConfig, surface: &SurfaceMesh, sp: &Springs, pri
     let order_pos: Vec<DVec3> = (0..nm).map(|k| surface.vertices[k % ns]).collect();
     let factor = SparseCholesky::new(&a, &order_pos)?;
     Ok(Matrix { diag_stiffness, prism_pair_k, k_implicit, factor })
+}
+
+/// The default face warped to a talker by the thin-plate spline of `a`'s landmarks: every node of the
+/// three layers, the surface drawn, and the jaw hinge (its axis turned by the warp's Jacobian there); the
+/// soft-tissue depth and the skull normals are measured again on the warped layers.
+#[allow(clippy::type_complexity)]
+pub(super) fn adapt(mut surface: SurfaceMesh, rest: Vec<DVec3>, mut jaw: Jaw, a: &AdaptConfig, t: &TissueConfig) -> Result<(SurfaceMesh, Vec<DVec3>, Vec<f64>, Vec<DVec3>, Jaw)> {
+    let ns = surface.len();
+    let src: Vec<DVec3> = a.landmarks.iter().map(|(v, _)| rest[*v as usize]).collect();
+    let dst: Vec<DVec3> = a.landmarks.iter().map(|(_, p)| DVec3::from_array(*p)).collect();
+    let f = crate::warp::Tps::fit(&src, &dst, a.smoothing_m).map_err(|e| CoreError::config("adapt.landmarks", e.to_string()))?;
+    let rest: Vec<DVec3> = rest.iter().map(|p| f.apply(*p)).collect();
+    surface.vertices.copy_from_slice(&rest[..ns]);
+    let normals = surface.smoothed_normals(t.normal_smoothing_passes as usize);
+    let depth: Vec<f64> = (0..ns).map(|v| rest[v].distance(rest[2 * ns + v])).collect();
+    let axis = (f.jacobian(jaw.point) * jaw.axis).normalize_or_zero();
+    if axis == DVec3::ZERO || !rest.iter().all(|p| p.is_finite()) {
+        return Err(CoreError::config("adapt", "the warp to the talker is degenerate"));
+    }
+    jaw.point = f.apply(jaw.point);
+    jaw.axis = axis;
+    Ok((surface, rest, depth, normals, jaw))
 }

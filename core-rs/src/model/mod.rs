@@ -268,11 +268,16 @@ impl Model {
         let t = &cfg.tissue;
         let base = SurfaceMesh::canonical_face();
         let (rest, depth, normals) = build::layers(&surface, &base, t);
+        // the mandible's membership is the default face's (a property of the tissue, not of its shape)
+        let jaw = build::jaw(&surface, &base, &cfg.jaw);
+        let (surface, rest, depth, normals, jaw) = match &cfg.adapt {
+            None => (surface, rest, depth, normals, jaw),
+            Some(a) => build::adapt(surface, rest, jaw, a, t)?,
+        };
         let (springs, mobile_springs) = build::springs(&surface, &rest, t)?;
-        let (prisms, prism_rest_volume) = build::prisms(&surface, &rest)?;
+        let (prisms, prism_rest_volume) = build::prisms(&surface, &rest).map_err(|e| if cfg.adapt.is_some() { crate::error::CoreError::config("adapt", format!("the warp to the talker folds the tissue ({e}): give more landmarks or raise adapt.smoothing_m")) } else { e })?;
         let ns = surface.len();
         let clearance: Vec<f64> = (0..ns).map(|v| depth[v] * (1.0 - t.dermal_fraction) * t.skull_clearance_fraction).collect();
-        let jaw = build::jaw(&surface, &base, &cfg.jaw);
         let muscles = build::muscles(cfg, &base, &rest, ns)?;
         let ic = &cfg.integrator;
         let substeps = ic.substeps_per_frame;

@@ -104,3 +104,18 @@ pub fn targets(model: &Model, rs: &[f64], frames: usize, m: usize, rest: &[DVec3
     }
     data
 }
+
+/// The targets of an adapted model: every marker where it is, registered rigidly (m, frames × markers ×
+/// 3, NaN = missing) — the adapted face sits on the markers at rest, so their motion is used as it is.
+pub fn absolute_targets(rs: &[f64], frames: usize, m: usize, rigid: &Similarity) -> Vec<f64> {
+    let mut data = vec![f64::NAN; frames * m * 3];
+    for f in 0..frames {
+        for k in 0..m {
+            let p = pt(rs, m, f, k);
+            if present(p) {
+                set(&mut data, m, f, k, rigid.apply(p));
+            }
+        }
+    }
+    data
+}

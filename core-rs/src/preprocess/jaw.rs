@@ -4,14 +4,14 @@
 
 use super::register::Similarity;
 use super::{present, pt};
-use crate::model::Model;
+use crate::model::Jaw;
 use glam::DVec3;
 
-/// Jaw angle (rad) per frame of `data` (`frames` × `m`, m) from the markers `ids`; `rest` are the rest
-/// positions, `rate_hz` the frame rate. A frame without any jaw marker keeps the previous angle.
+/// Jaw angle (rad) per frame of `data` (`frames` × `m`, m) from the markers `ids` about `hinge` (the
+/// model's, or the talker's when the face is adapted); `rest` are the rest positions, `rate_hz` the frame
+/// rate. A frame without any jaw marker keeps the previous angle.
 #[allow(clippy::too_many_arguments)]
-pub fn angles(model: &Model, data: &[f64], frames: usize, m: usize, ids: &[usize], rest: &[DVec3], sim: &Similarity, rate_hz: f64, warnings: &mut Vec<String>) -> Vec<f64> {
-    let hinge = &model.jaw;
+pub fn angles(hinge: &Jaw, data: &[f64], frames: usize, m: usize, ids: &[usize], rest: &[DVec3], sim: &Similarity, rate_hz: f64, warnings: &mut Vec<String>) -> Vec<f64> {
     let ax = hinge.axis;
     let mut jaw = vec![0.0; frames];
     let mut lastgood = 0.0;

@@ -26,7 +26,7 @@ pub use signal::{filtfilt, lowpass, resample};
 
 use crate::error::{CoreError, Result};
 use crate::io::{Trajectory, Units};
-use crate::model::Model;
+use crate::model::{Jaw, Model};
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
@@ -73,6 +73,12 @@ pub struct PrepareOptions {
     pub jaw: Vec<String>,
     /// Units to assume when the file's are wrong. Default: the file's.
     pub units: Option<Units>,
+    /// Adapt the model to the talker: warp the default face (every layer, the muscles, the jaw hinge) by
+    /// a thin-plate spline from the tracked markers' nodes to the markers at rest, registered rigidly (no
+    /// scale), and use the markers' motion unscaled. Default false.
+    pub adapt: bool,
+    /// The warp's smoothing λ (m). Default 0.0005. Bounds: 0 … 0.1.
+    pub adapt_smoothing_m: f64,
     /// Anchor the least-squares registration on markers whose names say what they are (see
     /// [`LANDMARK_HINTS`]) when at least 4 are found and no correspondences are given. Default true.
     pub name_hints: bool,
@@ -95,6 +101,8 @@ impl Default for PrepareOptions {
             held_out: Vec::new(),
             jaw: Vec::new(),
             units: None,
+            adapt: false,
+            adapt_smoothing_m: 0.0005,
             name_hints: true,
         }
     }
@@ -181,6 +189,8 @@ pub struct Prepared {
     pub registration: RegistrationReport,
     /// One per marker.
     pub correspondences: Vec<Correspondence>,
+    /// The adaptation to the talker, when asked for.
+    pub adapt: Option<Adaptation>,
     /// Steps applied, in order, for the stimulus description.
     pub steps: Vec<String>,
     /// Warnings.
@@ -255,11 +265,73 @@ impl PrepareOptions {
         if let Some(r) = self.rate_hz.filter(|r| !(r.is_finite() && *r > 0.0 && *r <= 2000.0)) {
             return Err(bad("rate_hz", format!("{r}: must be a positive rate up to 2000 Hz")));
         }
+        if !(self.adapt_smoothing_m.is_finite() && (0.0..=0.1).contains(&self.adapt_smoothing_m)) {
+            return Err(bad("adapt_smoothing_m", format!("{} m: must be between 0 and 0.1", self.adapt_smoothing_m)));
+        }
         if let Some(f) = self.lowpass_hz.filter(|f| !(f.is_finite() && *f > 0.0)) {
             return Err(bad("lowpass_hz", format!("{f} Hz: the cutoff must be above 0")));
         }
         Ok(())
     }
+}
+
+/// The model adapted to the talker: the warp's landmarks, and how well the adapted face sits on the
+/// markers at rest.
+#[derive(Debug, Clone, Serialize)]
+pub struct Adaptation {
+    /// The warp (`ModelConfig::adapt`).
+    pub config: crate::config::AdaptConfig,
+    /// RMS distance (mm) of the tracked markers at rest to their warped nodes (0 up to the smoothing).
+    pub rest_residual_mm: f64,
+    /// RMS distance (mm) of the held-out markers at rest to the nearest node of the warped face (they
+    /// are not in the warp: how well it predicts the skin between landmarks); `None` without any.
+    pub held_out_rest_residual_mm: Option<f64>,
+}
+
+/// The rigid registration (no scale) of the tracked markers at rest onto their nodes, and the warp of
+/// the default face onto the talker: every marker at rest that is not held out (tracked, head and unused
+/// ones alike: the whole face's shape) takes its node — one marker per node, the nearer — onto it. The
+/// held-out markers then take the nearest node of the warped face, and their distance to it says how well
+/// the warp predicts the skin where it was not fitted.
+fn adaptation(model: &Model, rest: &[DVec3], correspondences: &mut [Correspondence], smoothing_m: f64) -> Result<(Adaptation, register::Similarity, Jaw)> {
+    let tracked: Vec<&Correspondence> = correspondences.iter().filter(|c| c.role == Role::Tracked && present(rest[c.marker])).collect();
+    if tracked.len() < 4 {
+        return Err(bad("adapt", format!("{} tracked markers at rest: at least 4 are needed to adapt the model", tracked.len())));
+    }
+    let a: Vec<DVec3> = tracked.iter().map(|c| rest[c.marker]).collect();
+    let b: Vec<DVec3> = tracked.iter().map(|c| model.rest[c.node as usize]).collect();
+    let (r, t) = kabsch(&a, &b, &vec![1.0; a.len()]).ok_or_else(|| bad("adapt", "the tracked markers are collinear"))?;
+    let rigid = register::Similarity { r, d: DVec3::ONE, t };
+    // one landmark per node: the tracked marker, else the nearest other marker
+    let mut by_node: std::collections::BTreeMap<u32, (bool, f64, DVec3)> = std::collections::BTreeMap::new();
+    for c in correspondences.iter().filter(|c| c.role != Role::HeldOut && present(rest[c.marker])) {
+        let p = rigid.apply(rest[c.marker]);
+        let key = (c.role == Role::Tracked, -p.distance(model.rest[c.node as usize]));
+        let better = by_node.get(&c.node).is_none_or(|(t, d, _)| (key.0, key.1) > (*t, *d));
+        if better {
+            by_node.insert(c.node, (key.0, key.1, p));
+        }
+    }
+    let landmarks: Vec<(u32, [f64; 3])> = by_node.iter().map(|(n, (_, _, p))| (*n, p.to_array())).collect();
+    let src: Vec<DVec3> = landmarks.iter().map(|(n, _)| model.rest[*n as usize]).collect();
+    let dst: Vec<DVec3> = landmarks.iter().map(|(_, p)| DVec3::from_array(*p)).collect();
+    let f = crate::warp::Tps::fit(&src, &dst, smoothing_m)?;
+    let rms = |d: &[f64]| (!d.is_empty()).then(|| (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt() * 1e3);
+    let rest_residual_mm = rms(&tracked.iter().map(|c| f.apply(model.rest[c.node as usize]).distance(rigid.apply(rest[c.marker]))).collect::<Vec<_>>()).unwrap_or(0.0);
+    let warped: Vec<DVec3> = (0..model.ns).map(|v| f.apply(model.rest[v])).collect();
+    let mut held = Vec::new();
+    for c in correspondences.iter_mut().filter(|c| c.role == Role::HeldOut && present(rest[c.marker])) {
+        let p = rigid.apply(rest[c.marker]);
+        let (v, d) = warped.iter().enumerate().map(|(v, q)| (v, q.distance(p))).min_by(|x, y| x.1.total_cmp(&y.1)).unwrap_or((0, f64::NAN));
+        c.node = v as u32;
+        c.distance_mm = d * 1e3;
+        held.push(d);
+    }
+    let mut hinge = model.jaw.clone();
+    hinge.axis = (f.jacobian(hinge.point) * hinge.axis).normalize_or_zero();
+    hinge.point = f.apply(hinge.point);
+    let config = crate::config::AdaptConfig { landmarks, smoothing_m };
+    Ok((Adaptation { config, rest_residual_mm, held_out_rest_residual_mm: rms(&held) }, rigid, hinge))
 }
 
 /// The options' bounds; returns the output rate.
@@ -414,19 +486,27 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
         Registration::LeastSquares => (register::least_squares(model, &rest, &usable, if anchored { &anchors } else { &chosen }, &region), "least-squares"),
     };
     // correspondences, roles, targets
-    let (correspondences, rms_mm) = correspond::assign(model, &t0.names, &rest, &sim, &region, &head, &held, &chosen, &fixed);
+    let (mut correspondences, rms_mm) = correspond::assign(model, &t0.names, &rest, &sim, &region, &head, &held, &chosen, &fixed);
     if !correspondences.iter().any(|c| c.role == Role::Tracked) {
         // not an error: the recording is prepared and the user assigns nodes by hand
         warnings.push("no marker lies within 10 mm of the model's moving skin after registration, so none is tracked yet: give correspondences by hand (in the app: pick a marker, then click the face; in the CLI: --track MARKER:NODE)".into());
     }
     steps.push(format!("registered ({method}): scale {:.3} {:.3} {:.3}, RMS {:.2} mm", sim.d.x, sim.d.y, sim.d.z, rms_mm));
-    let data = correspond::targets(model, &rs.data, nout, m, &rest, &sim, &correspondences);
+    let adapted = if o.adapt { Some(adaptation(model, &rest, &mut correspondences, o.adapt_smoothing_m)?) } else { None };
+    let (data, hinge, jaw_sim) = match &adapted {
+        None => (correspond::targets(model, &rs.data, nout, m, &rest, &sim, &correspondences), model.jaw.clone(), sim),
+        Some((a, rigid, hinge)) => {
+            let held = a.held_out_rest_residual_mm.map(|x| format!(", held-out markers {x:.2} mm")).unwrap_or_default();
+            steps.push(format!("model adapted to the talker: warped onto {} markers at rest (registered rigidly, motion unscaled): tracked markers {:.2} mm from their nodes{held}", a.config.landmarks.len(), a.rest_residual_mm));
+            (correspond::absolute_targets(&rs.data, nout, m, rigid), hinge.clone(), *rigid)
+        }
+    };
     let jaw_ids = finds(&o.jaw, "jaw")?;
     let jaw = if jaw_ids.is_empty() {
         vec![0.0; nout]
     } else {
         steps.push(format!("jaw angle from {}", o.jaw.join(", ")));
-        jaw::angles(model, &rs.data, nout, m, &jaw_ids, &rest, &sim, rate_out, &mut warnings)
+        jaw::angles(&hinge, &rs.data, nout, m, &jaw_ids, &rest, &jaw_sim, rate_out, &mut warnings)
     };
     let jaw_deg = summary(&jaw.iter().map(|v| v.to_degrees()).collect::<Vec<_>>());
     let q = DQuat::from_mat3(&sim.r);
@@ -442,6 +522,7 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
         gaps,
         registration: RegistrationReport { method: method.into(), scale: sim.d.to_array(), rotation: q.to_array(), translation: sim.t.to_array(), rms_mm },
         correspondences,
+        adapt: adapted.map(|a| a.0),
         steps,
         warnings,
     })

@@ -73,6 +73,13 @@ pub struct PrepareArgs {
     /// Scale of the motion about the rest frame.
     #[arg(long, allow_negative_numbers = true, value_name = "X")]
     pub amplitude: Option<f64>,
+    /// Adapt the model to the talker (a thin-plate-spline warp of the default face onto the tracked
+    /// markers at rest; the motion used unscaled).
+    #[arg(long)]
+    pub adapt: bool,
+    /// The warp's smoothing (m).
+    #[arg(long, allow_negative_numbers = true, value_name = "M")]
+    pub adapt_smoothing: Option<f64>,
     /// Playback time scale (2 = twice as slow).
     #[arg(long, allow_negative_numbers = true, value_name = "X")]
     pub time_scale: Option<f64>,

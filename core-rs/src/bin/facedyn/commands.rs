@@ -170,7 +170,7 @@ pub fn invert(c: &Common, r: &ReadArgs, a: &PrepareArgs, ia: &InvertArgs) -> Res
     if json {
         return print_json(&serde_json::json!({"file": path, "frames": done, "total_frames": total, "seconds": secs,
             "frames_per_second": done as f64 / secs, "evals_per_frame": evals_per_frame, "stopped": inv.result.stopped,
-            "evaluation": ev, "preparation": {"steps": p.steps, "registration": p.registration, "head_residual": p.head_residual, "jaw_deg": p.jaw_deg, "warnings": p.warnings}}));
+            "evaluation": ev, "preparation": {"steps": p.steps, "registration": p.registration, "adapt": p.adapt.as_ref().map(|a| serde_json::json!({"landmarks": a.config.landmarks.len(), "rest_residual_mm": a.rest_residual_mm, "held_out_rest_residual_mm": a.held_out_rest_residual_mm})), "head_residual": p.head_residual, "jaw_deg": p.jaw_deg, "warnings": p.warnings}}));
     }
     println!("{path}: {done} of {total} frames inverted in {secs:.1} s ({:.1} frames/s), {evals_per_frame:.1} evals/frame", done as f64 / secs);
     if let Some(s) = &inv.result.stopped {

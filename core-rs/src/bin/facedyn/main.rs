@@ -73,6 +73,8 @@ pub fn prepare_options(a: &PrepareArgs) -> Result<PrepareOptions, Fail> {
     o.reference_frame = a.reference_frame.unwrap_or(o.reference_frame);
     o.amplitude = a.amplitude.unwrap_or(o.amplitude);
     o.time_scale = a.time_scale.unwrap_or(o.time_scale);
+    o.adapt |= a.adapt;
+    o.adapt_smoothing_m = a.adapt_smoothing.unwrap_or(o.adapt_smoothing_m);
     o.validate().map_err(core)?;
     Ok(o)
 }
