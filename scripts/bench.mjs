@@ -77,6 +77,21 @@ for (const solver of ['gauss-newton', 'powell']) {
 }
 inversion.gauss_newton_evals_over_powell = +(inv['gauss-newton'].evals_per_frame / inv.powell.evals_per_frame).toFixed(4);
 
+// A corpus: the four AnimFace takes by `facedyn batch`, one thread then every core, in one run.
+log('facedyn batch on the AnimFace takes, 1 thread then all cores…');
+const takes = `${root}../shared/data/animface`;
+const jobsN = os.cpus().length;
+function batchSeconds(jobs) {
+  const out = `${os.tmpdir()}/facedyn-bench-batch-${jobs}`;
+  const t0 = performance.now();
+  execFileSync(bin, ['batch', takes, '--out', out, '--jobs', String(jobs), '--force', '--held-out', 'Mouth_UpR1,Mouth_DownR,Chin_R2'], { stdio: 'ignore' });
+  return (performance.now() - t0) / 1000;
+}
+const seconds1 = batchSeconds(1);
+const secondsN = batchSeconds(jobsN);
+const batch = { files: 4, jobs: jobsN, seconds_1: +seconds1.toFixed(2), seconds_n: +secondsN.toFixed(2), speedup: +(seconds1 / secondsN).toFixed(3), n_over_1: +(secondsN / seconds1).toFixed(3) };
+log(`batch: ${seconds1.toFixed(1)} s on 1 thread, ${secondsN.toFixed(1)} s on ${jobsN}`);
+
 // Browser budgets (first view; the 10-minute recording's memory), unless --no-browser.
 let browser = null;
 if (!process.argv.includes('--no-browser')) {
@@ -88,6 +103,7 @@ if (!process.argv.includes('--no-browser')) {
 
 const out = {
   browser,
+  batch,
   inversion,
   forward: {
     native_ms_per_frame: +nativeMs.toFixed(4),

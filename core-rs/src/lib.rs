@@ -28,6 +28,7 @@ pub mod forces;
 pub mod hill;
 pub mod integrator;
 pub mod linalg;
+pub mod link;
 pub mod inversion;
 pub mod io;
 pub mod mesh;

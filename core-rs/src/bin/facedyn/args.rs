@@ -192,6 +192,33 @@ pub enum Command {
         #[command(flatten)]
         invert: InvertArgs,
     },
+    /// Every recording of folders or files → commands, report and stimulus link each, and a summary.
+    Batch {
+        #[command(flatten)]
+        common: Common,
+        /// Recordings or folders (searched recursively).
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long, value_name = "OUT")]
+        out: PathBuf,
+        /// Files inverted at once (default: all cores).
+        #[arg(long, value_name = "N")]
+        jobs: Option<usize>,
+        /// Redo files whose report exists.
+        #[arg(long)]
+        force: bool,
+        /// Print a Slurm array-job script instead of running.
+        #[arg(long)]
+        slurm: bool,
+        /// Only merge the finished files' reports into the summary.
+        #[arg(long)]
+        summary_only: bool,
+        #[command(flatten)]
+        prepare: PrepareArgs,
+        #[command(flatten)]
+        invert: InvertArgs,
+    },
     /// EMG → commands (rectify, low-pass, resample); forward; Table IV with --markers.
     Emg {
         #[command(flatten)]

@@ -3,6 +3,7 @@
 //! default, one JSON object with `--json`; errors on stderr with exit code 2.
 
 mod args;
+mod batch;
 mod bench;
 mod commands;
 
@@ -123,6 +124,9 @@ fn run(cli: Cli) -> Result<(), Fail> {
         Command::Import { common, read } => commands::import(&common, &read),
         Command::Prepare { common, read, prepare, out } => commands::prepare(&common, &read, &prepare, out.as_deref()),
         Command::Invert { common, read, prepare, invert } => commands::invert(&common, &read, &prepare, &invert),
+        Command::Batch { common, inputs, out, jobs, force, slurm, summary_only, prepare, invert } => {
+            batch::batch(&common, &inputs, &out, jobs, force, slurm, summary_only, &prepare, &invert)
+        }
         Command::Emg { common, file, emg_rate, cutoff, markers, prepare, invert } => commands::emg(&common, &file, emg_rate, cutoff, markers.as_deref(), &prepare, &invert),
     }
 }

@@ -1,0 +1,151 @@
+//! Stimulus links, written by the core (the batch command writes one per recording) in the format the
+//! page reads (`web/src/app/link.ts`, which documents it): `s=1.<base64url>` of a raw-DEFLATE stream
+//! holding "FDST", version 1, a varint-prefixed JSON header (model id and version, rate, frames,
+//! command scale, view, manipulation), then the 7 command series (quantum 1e-4) and the jaw (1e-5 rad),
+//! each as zigzag varints of the differences between successive quantised values.
+
+use crate::error::{CoreError, Result};
+use crate::integrator::NC;
+
+/// Link format version.
+pub const LINK_VERSION: u8 = 1;
+/// The model a link replays on.
+pub const MODEL_ID: &str = "facedyn-default-face";
+/// Command quantum: 1e-4 of full activation.
+pub const CMD_SCALE: f64 = 10_000.0;
+/// Jaw quantum: 1e-5 rad.
+pub const JAW_SCALE: f64 = 100_000.0;
+
+/// What a link says besides the series.
+#[derive(Debug, Clone)]
+pub struct LinkInfo {
+    /// Model version (the crate's).
+    pub model_version: String,
+    /// Frame rate (Hz).
+    pub rate_hz: f64,
+    /// Command scale applied on replay (0 … 3).
+    pub command_scale: f64,
+    /// `face` or `points`.
+    pub view_mode: String,
+    /// Free-form manipulations and source shown to the user (amplitude, timeScale, frameRange,
+    /// lowpassHz, source).
+    pub manipulation: serde_json::Value,
+}
+
+/// JavaScript's `Math.round` (halves toward +∞), so that both encoders quantise alike.
+fn js_round(v: f64) -> i64 {
+    (v + 0.5).floor() as i64
+}
+
+fn varint(out: &mut Vec<u8>, v: i64) {
+    let mut z: u64 = if v >= 0 { (v as u64) << 1 } else { ((-v) as u64) * 2 - 1 };
+    while z >= 0x80 {
+        out.push((z & 0x7f) as u8 | 0x80);
+        z >>= 7;
+    }
+    out.push(z as u8);
+}
+
+/// base64url without padding (RFC 4648 §5); a dozen lines against a dependency.
+fn b64url(bytes: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
+    let mut s = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for c in bytes.chunks(3) {
+        let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+        for k in 0..c.len() + 1 {
+            s.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
+        }
+    }
+    s
+}
+
+/// The uncompressed payload of a link (what the page inflates).
+pub fn payload(commands: &[[f64; NC]], jaw: &[f64], info: &LinkInfo) -> Result<Vec<u8>> {
+    let frames = jaw.len();
+    if commands.len() != frames || frames == 0 {
+        return Err(CoreError::arg("link", format!("{} command frames for {frames} jaw angles", commands.len())));
+    }
+    if let Some(v) = commands.iter().flatten().chain(jaw).find(|v| !v.is_finite()) {
+        return Err(CoreError::arg("link", format!("a non-finite value ({v}) cannot be linked")));
+    }
+    let header = serde_json::json!({
+        "model": {"id": MODEL_ID, "version": info.model_version},
+        "rate_hz": info.rate_hz, "frames": frames, "command_scale": info.command_scale,
+        "view": {"mode": info.view_mode}, "manipulation": info.manipulation,
+    })
+    .to_string();
+    let mut out = b"FDST".to_vec();
+    out.push(LINK_VERSION);
+    varint(&mut out, header.len() as i64);
+    out.extend_from_slice(header.as_bytes());
+    for c in 0..NC {
+        let mut prev = 0;
+        for u in commands {
+            let q = js_round(u[c] * CMD_SCALE);
+            varint(&mut out, q - prev);
+            prev = q;
+        }
+    }
+    let mut prev = 0;
+    for j in jaw {
+        let q = js_round(j * JAW_SCALE);
+        varint(&mut out, q - prev);
+        prev = q;
+    }
+    Ok(out)
+}
+
+/// The link's hash part, `s=1.<base64url>` (the page's address plus `#` and this replays it).
+pub fn encode(commands: &[[f64; NC]], jaw: &[f64], info: &LinkInfo) -> Result<String> {
+    let p = payload(commands, jaw, info)?;
+    Ok(format!("s={LINK_VERSION}.{}", b64url(&miniz_oxide::deflate::compress_to_vec(&p, 9))))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_payload_is_the_formats_golden_bytes() {
+        // the same stimulus as the page's golden test (tests/unit/link.test.ts), worked out by hand
+        let mut c = [[0.0; NC]; 2];
+        c[0][0] = 0.5;
+        c[1][0] = 0.25;
+        c[0][2] = 1.0;
+        c[1][2] = 1.0;
+        c[1][5] = 0.0001;
+        let info = LinkInfo { model_version: "0.1.0".into(), rate_hz: 60.0, command_scale: 1.0, view_mode: "face".into(), manipulation: serde_json::json!({"source": "x"}) };
+        let p = payload(&c, &[0.01, -0.02], &info).unwrap();
+        assert_eq!(&p[..5], b"FDST\x01");
+        // the header's length: a zigzag varint (7 bits a byte, low first)
+        let (mut z, mut at) = (0usize, 5);
+        while p[at] & 0x80 != 0 {
+            z |= ((p[at] & 0x7f) as usize) << (7 * (at - 5));
+            at += 1;
+        }
+        z |= (p[at] as usize) << (7 * (at - 5));
+        let (hl, at) = (z / 2, at + 1);
+        let header: serde_json::Value = serde_json::from_slice(&p[at..at + hl]).unwrap();
+        assert_eq!((header["frames"].as_u64(), header["model"]["id"].as_str()), (Some(2), Some(MODEL_ID)));
+        assert_eq!(&p[at + hl..], &[0x90, 0x4e, 0x87, 0x27, 0, 0, 0xa0, 0x9c, 0x01, 0, 0, 0, 0, 0, 0, 2, 0, 0, 0xd0, 0x0f, 0xef, 0x2e]);
+        let link = encode(&c, &[0.01, -0.02], &info).unwrap();
+        assert!(link.starts_with("s=1.") && link[4..].bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_'));
+        let raw = {
+            // decode base64url by hand and inflate: the round trip
+            let a = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
+            let vals: Vec<u32> = link[4..].bytes().map(|b| a.iter().position(|x| *x == b).unwrap() as u32).collect();
+            let mut out = Vec::new();
+            for ch in vals.chunks(4) {
+                let n = ch.iter().enumerate().fold(0u32, |n, (k, v)| n | v << (18 - 6 * k));
+                for k in 0..ch.len() - 1 {
+                    out.push((n >> (16 - 8 * k)) as u8);
+                }
+            }
+            miniz_oxide::inflate::decompress_to_vec(&out).unwrap()
+        };
+        assert_eq!(raw, p);
+        assert!(payload(&c, &[0.0], &info).is_err());
+        assert!(payload(&[[f64::NAN; NC]], &[0.0], &info).is_err());
+        assert_eq!((js_round(-0.5), js_round(0.5), js_round(-1.5)), (0, 1, -1));
+    }
+}

@@ -1,0 +1,19 @@
+// A stimulus link written by the core (facedyn batch, in core-rs/tests/batch.rs, run before this by
+// `npm test`) is read by the page's decoder: the two encoders are one format.
+import { describe, expect, it } from 'vitest';
+import { readFileSync } from 'node:fs';
+import { fileURLToPath } from 'node:url';
+import { decodeStimulus, MODEL_ID } from '../../web/src/app/link';
+
+describe('a link made by the core', () => {
+  it('decodes in the page to the batch recording’s 90 frames', () => {
+    const path = fileURLToPath(new URL('../../core-rs/target/native-link.txt', import.meta.url));
+    const link = readFileSync(path, 'utf8').trim();
+    const s = decodeStimulus(link, { modelVersion: '0.1.0', rateHz: 60 });
+    expect(s.model.id).toBe(MODEL_ID);
+    expect(s.jaw.length).toBe(90);
+    expect(s.commands.length).toBe(7 * 90);
+    expect(s.commands.every((v) => Number.isFinite(v) && v >= 0 && v <= 1)).toBe(true);
+    expect(s.manipulation.source).toBe('a.trc');
+  });
+});
