@@ -71,12 +71,20 @@ fn mean(v: &[MarkerFit]) -> Option<f64> {
 
 /// Replays `commands` from rest with `jaw` and compares with the recording.
 pub fn evaluate(model: &Model, traj: &[Vec<DVec3>], names: &[String], jaw: &[f64], commands: &[[f64; NC]], rms_mm: &[f64], tracked: &[(usize, u32)], held_out: &[(usize, u32)]) -> Result<Evaluation> {
-    let n = commands.len();
     let nodes: Vec<u32> = tracked.iter().chain(held_out).map(|p| p.1).collect();
-    let replayed = replay_nodes(model, &model.rest_state(), commands, &jaw[..n], &nodes)?;
+    let replayed = replay_nodes(model, &model.rest_state(), commands, &jaw[..commands.len()], &nodes)?;
+    Ok(evaluate_states(traj, names, &replayed, rms_mm, tracked, held_out))
+}
+
+/// Compares the recording with node positions already at hand: `states[k][j]` is frame k's position of
+/// the j-th node of `tracked` then `held_out` (e.g. kept by the inversion as it went: its states are
+/// the replay's, bit for bit, so no second pass is needed).
+pub fn evaluate_states(traj: &[Vec<DVec3>], names: &[String], states: &[Vec<DVec3>], rms_mm: &[f64], tracked: &[(usize, u32)], held_out: &[(usize, u32)]) -> Evaluation {
+    let n = states.len();
+    let replayed = states;
     let t = fits(traj, &replayed, names, tracked, 0);
     let h = fits(traj, &replayed, names, held_out, tracked.len());
     let tracked_mm: Vec<Vec<DVec3>> = tracked.iter().map(|&(mk, _)| (0..n).map(|k| traj[k][mk] * 1000.0).filter(|p| p.is_finite()).collect()).collect();
     let table3 = if n > 1 && rms_mm.len() == n { Some(rms_summary(rms_mm, &tracked_mm)) } else { None };
-    Ok(Evaluation { frames: n, mean_rho_tracked: mean(&t), mean_rho_held_out: mean(&h), tracked: t, held_out: h, table3 })
+    Evaluation { frames: n, mean_rho_tracked: mean(&t), mean_rho_held_out: mean(&h), tracked: t, held_out: h, table3 }
 }

@@ -58,6 +58,9 @@ pub struct Study {
     inversion: Option<Inversion>,
     /// The true commands of a synthetic recording (Experiment 1), for Table I.
     reference: Option<Vec<[f64; NC]>>,
+    /// Per solved frame, the tracked then held-out nodes' positions, kept as the inversion goes (its
+    /// states are the replay's), so that the evaluation needs no second pass.
+    trail: Vec<Vec<DVec3>>,
 }
 
 /// Everything needed to rebuild a study's targets and inversion (not the model: it comes from the
@@ -89,7 +92,7 @@ impl Study {
 
     /// A study on a model already built.
     pub fn with_model(model: Model) -> Self {
-        Study { generic: model, adapted: None, recording: None, prepared: None, targets: Targets::default(), inversion: None, reference: None }
+        Study { generic: model, adapted: None, recording: None, prepared: None, targets: Targets::default(), inversion: None, reference: None, trail: Vec::new() }
     }
 
     /// The model the targets are fitted with: the face adapted to the talker when the preparation
@@ -291,10 +294,16 @@ impl Study {
         self.targets.tracked.iter().map(|&(mk, _)| self.targets.frames[k][mk]).collect()
     }
 
+    /// The nodes the evaluation compares: tracked then held-out.
+    fn evaluated_nodes(&self) -> Vec<u32> {
+        self.targets.tracked.iter().chain(&self.targets.held_out).map(|p| p.1).collect()
+    }
+
     /// Starts an inversion from rest.
     pub fn start_inversion(&mut self, opt: &InversionOptions) -> Result<()> {
         let nodes = self.tracked_nodes()?;
         self.inversion = Some(Inversion::new(self.model(), &self.model().rest_state(), &nodes, opt)?);
+        self.trail.clear();
         Ok(())
     }
 
@@ -304,6 +313,9 @@ impl Study {
         let nodes = self.tracked_nodes()?;
         let targets: Vec<Vec<DVec3>> = (0..done.len().min(self.frames())).map(|k| self.tracked_targets(k)).collect();
         self.inversion = Some(Inversion::resume(self.model(), &self.model().rest_state(), &nodes, opt, done, &targets, &self.targets.jaw)?);
+        // the frames given are not solved here: the evaluation replays them once, the rest is kept
+        let n = done.len().min(self.frames());
+        self.trail = crate::inversion::track::replay_nodes(self.model(), &self.model().rest_state(), &done[..n], &self.targets.jaw[..n], &self.evaluated_nodes())?;
         Ok(())
     }
 
@@ -321,8 +333,13 @@ impl Study {
         let target = self.tracked_targets(k);
         let jaw = self.targets.jaw[k];
         let model = self.adapted.as_ref().unwrap_or(&self.generic);
+        let nodes: Vec<u32> = self.targets.tracked.iter().chain(&self.targets.held_out).map(|p| p.1).collect();
         let inv = self.inversion.as_mut().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
-        inv.solve_frame(model, &target, jaw)
+        let rep = inv.solve_frame(model, &target, jaw)?;
+        if rep.is_some() {
+            self.trail.push(nodes.iter().map(|&v| inv.state().x[v as usize]).collect());
+        }
+        Ok(rep)
     }
 
     /// Solves every remaining frame; `progress` after each may return false to cancel (what is done
@@ -349,6 +366,10 @@ impl Study {
     pub fn evaluate(&self) -> Result<Evaluation> {
         let inv = self.inversion.as_ref().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
         let rms: Vec<f64> = inv.result.reports.iter().map(|r| r.rms_mm).collect();
+        if self.trail.len() == inv.result.commands.len() {
+            let t = &self.targets;
+            return Ok(crate::evaluation::evaluate_states(&t.frames, &t.names, &self.trail, &rms, &t.tracked, &t.held_out));
+        }
         self.evaluate_commands(&inv.result.commands, &rms)
     }
 

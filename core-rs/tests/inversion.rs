@@ -65,3 +65,17 @@ fn powell_follows_the_first_nine_frames_of_experiment1() {
     assert!(worst < 0.01, "worst frame RMS {worst} mm");
     assert!(r.commands.iter().flatten().all(|u| (0.0..=1.0).contains(u)));
 }
+
+#[test]
+fn the_evaluation_from_the_inversions_own_states_is_the_replays_bit_for_bit() {
+    let mut s = facedyn_core::Study::new(&ModelConfig::default()).unwrap();
+    s.load_experiment1().unwrap();
+    s.truncate(12).unwrap();
+    s.start_inversion(&InversionOptions::default()).unwrap();
+    s.run(&mut |_| true).unwrap();
+    let kept = s.evaluate().unwrap(); // no second pass: the states kept as the inversion went
+    let rms: Vec<f64> = s.inversion().unwrap().result.reports.iter().map(|r| r.rms_mm).collect();
+    let replayed = s.evaluate_commands(&s.commands().to_vec(), &rms).unwrap();
+    assert_eq!(serde_json::to_string(&kept).unwrap(), serde_json::to_string(&replayed).unwrap());
+    assert_eq!(kept.frames, 12);
+}
