@@ -92,6 +92,32 @@ const secondsN = batchSeconds(jobsN);
 const batch = { files: 4, jobs: jobsN, seconds_1: +seconds1.toFixed(2), seconds_n: +secondsN.toFixed(2), speedup: +(seconds1 / secondsN).toFixed(3), n_over_1: +(secondsN / seconds1).toFixed(3) };
 log(`batch: ${seconds1.toFixed(1)} s on 1 thread, ${secondsN.toFixed(1)} s on ${jobsN}`);
 
+// Real talkers: the four AnimFace takes inverted in full with three markers held out and no other
+// option, on the talker-adapted face (`real`) and on the default face (`real_generic`).
+log('the AnimFace takes, adapted and default face…');
+function realTake(take, adapt) {
+  const args = ['invert', `${takes}/${take}.trc`, '--held-out', 'Mouth_UpR1,Mouth_DownR,Chin_R2', '--json', ...(adapt ? ['--adapt'] : [])];
+  const r = JSON.parse(execFileSync(bin, args, { encoding: 'utf8', maxBuffer: 1 << 26 }));
+  const e = r.evaluation;
+  const a = r.preparation.adapt;
+  return {
+    rms_median_mm: e.table3?.median ?? null,
+    movement_mm: e.table3?.movement ?? null,
+    mean_rho_tracked: e.mean_rho_tracked,
+    mean_rho_held_out: e.mean_rho_held_out,
+    rest_residual_mm: a ? a.rest_residual_mm : r.preparation.registration.rms_mm,
+    held_out_rest_residual_mm: a ? a.held_out_rest_residual_mm : null,
+    frames: r.frames,
+    frames_per_second: +r.frames_per_second.toFixed(1),
+  };
+}
+const real = {};
+const realGeneric = {};
+for (const take of ['JawMoCap', 'CheeksMoCap', 'EyebrowsMoCap', 'NoseMoCap']) {
+  real[take] = realTake(take, true);
+  realGeneric[take] = realTake(take, false);
+}
+
 // Browser budgets (first view; the 10-minute recording's memory), unless --no-browser.
 let browser = null;
 if (!process.argv.includes('--no-browser')) {
@@ -104,6 +130,8 @@ if (!process.argv.includes('--no-browser')) {
 const out = {
   browser,
   batch,
+  real,
+  real_generic: realGeneric,
   inversion,
   forward: {
     native_ms_per_frame: +nativeMs.toFixed(4),
