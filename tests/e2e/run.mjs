@@ -221,9 +221,14 @@ try {
     await p4.goto(url);
     await p4.waitForFunction(() => document.body.dataset.invertDone === '36', null, { timeout: 60000 });
     await loadJawMoCap(p4, 1590); // the whole take, so that the reload comes mid-way
+    // a fast machine inverts the take (~200 frames/s) before the first save with bytes lands: slow the
+    // page down 6× so that the reload always comes in the middle
+    const cdp = await ctx4.newCDPSession(p4);
+    await cdp.send('Emulation.setCPUThrottlingRate', { rate: 6 });
     await p4.click('#invert');
     await p4.waitForFunction(() => Number(document.body.dataset.savedFrames ?? 0) >= 60, null, { timeout: 60000 });
     const before = Number(await p4.evaluate(() => document.body.dataset.savedFrames));
+    assert(before < 1590, `the whole take was inverted before the reload (${before} frames saved)`);
     await p4.reload();
     await p4.waitForFunction(() => document.body.dataset.restored === 'inverting', null, { timeout: 60000 });
     await p4.waitForFunction(() => Number(document.body.dataset.progressDone ?? 0) > 0, null, { timeout: 60000 });
