@@ -79,3 +79,31 @@ fn the_evaluation_from_the_inversions_own_states_is_the_replays_bit_for_bit() {
     assert_eq!(serde_json::to_string(&kept).unwrap(), serde_json::to_string(&replayed).unwrap());
     assert_eq!(kept.frames, 12);
 }
+
+#[test]
+fn a_study_snapshot_round_trips_through_json() {
+    let mut s = facedyn_core::Study::new(&ModelConfig::default()).unwrap();
+    s.load_experiment1().unwrap();
+    s.truncate(10).unwrap();
+    s.start_inversion(&InversionOptions::default()).unwrap();
+    for _ in 0..6 {
+        s.step().unwrap();
+    }
+    let json = serde_json::to_string(&s.snapshot()).unwrap();
+    let snap: facedyn_core::study::StudySnapshot = serde_json::from_str(&json).unwrap();
+    let mut t = facedyn_core::Study::new(&ModelConfig::default()).unwrap();
+    t.restore(&snap).unwrap();
+    assert_eq!((t.frames(), t.names(), t.tracked(), t.held_out()), (s.frames(), s.names(), s.tracked(), s.held_out()));
+    assert_eq!(t.commands(), s.commands(), "the solved frames come back");
+    // both go on to the end the same way (the resumed run rebuilds its Jacobian: equivalent, not identical)
+    s.run(&mut |_| true).unwrap();
+    t.run(&mut |_| true).unwrap();
+    assert_eq!(t.commands().len(), 10);
+    let (a, b) = (s.evaluate().unwrap(), t.evaluate().unwrap());
+    assert!((a.mean_rho_tracked.unwrap() - b.mean_rho_tracked.unwrap()).abs() < 0.01);
+    // a tampered snapshot is refused with what is wrong
+    let mut bad = snap.clone();
+    bad.targets.pop();
+    assert!(t.restore(&bad).unwrap_err().to_string().contains("frames × 19 markers × 3"));
+    assert!(serde_json::from_str::<facedyn_core::study::StudySnapshot>(&json.replacen("\"jaw\"", "\"jaws\"", 1)).is_err());
+}
