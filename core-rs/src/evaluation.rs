@@ -81,9 +81,8 @@ pub fn evaluate(model: &Model, traj: &[Vec<DVec3>], names: &[String], jaw: &[f64
 /// the replay's, bit for bit, so no second pass is needed).
 pub fn evaluate_states(traj: &[Vec<DVec3>], names: &[String], states: &[Vec<DVec3>], rms_mm: &[f64], tracked: &[(usize, u32)], held_out: &[(usize, u32)]) -> Evaluation {
     let n = states.len();
-    let replayed = states;
-    let t = fits(traj, &replayed, names, tracked, 0);
-    let h = fits(traj, &replayed, names, held_out, tracked.len());
+    let t = fits(traj, states, names, tracked, 0);
+    let h = fits(traj, states, names, held_out, tracked.len());
     let tracked_mm: Vec<Vec<DVec3>> = tracked.iter().map(|&(mk, _)| (0..n).map(|k| traj[k][mk] * 1000.0).filter(|p| p.is_finite()).collect()).collect();
     let table3 = if n > 1 && rms_mm.len() == n { Some(rms_summary(rms_mm, &tracked_mm)) } else { None };
     Evaluation { frames: n, mean_rho_tracked: mean(&t), mean_rho_held_out: mean(&h), tracked: t, held_out: h, table3 }

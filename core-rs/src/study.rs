@@ -110,9 +110,8 @@ impl Study {
     /// loaded targets stay until [`Study::prepare`] succeeds. On error nothing changes.
     pub fn import(&mut self, bytes: &[u8], format: Option<Format>, csv: &CsvOptions) -> Result<(Format, &Trajectory)> {
         let (f, t) = crate::io::read_bytes(bytes, format, csv)?;
-        self.set_recording(f, t);
-        let (f, t) = self.recording.as_ref().map(|(f, t)| (*f, t)).ok_or_else(|| CoreError::arg("recording", "lost"))?;
-        Ok((f, t))
+        let r = self.recording.insert((f, t));
+        Ok((r.0, &r.1))
     }
 
     /// Sets the recording (already read).
@@ -151,8 +150,7 @@ impl Study {
         self.inversion = None;
         self.reference = None;
         self.adapted = adapted;
-        self.prepared = Some(p);
-        self.prepared.as_ref().ok_or_else(|| CoreError::arg("prepare", "lost"))
+        Ok(self.prepared.insert(p))
     }
 
     /// The last preparation's report (its points are in the targets).
@@ -332,8 +330,8 @@ impl Study {
         }
         let target = self.tracked_targets(k);
         let jaw = self.targets.jaw[k];
+        let nodes = self.evaluated_nodes();
         let model = self.adapted.as_ref().unwrap_or(&self.generic);
-        let nodes: Vec<u32> = self.targets.tracked.iter().chain(&self.targets.held_out).map(|p| p.1).collect();
         let inv = self.inversion.as_mut().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
         let rep = inv.solve_frame(model, &target, jaw)?;
         if rep.is_some() {

@@ -6,12 +6,14 @@
 //! finished file complete and none half-written; a file whose report exists is skipped unless `--force`,
 //! so running the batch again resumes it. `--slurm` prints an array-job script for a cluster instead.
 
+use super::commands::invert_report;
 use super::{core, inversion_options, load_config, prepare_options, Fail};
 use crate::args::{Common, InvertArgs, PrepareArgs};
-use facedyn_core::inversion::track::Constraint;
+use facedyn_core::inversion::track::{Constraint, InversionOptions};
+use facedyn_core::preprocess::PrepareOptions;
 use facedyn_core::io::csv::CsvOptions;
 use facedyn_core::link::{self, LinkInfo};
-use facedyn_core::{Study, CONTROL_NAMES};
+use facedyn_core::{ModelConfig, Study, CONTROL_NAMES};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::io::IsTerminal;
@@ -32,6 +34,13 @@ pub struct Row {
     mean_rho_tracked: Option<f64>,
     mean_rho_held_out: Option<f64>,
     frames_per_second: Option<f64>,
+}
+
+impl Row {
+    /// A file with no result.
+    fn failed(file: &Path, name: &str, status: String) -> Row {
+        Row { file: file.display().to_string(), name: name.into(), status, frames: None, rms_median_mm: None, mean_rho_tracked: None, mean_rho_held_out: None, frames_per_second: None }
+    }
 }
 
 /// The recordings under `inputs` (files as given; folders searched recursively, `out` excluded),
@@ -100,12 +109,12 @@ fn row_from_report(file: &Path, name: &str, v: &serde_json::Value) -> Row {
 }
 
 /// Inverts one recording into `out`; the report is written last.
-fn one(file: &Path, name: &str, out: &Path, c: &Common, a: &PrepareArgs, ia: &InvertArgs, frames_done: &AtomicU64) -> Result<serde_json::Value, Fail> {
-    let mut study = Study::new(&load_config(c)?).map_err(core)?;
+fn one(file: &Path, name: &str, out: &Path, config: &ModelConfig, o: &PrepareOptions, io: &InversionOptions, frames_done: &AtomicU64) -> Result<serde_json::Value, Fail> {
+    let mut study = Study::new(config).map_err(core)?;
     let bytes = std::fs::read(file).map_err(|e| e.to_string())?;
     study.import(&bytes, None, &CsvOptions::default()).map_err(core)?;
-    study.prepare(&prepare_options(a)?).map_err(core)?;
-    study.start_inversion(&inversion_options(ia, |_| Constraint::Bounds)?).map_err(core)?;
+    study.prepare(o).map_err(core)?;
+    study.start_inversion(io).map_err(core)?;
     let t0 = Instant::now();
     study
         .run(&mut |_| {
@@ -114,24 +123,18 @@ fn one(file: &Path, name: &str, out: &Path, c: &Common, a: &PrepareArgs, ia: &In
         })
         .map_err(core)?;
     let secs = t0.elapsed().as_secs_f64();
-    let ev = study.evaluate().map_err(core)?;
     let (cmds, jaw, rate) = (study.commands().to_vec(), study.jaw()[..study.commands().len()].to_vec(), study.rate_hz());
     let mut csv = format!("frame,time_s,{},jaw_deg\n", CONTROL_NAMES.join(","));
     for (k, u) in cmds.iter().enumerate() {
         csv.push_str(&format!("{k},{},{},{}\n", k as f64 / rate, u.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","), jaw[k].to_degrees()));
     }
     write_atomic(&out.join(format!("{name}.commands.csv")), &csv)?;
-    let p = study.prepared().ok_or("no preparation")?;
     if !cmds.is_empty() {
-        let o = prepare_options(a)?;
         let manipulation = serde_json::json!({"amplitude": o.amplitude, "timeScale": o.time_scale, "frameRange": o.frame_range, "lowpassHz": o.lowpass_hz, "source": file.file_name().and_then(|n| n.to_str()).unwrap_or("")});
         let info = LinkInfo { model_version: env!("CARGO_PKG_VERSION").into(), rate_hz: rate, command_scale: 1.0, view_mode: "face".into(), manipulation };
         write_atomic(&out.join(format!("{name}.link.txt")), &format!("#{}\n", link::encode(&cmds, &jaw, &info).map_err(core)?))?;
     }
-    let inv = study.inversion().ok_or("no inversion")?;
-    let report = serde_json::json!({"file": file.display().to_string(), "frames": cmds.len(), "total_frames": study.frames(), "seconds": secs,
-        "frames_per_second": cmds.len() as f64 / secs.max(1e-9), "evals_per_frame": inv.result.evals as f64 / cmds.len().max(1) as f64, "stopped": inv.result.stopped,
-        "evaluation": ev, "preparation": {"steps": p.steps, "registration": p.registration, "head_residual": p.head_residual, "jaw_deg": p.jaw_deg, "warnings": p.warnings}});
+    let report = invert_report(&file.display().to_string(), &study, secs)?;
     write_atomic(&out.join(format!("{name}.report.json")), &report.to_string())?;
     Ok(report)
 }
@@ -240,9 +243,8 @@ pub fn batch(c: &Common, inputs: &[PathBuf], out: &Path, jobs: Option<usize>, fo
     if files.is_empty() {
         return Err("batch: no recording found (c3d, trc, csv, tsv, txt, dat, ndf, n3d)".into());
     }
-    // the options are checked once, before any work
-    prepare_options(a)?;
-    inversion_options(ia, |_| Constraint::Bounds)?;
+    // the options are read and checked once, before any work
+    let (config, o, io) = (load_config(c)?, prepare_options(a)?, inversion_options(ia, |_| Constraint::Bounds)?);
     if slurm {
         print!("{}", slurm_script(&files, out, &as_flags(c, a, ia)));
         return Ok(());
@@ -264,10 +266,10 @@ pub fn batch(c: &Common, inputs: &[PathBuf], out: &Path, jobs: Option<usize>, fo
                 let kept = if force { None } else { std::fs::read_to_string(&report_path).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok()) };
                 let row = match kept {
                     Some(v) => Row { status: format!("{} (kept)", row_from_report(file, name, &v).status), ..row_from_report(file, name, &v) },
-                    None if summary_only => Row { file: file.display().to_string(), name: name.clone(), status: "not done".into(), frames: None, rms_median_mm: None, mean_rho_tracked: None, mean_rho_held_out: None, frames_per_second: None },
-                    None => match one(file, name, out, c, a, ia, &frames_done) {
+                    None if summary_only => Row::failed(file, name, "not done".into()),
+                    None => match one(file, name, out, &config, &o, &io, &frames_done) {
                         Ok(v) => row_from_report(file, name, &v),
-                        Err(e) => Row { file: file.display().to_string(), name: name.clone(), status: format!("error: {e}"), frames: None, rms_median_mm: None, mean_rho_tracked: None, mean_rho_held_out: None, frames_per_second: None },
+                        Err(e) => Row::failed(file, name, format!("error: {e}")),
                     },
                 };
                 let k = done.fetch_add(1, Ordering::Relaxed) + 1;

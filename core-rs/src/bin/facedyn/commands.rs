@@ -144,6 +144,19 @@ fn opt_f(x: Option<f64>, digits: usize) -> String {
     x.map(|v| format!("{v:.digits$}")).unwrap_or("-".into())
 }
 
+/// What `facedyn invert --json` prints (and `facedyn batch` writes as `<name>.report.json`) for a study
+/// whose inversion ran `secs` seconds.
+pub fn invert_report(path: &str, study: &Study, secs: f64) -> Result<serde_json::Value, Fail> {
+    let ev = study.evaluate().map_err(core)?;
+    let inv = study.inversion().ok_or("no inversion")?;
+    let p = study.prepared().ok_or("no preparation")?;
+    let done = inv.result.commands.len();
+    let adapt = p.adapt.as_ref().map(|a| serde_json::json!({"landmarks": a.config.landmarks.len(), "rest_residual_mm": a.rest_residual_mm, "held_out_rest_residual_mm": a.held_out_rest_residual_mm}));
+    Ok(serde_json::json!({"file": path, "frames": done, "total_frames": study.frames(), "seconds": secs,
+        "frames_per_second": done as f64 / secs.max(1e-9), "evals_per_frame": inv.result.evals as f64 / done.max(1) as f64, "stopped": inv.result.stopped,
+        "evaluation": ev, "preparation": {"steps": p.steps, "registration": p.registration, "adapt": adapt, "head_residual": p.head_residual, "jaw_deg": p.jaw_deg, "warnings": p.warnings}}))
+}
+
 /// `invert`.
 pub fn invert(c: &Common, r: &ReadArgs, a: &PrepareArgs, ia: &InvertArgs) -> Result<(), Fail> {
     let (mut study, _) = study_with(c, r)?;
@@ -162,16 +175,14 @@ pub fn invert(c: &Common, r: &ReadArgs, a: &PrepareArgs, ia: &InvertArgs) -> Res
         })
         .map_err(core)?;
     let secs = t0.elapsed().as_secs_f64();
+    let report = invert_report(&path, &study, secs)?;
+    if json {
+        return print_json(&report);
+    }
     let ev = study.evaluate().map_err(core)?;
     let inv = study.inversion().ok_or("no inversion")?;
     let (done, total) = (inv.result.commands.len(), study.frames());
     let evals_per_frame = inv.result.evals as f64 / done.max(1) as f64;
-    let p = study.prepared().ok_or("no preparation")?;
-    if json {
-        return print_json(&serde_json::json!({"file": path, "frames": done, "total_frames": total, "seconds": secs,
-            "frames_per_second": done as f64 / secs, "evals_per_frame": evals_per_frame, "stopped": inv.result.stopped,
-            "evaluation": ev, "preparation": {"steps": p.steps, "registration": p.registration, "adapt": p.adapt.as_ref().map(|a| serde_json::json!({"landmarks": a.config.landmarks.len(), "rest_residual_mm": a.rest_residual_mm, "held_out_rest_residual_mm": a.held_out_rest_residual_mm})), "head_residual": p.head_residual, "jaw_deg": p.jaw_deg, "warnings": p.warnings}}));
-    }
     println!("{path}: {done} of {total} frames inverted in {secs:.1} s ({:.1} frames/s), {evals_per_frame:.1} evals/frame", done as f64 / secs);
     if let Some(s) = &inv.result.stopped {
         println!("  stopped: {s}");
