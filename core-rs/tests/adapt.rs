@@ -47,8 +47,10 @@ fn a_warped_talker_is_recovered_and_so_are_its_commands() {
     let t = Trajectory { names: nodes.iter().map(|v| format!("N{v}")).collect(), rate_hz: 60.0, units: Units::Mm, data, warnings: vec![] };
     let mut study = Study::new(&ModelConfig::default()).unwrap();
     study.set_recording(Format::Csv, t);
-    let o = PrepareOptions { adapt: true, adapt_smoothing_m: 0.0, correspondences: nodes.iter().map(|v| (format!("N{v}"), *v)).collect(), ..Default::default() };
+    // the rest frame is given: the drive never comes back to rest, so the data's most neutral frame is not it
+    let o = PrepareOptions { reference_frame: Some(0), adapt: true, adapt_smoothing_m: 0.0, correspondences: nodes.iter().map(|v| (format!("N{v}"), *v)).collect(), ..Default::default() };
     let p = study.prepare(&o).unwrap().clone();
+    println!("{:?} {:?}", p.steps, p.jaw_deg);
     let a = p.adapt.as_ref().unwrap();
     assert!(a.rest_residual_mm < 0.01, "{}", a.rest_residual_mm);
     // the adapted face is the talker's, up to the rigid registration: compare every epidermal node after

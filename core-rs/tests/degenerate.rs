@@ -15,7 +15,8 @@ fn jaw_take(frames: usize) -> facedyn_core::io::Trajectory {
 fn invert(t: facedyn_core::io::Trajectory) -> (Study, serde_json::Value) {
     let mut s = Study::new(&ModelConfig::default()).unwrap();
     s.set_recording(Format::Trc, t);
-    let o = PrepareOptions { head: ["ForeHead_M", "ForeHead_L", "ForeHead_R", "NoseTop"].map(String::from).to_vec(), held_out: vec!["Mouth_DownR".into()], ..Default::default() };
+    // the setup fixed (head, rest frame, no jaw), so that a masked sample cannot move the choices
+    let o = PrepareOptions { head: Some(["ForeHead_M", "ForeHead_L", "ForeHead_R", "NoseTop"].map(String::from).to_vec()), reference_frame: Some(0), jaw: Some(Vec::new()), held_out: vec!["Mouth_DownR".into()], ..Default::default() };
     s.prepare(&o).unwrap();
     s.start_inversion(&InversionOptions::default()).unwrap();
     s.run(&mut |_| true).unwrap();
@@ -78,9 +79,10 @@ fn a_one_frame_glitch_is_masked_and_the_inversion_goes_on() {
 
 #[test]
 fn a_recording_with_no_marker_on_the_moving_skin_is_prepared_with_nothing_tracked() {
-    // three forehead markers: registered to the face, but no muscle moves them
+    // fifteen forehead markers: registered to the face (enough to show its shape), but no muscle moves
+    // them
     let mut face = facedyn_core::Face::default_face().unwrap();
-    let t = common::markers_on_nodes(&mut face, &[10, 151, 9, 108], 30);
+    let t = common::markers_on_nodes(&mut face, &[10, 151, 9, 108, 337, 67, 297, 109, 338, 69, 299, 104, 333, 103, 332], 30);
     let mut s = Study::new(&ModelConfig::default()).unwrap();
     s.set_recording(Format::Trc, t);
     let p = s.prepare(&PrepareOptions::default()).unwrap();

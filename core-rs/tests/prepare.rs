@@ -56,7 +56,7 @@ fn head_motion_correction_recovers_a_known_rigid_motion() {
 fn head_fit_residual_is_reported_per_frame_on_animface() {
     let t = trc::read(&std::fs::read_to_string(shared().join("data/animface/JawMoCap.trc")).unwrap()).unwrap();
     let face = Face::default_face().unwrap();
-    let o = PrepareOptions { head: vec!["ForeHead_M".into(), "ForeHead_L".into(), "ForeHead_R".into(), "NoseTop".into()], ..Default::default() };
+    let o = PrepareOptions { head: Some(vec!["ForeHead_M".into(), "ForeHead_L".into(), "ForeHead_R".into(), "NoseTop".into()]), ..Default::default() };
     let p = prepare(&t, &face.model, &o).unwrap();
     assert_eq!(p.head_residual_mm.len(), 1590);
     assert_eq!(p.head_residual_mm[0], 0.0);
@@ -136,7 +136,8 @@ fn registration_recovers_scale_and_correspondences() {
         let q = r.transpose() * DVec3::new(p[0] / 0.8, p[1] / 0.85, p[2] / 0.9) + DVec3::new(40.0, -900.0, 15.0);
         p.copy_from_slice(&q.to_array());
     }
-    let p = prepare(&t, &face.model, &PrepareOptions::default()).unwrap();
+    // the recording starts at rest (the drive never comes back to it: the data's most neutral frame is not it)
+    let p = prepare(&t, &face.model, &PrepareOptions { reference_frame: Some(0), ..Default::default() }).unwrap();
     let s = p.registration.scale;
     for (a, want) in [0.8, 0.85, 0.9].iter().enumerate() {
         assert!((s[a] / want - 1.0).abs() < 0.03, "scale {s:?}");
@@ -145,7 +146,7 @@ fn registration_recovers_scale_and_correspondences() {
     assert!(right >= 12, "{right} of 14 nearest nodes are the true ones: {:?}", p.correspondences.iter().map(|c| (c.node, c.distance_mm)).collect::<Vec<_>>());
     assert!(p.registration.rms_mm < 1.5, "{:?}", p.registration);
     // The paper's two-marker scaling, exact when the markers lie on their nodes.
-    let o = PrepareOptions { registration: Registration::TwoMarker { a: "N61".into(), node_a: 61, b: "N152".into(), node_b: 152 }, ..Default::default() };
+    let o = PrepareOptions { reference_frame: Some(0), registration: Registration::TwoMarker { a: "N61".into(), node_a: 61, b: "N152".into(), node_b: 152 }, ..Default::default() };
     let p2 = prepare(&t, &face.model, &o).unwrap();
     assert!((p2.registration.scale[1] / 0.85 - 1.0).abs() < 0.06, "{:?}", p2.registration.scale);
     // Targets of tracked markers start at their nodes' rest positions.
@@ -172,7 +173,7 @@ fn jaw_angle_from_chin_markers() {
         }
     }
     let t = Trajectory { names: nodes.iter().map(|v| format!("N{v}")).collect(), rate_hz: 60.0, units: Units::Mm, data, warnings: vec![] };
-    let o = PrepareOptions { jaw: vec!["N152".into(), "N199".into()], correspondences: nodes.iter().map(|v| (format!("N{v}"), *v)).collect(), ..Default::default() };
+    let o = PrepareOptions { reference_frame: Some(0), jaw: Some(vec!["N152".into(), "N199".into()]), correspondences: nodes.iter().map(|v| (format!("N{v}"), *v)).collect(), ..Default::default() };
     let p = prepare(&t, model, &o).unwrap();
     for (f, th) in truth.iter().enumerate() {
         assert!((p.jaw[f] - th).abs() < 0.2f64.to_radians(), "frame {f}: {} vs {}", p.jaw[f].to_degrees(), th.to_degrees());
@@ -185,14 +186,14 @@ fn impossible_settings_are_refused_with_the_field_named() {
     let mut f = Face::default_face().unwrap();
     let t = synthetic(&mut f, &MARKERS, 5);
     let cases: Vec<(PrepareOptions, &str)> = vec![
-        (PrepareOptions { head: vec!["N10".into(), "N151".into()], ..Default::default() }, "at least 3"),
-        (PrepareOptions { head: vec!["Nope".into()], ..Default::default() }, "no marker named `Nope`"),
+        (PrepareOptions { head: Some(vec!["N10".into(), "N151".into()]), ..Default::default() }, "at least 3"),
+        (PrepareOptions { head: Some(vec!["Nope".into()]), ..Default::default() }, "no marker named `Nope`"),
         (PrepareOptions { amplitude: -1.0, ..Default::default() }, "amplitude"),
         (PrepareOptions { time_scale: 0.0, ..Default::default() }, "time_scale"),
         (PrepareOptions { rate_hz: Some(f64::NAN), ..Default::default() }, "rate_hz"),
         (PrepareOptions { frame_range: Some([3, 99]), ..Default::default() }, "frame_range"),
         (PrepareOptions { lowpass_hz: Some(45.0), ..Default::default() }, "lowpass_hz"),
-        (PrepareOptions { reference_frame: 7, ..Default::default() }, "reference_frame"),
+        (PrepareOptions { reference_frame: Some(7), ..Default::default() }, "reference_frame"),
         (PrepareOptions { correspondences: vec![("N0".into(), 5000)], ..Default::default() }, "epidermal"),
         (PrepareOptions { anatomical: vec!["N0".into(), "N0".into(), "N17".into()], ..Default::default() }, "collinear"),
     ];

@@ -127,14 +127,20 @@ try {
     await p.waitForFunction(() => Number(document.body.dataset.prepared ?? 0) === 1590, null, { timeout: 30000 });
     await p.fill('#last', String(frames - 1));
     await p.selectOption('#held', ['Mouth_UpR1', 'Mouth_DownR', 'Chin_R2']);
+    // wait for this preparation, not the automatic one after the import (both may have the same frames)
+    await p.evaluate(() => delete document.body.dataset.prepared);
     await p.click('#prepare');
     await p.waitForFunction((n) => Number(document.body.dataset.prepared ?? 0) === n, frames, { timeout: 30000 });
   }
 
-  await check('JawMoCap (first 300 frames, forehead + nose as head) inverts in the browser to the end', async () => {
+  await check('JawMoCap (first 300 frames, head and jaw found in the data) inverts in the browser to the end', async () => {
     await loadJawMoCap(page);
     const head = await page.$$eval('#head option:checked', (o) => o.map((x) => x.value));
-    assert(head.includes('ForeHead_M') && head.includes('NoseTop'), `head markers ${head}`);
+    assert(head.length >= 3 && !head.some((n) => /^(Mouth|Chin)/.test(n)), `head markers ${head}`);
+    const jaw = await page.$$eval('#jaw option:checked', (o) => o.map((x) => x.value));
+    assert(jaw.includes('Chin'), `jaw markers ${jaw}`);
+    const chosen = (await page.textContent('#setup-chosen')) ?? '';
+    assert(/found in the data/.test(chosen) && /rest frame: \d+/.test(chosen), `the setup shown: ${chosen}`);
     const roles = await page.$$eval('#corr select', (s) => s.map((x) => x.value));
     const names = await page.$$eval('#corr tbody tr td:first-child', (s) => s.map((x) => x.textContent));
     const tracked = names.filter((n, i) => roles[i] === 'tracked');

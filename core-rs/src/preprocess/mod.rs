@@ -11,6 +11,7 @@
 //! is its node's rest position plus the registered *displacement* of the marker from its rest frame, so
 //! the model at rest matches the talker at rest exactly and only motion is fitted.
 
+pub mod auto;
 pub mod correspond;
 pub mod gaps;
 pub mod jaw;
@@ -27,7 +28,7 @@ pub use signal::{filtfilt, lowpass, resample};
 use crate::error::{CoreError, Result};
 use crate::io::{Trajectory, Units};
 use crate::model::{Jaw, Model};
-use glam::{DQuat, DVec3};
+use glam::{DMat3, DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
 /// A single-frame jump past this (m) is a tracking glitch, not motion.
@@ -43,10 +44,13 @@ pub(crate) fn bad(name: &str, reason: impl Into<String>) -> CoreError {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PrepareOptions {
-    /// Head markers (≥ 3) for head-motion correction; empty = none. Default: empty.
-    pub head: Vec<String>,
-    /// Frame the head (and the rest pose) is referred to, 0-based. Default 0.
-    pub reference_frame: usize,
+    /// Head markers (≥ 3) for head-motion correction; `[]` = no correction. Default (absent or null):
+    /// found in the data (the largest rigid set of the upper face, [`auto::head_set_upper`]).
+    pub head: Option<Vec<String>>,
+    /// The rest frame, 0-based: the pose the model's rest stands for (targets are displacements from
+    /// it), and the head pose everything is referred to. Default (absent or null): the most neutral
+    /// frame, found in the data ([`auto::rest_frame`]).
+    pub reference_frame: Option<usize>,
     /// Anatomical frame `[origin, protrusion point, lateral point]` (e.g. the bite plane); empty = the
     /// recording's own axes (which must be Y up, X lateral, +Z toward the viewer).
     pub anatomical: Vec<String>,
@@ -69,8 +73,9 @@ pub struct PrepareOptions {
     pub correspondences: Vec<(String, u32)>,
     /// Markers kept out of the fit and reported apart. Default none.
     pub held_out: Vec<String>,
-    /// Jaw markers whose rotation about the hinge gives the jaw angle; empty = jaw at rest.
-    pub jaw: Vec<String>,
+    /// Jaw markers whose rotation about the hinge gives the jaw angle; `[]` = the jaw kept at rest.
+    /// Default (absent or null): found in the data ([`auto::jaw_set`]).
+    pub jaw: Option<Vec<String>>,
     /// Units to assume when the file's are wrong. Default: the file's.
     pub units: Option<Units>,
     /// Adapt the model to the talker: warp the default face (every layer, the muscles, the jaw hinge) by
@@ -79,16 +84,17 @@ pub struct PrepareOptions {
     pub adapt: bool,
     /// The warp's smoothing λ (m). Default 0.0005. Bounds: 0 … 0.1.
     pub adapt_smoothing_m: f64,
-    /// Anchor the least-squares registration on markers whose names say what they are (see
-    /// [`LANDMARK_HINTS`]) when at least 4 are found and no correspondences are given. Default true.
+    /// When the data show fewer than 4 landmarks ([`auto::landmarks`]), anchor the least-squares
+    /// registration on markers whose names say what they are (see [`LANDMARK_HINTS`]) if at least 4
+    /// are found and no correspondences are given. Default true.
     pub name_hints: bool,
 }
 
 impl Default for PrepareOptions {
     fn default() -> Self {
         PrepareOptions {
-            head: Vec::new(),
-            reference_frame: 0,
+            head: None,
+            reference_frame: None,
             anatomical: Vec::new(),
             frame_range: None,
             fill_gaps: 0,
@@ -99,7 +105,7 @@ impl Default for PrepareOptions {
             registration: Registration::LeastSquares,
             correspondences: Vec::new(),
             held_out: Vec::new(),
-            jaw: Vec::new(),
+            jaw: None,
             units: None,
             adapt: false,
             adapt_smoothing_m: 0.0005,
@@ -135,6 +141,32 @@ pub struct Correspondence {
     pub distance_mm: f64,
     /// Role.
     pub role: Role,
+}
+
+/// What the preparation chose and where from (`data`, `options`, `none`): a user reads it and
+/// corrects any of it with the options of the same name.
+#[derive(Debug, Clone, Serialize)]
+pub struct Setup {
+    /// Head markers.
+    pub head: Vec<String>,
+    /// Where they came from.
+    pub head_from: &'static str,
+    /// Found in the data: the largest pairwise distance spread within the set (mm).
+    pub head_rigidity_mm: Option<f64>,
+    /// The rest frame (0-based, in the kept frames).
+    pub rest_frame: usize,
+    /// Where it came from.
+    pub rest_from: &'static str,
+    /// Jaw markers.
+    pub jaw: Vec<String>,
+    /// Where they came from.
+    pub jaw_from: &'static str,
+    /// The face's axes found in the data (absent with an anatomical frame).
+    pub axes: Option<auto::FaceAxes>,
+    /// The landmarks that anchored the registration: marker → node.
+    pub landmarks: Vec<(String, u32)>,
+    /// `data`, `marker names` or `none`.
+    pub landmarks_from: &'static str,
 }
 
 /// Summary statistics of a series (mm).
@@ -189,6 +221,8 @@ pub struct Prepared {
     pub registration: RegistrationReport,
     /// One per marker.
     pub correspondences: Vec<Correspondence>,
+    /// What was chosen for the recording (from the data or the options), so a user can correct it.
+    pub setup: Setup,
     /// The adaptation to the talker, when asked for.
     pub adapt: Option<Adaptation>,
     /// Steps applied, in order, for the stimulus description.
@@ -409,8 +443,7 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     let rate_out = check(model, o)?;
     let (mut t, first) = crop(t0, o, &mut steps)?;
     let (n, m) = (t.frames(), t.markers());
-    let rf = o.reference_frame;
-    if rf >= n {
+    if let Some(rf) = o.reference_frame.filter(|rf| *rf >= n) {
         return Err(bad("reference_frame", format!("{rf} is past the last frame ({})", n - 1)));
     }
     // tracking glitches first, so that they become gaps (and can be filled) and never reach a fit
@@ -420,15 +453,44 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
         warnings.push(format!("{} single-frame jumps over {:.0} mm (tracking glitches) masked as missing: {}{}", glitches.len(), GLITCH_M * 1e3, list.join(", "), if glitches.len() > 8 { ", …" } else { "" }));
     }
     let gaps = gaps_stage(&mut t, first, o, &mut steps);
-    let head = finds(&o.head, "head")?;
+    // the setup from the data: head, rest frame, axes, landmarks, jaw (names are never read)
+    let spread = auto::pair_spread(&t);
+    let f0 = o.reference_frame.unwrap_or_else(|| auto::fullest_frame(&t));
+    let (_, p0) = auto::frame_points(&t, f0);
+    let axes0 = if o.anatomical.is_empty() { auto::face_axes(&p0, auto::most_rigid_point(&spread, &(0..m).map(|k| pt(&t.data, m, f0, k)).collect::<Vec<_>>())) } else { None };
+    let face = |axes: &Option<auto::FaceAxes>, p: &[DVec3]| -> Vec<DVec3> { p.iter().map(|x| axes.map_or(*x, |a| a.r * (*x - a.origin))).collect() };
+    // markers the user tracks or holds out are not the head, nor are the lips, corners and chin (the
+    // landmarks of frame f0)
+    let mut q0 = face(&axes0, &(0..m).map(|k| pt(&t.data, m, f0, k)).collect::<Vec<_>>());
+    let marks0 = if axes0.is_some() { auto::landmarks(&q0, &spread) } else { auto::Landmarks::default() };
+    let excluded: Vec<usize> = o.correspondences.iter().map(|c| &c.0).chain(&o.held_out).filter_map(|n| t0.names.iter().position(|x| x == n)).chain(marks0.pairs().into_iter().filter(|p| p.1 != auto::NODE_NOSE_TIP).map(|p| p.0)).collect();
+    let floor = marks0.nose_tip.map(|k| q0[k].y).or(marks0.upper_lip.map(|k| q0[k].y + 0.01));
+    for &k in &excluded {
+        q0[k] = DVec3::NAN;
+    }
+    let (head, head_from, head_rigidity_mm) = match &o.head {
+        Some(h) => (finds(h, "head")?, if h.is_empty() { "none" } else { "options" }, None),
+        None => match auto::head_set_upper(&t, &spread, &q0, floor, f0) {
+            Some(h) => (h.markers, "data", Some(h.rigidity_mm)),
+            None => {
+                warnings.push("no three markers of the upper face keep their distances within 3 mm: no head-motion correction (give --head if the head moved)".into());
+                (Vec::new(), "none", None)
+            }
+        },
+    };
     let mut head_residual_mm = Vec::new();
     if !head.is_empty() {
-        let (res, lost) = remove_head_motion(&mut t, &head, rf)?;
+        let (res, lost) = remove_head_motion(&mut t, &head, f0)?;
         head_residual_mm = res;
         if lost > 0 {
             warnings.push(format!("{lost} frames have fewer than 3 head markers: marked missing"));
         }
-        steps.push(format!("head motion removed (rigid fit of {} to frame {rf})", o.head.join(", ")));
+        let names: Vec<&str> = head.iter().map(|&k| t0.names[k].as_str()).collect();
+        steps.push(format!("head motion removed (rigid fit of {} to frame {f0}{})", names.join(", "), head_rigidity_mm.map(|r| format!("; found in the data, pairwise distances within {r:.2} mm")).unwrap_or_default()));
+    }
+    let rf = o.reference_frame.unwrap_or_else(|| auto::rest_frame(&t, marks0.chin.zip(axes0).map(|(c, a)| (c, a.r.transpose() * DVec3::Y))));
+    if o.reference_frame.is_none() {
+        steps.push(format!("rest frame {rf}{} (the most neutral posture: of the frames closest to every marker's median position, the jaw most closed)", if first > 0 { format!(" (file frame {})", rf + first) } else { String::new() }));
     }
     if !o.anatomical.is_empty() {
         let ids = finds(&o.anatomical, "anatomical")?;
@@ -446,6 +508,12 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     }
     // the rest pose (for registration and the rest offset) before resampling
     let rest: Vec<DVec3> = (0..m).map(|k| pt(&t.data, m, rf, k)).collect();
+    let motion = auto::motion(&t, &rest);
+    // the face's axes and landmarks at rest, from the data
+    let axes = if o.anatomical.is_empty() { auto::face_axes(&rest.iter().copied().filter(|p| present(*p)).collect::<Vec<_>>(), axes0.map(|a| a.origin + a.r.transpose() * DVec3::Y)).or(axes0) } else { None };
+    let q = face(&axes, &rest);
+    let marks = if axes.is_some() { auto::landmarks(&q, &spread) } else { auto::Landmarks::default() };
+    let auto_jaw: Vec<usize> = if o.jaw.is_none() { auto::jaw_set(&t, &rest, axes.map_or(DMat3::IDENTITY, |a| a.r), &q, &spread, &motion, &marks).into_iter().filter(|k| !head.contains(k)).collect() } else { Vec::new() };
     let moved = (0..n).flat_map(|f| (0..m).map(move |k| (f, k))).map(|(f, k)| pt(&t.data, m, f, k).distance(rest[k])).filter(|d| d.is_finite()).fold(0.0, f64::max);
     if moved < STILL_M {
         warnings.push(format!("the recording does not move: no marker is more than {:.3} mm from its place in the rest frame {rf} (nothing for the inversion to follow)", moved * 1e3));
@@ -472,10 +540,17 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     if usable.len() < 3 {
         return Err(bad("reference_frame", format!("only {} markers are present in the reference frame {rf}; at least 3 are needed to register", usable.len())));
     }
-    let anchors: Vec<(usize, u32)> = if chosen.is_empty() && o.name_hints { usable.iter().filter_map(|&k| register::hint_node(&t0.names[k]).map(|v| (k, v))).collect() } else { Vec::new() };
-    let anchored = anchors.len() >= 4 && o.registration == Registration::LeastSquares;
+    let mut anchors: Vec<(usize, u32)> = if chosen.is_empty() { marks.pairs() } else { Vec::new() };
+    let mut anchored_by = "the data";
+    if anchors.len() < 3 && chosen.is_empty() && o.name_hints {
+        let hinted: Vec<(usize, u32)> = usable.iter().filter_map(|&k| register::hint_node(&t0.names[k]).map(|v| (k, v))).collect();
+        if hinted.len() >= 4 {
+            (anchors, anchored_by) = (hinted, "marker names");
+        }
+    }
+    let anchored = anchors.len() >= if anchored_by == "the data" { 3 } else { 4 } && o.registration == Registration::LeastSquares;
     if anchored {
-        steps.push(format!("registration anchored on {}", anchors.iter().map(|(k, v)| format!("{} → {v}", t0.names[*k])).collect::<Vec<_>>().join(", ")));
+        steps.push(format!("registration anchored on landmarks found by {anchored_by}: {}", anchors.iter().map(|(k, v)| format!("{} → {v}", t0.names[*k])).collect::<Vec<_>>().join(", ")));
     }
     let fixed: Vec<(usize, u32)> = if anchored { chosen.iter().chain(&anchors).copied().collect() } else { chosen.clone() };
     let (sim, method) = match &o.registration {
@@ -483,7 +558,13 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
             let (ka, kb) = (find(a, "registration.a")?, find(b, "registration.b")?);
             (register::two_marker(model, &rest, (a, ka, *node_a), (b, kb, *node_b))?, "two-marker")
         }
-        Registration::LeastSquares => (register::least_squares(model, &rest, &usable, if anchored { &anchors } else { &chosen }, &region), "least-squares"),
+        Registration::LeastSquares => {
+            // fitted in the face's axes (model axes up to a small rotation), then composed
+            let rot = axes.map_or(DMat3::IDENTITY, |a| a.r);
+            let rest_rot: Vec<DVec3> = rest.iter().map(|p| rot * *p).collect();
+            let s = register::least_squares(model, &rest_rot, &usable, if anchored { &anchors } else { &chosen }, anchored, &region);
+            (register::Similarity { r: s.r * rot, d: s.d, t: s.t }, "least-squares")
+        }
     };
     // correspondences, roles, targets
     let (mut correspondences, rms_mm) = correspond::assign(model, &t0.names, &rest, &sim, &region, &head, &held, &chosen, &fixed);
@@ -501,11 +582,18 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
             (correspond::absolute_targets(&rs.data, nout, m, rigid), hinge.clone(), *rigid)
         }
     };
-    let jaw_ids = finds(&o.jaw, "jaw")?;
+    let (jaw_ids, jaw_from) = match &o.jaw {
+        Some(j) => (finds(j, "jaw")?, if j.is_empty() { "none" } else { "options" }),
+        None => {
+            let from = if auto_jaw.is_empty() { "none" } else { "data" };
+            (auto_jaw, from)
+        }
+    };
     let jaw = if jaw_ids.is_empty() {
         vec![0.0; nout]
     } else {
-        steps.push(format!("jaw angle from {}", o.jaw.join(", ")));
+        let names: Vec<&str> = jaw_ids.iter().map(|&k| t0.names[k].as_str()).collect();
+        steps.push(format!("jaw angle from {}{}", names.join(", "), if jaw_from == "data" { " (found in the data: below the lips, riding with the chin)" } else { "" }));
         jaw::angles(&hinge, &rs.data, nout, m, &jaw_ids, &rest, &jaw_sim, rate_out, &mut warnings)
     };
     let jaw_deg = summary(&jaw.iter().map(|v| v.to_degrees()).collect::<Vec<_>>());
@@ -522,6 +610,18 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
         gaps,
         registration: RegistrationReport { method: method.into(), scale: sim.d.to_array(), rotation: q.to_array(), translation: sim.t.to_array(), rms_mm },
         correspondences,
+        setup: Setup {
+            head: head.iter().map(|&k| t0.names[k].clone()).collect(),
+            head_from,
+            head_rigidity_mm,
+            rest_frame: rf,
+            rest_from: if o.reference_frame.is_some() { "options" } else { "data" },
+            jaw: jaw_ids.iter().map(|&k| t0.names[k].clone()).collect(),
+            jaw_from,
+            axes,
+            landmarks: anchors.iter().map(|(k, v)| (t0.names[*k].clone(), *v)).collect(),
+            landmarks_from: if anchored { anchored_by } else { "none" },
+        },
         adapt: adapted.map(|a| a.0),
         steps,
         warnings,

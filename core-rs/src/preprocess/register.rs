@@ -105,15 +105,16 @@ pub fn fit_similarity(p: &[DVec3], q: &[DVec3], r0: DMat3, d0: DVec3) -> (DMat3,
             let my = q.iter().map(|v| v[a]).sum::<f64>() / n;
             let sxx: f64 = rp.iter().map(|v| (v[a] - mx).powi(2)).sum();
             let sxy: f64 = rp.iter().zip(q).map(|(v, u)| (v[a] - mx) * (u[a] - my)).sum();
-            // Per-axis scale bounded to ±40 % of the mean so that a flat marker cloud cannot collapse an axis.
+            // Per-axis scale bounded to 0.8 … 1.25 of the mean so that a flat marker cloud cannot collapse an axis (nearest-node fits slide along the shallow face and would squash its depth); talkers' proportions differ less.
             dd[a] = if sxx > 1e-12 { sxy / sxx } else { 1.0 };
             tt[a] = my - dd[a] * mx;
         }
         // a degenerate cloud (three markers, nearly collinear) can ask for a negative scale — a mirror
-        // image — or none: the scale stays positive, at least 0.05
-        let mean = ((dd[0] + dd[1] + dd[2]) / 3.0).abs().max(0.05);
+        // image — or none, and a few markers on a curved patch can shrink onto one node: the mean scale
+        // stays within 0.5 … 2 (adult faces differ from the default one by far less)
+        let mean = ((dd[0] + dd[1] + dd[2]) / 3.0).abs().clamp(0.5, 2.0);
         for a in 0..3 {
-            dd[a] = dd[a].clamp(0.6 * mean, 1.4 * mean);
+            dd[a] = dd[a].clamp(0.8 * mean, 1.25 * mean);
         }
         d = DVec3::from_array(dd);
         for a in 0..3 {
@@ -166,17 +167,31 @@ pub fn two_marker(model: &Model, rest: &[DVec3], (a, ka, node_a): (&str, usize, 
 }
 
 /// Least-squares registration of the rest markers `usable` (positions `rest`) to the model's epidermis.
-/// `pairs` are markers whose nodes are fixed (given or anchored by name): with ≥ 3 of them only they are
-/// fitted. Recording axes = model axes (Y up, X lateral, +Z toward the viewer) and a talker about the
+/// `pairs` are markers whose nodes are fixed: with ≥ 3 of them given by the user only they are fitted,
+/// and so are landmarks found in the data (`landmarks`) that include both mouth corners (nodes 61 and
+/// 291); landmarks without them (the midline leaves the lateral scale open) anchor the fit and every
+/// other marker takes its nearest node (each anchor counted three times). Recording
+/// axes = model axes up to a small rotation (the face's axes found in the data) and a talker about the
 /// model's size. Starts: x centred on the midline, the front-most marker 0 … 30 mm behind the face's
 /// front, the cloud's vertical centre anywhere on the face in 10 mm steps; each start is refined by
-/// nearest-node least squares and the one with the smallest RMS kept. Then, without fixed pairs, the
-/// markers on the moving skin (`region`) alone are refitted: the mouth and chin matter more than the
-/// brows, and talkers' proportions differ between the upper and lower face.
-pub fn least_squares(model: &Model, rest: &[DVec3], usable: &[usize], pairs: &[(usize, u32)], region: &[bool]) -> Similarity {
+/// nearest-node least squares and the one with the smallest RMS kept. Then, without user pairs, the
+/// markers on the moving skin (`region`) alone (and the anchors) are refitted: the mouth and chin
+/// matter more than the brows, and talkers' proportions differ between the upper and lower face.
+pub fn least_squares(model: &Model, rest: &[DVec3], usable: &[usize], pairs: &[(usize, u32)], landmarks: bool, region: &[bool]) -> Similarity {
     let (lo, hi) = bbox(usable.iter().map(|&k| rest[k]));
     let (flo, fhi) = bbox((0..model.ns).map(|v| model.rest[v]));
-    let fit_set: Vec<usize> = if pairs.len() >= 3 { pairs.iter().map(|c| c.0).collect() } else { usable.to_vec() };
+    // both corners with the midline fix every axis: the anchors alone are fitted, as a user's pairs
+    let user = pairs.len() >= 3 && (!landmarks || [61, 291].iter().all(|n| pairs.iter().any(|p| p.1 == *n)));
+    let anchored = pairs.len() >= 3;
+    let only_pairs: Vec<usize> = pairs.iter().map(|c| c.0).collect();
+    let with_anchors = |set: &[usize]| -> Vec<usize> {
+        let mut v: Vec<usize> = set.iter().copied().filter(|k| !only_pairs.contains(k)).collect();
+        for _ in 0..3 {
+            v.extend(&only_pairs);
+        }
+        v
+    };
+    let fit_set: Vec<usize> = if user { only_pairs.clone() } else if anchored { with_anchors(usable) } else { usable.to_vec() };
     let icp = |fit_set: &[usize], mut r: DMat3, mut d: DVec3, mut tr: DVec3, iters: usize| {
         let p: Vec<DVec3> = fit_set.iter().map(|&k| rest[k]).collect();
         for _ in 0..iters {
@@ -193,23 +208,30 @@ pub fn least_squares(model: &Model, rest: &[DVec3], usable: &[usize], pairs: &[(
         (r, d, tr, e)
     };
     let mut best = (DMat3::IDENTITY, DVec3::ONE, DVec3::ZERO, f64::INFINITY);
-    let cy = (lo.y + hi.y) * 0.5;
-    let mut y = flo.y;
-    while y <= fhi.y + 1e-9 {
-        for dz in [0.0, -0.01, -0.02, -0.03] {
-            let t0 = DVec3::new(-(lo.x + hi.x) * 0.5, y - cy, fhi.z + dz - hi.z);
-            let c = icp(&fit_set, DMat3::IDENTITY, DVec3::ONE, t0, if pairs.len() >= 3 { 1 } else { 4 });
-            if c.3 < best.3 {
-                best = c;
+    if anchored {
+        // the anchors alone place the face; then the others join
+        let c = icp(&only_pairs, DMat3::IDENTITY, DVec3::ONE, DVec3::ZERO, 12);
+        best = if user { c } else { icp(&fit_set, c.0, c.1, c.2, 1) };
+    } else {
+        let cy = (lo.y + hi.y) * 0.5;
+        let mut y = flo.y;
+        while y <= fhi.y + 1e-9 {
+            for dz in [0.0, -0.01, -0.02, -0.03] {
+                let t0 = DVec3::new(-(lo.x + hi.x) * 0.5, y - cy, fhi.z + dz - hi.z);
+                let c = icp(&fit_set, DMat3::IDENTITY, DVec3::ONE, t0, 4);
+                if c.3 < best.3 {
+                    best = c;
+                }
             }
+            y += 0.01;
         }
-        y += 0.01;
     }
     let (mut r, mut d, mut tr, _) = icp(&fit_set, best.0, best.1, best.2, 12);
-    if pairs.len() < 3 {
-        let lower: Vec<usize> = fit_set.iter().copied().filter(|&k| region[nearest_node(model, apply(r, d, tr, rest[k])).0 as usize]).collect();
+    if !user {
+        let lower: Vec<usize> = usable.iter().copied().filter(|&k| region[nearest_node(model, apply(r, d, tr, rest[k])).0 as usize]).collect();
         if lower.len() >= 4 {
-            (r, d, tr, _) = icp(&lower, r, d, tr, 12);
+            let set = if anchored { with_anchors(&lower) } else { lower };
+            (r, d, tr, _) = icp(&set, r, d, tr, 12);
         }
     }
     Similarity { r, d, t: tr }

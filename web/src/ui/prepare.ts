@@ -22,6 +22,18 @@ export interface PrepReport {
   gaps: { marker: string; first: number; length: number; filled: boolean }[];
   registration: { method: string; scale: number[]; rms_mm: number };
   correspondences: { marker: number; name: string; node: number; distance_mm: number; role: Role }[];
+  /** What the core chose (`data`: found in the recording; `options`: given; `none`). */
+  setup: {
+    head: string[];
+    head_from: string;
+    head_rigidity_mm: number | null;
+    rest_frame: number;
+    rest_from: string;
+    jaw: string[];
+    jaw_from: string;
+    landmarks: [string, number][];
+    landmarks_from: string;
+  };
 }
 
 const plots: { head: Plot | null } = { head: null };
@@ -29,9 +41,11 @@ const plots: { head: Plot | null } = { head: null };
 function prepareOptions(): Record<string, unknown> {
   const multi = (id: string) => Array.from(($(id) as HTMLSelectElement).selectedOptions).map((o) => o.value);
   const lp = ($('lowpass') as HTMLInputElement).value;
+  // none chosen: the core finds the head and jaw markers (and the rest frame) in the data
+  const pick = (id: string) => (multi(id).length ? multi(id) : null);
   const o: Record<string, unknown> = {
-    head: multi('head'),
-    jaw: multi('jaw'),
+    head: pick('head'),
+    jaw: pick('jaw'),
     held_out: multi('held'),
     frame_range: [num('first'), num('last')],
     fill_gaps: num('fill'),
@@ -54,6 +68,21 @@ export function runPrepare(options: Record<string, unknown> | null) {
 }
 $('prepare').addEventListener('click', () => runPrepare(null));
 
+/** What the core chose, and the form set to it, so that changing one choice keeps the others. */
+function setupView(s: PrepReport['setup']) {
+  const from = (f: string) => (f === 'data' ? ' (found in the data)' : f === 'options' ? ' (as chosen)' : '');
+  for (const [id, names] of [['head', s.head], ['jaw', s.jaw]] as const) {
+    for (const o of Array.from(($(id) as HTMLSelectElement).options)) o.selected = names.includes(o.value);
+  }
+  return el(
+    'div',
+    { id: 'setup-chosen', class: 'hint' },
+    el('p', {}, `head: ${s.head.length ? s.head.join(', ') : 'none'}${from(s.head_from)}${s.head_rigidity_mm != null ? `, distances within ${fmt(s.head_rigidity_mm)} mm` : ''}`),
+    el('p', {}, `rest frame: ${s.rest_frame}${from(s.rest_from)}; jaw: ${s.jaw.length ? s.jaw.join(', ') : 'none'}${from(s.jaw_from)}`),
+    s.landmarks.length ? el('p', {}, `landmarks: ${s.landmarks.map(([m, n]) => `${m} → ${n}`).join(', ')}`) : el('p', {}, 'no landmarks found: registered by nearest nodes'),
+  );
+}
+
 /** The worker prepared the recording: show the report, load the targets, clear what followed. */
 export function onPrepared(reportJson: string, targets: Float32Array, markers: number, nFrames: number, jaw: Float64Array) {
   const r = JSON.parse(reportJson) as PrepReport;
@@ -65,6 +94,7 @@ export function onPrepared(reportJson: string, targets: Float32Array, markers: n
   S.result = null;
   $('prepare-report').replaceChildren(
     el('ol', { class: 'steps' }, ...r.steps.map((s) => el('li', {}, s))),
+    setupView(r.setup),
     r.head_residual_mm_per_frame.length ? el('p', {}, `head-fit residual: median ${fmt(r.head_residual.median)} mm, 95 % ${fmt(r.head_residual.p95)} mm, max ${fmt(r.head_residual.max)} mm`) : el('p', { class: 'hint' }, 'no head-motion correction (choose ≥ 3 head markers)'),
     el('p', {}, `jaw: ${fmt(r.jaw_deg.min, 1)}° … ${fmt(r.jaw_deg.max, 1)}°; gaps: ${r.gaps.length}`),
     ...r.warnings.map((w) => el('p', { class: 'warn' }, `⚠ ${w}`)),

@@ -81,16 +81,15 @@ export function onImported(summaryJson: string, name: string, restore: Record<st
     ]),
     ...s.warnings.map((w) => el('p', { class: 'warn' }, `⚠ ${w}`)),
   );
-  // the prepare form: marker lists, with suggestions from the names
-  const fill = (id: string, pick: (n: string) => boolean) => {
+  // the prepare form: marker lists, nothing chosen — the core finds the head and jaw markers in the data
+  // (never from the names) and the report selects what it chose
+  const fill = (id: string) => {
     const sel = $(id) as HTMLSelectElement;
-    sel.replaceChildren(...s.names.map((n) => el('option', { value: n, selected: pick(n) }, n)));
+    sel.replaceChildren(...s.names.map((n) => el('option', { value: n }, n)));
   };
-  const headish = (n: string) => /^(forehead|fore_?head|head|glabella|nasion|nosetop|nose_?bridge|ear|temple|hd)/i.test(n.replace(/[ .-]/g, '_'));
-  const heads = s.names.filter(headish);
-  fill('head', (n) => heads.length >= 3 && headish(n));
-  fill('jaw', (n) => /^chin$|^chin_?[lr]1$|^menton$|^pogonion$/i.test(n));
-  fill('held', () => false);
+  fill('head');
+  fill('jaw');
+  fill('held');
   ($('first') as HTMLInputElement).value = '0';
   ($('last') as HTMLInputElement).value = String(s.frames - 1);
   ($('last') as HTMLInputElement).max = String(s.frames - 1);

@@ -43,10 +43,11 @@ pub struct PrepareArgs {
     /// `PrepareOptions` as JSON; the flags below override its fields.
     #[arg(long, value_name = "FILE.json")]
     pub options: Option<PathBuf>,
-    /// Head markers (≥ 3) for head-motion correction.
+    /// Head markers (≥ 3) for head-motion correction; `none` for no correction (default: found in the
+    /// data, the largest rigid set of the upper face).
     #[arg(long, value_delimiter = ',', value_name = "A,B,C")]
     pub head: Vec<String>,
-    /// Jaw markers for the jaw angle.
+    /// Jaw markers for the jaw angle; `none` keeps the jaw at rest (default: found in the data).
     #[arg(long, value_delimiter = ',', value_name = "A,B")]
     pub jaw: Vec<String>,
     /// Markers compared but not fitted.
@@ -67,8 +68,8 @@ pub struct PrepareArgs {
     /// Frames kept, 0-based and inclusive, in the file's frames.
     #[arg(long, value_name = "FIRST:LAST")]
     pub range: Option<String>,
-    /// The rest (reference) frame, 0-based.
-    #[arg(long, value_name = "N")]
+    /// The rest (reference) frame, 0-based (default: the most neutral frame, found in the data).
+    #[arg(long, visible_alias = "rest-frame", value_name = "N")]
     pub reference_frame: Option<usize>,
     /// Scale of the motion about the rest frame.
     #[arg(long, allow_negative_numbers = true, value_name = "X")]

@@ -154,7 +154,29 @@ pub fn invert_report(path: &str, study: &Study, secs: f64) -> Result<serde_json:
     let adapt = p.adapt.as_ref().map(|a| serde_json::json!({"landmarks": a.config.landmarks.len(), "rest_residual_mm": a.rest_residual_mm, "held_out_rest_residual_mm": a.held_out_rest_residual_mm}));
     Ok(serde_json::json!({"file": path, "frames": done, "total_frames": study.frames(), "seconds": secs,
         "frames_per_second": done as f64 / secs.max(1e-9), "evals_per_frame": inv.result.evals as f64 / done.max(1) as f64, "stopped": inv.result.stopped,
-        "evaluation": ev, "preparation": {"steps": p.steps, "registration": p.registration, "adapt": adapt, "head_residual": p.head_residual, "jaw_deg": p.jaw_deg, "warnings": p.warnings}}))
+        "evaluation": ev, "preparation": {"setup": p.setup, "steps": p.steps, "registration": p.registration, "adapt": adapt, "head_residual": p.head_residual, "jaw_deg": p.jaw_deg, "warnings": p.warnings}}))
+}
+
+/// What the preparation chose, for a user to check and correct (each line names the option).
+fn print_setup(p: &facedyn_core::preprocess::Prepared) {
+    let s = &p.setup;
+    let from = |f: &str| if f == "data" { " (found in the data)" } else { "" };
+    println!("  chosen (override with the option named):");
+    if s.head.is_empty() {
+        println!("    --head       none: no head-motion correction");
+    } else {
+        println!("    --head       {}{}{}", s.head.join(","), from(s.head_from), s.head_rigidity_mm.map(|r| format!(", distances within {r:.2} mm")).unwrap_or_default());
+    }
+    println!("    --rest-frame {}{}", s.rest_frame, from(s.rest_from));
+    println!("    --jaw        {}{}", if s.jaw.is_empty() { "none: the jaw at rest".to_string() } else { s.jaw.join(",") }, from(s.jaw_from));
+    if let Some(a) = &s.axes {
+        println!("    face axes    up ({:.2}, {:.2}, {:.2}), forward ({:.2}, {:.2}, {:.2}) in the file's axes (mirror residual {:.1} mm; up's sign from the {})", a.up[0], a.up[1], a.up[2], a.forward[0], a.forward[1], a.forward[2], a.mirror_residual_mm, if a.up_from == "lab-axis" { "lab's vertical axis" } else { "head markers' side" });
+    }
+    if !s.landmarks.is_empty() {
+        println!("    landmarks    {} ({})", s.landmarks.iter().map(|(m, n)| format!("{m}→{n}")).collect::<Vec<_>>().join(", "), s.landmarks_from);
+    }
+    let tracked: Vec<String> = p.correspondences.iter().filter(|c| c.role == facedyn_core::preprocess::Role::Tracked).map(|c| format!("{}:{} ({:.1} mm)", c.name, c.node, c.distance_mm)).collect();
+    println!("    --track      {}", if tracked.is_empty() { "none".to_string() } else { tracked.join(",") });
 }
 
 /// `invert`.
@@ -184,6 +206,7 @@ pub fn invert(c: &Common, r: &ReadArgs, a: &PrepareArgs, ia: &InvertArgs) -> Res
     let (done, total) = (inv.result.commands.len(), study.frames());
     let evals_per_frame = inv.result.evals as f64 / done.max(1) as f64;
     println!("{path}: {done} of {total} frames inverted in {secs:.1} s ({:.1} frames/s), {evals_per_frame:.1} evals/frame", done as f64 / secs);
+    print_setup(study.prepared().ok_or("no preparation")?);
     if let Some(s) = &inv.result.stopped {
         println!("  stopped: {s}");
     }

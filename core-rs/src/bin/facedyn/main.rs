@@ -53,10 +53,14 @@ pub fn prepare_options(a: &PrepareArgs) -> Result<PrepareOptions, Fail> {
         Some(p) => read_json(p)?,
         None => Default::default(),
     };
-    for (v, field) in [(&a.head, &mut o.head), (&a.jaw, &mut o.jaw), (&a.held_out, &mut o.held_out)] {
+    // `--head none` / `--jaw none`: no head correction, the jaw at rest (absent: found in the data)
+    for (v, field) in [(&a.head, &mut o.head), (&a.jaw, &mut o.jaw)] {
         if !v.is_empty() {
-            *field = v.clone();
+            *field = Some(if v.len() == 1 && v[0] == "none" { Vec::new() } else { v.clone() });
         }
+    }
+    if !a.held_out.is_empty() {
+        o.held_out = a.held_out.clone();
     }
     for pair in &a.track {
         let (m, n) = pair.rsplit_once(':').ok_or_else(|| format!("--track: `{pair}` should be MARKER:NODE"))?;
@@ -71,7 +75,7 @@ pub fn prepare_options(a: &PrepareArgs) -> Result<PrepareOptions, Fail> {
     o.rate_hz = a.rate.or(o.rate_hz);
     o.fill_gaps = a.fill_gaps.unwrap_or(o.fill_gaps);
     o.lowpass_hz = a.lowpass.or(o.lowpass_hz);
-    o.reference_frame = a.reference_frame.unwrap_or(o.reference_frame);
+    o.reference_frame = a.reference_frame.or(o.reference_frame);
     o.amplitude = a.amplitude.unwrap_or(o.amplitude);
     o.time_scale = a.time_scale.unwrap_or(o.time_scale);
     o.adapt |= a.adapt;
