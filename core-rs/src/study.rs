@@ -7,13 +7,14 @@
 //!
 //! ```
 //! use facedyn_core::study::Study;
-//! use facedyn_core::inversion::track::InversionOptions;
+//! use facedyn_core::inversion::track::{Constraint, InversionOptions, Solver};
 //! use facedyn_core::ModelConfig;
 //!
 //! let mut study = Study::new(&ModelConfig::default())?;
 //! study.load_experiment1()?; // the paper's synthetic recording: 36 frames, 11 tracked markers
 //! study.truncate(4)?;        // keep the doctest short
-//! study.start_inversion(&InversionOptions::default())?;
+//! // synthetic data made by the model: the paper's unregularised cost (`default()` is for recordings)
+//! study.start_inversion(&InversionOptions::new(Solver::GaussNewton, Constraint::Bounds))?;
 //! while let Some(frame) = study.step()? {
 //!     assert!(frame.rms_mm < 0.01, "frame {}: {} mm", frame.frame, frame.rms_mm);
 //! }

@@ -4,7 +4,7 @@
 //! they are identifiable).
 mod common;
 use facedyn_core::config::AdaptConfig;
-use facedyn_core::inversion::track::InversionOptions;
+use facedyn_core::inversion::track::{Constraint, InversionOptions, Solver};
 use facedyn_core::io::{Format, Trajectory, Units};
 use facedyn_core::preprocess::PrepareOptions;
 use facedyn_core::{metrics, Model, ModelConfig, Study, NC};
@@ -63,7 +63,8 @@ fn a_warped_talker_is_recovered_and_so_are_its_commands() {
     let generic_rms = ((0..ns).map(|v| generic.rest[v].distance_squared(talker.rest[v])).sum::<f64>() / ns as f64).sqrt() * 1e3;
     assert!(rms < 0.2 * generic_rms, "adapted {rms:.2} mm vs the default face {generic_rms:.2} mm from the talker");
     // its commands come back
-    study.start_inversion(&InversionOptions::default()).unwrap();
+    // made by the model itself: exactly identifiable, so the paper's unregularised cost
+    study.start_inversion(&InversionOptions::new(Solver::GaussNewton, Constraint::Bounds)).unwrap();
     study.run(&mut |_| true).unwrap();
     let inv = study.commands();
     assert_eq!(inv.len(), frames + 1);

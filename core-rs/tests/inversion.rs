@@ -85,7 +85,7 @@ fn a_study_snapshot_round_trips_through_json() {
     let mut s = facedyn_core::Study::new(&ModelConfig::default()).unwrap();
     s.load_experiment1().unwrap();
     s.truncate(10).unwrap();
-    s.start_inversion(&InversionOptions::default()).unwrap();
+    s.start_inversion(&InversionOptions::new(Solver::GaussNewton, Constraint::Bounds)).unwrap();
     for _ in 0..6 {
         s.step().unwrap();
     }

@@ -80,8 +80,13 @@ pub struct InversionOptions {
     pub upper: f64,
     /// Weight of Σ u² (activation size), m². Default 0. Bounds: ≥ 0.
     pub w_size: f64,
-    /// Weight of Σ (u − u_prev)² (change from the previous frame), m². Default 0. Bounds: ≥ 0.
+    /// Weight of Σ (u − u_prev)² (change from the previous frame), m². Default 1e-7
+    /// ([`REAL_W_CHANGE`]; 0 in [`InversionOptions::new`], the paper's cost). Bounds: ≥ 0.
     pub w_change: f64,
+    /// Weight of Σ (u − 2 u_prev + u_prev2)² (the commands' second difference: a discrete
+    /// minimum-acceleration cost, after the paper's section V suggestion of minimum-jerk costs), m².
+    /// Default 0. Bounds: ≥ 0.
+    pub w_accel: f64,
     /// Powell's fractional tolerance on a sweep's cost decrease (NR ftol). Default 1e-8. Bounds: (0, 1).
     pub powell_ftol: f64,
     /// Powell's fractional line-search tolerance. Default 1e-6, not NR linmin's 2e-4: on Experiment 1,
@@ -108,14 +113,23 @@ pub struct InversionOptions {
     pub divergence_command: f64,
 }
 
+/// The default for recordings: Gauss-Newton in the box [0, 1] with `w_change` = [`REAL_W_CHANGE`].
 impl Default for InversionOptions {
     fn default() -> Self {
-        InversionOptions::new(Solver::GaussNewton, Constraint::Bounds)
+        InversionOptions { w_change: REAL_W_CHANGE, ..InversionOptions::new(Solver::GaussNewton, Constraint::Bounds) }
     }
 }
 
+/// The default `w_change` (m²) for recordings, chosen by held-out error on the four AnimFace takes
+/// (README, "Regularisation"): 0 → mean held-out RMS 2.97 mm and ρ 0.69; 1e-7 → 2.86 mm and 0.79 (the
+/// best of 0, 1e-7, 1e-6, 1e-5 and of `w_accel` 1e-7 … 1e-5); commands then follow the data instead of
+/// jumping between the bounds. Synthetic data made by the model itself (Experiment 1) are exactly
+/// identifiable and use the paper's unregularised cost ([`InversionOptions::new`]).
+pub const REAL_W_CHANGE: f64 = 1e-7;
+
 impl InversionOptions {
-    /// Defaults for a solver and constraint.
+    /// The paper's cost for a solver and constraint: no regularisation (`w_size` = `w_change` =
+    /// `w_accel` = 0) — what Experiment 1 uses.
     pub fn new(solver: Solver, constraint: Constraint) -> Self {
         InversionOptions {
             solver,
@@ -124,6 +138,7 @@ impl InversionOptions {
             upper: 1.0,
             w_size: 0.0,
             w_change: 0.0,
+            w_accel: 0.0,
             powell_ftol: 1e-8,
             powell_line_tol: 1e-6,
             max_evals_per_frame: None,
@@ -155,6 +170,7 @@ impl InversionOptions {
         field("lower", self.lower.is_finite() && self.upper.is_finite() && self.lower <= self.upper, format!("lower {} must be finite and ≤ upper {}", self.lower, self.upper))?;
         field("w_size", self.w_size >= 0.0 && self.w_size.is_finite(), format!("{}: must be a finite weight ≥ 0", self.w_size))?;
         field("w_change", self.w_change >= 0.0 && self.w_change.is_finite(), format!("{}: must be a finite weight ≥ 0", self.w_change))?;
+        field("w_accel", self.w_accel >= 0.0 && self.w_accel.is_finite(), format!("{}: must be a finite weight ≥ 0", self.w_accel))?;
         field("powell_ftol", self.powell_ftol > 0.0 && self.powell_ftol < 1.0, format!("{}: must be in (0, 1)", self.powell_ftol))?;
         field("powell_line_tol", self.powell_line_tol > 0.0 && self.powell_line_tol < 0.1, format!("{}: must be in (0, 0.1)", self.powell_line_tol))?;
         field("max_evals_per_frame", (1..=1_000_000).contains(&self.max_evals()), format!("{}: must be 1 … 1000000", self.max_evals()))?;
@@ -270,6 +286,7 @@ struct FrameProblem<'a> {
     target: &'a [DVec3],
     jaw: f64,
     prev: [f64; NC],
+    prev2: [f64; NC],
     opt: &'a InversionOptions,
     sims: usize,
 }
@@ -298,6 +315,10 @@ impl Residuals for FrameProblem<'_> {
         if self.opt.w_change > 0.0 {
             let s = self.opt.w_change.sqrt();
             r.extend(u.iter().zip(&self.prev).map(|(v, p)| s * (v - p)));
+        }
+        if self.opt.w_accel > 0.0 {
+            let s = self.opt.w_accel.sqrt();
+            r.extend(u.iter().zip(self.prev.iter().zip(&self.prev2)).map(|(v, (p, q))| s * (v - 2.0 * p + q)));
         }
         true
     }
@@ -431,7 +452,9 @@ impl Inversion {
         let k = self.result.commands.len();
         let (opt, lo, hi) = (&self.opt, self.opt.lower, self.opt.upper);
         let mut u = self.u;
-        let mut fp = FrameProblem { model, ws: &mut self.ws, start: &self.cur, trial: &mut self.trial, best: &mut self.best, nodes: &self.nodes, target, jaw, prev: u, opt, sims: 0 };
+        // the frame before the previous one (the previous one again at the start: no acceleration)
+        let prev2 = if k >= 2 { self.result.commands[k - 2] } else { u };
+        let mut fp = FrameProblem { model, ws: &mut self.ws, start: &self.cur, trial: &mut self.trial, best: &mut self.best, nodes: &self.nodes, target, jaw, prev: u, prev2, opt, sims: 0 };
         let n_present = fp.present();
         let n3 = 3 * n_present;
         let iters;

@@ -37,6 +37,8 @@ export function onDemo(e: Extract<Event, { type: 'demo' }>) {
   renderCorrespondences();
   setResultsEmpty();
   ($('invert') as HTMLButtonElement).disabled = false;
+  // the synthetic demo is exactly identifiable: the paper's unregularised cost
+  ($('w-change') as HTMLInputElement).value = '0';
   startInversion(null);
 }
 

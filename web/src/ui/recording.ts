@@ -90,6 +90,9 @@ export function onImported(summaryJson: string, name: string, restore: Record<st
   fill('head');
   fill('jaw');
   fill('held');
+  // a recording: the regularisation chosen by held-out error (the demo sets 0; a restored session
+  // keeps its own)
+  if (!restore) ($('w-change') as HTMLInputElement).value = '0.0000001';
   ($('first') as HTMLInputElement).value = '0';
   ($('last') as HTMLInputElement).value = String(s.frames - 1);
   ($('last') as HTMLInputElement).max = String(s.frames - 1);

@@ -104,6 +104,9 @@ pub struct InvertArgs {
     /// Weight of Σ (u − u_prev)² (m²).
     #[arg(long, allow_negative_numbers = true, value_name = "W")]
     pub w_change: Option<f64>,
+    /// Weight of Σ (u − 2 u_prev + u_prev2)² (m²): smooth commands.
+    #[arg(long, allow_negative_numbers = true, value_name = "W")]
+    pub w_accel: Option<f64>,
     /// Evaluation budget per frame.
     #[arg(long, value_name = "N")]
     pub max_evals: Option<usize>,

@@ -222,6 +222,7 @@ pub fn as_flags(c: &Common, a: &PrepareArgs, ia: &InvertArgs) -> Vec<String> {
     put("constraint", ia.constraint.clone());
     put("w-size", ia.w_size.map(|x| x.to_string()));
     put("w-change", ia.w_change.map(|x| x.to_string()));
+    put("w-accel", ia.w_accel.map(|x| x.to_string()));
     put("max-evals", ia.max_evals.map(|x| x.to_string()));
     put("ftol", ia.ftol.map(|x| x.to_string()));
     put("line-tol", ia.line_tol.map(|x| x.to_string()));

@@ -56,7 +56,8 @@ pub fn simulate(c: &Common, frames: usize, seed: u64) -> Result<(), Fail> {
 /// `experiment1`.
 pub fn experiment1(c: &Common, a: &InvertArgs, frames: usize) -> Result<(), Fail> {
     // the paper's first analysis: Powell unconstrained; Gauss-Newton in the box
-    let opt = inversion_options(a, |s| if s == Solver::Powell { Constraint::None } else { Constraint::Bounds })?;
+    // (the paper's unregularised cost: the synthetic data are exactly identifiable)
+    let opt = crate::inversion_options_from(a, |s| if s == Solver::Powell { Constraint::None } else { Constraint::Bounds }, facedyn_core::inversion::track::InversionOptions::new(Solver::GaussNewton, Constraint::Bounds))?;
     if !(3..=36).contains(&frames) {
         return Err("--frames: 3 to 36".into());
     }

@@ -86,9 +86,14 @@ pub fn prepare_options(a: &PrepareArgs) -> Result<PrepareOptions, Fail> {
 
 /// Inversion options from the flags; `constraint` is the default constraint for the chosen solver.
 pub fn inversion_options(a: &InvertArgs, constraint: impl Fn(Solver) -> Constraint) -> Result<InversionOptions, Fail> {
+    inversion_options_from(a, constraint, InversionOptions::default())
+}
+
+/// As [`inversion_options`], from `base` when no options file is given (Experiment 1: the paper's cost).
+pub fn inversion_options_from(a: &InvertArgs, constraint: impl Fn(Solver) -> Constraint, base: InversionOptions) -> Result<InversionOptions, Fail> {
     let mut o: InversionOptions = match &a.inversion_options {
         Some(p) => read_json(p)?,
-        None => InversionOptions::default(),
+        None => base,
     };
     if let Some(s) = &a.solver {
         o.solver = Solver::parse(s).map_err(|e| format!("--solver: {e}"))?;
@@ -99,6 +104,7 @@ pub fn inversion_options(a: &InvertArgs, constraint: impl Fn(Solver) -> Constrai
     }
     o.w_size = a.w_size.unwrap_or(o.w_size);
     o.w_change = a.w_change.unwrap_or(o.w_change);
+    o.w_accel = a.w_accel.unwrap_or(o.w_accel);
     o.max_evals_per_frame = a.max_evals.or(o.max_evals_per_frame);
     o.powell_ftol = a.ftol.unwrap_or(o.powell_ftol);
     o.powell_line_tol = a.line_tol.unwrap_or(o.powell_line_tol);
