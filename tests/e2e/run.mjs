@@ -145,6 +145,11 @@ try {
     const names = await page.$$eval('#corr tbody tr td:first-child', (s) => s.map((x) => x.textContent));
     const tracked = names.filter((n, i) => roles[i] === 'tracked');
     assert(['Mouth_Up', 'Mouth_Down', 'Mouth_Lend', 'Mouth_Rend', 'Chin'].every((n) => tracked.includes(n)), `tracked: ${tracked}`);
+    // the filter box: words of the name and role, all of them
+    await page.fill('#corr-filter', 'mouth tracked');
+    const shown = await page.$$eval('#corr tbody tr:not([hidden]) td:first-child', (s) => s.map((x) => x.textContent));
+    assert(shown.length > 0 && shown.every((n) => /^Mouth/.test(n) && tracked.includes(n)), `filtered: ${shown}`);
+    await page.fill('#corr-filter', '');
     const t0 = Date.now();
     await page.click('#invert');
     await page.waitForFunction(() => Number(document.body.dataset.progressDone ?? 0) >= 20, null, { timeout: 60000 });

@@ -83,7 +83,21 @@ export function renderCorrespondences() {
   const t = table(['marker', 'role', 'node', 'mm', '', ''], rows, 'data corr');
   t.querySelectorAll('tbody tr').forEach((tr, k) => tr.classList.toggle('sel', k === S.selected));
   $('corr').replaceChildren(t);
+  applyFilter();
 }
+
+/** Hides the rows whose marker name and role do not contain the filter's words (all of them). */
+function applyFilter() {
+  const words = ($('corr-filter') as HTMLInputElement).value.toLowerCase().split(/\s+/).filter(Boolean);
+  const names = S.prep?.names ?? [];
+  $('corr')
+    .querySelectorAll('tbody tr')
+    .forEach((tr, k) => {
+      const text = `${names[k] ?? ''} ${S.roles[k] ?? ''}`.toLowerCase();
+      (tr as HTMLElement).hidden = !words.every((w) => text.includes(w));
+    });
+}
+$('corr-filter').addEventListener('input', applyFilter);
 
 viewer.onPick((v) => {
   if (!S.prep || S.selected < 0 || !S.info) return;
