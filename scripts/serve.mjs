@@ -25,7 +25,11 @@ export function startServer(p = port, quiet = false) {
       }
       if ((await stat(path).catch(() => null))?.isDirectory()) path = join(path, 'index.html');
       const body = await readFile(path);
-      res.writeHead(200, { 'content-type': types[extname(path)] ?? 'application/octet-stream', 'cache-control': 'no-cache' });
+      const headers = { 'content-type': types[extname(path)] ?? 'application/octet-stream', 'cache-control': 'no-cache' };
+      // pages may not be framed by other sites, except the embeddable player (frame-ancestors cannot be
+      // set by a <meta> CSP: it is a header)
+      if (extname(path) === '.html') headers['content-security-policy'] = path.endsWith(`${sep}embed.html`) ? 'frame-ancestors *' : "frame-ancestors 'self'";
+      res.writeHead(200, headers);
       res.end(body);
     } catch {
       res.writeHead(404, { 'content-type': 'text/plain' }).end('not found');

@@ -5,7 +5,7 @@ export default defineConfig({
   root: __dirname,
   base: './',
   publicDir: '../public',
-  build: { outDir: '../dist', emptyOutDir: true, target: 'es2022', chunkSizeWarningLimit: 800 },
+  build: { outDir: '../dist', emptyOutDir: true, target: 'es2022', chunkSizeWarningLimit: 800, rollupOptions: { input: { main: `${__dirname}/index.html`, embed: `${__dirname}/embed.html` } } },
   worker: { format: 'es' },
   server: { port: 5173 },
 });

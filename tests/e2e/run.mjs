@@ -30,6 +30,7 @@ const browser = await chromium.launch({
   args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
 });
 const problems = [];
+const shared = { link: '' };
 try {
   const context = await browser.newContext({ viewport: { width: 1280, height: 800 } });
   const page = await context.newPage();
@@ -191,6 +192,7 @@ try {
     await page.click('#copy-link');
     await page.waitForFunction(() => !!document.body.dataset.link, null, { timeout: 5000 });
     const link = await page.evaluate(() => document.body.dataset.link);
+    shared.link = link;
     const a = await page.evaluate(() => window.facedynPositionsAt(150));
     const ctx2 = await browser.newContext({ viewport: { width: 1000, height: 700 }, acceptDownloads: true });
     const p2 = await ctx2.newPage();
@@ -212,6 +214,51 @@ try {
     assert(/\.webm$/.test(dl.suggestedFilename()) && size > 10000, `video ${dl.suggestedFilename()} ${size} bytes`);
     console.log(`    video: ${dl.suggestedFilename()}, ${(size / 1024).toFixed(0)} KB for 5 s`);
     await ctx2.close();
+  });
+
+  await check('the embeddable player, framed by a page of another origin, speaks Player.js: ready, getDuration, play to ended', async () => {
+    assert(shared.link.includes('#s='), 'no stimulus link from the check before');
+    const embedUrl = `${url}embed.html${shared.link.slice(shared.link.indexOf('#'))}`;
+    // the parent: another origin (another port), a few lines of the Player.js player side
+    const parentHtml = `<!doctype html><body><iframe id="f" src="${embedUrl}" width="320" height="240"></iframe><script>
+      window.log = [];
+      const f = document.getElementById('f');
+      const call = (method, value, listener) => f.contentWindow.postMessage(JSON.stringify({ context: 'player.js', method, value, listener }), '*');
+      window.addEventListener('message', (e) => { try { window.log.push(JSON.parse(e.data)); } catch { window.log.push({ bad: String(e.data) }); } });
+      f.addEventListener('load', () => { for (const ev of ['ready', 'play', 'ended']) call('addEventListener', ev, ev); });
+      window.call = call;
+    </script></body>`;
+    const { createServer } = await import('node:http');
+    const other = createServer((req, res) => res.writeHead(200, { 'content-type': 'text/html' }).end(parentHtml));
+    await new Promise((r) => other.listen(0, '127.0.0.1', r));
+    try {
+      const pp = await context.newPage();
+      pp.on('pageerror', (e) => problems.push(`page error (embed parent): ${e.message}`));
+      await pp.goto(`http://localhost:${other.address().port}/`);
+      const events = (name) => pp.evaluate((n) => window.log.filter((m) => m.event === n), name);
+      await pp.waitForFunction(() => window.log.some((m) => m.event === 'ready'), null, { timeout: 30000 });
+      const ready = (await events('ready'))[0];
+      assert(ready.context === 'player.js' && ready.value.methods.includes('getDuration'), JSON.stringify(ready));
+      // malformed calls are ignored: no answer, no error
+      await pp.evaluate(() => { window.call('getDuration', undefined, 7); window.call('nope'); window.call('setCurrentTime', 'x'); });
+      await pp.waitForFunction(() => window.log.some((m) => m.event === 'getDuration'), null, { timeout: 5000 });
+      const d = (await events('getDuration'))[0];
+      assert(Math.abs(d.value - 5) < 1e-9 && d.listener === 7, `getDuration answered ${JSON.stringify(d)} (the stimulus is 300 frames at 60 Hz)`);
+      await pp.evaluate(() => window.call('play'));
+      await pp.waitForFunction(() => window.log.some((m) => m.event === 'ended'), null, { timeout: 60000 });
+      assert((await events('play')).length === 1, 'one play event');
+      await pp.evaluate(() => window.call('getCurrentTime', undefined, 't'));
+      await pp.waitForFunction(() => window.log.some((m) => m.event === 'getCurrentTime'), null, { timeout: 5000 });
+      const t = (await events('getCurrentTime'))[0];
+      assert(t.value > 4.9, `at the end the time is ${t.value} s`);
+      const frame = pp.frames().find((f) => f.url().includes('embed.html'));
+      const shown = await frame.evaluate(() => [document.body.dataset.playerReady, document.body.dataset.playerEnded]);
+      assert(shown[0] === '300' && shown[1] === '1', `embed dataset ${shown}`);
+      console.log(`    embedded player: ready with ${shown[0]} frames, getDuration ${d.value} s, played to ended (time ${t.value.toFixed(3)} s)`);
+      await pp.close();
+    } finally {
+      other.close();
+    }
   });
 
   await check('a tampered link gets a clear message and the app still starts', async () => {

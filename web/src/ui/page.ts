@@ -3,7 +3,7 @@
 // played frame).
 import { createViewer } from '../viewer/viewer';
 import { el } from './dom';
-import { PROTOCOL_VERSION, type Event, type Request } from '../worker/protocol';
+import { PROTOCOL_VERSION, type Event, type Msg, type Request } from '../worker/protocol';
 
 export const $ = <T extends HTMLElement = HTMLElement>(id: string) => document.getElementById(id) as T;
 export const num = (id: string) => Number(($(id) as HTMLInputElement).value);
@@ -30,7 +30,7 @@ export const viewer = createViewer($('viewport'));
 
 // ---- the worker client ----
 export const worker = new Worker(new URL('../worker/core.worker.ts', import.meta.url), { type: 'module' });
-export type Msg = Request extends unknown ? (Request extends infer R ? (R extends unknown ? Omit<R, 'v'> : never) : never) : never;
+export type { Msg };
 export const send = (r: Msg, transfer: Transferable[] = []) => worker.postMessage({ v: PROTOCOL_VERSION, ...r } as Request, transfer);
 
 const waiters = new Map<number, (e: Event) => void>();

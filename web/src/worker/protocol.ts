@@ -74,6 +74,10 @@ export type Request = V &
     | { type: 'nodeTrajectories'; nodes: number[]; id: number }
   );
 
+/** A request without the protocol version, which the sender adds. */
+type DistributiveOmit<T, K extends PropertyKey> = T extends unknown ? Omit<T, K> : never;
+export type Msg = DistributiveOmit<Request, 'v'>;
+
 export type Event =
   | { type: 'ready'; info: ModelInfo; triangles: Uint32Array; segmentOwners: Uint32Array }
   | {

@@ -1,0 +1,125 @@
+// The embeddable player: `embed.html#s=…` shows a stimulus link's face alone (no panels), paused on its
+// first frame, and speaks Player.js to the page that embeds it (`playerjs.ts`): events ready, play,
+// pause, ended, timeupdate; methods play, pause, getPaused, getDuration, getCurrentTime,
+// setCurrentTime, addEventListener. `?autoplay=1` plays at once. The same core worker and viewer as the
+// app; the forward simulation replays the link's commands bit for bit.
+//
+// For scripts and tests: `document.body.dataset` `playerReady` (frames), `playerFrame` (last frame
+// shown), `playerEnded` (times played to the end), `playerError`.
+import { createViewer } from '../viewer/viewer';
+import { LinkError, decodeStimulus } from '../app/link';
+import { PROTOCOL_VERSION, type Event, type Msg, type Request } from '../worker/protocol';
+import { Receiver } from './playerjs';
+
+const body = document.body.dataset;
+const message = document.getElementById('message') as HTMLElement;
+const viewer = createViewer(document.getElementById('viewport') as HTMLElement);
+const worker = new Worker(new URL('../worker/core.worker.ts', import.meta.url), { type: 'module' });
+const send = (r: Msg, transfer: Transferable[] = []) => worker.postMessage({ v: PROTOCOL_VERSION, ...r } as Request, transfer);
+
+const st = { frames: 0, rate: 60, frame: 0, playing: false, ended: 0, lastTimeupdate: -1 };
+
+function fail(text: string) {
+  message.textContent = `⚠ ${text}`;
+  body.playerError = text;
+  receiver.emit('error', { code: 1, msg: text });
+}
+
+function play() {
+  if (st.frames === 0 || st.playing) return;
+  if (st.frame >= st.frames - 1) send({ type: 'seek', frame: 0 });
+  st.playing = true;
+  send({ type: 'play', playing: true, speed: 1 });
+  receiver.emit('play');
+}
+function pause() {
+  if (!st.playing) return;
+  st.playing = false;
+  send({ type: 'play', playing: false, speed: 1 });
+  receiver.emit('pause');
+}
+
+const receiver = new Receiver({
+  play,
+  pause,
+  paused: () => !st.playing,
+  duration: () => st.frames / st.rate,
+  currentTime: () => st.frame / st.rate,
+  setCurrentTime(s) {
+    if (st.frames === 0) return;
+    const k = Math.min(st.frames - 1, Math.round(s * st.rate));
+    st.playing = false;
+    send({ type: 'play', playing: false, speed: 1 });
+    send({ type: 'seek', frame: k });
+  },
+});
+
+worker.onmessage = (ev: MessageEvent<Event>) => {
+  const e = ev.data;
+  switch (e.type) {
+    case 'ready': {
+      viewer.setMesh(e.triangles, e.info.nodes_per_layer, e.segmentOwners, e.info.muscle_list.map((m) => m.control));
+      viewer.setMusclesVisible(false);
+      try {
+        const s = decodeStimulus(location.hash, { modelVersion: e.info.version, rateHz: e.info.frame_rate_hz });
+        st.rate = s.rateHz;
+        viewer.setMode(s.view.mode);
+        send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, commandScale: s.commandScale });
+      } catch (err) {
+        fail(err instanceof LinkError ? err.message : `could not read the stimulus link (${err instanceof Error ? err.message : String(err)})`);
+      }
+      return;
+    }
+    case 'stimulus':
+      st.frames = e.frames;
+      // paused on the first frame until the parent (or ?autoplay) says play
+      send({ type: 'play', playing: false, speed: 1 });
+      send({ type: 'seek', frame: 0 });
+      body.playerReady = String(e.frames);
+      receiver.ready(location.href);
+      if (new URLSearchParams(location.search).get('autoplay') === '1') play();
+      return;
+    case 'frame': {
+      viewer.update(e.positions, e.muscleLines, e.activations);
+      send({ type: 'returnBuffer', positions: e.positions, muscleLines: e.muscleLines }, [e.positions.buffer, e.muscleLines.buffer]);
+      if (e.mode !== 'playback') return;
+      // the worker loops: a frame before the one shown last, while playing, is the wrap
+      const wrapped = st.playing && e.frame < st.frame;
+      if (wrapped) {
+        st.playing = false;
+        send({ type: 'play', playing: false, speed: 1 });
+        send({ type: 'seek', frame: st.frames - 1 });
+        st.frame = st.frames - 1;
+        st.ended++;
+        body.playerEnded = String(st.ended);
+        receiver.emit('timeupdate', { seconds: st.frames / st.rate, duration: st.frames / st.rate });
+        receiver.emit('ended');
+        return;
+      }
+      st.frame = e.frame;
+      body.playerFrame = String(e.frame);
+      if (st.playing && e.frame === st.frames - 1) {
+        // the last frame is shown: the stimulus has ended
+        st.playing = false;
+        send({ type: 'play', playing: false, speed: 1 });
+        st.ended++;
+        body.playerEnded = String(st.ended);
+        receiver.emit('timeupdate', { seconds: st.frames / st.rate, duration: st.frames / st.rate });
+        receiver.emit('ended');
+        return;
+      }
+      if (e.frame !== st.lastTimeupdate) {
+        st.lastTimeupdate = e.frame;
+        receiver.emit('timeupdate', { seconds: e.frame / st.rate, duration: st.frames / st.rate });
+      }
+      return;
+    }
+    case 'error':
+      fail(`${e.where}: ${e.message}`);
+      return;
+    default:
+      return;
+  }
+};
+worker.onerror = (ev) => fail(ev.message || 'the core worker failed to start');
+send({ type: 'init', configJson: '{"version":1}' });
