@@ -261,6 +261,28 @@ try {
     }
   });
 
+  await check('the example jsPsych experiment runs its three trials (amplitude 1 / 0.5, audio ±100 ms) to the data table', async () => {
+    const pe = await context.newPage();
+    pe.on('pageerror', (e) => problems.push(`page error (experiment): ${e.message}`));
+    await pe.goto(`${url}example-experiment.html`);
+    // answer F in the first trial once its face is playing
+    await pe.waitForFunction(() => !!document.querySelector('iframe'), null, { timeout: 30000 });
+    const player = await (await pe.waitForSelector('iframe')).contentFrame();
+    await player.waitForFunction(() => Number(document.body.dataset.playerFrame ?? 0) > 10, null, { timeout: 30000 });
+    await pe.keyboard.press('f');
+    await pe.waitForFunction(() => document.body.dataset.experimentDone === '3', null, { timeout: 90000 });
+    const rows = await pe.$$eval('#experiment-data tbody tr', (trs) => trs.map((tr) => Array.from(tr.children).map((td) => td.textContent)));
+    const head = await pe.$$eval('#experiment-data thead th', (th) => th.map((x) => x.textContent));
+    const col = (r, name) => r[head.indexOf(name)];
+    assert(rows.length === 3, `${rows.length} rows`);
+    assert(rows.map((r) => col(r, 'amplitude')).join() === '1,0.5,1' && rows.map((r) => col(r, 'audio_offset_ms')).join() === '0,100,-100', JSON.stringify(rows));
+    assert(rows.every((r) => col(r, 'ended') === 'true' && Math.abs(Number(col(r, 'duration_s')) - 1.5) < 1e-9), JSON.stringify(rows));
+    assert(col(rows[0], 'response') === 'f' && Number(col(rows[0], 'rt')) > 0, `first trial: response ${col(rows[0], 'response')}, rt ${col(rows[0], 'rt')}`);
+    console.log(`    example experiment: 3 trials; trial 1 answered F at ${col(rows[0], 'rt')} ms after its first frame; audio played: ${rows.map((r) => col(r, 'audio_played')).join(', ')}`);
+    await pe.screenshot({ path: new URL('example-experiment.png', OUT).pathname });
+    await pe.close();
+  });
+
   await check('a tampered link gets a clear message and the app still starts', async () => {
     const ctx3 = await browser.newContext();
     const p3 = await ctx3.newPage();
