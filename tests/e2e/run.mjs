@@ -30,7 +30,7 @@ const browser = await chromium.launch({
   args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
 });
 const problems = [];
-const shared = { link: '' };
+const shared = { link: '', p2: null, exportSeconds: null };
 try {
   const context = await browser.newContext({ viewport: { width: 1280, height: 800 } });
   const page = await context.newPage();
@@ -213,7 +213,61 @@ try {
     const size = statSync(path).size;
     assert(/\.webm$/.test(dl.suggestedFilename()) && size > 10000, `video ${dl.suggestedFilename()} ${size} bytes`);
     console.log(`    video: ${dl.suggestedFilename()}, ${(size / 1024).toFixed(0)} KB for 5 s`);
-    await ctx2.close();
+    shared.p2 = p2; // closed by the export check that follows
+    shared.ctx2 = ctx2;
+  });
+
+  await check('frame-exact export: the 300-frame stimulus at 60 fps has exactly 300 frames and its audio starts at the offset', async () => {
+    const p2 = shared.p2;
+    assert(p2, 'no stimulus page from the check before');
+    // a 1 s tone as the speech audio, 100 ms late
+    const { writeFileSync, readFileSync } = await import('node:fs');
+    const rate = 48000, n = rate, wav = Buffer.alloc(44 + 2 * n);
+    wav.write('RIFF', 0); wav.writeUInt32LE(36 + 2 * n, 4); wav.write('WAVEfmt ', 8); wav.writeUInt32LE(16, 16); wav.writeUInt16LE(1, 20); wav.writeUInt16LE(1, 22);
+    wav.writeUInt32LE(rate, 24); wav.writeUInt32LE(2 * rate, 28); wav.writeUInt16LE(2, 32); wav.writeUInt16LE(16, 34); wav.write('data', 36); wav.writeUInt32LE(2 * n, 40);
+    for (let i = 0; i < n; i++) wav.writeInt16LE(Math.round(8000 * Math.sin((2 * Math.PI * 440 * i) / rate)), 44 + 2 * i);
+    const tone = new URL('tone.wav', OUT).pathname;
+    writeFileSync(tone, wav);
+    await p2.setInputFiles('#audio', tone);
+    await p2.fill('#audio-offset', '0.1');
+    await p2.selectOption('#export-fps', '60');
+    const t0 = Date.now();
+    const downloads = [];
+    p2.on('download', (d) => downloads.push(d));
+    await p2.click('#export-video');
+    await p2.waitForFunction(() => document.body.dataset.exportFrames === '300' || !!document.body.dataset.lastError, null, { timeout: 120000 });
+    const err = await p2.evaluate(() => document.body.dataset.lastError);
+    assert(!err, `export: ${err}`);
+    const secs = (Date.now() - t0) / 1000;
+    for (let i = 0; i < 50 && downloads.length < 2; i++) await new Promise((r) => setTimeout(r, 100));
+    const vid = downloads.find((d) => /\.(mp4|webm)$/.test(d.suggestedFilename()));
+    const csv = downloads.find((d) => /timing\.csv$/.test(d.suggestedFilename()));
+    assert(vid && csv, `downloads ${downloads.map((d) => d.suggestedFilename())}`);
+    // counted by an independent reader: mediabunny's demuxer, in Node
+    const { Input, ALL_FORMATS, BufferSource, EncodedPacketSink } = await import('mediabunny');
+    const input = new Input({ source: new BufferSource(readFileSync(await vid.path())), formats: ALL_FORMATS });
+    const vt = await input.getPrimaryVideoTrack();
+    let frames = 0;
+    for await (const _ of new EncodedPacketSink(vt).packets()) frames++;
+    const at = await input.getPrimaryAudioTrack();
+    assert(at, 'no audio track');
+    const first = await new EncodedPacketSink(at).getFirstPacket();
+    // the first packet carries the codec's priming samples, which a decoder drops: Opus' pre-skip
+    // (OpusHead bytes 10–11, at 48 kHz); the sound starts after them
+    const cfg = await at.getDecoderConfig();
+    const d = cfg?.description;
+    const head = !d ? null : d instanceof ArrayBuffer ? new Uint8Array(d) : new Uint8Array(d.buffer, d.byteOffset, d.byteLength);
+    assert(!head || String.fromCharCode(...head.slice(0, 8)) === 'OpusHead' || at.codec !== 'opus', 'an Opus track without its OpusHead');
+    const preSkip = at.codec === 'opus' && head && head.length >= 12 ? (head[10] | (head[11] << 8)) / 48000 : 0;
+    const audioStart = first.timestamp + preSkip;
+    const rows = readFileSync(await csv.path(), 'utf8').trim().split('\n');
+    const codec = await p2.evaluate(() => document.body.dataset.exportCodec);
+    console.log(`    export: ${vid.suggestedFilename()} (${codec}), ${frames} video frames, audio from ${(audioStart * 1000).toFixed(2)} ms (first packet ${(first.timestamp * 1000).toFixed(2)} ms + priming ${(preSkip * 1000).toFixed(2)} ms), ${rows.length - 1} timing rows; ${secs.toFixed(1)} s for 5 s of stimulus (${(secs / 5).toFixed(2)} × real time)`);
+    assert(frames === 300, `${frames} frames in the video`);
+    assert(rows.length === 301 && rows[1] === '0,0.000000,0' && rows[300].startsWith('299,'), `timing CSV ${rows.length} lines`);
+    assert(Math.abs(audioStart - 0.1) <= 0.001, `the audio starts at ${audioStart} s, not 0.1 s`);
+    shared.exportSeconds = secs;
+    await shared.ctx2.close();
   });
 
   await check('the embeddable player, framed by a page of another origin, speaks Player.js: ready, getDuration, play to ended', async () => {

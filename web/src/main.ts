@@ -12,6 +12,7 @@ import { markerViews } from './ui/correspondences';
 import { onInverted, onProgress } from './ui/invert';
 import { createResultPlots, markPlots } from './ui/results';
 import { openLink } from './ui/stimulus';
+import './ui/export';
 import { onDemo, pushCommands, startDemo, toExplore, tourStep } from './ui/explorer';
 
 function onReady(e: Extract<Event, { type: 'ready' }>) {

@@ -17,7 +17,13 @@ const viewer = createViewer(document.getElementById('viewport') as HTMLElement);
 const worker = new Worker(new URL('../worker/core.worker.ts', import.meta.url), { type: 'module' });
 const send = (r: Msg, transfer: Transferable[] = []) => worker.postMessage({ v: PROTOCOL_VERSION, ...r } as Request, transfer);
 
-const st = { frames: 0, rate: 60, frame: 0, playing: false, ended: 0, lastTimeupdate: -1 };
+const st = { frames: 0, rate: 60, frame: 0, playing: false, ended: 0, lastTimeupdate: -1, seekTo: null as number | null };
+
+/** Shows frame `k`, paused: frames that arrive until it does (a loop's wrap in flight) are ignored. */
+function seekTo(k: number) {
+  st.seekTo = k;
+  send({ type: 'seek', frame: k });
+}
 
 function fail(text: string) {
   message.textContent = `⚠ ${text}`;
@@ -27,7 +33,7 @@ function fail(text: string) {
 
 function play() {
   if (st.frames === 0 || st.playing) return;
-  if (st.frame >= st.frames - 1) send({ type: 'seek', frame: 0 });
+  if (st.frame >= st.frames - 1) seekTo(0);
   st.playing = true;
   send({ type: 'play', playing: true, speed: 1 });
   receiver.emit('play');
@@ -50,7 +56,7 @@ const receiver = new Receiver({
     const k = Math.min(st.frames - 1, Math.round(s * st.rate));
     st.playing = false;
     send({ type: 'play', playing: false, speed: 1 });
-    send({ type: 'seek', frame: k });
+    seekTo(k);
   },
 });
 
@@ -74,21 +80,25 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
       st.frames = e.frames;
       // paused on the first frame until the parent (or ?autoplay) says play
       send({ type: 'play', playing: false, speed: 1 });
-      send({ type: 'seek', frame: 0 });
+      seekTo(0);
       body.playerReady = String(e.frames);
       receiver.ready(location.href);
       if (new URLSearchParams(location.search).get('autoplay') === '1') play();
       return;
     case 'frame': {
-      viewer.update(e.positions, e.muscleLines, e.activations);
+      // paused and not waiting for a seek: a frame still in flight from playback (e.g. the loop's
+      // wrap to frame 0 after the end) is not shown
+      const stray = e.mode === 'playback' && !st.playing && st.seekTo !== e.frame;
+      if (!stray) viewer.update(e.positions, e.muscleLines, e.activations);
       send({ type: 'returnBuffer', positions: e.positions, muscleLines: e.muscleLines }, [e.positions.buffer, e.muscleLines.buffer]);
-      if (e.mode !== 'playback') return;
+      if (e.mode !== 'playback' || stray) return;
+      if (st.seekTo === e.frame) st.seekTo = null;
       // the worker loops: a frame before the one shown last, while playing, is the wrap
       const wrapped = st.playing && e.frame < st.frame;
       if (wrapped) {
         st.playing = false;
         send({ type: 'play', playing: false, speed: 1 });
-        send({ type: 'seek', frame: st.frames - 1 });
+        seekTo(st.frames - 1);
         st.frame = st.frames - 1;
         st.ended++;
         body.playerEnded = String(st.ended);

@@ -14,7 +14,7 @@ export function baseName() {
   return (S.rec?.name ?? (S.stimulus?.manipulation.source || 'facedyn-demo')).replace(/\.[^.]*$/, '').replace(/[^A-Za-z0-9_-]/g, '_');
 }
 
-function currentStimulus(): Stimulus | null {
+export function currentStimulus(): Stimulus | null {
   const { info, result } = S;
   if (!info) return null;
   if (S.stimulus) return S.stimulus;
@@ -76,7 +76,7 @@ export function openLink(hash: string): boolean {
     S.result = { commands: Array.from(s.commands), rms: [], report: null, jaw: s.jaw, done: true, options: invertOptions(), elapsedMs: 0 };
     setTransport(s.jaw.length);
     drawResultPlots();
-    setExports(true, ['export-commands', 'copy-link', 'video', 'pngs']);
+    setExports(true, ['export-commands', 'copy-link', 'video', 'pngs', 'export-video']);
     const m = s.manipulation;
     status.textContent = `stimulus: ${s.jaw.length} frames (${(s.jaw.length / s.rateHz).toFixed(1)} s)${m.source ? ` from ${m.source}` : ''}`;
     $('stimulus-text').textContent = `amplitude × ${m.amplitude}, time × ${m.timeScale}, commands × ${s.commandScale}${m.frameRange ? `, frames ${m.frameRange[0]}–${m.frameRange[1]}` : ''}${m.lowpassHz ? `, low-pass ${m.lowpassHz} Hz` : ''}`;
