@@ -7,7 +7,8 @@
 //!   vertex, in metres; `writePositionsF64(out)` the same in Float64Array (tests);
 //!   `writeMuscleLines(out)` fills 6 floats per muscle segment (start xyz, end xyz) and returns the
 //!   segment count; `muscleSegmentOwners()` gives the muscle index of each segment;
-//!   `activations()` → Float64Array of the 7 filtered activities;
+//!   `activations()` → Float64Array of the 7 filtered activities; `mirrorNodes()` → Uint32Array, each
+//!   epidermal node's mirror partner;
 //! - `stepFrame(commands: Float64Array(7), jawAngleRad)` simulates one data frame;
 //! - `snapshot()` → Uint8Array and `restore(bytes)` save and restore the dynamic state.
 //!
@@ -113,6 +114,13 @@ impl Engine {
     /// Epidermal vertex count (length of `writePositions`'s array is 3 × this).
     pub fn vertexCount(&self) -> u32 {
         self.study.model().ns as u32
+    }
+
+    /// Each epidermal node's mirror partner: the node nearest to its rest position mirrored about the
+    /// midline (x → −x); a node on the midline is its own.
+    pub fn mirrorNodes(&self) -> Vec<u32> {
+        let m = self.study.model();
+        (0..m.ns).map(|v| crate::preprocess::correspond::nearest_node(m, m.rest[v] * glam::DVec3::new(-1.0, 1.0, 1.0)).0).collect()
     }
 
     /// Triangle indices of the epidermis, 3 per triangle.

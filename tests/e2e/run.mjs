@@ -170,7 +170,7 @@ try {
     await page.screenshot({ path: new URL('jawmocap.png', OUT).pathname });
   });
 
-  await check('a marker is re-corresponded by clicking the face', async () => {
+  await check('a marker is re-corresponded by clicking the face, and its mirror marker is offered the mirror node', async () => {
     const rowIdx = await page.$$eval('#corr tbody tr td:first-child', (s) => s.findIndex((x) => x.textContent === 'Mouth_Up'));
     await page.click(`#corr tbody tr:nth-child(${rowIdx + 1}) button:text("pick")`);
     const box = await page.locator('#viewport canvas').boundingBox();
@@ -178,6 +178,16 @@ try {
     await page.waitForFunction((i) => /→ node \d+/.test(document.getElementById('status').textContent), rowIdx, { timeout: 5000 });
     const status = await page.textContent('#status');
     assert(/Mouth_Up → node \d+/.test(status), status);
+    // a marker off the midline: its mirror marker is offered the mirror node
+    const lend = await page.$$eval('#corr tbody tr td:first-child', (s) => s.findIndex((x) => x.textContent === 'Mouth_Lend'));
+    await page.click(`#corr tbody tr:nth-child(${lend + 1}) button:text("pick")`);
+    await page.mouse.click(box.x + box.width * 0.56, box.y + box.height * 0.6);
+    await page.waitForSelector('#mirror-offer:not([hidden])', { timeout: 5000 });
+    const offer = await page.textContent('#mirror-offer');
+    assert(/Also set Mouth_Rend → node \d+ \(the mirror of Mouth_Lend → \d+\)/.test(offer), offer);
+    await page.click('#mirror-yes');
+    await page.waitForFunction(() => /Mouth_Rend → node \d+ \(mirror\)/.test(document.getElementById('status').textContent), null, { timeout: 5000 });
+    console.log(`    mirror offer: ${offer.replace(/ yes no$/, '')}`);
   });
 
   await check('stimulus link: a fresh browser context replays it bit for bit', async () => {

@@ -39,6 +39,8 @@ export interface Result {
 
 export const S = {
   info: null as ModelInfo | null,
+  /** Each epidermal node's mirror partner (from the worker's ready event). */
+  mirror: null as Uint32Array | null,
   panel: null as MusclePanel | null,
   tourStart: null as number | null,
   frames: 0,

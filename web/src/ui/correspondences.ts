@@ -101,9 +101,57 @@ $('corr-filter').addEventListener('input', applyFilter);
 
 viewer.onPick((v) => {
   if (!S.prep || S.selected < 0 || !S.info) return;
-  S.nodes[S.selected] = v;
-  if (S.roles[S.selected] === 'unused' || S.roles[S.selected] === 'head') S.roles[S.selected] = 'tracked';
-  status.textContent = `${S.prep.names[S.selected]} → node ${v}`;
+  const k = S.selected;
+  S.nodes[k] = v;
+  if (S.roles[k] === 'unused' || S.roles[k] === 'head') S.roles[k] = 'tracked';
+  status.textContent = `${S.prep.names[k]} → node ${v}`;
   S.selected = -1;
   correspondencesChanged();
+  offerMirror(k, v);
 });
+
+/** The marker on the other side of the face from marker `k` at the rest frame: the one nearest to
+ * its position mirrored about the model's midline (x → −x), within 12 mm; −1 when none. */
+export function mirrorMarker(targets: Float32Array, markers: number, frame: number, k: number): number {
+  const at = (j: number) => [targets[(frame * markers + j) * 3], targets[(frame * markers + j) * 3 + 1], targets[(frame * markers + j) * 3 + 2]];
+  const p = at(k);
+  if (!p.every(Number.isFinite) || Math.abs(p[0]) < 0.004) return -1; // on the midline: its own mirror
+  let best = -1;
+  let bd = 0.012;
+  for (let j = 0; j < markers; j++) {
+    if (j === k) continue;
+    const q = at(j);
+    if (!q.every(Number.isFinite)) continue;
+    const d = Math.hypot(q[0] + p[0], q[1] - p[1], q[2] - p[2]);
+    if (d < bd) [best, bd] = [j, d];
+  }
+  return best;
+}
+
+/** After marker `k` was set to node `v`: offers its mirror marker the mirror node. */
+function offerMirror(k: number, v: number) {
+  const box = $('mirror-offer');
+  box.hidden = true;
+  const prep = S.prep;
+  const mirror = S.mirror;
+  if (!prep || !mirror || v >= mirror.length) return;
+  const setup = (prep.report as { setup?: { rest_frame?: number } } | null)?.setup;
+  const fileRate = (S.rec?.summary.rate_hz as number | undefined) ?? 0;
+  const outRate = (prep.report as { rate_hz?: number } | null)?.rate_hz ?? 0;
+  const rf = setup?.rest_frame !== undefined && fileRate > 0 && outRate > 0 ? Math.min(prep.frames - 1, Math.round((setup.rest_frame * outRate) / fileRate)) : 0;
+  const j = mirrorMarker(prep.targets, prep.markers, rf, k);
+  const w = mirror[v];
+  if (j < 0 || w === v || S.nodes[j] === w) return;
+  const yes = el('button', { type: 'button', class: 'small', id: 'mirror-yes' }, 'yes');
+  const no = el('button', { type: 'button', class: 'small' }, 'no');
+  box.replaceChildren(`Also set ${prep.names[j]} → node ${w} (the mirror of ${prep.names[k]} → ${v})? `, yes, ' ', no);
+  box.hidden = false;
+  yes.addEventListener('click', () => {
+    box.hidden = true;
+    S.nodes[j] = w;
+    if (S.roles[j] === 'unused' || S.roles[j] === 'head') S.roles[j] = 'tracked';
+    status.textContent = `${prep.names[j]} → node ${w} (mirror)`;
+    correspondencesChanged();
+  });
+  no.addEventListener('click', () => (box.hidden = true));
+}

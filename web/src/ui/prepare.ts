@@ -51,6 +51,7 @@ function prepareOptions(): Record<string, unknown> {
     fill_gaps: num('fill'),
     amplitude: num('amplitude'),
     time_scale: num('time-scale'),
+    adapt: ($('adapt') as HTMLInputElement).checked,
   };
   if (lp !== '' && Number(lp) > 0) o.lowpass_hz = Number(lp);
   return o;

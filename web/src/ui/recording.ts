@@ -52,6 +52,7 @@ export function applyPrepareOptionsToForm(o: Record<string, unknown>) {
   setMulti('head', o.head);
   setMulti('jaw', o.jaw);
   setMulti('held', o.held_out);
+  ($('adapt') as HTMLInputElement).checked = o.adapt === true;
   const fr = o.frame_range as [number, number] | undefined;
   if (fr) {
     ($('first') as HTMLInputElement).value = String(fr[0]);

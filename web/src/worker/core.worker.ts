@@ -230,7 +230,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         const m = engine.muscleSegmentCount() * 6;
         pool.length = 0;
         for (let k = 0; k < 3; k++) pool.push({ positions: new Float32Array(n), muscleLines: new Float32Array(m) });
-        post({ type: 'ready', info, triangles: new Uint32Array(engine.triangleIndices()), segmentOwners: new Uint32Array(engine.muscleSegmentOwners()) });
+        post({ type: 'ready', info, triangles: new Uint32Array(engine.triangleIndices()), segmentOwners: new Uint32Array(engine.muscleSegmentOwners()), mirror: new Uint32Array(engine.mirrorNodes()) });
         if (timer) clearInterval(timer);
         timer = setInterval(tick, 1000 / info.frame_rate_hz);
         break;
