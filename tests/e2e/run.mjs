@@ -170,7 +170,7 @@ try {
     await page.screenshot({ path: new URL('jawmocap.png', OUT).pathname });
   });
 
-  await check('a marker is re-corresponded by clicking the face, and its mirror marker is offered the mirror node', async () => {
+  await check('a marker is re-corresponded by clicking the face, its mirror marker is offered the mirror node, a marker is picked in 3-D', async () => {
     const rowIdx = await page.$$eval('#corr tbody tr td:first-child', (s) => s.findIndex((x) => x.textContent === 'Mouth_Up'));
     await page.click(`#corr tbody tr:nth-child(${rowIdx + 1}) button:text("pick")`);
     const box = await page.locator('#viewport canvas').boundingBox();
@@ -188,6 +188,23 @@ try {
     await page.click('#mirror-yes');
     await page.waitForFunction(() => /Mouth_Rend → node \d+ \(mirror\)/.test(document.getElementById('status').textContent), null, { timeout: 5000 });
     console.log(`    mirror offer: ${offer.replace(/ yes no$/, '')}`);
+    // a marker clicked in 3-D is selected (scan the face until a click lands on one), then the face sets its node
+    let picked = null;
+    for (let y = 0.3; y <= 0.8 && !picked; y += 0.02) {
+      for (let x = 0.3; x <= 0.7 && !picked; x += 0.02) {
+        await page.mouse.click(box.x + box.width * x, box.y + box.height * y);
+        const st = (await page.textContent('#status')) ?? '';
+        if (/selected: click the face/.test(st)) picked = st;
+      }
+    }
+    assert(picked, 'no click on the face selected a marker');
+    const name = picked.split(' (')[0];
+    const sel = await page.$$eval('#corr tbody tr.sel td:first-child', (s) => s.map((x) => x.textContent));
+    assert(sel.length === 1 && sel[0] === name, `the table selects ${sel}, the status says ${name}`);
+    // unselect it with its row's button (the face click that would follow is tested above)
+    await page.click('#corr tbody tr.sel button:text("click face…")');
+    assert((await page.$$eval('#corr tbody tr.sel', (r) => r.length)) === 0, 'still selected');
+    console.log(`    3-D pick: ${picked}`);
   });
 
   await check('stimulus link: a fresh browser context replays it bit for bit', async () => {

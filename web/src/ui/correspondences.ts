@@ -110,6 +110,17 @@ viewer.onPick((v) => {
   offerMirror(k, v);
 });
 
+// a marker clicked in 3-D is selected as if its row's "pick" had been pressed: the next click on the
+// face sets its node
+viewer.onMarkerPick((k) => {
+  if (!S.prep || k >= S.prep.names.length) return;
+  S.selected = k;
+  renderCorrespondences();
+  viewer.setMarkers(markerViews(Math.max(0, S.showFrame)));
+  status.textContent = `${S.prep.names[k]} (${S.roles[k]}${S.nodes[k] >= 0 ? `, node ${S.nodes[k]}` : ''}) selected: click the face to set its node`;
+  $('corr').querySelectorAll('tbody tr')[k]?.scrollIntoView({ block: 'nearest' });
+});
+
 /** The marker on the other side of the face from marker `k` at the rest frame: the one nearest to
  * its position mirrored about the model's midline (x → −x), within 12 mm; −1 when none. */
 export function mirrorMarker(targets: Float32Array, markers: number, frame: number, k: number): number {

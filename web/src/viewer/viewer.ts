@@ -23,6 +23,9 @@ export interface Viewer {
   setMode(m: 'face' | 'points'): void;
   /** Called with the nearest epidermal vertex when the face is clicked (not dragged). */
   onPick(cb: (vertex: number) => void): void;
+  /** Called with a marker's index when it is clicked (within 8 px on screen) while no marker is
+   * selected; with one selected, clicks go to the face (to set its node). */
+  onMarkerPick(cb: (marker: number) => void): void;
   canvas: HTMLCanvasElement;
   dispose(): void;
 }
@@ -84,6 +87,7 @@ export function createViewer(host: HTMLElement): Viewer {
   let markers: MarkerView[] = [];
   let markersVisible = true;
   let pickCb: ((v: number) => void) | null = null;
+  let markerPickCb: ((k: number) => void) | null = null;
   let vertexCount = 0;
   let owners = new Uint32Array(0);
   let controlOf: number[] = [];
@@ -127,8 +131,22 @@ export function createViewer(host: HTMLElement): Viewer {
   let down: { x: number; y: number } | null = null;
   renderer.domElement.addEventListener('pointerdown', (e) => (down = { x: e.clientX, y: e.clientY }));
   renderer.domElement.addEventListener('pointerup', (e) => {
-    if (!down || Math.hypot(e.clientX - down.x, e.clientY - down.y) > 4 || !pickCb || !geometry.index) return;
+    if (!down || Math.hypot(e.clientX - down.x, e.clientY - down.y) > 4 || !geometry.index) return;
     const r = renderer.domElement.getBoundingClientRect();
+    if (markerPickCb && markersVisible && !markers.some((m) => m.selected)) {
+      // the marker drawn nearest the click, if within 8 px
+      let bestK = -1;
+      let bestPx = 8;
+      const v = new THREE.Vector3();
+      markers.forEach((m, k) => {
+        if (!m.p) return;
+        v.set(m.p[0], m.p[1], m.p[2]).project(camera);
+        const px = Math.hypot(((v.x + 1) / 2) * r.width + r.left - e.clientX, ((1 - v.y) / 2) * r.height + r.top - e.clientY);
+        if (v.z < 1 && px < bestPx) [bestK, bestPx] = [k, px];
+      });
+      if (bestK >= 0) return markerPickCb(bestK);
+    }
+    if (!pickCb) return;
     ray.setFromCamera(new THREE.Vector2(((e.clientX - r.left) / r.width) * 2 - 1, -((e.clientY - r.top) / r.height) * 2 + 1), camera);
     const hit = ray.intersectObject(mesh, false)[0];
     if (!hit || !hit.face) return;
@@ -205,6 +223,9 @@ export function createViewer(host: HTMLElement): Viewer {
     },
     onPick(cb) {
       pickCb = cb;
+    },
+    onMarkerPick(cb) {
+      markerPickCb = cb;
     },
     canvas: renderer.domElement,
     setMusclesVisible(v) {
