@@ -58,6 +58,8 @@ pub struct Engine {
     ws: Workspace,
     state: State,
     drive: (Vec<[f64; NC]>, Vec<f64>),
+    /// The explorer and playback run on the default face even when the study's is adapted.
+    generic_view: bool,
 }
 
 /// Correspondences as sent by the UI.
@@ -82,11 +84,18 @@ fn write_f32(points: &[DVec3], out: &mut [f32]) -> Result<(), JsError> {
 }
 
 impl Engine {
-    /// The explorer's and playback's state on the study's model (the talker's face once adapted).
+    /// The face the explorer and playback run on: the study's (the talker's once adapted), or the
+    /// default one when asked.
+    fn shown(&self) -> &crate::Model {
+        if self.generic_view { self.study.generic_model() } else { self.study.model() }
+    }
+
+    /// The explorer's and playback's state on the shown face, at rest.
     fn sync_model(&mut self) {
-        let m = self.study.model();
-        self.ws = m.workspace();
-        self.state = m.rest_state();
+        let m = self.shown();
+        let (ws, state) = (m.workspace(), m.rest_state());
+        self.ws = ws;
+        self.state = state;
     }
 }
 
@@ -98,7 +107,7 @@ impl Engine {
         let cfg = ModelConfig::from_json(config_json).map_err(js)?;
         let study = Study::new(&cfg).map_err(js)?;
         let (ws, state) = (study.model().workspace(), study.model().rest_state());
-        Ok(Engine { study, ws, state, drive: (Vec::new(), Vec::new()) })
+        Ok(Engine { study, ws, state, drive: (Vec::new(), Vec::new()), generic_view: false })
     }
 
     /// The full default config as JSON (every parameter with its default value).
@@ -135,7 +144,8 @@ impl Engine {
 
     /// Simulates one data frame with 7 commands and the jaw angle (rad) reached at its end.
     pub fn stepFrame(&mut self, commands: &[f64], jaw_angle_rad: f64) -> Result<(), JsError> {
-        self.study.model().step_frame(&mut self.ws, &mut self.state, commands, jaw_angle_rad).map_err(js)
+        let m = if self.generic_view { self.study.generic_model() } else { self.study.model() };
+        m.step_frame(&mut self.ws, &mut self.state, commands, jaw_angle_rad).map_err(js)
     }
 
     /// Runs the shared deterministic random drive (see `probe::random_drive`) for `frames` frames from rest.
@@ -312,7 +322,19 @@ impl Engine {
 
     /// Back to rest.
     pub fn reset(&mut self) {
-        self.state = self.study.model().rest_state();
+        self.state = self.shown().rest_state();
+    }
+
+    /// Runs the explorer and playback on the default face (`true`) or the study's (the talker's when
+    /// adapted): the same commands replayed on another face. Back at rest.
+    pub fn setShowGenericFace(&mut self, on: bool) {
+        self.generic_view = on;
+        self.sync_model();
+    }
+
+    /// True when the study's face is adapted to a talker (so that the default face differs from it).
+    pub fn isAdapted(&self) -> bool {
+        self.study.prepared().is_some_and(|p| p.adapt.is_some())
     }
 
     /// Frames simulated since rest.
@@ -332,12 +354,12 @@ impl Engine {
 
     /// Fills `out` (length 3 × vertexCount) with the epidermal positions in metres.
     pub fn writePositions(&self, out: &mut [f32]) -> Result<(), JsError> {
-        write_f32(&self.state.x[..self.study.model().ns], out)
+        write_f32(&self.state.x[..self.shown().ns], out)
     }
 
     /// Like `writePositions`, in f64 (for exact comparisons).
     pub fn writePositionsF64(&self, out: &mut [f64]) -> Result<(), JsError> {
-        let ns = self.study.model().ns;
+        let ns = self.shown().ns;
         if out.len() != 3 * ns {
             return Err(js(CoreError::arg("out", format!("expected a Float64Array of {} values, got {}", 3 * ns, out.len()))));
         }
@@ -349,17 +371,17 @@ impl Engine {
 
     /// Number of muscle line segments (origin→insertion, or one per chain link).
     pub fn muscleSegmentCount(&self) -> u32 {
-        self.study.model().muscle_segments(&self.state.x).len() as u32
+        self.shown().muscle_segments(&self.state.x).len() as u32
     }
 
     /// Muscle index of each segment.
     pub fn muscleSegmentOwners(&self) -> Vec<u32> {
-        self.study.model().muscle_segments(&self.state.x).iter().map(|s| s.0 as u32).collect()
+        self.shown().muscle_segments(&self.state.x).iter().map(|s| s.0 as u32).collect()
     }
 
     /// Fills `out` (6 floats per segment) with the segments' end points; returns the segment count.
     pub fn writeMuscleLines(&self, out: &mut [f32]) -> Result<u32, JsError> {
-        let segs = self.study.model().muscle_segments(&self.state.x);
+        let segs = self.shown().muscle_segments(&self.state.x);
         if out.len() != 6 * segs.len() {
             return Err(js(CoreError::arg("out", format!("expected {} values, got {}", 6 * segs.len(), out.len()))));
         }

@@ -170,6 +170,37 @@ try {
     await page.screenshot({ path: new URL('jawmocap.png', OUT).pathname });
   });
 
+  await check('the face adapted to the talker is inverted and replayed, and the toggle replays it on the default face', async () => {
+    const prepareAgain = async () => {
+      await page.evaluate(() => delete document.body.dataset.prepared);
+      await page.click('#prepare');
+      await page.waitForFunction(() => Number(document.body.dataset.prepared ?? 0) === 300, null, { timeout: 30000 });
+    };
+    assert(await page.isDisabled('#show-generic'), 'the default-face toggle is enabled on the default face');
+    await page.check('#adapt');
+    await prepareAgain();
+    const steps = (await page.textContent('#prepare-report')) ?? '';
+    assert(/model adapted to the talker/.test(steps), 'no adaptation step in the report');
+    assert(!(await page.isDisabled('#show-generic')), 'the toggle stays disabled on the adapted face');
+    await page.click('#invert');
+    await page.waitForFunction(() => document.body.dataset.invertDone === '300', null, { timeout: 120000 });
+    const talker = await page.evaluate(() => window.facedynPositionsAt(150));
+    await page.check('#show-generic');
+    const generic = await page.evaluate(() => window.facedynPositionsAt(150));
+    await page.uncheck('#show-generic');
+    const back = await page.evaluate(() => window.facedynPositionsAt(150));
+    let d = 0;
+    for (let v = 0; v < talker.length / 3; v++) d += Math.hypot(talker[3 * v] - generic[3 * v], talker[3 * v + 1] - generic[3 * v + 1], talker[3 * v + 2] - generic[3 * v + 2]);
+    d = (d / (talker.length / 3)) * 1000;
+    assert(d > 1, `the default face is only ${d.toFixed(3)} mm from the talker's at frame 150`);
+    assert(back.every((x, i) => x === talker[i]), 'back on the talker\'s face, frame 150 is not the same');
+    const rms = Number(await page.evaluate(() => document.body.dataset.rmsMedian));
+    console.log(`    adapted: RMS median ${rms.toFixed(3)} mm (300 frames); frame 150 replayed on the default face is ${d.toFixed(2)} mm from the talker's (mean over nodes)`);
+    await page.uncheck('#adapt');
+    await prepareAgain();
+    assert(await page.isDisabled('#show-generic'), 'the toggle stays enabled after preparing without adaptation');
+  });
+
   await check('a marker is re-corresponded by clicking the face, its mirror marker is offered the mirror node, a marker is picked in 3-D', async () => {
     const rowIdx = await page.$$eval('#corr tbody tr td:first-child', (s) => s.findIndex((x) => x.textContent === 'Mouth_Up'));
     await page.click(`#corr tbody tr:nth-child(${rowIdx + 1}) button:text("pick")`);
@@ -216,6 +247,7 @@ try {
     await page.click('#sec-stimulus summary');
     await page.fill('#cmd-scale', '0.8');
     await page.dispatchEvent('#cmd-scale', 'change');
+    await page.fill('#bg-color', '#204060');
     await page.click('#copy-link');
     await page.waitForFunction(() => !!document.body.dataset.link, null, { timeout: 5000 });
     const link = await page.evaluate(() => document.body.dataset.link);
@@ -227,6 +259,8 @@ try {
     await p2.goto(link);
     await p2.waitForFunction(() => document.body.dataset.stimulus === '300', null, { timeout: 30000 });
     const b = await p2.evaluate(() => window.facedynPositionsAt(150));
+    const bg = await p2.inputValue('#bg-color');
+    assert(bg === '#204060', `the link's background came back as ${bg}`);
     assert(a.length === b.length && a.length > 1000, `lengths ${a.length} ${b.length}`);
     let diff = 0;
     for (let i = 0; i < a.length; i++) if (a[i] !== b[i]) diff++;

@@ -68,6 +68,14 @@ describe('stimulus link', () => {
     manipulation: { amplitude: 1, timeScale: 1, frameRange: null, lowpassHz: null, source: 'x' },
   };
 
+  it('carries the background and the dot size when given, and none when not', () => {
+    const s = stimulus(10);
+    const plain = decodeStimulus(`#${encodeStimulus(s)}`, EXPECT);
+    expect(plain.view).toEqual({ mode: s.view.mode });
+    const styled = decodeStimulus(`#${encodeStimulus({ ...s, view: { mode: 'points', background: '#204060', dotPx: 7 } })}`, EXPECT);
+    expect(styled.view).toEqual({ mode: 'points', background: '#204060', dotPx: 7 });
+  });
+
   it('encodes to the golden bytes of the format', () => {
     expect(GOLDEN_HEADER.length).toBe(215);
     const link = encodeStimulus(goldenStimulus);
@@ -117,6 +125,8 @@ describe('stimulus link', () => {
     ['fractional frames', raw(payload({ ...goodHeader, frames: 1.5 }, [])), /frame count/],
     ['negative command scale', raw(payload({ ...goodHeader, command_scale: -1 }, [])), /command scale/],
     ['unknown view', raw(payload({ ...goodHeader, view: { mode: '<img src=x onerror=alert(1)>' } }, [])), /view mode/],
+    ['a background that is not a colour', raw(payload({ ...goodHeader, view: { mode: 'face', background: 'red;}' } }, [])), /background/],
+    ['a dot size of 100 px', raw(payload({ ...goodHeader, view: { mode: 'points', dotPx: 100 } }, [])), /dot size 100/],
     ['values missing', raw(payload(goodHeader, [2, 4, 6])), /truncated/],
     ['extra bytes', raw(payload(goodHeader, [0, 0, 0, 0, 0, 0, 0, 0, 5])), /1 unexpected bytes/],
     // 2,000,000 → z 4,000,000 = [0x80, 0x92, 0xf4, 0x01]

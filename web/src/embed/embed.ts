@@ -70,6 +70,7 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
         const s = decodeStimulus(location.hash, { modelVersion: e.info.version, rateHz: e.info.frame_rate_hz });
         st.rate = s.rateHz;
         viewer.setMode(s.view.mode);
+        viewer.setLook({ background: s.view.background ?? null, dotPx: s.view.dotPx ?? 4 });
         send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, commandScale: s.commandScale });
       } catch (err) {
         fail(err instanceof LinkError ? err.message : `could not read the stimulus link (${err instanceof Error ? err.message : String(err)})`);

@@ -108,6 +108,11 @@ export function onPrepared(reportJson: string, targets: Float32Array, markers: n
       [r.head_residual_mm_per_frame],
     );
   }
+  // the talker's face is shown once adapted; the toggle replays on the default face
+  const generic = $('show-generic') as HTMLInputElement;
+  generic.checked = false;
+  generic.disabled = !(r as unknown as { adapt?: unknown }).adapt;
+  send({ type: 'showGenericFace', on: false });
   renderCorrespondences();
   openSection('sec-corr');
   openSection('sec-invert');

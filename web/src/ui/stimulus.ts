@@ -26,7 +26,7 @@ export function currentStimulus(): Stimulus | null {
     commands: quantizeCommands(Float64Array.from(result.commands)),
     jaw: quantizeJaw(result.jaw),
     commandScale: num('cmd-scale'),
-    view: { mode: ($('view-mode') as HTMLSelectElement).value as 'face' | 'points' },
+    view: { mode: ($('view-mode') as HTMLSelectElement).value as 'face' | 'points', ...look() },
     manipulation: { amplitude: o.amplitude ?? 1, timeScale: o.time_scale ?? 1, frameRange: o.frame_range ?? null, lowpassHz: o.lowpass_hz ?? null, source: S.rec?.name ?? (S.prep?.demo ? 'demo: Experiment 1' : '') },
   };
 }
@@ -60,6 +60,19 @@ $('cmd-scale').addEventListener('change', () => {
   send({ type: 'setCommandScale', scale: v });
 });
 
+/** The stimulus panel's look: a background only when changed from the default, the dot size. */
+function look(): { background?: string; dotPx: number } {
+  const bg = ($('bg-color') as HTMLInputElement).value;
+  const px = Math.round(Math.max(1, Math.min(20, num('dot-px') || 4)));
+  return bg.toLowerCase() === '#101418' ? { dotPx: px } : { background: bg, dotPx: px };
+}
+function applyLook() {
+  const l = look();
+  viewer.setLook({ background: l.background ?? null, dotPx: l.dotPx });
+}
+$('bg-color').addEventListener('input', applyLook);
+$('dot-px').addEventListener('change', applyLook);
+
 /** Opens a stimulus link; false (with the error shown) when it cannot be read. */
 export function openLink(hash: string): boolean {
   const info = S.info;
@@ -70,6 +83,9 @@ export function openLink(hash: string): boolean {
     ($('cmd-scale') as HTMLInputElement).value = String(s.commandScale);
     ($('view-mode') as HTMLSelectElement).value = s.view.mode;
     viewer.setMode(s.view.mode);
+    if (s.view.background) ($('bg-color') as HTMLInputElement).value = s.view.background;
+    if (s.view.dotPx) ($('dot-px') as HTMLInputElement).value = String(s.view.dotPx);
+    applyLook();
     send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, commandScale: s.commandScale });
     S.mode = 'playback';
     S.playing = true;

@@ -38,6 +38,7 @@ $('play').addEventListener('click', () => {
 });
 scrub.addEventListener('input', () => seek(Number(scrub.value)));
 $('speed').addEventListener('change', () => send({ type: 'play', playing: S.playing, speed: speed() }));
+$('show-generic').addEventListener('change', (ev) => send({ type: 'showGenericFace', on: (ev.target as HTMLInputElement).checked }));
 $('view-mode').addEventListener('change', () => viewer.setMode(($('view-mode') as HTMLSelectElement).value as 'face' | 'points'));
 ($('show-markers') as HTMLInputElement).addEventListener('change', (ev) => viewer.setMarkersVisible((ev.target as HTMLInputElement).checked));
 ($('show-muscles') as HTMLInputElement).addEventListener('change', (ev) => viewer.setMusclesVisible((ev.target as HTMLInputElement).checked));

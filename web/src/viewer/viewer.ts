@@ -21,6 +21,9 @@ export interface Viewer {
   setMarkersVisible(v: boolean): void;
   /** 'face': the shaded skin; 'points': white dots on black (a point-light display). */
   setMode(m: 'face' | 'points'): void;
+  /** The background colour (`#rrggbb`; null: the mode's own, dark grey or black) and the point-light
+   * dots' size (pixels). */
+  setLook(look: { background: string | null; dotPx: number }): void;
   /** Called with the nearest epidermal vertex when the face is clicked (not dragged). */
   onPick(cb: (vertex: number) => void): void;
   /** Called with a marker's index when it is clicked (within 8 px on screen) while no marker is
@@ -80,7 +83,10 @@ export function createViewer(host: HTMLElement): Viewer {
   errLines.frustumCulled = false;
   scene.add(errLines);
   const dotGeom = new THREE.BufferGeometry();
-  const dots = new THREE.Points(dotGeom, new THREE.PointsMaterial({ size: 4, sizeAttenuation: false, color: 0xffffff }));
+  const dotMaterial = new THREE.PointsMaterial({ size: 4, sizeAttenuation: false, color: 0xffffff });
+  const dots = new THREE.Points(dotGeom, dotMaterial);
+  const look = { background: null as string | null, mode: 'face' as 'face' | 'points' };
+  const background = () => new THREE.Color(look.background ?? (look.mode === 'points' ? 0x000000 : 0x101418));
   dots.visible = false;
   dots.frustumCulled = false;
   scene.add(dots);
@@ -215,10 +221,17 @@ export function createViewer(host: HTMLElement): Viewer {
     },
     setMode(m) {
       const points = m === 'points';
+      look.mode = m;
       mesh.visible = !points;
       dots.visible = points;
-      scene.background = new THREE.Color(points ? 0x000000 : 0x101418);
+      scene.background = background();
       if (points) lines.visible = false;
+      render();
+    },
+    setLook(l) {
+      look.background = l.background;
+      dotMaterial.size = Math.max(1, Math.min(20, l.dotPx));
+      scene.background = background();
       render();
     },
     onPick(cb) {

@@ -343,6 +343,17 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
           goTo(k);
         }
         break;
+      case 'showGenericFace':
+        // the same commands on the default face (or back on the talker's): playback re-simulated
+        if (!engine) break;
+        engine.setShowGenericFace(msg.on);
+        snapshots = new Map();
+        if (frameCount() > 0) {
+          const k = Math.max(0, playFrame);
+          playFrame = -1;
+          goTo(k);
+        }
+        break;
       case 'frameAt': {
         // Positions (f64, metres) after frame `frame` of the playback, re-simulated from rest: the
         // stimulus-link test compares these bit for bit.

@@ -70,6 +70,7 @@ export type Request = V &
     | { type: 'seek'; frame: number }
     | { type: 'loadStimulus'; commands: Float64Array; jaw: Float64Array; commandScale: number }
     | { type: 'setCommandScale'; scale: number }
+    | { type: 'showGenericFace'; on: boolean }
     | { type: 'frameAt'; frame: number; id: number }
     | { type: 'nodeTrajectories'; nodes: number[]; id: number }
   );
