@@ -132,6 +132,29 @@ impl Engine {
         (0..m.ns).map(|v| crate::preprocess::correspond::nearest_node(m, m.rest[v] * glam::DVec3::new(-1.0, 1.0, 1.0)).0).collect()
     }
 
+    /// The epidermal nodes of a point-light region (`lips`, `jaw`, `cheeks`, `brows`; anything else:
+    /// every node), on the default face's landmarks (MediaPipe ids, both sides): the lips — within 5 mm
+    /// of the orbicularis chains' landmarks; the jaw — the mandible (jaw weight ≥ 0.5) below the lips;
+    /// the cheeks — within 14 mm of 50/280, 205/425, 187/411; the brows — within 7 mm of 70/300, 63/293,
+    /// 105/334, 66/296, 107/336.
+    pub fn regionNodes(&self, region: &str) -> Vec<u32> {
+        let m = self.study.model();
+        let near = |ids: &[u32], r: f64| -> Vec<u32> {
+            let pts: Vec<glam::DVec3> = ids.iter().filter(|&&i| (i as usize) < m.ns).map(|&i| m.rest[i as usize]).collect();
+            (0..m.ns as u32).filter(|&v| pts.iter().any(|p| p.distance(m.rest[v as usize]) <= r)).collect()
+        };
+        match region {
+            "lips" => near(&[61, 185, 40, 39, 37, 0, 267, 269, 270, 409, 291, 146, 91, 181, 84, 17, 314, 405, 321, 375, 78, 308, 13, 14], 0.005),
+            "jaw" => {
+                let lip_y = m.rest.get(17).map_or(0.0, |p| p.y);
+                (0..m.ns as u32).filter(|&v| m.jaw.weight.get(v as usize).is_some_and(|w| *w >= 0.5) && m.rest[v as usize].y < lip_y).collect()
+            }
+            "cheeks" => near(&[50, 280, 205, 425, 187, 411], 0.014),
+            "brows" => near(&[70, 300, 63, 293, 105, 334, 66, 296, 107, 336], 0.007),
+            _ => (0..m.ns as u32).collect(),
+        }
+    }
+
     /// Triangle indices of the epidermis, 3 per triangle.
     pub fn triangleIndices(&self) -> Vec<u32> {
         self.study.model().surface.triangles.iter().flatten().copied().collect()

@@ -248,6 +248,7 @@ try {
     await page.fill('#cmd-scale', '0.8');
     await page.dispatchEvent('#cmd-scale', 'change');
     await page.fill('#bg-color', '#204060');
+    await page.selectOption('#dot-region', 'lips');
     await page.click('#copy-link');
     await page.waitForFunction(() => !!document.body.dataset.link, null, { timeout: 5000 });
     const link = await page.evaluate(() => document.body.dataset.link);
@@ -261,6 +262,8 @@ try {
     const b = await p2.evaluate(() => window.facedynPositionsAt(150));
     const bg = await p2.inputValue('#bg-color');
     assert(bg === '#204060', `the link's background came back as ${bg}`);
+    const region = await p2.inputValue('#dot-region');
+    assert(region === 'lips', `the link's dot region came back as ${region}`);
     assert(a.length === b.length && a.length > 1000, `lengths ${a.length} ${b.length}`);
     let diff = 0;
     for (let i = 0; i < a.length; i++) if (a[i] !== b[i]) diff++;

@@ -72,8 +72,8 @@ describe('stimulus link', () => {
     const s = stimulus(10);
     const plain = decodeStimulus(`#${encodeStimulus(s)}`, EXPECT);
     expect(plain.view).toEqual({ mode: s.view.mode });
-    const styled = decodeStimulus(`#${encodeStimulus({ ...s, view: { mode: 'points', background: '#204060', dotPx: 7 } })}`, EXPECT);
-    expect(styled.view).toEqual({ mode: 'points', background: '#204060', dotPx: 7 });
+    const styled = decodeStimulus(`#${encodeStimulus({ ...s, view: { mode: 'points', background: '#204060', dotPx: 7, dots: 'lips' } })}`, EXPECT);
+    expect(styled.view).toEqual({ mode: 'points', background: '#204060', dotPx: 7, dots: 'lips' });
   });
 
   it('encodes to the golden bytes of the format', () => {
@@ -127,6 +127,7 @@ describe('stimulus link', () => {
     ['unknown view', raw(payload({ ...goodHeader, view: { mode: '<img src=x onerror=alert(1)>' } }, [])), /view mode/],
     ['a background that is not a colour', raw(payload({ ...goodHeader, view: { mode: 'face', background: 'red;}' } }, [])), /background/],
     ['a dot size of 100 px', raw(payload({ ...goodHeader, view: { mode: 'points', dotPx: 100 } }, [])), /dot size 100/],
+    ['an unknown dot region', raw(payload({ ...goodHeader, view: { mode: 'points', dots: 'ears' } }, [])), /dot region ears/],
     ['values missing', raw(payload(goodHeader, [2, 4, 6])), /truncated/],
     ['extra bytes', raw(payload(goodHeader, [0, 0, 0, 0, 0, 0, 0, 0, 5])), /1 unexpected bytes/],
     // 2,000,000 → z 4,000,000 = [0x80, 0x92, 0xf4, 0x01]

@@ -18,6 +18,7 @@ import { onDemo, pushCommands, startDemo, toExplore, tourStep } from './ui/explo
 function onReady(e: Extract<Event, { type: 'ready' }>) {
   const info = (S.info = e.info);
   S.mirror = e.mirror;
+  S.regions = e.regions;
   viewer.setMesh(e.triangles, info.nodes_per_layer, e.segmentOwners, info.muscle_list.map((m) => m.control));
   S.panel = createMusclePanel($('sliders'), info.control_names, Math.min(25, info.jaw_range_deg[1]), () => {
     if (S.mode !== 'explore') toExplore();

@@ -28,7 +28,7 @@ export interface Stimulus {
   commandScale: number;
   /** The view; `background` (`#rrggbb`) and `dotPx` (point-light dot size, 1 … 20 px) are optional
    * (links made before them have neither: the defaults). */
-  view: { mode: 'face' | 'points'; background?: string; dotPx?: number };
+  view: { mode: 'face' | 'points'; background?: string; dotPx?: number; dots?: 'lips' | 'jaw' | 'cheeks' | 'brows' };
   /** what was done to the recording before and after inversion (free-form, shown to the user) */
   manipulation: { amplitude: number; timeScale: number; frameRange: [number, number] | null; lowpassHz: number | null; source: string };
 }
@@ -188,13 +188,15 @@ export function decodeStimulus(hash: string, expected: { modelVersion: string; r
   if (!isNum(frames) || !Number.isInteger(frames) || frames < 1 || frames > MAX_FRAMES) throw new LinkError(`the link's frame count ${String(frames)} is not between 1 and ${MAX_FRAMES}`);
   const cs = head.command_scale;
   if (!isNum(cs) || cs < 0 || cs > 3) throw new LinkError(`the link's command scale ${String(cs)} is not between 0 and 3`);
-  const view = head.view as { mode?: unknown; background?: unknown; dotPx?: unknown } | undefined;
+  const view = head.view as { mode?: unknown; background?: unknown; dotPx?: unknown; dots?: unknown } | undefined;
   const mode = view?.mode;
   if (mode !== 'face' && mode !== 'points') throw new LinkError(`the link's view mode ${String(mode)} is not face or points`);
   const bg = view?.background;
   if (bg !== undefined && !(typeof bg === 'string' && /^#[0-9a-fA-F]{6}$/.test(bg))) throw new LinkError(`the link's background ${String(bg).slice(0, 20)} is not a colour #rrggbb`);
   const dotPx = view?.dotPx;
   if (dotPx !== undefined && !(isNum(dotPx) && dotPx >= 1 && dotPx <= 20)) throw new LinkError(`the link's dot size ${String(dotPx)} is not between 1 and 20 px`);
+  const dots = view?.dots;
+  if (dots !== undefined && !(dots === 'lips' || dots === 'jaw' || dots === 'cheeks' || dots === 'brows')) throw new LinkError(`the link's dot region ${String(dots).slice(0, 20)} is not lips, jaw, cheeks or brows`);
   const man = (head.manipulation ?? {}) as Record<string, unknown>;
   const amplitude = isNum(man.amplitude) ? man.amplitude : 1;
   const timeScale = isNum(man.timeScale) ? man.timeScale : 1;
@@ -220,5 +222,5 @@ export function decodeStimulus(hash: string, expected: { modelVersion: string; r
     jaw[f] = q / JAW_SCALE;
   }
   if (r.left !== 0) throw new LinkError(`the link has ${r.left} unexpected bytes after the data`);
-  return { model: { id: model.id, version: model.version }, rateHz: rate, commands, jaw, commandScale: cs, view: { mode, ...(bg !== undefined ? { background: bg as string } : {}), ...(dotPx !== undefined ? { dotPx: dotPx as number } : {}) }, manipulation: { amplitude, timeScale, frameRange: fr, lowpassHz, source } };
+  return { model: { id: model.id, version: model.version }, rateHz: rate, commands, jaw, commandScale: cs, view: { mode, ...(bg !== undefined ? { background: bg as string } : {}), ...(dotPx !== undefined ? { dotPx: dotPx as number } : {}), ...(dots !== undefined ? { dots: dots as 'lips' | 'jaw' | 'cheeks' | 'brows' } : {}) }, manipulation: { amplitude, timeScale, frameRange: fr, lowpassHz, source } };
 }

@@ -1,7 +1,7 @@
 // The page's state, in one typed object that the panels share (none keeps its own copy). A step's
 // result is replaced when the step is redone; the panels clear what follows it.
 import type { MusclePanel } from '../ui/muscle-panel';
-import type { InvertOptions, ModelInfo, Pair } from '../worker/protocol';
+import type { InvertOptions, ModelInfo, Pair, Region } from '../worker/protocol';
 import type { Stimulus } from './link';
 
 export type Role = 'tracked' | 'held-out' | 'head' | 'unused';
@@ -41,6 +41,8 @@ export const S = {
   info: null as ModelInfo | null,
   /** Each epidermal node's mirror partner (from the worker's ready event). */
   mirror: null as Uint32Array | null,
+  /** The point-light regions' nodes (from the worker's ready event). */
+  regions: null as Record<Region, Uint32Array> | null,
   panel: null as MusclePanel | null,
   tourStart: null as number | null,
   frames: 0,

@@ -71,6 +71,7 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
         st.rate = s.rateHz;
         viewer.setMode(s.view.mode);
         viewer.setLook({ background: s.view.background ?? null, dotPx: s.view.dotPx ?? 4 });
+        if (s.view.dots) viewer.setDotNodes(e.regions[s.view.dots]);
         send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, commandScale: s.commandScale });
       } catch (err) {
         fail(err instanceof LinkError ? err.message : `could not read the stimulus link (${err instanceof Error ? err.message : String(err)})`);

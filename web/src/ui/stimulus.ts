@@ -8,6 +8,7 @@ import { $, body, clearError, num, openSection, send, showError, status, viewer,
 import { drawResultPlots, setExports } from './results';
 import { play, seek, setTransport } from './transport';
 import { invertOptions } from './invert';
+import type { Region } from '../worker/protocol';
 
 /** The file name stem of exports. */
 export function baseName() {
@@ -61,17 +62,20 @@ $('cmd-scale').addEventListener('change', () => {
 });
 
 /** The stimulus panel's look: a background only when changed from the default, the dot size. */
-function look(): { background?: string; dotPx: number } {
+function look(): { background?: string; dotPx: number; dots?: Region } {
   const bg = ($('bg-color') as HTMLInputElement).value;
   const px = Math.round(Math.max(1, Math.min(20, num('dot-px') || 4)));
-  return bg.toLowerCase() === '#101418' ? { dotPx: px } : { background: bg, dotPx: px };
+  const region = ($('dot-region') as HTMLSelectElement).value as Region | '';
+  return { ...(bg.toLowerCase() === '#101418' ? {} : { background: bg }), dotPx: px, ...(region ? { dots: region } : {}) };
 }
 function applyLook() {
   const l = look();
   viewer.setLook({ background: l.background ?? null, dotPx: l.dotPx });
+  viewer.setDotNodes(l.dots && S.regions ? S.regions[l.dots] : null);
 }
 $('bg-color').addEventListener('input', applyLook);
 $('dot-px').addEventListener('change', applyLook);
+$('dot-region').addEventListener('change', applyLook);
 
 /** Opens a stimulus link; false (with the error shown) when it cannot be read. */
 export function openLink(hash: string): boolean {
@@ -85,6 +89,7 @@ export function openLink(hash: string): boolean {
     viewer.setMode(s.view.mode);
     if (s.view.background) ($('bg-color') as HTMLInputElement).value = s.view.background;
     if (s.view.dotPx) ($('dot-px') as HTMLInputElement).value = String(s.view.dotPx);
+    ($('dot-region') as HTMLSelectElement).value = s.view.dots ?? '';
     applyLook();
     send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, commandScale: s.commandScale });
     S.mode = 'playback';

@@ -24,6 +24,8 @@ export interface Viewer {
   /** The background colour (`#rrggbb`; null: the mode's own, dark grey or black) and the point-light
    * dots' size (pixels). */
   setLook(look: { background: string | null; dotPx: number }): void;
+  /** The epidermal nodes drawn as point-light dots (null: all). */
+  setDotNodes(nodes: Uint32Array | null): void;
   /** Called with the nearest epidermal vertex when the face is clicked (not dragged). */
   onPick(cb: (vertex: number) => void): void;
   /** Called with a marker's index when it is clicked (within 8 px on screen) while no marker is
@@ -226,6 +228,10 @@ export function createViewer(host: HTMLElement): Viewer {
       dots.visible = points;
       scene.background = background();
       if (points) lines.visible = false;
+      render();
+    },
+    setDotNodes(nodes) {
+      dotGeom.setIndex(nodes ? new THREE.BufferAttribute(nodes, 1) : null);
       render();
     },
     setLook(l) {

@@ -7,7 +7,7 @@
 //   seek restores the nearest snapshot and steps forward (the simulation is deterministic, so the
 //   result is bit-identical to stepping from rest).
 import init, { Engine } from '../core-pkg/facedyn_core.js';
-import { PROTOCOL_VERSION, allFinite, type Event, type FrameReport, type ModelInfo, type Request } from './protocol';
+import { PROTOCOL_VERSION, REGIONS, allFinite, type Event, type FrameReport, type ModelInfo, type Region, type Request } from './protocol';
 
 let engine: Engine | null = null;
 let info: ModelInfo | null = null;
@@ -230,7 +230,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         const m = engine.muscleSegmentCount() * 6;
         pool.length = 0;
         for (let k = 0; k < 3; k++) pool.push({ positions: new Float32Array(n), muscleLines: new Float32Array(m) });
-        post({ type: 'ready', info, triangles: new Uint32Array(engine.triangleIndices()), segmentOwners: new Uint32Array(engine.muscleSegmentOwners()), mirror: new Uint32Array(engine.mirrorNodes()) });
+        post({ type: 'ready', info, triangles: new Uint32Array(engine.triangleIndices()), segmentOwners: new Uint32Array(engine.muscleSegmentOwners()), mirror: new Uint32Array(engine.mirrorNodes()), regions: Object.fromEntries(REGIONS.map((r) => [r, new Uint32Array(engine!.regionNodes(r))])) as Record<Region, Uint32Array> });
         if (timer) clearInterval(timer);
         timer = setInterval(tick, 1000 / info.frame_rate_hz);
         break;

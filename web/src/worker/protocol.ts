@@ -75,12 +75,16 @@ export type Request = V &
     | { type: 'nodeTrajectories'; nodes: number[]; id: number }
   );
 
+/** Point-light regions (the dots shown in the point-light view). */
+export const REGIONS = ['lips', 'jaw', 'cheeks', 'brows'] as const;
+export type Region = (typeof REGIONS)[number];
+
 /** A request without the protocol version, which the sender adds. */
 type DistributiveOmit<T, K extends PropertyKey> = T extends unknown ? Omit<T, K> : never;
 export type Msg = DistributiveOmit<Request, 'v'>;
 
 export type Event =
-  | { type: 'ready'; info: ModelInfo; triangles: Uint32Array; segmentOwners: Uint32Array; /** each epidermal node's mirror partner */ mirror: Uint32Array }
+  | { type: 'ready'; info: ModelInfo; triangles: Uint32Array; segmentOwners: Uint32Array; /** each epidermal node's mirror partner */ mirror: Uint32Array; /** point-light regions' nodes */ regions: Record<Region, Uint32Array> }
   | {
       type: 'frame';
       mode: 'explore' | 'invert' | 'playback';
