@@ -281,7 +281,7 @@ try {
     shared.ctx2 = ctx2;
   });
 
-  await check('frame-exact export: the 300-frame stimulus at 60 fps has exactly 300 frames and its audio starts at the offset', async () => {
+  await check('frame-exact export: the 300-frame stimulus at 60 fps has exactly 300 frames and its audio starts at the offset; a 2 × 2 set exports a manifest whose links replay', async () => {
     const p2 = shared.p2;
     assert(p2, 'no stimulus page from the check before');
     // a 1 s tone as the speech audio, 100 ms late
@@ -331,6 +331,21 @@ try {
     assert(rows.length === 301 && rows[1] === '0,0.000000,0' && rows[300].startsWith('299,'), `timing CSV ${rows.length} lines`);
     assert(Math.abs(audioStart - 0.1) <= 0.001, `the audio starts at ${audioStart} s, not 0.1 s`);
     shared.exportSeconds = secs;
+    // a 2 × 2 stimulus set: a manifest whose links replay what its rows say
+    await p2.fill('#set-scales', '1, 0.5');
+    await p2.fill('#set-views', 'face, points');
+    await p2.fill('#set-offsets', '0');
+    const [man] = await Promise.all([p2.waitForEvent('download', { timeout: 10000 }), p2.click('#export-set')]);
+    const lines = readFileSync(await man.path(), 'utf8').trim().split('\n');
+    assert(lines.length === 5 && lines[0] === 'file,link,command_scale,view,audio_offset_ms,duration_s,frames', `manifest: ${lines.length} lines, ${lines[0]}`);
+    const last = lines[4].split(',');
+    assert(last[2] === '0.5' && last[3] === 'points' && last[6] === '300', `row 4: ${lines[4].slice(0, 40)}… ${last.slice(2).join(',')}`);
+    const p3 = await shared.ctx2.newPage();
+    await p3.goto(last[1]);
+    await p3.waitForFunction(() => document.body.dataset.stimulus === '300', null, { timeout: 30000 });
+    const [cs, vm] = [await p3.inputValue('#cmd-scale'), await p3.inputValue('#view-mode')];
+    assert(cs === '0.5' && vm === 'points', `row 4's link opens with scale ${cs}, view ${vm}`);
+    console.log(`    stimulus set: 4 stimuli in the manifest; row 4's link opens at command scale ${cs}, ${vm}`);
     await shared.ctx2.close();
   });
 

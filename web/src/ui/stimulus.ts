@@ -53,6 +53,43 @@ $('copy-link').addEventListener('click', async () => {
     status.textContent = 'stimulus link ready (copy it from the box)';
   }
 });
+/** Every combination of the set's levels: one link each, and a manifest CSV (one row per stimulus) that
+ * an experiment script or the jsPsych plugin reads. Bad levels are refused by name. */
+export function stimulusSet(base: Stimulus, scalesText: string, viewsText: string, offsetsText: string, origin: string): string {
+  const list = (t: string) => t.split(',').map((x) => x.trim()).filter(Boolean);
+  const scales = list(scalesText).map(Number);
+  const bad = scales.find((v) => !(Number.isFinite(v) && v >= 0 && v <= 3));
+  if (scales.length === 0 || bad !== undefined) throw new Error(`command scales: ${bad ?? 'none'} is not a number between 0 and 3`);
+  const views = list(viewsText);
+  const badView = views.find((v) => v !== 'face' && v !== 'points');
+  if (views.length === 0 || badView !== undefined) throw new Error(`views: ${badView ?? 'none'} is not face or points`);
+  const offsets = list(offsetsText).map(Number);
+  const badOff = offsets.find((v) => !(Number.isFinite(v) && Math.abs(v) <= 10000));
+  if (offsets.length === 0 || badOff !== undefined) throw new Error(`audio offsets: ${badOff ?? 'none'} is not a number of milliseconds (|x| ≤ 10000)`);
+  const rows = ['file,link,command_scale,view,audio_offset_ms,duration_s,frames'];
+  const frames = base.jaw.length;
+  let k = 0;
+  for (const scale of scales)
+    for (const view of views as ('face' | 'points')[])
+      for (const off of offsets) {
+        k++;
+        const link = `${origin}#${encodeStimulus({ ...base, commandScale: scale, view: { ...base.view, mode: view } })}`;
+        rows.push([`stimulus-${String(k).padStart(3, '0')}`, link, scale, view, off, (frames / base.rateHz).toFixed(4), frames].join(','));
+      }
+  return rows.join('\n') + '\n';
+}
+$('export-set').addEventListener('click', () => {
+  const s = currentStimulus();
+  if (!s) return showError('stimulus set', 'invert a recording first');
+  try {
+    const csv = stimulusSet(s, ($('set-scales') as HTMLInputElement).value, ($('set-views') as HTMLInputElement).value, ($('set-offsets') as HTMLInputElement).value, `${location.origin}${location.pathname}`);
+    download(`${baseName()}-set-manifest.csv`, csv, 'text/csv');
+    status.textContent = `stimulus set: ${csv.trim().split('\n').length - 1} stimuli in the manifest`;
+    body.setSize = String(csv.trim().split('\n').length - 1);
+  } catch (e) {
+    showError('stimulus set', e instanceof Error ? e.message : String(e));
+  }
+});
 $('cmd-scale').addEventListener('change', () => {
   const v = num('cmd-scale');
   if (!Number.isFinite(v) || v < 0 || v > 3) return showError('stimulus', `command scale must be between 0 and 3, got ${v}`);
@@ -97,7 +134,7 @@ export function openLink(hash: string): boolean {
     S.result = { commands: Array.from(s.commands), rms: [], report: null, jaw: s.jaw, done: true, options: invertOptions(), elapsedMs: 0 };
     setTransport(s.jaw.length);
     drawResultPlots();
-    setExports(true, ['export-commands', 'copy-link', 'video', 'pngs', 'export-video']);
+    setExports(true, ['export-commands', 'copy-link', 'video', 'pngs', 'export-video', 'export-set']);
     const m = s.manipulation;
     status.textContent = `stimulus: ${s.jaw.length} frames (${(s.jaw.length / s.rateHz).toFixed(1)} s)${m.source ? ` from ${m.source}` : ''}`;
     $('stimulus-text').textContent = `amplitude × ${m.amplitude}, time × ${m.timeScale}, commands × ${s.commandScale}${m.frameRange ? `, frames ${m.frameRange[0]}–${m.frameRange[1]}` : ''}${m.lowpassHz ? `, low-pass ${m.lowpassHz} Hz` : ''}`;
