@@ -26,6 +26,11 @@ fn summary(out: &Path) -> Vec<serde_json::Value> {
     serde_json::from_str::<Vec<serde_json::Value>>(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
 
+/// The summary's status of the file named `n` ("" when it has no row).
+fn status_of(rows: &[serde_json::Value], n: &str) -> String {
+    rows.iter().find(|r| r["name"] == n).map(|r| r["status"].as_str().unwrap_or("").to_string()).unwrap_or_default()
+}
+
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("facedyn-batch-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -40,7 +45,7 @@ fn a_corrupt_file_is_reported_and_the_others_complete_then_a_rerun_resumes() {
     let (ok, log) = facedyn(&["batch", dir.to_str().unwrap(), "--out", out.to_str().unwrap(), "--jobs", "2", "--head", "ForeHead_M,ForeHead_L,ForeHead_R,NoseTop", "--held-out", "Mouth_DownR"]);
     assert!(ok, "{log}");
     let rows = summary(&out);
-    let status = |n: &str| rows.iter().find(|r| r["name"] == n).map(|r| r["status"].as_str().unwrap_or("").to_string()).unwrap_or_default();
+    let status = |n: &str| status_of(&rows, n);
     assert_eq!(rows.len(), 3, "{rows:?}");
     assert!(status("broken").starts_with("error:") && status("broken").contains("C3D"), "{}", status("broken"));
     for n in ["a", "b"] {
@@ -66,7 +71,7 @@ fn a_corrupt_file_is_reported_and_the_others_complete_then_a_rerun_resumes() {
     let (ok, log) = facedyn(&["batch", dir.to_str().unwrap(), "--out", out.to_str().unwrap(), "--head", "ForeHead_M,ForeHead_L,ForeHead_R,NoseTop", "--held-out", "Mouth_DownR"]);
     assert!(ok, "{log}");
     let rows = summary(&out);
-    let status = |n: &str| rows.iter().find(|r| r["name"] == n).map(|r| r["status"].as_str().unwrap_or("").to_string()).unwrap_or_default();
+    let status = |n: &str| status_of(&rows, n);
     assert_eq!((status("a").as_str(), status("b").as_str()), ("ok (kept)", "ok"));
     assert_eq!(std::fs::metadata(out.join("a.commands.csv")).unwrap().modified().unwrap(), before, "a finished file was redone");
     assert!(std::fs::read_dir(&out).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().ends_with(".tmp")), "a half-written file is left");

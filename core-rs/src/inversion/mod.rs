@@ -7,12 +7,14 @@
 //! - [`line_search`]: NR's `mnbrak` and `brent`;
 //! - [`powell`]: Powell's direction set (the paper's method), with an optional box;
 //! - [`gauss_newton`]: bounded Gauss-Newton / Levenberg-Marquardt with a carried Jacobian;
+//! - [`options`]: [`InversionOptions`](options::InversionOptions), with the solver and constraint;
 //! - [`track`]: the face's frame problem, the stepwise [`Inversion`](track::Inversion) and the frame loop.
 //!
 //! Every solver returns a typed [`Termination`], carried in each frame's report to the CLI and the UI.
 
 pub mod gauss_newton;
 pub mod line_search;
+pub mod options;
 pub mod powell;
 pub mod problem;
 pub mod track;

@@ -1,8 +1,8 @@
 //! Setting a recording up from its data alone — nothing here reads a marker's name.
 //!
-//! - [`pair_spread`] / [`head_set`]: the head markers, the largest set of ≥ 3 markers whose pairwise
-//!   distances stay constant over the take (robust to gaps: percentiles over the frames where both are
-//!   present);
+//! - [`pair_spread`] / [`head_set_upper`]: the head markers, a rigid set of ≥ 3 markers of the upper
+//!   face (pairwise distances constant over the take, robust to gaps: percentiles over the frames where
+//!   both are present) relative to which the rest of the face moves least;
 //! - [`rest_frame`]: the most neutral posture, the frame closest to every marker's median position after
 //!   head correction;
 //! - [`jaw_set`]: markers that move as one rigid body relative to the head, and far;
@@ -71,64 +71,6 @@ pub struct HeadSet {
 /// A set's largest pairwise spread.
 fn worst(s: &[f64], m: usize, set: &[usize], k: usize) -> f64 {
     set.iter().map(|&i| s[i * m + k]).fold(0.0, |a: f64, b| if b.is_nan() { f64::INFINITY } else { a.max(b) })
-}
-
-/// The largest set of ≥ 3 markers whose pairwise spreads are all within `tol` (m), the tighter one on a
-/// tie; grown greedily from every pair (the most rigid marker first), which finds the rigid cluster of a
-/// face recording: skin markers move against each other by millimetres, the head's by noise.
-fn largest_rigid(s: &[f64], m: usize, tol: f64, usable: &[bool]) -> Option<(Vec<usize>, f64)> {
-    let mut best: Option<(Vec<usize>, f64)> = None;
-    for i in 0..m {
-        for j in i + 1..m {
-            if !(usable[i] && usable[j]) || !(s[i * m + j] <= tol) {
-                continue;
-            }
-            let mut set = vec![i, j];
-            loop {
-                let next = (0..m).filter(|k| usable[*k] && !set.contains(k)).map(|k| (k, worst(s, m, &set, k))).filter(|(_, w)| *w <= tol).min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
-                match next {
-                    Some((k, _)) => set.push(k),
-                    None => break,
-                }
-            }
-            if set.len() < 3 {
-                continue;
-            }
-            set.sort_unstable();
-            let w = set.iter().flat_map(|&a| set.iter().map(move |&b| (a, b))).filter(|(a, b)| a < b).map(|(a, b)| s[a * m + b]).fold(0.0, f64::max);
-            let better = match &best {
-                None => true,
-                Some((bs, bw)) => set.len() > bs.len() || (set.len() == bs.len() && (w < *bw || (w == *bw && set < *bs))),
-            };
-            if better {
-                best = Some((set, w));
-            }
-        }
-    }
-    best
-}
-
-/// The head markers: the largest rigid set within a tolerance that starts at 0.5 mm and widens (× 1.5,
-/// up to 3 mm) until a set of ≥ 3 markers that are not collinear is found. `None` when no three markers
-/// keep their distances within 3 mm (a recording of the face alone, or one too noisy to tell).
-pub fn head_set(t: &Trajectory, spread: &[f64]) -> Option<HeadSet> {
-    let m = t.markers();
-    let rest = median_pose(t);
-    let usable: Vec<bool> = (0..m).map(|k| present(rest[k])).collect();
-    let mut tol = 0.0005;
-    while tol <= 0.003 + 1e-12 {
-        if let Some((set, w)) = largest_rigid(spread, m, tol, &usable) {
-            // collinear markers cannot fix a rotation
-            let p: Vec<DVec3> = set.iter().map(|&k| rest[k]).collect();
-            let c = p.iter().copied().sum::<DVec3>() / p.len() as f64;
-            let area = p.iter().map(|a| p.iter().map(|b| (*a - c).cross(*b - c).length()).fold(0.0, f64::max)).fold(0.0, f64::max);
-            if area > 1e-4 {
-                return Some(HeadSet { markers: set, rigidity_mm: w * 1e3 });
-            }
-        }
-        tol *= 1.5;
-    }
-    None
 }
 
 /// Every marker's median position over the sampled frames (NaN when never present).
@@ -380,10 +322,6 @@ pub struct Landmarks {
 }
 
 impl Landmarks {
-    /// `(marker, node)` pairs of the midline (nose tip, lips, chin).
-    pub fn midline(&self) -> Vec<(usize, u32)> {
-        [(self.nose_tip, NODE_NOSE_TIP), (self.upper_lip, NODE_UPPER_LIP), (self.lower_lip, NODE_LOWER_LIP), (self.chin, NODE_CHIN)].into_iter().filter_map(|(k, v)| k.map(|k| (k, v))).collect()
-    }
     /// Every landmark found as `(marker, node)`.
     pub fn pairs(&self) -> Vec<(usize, u32)> {
         [(self.nose_tip, NODE_NOSE_TIP), (self.upper_lip, NODE_UPPER_LIP), (self.lower_lip, NODE_LOWER_LIP), (self.chin, NODE_CHIN), (self.corner_left, NODE_CORNER_LEFT), (self.corner_right, NODE_CORNER_RIGHT)].into_iter().filter_map(|(k, v)| k.map(|k| (k, v))).collect()
@@ -432,12 +370,6 @@ pub fn landmarks(q: &[DVec3], spread: &[f64]) -> Landmarks {
 pub fn fullest_frame(t: &Trajectory) -> usize {
     let m = t.markers();
     (0..t.frames()).max_by_key(|&f| ((0..m).filter(|&k| present(pt(&t.data, m, f, k))).count(), std::cmp::Reverse(f))).unwrap_or(0)
-}
-
-/// Markers of frame `f` (indices and positions) that are present.
-pub fn frame_points(t: &Trajectory, f: usize) -> (Vec<usize>, Vec<DVec3>) {
-    let m = t.markers();
-    (0..m).map(|k| (k, pt(&t.data, m, f, k))).filter(|(_, p)| present(*p)).unzip()
 }
 
 /// The centroid of the most rigid three markers (the tightest triangle by largest pairwise spread).

@@ -5,31 +5,38 @@
 //! - [`signal`]: zero-phase low-pass and resampling (shared with the EMG path);
 //! - [`register`]: recording → model (two-marker or least squares);
 //! - [`correspond`]: the moving region, nearest nodes, roles and targets;
-//! - [`jaw`]: the jaw angle from jaw markers.
+//! - [`jaw`]: the jaw angle from jaw markers;
+//! - [`auto`]: the setup found in the data (head, rest frame, axes, landmarks, jaw);
+//! - [`adapt`]: the default face warped onto the talker;
+//! - [`options`]: [`PrepareOptions`].
 //!
 //! The target handed to the inversion follows the paper (section IV.A): a corresponded marker's target
 //! is its node's rest position plus the registered *displacement* of the marker from its rest frame, so
 //! the model at rest matches the talker at rest exactly and only motion is fitted.
 
+pub mod adapt;
 pub mod auto;
 pub mod correspond;
 pub mod gaps;
 pub mod jaw;
+pub mod options;
 pub mod register;
 pub mod rigid;
 pub mod signal;
 
+pub use adapt::Adaptation;
 pub use correspond::mobile_region;
+pub use options::PrepareOptions;
 pub use gaps::{fill_gaps, find_gaps, mask_glitches, Gap, Glitch};
 pub use register::{Registration, RegistrationReport, LANDMARK_HINTS};
 pub use rigid::{kabsch, remove_head_motion};
 pub use signal::{filtfilt, lowpass, resample};
 
 use crate::error::{CoreError, Result};
-use crate::io::{Trajectory, Units};
-use crate::model::{Jaw, Model};
+use crate::io::Trajectory;
+use crate::model::Model;
 use glam::{DMat3, DQuat, DVec3};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
 /// A single-frame jump past this (m) is a tracking glitch, not motion.
 pub const GLITCH_M: f64 = 0.02;
@@ -40,79 +47,6 @@ pub(crate) fn bad(name: &str, reason: impl Into<String>) -> CoreError {
     CoreError::arg(name, reason)
 }
 
-/// What `prepare` does. All fields optional in JSON (`{}` = defaults).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct PrepareOptions {
-    /// Head markers (≥ 3) for head-motion correction; `[]` = no correction. Default (absent or null):
-    /// found in the data (the largest rigid set of the upper face, [`auto::head_set_upper`]).
-    pub head: Option<Vec<String>>,
-    /// The rest frame, 0-based: the pose the model's rest stands for (targets are displacements from
-    /// it), and the head pose everything is referred to. Default (absent or null): the most neutral
-    /// frame, found in the data ([`auto::rest_frame`]).
-    pub reference_frame: Option<usize>,
-    /// Anatomical frame `[origin, protrusion point, lateral point]` (e.g. the bite plane); empty = the
-    /// recording's own axes (which must be Y up, X lateral, +Z toward the viewer).
-    pub anatomical: Vec<String>,
-    /// First and last frame kept (0-based, inclusive, in the file's frames). Default: all.
-    pub frame_range: Option<[usize; 2]>,
-    /// Fill gaps up to this many frames by cubic interpolation (0 = never). Default 0. Bounds 0 … 1000.
-    pub fill_gaps: usize,
-    /// Scale of marker motion about the rest frame (1 = as recorded). Default 1. Bounds 0 … 5.
-    pub amplitude: f64,
-    /// Playback time scale (2 = twice as slow, 0.5 = twice as fast). Default 1. Bounds 0.1 … 10.
-    pub time_scale: f64,
-    /// Zero-phase Butterworth low-pass cutoff (Hz), applied at the file's rate; None = none. Bounds:
-    /// 0 < cutoff < rate / 2.
-    pub lowpass_hz: Option<f64>,
-    /// Rate to resample to (Hz); None = the model's frame rate.
-    pub rate_hz: Option<f64>,
-    /// Registration method. Default least squares.
-    pub registration: Registration,
-    /// Corresponded markers: name → epidermal node. Empty = suggested (nearest node, mobile region).
-    pub correspondences: Vec<(String, u32)>,
-    /// Markers kept out of the fit and reported apart. Default none.
-    pub held_out: Vec<String>,
-    /// Jaw markers whose rotation about the hinge gives the jaw angle; `[]` = the jaw kept at rest.
-    /// Default (absent or null): found in the data ([`auto::jaw_set`]).
-    pub jaw: Option<Vec<String>>,
-    /// Units to assume when the file's are wrong. Default: the file's.
-    pub units: Option<Units>,
-    /// Adapt the model to the talker: warp the default face (every layer, the muscles, the jaw hinge) by
-    /// a thin-plate spline from the tracked markers' nodes to the markers at rest, registered rigidly (no
-    /// scale), and use the markers' motion unscaled. Default false.
-    pub adapt: bool,
-    /// The warp's smoothing λ (m). Default 0.0005. Bounds: 0 … 0.1.
-    pub adapt_smoothing_m: f64,
-    /// When the data show fewer than 4 landmarks ([`auto::landmarks`]), anchor the least-squares
-    /// registration on markers whose names say what they are (see [`LANDMARK_HINTS`]) if at least 4
-    /// are found and no correspondences are given. Default true.
-    pub name_hints: bool,
-}
-
-impl Default for PrepareOptions {
-    fn default() -> Self {
-        PrepareOptions {
-            head: None,
-            reference_frame: None,
-            anatomical: Vec::new(),
-            frame_range: None,
-            fill_gaps: 0,
-            amplitude: 1.0,
-            time_scale: 1.0,
-            lowpass_hz: None,
-            rate_hz: None,
-            registration: Registration::LeastSquares,
-            correspondences: Vec::new(),
-            held_out: Vec::new(),
-            jaw: None,
-            units: None,
-            adapt: false,
-            adapt_smoothing_m: 0.0005,
-            name_hints: true,
-        }
-    }
-}
 
 /// Role of a marker in the inversion.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -274,99 +208,7 @@ fn list(names: &[String]) -> String {
     }
 }
 
-impl PrepareOptions {
-    /// From JSON (`{}` = defaults); an unknown or malformed field is refused with its path, then
-    /// [`Self::validate`].
-    pub fn from_json(text: &str) -> Result<Self> {
-        let de = &mut serde_json::Deserializer::from_str(text);
-        let o: PrepareOptions = serde_path_to_error::deserialize(de).map_err(|e| CoreError::arg(format!("options.{}", e.path()), e.inner().to_string()))?;
-        o.validate()?;
-        Ok(o)
-    }
 
-    /// Checks the options' own bounds (those that do not depend on the recording); the error names the
-    /// field.
-    pub fn validate(&self) -> Result<()> {
-        if !(self.amplitude.is_finite() && (0.0..=5.0).contains(&self.amplitude)) {
-            return Err(bad("amplitude", format!("{}: must be between 0 and 5", self.amplitude)));
-        }
-        if !(self.time_scale.is_finite() && (0.1..=10.0).contains(&self.time_scale)) {
-            return Err(bad("time_scale", format!("{}: must be between 0.1 and 10", self.time_scale)));
-        }
-        if self.fill_gaps > 1000 {
-            return Err(bad("fill_gaps", format!("{} frames: at most 1000", self.fill_gaps)));
-        }
-        if let Some(r) = self.rate_hz.filter(|r| !(r.is_finite() && *r > 0.0 && *r <= 2000.0)) {
-            return Err(bad("rate_hz", format!("{r}: must be a positive rate up to 2000 Hz")));
-        }
-        if !(self.adapt_smoothing_m.is_finite() && (0.0..=0.1).contains(&self.adapt_smoothing_m)) {
-            return Err(bad("adapt_smoothing_m", format!("{} m: must be between 0 and 0.1", self.adapt_smoothing_m)));
-        }
-        if let Some(f) = self.lowpass_hz.filter(|f| !(f.is_finite() && *f > 0.0)) {
-            return Err(bad("lowpass_hz", format!("{f} Hz: the cutoff must be above 0")));
-        }
-        Ok(())
-    }
-}
-
-/// The model adapted to the talker: the warp's landmarks, and how well the adapted face sits on the
-/// markers at rest.
-#[derive(Debug, Clone, Serialize)]
-pub struct Adaptation {
-    /// The warp (`ModelConfig::adapt`).
-    pub config: crate::config::AdaptConfig,
-    /// RMS distance (mm) of the tracked markers at rest to their warped nodes (0 up to the smoothing).
-    pub rest_residual_mm: f64,
-    /// RMS distance (mm) of the held-out markers at rest to the nearest node of the warped face (they
-    /// are not in the warp: how well it predicts the skin between landmarks); `None` without any.
-    pub held_out_rest_residual_mm: Option<f64>,
-}
-
-/// The rigid registration (no scale) of the tracked markers at rest onto their nodes, and the warp of
-/// the default face onto the talker: every marker at rest that is not held out (tracked, head and unused
-/// ones alike: the whole face's shape) takes its node — one marker per node, the nearer — onto it. The
-/// held-out markers then take the nearest node of the warped face, and their distance to it says how well
-/// the warp predicts the skin where it was not fitted.
-fn adaptation(model: &Model, rest: &[DVec3], correspondences: &mut [Correspondence], smoothing_m: f64) -> Result<(Adaptation, register::Similarity, Jaw)> {
-    let tracked: Vec<&Correspondence> = correspondences.iter().filter(|c| c.role == Role::Tracked && present(rest[c.marker])).collect();
-    if tracked.len() < 4 {
-        return Err(bad("adapt", format!("{} tracked markers at rest: at least 4 are needed to adapt the model", tracked.len())));
-    }
-    let a: Vec<DVec3> = tracked.iter().map(|c| rest[c.marker]).collect();
-    let b: Vec<DVec3> = tracked.iter().map(|c| model.rest[c.node as usize]).collect();
-    let (r, t) = kabsch(&a, &b, &vec![1.0; a.len()]).ok_or_else(|| bad("adapt", "the tracked markers are collinear"))?;
-    let rigid = register::Similarity { r, d: DVec3::ONE, t };
-    // one landmark per node: the tracked marker, else the nearest other marker
-    let mut by_node: std::collections::BTreeMap<u32, (bool, f64, DVec3)> = std::collections::BTreeMap::new();
-    for c in correspondences.iter().filter(|c| c.role != Role::HeldOut && present(rest[c.marker])) {
-        let p = rigid.apply(rest[c.marker]);
-        let key = (c.role == Role::Tracked, -p.distance(model.rest[c.node as usize]));
-        let better = by_node.get(&c.node).is_none_or(|(t, d, _)| (key.0, key.1) > (*t, *d));
-        if better {
-            by_node.insert(c.node, (key.0, key.1, p));
-        }
-    }
-    let landmarks: Vec<(u32, [f64; 3])> = by_node.iter().map(|(n, (_, _, p))| (*n, p.to_array())).collect();
-    let src: Vec<DVec3> = landmarks.iter().map(|(n, _)| model.rest[*n as usize]).collect();
-    let dst: Vec<DVec3> = landmarks.iter().map(|(_, p)| DVec3::from_array(*p)).collect();
-    let f = crate::warp::Tps::fit(&src, &dst, smoothing_m)?;
-    let rms = |d: &[f64]| (!d.is_empty()).then(|| (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt() * 1e3);
-    let rest_residual_mm = rms(&tracked.iter().map(|c| f.apply(model.rest[c.node as usize]).distance(rigid.apply(rest[c.marker]))).collect::<Vec<_>>()).unwrap_or(0.0);
-    let warped: Vec<DVec3> = (0..model.ns).map(|v| f.apply(model.rest[v])).collect();
-    let mut held = Vec::new();
-    for c in correspondences.iter_mut().filter(|c| c.role == Role::HeldOut && present(rest[c.marker])) {
-        let p = rigid.apply(rest[c.marker]);
-        let (v, d) = warped.iter().enumerate().map(|(v, q)| (v, q.distance(p))).min_by(|x, y| x.1.total_cmp(&y.1)).unwrap_or((0, f64::NAN));
-        c.node = v as u32;
-        c.distance_mm = d * 1e3;
-        held.push(d);
-    }
-    let mut hinge = model.jaw.clone();
-    hinge.axis = (f.jacobian(hinge.point) * hinge.axis).normalize_or_zero();
-    hinge.point = f.apply(hinge.point);
-    let config = crate::config::AdaptConfig { landmarks, smoothing_m };
-    Ok((Adaptation { config, rest_residual_mm, held_out_rest_residual_mm: rms(&held) }, rigid, hinge))
-}
 
 /// The options' bounds; returns the output rate.
 fn check(model: &Model, o: &PrepareOptions) -> Result<f64> {
@@ -456,12 +298,13 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     // the setup from the data: head, rest frame, axes, landmarks, jaw (names are never read)
     let spread = auto::pair_spread(&t);
     let f0 = o.reference_frame.unwrap_or_else(|| auto::fullest_frame(&t));
-    let (_, p0) = auto::frame_points(&t, f0);
-    let axes0 = if o.anatomical.is_empty() { auto::face_axes(&p0, auto::most_rigid_point(&spread, &(0..m).map(|k| pt(&t.data, m, f0, k)).collect::<Vec<_>>())) } else { None };
+    let frame0: Vec<DVec3> = (0..m).map(|k| pt(&t.data, m, f0, k)).collect();
+    let present0: Vec<DVec3> = frame0.iter().copied().filter(|p| present(*p)).collect();
+    let axes0 = if o.anatomical.is_empty() { auto::face_axes(&present0, auto::most_rigid_point(&spread, &frame0)) } else { None };
     let face = |axes: &Option<auto::FaceAxes>, p: &[DVec3]| -> Vec<DVec3> { p.iter().map(|x| axes.map_or(*x, |a| a.r * (*x - a.origin))).collect() };
     // markers the user tracks or holds out are not the head, nor are the lips, corners and chin (the
     // landmarks of frame f0)
-    let mut q0 = face(&axes0, &(0..m).map(|k| pt(&t.data, m, f0, k)).collect::<Vec<_>>());
+    let mut q0 = face(&axes0, &frame0);
     let marks0 = if axes0.is_some() { auto::landmarks(&q0, &spread) } else { auto::Landmarks::default() };
     let excluded: Vec<usize> = o.correspondences.iter().map(|c| &c.0).chain(&o.held_out).filter_map(|n| t0.names.iter().position(|x| x == n)).chain(marks0.pairs().into_iter().filter(|p| p.1 != auto::NODE_NOSE_TIP).map(|p| p.0)).collect();
     let floor = marks0.nose_tip.map(|k| q0[k].y).or(marks0.upper_lip.map(|k| q0[k].y + 0.01));
@@ -573,7 +416,7 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
         warnings.push("no marker lies within 10 mm of the model's moving skin after registration, so none is tracked yet: give correspondences by hand (in the app: pick a marker, then click the face; in the CLI: --track MARKER:NODE)".into());
     }
     steps.push(format!("registered ({method}): scale {:.3} {:.3} {:.3}, RMS {:.2} mm", sim.d.x, sim.d.y, sim.d.z, rms_mm));
-    let adapted = if o.adapt { Some(adaptation(model, &rest, &mut correspondences, o.adapt_smoothing_m)?) } else { None };
+    let adapted = if o.adapt { Some(adapt::adaptation(model, &rest, &mut correspondences, o.adapt_smoothing_m)?) } else { None };
     let (data, hinge, jaw_sim) = match &adapted {
         None => (correspond::targets(model, &rs.data, nout, m, &rest, &sim, &correspondences), model.jaw.clone(), sim),
         Some((a, rigid, hinge)) => {

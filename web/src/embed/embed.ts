@@ -45,6 +45,17 @@ function pause() {
   receiver.emit('pause');
 }
 
+/** Played to the end: paused on the last frame, and the parent told. */
+function ended() {
+  st.playing = false;
+  send({ type: 'play', playing: false, speed: 1 });
+  st.frame = st.frames - 1;
+  st.ended++;
+  body.playerEnded = String(st.ended);
+  receiver.emit('timeupdate', { seconds: st.frames / st.rate, duration: st.frames / st.rate });
+  receiver.emit('ended');
+}
+
 const receiver = new Receiver({
   play,
   pause,
@@ -96,30 +107,15 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
       if (e.mode !== 'playback' || stray) return;
       if (st.seekTo === e.frame) st.seekTo = null;
       // the worker loops: a frame before the one shown last, while playing, is the wrap
-      const wrapped = st.playing && e.frame < st.frame;
-      if (wrapped) {
-        st.playing = false;
-        send({ type: 'play', playing: false, speed: 1 });
+      if (st.playing && e.frame < st.frame) {
+        // the wrap came before the last frame was seen: show the last frame, and end
         seekTo(st.frames - 1);
-        st.frame = st.frames - 1;
-        st.ended++;
-        body.playerEnded = String(st.ended);
-        receiver.emit('timeupdate', { seconds: st.frames / st.rate, duration: st.frames / st.rate });
-        receiver.emit('ended');
-        return;
+        return ended();
       }
       st.frame = e.frame;
       body.playerFrame = String(e.frame);
-      if (st.playing && e.frame === st.frames - 1) {
-        // the last frame is shown: the stimulus has ended
-        st.playing = false;
-        send({ type: 'play', playing: false, speed: 1 });
-        st.ended++;
-        body.playerEnded = String(st.ended);
-        receiver.emit('timeupdate', { seconds: st.frames / st.rate, duration: st.frames / st.rate });
-        receiver.emit('ended');
-        return;
-      }
+      // the last frame is shown: the stimulus has ended
+      if (st.playing && e.frame === st.frames - 1) return ended();
       if (e.frame !== st.lastTimeupdate) {
         st.lastTimeupdate = e.frame;
         receiver.emit('timeupdate', { seconds: e.frame / st.rate, duration: st.frames / st.rate });

@@ -1,0 +1,170 @@
+//! The inversion's options: the solver, the constraint, the cost's regularisation weights and the
+//! solvers' tolerances, each with its default and bounds; `validate` names the field at fault.
+
+use crate::error::{CoreError, Result};
+use serde::{Deserialize, Serialize};
+
+/// Which minimiser.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Solver {
+    /// Powell's direction set with Brent line searches (the paper's method).
+    Powell,
+    /// Bounded Gauss-Newton / Levenberg-Marquardt with a Jacobian reused across frames (default).
+    #[default]
+    GaussNewton,
+}
+
+impl Solver {
+    /// From its name (`powell`, `gauss-newton`).
+    pub fn parse(s: &str) -> Result<Solver> {
+        match s {
+            "powell" => Ok(Solver::Powell),
+            "gauss-newton" => Ok(Solver::GaussNewton),
+            o => Err(CoreError::arg("solver", format!("expected powell or gauss-newton, got `{o}`"))),
+        }
+    }
+}
+
+/// How commands are constrained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Constraint {
+    /// Unconstrained (PM's first analysis).
+    None,
+    /// PM eq. (4): E′ = 10⁶ (1 + |Σ negative commands|) when a command is negative.
+    Positive,
+    /// A box [lower, upper] on every command, handled inside the solver (default).
+    #[default]
+    Bounds,
+}
+
+impl Constraint {
+    /// From its name (`none`, `positive`, `bounds`).
+    pub fn parse(s: &str) -> Result<Constraint> {
+        match s {
+            "none" => Ok(Constraint::None),
+            "positive" => Ok(Constraint::Positive),
+            "bounds" => Ok(Constraint::Bounds),
+            o => Err(CoreError::arg("constraint", format!("expected none, positive or bounds, got `{o}`"))),
+        }
+    }
+}
+
+/// Options of an inversion. Weights are in m² (the cost's unit) per unit command². Read from JSON
+/// with every field optional (`{}` = the defaults) and unknown fields refused; [`Self::validate`] names
+/// the field that is out of its bounds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct InversionOptions {
+    /// Solver. Default `gauss-newton`.
+    pub solver: Solver,
+    /// Constraint mode. Default `bounds`.
+    pub constraint: Constraint,
+    /// Box for `Bounds` (and the Gauss-Newton projection under `Positive`): default [0, 1]. Bounds:
+    /// finite, lower ≤ upper.
+    pub lower: f64,
+    /// Upper bound of the box. Default 1.
+    pub upper: f64,
+    /// Weight of Σ u² (activation size), m². Default 0. Bounds: ≥ 0.
+    pub w_size: f64,
+    /// Weight of Σ (u − u_prev)² (change from the previous frame), m². Default 1e-7
+    /// ([`REAL_W_CHANGE`]; 0 in [`InversionOptions::new`], the paper's cost). Bounds: ≥ 0.
+    pub w_change: f64,
+    /// Weight of Σ (u − 2 u_prev + u_prev2)² (the commands' second difference: a discrete
+    /// minimum-acceleration cost, after the paper's section V suggestion of minimum-jerk costs), m².
+    /// Default 0. Bounds: ≥ 0.
+    pub w_accel: f64,
+    /// Powell's fractional tolerance on a sweep's cost decrease (NR ftol). Default 1e-8. Bounds: (0, 1).
+    pub powell_ftol: f64,
+    /// Powell's fractional line-search tolerance. Default 1e-6, not NR linmin's 2e-4: on Experiment 1,
+    /// 2e-4 let Powell settle, from the first frame past the command bound, on command mixes off the
+    /// true path (RMS 0.013 mm, then growing to 0.5 mm as the filter state drifted); at 1e-6 it stays on
+    /// it (≤ 0.0001 mm). For 7 activations 1e-5 … 1e-6 is the usual advice. Bounds: (0, 0.1).
+    pub powell_line_tol: f64,
+    /// Evaluation budget per frame; `null` = the solver's default (Powell 4000, Gauss-Newton 40).
+    /// Bounds: 1 … 1e6.
+    pub max_evals_per_frame: Option<usize>,
+    /// Gauss-Newton stops a frame once its tracking RMS is below this (mm). Default 0 (off): on
+    /// Experiment 1, stopping at 2 µm left activation-filter state errors that later frames could not
+    /// undo (33 residuals, 7 unknowns) and the RMS median rose from 0.0005 to 0.07 mm. Bounds: ≥ 0.
+    pub tol_rms_mm: f64,
+    /// Gauss-Newton: also update the Jacobian (Broyden) from rejected steps. Default true.
+    pub broyden_on_reject: bool,
+    /// Gauss-Newton: rejected steps with a carried-over Jacobian before it is recomputed by finite
+    /// differences (7 evaluations). Default 4 (Experiment 1: 2 → 9.3 evaluations per frame, 4 with the
+    /// update from rejected steps → 7.3, at the same fit). Bounds: 1 … 100.
+    pub rejects_before_refresh: usize,
+    /// The run stops as diverged when a frame's RMS exceeds this (mm). Default 20. Bounds: > 0.
+    pub divergence_rms_mm: f64,
+    /// ... or when a command's magnitude exceeds this. Default 1000. Bounds: > 0.
+    pub divergence_command: f64,
+}
+
+/// The default for recordings: Gauss-Newton in the box [0, 1] with `w_change` = [`REAL_W_CHANGE`].
+impl Default for InversionOptions {
+    fn default() -> Self {
+        InversionOptions { w_change: REAL_W_CHANGE, ..InversionOptions::new(Solver::GaussNewton, Constraint::Bounds) }
+    }
+}
+
+/// The default `w_change` (m²) for recordings, chosen by held-out error on the four AnimFace takes
+/// (README, "Regularisation"): 0 → mean held-out RMS 2.97 mm and ρ 0.69; 1e-7 → 2.86 mm and 0.79 (the
+/// best of 0, 1e-7, 1e-6, 1e-5 and of `w_accel` 1e-7 … 1e-5); commands then follow the data instead of
+/// jumping between the bounds. Synthetic data made by the model itself (Experiment 1) are exactly
+/// identifiable and use the paper's unregularised cost ([`InversionOptions::new`]).
+pub const REAL_W_CHANGE: f64 = 1e-7;
+
+impl InversionOptions {
+    /// The paper's cost for a solver and constraint: no regularisation (`w_size` = `w_change` =
+    /// `w_accel` = 0) — what Experiment 1 uses.
+    pub fn new(solver: Solver, constraint: Constraint) -> Self {
+        InversionOptions {
+            solver,
+            constraint,
+            lower: 0.0,
+            upper: 1.0,
+            w_size: 0.0,
+            w_change: 0.0,
+            w_accel: 0.0,
+            powell_ftol: 1e-8,
+            powell_line_tol: 1e-6,
+            max_evals_per_frame: None,
+            tol_rms_mm: 0.0,
+            broyden_on_reject: true,
+            rejects_before_refresh: 4,
+            divergence_rms_mm: 20.0,
+            divergence_command: 1000.0,
+        }
+    }
+
+    /// From JSON (`{}` = defaults); an unknown or malformed field is refused with its path, then
+    /// [`Self::validate`].
+    pub fn from_json(text: &str) -> Result<Self> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let o: InversionOptions = serde_path_to_error::deserialize(de).map_err(|e| CoreError::arg(format!("options.{}", e.path()), e.inner().to_string()))?;
+        o.validate()?;
+        Ok(o)
+    }
+
+    /// The evaluation budget per frame.
+    pub fn max_evals(&self) -> usize {
+        self.max_evals_per_frame.unwrap_or(if self.solver == Solver::Powell { 4000 } else { 40 })
+    }
+
+    /// Checks every field against its bounds; the error names the field.
+    pub fn validate(&self) -> Result<()> {
+        let field = |name: &str, ok: bool, what: String| if ok { Ok(()) } else { Err(CoreError::arg(format!("options.{name}"), what)) };
+        field("lower", self.lower.is_finite() && self.upper.is_finite() && self.lower <= self.upper, format!("lower {} must be finite and ≤ upper {}", self.lower, self.upper))?;
+        field("w_size", self.w_size >= 0.0 && self.w_size.is_finite(), format!("{}: must be a finite weight ≥ 0", self.w_size))?;
+        field("w_change", self.w_change >= 0.0 && self.w_change.is_finite(), format!("{}: must be a finite weight ≥ 0", self.w_change))?;
+        field("w_accel", self.w_accel >= 0.0 && self.w_accel.is_finite(), format!("{}: must be a finite weight ≥ 0", self.w_accel))?;
+        field("powell_ftol", self.powell_ftol > 0.0 && self.powell_ftol < 1.0, format!("{}: must be in (0, 1)", self.powell_ftol))?;
+        field("powell_line_tol", self.powell_line_tol > 0.0 && self.powell_line_tol < 0.1, format!("{}: must be in (0, 0.1)", self.powell_line_tol))?;
+        field("max_evals_per_frame", (1..=1_000_000).contains(&self.max_evals()), format!("{}: must be 1 … 1000000", self.max_evals()))?;
+        field("tol_rms_mm", self.tol_rms_mm >= 0.0 && self.tol_rms_mm.is_finite(), format!("{}: must be ≥ 0 mm", self.tol_rms_mm))?;
+        field("rejects_before_refresh", (1..=100).contains(&self.rejects_before_refresh), format!("{}: must be 1 … 100", self.rejects_before_refresh))?;
+        field("divergence_rms_mm", self.divergence_rms_mm > 0.0, format!("{}: must be > 0 mm", self.divergence_rms_mm))?;
+        field("divergence_command", self.divergence_command > 0.0, format!("{}: must be > 0", self.divergence_command))
+    }
+}
