@@ -11,8 +11,58 @@
 use crate::error::{CoreError, Result};
 use serde::{Deserialize, Serialize};
 
-/// Names of the 7 controls (commands M̄) in their fixed order. LAO and ZYG share one command [S:PM].
-pub const CONTROL_NAMES: [&str; 7] = ["LLS", "LAO+ZYG", "DAO", "DLI", "MENT", "OOS", "OOI"];
+/// Names of the paper's 7 controls (commands M̄) in their fixed order. LAO and ZYG share one command [S:PM].
+pub const PAPER_CONTROLS: [&str; 7] = ["LLS", "LAO+ZYG", "DAO", "DLI", "MENT", "OOS", "OOI"];
+
+/// The whole face's controls after the paper's 7 (see [`face_muscles`]).
+pub const FACE_EXTRA_CONTROLS: [&str; 0] = [];
+
+/// Which muscles a model has: the paper's lower face, or the whole face (the paper's 7 controls first,
+/// unchanged, then the upper face's and the other lower-face muscles'). See [`default_muscles`] and
+/// [`face_muscles`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MuscleSet {
+    /// PM's 16 muscles on 7 controls.
+    Paper,
+    /// The whole face (brows, eyelids, nose, cheeks and the paper's lower face).
+    Face,
+}
+
+impl MuscleSet {
+    /// Parses `paper` or `face`.
+    pub fn parse(s: &str) -> Result<Self> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "paper" => Ok(MuscleSet::Paper),
+            "face" | "whole" | "whole-face" => Ok(MuscleSet::Face),
+            other => Err(CoreError::arg("muscles", format!("`{other}` is not a muscle set: paper or face"))),
+        }
+    }
+    /// The name used in reports and links.
+    pub fn name(self) -> &'static str {
+        match self {
+            MuscleSet::Paper => "paper",
+            MuscleSet::Face => "face",
+        }
+    }
+    /// Its control names, in order.
+    pub fn controls(self) -> Vec<String> {
+        match self {
+            MuscleSet::Paper => PAPER_CONTROLS.iter().map(|s| s.to_string()).collect(),
+            MuscleSet::Face => PAPER_CONTROLS.iter().chain(FACE_EXTRA_CONTROLS.iter()).map(|s| s.to_string()).collect(),
+        }
+    }
+    /// Its muscle definitions.
+    pub fn muscles(self) -> Vec<MuscleDef> {
+        match self {
+            MuscleSet::Paper => default_muscles(),
+            MuscleSet::Face => face_muscles(),
+        }
+    }
+}
+
+/// Most controls a config may have (the link and the snapshots store the count in a byte).
+pub const MAX_CONTROLS: usize = 64;
 
 /// The config format version this build reads.
 pub const CONFIG_VERSION: u32 = 1;
@@ -32,6 +82,10 @@ pub struct ModelConfig {
     /// Hill-curve constants shared by all muscles, and the activation filter.
     #[serde(default)]
     pub hill: HillConfig,
+    /// Control names, in the order of the command vector (each muscle names its control by index).
+    /// Default: the paper's 7 ([`PAPER_CONTROLS`]).
+    #[serde(default = "default_controls")]
+    pub controls: Vec<String>,
     /// Muscle definitions (right-side muscle of each pair; the left one is its mirror image).
     /// Default: the 8 pairs of PM (LLS, LAO, ZYG, DAO, DLI, MENT, OOS, OOI).
     #[serde(default = "default_muscles")]
@@ -65,6 +119,22 @@ fn default_adapt_smoothing() -> f64 {
     0.0005
 }
 
+impl ModelConfig {
+    /// The default face with the muscle set `set` (its controls and muscles).
+    pub fn with_muscles(set: MuscleSet) -> Self {
+        ModelConfig { controls: set.controls(), muscles: set.muscles(), ..ModelConfig::default() }
+    }
+    /// The muscle set this config's controls and muscles are, if they are exactly one of the sets
+    /// (a hand-made config is `None`).
+    pub fn muscle_set(&self) -> Option<MuscleSet> {
+        [MuscleSet::Paper, MuscleSet::Face].into_iter().find(|s| self.controls == s.controls() && self.muscles == s.muscles())
+    }
+}
+
+fn default_controls() -> Vec<String> {
+    MuscleSet::Paper.controls()
+}
+
 impl Default for ModelConfig {
     fn default() -> Self {
         ModelConfig {
@@ -72,6 +142,7 @@ impl Default for ModelConfig {
             mesh: MeshConfig::default(),
             tissue: TissueConfig::default(),
             hill: HillConfig::default(),
+            controls: default_controls(),
             muscles: default_muscles(),
             jaw: JawConfig::default(),
             integrator: IntegratorConfig::default(),
@@ -198,7 +269,7 @@ pub enum MuscleKind {
 pub struct MuscleDef {
     /// Short name (e.g. "ZYG"); the two sides are named `<name>_R` and `<name>_L`.
     pub name: String,
-    /// Index of the control (0..7, see [`CONTROL_NAMES`]) that drives it.
+    /// Index of the control (into [`ModelConfig::controls`]) that drives it.
     pub control: usize,
     /// Linear or sphincter.
     pub kind: MuscleKind,
@@ -270,6 +341,12 @@ pub fn default_muscles() -> Vec<MuscleDef> {
         sph("OOS", 5, &[61, 185, 40, 39, 37, 0], 4.0),
         sph("OOI", 6, &[61, 146, 91, 181, 84, 17], 4.0),
     ]
+}
+
+/// The whole face: the paper's 8 pairs on their 7 controls, then the upper face and the other lower-face
+/// muscles on [`FACE_EXTRA_CONTROLS`].
+pub fn face_muscles() -> Vec<MuscleDef> {
+    default_muscles()
 }
 
 /// The jaw hinge (1 DOF about the condylar axis).
@@ -369,6 +446,14 @@ impl ModelConfig {
         if self.version != CONFIG_VERSION {
             return Err(CoreError::config("version", format!("this build reads version {CONFIG_VERSION}, got {}", self.version)));
         }
+        if self.controls.is_empty() || self.controls.len() > MAX_CONTROLS {
+            return Err(CoreError::config("controls", format!("must name 1 … {MAX_CONTROLS} controls, got {}", self.controls.len())));
+        }
+        for (c, name) in self.controls.iter().enumerate() {
+            if name.trim().is_empty() || self.controls[..c].contains(name) {
+                return Err(CoreError::config(format!("controls[{c}]"), format!("`{name}` is empty or named twice")));
+            }
+        }
         if let Some(y) = self.mesh.refine_below_y_m {
             check("mesh.refine_below_y_m", y, -0.1, 0.1, false, "m")?;
         }
@@ -411,8 +496,8 @@ impl ModelConfig {
             if m.name.trim().is_empty() {
                 return Err(CoreError::config(f("name"), "must not be empty"));
             }
-            if m.control >= CONTROL_NAMES.len() {
-                return Err(CoreError::config(f("control"), format!("must be 0..{}, got {}", CONTROL_NAMES.len() - 1, m.control)));
+            if m.control >= self.controls.len() {
+                return Err(CoreError::config(f("control"), format!("must be 0..{} (one of the {} controls), got {}", self.controls.len().saturating_sub(1), self.controls.len(), m.control)));
             }
             check(&f("f_max_n"), m.f_max_n, 0.0, 100.0, true, "N")?;
             check(&f("zone_radius_mm"), m.zone_radius_mm, 0.0, 30.0, false, "mm")?;
@@ -432,6 +517,11 @@ impl ModelConfig {
                         lm(format!("muscles[{k}].chain[{q}]"), id)?;
                     }
                 }
+            }
+        }
+        for (c, name) in self.controls.iter().enumerate() {
+            if !self.muscles.iter().any(|m| m.control == c) {
+                return Err(CoreError::config(format!("controls[{c}]"), format!("no muscle is driven by control `{name}` (a command nothing obeys cannot be inverted)")));
             }
         }
         let j = &self.jaw;

@@ -5,9 +5,8 @@
 //! frame rate and normalised per control to [0, 1] by its maximum. Table IV is the Pearson r between
 //! these EMG commands and the commands inverted from markers, per control.
 
-use crate::config::CONTROL_NAMES;
 use crate::error::{CoreError, Result};
-use crate::integrator::NC;
+
 use crate::preprocess::filtfilt;
 use serde::Serialize;
 
@@ -29,7 +28,7 @@ pub struct Emg {
 }
 
 /// Reads an EMG CSV (comma, tab or semicolon). `rate_hz` is used when there is no `time` column.
-pub fn read_csv(text: &str, rate_hz: Option<f64>) -> Result<Emg> {
+pub fn read_csv(text: &str, rate_hz: Option<f64>, controls: &[String]) -> Result<Emg> {
     let lines: Vec<&str> = text.split('\n').map(|l| l.strip_suffix('\r').unwrap_or(l)).collect();
     let Some(hi) = lines.iter().position(|l| !l.trim().is_empty() && !l.trim_start().starts_with('#')) else {
         return Err(err(1, "the file is empty"));
@@ -51,12 +50,12 @@ pub fn read_csv(text: &str, rate_hz: Option<f64>) -> Result<Emg> {
             continue;
         }
         let key = low.replace([' ', '_'], "");
-        let ctl = CONTROL_NAMES.iter().position(|n| n.to_ascii_lowercase() == key).or(match key.as_str() {
+        let ctl = controls.iter().position(|n| n.to_ascii_lowercase().replace([' ', '_'], "") == key).or(match key.as_str() {
             "lao" | "zyg" | "zygomaticus" | "levatoranguli" => Some(1),
             _ => None,
         });
         let Some(ctl) = ctl else {
-            return Err(err(hi + 1, format!("column {}: `{t}` is not a control ({}), `time` or `frame`", c + 1, CONTROL_NAMES.join(", "))));
+            return Err(err(hi + 1, format!("column {}: `{t}` is not a control ({}), `time` or `frame`", c + 1, controls.join(", "))));
         };
         names.push(t.clone());
         cols.push(c);
@@ -118,16 +117,16 @@ pub struct EnvelopeReport {
 
 /// Rectifies, low-passes (zero phase), resamples to `rate_out` and normalises each control to [0, 1].
 /// Controls without a channel stay at 0.
-pub fn commands(emg: &Emg, rate_out: f64, cutoff_hz: f64) -> Result<(Vec<[f64; NC]>, EnvelopeReport)> {
+pub fn commands(emg: &Emg, rate_out: f64, cutoff_hz: f64, controls: &[String]) -> Result<(Vec<Vec<f64>>, EnvelopeReport)> {
     if !(cutoff_hz > 0.0 && cutoff_hz < emg.rate_hz / 2.0 && cutoff_hz < rate_out / 2.0) {
         return Err(CoreError::arg("cutoff_hz", format!("{cutoff_hz} Hz must be above 0 and below half the EMG rate ({} Hz) and half the frame rate ({} Hz)", emg.rate_hz / 2.0, rate_out / 2.0)));
     }
     let n = emg.channels[0].len();
     let duration = (n - 1) as f64 / emg.rate_hz;
     let frames = (duration * rate_out + 1e-9).floor() as usize + 1;
-    let mut out = vec![[0.0; NC]; frames];
+    let mut out = vec![vec![0.0; controls.len()]; frames];
     let mut report = Vec::new();
-    for (c, name) in CONTROL_NAMES.iter().enumerate() {
+    for (c, name) in controls.iter().enumerate() {
         let chans: Vec<usize> = (0..emg.names.len()).filter(|&k| emg.control[k] == c).collect();
         if chans.is_empty() {
             report.push((name.to_string(), vec![], None));

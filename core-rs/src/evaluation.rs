@@ -3,7 +3,7 @@
 
 use crate::inversion::track::replay_nodes;
 use crate::metrics::{corr3_checked, rms_between, rms_summary};
-use crate::{Model, Result, NC};
+use crate::{Model, Result};
 use glam::DVec3;
 use serde::Serialize;
 
@@ -70,7 +70,7 @@ fn mean(v: &[MarkerFit]) -> Option<f64> {
 }
 
 /// Replays `commands` from rest with `jaw` and compares with the recording.
-pub fn evaluate(model: &Model, traj: &[Vec<DVec3>], names: &[String], jaw: &[f64], commands: &[[f64; NC]], rms_mm: &[f64], tracked: &[(usize, u32)], held_out: &[(usize, u32)]) -> Result<Evaluation> {
+pub fn evaluate(model: &Model, traj: &[Vec<DVec3>], names: &[String], jaw: &[f64], commands: &[Vec<f64>], rms_mm: &[f64], tracked: &[(usize, u32)], held_out: &[(usize, u32)]) -> Result<Evaluation> {
     let nodes: Vec<u32> = tracked.iter().chain(held_out).map(|p| p.1).collect();
     let replayed = replay_nodes(model, &model.rest_state(), commands, &jaw[..commands.len()], &nodes)?;
     Ok(evaluate_states(traj, names, &replayed, rms_mm, tracked, held_out))

@@ -1,9 +1,9 @@
 //! PM section II, Experiment 1: synthetic triangle-wave commands on all 16 muscles, 11 nodes tracked on
 //! one side, 8 held out on the other; inversion, replay, and Tables I–III beside the paper's numbers.
 
-use crate::config::{ModelConfig, CONTROL_NAMES};
+use crate::config::{ModelConfig, MuscleSet};
 use crate::error::Result;
-use crate::integrator::NC;
+
 use crate::inversion::track::{invert, replay, InversionOptions, Targets};
 use crate::metrics::{corr3, pearson, rms_between, rms_summary, RmsSummary};
 use crate::model::Model;
@@ -45,7 +45,7 @@ pub struct Experiment1 {
     /// Early stop, if any.
     pub stopped: Option<crate::inversion::track::Stop>,
     /// The inverted commands.
-    pub commands: Vec<[f64; NC]>,
+    pub commands: Vec<Vec<f64>>,
     /// Per frame: (RMS mm reached by the solver, evaluations).
     pub frames_report: Vec<(f64, usize)>,
 }
@@ -76,8 +76,8 @@ pub struct Table2 {
 
 /// Experiment 1's synthetic recording on `model`: the triangle-wave commands (frames × 7) and, per frame,
 /// the positions of the tracked then the held-out nodes (m).
-pub fn synthetic_recording(model: &Model) -> Result<(Vec<[f64; NC]>, Vec<Vec<DVec3>>)> {
-    let synth: Vec<[f64; NC]> = triangle_wave().iter().map(|&w| [w; NC]).collect();
+pub fn synthetic_recording(model: &Model) -> Result<(Vec<Vec<f64>>, Vec<Vec<DVec3>>)> {
+    let synth: Vec<Vec<f64>> = triangle_wave().iter().map(|&w| vec![w; model.nc()]).collect();
     let frames = replay(model, &model.rest_state(), &synth, &vec![0.0; synth.len()])?;
     let markers = frames.iter().map(|f| TRACKED.iter().chain(HELD_OUT.iter()).map(|&n| f[n as usize]).collect()).collect();
     Ok((synth, markers))
@@ -90,10 +90,10 @@ pub fn experiment1(opt: &InversionOptions) -> Result<Experiment1> {
 
 /// Experiment 1 on the first `frames` (≤ 36) samples of the wave.
 pub fn experiment1_frames(opt: &InversionOptions, frames: usize) -> Result<Experiment1> {
-    let model = Model::new(&ModelConfig::default())?;
+    let model = Model::new(&ModelConfig::with_muscles(MuscleSet::Paper))?;
     let rest = model.rest_state();
     let wave: Vec<f64> = triangle_wave().into_iter().take(frames.clamp(3, 36)).collect();
-    let synth: Vec<[f64; NC]> = wave.iter().map(|&w| [w; NC]).collect();
+    let synth: Vec<Vec<f64>> = wave.iter().map(|&w| vec![w; model.nc()]).collect();
     let jaw = vec![0.0; wave.len()];
     let original = replay(&model, &rest, &synth, &jaw)?;
     let positions: Vec<Vec<DVec3>> = original.iter().map(|f| TRACKED.iter().map(|&n| f[n as usize]).collect()).collect();
@@ -102,10 +102,10 @@ pub fn experiment1_frames(opt: &InversionOptions, frames: usize) -> Result<Exper
     let n = res.commands.len();
     let resynth = replay(&model, &rest, &res.commands, &jaw[..n])?;
     let traj = |frames: &[Vec<DVec3>], id: u32| -> Vec<DVec3> { frames[..n].iter().map(|f| f[id as usize] * 1000.0).collect() };
-    let table1 = (0..NC)
+    let table1 = (0..model.nc())
         .map(|c| {
             let inv: Vec<f64> = res.commands.iter().map(|u| u[c]).collect();
-            Table1Row { control: CONTROL_NAMES[c].into(), r: pearson(&wave[..n], &inv), paper: PAPER_TABLE1[c].1 }
+            Table1Row { control: model.control_names()[c].clone(), r: pearson(&wave[..n], &inv), paper: PAPER_TABLE1[c].1 }
         })
         .collect();
     let rho = |ids: &[u32]| -> Vec<(u32, f64)> { ids.iter().map(|&id| (id, corr3(&traj(&original, id), &traj(&resynth, id)))).collect() };

@@ -2,7 +2,6 @@
 //! biphasic in tension, logarithmic in compression, PM eq. 2 and the dermal-fatty law), the prisms'
 //! volume (bilinear side faces), and the muscles acting on their insertion zones.
 
-use crate::integrator::NC;
 use crate::model::{law, Model};
 use glam::DVec3;
 
@@ -90,7 +89,7 @@ pub fn prism_volume_and_gradient(p: &[DVec3; 6]) -> (f64, [DVec3; 6]) {
 
 /// Adds the muscles' forces (Hill model, eq. 1 activity `act`) to `f`; `rot` is each surface vertex's
 /// jaw rotation this substep (the orbicularis' forward thrust follows the rotated skull normal).
-pub fn add_muscle_forces(model: &Model, f: &mut [DVec3], x: &[DVec3], v: &[DVec3], act: &[f64; NC], rot: &[glam::DMat3]) {
+pub fn add_muscle_forces(model: &Model, f: &mut [DVec3], x: &[DVec3], v: &[DVec3], act: &[f64], rot: &[glam::DMat3]) {
     for m in &model.muscles {
         let a = act[m.control];
         match m.origin {

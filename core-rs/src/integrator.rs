@@ -52,15 +52,11 @@
 //! inputs give bit-identical states on one platform; wasm and native differ only where libm's
 //! transcendental functions (ln, exp) round differently.
 
-use crate::config::CONTROL_NAMES;
 use crate::error::{CoreError, Result};
 use crate::forces::{add_muscle_forces, prism_volume, prism_volume_and_gradient, spring_energy, spring_tension};
 use crate::model::Model;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
-
-/// Number of controls.
-pub const NC: usize = CONTROL_NAMES.len();
 
 /// The dynamic state: everything that a frame's simulation reads and writes. `Clone` is the snapshot.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -70,11 +66,11 @@ pub struct State {
     /// Velocities of all nodes (m/s).
     pub v: Vec<DVec3>,
     /// First lag of each control's activation filter.
-    pub filt_y: [f64; NC],
+    pub filt_y: Vec<f64>,
     /// Filter output M (the muscle activity) per control.
-    pub act: [f64; NC],
+    pub act: Vec<f64>,
     /// Last command M̄ per control.
-    pub command: [f64; NC],
+    pub command: Vec<f64>,
     /// Jaw angle at the end of the last frame (rad).
     pub jaw: f64,
     /// Frames simulated since rest.
@@ -86,9 +82,9 @@ impl State {
     pub fn copy_from(&mut self, other: &State) {
         self.x.copy_from_slice(&other.x);
         self.v.copy_from_slice(&other.v);
-        self.filt_y = other.filt_y;
-        self.act = other.act;
-        self.command = other.command;
+        self.filt_y.copy_from_slice(&other.filt_y);
+        self.act.copy_from_slice(&other.act);
+        self.command.copy_from_slice(&other.command);
         self.jaw = other.jaw;
         self.frame = other.frame;
     }
@@ -113,9 +109,9 @@ impl Model {
         State {
             x: self.rest.clone(),
             v: vec![DVec3::ZERO; self.rest.len()],
-            filt_y: [0.0; NC],
-            act: [0.0; NC],
-            command: [0.0; NC],
+            filt_y: vec![0.0; self.nc()],
+            act: vec![0.0; self.nc()],
+            command: vec![0.0; self.nc()],
             jaw: 0.0,
             frame: 0,
         }
@@ -128,15 +124,16 @@ impl Model {
         Workspace { f: vec![DVec3::ZERO; 3 * ns], backup: None, mandible, rot: vec![glam::DMat3::IDENTITY; ns], work: vec![DVec3::ZERO; self.factor.order()] }
     }
 
-    /// Simulates one data frame (1/rate s) with the 7 commands held constant and the jaw moving linearly
+    /// Simulates one data frame (1/rate s) with the commands (one per control) held constant and the jaw moving linearly
     /// from its current angle to `jaw_angle` (rad). On a non-finite value the state is rolled back to the
     /// start of the frame and [`CoreError::NonFinite`] names the frame and substep.
     pub fn step_frame(&self, ws: &mut Workspace, s: &mut State, commands: &[f64], jaw_angle: f64) -> Result<()> {
-        if commands.len() != NC {
-            return Err(CoreError::arg("commands", format!("expected {NC} values, got {}", commands.len())));
+        let nc = self.nc();
+        if commands.len() != nc || s.command.len() != nc {
+            return Err(CoreError::arg("commands", format!("expected {nc} values (the model's controls), got {} (state {})", commands.len(), s.command.len())));
         }
         if let Some((k, c)) = commands.iter().enumerate().find(|(_, c)| !c.is_finite()) {
-            return Err(CoreError::arg("commands", format!("command {k} ({}) is not finite: {c}", CONTROL_NAMES[k])));
+            return Err(CoreError::arg("commands", format!("command {k} ({}) is not finite: {c}", self.config.controls[k])));
         }
         if !jaw_angle.is_finite() || jaw_angle < self.jaw.range[0] - 1e-12 || jaw_angle > self.jaw.range[1] + 1e-12 {
             return Err(CoreError::arg(
@@ -162,9 +159,7 @@ impl Model {
             Some(b) => b.copy_from(s),
             None => ws.backup = Some(s.clone()),
         }
-        let mut cmd = [0.0; NC];
-        cmd.copy_from_slice(commands);
-        s.command = cmd;
+        s.command.copy_from_slice(commands);
         let theta0 = s.jaw;
         let theta_dot = (jaw_angle - theta0) / frame_t;
         for step in 0..self.substeps {
@@ -200,7 +195,7 @@ impl Model {
         }
         let rot = &ws.rot;
         // 2. activation filter (exact for the held command)
-        for c in 0..NC {
+        for c in 0..s.command.len() {
             self.filter.step(s.command[c], &mut s.filt_y[c], &mut s.act[c]);
         }
         // 3. forces

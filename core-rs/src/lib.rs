@@ -42,9 +42,9 @@ pub mod study;
 #[cfg(feature = "wasm")]
 pub mod wasm;
 
-pub use config::{ModelConfig, CONTROL_NAMES};
+pub use config::{ModelConfig, MuscleSet, PAPER_CONTROLS};
 pub use error::{CoreError, Result};
 pub use face::Face;
-pub use integrator::{State, Workspace, NC};
+pub use integrator::{State, Workspace};
 pub use model::Model;
 pub use study::Study;

@@ -1,11 +1,11 @@
 //! Stimulus links, written by the core (the batch command writes one per recording) in the format the
 //! page reads (`web/src/app/link.ts`, which documents it): `s=1.<base64url>` of a raw-DEFLATE stream
 //! holding "FDST", version 1, a varint-prefixed JSON header (model id and version, rate, frames,
-//! command scale, view, manipulation), then the 7 command series (quantum 1e-4) and the jaw (1e-5 rad),
+//! command scale, view, manipulation, and — when not the paper's 7 — the muscle set and control count),
+//! then the command series (one per control) (quantum 1e-4) and the jaw (1e-5 rad),
 //! each as zigzag varints of the differences between successive quantised values.
 
 use crate::error::{CoreError, Result};
-use crate::integrator::NC;
 
 /// Link format version.
 pub const LINK_VERSION: u8 = 1;
@@ -27,6 +27,8 @@ pub struct LinkInfo {
     pub command_scale: f64,
     /// `face` or `points`.
     pub view_mode: String,
+    /// The muscle set the commands drive (`paper`, 7 controls, or `face`); a link without one is `paper`.
+    pub muscles: String,
     /// Free-form manipulations and source shown to the user (amplitude, timeScale, frameRange,
     /// lowpassHz, source).
     pub manipulation: serde_json::Value,
@@ -60,25 +62,34 @@ fn b64url(bytes: &[u8]) -> String {
 }
 
 /// The uncompressed payload of a link (what the page inflates).
-pub fn payload(commands: &[[f64; NC]], jaw: &[f64], info: &LinkInfo) -> Result<Vec<u8>> {
+pub fn payload(commands: &[Vec<f64>], jaw: &[f64], info: &LinkInfo) -> Result<Vec<u8>> {
     let frames = jaw.len();
     if commands.len() != frames || frames == 0 {
         return Err(CoreError::arg("link", format!("{} command frames for {frames} jaw angles", commands.len())));
     }
+    let nc = commands[0].len();
+    if nc == 0 || commands.iter().any(|c| c.len() != nc) {
+        return Err(CoreError::arg("link", "every command frame must have the same, non-zero number of controls"));
+    }
     if let Some(v) = commands.iter().flatten().chain(jaw).find(|v| !v.is_finite()) {
         return Err(CoreError::arg("link", format!("a non-finite value ({v}) cannot be linked")));
     }
-    let header = serde_json::json!({
+    let mut header = serde_json::json!({
         "model": {"id": MODEL_ID, "version": info.model_version},
         "rate_hz": info.rate_hz, "frames": frames, "command_scale": info.command_scale,
         "view": {"mode": info.view_mode}, "manipulation": info.manipulation,
-    })
-    .to_string();
+    });
+    // older links (and the paper's set) carry neither field: their bytes are unchanged
+    if info.muscles != "paper" || nc != 7 {
+        header["muscles"] = serde_json::json!(info.muscles);
+        header["controls"] = serde_json::json!(nc);
+    }
+    let header = header.to_string();
     let mut out = b"FDST".to_vec();
     out.push(LINK_VERSION);
     varint(&mut out, header.len() as i64);
     out.extend_from_slice(header.as_bytes());
-    for c in 0..NC {
+    for c in 0..nc {
         let mut prev = 0;
         for u in commands {
             let q = js_round(u[c] * CMD_SCALE);
@@ -96,7 +107,7 @@ pub fn payload(commands: &[[f64; NC]], jaw: &[f64], info: &LinkInfo) -> Result<V
 }
 
 /// The link's hash part, `s=1.<base64url>` (the page's address plus `#` and this replays it).
-pub fn encode(commands: &[[f64; NC]], jaw: &[f64], info: &LinkInfo) -> Result<String> {
+pub fn encode(commands: &[Vec<f64>], jaw: &[f64], info: &LinkInfo) -> Result<String> {
     let p = payload(commands, jaw, info)?;
     Ok(format!("s={LINK_VERSION}.{}", b64url(&miniz_oxide::deflate::compress_to_vec(&p, 9))))
 }
@@ -108,13 +119,13 @@ mod tests {
     #[test]
     fn the_payload_is_the_formats_golden_bytes() {
         // the same stimulus as the page's golden test (tests/unit/link.test.ts), worked out by hand
-        let mut c = [[0.0; NC]; 2];
+        let mut c = vec![vec![0.0; 7]; 2];
         c[0][0] = 0.5;
         c[1][0] = 0.25;
         c[0][2] = 1.0;
         c[1][2] = 1.0;
         c[1][5] = 0.0001;
-        let info = LinkInfo { model_version: "0.1.0".into(), rate_hz: 60.0, command_scale: 1.0, view_mode: "face".into(), manipulation: serde_json::json!({"source": "x"}) };
+        let info = LinkInfo { model_version: "0.1.0".into(), rate_hz: 60.0, command_scale: 1.0, view_mode: "face".into(), muscles: "paper".into(), manipulation: serde_json::json!({"source": "x"}) };
         let p = payload(&c, &[0.01, -0.02], &info).unwrap();
         assert_eq!(&p[..5], b"FDST\x01");
         // the header's length: a zigzag varint (7 bits a byte, low first)
@@ -145,7 +156,7 @@ mod tests {
         };
         assert_eq!(raw, p);
         assert!(payload(&c, &[0.0], &info).is_err());
-        assert!(payload(&[[f64::NAN; NC]], &[0.0], &info).is_err());
+        assert!(payload(&[vec![f64::NAN; 7]], &[0.0], &info).is_err());
         assert_eq!((js_round(-0.5), js_round(0.5), js_round(-1.5)), (0, 1, -1));
     }
 }

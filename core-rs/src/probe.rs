@@ -4,7 +4,7 @@
 use crate::config::ModelConfig;
 use crate::error::Result;
 use crate::face::Face;
-use crate::integrator::NC;
+
 use glam::DVec3;
 use serde::Serialize;
 
@@ -38,7 +38,7 @@ pub struct ControlProbe {
 /// Holds control `c` at `level` for `frames` frames from rest; returns epidermal displacements (m).
 pub fn hold_control(face: &mut Face, c: usize, level: f64, frames: usize) -> Result<Vec<DVec3>> {
     face.reset();
-    let mut cmd = [0.0; NC];
+    let mut cmd = vec![0.0; face.model.nc()];
     cmd[c] = level;
     for _ in 0..frames {
         face.step_frame(&cmd, 0.0)?;
@@ -52,12 +52,12 @@ pub fn anatomy(config: &ModelConfig) -> Result<Vec<ControlProbe>> {
     let mut face = Face::new(config)?;
     let frames = (0.5 * config.integrator.frame_rate_hz).round() as usize;
     let mut out = Vec::new();
-    for c in 0..NC {
+    for c in 0..face.model.nc() {
         let d = hold_control(&mut face, c, 1.0, frames)?;
         let max_mm = d.iter().map(|v| v.length()).fold(0.0, f64::max) * 1000.0;
         out.push(ControlProbe {
             control: c,
-            name: crate::config::CONTROL_NAMES[c].to_string(),
+            name: face.model.control_names()[c].clone(),
             landmarks: PROBE_LANDMARKS.iter().map(|&(n, id)| (n.to_string(), id, (d[id as usize] * 1000.0).to_array())).collect(),
             max_mm,
         });
@@ -68,7 +68,7 @@ pub fn anatomy(config: &ModelConfig) -> Result<Vec<ControlProbe>> {
 /// The deterministic random drive shared by the CLI (`facedyn simulate`), the benchmark and the wasm
 /// agreement test: commands uniform in [0, 1] changed every frame, the jaw a bounded random walk
 /// (0 … min(jaw max, 0.3 rad)). SplitMix64, so that every platform draws the same numbers.
-pub fn random_drive(frames: usize, seed: u64, jaw_max: f64) -> (Vec<[f64; NC]>, Vec<f64>) {
+pub fn random_drive(frames: usize, seed: u64, jaw_max: f64, nc: usize) -> (Vec<Vec<f64>>, Vec<f64>) {
     let mut state = seed;
     let mut next = || {
         state = state.wrapping_add(0x9E3779B97F4A7C15);
@@ -81,7 +81,7 @@ pub fn random_drive(frames: usize, seed: u64, jaw_max: f64) -> (Vec<[f64; NC]>, 
     let mut jaws = Vec::with_capacity(frames);
     let mut jaw: f64 = 0.0;
     for _ in 0..frames {
-        let mut c = [0.0; NC];
+        let mut c = vec![0.0; nc];
         c.iter_mut().for_each(|v| *v = next());
         cmds.push(c);
         jaw = (jaw + (next() - 0.5) * 0.02).clamp(0.0, jaw_max.min(0.3));

@@ -3,19 +3,19 @@
 //! filter state, activation and command, and the jaw angle.
 
 use crate::error::{CoreError, Result};
-use crate::integrator::{State, NC};
+use crate::integrator::State;
 use glam::DVec3;
 
 const MAGIC: &[u8; 4] = b"FDS1";
 
-/// Bytes of a state of `n` nodes.
-pub fn encoded_len(n: usize) -> usize {
-    16 + n * 48 + 8 * (3 * NC + 1)
+/// Bytes of a state of `n` nodes and `nc` controls.
+pub fn encoded_len(n: usize, nc: usize) -> usize {
+    16 + n * 48 + 8 * (3 * nc + 1)
 }
 
 /// The state as bytes.
 pub fn encode(s: &State) -> Vec<u8> {
-    let mut out = Vec::with_capacity(encoded_len(s.x.len()));
+    let mut out = Vec::with_capacity(encoded_len(s.x.len(), s.command.len()));
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&(s.x.len() as u32).to_le_bytes());
     out.extend_from_slice(&s.frame.to_le_bytes());
@@ -25,7 +25,7 @@ pub fn encode(s: &State) -> Vec<u8> {
         put(p.y);
         put(p.z);
     }
-    for k in 0..NC {
+    for k in 0..s.command.len() {
         put(s.filt_y[k]);
         put(s.act[k]);
         put(s.command[k]);
@@ -34,17 +34,18 @@ pub fn encode(s: &State) -> Vec<u8> {
     out
 }
 
-/// Decodes bytes from [`encode`] for a model whose states look like `like` (same node count).
+/// Decodes bytes from [`encode`] for a model whose states look like `like` (same node and control counts).
 pub fn decode(bytes: &[u8], like: &State) -> Result<State> {
     let n = like.x.len();
-    let want = encoded_len(n);
+    let nc = like.command.len();
+    let want = encoded_len(n, nc);
     let bad = |r: String| CoreError::Decode { what: "snapshot".into(), reason: r };
     if bytes.len() < 16 || &bytes[..4] != MAGIC {
         return Err(bad("not a facedyn snapshot (bad magic)".into()));
     }
     let count = u32::from_le_bytes([bytes[4], bytes[5], bytes[6], bytes[7]]) as usize;
     if count != n || bytes.len() != want {
-        return Err(bad(format!("snapshot has {count} nodes and {} bytes; this model needs {n} nodes and {want} bytes", bytes.len())));
+        return Err(bad(format!("snapshot has {count} nodes and {} bytes; this model needs {n} nodes and {want} bytes ({nc} controls)", bytes.len())));
     }
     let word = |b: &[u8]| <[u8; 8]>::try_from(b).map_or(0, u64::from_le_bytes);
     let mut words = bytes[16..].chunks_exact(8).map(word);
@@ -59,7 +60,7 @@ pub fn decode(bytes: &[u8], like: &State) -> Result<State> {
             s.v[k - n] = p;
         }
     }
-    for k in 0..NC {
+    for k in 0..nc {
         s.filt_y[k] = get();
         s.act[k] = get();
         s.command[k] = get();
@@ -85,7 +86,7 @@ mod tests {
             model.step_frame(&mut ws, &mut s, &[0.3, 0.5, 0.1, 0.7, 0.2, 0.4, 0.6], 0.02 * k as f64).unwrap();
         }
         let bytes = encode(&s);
-        assert_eq!(bytes.len(), encoded_len(s.x.len()));
+        assert_eq!(bytes.len(), encoded_len(s.x.len(), model.nc()));
         let back = decode(&bytes, &model.rest_state()).unwrap();
         assert_eq!(encode(&back), bytes);
         assert_eq!((back.frame, back.jaw.to_bits()), (5, s.jaw.to_bits()));

@@ -27,7 +27,7 @@
 use crate::config::ModelConfig;
 use crate::error::{CoreError, Result};
 use crate::evaluation::{evaluate, Evaluation};
-use crate::integrator::NC;
+
 use crate::inversion::track::{FrameReport, Inversion, InversionOptions, Stop};
 use crate::io::{csv::CsvOptions, Format, Trajectory};
 use crate::model::Model;
@@ -58,7 +58,7 @@ pub struct Study {
     targets: Targets,
     inversion: Option<Inversion>,
     /// The true commands of a synthetic recording (Experiment 1), for Table I.
-    reference: Option<Vec<[f64; NC]>>,
+    reference: Option<Vec<Vec<f64>>>,
     /// Per solved frame, the tracked then held-out nodes' positions, kept as the inversion goes (its
     /// states are the replay's), so that the evaluation needs no second pass.
     trail: Vec<Vec<DVec3>>,
@@ -82,7 +82,7 @@ pub struct StudySnapshot {
     /// (marker, node) pairs held out.
     pub held_out: Vec<(usize, u32)>,
     /// The inversion's options and solved commands, if one was started.
-    pub inversion: Option<(InversionOptions, Vec<[f64; NC]>)>,
+    pub inversion: Option<(InversionOptions, Vec<Vec<f64>>)>,
 }
 
 impl Study {
@@ -193,7 +193,7 @@ impl Study {
     /// Loads the paper's Experiment 1 recording (the demo): 36 frames of the triangle wave on every
     /// muscle, markers `n<id>` on 11 tracked and 8 held-out nodes, jaw at rest. Returns the synthetic
     /// commands (for Table I).
-    pub fn load_experiment1(&mut self) -> Result<Vec<[f64; NC]>> {
+    pub fn load_experiment1(&mut self) -> Result<Vec<Vec<f64>>> {
         use crate::experiment::{synthetic_recording, HELD_OUT, TRACKED};
         let (synth, markers) = synthetic_recording(&self.generic)?;
         let names = TRACKED.iter().chain(HELD_OUT.iter()).map(|n| format!("n{n}")).collect();
@@ -308,7 +308,7 @@ impl Study {
 
     /// Starts an inversion that continues one interrupted after `done.len()` frames (their commands
     /// are replayed; the next [`Study::step`] solves the frame after them).
-    pub fn resume_inversion(&mut self, opt: &InversionOptions, done: &[[f64; NC]]) -> Result<()> {
+    pub fn resume_inversion(&mut self, opt: &InversionOptions, done: &[Vec<f64>]) -> Result<()> {
         let nodes = self.tracked_nodes()?;
         let targets: Vec<Vec<DVec3>> = (0..done.len().min(self.frames())).map(|k| self.tracked_targets(k)).collect();
         self.inversion = Some(Inversion::resume(self.model(), &self.model().rest_state(), &nodes, opt, done, &targets, &self.targets.jaw)?);
@@ -356,7 +356,7 @@ impl Study {
     }
 
     /// The solved commands so far.
-    pub fn commands(&self) -> &[[f64; NC]] {
+    pub fn commands(&self) -> &[Vec<f64>] {
         self.inversion.as_ref().map_or(&[], |i| &i.result.commands)
     }
 
@@ -374,7 +374,7 @@ impl Study {
 
     /// Any commands (e.g. EMG-driven) replayed and compared with the markers; `rms_mm` per frame for
     /// the Table III summary (empty: none).
-    pub fn evaluate_commands(&self, commands: &[[f64; NC]], rms_mm: &[f64]) -> Result<Evaluation> {
+    pub fn evaluate_commands(&self, commands: &[Vec<f64>], rms_mm: &[f64]) -> Result<Evaluation> {
         if commands.len() > self.frames() {
             return Err(CoreError::arg("commands", format!("{} frames of commands for {} frames of targets", commands.len(), self.frames())));
         }
@@ -403,12 +403,12 @@ impl Study {
     pub fn table1(&self) -> Option<Vec<(String, Option<f64>)>> {
         let (truth, cmds) = (self.reference.as_ref()?, self.commands());
         let n = cmds.len().min(truth.len());
-        let rows = (0..NC)
+        let rows = (0..self.model().nc())
             .map(|c| {
                 let a: Vec<f64> = truth[..n].iter().map(|u| u[c]).collect();
                 let b: Vec<f64> = cmds[..n].iter().map(|u| u[c]).collect();
                 let r = crate::metrics::pearson(&a, &b);
-                (crate::CONTROL_NAMES[c].to_string(), r.is_finite().then_some(r))
+                (self.model().control_names()[c].clone(), r.is_finite().then_some(r))
             })
             .collect();
         Some(rows)

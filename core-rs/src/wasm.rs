@@ -7,9 +7,10 @@
 //!   vertex, in metres; `writePositionsF64(out)` the same in Float64Array (tests);
 //!   `writeMuscleLines(out)` fills 6 floats per muscle segment (start xyz, end xyz) and returns the
 //!   segment count; `muscleSegmentOwners()` gives the muscle index of each segment;
-//!   `activations()` → Float64Array of the 7 filtered activities; `mirrorNodes()` → Uint32Array, each
+//!   `activations()` → Float64Array of the filtered activities (one per control); `mirrorNodes()` → Uint32Array, each
 //!   epidermal node's mirror partner;
-//! - `stepFrame(commands: Float64Array(7), jawAngleRad)` simulates one data frame;
+//! - `stepFrame(commands: Float64Array(controls), jawAngleRad)` simulates one data frame (`infoJson().controls`
+//!   values: 7 for the paper's muscle set);
 //! - `snapshot()` → Uint8Array and `restore(bytes)` save and restore the dynamic state.
 //!
 //! Every error is a JS `Error` carrying [`CoreError`]'s message; nothing here panics on user input.
@@ -17,7 +18,7 @@
 
 use crate::config::ModelConfig;
 use crate::error::CoreError;
-use crate::integrator::{State, Workspace, NC};
+use crate::integrator::{State, Workspace};
 use crate::inversion::track::InversionOptions;
 use crate::preprocess::PrepareOptions;
 use crate::study::Study;
@@ -57,7 +58,7 @@ pub struct Engine {
     study: Study,
     ws: Workspace,
     state: State,
-    drive: (Vec<[f64; NC]>, Vec<f64>),
+    drive: (Vec<Vec<f64>>, Vec<f64>),
     /// The explorer and playback run on the default face even when the study's is adapted.
     generic_view: bool,
 }
@@ -115,6 +116,13 @@ impl Engine {
         serde_json::to_string(&ModelConfig::default()).unwrap_or_default()
     }
 
+    /// The full config of the default face with a muscle set (`paper` or `face`), as JSON: what
+    /// `new Engine(…)` takes to build that face.
+    pub fn configJsonFor(set: &str) -> Result<String, JsError> {
+        let set = crate::config::MuscleSet::parse(set).map_err(js)?;
+        to_json(&ModelConfig::with_muscles(set))
+    }
+
     /// Model counts and settings as JSON (see `ModelInfo`).
     pub fn infoJson(&self) -> String {
         serde_json::to_string(&self.study.model().info()).unwrap_or_default()
@@ -165,7 +173,7 @@ impl Engine {
         self.study.model().surface.uv.iter().flat_map(|u| [u[0] as f32, u[1] as f32]).collect()
     }
 
-    /// Simulates one data frame with 7 commands and the jaw angle (rad) reached at its end.
+    /// Simulates one data frame with one command per control and the jaw angle (rad) reached at its end.
     pub fn stepFrame(&mut self, commands: &[f64], jaw_angle_rad: f64) -> Result<(), JsError> {
         let m = if self.generic_view { self.study.generic_model() } else { self.study.model() };
         m.step_frame(&mut self.ws, &mut self.state, commands, jaw_angle_rad).map_err(js)
@@ -174,7 +182,7 @@ impl Engine {
     /// Runs the shared deterministic random drive (see `probe::random_drive`) for `frames` frames from rest.
     pub fn simulateRandom(&mut self, frames: u32, seed: u32) -> Result<(), JsError> {
         self.reset();
-        let (cmds, jaws) = crate::probe::random_drive(frames as usize, seed as u64, self.study.model().jaw.range[1]);
+        let (cmds, jaws) = crate::probe::random_drive(frames as usize, seed as u64, self.study.model().jaw.range[1], self.study.model().nc());
         for k in 0..frames as usize {
             self.stepFrame(&cmds[k], jaws[k])?;
         }
@@ -183,7 +191,7 @@ impl Engine {
 
     /// Prepares the shared random drive for `stepPrepared` (benchmarks time each frame from JS).
     pub fn prepareRandomDrive(&mut self, frames: u32, seed: u32) {
-        self.drive = crate::probe::random_drive(frames as usize, seed as u64, self.study.model().jaw.range[1]);
+        self.drive = crate::probe::random_drive(frames as usize, seed as u64, self.study.model().jaw.range[1], self.study.model().nc());
     }
 
     /// Steps frame `k` of the prepared drive.
@@ -192,7 +200,7 @@ impl Engine {
         if k >= self.drive.0.len() {
             return Err(js(CoreError::arg("k", format!("the prepared drive has {} frames", self.drive.0.len()))));
         }
-        let (c, j) = (self.drive.0[k], self.drive.1[k]);
+        let (c, j) = (self.drive.0[k].clone(), self.drive.1[k]);
         self.stepFrame(&c, j)
     }
 
@@ -247,7 +255,7 @@ impl Engine {
     /// Loads Experiment 1's synthetic recording (the demo): 36 frames of the triangle wave on all
     /// muscles, markers on 11 tracked nodes (right side and midline) and 8 held-out nodes (left side),
     /// named `n<id>`, jaw at rest. Returns `{"frames", "names", "tracked", "heldOut", "synthetic"}` (the
-    /// synthetic commands, frames × 7, for Table I).
+    /// synthetic commands, frames × controls, for Table I).
     pub fn loadExperiment1(&mut self) -> Result<String, JsError> {
         let synth = self.study.load_experiment1().map_err(js)?;
         self.sync_model();
@@ -309,15 +317,16 @@ impl Engine {
         self.study.start_inversion(&opt).map_err(js)
     }
 
-    /// Starts an inversion that continues one interrupted after `done.length / 7` frames (`done`: the
-    /// solved commands, frames × 7): they are replayed and the next `invertNextFrame` solves the frame
+    /// Starts an inversion that continues one interrupted after `done.length / controls` frames (`done`:
+    /// the solved commands, frames × controls): they are replayed and the next `invertNextFrame` solves the frame
     /// after them. Same options as `startInversion`.
     pub fn resumeInversion(&mut self, options_json: &str, done: &[f64]) -> Result<(), JsError> {
         let opt = InversionOptions::from_json(options_json).map_err(js)?;
-        if done.len() % NC != 0 {
-            return Err(js(CoreError::arg("done", format!("{} values is not frames × {NC}", done.len()))));
+        let nc = self.study.model().nc();
+        if done.len() % nc != 0 {
+            return Err(js(CoreError::arg("done", format!("{} values is not frames × {nc} controls", done.len()))));
         }
-        let cmds: Vec<[f64; NC]> = done.chunks(NC).map(|c| std::array::from_fn(|i| c[i])).collect();
+        let cmds: Vec<Vec<f64>> = done.chunks(nc).map(|c| c.to_vec()).collect();
         self.study.resume_inversion(&opt, &cmds).map_err(js)
     }
 
@@ -331,7 +340,7 @@ impl Engine {
         }
     }
 
-    /// The solved commands so far, frames × 7.
+    /// The solved commands so far, frames × controls.
     pub fn inversionCommands(&self) -> Vec<f64> {
         self.study.commands().iter().flatten().copied().collect()
     }
@@ -370,7 +379,7 @@ impl Engine {
         self.state.jaw
     }
 
-    /// Filtered activity M of the 7 controls.
+    /// Filtered activity M of every control.
     pub fn activations(&self) -> Vec<f64> {
         self.state.act.to_vec()
     }

@@ -7,7 +7,7 @@ use facedyn_core::config::AdaptConfig;
 use facedyn_core::inversion::track::{Constraint, InversionOptions, Solver};
 use facedyn_core::io::{Format, Trajectory, Units};
 use facedyn_core::preprocess::PrepareOptions;
-use facedyn_core::{metrics, Model, ModelConfig, Study, NC};
+use facedyn_core::{metrics, Model, ModelConfig, MuscleSet, Study};
 use glam::DVec3;
 
 /// Every 13th epidermal node, and the mouth and chin landmarks.
@@ -23,15 +23,15 @@ fn marker_nodes(ns: usize) -> Vec<u32> {
 
 #[test]
 fn a_warped_talker_is_recovered_and_so_are_its_commands() {
-    let generic = Model::new(&ModelConfig::default()).unwrap();
+    let generic = Model::new(&ModelConfig::with_muscles(MuscleSet::Paper)).unwrap();
     // the talker: 12 % wider, 5 % shorter, the lower face 4 mm further forward
     let g = |p: DVec3| DVec3::new(p.x * 1.12, p.y * 0.95, p.z + 0.004 * (-(p.y + 0.05) * 20.0).exp().min(1.0));
     let ns = generic.ns;
     let shape: Vec<(u32, [f64; 3])> = (0..ns as u32).step_by(7).map(|v| (v, g(generic.rest[v as usize]).to_array())).collect();
-    let talker = Model::new(&ModelConfig { adapt: Some(AdaptConfig { landmarks: shape, smoothing_m: 0.0 }), ..Default::default() }).unwrap();
+    let talker = Model::new(&ModelConfig { adapt: Some(AdaptConfig { landmarks: shape, smoothing_m: 0.0 }), ..ModelConfig::with_muscles(MuscleSet::Paper) }).unwrap();
     // known smooth commands, jaw at rest
     let frames = 60;
-    let cmds: Vec<[f64; NC]> = (0..frames).map(|f| std::array::from_fn(|c| 0.5 + 0.4 * ((f as f64) * 0.08 + c as f64).sin())).collect();
+    let cmds: Vec<Vec<f64>> = (0..frames).map(|f| (0..7).map(|c| 0.5 + 0.4 * ((f as f64) * 0.08 + c as f64).sin()).collect()).collect();
     let nodes = marker_nodes(ns);
     let (mut ws, mut s) = (talker.workspace(), talker.rest_state());
     let mut data = Vec::new();
@@ -45,7 +45,7 @@ fn a_warped_talker_is_recovered_and_so_are_its_commands() {
     let rest_frame: Vec<f64> = nodes.iter().flat_map(|&v| (talker.rest[v as usize] * 1000.0).to_array()).collect();
     let data = [rest_frame, data].concat();
     let t = Trajectory { names: nodes.iter().map(|v| format!("N{v}")).collect(), rate_hz: 60.0, units: Units::Mm, data, warnings: vec![] };
-    let mut study = Study::new(&ModelConfig::default()).unwrap();
+    let mut study = Study::new(&ModelConfig::with_muscles(MuscleSet::Paper)).unwrap();
     study.set_recording(Format::Csv, t);
     // the rest frame is given: the drive never comes back to rest, so the data's most neutral frame is not it
     let o = PrepareOptions { reference_frame: Some(0), adapt: true, adapt_smoothing_m: 0.0, correspondences: nodes.iter().map(|v| (format!("N{v}"), *v)).collect(), ..Default::default() };
@@ -68,7 +68,7 @@ fn a_warped_talker_is_recovered_and_so_are_its_commands() {
     study.run(&mut |_| true).unwrap();
     let inv = study.commands();
     assert_eq!(inv.len(), frames + 1);
-    let rs: Vec<f64> = (0..NC)
+    let rs: Vec<f64> = (0..study.model().nc())
         .map(|c| {
             let truth: Vec<f64> = cmds.iter().map(|u| u[c]).collect();
             let got: Vec<f64> = inv[1..].iter().map(|u| u[c]).collect();
@@ -81,7 +81,7 @@ fn a_warped_talker_is_recovered_and_so_are_its_commands() {
     assert!(median < 0.1, "RMS median {median} mm");
     // seven controls all moving at once are not all identifiable from the markers (the paper's Table I):
     // measured r 0.49 … 0.88, mean 0.67 (2026-12-15)
-    let mean = rs.iter().sum::<f64>() / NC as f64;
+    let mean = rs.iter().sum::<f64>() / rs.len() as f64;
     assert!(mean > 0.5 && rs.iter().all(|r| *r > 0.3), "r per control {rs:.3?}");
 }
 

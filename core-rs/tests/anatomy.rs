@@ -1,6 +1,6 @@
 //! The forward model at rest, under each control and with the jaw: what issue #2 asks the face to do.
 use facedyn_core::probe::hold_control;
-use facedyn_core::{Face, ModelConfig, NC};
+use facedyn_core::{Face, ModelConfig};
 use glam::DVec3;
 
 fn face() -> Face {
@@ -16,7 +16,7 @@ fn probe(face: &mut Face, c: usize) -> Vec<DVec3> {
 fn rest_does_not_drift() {
     let mut f = face();
     for _ in 0..120 {
-        f.step_frame(&[0.0; NC], 0.0).unwrap();
+        f.step_frame(&vec![0.0; f.model.nc()], 0.0).unwrap();
     }
     let drift = f.state.x.iter().zip(&f.model.rest).map(|(a, b)| (*a - *b).length()).fold(0.0, f64::max);
     assert!(drift * 1000.0 < 0.01, "max drift over 2 s: {} mm", drift * 1000.0);
@@ -64,7 +64,7 @@ fn each_control_moves_its_region_the_anatomical_way() {
 fn left_and_right_mirror_each_other() {
     let mut f = face();
     let mirror = f.model.surface.mirror_map();
-    for c in 0..NC {
+    for c in 0..f.model.nc() {
         let d = probe(&mut f, c);
         let max = d.iter().map(|v| v.length()).fold(0.0, f64::max);
         for v in 0..f.model.ns {
@@ -80,7 +80,7 @@ fn jaw_opening_lowers_chin_and_lip_without_inverting_prisms() {
     let mut f = face();
     let theta = 10f64.to_radians();
     for k in 1..=60 {
-        f.step_frame(&[0.0; NC], theta * (k as f64 / 20.0).min(1.0)).unwrap();
+        f.step_frame(&vec![0.0; f.model.nc()], theta * (k as f64 / 20.0).min(1.0)).unwrap();
     }
     let d = |id: usize| (f.state.x[id] - f.model.rest[id]) * 1000.0;
     // 10 degrees about a condylar axis ~11 cm from the chin: ~15-20 mm down at the chin

@@ -3,13 +3,15 @@
 use facedyn_core::emg;
 use facedyn_core::experiment::TRACKED;
 use facedyn_core::inversion::track::{invert, Constraint, InversionOptions, Solver, Targets};
-use facedyn_core::{Face, NC};
+use facedyn_core::{Face, ModelConfig, MuscleSet};
 
-fn smooth_commands(frames: usize) -> Vec<[f64; NC]> {
-    (0..frames).map(|f| std::array::from_fn(|c| {
+const NC: usize = 7; // the paper's controls: the EMG of Experiment 3 drives them
+
+fn smooth_commands(frames: usize) -> Vec<Vec<f64>> {
+    (0..frames).map(|f| (0..NC).map(|c| {
         let t = f as f64 / 60.0;
         0.45 * (1.0 - (2.0 * std::f64::consts::PI * (0.6 + 0.23 * c as f64) * t + c as f64).cos())
-    })).collect()
+    }).collect()).collect()
 }
 
 /// A uniform-ish noise carrier in [−1, 1] (SplitMix64).
@@ -22,7 +24,7 @@ fn noise(state: &mut u64) -> f64 {
     (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
 }
 
-fn emg_csv(cmds: &[[f64; NC]], rate: f64) -> String {
+fn emg_csv(cmds: &[Vec<f64>], rate: f64) -> String {
     let n = ((cmds.len() - 1) as f64 / 60.0 * rate).ceil() as usize + 1;
     let mut s = String::from("time,LLS,LAO,ZYG,DAO,DLI,MENT,OOS,OOI\n");
     let mut st = 7u64;
@@ -46,10 +48,10 @@ fn emg_envelope_recovers_the_commands_and_table4_is_reported() {
     let frames = 120;
     let cmds = smooth_commands(frames);
     let text = emg_csv(&cmds, 1000.0);
-    let e = emg::read_csv(&text, None).unwrap();
+    let e = emg::read_csv(&text, None, &paper()).unwrap();
     assert_eq!(e.rate_hz, 1000.0);
     assert_eq!(e.names.len(), 8);
-    let (env, rep) = emg::commands(&e, 60.0, 6.0).unwrap();
+    let (env, rep) = emg::commands(&e, 60.0, 6.0, &paper()).unwrap();
     assert_eq!(rep.frames, frames);
     // The envelope (normalised to its maximum) follows the true command shape.
     for c in 0..NC {
@@ -59,7 +61,7 @@ fn emg_envelope_recovers_the_commands_and_table4_is_reported() {
         assert!(r > 0.9, "control {c}: envelope r {r}");
     }
     // Markers from the model driven by the true commands; invert; Table IV = r(EMG commands, inverted).
-    let mut face = Face::default_face().unwrap();
+    let mut face = Face::new(&ModelConfig::with_muscles(MuscleSet::Paper)).unwrap();
     let model = face.model.clone();
     let mut pos = Vec::new();
     for u in &cmds {
@@ -87,9 +89,13 @@ fn bad_emg_input_is_named() {
         ("time,LLS\n0,1\n0,1\n0,1\n0,1\n", "does not increase"),
         ("time,LLS\n0,1\n", "at least 4"),
     ] {
-        let e = emg::read_csv(text, None).err().unwrap_or_else(|| panic!("accepted {text:?}")).to_string();
+        let e = emg::read_csv(text, None, &paper()).err().unwrap_or_else(|| panic!("accepted {text:?}")).to_string();
         assert!(e.contains(needle), "`{e}` lacks `{needle}`");
     }
-    let e = emg::read_csv("time,LLS\n0,1\n0.001,2\n0.002,1\n0.003,2\n", None).unwrap();
-    assert!(emg::commands(&e, 60.0, 40.0).unwrap_err().to_string().contains("cutoff"));
+    let e = emg::read_csv("time,LLS\n0,1\n0.001,2\n0.002,1\n0.003,2\n", None, &paper()).unwrap();
+    assert!(emg::commands(&e, 60.0, 40.0, &paper()).unwrap_err().to_string().contains("cutoff"));
+}
+
+fn paper() -> Vec<String> {
+    MuscleSet::Paper.controls()
 }

@@ -1,11 +1,11 @@
 //! Stability, determinism, snapshots and bad configs (issue #2 "Must show").
-use facedyn_core::{CoreError, Face, ModelConfig, NC};
+use facedyn_core::{CoreError, Face, ModelConfig};
 
 /// 10 s of random commands in [0, 1] changed every frame and a random-walk jaw (0-17 degrees): the
 /// shared drive of `probe::random_drive`.
 fn random_run(cfg: &ModelConfig, frames: usize, seed: u64) -> (Face, Vec<f64>) {
     let mut face = Face::new(cfg).unwrap();
-    let (cmds, jaws) = facedyn_core::probe::random_drive(frames, seed, face.model.jaw.range[1]);
+    let (cmds, jaws) = facedyn_core::probe::random_drive(frames, seed, face.model.jaw.range[1], face.model.nc());
     let mut energy = Vec::with_capacity(frames);
     for k in 0..frames {
         face.step_frame(&cmds[k], jaws[k]).unwrap();
@@ -62,32 +62,32 @@ fn two_runs_are_bit_identical() {
 fn snapshot_restore_replays_exactly() {
     let mut f = Face::default_face().unwrap();
     for k in 0..10 {
-        f.step_frame(&[0.1 * k as f64; NC], 0.01 * k as f64).unwrap();
+        f.step_frame(&vec![0.1 * k as f64; f.model.nc()], 0.01 * k as f64).unwrap();
     }
     let snap = f.snapshot();
-    f.step_frame(&[0.5; NC], 0.1).unwrap();
+    f.step_frame(&vec![0.5; f.model.nc()], 0.1).unwrap();
     let after = f.state.clone();
-    f.step_frame(&[0.9; NC], 0.12).unwrap();
+    f.step_frame(&vec![0.9; f.model.nc()], 0.12).unwrap();
     f.restore(&snap);
-    f.step_frame(&[0.5; NC], 0.1).unwrap();
+    f.step_frame(&vec![0.5; f.model.nc()], 0.1).unwrap();
     assert_eq!(f.state, after);
 }
 
 #[test]
 fn non_finite_and_out_of_range_inputs_are_errors_and_leave_the_state() {
     let mut f = Face::default_face().unwrap();
-    f.step_frame(&[0.3; NC], 0.05).unwrap();
+    f.step_frame(&vec![0.3; f.model.nc()], 0.05).unwrap();
     let before = f.state.clone();
-    let mut c = [0.2; NC];
+    let mut c = vec![0.2; f.model.nc()];
     c[3] = f64::NAN;
     let e = f.step_frame(&c, 0.0).unwrap_err();
     assert!(e.to_string().contains("command 3 (DLI)"), "{e}");
-    let e = f.step_frame(&[0.0; NC], 2.0).unwrap_err();
+    let e = f.step_frame(&vec![0.0; f.model.nc()], 2.0).unwrap_err();
     assert!(e.to_string().contains("jaw_angle"), "{e}");
-    let e = f.step_frame(&[0.0; NC], 0.3).unwrap_err();
+    let e = f.step_frame(&vec![0.0; f.model.nc()], 0.3).unwrap_err();
     assert!(e.to_string().contains("faster than the model's limit"), "{e}");
     let e = f.step_frame(&[0.0; 3], 0.0).unwrap_err();
-    assert!(e.to_string().contains("expected 7"), "{e}");
+    assert!(e.to_string().contains(&format!("expected {}", f.model.nc())), "{e}");
     assert_eq!(f.state, before);
 }
 
@@ -95,12 +95,12 @@ fn non_finite_and_out_of_range_inputs_are_errors_and_leave_the_state() {
 fn a_diverging_simulation_is_rolled_back_with_a_typed_error() {
     // An absurd command (1e6 × full force) makes the explicit forces explode within a frame.
     let mut f = Face::default_face().unwrap();
-    f.step_frame(&[0.1; NC], 0.0).unwrap();
+    f.step_frame(&vec![0.1; f.model.nc()], 0.0).unwrap();
     let mut frame_err = None;
     let mut before = f.state.clone();
     for _ in 0..5 {
         before = f.state.clone();
-        if let Err(e) = f.step_frame(&[1e9; NC], 0.0) {
+        if let Err(e) = f.step_frame(&vec![1e9; f.model.nc()], 0.0) {
             frame_err = Some(e);
             break;
         }

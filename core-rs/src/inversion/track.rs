@@ -12,7 +12,7 @@ use super::problem::{Problem, Residuals};
 use super::Termination;
 pub use super::options::{Constraint, InversionOptions, Solver, REAL_W_CHANGE};
 use crate::error::{CoreError, Result};
-use crate::integrator::{State, Workspace, NC};
+use crate::integrator::{State, Workspace};
 use crate::model::Model;
 use glam::DVec3;
 use serde::Serialize;
@@ -32,7 +32,7 @@ pub struct FrameReport {
     /// Why the solver stopped on this frame.
     pub termination: Termination,
     /// The commands found.
-    pub commands: [f64; NC],
+    pub commands: Vec<f64>,
 }
 
 /// Why a run ended before its last frame.
@@ -91,7 +91,7 @@ impl Serialize for Stop {
 #[derive(Debug, Clone, Serialize)]
 pub struct InversionResult {
     /// Commands per frame solved (as many as frames completed).
-    pub commands: Vec<[f64; NC]>,
+    pub commands: Vec<Vec<f64>>,
     /// Per-frame reports.
     pub reports: Vec<FrameReport>,
     /// Total one-frame simulations.
@@ -122,8 +122,8 @@ struct FrameProblem<'a> {
     nodes: &'a [u32],
     target: &'a [DVec3],
     jaw: f64,
-    prev: [f64; NC],
-    prev2: [f64; NC],
+    prev: Vec<f64>,
+    prev2: Vec<f64>,
     opt: &'a InversionOptions,
     sims: usize,
 }
@@ -191,7 +191,7 @@ pub struct Inversion {
     cur: State,
     trial: State,
     best: State,
-    u: [f64; NC],
+    u: Vec<f64>,
     jac: Option<Vec<f64>>,
     direc: Option<Vec<Vec<f64>>>,
     done: bool,
@@ -216,7 +216,7 @@ impl Inversion {
             cur: start.clone(),
             trial: start.clone(),
             best: start.clone(),
-            u: [0.0; NC],
+            u: vec![0.0; model.nc()],
             jac: None,
             direc: None,
             done: false,
@@ -229,7 +229,7 @@ impl Inversion {
     /// so that the next `solve_frame` continues from the same state and seed. (The Broyden Jacobian or
     /// Powell directions are rebuilt on the next frame, so the continuation is equivalent, not
     /// bit-identical, to an uninterrupted run.)
-    pub fn resume(model: &Model, start: &State, nodes: &[u32], opt: &InversionOptions, done: &[[f64; NC]], targets: &[Vec<DVec3>], jaw: &[f64]) -> Result<Self> {
+    pub fn resume(model: &Model, start: &State, nodes: &[u32], opt: &InversionOptions, done: &[Vec<f64>], targets: &[Vec<DVec3>], jaw: &[f64]) -> Result<Self> {
         let mut inv = Inversion::new(model, start, nodes, opt)?;
         if done.len() > targets.len() || done.len() > jaw.len() {
             return Err(CoreError::arg("done", format!("{} solved frames but only {} targets / {} jaw angles", done.len(), targets.len(), jaw.len())));
@@ -240,9 +240,9 @@ impl Inversion {
             }
             model.step_frame(&mut inv.ws, &mut inv.cur, c, jaw[k])?;
             let rms_mm = frame_rms_mm(&inv.cur, nodes, &targets[k]);
-            inv.result.commands.push(*c);
-            inv.result.reports.push(FrameReport { frame: k, rms_mm, evals: 0, iters: 0, termination: Termination::Replayed, commands: *c });
-            inv.u = *c;
+            inv.result.commands.push(c.clone());
+            inv.result.reports.push(FrameReport { frame: k, rms_mm, evals: 0, iters: 0, termination: Termination::Replayed, commands: c.clone() });
+            inv.u.copy_from_slice(c);
         }
         inv.best.copy_from(&inv.cur);
         Ok(inv)
@@ -288,10 +288,10 @@ impl Inversion {
         }
         let k = self.result.commands.len();
         let (opt, lo, hi) = (&self.opt, self.opt.lower, self.opt.upper);
-        let mut u = self.u;
+        let mut u = self.u.clone();
         // the frame before the previous one (the previous one again at the start: no acceleration)
-        let prev2 = if k >= 2 { self.result.commands[k - 2] } else { u };
-        let mut fp = FrameProblem { model, ws: &mut self.ws, start: &self.cur, trial: &mut self.trial, best: &mut self.best, nodes: &self.nodes, target, jaw, prev: u, prev2, opt, sims: 0 };
+        let prev2 = if k >= 2 { self.result.commands[k - 2].clone() } else { u.clone() };
+        let mut fp = FrameProblem { model, ws: &mut self.ws, start: &self.cur, trial: &mut self.trial, best: &mut self.best, nodes: &self.nodes, target, jaw, prev: u.clone(), prev2, opt, sims: 0 };
         let n_present = fp.present();
         let n3 = 3 * n_present;
         let iters;
@@ -304,7 +304,7 @@ impl Inversion {
                     ftol: opt.powell_ftol,
                     line_tol: opt.powell_line_tol,
                     max_iter: 200,
-                    bounds: if opt.constraint == Constraint::Bounds { Some((vec![lo; NC], vec![hi; NC])) } else { None },
+                    bounds: if opt.constraint == Constraint::Bounds { Some((vec![lo; u.len()], vec![hi; u.len()])) } else { None },
                 };
                 let res = {
                     let mut rr = Vec::new();
@@ -337,8 +337,8 @@ impl Inversion {
                 // series is then seeded closer than by the previous answer alone)
                 let n_done = self.result.commands.len();
                 let x: Vec<f64> = if n_done >= 2 {
-                    let (a, b) = (self.result.commands[n_done - 1], self.result.commands[n_done - 2]);
-                    (0..NC).map(|c| clamp(2.0 * a[c] - b[c])).collect()
+                    let (a, b) = (&self.result.commands[n_done - 1], &self.result.commands[n_done - 2]);
+                    (0..a.len()).map(|c| clamp(2.0 * a[c] - b[c])).collect()
                 } else {
                     u.iter().map(|v| clamp(*v)).collect()
                 };
@@ -375,8 +375,8 @@ impl Inversion {
             return Ok(None);
         }
         self.cur.copy_from(&self.best);
-        self.u = u;
-        let rep = FrameReport { frame: k, rms_mm, evals, iters, termination, commands: u };
+        self.u.copy_from_slice(&u);
+        let rep = FrameReport { frame: k, rms_mm, evals, iters, termination, commands: u.clone() };
         self.result.commands.push(u);
         self.result.reports.push(rep.clone());
         Ok(Some(rep))
@@ -406,7 +406,7 @@ pub fn invert(model: &Model, start: &State, targets: &Targets, opt: &InversionOp
 }
 
 /// Replays commands from `start`, calling `each(frame, state)` after every frame.
-pub fn replay_with(model: &Model, start: &State, commands: &[[f64; NC]], jaw: &[f64], each: &mut dyn FnMut(usize, &State)) -> Result<()> {
+pub fn replay_with(model: &Model, start: &State, commands: &[Vec<f64>], jaw: &[f64], each: &mut dyn FnMut(usize, &State)) -> Result<()> {
     if jaw.len() < commands.len() {
         return Err(CoreError::arg("jaw", format!("{} jaw angles for {} frames", jaw.len(), commands.len())));
     }
@@ -421,7 +421,7 @@ pub fn replay_with(model: &Model, start: &State, commands: &[[f64; NC]], jaw: &[
 
 /// Replays commands from `start` keeping only the given nodes: per frame, their positions (m). Memory
 /// is frames × nodes, not frames × vertices (a 10-minute recording replayed whole would be 400 MB).
-pub fn replay_nodes(model: &Model, start: &State, commands: &[[f64; NC]], jaw: &[f64], nodes: &[u32]) -> Result<Vec<Vec<DVec3>>> {
+pub fn replay_nodes(model: &Model, start: &State, commands: &[Vec<f64>], jaw: &[f64], nodes: &[u32]) -> Result<Vec<Vec<DVec3>>> {
     if let Some(n) = nodes.iter().find(|&&n| n as usize >= model.ns) {
         return Err(CoreError::arg("nodes", format!("node {n} is not an epidermal node")));
     }
@@ -431,7 +431,7 @@ pub fn replay_nodes(model: &Model, start: &State, commands: &[[f64; NC]], jaw: &
 }
 
 /// Replays commands from `start` (the animation): epidermal positions after each frame.
-pub fn replay(model: &Model, start: &State, commands: &[[f64; NC]], jaw: &[f64]) -> Result<Vec<Vec<DVec3>>> {
+pub fn replay(model: &Model, start: &State, commands: &[Vec<f64>], jaw: &[f64]) -> Result<Vec<Vec<DVec3>>> {
     let mut out = Vec::with_capacity(commands.len());
     replay_with(model, start, commands, jaw, &mut |_, s| out.push(s.x[..model.ns].to_vec()))?;
     Ok(out)

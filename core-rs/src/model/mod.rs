@@ -6,13 +6,13 @@
 //! mandible's, which rotate with the jaw. All arrays are flat (structure of arrays) with `u32` ids.
 //!
 //! ```
-//! use facedyn_core::{Model, ModelConfig, NC};
+//! use facedyn_core::{Model, ModelConfig};
 //!
 //! let model = Model::new(&ModelConfig::default())?;
 //! assert_eq!(model.rest.len(), 3 * model.ns); // epidermis, fascia, skull
 //! let (mut ws, mut s) = (model.workspace(), model.rest_state());
 //! // the upper lip's elevator (LLS, control 0) at full command for half a second
-//! let mut u = [0.0; NC];
+//! let mut u = vec![0.0; model.nc()];
 //! u[0] = 1.0;
 //! for _ in 0..30 {
 //!     model.step_frame(&mut ws, &mut s, &u, 0.0)?;
@@ -22,7 +22,7 @@
 //! # Ok::<(), facedyn_core::CoreError>(())
 //! ```
 
-use crate::config::{ModelConfig, MuscleKind, CONTROL_NAMES};
+use crate::config::{ModelConfig, MuscleKind};
 use crate::error::Result;
 use crate::hill::{ActivationFilter, HillCurves};
 use crate::linalg::SparseCholesky;
@@ -91,12 +91,12 @@ pub struct Zone {
     pub weights: Vec<f64>,
 }
 
-/// One muscle of the 16.
+/// One muscle (16 in the paper's set).
 #[derive(Debug, Clone, Serialize)]
 pub struct Muscle {
     /// Name with side, e.g. `ZYG_R`.
     pub name: String,
-    /// Driving control (0..7).
+    /// Driving control (index into the config's controls).
     pub control: usize,
     /// Linear or sphincter.
     pub kind: MuscleKind,
@@ -217,6 +217,8 @@ pub struct ModelInfo {
     pub controls: usize,
     /// Control names.
     pub control_names: Vec<String>,
+    /// `paper` or `face` when the muscles are one of the sets, else absent (a hand-made config).
+    pub muscle_set: Option<String>,
     /// Muscle names, controls and kinds.
     pub muscle_list: Vec<MuscleInfo>,
     /// Substep (s).
@@ -316,6 +318,16 @@ impl Model {
         })
     }
 
+    /// Number of controls (the length of a command vector).
+    pub fn nc(&self) -> usize {
+        self.config.controls.len()
+    }
+
+    /// The control names, in command order.
+    pub fn control_names(&self) -> &[String] {
+        &self.config.controls
+    }
+
     /// Number of mobile nodes (epidermis + fascia).
     pub fn n_mobile(&self) -> usize {
         2 * self.ns
@@ -337,8 +349,9 @@ impl Model {
             prisms: self.prisms.len(),
             triangles: self.surface.triangles.len(),
             muscles: self.muscles.len(),
-            controls: CONTROL_NAMES.len(),
-            control_names: CONTROL_NAMES.iter().map(|s| s.to_string()).collect(),
+            controls: self.nc(),
+            control_names: self.config.controls.clone(),
+            muscle_set: self.config.muscle_set().map(|s| s.name().to_string()),
             muscle_list: self
                 .muscles
                 .iter()

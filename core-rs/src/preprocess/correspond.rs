@@ -14,7 +14,7 @@ pub fn mobile_region(model: &Model) -> Vec<bool> {
     let ns = model.ns;
     let mut ws = model.workspace();
     let mut s = model.rest_state();
-    let full = [1.0; crate::NC];
+    let full = vec![1.0; model.nc()];
     let frames = (0.4 * model.config.integrator.frame_rate_hz).ceil() as usize;
     let mut ok = true;
     for _ in 0..frames {

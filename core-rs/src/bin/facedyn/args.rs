@@ -22,6 +22,11 @@ pub struct Common {
     /// Model config (JSON; `{"version": 1}` is the default face).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
+    /// Muscle set: `face` (the whole face: brows, eyelids, nose, cheeks and the lower face) or `paper`
+    /// (exactly the paper's 16 muscles on 7 controls). Replaces the config's controls and muscles.
+    /// Default: the config's (the default face's).
+    #[arg(long, value_name = "SET")]
+    pub muscles: Option<String>,
 }
 
 /// How a marker file is read.

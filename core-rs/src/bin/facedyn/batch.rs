@@ -13,7 +13,7 @@ use facedyn_core::inversion::track::{Constraint, InversionOptions};
 use facedyn_core::preprocess::PrepareOptions;
 use facedyn_core::io::csv::CsvOptions;
 use facedyn_core::link::{self, LinkInfo};
-use facedyn_core::{ModelConfig, Study, CONTROL_NAMES};
+use facedyn_core::{ModelConfig, Study};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::io::IsTerminal;
@@ -124,14 +124,15 @@ fn one(file: &Path, name: &str, out: &Path, config: &ModelConfig, o: &PrepareOpt
         .map_err(core)?;
     let secs = t0.elapsed().as_secs_f64();
     let (cmds, jaw, rate) = (study.commands().to_vec(), study.jaw()[..study.commands().len()].to_vec(), study.rate_hz());
-    let mut csv = format!("frame,time_s,{},jaw_deg\n", CONTROL_NAMES.join(","));
+    let mut csv = format!("frame,time_s,{},jaw_deg\n", study.model().control_names().join(","));
     for (k, u) in cmds.iter().enumerate() {
         csv.push_str(&format!("{k},{},{},{}\n", k as f64 / rate, u.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","), jaw[k].to_degrees()));
     }
     write_atomic(&out.join(format!("{name}.commands.csv")), &csv)?;
-    if !cmds.is_empty() {
+    // a link replays on the default face with one of the muscle sets: a hand-made config's commands get none
+    if let (false, Some(set)) = (cmds.is_empty(), study.model().config.muscle_set()) {
         let manipulation = serde_json::json!({"amplitude": o.amplitude, "timeScale": o.time_scale, "frameRange": o.frame_range, "lowpassHz": o.lowpass_hz, "source": file.file_name().and_then(|n| n.to_str()).unwrap_or("")});
-        let info = LinkInfo { model_version: env!("CARGO_PKG_VERSION").into(), rate_hz: rate, command_scale: 1.0, view_mode: "face".into(), manipulation };
+        let info = LinkInfo { model_version: env!("CARGO_PKG_VERSION").into(), rate_hz: rate, command_scale: 1.0, view_mode: "face".into(), muscles: set.name().into(), manipulation };
         write_atomic(&out.join(format!("{name}.link.txt")), &format!("#{}\n", link::encode(&cmds, &jaw, &info).map_err(core)?))?;
     }
     let report = invert_report(&file.display().to_string(), &study, secs)?;

@@ -4,7 +4,7 @@ use super::{core, load_config, print_json, Fail};
 use crate::args::Common;
 use facedyn_core::config::ModelConfig;
 use facedyn_core::inversion::track::{Constraint, InversionOptions, Solver};
-use facedyn_core::{CoreError, Face, NC};
+use facedyn_core::{CoreError, Face};
 use std::time::Instant;
 
 /// `bench-forward`.
@@ -65,7 +65,7 @@ pub const DOUBLE_NODES_Y: f64 = -0.02;
 
 fn bench_forward(cfg: &ModelConfig, frames: usize) -> Result<(f64, usize), CoreError> {
     let mut face = Face::new(cfg)?;
-    let (cmds, jaws) = facedyn_core::probe::random_drive(frames, 7, face.model.jaw.range[1]);
+    let (cmds, jaws) = facedyn_core::probe::random_drive(frames, 7, face.model.jaw.range[1], face.model.nc());
     // warm-up (caches, branch predictors), then time every frame from rest
     for k in 0..frames.min(20) {
         face.step_frame(&cmds[k], jaws[k])?;
@@ -93,7 +93,7 @@ fn study(base: &ModelConfig) -> Result<Vec<(u32, f64, f64, f64, f64)>, CoreError
             // jaw: opens to 10° over 0.5 s, holds, closes over 0.5 s
             let ramp = (k as f64 / 30.0).min(1.0).min(((120 - k) as f64 / 30.0).max(0.0));
             let jaw = 10f64.to_radians() * ramp;
-            face.step_frame(&[on; NC], jaw)?;
+            face.step_frame(&vec![on; face.model.nc()], jaw)?;
             traj.push(face.state.x[..face.model.n_mobile()].to_vec());
         }
         Ok((traj, t0.elapsed().as_secs_f64() * 1e3 / 120.0))

@@ -5,7 +5,7 @@
 use super::{core, inversion_options, load_config, prepare_options, print_json, study_with, Fail};
 use crate::args::{Common, InvertArgs, PrepareArgs, ReadArgs};
 use facedyn_core::inversion::track::{Constraint, Solver};
-use facedyn_core::{Face, Study, CONTROL_NAMES, NC};
+use facedyn_core::{Face, Study};
 use std::path::Path;
 use std::time::Instant;
 
@@ -39,7 +39,7 @@ pub fn anatomy(c: &Common) -> Result<(), Fail> {
 /// `simulate`.
 pub fn simulate(c: &Common, frames: usize, seed: u64) -> Result<(), Fail> {
     let mut face = Face::new(&load_config(c)?).map_err(core)?;
-    let (cmds, jaws) = facedyn_core::probe::random_drive(frames, seed, face.model.jaw.range[1]);
+    let (cmds, jaws) = facedyn_core::probe::random_drive(frames, seed, face.model.jaw.range[1], face.model.nc());
     for k in 0..frames {
         face.step_frame(&cmds[k], jaws[k]).map_err(core)?;
     }
@@ -229,10 +229,11 @@ pub fn invert(c: &Common, r: &ReadArgs, a: &PrepareArgs, ia: &InvertArgs) -> Res
 pub fn emg(c: &Common, path: &Path, emg_rate: Option<f64>, cutoff: f64, markers: Option<&Path>, a: &PrepareArgs, ia: &InvertArgs) -> Result<(), Fail> {
     let shown = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| format!("{shown}: {e}"))?;
-    let emg = facedyn_core::emg::read_csv(&text, emg_rate).map_err(|e| format!("{shown}: {e}"))?;
-    let mut study = Study::new(&load_config(c)?).map_err(core)?;
+    let cfg = load_config(c)?;
+    let emg = facedyn_core::emg::read_csv(&text, emg_rate, &cfg.controls).map_err(|e| format!("{shown}: {e}"))?;
+    let mut study = Study::new(&cfg).map_err(core)?;
     let rate = study.model().config.integrator.frame_rate_hz;
-    let (cmds, env) = facedyn_core::emg::commands(&emg, rate, cutoff).map_err(|e| format!("{shown}: {e}"))?;
+    let (cmds, env) = facedyn_core::emg::commands(&emg, rate, cutoff, &cfg.controls).map_err(|e| format!("{shown}: {e}"))?;
     let mut out = serde_json::json!({"file": shown, "emg_rate_hz": emg.rate_hz, "envelope": env});
     let mut frames_used = cmds.len();
     let mut jaw = vec![0.0; cmds.len()];
@@ -248,12 +249,12 @@ pub fn emg(c: &Common, path: &Path, emg_rate: Option<f64>, cutoff: f64, markers:
         study.run(&mut |_| true).map_err(core)?;
         let inverted = study.commands().to_vec();
         let n = inverted.len();
-        let rows: Vec<serde_json::Value> = (0..NC)
+        let rows: Vec<serde_json::Value> = (0..cfg.controls.len())
             .map(|k| {
                 let e: Vec<f64> = cmds[..n].iter().map(|u| u[k]).collect();
                 let i: Vec<f64> = inverted.iter().map(|u| u[k]).collect();
                 let rr = facedyn_core::metrics::pearson(&e, &i);
-                serde_json::json!({"control": CONTROL_NAMES[k], "r": rr.is_finite().then_some(rr)})
+                serde_json::json!({"control": cfg.controls[k], "r": rr.is_finite().then_some(rr)})
             })
             .collect();
         out["table4"] = serde_json::json!(rows);

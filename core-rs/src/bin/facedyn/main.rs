@@ -29,13 +29,19 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T
 }
 
 pub fn load_config(c: &Common) -> Result<ModelConfig, Fail> {
-    match &c.config {
-        None => Ok(ModelConfig::default()),
+    let mut cfg = match &c.config {
+        None => ModelConfig::default(),
         Some(p) => {
             let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
-            ModelConfig::from_json(&text).map_err(|e| format!("{}: {e}", p.display()))
+            ModelConfig::from_json(&text).map_err(|e| format!("{}: {e}", p.display()))?
         }
+    };
+    if let Some(m) = &c.muscles {
+        let set = facedyn_core::MuscleSet::parse(m).map_err(|e| format!("--muscles: {e}"))?;
+        cfg.controls = set.controls();
+        cfg.muscles = set.muscles();
     }
+    Ok(cfg)
 }
 
 /// A study on the configured model with the file imported.
