@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 pub const PAPER_CONTROLS: [&str; 7] = ["LLS", "LAO+ZYG", "DAO", "DLI", "MENT", "OOS", "OOI"];
 
 /// The whole face's controls after the paper's 7 (see [`face_muscles`]).
-pub const FACE_EXTRA_CONTROLS: [&str; 0] = [];
+pub const FACE_EXTRA_CONTROLS: [&str; 13] = ["FROmed", "FROlat", "CORR+PROC", "OOCo", "OOCp", "LPS", "NAS", "LLSAN", "ZYGmin", "RIS", "BUC", "PLAT", "INC"];
 
 /// Which muscles a model has: the paper's lower face, or the whole face (the paper's 7 controls first,
 /// unchanged, then the upper face's and the other lower-face muscles'). See [`default_muscles`] and
@@ -83,12 +83,13 @@ pub struct ModelConfig {
     #[serde(default)]
     pub hill: HillConfig,
     /// Control names, in the order of the command vector (each muscle names its control by index).
-    /// Default: the paper's 7 ([`PAPER_CONTROLS`]).
+    /// Default: the whole face's 20 (the paper's 7 [`PAPER_CONTROLS`] first, then [`FACE_EXTRA_CONTROLS`]).
     #[serde(default = "default_controls")]
     pub controls: Vec<String>,
     /// Muscle definitions (right-side muscle of each pair; the left one is its mirror image).
-    /// Default: the 8 pairs of PM (LLS, LAO, ZYG, DAO, DLI, MENT, OOS, OOI).
-    #[serde(default = "default_muscles")]
+    /// Default: the whole face ([`face_muscles`]: PM's 8 pairs and 18 more); `MuscleSet::Paper` gives
+    /// PM's 8 pairs alone (LLS, LAO, ZYG, DAO, DLI, MENT, OOS, OOI).
+    #[serde(default = "face_muscles")]
     pub muscles: Vec<MuscleDef>,
     /// Jaw hinge.
     #[serde(default)]
@@ -96,6 +97,10 @@ pub struct ModelConfig {
     /// Time stepping.
     #[serde(default)]
     pub integrator: IntegratorConfig,
+    /// Eyeballs and eyelids. Default: the eyes of [`EyeConfig::default`]; `null` = none (the paper's
+    /// face, whose eyes are holes).
+    #[serde(default = "default_eyes")]
+    pub eyes: Option<EyeConfig>,
     /// The default face adapted to a talker (a thin-plate-spline warp of every layer, the muscles and the
     /// jaw hinge); absent = the default face.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -120,19 +125,35 @@ fn default_adapt_smoothing() -> f64 {
 }
 
 impl ModelConfig {
-    /// The default face with the muscle set `set` (its controls and muscles).
+    /// The default face with the muscle set `set`: its controls and muscles, and for the whole face
+    /// the eyes ([`EyeConfig`]).
     pub fn with_muscles(set: MuscleSet) -> Self {
-        ModelConfig { controls: set.controls(), muscles: set.muscles(), ..ModelConfig::default() }
+        let mut c = ModelConfig::default();
+        c.set_muscles(set);
+        c
     }
-    /// The muscle set this config's controls and muscles are, if they are exactly one of the sets
+    /// Replaces the controls and muscles by the set's, and the eyes by the set's (none for the paper's).
+    pub fn set_muscles(&mut self, set: MuscleSet) {
+        self.controls = set.controls();
+        self.muscles = set.muscles();
+        self.eyes = match set {
+            MuscleSet::Paper => None,
+            MuscleSet::Face => Some(EyeConfig::default()),
+        };
+    }
+    /// The muscle set this config's controls, muscles and eyes are, if they are exactly one of the sets
     /// (a hand-made config is `None`).
     pub fn muscle_set(&self) -> Option<MuscleSet> {
-        [MuscleSet::Paper, MuscleSet::Face].into_iter().find(|s| self.controls == s.controls() && self.muscles == s.muscles())
+        [MuscleSet::Paper, MuscleSet::Face].into_iter().find(|s| self.controls == s.controls() && self.muscles == s.muscles() && self.eyes.is_some() == (*s == MuscleSet::Face))
     }
 }
 
 fn default_controls() -> Vec<String> {
-    MuscleSet::Paper.controls()
+    MuscleSet::Face.controls()
+}
+
+fn default_eyes() -> Option<EyeConfig> {
+    Some(EyeConfig::default())
 }
 
 impl Default for ModelConfig {
@@ -143,9 +164,10 @@ impl Default for ModelConfig {
             tissue: TissueConfig::default(),
             hill: HillConfig::default(),
             controls: default_controls(),
-            muscles: default_muscles(),
+            muscles: face_muscles(),
             jaw: JawConfig::default(),
             integrator: IntegratorConfig::default(),
+            eyes: default_eyes(),
             adapt: None,
         }
     }
@@ -292,6 +314,16 @@ pub struct MuscleDef {
     /// layers alone cannot evert a lip). Default 0. Bounds: 0 … 2.
     #[serde(default)]
     pub protrusion: f64,
+    /// Sphincter only: the chain's first and last points are the skull nodes under them (a muscle
+    /// between two ligaments on bone, like the palpebral orbicularis between the canthal tendons) rather
+    /// than soft tissue. Default false.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub anchored_ends: bool,
+    /// The muscle acts on the skin and the fascia under it together (a muscle inside a thin tissue with
+    /// no fat between it and the skin, like the eyelids' orbicularis) rather than on the fascia alone.
+    /// Default false.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub in_skin: bool,
 }
 
 fn default_zone() -> f64 {
@@ -312,6 +344,8 @@ pub fn default_muscles() -> Vec<MuscleDef> {
         f_max_n: f,
         zone_radius_mm: 6.0,
         protrusion: 0.0,
+        anchored_ends: false,
+        in_skin: false,
     };
     let sph = |name: &str, control, chain: &[u32], f| MuscleDef {
         name: name.into(),
@@ -323,6 +357,8 @@ pub fn default_muscles() -> Vec<MuscleDef> {
         f_max_n: f,
         zone_radius_mm: 4.0,
         protrusion: 1.5,
+        anchored_ends: false,
+        in_skin: false,
     };
     vec![
         // levator labii superioris: infra-orbital margin -> upper lip lateral to the midline
@@ -346,7 +382,75 @@ pub fn default_muscles() -> Vec<MuscleDef> {
 /// The whole face: the paper's 8 pairs on their 7 controls, then the upper face and the other lower-face
 /// muscles on [`FACE_EXTRA_CONTROLS`].
 pub fn face_muscles() -> Vec<MuscleDef> {
-    default_muscles()
+    let c = |name: &str| PAPER_CONTROLS.iter().chain(FACE_EXTRA_CONTROLS.iter()).position(|n| *n == name).unwrap_or(usize::MAX);
+    let lin = |name: &str, control: &str, origin, insertion, f, zone| MuscleDef {
+        name: name.into(),
+        control: c(control),
+        kind: MuscleKind::Linear,
+        origin: Some(origin),
+        insertion: Some(insertion),
+        chain: vec![],
+        f_max_n: f,
+        zone_radius_mm: zone,
+        protrusion: 0.0,
+        anchored_ends: false,
+        in_skin: false,
+    };
+    let sph = |name: &str, control: &str, chain: &[u32], f, zone, anchored_ends| MuscleDef {
+        name: name.into(),
+        control: c(control),
+        kind: MuscleKind::Sphincter,
+        origin: None,
+        insertion: None,
+        chain: chain.to_vec(),
+        f_max_n: f,
+        zone_radius_mm: zone,
+        protrusion: 0.0,
+        anchored_ends,
+        in_skin: anchored_ends,
+    };
+    let mut m = default_muscles();
+    m.extend([
+        // frontalis, medial belly: galea aponeurotica high on the forehead -> skin of the inner brow
+        lin("FROmed", "FROmed", 109, 107, 6.0, 10.0),
+        // frontalis, lateral belly: galea -> skin of the middle and outer brow
+        lin("FROlat", "FROlat", 67, 105, 6.0, 10.0),
+        // corrugator supercilii: medial superciliary arch (frontal bone by the nasion) -> skin above the
+        // middle of the orbital margin: draws the brow down and toward the midline
+        lin("CORR", "CORR+PROC", 8, 66, 3.0, 8.0),
+        // procerus: nasal bone -> skin between the brows: pulls the glabella and the inner brows down
+        lin("PROC", "CORR+PROC", 122, 55, 2.0, 6.0),
+        // orbicularis oculi, orbital part: a ring on the orbital margin (upper and lower halves, lateral
+        // end first): lowers the brow, raises the cheek (the "cheek raiser")
+        sph("OOCo_U", "OOCo", &[226, 113, 225, 224, 223, 222, 221, 189], 3.0, 8.0, false),
+        sph("OOCo_D", "OOCo", &[226, 31, 228, 229, 230, 231, 232, 233, 244], 3.0, 8.0, false),
+        // orbicularis oculi, palpebral part: the upper and lower lids' arcs (lateral canthus first), and
+        // the lumped closing pull of the pretarsal fibres wrapped over the globe: upper lid toward the
+        // lower lid's anchor
+        sph("OOCp_U", "OOCp", &[33, 246, 161, 160, 159, 158, 157, 173, 133], 1.0, 3.0, true),
+        sph("OOCp_D", "OOCp", &[33, 7, 163, 144, 145, 153, 154, 155, 133], 0.5, 3.0, true),
+        MuscleDef { in_skin: true, ..lin("OOCp", "OOCp", 230, 159, 3.2, 6.0) },
+        // levator palpebrae superioris: the orbit's roof -> the upper lid (tarsus): opens the eye
+        MuscleDef { in_skin: true, ..lin("LPS", "LPS", 223, 159, 0.25, 4.0) },
+        // nasalis, alar part: maxilla over the lateral incisor -> the nose wing: flares the nostril
+        lin("NAS", "NAS", 203, 129, 1.5, 5.0),
+        // levator labii superioris alaeque nasi: frontal process of the maxilla -> the nose wing
+        lin("LLSAN", "LLSAN", 188, 129, 3.0, 6.0),
+        // zygomaticus minor: the zygomatic bone's malar surface -> the cheek over the nasolabial fold
+        // and the upper lip beside it: raises the cheek
+        MuscleDef { in_skin: true, ..lin("ZYGmin", "ZYGmin", 117, 205, 4.0, 14.0) },
+        // risorius: parotid fascia over the masseter -> the modiolus: pulls the corner straight out
+        lin("RIS", "RIS", 213, 57, 3.0, 6.0),
+        // buccinator: the alveolar processes behind the molars -> the modiolus: pulls the corner back
+        lin("BUC", "BUC", 187, 57, 3.0, 6.0),
+        // platysma (its facial part): over the mandible's lower border -> the lower lip beside the corner
+        lin("PLAT", "PLAT", 136, 43, 3.0, 8.0),
+        // incisivus labii superioris / inferioris: the incisive fossae -> the modiolus: draws the
+        // corners in and the lips forward (pucker)
+        lin("INCs", "INC", 167, 61, 2.0, 5.0),
+        lin("INCi", "INC", 83, 61, 2.0, 5.0),
+    ]);
+    m
 }
 
 /// The jaw hinge (1 DOF about the condylar axis).
@@ -391,6 +495,37 @@ impl Default for JawConfig {
             angle_range_deg: [-5.0, 40.0],
             max_speed_deg_per_s: 240.0,
         }
+    }
+}
+
+/// The eyeballs and the eyelids. Each eye is a rigid sphere on the skull behind the eye opening of the
+/// mesh (its centre on the opening's axis, set back until every eyelid node rests on or in front of
+/// it); the eyelids' tissue (the lid margins and the row of vertices around them) slides on the globe
+/// instead of being bound to bone, and no eyelid node may enter the sphere.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct EyeConfig {
+    /// Eyeball radius, mm. Default 12 (the adult globe's axial length is ~24 mm [S: anatomy texts]).
+    /// Bounds: 5 … 20.
+    pub radius_mm: f64,
+    /// Scale on the fascia-to-skull springs and the nodal restoration under the eyelids (the lids are
+    /// held by the globe and the palpebral ligaments, not by bone), dimensionless. Default 0.05 [E].
+    /// Bounds: 0.001 … 1.
+    pub lid_binding: f64,
+    /// Least gap between an eyelid's fascia node and the globe, mm. Default 0.3. Bounds: 0 … 3.
+    pub clearance_mm: f64,
+    /// Soft-tissue depth of the eyelids (skin, orbicularis and tarsus; the globe lies under it), mm.
+    /// Default 1.5 [E: the upper lid is 1–2 mm thick]. Bounds: 0.5 … 6.
+    pub lid_thickness_mm: f64,
+    /// Scale on the epidermal and fascia membrane springs of every edge touching an eyelid vertex (the
+    /// lid's skin is the body's thinnest, and the fold at the lid crease is spare skin that unfolds when
+    /// the eye closes), dimensionless. Default 0.3 [E]. Bounds: 0.01 … 1.
+    pub lid_skin_stiffness: f64,
+}
+
+impl Default for EyeConfig {
+    fn default() -> Self {
+        EyeConfig { radius_mm: 12.0, lid_binding: 0.05, clearance_mm: 0.3, lid_thickness_mm: 1.5, lid_skin_stiffness: 0.3 }
     }
 }
 
@@ -523,6 +658,13 @@ impl ModelConfig {
             if !self.muscles.iter().any(|m| m.control == c) {
                 return Err(CoreError::config(format!("controls[{c}]"), format!("no muscle is driven by control `{name}` (a command nothing obeys cannot be inverted)")));
             }
+        }
+        if let Some(e) = &self.eyes {
+            check("eyes.radius_mm", e.radius_mm, 5.0, 20.0, false, "mm")?;
+            check("eyes.lid_binding", e.lid_binding, 0.001, 1.0, false, "")?;
+            check("eyes.clearance_mm", e.clearance_mm, 0.0, 3.0, false, "mm")?;
+            check("eyes.lid_thickness_mm", e.lid_thickness_mm, 0.5, 6.0, false, "mm")?;
+            check("eyes.lid_skin_stiffness", e.lid_skin_stiffness, 0.01, 1.0, false, "")?;
         }
         let j = &self.jaw;
         for (q, v) in j.axis_point_m.iter().enumerate() {

@@ -90,6 +90,7 @@ pub fn prism_volume_and_gradient(p: &[DVec3; 6]) -> (f64, [DVec3; 6]) {
 /// Adds the muscles' forces (Hill model, eq. 1 activity `act`) to `f`; `rot` is each surface vertex's
 /// jaw rotation this substep (the orbicularis' forward thrust follows the rotated skull normal).
 pub fn add_muscle_forces(model: &Model, f: &mut [DVec3], x: &[DVec3], v: &[DVec3], act: &[f64], rot: &[glam::DMat3]) {
+    let nm = model.n_mobile();
     for m in &model.muscles {
         let a = act[m.control];
         match m.origin {
@@ -137,14 +138,17 @@ pub fn add_muscle_forces(model: &Model, f: &mut [DVec3], x: &[DVec3], v: &[DVec3
                     for (zq, sign) in [(q - 1, 1.0), (q, -1.0)] {
                         let z = &m.zones[zq];
                         for (&n, &w) in z.nodes.iter().zip(&z.weights) {
-                            f[n as usize] += u * (sign * w);
+                            // an anchored end is a skull node: the bone takes its share
+                            if (n as usize) < nm {
+                                f[n as usize] += u * (sign * w);
+                            }
                         }
                     }
                     prev = p;
                 }
                 if m.protrusion != 0.0 {
                     for z in &m.zones {
-                        let vert = z.nodes[0] as usize - model.ns;
+                        let vert = z.nodes[0] as usize % model.ns;
                         let nrm = rot[vert] * model.skull_normal[vert];
                         let push = nrm * (m.protrusion * t / k as f64);
                         for (&n, &wz) in z.nodes.iter().zip(&z.weights) {

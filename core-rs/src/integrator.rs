@@ -250,11 +250,10 @@ impl Model {
             }
         }
         // nodal restoration of fascia nodes toward their rest place in the (jaw-rotated) skull frame
-        let kh = self.restoration;
         for vert in 0..ns {
             let k = ns + vert;
             let target = if self.jaw.weight[vert] > 0.0 { self.jaw.point + rot[vert] * (self.rest[k] - self.jaw.point) } else { self.rest[k] };
-            f[k] += (target - x[k]) * kh;
+            f[k] += (target - x[k]) * self.restoration_k[vert];
         }
         add_muscle_forces(self, f, x, v, &s.act, rot);
         // 4. implicit solve
@@ -278,6 +277,22 @@ impl Model {
                 let vn = (v[fi] - v[si]).dot(n);
                 if vn < 0.0 {
                     v[fi] -= n * vn;
+                }
+            }
+        }
+        // 6. the eyeballs: no eyelid node inside its globe (the lid slides on it)
+        for eye in &self.eyes {
+            for (&n, &dmin) in eye.nodes.iter().zip(&eye.min_dist) {
+                let n = n as usize;
+                let d = x[n] - eye.center;
+                let l = d.length();
+                if l < dmin && l > 0.0 {
+                    let u = d / l;
+                    x[n] = eye.center + u * dmin;
+                    let vn = v[n].dot(u);
+                    if vn < 0.0 {
+                        v[n] -= u * vn;
+                    }
                 }
             }
         }
@@ -312,7 +327,7 @@ impl Model {
             let k = self.ns + vert;
             let w = self.jaw.weight[vert];
             let target = self.jaw.rotate(self.rest[k], w * s.jaw);
-            e += 0.5 * self.restoration * (s.x[k] - target).length_squared();
+            e += 0.5 * self.restoration_k[vert] * (s.x[k] - target).length_squared();
         }
         e
     }

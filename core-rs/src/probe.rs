@@ -9,7 +9,7 @@ use glam::DVec3;
 use serde::Serialize;
 
 /// Landmarks whose motion the anatomy probe reports (MediaPipe ids).
-pub const PROBE_LANDMARKS: [(&str, u32); 10] = [
+pub const PROBE_LANDMARKS: [(&str, u32); 22] = [
     ("corner_R", 61),
     ("corner_L", 291),
     ("upper_lip", 0),
@@ -20,6 +20,18 @@ pub const PROBE_LANDMARKS: [(&str, u32); 10] = [
     ("lower_lip_L", 405),
     ("chin", 199),
     ("chin_low", 152),
+    ("brow_R", 105),
+    ("brow_L", 334),
+    ("inner_brow_R", 107),
+    ("inner_brow_L", 336),
+    ("upper_lid_R", 159),
+    ("upper_lid_L", 386),
+    ("lower_lid_R", 145),
+    ("lower_lid_L", 374),
+    ("nose_wing_R", 129),
+    ("nose_wing_L", 358),
+    ("cheek_R", 205),
+    ("cheek_L", 425),
 ];
 
 /// Displacement (mm) of each probe landmark after holding one control at full command.

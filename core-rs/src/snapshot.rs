@@ -83,7 +83,8 @@ mod tests {
         let mut ws = model.workspace();
         let mut s = model.rest_state();
         for k in 0..5 {
-            model.step_frame(&mut ws, &mut s, &[0.3, 0.5, 0.1, 0.7, 0.2, 0.4, 0.6], 0.02 * k as f64).unwrap();
+            let u: Vec<f64> = (0..model.nc()).map(|c| [0.3, 0.5, 0.1, 0.7, 0.2, 0.4, 0.6][c % 7]).collect();
+            model.step_frame(&mut ws, &mut s, &u, 0.02 * k as f64).unwrap();
         }
         let bytes = encode(&s);
         assert_eq!(bytes.len(), encoded_len(s.x.len(), model.nc()));

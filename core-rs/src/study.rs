@@ -8,9 +8,10 @@
 //! ```
 //! use facedyn_core::study::Study;
 //! use facedyn_core::inversion::track::{Constraint, InversionOptions, Solver};
-//! use facedyn_core::ModelConfig;
+//! use facedyn_core::{ModelConfig, MuscleSet};
 //!
-//! let mut study = Study::new(&ModelConfig::default())?;
+//! // the paper's Experiment 1 is defined on its muscles (the default is the whole face)
+//! let mut study = Study::new(&ModelConfig::with_muscles(MuscleSet::Paper))?;
 //! study.load_experiment1()?; // the paper's synthetic recording: 36 frames, 11 tracked markers
 //! study.truncate(4)?;        // keep the doctest short
 //! // synthetic data made by the model: the paper's unregularised cost (`default()` is for recordings)
@@ -195,6 +196,9 @@ impl Study {
     /// commands (for Table I).
     pub fn load_experiment1(&mut self) -> Result<Vec<Vec<f64>>> {
         use crate::experiment::{synthetic_recording, HELD_OUT, TRACKED};
+        if self.generic.config.muscle_set() != Some(crate::config::MuscleSet::Paper) {
+            return Err(CoreError::arg("experiment 1", "the paper's Experiment 1 drives the paper's 16 muscles on 7 controls: use a study on the paper's muscle set (--muscles paper)"));
+        }
         let (synth, markers) = synthetic_recording(&self.generic)?;
         let names = TRACKED.iter().chain(HELD_OUT.iter()).map(|n| format!("n{n}")).collect();
         self.load_targets(names, self.generic.config.integrator.frame_rate_hz, markers)?;

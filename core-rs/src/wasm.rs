@@ -40,13 +40,13 @@ fn to_json(v: &impl serde::Serialize) -> Result<String, JsError> {
 /// ```
 /// # #[cfg(feature = "wasm")] {
 /// use facedyn_core::wasm::Engine;
-/// let mut e = Engine::new(r#"{"version":1}"#).unwrap();
+/// let mut e = Engine::new(&Engine::configJsonFor("paper").unwrap()).unwrap();
 /// let demo: serde_json::Value = serde_json::from_str(&e.loadExperiment1().unwrap()).unwrap();
 /// assert_eq!(demo["frames"], 36);
 /// e.startInversion("{}").unwrap();
 /// let first: serde_json::Value = serde_json::from_str(&e.invertNextFrame().unwrap()).unwrap();
 /// assert_eq!(first["frame"], 0);
-/// assert_eq!(e.inversionCommands().len(), 7);
+/// assert_eq!(e.inversionCommands().len(), 7); // the demo runs on the paper's 7 controls
 /// e.stepFrame(&[0.5; 7], 0.0).unwrap();
 /// let mut out = vec![0f32; 3 * e.vertexCount() as usize];
 /// e.writePositions(&mut out).unwrap();
@@ -166,6 +166,12 @@ impl Engine {
     /// Triangle indices of the epidermis, 3 per triangle.
     pub fn triangleIndices(&self) -> Vec<u32> {
         self.study.model().surface.triangles.iter().flatten().copied().collect()
+    }
+
+    /// The eyeballs of the shown face, 7 numbers each (centre x y z, radius, gaze x y z; metres), right
+    /// then left; empty for a face without eyes (the paper's).
+    pub fn eyes(&self) -> Vec<f64> {
+        self.shown().eyes.iter().flat_map(|e| [e.center.x, e.center.y, e.center.z, e.radius, e.gaze.x, e.gaze.y, e.gaze.z]).collect()
     }
 
     /// Texture coordinates, 2 per epidermal vertex.

@@ -95,3 +95,94 @@ fn jaw_opening_lowers_chin_and_lip_without_inverting_prisms() {
         assert!(v > 0.0, "prism {k} inverted (volume {v:e})");
     }
 }
+
+fn control(f: &Face, name: &str) -> usize {
+    f.model.control_names().iter().position(|n| n == name).unwrap_or_else(|| panic!("no control {name}"))
+}
+
+/// The whole face's upper-face and other controls, held at full command for 0.5 s (issue #11's
+/// figures): each moves its region the anatomical way, by the amounts the issue asks, the same on both
+/// sides (the right side is x < 0: toward the midline is +x there).
+#[test]
+fn the_whole_face_controls_move_their_regions_the_anatomical_way() {
+    let mut f = face();
+    assert!(f.model.nc() >= 12, "{} controls", f.model.nc());
+    let mut at = |name: &str| {
+        let c = control(&f, name);
+        probe(&mut f, c)
+    };
+    let sym = |name: &str, d: &[DVec3], r: usize, l: usize| {
+        let (a, b) = (d[r].length(), d[l].length());
+        assert!((a - b).abs() <= 0.1 * a.max(b), "{name}: right {a:.2} mm, left {b:.2} mm");
+    };
+    // the brows rise (frontalis): the lateral belly the brows, the medial one the inner brows
+    let d = at("FROlat");
+    assert!(d[105].y >= 8.0 && d[334].y >= 8.0, "FROlat brows dy {:.2} {:.2}", d[105].y, d[334].y);
+    sym("FROlat", &d, 105, 334);
+    let d = at("FROmed");
+    assert!(d[107].y >= 6.0 && d[107].y > d[105].y, "FROmed inner brow dy {:.2}, brow {:.2}", d[107].y, d[105].y);
+    // the frown draws the inner brows toward the midline and down
+    let d = at("CORR+PROC");
+    assert!(d[107].x >= 2.5 && d[336].x <= -2.5, "CORR+PROC inner brows dx {:.2} {:.2}", d[107].x, d[336].x);
+    assert!(d[107].y < -1.0, "CORR+PROC inner brow dy {:.2}", d[107].y);
+    sym("CORR+PROC", &d, 107, 336);
+    // the orbital orbicularis lowers the brows; the palpebral one lowers the upper lids; the levator lifts them
+    let d = at("OOCo");
+    assert!(d[105].y < -0.5, "OOCo brow dy {:.2}", d[105].y);
+    let d = at("OOCp");
+    assert!(d[159].y <= -6.0 && d[386].y <= -6.0, "OOCp upper lids dy {:.2} {:.2}", d[159].y, d[386].y);
+    assert!(d[145].y > 0.0, "OOCp lower lid dy {:.2}", d[145].y);
+    sym("OOCp", &d, 159, 386);
+    let d = at("LPS");
+    assert!(d[159].y >= 1.0, "LPS upper lid dy {:.2}", d[159].y);
+    // the nose: LLSAN raises the wings, the nasalis draws them down and back
+    let d = at("LLSAN");
+    assert!(d[129].y >= 2.0 && d[358].y >= 2.0, "LLSAN nose wings dy {:.2} {:.2}", d[129].y, d[358].y);
+    sym("LLSAN", &d, 129, 358);
+    let d = at("NAS");
+    assert!(d[129].y < -0.3 && d[129].z < -1.0, "NAS nose wing {:?}", d[129]);
+    // the cheeks rise (zygomaticus minor)
+    let d = at("ZYGmin");
+    assert!(d[205].y >= 6.0 && d[425].y >= 6.0, "ZYGmin cheeks dy {:.2} {:.2}", d[205].y, d[425].y);
+    sym("ZYGmin", &d, 205, 425);
+    // the mouth corners: out (risorius), back (buccinator), down (platysma), in (incisivus)
+    let d = at("RIS");
+    assert!(d[61].x < -1.0 && d[291].x > 1.0, "RIS corners dx {:.2} {:.2}", d[61].x, d[291].x);
+    let d = at("BUC");
+    assert!(d[61].z < -2.0, "BUC corner dz {:.2}", d[61].z);
+    let d = at("PLAT");
+    assert!(d[61].y < -1.0, "PLAT corner dy {:.2}", d[61].y);
+    let d = at("INC");
+    assert!(d[61].x > 2.0 && d[291].x < -2.0, "INC corners dx {:.2} {:.2}", d[61].x, d[291].x);
+}
+
+/// A blink (the palpebral orbicularis at full command for 0.25 s, then released for 0.5 s) closes the
+/// eye — the lid fissure at the pupil's line (159 ↔ 145, 386 ↔ 374) shut to ≤ 10 % of its rest height —
+/// and opens it again to ≥ 90 %; no node of the face is ever inside an eyeball.
+#[test]
+fn a_blink_closes_the_eye_and_reopens_it_with_no_node_inside_the_eyeball() {
+    let mut f = face();
+    assert_eq!(f.model.eyes.len(), 2);
+    let c = control(&f, "OOCp");
+    let fissure = |f: &Face, up: usize, down: usize| (f.state.x[up].y - f.state.x[down].y) * 1000.0;
+    let rest = [fissure(&f, 159, 145), fissure(&f, 386, 374)];
+    assert!(rest[0] > 5.0, "the eye is open at rest: {:.2} mm", rest[0]);
+    let mut u = vec![0.0; f.model.nc()];
+    let mut least = [f64::INFINITY; 2];
+    for k in 0..45 {
+        u[c] = if k < 15 { 1.0 } else { 0.0 };
+        f.step_frame(&u, 0.0).unwrap();
+        for (s, (up, down)) in [(159, 145), (386, 374)].into_iter().enumerate() {
+            least[s] = least[s].min(fissure(&f, up, down));
+        }
+        for e in &f.model.eyes {
+            let inside = (0..f.model.n_mobile()).find(|&n| f.state.x[n].distance(e.center) < e.radius);
+            assert!(inside.is_none(), "frame {k}: node {:?} is inside the eyeball", inside);
+        }
+    }
+    for s in 0..2 {
+        assert!(least[s] <= 0.1 * rest[s], "side {s}: the fissure only closed to {:.2} of {:.2} mm", least[s], rest[s]);
+    }
+    let open = [fissure(&f, 159, 145), fissure(&f, 386, 374)];
+    assert!(open[0] >= 0.9 * rest[0] && open[1] >= 0.9 * rest[1], "reopened to {open:.2?} of {rest:.2?} mm");
+}

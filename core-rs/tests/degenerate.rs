@@ -79,14 +79,15 @@ fn a_one_frame_glitch_is_masked_and_the_inversion_goes_on() {
 
 #[test]
 fn a_recording_with_no_marker_on_the_moving_skin_is_prepared_with_nothing_tracked() {
-    // fifteen forehead markers: registered to the face (enough to show its shape), but no muscle moves
-    // them
-    let mut face = facedyn_core::Face::default_face().unwrap();
+    // fifteen forehead markers on the paper's face (no muscle of its lower face moves them; the whole
+    // face's frontalis would): registered to the face (enough to show its shape), but none is tracked
+    let paper = ModelConfig::with_muscles(facedyn_core::MuscleSet::Paper);
+    let mut face = facedyn_core::Face::new(&paper).unwrap();
     let t = common::markers_on_nodes(&mut face, &[10, 151, 9, 108, 337, 67, 297, 109, 338, 69, 299, 104, 333, 103, 332], 30);
-    let mut s = Study::new(&ModelConfig::default()).unwrap();
+    let mut s = Study::new(&paper).unwrap();
     s.set_recording(Format::Trc, t);
     let p = s.prepare(&PrepareOptions::default()).unwrap();
-    assert!(p.warnings.iter().any(|w| w.contains("none is tracked yet") && w.contains("--track")), "{:?}", p.warnings);
+    assert!(p.warnings.iter().any(|w| w.contains("none is tracked yet") && w.contains("--track")), "{:?} {:?} {:?}", p.warnings, p.correspondences.iter().map(|c| (c.name.clone(), c.node, c.role, c.distance_mm)).collect::<Vec<_>>(), p.registration);
     assert!(s.tracked().is_empty());
     let e = s.start_inversion(&InversionOptions::default()).unwrap_err().to_string();
     assert!(e.contains("no tracked marker") && e.contains("click the face"), "{e}");

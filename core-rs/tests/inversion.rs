@@ -1,7 +1,7 @@
 //! Issue #3: the inversion on the paper's Experiment 1, and a diverging inversion.
 use facedyn_core::experiment::{experiment1, TRACKED};
 use facedyn_core::inversion::track::{invert, Constraint, InversionOptions, Solver, Targets};
-use facedyn_core::{Model, ModelConfig};
+use facedyn_core::{Model, ModelConfig, MuscleSet};
 
 #[test]
 fn experiment1_with_gauss_newton_reaches_the_targets() {
@@ -68,7 +68,7 @@ fn powell_follows_the_first_nine_frames_of_experiment1() {
 
 #[test]
 fn the_evaluation_from_the_inversions_own_states_is_the_replays_bit_for_bit() {
-    let mut s = facedyn_core::Study::new(&ModelConfig::default()).unwrap();
+    let mut s = facedyn_core::Study::new(&ModelConfig::with_muscles(MuscleSet::Paper)).unwrap();
     s.load_experiment1().unwrap();
     s.truncate(12).unwrap();
     s.start_inversion(&InversionOptions::default()).unwrap();
@@ -82,7 +82,7 @@ fn the_evaluation_from_the_inversions_own_states_is_the_replays_bit_for_bit() {
 
 #[test]
 fn a_study_snapshot_round_trips_through_json() {
-    let mut s = facedyn_core::Study::new(&ModelConfig::default()).unwrap();
+    let mut s = facedyn_core::Study::new(&ModelConfig::with_muscles(MuscleSet::Paper)).unwrap();
     s.load_experiment1().unwrap();
     s.truncate(10).unwrap();
     s.start_inversion(&InversionOptions::new(Solver::GaussNewton, Constraint::Bounds)).unwrap();
@@ -91,7 +91,7 @@ fn a_study_snapshot_round_trips_through_json() {
     }
     let json = serde_json::to_string(&s.snapshot()).unwrap();
     let snap: facedyn_core::study::StudySnapshot = serde_json::from_str(&json).unwrap();
-    let mut t = facedyn_core::Study::new(&ModelConfig::default()).unwrap();
+    let mut t = facedyn_core::Study::new(&ModelConfig::with_muscles(MuscleSet::Paper)).unwrap();
     t.restore(&snap).unwrap();
     assert_eq!((t.frames(), t.names(), t.tracked(), t.held_out()), (s.frames(), s.names(), s.tracked(), s.held_out()));
     assert_eq!(t.commands(), s.commands(), "the solved frames come back");

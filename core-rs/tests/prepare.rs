@@ -62,14 +62,17 @@ fn head_fit_residual_is_reported_per_frame_on_animface() {
     assert_eq!(p.head_residual_mm[0], 0.0);
     // Real markers on real skin: not rigid, but well under a millimetre.
     assert!(p.head_residual.median > 0.01 && p.head_residual.max < 2.0, "{:?}", p.head_residual);
-    // Default roles: the mouth and chin markers are tracked, the forehead is the head reference, the
-    // brows are not tracked.
-    let role = |n: &str| p.correspondences.iter().find(|c| c.name == n).unwrap().role;
-    for n in ["Mouth_Up", "Mouth_Down", "Mouth_Lend", "Mouth_Rend", "Chin"] {
-        assert_eq!(role(n), Role::Tracked, "{n}");
+    // Default roles: the mouth, chin and (the whole face's muscles moving them) brow markers are tracked,
+    // the forehead is the head reference; on the paper's muscles the brows are not tracked.
+    let role = |p: &facedyn_core::preprocess::Prepared, n: &str| p.correspondences.iter().find(|c| c.name == n).unwrap().role;
+    for n in ["Mouth_Up", "Mouth_Down", "Mouth_Lend", "Mouth_Rend", "Chin", "Leyebrow_M", "Reyebrow_Inside"] {
+        assert_eq!(role(&p, n), Role::Tracked, "{n}");
     }
-    assert_eq!(role("ForeHead_M"), Role::Head);
-    assert_eq!(role("Leyebrow_M"), Role::Unused);
+    assert_eq!(role(&p, "ForeHead_M"), Role::Head);
+    let paper = Face::new(&facedyn_core::ModelConfig::with_muscles(facedyn_core::MuscleSet::Paper)).unwrap();
+    let pp = prepare(&t, &paper.model, &o).unwrap();
+    assert_eq!(role(&pp, "Leyebrow_M"), Role::Unused);
+    assert_eq!(role(&pp, "Mouth_Up"), Role::Tracked);
     assert!(p.registration.rms_mm < 10.0, "{:?}", p.registration);
 }
 

@@ -29,22 +29,28 @@ fn ten_seconds_of_random_commands_stay_finite_with_bounded_energy() {
 }
 
 /// Tolerance for halving the step: during 2 s of random full-range commands and jaw motion, the node
-/// difference between 6 and 12 substeps stays below 0.15 mm RMS and 0.6 mm worst (measured 2026-12-14:
-/// 0.068 mm and 0.315 mm; first-order scheme, so the difference halves with the step).
+/// difference between 6 and 12 substeps stays below 0.15 mm RMS and 0.6 mm worst on the paper's face
+/// (measured 2026-12-14: 0.068 mm and 0.315 mm; first-order scheme, so the difference halves with the
+/// step), and below 0.35 mm RMS and 3 mm worst on the whole face (measured 2026-12-15: 0.272 and
+/// 2.16 mm; halving again 0.207 / 2.30, again 0.145 / 0.77: the worst nodes are on the thin, loosely
+/// bound eyelids, which this drive slams against the globes every frame — a contact kept by projection,
+/// first order and slow to converge; the rest of the face converges like the paper's).
 #[test]
 fn halving_the_step_changes_trajectories_by_less_than_the_stated_tolerance() {
-    let mut a = ModelConfig::default();
-    a.integrator.substeps_per_frame = 6;
-    let mut b = a.clone();
-    b.integrator.substeps_per_frame = 12;
-    let (fa, _) = random_run(&a, 120, 7);
-    let (fb, _) = random_run(&b, 120, 7);
-    let n = fa.model.n_mobile();
-    let d: Vec<f64> = (0..n).map(|k| (fa.state.x[k] - fb.state.x[k]).length() * 1000.0).collect();
-    let rms = (d.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
-    let max = d.iter().cloned().fold(0.0, f64::max);
-    println!("halving the step (6 -> 12 substeps), 2 s random drive: rms {rms:.3} mm, max {max:.3} mm");
-    assert!(rms < 0.15 && max < 0.6, "rms {rms:.3} mm, max {max:.3} mm");
+    for (set, tol_rms, tol_max) in [(facedyn_core::MuscleSet::Paper, 0.15, 0.6), (facedyn_core::MuscleSet::Face, 0.35, 3.0)] {
+        let mut a = ModelConfig::with_muscles(set);
+        a.integrator.substeps_per_frame = 6;
+        let mut b = a.clone();
+        b.integrator.substeps_per_frame = 12;
+        let (fa, _) = random_run(&a, 120, 7);
+        let (fb, _) = random_run(&b, 120, 7);
+        let n = fa.model.n_mobile();
+        let d: Vec<f64> = (0..n).map(|k| (fa.state.x[k] - fb.state.x[k]).length() * 1000.0).collect();
+        let rms = (d.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
+        let (worst, max) = d.iter().enumerate().fold((0, 0.0), |m, (k, &x)| if x > m.1 { (k, x) } else { m });
+        println!("{set:?}: halving the step (6 -> 12 substeps), 2 s random drive: rms {rms:.3} mm, max {max:.3} mm (node {worst})");
+        assert!(rms < tol_rms && max < tol_max, "{set:?}: rms {rms:.3} mm, max {max:.3} mm");
+    }
 }
 
 #[test]

@@ -2,8 +2,8 @@
 //! springs between them, the prisms, the jaw's mandible membership, the muscles on their landmarks, and
 //! the implicit matrix with its factor.
 
-use super::{law, Jaw, Model, Muscle, SpringLayer, Springs, Zone};
-use crate::config::{AdaptConfig, JawConfig, ModelConfig, MuscleKind, TissueConfig};
+use super::{law, Eye, Jaw, Model, Muscle, SpringLayer, Springs, Zone};
+use crate::config::{AdaptConfig, EyeConfig, JawConfig, ModelConfig, MuscleKind, TissueConfig};
 use crate::error::{CoreError, Result};
 use crate::forces::{prism_volume, prism_volume_and_gradient};
 use crate::linalg::{SparseCholesky, SymmetricTriplets};
@@ -35,13 +35,21 @@ const THICKNESS_BLOBS: [(u32, f64, f64); 11] = [
 /// each surface vertex (m) and the smoothed surface normals. The depth is the regional map
 /// ([`THICKNESS_BLOBS`] over 5 mm); where a prism would turn inside out (thin, folded places such as
 /// the lip commissures), the tissue is thinned at its corners and the layers offset again.
-pub(super) fn layers(surface: &SurfaceMesh, base: &SurfaceMesh, t: &TissueConfig) -> (Vec<DVec3>, Vec<f64>, Vec<DVec3>) {
+pub(super) fn layers(surface: &SurfaceMesh, base: &SurfaceMesh, t: &TissueConfig, eyes: Option<&EyeConfig>) -> (Vec<DVec3>, Vec<f64>, Vec<DVec3>) {
     let ns = surface.len();
     let lm = |id: u32| base.vertices[id as usize];
+    let lids = lid_binding(base, ns, eyes);
+    let mirror = base.mirror_map();
+    let canthi: Vec<u32> = CANTHI_R.iter().flat_map(|&v| [v, mirror[v as usize]]).collect();
     let mut depth: Vec<f64> = surface
         .vertices
         .iter()
-        .map(|&p| {
+        .enumerate()
+        .map(|(v, &p)| {
+            if let (Some(e), true) = (eyes, lids[v] < 1.0 || canthi.contains(&(v as u32))) {
+                // an eyelid is skin, orbicularis and tarsus over the globe: about a millimetre and a half
+                return e.lid_thickness_mm * t.thickness_scale / 1000.0;
+            }
             let mut d = 5.0;
             for &(id, amp, sigma) in &THICKNESS_BLOBS {
                 let r = (p - lm(id)).length() * 1000.0;
@@ -87,7 +95,7 @@ pub(super) fn layers(surface: &SurfaceMesh, base: &SurfaceMesh, t: &TissueConfig
 /// The springs (epidermis and fascia along the surface edges, dermal-fatty and muscle-layer springs
 /// vertical and crossed) with their rest lengths, skull-connected ones last so that the integrator's
 /// hot loop over mobile pairs has no branch; and how many join two mobile nodes.
-pub(super) fn springs(surface: &SurfaceMesh, rest: &[DVec3], t: &TissueConfig) -> Result<(Springs, usize)> {
+pub(super) fn springs(surface: &SurfaceMesh, rest: &[DVec3], t: &TissueConfig, binding: &[f64], eyes: Option<&EyeConfig>) -> Result<(Springs, usize)> {
     let ns = surface.len();
     let id = |layer: usize, v: u32| id(ns, layer, v);
     let mut sp = Springs::default();
@@ -99,21 +107,26 @@ pub(super) fn springs(surface: &SurfaceMesh, rest: &[DVec3], t: &TissueConfig) -
         sp.k.push(k);
         sp.layer.push(layer);
     };
+    // the eyelids' thin skin: membrane springs scaled on every edge that touches a lid vertex
+    let membrane = |a: u32, b: u32| match eyes {
+        Some(e) if binding[a as usize] < 1.0 || binding[b as usize] < 1.0 => e.lid_skin_stiffness,
+        _ => 1.0,
+    };
     for &[a, b] in &surface.edges {
-        add(&mut sp, id(0, a), id(0, b), law::LINEAR, t.epidermis_n_per_m, SpringLayer::Epidermis);
+        add(&mut sp, id(0, a), id(0, b), law::LINEAR, t.epidermis_n_per_m * membrane(a, b), SpringLayer::Epidermis);
     }
     for &[a, b] in &surface.edges {
-        add(&mut sp, id(1, a), id(1, b), law::LINEAR, t.fascia_n_per_m, SpringLayer::Fascia);
+        add(&mut sp, id(1, a), id(1, b), law::LINEAR, t.fascia_n_per_m * membrane(a, b), SpringLayer::Fascia);
     }
     for v in 0..ns as u32 {
         add(&mut sp, id(0, v), id(1, v), law::BIPHASIC, t.dermal_alpha_n_per_m, SpringLayer::DermalFatty);
-        add(&mut sp, id(1, v), id(2, v), law::LINEAR, t.muscle_layer_n_per_m, SpringLayer::MuscleLayer);
+        add(&mut sp, id(1, v), id(2, v), law::LINEAR, t.muscle_layer_n_per_m * binding[v as usize], SpringLayer::MuscleLayer);
     }
     for &[a, b] in &surface.edges {
         add(&mut sp, id(0, a), id(1, b), law::BIPHASIC, t.dermal_alpha_n_per_m, SpringLayer::DermalFatty);
         add(&mut sp, id(0, b), id(1, a), law::BIPHASIC, t.dermal_alpha_n_per_m, SpringLayer::DermalFatty);
-        add(&mut sp, id(1, a), id(2, b), law::LINEAR, t.muscle_layer_n_per_m, SpringLayer::MuscleLayer);
-        add(&mut sp, id(1, b), id(2, a), law::LINEAR, t.muscle_layer_n_per_m, SpringLayer::MuscleLayer);
+        add(&mut sp, id(1, a), id(2, b), law::LINEAR, t.muscle_layer_n_per_m * binding[a as usize], SpringLayer::MuscleLayer);
+        add(&mut sp, id(1, b), id(2, a), law::LINEAR, t.muscle_layer_n_per_m * binding[b as usize], SpringLayer::MuscleLayer);
     }
     let nm_nodes = (2 * ns) as u32;
     let mut order: Vec<usize> = (0..sp.i.len()).collect();
@@ -194,21 +207,117 @@ pub(super) fn jaw(surface: &SurfaceMesh, base: &SurfaceMesh, j: &JawConfig) -> J
     }
 }
 
+/// The right eye's lid margins on the default face (MediaPipe ids, lateral to medial): upper, lower; and
+/// its canthi (lateral, medial).
+const LID_UPPER_R: [u32; 7] = [246, 161, 160, 159, 158, 157, 173];
+const LID_LOWER_R: [u32; 7] = [7, 163, 144, 145, 153, 154, 155];
+const CANTHI_R: [u32; 2] = [33, 133];
+
+/// The eyelid vertices of each eye (right, left): the lid margins and every vertex next to them, not
+/// the canthi (the palpebral ligaments tie those to bone).
+fn lid_vertices(base: &SurfaceMesh) -> [Vec<u32>; 2] {
+    let nb = base.neighbours();
+    let mirror = base.mirror_map();
+    let margin: Vec<u32> = LID_UPPER_R.iter().chain(&LID_LOWER_R).copied().collect();
+    let mut right: Vec<u32> = margin.clone();
+    for &v in &margin {
+        right.extend(nb[v as usize].iter().copied());
+    }
+    right.retain(|v| !CANTHI_R.contains(v));
+    right.sort_unstable();
+    right.dedup();
+    let mut left: Vec<u32> = right.iter().map(|&v| mirror[v as usize]).collect();
+    left.sort_unstable();
+    [right, left]
+}
+
+/// Per surface vertex, the scale of its binding to the skull (fascia-to-skull springs and restoration):
+/// the eyes' `lid_binding` under the eyelids, 1 elsewhere.
+pub(super) fn lid_binding(base: &SurfaceMesh, ns: usize, eyes: Option<&EyeConfig>) -> Vec<f64> {
+    let mut b = vec![1.0; ns];
+    if let Some(e) = eyes {
+        for side in lid_vertices(base) {
+            for v in side {
+                b[v as usize] = e.lid_binding;
+            }
+        }
+    }
+    b
+}
+
+/// The mean rest position of eye `k`'s lid margins (0 right, 1 left).
+fn lids_centre(_base: &SurfaceMesh, rest: &[DVec3], mirror: &[u32], k: usize) -> DVec3 {
+    let ids = LID_UPPER_R.iter().chain(&LID_LOWER_R).map(|&v| if k == 0 { v } else { mirror[v as usize] });
+    ids.map(|v| rest[v as usize]).sum::<DVec3>() / (LID_UPPER_R.len() + LID_LOWER_R.len()) as f64
+}
+
+/// The eyeballs on the (possibly adapted) rest shape: each centred on the axis of its opening (the mean
+/// of the lid margins and canthi, along the mean outward normal there), set back until every eyelid
+/// fascia node is at least the clearance in front of the sphere.
+pub(super) fn eyes(base: &SurfaceMesh, surface: &SurfaceMesh, rest: &[DVec3], normals: &[DVec3], e: &EyeConfig) -> Result<Vec<Eye>> {
+    let ns = surface.len();
+    let mirror = base.mirror_map();
+    let (r, clear) = (e.radius_mm / 1000.0, e.clearance_mm / 1000.0);
+    let mut out = Vec::new();
+    for (k, lids) in lid_vertices(base).into_iter().enumerate() {
+        let m = |v: u32| if k == 0 { v } else { mirror[v as usize] };
+        let ring: Vec<u32> = LID_UPPER_R.iter().chain(&LID_LOWER_R).chain(&CANTHI_R).map(|&v| m(v)).collect();
+        let c0 = ring.iter().map(|&v| rest[v as usize]).sum::<DVec3>() / ring.len() as f64;
+        // straight ahead: the opening's mean normal without its component along the line between the
+        // eyes (the normals there turn outward with the face's curvature)
+        let across = (lids_centre(base, rest, &mirror, 1) - lids_centre(base, rest, &mirror, 0)).normalize_or_zero();
+        let n = ring.iter().map(|&v| normals[v as usize]).sum::<DVec3>();
+        let gaze = (n - across * n.dot(across)).normalize_or_zero();
+        if gaze == DVec3::ZERO {
+            return Err(CoreError::config("eyes", "the eye opening has no outward direction"));
+        }
+        // every mobile node in front of the globe's equator and over its disc (the lids, the canthi, the
+        // tissue around the orbit) must be outside it at rest
+        let mut back: f64 = 0.0;
+        for n in 0..2 * ns {
+            let p = rest[n] - c0;
+            let a = p.dot(gaze);
+            let q = (p - gaze * a).length();
+            if q < r && a > -r {
+                let gap = if n < ns { 2.0 * clear } else { clear };
+                back = back.max((r * r - q * q).sqrt() - a + gap);
+            }
+        }
+        let center = c0 - gaze * back;
+        let mut nodes = Vec::new();
+        let mut min_dist = Vec::new();
+        for &v in &lids {
+            for (layer, want) in [(1usize, r + clear), (0, r + 2.0 * clear)] {
+                let n = layer * ns + v as usize;
+                nodes.push(n as u32);
+                min_dist.push(want.min(rest[n].distance(center)));
+            }
+        }
+        out.push(Eye { center, radius: r, gaze, nodes, min_dist });
+    }
+    Ok(out)
+}
+
 /// The muscles, a right and a left one per definition (the left by the mesh's mirror map), on the
 /// base mesh's landmark ids (kept by refinement): origins on skull nodes, insertion zones of fascia
 /// nodes with a cosine taper; the optimal length is the rest length of the line or chain.
 pub(super) fn muscles(cfg: &ModelConfig, base: &SurfaceMesh, rest: &[DVec3], ns: usize) -> Result<Vec<Muscle>> {
     let id = |layer: usize, v: u32| id(ns, layer, v);
     let mirror = base.mirror_map();
-    let zone = |centre: u32, radius_m: f64| -> Zone {
+    let zone = |centre: u32, radius_m: f64, skin: bool| -> Zone {
         let c = rest[id(1, centre) as usize];
         let mut nodes = Vec::new();
         let mut weights = Vec::new();
         for v in 0..ns as u32 {
             let d = (rest[id(1, v) as usize] - c).length();
             if v == centre || d < radius_m {
+                let w = if radius_m > 0.0 { (std::f64::consts::FRAC_PI_2 * d / radius_m).cos() } else { 1.0 };
                 nodes.push(id(1, v));
-                weights.push(if radius_m > 0.0 { (std::f64::consts::FRAC_PI_2 * d / radius_m).cos() } else { 1.0 });
+                weights.push(w);
+                if skin {
+                    nodes.push(id(0, v));
+                    weights.push(w);
+                }
             }
         }
         let s: f64 = weights.iter().sum();
@@ -225,9 +334,19 @@ pub(super) fn muscles(cfg: &ModelConfig, base: &SurfaceMesh, rest: &[DVec3], ns:
                     // `validate` guarantees both are present for linear muscles
                     let o = def.origin.ok_or_else(|| CoreError::config("muscles.origin", "missing"))?;
                     let i = def.insertion.ok_or_else(|| CoreError::config("muscles.insertion", "missing"))?;
-                    (Some(id(2, m(o))), vec![zone(m(i), r)])
+                    (Some(id(2, m(o))), vec![zone(m(i), r, def.in_skin)])
                 }
-                MuscleKind::Sphincter => (None, def.chain.iter().map(|&c| zone(m(c), r)).collect()),
+                MuscleKind::Sphincter => {
+                    let last = def.chain.len() - 1;
+                    let zones = def.chain.iter().enumerate().map(|(q, &c)| {
+                        if def.anchored_ends && (q == 0 || q == last) {
+                            Zone { nodes: vec![id(2, m(c))], weights: vec![1.0] }
+                        } else {
+                            zone(m(c), r, def.in_skin)
+                        }
+                    });
+                    (None, zones.collect())
+                }
             };
             let pts: Vec<DVec3> = zones.iter().map(|z| Model::zone_point(z, rest)).collect();
             let l_opt = match origin {
@@ -252,14 +371,15 @@ pub(super) struct Matrix {
 }
 
 /// The implicit matrix A = M + h R + h² K̃ over the mobile nodes (see `integrator.rs`), factorised.
-pub(super) fn matrix(cfg: &ModelConfig, surface: &SurfaceMesh, sp: &Springs, prisms: &[[u32; 6]], prism_rest_volume: &[f64], rest: &[DVec3], dt: f64) -> Result<Matrix> {
+#[allow(clippy::too_many_arguments)]
+pub(super) fn matrix(cfg: &ModelConfig, surface: &SurfaceMesh, sp: &Springs, prisms: &[[u32; 6]], prism_rest_volume: &[f64], rest: &[DVec3], restoration_k: &[f64], dt: f64) -> Result<Matrix> {
     let t = &cfg.tissue;
     let ns = surface.len();
     let nm = 2 * ns;
     let k_implicit: Vec<f64> = (0..sp.i.len()).map(|s| cfg.integrator.implicit_factor * if sp.law[s] == law::BIPHASIC { t.dermal_beta_n_per_m } else { sp.k[s] }).collect();
     let mut diag_stiffness = vec![0.0; nm];
     for v in 0..ns {
-        diag_stiffness[ns + v] += cfg.integrator.implicit_factor * t.restoration_n_per_m;
+        diag_stiffness[ns + v] += cfg.integrator.implicit_factor * restoration_k[v];
     }
     // Volume stiffness in the implicit matrix: the prism's Hessian k g gᵀ / V₀ is bounded (Cauchy-Schwarz,
     // Σ g = 0) by (k/V₀)(Σ|g|²/6) times the Laplacian of the prism's complete graph, which, unlike a

@@ -112,6 +112,21 @@ pub struct Muscle {
     pub protrusion: f64,
 }
 
+/// An eyeball: a rigid sphere on the skull, and the eyelid nodes that may not enter it.
+#[derive(Debug, Clone, Serialize)]
+pub struct Eye {
+    /// Centre (m).
+    pub center: DVec3,
+    /// Radius (m).
+    pub radius: f64,
+    /// The unit direction the eye looks (out of the opening).
+    pub gaze: DVec3,
+    /// Constrained mobile nodes (the eyelids' epidermis and fascia).
+    pub nodes: Vec<u32>,
+    /// Each node's least distance from the centre (m).
+    pub min_dist: Vec<f64>,
+}
+
 /// The jaw hinge.
 #[derive(Debug, Clone)]
 pub struct Jaw {
@@ -159,6 +174,10 @@ pub struct Model {
     pub muscles: Vec<Muscle>,
     /// Jaw hinge.
     pub jaw: Jaw,
+    /// Eyeballs (right, left), or none.
+    pub eyes: Vec<Eye>,
+    /// Per surface vertex, the nodal restoration constant of its fascia node (N/m).
+    pub(crate) restoration_k: Vec<f64>,
     /// Outward skull-surface normal under each surface vertex, at rest.
     pub skull_normal: Vec<DVec3>,
     /// Minimum height of each fascia node above the skull surface (m).
@@ -173,10 +192,9 @@ pub struct Model {
     pub(crate) k_implicit: Vec<f64>,
     /// Springs `0..mobile_springs` join two mobile nodes; the rest join a fascia node (`i`) to a skull node (`j`).
     pub mobile_springs: usize,
-    /// Node mass (kg), link damping (kg/s), restoration (N/m), volume modulus (Pa).
+    /// Node mass (kg), link damping (kg/s), volume modulus (Pa).
     pub(crate) mass: f64,
     pub(crate) damping: f64,
-    pub(crate) restoration: f64,
     pub(crate) volume_modulus: f64,
     pub(crate) dermal_beta: f64,
     pub(crate) dermal_eps_c: f64,
@@ -269,22 +287,29 @@ impl Model {
     fn build(cfg: &ModelConfig, surface: SurfaceMesh) -> Result<Self> {
         let t = &cfg.tissue;
         let base = SurfaceMesh::canonical_face();
-        let (rest, depth, normals) = build::layers(&surface, &base, t);
+        let (rest, depth, normals) = build::layers(&surface, &base, t, cfg.eyes.as_ref());
         // the mandible's membership is the default face's (a property of the tissue, not of its shape)
         let jaw = build::jaw(&surface, &base, &cfg.jaw);
         let (surface, rest, depth, normals, jaw) = match &cfg.adapt {
             None => (surface, rest, depth, normals, jaw),
             Some(a) => build::adapt(surface, rest, jaw, a, t)?,
         };
-        let (springs, mobile_springs) = build::springs(&surface, &rest, t)?;
+        let binding = build::lid_binding(&base, surface.len(), cfg.eyes.as_ref());
+        let (springs, mobile_springs) = build::springs(&surface, &rest, t, &binding, cfg.eyes.as_ref())?;
         let (prisms, prism_rest_volume) = build::prisms(&surface, &rest).map_err(|e| if cfg.adapt.is_some() { crate::error::CoreError::config("adapt", format!("the warp to the talker folds the tissue ({e}): give more landmarks or raise adapt.smoothing_m")) } else { e })?;
         let ns = surface.len();
-        let clearance: Vec<f64> = (0..ns).map(|v| depth[v] * (1.0 - t.dermal_fraction) * t.skull_clearance_fraction).collect();
+        // under the eyelids the globe, not the bone, is what the tissue may not enter (binding < 1 there)
+        let clearance: Vec<f64> = (0..ns).map(|v| if binding[v] < 1.0 { f64::NEG_INFINITY } else { depth[v] * (1.0 - t.dermal_fraction) * t.skull_clearance_fraction }).collect();
         let muscles = build::muscles(cfg, &base, &rest, ns)?;
         let ic = &cfg.integrator;
         let substeps = ic.substeps_per_frame;
         let dt = 1.0 / ic.frame_rate_hz / substeps as f64;
-        let m = build::matrix(cfg, &surface, &springs, &prisms, &prism_rest_volume, &rest, dt)?;
+        let restoration_k: Vec<f64> = binding.iter().map(|b| b * t.restoration_n_per_m).collect();
+        let eyes = match &cfg.eyes {
+            Some(e) => build::eyes(&base, &surface, &rest, &normals, e)?,
+            None => Vec::new(),
+        };
+        let m = build::matrix(cfg, &surface, &springs, &prisms, &prism_rest_volume, &rest, &restoration_k, dt)?;
         Ok(Model {
             config: cfg.clone(),
             surface,
@@ -296,6 +321,8 @@ impl Model {
             prism_rest_volume,
             muscles,
             jaw,
+            eyes,
+            restoration_k,
             // the smoothed normals of the offset surface equal the surface's by construction
             skull_normal: normals,
             clearance,
@@ -305,7 +332,6 @@ impl Model {
             k_implicit: m.k_implicit,
             mass: t.node_mass_kg,
             damping: t.link_damping_kg_per_s,
-            restoration: t.restoration_n_per_m,
             volume_modulus: t.volume_modulus_pa,
             dermal_beta: t.dermal_beta_n_per_m,
             dermal_eps_c: t.dermal_strain_threshold,

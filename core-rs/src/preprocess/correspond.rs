@@ -7,9 +7,10 @@ use super::{present, pt, set, Correspondence, Role};
 use crate::model::Model;
 use glam::DVec3;
 
-/// Epidermal nodes the model can move, below the nose tip (MediaPipe vertex 1): those displaced more than
-/// 3 mm after 0.4 s of every control at full command, plus the mandible (jaw weight > 0.05). Markers
-/// elsewhere (brows, eyes, forehead) are not tracked by default: the model has no muscle for them.
+/// Epidermal nodes the model can move: those displaced more than 3 mm after 0.4 s of every control at
+/// full command, plus the mandible (jaw weight > 0.05). With the paper's muscles that is the lower face;
+/// with the whole face's, the brows, eyelids, nose and cheeks too. Markers elsewhere (the forehead's top,
+/// the temples, the ears) are not tracked by default: no muscle moves them.
 pub fn mobile_region(model: &Model) -> Vec<bool> {
     let ns = model.ns;
     let mut ws = model.workspace();
@@ -23,8 +24,7 @@ pub fn mobile_region(model: &Model) -> Vec<bool> {
             break;
         }
     }
-    let nose_y = model.rest.get(1).map_or(f64::INFINITY, |p| p.y);
-    (0..ns).map(|v| model.rest[v].y < nose_y && (model.jaw.weight.get(v).is_some_and(|w| *w > 0.05) || (ok && s.x[v].distance(model.rest[v]) > 3e-3))).collect()
+    (0..ns).map(|v| model.jaw.weight.get(v).is_some_and(|w| *w > 0.05) || (ok && s.x[v].distance(model.rest[v]) > 3e-3)).collect()
 }
 
 /// The epidermal node nearest to `p` and its distance (m).

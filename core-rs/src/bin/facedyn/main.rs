@@ -38,8 +38,7 @@ pub fn load_config(c: &Common) -> Result<ModelConfig, Fail> {
     };
     if let Some(m) = &c.muscles {
         let set = facedyn_core::MuscleSet::parse(m).map_err(|e| format!("--muscles: {e}"))?;
-        cfg.controls = set.controls();
-        cfg.muscles = set.muscles();
+        cfg.set_muscles(set);
     }
     Ok(cfg)
 }
