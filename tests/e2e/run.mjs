@@ -452,6 +452,44 @@ try {
     await ctx4.close();
   });
 
+  await check('the whole face: eyes in their sockets, a blink closes the eyelids from the explorer, the tour has a brow raise, a frown and a blink', async () => {
+    const ctx5 = await browser.newContext({ viewport: { width: 1000, height: 700 } });
+    const p5 = await ctx5.newPage();
+    p5.on('pageerror', (e) => problems.push(`page error (whole face): ${e.message}`));
+    await p5.goto(`${url}?still`);
+    await p5.waitForFunction(() => document.body.dataset.ready === '1' && Number(document.body.dataset.frames ?? 0) > 5, null, { timeout: 30000 });
+    const ds = await p5.evaluate(() => ({ ...document.body.dataset }));
+    assert(ds.muscles === 'face' && ds.controls === '20', `the first view is on ${ds.muscles} with ${ds.controls} controls`);
+    await p5.click('#sec-explore summary');
+    const names = await p5.$$eval('#sliders label', (ls) => ls.map((l) => l.textContent));
+    const oocp = names.indexOf('OOCp');
+    assert(oocp >= 0 && names.includes('FROlat') && names.includes('CORR+PROC'), `sliders: ${names.join(' ')}`);
+    const groups = await p5.$$eval('#sliders h4', (hs) => hs.map((h) => h.textContent));
+    assert(groups.join() === 'upper face,lower face', `slider groups: ${groups}`);
+    const open = Number(await p5.evaluate(() => document.body.dataset.lidY));
+    // the OOCp slider (its id carries the control's index, 11)
+    await p5.fill('#ctl-11', '1');
+    await p5.waitForTimeout(800);
+    const closed = Number(await p5.evaluate(() => document.body.dataset.lidY));
+    assert(open - closed > 5, `the upper lid moved ${(open - closed).toFixed(2)} mm (open ${open}, now ${closed})`);
+    await p5.screenshot({ path: new URL('blink.png', OUT).pathname });
+    await p5.fill('#ctl-11', '0');
+    await p5.fill('#ctl-8', '1'); // FROlat: the brows up
+    await p5.waitForTimeout(800);
+    await p5.screenshot({ path: new URL('brows.png', OUT).pathname });
+    await p5.click('#tour');
+    const seen = new Set();
+    const t0 = Date.now();
+    while (Date.now() - t0 < 25000 && seen.size < 3) {
+      const st = (await p5.textContent('#status')) ?? '';
+      for (const k of ['brow raise', 'frown (corrugator', 'blink']) if (st.startsWith(`tour: ${k}`)) seen.add(k);
+      await p5.waitForTimeout(150);
+    }
+    assert(seen.size === 3, `the tour showed ${[...seen].join(', ')}`);
+    console.log(`    whole face: ${names.length} sliders; the blink lowered the upper lid ${(open - closed).toFixed(2)} mm; the tour showed ${[...seen].join(', ')}`);
+    await ctx5.close();
+  });
+
   await check('no error message and no page or console error', async () => {
     assert(problems.length === 0, problems.join('; '));
   });

@@ -44,7 +44,7 @@ describe('fuzz', () => {
     const frames = 120;
     const c = new Float64Array(7 * frames).map((_, i) => Math.abs(Math.sin(i * 0.37)));
     const j = new Float64Array(frames).map((_, i) => 0.1 * Math.sin(i * 0.05));
-    const good = encodeStimulus({ model: { id: MODEL_ID, version: '0.1.0' }, rateHz: 60, commands: quantizeCommands(c), jaw: quantizeJaw(j), commandScale: 1, view: { mode: 'face' }, manipulation: { amplitude: 1, timeScale: 1, frameRange: null, lowpassHz: null, source: 'fuzz' } });
+    const good = encodeStimulus({ model: { id: MODEL_ID, version: '0.1.0' }, rateHz: 60, muscles: 'paper', commands: quantizeCommands(c), jaw: quantizeJaw(j), commandScale: 1, view: { mode: 'face' }, manipulation: { amplitude: 1, timeScale: 1, frameRange: null, lowpassHz: null, source: 'fuzz' } });
     const alphabet = 'ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_=.#$%s';
     const t0 = Date.now();
     let n = 0;

@@ -16,6 +16,7 @@ function stimulus(frames: number): Stimulus {
   return {
     model: { id: MODEL_ID, version: '0.1.0' },
     rateHz: 60,
+    muscles: 'paper',
     commands: quantizeCommands(c),
     jaw: quantizeJaw(j),
     commandScale: 0.8,
@@ -61,12 +62,28 @@ describe('stimulus link', () => {
   const goldenStimulus: Stimulus = {
     model: { id: MODEL_ID, version: '0.1.0' },
     rateHz: 60,
+    muscles: 'paper',
     commands: Float64Array.from([0.5, 0, 1, 0, 0, 0, 0, 0.25, 0, 1, 0, 0, 0.0001, 0]),
     jaw: Float64Array.from([0.01, -0.02]),
     commandScale: 1,
     view: { mode: 'face' },
     manipulation: { amplitude: 1, timeScale: 1, frameRange: null, lowpassHz: null, source: 'x' },
   };
+
+  it('carries the whole face’s 20 controls, and refuses a set or a count it does not know', () => {
+    const frames = 30;
+    const c = new Float64Array(20 * frames).map((_, i) => Math.abs(Math.sin(i * 0.11)));
+    const s: Stimulus = { ...stimulus(frames), muscles: 'face', commands: quantizeCommands(c) };
+    const d = decodeStimulus(`#${encodeStimulus(s)}`, EXPECT);
+    expect(d.muscles).toBe('face');
+    expect(Array.from(d.commands)).toEqual(Array.from(s.commands));
+    // a link from before the whole face (no set in its header) is the paper's
+    expect(decodeStimulus(raw(GOLDEN), EXPECT).muscles).toBe('paper');
+    const bad = (extra: object) => () => decodeStimulus(raw(payload({ ...goodHeader, ...extra }, new Array(21).fill(0))), EXPECT);
+    expect(bad({ muscles: 'nose' })).toThrow(/muscle set nose/);
+    expect(bad({ muscles: 'face', controls: 7 })).toThrow(/7 controls; the face muscle set has 20/);
+    expect(() => encodeStimulus({ ...s, commands: new Float64Array(7 * frames) })).toThrow(/20 controls/);
+  });
 
   it('carries the background and the dot size when given, and none when not', () => {
     const s = stimulus(10);

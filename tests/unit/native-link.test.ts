@@ -4,6 +4,7 @@ import { describe, expect, it } from 'vitest';
 import { readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
 import { decodeStimulus, MODEL_ID } from '../../web/src/app/link';
+import { CONTROLS_OF } from '../../web/src/worker/protocol';
 
 describe('a link made by the core', () => {
   it('decodes in the page to the batch recording’s 90 frames', () => {
@@ -12,7 +13,9 @@ describe('a link made by the core', () => {
     const s = decodeStimulus(link, { modelVersion: '0.1.0', rateHz: 60 });
     expect(s.model.id).toBe(MODEL_ID);
     expect(s.jaw.length).toBe(90);
-    expect(s.commands.length).toBe(7 * 90);
+    // the batch inverts on the default face, the whole face: the link says so and carries its 20 series
+    expect(s.muscles).toBe('face');
+    expect(s.commands.length).toBe(CONTROLS_OF.face * 90);
     expect(s.commands.every((v) => Number.isFinite(v) && v >= 0 && v <= 1)).toBe(true);
     expect(s.manipulation.source).toBe('a.trc');
   });

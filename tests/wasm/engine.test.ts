@@ -3,24 +3,42 @@ import { describe, expect, it } from 'vitest';
 import { existsSync, readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
 import { loadCore } from './load';
+import { CONTROLS_OF } from '../../web/src/worker/protocol';
 
 const Engine = loadCore();
+/** The paper's 16 muscles on 7 controls (the tests of the paper's controls); `{"version":1}` is the
+ * whole face. */
+const PAPER = Engine.configJsonFor('paper');
 
 describe('Engine', () => {
-  it('builds the default face and reports its counts', () => {
+  it('builds the default face (the whole face) and the paper’s, and reports their counts', () => {
     const e = new Engine('{"version":1}');
     const info = JSON.parse(e.infoJson());
     expect(info.nodes).toBe(3 * 468);
     expect(info.nodes_per_layer).toBe(468);
-    expect(info.muscles).toBe(16);
-    expect(info.controls).toBe(7);
-    expect(info.control_names).toEqual(['LLS', 'LAO+ZYG', 'DAO', 'DLI', 'MENT', 'OOS', 'OOI']);
+    expect(info.muscle_set).toBe('face');
+    expect(info.controls).toBe(CONTROLS_OF.face);
+    expect(info.control_names.slice(0, 7)).toEqual(['LLS', 'LAO+ZYG', 'DAO', 'DLI', 'MENT', 'OOS', 'OOI']);
+    expect(info.control_names).toContain('OOCp');
     expect(e.triangleIndices().length).toBe(3 * info.triangles);
+    // two eyeballs of 12 mm radius behind the eye openings, looking ahead
+    const eyes = e.eyes();
+    expect(eyes.length).toBe(14);
+    expect(eyes[3]).toBeCloseTo(0.012, 6);
+    expect(eyes[0]).toBeCloseTo(-eyes[7], 9);
+    expect(eyes[6]).toBeGreaterThan(0.9);
     e.free();
+    const p = new Engine(PAPER);
+    const pi = JSON.parse(p.infoJson());
+    expect([pi.muscle_set, pi.muscles, pi.controls]).toEqual(['paper', 16, CONTROLS_OF.paper]);
+    expect(pi.control_names).toEqual(['LLS', 'LAO+ZYG', 'DAO', 'DLI', 'MENT', 'OOS', 'OOI']);
+    expect(p.eyes().length).toBe(0);
+    p.free();
+    expect(() => Engine.configJsonFor('nose')).toThrow(/not a muscle set/);
   });
 
   it('moves the face under a command and comes back to rest', () => {
-    const e = new Engine('{"version":1}');
+    const e = new Engine(PAPER);
     const rest = new Float32Array(468 * 3);
     e.writePositions(rest);
     const cmd = new Float64Array([0, 1, 0, 0, 0, 0, 0]);
@@ -50,7 +68,7 @@ describe('Engine', () => {
   });
 
   it('rejects bad per-frame input with an error and keeps its state', () => {
-    const e = new Engine('{"version":1}');
+    const e = new Engine(PAPER);
     e.stepFrame(new Float64Array(7).fill(0.2), 0.05);
     const snap = e.snapshot();
     expect(() => e.stepFrame(new Float64Array([0, 0, NaN, 0, 0, 0, 0]), 0)).toThrow(/command 2 \(DAO\)/);
@@ -62,7 +80,7 @@ describe('Engine', () => {
   });
 
   it('snapshot and restore round-trip, and tampered snapshots are refused', () => {
-    const e = new Engine('{"version":1}');
+    const e = new Engine(PAPER);
     for (let k = 0; k < 5; k++) e.stepFrame(new Float64Array([0.5, 0, 0, 0, 0.3, 0, 0]), 0.02 * k);
     const snap = e.snapshot();
     e.stepFrame(new Float64Array(7).fill(0.7), 0.1);

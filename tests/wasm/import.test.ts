@@ -6,6 +6,8 @@ import { fileURLToPath } from 'node:url';
 import { loadCore } from './load';
 
 const Engine = loadCore();
+/** These tests drive the paper's 7 controls (Experiment 1 is defined on them). */
+const PAPER = Engine.configJsonFor('paper');
 const shared = process.env.FACEDYN_SHARED ?? fileURLToPath(new URL('../../../shared', import.meta.url));
 const jaw = readFileSync(`${shared}/data/animface/JawMoCap.trc`);
 const c3d = readFileSync(`${shared}/data/optotrak-c3d/Optotrak.c3d`);
@@ -13,7 +15,7 @@ const HEAD = ['ForeHead_M', 'ForeHead_L', 'ForeHead_R', 'NoseTop'];
 
 describe('import and prepare in wasm', () => {
   it('imports every format by content and reports the same numbers as the CLI', () => {
-    const e = new Engine('{"version":1}');
+    const e = new Engine(PAPER);
     const s = JSON.parse(e.importFile(jaw, 'auto', 0));
     expect([s.format, s.markers, s.frames, s.rate_hz, s.units]).toEqual(['trc', 41, 1590, 60, 'mm']);
     const c = JSON.parse(e.importFile(c3d, 'auto', 0));
@@ -23,7 +25,7 @@ describe('import and prepare in wasm', () => {
   });
 
   it('bad bytes get an error naming where, and the previous recording stays', () => {
-    const e = new Engine('{"version":1}');
+    const e = new Engine(PAPER);
     e.importFile(jaw, 'auto', 0);
     expect(() => e.importFile(new Uint8Array(0), 'auto', 0)).toThrow(/empty/);
     expect(() => e.importFile(Uint8Array.from({ length: 900 }, (_, i) => (i * 7919) % 256), 'csv', 0)).toThrow(/byte \d+/);
@@ -39,7 +41,7 @@ describe('import and prepare in wasm', () => {
   });
 
   it('prepares JawMoCap, inverts 20 frames, and a resumed run continues from the frames given', () => {
-    const e = new Engine('{"version":1}');
+    const e = new Engine(PAPER);
     e.importFile(jaw, 'auto', 0);
     const r = JSON.parse(e.prepare(JSON.stringify({ head: HEAD, jaw: ['Chin', 'Chin_L1', 'Chin_R1'], frame_range: [0, 39], held_out: ['Mouth_DownR'] })));
     expect(r.head_residual_mm_per_frame.length).toBe(40);
@@ -51,7 +53,7 @@ describe('import and prepare in wasm', () => {
     const done = e.inversionCommands();
     expect(done.length).toBe(140);
     // a new engine (as after a reload) resumes from those 20 frames
-    const f = new Engine('{"version":1}');
+    const f = new Engine(PAPER);
     f.importFile(jaw, 'auto', 0);
     f.prepare(JSON.stringify({ head: HEAD, jaw: ['Chin', 'Chin_L1', 'Chin_R1'], frame_range: [0, 39], held_out: ['Mouth_DownR'] }));
     f.resumeInversion('{}', done);
@@ -67,7 +69,7 @@ describe('import and prepare in wasm', () => {
   });
 
   it('loads the Experiment 1 demo recording', () => {
-    const e = new Engine('{"version":1}');
+    const e = new Engine(PAPER);
     const d = JSON.parse(e.loadExperiment1());
     expect(d.frames).toBe(36);
     expect(d.tracked.length).toBe(11);

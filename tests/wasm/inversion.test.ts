@@ -4,11 +4,13 @@ import { describe, expect, it } from 'vitest';
 import { loadCore } from './load';
 
 const Engine = loadCore();
+/** These tests drive the paper's 7 controls (Experiment 1 is defined on them). */
+const PAPER = Engine.configJsonFor('paper');
 const TRACKED = [0, 37, 40, 61, 57, 17, 84, 181, 205, 199, 208];
 const HELD = [267, 270, 291, 287];
 
 function synthetic(frames: number) {
-  const e = new Engine('{"version":1}');
+  const e = new Engine(PAPER);
   const nodes = [...TRACKED, ...HELD];
   const data = new Float64Array(frames * nodes.length * 3);
   const pos = new Float64Array(468 * 3);
@@ -26,7 +28,7 @@ describe('inversion in wasm', () => {
   it('inverts a synthetic recording frame by frame and reports the metrics', () => {
     const frames = 30;
     const { data, names } = synthetic(frames);
-    const e = new Engine('{"version":1}');
+    const e = new Engine(PAPER);
     expect(e.loadTrajectory(data, JSON.stringify(names), 60)).toBe(frames);
     e.setCorrespondences(
       JSON.stringify({ tracked: TRACKED.map((n, m) => [m, n]), heldOut: HELD.map((n, m) => [TRACKED.length + m, n]) }),
@@ -57,7 +59,7 @@ describe('inversion in wasm', () => {
   });
 
   it('refuses bad trajectories and correspondences with clear messages', () => {
-    const e = new Engine('{"version":1}');
+    const e = new Engine(PAPER);
     expect(() => e.loadTrajectory(new Float64Array(7), '["a","b"]', 60)).toThrow(/not frames × 2 markers × 3/);
     expect(() => e.loadTrajectory(new Float64Array(6), '["a","b"]', 100)).toThrow(/model runs at 60 Hz/);
     expect(() => e.loadTrajectory(new Float64Array(6), 'not json', 60)).toThrow(/names/);

@@ -6,17 +6,29 @@ export interface KeyPose {
   jawDeg: number;
 }
 
-export const DEMO_POSES: KeyPose[] = [
-  { label: 'rest', commands: [0, 0, 0, 0, 0, 0, 0], jawDeg: 0 },
-  { label: 'smile (LAO+ZYG)', commands: [0.2, 1, 0, 0, 0, 0, 0], jawDeg: 2 },
-  { label: 'open jaw', commands: [0, 0, 0, 0.4, 0, 0, 0], jawDeg: 12 },
-  { label: 'pucker (OOS+OOI)', commands: [0, 0, 0, 0, 0.3, 1, 1], jawDeg: 1 },
-  { label: 'frown (DAO+MENT)', commands: [0, 0, 1, 0.3, 0.8, 0, 0], jawDeg: 0 },
-  { label: 'sneer (LLS)', commands: [1, 0, 0, 0, 0, 0.2, 0], jawDeg: 3 },
+/** The tour's poses by control name: `needs` is the control that makes the pose (a pose whose control
+ * the model lacks — the paper's muscles have no brows or eyelids — is left out); the others join in
+ * where the model has them. */
+const POSES: { label: string; needs: string | null; set: Record<string, number>; jawDeg: number }[] = [
+  { label: 'rest', needs: null, set: {}, jawDeg: 0 },
+  { label: 'smile (LAO+ZYG)', needs: 'LAO+ZYG', set: { LLS: 0.2, 'LAO+ZYG': 1, ZYGmin: 0.5, OOCo: 0.3 }, jawDeg: 2 },
+  { label: 'brow raise (frontalis)', needs: 'FROlat', set: { FROmed: 1, FROlat: 1, LPS: 0.5 }, jawDeg: 0 },
+  { label: 'open jaw', needs: 'DLI', set: { DLI: 0.4 }, jawDeg: 12 },
+  { label: 'frown (corrugator + procerus)', needs: 'CORR+PROC', set: { 'CORR+PROC': 1, OOCo: 0.4 }, jawDeg: 0 },
+  { label: 'pucker (OOS+OOI)', needs: 'OOS', set: { MENT: 0.3, OOS: 1, OOI: 1, INC: 0.5 }, jawDeg: 1 },
+  { label: 'blink (palpebral orbicularis)', needs: 'OOCp', set: { OOCp: 1 }, jawDeg: 0 },
+  { label: 'pout (DAO+MENT)', needs: 'DAO', set: { DAO: 1, DLI: 0.3, MENT: 0.8, PLAT: 0.4 }, jawDeg: 0 },
+  { label: 'sneer (LLS)', needs: 'LLS', set: { LLS: 1, LLSAN: 0.8, OOS: 0.2 }, jawDeg: 3 },
 ];
 
+/** The tour's key poses for a model with these controls (commands in its order). */
+export function tourPoses(controls: string[]): KeyPose[] {
+  return POSES.filter((p) => p.needs === null || controls.includes(p.needs)).map((p) => ({ label: p.label, commands: controls.map((n) => p.set[n] ?? 0), jawDeg: p.jawDeg }));
+}
+
 /** The pose at time t (s) of a loop that spends `hold` seconds on each pose, blending linearly for `blend` s. */
-export function demoAt(t: number, hold = 1.6, blend = 0.5): KeyPose {
+export function demoAt(t: number, controls: string[], hold = 1.6, blend = 0.5): KeyPose {
+  const DEMO_POSES = tourPoses(controls);
   const n = DEMO_POSES.length;
   const period = hold + blend;
   const k = Math.floor(t / period) % n;

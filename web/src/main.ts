@@ -10,16 +10,23 @@ import { onImported, onImportFailed } from './ui/recording';
 import { onPrepared, onPrepareFailed } from './ui/prepare';
 import { markerViews } from './ui/correspondences';
 import { onInverted, onProgress } from './ui/invert';
-import { createResultPlots, markPlots } from './ui/results';
+import { createResultPlots, drawResultPlots, markPlots } from './ui/results';
 import { openLink } from './ui/stimulus';
 import './ui/export';
 import { onDemo, pushCommands, startDemo, toExplore, tourStep } from './ui/explorer';
 
+/** The worker built its engine: at start, and again on another muscle set (the demo's, a link's, the
+ * user's choice), when the model-dependent views are rebuilt and the rest of the state is left to the
+ * step that asked for the change. */
 function onReady(e: Extract<Event, { type: 'ready' }>) {
+  const first = S.info === null;
   const info = (S.info = e.info);
   S.mirror = e.mirror;
   S.regions = e.regions;
   viewer.setMesh(e.triangles, info.nodes_per_layer, e.segmentOwners, info.muscle_list.map((m) => m.control));
+  viewer.setEyes(e.eyes);
+  body.muscles = info.muscle_set ?? '';
+  body.controls = String(info.controls);
   S.panel = createMusclePanel($('sliders'), info.control_names, Math.min(25, info.jaw_range_deg[1]), () => {
     if (S.mode !== 'explore') toExplore();
     S.tourStart = null;
@@ -27,7 +34,9 @@ function onReady(e: Extract<Event, { type: 'ready' }>) {
     pushCommands();
   });
   createResultPlots();
-  status.textContent = `model ready: ${info.nodes} nodes, ${info.springs} springs, ${info.muscles} muscles`;
+  if (S.result) drawResultPlots();
+  if (!first) return;
+  status.textContent = `model ready: ${info.nodes} nodes, ${info.springs} springs, ${info.muscles} muscles on ${info.controls} controls`;
   body.ready = '1';
   void boot();
 }
@@ -57,6 +66,8 @@ function onFrame(e: Extract<Event, { type: 'frame' }>) {
   body.frames = String(S.frames);
   // read by the end-to-end test: the right lip corner's height (landmark 61), in mm
   body.cornerY = (e.positions[61 * 3 + 1] * 1000).toFixed(3);
+  // and the right upper eyelid's (landmark 159)
+  body.lidY = (e.positions[159 * 3 + 1] * 1000).toFixed(3);
   send({ type: 'returnBuffer', positions: e.positions, muscleLines: e.muscleLines }, [e.positions.buffer, e.muscleLines.buffer]);
 }
 
@@ -109,4 +120,4 @@ async function boot() {
   if (params.has('fresh') || !(await restoreWork())) startDemo();
 }
 
-send({ type: 'init', configJson: '{"version":1}' });
+send({ type: 'init', muscles: 'face' });

@@ -7,6 +7,7 @@
 // while streaming, so a deflate bomb stops early), MAX_FRAMES frames; every field is checked, and any
 // problem is a LinkError saying what is wrong.
 import { Inflate, deflateSync } from 'fflate';
+import { CONTROLS_OF, type MuscleSet } from '../worker/protocol';
 
 export const LINK_VERSION = 1;
 export const MODEL_ID = 'facedyn-default-face';
@@ -21,7 +22,10 @@ const MAGIC = [0x46, 0x44, 0x53, 0x54]; // "FDST"
 export interface Stimulus {
   model: { id: string; version: string };
   rateHz: number;
-  /** frames × 7, quantised */
+  /** The muscle set the commands drive; a link without one is the paper's (all links before the whole
+   * face). */
+  muscles: MuscleSet;
+  /** frames × the set's controls (CONTROLS_OF), quantised */
   commands: Float64Array;
   /** frames, rad, quantised */
   jaw: Float64Array;
@@ -74,16 +78,20 @@ function unb64url(s: string): Uint8Array {
 
 export function encodeStimulus(s: Stimulus): string {
   const frames = s.jaw.length;
-  if (s.commands.length !== 7 * frames) throw new LinkError(`${s.commands.length / 7} command frames for ${frames} jaw angles`);
-  const header = JSON.stringify({ model: s.model, rate_hz: s.rateHz, frames, command_scale: s.commandScale, view: s.view, manipulation: s.manipulation });
+  const nc = CONTROLS_OF[s.muscles];
+  if (!nc) throw new LinkError(`unknown muscle set ${String(s.muscles)}`);
+  if (s.commands.length !== nc * frames) throw new LinkError(`${s.commands.length / nc} command frames of ${nc} controls for ${frames} jaw angles`);
+  // the paper's set is written as before the whole face existed (older apps read it unchanged)
+  const set = s.muscles === 'paper' ? {} : { muscles: s.muscles, controls: nc };
+  const header = JSON.stringify({ model: s.model, rate_hz: s.rateHz, frames, command_scale: s.commandScale, view: s.view, manipulation: s.manipulation, ...set });
   const hb = new TextEncoder().encode(header);
   const out: number[] = [...MAGIC, LINK_VERSION];
   pushVarint(out, hb.length);
   out.push(...hb);
-  for (let c = 0; c < 7; c++) {
+  for (let c = 0; c < nc; c++) {
     let prev = 0;
     for (let f = 0; f < frames; f++) {
-      const q = Math.round(s.commands[7 * f + c] * CMD_SCALE);
+      const q = Math.round(s.commands[nc * f + c] * CMD_SCALE);
       pushVarint(out, q - prev);
       prev = q;
     }
@@ -197,6 +205,10 @@ export function decodeStimulus(hash: string, expected: { modelVersion: string; r
   if (dotPx !== undefined && !(isNum(dotPx) && dotPx >= 1 && dotPx <= 20)) throw new LinkError(`the link's dot size ${String(dotPx)} is not between 1 and 20 px`);
   const dots = view?.dots;
   if (dots !== undefined && !(dots === 'lips' || dots === 'jaw' || dots === 'cheeks' || dots === 'brows')) throw new LinkError(`the link's dot region ${String(dots).slice(0, 20)} is not lips, jaw, cheeks or brows`);
+  const muscles = head.muscles ?? 'paper';
+  if (muscles !== 'paper' && muscles !== 'face') throw new LinkError(`the link's muscle set ${String(muscles).slice(0, 20)} is not face or paper`);
+  const nc = CONTROLS_OF[muscles];
+  if (head.controls !== undefined && head.controls !== nc) throw new LinkError(`the link has ${String(head.controls).slice(0, 10)} controls; the ${muscles} muscle set has ${nc}`);
   const man = (head.manipulation ?? {}) as Record<string, unknown>;
   const amplitude = isNum(man.amplitude) ? man.amplitude : 1;
   const timeScale = isNum(man.timeScale) ? man.timeScale : 1;
@@ -204,14 +216,14 @@ export function decodeStimulus(hash: string, expected: { modelVersion: string; r
   const lowpassHz = isNum(man.lowpassHz) ? man.lowpassHz : null;
   const source = typeof man.source === 'string' ? man.source.slice(0, 200) : '';
   // at least one byte per value must remain: refuse before allocating
-  if (r.left < 8 * frames) throw new LinkError(`the link data is truncated: ${frames} frames need at least ${8 * frames} bytes, ${r.left} remain`);
-  const commands = new Float64Array(7 * frames);
-  for (let c = 0; c < 7; c++) {
+  if (r.left < (nc + 1) * frames) throw new LinkError(`the link data is truncated: ${frames} frames need at least ${(nc + 1) * frames} bytes, ${r.left} remain`);
+  const commands = new Float64Array(nc * frames);
+  for (let c = 0; c < nc; c++) {
     let q = 0;
     for (let f = 0; f < frames; f++) {
       q += r.varint();
       if (Math.abs(q) > 3 * CMD_SCALE * 10) throw new LinkError(`command ${c} at frame ${f} is out of range`);
-      commands[7 * f + c] = q / CMD_SCALE;
+      commands[nc * f + c] = q / CMD_SCALE;
     }
   }
   const jaw = new Float64Array(frames);
@@ -222,5 +234,5 @@ export function decodeStimulus(hash: string, expected: { modelVersion: string; r
     jaw[f] = q / JAW_SCALE;
   }
   if (r.left !== 0) throw new LinkError(`the link has ${r.left} unexpected bytes after the data`);
-  return { model: { id: model.id, version: model.version }, rateHz: rate, commands, jaw, commandScale: cs, view: { mode, ...(bg !== undefined ? { background: bg as string } : {}), ...(dotPx !== undefined ? { dotPx: dotPx as number } : {}), ...(dots !== undefined ? { dots: dots as 'lips' | 'jaw' | 'cheeks' | 'brows' } : {}) }, manipulation: { amplitude, timeScale, frameRange: fr, lowpassHz, source } };
+  return { model: { id: model.id, version: model.version }, rateHz: rate, muscles, commands, jaw, commandScale: cs, view: { mode, ...(bg !== undefined ? { background: bg as string } : {}), ...(dotPx !== undefined ? { dotPx: dotPx as number } : {}), ...(dots !== undefined ? { dots: dots as 'lips' | 'jaw' | 'cheeks' | 'brows' } : {}) }, manipulation: { amplitude, timeScale, frameRange: fr, lowpassHz, source } };
 }

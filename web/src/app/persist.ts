@@ -2,7 +2,8 @@
 // restored on load, an interrupted inversion resuming from its last saved frame.
 import { S } from './state';
 import { loadWork, saveWork, type Work } from './store';
-import { $, body, send, showError, status } from '../ui/page';
+import { $, body, showError, status } from '../ui/page';
+import { importBytes } from '../ui/recording';
 import { pairs } from '../ui/correspondences';
 
 export function persist(state: Work['status']) {
@@ -18,6 +19,7 @@ export function persist(state: Work['status']) {
     correspondences: pairs(),
     invertOptions: result?.options ?? null,
     commands: result ? Float64Array.from(result.commands) : null,
+    muscles: S.info?.muscle_set ?? 'face',
     status: state,
     savedAt: Date.now(),
   };
@@ -29,7 +31,6 @@ export async function restoreWork(): Promise<boolean> {
   const w = await loadWork();
   if (!w) return false;
   status.textContent = `restoring ${w.fileName}…`;
-  S.pendingFile = { name: w.fileName, bytes: w.bytes, format: w.format };
   S.savedCorrespondences = w.correspondences;
   if (w.invertOptions) {
     ($('solver') as HTMLSelectElement).value = w.invertOptions.solver;
@@ -39,8 +40,8 @@ export async function restoreWork(): Promise<boolean> {
   }
   if (w.status !== 'prepared' && w.commands) S.pendingResume = w.commands;
   S.restoringOptions = w.prepareOptions;
-  const copy = w.bytes.slice(0);
-  send({ type: 'importFile', bytes: copy, name: w.fileName, format: w.format, rateHz: 0 }, [copy]);
+  // work saved before the whole face was on the paper's muscles
+  importBytes(w.fileName, w.bytes, w.format, w.muscles ?? 'paper');
   body.restored = w.status;
   return true;
 }

@@ -1,6 +1,7 @@
 // The working state kept in IndexedDB so that a reload or a crash loses nothing: the recording's bytes,
 // the preparation options, correspondences, inversion options, and the commands solved so far (an
 // interrupted inversion resumes from its last completed frame). One record, key "work".
+import { CONTROLS_OF, type MuscleSet } from '../worker/protocol';
 
 export interface Work {
   version: 1;
@@ -10,8 +11,10 @@ export interface Work {
   prepareOptions: Record<string, unknown>;
   correspondences: { tracked: [number, number][]; heldOut: [number, number][] } | null;
   invertOptions: { solver: 'gauss-newton' | 'powell'; constraint: 'bounds' | 'positive' | 'none'; w_size: number; w_change: number } | null;
-  /** frames × 7 solved so far */
+  /** frames × controls solved so far */
   commands: Float64Array | null;
+  /** the muscle set it was prepared and inverted on (absent: saved before the whole face, the paper's) */
+  muscles?: MuscleSet;
   /** 'inverting' while a run is going (resume it), 'done' when finished or cancelled */
   status: 'prepared' | 'inverting' | 'done';
   savedAt: number;
@@ -78,7 +81,7 @@ export function saveWork(w: Work, onSaved?: (frames: number) => void): Promise<v
       const next = queued;
       queued = null;
       await writeWork(next);
-      onSaved?.(next.commands ? next.commands.length / 7 : 0);
+      onSaved?.(next.commands ? next.commands.length / CONTROLS_OF[next.muscles ?? 'paper'] : 0);
     }
   })().finally(() => (inFlight = null));
   return inFlight;

@@ -77,8 +77,11 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
     case 'ready': {
       viewer.setMesh(e.triangles, e.info.nodes_per_layer, e.segmentOwners, e.info.muscle_list.map((m) => m.control));
       viewer.setMusclesVisible(false);
+      viewer.setEyes(e.eyes);
       try {
         const s = decodeStimulus(location.hash, { modelVersion: e.info.version, rateHz: e.info.frame_rate_hz });
+        // the link's muscle set: the worker rebuilds its engine and says 'ready' again on it
+        if (s.muscles !== e.info.muscle_set) return send({ type: 'setMuscles', muscles: s.muscles });
         st.rate = s.rateHz;
         viewer.setMode(s.view.mode);
         viewer.setLook({ background: s.view.background ?? null, dotPx: s.view.dotPx ?? 4 });
@@ -130,4 +133,4 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
   }
 };
 worker.onerror = (ev) => fail(ev.message || 'the core worker failed to start');
-send({ type: 'init', configJson: '{"version":1}' });
+send({ type: 'init', muscles: 'face' });

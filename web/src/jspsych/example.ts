@@ -24,7 +24,9 @@ function link(scale: number): string {
     commands[f * 7 + 5] = commands[f * 7 + 6] = 0.7 * Math.max(0, -Math.sin(2 * Math.PI * t)); // OOS/OOI: then rounding
     jaw[f] = (8 * Math.PI) / 180 * rise;
   }
+  // the paper's 7 controls (a link says its muscle set: the player builds the face it needs)
   return encodeStimulus({
+    muscles: 'paper',
     model: { id: MODEL_ID, version: __FACEDYN_VERSION__ },
     rateHz: RATE,
     commands: quantizeCommands(commands),

@@ -3,7 +3,7 @@ import { S } from '../app/state';
 import { demoAt } from '../demo';
 import { checkCommands, type Event, type Pair } from '../worker/protocol';
 import { dl, el } from './dom';
-import { $, clearError, send, showError, status, viewer } from './page';
+import { $, clearError, nc, send, showError, status, viewer } from './page';
 import { renderCorrespondences } from './correspondences';
 import { startInversion } from './invert';
 import { setResultsEmpty } from './results';
@@ -45,7 +45,7 @@ export function onDemo(e: Extract<Event, { type: 'demo' }>) {
 export function pushCommands() {
   if (!S.panel || !S.info) return;
   const { commands, jawDeg } = S.panel.values();
-  const problem = checkCommands(commands, jawDeg, S.info.jaw_range_deg);
+  const problem = checkCommands(commands, jawDeg, S.info.jaw_range_deg, S.info.controls);
   if (problem) return showError('controls', problem);
   clearError();
   send({ type: 'setCommands', commands, jawDeg });
@@ -63,7 +63,7 @@ export function toExplore() {
 /** The tour's next pose, while it runs. */
 export function tourStep() {
   if (S.tourStart === null || !S.panel) return;
-  const pose = demoAt((performance.now() - S.tourStart) / 1000);
+  const pose = demoAt((performance.now() - S.tourStart) / 1000, S.info?.control_names ?? []);
   S.panel.set(pose.commands, pose.jawDeg);
   pushCommands();
   status.textContent = `tour: ${pose.label}`;
@@ -73,7 +73,7 @@ $('reset').addEventListener('click', () => {
   toExplore();
   stopTour();
   status.textContent = 'rest';
-  S.panel?.set([0, 0, 0, 0, 0, 0, 0], 0);
+  S.panel?.set(new Array<number>(nc()).fill(0), 0);
   send({ type: 'reset' });
 });
 $('tour').addEventListener('click', () => {

@@ -70,6 +70,9 @@ async function exportVideo() {
   progress.hidden = cancel.hidden = false;
   const wasPlaying = S.playing;
   const timing = ['frame,time_s,data_frame'];
+  // a stimulus is the face alone: no muscle lines, no markers (the checkboxes are put back after)
+  viewer.setMusclesVisible(false);
+  viewer.setMarkersVisible(false);
   try {
     await output.start();
     for (let i = 0; i < n; i++) {
@@ -120,6 +123,8 @@ async function exportVideo() {
   } catch (e) {
     showError('export', e instanceof Error ? e.message : String(e));
   } finally {
+    viewer.setMusclesVisible(($('show-muscles') as HTMLInputElement).checked);
+    viewer.setMarkersVisible(($('show-markers') as HTMLInputElement).checked);
     job.running = false;
     progress.hidden = cancel.hidden = true;
     if (wasPlaying) $('play').click();

@@ -3,7 +3,7 @@ import { S } from '../app/state';
 import { persist } from '../app/persist';
 import { checkInvertOptions, type Event, type InvertOptions } from '../worker/protocol';
 import { fmt } from './dom';
-import { $, body, clearError, num, openSection, send, showError, status } from './page';
+import { $, body, clearError, nc, num, openSection, send, showError, status } from './page';
 import { pairs } from './correspondences';
 import { drawResultPlots, renderResults, setExports } from './results';
 import { setTransport } from './transport';
@@ -31,13 +31,13 @@ export function startInversion(resume: Float64Array | null) {
   stopTour();
   S.stimulus = null;
   S.result = { commands: resume ? Array.from(resume) : [], rms: [], report: null, jaw: null, done: false, options: o, elapsedMs: 0 };
-  S.resumedFrom = resume ? resume.length / 7 : 0;
+  S.resumedFrom = resume ? resume.length / nc() : 0;
   S.inverting = true;
   S.mode = 'invert';
   ($('cancel') as HTMLButtonElement).disabled = false;
   ($('invert') as HTMLButtonElement).disabled = true;
   send({ type: 'invert', options: o, resume: resume ?? undefined });
-  status.textContent = resume ? `resuming the inversion after frame ${resume.length / 7}…` : 'inverting…';
+  status.textContent = resume ? `resuming the inversion after frame ${resume.length / nc()}…` : 'inverting…';
   body.invertDone = '';
   persist('inverting');
 }
@@ -48,7 +48,7 @@ export function onProgress(e: Extract<Event, { type: 'progress' }>) {
   const result = S.result;
   if (!result) return;
   // replace from `from` (a resumed run starts after the frames it was given)
-  result.commands.length = 7 * e.from;
+  result.commands.length = nc() * e.from;
   result.commands.push(...e.newCommands);
   result.rms.length = Math.min(result.rms.length, e.from);
   while (result.rms.length < e.from) result.rms.push(NaN);

@@ -14,7 +14,23 @@ const TITLES: Record<string, string> = {
   MENT: 'mentalis: raises the chin and the lower lip',
   OOS: 'orbicularis oris superior: purses the upper lip',
   OOI: 'orbicularis oris inferior: purses the lower lip',
+  FROmed: 'frontalis, medial belly: raises the inner brows',
+  FROlat: 'frontalis, lateral belly: raises the brows',
+  'CORR+PROC': 'corrugator supercilii + procerus (one command): the frown, brows down and together',
+  OOCo: 'orbicularis oculi, orbital part: squints, lowers the brows',
+  OOCp: 'orbicularis oculi, palpebral part: closes the eyelids (a blink)',
+  LPS: 'levator palpebrae superioris: raises the upper eyelids',
+  NAS: 'nasalis: draws the nose wings down and in',
+  LLSAN: 'levator labii superioris alaeque nasi: raises the nose wings (the sneer)',
+  ZYGmin: 'zygomaticus minor: raises the cheeks',
+  RIS: 'risorius: pulls the mouth corners straight out',
+  BUC: 'buccinator: pulls the corners back, presses the cheeks in',
+  PLAT: 'platysma: draws the corners and the lower lip down and out',
+  INC: 'incisivus: draws the corners in (the pucker)',
 };
+
+/** The upper face's controls (shown first, under their own heading). */
+const UPPER = new Set(['FROmed', 'FROlat', 'CORR+PROC', 'OOCo', 'OOCp', 'LPS', 'NAS', 'LLSAN']);
 
 export function createMusclePanel(host: HTMLElement, controlNames: string[], jawMaxDeg: number, onChange: () => void): MusclePanel {
   host.replaceChildren();
@@ -52,11 +68,24 @@ export function createMusclePanel(host: HTMLElement, controlNames: string[], jaw
     host.append(div);
     return { input, out, fillBar };
   };
-  controlNames.forEach((name, k) => {
+  const grouped = controlNames.some((n) => UPPER.has(n));
+  const heading = (t: string) => {
+    const h = document.createElement('h4');
+    h.className = 'group';
+    h.textContent = t;
+    host.append(h);
+  };
+  // sliders keep their control index in their id (ctl-0 … ctl-N), whatever the order they are shown in
+  const order = controlNames.map((_, k) => k);
+  if (grouped) order.sort((a, b) => Number(!UPPER.has(controlNames[a])) - Number(!UPPER.has(controlNames[b])) || a - b);
+  order.forEach((k, i) => {
+    const name = controlNames[k];
+    if (grouped && i === 0) heading('upper face');
+    if (grouped && !UPPER.has(name) && (i === 0 || UPPER.has(controlNames[order[i - 1]]))) heading('lower face');
     const r = row(name, TITLES[name] ?? name, 0, 1, 0.01, `ctl-${k}`);
-    inputs.push(r.input);
-    outputs.push(r.out);
-    bars.push(r.fillBar);
+    inputs[k] = r.input;
+    outputs[k] = r.out;
+    bars[k] = r.fillBar;
   });
   const jaw = row('jaw (°)', 'jaw opening about the condylar hinge, degrees', 0, jawMaxDeg, 0.1, 'ctl-jaw');
   return {

@@ -4,9 +4,12 @@
 import { createViewer } from '../viewer/viewer';
 import { el } from './dom';
 import { PROTOCOL_VERSION, type Event, type Msg, type Request } from '../worker/protocol';
+import { S } from '../app/state';
 
 export const $ = <T extends HTMLElement = HTMLElement>(id: string) => document.getElementById(id) as T;
 export const num = (id: string) => Number(($(id) as HTMLInputElement).value);
+/** Controls of the model the worker runs (the length of one frame's commands). */
+export const nc = () => S.info?.controls ?? 7;
 export const status = $('status');
 export const body = document.body.dataset;
 const errorBox = $('error');

@@ -2,7 +2,12 @@
 import uPlot from 'uplot';
 import 'uplot/dist/uPlot.min.css';
 
-export const CONTROL_COLORS = ['#4fd1ff', '#ff9f43', '#ff6b6b', '#a29bfe', '#55efc4', '#ffeaa7', '#fd79a8'];
+const PAPER_COLORS = ['#4fd1ff', '#ff9f43', '#ff6b6b', '#a29bfe', '#55efc4', '#ffeaa7', '#fd79a8'];
+
+/** One colour per control: the paper's seven as before, then evenly spaced hues for the rest. */
+export function controlColors(n: number): string[] {
+  return Array.from({ length: n }, (_, k) => PAPER_COLORS[k] ?? `hsl(${Math.round(((k - 7) * 360) / Math.max(1, n - 7) + 15)} 70% 62%)`);
+}
 
 export interface Plot {
   set(x: number[], ys: (number | null)[][]): void;

@@ -6,8 +6,24 @@ import { dl, el } from './dom';
 import { $, clearError, openSection, send, showError, status } from './page';
 import { clearAfterRecording, runPrepare } from './prepare';
 import { startDemo } from './explorer';
+import type { MuscleSet } from '../worker/protocol';
 
 const MAX_FILE_BYTES = 512 * 1024 * 1024;
+
+/** The muscle set chosen for recordings (the demo always runs on the paper's). */
+export function chosenMuscles(): MuscleSet {
+  return ($('muscles') as HTMLSelectElement).value === 'paper' ? 'paper' : 'face';
+}
+
+/** Sends a recording's bytes to the worker, on the chosen muscle set (the engine is rebuilt first when
+ * it is on another one). */
+export function importBytes(name: string, bytes: ArrayBuffer, format: string, muscles: MuscleSet = chosenMuscles()) {
+  ($('muscles') as HTMLSelectElement).value = muscles;
+  if (S.info?.muscle_set !== muscles) send({ type: 'setMuscles', muscles });
+  const copy = bytes.slice(0);
+  send({ type: 'importFile', bytes: copy, name, format, rateHz: 0 }, [copy]);
+  S.pendingFile = { name, bytes, format };
+}
 
 async function loadFile(f: File) {
   clearError();
@@ -16,10 +32,17 @@ async function loadFile(f: File) {
   const bytes = await f.arrayBuffer();
   status.textContent = `reading ${f.name}…`;
   S.pendingResume = null;
-  const copy = bytes.slice(0);
-  send({ type: 'importFile', bytes: copy, name: f.name, format: 'auto', rateHz: 0 }, [copy]);
-  S.pendingFile = { name: f.name, bytes, format: 'auto' };
+  importBytes(f.name, bytes, 'auto');
 }
+// another muscle set: the recording (if any) is imported again on it and prepared anew
+$('muscles').addEventListener('change', () => {
+  const rec = S.rec;
+  if (rec && !S.prep?.demo) {
+    S.pendingResume = null;
+    status.textContent = `preparing ${rec.name} again on the ${chosenMuscles() === 'face' ? 'whole face' : "paper's muscles"}…`;
+    importBytes(rec.name, rec.bytes, rec.format);
+  } else if (S.info?.muscle_set !== chosenMuscles()) send({ type: 'setMuscles', muscles: chosenMuscles() });
+});
 $('file').addEventListener('change', (ev) => {
   const f = (ev.target as HTMLInputElement).files?.[0];
   if (f) void loadFile(f);

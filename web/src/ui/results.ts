@@ -5,7 +5,7 @@ import { S } from '../app/state';
 import { MODEL_ID } from '../app/link';
 import type { Event } from '../worker/protocol';
 import { download, el, fmt, table } from './dom';
-import { createPlot, CONTROL_COLORS, type Plot } from './plots';
+import { createPlot, controlColors, type Plot } from './plots';
 import { $, body, request } from './page';
 import { pairs } from './correspondences';
 import { seek } from './transport';
@@ -13,10 +13,13 @@ import { baseName } from './stimulus';
 
 const plots: { act: Plot | null; rms: Plot | null } = { act: null, rms: null };
 
-/** Creates the result plots once the model is known. */
+/** Creates the result plots for the model's controls (again when the worker rebuilds its engine on
+ * another muscle set). */
 export function createResultPlots() {
-  if (!S.info || plots.act) return;
-  plots.act = createPlot($('plot-act'), 'commands (inverted)', [...S.info.control_names, 'jaw (°/10)'], [...CONTROL_COLORS, '#ffffff'], 'M̄', (i) => seek(i));
+  if (!S.info) return;
+  plots.act?.destroy();
+  plots.rms?.destroy();
+  plots.act = createPlot($('plot-act'), 'commands (inverted)', [...S.info.control_names, 'jaw (°/10)'], [...controlColors(S.info.controls), '#ffffff'], 'M̄', (i) => seek(i));
   plots.rms = createPlot($('plot-rms'), 'RMS error of the tracked markers', ['RMS'], ['#ff6b6b'], 'mm', (i) => seek(i));
 }
 /** Marks frame `k` on the plots. */
@@ -27,9 +30,11 @@ export function markPlots(k: number) {
 export function drawResultPlots() {
   const { result, info } = S;
   if (!result || !info || !plots.act || !plots.rms) return;
-  const n = result.commands.length / 7;
+  // commands of another muscle set than the engine's: drawn when the engine says 'ready' on theirs
+  if (result.commands.length % info.controls !== 0) return;
+  const n = result.commands.length / info.controls;
   const x = Array.from({ length: n }, (_, k) => k / info.frame_rate_hz);
-  const ys = info.control_names.map((_, c) => Array.from({ length: n }, (_, k) => result.commands[7 * k + c]));
+  const ys = info.control_names.map((_, c) => Array.from({ length: n }, (_, k) => result.commands[info.controls * k + c]));
   const jaw = S.prep?.jaw ?? new Float64Array(n);
   ys.push(Array.from({ length: n }, (_, k) => ((jaw[k] ?? 0) * 180) / Math.PI / 10));
   plots.act.set(x, ys);
@@ -86,10 +91,10 @@ function csvName(s: string) {
 $('export-commands').addEventListener('click', () => {
   const { result, info } = S;
   if (!result || !info) return;
-  const n = result.commands.length / 7;
+  const n = result.commands.length / info.controls;
   const jaw = result.jaw ?? new Float64Array(n);
   const lines = [['frame', 'time_s', ...info.control_names, 'jaw_deg'].join(',')];
-  for (let k = 0; k < n; k++) lines.push([k, (k / info.frame_rate_hz).toString(), ...result.commands.slice(7 * k, 7 * k + 7), ((jaw[k] * 180) / Math.PI).toString()].join(','));
+  for (let k = 0; k < n; k++) lines.push([k, (k / info.frame_rate_hz).toString(), ...result.commands.slice(info.controls * k, info.controls * (k + 1)), ((jaw[k] * 180) / Math.PI).toString()].join(','));
   download(`${baseName()}-commands.csv`, lines.join('\n') + '\n', 'text/csv');
 });
 $('export-nodes').addEventListener('click', async () => {

@@ -24,6 +24,7 @@ export function currentStimulus(): Stimulus | null {
   return {
     model: { id: MODEL_ID, version: info.version },
     rateHz: info.frame_rate_hz,
+    muscles: info.muscle_set ?? 'face',
     commands: quantizeCommands(Float64Array.from(result.commands)),
     jaw: quantizeJaw(result.jaw),
     commandScale: num('cmd-scale'),
@@ -128,6 +129,8 @@ export function openLink(hash: string): boolean {
     if (s.view.dotPx) ($('dot-px') as HTMLInputElement).value = String(s.view.dotPx);
     ($('dot-region') as HTMLSelectElement).value = s.view.dots ?? '';
     applyLook();
+    // the link's muscle set first (the worker rebuilds its engine and says 'ready' before it plays)
+    if (s.muscles !== info.muscle_set) send({ type: 'setMuscles', muscles: s.muscles });
     send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, commandScale: s.commandScale });
     S.mode = 'playback';
     S.playing = true;

@@ -26,6 +26,8 @@ export interface Viewer {
   setLook(look: { background: string | null; dotPx: number }): void;
   /** The epidermal nodes drawn as point-light dots (null: all). */
   setDotNodes(nodes: Uint32Array | null): void;
+  /** The eyeballs, 7 numbers each (centre xyz, radius, gaze xyz; metres); empty: none. */
+  setEyes(eyes: Float64Array): void;
   /** Called with the nearest epidermal vertex when the face is clicked (not dragged). */
   onPick(cb: (vertex: number) => void): void;
   /** Called with a marker's index when it is clicked (within 8 px on screen) while no marker is
@@ -92,6 +94,12 @@ export function createViewer(host: HTMLElement): Viewer {
   dots.visible = false;
   dots.frustumCulled = false;
   scene.add(dots);
+  // the eyeballs: a white globe, an iris and a pupil facing the gaze (drawn behind the lids' skin)
+  const eyes = new THREE.Group();
+  scene.add(eyes);
+  const sclera = new THREE.MeshStandardMaterial({ color: 0xf2eee8, roughness: 0.35 });
+  const iris = new THREE.MeshStandardMaterial({ color: 0x5a7a8c, roughness: 0.5, side: THREE.DoubleSide });
+  const pupil = new THREE.MeshBasicMaterial({ color: 0x080808, side: THREE.DoubleSide });
   let markers: MarkerView[] = [];
   let markersVisible = true;
   let pickCb: ((v: number) => void) | null = null;
@@ -225,9 +233,31 @@ export function createViewer(host: HTMLElement): Viewer {
       const points = m === 'points';
       look.mode = m;
       mesh.visible = !points;
+      eyes.visible = !points;
       dots.visible = points;
       scene.background = background();
       if (points) lines.visible = false;
+      render();
+    },
+    setEyes(e) {
+      eyes.children.forEach((c) => (c as THREE.Mesh).geometry?.dispose());
+      eyes.clear();
+      for (let k = 0; k + 7 <= e.length; k += 7) {
+        const c = new THREE.Vector3(e[k], e[k + 1], e[k + 2]);
+        const r = e[k + 3];
+        const g = new THREE.Vector3(e[k + 4], e[k + 5], e[k + 6]).normalize();
+        const ball = new THREE.Mesh(new THREE.SphereGeometry(r, 32, 24), sclera);
+        ball.position.copy(c);
+        eyes.add(ball);
+        // the iris (a 5.8 mm radius disc) and the pupil (1.8 mm) on the globe's front, facing the gaze
+        for (const [radius, mat, lift] of [[0.0058, iris, 0.00005], [0.0018, pupil, 0.0001]] as const) {
+          const h = Math.sqrt(Math.max(0, r * r - radius * radius));
+          const disc = new THREE.Mesh(new THREE.CircleGeometry(radius, 32), mat);
+          disc.position.copy(c).addScaledVector(g, h + lift + (r - h));
+          disc.lookAt(disc.position.clone().add(g));
+          eyes.add(disc);
+        }
+      }
       render();
     },
     setDotNodes(nodes) {

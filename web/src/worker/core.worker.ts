@@ -7,11 +7,11 @@
 //   seek restores the nearest snapshot and steps forward (the simulation is deterministic, so the
 //   result is bit-identical to stepping from rest).
 import init, { Engine } from '../core-pkg/facedyn_core.js';
-import { PROTOCOL_VERSION, REGIONS, allFinite, type Event, type FrameReport, type ModelInfo, type Region, type Request } from './protocol';
+import { PROTOCOL_VERSION, REGIONS, allFinite, type Event, type FrameReport, type ModelInfo, type MuscleSet, type Region, type Request } from './protocol';
 
 let engine: Engine | null = null;
 let info: ModelInfo | null = null;
-let commands = new Float64Array(7);
+let commands = new Float64Array(0);
 let jawRad = 0; // the jaw target set by the UI
 let jawNow = 0; // the jaw the simulation is given, slewed toward the target
 /** The UI's jaw slider is slewed at 180°/s: a slider jump is not a physiological jaw movement, and the
@@ -25,7 +25,7 @@ const pool: { positions: Float32Array; muscleLines: Float32Array }[] = [];
 let timer: ReturnType<typeof setInterval> | null = null;
 
 // playback state
-let playCommands: Float64Array<ArrayBufferLike> = new Float64Array(0); // frames × 7 (unscaled)
+let playCommands: Float64Array<ArrayBufferLike> = new Float64Array(0); // frames × controls (unscaled)
 let playJaw: Float64Array<ArrayBufferLike> = new Float64Array(0);
 let commandScale = 1;
 let playFrame = -1; // the frame the engine state is at (-1 = rest)
@@ -51,8 +51,14 @@ function frameCount() {
   return playJaw.length;
 }
 
+/** Controls of the engine's model (the length of one frame's commands). */
+function nc() {
+  return info?.controls ?? 7;
+}
+
 function scaledCommands(k: number): Float64Array {
-  const c = playCommands.subarray(7 * k, 7 * k + 7);
+  const n = nc();
+  const c = playCommands.subarray(n * k, n * k + n);
   if (commandScale === 1) return c;
   return c.map((v) => v * commandScale);
 }
@@ -142,7 +148,7 @@ function tick() {
 function invertChunk() {
   if (!engine || !invertJob) return;
   const job = invertJob;
-  if (job.cancelled) return finishInversion(`cancelled after ${engine.inversionCommands().length / 7} frames`);
+  if (job.cancelled) return finishInversion(`cancelled after ${engine.inversionCommands().length / nc()} frames`);
   const t0 = performance.now();
   let last: FrameReport | null = null;
   const fresh: number[] = [];
@@ -192,7 +198,7 @@ function finishInversion(stopped: string | null) {
   }
   const report = JSON.parse(reportJson);
   const cmds = new Float64Array(engine.inversionCommands());
-  const jaw = new Float64Array(engine.jawSeries()).slice(0, cmds.length / 7);
+  const jaw = new Float64Array(engine.jawSeries()).slice(0, cmds.length / nc());
   const why = stopped ?? report.stopped ?? null;
   post({ type: 'inverted', reportJson, commands: cmds.slice(), jaw: jaw.slice(), stopped: why, elapsedMs });
   const snaps = invertSnapshots;
@@ -212,6 +218,41 @@ function startPlayback(cmds: Float64Array, jaw: Float64Array) {
   carry = 0;
 }
 
+/** (Re)builds the engine on a muscle set and announces it ('ready'): everything of the previous engine
+ * (recording, inversion, playback) is dropped with it. */
+function build(muscles: MuscleSet) {
+  const next = new Engine(Engine.configJsonFor(muscles));
+  if (invertJob) invertJob.cancelled = true;
+  invertJob = null;
+  engine?.free();
+  engine = next;
+  info = JSON.parse(engine.infoJson()) as ModelInfo;
+  commands = new Float64Array(info.controls);
+  jawRad = 0;
+  jawNow = 0;
+  mode = 'explore';
+  playCommands = new Float64Array(0);
+  playJaw = new Float64Array(0);
+  snapshots = new Map();
+  playFrame = -1;
+  playing = false;
+  const n = engine.vertexCount() * 3;
+  const m = engine.muscleSegmentCount() * 6;
+  pool.length = 0;
+  for (let k = 0; k < 3; k++) pool.push({ positions: new Float32Array(n), muscleLines: new Float32Array(m) });
+  post({
+    type: 'ready',
+    info,
+    triangles: new Uint32Array(engine.triangleIndices()),
+    segmentOwners: new Uint32Array(engine.muscleSegmentOwners()),
+    mirror: new Uint32Array(engine.mirrorNodes()),
+    regions: Object.fromEntries(REGIONS.map((r) => [r, new Uint32Array(engine!.regionNodes(r))])) as Record<Region, Uint32Array>,
+    eyes: new Float64Array(engine.eyes()),
+  });
+  if (timer) clearInterval(timer);
+  timer = setInterval(tick, 1000 / info.frame_rate_hz);
+}
+
 self.onmessage = async (ev: MessageEvent<Request>) => {
   const msg = ev.data;
   if (!msg || msg.v !== PROTOCOL_VERSION) {
@@ -220,19 +261,10 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
   }
   try {
     switch (msg.type) {
-      case 'init': {
+      case 'init':
+      case 'setMuscles': {
         await init();
-        const next = new Engine(msg.configJson);
-        engine?.free();
-        engine = next;
-        info = JSON.parse(engine.infoJson()) as ModelInfo;
-        const n = engine.vertexCount() * 3;
-        const m = engine.muscleSegmentCount() * 6;
-        pool.length = 0;
-        for (let k = 0; k < 3; k++) pool.push({ positions: new Float32Array(n), muscleLines: new Float32Array(m) });
-        post({ type: 'ready', info, triangles: new Uint32Array(engine.triangleIndices()), segmentOwners: new Uint32Array(engine.muscleSegmentOwners()), mirror: new Uint32Array(engine.mirrorNodes()), regions: Object.fromEntries(REGIONS.map((r) => [r, new Uint32Array(engine!.regionNodes(r))])) as Record<Region, Uint32Array> });
-        if (timer) clearInterval(timer);
-        timer = setInterval(tick, 1000 / info.frame_rate_hz);
+        build(msg.muscles);
         break;
       }
       case 'setCommands':
@@ -249,7 +281,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         break;
       case 'reset':
         engine?.reset();
-        commands = new Float64Array(7);
+        commands = new Float64Array(nc());
         jawRad = 0;
         jawNow = 0;
         playFrame = -1;
@@ -258,6 +290,8 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         running = msg.running;
         break;
       case 'returnBuffer':
+        // a buffer of an engine built before the last 'ready' (another muscle set) is dropped
+        if (!engine || msg.muscleLines.length !== engine.muscleSegmentCount() * 6 || msg.positions.length !== engine.vertexCount() * 3) break;
         pool.push({ positions: msg.positions, muscleLines: msg.muscleLines });
         if (owed && mode === 'playback' && owed.frame === playFrame) {
           const o = owed;
@@ -283,6 +317,8 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
       }
       case 'loadDemo': {
         if (!engine) throw new Error('the model is not ready yet');
+        // the paper's Experiment 1 is defined on the paper's muscles
+        if (info?.muscle_set !== 'paper') build('paper');
         const json = engine.loadExperiment1();
         const frames = JSON.parse(json).frames as number;
         const markers = engine.markerCount();
@@ -325,7 +361,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         break;
       }
       case 'loadStimulus': {
-        if (msg.commands.length !== 7 * msg.jaw.length) throw new Error(`${msg.commands.length / 7} command frames for ${msg.jaw.length} jaw angles`);
+        if (msg.commands.length !== nc() * msg.jaw.length) throw new Error(`${msg.commands.length / nc()} command frames of ${nc()} controls for ${msg.jaw.length} jaw angles`);
         if (invertJob) invertJob.cancelled = true;
         commandScale = msg.commandScale;
         startPlayback(msg.commands, msg.jaw);

@@ -4,9 +4,10 @@
 // - positions: Float32Array, 3 floats (x y z, metres, face frame: Y up, +Z toward the viewer) per
 //   epidermal vertex, in vertex-id order;
 // - muscleLines: Float32Array, 6 floats (start xyz, end xyz) per muscle segment;
-// - activations: Float64Array, the 7 filtered activities M in control order;
+// - activations: Float64Array, the filtered activities M in control order (info.controls of them);
 // - targets: Float32Array frames × markers × 3 (metres, model frame, NaN = missing);
-// - commands: Float64Array frames × 7; jaw: Float64Array frames (rad).
+// - commands: Float64Array frames × info.controls (7 on the paper's muscles); jaw: Float64Array frames (rad);
+// - eyes: Float64Array, 7 per eyeball (centre xyz, radius, gaze xyz; metres), none on the paper's face.
 
 export const PROTOCOL_VERSION = 2;
 
@@ -21,6 +22,8 @@ export interface ModelInfo {
   muscles: number;
   controls: number;
   control_names: string[];
+  /** `face` (the whole face) or `paper` (the paper's 16 muscles); null for a hand-made config */
+  muscle_set: MuscleSet | null;
   muscle_list: { name: string; control: number; kind: string; rest_length_mm: number; f_max_n: number }[];
   dt_s: number;
   substeps_per_frame: number;
@@ -28,6 +31,13 @@ export interface ModelInfo {
   jaw_range_deg: [number, number];
   version: string;
 }
+
+/** The muscle sets the core builds (`MuscleSet` in core-rs/src/config.rs). */
+export const MUSCLE_SETS = ['face', 'paper'] as const;
+export type MuscleSet = (typeof MUSCLE_SETS)[number];
+/** Each set's control count (the core's `MuscleSet::controls`; tests/wasm/regions.test.ts checks them
+ * against the engine): a link says its set, and its series count follows. */
+export const CONTROLS_OF: Record<MuscleSet, number> = { face: 20, paper: 7 };
 
 export interface InvertOptions {
   solver: 'gauss-newton' | 'powell';
@@ -54,7 +64,9 @@ export interface FrameReport {
 type V = { v: typeof PROTOCOL_VERSION };
 export type Request = V &
   (
-    | { type: 'init'; configJson: string }
+    | { type: 'init'; muscles: MuscleSet }
+    /** rebuilds the engine on another muscle set (everything of the old one is dropped); answered by 'ready' */
+    | { type: 'setMuscles'; muscles: MuscleSet }
     | { type: 'setCommands'; commands: number[]; jawDeg: number }
     | { type: 'reset' }
     | { type: 'run'; running: boolean }
@@ -84,7 +96,7 @@ type DistributiveOmit<T, K extends PropertyKey> = T extends unknown ? Omit<T, K>
 export type Msg = DistributiveOmit<Request, 'v'>;
 
 export type Event =
-  | { type: 'ready'; info: ModelInfo; triangles: Uint32Array; segmentOwners: Uint32Array; /** each epidermal node's mirror partner */ mirror: Uint32Array; /** point-light regions' nodes */ regions: Record<Region, Uint32Array> }
+  | { type: 'ready'; info: ModelInfo; triangles: Uint32Array; segmentOwners: Uint32Array; /** each epidermal node's mirror partner */ mirror: Uint32Array; /** point-light regions' nodes */ regions: Record<Region, Uint32Array>; /** 7 per eyeball (see above) */ eyes: Float64Array }
   | {
       type: 'frame';
       mode: 'explore' | 'invert' | 'playback';
@@ -106,10 +118,10 @@ export type Event =
   | { type: 'nodeTrajectories'; id: number; data: Float64Array; frames: number }
   | { type: 'error'; where: string; message: string };
 
-/** Validates the 7 commands and the jaw angle before they reach the worker. */
-export function checkCommands(commands: number[], jawDeg: number, jawRange: [number, number]): string | null {
-  if (commands.length !== 7) return `expected 7 commands, got ${commands.length}`;
-  for (let k = 0; k < 7; k++) {
+/** Validates the commands (one per control: `controls` of them) and the jaw angle before they reach the worker. */
+export function checkCommands(commands: number[], jawDeg: number, jawRange: [number, number], controls: number): string | null {
+  if (commands.length !== controls) return `expected ${controls} commands, got ${commands.length}`;
+  for (let k = 0; k < controls; k++) {
     if (!Number.isFinite(commands[k])) return `command ${k} is not a finite number`;
   }
   if (!Number.isFinite(jawDeg)) return 'the jaw angle is not a finite number';
