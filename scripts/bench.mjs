@@ -139,6 +139,8 @@ const out = {
     wasm_over_native: +(wasmMs / nativeMs).toFixed(3),
     scaling_2x_nodes: +(native2x / nativeMs).toFixed(3),
     scaling_2x_nodes_wasm: +(wasm2x / wasmMs).toFixed(3),
+    // the whole face's muscles and eyes against the paper's muscles, native, in the same run (issue #11: ≤ 1.3)
+    whole_face_over_paper: +best((r) => r.n.whole_face_over_paper).toFixed(3),
     nodes: runs[0].n.nodes,
     nodes_2x: runs[0].n.nodes_2x,
     node_ratio: +runs[0].n.node_ratio.toFixed(3),

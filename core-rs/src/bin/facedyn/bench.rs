@@ -13,11 +13,18 @@ pub fn forward(c: &Common, frames: usize) -> Result<(), Fail> {
     let mut c2 = load_config(c)?;
     c2.mesh.refine_below_y_m = Some(DOUBLE_NODES_Y);
     let dbl = bench_forward(&c2, frames).map_err(core)?;
+    // the whole face against the paper's muscles on the same tissue, measured in the same run
+    let (mut face, mut paper) = (load_config(c)?, load_config(c)?);
+    face.set_muscles(facedyn_core::MuscleSet::Face);
+    paper.set_muscles(facedyn_core::MuscleSet::Paper);
+    let (whole, lower) = (bench_forward(&face, frames).map_err(core)?.0, bench_forward(&paper, frames).map_err(core)?.0);
     let out = serde_json::json!({
         "native_ms_per_frame": base.0, "nodes": base.1,
         "native_ms_per_frame_2x": dbl.0, "nodes_2x": dbl.1,
         "node_ratio": dbl.1 as f64 / base.1 as f64,
         "scaling_2x_nodes": dbl.0 / base.0,
+        "whole_face_ms_per_frame": whole, "paper_muscles_ms_per_frame": lower,
+        "whole_face_over_paper": whole / lower,
     });
     if c.json {
         println!("{out}");
@@ -40,10 +47,10 @@ pub fn study_dt(c: &Common) -> Result<(), Fail> {
     Ok(())
 }
 
-/// `bench-inversion`: Experiment 1 with each solver, and the forward cost of one frame measured in the
-/// same run.
+/// `bench-inversion`: Experiment 1 with each solver, and the forward cost of one frame (of the paper's
+/// model, the one Experiment 1 runs on) measured in the same run.
 pub fn inversion() -> Result<(), Fail> {
-    let fwd = bench_forward(&ModelConfig::default(), 120).map_err(core)?.0;
+    let fwd = bench_forward(&ModelConfig::with_muscles(facedyn_core::MuscleSet::Paper), 120).map_err(core)?.0;
     let mut out = serde_json::Map::new();
     for (name, solver) in [("gauss-newton", Solver::GaussNewton), ("powell", Solver::Powell)] {
         let t0 = Instant::now();
