@@ -284,6 +284,9 @@ try {
   await check('frame-exact export: the 300-frame stimulus at 60 fps has exactly 300 frames and its audio starts at the offset; a 2 × 2 set exports a manifest whose links replay', async () => {
     const p2 = shared.p2;
     assert(p2, 'no stimulus page from the check before');
+    // the first page is done with (nothing below uses it): its playback loop would share the two cores
+    // and the software renderer with the export and make its timing the machine's, not the export's
+    await page.goto('about:blank');
     // a 1 s tone as the speech audio, 100 ms late
     const { writeFileSync, readFileSync } = await import('node:fs');
     const rate = 48000, n = rate, wav = Buffer.alloc(44 + 2 * n);

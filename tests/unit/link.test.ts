@@ -2,7 +2,7 @@
 // rejected with a clear message.
 import { describe, expect, it } from 'vitest';
 import { deflateSync, inflateSync } from 'fflate';
-import { decodeStimulus, encodeStimulus, quantizeCommands, quantizeJaw, LinkError, MODEL_ID, MAX_LINK_CHARS, type Stimulus } from '../../web/src/app/link';
+import { decodeStimulus, encodeStimulus, linkMuscles, quantizeCommands, quantizeJaw, LinkError, MODEL_ID, MAX_LINK_CHARS, type Stimulus } from '../../web/src/app/link';
 
 const EXPECT = { modelVersion: '0.1.0', rateHz: 60 };
 
@@ -79,6 +79,11 @@ describe('stimulus link', () => {
     expect(Array.from(d.commands)).toEqual(Array.from(s.commands));
     // a link from before the whole face (no set in its header) is the paper's
     expect(decodeStimulus(raw(GOLDEN), EXPECT).muscles).toBe('paper');
+    // read before the engine exists, to build the face the link needs once
+    expect(linkMuscles(`#${encodeStimulus(s)}`)).toBe('face');
+    expect(linkMuscles(raw(GOLDEN))).toBe('paper');
+    expect(linkMuscles('#s=1.garbage')).toBeNull();
+    expect(linkMuscles('')).toBeNull();
     const bad = (extra: object) => () => decodeStimulus(raw(payload({ ...goodHeader, ...extra }, new Array(21).fill(0))), EXPECT);
     expect(bad({ muscles: 'nose' })).toThrow(/muscle set nose/);
     expect(bad({ muscles: 'face', controls: 7 })).toThrow(/7 controls; the face muscle set has 20/);

@@ -1,6 +1,7 @@
 // Composition root: the worker's events are routed to the panels (`ui/`), which share one state
 // object (`app/state.ts`); the page boots on a stimulus link, the saved work or the demo.
 import { S } from './app/state';
+import { linkMuscles } from './app/link';
 import { restoreWork } from './app/persist';
 import type { Event } from './worker/protocol';
 import { createMusclePanel } from './ui/muscle-panel';
@@ -120,4 +121,6 @@ async function boot() {
   if (params.has('fresh') || !(await restoreWork())) startDemo();
 }
 
-send({ type: 'init', muscles: 'face' });
+// a stimulus link's own muscle set from the start; otherwise the whole face (the demo rebuilds on the
+// paper's, which it is defined on)
+send({ type: 'init', muscles: linkMuscles(location.hash) ?? 'face' });

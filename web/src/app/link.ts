@@ -164,6 +164,24 @@ class Reader {
 
 const isNum = (x: unknown): x is number => typeof x === 'number' && Number.isFinite(x);
 
+/** The muscle set a link's header names (the paper's when it names none), read before the engine is
+ * built so that the page builds the face the link needs once; null when the hash is not a readable
+ * link (decodeStimulus then says why). */
+export function linkMuscles(hash: string): MuscleSet | null {
+  try {
+    const h = hash.startsWith('#') ? hash.slice(1) : hash;
+    const m = /^s=(\d+)\.(.+)$/.exec(h);
+    if (!m || h.length > MAX_LINK_CHARS) return null;
+    const r = new Reader(inflateBounded(unb64url(m[2])));
+    for (let k = 0; k < 5; k++) r.byte();
+    const head = JSON.parse(new TextDecoder().decode(r.bytes(r.varint()))) as { muscles?: unknown };
+    const set = head.muscles ?? 'paper';
+    return set === 'face' || set === 'paper' ? set : null;
+  } catch {
+    return null;
+  }
+}
+
 /** Decodes a hash (with or without the leading `#`). Throws LinkError with a clear message. */
 export function decodeStimulus(hash: string, expected: { modelVersion: string; rateHz: number }): Stimulus {
   const h = hash.startsWith('#') ? hash.slice(1) : hash;

@@ -7,7 +7,7 @@
 // For scripts and tests: `document.body.dataset` `playerReady` (frames), `playerFrame` (last frame
 // shown), `playerEnded` (times played to the end), `playerError`.
 import { createViewer } from '../viewer/viewer';
-import { LinkError, decodeStimulus } from '../app/link';
+import { LinkError, decodeStimulus, linkMuscles } from '../app/link';
 import { PROTOCOL_VERSION, type Event, type Msg, type Request } from '../worker/protocol';
 import { Receiver } from './playerjs';
 
@@ -133,4 +133,5 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
   }
 };
 worker.onerror = (ev) => fail(ev.message || 'the core worker failed to start');
-send({ type: 'init', muscles: 'face' });
+// the link's own muscle set from the start (the face is built once)
+send({ type: 'init', muscles: linkMuscles(location.hash) ?? 'face' });

@@ -32,9 +32,15 @@ async function exportVideo() {
   const fps = num('export-fps');
   const n = outputFrames(s.jaw.length, s.rateHz, fps);
   const duration = n / fps;
-  const canvas = viewer.canvas;
-  // even sizes: H.264 and VP9 want them
-  const [w, h] = [canvas.width & ~1, canvas.height & ~1];
+  // even sizes (H.264 refuses odd ones): every frame is copied from the view onto a canvas of the
+  // view's size rounded down to even numbers, and that canvas is encoded
+  const view = viewer.canvas;
+  const [w, h] = [Math.max(2, view.width & ~1), Math.max(2, view.height & ~1)];
+  const canvas = document.createElement('canvas');
+  canvas.width = w;
+  canvas.height = h;
+  const copy = canvas.getContext('2d');
+  if (!copy) return showError('export', 'this browser has no 2-D canvas to copy the frames onto');
   const mp4 = { video: ['avc'] as VideoCodec[], audio: ['aac'] as AudioCodec[] };
   const webm = { video: ['vp9', 'vp8'] as VideoCodec[], audio: ['opus'] as AudioCodec[] };
   const audioFile = ($('audio') as HTMLInputElement).files?.[0] ?? null;
@@ -86,6 +92,7 @@ async function exportVideo() {
       const shown = waitFrame(k);
       seek(k);
       await shown;
+      copy.drawImage(view, 0, 0, w, h, 0, 0, w, h);
       await video.add(t, 1 / fps);
       timing.push(`${i},${t.toFixed(6)},${k}`);
       if (i % 10 === 0) {

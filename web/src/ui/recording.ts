@@ -41,7 +41,14 @@ $('muscles').addEventListener('change', () => {
     S.pendingResume = null;
     status.textContent = `preparing ${rec.name} again on the ${chosenMuscles() === 'face' ? 'whole face' : "paper's muscles"}…`;
     importBytes(rec.name, rec.bytes, rec.format);
-  } else if (S.info?.muscle_set !== chosenMuscles()) send({ type: 'setMuscles', muscles: chosenMuscles() });
+  } else if (S.info?.muscle_set !== chosenMuscles()) {
+    // the demo (or nothing) on another set: the explorer on the new face, nothing of the demo left
+    clearAfterRecording();
+    $('prepare-report').replaceChildren();
+    $('summary').replaceChildren();
+    send({ type: 'setMuscles', muscles: chosenMuscles() });
+    status.textContent = `muscle explorer on the ${chosenMuscles() === 'face' ? 'whole face' : "paper's muscles"}`;
+  }
 });
 $('file').addEventListener('change', (ev) => {
   const f = (ev.target as HTMLInputElement).files?.[0];

@@ -188,6 +188,9 @@ $('video').addEventListener('click', async () => {
   await new Promise((r) => setTimeout(r, (n / s.rateHz) * 1000 + 150));
   recorder.stop();
   await stopped;
+  // the canvas capture ends with the recording: a live capture track makes every later render read the
+  // canvas back (the app, and an export after it, ran 4–5 × slower)
+  for (const t of stream.getTracks()) t.stop();
   src?.stop();
   void audioCtx?.close();
   download(`${baseName()}-stimulus.webm`, new Blob(chunks, { type: mime }), mime);
