@@ -174,6 +174,13 @@ impl Engine {
         self.shown().eyes.iter().flat_map(|e| [e.center.x, e.center.y, e.center.z, e.radius, e.gaze.x, e.gaze.y, e.gaze.z]).collect()
     }
 
+    /// The shown face's jaw hinge: a point on the axis then the unit axis (metres); a positive angle
+    /// about it opens the mouth.
+    pub fn jawHinge(&self) -> Vec<f64> {
+        let j = &self.shown().jaw;
+        vec![j.point.x, j.point.y, j.point.z, j.axis.x, j.axis.y, j.axis.z]
+    }
+
     /// Texture coordinates, 2 per epidermal vertex.
     pub fn uvs(&self) -> Vec<f32> {
         self.study.model().surface.uv.iter().flat_map(|u| [u[0] as f32, u[1] as f32]).collect()

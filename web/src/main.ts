@@ -26,6 +26,7 @@ function onReady(e: Extract<Event, { type: 'ready' }>) {
   S.regions = e.regions;
   viewer.setMesh(e.triangles, info.nodes_per_layer, e.segmentOwners, info.muscle_list.map((m) => m.control));
   viewer.setEyes(e.eyes);
+  viewer.setTeeth(e.rest, e.jawHinge);
   body.muscles = info.muscle_set ?? '';
   body.controls = String(info.controls);
   S.panel = createMusclePanel($('sliders'), info.control_names, Math.min(25, info.jaw_range_deg[1]), () => {
@@ -44,6 +45,7 @@ function onReady(e: Extract<Event, { type: 'ready' }>) {
 
 function onFrame(e: Extract<Event, { type: 'frame' }>) {
   S.frames++;
+  viewer.setJaw((e.jawDeg * Math.PI) / 180);
   viewer.update(e.positions, e.muscleLines, e.activations);
   S.panel?.showActivity(e.activations);
   if (e.mode !== 'explore') {

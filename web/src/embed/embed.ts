@@ -78,6 +78,7 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
       viewer.setMesh(e.triangles, e.info.nodes_per_layer, e.segmentOwners, e.info.muscle_list.map((m) => m.control));
       viewer.setMusclesVisible(false);
       viewer.setEyes(e.eyes);
+      viewer.setTeeth(e.rest, e.jawHinge);
       try {
         const s = decodeStimulus(location.hash, { modelVersion: e.info.version, rateHz: e.info.frame_rate_hz });
         // the link's muscle set: the worker rebuilds its engine and says 'ready' again on it
@@ -105,7 +106,10 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
       // paused and not waiting for a seek: a frame still in flight from playback (e.g. the loop's
       // wrap to frame 0 after the end) is not shown
       const stray = e.mode === 'playback' && !st.playing && st.seekTo !== e.frame;
-      if (!stray) viewer.update(e.positions, e.muscleLines, e.activations);
+      if (!stray) {
+        viewer.setJaw((e.jawDeg * Math.PI) / 180);
+        viewer.update(e.positions, e.muscleLines, e.activations);
+      }
       send({ type: 'returnBuffer', positions: e.positions, muscleLines: e.muscleLines }, [e.positions.buffer, e.muscleLines.buffer]);
       if (e.mode !== 'playback' || stray) return;
       if (st.seekTo === e.frame) st.seekTo = null;

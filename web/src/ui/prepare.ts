@@ -151,7 +151,7 @@ export function clearAfterRecording() {
   $('prepare-report').replaceChildren(el('p', { class: 'hint' }, 'preparing…'));
   $('corr').replaceChildren(el('p', { class: 'hint' }, 'The correspondences appear once the recording is prepared.'));
   setResultsEmpty();
-  for (const k of ['prepared', 'invertDone', 'rmsMedian', 'meanRhoHeldOut', 'progressDone', 'playFrame']) delete body[k];
+  for (const k of ['prepared', 'invertDone', 'invertFps', 'rmsMedian', 'meanRhoHeldOut', 'progressDone', 'playFrame']) delete body[k];
   ($('invert') as HTMLButtonElement).disabled = true;
 }
 

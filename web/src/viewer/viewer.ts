@@ -28,6 +28,11 @@ export interface Viewer {
   setDotNodes(nodes: Uint32Array | null): void;
   /** The eyeballs, 7 numbers each (centre xyz, radius, gaze xyz; metres); empty: none. */
   setEyes(eyes: Float64Array): void;
+  /** The teeth behind the lips of the face at rest (`rest`: epidermal positions), the lower row turning
+   * with the jaw about `hinge` (a point, then the unit axis). */
+  setTeeth(rest: Float32Array, hinge: Float64Array): void;
+  /** The jaw angle (rad) the lower teeth follow. */
+  setJaw(rad: number): void;
   /** Called with the nearest epidermal vertex when the face is clicked (not dragged). */
   onPick(cb: (vertex: number) => void): void;
   /** Called with a marker's index when it is clicked (within 8 px on screen) while no marker is
@@ -100,6 +105,15 @@ export function createViewer(host: HTMLElement): Viewer {
   const sclera = new THREE.MeshStandardMaterial({ color: 0xf2eee8, roughness: 0.35 });
   const iris = new THREE.MeshStandardMaterial({ color: 0x5a7a8c, roughness: 0.5, side: THREE.DoubleSide });
   const pupil = new THREE.MeshBasicMaterial({ color: 0x080808, side: THREE.DoubleSide });
+  // the teeth: an upper row on the skull and a lower row on the mandible (its group turns about the hinge)
+  const enamel = new THREE.MeshStandardMaterial({ color: 0xece6d6, roughness: 0.45, side: THREE.DoubleSide });
+  const cavityMaterial = new THREE.MeshBasicMaterial({ color: 0x1c0f10, side: THREE.DoubleSide });
+  const upperTeeth = new THREE.Group();
+  const lowerPivot = new THREE.Group();
+  const lowerTeeth = new THREE.Group();
+  lowerPivot.add(lowerTeeth);
+  scene.add(upperTeeth, lowerPivot);
+  const hingeAxis = new THREE.Vector3(1, 0, 0);
   let markers: MarkerView[] = [];
   let markersVisible = true;
   let pickCb: ((v: number) => void) | null = null;
@@ -234,6 +248,7 @@ export function createViewer(host: HTMLElement): Viewer {
       look.mode = m;
       mesh.visible = !points;
       eyes.visible = !points;
+      upperTeeth.visible = lowerPivot.visible = !points;
       dots.visible = points;
       scene.background = background();
       if (points) lines.visible = false;
@@ -259,6 +274,55 @@ export function createViewer(host: HTMLElement): Viewer {
         }
       }
       render();
+    },
+    setTeeth(rest, hinge) {
+      for (const g of [upperTeeth, lowerTeeth]) {
+        g.children.forEach((c) => (c as THREE.Mesh).geometry?.dispose());
+        g.clear();
+      }
+      const p = (v: number) => new THREE.Vector3(rest[3 * v], rest[3 * v + 1], rest[3 * v + 2]);
+      // the inner lip lines (MediaPipe), corner to corner without the corners themselves
+      const UPPER = [191, 80, 81, 82, 13, 312, 311, 310, 415];
+      const LOWER = [95, 88, 178, 87, 14, 317, 402, 318, 324];
+      const row = (ids: number[], up: boolean) => {
+        const g = new THREE.Group();
+        const edgeY = p(up ? 13 : 14).y;
+        for (let k = 0; k < ids.length; k++) {
+          const a = p(ids[k]);
+          // one tooth per lip point, just behind the lip's inner edge: the upper row's edge 4 mm below the
+          // upper lip's inner line (the incisal display of a relaxed mouth; at rest the rows meet), the
+          // lower row's 1.5 mm above the lower lip's, 9 mm tall into the lip, narrower toward the back
+          const w = k === 0 || k === ids.length - 1 ? 0.0045 : 0.0055;
+          const geom = new THREE.BoxGeometry(w * 0.92, 0.009, 0.004);
+          const tooth = new THREE.Mesh(geom, enamel);
+          const y = up ? edgeY - 0.004 + 0.0045 : edgeY + 0.0015 - 0.0045;
+          tooth.position.set(a.x * 0.9, y, a.z - 0.0045 - 0.002 * Math.abs(k - (ids.length - 1) / 2));
+          // turned with the arch: face the outward direction in the horizontal plane
+          const side = ids[Math.min(ids.length - 1, k + 1)] === ids[k] ? 0 : Math.atan2(p(ids[Math.min(ids.length - 1, k + 1)]).z - p(ids[Math.max(0, k - 1)]).z, p(ids[Math.min(ids.length - 1, k + 1)]).x - p(ids[Math.max(0, k - 1)]).x);
+          tooth.rotation.y = -side;
+          g.add(tooth);
+        }
+        return g;
+      };
+      if (rest.length < 3 * 468) return render();
+      upperTeeth.add(row(UPPER, true));
+      lowerTeeth.add(row(LOWER, false));
+      // the mouth's dark cavity behind the teeth, so that the background never shows through an open
+      // mouth: an ellipsoid inside the head (44 mm wide, 64 tall, 26 deep), its front 11 mm behind the
+      // lips, deep enough that the jaw's skin does not pass through it
+      const cavity = new THREE.Mesh(new THREE.SphereGeometry(1, 24, 16), cavityMaterial);
+      cavity.scale.set(0.022, 0.032, 0.013);
+      cavity.position.set(0, (p(13).y + p(14).y) / 2 - 0.005, p(13).z - 0.024);
+      upperTeeth.add(cavity);
+      // the lower row about the hinge: the pivot sits on the axis, the row offset back from it
+      const point = new THREE.Vector3(hinge[0], hinge[1], hinge[2]);
+      hingeAxis.set(hinge[3], hinge[4], hinge[5]).normalize();
+      lowerPivot.position.copy(point);
+      lowerTeeth.position.copy(point).multiplyScalar(-1);
+      render();
+    },
+    setJaw(rad) {
+      lowerPivot.quaternion.setFromAxisAngle(hingeAxis, rad);
     },
     setDotNodes(nodes) {
       dotGeom.setIndex(nodes ? new THREE.BufferAttribute(nodes, 1) : null);

@@ -218,6 +218,13 @@ function startPlayback(cmds: Float64Array, jaw: Float64Array) {
   carry = 0;
 }
 
+/** The shown face's epidermis at rest. */
+function restPositions(): Float32Array {
+  const out = new Float32Array(engine!.vertexCount() * 3);
+  engine!.writePositions(out);
+  return out;
+}
+
 /** (Re)builds the engine on a muscle set and announces it ('ready'): everything of the previous engine
  * (recording, inversion, playback) is dropped with it. */
 function build(muscles: MuscleSet) {
@@ -248,6 +255,8 @@ function build(muscles: MuscleSet) {
     mirror: new Uint32Array(engine.mirrorNodes()),
     regions: Object.fromEntries(REGIONS.map((r) => [r, new Uint32Array(engine!.regionNodes(r))])) as Record<Region, Uint32Array>,
     eyes: new Float64Array(engine.eyes()),
+    jawHinge: new Float64Array(engine.jawHinge()),
+    rest: restPositions(),
   });
   if (timer) clearInterval(timer);
   timer = setInterval(tick, 1000 / info.frame_rate_hz);
