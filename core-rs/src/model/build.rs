@@ -35,10 +35,9 @@ const THICKNESS_BLOBS: [(u32, f64, f64); 11] = [
 /// each surface vertex (m) and the smoothed surface normals. The depth is the regional map
 /// ([`THICKNESS_BLOBS`] over 5 mm); where a prism would turn inside out (thin, folded places such as
 /// the lip commissures), the tissue is thinned at its corners and the layers offset again.
-pub(super) fn layers(surface: &SurfaceMesh, base: &SurfaceMesh, t: &TissueConfig, eyes: Option<&EyeConfig>) -> (Vec<DVec3>, Vec<f64>, Vec<DVec3>) {
+pub(super) fn layers(surface: &SurfaceMesh, base: &SurfaceMesh, t: &TissueConfig, eyes: Option<&EyeConfig>, lid: &[bool]) -> (Vec<DVec3>, Vec<f64>, Vec<DVec3>) {
     let ns = surface.len();
     let lm = |id: u32| base.vertices[id as usize];
-    let lids = lid_binding(base, ns, eyes);
     let mirror = base.mirror_map();
     let canthi: Vec<u32> = CANTHI_R.iter().flat_map(|&v| [v, mirror[v as usize]]).collect();
     let mut depth: Vec<f64> = surface
@@ -46,7 +45,7 @@ pub(super) fn layers(surface: &SurfaceMesh, base: &SurfaceMesh, t: &TissueConfig
         .iter()
         .enumerate()
         .map(|(v, &p)| {
-            if let (Some(e), true) = (eyes, lids[v] < 1.0 || canthi.contains(&(v as u32))) {
+            if let (Some(e), true) = (eyes, lid[v] || canthi.contains(&(v as u32))) {
                 // an eyelid is skin, orbicularis and tarsus over the globe: about a millimetre and a half
                 return e.lid_thickness_mm * t.thickness_scale / 1000.0;
             }
@@ -95,7 +94,7 @@ pub(super) fn layers(surface: &SurfaceMesh, base: &SurfaceMesh, t: &TissueConfig
 /// The springs (epidermis and fascia along the surface edges, dermal-fatty and muscle-layer springs
 /// vertical and crossed) with their rest lengths, skull-connected ones last so that the integrator's
 /// hot loop over mobile pairs has no branch; and how many join two mobile nodes.
-pub(super) fn springs(surface: &SurfaceMesh, rest: &[DVec3], t: &TissueConfig, binding: &[f64], eyes: Option<&EyeConfig>) -> Result<(Springs, usize)> {
+pub(super) fn springs(surface: &SurfaceMesh, rest: &[DVec3], t: &TissueConfig, lid: &[bool], binding: &[f64], eyes: Option<&EyeConfig>) -> Result<(Springs, usize)> {
     let ns = surface.len();
     let id = |layer: usize, v: u32| id(ns, layer, v);
     let mut sp = Springs::default();
@@ -109,7 +108,7 @@ pub(super) fn springs(surface: &SurfaceMesh, rest: &[DVec3], t: &TissueConfig, b
     };
     // the eyelids' thin skin: membrane springs scaled on every edge that touches a lid vertex
     let membrane = |a: u32, b: u32| match eyes {
-        Some(e) if binding[a as usize] < 1.0 || binding[b as usize] < 1.0 => e.lid_skin_stiffness,
+        Some(e) if lid[a as usize] || lid[b as usize] => e.lid_skin_stiffness,
         _ => 1.0,
     };
     for &[a, b] in &surface.edges {
@@ -231,22 +230,19 @@ fn lid_vertices(base: &SurfaceMesh) -> [Vec<u32>; 2] {
     [right, left]
 }
 
-/// Per surface vertex, the scale of its binding to the skull (fascia-to-skull springs and restoration):
-/// the eyes' `lid_binding` under the eyelids, 1 elsewhere.
-pub(super) fn lid_binding(base: &SurfaceMesh, ns: usize, eyes: Option<&EyeConfig>) -> Vec<f64> {
-    let mut b = vec![1.0; ns];
-    if let Some(e) = eyes {
-        for side in lid_vertices(base) {
-            for v in side {
-                b[v as usize] = e.lid_binding;
-            }
+/// Per surface vertex, whether it is an eyelid's (none without eyes).
+pub(super) fn lid_mask(base: &SurfaceMesh, ns: usize, eyes: Option<&EyeConfig>) -> Vec<bool> {
+    let mut lid = vec![false; ns];
+    if eyes.is_some() {
+        for v in lid_vertices(base).into_iter().flatten() {
+            lid[v as usize] = true;
         }
     }
-    b
+    lid
 }
 
 /// The mean rest position of eye `k`'s lid margins (0 right, 1 left).
-fn lids_centre(_base: &SurfaceMesh, rest: &[DVec3], mirror: &[u32], k: usize) -> DVec3 {
+fn lids_centre(rest: &[DVec3], mirror: &[u32], k: usize) -> DVec3 {
     let ids = LID_UPPER_R.iter().chain(&LID_LOWER_R).map(|&v| if k == 0 { v } else { mirror[v as usize] });
     ids.map(|v| rest[v as usize]).sum::<DVec3>() / (LID_UPPER_R.len() + LID_LOWER_R.len()) as f64
 }
@@ -265,7 +261,7 @@ pub(super) fn eyes(base: &SurfaceMesh, surface: &SurfaceMesh, rest: &[DVec3], no
         let c0 = ring.iter().map(|&v| rest[v as usize]).sum::<DVec3>() / ring.len() as f64;
         // straight ahead: the opening's mean normal without its component along the line between the
         // eyes (the normals there turn outward with the face's curvature)
-        let across = (lids_centre(base, rest, &mirror, 1) - lids_centre(base, rest, &mirror, 0)).normalize_or_zero();
+        let across = (lids_centre(rest, &mirror, 1) - lids_centre(rest, &mirror, 0)).normalize_or_zero();
         let n = ring.iter().map(|&v| normals[v as usize]).sum::<DVec3>();
         let gaze = (n - across * n.dot(across)).normalize_or_zero();
         if gaze == DVec3::ZERO {

@@ -287,19 +287,25 @@ impl Model {
     fn build(cfg: &ModelConfig, surface: SurfaceMesh) -> Result<Self> {
         let t = &cfg.tissue;
         let base = SurfaceMesh::canonical_face();
-        let (rest, depth, normals) = build::layers(&surface, &base, t, cfg.eyes.as_ref());
+        // the eyelids (a property of the default face's tissue, like the mandible) and their binding to
+        // the skull: the eyes' `lid_binding` under them, 1 elsewhere
+        let lid = build::lid_mask(&base, surface.len(), cfg.eyes.as_ref());
+        let binding: Vec<f64> = lid.iter().map(|&l| match (&cfg.eyes, l) {
+            (Some(e), true) => e.lid_binding,
+            _ => 1.0,
+        }).collect();
+        let (rest, depth, normals) = build::layers(&surface, &base, t, cfg.eyes.as_ref(), &lid);
         // the mandible's membership is the default face's (a property of the tissue, not of its shape)
         let jaw = build::jaw(&surface, &base, &cfg.jaw);
         let (surface, rest, depth, normals, jaw) = match &cfg.adapt {
             None => (surface, rest, depth, normals, jaw),
             Some(a) => build::adapt(surface, rest, jaw, a, t)?,
         };
-        let binding = build::lid_binding(&base, surface.len(), cfg.eyes.as_ref());
-        let (springs, mobile_springs) = build::springs(&surface, &rest, t, &binding, cfg.eyes.as_ref())?;
+        let (springs, mobile_springs) = build::springs(&surface, &rest, t, &lid, &binding, cfg.eyes.as_ref())?;
         let (prisms, prism_rest_volume) = build::prisms(&surface, &rest).map_err(|e| if cfg.adapt.is_some() { crate::error::CoreError::config("adapt", format!("the warp to the talker folds the tissue ({e}): give more landmarks or raise adapt.smoothing_m")) } else { e })?;
         let ns = surface.len();
-        // under the eyelids the globe, not the bone, is what the tissue may not enter (binding < 1 there)
-        let clearance: Vec<f64> = (0..ns).map(|v| if binding[v] < 1.0 { f64::NEG_INFINITY } else { depth[v] * (1.0 - t.dermal_fraction) * t.skull_clearance_fraction }).collect();
+        // under the eyelids the globe, not the bone, is what the tissue may not enter
+        let clearance: Vec<f64> = (0..ns).map(|v| if lid[v] { f64::NEG_INFINITY } else { depth[v] * (1.0 - t.dermal_fraction) * t.skull_clearance_fraction }).collect();
         let muscles = build::muscles(cfg, &base, &rest, ns)?;
         let ic = &cfg.integrator;
         let substeps = ic.substeps_per_frame;

@@ -164,26 +164,8 @@ class Reader {
 
 const isNum = (x: unknown): x is number => typeof x === 'number' && Number.isFinite(x);
 
-/** The muscle set a link's header names (the paper's when it names none), read before the engine is
- * built so that the page builds the face the link needs once; null when the hash is not a readable
- * link (decodeStimulus then says why). */
-export function linkMuscles(hash: string): MuscleSet | null {
-  try {
-    const h = hash.startsWith('#') ? hash.slice(1) : hash;
-    const m = /^s=(\d+)\.(.+)$/.exec(h);
-    if (!m || h.length > MAX_LINK_CHARS) return null;
-    const r = new Reader(inflateBounded(unb64url(m[2])));
-    for (let k = 0; k < 5; k++) r.byte();
-    const head = JSON.parse(new TextDecoder().decode(r.bytes(r.varint()))) as { muscles?: unknown };
-    const set = head.muscles ?? 'paper';
-    return set === 'face' || set === 'paper' ? set : null;
-  } catch {
-    return null;
-  }
-}
-
-/** Decodes a hash (with or without the leading `#`). Throws LinkError with a clear message. */
-export function decodeStimulus(hash: string, expected: { modelVersion: string; rateHz: number }): Stimulus {
+/** The link's header, checked as far as the format goes, and a reader at its series. */
+function readHeader(hash: string): { head: Record<string, unknown>; r: Reader } {
   const h = hash.startsWith('#') ? hash.slice(1) : hash;
   if (h.length > MAX_LINK_CHARS) throw new LinkError(`the link is ${h.length} characters long; at most ${MAX_LINK_CHARS} are accepted`);
   const m = /^s=(\d+)\.(.*)$/.exec(h);
@@ -204,6 +186,24 @@ export function decodeStimulus(hash: string, expected: { modelVersion: string; r
     throw new LinkError('the link header is not valid JSON');
   }
   if (typeof head !== 'object' || head === null) throw new LinkError('the link header is not an object');
+  return { head, r };
+}
+
+/** The muscle set a link's header names (the paper's when it names none), read before the engine is
+ * built so that the page builds the face the link needs once; null when the hash is not a readable
+ * link (decodeStimulus then says why). */
+export function linkMuscles(hash: string): MuscleSet | null {
+  try {
+    const set = readHeader(hash).head.muscles ?? 'paper';
+    return set === 'face' || set === 'paper' ? set : null;
+  } catch {
+    return null;
+  }
+}
+
+/** Decodes a hash (with or without the leading `#`). Throws LinkError with a clear message. */
+export function decodeStimulus(hash: string, expected: { modelVersion: string; rateHz: number }): Stimulus {
+  const { head, r } = readHeader(hash);
   const model = head.model as { id?: unknown; version?: unknown } | undefined;
   if (!model || typeof model.id !== 'string' || typeof model.version !== 'string') throw new LinkError('the link does not say which model it is for');
   if (model.id !== MODEL_ID) throw new LinkError(`the link is for another model (“${model.id.slice(0, 60)}”), not ${MODEL_ID}`);

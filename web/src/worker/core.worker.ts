@@ -22,6 +22,8 @@ let running = true;
 let owed: { frame: number; ms: number } | null = null;
 let mode: 'explore' | 'invert' | 'playback' = 'explore';
 const pool: { positions: Float32Array; muscleLines: Float32Array }[] = [];
+/** The lengths of the current engine's display buffers (a returned buffer of another is dropped). */
+let bufferLengths = { positions: -1, muscleLines: -1 };
 let timer: ReturnType<typeof setInterval> | null = null;
 
 // playback state
@@ -245,6 +247,7 @@ function build(muscles: MuscleSet) {
   playing = false;
   const n = engine.vertexCount() * 3;
   const m = engine.muscleSegmentCount() * 6;
+  bufferLengths = { positions: n, muscleLines: m };
   pool.length = 0;
   for (let k = 0; k < 3; k++) pool.push({ positions: new Float32Array(n), muscleLines: new Float32Array(m) });
   post({
@@ -300,7 +303,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         break;
       case 'returnBuffer':
         // a buffer of an engine built before the last 'ready' (another muscle set) is dropped
-        if (!engine || msg.muscleLines.length !== engine.muscleSegmentCount() * 6 || msg.positions.length !== engine.vertexCount() * 3) break;
+        if (msg.muscleLines.length !== bufferLengths.muscleLines || msg.positions.length !== bufferLengths.positions) break;
         pool.push({ positions: msg.positions, muscleLines: msg.muscleLines });
         if (owed && mode === 'playback' && owed.frame === playFrame) {
           const o = owed;

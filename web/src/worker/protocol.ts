@@ -32,7 +32,7 @@ export interface ModelInfo {
   version: string;
 }
 
-/** The muscle sets the core builds (`MuscleSet` in core-rs/src/config.rs). */
+/** The muscle sets the core builds (`MuscleSet` in core-rs/src/config/muscles.rs). */
 export const MUSCLE_SETS = ['face', 'paper'] as const;
 export type MuscleSet = (typeof MUSCLE_SETS)[number];
 /** Each set's control count (the core's `MuscleSet::controls`; tests/wasm/regions.test.ts checks them

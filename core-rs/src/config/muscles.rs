@@ -1,0 +1,220 @@
+//! The muscles: the control names, the two muscle sets (the paper's and the whole face's), a muscle's
+//! definition with its bounds and units, and every muscle of both sets with its anatomy and its force.
+
+use crate::error::{CoreError, Result};
+use serde::{Deserialize, Serialize};
+
+/// Names of the paper's 7 controls (commands M̄) in their fixed order. LAO and ZYG share one command [S:PM].
+pub const PAPER_CONTROLS: [&str; 7] = ["LLS", "LAO+ZYG", "DAO", "DLI", "MENT", "OOS", "OOI"];
+
+/// The whole face's controls after the paper's 7 (see [`face_muscles`]).
+pub const FACE_EXTRA_CONTROLS: [&str; 13] = ["FROmed", "FROlat", "CORR+PROC", "OOCo", "OOCp", "LPS", "NAS", "LLSAN", "ZYGmin", "RIS", "BUC", "PLAT", "INC"];
+
+/// Which muscles a model has: the paper's lower face, or the whole face (the paper's 7 controls first,
+/// unchanged, then the upper face's and the other lower-face muscles'). See [`default_muscles`] and
+/// [`face_muscles`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MuscleSet {
+    /// PM's 16 muscles on 7 controls.
+    Paper,
+    /// The whole face (brows, eyelids, nose, cheeks and the paper's lower face).
+    Face,
+}
+
+impl MuscleSet {
+    /// Parses `paper` or `face`.
+    pub fn parse(s: &str) -> Result<Self> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "paper" => Ok(MuscleSet::Paper),
+            "face" | "whole" | "whole-face" => Ok(MuscleSet::Face),
+            other => Err(CoreError::arg("muscles", format!("`{other}` is not a muscle set: paper or face"))),
+        }
+    }
+    /// The name used in reports and links.
+    pub fn name(self) -> &'static str {
+        match self {
+            MuscleSet::Paper => "paper",
+            MuscleSet::Face => "face",
+        }
+    }
+    /// Its control names, in order.
+    pub fn controls(self) -> Vec<String> {
+        match self {
+            MuscleSet::Paper => PAPER_CONTROLS.iter().map(|s| s.to_string()).collect(),
+            MuscleSet::Face => PAPER_CONTROLS.iter().chain(FACE_EXTRA_CONTROLS.iter()).map(|s| s.to_string()).collect(),
+        }
+    }
+    /// Its muscle definitions.
+    pub fn muscles(self) -> Vec<MuscleDef> {
+        match self {
+            MuscleSet::Paper => default_muscles(),
+            MuscleSet::Face => face_muscles(),
+        }
+    }
+}
+
+/// How a muscle acts.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum MuscleKind {
+    /// A line of action from a bony origin (skull node) to an insertion zone of fascia nodes.
+    Linear,
+    /// A chain of contractile segments along the lip (orbicularis oris).
+    Sphincter,
+}
+
+/// One muscle (the right-side muscle, x < 0; its mirror image is added for the left side).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MuscleDef {
+    /// Short name (e.g. "ZYG"); the two sides are named `<name>_R` and `<name>_L`.
+    pub name: String,
+    /// Index of the control (into [`ModelConfig::controls`]) that drives it.
+    pub control: usize,
+    /// Linear or sphincter.
+    pub kind: MuscleKind,
+    /// Linear: landmark id whose skull-layer node is the origin. Required for linear muscles.
+    #[serde(default)]
+    pub origin: Option<u32>,
+    /// Linear: landmark id whose fascia node is the centre of the insertion zone. Required for linear muscles.
+    #[serde(default)]
+    pub insertion: Option<u32>,
+    /// Sphincter: landmark ids along the lip, corner first (fascia nodes). Required for sphincters (≥ 2).
+    #[serde(default)]
+    pub chain: Vec<u32>,
+    /// Maximum isometric force, N. Bounds: 0 < F ≤ 100.
+    pub f_max_n: f64,
+    /// Radius of the insertion's zone of influence (cosine taper), mm. Default 6. Bounds: 0 … 30.
+    #[serde(default = "default_zone")]
+    pub zone_radius_mm: f64,
+    /// Sphincter only: fraction of the chain tension pushed outward along the skull normal at each
+    /// chain node — the lumped forward thrust of a lip compressed against the teeth (the mass-spring
+    /// layers alone cannot evert a lip). Default 0. Bounds: 0 … 2.
+    #[serde(default)]
+    pub protrusion: f64,
+    /// Sphincter only: the chain's first and last points are the skull nodes under them (a muscle
+    /// between two ligaments on bone, like the palpebral orbicularis between the canthal tendons) rather
+    /// than soft tissue. Default false.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub anchored_ends: bool,
+    /// The muscle acts on the skin and the fascia under it together (a muscle inside a thin tissue with
+    /// no fat between it and the skin, like the eyelids' orbicularis) rather than on the fascia alone.
+    /// Default false.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub in_skin: bool,
+}
+
+fn default_zone() -> f64 {
+    6.0
+}
+
+/// The 8 muscle pairs of PM on the canonical face. Landmarks (right side, x < 0) were chosen from
+/// standard anatomy (docs/model-notes.md §3.3); forces calibrated so that full activation moves the lips by
+/// 3–20 mm (tests/anatomy.rs).
+pub fn default_muscles() -> Vec<MuscleDef> {
+    let lin = |name, control, origin, insertion, f| linear(name, control, origin, insertion, f, 6.0);
+    let sph = |name, control, chain, f| MuscleDef { protrusion: 1.5, ..sphincter(name, control, chain, f, 4.0, false) };
+    vec![
+        // levator labii superioris: infra-orbital margin -> upper lip lateral to the midline
+        lin("LLS", 0, 101, 40, 3.0),
+        // levator anguli oris: canine fossa -> modiolus
+        lin("LAO", 1, 36, 57, 1.5),
+        // zygomaticus major: zygomatic bone -> modiolus
+        lin("ZYG", 1, 123, 57, 4.0),
+        // depressor anguli oris: oblique line of the mandible -> modiolus
+        lin("DAO", 2, 150, 57, 4.5),
+        // depressor labii inferioris: mandible near the mental foramen -> lower lip
+        lin("DLI", 3, 140, 181, 3.0),
+        // mentalis: incisive fossa of the mandible -> chin skin below it
+        lin("MENT", 4, 83, 208, 3.0),
+        // orbicularis oris superior / inferior: corner -> midline along the vermilion
+        sph("OOS", 5, &[61, 185, 40, 39, 37, 0], 4.0),
+        sph("OOI", 6, &[61, 146, 91, 181, 84, 17], 4.0),
+    ]
+}
+
+/// The whole face: the paper's 8 pairs on their 7 controls, then the upper face and the other lower-face
+/// muscles on [`FACE_EXTRA_CONTROLS`].
+pub fn face_muscles() -> Vec<MuscleDef> {
+    let c = |name: &str| PAPER_CONTROLS.iter().chain(FACE_EXTRA_CONTROLS.iter()).position(|n| *n == name).unwrap_or(usize::MAX);
+    let lin = |name, control, origin, insertion, f, zone| linear(name, c(control), origin, insertion, f, zone);
+    // a muscle between two ligaments on bone also acts on the skin over it (the eyelids' orbicularis)
+    let sph = |name, control, chain, f, zone, anchored_ends| MuscleDef { in_skin: anchored_ends, ..sphincter(name, c(control), chain, f, zone, anchored_ends) };
+    let mut m = default_muscles();
+    m.extend([
+        // frontalis, medial belly: galea aponeurotica high on the forehead -> skin of the inner brow
+        lin("FROmed", "FROmed", 109, 107, 6.0, 10.0),
+        // frontalis, lateral belly: galea -> skin of the middle and outer brow
+        lin("FROlat", "FROlat", 67, 105, 6.0, 10.0),
+        // corrugator supercilii: medial superciliary arch (frontal bone by the nasion) -> skin above the
+        // middle of the orbital margin: draws the brow down and toward the midline
+        lin("CORR", "CORR+PROC", 8, 66, 3.0, 8.0),
+        // procerus: nasal bone -> skin between the brows: pulls the glabella and the inner brows down
+        lin("PROC", "CORR+PROC", 122, 55, 2.0, 6.0),
+        // orbicularis oculi, orbital part: a ring on the orbital margin (upper and lower halves, lateral
+        // end first): lowers the brow, raises the cheek (the "cheek raiser")
+        sph("OOCo_U", "OOCo", &[226, 113, 225, 224, 223, 222, 221, 189], 3.0, 8.0, false),
+        sph("OOCo_D", "OOCo", &[226, 31, 228, 229, 230, 231, 232, 233, 244], 3.0, 8.0, false),
+        // orbicularis oculi, palpebral part: the upper and lower lids' arcs (lateral canthus first), and
+        // the lumped closing pull of the pretarsal fibres wrapped over the globe: upper lid toward the
+        // lower lid's anchor
+        sph("OOCp_U", "OOCp", &[33, 246, 161, 160, 159, 158, 157, 173, 133], 1.0, 3.0, true),
+        sph("OOCp_D", "OOCp", &[33, 7, 163, 144, 145, 153, 154, 155, 133], 0.5, 3.0, true),
+        MuscleDef { in_skin: true, ..lin("OOCp", "OOCp", 230, 159, 3.2, 6.0) },
+        // levator palpebrae superioris: the orbit's roof -> the upper lid (tarsus): opens the eye
+        MuscleDef { in_skin: true, ..lin("LPS", "LPS", 223, 159, 0.25, 4.0) },
+        // nasalis, alar part: maxilla over the lateral incisor -> the nose wing: flares the nostril
+        lin("NAS", "NAS", 203, 129, 1.5, 5.0),
+        // levator labii superioris alaeque nasi: frontal process of the maxilla -> the nose wing
+        lin("LLSAN", "LLSAN", 188, 129, 3.0, 6.0),
+        // zygomaticus minor: the zygomatic bone's malar surface -> the cheek over the nasolabial fold
+        // and the upper lip beside it: raises the cheek
+        MuscleDef { in_skin: true, ..lin("ZYGmin", "ZYGmin", 117, 205, 4.0, 14.0) },
+        // risorius: parotid fascia over the masseter -> the modiolus: pulls the corner straight out
+        lin("RIS", "RIS", 213, 57, 3.0, 6.0),
+        // buccinator: the alveolar processes behind the molars -> the modiolus: pulls the corner back
+        lin("BUC", "BUC", 187, 57, 3.0, 6.0),
+        // platysma (its facial part): over the mandible's lower border -> the lower lip beside the corner
+        lin("PLAT", "PLAT", 136, 43, 3.0, 8.0),
+        // incisivus labii superioris / inferioris: the incisive fossae -> the modiolus: draws the
+        // corners in and the lips forward (pucker)
+        lin("INCs", "INC", 167, 61, 2.0, 5.0),
+        lin("INCi", "INC", 83, 61, 2.0, 5.0),
+    ]);
+    m
+}
+
+/// A linear muscle on the fascia: `origin`'s skull node to the zone around `insertion` (`zone_mm`).
+fn linear(name: &str, control: usize, origin: u32, insertion: u32, f_max_n: f64, zone_mm: f64) -> MuscleDef {
+    MuscleDef {
+        name: name.into(),
+        control,
+        kind: MuscleKind::Linear,
+        origin: Some(origin),
+        insertion: Some(insertion),
+        chain: vec![],
+        f_max_n,
+        zone_radius_mm: zone_mm,
+        protrusion: 0.0,
+        anchored_ends: false,
+        in_skin: false,
+    }
+}
+
+/// A sphincter along `chain` on the fascia, without forward thrust.
+fn sphincter(name: &str, control: usize, chain: &[u32], f_max_n: f64, zone_mm: f64, anchored_ends: bool) -> MuscleDef {
+    MuscleDef {
+        name: name.into(),
+        control,
+        kind: MuscleKind::Sphincter,
+        origin: None,
+        insertion: None,
+        chain: chain.to_vec(),
+        f_max_n,
+        zone_radius_mm: zone_mm,
+        protrusion: 0.0,
+        anchored_ends,
+        in_skin: false,
+    }
+}
