@@ -10,6 +10,7 @@ import { readFileSync, readdirSync, existsSync, writeFileSync, unlinkSync } from
 import os from 'node:os';
 import { fileURLToPath } from 'node:url';
 import { startServer } from './serve.mjs';
+import { longTrc } from './long-trc.mjs';
 
 const root = fileURLToPath(new URL('..', import.meta.url));
 const json = process.argv.includes('--json');
@@ -51,28 +52,6 @@ function rssOfTree(rootPid, byType = null) {
   return total;
 }
 
-function longTrc(frames) {
-  const text = readFileSync(`${shared}/data/animface/JawMoCap.trc`, 'utf8');
-  const lines = text.split('\n');
-  const rows = lines.slice(5).filter((l) => l.trim() !== '' && /^\d/.test(l));
-  const out = lines.slice(0, 5);
-  const hdr = out[2].split('\t');
-  hdr[2] = String(frames);
-  hdr[7] = String(frames);
-  out[2] = hdr.join('\t');
-  out.push('');
-  let k = 0;
-  let dir = 1;
-  for (let f = 0; f < frames; f++) {
-    const cells = rows[k].split('\t');
-    cells[0] = String(f + 1);
-    cells[1] = (f / 60).toFixed(5);
-    out.push(cells.join('\t'));
-    if (k + dir < 0 || k + dir >= rows.length) dir = -dir;
-    k += dir;
-  }
-  return out.join('\n') + '\n';
-}
 
 if (!existsSync(`${root}dist/index.html`)) throw new Error('dist/ is missing: run `npm run build` first');
 const server = await startServer(0, true);
@@ -124,7 +103,7 @@ try {
         peakTypes = t;
       }
     }, 3000);
-    const trc = Buffer.from(longTrc(LONG));
+    const trc = Buffer.from(longTrc(shared, LONG));
     log(`long recording: ${LONG} frames, ${(trc.length / 2 ** 20).toFixed(1)} MB of TRC`);
     const t0 = Date.now();
     // from a file on disk, as a file picker gives it: a buffer would be pushed through the DevTools
@@ -165,6 +144,7 @@ try {
       load_prepare_s: +loadS.toFixed(1),
       invert_s: +invS.toFixed(1),
       invert_frames_per_s: +(LONG / invS).toFixed(1),
+      invert_workers: Number(await page.evaluate(() => document.body.dataset.invertWorkers ?? 1)),
       worker_fps_reported: Number(await page.evaluate(() => document.body.dataset.invertFps)),
       rms_median_mm: Number(await page.evaluate(() => document.body.dataset.rmsMedian)),
       peak_pss_mb_all_chromium_processes: +(peak / 2 ** 20).toFixed(0),
@@ -174,9 +154,31 @@ try {
       idle_by_process_type_mb: Object.fromEntries(Object.entries(baseTypes).map(([k, v]) => [k, +(v / 2 ** 20).toFixed(0)])),
       main_thread_js_heap_mb: heap ? +(heap / 2 ** 20).toFixed(0) : null,
     };
-    unlinkSync(path);
     log(JSON.stringify(out.long));
     await ctx.close();
+    // the same recording in one worker (`?segments=1`), timed only: the parallel run's ratio to it
+    if (out.long.invert_workers > 1 && process.env.BENCH_LONG_SEQUENTIAL !== '0') {
+      log('the same recording in one worker, for the ratio…');
+      const c2 = await browser.newContext({ viewport: { width: 1280, height: 800 } });
+      const p2 = await c2.newPage();
+      await p2.goto(url + '?still&segments=1');
+      await p2.waitForFunction(() => document.body.dataset.ready === '1', null, { timeout: 30000 });
+      await p2.setInputFiles('#file', path);
+      await p2.waitForFunction((n) => Number(document.body.dataset.prepared ?? 0) === n, LONG, { timeout: 300000 });
+      const t2 = Date.now();
+      await p2.click('#invert');
+      await p2.waitForFunction(() => document.body.dataset.invertDone, null, { timeout: 3 * 3600 * 1000, polling: 5000 });
+      const seqS = (Date.now() - t2) / 1000;
+      const rms1 = Number(await p2.evaluate(() => document.body.dataset.rmsMedian));
+      out.parallel_long = {
+        frames: LONG, workers: out.long.invert_workers, segments: out.long.invert_workers,
+        frames_per_second: out.long.invert_frames_per_s, frames_per_second_sequential: +(LONG / seqS).toFixed(1),
+        over_sequential: +(invS / seqS).toFixed(3), rms_median_mm: out.long.rms_median_mm, rms_median_mm_sequential: rms1,
+      };
+      log(JSON.stringify(out.parallel_long));
+      await c2.close();
+    }
+    unlinkSync(path);
   }
 } finally {
   await browser.close();

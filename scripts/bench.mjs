@@ -4,7 +4,8 @@
 // (scripts/bench-browser.mjs; --no-browser skips them, BENCH_LONG_FRAMES sets the long recording's
 // length, default 36,000 frames). Prints one JSON object with --json.
 import { execFileSync } from 'node:child_process';
-import { existsSync, readFileSync, statSync } from 'node:fs';
+import { existsSync, readFileSync, statSync, unlinkSync, writeFileSync } from 'node:fs';
+import { longTrc } from './long-trc.mjs';
 import { fileURLToPath } from 'node:url';
 import os from 'node:os';
 
@@ -79,7 +80,8 @@ inversion.gauss_newton_evals_over_powell = +(inv['gauss-newton'].evals_per_frame
 
 // A corpus: the four AnimFace takes by `facedyn batch`, one thread then every core, in one run.
 log('facedyn batch on the AnimFace takes, 1 thread then all cores…');
-const takes = `${root}../shared/data/animface`;
+const shared = process.env.FACEDYN_SHARED ?? `${root}../shared`;
+const takes = `${shared}/data/animface`;
 const jobsN = os.cpus().length;
 function batchSeconds(jobs) {
   const out = `${os.tmpdir()}/facedyn-bench-batch-${jobs}`;
@@ -118,18 +120,45 @@ for (const take of ['JawMoCap', 'CheeksMoCap', 'EyebrowsMoCap', 'NoseMoCap']) {
   realGeneric[take] = realTake(take, false);
 }
 
+// One long recording on every core: the 10-minute recording (BENCH_LONG_FRAMES) inverted
+// sequentially and in one segment per core, natively (`facedyn bench-parallel`), in one run.
+const longFrames = Number(process.env.BENCH_LONG_FRAMES ?? '36000');
+let parallelLong = null;
+if (longFrames > 0) {
+  log(`the ${longFrames}-frame recording, sequential then one segment per core (~10 min)…`);
+  const path = `${os.tmpdir()}/facedyn-bench-long-${longFrames}.trc`;
+  writeFileSync(path, longTrc(shared, longFrames));
+  const p = JSON.parse(execFileSync(bin, ['bench-parallel', path, '--json'], { encoding: 'utf8', maxBuffer: 1 << 26 }));
+  unlinkSync(path);
+  const r3 = (v) => (v == null ? null : +v.toFixed(3));
+  parallelLong = {
+    native: {
+      frames: p.frames, segments: p.segments, workers: p.workers, overlap_frames: p.overlap_frames,
+      frames_per_second: +p.frames_per_second.toFixed(1), frames_per_second_sequential: +p.frames_per_second_sequential.toFixed(1),
+      over_sequential: r3(p.over_sequential), speedup: r3(1 / p.over_sequential),
+      max_rms_difference_mm: r3(p.max_rms_difference_mm), median_rms_difference_mm: r3(p.median_rms_difference_mm),
+      resumed_max_rms_difference_mm: r3(p.resumed_max_rms_difference_mm), resumed_median_rms_difference_mm: r3(p.resumed_median_rms_difference_mm),
+      fit_rms_median_mm: { sequential: r3(p.fit_rms_median_mm.sequential), parallel: r3(p.fit_rms_median_mm.parallel) },
+      fit_difference_mean_mm: r3(p.fit_difference_mm.mean),
+    },
+  };
+  log(`parallel_long: ${JSON.stringify(parallelLong.native)}`);
+}
+
 // Browser budgets (first view; the 10-minute recording's memory), unless --no-browser.
 let browser = null;
 if (!process.argv.includes('--no-browser')) {
   log('building the site and measuring it in headless chromium (the long recording takes ~15 min)…');
   execFileSync('npx', ['vite', 'build', '--config', 'web/vite.config.ts'], { cwd: root, stdio: 'ignore' });
-  const longFrames = process.env.BENCH_LONG_FRAMES ?? '36000';
-  browser = JSON.parse(execFileSync('node', [`${root}scripts/bench-browser.mjs`, '--json', '--long-frames', longFrames], { encoding: 'utf8', stdio: ['ignore', 'pipe', json ? 'ignore' : 'inherit'], maxBuffer: 1 << 24 }));
+  browser = JSON.parse(execFileSync('node', [`${root}scripts/bench-browser.mjs`, '--json', '--long-frames', String(longFrames)], { encoding: 'utf8', stdio: ['ignore', 'pipe', json ? 'ignore' : 'inherit'], maxBuffer: 1 << 24 }));
 }
+
+if (parallelLong && browser?.parallel_long) parallelLong.browser = browser.parallel_long;
 
 const out = {
   browser,
   batch,
+  parallel_long: parallelLong,
   real,
   real_generic: realGeneric,
   inversion,

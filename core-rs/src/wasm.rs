@@ -20,6 +20,7 @@ use crate::config::ModelConfig;
 use crate::error::CoreError;
 use crate::integrator::{State, Workspace};
 use crate::inversion::track::InversionOptions;
+use crate::inversion::segments::{Part, SegmentRun};
 use crate::preprocess::PrepareOptions;
 use crate::study::Study;
 use glam::DVec3;
@@ -61,6 +62,11 @@ pub struct Engine {
     drive: (Vec<Vec<f64>>, Vec<f64>),
     /// The explorer and playback run on the default face even when the study's is adapted.
     generic_view: bool,
+    /// A segment of a parallel inversion being solved here (a pool worker), then its finished part.
+    segment: Option<SegmentRun>,
+    part: Option<Part>,
+    /// Parts solved by other workers, to stitch after this engine's own inversion.
+    parts: Vec<Part>,
 }
 
 /// Correspondences as sent by the UI.
@@ -108,7 +114,7 @@ impl Engine {
         let cfg = ModelConfig::from_json(config_json).map_err(js)?;
         let study = Study::new(&cfg).map_err(js)?;
         let (ws, state) = (study.model().workspace(), study.model().rest_state());
-        Ok(Engine { study, ws, state, drive: (Vec::new(), Vec::new()), generic_view: false })
+        Ok(Engine { study, ws, state, drive: (Vec::new(), Vec::new()), generic_view: false, segment: None, part: None, parts: Vec::new() })
     }
 
     /// The full default config as JSON (every parameter with its default value).
@@ -351,6 +357,71 @@ impl Engine {
             Some(rep) => to_json(&rep),
             None => Ok("null".into()),
         }
+    }
+
+    /// Segments for a parallel inversion of the loaded targets: `[[warm_from, start, end], …]` as
+    /// JSON, `k` segments (fewer on a short recording), each warmed up over `overlap` frames.
+    pub fn segmentPlanJson(&self, k: u32, overlap: u32) -> Result<String, JsError> {
+        let plan = crate::inversion::segments::plan(self.study.frames(), k as usize, overlap as usize).map_err(js)?;
+        to_json(&plan.iter().map(|s| [s.warm_from, s.start, s.end]).collect::<Vec<_>>())
+    }
+
+    /// Starts solving one segment here (a pool worker), with `startInversion`'s options; the study's
+    /// own inversion is left alone.
+    pub fn startSegment(&mut self, options_json: &str, warm_from: u32, start: u32, end: u32) -> Result<(), JsError> {
+        let opt = InversionOptions::from_json(options_json).map_err(js)?;
+        let seg = crate::inversion::segments::Segment { warm_from: warm_from as usize, start: start as usize, end: end as usize };
+        self.part = None;
+        self.segment = Some(self.study.start_segment(&opt, seg).map_err(js)?);
+        Ok(())
+    }
+
+    /// Solves the segment's next frame; its report as JSON (the frame numbered in the recording), or
+    /// "null" when the segment is done or stopped (then `finishSegment`).
+    pub fn segmentStep(&mut self) -> Result<String, JsError> {
+        let run = self.segment.as_mut().ok_or_else(|| js(CoreError::arg("segment", "start a segment first")))?;
+        match self.study.step_segment(run).map_err(js)? {
+            Some(rep) => to_json(&rep),
+            None => Ok("null".into()),
+        }
+    }
+
+    /// Ends the segment (cancelled when `cancel`) and returns its part's JSON; its commands and trail
+    /// are then `segmentPartCommands` and `segmentPartTrail`.
+    pub fn finishSegment(&mut self, cancel: bool) -> Result<String, JsError> {
+        let mut run = self.segment.take().ok_or_else(|| js(CoreError::arg("segment", "start a segment first")))?;
+        if cancel {
+            run.cancel();
+        }
+        let part = self.part.insert(run.finish());
+        Ok(part.to_wire().0)
+    }
+
+    /// The finished part's commands (kept frames × controls).
+    pub fn segmentPartCommands(&self) -> Vec<f64> {
+        self.part.as_ref().map_or(Vec::new(), |p| p.result.commands.iter().flatten().copied().collect())
+    }
+
+    /// The finished part's trail (kept frames × evaluated nodes × 3, m).
+    pub fn segmentPartTrail(&self) -> Vec<f64> {
+        self.part.as_ref().map_or(Vec::new(), |p| p.trail.iter().flatten().flat_map(|v| v.to_array()).collect())
+    }
+
+    /// Adds a part solved by another worker (`finishSegment`'s JSON, commands and trail), checked
+    /// against this study's controls and nodes.
+    pub fn addSegmentPart(&mut self, json: &str, commands: &[f64], trail: &[f64]) -> Result<(), JsError> {
+        let keep = self.study.tracked().len() + self.study.held_out().len();
+        let part = Part::from_wire(json, commands, trail, self.study.model().nc(), keep).map_err(js)?;
+        self.parts.push(part);
+        Ok(())
+    }
+
+    /// Stitches the added parts after this engine's own inversion (which solved the first segment);
+    /// the parts are dropped either way. On error the own inversion is kept.
+    pub fn stitchSegments(&mut self) -> Result<(), JsError> {
+        let mut parts = std::mem::take(&mut self.parts);
+        parts.sort_by_key(|p| p.segment.start);
+        self.study.stitch_after_inversion(parts).map_err(js)
     }
 
     /// The solved commands so far, frames × controls.

@@ -2,7 +2,10 @@
 // served, the first view must show the face and play the demo, a slider must move the face, and
 // nothing may fail. Saves screenshots to target/e2e/. Prints "e2e: N passed, M failed".
 import { chromium } from 'playwright-core';
-import { mkdirSync } from 'node:fs';
+import { mkdirSync, unlinkSync, writeFileSync } from 'node:fs';
+import os from 'node:os';
+import { fileURLToPath } from 'node:url';
+import { longTrc } from '../../scripts/long-trc.mjs';
 import { startServer } from '../../scripts/serve.mjs';
 
 const OUT = new URL('../../target/e2e/', import.meta.url);
@@ -31,6 +34,7 @@ const browser = await chromium.launch({
 });
 const problems = [];
 const shared = { link: '', p2: null, exportSeconds: null };
+const sharedDir = process.env.FACEDYN_SHARED ?? fileURLToPath(new URL('../../../shared', import.meta.url));
 try {
   const context = await browser.newContext({ viewport: { width: 1280, height: 800 } });
   const page = await context.newPage();
@@ -428,6 +432,42 @@ try {
     assert(/stimulus link: /.test(msg ?? ''), msg);
     await p3.waitForFunction(() => document.body.dataset.invertDone === '36', null, { timeout: 60000 });
     await ctx3.close();
+  });
+
+  await check('another lab\'s take (markers M01…M41, Z up, turned and moved, 1300 frames) prepares with no hand work and inverts in segments at once on every core', async () => {
+    const ctx6 = await browser.newContext({ viewport: { width: 1000, height: 700 } });
+    const p6 = await ctx6.newPage();
+    p6.on('pageerror', (e) => problems.push(`page error (foreign take): ${e.message}`));
+    await p6.goto(url + '?fresh');
+    // the demo first, so that switching to the take must drop everything of it
+    await p6.waitForFunction(() => Number(document.body.dataset.progressDone ?? 0) > 3, null, { timeout: 60000 });
+    const frames = 1300;
+    const path = `${os.tmpdir()}/facedyn-e2e-foreign-${frames}.trc`;
+    writeFileSync(path, longTrc(sharedDir, frames, { foreign: true }));
+    await p6.setInputFiles('#file', path);
+    await p6.waitForFunction((n) => Number(document.body.dataset.prepared ?? 0) === n, frames, { timeout: 60000 });
+    const names = await p6.$$eval('#corr tbody tr td:first-child', (s) => s.map((x) => x.textContent));
+    assert(names.length === 41 && names.every((n) => /^M\d\d$/.test(n ?? '')), `the table shows ${names.slice(0, 5)}…`);
+    const head = await p6.$$eval('#head option:checked', (o) => o.map((x) => x.value));
+    assert(head.length >= 3, `head markers ${head}`);
+    const dsBefore = await p6.evaluate(() => ({ ...document.body.dataset }));
+    assert(!dsBefore.invertDone && !dsBefore.rmsMedian, `a value of the demo is still shown: ${JSON.stringify(dsBefore)}`);
+    const t0 = Date.now();
+    await p6.click('#invert');
+    await p6.waitForFunction((n) => document.body.dataset.invertDone === String(n), frames, { timeout: 300000 });
+    const s = (Date.now() - t0) / 1000;
+    const cores = await p6.evaluate(() => navigator.hardwareConcurrency);
+    const workers = Number(await p6.evaluate(() => document.body.dataset.invertWorkers));
+    assert(cores < 2 || workers >= 2, `${workers} worker(s) on ${cores} cores`);
+    const rms = Number(await p6.evaluate(() => document.body.dataset.rmsMedian));
+    assert(rms > 0 && rms <= 2, `RMS median ${rms} mm`);
+    // the frames past the first segment play and seek
+    await p6.fill('#scrub', String(frames - 1));
+    await p6.dispatchEvent('#scrub', 'input');
+    await p6.waitForFunction((k) => Number(document.body.dataset.playFrame) === k, frames - 1, { timeout: 60000 });
+    console.log(`    foreign take, ${frames} frames: ${s.toFixed(1)} s wall in ${workers} workers (${cores} cores), RMS median ${rms.toFixed(3)} mm`);
+    unlinkSync(path);
+    await ctx6.close();
   });
 
   await check('reload in the middle of an inversion: the frames done are kept and the run resumes', async () => {

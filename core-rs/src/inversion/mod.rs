@@ -8,7 +8,8 @@
 //! - [`powell`]: Powell's direction set (the paper's method), with an optional box;
 //! - [`gauss_newton`]: bounded Gauss-Newton / Levenberg-Marquardt with a carried Jacobian;
 //! - [`options`]: [`InversionOptions`](options::InversionOptions), with the solver and constraint;
-//! - [`track`]: the face's frame problem, the stepwise [`Inversion`](track::Inversion) and the frame loop.
+//! - [`track`]: the face's frame problem, the stepwise [`Inversion`](track::Inversion) and the frame loop;
+//! - [`segments`]: one long recording cut into segments inverted apart (on several cores) and stitched.
 //!
 //! Every solver returns a typed [`Termination`], carried in each frame's report to the CLI and the UI.
 
@@ -17,6 +18,7 @@ pub mod line_search;
 pub mod options;
 pub mod powell;
 pub mod problem;
+pub mod segments;
 pub mod track;
 
 use serde::{Deserialize, Serialize};

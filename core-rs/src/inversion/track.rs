@@ -80,6 +80,20 @@ impl std::fmt::Display for Stop {
     }
 }
 
+impl Stop {
+    /// The stop of a run that began at frame `from` of a recording, in the recording's frames; a stop
+    /// before `kept_from` (in a warm-up whose frames are dropped) is reported at `kept_from`, the frames
+    /// before which are the ones kept.
+    pub fn offset(&self, from: usize, kept_from: usize) -> Stop {
+        let at = |f: usize| (from + f).max(kept_from);
+        match self.clone() {
+            Stop::DivergedAtSeed { frame, largest_command } => Stop::DivergedAtSeed { frame: at(frame), largest_command },
+            Stop::Diverged { frame, rms_mm, largest_command, limits } => Stop::Diverged { frame: at(frame), rms_mm, largest_command, limits },
+            Stop::Cancelled { frames } => Stop::Cancelled { frames: at(frames) },
+        }
+    }
+}
+
 impl Serialize for Stop {
     /// As its message (what the UI shows).
     fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
@@ -246,6 +260,12 @@ impl Inversion {
         }
         inv.best.copy_from(&inv.cur);
         Ok(inv)
+    }
+
+    /// Replaces what was solved (a run stitched from segments keeps the last one's state and seed).
+    pub(crate) fn set_result(&mut self, r: InversionResult) {
+        self.done = r.stopped.is_some();
+        self.result = r;
     }
 
     /// The state reached after the last solved frame.

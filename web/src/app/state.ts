@@ -57,6 +57,10 @@ export const S = {
   savedCorrespondences: null as { tracked: Pair[]; heldOut: Pair[] } | null,
   result: null as Result | null,
   inverting: false,
+  /** The inversion run the page follows (its worker events carry it); 0: none. A run the page left
+   * (a new recording, preparation or correspondences) keeps reporting until the worker stops it:
+   * its events are dropped. */
+  run: 0,
   resumedFrom: 0,
   pendingResume: null as Float64Array | null,
   mode: 'explore' as 'explore' | 'invert' | 'playback',

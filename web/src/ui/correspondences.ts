@@ -8,6 +8,7 @@ import { el, fmt, table } from './dom';
 import { $, clearError, send, showError, status, viewer } from './page';
 import type { PrepReport } from './prepare';
 import { setResultsEmpty } from './results';
+import { dropInversion } from './invert';
 
 /** The tracked and held-out (marker, node) pairs. */
 export function pairs(): { tracked: Pair[]; heldOut: Pair[] } {
@@ -48,7 +49,7 @@ function correspondencesChanged() {
   if (p.tracked.length === 0) return showError('correspondences', 'at least one marker must be tracked');
   clearError();
   send({ type: 'setCorrespondences', ...p });
-  S.result = null;
+  dropInversion();
   setResultsEmpty();
   renderCorrespondences();
   viewer.setMarkers(markerViews(Math.max(0, S.showFrame)));

@@ -19,6 +19,22 @@ export function invertOptions(): InvertOptions {
   };
 }
 
+let runs = 0;
+
+/** Leaves the inversion running or shown (its later events are dropped): a step before it changed. */
+export function dropInversion() {
+  if (S.inverting) send({ type: 'cancel' });
+  S.run = 0;
+  S.inverting = false;
+  S.result = null;
+  ($('cancel') as HTMLButtonElement).disabled = true;
+  delete body.invertDone;
+  delete body.progressDone;
+  delete body.invertWorkers;
+  $('progress-text').textContent = '';
+  ($('progress') as HTMLProgressElement).value = 0;
+}
+
 /** Starts an inversion (or resumes one after the frames in `resume`). */
 export function startInversion(resume: Float64Array | null) {
   if (!S.prep) return showError('invert', 'load a recording (or the demo) first');
@@ -36,7 +52,10 @@ export function startInversion(resume: Float64Array | null) {
   S.mode = 'invert';
   ($('cancel') as HTMLButtonElement).disabled = false;
   ($('invert') as HTMLButtonElement).disabled = true;
-  send({ type: 'invert', options: o, resume: resume ?? undefined });
+  S.run = ++runs;
+  // `?segments=N` caps a long recording's parallel segments (1: one worker, as the benchmark compares)
+  const cap = Number(new URLSearchParams(location.search).get('segments') ?? NaN);
+  send({ type: 'invert', options: o, resume: resume ?? undefined, run: S.run, segments: Number.isInteger(cap) && cap >= 1 ? cap : undefined });
   status.textContent = resume ? `resuming the inversion after frame ${resume.length / nc()}…` : 'inverting…';
   body.invertDone = '';
   persist('inverting');
@@ -46,22 +65,27 @@ $('cancel').addEventListener('click', () => send({ type: 'cancel' }));
 
 export function onProgress(e: Extract<Event, { type: 'progress' }>) {
   const result = S.result;
-  if (!result) return;
+  if (!result || e.run !== S.run) return;
   // replace from `from` (a resumed run starts after the frames it was given)
   result.commands.length = nc() * e.from;
   result.commands.push(...e.newCommands);
   result.rms.length = Math.min(result.rms.length, e.from);
   while (result.rms.length < e.from) result.rms.push(NaN);
   result.rms.push(...e.rmsSeries);
-  const solvedHere = e.done - S.resumedFrom;
-  const left = ((e.total - e.done) * e.elapsedMs) / Math.max(1, solvedHere);
-  body.progressDone = String(e.done);
+  // a parallel run solves later segments at the same time: `solved` counts them, `done` the frames
+  // from 0 on (the ones saved for a resume)
+  const solved = Math.min(e.total, e.solved);
+  const solvedHere = solved - S.resumedFrom;
+  const left = ((e.total - solved) * e.elapsedMs) / Math.max(1, solvedHere);
+  body.progressDone = String(solved);
+  body.invertWorkers = String(e.workers);
   if (performance.now() - S.lastSave > 150) persist('inverting');
-  if (performance.now() - S.lastProgressUi < 200 && e.done < e.total) return;
+  if (performance.now() - S.lastProgressUi < 200 && solved < e.total) return;
   S.lastProgressUi = performance.now();
-  ($('progress') as HTMLProgressElement).value = e.done / e.total;
-  $('progress-text').textContent = `${e.done} / ${e.total} frames · RMS ${fmt(e.rms)} mm · ${(e.evals / Math.max(1, e.done)).toFixed(1)} evals/frame · ${(e.elapsedMs / 1000).toFixed(1)} s · ~${(left / 1000).toFixed(0)} s left`;
-  status.textContent = `inverting: frame ${e.done} of ${e.total}`;
+  ($('progress') as HTMLProgressElement).value = solved / e.total;
+  const on = e.workers > 1 ? ` · ${e.workers} workers` : '';
+  $('progress-text').textContent = `${solved} / ${e.total} frames${on} · RMS ${fmt(e.rms)} mm · ${(e.evals / Math.max(1, e.done)).toFixed(1)} evals/frame · ${(e.elapsedMs / 1000).toFixed(1)} s · ~${(left / 1000).toFixed(0)} s left`;
+  status.textContent = e.workers > 1 ? `inverting: ${solved} of ${e.total} frames in ${e.workers} segments at once` : `inverting: frame ${e.done} of ${e.total}`;
   if (performance.now() - S.lastPlot > 400) {
     S.lastPlot = performance.now();
     drawResultPlots();
@@ -69,14 +93,18 @@ export function onProgress(e: Extract<Event, { type: 'progress' }>) {
 }
 
 export function onInverted(e: Extract<Event, { type: 'inverted' }>) {
+  if (e.run !== S.run) return;
   S.inverting = false;
   ($('cancel') as HTMLButtonElement).disabled = true;
   ($('invert') as HTMLButtonElement).disabled = false;
   const report = JSON.parse(e.reportJson);
   const o = S.result?.options ?? invertOptions();
   S.result = { commands: Array.from(e.commands), rms: report.rms_mm ?? [], report, jaw: e.jaw, done: true, options: o, elapsedMs: e.elapsedMs };
-  S.mode = 'playback';
-  S.playing = true;
+  // a run cancelled by a move to the explorer stays in the explorer (its frames ready to play)
+  if (S.mode !== 'explore') {
+    S.mode = 'playback';
+    S.playing = true;
+  }
   setTransport(e.jaw.length);
   drawResultPlots();
   renderResults();

@@ -6,7 +6,7 @@ import { createPlot, type Plot } from './plots';
 import { el, fmt } from './dom';
 import { $, body, clearError, num, openSection, send, showError, status, viewer } from './page';
 import { applyCorrespondences, markerViews, renderCorrespondences } from './correspondences';
-import { startInversion } from './invert';
+import { dropInversion, startInversion } from './invert';
 import { setResultsEmpty } from './results';
 import { stopTour } from './explorer';
 
@@ -92,7 +92,7 @@ export function onPrepared(reportJson: string, targets: Float32Array, markers: n
   S.roles = r.correspondences.map((c) => c.role);
   S.nodes = r.correspondences.map((c) => c.node);
   S.selected = -1;
-  S.result = null;
+  dropInversion();
   $('prepare-report').replaceChildren(
     el('ol', { class: 'steps' }, ...r.steps.map((s) => el('li', {}, s))),
     setupView(r.setup),
@@ -143,7 +143,7 @@ export function clearAfterRecording() {
   S.roles = [];
   S.nodes = [];
   S.selected = -1;
-  S.result = null;
+  dropInversion();
   S.stimulus = null;
   S.mode = 'explore';
   send({ type: 'explore' });
@@ -151,7 +151,7 @@ export function clearAfterRecording() {
   $('prepare-report').replaceChildren(el('p', { class: 'hint' }, 'preparing…'));
   $('corr').replaceChildren(el('p', { class: 'hint' }, 'The correspondences appear once the recording is prepared.'));
   setResultsEmpty();
-  for (const k of ['prepared', 'invertDone', 'invertFps', 'rmsMedian', 'meanRhoHeldOut', 'progressDone', 'playFrame']) delete body[k];
+  for (const k of ['prepared', 'invertDone', 'invertFps', 'rmsMedian', 'meanRhoHeldOut', 'progressDone', 'invertWorkers', 'playFrame']) delete body[k];
   ($('invert') as HTMLButtonElement).disabled = true;
 }
 

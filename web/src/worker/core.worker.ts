@@ -7,7 +7,7 @@
 //   seek restores the nearest snapshot and steps forward (the simulation is deterministic, so the
 //   result is bit-identical to stepping from rest).
 import init, { Engine } from '../core-pkg/facedyn_core.js';
-import { PROTOCOL_VERSION, REGIONS, allFinite, type Event, type FrameReport, type ModelInfo, type MuscleSet, type Region, type Request } from './protocol';
+import { MAX_SEGMENTS, PARALLEL_MIN_FRAMES, PROTOCOL_VERSION, REGIONS, SEGMENT_OVERLAP, allFinite, type Event, type FrameReport, type ModelInfo, type MuscleSet, type Region, type Request, type SegmentEvent, type SegmentRequest } from './protocol';
 
 let engine: Engine | null = null;
 let info: ModelInfo | null = null;
@@ -39,7 +39,37 @@ let snapshots = new Map<number, Uint8Array>(); // frame index → state after th
 // inversion state
 let lastInvertFrame = 0;
 let invertSnapshots = new Map<number, Uint8Array>();
-let invertJob: { total: number; t0: number; cancelled: boolean; evals: number } | null = null;
+/** A parallel run's segment workers: their parts (in segment order) and frames solved so far. */
+interface Pool {
+  workers: Worker[];
+  parts: (Extract<SegmentEvent, { type: 'part' }> | null)[];
+  solved: number[];
+}
+/** A running inversion: `own` frames solved here; in a parallel run this worker stops at `ownEnd` (the
+ * first segment's end) and the pool solves the rest. */
+interface Job {
+  run: number;
+  total: number;
+  t0: number;
+  cancelled: boolean;
+  /** cancelled by a move to the explorer: no switch to playback when it ends */
+  toExplore?: boolean;
+  evals: number;
+  own: number;
+  ownEnd?: number;
+  pool?: Pool;
+  ownSnapshot?: Uint8Array;
+}
+let invertJob: Job | null = null;
+/** What the segment workers rebuild the study from: the recording imported, the preparation options
+ * and the correspondences last set (null: the preparation's own), cleared when the engine's targets
+ * change otherwise. */
+let source: { bytes: ArrayBuffer; format: string; rateHz: number } | null = null;
+let prepareJson: string | null = null;
+let correspondencesJson: string | null = null;
+/** After a parallel run, the replay that fills playback's snapshots past the first segment, a little
+ * per tick (a seek far ahead would otherwise re-simulate everything after it). */
+let fill: { frame: number; state: Uint8Array } | null = null;
 
 function post(e: Event, transfer: Transferable[] = []) {
   (self as unknown as Worker).postMessage(e, transfer);
@@ -114,6 +144,14 @@ function send(kind: 'explore' | 'invert' | 'playback', frame: number, ms: number
 
 function tick() {
   if (!engine || !info || !running) return;
+  if (mode === 'playback' && fill) {
+    try {
+      fillSnapshots(playing ? 10 : 14);
+    } catch (err) {
+      fill = null;
+      fail('playback', err);
+    }
+  }
   if (mode === 'explore') {
     if (pool.length === 0) return;
     const t0 = performance.now();
@@ -147,10 +185,13 @@ function tick() {
   }
 }
 
-function invertChunk() {
-  if (!engine || !invertJob) return;
-  const job = invertJob;
-  if (job.cancelled) return finishInversion(`cancelled after ${engine.inversionCommands().length / nc()} frames`);
+/** Solves the job's next chunk of frames (a chunk scheduled for a job since dropped does nothing). */
+function invertChunk(job: Job) {
+  if (!engine || invertJob !== job) return;
+  if (job.cancelled) {
+    stopPool(job);
+    return finishInversion(`cancelled after ${engine.inversionCommands().length / nc()} frames`);
+  }
   const t0 = performance.now();
   let last: FrameReport | null = null;
   const fresh: number[] = [];
@@ -159,12 +200,14 @@ function invertChunk() {
   let finished: string | null | undefined;
   try {
     while (performance.now() - t0 < 40) {
+      if (job.ownEnd !== undefined && job.own >= job.ownEnd) break;
       const r = engine.invertNextFrame();
       if (r === 'null') {
         finished = null;
         break;
       }
       last = JSON.parse(r);
+      job.own = last!.frame + 1;
       // the inversion passes through every state of the replay: keep a snapshot every SNAP_EVERY frames
       // (frames are 0-based: the snapshot after frame k, for k + 1 a multiple of SNAP_EVERY)
       if ((last!.frame + 1) % SNAP_EVERY === 0) invertSnapshots.set(last!.frame, engine.inversionSnapshot());
@@ -177,20 +220,127 @@ function invertChunk() {
     fail('inversion', err);
     finished = err instanceof Error ? err.message : String(err);
   }
+  const solved = job.own + (job.pool ? job.pool.solved.reduce((a, b) => a + b, 0) : 0);
+  const workers = job.pool ? job.pool.workers.length + 1 : 1;
   if (last) {
     const showFace = performance.now() - lastInvertFrame > 150;
     if (showFace) lastInvertFrame = performance.now();
-    post({ type: 'progress', done: last.frame + 1, total: job.total, rms: last.rms_mm, evals: job.evals, elapsedMs: performance.now() - job.t0, from, newCommands: Float64Array.from(fresh), rmsSeries });
+    post({ type: 'progress', run: job.run, done: last.frame + 1, solved, workers, total: job.total, rms: last.rms_mm, evals: job.evals, elapsedMs: performance.now() - job.t0, from, newCommands: Float64Array.from(fresh), rmsSeries });
     // the solved face at ~7 frames per second: drawing costs the inversion time (software GL)
     if (showFace) send('invert', last.frame, 0, true);
   }
-  if (finished !== undefined) return finishInversion(finished);
-  setTimeout(invertChunk, 0);
+  if (finished !== undefined) {
+    stopPool(job);
+    return finishInversion(finished);
+  }
+  if (job.ownEnd !== undefined && job.own >= job.ownEnd) {
+    // the first segment is done: wait for the others, then stitch
+    job.ownSnapshot ??= engine.inversionSnapshot();
+    const pool = job.pool!;
+    if (!last) post({ type: 'progress', run: job.run, done: job.own, solved, workers, total: job.total, rms: NaN, evals: job.evals, elapsedMs: performance.now() - job.t0, from: job.own, newCommands: new Float64Array(0), rmsSeries: [] });
+    if (pool.parts.every((p) => p)) return stitch(job);
+    setTimeout(() => invertChunk(job), 100);
+    return;
+  }
+  setTimeout(() => invertChunk(job), 0);
+}
+
+/** Starts the segment workers of a parallel run when the recording is long enough and the machine
+ * has more than one core; the core worker keeps the first segment. */
+function startPool(job: Job, optionsJson: string, most = MAX_SEGMENTS) {
+  const cores = Math.min(MAX_SEGMENTS, most, navigator.hardwareConcurrency || 1);
+  if (!engine || !info || !source || !prepareJson || cores < 2 || job.total < PARALLEL_MIN_FRAMES) return;
+  const plan = JSON.parse(engine.segmentPlanJson(cores, SEGMENT_OVERLAP)) as [number, number, number][];
+  if (plan.length < 2) return;
+  const pool: Pool = { workers: [], parts: plan.slice(1).map(() => null), solved: plan.slice(1).map(() => 0) };
+  plan.slice(1).forEach((segment, i) => {
+    const w = new Worker(new URL('./segment.worker.ts', import.meta.url), { type: 'module' });
+    w.onmessage = (ev: MessageEvent<SegmentEvent>) => {
+      const m = ev.data;
+      if (invertJob !== job) return;
+      if (m.type === 'progress') pool.solved[i] = m.solved;
+      else if (m.type === 'part') {
+        pool.parts[i] = m;
+        w.terminate();
+      } else poolFailed(job, `segment ${i + 2} of ${plan.length}: ${m.message}`);
+    };
+    w.onerror = (ev) => poolFailed(job, `segment ${i + 2} of ${plan.length}: ${ev.message || 'the segment worker failed to start'}`);
+    const req: SegmentRequest = { type: 'solve', muscles: info!.muscle_set ?? 'face', bytes: source!.bytes.slice(0), format: source!.format, rateHz: source!.rateHz, prepareJson: prepareJson!, correspondencesJson: correspondencesJson ?? '', optionsJson, segment };
+    w.postMessage(req, [req.bytes]);
+    pool.workers.push(w);
+  });
+  job.pool = pool;
+  job.ownEnd = plan[0][2];
+}
+
+function stopPool(job: Job) {
+  job.pool?.workers.forEach((w) => w.terminate());
+  job.pool = undefined;
+}
+
+/** Drops the running inversion without a word (the page left it: another recording, preparation,
+ * correspondences, the demo, a stimulus or another engine). */
+function dropJob() {
+  if (!invertJob) return;
+  stopPool(invertJob);
+  invertJob = null;
+  if (mode === 'invert') mode = 'explore';
+}
+
+/** A segment worker failed: the core worker goes on alone from where it is (nothing solved is lost). */
+function poolFailed(job: Job, why: string) {
+  if (invertJob !== job || !job.pool) return;
+  stopPool(job);
+  job.ownEnd = undefined;
+  fail('parallel inversion', new Error(`${why}; continuing in this worker alone`));
+}
+
+function stitch(job: Job) {
+  if (!engine) return;
+  const parts = job.pool!.parts;
+  const own = job.own;
+  const ownSnapshot = job.ownSnapshot;
+  stopPool(job);
+  try {
+    for (const p of parts) engine.addSegmentPart(p!.json, p!.commands, p!.trail);
+    engine.stitchSegments();
+  } catch (err) {
+    // the parts do not fit: the first segment's frames stay the inversion; go on alone
+    fail('parallel inversion', new Error(`${err instanceof Error ? err.message : String(err)}; continuing in this worker alone`));
+    job.ownEnd = undefined;
+    setTimeout(() => invertChunk(job), 0);
+    return;
+  }
+  finishInversion(null);
+  if (ownSnapshot && commandScale === 1 && frameCount() > own) fill = { frame: own - 1, state: ownSnapshot };
+}
+
+/** Replays up to `budgetMs` of the frames past the snapshots a parallel run left, keeping a snapshot
+ * every SNAP_EVERY frames (the playback's own state is put back as it was). */
+function fillSnapshots(budgetMs: number) {
+  if (!engine || !fill) return;
+  if (commandScale !== 1) {
+    fill = null;
+    return;
+  }
+  const keep = engine.snapshot();
+  engine.restore(fill.state);
+  const t0 = performance.now();
+  let f = fill.frame;
+  while (f + 1 < frameCount() && performance.now() - t0 < budgetMs) {
+    f++;
+    engine.stepFrame(scaledCommands(f), playJaw[f]);
+    if ((f + 1) % SNAP_EVERY === 0 && !snapshots.has(f)) snapshots.set(f, engine.snapshot());
+  }
+  fill = f + 1 < frameCount() ? { frame: f, state: engine.snapshot() } : null;
+  engine.restore(keep);
 }
 
 function finishInversion(stopped: string | null) {
   if (!engine || !invertJob) return;
   const elapsedMs = performance.now() - invertJob.t0;
+  const run = invertJob.run;
+  const toExplore = invertJob.toExplore;
   invertJob = null;
   let reportJson = '{}';
   try {
@@ -202,11 +352,16 @@ function finishInversion(stopped: string | null) {
   const cmds = new Float64Array(engine.inversionCommands());
   const jaw = new Float64Array(engine.jawSeries()).slice(0, cmds.length / nc());
   const why = stopped ?? report.stopped ?? null;
-  post({ type: 'inverted', reportJson, commands: cmds.slice(), jaw: jaw.slice(), stopped: why, elapsedMs });
+  post({ type: 'inverted', run, reportJson, commands: cmds.slice(), jaw: jaw.slice(), stopped: why, elapsedMs });
   const snaps = invertSnapshots;
   invertSnapshots = new Map();
   startPlayback(cmds, jaw);
   if (commandScale === 1) snapshots = snaps;
+  // cancelled by a move to the explorer: what was solved is ready to play, the explorer stays on
+  if (toExplore) {
+    mode = 'explore';
+    playing = false;
+  }
 }
 
 function startPlayback(cmds: Float64Array, jaw: Float64Array) {
@@ -214,6 +369,7 @@ function startPlayback(cmds: Float64Array, jaw: Float64Array) {
   playJaw = jaw;
   snapshots = new Map();
   playFrame = -1;
+  fill = null;
   engine?.reset();
   mode = 'playback';
   playing = jaw.length > 0;
@@ -231,10 +387,13 @@ function restPositions(): Float32Array {
  * (recording, inversion, playback) is dropped with it. */
 function build(muscles: MuscleSet) {
   const next = new Engine(Engine.configJsonFor(muscles));
-  if (invertJob) invertJob.cancelled = true;
-  invertJob = null;
+  dropJob();
   engine?.free();
   engine = next;
+  source = null;
+  prepareJson = null;
+  correspondencesJson = null;
+  fill = null;
   info = JSON.parse(engine.infoJson()) as ModelInfo;
   commands = new Float64Array(info.controls);
   jawRad = 0;
@@ -284,7 +443,10 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         jawRad = (msg.jawDeg * Math.PI) / 180;
         break;
       case 'explore':
-        if (invertJob) invertJob.cancelled = true;
+        if (invertJob) {
+          invertJob.cancelled = true;
+          invertJob.toExplore = true;
+        }
         if (mode !== 'explore') {
           engine?.reset();
           jawNow = 0;
@@ -313,13 +475,20 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         break;
       case 'importFile': {
         if (!engine) throw new Error('the model is not ready yet');
+        dropJob();
         const summaryJson = engine.importFile(new Uint8Array(msg.bytes), msg.format, msg.rateHz);
+        source = { bytes: msg.bytes, format: msg.format, rateHz: msg.rateHz };
+        prepareJson = null;
+        correspondencesJson = null;
         post({ type: 'imported', summaryJson, name: msg.name });
         break;
       }
       case 'prepare': {
         if (!engine) throw new Error('the model is not ready yet');
+        dropJob();
         const reportJson = engine.prepare(msg.optionsJson);
+        prepareJson = msg.optionsJson;
+        correspondencesJson = null;
         const jaw = new Float64Array(engine.jawSeries());
         const markers = engine.markerCount();
         const t = new Float32Array(jaw.length * markers * 3);
@@ -331,7 +500,9 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         if (!engine) throw new Error('the model is not ready yet');
         // the paper's Experiment 1 is defined on the paper's muscles
         if (info?.muscle_set !== 'paper') build('paper');
+        dropJob();
         const json = engine.loadExperiment1();
+        source = null;
         const frames = JSON.parse(json).frames as number;
         const markers = engine.markerCount();
         const t = new Float32Array(frames * markers * 3);
@@ -339,9 +510,13 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         post({ type: 'demo', json, targets: t, markers, frames }, [t.buffer]);
         break;
       }
-      case 'setCorrespondences':
-        engine?.setCorrespondences(JSON.stringify({ tracked: msg.tracked, heldOut: msg.heldOut }));
+      case 'setCorrespondences': {
+        dropJob();
+        const json = JSON.stringify({ tracked: msg.tracked, heldOut: msg.heldOut });
+        engine?.setCorrespondences(json);
+        correspondencesJson = json;
         break;
+      }
       case 'invert': {
         if (!engine) throw new Error('the model is not ready yet');
         if (invertJob) throw new Error('an inversion is already running');
@@ -351,8 +526,9 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         mode = 'invert';
         invertSnapshots = new Map();
         const total = engine.jawSeries().length;
-        invertJob = { total, t0: performance.now(), cancelled: false, evals: 0 };
-        setTimeout(invertChunk, 0);
+        invertJob = { run: msg.run, total, t0: performance.now(), cancelled: false, evals: 0, own: msg.resume ? msg.resume.length / nc() : 0 };
+        if (!msg.resume || msg.resume.length === 0) startPool(invertJob, opts, msg.segments);
+        setTimeout(() => invertChunk(invertJob!), 0);
         break;
       }
       case 'cancel':
@@ -374,7 +550,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
       }
       case 'loadStimulus': {
         if (msg.commands.length !== nc() * msg.jaw.length) throw new Error(`${msg.commands.length / nc()} command frames of ${nc()} controls for ${msg.jaw.length} jaw angles`);
-        if (invertJob) invertJob.cancelled = true;
+        dropJob();
         commandScale = msg.commandScale;
         startPlayback(msg.commands, msg.jaw);
         post({ type: 'stimulus', frames: msg.jaw.length });
@@ -396,6 +572,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         if (!engine) break;
         engine.setShowGenericFace(msg.on);
         snapshots = new Map();
+        fill = null;
         if (frameCount() > 0) {
           const k = Math.max(0, playFrame);
           playFrame = -1;

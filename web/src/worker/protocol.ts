@@ -76,7 +76,8 @@ export type Request = V &
     | { type: 'prepare'; optionsJson: string }
     | { type: 'loadDemo' }
     | { type: 'setCorrespondences'; tracked: Pair[]; heldOut: Pair[] }
-    | { type: 'invert'; options: InvertOptions; resume?: Float64Array }
+    /** `run` names the run: its progress and end carry it, so that the page can drop a run it left */
+    | { type: 'invert'; options: InvertOptions; resume?: Float64Array; run: number; /** segments at most (default: one per core, ≤ MAX_SEGMENTS; 1: sequential) */ segments?: number }
     | { type: 'cancel' }
     | { type: 'play'; playing: boolean; speed: number }
     | { type: 'seek'; frame: number }
@@ -86,6 +87,28 @@ export type Request = V &
     | { type: 'frameAt'; frame: number; id: number }
     | { type: 'nodeTrajectories'; nodes: number[]; id: number }
   );
+
+/** A parallel inversion of a long recording (issue #14): the core worker solves the first segment and
+ * hands each later one to a segment worker (`segment.worker.ts`), which rebuilds the same study from
+ * the same bytes, options and correspondences (the preparation is deterministic) and solves it. */
+export type SegmentRequest =
+  /** `correspondencesJson` '' keeps the preparation's */
+  | { type: 'solve'; muscles: MuscleSet; bytes: ArrayBuffer; format: string; rateHz: number; prepareJson: string; correspondencesJson: string; optionsJson: string; segment: [number, number, number] }
+  | { type: 'cancel' };
+export type SegmentEvent =
+  | { type: 'progress'; solved: number }
+  /** the part as `Engine.finishSegment` gives it: JSON, commands and trail */
+  | { type: 'part'; json: string; commands: Float64Array; trail: Float64Array }
+  | { type: 'error'; message: string };
+
+/** Recordings shorter than this are inverted by the core worker alone (a segment's warm-up of 60
+ * frames would cost more than the parallel part gains). */
+export const PARALLEL_MIN_FRAMES = 1200;
+/** Warm-up frames before each segment's first kept frame (the core's DEFAULT_OVERLAP). */
+export const SEGMENT_OVERLAP = 60;
+/** Segments of a parallel run: one per core, at most this many (each segment worker holds a copy of
+ * the recording and its targets: ~70 MB for 10 minutes). */
+export const MAX_SEGMENTS = 4;
 
 /** Point-light regions (the dots shown in the point-light view). */
 export const REGIONS = ['lips', 'jaw', 'cheeks', 'brows'] as const;
@@ -111,8 +134,10 @@ export type Event =
   | { type: 'imported'; summaryJson: string; name: string }
   | { type: 'prepared'; reportJson: string; targets: Float32Array; markers: number; frames: number; jaw: Float64Array }
   | { type: 'demo'; json: string; targets: Float32Array; markers: number; frames: number }
-  | { type: 'progress'; done: number; total: number; rms: number; evals: number; elapsedMs: number; from: number; newCommands: Float64Array; rmsSeries: number[] }
-  | { type: 'inverted'; reportJson: string; commands: Float64Array; jaw: Float64Array; stopped: string | null; elapsedMs: number }
+  /** `done`: frames solved from frame 0 on (their commands from `from` on in `newCommands`); `solved`:
+   * every frame solved so far, by this worker and the segment workers of a parallel run */
+  | { type: 'progress'; run: number; done: number; solved: number; workers: number; total: number; rms: number; evals: number; elapsedMs: number; from: number; newCommands: Float64Array; rmsSeries: number[] }
+  | { type: 'inverted'; run: number; reportJson: string; commands: Float64Array; jaw: Float64Array; stopped: string | null; elapsedMs: number }
   | { type: 'stimulus'; frames: number }
   | { type: 'positionsAt'; id: number; frame: number; positions: Float64Array }
   | { type: 'nodeTrajectories'; id: number; data: Float64Array; frames: number }

@@ -171,6 +171,20 @@ pub enum Command {
     },
     /// Experiment 1 per solver: evaluations, ms per frame, over_forward (JSON).
     BenchInversion,
+    /// One recording inverted sequentially and in segments at once: speed, and how far the stitched
+    /// run is from the sequential one (JSON).
+    BenchParallel {
+        #[command(flatten)]
+        common: Common,
+        #[command(flatten)]
+        read: ReadArgs,
+        /// Segments (0: one per core).
+        #[arg(long, default_value_t = 0)]
+        segments: usize,
+        /// Warm-up frames per segment.
+        #[arg(long, default_value_t = facedyn_core::inversion::segments::DEFAULT_OVERLAP)]
+        overlap: usize,
+    },
     /// A marker file's summary.
     Import {
         #[command(flatten)]
@@ -200,6 +214,13 @@ pub enum Command {
         prepare: PrepareArgs,
         #[command(flatten)]
         invert: InvertArgs,
+        /// Cut the recording into N segments inverted at once, one thread each, and stitch them
+        /// (1: the sequential run; 0: one per core). Bounds: 0 … 256.
+        #[arg(long, default_value_t = 1, value_name = "N", value_parser = clap::value_parser!(u16).range(0..=256))]
+        segments: u16,
+        /// Frames each segment is warmed up over before its first kept frame (default 60, 1 s at 60 Hz).
+        #[arg(long, default_value_t = facedyn_core::inversion::segments::DEFAULT_OVERLAP, value_name = "FRAMES")]
+        overlap: usize,
     },
     /// Every recording of folders or files → commands, report and stimulus link each, and a summary.
     Batch {

@@ -66,6 +66,78 @@ pub fn inversion() -> Result<(), Fail> {
     print_json(&serde_json::Value::Object(out))
 }
 
+/// `bench-parallel`: the recording inverted sequentially, then in `segments` segments at once (one
+/// thread each), on the default preparation and options. Reports the speed ratio and, per frame, the
+/// RMS over the tracked and held-out nodes between the stitched commands' replay and the sequential
+/// run; as the yardstick, the same figure for the sequential run resumed at the first segment boundary
+/// (its Jacobian recomputed there, nothing else changed), over the next segment's length.
+pub fn parallel(c: &Common, r: &crate::args::ReadArgs, segments: usize, overlap: usize) -> Result<(), Fail> {
+    use facedyn_core::inversion::{segments as seg, track};
+    let (mut study, _) = super::study_with(c, r)?;
+    study.prepare(&Default::default()).map_err(core)?;
+    let opt = InversionOptions::default();
+    let k = if segments == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { segments };
+    let frames = study.frames();
+    let nodes: Vec<u32> = study.tracked().iter().chain(study.held_out()).map(|p| p.1).collect();
+    let tracked: Vec<(usize, u32)> = study.tracked().to_vec();
+    let targets: Vec<Vec<glam::DVec3>> = study.targets().iter().map(|f| tracked.iter().map(|&(m, _)| f[m]).collect()).collect();
+    let fit = |states: &[Vec<glam::DVec3>]| -> Vec<f64> {
+        states.iter().zip(&targets).map(|(s, t)| {
+            let d: Vec<f64> = t.iter().enumerate().filter(|(_, m)| m.is_finite()).map(|(i, m)| (s[i] - *m).length_squared()).collect();
+            (d.iter().sum::<f64>() / d.len().max(1) as f64).sqrt() * 1e3
+        }).collect()
+    };
+    let rms_between = |a: &[glam::DVec3], b: &[glam::DVec3]| (a.iter().zip(b).map(|(p, q)| (*p - *q).length_squared()).sum::<f64>() / a.len().max(1) as f64).sqrt() * 1e3;
+    let median = |mut v: Vec<f64>| { v.sort_by(f64::total_cmp); v.get(v.len() / 2).copied().unwrap_or(f64::NAN) };
+
+    study.start_inversion(&opt).map_err(core)?;
+    let t0 = Instant::now();
+    study.run(&mut |_| true).map_err(core)?;
+    let t_seq = t0.elapsed().as_secs_f64();
+    let seq_cmds = study.commands().to_vec();
+    let jaw = study.jaw().to_vec();
+    let model = study.model();
+    let seq_states = track::replay_nodes(model, &model.rest_state(), &seq_cmds, &jaw, &nodes).map_err(core)?;
+
+    study.start_inversion(&opt).map_err(core)?;
+    let t0 = Instant::now();
+    study.run_segments(&opt, k, overlap, &|_| true).map_err(core)?;
+    let t_par = t0.elapsed().as_secs_f64();
+    let par_cmds = study.commands().to_vec();
+    let ev_par = study.evaluate().map_err(core)?;
+    let model = study.model();
+    let par_states = track::replay_nodes(model, &model.rest_state(), &par_cmds, &jaw, &nodes).map_err(core)?;
+    let plan = seg::plan(frames, k, overlap).map_err(core)?;
+    let nt = tracked.len();
+    // over the frames after the first boundary (the first segment is the sequential run itself)
+    let from = plan.get(1).map_or(frames, |s| s.start);
+    let diff: Vec<f64> = seq_states[from..].iter().zip(&par_states[from..]).map(|(a, b)| rms_between(a, b)).collect();
+    let (fit_seq, fit_par) = (fit(&seq_states.iter().map(|s| s[..nt].to_vec()).collect::<Vec<_>>()), fit(&par_states.iter().map(|s| s[..nt].to_vec()).collect::<Vec<_>>()));
+    let dfit: Vec<f64> = fit_seq[from..].iter().zip(&fit_par[from..]).map(|(a, b)| (a - b).abs()).collect();
+    // the yardstick: the sequential run resumed at the first boundary
+    let yard = plan.get(1).map(|s| -> Result<(f64, f64), Fail> {
+        let end = (s.start + (s.end - s.start)).min(frames);
+        let mut inv = track::Inversion::resume(model, &model.rest_state(), &tracked.iter().map(|p| p.1).collect::<Vec<_>>(), &opt, &seq_cmds[..s.start], &targets[..s.start], &jaw).map_err(core)?;
+        for f in s.start..end {
+            inv.solve_frame(model, &targets[f], jaw[f]).map_err(core)?;
+        }
+        let st = track::replay_nodes(model, &model.rest_state(), &inv.result.commands, &jaw, &nodes).map_err(core)?;
+        let d: Vec<f64> = (s.start..inv.result.commands.len()).map(|f| rms_between(&st[f], &seq_states[f])).collect();
+        Ok((d.iter().copied().fold(0.0, f64::max), median(d)))
+    }).transpose()?;
+    let out = serde_json::json!({
+        "file": r.file.display().to_string(), "frames": frames, "segments": plan.len(), "workers": plan.len(), "overlap_frames": overlap,
+        "seconds_sequential": t_seq, "seconds_parallel": t_par, "over_sequential": t_par / t_seq,
+        "frames_per_second": frames as f64 / t_par, "frames_per_second_sequential": frames as f64 / t_seq,
+        "max_rms_difference_mm": diff.iter().copied().fold(0.0, f64::max), "median_rms_difference_mm": median(diff.clone()),
+        "resumed_max_rms_difference_mm": yard.map(|y| y.0), "resumed_median_rms_difference_mm": yard.map(|y| y.1),
+        "fit_rms_median_mm": {"sequential": median(fit_seq.clone()), "parallel": median(fit_par.clone())},
+        "fit_difference_mm": {"mean": dfit.iter().sum::<f64>() / dfit.len().max(1) as f64, "max": dfit.iter().copied().fold(0.0, f64::max)},
+        "mean_rho_tracked_parallel": ev_par.mean_rho_tracked,
+    });
+    print_json(&out)
+}
+
 /// Height below which the benchmark refines the mesh to get about twice the nodes (chosen so that
 /// the refined mesh has 1.9–2.1× the default's nodes; printed as `node_ratio`).
 pub const DOUBLE_NODES_Y: f64 = -0.02;

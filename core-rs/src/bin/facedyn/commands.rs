@@ -181,7 +181,7 @@ fn print_setup(p: &facedyn_core::preprocess::Prepared) {
 }
 
 /// `invert`.
-pub fn invert(c: &Common, r: &ReadArgs, a: &PrepareArgs, ia: &InvertArgs) -> Result<(), Fail> {
+pub fn invert(c: &Common, r: &ReadArgs, a: &PrepareArgs, ia: &InvertArgs, segments: usize, overlap: usize) -> Result<(), Fail> {
     let (mut study, _) = study_with(c, r)?;
     let path = r.file.display().to_string();
     study.prepare(&prepare_options(a)?).map_err(|e| format!("{path}: {e}"))?;
@@ -189,14 +189,28 @@ pub fn invert(c: &Common, r: &ReadArgs, a: &PrepareArgs, ia: &InvertArgs) -> Res
     study.start_inversion(&opt).map_err(core)?;
     let t0 = Instant::now();
     let json = c.json;
-    study
-        .run(&mut |rep| {
-            if !json && (rep.frame + 1) % 50 == 0 {
-                eprintln!("  frame {} RMS {:.3} mm, {} evals ({})", rep.frame, rep.rms_mm, rep.evals, rep.termination);
-            }
-            true
-        })
-        .map_err(core)?;
+    let segments = if segments == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { segments };
+    if segments > 1 {
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        study
+            .run_segments(&opt, segments, overlap, &|n| {
+                let d = done.fetch_add(n, std::sync::atomic::Ordering::Relaxed) + n;
+                if !json && d % 500 == 0 {
+                    eprintln!("  {d} frames solved ({segments} segments, warm-ups included)");
+                }
+                true
+            })
+            .map_err(core)?;
+    } else {
+        study
+            .run(&mut |rep| {
+                if !json && (rep.frame + 1) % 50 == 0 {
+                    eprintln!("  frame {} RMS {:.3} mm, {} evals ({})", rep.frame, rep.rms_mm, rep.evals, rep.termination);
+                }
+                true
+            })
+            .map_err(core)?;
+    }
     let secs = t0.elapsed().as_secs_f64();
     let report = invert_report(&path, &study, secs)?;
     if json {

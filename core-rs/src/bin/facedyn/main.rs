@@ -136,9 +136,10 @@ fn run(cli: Cli) -> Result<(), Fail> {
         Command::StudyDt(c) => bench::study_dt(&c),
         Command::Experiment1 { common, invert, frames } => commands::experiment1(&common, &invert, frames),
         Command::BenchInversion => bench::inversion(),
+        Command::BenchParallel { common, read, segments, overlap } => bench::parallel(&common, &read, segments, overlap),
         Command::Import { common, read } => commands::import(&common, &read),
         Command::Prepare { common, read, prepare, out } => commands::prepare(&common, &read, &prepare, out.as_deref()),
-        Command::Invert { common, read, prepare, invert } => commands::invert(&common, &read, &prepare, &invert),
+        Command::Invert { common, read, prepare, invert, segments, overlap } => commands::invert(&common, &read, &prepare, &invert, segments as usize, overlap),
         Command::Batch { common, inputs, out, jobs, force, slurm, summary_only, prepare, invert } => {
             batch::batch(&common, &inputs, &out, jobs, force, slurm, summary_only, &prepare, &invert)
         }

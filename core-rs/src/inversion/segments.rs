@@ -1,0 +1,312 @@
+//! One long recording on several cores: the frames are cut into K segments, each segment is inverted
+//! on its own from rest, starting `overlap` frames before its first kept frame (a warm-up whose
+//! commands are dropped), and the kept parts are stitched in order. The stitched commands are what is
+//! replayed; the frames' states (for the evaluation) are the segments' own.
+//!
+//! Why a warm-up of about a second is enough for the state: the face driven by the same commands from
+//! two different states forgets the difference as the activation filter and the tissue's damping act
+//! (measured on JawMoCap, from rest against the inversion's own state at frame 300: 0.59 mm RMS over
+//! the skin, 0.14 mm after 12 frames, 0.03 mm after 30, 0.01 mm after 45–60). With the default overlap
+//! the state a segment's first kept frame is solved from differs from the sequential run's by
+//! ~0.02 mm RMS.
+//!
+//! What it cannot give: the sequential run's commands. The per-frame problem is redundant (e.g. DAO
+//! and the platysma both lower the lip corners; the levators of the upper lip overlap) and each frame's
+//! solve stops at a relative decrease of 1e-3, so where the solution lies along such a valley depends
+//! on the seed and the carried Jacobian: the paths differ in those directions by as much as a full
+//! command and the skin by up to ~1 mm in single frames, at the same fit (per-frame RMS to the markers
+//! within ~0.02 mm on average). The sequential inversion differs from itself by as much when it is
+//! only resumed at a frame with its Jacobian recomputed (README, "A long recording on every core").
+//!
+//! Deterministic: a segment's result depends on the targets, the options, K and the overlap, not on
+//! the threads or their order.
+
+use super::track::{FrameReport, Inversion, InversionOptions, InversionResult, Stop};
+use crate::error::{CoreError, Result};
+use crate::integrator::State;
+use crate::model::Model;
+use glam::DVec3;
+
+/// Default warm-up before each segment's first kept frame (frames; 1 s at 60 Hz). Bounds: 0 … frames.
+pub const DEFAULT_OVERLAP: usize = 60;
+
+/// One segment: frames `start..end` are kept; solving starts at `warm_from` (≤ `start`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Segment {
+    /// First frame solved (the warm-up's first).
+    pub warm_from: usize,
+    /// First frame kept.
+    pub start: usize,
+    /// One past the last frame kept.
+    pub end: usize,
+}
+
+/// K segments of (nearly) equal length over `frames`, each warmed up over `overlap` frames (the first
+/// starts at rest at frame 0). K is reduced so that every segment keeps at least `overlap` frames.
+pub fn plan(frames: usize, k: usize, overlap: usize) -> Result<Vec<Segment>> {
+    if frames == 0 {
+        return Err(CoreError::arg("segments", "no frame to invert"));
+    }
+    if k == 0 {
+        return Err(CoreError::arg("segments", "at least one segment"));
+    }
+    let k = k.min((frames / overlap.max(1)).max(1));
+    Ok((0..k)
+        .map(|i| {
+            let (start, end) = (frames * i / k, frames * (i + 1) / k);
+            Segment { warm_from: start.saturating_sub(overlap), start, end }
+        })
+        .collect())
+}
+
+/// A segment's kept part.
+#[derive(Debug, Clone)]
+pub struct Part {
+    /// The segment.
+    pub segment: Segment,
+    /// Commands, reports (frames numbered globally) of the kept frames solved; `evals` counts the
+    /// warm-up's too.
+    pub result: InversionResult,
+    /// Per kept frame, the positions of the nodes asked for (the segment's own states).
+    pub trail: Vec<Vec<DVec3>>,
+    /// The inversion at its last frame (the stitched run continues from the last segment's); `None`
+    /// for a part sent from another worker.
+    pub inversion: Option<Inversion>,
+}
+
+/// Inverts one segment: `targets[f]` holds the tracked nodes' markers of frame f (NaN = missing) and
+/// `jaw[f]` its jaw angle (rad), for every frame of the recording (only the segment's frames are read).
+/// `keep` are the nodes whose positions the trail records. `progress(frames)` is called after each
+/// solved frame (warm-up included) and may return false to cancel.
+#[allow(clippy::too_many_arguments)]
+pub fn solve(model: &Model, start: &State, nodes: &[u32], targets: &[Vec<DVec3>], jaw: &[f64], opt: &InversionOptions, seg: Segment, keep: &[u32], progress: &mut dyn FnMut(usize) -> bool) -> Result<Part> {
+    if seg.end > targets.len() {
+        return Err(CoreError::arg("segment", format!("{seg:?} does not fit {} frames", targets.len())));
+    }
+    let mut run = SegmentRun::new(model, start, nodes, opt, seg, keep, jaw)?;
+    while let Some(f) = run.next_frame() {
+        if run.step(model, &targets[f], jaw[f])?.is_none() {
+            break;
+        }
+        if !progress(1) {
+            run.cancel();
+            break;
+        }
+    }
+    Ok(run.finish())
+}
+
+/// A segment being solved one frame per call (so that a browser worker can report progress and be
+/// cancelled between frames).
+#[derive(Debug, Clone)]
+pub struct SegmentRun {
+    seg: Segment,
+    inv: Inversion,
+    keep: Vec<u32>,
+    trail: Vec<Vec<DVec3>>,
+}
+
+impl SegmentRun {
+    /// Starts the segment: from `start` (rest) for the first, else from rest settled at the jaw angle
+    /// of the warm-up's first frame (`jaw` holds every frame's).
+    pub fn new(model: &Model, start: &State, nodes: &[u32], opt: &InversionOptions, seg: Segment, keep: &[u32], jaw: &[f64]) -> Result<Self> {
+        if seg.warm_from > seg.start || seg.start >= seg.end || seg.end > jaw.len() {
+            return Err(CoreError::arg("segment", format!("{seg:?} does not fit {} frames", jaw.len())));
+        }
+        if let Some(n) = keep.iter().find(|&&n| n as usize >= model.ns) {
+            return Err(CoreError::arg("keep", format!("node {n} is not an epidermal node")));
+        }
+        // the first segment starts as the sequential run does; a later one from rest settled at its jaw
+        let start = if seg.warm_from == 0 { start.clone() } else { settle(model, start, jaw[seg.warm_from])? };
+        let inv = Inversion::new(model, &start, nodes, opt)?;
+        Ok(SegmentRun { seg, inv, keep: keep.to_vec(), trail: Vec::with_capacity(seg.end - seg.start) })
+    }
+
+    /// The segment.
+    pub fn segment(&self) -> Segment {
+        self.seg
+    }
+
+    /// The recording's frame solved next; `None` once the segment is done or stopped.
+    pub fn next_frame(&self) -> Option<usize> {
+        let f = self.seg.warm_from + self.inv.result.commands.len();
+        (f < self.seg.end && !self.inv.stopped()).then_some(f)
+    }
+
+    /// Solves the next frame (`target`: its tracked markers, `jaw`: its angle); its report with the
+    /// frame numbered in the recording, or `None` when the segment stopped.
+    pub fn step(&mut self, model: &Model, target: &[DVec3], jaw: f64) -> Result<Option<FrameReport>> {
+        let Some(f) = self.next_frame() else { return Ok(None) };
+        let Some(rep) = self.inv.solve_frame(model, target, jaw)? else { return Ok(None) };
+        if f >= self.seg.start {
+            self.trail.push(self.keep.iter().map(|&n| self.inv.state().x[n as usize]).collect());
+        }
+        Ok(Some(FrameReport { frame: f, ..rep }))
+    }
+
+    /// Ends the segment as cancelled (what is solved is kept).
+    pub fn cancel(&mut self) {
+        self.inv.cancel();
+    }
+
+    /// The kept part.
+    pub fn finish(self) -> Part {
+        let seg = self.seg;
+        let warm = seg.start - seg.warm_from;
+        let r = &self.inv.result;
+        let kept = r.commands.len().saturating_sub(warm);
+        let reports: Vec<FrameReport> = r.reports.iter().skip(warm).map(|x| FrameReport { frame: x.frame + seg.warm_from, ..x.clone() }).collect();
+        let stopped = r.stopped.as_ref().map(|s| s.offset(seg.warm_from, seg.start));
+        let result = InversionResult { commands: r.commands[r.commands.len() - kept..].to_vec(), reports, evals: r.evals, stopped };
+        Part { segment: seg, result, trail: self.trail, inversion: Some(self.inv) }
+    }
+}
+
+/// Jaw travel per frame while a segment's start settles (rad; 0.5°, a slow opening at 60 Hz).
+const SETTLE_RAD_PER_FRAME: f64 = 0.5 * std::f64::consts::PI / 180.0;
+
+/// The state a segment's warm-up starts from: `start` (rest) with the jaw turned slowly to the
+/// warm-up's first angle, the muscles off (a jump of the jaw to an open mouth in one frame would
+/// throw the tissue), then held for 10 frames. The warm-up forgets it.
+fn settle(model: &Model, start: &State, jaw: f64) -> Result<State> {
+    let mut s = start.clone();
+    let mut ws = model.workspace();
+    let off = vec![0.0; model.nc()];
+    let from = s.jaw;
+    let n = ((jaw - from).abs() / SETTLE_RAD_PER_FRAME).ceil() as usize;
+    for k in 1..=n {
+        model.step_frame(&mut ws, &mut s, &off, from + (jaw - from) * k as f64 / n as f64)?;
+    }
+    if n > 0 {
+        for _ in 0..10 {
+            model.step_frame(&mut ws, &mut s, &off, jaw)?;
+        }
+    }
+    Ok(s)
+}
+
+/// Stitches the parts (in order, contiguous): their kept frames up to the first part that stopped
+/// early (its frames before the stop kept, the later parts dropped), the evaluations summed. Returns
+/// the run (its state the last part's, or `base`'s when that part came without one) and the trail.
+pub fn stitch(mut parts: Vec<Part>, base: Inversion) -> Result<(Inversion, Vec<Vec<DVec3>>)> {
+    let Some(first) = parts.first() else { return Err(CoreError::arg("segments", "no part to stitch")) };
+    if first.segment.start != 0 {
+        return Err(CoreError::arg("segments", "the first part does not start at frame 0"));
+    }
+    let mut commands = Vec::new();
+    let mut reports = Vec::new();
+    let mut trail = Vec::new();
+    let mut evals = 0;
+    let mut stopped = None;
+    let mut last = None;
+    for (i, p) in parts.drain(..).enumerate() {
+        if p.segment.start != commands.len() {
+            return Err(CoreError::arg("segments", format!("part {i} starts at frame {}, not {}", p.segment.start, commands.len())));
+        }
+        evals += p.result.evals;
+        commands.extend(p.result.commands);
+        reports.extend(p.result.reports);
+        trail.extend(p.trail);
+        let ended = commands.len() < p.segment.end || p.result.stopped.is_some();
+        stopped = p.result.stopped;
+        last = p.inversion;
+        if ended {
+            break;
+        }
+    }
+    let mut inv = last.unwrap_or(base);
+    inv.set_result(InversionResult { commands, reports, evals, stopped });
+    Ok((inv, trail))
+}
+
+/// A part as it crosses from one worker to another: this JSON, with the commands (kept frames ×
+/// controls) and the trail (kept frames × nodes × 3, m) as flat arrays beside it.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PartWire {
+    /// The segment: warm-up's first frame, first and one-past-last kept frame.
+    pub warm_from: usize,
+    /// First frame kept.
+    pub start: usize,
+    /// One past the last frame kept.
+    pub end: usize,
+    /// Simulations spent (warm-up included).
+    pub evals: usize,
+    /// Per kept frame solved: RMS (mm), simulations, iterations, termination.
+    pub frames: Vec<(f64, usize, usize, super::Termination)>,
+    /// Why the segment stopped early, if it did.
+    pub stopped: Option<StopWire>,
+}
+
+/// [`Stop`] with its fields, for [`PartWire`] (the fields as in [`Stop`]).
+#[allow(missing_docs)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub enum StopWire {
+    /// See [`Stop::DivergedAtSeed`].
+    DivergedAtSeed { frame: usize, largest_command: f64 },
+    /// See [`Stop::Diverged`].
+    Diverged { frame: usize, rms_mm: f64, largest_command: f64, limits: (f64, f64) },
+    /// See [`Stop::Cancelled`].
+    Cancelled { frames: usize },
+}
+
+impl From<&Stop> for StopWire {
+    fn from(s: &Stop) -> Self {
+        match *s {
+            Stop::DivergedAtSeed { frame, largest_command } => StopWire::DivergedAtSeed { frame, largest_command },
+            Stop::Diverged { frame, rms_mm, largest_command, limits } => StopWire::Diverged { frame, rms_mm, largest_command, limits },
+            Stop::Cancelled { frames } => StopWire::Cancelled { frames },
+        }
+    }
+}
+
+impl From<StopWire> for Stop {
+    fn from(s: StopWire) -> Self {
+        match s {
+            StopWire::DivergedAtSeed { frame, largest_command } => Stop::DivergedAtSeed { frame, largest_command },
+            StopWire::Diverged { frame, rms_mm, largest_command, limits } => Stop::Diverged { frame, rms_mm, largest_command, limits },
+            StopWire::Cancelled { frames } => Stop::Cancelled { frames },
+        }
+    }
+}
+
+impl Part {
+    /// The part as JSON, commands and trail (see [`PartWire`]).
+    pub fn to_wire(&self) -> (String, Vec<f64>, Vec<f64>) {
+        let r = &self.result;
+        let w = PartWire {
+            warm_from: self.segment.warm_from,
+            start: self.segment.start,
+            end: self.segment.end,
+            evals: r.evals,
+            frames: r.reports.iter().map(|x| (x.rms_mm, x.evals, x.iters, x.termination)).collect(),
+            stopped: r.stopped.as_ref().map(StopWire::from),
+        };
+        let json = serde_json::to_string(&w).unwrap_or_default();
+        let trail = self.trail.iter().flatten().flat_map(|p| p.to_array()).collect();
+        (json, r.commands.iter().flatten().copied().collect(), trail)
+    }
+
+    /// A part from [`Part::to_wire`]'s three pieces, checked against the controls `nc` and the trail's
+    /// `keep` nodes per frame.
+    pub fn from_wire(json: &str, commands: &[f64], trail: &[f64], nc: usize, keep: usize) -> Result<Part> {
+        let w: PartWire = serde_json::from_str(json).map_err(|e| CoreError::Decode { what: "segment part".into(), reason: e.to_string() })?;
+        let n = w.frames.len();
+        let bad = |why: String| CoreError::Decode { what: "segment part".into(), reason: why };
+        if w.warm_from > w.start || w.start > w.end || w.start + n > w.end {
+            return Err(bad(format!("segment {} … {} (from {}) with {n} frames", w.start, w.end, w.warm_from)));
+        }
+        if commands.len() != n * nc || trail.len() != n * keep * 3 {
+            return Err(bad(format!("{n} frames but {} command values ({nc} controls) and {} trail values ({keep} nodes)", commands.len(), trail.len())));
+        }
+        if let Some(i) = commands.iter().chain(trail).position(|v| !v.is_finite()) {
+            return Err(bad(format!("value {i} is not finite")));
+        }
+        let cmds: Vec<Vec<f64>> = commands.chunks(nc.max(1)).map(|c| c.to_vec()).collect();
+        let reports = w.frames.iter().enumerate().map(|(k, &(rms_mm, evals, iters, termination))| FrameReport { frame: w.start + k, rms_mm, evals, iters, termination, commands: cmds[k].clone() }).collect();
+        let trail = trail.chunks(3 * keep.max(1)).map(|f| f.chunks(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect()).collect();
+        let result = InversionResult { commands: cmds, reports, evals: w.evals, stopped: w.stopped.map(Stop::from) };
+        Ok(Part { segment: Segment { warm_from: w.warm_from, start: w.start, end: w.end }, result, trail, inversion: None })
+    }
+}

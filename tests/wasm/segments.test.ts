@@ -1,0 +1,80 @@
+// A parallel inversion through the wasm Engine, as the core worker and a segment worker run it: the
+// first engine solves the first segment, a second one (the same file, options) solves the next from
+// its warm-up, and the part crosses as JSON + two arrays; a part that does not fit is refused and
+// leaves the first engine's frames as they were.
+import { readFileSync } from 'node:fs';
+import { fileURLToPath } from 'node:url';
+import { describe, expect, it } from 'vitest';
+import { loadCore } from './load';
+
+const Engine = loadCore();
+const shared = process.env.FACEDYN_SHARED ?? fileURLToPath(new URL('../../../shared', import.meta.url));
+const jaw = readFileSync(`${shared}/data/animface/JawMoCap.trc`);
+const PREP = JSON.stringify({ frame_range: [0, 239], held_out: ['Mouth_UpR1'] });
+
+function prepared() {
+  const e = new Engine('{"version":1}');
+  e.importFile(jaw, 'auto', 0);
+  e.prepare(PREP);
+  return e;
+}
+
+describe('a parallel inversion in wasm', () => {
+  it('solves two segments in two engines and stitches them', () => {
+    const a = prepared();
+    const plan = JSON.parse(a.segmentPlanJson(2, 60));
+    expect(plan).toEqual([[0, 0, 120], [60, 120, 240]]);
+    a.startInversion('{}');
+    for (let k = 0; k < 120; k++) expect(a.invertNextFrame()).not.toBe('null');
+
+    const b = prepared();
+    b.startSegment('{}', 60, 120, 240);
+    const frames: number[] = [];
+    for (;;) {
+      const r = b.segmentStep();
+      if (r === 'null') break;
+      frames.push(JSON.parse(r).frame);
+    }
+    // the warm-up's 60 frames, then the kept ones, numbered in the recording
+    expect(frames[0]).toBe(60);
+    expect(frames.at(-1)).toBe(239);
+    const json = b.finishSegment(false);
+    const commands = new Float64Array(b.segmentPartCommands());
+    const trail = new Float64Array(b.segmentPartTrail());
+    expect(commands.length).toBe(120 * 20);
+    expect(JSON.parse(json).frames.length).toBe(120);
+
+    // tampered parts are refused by what is wrong
+    expect(() => a.addSegmentPart(json, commands.subarray(0, 100), trail)).toThrow(/segment part.*command values/);
+    const nan = commands.slice();
+    nan[7] = NaN;
+    expect(() => a.addSegmentPart(json, nan, trail)).toThrow(/not finite/);
+    expect(() => a.addSegmentPart('{"start":1}', commands, trail)).toThrow(/segment part/);
+    // a part that leaves a gap: refused at the stitch, the own 120 frames kept
+    const gap = JSON.stringify({ ...JSON.parse(json), warm_from: 70, start: 130, end: 250 });
+    a.addSegmentPart(gap, commands, trail);
+    expect(() => a.stitchSegments()).toThrow(/segments/);
+    expect(a.inversionCommands().length).toBe(120 * 20);
+
+    a.addSegmentPart(json, commands, trail);
+    a.stitchSegments();
+    const rep = JSON.parse(a.inversionReportJson());
+    expect(rep.frames).toBe(240);
+    expect(rep.stopped).toBeNull();
+    expect(rep.rms_mm.length).toBe(240);
+    expect(rep.rms_mm.every((v: number) => Number.isFinite(v) && v < 10)).toBe(true);
+    expect(rep.held_out.length).toBe(1);
+    expect(Array.from(a.inversionCommands().slice(120 * 20))).toEqual(Array.from(commands));
+    a.free();
+    b.free();
+  });
+
+  it('refuses segments that do not fit the recording', () => {
+    const e = prepared();
+    expect(() => e.startSegment('{}', 100, 50, 240)).toThrow(/segment/);
+    expect(() => e.startSegment('{}', 0, 0, 500)).toThrow(/segment/);
+    expect(() => e.segmentStep()).toThrow(/start a segment first/);
+    expect(() => e.segmentPlanJson(0, 60)).toThrow(/segment/);
+    e.free();
+  });
+});

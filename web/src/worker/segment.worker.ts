@@ -1,0 +1,56 @@
+// A segment worker of a parallel inversion (see SegmentRequest in protocol.ts): builds an engine on the
+// core worker's muscle set, imports and prepares the same recording with the same options, sets the
+// same correspondences, and solves one segment (its warm-up included) in chunks of ~100 ms, posting the
+// frames solved and reading Cancel between chunks; then posts the part and closes.
+import init, { Engine } from '../core-pkg/facedyn_core.js';
+import type { SegmentEvent, SegmentRequest } from './protocol';
+
+let cancelled = false;
+
+function post(e: SegmentEvent, transfer: Transferable[] = []) {
+  (self as unknown as Worker).postMessage(e, transfer);
+}
+
+async function solve(m: Extract<SegmentRequest, { type: 'solve' }>) {
+  await init();
+  const e = new Engine(Engine.configJsonFor(m.muscles));
+  try {
+    e.importFile(new Uint8Array(m.bytes), m.format, m.rateHz);
+    e.prepare(m.prepareJson);
+    if (m.correspondencesJson) e.setCorrespondences(m.correspondencesJson);
+    e.startSegment(m.optionsJson, m.segment[0], m.segment[1], m.segment[2]);
+    let solved = 0;
+    for (;;) {
+      const t0 = performance.now();
+      let over = false;
+      while (performance.now() - t0 < 100) {
+        const r = cancelled ? 'null' : e.segmentStep();
+        if (r === 'null') {
+          over = true;
+          break;
+        }
+        // the frames kept (the warm-up's are not counted)
+        solved = Math.max(0, (JSON.parse(r) as { frame: number }).frame - m.segment[1] + 1);
+      }
+      post({ type: 'progress', solved });
+      if (over) break;
+      // let a Cancel in
+      await new Promise((r) => setTimeout(r, 0));
+    }
+    const json = e.finishSegment(cancelled);
+    const commands = new Float64Array(e.segmentPartCommands());
+    const trail = new Float64Array(e.segmentPartTrail());
+    post({ type: 'part', json, commands, trail }, [commands.buffer, trail.buffer]);
+  } finally {
+    e.free();
+  }
+}
+
+self.onmessage = (ev: MessageEvent<SegmentRequest>) => {
+  const m = ev.data;
+  if (m.type === 'cancel') {
+    cancelled = true;
+    return;
+  }
+  solve(m).catch((err) => post({ type: 'error', message: err instanceof Error ? err.message : String(err) }));
+};
