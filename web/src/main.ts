@@ -5,7 +5,7 @@ import { linkMuscles } from './app/link';
 import { restoreWork } from './app/persist';
 import type { Event } from './worker/protocol';
 import { createMusclePanel } from './ui/muscle-panel';
-import { $, body, frameShown, request, resolveRequest, send, setReadout, showError, status, viewer, worker } from './ui/page';
+import { $, body, client, frameShown, send, setReadout, showError, status, viewer, worker } from './ui/page';
 import { setTransport, showOnTransport } from './ui/transport';
 import { onImported, onImportFailed } from './ui/recording';
 import { onPrepared, onPrepareFailed } from './ui/prepare';
@@ -74,42 +74,29 @@ function onFrame(e: Extract<Event, { type: 'frame' }>) {
   send({ type: 'returnBuffer', positions: e.positions, muscleLines: e.muscleLines }, [e.positions.buffer, e.muscleLines.buffer]);
 }
 
-worker.onmessage = (ev: MessageEvent<Event>) => {
-  const e = ev.data;
-  switch (e.type) {
-    case 'ready':
-      return onReady(e);
-    case 'frame':
-      return onFrame(e);
-    case 'imported': {
-      const o = S.restoringOptions;
-      S.restoringOptions = null;
-      return onImported(e.summaryJson, e.name, o);
-    }
-    case 'prepared':
-      return onPrepared(e.reportJson, e.targets, e.markers, e.frames, e.jaw);
-    case 'demo':
-      return onDemo(e);
-    case 'progress':
-      return onProgress(e);
-    case 'inverted':
-      return onInverted(e);
-    case 'stimulus':
-      return setTransport(e.frames);
-    case 'positionsAt':
-    case 'nodeTrajectories':
-      return resolveRequest(e.id, e);
-    case 'error':
-      if (e.where === 'importFile') return onImportFailed(e.message);
-      if (e.where === 'prepare') return onPrepareFailed(e.message);
-      return showError(e.where, e.message);
-  }
-};
+// the worker's events, each to the panel that owns it
+client.on('ready', onReady);
+client.on('frame', onFrame);
+client.on('imported', (e) => {
+  const o = S.restoringOptions;
+  S.restoringOptions = null;
+  onImported(e.summaryJson, e.name, o);
+});
+client.on('prepared', (e) => onPrepared(e.reportJson, e.targets, e.markers, e.frames, e.jaw));
+client.on('demo', onDemo);
+client.on('progress', onProgress);
+client.on('inverted', onInverted);
+client.on('stimulus', (e) => setTransport(e.frames));
+client.on('error', (e) => {
+  if (e.where === 'importFile') return onImportFailed(e.message);
+  if (e.where === 'prepare') return onPrepareFailed(e.message);
+  showError(e.where, e.message);
+});
 worker.onerror = (ev) => showError('worker', ev.message || 'the core worker failed to start');
 
 /** For the e2e test and for exports: positions (f64) after `frame`, re-simulated from rest. */
 (window as unknown as { facedynPositionsAt: (f: number) => Promise<number[]> }).facedynPositionsAt = async (f: number) => {
-  const e = (await request({ type: 'frameAt', frame: f, id: 0 })) as Extract<Event, { type: 'positionsAt' }>;
+  const e = await client.request({ type: 'frameAt', frame: f, id: 0 }, 'positionsAt');
   return Array.from(e.positions);
 };
 

@@ -1,7 +1,7 @@
 // Persistence of the work in IndexedDB (store.ts): saved after each step and during an inversion;
 // restored on load, an interrupted inversion resuming from its last saved frame.
 import { S } from './state';
-import { loadWork, saveWork, type Work } from './store';
+import { loadWork, saveWork, type Work } from './saved-work';
 import { $, body, showError, status } from '../ui/page';
 import { importBytes } from '../ui/recording';
 import { pairs } from '../ui/correspondences';

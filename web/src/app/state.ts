@@ -3,6 +3,7 @@
 import type { MusclePanel } from '../ui/muscle-panel';
 import type { InvertOptions, ModelInfo, Pair, Region } from '../worker/protocol';
 import type { Stimulus } from './link';
+import { createPipeline } from '../state/store';
 
 export type Role = 'tracked' | 'held-out' | 'head' | 'unused';
 
@@ -37,7 +38,43 @@ export interface Result {
   elapsedMs: number;
 }
 
+/** The pipeline of results (`state/store.ts`): setting a step clears the later ones. */
+export const store = createPipeline<{
+  recording: Recording;
+  preparation: Prepared;
+  correspondences: { tracked: Pair[]; heldOut: Pair[] };
+  inversion: Result;
+  stimulus: Stimulus;
+}>();
+
 export const S = {
+  /** The recording imported (set: the preparation and everything after it cleared). */
+  get rec(): Recording | null {
+    return store.get('recording');
+  },
+  set rec(v: Recording | null) {
+    store.set('recording', v);
+  },
+  /** The prepared targets or the demo's (set: correspondences, inversion, stimulus cleared). */
+  get prep(): Prepared | null {
+    return store.get('preparation');
+  },
+  set prep(v: Prepared | null) {
+    store.set('preparation', v);
+  },
+  /** The inversion running or done (set: the stimulus cleared). */
+  get result(): Result | null {
+    return store.get('inversion');
+  },
+  set result(v: Result | null) {
+    store.set('inversion', v);
+  },
+  get stimulus(): Stimulus | null {
+    return store.get('stimulus');
+  },
+  set stimulus(v: Stimulus | null) {
+    store.set('stimulus', v);
+  },
   info: null as ModelInfo | null,
   /** Each epidermal node's mirror partner (from the worker's ready event). */
   mirror: null as Uint32Array | null,
@@ -46,16 +83,13 @@ export const S = {
   panel: null as MusclePanel | null,
   tourStart: null as number | null,
   frames: 0,
-  rec: null as Recording | null,
   pendingFile: null as { name: string; bytes: ArrayBuffer; format: string } | null,
-  prep: null as Prepared | null,
   lastPrepareOptions: {} as Record<string, unknown>,
   restoringOptions: null as Record<string, unknown> | null,
   roles: [] as Role[],
   nodes: [] as number[],
   selected: -1,
   savedCorrespondences: null as { tracked: Pair[]; heldOut: Pair[] } | null,
-  result: null as Result | null,
   inverting: false,
   /** The inversion run the page follows (its worker events carry it); 0: none. A run the page left
    * (a new recording, preparation or correspondences) keeps reporting until the worker stops it:
@@ -66,7 +100,6 @@ export const S = {
   mode: 'explore' as 'explore' | 'invert' | 'playback',
   showFrame: -1,
   playing: true,
-  stimulus: null as Stimulus | null,
   /** throttles (performance.now() of the last save, plot and progress redraw) */
   lastSave: 0,
   lastPlot: 0,

@@ -1,6 +1,6 @@
 // 3 · Correspondences: every marker with its node, role and distance; *pick* then click the face sets a
 // marker's node; markers are drawn over the face with error lines to their nodes.
-import { S, type Role } from '../app/state';
+import { S, store, type Role } from '../app/state';
 import { persist } from '../app/persist';
 import type { MarkerView } from '../viewer/viewer';
 import type { Pair } from '../worker/protocol';
@@ -50,6 +50,7 @@ function correspondencesChanged() {
   clearError();
   send({ type: 'setCorrespondences', ...p });
   dropInversion();
+  store.set('correspondences', p);
   setResultsEmpty();
   renderCorrespondences();
   viewer.setMarkers(markerViews(Math.max(0, S.showFrame)));

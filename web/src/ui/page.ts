@@ -3,7 +3,8 @@
 // played frame).
 import { createViewer } from '../viewer/viewer';
 import { el } from './dom';
-import { PROTOCOL_VERSION, type Event, type Msg, type Request } from '../worker/protocol';
+import type { Msg } from '../worker/protocol';
+import { CoreClient } from '../worker/client';
 import { S } from '../app/state';
 
 export const $ = <T extends HTMLElement = HTMLElement>(id: string) => document.getElementById(id) as T;
@@ -33,27 +34,12 @@ export const viewer = createViewer($('viewport'));
 
 // ---- the worker client ----
 export const worker = new Worker(new URL('../worker/core.worker.ts', import.meta.url), { type: 'module' });
+export const client = new CoreClient(worker);
 export type { Msg };
-export const send = (r: Msg, transfer: Transferable[] = []) => worker.postMessage({ v: PROTOCOL_VERSION, ...r } as Request, transfer);
+export const send = (r: Msg, transfer: Transferable[] = []) => client.send(r, transfer);
 
-const waiters = new Map<number, (e: Event) => void>();
 const frameWaiters: { frame: number; resolve: () => void }[] = [];
-const ids = { next: 1 };
 
-/** Sends a request that the worker answers with an event carrying the same id. */
-export function request(r: Msg & { id: number }): Promise<Event> {
-  const id = ids.next++;
-  return new Promise((resolve) => {
-    waiters.set(id, resolve);
-    send({ ...r, id } as Msg);
-  });
-}
-/** Called with every reply that carries an id. */
-export function resolveRequest(id: number, e: Event) {
-  const w = waiters.get(id);
-  waiters.delete(id);
-  w?.(e);
-}
 /** Resolves when frame `frame` has been shown in playback. */
 export function waitFrame(frame: number): Promise<void> {
   return new Promise((resolve) => frameWaiters.push({ frame, resolve }));

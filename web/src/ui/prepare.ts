@@ -1,6 +1,6 @@
 // 2 · Prepare: the form's options go to the core's preparation; its report (steps, head-fit residual,
 // jaw range, gaps, warnings) is shown and the prepared targets become what is inverted.
-import { S, type Role } from '../app/state';
+import { S, store, type Role } from '../app/state';
 import { persist } from '../app/persist';
 import { createPlot, type Plot } from './plots';
 import { el, fmt } from './dom';
@@ -135,6 +135,11 @@ export function onPrepared(reportJson: string, targets: Float32Array, markers: n
     startInversion(resume);
   }
 }
+
+// a preparation cleared: its frame count leaves the automation surface with it
+store.subscribe('preparation', (v) => {
+  if (!v) delete body.prepared;
+});
 
 /** A new recording: nothing prepared, inverted or played of the one before (or of the demo) stays. */
 export function clearAfterRecording() {

@@ -1,7 +1,7 @@
 // 1 · Recording: a file chosen or dropped is sent to the worker; its summary fills the panel and the
 // prepare form's marker lists, and the preparation runs.
 import { S } from '../app/state';
-import { clearWork } from '../app/store';
+import { clearWork } from '../app/saved-work';
 import { dl, el } from './dom';
 import { $, clearError, openSection, send, showError, status } from './page';
 import { clearAfterRecording, runPrepare } from './prepare';

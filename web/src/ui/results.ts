@@ -1,12 +1,12 @@
 // 5 · Results: the commands and jaw per frame and the RMS over time (click a plot to seek), the
 // Table III summary, per-marker ρ for tracked and held-out markers, Table I for the demo (from the
 // core's report), and the exports.
-import { S } from '../app/state';
+import { S, store } from '../app/state';
 import { MODEL_ID } from '../app/link';
 import type { Event } from '../worker/protocol';
 import { download, el, fmt, table } from './dom';
 import { createPlot, controlColors, type Plot } from './plots';
-import { $, body, request } from './page';
+import { $, body, client, showError } from './page';
 import { pairs } from './correspondences';
 import { seek } from './transport';
 import { baseName } from './stimulus';
@@ -49,6 +49,17 @@ export function setResultsEmpty() {
   $('results').replaceChildren(el('p', { class: 'hint' }, 'Invert a recording to see the fit.'));
   setExports(false);
 }
+
+// an inversion cleared (a new recording, preparation, correspondences, or the demo): none of its
+// figures stays on the page or in the automation surface
+store.subscribe('inversion', (v) => {
+  if (v) return;
+  setResultsEmpty();
+  for (const k of ['invertDone', 'invertFps', 'rmsMedian', 'meanRhoHeldOut', 'progressDone', 'invertWorkers']) delete body[k];
+});
+store.subscribe('stimulus', (v) => {
+  if (!v) delete body.stimulus;
+});
 
 interface Fit {
   marker: string;
@@ -102,7 +113,12 @@ $('export-nodes').addEventListener('click', async () => {
   if (!result || !prep || !info) return;
   const p = pairs();
   const list = [...p.tracked, ...p.heldOut];
-  const e = (await request({ type: 'nodeTrajectories', nodes: list.map((x) => x[1]), id: 0 })) as Extract<Event, { type: 'nodeTrajectories' }>;
+  let e: Extract<Event, { type: 'nodeTrajectories' }>;
+  try {
+    e = await client.request({ type: 'nodeTrajectories', nodes: list.map((x) => x[1]), id: 0 }, 'nodeTrajectories');
+  } catch (err) {
+    return showError('export', err instanceof Error ? err.message : String(err));
+  }
   const head = ['frame', 'time_s', ...list.flatMap(([k, n]) => ['x', 'y', 'z'].map((a) => csvName(`${prep.names[k]}@${n}_${a}_mm`)))];
   const lines = [head.join(',')];
   for (let f = 0; f < e.frames; f++) {

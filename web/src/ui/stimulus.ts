@@ -121,6 +121,8 @@ export function openLink(hash: string): boolean {
   if (!info) return false;
   try {
     const s = decodeStimulus(hash, { modelVersion: info.version, rateHz: info.frame_rate_hz });
+    // the link's commands are the inversion its stimulus follows (set first: setting a step clears the later ones)
+    S.result = { commands: Array.from(s.commands), rms: [], report: null, jaw: s.jaw, done: true, options: invertOptions(), elapsedMs: 0 };
     S.stimulus = s;
     ($('cmd-scale') as HTMLInputElement).value = String(s.commandScale);
     ($('view-mode') as HTMLSelectElement).value = s.view.mode;
@@ -134,7 +136,6 @@ export function openLink(hash: string): boolean {
     send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, commandScale: s.commandScale });
     S.mode = 'playback';
     S.playing = true;
-    S.result = { commands: Array.from(s.commands), rms: [], report: null, jaw: s.jaw, done: true, options: invertOptions(), elapsedMs: 0 };
     setTransport(s.jaw.length);
     drawResultPlots();
     setExports(true, ['export-commands', 'copy-link', 'video', 'pngs', 'export-video', 'export-set']);

@@ -7,7 +7,8 @@
 //   seek restores the nearest snapshot and steps forward (the simulation is deterministic, so the
 //   result is bit-identical to stepping from rest).
 import init, { Engine } from '../core-pkg/facedyn_core.js';
-import { MAX_SEGMENTS, PARALLEL_MIN_FRAMES, PROTOCOL_VERSION, REGIONS, SEGMENT_OVERLAP, allFinite, type Event, type FrameReport, type ModelInfo, type MuscleSet, type Region, type Request, type SegmentEvent, type SegmentRequest } from './protocol';
+import { MAX_SEGMENTS, PARALLEL_MIN_FRAMES, PROTOCOL_VERSION, REGIONS, SEGMENT_OVERLAP, allFinite, type Event, type FrameReport, type ModelInfo, type MuscleSet, type Region, type Request } from './protocol';
+import { SegmentPool } from './pool';
 
 let engine: Engine | null = null;
 let info: ModelInfo | null = null;
@@ -39,12 +40,6 @@ let snapshots = new Map<number, Uint8Array>(); // frame index → state after th
 // inversion state
 let lastInvertFrame = 0;
 let invertSnapshots = new Map<number, Uint8Array>();
-/** A parallel run's segment workers: their parts (in segment order) and frames solved so far. */
-interface Pool {
-  workers: Worker[];
-  parts: (Extract<SegmentEvent, { type: 'part' }> | null)[];
-  solved: number[];
-}
 /** A running inversion: `own` frames solved here; in a parallel run this worker stops at `ownEnd` (the
  * first segment's end) and the pool solves the rest. */
 interface Job {
@@ -57,7 +52,7 @@ interface Job {
   evals: number;
   own: number;
   ownEnd?: number;
-  pool?: Pool;
+  pool?: SegmentPool;
   ownSnapshot?: Uint8Array;
 }
 let invertJob: Job | null = null;
@@ -75,8 +70,8 @@ function post(e: Event, transfer: Transferable[] = []) {
   (self as unknown as Worker).postMessage(e, transfer);
 }
 
-function fail(where: string, err: unknown) {
-  post({ type: 'error', where, message: err instanceof Error ? err.message : String(err) });
+function fail(where: string, err: unknown, id?: number) {
+  post({ type: 'error', where, message: err instanceof Error ? err.message : String(err), id });
 }
 
 function frameCount() {
@@ -220,8 +215,8 @@ function invertChunk(job: Job) {
     fail('inversion', err);
     finished = err instanceof Error ? err.message : String(err);
   }
-  const solved = job.own + (job.pool ? job.pool.solved.reduce((a, b) => a + b, 0) : 0);
-  const workers = job.pool ? job.pool.workers.length + 1 : 1;
+  const solved = job.own + (job.pool?.framesSolved ?? 0);
+  const workers = job.pool ? job.pool.size + 1 : 1;
   if (last) {
     const showFace = performance.now() - lastInvertFrame > 150;
     if (showFace) lastInvertFrame = performance.now();
@@ -238,7 +233,7 @@ function invertChunk(job: Job) {
     job.ownSnapshot ??= engine.inversionSnapshot();
     const pool = job.pool!;
     if (!last) post({ type: 'progress', run: job.run, done: job.own, solved, workers, total: job.total, rms: NaN, evals: job.evals, elapsedMs: performance.now() - job.t0, from: job.own, newCommands: new Float64Array(0), rmsSeries: [] });
-    if (pool.parts.every((p) => p)) return stitch(job);
+    if (pool.complete) return stitch(job);
     setTimeout(() => invertChunk(job), 100);
     return;
   }
@@ -252,29 +247,13 @@ function startPool(job: Job, optionsJson: string, most = MAX_SEGMENTS) {
   if (!engine || !info || !source || !prepareJson || cores < 2 || job.total < PARALLEL_MIN_FRAMES) return;
   const plan = JSON.parse(engine.segmentPlanJson(cores, SEGMENT_OVERLAP)) as [number, number, number][];
   if (plan.length < 2) return;
-  const pool: Pool = { workers: [], parts: plan.slice(1).map(() => null), solved: plan.slice(1).map(() => 0) };
-  plan.slice(1).forEach((segment, i) => {
-    const w = new Worker(new URL('./segment.worker.ts', import.meta.url), { type: 'module' });
-    w.onmessage = (ev: MessageEvent<SegmentEvent>) => {
-      const m = ev.data;
-      if (invertJob !== job) return;
-      if (m.type === 'progress') pool.solved[i] = m.solved;
-      else if (m.type === 'part') {
-        pool.parts[i] = m;
-        w.terminate();
-      } else poolFailed(job, `segment ${i + 2} of ${plan.length}: ${m.message}`);
-    };
-    w.onerror = (ev) => poolFailed(job, `segment ${i + 2} of ${plan.length}: ${ev.message || 'the segment worker failed to start'}`);
-    const req: SegmentRequest = { type: 'solve', muscles: info!.muscle_set ?? 'face', bytes: source!.bytes.slice(0), format: source!.format, rateHz: source!.rateHz, prepareJson: prepareJson!, correspondencesJson: correspondencesJson ?? '', optionsJson, segment };
-    w.postMessage(req, [req.bytes]);
-    pool.workers.push(w);
-  });
-  job.pool = pool;
+  const src = { muscles: info.muscle_set ?? 'face', ...source, prepareJson, correspondencesJson: correspondencesJson ?? '', optionsJson };
+  job.pool = new SegmentPool(plan, src, (why) => poolFailed(job, why));
   job.ownEnd = plan[0][2];
 }
 
 function stopPool(job: Job) {
-  job.pool?.workers.forEach((w) => w.terminate());
+  job.pool?.stop();
   job.pool = undefined;
 }
 
@@ -289,8 +268,8 @@ function dropJob() {
 
 /** A segment worker failed: the core worker goes on alone from where it is (nothing solved is lost). */
 function poolFailed(job: Job, why: string) {
-  if (invertJob !== job || !job.pool) return;
-  stopPool(job);
+  if (invertJob !== job) return;
+  job.pool = undefined;
   job.ownEnd = undefined;
   fail('parallel inversion', new Error(`${why}; continuing in this worker alone`));
 }
@@ -612,6 +591,6 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
       }
     }
   } catch (err) {
-    fail(msg.type, err);
+    fail(msg.type, err, 'id' in msg ? msg.id : undefined);
   }
 };

@@ -141,7 +141,8 @@ export type Event =
   | { type: 'stimulus'; frames: number }
   | { type: 'positionsAt'; id: number; frame: number; positions: Float64Array }
   | { type: 'nodeTrajectories'; id: number; data: Float64Array; frames: number }
-  | { type: 'error'; where: string; message: string };
+  /** `id`: the request it answers, when it failed one that expects a reply */
+  | { type: 'error'; where: string; message: string; id?: number };
 
 /** Validates the commands (one per control: `controls` of them) and the jaw angle before they reach the worker. */
 export function checkCommands(commands: number[], jawDeg: number, jawRange: [number, number], controls: number): string | null {

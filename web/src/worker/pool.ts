@@ -1,0 +1,78 @@
+// The segment workers of a parallel inversion (issue #14), as the core worker starts them: one per
+// later segment of the plan, each sent the same recording, preparation, correspondences and options;
+// their frames solved and their parts are collected here, and a failure ends the pool (the core
+// worker then goes on alone). See SegmentRequest in protocol.ts and segment.worker.ts.
+import type { MuscleSet, SegmentEvent, SegmentRequest } from './protocol';
+
+export type Part = Extract<SegmentEvent, { type: 'part' }>;
+
+/** What every segment worker rebuilds the study from. */
+export interface Source {
+  muscles: MuscleSet;
+  bytes: ArrayBuffer;
+  format: string;
+  rateHz: number;
+  prepareJson: string;
+  /** '' keeps the preparation's */
+  correspondencesJson: string;
+  optionsJson: string;
+}
+
+export class SegmentPool {
+  private workers: Worker[] = [];
+  /** The later segments' parts, in plan order (null until they arrive). */
+  readonly parts: (Part | null)[];
+  private solved: number[];
+  private over = false;
+
+  /** Starts a worker for each segment of `plan` after the first; `onFail(why)` once if one fails. */
+  constructor(plan: [number, number, number][], src: Source, private onFail: (why: string) => void) {
+    const later = plan.slice(1);
+    this.parts = later.map(() => null);
+    this.solved = later.map(() => 0);
+    later.forEach((segment, i) => {
+      const what = `segment ${i + 2} of ${plan.length}`;
+      const w = new Worker(new URL('./segment.worker.ts', import.meta.url), { type: 'module' });
+      w.onmessage = (ev: MessageEvent<SegmentEvent>) => {
+        const m = ev.data;
+        if (this.over) return;
+        if (m.type === 'progress') this.solved[i] = m.solved;
+        else if (m.type === 'part') {
+          this.parts[i] = m;
+          w.terminate();
+        } else this.fail(`${what}: ${m.message}`);
+      };
+      w.onerror = (ev) => this.fail(`${what}: ${ev.message || 'the segment worker failed to start'}`);
+      const req: SegmentRequest = { type: 'solve', ...src, bytes: src.bytes.slice(0), segment };
+      w.postMessage(req, [req.bytes]);
+      this.workers.push(w);
+    });
+  }
+
+  /** Workers in the pool (the core worker not counted). */
+  get size(): number {
+    return this.workers.length;
+  }
+
+  /** Frames kept so far by the segment workers. */
+  get framesSolved(): number {
+    return this.solved.reduce((a, b) => a + b, 0);
+  }
+
+  /** True once every later segment's part has arrived. */
+  get complete(): boolean {
+    return this.parts.every((p) => p !== null);
+  }
+
+  /** Ends every worker (their work is dropped). */
+  stop() {
+    this.over = true;
+    this.workers.forEach((w) => w.terminate());
+  }
+
+  private fail(why: string) {
+    if (this.over) return;
+    this.stop();
+    this.onFail(why);
+  }
+}
