@@ -8,6 +8,7 @@
 import { chromium } from 'playwright-core';
 import { readFileSync, readdirSync, existsSync, writeFileSync, unlinkSync } from 'node:fs';
 import os from 'node:os';
+import { execFileSync } from 'node:child_process';
 import { fileURLToPath } from 'node:url';
 import { startServer } from './serve.mjs';
 import { longTrc } from './long-trc.mjs';
@@ -76,6 +77,30 @@ try {
   out.first_view_ms = times[1];
   out.first_view_ms_runs = times;
   log(`first view: ${times.join(', ')} ms`);
+
+  // The frame-exact export (issue #13's `export` key): the 300-frame stimulus of JawMoCap (frames
+  // 0–299, written by `facedyn batch` as the link a lab would share) rendered offline at 60 fps and
+  // encoded, seconds ÷ its 5 s; the page is alone in the browser (nothing else playing).
+  const bin = `${root}core-rs/target/release/facedyn`;
+  if (existsSync(bin)) {
+    const dir = `${os.tmpdir()}/facedyn-bench-export`;
+    execFileSync(bin, ['batch', `${shared}/data/animface/JawMoCap.trc`, '--out', dir, '--range', '0:299', '--held-out', 'Mouth_UpR1,Mouth_DownR,Chin_R2', '--force', '--jobs', '1'], { stdio: 'ignore' });
+    const link = readFileSync(`${dir}/JawMoCap.link.txt`, 'utf8').trim();
+    const ctx = await browser.newContext({ viewport: { width: 1280, height: 800 } });
+    const page = await ctx.newPage();
+    await page.goto(url + link.slice(link.indexOf('#')));
+    await page.waitForFunction(() => document.body.dataset.stimulus === '300', null, { timeout: 60000 });
+    await page.selectOption('#export-fps', '60');
+    await page.waitForTimeout(1000);
+    const t0 = Date.now();
+    await page.click('#export-video');
+    await page.waitForFunction(() => document.body.dataset.exportFrames === '300' || !!document.body.dataset.lastError, null, { timeout: 600000 });
+    const seconds = (Date.now() - t0) / 1000;
+    const [err, codec] = await page.evaluate(() => [document.body.dataset.lastError ?? null, document.body.dataset.exportCodec ?? null]);
+    out.export = { frames: 300, duration_s: 5, fps: 60, codec, seconds: +seconds.toFixed(2), over_real_time: +(seconds / 5).toFixed(3), error: err };
+    log(`export: ${JSON.stringify(out.export)}`);
+    await ctx.close();
+  }
 
   if (LONG > 0) {
     // chromium is a child of this node process: its whole tree minus node itself

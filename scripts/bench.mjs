@@ -154,11 +154,14 @@ if (!process.argv.includes('--no-browser')) {
 }
 
 if (parallelLong && browser?.parallel_long) parallelLong.browser = browser.parallel_long;
+// issue #13's key: the frame-exact export of the 300-frame stimulus, seconds ÷ its duration
+const exportBench = browser?.export ?? null;
 
 const out = {
   browser,
   batch,
   parallel_long: parallelLong,
+  export: exportBench,
   real,
   real_generic: realGeneric,
   inversion,

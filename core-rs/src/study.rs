@@ -364,11 +364,18 @@ impl Study {
     /// targets and correspondences, without touching the study's inversion; solve it with
     /// [`Study::step_segment`].
     pub fn start_segment(&self, opt: &InversionOptions, seg: Segment) -> Result<SegmentRun> {
+        self.start_segment_at(opt, seg, 0)
+    }
+
+    /// [`Study::start_segment`] on targets that are the recording's frames from `offset` on (a segment
+    /// worker loads only its segment's): `seg` is in these targets' frames; the recording's first
+    /// segment (offset and warm-up at 0) starts as the sequential run does.
+    pub fn start_segment_at(&self, opt: &InversionOptions, seg: Segment, offset: usize) -> Result<SegmentRun> {
         if seg.end > self.frames() {
             return Err(CoreError::arg("segment", format!("{seg:?} does not fit {} frames", self.frames())));
         }
         let nodes = self.tracked_nodes()?;
-        SegmentRun::new(self.model(), &self.model().rest_state(), &nodes, opt, seg, &self.evaluated_nodes(), &self.targets.jaw)
+        SegmentRun::new(self.model(), &self.model().rest_state(), &nodes, opt, seg, &self.evaluated_nodes(), &self.targets.jaw, offset == 0 && seg.warm_from == 0)
     }
 
     /// Solves a segment's next frame; `None` when it is done or stopped.

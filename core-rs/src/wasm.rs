@@ -67,6 +67,8 @@ pub struct Engine {
     part: Option<Part>,
     /// Parts solved by other workers, to stitch after this engine's own inversion.
     parts: Vec<Part>,
+    /// The recording's frame this engine's targets begin at (a segment worker's), for its part.
+    segment_offset: usize,
 }
 
 /// Correspondences as sent by the UI.
@@ -114,7 +116,7 @@ impl Engine {
         let cfg = ModelConfig::from_json(config_json).map_err(js)?;
         let study = Study::new(&cfg).map_err(js)?;
         let (ws, state) = (study.model().workspace(), study.model().rest_state());
-        Ok(Engine { study, ws, state, drive: (Vec::new(), Vec::new()), generic_view: false, segment: None, part: None, parts: Vec::new() })
+        Ok(Engine { study, ws, state, drive: (Vec::new(), Vec::new()), generic_view: false, segment: None, part: None, parts: Vec::new(), segment_offset: 0 })
     }
 
     /// The full default config as JSON (every parameter with its default value).
@@ -367,13 +369,38 @@ impl Engine {
     }
 
     /// Starts solving one segment here (a pool worker), with `startInversion`'s options; the study's
-    /// own inversion is left alone.
-    pub fn startSegment(&mut self, options_json: &str, warm_from: u32, start: u32, end: u32) -> Result<(), JsError> {
+    /// own inversion is left alone. The frames are the loaded targets'; `offset` is the recording's
+    /// frame the targets begin at (a worker loads only its segment's, see `segmentSourceJson`), and the
+    /// part's frames are numbered in the recording.
+    pub fn startSegment(&mut self, options_json: &str, warm_from: u32, start: u32, end: u32, offset: u32) -> Result<(), JsError> {
         let opt = InversionOptions::from_json(options_json).map_err(js)?;
         let seg = crate::inversion::segments::Segment { warm_from: warm_from as usize, start: start as usize, end: end as usize };
         self.part = None;
-        self.segment = Some(self.study.start_segment(&opt, seg).map_err(js)?);
+        self.segment = Some(self.study.start_segment_at(&opt, seg, offset as usize).map_err(js)?);
+        self.segment_offset = offset as usize;
         Ok(())
+    }
+
+    /// What a segment worker needs to solve a segment of this study without the recording: the model's
+    /// config (the talker's face when adapted), the marker names, the correspondences and the frame
+    /// rate, as JSON; the targets and jaw angles of its frames come from `targetsRange` and `jawSeries`.
+    pub fn segmentSourceJson(&self) -> Result<String, JsError> {
+        to_json(&serde_json::json!({
+            "config": &self.study.model().config,
+            "names": self.study.names(),
+            "correspondences": {"tracked": self.study.tracked(), "heldOut": self.study.held_out()},
+            "rate_hz": self.study.rate_hz(),
+        }))
+    }
+
+    /// The loaded targets of frames `from .. to` (model frame, metres), frames × markers × 3, NaN =
+    /// missing.
+    pub fn targetsRange(&self, from: u32, to: u32) -> Result<Vec<f64>, JsError> {
+        let (from, to) = (from as usize, to as usize);
+        if from >= to || to > self.study.frames() {
+            return Err(js(CoreError::arg("frames", format!("{from} … {to} is not a range of the {} frames loaded", self.study.frames()))));
+        }
+        Ok(self.study.targets()[from..to].iter().flat_map(|f| f.iter().flat_map(|p| p.to_array())).collect())
     }
 
     /// Solves the segment's next frame; its report as JSON (the frame numbered in the recording), or
@@ -393,8 +420,10 @@ impl Engine {
         if cancel {
             run.cancel();
         }
-        let part = self.part.insert(run.finish());
-        Ok(part.to_wire().0)
+        let mut part = run.finish();
+        // numbered in the recording (this engine's targets begin at `segment_offset`)
+        part.shift(self.segment_offset);
+        Ok(self.part.insert(part).to_wire().0)
     }
 
     /// The finished part's commands (kept frames × controls).

@@ -34,6 +34,12 @@ describe('Engine', () => {
     expect(pi.control_names).toEqual(['LLS', 'LAO+ZYG', 'DAO', 'DLI', 'MENT', 'OOS', 'OOI']);
     expect(p.eyes().length).toBe(0);
     p.free();
+    // the whole face with each side driven apart: every control split into _R and _L
+    const b = new Engine(Engine.configJsonFor('face-bilateral'));
+    const bi = JSON.parse(b.infoJson());
+    expect([bi.muscle_set, bi.muscles, bi.controls]).toEqual(['face-bilateral', 52, CONTROLS_OF['face-bilateral']]);
+    expect(bi.control_names.slice(0, 4)).toEqual(['LLS_R', 'LLS_L', 'LAO+ZYG_R', 'LAO+ZYG_L']);
+    b.free();
     expect(() => Engine.configJsonFor('nose')).toThrow(/not a muscle set/);
   });
 

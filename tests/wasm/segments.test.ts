@@ -28,7 +28,7 @@ describe('a parallel inversion in wasm', () => {
     for (let k = 0; k < 120; k++) expect(a.invertNextFrame()).not.toBe('null');
 
     const b = prepared();
-    b.startSegment('{}', 60, 120, 240);
+    b.startSegment('{}', 60, 120, 240, 0);
     const frames: number[] = [];
     for (;;) {
       const r = b.segmentStep();
@@ -43,6 +43,20 @@ describe('a parallel inversion in wasm', () => {
     const trail = new Float64Array(b.segmentPartTrail());
     expect(commands.length).toBe(120 * 20);
     expect(JSON.parse(json).frames.length).toBe(120);
+
+    // a worker that has only the segment's frames (as the browser's segment workers do): the model
+    // from the config, the targets and jaw angles of frames 60 … 239, numbered from there
+    const src = JSON.parse(a.segmentSourceJson());
+    const c = new Engine(JSON.stringify(src.config));
+    c.loadTrajectory(new Float64Array(a.targetsRange(60, 240)), JSON.stringify(src.names), src.rate_hz);
+    c.setJawSeries(new Float64Array(a.jawSeries()).slice(60, 240));
+    c.setCorrespondences(JSON.stringify(src.correspondences));
+    c.startSegment('{}', 0, 60, 180, 60);
+    while (c.segmentStep() !== 'null');
+    expect(c.finishSegment(false)).toBe(json);
+    expect(Array.from(c.segmentPartCommands())).toEqual(Array.from(commands));
+    expect(() => a.targetsRange(200, 300)).toThrow(/range/);
+    c.free();
 
     // tampered parts are refused by what is wrong
     expect(() => a.addSegmentPart(json, commands.subarray(0, 100), trail)).toThrow(/segment part.*command values/);
@@ -71,8 +85,8 @@ describe('a parallel inversion in wasm', () => {
 
   it('refuses segments that do not fit the recording', () => {
     const e = prepared();
-    expect(() => e.startSegment('{}', 100, 50, 240)).toThrow(/segment/);
-    expect(() => e.startSegment('{}', 0, 0, 500)).toThrow(/segment/);
+    expect(() => e.startSegment('{}', 100, 50, 240, 0)).toThrow(/segment/);
+    expect(() => e.startSegment('{}', 0, 0, 500, 0)).toThrow(/segment/);
     expect(() => e.segmentStep()).toThrow(/start a segment first/);
     expect(() => e.segmentPlanJson(0, 60)).toThrow(/segment/);
     e.free();

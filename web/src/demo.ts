@@ -23,7 +23,10 @@ const POSES: { label: string; needs: string | null; set: Record<string, number>;
 
 /** The tour's key poses for a model with these controls (commands in its order). */
 export function tourPoses(controls: string[]): KeyPose[] {
-  return POSES.filter((p) => p.needs === null || controls.includes(p.needs)).map((p) => ({ label: p.label, commands: controls.map((n) => p.set[n] ?? 0), jawDeg: p.jawDeg }));
+  // the bilateral set's halves (`LLS_R`, `LLS_L`) both take their muscle's command
+  const base = (n: string) => n.replace(/_[RL]$/, '');
+  const names = controls.map(base);
+  return POSES.filter((p) => p.needs === null || names.includes(p.needs)).map((p) => ({ label: p.label, commands: names.map((n) => p.set[n] ?? 0), jawDeg: p.jawDeg }));
 }
 
 /** The pose at time t (s) of a loop that spends `hold` seconds on each pose, blending linearly for `blend` s. */

@@ -12,7 +12,7 @@ use crate::error::{CoreError, Result};
 use serde::{Deserialize, Serialize};
 
 mod muscles;
-pub use muscles::{default_muscles, face_muscles, MuscleDef, MuscleKind, MuscleSet, FACE_EXTRA_CONTROLS, PAPER_CONTROLS};
+pub use muscles::{bilateral, default_muscles, face_muscles, MuscleDef, MuscleKind, MuscleSet, Side, FACE_EXTRA_CONTROLS, PAPER_CONTROLS};
 
 /// Most controls a config may have (the link and the snapshots store the count in a byte).
 pub const MAX_CONTROLS: usize = 64;
@@ -89,15 +89,12 @@ impl ModelConfig {
     pub fn set_muscles(&mut self, set: MuscleSet) {
         self.controls = set.controls();
         self.muscles = set.muscles();
-        self.eyes = match set {
-            MuscleSet::Paper => None,
-            MuscleSet::Face => Some(EyeConfig::default()),
-        };
+        self.eyes = set.has_eyes().then(EyeConfig::default);
     }
     /// The muscle set this config's controls, muscles and eyes are, if they are exactly one of the sets
     /// (a hand-made config is `None`).
     pub fn muscle_set(&self) -> Option<MuscleSet> {
-        [MuscleSet::Paper, MuscleSet::Face].into_iter().find(|s| self.controls == s.controls() && self.muscles == s.muscles() && self.eyes.is_some() == (*s == MuscleSet::Face))
+        [MuscleSet::Paper, MuscleSet::Face, MuscleSet::FaceBilateral].into_iter().find(|s| self.controls == s.controls() && self.muscles == s.muscles() && self.eyes.is_some() == s.has_eyes())
     }
 }
 

@@ -20,6 +20,11 @@ pub enum MuscleSet {
     Paper,
     /// The whole face (brows, eyelids, nose, cheeks and the paper's lower face).
     Face,
+    /// The whole face with the left and right muscles of every control driven apart: each control `N`
+    /// becomes `N_R` and `N_L` (the talker's right and left), 40 controls; with both halves equal it is
+    /// the whole face exactly (the same muscles in the same order).
+    #[serde(rename = "face-bilateral")]
+    FaceBilateral,
 }
 
 impl MuscleSet {
@@ -28,7 +33,8 @@ impl MuscleSet {
         match s.trim().to_ascii_lowercase().as_str() {
             "paper" => Ok(MuscleSet::Paper),
             "face" | "whole" | "whole-face" => Ok(MuscleSet::Face),
-            other => Err(CoreError::arg("muscles", format!("`{other}` is not a muscle set: paper or face"))),
+            "face-bilateral" | "bilateral" => Ok(MuscleSet::FaceBilateral),
+            other => Err(CoreError::arg("muscles", format!("`{other}` is not a muscle set: paper, face or face-bilateral"))),
         }
     }
     /// The name used in reports and links.
@@ -36,6 +42,7 @@ impl MuscleSet {
         match self {
             MuscleSet::Paper => "paper",
             MuscleSet::Face => "face",
+            MuscleSet::FaceBilateral => "face-bilateral",
         }
     }
     /// Its control names, in order.
@@ -43,6 +50,7 @@ impl MuscleSet {
         match self {
             MuscleSet::Paper => PAPER_CONTROLS.iter().map(|s| s.to_string()).collect(),
             MuscleSet::Face => PAPER_CONTROLS.iter().chain(FACE_EXTRA_CONTROLS.iter()).map(|s| s.to_string()).collect(),
+            MuscleSet::FaceBilateral => bilateral(&MuscleSet::Face.controls(), &[]).0,
         }
     }
     /// Its muscle definitions.
@@ -50,8 +58,41 @@ impl MuscleSet {
         match self {
             MuscleSet::Paper => default_muscles(),
             MuscleSet::Face => face_muscles(),
+            MuscleSet::FaceBilateral => bilateral(&MuscleSet::Face.controls(), &face_muscles()).1,
         }
     }
+    /// True for the sets with eyes (all but the paper's).
+    pub fn has_eyes(self) -> bool {
+        self != MuscleSet::Paper
+    }
+}
+
+/// A side of the face (the talker's).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Side {
+    /// The talker's right (x < 0 on the default face).
+    Right,
+    /// The talker's left.
+    Left,
+}
+
+/// Splits every control into its right and left halves: control `c` named `N` becomes `2c` (`N_R`) and
+/// `2c + 1` (`N_L`), and each muscle definition (a right and a left muscle) becomes one per side on its
+/// half, in the same order (so that equal halves drive exactly the symmetric model).
+pub fn bilateral(controls: &[String], muscles: &[MuscleDef]) -> (Vec<String>, Vec<MuscleDef>) {
+    let names = controls.iter().flat_map(|n| [format!("{n}_R"), format!("{n}_L")]).collect();
+    let defs = muscles
+        .iter()
+        .flat_map(|d| {
+            let sides = match d.side {
+                None => vec![Side::Right, Side::Left],
+                Some(s) => vec![s],
+            };
+            sides.into_iter().map(move |s| MuscleDef { control: 2 * d.control + usize::from(s == Side::Left), side: Some(s), ..d.clone() })
+        })
+        .collect();
+    (names, defs)
 }
 
 /// How a muscle acts.
@@ -103,6 +144,9 @@ pub struct MuscleDef {
     /// Default false.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub in_skin: bool,
+    /// Only the muscle of this side (the talker's `right` or `left`); absent: both, one per side.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub side: Option<Side>,
 }
 
 fn default_zone() -> f64 {
@@ -199,6 +243,7 @@ fn linear(name: &str, control: usize, origin: u32, insertion: u32, f_max_n: f64,
         protrusion: 0.0,
         anchored_ends: false,
         in_skin: false,
+        side: None,
     }
 }
 
@@ -216,5 +261,6 @@ fn sphincter(name: &str, control: usize, chain: &[u32], f_max_n: f64, zone_mm: f
         protrusion: 0.0,
         anchored_ends,
         in_skin: false,
+        side: None,
     }
 }

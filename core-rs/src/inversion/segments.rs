@@ -83,7 +83,7 @@ pub fn solve(model: &Model, start: &State, nodes: &[u32], targets: &[Vec<DVec3>]
     if seg.end > targets.len() {
         return Err(CoreError::arg("segment", format!("{seg:?} does not fit {} frames", targets.len())));
     }
-    let mut run = SegmentRun::new(model, start, nodes, opt, seg, keep, jaw)?;
+    let mut run = SegmentRun::new(model, start, nodes, opt, seg, keep, jaw, seg.warm_from == 0)?;
     while let Some(f) = run.next_frame() {
         if run.step(model, &targets[f], jaw[f])?.is_none() {
             break;
@@ -107,17 +107,18 @@ pub struct SegmentRun {
 }
 
 impl SegmentRun {
-    /// Starts the segment: from `start` (rest) for the first, else from rest settled at the jaw angle
-    /// of the warm-up's first frame (`jaw` holds every frame's).
-    pub fn new(model: &Model, start: &State, nodes: &[u32], opt: &InversionOptions, seg: Segment, keep: &[u32], jaw: &[f64]) -> Result<Self> {
+    /// Starts the segment: from `start` (rest) for the recording's `first` segment (as the sequential
+    /// run starts), else from rest settled at the jaw angle of the warm-up's first frame (`jaw` holds
+    /// every frame's).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(model: &Model, start: &State, nodes: &[u32], opt: &InversionOptions, seg: Segment, keep: &[u32], jaw: &[f64], first: bool) -> Result<Self> {
         if seg.warm_from > seg.start || seg.start >= seg.end || seg.end > jaw.len() {
             return Err(CoreError::arg("segment", format!("{seg:?} does not fit {} frames", jaw.len())));
         }
         if let Some(n) = keep.iter().find(|&&n| n as usize >= model.ns) {
             return Err(CoreError::arg("keep", format!("node {n} is not an epidermal node")));
         }
-        // the first segment starts as the sequential run does; a later one from rest settled at its jaw
-        let start = if seg.warm_from == 0 { start.clone() } else { settle(model, start, jaw[seg.warm_from])? };
+        let start = if first { start.clone() } else { settle(model, start, jaw[seg.warm_from])? };
         let inv = Inversion::new(model, &start, nodes, opt)?;
         Ok(SegmentRun { seg, inv, keep: keep.to_vec(), trail: Vec::with_capacity(seg.end - seg.start) })
     }
@@ -272,6 +273,14 @@ impl From<StopWire> for Stop {
 }
 
 impl Part {
+    /// Renumbers the part's frames by `by` (a part solved on targets that began at frame `by`).
+    pub fn shift(&mut self, by: usize) {
+        let s = &mut self.segment;
+        (s.warm_from, s.start, s.end) = (s.warm_from + by, s.start + by, s.end + by);
+        self.result.reports.iter_mut().for_each(|r| r.frame += by);
+        self.result.stopped = self.result.stopped.take().map(|x| x.offset(by, 0));
+    }
+
     /// The part as JSON, commands and trail (see [`PartWire`]).
     pub fn to_wire(&self) -> (String, Vec<f64>, Vec<f64>) {
         let r = &self.result;

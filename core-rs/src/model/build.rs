@@ -323,6 +323,10 @@ pub(super) fn muscles(cfg: &ModelConfig, base: &SurfaceMesh, rest: &[DVec3], ns:
     let mut muscles = Vec::new();
     for def in &cfg.muscles {
         for side in ["R", "L"] {
+            // a one-sided definition (the bilateral set) builds its side only
+            if def.side.is_some_and(|s| (s == crate::config::Side::Right) != (side == "R")) {
+                continue;
+            }
             let m = |idv: u32| if side == "R" { idv } else { mirror[idv as usize] };
             let r = def.zone_radius_mm / 1000.0;
             let (origin, zones) = match def.kind {

@@ -415,7 +415,8 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
         // not an error: the recording is prepared and the user assigns nodes by hand
         warnings.push("no marker lies within 10 mm of the model's moving skin after registration, so none is tracked yet: give correspondences by hand (in the app: pick a marker, then click the face; in the CLI: --track MARKER:NODE)".into());
     }
-    steps.push(format!("registered ({method}): scale {:.3} {:.3} {:.3}, RMS {:.2} mm", sim.d.x, sim.d.y, sim.d.z, rms_mm));
+    let fit = if rms_mm.is_finite() { format!("RMS {rms_mm:.2} mm") } else { "no marker corresponded".into() };
+    steps.push(format!("registered ({method}): scale {:.3} {:.3} {:.3}, {fit}", sim.d.x, sim.d.y, sim.d.z));
     let adapted = if o.adapt { Some(adapt::adaptation(model, &rest, &mut correspondences, o.adapt_smoothing_m)?) } else { None };
     let (data, hinge, jaw_sim) = match &adapted {
         None => (correspond::targets(model, &rs.data, nout, m, &rest, &sim, &correspondences), model.jaw.clone(), sim),

@@ -7,7 +7,7 @@
 // while streaming, so a deflate bomb stops early), MAX_FRAMES frames; every field is checked, and any
 // problem is a LinkError saying what is wrong.
 import { Inflate, deflateSync } from 'fflate';
-import { CONTROLS_OF, type MuscleSet } from '../worker/protocol';
+import { CONTROLS_OF, MUSCLE_SETS, type MuscleSet } from '../worker/protocol';
 
 export const LINK_VERSION = 1;
 export const MODEL_ID = 'facedyn-default-face';
@@ -189,13 +189,17 @@ function readHeader(hash: string): { head: Record<string, unknown>; r: Reader } 
   return { head, r };
 }
 
+/** A muscle set's name as the core writes it, or null. */
+function asMuscleSet(v: unknown): MuscleSet | null {
+  return typeof v === 'string' && (MUSCLE_SETS as readonly string[]).includes(v) ? (v as MuscleSet) : null;
+}
+
 /** The muscle set a link's header names (the paper's when it names none), read before the engine is
  * built so that the page builds the face the link needs once; null when the hash is not a readable
  * link (decodeStimulus then says why). */
 export function linkMuscles(hash: string): MuscleSet | null {
   try {
-    const set = readHeader(hash).head.muscles ?? 'paper';
-    return set === 'face' || set === 'paper' ? set : null;
+    return asMuscleSet(readHeader(hash).head.muscles ?? 'paper');
   } catch {
     return null;
   }
@@ -223,8 +227,8 @@ export function decodeStimulus(hash: string, expected: { modelVersion: string; r
   if (dotPx !== undefined && !(isNum(dotPx) && dotPx >= 1 && dotPx <= 20)) throw new LinkError(`the link's dot size ${String(dotPx)} is not between 1 and 20 px`);
   const dots = view?.dots;
   if (dots !== undefined && !(dots === 'lips' || dots === 'jaw' || dots === 'cheeks' || dots === 'brows')) throw new LinkError(`the link's dot region ${String(dots).slice(0, 20)} is not lips, jaw, cheeks or brows`);
-  const muscles = head.muscles ?? 'paper';
-  if (muscles !== 'paper' && muscles !== 'face') throw new LinkError(`the link's muscle set ${String(muscles).slice(0, 20)} is not face or paper`);
+  const muscles = asMuscleSet(head.muscles ?? 'paper');
+  if (!muscles) throw new LinkError(`the link's muscle set ${String(head.muscles).slice(0, 20)} is not ${MUSCLE_SETS.join(', ')}`);
   const nc = CONTROLS_OF[muscles];
   if (head.controls !== undefined && head.controls !== nc) throw new LinkError(`the link has ${String(head.controls).slice(0, 10)} controls; the ${muscles} muscle set has ${nc}`);
   const man = (head.manipulation ?? {}) as Record<string, unknown>;

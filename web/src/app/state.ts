@@ -1,11 +1,11 @@
-// The page's state, in one typed object that the panels share (none keeps its own copy). A step's
-// result is replaced when the step is redone; the panels clear what follows it.
+// The page's state, in one typed object that the panels share (none keeps its own copy): the results
+// of the steps live in the pipeline (`state/store.ts`; setting one clears the later ones), the rest here.
 import type { MusclePanel } from '../ui/muscle-panel';
-import type { InvertOptions, ModelInfo, Pair, Region } from '../worker/protocol';
+import type { InvertOptions, ModelInfo, Pair, Region, Role } from '../worker/protocol';
 import type { Stimulus } from './link';
 import { createPipeline } from '../state/store';
 
-export type Role = 'tracked' | 'held-out' | 'head' | 'unused';
+export type { Role };
 
 /** The imported recording (its bytes kept for persistence). */
 export interface Recording {

@@ -6,7 +6,7 @@ import type { MarkerView } from '../viewer/viewer';
 import type { Pair } from '../worker/protocol';
 import { el, fmt, table } from './dom';
 import { $, clearError, send, showError, status, viewer } from './page';
-import type { PrepReport } from './prepare';
+import type { PrepReport } from '../worker/protocol';
 import { setResultsEmpty } from './results';
 import { dropInversion } from './invert';
 

@@ -30,7 +30,14 @@ const TITLES: Record<string, string> = {
 };
 
 /** The upper face's controls (shown first, under their own heading). */
-const UPPER = new Set(['FROmed', 'FROlat', 'CORR+PROC', 'OOCo', 'OOCp', 'LPS', 'NAS', 'LLSAN']);
+const UPPER_NAMES = new Set(['FROmed', 'FROlat', 'CORR+PROC', 'OOCo', 'OOCp', 'LPS', 'NAS', 'LLSAN']);
+/** A control's muscle name without the side of the bilateral set (`LLS_R` → `LLS`). */
+const base = (n: string) => n.replace(/_[RL]$/, '');
+const UPPER = { has: (n: string) => UPPER_NAMES.has(base(n)) };
+const title = (n: string) => {
+  const t = TITLES[base(n)] ?? n;
+  return n.endsWith('_R') ? `${t} (the talker's right side)` : n.endsWith('_L') ? `${t} (the talker's left side)` : t;
+};
 
 export function createMusclePanel(host: HTMLElement, controlNames: string[], jawMaxDeg: number, onChange: () => void): MusclePanel {
   host.replaceChildren();
@@ -82,7 +89,7 @@ export function createMusclePanel(host: HTMLElement, controlNames: string[], jaw
     const name = controlNames[k];
     if (grouped && i === 0) heading('upper face');
     if (grouped && !UPPER.has(name) && (i === 0 || UPPER.has(controlNames[order[i - 1]]))) heading('lower face');
-    const r = row(name, TITLES[name] ?? name, 0, 1, 0.01, `ctl-${k}`);
+    const r = row(name, title(name), 0, 1, 0.01, `ctl-${k}`);
     inputs[k] = r.input;
     outputs[k] = r.out;
     bars[k] = r.fillBar;

@@ -1,6 +1,7 @@
 // 2 · Prepare: the form's options go to the core's preparation; its report (steps, head-fit residual,
 // jaw range, gaps, warnings) is shown and the prepared targets become what is inverted.
-import { S, store, type Role } from '../app/state';
+import { S, store } from '../app/state';
+import type { PrepReport } from '../worker/protocol';
 import { persist } from '../app/persist';
 import { createPlot, type Plot } from './plots';
 import { el, fmt } from './dom';
@@ -11,31 +12,6 @@ import { setResultsEmpty } from './results';
 import { stopTour } from './explorer';
 
 /** The core's preparation report (`Prepared::report_json`). */
-export interface PrepReport {
-  steps: string[];
-  warnings: string[];
-  frames: number;
-  rate_hz: number;
-  head_residual: { min: number; median: number; p95: number; max: number };
-  head_residual_mm_per_frame: (number | null)[];
-  jaw_deg: { min: number; median: number; p95: number; max: number };
-  gaps: { marker: string; first: number; length: number; filled: boolean }[];
-  registration: { method: string; scale: number[]; rms_mm: number };
-  correspondences: { marker: number; name: string; node: number; distance_mm: number; role: Role }[];
-  /** What the core chose (`data`: found in the recording; `options`: given; `none`). */
-  setup: {
-    head: string[];
-    head_from: string;
-    head_rigidity_mm: number | null;
-    rest_frame: number;
-    rest_from: string;
-    jaw: string[];
-    jaw_from: string;
-    landmarks: [string, number][];
-    landmarks_from: string;
-  };
-}
-
 const plots: { head: Plot | null } = { head: null };
 
 function prepareOptions(): Record<string, unknown> {

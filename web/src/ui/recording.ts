@@ -6,13 +6,14 @@ import { dl, el } from './dom';
 import { $, clearError, openSection, send, showError, status } from './page';
 import { clearAfterRecording, runPrepare } from './prepare';
 import { startDemo } from './explorer';
-import type { MuscleSet } from '../worker/protocol';
+import { MUSCLE_SETS, type MuscleSet } from '../worker/protocol';
 
 const MAX_FILE_BYTES = 512 * 1024 * 1024;
 
 /** The muscle set chosen for recordings (the demo always runs on the paper's). */
 export function chosenMuscles(): MuscleSet {
-  return ($('muscles') as HTMLSelectElement).value === 'paper' ? 'paper' : 'face';
+  const v = ($('muscles') as HTMLSelectElement).value;
+  return (MUSCLE_SETS as readonly string[]).includes(v) ? (v as MuscleSet) : 'face';
 }
 
 /** Sends a recording's bytes to the worker, on the chosen muscle set (the engine is rebuilt first when

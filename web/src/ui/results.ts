@@ -3,7 +3,7 @@
 // core's report), and the exports.
 import { S, store } from '../app/state';
 import { MODEL_ID } from '../app/link';
-import type { Event } from '../worker/protocol';
+import type { Event, Fit, InversionReport } from '../worker/protocol';
 import { download, el, fmt, table } from './dom';
 import { createPlot, controlColors, type Plot } from './plots';
 import { $, body, client, showError } from './page';
@@ -61,24 +61,9 @@ store.subscribe('stimulus', (v) => {
   if (!v) delete body.stimulus;
 });
 
-interface Fit {
-  marker: string;
-  node: number;
-  rho: number | null;
-  rms_mm: number | null;
-}
-interface Report {
-  table3: Record<string, number> | null;
-  tracked: Fit[];
-  held_out: Fit[];
-  mean_rho_tracked: number | null;
-  mean_rho_held_out: number | null;
-  table1: [string, number | null][] | null;
-}
-
 export function renderResults() {
   if (!S.result?.report) return;
-  const r = S.result.report as unknown as Report;
+  const r = S.result.report as unknown as InversionReport;
   const t3 = r.table3;
   const fits = (list: Fit[]) => table(['marker', 'node', 'ρ (eq. 7)', 'RMS mm'], list.map((f) => [f.marker, String(f.node), fmt(f.rho), fmt(f.rms_mm, 2)]));
   const parts: Node[] = [

@@ -56,12 +56,9 @@ interface Job {
   ownSnapshot?: Uint8Array;
 }
 let invertJob: Job | null = null;
-/** What the segment workers rebuild the study from: the recording imported, the preparation options
- * and the correspondences last set (null: the preparation's own), cleared when the engine's targets
- * change otherwise. */
-let source: { bytes: ArrayBuffer; format: string; rateHz: number } | null = null;
-let prepareJson: string | null = null;
-let correspondencesJson: string | null = null;
+/** True while the engine's targets are a prepared recording (a parallel run needs one; the demo and a
+ * stimulus are not). */
+let prepared = false;
 /** After a parallel run, the replay that fills playback's snapshots past the first segment, a little
  * per tick (a seek far ahead would otherwise re-simulate everything after it). */
 let fill: { frame: number; state: Uint8Array } | null = null;
@@ -244,10 +241,20 @@ function invertChunk(job: Job) {
  * has more than one core; the core worker keeps the first segment. */
 function startPool(job: Job, optionsJson: string, most = MAX_SEGMENTS) {
   const cores = Math.min(MAX_SEGMENTS, most, navigator.hardwareConcurrency || 1);
-  if (!engine || !info || !source || !prepareJson || cores < 2 || job.total < PARALLEL_MIN_FRAMES) return;
+  if (!engine || !info || !prepared || cores < 2 || job.total < PARALLEL_MIN_FRAMES) return;
   const plan = JSON.parse(engine.segmentPlanJson(cores, SEGMENT_OVERLAP)) as [number, number, number][];
   if (plan.length < 2) return;
-  const src = { muscles: info.muscle_set ?? 'face', ...source, prepareJson, correspondencesJson: correspondencesJson ?? '', optionsJson };
+  const s = JSON.parse(engine.segmentSourceJson()) as { config: unknown; names: string[]; correspondences: unknown; rate_hz: number };
+  const e = engine;
+  const src = {
+    configJson: JSON.stringify(s.config),
+    namesJson: JSON.stringify(s.names),
+    correspondencesJson: JSON.stringify(s.correspondences),
+    rateHz: s.rate_hz,
+    optionsJson,
+    targets: (from: number, to: number) => new Float64Array(e.targetsRange(from, to)),
+    jaw: new Float64Array(e.jawSeries()),
+  };
   job.pool = new SegmentPool(plan, src, (why) => poolFailed(job, why));
   job.ownEnd = plan[0][2];
 }
@@ -369,9 +376,7 @@ function build(muscles: MuscleSet) {
   dropJob();
   engine?.free();
   engine = next;
-  source = null;
-  prepareJson = null;
-  correspondencesJson = null;
+  prepared = false;
   fill = null;
   info = JSON.parse(engine.infoJson()) as ModelInfo;
   commands = new Float64Array(info.controls);
@@ -456,9 +461,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         if (!engine) throw new Error('the model is not ready yet');
         dropJob();
         const summaryJson = engine.importFile(new Uint8Array(msg.bytes), msg.format, msg.rateHz);
-        source = { bytes: msg.bytes, format: msg.format, rateHz: msg.rateHz };
-        prepareJson = null;
-        correspondencesJson = null;
+        prepared = false;
         post({ type: 'imported', summaryJson, name: msg.name });
         break;
       }
@@ -466,8 +469,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         if (!engine) throw new Error('the model is not ready yet');
         dropJob();
         const reportJson = engine.prepare(msg.optionsJson);
-        prepareJson = msg.optionsJson;
-        correspondencesJson = null;
+        prepared = true;
         const jaw = new Float64Array(engine.jawSeries());
         const markers = engine.markerCount();
         const t = new Float32Array(jaw.length * markers * 3);
@@ -481,7 +483,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         if (info?.muscle_set !== 'paper') build('paper');
         dropJob();
         const json = engine.loadExperiment1();
-        source = null;
+        prepared = false;
         const frames = JSON.parse(json).frames as number;
         const markers = engine.markerCount();
         const t = new Float32Array(frames * markers * 3);
@@ -491,9 +493,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
       }
       case 'setCorrespondences': {
         dropJob();
-        const json = JSON.stringify({ tracked: msg.tracked, heldOut: msg.heldOut });
-        engine?.setCorrespondences(json);
-        correspondencesJson = json;
+        engine?.setCorrespondences(JSON.stringify({ tracked: msg.tracked, heldOut: msg.heldOut }));
         break;
       }
       case 'invert': {

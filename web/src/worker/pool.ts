@@ -1,21 +1,22 @@
 // The segment workers of a parallel inversion (issue #14), as the core worker starts them: one per
-// later segment of the plan, each sent the same recording, preparation, correspondences and options;
-// their frames solved and their parts are collected here, and a failure ends the pool (the core
-// worker then goes on alone). See SegmentRequest in protocol.ts and segment.worker.ts.
-import type { MuscleSet, SegmentEvent, SegmentRequest } from './protocol';
+// later segment of the plan, each sent the model's config, the correspondences, the options and only
+// its segment's targets; their frames solved and their parts are collected here, and a failure ends
+// the pool (the core worker then goes on alone). See SegmentRequest in protocol.ts and segment.worker.ts.
+import type { SegmentEvent, SegmentRequest } from './protocol';
 
 export type Part = Extract<SegmentEvent, { type: 'part' }>;
 
-/** What every segment worker rebuilds the study from. */
+/** What every segment worker builds its study from (`Engine.segmentSourceJson`, the options), and
+ * where each segment's targets and jaw angles come from. */
 export interface Source {
-  muscles: MuscleSet;
-  bytes: ArrayBuffer;
-  format: string;
-  rateHz: number;
-  prepareJson: string;
-  /** '' keeps the preparation's */
+  configJson: string;
+  namesJson: string;
   correspondencesJson: string;
+  rateHz: number;
   optionsJson: string;
+  /** targets of frames from … to (f64, frames × markers × 3) */
+  targets(from: number, to: number): Float64Array;
+  jaw: Float64Array;
 }
 
 export class SegmentPool {
@@ -43,8 +44,9 @@ export class SegmentPool {
         } else this.fail(`${what}: ${m.message}`);
       };
       w.onerror = (ev) => this.fail(`${what}: ${ev.message || 'the segment worker failed to start'}`);
-      const req: SegmentRequest = { type: 'solve', ...src, bytes: src.bytes.slice(0), segment };
-      w.postMessage(req, [req.bytes]);
+      const [from, , to] = segment;
+      const req: SegmentRequest = { type: 'solve', configJson: src.configJson, namesJson: src.namesJson, correspondencesJson: src.correspondencesJson, rateHz: src.rateHz, optionsJson: src.optionsJson, segment, targets: src.targets(from, to), jaw: src.jaw.slice(from, to) };
+      w.postMessage(req, [req.targets.buffer, req.jaw.buffer]);
       this.workers.push(w);
     });
   }

@@ -33,11 +33,11 @@ export interface ModelInfo {
 }
 
 /** The muscle sets the core builds (`MuscleSet` in core-rs/src/config/muscles.rs). */
-export const MUSCLE_SETS = ['face', 'paper'] as const;
+export const MUSCLE_SETS = ['face', 'paper', 'face-bilateral'] as const;
 export type MuscleSet = (typeof MUSCLE_SETS)[number];
 /** Each set's control count (the core's `MuscleSet::controls`; tests/wasm/regions.test.ts checks them
  * against the engine): a link says its set, and its series count follows. */
-export const CONTROLS_OF: Record<MuscleSet, number> = { face: 20, paper: 7 };
+export const CONTROLS_OF: Record<MuscleSet, number> = { face: 20, paper: 7, 'face-bilateral': 40 };
 
 export interface InvertOptions {
   solver: 'gauss-newton' | 'powell';
@@ -89,11 +89,12 @@ export type Request = V &
   );
 
 /** A parallel inversion of a long recording (issue #14): the core worker solves the first segment and
- * hands each later one to a segment worker (`segment.worker.ts`), which rebuilds the same study from
- * the same bytes, options and correspondences (the preparation is deterministic) and solves it. */
+ * hands each later one to a segment worker (`segment.worker.ts`), which builds the same model from its
+ * config (`Engine.segmentSourceJson`: the talker's face when adapted), loads only its segment's targets
+ * (f64, as the core worker has them) and jaw angles, and solves it. `segment` is
+ * [warm_from, start, end] in the recording's frames; `targets` and `jaw` begin at warm_from. */
 export type SegmentRequest =
-  /** `correspondencesJson` '' keeps the preparation's */
-  | { type: 'solve'; muscles: MuscleSet; bytes: ArrayBuffer; format: string; rateHz: number; prepareJson: string; correspondencesJson: string; optionsJson: string; segment: [number, number, number] }
+  | { type: 'solve'; configJson: string; namesJson: string; correspondencesJson: string; rateHz: number; optionsJson: string; segment: [number, number, number]; targets: Float64Array; jaw: Float64Array }
   | { type: 'cancel' };
 export type SegmentEvent =
   | { type: 'progress'; solved: number }
@@ -109,6 +110,52 @@ export const SEGMENT_OVERLAP = 60;
 /** Segments of a parallel run: one per core, at most this many (each segment worker holds a copy of
  * the recording and its targets: ~70 MB for 10 minutes). */
 export const MAX_SEGMENTS = 4;
+
+/** A marker's role in the inversion. */
+export type Role = 'tracked' | 'held-out' | 'head' | 'unused';
+
+/** `Engine.prepare()`'s report (as far as the page reads it). */
+export interface PrepReport {
+  steps: string[];
+  warnings: string[];
+  frames: number;
+  rate_hz: number;
+  head_residual: { min: number; median: number; p95: number; max: number };
+  head_residual_mm_per_frame: (number | null)[];
+  jaw_deg: { min: number; median: number; p95: number; max: number };
+  gaps: { marker: string; first: number; length: number; filled: boolean }[];
+  registration: { method: string; scale: number[]; rms_mm: number };
+  correspondences: { marker: number; name: string; node: number; distance_mm: number; role: Role }[];
+  /** What the core chose (`data`: found in the recording; `options`: given; `none`). */
+  setup: {
+    head: string[];
+    head_from: string;
+    head_rigidity_mm: number | null;
+    rest_frame: number;
+    rest_from: string;
+    jaw: string[];
+    jaw_from: string;
+    landmarks: [string, number][];
+    landmarks_from: string;
+  };
+}
+
+/** One marker's fit in an inversion report. */
+export interface Fit {
+  marker: string;
+  node: number;
+  rho: number | null;
+  rms_mm: number | null;
+}
+/** `Engine.inversionReportJson()` (as far as the page reads it). */
+export interface InversionReport {
+  table3: Record<string, number> | null;
+  tracked: Fit[];
+  held_out: Fit[];
+  mean_rho_tracked: number | null;
+  mean_rho_held_out: number | null;
+  table1: [string, number | null][] | null;
+}
 
 /** Point-light regions (the dots shown in the point-light view). */
 export const REGIONS = ['lips', 'jaw', 'cheeks', 'brows'] as const;

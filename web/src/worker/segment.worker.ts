@@ -1,7 +1,7 @@
 // A segment worker of a parallel inversion (see SegmentRequest in protocol.ts): builds an engine on the
-// core worker's muscle set, imports and prepares the same recording with the same options, sets the
-// same correspondences, and solves one segment (its warm-up included) in chunks of ~100 ms, posting the
-// frames solved and reading Cancel between chunks; then posts the part and closes.
+// core worker's model config, loads its segment's targets and jaw angles with the same
+// correspondences, and solves the segment (its warm-up included) in chunks of ~100 ms, posting the
+// frames solved and reading Cancel between chunks; then posts the part (numbered in the recording).
 import init, { Engine } from '../core-pkg/facedyn_core.js';
 import type { SegmentEvent, SegmentRequest } from './protocol';
 
@@ -13,12 +13,14 @@ function post(e: SegmentEvent, transfer: Transferable[] = []) {
 
 async function solve(m: Extract<SegmentRequest, { type: 'solve' }>) {
   await init();
-  const e = new Engine(Engine.configJsonFor(m.muscles));
+  const e = new Engine(m.configJson);
+  const [off, start, end] = m.segment;
   try {
-    e.importFile(new Uint8Array(m.bytes), m.format, m.rateHz);
-    e.prepare(m.prepareJson);
-    if (m.correspondencesJson) e.setCorrespondences(m.correspondencesJson);
-    e.startSegment(m.optionsJson, m.segment[0], m.segment[1], m.segment[2]);
+    e.loadTrajectory(m.targets, m.namesJson, m.rateHz);
+    e.setJawSeries(m.jaw);
+    e.setCorrespondences(m.correspondencesJson);
+    // this engine's frames begin at the warm-up's first
+    e.startSegment(m.optionsJson, 0, start - off, end - off, off);
     let solved = 0;
     for (;;) {
       const t0 = performance.now();
@@ -30,7 +32,7 @@ async function solve(m: Extract<SegmentRequest, { type: 'solve' }>) {
           break;
         }
         // the frames kept (the warm-up's are not counted)
-        solved = Math.max(0, (JSON.parse(r) as { frame: number }).frame - m.segment[1] + 1);
+        solved = Math.max(0, (JSON.parse(r) as { frame: number }).frame - (start - off) + 1);
       }
       post({ type: 'progress', solved });
       if (over) break;

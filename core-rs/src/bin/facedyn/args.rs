@@ -22,11 +22,16 @@ pub struct Common {
     /// Model config (JSON; `{"version": 1}` is the default face).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Muscle set: `face` (the whole face: brows, eyelids, nose, cheeks and the lower face) or `paper`
-    /// (exactly the paper's 16 muscles on 7 controls). Replaces the config's controls and muscles.
+    /// Muscle set: `face` (the whole face: brows, eyelids, nose, cheeks and the lower face), `paper`
+    /// (exactly the paper's 16 muscles on 7 controls) or `face-bilateral` (the whole face, each control
+    /// split into its right and left halves: 40). Replaces the config's controls and muscles.
     /// Default: the config's (the default face's).
     #[arg(long, value_name = "SET")]
     pub muscles: Option<String>,
+    /// `bilateral`: the left and right muscles of every control driven apart (`_R` / `_L`; with the
+    /// whole face, the same as `--muscles face-bilateral`); `symmetric` (default): one command for both.
+    #[arg(long, value_name = "bilateral|symmetric", value_parser = ["bilateral", "symmetric"])]
+    pub controls: Option<String>,
 }
 
 /// How a marker file is read.

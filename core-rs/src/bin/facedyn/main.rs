@@ -40,6 +40,15 @@ pub fn load_config(c: &Common) -> Result<ModelConfig, Fail> {
         let set = facedyn_core::MuscleSet::parse(m).map_err(|e| format!("--muscles: {e}"))?;
         cfg.set_muscles(set);
     }
+    if c.controls.as_deref() == Some("bilateral") {
+        if cfg.muscles.iter().any(|d| d.side.is_some()) {
+            return Err("--controls bilateral: the muscles are already one-sided".into());
+        }
+        // any config's controls split into their right and left halves (the whole face's is the
+        // `face-bilateral` set, which links and the page know)
+        let (controls, muscles) = facedyn_core::config::bilateral(&cfg.controls, &cfg.muscles);
+        (cfg.controls, cfg.muscles) = (controls, muscles);
+    }
     Ok(cfg)
 }
 
