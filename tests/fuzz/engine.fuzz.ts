@@ -99,6 +99,20 @@ describe('fuzz', () => {
       ['writeTargetsF32', () => e.writeTargetsF32(new Float32Array(r.int(100)))],
       ['writeInversionPositions', () => e.writeInversionPositions(new Float32Array(3 * 468))],
       ['reset', () => e.reset()],
+      // the parallel inversion's pieces: plans, segments, parts (mutated or not), stitching
+      ['segmentPlanJson', () => e.segmentPlanJson(r.pick([0, 1, 2, 4, 1e9]), r.pick([0, 10, 60, 1e9]))],
+      ['startSegment', () => e.startSegment(r.pick(json), r.int(30), r.int(40), r.int(60), r.pick([0, 0, 5, 1e9]))],
+      ['segmentStep', () => e.segmentStep()],
+      ['finishSegment', () => e.finishSegment(r.next() < 0.3)],
+      ['addSegmentPart', () => {
+        const json = r.next() < 0.5 ? e.finishSegment(false) : r.pick(['{}', '{"warm_from":0,"start":0,"end":1,"evals":0,"frames":[],"stopped":null}', 'x']);
+        const c = new Float64Array(e.segmentPartCommands());
+        const t = new Float64Array(e.segmentPartTrail());
+        return e.addSegmentPart(r.next() < 0.3 ? new TextDecoder().decode(mutate(r, new TextEncoder().encode(json))) : json, r.next() < 0.3 ? arr(c.length + 1) : c, t);
+      }],
+      ['stitchSegments', () => e.stitchSegments()],
+      ['segmentSourceJson', () => e.segmentSourceJson()],
+      ['targetsRange', () => e.targetsRange(r.int(50), r.int(60))],
     ];
     const t0 = Date.now();
     let n = 0;
