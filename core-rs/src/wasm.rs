@@ -413,6 +413,14 @@ impl Engine {
         }
     }
 
+    /// The running segment's state after its last solved frame, in `snapshot`'s format (playback can
+    /// seek from it at once after a parallel run; it is the segment's own state, within hundredths of
+    /// a mm of the stitched commands' replay from rest once the warm-up has passed).
+    pub fn segmentSnapshot(&self) -> Result<Vec<u8>, JsError> {
+        let run = self.segment.as_ref().ok_or_else(|| js(CoreError::arg("segment", "start a segment first")))?;
+        Ok(crate::snapshot::encode(run.state()))
+    }
+
     /// Ends the segment (cancelled when `cancel`) and returns its part's JSON; its commands and trail
     /// are then `segmentPartCommands` and `segmentPartTrail`.
     pub fn finishSegment(&mut self, cancel: bool) -> Result<String, JsError> {

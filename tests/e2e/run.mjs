@@ -434,7 +434,7 @@ try {
     await ctx3.close();
   });
 
-  await check('another lab\'s take (markers M01…M41, Z up, turned and moved, 1300 frames) prepares with no hand work and inverts in segments at once on every core', async () => {
+  await check('another lab\'s take (markers M01…M41, Z up, the head swaying, the mouth open in frame 0, 1300 frames) prepares with no hand work and inverts in segments at once on every core', async () => {
     const ctx6 = await browser.newContext({ viewport: { width: 1000, height: 700 } });
     const p6 = await ctx6.newPage();
     p6.on('pageerror', (e) => problems.push(`page error (foreign take): ${e.message}`));
@@ -443,7 +443,7 @@ try {
     await p6.waitForFunction(() => Number(document.body.dataset.progressDone ?? 0) > 3, null, { timeout: 60000 });
     const frames = 1300;
     const path = `${os.tmpdir()}/facedyn-e2e-foreign-${frames}.trc`;
-    writeFileSync(path, longTrc(sharedDir, frames, { foreign: true }));
+    writeFileSync(path, longTrc(sharedDir, frames, { foreign: true, moving: true }));
     await p6.setInputFiles('#file', path);
     await p6.waitForFunction((n) => Number(document.body.dataset.prepared ?? 0) === n, frames, { timeout: 60000 });
     const names = await p6.$$eval('#corr tbody tr td:first-child', (s) => s.map((x) => x.textContent));

@@ -123,6 +123,11 @@ impl SegmentRun {
         Ok(SegmentRun { seg, inv, keep: keep.to_vec(), trail: Vec::with_capacity(seg.end - seg.start) })
     }
 
+    /// The state after the last frame solved.
+    pub fn state(&self) -> &State {
+        self.inv.state()
+    }
+
     /// The segment.
     pub fn segment(&self) -> Segment {
         self.seg

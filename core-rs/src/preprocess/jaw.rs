@@ -45,15 +45,18 @@ pub fn angles(hinge: &Jaw, data: &[f64], frames: usize, m: usize, ids: &[usize],
     }
     let max_step = hinge.max_speed / rate_hz;
     let mut fast = 0;
-    for f in 1..frames {
-        let dlt = jaw[f] - jaw[f - 1];
+    // from the model's rest (jaw at 0) on: a take that starts with the mouth open reaches its opening
+    // over its first frames at the speed limit rather than in one frame (which the model refuses)
+    for f in 0..frames {
+        let prev = if f == 0 { 0.0 } else { jaw[f - 1] };
+        let dlt = jaw[f] - prev;
         if dlt.abs() > max_step {
             fast += 1;
-            jaw[f] = jaw[f - 1] + dlt.signum() * max_step;
+            jaw[f] = prev + dlt.signum() * max_step;
         }
     }
     if fast > 0 {
-        warnings.push(format!("jaw faster than {:.0}°/s in {fast} frames: slew-limited", hinge.max_speed.to_degrees()));
+        warnings.push(format!("jaw faster than {:.0}°/s in {fast} frames (from rest at the first frame): slew-limited", hinge.max_speed.to_degrees()));
     }
     jaw
 }

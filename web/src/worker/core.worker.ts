@@ -5,9 +5,10 @@
 // - playback: re-simulates the solved commands (× a command scale) from rest. Only commands, jaw angles
 //   and a state snapshot every SNAP_EVERY frames are kept — never every vertex of every frame — and a
 //   seek restores the nearest snapshot and steps forward (the simulation is deterministic, so the
-//   result is bit-identical to stepping from rest).
+//   result is bit-identical to stepping from rest; after a parallel run, past the first segment, the
+//   segments' own states serve until the exact replay, filled a little per tick, replaces them).
 import init, { Engine } from '../core-pkg/facedyn_core.js';
-import { MAX_SEGMENTS, PARALLEL_MIN_FRAMES, PROTOCOL_VERSION, REGIONS, SEGMENT_OVERLAP, allFinite, type Event, type FrameReport, type ModelInfo, type MuscleSet, type Region, type Request } from './protocol';
+import { MAX_SEGMENTS, PARALLEL_MIN_FRAMES, PROTOCOL_VERSION, REGIONS, SEGMENT_OVERLAP, SNAP_EVERY, allFinite, type Event, type FrameReport, type ModelInfo, type MuscleSet, type Region, type Request } from './protocol';
 import { SegmentPool } from './pool';
 
 let engine: Engine | null = null;
@@ -18,7 +19,6 @@ let jawNow = 0; // the jaw the simulation is given, slewed toward the target
 /** The UI's jaw slider is slewed at 180°/s: a slider jump is not a physiological jaw movement, and the
  * model refuses rotations faster than its jaw.max_speed_deg_per_s (240°/s by default). */
 const JAW_SLEW_RAD_PER_S = (180 * Math.PI) / 180;
-const SNAP_EVERY = 120;
 let running = true;
 let owed: { frame: number; ms: number } | null = null;
 let mode: 'explore' | 'invert' | 'playback' = 'explore';
@@ -298,7 +298,11 @@ function stitch(job: Job) {
     return;
   }
   finishInversion(null);
-  if (ownSnapshot && commandScale === 1 && frameCount() > own) fill = { frame: own - 1, state: ownSnapshot };
+  if (commandScale !== 1) return;
+  // seeks past the first segment start at once from the segments' own states (within hundredths of a
+  // mm of the replay); the exact replay from the first segment's end replaces them as it goes
+  for (const p of parts) for (const s of p!.snapshots) if (!snapshots.has(s.frame)) snapshots.set(s.frame, s.state);
+  if (ownSnapshot && frameCount() > own) fill = { frame: own - 1, state: ownSnapshot };
 }
 
 /** Replays up to `budgetMs` of the frames past the snapshots a parallel run left, keeping a snapshot
@@ -316,7 +320,7 @@ function fillSnapshots(budgetMs: number) {
   while (f + 1 < frameCount() && performance.now() - t0 < budgetMs) {
     f++;
     engine.stepFrame(scaledCommands(f), playJaw[f]);
-    if ((f + 1) % SNAP_EVERY === 0 && !snapshots.has(f)) snapshots.set(f, engine.snapshot());
+    if ((f + 1) % SNAP_EVERY === 0) snapshots.set(f, engine.snapshot());
   }
   fill = f + 1 < frameCount() ? { frame: f, state: engine.snapshot() } : null;
   engine.restore(keep);

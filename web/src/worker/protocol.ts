@@ -98,10 +98,13 @@ export type SegmentRequest =
   | { type: 'cancel' };
 export type SegmentEvent =
   | { type: 'progress'; solved: number }
-  /** the part as `Engine.finishSegment` gives it: JSON, commands and trail */
-  | { type: 'part'; json: string; commands: Float64Array; trail: Float64Array }
+  /** the part as `Engine.finishSegment` gives it: JSON, commands and trail; and the segment's own
+   * states every SNAP_EVERY frames (playback seeks from them until the exact replay replaces them) */
+  | { type: 'part'; json: string; commands: Float64Array; trail: Float64Array; snapshots: { frame: number; state: Uint8Array }[] }
   | { type: 'error'; message: string };
 
+/** Playback keeps the state after every SNAP_EVERY-th frame (frame k with k + 1 a multiple of it). */
+export const SNAP_EVERY = 120;
 /** Recordings shorter than this are inverted by the core worker alone (a segment's warm-up of 60
  * frames would cost more than the parallel part gains). */
 export const PARALLEL_MIN_FRAMES = 1200;

@@ -3,7 +3,7 @@
 // correspondences, and solves the segment (its warm-up included) in chunks of ~100 ms, posting the
 // frames solved and reading Cancel between chunks; then posts the part (numbered in the recording).
 import init, { Engine } from '../core-pkg/facedyn_core.js';
-import type { SegmentEvent, SegmentRequest } from './protocol';
+import { SNAP_EVERY, type SegmentEvent, type SegmentRequest } from './protocol';
 
 let cancelled = false;
 
@@ -22,6 +22,7 @@ async function solve(m: Extract<SegmentRequest, { type: 'solve' }>) {
     // this engine's frames begin at the warm-up's first
     e.startSegment(m.optionsJson, 0, start - off, end - off, off);
     let solved = 0;
+    const snapshots: { frame: number; state: Uint8Array }[] = [];
     for (;;) {
       const t0 = performance.now();
       let over = false;
@@ -32,7 +33,10 @@ async function solve(m: Extract<SegmentRequest, { type: 'solve' }>) {
           break;
         }
         // the frames kept (the warm-up's are not counted)
-        solved = Math.max(0, (JSON.parse(r) as { frame: number }).frame - (start - off) + 1);
+        const local = (JSON.parse(r) as { frame: number }).frame;
+        solved = Math.max(0, local - (start - off) + 1);
+        const f = local + off;
+        if (f >= start && (f + 1) % SNAP_EVERY === 0) snapshots.push({ frame: f, state: e.segmentSnapshot() });
       }
       post({ type: 'progress', solved });
       if (over) break;
@@ -42,7 +46,7 @@ async function solve(m: Extract<SegmentRequest, { type: 'solve' }>) {
     const json = e.finishSegment(cancelled);
     const commands = new Float64Array(e.segmentPartCommands());
     const trail = new Float64Array(e.segmentPartTrail());
-    post({ type: 'part', json, commands, trail }, [commands.buffer, trail.buffer]);
+    post({ type: 'part', json, commands, trail, snapshots }, [commands.buffer, trail.buffer, ...snapshots.map((s) => s.state.buffer)]);
   } finally {
     e.free();
   }
