@@ -431,7 +431,7 @@ impl Engine {
         let mut part = run.finish();
         // numbered in the recording (this engine's targets begin at `segment_offset`)
         part.shift(self.segment_offset);
-        Ok(self.part.insert(part).to_wire().0)
+        Ok(self.part.insert(part).wire_json())
     }
 
     /// The finished part's commands (kept frames × controls).

@@ -74,28 +74,6 @@ pub struct Part {
     pub inversion: Option<Inversion>,
 }
 
-/// Inverts one segment: `targets[f]` holds the tracked nodes' markers of frame f (NaN = missing) and
-/// `jaw[f]` its jaw angle (rad), for every frame of the recording (only the segment's frames are read).
-/// `keep` are the nodes whose positions the trail records. `progress(frames)` is called after each
-/// solved frame (warm-up included) and may return false to cancel.
-#[allow(clippy::too_many_arguments)]
-pub fn solve(model: &Model, start: &State, nodes: &[u32], targets: &[Vec<DVec3>], jaw: &[f64], opt: &InversionOptions, seg: Segment, keep: &[u32], progress: &mut dyn FnMut(usize) -> bool) -> Result<Part> {
-    if seg.end > targets.len() {
-        return Err(CoreError::arg("segment", format!("{seg:?} does not fit {} frames", targets.len())));
-    }
-    let mut run = SegmentRun::new(model, start, nodes, opt, seg, keep, jaw, seg.warm_from == 0)?;
-    while let Some(f) = run.next_frame() {
-        if run.step(model, &targets[f], jaw[f])?.is_none() {
-            break;
-        }
-        if !progress(1) {
-            run.cancel();
-            break;
-        }
-    }
-    Ok(run.finish())
-}
-
 /// A segment being solved one frame per call (so that a browser worker can report progress and be
 /// cancelled between frames).
 #[derive(Debug, Clone)]
@@ -126,11 +104,6 @@ impl SegmentRun {
     /// The state after the last frame solved.
     pub fn state(&self) -> &State {
         self.inv.state()
-    }
-
-    /// The segment.
-    pub fn segment(&self) -> Segment {
-        self.seg
     }
 
     /// The recording's frame solved next; `None` once the segment is done or stopped.
@@ -286,8 +259,8 @@ impl Part {
         self.result.stopped = self.result.stopped.take().map(|x| x.offset(by, 0));
     }
 
-    /// The part as JSON, commands and trail (see [`PartWire`]).
-    pub fn to_wire(&self) -> (String, Vec<f64>, Vec<f64>) {
+    /// The part's JSON (see [`PartWire`]; its commands and trail cross beside it as flat arrays).
+    pub fn wire_json(&self) -> String {
         let r = &self.result;
         let w = PartWire {
             warm_from: self.segment.warm_from,
@@ -297,13 +270,11 @@ impl Part {
             frames: r.reports.iter().map(|x| (x.rms_mm, x.evals, x.iters, x.termination)).collect(),
             stopped: r.stopped.as_ref().map(StopWire::from),
         };
-        let json = serde_json::to_string(&w).unwrap_or_default();
-        let trail = self.trail.iter().flatten().flat_map(|p| p.to_array()).collect();
-        (json, r.commands.iter().flatten().copied().collect(), trail)
+        serde_json::to_string(&w).unwrap_or_default()
     }
 
-    /// A part from [`Part::to_wire`]'s three pieces, checked against the controls `nc` and the trail's
-    /// `keep` nodes per frame.
+    /// A part from its JSON ([`Part::wire_json`]), commands (kept frames × `nc` controls) and trail
+    /// (kept frames × `keep` nodes × 3), checked against both.
     pub fn from_wire(json: &str, commands: &[f64], trail: &[f64], nc: usize, keep: usize) -> Result<Part> {
         let w: PartWire = serde_json::from_str(json).map_err(|e| CoreError::Decode { what: "segment part".into(), reason: e.to_string() })?;
         let n = w.frames.len();

@@ -7,7 +7,6 @@ import type { Pair } from '../worker/protocol';
 import { el, fmt, table } from './dom';
 import { $, clearError, send, showError, status, viewer } from './page';
 import type { PrepReport } from '../worker/protocol';
-import { setResultsEmpty } from './results';
 import { dropInversion } from './invert';
 
 /** The tracked and held-out (marker, node) pairs. */
@@ -51,7 +50,6 @@ function correspondencesChanged() {
   send({ type: 'setCorrespondences', ...p });
   dropInversion();
   store.set('correspondences', p);
-  setResultsEmpty();
   renderCorrespondences();
   viewer.setMarkers(markerViews(Math.max(0, S.showFrame)));
   persist('prepared');

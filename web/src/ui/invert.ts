@@ -27,10 +27,8 @@ export function dropInversion() {
   S.run = 0;
   S.inverting = false;
   S.result = null;
+  // (setting the inversion to null clears its figures from the page and the dataset: results.ts)
   ($('cancel') as HTMLButtonElement).disabled = true;
-  delete body.invertDone;
-  delete body.progressDone;
-  delete body.invertWorkers;
   $('progress-text').textContent = '';
   ($('progress') as HTMLProgressElement).value = 0;
 }

@@ -8,7 +8,6 @@ import { el, fmt } from './dom';
 import { $, body, clearError, num, openSection, send, showError, status, viewer } from './page';
 import { applyCorrespondences, markerViews, renderCorrespondences } from './correspondences';
 import { dropInversion, startInversion } from './invert';
-import { setResultsEmpty } from './results';
 import { stopTour } from './explorer';
 
 /** The core's preparation report (`Prepared::report_json`). */
@@ -92,7 +91,6 @@ export function onPrepared(reportJson: string, targets: Float32Array, markers: n
   renderCorrespondences();
   openSection('sec-corr');
   openSection('sec-invert');
-  setResultsEmpty();
   ($('invert') as HTMLButtonElement).disabled = false;
   const nTracked = S.roles.filter((x) => x === 'tracked').length;
   status.textContent = nTracked > 0 ? `prepared: ${nFrames} frames, ${nTracked} tracked markers — press Invert` : `prepared: ${nFrames} frames; no marker is tracked yet — pick a marker in the table, then click the face`;
@@ -131,8 +129,8 @@ export function clearAfterRecording() {
   viewer.setMarkers([]);
   $('prepare-report').replaceChildren(el('p', { class: 'hint' }, 'preparing…'));
   $('corr').replaceChildren(el('p', { class: 'hint' }, 'The correspondences appear once the recording is prepared.'));
-  setResultsEmpty();
-  for (const k of ['prepared', 'invertDone', 'invertFps', 'rmsMedian', 'meanRhoHeldOut', 'progressDone', 'invertWorkers', 'playFrame']) delete body[k];
+  // the preparation's and the inversion's figures went with them (their subscriptions); not the frame shown
+  delete body.playFrame;
   ($('invert') as HTMLButtonElement).disabled = true;
 }
 

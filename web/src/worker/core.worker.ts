@@ -182,7 +182,7 @@ function invertChunk(job: Job) {
   if (!engine || invertJob !== job) return;
   if (job.cancelled) {
     stopPool(job);
-    return finishInversion(`cancelled after ${engine.inversionCommands().length / nc()} frames`);
+    return finishInversion(`cancelled after ${job.own} frames`);
   }
   const t0 = performance.now();
   let last: FrameReport | null = null;

@@ -22,18 +22,19 @@ async function solve(m: Extract<SegmentRequest, { type: 'solve' }>) {
     // this engine's frames begin at the warm-up's first
     e.startSegment(m.optionsJson, 0, start - off, end - off, off);
     let solved = 0;
+    // the engine's frames begin at the warm-up's first: the n-th step solves local frame n − 1
+    let local = -1;
     const snapshots: { frame: number; state: Uint8Array }[] = [];
     for (;;) {
       const t0 = performance.now();
       let over = false;
       while (performance.now() - t0 < 100) {
-        const r = cancelled ? 'null' : e.segmentStep();
-        if (r === 'null') {
+        if (cancelled || e.segmentStep() === 'null') {
           over = true;
           break;
         }
+        local++;
         // the frames kept (the warm-up's are not counted)
-        const local = (JSON.parse(r) as { frame: number }).frame;
         solved = Math.max(0, local - (start - off) + 1);
         const f = local + off;
         if (f >= start && (f + 1) % SNAP_EVERY === 0) snapshots.push({ frame: f, state: e.segmentSnapshot() });
