@@ -67,9 +67,16 @@ const inv = JSON.parse(execFileSync(bin, ['bench-inversion'], { encoding: 'utf8'
 const inversion = {};
 for (const solver of ['gauss-newton', 'powell']) {
   const n = inv[solver];
-  const t0 = performance.now();
   const w = JSON.parse(Engine.experiment1Json(solver, 'bounds'));
-  const wms = (performance.now() - t0) / Math.max(1, w.frames);
+  // the inversion alone, as natively: the frame loop on Experiment 1's targets
+  const e = new Engine(Engine.configJsonFor('paper'));
+  e.loadExperiment1();
+  e.startInversion(Engine.paperInversionOptionsJson(solver, 'bounds'));
+  let solved = 0;
+  const t0 = performance.now();
+  while (e.invertNextFrame() !== 'null') solved++;
+  const wms = (performance.now() - t0) / Math.max(1, solved);
+  e.free();
   inversion[solver] = {
     native: { evals_per_frame: +n.evals_per_frame.toFixed(2), ms_per_frame: +n.ms_per_frame.toFixed(3), over_forward: +n.over_forward.toFixed(2), rms_median_mm: +n.rms_median_mm.toPrecision(3) },
     wasm: { evals_per_frame: +w.evals_per_frame.toFixed(2), ms_per_frame: +wms.toFixed(3), over_forward: +(wms / wasmMs).toFixed(2), rms_median_mm: +w.table3.median.toPrecision(3) },

@@ -233,6 +233,13 @@ impl Engine {
         to_json(&crate::experiment::experiment1(&opt).map_err(js)?)
     }
 
+    /// The paper's cost for a solver and constraint as `InversionOptions` JSON (what Experiment 1 runs:
+    /// no regularisation), for `startInversion` on `loadExperiment1`'s targets.
+    pub fn paperInversionOptionsJson(solver: &str, constraint: &str) -> Result<String, JsError> {
+        use crate::inversion::track::{Constraint, Solver};
+        to_json(&InversionOptions::new(Solver::parse(solver).map_err(js)?, Constraint::parse(constraint).map_err(js)?))
+    }
+
     /// Loads a marker trajectory already in the model's frame: `data` is frames × markers × 3 (metres;
     /// NaN = missing), `names_json` a JSON array of marker names, `rate_hz` the frame rate (it must be the
     /// model's, see `infoJson().frame_rate_hz`). Clears correspondences and any inversion.

@@ -14,6 +14,21 @@ fn experiment1_with_gauss_newton_reaches_the_targets() {
 }
 
 #[test]
+fn the_predicted_decrease_stop_saves_evaluations_at_the_same_fit() {
+    // Gauss-Newton's stop on a step the linear model says gains < 1 % (on by default for the paper's
+    // cost): fewer simulations per frame than running every frame to stagnation, the fit unchanged
+    let on = InversionOptions::new(Solver::GaussNewton, Constraint::Bounds);
+    assert_eq!(on.min_predicted_decrease, 0.01);
+    let off = InversionOptions { min_predicted_decrease: 0.0, ..on.clone() };
+    let (a, b) = (experiment1(&on).unwrap(), experiment1(&off).unwrap());
+    assert!(a.evals_per_frame <= 5.0 && a.evals_per_frame < 0.8 * b.evals_per_frame, "{} vs {} evaluations per frame", a.evals_per_frame, b.evals_per_frame);
+    assert!(a.table2.mean_tracked >= 0.99 && a.table2.mean_held_out >= 0.99, "{:?}", a.table2.mean_tracked);
+    assert!(a.table3.median <= 0.001 && a.table3.max <= 0.3, "RMS median {} max {} mm", a.table3.median, a.table3.max);
+    assert!(InversionOptions::from_json(r#"{"min_predicted_decrease":0.6}"#).unwrap_err().to_string().contains("options.min_predicted_decrease"));
+    assert_eq!(InversionOptions::default().min_predicted_decrease, 0.0, "off for recordings");
+}
+
+#[test]
 fn a_diverging_inversion_stops_with_a_report_and_no_nan() {
     // targets 4 cm in front of the face cannot be reached: the unconstrained commands run away
     let model = Model::new(&ModelConfig::default()).unwrap();

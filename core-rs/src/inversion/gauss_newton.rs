@@ -24,11 +24,15 @@ pub struct GaussNewtonOptions {
     pub rejects_before_refresh: usize,
     /// Forward-difference step (variable units). The face's commands use 1e-3.
     pub fd_step: f64,
+    /// Stop (converged) before evaluating a step whose predicted relative decrease of the cost, by the
+    /// linear model |r + J δ|², is below this — from the second iteration on (the first step of a call is
+    /// always tried: a Jacobian carried from the last call may be stale). 0 = off.
+    pub min_predicted_decrease: f64,
 }
 
 impl Default for GaussNewtonOptions {
     fn default() -> Self {
-        GaussNewtonOptions { bounds: None, tol_cost: 0.0, tol_rows: usize::MAX, broyden_on_reject: true, rejects_before_refresh: 4, fd_step: 1e-3 }
+        GaussNewtonOptions { bounds: None, tol_cost: 0.0, tol_rows: usize::MAX, broyden_on_reject: true, rejects_before_refresh: 4, fd_step: 1e-3, min_predicted_decrease: 0.0 }
     }
 }
 
@@ -156,7 +160,8 @@ fn step(j: &[f64], r: &[f64], x: &[f64], lambda: f64, bounds: Option<(f64, f64)>
 /// Minimises Σ r(x)² from `x0` (inside the box) whose residuals `r0` were just evaluated by `pb` (and
 /// accepted). `jac` is the Jacobian carried from the last call (recomputed when absent or of another
 /// size) and is left current for the next. Stops on the problem's budget (checked before each
-/// iteration), a relative decrease below 1e-3, a negligible step, or damping past 1e6.
+/// iteration), a relative decrease below 1e-3, a predicted one below `min_predicted_decrease`, a
+/// negligible step, or damping past 1e6.
 pub fn gauss_newton<P: Residuals>(pb: &mut Problem<P>, x0: Vec<f64>, r0: Vec<f64>, jac: &mut Option<Vec<f64>>, opt: &GaussNewtonOptions) -> GaussNewtonResult {
     let n = x0.len();
     let clamp = |v: f64| match opt.bounds {
@@ -191,6 +196,13 @@ pub fn gauss_newton<P: Residuals>(pb: &mut Problem<P>, x0: Vec<f64>, r0: Vec<f64
         let dn = dx.iter().map(|v| v * v).sum::<f64>();
         if dn < 1e-24 {
             break Termination::SmallStep;
+        }
+        if opt.min_predicted_decrease > 0.0 && iters > 1 {
+            // the step the linear model says is not worth a simulation
+            let pred: f64 = (0..m).map(|i| (r[i] + (0..n).map(|c| j[i * n + c] * dx[c]).sum::<f64>()).powi(2)).sum();
+            if (cost - pred) / cost < opt.min_predicted_decrease {
+                break Termination::Converged;
+            }
         }
         let ok = pb.residuals(&xn, &mut rn) && rn.len() == m;
         let cn = if ok { rn.iter().map(|v| v * v).sum::<f64>() } else { f64::INFINITY };

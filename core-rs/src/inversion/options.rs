@@ -95,16 +95,26 @@ pub struct InversionOptions {
     /// differences (7 evaluations). Default 4 (Experiment 1: 2 → 9.3 evaluations per frame, 4 with the
     /// update from rejected steps → 7.3, at the same fit). Bounds: 1 … 100.
     pub rejects_before_refresh: usize,
+    /// Gauss-Newton: a frame stops (converged) when the next step's predicted relative decrease of the
+    /// cost (by the linear model with the current Jacobian) is below this, from its second iteration
+    /// on; 0 = off. Default 0 for recordings, 0.01 in [`InversionOptions::new`] (the paper's cost).
+    /// Measured 2026-12-15: on Experiment 1, 0.01 cuts 7.31 → 4.75 evaluations per frame at the same fit
+    /// (RMS median 0.00024 → 0.00021 mm, ρ 0.997 both, Table I within 0.05); on the four AnimFace takes
+    /// it runs 1.6× faster but fits worse (EyebrowsMoCap RMS median 1.70 → 1.84 mm, held-out ρ
+    /// 0.61 → 0.56): a Jacobian carried over 20 redundant controls under-predicts what a real take's
+    /// frame can still gain. Bounds: 0 … 0.5.
+    pub min_predicted_decrease: f64,
     /// The run stops as diverged when a frame's RMS exceeds this (mm). Default 20. Bounds: > 0.
     pub divergence_rms_mm: f64,
     /// ... or when a command's magnitude exceeds this. Default 1000. Bounds: > 0.
     pub divergence_command: f64,
 }
 
-/// The default for recordings: Gauss-Newton in the box [0, 1] with `w_change` = [`REAL_W_CHANGE`].
+/// The default for recordings: Gauss-Newton in the box [0, 1] with `w_change` = [`REAL_W_CHANGE`] and no
+/// predicted-decrease stop (see `min_predicted_decrease`).
 impl Default for InversionOptions {
     fn default() -> Self {
-        InversionOptions { w_change: REAL_W_CHANGE, ..InversionOptions::new(Solver::GaussNewton, Constraint::Bounds) }
+        InversionOptions { w_change: REAL_W_CHANGE, min_predicted_decrease: 0.0, ..InversionOptions::new(Solver::GaussNewton, Constraint::Bounds) }
     }
 }
 
@@ -133,6 +143,7 @@ impl InversionOptions {
             tol_rms_mm: 0.0,
             broyden_on_reject: true,
             rejects_before_refresh: 4,
+            min_predicted_decrease: 0.01,
             divergence_rms_mm: 20.0,
             divergence_command: 1000.0,
         }
@@ -164,6 +175,7 @@ impl InversionOptions {
         field("max_evals_per_frame", (1..=1_000_000).contains(&self.max_evals()), format!("{}: must be 1 … 1000000", self.max_evals()))?;
         field("tol_rms_mm", self.tol_rms_mm >= 0.0 && self.tol_rms_mm.is_finite(), format!("{}: must be ≥ 0 mm", self.tol_rms_mm))?;
         field("rejects_before_refresh", (1..=100).contains(&self.rejects_before_refresh), format!("{}: must be 1 … 100", self.rejects_before_refresh))?;
+        field("min_predicted_decrease", (0.0..=0.5).contains(&self.min_predicted_decrease), format!("{}: must be 0 … 0.5", self.min_predicted_decrease))?;
         field("divergence_rms_mm", self.divergence_rms_mm > 0.0, format!("{}: must be > 0 mm", self.divergence_rms_mm))?;
         field("divergence_command", self.divergence_command > 0.0, format!("{}: must be > 0", self.divergence_command))
     }

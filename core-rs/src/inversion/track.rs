@@ -377,6 +377,7 @@ impl Inversion {
                     broyden_on_reject: opt.broyden_on_reject,
                     rejects_before_refresh: opt.rejects_before_refresh,
                     fd_step: 1e-3,
+                    min_predicted_decrease: opt.min_predicted_decrease,
                 };
                 let res = gauss_newton(&mut pb, x, r, &mut self.jac, &go);
                 (iters, termination, r) = (res.iters, res.termination, res.r);

@@ -52,13 +52,23 @@ pub fn study_dt(c: &Common) -> Result<(), Fail> {
 pub fn inversion() -> Result<(), Fail> {
     let fwd = bench_forward(&ModelConfig::with_muscles(facedyn_core::MuscleSet::Paper), 120).map_err(core)?.0;
     let mut out = serde_json::Map::new();
+    let paper = ModelConfig::with_muscles(facedyn_core::MuscleSet::Paper);
     for (name, solver) in [("gauss-newton", Solver::GaussNewton), ("powell", Solver::Powell)] {
+        let opt = InversionOptions::new(solver, Constraint::Bounds);
+        // the inversion alone (what over_forward compares): the study's frame loop on Experiment 1's
+        // targets, without building the model, synthesising the recording or replaying for the tables
+        let mut study = facedyn_core::Study::new(&paper).map_err(core)?;
+        study.load_experiment1().map_err(core)?;
+        study.start_inversion(&opt).map_err(core)?;
         let t0 = Instant::now();
-        let r = facedyn_core::experiment::experiment1(&InversionOptions::new(solver, Constraint::Bounds)).map_err(core)?;
-        let ms = t0.elapsed().as_secs_f64() * 1e3 / r.frames.max(1) as f64;
+        study.run(&mut |_| true).map_err(core)?;
+        let ms = t0.elapsed().as_secs_f64() * 1e3 / study.commands().len().max(1) as f64;
+        let t0 = Instant::now();
+        let r = facedyn_core::experiment::experiment1(&opt).map_err(core)?;
+        let ms_all = t0.elapsed().as_secs_f64() * 1e3 / r.frames.max(1) as f64;
         out.insert(name.into(), serde_json::json!({
             "constraint": "bounds", "frames": r.frames, "evals_per_frame": r.evals_per_frame,
-            "ms_per_frame": ms, "over_forward": ms / fwd, "rms_median_mm": r.table3.median,
+            "ms_per_frame": ms, "over_forward": ms / fwd, "experiment_ms_per_frame": ms_all, "rms_median_mm": r.table3.median,
             "rho_tracked": r.table2.mean_tracked, "rho_held_out": r.table2.mean_held_out, "stopped": r.stopped,
         }));
     }

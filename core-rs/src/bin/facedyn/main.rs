@@ -124,6 +124,7 @@ pub fn inversion_options_from(a: &InvertArgs, constraint: impl Fn(Solver) -> Con
     o.powell_line_tol = a.line_tol.unwrap_or(o.powell_line_tol);
     o.tol_rms_mm = a.tol_rms.unwrap_or(o.tol_rms_mm);
     o.rejects_before_refresh = a.rejects.unwrap_or(o.rejects_before_refresh);
+    o.min_predicted_decrease = a.min_predicted_decrease.unwrap_or(o.min_predicted_decrease);
     if a.no_broyden_on_reject {
         o.broyden_on_reject = false;
     }
