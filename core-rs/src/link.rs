@@ -32,6 +32,9 @@ pub struct LinkInfo {
     /// Free-form manipulations and source shown to the user (amplitude, timeScale, frameRange,
     /// lowpassHz, source).
     pub manipulation: serde_json::Value,
+    /// The talker's face the commands play on (the warp of the face they were inverted on, when the
+    /// preparation adapted it); `None`: the default face.
+    pub face: Option<crate::config::AdaptConfig>,
 }
 
 /// JavaScript's `Math.round` (halves toward +∞), so that both encoders quantise alike.
@@ -84,6 +87,9 @@ pub fn payload(commands: &[Vec<f64>], jaw: &[f64], info: &LinkInfo) -> Result<Ve
         header["muscles"] = serde_json::json!(info.muscles);
         header["controls"] = serde_json::json!(nc);
     }
+    if let Some(f) = &info.face {
+        header["face"] = serde_json::to_value(f).map_err(|e| CoreError::arg("link", e.to_string()))?;
+    }
     let header = header.to_string();
     let mut out = b"FDST".to_vec();
     out.push(LINK_VERSION);
@@ -125,7 +131,7 @@ mod tests {
         c[0][2] = 1.0;
         c[1][2] = 1.0;
         c[1][5] = 0.0001;
-        let info = LinkInfo { model_version: "0.1.0".into(), rate_hz: 60.0, command_scale: 1.0, view_mode: "face".into(), muscles: "paper".into(), manipulation: serde_json::json!({"source": "x"}) };
+        let info = LinkInfo { model_version: "0.1.0".into(), rate_hz: 60.0, command_scale: 1.0, view_mode: "face".into(), muscles: "paper".into(), manipulation: serde_json::json!({"source": "x"}), face: None };
         let p = payload(&c, &[0.01, -0.02], &info).unwrap();
         assert_eq!(&p[..5], b"FDST\x01");
         // the header's length: a zigzag varint (7 bits a byte, low first)
@@ -158,5 +164,11 @@ mod tests {
         assert!(payload(&c, &[0.0], &info).is_err());
         assert!(payload(&[vec![f64::NAN; 7]], &[0.0], &info).is_err());
         assert_eq!((js_round(-0.5), js_round(0.5), js_round(-1.5)), (0, 1, -1));
+        // a talker's face travels in the header as the page reads it: [[node, [x, y, z]], …] and the
+        // smoothing, the coordinates exactly (shortest round-trip decimals)
+        let face = crate::config::AdaptConfig { landmarks: vec![(1, [0.1, -0.02, 1.0 / 3.0]), (13, [0.0, 0.01, 0.05])], smoothing_m: 0.0005 };
+        let p = payload(&c, &[0.01, -0.02], &LinkInfo { face: Some(face), ..info.clone() }).unwrap();
+        let text = String::from_utf8_lossy(&p);
+        assert!(text.contains(r#""face":{"landmarks":[[1,[0.1,-0.02,0.3333333333333333]],[13,[0.0,0.01,0.05]]],"smoothing_m":0.0005}"#), "{text}");
     }
 }

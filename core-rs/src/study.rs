@@ -98,10 +98,28 @@ impl Study {
         Study { generic: model, adapted: None, recording: None, prepared: None, targets: Targets::default(), inversion: None, reference: None, trail: Vec::new() }
     }
 
+    /// A study on the default face built from `config` and the face adapted to a talker by `adapt` (what
+    /// a stimulus link made on a talker's face carries), before any recording: [`Study::model`] is the
+    /// talker's, [`Study::generic_model`] the default. The warp is checked like a preparation's.
+    pub fn with_adaptation(config: &ModelConfig, adapt: crate::config::AdaptConfig) -> Result<Self> {
+        let mut cfg = config.clone();
+        cfg.adapt = Some(adapt);
+        let adapted = Model::new(&cfg)?;
+        let mut s = Study::new(config)?;
+        s.adapted = Some(adapted);
+        Ok(s)
+    }
+
     /// The model the targets are fitted with: the face adapted to the talker when the preparation
     /// adapted it, else the default face.
     pub fn model(&self) -> &Model {
         self.adapted.as_ref().unwrap_or(&self.generic)
+    }
+
+    /// True when the study's face is a talker's (adapted by the preparation, or built with one), so that
+    /// the default face differs from it.
+    pub fn is_adapted(&self) -> bool {
+        self.adapted.is_some()
     }
 
     /// The default face, whatever the preparation did.

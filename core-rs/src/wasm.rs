@@ -93,6 +93,12 @@ fn write_f32(points: &[DVec3], out: &mut [f32]) -> Result<(), JsError> {
 }
 
 impl Engine {
+    /// An engine on a study, at rest on its face.
+    fn on(study: Study) -> Engine {
+        let (ws, state) = (study.model().workspace(), study.model().rest_state());
+        Engine { study, ws, state, drive: (Vec::new(), Vec::new()), generic_view: false, segment: None, part: None, parts: Vec::new(), segment_offset: 0 }
+    }
+
     /// The face the explorer and playback run on: the study's (the talker's once adapted), or the
     /// default one when asked.
     fn shown(&self) -> &crate::Model {
@@ -115,8 +121,22 @@ impl Engine {
     pub fn new(config_json: &str) -> Result<Engine, JsError> {
         let cfg = ModelConfig::from_json(config_json).map_err(js)?;
         let study = Study::new(&cfg).map_err(js)?;
-        let (ws, state) = (study.model().workspace(), study.model().rest_state());
-        Ok(Engine { study, ws, state, drive: (Vec::new(), Vec::new()), generic_view: false, segment: None, part: None, parts: Vec::new(), segment_offset: 0 })
+        Ok(Engine::on(study))
+    }
+
+    /// Builds the default face from a JSON config and the face adapted to a talker from the warp's
+    /// landmarks — `nodes` (epidermal node ids) and `xyz` (their places on the talker at rest, 3 per node,
+    /// model frame, m) — with the thin-plate spline's `smoothing_m`; playback and the explorer run on the
+    /// talker's face (`setShowGenericFace` switches to the default). The landmarks come as numbers, not
+    /// JSON, so that a stimulus link's face is rebuilt bit for bit.
+    pub fn newAdapted(config_json: &str, nodes: &[u32], xyz: &[f64], smoothing_m: f64) -> Result<Engine, JsError> {
+        let cfg = ModelConfig::from_json(config_json).map_err(js)?;
+        if xyz.len() != 3 * nodes.len() {
+            return Err(js(CoreError::arg("xyz", format!("{} values for {} landmark nodes (3 each)", xyz.len(), nodes.len()))));
+        }
+        let landmarks = nodes.iter().zip(xyz.chunks(3)).map(|(&n, p)| (n, [p[0], p[1], p[2]])).collect();
+        let study = Study::with_adaptation(&cfg, crate::config::AdaptConfig { landmarks, smoothing_m }).map_err(js)?;
+        Ok(Engine::on(study))
     }
 
     /// The full default config as JSON (every parameter with its default value).
@@ -494,7 +514,7 @@ impl Engine {
 
     /// True when the study's face is adapted to a talker (so that the default face differs from it).
     pub fn isAdapted(&self) -> bool {
-        self.study.prepared().is_some_and(|p| p.adapt.is_some())
+        self.study.is_adapted()
     }
 
     /// Frames simulated since rest.

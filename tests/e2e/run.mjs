@@ -200,6 +200,38 @@ try {
     assert(back.every((x, i) => x === talker[i]), 'back on the talker\'s face, frame 150 is not the same');
     const rms = Number(await page.evaluate(() => document.body.dataset.rmsMedian));
     console.log(`    adapted: RMS median ${rms.toFixed(3)} mm (300 frames); frame 150 replayed on the default face is ${d.toFixed(2)} mm from the talker's (mean over nodes)`);
+    // the link carries the talker's face: a fresh context rebuilds it and replays bit for bit, and the
+    // stimulus panel there offers the default face (the same commands on another face)
+    await page.evaluate(() => (document.getElementById('sec-stimulus').open = true));
+    assert((await page.inputValue('#stim-face')) === 'talker' && !(await page.isDisabled('#stim-face')), 'the stimulus panel does not offer the talker\'s face');
+    await page.evaluate(() => delete document.body.dataset.link);
+    await page.click('#copy-link');
+    await page.waitForFunction(() => !!document.body.dataset.link, null, { timeout: 5000 });
+    const faceLink = await page.evaluate(() => document.body.dataset.link);
+    const a = await page.evaluate(() => window.facedynPositionsAt(150));
+    const ctxF = await browser.newContext({ viewport: { width: 800, height: 600 } });
+    const pf = await ctxF.newPage();
+    pf.on('pageerror', (e) => problems.push(`page error (face link): ${e.message}`));
+    await pf.goto(faceLink);
+    await pf.waitForFunction(() => document.body.dataset.stimulus === '300', null, { timeout: 30000 });
+    const b = await pf.evaluate(() => window.facedynPositionsAt(150));
+    let diff = 0;
+    for (let i = 0; i < a.length; i++) if (a[i] !== b[i]) diff++;
+    assert(a.length === b.length && diff === 0, `the talker's face from the link: ${diff} of ${a.length} coordinates differ at frame 150`);
+    assert((await pf.inputValue('#stim-face')) === 'talker' && !(await pf.isDisabled('#stim-face')), 'the link\'s page does not offer its talker\'s face');
+    await pf.evaluate(() => (document.getElementById('sec-stimulus').open = true));
+    await pf.selectOption('#stim-face', 'default');
+    const c = await pf.evaluate(() => window.facedynPositionsAt(150));
+    let dc = 0;
+    for (let v = 0; v < b.length / 3; v++) dc += Math.hypot(b[3 * v] - c[3 * v], b[3 * v + 1] - c[3 * v + 1], b[3 * v + 2] - c[3 * v + 2]);
+    dc = (dc / (b.length / 3)) * 1000;
+    assert(dc > 1 && (await pf.isChecked('#show-generic')), `the link's commands on the default face are only ${dc.toFixed(3)} mm from the talker's`);
+    console.log(`    the talker's face travels in the link (${faceLink.length} characters): 0 of ${a.length} coordinates differ at frame 150; on the default face there ${dc.toFixed(2)} mm away`);
+    // the embeddable player rebuilds the talker's face too
+    await pf.goto(faceLink.replace('/#', '/embed.html#'));
+    await pf.waitForFunction(() => document.body.dataset.playerReady === '300', null, { timeout: 30000 });
+    await ctxF.close();
+    await page.evaluate(() => (document.getElementById('sec-stimulus').open = false));
     await page.uncheck('#adapt');
     await prepareAgain();
     assert(await page.isDisabled('#show-generic'), 'the toggle stays enabled after preparing without adaptation');

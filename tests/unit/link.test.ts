@@ -2,7 +2,7 @@
 // rejected with a clear message.
 import { describe, expect, it } from 'vitest';
 import { deflateSync, inflateSync } from 'fflate';
-import { decodeStimulus, encodeStimulus, linkMuscles, quantizeCommands, quantizeJaw, LinkError, MODEL_ID, MAX_LINK_CHARS, type Stimulus } from '../../web/src/app/link';
+import { decodeStimulus, encodeStimulus, linkFace, linkMuscles, quantizeCommands, quantizeJaw, LinkError, MODEL_ID, MAX_LINK_CHARS, type Stimulus } from '../../web/src/app/link';
 
 const EXPECT = { modelVersion: '0.1.0', rateHz: 60 };
 
@@ -170,6 +170,40 @@ describe('stimulus link', () => {
       expect(err, what).toBeInstanceOf(LinkError);
       expect((err as Error).message, what).toMatch(msg);
     }
+  });
+});
+
+describe('a talker\'s face in the link', () => {
+  const face = { landmarks: [0, 13, 14, 61, 291, 1].map((n, k) => [n, [0.01 * k - 0.025, 1 / (k + 3), -0.0123456789012345 * (k + 1)]] as [number, [number, number, number]]), smoothing_m: 0.0005 };
+  it('travels exactly, is read before the engine is built, and is absent on the default face', () => {
+    const link = '#' + encodeStimulus({ ...stimulus(60), face });
+    const d = decodeStimulus(link, EXPECT);
+    expect(d.face).toEqual(face);
+    // bit for bit: the face is rebuilt from these numbers
+    expect(d.face!.landmarks.flatMap((l) => l[1]).every((v, i) => Object.is(v, face.landmarks.flatMap((l) => l[1])[i]))).toBe(true);
+    expect(linkFace(link)).toEqual(face);
+    const plain = '#' + encodeStimulus(stimulus(60));
+    expect(decodeStimulus(plain, EXPECT).face).toBeUndefined();
+    expect(linkFace(plain)).toBeNull();
+    expect(linkFace('#s=1.garbage')).toBeNull();
+  });
+  it('refuses a malformed face by what is wrong', () => {
+    const bad: [unknown, RegExp][] = [
+      [{ smoothing_m: 0 }, /no landmark list/],
+      [{ landmarks: face.landmarks.slice(0, 3), smoothing_m: 0 }, /3 landmarks; 4 to 468/],
+      [{ landmarks: [...face.landmarks.slice(0, 4), [13, [0, 0, 0]]], smoothing_m: 0 }, /node 13 twice/],
+      [{ landmarks: [...face.landmarks.slice(0, 4), [500, [0, 0, 0]]], smoothing_m: 0 }, /landmark 4 is not/],
+      [{ landmarks: [...face.landmarks.slice(0, 4), [7, [0, 2, 0]]], smoothing_m: 0 }, /landmark 4 is not/],
+      [{ landmarks: [...face.landmarks.slice(0, 4), [7, [0, null, 0]]], smoothing_m: 0 }, /landmark 4 is not/],
+      [{ landmarks: face.landmarks, smoothing_m: -1 }, /smoothing -1 is not between/],
+      ['x', /no landmark list/],
+    ];
+    for (const [f, msg] of bad) {
+      const link = raw(payload({ ...goodHeader, face: f }, new Array(8).fill(0)));
+      expect(() => decodeStimulus(link, EXPECT), JSON.stringify(f)).toThrow(msg);
+      expect(linkFace(link)).toBeNull();
+    }
+    expect(() => encodeStimulus({ ...stimulus(5), face: { landmarks: [], smoothing_m: 0 } })).toThrow(LinkError);
   });
 });
 

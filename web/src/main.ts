@@ -1,12 +1,12 @@
 // Composition root: the worker's events are routed to the panels (`ui/`), which share one state
 // object (`app/state.ts`); the page boots on a stimulus link, the saved work or the demo.
 import { S } from './app/state';
-import { linkMuscles } from './app/link';
+import { linkFace, linkMuscles } from './app/link';
 import { restoreWork } from './app/persist';
-import type { Event } from './worker/protocol';
+import type { Event, Face } from './worker/protocol';
 import { createMusclePanel } from './ui/muscle-panel';
 import { $, body, client, frameShown, send, setReadout, showError, status, viewer, worker } from './ui/page';
-import { setTransport, showOnTransport } from './ui/transport';
+import { setDefaultFace, setTransport, showOnTransport } from './ui/transport';
 import { onImported, onImportFailed } from './ui/recording';
 import { onPrepared, onPrepareFailed } from './ui/prepare';
 import { markerViews } from './ui/correspondences';
@@ -24,6 +24,9 @@ function onReady(e: Extract<Event, { type: 'ready' }>) {
   const info = (S.info = e.info);
   S.mirror = e.mirror;
   S.regions = e.regions;
+  // a link's talker face (or none): the default-face switch follows what this engine has
+  S.engineFace = e.faceKey ? (JSON.parse(e.faceKey) as Face) : null;
+  setDefaultFace(false, !!S.engineFace);
   viewer.setMesh(e.triangles, info.nodes_per_layer, e.segmentOwners, info.muscle_list.map((m) => m.control));
   viewer.setEyes(e.eyes);
   viewer.setTeeth(e.rest, e.jawHinge);
@@ -112,4 +115,4 @@ async function boot() {
 
 // a stimulus link's own muscle set from the start; otherwise the whole face (the demo rebuilds on the
 // paper's, which it is defined on)
-send({ type: 'init', muscles: linkMuscles(location.hash) ?? 'face' });
+send({ type: 'init', muscles: linkMuscles(location.hash) ?? 'face', face: linkFace(location.hash) });

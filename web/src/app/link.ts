@@ -7,7 +7,7 @@
 // while streaming, so a deflate bomb stops early), MAX_FRAMES frames; every field is checked, and any
 // problem is a LinkError saying what is wrong.
 import { Inflate, deflateSync } from 'fflate';
-import { CONTROLS_OF, MUSCLE_SETS, type MuscleSet } from '../worker/protocol';
+import { CONTROLS_OF, MUSCLE_SETS, type Face, type MuscleSet } from '../worker/protocol';
 
 export const LINK_VERSION = 1;
 export const MODEL_ID = 'facedyn-default-face';
@@ -25,6 +25,9 @@ export interface Stimulus {
   /** The muscle set the commands drive; a link without one is the paper's (all links before the whole
    * face). */
   muscles: MuscleSet;
+  /** The talker's face the stimulus plays on (the default face warped onto the talker at rest); absent:
+   * the default face (links made before faces travelled, and stimuli replayed on the default face). */
+  face?: Face;
   /** frames × the set's controls (CONTROLS_OF), quantised */
   commands: Float64Array;
   /** frames, rad, quantised */
@@ -83,7 +86,8 @@ export function encodeStimulus(s: Stimulus): string {
   if (s.commands.length !== nc * frames) throw new LinkError(`${s.commands.length / nc} command frames of ${nc} controls for ${frames} jaw angles`);
   // the paper's set is written as before the whole face existed (older apps read it unchanged)
   const set = s.muscles === 'paper' ? {} : { muscles: s.muscles, controls: nc };
-  const header = JSON.stringify({ model: s.model, rate_hz: s.rateHz, frames, command_scale: s.commandScale, view: s.view, manipulation: s.manipulation, ...set });
+  if (s.face) checkFace(s.face);
+  const header = JSON.stringify({ model: s.model, rate_hz: s.rateHz, frames, command_scale: s.commandScale, view: s.view, manipulation: s.manipulation, ...set, ...(s.face ? { face: s.face } : {}) });
   const hb = new TextEncoder().encode(header);
   const out: number[] = [...MAGIC, LINK_VERSION];
   pushVarint(out, hb.length);
@@ -189,6 +193,41 @@ function readHeader(hash: string): { head: Record<string, unknown>; r: Reader } 
   return { head, r };
 }
 
+/** Landmarks a face may have (the epidermis has 468 vertices) and how far from the origin they may
+ * lie (m; the core's bound on `adapt.landmarks`). */
+const MAX_LANDMARKS = 468;
+const MAX_LANDMARK_M = 1;
+
+/** Checks a face's shape and ranges (the core checks the warp itself when it builds the face); throws
+ * LinkError naming the landmark. */
+function checkFace(f: unknown): Face {
+  const face = f as { landmarks?: unknown; smoothing_m?: unknown };
+  if (typeof face !== 'object' || face === null || !Array.isArray(face.landmarks)) throw new LinkError("the link's face has no landmark list");
+  const l = face.landmarks as unknown[];
+  if (l.length < 4 || l.length > MAX_LANDMARKS) throw new LinkError(`the link's face has ${l.length} landmarks; 4 to ${MAX_LANDMARKS} are accepted`);
+  const seen = new Set<number>();
+  l.forEach((x, k) => {
+    const ok = Array.isArray(x) && x.length === 2 && Number.isInteger(x[0]) && x[0] >= 0 && x[0] < MAX_LANDMARKS && Array.isArray(x[1]) && x[1].length === 3 && x[1].every((v: unknown) => isNum(v) && Math.abs(v) <= MAX_LANDMARK_M);
+    if (!ok) throw new LinkError(`the link's face landmark ${k} is not [node 0…${MAX_LANDMARKS - 1}, [x, y, z] within ±${MAX_LANDMARK_M} m]`);
+    if (seen.has(x[0])) throw new LinkError(`the link's face has node ${x[0]} twice`);
+    seen.add(x[0]);
+  });
+  const sm = face.smoothing_m;
+  if (!isNum(sm) || sm < 0 || sm > 0.1) throw new LinkError(`the link's face smoothing ${String(sm).slice(0, 20)} is not between 0 and 0.1 m`);
+  return { landmarks: l as Face['landmarks'], smoothing_m: sm };
+}
+
+/** The talker's face a link's header carries (null: the default face, or not a readable link), read
+ * before the engine is built like `linkMuscles`. */
+export function linkFace(hash: string): Face | null {
+  try {
+    const f = readHeader(hash).head.face;
+    return f === undefined ? null : checkFace(f);
+  } catch {
+    return null;
+  }
+}
+
 /** A muscle set's name as the core writes it, or null. */
 function asMuscleSet(v: unknown): MuscleSet | null {
   return typeof v === 'string' && (MUSCLE_SETS as readonly string[]).includes(v) ? (v as MuscleSet) : null;
@@ -231,6 +270,7 @@ export function decodeStimulus(hash: string, expected: { modelVersion: string; r
   if (!muscles) throw new LinkError(`the link's muscle set ${String(head.muscles).slice(0, 20)} is not ${MUSCLE_SETS.join(', ')}`);
   const nc = CONTROLS_OF[muscles];
   if (head.controls !== undefined && head.controls !== nc) throw new LinkError(`the link has ${String(head.controls).slice(0, 10)} controls; the ${muscles} muscle set has ${nc}`);
+  const face = head.face === undefined ? undefined : checkFace(head.face);
   const man = (head.manipulation ?? {}) as Record<string, unknown>;
   const amplitude = isNum(man.amplitude) ? man.amplitude : 1;
   const timeScale = isNum(man.timeScale) ? man.timeScale : 1;
@@ -256,5 +296,5 @@ export function decodeStimulus(hash: string, expected: { modelVersion: string; r
     jaw[f] = q / JAW_SCALE;
   }
   if (r.left !== 0) throw new LinkError(`the link has ${r.left} unexpected bytes after the data`);
-  return { model: { id: model.id, version: model.version }, rateHz: rate, muscles, commands, jaw, commandScale: cs, view: { mode, ...(bg !== undefined ? { background: bg as string } : {}), ...(dotPx !== undefined ? { dotPx: dotPx as number } : {}), ...(dots !== undefined ? { dots: dots as 'lips' | 'jaw' | 'cheeks' | 'brows' } : {}) }, manipulation: { amplitude, timeScale, frameRange: fr, lowpassHz, source } };
+  return { model: { id: model.id, version: model.version }, rateHz: rate, muscles, ...(face ? { face } : {}), commands, jaw, commandScale: cs, view: { mode, ...(bg !== undefined ? { background: bg as string } : {}), ...(dotPx !== undefined ? { dotPx: dotPx as number } : {}), ...(dots !== undefined ? { dots: dots as 'lips' | 'jaw' | 'cheeks' | 'brows' } : {}) }, manipulation: { amplitude, timeScale, frameRange: fr, lowpassHz, source } };
 }

@@ -1,7 +1,7 @@
 // The page's state, in one typed object that the panels share (none keeps its own copy): the results
 // of the steps live in the pipeline (`state/store.ts`; setting one clears the later ones), the rest here.
 import type { MusclePanel } from '../ui/muscle-panel';
-import type { InvertOptions, ModelInfo, Pair, Region, Role } from '../worker/protocol';
+import type { Face, InvertOptions, ModelInfo, Pair, Region, Role } from '../worker/protocol';
 import type { Stimulus } from './link';
 import { createPipeline } from '../state/store';
 
@@ -78,6 +78,15 @@ export const S = {
   info: null as ModelInfo | null,
   /** Each epidermal node's mirror partner (from the worker's ready event). */
   mirror: null as Uint32Array | null,
+  /** The talker's face the engine was built with (a stimulus link's), from its ready event. */
+  engineFace: null as Face | null,
+  /** The talker's face the playback can run on: the preparation's adapted face (none when it did not
+   * adapt), else the one the engine was built with from a link. */
+  talkerFace(): Face | null {
+    const p = store.get('preparation');
+    if (p && !p.demo) return ((p.report as { adapt?: { config?: Face } } | null)?.adapt?.config ?? null) as Face | null;
+    return this.engineFace;
+  },
   /** The point-light regions' nodes (from the worker's ready event). */
   regions: null as Record<Region, Uint32Array> | null,
   panel: null as MusclePanel | null,

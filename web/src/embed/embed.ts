@@ -7,8 +7,8 @@
 // For scripts and tests: `document.body.dataset` `playerReady` (frames), `playerFrame` (last frame
 // shown), `playerEnded` (times played to the end), `playerError`.
 import { createViewer } from '../viewer/viewer';
-import { LinkError, decodeStimulus, linkMuscles } from '../app/link';
-import { PROTOCOL_VERSION, type Event, type Msg, type Request } from '../worker/protocol';
+import { LinkError, decodeStimulus, linkFace, linkMuscles } from '../app/link';
+import { PROTOCOL_VERSION, faceKey, type Event, type Msg, type Request } from '../worker/protocol';
 import { Receiver } from './playerjs';
 
 const body = document.body.dataset;
@@ -82,7 +82,7 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
       try {
         const s = decodeStimulus(location.hash, { modelVersion: e.info.version, rateHz: e.info.frame_rate_hz });
         // the link's muscle set: the worker rebuilds its engine and says 'ready' again on it
-        if (s.muscles !== e.info.muscle_set) return send({ type: 'setMuscles', muscles: s.muscles });
+        if (s.muscles !== e.info.muscle_set || faceKey(s.face) !== e.faceKey) return send({ type: 'setMuscles', muscles: s.muscles, face: s.face ?? null });
         st.rate = s.rateHz;
         viewer.setMode(s.view.mode);
         viewer.setLook({ background: s.view.background ?? null, dotPx: s.view.dotPx ?? 4 });
@@ -138,4 +138,4 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
 };
 worker.onerror = (ev) => fail(ev.message || 'the core worker failed to start');
 // the link's own muscle set from the start (the face is built once)
-send({ type: 'init', muscles: linkMuscles(location.hash) ?? 'face' });
+send({ type: 'init', muscles: linkMuscles(location.hash) ?? 'face', face: linkFace(location.hash) });

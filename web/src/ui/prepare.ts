@@ -9,6 +9,7 @@ import { $, body, clearError, num, openSection, send, showError, status, viewer 
 import { applyCorrespondences, markerViews, renderCorrespondences } from './correspondences';
 import { dropInversion, startInversion } from './invert';
 import { stopTour } from './explorer';
+import { setDefaultFace } from './transport';
 
 /** The core's preparation report (`Prepared::report_json`). */
 const plots: { head: Plot | null } = { head: null };
@@ -84,10 +85,7 @@ export function onPrepared(reportJson: string, targets: Float32Array, markers: n
     );
   }
   // the talker's face is shown once adapted; the toggle replays on the default face
-  const generic = $('show-generic') as HTMLInputElement;
-  generic.checked = false;
-  generic.disabled = !(r as unknown as { adapt?: unknown }).adapt;
-  send({ type: 'showGenericFace', on: false });
+  setDefaultFace(false, !!(r as unknown as { adapt?: unknown }).adapt);
   renderCorrespondences();
   openSection('sec-corr');
   openSection('sec-invert');

@@ -8,7 +8,7 @@ import { $, body, clearError, num, openSection, send, showError, status, viewer,
 import { drawResultPlots, setExports } from './results';
 import { play, seek, setTransport } from './transport';
 import { invertOptions } from './invert';
-import type { Region } from '../worker/protocol';
+import { faceKey, type Face, type Region } from '../worker/protocol';
 
 /** The file name stem of exports. */
 export function baseName() {
@@ -25,6 +25,7 @@ export function currentStimulus(): Stimulus | null {
     model: { id: MODEL_ID, version: info.version },
     rateHz: info.frame_rate_hz,
     muscles: info.muscle_set ?? 'face',
+    ...faceShown(),
     commands: quantizeCommands(Float64Array.from(result.commands)),
     jaw: quantizeJaw(result.jaw),
     commandScale: num('cmd-scale'),
@@ -33,9 +34,19 @@ export function currentStimulus(): Stimulus | null {
   };
 }
 
+/** The face the playback runs on, as a stimulus carries it: the talker's unless the default face is
+ * chosen (or there is none). */
+function faceShown(): { face?: Face } {
+  const face = S.talkerFace();
+  return face && !($('show-generic') as HTMLInputElement).checked ? { face } : {};
+}
+
 $('copy-link').addEventListener('click', async () => {
-  const s = currentStimulus();
-  if (!s) return showError('stimulus', 'invert a recording first');
+  const cur = currentStimulus();
+  if (!cur) return showError('stimulus', 'invert a recording first');
+  // the face chosen now (a link opened on a talker's face may be replayed on the default one)
+  const { face: _old, ...rest } = cur;
+  const s: Stimulus = { ...rest, ...faceShown() };
   s.commandScale = num('cmd-scale');
   s.view.mode = ($('view-mode') as HTMLSelectElement).value as 'face' | 'points';
   const hash = encodeStimulus(s);
@@ -131,8 +142,8 @@ export function openLink(hash: string): boolean {
     if (s.view.dotPx) ($('dot-px') as HTMLInputElement).value = String(s.view.dotPx);
     ($('dot-region') as HTMLSelectElement).value = s.view.dots ?? '';
     applyLook();
-    // the link's muscle set first (the worker rebuilds its engine and says 'ready' before it plays)
-    if (s.muscles !== info.muscle_set) send({ type: 'setMuscles', muscles: s.muscles });
+    // the link's muscle set and face first (the worker rebuilds its engine and says 'ready' before it plays)
+    if (s.muscles !== info.muscle_set || faceKey(s.face) !== faceKey(S.engineFace)) send({ type: 'setMuscles', muscles: s.muscles, face: s.face ?? null });
     send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, commandScale: s.commandScale });
     S.mode = 'playback';
     S.playing = true;

@@ -38,7 +38,19 @@ $('play').addEventListener('click', () => {
 });
 scrub.addEventListener('input', () => seek(Number(scrub.value)));
 $('speed').addEventListener('change', () => send({ type: 'play', playing: S.playing, speed: speed() }));
-$('show-generic').addEventListener('change', (ev) => send({ type: 'showGenericFace', on: (ev.target as HTMLInputElement).checked }));
+/** Plays on the default face (`on`) or the talker's; the transport's toggle and the stimulus panel's
+ * face choice both show it. `available`: whether there is a talker's face to choose (else both are
+ * disabled, on the default face). */
+export function setDefaultFace(on: boolean, available = !($('show-generic') as HTMLInputElement).disabled) {
+  const toggle = $('show-generic') as HTMLInputElement;
+  const choice = $('stim-face') as HTMLSelectElement;
+  toggle.disabled = choice.disabled = !available;
+  toggle.checked = on && available;
+  choice.value = on || !available ? 'default' : 'talker';
+  send({ type: 'showGenericFace', on: on && available });
+}
+$('show-generic').addEventListener('change', (ev) => setDefaultFace((ev.target as HTMLInputElement).checked));
+$('stim-face').addEventListener('change', (ev) => setDefaultFace((ev.target as HTMLSelectElement).value === 'default'));
 $('view-mode').addEventListener('change', () => viewer.setMode(($('view-mode') as HTMLSelectElement).value as 'face' | 'points'));
 ($('show-markers') as HTMLInputElement).addEventListener('change', (ev) => viewer.setMarkersVisible((ev.target as HTMLInputElement).checked));
 ($('show-muscles') as HTMLInputElement).addEventListener('change', (ev) => viewer.setMusclesVisible((ev.target as HTMLInputElement).checked));

@@ -44,6 +44,34 @@ export interface Viewer {
 
 const ROLE_COLOR: Record<MarkerView['role'], number> = { tracked: 0x4fd1ff, 'held-out': 0xffd24f, head: 0xb07cff, unused: 0x7d8790 };
 
+const SKIN = 0xd9a48a;
+const LIP = 0xb0605c;
+/** The lips' rings of MediaPipe's face mesh, outside in: the vermilion border (half tinted), then the
+ * semi-outer, semi-inner and inner rings (the red of the lips). */
+const LIP_BORDER = [61, 146, 91, 181, 84, 17, 314, 405, 321, 375, 291, 409, 270, 269, 267, 0, 37, 39, 40, 185];
+const LIP_RED = [
+  76, 77, 90, 180, 85, 16, 315, 404, 320, 307, 306, 408, 304, 303, 302, 11, 72, 73, 74, 184,
+  62, 96, 89, 179, 86, 15, 316, 403, 319, 325, 292, 407, 272, 271, 268, 12, 38, 41, 42, 183,
+  78, 95, 88, 178, 87, 14, 317, 402, 318, 324, 308, 415, 310, 311, 312, 13, 82, 81, 80, 191,
+];
+
+/** Per-vertex colours of the skin (linear RGB, 3 per vertex): skin, the lips tinted (on a face with
+ * MediaPipe's 468 vertex ids). */
+export function skinColors(vertexCount: number): Float32Array {
+  const out = new Float32Array(vertexCount * 3);
+  const skin = new THREE.Color(SKIN);
+  const lip = new THREE.Color(LIP);
+  const c = new THREE.Color();
+  for (let v = 0; v < vertexCount; v++) out.set([skin.r, skin.g, skin.b], 3 * v);
+  if (vertexCount >= 468) {
+    for (const [ids, t] of [[LIP_BORDER, 0.5], [LIP_RED, 1]] as const) {
+      c.copy(skin).lerp(lip, t);
+      for (const v of ids) out.set([c.r, c.g, c.b], 3 * v);
+    }
+  }
+  return out;
+}
+
 /** Blue (inactive) → orange → red (full activity). */
 export function activationColor(a: number, out: THREE.Color): THREE.Color {
   const t = Math.max(0, Math.min(1, a));
@@ -71,7 +99,8 @@ export function createViewer(host: HTMLElement): Viewer {
   scene.add(fill);
 
   const geometry = new THREE.BufferGeometry();
-  const skin = new THREE.MeshStandardMaterial({ color: 0xd9a48a, roughness: 0.65, metalness: 0.0, side: THREE.DoubleSide });
+  // the skin's colour per vertex (the lips tinted), times the material's white
+  const skin = new THREE.MeshStandardMaterial({ color: 0xffffff, vertexColors: true, roughness: 0.65, metalness: 0.0, side: THREE.DoubleSide });
   const mesh = new THREE.Mesh(geometry, skin);
   scene.add(mesh);
   const lineGeom = new THREE.BufferGeometry();
@@ -107,7 +136,9 @@ export function createViewer(host: HTMLElement): Viewer {
   const pupil = new THREE.MeshBasicMaterial({ color: 0x080808, side: THREE.DoubleSide });
   // the teeth: an upper row on the skull and a lower row on the mandible (its group turns about the hinge)
   const enamel = new THREE.MeshStandardMaterial({ color: 0xece6d6, roughness: 0.45, side: THREE.DoubleSide });
-  const cavityMaterial = new THREE.MeshBasicMaterial({ color: 0x1c0f10, side: THREE.DoubleSide });
+  // the cavity's inner wall only: what lies inside it (the tongue) shows in front of its far side
+  const cavityMaterial = new THREE.MeshBasicMaterial({ color: 0x1c0f10, side: THREE.BackSide });
+  const tongueMaterial = new THREE.MeshStandardMaterial({ color: 0xa8524f, roughness: 0.55 });
   const upperTeeth = new THREE.Group();
   const lowerPivot = new THREE.Group();
   const lowerTeeth = new THREE.Group();
@@ -202,6 +233,7 @@ export function createViewer(host: HTMLElement): Viewer {
       geometry.setIndex(new THREE.BufferAttribute(Uint32Array.from(triangles), 1));
       geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(vertexCount * 3), 3));
       geometry.setAttribute('normal', new THREE.BufferAttribute(new Float32Array(vertexCount * 3), 3));
+      geometry.setAttribute('color', new THREE.BufferAttribute(skinColors(vertexCount), 3));
       skin.needsUpdate = true;
       owners = Uint32Array.from(segmentOwners);
       controlOf = muscleControls;
@@ -314,6 +346,14 @@ export function createViewer(host: HTMLElement): Viewer {
       cavity.scale.set(0.022, 0.032, 0.013);
       cavity.position.set(0, (p(13).y + p(14).y) / 2 - 0.005, p(13).z - 0.024);
       upperTeeth.add(cavity);
+      // the tongue at rest on the mouth's floor, behind the lower teeth and turning with them: a flattened
+      // ellipsoid 34 mm wide, 10 mm thick, 30 mm long, its tip 8 mm behind the lower lip, its top 2 mm
+      // below the lower teeth's edge, inside the cavity (hidden with the mouth closed; it shows as the jaw
+      // opens)
+      const tongue = new THREE.Mesh(new THREE.SphereGeometry(1, 24, 12), tongueMaterial);
+      tongue.scale.set(0.017, 0.005, 0.015);
+      tongue.position.set(0, p(14).y + 0.0015 - 0.002 - 0.005, p(14).z - 0.008 - 0.015);
+      lowerTeeth.add(tongue);
       // the lower row about the hinge: the pivot sits on the axis, the row offset back from it
       const point = new THREE.Vector3(hinge[0], hinge[1], hinge[2]);
       hingeAxis.set(hinge[3], hinge[4], hinge[5]).normalize();

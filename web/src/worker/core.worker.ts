@@ -8,7 +8,7 @@
 //   result is bit-identical to stepping from rest; after a parallel run, past the first segment, the
 //   segments' own states serve until the exact replay, filled a little per tick, replaces them).
 import init, { Engine } from '../core-pkg/facedyn_core.js';
-import { MAX_SEGMENTS, PARALLEL_MIN_FRAMES, PROTOCOL_VERSION, REGIONS, SEGMENT_OVERLAP, SNAP_EVERY, allFinite, type Event, type FrameReport, type ModelInfo, type MuscleSet, type Region, type Request } from './protocol';
+import { MAX_SEGMENTS, PARALLEL_MIN_FRAMES, PROTOCOL_VERSION, REGIONS, SEGMENT_OVERLAP, SNAP_EVERY, allFinite, faceKey, type Event, type Face, type FrameReport, type ModelInfo, type MuscleSet, type Region, type Request } from './protocol';
 import { SegmentPool } from './pool';
 
 let engine: Engine | null = null;
@@ -375,8 +375,14 @@ function restPositions(): Float32Array {
 
 /** (Re)builds the engine on a muscle set and announces it ('ready'): everything of the previous engine
  * (recording, inversion, playback) is dropped with it. */
-function build(muscles: MuscleSet) {
-  const next = new Engine(Engine.configJsonFor(muscles));
+/** `faceKey` of the talker's face the engine was built with ('' = the default face alone). */
+let builtFace = '';
+function build(muscles: MuscleSet, face: Face | null) {
+  // a talker's face (a link's) beside the default one; its landmarks go in as numbers (bit for bit)
+  const next = face
+    ? Engine.newAdapted(Engine.configJsonFor(muscles), Uint32Array.from(face.landmarks.map((l) => l[0])), Float64Array.from(face.landmarks.flatMap((l) => l[1])), face.smoothing_m)
+    : new Engine(Engine.configJsonFor(muscles));
+  builtFace = faceKey(face);
   dropJob();
   engine?.free();
   engine = next;
@@ -407,6 +413,7 @@ function build(muscles: MuscleSet) {
     eyes: new Float64Array(engine.eyes()),
     jawHinge: new Float64Array(engine.jawHinge()),
     rest: restPositions(),
+    faceKey: builtFace,
   });
   if (timer) clearInterval(timer);
   timer = setInterval(tick, 1000 / info.frame_rate_hz);
@@ -423,7 +430,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
       case 'init':
       case 'setMuscles': {
         await init();
-        build(msg.muscles);
+        build(msg.muscles, msg.face ?? null);
         break;
       }
       case 'setCommands':
@@ -484,7 +491,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
       case 'loadDemo': {
         if (!engine) throw new Error('the model is not ready yet');
         // the paper's Experiment 1 is defined on the paper's muscles
-        if (info?.muscle_set !== 'paper') build('paper');
+        if (info?.muscle_set !== 'paper' || builtFace) build('paper', null);
         dropJob();
         const json = engine.loadExperiment1();
         prepared = false;

@@ -39,6 +39,18 @@ export type MuscleSet = (typeof MUSCLE_SETS)[number];
  * against the engine): a link says its set, and its series count follows. */
 export const CONTROLS_OF: Record<MuscleSet, number> = { face: 20, paper: 7, 'face-bilateral': 40 };
 
+/** A talker's face: the default face warped by a thin-plate spline that takes each landmark's
+ * epidermal node to its place on the talker at rest (model frame, m) — the core's `AdaptConfig`, what
+ * a stimulus link made on a talker's face carries. */
+export interface Face {
+  landmarks: [number, [number, number, number]][];
+  smoothing_m: number;
+}
+/** A face's identity for comparing what an engine was built on ('' = the default face). */
+export function faceKey(face: Face | null | undefined): string {
+  return face ? JSON.stringify(face) : '';
+}
+
 export interface InvertOptions {
   solver: 'gauss-newton' | 'powell';
   constraint: 'bounds' | 'positive' | 'none';
@@ -64,9 +76,10 @@ export interface FrameReport {
 type V = { v: typeof PROTOCOL_VERSION };
 export type Request = V &
   (
-    | { type: 'init'; muscles: MuscleSet }
-    /** rebuilds the engine on another muscle set (everything of the old one is dropped); answered by 'ready' */
-    | { type: 'setMuscles'; muscles: MuscleSet }
+    /** `face`: a talker's face to build beside the default one (a stimulus link's); none = the default face */
+    | { type: 'init'; muscles: MuscleSet; face?: Face | null }
+    /** rebuilds the engine on another muscle set or face (everything of the old one is dropped); answered by 'ready' */
+    | { type: 'setMuscles'; muscles: MuscleSet; face?: Face | null }
     | { type: 'setCommands'; commands: number[]; jawDeg: number }
     | { type: 'reset' }
     | { type: 'run'; running: boolean }
@@ -169,7 +182,7 @@ type DistributiveOmit<T, K extends PropertyKey> = T extends unknown ? Omit<T, K>
 export type Msg = DistributiveOmit<Request, 'v'>;
 
 export type Event =
-  | { type: 'ready'; info: ModelInfo; triangles: Uint32Array; segmentOwners: Uint32Array; /** each epidermal node's mirror partner */ mirror: Uint32Array; /** point-light regions' nodes */ regions: Record<Region, Uint32Array>; /** 7 per eyeball (see above) */ eyes: Float64Array; /** the jaw hinge: a point, then the unit axis (m) */ jawHinge: Float64Array; /** the epidermis at rest (as `positions`) */ rest: Float32Array }
+  | { type: 'ready'; info: ModelInfo; triangles: Uint32Array; segmentOwners: Uint32Array; /** each epidermal node's mirror partner */ mirror: Uint32Array; /** point-light regions' nodes */ regions: Record<Region, Uint32Array>; /** 7 per eyeball (see above) */ eyes: Float64Array; /** the jaw hinge: a point, then the unit axis (m) */ jawHinge: Float64Array; /** the epidermis at rest (as `positions`) */ rest: Float32Array; /** `faceKey` of the talker's face it was built with ('' none) */ faceKey: string }
   | {
       type: 'frame';
       mode: 'explore' | 'invert' | 'playback';

@@ -129,10 +129,11 @@ fn one(file: &Path, name: &str, out: &Path, config: &ModelConfig, o: &PrepareOpt
         csv.push_str(&format!("{k},{},{},{}\n", k as f64 / rate, u.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","), jaw[k].to_degrees()));
     }
     write_atomic(&out.join(format!("{name}.commands.csv")), &csv)?;
-    // a link replays on the default face with one of the muscle sets: a hand-made config's commands get none
+    // a link replays with one of the muscle sets, on the default face or the talker's (adapted) one: a
+    // hand-made config's commands get none
     if let (false, Some(set)) = (cmds.is_empty(), study.model().config.muscle_set()) {
         let manipulation = serde_json::json!({"amplitude": o.amplitude, "timeScale": o.time_scale, "frameRange": o.frame_range, "lowpassHz": o.lowpass_hz, "source": file.file_name().and_then(|n| n.to_str()).unwrap_or("")});
-        let info = LinkInfo { model_version: env!("CARGO_PKG_VERSION").into(), rate_hz: rate, command_scale: 1.0, view_mode: "face".into(), muscles: set.name().into(), manipulation };
+        let info = LinkInfo { model_version: env!("CARGO_PKG_VERSION").into(), rate_hz: rate, command_scale: 1.0, view_mode: "face".into(), muscles: set.name().into(), manipulation, face: study.model().config.adapt.clone() };
         write_atomic(&out.join(format!("{name}.link.txt")), &format!("#{}\n", link::encode(&cmds, &jaw, &info).map_err(core)?))?;
     }
     let report = invert_report(&file.display().to_string(), &study, secs)?;
