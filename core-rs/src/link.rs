@@ -42,6 +42,23 @@ fn js_round(v: f64) -> i64 {
     (v + 0.5).floor() as i64
 }
 
+/// The jaw angles in quanta, each frame's step no larger than the original's (from rest, 0, before the
+/// first): a trace turned at the model's speed limit must not round past it (the page's `quantizeJaw`).
+fn quantize_jaw(jaw: &[f64]) -> Vec<i64> {
+    let (mut pq, mut pj) = (0i64, 0.0);
+    jaw.iter()
+        .map(|&j| {
+            let mut q = js_round(j * JAW_SCALE);
+            let lim = (j - pj).abs() * JAW_SCALE + 1e-6;
+            while ((q - pq).abs() as f64) > lim {
+                q += if q > pq { -1 } else { 1 };
+            }
+            (pq, pj) = (q, j);
+            q
+        })
+        .collect()
+}
+
 fn varint(out: &mut Vec<u8>, v: i64) {
     let mut z: u64 = if v >= 0 { (v as u64) << 1 } else { ((-v) as u64) * 2 - 1 };
     while z >= 0x80 {
@@ -103,11 +120,8 @@ pub fn payload(commands: &[Vec<f64>], jaw: &[f64], info: &LinkInfo) -> Result<Ve
             prev = q;
         }
     }
-    let mut prev = 0;
-    for j in jaw {
-        let q = js_round(j * JAW_SCALE);
-        varint(&mut out, q - prev);
-        prev = q;
+    for q in quantize_jaw(jaw).into_iter().scan(0, |prev, q| Some(q - std::mem::replace(prev, q))) {
+        varint(&mut out, q);
     }
     Ok(out)
 }
@@ -164,6 +178,18 @@ mod tests {
         assert!(payload(&c, &[0.0], &info).is_err());
         assert!(payload(&[vec![f64::NAN; 7]], &[0.0], &info).is_err());
         assert_eq!((js_round(-0.5), js_round(0.5), js_round(-1.5)), (0, 1, -1));
+        // the jaw never steps faster than the original (a take opened from rest at the speed limit),
+        // and a quantised trace is unchanged
+        let lim = 4f64.to_radians();
+        let jaw: Vec<f64> = (0..12).map(|f| if f < 5 { lim * (f + 1) as f64 } else { 5.0 * lim }).collect();
+        let q = quantize_jaw(&jaw);
+        let (mut pq, mut pj) = (0i64, 0.0);
+        for (k, &v) in q.iter().enumerate() {
+            assert!(((v - pq).abs() as f64) <= (jaw[k] - pj).abs() * JAW_SCALE + 1e-6 && (v as f64 - jaw[k] * JAW_SCALE).abs() <= 10.0, "frame {k}");
+            (pq, pj) = (v, jaw[k]);
+        }
+        let back: Vec<f64> = q.iter().map(|&v| v as f64 / JAW_SCALE).collect();
+        assert_eq!(quantize_jaw(&back), q);
         // a talker's face travels in the header as the page reads it: [[node, [x, y, z]], …] and the
         // smoothing, the coordinates exactly (shortest round-trip decimals)
         let face = crate::config::AdaptConfig { landmarks: vec![(1, [0.1, -0.02, 1.0 / 3.0]), (13, [0.0, 0.01, 0.05])], smoothing_m: 0.0005 };

@@ -512,6 +512,12 @@ impl Engine {
         self.sync_model();
     }
 
+    /// The head's own motion per prepared frame (7 each: unit quaternion x y z w, translation m; the
+    /// model's frame), what a stimulus re-applies; empty without head-motion correction.
+    pub fn headPose(&self) -> Vec<f64> {
+        self.study.prepared().map(|p| p.head_pose.iter().flatten().copied().collect()).unwrap_or_default()
+    }
+
     /// True when the study's face is adapted to a talker (so that the default face differs from it).
     pub fn isAdapted(&self) -> bool {
         self.study.is_adapted()

@@ -118,3 +118,57 @@ fn a_mouth_open_in_frame_0_gets_a_rest_frame_elsewhere_and_a_jaw_in_range() {
     assert_eq!(s.run(&mut |_| true).unwrap(), None, "the inversion stopped");
     assert_eq!(s.commands().len(), 120);
 }
+
+#[test]
+fn the_heads_own_motion_is_kept_to_be_re_applied() {
+    // JawMoCap swayed by a known turn about the lab's vertical (12° · sin, through the face) and moved:
+    // the pose the preparation keeps turns, frame to frame, by the sway's own angle on top of the
+    // talker's head motion, and the motion removed from the targets is the same as the original's
+    let (_, t) = common::read_shared("data/animface/JawMoCap.trc");
+    let n = 300;
+    let mut t = t.clone();
+    t.data.truncate(n * t.markers() * 3);
+    let m = t.markers();
+    let c = (0..m).map(|k| DVec3::new(t.data[3 * k], t.data[3 * k + 1], t.data[3 * k + 2])).filter(|p| p.is_finite()).fold((DVec3::ZERO, 0.0), |(s, n), p| (s + p, n + 1.0));
+    let centre = c.0 / c.1;
+    let theta = |f: usize| 12f64.to_radians() * (std::f64::consts::TAU * f as f64 / 150.0).sin();
+    let mut swayed = t.clone();
+    for f in 0..n {
+        let r = DMat3::from_rotation_y(theta(f));
+        let shift = DVec3::new(15.0, 5.0, -8.0) * (std::f64::consts::TAU * f as f64 / 200.0).sin();
+        for p in swayed.data[f * m * 3..(f + 1) * m * 3].chunks_mut(3) {
+            let q = r * (DVec3::new(p[0], p[1], p[2]) - centre) + centre + shift;
+            p.copy_from_slice(&q.to_array());
+        }
+    }
+    let prep = |t: Trajectory, adapt: bool| {
+        let mut s = Study::new(&ModelConfig::default()).unwrap();
+        s.set_recording(Format::Trc, t);
+        let p = s.prepare(&PrepareOptions { name_hints: false, adapt, ..Default::default() }).unwrap().clone();
+        (p, s.targets().to_vec())
+    };
+    // the talker's face (a rigid registration: the head's motion maps exactly), then the default face
+    // (registered with a scale per axis: the head's turn in the model's frame is the best rigid fit to
+    // a turn seen through that scale)
+    for (adapt, tolerance_deg) in [(true, 0.05), (false, 0.5)] {
+        let ((a, ta), (b, tb)) = (prep(t.clone(), adapt), prep(swayed.clone(), adapt));
+        assert_eq!((a.head_pose.len(), b.head_pose.len()), (n, n));
+        let quat = |p: &[f64; 7]| glam::DQuat::from_xyzw(p[0], p[1], p[2], p[3]);
+        let angle = |q: glam::DQuat| 2.0 * q.w.abs().min(1.0).acos();
+        // the talker's own head moves a little; every pose is a unit quaternion and a finite translation
+        let own = a.head_pose.iter().map(|p| angle(quat(p))).fold(0.0, f64::max).to_degrees();
+        assert!(own < 5.0 && a.head_pose.iter().chain(&b.head_pose).all(|p| p.iter().all(|v| v.is_finite()) && (quat(p).length() - 1.0).abs() < 1e-9), "own head turn {own}°");
+        // the sway between frames f and 0, from the two preparations' poses
+        let e = |f: usize| quat(&b.head_pose[f]) * quat(&a.head_pose[f]).inverse();
+        let mut worst: f64 = 0.0;
+        for f in (0..n).step_by(7) {
+            let got = angle(e(f) * e(0).inverse());
+            worst = worst.max((got - (theta(f) - theta(0)).abs()).abs());
+        }
+        println!("adapt {adapt}: the kept head turn within {:.3}° of the sway (registration scale {:?})", worst.to_degrees(), a.registration.scale);
+        assert!(worst.to_degrees() < tolerance_deg, "adapt {adapt}: the kept head turn is off the sway by {:.3}°", worst.to_degrees());
+        // the face's own motion is the same in both
+        let d = ta.iter().zip(&tb).flat_map(|(p, q)| p.iter().zip(q)).filter(|(p, q)| p.is_finite() && q.is_finite()).map(|(p, q)| p.distance(*q)).fold(0.0, f64::max);
+        assert!(d * 1e3 < 1.0, "targets {:.3} mm apart", d * 1e3);
+    }
+}

@@ -498,6 +498,31 @@ try {
     await p6.dispatchEvent('#scrub', 'input');
     await p6.waitForFunction((k) => Number(document.body.dataset.playFrame) === k, frames - 1, { timeout: 60000 });
     console.log(`    foreign take, ${frames} frames: ${s.toFixed(1)} s wall in ${workers} workers (${cores} cores), RMS median ${rms.toFixed(3)} mm`);
+    // the head's own motion (a ±10° sway about the vertical, period 180 frames) re-applied to the
+    // stimulus: the face turns by the sway between frames 45 and 135, and the link carries it
+    const poseAtFrame = async (pg, k) => {
+      if ((await pg.textContent('#play')) === '❚❚') await pg.click('#play');
+      await pg.evaluate((k) => { const e = document.getElementById('scrub'); e.value = String(k); e.dispatchEvent(new Event('input')); }, k);
+      await pg.waitForFunction((k) => Number(document.body.dataset.playFrame) === k && !!document.body.dataset.headPose, k, { timeout: 30000 });
+      return (await pg.evaluate(() => document.body.dataset.headPose)).split(',').map(Number);
+    };
+    await p6.evaluate(() => (document.getElementById('sec-stimulus').open = true));
+    assert(!(await p6.isDisabled('#stim-head')), 'the head-motion choice is disabled on a take whose head moved');
+    await p6.check('#stim-head');
+    await p6.click('#copy-link');
+    await p6.waitForFunction(() => !!document.body.dataset.link, null, { timeout: 5000 });
+    const headLink = await p6.evaluate(() => document.body.dataset.link);
+    const [q1, q2] = [await poseAtFrame(p6, 45), await poseAtFrame(p6, 135)];
+    const turn = (2 * Math.acos(Math.min(1, Math.abs(q1[0] * q2[0] + q1[1] * q2[1] + q1[2] * q2[2] + q1[3] * q2[3]))) * 180) / Math.PI;
+    assert(turn > 17 && turn < 23, `the re-applied head turns ${turn.toFixed(2)}° between frames 45 and 135 (the sway: 20°)`);
+    await p6.screenshot({ path: new URL('head-motion.png', OUT).pathname });
+    const p7 = await ctx6.newPage();
+    await p7.goto(headLink);
+    await p7.waitForFunction((n) => document.body.dataset.stimulus === String(n), frames, { timeout: 30000 });
+    assert(await p7.isChecked('#stim-head'), 'the link does not re-apply the head motion');
+    const q1b = await poseAtFrame(p7, 45);
+    assert(q1b.every((v, i) => v === q1[i]), `the link's head pose at frame 45 is ${q1b}, the app's ${q1}`);
+    console.log(`    head motion re-applied: the face turns ${turn.toFixed(2)}° between frames 45 and 135 (sway 20°); the link (${headLink.length} characters) carries it`);
     unlinkSync(path);
     await ctx6.close();
   });

@@ -2,7 +2,7 @@
 // rejected with a clear message.
 import { describe, expect, it } from 'vitest';
 import { deflateSync, inflateSync } from 'fflate';
-import { decodeStimulus, encodeStimulus, linkFace, linkMuscles, quantizeCommands, quantizeJaw, LinkError, MODEL_ID, MAX_LINK_CHARS, type Stimulus } from '../../web/src/app/link';
+import { decodeStimulus, encodeStimulus, linkFace, linkMuscles, quantizeCommands, quantizePose, quantizeJaw, LinkError, MODEL_ID, MAX_LINK_CHARS, type Stimulus } from '../../web/src/app/link';
 
 const EXPECT = { modelVersion: '0.1.0', rateHz: 60 };
 
@@ -204,6 +204,56 @@ describe('a talker\'s face in the link', () => {
       expect(linkFace(link)).toBeNull();
     }
     expect(() => encodeStimulus({ ...stimulus(5), face: { landmarks: [], smoothing_m: 0 } })).toThrow(LinkError);
+  });
+});
+
+describe('the jaw in the link', () => {
+  it('never steps faster than the original when quantised, and a quantised trace comes back unchanged', () => {
+    // a take opened from rest at the model's speed limit (4° a frame at 60 Hz), then held and closed
+    const lim = (4 * Math.PI) / 180;
+    const j = Float64Array.from({ length: 40 }, (_, f) => (f < 5 ? lim * (f + 1) : f < 20 ? 5 * lim : Math.max(0, 5 * lim - lim * (f - 19))));
+    const q = quantizeJaw(j);
+    let [pq, pj] = [0, 0];
+    q.forEach((v, f) => {
+      expect(Math.abs(v - pq)).toBeLessThanOrEqual(Math.abs(j[f] - pj) + 1e-12);
+      expect(Math.abs(v - j[f])).toBeLessThan(1e-4);
+      [pq, pj] = [v, j[f]];
+    });
+    // plain rounding would step past the limit here
+    expect(j.some((v, f) => Math.abs(Math.round(v * 1e5) / 1e5 - (f ? Math.round(j[f - 1] * 1e5) / 1e5 : 0)) > Math.abs(v - (f ? j[f - 1] : 0)))).toBe(true);
+    expect(Array.from(quantizeJaw(q))).toEqual(Array.from(q));
+    const s = { ...stimulus(40), jaw: q, commands: quantizeCommands(new Float64Array(7 * 40)) };
+    expect(Array.from(decodeStimulus('#' + encodeStimulus(s), EXPECT).jaw)).toEqual(Array.from(q));
+  });
+});
+
+describe("the head's motion in the link", () => {
+  function pose(frames: number): Float64Array {
+    const p = new Float64Array(7 * frames);
+    for (let f = 0; f < frames; f++) {
+      const a = 0.2 * Math.sin(0.05 * f);
+      // a turn about an oblique axis, and a sway of a few millimetres
+      const ax = [0.2, 0.9, 0.1].map((v) => v / Math.hypot(0.2, 0.9, 0.1));
+      p.set([ax[0] * Math.sin(a / 2), ax[1] * Math.sin(a / 2), ax[2] * Math.sin(a / 2), Math.cos(a / 2), 0.004 * Math.sin(0.03 * f), -0.002, 0.01 * Math.cos(0.02 * f)], 7 * f);
+    }
+    return quantizePose(p);
+  }
+  it('round-trips exactly when re-applied, and is absent otherwise', () => {
+    const s = { ...stimulus(120), head: pose(120) };
+    const link = '#' + encodeStimulus(s);
+    const d = decodeStimulus(link, EXPECT);
+    expect(Array.from(d.head!)).toEqual(Array.from(s.head));
+    expect(decodeStimulus('#' + encodeStimulus(stimulus(120)), EXPECT).head).toBeUndefined();
+    console.log(`head motion: ${link.length - encodeStimulus(stimulus(120)).length - 1} more characters for 2 s`);
+  });
+  it('refuses a head motion that is not one, by what is wrong', () => {
+    expect(() => encodeStimulus({ ...stimulus(10), head: pose(9) })).toThrow(/9 poses for 10 frames/);
+    const h = pose(10);
+    h[3] = 0.5; // |q| ≠ 1
+    expect(() => decodeStimulus('#' + encodeStimulus({ ...stimulus(10), head: h }), EXPECT)).toThrow(/frame 0 is not a rotation/);
+    // the flag without the series, and a flag that is not true
+    expect(() => decodeStimulus(raw(payload({ ...goodHeader, head_motion: true }, new Array(8).fill(0))), EXPECT)).toThrow(/head motion is truncated/);
+    expect(() => decodeStimulus(raw(payload({ ...goodHeader, head_motion: 'yes' }, new Array(8).fill(0))), EXPECT)).toThrow(/head_motion yes is not true/);
   });
 });
 

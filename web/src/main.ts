@@ -3,10 +3,10 @@
 import { S } from './app/state';
 import { linkFace, linkMuscles } from './app/link';
 import { restoreWork } from './app/persist';
-import type { Event, Face } from './worker/protocol';
+import { poseAt, type Event, type Face } from './worker/protocol';
 import { createMusclePanel } from './ui/muscle-panel';
 import { $, body, client, frameShown, send, setReadout, showError, status, viewer, worker } from './ui/page';
-import { setDefaultFace, setTransport, showOnTransport } from './ui/transport';
+import { headSeries, setDefaultFace, setHeadChoice, setTransport, showOnTransport } from './ui/transport';
 import { onImported, onImportFailed } from './ui/recording';
 import { onPrepared, onPrepareFailed } from './ui/prepare';
 import { markerViews } from './ui/correspondences';
@@ -27,6 +27,7 @@ function onReady(e: Extract<Event, { type: 'ready' }>) {
   // a link's talker face (or none): the default-face switch follows what this engine has
   S.engineFace = e.faceKey ? (JSON.parse(e.faceKey) as Face) : null;
   setDefaultFace(false, !!S.engineFace);
+  setHeadChoice(!!(S.stimulus?.head || S.prep?.headPose?.length));
   viewer.setMesh(e.triangles, info.nodes_per_layer, e.segmentOwners, info.muscle_list.map((m) => m.control));
   viewer.setEyes(e.eyes);
   viewer.setTeeth(e.rest, e.jawHinge);
@@ -49,6 +50,10 @@ function onReady(e: Extract<Event, { type: 'ready' }>) {
 function onFrame(e: Extract<Event, { type: 'frame' }>) {
   S.frames++;
   viewer.setJaw((e.jawDeg * Math.PI) / 180);
+  // the head's own motion, when the stimulus re-applies it (never in the explorer)
+  const pose = e.mode === 'explore' ? null : poseAt(headSeries(), e.frame);
+  viewer.setHeadPose(pose);
+  body.headPose = pose ? Array.from(pose, (v) => v.toFixed(6)).join(',') : '';
   viewer.update(e.positions, e.muscleLines, e.activations);
   S.panel?.showActivity(e.activations);
   if (e.mode !== 'explore') {
@@ -85,7 +90,7 @@ client.on('imported', (e) => {
   S.restoringOptions = null;
   onImported(e.summaryJson, e.name, o);
 });
-client.on('prepared', (e) => onPrepared(e.reportJson, e.targets, e.markers, e.frames, e.jaw));
+client.on('prepared', (e) => onPrepared(e.reportJson, e.targets, e.markers, e.frames, e.jaw, e.headPose));
 client.on('demo', onDemo);
 client.on('progress', onProgress);
 client.on('inverted', onInverted);

@@ -144,6 +144,12 @@ pub struct Prepared {
     pub jaw: Vec<f64>,
     /// Jaw angle summary (degrees): min / median / p95 / max.
     pub jaw_deg: Summary,
+    /// The head's own motion per output frame, in the model's frame: the rigid motion (unit quaternion
+    /// x y z w, then a translation in m) that takes the face from its place in the reference frame to
+    /// where the head was — what a stimulus re-applies. Empty without head-motion correction (or with an
+    /// anatomical frame); a frame whose head fit failed keeps the last pose.
+    #[serde(skip)]
+    pub head_pose: Vec<[f64; 7]>,
     /// Head-fit residual per file frame (mm RMS over head markers), empty without head correction.
     #[serde(skip)]
     pub head_residual_mm: Vec<f64>,
@@ -183,6 +189,26 @@ impl Prepared {
         let m = self.names.len();
         self.data[f * 3 * m..(f + 1) * 3 * m].chunks(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect()
     }
+}
+
+/// Each frame's head pose in the model's frame from the four points riding with the head (`refs`: where
+/// they are in the reference frame, lab units) mapped by the registration: the rigid fit from their
+/// reference places to their places in the frame (the best rigid one when the registration scales).
+fn head_poses(h: &Trajectory, refs: &[DVec3; 4], sim: &register::Similarity) -> Vec<[f64; 7]> {
+    let a: Vec<DVec3> = refs.iter().map(|p| sim.apply(*p)).collect();
+    let mut last = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+    (0..h.frames())
+        .map(|f| {
+            let b: Vec<DVec3> = (0..4).map(|k| sim.apply(pt(&h.data, 4, f, k))).collect();
+            if b.iter().all(|p| p.is_finite()) {
+                if let Some((r, t)) = kabsch(&a, &b, &[1.0; 4]) {
+                    let q = DQuat::from_mat3(&r).normalize();
+                    last = [q.x, q.y, q.z, q.w, t.x, t.y, t.z];
+                }
+            }
+            last
+        })
+        .collect()
 }
 
 pub(crate) fn pt(data: &[f64], m: usize, f: usize, k: usize) -> DVec3 {
@@ -322,9 +348,23 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
         },
     };
     let mut head_residual_mm = Vec::new();
+    // the head's own motion, kept to be re-applied to a stimulus: four points riding with the head
+    // (its markers' centroid in frame f0, and 5 cm along each lab axis from it), put through the same
+    // filtering and resampling as the markers (none with an anatomical frame)
+    let mut head_track: Option<(Trajectory, [DVec3; 4])> = None;
     if !head.is_empty() {
-        let (res, lost) = remove_head_motion(&mut t, &head, f0)?;
+        let (res, lost, poses) = rigid::remove_head_motion_with_poses(&mut t, &head, f0)?;
         head_residual_mm = res;
+        let c = head.iter().map(|&k| pt(&t.data, m, f0, k)).sum::<DVec3>() / head.len() as f64;
+        let refs = [c, c + DVec3::X * 0.05, c + DVec3::Y * 0.05, c + DVec3::Z * 0.05];
+        if o.anatomical.is_empty() && c.is_finite() {
+            let data = poses.iter().flat_map(|p| refs.iter().flat_map(move |r| match p {
+                // where the point was in this frame: the inverse of the fit to the reference
+                Some((rot, tr)) => (rot.transpose() * (*r - *tr)).to_array(),
+                None => [f64::NAN; 3],
+            })).collect();
+            head_track = Some((Trajectory { names: (0..4).map(|k| format!("head{k}")).collect(), rate_hz: t.rate_hz, units: t.units, data, warnings: Vec::new() }, refs));
+        }
         if lost > 0 {
             warnings.push(format!("{lost} frames have fewer than 3 head markers: marked missing"));
         }
@@ -347,6 +387,9 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     }
     if let Some(fc) = o.lowpass_hz {
         lowpass(&mut t, fc)?;
+        if let Some((h, _)) = head_track.as_mut() {
+            lowpass(h, fc)?;
+        }
         steps.push(format!("zero-phase low-pass at {fc} Hz (Butterworth, 2nd order each way)"));
     }
     // the rest pose (for registration and the rest offset) before resampling
@@ -363,6 +406,9 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     }
     let rs = if (t.rate_hz - rate_out).abs() > 1e-9 || o.time_scale != 1.0 {
         steps.push(format!("resampled {} Hz → {rate_out} Hz{}", t.rate_hz, if o.time_scale != 1.0 { format!(", time × {}", o.time_scale) } else { String::new() }));
+        if let Some((h, _)) = head_track.as_mut() {
+            *h = resample(h, rate_out, o.time_scale);
+        }
         resample(&t, rate_out, o.time_scale)
     } else {
         t // moved, not copied: a 10-minute recording is 35 MB
@@ -441,6 +487,7 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
         jaw::angles(&hinge, &rs.data, nout, m, &jaw_ids, &rest, &jaw_sim, rate_out, &mut warnings)
     };
     let jaw_deg = summary(&jaw.iter().map(|v| v.to_degrees()).collect::<Vec<_>>());
+    let head_pose = head_track.map(|(h, refs)| head_poses(&h, &refs, &jaw_sim)).unwrap_or_default();
     let q = DQuat::from_mat3(&sim.r);
     Ok(Prepared {
         names: t0.names.clone(),
@@ -449,6 +496,7 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
         frames: nout,
         jaw,
         jaw_deg,
+        head_pose,
         head_residual: summary(&head_residual_mm),
         head_residual_mm,
         gaps,

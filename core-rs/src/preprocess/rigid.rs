@@ -88,6 +88,12 @@ fn top_eigenvector4(a: &mut [[f64; 4]; 4]) -> [f64; 4] {
 /// where fewer than 3 head markers are present, in which case the frame is marked missing) and the
 /// number of such frames.
 pub fn remove_head_motion(t: &mut Trajectory, head: &[usize], rf: usize) -> Result<(Vec<f64>, usize)> {
+    remove_head_motion_with_poses(t, head, rf).map(|(res, lost, _)| (res, lost))
+}
+
+/// [`remove_head_motion`], also returning each frame's fit `(R, t)` (frame f's points p → R p + t in
+/// the reference frame's head pose), `None` where it failed: the head's own motion, to re-apply.
+pub fn remove_head_motion_with_poses(t: &mut Trajectory, head: &[usize], rf: usize) -> Result<(Vec<f64>, usize, Vec<Option<(DMat3, DVec3)>>)> {
     let (m, n) = (t.markers(), t.frames());
     if head.len() < 3 {
         return Err(bad("head", format!("{} head markers; at least 3 are needed for a rigid fit", head.len())));
@@ -100,10 +106,12 @@ pub fn remove_head_motion(t: &mut Trajectory, head: &[usize], rf: usize) -> Resu
         return Err(bad("head", format!("a head marker is missing in the reference frame {rf}")));
     }
     let mut out = Vec::with_capacity(n);
+    let mut poses = Vec::with_capacity(n);
     let mut lost = 0;
     for f in 0..n {
         let (a, b): (Vec<DVec3>, Vec<DVec3>) = head.iter().zip(&reference).map(|(&k, r)| (pt(&t.data, m, f, k), *r)).filter(|(p, _)| present(*p)).unzip();
         let fit = if a.len() >= 3 { kabsch(&a, &b, &vec![1.0; a.len()]) } else { None };
+        poses.push(fit);
         match fit {
             Some((r, tr)) => {
                 let res = (a.iter().zip(&b).map(|(p, q)| (r * *p + tr - *q).length_squared()).sum::<f64>() / a.len() as f64).sqrt();
@@ -124,7 +132,7 @@ pub fn remove_head_motion(t: &mut Trajectory, head: &[usize], rf: usize) -> Resu
             }
         }
     }
-    Ok((out, lost))
+    Ok((out, lost, poses))
 }
 
 /// Re-expresses every marker in an anatomical frame from three markers of frame `rf`: origin `ids[0]`,

@@ -17,6 +17,8 @@ export const MAX_FRAMES = 216_000; // one hour at 60 Hz
 /** Command quantum (1e-4 of full activation) and jaw quantum (1e-5 rad = 0.00057°). */
 export const CMD_SCALE = 10_000;
 export const JAW_SCALE = 100_000;
+/** Head pose quantum: 1e-6 of a unit quaternion's components (~0.0001°) and 1 µm of translation. */
+export const POSE_SCALE = 1_000_000;
 const MAGIC = [0x46, 0x44, 0x53, 0x54]; // "FDST"
 
 export interface Stimulus {
@@ -32,6 +34,9 @@ export interface Stimulus {
   commands: Float64Array;
   /** frames, rad, quantised */
   jaw: Float64Array;
+  /** The recording's own head motion re-applied to the face: 7 per frame (unit quaternion x y z w,
+   * translation m, model frame), quantised; absent: the face stays still (head motion removed). */
+  head?: Float64Array;
   commandScale: number;
   /** The view; `background` (`#rrggbb`) and `dotPx` (point-light dot size, 1 … 20 px) are optional
    * (links made before them have neither: the defaults). */
@@ -45,8 +50,24 @@ export class LinkError extends Error {}
 export function quantizeCommands(c: Float64Array): Float64Array {
   return c.map((v) => Math.round(v * CMD_SCALE) / CMD_SCALE);
 }
+/** The jaw angles quantised, each frame's step no larger than the original's (from rest, 0, before the
+ * first): a trace turned at the model's speed limit (a take that starts with the mouth open is opened
+ * from rest at that limit) must not round past it. (core-rs/src/link.rs quantises alike.) */
 export function quantizeJaw(j: Float64Array): Float64Array {
-  return j.map((v) => Math.round(v * JAW_SCALE) / JAW_SCALE);
+  const out = new Float64Array(j.length);
+  let [pq, pj] = [0, 0];
+  for (let f = 0; f < j.length; f++) {
+    let q = Math.round(j[f] * JAW_SCALE);
+    // (+1e-6 quantum: an already quantised trace comes back unchanged despite rounding in the product)
+    const lim = Math.abs(j[f] - pj) * JAW_SCALE + 1e-6;
+    while (Math.abs(q - pq) > lim) q += q > pq ? -1 : 1;
+    out[f] = q / JAW_SCALE;
+    [pq, pj] = [q, j[f]];
+  }
+  return out;
+}
+export function quantizePose(p: Float64Array): Float64Array {
+  return p.map((v) => Math.round(v * POSE_SCALE) / POSE_SCALE);
 }
 
 function pushVarint(out: number[], v: number) {
@@ -87,7 +108,8 @@ export function encodeStimulus(s: Stimulus): string {
   // the paper's set is written as before the whole face existed (older apps read it unchanged)
   const set = s.muscles === 'paper' ? {} : { muscles: s.muscles, controls: nc };
   if (s.face) checkFace(s.face);
-  const header = JSON.stringify({ model: s.model, rate_hz: s.rateHz, frames, command_scale: s.commandScale, view: s.view, manipulation: s.manipulation, ...set, ...(s.face ? { face: s.face } : {}) });
+  if (s.head && (s.head.length !== 7 * frames || !s.head.every((v) => Number.isFinite(v) && Math.abs(v) <= MAX_POSE))) throw new LinkError(`the head motion has ${s.head.length / 7} poses for ${frames} frames (or a value beyond ±${MAX_POSE})`);
+  const header = JSON.stringify({ model: s.model, rate_hz: s.rateHz, frames, command_scale: s.commandScale, view: s.view, manipulation: s.manipulation, ...set, ...(s.face ? { face: s.face } : {}), ...(s.head ? { head_motion: true } : {}) });
   const hb = new TextEncoder().encode(header);
   const out: number[] = [...MAGIC, LINK_VERSION];
   pushVarint(out, hb.length);
@@ -102,9 +124,19 @@ export function encodeStimulus(s: Stimulus): string {
   }
   let prev = 0;
   for (let f = 0; f < frames; f++) {
+    // already quantised (quantizeJaw): exact multiples of the quantum
     const q = Math.round(s.jaw[f] * JAW_SCALE);
     pushVarint(out, q - prev);
     prev = q;
+  }
+  // the head's motion, when re-applied: 7 series after the jaw's
+  for (let c = 0; c < 7 && s.head; c++) {
+    let p = 0;
+    for (let f = 0; f < frames; f++) {
+      const q = Math.round(s.head[7 * f + c] * POSE_SCALE);
+      pushVarint(out, q - p);
+      p = q;
+    }
   }
   return `s=${LINK_VERSION}.${b64url(deflateSync(Uint8Array.from(out), { level: 9 }))}`;
 }
@@ -196,6 +228,8 @@ function readHeader(hash: string): { head: Record<string, unknown>; r: Reader } 
 /** Landmarks a face may have (the epidermis has 468 vertices) and how far from the origin they may
  * lie (m; the core's bound on `adapt.landmarks`). */
 const MAX_LANDMARKS = 468;
+/** A head pose's components are a unit quaternion's and a translation within a metre. */
+const MAX_POSE = 1;
 const MAX_LANDMARK_M = 1;
 
 /** Checks a face's shape and ranges (the core checks the warp itself when it builds the face); throws
@@ -295,6 +329,24 @@ export function decodeStimulus(hash: string, expected: { modelVersion: string; r
     if (Math.abs(q) > Math.PI * JAW_SCALE) throw new LinkError(`the jaw angle at frame ${f} is out of range`);
     jaw[f] = q / JAW_SCALE;
   }
+  let headPose: Float64Array | undefined;
+  if (head.head_motion !== undefined && head.head_motion !== true) throw new LinkError(`the link's head_motion ${String(head.head_motion).slice(0, 10)} is not true`);
+  if (head.head_motion === true) {
+    if (r.left < 7 * frames) throw new LinkError(`the link's head motion is truncated: ${frames} frames need at least ${7 * frames} bytes, ${r.left} remain`);
+    headPose = new Float64Array(7 * frames);
+    for (let c = 0; c < 7; c++) {
+      let q = 0;
+      for (let f = 0; f < frames; f++) {
+        q += r.varint();
+        if (Math.abs(q) > MAX_POSE * POSE_SCALE) throw new LinkError(`the head pose's value ${c} at frame ${f} is out of range`);
+        headPose[7 * f + c] = q / POSE_SCALE;
+      }
+    }
+    for (let f = 0; f < frames; f++) {
+      const n = Math.hypot(headPose[7 * f], headPose[7 * f + 1], headPose[7 * f + 2], headPose[7 * f + 3]);
+      if (Math.abs(n - 1) > 1e-4) throw new LinkError(`the head pose at frame ${f} is not a rotation (|q| = ${n.toFixed(6)})`);
+    }
+  }
   if (r.left !== 0) throw new LinkError(`the link has ${r.left} unexpected bytes after the data`);
-  return { model: { id: model.id, version: model.version }, rateHz: rate, muscles, ...(face ? { face } : {}), commands, jaw, commandScale: cs, view: { mode, ...(bg !== undefined ? { background: bg as string } : {}), ...(dotPx !== undefined ? { dotPx: dotPx as number } : {}), ...(dots !== undefined ? { dots: dots as 'lips' | 'jaw' | 'cheeks' | 'brows' } : {}) }, manipulation: { amplitude, timeScale, frameRange: fr, lowpassHz, source } };
+  return { model: { id: model.id, version: model.version }, rateHz: rate, muscles, ...(face ? { face } : {}), ...(headPose ? { head: headPose } : {}), commands, jaw, commandScale: cs, view: { mode, ...(bg !== undefined ? { background: bg as string } : {}), ...(dotPx !== undefined ? { dotPx: dotPx as number } : {}), ...(dots !== undefined ? { dots: dots as 'lips' | 'jaw' | 'cheeks' | 'brows' } : {}) }, manipulation: { amplitude, timeScale, frameRange: fr, lowpassHz, source } };
 }

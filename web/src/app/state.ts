@@ -24,6 +24,8 @@ export interface Prepared {
   jaw: Float64Array;
   report: Record<string, unknown> | null;
   demo: boolean;
+  /** The head's own motion, 7 per frame (see `Event` 'prepared'); empty without head correction. */
+  headPose?: Float64Array;
   synthetic?: number[][];
 }
 

@@ -8,7 +8,7 @@
 // shown), `playerEnded` (times played to the end), `playerError`.
 import { createViewer } from '../viewer/viewer';
 import { LinkError, decodeStimulus, linkFace, linkMuscles } from '../app/link';
-import { PROTOCOL_VERSION, faceKey, type Event, type Msg, type Request } from '../worker/protocol';
+import { PROTOCOL_VERSION, faceKey, poseAt, type Event, type Msg, type Request } from '../worker/protocol';
 import { Receiver } from './playerjs';
 
 const body = document.body.dataset;
@@ -17,7 +17,7 @@ const viewer = createViewer(document.getElementById('viewport') as HTMLElement);
 const worker = new Worker(new URL('../worker/core.worker.ts', import.meta.url), { type: 'module' });
 const send = (r: Msg, transfer: Transferable[] = []) => worker.postMessage({ v: PROTOCOL_VERSION, ...r } as Request, transfer);
 
-const st = { frames: 0, rate: 60, frame: 0, playing: false, ended: 0, lastTimeupdate: -1, seekTo: null as number | null };
+const st = { frames: 0, rate: 60, frame: 0, playing: false, ended: 0, lastTimeupdate: -1, seekTo: null as number | null, head: null as Float64Array | null };
 
 /** Shows frame `k`, paused: frames that arrive until it does (a loop's wrap in flight) are ignored. */
 function seekTo(k: number) {
@@ -84,6 +84,7 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
         // the link's muscle set: the worker rebuilds its engine and says 'ready' again on it
         if (s.muscles !== e.info.muscle_set || faceKey(s.face) !== e.faceKey) return send({ type: 'setMuscles', muscles: s.muscles, face: s.face ?? null });
         st.rate = s.rateHz;
+        st.head = s.head ?? null;
         viewer.setMode(s.view.mode);
         viewer.setLook({ background: s.view.background ?? null, dotPx: s.view.dotPx ?? 4 });
         if (s.view.dots) viewer.setDotNodes(e.regions[s.view.dots]);
@@ -108,6 +109,7 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
       const stray = e.mode === 'playback' && !st.playing && st.seekTo !== e.frame;
       if (!stray) {
         viewer.setJaw((e.jawDeg * Math.PI) / 180);
+        viewer.setHeadPose(poseAt(st.head, e.frame));
         viewer.update(e.positions, e.muscleLines, e.activations);
       }
       send({ type: 'returnBuffer', positions: e.positions, muscleLines: e.muscleLines }, [e.positions.buffer, e.muscleLines.buffer]);

@@ -9,7 +9,7 @@ import { $, body, clearError, num, openSection, send, showError, status, viewer 
 import { applyCorrespondences, markerViews, renderCorrespondences } from './correspondences';
 import { dropInversion, startInversion } from './invert';
 import { stopTour } from './explorer';
-import { setDefaultFace } from './transport';
+import { setDefaultFace, setHeadChoice } from './transport';
 
 /** The core's preparation report (`Prepared::report_json`). */
 const plots: { head: Plot | null } = { head: null };
@@ -61,10 +61,10 @@ function setupView(s: PrepReport['setup']) {
 }
 
 /** The worker prepared the recording: show the report, load the targets, clear what followed. */
-export function onPrepared(reportJson: string, targets: Float32Array, markers: number, nFrames: number, jaw: Float64Array) {
+export function onPrepared(reportJson: string, targets: Float32Array, markers: number, nFrames: number, jaw: Float64Array, headPose: Float64Array) {
   const r = JSON.parse(reportJson) as PrepReport;
   stopTour();
-  S.prep = { names: r.correspondences.map((c) => c.name), targets, markers, frames: nFrames, jaw, report: r as unknown as Record<string, unknown>, demo: false };
+  S.prep = { names: r.correspondences.map((c) => c.name), targets, markers, frames: nFrames, jaw, report: r as unknown as Record<string, unknown>, demo: false, headPose };
   S.roles = r.correspondences.map((c) => c.role);
   S.nodes = r.correspondences.map((c) => c.node);
   S.selected = -1;
@@ -86,6 +86,7 @@ export function onPrepared(reportJson: string, targets: Float32Array, markers: n
   }
   // the talker's face is shown once adapted; the toggle replays on the default face
   setDefaultFace(false, !!(r as unknown as { adapt?: unknown }).adapt);
+  setHeadChoice(headPose.length > 0, false);
   renderCorrespondences();
   openSection('sec-corr');
   openSection('sec-invert');

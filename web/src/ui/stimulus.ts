@@ -2,11 +2,11 @@
 // the face or the point-light display with the speech audio at an offset, or a PNG sequence.
 import { zipSync } from 'fflate';
 import { S } from '../app/state';
-import { decodeStimulus, encodeStimulus, quantizeCommands, quantizeJaw, LinkError, MODEL_ID, type Stimulus } from '../app/link';
+import { decodeStimulus, encodeStimulus, quantizeCommands, quantizeJaw, quantizePose, LinkError, MODEL_ID, type Stimulus } from '../app/link';
 import { download } from './dom';
 import { $, body, clearError, num, openSection, send, showError, status, viewer, waitFrame } from './page';
 import { drawResultPlots, setExports } from './results';
-import { play, seek, setTransport } from './transport';
+import { headSeries, play, seek, setHeadChoice, setTransport } from './transport';
 import { invertOptions } from './invert';
 import { faceKey, type Face, type Region } from '../worker/protocol';
 
@@ -26,6 +26,7 @@ export function currentStimulus(): Stimulus | null {
     rateHz: info.frame_rate_hz,
     muscles: info.muscle_set ?? 'face',
     ...faceShown(),
+    ...headShown(),
     commands: quantizeCommands(Float64Array.from(result.commands)),
     jaw: quantizeJaw(result.jaw),
     commandScale: num('cmd-scale'),
@@ -36,6 +37,10 @@ export function currentStimulus(): Stimulus | null {
 
 /** The face the playback runs on, as a stimulus carries it: the talker's unless the default face is
  * chosen (or there is none). */
+function headShown(): { head?: Float64Array } {
+  const h = headSeries();
+  return h ? { head: quantizePose(h) } : {};
+}
 function faceShown(): { face?: Face } {
   const face = S.talkerFace();
   return face && !($('show-generic') as HTMLInputElement).checked ? { face } : {};
@@ -45,8 +50,8 @@ $('copy-link').addEventListener('click', async () => {
   const cur = currentStimulus();
   if (!cur) return showError('stimulus', 'invert a recording first');
   // the face chosen now (a link opened on a talker's face may be replayed on the default one)
-  const { face: _old, ...rest } = cur;
-  const s: Stimulus = { ...rest, ...faceShown() };
+  const { face: _face, head: _head, ...rest } = cur;
+  const s: Stimulus = { ...rest, ...faceShown(), ...headShown() };
   s.commandScale = num('cmd-scale');
   s.view.mode = ($('view-mode') as HTMLSelectElement).value as 'face' | 'points';
   const hash = encodeStimulus(s);
@@ -142,6 +147,7 @@ export function openLink(hash: string): boolean {
     if (s.view.dotPx) ($('dot-px') as HTMLInputElement).value = String(s.view.dotPx);
     ($('dot-region') as HTMLSelectElement).value = s.view.dots ?? '';
     applyLook();
+    setHeadChoice(!!s.head, !!s.head);
     // the link's muscle set and face first (the worker rebuilds its engine and says 'ready' before it plays)
     if (s.muscles !== info.muscle_set || faceKey(s.face) !== faceKey(S.engineFace)) send({ type: 'setMuscles', muscles: s.muscles, face: s.face ?? null });
     send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, commandScale: s.commandScale });

@@ -38,6 +38,20 @@ $('play').addEventListener('click', () => {
 });
 scrub.addEventListener('input', () => seek(Number(scrub.value)));
 $('speed').addEventListener('change', () => send({ type: 'play', playing: S.playing, speed: speed() }));
+/** The stimulus panel's head-motion choice: `available` when the preparation kept the head's motion
+ * (or the link carries it); `on` sets it (undefined keeps it). */
+export function setHeadChoice(available: boolean, on?: boolean) {
+  const box = $('stim-head') as HTMLInputElement;
+  box.disabled = !available;
+  box.checked = available && (on ?? box.checked);
+}
+/** The head's motion shown: the stimulus's (a link's), else the preparation's; null when not chosen. */
+export function headSeries(): Float64Array | null {
+  if (!($('stim-head') as HTMLInputElement).checked) return null;
+  const s = S.stimulus?.head ?? S.prep?.headPose;
+  return s && s.length > 0 ? s : null;
+}
+
 /** Plays on the default face (`on`) or the talker's; the transport's toggle and the stimulus panel's
  * face choice both show it. `available`: whether there is a talker's face to choose (else both are
  * disabled, on the default face). */

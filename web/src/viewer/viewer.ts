@@ -33,6 +33,9 @@ export interface Viewer {
   setTeeth(rest: Float32Array, hinge: Float64Array): void;
   /** The jaw angle (rad) the lower teeth follow. */
   setJaw(rad: number): void;
+  /** The head's pose (unit quaternion x y z w, translation m) applied to the face and all that rides
+   * with it; null: at rest. Drawn with the next update. */
+  setHeadPose(pose: ArrayLike<number> | null): void;
   /** Called with the nearest epidermal vertex when the face is clicked (not dragged). */
   onPick(cb: (vertex: number) => void): void;
   /** Called with a marker's index when it is clicked (within 8 px on screen) while no marker is
@@ -98,28 +101,32 @@ export function createViewer(host: HTMLElement): Viewer {
   fill.position.set(-0.5, -0.1, 0.3);
   scene.add(fill);
 
+  // the face and all that rides with it (eyes, teeth, muscles, markers, dots), moved by the head's own
+  // motion when a stimulus re-applies it
+  const head = new THREE.Group();
+  scene.add(head);
   const geometry = new THREE.BufferGeometry();
   // the skin's colour per vertex (the lips tinted), times the material's white
   const skin = new THREE.MeshStandardMaterial({ color: 0xffffff, vertexColors: true, roughness: 0.65, metalness: 0.0, side: THREE.DoubleSide });
   const mesh = new THREE.Mesh(geometry, skin);
-  scene.add(mesh);
+  head.add(mesh);
   const lineGeom = new THREE.BufferGeometry();
   const lines = new THREE.LineSegments(lineGeom, new THREE.LineBasicMaterial({ vertexColors: true, depthTest: false, transparent: true, opacity: 0.9 }));
   lines.renderOrder = 1;
   // the lines' bounding sphere would be computed once from the zero-filled buffers: never cull them
   lines.frustumCulled = false;
-  scene.add(lines);
+  head.add(lines);
   // markers (spheres as points), error lines, and the point-light dots
   const markerGeom = new THREE.BufferGeometry();
   const markerPts = new THREE.Points(markerGeom, new THREE.PointsMaterial({ size: 7, sizeAttenuation: false, vertexColors: true, depthTest: false }));
   markerPts.renderOrder = 2;
   markerPts.frustumCulled = false;
-  scene.add(markerPts);
+  head.add(markerPts);
   const errGeom = new THREE.BufferGeometry();
   const errLines = new THREE.LineSegments(errGeom, new THREE.LineBasicMaterial({ color: 0xff5050, depthTest: false }));
   errLines.renderOrder = 2;
   errLines.frustumCulled = false;
-  scene.add(errLines);
+  head.add(errLines);
   const dotGeom = new THREE.BufferGeometry();
   const dotMaterial = new THREE.PointsMaterial({ size: 4, sizeAttenuation: false, color: 0xffffff });
   const dots = new THREE.Points(dotGeom, dotMaterial);
@@ -127,10 +134,10 @@ export function createViewer(host: HTMLElement): Viewer {
   const background = () => new THREE.Color(look.background ?? (look.mode === 'points' ? 0x000000 : 0x101418));
   dots.visible = false;
   dots.frustumCulled = false;
-  scene.add(dots);
+  head.add(dots);
   // the eyeballs: a white globe, an iris and a pupil facing the gaze (drawn behind the lids' skin)
   const eyes = new THREE.Group();
-  scene.add(eyes);
+  head.add(eyes);
   const sclera = new THREE.MeshStandardMaterial({ color: 0xf2eee8, roughness: 0.35 });
   const iris = new THREE.MeshStandardMaterial({ color: 0x5a7a8c, roughness: 0.5, side: THREE.DoubleSide });
   const pupil = new THREE.MeshBasicMaterial({ color: 0x080808, side: THREE.DoubleSide });
@@ -143,7 +150,7 @@ export function createViewer(host: HTMLElement): Viewer {
   const lowerPivot = new THREE.Group();
   const lowerTeeth = new THREE.Group();
   lowerPivot.add(lowerTeeth);
-  scene.add(upperTeeth, lowerPivot);
+  head.add(upperTeeth, lowerPivot);
   const hingeAxis = new THREE.Vector3(1, 0, 0);
   let markers: MarkerView[] = [];
   let markersVisible = true;
@@ -201,7 +208,7 @@ export function createViewer(host: HTMLElement): Viewer {
       const v = new THREE.Vector3();
       markers.forEach((m, k) => {
         if (!m.p) return;
-        v.set(m.p[0], m.p[1], m.p[2]).project(camera);
+        v.set(m.p[0], m.p[1], m.p[2]).applyMatrix4(head.matrixWorld).project(camera);
         const px = Math.hypot(((v.x + 1) / 2) * r.width + r.left - e.clientX, ((1 - v.y) / 2) * r.height + r.top - e.clientY);
         if (v.z < 1 && px < bestPx) [bestK, bestPx] = [k, px];
       });
@@ -363,6 +370,16 @@ export function createViewer(host: HTMLElement): Viewer {
     },
     setJaw(rad) {
       lowerPivot.quaternion.setFromAxisAngle(hingeAxis, rad);
+    },
+    setHeadPose(p) {
+      if (p && p.length >= 7 && Array.from(p).every(Number.isFinite)) {
+        head.quaternion.set(p[0], p[1], p[2], p[3]).normalize();
+        head.position.set(p[4], p[5], p[6]);
+      } else {
+        head.quaternion.identity();
+        head.position.set(0, 0, 0);
+      }
+      head.updateMatrixWorld();
     },
     setDotNodes(nodes) {
       dotGeom.setIndex(nodes ? new THREE.BufferAttribute(nodes, 1) : null);

@@ -485,7 +485,8 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         const markers = engine.markerCount();
         const t = new Float32Array(jaw.length * markers * 3);
         engine.writeTargetsF32(t);
-        post({ type: 'prepared', reportJson, targets: t, markers, frames: jaw.length, jaw }, [t.buffer]);
+        const headPose = new Float64Array(engine.headPose());
+        post({ type: 'prepared', reportJson, targets: t, markers, frames: jaw.length, jaw, headPose }, [t.buffer, headPose.buffer]);
         break;
       }
       case 'loadDemo': {

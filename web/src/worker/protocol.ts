@@ -173,6 +173,11 @@ export interface InversionReport {
   table1: [string, number | null][] | null;
 }
 
+/** The head pose of frame `k` of a series of 7 per frame, or null past its end. */
+export function poseAt(series: Float64Array | null | undefined, k: number): Float64Array | null {
+  return series && series.length >= 7 * (k + 1) && k >= 0 ? series.subarray(7 * k, 7 * k + 7) : null;
+}
+
 /** Point-light regions (the dots shown in the point-light view). */
 export const REGIONS = ['lips', 'jaw', 'cheeks', 'brows'] as const;
 export type Region = (typeof REGIONS)[number];
@@ -195,7 +200,9 @@ export type Event =
       msPerFrame: number;
     }
   | { type: 'imported'; summaryJson: string; name: string }
-  | { type: 'prepared'; reportJson: string; targets: Float32Array; markers: number; frames: number; jaw: Float64Array }
+  /** `headPose`: the head's own motion, 7 per frame (unit quaternion x y z w, translation m, model
+   * frame), empty without head-motion correction */
+  | { type: 'prepared'; reportJson: string; targets: Float32Array; markers: number; frames: number; jaw: Float64Array; headPose: Float64Array }
   | { type: 'demo'; json: string; targets: Float32Array; markers: number; frames: number }
   /** `done`: frames solved from frame 0 on (their commands from `from` on in `newCommands`); `solved`:
    * every frame solved so far, by this worker and the segment workers of a parallel run */
