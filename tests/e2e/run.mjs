@@ -334,6 +334,7 @@ try {
     await p2.setInputFiles('#audio', tone);
     await p2.fill('#audio-offset', '0.1');
     await p2.selectOption('#export-fps', '60');
+    await p2.selectOption('#export-size', '640x480');
     const t0 = Date.now();
     const downloads = [];
     p2.on('download', (d) => downloads.push(d));
@@ -367,6 +368,7 @@ try {
     const codec = await p2.evaluate(() => document.body.dataset.exportCodec);
     console.log(`    export: ${vid.suggestedFilename()} (${codec}), ${frames} video frames, audio from ${(audioStart * 1000).toFixed(2)} ms (first packet ${(first.timestamp * 1000).toFixed(2)} ms + priming ${(preSkip * 1000).toFixed(2)} ms), ${rows.length - 1} timing rows; ${secs.toFixed(1)} s for 5 s of stimulus (${(secs / 5).toFixed(2)} × real time)`);
     assert(frames === 300, `${frames} frames in the video`);
+    assert(vt.codedWidth === 640 && vt.codedHeight === 480, `the video is ${vt.codedWidth} × ${vt.codedHeight}, not the 640 × 480 chosen`);
     assert(rows.length === 301 && rows[1] === '0,0.000000,0' && rows[300].startsWith('299,'), `timing CSV ${rows.length} lines`);
     assert(Math.abs(audioStart - 0.1) <= 0.001, `the audio starts at ${audioStart} s, not 0.1 s`);
     shared.exportSeconds = secs;

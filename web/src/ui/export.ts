@@ -21,6 +21,15 @@ export function dataFrameAt(t: number, rateHz: number, frames: number): number {
   return Math.min(frames - 1, Math.max(0, Math.floor(t * rateHz + 1e-9)));
 }
 
+/** The export's size from the size choice (`view`: the view's, else `W×H`), rounded down to even
+ * numbers; a message when it is not a size between 16 and 3840 × 2160. */
+export function exportSize(choice: string, viewW: number, viewH: number): [number, number] | string {
+  const m = /^(\d+)x(\d+)$/.exec(choice);
+  const [w, h] = choice === 'view' ? [viewW, viewH] : m ? [Number(m[1]), Number(m[2])] : [NaN, NaN];
+  if (!(w >= 16 && h >= 16 && w <= 3840 && h <= 2160)) return `the export size ${choice.slice(0, 20)} (${w} × ${h}) is not between 16 × 16 and 3840 × 2160 pixels`;
+  return [w & ~1, h & ~1];
+}
+
 /** Output frames for `frames` data frames at `rateHz` exported at `fps`. */
 export function outputFrames(frames: number, rateHz: number, fps: number): number {
   return Math.round((frames / rateHz) * fps);
@@ -32,15 +41,14 @@ async function exportVideo() {
   const fps = num('export-fps');
   const n = outputFrames(s.jaw.length, s.rateHz, fps);
   const duration = n / fps;
-  // even sizes (H.264 refuses odd ones): every frame is copied from the view onto a canvas of the
-  // view's size rounded down to even numbers, and that canvas is encoded
+  // every frame is rendered as the view shows it by a renderer of its own into an offscreen canvas of
+  // the chosen size, even (H.264 refuses odd sizes), and that canvas is encoded: nothing is copied
+  // from the page's view, which is not redrawn meanwhile (with software GL the multisampled view
+  // and its read-back were two thirds of an export's time: 45 → 15 ms a frame measured)
   const view = viewer.canvas;
-  const [w, h] = [Math.max(2, view.width & ~1), Math.max(2, view.height & ~1)];
-  const canvas = document.createElement('canvas');
-  canvas.width = w;
-  canvas.height = h;
-  const copy = canvas.getContext('2d');
-  if (!copy) return showError('export', 'this browser has no 2-D canvas to copy the frames onto');
+  const size = exportSize(($('export-size') as HTMLSelectElement).value, view.width, view.height);
+  if (typeof size === 'string') return showError('export', size);
+  const [w, h] = size;
   const mp4 = { video: ['avc'] as VideoCodec[], audio: ['aac'] as AudioCodec[] };
   const webm = { video: ['vp9', 'vp8'] as VideoCodec[], audio: ['opus'] as AudioCodec[] };
   const audioFile = ($('audio') as HTMLInputElement).files?.[0] ?? null;
@@ -65,7 +73,7 @@ async function exportVideo() {
   }
   const offset = num('audio-offset') || 0;
   const output = new Output({ format: pick.format === 'mp4' ? new Mp4OutputFormat() : new WebMOutputFormat(), target: new BufferTarget() });
-  const video = new CanvasSource(canvas, { codec: pick.video, bitrate: QUALITY_HIGH, sizeChangeBehavior: 'contain' });
+  const video = new CanvasSource(viewer.renderOffscreen(w, h), { codec: pick.video, bitrate: QUALITY_HIGH, sizeChangeBehavior: 'contain' });
   output.addVideoTrack(video, { frameRate: fps });
   const audio = audioBuffer && pick.audio ? new AudioSampleSource({ codec: pick.audio, bitrate: QUALITY_HIGH }) : null;
   if (audio) output.addAudioTrack(audio);
@@ -79,21 +87,31 @@ async function exportVideo() {
   // a stimulus is the face alone: no muscle lines, no markers (the checkboxes are put back after)
   viewer.setMusclesVisible(false);
   viewer.setMarkersVisible(false);
+  viewer.pauseScreen(true);
   try {
     await output.start();
+    // the worker simulates frame i + 1 while frame i is encoded (`add` captures the canvas at once)
+    const ask = (i: number) => {
+      const k = dataFrameAt(i / fps, s.rateHz, s.jaw.length);
+      const shown = waitFrame(k);
+      seek(k);
+      return shown;
+    };
+    let next = ask(0);
     for (let i = 0; i < n; i++) {
       if (job.cancelled) {
+        await next;
         await output.cancel();
         status.textContent = `export cancelled at frame ${i} of ${n}`;
         return;
       }
       const t = i / fps;
       const k = dataFrameAt(t, s.rateHz, s.jaw.length);
-      const shown = waitFrame(k);
-      seek(k);
-      await shown;
-      copy.drawImage(view, 0, 0, w, h, 0, 0, w, h);
-      await video.add(t, 1 / fps);
+      await next;
+      viewer.renderOffscreen(w, h);
+      const added = video.add(t, 1 / fps);
+      if (i + 1 < n) next = ask(i + 1);
+      await added;
       timing.push(`${i},${t.toFixed(6)},${k}`);
       if (i % 10 === 0) {
         progress.value = i / n;
@@ -130,6 +148,7 @@ async function exportVideo() {
   } catch (e) {
     showError('export', e instanceof Error ? e.message : String(e));
   } finally {
+    viewer.pauseScreen(false);
     viewer.setMusclesVisible(($('show-muscles') as HTMLInputElement).checked);
     viewer.setMarkersVisible(($('show-markers') as HTMLInputElement).checked);
     job.running = false;

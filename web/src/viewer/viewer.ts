@@ -36,6 +36,11 @@ export interface Viewer {
   /** The head's pose (unit quaternion x y z w, translation m) applied to the face and all that rides
    * with it; null: at rest. Drawn with the next update. */
   setHeadPose(pose: ArrayLike<number> | null): void;
+  /** Renders the scene as the view shows it into an offscreen canvas of `w` × `h` pixels (a renderer of
+   * its own, no multisampling: the frame-exact export encodes it) and returns that canvas. */
+  renderOffscreen(w: number, h: number): OffscreenCanvas | HTMLCanvasElement;
+  /** While paused the view is not redrawn (an export renders offscreen only). */
+  pauseScreen(on: boolean): void;
   /** Called with the nearest epidermal vertex when the face is clicked (not dragged). */
   onPick(cb: (vertex: number) => void): void;
   /** Called with a marker's index when it is clicked (within 8 px on screen) while no marker is
@@ -169,10 +174,12 @@ export function createViewer(host: HTMLElement): Viewer {
     camera.updateProjectionMatrix();
     render();
   }
+  let screenPaused = false;
+  let off: { renderer: THREE.WebGLRenderer; canvas: OffscreenCanvas | HTMLCanvasElement; camera: THREE.PerspectiveCamera } | null = null;
   function render() {
     // Nothing is drawn before the mesh exists: a first draw without normals would make three.js
     // compile (and keep) a flat-shading program for the skin.
-    if (!geometry.index) return;
+    if (!geometry.index || screenPaused) return;
     renderer.render(scene, camera);
   }
   function drawMarkers() {
@@ -398,11 +405,32 @@ export function createViewer(host: HTMLElement): Viewer {
       markerPickCb = cb;
     },
     canvas: renderer.domElement,
+    renderOffscreen(w, h) {
+      if (!off || off.canvas.width !== w || off.canvas.height !== h) {
+        off?.renderer.dispose();
+        // an OffscreenCanvas where there is one: it is never composited into the page
+        const canvas = typeof OffscreenCanvas !== 'undefined' ? new OffscreenCanvas(w, h) : Object.assign(document.createElement('canvas'), { width: w, height: h });
+        const r = new THREE.WebGLRenderer({ canvas, antialias: false });
+        r.setPixelRatio(1);
+        r.setSize(w, h, false);
+        off = { renderer: r, canvas, camera: camera.clone() };
+      }
+      off.camera.copy(camera);
+      off.camera.aspect = w / h;
+      off.camera.updateProjectionMatrix();
+      off.renderer.render(scene, off.camera);
+      return off.canvas;
+    },
+    pauseScreen(on) {
+      screenPaused = on;
+      if (!on) render();
+    },
     setMusclesVisible(v) {
       lines.visible = v;
       render();
     },
     dispose() {
+      off?.renderer.dispose();
       ro.disconnect();
       controls.dispose();
       renderer.dispose();
