@@ -7,7 +7,7 @@
 import { describe, expect, it } from 'vitest';
 import { readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
-import { decodeStimulus, encodeStimulus, LinkError, MODEL_ID, quantizeCommands, quantizeJaw } from '../../web/src/app/link';
+import { decodeStimulus, encodeStimulus, LinkError, MODEL_ID, quantizeCommands, quantizeJaw, quantizePose } from '../../web/src/app/link';
 import { loadCore } from '../wasm/load';
 
 const SECONDS = Number(process.env.FUZZ_SECONDS ?? 10);
@@ -45,6 +45,10 @@ describe('fuzz', () => {
     const c = new Float64Array(7 * frames).map((_, i) => Math.abs(Math.sin(i * 0.37)));
     const j = new Float64Array(frames).map((_, i) => 0.1 * Math.sin(i * 0.05));
     const good = encodeStimulus({ model: { id: MODEL_ID, version: '0.1.0' }, rateHz: 60, muscles: 'paper', commands: quantizeCommands(c), jaw: quantizeJaw(j), commandScale: 1, view: { mode: 'face' }, manipulation: { amplitude: 1, timeScale: 1, frameRange: null, lowpassHz: null, source: 'fuzz' } });
+    // and one that carries a talker's face and the head's motion
+    const head = quantizePose(Float64Array.from({ length: 7 * frames }, (_, i) => [0, Math.sin(0.01 * Math.floor(i / 7)), 0, Math.cos(0.01 * Math.floor(i / 7)), 0.001, 0, 0][i % 7]));
+    const face = { landmarks: [0, 13, 14, 61, 291].map((n, k) => [n, [0.01 * k, 0.02, -0.01 * k]] as [number, [number, number, number]]), smoothing_m: 0.0005 };
+    const good2 = encodeStimulus({ ...decodeStimulus(good, expectAt), face, head });
     const alphabet = 'ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_=.#$%s';
     const t0 = Date.now();
     let n = 0;
@@ -52,15 +56,16 @@ describe('fuzz', () => {
     while (Date.now() - t0 < SECONDS * 1000) {
       let link: string;
       const kind = r.int(3);
+      const base = r.next() < 0.5 ? good : good2;
       if (kind === 0) {
-        const chars = good.split('');
+        const chars = base.split('');
         for (let k = 1 + r.int(6); k > 0; k--) chars[4 + r.int(chars.length - 4)] = r.pick(alphabet.split(''));
         link = chars.join('');
-      } else if (kind === 1) link = good.slice(0, r.int(good.length + 1));
+      } else if (kind === 1) link = base.slice(0, r.int(base.length + 1));
       else link = 's=1.' + Array.from({ length: r.int(400) }, () => r.pick(alphabet.split(''))).join('');
       try {
         const d = decodeStimulus(link, expectAt);
-        expect(d.commands.every(Number.isFinite) && d.jaw.every(Number.isFinite)).toBe(true);
+        expect(d.commands.every(Number.isFinite) && d.jaw.every(Number.isFinite) && (d.head ?? []).every(Number.isFinite) && (d.face?.landmarks ?? []).every((l) => l[1].every(Number.isFinite))).toBe(true);
         decoded++;
       } catch (e) {
         if (!(e instanceof LinkError)) throw new Error(`seed ${SEED}, case ${n}: ${String(e)} for ${link.slice(0, 200)}`);
@@ -113,6 +118,25 @@ describe('fuzz', () => {
       ['stitchSegments', () => e.stitchSegments()],
       ['segmentSourceJson', () => e.segmentSourceJson()],
       ['targetsRange', () => e.targetsRange(r.int(50), r.int(60))],
+      // a talker's face from landmarks (a link's): random ones, or the preparation's own; the head's motion
+      ['headPose', () => e.headPose()],
+      ['setShowGenericFace', () => e.setShowGenericFace(r.next() < 0.5)],
+      ['newAdapted', () => {
+        let nodes = Uint32Array.from({ length: r.int(12) }, () => r.pick([0, 1, 13, 14, 61, 291, 152, 467, 468, 1e9]));
+        let xyz = arr(3 * nodes.length + (r.next() < 0.2 ? 1 : 0)).map((v) => v * 0.01);
+        if (r.next() < 0.5) {
+          try {
+            const face = JSON.parse(e.prepare('{"adapt":true,"frame_range":[0,30]}')).adapt?.config;
+            if (face) [nodes, xyz] = [Uint32Array.from(face.landmarks.map((l: [number, number[]]) => l[0])), Float64Array.from(face.landmarks.flatMap((l: [number, number[]]) => l[1]))];
+          } catch {
+            // no recording to adapt to: the random landmarks then
+          }
+        }
+        let a = Engine.newAdapted(Engine.configJsonFor(r.pick(['face', 'paper'])), nodes, xyz, r.pick([0, 0.0005, -1, NaN, 1]));
+        // go on with the talker's face half the time
+        if (r.next() < 0.5) [e, a] = [a, e];
+        a.free();
+      }],
     ];
     const t0 = Date.now();
     let n = 0;
