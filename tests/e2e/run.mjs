@@ -378,7 +378,7 @@ try {
     await p2.fill('#set-offsets', '0');
     const [man] = await Promise.all([p2.waitForEvent('download', { timeout: 10000 }), p2.click('#export-set')]);
     const lines = readFileSync(await man.path(), 'utf8').trim().split('\n');
-    assert(lines.length === 5 && lines[0] === 'file,link,command_scale,view,audio_offset_ms,duration_s,frames', `manifest: ${lines.length} lines, ${lines[0]}`);
+    assert(lines.length === 5 && lines[0] === 'file,link,command_scale,view,audio_offset_ms,duration_s,frames,face,head_motion', `manifest: ${lines.length} lines, ${lines[0]}`);
     const last = lines[4].split(',');
     assert(last[2] === '0.5' && last[3] === 'points' && last[6] === '300', `row 4: ${lines[4].slice(0, 40)}… ${last.slice(2).join(',')}`);
     const p3 = await shared.ctx2.newPage();
@@ -469,7 +469,7 @@ try {
   });
 
   await check('another lab\'s take (markers M01…M41, Z up, the head swaying, the mouth open in frame 0, 1300 frames) prepares with no hand work and inverts in segments at once on every core', async () => {
-    const ctx6 = await browser.newContext({ viewport: { width: 1000, height: 700 } });
+    const ctx6 = await browser.newContext({ viewport: { width: 1000, height: 700 }, acceptDownloads: true });
     const p6 = await ctx6.newPage();
     p6.on('pageerror', (e) => problems.push(`page error (foreign take): ${e.message}`));
     await p6.goto(url + '?fresh');
@@ -524,6 +524,18 @@ try {
     assert(await p7.isChecked('#stim-head'), 'the link does not re-apply the head motion');
     const q1b = await poseAtFrame(p7, 45);
     assert(q1b.every((v, i) => v === q1[i]), `the link's head pose at frame 45 is ${q1b}, the app's ${q1}`);
+    // a set that crosses head motion on and off (and refuses a talker's face the take has not)
+    await p6.fill('#set-scales', '1');
+    await p6.fill('#set-views', 'face');
+    await p6.fill('#set-faces', 'talker');
+    await p6.fill('#set-heads', 'on, off');
+    await p6.click('#export-set');
+    assert(/no talker's face/.test((await p6.textContent('#error')) ?? ''), `faces: talker on a take not adapted: ${await p6.textContent('#error')}`);
+    await p6.fill('#set-faces', 'default');
+    const [man] = await Promise.all([p6.waitForEvent('download', { timeout: 10000 }), p6.click('#export-set')]);
+    const { readFileSync: rf } = await import('node:fs');
+    const rowsH = rf(await man.path(), 'utf8').trim().split('\n').slice(1).map((l) => l.split(','));
+    assert(rowsH.length === 2 && rowsH[0][8] === 'on' && rowsH[1][8] === 'off' && rowsH.every((r) => r[7] === 'default') && rowsH[0][1].length > rowsH[1][1].length, `the head-motion set: ${rowsH.map((r) => `${r[7]}/${r[8]} ${r[1].length}`)}`);
     console.log(`    head motion re-applied: the face turns ${turn.toFixed(2)}° between frames 45 and 135 (sway 20°); the link (${headLink.length} characters) carries it`);
     unlinkSync(path);
     await ctx6.close();

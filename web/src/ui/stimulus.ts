@@ -70,9 +70,18 @@ $('copy-link').addEventListener('click', async () => {
     status.textContent = 'stimulus link ready (copy it from the box)';
   }
 });
+/** The faces and head motions a set can cross: `shown` (as the stimulus is now), or each named; `talker`
+ * and head motion `on` only where there is one. */
+export interface SetChoices {
+  facesText: string;
+  headsText: string;
+  talker: Face | null;
+  head: Float64Array | null;
+}
+
 /** Every combination of the set's levels: one link each, and a manifest CSV (one row per stimulus) that
  * an experiment script or the jsPsych plugin reads. Bad levels are refused by name. */
-export function stimulusSet(base: Stimulus, scalesText: string, viewsText: string, offsetsText: string, origin: string): string {
+export function stimulusSet(base: Stimulus, scalesText: string, viewsText: string, offsetsText: string, origin: string, more: SetChoices = { facesText: 'shown', headsText: 'shown', talker: null, head: null }): string {
   const list = (t: string) => t.split(',').map((x) => x.trim()).filter(Boolean);
   const scales = list(scalesText).map(Number);
   const bad = scales.find((v) => !(Number.isFinite(v) && v >= 0 && v <= 3));
@@ -83,23 +92,39 @@ export function stimulusSet(base: Stimulus, scalesText: string, viewsText: strin
   const offsets = list(offsetsText).map(Number);
   const badOff = offsets.find((v) => !(Number.isFinite(v) && Math.abs(v) <= 10000));
   if (offsets.length === 0 || badOff !== undefined) throw new Error(`audio offsets: ${badOff ?? 'none'} is not a number of milliseconds (|x| ≤ 10000)`);
-  const rows = ['file,link,command_scale,view,audio_offset_ms,duration_s,frames'];
+  const faces = list(more.facesText);
+  const badFace = faces.find((v) => !['shown', 'talker', 'default'].includes(v));
+  if (faces.length === 0 || badFace !== undefined) throw new Error(`faces: ${badFace ?? 'none'} is not shown, talker or default`);
+  if (faces.includes('talker') && !more.talker) throw new Error("faces: there is no talker's face (prepare with “adapt the face to the talker”, or open a link made on one)");
+  const heads = list(more.headsText);
+  const badHead = heads.find((v) => !['shown', 'on', 'off'].includes(v));
+  if (heads.length === 0 || badHead !== undefined) throw new Error(`head motion: ${badHead ?? 'none'} is not shown, on or off`);
+  if (heads.includes('on') && !more.head) throw new Error("head motion: the recording's head motion was not kept (no head markers)");
+  const { face: shownFace, head: shownHead, ...plain } = base;
+  const withFace = (f: string) => (f === 'shown' ? (shownFace ? { face: shownFace } : {}) : f === 'talker' ? { face: more.talker! } : {});
+  const withHead = (h: string) => (h === 'shown' ? (shownHead ? { head: shownHead } : {}) : h === 'on' ? { head: quantizePose(more.head!) } : {});
+  const rows = ['file,link,command_scale,view,audio_offset_ms,duration_s,frames,face,head_motion'];
   const frames = base.jaw.length;
   let k = 0;
   for (const scale of scales)
     for (const view of views as ('face' | 'points')[])
-      for (const off of offsets) {
-        k++;
-        const link = `${origin}#${encodeStimulus({ ...base, commandScale: scale, view: { ...base.view, mode: view } })}`;
-        rows.push([`stimulus-${String(k).padStart(3, '0')}`, link, scale, view, off, (frames / base.rateHz).toFixed(4), frames].join(','));
-      }
+      for (const face of faces)
+        for (const head of heads)
+          for (const off of offsets) {
+            k++;
+            const s: Stimulus = { ...plain, ...withFace(face), ...withHead(head), commandScale: scale, view: { ...base.view, mode: view } };
+            const link = `${origin}#${encodeStimulus(s)}`;
+            rows.push([`stimulus-${String(k).padStart(3, '0')}`, link, scale, view, off, (frames / base.rateHz).toFixed(4), frames, s.face ? 'talker' : 'default', s.head ? 'on' : 'off'].join(','));
+          }
   return rows.join('\n') + '\n';
 }
 $('export-set').addEventListener('click', () => {
   const s = currentStimulus();
   if (!s) return showError('stimulus set', 'invert a recording first');
   try {
-    const csv = stimulusSet(s, ($('set-scales') as HTMLInputElement).value, ($('set-views') as HTMLInputElement).value, ($('set-offsets') as HTMLInputElement).value, `${location.origin}${location.pathname}`);
+    const head = S.stimulus?.head ?? S.prep?.headPose;
+    const more = { facesText: ($('set-faces') as HTMLInputElement).value, headsText: ($('set-heads') as HTMLInputElement).value, talker: S.talkerFace(), head: head && head.length ? head : null };
+    const csv = stimulusSet(s, ($('set-scales') as HTMLInputElement).value, ($('set-views') as HTMLInputElement).value, ($('set-offsets') as HTMLInputElement).value, `${location.origin}${location.pathname}`, more);
     download(`${baseName()}-set-manifest.csv`, csv, 'text/csv');
     status.textContent = `stimulus set: ${csv.trim().split('\n').length - 1} stimuli in the manifest`;
     body.setSize = String(csv.trim().split('\n').length - 1);
