@@ -1,8 +1,25 @@
-import { readFileSync } from 'node:fs';
-import { defineConfig } from 'vite';
+import { copyFileSync, mkdirSync, readFileSync } from 'node:fs';
+import { defineConfig, type Plugin } from 'vite';
+
+// MediaPipe's face mesh (the photo texture's landmarks) is served by the site itself, from the
+// package the project has: its script, graph, model data and wasm binaries, copied into dist/mediapipe/
+// (16 MB, fetched only when a photo is dropped; not bundled: the package is a global script)
+const MEDIAPIPE = ['face_mesh.js', 'face_mesh.binarypb', 'face_mesh_solution_packed_assets.data', 'face_mesh_solution_packed_assets_loader.js', 'face_mesh_solution_simd_wasm_bin.js', 'face_mesh_solution_simd_wasm_bin.wasm', 'face_mesh_solution_wasm_bin.js', 'face_mesh_solution_wasm_bin.wasm'];
+function mediapipeAssets(): Plugin {
+  return {
+    name: 'facedyn-mediapipe-assets',
+    apply: 'build',
+    closeBundle() {
+      const out = `${__dirname}/../dist/mediapipe`;
+      mkdirSync(out, { recursive: true });
+      for (const f of MEDIAPIPE) copyFileSync(`${__dirname}/../node_modules/@mediapipe/face_mesh/${f}`, `${out}/${f}`);
+    },
+  };
+}
 
 // The app lives in web/; `npm run build` writes a static site with relative paths to dist/.
 export default defineConfig({
+  plugins: [mediapipeAssets()],
   root: __dirname,
   base: './',
   publicDir: '../public',
@@ -18,6 +35,7 @@ export default defineConfig({
         main: `${__dirname}/index.html`,
         embed: `${__dirname}/embed.html`,
         example: `${__dirname}/example-experiment.html`,
+        landmarks: `${__dirname}/landmarks.html`,
         'jspsych-facedyn': `${__dirname}/src/jspsych/plugin-facedyn.ts`,
       },
       preserveEntrySignatures: 'exports-only',

@@ -14,6 +14,8 @@ import { onInverted, onProgress } from './ui/invert';
 import { createResultPlots, drawResultPlots, markPlots } from './ui/results';
 import { openLink } from './ui/stimulus';
 import './ui/export';
+import './ui/photo';
+import './ui/bundle';
 import { onDemo, pushCommands, startDemo, toExplore, tourStep } from './ui/explorer';
 
 /** The worker built its engine: at start, and again on another muscle set (the demo's, a link's, the

@@ -41,7 +41,7 @@ export function drawResultPlots() {
   plots.rms.set(x, [result.rms.slice(0, n)]);
 }
 
-const EXPORTS = ['export-commands', 'export-nodes', 'export-report', 'copy-link', 'video', 'pngs', 'export-video', 'export-set'];
+const EXPORTS = ['export-commands', 'export-nodes', 'export-report', 'copy-link', 'video', 'pngs', 'export-video', 'export-set', 'export-bundle'];
 export function setExports(on: boolean, ids: string[] = EXPORTS) {
   for (const id of ids) ($(id) as HTMLButtonElement).disabled = !on;
 }

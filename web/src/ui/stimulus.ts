@@ -157,7 +157,7 @@ $('dot-px').addEventListener('change', applyLook);
 $('dot-region').addEventListener('change', applyLook);
 
 /** Opens a stimulus link; false (with the error shown) when it cannot be read. */
-export function openLink(hash: string): boolean {
+export function openLink(hash: string, rebuild = false): boolean {
   const info = S.info;
   if (!info) return false;
   try {
@@ -174,13 +174,13 @@ export function openLink(hash: string): boolean {
     applyLook();
     setHeadChoice(!!s.head, !!s.head);
     // the link's muscle set and face first (the worker rebuilds its engine and says 'ready' before it plays)
-    if (s.muscles !== info.muscle_set || faceKey(s.face) !== faceKey(S.engineFace)) send({ type: 'setMuscles', muscles: s.muscles, face: s.face ?? null });
+    if (rebuild || s.muscles !== info.muscle_set || faceKey(s.face) !== faceKey(S.engineFace)) send({ type: 'setMuscles', muscles: s.muscles, face: s.face ?? null });
     send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, commandScale: s.commandScale });
     S.mode = 'playback';
     S.playing = true;
     setTransport(s.jaw.length);
     drawResultPlots();
-    setExports(true, ['export-commands', 'copy-link', 'video', 'pngs', 'export-video', 'export-set']);
+    setExports(true, ['export-commands', 'copy-link', 'video', 'pngs', 'export-video', 'export-set', 'export-bundle']);
     const m = s.manipulation;
     status.textContent = `stimulus: ${s.jaw.length} frames (${(s.jaw.length / s.rateHz).toFixed(1)} s)${m.source ? ` from ${m.source}` : ''}`;
     $('stimulus-text').textContent = `amplitude × ${m.amplitude}, time × ${m.timeScale}, commands × ${s.commandScale}${m.frameRange ? `, frames ${m.frameRange[0]}–${m.frameRange[1]}` : ''}${m.lowpassHz ? `, low-pass ${m.lowpassHz} Hz` : ''}`;

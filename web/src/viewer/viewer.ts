@@ -39,6 +39,9 @@ export interface Viewer {
   /** Renders the scene as the view shows it into an offscreen canvas of `w` × `h` pixels (a renderer of
    * its own, no multisampling: the frame-exact export encodes it) and returns that canvas. */
   renderOffscreen(w: number, h: number): OffscreenCanvas | HTMLCanvasElement;
+  /** The skin textured from a photo (`image`, with `uv`: 2 per epidermal vertex, 0…1, v up), or
+   * untextured (null). */
+  setTexture(image: HTMLCanvasElement | null, uv: Float32Array | null): void;
   /** While paused the view is not redrawn (an export renders offscreen only). */
   pauseScreen(on: boolean): void;
   /** Called with the nearest epidermal vertex when the face is clicked (not dragged). */
@@ -420,6 +423,23 @@ export function createViewer(host: HTMLElement): Viewer {
       off.camera.updateProjectionMatrix();
       off.renderer.render(scene, off.camera);
       return off.canvas;
+    },
+    setTexture(image, uv) {
+      skin.map?.dispose();
+      if (image && uv && uv.length === 2 * vertexCount) {
+        const tex = new THREE.CanvasTexture(image);
+        tex.colorSpace = THREE.SRGBColorSpace;
+        geometry.setAttribute('uv', new THREE.BufferAttribute(uv, 2));
+        skin.map = tex;
+        // the photo's own colours: no tint on top
+        skin.vertexColors = false;
+      } else {
+        skin.map = null;
+        skin.vertexColors = true;
+        geometry.deleteAttribute('uv');
+      }
+      skin.needsUpdate = true;
+      render();
     },
     pauseScreen(on) {
       screenPaused = on;

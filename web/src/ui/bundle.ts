@@ -1,0 +1,81 @@
+// A stimulus bundle: a link cannot carry a photo, so *Export bundle* writes a zip of the stimulus link
+// (`stimulus.txt`, its hash), the photo the face is textured from (`texture.png`) and the photo's 468
+// landmarks (`landmarks.json`, x and y in 0…1 of the photo); *Open bundle* reads one back: the stimulus
+// plays, textured. Every file is checked before anything is replaced.
+import { strFromU8, strToU8, unzipSync, zipSync } from 'fflate';
+import { S } from '../app/state';
+import { download } from './dom';
+import { $, body, showError, status } from './page';
+import { applyPhoto, photo } from './photo';
+import { baseName, currentStimulus, openLink } from './stimulus';
+import { encodeStimulus } from '../app/link';
+
+const MAX_BUNDLE = 64 * 1024 * 1024;
+
+$('export-bundle').addEventListener('click', async () => {
+  const s = currentStimulus();
+  if (!s) return showError('bundle', 'invert a recording or open a stimulus first');
+  const files: Record<string, Uint8Array> = { 'stimulus.txt': strToU8(`#${encodeStimulus(s)}\n`) };
+  const p = photo.current;
+  if (p) {
+    const png = await new Promise<Blob | null>((r) => p.canvas.toBlob(r, 'image/png'));
+    if (!png) return showError('bundle', 'the photo could not be written as PNG');
+    files['texture.png'] = new Uint8Array(await png.arrayBuffer());
+    files['landmarks.json'] = strToU8(JSON.stringify(Array.from(p.points)));
+  }
+  download(`${baseName()}-bundle.zip`, zipSync(files, { level: 6 }), 'application/zip');
+  status.textContent = `bundle saved: the stimulus link${p ? ', the photo and its landmarks' : ' (no photo: it plays untextured)'}`;
+});
+
+/** Reads a bundle's files; throws with what is wrong. */
+export async function readBundle(bytes: Uint8Array): Promise<{ hash: string; photo: { canvas: HTMLCanvasElement; points: Float32Array } | null }> {
+  let files: Record<string, Uint8Array>;
+  try {
+    files = unzipSync(bytes, { filter: (f) => ['stimulus.txt', 'texture.png', 'landmarks.json'].includes(f.name) && f.originalSize <= MAX_BUNDLE });
+  } catch {
+    throw new Error('the file is not a zip (a bundle is the zip that Export bundle writes)');
+  }
+  if (!files['stimulus.txt']) throw new Error('the bundle has no stimulus.txt');
+  const hash = strFromU8(files['stimulus.txt']).trim();
+  if (!!files['texture.png'] !== !!files['landmarks.json']) throw new Error('the bundle has a texture without its landmarks (or landmarks without a texture)');
+  if (!files['texture.png']) return { hash, photo: null };
+  let points: Float32Array;
+  try {
+    const a = JSON.parse(strFromU8(files['landmarks.json'])) as unknown;
+    if (!Array.isArray(a) || a.length !== 2 * 468 || !a.every((v) => typeof v === 'number' && Number.isFinite(v) && v >= -1 && v <= 2)) throw new Error();
+    points = Float32Array.from(a as number[]);
+  } catch {
+    throw new Error('the bundle\'s landmarks.json is not 936 numbers (x, y of 468 landmarks)');
+  }
+  let bitmap: ImageBitmap;
+  try {
+    bitmap = await createImageBitmap(new Blob([files['texture.png'].slice()], { type: 'image/png' }));
+  } catch {
+    throw new Error('the bundle\'s texture.png is not an image');
+  }
+  const canvas = document.createElement('canvas');
+  [canvas.width, canvas.height] = [bitmap.width, bitmap.height];
+  canvas.getContext('2d')!.drawImage(bitmap, 0, 0);
+  return { hash, photo: { canvas, points } };
+}
+
+$('bundle').addEventListener('change', async (ev) => {
+  const input = ev.target as HTMLInputElement;
+  const file = input.files?.[0];
+  input.value = '';
+  if (!file) return;
+  if (file.size > MAX_BUNDLE) return showError('bundle', `${file.name} is ${(file.size / 2 ** 20).toFixed(0)} MB; bundles over ${MAX_BUNDLE >> 20} MB are refused`);
+  try {
+    const b = await readBundle(new Uint8Array(await file.arrayBuffer()));
+    // the bundle's stimulus replaces what the page had: the recording and everything after it
+    S.rec = null;
+    S.prep = null;
+    if (!openLink(b.hash, true)) return;
+    history.replaceState(null, '', b.hash);
+    if (b.photo) applyPhoto(b.photo.canvas, b.photo.points);
+    body.bundle = b.photo ? 'photo' : 'link';
+    status.textContent = `bundle ${file.name}: the stimulus${b.photo ? ', textured from its photo' : ''}`;
+  } catch (e) {
+    showError('bundle', e instanceof Error ? e.message : String(e));
+  }
+});

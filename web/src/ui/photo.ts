@@ -1,0 +1,107 @@
+// The face textured from a photo of the talker: MediaPipe's face mesh finds the photo's 468 landmarks
+// (in `landmarks.html`, framed here: it needs 'unsafe-eval', which this page's policy does not allow),
+// and each epidermal vertex — the model's vertices are MediaPipe's, id for id — takes its landmark's
+// place in the photo as texture coordinates. A link cannot carry a photo: a stimulus plays untextured
+// without it.
+//
+// For scripts and tests: `document.body.dataset.photo` (landmarks found, "468") and `photoError`.
+import { S } from '../app/state';
+import { $, body, showError, status, viewer } from './page';
+
+let frame: { el: HTMLIFrameElement; ready: Promise<void> } | null = null;
+const waiting = new Map<number, { resolve: (p: Float32Array) => void; reject: (e: Error) => void }>();
+let nextId = 1;
+let readyResolve: (() => void) | null = null;
+
+window.addEventListener('message', (ev: MessageEvent) => {
+  if (!frame || ev.origin !== location.origin || ev.source !== frame.el.contentWindow) return;
+  const m = ev.data as { type?: string; id?: number; points?: unknown; message?: unknown };
+  if (m?.type === 'ready') return readyResolve?.();
+  const w = typeof m?.id === 'number' ? waiting.get(m.id) : undefined;
+  if (!w) return;
+  waiting.delete(m.id!);
+  if (m.type === 'landmarks' && m.points instanceof Float32Array && m.points.length === 2 * 468) w.resolve(m.points);
+  else w.reject(new Error(typeof m.message === 'string' ? m.message : 'the face mesh gave no landmarks'));
+});
+
+function landmarksFrame() {
+  if (!frame) {
+    const el = document.createElement('iframe');
+    el.src = 'landmarks.html';
+    el.title = 'face landmarks';
+    el.hidden = true;
+    const ready = new Promise<void>((r) => (readyResolve = r));
+    document.body.appendChild(el);
+    frame = { el, ready };
+  }
+  return frame;
+}
+
+/** The 468 landmarks of the face in `image` (x, y in 0…1 of its width and height). */
+export async function photoLandmarks(image: ImageBitmap): Promise<Float32Array> {
+  const f = landmarksFrame();
+  await f.ready;
+  const id = nextId++;
+  return new Promise((resolve, reject) => {
+    waiting.set(id, { resolve, reject });
+    f.el.contentWindow!.postMessage({ type: 'detect', id, image }, location.origin, [image]);
+  });
+}
+
+/** Texture coordinates from landmarks (v up, as the texture's rows run from the photo's bottom). */
+export function uvFromLandmarks(points: Float32Array, vertexCount: number): Float32Array {
+  const uv = new Float32Array(2 * vertexCount);
+  for (let v = 0; v < Math.min(468, vertexCount); v++) uv.set([points[2 * v], 1 - points[2 * v + 1]], 2 * v);
+  return uv;
+}
+
+const MAX_SIDE = 2048;
+
+/** The photo the face is textured from, and its landmarks (for a bundle), or null. */
+export const photo = { current: null as { canvas: HTMLCanvasElement; points: Float32Array } | null };
+
+/** Textures the face from `canvas` with its landmarks `points`. */
+export function applyPhoto(canvas: HTMLCanvasElement, points: Float32Array) {
+  viewer.setTexture(canvas, uvFromLandmarks(points, S.info?.nodes_per_layer ?? 468));
+  photo.current = { canvas, points };
+  ($('photo-clear') as HTMLButtonElement).disabled = false;
+  body.photo = '468';
+}
+
+$('photo').addEventListener('change', async (ev) => {
+  const input = ev.target as HTMLInputElement;
+  const file = input.files?.[0];
+  if (!file) return;
+  delete body.photo;
+  delete body.photoError;
+  let bitmap: ImageBitmap;
+  try {
+    bitmap = await createImageBitmap(file);
+  } catch {
+    body.photoError = '1';
+    return showError('photo', `${file.name} is not an image this browser can read`);
+  }
+  // the texture, at most 2048 pixels a side
+  const k = Math.min(1, MAX_SIDE / Math.max(bitmap.width, bitmap.height));
+  const canvas = document.createElement('canvas');
+  [canvas.width, canvas.height] = [Math.max(1, Math.round(bitmap.width * k)), Math.max(1, Math.round(bitmap.height * k))];
+  canvas.getContext('2d')!.drawImage(bitmap, 0, 0, canvas.width, canvas.height);
+  status.textContent = `finding the face in ${file.name}…`;
+  try {
+    applyPhoto(canvas, await photoLandmarks(bitmap));
+    status.textContent = `the face is textured from ${file.name} (468 landmarks found)`;
+  } catch (e) {
+    body.photoError = '1';
+    showError('photo', e instanceof Error ? e.message : String(e));
+  } finally {
+    input.value = '';
+  }
+});
+
+$('photo-clear').addEventListener('click', () => {
+  viewer.setTexture(null, null);
+  photo.current = null;
+  ($('photo-clear') as HTMLButtonElement).disabled = true;
+  delete body.photo;
+  status.textContent = 'the photo texture is removed';
+});
