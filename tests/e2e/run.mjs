@@ -604,7 +604,7 @@ try {
     await ctx5.close();
   });
 
-  await check('a photo textures the face: MediaPipe\'s face mesh (served by the site, in its own framed page) finds the 468 landmarks and the skin takes the photo\'s colours; a bundle carries the link and the photo to another page', async () => {
+  await check('a photo textures the face: MediaPipe\'s face mesh (served by the site, in its own framed page) finds the 468 landmarks and the skin takes the photo\'s colours; a bundle carries the link and the photo to another page and to the embeddable player', async () => {
     assert(shared.link, 'no stimulus link from the check before');
     const ctxP = await browser.newContext({ viewport: { width: 1000, height: 700 }, acceptDownloads: true });
     const pp = await ctxP.newPage();
@@ -679,12 +679,25 @@ try {
     await pb.waitForTimeout(500);
     const opened = await skinStats(pb);
     assert(opened.blue > 0.5, `the bundle's page shows ${opened.blue.toFixed(3)} of the skin blue`);
+    // the embeddable player plays a bundle served by the site, textured
+    const { copyFileSync } = await import('node:fs');
+    const served = fileURLToPath(new URL('../../dist/e2e-bundle.zip', import.meta.url));
+    copyFileSync(bundlePath, served);
+    await pb.goto(url + 'embed.html?bundle=e2e-bundle.zip');
+    await pb.waitForFunction(() => document.body.dataset.playerReady === '300' || !!document.body.dataset.playerError, null, { timeout: 30000 });
+    unlinkSync(served);
+    assert((await pb.evaluate(() => document.body.dataset.playerPhoto)) === '468', `the player: ${await pb.evaluate(() => document.body.dataset.playerError)}`);
+    const inPlayer = await skinStats(pb);
+    assert(inPlayer.blue > 0.5, `the player shows ${inPlayer.blue.toFixed(3)} of the skin blue`);
+    await pb.goto(url + 'embed.html?bundle=https://example.com/x.zip');
+    await pb.waitForFunction(() => !!document.body.dataset.playerError, null, { timeout: 10000 });
+    assert(/must come from this site/.test(await pb.evaluate(() => document.body.dataset.playerError)), 'a bundle from another site is not refused');
     // removed again: the skin's own colour
     await pp.click('#photo-clear');
     await pp.waitForTimeout(300);
     const cleared = await skinStats(pp);
     assert(cleared.blue < 0.05, `after removing the photo ${cleared.blue.toFixed(3)} of the skin is still blue`);
-    console.log(`    photo texture: 468 landmarks in ${secs.toFixed(1)} s (first use: the face mesh loads); ${(after.blue * 100).toFixed(0)} % of the face's pixels take the photo's blue skin (before ${(before.blue * 100).toFixed(1)} %), green channel sd ${after.sd.toFixed(1)}; the bundle (${dl.suggestedFilename()}) opens textured in another page (${(opened.blue * 100).toFixed(0)} % blue)`);
+    console.log(`    photo texture: 468 landmarks in ${secs.toFixed(1)} s (first use: the face mesh loads); ${(after.blue * 100).toFixed(0)} % of the face's pixels take the photo's blue skin (before ${(before.blue * 100).toFixed(1)} %), green channel sd ${after.sd.toFixed(1)}; the bundle (${dl.suggestedFilename()}) opens textured in another page (${(opened.blue * 100).toFixed(0)} % blue) and in the embeddable player (${(inPlayer.blue * 100).toFixed(0)} %)`);
     await ctxP.close();
   });
 

@@ -4,12 +4,16 @@
 // setCurrentTime, addEventListener. `?autoplay=1` plays at once. The same core worker and viewer as the
 // app; the forward simulation replays the link's commands bit for bit.
 //
+// `?bundle=URL` (a zip that the app's *Export bundle* wrote, served by this site) plays the bundle's link
+// instead of the hash, textured from its photo.
+//
 // For scripts and tests: `document.body.dataset` `playerReady` (frames), `playerFrame` (last frame
-// shown), `playerEnded` (times played to the end), `playerError`.
+// shown), `playerEnded` (times played to the end), `playerError`, `playerPhoto` (`468`: textured).
 import { createViewer } from '../viewer/viewer';
 import { LinkError, decodeStimulus, linkFace, linkMuscles } from '../app/link';
 import { PROTOCOL_VERSION, faceKey, poseAt, type Event, type Msg, type Request } from '../worker/protocol';
 import { Receiver } from './playerjs';
+import { MAX_BUNDLE, readBundle, uvFromLandmarks } from '../app/bundle-format';
 
 const body = document.body.dataset;
 const message = document.getElementById('message') as HTMLElement;
@@ -17,6 +21,8 @@ const viewer = createViewer(document.getElementById('viewport') as HTMLElement);
 const worker = new Worker(new URL('../worker/core.worker.ts', import.meta.url), { type: 'module' });
 const send = (r: Msg, transfer: Transferable[] = []) => worker.postMessage({ v: PROTOCOL_VERSION, ...r } as Request, transfer);
 
+/** The link played: the hash, or a bundle's; and a bundle's photo. */
+const src = { hash: location.hash, photo: null as { canvas: HTMLCanvasElement; points: Float32Array } | null };
 const st = { frames: 0, rate: 60, frame: 0, playing: false, ended: 0, lastTimeupdate: -1, seekTo: null as number | null, head: null as Float64Array | null };
 
 /** Shows frame `k`, paused: frames that arrive until it does (a loop's wrap in flight) are ignored. */
@@ -79,8 +85,12 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
       viewer.setMusclesVisible(false);
       viewer.setEyes(e.eyes);
       viewer.setTeeth(e.rest, e.jawHinge);
+      if (src.photo) {
+        viewer.setTexture(src.photo.canvas, uvFromLandmarks(src.photo.points, e.info.nodes_per_layer));
+        body.playerPhoto = '468';
+      }
       try {
-        const s = decodeStimulus(location.hash, { modelVersion: e.info.version, rateHz: e.info.frame_rate_hz });
+        const s = decodeStimulus(src.hash, { modelVersion: e.info.version, rateHz: e.info.frame_rate_hz });
         // the link's muscle set: the worker rebuilds its engine and says 'ready' again on it
         if (s.muscles !== e.info.muscle_set || faceKey(s.face) !== e.faceKey) return send({ type: 'setMuscles', muscles: s.muscles, face: s.face ?? null });
         st.rate = s.rateHz;
@@ -140,4 +150,23 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
 };
 worker.onerror = (ev) => fail(ev.message || 'the core worker failed to start');
 // the link's own muscle set from the start (the face is built once)
-send({ type: 'init', muscles: linkMuscles(location.hash) ?? 'face', face: linkFace(location.hash) });
+/** A bundle from this site (`?bundle=`), read before the engine is built on its link. */
+async function start() {
+  const b = new URLSearchParams(location.search).get('bundle');
+  if (b) {
+    try {
+      const at = new URL(b, location.href);
+      if (at.origin !== location.origin) throw new Error('a bundle must come from this site');
+      const res = await fetch(at);
+      if (!res.ok) throw new Error(`${at.pathname}: HTTP ${res.status}`);
+      const bytes = new Uint8Array(await res.arrayBuffer());
+      if (bytes.length > MAX_BUNDLE) throw new Error(`the bundle is over ${MAX_BUNDLE >> 20} MB`);
+      const r = await readBundle(bytes);
+      [src.hash, src.photo] = [r.hash, r.photo];
+    } catch (e) {
+      return fail(`bundle: ${e instanceof Error ? e.message : String(e)}`);
+    }
+  }
+  send({ type: 'init', muscles: linkMuscles(src.hash) ?? 'face', face: linkFace(src.hash) });
+}
+void start();

@@ -6,6 +6,7 @@
 //
 // For scripts and tests: `document.body.dataset.photo` (landmarks found, "468") and `photoError`.
 import { S } from '../app/state';
+import { uvFromLandmarks } from '../app/bundle-format';
 import { $, body, showError, status, viewer } from './page';
 
 let frame: { el: HTMLIFrameElement; ready: Promise<void> } | null = null;
@@ -46,13 +47,6 @@ export async function photoLandmarks(image: ImageBitmap): Promise<Float32Array> 
     waiting.set(id, { resolve, reject });
     f.el.contentWindow!.postMessage({ type: 'detect', id, image }, location.origin, [image]);
   });
-}
-
-/** Texture coordinates from landmarks (v up, as the texture's rows run from the photo's bottom). */
-export function uvFromLandmarks(points: Float32Array, vertexCount: number): Float32Array {
-  const uv = new Float32Array(2 * vertexCount);
-  for (let v = 0; v < Math.min(468, vertexCount); v++) uv.set([points[2 * v], 1 - points[2 * v + 1]], 2 * v);
-  return uv;
 }
 
 const MAX_SIDE = 2048;
