@@ -246,6 +246,17 @@ describe("the head's motion in the link", () => {
     expect(decodeStimulus('#' + encodeStimulus(stimulus(120)), EXPECT).head).toBeUndefined();
     console.log(`head motion: ${link.length - encodeStimulus(stimulus(120)).length - 1} more characters for 2 s`);
   });
+  it('refuses to make a link no app would open, saying how to shorten it', () => {
+    // 10 minutes at 60 Hz with a jittery head: too long for a link
+    const frames = 36_000;
+    const h = new Float64Array(7 * frames);
+    for (let f = 0; f < frames; f++) {
+      const a = 0.05 * Math.sin(f * 0.7) + 0.01 * Math.sin(f * 1.3);
+      h.set([0, Math.sin(a / 2), 0, Math.cos(a / 2), 0.003 * Math.sin(f * 0.9), 0.002 * Math.cos(f * 1.1), 0.001 * Math.sin(f * 2.3)], 7 * f);
+    }
+    const big = { ...stimulus(frames), head: quantizePose(h) };
+    expect(() => encodeStimulus(big)).toThrow(/links of at most 400000 are opened: shorten it \(the frame range\) or leave the head motion out/);
+  });
   it('refuses a head motion that is not one, by what is wrong', () => {
     expect(() => encodeStimulus({ ...stimulus(10), head: pose(9) })).toThrow(/9 poses for 10 frames/);
     const h = pose(10);

@@ -138,7 +138,10 @@ export function encodeStimulus(s: Stimulus): string {
       p = q;
     }
   }
-  return `s=${LINK_VERSION}.${b64url(deflateSync(Uint8Array.from(out), { level: 9 }))}`;
+  const hash = `s=${LINK_VERSION}.${b64url(deflateSync(Uint8Array.from(out), { level: 9 }))}`;
+  // a link no app would open is refused here, where the user can still shorten the stimulus
+  if (hash.length > MAX_LINK_CHARS) throw new LinkError(`the stimulus makes a link of ${hash.length} characters; links of at most ${MAX_LINK_CHARS} are opened: shorten it (the frame range)${s.head ? ' or leave the head motion out' : ''}`);
+  return hash;
 }
 
 function inflateBounded(data: Uint8Array): Uint8Array {

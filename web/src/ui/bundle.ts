@@ -15,7 +15,12 @@ import { encodeStimulus } from '../app/link';
 $('export-bundle').addEventListener('click', async () => {
   const s = currentStimulus();
   if (!s) return showError('bundle', 'invert a recording or open a stimulus first');
-  const files: Record<string, Uint8Array> = { 'stimulus.txt': strToU8(`#${encodeStimulus(s)}\n`) };
+  let files: Record<string, Uint8Array>;
+  try {
+    files = { 'stimulus.txt': strToU8(`#${encodeStimulus(s)}\n`) };
+  } catch (e) {
+    return showError('bundle', e instanceof Error ? e.message : String(e));
+  }
   const p = photo.current;
   if (p) {
     const png = await new Promise<Blob | null>((r) => p.canvas.toBlob(r, 'image/png'));

@@ -54,7 +54,12 @@ $('copy-link').addEventListener('click', async () => {
   const s: Stimulus = { ...rest, ...faceShown(), ...headShown() };
   s.commandScale = num('cmd-scale');
   s.view.mode = ($('view-mode') as HTMLSelectElement).value as 'face' | 'points';
-  const hash = encodeStimulus(s);
+  let hash: string;
+  try {
+    hash = encodeStimulus(s);
+  } catch (e) {
+    return showError('stimulus link', e instanceof Error ? e.message : String(e));
+  }
   // from now on the app plays exactly what the link holds (the quantised commands)
   S.stimulus = s;
   send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, commandScale: s.commandScale });
