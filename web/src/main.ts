@@ -6,7 +6,7 @@ import { restoreWork } from './app/persist';
 import { poseAt, type Event, type Face } from './worker/protocol';
 import { createMusclePanel } from './ui/muscle-panel';
 import { $, body, client, frameShown, send, setReadout, showError, status, viewer, worker } from './ui/page';
-import { headSeries, setDefaultFace, setHeadChoice, setTransport, showOnTransport } from './ui/transport';
+import { headAvailable, headSeries, setDefaultFace, setHeadChoice, setTransport, showOnTransport } from './ui/transport';
 import { onImported, onImportFailed } from './ui/recording';
 import { onPrepared, onPrepareFailed } from './ui/prepare';
 import { markerViews } from './ui/correspondences';
@@ -29,7 +29,7 @@ function onReady(e: Extract<Event, { type: 'ready' }>) {
   // a link's talker face (or none): the default-face switch follows what this engine has
   S.engineFace = e.faceKey ? (JSON.parse(e.faceKey) as Face) : null;
   setDefaultFace(false, !!S.engineFace);
-  setHeadChoice(!!(S.stimulus?.head || S.prep?.headPose?.length));
+  setHeadChoice(!!headAvailable());
   viewer.setMesh(e.triangles, info.nodes_per_layer, e.segmentOwners, info.muscle_list.map((m) => m.control));
   viewer.setEyes(e.eyes);
   viewer.setTeeth(e.rest, e.jawHinge);

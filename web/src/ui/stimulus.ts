@@ -6,7 +6,7 @@ import { decodeStimulus, encodeStimulus, quantizeCommands, quantizeJaw, quantize
 import { download } from './dom';
 import { $, body, clearError, num, openSection, send, showError, status, viewer, waitFrame } from './page';
 import { drawResultPlots, setExports } from './results';
-import { headSeries, play, seek, setHeadChoice, setTransport } from './transport';
+import { headAvailable, headSeries, play, seek, setHeadChoice, setTransport } from './transport';
 import { invertOptions } from './invert';
 import { faceKey, type Face, type Region } from '../worker/protocol';
 
@@ -127,8 +127,7 @@ $('export-set').addEventListener('click', () => {
   const s = currentStimulus();
   if (!s) return showError('stimulus set', 'invert a recording first');
   try {
-    const head = S.stimulus?.head ?? S.prep?.headPose;
-    const more = { facesText: ($('set-faces') as HTMLInputElement).value, headsText: ($('set-heads') as HTMLInputElement).value, talker: S.talkerFace(), head: head && head.length ? head : null };
+    const more = { facesText: ($('set-faces') as HTMLInputElement).value, headsText: ($('set-heads') as HTMLInputElement).value, talker: S.talkerFace(), head: headAvailable() };
     const csv = stimulusSet(s, ($('set-scales') as HTMLInputElement).value, ($('set-views') as HTMLInputElement).value, ($('set-offsets') as HTMLInputElement).value, `${location.origin}${location.pathname}`, more);
     download(`${baseName()}-set-manifest.csv`, csv, 'text/csv');
     status.textContent = `stimulus set: ${csv.trim().split('\n').length - 1} stimuli in the manifest`;

@@ -45,11 +45,15 @@ export function setHeadChoice(available: boolean, on?: boolean) {
   box.disabled = !available;
   box.checked = available && (on ?? box.checked);
 }
-/** The head's motion shown: the stimulus's (a link's), else the preparation's; null when not chosen. */
-export function headSeries(): Float64Array | null {
-  if (!($('stim-head') as HTMLInputElement).checked) return null;
+/** The head's motion there is to re-apply: the stimulus's (a link's), else the preparation's; null
+ * when there is none. */
+export function headAvailable(): Float64Array | null {
   const s = S.stimulus?.head ?? S.prep?.headPose;
   return s && s.length > 0 ? s : null;
+}
+/** The head's motion shown: what there is, when chosen; else null. */
+export function headSeries(): Float64Array | null {
+  return ($('stim-head') as HTMLInputElement).checked ? headAvailable() : null;
 }
 
 /** Plays on the default face (`on`) or the talker's; the transport's toggle and the stimulus panel's

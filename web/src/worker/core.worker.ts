@@ -2,7 +2,7 @@
 // - explore: steps the simulation at the data rate with the sliders' commands;
 // - invert: solves one frame per call in chunks of ~40 ms, posting progress and the solved face, and
 //   reading messages (Cancel) between chunks;
-// - playback: re-simulates the solved commands (× a command scale) from rest. Only commands, jaw angles
+// - playback: re-simulates the solved commands (× a command scale) from rest (`playback.ts`). Only commands, jaw angles
 //   and a state snapshot every SNAP_EVERY frames are kept — never every vertex of every frame — and a
 //   seek restores the nearest snapshot and steps forward (the simulation is deterministic, so the
 //   result is bit-identical to stepping from rest; after a parallel run, past the first segment, the
@@ -10,6 +10,7 @@
 import init, { Engine } from '../core-pkg/facedyn_core.js';
 import { MAX_SEGMENTS, PARALLEL_MIN_FRAMES, PROTOCOL_VERSION, REGIONS, SEGMENT_OVERLAP, SNAP_EVERY, allFinite, faceKey, type Event, type Face, type FrameReport, type ModelInfo, type MuscleSet, type Region, type Request } from './protocol';
 import { SegmentPool } from './pool';
+import { Playback } from './playback';
 
 let engine: Engine | null = null;
 let info: ModelInfo | null = null;
@@ -27,15 +28,6 @@ const pool: { positions: Float32Array; muscleLines: Float32Array }[] = [];
 let bufferLengths = { positions: -1, muscleLines: -1 };
 let timer: ReturnType<typeof setInterval> | null = null;
 
-// playback state
-let playCommands: Float64Array<ArrayBufferLike> = new Float64Array(0); // frames × controls (unscaled)
-let playJaw: Float64Array<ArrayBufferLike> = new Float64Array(0);
-let commandScale = 1;
-let playFrame = -1; // the frame the engine state is at (-1 = rest)
-let playing = false;
-let speed = 1;
-let carry = 0;
-let snapshots = new Map<number, Uint8Array>(); // frame index → state after that frame
 
 // inversion state
 let lastInvertFrame = 0;
@@ -59,9 +51,9 @@ let invertJob: Job | null = null;
 /** True while the engine's targets are a prepared recording (a parallel run needs one; the demo and a
  * stimulus are not). */
 let prepared = false;
-/** After a parallel run, the replay that fills playback's snapshots past the first segment, a little
- * per tick (a seek far ahead would otherwise re-simulate everything after it). */
-let fill: { frame: number; state: Uint8Array } | null = null;
+
+/** The playback of the last inversion or stimulus. */
+const pb = new Playback(() => engine, nc);
 
 function post(e: Event, transfer: Transferable[] = []) {
   (self as unknown as Worker).postMessage(e, transfer);
@@ -71,43 +63,9 @@ function fail(where: string, err: unknown, id?: number) {
   post({ type: 'error', where, message: err instanceof Error ? err.message : String(err), id });
 }
 
-function frameCount() {
-  return playJaw.length;
-}
-
 /** Controls of the engine's model (the length of one frame's commands). */
 function nc() {
   return info?.controls ?? 7;
-}
-
-function scaledCommands(k: number): Float64Array {
-  const n = nc();
-  const c = playCommands.subarray(n * k, n * k + n);
-  if (commandScale === 1) return c;
-  return c.map((v) => v * commandScale);
-}
-
-/** Brings the engine to the state after frame `k` (−1 = rest) from the nearest snapshot. */
-function goTo(k: number) {
-  if (!engine) return;
-  if (k === playFrame) return;
-  let from = -1;
-  if (k > playFrame && playFrame >= 0 && k - playFrame < SNAP_EVERY) from = playFrame;
-  else {
-    for (let s = Math.floor(k / SNAP_EVERY) * SNAP_EVERY + SNAP_EVERY - 1; s >= 0; s -= SNAP_EVERY) {
-      if (s <= k && snapshots.has(s)) {
-        from = s;
-        break;
-      }
-    }
-    if (from >= 0) engine.restore(snapshots.get(from)!);
-    else engine.reset();
-  }
-  for (let f = from + 1; f <= k; f++) {
-    engine.stepFrame(scaledCommands(f), playJaw[f]);
-    if ((f + 1) % SNAP_EVERY === 0 && !snapshots.has(f)) snapshots.set(f, engine.snapshot());
-  }
-  playFrame = k;
 }
 
 function send(kind: 'explore' | 'invert' | 'playback', frame: number, ms: number, fromInversion = false) {
@@ -116,7 +74,7 @@ function send(kind: 'explore' | 'invert' | 'playback', frame: number, ms: number
   if (!buf) {
     // the main thread still holds every buffer: skip a display frame, not a sim frame — but a frame
     // asked for (a seek) is owed and sent when a buffer comes back
-    if (kind === 'playback' && !playing) owed = { frame, ms };
+    if (kind === 'playback' && !pb.playing) owed = { frame, ms };
     return;
   }
   if (fromInversion) engine.writeInversionPositions(buf.positions);
@@ -136,11 +94,11 @@ function send(kind: 'explore' | 'invert' | 'playback', frame: number, ms: number
 
 function tick() {
   if (!engine || !info || !running) return;
-  if (mode === 'playback' && fill) {
+  if (mode === 'playback' && pb.fill) {
     try {
-      fillSnapshots(playing ? 10 : 14);
+      pb.fillSnapshots(pb.playing ? 10 : 14);
     } catch (err) {
-      fill = null;
+      pb.fill = null;
       fail('playback', err);
     }
   }
@@ -157,23 +115,18 @@ function tick() {
       return;
     }
     send('explore', engine.frame(), performance.now() - t0);
-  } else if (mode === 'playback' && playing && frameCount() > 0) {
+  } else if (mode === 'playback' && pb.playing && pb.frames > 0) {
     if (pool.length === 0) return;
-    carry += speed;
-    const steps = Math.min(4, Math.floor(carry));
-    if (steps < 1) return;
-    carry -= steps;
     const t0 = performance.now();
+    let steps: number | null;
     try {
-      let k = playFrame + steps;
-      if (k >= frameCount()) k = 0; // loop
-      goTo(k);
+      steps = pb.advance();
     } catch (err) {
-      playing = false;
+      pb.playing = false;
       fail('playback', err);
       return;
     }
-    send('playback', playFrame, (performance.now() - t0) / steps);
+    if (steps !== null) send('playback', pb.frame, (performance.now() - t0) / steps);
   }
 }
 
@@ -298,32 +251,11 @@ function stitch(job: Job) {
     return;
   }
   finishInversion(null);
-  if (commandScale !== 1) return;
+  if (pb.scale !== 1) return;
   // seeks past the first segment start at once from the segments' own states (within hundredths of a
   // mm of the replay); the exact replay from the first segment's end replaces them as it goes
-  for (const p of parts) for (const s of p!.snapshots) if (!snapshots.has(s.frame)) snapshots.set(s.frame, s.state);
-  if (ownSnapshot && frameCount() > own) fill = { frame: own - 1, state: ownSnapshot };
-}
-
-/** Replays up to `budgetMs` of the frames past the snapshots a parallel run left, keeping a snapshot
- * every SNAP_EVERY frames (the playback's own state is put back as it was). */
-function fillSnapshots(budgetMs: number) {
-  if (!engine || !fill) return;
-  if (commandScale !== 1) {
-    fill = null;
-    return;
-  }
-  const keep = engine.snapshot();
-  engine.restore(fill.state);
-  const t0 = performance.now();
-  let f = fill.frame;
-  while (f + 1 < frameCount() && performance.now() - t0 < budgetMs) {
-    f++;
-    engine.stepFrame(scaledCommands(f), playJaw[f]);
-    if ((f + 1) % SNAP_EVERY === 0) snapshots.set(f, engine.snapshot());
-  }
-  fill = f + 1 < frameCount() ? { frame: f, state: engine.snapshot() } : null;
-  engine.restore(keep);
+  for (const p of parts) for (const s of p!.snapshots) if (!pb.snapshots.has(s.frame)) pb.snapshots.set(s.frame, s.state);
+  if (ownSnapshot && pb.frames > own) pb.fill = { frame: own - 1, state: ownSnapshot };
 }
 
 function finishInversion(stopped: string | null) {
@@ -345,25 +277,14 @@ function finishInversion(stopped: string | null) {
   post({ type: 'inverted', run, reportJson, commands: cmds.slice(), jaw: jaw.slice(), stopped: why, elapsedMs });
   const snaps = invertSnapshots;
   invertSnapshots = new Map();
-  startPlayback(cmds, jaw);
-  if (commandScale === 1) snapshots = snaps;
+  pb.start(cmds, jaw);
+  mode = 'playback';
+  if (pb.scale === 1) pb.snapshots = snaps;
   // cancelled by a move to the explorer: what was solved is ready to play, the explorer stays on
   if (toExplore) {
     mode = 'explore';
-    playing = false;
+    pb.playing = false;
   }
-}
-
-function startPlayback(cmds: Float64Array, jaw: Float64Array) {
-  playCommands = cmds;
-  playJaw = jaw;
-  snapshots = new Map();
-  playFrame = -1;
-  fill = null;
-  engine?.reset();
-  mode = 'playback';
-  playing = jaw.length > 0;
-  carry = 0;
 }
 
 /** The shown face's epidermis at rest. */
@@ -387,17 +308,12 @@ function build(muscles: MuscleSet, face: Face | null) {
   engine?.free();
   engine = next;
   prepared = false;
-  fill = null;
   info = JSON.parse(engine.infoJson()) as ModelInfo;
   commands = new Float64Array(info.controls);
   jawRad = 0;
   jawNow = 0;
   mode = 'explore';
-  playCommands = new Float64Array(0);
-  playJaw = new Float64Array(0);
-  snapshots = new Map();
-  playFrame = -1;
-  playing = false;
+  pb.clear();
   const n = engine.vertexCount() * 3;
   const m = engine.muscleSegmentCount() * 6;
   bufferLengths = { positions: n, muscleLines: m };
@@ -453,7 +369,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         commands = new Float64Array(nc());
         jawRad = 0;
         jawNow = 0;
-        playFrame = -1;
+        pb.frame = -1;
         break;
       case 'run':
         running = msg.running;
@@ -462,7 +378,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         // a buffer of an engine built before the last 'ready' (another muscle set) is dropped
         if (msg.muscleLines.length !== bufferLengths.muscleLines || msg.positions.length !== bufferLengths.positions) break;
         pool.push({ positions: msg.positions, muscleLines: msg.muscleLines });
-        if (owed && mode === 'playback' && owed.frame === playFrame) {
+        if (owed && mode === 'playback' && owed.frame === pb.frame) {
           const o = owed;
           owed = null;
           send('playback', o.frame, o.ms);
@@ -526,59 +442,45 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         if (invertJob) invertJob.cancelled = true;
         break;
       case 'play':
-        playing = msg.playing;
-        speed = Math.max(0.05, Math.min(4, msg.speed));
-        if (mode !== 'playback' && frameCount() > 0) mode = 'playback';
+        pb.playing = msg.playing;
+        pb.speed = Math.max(0.05, Math.min(4, msg.speed));
+        if (mode !== 'playback' && pb.frames > 0) mode = 'playback';
         break;
       case 'seek': {
-        if (frameCount() === 0) break;
+        if (pb.frames === 0) break;
         mode = 'playback';
-        const k = Math.max(0, Math.min(frameCount() - 1, Math.round(msg.frame)));
+        const k = Math.max(0, Math.min(pb.frames - 1, Math.round(msg.frame)));
         const t0 = performance.now();
-        goTo(k);
+        pb.goTo(k);
         send('playback', k, performance.now() - t0);
         break;
       }
       case 'loadStimulus': {
         if (msg.commands.length !== nc() * msg.jaw.length) throw new Error(`${msg.commands.length / nc()} command frames of ${nc()} controls for ${msg.jaw.length} jaw angles`);
         dropJob();
-        commandScale = msg.commandScale;
-        startPlayback(msg.commands, msg.jaw);
+        pb.scale = msg.commandScale;
+        pb.start(msg.commands, msg.jaw);
+        mode = 'playback';
         post({ type: 'stimulus', frames: msg.jaw.length });
         break;
       }
       case 'setCommandScale':
         if (!Number.isFinite(msg.scale) || msg.scale < 0 || msg.scale > 3) throw new Error(`command scale must be between 0 and 3, got ${msg.scale}`);
-        commandScale = msg.scale;
-        snapshots = new Map();
-        if (frameCount() > 0) {
-          const k = Math.max(0, playFrame);
-          playFrame = -1;
-          engine?.reset();
-          goTo(k);
-        }
+        pb.scale = msg.scale;
+        pb.resimulate();
         break;
       case 'showGenericFace':
         // the same commands on the default face (or back on the talker's): playback re-simulated
         if (!engine) break;
         engine.setShowGenericFace(msg.on);
-        snapshots = new Map();
-        fill = null;
-        if (frameCount() > 0) {
-          const k = Math.max(0, playFrame);
-          playFrame = -1;
-          goTo(k);
-        }
+        pb.resimulate();
         break;
       case 'frameAt': {
         // Positions (f64, metres) after frame `frame` of the playback, re-simulated from rest: the
         // stimulus-link test compares these bit for bit.
-        if (!engine || frameCount() === 0) throw new Error('nothing to play');
-        const k = Math.max(0, Math.min(frameCount() - 1, msg.frame));
-        engine.reset();
-        playFrame = -1;
-        for (let f = 0; f <= k; f++) engine.stepFrame(scaledCommands(f), playJaw[f]);
-        playFrame = k;
+        if (!engine || pb.frames === 0) throw new Error('nothing to play');
+        const k = Math.max(0, Math.min(pb.frames - 1, msg.frame));
+        pb.replayTo(k);
         const out = new Float64Array(engine.vertexCount() * 3);
         engine.writePositionsF64(out);
         post({ type: 'positionsAt', id: msg.id, frame: k, positions: out });
@@ -586,18 +488,18 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
       }
       case 'nodeTrajectories': {
         // Replayed positions (m) of the given nodes for every frame, frames × nodes × 3.
-        if (!engine || frameCount() === 0) throw new Error('nothing to export: invert first');
-        const n = frameCount();
+        if (!engine || pb.frames === 0) throw new Error('nothing to export: invert first');
+        const n = pb.frames;
         const out = new Float64Array(n * msg.nodes.length * 3);
         const all = new Float64Array(engine.vertexCount() * 3);
         engine.reset();
         for (let f = 0; f < n; f++) {
-          engine.stepFrame(scaledCommands(f), playJaw[f]);
+          engine.stepFrame(pb.scaled(f), pb.jaw[f]);
           engine.writePositionsF64(all);
           msg.nodes.forEach((v, j) => out.set(all.subarray(3 * v, 3 * v + 3), (f * msg.nodes.length + j) * 3));
         }
         engine.reset();
-        playFrame = -1;
+        pb.frame = -1;
         post({ type: 'nodeTrajectories', id: msg.id, data: out, frames: n }, [out.buffer]);
         break;
       }

@@ -1,0 +1,136 @@
+// The core worker's playback: a command series (and its jaw angles) replayed on the engine, frame by
+// frame, with the state after every SNAP_EVERY-th frame kept so that a seek re-simulates at most
+// SNAP_EVERY − 1 frames; after a parallel inversion, the snapshots past the first segment are filled a
+// little per tick by the exact replay (`fill`). Split out of `core.worker.ts`, which keeps the
+// messages, the explorer and the inversion.
+import type { Engine } from '../core-pkg/facedyn_core.js';
+import { SNAP_EVERY } from './protocol';
+
+export class Playback {
+  /** frames × controls, unscaled */
+  commands: Float64Array<ArrayBufferLike> = new Float64Array(0);
+  jaw: Float64Array<ArrayBufferLike> = new Float64Array(0);
+  /** the command scale the stimulus is played at (snapshots are of this scale) */
+  scale = 1;
+  /** the frame the engine state is at (−1 = rest) */
+  frame = -1;
+  playing = false;
+  speed = 1;
+  /** frames owed to the playback clock (speed × ticks, stepped in whole frames) */
+  carry = 0;
+  /** frame index → state after that frame */
+  snapshots = new Map<number, Uint8Array>();
+  /** after a parallel run, where the replay that fills the snapshots past the first segment is */
+  fill: { frame: number; state: Uint8Array } | null = null;
+
+  /** `engine`: the worker's engine now; `controls`: its model's control count. */
+  constructor(
+    private engine: () => Engine | null,
+    private controls: () => number,
+  ) {}
+
+  get frames() {
+    return this.jaw.length;
+  }
+
+  /** Frame `k`'s commands at the playback's scale. */
+  scaled(k: number): Float64Array {
+    const n = this.controls();
+    const c = this.commands.subarray(n * k, n * k + n);
+    return this.scale === 1 ? c : c.map((v) => v * this.scale);
+  }
+
+  /** Brings the engine to the state after frame `k` (−1 = rest) from the nearest snapshot. */
+  goTo(k: number) {
+    const engine = this.engine();
+    if (!engine || k === this.frame) return;
+    let from = -1;
+    if (k > this.frame && this.frame >= 0 && k - this.frame < SNAP_EVERY) from = this.frame;
+    else {
+      for (let s = Math.floor(k / SNAP_EVERY) * SNAP_EVERY + SNAP_EVERY - 1; s >= 0; s -= SNAP_EVERY) {
+        if (s <= k && this.snapshots.has(s)) {
+          from = s;
+          break;
+        }
+      }
+      if (from >= 0) engine.restore(this.snapshots.get(from)!);
+      else engine.reset();
+    }
+    for (let f = from + 1; f <= k; f++) {
+      engine.stepFrame(this.scaled(f), this.jaw[f]);
+      if ((f + 1) % SNAP_EVERY === 0 && !this.snapshots.has(f)) this.snapshots.set(f, engine.snapshot());
+    }
+    this.frame = k;
+  }
+
+  /** Plays `cmds` / `jaw` from rest (playing when there is a frame). */
+  start(cmds: Float64Array, jaw: Float64Array) {
+    this.commands = cmds;
+    this.jaw = jaw;
+    this.snapshots = new Map();
+    this.frame = -1;
+    this.fill = null;
+    this.engine()?.reset();
+    this.playing = jaw.length > 0;
+    this.carry = 0;
+  }
+
+  /** Nothing to play (a new engine). */
+  clear() {
+    this.start(new Float64Array(0), new Float64Array(0));
+  }
+
+  /** The frames' states changed (another scale, another face): the frame shown re-simulated. */
+  resimulate() {
+    this.snapshots = new Map();
+    this.fill = null;
+    if (this.frames === 0) return;
+    const k = Math.max(0, this.frame);
+    this.frame = -1;
+    this.goTo(k);
+  }
+
+  /** The next frame the clock asks for at `speed` (looping), stepped to; null when none is due. */
+  advance(): number | null {
+    this.carry += this.speed;
+    const steps = Math.min(4, Math.floor(this.carry));
+    if (steps < 1) return null;
+    this.carry -= steps;
+    let k = this.frame + steps;
+    if (k >= this.frames) k = 0; // loop
+    this.goTo(k);
+    return steps;
+  }
+
+  /** Re-simulates from rest to frame `k` (the exact replay the link test compares). */
+  replayTo(k: number) {
+    const engine = this.engine();
+    if (!engine) return;
+    engine.reset();
+    this.frame = -1;
+    for (let f = 0; f <= k; f++) engine.stepFrame(this.scaled(f), this.jaw[f]);
+    this.frame = k;
+  }
+
+  /** Replays up to `budgetMs` of the frames past the snapshots a parallel run left, keeping a snapshot
+   * every SNAP_EVERY frames (the playback's own state is put back as it was). */
+  fillSnapshots(budgetMs: number) {
+    const engine = this.engine();
+    if (!engine || !this.fill) return;
+    if (this.scale !== 1) {
+      this.fill = null;
+      return;
+    }
+    const keep = engine.snapshot();
+    engine.restore(this.fill.state);
+    const t0 = performance.now();
+    let f = this.fill.frame;
+    while (f + 1 < this.frames && performance.now() - t0 < budgetMs) {
+      f++;
+      engine.stepFrame(this.scaled(f), this.jaw[f]);
+      if ((f + 1) % SNAP_EVERY === 0) this.snapshots.set(f, engine.snapshot());
+    }
+    this.fill = f + 1 < this.frames ? { frame: f, state: engine.snapshot() } : null;
+    engine.restore(keep);
+  }
+}
