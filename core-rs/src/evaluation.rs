@@ -70,7 +70,7 @@ fn mean(v: &[MarkerFit]) -> Option<f64> {
 }
 
 /// Replays `commands` from rest with `jaw` and compares with the recording.
-pub fn evaluate(model: &Model, traj: &[Vec<DVec3>], names: &[String], jaw: &[f64], commands: &[Vec<f64>], rms_mm: &[f64], tracked: &[(usize, u32)], held_out: &[(usize, u32)]) -> Result<Evaluation> {
+pub fn evaluate<J: Copy + Into<crate::JawPose>>(model: &Model, traj: &[Vec<DVec3>], names: &[String], jaw: &[J], commands: &[Vec<f64>], rms_mm: &[f64], tracked: &[(usize, u32)], held_out: &[(usize, u32)]) -> Result<Evaluation> {
     let nodes: Vec<u32> = tracked.iter().chain(held_out).map(|p| p.1).collect();
     let replayed = replay_nodes(model, &model.rest_state(), commands, &jaw[..commands.len()], &nodes)?;
     Ok(evaluate_states(traj, names, &replayed, rms_mm, tracked, held_out))

@@ -94,7 +94,7 @@ pub fn experiment1_frames(opt: &InversionOptions, frames: usize) -> Result<Exper
     let rest = model.rest_state();
     let wave: Vec<f64> = triangle_wave().into_iter().take(frames.clamp(3, 36)).collect();
     let synth: Vec<Vec<f64>> = wave.iter().map(|&w| vec![w; model.nc()]).collect();
-    let jaw = vec![0.0; wave.len()];
+    let jaw = vec![crate::JawPose::default(); wave.len()];
     let original = replay(&model, &rest, &synth, &jaw)?;
     let positions: Vec<Vec<DVec3>> = original.iter().map(|f| TRACKED.iter().map(|&n| f[n as usize]).collect()).collect();
     let targets = Targets { nodes: &TRACKED, positions: &positions, jaw: &jaw };

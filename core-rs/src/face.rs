@@ -30,9 +30,9 @@ impl Face {
         Self::new(&ModelConfig::default())
     }
 
-    /// Simulates one frame with 7 commands and the jaw angle (rad) reached at its end.
-    pub fn step_frame(&mut self, commands: &[f64], jaw_angle: f64) -> Result<()> {
-        self.model.step_frame(&mut self.ws, &mut self.state, commands, jaw_angle)
+    /// Simulates one frame with one command per control and the jaw pose (or a bare angle, rad) reached at its end.
+    pub fn step_frame(&mut self, commands: &[f64], jaw: impl Into<crate::JawPose>) -> Result<()> {
+        self.model.step_frame(&mut self.ws, &mut self.state, commands, jaw)
     }
 
     /// Back to rest.

@@ -54,7 +54,7 @@
 
 use crate::error::{CoreError, Result};
 use crate::forces::{add_muscle_forces, prism_volume, prism_volume_and_gradient, spring_energy, spring_tension};
-use crate::model::Model;
+use crate::model::{JawPose, Model};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -73,6 +73,9 @@ pub struct State {
     pub command: Vec<f64>,
     /// Jaw angle at the end of the last frame (rad).
     pub jaw: f64,
+    /// The mandible's translation at the end of the last frame, `[protrusion, lateral]` (m).
+    #[serde(default)]
+    pub jaw_shift: [f64; 2],
     /// Frames simulated since rest.
     pub frame: u64,
 }
@@ -86,6 +89,7 @@ impl State {
         self.act.copy_from_slice(&other.act);
         self.command.copy_from_slice(&other.command);
         self.jaw = other.jaw;
+        self.jaw_shift = other.jaw_shift;
         self.frame = other.frame;
     }
 }
@@ -113,6 +117,7 @@ impl Model {
             act: vec![0.0; self.nc()],
             command: vec![0.0; self.nc()],
             jaw: 0.0,
+            jaw_shift: [0.0; 2],
             frame: 0,
         }
     }
@@ -125,9 +130,18 @@ impl Model {
     }
 
     /// Simulates one data frame (1/rate s) with the commands (one per control) held constant and the jaw moving linearly
-    /// from its current angle to `jaw_angle` (rad). On a non-finite value the state is rolled back to the
-    /// start of the frame and [`CoreError::NonFinite`] names the frame and substep.
-    pub fn step_frame(&self, ws: &mut Workspace, s: &mut State, commands: &[f64], jaw_angle: f64) -> Result<()> {
+    /// from its current pose to `jaw` (a [`JawPose`], or a bare angle in rad: the pose without translation).
+    /// On a non-finite value the state is rolled back to the start of the frame and [`CoreError::NonFinite`]
+    /// names the frame and substep.
+    pub fn step_frame(&self, ws: &mut Workspace, s: &mut State, commands: &[f64], jaw: impl Into<JawPose>) -> Result<()> {
+        // one copy of the integrator, not one per argument type (the wasm module's size)
+        self.step_frame_pose(ws, s, commands, jaw.into())
+    }
+
+    /// [`Model::step_frame`] with the jaw's pose.
+    pub fn step_frame_pose(&self, ws: &mut Workspace, s: &mut State, commands: &[f64], pose: JawPose) -> Result<()> {
+        let jaw_angle = pose.angle;
+        let shift = pose.shift();
         let nc = self.nc();
         if commands.len() != nc || s.command.len() != nc {
             return Err(CoreError::arg("commands", format!("expected {nc} values (the model's controls), got {} (state {})", commands.len(), s.command.len())));
@@ -155,6 +169,25 @@ impl Model {
                 ),
             ));
         }
+        for (q, (name, lim)) in [("protrusion", self.jaw.protrusion_range), ("lateral shift", self.jaw.lateral_range)].into_iter().enumerate() {
+            let v = shift[q];
+            if !v.is_finite() || v < lim[0] - 1e-12 || v > lim[1] + 1e-12 {
+                return Err(CoreError::arg("jaw_shift", format!("the jaw's {name} {:.3} mm is outside [{:.1}, {:.1}] mm", v * 1e3, lim[0] * 1e3, lim[1] * 1e3)));
+            }
+            let speed = (v - s.jaw_shift[q]).abs() / frame_t;
+            if speed > self.jaw.max_shift_speed * (1.0 + 1e-9) {
+                return Err(CoreError::arg(
+                    "jaw_shift",
+                    format!(
+                        "frame {} asks the jaw's {name} to move {:.2} mm in one frame ({:.0} mm/s), faster than the model's limit of {:.0} mm/s (jaw.max_shift_speed_mm_per_s)",
+                        s.frame,
+                        (v - s.jaw_shift[q]) * 1e3,
+                        speed * 1e3,
+                        self.jaw.max_shift_speed * 1e3
+                    ),
+                ));
+            }
+        }
         match &mut ws.backup {
             Some(b) => b.copy_from(s),
             None => ws.backup = Some(s.clone()),
@@ -162,9 +195,13 @@ impl Model {
         s.command.copy_from_slice(commands);
         let theta0 = s.jaw;
         let theta_dot = (jaw_angle - theta0) / frame_t;
+        let shift0 = s.jaw_shift;
+        let shift_dot = self.jaw.translation([(shift[0] - shift0[0]) / frame_t, (shift[1] - shift0[1]) / frame_t]);
         for step in 0..self.substeps {
-            let theta = theta0 + (jaw_angle - theta0) * (step + 1) as f64 / self.substeps as f64;
-            if !self.substep(ws, s, theta, theta_dot) {
+            let a = (step + 1) as f64 / self.substeps as f64;
+            let theta = theta0 + (jaw_angle - theta0) * a;
+            let shift_now = [shift0[0] + (shift[0] - shift0[0]) * a, shift0[1] + (shift[1] - shift0[1]) * a];
+            if !self.substep(ws, s, theta, theta_dot, self.jaw.translation(shift_now), shift_dot) {
                 if let Some(b) = &ws.backup {
                     s.copy_from(b);
                 }
@@ -172,12 +209,13 @@ impl Model {
             }
         }
         s.jaw = jaw_angle;
+        s.jaw_shift = shift;
         s.frame += 1;
         Ok(())
     }
 
     /// One substep; returns false when a non-finite value appeared.
-    fn substep(&self, ws: &mut Workspace, s: &mut State, theta: f64, theta_dot: f64) -> bool {
+    fn substep(&self, ws: &mut Workspace, s: &mut State, theta: f64, theta_dot: f64, shift: DVec3, shift_dot: DVec3) -> bool {
         let ns = self.ns;
         let nm = 2 * ns;
         let h = self.dt;
@@ -190,8 +228,8 @@ impl Model {
             ws.rot[vert as usize] = r;
             let k = 2 * ns + vert as usize;
             let p = self.jaw.point + r * (self.rest[k] - self.jaw.point);
-            x[k] = p;
-            v[k] = self.jaw.axis.cross(p - self.jaw.point) * (w * theta_dot);
+            x[k] = p + shift * w;
+            v[k] = self.jaw.axis.cross(p - self.jaw.point) * (w * theta_dot) + shift_dot * w;
         }
         let rot = &ws.rot;
         // 2. activation filter (exact for the held command)
@@ -252,7 +290,8 @@ impl Model {
         // nodal restoration of fascia nodes toward their rest place in the (jaw-rotated) skull frame
         for vert in 0..ns {
             let k = ns + vert;
-            let target = if self.jaw.weight[vert] > 0.0 { self.jaw.point + rot[vert] * (self.rest[k] - self.jaw.point) } else { self.rest[k] };
+            let w = self.jaw.weight[vert];
+            let target = if w > 0.0 { self.jaw.point + rot[vert] * (self.rest[k] - self.jaw.point) + shift * w } else { self.rest[k] };
             f[k] += (target - x[k]) * self.restoration_k[vert];
         }
         add_muscle_forces(self, f, x, v, &s.act, rot);
@@ -326,7 +365,7 @@ impl Model {
         for vert in 0..self.ns {
             let k = self.ns + vert;
             let w = self.jaw.weight[vert];
-            let target = self.jaw.rotate(self.rest[k], w * s.jaw);
+            let target = self.jaw.place(self.rest[k], w, s.jaw, s.jaw_shift);
             e += 0.5 * self.restoration_k[vert] * (s.x[k] - target).length_squared();
         }
         e

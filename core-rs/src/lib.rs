@@ -46,5 +46,5 @@ pub use config::{ModelConfig, MuscleSet, PAPER_CONTROLS};
 pub use error::{CoreError, Result};
 pub use face::Face;
 pub use integrator::{State, Workspace};
-pub use model::Model;
+pub use model::{JawPose, Model};
 pub use study::Study;

@@ -2,10 +2,12 @@
 //! page reads (`web/src/app/link.ts`, which documents it): `s=1.<base64url>` of a raw-DEFLATE stream
 //! holding "FDST", version 1, a varint-prefixed JSON header (model id and version, rate, frames,
 //! command scale, view, manipulation, and — when not the paper's 7 — the muscle set and control count),
-//! then the command series (one per control) (quantum 1e-4) and the jaw (1e-5 rad),
-//! each as zigzag varints of the differences between successive quantised values.
+//! then the command series (one per control) (quantum 1e-4), the jaw (1e-5 rad) and — when the jaw
+//! translates (header `jaw_shift: true`) — its protrusion then its lateral shift (1e-6 m), each as
+//! zigzag varints of the differences between successive quantised values.
 
 use crate::error::{CoreError, Result};
+use crate::JawPose;
 
 /// Link format version.
 pub const LINK_VERSION: u8 = 1;
@@ -15,6 +17,8 @@ pub const MODEL_ID: &str = "facedyn-default-face";
 pub const CMD_SCALE: f64 = 10_000.0;
 /// Jaw quantum: 1e-5 rad.
 pub const JAW_SCALE: f64 = 100_000.0;
+/// Jaw translation quantum: 1e-6 m.
+pub const SHIFT_SCALE: f64 = 1_000_000.0;
 
 /// What a link says besides the series.
 #[derive(Debug, Clone)]
@@ -45,11 +49,18 @@ fn js_round(v: f64) -> i64 {
 /// The jaw angles in quanta, each frame's step no larger than the original's (from rest, 0, before the
 /// first): a trace turned at the model's speed limit must not round past it (the page's `quantizeJaw`).
 fn quantize_jaw(jaw: &[f64]) -> Vec<i64> {
+    quantize_limited(jaw, JAW_SCALE)
+}
+
+/// A series in quanta of `1/scale`, each frame's step no larger than the original's (the jaw's angle and
+/// translation, which the model speed-limits).
+fn quantize_limited(series: &[f64], scale: f64) -> Vec<i64> {
     let (mut pq, mut pj) = (0i64, 0.0);
-    jaw.iter()
+    series
+        .iter()
         .map(|&j| {
-            let mut q = js_round(j * JAW_SCALE);
-            let lim = (j - pj).abs() * JAW_SCALE + 1e-6;
+            let mut q = js_round(j * scale);
+            let lim = (j - pj).abs() * scale + 1e-6;
             while ((q - pq).abs() as f64) > lim {
                 q += if q > pq { -1 } else { 1 };
             }
@@ -82,7 +93,7 @@ fn b64url(bytes: &[u8]) -> String {
 }
 
 /// The uncompressed payload of a link (what the page inflates).
-pub fn payload(commands: &[Vec<f64>], jaw: &[f64], info: &LinkInfo) -> Result<Vec<u8>> {
+pub fn payload(commands: &[Vec<f64>], jaw: &[JawPose], info: &LinkInfo) -> Result<Vec<u8>> {
     let frames = jaw.len();
     if commands.len() != frames || frames == 0 {
         return Err(CoreError::arg("link", format!("{} command frames for {frames} jaw angles", commands.len())));
@@ -91,7 +102,7 @@ pub fn payload(commands: &[Vec<f64>], jaw: &[f64], info: &LinkInfo) -> Result<Ve
     if nc == 0 || commands.iter().any(|c| c.len() != nc) {
         return Err(CoreError::arg("link", "every command frame must have the same, non-zero number of controls"));
     }
-    if let Some(v) = commands.iter().flatten().chain(jaw).find(|v| !v.is_finite()) {
+    if let Some(v) = commands.iter().flatten().copied().chain(jaw.iter().flat_map(|p| [p.angle, p.protrusion, p.lateral])).find(|v| !v.is_finite()) {
         return Err(CoreError::arg("link", format!("a non-finite value ({v}) cannot be linked")));
     }
     let mut header = serde_json::json!({
@@ -103,6 +114,10 @@ pub fn payload(commands: &[Vec<f64>], jaw: &[f64], info: &LinkInfo) -> Result<Ve
     if info.muscles != "paper" || nc != 7 {
         header["muscles"] = serde_json::json!(info.muscles);
         header["controls"] = serde_json::json!(nc);
+    }
+    let shifts = jaw.iter().any(|p| p.shift() != [0.0; 2]);
+    if shifts {
+        header["jaw_shift"] = serde_json::json!(true);
     }
     if let Some(f) = &info.face {
         header["face"] = serde_json::to_value(f).map_err(|e| CoreError::arg("link", e.to_string()))?;
@@ -120,14 +135,21 @@ pub fn payload(commands: &[Vec<f64>], jaw: &[f64], info: &LinkInfo) -> Result<Ve
             prev = q;
         }
     }
-    for q in quantize_jaw(jaw).into_iter().scan(0, |prev, q| Some(q - std::mem::replace(prev, q))) {
-        varint(&mut out, q);
+    let mut series = vec![quantize_jaw(&jaw.iter().map(|p| p.angle).collect::<Vec<_>>())];
+    if shifts {
+        series.push(quantize_limited(&jaw.iter().map(|p| p.protrusion).collect::<Vec<_>>(), SHIFT_SCALE));
+        series.push(quantize_limited(&jaw.iter().map(|p| p.lateral).collect::<Vec<_>>(), SHIFT_SCALE));
+    }
+    for s in series {
+        for q in s.into_iter().scan(0, |prev, q| Some(q - std::mem::replace(prev, q))) {
+            varint(&mut out, q);
+        }
     }
     Ok(out)
 }
 
 /// The link's hash part, `s=1.<base64url>` (the page's address plus `#` and this replays it).
-pub fn encode(commands: &[Vec<f64>], jaw: &[f64], info: &LinkInfo) -> Result<String> {
+pub fn encode(commands: &[Vec<f64>], jaw: &[JawPose], info: &LinkInfo) -> Result<String> {
     let p = payload(commands, jaw, info)?;
     Ok(format!("s={LINK_VERSION}.{}", b64url(&miniz_oxide::deflate::compress_to_vec(&p, 9))))
 }
@@ -146,7 +168,7 @@ mod tests {
         c[1][2] = 1.0;
         c[1][5] = 0.0001;
         let info = LinkInfo { model_version: "0.1.0".into(), rate_hz: 60.0, command_scale: 1.0, view_mode: "face".into(), muscles: "paper".into(), manipulation: serde_json::json!({"source": "x"}), face: None };
-        let p = payload(&c, &[0.01, -0.02], &info).unwrap();
+        let p = payload(&c, &[0.01.into(), (-0.02).into()], &info).unwrap();
         assert_eq!(&p[..5], b"FDST\x01");
         // the header's length: a zigzag varint (7 bits a byte, low first)
         let (mut z, mut at) = (0usize, 5);
@@ -159,7 +181,7 @@ mod tests {
         let header: serde_json::Value = serde_json::from_slice(&p[at..at + hl]).unwrap();
         assert_eq!((header["frames"].as_u64(), header["model"]["id"].as_str()), (Some(2), Some(MODEL_ID)));
         assert_eq!(&p[at + hl..], &[0x90, 0x4e, 0x87, 0x27, 0, 0, 0xa0, 0x9c, 0x01, 0, 0, 0, 0, 0, 0, 2, 0, 0, 0xd0, 0x0f, 0xef, 0x2e]);
-        let link = encode(&c, &[0.01, -0.02], &info).unwrap();
+        let link = encode(&c, &[0.01.into(), (-0.02).into()], &info).unwrap();
         assert!(link.starts_with("s=1.") && link[4..].bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_'));
         let raw = {
             // decode base64url by hand and inflate: the round trip
@@ -175,8 +197,8 @@ mod tests {
             miniz_oxide::inflate::decompress_to_vec(&out).unwrap()
         };
         assert_eq!(raw, p);
-        assert!(payload(&c, &[0.0], &info).is_err());
-        assert!(payload(&[vec![f64::NAN; 7]], &[0.0], &info).is_err());
+        assert!(payload(&c, &[0.0.into()], &info).is_err());
+        assert!(payload(&[vec![f64::NAN; 7]], &[0.0.into()], &info).is_err());
         assert_eq!((js_round(-0.5), js_round(0.5), js_round(-1.5)), (0, 1, -1));
         // the jaw never steps faster than the original (a take opened from rest at the speed limit),
         // and a quantised trace is unchanged
@@ -193,8 +215,23 @@ mod tests {
         // a talker's face travels in the header as the page reads it: [[node, [x, y, z]], …] and the
         // smoothing, the coordinates exactly (shortest round-trip decimals)
         let face = crate::config::AdaptConfig { landmarks: vec![(1, [0.1, -0.02, 1.0 / 3.0]), (13, [0.0, 0.01, 0.05])], smoothing_m: 0.0005 };
-        let p = payload(&c, &[0.01, -0.02], &LinkInfo { face: Some(face), ..info.clone() }).unwrap();
+        let p = payload(&c, &[0.01.into(), (-0.02).into()], &LinkInfo { face: Some(face), ..info.clone() }).unwrap();
         let text = String::from_utf8_lossy(&p);
         assert!(text.contains(r#""face":{"landmarks":[[1,[0.1,-0.02,0.3333333333333333]],[13,[0.0,0.01,0.05]]],"smoothing_m":0.0005}"#), "{text}");
+    }
+
+    #[test]
+    fn a_translating_jaw_adds_two_series_after_the_angle() {
+        // the page's decoder (link.ts) reads `jaw_shift: true` and two series of 1e-6 m after the angle
+        let c = vec![vec![0.0; 7]; 2];
+        let info = LinkInfo { model_version: "0.1.0".into(), rate_hz: 60.0, command_scale: 1.0, view_mode: "face".into(), muscles: "paper".into(), manipulation: serde_json::json!({}), face: None };
+        let still = payload(&c, &[0.01.into(), (-0.02).into()], &info).unwrap();
+        assert!(!String::from_utf8_lossy(&still).contains("jaw_shift"));
+        let pose = |angle, protrusion, lateral| JawPose { angle, protrusion, lateral };
+        let p = payload(&c, &[pose(0.01, 0.001, 0.0), pose(-0.02, 0.0015, -0.000_002)], &info).unwrap();
+        let text = String::from_utf8_lossy(&p);
+        assert!(text.contains(r#""jaw_shift":true"#), "{text}");
+        // the angle's bytes as before, then protrusion 1000, +500 µm; lateral 0, −2 µm (zigzag varints)
+        assert_eq!(&p[p.len() - 6..], &[0xd0, 0x0f, 0xe8, 0x07, 0, 3]);
     }
 }

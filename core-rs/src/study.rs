@@ -32,7 +32,7 @@ use crate::evaluation::{evaluate, Evaluation};
 use crate::inversion::segments::{self, Part, Segment, SegmentRun};
 use crate::inversion::track::{FrameReport, Inversion, InversionOptions, Stop};
 use crate::io::{csv::CsvOptions, Format, Trajectory};
-use crate::model::Model;
+use crate::model::{JawPose, Model};
 use crate::preprocess::{prepare, PrepareOptions, Prepared, Role};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -44,7 +44,7 @@ struct Targets {
     names: Vec<String>,
     rate_hz: f64,
     frames: Vec<Vec<DVec3>>,
-    jaw: Vec<f64>,
+    jaw: Vec<JawPose>,
     tracked: Vec<(usize, u32)>,
     held_out: Vec<(usize, u32)>,
 }
@@ -79,6 +79,9 @@ pub struct StudySnapshot {
     pub targets: Vec<Option<f64>>,
     /// Jaw angle per frame (rad).
     pub jaw: Vec<f64>,
+    /// Jaw translation per frame, `[protrusion, lateral]` (m); empty = none (a 1-DOF jaw).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub jaw_shift: Vec<[f64; 2]>,
     /// (marker, node) pairs tracked.
     pub tracked: Vec<(usize, u32)>,
     /// (marker, node) pairs held out.
@@ -202,7 +205,7 @@ impl Study {
             }
         }
         let n = frames.len();
-        self.targets = Targets { names, rate_hz, frames, jaw: vec![0.0; n], tracked: Vec::new(), held_out: Vec::new() };
+        self.targets = Targets { names, rate_hz, frames, jaw: vec![JawPose::default(); n], tracked: Vec::new(), held_out: Vec::new() };
         self.adapted = None;
         self.prepared = None;
         self.inversion = None;
@@ -255,9 +258,17 @@ impl Study {
     pub fn targets(&self) -> &[Vec<DVec3>] {
         &self.targets.frames
     }
-    /// The jaw angle per frame (rad).
-    pub fn jaw(&self) -> &[f64] {
+    /// The jaw pose per frame.
+    pub fn jaw(&self) -> &[JawPose] {
         &self.targets.jaw
+    }
+    /// The jaw angle per frame (rad).
+    pub fn jaw_angles(&self) -> Vec<f64> {
+        self.targets.jaw.iter().map(|p| p.angle).collect()
+    }
+    /// Whether the jaw translates in some frame (a 3-DOF jaw).
+    pub fn jaw_translates(&self) -> bool {
+        self.targets.jaw.iter().any(|p| p.shift() != [0.0; 2])
     }
     /// (marker, node) pairs tracked.
     pub fn tracked(&self) -> &[(usize, u32)] {
@@ -268,13 +279,18 @@ impl Study {
         &self.targets.held_out
     }
 
-    /// Sets the jaw angle per frame (rad, one per frame, finite). Drops the inversion.
-    pub fn set_jaw(&mut self, jaw: Vec<f64>) -> Result<()> {
+    /// Sets the jaw angle per frame (rad, one per frame, finite), without translation. Drops the inversion.
+    pub fn set_jaw_angles(&mut self, jaw: Vec<f64>) -> Result<()> {
+        self.set_jaw(jaw.into_iter().map(JawPose::from).collect())
+    }
+
+    /// Sets the jaw pose per frame (one per frame, finite). Drops the inversion.
+    pub fn set_jaw(&mut self, jaw: Vec<JawPose>) -> Result<()> {
         if jaw.len() != self.frames() {
             return Err(CoreError::arg("jaw", format!("{} angles for {} frames", jaw.len(), self.frames())));
         }
         if let Some(i) = jaw.iter().position(|v| !v.is_finite()) {
-            return Err(CoreError::arg("jaw", format!("angle {i} is not finite")));
+            return Err(CoreError::arg("jaw", format!("pose {i} is not finite")));
         }
         self.targets.jaw = jaw;
         self.inversion = None;
@@ -532,7 +548,8 @@ impl Study {
             names: t.names.clone(),
             rate_hz: t.rate_hz,
             targets: t.frames.iter().flatten().flat_map(|p| p.to_array()).map(|v| v.is_finite().then_some(v)).collect(),
-            jaw: t.jaw.clone(),
+            jaw: t.jaw.iter().map(|p| p.angle).collect(),
+            jaw_shift: if self.jaw_translates() { t.jaw.iter().map(|p| p.shift()).collect() } else { Vec::new() },
             tracked: t.tracked.clone(),
             held_out: t.held_out.clone(),
             inversion: self.inversion.as_ref().map(|i| (i.options().clone(), i.result.commands.clone())),
@@ -548,7 +565,11 @@ impl Study {
         let v = |x: Option<f64>| x.unwrap_or(f64::NAN);
         let frames = s.targets.chunks(3 * m).map(|f| f.chunks(3).map(|p| DVec3::new(v(p[0]), v(p[1]), v(p[2]))).collect()).collect();
         self.load_targets(s.names.clone(), s.rate_hz, frames)?;
-        self.set_jaw(s.jaw.clone())?;
+        if !s.jaw_shift.is_empty() && s.jaw_shift.len() != s.jaw.len() {
+            return Err(CoreError::Decode { what: "study snapshot".into(), reason: format!("{} jaw shifts for {} jaw angles", s.jaw_shift.len(), s.jaw.len()) });
+        }
+        let shift = |k: usize| s.jaw_shift.get(k).copied().unwrap_or([0.0; 2]);
+        self.set_jaw(s.jaw.iter().enumerate().map(|(k, &angle)| JawPose { angle, protrusion: shift(k)[0], lateral: shift(k)[1] }).collect())?;
         if !s.tracked.is_empty() {
             self.set_correspondences(s.tracked.clone(), s.held_out.clone())?;
         }

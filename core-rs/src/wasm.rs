@@ -9,7 +9,8 @@
 //!   segment count; `muscleSegmentOwners()` gives the muscle index of each segment;
 //!   `activations()` → Float64Array of the filtered activities (one per control); `mirrorNodes()` → Uint32Array, each
 //!   epidermal node's mirror partner;
-//! - `stepFrame(commands: Float64Array(controls), jawAngleRad)` simulates one data frame (`infoJson().controls`
+//! - `stepFrame(commands: Float64Array(controls), jawAngleRad)` (or `stepFramePose(commands, angle, protrusionM,
+//!   lateralM)`, the 3-DOF jaw) simulates one data frame (`infoJson().controls`
 //!   values: 7 for the paper's muscle set);
 //! - `snapshot()` → Uint8Array and `restore(bytes)` save and restore the dynamic state.
 //!
@@ -202,11 +203,12 @@ impl Engine {
         self.shown().eyes.iter().flat_map(|e| [e.center.x, e.center.y, e.center.z, e.radius, e.gaze.x, e.gaze.y, e.gaze.z]).collect()
     }
 
-    /// The shown face's jaw hinge: a point on the axis then the unit axis (metres); a positive angle
-    /// about it opens the mouth.
+    /// The shown face's jaw hinge: a point on the axis then the unit axis (metres; a positive angle
+    /// about it opens the mouth), then the unit protrusion direction (the lateral shift runs along the
+    /// axis).
     pub fn jawHinge(&self) -> Vec<f64> {
         let j = &self.shown().jaw;
-        vec![j.point.x, j.point.y, j.point.z, j.axis.x, j.axis.y, j.axis.z]
+        vec![j.point.x, j.point.y, j.point.z, j.axis.x, j.axis.y, j.axis.z, j.forward.x, j.forward.y, j.forward.z]
     }
 
     /// Texture coordinates, 2 per epidermal vertex.
@@ -216,8 +218,15 @@ impl Engine {
 
     /// Simulates one data frame with one command per control and the jaw angle (rad) reached at its end.
     pub fn stepFrame(&mut self, commands: &[f64], jaw_angle_rad: f64) -> Result<(), JsError> {
+        self.stepFramePose(commands, jaw_angle_rad, 0.0, 0.0)
+    }
+
+    /// Simulates one data frame with the jaw's whole pose reached at its end: the angle (rad), the
+    /// protrusion and the lateral shift (m).
+    pub fn stepFramePose(&mut self, commands: &[f64], jaw_angle_rad: f64, protrusion_m: f64, lateral_m: f64) -> Result<(), JsError> {
         let m = if self.generic_view { self.study.generic_model() } else { self.study.model() };
-        m.step_frame(&mut self.ws, &mut self.state, commands, jaw_angle_rad).map_err(js)
+        let pose = crate::JawPose { angle: jaw_angle_rad, protrusion: protrusion_m, lateral: lateral_m };
+        m.step_frame(&mut self.ws, &mut self.state, commands, pose).map_err(js)
     }
 
     /// Runs the shared deterministic random drive (see `probe::random_drive`) for `frames` frames from rest.
@@ -344,12 +353,32 @@ impl Engine {
 
     /// The jaw angle per loaded frame (rad).
     pub fn jawSeries(&self) -> Vec<f64> {
-        self.study.jaw().to_vec()
+        self.study.jaw_angles()
     }
 
-    /// Sets the jaw angle per loaded frame (rad; length = frames), e.g. from a stimulus link.
+    /// The jaw's translation per loaded frame, protrusion then lateral shift (m), 2 per frame; empty
+    /// when the jaw never translates (a 1-DOF jaw).
+    pub fn jawShiftSeries(&self) -> Vec<f64> {
+        if !self.study.jaw_translates() {
+            return Vec::new();
+        }
+        self.study.jaw().iter().flat_map(|p| p.shift()).collect()
+    }
+
+    /// Sets the jaw angle per loaded frame (rad; length = frames), e.g. from a stimulus link; the jaw
+    /// does not translate.
     pub fn setJawSeries(&mut self, jaw: &[f64]) -> Result<(), JsError> {
-        self.study.set_jaw(jaw.to_vec()).map_err(js)
+        self.study.set_jaw_angles(jaw.to_vec()).map_err(js)
+    }
+
+    /// Sets the jaw's whole pose per loaded frame: the angles (rad; length = frames) and the
+    /// translations (protrusion, lateral shift, m; 2 per frame, or empty for none).
+    pub fn setJawPoses(&mut self, angles: &[f64], shifts: &[f64]) -> Result<(), JsError> {
+        if !shifts.is_empty() && shifts.len() != 2 * angles.len() {
+            return Err(js(CoreError::arg("jaw_shift", format!("{} values for {} frames: 2 per frame (protrusion, lateral) or none", shifts.len(), angles.len()))));
+        }
+        let sh = |k: usize, q: usize| shifts.get(2 * k + q).copied().unwrap_or(0.0);
+        self.study.set_jaw(angles.iter().enumerate().map(|(k, &angle)| crate::JawPose { angle, protrusion: sh(k, 0), lateral: sh(k, 1) }).collect()).map_err(js)
     }
 
     /// Sets `{"tracked": [[marker, node], ...], "heldOut": [[marker, node], ...]}` (epidermal node ids).
@@ -410,7 +439,8 @@ impl Engine {
 
     /// What a segment worker needs to solve a segment of this study without the recording: the model's
     /// config (the talker's face when adapted), the marker names, the correspondences and the frame
-    /// rate, as JSON; the targets and jaw angles of its frames come from `targetsRange` and `jawSeries`.
+    /// rate, as JSON; the targets and jaw poses of its frames come from `targetsRange`, `jawSeries` and
+    /// `jawShiftSeries`.
     pub fn segmentSourceJson(&self) -> Result<String, JsError> {
         to_json(&serde_json::json!({
             "config": &self.study.model().config,
@@ -533,6 +563,11 @@ impl Engine {
         self.state.jaw
     }
 
+    /// Current jaw translation: protrusion then lateral shift (m).
+    pub fn jawShift(&self) -> Vec<f64> {
+        self.state.jaw_shift.to_vec()
+    }
+
     /// Filtered activity M of every control.
     pub fn activations(&self) -> Vec<f64> {
         self.state.act.to_vec()
@@ -579,7 +614,7 @@ impl Engine {
         Ok(segs.len() as u32)
     }
 
-    /// The dynamic state as bytes ("FDS1", node count, then little-endian f64s).
+    /// The dynamic state as bytes ("FDS2", node count, then little-endian f64s).
     pub fn snapshot(&self) -> Vec<u8> {
         crate::snapshot::encode(&self.state)
     }

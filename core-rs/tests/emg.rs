@@ -68,7 +68,7 @@ fn emg_envelope_recovers_the_commands_and_table4_is_reported() {
         face.step_frame(u, 0.0).unwrap();
         pos.push(TRACKED.iter().map(|&v| face.state.x[v as usize]).collect::<Vec<_>>());
     }
-    let jaw = vec![0.0; frames];
+    let jaw = vec![facedyn_core::JawPose::default(); frames];
     let r = invert(&model, &model.rest_state(), &Targets { nodes: &TRACKED, positions: &pos, jaw: &jaw }, &InversionOptions::new(Solver::GaussNewton, Constraint::Bounds), &mut |_| true).unwrap();
     let table4: Vec<f64> = (0..NC)
         .map(|c| facedyn_core::metrics::pearson(&env.iter().map(|u| u[c]).collect::<Vec<_>>(), &r.commands.iter().map(|u| u[c]).collect::<Vec<_>>()))

@@ -37,7 +37,7 @@ fn a_diverging_inversion_stops_with_a_report_and_no_nan() {
     let positions: Vec<Vec<glam::DVec3>> = (0..frames)
         .map(|k| TRACKED.iter().map(|&n| model.rest[n as usize] + glam::DVec3::new(0.0, 0.0, 0.004 * (k + 1) as f64)).collect())
         .collect();
-    let jaw = vec![0.0; frames];
+    let jaw = vec![facedyn_core::JawPose::default(); frames];
     let targets = Targets { nodes: &TRACKED, positions: &positions, jaw: &jaw };
     let mut opt = InversionOptions::new(Solver::GaussNewton, Constraint::None);
     opt.divergence_rms_mm = 5.0;
@@ -55,7 +55,7 @@ fn missing_markers_drop_out_and_cancel_keeps_what_is_done() {
     let rest = model.rest_state();
     let mut positions: Vec<Vec<glam::DVec3>> = (0..4).map(|_| TRACKED.iter().map(|&n| model.rest[n as usize]).collect()).collect();
     positions[1][3] = glam::DVec3::NAN;
-    let jaw = vec![0.0; 4];
+    let jaw = vec![facedyn_core::JawPose::default(); 4];
     let targets = Targets { nodes: &TRACKED, positions: &positions, jaw: &jaw };
     let opt = InversionOptions::new(Solver::GaussNewton, Constraint::Bounds);
     let mut seen = 0;

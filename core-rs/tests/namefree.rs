@@ -106,13 +106,20 @@ fn a_mouth_open_in_frame_0_gets_a_rest_frame_elsewhere_and_a_jaw_in_range() {
     let rf = p.setup.rest_frame;
     println!("lips {:.1} mm apart in frame 0, {:.1} mm in the rest frame {rf}; jaw {:?}", lips(&t, 0), lips(&t, rf), p.jaw_deg);
     assert!(rf > 0 && lips(&t, 0) > lips(&t, rf) + 10.0, "frame 0 is open ({:.1} mm), the rest frame {rf} is not ({:.1} mm)", lips(&t, 0), lips(&t, rf));
-    assert!(!p.warnings.iter().any(|w| w.contains("clipped")), "{:?}", p.warnings);
+    assert!(!p.warnings.iter().any(|w| w.contains("jaw angle") && w.contains("clipped")), "{:?}", p.warnings);
     assert!(p.jaw_deg.min > -5.0 && p.jaw_deg.max > 10.0, "the jaw opens from the rest frame and stays in range: {:?}", p.jaw_deg);
     // the model starts at rest: the first frames reach the open jaw at the speed limit (said so), and
     // the inversion runs from frame 0 (it used to stop there: the jaw cannot jump open in one frame)
     assert!(p.warnings.iter().any(|w| w.contains("from rest at the first frame")), "{:?}", p.warnings);
+    let dof = p.jaw_dof;
     let step = s.model().jaw.max_speed / 60.0;
-    assert!(s.jaw()[0].abs() <= step + 1e-12 && s.jaw().windows(2).all(|w| (w[1] - w[0]).abs() <= step + 1e-12));
+    let ang = s.jaw_angles();
+    assert!(ang[0].abs() <= step + 1e-12 && ang.windows(2).all(|w| (w[1] - w[0]).abs() <= step + 1e-12));
+    // the 3-DOF jaw (three chin markers): its translation within the model's ranges and speed
+    let (j, dmax) = (&s.model().jaw, s.model().jaw.max_shift_speed / 60.0);
+    assert_eq!(dof, 3);
+    assert!(s.jaw().iter().all(|q| (j.protrusion_range[0]..=j.protrusion_range[1]).contains(&q.protrusion) && (j.lateral_range[0]..=j.lateral_range[1]).contains(&q.lateral)));
+    assert!(s.jaw().windows(2).all(|w| (w[1].protrusion - w[0].protrusion).abs() <= dmax + 1e-12 && (w[1].lateral - w[0].lateral).abs() <= dmax + 1e-12));
     s.truncate(120).unwrap();
     s.start_inversion(&Default::default()).unwrap();
     assert_eq!(s.run(&mut |_| true).unwrap(), None, "the inversion stopped");

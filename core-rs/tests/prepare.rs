@@ -3,7 +3,7 @@ mod common;
 use common::shared;
 use facedyn_core::preprocess::{self as prepare, prepare, PrepareOptions, Registration, Role};
 use facedyn_core::io::{trc, Trajectory, Units};
-use facedyn_core::Face;
+use facedyn_core::{Face, JawPose};
 use glam::{DMat3, DVec3};
 
 
@@ -179,8 +179,48 @@ fn jaw_angle_from_chin_markers() {
     let o = PrepareOptions { reference_frame: Some(0), jaw: Some(vec!["N152".into(), "N199".into()]), correspondences: nodes.iter().map(|v| (format!("N{v}"), *v)).collect(), ..Default::default() };
     let p = prepare(&t, model, &o).unwrap();
     for (f, th) in truth.iter().enumerate() {
-        assert!((p.jaw[f] - th).abs() < 0.2f64.to_radians(), "frame {f}: {} vs {}", p.jaw[f].to_degrees(), th.to_degrees());
+        assert!((p.jaw[f].angle - th).abs() < 0.2f64.to_radians(), "frame {f}: {} vs {}", p.jaw[f].angle.to_degrees(), th.to_degrees());
     }
+    // two markers: rotation only, said so
+    assert!(p.jaw_dof == 1 && p.jaw.iter().all(|q| q.shift() == [0.0; 2]) && p.steps.iter().any(|s| s.contains("rotation only")), "{:?}", p.steps);
+}
+
+#[test]
+fn a_three_dof_jaw_is_recovered_from_three_jaw_markers() {
+    // the mandible turned, protruded and shifted sideways by known amounts (as a rigid body): three
+    // jaw markers (chin and the two sides of the jaw) give the pose back within 0.3° and 0.2 mm
+    let face = Face::default_face().unwrap();
+    let model = &face.model;
+    let nodes: [u32; 7] = [152, 172, 397, 0, 61, 291, 4];
+    let n = 40;
+    let truth: Vec<JawPose> = (0..n)
+        .map(|f| {
+            let a = f as f64 / (n - 1) as f64;
+            JawPose { angle: (12.0 * a).to_radians(), protrusion: 0.004 * (3.0 * a).sin(), lateral: -0.002 * a }
+        })
+        .collect();
+    let mut data = Vec::new();
+    for q in &truth {
+        for (k, &v) in nodes.iter().enumerate() {
+            let p = model.rest[v as usize];
+            let x = if k < 3 { model.jaw.place(p, 1.0, q.angle, q.shift()) } else { p };
+            data.extend((x * 1000.0).to_array());
+        }
+    }
+    let t = Trajectory { names: nodes.iter().map(|v| format!("N{v}")).collect(), rate_hz: 60.0, units: Units::Mm, data, warnings: vec![] };
+    let o = PrepareOptions { reference_frame: Some(0), head: Some(vec![]), jaw: Some(vec!["N152".into(), "N172".into(), "N397".into()]), correspondences: nodes.iter().map(|v| (format!("N{v}"), *v)).collect(), ..Default::default() };
+    let p = prepare(&t, model, &o).unwrap();
+    assert_eq!(p.jaw_dof, 3, "{:?}", p.steps);
+    for (f, q) in truth.iter().enumerate() {
+        let g = p.jaw[f];
+        assert!((g.angle - q.angle).abs() < 0.3f64.to_radians(), "frame {f}: angle {} vs {}", g.angle.to_degrees(), q.angle.to_degrees());
+        assert!((g.protrusion - q.protrusion).abs() < 2e-4 && (g.lateral - q.lateral).abs() < 2e-4, "frame {f}: {g:?} vs {q:?}");
+    }
+    assert!(p.jaw_residual_mm.max < 0.05, "{:?}", p.jaw_residual_mm);
+    // jaw_dof 1: the paper's hinge, no translation
+    let p1 = prepare(&t, model, &PrepareOptions { jaw_dof: 1, ..o.clone() }).unwrap();
+    assert!(p1.jaw_dof == 1 && p1.jaw.iter().all(|q| q.shift() == [0.0; 2]));
+    assert!(prepare(&t, model, &PrepareOptions { jaw_dof: 2, ..o }).unwrap_err().to_string().contains("jaw_dof"));
 }
 
 #[test]

@@ -144,6 +144,8 @@ try {
     assert(head.length >= 3 && !head.some((n) => /^(Mouth|Chin)/.test(n)), `head markers ${head}`);
     const jaw = await page.$$eval('#jaw option:checked', (o) => o.map((x) => x.value));
     assert(jaw.includes('Chin'), `jaw markers ${jaw}`);
+    // three chin markers: the jaw turns, protrudes and shifts sideways (3 DOF)
+    assert((await page.evaluate(() => document.body.dataset.jawDof)) === '3', 'the jaw is not 3-DOF');
     const chosen = (await page.textContent('#setup-chosen')) ?? '';
     assert(/found in the data/.test(chosen) && /rest frame: \d+/.test(chosen), `the setup shown: ${chosen}`);
     const roles = await page.$$eval('#corr select', (s) => s.map((x) => x.value));

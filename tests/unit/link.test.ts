@@ -2,7 +2,7 @@
 // rejected with a clear message.
 import { describe, expect, it } from 'vitest';
 import { deflateSync, inflateSync } from 'fflate';
-import { decodeStimulus, encodeStimulus, linkFace, linkMuscles, quantizeCommands, quantizePose, quantizeJaw, LinkError, MODEL_ID, MAX_LINK_CHARS, type Stimulus } from '../../web/src/app/link';
+import { decodeStimulus, encodeStimulus, linkFace, linkMuscles, quantizeCommands, quantizePose, quantizeJaw, quantizeJawShift, LinkError, MODEL_ID, MAX_LINK_CHARS, type Stimulus } from '../../web/src/app/link';
 
 const EXPECT = { modelVersion: '0.1.0', rateHz: 60 };
 
@@ -224,6 +224,42 @@ describe('the jaw in the link', () => {
     expect(Array.from(quantizeJaw(q))).toEqual(Array.from(q));
     const s = { ...stimulus(40), jaw: q, commands: quantizeCommands(new Float64Array(7 * 40)) };
     expect(Array.from(decodeStimulus('#' + encodeStimulus(s), EXPECT).jaw)).toEqual(Array.from(q));
+  });
+});
+
+describe("the 3-DOF jaw's translation in the link", () => {
+  it('round-trips exactly, step-limited like the angle, after the angle as the core writes it', () => {
+    const frames = 120;
+    // protrusion opened from rest at the model's limit (150 mm/s: 2.5 mm a frame), a sideways drift
+    const sh = new Float64Array(2 * frames);
+    for (let f = 0; f < frames; f++) sh.set([Math.min(0.0025 * (f + 1), 0.006) - (f > 60 ? 0.00004 * (f - 60) : 0), -0.000013 * f], 2 * f);
+    const q = quantizeJawShift(sh);
+    let [pq, pj] = [[0, 0], [0, 0]];
+    for (let f = 0; f < frames; f++)
+      for (const c of [0, 1]) {
+        expect(Math.abs(q[2 * f + c] - pq[c])).toBeLessThanOrEqual(Math.abs(sh[2 * f + c] - pj[c]) + 1e-12);
+        expect(Math.abs(q[2 * f + c] - sh[2 * f + c])).toBeLessThan(2e-6);
+        [pq[c], pj[c]] = [q[2 * f + c], sh[2 * f + c]];
+      }
+    expect(Array.from(quantizeJawShift(q))).toEqual(Array.from(q));
+    const s = { ...stimulus(frames), jawShift: q };
+    const d = decodeStimulus('#' + encodeStimulus(s), EXPECT);
+    expect(Array.from(d.jawShift!)).toEqual(Array.from(q));
+    expect(Array.from(d.jaw)).toEqual(Array.from(s.jaw));
+    expect(decodeStimulus('#' + encodeStimulus(stimulus(frames)), EXPECT).jawShift).toBeUndefined();
+    // the bytes core-rs/src/link.rs writes for the same two frames (its test
+    // a_translating_jaw_adds_two_series_after_the_angle): protrusion 1000, +500 µm; lateral 0, −2 µm
+    const two = { ...stimulus(2), commands: new Float64Array(14), jaw: Float64Array.from([0.01, -0.02]), jawShift: Float64Array.from([0.001, 0, 0.0015, -0.000002]) };
+    const bytes = inflateSync(Buffer.from(encodeStimulus(two).slice(4).replace(/-/g, '+').replace(/_/g, '/'), 'base64'));
+    expect(Array.from(bytes.slice(-6))).toEqual([0xd0, 0x0f, 0xe8, 0x07, 0, 3]);
+  });
+  it('refuses a translation that is not one, by what is wrong', () => {
+    expect(() => encodeStimulus({ ...stimulus(10), jawShift: new Float64Array(18) })).toThrow(/9 values for 10 frames/);
+    expect(() => encodeStimulus({ ...stimulus(10), jawShift: new Float64Array(20).fill(0.05) })).toThrow(/beyond ±20 mm/);
+    expect(() => decodeStimulus(raw(payload({ ...goodHeader, jaw_shift: true }, new Array(8).fill(0))), EXPECT)).toThrow(/jaw translation is truncated/);
+    expect(() => decodeStimulus(raw(payload({ ...goodHeader, jaw_shift: 1 }, new Array(8).fill(0))), EXPECT)).toThrow(/jaw_shift 1 is not true/);
+    // 30 mm forward: beyond what a link carries
+    expect(() => decodeStimulus(raw(payload({ ...goodHeader, jaw_shift: true }, [...new Array(8).fill(0), 0xe0, 0xd4, 0x03, 0])), EXPECT)).toThrow(/protrusion at frame 0 is out of range/);
   });
 });
 

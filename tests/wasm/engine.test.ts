@@ -80,6 +80,10 @@ describe('Engine', () => {
     expect(() => e.stepFrame(new Float64Array([0, 0, NaN, 0, 0, 0, 0]), 0)).toThrow(/command 2 \(DAO\)/);
     expect(() => e.stepFrame(new Float64Array(3), 0)).toThrow(/expected 7/);
     expect(() => e.stepFrame(new Float64Array(7), 3)).toThrow(/jaw_angle/);
+    // the 3-DOF jaw: a protrusion beyond the model's 8 mm, a jump faster than its speed limit, NaN
+    expect(() => e.stepFramePose(new Float64Array(7), 0.05, 0.009, 0)).toThrow(/protrusion 9\.000 mm is outside \[-3\.0, 8\.0\] mm/);
+    expect(() => e.stepFramePose(new Float64Array(7), 0.05, 0.004, 0)).toThrow(/faster than the model's limit of 150 mm\/s/);
+    expect(() => e.stepFramePose(new Float64Array(7), 0.05, 0, NaN)).toThrow(/lateral shift/);
     expect(() => e.writePositions(new Float32Array(5))).toThrow(/expected a Float32Array of 1404/);
     expect(Array.from(e.snapshot())).toEqual(Array.from(snap));
     e.free();

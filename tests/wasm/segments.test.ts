@@ -49,7 +49,10 @@ describe('a parallel inversion in wasm', () => {
     const src = JSON.parse(a.segmentSourceJson());
     const c = new Engine(JSON.stringify(src.config));
     c.loadTrajectory(new Float64Array(a.targetsRange(60, 240)), JSON.stringify(src.names), src.rate_hz);
-    c.setJawSeries(new Float64Array(a.jawSeries()).slice(60, 240));
+    // the jaw's whole pose: its angle and (the 3-DOF jaw of three chin markers) its translation
+    const shift = new Float64Array(a.jawShiftSeries());
+    expect(shift.length).toBe(2 * a.jawSeries().length);
+    c.setJawPoses(new Float64Array(a.jawSeries()).slice(60, 240), shift.slice(120, 480));
     c.setCorrespondences(JSON.stringify(src.correspondences));
     c.startSegment('{}', 0, 60, 180, 60);
     while (c.segmentStep() !== 'null');

@@ -51,7 +51,7 @@ function onReady(e: Extract<Event, { type: 'ready' }>) {
 
 function onFrame(e: Extract<Event, { type: 'frame' }>) {
   S.frames++;
-  viewer.setJaw((e.jawDeg * Math.PI) / 180);
+  viewer.setJaw((e.jawDeg * Math.PI) / 180, [e.jawShiftMm[0] / 1000, e.jawShiftMm[1] / 1000]);
   // the head's own motion, when the stimulus re-applies it (never in the explorer)
   const pose = e.mode === 'explore' ? null : poseAt(headSeries(), e.frame);
   viewer.setHeadPose(pose);
@@ -72,7 +72,7 @@ function onFrame(e: Extract<Event, { type: 'frame' }>) {
     setReadout([
       ['mode', e.mode],
       ['worker', `${e.msPerFrame.toFixed(2)} ms per ${(1000 / info.frame_rate_hz).toFixed(1)} ms frame`],
-      ['jaw', `${e.jawDeg.toFixed(1)}°`],
+      ['jaw', `${e.jawDeg.toFixed(1)}°${e.jawShiftMm[0] || e.jawShiftMm[1] ? `, ${e.jawShiftMm[0].toFixed(1)} mm forward, ${e.jawShiftMm[1].toFixed(1)} mm sideways` : ''}`],
       ['substeps', `${info.substeps_per_frame} × ${(info.dt_s * 1000).toFixed(2)} ms`],
     ]);
   }
@@ -92,7 +92,7 @@ client.on('imported', (e) => {
   S.restoringOptions = null;
   onImported(e.summaryJson, e.name, o);
 });
-client.on('prepared', (e) => onPrepared(e.reportJson, e.targets, e.markers, e.frames, e.jaw, e.headPose));
+client.on('prepared', (e) => onPrepared(e.reportJson, e.targets, e.markers, e.frames, e.jaw, e.jawShift, e.headPose));
 client.on('demo', onDemo);
 client.on('progress', onProgress);
 client.on('inverted', onInverted);

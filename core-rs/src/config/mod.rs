@@ -225,7 +225,8 @@ impl Default for HillConfig {
     }
 }
 
-/// The jaw hinge (1 DOF about the condylar axis).
+/// The jaw: a rotation about the condylar axis, a protrusion along the occlusal plane and a lateral
+/// shift along the axis (3 DOF; a bare angle is the paper's 1-DOF hinge).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct JawConfig {
@@ -253,6 +254,20 @@ pub struct JawConfig {
     /// commissures tears (the kinematic mandible outruns it). Speech jaw rotation stays well below
     /// ~150°/s. A faster frame is refused with an error naming it. Bounds: 1 … 5000.
     pub max_speed_deg_per_s: f64,
+    /// Protrusion direction of the mandible, forward along the occlusal plane (made perpendicular to the
+    /// axis, normalised internally). Default (0, 0, 1): the face's forward; the occlusal plane's tilt (a
+    /// few degrees to the Frankfort plane) is left out [D].
+    pub protrusion_dir: [f64; 3],
+    /// Allowed protrusion of the mandible, mm [min, max] (negative = retrusion). Default [−3, 8]:
+    /// the range of the mandible's forward–backward motion in speech [E] (REAL-DATA.md, the jaw in
+    /// speech: translation of a few mm beside the rotation). Bounds: −20 … 20.
+    pub protrusion_range_mm: [f64; 2],
+    /// Allowed lateral shift of the mandible along the condylar axis, mm [min, max]. Default [−4, 4] [E].
+    /// Bounds: −20 … 20.
+    pub lateral_range_mm: [f64; 2],
+    /// Fastest translation of the mandible a frame may ask for (each component), mm/s. Default 150: a
+    /// 5 mm protrusion in 1/30 s [E]. Bounds: 1 … 5000.
+    pub max_shift_speed_mm_per_s: f64,
 }
 
 impl Default for JawConfig {
@@ -266,6 +281,10 @@ impl Default for JawConfig {
             smoothing_passes: 12,
             angle_range_deg: [-5.0, 40.0],
             max_speed_deg_per_s: 240.0,
+            protrusion_dir: [0.0, 0.0, 1.0],
+            protrusion_range_mm: [-3.0, 8.0],
+            lateral_range_mm: [-4.0, 4.0],
+            max_shift_speed_mm_per_s: 150.0,
         }
     }
 }
@@ -455,6 +474,14 @@ impl ModelConfig {
         check("jaw.angle_range_deg[0]", j.angle_range_deg[0], -90.0, 90.0, false, "deg")?;
         check("jaw.angle_range_deg[1]", j.angle_range_deg[1], j.angle_range_deg[0], 90.0, false, "deg (≥ min)")?;
         check("jaw.max_speed_deg_per_s", j.max_speed_deg_per_s, 1.0, 5000.0, false, "deg/s")?;
+        for (q, v) in j.protrusion_dir.iter().enumerate() {
+            check(&format!("jaw.protrusion_dir[{q}]"), *v, -1.0, 1.0, false, "")?;
+        }
+        check("jaw.protrusion_range_mm[0]", j.protrusion_range_mm[0], -20.0, 0.0, false, "mm (≤ 0: rest is in range)")?;
+        check("jaw.protrusion_range_mm[1]", j.protrusion_range_mm[1], 0.0, 20.0, false, "mm (≥ 0)")?;
+        check("jaw.lateral_range_mm[0]", j.lateral_range_mm[0], -20.0, 0.0, false, "mm (≤ 0: rest is in range)")?;
+        check("jaw.lateral_range_mm[1]", j.lateral_range_mm[1], 0.0, 20.0, false, "mm (≥ 0)")?;
+        check("jaw.max_shift_speed_mm_per_s", j.max_shift_speed_mm_per_s, 1.0, 5000.0, false, "mm/s")?;
         if let Some(a) = &self.adapt {
             check("adapt.smoothing_m", a.smoothing_m, 0.0, 0.1, false, "m")?;
             if a.landmarks.len() < 4 {

@@ -24,7 +24,7 @@
 use super::track::{FrameReport, Inversion, InversionOptions, InversionResult, Stop};
 use crate::error::{CoreError, Result};
 use crate::integrator::State;
-use crate::model::Model;
+use crate::model::{JawPose, Model};
 use glam::DVec3;
 
 /// Default warm-up before each segment's first kept frame (frames; 1 s at 60 Hz). Bounds: 0 … frames.
@@ -89,7 +89,7 @@ impl SegmentRun {
     /// run starts), else from rest settled at the jaw angle of the warm-up's first frame (`jaw` holds
     /// every frame's).
     #[allow(clippy::too_many_arguments)]
-    pub fn new(model: &Model, start: &State, nodes: &[u32], opt: &InversionOptions, seg: Segment, keep: &[u32], jaw: &[f64], first: bool) -> Result<Self> {
+    pub fn new(model: &Model, start: &State, nodes: &[u32], opt: &InversionOptions, seg: Segment, keep: &[u32], jaw: &[JawPose], first: bool) -> Result<Self> {
         if seg.warm_from > seg.start || seg.start >= seg.end || seg.end > jaw.len() {
             return Err(CoreError::arg("segment", format!("{seg:?} does not fit {} frames", jaw.len())));
         }
@@ -114,7 +114,7 @@ impl SegmentRun {
 
     /// Solves the next frame (`target`: its tracked markers, `jaw`: its angle); its report with the
     /// frame numbered in the recording, or `None` when the segment stopped.
-    pub fn step(&mut self, model: &Model, target: &[DVec3], jaw: f64) -> Result<Option<FrameReport>> {
+    pub fn step(&mut self, model: &Model, target: &[DVec3], jaw: JawPose) -> Result<Option<FrameReport>> {
         let Some(f) = self.next_frame() else { return Ok(None) };
         let Some(rep) = self.inv.solve_frame(model, target, jaw)? else { return Ok(None) };
         if f >= self.seg.start {
@@ -143,18 +143,22 @@ impl SegmentRun {
 
 /// Jaw travel per frame while a segment's start settles (rad; 0.5°, a slow opening at 60 Hz).
 const SETTLE_RAD_PER_FRAME: f64 = 0.5 * std::f64::consts::PI / 180.0;
+/// Jaw translation per frame while a segment's start settles (m; 0.1 mm, 6 mm/s at 60 Hz).
+const SETTLE_M_PER_FRAME: f64 = 1e-4;
 
-/// The state a segment's warm-up starts from: `start` (rest) with the jaw turned slowly to the
-/// warm-up's first angle, the muscles off (a jump of the jaw to an open mouth in one frame would
+/// The state a segment's warm-up starts from: `start` (rest) with the jaw moved slowly to the
+/// warm-up's first pose, the muscles off (a jump of the jaw to an open mouth in one frame would
 /// throw the tissue), then held for 10 frames. The warm-up forgets it.
-fn settle(model: &Model, start: &State, jaw: f64) -> Result<State> {
+fn settle(model: &Model, start: &State, jaw: JawPose) -> Result<State> {
     let mut s = start.clone();
     let mut ws = model.workspace();
     let off = vec![0.0; model.nc()];
-    let from = s.jaw;
-    let n = ((jaw - from).abs() / SETTLE_RAD_PER_FRAME).ceil() as usize;
+    let from = JawPose { angle: s.jaw, protrusion: s.jaw_shift[0], lateral: s.jaw_shift[1] };
+    let n = ((jaw.angle - from.angle).abs() / SETTLE_RAD_PER_FRAME).max((jaw.protrusion - from.protrusion).abs().max((jaw.lateral - from.lateral).abs()) / SETTLE_M_PER_FRAME).ceil() as usize;
     for k in 1..=n {
-        model.step_frame(&mut ws, &mut s, &off, from + (jaw - from) * k as f64 / n as f64)?;
+        let a = k as f64 / n as f64;
+        let pose = JawPose { angle: from.angle + (jaw.angle - from.angle) * a, protrusion: from.protrusion + (jaw.protrusion - from.protrusion) * a, lateral: from.lateral + (jaw.lateral - from.lateral) * a };
+        model.step_frame(&mut ws, &mut s, &off, pose)?;
     }
     if n > 0 {
         for _ in 0..10 {

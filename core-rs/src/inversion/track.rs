@@ -13,7 +13,7 @@ use super::Termination;
 pub use super::options::{Constraint, InversionOptions, Solver, REAL_W_CHANGE};
 use crate::error::{CoreError, Result};
 use crate::integrator::{State, Workspace};
-use crate::model::Model;
+use crate::model::{JawPose, Model};
 use glam::DVec3;
 use serde::Serialize;
 
@@ -122,7 +122,7 @@ pub struct Targets<'a> {
     /// Per frame, per tracked node, the marker position (m).
     pub positions: &'a [Vec<DVec3>],
     /// Per frame, the jaw angle at its end (rad).
-    pub jaw: &'a [f64],
+    pub jaw: &'a [JawPose],
 }
 
 /// The per-frame problem: restores `start` into `trial` and simulates one frame; `accept` keeps the
@@ -135,7 +135,7 @@ struct FrameProblem<'a> {
     best: &'a mut State,
     nodes: &'a [u32],
     target: &'a [DVec3],
-    jaw: f64,
+    jaw: JawPose,
     prev: Vec<f64>,
     prev2: Vec<f64>,
     opt: &'a InversionOptions,
@@ -243,7 +243,7 @@ impl Inversion {
     /// so that the next `solve_frame` continues from the same state and seed. (The Broyden Jacobian or
     /// Powell directions are rebuilt on the next frame, so the continuation is equivalent, not
     /// bit-identical, to an uninterrupted run.)
-    pub fn resume(model: &Model, start: &State, nodes: &[u32], opt: &InversionOptions, done: &[Vec<f64>], targets: &[Vec<DVec3>], jaw: &[f64]) -> Result<Self> {
+    pub fn resume<J: Copy + Into<JawPose>>(model: &Model, start: &State, nodes: &[u32], opt: &InversionOptions, done: &[Vec<f64>], targets: &[Vec<DVec3>], jaw: &[J]) -> Result<Self> {
         let mut inv = Inversion::new(model, start, nodes, opt)?;
         if done.len() > targets.len() || done.len() > jaw.len() {
             return Err(CoreError::arg("done", format!("{} solved frames but only {} targets / {} jaw angles", done.len(), targets.len(), jaw.len())));
@@ -299,7 +299,12 @@ impl Inversion {
     /// Solves the next frame: `target` holds one marker position per tracked node (NaN = missing),
     /// `jaw` the jaw angle (rad) at the frame's end. Returns the frame's report, or `None` when the
     /// run stopped (see `result.stopped`).
-    pub fn solve_frame(&mut self, model: &Model, target: &[DVec3], jaw: f64) -> Result<Option<FrameReport>> {
+    pub fn solve_frame(&mut self, model: &Model, target: &[DVec3], jaw: impl Into<JawPose>) -> Result<Option<FrameReport>> {
+        self.solve_frame_pose(model, target, jaw.into())
+    }
+
+    /// [`Inversion::solve_frame`] with the jaw's pose (one copy of the solver, whatever the caller's type).
+    pub fn solve_frame_pose(&mut self, model: &Model, target: &[DVec3], jaw: JawPose) -> Result<Option<FrameReport>> {
         if self.done {
             return Ok(None);
         }
@@ -427,7 +432,7 @@ pub fn invert(model: &Model, start: &State, targets: &Targets, opt: &InversionOp
 }
 
 /// Replays commands from `start`, calling `each(frame, state)` after every frame.
-pub fn replay_with(model: &Model, start: &State, commands: &[Vec<f64>], jaw: &[f64], each: &mut dyn FnMut(usize, &State)) -> Result<()> {
+pub fn replay_with<J: Copy + Into<JawPose>>(model: &Model, start: &State, commands: &[Vec<f64>], jaw: &[J], each: &mut dyn FnMut(usize, &State)) -> Result<()> {
     if jaw.len() < commands.len() {
         return Err(CoreError::arg("jaw", format!("{} jaw angles for {} frames", jaw.len(), commands.len())));
     }
@@ -442,7 +447,7 @@ pub fn replay_with(model: &Model, start: &State, commands: &[Vec<f64>], jaw: &[f
 
 /// Replays commands from `start` keeping only the given nodes: per frame, their positions (m). Memory
 /// is frames × nodes, not frames × vertices (a 10-minute recording replayed whole would be 400 MB).
-pub fn replay_nodes(model: &Model, start: &State, commands: &[Vec<f64>], jaw: &[f64], nodes: &[u32]) -> Result<Vec<Vec<DVec3>>> {
+pub fn replay_nodes<J: Copy + Into<JawPose>>(model: &Model, start: &State, commands: &[Vec<f64>], jaw: &[J], nodes: &[u32]) -> Result<Vec<Vec<DVec3>>> {
     if let Some(n) = nodes.iter().find(|&&n| n as usize >= model.ns) {
         return Err(CoreError::arg("nodes", format!("node {n} is not an epidermal node")));
     }
@@ -452,7 +457,7 @@ pub fn replay_nodes(model: &Model, start: &State, commands: &[Vec<f64>], jaw: &[
 }
 
 /// Replays commands from `start` (the animation): epidermal positions after each frame.
-pub fn replay(model: &Model, start: &State, commands: &[Vec<f64>], jaw: &[f64]) -> Result<Vec<Vec<DVec3>>> {
+pub fn replay<J: Copy + Into<JawPose>>(model: &Model, start: &State, commands: &[Vec<f64>], jaw: &[J]) -> Result<Vec<Vec<DVec3>>> {
     let mut out = Vec::with_capacity(commands.len());
     replay_with(model, start, commands, jaw, &mut |_, s| out.push(s.x[..model.ns].to_vec()))?;
     Ok(out)

@@ -203,6 +203,21 @@ pub(super) fn jaw(surface: &SurfaceMesh, base: &SurfaceMesh, j: &JawConfig) -> J
         weight,
         range: [j.angle_range_deg[0].to_radians(), j.angle_range_deg[1].to_radians()],
         max_speed: j.max_speed_deg_per_s.to_radians(),
+        forward: occlusal_forward(DVec3::from_array(j.axis_dir).normalize(), DVec3::from_array(j.protrusion_dir)),
+        protrusion_range: [j.protrusion_range_mm[0] * 1e-3, j.protrusion_range_mm[1] * 1e-3],
+        lateral_range: [j.lateral_range_mm[0] * 1e-3, j.lateral_range_mm[1] * 1e-3],
+        max_shift_speed: j.max_shift_speed_mm_per_s * 1e-3,
+    }
+}
+
+/// The protrusion direction `dir` made perpendicular to the hinge `axis` (unit); `axis × up` when `dir`
+/// is (nearly) along the axis.
+fn occlusal_forward(axis: DVec3, dir: DVec3) -> DVec3 {
+    let f = dir - axis * dir.dot(axis);
+    if f.length() > 1e-6 {
+        f.normalize()
+    } else {
+        axis.cross(DVec3::Y).normalize_or_zero()
     }
 }
 
@@ -448,7 +463,9 @@ pub(super) fn adapt(mut surface: SurfaceMesh, rest: Vec<DVec3>, mut jaw: Jaw, a:
     if axis == DVec3::ZERO || !rest.iter().all(|p| p.is_finite()) {
         return Err(CoreError::config("adapt", "the warp to the talker is degenerate"));
     }
+    let forward = occlusal_forward(axis, f.jacobian(jaw.point) * jaw.forward);
     jaw.point = f.apply(jaw.point);
     jaw.axis = axis;
+    jaw.forward = forward;
     Ok((surface, rest, depth, normals, jaw))
 }

@@ -140,6 +140,46 @@ pub struct Jaw {
     pub range: [f64; 2],
     /// Fastest allowed rotation (rad/s).
     pub max_speed: f64,
+    /// Unit protrusion direction: forward along the occlusal plane, perpendicular to the axis. The
+    /// lateral shift runs along the axis (toward the face's left for a positive shift with the default
+    /// axis (1, 0, 0): the face's +x).
+    pub forward: DVec3,
+    /// Allowed protrusion [min, max] (m).
+    pub protrusion_range: [f64; 2],
+    /// Allowed lateral shift [min, max] (m).
+    pub lateral_range: [f64; 2],
+    /// Fastest allowed translation of the mandible (m/s), each component.
+    pub max_shift_speed: f64,
+}
+
+/// The mandible's pose: the rotation about the condylar axis, then a translation of the mandible by
+/// `protrusion` along [`Jaw::forward`] and `lateral` along [`Jaw::axis`]. A bare angle (`f64`) is a pose
+/// without translation (the paper's 1-DOF hinge).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct JawPose {
+    /// Rotation about the hinge (rad), positive opens the mouth.
+    pub angle: f64,
+    /// Forward translation along the occlusal plane (m).
+    pub protrusion: f64,
+    /// Sideways translation along the condylar axis (m).
+    pub lateral: f64,
+}
+
+impl From<f64> for JawPose {
+    fn from(angle: f64) -> Self {
+        JawPose { angle, protrusion: 0.0, lateral: 0.0 }
+    }
+}
+
+impl JawPose {
+    /// The translation `[protrusion, lateral]` (m).
+    pub fn shift(&self) -> [f64; 2] {
+        [self.protrusion, self.lateral]
+    }
+    /// Whether every component is finite.
+    pub fn is_finite(&self) -> bool {
+        self.angle.is_finite() && self.protrusion.is_finite() && self.lateral.is_finite()
+    }
 }
 
 impl Jaw {
@@ -150,6 +190,14 @@ impl Jaw {
     /// Rotates `p` by `theta` about the hinge.
     pub fn rotate(&self, p: DVec3, theta: f64) -> DVec3 {
         self.point + self.rotation(theta) * (p - self.point)
+    }
+    /// The mandible's translation for a shift `[protrusion, lateral]` (m).
+    pub fn translation(&self, shift: [f64; 2]) -> DVec3 {
+        self.forward * shift[0] + self.axis * shift[1]
+    }
+    /// Moves `p` (at rest) with the mandible at `pose`, its membership `w` scaling the motion.
+    pub fn place(&self, p: DVec3, w: f64, theta: f64, shift: [f64; 2]) -> DVec3 {
+        self.rotate(p, w * theta) + self.translation(shift) * w
     }
 }
 

@@ -34,7 +34,7 @@ pub use signal::{filtfilt, lowpass, resample};
 
 use crate::error::{CoreError, Result};
 use crate::io::Trajectory;
-use crate::model::Model;
+use crate::model::{JawPose, Model};
 use glam::{DMat3, DQuat, DVec3};
 use serde::Serialize;
 
@@ -139,11 +139,20 @@ pub struct Prepared {
     pub data: Vec<f64>,
     /// Number of output frames.
     pub frames: usize,
-    /// Jaw angle per output frame (rad), zeros when no jaw markers.
+    /// Jaw pose per output frame (angle rad, protrusion and lateral shift m), zeros when no jaw markers.
     #[serde(skip)]
-    pub jaw: Vec<f64>,
+    pub jaw: Vec<JawPose>,
     /// Jaw angle summary (degrees): min / median / p95 / max.
     pub jaw_deg: Summary,
+    /// The jaw's degrees of freedom used: 3 (rotation and translation fitted to the jaw markers) or 1.
+    pub jaw_dof: u8,
+    /// Jaw protrusion summary (mm); zeros with 1 DOF.
+    pub jaw_protrusion_mm: Summary,
+    /// Jaw lateral shift summary (mm).
+    pub jaw_lateral_mm: Summary,
+    /// How far the jaw markers lie from where the fitted pose puts them (mm per frame, summary): what a
+    /// rigid mandible (with the model's degrees of freedom) does not explain.
+    pub jaw_residual_mm: Summary,
     /// The head's own motion per output frame, in the model's frame: the rigid motion (unit quaternion
     /// x y z w, then a translation in m) that takes the face from its place in the reference frame to
     /// where the head was — what a stimulus re-applies. Empty without head-motion correction (or with an
@@ -479,14 +488,29 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
             (auto_jaw, from)
         }
     };
-    let jaw = if jaw_ids.is_empty() {
-        vec![0.0; nout]
+    if !matches!(o.jaw_dof, 1 | 3) {
+        return Err(CoreError::arg("jaw_dof", format!("{} degrees of freedom: the jaw has 1 (rotation) or 3 (rotation, protrusion, lateral shift)", o.jaw_dof)));
+    }
+    let (jaw, jaw_dof, jaw_res) = if jaw_ids.is_empty() {
+        (vec![JawPose::default(); nout], 1, vec![0.0; nout])
     } else {
         let names: Vec<&str> = jaw_ids.iter().map(|&k| t0.names[k].as_str()).collect();
-        steps.push(format!("jaw angle from {}{}", names.join(", "), if jaw_from == "data" { " (found in the data: below the lips, riding with the chin)" } else { "" }));
-        jaw::angles(&hinge, &rs.data, nout, m, &jaw_ids, &rest, &jaw_sim, rate_out, &mut warnings)
+        let (poses, three, res) = jaw::poses(&hinge, &rs.data, nout, m, &jaw_ids, &rest, &jaw_sim, rate_out, o.jaw_dof == 3, &mut warnings);
+        let dof = if three { 3 } else { 1 };
+        let how = if dof == 3 {
+            "rotation, protrusion and lateral shift fitted to them as a rigid mandible"
+        } else if o.jaw_dof == 1 {
+            "rotation only (jaw_dof 1)"
+        } else {
+            "rotation only: fewer than 3 jaw markers spread over 10 mm, a translation cannot be told from a rotation"
+        };
+        steps.push(format!("jaw pose from {}{}: {how}", names.join(", "), if jaw_from == "data" { " (found in the data: below the lips, riding with the chin)" } else { "" }));
+        (poses, dof, res)
     };
-    let jaw_deg = summary(&jaw.iter().map(|v| v.to_degrees()).collect::<Vec<_>>());
+    let jaw_deg = summary(&jaw.iter().map(|v| v.angle.to_degrees()).collect::<Vec<_>>());
+    let jaw_protrusion_mm = summary(&jaw.iter().map(|v| v.protrusion * 1e3).collect::<Vec<_>>());
+    let jaw_lateral_mm = summary(&jaw.iter().map(|v| v.lateral * 1e3).collect::<Vec<_>>());
+    let jaw_residual_mm = summary(&jaw_res.iter().map(|v| v * 1e3).collect::<Vec<_>>());
     let head_pose = head_track.map(|(h, refs)| head_poses(&h, &refs, &jaw_sim)).unwrap_or_default();
     let q = DQuat::from_mat3(&sim.r);
     Ok(Prepared {
@@ -496,6 +520,10 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
         frames: nout,
         jaw,
         jaw_deg,
+        jaw_dof,
+        jaw_protrusion_mm,
+        jaw_lateral_mm,
+        jaw_residual_mm,
         head_pose,
         head_residual: summary(&head_residual_mm),
         head_residual_mm,

@@ -42,6 +42,10 @@ pub struct PrepareOptions {
     /// Jaw markers whose rotation about the hinge gives the jaw angle; `[]` = the jaw kept at rest.
     /// Default (absent or null): found in the data ([`super::auto::jaw_set`]).
     pub jaw: Option<Vec<String>>,
+    /// The jaw's degrees of freedom from its markers: 3 (rotation, protrusion, lateral shift — fitted
+    /// when three or more jaw markers spread over ≥ 10 mm, else rotation only) or 1 (rotation only, the
+    /// paper's hinge). Default 3.
+    pub jaw_dof: u8,
     /// Units to assume when the file's are wrong. Default: the file's.
     pub units: Option<Units>,
     /// Adapt the model to the talker: warp the default face (every layer, the muscles, the jaw hinge) by
@@ -72,6 +76,7 @@ impl Default for PrepareOptions {
             correspondences: Vec::new(),
             held_out: Vec::new(),
             jaw: None,
+            jaw_dof: 3,
             units: None,
             adapt: false,
             adapt_smoothing_m: 0.0005,

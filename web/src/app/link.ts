@@ -19,6 +19,10 @@ export const CMD_SCALE = 10_000;
 export const JAW_SCALE = 100_000;
 /** Head pose quantum: 1e-6 of a unit quaternion's components (~0.0001°) and 1 µm of translation. */
 export const POSE_SCALE = 1_000_000;
+/** The 3-DOF jaw's translation quantum: 1 µm. */
+export const SHIFT_SCALE = 1_000_000;
+/** The largest jaw translation a link may carry (m): the model's configurable bound (jaw.*_range_mm). */
+const MAX_SHIFT = 0.02;
 const MAGIC = [0x46, 0x44, 0x53, 0x54]; // "FDST"
 
 export interface Stimulus {
@@ -34,6 +38,9 @@ export interface Stimulus {
   commands: Float64Array;
   /** frames, rad, quantised */
   jaw: Float64Array;
+  /** The 3-DOF jaw's translation: 2 per frame (protrusion, lateral shift; m), quantised; absent: the jaw
+   * only turns (the paper's hinge, and links made before the 3-DOF jaw). */
+  jawShift?: Float64Array;
   /** The recording's own head motion re-applied to the face: 7 per frame (unit quaternion x y z w,
    * translation m, model frame), quantised; absent: the face stays still (head motion removed). */
   head?: Float64Array;
@@ -54,15 +61,26 @@ export function quantizeCommands(c: Float64Array): Float64Array {
  * first): a trace turned at the model's speed limit (a take that starts with the mouth open is opened
  * from rest at that limit) must not round past it. (core-rs/src/link.rs quantises alike.) */
 export function quantizeJaw(j: Float64Array): Float64Array {
-  const out = new Float64Array(j.length);
+  return quantizeLimited(j, JAW_SCALE, 1, 0);
+}
+/** The 3-DOF jaw's translation (2 per frame) quantised to 1 µm, each component's step no larger than
+ * the original's (the model speed-limits it too). */
+export function quantizeJawShift(s: Float64Array): Float64Array {
+  // the lateral components quantised on the protrusion's pass's copy: both strides in one array
+  return quantizeLimited(quantizeLimited(s, SHIFT_SCALE, 2, 0), SHIFT_SCALE, 2, 1);
+}
+/** `v`'s components `offset`, `offset + stride`, … quantised to 1/`scale`, each step no larger than the
+ * original's (from rest, 0, before the first); the others are copied. */
+function quantizeLimited(v: Float64Array, scale: number, stride: number, offset: number): Float64Array {
+  const out = Float64Array.from(v);
   let [pq, pj] = [0, 0];
-  for (let f = 0; f < j.length; f++) {
-    let q = Math.round(j[f] * JAW_SCALE);
+  for (let f = offset; f < v.length; f += stride) {
+    let q = Math.round(v[f] * scale);
     // (+1e-6 quantum: an already quantised trace comes back unchanged despite rounding in the product)
-    const lim = Math.abs(j[f] - pj) * JAW_SCALE + 1e-6;
+    const lim = Math.abs(v[f] - pj) * scale + 1e-6;
     while (Math.abs(q - pq) > lim) q += q > pq ? -1 : 1;
-    out[f] = q / JAW_SCALE;
-    [pq, pj] = [q, j[f]];
+    out[f] = q / scale + 0; // (+ 0: no −0, which the decoder never gives back)
+    [pq, pj] = [q, v[f]];
   }
   return out;
 }
@@ -108,8 +126,9 @@ export function encodeStimulus(s: Stimulus): string {
   // the paper's set is written as before the whole face existed (older apps read it unchanged)
   const set = s.muscles === 'paper' ? {} : { muscles: s.muscles, controls: nc };
   if (s.face) checkFace(s.face);
+  if (s.jawShift && (s.jawShift.length !== 2 * frames || !s.jawShift.every((v) => Number.isFinite(v) && Math.abs(v) <= MAX_SHIFT))) throw new LinkError(`the jaw's translation has ${s.jawShift.length / 2} values for ${frames} frames (or one beyond ±${MAX_SHIFT * 1000} mm)`);
   if (s.head && (s.head.length !== 7 * frames || !s.head.every((v) => Number.isFinite(v) && Math.abs(v) <= MAX_POSE))) throw new LinkError(`the head motion has ${s.head.length / 7} poses for ${frames} frames (or a value beyond ±${MAX_POSE})`);
-  const header = JSON.stringify({ model: s.model, rate_hz: s.rateHz, frames, command_scale: s.commandScale, view: s.view, manipulation: s.manipulation, ...set, ...(s.face ? { face: s.face } : {}), ...(s.head ? { head_motion: true } : {}) });
+  const header = JSON.stringify({ model: s.model, rate_hz: s.rateHz, frames, command_scale: s.commandScale, view: s.view, manipulation: s.manipulation, ...set, ...(s.face ? { face: s.face } : {}), ...(s.jawShift ? { jaw_shift: true } : {}), ...(s.head ? { head_motion: true } : {}) });
   const hb = new TextEncoder().encode(header);
   const out: number[] = [...MAGIC, LINK_VERSION];
   pushVarint(out, hb.length);
@@ -128,6 +147,16 @@ export function encodeStimulus(s: Stimulus): string {
     const q = Math.round(s.jaw[f] * JAW_SCALE);
     pushVarint(out, q - prev);
     prev = q;
+  }
+  // the 3-DOF jaw's translation: protrusion then lateral shift, after the angle (core-rs/src/link.rs
+  // writes them alike)
+  for (let c = 0; c < 2 && s.jawShift; c++) {
+    let p = 0;
+    for (let f = 0; f < frames; f++) {
+      const q = Math.round(s.jawShift[2 * f + c] * SHIFT_SCALE);
+      pushVarint(out, q - p);
+      p = q;
+    }
   }
   // the head's motion, when re-applied: 7 series after the jaw's
   for (let c = 0; c < 7 && s.head; c++) {
@@ -281,6 +310,21 @@ export function linkMuscles(hash: string): MuscleSet | null {
   }
 }
 
+/** `count` interleaved series of `frames` values (each sent as its own run of differences, quantum
+ * 1/`scale`), every value within ±`max`; `what(c)` names series c in the error. */
+function readSeries(r: Reader, frames: number, count: number, scale: number, max: number, what: (c: number) => string): Float64Array {
+  const out = new Float64Array(count * frames);
+  for (let c = 0; c < count; c++) {
+    let q = 0;
+    for (let f = 0; f < frames; f++) {
+      q += r.varint();
+      if (Math.abs(q) > max * scale) throw new LinkError(`${what(c)} at frame ${f} is out of range`);
+      out[count * f + c] = q / scale;
+    }
+  }
+  return out;
+}
+
 /** Decodes a hash (with or without the leading `#`). Throws LinkError with a clear message. */
 export function decodeStimulus(hash: string, expected: { modelVersion: string; rateHz: number }): Stimulus {
   const { head, r } = readHeader(hash);
@@ -332,24 +376,22 @@ export function decodeStimulus(hash: string, expected: { modelVersion: string; r
     if (Math.abs(q) > Math.PI * JAW_SCALE) throw new LinkError(`the jaw angle at frame ${f} is out of range`);
     jaw[f] = q / JAW_SCALE;
   }
+  let jawShift: Float64Array | undefined;
+  if (head.jaw_shift !== undefined && head.jaw_shift !== true) throw new LinkError(`the link's jaw_shift ${String(head.jaw_shift).slice(0, 10)} is not true`);
+  if (head.jaw_shift === true) {
+    if (r.left < 2 * frames) throw new LinkError(`the link's jaw translation is truncated: ${frames} frames need at least ${2 * frames} bytes, ${r.left} remain`);
+    jawShift = readSeries(r, frames, 2, SHIFT_SCALE, MAX_SHIFT, (c) => `the jaw's ${c === 0 ? 'protrusion' : 'lateral shift'}`);
+  }
   let headPose: Float64Array | undefined;
   if (head.head_motion !== undefined && head.head_motion !== true) throw new LinkError(`the link's head_motion ${String(head.head_motion).slice(0, 10)} is not true`);
   if (head.head_motion === true) {
     if (r.left < 7 * frames) throw new LinkError(`the link's head motion is truncated: ${frames} frames need at least ${7 * frames} bytes, ${r.left} remain`);
-    headPose = new Float64Array(7 * frames);
-    for (let c = 0; c < 7; c++) {
-      let q = 0;
-      for (let f = 0; f < frames; f++) {
-        q += r.varint();
-        if (Math.abs(q) > MAX_POSE * POSE_SCALE) throw new LinkError(`the head pose's value ${c} at frame ${f} is out of range`);
-        headPose[7 * f + c] = q / POSE_SCALE;
-      }
-    }
+    headPose = readSeries(r, frames, 7, POSE_SCALE, MAX_POSE, (c) => `the head pose's value ${c}`);
     for (let f = 0; f < frames; f++) {
       const n = Math.hypot(headPose[7 * f], headPose[7 * f + 1], headPose[7 * f + 2], headPose[7 * f + 3]);
       if (Math.abs(n - 1) > 1e-4) throw new LinkError(`the head pose at frame ${f} is not a rotation (|q| = ${n.toFixed(6)})`);
     }
   }
   if (r.left !== 0) throw new LinkError(`the link has ${r.left} unexpected bytes after the data`);
-  return { model: { id: model.id, version: model.version }, rateHz: rate, muscles, ...(face ? { face } : {}), ...(headPose ? { head: headPose } : {}), commands, jaw, commandScale: cs, view: { mode, ...(bg !== undefined ? { background: bg as string } : {}), ...(dotPx !== undefined ? { dotPx: dotPx as number } : {}), ...(dots !== undefined ? { dots: dots as 'lips' | 'jaw' | 'cheeks' | 'brows' } : {}) }, manipulation: { amplitude, timeScale, frameRange: fr, lowpassHz, source } };
+  return { model: { id: model.id, version: model.version }, rateHz: rate, muscles, ...(face ? { face } : {}), ...(headPose ? { head: headPose } : {}), commands, jaw, ...(jawShift ? { jawShift } : {}), commandScale: cs, view: { mode, ...(bg !== undefined ? { background: bg as string } : {}), ...(dotPx !== undefined ? { dotPx: dotPx as number } : {}), ...(dots !== undefined ? { dots: dots as 'lips' | 'jaw' | 'cheeks' | 'brows' } : {}) }, manipulation: { amplitude, timeScale, frameRange: fr, lowpassHz, source } };
 }

@@ -22,6 +22,8 @@ export interface Prepared {
   markers: number;
   frames: number;
   jaw: Float64Array;
+  /** The 3-DOF jaw's translation, 2 per frame (m); empty when the jaw only turns. */
+  jawShift?: Float64Array;
   report: Record<string, unknown> | null;
   demo: boolean;
   /** The head's own motion, 7 per frame (see `Event` 'prepared'); empty without head correction. */
@@ -35,6 +37,8 @@ export interface Result {
   rms: number[];
   report: Record<string, unknown> | null;
   jaw: Float64Array | null;
+  /** The 3-DOF jaw's translation, 2 per frame (m); absent or empty when the jaw only turns. */
+  jawShift?: Float64Array | null;
   done: boolean;
   options: InvertOptions;
   elapsedMs: number;

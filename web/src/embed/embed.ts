@@ -98,7 +98,7 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
         viewer.setMode(s.view.mode);
         viewer.setLook({ background: s.view.background ?? null, dotPx: s.view.dotPx ?? 4 });
         if (s.view.dots) viewer.setDotNodes(e.regions[s.view.dots]);
-        send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, commandScale: s.commandScale });
+        send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, jawShift: s.jawShift, commandScale: s.commandScale });
       } catch (err) {
         fail(err instanceof LinkError ? err.message : `could not read the stimulus link (${err instanceof Error ? err.message : String(err)})`);
       }
@@ -118,7 +118,7 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
       // wrap to frame 0 after the end) is not shown
       const stray = e.mode === 'playback' && !st.playing && st.seekTo !== e.frame;
       if (!stray) {
-        viewer.setJaw((e.jawDeg * Math.PI) / 180);
+        viewer.setJaw((e.jawDeg * Math.PI) / 180, [e.jawShiftMm[0] / 1000, e.jawShiftMm[1] / 1000]);
         viewer.setHeadPose(poseAt(st.head, e.frame));
         viewer.update(e.positions, e.muscleLines, e.activations);
       }

@@ -97,7 +97,7 @@ export function onInverted(e: Extract<Event, { type: 'inverted' }>) {
   ($('invert') as HTMLButtonElement).disabled = false;
   const report = JSON.parse(e.reportJson);
   const o = S.result?.options ?? invertOptions();
-  S.result = { commands: Array.from(e.commands), rms: report.rms_mm ?? [], report, jaw: e.jaw, done: true, options: o, elapsedMs: e.elapsedMs };
+  S.result = { commands: Array.from(e.commands), rms: report.rms_mm ?? [], report, jaw: e.jaw, jawShift: e.jawShift, done: true, options: o, elapsedMs: e.elapsedMs };
   // a run cancelled by a move to the explorer stays in the explorer (its frames ready to play)
   if (S.mode !== 'explore') {
     S.mode = 'playback';

@@ -22,6 +22,7 @@ function prepareOptions(): Record<string, unknown> {
   const o: Record<string, unknown> = {
     head: pick('head'),
     jaw: pick('jaw'),
+    jaw_dof: Number(($('jaw-dof') as HTMLSelectElement).value),
     held_out: multi('held'),
     frame_range: [num('first'), num('last')],
     fill_gaps: num('fill'),
@@ -61,10 +62,10 @@ function setupView(s: PrepReport['setup']) {
 }
 
 /** The worker prepared the recording: show the report, load the targets, clear what followed. */
-export function onPrepared(reportJson: string, targets: Float32Array, markers: number, nFrames: number, jaw: Float64Array, headPose: Float64Array) {
+export function onPrepared(reportJson: string, targets: Float32Array, markers: number, nFrames: number, jaw: Float64Array, jawShift: Float64Array, headPose: Float64Array) {
   const r = JSON.parse(reportJson) as PrepReport;
   stopTour();
-  S.prep = { names: r.correspondences.map((c) => c.name), targets, markers, frames: nFrames, jaw, report: r as unknown as Record<string, unknown>, demo: false, headPose };
+  S.prep = { names: r.correspondences.map((c) => c.name), targets, markers, frames: nFrames, jaw, jawShift, report: r as unknown as Record<string, unknown>, demo: false, headPose };
   S.roles = r.correspondences.map((c) => c.role);
   S.nodes = r.correspondences.map((c) => c.node);
   S.selected = -1;
@@ -73,7 +74,7 @@ export function onPrepared(reportJson: string, targets: Float32Array, markers: n
     el('ol', { class: 'steps' }, ...r.steps.map((s) => el('li', {}, s))),
     setupView(r.setup),
     r.head_residual_mm_per_frame.length ? el('p', {}, `head-fit residual: median ${fmt(r.head_residual.median)} mm, 95 % ${fmt(r.head_residual.p95)} mm, max ${fmt(r.head_residual.max)} mm`) : el('p', { class: 'hint' }, 'no head-motion correction (choose ≥ 3 head markers)'),
-    el('p', {}, `jaw: ${fmt(r.jaw_deg.min, 1)}° … ${fmt(r.jaw_deg.max, 1)}°; gaps: ${r.gaps.length}`),
+    el('p', {}, `jaw: ${fmt(r.jaw_deg.min, 1)}° … ${fmt(r.jaw_deg.max, 1)}°${r.jaw_dof === 3 && r.jaw_protrusion_mm && r.jaw_lateral_mm ? `, protrusion ${fmt(r.jaw_protrusion_mm.min, 1)} … ${fmt(r.jaw_protrusion_mm.max, 1)} mm, sideways ${fmt(r.jaw_lateral_mm.min, 1)} … ${fmt(r.jaw_lateral_mm.max, 1)} mm` : ''}${r.jaw_residual_mm && r.setup.jaw.length ? ` (the jaw markers ${fmt(r.jaw_residual_mm.median)} mm from the ${r.jaw_dof === 3 ? 'rigid' : 'hinge'} pose, median)` : ''}; gaps: ${r.gaps.length}`),
     ...r.warnings.map((w) => el('p', { class: 'warn' }, `⚠ ${w}`)),
   );
   if (r.head_residual_mm_per_frame.length && S.info) {
@@ -94,6 +95,7 @@ export function onPrepared(reportJson: string, targets: Float32Array, markers: n
   const nTracked = S.roles.filter((x) => x === 'tracked').length;
   status.textContent = nTracked > 0 ? `prepared: ${nFrames} frames, ${nTracked} tracked markers — press Invert` : `prepared: ${nFrames} frames; no marker is tracked yet — pick a marker in the table, then click the face`;
   body.prepared = String(nFrames);
+  body.jawDof = String(r.jaw_dof ?? 1);
   S.mode = 'explore';
   viewer.setMarkers(markerViews(0));
   S.showFrame = 0;
@@ -111,7 +113,10 @@ export function onPrepared(reportJson: string, targets: Float32Array, markers: n
 
 // a preparation cleared: its frame count leaves the automation surface with it
 store.subscribe('preparation', (v) => {
-  if (!v) delete body.prepared;
+  if (!v) {
+    delete body.prepared;
+    delete body.jawDof;
+  }
 });
 
 /** A new recording: nothing prepared, inverted or played of the one before (or of the demo) stays. */

@@ -89,8 +89,10 @@ $('export-commands').addEventListener('click', () => {
   if (!result || !info) return;
   const n = result.commands.length / info.controls;
   const jaw = result.jaw ?? new Float64Array(n);
-  const lines = [['frame', 'time_s', ...info.control_names, 'jaw_deg'].join(',')];
-  for (let k = 0; k < n; k++) lines.push([k, (k / info.frame_rate_hz).toString(), ...result.commands.slice(info.controls * k, info.controls * (k + 1)), ((jaw[k] * 180) / Math.PI).toString()].join(','));
+  // the 3-DOF jaw's translation in two more columns (as `facedyn batch` writes them), only when it moves
+  const shift = result.jawShift?.length ? result.jawShift : null;
+  const lines = [['frame', 'time_s', ...info.control_names, 'jaw_deg', ...(shift ? ['jaw_protrusion_mm', 'jaw_lateral_mm'] : [])].join(',')];
+  for (let k = 0; k < n; k++) lines.push([k, (k / info.frame_rate_hz).toString(), ...result.commands.slice(info.controls * k, info.controls * (k + 1)), ((jaw[k] * 180) / Math.PI).toString(), ...(shift ? [(shift[2 * k] * 1000).toString(), (shift[2 * k + 1] * 1000).toString()] : [])].join(','));
   download(`${baseName()}-commands.csv`, lines.join('\n') + '\n', 'text/csv');
 });
 $('export-nodes').addEventListener('click', async () => {

@@ -2,7 +2,7 @@
 // the face or the point-light display with the speech audio at an offset, or a PNG sequence.
 import { zipSync } from 'fflate';
 import { S } from '../app/state';
-import { decodeStimulus, encodeStimulus, quantizeCommands, quantizeJaw, quantizePose, LinkError, MODEL_ID, type Stimulus } from '../app/link';
+import { decodeStimulus, encodeStimulus, quantizeCommands, quantizeJaw, quantizeJawShift, quantizePose, LinkError, MODEL_ID, type Stimulus } from '../app/link';
 import { download } from './dom';
 import { $, body, clearError, num, openSection, send, showError, status, viewer, waitFrame } from './page';
 import { drawResultPlots, setExports } from './results';
@@ -29,6 +29,7 @@ export function currentStimulus(): Stimulus | null {
     ...headShown(),
     commands: quantizeCommands(Float64Array.from(result.commands)),
     jaw: quantizeJaw(result.jaw),
+    ...(result.jawShift?.length ? { jawShift: quantizeJawShift(result.jawShift) } : {}),
     commandScale: num('cmd-scale'),
     view: { mode: ($('view-mode') as HTMLSelectElement).value as 'face' | 'points', ...look() },
     manipulation: { amplitude: o.amplitude ?? 1, timeScale: o.time_scale ?? 1, frameRange: o.frame_range ?? null, lowpassHz: o.lowpass_hz ?? null, source: S.rec?.name ?? (S.prep?.demo ? 'demo: Experiment 1' : '') },
@@ -62,7 +63,7 @@ $('copy-link').addEventListener('click', async () => {
   }
   // from now on the app plays exactly what the link holds (the quantised commands)
   S.stimulus = s;
-  send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, commandScale: s.commandScale });
+  send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, jawShift: s.jawShift, commandScale: s.commandScale });
   history.replaceState(null, '', `#${hash}`);
   const url = location.href;
   ($('link-out') as HTMLInputElement).value = url;
@@ -167,7 +168,7 @@ export function openLink(hash: string, rebuild = false): boolean {
   try {
     const s = decodeStimulus(hash, { modelVersion: info.version, rateHz: info.frame_rate_hz });
     // the link's commands are the inversion its stimulus follows (set first: setting a step clears the later ones)
-    S.result = { commands: Array.from(s.commands), rms: [], report: null, jaw: s.jaw, done: true, options: invertOptions(), elapsedMs: 0 };
+    S.result = { commands: Array.from(s.commands), rms: [], report: null, jaw: s.jaw, jawShift: s.jawShift ?? null, done: true, options: invertOptions(), elapsedMs: 0 };
     S.stimulus = s;
     ($('cmd-scale') as HTMLInputElement).value = String(s.commandScale);
     ($('view-mode') as HTMLSelectElement).value = s.view.mode;
@@ -179,7 +180,7 @@ export function openLink(hash: string, rebuild = false): boolean {
     setHeadChoice(!!s.head, !!s.head);
     // the link's muscle set and face first (the worker rebuilds its engine and says 'ready' before it plays)
     if (rebuild || s.muscles !== info.muscle_set || faceKey(s.face) !== faceKey(S.engineFace)) send({ type: 'setMuscles', muscles: s.muscles, face: s.face ?? null });
-    send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, commandScale: s.commandScale });
+    send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, jawShift: s.jawShift, commandScale: s.commandScale });
     S.mode = 'playback';
     S.playing = true;
     setTransport(s.jaw.length);

@@ -29,10 +29,10 @@ export interface Viewer {
   /** The eyeballs, 7 numbers each (centre xyz, radius, gaze xyz; metres); empty: none. */
   setEyes(eyes: Float64Array): void;
   /** The teeth behind the lips of the face at rest (`rest`: epidermal positions), the lower row turning
-   * with the jaw about `hinge` (a point, then the unit axis). */
+   * with the jaw about `hinge` (a point, the unit axis, then the unit protrusion direction). */
   setTeeth(rest: Float32Array, hinge: Float64Array): void;
-  /** The jaw angle (rad) the lower teeth follow. */
-  setJaw(rad: number): void;
+  /** The jaw angle (rad) and translation (protrusion, lateral shift; m) the lower teeth follow. */
+  setJaw(rad: number, shift?: [number, number]): void;
   /** The head's pose (unit quaternion x y z w, translation m) applied to the face and all that rides
    * with it; null: at rest. Drawn with the next update. */
   setHeadPose(pose: ArrayLike<number> | null): void;
@@ -160,6 +160,8 @@ export function createViewer(host: HTMLElement): Viewer {
   lowerPivot.add(lowerTeeth);
   head.add(upperTeeth, lowerPivot);
   const hingeAxis = new THREE.Vector3(1, 0, 0);
+  const hingePoint = new THREE.Vector3();
+  const protrusionDir = new THREE.Vector3(0, 0, 1);
   let markers: MarkerView[] = [];
   let markersVisible = true;
   let pickCb: ((v: number) => void) | null = null;
@@ -374,12 +376,17 @@ export function createViewer(host: HTMLElement): Viewer {
       // the lower row about the hinge: the pivot sits on the axis, the row offset back from it
       const point = new THREE.Vector3(hinge[0], hinge[1], hinge[2]);
       hingeAxis.set(hinge[3], hinge[4], hinge[5]).normalize();
+      if (hinge.length >= 9) protrusionDir.set(hinge[6], hinge[7], hinge[8]).normalize();
+      hingePoint.copy(point);
       lowerPivot.position.copy(point);
       lowerTeeth.position.copy(point).multiplyScalar(-1);
       render();
     },
-    setJaw(rad) {
+    setJaw(rad, shift) {
       lowerPivot.quaternion.setFromAxisAngle(hingeAxis, rad);
+      // the mandible's translation moves the pivot (the row rides on it)
+      const [p, l] = shift && Number.isFinite(shift[0]) && Number.isFinite(shift[1]) ? shift : [0, 0];
+      lowerPivot.position.copy(hingePoint).addScaledVector(protrusionDir, p).addScaledVector(hingeAxis, l);
     },
     setHeadPose(p) {
       if (p && p.length >= 7 && Array.from(p).every(Number.isFinite)) {

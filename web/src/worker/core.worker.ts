@@ -87,9 +87,15 @@ function send(kind: 'explore' | 'invert' | 'playback', frame: number, ms: number
     return;
   }
   post(
-    { type: 'frame', mode: kind, frame, positions: buf.positions, muscleLines: buf.muscleLines, activations: new Float64Array(engine.activations()), jawDeg: (engine.jawAngle() * 180) / Math.PI, msPerFrame: ms },
+    { type: 'frame', mode: kind, frame, positions: buf.positions, muscleLines: buf.muscleLines, activations: new Float64Array(engine.activations()), jawDeg: (engine.jawAngle() * 180) / Math.PI, jawShiftMm: jawShiftMm(engine), msPerFrame: ms },
     [buf.positions.buffer, buf.muscleLines.buffer],
   );
+}
+
+/** The engine's jaw translation now (mm), protrusion then lateral shift. */
+function jawShiftMm(e: Engine): [number, number] {
+  const s = e.jawShift();
+  return [s[0] * 1000, s[1] * 1000];
 }
 
 function tick() {
@@ -207,6 +213,7 @@ function startPool(job: Job, optionsJson: string, most = MAX_SEGMENTS) {
     optionsJson,
     targets: (from: number, to: number) => new Float64Array(e.targetsRange(from, to)),
     jaw: new Float64Array(e.jawSeries()),
+    jawShift: new Float64Array(e.jawShiftSeries()),
   };
   job.pool = new SegmentPool(plan, src, (why) => poolFailed(job, why));
   job.ownEnd = plan[0][2];
@@ -273,11 +280,12 @@ function finishInversion(stopped: string | null) {
   const report = JSON.parse(reportJson);
   const cmds = new Float64Array(engine.inversionCommands());
   const jaw = new Float64Array(engine.jawSeries()).slice(0, cmds.length / nc());
+  const jawShift = new Float64Array(engine.jawShiftSeries()).slice(0, 2 * jaw.length);
   const why = stopped ?? report.stopped ?? null;
-  post({ type: 'inverted', run, reportJson, commands: cmds.slice(), jaw: jaw.slice(), stopped: why, elapsedMs });
+  post({ type: 'inverted', run, reportJson, commands: cmds.slice(), jaw: jaw.slice(), jawShift: jawShift.slice(), stopped: why, elapsedMs });
   const snaps = invertSnapshots;
   invertSnapshots = new Map();
-  pb.start(cmds, jaw);
+  pb.start(cmds, jaw, jawShift);
   mode = 'playback';
   if (pb.scale === 1) pb.snapshots = snaps;
   // cancelled by a move to the explorer: what was solved is ready to play, the explorer stays on
@@ -402,7 +410,8 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         const t = new Float32Array(jaw.length * markers * 3);
         engine.writeTargetsF32(t);
         const headPose = new Float64Array(engine.headPose());
-        post({ type: 'prepared', reportJson, targets: t, markers, frames: jaw.length, jaw, headPose }, [t.buffer, headPose.buffer]);
+        const jawShift = new Float64Array(engine.jawShiftSeries());
+        post({ type: 'prepared', reportJson, targets: t, markers, frames: jaw.length, jaw, jawShift, headPose }, [t.buffer, headPose.buffer]);
         break;
       }
       case 'loadDemo': {
@@ -459,7 +468,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         if (msg.commands.length !== nc() * msg.jaw.length) throw new Error(`${msg.commands.length / nc()} command frames of ${nc()} controls for ${msg.jaw.length} jaw angles`);
         dropJob();
         pb.scale = msg.commandScale;
-        pb.start(msg.commands, msg.jaw);
+        pb.start(msg.commands, msg.jaw, msg.jawShift);
         mode = 'playback';
         post({ type: 'stimulus', frames: msg.jaw.length });
         break;
@@ -494,7 +503,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         const all = new Float64Array(engine.vertexCount() * 3);
         engine.reset();
         for (let f = 0; f < n; f++) {
-          engine.stepFrame(pb.scaled(f), pb.jaw[f]);
+          pb.step(engine, f);
           engine.writePositionsF64(all);
           msg.nodes.forEach((v, j) => out.set(all.subarray(3 * v, 3 * v + 3), (f * msg.nodes.length + j) * 3));
         }

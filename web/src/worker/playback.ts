@@ -1,4 +1,4 @@
-// The core worker's playback: a command series (and its jaw angles) replayed on the engine, frame by
+// The core worker's playback: a command series (and its jaw poses) replayed on the engine, frame by
 // frame, with the state after every SNAP_EVERY-th frame kept so that a seek re-simulates at most
 // SNAP_EVERY − 1 frames; after a parallel inversion, the snapshots past the first segment are filled a
 // little per tick by the exact replay (`fill`). Split out of `core.worker.ts`, which keeps the
@@ -10,6 +10,8 @@ export class Playback {
   /** frames × controls, unscaled */
   commands: Float64Array<ArrayBufferLike> = new Float64Array(0);
   jaw: Float64Array<ArrayBufferLike> = new Float64Array(0);
+  /** the 3-DOF jaw's protrusion and lateral shift (m), 2 per frame; empty: the jaw only turns */
+  jawShift: Float64Array<ArrayBufferLike> = new Float64Array(0);
   /** the command scale the stimulus is played at (snapshots are of this scale) */
   scale = 1;
   /** the frame the engine state is at (−1 = rest) */
@@ -40,6 +42,12 @@ export class Playback {
     return this.scale === 1 ? c : c.map((v) => v * this.scale);
   }
 
+  /** Simulates frame `f` on the engine (its commands at the playback's scale, its jaw pose). */
+  step(engine: Engine, f: number) {
+    if (this.jawShift.length === 0) engine.stepFrame(this.scaled(f), this.jaw[f]);
+    else engine.stepFramePose(this.scaled(f), this.jaw[f], this.jawShift[2 * f], this.jawShift[2 * f + 1]);
+  }
+
   /** Brings the engine to the state after frame `k` (−1 = rest) from the nearest snapshot. */
   goTo(k: number) {
     const engine = this.engine();
@@ -57,16 +65,18 @@ export class Playback {
       else engine.reset();
     }
     for (let f = from + 1; f <= k; f++) {
-      engine.stepFrame(this.scaled(f), this.jaw[f]);
+      this.step(engine, f);
       if ((f + 1) % SNAP_EVERY === 0 && !this.snapshots.has(f)) this.snapshots.set(f, engine.snapshot());
     }
     this.frame = k;
   }
 
-  /** Plays `cmds` / `jaw` from rest (playing when there is a frame). */
-  start(cmds: Float64Array, jaw: Float64Array) {
+  /** Plays `cmds` / `jaw` (/ `jawShift`) from rest (playing when there is a frame). */
+  start(cmds: Float64Array, jaw: Float64Array, jawShift: Float64Array = new Float64Array(0)) {
+    if (jawShift.length !== 0 && jawShift.length !== 2 * jaw.length) throw new Error(`${jawShift.length / 2} jaw shifts for ${jaw.length} jaw angles`);
     this.commands = cmds;
     this.jaw = jaw;
+    this.jawShift = jawShift;
     this.snapshots = new Map();
     this.frame = -1;
     this.fill = null;
@@ -108,7 +118,7 @@ export class Playback {
     if (!engine) return;
     engine.reset();
     this.frame = -1;
-    for (let f = 0; f <= k; f++) engine.stepFrame(this.scaled(f), this.jaw[f]);
+    for (let f = 0; f <= k; f++) this.step(engine, f);
     this.frame = k;
   }
 
@@ -127,7 +137,7 @@ export class Playback {
     let f = this.fill.frame;
     while (f + 1 < this.frames && performance.now() - t0 < budgetMs) {
       f++;
-      engine.stepFrame(this.scaled(f), this.jaw[f]);
+      this.step(engine, f);
       if ((f + 1) % SNAP_EVERY === 0) this.snapshots.set(f, engine.snapshot());
     }
     this.fill = f + 1 < this.frames ? { frame: f, state: engine.snapshot() } : null;

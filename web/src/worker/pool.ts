@@ -17,6 +17,8 @@ export interface Source {
   /** targets of frames from … to (f64, frames × markers × 3) */
   targets(from: number, to: number): Float64Array;
   jaw: Float64Array;
+  /** 2 per frame, or empty (the jaw only turns) */
+  jawShift: Float64Array;
 }
 
 export class SegmentPool {
@@ -45,8 +47,8 @@ export class SegmentPool {
       };
       w.onerror = (ev) => this.fail(`${what}: ${ev.message || 'the segment worker failed to start'}`);
       const [from, , to] = segment;
-      const req: SegmentRequest = { type: 'solve', configJson: src.configJson, namesJson: src.namesJson, correspondencesJson: src.correspondencesJson, rateHz: src.rateHz, optionsJson: src.optionsJson, segment, targets: src.targets(from, to), jaw: src.jaw.slice(from, to) };
-      w.postMessage(req, [req.targets.buffer, req.jaw.buffer]);
+      const req: SegmentRequest = { type: 'solve', configJson: src.configJson, namesJson: src.namesJson, correspondencesJson: src.correspondencesJson, rateHz: src.rateHz, optionsJson: src.optionsJson, segment, targets: src.targets(from, to), jaw: src.jaw.slice(from, to), jawShift: src.jawShift.slice(2 * from, src.jawShift.length ? 2 * to : 0) };
+      w.postMessage(req, [req.targets.buffer, req.jaw.buffer, req.jawShift.buffer]);
       this.workers.push(w);
     });
   }

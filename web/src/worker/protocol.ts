@@ -7,6 +7,8 @@
 // - activations: Float64Array, the filtered activities M in control order (info.controls of them);
 // - targets: Float32Array frames × markers × 3 (metres, model frame, NaN = missing);
 // - commands: Float64Array frames × info.controls (7 on the paper's muscles); jaw: Float64Array frames (rad);
+// - jawShift: Float64Array frames × 2 (the 3-DOF jaw's protrusion then lateral shift, metres), or empty
+//   when the jaw only turns (the paper's hinge);
 // - eyes: Float64Array, 7 per eyeball (centre xyz, radius, gaze xyz; metres), none on the paper's face.
 
 export const PROTOCOL_VERSION = 2;
@@ -94,7 +96,7 @@ export type Request = V &
     | { type: 'cancel' }
     | { type: 'play'; playing: boolean; speed: number }
     | { type: 'seek'; frame: number }
-    | { type: 'loadStimulus'; commands: Float64Array; jaw: Float64Array; commandScale: number }
+    | { type: 'loadStimulus'; commands: Float64Array; jaw: Float64Array; jawShift?: Float64Array; commandScale: number }
     | { type: 'setCommandScale'; scale: number }
     | { type: 'showGenericFace'; on: boolean }
     | { type: 'frameAt'; frame: number; id: number }
@@ -107,7 +109,7 @@ export type Request = V &
  * (f64, as the core worker has them) and jaw angles, and solves it. `segment` is
  * [warm_from, start, end] in the recording's frames; `targets` and `jaw` begin at warm_from. */
 export type SegmentRequest =
-  | { type: 'solve'; configJson: string; namesJson: string; correspondencesJson: string; rateHz: number; optionsJson: string; segment: [number, number, number]; targets: Float64Array; jaw: Float64Array }
+  | { type: 'solve'; configJson: string; namesJson: string; correspondencesJson: string; rateHz: number; optionsJson: string; segment: [number, number, number]; targets: Float64Array; jaw: Float64Array; jawShift: Float64Array }
   | { type: 'cancel' };
 export type SegmentEvent =
   | { type: 'progress'; solved: number }
@@ -139,6 +141,11 @@ export interface PrepReport {
   head_residual: { min: number; median: number; p95: number; max: number };
   head_residual_mm_per_frame: (number | null)[];
   jaw_deg: { min: number; median: number; p95: number; max: number };
+  /** the jaw's degrees of freedom: 3 (rotation, protrusion, lateral shift from ≥ 3 jaw markers) or 1 */
+  jaw_dof?: number;
+  jaw_protrusion_mm?: { min: number; median: number; p95: number; max: number };
+  jaw_lateral_mm?: { min: number; median: number; p95: number; max: number };
+  jaw_residual_mm?: { min: number; median: number; p95: number; max: number };
   gaps: { marker: string; first: number; length: number; filled: boolean }[];
   registration: { method: string; scale: number[]; rms_mm: number };
   correspondences: { marker: number; name: string; node: number; distance_mm: number; role: Role }[];
@@ -187,7 +194,7 @@ type DistributiveOmit<T, K extends PropertyKey> = T extends unknown ? Omit<T, K>
 export type Msg = DistributiveOmit<Request, 'v'>;
 
 export type Event =
-  | { type: 'ready'; info: ModelInfo; triangles: Uint32Array; segmentOwners: Uint32Array; /** each epidermal node's mirror partner */ mirror: Uint32Array; /** point-light regions' nodes */ regions: Record<Region, Uint32Array>; /** 7 per eyeball (see above) */ eyes: Float64Array; /** the jaw hinge: a point, then the unit axis (m) */ jawHinge: Float64Array; /** the epidermis at rest (as `positions`) */ rest: Float32Array; /** `faceKey` of the talker's face it was built with ('' none) */ faceKey: string }
+  | { type: 'ready'; info: ModelInfo; triangles: Uint32Array; segmentOwners: Uint32Array; /** each epidermal node's mirror partner */ mirror: Uint32Array; /** point-light regions' nodes */ regions: Record<Region, Uint32Array>; /** 7 per eyeball (see above) */ eyes: Float64Array; /** the jaw hinge: a point, the unit axis, then the unit protrusion direction (m) */ jawHinge: Float64Array; /** the epidermis at rest (as `positions`) */ rest: Float32Array; /** `faceKey` of the talker's face it was built with ('' none) */ faceKey: string }
   | {
       type: 'frame';
       mode: 'explore' | 'invert' | 'playback';
@@ -197,17 +204,19 @@ export type Event =
       muscleLines: Float32Array;
       activations: Float64Array;
       jawDeg: number;
+      /** the jaw's protrusion and lateral shift (mm) */
+      jawShiftMm: [number, number];
       msPerFrame: number;
     }
   | { type: 'imported'; summaryJson: string; name: string }
   /** `headPose`: the head's own motion, 7 per frame (unit quaternion x y z w, translation m, model
    * frame), empty without head-motion correction */
-  | { type: 'prepared'; reportJson: string; targets: Float32Array; markers: number; frames: number; jaw: Float64Array; headPose: Float64Array }
+  | { type: 'prepared'; reportJson: string; targets: Float32Array; markers: number; frames: number; jaw: Float64Array; jawShift: Float64Array; headPose: Float64Array }
   | { type: 'demo'; json: string; targets: Float32Array; markers: number; frames: number }
   /** `done`: frames solved from frame 0 on (their commands from `from` on in `newCommands`); `solved`:
    * every frame solved so far, by this worker and the segment workers of a parallel run */
   | { type: 'progress'; run: number; done: number; solved: number; workers: number; total: number; rms: number; evals: number; elapsedMs: number; from: number; newCommands: Float64Array; rmsSeries: number[] }
-  | { type: 'inverted'; run: number; reportJson: string; commands: Float64Array; jaw: Float64Array; stopped: string | null; elapsedMs: number }
+  | { type: 'inverted'; run: number; reportJson: string; commands: Float64Array; jaw: Float64Array; jawShift: Float64Array; stopped: string | null; elapsedMs: number }
   | { type: 'stimulus'; frames: number }
   | { type: 'positionsAt'; id: number; frame: number; positions: Float64Array }
   | { type: 'nodeTrajectories'; id: number; data: Float64Array; frames: number }

@@ -17,7 +17,7 @@ async function solve(m: Extract<SegmentRequest, { type: 'solve' }>) {
   const [off, start, end] = m.segment;
   try {
     e.loadTrajectory(m.targets, m.namesJson, m.rateHz);
-    e.setJawSeries(m.jaw);
+    e.setJawPoses(m.jaw, m.jawShift);
     e.setCorrespondences(m.correspondencesJson);
     // this engine's frames begin at the warm-up's first
     e.startSegment(m.optionsJson, 0, start - off, end - off, off);

@@ -60,6 +60,10 @@ pub struct PrepareArgs {
     /// Jaw markers for the jaw angle; `none` keeps the jaw at rest (default: found in the data).
     #[arg(long, value_delimiter = ',', value_name = "A,B")]
     pub jaw: Vec<String>,
+    /// The jaw's degrees of freedom from its markers: 3 (rotation, protrusion, lateral shift; rotation
+    /// only with fewer than 3 jaw markers) or 1 (rotation only, the paper's hinge). Default 3.
+    #[arg(long, value_name = "1|3")]
+    pub jaw_dof: Option<u8>,
     /// Markers compared but not fitted.
     #[arg(long, value_delimiter = ',', value_name = "A,B")]
     pub held_out: Vec<String>,

@@ -124,9 +124,12 @@ fn one(file: &Path, name: &str, out: &Path, config: &ModelConfig, o: &PrepareOpt
         .map_err(core)?;
     let secs = t0.elapsed().as_secs_f64();
     let (cmds, jaw, rate) = (study.commands().to_vec(), study.jaw()[..study.commands().len()].to_vec(), study.rate_hz());
-    let mut csv = format!("frame,time_s,{},jaw_deg\n", study.model().control_names().join(","));
+    // the jaw's translation (a 3-DOF jaw) in two more columns, only when it moves
+    let shift = study.jaw_translates();
+    let mut csv = format!("frame,time_s,{},jaw_deg{}\n", study.model().control_names().join(","), if shift { ",jaw_protrusion_mm,jaw_lateral_mm" } else { "" });
     for (k, u) in cmds.iter().enumerate() {
-        csv.push_str(&format!("{k},{},{},{}\n", k as f64 / rate, u.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","), jaw[k].to_degrees()));
+        let extra = if shift { format!(",{},{}", jaw[k].protrusion * 1e3, jaw[k].lateral * 1e3) } else { String::new() };
+        csv.push_str(&format!("{k},{},{},{}{extra}\n", k as f64 / rate, u.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","), jaw[k].angle.to_degrees()));
     }
     write_atomic(&out.join(format!("{name}.commands.csv")), &csv)?;
     // a link replays with one of the muscle sets, on the default face or the talker's (adapted) one: a

@@ -155,7 +155,7 @@ pub fn invert_report(path: &str, study: &Study, secs: f64) -> Result<serde_json:
     let adapt = p.adapt.as_ref().map(|a| serde_json::json!({"landmarks": a.config.landmarks.len(), "rest_residual_mm": a.rest_residual_mm, "held_out_rest_residual_mm": a.held_out_rest_residual_mm}));
     Ok(serde_json::json!({"file": path, "frames": done, "total_frames": study.frames(), "seconds": secs,
         "frames_per_second": done as f64 / secs.max(1e-9), "evals_per_frame": inv.result.evals as f64 / done.max(1) as f64, "stopped": inv.result.stopped,
-        "evaluation": ev, "preparation": {"setup": p.setup, "steps": p.steps, "registration": p.registration, "adapt": adapt, "head_residual": p.head_residual, "jaw_deg": p.jaw_deg, "warnings": p.warnings}}))
+        "evaluation": ev, "preparation": {"setup": p.setup, "steps": p.steps, "registration": p.registration, "adapt": adapt, "head_residual": p.head_residual, "jaw_deg": p.jaw_deg, "jaw_dof": p.jaw_dof, "jaw_protrusion_mm": p.jaw_protrusion_mm, "jaw_lateral_mm": p.jaw_lateral_mm, "jaw_residual_mm": p.jaw_residual_mm, "warnings": p.warnings}}))
 }
 
 /// What the preparation chose, for a user to check and correct (each line names the option).
@@ -170,6 +170,14 @@ fn print_setup(p: &facedyn_core::preprocess::Prepared) {
     }
     println!("    --rest-frame {}{}", s.rest_frame, from(s.rest_from));
     println!("    --jaw        {}{}", if s.jaw.is_empty() { "none: the jaw at rest".to_string() } else { s.jaw.join(",") }, from(s.jaw_from));
+    if !s.jaw.is_empty() {
+        let (a, pr, la, r) = (&p.jaw_deg, &p.jaw_protrusion_mm, &p.jaw_lateral_mm, &p.jaw_residual_mm);
+        if p.jaw_dof == 3 {
+            println!("    --jaw-dof    3: angle {:.1}…{:.1}°, protrusion {:.1}…{:.1} mm, lateral {:.1}…{:.1} mm; the markers {:.2} mm (median) from the rigid pose", a.min, a.max, pr.min, pr.max, la.min, la.max, r.median);
+        } else {
+            println!("    --jaw-dof    1: angle {:.1}…{:.1}°; the markers {:.2} mm (median) from the hinge's pose", a.min, a.max, r.median);
+        }
+    }
     if let Some(a) = &s.axes {
         println!("    face axes    up ({:.2}, {:.2}, {:.2}), forward ({:.2}, {:.2}, {:.2}) in the file's axes (mirror residual {:.1} mm; up's sign from the {})", a.up[0], a.up[1], a.up[2], a.forward[0], a.forward[1], a.forward[2], a.mirror_residual_mm, if a.up_from == "lab-axis" { "lab's vertical axis" } else { "head markers' side" });
     }
@@ -250,7 +258,7 @@ pub fn emg(c: &Common, path: &Path, emg_rate: Option<f64>, cutoff: f64, markers:
     let (cmds, env) = facedyn_core::emg::commands(&emg, rate, cutoff, &cfg.controls).map_err(|e| format!("{shown}: {e}"))?;
     let mut out = serde_json::json!({"file": shown, "emg_rate_hz": emg.rate_hz, "envelope": env});
     let mut frames_used = cmds.len();
-    let mut jaw = vec![0.0; cmds.len()];
+    let mut jaw = vec![facedyn_core::JawPose::default(); cmds.len()];
     if let Some(mpath) = markers {
         let ms = mpath.display().to_string();
         let bytes = std::fs::read(mpath).map_err(|e| format!("{ms}: {e}"))?;

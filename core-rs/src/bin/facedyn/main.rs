@@ -73,6 +73,9 @@ pub fn prepare_options(a: &PrepareArgs) -> Result<PrepareOptions, Fail> {
             *field = Some(if v.len() == 1 && v[0] == "none" { Vec::new() } else { v.clone() });
         }
     }
+    if let Some(d) = a.jaw_dof {
+        o.jaw_dof = d;
+    }
     if !a.held_out.is_empty() {
         o.held_out = a.held_out.clone();
     }
