@@ -64,6 +64,8 @@ pub struct Study {
     /// Per solved frame, the tracked then held-out nodes' positions, kept as the inversion goes (its
     /// states are the replay's), so that the evaluation needs no second pass.
     trail: Vec<Vec<DVec3>>,
+    /// The jaw series holds angles an inversion solved (not the preparation's).
+    jaw_solved: bool,
 }
 
 /// Everything needed to rebuild a study's targets and inversion (not the model: it comes from the
@@ -98,7 +100,7 @@ impl Study {
 
     /// A study on a model already built.
     pub fn with_model(model: Model) -> Self {
-        Study { generic: model, adapted: None, recording: None, prepared: None, targets: Targets::default(), inversion: None, reference: None, trail: Vec::new() }
+        Study { generic: model, adapted: None, recording: None, prepared: None, targets: Targets::default(), inversion: None, reference: None, trail: Vec::new(), jaw_solved: false }
     }
 
     /// A study on the default face built from `config` and the face adapted to a talker by `adapt` (what
@@ -171,6 +173,7 @@ impl Study {
         // the points now live in the targets: the report keeps no second copy (35 MB for 10 minutes)
         p.data = Vec::new();
         self.targets = Targets { names: p.names.clone(), rate_hz: p.rate_hz, frames, jaw: p.jaw.clone(), tracked: p.pairs(Role::Tracked), held_out: p.pairs(Role::HeldOut) };
+        self.jaw_solved = false;
         self.inversion = None;
         self.reference = None;
         self.adapted = adapted;
@@ -206,6 +209,7 @@ impl Study {
         }
         let n = frames.len();
         self.targets = Targets { names, rate_hz, frames, jaw: vec![JawPose::default(); n], tracked: Vec::new(), held_out: Vec::new() };
+        self.jaw_solved = false;
         self.adapted = None;
         self.prepared = None;
         self.inversion = None;
@@ -293,6 +297,7 @@ impl Study {
             return Err(CoreError::arg("jaw", format!("pose {i} is not finite")));
         }
         self.targets.jaw = jaw;
+        self.jaw_solved = false;
         self.inversion = None;
         Ok(())
     }
@@ -337,10 +342,41 @@ impl Study {
         self.targets.tracked.iter().chain(&self.targets.held_out).map(|p| p.1).collect()
     }
 
+    /// The options as this study runs them: `solve_jaw` absent (null) becomes whether the preparation
+    /// found no jaw markers in the recording (jaw markers chosen as none keep the jaw at rest; a
+    /// recording loaded as targets, or Experiment 1, keeps its jaw).
+    pub fn resolved_options(&self, opt: &InversionOptions) -> InversionOptions {
+        let solve = opt.solve_jaw.unwrap_or_else(|| self.prepared.as_ref().is_some_and(|p| p.setup.jaw.is_empty() && p.setup.jaw_from == "none"));
+        InversionOptions { solve_jaw: Some(solve), ..opt.clone() }
+    }
+
+    /// Writes the jaw angles an inversion solved into the jaw series (what replays and links use).
+    fn keep_solved_jaw(&mut self, reports: &[FrameReport]) {
+        for r in reports {
+            if let (Some(a), Some(p)) = (r.jaw_rad, self.targets.jaw.get_mut(r.frame)) {
+                p.angle = a;
+                self.jaw_solved = true;
+            }
+        }
+    }
+
+    /// Before a run that does not solve the jaw: the preparation's jaw series back in place of angles
+    /// an earlier run solved.
+    fn unsolve_jaw(&mut self, opt: &InversionOptions) {
+        if opt.solve_jaw != Some(true) && self.jaw_solved {
+            let n = self.frames();
+            self.targets.jaw = self.prepared.as_ref().map_or_else(|| vec![JawPose::default(); n], |p| p.jaw.iter().copied().take(n).collect());
+            self.targets.jaw.resize(n, JawPose::default());
+            self.jaw_solved = false;
+        }
+    }
+
     /// Starts an inversion from rest.
     pub fn start_inversion(&mut self, opt: &InversionOptions) -> Result<()> {
         let nodes = self.tracked_nodes()?;
-        self.inversion = Some(Inversion::new(self.model(), &self.model().rest_state(), &nodes, opt)?);
+        let opt = self.resolved_options(opt);
+        self.unsolve_jaw(&opt);
+        self.inversion = Some(Inversion::new(self.model(), &self.model().rest_state(), &nodes, &opt)?);
         self.trail.clear();
         Ok(())
     }
@@ -350,7 +386,11 @@ impl Study {
     pub fn resume_inversion(&mut self, opt: &InversionOptions, done: &[Vec<f64>]) -> Result<()> {
         let nodes = self.tracked_nodes()?;
         let targets: Vec<Vec<DVec3>> = (0..done.len().min(self.frames())).map(|k| self.tracked_targets(k)).collect();
-        self.inversion = Some(Inversion::resume(self.model(), &self.model().rest_state(), &nodes, opt, done, &targets, &self.targets.jaw)?);
+        let opt = self.resolved_options(opt);
+        self.unsolve_jaw(&opt);
+        let inv = Inversion::resume(self.model(), &self.model().rest_state(), &nodes, &opt, done, &targets, &self.targets.jaw)?;
+        self.keep_solved_jaw(&inv.result.reports.clone());
+        self.inversion = Some(inv);
         // the frames given are not solved here: the evaluation replays them once, the rest is kept
         let n = done.len().min(self.frames());
         self.trail = crate::inversion::track::replay_nodes(self.model(), &self.model().rest_state(), &done[..n], &self.targets.jaw[..n], &self.evaluated_nodes())?;
@@ -374,8 +414,9 @@ impl Study {
         let model = self.adapted.as_ref().unwrap_or(&self.generic);
         let inv = self.inversion.as_mut().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
         let rep = inv.solve_frame(model, &target, jaw)?;
-        if rep.is_some() {
+        if let Some(r) = &rep {
             self.trail.push(nodes.iter().map(|&v| inv.state().x[v as usize]).collect());
+            self.keep_solved_jaw(std::slice::from_ref(r));
         }
         Ok(rep)
     }
@@ -409,7 +450,7 @@ impl Study {
             return Err(CoreError::arg("segment", format!("{seg:?} does not fit {} frames", self.frames())));
         }
         let nodes = self.tracked_nodes()?;
-        SegmentRun::new(self.model(), &self.model().rest_state(), &nodes, opt, seg, &self.evaluated_nodes(), &self.targets.jaw, offset == 0 && seg.warm_from == 0)
+        SegmentRun::new(self.model(), &self.model().rest_state(), &nodes, &self.resolved_options(opt), seg, &self.evaluated_nodes(), &self.targets.jaw, offset == 0 && seg.warm_from == 0)
     }
 
     /// Solves a segment's next frame; `None` when it is done or stopped.
@@ -457,8 +498,9 @@ impl Study {
         if let Some(p) = parts.iter().find(|p| p.trail.iter().any(|t| t.len() != keep) || p.segment.end > self.frames()) {
             return Err(CoreError::arg("segments", format!("the part {:?} was not solved on these targets", p.segment)));
         }
-        let base = Inversion::new(self.model(), &self.model().rest_state(), &nodes, opt)?;
+        let base = Inversion::new(self.model(), &self.model().rest_state(), &nodes, &self.resolved_options(opt))?;
         let (inv, trail) = segments::stitch(parts, base)?;
+        self.keep_solved_jaw(&inv.result.reports);
         self.inversion = Some(inv);
         self.trail = trail;
         Ok(())

@@ -447,6 +447,9 @@ impl Engine {
             "names": self.study.names(),
             "correspondences": {"tracked": self.study.tracked(), "heldOut": self.study.held_out()},
             "rate_hz": self.study.rate_hz(),
+            // the running inversion's options as the study resolved them (whether it solves the jaw):
+            // a segment worker's study, loaded with targets only, could not tell
+            "options": self.study.inversion().map(|i| i.options()),
         }))
     }
 

@@ -122,3 +122,43 @@ fn a_study_snapshot_round_trips_through_json() {
     assert!(t.restore(&bad).unwrap_err().to_string().contains("frames × 19 markers × 3"));
     assert!(serde_json::from_str::<facedyn_core::study::StudySnapshot>(&json.replacen("\"jaw\"", "\"jaws\"", 1)).is_err());
 }
+
+#[test]
+fn with_no_jaw_markers_the_jaw_is_solved_beside_the_commands() {
+    // the paper's face driven by known commands while the jaw opens to 12° and closes (a syllable);
+    // the inversion is told nothing of the jaw (its series all zero) and solves the angle per frame
+    // from the lip and chin markers alone, within its range and speed limit
+    use facedyn_core::inversion::track::{replay_nodes, Inversion};
+    use facedyn_core::JawPose;
+    let model = Model::new(&ModelConfig::with_muscles(MuscleSet::Paper)).unwrap();
+    let rest = model.rest_state();
+    let frames = 40;
+    let truth: Vec<f64> = (0..frames).map(|f| (12.0 * (std::f64::consts::PI * f as f64 / (frames - 1) as f64).sin()).to_radians()).collect();
+    let cmds: Vec<Vec<f64>> = (0..frames).map(|f| (0..7).map(|c| 0.3 * (0.1 * (f + c) as f64).sin().abs()).collect()).collect();
+    let nodes: Vec<u32> = TRACKED.iter().copied().chain([152, 199, 175]).collect();
+    let positions = replay_nodes(&model, &rest, &cmds, &truth, &nodes).unwrap();
+    let still = vec![JawPose::default(); frames];
+    let opt = InversionOptions { solve_jaw: Some(true), ..InversionOptions::new(Solver::GaussNewton, Constraint::Bounds) };
+    let r = invert(&model, &rest, &Targets { nodes: &nodes, positions: &positions, jaw: &still }, &opt, &mut |_| true).unwrap();
+    assert_eq!(r.commands.len(), frames, "{:?}", r.stopped);
+    assert!(r.commands.iter().all(|c| c.len() == 7), "the commands stay one per control");
+    let got: Vec<f64> = r.reports.iter().map(|x| x.jaw_rad.expect("a solved angle per frame")).collect();
+    let worst = got.iter().zip(&truth).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max).to_degrees();
+    let rms: Vec<f64> = r.reports.iter().map(|x| x.rms_mm).collect();
+    eprintln!("solved jaw: worst {worst:.3}°, RMS max {:.4} mm", rms.iter().copied().fold(0.0, f64::max));
+    assert!(worst <= 0.3, "the jaw recovered within 0.3° (worst {worst:.3}°)");
+    // kept off, the same targets cannot be fitted (the lips follow a jaw the model keeps shut)
+    let off = invert(&model, &rest, &Targets { nodes: &nodes, positions: &positions, jaw: &still }, &InversionOptions::new(Solver::GaussNewton, Constraint::Bounds), &mut |_| true).unwrap();
+    assert!(off.reports.iter().all(|x| x.jaw_rad.is_none()));
+    let med = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (on_med, off_med) = (med(rms.clone()), med(off.reports.iter().map(|x| x.rms_mm).collect()));
+    assert!(on_med * 5.0 < off_med, "RMS median {on_med:.4} mm solved against {off_med:.4} mm with the jaw shut");
+    // resumed after 20 frames (the saved work holds commands only): the jaw is solved again for them
+    let inv = Inversion::resume(&model, &rest, &nodes, &opt, &r.commands[..20], &positions[..20], &still).unwrap();
+    let again: Vec<f64> = inv.result.reports.iter().map(|x| x.jaw_rad.unwrap()).collect();
+    let w2 = again.iter().zip(&truth).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max).to_degrees();
+    assert!(w2 <= 0.3, "resumed: the jaw within 0.3° (worst {w2:.3}°)");
+}

@@ -95,3 +95,36 @@ describe('a parallel inversion in wasm', () => {
     e.free();
   });
 });
+
+describe('the jaw solved beside the commands in wasm', () => {
+  it('replaces the jaw series, and the segment workers are told to solve it too', () => {
+    const e = new Engine('{"version":1}');
+    e.importFile(jaw, 'auto', 0);
+    // the chin markers withheld: no jaw from the data; the inversion is asked to solve it
+    e.prepare(JSON.stringify({ frame_range: [0, 239], held_out: ['Mouth_UpR1'], jaw: [] }));
+    expect(Array.from(e.jawSeries()).every((v) => v === 0)).toBe(true);
+    e.startInversion('{"solve_jaw": true}');
+    expect(JSON.parse(e.segmentSourceJson()).options.solve_jaw).toBe(true);
+    for (let k = 0; k < 240; k++) expect(e.invertNextFrame()).not.toBe('null');
+    const solved = Array.from(e.jawSeries());
+    const deg = solved.map((v) => (v * 180) / Math.PI);
+    // within the model's range, and following the jaw the chin markers show (JawMoCap's first 4 s
+    // move it by a few degrees only)
+    expect(deg.every((d) => d >= -5 - 1e-9 && d <= 40 + 1e-9)).toBe(true);
+    const markers = Array.from(prepared().jawSeries());
+    const mean = (v: number[]) => v.reduce((a, b) => a + b, 0) / v.length;
+    const [ms, mm] = [mean(solved), mean(markers)];
+    const cov = solved.reduce((a, v, k) => a + (v - ms) * (markers[k] - mm), 0);
+    const rho = cov / Math.sqrt(solved.reduce((a, v) => a + (v - ms) ** 2, 0) * markers.reduce((a, v) => a + (v - mm) ** 2, 0));
+    console.log(`solved jaw ${Math.min(...deg).toFixed(1)} … ${Math.max(...deg).toFixed(1)}°, ρ with the chin markers' jaw ${rho.toFixed(3)}`);
+    expect(rho).toBeGreaterThan(0.5);
+    // and the lips are fitted better than with the jaw kept shut
+    const median = (v: number[]) => [...v].sort((x, y) => x - y)[v.length >> 1];
+    const solvedRms = median(JSON.parse(e.inversionReportJson()).rms_mm);
+    e.startInversion('{"solve_jaw": false}');
+    for (let k = 0; k < 240; k++) e.invertNextFrame();
+    const shutRms = median(JSON.parse(e.inversionReportJson()).rms_mm);
+    expect(solvedRms).toBeLessThan(shutRms);
+    e.free();
+  });
+});

@@ -357,11 +357,9 @@ fn check(field: &str, v: f64, lo: f64, hi: f64, lo_open: bool, unit: &str) -> Re
 impl ModelConfig {
     /// Parses and validates a JSON config. Errors name the JSON path of the offending field.
     pub fn from_json(text: &str) -> Result<Self> {
-        let de = &mut serde_json::Deserializer::from_str(text);
-        let cfg: ModelConfig = serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
+        let cfg: ModelConfig = crate::error::from_json_path(text).map_err(|(path, why)| {
             let field = if path == "." || path.is_empty() { "(root)".to_string() } else { path };
-            CoreError::config(field, e.inner().to_string())
+            CoreError::config(field, why)
         })?;
         cfg.validate(crate::mesh::SurfaceMesh::canonical_face().len())?;
         Ok(cfg)

@@ -104,6 +104,11 @@ pub struct InversionOptions {
     /// 0.61 → 0.56): a Jacobian carried over 20 redundant controls under-predicts what a real take's
     /// frame can still gain. Bounds: 0 … 0.5.
     pub min_predicted_decrease: f64,
+    /// Solve the jaw's angle per frame as one more unknown beside the commands (within the jaw's range
+    /// and its speed limit; its translation stays as given): `true` / `false` force it; `null` (default)
+    /// = when the recording has no jaw markers (the study decides; an inversion outside a study keeps
+    /// the jaw as given). The solved angles replace the study's jaw series.
+    pub solve_jaw: Option<bool>,
     /// The run stops as diverged when a frame's RMS exceeds this (mm). Default 20. Bounds: > 0.
     pub divergence_rms_mm: f64,
     /// ... or when a command's magnitude exceeds this. Default 1000. Bounds: > 0.
@@ -144,6 +149,7 @@ impl InversionOptions {
             broyden_on_reject: true,
             rejects_before_refresh: 4,
             min_predicted_decrease: 0.01,
+            solve_jaw: None,
             divergence_rms_mm: 20.0,
             divergence_command: 1000.0,
         }
@@ -152,8 +158,7 @@ impl InversionOptions {
     /// From JSON (`{}` = defaults); an unknown or malformed field is refused with its path, then
     /// [`Self::validate`].
     pub fn from_json(text: &str) -> Result<Self> {
-        let de = &mut serde_json::Deserializer::from_str(text);
-        let o: InversionOptions = serde_path_to_error::deserialize(de).map_err(|e| CoreError::arg(format!("options.{}", e.path()), e.inner().to_string()))?;
+        let o: InversionOptions = crate::error::from_json_fields(text, "options")?;
         o.validate()?;
         Ok(o)
     }

@@ -219,6 +219,9 @@ pub struct PartWire {
     pub frames: Vec<(f64, usize, usize, super::Termination)>,
     /// Why the segment stopped early, if it did.
     pub stopped: Option<StopWire>,
+    /// Per kept frame, the jaw angle solved with the commands (rad), when the inversion solves the jaw.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub jaw: Vec<f64>,
 }
 
 /// [`Stop`] with its fields, for [`PartWire`] (the fields as in [`Stop`]).
@@ -273,6 +276,7 @@ impl Part {
             evals: r.evals,
             frames: r.reports.iter().map(|x| (x.rms_mm, x.evals, x.iters, x.termination)).collect(),
             stopped: r.stopped.as_ref().map(StopWire::from),
+            jaw: r.reports.iter().filter_map(|x| x.jaw_rad).collect(),
         };
         serde_json::to_string(&w).unwrap_or_default()
     }
@@ -292,8 +296,11 @@ impl Part {
         if let Some(i) = commands.iter().chain(trail).position(|v| !v.is_finite()) {
             return Err(bad(format!("value {i} is not finite")));
         }
+        if !(w.jaw.is_empty() || w.jaw.len() == n) || w.jaw.iter().any(|v| !v.is_finite() || v.abs() > std::f64::consts::PI) {
+            return Err(bad(format!("{n} frames but {} solved jaw angles (or one not an angle)", w.jaw.len())));
+        }
         let cmds: Vec<Vec<f64>> = commands.chunks(nc.max(1)).map(|c| c.to_vec()).collect();
-        let reports = w.frames.iter().enumerate().map(|(k, &(rms_mm, evals, iters, termination))| FrameReport { frame: w.start + k, rms_mm, evals, iters, termination, commands: cmds[k].clone() }).collect();
+        let reports = w.frames.iter().enumerate().map(|(k, &(rms_mm, evals, iters, termination))| FrameReport { frame: w.start + k, rms_mm, evals, iters, termination, commands: cmds[k].clone(), jaw_rad: w.jaw.get(k).copied() }).collect();
         let trail = trail.chunks(3 * keep.max(1)).map(|f| f.chunks(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect()).collect();
         let result = InversionResult { commands: cmds, reports, evals: w.evals, stopped: w.stopped.map(Stop::from) };
         Ok(Part { segment: Segment { warm_from: w.warm_from, start: w.start, end: w.end }, result, trail, inversion: None })

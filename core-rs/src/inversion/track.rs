@@ -33,7 +33,31 @@ pub struct FrameReport {
     pub termination: Termination,
     /// The commands found.
     pub commands: Vec<f64>,
+    /// The jaw angle solved with them (rad), when the inversion solves the jaw.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub jaw_rad: Option<f64>,
 }
+
+/// The jaw's angle as an unknown of a frame (`InversionOptions::solve_jaw`): a variable v ∈ [0, 1] beside
+/// the commands maps to the angle `from + (2v − 1) · step`, clamped to the jaw's range — so that the box
+/// that bounds the commands also keeps the jaw within its speed limit (`step`, just under one frame's
+/// travel at the limit). v = ½ holds the jaw still.
+#[derive(Debug, Clone, Copy)]
+struct JawUnknown {
+    from: f64,
+    step: f64,
+    range: [f64; 2],
+}
+
+impl JawUnknown {
+    fn angle(&self, v: f64) -> f64 {
+        (self.from + (2.0 * v.clamp(0.0, 1.0) - 1.0) * self.step).clamp(self.range[0], self.range[1])
+    }
+}
+
+/// Weight (m²) of (v − ½)² for a solved jaw: a jaw the markers do not pin stays still rather than drift
+/// (full speed, v = 1, weighs 0.16 mm of residual; the lips' response to it is millimetres).
+const JAW_STILL_WEIGHT: f64 = 1e-7;
 
 /// Why a run ended before its last frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -136,6 +160,8 @@ struct FrameProblem<'a> {
     nodes: &'a [u32],
     target: &'a [DVec3],
     jaw: JawPose,
+    /// The jaw's angle as the last unknown (after the commands), when it is solved.
+    jaw_var: Option<JawUnknown>,
     prev: Vec<f64>,
     prev2: Vec<f64>,
     opt: &'a InversionOptions,
@@ -145,11 +171,18 @@ struct FrameProblem<'a> {
 impl Residuals for FrameProblem<'_> {
     /// Residuals (tracked nodes − markers, 3 per present marker, then regularisation rows) into `r`;
     /// false when the simulation failed.
-    fn residuals(&mut self, u: &[f64], r: &mut Vec<f64>) -> bool {
+    // one copy (the solvers call it from several places): the wasm module's size
+    #[inline(never)]
+    fn residuals(&mut self, x: &[f64], r: &mut Vec<f64>) -> bool {
         self.sims += 1;
         r.clear();
         self.trial.copy_from(self.start);
-        if self.model.step_frame(self.ws, self.trial, u, self.jaw).is_err() {
+        // the commands, and the jaw's angle when it is an unknown too (the last variable)
+        let (u, jaw, v) = match self.jaw_var {
+            Some(j) => (&x[..x.len() - 1], JawPose { angle: j.angle(x[x.len() - 1]), ..self.jaw }, Some(x[x.len() - 1])),
+            None => (x, self.jaw, None),
+        };
+        if self.model.step_frame(self.ws, self.trial, u, jaw).is_err() {
             return false;
         }
         for (k, &n) in self.nodes.iter().enumerate() {
@@ -159,6 +192,7 @@ impl Residuals for FrameProblem<'_> {
                 r.extend_from_slice(&[d.x, d.y, d.z]);
             }
         }
+        // the regularisation weighs the commands only (`prev`, `prev2` hold them first)
         if self.opt.w_size > 0.0 {
             let s = self.opt.w_size.sqrt();
             r.extend(u.iter().map(|v| s * v));
@@ -170,6 +204,9 @@ impl Residuals for FrameProblem<'_> {
         if self.opt.w_accel > 0.0 {
             let s = self.opt.w_accel.sqrt();
             r.extend(u.iter().zip(self.prev.iter().zip(&self.prev2)).map(|(v, (p, q))| s * (v - 2.0 * p + q)));
+        }
+        if let Some(v) = v {
+            r.push(JAW_STILL_WEIGHT.sqrt() * (v - 0.5));
         }
         true
     }
@@ -230,7 +267,8 @@ impl Inversion {
             cur: start.clone(),
             trial: start.clone(),
             best: start.clone(),
-            u: vec![0.0; model.nc()],
+            // the commands, then (a solved jaw) its variable at ½: still
+            u: if opt.solve_jaw == Some(true) { [vec![0.0; model.nc()], vec![0.5]].concat() } else { vec![0.0; model.nc()] },
             jac: None,
             direc: None,
             done: false,
@@ -252,14 +290,71 @@ impl Inversion {
             if !c.iter().all(|v| v.is_finite()) {
                 return Err(CoreError::arg("done", format!("frame {k}: non-finite command")));
             }
-            model.step_frame(&mut inv.ws, &mut inv.cur, c, jaw[k])?;
+            if c.len() != model.nc() {
+                return Err(CoreError::arg("done", format!("frame {k}: {} commands for {} controls", c.len(), model.nc())));
+            }
+            let pose: JawPose = jaw[k].into();
+            let jaw_rad = if inv.solves_jaw() {
+                // the jaw's angle was solved with these commands and is not saved with them: solved
+                // again for them alone (a 1-D Gauss-Newton), so that the run goes on from the same place
+                let a = inv.solve_jaw_alone(model, c, &targets[k], pose);
+                model.step_frame(&mut inv.ws, &mut inv.cur, c, JawPose { angle: a, ..pose })?;
+                Some(a)
+            } else {
+                model.step_frame(&mut inv.ws, &mut inv.cur, c, pose)?;
+                None
+            };
             let rms_mm = frame_rms_mm(&inv.cur, nodes, &targets[k]);
             inv.result.commands.push(c.clone());
-            inv.result.reports.push(FrameReport { frame: k, rms_mm, evals: 0, iters: 0, termination: Termination::Replayed, commands: c.clone() });
-            inv.u.copy_from_slice(c);
+            inv.result.reports.push(FrameReport { frame: k, rms_mm, evals: 0, iters: 0, termination: Termination::Replayed, commands: c.clone(), jaw_rad });
+            inv.u[..c.len()].copy_from_slice(c);
         }
         inv.best.copy_from(&inv.cur);
         Ok(inv)
+    }
+
+    /// Whether the jaw's angle is solved beside the commands (`InversionOptions::solve_jaw`).
+    pub fn solves_jaw(&self) -> bool {
+        self.opt.solve_jaw == Some(true)
+    }
+
+    /// The jaw's unknown for the frame after the current state.
+    fn jaw_unknown(&self, model: &Model) -> JawUnknown {
+        // a hair under one frame's travel at the speed limit (the integrator refuses more)
+        let step = model.jaw.max_speed / model.config.integrator.frame_rate_hz * (1.0 - 1e-6);
+        JawUnknown { from: self.cur.jaw, step, range: model.jaw.range }
+    }
+
+    /// The jaw angle that best fits `target` after one frame of commands `c` from the current state,
+    /// the commands fixed: four Gauss-Newton steps on the jaw's variable alone (finite differences).
+    fn solve_jaw_alone(&mut self, model: &Model, c: &[f64], target: &[DVec3], pose: JawPose) -> f64 {
+        let ju = self.jaw_unknown(model);
+        let mut fp = FrameProblem { model, ws: &mut self.ws, start: &self.cur, trial: &mut self.trial, best: &mut self.best, nodes: &self.nodes, target, jaw: pose, jaw_var: Some(ju), prev: Vec::new(), prev2: Vec::new(), opt: &self.opt, sims: 0 };
+        let mut x = [c, &[0.5]].concat();
+        let n = x.len() - 1;
+        let (mut r0, mut r1) = (Vec::new(), Vec::new());
+        for _ in 0..4 {
+            if !fp.residuals(&x, &mut r0) {
+                break;
+            }
+            let h = if x[n] + 1e-3 > 1.0 { -1e-3 } else { 1e-3 };
+            let mut xh = x.clone();
+            xh[n] += h;
+            if !fp.residuals(&xh, &mut r1) || r1.len() != r0.len() {
+                break;
+            }
+            let (mut jr, mut jj) = (0.0, 0.0);
+            for (a, b) in r0.iter().zip(&r1) {
+                let j = (b - a) / h;
+                jr += j * a;
+                jj += j * j;
+            }
+            if jj < 1e-30 {
+                break;
+            }
+            x[n] = (x[n] - jr / jj).clamp(0.0, 1.0);
+        }
+        ju.angle(x[n])
     }
 
     /// Replaces what was solved (a run stitched from segments keeps the last one's state and seed).
@@ -316,7 +411,9 @@ impl Inversion {
         let mut u = self.u.clone();
         // the frame before the previous one (the previous one again at the start: no acceleration)
         let prev2 = if k >= 2 { self.result.commands[k - 2].clone() } else { u.clone() };
-        let mut fp = FrameProblem { model, ws: &mut self.ws, start: &self.cur, trial: &mut self.trial, best: &mut self.best, nodes: &self.nodes, target, jaw, prev: u.clone(), prev2, opt, sims: 0 };
+        let jaw_var = self.solves_jaw().then(|| self.jaw_unknown(model));
+        let nc = model.nc();
+        let mut fp = FrameProblem { model, ws: &mut self.ws, start: &self.cur, trial: &mut self.trial, best: &mut self.best, nodes: &self.nodes, target, jaw, jaw_var, prev: u.clone(), prev2, opt, sims: 0 };
         let n_present = fp.present();
         let n3 = 3 * n_present;
         let iters;
@@ -363,7 +460,8 @@ impl Inversion {
                 let n_done = self.result.commands.len();
                 let x: Vec<f64> = if n_done >= 2 {
                     let (a, b) = (&self.result.commands[n_done - 1], &self.result.commands[n_done - 2]);
-                    (0..a.len()).map(|c| clamp(2.0 * a[c] - b[c])).collect()
+                    // (a solved jaw's variable, its velocity, is seeded with the last one)
+                    (0..a.len()).map(|c| clamp(2.0 * a[c] - b[c])).chain(u[a.len()..].iter().copied()).collect()
                 } else {
                     u.iter().map(|v| clamp(*v)).collect()
                 };
@@ -394,7 +492,7 @@ impl Inversion {
         self.result.evals += evals;
         let tracked = if r.len() >= n3 { tracking_cost(&r, n3) } else { f64::INFINITY };
         let rms_mm = if n_present > 0 { (tracked / n_present as f64).sqrt() * 1000.0 } else { 0.0 };
-        let big = u.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        let big = u[..nc].iter().map(|v| v.abs()).fold(0.0, f64::max);
         if !rms_mm.is_finite() || rms_mm > opt.divergence_rms_mm || big > opt.divergence_command || !u.iter().all(|v| v.is_finite()) {
             self.done = true;
             self.result.stopped = Some(Stop::Diverged { frame: k, rms_mm, largest_command: big, limits: (opt.divergence_rms_mm, opt.divergence_command) });
@@ -402,8 +500,10 @@ impl Inversion {
         }
         self.cur.copy_from(&self.best);
         self.u.copy_from_slice(&u);
-        let rep = FrameReport { frame: k, rms_mm, evals, iters, termination, commands: u.clone() };
-        self.result.commands.push(u);
+        let jaw_rad = self.solves_jaw().then_some(self.cur.jaw);
+        let commands = u[..nc].to_vec();
+        let rep = FrameReport { frame: k, rms_mm, evals, iters, termination, commands: commands.clone(), jaw_rad };
+        self.result.commands.push(commands);
         self.result.reports.push(rep.clone());
         Ok(Some(rep))
     }

@@ -93,7 +93,8 @@ pub struct Setup {
     pub rest_from: &'static str,
     /// Jaw markers.
     pub jaw: Vec<String>,
-    /// Where they came from.
+    /// Where they came from: `data` (found), `options` (chosen; `[]` keeps the jaw at rest) or `none`
+    /// (none found in the data: the inversion then solves the jaw, `InversionOptions::solve_jaw`).
     pub jaw_from: &'static str,
     /// The face's axes found in the data (absent with an anatomical frame).
     pub axes: Option<auto::FaceAxes>,
@@ -482,7 +483,8 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
         }
     };
     let (jaw_ids, jaw_from) = match &o.jaw {
-        Some(j) => (finds(j, "jaw")?, if j.is_empty() { "none" } else { "options" }),
+        // none chosen (`[]`): the jaw kept at rest, as asked ("options"); none found: "none"
+        Some(j) => (finds(j, "jaw")?, "options"),
         None => {
             let from = if auto_jaw.is_empty() { "none" } else { "data" };
             (auto_jaw, from)

@@ -2,7 +2,7 @@
 //! the field at fault.
 
 use super::{bad, Registration};
-use crate::error::{CoreError, Result};
+use crate::error::Result;
 use crate::io::Units;
 use serde::{Deserialize, Serialize};
 
@@ -89,8 +89,7 @@ impl PrepareOptions {
     /// From JSON (`{}` = defaults); an unknown or malformed field is refused with its path, then
     /// [`Self::validate`].
     pub fn from_json(text: &str) -> Result<Self> {
-        let de = &mut serde_json::Deserializer::from_str(text);
-        let o: PrepareOptions = serde_path_to_error::deserialize(de).map_err(|e| CoreError::arg(format!("options.{}", e.path()), e.inner().to_string()))?;
+        let o: PrepareOptions = crate::error::from_json_fields(text, "options")?;
         o.validate()?;
         Ok(o)
     }

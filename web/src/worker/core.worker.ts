@@ -203,14 +203,15 @@ function startPool(job: Job, optionsJson: string, most = MAX_SEGMENTS) {
   if (!engine || !info || !prepared || cores < 2 || job.total < PARALLEL_MIN_FRAMES) return;
   const plan = JSON.parse(engine.segmentPlanJson(cores, SEGMENT_OVERLAP)) as [number, number, number][];
   if (plan.length < 2) return;
-  const s = JSON.parse(engine.segmentSourceJson()) as { config: unknown; names: string[]; correspondences: unknown; rate_hz: number };
+  const s = JSON.parse(engine.segmentSourceJson()) as { config: unknown; names: string[]; correspondences: unknown; rate_hz: number; options?: unknown };
   const e = engine;
   const src = {
     configJson: JSON.stringify(s.config),
     namesJson: JSON.stringify(s.names),
     correspondencesJson: JSON.stringify(s.correspondences),
     rateHz: s.rate_hz,
-    optionsJson,
+    // as the study runs them (a solved jaw decided from the preparation, which the segment workers lack)
+    optionsJson: s.options ? JSON.stringify(s.options) : optionsJson,
     targets: (from: number, to: number) => new Float64Array(e.targetsRange(from, to)),
     jaw: new Float64Array(e.jawSeries()),
     jawShift: new Float64Array(e.jawShiftSeries()),

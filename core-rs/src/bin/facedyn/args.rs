@@ -142,6 +142,10 @@ pub struct InvertArgs {
     /// Gauss-Newton: no Broyden update from rejected steps.
     #[arg(long)]
     pub no_broyden_on_reject: bool,
+    /// Solve the jaw's angle per frame beside the commands: `auto` (default: when the recording has no
+    /// jaw markers), `on`, `off`.
+    #[arg(long, value_name = "auto|on|off")]
+    pub solve_jaw: Option<String>,
 }
 
 #[derive(Subcommand)]

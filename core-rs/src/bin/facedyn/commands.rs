@@ -155,7 +155,16 @@ pub fn invert_report(path: &str, study: &Study, secs: f64) -> Result<serde_json:
     let adapt = p.adapt.as_ref().map(|a| serde_json::json!({"landmarks": a.config.landmarks.len(), "rest_residual_mm": a.rest_residual_mm, "held_out_rest_residual_mm": a.held_out_rest_residual_mm}));
     Ok(serde_json::json!({"file": path, "frames": done, "total_frames": study.frames(), "seconds": secs,
         "frames_per_second": done as f64 / secs.max(1e-9), "evals_per_frame": inv.result.evals as f64 / done.max(1) as f64, "stopped": inv.result.stopped,
-        "evaluation": ev, "preparation": {"setup": p.setup, "steps": p.steps, "registration": p.registration, "adapt": adapt, "head_residual": p.head_residual, "jaw_deg": p.jaw_deg, "jaw_dof": p.jaw_dof, "jaw_protrusion_mm": p.jaw_protrusion_mm, "jaw_lateral_mm": p.jaw_lateral_mm, "jaw_residual_mm": p.jaw_residual_mm, "warnings": p.warnings}}))
+        "evaluation": ev, "preparation": {"setup": p.setup, "steps": p.steps, "registration": p.registration, "adapt": adapt, "head_residual": p.head_residual, "jaw_deg": p.jaw_deg, "jaw_dof": p.jaw_dof, "jaw_protrusion_mm": p.jaw_protrusion_mm, "jaw_lateral_mm": p.jaw_lateral_mm, "jaw_residual_mm": p.jaw_residual_mm, "warnings": p.warnings},
+        "jaw_solved": inv.solves_jaw().then(|| solved_jaw_deg(study))}))
+}
+
+/// The solved jaw's angle summary (degrees) over the frames inverted.
+fn solved_jaw_deg(study: &Study) -> serde_json::Value {
+    let n = study.commands().len();
+    let a: Vec<f64> = study.jaw()[..n].iter().map(|p| p.angle.to_degrees()).collect();
+    let (lo, hi) = a.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));
+    serde_json::json!({"min_deg": lo.is_finite().then_some(lo), "max_deg": hi.is_finite().then_some(hi)})
 }
 
 /// What the preparation chose, for a user to check and correct (each line names the option).
@@ -169,7 +178,7 @@ fn print_setup(p: &facedyn_core::preprocess::Prepared) {
         println!("    --head       {}{}{}", s.head.join(","), from(s.head_from), s.head_rigidity_mm.map(|r| format!(", distances within {r:.2} mm")).unwrap_or_default());
     }
     println!("    --rest-frame {}{}", s.rest_frame, from(s.rest_from));
-    println!("    --jaw        {}{}", if s.jaw.is_empty() { "none: the jaw at rest".to_string() } else { s.jaw.join(",") }, from(s.jaw_from));
+    println!("    --jaw        {}{}", if s.jaw.is_empty() { if s.jaw_from == "none" { "none found in the data".to_string() } else { "none: the jaw at rest".to_string() } } else { s.jaw.join(",") }, from(s.jaw_from));
     if !s.jaw.is_empty() {
         let (a, pr, la, r) = (&p.jaw_deg, &p.jaw_protrusion_mm, &p.jaw_lateral_mm, &p.jaw_residual_mm);
         if p.jaw_dof == 3 {
@@ -230,6 +239,10 @@ pub fn invert(c: &Common, r: &ReadArgs, a: &PrepareArgs, ia: &InvertArgs, segmen
     let evals_per_frame = inv.result.evals as f64 / done.max(1) as f64;
     println!("{path}: {done} of {total} frames inverted in {secs:.1} s ({:.1} frames/s), {evals_per_frame:.1} evals/frame", done as f64 / secs);
     print_setup(study.prepared().ok_or("no preparation")?);
+    if inv.solves_jaw() {
+        let j = solved_jaw_deg(&study);
+        println!("    jaw          solved by the inversion beside the commands (no jaw markers; --solve-jaw off keeps it at rest): {:.1} … {:.1}°", j["min_deg"].as_f64().unwrap_or(0.0), j["max_deg"].as_f64().unwrap_or(0.0));
+    }
     if let Some(s) = &inv.result.stopped {
         println!("  stopped: {s}");
     }

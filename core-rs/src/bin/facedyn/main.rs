@@ -24,8 +24,7 @@ pub fn core(e: facedyn_core::CoreError) -> Fail {
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T, Fail> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let de = &mut serde_json::Deserializer::from_str(&text);
-    serde_path_to_error::deserialize(de).map_err(|e| format!("{}: at `{}`: {}", path.display(), e.path(), e.inner()))
+    facedyn_core::error::from_json_path(&text).map_err(|(at, why)| format!("{}: at `{at}`: {why}", path.display()))
 }
 
 pub fn load_config(c: &Common) -> Result<ModelConfig, Fail> {
@@ -130,6 +129,13 @@ pub fn inversion_options_from(a: &InvertArgs, constraint: impl Fn(Solver) -> Con
     o.min_predicted_decrease = a.min_predicted_decrease.unwrap_or(o.min_predicted_decrease);
     if a.no_broyden_on_reject {
         o.broyden_on_reject = false;
+    }
+    match a.solve_jaw.as_deref() {
+        None => {}
+        Some("auto") => o.solve_jaw = None,
+        Some("on") => o.solve_jaw = Some(true),
+        Some("off") => o.solve_jaw = Some(false),
+        Some(v) => return Err(format!("--solve-jaw: `{v}` is not auto, on or off")),
     }
     o.validate().map_err(core)?;
     Ok(o)
