@@ -56,7 +56,7 @@ function setupView(s: PrepReport['setup']) {
     'div',
     { id: 'setup-chosen', class: 'hint' },
     el('p', {}, `head: ${s.head.length ? s.head.join(', ') : 'none'}${from(s.head_from)}${s.head_rigidity_mm != null ? `, distances within ${fmt(s.head_rigidity_mm)} mm` : ''}`),
-    el('p', {}, `rest frame: ${s.rest_frame}${from(s.rest_from)}; jaw: ${s.jaw.length ? s.jaw.join(', ') : 'none'}${from(s.jaw_from)}`),
+    el('p', {}, `rest frame: ${s.rest_frame}${from(s.rest_from)}; jaw: ${s.jaw.length ? s.jaw.join(', ') : s.jaw_from === 'none' ? 'no jaw markers found — the inversion solves the jaw’s angle beside the commands' : 'none (kept at rest)'}${from(s.jaw_from)}`),
     s.landmarks.length ? el('p', {}, `landmarks: ${s.landmarks.map(([m, n]) => `${m} → ${n}`).join(', ')}`) : el('p', {}, 'no landmarks found: registered by nearest nodes'),
   );
 }

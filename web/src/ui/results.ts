@@ -35,7 +35,9 @@ export function drawResultPlots() {
   const n = result.commands.length / info.controls;
   const x = Array.from({ length: n }, (_, k) => k / info.frame_rate_hz);
   const ys = info.control_names.map((_, c) => Array.from({ length: n }, (_, k) => result.commands[info.controls * k + c]));
-  const jaw = S.prep?.jaw ?? new Float64Array(n);
+  // the jaw the commands play with: the inversion's (solved when the recording had no jaw markers, or a
+  // link's) before the preparation's
+  const jaw = result.jaw ?? S.prep?.jaw ?? new Float64Array(n);
   ys.push(Array.from({ length: n }, (_, k) => ((jaw[k] ?? 0) * 180) / Math.PI / 10));
   plots.act.set(x, ys);
   plots.rms.set(x, [result.rms.slice(0, n)]);
