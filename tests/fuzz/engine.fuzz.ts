@@ -81,7 +81,7 @@ describe('fuzz', () => {
     const r = rng(SEED ^ 0x5bd1e995);
     const files = ['data/animface/JawMoCap.trc', 'data/optotrak-c3d/Optotrak.c3d', 'data/ndi-first-principles/test_optotrak_trimmed.tsv'].map((p) => readFileSync(`${SHARED}/${p}`));
     const small = files.map((f) => f.subarray(0, Math.min(f.length, 60_000)));
-    const json = ['{}', '{"solver":"powell"}', '{"solver":"x"}', '{"w_size":-1}', '{"max_evals_per_frame":3}', 'null', '[', '{"frame_range":[0,30]}', '{"head":["ForeHead_M","ForeHead_L","ForeHead_R","NoseTop"],"frame_range":[0,20]}', '{"lowpass_hz":1e9}', '{"units":"km"}', '{"fill_gaps":5,"frame_range":[3,40]}'];
+    const json = ['{}', '{"solver":"powell"}', '{"solver":"x"}', '{"w_size":-1}', '{"max_evals_per_frame":3}', 'null', '[', '{"frame_range":[0,30]}', '{"head":["ForeHead_M","ForeHead_L","ForeHead_R","NoseTop"],"frame_range":[0,20]}', '{"lowpass_hz":1e9}', '{"units":"km"}', '{"fill_gaps":5,"frame_range":[3,40]}', '{"solve_jaw":true}', '{"solve_jaw":"yes"}', '{"jaw":[],"jaw_dof":1,"frame_range":[0,30]}', '{"jaw_dof":7}'];
     const nums = [0, -1, 1, 0.5, NaN, Infinity, -Infinity, 1e300, 2, 7, 60, 1e-12];
     const arr = (n: number) => Float64Array.from({ length: n }, () => r.pick(nums));
     let e = new Engine('{"version":1}');
@@ -113,7 +113,7 @@ describe('fuzz', () => {
       ['segmentStep', () => e.segmentStep()],
       ['finishSegment', () => e.finishSegment(r.next() < 0.3)],
       ['addSegmentPart', () => {
-        const json = r.next() < 0.5 ? e.finishSegment(false) : r.pick(['{}', '{"warm_from":0,"start":0,"end":1,"evals":0,"frames":[],"stopped":null}', 'x']);
+        const json = r.next() < 0.5 ? e.finishSegment(false) : r.pick(['{}', '{"warm_from":0,"start":0,"end":1,"evals":0,"frames":[],"stopped":null}', '{"warm_from":0,"start":0,"end":1,"evals":0,"frames":[[0.1,1,1,"converged"]],"stopped":null,"jaw":[9]}', 'x']);
         const c = new Float64Array(e.segmentPartCommands());
         const t = new Float64Array(e.segmentPartTrail());
         return e.addSegmentPart(r.next() < 0.3 ? new TextDecoder().decode(mutate(r, new TextEncoder().encode(json))) : json, r.next() < 0.3 ? arr(c.length + 1) : c, t);
