@@ -110,7 +110,7 @@ describe('the jaw solved beside the commands in wasm', () => {
     const deg = solved.map((v) => (v * 180) / Math.PI);
     // within the model's range, and following the jaw the chin markers show (JawMoCap's first 4 s
     // move it by a few degrees only)
-    expect(deg.every((d) => d >= -5 - 1e-9 && d <= 40 + 1e-9)).toBe(true);
+    expect(deg.every((d) => d >= -5 - 1e-9 && d <= 35 + 1e-9)).toBe(true);
     const markers = Array.from(prepared().jawSeries());
     const mean = (v: number[]) => v.reduce((a, b) => a + b, 0) / v.length;
     const [ms, mm] = [mean(solved), mean(markers)];

@@ -247,7 +247,8 @@ pub struct JawConfig {
     /// Passes of neighbour averaging of the membership along the surface mesh (see `model.rs`).
     /// Default 12. Bounds: 0 … 100.
     pub smoothing_passes: u32,
-    /// Allowed jaw angles, degrees [min, max]. Default [−5, 40].
+    /// Allowed jaw angles, degrees [min, max]. Default [−5, 35]: the jaw's rotation in speech (issue #10;
+    /// 40 until session 8). Bounds: −90 … 90, min ≤ max.
     pub angle_range_deg: [f64; 2],
     /// Fastest jaw rotation a frame may ask for, degrees per second. Default 240: measured on the default
     /// face with a full LAO+ZYG command, jaw sweeps at 240°/s stay stable and at 360°/s the tissue at the
@@ -279,7 +280,7 @@ impl Default for JawConfig {
             band_m: 0.003,
             lateral_rise: 0.5,
             smoothing_passes: 12,
-            angle_range_deg: [-5.0, 40.0],
+            angle_range_deg: [-5.0, 35.0],
             max_speed_deg_per_s: 240.0,
             protrusion_dir: [0.0, 0.0, 1.0],
             protrusion_range_mm: [-3.0, 8.0],
