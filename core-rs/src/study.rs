@@ -557,8 +557,19 @@ impl Study {
         let inv = self.inversion.as_ref().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
         let ev = self.evaluate()?;
         let r = &inv.result;
+        // the jaw the commands play with over the frames inverted: [min, max] of each component
+        let poses = &self.targets.jaw[..r.commands.len().min(self.targets.jaw.len())];
+        let span = |f: &dyn Fn(&JawPose) -> f64| -> Option<[f64; 2]> {
+            poses.iter().map(f).fold(None, |a: Option<[f64; 2]>, v| Some(a.map_or([v, v], |[lo, hi]| [lo.min(v), hi.max(v)])))
+        };
+        let jaw = serde_json::json!({
+            "solved": inv.solves_jaw(),
+            "deg": span(&|p| p.angle.to_degrees()),
+            "protrusion_mm": span(&|p| p.protrusion * 1e3),
+            "lateral_mm": span(&|p| p.lateral * 1e3),
+        });
         Ok(serde_json::json!({
-            "frames": r.commands.len(), "total_frames": self.frames(), "evals": r.evals, "stopped": r.stopped,
+            "frames": r.commands.len(), "total_frames": self.frames(), "evals": r.evals, "stopped": r.stopped, "jaw": jaw,
             "rms_mm": r.reports.iter().map(|x| x.rms_mm).collect::<Vec<_>>(),
             "termination": r.reports.iter().map(|x| x.termination).collect::<Vec<_>>(),
             "table3": ev.table3, "tracked": ev.tracked, "held_out": ev.held_out,

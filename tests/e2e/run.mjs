@@ -172,6 +172,8 @@ try {
     const rows = await page.$$eval('#results table', (t) => t.length);
     assert(rows >= 3, 'result tables missing');
     assert(rms > 0 && rms < 3, `RMS median ${rms} mm`);
+    const jawLine = (await page.textContent('#results')) ?? '';
+    assert(/jaw: .*protrusion .* mm, sideways .* mm/.test(jawLine), `the results do not show the jaw's translation: ${jawLine.slice(0, 200)}`);
     console.log(`    JawMoCap 300 frames: ${s.toFixed(1)} s wall, ${fps} frames/s in the worker, RMS median ${rms.toFixed(3)} mm, held-out mean ρ ${Number(rho).toFixed(3)}; page answered in ${pingMs} ms while inverting`);
     await page.screenshot({ path: new URL('jawmocap.png', OUT).pathname });
   });
@@ -491,6 +493,8 @@ try {
     for (const f of [350, 400, 450, 600, 650, 950]) drop = Math.max(drop, (y0 - (await lip(f))) * 1000);
     assert(drop > 8, `the lower lip drops by at most ${drop.toFixed(1)} mm`);
     assert(rms > 0 && rms < 2, `RMS median ${rms} mm`);
+    const res = (await p8.textContent('#results')) ?? '';
+    assert(/jaw: .*solved by the inversion beside the commands/.test(res), `the results do not say the jaw was solved: ${res.slice(0, 200)}`);
     console.log(`    no jaw markers: solved in ${workers} worker(s), RMS median ${rms.toFixed(3)} mm, the lower lip drops ${drop.toFixed(1)} mm at the wide openings`);
     await ctx8.close();
   });

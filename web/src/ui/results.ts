@@ -71,6 +71,15 @@ export function renderResults() {
   const parts: Node[] = [
     el('h3', {}, 'RMS error per frame (Table III)'),
     t3 ? table(['min', 'Q1', 'median', 'Q3', 'max', 'movement'], [[t3.min, t3.q1, t3.median, t3.q3, t3.max, t3.movement].map((x) => fmt(x))]) : el('p', {}, '–'),
+    ...(r.jaw?.deg
+      ? [
+          el(
+            'p',
+            {},
+            `jaw: ${fmt(r.jaw.deg[0], 1)} … ${fmt(r.jaw.deg[1], 1)}°${r.jaw.solved ? ' (solved by the inversion beside the commands: no jaw markers)' : ''}${r.jaw.protrusion_mm && (r.jaw.protrusion_mm[0] !== 0 || r.jaw.protrusion_mm[1] !== 0) ? `, protrusion ${fmt(r.jaw.protrusion_mm[0], 1)} … ${fmt(r.jaw.protrusion_mm[1], 1)} mm, sideways ${fmt(r.jaw.lateral_mm?.[0] ?? 0, 1)} … ${fmt(r.jaw.lateral_mm?.[1] ?? 0, 1)} mm` : ''}`,
+          ),
+        ]
+      : []),
     el('h3', {}, `Tracked markers — mean ρ ${fmt(r.mean_rho_tracked)}`),
     fits(r.tracked),
     el('h3', {}, `Held-out markers — mean ρ ${fmt(r.mean_rho_held_out)}`),

@@ -178,6 +178,8 @@ export interface InversionReport {
   mean_rho_tracked: number | null;
   mean_rho_held_out: number | null;
   table1: [string, number | null][] | null;
+  /** The jaw the commands play with over the frames inverted ([min, max]; `solved`: by the inversion). */
+  jaw?: { solved: boolean; deg: [number, number] | null; protrusion_mm: [number, number] | null; lateral_mm: [number, number] | null };
 }
 
 /** The head pose of frame `k` of a series of 7 per frame, or null past its end. */
