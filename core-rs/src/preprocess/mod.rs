@@ -490,9 +490,6 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
             (auto_jaw, from)
         }
     };
-    if !matches!(o.jaw_dof, 1 | 3) {
-        return Err(CoreError::arg("jaw_dof", format!("{} degrees of freedom: the jaw has 1 (rotation) or 3 (rotation, protrusion, lateral shift)", o.jaw_dof)));
-    }
     let (jaw, jaw_dof, jaw_res) = if jaw_ids.is_empty() {
         (vec![JawPose::default(); nout], 1, vec![0.0; nout])
     } else {

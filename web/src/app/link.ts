@@ -98,6 +98,19 @@ function pushVarint(out: number[], v: number) {
   out.push(z);
 }
 
+/** `count` interleaved series of `frames` values, each as its own run of differences (quantum
+ * 1/`scale`): what `readSeries` reads. */
+function pushSeries(out: number[], v: Float64Array, frames: number, count: number, scale: number) {
+  for (let c = 0; c < count; c++) {
+    let p = 0;
+    for (let f = 0; f < frames; f++) {
+      const q = Math.round(v[count * f + c] * scale);
+      pushVarint(out, q - p);
+      p = q;
+    }
+  }
+}
+
 function b64url(bytes: Uint8Array): string {
   let s = '';
   for (let i = 0; i < bytes.length; i += 0x8000) s += String.fromCharCode(...bytes.subarray(i, i + 0x8000));
@@ -149,24 +162,9 @@ export function encodeStimulus(s: Stimulus): string {
     prev = q;
   }
   // the 3-DOF jaw's translation: protrusion then lateral shift, after the angle (core-rs/src/link.rs
-  // writes them alike)
-  for (let c = 0; c < 2 && s.jawShift; c++) {
-    let p = 0;
-    for (let f = 0; f < frames; f++) {
-      const q = Math.round(s.jawShift[2 * f + c] * SHIFT_SCALE);
-      pushVarint(out, q - p);
-      p = q;
-    }
-  }
-  // the head's motion, when re-applied: 7 series after the jaw's
-  for (let c = 0; c < 7 && s.head; c++) {
-    let p = 0;
-    for (let f = 0; f < frames; f++) {
-      const q = Math.round(s.head[7 * f + c] * POSE_SCALE);
-      pushVarint(out, q - p);
-      p = q;
-    }
-  }
+  // writes them alike); then the head's motion, when re-applied: 7 series
+  if (s.jawShift) pushSeries(out, s.jawShift, frames, 2, SHIFT_SCALE);
+  if (s.head) pushSeries(out, s.head, frames, 7, POSE_SCALE);
   const hash = `s=${LINK_VERSION}.${b64url(deflateSync(Uint8Array.from(out), { level: 9 }))}`;
   // a link no app would open is refused here, where the user can still shorten the stimulus
   if (hash.length > MAX_LINK_CHARS) throw new LinkError(`the stimulus makes a link of ${hash.length} characters; links of at most ${MAX_LINK_CHARS} are opened: shorten it (the frame range)${s.head ? ' or leave the head motion out' : ''}`);

@@ -1,6 +1,6 @@
 // Messages between the main thread and the core worker. Only the worker touches the wasm module.
 //
-// Array layouts (the same as core-rs/src/wasm.rs):
+// Array layouts (the same as core-rs/src/wasm/mod.rs):
 // - positions: Float32Array, 3 floats (x y z, metres, face frame: Y up, +Z toward the viewer) per
 //   epidermal vertex, in vertex-id order;
 // - muscleLines: Float32Array, 6 floats (start xyz, end xyz) per muscle segment;

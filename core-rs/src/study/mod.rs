@@ -29,13 +29,15 @@ use crate::config::ModelConfig;
 use crate::error::{CoreError, Result};
 use crate::evaluation::{evaluate, Evaluation};
 
-use crate::inversion::segments::{self, Part, Segment, SegmentRun};
 use crate::inversion::track::{FrameReport, Inversion, InversionOptions, Stop};
 use crate::io::{csv::CsvOptions, Format, Trajectory};
 use crate::model::{JawPose, Model};
 use crate::preprocess::{prepare, PrepareOptions, Prepared, Role};
 use glam::DVec3;
-use serde::{Deserialize, Serialize};
+
+mod parallel;
+mod snapshot;
+pub use snapshot::StudySnapshot;
 
 /// The targets an inversion fits: per frame, per marker, a position in the model's frame (m, NaN =
 /// missing), with the jaw angle per frame and the roles of the markers.
@@ -64,32 +66,6 @@ pub struct Study {
     /// Per solved frame, the tracked then held-out nodes' positions, kept as the inversion goes (its
     /// states are the replay's), so that the evaluation needs no second pass.
     trail: Vec<Vec<DVec3>>,
-    /// The jaw series holds angles an inversion solved (not the preparation's).
-    jaw_solved: bool,
-}
-
-/// Everything needed to rebuild a study's targets and inversion (not the model: it comes from the
-/// config), as JSON. Positions in metres, frames × markers × 3, NaN written as `null`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct StudySnapshot {
-    /// Marker names.
-    pub names: Vec<String>,
-    /// Frame rate (Hz).
-    pub rate_hz: f64,
-    /// Targets (m), frames × markers × 3; `None` = missing.
-    pub targets: Vec<Option<f64>>,
-    /// Jaw angle per frame (rad).
-    pub jaw: Vec<f64>,
-    /// Jaw translation per frame, `[protrusion, lateral]` (m); empty = none (a 1-DOF jaw).
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub jaw_shift: Vec<[f64; 2]>,
-    /// (marker, node) pairs tracked.
-    pub tracked: Vec<(usize, u32)>,
-    /// (marker, node) pairs held out.
-    pub held_out: Vec<(usize, u32)>,
-    /// The inversion's options and solved commands, if one was started.
-    pub inversion: Option<(InversionOptions, Vec<Vec<f64>>)>,
 }
 
 impl Study {
@@ -100,7 +76,7 @@ impl Study {
 
     /// A study on a model already built.
     pub fn with_model(model: Model) -> Self {
-        Study { generic: model, adapted: None, recording: None, prepared: None, targets: Targets::default(), inversion: None, reference: None, trail: Vec::new(), jaw_solved: false }
+        Study { generic: model, adapted: None, recording: None, prepared: None, targets: Targets::default(), inversion: None, reference: None, trail: Vec::new() }
     }
 
     /// A study on the default face built from `config` and the face adapted to a talker by `adapt` (what
@@ -173,7 +149,6 @@ impl Study {
         // the points now live in the targets: the report keeps no second copy (35 MB for 10 minutes)
         p.data = Vec::new();
         self.targets = Targets { names: p.names.clone(), rate_hz: p.rate_hz, frames, jaw: p.jaw.clone(), tracked: p.pairs(Role::Tracked), held_out: p.pairs(Role::HeldOut) };
-        self.jaw_solved = false;
         self.inversion = None;
         self.reference = None;
         self.adapted = adapted;
@@ -209,7 +184,6 @@ impl Study {
         }
         let n = frames.len();
         self.targets = Targets { names, rate_hz, frames, jaw: vec![JawPose::default(); n], tracked: Vec::new(), held_out: Vec::new() };
-        self.jaw_solved = false;
         self.adapted = None;
         self.prepared = None;
         self.inversion = None;
@@ -297,7 +271,6 @@ impl Study {
             return Err(CoreError::arg("jaw", format!("pose {i} is not finite")));
         }
         self.targets.jaw = jaw;
-        self.jaw_solved = false;
         self.inversion = None;
         Ok(())
     }
@@ -355,19 +328,17 @@ impl Study {
         for r in reports {
             if let (Some(a), Some(p)) = (r.jaw_rad, self.targets.jaw.get_mut(r.frame)) {
                 p.angle = a;
-                self.jaw_solved = true;
             }
         }
     }
 
     /// Before a run that does not solve the jaw: the preparation's jaw series back in place of angles
-    /// an earlier run solved.
+    /// the inversion before it solved (a new recording, preparation, jaw or targets drops the inversion).
     fn unsolve_jaw(&mut self, opt: &InversionOptions) {
-        if opt.solve_jaw != Some(true) && self.jaw_solved {
+        if opt.solve_jaw != Some(true) && self.inversion.as_ref().is_some_and(|i| i.solves_jaw()) {
             let n = self.frames();
             self.targets.jaw = self.prepared.as_ref().map_or_else(|| vec![JawPose::default(); n], |p| p.jaw.iter().copied().take(n).collect());
             self.targets.jaw.resize(n, JawPose::default());
-            self.jaw_solved = false;
         }
     }
 
@@ -389,7 +360,7 @@ impl Study {
         let opt = self.resolved_options(opt);
         self.unsolve_jaw(&opt);
         let inv = Inversion::resume(self.model(), &self.model().rest_state(), &nodes, &opt, done, &targets, &self.targets.jaw)?;
-        self.keep_solved_jaw(&inv.result.reports.clone());
+        self.keep_solved_jaw(&inv.result.reports);
         self.inversion = Some(inv);
         // the frames given are not solved here: the evaluation replays them once, the rest is kept
         let n = done.len().min(self.frames());
@@ -432,95 +403,6 @@ impl Study {
                 break;
             }
         }
-        Ok(self.inversion.as_ref().and_then(|i| i.result.stopped.clone()))
-    }
-
-    /// Starts one segment of the whole recording ([`crate::inversion::segments`]) on the current
-    /// targets and correspondences, without touching the study's inversion; solve it with
-    /// [`Study::step_segment`].
-    pub fn start_segment(&self, opt: &InversionOptions, seg: Segment) -> Result<SegmentRun> {
-        self.start_segment_at(opt, seg, 0)
-    }
-
-    /// [`Study::start_segment`] on targets that are the recording's frames from `offset` on (a segment
-    /// worker loads only its segment's): `seg` is in these targets' frames; the recording's first
-    /// segment (offset and warm-up at 0) starts as the sequential run does.
-    pub fn start_segment_at(&self, opt: &InversionOptions, seg: Segment, offset: usize) -> Result<SegmentRun> {
-        if seg.end > self.frames() {
-            return Err(CoreError::arg("segment", format!("{seg:?} does not fit {} frames", self.frames())));
-        }
-        let nodes = self.tracked_nodes()?;
-        SegmentRun::new(self.model(), &self.model().rest_state(), &nodes, &self.resolved_options(opt), seg, &self.evaluated_nodes(), &self.targets.jaw, offset == 0 && seg.warm_from == 0)
-    }
-
-    /// Solves a segment's next frame; `None` when it is done or stopped.
-    pub fn step_segment(&self, run: &mut SegmentRun) -> Result<Option<FrameReport>> {
-        let Some(f) = run.next_frame() else { return Ok(None) };
-        if f >= self.frames() {
-            return Err(CoreError::arg("segment", format!("frame {f} beyond the {} frames loaded", self.frames())));
-        }
-        run.step(self.model(), &self.tracked_targets(f), self.targets.jaw[f])
-    }
-
-    /// Solves a whole segment: the pieces of a parallel run. `progress(frames)` after each frame may
-    /// return false to cancel.
-    pub fn solve_segment(&self, opt: &InversionOptions, seg: Segment, progress: &mut dyn FnMut(usize) -> bool) -> Result<Part> {
-        let mut run = self.start_segment(opt, seg)?;
-        while self.step_segment(&mut run)?.is_some() {
-            if !progress(1) {
-                run.cancel();
-                break;
-            }
-        }
-        Ok(run.finish())
-    }
-
-    /// Stitches parts solved elsewhere after the study's own inversion, which was started from rest
-    /// and solved the first segment (frames 0 … the first part's start).
-    pub fn stitch_after_inversion(&mut self, parts: Vec<Part>) -> Result<()> {
-        let inv = self.inversion.as_ref().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
-        let n = inv.result.commands.len();
-        if self.trail.len() != n {
-            return Err(CoreError::arg("segments", "the inversion was resumed: its frames have no states to stitch"));
-        }
-        let opt = inv.options().clone();
-        let own = Part { segment: Segment { warm_from: 0, start: 0, end: n.max(parts.first().map_or(n, |p| p.segment.start)) }, result: inv.result.clone(), trail: self.trail.clone(), inversion: self.inversion.clone() };
-        let mut all = vec![own];
-        all.extend(parts);
-        // on error (parts of other targets, a gap) the study's own inversion is kept
-        self.set_stitched(&opt, all)
-    }
-
-    /// Makes the stitched parts the study's inversion (the evaluation uses their states).
-    pub fn set_stitched(&mut self, opt: &InversionOptions, parts: Vec<Part>) -> Result<()> {
-        let nodes = self.tracked_nodes()?;
-        let keep = self.evaluated_nodes().len();
-        if let Some(p) = parts.iter().find(|p| p.trail.iter().any(|t| t.len() != keep) || p.segment.end > self.frames()) {
-            return Err(CoreError::arg("segments", format!("the part {:?} was not solved on these targets", p.segment)));
-        }
-        let base = Inversion::new(self.model(), &self.model().rest_state(), &nodes, &self.resolved_options(opt))?;
-        let (inv, trail) = segments::stitch(parts, base)?;
-        self.keep_solved_jaw(&inv.result.reports);
-        self.inversion = Some(inv);
-        self.trail = trail;
-        Ok(())
-    }
-
-    /// Inverts every frame in `k` segments at once, one thread each, each warmed up over `overlap`
-    /// frames, and stitches them (see [`crate::inversion::segments`] for what matches the sequential
-    /// run and what does not). `progress(frames)` is called from the threads after each solved frame
-    /// and may return false to cancel. Returns why the run stopped early, if it did.
-    #[cfg(not(target_arch = "wasm32"))]
-    pub fn run_segments(&mut self, opt: &InversionOptions, k: usize, overlap: usize, progress: &(dyn Fn(usize) -> bool + Sync)) -> Result<Option<Stop>> {
-        let plan = segments::plan(self.frames(), k, overlap)?;
-        // K long jobs of equal size fanned out once: scoped threads are that and nothing more (no pool)
-        let me: &Study = self;
-        let parts: Vec<Result<Part>> = std::thread::scope(|sc| {
-            let handles: Vec<_> = plan.iter().map(|&seg| sc.spawn(move || me.solve_segment(opt, seg, &mut |n| progress(n)))).collect();
-            handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err(CoreError::arg("segments", "a segment's thread panicked")))).collect()
-        });
-        let parts = parts.into_iter().collect::<Result<Vec<_>>>()?;
-        self.set_stitched(opt, parts)?;
         Ok(self.inversion.as_ref().and_then(|i| i.result.stopped.clone()))
     }
 
@@ -592,43 +474,5 @@ impl Study {
             })
             .collect();
         Some(rows)
-    }
-
-    /// The targets and inversion as a snapshot.
-    pub fn snapshot(&self) -> StudySnapshot {
-        let t = &self.targets;
-        StudySnapshot {
-            names: t.names.clone(),
-            rate_hz: t.rate_hz,
-            targets: t.frames.iter().flatten().flat_map(|p| p.to_array()).map(|v| v.is_finite().then_some(v)).collect(),
-            jaw: t.jaw.iter().map(|p| p.angle).collect(),
-            jaw_shift: if self.jaw_translates() { t.jaw.iter().map(|p| p.shift()).collect() } else { Vec::new() },
-            tracked: t.tracked.clone(),
-            held_out: t.held_out.clone(),
-            inversion: self.inversion.as_ref().map(|i| (i.options().clone(), i.result.commands.clone())),
-        }
-    }
-
-    /// Restores a snapshot's targets, correspondences and (replayed) inversion, checking each part.
-    pub fn restore(&mut self, s: &StudySnapshot) -> Result<()> {
-        let m = s.names.len();
-        if m == 0 || s.targets.len() % (3 * m) != 0 {
-            return Err(CoreError::Decode { what: "study snapshot".into(), reason: format!("{} values is not frames × {m} markers × 3", s.targets.len()) });
-        }
-        let v = |x: Option<f64>| x.unwrap_or(f64::NAN);
-        let frames = s.targets.chunks(3 * m).map(|f| f.chunks(3).map(|p| DVec3::new(v(p[0]), v(p[1]), v(p[2]))).collect()).collect();
-        self.load_targets(s.names.clone(), s.rate_hz, frames)?;
-        if !s.jaw_shift.is_empty() && s.jaw_shift.len() != s.jaw.len() {
-            return Err(CoreError::Decode { what: "study snapshot".into(), reason: format!("{} jaw shifts for {} jaw angles", s.jaw_shift.len(), s.jaw.len()) });
-        }
-        let shift = |k: usize| s.jaw_shift.get(k).copied().unwrap_or([0.0; 2]);
-        self.set_jaw(s.jaw.iter().enumerate().map(|(k, &angle)| JawPose { angle, protrusion: shift(k)[0], lateral: shift(k)[1] }).collect())?;
-        if !s.tracked.is_empty() {
-            self.set_correspondences(s.tracked.clone(), s.held_out.clone())?;
-        }
-        if let Some((opt, done)) = &s.inversion {
-            self.resume_inversion(opt, done)?;
-        }
-        Ok(())
     }
 }
