@@ -87,74 +87,143 @@ pub fn prism_volume_and_gradient(p: &[DVec3; 6]) -> (f64, [DVec3; 6]) {
     (v6 * sixth, g.map(|x| x * sixth))
 }
 
-/// Adds the muscles' forces (Hill model, eq. 1 activity `act`) to `f`; `rot` is each surface vertex's
-/// jaw rotation this substep (the orbicularis' forward thrust follows the rotated skull normal).
-pub fn add_muscle_forces(model: &Model, f: &mut [DVec3], x: &[DVec3], v: &[DVec3], act: &[f64], rot: &[glam::DMat3]) {
+/// Each muscle's line of action over the nodes and how fast its force grows with its lengthening speed:
+/// what the integrator needs to treat the force-velocity term implicitly.
+///
+/// Muscle m's force on the nodes is F·u (entries `start[m]..start[m + 1]` of `entries`: a linear
+/// muscle's zone nodes, each its weight times its unit direction toward the origin; a sphincter's
+/// chain nodes, minus the gradient of the chain's length, one entry per segment end) and its lengthening
+/// speed is −u·v (plus the origin's own motion). `rate[m]` = ∂F/∂l̇ (N·s/m) this substep: the Hill
+/// force-velocity slope, a damping of F_max·a·f_L·f_V′/(v_max l_opt) along u, tens of kg/s at full
+/// activity — over a few nodes of 0.23 g, far beyond what an explicit step of milliseconds can carry
+/// (it chattered at the Nyquist rate, ±2 mm at the modiolus, before it was made implicit).
+#[derive(Debug, Clone)]
+pub struct MuscleDirections {
+    /// (node id, unit direction, signed weight) per entry, u = direction × weight; a skull node's
+    /// entry (an anchored sphincter end) has weight zero. (Direction and weight apart so that the
+    /// force is summed as it always was: the default model's results stay bit for bit.)
+    pub entries: Vec<(u32, DVec3, f64)>,
+    /// Muscle m's entries are `start[m]..start[m + 1]`.
+    pub start: Vec<usize>,
+    /// ∂F/∂l̇ per muscle (N·s/m); 0 when the muscle is off or its activity is negative.
+    pub rate: Vec<f64>,
+    /// Whether the muscle's damping is made implicit (`integrator.implicit_muscle_damping`, a linear
+    /// muscle on the fascia alone; see `Model::implicit_muscles` in `integrator.rs`).
+    pub implicit: Vec<bool>,
+}
+
+impl MuscleDirections {
+    /// Sized for `model`'s muscles (all zero).
+    pub fn new(model: &Model) -> Self {
+        let mut start = vec![0];
+        for m in &model.muscles {
+            let n = match m.origin {
+                Some(_) => m.zones[0].nodes.len(),
+                None => m.zones.windows(2).map(|w| w[0].nodes.len() + w[1].nodes.len()).sum(),
+            };
+            start.push(start.last().copied().unwrap_or(0) + n);
+        }
+        let total = start.last().copied().unwrap_or(0);
+        let nmus = model.muscles.len();
+        let ns = model.ns;
+        MuscleDirections {
+            entries: vec![(0, DVec3::ZERO, 0.0); total],
+            start,
+            rate: vec![0.0; nmus],
+            implicit: model.muscles.iter().map(|m| model.config.integrator.implicit_muscle_damping && m.origin.is_some() && m.zones.iter().all(|z| z.nodes.iter().all(|&n| n as usize >= ns))).collect(),
+        }
+    }
+
+    /// Muscle m's entries.
+    pub fn of(&self, m: usize) -> &[(u32, DVec3, f64)] {
+        &self.entries[self.start[m]..self.start[m + 1]]
+    }
+}
+
+/// Fills muscle `m`'s entries of u at positions `x` (see [`MuscleDirections`]) and returns its length
+/// and lengthening speed (m, m/s).
+fn line_of_action(model: &Model, m: &crate::model::Muscle, x: &[DVec3], v: &[DVec3], out: &mut [(u32, DVec3, f64)]) -> (f64, f64) {
     let nm = model.n_mobile();
-    for m in &model.muscles {
-        let a = act[m.control];
-        match m.origin {
-            Some(o) => {
-                let z = &m.zones[0];
-                let c = Model::zone_point(z, x);
-                let cv = Model::zone_point(z, v);
-                let (xo, vo) = (x[o as usize], v[o as usize]);
-                let d = c - xo;
-                let l = d.length();
-                let ldot = d.dot(cv - vo) / l;
-                let force = m.f_max * model.hill.force(a, l / m.l_opt, ldot / (model.v_max * m.l_opt));
-                if force == 0.0 {
-                    continue;
-                }
-                for (&n, &w) in z.nodes.iter().zip(&z.weights) {
-                    let dir = (xo - x[n as usize]).normalize_or_zero();
-                    f[n as usize] += dir * (w * force);
-                }
+    match m.origin {
+        Some(o) => {
+            let z = &m.zones[0];
+            let c = Model::zone_point(z, x);
+            let cv = Model::zone_point(z, v);
+            let (xo, vo) = (x[o as usize], v[o as usize]);
+            let d = c - xo;
+            let l = d.length();
+            for ((&n, &w), e) in z.nodes.iter().zip(&z.weights).zip(out.iter_mut()) {
+                *e = (n, (xo - x[n as usize]).normalize_or_zero(), w);
             }
-            None => {
-                let k = m.zones.len();
-                let mut len = 0.0;
-                let mut ldot = 0.0;
-                let mut prev = Model::zone_point(&m.zones[0], x);
-                let mut prev_v = Model::zone_point(&m.zones[0], v);
-                for q in 1..k {
-                    let p = Model::zone_point(&m.zones[q], x);
-                    let pv = Model::zone_point(&m.zones[q], v);
-                    let d = p - prev;
-                    let l = d.length();
-                    len += l;
-                    ldot += d.dot(pv - prev_v) / l;
-                    prev = p;
-                    prev_v = pv;
-                }
-                let t = m.f_max * model.hill.force(a, len / m.l_opt, ldot / (model.v_max * m.l_opt));
-                if t == 0.0 {
-                    continue;
-                }
-                let mut prev = Model::zone_point(&m.zones[0], x);
-                for q in 1..k {
-                    let p = Model::zone_point(&m.zones[q], x);
-                    let u = (p - prev).normalize_or_zero() * t;
-                    for (zq, sign) in [(q - 1, 1.0), (q, -1.0)] {
-                        let z = &m.zones[zq];
-                        for (&n, &w) in z.nodes.iter().zip(&z.weights) {
-                            // an anchored end is a skull node: the bone takes its share
-                            if (n as usize) < nm {
-                                f[n as usize] += u * (sign * w);
-                            }
-                        }
+            (l, d.dot(cv - vo) / l)
+        }
+        None => {
+            let (mut len, mut ldot) = (0.0, 0.0);
+            let mut prev = Model::zone_point(&m.zones[0], x);
+            let mut prev_v = Model::zone_point(&m.zones[0], v);
+            let mut k = 0;
+            for q in 1..m.zones.len() {
+                let p = Model::zone_point(&m.zones[q], x);
+                let pv = Model::zone_point(&m.zones[q], v);
+                let d = p - prev;
+                let l = d.length();
+                len += l;
+                ldot += d.dot(pv - prev_v) / l;
+                let e = d.normalize_or_zero();
+                for (zq, sign) in [(q - 1, 1.0), (q, -1.0)] {
+                    let z = &m.zones[zq];
+                    for (&n, &w) in z.nodes.iter().zip(&z.weights) {
+                        // an anchored end is a skull node: the bone takes its share
+                        out[k] = (n, e, if (n as usize) < nm { sign * w } else { 0.0 });
+                        k += 1;
                     }
-                    prev = p;
                 }
-                if m.protrusion != 0.0 {
-                    for z in &m.zones {
-                        let vert = z.nodes[0] as usize % model.ns;
-                        let nrm = rot[vert] * model.skull_normal[vert];
-                        let push = nrm * (m.protrusion * t / k as f64);
-                        for (&n, &wz) in z.nodes.iter().zip(&z.weights) {
-                            f[n as usize] += push * wz;
-                        }
-                    }
+                prev = p;
+                prev_v = pv;
+            }
+            (len, ldot)
+        }
+    }
+}
+
+/// Muscle `m`'s line of action at `x` with the model's geometry alone (no velocity): the rest state's
+/// for the integrator's coupling matrix.
+pub fn muscle_line_at(model: &Model, mi: usize, x: &[DVec3], out: &mut [(u32, DVec3, f64)]) {
+    let zero = vec![DVec3::ZERO; x.len()];
+    line_of_action(model, &model.muscles[mi], x, &zero, out);
+}
+
+/// Adds the muscles' forces (Hill model, eq. 1 activity `act`) to `f`; `rot` is each surface vertex's
+/// jaw rotation this substep (the orbicularis' forward thrust follows the rotated skull normal). Fills
+/// `dirs` with each muscle's line of action and force-velocity rate for the implicit step.
+pub fn add_muscle_forces(model: &Model, f: &mut [DVec3], x: &[DVec3], v: &[DVec3], act: &[f64], rot: &[glam::DMat3], dirs: &mut MuscleDirections) {
+    let nm = model.n_mobile();
+    for (mi, m) in model.muscles.iter().enumerate() {
+        let a = act[m.control];
+        let out = &mut dirs.entries[dirs.start[mi]..dirs.start[mi + 1]];
+        let (len, ldot) = line_of_action(model, m, x, v, out);
+        let speed = model.v_max * m.l_opt;
+        let (force, rate) = model.hill.force_and_rate(a, len / m.l_opt, ldot / speed);
+        let (force, rate) = (m.f_max * force, m.f_max * rate / speed);
+        let on = dirs.implicit[mi] && a > 0.0 && force.is_finite();
+        dirs.rate[mi] = if on && rate > 0.0 && rate.is_finite() { rate } else { 0.0 };
+        if force == 0.0 {
+            continue;
+        }
+        let linear = m.origin.is_some();
+        for &(n, d, w) in out.iter() {
+            if (n as usize) < nm {
+                f[n as usize] += if linear { d * (w * force) } else { (d * force) * w };
+            }
+        }
+        if m.origin.is_none() && m.protrusion != 0.0 {
+            let k = m.zones.len();
+            for z in &m.zones {
+                let vert = z.nodes[0] as usize % model.ns;
+                let nrm = rot[vert] * model.skull_normal[vert];
+                let push = nrm * (m.protrusion * force / k as f64);
+                for (&n, &wz) in z.nodes.iter().zip(&z.weights) {
+                    f[n as usize] += push * wz;
                 }
             }
         }

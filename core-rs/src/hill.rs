@@ -81,6 +81,22 @@ impl HillCurves {
         let (pe, _) = self.passive_fl(l);
         a * fl * fv + pe
     }
+
+    /// [`Self::force`] and its secant rate with the normalised velocity, a · f_L · (f_V(v) − 1)/v (the
+    /// tangent a · f_L · f_V′(0) at v = 0).
+    ///
+    /// The secant, not the tangent: the integrator damps the step with it, and F(v) = F(0) + rate · v
+    /// then holds exactly at the present velocity and stays a damping (≥ 0, f_V increasing) where the
+    /// curve saturates — where the tangent is 0 and a step would flip between full shortening and full
+    /// lengthening.
+    #[inline]
+    pub fn force_and_rate(&self, a: f64, l: f64, v: f64) -> (f64, f64) {
+        let (fl, _) = self.active_fl(l);
+        let (fv, dfv) = self.fv(v);
+        let (pe, _) = self.passive_fl(l);
+        let secant = if v.abs() > 1e-9 { (fv - 1.0) / v } else { dfv };
+        (a * fl * fv + pe, a * fl * secant)
+    }
 }
 
 /// The critically damped second-order activation filter of PM eq. (1), τ² M̈ + 2τ Ṁ + M = M̄, written as

@@ -53,7 +53,7 @@
 //! transcendental functions (ln, exp) round differently.
 
 use crate::error::{CoreError, Result};
-use crate::forces::{add_muscle_forces, prism_volume, prism_volume_and_gradient, spring_energy, spring_tension};
+use crate::forces::{add_muscle_forces, MuscleDirections, prism_volume, prism_volume_and_gradient, spring_energy, spring_tension};
 use crate::model::{JawPose, Model};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -105,6 +105,58 @@ pub struct Workspace {
     rot: Vec<glam::DMat3>,
     /// Scratch of the sparse solve (the factor itself is the model's, never written).
     work: Vec<DVec3>,
+    /// The implicit force-velocity term's scratch.
+    fv: ForceVelocityScratch,
+}
+
+/// The muscles' lines of action and force-velocity rates this substep, and the implicit correction's
+/// scratch: the active muscles, their small system, its right-hand side, the correction over the nodes.
+#[derive(Debug, Clone)]
+struct ForceVelocityScratch {
+    dirs: MuscleDirections,
+    active: Vec<usize>,
+    small: Vec<f64>,
+    rhs: Vec<f64>,
+    corr: Vec<DVec3>,
+}
+
+/// Solves S z = b in place for a symmetric positive definite `k`×`k` S (its lower triangle, row-major,
+/// overwritten by its Cholesky factor); false (b untouched in part) if S is not positive definite.
+/// Hand-written: a few dozen unknowns per substep, no allocation, no dependency for it.
+fn cholesky_solve(s: &mut [f64], k: usize, b: &mut [f64]) -> bool {
+    for j in 0..k {
+        let mut d = s[j * k + j];
+        for p in 0..j {
+            d -= s[j * k + p] * s[j * k + p];
+        }
+        if !(d > 0.0) {
+            return false;
+        }
+        let d = d.sqrt();
+        s[j * k + j] = d;
+        for i in j + 1..k {
+            let mut v = s[i * k + j];
+            for p in 0..j {
+                v -= s[i * k + p] * s[j * k + p];
+            }
+            s[i * k + j] = v / d;
+        }
+    }
+    for i in 0..k {
+        let mut v = b[i];
+        for p in 0..i {
+            v -= b[p] * s[i * k + p];
+        }
+        b[i] = v / s[i * k + i];
+    }
+    for i in (0..k).rev() {
+        let mut v = b[i];
+        for p in i + 1..k {
+            v -= b[p] * s[p * k + i];
+        }
+        b[i] = v / s[i * k + i];
+    }
+    true
 }
 
 impl Model {
@@ -126,7 +178,22 @@ impl Model {
     pub fn workspace(&self) -> Workspace {
         let ns = self.ns;
         let mandible = (0..ns).filter(|&v| self.jaw.weight[v] > 0.0).map(|v| (v as u32, self.jaw.weight[v])).collect();
-        Workspace { f: vec![DVec3::ZERO; 3 * ns], backup: None, mandible, rot: vec![glam::DMat3::IDENTITY; ns], work: vec![DVec3::ZERO; self.factor.order()] }
+        let nmus = self.muscles.len();
+        let dirs = MuscleDirections::new(self);
+        Workspace {
+            f: vec![DVec3::ZERO; 3 * ns],
+            backup: None,
+            mandible,
+            rot: vec![glam::DMat3::IDENTITY; ns],
+            work: vec![DVec3::ZERO; self.factor.order()],
+            fv: ForceVelocityScratch {
+                dirs,
+                active: Vec::with_capacity(nmus),
+                small: vec![0.0; nmus * nmus],
+                rhs: vec![0.0; nmus],
+                corr: vec![DVec3::ZERO; 2 * ns],
+            },
+        }
     }
 
     /// Simulates one data frame (1/rate s) with the commands (one per control) held constant and the jaw moving linearly
@@ -294,12 +361,13 @@ impl Model {
             let target = if w > 0.0 { self.jaw.point + rot[vert] * (self.rest[k] - self.jaw.point) + shift * w } else { self.rest[k] };
             f[k] += (target - x[k]) * self.restoration_k[vert];
         }
-        add_muscle_forces(self, f, x, v, &s.act, rot);
+        add_muscle_forces(self, f, x, v, &s.act, rot, &mut ws.fv.dirs);
         // 4. implicit solve
         for k in 0..nm {
             f[k] = (f[k] - v[k] * (h * self.diag_stiffness[k])) * h;
         }
         self.factor.solve3(&mut f[..nm], &mut ws.work);
+        self.implicit_muscles(&mut ws.fv, &mut f[..nm], &mut ws.work, h);
         let mut ok = true;
         for k in 0..nm {
             v[k] += f[k];
@@ -342,6 +410,66 @@ impl Model {
             ok &= x[k].is_finite() && v[k].is_finite() && (x[k] - self.rest[k]).length_squared() < MAX_DISPLACEMENT_SQ;
         }
         ok
+    }
+
+    /// The muscles' force-velocity damping made implicit along their lines of action u, on the step
+    /// already solved with A alone (`y` = A⁻¹ b on entry, the corrected Δv on return), by the Woodbury
+    /// identity so that the constant factor still serves: (A + U H Uᵀ)⁻¹ b = y − A⁻¹ U z,
+    /// (H⁻¹ + Uᵀ A⁻¹ U) z = Uᵀ y, with H = h ∂F/∂l̇ per active muscle. Uᵀ A⁻¹ U is the rest
+    /// state's, each muscle's row scaled by its |u| now against at rest. ∂F/∂l̇ is the Hill curve's
+    /// secant ([`crate::hill::HillCurves::force_and_rate`]): tens of kg/s at full activity over a few
+    /// nodes of 0.23 g, which an explicit step of 2.8 ms could not carry — every control held at full
+    /// command chattered at the Nyquist rate (0.13–0.94 m/s at its insertion after 0.5 s, measured
+    /// 2026-12-16) where the linear muscles now come to rest (≤ 0.003 m/s, LAO+ZYG's fascia still
+    /// creeping at 0.16 m/s). One more sparse solve and a system of the active muscles' size per
+    /// substep. Like the rest of the scheme this changes how a step is taken, not a steady state.
+    ///
+    /// Tried and left explicit, each for what it did (2026-12-16): the sphincters (made implicit, the
+    /// upper lip's midline, shared by the two halves of the orbicularis, ran away within 0.25 s under
+    /// real commands), the muscles inside the skin (the palpebral orbicularis' chains over the eyeball
+    /// ran away within 0.1 s), the force-length slope beside the damping (two short muscles on the
+    /// nose wing at full command blew up), a sphincter's tension across its bends (an isotropic implicit
+    /// share of t/ℓ per segment made the midline run away).
+    fn implicit_muscles(&self, ws: &mut ForceVelocityScratch, y: &mut [DVec3], work: &mut [DVec3], h: f64) {
+        let nm = self.n_mobile();
+        let n = self.muscles.len();
+        ws.active.clear();
+        ws.active.extend((0..n).filter(|&m| ws.dirs.rate[m] > 0.0));
+        let k = ws.active.len();
+        if k == 0 {
+            return;
+        }
+        for (r, &m) in ws.active.iter().enumerate() {
+            ws.rhs[r] = ws.dirs.of(m).iter().filter(|e| (e.0 as usize) < nm).map(|&(q, d, w)| (d * w).dot(y[q as usize])).sum();
+        }
+        let scale = |m: usize| {
+            let now = ws.dirs.of(m).iter().map(|e| (e.1 * e.2).length_squared()).sum::<f64>().sqrt();
+            let rest = self.muscle_rest_norm[m];
+            if rest > 0.0 { now / rest } else { 0.0 }
+        };
+        let s = &mut ws.small[..k * k];
+        for (r, &mr) in ws.active.iter().enumerate() {
+            let sr = scale(mr);
+            for (c, &mc) in ws.active.iter().enumerate().take(r + 1) {
+                s[r * k + c] = sr * scale(mc) * self.muscle_coupling[mr * n + mc];
+            }
+            s[r * k + r] += 1.0 / (h * ws.dirs.rate[mr]);
+        }
+        if !cholesky_solve(s, k, &mut ws.rhs[..k]) {
+            return;
+        }
+        ws.corr.iter_mut().for_each(|e| *e = DVec3::ZERO);
+        for (r, &m) in ws.active.iter().enumerate() {
+            for &(q, d, w) in ws.dirs.of(m) {
+                if (q as usize) < nm {
+                    ws.corr[q as usize] += d * (w * ws.rhs[r]);
+                }
+            }
+        }
+        self.factor.solve3(&mut ws.corr, work);
+        for (f, c) in y.iter_mut().zip(ws.corr.iter()) {
+            *f -= *c;
+        }
     }
 
     /// Total mechanical energy (J): kinetic + springs + prism volume + restoration. Muscles and the

@@ -186,3 +186,28 @@ fn a_blink_closes_the_eye_and_reopens_it_with_no_node_inside_the_eyeball() {
     let open = [fissure(&f, 159, 145), fissure(&f, 386, 374)];
     assert!(open[0] >= 0.9 * rest[0] && open[1] >= 0.9 * rest[1], "reopened to {open:.2?} of {rest:.2?} mm");
 }
+
+/// `integrator.implicit_muscle_damping`: with the linear muscles' force-velocity damping implicit, a
+/// linear control held at full command comes to rest (it chattered at the Nyquist rate when explicit),
+/// still moves its region, and the steady state is reached without the step exploding; the flag is off
+/// by default and refused by name when it is not a boolean.
+#[test]
+fn implicit_muscle_damping_brings_a_held_linear_control_to_rest() {
+    let cfg = ModelConfig::from_json(r#"{"version": 1, "integrator": {"implicit_muscle_damping": true}}"#).unwrap();
+    assert!(!ModelConfig::default().integrator.implicit_muscle_damping);
+    let mut on = Face::new(&cfg).unwrap();
+    let mut off = face();
+    for name in ["LLS", "DAO", "DLI", "MENT", "FROmed", "RIS", "BUC", "PLAT"] {
+        let c = control(&on, name);
+        let speed = |f: &mut Face| {
+            hold_control(f, c, 1.0, 30).unwrap();
+            f.state.v[..f.model.n_mobile()].iter().map(|v| v.length()).fold(0.0, f64::max)
+        };
+        let (s_on, s_off) = (speed(&mut on), speed(&mut off));
+        let moved = (0..on.model.ns).map(|v| (on.state.x[v] - on.model.rest[v]).length()).fold(0.0, f64::max) * 1000.0;
+        assert!(s_on < 0.01, "{name}: the fastest node still moves at {s_on:.4} m/s after 0.5 s (explicit: {s_off:.3})");
+        assert!(moved > 2.0, "{name}: moves its region only {moved:.2} mm");
+    }
+    let err = ModelConfig::from_json(r#"{"version": 1, "integrator": {"implicit_muscle_damping": 1}}"#).unwrap_err().to_string();
+    assert!(err.contains("integrator.implicit_muscle_damping"), "{err}");
+}

@@ -335,11 +335,19 @@ pub struct IntegratorConfig {
     /// Substeps per frame. Default 6 (Δt = 2.78 ms at 60 Hz), chosen by the accuracy and cost study in
     /// `integrator.rs` (every count is stable; more is more accurate and slower). Bounds: 1 … 2000.
     pub substeps_per_frame: u32,
+    /// Treat the linear muscles' force-velocity damping implicitly (one more sparse solve per substep;
+    /// `Model::implicit_muscles` in `integrator.rs`). Explicit, as by default, that damping (tens of
+    /// kg/s at full activity on a few 0.23 g nodes) chatters at the Nyquist rate: a control held at full
+    /// command leaves its insertion's fascia moving at 0.13–0.94 m/s after 0.5 s; implicit, the linear
+    /// muscles come to rest (≤ 0.003 m/s). Off by default until the sphincters, which stay explicit,
+    /// are fixed too: on, CheeksMoCap's inversion diverged at frame 456 and the other takes fitted no
+    /// better (measured 2026-12-16). Default false.
+    pub implicit_muscle_damping: bool,
 }
 
 impl Default for IntegratorConfig {
     fn default() -> Self {
-        IntegratorConfig { frame_rate_hz: 60.0, implicit_factor: 0.5, substeps_per_frame: 6 }
+        IntegratorConfig { frame_rate_hz: 60.0, implicit_factor: 0.5, substeps_per_frame: 6, implicit_muscle_damping: false }
     }
 }
 

@@ -258,6 +258,12 @@ pub struct Model {
     pub v_max: f64,
     /// Factor of the implicit matrix.
     pub(crate) factor: SparseCholesky,
+    /// The muscles' coupling through the implicit matrix A at rest, C = Uᵀ A⁻¹ U (row-major, one row
+    /// and column per muscle; U the muscles' lines of action at rest, [`crate::forces::MuscleDirections`]):
+    /// what the integrator's implicit force-velocity term needs besides the factor.
+    pub(crate) muscle_coupling: Vec<f64>,
+    /// Each muscle's |u| at rest (the scale of its row of `muscle_coupling`).
+    pub(crate) muscle_rest_norm: Vec<f64>,
 }
 
 /// Counts and settings reported by `facedyn info --json` and `Engine.info_json()`.
@@ -395,7 +401,49 @@ impl Model {
             filter: ActivationFilter::new(dt, cfg.hill.tau_s),
             v_max: cfg.hill.v_max_per_s,
             factor: m.factor,
-        })
+            muscle_coupling: Vec::new(),
+            muscle_rest_norm: Vec::new(),
+        }
+        .with_muscle_coupling())
+    }
+
+    /// Computes [`Model::muscle_coupling`] (one solve per muscle).
+    fn with_muscle_coupling(mut self) -> Self {
+        if !self.config.integrator.implicit_muscle_damping {
+            return self;
+        }
+        let nm = self.n_mobile();
+        let n = self.muscles.len();
+        let mut dirs = crate::forces::MuscleDirections::new(&self);
+        for mi in 0..n {
+            let (a, b) = (dirs.start[mi], dirs.start[mi + 1]);
+            crate::forces::muscle_line_at(&self, mi, &self.rest, &mut dirs.entries[a..b]);
+        }
+        let mut work = vec![DVec3::ZERO; self.factor.order()];
+        let mut col = vec![DVec3::ZERO; nm];
+        let mut c = vec![0.0; n * n];
+        for j in 0..n {
+            col.iter_mut().for_each(|e| *e = DVec3::ZERO);
+            for &(k, d, w) in dirs.of(j) {
+                if (k as usize) < nm {
+                    col[k as usize] += d * w;
+                }
+            }
+            self.factor.solve3(&mut col, &mut work);
+            for i in 0..n {
+                c[i * n + j] = dirs.of(i).iter().filter(|e| (e.0 as usize) < nm).map(|&(k, d, w)| (d * w).dot(col[k as usize])).sum();
+            }
+        }
+        for i in 0..n {
+            for j in 0..i {
+                let m = 0.5 * (c[i * n + j] + c[j * n + i]);
+                c[i * n + j] = m;
+                c[j * n + i] = m;
+            }
+        }
+        self.muscle_rest_norm = (0..n).map(|i| dirs.of(i).iter().map(|e| (e.1 * e.2).length_squared()).sum::<f64>().sqrt()).collect();
+        self.muscle_coupling = c;
+        self
     }
 
     /// Number of controls (the length of a command vector).
