@@ -110,6 +110,14 @@ pub struct MuscleDirections {
     /// Whether the muscle's damping is made implicit (`integrator.implicit_muscle_damping`, a linear
     /// muscle on the fascia alone; see `Model::implicit_muscles` in `integrator.rs`).
     pub implicit: Vec<bool>,
+    /// u split into terms that each have one direction over one fixed weight vector: a linear
+    /// muscle's zone (its nodes' mean direction toward the origin), a sphincter's segments (each its
+    /// own direction, on the difference of its two zones). Muscle m's terms are
+    /// `term_start[m]..term_start[m + 1]`; `term_dir` their directions now. With the weights' coupling
+    /// through A⁻¹ precomputed, Uᵀ A⁻¹ U follows the present shape at the cost of a few dot products.
+    pub term_start: Vec<usize>,
+    /// The terms' directions now.
+    pub term_dir: Vec<DVec3>,
 }
 
 impl MuscleDirections {
@@ -126,10 +134,18 @@ impl MuscleDirections {
         let total = start.last().copied().unwrap_or(0);
         let nmus = model.muscles.len();
         let ns = model.ns;
+        let mut term_start = vec![0];
+        for m in &model.muscles {
+            let n = if m.origin.is_some() { 1 } else { m.zones.len() - 1 };
+            term_start.push(term_start.last().copied().unwrap_or(0) + n);
+        }
+        let terms = term_start.last().copied().unwrap_or(0);
         MuscleDirections {
             entries: vec![(0, DVec3::ZERO, 0.0); total],
             start,
             rate: vec![0.0; nmus],
+            term_start,
+            term_dir: vec![DVec3::ZERO; terms],
             implicit: model.muscles.iter().map(|m| model.config.integrator.implicit_muscle_damping && m.origin.is_some() && m.zones.iter().all(|z| z.nodes.iter().all(|&n| n as usize >= ns))).collect(),
         }
     }
@@ -140,9 +156,18 @@ impl MuscleDirections {
     }
 }
 
-/// Fills muscle `m`'s entries of u at positions `x` (see [`MuscleDirections`]) and returns its length
-/// and lengthening speed (m, m/s).
-fn line_of_action(model: &Model, m: &crate::model::Muscle, x: &[DVec3], v: &[DVec3], out: &mut [(u32, DVec3, f64)]) -> (f64, f64) {
+/// Term `t` of muscle `m` (see [`MuscleDirections::term_start`]) as weights over the mobile nodes:
+/// a linear muscle's zone, or sphincter segment t + 1's first zone minus its second.
+pub fn term_weights(m: &crate::model::Muscle, t: usize, nm: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+    let (a, b, sb) = if m.origin.is_some() { (&m.zones[0], &m.zones[0], 0.0) } else { (&m.zones[t], &m.zones[t + 1], -1.0) };
+    let first = a.nodes.iter().zip(&a.weights).map(|(&n, &w)| (n as usize, w));
+    let second = b.nodes.iter().zip(&b.weights).map(move |(&n, &w)| (n as usize, sb * w));
+    first.chain(second.filter(move |_| sb != 0.0)).filter(move |e| e.0 < nm)
+}
+
+/// Fills muscle `m`'s entries of u and its terms' directions at positions `x` (see
+/// [`MuscleDirections`]) and returns its length and lengthening speed (m, m/s).
+fn line_of_action(model: &Model, m: &crate::model::Muscle, x: &[DVec3], v: &[DVec3], out: &mut [(u32, DVec3, f64)], terms: &mut [DVec3]) -> (f64, f64) {
     let nm = model.n_mobile();
     match m.origin {
         Some(o) => {
@@ -152,9 +177,12 @@ fn line_of_action(model: &Model, m: &crate::model::Muscle, x: &[DVec3], v: &[DVe
             let (xo, vo) = (x[o as usize], v[o as usize]);
             let d = c - xo;
             let l = d.length();
+            let mut mean = DVec3::ZERO;
             for ((&n, &w), e) in z.nodes.iter().zip(&z.weights).zip(out.iter_mut()) {
                 *e = (n, (xo - x[n as usize]).normalize_or_zero(), w);
+                mean += e.1 * w;
             }
+            terms[0] = mean;
             (l, d.dot(cv - vo) / l)
         }
         None => {
@@ -170,6 +198,7 @@ fn line_of_action(model: &Model, m: &crate::model::Muscle, x: &[DVec3], v: &[DVe
                 len += l;
                 ldot += d.dot(pv - prev_v) / l;
                 let e = d.normalize_or_zero();
+                terms[q - 1] = e;
                 for (zq, sign) in [(q - 1, 1.0), (q, -1.0)] {
                     let z = &m.zones[zq];
                     for (&n, &w) in z.nodes.iter().zip(&z.weights) {
@@ -190,7 +219,8 @@ fn line_of_action(model: &Model, m: &crate::model::Muscle, x: &[DVec3], v: &[DVe
 /// for the integrator's coupling matrix.
 pub fn muscle_line_at(model: &Model, mi: usize, x: &[DVec3], out: &mut [(u32, DVec3, f64)]) {
     let zero = vec![DVec3::ZERO; x.len()];
-    line_of_action(model, &model.muscles[mi], x, &zero, out);
+    let mut terms = vec![DVec3::ZERO; model.muscles[mi].zones.len()];
+    line_of_action(model, &model.muscles[mi], x, &zero, out, &mut terms);
 }
 
 /// Adds the muscles' forces (Hill model, eq. 1 activity `act`) to `f`; `rot` is each surface vertex's
@@ -201,7 +231,8 @@ pub fn add_muscle_forces(model: &Model, f: &mut [DVec3], x: &[DVec3], v: &[DVec3
     for (mi, m) in model.muscles.iter().enumerate() {
         let a = act[m.control];
         let out = &mut dirs.entries[dirs.start[mi]..dirs.start[mi + 1]];
-        let (len, ldot) = line_of_action(model, m, x, v, out);
+        let terms = &mut dirs.term_dir[dirs.term_start[mi]..dirs.term_start[mi + 1]];
+        let (len, ldot) = line_of_action(model, m, x, v, out, terms);
         let speed = model.v_max * m.l_opt;
         let (force, rate) = model.hill.force_and_rate(a, len / m.l_opt, ldot / speed);
         let (force, rate) = (m.f_max * force, m.f_max * rate / speed);
@@ -217,6 +248,10 @@ pub fn add_muscle_forces(model: &Model, f: &mut [DVec3], x: &[DVec3], v: &[DVec3
             }
         }
         if m.origin.is_none() && m.protrusion != 0.0 {
+            // with the implicit damping, the thrust follows the isometric tension F(0) = F − rate·l̇:
+            // a thrust that grew with the chain's shortening speed would couple that speed into a
+            // force across the chain, which the symmetric implicit term cannot take
+            let force = if dirs.implicit[mi] { force - dirs.rate[mi] * ldot } else { force };
             let k = m.zones.len();
             for z in &m.zones {
                 let vert = z.nodes[0] as usize % model.ns;

@@ -415,21 +415,26 @@ impl Model {
     /// The muscles' force-velocity damping made implicit along their lines of action u, on the step
     /// already solved with A alone (`y` = A⁻¹ b on entry, the corrected Δv on return), by the Woodbury
     /// identity so that the constant factor still serves: (A + U H Uᵀ)⁻¹ b = y − A⁻¹ U z,
-    /// (H⁻¹ + Uᵀ A⁻¹ U) z = Uᵀ y, with H = h ∂F/∂l̇ per active muscle. Uᵀ A⁻¹ U is the rest
-    /// state's, each muscle's row scaled by its |u| now against at rest. ∂F/∂l̇ is the Hill curve's
-    /// secant ([`crate::hill::HillCurves::force_and_rate`]): tens of kg/s at full activity over a few
-    /// nodes of 0.23 g, which an explicit step of 2.8 ms could not carry — every control held at full
-    /// command chattered at the Nyquist rate (0.13–0.94 m/s at its insertion after 0.5 s, measured
-    /// 2026-12-16) where the linear muscles now come to rest (≤ 0.003 m/s, LAO+ZYG's fascia still
-    /// creeping at 0.16 m/s). One more sparse solve and a system of the active muscles' size per
-    /// substep. Like the rest of the scheme this changes how a step is taken, not a steady state.
+    /// (H⁻¹ + Uᵀ A⁻¹ U) z = Uᵀ y, with H = h ∂F/∂l̇ per active muscle. Uᵀ A⁻¹ U is built from the
+    /// muscles' terms (`MuscleDirections::term_start`): Σ (dᵢ·dⱼ) wᵢᵀ A⁻¹ wⱼ with the weights' coupling
+    /// precomputed and the directions d of the present shape (a first version scaled the rest state's
+    /// Uᵀ A⁻¹ U by |u|; under real commands the mismatch, as the lines of action turned, blew the
+    /// inversions up: EyebrowsMoCap at frame 141, none in 300 frames with the exact coupling).
+    /// ∂F/∂l̇ is the Hill curve's secant ([`crate::hill::HillCurves::force_and_rate`]): tens of kg/s at
+    /// full activity over a few nodes of 0.23 g, which an explicit step of 2.8 ms could not carry —
+    /// every control held at full command chattered at the Nyquist rate (0.13–0.94 m/s at its
+    /// insertion after 0.5 s, measured 2026-12-16) where the linear muscles now come to rest
+    /// (≤ 0.003 m/s, LAO+ZYG's fascia still creeping at 0.16 m/s). One more sparse solve and a system
+    /// of the active muscles' size per substep. Like the rest of the scheme this changes how a step is
+    /// taken, not a steady state.
     ///
-    /// Tried and left explicit, each for what it did (2026-12-16): the sphincters (made implicit, the
-    /// upper lip's midline, shared by the two halves of the orbicularis, ran away within 0.25 s under
-    /// real commands), the muscles inside the skin (the palpebral orbicularis' chains over the eyeball
-    /// ran away within 0.1 s), the force-length slope beside the damping (two short muscles on the
-    /// nose wing at full command blew up), a sphincter's tension across its bends (an isotropic implicit
-    /// share of t/ℓ per segment made the midline run away).
+    /// Tried and left explicit, each for what it did (2026-12-16): the sphincters (implicit too, the
+    /// orbicularis' residual motion halves, 0.40 → 0.24 and 0.53 → 0.17 m/s, but CheeksMoCap's
+    /// inversion still diverged, at frame 446), the muscles inside the skin (implicit, the palpebral
+    /// orbicularis at full command lowers the lid 0.4 mm, not 7: the blink came from the chatter), the
+    /// force-length slope beside the damping (two short muscles on the nose wing at full command blew
+    /// up), a sphincter's tension across its bends (an isotropic implicit share of t/ℓ per segment made
+    /// the upper lip's midline run away).
     fn implicit_muscles(&self, ws: &mut ForceVelocityScratch, y: &mut [DVec3], work: &mut [DVec3], h: f64) {
         let nm = self.n_mobile();
         let n = self.muscles.len();
@@ -442,17 +447,23 @@ impl Model {
         for (r, &m) in ws.active.iter().enumerate() {
             ws.rhs[r] = ws.dirs.of(m).iter().filter(|e| (e.0 as usize) < nm).map(|&(q, d, w)| (d * w).dot(y[q as usize])).sum();
         }
-        let scale = |m: usize| {
-            let now = ws.dirs.of(m).iter().map(|e| (e.1 * e.2).length_squared()).sum::<f64>().sqrt();
-            let rest = self.muscle_rest_norm[m];
-            if rest > 0.0 { now / rest } else { 0.0 }
-        };
         let s = &mut ws.small[..k * k];
+        let nt = ws.dirs.term_dir.len();
+        let ts = &ws.dirs.term_start;
         for (r, &mr) in ws.active.iter().enumerate() {
-            let sr = scale(mr);
             for (c, &mc) in ws.active.iter().enumerate().take(r + 1) {
-                s[r * k + c] = sr * scale(mc) * self.muscle_coupling[mr * n + mc];
+                let mut acc = 0.0;
+                for p in ts[mr]..ts[mr + 1] {
+                    let dp = ws.dirs.term_dir[p];
+                    let row = &self.term_coupling[p * nt..(p + 1) * nt];
+                    for q in ts[mc]..ts[mc + 1] {
+                        acc += dp.dot(ws.dirs.term_dir[q]) * row[q];
+                    }
+                }
+                s[r * k + c] = acc;
             }
+        }
+        for (r, &mr) in ws.active.iter().enumerate() {
             s[r * k + r] += 1.0 / (h * ws.dirs.rate[mr]);
         }
         if !cholesky_solve(s, k, &mut ws.rhs[..k]) {

@@ -339,9 +339,11 @@ pub struct IntegratorConfig {
     /// `Model::implicit_muscles` in `integrator.rs`). Explicit, as by default, that damping (tens of
     /// kg/s at full activity on a few 0.23 g nodes) chatters at the Nyquist rate: a control held at full
     /// command leaves its insertion's fascia moving at 0.13–0.94 m/s after 0.5 s; implicit, the linear
-    /// muscles come to rest (≤ 0.003 m/s). Off by default until the sphincters, which stay explicit,
-    /// are fixed too: on, CheeksMoCap's inversion diverged at frame 456 and the other takes fitted no
-    /// better (measured 2026-12-16). Default false.
+    /// muscles come to rest (≤ 0.003 m/s; the sphincters and the muscles in the skin stay explicit). On
+    /// the four AnimFace takes (measured 2026-12-16, `facedyn invert TAKE --held-out …`): RMS median
+    /// 1.48 / 2.94 / 1.58 / 2.10 mm on against 1.43 / 2.90 / 1.75 / 1.89 off (Jaw / Cheeks / Eyebrows /
+    /// Nose), held-out ρ 0.873 / 0.899 / 0.794 / 0.906 against 0.869 / 0.896 / 0.779 / 0.904, at
+    /// 0.74–0.86 of the frames per second: off by default until it pays. Default false.
     pub implicit_muscle_damping: bool,
 }
 

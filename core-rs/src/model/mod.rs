@@ -258,12 +258,11 @@ pub struct Model {
     pub v_max: f64,
     /// Factor of the implicit matrix.
     pub(crate) factor: SparseCholesky,
-    /// The muscles' coupling through the implicit matrix A at rest, C = Uᵀ A⁻¹ U (row-major, one row
-    /// and column per muscle; U the muscles' lines of action at rest, [`crate::forces::MuscleDirections`]):
-    /// what the integrator's implicit force-velocity term needs besides the factor.
-    pub(crate) muscle_coupling: Vec<f64>,
-    /// Each muscle's |u| at rest (the scale of its row of `muscle_coupling`).
-    pub(crate) muscle_rest_norm: Vec<f64>,
+    /// The muscles' terms' weights coupled through the implicit matrix A, wᵢᵀ A⁻¹ wⱼ (row-major, one
+    /// row and column per term of [`crate::forces::MuscleDirections::term_start`]; A is isotropic, so
+    /// Uᵀ A⁻¹ U = Σ (dᵢ·dⱼ) wᵢᵀ A⁻¹ wⱼ over the terms' present directions): what the integrator's
+    /// implicit force-velocity term needs besides the factor. Empty when that term is off.
+    pub(crate) term_coupling: Vec<f64>,
 }
 
 /// Counts and settings reported by `facedyn info --json` and `Engine.info_json()`.
@@ -401,37 +400,31 @@ impl Model {
             filter: ActivationFilter::new(dt, cfg.hill.tau_s),
             v_max: cfg.hill.v_max_per_s,
             factor: m.factor,
-            muscle_coupling: Vec::new(),
-            muscle_rest_norm: Vec::new(),
+            term_coupling: Vec::new(),
         }
         .with_muscle_coupling())
     }
 
-    /// Computes [`Model::muscle_coupling`] (one solve per muscle).
+    /// Computes [`Model::term_coupling`] (one solve per term) when the muscles' damping is implicit.
     fn with_muscle_coupling(mut self) -> Self {
         if !self.config.integrator.implicit_muscle_damping {
             return self;
         }
         let nm = self.n_mobile();
-        let n = self.muscles.len();
-        let mut dirs = crate::forces::MuscleDirections::new(&self);
-        for mi in 0..n {
-            let (a, b) = (dirs.start[mi], dirs.start[mi + 1]);
-            crate::forces::muscle_line_at(&self, mi, &self.rest, &mut dirs.entries[a..b]);
-        }
+        let dirs = crate::forces::MuscleDirections::new(&self);
+        let owner: Vec<(usize, usize)> = (0..self.muscles.len()).flat_map(|m| (0..dirs.term_start[m + 1] - dirs.term_start[m]).map(move |t| (m, t))).collect();
+        let n = owner.len();
         let mut work = vec![DVec3::ZERO; self.factor.order()];
         let mut col = vec![DVec3::ZERO; nm];
         let mut c = vec![0.0; n * n];
-        for j in 0..n {
+        for (j, &(mj, tj)) in owner.iter().enumerate() {
             col.iter_mut().for_each(|e| *e = DVec3::ZERO);
-            for &(k, d, w) in dirs.of(j) {
-                if (k as usize) < nm {
-                    col[k as usize] += d * w;
-                }
+            for (k, w) in crate::forces::term_weights(&self.muscles[mj], tj, nm) {
+                col[k].x += w;
             }
             self.factor.solve3(&mut col, &mut work);
-            for i in 0..n {
-                c[i * n + j] = dirs.of(i).iter().filter(|e| (e.0 as usize) < nm).map(|&(k, d, w)| (d * w).dot(col[k as usize])).sum();
+            for (i, &(mi, ti)) in owner.iter().enumerate() {
+                c[i * n + j] = crate::forces::term_weights(&self.muscles[mi], ti, nm).map(|(k, w)| w * col[k].x).sum();
             }
         }
         for i in 0..n {
@@ -441,8 +434,7 @@ impl Model {
                 c[j * n + i] = m;
             }
         }
-        self.muscle_rest_norm = (0..n).map(|i| dirs.of(i).iter().map(|e| (e.1 * e.2).length_squared()).sum::<f64>().sqrt()).collect();
-        self.muscle_coupling = c;
+        self.term_coupling = c;
         self
     }
 
