@@ -123,29 +123,22 @@ pub struct MuscleDirections {
 impl MuscleDirections {
     /// Sized for `model`'s muscles (all zero).
     pub fn new(model: &Model) -> Self {
-        let mut start = vec![0];
+        let (mut start, mut term_start) = (vec![0], vec![0]);
         for m in &model.muscles {
-            let n = match m.origin {
-                Some(_) => m.zones[0].nodes.len(),
-                None => m.zones.windows(2).map(|w| w[0].nodes.len() + w[1].nodes.len()).sum(),
+            let (entries, terms) = match m.origin {
+                Some(_) => (m.zones[0].nodes.len(), 1),
+                None => (m.zones.windows(2).map(|w| w[0].nodes.len() + w[1].nodes.len()).sum(), m.zones.len() - 1),
             };
-            start.push(start.last().copied().unwrap_or(0) + n);
+            start.push(start[start.len() - 1] + entries);
+            term_start.push(term_start[term_start.len() - 1] + terms);
         }
-        let total = start.last().copied().unwrap_or(0);
-        let nmus = model.muscles.len();
         let ns = model.ns;
-        let mut term_start = vec![0];
-        for m in &model.muscles {
-            let n = if m.origin.is_some() { 1 } else { m.zones.len() - 1 };
-            term_start.push(term_start.last().copied().unwrap_or(0) + n);
-        }
-        let terms = term_start.last().copied().unwrap_or(0);
         MuscleDirections {
-            entries: vec![(0, DVec3::ZERO, 0.0); total],
+            entries: vec![(0, DVec3::ZERO, 0.0); start[start.len() - 1]],
+            rate: vec![0.0; model.muscles.len()],
+            term_dir: vec![DVec3::ZERO; term_start[term_start.len() - 1]],
             start,
-            rate: vec![0.0; nmus],
             term_start,
-            term_dir: vec![DVec3::ZERO; terms],
             implicit: model.muscles.iter().map(|m| model.config.integrator.implicit_muscle_damping && m.origin.is_some() && m.zones.iter().all(|z| z.nodes.iter().all(|&n| n as usize >= ns))).collect(),
         }
     }
@@ -159,10 +152,12 @@ impl MuscleDirections {
 /// Term `t` of muscle `m` (see [`MuscleDirections::term_start`]) as weights over the mobile nodes:
 /// a linear muscle's zone, or sphincter segment t + 1's first zone minus its second.
 pub fn term_weights(m: &crate::model::Muscle, t: usize, nm: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
-    let (a, b, sb) = if m.origin.is_some() { (&m.zones[0], &m.zones[0], 0.0) } else { (&m.zones[t], &m.zones[t + 1], -1.0) };
-    let first = a.nodes.iter().zip(&a.weights).map(|(&n, &w)| (n as usize, w));
-    let second = b.nodes.iter().zip(&b.weights).map(move |(&n, &w)| (n as usize, sb * w));
-    first.chain(second.filter(move |_| sb != 0.0)).filter(move |e| e.0 < nm)
+    fn zone(z: &crate::model::Zone, sign: f64) -> impl Iterator<Item = (usize, f64)> + '_ {
+        z.nodes.iter().zip(&z.weights).map(move |(&n, &w)| (n as usize, sign * w))
+    }
+    let first = zone(&m.zones[t], 1.0);
+    let second = m.origin.is_none().then(|| zone(&m.zones[t + 1], -1.0)).into_iter().flatten();
+    first.chain(second).filter(move |e| e.0 < nm)
 }
 
 /// Fills muscle `m`'s entries of u and its terms' directions at positions `x` (see
@@ -215,14 +210,6 @@ fn line_of_action(model: &Model, m: &crate::model::Muscle, x: &[DVec3], v: &[DVe
     }
 }
 
-/// Muscle `m`'s line of action at `x` with the model's geometry alone (no velocity): the rest state's
-/// for the integrator's coupling matrix.
-pub fn muscle_line_at(model: &Model, mi: usize, x: &[DVec3], out: &mut [(u32, DVec3, f64)]) {
-    let zero = vec![DVec3::ZERO; x.len()];
-    let mut terms = vec![DVec3::ZERO; model.muscles[mi].zones.len()];
-    line_of_action(model, &model.muscles[mi], x, &zero, out, &mut terms);
-}
-
 /// Adds the muscles' forces (Hill model, eq. 1 activity `act`) to `f`; `rot` is each surface vertex's
 /// jaw rotation this substep (the orbicularis' forward thrust follows the rotated skull normal). Fills
 /// `dirs` with each muscle's line of action and force-velocity rate for the implicit step.
@@ -247,11 +234,7 @@ pub fn add_muscle_forces(model: &Model, f: &mut [DVec3], x: &[DVec3], v: &[DVec3
                 f[n as usize] += if linear { d * (w * force) } else { (d * force) * w };
             }
         }
-        if m.origin.is_none() && m.protrusion != 0.0 {
-            // with the implicit damping, the thrust follows the isometric tension F(0) = F − rate·l̇:
-            // a thrust that grew with the chain's shortening speed would couple that speed into a
-            // force across the chain, which the symmetric implicit term cannot take
-            let force = if dirs.implicit[mi] { force - dirs.rate[mi] * ldot } else { force };
+        if !linear && m.protrusion != 0.0 {
             let k = m.zones.len();
             for z in &m.zones {
                 let vert = z.nodes[0] as usize % model.ns;

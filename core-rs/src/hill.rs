@@ -76,10 +76,7 @@ impl HillCurves {
     /// Normalised muscle force F / F_max for activity `a`, normalised length and velocity.
     #[inline]
     pub fn force(&self, a: f64, l: f64, v: f64) -> f64 {
-        let (fl, _) = self.active_fl(l);
-        let (fv, _) = self.fv(v);
-        let (pe, _) = self.passive_fl(l);
-        a * fl * fv + pe
+        self.force_and_rate(a, l, v).0
     }
 
     /// [`Self::force`] and its secant rate with the normalised velocity, a · f_L · (f_V(v) − 1)/v (the

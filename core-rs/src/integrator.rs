@@ -436,6 +436,9 @@ impl Model {
     /// up), a sphincter's tension across its bends (an isotropic implicit share of t/ℓ per segment made
     /// the upper lip's midline run away).
     fn implicit_muscles(&self, ws: &mut ForceVelocityScratch, y: &mut [DVec3], work: &mut [DVec3], h: f64) {
+        if self.term_coupling.is_empty() {
+            return; // `integrator.implicit_muscle_damping` off
+        }
         let nm = self.n_mobile();
         let n = self.muscles.len();
         ws.active.clear();
