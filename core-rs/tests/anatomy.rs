@@ -1,6 +1,6 @@
 //! The forward model at rest, under each control and with the jaw: what issue #2 asks the face to do.
 use facedyn_core::probe::hold_control;
-use facedyn_core::{Face, ModelConfig};
+use facedyn_core::{Face, ModelConfig, MuscleSet};
 use glam::DVec3;
 
 fn face() -> Face {
@@ -193,11 +193,15 @@ fn a_blink_closes_the_eye_and_reopens_it_with_no_node_inside_the_eyeball() {
 /// by default and refused by name when it is not a boolean.
 #[test]
 fn implicit_muscle_damping_brings_a_held_linear_control_to_rest() {
-    let cfg = ModelConfig::from_json(r#"{"version": 1, "integrator": {"implicit_muscle_damping": true}}"#).unwrap();
     assert!(!ModelConfig::default().integrator.implicit_muscle_damping);
-    let mut on = Face::new(&cfg).unwrap();
-    let mut off = face();
-    for name in ["LLS", "DAO", "DLI", "MENT", "FROmed", "RIS", "BUC", "PLAT"] {
+    // it covers the linear muscles on the fascia: the paper's set's and the whole face's upper face
+    // (the whole face's lower-face muscles insert into the skin and stay explicit)
+    let paper = ModelConfig::with_muscles(MuscleSet::Paper);
+    let cases = [(&paper, "LLS"), (&paper, "DAO"), (&paper, "DLI"), (&paper, "MENT"), (&ModelConfig::default(), "FROmed"), (&ModelConfig::default(), "FROlat"), (&ModelConfig::default(), "NAS"), (&ModelConfig::default(), "LLSAN")];
+    for (base, name) in cases {
+        let mut cfg = base.clone();
+        cfg.integrator.implicit_muscle_damping = true;
+        let (mut on, mut off) = (Face::new(&cfg).unwrap(), Face::new(base).unwrap());
         let c = control(&on, name);
         let speed = |f: &mut Face| {
             hold_control(f, c, 1.0, 30).unwrap();
@@ -210,4 +214,27 @@ fn implicit_muscle_damping_brings_a_held_linear_control_to_rest() {
     }
     let err = ModelConfig::from_json(r#"{"version": 1, "integrator": {"implicit_muscle_damping": 1}}"#).unwrap_err().to_string();
     assert!(err.contains("integrator.implicit_muscle_damping"), "{err}");
+}
+
+/// Issue #10 item 4, what the whole face reaches of a real face's range: its lower-face linear muscles
+/// insert into the skin, so full LLS raises the upper lip (landmarks 40 / 270) and full DLI lowers the
+/// lower lip (181 / 405) by ≥ 8 mm each (on the fascia alone, the paper's set: 4.6 and 5.4 mm), the
+/// same on both sides, inverting no more of the tissue's prisms than the fascia insertion does (both
+/// invert a few at full command, where the explicit muscle damping drags the fascia: 6 against 8 under
+/// LLS, 4 against 8 under DLI, measured 2026-12-16).
+#[test]
+fn the_whole_faces_lip_muscles_reach_a_real_lips_range() {
+    let inverted = |f: &Face| f.model.prisms.iter().filter(|p| facedyn_core::model::prism_volume(&p.map(|n| f.state.x[n as usize])) <= 0.0).count();
+    let (mut f, mut p) = (face(), Face::new(&ModelConfig::with_muscles(MuscleSet::Paper)).unwrap());
+    for (name, nodes, sign) in [("LLS", [40usize, 270], 1.0), ("DLI", [181, 405], -1.0)] {
+        let (cf, cp) = (control(&f, name), control(&p, name));
+        let d = probe(&mut f, cf);
+        let (r, l) = (sign * d[nodes[0]].y, sign * d[nodes[1]].y);
+        assert!(r >= 8.0 && l >= 8.0, "{name}: {r:.2} / {l:.2} mm");
+        assert!((r - l).abs() <= 0.1 * r, "{name}: right {r:.2}, left {l:.2} mm");
+        // the paper's set keeps its insertions on the fascia
+        let dp = probe(&mut p, cp);
+        assert!(sign * dp[nodes[0]].y < 8.0, "the paper's {name} moved like the whole face's: {:.2} mm", dp[nodes[0]].y);
+        assert!(inverted(&f) <= inverted(&p), "{name}: {} prisms inverted in the skin, {} on the fascia", inverted(&f), inverted(&p));
+    }
 }

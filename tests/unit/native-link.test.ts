@@ -10,7 +10,11 @@ describe('a link made by the core', () => {
   it('decodes in the page to the batch recording’s 90 frames', () => {
     const path = fileURLToPath(new URL('../../core-rs/target/native-link.txt', import.meta.url));
     const link = readFileSync(path, 'utf8').trim();
-    const s = decodeStimulus(link, { modelVersion: '0.1.0', rateHz: 60 });
+    // the model's version is the core's (a link made by another version is refused: it would not replay exactly)
+    const cargo = readFileSync(fileURLToPath(new URL('../../core-rs/Cargo.toml', import.meta.url)), 'utf8');
+    const version = /^version\s*=\s*"([^"]+)"/m.exec(cargo)![1];
+    expect(() => decodeStimulus(link, { modelVersion: '0.1.0-other', rateHz: 60 })).toThrow(/model version/);
+    const s = decodeStimulus(link, { modelVersion: version, rateHz: 60 });
     expect(s.model.id).toBe(MODEL_ID);
     expect(s.jaw.length).toBe(90);
     // the batch inverts on the default face, the whole face: the link says so and carries its 20 series

@@ -185,7 +185,12 @@ pub fn face_muscles() -> Vec<MuscleDef> {
     let lin = |name, control, origin, insertion, f, zone| linear(name, c(control), origin, insertion, f, zone);
     // a muscle between two ligaments on bone also acts on the skin over it (the eyelids' orbicularis)
     let sph = |name, control, chain, f, zone, anchored_ends| MuscleDef { in_skin: anchored_ends, ..sphincter(name, c(control), chain, f, zone, anchored_ends) };
-    let mut m = default_muscles();
+    // the lower face's linear muscles of the paper's set insert into the dermis of the lips and the
+    // modiolus, not the fascia under the fat alone (the mimetic muscles are skin muscles: their fibres
+    // end in the dermis); on the fascia alone LLS raised the upper lip 4.6 mm and DLI lowered the lower
+    // lip 5.4 mm at full command (12.7 and 11.9 mm in the skin; real lips move 8–20 mm). The paper's set
+    // (`default_muscles`, `--muscles paper`) keeps its insertions, so Experiment 1 is unchanged.
+    let mut m: Vec<MuscleDef> = default_muscles().into_iter().map(|d| MuscleDef { in_skin: d.kind == MuscleKind::Linear, ..d }).collect();
     m.extend([
         // frontalis, medial belly: galea aponeurotica high on the forehead -> skin of the inner brow
         lin("FROmed", "FROmed", 109, 107, 6.0, 10.0),

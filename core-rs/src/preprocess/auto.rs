@@ -344,24 +344,30 @@ pub fn landmarks(q: &[DVec3], spread: &[f64]) -> Landmarks {
         }
     }
     let lower: Vec<usize> = mid.iter().copied().filter(|&j| l.nose_tip.is_none_or(|n| q[j].y < q[n].y - 0.005)).collect();
-    let mut best = (0.001, None);
+    // the corners of a pair: the first marker out from the midline on each side at the pair's mid-height
+    let corners = |a: usize, b: usize| {
+        let (mid, band) = ((q[a].y + q[b].y) * 0.5, ((q[a].y - q[b].y).abs() * 0.25).max(0.004));
+        let side = |s: f64| (0..m).filter(|&k| present(q[k]) && q[k].x * s > 0.008 && q[k].x * s < 0.045 && (q[k].y - mid).abs() <= band).min_by(|i, j| (q[*i].x * s).total_cmp(&(q[*j].x * s)).then(i.cmp(j)));
+        (side(1.0), side(-1.0))
+    };
+    // the lips: the adjacent pair that parts most, of the pairs with a marker on each side at their
+    // mid-height (the mouth has corners; the lower lip and the chin do not, and with the depressors and
+    // the mentalis in the skin they can part more than closed lips over a short take), else of them all
+    let mut best = (0.001, false, None);
     for w in lower.windows(2) {
         let (a, b) = (w[0], w[1]);
         let gap = q[a].distance(q[b]);
         let parting = spread[a * m + b];
-        if (0.003..0.045).contains(&gap) && parting.is_finite() && parting > best.0 {
-            best = (parting, Some((a, b)));
+        let cornered = matches!(corners(a, b), (Some(_), Some(_)));
+        if (0.003..0.045).contains(&gap) && parting.is_finite() && parting > 0.001 && (cornered, parting) > (best.1, best.0) {
+            best = (parting, cornered, Some((a, b)));
         }
     }
-    if let (_, Some((a, b))) = best {
+    if let (_, _, Some((a, b))) = best {
         l.upper_lip = Some(a);
         l.lower_lip = Some(b);
         l.chin = lower.last().copied().filter(|&c| q[c].y < q[b].y - 0.01);
-        // the corners: the first marker out from the midline at the mouth's mid-height
-        let (mid, band) = ((q[a].y + q[b].y) * 0.5, ((q[a].y - q[b].y).abs() * 0.25).max(0.004));
-        let side = |s: f64| (0..m).filter(|&k| present(q[k]) && q[k].x * s > 0.008 && q[k].x * s < 0.045 && (q[k].y - mid).abs() <= band).min_by(|i, j| (q[*i].x * s).total_cmp(&(q[*j].x * s)).then(i.cmp(j)));
-        l.corner_left = side(1.0);
-        l.corner_right = side(-1.0);
+        (l.corner_left, l.corner_right) = corners(a, b);
     }
     l
 }
