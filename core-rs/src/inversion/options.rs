@@ -66,7 +66,8 @@ pub struct InversionOptions {
     pub lower: f64,
     /// Upper bound of the box. Default 1.
     pub upper: f64,
-    /// Weight of Σ u² (activation size), m². Default 0. Bounds: ≥ 0.
+    /// Weight of Σ u² (activation size: the effort term of static optimisation), m². Default 1e-6
+    /// ([`REAL_W_SIZE`]; 0 in [`InversionOptions::new`], the paper's cost). Bounds: ≥ 0.
     pub w_size: f64,
     /// Weight of Σ (u − u_prev)² (change from the previous frame), m². Default 1e-7
     /// ([`REAL_W_CHANGE`]; 0 in [`InversionOptions::new`], the paper's cost). Bounds: ≥ 0.
@@ -115,13 +116,23 @@ pub struct InversionOptions {
     pub divergence_command: f64,
 }
 
-/// The default for recordings: Gauss-Newton in the box [0, 1] with `w_change` = [`REAL_W_CHANGE`] and no
-/// predicted-decrease stop (see `min_predicted_decrease`).
+/// The default for recordings: Gauss-Newton in the box [0, 1] with `w_size` = [`REAL_W_SIZE`], `w_change`
+/// = [`REAL_W_CHANGE`] and no predicted-decrease stop (see `min_predicted_decrease`).
 impl Default for InversionOptions {
     fn default() -> Self {
-        InversionOptions { w_change: REAL_W_CHANGE, min_predicted_decrease: 0.0, ..InversionOptions::new(Solver::GaussNewton, Constraint::Bounds) }
+        InversionOptions { w_size: REAL_W_SIZE, w_change: REAL_W_CHANGE, min_predicted_decrease: 0.0, ..InversionOptions::new(Solver::GaussNewton, Constraint::Bounds) }
     }
 }
+
+/// The default `w_size` (m²) for recordings, the effort term (Σ u², as static optimisation in
+/// biomechanics minimises activation): 20 controls are redundant on ~20 markers, and without it
+/// antagonists co-contracted at full command for free. Chosen by held-out error on the four AnimFace
+/// takes with `w_change` = 1e-7 (README, "Regularisation", one run each, 2026-12-16, model 0.2.0): 0 →
+/// mean held-out RMS 2.40 mm, ρ 0.854; 3e-7 → 2.32, 0.868; **1e-6 → 2.33, 0.870**; 3e-6 → 2.42, 0.866;
+/// 1e-5 → 2.57, 0.860. At 1e-6 CheeksMoCap's commands sit at the bound 1 in 5 % of the frames (21 %
+/// without), jump by more than 0.5 between frames in 0.02 % of the steps (2.8 %), and the inversion runs
+/// about 1.3× faster (fewer rejected steps).
+pub const REAL_W_SIZE: f64 = 1e-6;
 
 /// The default `w_change` (m²) for recordings, chosen by held-out error on the four AnimFace takes
 /// (README, "Regularisation"): 0 → mean held-out RMS 2.97 mm and ρ 0.69; 1e-7 → 2.86 mm and 0.79 (the

@@ -10,7 +10,7 @@ use super::gauss_newton::{gauss_newton, GaussNewtonOptions};
 use super::powell::{powell, PowellOptions};
 use super::problem::{Problem, Residuals};
 use super::Termination;
-pub use super::options::{Constraint, InversionOptions, Solver, REAL_W_CHANGE};
+pub use super::options::{Constraint, InversionOptions, Solver, REAL_W_CHANGE, REAL_W_SIZE};
 use crate::error::{CoreError, Result};
 use crate::integrator::{State, Workspace};
 use crate::model::{JawPose, Model};

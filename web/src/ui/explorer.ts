@@ -38,6 +38,7 @@ export function onDemo(e: Extract<Event, { type: 'demo' }>) {
   setResultsEmpty();
   ($('invert') as HTMLButtonElement).disabled = false;
   // the synthetic demo is exactly identifiable: the paper's unregularised cost
+  ($('w-size') as HTMLInputElement).value = '0';
   ($('w-change') as HTMLInputElement).value = '0';
   startInversion(null);
 }

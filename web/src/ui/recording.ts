@@ -124,7 +124,10 @@ export function onImported(summaryJson: string, name: string, restore: Record<st
   fill('held');
   // a recording: the regularisation chosen by held-out error (the demo sets 0; a restored session
   // keeps its own)
-  if (!restore) ($('w-change') as HTMLInputElement).value = '0.0000001';
+  if (!restore) {
+    ($('w-size') as HTMLInputElement).value = '0.000001';
+    ($('w-change') as HTMLInputElement).value = '0.0000001';
+  }
   ($('first') as HTMLInputElement).value = '0';
   ($('last') as HTMLInputElement).value = String(s.frames - 1);
   ($('last') as HTMLInputElement).max = String(s.frames - 1);
