@@ -33,8 +33,8 @@ describe('inversion in wasm', () => {
     e.setCorrespondences(
       JSON.stringify({ tracked: TRACKED.map((n, m) => [m, n]), heldOut: HELD.map((n, m) => [TRACKED.length + m, n]) }),
     );
-    // made by the model itself: the paper's unregularised cost (the default w_change is for recordings)
-    e.startInversion('{"solver":"gauss-newton","constraint":"bounds","w_change":0}');
+    // made by the model itself: the paper's unregularised cost (the default w_size and w_change are for recordings)
+    e.startInversion('{"solver":"gauss-newton","constraint":"bounds","w_size":0,"w_change":0}');
     let done = 0;
     for (;;) {
       const r = JSON.parse(e.invertNextFrame());
