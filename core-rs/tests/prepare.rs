@@ -245,3 +245,25 @@ fn impossible_settings_are_refused_with_the_field_named() {
         assert!(e.contains(needle), "`{e}` lacks `{needle}`");
     }
 }
+
+/// The moving region of a model that does not survive every control at full command at once (the
+/// orbicularis oris at 6 N blows up within 0.4 s): the union of each control alone, so the brows, the
+/// lips and the cheeks stay tracked — not the mandible alone.
+#[test]
+fn the_moving_region_of_a_model_that_blows_up_under_every_control_at_once() {
+    let mut cfg = facedyn_core::ModelConfig::default();
+    for m in cfg.muscles.iter_mut().filter(|m| m.name == "OOS" || m.name == "OOI") {
+        m.f_max_n = 6.0;
+    }
+    let model = facedyn_core::model::Model::new(&cfg).unwrap();
+    let (mut ws, mut s) = (model.workspace(), model.rest_state());
+    let full = vec![1.0; model.nc()];
+    assert!((0..24).any(|_| model.step_frame(&mut ws, &mut s, &full, 0.0).is_err()), "the premise: every control at once blows this model up");
+    let region = prepare::mobile_region(&model);
+    let default = prepare::mobile_region(&facedyn_core::model::Model::new(&facedyn_core::ModelConfig::default()).unwrap());
+    for (v, what) in [(105usize, "brow"), (0, "upper lip"), (61, "corner"), (205, "cheek"), (159, "upper lid")] {
+        assert!(region[v] && default[v], "{what} (node {v}): {} here, {} on the default face", region[v], default[v]);
+    }
+    let (n, nd) = (region.iter().filter(|r| **r).count(), default.iter().filter(|r| **r).count());
+    assert!(n as f64 >= 0.8 * nd as f64, "{n} moving nodes against the default face's {nd}");
+}

@@ -10,21 +10,35 @@ use glam::DVec3;
 /// Epidermal nodes the model can move: those displaced more than 3 mm after 0.4 s of every control at
 /// full command, plus the mandible (jaw weight > 0.05). With the paper's muscles that is the lower face;
 /// with the whole face's, the brows, eyelids, nose and cheeks too. Markers elsewhere (the forehead's top,
-/// the temples, the ears) are not tracked by default: no muscle moves them.
+/// the temples, the ears) are not tracked by default: no muscle moves them. When the model does not
+/// survive every control at once (a config with stronger muscles: the orbicularis oris at 6 N blew up
+/// at frame 16 of 24), the union of each control held alone — before, the region silently shrank to
+/// the mandible and every other marker went untracked.
 pub fn mobile_region(model: &Model) -> Vec<bool> {
     let ns = model.ns;
     let mut ws = model.workspace();
-    let mut s = model.rest_state();
-    let full = vec![1.0; model.nc()];
     let frames = (0.4 * model.config.integrator.frame_rate_hz).ceil() as usize;
-    let mut ok = true;
-    for _ in 0..frames {
-        if model.step_frame(&mut ws, &mut s, &full, 0.0).is_err() {
-            ok = false;
-            break;
+    let mut moved = vec![false; ns];
+    let mut drive = |cmd: &[f64]| {
+        let mut s = model.rest_state();
+        for _ in 0..frames {
+            if model.step_frame(&mut ws, &mut s, cmd, 0.0).is_err() {
+                return false;
+            }
+        }
+        for (v, m) in moved.iter_mut().enumerate() {
+            *m |= s.x[v].distance(model.rest[v]) > 3e-3;
+        }
+        true
+    };
+    if !drive(&vec![1.0; model.nc()]) {
+        for c in 0..model.nc() {
+            let mut cmd = vec![0.0; model.nc()];
+            cmd[c] = 1.0;
+            drive(&cmd);
         }
     }
-    (0..ns).map(|v| model.jaw.weight.get(v).is_some_and(|w| *w > 0.05) || (ok && s.x[v].distance(model.rest[v]) > 3e-3)).collect()
+    (0..ns).map(|v| model.jaw.weight.get(v).is_some_and(|w| *w > 0.05) || moved[v]).collect()
 }
 
 /// The epidermal node nearest to `p` and its distance (m).
