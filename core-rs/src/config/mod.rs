@@ -339,8 +339,11 @@ pub struct IntegratorConfig {
     /// `Model::implicit_muscles` in `integrator.rs`). Explicit, as by default, that damping (tens of
     /// kg/s at full activity on a few 0.23 g nodes) chatters at the Nyquist rate: a control held at full
     /// command leaves its insertion's fascia moving at 0.13–0.94 m/s after 0.5 s; implicit, the linear
-    /// muscles come to rest (≤ 0.003 m/s; the sphincters and the muscles in the skin stay explicit). On
-    /// the four AnimFace takes (measured 2026-12-16, `facedyn invert TAKE --held-out …`): RMS median
+    /// muscles come to rest (≤ 0.003 m/s; the sphincters and the muscles in the skin stay explicit —
+    /// since model 0.2.0 that includes the whole face's lower-face linear muscles, so it covers the
+    /// paper's set and the whole face's upper face; on model 0.2.0 with `w_size` 1e-6 the four takes
+    /// came out neutral, held-out ρ 0.869 on against 0.870 off). On model 0.1.0, the four AnimFace
+    /// takes (measured 2026-12-16, `facedyn invert TAKE --held-out …`): RMS median
     /// 1.48 / 2.94 / 1.58 / 2.10 mm on against 1.43 / 2.90 / 1.75 / 1.89 off (Jaw / Cheeks / Eyebrows /
     /// Nose), held-out ρ 0.873 / 0.899 / 0.794 / 0.906 against 0.869 / 0.896 / 0.779 / 0.904, at
     /// 0.74–0.86 of the frames per second: off by default until it pays. Default false.
