@@ -405,7 +405,8 @@ impl Model {
         .with_muscle_coupling())
     }
 
-    /// Computes [`Model::term_coupling`] (one solve per term) when the muscles' damping is implicit.
+    /// Computes [`Model::term_coupling`] (one solve per term of a muscle whose damping is implicit; the
+    /// other terms' rows and columns stay zero, never read) when the muscles' damping is implicit.
     fn with_muscle_coupling(mut self) -> Self {
         if !self.config.integrator.implicit_muscle_damping {
             return self;
@@ -417,13 +418,13 @@ impl Model {
         let mut work = vec![DVec3::ZERO; self.factor.order()];
         let mut col = vec![DVec3::ZERO; nm];
         let mut c = vec![0.0; n * n];
-        for (j, &(mj, tj)) in owner.iter().enumerate() {
+        for (j, &(mj, tj)) in owner.iter().enumerate().filter(|(_, o)| dirs.implicit[o.0]) {
             col.iter_mut().for_each(|e| *e = DVec3::ZERO);
             for (k, w) in crate::forces::term_weights(&self.muscles[mj], tj, nm) {
                 col[k].x += w;
             }
             self.factor.solve3(&mut col, &mut work);
-            for (i, &(mi, ti)) in owner.iter().enumerate() {
+            for (i, &(mi, ti)) in owner.iter().enumerate().filter(|(_, o)| dirs.implicit[o.0]) {
                 c[i * n + j] = crate::forces::term_weights(&self.muscles[mi], ti, nm).map(|(k, w)| w * col[k].x).sum();
             }
         }

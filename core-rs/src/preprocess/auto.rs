@@ -358,16 +358,17 @@ pub fn landmarks(q: &[DVec3], spread: &[f64]) -> Landmarks {
         let (a, b) = (w[0], w[1]);
         let gap = q[a].distance(q[b]);
         let parting = spread[a * m + b];
-        let cornered = matches!(corners(a, b), (Some(_), Some(_)));
+        let sides = corners(a, b);
+        let cornered = sides.0.is_some() && sides.1.is_some();
         if (0.003..0.045).contains(&gap) && parting.is_finite() && parting > 0.001 && (cornered, parting) > (best.1, best.0) {
-            best = (parting, cornered, Some((a, b)));
+            best = (parting, cornered, Some((a, b, sides)));
         }
     }
-    if let (_, _, Some((a, b))) = best {
+    if let (_, _, Some((a, b, sides))) = best {
         l.upper_lip = Some(a);
         l.lower_lip = Some(b);
         l.chin = lower.last().copied().filter(|&c| q[c].y < q[b].y - 0.01);
-        (l.corner_left, l.corner_right) = corners(a, b);
+        (l.corner_left, l.corner_right) = sides;
     }
     l
 }
