@@ -52,7 +52,7 @@ pub fn prism_volume(p: &[DVec3; 6]) -> f64 {
 }
 
 /// [`prism_volume`] and its gradient with respect to the six corners.
-#[inline]
+#[inline(always)]
 pub fn prism_volume_and_gradient(p: &[DVec3; 6]) -> (f64, [DVec3; 6]) {
     // work relative to the centroid (the value is translation invariant; this keeps digits)
     let o = (p[0] + p[1] + p[2] + p[3] + p[4] + p[5]) / 6.0;

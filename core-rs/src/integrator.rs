@@ -98,6 +98,8 @@ impl State {
 #[derive(Debug, Clone)]
 pub struct Workspace {
     f: Vec<DVec3>,
+    /// The first part of the force pass (springs `0..Model::spring_split`), added to `f`.
+    f_a: Vec<DVec3>,
     backup: Option<State>,
     /// Surface vertices on the mandible (weight > 0) and their weights.
     mandible: Vec<(u32, f64)>,
@@ -118,6 +120,19 @@ struct ForceVelocityScratch {
     small: Vec<f64>,
     rhs: Vec<f64>,
     corr: Vec<DVec3>,
+}
+
+/// Runs `a` and `b`, at once on rayon's pool natively and one after the other in the wasm module (no
+/// threads there). They write disjoint buffers, so the result does not depend on which way they ran.
+#[inline]
+fn join2(a: impl FnOnce() + Send, b: impl FnOnce() + Send) {
+    #[cfg(not(target_arch = "wasm32"))]
+    rayon::join(a, b);
+    #[cfg(target_arch = "wasm32")]
+    {
+        a();
+        b();
+    }
 }
 
 /// Solves S z = b in place for a symmetric positive definite `k`×`k` S (its lower triangle, row-major,
@@ -182,6 +197,7 @@ impl Model {
         let dirs = MuscleDirections::new(self);
         Workspace {
             f: vec![DVec3::ZERO; 3 * ns],
+            f_a: vec![DVec3::ZERO; 3 * ns],
             backup: None,
             mandible,
             rot: vec![glam::DMat3::IDENTITY; ns],
@@ -281,6 +297,70 @@ impl Model {
         Ok(())
     }
 
+    /// The tension and damping forces of springs `range` (ids into `self.springs`) added to `f`.
+    #[inline]
+    fn spring_forces(&self, range: std::ops::Range<usize>, x: &[DVec3], v: &[DVec3], f: &mut [DVec3], h: f64) {
+        let sp = &self.springs;
+        let (r, beta, eps_c) = (self.damping, self.dermal_beta, self.dermal_eps_c);
+        let ms = self.mobile_springs;
+        debug_assert!(x.len() == 3 * self.ns && v.len() == 3 * self.ns && f.len() == 3 * self.ns && range.end <= sp.i.len());
+        // SAFETY (all unchecked accesses below): every spring end is a node id < 3·ns, checked when
+        // the model was built (`Model::new`), and x, v, f all have 3·ns entries.
+        let springs = sp.i[range.clone()].iter().zip(&sp.j[range.clone()]).zip(&sp.rest[range.clone()]).zip(&sp.k[range.clone()]).zip(&sp.law[range.clone()]).zip(&self.k_implicit[range.clone()]);
+        for (q, (((((&i, &j), &l0), &k), &lw), &ki)) in (range.start..).zip(springs) {
+            let (i, j) = (i as usize, j as usize);
+            unsafe {
+                let xi = *x.get_unchecked(i);
+                let xj = *x.get_unchecked(j);
+                let vi = *v.get_unchecked(i);
+                let vj = *v.get_unchecked(j);
+                let d = xj - xi;
+                let l = d.length();
+                let t = spring_tension(lw, k, l0, l, beta, eps_c);
+                if q < ms {
+                    let fi = d * (t / l) + (vj - vi) * (r + h * ki);
+                    *f.get_unchecked_mut(i) += fi;
+                    *f.get_unchecked_mut(j) -= fi;
+                } else {
+                    *f.get_unchecked_mut(i) += d * (t / l) + (vj - vi) * r - vi * (h * ki);
+                }
+            }
+        }
+    }
+
+    /// The prisms' volume-preservation forces, with their share of the implicit matrix, added to `f`.
+    #[inline]
+    fn prism_forces(&self, x: &[DVec3], v: &[DVec3], f: &mut [DVec3], h: f64) {
+        let nm = 2 * self.ns;
+        let kv = self.volume_modulus;
+        if kv > 0.0 {
+            debug_assert!(x.len() == 3 * self.ns && v.len() == 3 * self.ns && f.len() == 3 * self.ns);
+            for ((p, &v0), &w) in self.prisms.iter().zip(&self.prism_rest_volume).zip(&self.prism_pair_k) {
+                // SAFETY: every prism corner is a node id < 3·ns, checked when the model was built
+                // (`Model::new`), and x, v, f all have 3·ns entries.
+                let pts = p.map(|k| unsafe { *x.get_unchecked(k as usize) });
+                let (vol, g) = prism_volume_and_gradient(&pts);
+                let s_ = -kv * (vol - v0) / v0;
+                // the implicit matrix's share for this prism: −h K̃ v with K̃ its complete-graph Laplacian
+                let mut vsum = DVec3::ZERO;
+                for &n in p {
+                    if (n as usize) < nm {
+                        vsum += unsafe { *v.get_unchecked(n as usize) };
+                    }
+                }
+                let hw = h * w;
+                for c in 0..6 {
+                    let n = p[c] as usize;
+                    if n < nm {
+                        unsafe {
+                            *f.get_unchecked_mut(n) += g[c] * s_ - (*v.get_unchecked(n) * 6.0 - vsum) * hw;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// One substep; returns false when a non-finite value appeared.
     fn substep(&self, ws: &mut Workspace, s: &mut State, theta: f64, theta_dot: f64, shift: DVec3, shift_dot: DVec3) -> bool {
         let ns = self.ns;
@@ -303,65 +383,35 @@ impl Model {
         for c in 0..s.command.len() {
             self.filter.step(s.command[c], &mut s.filt_y[c], &mut s.act[c]);
         }
-        // 3. forces
-        let f = &mut ws.f;
-        f[..nm].iter_mut().for_each(|e| *e = DVec3::ZERO);
-        let sp = &self.springs;
-        let (r, beta, eps_c) = (self.damping, self.dermal_beta, self.dermal_eps_c);
-        let ms = self.mobile_springs;
-        debug_assert!(x.len() == 3 * ns && v.len() == 3 * ns && f.len() == 3 * ns);
-        // SAFETY (all unchecked accesses below): every spring end is a node id < 3·ns, checked when
-        // the model was built (`Model::build`), and x, v, f all have 3·ns entries.
-        let springs = sp.i.iter().zip(&sp.j).zip(&sp.rest).zip(&sp.k).zip(&sp.law).zip(&self.k_implicit);
-        for (q, (((((&i, &j), &l0), &k), &lw), &ki)) in springs.enumerate() {
-            let (i, j) = (i as usize, j as usize);
-            unsafe {
-                let xi = *x.get_unchecked(i);
-                let xj = *x.get_unchecked(j);
-                let vi = *v.get_unchecked(i);
-                let vj = *v.get_unchecked(j);
-                let d = xj - xi;
-                let l = d.length();
-                let t = spring_tension(lw, k, l0, l, beta, eps_c);
-                if q < ms {
-                    let fi = d * (t / l) + (vj - vi) * (r + h * ki);
-                    *f.get_unchecked_mut(i) += fi;
-                    *f.get_unchecked_mut(j) -= fi;
-                } else {
-                    *f.get_unchecked_mut(i) += d * (t / l) + (vj - vi) * r - vi * (h * ki);
+        // 3. forces, in two parts that run at once natively (`join2`): the first `spring_split` springs
+        // into `f_a`; the other springs, the prisms, the fascia's restoration and the muscles into `f`;
+        // then f += f_a. The split is fixed by the model, not by the threads there are, so the sum (and
+        // every result) is the same bit for bit on one core, on two, and in the wasm module.
+        let (xs, vs): (&[DVec3], &[DVec3]) = (x, v);
+        let split = self.spring_split;
+        let (f, f_a, fv) = (&mut ws.f, &mut ws.f_a, &mut ws.fv);
+        join2(
+            || {
+                f_a[..nm].iter_mut().for_each(|e| *e = DVec3::ZERO);
+                self.spring_forces(0..split, xs, vs, f_a, h);
+            },
+            || {
+                f[..nm].iter_mut().for_each(|e| *e = DVec3::ZERO);
+                self.spring_forces(split..self.springs.i.len(), xs, vs, f, h);
+                self.prism_forces(xs, vs, f, h);
+                // nodal restoration of fascia nodes toward their rest place in the (jaw-rotated) skull frame
+                for vert in 0..ns {
+                    let k = ns + vert;
+                    let w = self.jaw.weight[vert];
+                    let target = if w > 0.0 { self.jaw.point + rot[vert] * (self.rest[k] - self.jaw.point) + shift * w } else { self.rest[k] };
+                    f[k] += (target - xs[k]) * self.restoration_k[vert];
                 }
-            }
+                add_muscle_forces(self, f, xs, vs, &s.act, rot, &mut fv.dirs);
+            },
+        );
+        for k in 0..nm {
+            f[k] += f_a[k];
         }
-        let kv = self.volume_modulus;
-        if kv > 0.0 {
-            for ((p, &v0), &w) in self.prisms.iter().zip(&self.prism_rest_volume).zip(&self.prism_pair_k) {
-                let pts = p.map(|k| x[k as usize]);
-                let (vol, g) = prism_volume_and_gradient(&pts);
-                let s_ = -kv * (vol - v0) / v0;
-                // the implicit matrix's share for this prism: −h K̃ v with K̃ its complete-graph Laplacian
-                let mut vsum = DVec3::ZERO;
-                for &n in p {
-                    if (n as usize) < nm {
-                        vsum += v[n as usize];
-                    }
-                }
-                let hw = h * w;
-                for c in 0..6 {
-                    let n = p[c] as usize;
-                    if n < nm {
-                        f[n] += g[c] * s_ - (v[n] * 6.0 - vsum) * hw;
-                    }
-                }
-            }
-        }
-        // nodal restoration of fascia nodes toward their rest place in the (jaw-rotated) skull frame
-        for vert in 0..ns {
-            let k = ns + vert;
-            let w = self.jaw.weight[vert];
-            let target = if w > 0.0 { self.jaw.point + rot[vert] * (self.rest[k] - self.jaw.point) + shift * w } else { self.rest[k] };
-            f[k] += (target - x[k]) * self.restoration_k[vert];
-        }
-        add_muscle_forces(self, f, x, v, &s.act, rot, &mut ws.fv.dirs);
         // 4. implicit solve
         for k in 0..nm {
             f[k] = (f[k] - v[k] * (h * self.diag_stiffness[k])) * h;

@@ -64,6 +64,24 @@ fn two_runs_are_bit_identical() {
     }
 }
 
+/// The force pass runs in two parts at once natively (`integrator.rs`); on one thread (what the wasm
+/// module does) and on two the results must agree bit for bit, or a link made in the browser would not
+/// replay in the CLI. The whole face (all 20 controls, the eyes) and the paper's set.
+#[test]
+fn one_thread_and_two_give_bit_identical_runs() {
+    for cfg in [ModelConfig::default(), ModelConfig::with_muscles(facedyn_core::MuscleSet::Paper)] {
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| random_run(&cfg, 60, 11).0)
+        };
+        let (a, b) = (run(1), run(2));
+        assert!(a.state.x.iter().zip(&a.model.rest).any(|(p, q)| p.distance(*q) > 1e-4), "the drive moved the face");
+        for (k, (p, q)) in a.state.x.iter().zip(&b.state.x).enumerate() {
+            assert_eq!(p.to_array().map(f64::to_bits), q.to_array().map(f64::to_bits), "node {k}: {p} on one thread, {q} on two");
+        }
+    }
+}
+
 #[test]
 fn snapshot_restore_replays_exactly() {
     let mut f = Face::default_face().unwrap();

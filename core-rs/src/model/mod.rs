@@ -30,6 +30,12 @@ use crate::mesh::SurfaceMesh;
 use glam::{DMat3, DVec3};
 use serde::Serialize;
 
+/// The share of the springs in the first part of the force pass ([`Model::spring_split`]); the second
+/// part carries the other springs, the prisms, the fascia's restoration and the muscles. Chosen on the
+/// default face (2026-12-16, `facedyn bench-forward` on 2 cores: 0.6 → 2.54, 0.8 → 2.34, 0.9 → 2.11–2.77
+/// ms per frame, the machine's noise as wide as the differences; one core 3.6).
+const SPRING_SPLIT: f64 = 0.9;
+
 mod build;
 
 /// Spring law ids stored per spring.
@@ -240,6 +246,10 @@ pub struct Model {
     pub(crate) k_implicit: Vec<f64>,
     /// Springs `0..mobile_springs` join two mobile nodes; the rest join a fascia node (`i`) to a skull node (`j`).
     pub mobile_springs: usize,
+    /// The force pass runs in two parts at once natively: springs `0..spring_split`, and the other
+    /// springs with the prisms, the fascia's restoration and the muscles (`integrator.rs`). A fixed
+    /// share of the springs ([`SPRING_SPLIT`]), so that results do not depend on the threads there are.
+    pub(crate) spring_split: usize,
     /// Node mass (kg), link damping (kg/s), volume modulus (Pa).
     pub(crate) mass: f64,
     pub(crate) damping: f64,
@@ -356,6 +366,7 @@ impl Model {
         };
         let (springs, mobile_springs) = build::springs(&surface, &rest, t, &lid, &binding, cfg.eyes.as_ref())?;
         let (prisms, prism_rest_volume) = build::prisms(&surface, &rest).map_err(|e| if cfg.adapt.is_some() { crate::error::CoreError::config("adapt", format!("the warp to the talker folds the tissue ({e}): give more landmarks or raise adapt.smoothing_m")) } else { e })?;
+        let spring_split = (springs.i.len() as f64 * SPRING_SPLIT) as usize;
         let ns = surface.len();
         // under the eyelids the globe, not the bone, is what the tissue may not enter
         let clearance: Vec<f64> = (0..ns).map(|v| if lid[v] { f64::NEG_INFINITY } else { depth[v] * (1.0 - t.dermal_fraction) * t.skull_clearance_fraction }).collect();
@@ -368,6 +379,12 @@ impl Model {
             Some(e) => build::eyes(&base, &surface, &rest, &normals, e)?,
             None => Vec::new(),
         };
+        // the force pass reads node ids without bounds checks (`integrator.rs`): every spring end and
+        // prism corner must be a node of the three layers
+        let bad_id = springs.i.iter().chain(&springs.j).chain(prisms.iter().flatten()).find(|&&n| n as usize >= 3 * ns);
+        if let Some(n) = bad_id {
+            return Err(crate::error::CoreError::config("mesh", format!("node id {n} in a spring or prism is beyond the {} nodes of the three layers", 3 * ns)));
+        }
         let m = build::matrix(cfg, &surface, &springs, &prisms, &prism_rest_volume, &rest, &restoration_k, dt)?;
         Ok(Model {
             config: cfg.clone(),
@@ -376,6 +393,7 @@ impl Model {
             rest,
             springs,
             mobile_springs,
+            spring_split,
             prisms,
             prism_rest_volume,
             muscles,
