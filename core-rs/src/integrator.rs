@@ -122,17 +122,21 @@ struct ForceVelocityScratch {
     corr: Vec<DVec3>,
 }
 
-/// Runs `a` and `b`, at once on rayon's pool natively and one after the other in the wasm module (no
-/// threads there). They write disjoint buffers, so the result does not depend on which way they ran.
+/// Runs `a` and `b`: at once when called on a rayon worker thread (the CLI runs its commands on one; a
+/// batch's files run on them), else one after the other — on a thread of its own (a segment of
+/// `Study::invert_segments`, a test, a library caller outside a pool) and in the wasm module, which has
+/// no threads. rayon::join called from outside a pool would hand both halves to the pool's workers and
+/// block the caller on every substep; a segment already has a core of its own. They write disjoint
+/// buffers, so the result does not depend on which way they ran.
 #[inline]
 fn join2(a: impl FnOnce() + Send, b: impl FnOnce() + Send) {
     #[cfg(not(target_arch = "wasm32"))]
-    rayon::join(a, b);
-    #[cfg(target_arch = "wasm32")]
-    {
-        a();
-        b();
+    if rayon::current_thread_index().is_some() {
+        rayon::join(a, b);
+        return;
     }
+    a();
+    b();
 }
 
 /// Solves S z = b in place for a symmetric positive definite `k`×`k` S (its lower triangle, row-major,

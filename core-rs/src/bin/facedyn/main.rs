@@ -175,7 +175,13 @@ fn main() -> ExitCode {
             return ExitCode::from(code);
         }
     };
-    match run(cli) {
+    // every command runs on a worker of rayon's pool (one thread per core), so that a single
+    // simulation's force pass splits over two cores (`integrator.rs`); a batch builds its own pool
+    let result = match rayon::ThreadPoolBuilder::new().build() {
+        Ok(pool) => pool.install(|| run(cli)),
+        Err(_) => run(cli),
+    };
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("facedyn: {e}");
