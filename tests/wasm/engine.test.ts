@@ -43,6 +43,15 @@ describe('Engine', () => {
     expect(() => Engine.configJsonFor('nose')).toThrow(/not a muscle set/);
   });
 
+  it('gives the inversion defaults for a recording, which the page’s form takes', () => {
+    const o = JSON.parse(Engine.recordingInversionOptionsJson());
+    expect([o.solver, o.constraint]).toEqual(['gauss-newton', 'bounds']);
+    // the effort and change terms a recording gets (README, "Regularisation"); the demo sets both to 0
+    expect(o.w_size).toBeGreaterThan(0);
+    expect(o.w_change).toBeGreaterThan(0);
+    expect(Object.keys(o)).toContain('min_predicted_decrease');
+  });
+
   it('moves the face under a command and comes back to rest', () => {
     const e = new Engine(PAPER);
     const rest = new Float32Array(468 * 3);

@@ -25,6 +25,7 @@ function onReady(e: Extract<Event, { type: 'ready' }>) {
   const first = S.info === null;
   const info = (S.info = e.info);
   S.mirror = e.mirror;
+  S.recordingDefaults = e.recordingDefaults;
   S.regions = e.regions;
   // a link's talker face (or none): the default-face switch follows what this engine has
   S.engineFace = e.faceKey ? (JSON.parse(e.faceKey) as Face) : null;

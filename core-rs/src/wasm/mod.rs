@@ -154,6 +154,13 @@ impl Engine {
         to_json(&ModelConfig::with_muscles(set))
     }
 
+    /// The inversion's options for a recording (`InversionOptions::default()`: Gauss-Newton in the box,
+    /// `w_size` and `w_change` chosen by held-out error on the four AnimFace takes), as JSON: what the
+    /// page's form takes for a recording, so that the page never keeps its own copy of the numbers.
+    pub fn recordingInversionOptionsJson() -> Result<String, JsError> {
+        to_json(&InversionOptions::default())
+    }
+
     /// Model counts and settings as JSON (see `ModelInfo`).
     pub fn infoJson(&self) -> String {
         serde_json::to_string(&self.study.model().info()).unwrap_or_default()

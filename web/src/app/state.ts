@@ -84,6 +84,8 @@ export const S = {
   info: null as ModelInfo | null,
   /** Each epidermal node's mirror partner (from the worker's ready event). */
   mirror: null as Uint32Array | null,
+  /** The core's inversion defaults for a recording (its ready event); the demo sets 0 for both. */
+  recordingDefaults: null as { w_size: number; w_change: number } | null,
   /** The talker's face the engine was built with (a stimulus link's), from its ready event. */
   engineFace: null as Face | null,
   /** The talker's face the playback can run on: the preparation's adapted face (none when it did not

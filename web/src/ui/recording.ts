@@ -124,9 +124,9 @@ export function onImported(summaryJson: string, name: string, restore: Record<st
   fill('held');
   // a recording: the regularisation chosen by held-out error (the demo sets 0; a restored session
   // keeps its own)
-  if (!restore) {
-    ($('w-size') as HTMLInputElement).value = '0.000001';
-    ($('w-change') as HTMLInputElement).value = '0.0000001';
+  if (!restore && S.recordingDefaults) {
+    ($('w-size') as HTMLInputElement).value = String(S.recordingDefaults.w_size);
+    ($('w-change') as HTMLInputElement).value = String(S.recordingDefaults.w_change);
   }
   ($('first') as HTMLInputElement).value = '0';
   ($('last') as HTMLInputElement).value = String(s.frames - 1);

@@ -303,6 +303,12 @@ function restPositions(): Float32Array {
   return out;
 }
 
+/** The core's inversion defaults for a recording: the page's form takes them from here. */
+function recordingDefaults(): { w_size: number; w_change: number } {
+  const o = JSON.parse(Engine.recordingInversionOptionsJson()) as { w_size: number; w_change: number };
+  return { w_size: o.w_size, w_change: o.w_change };
+}
+
 /** (Re)builds the engine on a muscle set and announces it ('ready'): everything of the previous engine
  * (recording, inversion, playback) is dropped with it. */
 /** `faceKey` of the talker's face the engine was built with ('' = the default face alone). */
@@ -339,6 +345,7 @@ function build(muscles: MuscleSet, face: Face | null) {
     jawHinge: new Float64Array(engine.jawHinge()),
     rest: restPositions(),
     faceKey: builtFace,
+    recordingDefaults: recordingDefaults(),
   });
   if (timer) clearInterval(timer);
   timer = setInterval(tick, 1000 / info.frame_rate_hz);

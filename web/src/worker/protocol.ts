@@ -196,7 +196,7 @@ type DistributiveOmit<T, K extends PropertyKey> = T extends unknown ? Omit<T, K>
 export type Msg = DistributiveOmit<Request, 'v'>;
 
 export type Event =
-  | { type: 'ready'; info: ModelInfo; triangles: Uint32Array; segmentOwners: Uint32Array; /** each epidermal node's mirror partner */ mirror: Uint32Array; /** point-light regions' nodes */ regions: Record<Region, Uint32Array>; /** 7 per eyeball (see above) */ eyes: Float64Array; /** the jaw hinge: a point, the unit axis, then the unit protrusion direction (m) */ jawHinge: Float64Array; /** the epidermis at rest (as `positions`) */ rest: Float32Array; /** `faceKey` of the talker's face it was built with ('' none) */ faceKey: string }
+  | { type: 'ready'; info: ModelInfo; triangles: Uint32Array; segmentOwners: Uint32Array; /** each epidermal node's mirror partner */ mirror: Uint32Array; /** point-light regions' nodes */ regions: Record<Region, Uint32Array>; /** 7 per eyeball (see above) */ eyes: Float64Array; /** the jaw hinge: a point, the unit axis, then the unit protrusion direction (m) */ jawHinge: Float64Array; /** the epidermis at rest (as `positions`) */ rest: Float32Array; /** `faceKey` of the talker's face it was built with ('' none) */ faceKey: string; /** the core's inversion defaults for a recording (the demo uses 0 for both) */ recordingDefaults: { w_size: number; w_change: number } }
   | {
       type: 'frame';
       mode: 'explore' | 'invert' | 'playback';
