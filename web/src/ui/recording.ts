@@ -125,8 +125,10 @@ export function onImported(summaryJson: string, name: string, restore: Record<st
   // a recording: the regularisation chosen by held-out error (the demo sets 0; a restored session
   // keeps its own)
   if (!restore && S.recordingDefaults) {
-    ($('w-size') as HTMLInputElement).value = String(S.recordingDefaults.w_size);
-    ($('w-change') as HTMLInputElement).value = String(S.recordingDefaults.w_change);
+    // one notation for both weights (String() writes 0.000001 but 1e-7)
+    const weight = (v: number) => (v !== 0 && Math.abs(v) < 1e-3 ? v.toExponential() : String(v));
+    ($('w-size') as HTMLInputElement).value = weight(S.recordingDefaults.w_size);
+    ($('w-change') as HTMLInputElement).value = weight(S.recordingDefaults.w_change);
   }
   ($('first') as HTMLInputElement).value = '0';
   ($('last') as HTMLInputElement).value = String(s.frames - 1);
