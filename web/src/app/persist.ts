@@ -2,7 +2,7 @@
 // restored on load, an interrupted inversion resuming from its last saved frame.
 import { S } from './state';
 import { loadWork, saveWork, type Work } from './saved-work';
-import { $, body, showError, status } from '../ui/page';
+import { $, body, setWeights, showError, status } from '../ui/page';
 import { importBytes } from '../ui/recording';
 import { pairs } from '../ui/correspondences';
 
@@ -35,8 +35,7 @@ export async function restoreWork(): Promise<boolean> {
   if (w.invertOptions) {
     ($('solver') as HTMLSelectElement).value = w.invertOptions.solver;
     ($('constraint') as HTMLSelectElement).value = w.invertOptions.constraint;
-    ($('w-size') as HTMLInputElement).value = String(w.invertOptions.w_size);
-    ($('w-change') as HTMLInputElement).value = String(w.invertOptions.w_change);
+    setWeights(w.invertOptions.w_size, w.invertOptions.w_change);
   }
   if (w.status !== 'prepared' && w.commands) S.pendingResume = w.commands;
   S.restoringOptions = w.prepareOptions;

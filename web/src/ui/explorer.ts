@@ -3,7 +3,7 @@ import { S } from '../app/state';
 import { demoAt } from '../demo';
 import { checkCommands, type Event, type Pair } from '../worker/protocol';
 import { dl, el } from './dom';
-import { $, clearError, nc, send, showError, status, viewer } from './page';
+import { $, clearError, nc, send, setWeights, showError, status, viewer } from './page';
 import { renderCorrespondences } from './correspondences';
 import { startInversion } from './invert';
 import { setResultsEmpty } from './results';
@@ -38,8 +38,7 @@ export function onDemo(e: Extract<Event, { type: 'demo' }>) {
   setResultsEmpty();
   ($('invert') as HTMLButtonElement).disabled = false;
   // the synthetic demo is exactly identifiable: the paper's unregularised cost
-  ($('w-size') as HTMLInputElement).value = '0';
-  ($('w-change') as HTMLInputElement).value = '0';
+  setWeights(0, 0);
   startInversion(null);
 }
 

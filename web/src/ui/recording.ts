@@ -3,7 +3,7 @@
 import { S } from '../app/state';
 import { clearWork } from '../app/saved-work';
 import { dl, el } from './dom';
-import { $, clearError, openSection, send, showError, status } from './page';
+import { $, clearError, openSection, send, setWeights, showError, status } from './page';
 import { clearAfterRecording, runPrepare } from './prepare';
 import { startDemo } from './explorer';
 import { MUSCLE_SETS, type MuscleSet } from '../worker/protocol';
@@ -124,12 +124,7 @@ export function onImported(summaryJson: string, name: string, restore: Record<st
   fill('held');
   // a recording: the regularisation chosen by held-out error (the demo sets 0; a restored session
   // keeps its own)
-  if (!restore && S.recordingDefaults) {
-    // one notation for both weights (String() writes 0.000001 but 1e-7)
-    const weight = (v: number) => (v !== 0 && Math.abs(v) < 1e-3 ? v.toExponential() : String(v));
-    ($('w-size') as HTMLInputElement).value = weight(S.recordingDefaults.w_size);
-    ($('w-change') as HTMLInputElement).value = weight(S.recordingDefaults.w_change);
-  }
+  if (!restore && S.recordingDefaults) setWeights(S.recordingDefaults.w_size, S.recordingDefaults.w_change);
   ($('first') as HTMLInputElement).value = '0';
   ($('last') as HTMLInputElement).value = String(s.frames - 1);
   ($('last') as HTMLInputElement).max = String(s.frames - 1);
