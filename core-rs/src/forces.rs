@@ -107,8 +107,9 @@ pub struct MuscleDirections {
     pub start: Vec<usize>,
     /// ∂F/∂l̇ per muscle (N·s/m); 0 when the muscle is off or its activity is negative.
     pub rate: Vec<f64>,
-    /// Whether the muscle's damping is made implicit (`integrator.implicit_muscle_damping`, a linear
-    /// muscle on the fascia alone; see `Model::implicit_muscles` in `integrator.rs`).
+    /// Whether the muscle's damping is made implicit (a muscle on the fascia alone: a linear one under
+    /// `integrator.implicit_muscle_damping`, a sphincter under `integrator.implicit_sphincter_damping`;
+    /// see `Model::implicit_muscles` in `integrator.rs`).
     pub implicit: Vec<bool>,
     /// u split into terms that each have one direction over one fixed weight vector: a linear
     /// muscle's zone (its nodes' mean direction toward the origin), a sphincter's segments (each its
@@ -139,7 +140,14 @@ impl MuscleDirections {
             term_dir: vec![DVec3::ZERO; term_start[term_start.len() - 1]],
             start,
             term_start,
-            implicit: model.muscles.iter().map(|m| model.config.integrator.implicit_muscle_damping && m.origin.is_some() && m.zones.iter().all(|z| z.nodes.iter().all(|&n| n as usize >= ns))).collect(),
+            implicit: model
+                .muscles
+                .iter()
+                .map(|m| {
+                    let i = &model.config.integrator;
+                    (if m.origin.is_some() { i.implicit_muscle_damping } else { i.implicit_sphincter_damping }) && m.zones.iter().all(|z| z.nodes.iter().all(|&n| n as usize >= ns))
+                })
+                .collect(),
         }
     }
 

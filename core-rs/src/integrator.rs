@@ -482,16 +482,17 @@ impl Model {
     /// of the active muscles' size per substep. Like the rest of the scheme this changes how a step is
     /// taken, not a steady state.
     ///
-    /// Tried and left explicit, each for what it did (2026-12-16): the sphincters (implicit too, the
-    /// orbicularis' residual motion halves, 0.40 → 0.24 and 0.53 → 0.17 m/s, but CheeksMoCap's
-    /// inversion still diverged, at frame 446), the muscles inside the skin (implicit, the palpebral
+    /// The sphincters on the fascia are implicit since model 0.4.0 (`implicit_sphincter_damping`, with
+    /// `implicit_factor` 1.5; at 0.5, 2026-12-16, their residual motion halved, 0.40 → 0.24 and
+    /// 0.53 → 0.17 m/s, but CheeksMoCap's inversion still diverged, at frame 446). Tried and left
+    /// explicit, each for what it did (2026-12-16): the muscles inside the skin (implicit, the palpebral
     /// orbicularis at full command lowers the lid 0.4 mm, not 7: the blink came from the chatter), the
     /// force-length slope beside the damping (two short muscles on the nose wing at full command blew
     /// up), a sphincter's tension across its bends (an isotropic implicit share of t/ℓ per segment made
     /// the upper lip's midline run away).
     fn implicit_muscles(&self, ws: &mut ForceVelocityScratch, y: &mut [DVec3], work: &mut [DVec3], h: f64) {
         if self.term_coupling.is_empty() {
-            return; // `integrator.implicit_muscle_damping` off
+            return; // `integrator.implicit_muscle_damping` and `implicit_sphincter_damping` off
         }
         let nm = self.n_mobile();
         let n = self.muscles.len();

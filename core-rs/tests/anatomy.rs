@@ -225,7 +225,9 @@ fn implicit_muscle_damping_brings_a_held_linear_control_to_rest() {
 #[test]
 fn the_whole_faces_lip_muscles_reach_a_real_lips_range() {
     let inverted = |f: &Face| f.model.prisms.iter().filter(|p| facedyn_core::model::prism_volume(&p.map(|n| f.state.x[n as usize])) <= 0.0).count();
-    let (mut f, mut p) = (face(), Face::new(&ModelConfig::with_muscles(MuscleSet::Paper)).unwrap());
+    // both on the whole face's integrator (`MuscleSet::implicit_factor`), so that only the insertion differs
+    let paper = ModelConfig { integrator: ModelConfig::default().integrator, ..ModelConfig::with_muscles(MuscleSet::Paper) };
+    let (mut f, mut p) = (face(), Face::new(&paper).unwrap());
     for (name, nodes, sign) in [("LLS", [40usize, 270], 1.0), ("DLI", [181, 405], -1.0)] {
         let (cf, cp) = (control(&f, name), control(&p, name));
         let d = probe(&mut f, cf);
@@ -237,4 +239,42 @@ fn the_whole_faces_lip_muscles_reach_a_real_lips_range() {
         assert!(sign * dp[nodes[0]].y < 8.0, "the paper's {name} moved like the whole face's: {:.2} mm", dp[nodes[0]].y);
         assert!(inverted(&f) <= inverted(&p), "{name}: {} prisms inverted in the skin, {} on the fascia", inverted(&f), inverted(&p));
     }
+}
+
+/// Issue #10 item 4, the rest of a real face's range (model 0.4.0: LAO and ZYG at 3.5× the paper's
+/// forces, OOS 1.75×, OOI 3×, on `implicit_factor` 1.5 with the sphincters' damping implicit): full
+/// LAO+ZYG moves the mouth corners (61 / 291) ≥ 10 mm, up and out together; one orbicularis protrudes
+/// the lips (0 / 40 / 17 / 181) ≥ 6 mm and one draws the corners in ≥ 8 mm; both sides alike. Measured
+/// 2026-12-18: 11.1 mm (9.2 up, 3.7 out), 6.6 (OOS) and 8.0 (OOI), 8.2 (OOI). With the paper's set's
+/// forces: 4.9, 4.4 and 6.9 mm.
+#[test]
+fn the_whole_face_reaches_a_real_smile_pucker_and_narrowing() {
+    let mut f = face();
+    let (cr, cl) = (61usize, 291usize);
+    let c = control(&f, "LAO+ZYG");
+    let d = probe(&mut f, c);
+    let (r, l) = (d[cr].length(), d[cl].length());
+    assert!(r >= 10.0 && (r - l).abs() <= 0.1 * r, "smile: corners {r:.2} / {l:.2} mm");
+    assert!(d[cr].y > 0.5 * r && d[cr].x < -2.0 && d[cl].x > 2.0, "smile: the corners go up and out, {:?} {:?}", d[cr], d[cl]);
+    let (mut protrusion, mut narrowing) = (0.0f64, 0.0f64);
+    for name in ["OOS", "OOI"] {
+        let c = control(&f, name);
+        let d = probe(&mut f, c);
+        protrusion = [0usize, 40, 270, 17, 181, 405].iter().map(|&v| d[v].z).fold(protrusion, f64::max);
+        // the right corner moves toward +x (the midline), the left toward −x
+        assert!((d[cr].x + d[cl].x).abs() <= 0.1 * d[cr].x.abs().max(1.0), "{name}: corners {:.2} / {:.2} mm", d[cr].x, -d[cl].x);
+        narrowing = narrowing.max(d[cr].x.min(-d[cl].x));
+    }
+    assert!(protrusion >= 6.0, "the lips protrude {protrusion:.2} mm");
+    assert!(narrowing >= 8.0, "the corners are drawn in {narrowing:.2} mm");
+}
+
+/// The paper's set keeps model 0.3.0's integrator (Experiment 1 keeps its figures); the whole face
+/// has the one its forces need.
+#[test]
+fn each_muscle_set_carries_the_integrator_its_forces_need() {
+    let (face, paper) = (ModelConfig::default(), ModelConfig::with_muscles(MuscleSet::Paper));
+    assert_eq!((face.integrator.implicit_factor, face.integrator.implicit_sphincter_damping), (1.5, true));
+    assert_eq!((paper.integrator.implicit_factor, paper.integrator.implicit_sphincter_damping), (0.5, false));
+    assert_eq!(ModelConfig::with_muscles(MuscleSet::Face), face);
 }

@@ -247,14 +247,14 @@ fn impossible_settings_are_refused_with_the_field_named() {
 }
 
 /// The moving region of a model that does not survive every control at full command at once (the
-/// orbicularis oris at 6 N blows up within 0.4 s): the union of each control alone, so the brows, the
-/// lips and the cheeks stay tracked — not the mandible alone.
+/// whole face's forces with the integrator of model 0.3.0 — `implicit_factor` 0.5, the sphincters'
+/// damping explicit — blow up within 0.4 s): the union of each control alone, so the brows, the lips
+/// and the cheeks stay tracked — not the mandible alone.
 #[test]
 fn the_moving_region_of_a_model_that_blows_up_under_every_control_at_once() {
     let mut cfg = facedyn_core::ModelConfig::default();
-    for m in cfg.muscles.iter_mut().filter(|m| m.name == "OOS" || m.name == "OOI") {
-        m.f_max_n = 6.0;
-    }
+    cfg.integrator.implicit_factor = 0.5;
+    cfg.integrator.implicit_sphincter_damping = false;
     let model = facedyn_core::model::Model::new(&cfg).unwrap();
     let (mut ws, mut s) = (model.workspace(), model.rest_state());
     let full = vec![1.0; model.nc()];

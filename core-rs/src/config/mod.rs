@@ -85,11 +85,15 @@ impl ModelConfig {
         c.set_muscles(set);
         c
     }
-    /// Replaces the controls and muscles by the set's, and the eyes by the set's (none for the paper's).
+    /// Replaces the controls and muscles by the set's, the eyes by the set's (none for the paper's) and
+    /// the integrator's implicit share and sphincter damping by those its forces need
+    /// ([`MuscleSet::implicit_factor`], [`MuscleSet::implicit_sphincter_damping`]).
     pub fn set_muscles(&mut self, set: MuscleSet) {
         self.controls = set.controls();
         self.muscles = set.muscles();
         self.eyes = set.has_eyes().then(EyeConfig::default);
+        self.integrator.implicit_factor = set.implicit_factor();
+        self.integrator.implicit_sphincter_damping = set.implicit_sphincter_damping();
     }
     /// The muscle set this config's controls, muscles and eyes are, if they are exactly one of the sets
     /// (a hand-made config is `None`).
@@ -328,9 +332,13 @@ pub struct IntegratorConfig {
     /// Data frame rate, Hz (one command vector and one jaw angle per frame). Default 60 [S:PM]. Bounds: 1 … 2000.
     pub frame_rate_hz: f64,
     /// Share of each element's stiffness put in the implicit matrix (K̃ = factor × K at rest; for the
-    /// biphasic springs, factor × β). 0.5 is the average-acceleration limit: the step is then second
-    /// order and undamped by the scheme, and a linear mode stays stable as long as its true stiffness
-    /// is below 1/factor times K̃'s; more adds numerical damping. Default 0.5. Bounds: 0.5 … 2.
+    /// biphasic springs, factor × β). A mode stays stable as long as its true stiffness is at most
+    /// 2 × K̃ = 2 × factor × its stiffness at rest; more adds numerical damping (a lag). Default 1.5 for
+    /// the whole face, 0.5 for the paper's set ([`MuscleSet::implicit_factor`]; 0.5 for both up to
+    /// model 0.3.0): the tissue stiffens under large contractions (the logarithmic compression law's
+    /// k l⁰/l, the muscles' force-length slope), and with the whole face's forces calibrated to a real
+    /// range of motion (`face_muscles`) every control held at full command blew up at 0.5 (`facedyn
+    /// anatomy`, frame 16) and CheeksMoCap's inversion diverged at 1.0 (frame 1198). Bounds: 0.5 … 2.
     pub implicit_factor: f64,
     /// Substeps per frame. Default 6 (Δt = 2.78 ms at 60 Hz), chosen by the accuracy and cost study in
     /// `integrator.rs` (every count is stable; more is more accurate and slower). Bounds: 1 … 2000.
@@ -346,13 +354,26 @@ pub struct IntegratorConfig {
     /// takes (measured 2026-12-16, `facedyn invert TAKE --held-out …`): RMS median
     /// 1.48 / 2.94 / 1.58 / 2.10 mm on against 1.43 / 2.90 / 1.75 / 1.89 off (Jaw / Cheeks / Eyebrows /
     /// Nose), held-out ρ 0.873 / 0.899 / 0.794 / 0.906 against 0.869 / 0.896 / 0.779 / 0.904, at
-    /// 0.74–0.86 of the frames per second: off by default until it pays. Default false.
+    /// 0.74–0.86 of the frames per second: off by default until it pays. On model 0.4.0 (the whole
+    /// face's forces for a real range of motion, 2026-12-18) it was tried again beside the
+    /// sphincters': the brows then rose 7.7 mm in 0.5 s instead of 10 at the same force and the
+    /// inversion ran at 130–140 frames/s instead of 180–210. Default false.
     pub implicit_muscle_damping: bool,
+    /// Treat the sphincters' force-velocity damping implicitly (those on the fascia: the lips'
+    /// orbicularis and the orbital orbicularis oculi; the eyelids' stay explicit), by the same step as
+    /// `implicit_muscle_damping`. Explicit, a sphincter's damping chatters like a linear muscle's, and
+    /// at the whole face's forces for a real range of motion the chatter broke the face's mirror
+    /// symmetry: OOS at full command moved the upper lip's midline 0.3–0.9 mm sideways, to a side
+    /// set by rounding. Implicit, every control moves the face symmetrically. Default true for the
+    /// whole face, false for the paper's set ([`MuscleSet::implicit_sphincter_damping`]; false for
+    /// both up to model 0.3.0, when the orbicularis implicit still let CheeksMoCap's inversion diverge
+    /// at frame 446 with `implicit_factor` 0.5).
+    pub implicit_sphincter_damping: bool,
 }
 
 impl Default for IntegratorConfig {
     fn default() -> Self {
-        IntegratorConfig { frame_rate_hz: 60.0, implicit_factor: 0.5, substeps_per_frame: 6, implicit_muscle_damping: false }
+        IntegratorConfig { frame_rate_hz: 60.0, implicit_factor: 1.5, substeps_per_frame: 6, implicit_muscle_damping: false, implicit_sphincter_damping: true }
     }
 }
 

@@ -65,6 +65,22 @@ impl MuscleSet {
     pub fn has_eyes(self) -> bool {
         self != MuscleSet::Paper
     }
+    /// The `integrator.implicit_factor` its forces need: 1.5 for the whole face (its forces, calibrated
+    /// to a real range of motion, blow up at 0.5; see `IntegratorConfig::implicit_factor`), 0.5 for the
+    /// paper's set as up to model 0.3.0: its forces never needed more, and at 1.5 its inversions lose
+    /// what the extra numerical damping hides (the warped synthetic talker of `tests/adapt.rs`: RMS
+    /// median 0.054 → 0.18 mm; the step-halving difference 0.068 → 0.114 mm RMS; measured
+    /// 2026-12-18), so Experiment 1 keeps its figures.
+    pub fn implicit_factor(self) -> f64 {
+        if self == MuscleSet::Paper { 0.5 } else { 1.5 }
+    }
+    /// Whether its sphincters' force-velocity damping is implicit
+    /// (`integrator.implicit_sphincter_damping`): the whole face's yes (explicit, the lips' orbicularis
+    /// chatter and break the mirror symmetry at its forces), the paper's set no, as up to model 0.3.0
+    /// (Experiment 1 keeps its figures).
+    pub fn implicit_sphincter_damping(self) -> bool {
+        self != MuscleSet::Paper
+    }
 }
 
 /// A side of the face (the talker's).
@@ -190,7 +206,22 @@ pub fn face_muscles() -> Vec<MuscleDef> {
     // end in the dermis); on the fascia alone LLS raised the upper lip 4.6 mm and DLI lowered the lower
     // lip 5.4 mm at full command (12.7 and 11.9 mm in the skin; real lips move 8–20 mm). The paper's set
     // (`default_muscles`, `--muscles paper`) keeps its insertions, so Experiment 1 is unchanged.
-    let mut m: Vec<MuscleDef> = default_muscles().into_iter().map(|d| MuscleDef { in_skin: d.kind == MuscleKind::Linear, ..d }).collect();
+    //
+    // Their forces are calibrated to a real face's range of motion (issue #10, item 4). No published
+    // F_max was found for these muscles (MODEL.md, "F_max per facial muscle [E]": calibrate so that
+    // M = 1 reaches what faces do). With the paper's set's forces, LAO+ZYG at full command moved the
+    // corners 4.9 mm (real smiles 10–20 mm; CheeksMoCap's corners 16–20 mm), the orbicularis
+    // protruded the lips 4.4 mm and drew the corners in 6.9 mm (targets 6 and 8) — and with the
+    // orbicularis' damping implicit (chatter-free, `integrator.implicit_sphincter_damping`) less still.
+    // So LAO and ZYG pull 3.5× the paper's (5.25 and 14 N), OOS 1.75× (7 N), OOI 3× (12 N): smile
+    // 11.1 mm, lips protruded 6.6 (OOS) and 8.0 (OOI), corners in 8.2 (`facedyn anatomy`, 2026-12-18).
+    let force = |name: &str| match name {
+        "LAO" | "ZYG" => 3.5,
+        "OOS" => 1.75,
+        "OOI" => 3.0,
+        _ => 1.0,
+    };
+    let mut m: Vec<MuscleDef> = default_muscles().into_iter().map(|d| MuscleDef { in_skin: d.kind == MuscleKind::Linear, f_max_n: d.f_max_n * force(&d.name), ..d }).collect();
     m.extend([
         // frontalis, medial belly: galea aponeurotica high on the forehead -> skin of the inner brow
         lin("FROmed", "FROmed", 109, 107, 6.0, 10.0),

@@ -426,7 +426,7 @@ impl Model {
     /// Computes [`Model::term_coupling`] (one solve per term of a muscle whose damping is implicit; the
     /// other terms' rows and columns stay zero, never read) when the muscles' damping is implicit.
     fn with_muscle_coupling(mut self) -> Self {
-        if !self.config.integrator.implicit_muscle_damping {
+        if !(self.config.integrator.implicit_muscle_damping || self.config.integrator.implicit_sphincter_damping) {
             return self;
         }
         let nm = self.n_mobile();
