@@ -479,7 +479,9 @@ impl Model {
     /// every control held at full command chattered at the Nyquist rate (0.13–0.94 m/s at its
     /// insertion after 0.5 s, measured 2026-12-16) where the linear muscles now come to rest
     /// (≤ 0.003 m/s, LAO+ZYG's fascia still creeping at 0.16 m/s). One more sparse solve and a system
-    /// of the active muscles' size per substep. Like the rest of the scheme this changes how a step is
+    /// of the active muscles' size per substep — or, when only sphincters are active and implicit (the
+    /// whole face's default), their terms' precomputed responses A⁻¹ wₜ scaled and summed instead of
+    /// the solve (`Model::term_response`; the NoseMoCap inversion 6 % faster, 2026-12-18). Like the rest of the scheme this changes how a step is
     /// taken, not a steady state.
     ///
     /// The sphincters on the fascia are implicit since model 0.4.0 (`implicit_sphincter_damping`, with
@@ -527,6 +529,19 @@ impl Model {
         if !cholesky_solve(s, k, &mut ws.rhs[..k]) {
             return;
         }
+        if !self.term_response.is_empty() && ws.active.iter().all(|&m| self.muscles[m].origin.is_none()) {
+            // only sphincters: A⁻¹ U z from their terms' precomputed responses (`Model::term_response`)
+            for (r, &m) in ws.active.iter().enumerate() {
+                for p in ts[m]..ts[m + 1] {
+                    let c = ws.dirs.term_dir[p] * ws.rhs[r];
+                    let row = &self.term_response[self.term_row[p] as usize * nm..][..nm];
+                    for (f, &a) in y.iter_mut().zip(row) {
+                        *f -= c * a;
+                    }
+                }
+            }
+            return;
+        }
         ws.corr.iter_mut().for_each(|e| *e = DVec3::ZERO);
         for (r, &m) in ws.active.iter().enumerate() {
             for &(q, d, w) in ws.dirs.of(m) {
@@ -566,5 +581,36 @@ impl Model {
             e += 0.5 * self.restoration_k[vert] * (s.x[k] - target).length_squared();
         }
         e
+    }
+}
+
+#[cfg(test)]
+mod sphincter_response_tests {
+    use crate::config::ModelConfig;
+    use crate::model::Model;
+
+    /// The sphincters' correction from their precomputed responses (`Model::term_response`) is the
+    /// second sparse solve's, up to rounding: the lips' orbicularis held at full command for 10 frames.
+    #[test]
+    fn the_precomputed_sphincter_responses_give_the_second_solves_step() {
+        let fast = Model::new(&ModelConfig::default()).unwrap();
+        assert!(!fast.term_response.is_empty());
+        let mut slow = fast.clone();
+        slow.term_response.clear();
+        let mut u = vec![0.0; fast.nc()];
+        for name in ["OOS", "OOI"] {
+            u[fast.control_names().iter().position(|n| n == name).unwrap()] = 1.0;
+        }
+        let run = |m: &Model| {
+            let (mut ws, mut s) = (m.workspace(), m.rest_state());
+            for _ in 0..10 {
+                m.step_frame(&mut ws, &mut s, &u, 0.0).unwrap();
+            }
+            s.x
+        };
+        let (a, b) = (run(&fast), run(&slow));
+        let moved = a.iter().zip(&fast.rest).map(|(x, r)| (*x - *r).length()).fold(0.0, f64::max);
+        let diff = a.iter().zip(&b).map(|(x, y)| (*x - *y).length()).fold(0.0, f64::max);
+        assert!(moved > 1e-3 && diff < 1e-9 * moved.max(1.0) + 1e-10, "moved {moved} m, the two ways differ by {diff} m");
     }
 }

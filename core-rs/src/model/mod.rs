@@ -273,6 +273,13 @@ pub struct Model {
     /// Uᵀ A⁻¹ U = Σ (dᵢ·dⱼ) wᵢᵀ A⁻¹ wⱼ over the terms' present directions): what the integrator's
     /// implicit force-velocity term needs besides the factor. Empty when that term is off.
     pub(crate) term_coupling: Vec<f64>,
+    /// A⁻¹ wₜ over the mobile nodes (one scalar field per row, A being isotropic) for every term of a
+    /// sphincter whose damping is implicit, and `term_row[t]` its row (`u32::MAX` for the other terms):
+    /// a sphincter's share of U z is exactly Σₜ dₜ zₜ wₜ, so its correction A⁻¹ U z is these rows
+    /// scaled and summed — no second sparse solve when only sphincters are implicit (the default).
+    pub(crate) term_response: Vec<f64>,
+    /// See [`Model::term_response`].
+    pub(crate) term_row: Vec<u32>,
 }
 
 /// Counts and settings reported by `facedyn info --json` and `Engine.info_json()`.
@@ -419,6 +426,8 @@ impl Model {
             v_max: cfg.hill.v_max_per_s,
             factor: m.factor,
             term_coupling: Vec::new(),
+            term_response: Vec::new(),
+            term_row: Vec::new(),
         }
         .with_muscle_coupling())
     }
@@ -436,12 +445,17 @@ impl Model {
         let mut work = vec![DVec3::ZERO; self.factor.order()];
         let mut col = vec![DVec3::ZERO; nm];
         let mut c = vec![0.0; n * n];
+        let (mut response, mut row) = (Vec::new(), vec![u32::MAX; n]);
         for (j, &(mj, tj)) in owner.iter().enumerate().filter(|(_, o)| dirs.implicit[o.0]) {
             col.iter_mut().for_each(|e| *e = DVec3::ZERO);
             for (k, w) in crate::forces::term_weights(&self.muscles[mj], tj, nm) {
                 col[k].x += w;
             }
             self.factor.solve3(&mut col, &mut work);
+            if self.muscles[mj].origin.is_none() {
+                row[j] = (response.len() / nm) as u32;
+                response.extend(col.iter().map(|e| e.x));
+            }
             for (i, &(mi, ti)) in owner.iter().enumerate().filter(|(_, o)| dirs.implicit[o.0]) {
                 c[i * n + j] = crate::forces::term_weights(&self.muscles[mi], ti, nm).map(|(k, w)| w * col[k].x).sum();
             }
@@ -454,6 +468,8 @@ impl Model {
             }
         }
         self.term_coupling = c;
+        self.term_response = response;
+        self.term_row = row;
         self
     }
 
