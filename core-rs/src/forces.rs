@@ -109,7 +109,7 @@ pub struct MuscleDirections {
     pub rate: Vec<f64>,
     /// Whether the muscle's damping is made implicit (a muscle on the fascia alone: a linear one under
     /// `integrator.implicit_muscle_damping`, a sphincter under `integrator.implicit_sphincter_damping`;
-    /// see `Model::implicit_muscles` in `integrator.rs`).
+    /// see `Model::implicit_muscles` in `muscle_damping.rs`).
     pub implicit: Vec<bool>,
     /// u split into terms that each have one direction over one fixed weight vector: a linear
     /// muscle's zone (its nodes' mean direction toward the origin), a sphincter's segments (each its

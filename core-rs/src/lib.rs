@@ -34,6 +34,7 @@ pub mod io;
 pub mod mesh;
 pub mod metrics;
 pub mod model;
+mod muscle_damping;
 pub mod preprocess;
 pub mod probe;
 pub mod warp;

@@ -344,7 +344,7 @@ pub struct IntegratorConfig {
     /// `integrator.rs` (every count is stable; more is more accurate and slower). Bounds: 1 … 2000.
     pub substeps_per_frame: u32,
     /// Treat the linear muscles' force-velocity damping implicitly (one more sparse solve per substep;
-    /// `Model::implicit_muscles` in `integrator.rs`). Explicit, as by default, that damping (tens of
+    /// `Model::implicit_muscles` in `muscle_damping.rs`). Explicit, as by default, that damping (tens of
     /// kg/s at full activity on a few 0.23 g nodes) chatters at the Nyquist rate: a control held at full
     /// command leaves its insertion's fascia moving at 0.13–0.94 m/s after 0.5 s; implicit, the linear
     /// muscles come to rest (≤ 0.003 m/s; the sphincters and the muscles in the skin stay explicit —

@@ -432,47 +432,6 @@ impl Model {
         .with_muscle_coupling())
     }
 
-    /// Computes [`Model::term_coupling`] (one solve per term of a muscle whose damping is implicit; the
-    /// other terms' rows and columns stay zero, never read) when the muscles' damping is implicit.
-    fn with_muscle_coupling(mut self) -> Self {
-        if !(self.config.integrator.implicit_muscle_damping || self.config.integrator.implicit_sphincter_damping) {
-            return self;
-        }
-        let nm = self.n_mobile();
-        let dirs = crate::forces::MuscleDirections::new(&self);
-        let owner: Vec<(usize, usize)> = (0..self.muscles.len()).flat_map(|m| (0..dirs.term_start[m + 1] - dirs.term_start[m]).map(move |t| (m, t))).collect();
-        let n = owner.len();
-        let mut work = vec![DVec3::ZERO; self.factor.order()];
-        let mut col = vec![DVec3::ZERO; nm];
-        let mut c = vec![0.0; n * n];
-        let (mut response, mut row) = (Vec::new(), vec![u32::MAX; n]);
-        for (j, &(mj, tj)) in owner.iter().enumerate().filter(|(_, o)| dirs.implicit[o.0]) {
-            col.iter_mut().for_each(|e| *e = DVec3::ZERO);
-            for (k, w) in crate::forces::term_weights(&self.muscles[mj], tj, nm) {
-                col[k].x += w;
-            }
-            self.factor.solve3(&mut col, &mut work);
-            if self.muscles[mj].origin.is_none() {
-                row[j] = (response.len() / nm) as u32;
-                response.extend(col.iter().map(|e| e.x));
-            }
-            for (i, &(mi, ti)) in owner.iter().enumerate().filter(|(_, o)| dirs.implicit[o.0]) {
-                c[i * n + j] = crate::forces::term_weights(&self.muscles[mi], ti, nm).map(|(k, w)| w * col[k].x).sum();
-            }
-        }
-        for i in 0..n {
-            for j in 0..i {
-                let m = 0.5 * (c[i * n + j] + c[j * n + i]);
-                c[i * n + j] = m;
-                c[j * n + i] = m;
-            }
-        }
-        self.term_coupling = c;
-        self.term_response = response;
-        self.term_row = row;
-        self
-    }
-
     /// Number of controls (the length of a command vector).
     pub fn nc(&self) -> usize {
         self.config.controls.len()
