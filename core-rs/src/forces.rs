@@ -11,7 +11,7 @@ use glam::DVec3;
 #[inline(always)]
 pub fn spring_tension(lw: u8, k: f64, l0: f64, l: f64, beta: f64, eps_c: f64) -> f64 {
     if l < l0 {
-        k * l0 * (l / l0).ln()
+        k * l0 * libm::log(l / l0)
     } else if lw == law::LINEAR {
         k * (l - l0)
     } else {
@@ -27,7 +27,7 @@ pub fn spring_tension(lw: u8, k: f64, l0: f64, l: f64, beta: f64, eps_c: f64) ->
 /// Energy (J) stored in a spring of [`spring_tension`]'s law at length `l`.
 pub fn spring_energy(lw: u8, k: f64, l0: f64, l: f64, beta: f64, eps_c: f64) -> f64 {
     if l < l0 {
-        k * l0 * (l * (l / l0).ln() - l + l0)
+        k * l0 * (l * libm::log(l / l0) - l + l0)
     } else if lw == law::LINEAR {
         0.5 * k * (l - l0).powi(2)
     } else {

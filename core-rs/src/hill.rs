@@ -39,14 +39,14 @@ impl HillCurves {
             a_f: c.a_f,
             f_len: c.f_len,
             b: (c.f_len - 1.0) * c.a_f / (1.0 + c.a_f),
-            pe_den: c.k_pe.exp() - 1.0,
+            pe_den: libm::exp(c.k_pe) - 1.0,
         }
     }
 
     /// Active force-length f_L(l̃) and its derivative.
     pub fn active_fl(&self, l: f64) -> (f64, f64) {
         let d = l - 1.0;
-        let f = (-d * d / self.gamma).exp();
+        let f = libm::exp(-d * d / self.gamma);
         (f, -2.0 * d / self.gamma * f)
     }
 
@@ -56,7 +56,7 @@ impl HillCurves {
             return (0.0, 0.0);
         }
         let s = self.k_pe / self.eps0;
-        let e = (s * (l - 1.0)).exp();
+        let e = libm::exp(s * (l - 1.0));
         ((e - 1.0) / self.pe_den, s * e / self.pe_den)
     }
 
@@ -110,7 +110,7 @@ pub struct ActivationFilter {
 impl ActivationFilter {
     /// Filter for step `dt` (s) and time constant `tau` (s).
     pub fn new(dt: f64, tau: f64) -> Self {
-        let a = (-dt / tau).exp();
+        let a = libm::exp(-dt / tau);
         ActivationFilter { a, b: dt / tau * a }
     }
 

@@ -142,6 +142,24 @@ describe('Engine', () => {
       }
     });
     console.log(`native vs wasm after 60 random frames: max |Δ| = ${maxDiff.toExponential(3)} m (${identical ? 'bit-identical' : 'not bit-identical'})`);
-    expect(maxDiff).toBeLessThan(1e-9);
+    // bit for bit: both builds take exp, ln, sin, cos … from the same pure-Rust libm (Cargo.toml). With
+    // the platform's libm the two differed by 1.8e-16 m here, and the face is chaotic (a 1-ulp difference
+    // grows to 0.01 mm within 10 frames), so a link made by the CLI would not have replayed exactly
+    expect(identical, `max |Δ| ${maxDiff}`).toBe(true);
+  });
+
+  it('inverts Experiment 1 to the native commands, bit for bit', () => {
+    // the whole inversion (Gauss-Newton, its Jacobian and line of steps) on top of the forward: a
+    // different last bit anywhere sends the chaotic face elsewhere within frames (with the platform's
+    // libm: 4.83 against 4.89 evaluations per frame and a different RMS median)
+    const ref = fileURLToPath(new URL('../../core-rs/target/native-exp1.json', import.meta.url));
+    expect(existsSync(ref), `${ref} (made by scripts/test.sh)`).toBe(true);
+    const native = JSON.parse(readFileSync(ref, 'utf8')) as { commands: number[][]; evals_per_frame: number };
+    const wasm = JSON.parse(Engine.experiment1Json('gauss-newton', 'bounds')) as { commands: number[][]; evals_per_frame: number };
+    expect(wasm.commands.length).toBe(native.commands.length);
+    expect(wasm.commands.length).toBeGreaterThan(30);
+    const first = wasm.commands.findIndex((c, k) => c.some((v, i) => v !== native.commands[k][i]));
+    expect(first, `first frame whose commands differ: ${first}`).toBe(-1);
+    expect(wasm.evals_per_frame).toBe(native.evals_per_frame);
   });
 });

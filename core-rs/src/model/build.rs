@@ -52,7 +52,7 @@ pub(super) fn layers(surface: &SurfaceMesh, base: &SurfaceMesh, t: &TissueConfig
             let mut d = 5.0;
             for &(id, amp, sigma) in &THICKNESS_BLOBS {
                 let r = (p - lm(id)).length() * 1000.0;
-                d += amp * (-(r * r) / (2.0 * sigma * sigma)).exp();
+                d += amp * libm::exp(-(r * r) / (2.0 * sigma * sigma));
             }
             d.clamp(3.0, 20.0) * t.thickness_scale / 1000.0
         })
@@ -322,7 +322,7 @@ pub(super) fn muscles(cfg: &ModelConfig, base: &SurfaceMesh, rest: &[DVec3], ns:
         for v in 0..ns as u32 {
             let d = (rest[id(1, v) as usize] - c).length();
             if v == centre || d < radius_m {
-                let w = if radius_m > 0.0 { (std::f64::consts::FRAC_PI_2 * d / radius_m).cos() } else { 1.0 };
+                let w = if radius_m > 0.0 { libm::cos(std::f64::consts::FRAC_PI_2 * d / radius_m) } else { 1.0 };
                 nodes.push(id(1, v));
                 weights.push(w);
                 if skin {

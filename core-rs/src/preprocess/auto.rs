@@ -202,7 +202,7 @@ fn hemisphere(count: usize) -> Vec<DVec3> {
         let z = (i as f64 + 0.5) / count as f64;
         let r = (1.0 - z * z).sqrt();
         let a = g * i as f64;
-        DVec3::new(r * a.cos(), r * a.sin(), z)
+        DVec3::new(r * libm::cos(a), r * libm::sin(a), z)
     }).collect()
 }
 
@@ -257,8 +257,8 @@ pub fn face_axes(p: &[DVec3], rigid_point: Option<DVec3>) -> Option<FaceAxes> {
         suv += x * y;
         svv += y * y;
     }
-    let th = 0.5 * (2.0 * suv).atan2(suu - svv);
-    let mut up = u * th.cos() + v * th.sin();
+    let th = 0.5 * libm::atan2(2.0 * suv, suu - svv);
+    let mut up = u * libm::cos(th) + v * libm::sin(th);
     let mut fwd = n.cross(up).normalize();
     // convexity: depth falls with the distance from the midline
     let lat: Vec<f64> = p.iter().map(|a| (n.dot(*a) - d).abs()).collect();
@@ -269,7 +269,7 @@ pub fn face_axes(p: &[DVec3], rigid_point: Option<DVec3>) -> Option<FaceAxes> {
         fwd = -fwd;
     }
     let axis = if up.y.abs() >= up.z.abs() { 1 } else { 2 };
-    let up_from = if up[axis].abs() > 35f64.to_radians().cos() {
+    let up_from = if up[axis].abs() > libm::cos(35f64.to_radians()) {
         if up[axis] < 0.0 {
             up = -up;
         }
@@ -495,7 +495,7 @@ pub fn jaw_set(t: &Trajectory, rest: &[DVec3], face_r: DMat3, q: &[DVec3], sprea
     for f in sample(t.frames()) {
         let (a, b): (Vec<DVec3>, Vec<DVec3>) = v.iter().map(|&k| (pt(&t.data, m, f, k), rest[k])).filter(|(p, r)| present(*p) && present(*r)).unzip();
         let Some((r, tr)) = (if a.len() >= 3 { super::kabsch(&a, &b, &vec![1.0; a.len()]) } else { None }) else { continue };
-        let angle = ((r.x_axis.x + r.y_axis.y + r.z_axis.z - 1.0) * 0.5).clamp(-1.0, 1.0).acos();
+        let angle = libm::acos(((r.x_axis.x + r.y_axis.y + r.z_axis.z - 1.0) * 0.5).clamp(-1.0, 1.0));
         turn.push(angle);
         let moved = (a.iter().zip(&b).map(|(p, q)| p.distance_squared(*q)).sum::<f64>() / a.len() as f64).sqrt();
         if moved > 0.001 && angle > 1f64.to_radians() {

@@ -57,7 +57,9 @@ pub fn fill_gaps(t: &mut Trajectory, gaps: &mut [Gap], max_len: usize) -> usize 
         let vb = if b + 1 < n && present(pt(&t.data, m, b + 1, k)) { pt(&t.data, m, b + 1, k) - pb } else { (pb - pa) / span };
         for f in g.first..b {
             let s = (f - a) as f64 / span;
-            let (h00, h10, h01, h11) = (2.0 * s.powi(3) - 3.0 * s * s + 1.0, s.powi(3) - 2.0 * s * s + s, -2.0 * s.powi(3) + 3.0 * s * s, s.powi(3) - s * s);
+            // s³ as products (powi may be expanded differently per target)
+            let s3 = s * s * s;
+            let (h00, h10, h01, h11) = (2.0 * s3 - 3.0 * s * s + 1.0, s3 - 2.0 * s * s + s, -2.0 * s3 + 3.0 * s * s, s3 - s * s);
             let p = pa * h00 + va * span * h10 + pb * h01 + vb * span * h11;
             set(&mut t.data, m, f, k, p);
         }

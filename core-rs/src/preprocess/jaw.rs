@@ -64,7 +64,7 @@ fn angle_about_axis(axis: DVec3, pairs: &[(DVec3, DVec3)]) -> Option<f64> {
             continue;
         }
         // signed angle about the axis: positive as `Jaw::rotation` turns
-        sum += u.cross(v).dot(axis).atan2(u.dot(v));
+        sum += libm::atan2(u.cross(v).dot(axis), u.dot(v));
         cnt += 1;
     }
     (cnt > 0).then(|| sum / cnt as f64)

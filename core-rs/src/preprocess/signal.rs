@@ -14,7 +14,7 @@ pub fn filtfilt(x: &mut [f64], fs: f64, cutoff_hz: f64) {
     if x.len() < 4 {
         return;
     }
-    let wc = (std::f64::consts::PI * cutoff_hz / fs).tan();
+    let wc = libm::tan(std::f64::consts::PI * cutoff_hz / fs);
     let k1 = std::f64::consts::SQRT_2 * wc;
     let k2 = wc * wc;
     let a0 = 1.0 + k1 + k2;
