@@ -363,7 +363,7 @@ mod tests {
                 }
             }
         }
-        let mut ch = SparseCholesky::new(&a, &pos).unwrap();
+        let ch = SparseCholesky::new(&a, &pos).unwrap();
         let xs: Vec<DVec3> = (0..n).map(|i| DVec3::new((i as f64).sin(), (i as f64 * 0.3).cos(), 1.0)).collect();
         // b = A x
         let mut b: Vec<DVec3> = (0..n).map(|i| xs[i] * a.diag[i]).collect();
@@ -415,7 +415,7 @@ mod irregular_tests {
                 }
             }
         }
-        let mut ch = SparseCholesky::new(&a, &pos).unwrap();
+        let ch = SparseCholesky::new(&a, &pos).unwrap();
         let xs: Vec<DVec3> = (0..n).map(|_| DVec3::new(rnd(), rnd(), rnd())).collect();
         let mut b: Vec<DVec3> = (0..n).map(|i| xs[i] * a.diag[i]).collect();
         for &(i, j, v) in &a.off {

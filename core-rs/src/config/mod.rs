@@ -391,11 +391,27 @@ fn check(field: &str, v: f64, lo: f64, hi: f64, lo_open: bool, unit: &str) -> Re
 
 impl ModelConfig {
     /// Parses and validates a JSON config. Errors name the JSON path of the offending field.
+    ///
+    /// The integrator's `implicit_factor` and `implicit_sphincter_damping` depend on the muscles' forces
+    /// ([`MuscleSet::implicit_factor`]): when the file leaves one out and its muscles are exactly one of
+    /// the sets, that set's value is taken rather than the whole face's default, so a config of the
+    /// paper's muscles written before model 0.4.0 (without those fields) still runs the paper's
+    /// integrator instead of the whole face's.
     pub fn from_json(text: &str) -> Result<Self> {
-        let cfg: ModelConfig = crate::error::from_json_path(text).map_err(|(path, why)| {
+        let mut cfg: ModelConfig = crate::error::from_json_path(text).map_err(|(path, why)| {
             let field = if path == "." || path.is_empty() { "(root)".to_string() } else { path };
             CoreError::config(field, why)
         })?;
+        // (the text parsed above, so it is a JSON object)
+        let given = |field: &str| serde_json::from_str::<serde_json::Value>(text).ok().and_then(|v| v.get("integrator").and_then(|i| i.get(field)).cloned()).is_some();
+        if let Some(set) = cfg.muscle_set() {
+            if !given("implicit_factor") {
+                cfg.integrator.implicit_factor = set.implicit_factor();
+            }
+            if !given("implicit_sphincter_damping") {
+                cfg.integrator.implicit_sphincter_damping = set.implicit_sphincter_damping();
+            }
+        }
         cfg.validate(crate::mesh::SurfaceMesh::canonical_face().len())?;
         Ok(cfg)
     }
@@ -540,6 +556,29 @@ impl ModelConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_config_without_the_integrators_share_takes_its_muscle_sets() {
+        // the paper's muscles without `implicit_factor` / `implicit_sphincter_damping` (as written
+        // before model 0.4.0): the paper's integrator, not the whole face's default
+        let paper = ModelConfig::with_muscles(MuscleSet::Paper);
+        let mut v = serde_json::to_value(&paper).unwrap();
+        let i = v["integrator"].as_object_mut().unwrap();
+        i.remove("implicit_factor");
+        i.remove("implicit_sphincter_damping");
+        let old = ModelConfig::from_json(&v.to_string()).unwrap();
+        assert_eq!((old.integrator.implicit_factor, old.integrator.implicit_sphincter_damping), (0.5, false));
+        assert_eq!(old, paper);
+        // given, they are kept; the whole face and a hand-made set keep the default
+        v["integrator"]["implicit_factor"] = 1.0.into();
+        assert_eq!(ModelConfig::from_json(&v.to_string()).unwrap().integrator.implicit_factor, 1.0);
+        let face = ModelConfig::from_json(r#"{"version": 1, "integrator": {"frame_rate_hz": 60}}"#).unwrap();
+        assert_eq!((face.integrator.implicit_factor, face.integrator.implicit_sphincter_damping), (1.5, true));
+        let mut hand = serde_json::to_value(&paper).unwrap();
+        hand["muscles"][0]["f_max_n"] = 2.0.into();
+        hand["integrator"].as_object_mut().unwrap().remove("implicit_factor");
+        assert_eq!(ModelConfig::from_json(&hand.to_string()).unwrap().integrator.implicit_factor, 1.5);
+    }
 
     /// Every `Default N` written in a field's doc comment is the value the code sets: the docs are read
     /// from this file's source and compared with the serialised default config.
