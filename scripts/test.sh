@@ -20,7 +20,7 @@ bash scripts/setup.sh
 set +e
 step cargo bash -c 'cd core-rs && cargo test --profile ci --features wasm'
 step wasm-build bash scripts/build-wasm.sh
-step native-reference bash -c 'cd core-rs && ./target/ci/facedyn simulate --frames 60 --seed 5 --json > target/native-sim.json && ./target/ci/facedyn experiment1 --json > target/native-exp1.json && echo "native references written"'
+step native-reference bash -c 'S="${FACEDYN_SHARED:-$PWD/../shared}"; cd core-rs && ./target/ci/facedyn simulate --frames 60 --seed 5 --json > target/native-sim.json && ./target/ci/facedyn experiment1 --json > target/native-exp1.json && ./target/ci/facedyn invert "$S/data/animface/NoseMoCap.trc" --range 0:179 --held-out Mouth_UpR1,Mouth_DownR,Chin_R2 --json > target/native-nose.json && echo "native references written"'
 step vitest npx vitest run
 step typecheck bash -c 'npx tsc --noEmit -p web/tsconfig.json && npx tsc --noEmit -p web/tsconfig.worker.json'
 step e2e bash -c 'bash scripts/setup-browser.sh && npx vite build --config web/vite.config.ts && node tests/e2e/run.mjs'

@@ -162,4 +162,29 @@ describe('Engine', () => {
     expect(first, `first frame whose commands differ: ${first}`).toBe(-1);
     expect(wasm.evals_per_frame).toBe(native.evals_per_frame);
   });
+
+  it('sets up and inverts a real take to the CLI’s figures, bit for bit', () => {
+    // the page's path (import, the name-free setup, registration, targets, jaw, Gauss-Newton with the
+    // recordings' weights) against `facedyn invert` on the same 180 frames (scripts/test.sh)
+    const ref = fileURLToPath(new URL('../../core-rs/target/native-nose.json', import.meta.url));
+    expect(existsSync(ref), `${ref} (made by scripts/test.sh)`).toBe(true);
+    type Fit = { marker: string; rms_mm: number; rho: number | null };
+    const native = JSON.parse(readFileSync(ref, 'utf8')) as { frames: number; evals_per_frame: number; evaluation: { tracked: Fit[]; held_out: Fit[]; table3: { median: number } } };
+    const shared = process.env.FACEDYN_SHARED ?? fileURLToPath(new URL('../../../shared', import.meta.url));
+    const e = new Engine(Engine.defaultConfigJson());
+    e.importFile(readFileSync(`${shared}/data/animface/NoseMoCap.trc`), 'auto', 0);
+    e.prepare(JSON.stringify({ held_out: ['Mouth_UpR1', 'Mouth_DownR', 'Chin_R2'], frame_range: [0, 179] }));
+    e.startInversion(Engine.recordingInversionOptionsJson());
+    while (e.invertNextFrame() !== 'null');
+    const w = JSON.parse(e.inversionReportJson()) as { frames: number; evals: number; tracked: Fit[]; held_out: Fit[]; table3: { median: number } };
+    e.free();
+    expect(w.frames).toBe(180);
+    expect(native.frames).toBe(180);
+    expect(w.tracked.map((f) => f.marker)).toEqual(native.evaluation.tracked.map((f) => f.marker));
+    expect(w.tracked.length).toBeGreaterThan(10);
+    expect(w.tracked.map((f) => [f.rms_mm, f.rho])).toEqual(native.evaluation.tracked.map((f) => [f.rms_mm, f.rho]));
+    expect(w.held_out.map((f) => [f.rms_mm, f.rho])).toEqual(native.evaluation.held_out.map((f) => [f.rms_mm, f.rho]));
+    expect(w.table3.median).toBe(native.evaluation.table3.median);
+    expect(w.evals / w.frames).toBe(native.evals_per_frame);
+  });
 });

@@ -402,13 +402,23 @@ impl ModelConfig {
             let field = if path == "." || path.is_empty() { "(root)".to_string() } else { path };
             CoreError::config(field, why)
         })?;
-        // (the text parsed above, so it is a JSON object)
-        let given = |field: &str| serde_json::from_str::<serde_json::Value>(text).ok().and_then(|v| v.get("integrator").and_then(|i| i.get(field)).cloned()).is_some();
-        if let Some(set) = cfg.muscle_set() {
-            if !given("implicit_factor") {
+        // which of the two the file gives (a small probe, not a `serde_json::Value`: 7 KB less wasm)
+        #[derive(Deserialize, Default)]
+        #[serde(default)]
+        struct Given {
+            implicit_factor: Option<serde::de::IgnoredAny>,
+            implicit_sphincter_damping: Option<serde::de::IgnoredAny>,
+        }
+        #[derive(Deserialize)]
+        struct Probe {
+            #[serde(default)]
+            integrator: Given,
+        }
+        if let (Some(set), Ok(p)) = (cfg.muscle_set(), serde_json::from_str::<Probe>(text)) {
+            if p.integrator.implicit_factor.is_none() {
                 cfg.integrator.implicit_factor = set.implicit_factor();
             }
-            if !given("implicit_sphincter_damping") {
+            if p.integrator.implicit_sphincter_damping.is_none() {
                 cfg.integrator.implicit_sphincter_damping = set.implicit_sphincter_damping();
             }
         }
