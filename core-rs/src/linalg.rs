@@ -336,6 +336,46 @@ impl SparseCholesky {
     }
 }
 
+/// Solves S z = b in place for a symmetric positive definite `k`×`k` S (its lower triangle, row-major,
+/// overwritten by its Cholesky factor); false (b untouched in part) if S is not positive definite.
+/// Hand-written: a few dozen unknowns (the implicit muscle terms per substep, Gauss-Newton's step),
+/// no allocation, no dependency for it. The one dense solver of the crate.
+pub fn dense_cholesky_solve(s: &mut [f64], k: usize, b: &mut [f64]) -> bool {
+    for j in 0..k {
+        let mut d = s[j * k + j];
+        for p in 0..j {
+            d -= s[j * k + p] * s[j * k + p];
+        }
+        if !(d > 0.0) {
+            return false;
+        }
+        let d = d.sqrt();
+        s[j * k + j] = d;
+        for i in j + 1..k {
+            let mut v = s[i * k + j];
+            for p in 0..j {
+                v -= s[i * k + p] * s[j * k + p];
+            }
+            s[i * k + j] = v / d;
+        }
+    }
+    for i in 0..k {
+        let mut v = b[i];
+        for p in 0..i {
+            v -= b[p] * s[i * k + p];
+        }
+        b[i] = v / s[i * k + i];
+    }
+    for i in (0..k).rev() {
+        let mut v = b[i];
+        for p in i + 1..k {
+            v -= b[p] * s[p * k + i];
+        }
+        b[i] = v / s[i * k + i];
+    }
+    true
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -33,45 +33,6 @@ impl ForceVelocityScratch {
     }
 }
 
-/// Solves S z = b in place for a symmetric positive definite `k`×`k` S (its lower triangle, row-major,
-/// overwritten by its Cholesky factor); false (b untouched in part) if S is not positive definite.
-/// Hand-written: a few dozen unknowns per substep, no allocation, no dependency for it.
-fn cholesky_solve(s: &mut [f64], k: usize, b: &mut [f64]) -> bool {
-    for j in 0..k {
-        let mut d = s[j * k + j];
-        for p in 0..j {
-            d -= s[j * k + p] * s[j * k + p];
-        }
-        if !(d > 0.0) {
-            return false;
-        }
-        let d = d.sqrt();
-        s[j * k + j] = d;
-        for i in j + 1..k {
-            let mut v = s[i * k + j];
-            for p in 0..j {
-                v -= s[i * k + p] * s[j * k + p];
-            }
-            s[i * k + j] = v / d;
-        }
-    }
-    for i in 0..k {
-        let mut v = b[i];
-        for p in 0..i {
-            v -= b[p] * s[i * k + p];
-        }
-        b[i] = v / s[i * k + i];
-    }
-    for i in (0..k).rev() {
-        let mut v = b[i];
-        for p in i + 1..k {
-            v -= b[p] * s[p * k + i];
-        }
-        b[i] = v / s[i * k + i];
-    }
-    true
-}
-
 impl Model {
     /// Computes [`Model::term_coupling`] (one solve per term of a muscle whose damping is implicit; the
     /// other terms' rows and columns stay zero, never read) when some muscle's damping is implicit
@@ -175,7 +136,7 @@ impl Model {
         for (r, &mr) in ws.active.iter().enumerate() {
             s[r * k + r] += 1.0 / (h * ws.dirs.rate[mr]);
         }
-        if !cholesky_solve(s, k, &mut ws.rhs[..k]) {
+        if !crate::linalg::dense_cholesky_solve(s, k, &mut ws.rhs[..k]) {
             return;
         }
         if !self.term_response.is_empty() && ws.active.iter().all(|&m| self.muscles[m].origin.is_none()) {

@@ -75,40 +75,11 @@ pub fn finite_difference_jacobian<P: Residuals>(pb: &mut Problem<P>, x: &[f64], 
     Some(j)
 }
 
-/// Solves the small symmetric positive definite system A x = b (dense Cholesky, n ≤ a few dozen).
-/// Returns None when A is not positive definite.
+/// Solves the small symmetric positive definite system A x = b (n × n, row-major; its lower triangle
+/// is read) by [`crate::linalg::dense_cholesky_solve`] on copies. None when A is not positive definite.
 pub fn solve_spd(a: &[f64], b: &[f64], n: usize) -> Option<Vec<f64>> {
-    let mut l = vec![0.0; n * n];
-    for i in 0..n {
-        for j in 0..=i {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= l[i * n + k] * l[j * n + k];
-            }
-            if i == j {
-                if !(s > 0.0) {
-                    return None;
-                }
-                l[i * n + i] = s.sqrt();
-            } else {
-                l[i * n + j] = s / l[j * n + j];
-            }
-        }
-    }
-    let mut y = b.to_vec();
-    for i in 0..n {
-        for k in 0..i {
-            y[i] -= l[i * n + k] * y[k];
-        }
-        y[i] /= l[i * n + i];
-    }
-    for i in (0..n).rev() {
-        for k in i + 1..n {
-            y[i] -= l[k * n + i] * y[k];
-        }
-        y[i] /= l[i * n + i];
-    }
-    Some(y)
+    let (mut s, mut x) = (a[..n * n].to_vec(), b[..n].to_vec());
+    crate::linalg::dense_cholesky_solve(&mut s, n, &mut x).then_some(x)
 }
 
 /// The damped, box-aware Gauss-Newton step from `x` with residuals `r` and Jacobian `j` (m × n).
