@@ -436,4 +436,3 @@ impl Model {
         e
     }
 }
-
