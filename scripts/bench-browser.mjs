@@ -17,7 +17,9 @@ const root = fileURLToPath(new URL('..', import.meta.url));
 const json = process.argv.includes('--json');
 const li = process.argv.indexOf('--long-frames');
 const LONG = li > 0 ? Number(process.argv[li + 1]) : 36000;
-const log = (...a) => { if (!json) console.error(...a); };
+const log = (...a) => {
+  if (!json) console.error(...a);
+};
 const shared = process.env.FACEDYN_SHARED ?? `${root}../shared`;
 
 function rssOfTree(rootPid, byType = null) {
@@ -53,13 +55,22 @@ function rssOfTree(rootPid, byType = null) {
   return total;
 }
 
-
 if (!existsSync(`${root}dist/index.html`)) throw new Error('dist/ is missing: run `npm run build` first');
 const server = await startServer(0, true);
 const url = `http://127.0.0.1:${server.address().port}/`;
 const browser = await chromium.launch({
   executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
-  args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
+  args: [
+    '--no-sandbox',
+    '--disable-gpu',
+    '--disable-quic',
+    '--no-first-run',
+    '--disable-background-networking',
+    '--disable-component-update',
+    '--disable-sync',
+    '--use-angle=swiftshader',
+    '--enable-unsafe-swiftshader',
+  ],
 });
 const out = {};
 try {
@@ -84,7 +95,23 @@ try {
   const bin = `${root}core-rs/target/release/facedyn`;
   if (existsSync(bin)) {
     const dir = `${os.tmpdir()}/facedyn-bench-export`;
-    execFileSync(bin, ['batch', `${shared}/data/animface/JawMoCap.trc`, '--out', dir, '--range', '0:299', '--held-out', 'Mouth_UpR1,Mouth_DownR,Chin_R2', '--force', '--jobs', '1'], { stdio: 'ignore' });
+    execFileSync(
+      bin,
+      [
+        'batch',
+        `${shared}/data/animface/JawMoCap.trc`,
+        '--out',
+        dir,
+        '--range',
+        '0:299',
+        '--held-out',
+        'Mouth_UpR1,Mouth_DownR,Chin_R2',
+        '--force',
+        '--jobs',
+        '1',
+      ],
+      { stdio: 'ignore' },
+    );
     const link = readFileSync(`${dir}/JawMoCap.link.txt`, 'utf8').trim();
     const ctx = await browser.newContext({ viewport: { width: 1280, height: 800 } });
     const page = await ctx.newPage();
@@ -94,17 +121,35 @@ try {
     await page.waitForTimeout(1000);
     const t0 = Date.now();
     await page.click('#export-video');
-    await page.waitForFunction(() => document.body.dataset.exportFrames === '300' || !!document.body.dataset.lastError, null, { timeout: 600000 });
+    await page.waitForFunction(
+      () => document.body.dataset.exportFrames === '300' || !!document.body.dataset.lastError,
+      null,
+      { timeout: 600000 },
+    );
     const seconds = (Date.now() - t0) / 1000;
-    const [err, codec] = await page.evaluate(() => [document.body.dataset.lastError ?? null, document.body.dataset.exportCodec ?? null]);
-    out.export = { frames: 300, duration_s: 5, fps: 60, codec, seconds: +seconds.toFixed(2), over_real_time: +(seconds / 5).toFixed(3), error: err };
+    const [err, codec] = await page.evaluate(() => [
+      document.body.dataset.lastError ?? null,
+      document.body.dataset.exportCodec ?? null,
+    ]);
+    out.export = {
+      frames: 300,
+      duration_s: 5,
+      fps: 60,
+      codec,
+      seconds: +seconds.toFixed(2),
+      over_real_time: +(seconds / 5).toFixed(3),
+      error: err,
+    };
     log(`export: ${JSON.stringify(out.export)}`);
     await ctx.close();
   }
 
   if (LONG > 0) {
     // chromium is a child of this node process: its whole tree minus node itself
-    const self = () => { const m = /Pss:\s+(\d+) kB/.exec(readFileSync('/proc/self/smaps_rollup', 'utf8')); return m ? Number(m[1]) * 1024 : 0; };
+    const self = () => {
+      const m = /Pss:\s+(\d+) kB/.exec(readFileSync('/proc/self/smaps_rollup', 'utf8'));
+      return m ? Number(m[1]) * 1024 : 0;
+    };
     const chromiumRss = () => rssOfTree(process.pid) - self();
     const ctx = await browser.newContext({ viewport: { width: 1280, height: 800 } });
     const page = await ctx.newPage();
@@ -175,8 +220,12 @@ try {
       peak_pss_mb_all_chromium_processes: +(peak / 2 ** 20).toFixed(0),
       idle_pss_mb_before_loading: +(base / 2 ** 20).toFixed(0),
       peak_renderer_pss_mb: +(peakRenderer / 2 ** 20).toFixed(0),
-      by_process_type_at_renderer_peak_mb: Object.fromEntries(Object.entries(peakTypes).map(([k, v]) => [k, +(v / 2 ** 20).toFixed(0)])),
-      idle_by_process_type_mb: Object.fromEntries(Object.entries(baseTypes).map(([k, v]) => [k, +(v / 2 ** 20).toFixed(0)])),
+      by_process_type_at_renderer_peak_mb: Object.fromEntries(
+        Object.entries(peakTypes).map(([k, v]) => [k, +(v / 2 ** 20).toFixed(0)]),
+      ),
+      idle_by_process_type_mb: Object.fromEntries(
+        Object.entries(baseTypes).map(([k, v]) => [k, +(v / 2 ** 20).toFixed(0)]),
+      ),
       main_thread_js_heap_mb: heap ? +(heap / 2 ** 20).toFixed(0) : null,
     };
     log(JSON.stringify(out.long));
@@ -192,13 +241,21 @@ try {
       await p2.waitForFunction((n) => Number(document.body.dataset.prepared ?? 0) === n, LONG, { timeout: 300000 });
       const t2 = Date.now();
       await p2.click('#invert');
-      await p2.waitForFunction(() => document.body.dataset.invertDone, null, { timeout: 3 * 3600 * 1000, polling: 5000 });
+      await p2.waitForFunction(() => document.body.dataset.invertDone, null, {
+        timeout: 3 * 3600 * 1000,
+        polling: 5000,
+      });
       const seqS = (Date.now() - t2) / 1000;
       const rms1 = Number(await p2.evaluate(() => document.body.dataset.rmsMedian));
       out.parallel_long = {
-        frames: LONG, workers: out.long.invert_workers, segments: out.long.invert_workers,
-        frames_per_second: out.long.invert_frames_per_s, frames_per_second_sequential: +(LONG / seqS).toFixed(1),
-        over_sequential: +(invS / seqS).toFixed(3), rms_median_mm: out.long.rms_median_mm, rms_median_mm_sequential: rms1,
+        frames: LONG,
+        workers: out.long.invert_workers,
+        segments: out.long.invert_workers,
+        frames_per_second: out.long.invert_frames_per_s,
+        frames_per_second_sequential: +(LONG / seqS).toFixed(1),
+        over_sequential: +(invS / seqS).toFixed(3),
+        rms_median_mm: out.long.rms_median_mm,
+        rms_median_mm_sequential: rms1,
       };
       log(JSON.stringify(out.parallel_long));
       await c2.close();

@@ -12,7 +12,9 @@ import os from 'node:os';
 const root = fileURLToPath(new URL('..', import.meta.url));
 const json = process.argv.includes('--json');
 const frames = 240;
-const log = (...a) => { if (!json) console.log(...a); };
+const log = (...a) => {
+  if (!json) console.log(...a);
+};
 
 const bin = `${root}core-rs/target/release/facedyn`;
 log('building the native CLI and the wasm module…');
@@ -78,12 +80,26 @@ for (const solver of ['gauss-newton', 'powell']) {
   const wms = (performance.now() - t0) / Math.max(1, solved);
   e.free();
   inversion[solver] = {
-    native: { evals_per_frame: +n.evals_per_frame.toFixed(2), ms_per_frame: +n.ms_per_frame.toFixed(3), over_forward: +n.over_forward.toFixed(2), rms_median_mm: +n.rms_median_mm.toPrecision(3) },
-    wasm: { evals_per_frame: +w.evals_per_frame.toFixed(2), ms_per_frame: +wms.toFixed(3), over_forward: +(wms / wasmMs).toFixed(2), rms_median_mm: +w.table3.median.toPrecision(3) },
+    native: {
+      evals_per_frame: +n.evals_per_frame.toFixed(2),
+      ms_per_frame: +n.ms_per_frame.toFixed(3),
+      over_forward: +n.over_forward.toFixed(2),
+      rms_median_mm: +n.rms_median_mm.toPrecision(3),
+    },
+    wasm: {
+      evals_per_frame: +w.evals_per_frame.toFixed(2),
+      ms_per_frame: +wms.toFixed(3),
+      over_forward: +(wms / wasmMs).toFixed(2),
+      rms_median_mm: +w.table3.median.toPrecision(3),
+    },
   };
-  log(`${solver}: native ${n.ms_per_frame.toFixed(1)} ms/frame (${n.evals_per_frame.toFixed(1)} evals), wasm ${wms.toFixed(1)} ms/frame`);
+  log(
+    `${solver}: native ${n.ms_per_frame.toFixed(1)} ms/frame (${n.evals_per_frame.toFixed(1)} evals), wasm ${wms.toFixed(1)} ms/frame`,
+  );
 }
-inversion.gauss_newton_evals_over_powell = +(inv['gauss-newton'].evals_per_frame / inv.powell.evals_per_frame).toFixed(4);
+inversion.gauss_newton_evals_over_powell = +(inv['gauss-newton'].evals_per_frame / inv.powell.evals_per_frame).toFixed(
+  4,
+);
 
 // A corpus: the four AnimFace takes by `facedyn batch`, one thread then every core, in one run.
 log('facedyn batch on the AnimFace takes, 1 thread then all cores…');
@@ -93,19 +109,37 @@ const jobsN = os.cpus().length;
 function batchSeconds(jobs) {
   const out = `${os.tmpdir()}/facedyn-bench-batch-${jobs}`;
   const t0 = performance.now();
-  execFileSync(bin, ['batch', takes, '--out', out, '--jobs', String(jobs), '--force', '--held-out', 'Mouth_UpR1,Mouth_DownR,Chin_R2'], { stdio: 'ignore' });
+  execFileSync(
+    bin,
+    ['batch', takes, '--out', out, '--jobs', String(jobs), '--force', '--held-out', 'Mouth_UpR1,Mouth_DownR,Chin_R2'],
+    { stdio: 'ignore' },
+  );
   return (performance.now() - t0) / 1000;
 }
 const seconds1 = batchSeconds(1);
 const secondsN = batchSeconds(jobsN);
-const batch = { files: 4, jobs: jobsN, seconds_1: +seconds1.toFixed(2), seconds_n: +secondsN.toFixed(2), speedup: +(seconds1 / secondsN).toFixed(3), n_over_1: +(secondsN / seconds1).toFixed(3) };
+const batch = {
+  files: 4,
+  jobs: jobsN,
+  seconds_1: +seconds1.toFixed(2),
+  seconds_n: +secondsN.toFixed(2),
+  speedup: +(seconds1 / secondsN).toFixed(3),
+  n_over_1: +(secondsN / seconds1).toFixed(3),
+};
 log(`batch: ${seconds1.toFixed(1)} s on 1 thread, ${secondsN.toFixed(1)} s on ${jobsN}`);
 
 // Real talkers: the four AnimFace takes inverted in full with three markers held out and no other
 // option, on the talker-adapted face (`real`) and on the default face (`real_generic`).
 log('the AnimFace takes, adapted and default face…');
 function realTake(take, adapt) {
-  const args = ['invert', `${takes}/${take}.trc`, '--held-out', 'Mouth_UpR1,Mouth_DownR,Chin_R2', '--json', ...(adapt ? ['--adapt'] : [])];
+  const args = [
+    'invert',
+    `${takes}/${take}.trc`,
+    '--held-out',
+    'Mouth_UpR1,Mouth_DownR,Chin_R2',
+    '--json',
+    ...(adapt ? ['--adapt'] : []),
+  ];
   const r = JSON.parse(execFileSync(bin, args, { encoding: 'utf8', maxBuffer: 1 << 26 }));
   const e = r.evaluation;
   const a = r.preparation.adapt;
@@ -140,11 +174,18 @@ if (longFrames > 0) {
   const r3 = (v) => (v == null ? null : +v.toFixed(3));
   parallelLong = {
     native: {
-      frames: p.frames, segments: p.segments, workers: p.workers, overlap_frames: p.overlap_frames,
-      frames_per_second: +p.frames_per_second.toFixed(1), frames_per_second_sequential: +p.frames_per_second_sequential.toFixed(1),
-      over_sequential: r3(p.over_sequential), speedup: r3(1 / p.over_sequential),
-      max_rms_difference_mm: r3(p.max_rms_difference_mm), median_rms_difference_mm: r3(p.median_rms_difference_mm),
-      resumed_max_rms_difference_mm: r3(p.resumed_max_rms_difference_mm), resumed_median_rms_difference_mm: r3(p.resumed_median_rms_difference_mm),
+      frames: p.frames,
+      segments: p.segments,
+      workers: p.workers,
+      overlap_frames: p.overlap_frames,
+      frames_per_second: +p.frames_per_second.toFixed(1),
+      frames_per_second_sequential: +p.frames_per_second_sequential.toFixed(1),
+      over_sequential: r3(p.over_sequential),
+      speedup: r3(1 / p.over_sequential),
+      max_rms_difference_mm: r3(p.max_rms_difference_mm),
+      median_rms_difference_mm: r3(p.median_rms_difference_mm),
+      resumed_max_rms_difference_mm: r3(p.resumed_max_rms_difference_mm),
+      resumed_median_rms_difference_mm: r3(p.resumed_median_rms_difference_mm),
       fit_rms_median_mm: { sequential: r3(p.fit_rms_median_mm.sequential), parallel: r3(p.fit_rms_median_mm.parallel) },
       fit_difference_mean_mm: r3(p.fit_difference_mm.mean),
     },
@@ -157,7 +198,13 @@ let browser = null;
 if (!process.argv.includes('--no-browser')) {
   log('building the site and measuring it in headless chromium (the long recording takes ~15 min)…');
   execFileSync('npx', ['vite', 'build', '--config', 'web/vite.config.ts'], { cwd: root, stdio: 'ignore' });
-  browser = JSON.parse(execFileSync('node', [`${root}scripts/bench-browser.mjs`, '--json', '--long-frames', String(longFrames)], { encoding: 'utf8', stdio: ['ignore', 'pipe', json ? 'ignore' : 'inherit'], maxBuffer: 1 << 24 }));
+  browser = JSON.parse(
+    execFileSync('node', [`${root}scripts/bench-browser.mjs`, '--json', '--long-frames', String(longFrames)], {
+      encoding: 'utf8',
+      stdio: ['ignore', 'pipe', json ? 'ignore' : 'inherit'],
+      maxBuffer: 1 << 24,
+    }),
+  );
 }
 
 if (parallelLong && browser?.parallel_long) parallelLong.browser = browser.parallel_long;

@@ -18,30 +18,45 @@ import { fileURLToPath } from 'node:url';
 const root = join(dirname(fileURLToPath(import.meta.url)), '..');
 const pkg = join(root, 'node_modules', '@mediapipe', 'face_mesh');
 const PKG_VERSION = JSON.parse(readFileSync(join(pkg, 'package.json'), 'utf8')).version;
-if (PKG_VERSION !== '0.4.1657299874') throw new Error(`expected @mediapipe/face_mesh 0.4.1657299874, found ${PKG_VERSION}`);
+if (PKG_VERSION !== '0.4.1657299874')
+  throw new Error(`expected @mediapipe/face_mesh 0.4.1657299874, found ${PKG_VERSION}`);
 
 const loader = readFileSync(join(pkg, 'face_mesh_solution_packed_assets_loader.js'), 'utf8');
-const m = loader.match(/"filename":\s*"[^"]*geometry_pipeline_metadata_landmarks\.binarypb",\s*"start":\s*(\d+),\s*"end":\s*(\d+)/);
+const m = loader.match(
+  /"filename":\s*"[^"]*geometry_pipeline_metadata_landmarks\.binarypb",\s*"start":\s*(\d+),\s*"end":\s*(\d+)/,
+);
 if (!m) throw new Error('geometry_pipeline_metadata_landmarks.binarypb not listed in the packed-assets loader');
 const data = readFileSync(join(pkg, 'face_mesh_solution_packed_assets.data'));
 const pb = data.subarray(Number(m[1]), Number(m[2]));
 
 function varint(buf, pos) {
-  let v = 0, shift = 0, b;
-  do { b = buf[pos++]; v += (b & 0x7f) * 2 ** shift; shift += 7; } while (b & 0x80);
+  let v = 0,
+    shift = 0,
+    b;
+  do {
+    b = buf[pos++];
+    v += (b & 0x7f) * 2 ** shift;
+    shift += 7;
+  } while (b & 0x80);
   return [v, pos];
 }
 /** Calls visit(fieldNumber, wireType, pos, len) for every record of a protobuf message. */
 function walk(buf, visit) {
   let pos = 0;
   while (pos < buf.length) {
-    let key; [key, pos] = varint(buf, pos);
-    const f = Math.floor(key / 8), wt = key & 7;
-    if (wt === 0) { [, pos] = varint(buf, pos); }
-    else if (wt === 1) pos += 8;
-    else if (wt === 5) { visit(f, wt, pos, 4); pos += 4; }
-    else if (wt === 2) {
-      let len; [len, pos] = varint(buf, pos);
+    let key;
+    [key, pos] = varint(buf, pos);
+    const f = Math.floor(key / 8),
+      wt = key & 7;
+    if (wt === 0) {
+      [, pos] = varint(buf, pos);
+    } else if (wt === 1) pos += 8;
+    else if (wt === 5) {
+      visit(f, wt, pos, 4);
+      pos += 4;
+    } else if (wt === 2) {
+      let len;
+      [len, pos] = varint(buf, pos);
       visit(f, wt, pos, len);
       pos += len;
     } else throw new Error(`unsupported wire type ${wt}`);
@@ -50,7 +65,9 @@ function walk(buf, visit) {
 /** The first length-delimited field `num` of a message. */
 function field(buf, num) {
   let out = null;
-  walk(buf, (f, wt, pos, len) => { if (!out && f === num && wt === 2) out = buf.subarray(pos, pos + len); });
+  walk(buf, (f, wt, pos, len) => {
+    if (!out && f === num && wt === 2) out = buf.subarray(pos, pos + len);
+  });
   if (!out) throw new Error(`field ${num} not found`);
   return out;
 }
@@ -74,13 +91,16 @@ const edges = JSON.parse(t[1]);
 if (edges.length !== 2556) throw new Error(`expected 2556 edges, got ${edges.length}`);
 const triangles = [];
 for (let k = 0; k < edges.length; k += 3) {
-  const [a, b] = edges[k], [b2, c] = edges[k + 1], [c2, a2] = edges[k + 2];
+  const [a, b] = edges[k],
+    [b2, c] = edges[k + 1],
+    [c2, a2] = edges[k + 2];
   if (b !== b2 || c !== c2 || a !== a2) throw new Error(`edges ${k}..${k + 2} do not close a triangle`);
   triangles.push([a, b, c]);
 }
 
 const round = (x, d) => Number(x.toFixed(d));
-const vertices = [], uv = [];
+const vertices = [],
+  uv = [];
 for (let i = 0; i < 468; i++) {
   // cm -> m; the float32 values are kept to their full printed precision (1e-8 m = 1e-6 cm).
   vertices.push([0, 1, 2].map((c) => round(floats[i * 5 + c] / 100, 9)));
@@ -89,10 +109,13 @@ for (let i = 0; i < 468; i++) {
 const asset = {
   name: 'mediapipe-canonical-face',
   source: `npm @mediapipe/face_mesh@${PKG_VERSION}: geometry_pipeline_metadata_landmarks.binarypb (vertices, UVs) and FACEMESH_TESSELATION (triangles)`,
-  license: 'Apache-2.0. Copyright Google LLC (MediaPipe). Licensed under the Apache License, Version 2.0; see core-rs/assets/LICENSE-mediapipe-Apache-2.0.txt.',
+  license:
+    'Apache-2.0. Copyright Google LLC (MediaPipe). Licensed under the Apache License, Version 2.0; see core-rs/assets/LICENSE-mediapipe-Apache-2.0.txt.',
   units: 'm',
-  axes: 'Y up, X toward the face\'s left, +Z toward the viewer',
-  vertices, uv, triangles,
+  axes: "Y up, X toward the face's left, +Z toward the viewer",
+  vertices,
+  uv,
+  triangles,
 };
 writeFileSync(join(root, 'core-rs', 'assets', 'canonical_face.json'), JSON.stringify(asset) + '\n');
 console.log(`wrote core-rs/assets/canonical_face.json: ${vertices.length} vertices, ${triangles.length} triangles`);

@@ -14,7 +14,8 @@ if (!(minutes > 0 && minutes <= 24 * 60)) {
   process.exit(2);
 }
 const total = minutes * 60;
-const run = (cmd, args, opts = {}) => execFileSync(cmd, args, { cwd: root, encoding: 'utf8', stdio: ['ignore', 'pipe', 'inherit'], ...opts });
+const run = (cmd, args, opts = {}) =>
+  execFileSync(cmd, args, { cwd: root, encoding: 'utf8', stdio: ['ignore', 'pipe', 'inherit'], ...opts });
 
 console.log(`fuzz: ${minutes} min — building`);
 run('bash', ['scripts/build-wasm.sh']);
@@ -26,7 +27,10 @@ const cases = 20000;
 const t0 = Date.now();
 let runs = 0;
 while (runs === 0 || (Date.now() - t0) / 1000 < parserSeconds) {
-  const out = run('cargo', ['test', '--profile', 'ci', '--test', 'fuzz', '--quiet'], { cwd: `${root}core-rs`, env: { ...process.env, FACEDYN_FUZZ_CASES: String(cases) } });
+  const out = run('cargo', ['test', '--profile', 'ci', '--test', 'fuzz', '--quiet'], {
+    cwd: `${root}core-rs`,
+    env: { ...process.env, FACEDYN_FUZZ_CASES: String(cases) },
+  });
   if (!/test result: ok\. 3 passed/.test(out)) {
     console.error(out);
     process.exit(1);
@@ -34,11 +38,16 @@ while (runs === 0 || (Date.now() - t0) / 1000 < parserSeconds) {
   runs++;
 }
 const parserCases = runs * 3 * cases;
-console.log(`fuzz parsers: ${parserCases} cases (${runs} runs × 3 properties × ${cases}) in ${((Date.now() - t0) / 1000).toFixed(0)} s: no panic, no hang, output bounded by the input`);
+console.log(
+  `fuzz parsers: ${parserCases} cases (${runs} runs × 3 properties × ${cases}) in ${((Date.now() - t0) / 1000).toFixed(0)} s: no panic, no hang, output bounded by the input`,
+);
 
 // 2. the link decoder and 3. the Engine
-const out = run('npx', ['vitest', 'run', '--config', 'tests/fuzz/vitest.fuzz.config.ts'], { env: { ...process.env, FUZZ_SECONDS: String(Math.max(1, Math.round(0.2 * total))) } });
-for (const line of out.split('\n')) if (/fuzz |Tests /.test(line)) console.log(line.replace(/\x1b\[[0-9;]*m/g, '').trim());
+const out = run('npx', ['vitest', 'run', '--config', 'tests/fuzz/vitest.fuzz.config.ts'], {
+  env: { ...process.env, FUZZ_SECONDS: String(Math.max(1, Math.round(0.2 * total))) },
+});
+for (const line of out.split('\n'))
+  if (/fuzz |Tests /.test(line)) console.log(line.replace(/\x1b\[[0-9;]*m/g, '').trim());
 if (!/Tests\s+2 passed/.test(out.replace(/\x1b\[[0-9;]*m/g, ''))) {
   console.error(out);
   process.exit(1);

@@ -29,7 +29,13 @@ export function longTrc(shared, frames, { foreign = false, moving = false } = {}
     const sway = moving ? Math.sin((2 * Math.PI * f) / 180) : 0;
     const a = ((25 + 10 * sway) * Math.PI) / 180;
     const [c, s] = [Math.cos(a), Math.sin(a)];
-    const t = moving ? [40 * Math.sin((2 * Math.PI * f) / 240), 30 * Math.cos((2 * Math.PI * f) / 300), 20 * Math.sin((2 * Math.PI * f) / 200)] : [0, 0, 0];
+    const t = moving
+      ? [
+          40 * Math.sin((2 * Math.PI * f) / 240),
+          30 * Math.cos((2 * Math.PI * f) / 300),
+          20 * Math.sin((2 * Math.PI * f) / 200),
+        ]
+      : [0, 0, 0];
     const [u, v, w] = [x, -z, y];
     return [c * u - s * v + 1200 + t[0], s * u + c * v - 400 + t[1], w + 900 + t[2]];
   };

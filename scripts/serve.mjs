@@ -9,9 +9,16 @@ import { fileURLToPath } from 'node:url';
 const root = resolve(fileURLToPath(new URL('../dist', import.meta.url)));
 const port = Number(process.env.PORT ?? 8080);
 const types = {
-  '.html': 'text/html; charset=utf-8', '.js': 'text/javascript; charset=utf-8', '.css': 'text/css; charset=utf-8',
-  '.wasm': 'application/wasm', '.json': 'application/json', '.png': 'image/png', '.svg': 'image/svg+xml',
-  '.trc': 'text/plain; charset=utf-8', '.txt': 'text/plain; charset=utf-8', '.ico': 'image/x-icon',
+  '.html': 'text/html; charset=utf-8',
+  '.js': 'text/javascript; charset=utf-8',
+  '.css': 'text/css; charset=utf-8',
+  '.wasm': 'application/wasm',
+  '.json': 'application/json',
+  '.png': 'image/png',
+  '.svg': 'image/svg+xml',
+  '.trc': 'text/plain; charset=utf-8',
+  '.txt': 'text/plain; charset=utf-8',
+  '.ico': 'image/x-icon',
 };
 
 export function startServer(p = port, quiet = false) {
@@ -25,10 +32,16 @@ export function startServer(p = port, quiet = false) {
       }
       if ((await stat(path).catch(() => null))?.isDirectory()) path = join(path, 'index.html');
       const body = await readFile(path);
-      const headers = { 'content-type': types[extname(path)] ?? 'application/octet-stream', 'cache-control': 'no-cache' };
+      const headers = {
+        'content-type': types[extname(path)] ?? 'application/octet-stream',
+        'cache-control': 'no-cache',
+      };
       // pages may not be framed by other sites, except the embeddable player (frame-ancestors cannot be
       // set by a <meta> CSP: it is a header)
-      if (extname(path) === '.html') headers['content-security-policy'] = path.endsWith(`${sep}embed.html`) ? 'frame-ancestors *' : "frame-ancestors 'self'";
+      if (extname(path) === '.html')
+        headers['content-security-policy'] = path.endsWith(`${sep}embed.html`)
+          ? 'frame-ancestors *'
+          : "frame-ancestors 'self'";
       res.writeHead(200, headers);
       res.end(body);
     } catch {

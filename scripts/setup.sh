@@ -11,6 +11,11 @@ if ! rustup target list --installed | grep -q '^wasm32-unknown-unknown$'; then
   rustup target add wasm32-unknown-unknown
 fi
 
+if ! rustup component list --installed | grep -q '^rustfmt'; then
+  echo "[setup] adding rustfmt (npm test checks the format)"
+  rustup component add rustfmt
+fi
+
 if ! command -v wasm-bindgen >/dev/null 2>&1 || ! wasm-bindgen --version | grep -q " ${WB_VERSION}\$"; then
   echo "[setup] installing wasm-bindgen-cli ${WB_VERSION} (about 3 minutes on 2 cores)"
   # Without --locked: the CLI's lockfile pins a dependency version the registry mirror lacks (docs/toolchain.md).

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Every test of the project, as `npm test` runs it: cargo (unit, integration and doctests, with the
+# Every test of the project, as `npm test` runs it: the format check (prettier, rustfmt), cargo (unit, integration and doctests, with the
 # `wasm` feature so that the Engine's doctest runs natively too), the wasm build under
 # Node (vitest, the same module the browser loads), the TypeScript unit tests, a type check, and the
 # browser end-to-end test in headless Chromium. Ends with one line "tests: N passed, M failed".
@@ -18,6 +18,7 @@ step() { # name, command...
 set -e
 bash scripts/setup.sh
 set +e
+step format bash -c 'npx prettier --check . && cd core-rs && cargo fmt --check && echo "formatted"'
 step cargo bash -c 'cd core-rs && cargo test --profile ci --features wasm'
 step wasm-build bash scripts/build-wasm.sh
 step native-reference bash -c 'S="${FACEDYN_SHARED:-$PWD/../shared}"; cd core-rs && ./target/ci/facedyn simulate --frames 60 --seed 5 --json > target/native-sim.json && ./target/ci/facedyn experiment1 --json > target/native-exp1.json && ./target/ci/facedyn invert "$S/data/animface/NoseMoCap.trc" --range 0:179 --held-out Mouth_UpR1,Mouth_DownR,Chin_R2 --json > target/native-nose.json && echo "native references written"'

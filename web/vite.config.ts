@@ -4,7 +4,16 @@ import { defineConfig, type Plugin } from 'vite';
 // MediaPipe's face mesh (the photo texture's landmarks) is served by the site itself, from the
 // package the project has: its script, graph, model data and wasm binaries, copied into dist/mediapipe/
 // (16 MB, fetched only when a photo is dropped; not bundled: the package is a global script)
-const MEDIAPIPE = ['face_mesh.js', 'face_mesh.binarypb', 'face_mesh_solution_packed_assets.data', 'face_mesh_solution_packed_assets_loader.js', 'face_mesh_solution_simd_wasm_bin.js', 'face_mesh_solution_simd_wasm_bin.wasm', 'face_mesh_solution_wasm_bin.js', 'face_mesh_solution_wasm_bin.wasm'];
+const MEDIAPIPE = [
+  'face_mesh.js',
+  'face_mesh.binarypb',
+  'face_mesh_solution_packed_assets.data',
+  'face_mesh_solution_packed_assets_loader.js',
+  'face_mesh_solution_simd_wasm_bin.js',
+  'face_mesh_solution_simd_wasm_bin.wasm',
+  'face_mesh_solution_wasm_bin.js',
+  'face_mesh_solution_wasm_bin.wasm',
+];
 function mediapipeAssets(): Plugin {
   return {
     name: 'facedyn-mediapipe-assets',
@@ -43,7 +52,11 @@ export default defineConfig({
     },
   },
   // the core's version, which stimulus links carry (the example experiment makes its own)
-  define: { __FACEDYN_VERSION__: JSON.stringify(/^version\s*=\s*"([^"]+)"/m.exec(readFileSync(`${__dirname}/../core-rs/Cargo.toml`, 'utf8'))?.[1] ?? '0.0.0') },
+  define: {
+    __FACEDYN_VERSION__: JSON.stringify(
+      /^version\s*=\s*"([^"]+)"/m.exec(readFileSync(`${__dirname}/../core-rs/Cargo.toml`, 'utf8'))?.[1] ?? '0.0.0',
+    ),
+  },
   worker: { format: 'es' },
   server: { port: 5173 },
 });

@@ -50,12 +50,17 @@ pub fn read_csv(text: &str, rate_hz: Option<f64>, controls: &[String]) -> Result
             continue;
         }
         let key = low.replace([' ', '_'], "");
-        let ctl = controls.iter().position(|n| n.to_ascii_lowercase().replace([' ', '_'], "") == key).or(match key.as_str() {
-            "lao" | "zyg" | "zygomaticus" | "levatoranguli" => Some(1),
-            _ => None,
-        });
+        let ctl = controls.iter().position(|n| n.to_ascii_lowercase().replace([' ', '_'], "") == key).or(
+            match key.as_str() {
+                "lao" | "zyg" | "zygomaticus" | "levatoranguli" => Some(1),
+                _ => None,
+            },
+        );
         let Some(ctl) = ctl else {
-            return Err(err(hi + 1, format!("column {}: `{t}` is not a control ({}), `time` or `frame`", c + 1, controls.join(", "))));
+            return Err(err(
+                hi + 1,
+                format!("column {}: `{t}` is not a control ({}), `time` or `frame`", c + 1, controls.join(", ")),
+            ));
         };
         names.push(t.clone());
         cols.push(c);
@@ -76,7 +81,9 @@ pub fn read_csv(text: &str, rate_hz: Option<f64>, controls: &[String]) -> Result
         }
         let num = |c: usize| -> Result<f64> {
             let s = cells[c].trim();
-            let v: f64 = s.parse().map_err(|_| err(i + 1, format!("column {}: not a number: `{}`", c + 1, s.chars().take(30).collect::<String>())))?;
+            let v: f64 = s.parse().map_err(|_| {
+                err(i + 1, format!("column {}: not a number: `{}`", c + 1, s.chars().take(30).collect::<String>()))
+            })?;
             if !v.is_finite() {
                 return Err(err(i + 1, format!("column {}: not finite", c + 1)));
             }
@@ -95,7 +102,9 @@ pub fn read_csv(text: &str, rate_hz: Option<f64>, controls: &[String]) -> Result
     }
     let rate = match (rate_hz, times.len()) {
         (Some(r), _) => r,
-        (None, t) if t >= 2 => crate::io::csv::rate_from_times(&times).ok_or_else(|| err(hi + 1, "the time column does not increase"))?,
+        (None, t) if t >= 2 => {
+            crate::io::csv::rate_from_times(&times).ok_or_else(|| err(hi + 1, "the time column does not increase"))?
+        }
         _ => return Err(err(hi + 1, "the EMG rate is unknown: add a `time` column or give --emg-rate")),
     };
     if !(rate.is_finite() && rate > 0.0) {
@@ -117,9 +126,21 @@ pub struct EnvelopeReport {
 
 /// Rectifies, low-passes (zero phase), resamples to `rate_out` and normalises each control to [0, 1].
 /// Controls without a channel stay at 0.
-pub fn commands(emg: &Emg, rate_out: f64, cutoff_hz: f64, controls: &[String]) -> Result<(Vec<Vec<f64>>, EnvelopeReport)> {
+pub fn commands(
+    emg: &Emg,
+    rate_out: f64,
+    cutoff_hz: f64,
+    controls: &[String],
+) -> Result<(Vec<Vec<f64>>, EnvelopeReport)> {
     if !(cutoff_hz > 0.0 && cutoff_hz < emg.rate_hz / 2.0 && cutoff_hz < rate_out / 2.0) {
-        return Err(CoreError::arg("cutoff_hz", format!("{cutoff_hz} Hz must be above 0 and below half the EMG rate ({} Hz) and half the frame rate ({} Hz)", emg.rate_hz / 2.0, rate_out / 2.0)));
+        return Err(CoreError::arg(
+            "cutoff_hz",
+            format!(
+                "{cutoff_hz} Hz must be above 0 and below half the EMG rate ({} Hz) and half the frame rate ({} Hz)",
+                emg.rate_hz / 2.0,
+                rate_out / 2.0
+            ),
+        ));
     }
     let n = emg.channels[0].len();
     let duration = (n - 1) as f64 / emg.rate_hz;

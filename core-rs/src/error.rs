@@ -151,7 +151,9 @@ pub(crate) fn json_path_at(text: &str, line: usize, column: usize) -> String {
 /// Deserializes an options object from JSON; an unknown or malformed field is refused as
 /// `<prefix>.<path>` ([`from_json_path`]).
 pub(crate) fn from_json_fields<T: serde::de::DeserializeOwned>(text: &str, prefix: &str) -> Result<T> {
-    from_json_path(text).map_err(|(path, why)| CoreError::arg(if path == "." { prefix.to_string() } else { format!("{prefix}.{path}") }, why))
+    from_json_path(text).map_err(|(path, why)| {
+        CoreError::arg(if path == "." { prefix.to_string() } else { format!("{prefix}.{path}") }, why)
+    })
 }
 
 #[cfg(test)]

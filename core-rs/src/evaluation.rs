@@ -44,7 +44,13 @@ pub fn targets(traj: &[Vec<DVec3>], pairs: &[(usize, u32)]) -> Vec<Vec<DVec3>> {
 }
 
 /// `replayed[k][j]` is the position of `pairs[offset + j]`'s node at frame k.
-fn fits(traj: &[Vec<DVec3>], replayed: &[Vec<DVec3>], names: &[String], pairs: &[(usize, u32)], offset: usize) -> Vec<MarkerFit> {
+fn fits(
+    traj: &[Vec<DVec3>],
+    replayed: &[Vec<DVec3>],
+    names: &[String],
+    pairs: &[(usize, u32)],
+    offset: usize,
+) -> Vec<MarkerFit> {
     let n = replayed.len();
     pairs
         .iter()
@@ -70,7 +76,16 @@ fn mean(v: &[MarkerFit]) -> Option<f64> {
 }
 
 /// Replays `commands` from rest with `jaw` and compares with the recording.
-pub fn evaluate<J: Copy + Into<crate::JawPose>>(model: &Model, traj: &[Vec<DVec3>], names: &[String], jaw: &[J], commands: &[Vec<f64>], rms_mm: &[f64], tracked: &[(usize, u32)], held_out: &[(usize, u32)]) -> Result<Evaluation> {
+pub fn evaluate<J: Copy + Into<crate::JawPose>>(
+    model: &Model,
+    traj: &[Vec<DVec3>],
+    names: &[String],
+    jaw: &[J],
+    commands: &[Vec<f64>],
+    rms_mm: &[f64],
+    tracked: &[(usize, u32)],
+    held_out: &[(usize, u32)],
+) -> Result<Evaluation> {
     let nodes: Vec<u32> = tracked.iter().chain(held_out).map(|p| p.1).collect();
     let replayed = replay_nodes(model, &model.rest_state(), commands, &jaw[..commands.len()], &nodes)?;
     Ok(evaluate_states(traj, names, &replayed, rms_mm, tracked, held_out))
@@ -79,11 +94,21 @@ pub fn evaluate<J: Copy + Into<crate::JawPose>>(model: &Model, traj: &[Vec<DVec3
 /// Compares the recording with node positions already at hand: `states[k][j]` is frame k's position of
 /// the j-th node of `tracked` then `held_out` (e.g. kept by the inversion as it went: its states are
 /// the replay's, bit for bit, so no second pass is needed).
-pub fn evaluate_states(traj: &[Vec<DVec3>], names: &[String], states: &[Vec<DVec3>], rms_mm: &[f64], tracked: &[(usize, u32)], held_out: &[(usize, u32)]) -> Evaluation {
+pub fn evaluate_states(
+    traj: &[Vec<DVec3>],
+    names: &[String],
+    states: &[Vec<DVec3>],
+    rms_mm: &[f64],
+    tracked: &[(usize, u32)],
+    held_out: &[(usize, u32)],
+) -> Evaluation {
     let n = states.len();
     let t = fits(traj, states, names, tracked, 0);
     let h = fits(traj, states, names, held_out, tracked.len());
-    let tracked_mm: Vec<Vec<DVec3>> = tracked.iter().map(|&(mk, _)| (0..n).map(|k| traj[k][mk] * 1000.0).filter(|p| p.is_finite()).collect()).collect();
+    let tracked_mm: Vec<Vec<DVec3>> = tracked
+        .iter()
+        .map(|&(mk, _)| (0..n).map(|k| traj[k][mk] * 1000.0).filter(|p| p.is_finite()).collect())
+        .collect();
     let table3 = if n > 1 && rms_mm.len() == n { Some(rms_summary(rms_mm, &tracked_mm)) } else { None };
     Evaluation { frames: n, mean_rho_tracked: mean(&t), mean_rho_held_out: mean(&h), tracked: t, held_out: h, table3 }
 }

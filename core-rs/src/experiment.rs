@@ -17,7 +17,8 @@ pub const TRACKED: [u32; 11] = [0, 37, 40, 61, 57, 17, 84, 181, 205, 199, 208];
 pub const HELD_OUT: [u32; 8] = [267, 270, 291, 287, 314, 405, 425, 428];
 
 /// The paper's Table I (Pearson r, synthetic vs inverted activity, no constraint), by our control order.
-pub const PAPER_TABLE1: [(&str, f64); 7] = [("LLS", 0.14), ("LAO+ZYG", -0.02), ("DAO", 0.28), ("DLI", 0.43), ("MENT", 0.38), ("OOS", 0.14), ("OOI", 0.65)];
+pub const PAPER_TABLE1: [(&str, f64); 7] =
+    [("LLS", 0.14), ("LAO+ZYG", -0.02), ("DAO", 0.28), ("DLI", 0.43), ("MENT", 0.38), ("OOS", 0.14), ("OOI", 0.65)];
 
 /// The 36-sample triangle wave (0, 1/6, …, 1, …, 1/6) × 3.
 pub fn triangle_wave() -> Vec<f64> {
@@ -79,7 +80,8 @@ pub struct Table2 {
 pub fn synthetic_recording(model: &Model) -> Result<(Vec<Vec<f64>>, Vec<Vec<DVec3>>)> {
     let synth: Vec<Vec<f64>> = triangle_wave().iter().map(|&w| vec![w; model.nc()]).collect();
     let frames = replay(model, &model.rest_state(), &synth, &vec![0.0; synth.len()])?;
-    let markers = frames.iter().map(|f| TRACKED.iter().chain(HELD_OUT.iter()).map(|&n| f[n as usize]).collect()).collect();
+    let markers =
+        frames.iter().map(|f| TRACKED.iter().chain(HELD_OUT.iter()).map(|&n| f[n as usize]).collect()).collect();
     Ok((synth, markers))
 }
 
@@ -96,31 +98,45 @@ pub fn experiment1_frames(opt: &InversionOptions, frames: usize) -> Result<Exper
     let synth: Vec<Vec<f64>> = wave.iter().map(|&w| vec![w; model.nc()]).collect();
     let jaw = vec![crate::JawPose::default(); wave.len()];
     let original = replay(&model, &rest, &synth, &jaw)?;
-    let positions: Vec<Vec<DVec3>> = original.iter().map(|f| TRACKED.iter().map(|&n| f[n as usize]).collect()).collect();
+    let positions: Vec<Vec<DVec3>> =
+        original.iter().map(|f| TRACKED.iter().map(|&n| f[n as usize]).collect()).collect();
     let targets = Targets { nodes: &TRACKED, positions: &positions, jaw: &jaw };
     let res = invert(&model, &rest, &targets, opt, &mut |_| true)?;
     let n = res.commands.len();
     let resynth = replay(&model, &rest, &res.commands, &jaw[..n])?;
-    let traj = |frames: &[Vec<DVec3>], id: u32| -> Vec<DVec3> { frames[..n].iter().map(|f| f[id as usize] * 1000.0).collect() };
+    let traj = |frames: &[Vec<DVec3>], id: u32| -> Vec<DVec3> {
+        frames[..n].iter().map(|f| f[id as usize] * 1000.0).collect()
+    };
     let table1 = (0..model.nc())
         .map(|c| {
             let inv: Vec<f64> = res.commands.iter().map(|u| u[c]).collect();
-            Table1Row { control: model.control_names()[c].clone(), r: pearson(&wave[..n], &inv), paper: PAPER_TABLE1[c].1 }
+            Table1Row {
+                control: model.control_names()[c].clone(),
+                r: pearson(&wave[..n], &inv),
+                paper: PAPER_TABLE1[c].1,
+            }
         })
         .collect();
-    let rho = |ids: &[u32]| -> Vec<(u32, f64)> { ids.iter().map(|&id| (id, corr3(&traj(&original, id), &traj(&resynth, id)))).collect() };
+    let rho = |ids: &[u32]| -> Vec<(u32, f64)> {
+        ids.iter().map(|&id| (id, corr3(&traj(&original, id), &traj(&resynth, id)))).collect()
+    };
     let tracked = rho(&TRACKED);
     let held_out = rho(&HELD_OUT);
     let mean = |v: &[(u32, f64)]| v.iter().map(|x| x.1).sum::<f64>() / v.len() as f64;
     // per-frame RMS of the replay against the synthetic markers (tracked nodes), mm
     let nodes = |f: &[DVec3]| -> Vec<DVec3> { TRACKED.iter().map(|&id| f[id as usize]).collect() };
-    let rms: Vec<f64> = (0..n).map(|k| rms_between(&nodes(&original[k]), &nodes(&resynth[k])).unwrap_or(0.0) * 1000.0).collect();
+    let rms: Vec<f64> =
+        (0..n).map(|k| rms_between(&nodes(&original[k]), &nodes(&resynth[k])).unwrap_or(0.0) * 1000.0).collect();
     let tracked_mm: Vec<Vec<DVec3>> = TRACKED.iter().map(|&id| traj(&original, id)).collect();
     Ok(Experiment1 {
         options: opt.clone(),
         table1,
         table2: Table2 { mean_tracked: mean(&tracked), mean_held_out: mean(&held_out), tracked, held_out },
-        table3: if n > 1 { rms_summary(&rms, &tracked_mm) } else { RmsSummary { min: 0.0, q1: 0.0, median: 0.0, q3: 0.0, max: 0.0, movement: 0.0 } },
+        table3: if n > 1 {
+            rms_summary(&rms, &tracked_mm)
+        } else {
+            RmsSummary { min: 0.0, q1: 0.0, median: 0.0, q3: 0.0, max: 0.0, movement: 0.0 }
+        },
         paper_table3: serde_json::json!({"none": {"median": 0.293, "max": 0.490}, "positive": {"median": 0.339, "max": 0.663}, "movement": 2.024}),
         evals_per_frame: res.evals as f64 / n.max(1) as f64,
         frames: n,

@@ -59,7 +59,7 @@ pub fn prism_volume_and_gradient(p: &[DVec3; 6]) -> (f64, [DVec3; 6]) {
     let q = p.map(|x| x - o);
     let mut g = [DVec3::ZERO; 6];
     let mut v6 = 0.0; // 6 V
-    // caps: top (0,1,2), bottom (3,5,4) — outward
+                      // caps: top (0,1,2), bottom (3,5,4) — outward
     for [i, j, k] in [[0usize, 1, 2], [3, 5, 4]] {
         let jk = q[j].cross(q[k]);
         v6 += q[i].dot(jk);
@@ -145,7 +145,8 @@ impl MuscleDirections {
                 .iter()
                 .map(|m| {
                     let i = &model.config.integrator;
-                    (if m.origin.is_some() { i.implicit_muscle_damping } else { i.implicit_sphincter_damping }) && m.zones.iter().all(|z| z.nodes.iter().all(|&n| n as usize >= ns))
+                    (if m.origin.is_some() { i.implicit_muscle_damping } else { i.implicit_sphincter_damping })
+                        && m.zones.iter().all(|z| z.nodes.iter().all(|&n| n as usize >= ns))
                 })
                 .collect(),
         }
@@ -170,7 +171,14 @@ pub fn term_weights(m: &crate::model::Muscle, t: usize, nm: usize) -> impl Itera
 
 /// Fills muscle `m`'s entries of u and its terms' directions at positions `x` (see
 /// [`MuscleDirections`]) and returns its length and lengthening speed (m, m/s).
-fn line_of_action(model: &Model, m: &crate::model::Muscle, x: &[DVec3], v: &[DVec3], out: &mut [(u32, DVec3, f64)], terms: &mut [DVec3]) -> (f64, f64) {
+fn line_of_action(
+    model: &Model,
+    m: &crate::model::Muscle,
+    x: &[DVec3],
+    v: &[DVec3],
+    out: &mut [(u32, DVec3, f64)],
+    terms: &mut [DVec3],
+) -> (f64, f64) {
     let nm = model.n_mobile();
     match m.origin {
         Some(o) => {
@@ -221,7 +229,15 @@ fn line_of_action(model: &Model, m: &crate::model::Muscle, x: &[DVec3], v: &[DVe
 /// Adds the muscles' forces (Hill model, eq. 1 activity `act`) to `f`; `rot` is each surface vertex's
 /// jaw rotation this substep (the orbicularis' forward thrust follows the rotated skull normal). Fills
 /// `dirs` with each muscle's line of action and force-velocity rate for the implicit step.
-pub fn add_muscle_forces(model: &Model, f: &mut [DVec3], x: &[DVec3], v: &[DVec3], act: &[f64], rot: &[glam::DMat3], dirs: &mut MuscleDirections) {
+pub fn add_muscle_forces(
+    model: &Model,
+    f: &mut [DVec3],
+    x: &[DVec3],
+    v: &[DVec3],
+    act: &[f64],
+    rot: &[glam::DMat3],
+    dirs: &mut MuscleDirections,
+) {
     let nm = model.n_mobile();
     for (mi, m) in model.muscles.iter().enumerate() {
         let a = act[m.control];
@@ -266,7 +282,8 @@ mod tests {
         for lw in [law::LINEAR, law::BIPHASIC] {
             for l in [0.003, 0.009, 0.0101, 0.015, 0.017, 0.03] {
                 let h = 1e-8;
-                let num = (spring_energy(lw, k, l0, l + h, beta, eps) - spring_energy(lw, k, l0, l - h, beta, eps)) / (2.0 * h);
+                let num = (spring_energy(lw, k, l0, l + h, beta, eps) - spring_energy(lw, k, l0, l - h, beta, eps))
+                    / (2.0 * h);
                 let t = spring_tension(lw, k, l0, l, beta, eps);
                 assert!((num - t).abs() <= 1e-6 * t.abs().max(1e-3), "law {lw}, l {l}: dE/dl {num} vs T {t}");
             }

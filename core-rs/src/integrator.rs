@@ -163,7 +163,13 @@ impl Model {
     /// from its current pose to `jaw` (a [`JawPose`], or a bare angle in rad: the pose without translation).
     /// On a non-finite value the state is rolled back to the start of the frame and [`CoreError::NonFinite`]
     /// names the frame and substep.
-    pub fn step_frame(&self, ws: &mut Workspace, s: &mut State, commands: &[f64], jaw: impl Into<JawPose>) -> Result<()> {
+    pub fn step_frame(
+        &self,
+        ws: &mut Workspace,
+        s: &mut State,
+        commands: &[f64],
+        jaw: impl Into<JawPose>,
+    ) -> Result<()> {
         // one copy of the integrator, not one per argument type (the wasm module's size)
         self.step_frame_pose(ws, s, commands, jaw.into())
     }
@@ -174,15 +180,29 @@ impl Model {
         let shift = pose.shift();
         let nc = self.nc();
         if commands.len() != nc || s.command.len() != nc {
-            return Err(CoreError::arg("commands", format!("expected {nc} values (the model's controls), got {} (state {})", commands.len(), s.command.len())));
+            return Err(CoreError::arg(
+                "commands",
+                format!(
+                    "expected {nc} values (the model's controls), got {} (state {})",
+                    commands.len(),
+                    s.command.len()
+                ),
+            ));
         }
         if let Some((k, c)) = commands.iter().enumerate().find(|(_, c)| !c.is_finite()) {
-            return Err(CoreError::arg("commands", format!("command {k} ({}) is not finite: {c}", self.config.controls[k])));
+            return Err(CoreError::arg(
+                "commands",
+                format!("command {k} ({}) is not finite: {c}", self.config.controls[k]),
+            ));
         }
         if !jaw_angle.is_finite() || jaw_angle < self.jaw.range[0] - 1e-12 || jaw_angle > self.jaw.range[1] + 1e-12 {
             return Err(CoreError::arg(
                 "jaw_angle",
-                format!("{jaw_angle} rad is outside the jaw range [{:.1}, {:.1}] degrees", self.jaw.range[0].to_degrees(), self.jaw.range[1].to_degrees()),
+                format!(
+                    "{jaw_angle} rad is outside the jaw range [{:.1}, {:.1}] degrees",
+                    self.jaw.range[0].to_degrees(),
+                    self.jaw.range[1].to_degrees()
+                ),
             ));
         }
         let frame_t = self.dt * self.substeps as f64;
@@ -199,10 +219,21 @@ impl Model {
                 ),
             ));
         }
-        for (q, (name, lim)) in [("protrusion", self.jaw.protrusion_range), ("lateral shift", self.jaw.lateral_range)].into_iter().enumerate() {
+        for (q, (name, lim)) in [("protrusion", self.jaw.protrusion_range), ("lateral shift", self.jaw.lateral_range)]
+            .into_iter()
+            .enumerate()
+        {
             let v = shift[q];
             if !v.is_finite() || v < lim[0] - 1e-12 || v > lim[1] + 1e-12 {
-                return Err(CoreError::arg("jaw_shift", format!("the jaw's {name} {:.3} mm is outside [{:.1}, {:.1}] mm", v * 1e3, lim[0] * 1e3, lim[1] * 1e3)));
+                return Err(CoreError::arg(
+                    "jaw_shift",
+                    format!(
+                        "the jaw's {name} {:.3} mm is outside [{:.1}, {:.1}] mm",
+                        v * 1e3,
+                        lim[0] * 1e3,
+                        lim[1] * 1e3
+                    ),
+                ));
             }
             let speed = (v - s.jaw_shift[q]).abs() / frame_t;
             if speed > self.jaw.max_shift_speed * (1.0 + 1e-9) {
@@ -250,10 +281,18 @@ impl Model {
         let sp = &self.springs;
         let (r, beta, eps_c) = (self.damping, self.dermal_beta, self.dermal_eps_c);
         let ms = self.mobile_springs;
-        debug_assert!(x.len() == 3 * self.ns && v.len() == 3 * self.ns && f.len() == 3 * self.ns && range.end <= sp.i.len());
+        debug_assert!(
+            x.len() == 3 * self.ns && v.len() == 3 * self.ns && f.len() == 3 * self.ns && range.end <= sp.i.len()
+        );
         // SAFETY (all unchecked accesses below): every spring end is a node id < 3·ns, checked when
         // the model was built (`Model::new`), and x, v, f all have 3·ns entries.
-        let springs = sp.i[range.clone()].iter().zip(&sp.j[range.clone()]).zip(&sp.rest[range.clone()]).zip(&sp.k[range.clone()]).zip(&sp.law[range.clone()]).zip(&self.k_implicit[range.clone()]);
+        let springs = sp.i[range.clone()]
+            .iter()
+            .zip(&sp.j[range.clone()])
+            .zip(&sp.rest[range.clone()])
+            .zip(&sp.k[range.clone()])
+            .zip(&sp.law[range.clone()])
+            .zip(&self.k_implicit[range.clone()]);
         for (q, (((((&i, &j), &l0), &k), &lw), &ki)) in (range.start..).zip(springs) {
             let (i, j) = (i as usize, j as usize);
             unsafe {
@@ -309,7 +348,15 @@ impl Model {
     }
 
     /// One substep; returns false when a non-finite value appeared.
-    fn substep(&self, ws: &mut Workspace, s: &mut State, theta: f64, theta_dot: f64, shift: DVec3, shift_dot: DVec3) -> bool {
+    fn substep(
+        &self,
+        ws: &mut Workspace,
+        s: &mut State,
+        theta: f64,
+        theta_dot: f64,
+        shift: DVec3,
+        shift_dot: DVec3,
+    ) -> bool {
         let ns = self.ns;
         let nm = 2 * ns;
         let h = self.dt;
@@ -350,7 +397,11 @@ impl Model {
                 for vert in 0..ns {
                     let k = ns + vert;
                     let w = self.jaw.weight[vert];
-                    let target = if w > 0.0 { self.jaw.point + rot[vert] * (self.rest[k] - self.jaw.point) + shift * w } else { self.rest[k] };
+                    let target = if w > 0.0 {
+                        self.jaw.point + rot[vert] * (self.rest[k] - self.jaw.point) + shift * w
+                    } else {
+                        self.rest[k]
+                    };
                     f[k] += (target - xs[k]) * self.restoration_k[vert];
                 }
                 add_muscle_forces(self, f, xs, vs, &s.act, rot, &mut fv.dirs);

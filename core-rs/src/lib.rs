@@ -27,19 +27,19 @@ pub mod face;
 pub mod forces;
 pub mod hill;
 pub mod integrator;
-pub mod linalg;
-pub mod link;
 pub mod inversion;
 pub mod io;
+pub mod linalg;
+pub mod link;
 pub mod mesh;
 pub mod metrics;
 pub mod model;
 mod muscle_damping;
 pub mod preprocess;
 pub mod probe;
-pub mod warp;
 pub mod snapshot;
 pub mod study;
+pub mod warp;
 #[cfg(feature = "wasm")]
 pub mod wasm;
 

@@ -37,7 +37,14 @@ pub struct SymmetricTriplets {
 }
 
 /// Geometric nested dissection: orders `ids` so that each half comes before the separator between them.
-fn nested_dissection(ids: &mut Vec<u32>, pos: &[DVec3], adj: &[Vec<u32>], out: &mut Vec<u32>, mark: &mut [u32], stamp: &mut u32) {
+fn nested_dissection(
+    ids: &mut Vec<u32>,
+    pos: &[DVec3],
+    adj: &[Vec<u32>],
+    out: &mut Vec<u32>,
+    mark: &mut [u32],
+    stamp: &mut u32,
+) {
     if ids.len() <= 16 {
         out.extend_from_slice(ids);
         return;

@@ -102,7 +102,13 @@ pub fn payload(commands: &[Vec<f64>], jaw: &[JawPose], info: &LinkInfo) -> Resul
     if nc == 0 || commands.iter().any(|c| c.len() != nc) {
         return Err(CoreError::arg("link", "every command frame must have the same, non-zero number of controls"));
     }
-    if let Some(v) = commands.iter().flatten().copied().chain(jaw.iter().flat_map(|p| [p.angle, p.protrusion, p.lateral])).find(|v| !v.is_finite()) {
+    if let Some(v) = commands
+        .iter()
+        .flatten()
+        .copied()
+        .chain(jaw.iter().flat_map(|p| [p.angle, p.protrusion, p.lateral]))
+        .find(|v| !v.is_finite())
+    {
         return Err(CoreError::arg("link", format!("a non-finite value ({v}) cannot be linked")));
     }
     let mut header = serde_json::json!({
@@ -167,7 +173,15 @@ mod tests {
         c[0][2] = 1.0;
         c[1][2] = 1.0;
         c[1][5] = 0.0001;
-        let info = LinkInfo { model_version: "0.1.0".into(), rate_hz: 60.0, command_scale: 1.0, view_mode: "face".into(), muscles: "paper".into(), manipulation: serde_json::json!({"source": "x"}), face: None };
+        let info = LinkInfo {
+            model_version: "0.1.0".into(),
+            rate_hz: 60.0,
+            command_scale: 1.0,
+            view_mode: "face".into(),
+            muscles: "paper".into(),
+            manipulation: serde_json::json!({"source": "x"}),
+            face: None,
+        };
         let p = payload(&c, &[0.01.into(), (-0.02).into()], &info).unwrap();
         assert_eq!(&p[..5], b"FDST\x01");
         // the header's length: a zigzag varint (7 bits a byte, low first)
@@ -180,9 +194,14 @@ mod tests {
         let (hl, at) = (z / 2, at + 1);
         let header: serde_json::Value = serde_json::from_slice(&p[at..at + hl]).unwrap();
         assert_eq!((header["frames"].as_u64(), header["model"]["id"].as_str()), (Some(2), Some(MODEL_ID)));
-        assert_eq!(&p[at + hl..], &[0x90, 0x4e, 0x87, 0x27, 0, 0, 0xa0, 0x9c, 0x01, 0, 0, 0, 0, 0, 0, 2, 0, 0, 0xd0, 0x0f, 0xef, 0x2e]);
+        assert_eq!(
+            &p[at + hl..],
+            &[0x90, 0x4e, 0x87, 0x27, 0, 0, 0xa0, 0x9c, 0x01, 0, 0, 0, 0, 0, 0, 2, 0, 0, 0xd0, 0x0f, 0xef, 0x2e]
+        );
         let link = encode(&c, &[0.01.into(), (-0.02).into()], &info).unwrap();
-        assert!(link.starts_with("s=1.") && link[4..].bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_'));
+        assert!(
+            link.starts_with("s=1.") && link[4..].bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
+        );
         let raw = {
             // decode base64url by hand and inflate: the round trip
             let a = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_";
@@ -207,24 +226,44 @@ mod tests {
         let q = quantize_jaw(&jaw);
         let (mut pq, mut pj) = (0i64, 0.0);
         for (k, &v) in q.iter().enumerate() {
-            assert!(((v - pq).abs() as f64) <= (jaw[k] - pj).abs() * JAW_SCALE + 1e-6 && (v as f64 - jaw[k] * JAW_SCALE).abs() <= 10.0, "frame {k}");
+            assert!(
+                ((v - pq).abs() as f64) <= (jaw[k] - pj).abs() * JAW_SCALE + 1e-6
+                    && (v as f64 - jaw[k] * JAW_SCALE).abs() <= 10.0,
+                "frame {k}"
+            );
             (pq, pj) = (v, jaw[k]);
         }
         let back: Vec<f64> = q.iter().map(|&v| v as f64 / JAW_SCALE).collect();
         assert_eq!(quantize_jaw(&back), q);
         // a talker's face travels in the header as the page reads it: [[node, [x, y, z]], …] and the
         // smoothing, the coordinates exactly (shortest round-trip decimals)
-        let face = crate::config::AdaptConfig { landmarks: vec![(1, [0.1, -0.02, 1.0 / 3.0]), (13, [0.0, 0.01, 0.05])], smoothing_m: 0.0005 };
+        let face = crate::config::AdaptConfig {
+            landmarks: vec![(1, [0.1, -0.02, 1.0 / 3.0]), (13, [0.0, 0.01, 0.05])],
+            smoothing_m: 0.0005,
+        };
         let p = payload(&c, &[0.01.into(), (-0.02).into()], &LinkInfo { face: Some(face), ..info.clone() }).unwrap();
         let text = String::from_utf8_lossy(&p);
-        assert!(text.contains(r#""face":{"landmarks":[[1,[0.1,-0.02,0.3333333333333333]],[13,[0.0,0.01,0.05]]],"smoothing_m":0.0005}"#), "{text}");
+        assert!(
+            text.contains(
+                r#""face":{"landmarks":[[1,[0.1,-0.02,0.3333333333333333]],[13,[0.0,0.01,0.05]]],"smoothing_m":0.0005}"#
+            ),
+            "{text}"
+        );
     }
 
     #[test]
     fn a_translating_jaw_adds_two_series_after_the_angle() {
         // the page's decoder (link.ts) reads `jaw_shift: true` and two series of 1e-6 m after the angle
         let c = vec![vec![0.0; 7]; 2];
-        let info = LinkInfo { model_version: "0.1.0".into(), rate_hz: 60.0, command_scale: 1.0, view_mode: "face".into(), muscles: "paper".into(), manipulation: serde_json::json!({}), face: None };
+        let info = LinkInfo {
+            model_version: "0.1.0".into(),
+            rate_hz: 60.0,
+            command_scale: 1.0,
+            view_mode: "face".into(),
+            muscles: "paper".into(),
+            manipulation: serde_json::json!({}),
+            face: None,
+        };
         let still = payload(&c, &[0.01.into(), (-0.02).into()], &info).unwrap();
         assert!(!String::from_utf8_lossy(&still).contains("jaw_shift"));
         let pose = |angle, protrusion, lateral| JawPose { angle, protrusion, lateral };

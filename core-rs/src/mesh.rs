@@ -46,11 +46,17 @@ impl SurfaceMesh {
             .map_err(|e| CoreError::Decode { what: "face asset".into(), reason: e.to_string() })?;
         let n = a.vertices.len() as u32;
         if a.uv.len() != a.vertices.len() {
-            return Err(CoreError::Decode { what: "face asset".into(), reason: "uv count differs from vertex count".into() });
+            return Err(CoreError::Decode {
+                what: "face asset".into(),
+                reason: "uv count differs from vertex count".into(),
+            });
         }
         for (k, t) in a.triangles.iter().enumerate() {
             if t.iter().any(|&i| i >= n) || t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
-                return Err(CoreError::Decode { what: "face asset".into(), reason: format!("triangle {k} has a bad vertex id") });
+                return Err(CoreError::Decode {
+                    what: "face asset".into(),
+                    reason: format!("triangle {k} has a bad vertex id"),
+                });
             }
         }
         let vertices = a.vertices.iter().map(|p| DVec3::from_array(*p)).collect();

@@ -118,7 +118,14 @@ pub fn rms_summary(rms_mm: &[f64], tracked_mm: &[Vec<DVec3>]) -> RmsSummary {
     s.sort_by(f64::total_cmp);
     let sds: Vec<f64> = tracked_mm.iter().map(|t| sd3(t)).collect();
     let movement = 2.0 * (sds.iter().map(|x| x * x).sum::<f64>() / sds.len() as f64).sqrt();
-    RmsSummary { min: s[0], q1: quantile(&s, 0.25), median: quantile(&s, 0.5), q3: quantile(&s, 0.75), max: s[s.len() - 1], movement }
+    RmsSummary {
+        min: s[0],
+        q1: quantile(&s, 0.25),
+        median: quantile(&s, 0.5),
+        q3: quantile(&s, 0.75),
+        max: s[s.len() - 1],
+        movement,
+    }
 }
 
 #[cfg(test)]
@@ -138,8 +145,10 @@ mod tests {
         let flipped: Vec<DVec3> = moving.iter().map(|p| -*p).collect();
         assert_eq!(corr3_checked(&moving, &flipped), Some(-1.0));
         for s in 0..50u64 {
-            let a: Vec<DVec3> = (0..20).map(|k| DVec3::new(((k * 7 + s) % 13) as f64, ((k * 3 + s) % 5) as f64, 1e3)).collect();
-            let b: Vec<DVec3> = (0..20).map(|k| DVec3::new(((k * 11 + s) % 17) as f64, 0.5, ((k + s) % 3) as f64)).collect();
+            let a: Vec<DVec3> =
+                (0..20).map(|k| DVec3::new(((k * 7 + s) % 13) as f64, ((k * 3 + s) % 5) as f64, 1e3)).collect();
+            let b: Vec<DVec3> =
+                (0..20).map(|k| DVec3::new(((k * 11 + s) % 17) as f64, 0.5, ((k + s) % 3) as f64)).collect();
             let r = corr3_checked(&a, &b).unwrap();
             assert!((-1.0..=1.0).contains(&r), "{r}");
             assert!((r - corr3(&a, &b)).abs() < 1e-9, "the checked ρ is eq. (7)");

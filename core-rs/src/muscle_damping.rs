@@ -43,7 +43,9 @@ impl Model {
             return self;
         }
         let nm = self.n_mobile();
-        let owner: Vec<(usize, usize)> = (0..self.muscles.len()).flat_map(|m| (0..dirs.term_start[m + 1] - dirs.term_start[m]).map(move |t| (m, t))).collect();
+        let owner: Vec<(usize, usize)> = (0..self.muscles.len())
+            .flat_map(|m| (0..dirs.term_start[m + 1] - dirs.term_start[m]).map(move |t| (m, t)))
+            .collect();
         let n = owner.len();
         let mut work = vec![DVec3::ZERO; self.factor.order()];
         let mut col = vec![DVec3::ZERO; nm];
@@ -115,7 +117,8 @@ impl Model {
             return;
         }
         for (r, &m) in ws.active.iter().enumerate() {
-            ws.rhs[r] = ws.dirs.of(m).iter().filter(|e| (e.0 as usize) < nm).map(|&(q, d, w)| (d * w).dot(y[q as usize])).sum();
+            ws.rhs[r] =
+                ws.dirs.of(m).iter().filter(|e| (e.0 as usize) < nm).map(|&(q, d, w)| (d * w).dot(y[q as usize])).sum();
         }
         let s = &mut ws.small[..k * k];
         let nt = ws.dirs.term_dir.len();
@@ -194,6 +197,9 @@ mod sphincter_response_tests {
         let (a, b) = (run(&fast), run(&slow));
         let moved = a.iter().zip(&fast.rest).map(|(x, r)| (*x - *r).length()).fold(0.0, f64::max);
         let diff = a.iter().zip(&b).map(|(x, y)| (*x - *y).length()).fold(0.0, f64::max);
-        assert!(moved > 1e-3 && diff < 1e-9 * moved.max(1.0) + 1e-10, "moved {moved} m, the two ways differ by {diff} m");
+        assert!(
+            moved > 1e-3 && diff < 1e-9 * moved.max(1.0) + 1e-10,
+            "moved {moved} m, the two ways differ by {diff} m"
+        );
     }
 }

@@ -70,7 +70,10 @@ pub fn anatomy(config: &ModelConfig) -> Result<Vec<ControlProbe>> {
         out.push(ControlProbe {
             control: c,
             name: face.model.control_names()[c].clone(),
-            landmarks: PROBE_LANDMARKS.iter().map(|&(n, id)| (n.to_string(), id, (d[id as usize] * 1000.0).to_array())).collect(),
+            landmarks: PROBE_LANDMARKS
+                .iter()
+                .map(|&(n, id)| (n.to_string(), id, (d[id as usize] * 1000.0).to_array()))
+                .collect(),
             max_mm,
         });
     }

@@ -50,7 +50,10 @@ pub fn decode(bytes: &[u8], like: &State) -> Result<State> {
     }
     let count = u32::from_le_bytes([bytes[4], bytes[5], bytes[6], bytes[7]]) as usize;
     if count != n || bytes.len() != want {
-        return Err(bad(format!("snapshot has {count} nodes and {} bytes; this model needs {n} nodes and {want} bytes ({nc} controls)", bytes.len())));
+        return Err(bad(format!(
+            "snapshot has {count} nodes and {} bytes; this model needs {n} nodes and {want} bytes ({nc} controls)",
+            bytes.len()
+        )));
     }
     let word = |b: &[u8]| <[u8; 8]>::try_from(b).map_or(0, u64::from_le_bytes);
     let mut words = bytes[16..].chunks_exact(8).map(word);
@@ -72,7 +75,10 @@ pub fn decode(bytes: &[u8], like: &State) -> Result<State> {
     }
     s.jaw = get();
     s.jaw_shift = if v1 { [0.0; 2] } else { [get(), get()] };
-    if s.x.iter().chain(&s.v).any(|p| !p.is_finite()) || !s.jaw.is_finite() || !s.jaw_shift.iter().all(|v| v.is_finite()) {
+    if s.x.iter().chain(&s.v).any(|p| !p.is_finite())
+        || !s.jaw.is_finite()
+        || !s.jaw_shift.iter().all(|v| v.is_finite())
+    {
         return Err(bad("snapshot holds non-finite values".into()));
     }
     Ok(s)
@@ -90,7 +96,8 @@ mod tests {
         let mut s = model.rest_state();
         for k in 0..5 {
             let u: Vec<f64> = (0..model.nc()).map(|c| [0.3, 0.5, 0.1, 0.7, 0.2, 0.4, 0.6][c % 7]).collect();
-            let pose = crate::JawPose { angle: 0.02 * k as f64, protrusion: 2e-4 * k as f64, lateral: -1e-4 * k as f64 };
+            let pose =
+                crate::JawPose { angle: 0.02 * k as f64, protrusion: 2e-4 * k as f64, lateral: -1e-4 * k as f64 };
             model.step_frame(&mut ws, &mut s, &u, pose).unwrap();
         }
         let bytes = encode(&s);

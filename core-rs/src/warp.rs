@@ -70,10 +70,17 @@ impl Tps {
             }
             b[i] = dst[i].to_array();
         }
-        let x = solve(&mut a, &mut b, m).ok_or_else(|| CoreError::arg("warp", "the landmarks are degenerate (all in one plane, or two at one place)"))?;
+        let x = solve(&mut a, &mut b, m).ok_or_else(|| {
+            CoreError::arg("warp", "the landmarks are degenerate (all in one plane, or two at one place)")
+        })?;
         let v = |k: usize| DVec3::from_array(x[k]);
         let (b0, bx, by, bz) = (v(n), v(n + 1), v(n + 2), v(n + 3));
-        Ok(Tps { centres: src.to_vec(), weights: (0..n).map(v).collect(), linear: DMat3::from_cols(bx, by, bz), offset: b0 })
+        Ok(Tps {
+            centres: src.to_vec(),
+            weights: (0..n).map(v).collect(),
+            linear: DMat3::from_cols(bx, by, bz),
+            offset: b0,
+        })
     }
 
     /// f(p).
@@ -147,7 +154,11 @@ mod tests {
     use super::*;
 
     fn cloud() -> Vec<DVec3> {
-        (0..20).map(|k| DVec3::new(((k * 7) % 11) as f64 * 0.01, ((k * 5) % 13) as f64 * 0.01, ((k * 3) % 7) as f64 * 0.005)).collect()
+        (0..20)
+            .map(|k| {
+                DVec3::new(((k * 7) % 11) as f64 * 0.01, ((k * 5) % 13) as f64 * 0.01, ((k * 3) % 7) as f64 * 0.005)
+            })
+            .collect()
     }
 
     #[test]

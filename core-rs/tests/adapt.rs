@@ -27,11 +27,17 @@ fn a_warped_talker_is_recovered_and_so_are_its_commands() {
     // the talker: 12 % wider, 5 % shorter, the lower face 4 mm further forward
     let g = |p: DVec3| DVec3::new(p.x * 1.12, p.y * 0.95, p.z + 0.004 * (-(p.y + 0.05) * 20.0).exp().min(1.0));
     let ns = generic.ns;
-    let shape: Vec<(u32, [f64; 3])> = (0..ns as u32).step_by(7).map(|v| (v, g(generic.rest[v as usize]).to_array())).collect();
-    let talker = Model::new(&ModelConfig { adapt: Some(AdaptConfig { landmarks: shape, smoothing_m: 0.0 }), ..ModelConfig::with_muscles(MuscleSet::Paper) }).unwrap();
+    let shape: Vec<(u32, [f64; 3])> =
+        (0..ns as u32).step_by(7).map(|v| (v, g(generic.rest[v as usize]).to_array())).collect();
+    let talker = Model::new(&ModelConfig {
+        adapt: Some(AdaptConfig { landmarks: shape, smoothing_m: 0.0 }),
+        ..ModelConfig::with_muscles(MuscleSet::Paper)
+    })
+    .unwrap();
     // known smooth commands, jaw at rest
     let frames = 60;
-    let cmds: Vec<Vec<f64>> = (0..frames).map(|f| (0..7).map(|c| 0.5 + 0.4 * ((f as f64) * 0.08 + c as f64).sin()).collect()).collect();
+    let cmds: Vec<Vec<f64>> =
+        (0..frames).map(|f| (0..7).map(|c| 0.5 + 0.4 * ((f as f64) * 0.08 + c as f64).sin()).collect()).collect();
     let nodes = marker_nodes(ns);
     let (mut ws, mut s) = (talker.workspace(), talker.rest_state());
     let mut data = Vec::new();
@@ -44,11 +50,23 @@ fn a_warped_talker_is_recovered_and_so_are_its_commands() {
     // the rest frame first: the recording starts at rest
     let rest_frame: Vec<f64> = nodes.iter().flat_map(|&v| (talker.rest[v as usize] * 1000.0).to_array()).collect();
     let data = [rest_frame, data].concat();
-    let t = Trajectory { names: nodes.iter().map(|v| format!("N{v}")).collect(), rate_hz: 60.0, units: Units::Mm, data, warnings: vec![] };
+    let t = Trajectory {
+        names: nodes.iter().map(|v| format!("N{v}")).collect(),
+        rate_hz: 60.0,
+        units: Units::Mm,
+        data,
+        warnings: vec![],
+    };
     let mut study = Study::new(&ModelConfig::with_muscles(MuscleSet::Paper)).unwrap();
     study.set_recording(Format::Csv, t);
     // the rest frame is given: the drive never comes back to rest, so the data's most neutral frame is not it
-    let o = PrepareOptions { reference_frame: Some(0), adapt: true, adapt_smoothing_m: 0.0, correspondences: nodes.iter().map(|v| (format!("N{v}"), *v)).collect(), ..Default::default() };
+    let o = PrepareOptions {
+        reference_frame: Some(0),
+        adapt: true,
+        adapt_smoothing_m: 0.0,
+        correspondences: nodes.iter().map(|v| (format!("N{v}"), *v)).collect(),
+        ..Default::default()
+    };
     let p = study.prepare(&o).unwrap().clone();
     println!("{:?} {:?}", p.steps, p.jaw_deg);
     let a = p.adapt.as_ref().unwrap();
@@ -60,7 +78,8 @@ fn a_warped_talker_is_recovered_and_so_are_its_commands() {
     let d: Vec<f64> = (0..ns).map(|v| (r * adapted.rest[v] + tr).distance(talker.rest[v]) * 1e3).collect();
     let rms = (d.iter().map(|x| x * x).sum::<f64>() / ns as f64).sqrt();
     assert!(rms < 1.0, "the adapted face is {rms:.2} mm RMS from the talker's");
-    let generic_rms = ((0..ns).map(|v| generic.rest[v].distance_squared(talker.rest[v])).sum::<f64>() / ns as f64).sqrt() * 1e3;
+    let generic_rms =
+        ((0..ns).map(|v| generic.rest[v].distance_squared(talker.rest[v])).sum::<f64>() / ns as f64).sqrt() * 1e3;
     assert!(rms < 0.2 * generic_rms, "adapted {rms:.2} mm vs the default face {generic_rms:.2} mm from the talker");
     // its commands come back
     // made by the model itself: exactly identifiable, so the paper's unregularised cost
@@ -89,8 +108,14 @@ fn a_warped_talker_is_recovered_and_so_are_its_commands() {
 fn a_warp_that_folds_the_face_is_refused_by_name() {
     let generic = Model::new(&ModelConfig::default()).unwrap();
     // pull one node through the face: the tissue folds
-    let mut shape: Vec<(u32, [f64; 3])> = (0..generic.ns as u32).step_by(11).map(|v| (v, generic.rest[v as usize].to_array())).collect();
+    let mut shape: Vec<(u32, [f64; 3])> =
+        (0..generic.ns as u32).step_by(11).map(|v| (v, generic.rest[v as usize].to_array())).collect();
     shape[3].1[2] -= 0.08;
-    let e = Model::new(&ModelConfig { adapt: Some(AdaptConfig { landmarks: shape, smoothing_m: 0.0 }), ..Default::default() }).unwrap_err().to_string();
+    let e = Model::new(&ModelConfig {
+        adapt: Some(AdaptConfig { landmarks: shape, smoothing_m: 0.0 }),
+        ..Default::default()
+    })
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("adapt") && e.contains("folds"), "{e}");
 }

@@ -197,7 +197,16 @@ fn implicit_muscle_damping_brings_a_held_linear_control_to_rest() {
     // it covers the linear muscles on the fascia: the paper's set's and the whole face's upper face
     // (the whole face's lower-face muscles insert into the skin and stay explicit)
     let paper = ModelConfig::with_muscles(MuscleSet::Paper);
-    let cases = [(&paper, "LLS"), (&paper, "DAO"), (&paper, "DLI"), (&paper, "MENT"), (&ModelConfig::default(), "FROmed"), (&ModelConfig::default(), "FROlat"), (&ModelConfig::default(), "NAS"), (&ModelConfig::default(), "LLSAN")];
+    let cases = [
+        (&paper, "LLS"),
+        (&paper, "DAO"),
+        (&paper, "DLI"),
+        (&paper, "MENT"),
+        (&ModelConfig::default(), "FROmed"),
+        (&ModelConfig::default(), "FROlat"),
+        (&ModelConfig::default(), "NAS"),
+        (&ModelConfig::default(), "LLSAN"),
+    ];
     for (base, name) in cases {
         let mut cfg = base.clone();
         cfg.integrator.implicit_muscle_damping = true;
@@ -209,10 +218,15 @@ fn implicit_muscle_damping_brings_a_held_linear_control_to_rest() {
         };
         let (s_on, s_off) = (speed(&mut on), speed(&mut off));
         let moved = (0..on.model.ns).map(|v| (on.state.x[v] - on.model.rest[v]).length()).fold(0.0, f64::max) * 1000.0;
-        assert!(s_on < 0.01, "{name}: the fastest node still moves at {s_on:.4} m/s after 0.5 s (explicit: {s_off:.3})");
+        assert!(
+            s_on < 0.01,
+            "{name}: the fastest node still moves at {s_on:.4} m/s after 0.5 s (explicit: {s_off:.3})"
+        );
         assert!(moved > 2.0, "{name}: moves its region only {moved:.2} mm");
     }
-    let err = ModelConfig::from_json(r#"{"version": 1, "integrator": {"implicit_muscle_damping": 1}}"#).unwrap_err().to_string();
+    let err = ModelConfig::from_json(r#"{"version": 1, "integrator": {"implicit_muscle_damping": 1}}"#)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("integrator.implicit_muscle_damping"), "{err}");
 }
 
@@ -224,9 +238,16 @@ fn implicit_muscle_damping_brings_a_held_linear_control_to_rest() {
 /// LLS, 4 against 8 under DLI, measured 2026-12-16).
 #[test]
 fn the_whole_faces_lip_muscles_reach_a_real_lips_range() {
-    let inverted = |f: &Face| f.model.prisms.iter().filter(|p| facedyn_core::model::prism_volume(&p.map(|n| f.state.x[n as usize])) <= 0.0).count();
+    let inverted = |f: &Face| {
+        f.model
+            .prisms
+            .iter()
+            .filter(|p| facedyn_core::model::prism_volume(&p.map(|n| f.state.x[n as usize])) <= 0.0)
+            .count()
+    };
     // both on the whole face's integrator (`MuscleSet::implicit_factor`), so that only the insertion differs
-    let paper = ModelConfig { integrator: ModelConfig::default().integrator, ..ModelConfig::with_muscles(MuscleSet::Paper) };
+    let paper =
+        ModelConfig { integrator: ModelConfig::default().integrator, ..ModelConfig::with_muscles(MuscleSet::Paper) };
     let (mut f, mut p) = (face(), Face::new(&paper).unwrap());
     for (name, nodes, sign) in [("LLS", [40usize, 270], 1.0), ("DLI", [181, 405], -1.0)] {
         let (cf, cp) = (control(&f, name), control(&p, name));
@@ -236,8 +257,17 @@ fn the_whole_faces_lip_muscles_reach_a_real_lips_range() {
         assert!((r - l).abs() <= 0.1 * r, "{name}: right {r:.2}, left {l:.2} mm");
         // the paper's set keeps its insertions on the fascia
         let dp = probe(&mut p, cp);
-        assert!(sign * dp[nodes[0]].y < 8.0, "the paper's {name} moved like the whole face's: {:.2} mm", dp[nodes[0]].y);
-        assert!(inverted(&f) <= inverted(&p), "{name}: {} prisms inverted in the skin, {} on the fascia", inverted(&f), inverted(&p));
+        assert!(
+            sign * dp[nodes[0]].y < 8.0,
+            "the paper's {name} moved like the whole face's: {:.2} mm",
+            dp[nodes[0]].y
+        );
+        assert!(
+            inverted(&f) <= inverted(&p),
+            "{name}: {} prisms inverted in the skin, {} on the fascia",
+            inverted(&f),
+            inverted(&p)
+        );
     }
 }
 
@@ -255,14 +285,24 @@ fn the_whole_face_reaches_a_real_smile_pucker_and_narrowing() {
     let d = probe(&mut f, c);
     let (r, l) = (d[cr].length(), d[cl].length());
     assert!(r >= 10.0 && (r - l).abs() <= 0.1 * r, "smile: corners {r:.2} / {l:.2} mm");
-    assert!(d[cr].y > 0.5 * r && d[cr].x < -2.0 && d[cl].x > 2.0, "smile: the corners go up and out, {:?} {:?}", d[cr], d[cl]);
+    assert!(
+        d[cr].y > 0.5 * r && d[cr].x < -2.0 && d[cl].x > 2.0,
+        "smile: the corners go up and out, {:?} {:?}",
+        d[cr],
+        d[cl]
+    );
     let (mut protrusion, mut narrowing) = (0.0f64, 0.0f64);
     for name in ["OOS", "OOI"] {
         let c = control(&f, name);
         let d = probe(&mut f, c);
         protrusion = [0usize, 40, 270, 17, 181, 405].iter().map(|&v| d[v].z).fold(protrusion, f64::max);
         // the right corner moves toward +x (the midline), the left toward −x
-        assert!((d[cr].x + d[cl].x).abs() <= 0.1 * d[cr].x.abs().max(1.0), "{name}: corners {:.2} / {:.2} mm", d[cr].x, -d[cl].x);
+        assert!(
+            (d[cr].x + d[cl].x).abs() <= 0.1 * d[cr].x.abs().max(1.0),
+            "{name}: corners {:.2} / {:.2} mm",
+            d[cr].x,
+            -d[cl].x
+        );
         narrowing = narrowing.max(d[cr].x.min(-d[cl].x));
     }
     assert!(protrusion >= 6.0, "the lips protrude {protrusion:.2} mm");

@@ -42,7 +42,18 @@ fn a_corrupt_file_is_reported_and_the_others_complete_then_a_rerun_resumes() {
     let dir = tmp("corpus");
     corpus(&dir);
     let out = dir.join("out");
-    let (ok, log) = facedyn(&["batch", dir.to_str().unwrap(), "--out", out.to_str().unwrap(), "--jobs", "2", "--head", "ForeHead_M,ForeHead_L,ForeHead_R,NoseTop", "--held-out", "Mouth_DownR"]);
+    let (ok, log) = facedyn(&[
+        "batch",
+        dir.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--jobs",
+        "2",
+        "--head",
+        "ForeHead_M,ForeHead_L,ForeHead_R,NoseTop",
+        "--held-out",
+        "Mouth_DownR",
+    ]);
     assert!(ok, "{log}");
     let rows = summary(&out);
     let status = |n: &str| status_of(&rows, n);
@@ -68,13 +79,29 @@ fn a_corrupt_file_is_reported_and_the_others_complete_then_a_rerun_resumes() {
     // an interrupted batch: b's report never written (it was being inverted); a stays as it is
     std::fs::remove_file(out.join("b.report.json")).unwrap();
     let before = std::fs::metadata(out.join("a.commands.csv")).unwrap().modified().unwrap();
-    let (ok, log) = facedyn(&["batch", dir.to_str().unwrap(), "--out", out.to_str().unwrap(), "--head", "ForeHead_M,ForeHead_L,ForeHead_R,NoseTop", "--held-out", "Mouth_DownR"]);
+    let (ok, log) = facedyn(&[
+        "batch",
+        dir.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--head",
+        "ForeHead_M,ForeHead_L,ForeHead_R,NoseTop",
+        "--held-out",
+        "Mouth_DownR",
+    ]);
     assert!(ok, "{log}");
     let rows = summary(&out);
     let status = |n: &str| status_of(&rows, n);
     assert_eq!((status("a").as_str(), status("b").as_str()), ("ok (kept)", "ok"));
-    assert_eq!(std::fs::metadata(out.join("a.commands.csv")).unwrap().modified().unwrap(), before, "a finished file was redone");
-    assert!(std::fs::read_dir(&out).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().ends_with(".tmp")), "a half-written file is left");
+    assert_eq!(
+        std::fs::metadata(out.join("a.commands.csv")).unwrap().modified().unwrap(),
+        before,
+        "a finished file was redone"
+    );
+    assert!(
+        std::fs::read_dir(&out).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().ends_with(".tmp")),
+        "a half-written file is left"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -83,7 +110,17 @@ fn the_slurm_script_is_an_array_job_that_bash_accepts() {
     let dir = tmp("slurm");
     corpus(&dir);
     let out = dir.join("out");
-    let (ok, script) = facedyn(&["batch", dir.to_str().unwrap(), "--out", out.to_str().unwrap(), "--slurm", "--solver", "powell", "--held-out", "Mouth_DownR"]);
+    let (ok, script) = facedyn(&[
+        "batch",
+        dir.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--slurm",
+        "--solver",
+        "powell",
+        "--held-out",
+        "Mouth_DownR",
+    ]);
     assert!(ok, "{script}");
     assert!(script.contains("#SBATCH --array=0-2"), "{script}");
     assert!(script.contains("'--solver' 'powell'") && script.contains("'--held-out' 'Mouth_DownR'"), "{script}");

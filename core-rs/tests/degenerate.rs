@@ -16,7 +16,13 @@ fn invert(t: facedyn_core::io::Trajectory) -> (Study, serde_json::Value) {
     let mut s = Study::new(&ModelConfig::default()).unwrap();
     s.set_recording(Format::Trc, t);
     // the setup fixed (head, rest frame, no jaw), so that a masked sample cannot move the choices
-    let o = PrepareOptions { head: Some(["ForeHead_M", "ForeHead_L", "ForeHead_R", "NoseTop"].map(String::from).to_vec()), reference_frame: Some(0), jaw: Some(Vec::new()), held_out: vec!["Mouth_DownR".into()], ..Default::default() };
+    let o = PrepareOptions {
+        head: Some(["ForeHead_M", "ForeHead_L", "ForeHead_R", "NoseTop"].map(String::from).to_vec()),
+        reference_frame: Some(0),
+        jaw: Some(Vec::new()),
+        held_out: vec!["Mouth_DownR".into()],
+        ..Default::default()
+    };
     s.prepare(&o).unwrap();
     s.start_inversion(&InversionOptions::default()).unwrap();
     s.run(&mut |_| true).unwrap();
@@ -83,11 +89,21 @@ fn a_recording_with_no_marker_on_the_moving_skin_is_prepared_with_nothing_tracke
     // face's frontalis would): registered to the face (enough to show its shape), but none is tracked
     let paper = ModelConfig::with_muscles(facedyn_core::MuscleSet::Paper);
     let mut face = facedyn_core::Face::new(&paper).unwrap();
-    let t = common::markers_on_nodes(&mut face, &[10, 151, 9, 108, 337, 67, 297, 109, 338, 69, 299, 104, 333, 103, 332], 30);
+    let t = common::markers_on_nodes(
+        &mut face,
+        &[10, 151, 9, 108, 337, 67, 297, 109, 338, 69, 299, 104, 333, 103, 332],
+        30,
+    );
     let mut s = Study::new(&paper).unwrap();
     s.set_recording(Format::Trc, t);
     let p = s.prepare(&PrepareOptions::default()).unwrap();
-    assert!(p.warnings.iter().any(|w| w.contains("none is tracked yet") && w.contains("--track")), "{:?} {:?} {:?}", p.warnings, p.correspondences.iter().map(|c| (c.name.clone(), c.node, c.role, c.distance_mm)).collect::<Vec<_>>(), p.registration);
+    assert!(
+        p.warnings.iter().any(|w| w.contains("none is tracked yet") && w.contains("--track")),
+        "{:?} {:?} {:?}",
+        p.warnings,
+        p.correspondences.iter().map(|c| (c.name.clone(), c.node, c.role, c.distance_mm)).collect::<Vec<_>>(),
+        p.registration
+    );
     assert!(s.tracked().is_empty());
     let e = s.start_inversion(&InversionOptions::default()).unwrap_err().to_string();
     assert!(e.contains("no tracked marker") && e.contains("click the face"), "{e}");
@@ -95,5 +111,9 @@ fn a_recording_with_no_marker_on_the_moving_skin_is_prepared_with_nothing_tracke
     s.set_correspondences(vec![(0, 10)], vec![]).unwrap();
     s.start_inversion(&InversionOptions::default()).unwrap();
     s.step().unwrap();
-    assert_eq!(s.inversion().unwrap().result.commands.len() + usize::from(s.inversion().unwrap().stopped()), 1, "one frame solved, or a stop that says why");
+    assert_eq!(
+        s.inversion().unwrap().result.commands.len() + usize::from(s.inversion().unwrap().stopped()),
+        1,
+        "one frame solved, or a stop that says why"
+    );
 }

@@ -8,10 +8,16 @@ use facedyn_core::{Face, ModelConfig, MuscleSet};
 const NC: usize = 7; // the paper's controls: the EMG of Experiment 3 drives them
 
 fn smooth_commands(frames: usize) -> Vec<Vec<f64>> {
-    (0..frames).map(|f| (0..NC).map(|c| {
-        let t = f as f64 / 60.0;
-        0.45 * (1.0 - (2.0 * std::f64::consts::PI * (0.6 + 0.23 * c as f64) * t + c as f64).cos())
-    }).collect()).collect()
+    (0..frames)
+        .map(|f| {
+            (0..NC)
+                .map(|c| {
+                    let t = f as f64 / 60.0;
+                    0.45 * (1.0 - (2.0 * std::f64::consts::PI * (0.6 + 0.23 * c as f64) * t + c as f64).cos())
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// A uniform-ish noise carrier in [−1, 1] (SplitMix64).
@@ -69,9 +75,21 @@ fn emg_envelope_recovers_the_commands_and_table4_is_reported() {
         pos.push(TRACKED.iter().map(|&v| face.state.x[v as usize]).collect::<Vec<_>>());
     }
     let jaw = vec![facedyn_core::JawPose::default(); frames];
-    let r = invert(&model, &model.rest_state(), &Targets { nodes: &TRACKED, positions: &pos, jaw: &jaw }, &InversionOptions::new(Solver::GaussNewton, Constraint::Bounds), &mut |_| true).unwrap();
+    let r = invert(
+        &model,
+        &model.rest_state(),
+        &Targets { nodes: &TRACKED, positions: &pos, jaw: &jaw },
+        &InversionOptions::new(Solver::GaussNewton, Constraint::Bounds),
+        &mut |_| true,
+    )
+    .unwrap();
     let table4: Vec<f64> = (0..NC)
-        .map(|c| facedyn_core::metrics::pearson(&env.iter().map(|u| u[c]).collect::<Vec<_>>(), &r.commands.iter().map(|u| u[c]).collect::<Vec<_>>()))
+        .map(|c| {
+            facedyn_core::metrics::pearson(
+                &env.iter().map(|u| u[c]).collect::<Vec<_>>(),
+                &r.commands.iter().map(|u| u[c]).collect::<Vec<_>>(),
+            )
+        })
         .collect();
     let mean = table4.iter().sum::<f64>() / NC as f64;
     eprintln!("Table IV (synthetic EMG): {table4:.3?}, mean {mean:.3}");

@@ -3,7 +3,6 @@ mod common;
 use common::shared;
 use facedyn_core::mesh::CANONICAL_FACE_JSON;
 
-
 #[test]
 fn asset_matches_the_reference_obj() {
     let path = shared().join("data/face-mesh-reference/canonical_face_468v_852f_open_mouth_eyes.obj");

@@ -24,7 +24,9 @@ fn seed_files() -> Vec<Vec<u8>> {
 }
 
 fn check(bytes: &[u8]) {
-    for f in [None, Some(Format::C3d), Some(Format::Trc), Some(Format::NdiExport), Some(Format::NdiFloat), Some(Format::Csv)] {
+    for f in
+        [None, Some(Format::C3d), Some(Format::Trc), Some(Format::NdiExport), Some(Format::NdiFloat), Some(Format::Csv)]
+    {
         if let Ok((_, t)) = read_bytes(bytes, f, &csv::CsvOptions { rate_hz: Some(60.0), units: None }) {
             assert!(t.validate().is_ok());
             // Memory bounded by the file: a sample takes at least one byte of input except for C3D/NDI

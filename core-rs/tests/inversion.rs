@@ -21,14 +21,22 @@ fn the_predicted_decrease_stop_saves_evaluations_at_the_same_fit() {
     assert_eq!(on.min_predicted_decrease, 0.01);
     let off = InversionOptions { min_predicted_decrease: 0.0, ..on.clone() };
     let (a, b) = (experiment1(&on).unwrap(), experiment1(&off).unwrap());
-    assert!(a.evals_per_frame <= 5.0 && a.evals_per_frame < 0.8 * b.evals_per_frame, "{} vs {} evaluations per frame", a.evals_per_frame, b.evals_per_frame);
+    assert!(
+        a.evals_per_frame <= 5.0 && a.evals_per_frame < 0.8 * b.evals_per_frame,
+        "{} vs {} evaluations per frame",
+        a.evals_per_frame,
+        b.evals_per_frame
+    );
     assert!(a.table2.mean_tracked >= 0.99 && a.table2.mean_held_out >= 0.99, "{:?}", a.table2.mean_tracked);
     // the worst frame is one draw from a chaotic spread (the last frames, the commands falling from the
     // bound): 0.127 mm with the stop and 0.178 without on glibc's `log`, 0.363 and 0.137 on the libm
     // both builds now share (a 1-ulp difference in the forward); 0.5 still catches a stop that ends
     // frames early (its median would leave 0.001 first)
     assert!(a.table3.median <= 0.001 && a.table3.max <= 0.5, "RMS median {} max {} mm", a.table3.median, a.table3.max);
-    assert!(InversionOptions::from_json(r#"{"min_predicted_decrease":0.6}"#).unwrap_err().to_string().contains("options.min_predicted_decrease"));
+    assert!(InversionOptions::from_json(r#"{"min_predicted_decrease":0.6}"#)
+        .unwrap_err()
+        .to_string()
+        .contains("options.min_predicted_decrease"));
     assert_eq!(InversionOptions::default().min_predicted_decrease, 0.0, "off for recordings");
 }
 
@@ -39,7 +47,12 @@ fn a_diverging_inversion_stops_with_a_report_and_no_nan() {
     let rest = model.rest_state();
     let frames = 10;
     let positions: Vec<Vec<glam::DVec3>> = (0..frames)
-        .map(|k| TRACKED.iter().map(|&n| model.rest[n as usize] + glam::DVec3::new(0.0, 0.0, 0.004 * (k + 1) as f64)).collect())
+        .map(|k| {
+            TRACKED
+                .iter()
+                .map(|&n| model.rest[n as usize] + glam::DVec3::new(0.0, 0.0, 0.004 * (k + 1) as f64))
+                .collect()
+        })
         .collect();
     let jaw = vec![facedyn_core::JawPose::default(); frames];
     let targets = Targets { nodes: &TRACKED, positions: &positions, jaw: &jaw };
@@ -57,7 +70,8 @@ fn a_diverging_inversion_stops_with_a_report_and_no_nan() {
 fn missing_markers_drop_out_and_cancel_keeps_what_is_done() {
     let model = Model::new(&ModelConfig::default()).unwrap();
     let rest = model.rest_state();
-    let mut positions: Vec<Vec<glam::DVec3>> = (0..4).map(|_| TRACKED.iter().map(|&n| model.rest[n as usize]).collect()).collect();
+    let mut positions: Vec<Vec<glam::DVec3>> =
+        (0..4).map(|_| TRACKED.iter().map(|&n| model.rest[n as usize]).collect()).collect();
     positions[1][3] = glam::DVec3::NAN;
     let jaw = vec![facedyn_core::JawPose::default(); 4];
     let targets = Targets { nodes: &TRACKED, positions: &positions, jaw: &jaw };
@@ -78,7 +92,8 @@ fn missing_markers_drop_out_and_cancel_keeps_what_is_done() {
 fn powell_follows_the_first_nine_frames_of_experiment1() {
     // the rising ramp, the top of the triangle (commands on the box's bound) and the start of the fall,
     // where NR's line tolerance (2e-4) let Powell drift off the true commands (0.013 then 0.061 mm)
-    let r = facedyn_core::experiment::experiment1_frames(&InversionOptions::new(Solver::Powell, Constraint::Bounds), 9).unwrap();
+    let r = facedyn_core::experiment::experiment1_frames(&InversionOptions::new(Solver::Powell, Constraint::Bounds), 9)
+        .unwrap();
     assert_eq!(r.frames, 9, "{:?}", r.stopped);
     let worst = r.frames_report.iter().map(|f| f.0).fold(0.0, f64::max);
     assert!(worst < 0.01, "worst frame RMS {worst} mm");
@@ -124,7 +139,9 @@ fn a_study_snapshot_round_trips_through_json() {
     let mut bad = snap.clone();
     bad.targets.pop();
     assert!(t.restore(&bad).unwrap_err().to_string().contains("frames × 19 markers × 3"));
-    assert!(serde_json::from_str::<facedyn_core::study::StudySnapshot>(&json.replacen("\"jaw\"", "\"jaws\"", 1)).is_err());
+    assert!(
+        serde_json::from_str::<facedyn_core::study::StudySnapshot>(&json.replacen("\"jaw\"", "\"jaws\"", 1)).is_err()
+    );
 }
 
 #[test]
@@ -137,13 +154,18 @@ fn with_no_jaw_markers_the_jaw_is_solved_beside_the_commands() {
     let model = Model::new(&ModelConfig::with_muscles(MuscleSet::Paper)).unwrap();
     let rest = model.rest_state();
     let frames = 40;
-    let truth: Vec<f64> = (0..frames).map(|f| (12.0 * (std::f64::consts::PI * f as f64 / (frames - 1) as f64).sin()).to_radians()).collect();
-    let cmds: Vec<Vec<f64>> = (0..frames).map(|f| (0..7).map(|c| 0.3 * (0.1 * (f + c) as f64).sin().abs()).collect()).collect();
+    let truth: Vec<f64> = (0..frames)
+        .map(|f| (12.0 * (std::f64::consts::PI * f as f64 / (frames - 1) as f64).sin()).to_radians())
+        .collect();
+    let cmds: Vec<Vec<f64>> =
+        (0..frames).map(|f| (0..7).map(|c| 0.3 * (0.1 * (f + c) as f64).sin().abs()).collect()).collect();
     let nodes: Vec<u32> = TRACKED.iter().copied().chain([152, 199, 175]).collect();
     let positions = replay_nodes(&model, &rest, &cmds, &truth, &nodes).unwrap();
     let still = vec![JawPose::default(); frames];
-    let opt = InversionOptions { solve_jaw: Some(true), ..InversionOptions::new(Solver::GaussNewton, Constraint::Bounds) };
-    let r = invert(&model, &rest, &Targets { nodes: &nodes, positions: &positions, jaw: &still }, &opt, &mut |_| true).unwrap();
+    let opt =
+        InversionOptions { solve_jaw: Some(true), ..InversionOptions::new(Solver::GaussNewton, Constraint::Bounds) };
+    let r = invert(&model, &rest, &Targets { nodes: &nodes, positions: &positions, jaw: &still }, &opt, &mut |_| true)
+        .unwrap();
     assert_eq!(r.commands.len(), frames, "{:?}", r.stopped);
     assert!(r.commands.iter().all(|c| c.len() == 7), "the commands stay one per control");
     let got: Vec<f64> = r.reports.iter().map(|x| x.jaw_rad.expect("a solved angle per frame")).collect();
@@ -152,7 +174,14 @@ fn with_no_jaw_markers_the_jaw_is_solved_beside_the_commands() {
     eprintln!("solved jaw: worst {worst:.3}°, RMS max {:.4} mm", rms.iter().copied().fold(0.0, f64::max));
     assert!(worst <= 0.3, "the jaw recovered within 0.3° (worst {worst:.3}°)");
     // kept off, the same targets cannot be fitted (the lips follow a jaw the model keeps shut)
-    let off = invert(&model, &rest, &Targets { nodes: &nodes, positions: &positions, jaw: &still }, &InversionOptions::new(Solver::GaussNewton, Constraint::Bounds), &mut |_| true).unwrap();
+    let off = invert(
+        &model,
+        &rest,
+        &Targets { nodes: &nodes, positions: &positions, jaw: &still },
+        &InversionOptions::new(Solver::GaussNewton, Constraint::Bounds),
+        &mut |_| true,
+    )
+    .unwrap();
     assert!(off.reports.iter().all(|x| x.jaw_rad.is_none()));
     let med = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);

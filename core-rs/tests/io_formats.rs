@@ -3,7 +3,6 @@
 mod common;
 use facedyn_core::io::{c3d, csv, detect, ndi, read_bytes, trc, Format, Trajectory, Units};
 
-
 fn read_file(rel: &str) -> (Format, Trajectory) {
     common::read_shared(rel)
 }
@@ -99,10 +98,16 @@ fn csv_and_trc_round_trips_are_exact() {
 fn csv_header_spellings_delimiters_and_inference() {
     for (delim, sep) in [(",", "_"), (";", " "), ("\t", "."), (",", ":")] {
         let axes = if sep == "." { ["X", "Y", "Z"] } else { ["x", "y", "z"] };
-        let head: Vec<String> = ["frame".to_string(), "time".to_string()].into_iter().chain(["A", "B"].iter().flat_map(|m| axes.iter().map(move |a| format!("{m}{sep}{a}")))).collect();
+        let head: Vec<String> = ["frame".to_string(), "time".to_string()]
+            .into_iter()
+            .chain(["A", "B"].iter().flat_map(|m| axes.iter().map(move |a| format!("{m}{sep}{a}"))))
+            .collect();
         let mut s = head.join(delim) + "\n";
         for f in 0..4 {
-            let row: Vec<String> = [format!("{}", f + 1), format!("{}", f as f64 / 50.0)].into_iter().chain((0..6).map(|c| format!("{}", 40.0 * c as f64 + f as f64))).collect();
+            let row: Vec<String> = [format!("{}", f + 1), format!("{}", f as f64 / 50.0)]
+                .into_iter()
+                .chain((0..6).map(|c| format!("{}", 40.0 * c as f64 + f as f64)))
+                .collect();
             s += &(row.join(delim) + "\n");
         }
         let t = csv::read(&s, &Default::default()).unwrap_or_else(|e| panic!("delim {delim:?} sep {sep:?}: {e}"));
@@ -113,7 +118,11 @@ fn csv_header_spellings_delimiters_and_inference() {
         assert_eq!(t.data[3], 120.0);
     }
     // Units from the title, rate from the caller.
-    let t = csv::read("M_x (m),M_y (m),M_z (m)\n0.1,0.2,0.3\n0.1,0.2,0.31\n", &csv::CsvOptions { rate_hz: Some(60.0), units: None }).unwrap();
+    let t = csv::read(
+        "M_x (m),M_y (m),M_z (m)\n0.1,0.2,0.3\n0.1,0.2,0.31\n",
+        &csv::CsvOptions { rate_hz: Some(60.0), units: None },
+    )
+    .unwrap();
     assert_eq!((t.units, t.rate_hz), (Units::M, 60.0));
     assert!(t.warnings.is_empty());
 }
@@ -137,34 +146,145 @@ fn bad_input_gets_a_clear_error_naming_where() {
         ("0-byte C3D", vec![], Some(Format::C3d), &["empty"]),
         ("C3D truncated in its header", c3d_ok[..300].to_vec(), Some(Format::C3d), &["byte", "512"]),
         ("C3D truncated in its parameters", c3d_ok[..600].to_vec(), Some(Format::C3d), &["byte"]),
-        ("C3D wrong magic", { let mut b = c3d_ok.clone(); b[1] = 0x51; b }, Some(Format::C3d), &["byte 1", "0x50"]),
-        ("C3D unknown processor", { let mut b = c3d_ok.clone(); b[512 + 3] = 99; b }, Some(Format::C3d), &["processor"]),
+        (
+            "C3D wrong magic",
+            {
+                let mut b = c3d_ok.clone();
+                b[1] = 0x51;
+                b
+            },
+            Some(Format::C3d),
+            &["byte 1", "0x50"],
+        ),
+        (
+            "C3D unknown processor",
+            {
+                let mut b = c3d_ok.clone();
+                b[512 + 3] = 99;
+                b
+            },
+            Some(Format::C3d),
+            &["processor"],
+        ),
         ("C3D with no data", c3d_ok[..1536].to_vec(), Some(Format::C3d), &["no complete frame"]),
         ("NDI float truncated header", vec![32u8; 100], Some(Format::NdiFloat), &["byte", "256"]),
-        ("NDI float wrong filetype", { let mut b = ndi::write_float_file(&synth()); b[0] = 7; b }, Some(Format::NdiFloat), &["filetype"]),
-        ("NDI float zero rate", { let mut b = ndi::write_float_file(&synth()); b[9..13].copy_from_slice(&0f32.to_le_bytes()); b }, Some(Format::NdiFloat), &["frequency"]),
-        ("TRC non-numeric cell", trc_ok.replacen("\t-250\t", "\tabc\t", 1).into_bytes(), None, &["line 7", "column 3", "abc"]),
-        ("TRC ragged row", { let mut l: Vec<&str> = trc_ok.lines().collect(); let short = "1\t0\t1\t2"; l[6] = short; (l.join("\n") + "\n").into_bytes() }, None, &["line 7", "ragged"]),
+        (
+            "NDI float wrong filetype",
+            {
+                let mut b = ndi::write_float_file(&synth());
+                b[0] = 7;
+                b
+            },
+            Some(Format::NdiFloat),
+            &["filetype"],
+        ),
+        (
+            "NDI float zero rate",
+            {
+                let mut b = ndi::write_float_file(&synth());
+                b[9..13].copy_from_slice(&0f32.to_le_bytes());
+                b
+            },
+            Some(Format::NdiFloat),
+            &["frequency"],
+        ),
+        (
+            "TRC non-numeric cell",
+            trc_ok.replacen("\t-250\t", "\tabc\t", 1).into_bytes(),
+            None,
+            &["line 7", "column 3", "abc"],
+        ),
+        (
+            "TRC ragged row",
+            {
+                let mut l: Vec<&str> = trc_ok.lines().collect();
+                let short = "1\t0\t1\t2";
+                l[6] = short;
+                (l.join("\n") + "\n").into_bytes()
+            },
+            None,
+            &["line 7", "ragged"],
+        ),
         ("TRC zero rate", trc_ok.replacen("100\t100\t5", "0\t0\t5", 1).into_bytes(), None, &["DataRate", "positive"]),
-        ("TRC negative rate", trc_ok.replacen("100\t100\t5", "-60\t-60\t5", 1).into_bytes(), None, &["DataRate", "positive"]),
+        (
+            "TRC negative rate",
+            trc_ok.replacen("100\t100\t5", "-60\t-60\t5", 1).into_bytes(),
+            None,
+            &["DataRate", "positive"],
+        ),
         ("TRC NaN rate", trc_ok.replacen("100\t100\t5", "NaN\tNaN\t5", 1).into_bytes(), None, &["DataRate"]),
         ("TRC duplicate names", trc_ok.replacen("Chin", "Lip_Up", 1).into_bytes(), None, &["duplicate", "Lip_Up"]),
-        ("TRC infinite coordinate", trc_ok.replacen("\t-250\t", "\tinf\t", 1).into_bytes(), None, &["line 7", "finite"]),
-        ("CSV non-numeric", csv_ok.replacen(",-250,", ",1.2.3,", 1).into_bytes(), None, &["line 4", "column 3", "1.2.3"]),
+        (
+            "TRC infinite coordinate",
+            trc_ok.replacen("\t-250\t", "\tinf\t", 1).into_bytes(),
+            None,
+            &["line 7", "finite"],
+        ),
+        (
+            "CSV non-numeric",
+            csv_ok.replacen(",-250,", ",1.2.3,", 1).into_bytes(),
+            None,
+            &["line 4", "column 3", "1.2.3"],
+        ),
         ("CSV ragged", (csv_ok.clone() + "9,1,2\n").into_bytes(), None, &["line 9", "ragged"]),
-        ("CSV duplicate column", "# rate_hz: 60\nA_x,A_y,A_z,A_x\n1,2,3,4\n".as_bytes().to_vec(), None, &["line 2", "duplicate"]),
+        (
+            "CSV duplicate column",
+            "# rate_hz: 60\nA_x,A_y,A_z,A_x\n1,2,3,4\n".as_bytes().to_vec(),
+            None,
+            &["line 2", "duplicate"],
+        ),
         ("CSV missing axis", "# rate_hz: 60\nA_x,A_y\n1,2\n".as_bytes().to_vec(), None, &["no z column"]),
         ("CSV zero rate", csv_ok.replacen("rate_hz: 100", "rate_hz: 0", 1).into_bytes(), None, &["positive"]),
         ("CSV no rate", "A_x,A_y,A_z\n1,2,3\n".as_bytes().to_vec(), None, &["rate is unknown"]),
-        ("CSV unknown column", "# rate_hz: 60\nfoo,A_x,A_y,A_z\n1,1,2,3\n".as_bytes().to_vec(), None, &["column 1", "foo"]),
+        (
+            "CSV unknown column",
+            "# rate_hz: 60\nfoo,A_x,A_y,A_z\n1,1,2,3\n".as_bytes().to_vec(),
+            None,
+            &["column 1", "foo"],
+        ),
         ("CSV infinite coordinate", csv_ok.replacen(",-250,", ",-inf,", 1).into_bytes(), None, &["line 4", "finite"]),
-        ("binary junk as CSV", (0..2000u32).map(|i| (i.wrapping_mul(2654435761) >> 13) as u8).collect(), Some(Format::Csv), &["byte"]),
-        ("binary junk sniffed", (0..2000u32).map(|i| (i.wrapping_mul(2654435761) >> 13) as u8).collect(), None, &["byte"]),
-        ("NDI export ragged", ndi_ok.replacen("2\t1\t2\t3\t4\t5\t6\t", "2\t1\t2", 1).into_bytes(), None, &["line 7", "ragged"]),
-        ("NDI export bad frequency", ndi_ok.replacen("Frequency: 50", "Frequency: -5", 1).into_bytes(), None, &["line 2", "Frequency"]),
-        ("NDI export non-numeric", ndi_ok.replacen("1\t1\t2", "1\tx1\t2", 1).into_bytes(), None, &["line 6", "column 2", "x1"]),
-        ("NDI export duplicate names", ndi_ok.replacen("B x\tB y\tB z", "A x\tA y\tA z", 1).into_bytes(), None, &["line 5", "duplicate"]),
-        ("NDI export no rows", "Number of frames: 1000000000\nFrequency: 50\nUnits: mm\n\nFrame\tA x\tA y\tA z\t\n".as_bytes().to_vec(), None, &["no data rows"]),
+        (
+            "binary junk as CSV",
+            (0..2000u32).map(|i| (i.wrapping_mul(2654435761) >> 13) as u8).collect(),
+            Some(Format::Csv),
+            &["byte"],
+        ),
+        (
+            "binary junk sniffed",
+            (0..2000u32).map(|i| (i.wrapping_mul(2654435761) >> 13) as u8).collect(),
+            None,
+            &["byte"],
+        ),
+        (
+            "NDI export ragged",
+            ndi_ok.replacen("2\t1\t2\t3\t4\t5\t6\t", "2\t1\t2", 1).into_bytes(),
+            None,
+            &["line 7", "ragged"],
+        ),
+        (
+            "NDI export bad frequency",
+            ndi_ok.replacen("Frequency: 50", "Frequency: -5", 1).into_bytes(),
+            None,
+            &["line 2", "Frequency"],
+        ),
+        (
+            "NDI export non-numeric",
+            ndi_ok.replacen("1\t1\t2", "1\tx1\t2", 1).into_bytes(),
+            None,
+            &["line 6", "column 2", "x1"],
+        ),
+        (
+            "NDI export duplicate names",
+            ndi_ok.replacen("B x\tB y\tB z", "A x\tA y\tA z", 1).into_bytes(),
+            None,
+            &["line 5", "duplicate"],
+        ),
+        (
+            "NDI export no rows",
+            "Number of frames: 1000000000\nFrequency: 50\nUnits: mm\n\nFrame\tA x\tA y\tA z\t\n".as_bytes().to_vec(),
+            None,
+            &["no data rows"],
+        ),
     ];
     assert!(cases.len() >= 30);
     for (what, bytes, fmt, needles) in cases {

@@ -6,7 +6,7 @@
 mod common;
 use facedyn_core::inversion::track::InversionOptions;
 use facedyn_core::io::{Format, Trajectory};
-use facedyn_core::preprocess::{Prepared, PrepareOptions, Role};
+use facedyn_core::preprocess::{PrepareOptions, Prepared, Role};
 use facedyn_core::{ModelConfig, Study};
 use glam::{DMat3, DVec3};
 
@@ -53,19 +53,31 @@ fn renamed_z_up_and_moved_jawmocap_is_set_up_alike() {
     // what was chosen, and that the original's choice is a sensible one
     println!("original: {:?}\nmoved: {:?}\nfit {fit_a:.3} vs {fit_b:.3} mm", a.setup, b.setup);
     assert_eq!(indices(&a, &a.setup.head), indices(&b, &b.setup.head), "the same head set");
-    assert!(a.setup.head.len() >= 3 && a.setup.head.iter().all(|n| !n.starts_with("Mouth") && !n.starts_with("Chin")), "{:?}", a.setup.head);
+    assert!(
+        a.setup.head.len() >= 3 && a.setup.head.iter().all(|n| !n.starts_with("Mouth") && !n.starts_with("Chin")),
+        "{:?}",
+        a.setup.head
+    );
     assert_eq!(indices(&a, &a.setup.jaw), indices(&b, &b.setup.jaw), "the same jaw markers");
     assert!(a.setup.jaw.iter().any(|n| n == "Chin"), "{:?}", a.setup.jaw);
-    assert!((a.setup.rest_frame as i64 - b.setup.rest_frame as i64).abs() <= 2, "rest frames {} vs {}", a.setup.rest_frame, b.setup.rest_frame);
+    assert!(
+        (a.setup.rest_frame as i64 - b.setup.rest_frame as i64).abs() <= 2,
+        "rest frames {} vs {}",
+        a.setup.rest_frame,
+        b.setup.rest_frame
+    );
     let got: Vec<(String, u32)> = a.setup.landmarks.clone();
-    for (name, node) in [("NoseHead", 1), ("Mouth_Up", 0), ("Mouth_Down", 17), ("Chin", 152), ("Mouth_Lend", 291), ("Mouth_Rend", 61)] {
+    for (name, node) in
+        [("NoseHead", 1), ("Mouth_Up", 0), ("Mouth_Down", 17), ("Chin", 152), ("Mouth_Lend", 291), ("Mouth_Rend", 61)]
+    {
         assert!(got.contains(&(name.to_string(), node)), "landmark {name} → {node} in {got:?}");
     }
     assert_eq!(b.setup.axes.unwrap().up_from, "lab-axis");
     let up = DVec3::from_array(b.setup.axes.unwrap().up);
     assert!(up.dot(DVec3::Z) > 0.98, "up {up}");
     // ≥ 90 % of the same nodes and roles
-    let same = a.correspondences.iter().zip(&b.correspondences).filter(|(x, y)| x.node == y.node && x.role == y.role).count();
+    let same =
+        a.correspondences.iter().zip(&b.correspondences).filter(|(x, y)| x.node == y.node && x.role == y.role).count();
     assert!(same * 10 >= 9 * a.correspondences.len(), "{same} of {} the same", a.correspondences.len());
     assert!(a.correspondences.iter().filter(|c| c.role == Role::Tracked).count() >= 6);
     assert!((fit_a - fit_b).abs() <= 0.1 * fit_a, "fit {fit_a:.3} vs {fit_b:.3} mm");
@@ -90,7 +102,11 @@ fn a_recording_tilted_away_from_every_lab_axis_finds_its_up() {
 #[test]
 fn a_mouth_open_in_frame_0_gets_a_rest_frame_elsewhere_and_a_jaw_in_range() {
     let (_, t0) = common::read_shared("data/animface/JawMoCap.trc");
-    let (m, up, down) = (t0.markers(), t0.names.iter().position(|n| n == "Mouth_Up").unwrap(), t0.names.iter().position(|n| n == "Mouth_Down").unwrap());
+    let (m, up, down) = (
+        t0.markers(),
+        t0.names.iter().position(|n| n == "Mouth_Up").unwrap(),
+        t0.names.iter().position(|n| n == "Mouth_Down").unwrap(),
+    );
     let lips = |t: &Trajectory, f: usize| {
         let p = |k: usize| DVec3::from_slice(&t.data[(f * m + k) * 3..(f * m + k) * 3 + 3]);
         p(up).distance(p(down))
@@ -104,10 +120,24 @@ fn a_mouth_open_in_frame_0_gets_a_rest_frame_elsewhere_and_a_jaw_in_range() {
     s.set_recording(Format::Trc, t.clone());
     let p = s.prepare(&PrepareOptions::default()).unwrap();
     let rf = p.setup.rest_frame;
-    println!("lips {:.1} mm apart in frame 0, {:.1} mm in the rest frame {rf}; jaw {:?}", lips(&t, 0), lips(&t, rf), p.jaw_deg);
-    assert!(rf > 0 && lips(&t, 0) > lips(&t, rf) + 10.0, "frame 0 is open ({:.1} mm), the rest frame {rf} is not ({:.1} mm)", lips(&t, 0), lips(&t, rf));
+    println!(
+        "lips {:.1} mm apart in frame 0, {:.1} mm in the rest frame {rf}; jaw {:?}",
+        lips(&t, 0),
+        lips(&t, rf),
+        p.jaw_deg
+    );
+    assert!(
+        rf > 0 && lips(&t, 0) > lips(&t, rf) + 10.0,
+        "frame 0 is open ({:.1} mm), the rest frame {rf} is not ({:.1} mm)",
+        lips(&t, 0),
+        lips(&t, rf)
+    );
     assert!(!p.warnings.iter().any(|w| w.contains("jaw angle") && w.contains("clipped")), "{:?}", p.warnings);
-    assert!(p.jaw_deg.min > -5.0 && p.jaw_deg.max > 10.0, "the jaw opens from the rest frame and stays in range: {:?}", p.jaw_deg);
+    assert!(
+        p.jaw_deg.min > -5.0 && p.jaw_deg.max > 10.0,
+        "the jaw opens from the rest frame and stays in range: {:?}",
+        p.jaw_deg
+    );
     // the model starts at rest: the first frames reach the open jaw at the speed limit (said so), and
     // the inversion runs from frame 0 (it used to stop there: the jaw cannot jump open in one frame)
     assert!(p.warnings.iter().any(|w| w.contains("from rest at the first frame")), "{:?}", p.warnings);
@@ -118,8 +148,10 @@ fn a_mouth_open_in_frame_0_gets_a_rest_frame_elsewhere_and_a_jaw_in_range() {
     // the 3-DOF jaw (three chin markers): its translation within the model's ranges and speed
     let (j, dmax) = (&s.model().jaw, s.model().jaw.max_shift_speed / 60.0);
     assert_eq!(dof, 3);
-    assert!(s.jaw().iter().all(|q| (j.protrusion_range[0]..=j.protrusion_range[1]).contains(&q.protrusion) && (j.lateral_range[0]..=j.lateral_range[1]).contains(&q.lateral)));
-    assert!(s.jaw().windows(2).all(|w| (w[1].protrusion - w[0].protrusion).abs() <= dmax + 1e-12 && (w[1].lateral - w[0].lateral).abs() <= dmax + 1e-12));
+    assert!(s.jaw().iter().all(|q| (j.protrusion_range[0]..=j.protrusion_range[1]).contains(&q.protrusion)
+        && (j.lateral_range[0]..=j.lateral_range[1]).contains(&q.lateral)));
+    assert!(s.jaw().windows(2).all(|w| (w[1].protrusion - w[0].protrusion).abs() <= dmax + 1e-12
+        && (w[1].lateral - w[0].lateral).abs() <= dmax + 1e-12));
     s.truncate(120).unwrap();
     s.start_inversion(&Default::default()).unwrap();
     assert_eq!(s.run(&mut |_| true).unwrap(), None, "the inversion stopped");
@@ -136,7 +168,10 @@ fn the_heads_own_motion_is_kept_to_be_re_applied() {
     let mut t = t.clone();
     t.data.truncate(n * t.markers() * 3);
     let m = t.markers();
-    let c = (0..m).map(|k| DVec3::new(t.data[3 * k], t.data[3 * k + 1], t.data[3 * k + 2])).filter(|p| p.is_finite()).fold((DVec3::ZERO, 0.0), |(s, n), p| (s + p, n + 1.0));
+    let c = (0..m)
+        .map(|k| DVec3::new(t.data[3 * k], t.data[3 * k + 1], t.data[3 * k + 2]))
+        .filter(|p| p.is_finite())
+        .fold((DVec3::ZERO, 0.0), |(s, n), p| (s + p, n + 1.0));
     let centre = c.0 / c.1;
     let theta = |f: usize| 12f64.to_radians() * (std::f64::consts::TAU * f as f64 / 150.0).sin();
     let mut swayed = t.clone();
@@ -164,7 +199,14 @@ fn the_heads_own_motion_is_kept_to_be_re_applied() {
         let angle = |q: glam::DQuat| 2.0 * q.w.abs().min(1.0).acos();
         // the talker's own head moves a little; every pose is a unit quaternion and a finite translation
         let own = a.head_pose.iter().map(|p| angle(quat(p))).fold(0.0, f64::max).to_degrees();
-        assert!(own < 5.0 && a.head_pose.iter().chain(&b.head_pose).all(|p| p.iter().all(|v| v.is_finite()) && (quat(p).length() - 1.0).abs() < 1e-9), "own head turn {own}°");
+        assert!(
+            own < 5.0
+                && a.head_pose
+                    .iter()
+                    .chain(&b.head_pose)
+                    .all(|p| p.iter().all(|v| v.is_finite()) && (quat(p).length() - 1.0).abs() < 1e-9),
+            "own head turn {own}°"
+        );
         // the sway between frames f and 0, from the two preparations' poses
         let e = |f: usize| quat(&b.head_pose[f]) * quat(&a.head_pose[f]).inverse();
         let mut worst: f64 = 0.0;
@@ -172,10 +214,24 @@ fn the_heads_own_motion_is_kept_to_be_re_applied() {
             let got = angle(e(f) * e(0).inverse());
             worst = worst.max((got - (theta(f) - theta(0)).abs()).abs());
         }
-        println!("adapt {adapt}: the kept head turn within {:.3}° of the sway (registration scale {:?})", worst.to_degrees(), a.registration.scale);
-        assert!(worst.to_degrees() < tolerance_deg, "adapt {adapt}: the kept head turn is off the sway by {:.3}°", worst.to_degrees());
+        println!(
+            "adapt {adapt}: the kept head turn within {:.3}° of the sway (registration scale {:?})",
+            worst.to_degrees(),
+            a.registration.scale
+        );
+        assert!(
+            worst.to_degrees() < tolerance_deg,
+            "adapt {adapt}: the kept head turn is off the sway by {:.3}°",
+            worst.to_degrees()
+        );
         // the face's own motion is the same in both
-        let d = ta.iter().zip(&tb).flat_map(|(p, q)| p.iter().zip(q)).filter(|(p, q)| p.is_finite() && q.is_finite()).map(|(p, q)| p.distance(*q)).fold(0.0, f64::max);
+        let d = ta
+            .iter()
+            .zip(&tb)
+            .flat_map(|(p, q)| p.iter().zip(q))
+            .filter(|(p, q)| p.is_finite() && q.is_finite())
+            .map(|(p, q)| p.distance(*q))
+            .fold(0.0, f64::max);
         assert!(d * 1e3 < 1.0, "targets {:.3} mm apart", d * 1e3);
     }
 }

@@ -1,11 +1,10 @@
 //! Issue #4: head-motion correction, gaps, resampling and low-pass, registration to the model, jaw angle.
 mod common;
 use common::shared;
-use facedyn_core::preprocess::{self as prepare, prepare, PrepareOptions, Registration, Role};
 use facedyn_core::io::{trc, Trajectory, Units};
+use facedyn_core::preprocess::{self as prepare, prepare, PrepareOptions, Registration, Role};
 use facedyn_core::{Face, JawPose};
 use glam::{DMat3, DVec3};
-
 
 fn synthetic(face: &mut Face, nodes: &[u32], frames: usize) -> Trajectory {
     common::markers_on_nodes(face, nodes, frames)
@@ -56,7 +55,10 @@ fn head_motion_correction_recovers_a_known_rigid_motion() {
 fn head_fit_residual_is_reported_per_frame_on_animface() {
     let t = trc::read(&std::fs::read_to_string(shared().join("data/animface/JawMoCap.trc")).unwrap()).unwrap();
     let face = Face::default_face().unwrap();
-    let o = PrepareOptions { head: Some(vec!["ForeHead_M".into(), "ForeHead_L".into(), "ForeHead_R".into(), "NoseTop".into()]), ..Default::default() };
+    let o = PrepareOptions {
+        head: Some(vec!["ForeHead_M".into(), "ForeHead_L".into(), "ForeHead_R".into(), "NoseTop".into()]),
+        ..Default::default()
+    };
     let p = prepare(&t, &face.model, &o).unwrap();
     assert_eq!(p.head_residual_mm.len(), 1590);
     assert_eq!(p.head_residual_mm[0], 0.0);
@@ -64,7 +66,8 @@ fn head_fit_residual_is_reported_per_frame_on_animface() {
     assert!(p.head_residual.median > 0.01 && p.head_residual.max < 2.0, "{:?}", p.head_residual);
     // Default roles: the mouth, chin and (the whole face's muscles moving them) brow markers are tracked,
     // the forehead is the head reference; on the paper's muscles the brows are not tracked.
-    let role = |p: &facedyn_core::preprocess::Prepared, n: &str| p.correspondences.iter().find(|c| c.name == n).unwrap().role;
+    let role =
+        |p: &facedyn_core::preprocess::Prepared, n: &str| p.correspondences.iter().find(|c| c.name == n).unwrap().role;
     for n in ["Mouth_Up", "Mouth_Down", "Mouth_Lend", "Mouth_Rend", "Chin", "Leyebrow_M", "Reyebrow_Inside"] {
         assert_eq!(role(&p, n), Role::Tracked, "{n}");
     }
@@ -107,7 +110,10 @@ fn gaps_are_reported_and_short_ones_filled() {
 fn resampling_and_zero_phase_lowpass() {
     // 100 Hz: a 2 Hz sine plus a 30 Hz one, 3 s.
     let n = 300;
-    let sig = |t: f64, hi: bool| 10.0 * (2.0 * std::f64::consts::PI * 2.0 * t).sin() + if hi { 3.0 * (2.0 * std::f64::consts::PI * 30.0 * t).sin() } else { 0.0 };
+    let sig = |t: f64, hi: bool| {
+        10.0 * (2.0 * std::f64::consts::PI * 2.0 * t).sin()
+            + if hi { 3.0 * (2.0 * std::f64::consts::PI * 30.0 * t).sin() } else { 0.0 }
+    };
     let data: Vec<f64> = (0..n).flat_map(|f| [sig(f as f64 / 100.0, true), 0.0, 0.0]).collect();
     let mut t = Trajectory { names: vec!["A".into()], rate_hz: 100.0, units: Units::Mm, data, warnings: vec![] };
     prepare::lowpass(&mut t, 8.0).unwrap();
@@ -146,10 +152,18 @@ fn registration_recovers_scale_and_correspondences() {
         assert!((s[a] / want - 1.0).abs() < 0.03, "scale {s:?}");
     }
     let right = p.correspondences.iter().filter(|c| c.node == nodes[c.marker]).count();
-    assert!(right >= 12, "{right} of 14 nearest nodes are the true ones: {:?}", p.correspondences.iter().map(|c| (c.node, c.distance_mm)).collect::<Vec<_>>());
+    assert!(
+        right >= 12,
+        "{right} of 14 nearest nodes are the true ones: {:?}",
+        p.correspondences.iter().map(|c| (c.node, c.distance_mm)).collect::<Vec<_>>()
+    );
     assert!(p.registration.rms_mm < 1.5, "{:?}", p.registration);
     // The paper's two-marker scaling, exact when the markers lie on their nodes.
-    let o = PrepareOptions { reference_frame: Some(0), registration: Registration::TwoMarker { a: "N61".into(), node_a: 61, b: "N152".into(), node_b: 152 }, ..Default::default() };
+    let o = PrepareOptions {
+        reference_frame: Some(0),
+        registration: Registration::TwoMarker { a: "N61".into(), node_a: 61, b: "N152".into(), node_b: 152 },
+        ..Default::default()
+    };
     let p2 = prepare(&t, &face.model, &o).unwrap();
     assert!((p2.registration.scale[1] / 0.85 - 1.0).abs() < 0.06, "{:?}", p2.registration.scale);
     // Targets of tracked markers start at their nodes' rest positions.
@@ -175,14 +189,36 @@ fn jaw_angle_from_chin_markers() {
             data.extend((q * 1000.0).to_array());
         }
     }
-    let t = Trajectory { names: nodes.iter().map(|v| format!("N{v}")).collect(), rate_hz: 60.0, units: Units::Mm, data, warnings: vec![] };
-    let o = PrepareOptions { reference_frame: Some(0), jaw: Some(vec!["N152".into(), "N199".into()]), correspondences: nodes.iter().map(|v| (format!("N{v}"), *v)).collect(), ..Default::default() };
+    let t = Trajectory {
+        names: nodes.iter().map(|v| format!("N{v}")).collect(),
+        rate_hz: 60.0,
+        units: Units::Mm,
+        data,
+        warnings: vec![],
+    };
+    let o = PrepareOptions {
+        reference_frame: Some(0),
+        jaw: Some(vec!["N152".into(), "N199".into()]),
+        correspondences: nodes.iter().map(|v| (format!("N{v}"), *v)).collect(),
+        ..Default::default()
+    };
     let p = prepare(&t, model, &o).unwrap();
     for (f, th) in truth.iter().enumerate() {
-        assert!((p.jaw[f].angle - th).abs() < 0.2f64.to_radians(), "frame {f}: {} vs {}", p.jaw[f].angle.to_degrees(), th.to_degrees());
+        assert!(
+            (p.jaw[f].angle - th).abs() < 0.2f64.to_radians(),
+            "frame {f}: {} vs {}",
+            p.jaw[f].angle.to_degrees(),
+            th.to_degrees()
+        );
     }
     // two markers: rotation only, said so
-    assert!(p.jaw_dof == 1 && p.jaw.iter().all(|q| q.shift() == [0.0; 2]) && p.steps.iter().any(|s| s.contains("rotation only")), "{:?}", p.steps);
+    assert!(
+        p.jaw_dof == 1
+            && p.jaw.iter().all(|q| q.shift() == [0.0; 2])
+            && p.steps.iter().any(|s| s.contains("rotation only")),
+        "{:?}",
+        p.steps
+    );
 }
 
 #[test]
@@ -207,14 +243,34 @@ fn a_three_dof_jaw_is_recovered_from_three_jaw_markers() {
             data.extend((x * 1000.0).to_array());
         }
     }
-    let t = Trajectory { names: nodes.iter().map(|v| format!("N{v}")).collect(), rate_hz: 60.0, units: Units::Mm, data, warnings: vec![] };
-    let o = PrepareOptions { reference_frame: Some(0), head: Some(vec![]), jaw: Some(vec!["N152".into(), "N172".into(), "N397".into()]), correspondences: nodes.iter().map(|v| (format!("N{v}"), *v)).collect(), ..Default::default() };
+    let t = Trajectory {
+        names: nodes.iter().map(|v| format!("N{v}")).collect(),
+        rate_hz: 60.0,
+        units: Units::Mm,
+        data,
+        warnings: vec![],
+    };
+    let o = PrepareOptions {
+        reference_frame: Some(0),
+        head: Some(vec![]),
+        jaw: Some(vec!["N152".into(), "N172".into(), "N397".into()]),
+        correspondences: nodes.iter().map(|v| (format!("N{v}"), *v)).collect(),
+        ..Default::default()
+    };
     let p = prepare(&t, model, &o).unwrap();
     assert_eq!(p.jaw_dof, 3, "{:?}", p.steps);
     for (f, q) in truth.iter().enumerate() {
         let g = p.jaw[f];
-        assert!((g.angle - q.angle).abs() < 0.3f64.to_radians(), "frame {f}: angle {} vs {}", g.angle.to_degrees(), q.angle.to_degrees());
-        assert!((g.protrusion - q.protrusion).abs() < 2e-4 && (g.lateral - q.lateral).abs() < 2e-4, "frame {f}: {g:?} vs {q:?}");
+        assert!(
+            (g.angle - q.angle).abs() < 0.3f64.to_radians(),
+            "frame {f}: angle {} vs {}",
+            g.angle.to_degrees(),
+            q.angle.to_degrees()
+        );
+        assert!(
+            (g.protrusion - q.protrusion).abs() < 2e-4 && (g.lateral - q.lateral).abs() < 2e-4,
+            "frame {f}: {g:?} vs {q:?}"
+        );
     }
     assert!(p.jaw_residual_mm.max < 0.05, "{:?}", p.jaw_residual_mm);
     // jaw_dof 1: the paper's hinge, no translation
@@ -238,7 +294,10 @@ fn impossible_settings_are_refused_with_the_field_named() {
         (PrepareOptions { lowpass_hz: Some(45.0), ..Default::default() }, "lowpass_hz"),
         (PrepareOptions { reference_frame: Some(7), ..Default::default() }, "reference_frame"),
         (PrepareOptions { correspondences: vec![("N0".into(), 5000)], ..Default::default() }, "epidermal"),
-        (PrepareOptions { anatomical: vec!["N0".into(), "N0".into(), "N17".into()], ..Default::default() }, "collinear"),
+        (
+            PrepareOptions { anatomical: vec!["N0".into(), "N0".into(), "N17".into()], ..Default::default() },
+            "collinear",
+        ),
     ];
     for (o, needle) in cases {
         let e = prepare(&t, &face.model, &o).unwrap_err().to_string();
@@ -258,9 +317,13 @@ fn the_moving_region_of_a_model_that_blows_up_under_every_control_at_once() {
     let model = facedyn_core::model::Model::new(&cfg).unwrap();
     let (mut ws, mut s) = (model.workspace(), model.rest_state());
     let full = vec![1.0; model.nc()];
-    assert!((0..24).any(|_| model.step_frame(&mut ws, &mut s, &full, 0.0).is_err()), "the premise: every control at once blows this model up");
+    assert!(
+        (0..24).any(|_| model.step_frame(&mut ws, &mut s, &full, 0.0).is_err()),
+        "the premise: every control at once blows this model up"
+    );
     let region = prepare::mobile_region(&model);
-    let default = prepare::mobile_region(&facedyn_core::model::Model::new(&facedyn_core::ModelConfig::default()).unwrap());
+    let default =
+        prepare::mobile_region(&facedyn_core::model::Model::new(&facedyn_core::ModelConfig::default()).unwrap());
     for (v, what) in [(105usize, "brow"), (0, "upper lip"), (61, "corner"), (205, "cheek"), (159, "upper lid")] {
         assert!(region[v] && default[v], "{what} (node {v}): {} here, {} on the default face", region[v], default[v]);
     }

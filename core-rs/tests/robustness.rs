@@ -37,7 +37,9 @@ fn ten_seconds_of_random_commands_stay_finite_with_bounded_energy() {
 /// first order and slow to converge; the rest of the face converges like the paper's).
 #[test]
 fn halving_the_step_changes_trajectories_by_less_than_the_stated_tolerance() {
-    for (set, tol_rms, tol_max) in [(facedyn_core::MuscleSet::Paper, 0.15, 0.6), (facedyn_core::MuscleSet::Face, 0.35, 3.0)] {
+    for (set, tol_rms, tol_max) in
+        [(facedyn_core::MuscleSet::Paper, 0.15, 0.6), (facedyn_core::MuscleSet::Face, 0.35, 3.0)]
+    {
         let mut a = ModelConfig::with_muscles(set);
         a.integrator.substeps_per_frame = 6;
         let mut b = a.clone();
@@ -77,7 +79,11 @@ fn one_thread_and_two_give_bit_identical_runs() {
         let (a, b) = (run(1), run(2));
         assert!(a.state.x.iter().zip(&a.model.rest).any(|(p, q)| p.distance(*q) > 1e-4), "the drive moved the face");
         for (k, (p, q)) in a.state.x.iter().zip(&b.state.x).enumerate() {
-            assert_eq!(p.to_array().map(f64::to_bits), q.to_array().map(f64::to_bits), "node {k}: {p} on one thread, {q} on two");
+            assert_eq!(
+                p.to_array().map(f64::to_bits),
+                q.to_array().map(f64::to_bits),
+                "node {k}: {p} on one thread, {q} on two"
+            );
         }
     }
 }
@@ -151,7 +157,8 @@ fn bad_configs_name_the_field() {
     assert!(config_error(r#"{"version":1,"tissue":{"node_mass_kg":null}}"#).contains("tissue.node_mass_kg"));
     assert!(config_error(r#"{"version":1,"tissue":{"node_mass_kg":NaN}}"#).contains("line 1"));
     assert!(config_error(r#"{"version":1,"tissue":{"epidermis":3}}"#).contains("unknown field `epidermis`"));
-    let m = r#"{"version":1,"muscles":[{"name":"X","control":0,"kind":"linear","origin":999,"insertion":40,"f_max_n":1}]}"#;
+    let m =
+        r#"{"version":1,"muscles":[{"name":"X","control":0,"kind":"linear","origin":999,"insertion":40,"f_max_n":1}]}"#;
     assert!(config_error(m).contains("muscles[0].origin") && config_error(m).contains("999"));
     let m = r#"{"version":1,"muscles":[{"name":"X","control":0,"kind":"linear","origin":101,"f_max_n":1}]}"#;
     assert!(config_error(m).contains("muscles[0].insertion"), "{}", config_error(m));

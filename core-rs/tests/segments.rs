@@ -12,7 +12,14 @@ use glam::DVec3;
 #[test]
 fn segments_cover_the_frames_in_order_with_their_warm_ups() {
     let p = plan(1000, 3, 60).unwrap();
-    assert_eq!(p, vec![Segment { warm_from: 0, start: 0, end: 333 }, Segment { warm_from: 273, start: 333, end: 666 }, Segment { warm_from: 606, start: 666, end: 1000 }]);
+    assert_eq!(
+        p,
+        vec![
+            Segment { warm_from: 0, start: 0, end: 333 },
+            Segment { warm_from: 273, start: 333, end: 666 },
+            Segment { warm_from: 606, start: 666, end: 1000 }
+        ]
+    );
     // a short recording gets fewer segments, each keeping at least the overlap
     assert_eq!(plan(100, 8, 60).unwrap().len(), 1);
     assert_eq!(plan(130, 8, 60).unwrap().len(), 2);
@@ -76,8 +83,10 @@ fn a_real_take_in_two_segments_fits_as_the_sequential_run_does() {
     // the yardstick: the sequential run resumed at frame 300 (the same state and seed, its Jacobian
     // recomputed) is as far from itself; the segmented run must be no farther than that (+50 %)
     let tracked: Vec<u32> = study.tracked().iter().map(|p| p.1).collect();
-    let tg: Vec<Vec<DVec3>> = study.targets().iter().map(|f| study.tracked().iter().map(|&(m, _)| f[m]).collect()).collect();
-    let mut inv = Inversion::resume(model, &model.rest_state(), &tracked, &opt, &seq[..300], &tg[..300], study.jaw()).unwrap();
+    let tg: Vec<Vec<DVec3>> =
+        study.targets().iter().map(|f| study.tracked().iter().map(|&(m, _)| f[m]).collect()).collect();
+    let mut inv =
+        Inversion::resume(model, &model.rest_state(), &tracked, &opt, &seq[..300], &tg[..300], study.jaw()).unwrap();
     for f in 300..frames {
         inv.solve_frame(model, &tg[f], study.jaw()[f]).unwrap().unwrap();
     }
@@ -89,10 +98,18 @@ fn a_real_take_in_two_segments_fits_as_the_sequential_run_does() {
     // apart (with the effort term w_size = 1e-6: median 0.093 against the resumed run's 0.140, but one
     // stretch near frame 448 0.68 mm apart against its 0.42, at a fit difference of 0.02 mm; without
     // it the maxima were 1.02 and 1.68 mm)
-    assert!(md <= 1.5 * my + 0.02 && xd <= (1.5 * xy + 0.05).max(1.0), "segmented: median {md:.3}, max {xd:.3} mm; resumed: median {my:.3}, max {xy:.3} mm");
+    assert!(
+        md <= 1.5 * my + 0.02 && xd <= (1.5 * xy + 0.05).max(1.0),
+        "segmented: median {md:.3}, max {xd:.3} mm; resumed: median {my:.3}, max {xy:.3} mm"
+    );
     // and the fit is the same, frame by frame on average
     let fit = |p: &[DVec3], f: usize| {
-        let d: Vec<f64> = tg[f].iter().enumerate().filter(|(_, m)| m.is_finite()).map(|(i, m)| (p[i] - *m).length_squared()).collect();
+        let d: Vec<f64> = tg[f]
+            .iter()
+            .enumerate()
+            .filter(|(_, m)| m.is_finite())
+            .map(|(i, m)| (p[i] - *m).length_squared())
+            .collect();
         (d.iter().sum::<f64>() / d.len() as f64).sqrt() * 1e3
     };
     let dfit = (300..frames).map(|f| (fit(&a[f], f) - fit(&b[f], f)).abs()).sum::<f64>() / (frames - 300) as f64;
@@ -100,11 +117,19 @@ fn a_real_take_in_two_segments_fits_as_the_sequential_run_does() {
     // 0.05 mm on average with the 3-DOF jaw (0.05 also with the 1-DOF hinge, where the segmented run
     // differs by 0.03)
     let dyard = (300..frames).map(|f| (fit(&a[f], f) - fit(&c[f], f)).abs()).sum::<f64>() / (frames - 300) as f64;
-    assert!(dfit < 0.05f64.max(1.5 * dyard), "per-frame fit differs by {dfit:.3} mm on average (resumed: {dyard:.3} mm)");
+    assert!(
+        dfit < 0.05f64.max(1.5 * dyard),
+        "per-frame fit differs by {dfit:.3} mm on average (resumed: {dyard:.3} mm)"
+    );
     // and it is no worse on the whole: the second half's mean fit within 5 % (measured: 2.36 against
     // 2.31 mm with the 3-DOF jaw; 2.86 against 2.88 with the 1-DOF hinge)
     let mean_fit = |p: &[Vec<DVec3>]| (300..frames).map(|f| fit(&p[f], f)).sum::<f64>() / (frames - 300) as f64;
-    assert!(mean_fit(&b) <= 1.05 * mean_fit(&a), "second half: segmented {:.3} mm, sequential {:.3} mm", mean_fit(&b), mean_fit(&a));
+    assert!(
+        mean_fit(&b) <= 1.05 * mean_fit(&a),
+        "second half: segmented {:.3} mm, sequential {:.3} mm",
+        mean_fit(&b),
+        mean_fit(&a)
+    );
     eprintln!("segmented vs sequential: median {md:.3}, max {xd:.3} mm (resumed: {my:.3}, {xy:.3}); fit difference {dfit:.4} mm");
     let (s3, p3) = (seq_eval.table3.unwrap(), par_eval.table3.unwrap());
     assert!((s3.median - p3.median).abs() < 0.05, "RMS median {:.3} vs {:.3} mm", s3.median, p3.median);
@@ -147,7 +172,8 @@ fn a_cancelled_segmented_run_keeps_a_contiguous_prefix() {
     let opt = InversionOptions::default();
     study.start_inversion(&opt).unwrap();
     let n = std::sync::atomic::AtomicUsize::new(0);
-    let stop = study.run_segments(&opt, 2, 30, &|k| n.fetch_add(k, std::sync::atomic::Ordering::Relaxed) < 100).unwrap();
+    let stop =
+        study.run_segments(&opt, 2, 30, &|k| n.fetch_add(k, std::sync::atomic::Ordering::Relaxed) < 100).unwrap();
     assert!(matches!(stop, Some(Stop::Cancelled { .. })), "{stop:?}");
     let kept = study.commands().len();
     assert!(kept < 300, "{kept} frames kept");

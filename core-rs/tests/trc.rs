@@ -3,11 +3,11 @@ mod common;
 use common::shared;
 use facedyn_core::io::{trc, Units};
 
-
 #[test]
 fn every_animface_take_imports_with_the_right_numbers() {
     let dir = shared().join("data/animface");
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     for take in ["JawMoCap", "CheeksMoCap", "EyebrowsMoCap", "NoseMoCap"] {
         let text = std::fs::read_to_string(dir.join(format!("{take}.trc"))).unwrap();
         let t = trc::read(&text).unwrap_or_else(|e| panic!("{take}: {e}"));
@@ -15,7 +15,12 @@ fn every_animface_take_imports_with_the_right_numbers() {
         assert_eq!(t.rate_hz, 60.0, "{take}");
         assert_eq!(t.units, Units::Mm, "{take}");
         assert_eq!(t.frames() as u64, summary[take]["frames"].as_u64().unwrap(), "{take}");
-        let order: Vec<String> = summary[take]["markers_in_order"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect();
+        let order: Vec<String> = summary[take]["markers_in_order"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap().to_string())
+            .collect();
         assert_eq!(t.names, order, "{take}");
         assert_eq!(t.missing_samples(), 0, "{take} has no gaps");
         assert!(t.warnings.is_empty(), "{take}: {:?}", t.warnings);
@@ -58,7 +63,10 @@ fn bad_input_gets_a_clear_error_naming_the_place() {
     assert!(e("").contains("empty"));
     assert!(e("hello\nworld").contains("not a TRC file"));
     assert!(e(&small().lines().take(3).collect::<Vec<_>>().join("\n")).contains("truncated header"));
-    assert!(e(&small().replace("1.5", "abc")).contains("line 7") && e(&small().replace("1.5", "abc")).contains("not a number: `abc`"));
+    assert!(
+        e(&small().replace("1.5", "abc")).contains("line 7")
+            && e(&small().replace("1.5", "abc")).contains("not a number: `abc`")
+    );
     assert!(e(&small().replace("\t4.25\t5\t6", "\t4.25")).contains("ragged row"));
     assert!(e(&small().replace("100.00\t100.00", "0\t100.00")).contains("DataRate must be a positive"));
     assert!(e(&small().replace("100.00\t100.00", "-5\t100.00")).contains("DataRate must be a positive"));

@@ -2,7 +2,20 @@
 // rejected with a clear message.
 import { describe, expect, it } from 'vitest';
 import { deflateSync, inflateSync } from 'fflate';
-import { decodeStimulus, encodeStimulus, linkFace, linkMuscles, quantizeCommands, quantizePose, quantizeJaw, quantizeJawShift, LinkError, MODEL_ID, MAX_LINK_CHARS, type Stimulus } from '../../web/src/app/link';
+import {
+  decodeStimulus,
+  encodeStimulus,
+  linkFace,
+  linkMuscles,
+  quantizeCommands,
+  quantizePose,
+  quantizeJaw,
+  quantizeJawShift,
+  LinkError,
+  MODEL_ID,
+  MAX_LINK_CHARS,
+  type Stimulus,
+} from '../../web/src/app/link';
 
 const EXPECT = { modelVersion: '0.1.0', rateHz: 60 };
 
@@ -25,7 +38,8 @@ function stimulus(frames: number): Stimulus {
   };
 }
 
-const b64 = (bytes: Uint8Array) => Buffer.from(bytes).toString('base64').replace(/\+/g, '-').replace(/\//g, '_').replace(/=+$/, '');
+const b64 = (bytes: Uint8Array) =>
+  Buffer.from(bytes).toString('base64').replace(/\+/g, '-').replace(/\//g, '_').replace(/=+$/, '');
 /** A link whose payload is `bytes` deflated (by fflate directly, not by the encoder under test). */
 const raw = (bytes: number[] | Uint8Array) => `#s=1.${b64(deflateSync(Uint8Array.from(bytes)))}`;
 /** "FDST", version 1, the header's length as a two-byte zigzag varint (2n = low 7 bits | 0x80, then
@@ -35,7 +49,14 @@ function payload(header: object, values: number[]): number[] {
   if (h.length < 64 || h.length > 8191) throw new Error('test header length outside the two-byte range');
   return [0x46, 0x44, 0x53, 0x54, 1, ((2 * h.length) & 0x7f) | 0x80, (2 * h.length) >> 7, ...h, ...values];
 }
-const goodHeader = { model: { id: MODEL_ID, version: '0.1.0' }, rate_hz: 60, frames: 1, command_scale: 1, view: { mode: 'face' }, manipulation: {} };
+const goodHeader = {
+  model: { id: MODEL_ID, version: '0.1.0' },
+  rate_hz: 60,
+  frames: 1,
+  command_scale: 1,
+  view: { mode: 'face' },
+  manipulation: {},
+};
 
 describe('stimulus link', () => {
   it('round-trips exactly and is small', () => {
@@ -57,8 +78,40 @@ describe('stimulus link', () => {
   // then −2500 → z 4999 = [0x87, 0x27]; control 2: 1 → 10000 → z 20000 = [0xa0, 0x9c, 0x01], then 0;
   // control 5: 0, then +1 (0.0001) → z 2; jaw 0.01 rad → 1000 → z 2000 = [0xd0, 0x0f], then −0.02 →
   // delta −3000 → z 5999 = [0xef, 0x2e]. The header (215 bytes) → z 430 = [0xae, 0x03].
-  const GOLDEN_HEADER = '{"model":{"id":"facedyn-default-face","version":"0.1.0"},"rate_hz":60,"frames":2,"command_scale":1,"view":{"mode":"face"},"manipulation":{"amplitude":1,"timeScale":1,"frameRange":null,"lowpassHz":null,"source":"x"}}';
-  const GOLDEN = [0x46, 0x44, 0x53, 0x54, 1, 0xae, 0x03, ...new TextEncoder().encode(GOLDEN_HEADER), 0x90, 0x4e, 0x87, 0x27, 0, 0, 0xa0, 0x9c, 0x01, 0, 0, 0, 0, 0, 0, 2, 0, 0, 0xd0, 0x0f, 0xef, 0x2e];
+  const GOLDEN_HEADER =
+    '{"model":{"id":"facedyn-default-face","version":"0.1.0"},"rate_hz":60,"frames":2,"command_scale":1,"view":{"mode":"face"},"manipulation":{"amplitude":1,"timeScale":1,"frameRange":null,"lowpassHz":null,"source":"x"}}';
+  const GOLDEN = [
+    0x46,
+    0x44,
+    0x53,
+    0x54,
+    1,
+    0xae,
+    0x03,
+    ...new TextEncoder().encode(GOLDEN_HEADER),
+    0x90,
+    0x4e,
+    0x87,
+    0x27,
+    0,
+    0,
+    0xa0,
+    0x9c,
+    0x01,
+    0,
+    0,
+    0,
+    0,
+    0,
+    0,
+    2,
+    0,
+    0,
+    0xd0,
+    0x0f,
+    0xef,
+    0x2e,
+  ];
   const goldenStimulus: Stimulus = {
     model: { id: MODEL_ID, version: '0.1.0' },
     rateHz: 60,
@@ -84,7 +137,8 @@ describe('stimulus link', () => {
     expect(linkMuscles(raw(GOLDEN))).toBe('paper');
     expect(linkMuscles('#s=1.garbage')).toBeNull();
     expect(linkMuscles('')).toBeNull();
-    const bad = (extra: object) => () => decodeStimulus(raw(payload({ ...goodHeader, ...extra }, new Array(21).fill(0))), EXPECT);
+    const bad = (extra: object) => () =>
+      decodeStimulus(raw(payload({ ...goodHeader, ...extra }, new Array(21).fill(0))), EXPECT);
     expect(bad({ muscles: 'nose' })).toThrow(/muscle set nose/);
     expect(bad({ muscles: 'face', controls: 7 })).toThrow(/7 controls; the face muscle set has 20/);
     expect(() => encodeStimulus({ ...s, commands: new Float64Array(7 * frames) })).toThrow(/20 controls/);
@@ -94,7 +148,10 @@ describe('stimulus link', () => {
     const s = stimulus(10);
     const plain = decodeStimulus(`#${encodeStimulus(s)}`, EXPECT);
     expect(plain.view).toEqual({ mode: s.view.mode });
-    const styled = decodeStimulus(`#${encodeStimulus({ ...s, view: { mode: 'points', background: '#204060', dotPx: 7, dots: 'lips' } })}`, EXPECT);
+    const styled = decodeStimulus(
+      `#${encodeStimulus({ ...s, view: { mode: 'points', background: '#204060', dotPx: 7, dots: 'lips' } })}`,
+      EXPECT,
+    );
     expect(styled.view).toEqual({ mode: 'points', background: '#204060', dotPx: 7, dots: 'lips' });
   });
 
@@ -133,29 +190,53 @@ describe('stimulus link', () => {
     ['not base64url', '#s=1.abc$def', /base64url/],
     ['truncated', `#s=1.${data.slice(0, data.length >> 1)}`, /truncated|corrupt|ends early/],
     ['truncated by one char', `#s=1.${data.slice(0, -1)}`, /truncated|corrupt|ends early|unexpected/],
-    ['random junk', `#s=1.${b64(Uint8Array.from({ length: 300 }, (_, i) => (i * 2654435761) >>> 24))}`, /corrupt|truncated/],
+    [
+      'random junk',
+      `#s=1.${b64(Uint8Array.from({ length: 300 }, (_, i) => (i * 2654435761) >>> 24))}`,
+      /corrupt|truncated/,
+    ],
     ['too long', `#s=1.${'A'.repeat(MAX_LINK_CHARS + 1)}`, /at most/],
     ['bad magic', raw([1, 2, 3, 4, 1, 0]), /bad magic/],
     ['bad inner version', raw([0x46, 0x44, 0x53, 0x54, 9]), /data version 9/],
     ['header not JSON', raw([0x46, 0x44, 0x53, 0x54, 1, 6, 0x7b, 0x7b, 0x7b]), /not valid JSON/],
     ['header length absurd', raw([0x46, 0x44, 0x53, 0x54, 1, 0xff, 0xff, 0x7f]), /header length/],
     ['foreign model', raw(payload({ ...goodHeader, model: { id: 'other-face', version: '1' } }, [])), /another model/],
-    ['other model version', raw(payload({ ...goodHeader, model: { id: MODEL_ID, version: '9.9' } }, [])), /model version 9.9/],
+    [
+      'other model version',
+      raw(payload({ ...goodHeader, model: { id: MODEL_ID, version: '9.9' } }, [])),
+      /model version 9.9/,
+    ],
     ['wrong rate', raw(payload({ ...goodHeader, rate_hz: 100 }, [])), /frame rate 100/],
     ['zero frames', raw(payload({ ...goodHeader, frames: 0 }, [])), /frame count 0/],
     ['a billion frames', raw(payload({ ...goodHeader, frames: 1e9 }, [])), /frame count/],
     ['fractional frames', raw(payload({ ...goodHeader, frames: 1.5 }, [])), /frame count/],
     ['negative command scale', raw(payload({ ...goodHeader, command_scale: -1 }, [])), /command scale/],
     ['unknown view', raw(payload({ ...goodHeader, view: { mode: '<img src=x onerror=alert(1)>' } }, [])), /view mode/],
-    ['a background that is not a colour', raw(payload({ ...goodHeader, view: { mode: 'face', background: 'red;}' } }, [])), /background/],
+    [
+      'a background that is not a colour',
+      raw(payload({ ...goodHeader, view: { mode: 'face', background: 'red;}' } }, [])),
+      /background/,
+    ],
     ['a dot size of 100 px', raw(payload({ ...goodHeader, view: { mode: 'points', dotPx: 100 } }, [])), /dot size 100/],
-    ['an unknown dot region', raw(payload({ ...goodHeader, view: { mode: 'points', dots: 'ears' } }, [])), /dot region ears/],
+    [
+      'an unknown dot region',
+      raw(payload({ ...goodHeader, view: { mode: 'points', dots: 'ears' } }, [])),
+      /dot region ears/,
+    ],
     ['values missing', raw(payload(goodHeader, [2, 4, 6])), /truncated/],
     ['extra bytes', raw(payload(goodHeader, [0, 0, 0, 0, 0, 0, 0, 0, 5])), /1 unexpected bytes/],
     // 2,000,000 → z 4,000,000 = [0x80, 0x92, 0xf4, 0x01]
-    ['command out of range', raw(payload(goodHeader, [0x80, 0x92, 0xf4, 0x01, 0, 0, 0, 0, 0, 0, 0])), /command 0 at frame 0 is out of range/],
+    [
+      'command out of range',
+      raw(payload(goodHeader, [0x80, 0x92, 0xf4, 0x01, 0, 0, 0, 0, 0, 0, 0])),
+      /command 0 at frame 0 is out of range/,
+    ],
     // 10,000,000 → z 20,000,000 = [0x80, 0xda, 0xc4, 0x09]
-    ['jaw out of range', raw(payload(goodHeader, [0, 0, 0, 0, 0, 0, 0, 0x80, 0xda, 0xc4, 0x09])), /jaw angle at frame 0/],
+    [
+      'jaw out of range',
+      raw(payload(goodHeader, [0, 0, 0, 0, 0, 0, 0, 0x80, 0xda, 0xc4, 0x09])),
+      /jaw angle at frame 0/,
+    ],
     ['varint too long', raw(payload(goodHeader, [0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 1])), /too long/],
     ['deflate bomb', `#s=1.${b64(deflateSync(new Uint8Array(20 * 1024 * 1024)))}`, /inflates to more than/],
   ];
@@ -173,14 +254,22 @@ describe('stimulus link', () => {
   });
 });
 
-describe('a talker\'s face in the link', () => {
-  const face = { landmarks: [0, 13, 14, 61, 291, 1].map((n, k) => [n, [0.01 * k - 0.025, 1 / (k + 3), -0.0123456789012345 * (k + 1)]] as [number, [number, number, number]]), smoothing_m: 0.0005 };
+describe("a talker's face in the link", () => {
+  const face = {
+    landmarks: [0, 13, 14, 61, 291, 1].map(
+      (n, k) =>
+        [n, [0.01 * k - 0.025, 1 / (k + 3), -0.0123456789012345 * (k + 1)]] as [number, [number, number, number]],
+    ),
+    smoothing_m: 0.0005,
+  };
   it('travels exactly, is read before the engine is built, and is absent on the default face', () => {
     const link = '#' + encodeStimulus({ ...stimulus(60), face });
     const d = decodeStimulus(link, EXPECT);
     expect(d.face).toEqual(face);
     // bit for bit: the face is rebuilt from these numbers
-    expect(d.face!.landmarks.flatMap((l) => l[1]).every((v, i) => Object.is(v, face.landmarks.flatMap((l) => l[1])[i]))).toBe(true);
+    expect(
+      d.face!.landmarks.flatMap((l) => l[1]).every((v, i) => Object.is(v, face.landmarks.flatMap((l) => l[1])[i])),
+    ).toBe(true);
     expect(linkFace(link)).toEqual(face);
     const plain = '#' + encodeStimulus(stimulus(60));
     expect(decodeStimulus(plain, EXPECT).face).toBeUndefined();
@@ -211,7 +300,9 @@ describe('the jaw in the link', () => {
   it('never steps faster than the original when quantised, and a quantised trace comes back unchanged', () => {
     // a take opened from rest at the model's speed limit (4° a frame at 60 Hz), then held and closed
     const lim = (4 * Math.PI) / 180;
-    const j = Float64Array.from({ length: 40 }, (_, f) => (f < 5 ? lim * (f + 1) : f < 20 ? 5 * lim : Math.max(0, 5 * lim - lim * (f - 19))));
+    const j = Float64Array.from({ length: 40 }, (_, f) =>
+      f < 5 ? lim * (f + 1) : f < 20 ? 5 * lim : Math.max(0, 5 * lim - lim * (f - 19)),
+    );
     const q = quantizeJaw(j);
     let [pq, pj] = [0, 0];
     q.forEach((v, f) => {
@@ -220,7 +311,13 @@ describe('the jaw in the link', () => {
       [pq, pj] = [v, j[f]];
     });
     // plain rounding would step past the limit here
-    expect(j.some((v, f) => Math.abs(Math.round(v * 1e5) / 1e5 - (f ? Math.round(j[f - 1] * 1e5) / 1e5 : 0)) > Math.abs(v - (f ? j[f - 1] : 0)))).toBe(true);
+    expect(
+      j.some(
+        (v, f) =>
+          Math.abs(Math.round(v * 1e5) / 1e5 - (f ? Math.round(j[f - 1] * 1e5) / 1e5 : 0)) >
+          Math.abs(v - (f ? j[f - 1] : 0)),
+      ),
+    ).toBe(true);
     expect(Array.from(quantizeJaw(q))).toEqual(Array.from(q));
     const s = { ...stimulus(40), jaw: q, commands: quantizeCommands(new Float64Array(7 * 40)) };
     expect(Array.from(decodeStimulus('#' + encodeStimulus(s), EXPECT).jaw)).toEqual(Array.from(q));
@@ -232,9 +329,13 @@ describe("the 3-DOF jaw's translation in the link", () => {
     const frames = 120;
     // protrusion opened from rest at the model's limit (150 mm/s: 2.5 mm a frame), a sideways drift
     const sh = new Float64Array(2 * frames);
-    for (let f = 0; f < frames; f++) sh.set([Math.min(0.0025 * (f + 1), 0.006) - (f > 60 ? 0.00004 * (f - 60) : 0), -0.000013 * f], 2 * f);
+    for (let f = 0; f < frames; f++)
+      sh.set([Math.min(0.0025 * (f + 1), 0.006) - (f > 60 ? 0.00004 * (f - 60) : 0), -0.000013 * f], 2 * f);
     const q = quantizeJawShift(sh);
-    let [pq, pj] = [[0, 0], [0, 0]];
+    let [pq, pj] = [
+      [0, 0],
+      [0, 0],
+    ];
     for (let f = 0; f < frames; f++)
       for (const c of [0, 1]) {
         expect(Math.abs(q[2 * f + c] - pq[c])).toBeLessThanOrEqual(Math.abs(sh[2 * f + c] - pj[c]) + 1e-12);
@@ -249,17 +350,35 @@ describe("the 3-DOF jaw's translation in the link", () => {
     expect(decodeStimulus('#' + encodeStimulus(stimulus(frames)), EXPECT).jawShift).toBeUndefined();
     // the bytes core-rs/src/link.rs writes for the same two frames (its test
     // a_translating_jaw_adds_two_series_after_the_angle): protrusion 1000, +500 µm; lateral 0, −2 µm
-    const two = { ...stimulus(2), commands: new Float64Array(14), jaw: Float64Array.from([0.01, -0.02]), jawShift: Float64Array.from([0.001, 0, 0.0015, -0.000002]) };
-    const bytes = inflateSync(Buffer.from(encodeStimulus(two).slice(4).replace(/-/g, '+').replace(/_/g, '/'), 'base64'));
+    const two = {
+      ...stimulus(2),
+      commands: new Float64Array(14),
+      jaw: Float64Array.from([0.01, -0.02]),
+      jawShift: Float64Array.from([0.001, 0, 0.0015, -0.000002]),
+    };
+    const bytes = inflateSync(
+      Buffer.from(encodeStimulus(two).slice(4).replace(/-/g, '+').replace(/_/g, '/'), 'base64'),
+    );
     expect(Array.from(bytes.slice(-6))).toEqual([0xd0, 0x0f, 0xe8, 0x07, 0, 3]);
   });
   it('refuses a translation that is not one, by what is wrong', () => {
     expect(() => encodeStimulus({ ...stimulus(10), jawShift: new Float64Array(18) })).toThrow(/9 values for 10 frames/);
-    expect(() => encodeStimulus({ ...stimulus(10), jawShift: new Float64Array(20).fill(0.05) })).toThrow(/beyond ±20 mm/);
-    expect(() => decodeStimulus(raw(payload({ ...goodHeader, jaw_shift: true }, new Array(8).fill(0))), EXPECT)).toThrow(/jaw translation is truncated/);
-    expect(() => decodeStimulus(raw(payload({ ...goodHeader, jaw_shift: 1 }, new Array(8).fill(0))), EXPECT)).toThrow(/jaw_shift 1 is not true/);
+    expect(() => encodeStimulus({ ...stimulus(10), jawShift: new Float64Array(20).fill(0.05) })).toThrow(
+      /beyond ±20 mm/,
+    );
+    expect(() =>
+      decodeStimulus(raw(payload({ ...goodHeader, jaw_shift: true }, new Array(8).fill(0))), EXPECT),
+    ).toThrow(/jaw translation is truncated/);
+    expect(() => decodeStimulus(raw(payload({ ...goodHeader, jaw_shift: 1 }, new Array(8).fill(0))), EXPECT)).toThrow(
+      /jaw_shift 1 is not true/,
+    );
     // 30 mm forward: beyond what a link carries
-    expect(() => decodeStimulus(raw(payload({ ...goodHeader, jaw_shift: true }, [...new Array(8).fill(0), 0xe0, 0xd4, 0x03, 0])), EXPECT)).toThrow(/protrusion at frame 0 is out of range/);
+    expect(() =>
+      decodeStimulus(
+        raw(payload({ ...goodHeader, jaw_shift: true }, [...new Array(8).fill(0), 0xe0, 0xd4, 0x03, 0])),
+        EXPECT,
+      ),
+    ).toThrow(/protrusion at frame 0 is out of range/);
   });
 });
 
@@ -270,7 +389,18 @@ describe("the head's motion in the link", () => {
       const a = 0.2 * Math.sin(0.05 * f);
       // a turn about an oblique axis, and a sway of a few millimetres
       const ax = [0.2, 0.9, 0.1].map((v) => v / Math.hypot(0.2, 0.9, 0.1));
-      p.set([ax[0] * Math.sin(a / 2), ax[1] * Math.sin(a / 2), ax[2] * Math.sin(a / 2), Math.cos(a / 2), 0.004 * Math.sin(0.03 * f), -0.002, 0.01 * Math.cos(0.02 * f)], 7 * f);
+      p.set(
+        [
+          ax[0] * Math.sin(a / 2),
+          ax[1] * Math.sin(a / 2),
+          ax[2] * Math.sin(a / 2),
+          Math.cos(a / 2),
+          0.004 * Math.sin(0.03 * f),
+          -0.002,
+          0.01 * Math.cos(0.02 * f),
+        ],
+        7 * f,
+      );
     }
     return quantizePose(p);
   }
@@ -288,19 +418,38 @@ describe("the head's motion in the link", () => {
     const h = new Float64Array(7 * frames);
     for (let f = 0; f < frames; f++) {
       const a = 0.05 * Math.sin(f * 0.7) + 0.01 * Math.sin(f * 1.3);
-      h.set([0, Math.sin(a / 2), 0, Math.cos(a / 2), 0.003 * Math.sin(f * 0.9), 0.002 * Math.cos(f * 1.1), 0.001 * Math.sin(f * 2.3)], 7 * f);
+      h.set(
+        [
+          0,
+          Math.sin(a / 2),
+          0,
+          Math.cos(a / 2),
+          0.003 * Math.sin(f * 0.9),
+          0.002 * Math.cos(f * 1.1),
+          0.001 * Math.sin(f * 2.3),
+        ],
+        7 * f,
+      );
     }
     const big = { ...stimulus(frames), head: quantizePose(h) };
-    expect(() => encodeStimulus(big)).toThrow(/links of at most 400000 are opened: shorten it \(the frame range\) or leave the head motion out/);
+    expect(() => encodeStimulus(big)).toThrow(
+      /links of at most 400000 are opened: shorten it \(the frame range\) or leave the head motion out/,
+    );
   });
   it('refuses a head motion that is not one, by what is wrong', () => {
     expect(() => encodeStimulus({ ...stimulus(10), head: pose(9) })).toThrow(/9 poses for 10 frames/);
     const h = pose(10);
     h[3] = 0.5; // |q| ≠ 1
-    expect(() => decodeStimulus('#' + encodeStimulus({ ...stimulus(10), head: h }), EXPECT)).toThrow(/frame 0 is not a rotation/);
+    expect(() => decodeStimulus('#' + encodeStimulus({ ...stimulus(10), head: h }), EXPECT)).toThrow(
+      /frame 0 is not a rotation/,
+    );
     // the flag without the series, and a flag that is not true
-    expect(() => decodeStimulus(raw(payload({ ...goodHeader, head_motion: true }, new Array(8).fill(0))), EXPECT)).toThrow(/head motion is truncated/);
-    expect(() => decodeStimulus(raw(payload({ ...goodHeader, head_motion: 'yes' }, new Array(8).fill(0))), EXPECT)).toThrow(/head_motion yes is not true/);
+    expect(() =>
+      decodeStimulus(raw(payload({ ...goodHeader, head_motion: true }, new Array(8).fill(0))), EXPECT),
+    ).toThrow(/head motion is truncated/);
+    expect(() =>
+      decodeStimulus(raw(payload({ ...goodHeader, head_motion: 'yes' }, new Array(8).fill(0))), EXPECT),
+    ).toThrow(/head_motion yes is not true/);
   });
 });
 

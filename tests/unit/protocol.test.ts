@@ -3,7 +3,22 @@ import { allFinite, checkCommands } from '../../web/src/worker/protocol';
 import { demoAt, tourPoses } from '../../web/src/demo';
 
 const PAPER = ['LLS', 'LAO+ZYG', 'DAO', 'DLI', 'MENT', 'OOS', 'OOI'];
-const FACE = [...PAPER, 'FROmed', 'FROlat', 'CORR+PROC', 'OOCo', 'OOCp', 'LPS', 'NAS', 'LLSAN', 'ZYGmin', 'RIS', 'BUC', 'PLAT', 'INC'];
+const FACE = [
+  ...PAPER,
+  'FROmed',
+  'FROlat',
+  'CORR+PROC',
+  'OOCo',
+  'OOCp',
+  'LPS',
+  'NAS',
+  'LLSAN',
+  'ZYGmin',
+  'RIS',
+  'BUC',
+  'PLAT',
+  'INC',
+];
 
 describe('checkCommands', () => {
   it('accepts 7 finite commands and a jaw angle in range', () => {

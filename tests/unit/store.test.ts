@@ -67,8 +67,24 @@ describe('the pipeline', () => {
 
 describe('the page state over the pipeline', () => {
   const rec = { name: 'a.trc', bytes: new ArrayBuffer(1), format: 'trc', summary: {} };
-  const prep = { names: ['M01'], targets: new Float32Array(3), markers: 1, frames: 1, jaw: new Float64Array(1), report: null, demo: false };
-  const result = { commands: [0], rms: [1], report: null, jaw: null, done: true, options: { solver: 'gauss-newton' as const, constraint: 'bounds' as const, w_size: 0, w_change: 1e-7 }, elapsedMs: 1 };
+  const prep = {
+    names: ['M01'],
+    targets: new Float32Array(3),
+    markers: 1,
+    frames: 1,
+    jaw: new Float64Array(1),
+    report: null,
+    demo: false,
+  };
+  const result = {
+    commands: [0],
+    rms: [1],
+    report: null,
+    jaw: null,
+    done: true,
+    options: { solver: 'gauss-newton' as const, constraint: 'bounds' as const, w_size: 0, w_change: 1e-7 },
+    elapsedMs: 1,
+  };
 
   it('a new recording leaves nothing of the one before', () => {
     S.rec = rec;

@@ -75,9 +75,14 @@ describe('Engine', () => {
     expect(() => new Engine('{"version":1,"tissue":{"epidermis_n_per_m":-1}}')).toThrow(/tissue\.epidermis_n_per_m/);
     expect(() => new Engine('{"version":1,"tissue":{"node_mass_kg":0}}')).toThrow(/tissue\.node_mass_kg/);
     expect(() => new Engine('{"version":1,"tissue":{"node_mass_kg":null}}')).toThrow(/tissue\.node_mass_kg/);
-    expect(() => new Engine(JSON.stringify({ version: 1, tissue: { volume_modulus_pa: NaN } }))).toThrow(/tissue\.volume_modulus_pa/);
-    expect(() =>
-      new Engine('{"version":1,"muscles":[{"name":"X","control":0,"kind":"linear","origin":4000,"insertion":40,"f_max_n":1}]}'),
+    expect(() => new Engine(JSON.stringify({ version: 1, tissue: { volume_modulus_pa: NaN } }))).toThrow(
+      /tissue\.volume_modulus_pa/,
+    );
+    expect(
+      () =>
+        new Engine(
+          '{"version":1,"muscles":[{"name":"X","control":0,"kind":"linear","origin":4000,"insertion":40,"f_max_n":1}]}',
+        ),
     ).toThrow(/muscles\[0\]\.origin.*4000/);
     expect(() => new Engine('not json')).toThrow(/invalid config/);
   });
@@ -90,8 +95,12 @@ describe('Engine', () => {
     expect(() => e.stepFrame(new Float64Array(3), 0)).toThrow(/expected 7/);
     expect(() => e.stepFrame(new Float64Array(7), 3)).toThrow(/jaw_angle/);
     // the 3-DOF jaw: a protrusion beyond the model's 8 mm, a jump faster than its speed limit, NaN
-    expect(() => e.stepFramePose(new Float64Array(7), 0.05, 0.009, 0)).toThrow(/protrusion 9\.000 mm is outside \[-3\.0, 8\.0\] mm/);
-    expect(() => e.stepFramePose(new Float64Array(7), 0.05, 0.004, 0)).toThrow(/faster than the model's limit of 150 mm\/s/);
+    expect(() => e.stepFramePose(new Float64Array(7), 0.05, 0.009, 0)).toThrow(
+      /protrusion 9\.000 mm is outside \[-3\.0, 8\.0\] mm/,
+    );
+    expect(() => e.stepFramePose(new Float64Array(7), 0.05, 0.004, 0)).toThrow(
+      /faster than the model's limit of 150 mm\/s/,
+    );
     expect(() => e.stepFramePose(new Float64Array(7), 0.05, 0, NaN)).toThrow(/lateral shift/);
     expect(() => e.writePositions(new Float32Array(5))).toThrow(/expected a Float32Array of 1404/);
     expect(Array.from(e.snapshot())).toEqual(Array.from(snap));
@@ -141,7 +150,9 @@ describe('Engine', () => {
         maxDiff = Math.max(maxDiff, d);
       }
     });
-    console.log(`native vs wasm after 60 random frames: max |Δ| = ${maxDiff.toExponential(3)} m (${identical ? 'bit-identical' : 'not bit-identical'})`);
+    console.log(
+      `native vs wasm after 60 random frames: max |Δ| = ${maxDiff.toExponential(3)} m (${identical ? 'bit-identical' : 'not bit-identical'})`,
+    );
     // bit for bit: both builds take exp, ln, sin, cos … from the same pure-Rust libm (Cargo.toml). With
     // the platform's libm the two differed by 1.8e-16 m here, and the face is chaotic (a 1-ulp difference
     // grows to 0.01 mm within 10 frames), so a link made by the CLI would not have replayed exactly
@@ -155,7 +166,10 @@ describe('Engine', () => {
     const ref = fileURLToPath(new URL('../../core-rs/target/native-exp1.json', import.meta.url));
     expect(existsSync(ref), `${ref} (made by scripts/test.sh)`).toBe(true);
     const native = JSON.parse(readFileSync(ref, 'utf8')) as { commands: number[][]; evals_per_frame: number };
-    const wasm = JSON.parse(Engine.experiment1Json('gauss-newton', 'bounds')) as { commands: number[][]; evals_per_frame: number };
+    const wasm = JSON.parse(Engine.experiment1Json('gauss-newton', 'bounds')) as {
+      commands: number[][];
+      evals_per_frame: number;
+    };
     expect(wasm.commands.length).toBe(native.commands.length);
     expect(wasm.commands.length).toBeGreaterThan(30);
     const first = wasm.commands.findIndex((c, k) => c.some((v, i) => v !== native.commands[k][i]));
@@ -169,14 +183,24 @@ describe('Engine', () => {
     const ref = fileURLToPath(new URL('../../core-rs/target/native-nose.json', import.meta.url));
     expect(existsSync(ref), `${ref} (made by scripts/test.sh)`).toBe(true);
     type Fit = { marker: string; rms_mm: number; rho: number | null };
-    const native = JSON.parse(readFileSync(ref, 'utf8')) as { frames: number; evals_per_frame: number; evaluation: { tracked: Fit[]; held_out: Fit[]; table3: { median: number } } };
+    const native = JSON.parse(readFileSync(ref, 'utf8')) as {
+      frames: number;
+      evals_per_frame: number;
+      evaluation: { tracked: Fit[]; held_out: Fit[]; table3: { median: number } };
+    };
     const shared = process.env.FACEDYN_SHARED ?? fileURLToPath(new URL('../../../shared', import.meta.url));
     const e = new Engine(Engine.defaultConfigJson());
     e.importFile(readFileSync(`${shared}/data/animface/NoseMoCap.trc`), 'auto', 0);
     e.prepare(JSON.stringify({ held_out: ['Mouth_UpR1', 'Mouth_DownR', 'Chin_R2'], frame_range: [0, 179] }));
     e.startInversion(Engine.recordingInversionOptionsJson());
     while (e.invertNextFrame() !== 'null');
-    const w = JSON.parse(e.inversionReportJson()) as { frames: number; evals: number; tracked: Fit[]; held_out: Fit[]; table3: { median: number } };
+    const w = JSON.parse(e.inversionReportJson()) as {
+      frames: number;
+      evals: number;
+      tracked: Fit[];
+      held_out: Fit[];
+      table3: { median: number };
+    };
     e.free();
     expect(w.frames).toBe(180);
     expect(native.frames).toBe(180);

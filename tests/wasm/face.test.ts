@@ -18,7 +18,12 @@ describe("a talker's face from its landmarks", () => {
     expect(face.landmarks.length).toBeGreaterThanOrEqual(4);
     // the face as it travels: JSON in the link's header, then numbers into the engine
     const back = JSON.parse(JSON.stringify(face)) as typeof face;
-    const b = Engine.newAdapted(Engine.configJsonFor('face'), Uint32Array.from(back.landmarks.map((l) => l[0])), Float64Array.from(back.landmarks.flatMap((l) => l[1])), back.smoothing_m);
+    const b = Engine.newAdapted(
+      Engine.configJsonFor('face'),
+      Uint32Array.from(back.landmarks.map((l) => l[0])),
+      Float64Array.from(back.landmarks.flatMap((l) => l[1])),
+      back.smoothing_m,
+    );
     expect(b.isAdapted()).toBe(true);
     const n = a.vertexCount() * 3;
     const [pa, pb] = [new Float64Array(n), new Float64Array(n)];
@@ -45,9 +50,15 @@ describe("a talker's face from its landmarks", () => {
 
   it('refuses landmarks that do not make a face, by what is wrong', () => {
     const cfg = Engine.configJsonFor('paper');
-    expect(() => Engine.newAdapted(cfg, Uint32Array.of(0, 1, 2, 3), new Float64Array(11), 0)).toThrow(/11 values for 4 landmark nodes/);
-    expect(() => Engine.newAdapted(cfg, Uint32Array.of(0, 1, 2, 9999), new Float64Array(12), 0)).toThrow(/adapt.landmarks\[3\].*9999/);
+    expect(() => Engine.newAdapted(cfg, Uint32Array.of(0, 1, 2, 3), new Float64Array(11), 0)).toThrow(
+      /11 values for 4 landmark nodes/,
+    );
+    expect(() => Engine.newAdapted(cfg, Uint32Array.of(0, 1, 2, 9999), new Float64Array(12), 0)).toThrow(
+      /adapt.landmarks\[3\].*9999/,
+    );
     expect(() => Engine.newAdapted(cfg, Uint32Array.of(0, 1, 2), new Float64Array(9), 0)).toThrow(/at least 4/);
-    expect(() => Engine.newAdapted(cfg, Uint32Array.of(0, 1, 2, 3), Float64Array.of(0, 0, 0, 0, 0, 0, 0, 0, 0, NaN, 0, 0), 0)).toThrow(/adapt/);
+    expect(() =>
+      Engine.newAdapted(cfg, Uint32Array.of(0, 1, 2, 3), Float64Array.of(0, 0, 0, 0, 0, 0, 0, 0, 0, NaN, 0, 0), 0),
+    ).toThrow(/adapt/);
   });
 });

@@ -28,7 +28,13 @@ describe('import and prepare in wasm', () => {
     const e = new Engine(PAPER);
     e.importFile(jaw, 'auto', 0);
     expect(() => e.importFile(new Uint8Array(0), 'auto', 0)).toThrow(/empty/);
-    expect(() => e.importFile(Uint8Array.from({ length: 900 }, (_, i) => (i * 7919) % 256), 'csv', 0)).toThrow(/byte \d+/);
+    expect(() =>
+      e.importFile(
+        Uint8Array.from({ length: 900 }, (_, i) => (i * 7919) % 256),
+        'csv',
+        0,
+      ),
+    ).toThrow(/byte \d+/);
     expect(() => e.importFile(c3d.subarray(0, 700), 'c3d', 0)).toThrow(/C3D byte \d+/);
     expect(() => e.importFile(jaw, 'xls', 0)).toThrow(/format/);
     // the TRC imported first is still there to prepare
@@ -43,9 +49,20 @@ describe('import and prepare in wasm', () => {
   it('prepares JawMoCap, inverts 20 frames, and a resumed run continues from the frames given', () => {
     const e = new Engine(PAPER);
     e.importFile(jaw, 'auto', 0);
-    const r = JSON.parse(e.prepare(JSON.stringify({ head: HEAD, jaw: ['Chin', 'Chin_L1', 'Chin_R1'], frame_range: [0, 39], held_out: ['Mouth_DownR'] })));
+    const r = JSON.parse(
+      e.prepare(
+        JSON.stringify({
+          head: HEAD,
+          jaw: ['Chin', 'Chin_L1', 'Chin_R1'],
+          frame_range: [0, 39],
+          held_out: ['Mouth_DownR'],
+        }),
+      ),
+    );
     expect(r.head_residual_mm_per_frame.length).toBe(40);
-    expect(r.correspondences.filter((c: { role: string }) => c.role === 'held-out').map((c: { name: string }) => c.name)).toEqual(['Mouth_DownR']);
+    expect(
+      r.correspondences.filter((c: { role: string }) => c.role === 'held-out').map((c: { name: string }) => c.name),
+    ).toEqual(['Mouth_DownR']);
     expect(e.targets().length).toBe(40 * 41 * 3);
     expect(e.jawSeries().length).toBe(40);
     e.startInversion('{}');
@@ -55,7 +72,14 @@ describe('import and prepare in wasm', () => {
     // a new engine (as after a reload) resumes from those 20 frames
     const f = new Engine(PAPER);
     f.importFile(jaw, 'auto', 0);
-    f.prepare(JSON.stringify({ head: HEAD, jaw: ['Chin', 'Chin_L1', 'Chin_R1'], frame_range: [0, 39], held_out: ['Mouth_DownR'] }));
+    f.prepare(
+      JSON.stringify({
+        head: HEAD,
+        jaw: ['Chin', 'Chin_L1', 'Chin_R1'],
+        frame_range: [0, 39],
+        held_out: ['Mouth_DownR'],
+      }),
+    );
     f.resumeInversion('{}', done);
     const next = JSON.parse(f.invertNextFrame());
     expect(next.frame).toBe(20); // 0-based: the 21st frame

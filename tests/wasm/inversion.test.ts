@@ -40,7 +40,9 @@ describe('inversion in wasm', () => {
       const r = JSON.parse(e.invertNextFrame());
       if (r === null) break;
       expect(r.frame).toBe(done); // 0-based
-      expect(['converged', 'target-reached', 'small-step', 'max-evaluations', 'damping-limit']).toContain(r.termination);
+      expect(['converged', 'target-reached', 'small-step', 'max-evaluations', 'damping-limit']).toContain(
+        r.termination,
+      );
       done++;
       expect(Number.isFinite(r.rms_mm)).toBe(true);
     }
@@ -57,7 +59,12 @@ describe('inversion in wasm', () => {
     // movement, 1.6 mm.
     expect(rep.table3.median).toBeLessThan(0.5);
     const rhos = [...rep.tracked, ...rep.held_out].map((t: { rho: number }) => t.rho);
-    console.log(JSON.stringify([...rep.tracked, ...rep.held_out].map((t: { marker: string; rho: number }) => [t.marker, +t.rho.toFixed(3)])), JSON.stringify(rep.table3));
+    console.log(
+      JSON.stringify(
+        [...rep.tracked, ...rep.held_out].map((t: { marker: string; rho: number }) => [t.marker, +t.rho.toFixed(3)]),
+      ),
+      JSON.stringify(rep.table3),
+    );
     expect(rhos.reduce((a: number, b: number) => a + b, 0) / rhos.length).toBeGreaterThan(0.85);
     // measured 2026-12-16 (model 0.3.0): mean 0.884, lowest 0.756, RMS median 0.268 mm
     expect(Math.min(...rhos)).toBeGreaterThan(0.65);

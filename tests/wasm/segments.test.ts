@@ -23,7 +23,10 @@ describe('a parallel inversion in wasm', () => {
   it('solves two segments in two engines and stitches them', () => {
     const a = prepared();
     const plan = JSON.parse(a.segmentPlanJson(2, 60));
-    expect(plan).toEqual([[0, 0, 120], [60, 120, 240]]);
+    expect(plan).toEqual([
+      [0, 0, 120],
+      [60, 120, 240],
+    ]);
     a.startInversion('{}');
     for (let k = 0; k < 120; k++) expect(a.invertNextFrame()).not.toBe('null');
 
@@ -115,8 +118,11 @@ describe('the jaw solved beside the commands in wasm', () => {
     const mean = (v: number[]) => v.reduce((a, b) => a + b, 0) / v.length;
     const [ms, mm] = [mean(solved), mean(markers)];
     const cov = solved.reduce((a, v, k) => a + (v - ms) * (markers[k] - mm), 0);
-    const rho = cov / Math.sqrt(solved.reduce((a, v) => a + (v - ms) ** 2, 0) * markers.reduce((a, v) => a + (v - mm) ** 2, 0));
-    console.log(`solved jaw ${Math.min(...deg).toFixed(1)} … ${Math.max(...deg).toFixed(1)}°, ρ with the chin markers' jaw ${rho.toFixed(3)}`);
+    const rho =
+      cov / Math.sqrt(solved.reduce((a, v) => a + (v - ms) ** 2, 0) * markers.reduce((a, v) => a + (v - mm) ** 2, 0));
+    console.log(
+      `solved jaw ${Math.min(...deg).toFixed(1)} … ${Math.max(...deg).toFixed(1)}°, ρ with the chin markers' jaw ${rho.toFixed(3)}`,
+    );
     expect(rho).toBeGreaterThan(0.5);
     // and the lips are fitted better than with the jaw kept shut
     const median = (v: number[]) => [...v].sort((x, y) => x - y)[v.length >> 1];

@@ -26,7 +26,11 @@ export function tourPoses(controls: string[]): KeyPose[] {
   // the bilateral set's halves (`LLS_R`, `LLS_L`) both take their muscle's command
   const base = (n: string) => n.replace(/_[RL]$/, '');
   const names = controls.map(base);
-  return POSES.filter((p) => p.needs === null || names.includes(p.needs)).map((p) => ({ label: p.label, commands: names.map((n) => p.set[n] ?? 0), jawDeg: p.jawDeg }));
+  return POSES.filter((p) => p.needs === null || names.includes(p.needs)).map((p) => ({
+    label: p.label,
+    commands: names.map((n) => p.set[n] ?? 0),
+    jawDeg: p.jawDeg,
+  }));
 }
 
 /** The pose at time t (s) of a loop that spends `hold` seconds on each pose, blending linearly for `blend` s. */

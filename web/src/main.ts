@@ -6,7 +6,14 @@ import { restoreWork } from './app/persist';
 import { poseAt, type Event, type Face } from './worker/protocol';
 import { createMusclePanel } from './ui/muscle-panel';
 import { $, body, client, frameShown, send, setReadout, showError, status, viewer, worker } from './ui/page';
-import { headAvailable, headSeries, setDefaultFace, setHeadChoice, setTransport, showOnTransport } from './ui/transport';
+import {
+  headAvailable,
+  headSeries,
+  setDefaultFace,
+  setHeadChoice,
+  setTransport,
+  showOnTransport,
+} from './ui/transport';
 import { onImported, onImportFailed } from './ui/recording';
 import { onPrepared, onPrepareFailed } from './ui/prepare';
 import { markerViews } from './ui/correspondences';
@@ -31,7 +38,12 @@ function onReady(e: Extract<Event, { type: 'ready' }>) {
   S.engineFace = e.faceKey ? (JSON.parse(e.faceKey) as Face) : null;
   setDefaultFace(false, !!S.engineFace);
   setHeadChoice(!!headAvailable());
-  viewer.setMesh(e.triangles, info.nodes_per_layer, e.segmentOwners, info.muscle_list.map((m) => m.control));
+  viewer.setMesh(
+    e.triangles,
+    info.nodes_per_layer,
+    e.segmentOwners,
+    info.muscle_list.map((m) => m.control),
+  );
   viewer.setEyes(e.eyes);
   viewer.setTeeth(e.rest, e.jawHinge);
   body.muscles = info.muscle_set ?? '';
@@ -73,7 +85,10 @@ function onFrame(e: Extract<Event, { type: 'frame' }>) {
     setReadout([
       ['mode', e.mode],
       ['worker', `${e.msPerFrame.toFixed(2)} ms per ${(1000 / info.frame_rate_hz).toFixed(1)} ms frame`],
-      ['jaw', `${e.jawDeg.toFixed(1)}°${e.jawShiftMm[0] || e.jawShiftMm[1] ? `, ${e.jawShiftMm[0].toFixed(1)} mm forward, ${e.jawShiftMm[1].toFixed(1)} mm sideways` : ''}`],
+      [
+        'jaw',
+        `${e.jawDeg.toFixed(1)}°${e.jawShiftMm[0] || e.jawShiftMm[1] ? `, ${e.jawShiftMm[0].toFixed(1)} mm forward, ${e.jawShiftMm[1].toFixed(1)} mm sideways` : ''}`,
+      ],
       ['substeps', `${info.substeps_per_frame} × ${(info.dt_s * 1000).toFixed(2)} ms`],
     ]);
   }
@@ -82,7 +97,10 @@ function onFrame(e: Extract<Event, { type: 'frame' }>) {
   body.cornerY = (e.positions[61 * 3 + 1] * 1000).toFixed(3);
   // and the right upper eyelid's (landmark 159)
   body.lidY = (e.positions[159 * 3 + 1] * 1000).toFixed(3);
-  send({ type: 'returnBuffer', positions: e.positions, muscleLines: e.muscleLines }, [e.positions.buffer, e.muscleLines.buffer]);
+  send({ type: 'returnBuffer', positions: e.positions, muscleLines: e.muscleLines }, [
+    e.positions.buffer,
+    e.muscleLines.buffer,
+  ]);
 }
 
 // the worker's events, each to the panel that owns it
@@ -106,7 +124,9 @@ client.on('error', (e) => {
 worker.onerror = (ev) => showError('worker', ev.message || 'the core worker failed to start');
 
 /** For the e2e test and for exports: positions (f64) after `frame`, re-simulated from rest. */
-(window as unknown as { facedynPositionsAt: (f: number) => Promise<number[]> }).facedynPositionsAt = async (f: number) => {
+(window as unknown as { facedynPositionsAt: (f: number) => Promise<number[]> }).facedynPositionsAt = async (
+  f: number,
+) => {
   const e = await client.request({ type: 'frameAt', frame: f, id: 0 }, 'positionsAt');
   return Array.from(e.positions);
 };

@@ -12,7 +12,10 @@ use serde::{Deserialize, Serialize};
 
 mod muscles;
 mod read;
-pub use muscles::{bilateral, default_muscles, face_muscles, MuscleDef, MuscleKind, MuscleSet, Side, FACE_EXTRA_CONTROLS, PAPER_CONTROLS};
+pub use muscles::{
+    bilateral, default_muscles, face_muscles, MuscleDef, MuscleKind, MuscleSet, Side, FACE_EXTRA_CONTROLS,
+    PAPER_CONTROLS,
+};
 
 /// Most controls a config may have (the link and the snapshots store the count in a byte).
 pub const MAX_CONTROLS: usize = 64;
@@ -98,7 +101,9 @@ impl ModelConfig {
     /// The muscle set this config's controls, muscles and eyes are, if they are exactly one of the sets
     /// (a hand-made config is `None`).
     pub fn muscle_set(&self) -> Option<MuscleSet> {
-        [MuscleSet::Paper, MuscleSet::Face, MuscleSet::FaceBilateral].into_iter().find(|s| self.controls == s.controls() && self.muscles == s.muscles() && self.eyes.is_some() == s.has_eyes())
+        [MuscleSet::Paper, MuscleSet::Face, MuscleSet::FaceBilateral].into_iter().find(|s| {
+            self.controls == s.controls() && self.muscles == s.muscles() && self.eyes.is_some() == s.has_eyes()
+        })
     }
 }
 
@@ -321,7 +326,13 @@ pub struct EyeConfig {
 
 impl Default for EyeConfig {
     fn default() -> Self {
-        EyeConfig { radius_mm: 12.0, lid_binding: 0.05, clearance_mm: 0.3, lid_thickness_mm: 1.5, lid_skin_stiffness: 0.3 }
+        EyeConfig {
+            radius_mm: 12.0,
+            lid_binding: 0.05,
+            clearance_mm: 0.3,
+            lid_thickness_mm: 1.5,
+            lid_skin_stiffness: 0.3,
+        }
     }
 }
 
@@ -373,7 +384,13 @@ pub struct IntegratorConfig {
 
 impl Default for IntegratorConfig {
     fn default() -> Self {
-        IntegratorConfig { frame_rate_hz: 60.0, implicit_factor: 1.5, substeps_per_frame: 6, implicit_muscle_damping: false, implicit_sphincter_damping: true }
+        IntegratorConfig {
+            frame_rate_hz: 60.0,
+            implicit_factor: 1.5,
+            substeps_per_frame: 6,
+            implicit_muscle_damping: false,
+            implicit_sphincter_damping: true,
+        }
     }
 }
 
@@ -387,7 +404,12 @@ mod tests {
     fn documented_defaults_are_the_defaults() {
         let src = include_str!("mod.rs");
         let defaults = serde_json::to_value(ModelConfig::default()).unwrap();
-        let sections = [("TissueConfig", "tissue"), ("HillConfig", "hill"), ("JawConfig", "jaw"), ("IntegratorConfig", "integrator")];
+        let sections = [
+            ("TissueConfig", "tissue"),
+            ("HillConfig", "hill"),
+            ("JawConfig", "jaw"),
+            ("IntegratorConfig", "integrator"),
+        ];
         let (mut section, mut doc, mut checked) = (None, String::new(), 0);
         for line in src.lines().map(str::trim) {
             if let Some(name) = line.strip_prefix("pub struct ").and_then(|r| r.split_whitespace().next()) {
@@ -396,9 +418,14 @@ mod tests {
             } else if let Some(d) = line.strip_prefix("///") {
                 doc.push_str(d);
                 doc.push(' ');
-            } else if let (Some(sec), Some(field)) = (section, line.strip_prefix("pub ").and_then(|r| r.split(':').next())) {
+            } else if let (Some(sec), Some(field)) =
+                (section, line.strip_prefix("pub ").and_then(|r| r.split(':').next()))
+            {
                 if let Some(pos) = doc.find("Default ") {
-                    let num: String = doc[pos + 8..].chars().take_while(|c| c.is_ascii_digit() || matches!(c, '.' | '-' | 'e')).collect();
+                    let num: String = doc[pos + 8..]
+                        .chars()
+                        .take_while(|c| c.is_ascii_digit() || matches!(c, '.' | '-' | 'e'))
+                        .collect();
                     let num = num.trim_end_matches('.');
                     if let (Ok(want), Some(got)) = (num.parse::<f64>(), defaults[sec][field].as_f64()) {
                         assert_eq!(got, want, "{sec}.{field}: the doc says Default {want}, the code sets {got}");

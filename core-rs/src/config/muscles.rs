@@ -8,7 +8,8 @@ use serde::{Deserialize, Serialize};
 pub const PAPER_CONTROLS: [&str; 7] = ["LLS", "LAO+ZYG", "DAO", "DLI", "MENT", "OOS", "OOI"];
 
 /// The whole face's controls after the paper's 7 (see [`face_muscles`]).
-pub const FACE_EXTRA_CONTROLS: [&str; 13] = ["FROmed", "FROlat", "CORR+PROC", "OOCo", "OOCp", "LPS", "NAS", "LLSAN", "ZYGmin", "RIS", "BUC", "PLAT", "INC"];
+pub const FACE_EXTRA_CONTROLS: [&str; 13] =
+    ["FROmed", "FROlat", "CORR+PROC", "OOCo", "OOCp", "LPS", "NAS", "LLSAN", "ZYGmin", "RIS", "BUC", "PLAT", "INC"];
 
 /// Which muscles a model has: the paper's lower face, or the whole face (the paper's 7 controls first,
 /// unchanged, then the upper face's and the other lower-face muscles'). See [`default_muscles`] and
@@ -34,7 +35,9 @@ impl MuscleSet {
             "paper" => Ok(MuscleSet::Paper),
             "face" | "whole" | "whole-face" => Ok(MuscleSet::Face),
             "face-bilateral" | "bilateral" => Ok(MuscleSet::FaceBilateral),
-            other => Err(CoreError::arg("muscles", format!("`{other}` is not a muscle set: paper, face or face-bilateral"))),
+            other => {
+                Err(CoreError::arg("muscles", format!("`{other}` is not a muscle set: paper, face or face-bilateral")))
+            }
         }
     }
     /// The name used in reports and links.
@@ -72,7 +75,11 @@ impl MuscleSet {
     /// median 0.054 → 0.18 mm; the step-halving difference 0.068 → 0.114 mm RMS; measured
     /// 2026-12-18), so Experiment 1 keeps its figures.
     pub fn implicit_factor(self) -> f64 {
-        if self == MuscleSet::Paper { 0.5 } else { 1.5 }
+        if self == MuscleSet::Paper {
+            0.5
+        } else {
+            1.5
+        }
     }
     /// Whether its sphincters' force-velocity damping is implicit
     /// (`integrator.implicit_sphincter_damping`): the whole face's yes (explicit, the lips' orbicularis
@@ -105,7 +112,11 @@ pub fn bilateral(controls: &[String], muscles: &[MuscleDef]) -> (Vec<String>, Ve
                 None => vec![Side::Right, Side::Left],
                 Some(s) => vec![s],
             };
-            sides.into_iter().map(move |s| MuscleDef { control: 2 * d.control + usize::from(s == Side::Left), side: Some(s), ..d.clone() })
+            sides.into_iter().map(move |s| MuscleDef {
+                control: 2 * d.control + usize::from(s == Side::Left),
+                side: Some(s),
+                ..d.clone()
+            })
         })
         .collect();
     (names, defs)
@@ -197,10 +208,15 @@ pub fn default_muscles() -> Vec<MuscleDef> {
 /// The whole face: the paper's 8 pairs on their 7 controls, then the upper face and the other lower-face
 /// muscles on [`FACE_EXTRA_CONTROLS`].
 pub fn face_muscles() -> Vec<MuscleDef> {
-    let c = |name: &str| PAPER_CONTROLS.iter().chain(FACE_EXTRA_CONTROLS.iter()).position(|n| *n == name).unwrap_or(usize::MAX);
+    let c = |name: &str| {
+        PAPER_CONTROLS.iter().chain(FACE_EXTRA_CONTROLS.iter()).position(|n| *n == name).unwrap_or(usize::MAX)
+    };
     let lin = |name, control, origin, insertion, f, zone| linear(name, c(control), origin, insertion, f, zone);
     // a muscle between two ligaments on bone also acts on the skin over it (the eyelids' orbicularis)
-    let sph = |name, control, chain, f, zone, anchored_ends| MuscleDef { in_skin: anchored_ends, ..sphincter(name, c(control), chain, f, zone, anchored_ends) };
+    let sph = |name, control, chain, f, zone, anchored_ends| MuscleDef {
+        in_skin: anchored_ends,
+        ..sphincter(name, c(control), chain, f, zone, anchored_ends)
+    };
     // the lower face's linear muscles of the paper's set insert into the dermis of the lips and the
     // modiolus, not the fascia under the fat alone (the mimetic muscles are skin muscles: their fibres
     // end in the dermis); on the fascia alone LLS raised the upper lip 4.6 mm and DLI lowered the lower
@@ -221,7 +237,10 @@ pub fn face_muscles() -> Vec<MuscleDef> {
         "OOI" => 3.0,
         _ => 1.0,
     };
-    let mut m: Vec<MuscleDef> = default_muscles().into_iter().map(|d| MuscleDef { in_skin: d.kind == MuscleKind::Linear, f_max_n: d.f_max_n * force(&d.name), ..d }).collect();
+    let mut m: Vec<MuscleDef> = default_muscles()
+        .into_iter()
+        .map(|d| MuscleDef { in_skin: d.kind == MuscleKind::Linear, f_max_n: d.f_max_n * force(&d.name), ..d })
+        .collect();
     m.extend([
         // frontalis, medial belly: galea aponeurotica high on the forehead -> skin of the inner brow
         lin("FROmed", "FROmed", 109, 107, 6.0, 10.0),

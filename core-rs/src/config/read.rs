@@ -58,10 +58,16 @@ impl ModelConfig {
     /// Checks every value against its bounds; `n_vertices` bounds the landmark ids.
     pub fn validate(&self, n_vertices: usize) -> Result<()> {
         if self.version != CONFIG_VERSION {
-            return Err(CoreError::config("version", format!("this build reads version {CONFIG_VERSION}, got {}", self.version)));
+            return Err(CoreError::config(
+                "version",
+                format!("this build reads version {CONFIG_VERSION}, got {}", self.version),
+            ));
         }
         if self.controls.is_empty() || self.controls.len() > MAX_CONTROLS {
-            return Err(CoreError::config("controls", format!("must name 1 … {MAX_CONTROLS} controls, got {}", self.controls.len())));
+            return Err(CoreError::config(
+                "controls",
+                format!("must name 1 … {MAX_CONTROLS} controls, got {}", self.controls.len()),
+            ));
         }
         for (c, name) in self.controls.iter().enumerate() {
             if name.trim().is_empty() || self.controls[..c].contains(name) {
@@ -111,15 +117,27 @@ impl ModelConfig {
                 return Err(CoreError::config(f("name"), "must not be empty"));
             }
             if m.control >= self.controls.len() {
-                return Err(CoreError::config(f("control"), format!("must be 0..{} (one of the {} controls), got {}", self.controls.len().saturating_sub(1), self.controls.len(), m.control)));
+                return Err(CoreError::config(
+                    f("control"),
+                    format!(
+                        "must be 0..{} (one of the {} controls), got {}",
+                        self.controls.len().saturating_sub(1),
+                        self.controls.len(),
+                        m.control
+                    ),
+                ));
             }
             check(&f("f_max_n"), m.f_max_n, 0.0, 100.0, true, "N")?;
             check(&f("zone_radius_mm"), m.zone_radius_mm, 0.0, 30.0, false, "mm")?;
             check(&f("protrusion"), m.protrusion, 0.0, 2.0, false, "")?;
             match m.kind {
                 MuscleKind::Linear => {
-                    let o = m.origin.ok_or_else(|| CoreError::config(f("origin"), "missing field `origin` (required for a linear muscle)"))?;
-                    let i = m.insertion.ok_or_else(|| CoreError::config(f("insertion"), "missing field `insertion` (required for a linear muscle)"))?;
+                    let o = m.origin.ok_or_else(|| {
+                        CoreError::config(f("origin"), "missing field `origin` (required for a linear muscle)")
+                    })?;
+                    let i = m.insertion.ok_or_else(|| {
+                        CoreError::config(f("insertion"), "missing field `insertion` (required for a linear muscle)")
+                    })?;
                     lm(f("origin"), o)?;
                     lm(f("insertion"), i)?;
                 }
@@ -135,7 +153,10 @@ impl ModelConfig {
         }
         for (c, name) in self.controls.iter().enumerate() {
             if !self.muscles.iter().any(|m| m.control == c) {
-                return Err(CoreError::config(format!("controls[{c}]"), format!("no muscle is driven by control `{name}` (a command nothing obeys cannot be inverted)")));
+                return Err(CoreError::config(
+                    format!("controls[{c}]"),
+                    format!("no muscle is driven by control `{name}` (a command nothing obeys cannot be inverted)"),
+                ));
             }
         }
         if let Some(e) = &self.eyes {
@@ -173,11 +194,17 @@ impl ModelConfig {
         if let Some(a) = &self.adapt {
             check("adapt.smoothing_m", a.smoothing_m, 0.0, 0.1, false, "m")?;
             if a.landmarks.len() < 4 {
-                return Err(CoreError::config("adapt.landmarks", format!("{} landmarks: at least 4 are needed", a.landmarks.len())));
+                return Err(CoreError::config(
+                    "adapt.landmarks",
+                    format!("{} landmarks: at least 4 are needed", a.landmarks.len()),
+                ));
             }
             for (q, (node, p)) in a.landmarks.iter().enumerate() {
                 if *node as usize >= n_vertices {
-                    return Err(CoreError::config(format!("adapt.landmarks[{q}]"), format!("node {node} is not an epidermal node (0 … {})", n_vertices - 1)));
+                    return Err(CoreError::config(
+                        format!("adapt.landmarks[{q}]"),
+                        format!("node {node} is not an epidermal node (0 … {})", n_vertices - 1),
+                    ));
                 }
                 for (k, v) in p.iter().enumerate() {
                     check(&format!("adapt.landmarks[{q}][1][{k}]"), *v, -1.0, 1.0, false, "m")?;

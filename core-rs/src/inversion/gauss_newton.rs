@@ -32,7 +32,15 @@ pub struct GaussNewtonOptions {
 
 impl Default for GaussNewtonOptions {
     fn default() -> Self {
-        GaussNewtonOptions { bounds: None, tol_cost: 0.0, tol_rows: usize::MAX, broyden_on_reject: true, rejects_before_refresh: 4, fd_step: 1e-3, min_predicted_decrease: 0.0 }
+        GaussNewtonOptions {
+            bounds: None,
+            tol_cost: 0.0,
+            tol_rows: usize::MAX,
+            broyden_on_reject: true,
+            rejects_before_refresh: 4,
+            fd_step: 1e-3,
+            min_predicted_decrease: 0.0,
+        }
     }
 }
 
@@ -53,7 +61,12 @@ pub struct GaussNewtonResult {
 
 /// Forward-difference Jacobian (rows × n, row-major) at `x` whose residuals are `r0`; a step that would
 /// leave the box goes the other way. `None` when an evaluation fails or changes the residual count.
-pub fn finite_difference_jacobian<P: Residuals>(pb: &mut Problem<P>, x: &[f64], r0: &[f64], opt: &GaussNewtonOptions) -> Option<Vec<f64>> {
+pub fn finite_difference_jacobian<P: Residuals>(
+    pb: &mut Problem<P>,
+    x: &[f64],
+    r0: &[f64],
+    opt: &GaussNewtonOptions,
+) -> Option<Vec<f64>> {
     let n = x.len();
     let mut j = vec![0.0; r0.len() * n];
     let mut rr = Vec::new();
@@ -123,7 +136,11 @@ fn step(j: &[f64], r: &[f64], x: &[f64], lambda: f64, bounds: Option<(f64, f64)>
         if !changed {
             break;
         }
-        step.iter_mut().zip(&free).for_each(|(s, f)| if !f { *s = 0.0 });
+        step.iter_mut().zip(&free).for_each(|(s, f)| {
+            if !f {
+                *s = 0.0
+            }
+        });
     }
     step
 }
@@ -133,7 +150,13 @@ fn step(j: &[f64], r: &[f64], x: &[f64], lambda: f64, bounds: Option<(f64, f64)>
 /// size) and is left current for the next. Stops on the problem's budget (checked before each
 /// iteration), a relative decrease below 1e-3, a predicted one below `min_predicted_decrease`, a
 /// negligible step, or damping past 1e6.
-pub fn gauss_newton<P: Residuals>(pb: &mut Problem<P>, x0: Vec<f64>, r0: Vec<f64>, jac: &mut Option<Vec<f64>>, opt: &GaussNewtonOptions) -> GaussNewtonResult {
+pub fn gauss_newton<P: Residuals>(
+    pb: &mut Problem<P>,
+    x0: Vec<f64>,
+    r0: Vec<f64>,
+    jac: &mut Option<Vec<f64>>,
+    opt: &GaussNewtonOptions,
+) -> GaussNewtonResult {
     let n = x0.len();
     let clamp = |v: f64| match opt.bounds {
         Some((lo, hi)) => v.clamp(lo, hi),

@@ -21,7 +21,12 @@ fn sign(a: f64, b: f64) -> f64 {
 
 /// NR mnbrak: from a and b, a triple (a, b, c) with f(b) below f(a) and f(c). Returns
 /// (a, b, c, fa, fb, fc). `max_evals` bounds the search (a flat or unbounded function).
-pub fn bracket(f: &mut dyn FnMut(f64) -> f64, mut a: f64, mut b: f64, max_evals: usize) -> (f64, f64, f64, f64, f64, f64) {
+pub fn bracket(
+    f: &mut dyn FnMut(f64) -> f64,
+    mut a: f64,
+    mut b: f64,
+    max_evals: usize,
+) -> (f64, f64, f64, f64, f64, f64) {
     const GOLD: f64 = 1.618034;
     const GLIMIT: f64 = 100.0;
     const TINY: f64 = 1e-20;

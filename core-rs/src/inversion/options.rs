@@ -120,7 +120,12 @@ pub struct InversionOptions {
 /// = [`REAL_W_CHANGE`] and no predicted-decrease stop (see `min_predicted_decrease`).
 impl Default for InversionOptions {
     fn default() -> Self {
-        InversionOptions { w_size: REAL_W_SIZE, w_change: REAL_W_CHANGE, min_predicted_decrease: 0.0, ..InversionOptions::new(Solver::GaussNewton, Constraint::Bounds) }
+        InversionOptions {
+            w_size: REAL_W_SIZE,
+            w_change: REAL_W_CHANGE,
+            min_predicted_decrease: 0.0,
+            ..InversionOptions::new(Solver::GaussNewton, Constraint::Bounds)
+        }
     }
 }
 
@@ -181,18 +186,68 @@ impl InversionOptions {
 
     /// Checks every field against its bounds; the error names the field.
     pub fn validate(&self) -> Result<()> {
-        let field = |name: &str, ok: bool, what: String| if ok { Ok(()) } else { Err(CoreError::arg(format!("options.{name}"), what)) };
-        field("lower", self.lower.is_finite() && self.upper.is_finite() && self.lower <= self.upper, format!("lower {} must be finite and ≤ upper {}", self.lower, self.upper))?;
-        field("w_size", self.w_size >= 0.0 && self.w_size.is_finite(), format!("{}: must be a finite weight ≥ 0", self.w_size))?;
-        field("w_change", self.w_change >= 0.0 && self.w_change.is_finite(), format!("{}: must be a finite weight ≥ 0", self.w_change))?;
-        field("w_accel", self.w_accel >= 0.0 && self.w_accel.is_finite(), format!("{}: must be a finite weight ≥ 0", self.w_accel))?;
-        field("powell_ftol", self.powell_ftol > 0.0 && self.powell_ftol < 1.0, format!("{}: must be in (0, 1)", self.powell_ftol))?;
-        field("powell_line_tol", self.powell_line_tol > 0.0 && self.powell_line_tol < 0.1, format!("{}: must be in (0, 0.1)", self.powell_line_tol))?;
-        field("max_evals_per_frame", (1..=1_000_000).contains(&self.max_evals()), format!("{}: must be 1 … 1000000", self.max_evals()))?;
-        field("tol_rms_mm", self.tol_rms_mm >= 0.0 && self.tol_rms_mm.is_finite(), format!("{}: must be ≥ 0 mm", self.tol_rms_mm))?;
-        field("rejects_before_refresh", (1..=100).contains(&self.rejects_before_refresh), format!("{}: must be 1 … 100", self.rejects_before_refresh))?;
-        field("min_predicted_decrease", (0.0..=0.5).contains(&self.min_predicted_decrease), format!("{}: must be 0 … 0.5", self.min_predicted_decrease))?;
-        field("divergence_rms_mm", self.divergence_rms_mm > 0.0, format!("{}: must be > 0 mm", self.divergence_rms_mm))?;
+        let field = |name: &str, ok: bool, what: String| {
+            if ok {
+                Ok(())
+            } else {
+                Err(CoreError::arg(format!("options.{name}"), what))
+            }
+        };
+        field(
+            "lower",
+            self.lower.is_finite() && self.upper.is_finite() && self.lower <= self.upper,
+            format!("lower {} must be finite and ≤ upper {}", self.lower, self.upper),
+        )?;
+        field(
+            "w_size",
+            self.w_size >= 0.0 && self.w_size.is_finite(),
+            format!("{}: must be a finite weight ≥ 0", self.w_size),
+        )?;
+        field(
+            "w_change",
+            self.w_change >= 0.0 && self.w_change.is_finite(),
+            format!("{}: must be a finite weight ≥ 0", self.w_change),
+        )?;
+        field(
+            "w_accel",
+            self.w_accel >= 0.0 && self.w_accel.is_finite(),
+            format!("{}: must be a finite weight ≥ 0", self.w_accel),
+        )?;
+        field(
+            "powell_ftol",
+            self.powell_ftol > 0.0 && self.powell_ftol < 1.0,
+            format!("{}: must be in (0, 1)", self.powell_ftol),
+        )?;
+        field(
+            "powell_line_tol",
+            self.powell_line_tol > 0.0 && self.powell_line_tol < 0.1,
+            format!("{}: must be in (0, 0.1)", self.powell_line_tol),
+        )?;
+        field(
+            "max_evals_per_frame",
+            (1..=1_000_000).contains(&self.max_evals()),
+            format!("{}: must be 1 … 1000000", self.max_evals()),
+        )?;
+        field(
+            "tol_rms_mm",
+            self.tol_rms_mm >= 0.0 && self.tol_rms_mm.is_finite(),
+            format!("{}: must be ≥ 0 mm", self.tol_rms_mm),
+        )?;
+        field(
+            "rejects_before_refresh",
+            (1..=100).contains(&self.rejects_before_refresh),
+            format!("{}: must be 1 … 100", self.rejects_before_refresh),
+        )?;
+        field(
+            "min_predicted_decrease",
+            (0.0..=0.5).contains(&self.min_predicted_decrease),
+            format!("{}: must be 0 … 0.5", self.min_predicted_decrease),
+        )?;
+        field(
+            "divergence_rms_mm",
+            self.divergence_rms_mm > 0.0,
+            format!("{}: must be > 0 mm", self.divergence_rms_mm),
+        )?;
         field("divergence_command", self.divergence_command > 0.0, format!("{}: must be > 0", self.divergence_command))
     }
 }

@@ -95,11 +95,16 @@ fn linmin<P: CostFunction>(obj: &mut Problem<P>, p: &mut [f64], dir: &mut [f64],
 }
 
 /// Powell's direction-set method (NR §10.5) from `x0`, with an optional initial direction set.
-pub fn powell<P: CostFunction>(obj: &mut Problem<P>, x0: &[f64], direc: Option<Vec<Vec<f64>>>, opt: &PowellOptions) -> PowellResult {
+pub fn powell<P: CostFunction>(
+    obj: &mut Problem<P>,
+    x0: &[f64],
+    direc: Option<Vec<Vec<f64>>>,
+    opt: &PowellOptions,
+) -> PowellResult {
     let n = x0.len();
-    let mut xi = direc.filter(|d| d.len() == n && d.iter().all(|r| r.len() == n && r.iter().all(|v| v.is_finite()))).unwrap_or_else(|| {
-        (0..n).map(|i| (0..n).map(|j| if i == j { 1.0 } else { 0.0 }).collect()).collect()
-    });
+    let mut xi = direc
+        .filter(|d| d.len() == n && d.iter().all(|r| r.len() == n && r.iter().all(|v| v.is_finite())))
+        .unwrap_or_else(|| (0..n).map(|i| (0..n).map(|j| if i == j { 1.0 } else { 0.0 }).collect()).collect());
     // a direction that collapsed (a line search that could not move, e.g. against a bound) would make
     // the set lose rank: put the unit vector back in its place
     for (i, d) in xi.iter_mut().enumerate() {
@@ -195,7 +200,8 @@ mod tests {
     fn powell_solves_rosenbrock_2d_and_7d() {
         let (r, _) = run(rosen, &[-1.2, 1.0], &PowellOptions { ftol: 1e-12, ..Default::default() }, 100_000);
         assert!((r.x[0] - 1.0).abs() < 1e-4 && (r.x[1] - 1.0).abs() < 1e-4, "{:?}", r.x);
-        let (r, _) = run(rosen, &[0.0; 7], &PowellOptions { ftol: 1e-14, max_iter: 2000, ..Default::default() }, 1_000_000);
+        let (r, _) =
+            run(rosen, &[0.0; 7], &PowellOptions { ftol: 1e-14, max_iter: 2000, ..Default::default() }, 1_000_000);
         assert!(r.x.iter().all(|v| (v - 1.0).abs() < 1e-3), "{:?} f={}", r.x, r.f);
         assert_eq!(r.termination, Termination::Converged);
     }
@@ -211,7 +217,12 @@ mod tests {
             }
             f(x)
         };
-        let (r, _) = run(g, &[0.5, 0.5], &PowellOptions { bounds: Some((vec![0.0; 2], vec![1.0; 2])), ..Default::default() }, 10_000);
+        let (r, _) = run(
+            g,
+            &[0.5, 0.5],
+            &PowellOptions { bounds: Some((vec![0.0; 2], vec![1.0; 2])), ..Default::default() },
+            10_000,
+        );
         assert!((r.x[0] - 1.0).abs() < 1e-4 && r.x[1].abs() < 1e-4, "{:?}", r.x);
         assert!(!seen_outside, "an evaluation left the box");
     }
@@ -227,7 +238,8 @@ mod tests {
 
     #[test]
     fn the_iteration_cap_is_reported() {
-        let (r, _) = run(rosen, &[-1.2, 1.0], &PowellOptions { ftol: 1e-30, max_iter: 2, ..Default::default() }, 100_000);
+        let (r, _) =
+            run(rosen, &[-1.2, 1.0], &PowellOptions { ftol: 1e-30, max_iter: 2, ..Default::default() }, 100_000);
         assert_eq!((r.termination, r.iters), (Termination::MaxIterations, 2));
     }
 }

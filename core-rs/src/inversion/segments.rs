@@ -89,7 +89,16 @@ impl SegmentRun {
     /// run starts), else from rest settled at the jaw angle of the warm-up's first frame (`jaw` holds
     /// every frame's).
     #[allow(clippy::too_many_arguments)]
-    pub fn new(model: &Model, start: &State, nodes: &[u32], opt: &InversionOptions, seg: Segment, keep: &[u32], jaw: &[JawPose], first: bool) -> Result<Self> {
+    pub fn new(
+        model: &Model,
+        start: &State,
+        nodes: &[u32],
+        opt: &InversionOptions,
+        seg: Segment,
+        keep: &[u32],
+        jaw: &[JawPose],
+        first: bool,
+    ) -> Result<Self> {
         if seg.warm_from > seg.start || seg.start >= seg.end || seg.end > jaw.len() {
             return Err(CoreError::arg("segment", format!("{seg:?} does not fit {} frames", jaw.len())));
         }
@@ -134,9 +143,15 @@ impl SegmentRun {
         let warm = seg.start - seg.warm_from;
         let r = &self.inv.result;
         let kept = r.commands.len().saturating_sub(warm);
-        let reports: Vec<FrameReport> = r.reports.iter().skip(warm).map(|x| FrameReport { frame: x.frame + seg.warm_from, ..x.clone() }).collect();
+        let reports: Vec<FrameReport> =
+            r.reports.iter().skip(warm).map(|x| FrameReport { frame: x.frame + seg.warm_from, ..x.clone() }).collect();
         let stopped = r.stopped.as_ref().map(|s| s.offset(seg.warm_from, seg.start));
-        let result = InversionResult { commands: r.commands[r.commands.len() - kept..].to_vec(), reports, evals: r.evals, stopped };
+        let result = InversionResult {
+            commands: r.commands[r.commands.len() - kept..].to_vec(),
+            reports,
+            evals: r.evals,
+            stopped,
+        };
         Part { segment: seg, result, trail: self.trail, inversion: Some(self.inv) }
     }
 }
@@ -154,10 +169,16 @@ fn settle(model: &Model, start: &State, jaw: JawPose) -> Result<State> {
     let mut ws = model.workspace();
     let off = vec![0.0; model.nc()];
     let from = JawPose { angle: s.jaw, protrusion: s.jaw_shift[0], lateral: s.jaw_shift[1] };
-    let n = ((jaw.angle - from.angle).abs() / SETTLE_RAD_PER_FRAME).max((jaw.protrusion - from.protrusion).abs().max((jaw.lateral - from.lateral).abs()) / SETTLE_M_PER_FRAME).ceil() as usize;
+    let n = ((jaw.angle - from.angle).abs() / SETTLE_RAD_PER_FRAME)
+        .max((jaw.protrusion - from.protrusion).abs().max((jaw.lateral - from.lateral).abs()) / SETTLE_M_PER_FRAME)
+        .ceil() as usize;
     for k in 1..=n {
         let a = k as f64 / n as f64;
-        let pose = JawPose { angle: from.angle + (jaw.angle - from.angle) * a, protrusion: from.protrusion + (jaw.protrusion - from.protrusion) * a, lateral: from.lateral + (jaw.lateral - from.lateral) * a };
+        let pose = JawPose {
+            angle: from.angle + (jaw.angle - from.angle) * a,
+            protrusion: from.protrusion + (jaw.protrusion - from.protrusion) * a,
+            lateral: from.lateral + (jaw.lateral - from.lateral) * a,
+        };
         model.step_frame(&mut ws, &mut s, &off, pose)?;
     }
     if n > 0 {
@@ -184,7 +205,10 @@ pub fn stitch(mut parts: Vec<Part>, base: Inversion) -> Result<(Inversion, Vec<V
     let mut last = None;
     for (i, p) in parts.drain(..).enumerate() {
         if p.segment.start != commands.len() {
-            return Err(CoreError::arg("segments", format!("part {i} starts at frame {}, not {}", p.segment.start, commands.len())));
+            return Err(CoreError::arg(
+                "segments",
+                format!("part {i} starts at frame {}, not {}", p.segment.start, commands.len()),
+            ));
         }
         evals += p.result.evals;
         commands.extend(p.result.commands);
@@ -241,7 +265,9 @@ impl From<&Stop> for StopWire {
     fn from(s: &Stop) -> Self {
         match *s {
             Stop::DivergedAtSeed { frame, largest_command } => StopWire::DivergedAtSeed { frame, largest_command },
-            Stop::Diverged { frame, rms_mm, largest_command, limits } => StopWire::Diverged { frame, rms_mm, largest_command, limits },
+            Stop::Diverged { frame, rms_mm, largest_command, limits } => {
+                StopWire::Diverged { frame, rms_mm, largest_command, limits }
+            }
             Stop::Cancelled { frames } => StopWire::Cancelled { frames },
         }
     }
@@ -251,7 +277,9 @@ impl From<StopWire> for Stop {
     fn from(s: StopWire) -> Self {
         match s {
             StopWire::DivergedAtSeed { frame, largest_command } => Stop::DivergedAtSeed { frame, largest_command },
-            StopWire::Diverged { frame, rms_mm, largest_command, limits } => Stop::Diverged { frame, rms_mm, largest_command, limits },
+            StopWire::Diverged { frame, rms_mm, largest_command, limits } => {
+                Stop::Diverged { frame, rms_mm, largest_command, limits }
+            }
             StopWire::Cancelled { frames } => Stop::Cancelled { frames },
         }
     }
@@ -284,25 +312,53 @@ impl Part {
     /// A part from its JSON ([`Part::wire_json`]), commands (kept frames × `nc` controls) and trail
     /// (kept frames × `keep` nodes × 3), checked against both.
     pub fn from_wire(json: &str, commands: &[f64], trail: &[f64], nc: usize, keep: usize) -> Result<Part> {
-        let w: PartWire = serde_json::from_str(json).map_err(|e| CoreError::Decode { what: "segment part".into(), reason: e.to_string() })?;
+        let w: PartWire = serde_json::from_str(json)
+            .map_err(|e| CoreError::Decode { what: "segment part".into(), reason: e.to_string() })?;
         let n = w.frames.len();
         let bad = |why: String| CoreError::Decode { what: "segment part".into(), reason: why };
         if w.warm_from > w.start || w.start > w.end || w.start + n > w.end {
             return Err(bad(format!("segment {} … {} (from {}) with {n} frames", w.start, w.end, w.warm_from)));
         }
         if commands.len() != n * nc || trail.len() != n * keep * 3 {
-            return Err(bad(format!("{n} frames but {} command values ({nc} controls) and {} trail values ({keep} nodes)", commands.len(), trail.len())));
+            return Err(bad(format!(
+                "{n} frames but {} command values ({nc} controls) and {} trail values ({keep} nodes)",
+                commands.len(),
+                trail.len()
+            )));
         }
         if let Some(i) = commands.iter().chain(trail).position(|v| !v.is_finite()) {
             return Err(bad(format!("value {i} is not finite")));
         }
-        if !(w.jaw.is_empty() || w.jaw.len() == n) || w.jaw.iter().any(|v| !v.is_finite() || v.abs() > std::f64::consts::PI) {
+        if !(w.jaw.is_empty() || w.jaw.len() == n)
+            || w.jaw.iter().any(|v| !v.is_finite() || v.abs() > std::f64::consts::PI)
+        {
             return Err(bad(format!("{n} frames but {} solved jaw angles (or one not an angle)", w.jaw.len())));
         }
         let cmds: Vec<Vec<f64>> = commands.chunks(nc.max(1)).map(|c| c.to_vec()).collect();
-        let reports = w.frames.iter().enumerate().map(|(k, &(rms_mm, evals, iters, termination))| FrameReport { frame: w.start + k, rms_mm, evals, iters, termination, commands: cmds[k].clone(), jaw_rad: w.jaw.get(k).copied() }).collect();
-        let trail = trail.chunks(3 * keep.max(1)).map(|f| f.chunks(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect()).collect();
+        let reports = w
+            .frames
+            .iter()
+            .enumerate()
+            .map(|(k, &(rms_mm, evals, iters, termination))| FrameReport {
+                frame: w.start + k,
+                rms_mm,
+                evals,
+                iters,
+                termination,
+                commands: cmds[k].clone(),
+                jaw_rad: w.jaw.get(k).copied(),
+            })
+            .collect();
+        let trail = trail
+            .chunks(3 * keep.max(1))
+            .map(|f| f.chunks(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect())
+            .collect();
         let result = InversionResult { commands: cmds, reports, evals: w.evals, stopped: w.stopped.map(Stop::from) };
-        Ok(Part { segment: Segment { warm_from: w.warm_from, start: w.start, end: w.end }, result, trail, inversion: None })
+        Ok(Part {
+            segment: Segment { warm_from: w.warm_from, start: w.start, end: w.end },
+            result,
+            trail,
+            inversion: None,
+        })
     }
 }

@@ -7,16 +7,15 @@
 //! numbered from 0 everywhere.
 
 use super::gauss_newton::{gauss_newton, GaussNewtonOptions};
+pub use super::options::{Constraint, InversionOptions, Solver, REAL_W_CHANGE, REAL_W_SIZE};
 use super::powell::{powell, PowellOptions};
 use super::problem::{Problem, Residuals};
 use super::Termination;
-pub use super::options::{Constraint, InversionOptions, Solver, REAL_W_CHANGE, REAL_W_SIZE};
 use crate::error::{CoreError, Result};
 use crate::integrator::{State, Workspace};
 use crate::model::{JawPose, Model};
 use glam::DVec3;
 use serde::Serialize;
-
 
 /// One frame's outcome.
 #[derive(Debug, Clone, Serialize)]
@@ -111,8 +110,12 @@ impl Stop {
     pub fn offset(&self, from: usize, kept_from: usize) -> Stop {
         let at = |f: usize| (from + f).max(kept_from);
         match self.clone() {
-            Stop::DivergedAtSeed { frame, largest_command } => Stop::DivergedAtSeed { frame: at(frame), largest_command },
-            Stop::Diverged { frame, rms_mm, largest_command, limits } => Stop::Diverged { frame: at(frame), rms_mm, largest_command, limits },
+            Stop::DivergedAtSeed { frame, largest_command } => {
+                Stop::DivergedAtSeed { frame: at(frame), largest_command }
+            }
+            Stop::Diverged { frame, rms_mm, largest_command, limits } => {
+                Stop::Diverged { frame: at(frame), rms_mm, largest_command, limits }
+            }
             Stop::Cancelled { frames } => Stop::Cancelled { frames: at(frames) },
         }
     }
@@ -179,7 +182,9 @@ impl Residuals for FrameProblem<'_> {
         self.trial.copy_from(self.start);
         // the commands, and the jaw's angle when it is an unknown too (the last variable)
         let (u, jaw, v) = match self.jaw_var {
-            Some(j) => (&x[..x.len() - 1], JawPose { angle: j.angle(x[x.len() - 1]), ..self.jaw }, Some(x[x.len() - 1])),
+            Some(j) => {
+                (&x[..x.len() - 1], JawPose { angle: j.angle(x[x.len() - 1]), ..self.jaw }, Some(x[x.len() - 1]))
+            }
             None => (x, self.jaw, None),
         };
         if self.model.step_frame(self.ws, self.trial, u, jaw).is_err() {
@@ -268,7 +273,11 @@ impl Inversion {
             trial: start.clone(),
             best: start.clone(),
             // the commands, then (a solved jaw) its variable at ½: still
-            u: if opt.solve_jaw == Some(true) { [vec![0.0; model.nc()], vec![0.5]].concat() } else { vec![0.0; model.nc()] },
+            u: if opt.solve_jaw == Some(true) {
+                [vec![0.0; model.nc()], vec![0.5]].concat()
+            } else {
+                vec![0.0; model.nc()]
+            },
             jac: None,
             direc: None,
             done: false,
@@ -281,17 +290,31 @@ impl Inversion {
     /// so that the next `solve_frame` continues from the same state and seed. (The Broyden Jacobian or
     /// Powell directions are rebuilt on the next frame, so the continuation is equivalent, not
     /// bit-identical, to an uninterrupted run.)
-    pub fn resume<J: Copy + Into<JawPose>>(model: &Model, start: &State, nodes: &[u32], opt: &InversionOptions, done: &[Vec<f64>], targets: &[Vec<DVec3>], jaw: &[J]) -> Result<Self> {
+    pub fn resume<J: Copy + Into<JawPose>>(
+        model: &Model,
+        start: &State,
+        nodes: &[u32],
+        opt: &InversionOptions,
+        done: &[Vec<f64>],
+        targets: &[Vec<DVec3>],
+        jaw: &[J],
+    ) -> Result<Self> {
         let mut inv = Inversion::new(model, start, nodes, opt)?;
         if done.len() > targets.len() || done.len() > jaw.len() {
-            return Err(CoreError::arg("done", format!("{} solved frames but only {} targets / {} jaw angles", done.len(), targets.len(), jaw.len())));
+            return Err(CoreError::arg(
+                "done",
+                format!("{} solved frames but only {} targets / {} jaw angles", done.len(), targets.len(), jaw.len()),
+            ));
         }
         for (k, c) in done.iter().enumerate() {
             if !c.iter().all(|v| v.is_finite()) {
                 return Err(CoreError::arg("done", format!("frame {k}: non-finite command")));
             }
             if c.len() != model.nc() {
-                return Err(CoreError::arg("done", format!("frame {k}: {} commands for {} controls", c.len(), model.nc())));
+                return Err(CoreError::arg(
+                    "done",
+                    format!("frame {k}: {} commands for {} controls", c.len(), model.nc()),
+                ));
             }
             let pose: JawPose = jaw[k].into();
             let jaw_rad = if inv.solves_jaw() {
@@ -306,7 +329,15 @@ impl Inversion {
             };
             let rms_mm = frame_rms_mm(&inv.cur, nodes, &targets[k]);
             inv.result.commands.push(c.clone());
-            inv.result.reports.push(FrameReport { frame: k, rms_mm, evals: 0, iters: 0, termination: Termination::Replayed, commands: c.clone(), jaw_rad });
+            inv.result.reports.push(FrameReport {
+                frame: k,
+                rms_mm,
+                evals: 0,
+                iters: 0,
+                termination: Termination::Replayed,
+                commands: c.clone(),
+                jaw_rad,
+            });
             inv.u[..c.len()].copy_from_slice(c);
         }
         inv.best.copy_from(&inv.cur);
@@ -329,7 +360,21 @@ impl Inversion {
     /// the commands fixed: four Gauss-Newton steps on the jaw's variable alone (finite differences).
     fn solve_jaw_alone(&mut self, model: &Model, c: &[f64], target: &[DVec3], pose: JawPose) -> f64 {
         let ju = self.jaw_unknown(model);
-        let mut fp = FrameProblem { model, ws: &mut self.ws, start: &self.cur, trial: &mut self.trial, best: &mut self.best, nodes: &self.nodes, target, jaw: pose, jaw_var: Some(ju), prev: Vec::new(), prev2: Vec::new(), opt: &self.opt, sims: 0 };
+        let mut fp = FrameProblem {
+            model,
+            ws: &mut self.ws,
+            start: &self.cur,
+            trial: &mut self.trial,
+            best: &mut self.best,
+            nodes: &self.nodes,
+            target,
+            jaw: pose,
+            jaw_var: Some(ju),
+            prev: Vec::new(),
+            prev2: Vec::new(),
+            opt: &self.opt,
+            sims: 0,
+        };
         let mut x = [c, &[0.5]].concat();
         let n = x.len() - 1;
         let (mut r0, mut r1) = (Vec::new(), Vec::new());
@@ -394,7 +439,12 @@ impl Inversion {
     /// Solves the next frame: `target` holds one marker position per tracked node (NaN = missing),
     /// `jaw` the jaw angle (rad) at the frame's end. Returns the frame's report, or `None` when the
     /// run stopped (see `result.stopped`).
-    pub fn solve_frame(&mut self, model: &Model, target: &[DVec3], jaw: impl Into<JawPose>) -> Result<Option<FrameReport>> {
+    pub fn solve_frame(
+        &mut self,
+        model: &Model,
+        target: &[DVec3],
+        jaw: impl Into<JawPose>,
+    ) -> Result<Option<FrameReport>> {
         self.solve_frame_pose(model, target, jaw.into())
     }
 
@@ -404,7 +454,10 @@ impl Inversion {
             return Ok(None);
         }
         if target.len() != self.nodes.len() {
-            return Err(CoreError::arg("target", format!("{} positions for {} tracked nodes", target.len(), self.nodes.len())));
+            return Err(CoreError::arg(
+                "target",
+                format!("{} positions for {} tracked nodes", target.len(), self.nodes.len()),
+            ));
         }
         let k = self.result.commands.len();
         let (opt, lo, hi) = (&self.opt, self.opt.lower, self.opt.upper);
@@ -413,7 +466,21 @@ impl Inversion {
         let prev2 = if k >= 2 { self.result.commands[k - 2].clone() } else { u.clone() };
         let jaw_var = self.solves_jaw().then(|| self.jaw_unknown(model));
         let nc = model.nc();
-        let mut fp = FrameProblem { model, ws: &mut self.ws, start: &self.cur, trial: &mut self.trial, best: &mut self.best, nodes: &self.nodes, target, jaw, jaw_var, prev: u.clone(), prev2, opt, sims: 0 };
+        let mut fp = FrameProblem {
+            model,
+            ws: &mut self.ws,
+            start: &self.cur,
+            trial: &mut self.trial,
+            best: &mut self.best,
+            nodes: &self.nodes,
+            target,
+            jaw,
+            jaw_var,
+            prev: u.clone(),
+            prev2,
+            opt,
+            sims: 0,
+        };
         let n_present = fp.present();
         let n3 = 3 * n_present;
         let iters;
@@ -426,7 +493,11 @@ impl Inversion {
                     ftol: opt.powell_ftol,
                     line_tol: opt.powell_line_tol,
                     max_iter: 200,
-                    bounds: if opt.constraint == Constraint::Bounds { Some((vec![lo; u.len()], vec![hi; u.len()])) } else { None },
+                    bounds: if opt.constraint == Constraint::Bounds {
+                        Some((vec![lo; u.len()], vec![hi; u.len()]))
+                    } else {
+                        None
+                    },
                 };
                 let res = {
                     let mut rr = Vec::new();
@@ -453,7 +524,11 @@ impl Inversion {
                 fp.accept();
             }
             Solver::GaussNewton => {
-                let bounds = if matches!(opt.constraint, Constraint::Bounds | Constraint::Positive) { Some((lo, hi)) } else { None };
+                let bounds = if matches!(opt.constraint, Constraint::Bounds | Constraint::Positive) {
+                    Some((lo, hi))
+                } else {
+                    None
+                };
                 let clamp = |v: f64| if let Some((lo, hi)) = bounds { v.clamp(lo, hi) } else { v };
                 // seed: the previous answer extrapolated linearly from the two before (a smooth command
                 // series is then seeded closer than by the previous answer alone)
@@ -468,7 +543,10 @@ impl Inversion {
                 let mut pb = Problem::new(fp, opt.max_evals());
                 if !pb.residuals(&x, &mut r) {
                     self.result.evals += pb.inner.sims;
-                    self.result.stopped = Some(Stop::DivergedAtSeed { frame: k, largest_command: u.iter().map(|v| v.abs()).fold(0.0, f64::max) });
+                    self.result.stopped = Some(Stop::DivergedAtSeed {
+                        frame: k,
+                        largest_command: u.iter().map(|v| v.abs()).fold(0.0, f64::max),
+                    });
                     self.done = true;
                     return Ok(None);
                 }
@@ -493,9 +571,18 @@ impl Inversion {
         let tracked = if r.len() >= n3 { tracking_cost(&r, n3) } else { f64::INFINITY };
         let rms_mm = if n_present > 0 { (tracked / n_present as f64).sqrt() * 1000.0 } else { 0.0 };
         let big = u[..nc].iter().map(|v| v.abs()).fold(0.0, f64::max);
-        if !rms_mm.is_finite() || rms_mm > opt.divergence_rms_mm || big > opt.divergence_command || !u.iter().all(|v| v.is_finite()) {
+        if !rms_mm.is_finite()
+            || rms_mm > opt.divergence_rms_mm
+            || big > opt.divergence_command
+            || !u.iter().all(|v| v.is_finite())
+        {
             self.done = true;
-            self.result.stopped = Some(Stop::Diverged { frame: k, rms_mm, largest_command: big, limits: (opt.divergence_rms_mm, opt.divergence_command) });
+            self.result.stopped = Some(Stop::Diverged {
+                frame: k,
+                rms_mm,
+                largest_command: big,
+                limits: (opt.divergence_rms_mm, opt.divergence_command),
+            });
             return Ok(None);
         }
         self.cur.copy_from(&self.best);
@@ -511,7 +598,13 @@ impl Inversion {
 
 /// Inverts every frame of `targets` from `start`. `progress` is called after each frame and may return
 /// false to cancel (what is done is kept).
-pub fn invert(model: &Model, start: &State, targets: &Targets, opt: &InversionOptions, progress: &mut dyn FnMut(&FrameReport) -> bool) -> Result<InversionResult> {
+pub fn invert(
+    model: &Model,
+    start: &State,
+    targets: &Targets,
+    opt: &InversionOptions,
+    progress: &mut dyn FnMut(&FrameReport) -> bool,
+) -> Result<InversionResult> {
     let frames = targets.positions.len();
     if targets.jaw.len() != frames {
         return Err(CoreError::arg("targets.jaw", format!("{} jaw angles for {frames} frames", targets.jaw.len())));
@@ -532,7 +625,13 @@ pub fn invert(model: &Model, start: &State, targets: &Targets, opt: &InversionOp
 }
 
 /// Replays commands from `start`, calling `each(frame, state)` after every frame.
-pub fn replay_with<J: Copy + Into<JawPose>>(model: &Model, start: &State, commands: &[Vec<f64>], jaw: &[J], each: &mut dyn FnMut(usize, &State)) -> Result<()> {
+pub fn replay_with<J: Copy + Into<JawPose>>(
+    model: &Model,
+    start: &State,
+    commands: &[Vec<f64>],
+    jaw: &[J],
+    each: &mut dyn FnMut(usize, &State),
+) -> Result<()> {
     if jaw.len() < commands.len() {
         return Err(CoreError::arg("jaw", format!("{} jaw angles for {} frames", jaw.len(), commands.len())));
     }
@@ -547,7 +646,13 @@ pub fn replay_with<J: Copy + Into<JawPose>>(model: &Model, start: &State, comman
 
 /// Replays commands from `start` keeping only the given nodes: per frame, their positions (m). Memory
 /// is frames × nodes, not frames × vertices (a 10-minute recording replayed whole would be 400 MB).
-pub fn replay_nodes<J: Copy + Into<JawPose>>(model: &Model, start: &State, commands: &[Vec<f64>], jaw: &[J], nodes: &[u32]) -> Result<Vec<Vec<DVec3>>> {
+pub fn replay_nodes<J: Copy + Into<JawPose>>(
+    model: &Model,
+    start: &State,
+    commands: &[Vec<f64>],
+    jaw: &[J],
+    nodes: &[u32],
+) -> Result<Vec<Vec<DVec3>>> {
     if let Some(n) = nodes.iter().find(|&&n| n as usize >= model.ns) {
         return Err(CoreError::arg("nodes", format!("node {n} is not an epidermal node")));
     }
@@ -557,7 +662,12 @@ pub fn replay_nodes<J: Copy + Into<JawPose>>(model: &Model, start: &State, comma
 }
 
 /// Replays commands from `start` (the animation): epidermal positions after each frame.
-pub fn replay<J: Copy + Into<JawPose>>(model: &Model, start: &State, commands: &[Vec<f64>], jaw: &[J]) -> Result<Vec<Vec<DVec3>>> {
+pub fn replay<J: Copy + Into<JawPose>>(
+    model: &Model,
+    start: &State,
+    commands: &[Vec<f64>],
+    jaw: &[J],
+) -> Result<Vec<Vec<DVec3>>> {
     let mut out = Vec::with_capacity(commands.len());
     replay_with(model, start, commands, jaw, &mut |_, s| out.push(s.x[..model.ns].to_vec()))?;
     Ok(out)

@@ -32,10 +32,16 @@ struct Bytes<'a> {
 
 impl Bytes<'_> {
     fn u8(&self, at: usize) -> Result<u8> {
-        self.b.get(at).copied().ok_or_else(|| err(at, format!("unexpected end of file (the file has {} bytes)", self.b.len())))
+        self.b
+            .get(at)
+            .copied()
+            .ok_or_else(|| err(at, format!("unexpected end of file (the file has {} bytes)", self.b.len())))
     }
     fn arr<const N: usize>(&self, at: usize) -> Result<[u8; N]> {
-        let s = at.checked_add(N).and_then(|e| self.b.get(at..e)).ok_or_else(|| err(at, format!("unexpected end of file (the file has {} bytes)", self.b.len())))?;
+        let s = at
+            .checked_add(N)
+            .and_then(|e| self.b.get(at..e))
+            .ok_or_else(|| err(at, format!("unexpected end of file (the file has {} bytes)", self.b.len())))?;
         let mut a = [0u8; N];
         a.copy_from_slice(s);
         Ok(a)
@@ -87,7 +93,10 @@ impl Value {
                 if dims.len() <= 1 {
                     return vec![String::from_utf8_lossy(bytes).trim().to_string()];
                 }
-                bytes.chunks(w).map(|c| String::from_utf8_lossy(c).trim_matches(|ch: char| ch == ' ' || ch == '\0').to_string()).collect()
+                bytes
+                    .chunks(w)
+                    .map(|c| String::from_utf8_lossy(c).trim_matches(|ch: char| ch == ' ' || ch == '\0').to_string())
+                    .collect()
             }
             Value::Numbers(_) => Vec::new(),
         }
@@ -103,7 +112,9 @@ fn parameters(b: &Bytes, start: usize, warnings: &mut Vec<String>) -> Result<BTr
     // Each record advances by at least 4 bytes, so this bounds the loop by the file size.
     for _ in 0..end / 4 + 1 {
         if at >= end {
-            warnings.push(format!("parameter section runs to the end of the file at byte {at} without a terminating record"));
+            warnings.push(format!(
+                "parameter section runs to the end of the file at byte {at} without a terminating record"
+            ));
             break;
         }
         let nlen_raw = b.u8(at)? as i8;
@@ -112,7 +123,9 @@ fn parameters(b: &Bytes, start: usize, warnings: &mut Vec<String>) -> Result<BTr
             break;
         }
         let id = b.u8(at + 1)? as i8;
-        let name_bytes = b.b.get(at + 2..at + 2 + nlen).ok_or_else(|| err(at + 2, "parameter name runs past the end of the file"))?;
+        let name_bytes =
+            b.b.get(at + 2..at + 2 + nlen)
+                .ok_or_else(|| err(at + 2, "parameter name runs past the end of the file"))?;
         let name = String::from_utf8_lossy(name_bytes).trim().to_ascii_uppercase();
         let off_at = at + 2 + nlen;
         let offset = b.u16(off_at)? as usize;
@@ -157,7 +170,10 @@ fn parse_value(b: &Bytes, at: usize) -> Result<Value> {
         4 => 4,
         t => return Err(err(at, format!("unknown parameter type {t} (expected −1, 1, 2 or 4)"))),
     };
-    let bytes = data_at.checked_add(count * size).and_then(|e| b.b.get(data_at..e)).ok_or_else(|| err(data_at, "parameter data runs past the end of the file"))?;
+    let bytes = data_at
+        .checked_add(count * size)
+        .and_then(|e| b.b.get(data_at..e))
+        .ok_or_else(|| err(data_at, "parameter data runs past the end of the file"))?;
     Ok(match ty {
         -1 => Value::Chars { dims, bytes: bytes.to_vec() },
         1 => Value::Numbers(bytes.iter().map(|&x| x as f64).collect()),
@@ -182,7 +198,9 @@ pub fn read(bytes: &[u8]) -> Result<Trajectory> {
         return Err(err(0, "parameter section block is 0"));
     }
     let pstart = (pblock - 1) * 512;
-    let proc_byte = *bytes.get(pstart + 3).ok_or_else(|| err(pstart, format!("the parameter section (block {pblock}) is past the end of the file")))?;
+    let proc_byte = *bytes
+        .get(pstart + 3)
+        .ok_or_else(|| err(pstart, format!("the parameter section (block {pblock}) is past the end of the file")))?;
     let proc_ = match proc_byte {
         84 => Processor::Intel,
         85 => Processor::Dec,
@@ -256,10 +274,15 @@ pub fn read(bytes: &[u8]) -> Result<Trajectory> {
     if present < declared {
         // The data section is padded to whole 512-byte blocks: trailing all-zero frames of a file that
         // ends early are padding, not data.
-        while frames > 0 && bytes[dstart + (frames - 1) * frame_bytes..dstart + frames * frame_bytes].iter().all(|&x| x == 0) {
+        while frames > 0
+            && bytes[dstart + (frames - 1) * frame_bytes..dstart + frames * frame_bytes].iter().all(|&x| x == 0)
+        {
             frames -= 1;
         }
-        warnings.push(format!("the header declares {declared} frames; only {frames} are present in the file's {} bytes (read as present)", bytes.len()));
+        warnings.push(format!(
+            "the header declares {declared} frames; only {frames} are present in the file's {} bytes (read as present)",
+            bytes.len()
+        ));
     }
     if frames == 0 {
         return Err(err(dstart, format!("no complete frame: the data section (block {data_block}) holds {avail} bytes, a frame needs {frame_bytes}")));
@@ -290,10 +313,14 @@ pub fn read(bytes: &[u8]) -> Result<Trajectory> {
         names.push(n);
     }
     // Usually one string; NDI writes one per point (`mm  ` × 54): the first non-empty one decides.
-    let units = params.get("POINT:UNITS").and_then(|v| v.strings().into_iter().find(|s| !s.is_empty())).and_then(|s| Units::parse(&s)).unwrap_or_else(|| {
-        warnings.push("POINT:UNITS missing or unknown; assuming mm".into());
-        Units::Mm
-    });
+    let units = params
+        .get("POINT:UNITS")
+        .and_then(|v| v.strings().into_iter().find(|s| !s.is_empty()))
+        .and_then(|s| Units::parse(&s))
+        .unwrap_or_else(|| {
+            warnings.push("POINT:UNITS missing or unknown; assuming mm".into());
+            Units::Mm
+        });
 
     let mut data = Vec::with_capacity(frames * points * 3);
     let abs_scale = scale.abs();
@@ -368,7 +395,16 @@ fn write_impl(t: &Trajectory, p: Processor, float: bool) -> Vec<u8> {
     let iscale = if max > 0.0 { (max / 30000.0) as f32 } else { 0.1 };
     let scale: f32 = if float { -iscale.max(0.001) } else { iscale.max(1e-6) };
     // Parameter section: 2 blocks from block 2; data from block 4.
-    let mut par: Vec<u8> = vec![1, 0x50, 2, 83 + match p { Processor::Intel => 1, Processor::Dec => 2, Processor::Mips => 3 }];
+    let mut par: Vec<u8> = vec![
+        1,
+        0x50,
+        2,
+        83 + match p {
+            Processor::Intel => 1,
+            Processor::Dec => 2,
+            Processor::Mips => 3,
+        },
+    ];
     let mut rec = |name: &str, id: i8, body: Vec<u8>, last: bool| {
         par.push(name.len() as u8);
         par.push(id as u8);

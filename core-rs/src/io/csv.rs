@@ -82,7 +82,8 @@ pub fn read(text: &str, opts: &CsvOptions) -> Result<Trajectory> {
                     let r: f64 = v.parse().map_err(|_| err(li + 1, format!("rate is not a number: `{v}`")))?;
                     rate = Some(r);
                 } else if k == "units" && opts.units.is_none() {
-                    units = Some(Units::parse(v).ok_or_else(|| err(li + 1, format!("unknown units `{v}` (mm, cm or m)")))?);
+                    units =
+                        Some(Units::parse(v).ok_or_else(|| err(li + 1, format!("unknown units `{v}` (mm, cm or m)")))?);
                 }
             }
         }
@@ -111,7 +112,15 @@ pub fn read(text: &str, opts: &CsvOptions) -> Result<Trajectory> {
             time_col = Some(c);
             continue;
         }
-        let (base, axis, u) = split_title(tt).ok_or_else(|| err(hno, format!("column {}: `{tt}` is not `frame`, `time` or a marker coordinate (`name_x`, `name y`, `name.Z` …)", c + 1)))?;
+        let (base, axis, u) = split_title(tt).ok_or_else(|| {
+            err(
+                hno,
+                format!(
+                    "column {}: `{tt}` is not `frame`, `time` or a marker coordinate (`name_x`, `name y`, `name.Z` …)",
+                    c + 1
+                ),
+            )
+        })?;
         if u.is_some() {
             title_units = u;
         }
@@ -124,7 +133,10 @@ pub fn read(text: &str, opts: &CsvOptions) -> Result<Trajectory> {
             }
         };
         if cols[k][axis].is_some() {
-            return Err(err(hno, format!("column {}: duplicate column for marker `{base}` axis {}", c + 1, ["x", "y", "z"][axis])));
+            return Err(err(
+                hno,
+                format!("column {}: duplicate column for marker `{base}` axis {}", c + 1, ["x", "y", "z"][axis]),
+            ));
         }
         cols[k][axis] = Some(c);
     }
@@ -154,14 +166,17 @@ pub fn read(text: &str, opts: &CsvOptions) -> Result<Trajectory> {
         }
         if let Some(tc) = time_col {
             let s = cells[tc].trim();
-            let t: f64 = s.parse().map_err(|_| err(lineno, format!("column {}: time is not a number: `{s}`", tc + 1)))?;
+            let t: f64 =
+                s.parse().map_err(|_| err(lineno, format!("column {}: time is not a number: `{s}`", tc + 1)))?;
             if !t.is_finite() {
                 return Err(err(lineno, format!("column {}: time is not finite", tc + 1)));
             }
             times.push(t);
         }
         let row: Vec<&str> = cols.iter().flat_map(|c| c.iter().map(|o| cells[o.unwrap_or(0)])).collect();
-        super::parse_cells(&row, &mut data, |j, why| err(lineno, format!("column {}: {why}", cols[j / 3][j % 3].unwrap_or(0) + 1)))?;
+        super::parse_cells(&row, &mut data, |j, why| {
+            err(lineno, format!("column {}: {why}", cols[j / 3][j % 3].unwrap_or(0) + 1))
+        })?;
         frames += 1;
     }
     if frames == 0 {
@@ -170,8 +185,15 @@ pub fn read(text: &str, opts: &CsvOptions) -> Result<Trajectory> {
     let mut warnings = Vec::new();
     let rate = match rate {
         Some(r) => r,
-        None if times.len() >= 2 => rate_from_times(&times).ok_or_else(|| err(hno, "the time column does not increase"))?,
-        None => return Err(err(hno, "the frame rate is unknown: add a `time` column, a `# rate_hz: 60` line, or give the rate")),
+        None if times.len() >= 2 => {
+            rate_from_times(&times).ok_or_else(|| err(hno, "the time column does not increase"))?
+        }
+        None => {
+            return Err(err(
+                hno,
+                "the frame rate is unknown: add a `time` column, a `# rate_hz: 60` line, or give the rate",
+            ))
+        }
     };
     if !(rate.is_finite() && rate > 0.0) {
         return Err(err(hno, format!("frame rate must be a positive number of Hz, got {rate}")));

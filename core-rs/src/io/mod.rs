@@ -90,14 +90,23 @@ impl Trajectory {
         let mut seen = std::collections::BTreeSet::new();
         for n in &self.names {
             if !seen.insert(n.as_str()) {
-                return Err(CoreError::Decode { what: "trajectory".into(), reason: format!("duplicate marker name `{n}`") });
+                return Err(CoreError::Decode {
+                    what: "trajectory".into(),
+                    reason: format!("duplicate marker name `{n}`"),
+                });
             }
         }
         if !(self.rate_hz.is_finite() && self.rate_hz > 0.0) {
-            return Err(CoreError::Decode { what: "trajectory".into(), reason: format!("frame rate must be a positive number, got {}", self.rate_hz) });
+            return Err(CoreError::Decode {
+                what: "trajectory".into(),
+                reason: format!("frame rate must be a positive number, got {}", self.rate_hz),
+            });
         }
         if self.data.len() % (3 * self.names.len()) != 0 {
-            return Err(CoreError::Decode { what: "trajectory".into(), reason: "data is not frames × markers × 3".into() });
+            return Err(CoreError::Decode {
+                what: "trajectory".into(),
+                reason: "data is not frames × markers × 3".into(),
+            });
         }
         // a face is a few decimetres across: a coordinate past ±10 m is a corrupt sample or wrong units
         let limit = MAX_COORDINATE_M / self.units.to_metres();
@@ -142,7 +151,9 @@ pub(crate) fn parse_cells(cells: &[&str], out: &mut Vec<f64>, fail: impl Fn(usiz
                 missing = true;
                 continue;
             }
-            let v: f64 = s.parse().map_err(|_| fail(3 * k + a, format!("not a number: `{}`", s.chars().take(40).collect::<String>())))?;
+            let v: f64 = s
+                .parse()
+                .map_err(|_| fail(3 * k + a, format!("not a number: `{}`", s.chars().take(40).collect::<String>())))?;
             if !v.is_finite() {
                 return Err(fail(3 * k + a, format!("`{s}` is not a finite coordinate")));
             }
@@ -179,7 +190,12 @@ impl Format {
             "ndi" | "ndi-export" | "tsv" => Some(Format::NdiExport),
             "ndi-float" | "n3d" | "dat" => Some(Format::NdiFloat),
             "csv" => Some(Format::Csv),
-            o => return Err(CoreError::arg("format", format!("expected auto, c3d, trc, ndi, ndi-float or csv, got `{o}`"))),
+            o => {
+                return Err(CoreError::arg(
+                    "format",
+                    format!("expected auto, c3d, trc, ndi, ndi-float or csv, got `{o}`"),
+                ))
+            }
         })
     }
     /// Short name.
@@ -227,18 +243,30 @@ fn as_text(bytes: &[u8]) -> Result<&str> {
     match std::str::from_utf8(bytes) {
         Ok(s) => {
             if let Some(i) = s.bytes().position(|b| b == 0 || (b < 0x20 && !matches!(b, b'\t' | b'\n' | b'\r'))) {
-                return Err(CoreError::Decode { what: format!("marker file byte {i}"), reason: format!("binary data (byte 0x{:02x}) in what should be a text file, and not a C3D or NDI float file", bytes[i]) });
+                return Err(CoreError::Decode {
+                    what: format!("marker file byte {i}"),
+                    reason: format!(
+                        "binary data (byte 0x{:02x}) in what should be a text file, and not a C3D or NDI float file",
+                        bytes[i]
+                    ),
+                });
             }
             Ok(s)
         }
-        Err(e) => Err(CoreError::Decode { what: format!("marker file byte {}", e.valid_up_to()), reason: "not UTF-8 text, and not a C3D or NDI float file".into() }),
+        Err(e) => Err(CoreError::Decode {
+            what: format!("marker file byte {}", e.valid_up_to()),
+            reason: "not UTF-8 text, and not a C3D or NDI float file".into(),
+        }),
     }
 }
 
 /// Reads a marker file of the given format (or sniffed when `None`).
 pub fn read_bytes(bytes: &[u8], format: Option<Format>, csv_opts: &csv::CsvOptions) -> Result<(Format, Trajectory)> {
     if bytes.len() > MAX_FILE_BYTES {
-        return Err(CoreError::Decode { what: "marker file".into(), reason: format!("{} bytes is over the {} MB limit", bytes.len(), MAX_FILE_BYTES >> 20) });
+        return Err(CoreError::Decode {
+            what: "marker file".into(),
+            reason: format!("{} bytes is over the {} MB limit", bytes.len(), MAX_FILE_BYTES >> 20),
+        });
     }
     let f = match format {
         Some(f) => f,

@@ -36,7 +36,12 @@ pub fn read_export(text: &str) -> Result<Trajectory> {
         let k = k.trim().to_ascii_lowercase();
         let v = v.trim().trim_end_matches([',', '\t']).trim();
         match k.as_str() {
-            "number of frames" => declared = Some(v.parse().map_err(|_| err_line(li + 1, format!("`Number of frames` is not a whole number: `{v}`")))?),
+            "number of frames" => {
+                declared = Some(
+                    v.parse()
+                        .map_err(|_| err_line(li + 1, format!("`Number of frames` is not a whole number: `{v}`")))?,
+                )
+            }
             "frequency" => {
                 let f: f64 = v.parse().map_err(|_| err_line(li + 1, format!("`Frequency` is not a number: `{v}`")))?;
                 if !(f.is_finite() && f > 0.0) {
@@ -44,7 +49,11 @@ pub fn read_export(text: &str) -> Result<Trajectory> {
                 }
                 rate = Some(f);
             }
-            "units" => units = Some(Units::parse(v).ok_or_else(|| err_line(li + 1, format!("unknown Units `{v}` (mm, cm or m)")))?),
+            "units" => {
+                units = Some(
+                    Units::parse(v).ok_or_else(|| err_line(li + 1, format!("unknown Units `{v}` (mm, cm or m)")))?,
+                )
+            }
             _ => {}
         }
         li += 1;
@@ -53,10 +62,19 @@ pub fn read_export(text: &str) -> Result<Trajectory> {
     let units = units.unwrap_or(Units::Mm);
     let title_no = li + 1;
     let title = *lines.get(li).ok_or_else(|| err_line(title_no, "no column-title line (`Frame<TAB><marker> x …`)"))?;
-    let delim = if title.contains('\t') { '\t' } else if title.contains(',') { ',' } else { return Err(err_line(title_no, "column titles are neither tab- nor comma-separated")) };
+    let delim = if title.contains('\t') {
+        '\t'
+    } else if title.contains(',') {
+        ','
+    } else {
+        return Err(err_line(title_no, "column titles are neither tab- nor comma-separated"));
+    };
     let cols: Vec<&str> = title.split(delim).map(str::trim).collect();
     if !cols.first().is_some_and(|c| c.eq_ignore_ascii_case("frame")) {
-        return Err(err_line(title_no, format!("the first column title must be `Frame`, got `{}`", cols.first().unwrap_or(&""))));
+        return Err(err_line(
+            title_no,
+            format!("the first column title must be `Frame`, got `{}`", cols.first().unwrap_or(&"")),
+        ));
     }
     let mut titles: Vec<&str> = cols[1..].to_vec();
     while titles.last().is_some_and(|s| s.is_empty()) {
@@ -70,9 +88,15 @@ pub fn read_export(text: &str) -> Result<Trajectory> {
         let mut base = None;
         for (a, axis) in ["x", "y", "z"].iter().enumerate() {
             let t = tri[a];
-            let b = t.strip_suffix(axis).or_else(|| t.strip_suffix(&axis.to_ascii_uppercase())).map(str::trim).ok_or_else(|| err_line(title_no, format!("column {}: `{t}` should end in ` {axis}`", 2 + 3 * k + a)))?;
+            let b =
+                t.strip_suffix(axis).or_else(|| t.strip_suffix(&axis.to_ascii_uppercase())).map(str::trim).ok_or_else(
+                    || err_line(title_no, format!("column {}: `{t}` should end in ` {axis}`", 2 + 3 * k + a)),
+                )?;
             if base.is_some_and(|p: &str| p != b) {
-                return Err(err_line(title_no, format!("column {}: `{t}` does not belong to marker `{}`", 2 + 3 * k + a, base.unwrap_or(""))));
+                return Err(err_line(
+                    title_no,
+                    format!("column {}: `{t}` does not belong to marker `{}`", 2 + 3 * k + a, base.unwrap_or("")),
+                ));
             }
             base = Some(b);
         }
@@ -90,12 +114,20 @@ pub fn read_export(text: &str) -> Result<Trajectory> {
         let cells: Vec<&str> = line.split(delim).collect();
         let coords = cells.len().saturating_sub(1);
         if coords < 3 * m {
-            return Err(err_line(lineno, format!("{coords} coordinate cells, expected {} (3 × {m} markers): a ragged row", 3 * m)));
+            return Err(err_line(
+                lineno,
+                format!("{coords} coordinate cells, expected {} (3 × {m} markers): a ragged row", 3 * m),
+            ));
         }
         if let Some((c, extra)) = cells.iter().enumerate().skip(1 + 3 * m).find(|(_, s)| !s.trim().is_empty()) {
-            return Err(err_line(lineno, format!("column {}: unexpected value `{}` after the last marker", c + 1, extra.trim())));
+            return Err(err_line(
+                lineno,
+                format!("column {}: unexpected value `{}` after the last marker", c + 1, extra.trim()),
+            ));
         }
-        super::parse_cells(&cells[1..1 + 3 * m], &mut data, |c, why| err_line(lineno, format!("column {}: {why}", c + 2)))?;
+        super::parse_cells(&cells[1..1 + 3 * m], &mut data, |c, why| {
+            err_line(lineno, format!("column {}: {why}", c + 2))
+        })?;
         frames += 1;
     }
     if frames == 0 {
@@ -159,7 +191,10 @@ pub fn read_float_file(b: &[u8]) -> Result<Trajectory> {
     let frames = (declared as usize).min(present);
     let mut warnings = Vec::new();
     if frames < declared as usize {
-        warnings.push(format!("the header declares {declared} frames; only {frames} are present in the file's {} bytes (read as present)", b.len()));
+        warnings.push(format!(
+            "the header declares {declared} frames; only {frames} are present in the file's {} bytes (read as present)",
+            b.len()
+        ));
     }
     if frames == 0 {
         return Err(err_byte(256, "no complete frame after the header"));
@@ -168,7 +203,9 @@ pub fn read_float_file(b: &[u8]) -> Result<Trajectory> {
     for f in 0..frames {
         for k in 0..m {
             let at = 256 + f * frame_bytes + k * 12;
-            let v: [f32; 3] = std::array::from_fn(|a| f32::from_le_bytes([b[at + 4 * a], b[at + 4 * a + 1], b[at + 4 * a + 2], b[at + 4 * a + 3]]));
+            let v: [f32; 3] = std::array::from_fn(|a| {
+                f32::from_le_bytes([b[at + 4 * a], b[at + 4 * a + 1], b[at + 4 * a + 2], b[at + 4 * a + 3]])
+            });
             if v.iter().any(|x| !x.is_finite() || *x < MISSING_BELOW) {
                 data.extend_from_slice(&[f64::NAN; 3]);
             } else {

@@ -26,18 +26,28 @@ pub fn read(text: &str) -> Result<Trajectory> {
     let keys: Vec<&str> = lines[1].split('\t').map(str::trim).collect();
     let vals: Vec<&str> = lines[2].split('\t').map(str::trim).collect();
     let field = |name: &str| -> Result<&str> {
-        let i = keys.iter().position(|k| k.eq_ignore_ascii_case(name)).ok_or_else(|| err(2, format!("header field `{name}` is missing")))?;
-        vals.get(i).copied().filter(|v| !v.is_empty()).ok_or_else(|| err(3, format!("no value for `{name}` (column {})", i + 1)))
+        let i = keys
+            .iter()
+            .position(|k| k.eq_ignore_ascii_case(name))
+            .ok_or_else(|| err(2, format!("header field `{name}` is missing")))?;
+        vals.get(i)
+            .copied()
+            .filter(|v| !v.is_empty())
+            .ok_or_else(|| err(3, format!("no value for `{name}` (column {})", i + 1)))
     };
-    let rate: f64 = field("DataRate")?.parse().map_err(|_| err(3, format!("DataRate is not a number: `{}`", field("DataRate").unwrap_or(""))))?;
+    let rate: f64 = field("DataRate")?
+        .parse()
+        .map_err(|_| err(3, format!("DataRate is not a number: `{}`", field("DataRate").unwrap_or(""))))?;
     if !(rate.is_finite() && rate > 0.0) {
         return Err(err(3, format!("DataRate must be a positive number of Hz, got {rate}")));
     }
     let declared_frames: u64 = field("NumFrames")?.parse().map_err(|_| err(3, "NumFrames is not a whole number"))?;
-    let declared_markers: usize = field("NumMarkers")?.parse().map_err(|_| err(3, "NumMarkers is not a whole number"))?;
+    let declared_markers: usize =
+        field("NumMarkers")?.parse().map_err(|_| err(3, "NumMarkers is not a whole number"))?;
     let units_s = field("Units")?;
     let units = Units::parse(units_s).ok_or_else(|| err(3, format!("unknown Units `{units_s}` (mm, cm or m)")))?;
-    let names: Vec<String> = lines[3].split('\t').skip(2).map(str::trim).filter(|s| !s.is_empty()).map(String::from).collect();
+    let names: Vec<String> =
+        lines[3].split('\t').skip(2).map(str::trim).filter(|s| !s.is_empty()).map(String::from).collect();
     if names.len() != declared_markers {
         return Err(err(4, format!("{} marker names but NumMarkers is {declared_markers}", names.len())));
     }
@@ -57,10 +67,16 @@ pub fn read(text: &str) -> Result<Trajectory> {
         let cells: Vec<&str> = line.split('\t').collect();
         let coords = cells.len().saturating_sub(2);
         if coords < 3 * m {
-            return Err(err(lineno, format!("{coords} coordinate cells, expected {} (3 × {m} markers): a ragged row", 3 * m)));
+            return Err(err(
+                lineno,
+                format!("{coords} coordinate cells, expected {} (3 × {m} markers): a ragged row", 3 * m),
+            ));
         }
         if let Some((c, extra)) = cells.iter().enumerate().skip(2 + 3 * m).find(|(_, s)| !s.trim().is_empty()) {
-            return Err(err(lineno, format!("column {}: unexpected value `{}` after the last marker", c + 1, extra.trim())));
+            return Err(err(
+                lineno,
+                format!("column {}: unexpected value `{}` after the last marker", c + 1, extra.trim()),
+            ));
         }
         super::parse_cells(&cells[2..2 + 3 * m], &mut data, |c, why| err(lineno, format!("column {}: {why}", c + 3)))?;
         frames += 1;

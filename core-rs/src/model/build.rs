@@ -30,12 +30,17 @@ const THICKNESS_BLOBS: [(u32, f64, f64); 11] = [
     (18, 3.0, 10.0),
 ];
 
-
 /// The three layers' rest positions (epidermis, fascia, skull: 3 × ns), the soft-tissue depth under
 /// each surface vertex (m) and the smoothed surface normals. The depth is the regional map
 /// ([`THICKNESS_BLOBS`] over 5 mm); where a prism would turn inside out (thin, folded places such as
 /// the lip commissures), the tissue is thinned at its corners and the layers offset again.
-pub(super) fn layers(surface: &SurfaceMesh, base: &SurfaceMesh, t: &TissueConfig, eyes: Option<&EyeConfig>, lid: &[bool]) -> (Vec<DVec3>, Vec<f64>, Vec<DVec3>) {
+pub(super) fn layers(
+    surface: &SurfaceMesh,
+    base: &SurfaceMesh,
+    t: &TissueConfig,
+    eyes: Option<&EyeConfig>,
+    lid: &[bool],
+) -> (Vec<DVec3>, Vec<f64>, Vec<DVec3>) {
     let ns = surface.len();
     let lm = |id: u32| base.vertices[id as usize];
     let mirror = base.mirror_map();
@@ -94,7 +99,14 @@ pub(super) fn layers(surface: &SurfaceMesh, base: &SurfaceMesh, t: &TissueConfig
 /// The springs (epidermis and fascia along the surface edges, dermal-fatty and muscle-layer springs
 /// vertical and crossed) with their rest lengths, skull-connected ones last so that the integrator's
 /// hot loop over mobile pairs has no branch; and how many join two mobile nodes.
-pub(super) fn springs(surface: &SurfaceMesh, rest: &[DVec3], t: &TissueConfig, lid: &[bool], binding: &[f64], eyes: Option<&EyeConfig>) -> Result<(Springs, usize)> {
+pub(super) fn springs(
+    surface: &SurfaceMesh,
+    rest: &[DVec3],
+    t: &TissueConfig,
+    lid: &[bool],
+    binding: &[f64],
+    eyes: Option<&EyeConfig>,
+) -> Result<(Springs, usize)> {
     let ns = surface.len();
     let id = |layer: usize, v: u32| id(ns, layer, v);
     let mut sp = Springs::default();
@@ -119,13 +131,34 @@ pub(super) fn springs(surface: &SurfaceMesh, rest: &[DVec3], t: &TissueConfig, l
     }
     for v in 0..ns as u32 {
         add(&mut sp, id(0, v), id(1, v), law::BIPHASIC, t.dermal_alpha_n_per_m, SpringLayer::DermalFatty);
-        add(&mut sp, id(1, v), id(2, v), law::LINEAR, t.muscle_layer_n_per_m * binding[v as usize], SpringLayer::MuscleLayer);
+        add(
+            &mut sp,
+            id(1, v),
+            id(2, v),
+            law::LINEAR,
+            t.muscle_layer_n_per_m * binding[v as usize],
+            SpringLayer::MuscleLayer,
+        );
     }
     for &[a, b] in &surface.edges {
         add(&mut sp, id(0, a), id(1, b), law::BIPHASIC, t.dermal_alpha_n_per_m, SpringLayer::DermalFatty);
         add(&mut sp, id(0, b), id(1, a), law::BIPHASIC, t.dermal_alpha_n_per_m, SpringLayer::DermalFatty);
-        add(&mut sp, id(1, a), id(2, b), law::LINEAR, t.muscle_layer_n_per_m * binding[a as usize], SpringLayer::MuscleLayer);
-        add(&mut sp, id(1, b), id(2, a), law::LINEAR, t.muscle_layer_n_per_m * binding[b as usize], SpringLayer::MuscleLayer);
+        add(
+            &mut sp,
+            id(1, a),
+            id(2, b),
+            law::LINEAR,
+            t.muscle_layer_n_per_m * binding[a as usize],
+            SpringLayer::MuscleLayer,
+        );
+        add(
+            &mut sp,
+            id(1, b),
+            id(2, a),
+            law::LINEAR,
+            t.muscle_layer_n_per_m * binding[b as usize],
+            SpringLayer::MuscleLayer,
+        );
     }
     let nm_nodes = (2 * ns) as u32;
     let mut order: Vec<usize> = (0..sp.i.len()).collect();
@@ -154,7 +187,14 @@ pub(super) fn prisms(surface: &SurfaceMesh, rest: &[DVec3]) -> Result<(Vec<[u32;
     let mut volumes = Vec::with_capacity(2 * surface.triangles.len());
     for layer in 0..2 {
         for tri in &surface.triangles {
-            let p = [id(layer, tri[0]), id(layer, tri[1]), id(layer, tri[2]), id(layer + 1, tri[0]), id(layer + 1, tri[1]), id(layer + 1, tri[2])];
+            let p = [
+                id(layer, tri[0]),
+                id(layer, tri[1]),
+                id(layer, tri[2]),
+                id(layer + 1, tri[0]),
+                id(layer + 1, tri[1]),
+                id(layer + 1, tri[2]),
+            ];
             let vol = prism_volume(&p.map(|k| rest[k as usize]));
             if !(vol > 0.0) {
                 return Err(CoreError::config(
@@ -265,7 +305,13 @@ fn lids_centre(rest: &[DVec3], mirror: &[u32], k: usize) -> DVec3 {
 /// The eyeballs on the (possibly adapted) rest shape: each centred on the axis of its opening (the mean
 /// of the lid margins and canthi, along the mean outward normal there), set back until every eyelid
 /// fascia node is at least the clearance in front of the sphere.
-pub(super) fn eyes(base: &SurfaceMesh, surface: &SurfaceMesh, rest: &[DVec3], normals: &[DVec3], e: &EyeConfig) -> Result<Vec<Eye>> {
+pub(super) fn eyes(
+    base: &SurfaceMesh,
+    surface: &SurfaceMesh,
+    rest: &[DVec3],
+    normals: &[DVec3],
+    e: &EyeConfig,
+) -> Result<Vec<Eye>> {
     let ns = surface.len();
     let mirror = base.mirror_map();
     let (r, clear) = (e.radius_mm / 1000.0, e.clearance_mm / 1000.0);
@@ -371,7 +417,16 @@ pub(super) fn muscles(cfg: &ModelConfig, base: &SurfaceMesh, rest: &[DVec3], ns:
             if !(l_opt > 1e-4) {
                 return Err(CoreError::config(format!("muscles({})", def.name), "origin and insertion coincide"));
             }
-            muscles.push(Muscle { name: format!("{}_{}", def.name, side), control: def.control, kind: def.kind, f_max: def.f_max_n, origin, zones, l_opt, protrusion: def.protrusion });
+            muscles.push(Muscle {
+                name: format!("{}_{}", def.name, side),
+                control: def.control,
+                kind: def.kind,
+                f_max: def.f_max_n,
+                origin,
+                zones,
+                l_opt,
+                protrusion: def.protrusion,
+            });
         }
     }
     Ok(muscles)
@@ -387,11 +442,24 @@ pub(super) struct Matrix {
 
 /// The implicit matrix A = M + h R + h² K̃ over the mobile nodes (see `integrator.rs`), factorised.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn matrix(cfg: &ModelConfig, surface: &SurfaceMesh, sp: &Springs, prisms: &[[u32; 6]], prism_rest_volume: &[f64], rest: &[DVec3], restoration_k: &[f64], dt: f64) -> Result<Matrix> {
+pub(super) fn matrix(
+    cfg: &ModelConfig,
+    surface: &SurfaceMesh,
+    sp: &Springs,
+    prisms: &[[u32; 6]],
+    prism_rest_volume: &[f64],
+    rest: &[DVec3],
+    restoration_k: &[f64],
+    dt: f64,
+) -> Result<Matrix> {
     let t = &cfg.tissue;
     let ns = surface.len();
     let nm = 2 * ns;
-    let k_implicit: Vec<f64> = (0..sp.i.len()).map(|s| cfg.integrator.implicit_factor * if sp.law[s] == law::BIPHASIC { t.dermal_beta_n_per_m } else { sp.k[s] }).collect();
+    let k_implicit: Vec<f64> = (0..sp.i.len())
+        .map(|s| {
+            cfg.integrator.implicit_factor * if sp.law[s] == law::BIPHASIC { t.dermal_beta_n_per_m } else { sp.k[s] }
+        })
+        .collect();
     let mut diag_stiffness = vec![0.0; nm];
     for v in 0..ns {
         diag_stiffness[ns + v] += cfg.integrator.implicit_factor * restoration_k[v];
@@ -404,7 +472,9 @@ pub(super) fn matrix(cfg: &ModelConfig, surface: &SurfaceMesh, sp: &Springs, pri
         .zip(prism_rest_volume)
         .map(|(p, &v0)| {
             let (_, g) = prism_volume_and_gradient(&p.map(|k| rest[k as usize]));
-            cfg.integrator.implicit_factor * t.volume_modulus_pa / v0 * g.iter().map(|x| x.length_squared()).sum::<f64>() / 6.0
+            cfg.integrator.implicit_factor * t.volume_modulus_pa / v0
+                * g.iter().map(|x| x.length_squared()).sum::<f64>()
+                / 6.0
         })
         .collect();
     let (h, r, m) = (dt, t.link_damping_kg_per_s, t.node_mass_kg);
@@ -450,11 +520,18 @@ pub(super) fn matrix(cfg: &ModelConfig, surface: &SurfaceMesh, sp: &Springs, pri
 /// three layers, the surface drawn, and the jaw hinge (its axis turned by the warp's Jacobian there); the
 /// soft-tissue depth and the skull normals are measured again on the warped layers.
 #[allow(clippy::type_complexity)]
-pub(super) fn adapt(mut surface: SurfaceMesh, rest: Vec<DVec3>, mut jaw: Jaw, a: &AdaptConfig, t: &TissueConfig) -> Result<(SurfaceMesh, Vec<DVec3>, Vec<f64>, Vec<DVec3>, Jaw)> {
+pub(super) fn adapt(
+    mut surface: SurfaceMesh,
+    rest: Vec<DVec3>,
+    mut jaw: Jaw,
+    a: &AdaptConfig,
+    t: &TissueConfig,
+) -> Result<(SurfaceMesh, Vec<DVec3>, Vec<f64>, Vec<DVec3>, Jaw)> {
     let ns = surface.len();
     let src: Vec<DVec3> = a.landmarks.iter().map(|(v, _)| rest[*v as usize]).collect();
     let dst: Vec<DVec3> = a.landmarks.iter().map(|(_, p)| DVec3::from_array(*p)).collect();
-    let f = crate::warp::Tps::fit(&src, &dst, a.smoothing_m).map_err(|e| CoreError::config("adapt.landmarks", e.to_string()))?;
+    let f = crate::warp::Tps::fit(&src, &dst, a.smoothing_m)
+        .map_err(|e| CoreError::config("adapt.landmarks", e.to_string()))?;
     let rest: Vec<DVec3> = rest.iter().map(|p| f.apply(*p)).collect();
     surface.vertices.copy_from_slice(&rest[..ns]);
     let normals = surface.smoothed_normals(t.normal_smoothing_passes as usize);

@@ -360,10 +360,13 @@ impl Model {
         // the eyelids (a property of the default face's tissue, like the mandible) and their binding to
         // the skull: the eyes' `lid_binding` under them, 1 elsewhere
         let lid = build::lid_mask(&base, surface.len(), cfg.eyes.as_ref());
-        let binding: Vec<f64> = lid.iter().map(|&l| match (&cfg.eyes, l) {
-            (Some(e), true) => e.lid_binding,
-            _ => 1.0,
-        }).collect();
+        let binding: Vec<f64> = lid
+            .iter()
+            .map(|&l| match (&cfg.eyes, l) {
+                (Some(e), true) => e.lid_binding,
+                _ => 1.0,
+            })
+            .collect();
         let (rest, depth, normals) = build::layers(&surface, &base, t, cfg.eyes.as_ref(), &lid);
         // the mandible's membership is the default face's (a property of the tissue, not of its shape)
         let jaw = build::jaw(&surface, &base, &cfg.jaw);
@@ -372,11 +375,30 @@ impl Model {
             Some(a) => build::adapt(surface, rest, jaw, a, t)?,
         };
         let (springs, mobile_springs) = build::springs(&surface, &rest, t, &lid, &binding, cfg.eyes.as_ref())?;
-        let (prisms, prism_rest_volume) = build::prisms(&surface, &rest).map_err(|e| if cfg.adapt.is_some() { crate::error::CoreError::config("adapt", format!("the warp to the talker folds the tissue ({e}): give more landmarks or raise adapt.smoothing_m")) } else { e })?;
+        let (prisms, prism_rest_volume) = build::prisms(&surface, &rest).map_err(|e| {
+            if cfg.adapt.is_some() {
+                crate::error::CoreError::config(
+                    "adapt",
+                    format!(
+                        "the warp to the talker folds the tissue ({e}): give more landmarks or raise adapt.smoothing_m"
+                    ),
+                )
+            } else {
+                e
+            }
+        })?;
         let spring_split = (springs.i.len() as f64 * SPRING_SPLIT) as usize;
         let ns = surface.len();
         // under the eyelids the globe, not the bone, is what the tissue may not enter
-        let clearance: Vec<f64> = (0..ns).map(|v| if lid[v] { f64::NEG_INFINITY } else { depth[v] * (1.0 - t.dermal_fraction) * t.skull_clearance_fraction }).collect();
+        let clearance: Vec<f64> = (0..ns)
+            .map(|v| {
+                if lid[v] {
+                    f64::NEG_INFINITY
+                } else {
+                    depth[v] * (1.0 - t.dermal_fraction) * t.skull_clearance_fraction
+                }
+            })
+            .collect();
         let muscles = build::muscles(cfg, &base, &rest, ns)?;
         let ic = &cfg.integrator;
         let substeps = ic.substeps_per_frame;
@@ -390,7 +412,10 @@ impl Model {
         // prism corner must be a node of the three layers
         let bad_id = springs.i.iter().chain(&springs.j).chain(prisms.iter().flatten()).find(|&&n| n as usize >= 3 * ns);
         if let Some(n) = bad_id {
-            return Err(crate::error::CoreError::config("mesh", format!("node id {n} in a spring or prism is beyond the {} nodes of the three layers", 3 * ns)));
+            return Err(crate::error::CoreError::config(
+                "mesh",
+                format!("node id {n} in a spring or prism is beyond the {} nodes of the three layers", 3 * ns),
+            ));
         }
         let m = build::matrix(cfg, &surface, &springs, &prisms, &prism_rest_volume, &rest, &restoration_k, dt)?;
         Ok(Model {
@@ -469,7 +494,13 @@ impl Model {
             muscle_list: self
                 .muscles
                 .iter()
-                .map(|m| MuscleInfo { name: m.name.clone(), control: m.control, kind: m.kind, rest_length_mm: m.l_opt * 1000.0, f_max_n: m.f_max })
+                .map(|m| MuscleInfo {
+                    name: m.name.clone(),
+                    control: m.control,
+                    kind: m.kind,
+                    rest_length_mm: m.l_opt * 1000.0,
+                    f_max_n: m.f_max,
+                })
                 .collect(),
             dt_s: self.dt,
             substeps_per_frame: self.substeps,

@@ -136,7 +136,9 @@ pub fn rest_frame(t: &Trajectory, chin: Option<(usize, DVec3)>) -> usize {
         Some((c, up)) => scores
             .iter()
             .filter(|(f, s)| *s <= cut && present(pt(&t.data, m, *f, c)))
-            .max_by(|a, b| pt(&t.data, m, a.0, c).dot(up).total_cmp(&pt(&t.data, m, b.0, c).dot(up)).then(b.0.cmp(&a.0)))
+            .max_by(|a, b| {
+                pt(&t.data, m, a.0, c).dot(up).total_cmp(&pt(&t.data, m, b.0, c).dot(up)).then(b.0.cmp(&a.0))
+            })
             .map_or(closest, |s| s.0),
         None => closest,
     }
@@ -148,7 +150,12 @@ pub fn motion(t: &Trajectory, rest: &[DVec3]) -> Vec<f64> {
     let (m, frames) = (t.markers(), sample(t.frames()));
     (0..m)
         .map(|k| {
-            let mut d: Vec<f64> = frames.iter().map(|&f| pt(&t.data, m, f, k)).filter(|p| present(*p) && present(rest[k])).map(|p| p.distance(rest[k])).collect();
+            let mut d: Vec<f64> = frames
+                .iter()
+                .map(|&f| pt(&t.data, m, f, k))
+                .filter(|p| present(*p) && present(rest[k]))
+                .map(|p| p.distance(rest[k]))
+                .collect();
             if d.is_empty() {
                 0.0
             } else {
@@ -186,10 +193,13 @@ pub struct FaceAxes {
 /// Trimmed mean (the best 80 %) of each point's squared distance from its mirror image about the plane
 /// `n·p = d` to the nearest point.
 fn mirror_cost(p: &[DVec3], n: DVec3, d: f64) -> f64 {
-    let mut e: Vec<f64> = p.iter().map(|a| {
-        let m = *a - n * (2.0 * (n.dot(*a) - d));
-        p.iter().map(|b| b.distance_squared(m)).fold(f64::INFINITY, f64::min)
-    }).collect();
+    let mut e: Vec<f64> = p
+        .iter()
+        .map(|a| {
+            let m = *a - n * (2.0 * (n.dot(*a) - d));
+            p.iter().map(|b| b.distance_squared(m)).fold(f64::INFINITY, f64::min)
+        })
+        .collect();
     e.sort_by(f64::total_cmp);
     let k = ((e.len() as f64) * 0.8).ceil().max(1.0) as usize;
     e[..k].iter().sum::<f64>() / k as f64
@@ -198,12 +208,14 @@ fn mirror_cost(p: &[DVec3], n: DVec3, d: f64) -> f64 {
 /// Unit vectors spread evenly over the half sphere z ≥ 0 (a Fibonacci lattice).
 fn hemisphere(count: usize) -> Vec<DVec3> {
     let g = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-    (0..count).map(|i| {
-        let z = (i as f64 + 0.5) / count as f64;
-        let r = (1.0 - z * z).sqrt();
-        let a = g * i as f64;
-        DVec3::new(r * libm::cos(a), r * libm::sin(a), z)
-    }).collect()
+    (0..count)
+        .map(|i| {
+            let z = (i as f64 + 0.5) / count as f64;
+            let r = (1.0 - z * z).sqrt();
+            let a = g * i as f64;
+            DVec3::new(r * libm::cos(a), r * libm::sin(a), z)
+        })
+        .collect()
 }
 
 /// The face's axes from the positions `p` of one frame (only present markers) and, for up's sign
@@ -234,7 +246,14 @@ pub fn face_axes(p: &[DVec3], rigid_point: Option<DVec3>) -> Option<FaceAxes> {
     while step_a > 1e-4 {
         let (u, v) = n.any_orthonormal_pair();
         let mut improved = false;
-        for (dn, dd) in [(u * step_a, 0.0), (-u * step_a, 0.0), (v * step_a, 0.0), (-v * step_a, 0.0), (DVec3::ZERO, step_d), (DVec3::ZERO, -step_d)] {
+        for (dn, dd) in [
+            (u * step_a, 0.0),
+            (-u * step_a, 0.0),
+            (v * step_a, 0.0),
+            (-v * step_a, 0.0),
+            (DVec3::ZERO, step_d),
+            (DVec3::ZERO, -step_d),
+        ] {
             let n2 = (n + dn).normalize();
             let e2 = mirror_cost(p, n2, d + dd);
             if e2 < e {
@@ -286,7 +305,14 @@ pub fn face_axes(p: &[DVec3], rigid_point: Option<DVec3>) -> Option<FaceAxes> {
     }
     let x = up.cross(fwd).normalize();
     let r = DMat3::from_cols(x, up, fwd).transpose();
-    Some(FaceAxes { r, origin: qc, up: up.to_array(), forward: fwd.to_array(), mirror_residual_mm: e.sqrt() * 1e3, up_from })
+    Some(FaceAxes {
+        r,
+        origin: qc,
+        up: up.to_array(),
+        forward: fwd.to_array(),
+        mirror_residual_mm: e.sqrt() * 1e3,
+        up_from,
+    })
 }
 
 /// The default face's vertices (MediaPipe ids) the landmarks stand for.
@@ -324,7 +350,17 @@ pub struct Landmarks {
 impl Landmarks {
     /// Every landmark found as `(marker, node)`.
     pub fn pairs(&self) -> Vec<(usize, u32)> {
-        [(self.nose_tip, NODE_NOSE_TIP), (self.upper_lip, NODE_UPPER_LIP), (self.lower_lip, NODE_LOWER_LIP), (self.chin, NODE_CHIN), (self.corner_left, NODE_CORNER_LEFT), (self.corner_right, NODE_CORNER_RIGHT)].into_iter().filter_map(|(k, v)| k.map(|k| (k, v))).collect()
+        [
+            (self.nose_tip, NODE_NOSE_TIP),
+            (self.upper_lip, NODE_UPPER_LIP),
+            (self.lower_lip, NODE_LOWER_LIP),
+            (self.chin, NODE_CHIN),
+            (self.corner_left, NODE_CORNER_LEFT),
+            (self.corner_right, NODE_CORNER_RIGHT),
+        ]
+        .into_iter()
+        .filter_map(|(k, v)| k.map(|k| (k, v)))
+        .collect()
     }
 }
 
@@ -343,11 +379,16 @@ pub fn landmarks(q: &[DVec3], spread: &[f64]) -> Landmarks {
             l.nose_tip = Some(k);
         }
     }
-    let lower: Vec<usize> = mid.iter().copied().filter(|&j| l.nose_tip.is_none_or(|n| q[j].y < q[n].y - 0.005)).collect();
+    let lower: Vec<usize> =
+        mid.iter().copied().filter(|&j| l.nose_tip.is_none_or(|n| q[j].y < q[n].y - 0.005)).collect();
     // the corners of a pair: the first marker out from the midline on each side at the pair's mid-height
     let corners = |a: usize, b: usize| {
         let (mid, band) = ((q[a].y + q[b].y) * 0.5, ((q[a].y - q[b].y).abs() * 0.25).max(0.004));
-        let side = |s: f64| (0..m).filter(|&k| present(q[k]) && q[k].x * s > 0.008 && q[k].x * s < 0.045 && (q[k].y - mid).abs() <= band).min_by(|i, j| (q[*i].x * s).total_cmp(&(q[*j].x * s)).then(i.cmp(j)));
+        let side = |s: f64| {
+            (0..m)
+                .filter(|&k| present(q[k]) && q[k].x * s > 0.008 && q[k].x * s < 0.045 && (q[k].y - mid).abs() <= band)
+                .min_by(|i, j| (q[*i].x * s).total_cmp(&(q[*j].x * s)).then(i.cmp(j)))
+        };
         (side(1.0), side(-1.0))
     };
     // the lips: the adjacent pair that parts most, of the pairs with a marker on each side at their
@@ -360,7 +401,11 @@ pub fn landmarks(q: &[DVec3], spread: &[f64]) -> Landmarks {
         let parting = spread[a * m + b];
         let sides = corners(a, b);
         let cornered = sides.0.is_some() && sides.1.is_some();
-        if (0.003..0.045).contains(&gap) && parting.is_finite() && parting > 0.001 && (cornered, parting) > (best.1, best.0) {
+        if (0.003..0.045).contains(&gap)
+            && parting.is_finite()
+            && parting > 0.001
+            && (cornered, parting) > (best.1, best.0)
+        {
             best = (parting, cornered, Some((a, b, sides)));
         }
     }
@@ -376,7 +421,9 @@ pub fn landmarks(q: &[DVec3], spread: &[f64]) -> Landmarks {
 /// The frame with the most markers present (the first of them).
 pub fn fullest_frame(t: &Trajectory) -> usize {
     let m = t.markers();
-    (0..t.frames()).max_by_key(|&f| ((0..m).filter(|&k| present(pt(&t.data, m, f, k))).count(), std::cmp::Reverse(f))).unwrap_or(0)
+    (0..t.frames())
+        .max_by_key(|&f| ((0..m).filter(|&k| present(pt(&t.data, m, f, k))).count(), std::cmp::Reverse(f)))
+        .unwrap_or(0)
 }
 
 /// The centroid of the most rigid three markers (the tightest triangle by largest pairwise spread).
@@ -404,8 +451,15 @@ fn residual_motion(t: &Trajectory, set: &[usize], f0: usize, frames: &[usize]) -
     let reference: Vec<DVec3> = set.iter().map(|&k| pt(&t.data, m, f0, k)).collect();
     let mut per: Vec<Vec<f64>> = vec![Vec::new(); m];
     for &f in frames {
-        let (a, b): (Vec<DVec3>, Vec<DVec3>) = set.iter().zip(&reference).map(|(&k, r)| (pt(&t.data, m, f, k), *r)).filter(|(p, r)| present(*p) && present(*r)).unzip();
-        let Some((r, tr)) = (if a.len() >= 3 { super::kabsch(&a, &b, &vec![1.0; a.len()]) } else { None }) else { continue };
+        let (a, b): (Vec<DVec3>, Vec<DVec3>) = set
+            .iter()
+            .zip(&reference)
+            .map(|(&k, r)| (pt(&t.data, m, f, k), *r))
+            .filter(|(p, r)| present(*p) && present(*r))
+            .unzip();
+        let Some((r, tr)) = (if a.len() >= 3 { super::kabsch(&a, &b, &vec![1.0; a.len()]) } else { None }) else {
+            continue;
+        };
         for (k, v) in per.iter_mut().enumerate() {
             let (p, q) = (pt(&t.data, m, f, k), pt(&t.data, m, f0, k));
             if present(p) && present(q) && !set.contains(&k) {
@@ -446,15 +500,28 @@ pub fn head_set_upper(t: &Trajectory, spread: &[f64], q: &[DVec3], floor: Option
                     continue;
                 }
                 let mut set = vec![i, j];
-                while let Some((k, _)) = (0..m).filter(|k| upper[*k] && !set.contains(k)).map(|k| (k, worst(spread, m, &set, k))).filter(|(_, w)| *w <= tol).min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0))) {
+                while let Some((k, _)) = (0..m)
+                    .filter(|k| upper[*k] && !set.contains(k))
+                    .map(|k| (k, worst(spread, m, &set, k)))
+                    .filter(|(_, w)| *w <= tol)
+                    .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+                {
                     set.push(k);
                 }
                 set.sort_unstable();
                 let p: Vec<DVec3> = set.iter().map(|&k| q[k]).collect();
                 let c = p.iter().copied().sum::<DVec3>() / p.len() as f64;
-                let area = p.iter().map(|a| p.iter().map(|b| (*a - c).cross(*b - c).length()).fold(0.0, f64::max)).fold(0.0, f64::max);
+                let area = p
+                    .iter()
+                    .map(|a| p.iter().map(|b| (*a - c).cross(*b - c).length()).fold(0.0, f64::max))
+                    .fold(0.0, f64::max);
                 if set.len() >= 3 && area > 1e-4 && !candidates.iter().any(|(s, _)| *s == set) {
-                    let w = set.iter().flat_map(|&a| set.iter().map(move |&b| (a, b))).filter(|(a, b)| a < b).map(|(a, b)| spread[a * m + b]).fold(0.0, f64::max);
+                    let w = set
+                        .iter()
+                        .flat_map(|&a| set.iter().map(move |&b| (a, b)))
+                        .filter(|(a, b)| a < b)
+                        .map(|(a, b)| spread[a * m + b])
+                        .fold(0.0, f64::max);
                     candidates.push((set, w));
                 }
             }
@@ -462,12 +529,19 @@ pub fn head_set_upper(t: &Trajectory, spread: &[f64], q: &[DVec3], floor: Option
         tol *= 1.5;
     }
     let frames: Vec<usize> = sample(t.frames()).into_iter().step_by(5).collect();
-    let scored: Vec<(Vec<usize>, f64, f64)> = candidates.into_iter().map(|(s, w)| {
-        let e = residual_motion(t, &s, f0, &frames);
-        (s, w, e)
-    }).collect();
+    let scored: Vec<(Vec<usize>, f64, f64)> = candidates
+        .into_iter()
+        .map(|(s, w)| {
+            let e = residual_motion(t, &s, f0, &frames);
+            (s, w, e)
+        })
+        .collect();
     let emin = scored.iter().map(|c| c.2).fold(f64::INFINITY, f64::min);
-    scored.into_iter().filter(|c| c.2 <= emin * 1.05).max_by(|a, b| a.0.len().cmp(&b.0.len()).then(b.2.total_cmp(&a.2)).then(b.0.cmp(&a.0))).map(|(s, w, _)| HeadSet { markers: s, rigidity_mm: w * 1e3 })
+    scored
+        .into_iter()
+        .filter(|c| c.2 <= emin * 1.05)
+        .max_by(|a, b| a.0.len().cmp(&b.0.len()).then(b.2.total_cmp(&a.2)).then(b.0.cmp(&a.0)))
+        .map(|(s, w, _)| HeadSet { markers: s, rigidity_mm: w * 1e3 })
 }
 
 /// Jaw markers: below the lower lip, moving at least 2 mm, and keeping their distance to the chin
@@ -477,7 +551,15 @@ pub fn head_set_upper(t: &Trajectory, spread: &[f64], q: &[DVec3], floor: Option
 /// displacement, medians over the frames) — skin that muscles pull about is not a jaw. `face_r` is
 /// the face's axes. Needs the chin and lower-lip
 /// landmarks. `t` is the head-corrected recording, `rest` its rest positions.
-pub fn jaw_set(t: &Trajectory, rest: &[DVec3], face_r: DMat3, q: &[DVec3], spread: &[f64], motion: &[f64], l: &Landmarks) -> Vec<usize> {
+pub fn jaw_set(
+    t: &Trajectory,
+    rest: &[DVec3],
+    face_r: DMat3,
+    q: &[DVec3],
+    spread: &[f64],
+    motion: &[f64],
+    l: &Landmarks,
+) -> Vec<usize> {
     let (Some(chin), Some(ll)) = (l.chin, l.lower_lip) else { return Vec::new() };
     let m = q.len();
     if motion[chin] < 0.002 {
@@ -485,7 +567,9 @@ pub fn jaw_set(t: &Trajectory, rest: &[DVec3], face_r: DMat3, q: &[DVec3], sprea
     }
     let tol = (motion[chin] / 3.0).max(0.002);
     let mut v = vec![chin];
-    v.extend((0..m).filter(|&k| k != chin && present(q[k]) && q[k].y < q[ll].y - 0.005 && motion[k] >= 0.002 && spread[k * m + chin] <= tol));
+    v.extend((0..m).filter(|&k| {
+        k != chin && present(q[k]) && q[k].y < q[ll].y - 0.005 && motion[k] >= 0.002 && spread[k * m + chin] <= tol
+    }));
     if v.len() < 3 {
         return Vec::new();
     }
@@ -493,15 +577,20 @@ pub fn jaw_set(t: &Trajectory, rest: &[DVec3], face_r: DMat3, q: &[DVec3], sprea
     // its residual against the displacement
     let (mut turn, mut lateral, mut misfit) = (Vec::new(), Vec::new(), Vec::new());
     for f in sample(t.frames()) {
-        let (a, b): (Vec<DVec3>, Vec<DVec3>) = v.iter().map(|&k| (pt(&t.data, m, f, k), rest[k])).filter(|(p, r)| present(*p) && present(*r)).unzip();
-        let Some((r, tr)) = (if a.len() >= 3 { super::kabsch(&a, &b, &vec![1.0; a.len()]) } else { None }) else { continue };
+        let (a, b): (Vec<DVec3>, Vec<DVec3>) =
+            v.iter().map(|&k| (pt(&t.data, m, f, k), rest[k])).filter(|(p, r)| present(*p) && present(*r)).unzip();
+        let Some((r, tr)) = (if a.len() >= 3 { super::kabsch(&a, &b, &vec![1.0; a.len()]) } else { None }) else {
+            continue;
+        };
         let angle = libm::acos(((r.x_axis.x + r.y_axis.y + r.z_axis.z - 1.0) * 0.5).clamp(-1.0, 1.0));
         turn.push(angle);
         let moved = (a.iter().zip(&b).map(|(p, q)| p.distance_squared(*q)).sum::<f64>() / a.len() as f64).sqrt();
         if moved > 0.001 && angle > 1f64.to_radians() {
-            let axis = DVec3::new(r.y_axis.z - r.z_axis.y, r.z_axis.x - r.x_axis.z, r.x_axis.y - r.y_axis.x).normalize_or_zero();
+            let axis = DVec3::new(r.y_axis.z - r.z_axis.y, r.z_axis.x - r.x_axis.z, r.x_axis.y - r.y_axis.x)
+                .normalize_or_zero();
             lateral.push((face_r * axis).x.abs());
-            let res = (a.iter().zip(&b).map(|(p, q)| (r * *p + tr).distance_squared(*q)).sum::<f64>() / a.len() as f64).sqrt();
+            let res = (a.iter().zip(&b).map(|(p, q)| (r * *p + tr).distance_squared(*q)).sum::<f64>() / a.len() as f64)
+                .sqrt();
             misfit.push(res / moved);
         }
     }

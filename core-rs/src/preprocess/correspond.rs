@@ -53,13 +53,22 @@ pub fn nearest_node(model: &Model, p: DVec3) -> (u32, f64) {
     (best.0, best.1.sqrt())
 }
 
-
 /// Each marker's node and role, and the RMS (mm) of the tracked markers' rest distances to their
 /// nodes. `head` and `held` are marker indices; `chosen` the user's correspondences (if any, only they
 /// are tracked); `fixed` the pairs whose node is set (chosen, or anchored by name); otherwise a marker
 /// within 10 mm of the moving skin is tracked.
 #[allow(clippy::too_many_arguments)]
-pub fn assign(model: &Model, names: &[String], rest: &[DVec3], sim: &Similarity, region: &[bool], head: &[usize], held: &[usize], chosen: &[(usize, u32)], fixed: &[(usize, u32)]) -> (Vec<Correspondence>, f64) {
+pub fn assign(
+    model: &Model,
+    names: &[String],
+    rest: &[DVec3],
+    sim: &Similarity,
+    region: &[bool],
+    head: &[usize],
+    held: &[usize],
+    chosen: &[(usize, u32)],
+    fixed: &[(usize, u32)],
+) -> (Vec<Correspondence>, f64) {
     let mut correspondences = Vec::new();
     let mut sq = Vec::new();
     for (k, name) in names.iter().enumerate() {
@@ -96,7 +105,15 @@ pub fn assign(model: &Model, names: &[String], rest: &[DVec3], sim: &Similarity,
 /// The inversion targets (m, frames × markers × 3, NaN = missing) from the resampled data `rs`
 /// (`frames` × `m`): tracked and held-out markers are their node's rest plus the registered
 /// displacement from `rest`; the others their registered positions.
-pub fn targets(model: &Model, rs: &[f64], frames: usize, m: usize, rest: &[DVec3], sim: &Similarity, correspondences: &[Correspondence]) -> Vec<f64> {
+pub fn targets(
+    model: &Model,
+    rs: &[f64],
+    frames: usize,
+    m: usize,
+    rest: &[DVec3],
+    sim: &Similarity,
+    correspondences: &[Correspondence],
+) -> Vec<f64> {
     let mut data = vec![f64::NAN; frames * m * 3];
     for f in 0..frames {
         for c in correspondences {

@@ -53,13 +53,19 @@ pub fn fill_gaps(t: &mut Trajectory, gaps: &mut [Gap], max_len: usize) -> usize 
         let pa = pt(&t.data, m, a, k);
         let pb = pt(&t.data, m, b, k);
         let span = (b - a) as f64;
-        let va = if a >= 1 && present(pt(&t.data, m, a - 1, k)) { pa - pt(&t.data, m, a - 1, k) } else { (pb - pa) / span };
-        let vb = if b + 1 < n && present(pt(&t.data, m, b + 1, k)) { pt(&t.data, m, b + 1, k) - pb } else { (pb - pa) / span };
+        let va =
+            if a >= 1 && present(pt(&t.data, m, a - 1, k)) { pa - pt(&t.data, m, a - 1, k) } else { (pb - pa) / span };
+        let vb = if b + 1 < n && present(pt(&t.data, m, b + 1, k)) {
+            pt(&t.data, m, b + 1, k) - pb
+        } else {
+            (pb - pa) / span
+        };
         for f in g.first..b {
             let s = (f - a) as f64 / span;
             // s³ as products (powi may be expanded differently per target)
             let s3 = s * s * s;
-            let (h00, h10, h01, h11) = (2.0 * s3 - 3.0 * s * s + 1.0, s3 - 2.0 * s * s + s, -2.0 * s3 + 3.0 * s * s, s3 - s * s);
+            let (h00, h10, h01, h11) =
+                (2.0 * s3 - 3.0 * s * s + 1.0, s3 - 2.0 * s * s + s, -2.0 * s3 + 3.0 * s * s, s3 - s * s);
             let p = pa * h00 + va * span * h10 + pb * h01 + vb * span * h11;
             set(&mut t.data, m, f, k, p);
         }
@@ -143,7 +149,8 @@ mod tests {
             step.data[3 * f + 1] += 30.0;
         }
         assert!(mask_glitches(&mut step, 20.0, 1.0).is_empty());
-        let mut fast = Trajectory { data: (0..10).flat_map(|f| [25.0 * f as f64, 0.0, 0.0]).collect(), ..line(10, &[]) };
+        let mut fast =
+            Trajectory { data: (0..10).flat_map(|f| [25.0 * f as f64, 0.0, 0.0]).collect(), ..line(10, &[]) };
         assert!(mask_glitches(&mut fast, 20.0, 1.0).is_empty(), "25 mm a frame, steadily, is motion");
     }
 

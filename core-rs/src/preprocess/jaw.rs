@@ -23,7 +23,18 @@ const MIN_SPREAD_M: f64 = 0.010;
 /// marker keeps the previous pose. Also returns whether the translation was fitted (`translate` and
 /// three or more markers spread over ≥ 10 mm) and the fit's RMS residual per frame (m).
 #[allow(clippy::too_many_arguments)]
-pub fn poses(hinge: &Jaw, data: &[f64], frames: usize, m: usize, ids: &[usize], rest: &[DVec3], sim: &Similarity, rate_hz: f64, translate: bool, warnings: &mut Vec<String>) -> (Vec<JawPose>, bool, Vec<f64>) {
+pub fn poses(
+    hinge: &Jaw,
+    data: &[f64],
+    frames: usize,
+    m: usize,
+    ids: &[usize],
+    rest: &[DVec3],
+    sim: &Similarity,
+    rate_hz: f64,
+    translate: bool,
+    warnings: &mut Vec<String>,
+) -> (Vec<JawPose>, bool, Vec<f64>) {
     let rest_pts: Vec<DVec3> = ids.iter().filter(|&&k| present(rest[k])).map(|&k| sim.apply(rest[k])).collect();
     let spread = rest_pts.iter().flat_map(|a| rest_pts.iter().map(move |b| a.distance(*b))).fold(0.0, f64::max);
     let three_dof = translate && rest_pts.len() >= 3 && spread >= MIN_SPREAD_M;
@@ -148,7 +159,11 @@ fn limit(hinge: &Jaw, poses: &mut [JawPose], rate_hz: f64, warnings: &mut Vec<St
             }
         }
         if clipped > 0 {
-            warnings.push(format!("{name} outside the model's range [{:.1}{unit}, {:.1}{unit}] in {clipped} frames: clipped", lo * k, hi * k));
+            warnings.push(format!(
+                "{name} outside the model's range [{:.1}{unit}, {:.1}{unit}] in {clipped} frames: clipped",
+                lo * k,
+                hi * k
+            ));
         }
         let max_step = speed / rate_hz;
         let mut fast = 0;
@@ -163,7 +178,11 @@ fn limit(hinge: &Jaw, poses: &mut [JawPose], rate_hz: f64, warnings: &mut Vec<St
             prev = *v;
         }
         if fast > 0 {
-            warnings.push(format!("{name} faster than {:.0}{}/s in {fast} frames (from rest at the first frame): slew-limited", speed * k, unit.trim()));
+            warnings.push(format!(
+                "{name} faster than {:.0}{}/s in {fast} frames (from rest at the first frame): slew-limited",
+                speed * k,
+                unit.trim()
+            ));
         }
     }
 }
@@ -184,7 +203,16 @@ mod tests {
         let mut data = vec![0.0; frames * m * 3];
         for f in 0..frames {
             for (k, p) in rest.iter().enumerate() {
-                let q = if f == 0 { *p } else { h.place(*p, 1.0, truth.angle * f as f64 / 2.0, [truth.protrusion * f as f64 / 2.0, truth.lateral * f as f64 / 2.0]) };
+                let q = if f == 0 {
+                    *p
+                } else {
+                    h.place(
+                        *p,
+                        1.0,
+                        truth.angle * f as f64 / 2.0,
+                        [truth.protrusion * f as f64 / 2.0, truth.lateral * f as f64 / 2.0],
+                    )
+                };
                 data[(f * m + k) * 3..(f * m + k) * 3 + 3].copy_from_slice(&q.to_array());
             }
         }
@@ -192,7 +220,13 @@ mod tests {
         let mut w = Vec::new();
         let (p, three, res) = poses(h, &data, frames, m, &[0, 1, 2], &rest, &sim, 10.0, true, &mut w);
         assert!(three && w.is_empty(), "{w:?}");
-        assert!((p[2].angle - truth.angle).abs() < 1e-9 && (p[2].protrusion - truth.protrusion).abs() < 1e-9 && (p[2].lateral - truth.lateral).abs() < 1e-9, "{:?}", p[2]);
+        assert!(
+            (p[2].angle - truth.angle).abs() < 1e-9
+                && (p[2].protrusion - truth.protrusion).abs() < 1e-9
+                && (p[2].lateral - truth.lateral).abs() < 1e-9,
+            "{:?}",
+            p[2]
+        );
         assert!(res[2] < 1e-9);
         // one marker: rotation only, the translation held at zero
         let (p1, three1, _) = poses(h, &data, frames, m, &[0], &rest, &sim, 10.0, true, &mut w);

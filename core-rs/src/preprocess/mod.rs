@@ -26,8 +26,8 @@ pub mod signal;
 
 pub use adapt::Adaptation;
 pub use correspond::mobile_region;
-pub use options::PrepareOptions;
 pub use gaps::{fill_gaps, find_gaps, mask_glitches, Gap, Glitch};
+pub use options::PrepareOptions;
 pub use register::{Registration, RegistrationReport, LANDMARK_HINTS};
 pub use rigid::{kabsch, remove_head_motion};
 pub use signal::{filtfilt, lowpass, resample};
@@ -46,7 +46,6 @@ pub const STILL_M: f64 = 1e-5;
 pub(crate) fn bad(name: &str, reason: impl Into<String>) -> CoreError {
     CoreError::arg(name, reason)
 }
-
 
 /// Role of a marker in the inversion.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -190,7 +189,11 @@ impl Prepared {
     /// head fit failed). What `facedyn prepare --json` prints and the wasm `prepare` returns.
     pub fn report_json(&self) -> serde_json::Value {
         let mut v = serde_json::to_value(self).unwrap_or_default();
-        v["head_residual_mm_per_frame"] = self.head_residual_mm.iter().map(|x| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null }).collect();
+        v["head_residual_mm_per_frame"] = self
+            .head_residual_mm
+            .iter()
+            .map(|x| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null })
+            .collect();
         v
     }
 
@@ -235,7 +238,6 @@ pub(crate) fn present(p: DVec3) -> bool {
     p.is_finite()
 }
 
-
 fn list(names: &[String]) -> String {
     if names.len() <= 12 {
         names.join(", ")
@@ -243,8 +245,6 @@ fn list(names: &[String]) -> String {
         format!("{}, … ({} markers)", names[..12].join(", "), names.len())
     }
 }
-
-
 
 /// The options' bounds; returns the output rate.
 fn check(model: &Model, o: &PrepareOptions) -> Result<f64> {
@@ -262,13 +262,22 @@ fn crop(t0: &Trajectory, o: &PrepareOptions, steps: &mut Vec<String>) -> Result<
     let (first, last) = match o.frame_range {
         Some([a, b]) => {
             if a > b || b >= n0 {
-                return Err(bad("frame_range", format!("[{a}, {b}] is not within the recording's frames 0 … {}", n0 - 1)));
+                return Err(bad(
+                    "frame_range",
+                    format!("[{a}, {b}] is not within the recording's frames 0 … {}", n0 - 1),
+                ));
             }
             (a, b)
         }
         None => (0, n0 - 1),
     };
-    let mut t = Trajectory { names: t0.names.clone(), rate_hz: t0.rate_hz, units: o.units.unwrap_or(t0.units), data: t0.data[first * 3 * m..(last + 1) * 3 * m].to_vec(), warnings: Vec::new() };
+    let mut t = Trajectory {
+        names: t0.names.clone(),
+        rate_hz: t0.rate_hz,
+        units: o.units.unwrap_or(t0.units),
+        data: t0.data[first * 3 * m..(last + 1) * 3 * m].to_vec(),
+        warnings: Vec::new(),
+    };
     if o.frame_range.is_some() {
         steps.push(format!("frames {first} … {last} of {n0}"));
     }
@@ -315,7 +324,10 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     let mut warnings = t0.warnings.clone();
     let mut steps = Vec::new();
     let find = |name: &str, what: &str| -> Result<usize> {
-        t0.names.iter().position(|n| n == name).ok_or_else(|| bad(what, format!("no marker named `{name}` (the file has {})", list(&t0.names))))
+        t0.names
+            .iter()
+            .position(|n| n == name)
+            .ok_or_else(|| bad(what, format!("no marker named `{name}` (the file has {})", list(&t0.names))))
     };
     let finds = |names: &[String], what: &str| -> Result<Vec<usize>> { names.iter().map(|h| find(h, what)).collect() };
     let rate_out = check(model, o)?;
@@ -327,8 +339,18 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     // tracking glitches first, so that they become gaps (and can be filled) and never reach a fit
     let glitches = mask_glitches(&mut t, GLITCH_M, 1e3);
     if !glitches.is_empty() {
-        let list: Vec<String> = glitches.iter().take(8).map(|g| format!("{} at frame {} ({:.0} mm)", g.marker, g.frame + first, g.jump_mm)).collect();
-        warnings.push(format!("{} single-frame jumps over {:.0} mm (tracking glitches) masked as missing: {}{}", glitches.len(), GLITCH_M * 1e3, list.join(", "), if glitches.len() > 8 { ", …" } else { "" }));
+        let list: Vec<String> = glitches
+            .iter()
+            .take(8)
+            .map(|g| format!("{} at frame {} ({:.0} mm)", g.marker, g.frame + first, g.jump_mm))
+            .collect();
+        warnings.push(format!(
+            "{} single-frame jumps over {:.0} mm (tracking glitches) masked as missing: {}{}",
+            glitches.len(),
+            GLITCH_M * 1e3,
+            list.join(", "),
+            if glitches.len() > 8 { ", …" } else { "" }
+        ));
     }
     let gaps = gaps_stage(&mut t, first, o, &mut steps);
     // the setup from the data: head, rest frame, axes, landmarks, jaw (names are never read)
@@ -336,13 +358,26 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     let f0 = o.reference_frame.unwrap_or_else(|| auto::fullest_frame(&t));
     let frame0: Vec<DVec3> = (0..m).map(|k| pt(&t.data, m, f0, k)).collect();
     let present0: Vec<DVec3> = frame0.iter().copied().filter(|p| present(*p)).collect();
-    let axes0 = if o.anatomical.is_empty() { auto::face_axes(&present0, auto::most_rigid_point(&spread, &frame0)) } else { None };
-    let face = |axes: &Option<auto::FaceAxes>, p: &[DVec3]| -> Vec<DVec3> { p.iter().map(|x| axes.map_or(*x, |a| a.r * (*x - a.origin))).collect() };
+    let axes0 = if o.anatomical.is_empty() {
+        auto::face_axes(&present0, auto::most_rigid_point(&spread, &frame0))
+    } else {
+        None
+    };
+    let face = |axes: &Option<auto::FaceAxes>, p: &[DVec3]| -> Vec<DVec3> {
+        p.iter().map(|x| axes.map_or(*x, |a| a.r * (*x - a.origin))).collect()
+    };
     // markers the user tracks or holds out are not the head, nor are the lips, corners and chin (the
     // landmarks of frame f0)
     let mut q0 = face(&axes0, &frame0);
     let marks0 = if axes0.is_some() { auto::landmarks(&q0, &spread) } else { auto::Landmarks::default() };
-    let excluded: Vec<usize> = o.correspondences.iter().map(|c| &c.0).chain(&o.held_out).filter_map(|n| t0.names.iter().position(|x| x == n)).chain(marks0.pairs().into_iter().filter(|p| p.1 != auto::NODE_NOSE_TIP).map(|p| p.0)).collect();
+    let excluded: Vec<usize> = o
+        .correspondences
+        .iter()
+        .map(|c| &c.0)
+        .chain(&o.held_out)
+        .filter_map(|n| t0.names.iter().position(|x| x == n))
+        .chain(marks0.pairs().into_iter().filter(|p| p.1 != auto::NODE_NOSE_TIP).map(|p| p.0))
+        .collect();
     let floor = marks0.nose_tip.map(|k| q0[k].y).or(marks0.upper_lip.map(|k| q0[k].y + 0.01));
     for &k in &excluded {
         q0[k] = DVec3::NAN;
@@ -368,28 +403,55 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
         let c = head.iter().map(|&k| pt(&t.data, m, f0, k)).sum::<DVec3>() / head.len() as f64;
         let refs = [c, c + DVec3::X * 0.05, c + DVec3::Y * 0.05, c + DVec3::Z * 0.05];
         if o.anatomical.is_empty() && c.is_finite() {
-            let data = poses.iter().flat_map(|p| refs.iter().flat_map(move |r| match p {
-                // where the point was in this frame: the inverse of the fit to the reference
-                Some((rot, tr)) => (rot.transpose() * (*r - *tr)).to_array(),
-                None => [f64::NAN; 3],
-            })).collect();
-            head_track = Some((Trajectory { names: (0..4).map(|k| format!("head{k}")).collect(), rate_hz: t.rate_hz, units: t.units, data, warnings: Vec::new() }, refs));
+            let data = poses
+                .iter()
+                .flat_map(|p| {
+                    refs.iter().flat_map(move |r| match p {
+                        // where the point was in this frame: the inverse of the fit to the reference
+                        Some((rot, tr)) => (rot.transpose() * (*r - *tr)).to_array(),
+                        None => [f64::NAN; 3],
+                    })
+                })
+                .collect();
+            head_track = Some((
+                Trajectory {
+                    names: (0..4).map(|k| format!("head{k}")).collect(),
+                    rate_hz: t.rate_hz,
+                    units: t.units,
+                    data,
+                    warnings: Vec::new(),
+                },
+                refs,
+            ));
         }
         if lost > 0 {
             warnings.push(format!("{lost} frames have fewer than 3 head markers: marked missing"));
         }
         let names: Vec<&str> = head.iter().map(|&k| t0.names[k].as_str()).collect();
-        steps.push(format!("head motion removed (rigid fit of {} to frame {f0}{})", names.join(", "), head_rigidity_mm.map(|r| format!("; found in the data, pairwise distances within {r:.2} mm")).unwrap_or_default()));
+        steps.push(format!(
+            "head motion removed (rigid fit of {} to frame {f0}{})",
+            names.join(", "),
+            head_rigidity_mm
+                .map(|r| format!("; found in the data, pairwise distances within {r:.2} mm"))
+                .unwrap_or_default()
+        ));
     }
-    let rf = o.reference_frame.unwrap_or_else(|| auto::rest_frame(&t, marks0.chin.zip(axes0).map(|(c, a)| (c, a.r.transpose() * DVec3::Y))));
+    let rf = o
+        .reference_frame
+        .unwrap_or_else(|| auto::rest_frame(&t, marks0.chin.zip(axes0).map(|(c, a)| (c, a.r.transpose() * DVec3::Y))));
     if o.reference_frame.is_none() {
         steps.push(format!("rest frame {rf}{} (the most neutral posture: of the frames closest to every marker's median position, the jaw most closed)", if first > 0 { format!(" (file frame {})", rf + first) } else { String::new() }));
     }
     if !o.anatomical.is_empty() {
         let ids = finds(&o.anatomical, "anatomical")?;
-        let ids: [usize; 3] = ids.try_into().map_err(|_| bad("anatomical", "give three markers: origin, protrusion point, lateral point"))?;
+        let ids: [usize; 3] = ids
+            .try_into()
+            .map_err(|_| bad("anatomical", "give three markers: origin, protrusion point, lateral point"))?;
         rigid::anatomical_frame(&mut t, ids, rf)?;
-        steps.push(format!("anatomical frame: origin {}, protrusion {}, lateral {}", o.anatomical[0], o.anatomical[1], o.anatomical[2]));
+        steps.push(format!(
+            "anatomical frame: origin {}, protrusion {}, lateral {}",
+            o.anatomical[0], o.anatomical[1], o.anatomical[2]
+        ));
     }
     if o.amplitude != 1.0 {
         scale_motion(&mut t, rf, o.amplitude);
@@ -406,16 +468,39 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     let rest: Vec<DVec3> = (0..m).map(|k| pt(&t.data, m, rf, k)).collect();
     let motion = auto::motion(&t, &rest);
     // the face's axes and landmarks at rest, from the data
-    let axes = if o.anatomical.is_empty() { auto::face_axes(&rest.iter().copied().filter(|p| present(*p)).collect::<Vec<_>>(), axes0.map(|a| a.origin + a.r.transpose() * DVec3::Y)).or(axes0) } else { None };
+    let axes = if o.anatomical.is_empty() {
+        auto::face_axes(
+            &rest.iter().copied().filter(|p| present(*p)).collect::<Vec<_>>(),
+            axes0.map(|a| a.origin + a.r.transpose() * DVec3::Y),
+        )
+        .or(axes0)
+    } else {
+        None
+    };
     let q = face(&axes, &rest);
     let marks = if axes.is_some() { auto::landmarks(&q, &spread) } else { auto::Landmarks::default() };
-    let auto_jaw: Vec<usize> = if o.jaw.is_none() { auto::jaw_set(&t, &rest, axes.map_or(DMat3::IDENTITY, |a| a.r), &q, &spread, &motion, &marks).into_iter().filter(|k| !head.contains(k)).collect() } else { Vec::new() };
-    let moved = (0..n).flat_map(|f| (0..m).map(move |k| (f, k))).map(|(f, k)| pt(&t.data, m, f, k).distance(rest[k])).filter(|d| d.is_finite()).fold(0.0, f64::max);
+    let auto_jaw: Vec<usize> = if o.jaw.is_none() {
+        auto::jaw_set(&t, &rest, axes.map_or(DMat3::IDENTITY, |a| a.r), &q, &spread, &motion, &marks)
+            .into_iter()
+            .filter(|k| !head.contains(k))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let moved = (0..n)
+        .flat_map(|f| (0..m).map(move |k| (f, k)))
+        .map(|(f, k)| pt(&t.data, m, f, k).distance(rest[k]))
+        .filter(|d| d.is_finite())
+        .fold(0.0, f64::max);
     if moved < STILL_M {
         warnings.push(format!("the recording does not move: no marker is more than {:.3} mm from its place in the rest frame {rf} (nothing for the inversion to follow)", moved * 1e3));
     }
     let rs = if (t.rate_hz - rate_out).abs() > 1e-9 || o.time_scale != 1.0 {
-        steps.push(format!("resampled {} Hz → {rate_out} Hz{}", t.rate_hz, if o.time_scale != 1.0 { format!(", time × {}", o.time_scale) } else { String::new() }));
+        steps.push(format!(
+            "resampled {} Hz → {rate_out} Hz{}",
+            t.rate_hz,
+            if o.time_scale != 1.0 { format!(", time × {}", o.time_scale) } else { String::new() }
+        ));
         if let Some((h, _)) = head_track.as_mut() {
             *h = resample(h, rate_out, o.time_scale);
         }
@@ -430,28 +515,43 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     for (name, node) in &o.correspondences {
         let k = find(name, "correspondences")?;
         if *node as usize >= model.ns {
-            return Err(bad("correspondences", format!("node {node} for `{name}` is not an epidermal node (0 … {})", model.ns - 1)));
+            return Err(bad(
+                "correspondences",
+                format!("node {node} for `{name}` is not an epidermal node (0 … {})", model.ns - 1),
+            ));
         }
         chosen.push((k, *node));
     }
     let usable: Vec<usize> = (0..m).filter(|&k| present(rest[k])).collect();
     let region = mobile_region(model);
     if usable.len() < 3 {
-        return Err(bad("reference_frame", format!("only {} markers are present in the reference frame {rf}; at least 3 are needed to register", usable.len())));
+        return Err(bad(
+            "reference_frame",
+            format!(
+                "only {} markers are present in the reference frame {rf}; at least 3 are needed to register",
+                usable.len()
+            ),
+        ));
     }
     let mut anchors: Vec<(usize, u32)> = if chosen.is_empty() { marks.pairs() } else { Vec::new() };
     let mut anchored_by = "the data";
     if anchors.len() < 3 && chosen.is_empty() && o.name_hints {
-        let hinted: Vec<(usize, u32)> = usable.iter().filter_map(|&k| register::hint_node(&t0.names[k]).map(|v| (k, v))).collect();
+        let hinted: Vec<(usize, u32)> =
+            usable.iter().filter_map(|&k| register::hint_node(&t0.names[k]).map(|v| (k, v))).collect();
         if hinted.len() >= 4 {
             (anchors, anchored_by) = (hinted, "marker names");
         }
     }
-    let anchored = anchors.len() >= if anchored_by == "the data" { 3 } else { 4 } && o.registration == Registration::LeastSquares;
+    let anchored =
+        anchors.len() >= if anchored_by == "the data" { 3 } else { 4 } && o.registration == Registration::LeastSquares;
     if anchored {
-        steps.push(format!("registration anchored on landmarks found by {anchored_by}: {}", anchors.iter().map(|(k, v)| format!("{} → {v}", t0.names[*k])).collect::<Vec<_>>().join(", ")));
+        steps.push(format!(
+            "registration anchored on landmarks found by {anchored_by}: {}",
+            anchors.iter().map(|(k, v)| format!("{} → {v}", t0.names[*k])).collect::<Vec<_>>().join(", ")
+        ));
     }
-    let fixed: Vec<(usize, u32)> = if anchored { chosen.iter().chain(&anchors).copied().collect() } else { chosen.clone() };
+    let fixed: Vec<(usize, u32)> =
+        if anchored { chosen.iter().chain(&anchors).copied().collect() } else { chosen.clone() };
     let (sim, method) = match &o.registration {
         Registration::TwoMarker { a, node_a, b, node_b } => {
             let (ka, kb) = (find(a, "registration.a")?, find(b, "registration.b")?);
@@ -461,19 +561,28 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
             // fitted in the face's axes (model axes up to a small rotation), then composed
             let rot = axes.map_or(DMat3::IDENTITY, |a| a.r);
             let rest_rot: Vec<DVec3> = rest.iter().map(|p| rot * *p).collect();
-            let s = register::least_squares(model, &rest_rot, &usable, if anchored { &anchors } else { &chosen }, anchored, &region);
+            let s = register::least_squares(
+                model,
+                &rest_rot,
+                &usable,
+                if anchored { &anchors } else { &chosen },
+                anchored,
+                &region,
+            );
             (register::Similarity { r: s.r * rot, d: s.d, t: s.t }, "least-squares")
         }
     };
     // correspondences, roles, targets
-    let (mut correspondences, rms_mm) = correspond::assign(model, &t0.names, &rest, &sim, &region, &head, &held, &chosen, &fixed);
+    let (mut correspondences, rms_mm) =
+        correspond::assign(model, &t0.names, &rest, &sim, &region, &head, &held, &chosen, &fixed);
     if !correspondences.iter().any(|c| c.role == Role::Tracked) {
         // not an error: the recording is prepared and the user assigns nodes by hand
         warnings.push("no marker lies within 10 mm of the model's moving skin after registration, so none is tracked yet: give correspondences by hand (in the app: pick a marker, then click the face; in the CLI: --track MARKER:NODE)".into());
     }
     let fit = if rms_mm.is_finite() { format!("RMS {rms_mm:.2} mm") } else { "no marker corresponded".into() };
     steps.push(format!("registered ({method}): scale {:.3} {:.3} {:.3}, {fit}", sim.d.x, sim.d.y, sim.d.z));
-    let adapted = if o.adapt { Some(adapt::adaptation(model, &rest, &mut correspondences, o.adapt_smoothing_m)?) } else { None };
+    let adapted =
+        if o.adapt { Some(adapt::adaptation(model, &rest, &mut correspondences, o.adapt_smoothing_m)?) } else { None };
     let (data, hinge, jaw_sim) = match &adapted {
         None => (correspond::targets(model, &rs.data, nout, m, &rest, &sim, &correspondences), model.jaw.clone(), sim),
         Some((a, rigid, hinge)) => {
@@ -494,7 +603,8 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
         (vec![JawPose::default(); nout], 1, vec![0.0; nout])
     } else {
         let names: Vec<&str> = jaw_ids.iter().map(|&k| t0.names[k].as_str()).collect();
-        let (poses, three, res) = jaw::poses(&hinge, &rs.data, nout, m, &jaw_ids, &rest, &jaw_sim, rate_out, o.jaw_dof == 3, &mut warnings);
+        let (poses, three, res) =
+            jaw::poses(&hinge, &rs.data, nout, m, &jaw_ids, &rest, &jaw_sim, rate_out, o.jaw_dof == 3, &mut warnings);
         let dof = if three { 3 } else { 1 };
         let how = if dof == 3 {
             "rotation, protrusion and lateral shift fitted to them as a rigid mandible"
@@ -503,7 +613,11 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
         } else {
             "rotation only: fewer than 3 jaw markers spread over 10 mm, a translation cannot be told from a rotation"
         };
-        steps.push(format!("jaw pose from {}{}: {how}", names.join(", "), if jaw_from == "data" { " (found in the data: below the lips, riding with the chin)" } else { "" }));
+        steps.push(format!(
+            "jaw pose from {}{}: {how}",
+            names.join(", "),
+            if jaw_from == "data" { " (found in the data: below the lips, riding with the chin)" } else { "" }
+        ));
         (poses, dof, res)
     };
     let jaw_deg = summary(&jaw.iter().map(|v| v.angle.to_degrees()).collect::<Vec<_>>());
@@ -527,7 +641,13 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
         head_residual: summary(&head_residual_mm),
         head_residual_mm,
         gaps,
-        registration: RegistrationReport { method: method.into(), scale: sim.d.to_array(), rotation: q.to_array(), translation: sim.t.to_array(), rms_mm },
+        registration: RegistrationReport {
+            method: method.into(),
+            scale: sim.d.to_array(),
+            rotation: q.to_array(),
+            translation: sim.t.to_array(),
+            rms_mm,
+        },
         correspondences,
         setup: Setup {
             head: head.iter().map(|&k| t0.names[k].clone()).collect(),

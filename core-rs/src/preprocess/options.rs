@@ -104,7 +104,13 @@ impl PrepareOptions {
             return Err(bad("time_scale", format!("{}: must be between 0.1 and 10", self.time_scale)));
         }
         if !matches!(self.jaw_dof, 1 | 3) {
-            return Err(bad("jaw_dof", format!("{} degrees of freedom: the jaw has 1 (rotation) or 3 (rotation, protrusion, lateral shift)", self.jaw_dof)));
+            return Err(bad(
+                "jaw_dof",
+                format!(
+                    "{} degrees of freedom: the jaw has 1 (rotation) or 3 (rotation, protrusion, lateral shift)",
+                    self.jaw_dof
+                ),
+            ));
         }
         if self.fill_gaps > 1000 {
             return Err(bad("fill_gaps", format!("{} frames: at most 1000", self.fill_gaps)));

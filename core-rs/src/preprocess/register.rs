@@ -58,7 +58,8 @@ pub const LANDMARK_HINTS: &[(&[&str], u32)] = &[
 
 /// The landmark node a marker name names, if it names one of [`LANDMARK_HINTS`].
 pub fn hint_node(name: &str) -> Option<u32> {
-    let key: String = name.chars().filter(|c| !matches!(c, '_' | '-' | '.' | ' ')).collect::<String>().to_ascii_lowercase();
+    let key: String =
+        name.chars().filter(|c| !matches!(c, '_' | '-' | '.' | ' ')).collect::<String>().to_ascii_lowercase();
     LANDMARK_HINTS.iter().find(|(names, _)| names.contains(&key.as_str())).map(|h| h.1)
 }
 
@@ -139,7 +140,12 @@ pub fn bbox(it: impl Iterator<Item = DVec3>) -> (DVec3, DVec3) {
 
 /// The paper's registration: per-axis scale from the separation of markers `ka`, `kb` (rest positions
 /// `rest`) and of their nodes, offset so that `ka` lands on its node.
-pub fn two_marker(model: &Model, rest: &[DVec3], (a, ka, node_a): (&str, usize, u32), (b, kb, node_b): (&str, usize, u32)) -> Result<Similarity> {
+pub fn two_marker(
+    model: &Model,
+    rest: &[DVec3],
+    (a, ka, node_a): (&str, usize, u32),
+    (b, kb, node_b): (&str, usize, u32),
+) -> Result<Similarity> {
     for nd in [node_a, node_b] {
         if nd as usize >= model.ns {
             return Err(CoreError::arg("registration", format!("node {nd} is not an epidermal node")));
@@ -177,7 +183,14 @@ pub fn two_marker(model: &Model, rest: &[DVec3], (a, ka, node_a): (&str, usize, 
 /// nearest-node least squares and the one with the smallest RMS kept. Then, without user pairs, the
 /// markers on the moving skin (`region`) alone (and the anchors) are refitted: the mouth and chin
 /// matter more than the brows, and talkers' proportions differ between the upper and lower face.
-pub fn least_squares(model: &Model, rest: &[DVec3], usable: &[usize], pairs: &[(usize, u32)], landmarks: bool, region: &[bool]) -> Similarity {
+pub fn least_squares(
+    model: &Model,
+    rest: &[DVec3],
+    usable: &[usize],
+    pairs: &[(usize, u32)],
+    landmarks: bool,
+    region: &[bool],
+) -> Similarity {
     let (lo, hi) = bbox(usable.iter().map(|&k| rest[k]));
     let (flo, fhi) = bbox((0..model.ns).map(|v| model.rest[v]));
     // both corners with the midline fix every axis: the anchors alone are fitted, as a user's pairs
@@ -191,7 +204,13 @@ pub fn least_squares(model: &Model, rest: &[DVec3], usable: &[usize], pairs: &[(
         }
         v
     };
-    let fit_set: Vec<usize> = if user { only_pairs.clone() } else if anchored { with_anchors(usable) } else { usable.to_vec() };
+    let fit_set: Vec<usize> = if user {
+        only_pairs.clone()
+    } else if anchored {
+        with_anchors(usable)
+    } else {
+        usable.to_vec()
+    };
     let icp = |fit_set: &[usize], mut r: DMat3, mut d: DVec3, mut tr: DVec3, iters: usize| {
         let p: Vec<DVec3> = fit_set.iter().map(|&k| rest[k]).collect();
         for _ in 0..iters {
@@ -228,7 +247,11 @@ pub fn least_squares(model: &Model, rest: &[DVec3], usable: &[usize], pairs: &[(
     }
     let (mut r, mut d, mut tr, _) = icp(&fit_set, best.0, best.1, best.2, 12);
     if !user {
-        let lower: Vec<usize> = usable.iter().copied().filter(|&k| region[nearest_node(model, apply(r, d, tr, rest[k])).0 as usize]).collect();
+        let lower: Vec<usize> = usable
+            .iter()
+            .copied()
+            .filter(|&k| region[nearest_node(model, apply(r, d, tr, rest[k])).0 as usize])
+            .collect();
         if lower.len() >= 4 {
             let set = if anchored { with_anchors(&lower) } else { lower };
             (r, d, tr, _) = icp(&set, r, d, tr, 12);

@@ -24,7 +24,8 @@ pub fn kabsch(a: &[DVec3], b: &[DVec3], w: &[f64]) -> Option<(DMat3, DVec3)> {
             }
         }
     }
-    let (sxx, sxy, sxz, syx, syy, syz, szx, szy, szz) = (s[0][0], s[0][1], s[0][2], s[1][0], s[1][1], s[1][2], s[2][0], s[2][1], s[2][2]);
+    let (sxx, sxy, sxz, syx, syy, syz, szx, szy, szz) =
+        (s[0][0], s[0][1], s[0][2], s[1][0], s[1][1], s[1][2], s[2][0], s[2][1], s[2][2]);
     let mut n = [
         [sxx + syy + szz, syz - szy, szx - sxz, sxy - syx],
         [syz - szy, sxx - syy - szz, sxy + syx, szx + sxz],
@@ -46,7 +47,10 @@ fn top_eigenvector4(a: &mut [[f64; 4]; 4]) -> [f64; 4] {
         row[i] = 1.0;
     }
     for _sweep in 0..50 {
-        let off: f64 = (0..4).flat_map(|i| (0..4).filter(move |&j| j != i).map(move |j| (i, j))).map(|(i, j)| a[i][j] * a[i][j]).sum();
+        let off: f64 = (0..4)
+            .flat_map(|i| (0..4).filter(move |&j| j != i).map(move |j| (i, j)))
+            .map(|(i, j)| a[i][j] * a[i][j])
+            .sum();
         if off < 1e-30 {
             break;
         }
@@ -93,7 +97,11 @@ pub fn remove_head_motion(t: &mut Trajectory, head: &[usize], rf: usize) -> Resu
 
 /// [`remove_head_motion`], also returning each frame's fit `(R, t)` (frame f's points p → R p + t in
 /// the reference frame's head pose), `None` where it failed: the head's own motion, to re-apply.
-pub fn remove_head_motion_with_poses(t: &mut Trajectory, head: &[usize], rf: usize) -> Result<(Vec<f64>, usize, Vec<Option<(DMat3, DVec3)>>)> {
+pub fn remove_head_motion_with_poses(
+    t: &mut Trajectory,
+    head: &[usize],
+    rf: usize,
+) -> Result<(Vec<f64>, usize, Vec<Option<(DMat3, DVec3)>>)> {
     let (m, n) = (t.markers(), t.frames());
     if head.len() < 3 {
         return Err(bad("head", format!("{} head markers; at least 3 are needed for a rigid fit", head.len())));
@@ -109,12 +117,15 @@ pub fn remove_head_motion_with_poses(t: &mut Trajectory, head: &[usize], rf: usi
     let mut poses = Vec::with_capacity(n);
     let mut lost = 0;
     for f in 0..n {
-        let (a, b): (Vec<DVec3>, Vec<DVec3>) = head.iter().zip(&reference).map(|(&k, r)| (pt(&t.data, m, f, k), *r)).filter(|(p, _)| present(*p)).unzip();
+        let (a, b): (Vec<DVec3>, Vec<DVec3>) =
+            head.iter().zip(&reference).map(|(&k, r)| (pt(&t.data, m, f, k), *r)).filter(|(p, _)| present(*p)).unzip();
         let fit = if a.len() >= 3 { kabsch(&a, &b, &vec![1.0; a.len()]) } else { None };
         poses.push(fit);
         match fit {
             Some((r, tr)) => {
-                let res = (a.iter().zip(&b).map(|(p, q)| (r * *p + tr - *q).length_squared()).sum::<f64>() / a.len() as f64).sqrt();
+                let res = (a.iter().zip(&b).map(|(p, q)| (r * *p + tr - *q).length_squared()).sum::<f64>()
+                    / a.len() as f64)
+                    .sqrt();
                 out.push(res * 1e3);
                 for k in 0..m {
                     let p = pt(&t.data, m, f, k);
@@ -167,12 +178,23 @@ mod tests {
 
     fn traj(frames: &[Vec<DVec3>]) -> Trajectory {
         let m = frames[0].len();
-        Trajectory { names: (0..m).map(|k| format!("M{k}")).collect(), rate_hz: 100.0, units: crate::io::Units::M, data: frames.iter().flatten().flat_map(|p| p.to_array()).collect(), warnings: vec![] }
+        Trajectory {
+            names: (0..m).map(|k| format!("M{k}")).collect(),
+            rate_hz: 100.0,
+            units: crate::io::Units::M,
+            data: frames.iter().flatten().flat_map(|p| p.to_array()).collect(),
+            warnings: vec![],
+        }
     }
 
     #[test]
     fn kabsch_recovers_a_known_rotation_and_translation() {
-        let a = [DVec3::new(0.0, 0.0, 0.0), DVec3::new(0.05, 0.0, 0.0), DVec3::new(0.0, 0.04, 0.0), DVec3::new(0.01, 0.02, 0.03)];
+        let a = [
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(0.05, 0.0, 0.0),
+            DVec3::new(0.0, 0.04, 0.0),
+            DVec3::new(0.01, 0.02, 0.03),
+        ];
         let r = DMat3::from_quat(DQuat::from_axis_angle(DVec3::new(1.0, 2.0, 3.0).normalize(), 0.7));
         let t = DVec3::new(0.1, -0.2, 0.3);
         let b: Vec<DVec3> = a.iter().map(|p| r * *p + t).collect();

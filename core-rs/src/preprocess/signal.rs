@@ -54,7 +54,10 @@ pub fn filtfilt(x: &mut [f64], fs: f64, cutoff_hz: f64) {
 pub fn lowpass(t: &mut Trajectory, cutoff_hz: f64) -> Result<()> {
     let fs = t.rate_hz;
     if !(cutoff_hz.is_finite() && cutoff_hz > 0.0 && cutoff_hz < fs / 2.0) {
-        return Err(bad("lowpass_hz", format!("{cutoff_hz} Hz: the cutoff must be above 0 and below half the rate ({} Hz)", fs / 2.0)));
+        return Err(bad(
+            "lowpass_hz",
+            format!("{cutoff_hz} Hz: the cutoff must be above 0 and below half the rate ({} Hz)", fs / 2.0),
+        ));
     }
     let (m, n) = (t.markers(), t.frames());
     for k in 0..m {
@@ -104,7 +107,11 @@ pub fn resample(t: &Trajectory, rate_out: f64, time_scale: f64) -> Trajectory {
                     DVec3::NAN
                 } else if present(p0) && present(p3) {
                     let (s2, s3) = (s * s, s * s * s);
-                    (p1 * 2.0 + (p2 - p0) * s + (p0 * 2.0 - p1 * 5.0 + p2 * 4.0 - p3) * s2 + (p1 * 3.0 - p0 - p2 * 3.0 + p3) * s3) * 0.5
+                    (p1 * 2.0
+                        + (p2 - p0) * s
+                        + (p0 * 2.0 - p1 * 5.0 + p2 * 4.0 - p3) * s2
+                        + (p1 * 3.0 - p0 - p2 * 3.0 + p3) * s3)
+                        * 0.5
                 } else {
                     p1.lerp(p2, s)
                 }

@@ -76,7 +76,16 @@ impl Study {
 
     /// A study on a model already built.
     pub fn with_model(model: Model) -> Self {
-        Study { generic: model, adapted: None, recording: None, prepared: None, targets: Targets::default(), inversion: None, reference: None, trail: Vec::new() }
+        Study {
+            generic: model,
+            adapted: None,
+            recording: None,
+            prepared: None,
+            targets: Targets::default(),
+            inversion: None,
+            reference: None,
+            trail: Vec::new(),
+        }
     }
 
     /// A study on the default face built from `config` and the face adapted to a talker by `adapt` (what
@@ -148,7 +157,14 @@ impl Study {
         let frames = (0..p.frames).map(|f| p.frame(f)).collect();
         // the points now live in the targets: the report keeps no second copy (35 MB for 10 minutes)
         p.data = Vec::new();
-        self.targets = Targets { names: p.names.clone(), rate_hz: p.rate_hz, frames, jaw: p.jaw.clone(), tracked: p.pairs(Role::Tracked), held_out: p.pairs(Role::HeldOut) };
+        self.targets = Targets {
+            names: p.names.clone(),
+            rate_hz: p.rate_hz,
+            frames,
+            jaw: p.jaw.clone(),
+            tracked: p.pairs(Role::Tracked),
+            held_out: p.pairs(Role::HeldOut),
+        };
         self.inversion = None;
         self.reference = None;
         self.adapted = adapted;
@@ -175,15 +191,36 @@ impl Study {
         }
         let model_rate = self.generic.config.integrator.frame_rate_hz;
         if !(rate_hz.is_finite() && (rate_hz - model_rate).abs() < 1e-9) {
-            return Err(CoreError::arg("rate_hz", format!("{rate_hz} Hz; the model runs at {model_rate} Hz (resample first)")));
+            return Err(CoreError::arg(
+                "rate_hz",
+                format!("{rate_hz} Hz; the model runs at {model_rate} Hz (resample first)"),
+            ));
         }
         for (f, fr) in frames.iter().enumerate() {
-            if let Some(k) = fr.iter().position(|p| p.to_array().iter().any(|v| v.is_infinite() || v.abs() > crate::io::MAX_COORDINATE_M)) {
-                return Err(CoreError::arg("data", format!("frame {f}, marker {k} (`{}`): coordinate {} m is beyond ±{} m", names[k], fr[k], crate::io::MAX_COORDINATE_M)));
+            if let Some(k) = fr
+                .iter()
+                .position(|p| p.to_array().iter().any(|v| v.is_infinite() || v.abs() > crate::io::MAX_COORDINATE_M))
+            {
+                return Err(CoreError::arg(
+                    "data",
+                    format!(
+                        "frame {f}, marker {k} (`{}`): coordinate {} m is beyond ±{} m",
+                        names[k],
+                        fr[k],
+                        crate::io::MAX_COORDINATE_M
+                    ),
+                ));
             }
         }
         let n = frames.len();
-        self.targets = Targets { names, rate_hz, frames, jaw: vec![JawPose::default(); n], tracked: Vec::new(), held_out: Vec::new() };
+        self.targets = Targets {
+            names,
+            rate_hz,
+            frames,
+            jaw: vec![JawPose::default(); n],
+            tracked: Vec::new(),
+            held_out: Vec::new(),
+        };
         self.adapted = None;
         self.prepared = None;
         self.inversion = None;
@@ -319,7 +356,9 @@ impl Study {
     /// found no jaw markers in the recording (jaw markers chosen as none keep the jaw at rest; a
     /// recording loaded as targets, or Experiment 1, keeps its jaw).
     pub fn resolved_options(&self, opt: &InversionOptions) -> InversionOptions {
-        let solve = opt.solve_jaw.unwrap_or_else(|| self.prepared.as_ref().is_some_and(|p| p.setup.jaw.is_empty() && p.setup.jaw_from == "none"));
+        let solve = opt.solve_jaw.unwrap_or_else(|| {
+            self.prepared.as_ref().is_some_and(|p| p.setup.jaw.is_empty() && p.setup.jaw_from == "none")
+        });
         InversionOptions { solve_jaw: Some(solve), ..opt.clone() }
     }
 
@@ -337,7 +376,10 @@ impl Study {
     fn unsolve_jaw(&mut self, opt: &InversionOptions) {
         if opt.solve_jaw != Some(true) && self.inversion.as_ref().is_some_and(|i| i.solves_jaw()) {
             let n = self.frames();
-            self.targets.jaw = self.prepared.as_ref().map_or_else(|| vec![JawPose::default(); n], |p| p.jaw.iter().copied().take(n).collect());
+            self.targets.jaw = self
+                .prepared
+                .as_ref()
+                .map_or_else(|| vec![JawPose::default(); n], |p| p.jaw.iter().copied().take(n).collect());
             self.targets.jaw.resize(n, JawPose::default());
         }
     }
@@ -359,12 +401,26 @@ impl Study {
         let targets: Vec<Vec<DVec3>> = (0..done.len().min(self.frames())).map(|k| self.tracked_targets(k)).collect();
         let opt = self.resolved_options(opt);
         self.unsolve_jaw(&opt);
-        let inv = Inversion::resume(self.model(), &self.model().rest_state(), &nodes, &opt, done, &targets, &self.targets.jaw)?;
+        let inv = Inversion::resume(
+            self.model(),
+            &self.model().rest_state(),
+            &nodes,
+            &opt,
+            done,
+            &targets,
+            &self.targets.jaw,
+        )?;
         self.keep_solved_jaw(&inv.result.reports);
         self.inversion = Some(inv);
         // the frames given are not solved here: the evaluation replays them once, the rest is kept
         let n = done.len().min(self.frames());
-        self.trail = crate::inversion::track::replay_nodes(self.model(), &self.model().rest_state(), &done[..n], &self.targets.jaw[..n], &self.evaluated_nodes())?;
+        self.trail = crate::inversion::track::replay_nodes(
+            self.model(),
+            &self.model().rest_state(),
+            &done[..n],
+            &self.targets.jaw[..n],
+            &self.evaluated_nodes(),
+        )?;
         Ok(())
     }
 
@@ -375,7 +431,13 @@ impl Study {
 
     /// Solves the next frame; `None` when every frame is done or the run stopped.
     pub fn step(&mut self) -> Result<Option<FrameReport>> {
-        let k = self.inversion.as_ref().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?.result.commands.len();
+        let k = self
+            .inversion
+            .as_ref()
+            .ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?
+            .result
+            .commands
+            .len();
         if k >= self.frames() {
             return Ok(None);
         }
@@ -418,7 +480,14 @@ impl Study {
         let rms: Vec<f64> = inv.result.reports.iter().map(|r| r.rms_mm).collect();
         if self.trail.len() == inv.result.commands.len() {
             let t = &self.targets;
-            return Ok(crate::evaluation::evaluate_states(&t.frames, &t.names, &self.trail, &rms, &t.tracked, &t.held_out));
+            return Ok(crate::evaluation::evaluate_states(
+                &t.frames,
+                &t.names,
+                &self.trail,
+                &rms,
+                &t.tracked,
+                &t.held_out,
+            ));
         }
         self.evaluate_commands(&inv.result.commands, &rms)
     }
@@ -427,9 +496,21 @@ impl Study {
     /// the Table III summary (empty: none).
     pub fn evaluate_commands(&self, commands: &[Vec<f64>], rms_mm: &[f64]) -> Result<Evaluation> {
         if commands.len() > self.frames() {
-            return Err(CoreError::arg("commands", format!("{} frames of commands for {} frames of targets", commands.len(), self.frames())));
+            return Err(CoreError::arg(
+                "commands",
+                format!("{} frames of commands for {} frames of targets", commands.len(), self.frames()),
+            ));
         }
-        evaluate(self.model(), &self.targets.frames, &self.targets.names, &self.targets.jaw, commands, rms_mm, &self.targets.tracked, &self.targets.held_out)
+        evaluate(
+            self.model(),
+            &self.targets.frames,
+            &self.targets.names,
+            &self.targets.jaw,
+            commands,
+            rms_mm,
+            &self.targets.tracked,
+            &self.targets.held_out,
+        )
     }
 
     /// The inversion's report as JSON: frames, evaluations, why it stopped, the per-frame RMS and
@@ -442,7 +523,10 @@ impl Study {
         // the jaw the commands play with over the frames inverted: [min, max] of each component
         let poses = &self.targets.jaw[..r.commands.len().min(self.targets.jaw.len())];
         let span = |f: &dyn Fn(&JawPose) -> f64| -> Option<[f64; 2]> {
-            poses.iter().map(f).fold(None, |a: Option<[f64; 2]>, v| Some(a.map_or([v, v], |[lo, hi]| [lo.min(v), hi.max(v)])))
+            poses
+                .iter()
+                .map(f)
+                .fold(None, |a: Option<[f64; 2]>, v| Some(a.map_or([v, v], |[lo, hi]| [lo.min(v), hi.max(v)])))
         };
         let jaw = serde_json::json!({
             "solved": inv.solves_jaw(),

@@ -22,7 +22,16 @@ impl Study {
             return Err(CoreError::arg("segment", format!("{seg:?} does not fit {} frames", self.frames())));
         }
         let nodes = self.tracked_nodes()?;
-        SegmentRun::new(self.model(), &self.model().rest_state(), &nodes, &self.resolved_options(opt), seg, &self.evaluated_nodes(), &self.targets.jaw, offset == 0 && seg.warm_from == 0)
+        SegmentRun::new(
+            self.model(),
+            &self.model().rest_state(),
+            &nodes,
+            &self.resolved_options(opt),
+            seg,
+            &self.evaluated_nodes(),
+            &self.targets.jaw,
+            offset == 0 && seg.warm_from == 0,
+        )
     }
 
     /// Solves a segment's next frame; `None` when it is done or stopped.
@@ -36,7 +45,12 @@ impl Study {
 
     /// Solves a whole segment: the pieces of a parallel run. `progress(frames)` after each frame may
     /// return false to cancel.
-    pub fn solve_segment(&self, opt: &InversionOptions, seg: Segment, progress: &mut dyn FnMut(usize) -> bool) -> Result<Part> {
+    pub fn solve_segment(
+        &self,
+        opt: &InversionOptions,
+        seg: Segment,
+        progress: &mut dyn FnMut(usize) -> bool,
+    ) -> Result<Part> {
         let mut run = self.start_segment(opt, seg)?;
         while self.step_segment(&mut run)?.is_some() {
             if !progress(1) {
@@ -56,7 +70,12 @@ impl Study {
             return Err(CoreError::arg("segments", "the inversion was resumed: its frames have no states to stitch"));
         }
         let opt = inv.options().clone();
-        let own = Part { segment: Segment { warm_from: 0, start: 0, end: n.max(parts.first().map_or(n, |p| p.segment.start)) }, result: inv.result.clone(), trail: self.trail.clone(), inversion: self.inversion.clone() };
+        let own = Part {
+            segment: Segment { warm_from: 0, start: 0, end: n.max(parts.first().map_or(n, |p| p.segment.start)) },
+            result: inv.result.clone(),
+            trail: self.trail.clone(),
+            inversion: self.inversion.clone(),
+        };
         let mut all = vec![own];
         all.extend(parts);
         // on error (parts of other targets, a gap) the study's own inversion is kept
@@ -67,8 +86,12 @@ impl Study {
     pub fn set_stitched(&mut self, opt: &InversionOptions, parts: Vec<Part>) -> Result<()> {
         let nodes = self.tracked_nodes()?;
         let keep = self.evaluated_nodes().len();
-        if let Some(p) = parts.iter().find(|p| p.trail.iter().any(|t| t.len() != keep) || p.segment.end > self.frames()) {
-            return Err(CoreError::arg("segments", format!("the part {:?} was not solved on these targets", p.segment)));
+        if let Some(p) = parts.iter().find(|p| p.trail.iter().any(|t| t.len() != keep) || p.segment.end > self.frames())
+        {
+            return Err(CoreError::arg(
+                "segments",
+                format!("the part {:?} was not solved on these targets", p.segment),
+            ));
         }
         let base = Inversion::new(self.model(), &self.model().rest_state(), &nodes, &self.resolved_options(opt))?;
         let (inv, trail) = segments::stitch(parts, base)?;
@@ -83,13 +106,23 @@ impl Study {
     /// run and what does not). `progress(frames)` is called from the threads after each solved frame
     /// and may return false to cancel. Returns why the run stopped early, if it did.
     #[cfg(not(target_arch = "wasm32"))]
-    pub fn run_segments(&mut self, opt: &InversionOptions, k: usize, overlap: usize, progress: &(dyn Fn(usize) -> bool + Sync)) -> Result<Option<crate::inversion::track::Stop>> {
+    pub fn run_segments(
+        &mut self,
+        opt: &InversionOptions,
+        k: usize,
+        overlap: usize,
+        progress: &(dyn Fn(usize) -> bool + Sync),
+    ) -> Result<Option<crate::inversion::track::Stop>> {
         let plan = segments::plan(self.frames(), k, overlap)?;
         // K long jobs of equal size fanned out once: scoped threads are that and nothing more (no pool)
         let me: &Study = self;
         let parts: Vec<Result<Part>> = std::thread::scope(|sc| {
-            let handles: Vec<_> = plan.iter().map(|&seg| sc.spawn(move || me.solve_segment(opt, seg, &mut |n| progress(n)))).collect();
-            handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err(CoreError::arg("segments", "a segment's thread panicked")))).collect()
+            let handles: Vec<_> =
+                plan.iter().map(|&seg| sc.spawn(move || me.solve_segment(opt, seg, &mut |n| progress(n)))).collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|_| Err(CoreError::arg("segments", "a segment's thread panicked"))))
+                .collect()
         });
         let parts = parts.into_iter().collect::<Result<Vec<_>>>()?;
         self.set_stitched(opt, parts)?;

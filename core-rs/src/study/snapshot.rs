@@ -51,16 +51,32 @@ impl Study {
     pub fn restore(&mut self, s: &StudySnapshot) -> Result<()> {
         let m = s.names.len();
         if m == 0 || s.targets.len() % (3 * m) != 0 {
-            return Err(CoreError::Decode { what: "study snapshot".into(), reason: format!("{} values is not frames × {m} markers × 3", s.targets.len()) });
+            return Err(CoreError::Decode {
+                what: "study snapshot".into(),
+                reason: format!("{} values is not frames × {m} markers × 3", s.targets.len()),
+            });
         }
         let v = |x: Option<f64>| x.unwrap_or(f64::NAN);
-        let frames = s.targets.chunks(3 * m).map(|f| f.chunks(3).map(|p| DVec3::new(v(p[0]), v(p[1]), v(p[2]))).collect()).collect();
+        let frames = s
+            .targets
+            .chunks(3 * m)
+            .map(|f| f.chunks(3).map(|p| DVec3::new(v(p[0]), v(p[1]), v(p[2]))).collect())
+            .collect();
         self.load_targets(s.names.clone(), s.rate_hz, frames)?;
         if !s.jaw_shift.is_empty() && s.jaw_shift.len() != s.jaw.len() {
-            return Err(CoreError::Decode { what: "study snapshot".into(), reason: format!("{} jaw shifts for {} jaw angles", s.jaw_shift.len(), s.jaw.len()) });
+            return Err(CoreError::Decode {
+                what: "study snapshot".into(),
+                reason: format!("{} jaw shifts for {} jaw angles", s.jaw_shift.len(), s.jaw.len()),
+            });
         }
         let shift = |k: usize| s.jaw_shift.get(k).copied().unwrap_or([0.0; 2]);
-        self.set_jaw(s.jaw.iter().enumerate().map(|(k, &angle)| JawPose { angle, protrusion: shift(k)[0], lateral: shift(k)[1] }).collect())?;
+        self.set_jaw(
+            s.jaw
+                .iter()
+                .enumerate()
+                .map(|(k, &angle)| JawPose { angle, protrusion: shift(k)[0], lateral: shift(k)[1] })
+                .collect(),
+        )?;
         if !s.tracked.is_empty() {
             self.set_correspondences(s.tracked.clone(), s.held_out.clone())?;
         }

@@ -20,8 +20,8 @@
 use crate::config::ModelConfig;
 use crate::error::CoreError;
 use crate::integrator::{State, Workspace};
-use crate::inversion::track::InversionOptions;
 use crate::inversion::segments::{Part, SegmentRun};
+use crate::inversion::track::InversionOptions;
 use crate::preprocess::PrepareOptions;
 use crate::study::Study;
 use glam::DVec3;
@@ -85,7 +85,10 @@ struct Correspondences {
 
 fn write_f32(points: &[DVec3], out: &mut [f32]) -> Result<(), JsError> {
     if out.len() != 3 * points.len() {
-        return Err(js(CoreError::arg("out", format!("expected a Float32Array of {} values, got {}", 3 * points.len(), out.len()))));
+        return Err(js(CoreError::arg(
+            "out",
+            format!("expected a Float32Array of {} values, got {}", 3 * points.len(), out.len()),
+        )));
     }
     for (v, p) in points.iter().enumerate() {
         out[3 * v] = p.x as f32;
@@ -99,13 +102,27 @@ impl Engine {
     /// An engine on a study, at rest on its face.
     fn on(study: Study) -> Engine {
         let (ws, state) = (study.model().workspace(), study.model().rest_state());
-        Engine { study, ws, state, drive: (Vec::new(), Vec::new()), generic_view: false, segment: None, part: None, parts: Vec::new(), segment_offset: 0 }
+        Engine {
+            study,
+            ws,
+            state,
+            drive: (Vec::new(), Vec::new()),
+            generic_view: false,
+            segment: None,
+            part: None,
+            parts: Vec::new(),
+            segment_offset: 0,
+        }
     }
 
     /// The face the explorer and playback run on: the study's (the talker's once adapted), or the
     /// default one when asked.
     fn shown(&self) -> &crate::Model {
-        if self.generic_view { self.study.generic_model() } else { self.study.model() }
+        if self.generic_view {
+            self.study.generic_model()
+        } else {
+            self.study.model()
+        }
     }
 
     /// The explorer's and playback's state on the shown face, at rest.
@@ -135,7 +152,10 @@ impl Engine {
     pub fn newAdapted(config_json: &str, nodes: &[u32], xyz: &[f64], smoothing_m: f64) -> Result<Engine, JsError> {
         let cfg = ModelConfig::from_json(config_json).map_err(js)?;
         if xyz.len() != 3 * nodes.len() {
-            return Err(js(CoreError::arg("xyz", format!("{} values for {} landmark nodes (3 each)", xyz.len(), nodes.len()))));
+            return Err(js(CoreError::arg(
+                "xyz",
+                format!("{} values for {} landmark nodes (3 each)", xyz.len(), nodes.len()),
+            )));
         }
         let landmarks = nodes.iter().zip(xyz.chunks(3)).map(|(&n, p)| (n, [p[0], p[1], p[2]])).collect();
         let study = Study::with_adaptation(&cfg, crate::config::AdaptConfig { landmarks, smoothing_m }).map_err(js)?;
@@ -175,7 +195,9 @@ impl Engine {
     /// midline (x → −x); a node on the midline is its own.
     pub fn mirrorNodes(&self) -> Vec<u32> {
         let m = self.study.model();
-        (0..m.ns).map(|v| crate::preprocess::correspond::nearest_node(m, m.rest[v] * glam::DVec3::new(-1.0, 1.0, 1.0)).0).collect()
+        (0..m.ns)
+            .map(|v| crate::preprocess::correspond::nearest_node(m, m.rest[v] * glam::DVec3::new(-1.0, 1.0, 1.0)).0)
+            .collect()
     }
 
     /// The epidermal nodes of a point-light region (`lips`, `jaw`, `cheeks`, `brows`; anything else:
@@ -186,14 +208,25 @@ impl Engine {
     pub fn regionNodes(&self, region: &str) -> Vec<u32> {
         let m = self.study.model();
         let near = |ids: &[u32], r: f64| -> Vec<u32> {
-            let pts: Vec<glam::DVec3> = ids.iter().filter(|&&i| (i as usize) < m.ns).map(|&i| m.rest[i as usize]).collect();
+            let pts: Vec<glam::DVec3> =
+                ids.iter().filter(|&&i| (i as usize) < m.ns).map(|&i| m.rest[i as usize]).collect();
             (0..m.ns as u32).filter(|&v| pts.iter().any(|p| p.distance(m.rest[v as usize]) <= r)).collect()
         };
         match region {
-            "lips" => near(&[61, 185, 40, 39, 37, 0, 267, 269, 270, 409, 291, 146, 91, 181, 84, 17, 314, 405, 321, 375, 78, 308, 13, 14], 0.005),
+            "lips" => near(
+                &[
+                    61, 185, 40, 39, 37, 0, 267, 269, 270, 409, 291, 146, 91, 181, 84, 17, 314, 405, 321, 375, 78, 308,
+                    13, 14,
+                ],
+                0.005,
+            ),
             "jaw" => {
                 let lip_y = m.rest.get(17).map_or(0.0, |p| p.y);
-                (0..m.ns as u32).filter(|&v| m.jaw.weight.get(v as usize).is_some_and(|w| *w >= 0.5) && m.rest[v as usize].y < lip_y).collect()
+                (0..m.ns as u32)
+                    .filter(|&v| {
+                        m.jaw.weight.get(v as usize).is_some_and(|w| *w >= 0.5) && m.rest[v as usize].y < lip_y
+                    })
+                    .collect()
             }
             "cheeks" => near(&[50, 280, 205, 425, 187, 411], 0.014),
             "brows" => near(&[70, 300, 63, 293, 105, 334, 66, 296, 107, 336], 0.007),
@@ -209,7 +242,11 @@ impl Engine {
     /// The eyeballs of the shown face, 7 numbers each (centre x y z, radius, gaze x y z; metres), right
     /// then left; empty for a face without eyes (the paper's).
     pub fn eyes(&self) -> Vec<f64> {
-        self.shown().eyes.iter().flat_map(|e| [e.center.x, e.center.y, e.center.z, e.radius, e.gaze.x, e.gaze.y, e.gaze.z]).collect()
+        self.shown()
+            .eyes
+            .iter()
+            .flat_map(|e| [e.center.x, e.center.y, e.center.z, e.radius, e.gaze.x, e.gaze.y, e.gaze.z])
+            .collect()
     }
 
     /// The shown face's jaw hinge: a point on the axis then the unit axis (metres; a positive angle
@@ -232,7 +269,13 @@ impl Engine {
 
     /// Simulates one data frame with the jaw's whole pose reached at its end: the angle (rad), the
     /// protrusion and the lateral shift (m).
-    pub fn stepFramePose(&mut self, commands: &[f64], jaw_angle_rad: f64, protrusion_m: f64, lateral_m: f64) -> Result<(), JsError> {
+    pub fn stepFramePose(
+        &mut self,
+        commands: &[f64],
+        jaw_angle_rad: f64,
+        protrusion_m: f64,
+        lateral_m: f64,
+    ) -> Result<(), JsError> {
         let m = if self.generic_view { self.study.generic_model() } else { self.study.model() };
         let pose = crate::JawPose { angle: jaw_angle_rad, protrusion: protrusion_m, lateral: lateral_m };
         m.step_frame(&mut self.ws, &mut self.state, commands, pose).map_err(js)
@@ -241,7 +284,12 @@ impl Engine {
     /// Runs the shared deterministic random drive (see `probe::random_drive`) for `frames` frames from rest.
     pub fn simulateRandom(&mut self, frames: u32, seed: u32) -> Result<(), JsError> {
         self.reset();
-        let (cmds, jaws) = crate::probe::random_drive(frames as usize, seed as u64, self.study.model().jaw.range[1], self.study.model().nc());
+        let (cmds, jaws) = crate::probe::random_drive(
+            frames as usize,
+            seed as u64,
+            self.study.model().jaw.range[1],
+            self.study.model().nc(),
+        );
         for k in 0..frames as usize {
             self.stepFrame(&cmds[k], jaws[k])?;
         }
@@ -250,7 +298,12 @@ impl Engine {
 
     /// Prepares the shared random drive for `stepPrepared` (benchmarks time each frame from JS).
     pub fn prepareRandomDrive(&mut self, frames: u32, seed: u32) {
-        self.drive = crate::probe::random_drive(frames as usize, seed as u64, self.study.model().jaw.range[1], self.study.model().nc());
+        self.drive = crate::probe::random_drive(
+            frames as usize,
+            seed as u64,
+            self.study.model().jaw.range[1],
+            self.study.model().nc(),
+        );
     }
 
     /// Steps frame `k` of the prepared drive.
@@ -282,7 +335,8 @@ impl Engine {
     /// NaN = missing), `names_json` a JSON array of marker names, `rate_hz` the frame rate (it must be the
     /// model's, see `infoJson().frame_rate_hz`). Clears correspondences and any inversion.
     pub fn loadTrajectory(&mut self, data: &[f64], names_json: &str, rate_hz: f64) -> Result<u32, JsError> {
-        let names: Vec<String> = serde_json::from_str(names_json).map_err(|e| js(CoreError::arg("names", e.to_string())))?;
+        let names: Vec<String> =
+            serde_json::from_str(names_json).map_err(|e| js(CoreError::arg("names", e.to_string())))?;
         let m = names.len().max(1);
         if data.is_empty() || data.len() % (3 * m) != 0 {
             return Err(js(CoreError::arg("data", format!("{} values is not frames × {m} markers × 3", data.len()))));
@@ -299,7 +353,10 @@ impl Engine {
     /// `prepare`; what was loaded before stays until `prepare` succeeds. Errors name line, column or byte.
     pub fn importFile(&mut self, bytes: &[u8], format: &str, rate_hz: f64) -> Result<String, JsError> {
         let f = crate::io::Format::parse(format).map_err(js)?;
-        let csv = crate::io::csv::CsvOptions { rate_hz: if rate_hz > 0.0 && rate_hz.is_finite() { Some(rate_hz) } else { None }, units: None };
+        let csv = crate::io::csv::CsvOptions {
+            rate_hz: if rate_hz > 0.0 && rate_hz.is_finite() { Some(rate_hz) } else { None },
+            units: None,
+        };
         let (fmt, t) = self.study.import(bytes, f, &csv).map_err(js)?;
         let mut v = crate::io::summary_json(fmt, t);
         v["gaps"] = serde_json::to_value(crate::preprocess::find_gaps(t)).unwrap_or_default();
@@ -331,7 +388,9 @@ impl Engine {
 
     /// Fills `out` (3 × vertexCount) with the epidermis of the running inversion's last solved frame.
     pub fn writeInversionPositions(&self, out: &mut [f32]) -> Result<(), JsError> {
-        let Some(inv) = self.study.inversion() else { return Err(js(CoreError::arg("inversion", "no inversion running"))) };
+        let Some(inv) = self.study.inversion() else {
+            return Err(js(CoreError::arg("inversion", "no inversion running")));
+        };
         write_f32(&inv.state().x[..self.study.model().ns], out)
     }
 
@@ -384,15 +443,31 @@ impl Engine {
     /// translations (protrusion, lateral shift, m; 2 per frame, or empty for none).
     pub fn setJawPoses(&mut self, angles: &[f64], shifts: &[f64]) -> Result<(), JsError> {
         if !shifts.is_empty() && shifts.len() != 2 * angles.len() {
-            return Err(js(CoreError::arg("jaw_shift", format!("{} values for {} frames: 2 per frame (protrusion, lateral) or none", shifts.len(), angles.len()))));
+            return Err(js(CoreError::arg(
+                "jaw_shift",
+                format!(
+                    "{} values for {} frames: 2 per frame (protrusion, lateral) or none",
+                    shifts.len(),
+                    angles.len()
+                ),
+            )));
         }
         let sh = |k: usize, q: usize| shifts.get(2 * k + q).copied().unwrap_or(0.0);
-        self.study.set_jaw(angles.iter().enumerate().map(|(k, &angle)| crate::JawPose { angle, protrusion: sh(k, 0), lateral: sh(k, 1) }).collect()).map_err(js)
+        self.study
+            .set_jaw(
+                angles
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &angle)| crate::JawPose { angle, protrusion: sh(k, 0), lateral: sh(k, 1) })
+                    .collect(),
+            )
+            .map_err(js)
     }
 
     /// Sets `{"tracked": [[marker, node], ...], "heldOut": [[marker, node], ...]}` (epidermal node ids).
     pub fn setCorrespondences(&mut self, json: &str) -> Result<(), JsError> {
-        let c: Correspondences = serde_json::from_str(json).map_err(|e| js(CoreError::arg("correspondences", e.to_string())))?;
+        let c: Correspondences =
+            serde_json::from_str(json).map_err(|e| js(CoreError::arg("correspondences", e.to_string())))?;
         self.study.set_correspondences(c.tracked, c.held_out).map_err(js)
     }
 
@@ -490,7 +565,10 @@ impl Engine {
     pub fn writePositionsF64(&self, out: &mut [f64]) -> Result<(), JsError> {
         let ns = self.shown().ns;
         if out.len() != 3 * ns {
-            return Err(js(CoreError::arg("out", format!("expected a Float64Array of {} values, got {}", 3 * ns, out.len()))));
+            return Err(js(CoreError::arg(
+                "out",
+                format!("expected a Float64Array of {} values, got {}", 3 * ns, out.len()),
+            )));
         }
         for (v, p) in self.state.x[..ns].iter().enumerate() {
             out[3 * v..3 * v + 3].copy_from_slice(&p.to_array());

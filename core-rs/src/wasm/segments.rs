@@ -20,9 +20,20 @@ impl Engine {
     /// own inversion is left alone. The frames are the loaded targets'; `offset` is the recording's
     /// frame the targets begin at (a worker loads only its segment's, see `segmentSourceJson`), and the
     /// part's frames are numbered in the recording.
-    pub fn startSegment(&mut self, options_json: &str, warm_from: u32, start: u32, end: u32, offset: u32) -> Result<(), JsError> {
+    pub fn startSegment(
+        &mut self,
+        options_json: &str,
+        warm_from: u32,
+        start: u32,
+        end: u32,
+        offset: u32,
+    ) -> Result<(), JsError> {
         let opt = InversionOptions::from_json(options_json).map_err(js)?;
-        let seg = crate::inversion::segments::Segment { warm_from: warm_from as usize, start: start as usize, end: end as usize };
+        let seg = crate::inversion::segments::Segment {
+            warm_from: warm_from as usize,
+            start: start as usize,
+            end: end as usize,
+        };
         self.part = None;
         self.segment = Some(self.study.start_segment_at(&opt, seg, offset as usize).map_err(js)?);
         self.segment_offset = offset as usize;
@@ -50,7 +61,10 @@ impl Engine {
     pub fn targetsRange(&self, from: u32, to: u32) -> Result<Vec<f64>, JsError> {
         let (from, to) = (from as usize, to as usize);
         if from >= to || to > self.study.frames() {
-            return Err(js(CoreError::arg("frames", format!("{from} … {to} is not a range of the {} frames loaded", self.study.frames()))));
+            return Err(js(CoreError::arg(
+                "frames",
+                format!("{from} … {to} is not a range of the {} frames loaded", self.study.frames()),
+            )));
         }
         Ok(self.study.targets()[from..to].iter().flat_map(|f| f.iter().flat_map(|p| p.to_array())).collect())
     }

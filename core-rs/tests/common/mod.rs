@@ -8,7 +8,9 @@ use std::path::PathBuf;
 
 /// `../shared` beside the repository (or `$FACEDYN_SHARED`).
 pub fn shared() -> PathBuf {
-    std::env::var("FACEDYN_SHARED").map(PathBuf::from).unwrap_or_else(|_| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared"))
+    std::env::var("FACEDYN_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared"))
 }
 
 /// A file of the shared folder, read with the format sniffed.
@@ -29,7 +31,13 @@ pub fn markers_on_nodes(face: &mut Face, nodes: &[u32], frames: usize) -> Trajec
         }
     }
     face.reset();
-    Trajectory { names: nodes.iter().map(|v| format!("N{v}")).collect(), rate_hz: 60.0, units: Units::Mm, data, warnings: vec![] }
+    Trajectory {
+        names: nodes.iter().map(|v| format!("N{v}")).collect(),
+        rate_hz: 60.0,
+        units: Units::Mm,
+        data,
+        warnings: vec![],
+    }
 }
 
 /// A small recording made by hand: `markers` markers, `frames` frames at `rate_hz`, mm, the sample of
@@ -40,9 +48,19 @@ pub fn small(names: &[&str], frames: usize, rate_hz: f64) -> Trajectory {
     for f in 0..frames {
         for k in 0..m {
             for a in 0..3 {
-                data.push(if (f, k) == (2, 1) { f64::NAN } else { 100.0 * k as f64 + 10.0 * a as f64 + 0.123456789 * f as f64 - 250.0 });
+                data.push(if (f, k) == (2, 1) {
+                    f64::NAN
+                } else {
+                    100.0 * k as f64 + 10.0 * a as f64 + 0.123456789 * f as f64 - 250.0
+                });
             }
         }
     }
-    Trajectory { names: names.iter().map(|s| s.to_string()).collect(), rate_hz, units: Units::Mm, data, warnings: vec![] }
+    Trajectory {
+        names: names.iter().map(|s| s.to_string()).collect(),
+        rate_hz,
+        units: Units::Mm,
+        data,
+        warnings: vec![],
+    }
 }

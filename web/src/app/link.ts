@@ -49,7 +49,13 @@ export interface Stimulus {
    * (links made before them have neither: the defaults). */
   view: { mode: 'face' | 'points'; background?: string; dotPx?: number; dots?: 'lips' | 'jaw' | 'cheeks' | 'brows' };
   /** what was done to the recording before and after inversion (free-form, shown to the user) */
-  manipulation: { amplitude: number; timeScale: number; frameRange: [number, number] | null; lowpassHz: number | null; source: string };
+  manipulation: {
+    amplitude: number;
+    timeScale: number;
+    frameRange: [number, number] | null;
+    lowpassHz: number | null;
+    source: string;
+  };
 }
 
 export class LinkError extends Error {}
@@ -135,13 +141,34 @@ export function encodeStimulus(s: Stimulus): string {
   const frames = s.jaw.length;
   const nc = CONTROLS_OF[s.muscles];
   if (!nc) throw new LinkError(`unknown muscle set ${String(s.muscles)}`);
-  if (s.commands.length !== nc * frames) throw new LinkError(`${s.commands.length / nc} command frames of ${nc} controls for ${frames} jaw angles`);
+  if (s.commands.length !== nc * frames)
+    throw new LinkError(`${s.commands.length / nc} command frames of ${nc} controls for ${frames} jaw angles`);
   // the paper's set is written as before the whole face existed (older apps read it unchanged)
   const set = s.muscles === 'paper' ? {} : { muscles: s.muscles, controls: nc };
   if (s.face) checkFace(s.face);
-  if (s.jawShift && (s.jawShift.length !== 2 * frames || !s.jawShift.every((v) => Number.isFinite(v) && Math.abs(v) <= MAX_SHIFT))) throw new LinkError(`the jaw's translation has ${s.jawShift.length / 2} values for ${frames} frames (or one beyond ±${MAX_SHIFT * 1000} mm)`);
-  if (s.head && (s.head.length !== 7 * frames || !s.head.every((v) => Number.isFinite(v) && Math.abs(v) <= MAX_POSE))) throw new LinkError(`the head motion has ${s.head.length / 7} poses for ${frames} frames (or a value beyond ±${MAX_POSE})`);
-  const header = JSON.stringify({ model: s.model, rate_hz: s.rateHz, frames, command_scale: s.commandScale, view: s.view, manipulation: s.manipulation, ...set, ...(s.face ? { face: s.face } : {}), ...(s.jawShift ? { jaw_shift: true } : {}), ...(s.head ? { head_motion: true } : {}) });
+  if (
+    s.jawShift &&
+    (s.jawShift.length !== 2 * frames || !s.jawShift.every((v) => Number.isFinite(v) && Math.abs(v) <= MAX_SHIFT))
+  )
+    throw new LinkError(
+      `the jaw's translation has ${s.jawShift.length / 2} values for ${frames} frames (or one beyond ±${MAX_SHIFT * 1000} mm)`,
+    );
+  if (s.head && (s.head.length !== 7 * frames || !s.head.every((v) => Number.isFinite(v) && Math.abs(v) <= MAX_POSE)))
+    throw new LinkError(
+      `the head motion has ${s.head.length / 7} poses for ${frames} frames (or a value beyond ±${MAX_POSE})`,
+    );
+  const header = JSON.stringify({
+    model: s.model,
+    rate_hz: s.rateHz,
+    frames,
+    command_scale: s.commandScale,
+    view: s.view,
+    manipulation: s.manipulation,
+    ...set,
+    ...(s.face ? { face: s.face } : {}),
+    ...(s.jawShift ? { jaw_shift: true } : {}),
+    ...(s.head ? { head_motion: true } : {}),
+  });
   const hb = new TextEncoder().encode(header);
   const out: number[] = [...MAGIC, LINK_VERSION];
   pushVarint(out, hb.length);
@@ -167,7 +194,10 @@ export function encodeStimulus(s: Stimulus): string {
   if (s.head) pushSeries(out, s.head, frames, 7, POSE_SCALE);
   const hash = `s=${LINK_VERSION}.${b64url(deflateSync(Uint8Array.from(out), { level: 9 }))}`;
   // a link no app would open is refused here, where the user can still shorten the stimulus
-  if (hash.length > MAX_LINK_CHARS) throw new LinkError(`the stimulus makes a link of ${hash.length} characters; links of at most ${MAX_LINK_CHARS} are opened: shorten it (the frame range)${s.head ? ' or leave the head motion out' : ''}`);
+  if (hash.length > MAX_LINK_CHARS)
+    throw new LinkError(
+      `the stimulus makes a link of ${hash.length} characters; links of at most ${MAX_LINK_CHARS} are opened: shorten it (the frame range)${s.head ? ' or leave the head motion out' : ''}`,
+    );
   return hash;
 }
 
@@ -218,7 +248,8 @@ class Reader {
     throw new LinkError(`a number in the link is too long (byte ${this.i})`);
   }
   bytes(n: number): Uint8Array {
-    if (this.i + n > this.b.length) throw new LinkError(`the link data ends early (needs ${n} bytes at byte ${this.i})`);
+    if (this.i + n > this.b.length)
+      throw new LinkError(`the link data ends early (needs ${n} bytes at byte ${this.i})`);
     const s = this.b.subarray(this.i, this.i + n);
     this.i += n;
     return s;
@@ -233,10 +264,12 @@ const isNum = (x: unknown): x is number => typeof x === 'number' && Number.isFin
 /** The link's header, checked as far as the format goes, and a reader at its series. */
 function readHeader(hash: string): { head: Record<string, unknown>; r: Reader } {
   const h = hash.startsWith('#') ? hash.slice(1) : hash;
-  if (h.length > MAX_LINK_CHARS) throw new LinkError(`the link is ${h.length} characters long; at most ${MAX_LINK_CHARS} are accepted`);
+  if (h.length > MAX_LINK_CHARS)
+    throw new LinkError(`the link is ${h.length} characters long; at most ${MAX_LINK_CHARS} are accepted`);
   const m = /^s=(\d+)\.(.*)$/.exec(h);
   if (!m) throw new LinkError('this is not a facedyn stimulus link (it must start with #s=1.)');
-  if (Number(m[1]) !== LINK_VERSION) throw new LinkError(`stimulus link version ${m[1]} is not supported (this app reads version ${LINK_VERSION})`);
+  if (Number(m[1]) !== LINK_VERSION)
+    throw new LinkError(`stimulus link version ${m[1]} is not supported (this app reads version ${LINK_VERSION})`);
   if (m[2].length === 0) throw new LinkError('the link has no data (truncated?)');
   const r = new Reader(inflateBounded(unb64url(m[2])));
   for (const x of MAGIC) if (r.byte() !== x) throw new LinkError('the link data is not a facedyn stimulus (bad magic)');
@@ -266,18 +299,32 @@ const MAX_LANDMARK_M = 1;
  * LinkError naming the landmark. */
 function checkFace(f: unknown): Face {
   const face = f as { landmarks?: unknown; smoothing_m?: unknown };
-  if (typeof face !== 'object' || face === null || !Array.isArray(face.landmarks)) throw new LinkError("the link's face has no landmark list");
+  if (typeof face !== 'object' || face === null || !Array.isArray(face.landmarks))
+    throw new LinkError("the link's face has no landmark list");
   const l = face.landmarks as unknown[];
-  if (l.length < 4 || l.length > MAX_LANDMARKS) throw new LinkError(`the link's face has ${l.length} landmarks; 4 to ${MAX_LANDMARKS} are accepted`);
+  if (l.length < 4 || l.length > MAX_LANDMARKS)
+    throw new LinkError(`the link's face has ${l.length} landmarks; 4 to ${MAX_LANDMARKS} are accepted`);
   const seen = new Set<number>();
   l.forEach((x, k) => {
-    const ok = Array.isArray(x) && x.length === 2 && Number.isInteger(x[0]) && x[0] >= 0 && x[0] < MAX_LANDMARKS && Array.isArray(x[1]) && x[1].length === 3 && x[1].every((v: unknown) => isNum(v) && Math.abs(v) <= MAX_LANDMARK_M);
-    if (!ok) throw new LinkError(`the link's face landmark ${k} is not [node 0…${MAX_LANDMARKS - 1}, [x, y, z] within ±${MAX_LANDMARK_M} m]`);
+    const ok =
+      Array.isArray(x) &&
+      x.length === 2 &&
+      Number.isInteger(x[0]) &&
+      x[0] >= 0 &&
+      x[0] < MAX_LANDMARKS &&
+      Array.isArray(x[1]) &&
+      x[1].length === 3 &&
+      x[1].every((v: unknown) => isNum(v) && Math.abs(v) <= MAX_LANDMARK_M);
+    if (!ok)
+      throw new LinkError(
+        `the link's face landmark ${k} is not [node 0…${MAX_LANDMARKS - 1}, [x, y, z] within ±${MAX_LANDMARK_M} m]`,
+      );
     if (seen.has(x[0])) throw new LinkError(`the link's face has node ${x[0]} twice`);
     seen.add(x[0]);
   });
   const sm = face.smoothing_m;
-  if (!isNum(sm) || sm < 0 || sm > 0.1) throw new LinkError(`the link's face smoothing ${String(sm).slice(0, 20)} is not between 0 and 0.1 m`);
+  if (!isNum(sm) || sm < 0 || sm > 0.1)
+    throw new LinkError(`the link's face smoothing ${String(sm).slice(0, 20)} is not between 0 and 0.1 m`);
   return { landmarks: l as Face['landmarks'], smoothing_m: sm };
 }
 
@@ -310,7 +357,14 @@ export function linkMuscles(hash: string): MuscleSet | null {
 
 /** `count` interleaved series of `frames` values (each sent as its own run of differences, quantum
  * 1/`scale`), every value within ±`max`; `what(c)` names series c in the error. */
-function readSeries(r: Reader, frames: number, count: number, scale: number, max: number, what: (c: number) => string): Float64Array {
+function readSeries(
+  r: Reader,
+  frames: number,
+  count: number,
+  scale: number,
+  max: number,
+  what: (c: number) => string,
+): Float64Array {
   const out = new Float64Array(count * frames);
   for (let c = 0; c < count; c++) {
     let q = 0;
@@ -327,37 +381,59 @@ function readSeries(r: Reader, frames: number, count: number, scale: number, max
 export function decodeStimulus(hash: string, expected: { modelVersion: string; rateHz: number }): Stimulus {
   const { head, r } = readHeader(hash);
   const model = head.model as { id?: unknown; version?: unknown } | undefined;
-  if (!model || typeof model.id !== 'string' || typeof model.version !== 'string') throw new LinkError('the link does not say which model it is for');
-  if (model.id !== MODEL_ID) throw new LinkError(`the link is for another model (“${model.id.slice(0, 60)}”), not ${MODEL_ID}`);
-  if (model.version !== expected.modelVersion) throw new LinkError(`the link was made with model version ${model.version.slice(0, 30)}; this app has ${expected.modelVersion}, so it would not replay exactly`);
+  if (!model || typeof model.id !== 'string' || typeof model.version !== 'string')
+    throw new LinkError('the link does not say which model it is for');
+  if (model.id !== MODEL_ID)
+    throw new LinkError(`the link is for another model (“${model.id.slice(0, 60)}”), not ${MODEL_ID}`);
+  if (model.version !== expected.modelVersion)
+    throw new LinkError(
+      `the link was made with model version ${model.version.slice(0, 30)}; this app has ${expected.modelVersion}, so it would not replay exactly`,
+    );
   const rate = head.rate_hz;
-  if (!isNum(rate) || rate !== expected.rateHz) throw new LinkError(`the link's frame rate ${String(rate)} Hz is not the model's ${expected.rateHz} Hz`);
+  if (!isNum(rate) || rate !== expected.rateHz)
+    throw new LinkError(`the link's frame rate ${String(rate)} Hz is not the model's ${expected.rateHz} Hz`);
   const frames = head.frames;
-  if (!isNum(frames) || !Number.isInteger(frames) || frames < 1 || frames > MAX_FRAMES) throw new LinkError(`the link's frame count ${String(frames)} is not between 1 and ${MAX_FRAMES}`);
+  if (!isNum(frames) || !Number.isInteger(frames) || frames < 1 || frames > MAX_FRAMES)
+    throw new LinkError(`the link's frame count ${String(frames)} is not between 1 and ${MAX_FRAMES}`);
   const cs = head.command_scale;
-  if (!isNum(cs) || cs < 0 || cs > 3) throw new LinkError(`the link's command scale ${String(cs)} is not between 0 and 3`);
+  if (!isNum(cs) || cs < 0 || cs > 3)
+    throw new LinkError(`the link's command scale ${String(cs)} is not between 0 and 3`);
   const view = head.view as { mode?: unknown; background?: unknown; dotPx?: unknown; dots?: unknown } | undefined;
   const mode = view?.mode;
-  if (mode !== 'face' && mode !== 'points') throw new LinkError(`the link's view mode ${String(mode)} is not face or points`);
+  if (mode !== 'face' && mode !== 'points')
+    throw new LinkError(`the link's view mode ${String(mode)} is not face or points`);
   const bg = view?.background;
-  if (bg !== undefined && !(typeof bg === 'string' && /^#[0-9a-fA-F]{6}$/.test(bg))) throw new LinkError(`the link's background ${String(bg).slice(0, 20)} is not a colour #rrggbb`);
+  if (bg !== undefined && !(typeof bg === 'string' && /^#[0-9a-fA-F]{6}$/.test(bg)))
+    throw new LinkError(`the link's background ${String(bg).slice(0, 20)} is not a colour #rrggbb`);
   const dotPx = view?.dotPx;
-  if (dotPx !== undefined && !(isNum(dotPx) && dotPx >= 1 && dotPx <= 20)) throw new LinkError(`the link's dot size ${String(dotPx)} is not between 1 and 20 px`);
+  if (dotPx !== undefined && !(isNum(dotPx) && dotPx >= 1 && dotPx <= 20))
+    throw new LinkError(`the link's dot size ${String(dotPx)} is not between 1 and 20 px`);
   const dots = view?.dots;
-  if (dots !== undefined && !(dots === 'lips' || dots === 'jaw' || dots === 'cheeks' || dots === 'brows')) throw new LinkError(`the link's dot region ${String(dots).slice(0, 20)} is not lips, jaw, cheeks or brows`);
+  if (dots !== undefined && !(dots === 'lips' || dots === 'jaw' || dots === 'cheeks' || dots === 'brows'))
+    throw new LinkError(`the link's dot region ${String(dots).slice(0, 20)} is not lips, jaw, cheeks or brows`);
   const muscles = asMuscleSet(head.muscles ?? 'paper');
-  if (!muscles) throw new LinkError(`the link's muscle set ${String(head.muscles).slice(0, 20)} is not ${MUSCLE_SETS.join(', ')}`);
+  if (!muscles)
+    throw new LinkError(`the link's muscle set ${String(head.muscles).slice(0, 20)} is not ${MUSCLE_SETS.join(', ')}`);
   const nc = CONTROLS_OF[muscles];
-  if (head.controls !== undefined && head.controls !== nc) throw new LinkError(`the link has ${String(head.controls).slice(0, 10)} controls; the ${muscles} muscle set has ${nc}`);
+  if (head.controls !== undefined && head.controls !== nc)
+    throw new LinkError(
+      `the link has ${String(head.controls).slice(0, 10)} controls; the ${muscles} muscle set has ${nc}`,
+    );
   const face = head.face === undefined ? undefined : checkFace(head.face);
   const man = (head.manipulation ?? {}) as Record<string, unknown>;
   const amplitude = isNum(man.amplitude) ? man.amplitude : 1;
   const timeScale = isNum(man.timeScale) ? man.timeScale : 1;
-  const fr = Array.isArray(man.frameRange) && man.frameRange.length === 2 && man.frameRange.every(isNum) ? (man.frameRange as [number, number]) : null;
+  const fr =
+    Array.isArray(man.frameRange) && man.frameRange.length === 2 && man.frameRange.every(isNum)
+      ? (man.frameRange as [number, number])
+      : null;
   const lowpassHz = isNum(man.lowpassHz) ? man.lowpassHz : null;
   const source = typeof man.source === 'string' ? man.source.slice(0, 200) : '';
   // at least one byte per value must remain: refuse before allocating
-  if (r.left < (nc + 1) * frames) throw new LinkError(`the link data is truncated: ${frames} frames need at least ${(nc + 1) * frames} bytes, ${r.left} remain`);
+  if (r.left < (nc + 1) * frames)
+    throw new LinkError(
+      `the link data is truncated: ${frames} frames need at least ${(nc + 1) * frames} bytes, ${r.left} remain`,
+    );
   const commands = new Float64Array(nc * frames);
   for (let c = 0; c < nc; c++) {
     let q = 0;
@@ -375,21 +451,54 @@ export function decodeStimulus(hash: string, expected: { modelVersion: string; r
     jaw[f] = q / JAW_SCALE;
   }
   let jawShift: Float64Array | undefined;
-  if (head.jaw_shift !== undefined && head.jaw_shift !== true) throw new LinkError(`the link's jaw_shift ${String(head.jaw_shift).slice(0, 10)} is not true`);
+  if (head.jaw_shift !== undefined && head.jaw_shift !== true)
+    throw new LinkError(`the link's jaw_shift ${String(head.jaw_shift).slice(0, 10)} is not true`);
   if (head.jaw_shift === true) {
-    if (r.left < 2 * frames) throw new LinkError(`the link's jaw translation is truncated: ${frames} frames need at least ${2 * frames} bytes, ${r.left} remain`);
-    jawShift = readSeries(r, frames, 2, SHIFT_SCALE, MAX_SHIFT, (c) => `the jaw's ${c === 0 ? 'protrusion' : 'lateral shift'}`);
+    if (r.left < 2 * frames)
+      throw new LinkError(
+        `the link's jaw translation is truncated: ${frames} frames need at least ${2 * frames} bytes, ${r.left} remain`,
+      );
+    jawShift = readSeries(
+      r,
+      frames,
+      2,
+      SHIFT_SCALE,
+      MAX_SHIFT,
+      (c) => `the jaw's ${c === 0 ? 'protrusion' : 'lateral shift'}`,
+    );
   }
   let headPose: Float64Array | undefined;
-  if (head.head_motion !== undefined && head.head_motion !== true) throw new LinkError(`the link's head_motion ${String(head.head_motion).slice(0, 10)} is not true`);
+  if (head.head_motion !== undefined && head.head_motion !== true)
+    throw new LinkError(`the link's head_motion ${String(head.head_motion).slice(0, 10)} is not true`);
   if (head.head_motion === true) {
-    if (r.left < 7 * frames) throw new LinkError(`the link's head motion is truncated: ${frames} frames need at least ${7 * frames} bytes, ${r.left} remain`);
+    if (r.left < 7 * frames)
+      throw new LinkError(
+        `the link's head motion is truncated: ${frames} frames need at least ${7 * frames} bytes, ${r.left} remain`,
+      );
     headPose = readSeries(r, frames, 7, POSE_SCALE, MAX_POSE, (c) => `the head pose's value ${c}`);
     for (let f = 0; f < frames; f++) {
       const n = Math.hypot(headPose[7 * f], headPose[7 * f + 1], headPose[7 * f + 2], headPose[7 * f + 3]);
-      if (Math.abs(n - 1) > 1e-4) throw new LinkError(`the head pose at frame ${f} is not a rotation (|q| = ${n.toFixed(6)})`);
+      if (Math.abs(n - 1) > 1e-4)
+        throw new LinkError(`the head pose at frame ${f} is not a rotation (|q| = ${n.toFixed(6)})`);
     }
   }
   if (r.left !== 0) throw new LinkError(`the link has ${r.left} unexpected bytes after the data`);
-  return { model: { id: model.id, version: model.version }, rateHz: rate, muscles, ...(face ? { face } : {}), ...(headPose ? { head: headPose } : {}), commands, jaw, ...(jawShift ? { jawShift } : {}), commandScale: cs, view: { mode, ...(bg !== undefined ? { background: bg as string } : {}), ...(dotPx !== undefined ? { dotPx: dotPx as number } : {}), ...(dots !== undefined ? { dots: dots as 'lips' | 'jaw' | 'cheeks' | 'brows' } : {}) }, manipulation: { amplitude, timeScale, frameRange: fr, lowpassHz, source } };
+  return {
+    model: { id: model.id, version: model.version },
+    rateHz: rate,
+    muscles,
+    ...(face ? { face } : {}),
+    ...(headPose ? { head: headPose } : {}),
+    commands,
+    jaw,
+    ...(jawShift ? { jawShift } : {}),
+    commandScale: cs,
+    view: {
+      mode,
+      ...(bg !== undefined ? { background: bg as string } : {}),
+      ...(dotPx !== undefined ? { dotPx: dotPx as number } : {}),
+      ...(dots !== undefined ? { dots: dots as 'lips' | 'jaw' | 'cheeks' | 'brows' } : {}),
+    },
+    manipulation: { amplitude, timeScale, frameRange: fr, lowpassHz, source },
+  };
 }

@@ -23,7 +23,9 @@ export function persist(state: Work['status']) {
     status: state,
     savedAt: Date.now(),
   };
-  saveWork(w, (n) => (body.savedFrames = String(n))).catch((e) => showError('saving the work', e instanceof Error ? e.message : String(e)));
+  saveWork(w, (n) => (body.savedFrames = String(n))).catch((e) =>
+    showError('saving the work', e instanceof Error ? e.message : String(e)),
+  );
 }
 
 /** Restores the saved work, if any: the file is imported again and the rest follows the events. */

@@ -10,7 +10,12 @@ export interface Work {
   format: string;
   prepareOptions: Record<string, unknown>;
   correspondences: { tracked: [number, number][]; heldOut: [number, number][] } | null;
-  invertOptions: { solver: 'gauss-newton' | 'powell'; constraint: 'bounds' | 'positive' | 'none'; w_size: number; w_change: number } | null;
+  invertOptions: {
+    solver: 'gauss-newton' | 'powell';
+    constraint: 'bounds' | 'positive' | 'none';
+    w_size: number;
+    w_change: number;
+  } | null;
   /** frames × controls solved so far */
   commands: Float64Array | null;
   /** the muscle set it was prepared and inverted on (absent: saved before the whole face, the paper's) */
@@ -57,7 +62,8 @@ export async function loadWork(): Promise<Work | null> {
   try {
     const w = (await tx('readonly', (s) => s.get('work'))) as Work | undefined;
     if (!w || w.version !== 1 || !(w.bytes instanceof ArrayBuffer)) return null;
-    const p = (await tx('readonly', (s) => s.get('progress'))) as { fileName: string; commands: Float64Array | null; status: Work['status'] } | undefined;
+    const p = (await tx('readonly', (s) => s.get('progress'))) as
+      { fileName: string; commands: Float64Array | null; status: Work['status'] } | undefined;
     if (p && p.fileName === w.fileName) {
       w.commands = p.commands;
       w.status = p.status;

@@ -19,11 +19,21 @@ const body = document.body.dataset;
 const message = document.getElementById('message') as HTMLElement;
 const viewer = createViewer(document.getElementById('viewport') as HTMLElement);
 const worker = new Worker(new URL('../worker/core.worker.ts', import.meta.url), { type: 'module' });
-const send = (r: Msg, transfer: Transferable[] = []) => worker.postMessage({ v: PROTOCOL_VERSION, ...r } as Request, transfer);
+const send = (r: Msg, transfer: Transferable[] = []) =>
+  worker.postMessage({ v: PROTOCOL_VERSION, ...r } as Request, transfer);
 
 /** The link played: the hash, or a bundle's; and a bundle's photo. */
 const src = { hash: location.hash, photo: null as { canvas: HTMLCanvasElement; points: Float32Array } | null };
-const st = { frames: 0, rate: 60, frame: 0, playing: false, ended: 0, lastTimeupdate: -1, seekTo: null as number | null, head: null as Float64Array | null };
+const st = {
+  frames: 0,
+  rate: 60,
+  frame: 0,
+  playing: false,
+  ended: 0,
+  lastTimeupdate: -1,
+  seekTo: null as number | null,
+  head: null as Float64Array | null,
+};
 
 /** Shows frame `k`, paused: frames that arrive until it does (a loop's wrap in flight) are ignored. */
 function seekTo(k: number) {
@@ -81,7 +91,12 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
   const e = ev.data;
   switch (e.type) {
     case 'ready': {
-      viewer.setMesh(e.triangles, e.info.nodes_per_layer, e.segmentOwners, e.info.muscle_list.map((m) => m.control));
+      viewer.setMesh(
+        e.triangles,
+        e.info.nodes_per_layer,
+        e.segmentOwners,
+        e.info.muscle_list.map((m) => m.control),
+      );
       viewer.setMusclesVisible(false);
       viewer.setEyes(e.eyes);
       viewer.setTeeth(e.rest, e.jawHinge);
@@ -92,15 +107,26 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
       try {
         const s = decodeStimulus(src.hash, { modelVersion: e.info.version, rateHz: e.info.frame_rate_hz });
         // the link's muscle set: the worker rebuilds its engine and says 'ready' again on it
-        if (s.muscles !== e.info.muscle_set || faceKey(s.face) !== e.faceKey) return send({ type: 'setMuscles', muscles: s.muscles, face: s.face ?? null });
+        if (s.muscles !== e.info.muscle_set || faceKey(s.face) !== e.faceKey)
+          return send({ type: 'setMuscles', muscles: s.muscles, face: s.face ?? null });
         st.rate = s.rateHz;
         st.head = s.head ?? null;
         viewer.setMode(s.view.mode);
         viewer.setLook({ background: s.view.background ?? null, dotPx: s.view.dotPx ?? 4 });
         if (s.view.dots) viewer.setDotNodes(e.regions[s.view.dots]);
-        send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, jawShift: s.jawShift, commandScale: s.commandScale });
+        send({
+          type: 'loadStimulus',
+          commands: s.commands,
+          jaw: s.jaw,
+          jawShift: s.jawShift,
+          commandScale: s.commandScale,
+        });
       } catch (err) {
-        fail(err instanceof LinkError ? err.message : `could not read the stimulus link (${err instanceof Error ? err.message : String(err)})`);
+        fail(
+          err instanceof LinkError
+            ? err.message
+            : `could not read the stimulus link (${err instanceof Error ? err.message : String(err)})`,
+        );
       }
       return;
     }
@@ -122,7 +148,10 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
         viewer.setHeadPose(poseAt(st.head, e.frame));
         viewer.update(e.positions, e.muscleLines, e.activations);
       }
-      send({ type: 'returnBuffer', positions: e.positions, muscleLines: e.muscleLines }, [e.positions.buffer, e.muscleLines.buffer]);
+      send({ type: 'returnBuffer', positions: e.positions, muscleLines: e.muscleLines }, [
+        e.positions.buffer,
+        e.muscleLines.buffer,
+      ]);
       if (e.mode !== 'playback' || stray) return;
       if (st.seekTo === e.frame) st.seekTo = null;
       // the worker loops: a frame before the one shown last, while playing, is the wrap

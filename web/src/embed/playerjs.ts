@@ -9,7 +9,16 @@
 export const CONTEXT = 'player.js';
 export const VERSION = '0.0.11';
 export const EVENTS = ['ready', 'play', 'pause', 'ended', 'timeupdate', 'error'] as const;
-export const METHODS = ['play', 'pause', 'getPaused', 'getDuration', 'getCurrentTime', 'setCurrentTime', 'addEventListener', 'removeEventListener'] as const;
+export const METHODS = [
+  'play',
+  'pause',
+  'getPaused',
+  'getDuration',
+  'getCurrentTime',
+  'setCurrentTime',
+  'addEventListener',
+  'removeEventListener',
+] as const;
 export type PlayerEvent = (typeof EVENTS)[number];
 export type PlayerMethod = (typeof METHODS)[number];
 
@@ -34,9 +43,15 @@ export function parseCall(data: unknown): Call | null {
   }
   if (typeof d !== 'object' || d === null || Array.isArray(d)) return null;
   const o = d as Record<string, unknown>;
-  if (o.context !== CONTEXT || typeof o.method !== 'string' || !(METHODS as readonly string[]).includes(o.method)) return null;
+  if (o.context !== CONTEXT || typeof o.method !== 'string' || !(METHODS as readonly string[]).includes(o.method))
+    return null;
   const method = o.method as PlayerMethod;
-  const listener = o.listener === undefined || o.listener === null ? null : typeof o.listener === 'string' || (typeof o.listener === 'number' && Number.isFinite(o.listener)) ? o.listener : undefined;
+  const listener =
+    o.listener === undefined || o.listener === null
+      ? null
+      : typeof o.listener === 'string' || (typeof o.listener === 'number' && Number.isFinite(o.listener))
+        ? o.listener
+        : undefined;
   if (listener === undefined) return null;
   if (method === 'setCurrentTime') {
     if (typeof o.value !== 'number' || !Number.isFinite(o.value) || o.value < 0) return null;
@@ -66,7 +81,9 @@ export class Receiver {
   private readyValue: unknown = null;
   constructor(
     private h: Handlers,
-    private target: { postMessage(msg: string, origin: string): void } | null = window.parent !== window ? window.parent : null,
+    private target: { postMessage(msg: string, origin: string): void } | null = window.parent !== window
+      ? window.parent
+      : null,
   ) {
     window.addEventListener('message', (e) => {
       if (!this.target || e.source !== (this.target as unknown as MessageEventSource)) return;
@@ -86,7 +103,10 @@ export class Receiver {
       }
       case 'removeEventListener': {
         const ev = c.value as PlayerEvent;
-        this.listeners.set(ev, (this.listeners.get(ev) ?? []).filter((x) => x !== c.listener));
+        this.listeners.set(
+          ev,
+          (this.listeners.get(ev) ?? []).filter((x) => x !== c.listener),
+        );
         return;
       }
       case 'play':

@@ -22,7 +22,7 @@ function link(scale: number): string {
     const rise = Math.sin(Math.PI * t);
     commands[f * 7 + 1] = 0.8 * Math.max(0, Math.sin(2 * Math.PI * t)); // LAO+ZYG: a smile first
     commands[f * 7 + 5] = commands[f * 7 + 6] = 0.7 * Math.max(0, -Math.sin(2 * Math.PI * t)); // OOS/OOI: then rounding
-    jaw[f] = (8 * Math.PI) / 180 * rise;
+    jaw[f] = ((8 * Math.PI) / 180) * rise;
   }
   // the paper's 7 controls (a link says its muscle set: the player builds the face it needs)
   return encodeStimulus({
@@ -55,7 +55,12 @@ function tone(): string {
   buf.setUint16(34, 16, true);
   text(36, 'data');
   buf.setUint32(40, 2 * n, true);
-  for (let i = 0; i < n; i++) buf.setInt16(44 + 2 * i, Math.round(8000 * Math.sin((2 * Math.PI * 220 * i) / rate) * Math.sin((Math.PI * i) / n)), true);
+  for (let i = 0; i < n; i++)
+    buf.setInt16(
+      44 + 2 * i,
+      Math.round(8000 * Math.sin((2 * Math.PI * 220 * i) / rate) * Math.sin((Math.PI * i) / n)),
+      true,
+    );
   return URL.createObjectURL(new Blob([buf.buffer], { type: 'audio/wav' }));
 }
 
@@ -63,7 +68,17 @@ const audio = tone();
 const jsPsych = initJsPsych({
   on_finish: () => {
     const rows = jsPsych.data.get().filter({ trial_type: 'facedyn' }).values() as Record<string, unknown>[];
-    const cols = ['trial_index', 'amplitude', 'audio_offset_ms', 'audio_played', 'duration_s', 'ended', 'response', 'rt', 'first_frame_time'];
+    const cols = [
+      'trial_index',
+      'amplitude',
+      'audio_offset_ms',
+      'audio_played',
+      'duration_s',
+      'ended',
+      'response',
+      'rt',
+      'first_frame_time',
+    ];
     const table = document.createElement('table');
     table.id = 'experiment-data';
     table.innerHTML = `<thead><tr>${cols.map((c) => `<th>${c}</th>`).join('')}</tr></thead>`;

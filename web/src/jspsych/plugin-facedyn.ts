@@ -70,7 +70,8 @@ export default class FacedynPlugin implements JsPsychPlugin<Info> {
     // a whole link, its hash, or the hash without '#'
     const tail = trial.stimulus.includes('#') ? trial.stimulus.slice(trial.stimulus.indexOf('#') + 1) : trial.stimulus;
     const hash = `#${tail}`;
-    if (!hash.startsWith('#s=')) throw new Error(`facedyn: the stimulus is not a stimulus link (${trial.stimulus.slice(0, 40)}…)`);
+    if (!hash.startsWith('#s='))
+      throw new Error(`facedyn: the stimulus is not a stimulus link (${trial.stimulus.slice(0, 40)}…)`);
     const frame = document.createElement('iframe');
     frame.src = `${trial.player_url}${hash}`;
     frame.width = String(trial.width);
@@ -89,11 +90,21 @@ export default class FacedynPlugin implements JsPsychPlugin<Info> {
       return b;
     });
     const audio = trial.audio ? new Audio(trial.audio) : null;
-    const data = { response: null as string | number | null, rt: null as number | null, first_frame_time: null as number | null, duration_s: null as number | null, ended: false, stimulus: trial.stimulus, audio_offset_ms: trial.audio_offset_ms, audio_played: null as boolean | null };
+    const data = {
+      response: null as string | number | null,
+      rt: null as number | null,
+      first_frame_time: null as number | null,
+      duration_s: null as number | null,
+      ended: false,
+      stimulus: trial.stimulus,
+      audio_offset_ms: trial.audio_offset_ms,
+      audio_played: null as boolean | null,
+    };
     let keyboard: unknown = null;
     let audioTimer: ReturnType<typeof setTimeout> | null = null;
     let done = false;
-    const call = (method: string, value?: unknown, listener?: string) => frame.contentWindow?.postMessage(JSON.stringify({ context: 'player.js', method, value, listener }), '*');
+    const call = (method: string, value?: unknown, listener?: string) =>
+      frame.contentWindow?.postMessage(JSON.stringify({ context: 'player.js', method, value, listener }), '*');
 
     const end = () => {
       if (done) return;
@@ -115,13 +126,23 @@ export default class FacedynPlugin implements JsPsychPlugin<Info> {
       data.first_frame_time = performance.now();
       buttons.forEach((b) => (b.disabled = false));
       if (trial.choices !== 'NO_KEYS') {
-        keyboard = this.jsPsych.pluginAPI.getKeyboardResponse({ callback_function: (i: { key: string }) => respond(i.key), valid_responses: trial.choices, rt_method: 'performance', persist: false, allow_held_key: false });
+        keyboard = this.jsPsych.pluginAPI.getKeyboardResponse({
+          callback_function: (i: { key: string }) => respond(i.key),
+          valid_responses: trial.choices,
+          rt_method: 'performance',
+          persist: false,
+          allow_held_key: false,
+        });
       }
       if (audio) {
         const off = trial.audio_offset_ms ?? 0;
         // a browser may refuse to play sound before the participant has interacted with the page:
         // recorded in the data, not thrown
-        const start = () => audio.play().then(() => (data.audio_played = true), () => (data.audio_played = false));
+        const start = () =>
+          audio.play().then(
+            () => (data.audio_played = true),
+            () => (data.audio_played = false),
+          );
         if (off >= 0) audioTimer = setTimeout(() => void start(), off);
         else {
           audio.currentTime = -off / 1000;

@@ -25,7 +25,8 @@ function faceMesh(): Promise<FaceMesh> {
     s.onerror = () => reject(new Error('the face mesh (mediapipe/face_mesh.js) could not be loaded'));
     document.head.appendChild(s);
   }).then(async () => {
-    const Ctor = (window as unknown as { FaceMesh: new (o: { locateFile: (f: string) => string }) => FaceMesh }).FaceMesh;
+    const Ctor = (window as unknown as { FaceMesh: new (o: { locateFile: (f: string) => string }) => FaceMesh })
+      .FaceMesh;
     const fm = new Ctor({ locateFile: (f) => `mediapipe/${f}` });
     // the CPU path: the same landmarks on machines without a GPU (and, measured in headless chromium with
     // software GL, 0.5 s a photo against 2.4 s on the GL path). minDetectionConfidence is not set: the
@@ -45,7 +46,8 @@ async function detect(image: ImageBitmap): Promise<Float32Array> {
   const got = new Promise<FaceMeshResults>((resolve) => fm.onResults(resolve));
   await fm.send({ image: canvas });
   const lm = (await got).multiFaceLandmarks?.[0];
-  if (!lm || lm.length < 468) throw new Error('no face was found in the photo (a frontal photo with the whole face, evenly lit, works best)');
+  if (!lm || lm.length < 468)
+    throw new Error('no face was found in the photo (a frontal photo with the whole face, evenly lit, works best)');
   const out = new Float32Array(2 * 468);
   for (let k = 0; k < 468; k++) out.set([lm[k].x, lm[k].y], 2 * k);
   if (!out.every(Number.isFinite)) throw new Error('the face mesh gave non-finite landmarks');
@@ -60,7 +62,10 @@ window.addEventListener('message', async (ev: MessageEvent) => {
     const points = await detect(m.image);
     window.parent.postMessage({ type: 'landmarks', id: m.id, points }, location.origin, [points.buffer]);
   } catch (e) {
-    window.parent.postMessage({ type: 'error', id: m.id, message: e instanceof Error ? e.message : String(e) }, location.origin);
+    window.parent.postMessage(
+      { type: 'error', id: m.id, message: e instanceof Error ? e.message : String(e) },
+      location.origin,
+    );
   }
 });
 window.parent.postMessage({ type: 'ready' }, location.origin);

@@ -53,7 +53,9 @@ export interface Pipeline<V extends Record<Step, unknown>> {
 }
 
 export function createPipeline<V extends Record<Step, unknown>>(): Pipeline<V> {
-  const signals = Object.fromEntries(STEPS.map((s) => [s, signal<unknown>(s, null)])) as { [K in Step]: Signal<V[K] | null> };
+  const signals = Object.fromEntries(STEPS.map((s) => [s, signal<unknown>(s, null)])) as {
+    [K in Step]: Signal<V[K] | null>;
+  };
   const clearAfter = (step: Step) => {
     for (const later of STEPS.slice(STEPS.indexOf(step) + 1).reverse()) {
       if (signals[later].get() !== null) signals[later].set(null);

@@ -11,7 +11,6 @@ import { applyPhoto, photo } from './photo';
 import { baseName, currentStimulus, openLink } from './stimulus';
 import { encodeStimulus } from '../app/link';
 
-
 $('export-bundle').addEventListener('click', async () => {
   const s = currentStimulus();
   if (!s) return showError('bundle', 'invert a recording or open a stimulus first');
@@ -37,7 +36,11 @@ $('bundle').addEventListener('change', async (ev) => {
   const file = input.files?.[0];
   input.value = '';
   if (!file) return;
-  if (file.size > MAX_BUNDLE) return showError('bundle', `${file.name} is ${(file.size / 2 ** 20).toFixed(0)} MB; bundles over ${MAX_BUNDLE >> 20} MB are refused`);
+  if (file.size > MAX_BUNDLE)
+    return showError(
+      'bundle',
+      `${file.name} is ${(file.size / 2 ** 20).toFixed(0)} MB; bundles over ${MAX_BUNDLE >> 20} MB are refused`,
+    );
   try {
     const b = await readBundle(new Uint8Array(await file.arrayBuffer()));
     // the bundle's stimulus replaces what the page had: the recording and everything after it

@@ -29,7 +29,12 @@ export function markerViews(frame: number): MarkerView[] {
   return prep.names.map((_, k) => {
     const i = (frame * m + k) * 3;
     const p: [number, number, number] = [prep.targets[i], prep.targets[i + 1], prep.targets[i + 2]];
-    return { p: p.every(Number.isFinite) ? p : null, node: S.nodes[k] ?? -1, role: S.roles[k] ?? 'unused', selected: k === S.selected };
+    return {
+      p: p.every(Number.isFinite) ? p : null,
+      node: S.nodes[k] ?? -1,
+      role: S.roles[k] ?? 'unused',
+      selected: k === S.selected,
+    };
   });
 }
 
@@ -60,12 +65,22 @@ export function renderCorrespondences() {
   const prep = S.prep;
   if (!prep) return;
   const rows = prep.names.map((name, k) => {
-    const sel = el('select', { 'aria-label': `role of ${name}` }, ...(['tracked', 'held-out', 'head', 'unused'] as Role[]).map((r) => el('option', { value: r, selected: S.roles[k] === r }, r)));
+    const sel = el(
+      'select',
+      { 'aria-label': `role of ${name}` },
+      ...(['tracked', 'held-out', 'head', 'unused'] as Role[]).map((r) =>
+        el('option', { value: r, selected: S.roles[k] === r }, r),
+      ),
+    );
     sel.addEventListener('change', () => {
       S.roles[k] = sel.value as Role;
       correspondencesChanged();
     });
-    const pick = el('button', { type: 'button', class: k === S.selected ? 'small on' : 'small', title: 'then click the face' }, k === S.selected ? 'click face…' : 'pick');
+    const pick = el(
+      'button',
+      { type: 'button', class: k === S.selected ? 'small on' : 'small', title: 'then click the face' },
+      k === S.selected ? 'click face…' : 'pick',
+    );
     pick.addEventListener('click', () => {
       S.selected = S.selected === k ? -1 : k;
       renderCorrespondences();
@@ -78,7 +93,14 @@ export function renderCorrespondences() {
       correspondencesChanged();
     });
     const c = (prep.report as unknown as PrepReport | null)?.correspondences?.[k];
-    return [name, sel, S.nodes[k] >= 0 ? String(S.nodes[k]) : '–', c && S.nodes[k] === c.node ? fmt(c.distance_mm, 1) : '', pick, clear];
+    return [
+      name,
+      sel,
+      S.nodes[k] >= 0 ? String(S.nodes[k]) : '–',
+      c && S.nodes[k] === c.node ? fmt(c.distance_mm, 1) : '',
+      pick,
+      clear,
+    ];
   });
   const t = table(['marker', 'role', 'node', 'mm', '', ''], rows, 'data corr');
   t.querySelectorAll('tbody tr').forEach((tr, k) => tr.classList.toggle('sel', k === S.selected));
@@ -124,7 +146,11 @@ viewer.onMarkerPick((k) => {
 /** The marker on the other side of the face from marker `k` at the rest frame: the one nearest to
  * its position mirrored about the model's midline (x → −x), within 12 mm; −1 when none. */
 export function mirrorMarker(targets: Float32Array, markers: number, frame: number, k: number): number {
-  const at = (j: number) => [targets[(frame * markers + j) * 3], targets[(frame * markers + j) * 3 + 1], targets[(frame * markers + j) * 3 + 2]];
+  const at = (j: number) => [
+    targets[(frame * markers + j) * 3],
+    targets[(frame * markers + j) * 3 + 1],
+    targets[(frame * markers + j) * 3 + 2],
+  ];
   const p = at(k);
   if (!p.every(Number.isFinite) || Math.abs(p[0]) < 0.004) return -1; // on the midline: its own mirror
   let best = -1;
@@ -149,7 +175,10 @@ function offerMirror(k: number, v: number) {
   const setup = (prep.report as { setup?: { rest_frame?: number } } | null)?.setup;
   const fileRate = (S.rec?.summary.rate_hz as number | undefined) ?? 0;
   const outRate = (prep.report as { rate_hz?: number } | null)?.rate_hz ?? 0;
-  const rf = setup?.rest_frame !== undefined && fileRate > 0 && outRate > 0 ? Math.min(prep.frames - 1, Math.round((setup.rest_frame * outRate) / fileRate)) : 0;
+  const rf =
+    setup?.rest_frame !== undefined && fileRate > 0 && outRate > 0
+      ? Math.min(prep.frames - 1, Math.round((setup.rest_frame * outRate) / fileRate))
+      : 0;
   const j = mirrorMarker(prep.targets, prep.markers, rf, k);
   const w = mirror[v];
   if (j < 0 || w === v || S.nodes[j] === w) return;

@@ -3,7 +3,11 @@
 
 type Child = Node | string | null | undefined | false;
 
-export function el<K extends keyof HTMLElementTagNameMap>(tag: K, attrs: Record<string, string | number | boolean> = {}, ...children: Child[]): HTMLElementTagNameMap[K] {
+export function el<K extends keyof HTMLElementTagNameMap>(
+  tag: K,
+  attrs: Record<string, string | number | boolean> = {},
+  ...children: Child[]
+): HTMLElementTagNameMap[K] {
   const e = document.createElement(tag);
   for (const [k, v] of Object.entries(attrs)) {
     if (v === false) continue;
@@ -11,7 +15,8 @@ export function el<K extends keyof HTMLElementTagNameMap>(tag: K, attrs: Record<
     else if (k in e && typeof v !== 'string') (e as unknown as Record<string, unknown>)[k] = v;
     else e.setAttribute(k, v === true ? '' : String(v));
   }
-  for (const c of children) if (c !== null && c !== undefined && c !== false) e.append(c instanceof Node ? c : document.createTextNode(c));
+  for (const c of children)
+    if (c !== null && c !== undefined && c !== false) e.append(c instanceof Node ? c : document.createTextNode(c));
   return e;
 }
 
@@ -20,7 +25,13 @@ export function table(head: string[], rows: (string | number | Node)[][], cls = 
     'table',
     { class: cls },
     el('thead', {}, el('tr', {}, ...head.map((h) => el('th', {}, h)))),
-    el('tbody', {}, ...rows.map((r) => el('tr', {}, ...r.map((c) => el('td', {}, c instanceof Node ? c : typeof c === 'number' ? fmt(c) : c))))),
+    el(
+      'tbody',
+      {},
+      ...rows.map((r) =>
+        el('tr', {}, ...r.map((c) => el('td', {}, c instanceof Node ? c : typeof c === 'number' ? fmt(c) : c))),
+      ),
+    ),
   );
 }
 

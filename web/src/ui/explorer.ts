@@ -21,7 +21,16 @@ export function startDemo() {
 
 export function onDemo(e: Extract<Event, { type: 'demo' }>) {
   const d = JSON.parse(e.json) as { names: string[]; tracked: Pair[]; heldOut: Pair[]; synthetic: number[][] };
-  S.prep = { names: d.names, targets: e.targets, markers: e.markers, frames: e.frames, jaw: new Float64Array(e.frames), report: null, demo: true, synthetic: d.synthetic };
+  S.prep = {
+    names: d.names,
+    targets: e.targets,
+    markers: e.markers,
+    frames: e.frames,
+    jaw: new Float64Array(e.frames),
+    report: null,
+    demo: true,
+    synthetic: d.synthetic,
+  };
   S.roles = d.names.map(() => 'unused');
   S.nodes = d.names.map(() => -1);
   for (const [k, n] of d.tracked) [S.roles[k], S.nodes[k]] = ['tracked', n];
@@ -29,11 +38,16 @@ export function onDemo(e: Extract<Event, { type: 'demo' }>) {
   $('summary').replaceChildren(
     dl([
       ['recording', 'demo: Experiment 1 (synthetic)'],
-      ['what', 'all 16 muscles driven by a triangle wave (0 … 1, three times); 11 nodes tracked on the right, 8 held out on the left'],
+      [
+        'what',
+        'all 16 muscles driven by a triangle wave (0 … 1, three times); 11 nodes tracked on the right, 8 held out on the left',
+      ],
       ['frames', `${e.frames} at 60 Hz`],
     ]),
   );
-  $('prepare-report').replaceChildren(el('p', { class: 'hint' }, 'The demo is already in the model frame: nothing to prepare.'));
+  $('prepare-report').replaceChildren(
+    el('p', { class: 'hint' }, 'The demo is already in the model frame: nothing to prepare.'),
+  );
   renderCorrespondences();
   setResultsEmpty();
   ($('invert') as HTMLButtonElement).disabled = false;

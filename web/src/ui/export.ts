@@ -7,7 +7,20 @@
 //
 // For scripts and tests: `document.body.dataset.exportFrames` (frames written), `exportAudioStart`
 // (seconds), `exportCodec`.
-import { AudioSample, AudioSampleSource, BufferTarget, CanvasSource, Mp4OutputFormat, Output, QUALITY_HIGH, WebMOutputFormat, getFirstEncodableAudioCodec, getFirstEncodableVideoCodec, type AudioCodec, type VideoCodec } from 'mediabunny';
+import {
+  AudioSample,
+  AudioSampleSource,
+  BufferTarget,
+  CanvasSource,
+  Mp4OutputFormat,
+  Output,
+  QUALITY_HIGH,
+  WebMOutputFormat,
+  getFirstEncodableAudioCodec,
+  getFirstEncodableVideoCodec,
+  type AudioCodec,
+  type VideoCodec,
+} from 'mediabunny';
 import { S } from '../app/state';
 import { download } from './dom';
 import { $, body, num, showError, status, viewer, waitFrame } from './page';
@@ -26,7 +39,8 @@ export function dataFrameAt(t: number, rateHz: number, frames: number): number {
 export function exportSize(choice: string, viewW: number, viewH: number): [number, number] | string {
   const m = /^(\d+)x(\d+)$/.exec(choice);
   const [w, h] = choice === 'view' ? [viewW, viewH] : m ? [Number(m[1]), Number(m[2])] : [NaN, NaN];
-  if (!(w >= 16 && h >= 16 && w <= 3840 && h <= 2160)) return `the export size ${choice.slice(0, 20)} (${w} × ${h}) is not between 16 × 16 and 3840 × 2160 pixels`;
+  if (!(w >= 16 && h >= 16 && w <= 3840 && h <= 2160))
+    return `the export size ${choice.slice(0, 20)} (${w} × ${h}) is not between 16 × 16 and 3840 × 2160 pixels`;
   return [w & ~1, h & ~1];
 }
 
@@ -53,7 +67,10 @@ async function exportVideo() {
   const webm = { video: ['vp9', 'vp8'] as VideoCodec[], audio: ['opus'] as AudioCodec[] };
   const audioFile = ($('audio') as HTMLInputElement).files?.[0] ?? null;
   let pick: { format: 'mp4' | 'webm'; video: VideoCodec; audio: AudioCodec | null } | null = null;
-  for (const [format, c] of [['mp4', mp4], ['webm', webm]] as const) {
+  for (const [format, c] of [
+    ['mp4', mp4],
+    ['webm', webm],
+  ] as const) {
     const video = await getFirstEncodableVideoCodec(c.video, { width: w, height: h });
     const audio = audioFile ? await getFirstEncodableAudioCodec(c.audio) : null;
     if (video && (!audioFile || audio)) {
@@ -61,7 +78,11 @@ async function exportVideo() {
       break;
     }
   }
-  if (!pick) return showError('export', 'this browser cannot encode H.264 or VP8/VP9 video with WebCodecs: use Record video or the PNG sequence');
+  if (!pick)
+    return showError(
+      'export',
+      'this browser cannot encode H.264 or VP8/VP9 video with WebCodecs: use Record video or the PNG sequence',
+    );
   let audioBuffer: AudioBuffer | null = null;
   if (audioFile) {
     try {
@@ -72,8 +93,15 @@ async function exportVideo() {
     }
   }
   const offset = num('audio-offset') || 0;
-  const output = new Output({ format: pick.format === 'mp4' ? new Mp4OutputFormat() : new WebMOutputFormat(), target: new BufferTarget() });
-  const video = new CanvasSource(viewer.renderOffscreen(w, h), { codec: pick.video, bitrate: QUALITY_HIGH, sizeChangeBehavior: 'contain' });
+  const output = new Output({
+    format: pick.format === 'mp4' ? new Mp4OutputFormat() : new WebMOutputFormat(),
+    target: new BufferTarget(),
+  });
+  const video = new CanvasSource(viewer.renderOffscreen(w, h), {
+    codec: pick.video,
+    bitrate: QUALITY_HIGH,
+    sizeChangeBehavior: 'contain',
+  });
   output.addVideoTrack(video, { frameRate: fps });
   const audio = audioBuffer && pick.audio ? new AudioSampleSource({ codec: pick.audio, bitrate: QUALITY_HIGH }) : null;
   if (audio) output.addAudioTrack(audio);
@@ -124,7 +152,10 @@ async function exportVideo() {
       const skip = Math.max(0, -offset);
       const start = Math.max(0, offset);
       const sr = audioBuffer.sampleRate;
-      const len = Math.max(0, Math.min(audioBuffer.length - Math.round(skip * sr), Math.round((duration - start) * sr)));
+      const len = Math.max(
+        0,
+        Math.min(audioBuffer.length - Math.round(skip * sr), Math.round((duration - start) * sr)),
+      );
       if (len > 0) {
         const ctx = new OfflineAudioContext(audioBuffer.numberOfChannels, len, sr);
         const src = ctx.createBufferSource();

@@ -44,7 +44,15 @@ export function startInversion(resume: Float64Array | null) {
   clearError();
   stopTour();
   S.stimulus = null;
-  S.result = { commands: resume ? Array.from(resume) : [], rms: [], report: null, jaw: null, done: false, options: o, elapsedMs: 0 };
+  S.result = {
+    commands: resume ? Array.from(resume) : [],
+    rms: [],
+    report: null,
+    jaw: null,
+    done: false,
+    options: o,
+    elapsedMs: 0,
+  };
   S.resumedFrom = resume ? resume.length / nc() : 0;
   S.inverting = true;
   S.mode = 'invert';
@@ -53,7 +61,13 @@ export function startInversion(resume: Float64Array | null) {
   S.run = ++runs;
   // `?segments=N` caps a long recording's parallel segments (1: one worker, as the benchmark compares)
   const cap = Number(new URLSearchParams(location.search).get('segments') ?? NaN);
-  send({ type: 'invert', options: o, resume: resume ?? undefined, run: S.run, segments: Number.isInteger(cap) && cap >= 1 ? cap : undefined });
+  send({
+    type: 'invert',
+    options: o,
+    resume: resume ?? undefined,
+    run: S.run,
+    segments: Number.isInteger(cap) && cap >= 1 ? cap : undefined,
+  });
   status.textContent = resume ? `resuming the inversion after frame ${resume.length / nc()}…` : 'inverting…';
   body.invertDone = '';
   persist('inverting');
@@ -82,8 +96,12 @@ export function onProgress(e: Extract<Event, { type: 'progress' }>) {
   S.lastProgressUi = performance.now();
   ($('progress') as HTMLProgressElement).value = solved / e.total;
   const on = e.workers > 1 ? ` · ${e.workers} workers` : '';
-  $('progress-text').textContent = `${solved} / ${e.total} frames${on} · RMS ${fmt(e.rms)} mm · ${(e.evals / Math.max(1, e.done)).toFixed(1)} evals/frame · ${(e.elapsedMs / 1000).toFixed(1)} s · ~${(left / 1000).toFixed(0)} s left`;
-  status.textContent = e.workers > 1 ? `inverting: ${solved} of ${e.total} frames in ${e.workers} segments at once` : `inverting: frame ${e.done} of ${e.total}`;
+  $('progress-text').textContent =
+    `${solved} / ${e.total} frames${on} · RMS ${fmt(e.rms)} mm · ${(e.evals / Math.max(1, e.done)).toFixed(1)} evals/frame · ${(e.elapsedMs / 1000).toFixed(1)} s · ~${(left / 1000).toFixed(0)} s left`;
+  status.textContent =
+    e.workers > 1
+      ? `inverting: ${solved} of ${e.total} frames in ${e.workers} segments at once`
+      : `inverting: frame ${e.done} of ${e.total}`;
   if (performance.now() - S.lastPlot > 400) {
     S.lastPlot = performance.now();
     drawResultPlots();
@@ -97,7 +115,16 @@ export function onInverted(e: Extract<Event, { type: 'inverted' }>) {
   ($('invert') as HTMLButtonElement).disabled = false;
   const report = JSON.parse(e.reportJson);
   const o = S.result?.options ?? invertOptions();
-  S.result = { commands: Array.from(e.commands), rms: report.rms_mm ?? [], report, jaw: e.jaw, jawShift: e.jawShift, done: true, options: o, elapsedMs: e.elapsedMs };
+  S.result = {
+    commands: Array.from(e.commands),
+    rms: report.rms_mm ?? [],
+    report,
+    jaw: e.jaw,
+    jawShift: e.jawShift,
+    done: true,
+    options: o,
+    elapsedMs: e.elapsedMs,
+  };
   // a run cancelled by a move to the explorer stays in the explorer (its frames ready to play)
   if (S.mode !== 'explore') {
     S.mode = 'playback';
@@ -109,7 +136,9 @@ export function onInverted(e: Extract<Event, { type: 'inverted' }>) {
   setExports(e.jaw.length > 0);
   const n = e.jaw.length;
   const fps = n / Math.max(1e-3, e.elapsedMs / 1000);
-  status.textContent = e.stopped ? `stopped: ${e.stopped} — ${n} frames kept` : `inverted ${n} frames in ${(e.elapsedMs / 1000).toFixed(1)} s (${fps.toFixed(0)} frames/s) — playing`;
+  status.textContent = e.stopped
+    ? `stopped: ${e.stopped} — ${n} frames kept`
+    : `inverted ${n} frames in ${(e.elapsedMs / 1000).toFixed(1)} s (${fps.toFixed(0)} frames/s) — playing`;
   if (e.stopped && !/cancelled/.test(e.stopped)) showError('inversion', e.stopped);
   body.invertDone = String(n);
   body.invertFps = fps.toFixed(1);

@@ -39,7 +39,12 @@ const title = (n: string) => {
   return n.endsWith('_R') ? `${t} (the talker's right side)` : n.endsWith('_L') ? `${t} (the talker's left side)` : t;
 };
 
-export function createMusclePanel(host: HTMLElement, controlNames: string[], jawMaxDeg: number, onChange: () => void): MusclePanel {
+export function createMusclePanel(
+  host: HTMLElement,
+  controlNames: string[],
+  jawMaxDeg: number,
+  onChange: () => void,
+): MusclePanel {
   host.replaceChildren();
   const inputs: HTMLInputElement[] = [];
   const outputs: HTMLOutputElement[] = [];

@@ -78,7 +78,10 @@ $('photo').addEventListener('change', async (ev) => {
   // the texture, at most 2048 pixels a side
   const k = Math.min(1, MAX_SIDE / Math.max(bitmap.width, bitmap.height));
   const canvas = document.createElement('canvas');
-  [canvas.width, canvas.height] = [Math.max(1, Math.round(bitmap.width * k)), Math.max(1, Math.round(bitmap.height * k))];
+  [canvas.width, canvas.height] = [
+    Math.max(1, Math.round(bitmap.width * k)),
+    Math.max(1, Math.round(bitmap.height * k)),
+  ];
   canvas.getContext('2d')!.drawImage(bitmap, 0, 0, canvas.width, canvas.height);
   status.textContent = `finding the face in ${file.name}…`;
   try {

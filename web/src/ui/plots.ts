@@ -6,7 +6,10 @@ const PAPER_COLORS = ['#4fd1ff', '#ff9f43', '#ff6b6b', '#a29bfe', '#55efc4', '#f
 
 /** One colour per control: the paper's seven as before, then evenly spaced hues for the rest. */
 export function controlColors(n: number): string[] {
-  return Array.from({ length: n }, (_, k) => PAPER_COLORS[k] ?? `hsl(${Math.round(((k - 7) * 360) / Math.max(1, n - 7) + 15)} 70% 62%)`);
+  return Array.from(
+    { length: n },
+    (_, k) => PAPER_COLORS[k] ?? `hsl(${Math.round(((k - 7) * 360) / Math.max(1, n - 7) + 15)} 70% 62%)`,
+  );
 }
 
 export interface Plot {
@@ -15,7 +18,14 @@ export interface Plot {
   destroy(): void;
 }
 
-export function createPlot(host: HTMLElement, title: string, names: string[], colors: string[], yLabel: string, onSeek?: (idx: number) => void): Plot {
+export function createPlot(
+  host: HTMLElement,
+  title: string,
+  names: string[],
+  colors: string[],
+  yLabel: string,
+  onSeek?: (idx: number) => void,
+): Plot {
   const width = () => Math.max(240, host.clientWidth || 400);
   let current = -1;
   const opts: uPlot.Options = {
@@ -29,7 +39,10 @@ export function createPlot(host: HTMLElement, title: string, names: string[], co
       { stroke: '#9aa7b3', grid: { stroke: '#2a333c' }, label: 's' },
       { stroke: '#9aa7b3', grid: { stroke: '#2a333c' }, label: yLabel, size: 50 },
     ],
-    series: [{ label: 't' }, ...names.map((n, i) => ({ label: n, stroke: colors[i % colors.length], width: 1.5, spanGaps: false }))],
+    series: [
+      { label: 't' },
+      ...names.map((n, i) => ({ label: n, stroke: colors[i % colors.length], width: 1.5, spanGaps: false })),
+    ],
     hooks: {
       draw: [
         (u: uPlot) => {

@@ -40,7 +40,8 @@ export function runPrepare(options: Record<string, unknown> | null) {
   S.lastPrepareOptions = options ?? prepareOptions();
   for (const k of ['frame_range', 'fill_gaps', 'amplitude', 'time_scale']) {
     const v = S.lastPrepareOptions[k];
-    if (Array.isArray(v) ? !v.every((x) => Number.isInteger(x) && x >= 0) : !Number.isFinite(v as number)) return showError('prepare', `${k.replace('_', ' ')} is not a valid number`);
+    if (Array.isArray(v) ? !v.every((x) => Number.isInteger(x) && x >= 0) : !Number.isFinite(v as number))
+      return showError('prepare', `${k.replace('_', ' ')} is not a valid number`);
   }
   send({ type: 'prepare', optionsJson: JSON.stringify(S.lastPrepareOptions) });
 }
@@ -49,23 +50,54 @@ $('prepare').addEventListener('click', () => runPrepare(null));
 /** What the core chose, and the form set to it, so that changing one choice keeps the others. */
 function setupView(s: PrepReport['setup']) {
   const from = (f: string) => (f === 'data' ? ' (found in the data)' : f === 'options' ? ' (as chosen)' : '');
-  for (const [id, names] of [['head', s.head], ['jaw', s.jaw]] as const) {
+  for (const [id, names] of [
+    ['head', s.head],
+    ['jaw', s.jaw],
+  ] as const) {
     for (const o of Array.from(($(id) as HTMLSelectElement).options)) o.selected = names.includes(o.value);
   }
   return el(
     'div',
     { id: 'setup-chosen', class: 'hint' },
-    el('p', {}, `head: ${s.head.length ? s.head.join(', ') : 'none'}${from(s.head_from)}${s.head_rigidity_mm != null ? `, distances within ${fmt(s.head_rigidity_mm)} mm` : ''}`),
-    el('p', {}, `rest frame: ${s.rest_frame}${from(s.rest_from)}; jaw: ${s.jaw.length ? s.jaw.join(', ') : s.jaw_from === 'none' ? 'no jaw markers found — the inversion solves the jaw’s angle beside the commands' : 'none (kept at rest)'}${from(s.jaw_from)}`),
-    s.landmarks.length ? el('p', {}, `landmarks: ${s.landmarks.map(([m, n]) => `${m} → ${n}`).join(', ')}`) : el('p', {}, 'no landmarks found: registered by nearest nodes'),
+    el(
+      'p',
+      {},
+      `head: ${s.head.length ? s.head.join(', ') : 'none'}${from(s.head_from)}${s.head_rigidity_mm != null ? `, distances within ${fmt(s.head_rigidity_mm)} mm` : ''}`,
+    ),
+    el(
+      'p',
+      {},
+      `rest frame: ${s.rest_frame}${from(s.rest_from)}; jaw: ${s.jaw.length ? s.jaw.join(', ') : s.jaw_from === 'none' ? 'no jaw markers found — the inversion solves the jaw’s angle beside the commands' : 'none (kept at rest)'}${from(s.jaw_from)}`,
+    ),
+    s.landmarks.length
+      ? el('p', {}, `landmarks: ${s.landmarks.map(([m, n]) => `${m} → ${n}`).join(', ')}`)
+      : el('p', {}, 'no landmarks found: registered by nearest nodes'),
   );
 }
 
 /** The worker prepared the recording: show the report, load the targets, clear what followed. */
-export function onPrepared(reportJson: string, targets: Float32Array, markers: number, nFrames: number, jaw: Float64Array, jawShift: Float64Array, headPose: Float64Array) {
+export function onPrepared(
+  reportJson: string,
+  targets: Float32Array,
+  markers: number,
+  nFrames: number,
+  jaw: Float64Array,
+  jawShift: Float64Array,
+  headPose: Float64Array,
+) {
   const r = JSON.parse(reportJson) as PrepReport;
   stopTour();
-  S.prep = { names: r.correspondences.map((c) => c.name), targets, markers, frames: nFrames, jaw, jawShift, report: r as unknown as Record<string, unknown>, demo: false, headPose };
+  S.prep = {
+    names: r.correspondences.map((c) => c.name),
+    targets,
+    markers,
+    frames: nFrames,
+    jaw,
+    jawShift,
+    report: r as unknown as Record<string, unknown>,
+    demo: false,
+    headPose,
+  };
   S.roles = r.correspondences.map((c) => c.role);
   S.nodes = r.correspondences.map((c) => c.node);
   S.selected = -1;
@@ -73,8 +105,18 @@ export function onPrepared(reportJson: string, targets: Float32Array, markers: n
   $('prepare-report').replaceChildren(
     el('ol', { class: 'steps' }, ...r.steps.map((s) => el('li', {}, s))),
     setupView(r.setup),
-    r.head_residual_mm_per_frame.length ? el('p', {}, `head-fit residual: median ${fmt(r.head_residual.median)} mm, 95 % ${fmt(r.head_residual.p95)} mm, max ${fmt(r.head_residual.max)} mm`) : el('p', { class: 'hint' }, 'no head-motion correction (choose ≥ 3 head markers)'),
-    el('p', {}, `jaw: ${fmt(r.jaw_deg.min, 1)}° … ${fmt(r.jaw_deg.max, 1)}°${r.jaw_dof === 3 && r.jaw_protrusion_mm && r.jaw_lateral_mm ? `, protrusion ${fmt(r.jaw_protrusion_mm.min, 1)} … ${fmt(r.jaw_protrusion_mm.max, 1)} mm, sideways ${fmt(r.jaw_lateral_mm.min, 1)} … ${fmt(r.jaw_lateral_mm.max, 1)} mm` : ''}${r.jaw_residual_mm && r.setup.jaw.length ? ` (the jaw markers ${fmt(r.jaw_residual_mm.median)} mm from the ${r.jaw_dof === 3 ? 'rigid' : 'hinge'} pose, median)` : ''}; gaps: ${r.gaps.length}`),
+    r.head_residual_mm_per_frame.length
+      ? el(
+          'p',
+          {},
+          `head-fit residual: median ${fmt(r.head_residual.median)} mm, 95 % ${fmt(r.head_residual.p95)} mm, max ${fmt(r.head_residual.max)} mm`,
+        )
+      : el('p', { class: 'hint' }, 'no head-motion correction (choose ≥ 3 head markers)'),
+    el(
+      'p',
+      {},
+      `jaw: ${fmt(r.jaw_deg.min, 1)}° … ${fmt(r.jaw_deg.max, 1)}°${r.jaw_dof === 3 && r.jaw_protrusion_mm && r.jaw_lateral_mm ? `, protrusion ${fmt(r.jaw_protrusion_mm.min, 1)} … ${fmt(r.jaw_protrusion_mm.max, 1)} mm, sideways ${fmt(r.jaw_lateral_mm.min, 1)} … ${fmt(r.jaw_lateral_mm.max, 1)} mm` : ''}${r.jaw_residual_mm && r.setup.jaw.length ? ` (the jaw markers ${fmt(r.jaw_residual_mm.median)} mm from the ${r.jaw_dof === 3 ? 'rigid' : 'hinge'} pose, median)` : ''}; gaps: ${r.gaps.length}`,
+    ),
     ...r.warnings.map((w) => el('p', { class: 'warn' }, `⚠ ${w}`)),
   );
   if (r.head_residual_mm_per_frame.length && S.info) {
@@ -93,7 +135,10 @@ export function onPrepared(reportJson: string, targets: Float32Array, markers: n
   openSection('sec-invert');
   ($('invert') as HTMLButtonElement).disabled = false;
   const nTracked = S.roles.filter((x) => x === 'tracked').length;
-  status.textContent = nTracked > 0 ? `prepared: ${nFrames} frames, ${nTracked} tracked markers — press Invert` : `prepared: ${nFrames} frames; no marker is tracked yet — pick a marker in the table, then click the face`;
+  status.textContent =
+    nTracked > 0
+      ? `prepared: ${nFrames} frames, ${nTracked} tracked markers — press Invert`
+      : `prepared: ${nFrames} frames; no marker is tracked yet — pick a marker in the table, then click the face`;
   body.prepared = String(nFrames);
   body.jawDof = String(r.jaw_dof ?? 1);
   S.mode = 'explore';
@@ -143,7 +188,14 @@ export function onPrepareFailed(message: string) {
   showError('prepare', message);
   S.pendingResume = null;
   if (!S.prep) {
-    $('prepare-report').replaceChildren(el('p', { class: 'warn' }, `⚠ ${message}`), el('p', { class: 'hint' }, 'Change the options above (head markers, frame range, low-pass) and press Prepare again.'));
+    $('prepare-report').replaceChildren(
+      el('p', { class: 'warn' }, `⚠ ${message}`),
+      el(
+        'p',
+        { class: 'hint' },
+        'Change the options above (head markers, frame range, low-pass) and press Prepare again.',
+      ),
+    );
     $('corr').replaceChildren(el('p', { class: 'hint' }, 'Nothing to correspond yet: the recording is not prepared.'));
   }
 }

@@ -29,7 +29,11 @@ export function importBytes(name: string, bytes: ArrayBuffer, format: string, mu
 async function loadFile(f: File) {
   clearError();
   if (f.size === 0) return showError('recording', `${f.name} is empty (0 bytes)`);
-  if (f.size > MAX_FILE_BYTES) return showError('recording', `${f.name} is ${(f.size / 2 ** 20).toFixed(0)} MB; at most ${MAX_FILE_BYTES / 2 ** 20} MB are accepted`);
+  if (f.size > MAX_FILE_BYTES)
+    return showError(
+      'recording',
+      `${f.name} is ${(f.size / 2 ** 20).toFixed(0)} MB; at most ${MAX_FILE_BYTES / 2 ** 20} MB are accepted`,
+    );
   const bytes = await f.arrayBuffer();
   status.textContent = `reading ${f.name}…`;
   S.pendingResume = null;
@@ -89,14 +93,29 @@ export function applyPrepareOptionsToForm(o: Record<string, unknown>) {
     ($('first') as HTMLInputElement).value = String(fr[0]);
     ($('last') as HTMLInputElement).value = String(fr[1]);
   }
-  for (const [id, k] of [['fill', 'fill_gaps'], ['amplitude', 'amplitude'], ['time-scale', 'time_scale'], ['lowpass', 'lowpass_hz']] as const) {
+  for (const [id, k] of [
+    ['fill', 'fill_gaps'],
+    ['amplitude', 'amplitude'],
+    ['time-scale', 'time_scale'],
+    ['lowpass', 'lowpass_hz'],
+  ] as const) {
     if (typeof o[k] === 'number') ($(id) as HTMLInputElement).value = String(o[k]);
   }
 }
 
 /** The worker read the file: show its summary, fill the prepare form, prepare. */
 export function onImported(summaryJson: string, name: string, restore: Record<string, unknown> | null) {
-  const s = JSON.parse(summaryJson) as { format: string; markers: number; frames: number; rate_hz: number; units: string; missing_samples: number; names: string[]; warnings: string[]; gaps: { marker: string; first: number; length: number }[] };
+  const s = JSON.parse(summaryJson) as {
+    format: string;
+    markers: number;
+    frames: number;
+    rate_hz: number;
+    units: string;
+    missing_samples: number;
+    names: string[];
+    warnings: string[];
+    gaps: { marker: string; first: number; length: number }[];
+  };
   if (!S.pendingFile || S.pendingFile.name !== name) return;
   S.rec = { name, bytes: S.pendingFile.bytes, format: S.pendingFile.format, summary: s };
   S.pendingFile = null;

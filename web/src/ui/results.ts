@@ -19,7 +19,14 @@ export function createResultPlots() {
   if (!S.info) return;
   plots.act?.destroy();
   plots.rms?.destroy();
-  plots.act = createPlot($('plot-act'), 'commands (inverted)', [...S.info.control_names, 'jaw (°/10)'], [...controlColors(S.info.controls), '#ffffff'], 'M̄', (i) => seek(i));
+  plots.act = createPlot(
+    $('plot-act'),
+    'commands (inverted)',
+    [...S.info.control_names, 'jaw (°/10)'],
+    [...controlColors(S.info.controls), '#ffffff'],
+    'M̄',
+    (i) => seek(i),
+  );
   plots.rms = createPlot($('plot-rms'), 'RMS error of the tracked markers', ['RMS'], ['#ff6b6b'], 'mm', (i) => seek(i));
 }
 /** Marks frame `k` on the plots. */
@@ -34,7 +41,9 @@ export function drawResultPlots() {
   if (result.commands.length % info.controls !== 0) return;
   const n = result.commands.length / info.controls;
   const x = Array.from({ length: n }, (_, k) => k / info.frame_rate_hz);
-  const ys = info.control_names.map((_, c) => Array.from({ length: n }, (_, k) => result.commands[info.controls * k + c]));
+  const ys = info.control_names.map((_, c) =>
+    Array.from({ length: n }, (_, k) => result.commands[info.controls * k + c]),
+  );
   // the jaw the commands play with: the inversion's (solved when the recording had no jaw markers, or a
   // link's) before the preparation's
   const jaw = result.jaw ?? S.prep?.jaw ?? new Float64Array(n);
@@ -43,7 +52,17 @@ export function drawResultPlots() {
   plots.rms.set(x, [result.rms.slice(0, n)]);
 }
 
-const EXPORTS = ['export-commands', 'export-nodes', 'export-report', 'copy-link', 'video', 'pngs', 'export-video', 'export-set', 'export-bundle'];
+const EXPORTS = [
+  'export-commands',
+  'export-nodes',
+  'export-report',
+  'copy-link',
+  'video',
+  'pngs',
+  'export-video',
+  'export-set',
+  'export-bundle',
+];
 export function setExports(on: boolean, ids: string[] = EXPORTS) {
   for (const id of ids) ($(id) as HTMLButtonElement).disabled = !on;
 }
@@ -57,7 +76,8 @@ export function setResultsEmpty() {
 store.subscribe('inversion', (v) => {
   if (v) return;
   setResultsEmpty();
-  for (const k of ['invertDone', 'invertFps', 'rmsMedian', 'meanRhoHeldOut', 'progressDone', 'invertWorkers']) delete body[k];
+  for (const k of ['invertDone', 'invertFps', 'rmsMedian', 'meanRhoHeldOut', 'progressDone', 'invertWorkers'])
+    delete body[k];
 });
 store.subscribe('stimulus', (v) => {
   if (!v) delete body.stimulus;
@@ -67,10 +87,19 @@ export function renderResults() {
   if (!S.result?.report) return;
   const r = S.result.report as unknown as InversionReport;
   const t3 = r.table3;
-  const fits = (list: Fit[]) => table(['marker', 'node', 'ρ (eq. 7)', 'RMS mm'], list.map((f) => [f.marker, String(f.node), fmt(f.rho), fmt(f.rms_mm, 2)]));
+  const fits = (list: Fit[]) =>
+    table(
+      ['marker', 'node', 'ρ (eq. 7)', 'RMS mm'],
+      list.map((f) => [f.marker, String(f.node), fmt(f.rho), fmt(f.rms_mm, 2)]),
+    );
   const parts: Node[] = [
     el('h3', {}, 'RMS error per frame (Table III)'),
-    t3 ? table(['min', 'Q1', 'median', 'Q3', 'max', 'movement'], [[t3.min, t3.q1, t3.median, t3.q3, t3.max, t3.movement].map((x) => fmt(x))]) : el('p', {}, '–'),
+    t3
+      ? table(
+          ['min', 'Q1', 'median', 'Q3', 'max', 'movement'],
+          [[t3.min, t3.q1, t3.median, t3.q3, t3.max, t3.movement].map((x) => fmt(x))],
+        )
+      : el('p', {}, '–'),
     ...(r.jaw?.deg
       ? [
           el(
@@ -83,10 +112,23 @@ export function renderResults() {
     el('h3', {}, `Tracked markers — mean ρ ${fmt(r.mean_rho_tracked)}`),
     fits(r.tracked),
     el('h3', {}, `Held-out markers — mean ρ ${fmt(r.mean_rho_held_out)}`),
-    r.held_out.length ? fits(r.held_out) : el('p', { class: 'hint' }, 'none: give some markers the role held-out to test the model on markers it was not fitted to'),
+    r.held_out.length
+      ? fits(r.held_out)
+      : el(
+          'p',
+          { class: 'hint' },
+          'none: give some markers the role held-out to test the model on markers it was not fitted to',
+        ),
   ];
   // a synthetic recording (the demo) knows its true commands: the core reports Table I
-  if (r.table1) parts.unshift(el('h3', {}, 'Commands recovered (Table I: r synthetic vs inverted)'), table(['control', 'r'], r.table1.map(([name, v]) => [name, fmt(v)])));
+  if (r.table1)
+    parts.unshift(
+      el('h3', {}, 'Commands recovered (Table I: r synthetic vs inverted)'),
+      table(
+        ['control', 'r'],
+        r.table1.map(([name, v]) => [name, fmt(v)]),
+      ),
+    );
   $('results').replaceChildren(...parts);
   body.meanRhoHeldOut = String(r.mean_rho_held_out ?? '');
   body.rmsMedian = String(t3?.median ?? '');
@@ -102,8 +144,25 @@ $('export-commands').addEventListener('click', () => {
   const jaw = result.jaw ?? new Float64Array(n);
   // the 3-DOF jaw's translation in two more columns (as `facedyn batch` writes them), only when it moves
   const shift = result.jawShift?.length ? result.jawShift : null;
-  const lines = [['frame', 'time_s', ...info.control_names, 'jaw_deg', ...(shift ? ['jaw_protrusion_mm', 'jaw_lateral_mm'] : [])].join(',')];
-  for (let k = 0; k < n; k++) lines.push([k, (k / info.frame_rate_hz).toString(), ...result.commands.slice(info.controls * k, info.controls * (k + 1)), ((jaw[k] * 180) / Math.PI).toString(), ...(shift ? [(shift[2 * k] * 1000).toString(), (shift[2 * k + 1] * 1000).toString()] : [])].join(','));
+  const lines = [
+    [
+      'frame',
+      'time_s',
+      ...info.control_names,
+      'jaw_deg',
+      ...(shift ? ['jaw_protrusion_mm', 'jaw_lateral_mm'] : []),
+    ].join(','),
+  ];
+  for (let k = 0; k < n; k++)
+    lines.push(
+      [
+        k,
+        (k / info.frame_rate_hz).toString(),
+        ...result.commands.slice(info.controls * k, info.controls * (k + 1)),
+        ((jaw[k] * 180) / Math.PI).toString(),
+        ...(shift ? [(shift[2 * k] * 1000).toString(), (shift[2 * k + 1] * 1000).toString()] : []),
+      ].join(','),
+    );
   download(`${baseName()}-commands.csv`, lines.join('\n') + '\n', 'text/csv');
 });
 $('export-nodes').addEventListener('click', async () => {
@@ -117,11 +176,16 @@ $('export-nodes').addEventListener('click', async () => {
   } catch (err) {
     return showError('export', err instanceof Error ? err.message : String(err));
   }
-  const head = ['frame', 'time_s', ...list.flatMap(([k, n]) => ['x', 'y', 'z'].map((a) => csvName(`${prep.names[k]}@${n}_${a}_mm`)))];
+  const head = [
+    'frame',
+    'time_s',
+    ...list.flatMap(([k, n]) => ['x', 'y', 'z'].map((a) => csvName(`${prep.names[k]}@${n}_${a}_mm`))),
+  ];
   const lines = [head.join(',')];
   for (let f = 0; f < e.frames; f++) {
     const row: (string | number)[] = [f, f / info.frame_rate_hz];
-    for (let j = 0; j < list.length; j++) for (let a = 0; a < 3; a++) row.push(e.data[(f * list.length + j) * 3 + a] * 1000);
+    for (let j = 0; j < list.length; j++)
+      for (let a = 0; a < 3; a++) row.push(e.data[(f * list.length + j) * 3 + a] * 1000);
     lines.push(row.join(','));
   }
   download(`${baseName()}-nodes.csv`, lines.join('\n') + '\n', 'text/csv');

@@ -2,7 +2,17 @@
 // the face or the point-light display with the speech audio at an offset, or a PNG sequence.
 import { zipSync } from 'fflate';
 import { S } from '../app/state';
-import { decodeStimulus, encodeStimulus, quantizeCommands, quantizeJaw, quantizeJawShift, quantizePose, LinkError, MODEL_ID, type Stimulus } from '../app/link';
+import {
+  decodeStimulus,
+  encodeStimulus,
+  quantizeCommands,
+  quantizeJaw,
+  quantizeJawShift,
+  quantizePose,
+  LinkError,
+  MODEL_ID,
+  type Stimulus,
+} from '../app/link';
 import { download } from './dom';
 import { $, body, clearError, num, openSection, send, showError, status, viewer, waitFrame } from './page';
 import { drawResultPlots, setExports } from './results';
@@ -12,7 +22,9 @@ import { faceKey, type Face, type Region } from '../worker/protocol';
 
 /** The file name stem of exports. */
 export function baseName() {
-  return (S.rec?.name ?? (S.stimulus?.manipulation.source || 'facedyn-demo')).replace(/\.[^.]*$/, '').replace(/[^A-Za-z0-9_-]/g, '_');
+  return (S.rec?.name ?? (S.stimulus?.manipulation.source || 'facedyn-demo'))
+    .replace(/\.[^.]*$/, '')
+    .replace(/[^A-Za-z0-9_-]/g, '_');
 }
 
 export function currentStimulus(): Stimulus | null {
@@ -20,7 +32,12 @@ export function currentStimulus(): Stimulus | null {
   if (!info) return null;
   if (S.stimulus) return S.stimulus;
   if (!result?.done || !result.jaw) return null;
-  const o = S.lastPrepareOptions as { amplitude?: number; time_scale?: number; frame_range?: [number, number]; lowpass_hz?: number };
+  const o = S.lastPrepareOptions as {
+    amplitude?: number;
+    time_scale?: number;
+    frame_range?: [number, number];
+    lowpass_hz?: number;
+  };
   return {
     model: { id: MODEL_ID, version: info.version },
     rateHz: info.frame_rate_hz,
@@ -32,7 +49,13 @@ export function currentStimulus(): Stimulus | null {
     ...(result.jawShift?.length ? { jawShift: quantizeJawShift(result.jawShift) } : {}),
     commandScale: num('cmd-scale'),
     view: { mode: ($('view-mode') as HTMLSelectElement).value as 'face' | 'points', ...look() },
-    manipulation: { amplitude: o.amplitude ?? 1, timeScale: o.time_scale ?? 1, frameRange: o.frame_range ?? null, lowpassHz: o.lowpass_hz ?? null, source: S.rec?.name ?? (S.prep?.demo ? 'demo: Experiment 1' : '') },
+    manipulation: {
+      amplitude: o.amplitude ?? 1,
+      timeScale: o.time_scale ?? 1,
+      frameRange: o.frame_range ?? null,
+      lowpassHz: o.lowpass_hz ?? null,
+      source: S.rec?.name ?? (S.prep?.demo ? 'demo: Experiment 1' : ''),
+    },
   };
 }
 
@@ -67,7 +90,8 @@ $('copy-link').addEventListener('click', async () => {
   history.replaceState(null, '', `#${hash}`);
   const url = location.href;
   ($('link-out') as HTMLInputElement).value = url;
-  $('stimulus-text').textContent = `link: ${url.length} characters for ${s.jaw.length} frames (${(s.jaw.length / s.rateHz).toFixed(1)} s)`;
+  $('stimulus-text').textContent =
+    `link: ${url.length} characters for ${s.jaw.length} frames (${(s.jaw.length / s.rateHz).toFixed(1)} s)`;
   body.link = url;
   try {
     await navigator.clipboard.writeText(url);
@@ -87,28 +111,49 @@ export interface SetChoices {
 
 /** Every combination of the set's levels: one link each, and a manifest CSV (one row per stimulus) that
  * an experiment script or the jsPsych plugin reads. Bad levels are refused by name. */
-export function stimulusSet(base: Stimulus, scalesText: string, viewsText: string, offsetsText: string, origin: string, more: SetChoices = { facesText: 'shown', headsText: 'shown', talker: null, head: null }): string {
-  const list = (t: string) => t.split(',').map((x) => x.trim()).filter(Boolean);
+export function stimulusSet(
+  base: Stimulus,
+  scalesText: string,
+  viewsText: string,
+  offsetsText: string,
+  origin: string,
+  more: SetChoices = { facesText: 'shown', headsText: 'shown', talker: null, head: null },
+): string {
+  const list = (t: string) =>
+    t
+      .split(',')
+      .map((x) => x.trim())
+      .filter(Boolean);
   const scales = list(scalesText).map(Number);
   const bad = scales.find((v) => !(Number.isFinite(v) && v >= 0 && v <= 3));
-  if (scales.length === 0 || bad !== undefined) throw new Error(`command scales: ${bad ?? 'none'} is not a number between 0 and 3`);
+  if (scales.length === 0 || bad !== undefined)
+    throw new Error(`command scales: ${bad ?? 'none'} is not a number between 0 and 3`);
   const views = list(viewsText);
   const badView = views.find((v) => v !== 'face' && v !== 'points');
   if (views.length === 0 || badView !== undefined) throw new Error(`views: ${badView ?? 'none'} is not face or points`);
   const offsets = list(offsetsText).map(Number);
   const badOff = offsets.find((v) => !(Number.isFinite(v) && Math.abs(v) <= 10000));
-  if (offsets.length === 0 || badOff !== undefined) throw new Error(`audio offsets: ${badOff ?? 'none'} is not a number of milliseconds (|x| ≤ 10000)`);
+  if (offsets.length === 0 || badOff !== undefined)
+    throw new Error(`audio offsets: ${badOff ?? 'none'} is not a number of milliseconds (|x| ≤ 10000)`);
   const faces = list(more.facesText);
   const badFace = faces.find((v) => !['shown', 'talker', 'default'].includes(v));
-  if (faces.length === 0 || badFace !== undefined) throw new Error(`faces: ${badFace ?? 'none'} is not shown, talker or default`);
-  if (faces.includes('talker') && !more.talker) throw new Error("faces: there is no talker's face (prepare with “adapt the face to the talker”, or open a link made on one)");
+  if (faces.length === 0 || badFace !== undefined)
+    throw new Error(`faces: ${badFace ?? 'none'} is not shown, talker or default`);
+  if (faces.includes('talker') && !more.talker)
+    throw new Error(
+      "faces: there is no talker's face (prepare with “adapt the face to the talker”, or open a link made on one)",
+    );
   const heads = list(more.headsText);
   const badHead = heads.find((v) => !['shown', 'on', 'off'].includes(v));
-  if (heads.length === 0 || badHead !== undefined) throw new Error(`head motion: ${badHead ?? 'none'} is not shown, on or off`);
-  if (heads.includes('on') && !more.head) throw new Error("head motion: the recording's head motion was not kept (no head markers)");
+  if (heads.length === 0 || badHead !== undefined)
+    throw new Error(`head motion: ${badHead ?? 'none'} is not shown, on or off`);
+  if (heads.includes('on') && !more.head)
+    throw new Error("head motion: the recording's head motion was not kept (no head markers)");
   const { face: shownFace, head: shownHead, ...plain } = base;
-  const withFace = (f: string) => (f === 'shown' ? (shownFace ? { face: shownFace } : {}) : f === 'talker' ? { face: more.talker! } : {});
-  const withHead = (h: string) => (h === 'shown' ? (shownHead ? { head: shownHead } : {}) : h === 'on' ? { head: quantizePose(more.head!) } : {});
+  const withFace = (f: string) =>
+    f === 'shown' ? (shownFace ? { face: shownFace } : {}) : f === 'talker' ? { face: more.talker! } : {};
+  const withHead = (h: string) =>
+    h === 'shown' ? (shownHead ? { head: shownHead } : {}) : h === 'on' ? { head: quantizePose(more.head!) } : {};
   const rows = ['file,link,command_scale,view,audio_offset_ms,duration_s,frames,face,head_motion'];
   const frames = base.jaw.length;
   let k = 0;
@@ -118,9 +163,27 @@ export function stimulusSet(base: Stimulus, scalesText: string, viewsText: strin
         for (const head of heads)
           for (const off of offsets) {
             k++;
-            const s: Stimulus = { ...plain, ...withFace(face), ...withHead(head), commandScale: scale, view: { ...base.view, mode: view } };
+            const s: Stimulus = {
+              ...plain,
+              ...withFace(face),
+              ...withHead(head),
+              commandScale: scale,
+              view: { ...base.view, mode: view },
+            };
             const link = `${origin}#${encodeStimulus(s)}`;
-            rows.push([`stimulus-${String(k).padStart(3, '0')}`, link, scale, view, off, (frames / base.rateHz).toFixed(4), frames, s.face ? 'talker' : 'default', s.head ? 'on' : 'off'].join(','));
+            rows.push(
+              [
+                `stimulus-${String(k).padStart(3, '0')}`,
+                link,
+                scale,
+                view,
+                off,
+                (frames / base.rateHz).toFixed(4),
+                frames,
+                s.face ? 'talker' : 'default',
+                s.head ? 'on' : 'off',
+              ].join(','),
+            );
           }
   return rows.join('\n') + '\n';
 }
@@ -128,8 +191,20 @@ $('export-set').addEventListener('click', () => {
   const s = currentStimulus();
   if (!s) return showError('stimulus set', 'invert a recording first');
   try {
-    const more = { facesText: ($('set-faces') as HTMLInputElement).value, headsText: ($('set-heads') as HTMLInputElement).value, talker: S.talkerFace(), head: headAvailable() };
-    const csv = stimulusSet(s, ($('set-scales') as HTMLInputElement).value, ($('set-views') as HTMLInputElement).value, ($('set-offsets') as HTMLInputElement).value, `${location.origin}${location.pathname}`, more);
+    const more = {
+      facesText: ($('set-faces') as HTMLInputElement).value,
+      headsText: ($('set-heads') as HTMLInputElement).value,
+      talker: S.talkerFace(),
+      head: headAvailable(),
+    };
+    const csv = stimulusSet(
+      s,
+      ($('set-scales') as HTMLInputElement).value,
+      ($('set-views') as HTMLInputElement).value,
+      ($('set-offsets') as HTMLInputElement).value,
+      `${location.origin}${location.pathname}`,
+      more,
+    );
     download(`${baseName()}-set-manifest.csv`, csv, 'text/csv');
     status.textContent = `stimulus set: ${csv.trim().split('\n').length - 1} stimuli in the manifest`;
     body.setSize = String(csv.trim().split('\n').length - 1);
@@ -139,7 +214,8 @@ $('export-set').addEventListener('click', () => {
 });
 $('cmd-scale').addEventListener('change', () => {
   const v = num('cmd-scale');
-  if (!Number.isFinite(v) || v < 0 || v > 3) return showError('stimulus', `command scale must be between 0 and 3, got ${v}`);
+  if (!Number.isFinite(v) || v < 0 || v > 3)
+    return showError('stimulus', `command scale must be between 0 and 3, got ${v}`);
   clearError();
   if (S.stimulus) S.stimulus.commandScale = v;
   send({ type: 'setCommandScale', scale: v });
@@ -150,7 +226,11 @@ function look(): { background?: string; dotPx: number; dots?: Region } {
   const bg = ($('bg-color') as HTMLInputElement).value;
   const px = Math.round(Math.max(1, Math.min(20, num('dot-px') || 4)));
   const region = ($('dot-region') as HTMLSelectElement).value as Region | '';
-  return { ...(bg.toLowerCase() === '#101418' ? {} : { background: bg }), dotPx: px, ...(region ? { dots: region } : {}) };
+  return {
+    ...(bg.toLowerCase() === '#101418' ? {} : { background: bg }),
+    dotPx: px,
+    ...(region ? { dots: region } : {}),
+  };
 }
 function applyLook() {
   const l = look();
@@ -168,7 +248,16 @@ export function openLink(hash: string, rebuild = false): boolean {
   try {
     const s = decodeStimulus(hash, { modelVersion: info.version, rateHz: info.frame_rate_hz });
     // the link's commands are the inversion its stimulus follows (set first: setting a step clears the later ones)
-    S.result = { commands: Array.from(s.commands), rms: [], report: null, jaw: s.jaw, jawShift: s.jawShift ?? null, done: true, options: invertOptions(), elapsedMs: 0 };
+    S.result = {
+      commands: Array.from(s.commands),
+      rms: [],
+      report: null,
+      jaw: s.jaw,
+      jawShift: s.jawShift ?? null,
+      done: true,
+      options: invertOptions(),
+      elapsedMs: 0,
+    };
     S.stimulus = s;
     ($('cmd-scale') as HTMLInputElement).value = String(s.commandScale);
     ($('view-mode') as HTMLSelectElement).value = s.view.mode;
@@ -179,8 +268,15 @@ export function openLink(hash: string, rebuild = false): boolean {
     applyLook();
     setHeadChoice(!!s.head, !!s.head);
     // the link's muscle set and face first (the worker rebuilds its engine and says 'ready' before it plays)
-    if (rebuild || s.muscles !== info.muscle_set || faceKey(s.face) !== faceKey(S.engineFace)) send({ type: 'setMuscles', muscles: s.muscles, face: s.face ?? null });
-    send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, jawShift: s.jawShift, commandScale: s.commandScale });
+    if (rebuild || s.muscles !== info.muscle_set || faceKey(s.face) !== faceKey(S.engineFace))
+      send({ type: 'setMuscles', muscles: s.muscles, face: s.face ?? null });
+    send({
+      type: 'loadStimulus',
+      commands: s.commands,
+      jaw: s.jaw,
+      jawShift: s.jawShift,
+      commandScale: s.commandScale,
+    });
     S.mode = 'playback';
     S.playing = true;
     setTransport(s.jaw.length);
@@ -188,12 +284,16 @@ export function openLink(hash: string, rebuild = false): boolean {
     setExports(true, ['export-commands', 'copy-link', 'video', 'pngs', 'export-video', 'export-set', 'export-bundle']);
     const m = s.manipulation;
     status.textContent = `stimulus: ${s.jaw.length} frames (${(s.jaw.length / s.rateHz).toFixed(1)} s)${m.source ? ` from ${m.source}` : ''}`;
-    $('stimulus-text').textContent = `amplitude × ${m.amplitude}, time × ${m.timeScale}, commands × ${s.commandScale}${m.frameRange ? `, frames ${m.frameRange[0]}–${m.frameRange[1]}` : ''}${m.lowpassHz ? `, low-pass ${m.lowpassHz} Hz` : ''}`;
+    $('stimulus-text').textContent =
+      `amplitude × ${m.amplitude}, time × ${m.timeScale}, commands × ${s.commandScale}${m.frameRange ? `, frames ${m.frameRange[0]}–${m.frameRange[1]}` : ''}${m.lowpassHz ? `, low-pass ${m.lowpassHz} Hz` : ''}`;
     openSection('sec-stimulus');
     body.stimulus = String(s.jaw.length);
     return true;
   } catch (e) {
-    showError('stimulus link', e instanceof LinkError ? e.message : `could not read the link (${e instanceof Error ? e.message : String(e)})`);
+    showError(
+      'stimulus link',
+      e instanceof LinkError ? e.message : `could not read the link (${e instanceof Error ? e.message : String(e)})`,
+    );
     body.linkError = '1';
     return false;
   }
@@ -202,7 +302,8 @@ export function openLink(hash: string, rebuild = false): boolean {
 $('video').addEventListener('click', async () => {
   const s = currentStimulus();
   if (!s || !S.info) return;
-  if (typeof MediaRecorder === 'undefined') return showError('video', 'this browser has no MediaRecorder; use the PNG sequence');
+  if (typeof MediaRecorder === 'undefined')
+    return showError('video', 'this browser has no MediaRecorder; use the PNG sequence');
   const n = s.jaw.length;
   const stream = viewer.canvas.captureStream(S.info.frame_rate_hz);
   const audioFile = ($('audio') as HTMLInputElement).files?.[0];
@@ -221,7 +322,10 @@ $('video').addEventListener('click', async () => {
       return showError('audio', `could not decode ${audioFile.name}: ${e instanceof Error ? e.message : String(e)}`);
     }
   }
-  const mime = ['video/webm;codecs=vp9,opus', 'video/webm;codecs=vp8,opus', 'video/webm'].find((m) => MediaRecorder.isTypeSupported(m)) ?? 'video/webm';
+  const mime =
+    ['video/webm;codecs=vp9,opus', 'video/webm;codecs=vp8,opus', 'video/webm'].find((m) =>
+      MediaRecorder.isTypeSupported(m),
+    ) ?? 'video/webm';
   const recorder = new MediaRecorder(stream, { mimeType: mime });
   const chunks: Blob[] = [];
   recorder.ondataavailable = (ev) => ev.data.size && chunks.push(ev.data);
@@ -257,5 +361,6 @@ $('pngs').addEventListener('click', async () => {
     if (f % 30 === 0) status.textContent = `PNG ${f + 1} / ${n}`;
   }
   download(`${baseName()}-frames.zip`, zipSync(files, { level: 0 }), 'application/zip');
-  status.textContent = n < s.jaw.length ? `saved the first ${n} frames as PNG (the sequence is capped at 3000)` : `saved ${n} PNG frames`;
+  status.textContent =
+    n < s.jaw.length ? `saved the first ${n} frames as PNG (the sequence is capped at 3000)` : `saved ${n} PNG frames`;
 });

@@ -25,7 +25,9 @@ export function seek(k: number) {
 /** Shows frame `k` (0-based) on the scrub bar and its label. */
 export function showOnTransport(k: number) {
   scrub.value = String(k);
-  $('frame-label').textContent = S.info ? `${k + 1} / ${transportFrames()} · ${(k / S.info.frame_rate_hz).toFixed(2)} s` : '';
+  $('frame-label').textContent = S.info
+    ? `${k + 1} / ${transportFrames()} · ${(k / S.info.frame_rate_hz).toFixed(2)} s`
+    : '';
 }
 export function play(on: boolean, at = speed()) {
   S.playing = on;
@@ -69,11 +71,24 @@ export function setDefaultFace(on: boolean, available = !($('show-generic') as H
 }
 $('show-generic').addEventListener('change', (ev) => setDefaultFace((ev.target as HTMLInputElement).checked));
 $('stim-face').addEventListener('change', (ev) => setDefaultFace((ev.target as HTMLSelectElement).value === 'default'));
-$('view-mode').addEventListener('change', () => viewer.setMode(($('view-mode') as HTMLSelectElement).value as 'face' | 'points'));
-($('show-markers') as HTMLInputElement).addEventListener('change', (ev) => viewer.setMarkersVisible((ev.target as HTMLInputElement).checked));
-($('show-muscles') as HTMLInputElement).addEventListener('change', (ev) => viewer.setMusclesVisible((ev.target as HTMLInputElement).checked));
+$('view-mode').addEventListener('change', () =>
+  viewer.setMode(($('view-mode') as HTMLSelectElement).value as 'face' | 'points'),
+);
+($('show-markers') as HTMLInputElement).addEventListener('change', (ev) =>
+  viewer.setMarkersVisible((ev.target as HTMLInputElement).checked),
+);
+($('show-muscles') as HTMLInputElement).addEventListener('change', (ev) =>
+  viewer.setMusclesVisible((ev.target as HTMLInputElement).checked),
+);
 document.addEventListener('keydown', (e) => {
-  if (e.code === 'Space' && !(e.target instanceof HTMLInputElement || e.target instanceof HTMLSelectElement || e.target instanceof HTMLButtonElement)) {
+  if (
+    e.code === 'Space' &&
+    !(
+      e.target instanceof HTMLInputElement ||
+      e.target instanceof HTMLSelectElement ||
+      e.target instanceof HTMLButtonElement
+    )
+  ) {
     e.preventDefault();
     $('play').click();
   }

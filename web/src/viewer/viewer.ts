@@ -53,7 +53,12 @@ export interface Viewer {
   dispose(): void;
 }
 
-const ROLE_COLOR: Record<MarkerView['role'], number> = { tracked: 0x4fd1ff, 'held-out': 0xffd24f, head: 0xb07cff, unused: 0x7d8790 };
+const ROLE_COLOR: Record<MarkerView['role'], number> = {
+  tracked: 0x4fd1ff,
+  'held-out': 0xffd24f,
+  head: 0xb07cff,
+  unused: 0x7d8790,
+};
 
 const SKIN = 0xd9a48a;
 const LIP = 0xb0605c;
@@ -61,9 +66,9 @@ const LIP = 0xb0605c;
  * semi-outer, semi-inner and inner rings (the red of the lips). */
 const LIP_BORDER = [61, 146, 91, 181, 84, 17, 314, 405, 321, 375, 291, 409, 270, 269, 267, 0, 37, 39, 40, 185];
 const LIP_RED = [
-  76, 77, 90, 180, 85, 16, 315, 404, 320, 307, 306, 408, 304, 303, 302, 11, 72, 73, 74, 184,
-  62, 96, 89, 179, 86, 15, 316, 403, 319, 325, 292, 407, 272, 271, 268, 12, 38, 41, 42, 183,
-  78, 95, 88, 178, 87, 14, 317, 402, 318, 324, 308, 415, 310, 311, 312, 13, 82, 81, 80, 191,
+  76, 77, 90, 180, 85, 16, 315, 404, 320, 307, 306, 408, 304, 303, 302, 11, 72, 73, 74, 184, 62, 96, 89, 179, 86, 15,
+  316, 403, 319, 325, 292, 407, 272, 271, 268, 12, 38, 41, 42, 183, 78, 95, 88, 178, 87, 14, 317, 402, 318, 324, 308,
+  415, 310, 311, 312, 13, 82, 81, 80, 191,
 ];
 
 /** Per-vertex colours of the skin (linear RGB, 3 per vertex): skin, the lips tinted (on a face with
@@ -75,7 +80,10 @@ export function skinColors(vertexCount: number): Float32Array {
   const c = new THREE.Color();
   for (let v = 0; v < vertexCount; v++) out.set([skin.r, skin.g, skin.b], 3 * v);
   if (vertexCount >= 468) {
-    for (const [ids, t] of [[LIP_BORDER, 0.5], [LIP_RED, 1]] as const) {
+    for (const [ids, t] of [
+      [LIP_BORDER, 0.5],
+      [LIP_RED, 1],
+    ] as const) {
       c.copy(skin).lerp(lip, t);
       for (const v of ids) out.set([c.r, c.g, c.b], 3 * v);
     }
@@ -115,18 +123,30 @@ export function createViewer(host: HTMLElement): Viewer {
   scene.add(head);
   const geometry = new THREE.BufferGeometry();
   // the skin's colour per vertex (the lips tinted), times the material's white
-  const skin = new THREE.MeshStandardMaterial({ color: 0xffffff, vertexColors: true, roughness: 0.65, metalness: 0.0, side: THREE.DoubleSide });
+  const skin = new THREE.MeshStandardMaterial({
+    color: 0xffffff,
+    vertexColors: true,
+    roughness: 0.65,
+    metalness: 0.0,
+    side: THREE.DoubleSide,
+  });
   const mesh = new THREE.Mesh(geometry, skin);
   head.add(mesh);
   const lineGeom = new THREE.BufferGeometry();
-  const lines = new THREE.LineSegments(lineGeom, new THREE.LineBasicMaterial({ vertexColors: true, depthTest: false, transparent: true, opacity: 0.9 }));
+  const lines = new THREE.LineSegments(
+    lineGeom,
+    new THREE.LineBasicMaterial({ vertexColors: true, depthTest: false, transparent: true, opacity: 0.9 }),
+  );
   lines.renderOrder = 1;
   // the lines' bounding sphere would be computed once from the zero-filled buffers: never cull them
   lines.frustumCulled = false;
   head.add(lines);
   // markers (spheres as points), error lines, and the point-light dots
   const markerGeom = new THREE.BufferGeometry();
-  const markerPts = new THREE.Points(markerGeom, new THREE.PointsMaterial({ size: 7, sizeAttenuation: false, vertexColors: true, depthTest: false }));
+  const markerPts = new THREE.Points(
+    markerGeom,
+    new THREE.PointsMaterial({ size: 7, sizeAttenuation: false, vertexColors: true, depthTest: false }),
+  );
   markerPts.renderOrder = 2;
   markerPts.frustumCulled = false;
   head.add(markerPts);
@@ -180,7 +200,11 @@ export function createViewer(host: HTMLElement): Viewer {
     render();
   }
   let screenPaused = false;
-  let off: { renderer: THREE.WebGLRenderer; canvas: OffscreenCanvas | HTMLCanvasElement; camera: THREE.PerspectiveCamera } | null = null;
+  let off: {
+    renderer: THREE.WebGLRenderer;
+    canvas: OffscreenCanvas | HTMLCanvasElement;
+    camera: THREE.PerspectiveCamera;
+  } | null = null;
   function render() {
     // Nothing is drawn before the mesh exists: a first draw without normals would make three.js
     // compile (and keep) a flat-shading program for the skin.
@@ -221,13 +245,19 @@ export function createViewer(host: HTMLElement): Viewer {
       markers.forEach((m, k) => {
         if (!m.p) return;
         v.set(m.p[0], m.p[1], m.p[2]).applyMatrix4(head.matrixWorld).project(camera);
-        const px = Math.hypot(((v.x + 1) / 2) * r.width + r.left - e.clientX, ((1 - v.y) / 2) * r.height + r.top - e.clientY);
+        const px = Math.hypot(
+          ((v.x + 1) / 2) * r.width + r.left - e.clientX,
+          ((1 - v.y) / 2) * r.height + r.top - e.clientY,
+        );
         if (v.z < 1 && px < bestPx) [bestK, bestPx] = [k, px];
       });
       if (bestK >= 0) return markerPickCb(bestK);
     }
     if (!pickCb) return;
-    ray.setFromCamera(new THREE.Vector2(((e.clientX - r.left) / r.width) * 2 - 1, -((e.clientY - r.top) / r.height) * 2 + 1), camera);
+    ray.setFromCamera(
+      new THREE.Vector2(((e.clientX - r.left) / r.width) * 2 - 1, -((e.clientY - r.top) / r.height) * 2 + 1),
+      camera,
+    );
     const hit = ray.intersectObject(mesh, false)[0];
     if (!hit || !hit.face) return;
     const pos = geometry.getAttribute('position') as THREE.BufferAttribute;
@@ -316,7 +346,10 @@ export function createViewer(host: HTMLElement): Viewer {
         ball.position.copy(c);
         eyes.add(ball);
         // the iris (a 5.8 mm radius disc) and the pupil (1.8 mm) on the globe's front, facing the gaze
-        for (const [radius, mat, lift] of [[0.0058, iris, 0.00005], [0.0018, pupil, 0.0001]] as const) {
+        for (const [radius, mat, lift] of [
+          [0.0058, iris, 0.00005],
+          [0.0018, pupil, 0.0001],
+        ] as const) {
           const h = Math.sqrt(Math.max(0, r * r - radius * radius));
           const disc = new THREE.Mesh(new THREE.CircleGeometry(radius, 32), mat);
           disc.position.copy(c).addScaledVector(g, h + lift + (r - h));
@@ -349,7 +382,13 @@ export function createViewer(host: HTMLElement): Viewer {
           const y = up ? edgeY - 0.004 + 0.0045 : edgeY + 0.0015 - 0.0045;
           tooth.position.set(a.x * 0.9, y, a.z - 0.0045 - 0.002 * Math.abs(k - (ids.length - 1) / 2));
           // turned with the arch: face the outward direction in the horizontal plane
-          const side = ids[Math.min(ids.length - 1, k + 1)] === ids[k] ? 0 : Math.atan2(p(ids[Math.min(ids.length - 1, k + 1)]).z - p(ids[Math.max(0, k - 1)]).z, p(ids[Math.min(ids.length - 1, k + 1)]).x - p(ids[Math.max(0, k - 1)]).x);
+          const side =
+            ids[Math.min(ids.length - 1, k + 1)] === ids[k]
+              ? 0
+              : Math.atan2(
+                  p(ids[Math.min(ids.length - 1, k + 1)]).z - p(ids[Math.max(0, k - 1)]).z,
+                  p(ids[Math.min(ids.length - 1, k + 1)]).x - p(ids[Math.max(0, k - 1)]).x,
+                );
           tooth.rotation.y = -side;
           g.add(tooth);
         }
@@ -419,7 +458,10 @@ export function createViewer(host: HTMLElement): Viewer {
       if (!off || off.canvas.width !== w || off.canvas.height !== h) {
         off?.renderer.dispose();
         // an OffscreenCanvas where there is one: it is never composited into the page
-        const canvas = typeof OffscreenCanvas !== 'undefined' ? new OffscreenCanvas(w, h) : Object.assign(document.createElement('canvas'), { width: w, height: h });
+        const canvas =
+          typeof OffscreenCanvas !== 'undefined'
+            ? new OffscreenCanvas(w, h)
+            : Object.assign(document.createElement('canvas'), { width: w, height: h });
         const r = new THREE.WebGLRenderer({ canvas, antialias: false });
         r.setPixelRatio(1);
         r.setSize(w, h, false);

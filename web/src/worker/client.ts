@@ -35,7 +35,10 @@ export class CoreClient {
     const id = this.next++;
     return new Promise<Of<T>>((resolve, reject) => {
       this.waiters.set(id, {
-        resolve: (e) => (e.type === reply ? resolve(e as Of<T>) : reject(new Error(`${r.type}: the worker answered ${e.type}, not ${reply}`))),
+        resolve: (e) =>
+          e.type === reply
+            ? resolve(e as Of<T>)
+            : reject(new Error(`${r.type}: the worker answered ${e.type}, not ${reply}`)),
         reject,
       });
       this.send({ ...r, id });

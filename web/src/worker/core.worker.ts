@@ -8,7 +8,23 @@
 //   result is bit-identical to stepping from rest; after a parallel run, past the first segment, the
 //   segments' own states serve until the exact replay, filled a little per tick, replaces them).
 import init, { Engine } from '../core-pkg/facedyn_core.js';
-import { MAX_SEGMENTS, PARALLEL_MIN_FRAMES, PROTOCOL_VERSION, REGIONS, SEGMENT_OVERLAP, SNAP_EVERY, allFinite, faceKey, type Event, type Face, type FrameReport, type ModelInfo, type MuscleSet, type Region, type Request } from './protocol';
+import {
+  MAX_SEGMENTS,
+  PARALLEL_MIN_FRAMES,
+  PROTOCOL_VERSION,
+  REGIONS,
+  SEGMENT_OVERLAP,
+  SNAP_EVERY,
+  allFinite,
+  faceKey,
+  type Event,
+  type Face,
+  type FrameReport,
+  type ModelInfo,
+  type MuscleSet,
+  type Region,
+  type Request,
+} from './protocol';
 import { SegmentPool } from './pool';
 import { Playback } from './playback';
 
@@ -27,7 +43,6 @@ const pool: { positions: Float32Array; muscleLines: Float32Array }[] = [];
 /** The lengths of the current engine's display buffers (a returned buffer of another is dropped). */
 let bufferLengths = { positions: -1, muscleLines: -1 };
 let timer: ReturnType<typeof setInterval> | null = null;
-
 
 // inversion state
 let lastInvertFrame = 0;
@@ -87,7 +102,17 @@ function send(kind: 'explore' | 'invert' | 'playback', frame: number, ms: number
     return;
   }
   post(
-    { type: 'frame', mode: kind, frame, positions: buf.positions, muscleLines: buf.muscleLines, activations: new Float64Array(engine.activations()), jawDeg: (engine.jawAngle() * 180) / Math.PI, jawShiftMm: jawShiftMm(engine), msPerFrame: ms },
+    {
+      type: 'frame',
+      mode: kind,
+      frame,
+      positions: buf.positions,
+      muscleLines: buf.muscleLines,
+      activations: new Float64Array(engine.activations()),
+      jawDeg: (engine.jawAngle() * 180) / Math.PI,
+      jawShiftMm: jawShiftMm(engine),
+      msPerFrame: ms,
+    },
     [buf.positions.buffer, buf.muscleLines.buffer],
   );
 }
@@ -176,7 +201,20 @@ function invertChunk(job: Job) {
   if (last) {
     const showFace = performance.now() - lastInvertFrame > 150;
     if (showFace) lastInvertFrame = performance.now();
-    post({ type: 'progress', run: job.run, done: last.frame + 1, solved, workers, total: job.total, rms: last.rms_mm, evals: job.evals, elapsedMs: performance.now() - job.t0, from, newCommands: Float64Array.from(fresh), rmsSeries });
+    post({
+      type: 'progress',
+      run: job.run,
+      done: last.frame + 1,
+      solved,
+      workers,
+      total: job.total,
+      rms: last.rms_mm,
+      evals: job.evals,
+      elapsedMs: performance.now() - job.t0,
+      from,
+      newCommands: Float64Array.from(fresh),
+      rmsSeries,
+    });
     // the solved face at ~7 frames per second: drawing costs the inversion time (software GL)
     if (showFace) send('invert', last.frame, 0, true);
   }
@@ -188,7 +226,21 @@ function invertChunk(job: Job) {
     // the first segment is done: wait for the others, then stitch
     job.ownSnapshot ??= engine.inversionSnapshot();
     const pool = job.pool!;
-    if (!last) post({ type: 'progress', run: job.run, done: job.own, solved, workers, total: job.total, rms: NaN, evals: job.evals, elapsedMs: performance.now() - job.t0, from: job.own, newCommands: new Float64Array(0), rmsSeries: [] });
+    if (!last)
+      post({
+        type: 'progress',
+        run: job.run,
+        done: job.own,
+        solved,
+        workers,
+        total: job.total,
+        rms: NaN,
+        evals: job.evals,
+        elapsedMs: performance.now() - job.t0,
+        from: job.own,
+        newCommands: new Float64Array(0),
+        rmsSeries: [],
+      });
     if (pool.complete) return stitch(job);
     setTimeout(() => invertChunk(job), 100);
     return;
@@ -203,7 +255,13 @@ function startPool(job: Job, optionsJson: string, most = MAX_SEGMENTS) {
   if (!engine || !info || !prepared || cores < 2 || job.total < PARALLEL_MIN_FRAMES) return;
   const plan = JSON.parse(engine.segmentPlanJson(cores, SEGMENT_OVERLAP)) as [number, number, number][];
   if (plan.length < 2) return;
-  const s = JSON.parse(engine.segmentSourceJson()) as { config: unknown; names: string[]; correspondences: unknown; rate_hz: number; options?: unknown };
+  const s = JSON.parse(engine.segmentSourceJson()) as {
+    config: unknown;
+    names: string[];
+    correspondences: unknown;
+    rate_hz: number;
+    options?: unknown;
+  };
   const e = engine;
   const src = {
     configJson: JSON.stringify(s.config),
@@ -253,7 +311,10 @@ function stitch(job: Job) {
     engine.stitchSegments();
   } catch (err) {
     // the parts do not fit: the first segment's frames stay the inversion; go on alone
-    fail('parallel inversion', new Error(`${err instanceof Error ? err.message : String(err)}; continuing in this worker alone`));
+    fail(
+      'parallel inversion',
+      new Error(`${err instanceof Error ? err.message : String(err)}; continuing in this worker alone`),
+    );
     job.ownEnd = undefined;
     setTimeout(() => invertChunk(job), 0);
     return;
@@ -262,7 +323,8 @@ function stitch(job: Job) {
   if (pb.scale !== 1) return;
   // seeks past the first segment start at once from the segments' own states (within hundredths of a
   // mm of the replay); the exact replay from the first segment's end replaces them as it goes
-  for (const p of parts) for (const s of p!.snapshots) if (!pb.snapshots.has(s.frame)) pb.snapshots.set(s.frame, s.state);
+  for (const p of parts)
+    for (const s of p!.snapshots) if (!pb.snapshots.has(s.frame)) pb.snapshots.set(s.frame, s.state);
   if (ownSnapshot && pb.frames > own) pb.fill = { frame: own - 1, state: ownSnapshot };
 }
 
@@ -283,7 +345,16 @@ function finishInversion(stopped: string | null) {
   const jaw = new Float64Array(engine.jawSeries()).slice(0, cmds.length / nc());
   const jawShift = new Float64Array(engine.jawShiftSeries()).slice(0, 2 * jaw.length);
   const why = stopped ?? report.stopped ?? null;
-  post({ type: 'inverted', run, reportJson, commands: cmds.slice(), jaw: jaw.slice(), jawShift: jawShift.slice(), stopped: why, elapsedMs });
+  post({
+    type: 'inverted',
+    run,
+    reportJson,
+    commands: cmds.slice(),
+    jaw: jaw.slice(),
+    jawShift: jawShift.slice(),
+    stopped: why,
+    elapsedMs,
+  });
   const snaps = invertSnapshots;
   invertSnapshots = new Map();
   pb.start(cmds, jaw, jawShift);
@@ -316,7 +387,12 @@ let builtFace = '';
 function build(muscles: MuscleSet, face: Face | null) {
   // a talker's face (a link's) beside the default one; its landmarks go in as numbers (bit for bit)
   const next = face
-    ? Engine.newAdapted(Engine.configJsonFor(muscles), Uint32Array.from(face.landmarks.map((l) => l[0])), Float64Array.from(face.landmarks.flatMap((l) => l[1])), face.smoothing_m)
+    ? Engine.newAdapted(
+        Engine.configJsonFor(muscles),
+        Uint32Array.from(face.landmarks.map((l) => l[0])),
+        Float64Array.from(face.landmarks.flatMap((l) => l[1])),
+        face.smoothing_m,
+      )
     : new Engine(Engine.configJsonFor(muscles));
   builtFace = faceKey(face);
   dropJob();
@@ -340,7 +416,10 @@ function build(muscles: MuscleSet, face: Face | null) {
     triangles: new Uint32Array(engine.triangleIndices()),
     segmentOwners: new Uint32Array(engine.muscleSegmentOwners()),
     mirror: new Uint32Array(engine.mirrorNodes()),
-    regions: Object.fromEntries(REGIONS.map((r) => [r, new Uint32Array(engine!.regionNodes(r))])) as Record<Region, Uint32Array>,
+    regions: Object.fromEntries(REGIONS.map((r) => [r, new Uint32Array(engine!.regionNodes(r))])) as Record<
+      Region,
+      Uint32Array
+    >,
     eyes: new Float64Array(engine.eyes()),
     jawHinge: new Float64Array(engine.jawHinge()),
     rest: restPositions(),
@@ -392,7 +471,8 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         break;
       case 'returnBuffer':
         // a buffer of an engine built before the last 'ready' (another muscle set) is dropped
-        if (msg.muscleLines.length !== bufferLengths.muscleLines || msg.positions.length !== bufferLengths.positions) break;
+        if (msg.muscleLines.length !== bufferLengths.muscleLines || msg.positions.length !== bufferLengths.positions)
+          break;
         pool.push({ positions: msg.positions, muscleLines: msg.muscleLines });
         if (owed && mode === 'playback' && owed.frame === pb.frame) {
           const o = owed;
@@ -419,7 +499,10 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         engine.writeTargetsF32(t);
         const headPose = new Float64Array(engine.headPose());
         const jawShift = new Float64Array(engine.jawShiftSeries());
-        post({ type: 'prepared', reportJson, targets: t, markers, frames: jaw.length, jaw, jawShift, headPose }, [t.buffer, headPose.buffer]);
+        post({ type: 'prepared', reportJson, targets: t, markers, frames: jaw.length, jaw, jawShift, headPose }, [
+          t.buffer,
+          headPose.buffer,
+        ]);
         break;
       }
       case 'loadDemo': {
@@ -450,7 +533,14 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         mode = 'invert';
         invertSnapshots = new Map();
         const total = engine.jawSeries().length;
-        invertJob = { run: msg.run, total, t0: performance.now(), cancelled: false, evals: 0, own: msg.resume ? msg.resume.length / nc() : 0 };
+        invertJob = {
+          run: msg.run,
+          total,
+          t0: performance.now(),
+          cancelled: false,
+          evals: 0,
+          own: msg.resume ? msg.resume.length / nc() : 0,
+        };
         if (!msg.resume || msg.resume.length === 0) startPool(invertJob, opts, msg.segments);
         setTimeout(() => invertChunk(invertJob!), 0);
         break;
@@ -473,7 +563,10 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         break;
       }
       case 'loadStimulus': {
-        if (msg.commands.length !== nc() * msg.jaw.length) throw new Error(`${msg.commands.length / nc()} command frames of ${nc()} controls for ${msg.jaw.length} jaw angles`);
+        if (msg.commands.length !== nc() * msg.jaw.length)
+          throw new Error(
+            `${msg.commands.length / nc()} command frames of ${nc()} controls for ${msg.jaw.length} jaw angles`,
+          );
         dropJob();
         pb.scale = msg.commandScale;
         pb.start(msg.commands, msg.jaw, msg.jawShift);
@@ -482,7 +575,8 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         break;
       }
       case 'setCommandScale':
-        if (!Number.isFinite(msg.scale) || msg.scale < 0 || msg.scale > 3) throw new Error(`command scale must be between 0 and 3, got ${msg.scale}`);
+        if (!Number.isFinite(msg.scale) || msg.scale < 0 || msg.scale > 3)
+          throw new Error(`command scale must be between 0 and 3, got ${msg.scale}`);
         pb.scale = msg.scale;
         pb.resimulate();
         break;

@@ -73,7 +73,8 @@ export class Playback {
 
   /** Plays `cmds` / `jaw` (/ `jawShift`) from rest (playing when there is a frame). */
   start(cmds: Float64Array, jaw: Float64Array, jawShift: Float64Array = new Float64Array(0)) {
-    if (jawShift.length !== 0 && jawShift.length !== 2 * jaw.length) throw new Error(`${jawShift.length / 2} jaw shifts for ${jaw.length} jaw angles`);
+    if (jawShift.length !== 0 && jawShift.length !== 2 * jaw.length)
+      throw new Error(`${jawShift.length / 2} jaw shifts for ${jaw.length} jaw angles`);
     this.commands = cmds;
     this.jaw = jaw;
     this.jawShift = jawShift;

@@ -29,7 +29,11 @@ export class SegmentPool {
   private over = false;
 
   /** Starts a worker for each segment of `plan` after the first; `onFail(why)` once if one fails. */
-  constructor(plan: [number, number, number][], src: Source, private onFail: (why: string) => void) {
+  constructor(
+    plan: [number, number, number][],
+    src: Source,
+    private onFail: (why: string) => void,
+  ) {
     const later = plan.slice(1);
     this.parts = later.map(() => null);
     this.solved = later.map(() => 0);
@@ -47,7 +51,18 @@ export class SegmentPool {
       };
       w.onerror = (ev) => this.fail(`${what}: ${ev.message || 'the segment worker failed to start'}`);
       const [from, , to] = segment;
-      const req: SegmentRequest = { type: 'solve', configJson: src.configJson, namesJson: src.namesJson, correspondencesJson: src.correspondencesJson, rateHz: src.rateHz, optionsJson: src.optionsJson, segment, targets: src.targets(from, to), jaw: src.jaw.slice(from, to), jawShift: src.jawShift.slice(2 * from, src.jawShift.length ? 2 * to : 0) };
+      const req: SegmentRequest = {
+        type: 'solve',
+        configJson: src.configJson,
+        namesJson: src.namesJson,
+        correspondencesJson: src.correspondencesJson,
+        rateHz: src.rateHz,
+        optionsJson: src.optionsJson,
+        segment,
+        targets: src.targets(from, to),
+        jaw: src.jaw.slice(from, to),
+        jawShift: src.jawShift.slice(2 * from, src.jawShift.length ? 2 * to : 0),
+      };
       w.postMessage(req, [req.targets.buffer, req.jaw.buffer, req.jawShift.buffer]);
       this.workers.push(w);
     });

@@ -63,7 +63,15 @@ export interface InvertOptions {
 export type Pair = [number, number];
 
 /** Why the solver stopped on a frame (the core's `Termination`). */
-export type Termination = 'converged' | 'target-reached' | 'small-step' | 'max-evaluations' | 'max-iterations' | 'damping-limit' | 'jacobian-failed' | 'replayed';
+export type Termination =
+  | 'converged'
+  | 'target-reached'
+  | 'small-step'
+  | 'max-evaluations'
+  | 'max-iterations'
+  | 'damping-limit'
+  | 'jacobian-failed'
+  | 'replayed';
 
 /** One solved frame, as the core's `invertNextFrame` reports it (frames are 0-based). */
 export interface FrameReport {
@@ -77,8 +85,8 @@ export interface FrameReport {
 
 type V = { v: typeof PROTOCOL_VERSION };
 export type Request = V &
+  /** `face`: a talker's face to build beside the default one (a stimulus link's); none = the default face */
   (
-    /** `face`: a talker's face to build beside the default one (a stimulus link's); none = the default face */
     | { type: 'init'; muscles: MuscleSet; face?: Face | null }
     /** rebuilds the engine on another muscle set or face (everything of the old one is dropped); answered by 'ready' */
     | { type: 'setMuscles'; muscles: MuscleSet; face?: Face | null }
@@ -92,7 +100,13 @@ export type Request = V &
     | { type: 'loadDemo' }
     | { type: 'setCorrespondences'; tracked: Pair[]; heldOut: Pair[] }
     /** `run` names the run: its progress and end carry it, so that the page can drop a run it left */
-    | { type: 'invert'; options: InvertOptions; resume?: Float64Array; run: number; /** segments at most (default: one per core, ≤ MAX_SEGMENTS; 1: sequential) */ segments?: number }
+    | {
+        type: 'invert';
+        options: InvertOptions;
+        resume?: Float64Array;
+        run: number;
+        /** segments at most (default: one per core, ≤ MAX_SEGMENTS; 1: sequential) */ segments?: number;
+      }
     | { type: 'cancel' }
     | { type: 'play'; playing: boolean; speed: number }
     | { type: 'seek'; frame: number }
@@ -109,13 +123,30 @@ export type Request = V &
  * (f64, as the core worker has them) and jaw angles, and solves it. `segment` is
  * [warm_from, start, end] in the recording's frames; `targets` and `jaw` begin at warm_from. */
 export type SegmentRequest =
-  | { type: 'solve'; configJson: string; namesJson: string; correspondencesJson: string; rateHz: number; optionsJson: string; segment: [number, number, number]; targets: Float64Array; jaw: Float64Array; jawShift: Float64Array }
+  | {
+      type: 'solve';
+      configJson: string;
+      namesJson: string;
+      correspondencesJson: string;
+      rateHz: number;
+      optionsJson: string;
+      segment: [number, number, number];
+      targets: Float64Array;
+      jaw: Float64Array;
+      jawShift: Float64Array;
+    }
   | { type: 'cancel' };
 export type SegmentEvent =
   | { type: 'progress'; solved: number }
   /** the part as `Engine.finishSegment` gives it: JSON, commands and trail; and the segment's own
    * states every SNAP_EVERY frames (playback seeks from them until the exact replay replaces them) */
-  | { type: 'part'; json: string; commands: Float64Array; trail: Float64Array; snapshots: { frame: number; state: Uint8Array }[] }
+  | {
+      type: 'part';
+      json: string;
+      commands: Float64Array;
+      trail: Float64Array;
+      snapshots: { frame: number; state: Uint8Array }[];
+    }
   | { type: 'error'; message: string };
 
 /** Playback keeps the state after every SNAP_EVERY-th frame (frame k with k + 1 a multiple of it). */
@@ -179,7 +210,12 @@ export interface InversionReport {
   mean_rho_held_out: number | null;
   table1: [string, number | null][] | null;
   /** The jaw the commands play with over the frames inverted ([min, max]; `solved`: by the inversion). */
-  jaw?: { solved: boolean; deg: [number, number] | null; protrusion_mm: [number, number] | null; lateral_mm: [number, number] | null };
+  jaw?: {
+    solved: boolean;
+    deg: [number, number] | null;
+    protrusion_mm: [number, number] | null;
+    lateral_mm: [number, number] | null;
+  };
 }
 
 /** The head pose of frame `k` of a series of 7 per frame, or null past its end. */
@@ -196,7 +232,22 @@ type DistributiveOmit<T, K extends PropertyKey> = T extends unknown ? Omit<T, K>
 export type Msg = DistributiveOmit<Request, 'v'>;
 
 export type Event =
-  | { type: 'ready'; info: ModelInfo; triangles: Uint32Array; segmentOwners: Uint32Array; /** each epidermal node's mirror partner */ mirror: Uint32Array; /** point-light regions' nodes */ regions: Record<Region, Uint32Array>; /** 7 per eyeball (see above) */ eyes: Float64Array; /** the jaw hinge: a point, the unit axis, then the unit protrusion direction (m) */ jawHinge: Float64Array; /** the epidermis at rest (as `positions`) */ rest: Float32Array; /** `faceKey` of the talker's face it was built with ('' none) */ faceKey: string; /** the core's inversion defaults for a recording (the demo uses 0 for both) */ recordingDefaults: { w_size: number; w_change: number } }
+  | {
+      type: 'ready';
+      info: ModelInfo;
+      triangles: Uint32Array;
+      segmentOwners: Uint32Array;
+      /** each epidermal node's mirror partner */ mirror: Uint32Array;
+      /** point-light regions' nodes */ regions: Record<Region, Uint32Array>;
+      /** 7 per eyeball (see above) */ eyes: Float64Array;
+      /** the jaw hinge: a point, the unit axis, then the unit protrusion direction (m) */ jawHinge: Float64Array;
+      /** the epidermis at rest (as `positions`) */ rest: Float32Array;
+      /** `faceKey` of the talker's face it was built with ('' none) */ faceKey: string;
+      /** the core's inversion defaults for a recording (the demo uses 0 for both) */ recordingDefaults: {
+        w_size: number;
+        w_change: number;
+      };
+    }
   | {
       type: 'frame';
       mode: 'explore' | 'invert' | 'playback';
@@ -213,12 +264,43 @@ export type Event =
   | { type: 'imported'; summaryJson: string; name: string }
   /** `headPose`: the head's own motion, 7 per frame (unit quaternion x y z w, translation m, model
    * frame), empty without head-motion correction */
-  | { type: 'prepared'; reportJson: string; targets: Float32Array; markers: number; frames: number; jaw: Float64Array; jawShift: Float64Array; headPose: Float64Array }
+  | {
+      type: 'prepared';
+      reportJson: string;
+      targets: Float32Array;
+      markers: number;
+      frames: number;
+      jaw: Float64Array;
+      jawShift: Float64Array;
+      headPose: Float64Array;
+    }
   | { type: 'demo'; json: string; targets: Float32Array; markers: number; frames: number }
   /** `done`: frames solved from frame 0 on (their commands from `from` on in `newCommands`); `solved`:
    * every frame solved so far, by this worker and the segment workers of a parallel run */
-  | { type: 'progress'; run: number; done: number; solved: number; workers: number; total: number; rms: number; evals: number; elapsedMs: number; from: number; newCommands: Float64Array; rmsSeries: number[] }
-  | { type: 'inverted'; run: number; reportJson: string; commands: Float64Array; jaw: Float64Array; jawShift: Float64Array; stopped: string | null; elapsedMs: number }
+  | {
+      type: 'progress';
+      run: number;
+      done: number;
+      solved: number;
+      workers: number;
+      total: number;
+      rms: number;
+      evals: number;
+      elapsedMs: number;
+      from: number;
+      newCommands: Float64Array;
+      rmsSeries: number[];
+    }
+  | {
+      type: 'inverted';
+      run: number;
+      reportJson: string;
+      commands: Float64Array;
+      jaw: Float64Array;
+      jawShift: Float64Array;
+      stopped: string | null;
+      elapsedMs: number;
+    }
   | { type: 'stimulus'; frames: number }
   | { type: 'positionsAt'; id: number; frame: number; positions: Float64Array }
   | { type: 'nodeTrajectories'; id: number; data: Float64Array; frames: number }
@@ -226,13 +308,19 @@ export type Event =
   | { type: 'error'; where: string; message: string; id?: number };
 
 /** Validates the commands (one per control: `controls` of them) and the jaw angle before they reach the worker. */
-export function checkCommands(commands: number[], jawDeg: number, jawRange: [number, number], controls: number): string | null {
+export function checkCommands(
+  commands: number[],
+  jawDeg: number,
+  jawRange: [number, number],
+  controls: number,
+): string | null {
   if (commands.length !== controls) return `expected ${controls} commands, got ${commands.length}`;
   for (let k = 0; k < controls; k++) {
     if (!Number.isFinite(commands[k])) return `command ${k} is not a finite number`;
   }
   if (!Number.isFinite(jawDeg)) return 'the jaw angle is not a finite number';
-  if (jawDeg < jawRange[0] || jawDeg > jawRange[1]) return `jaw angle ${jawDeg}° is outside [${jawRange[0]}, ${jawRange[1]}]°`;
+  if (jawDeg < jawRange[0] || jawDeg > jawRange[1])
+    return `jaw angle ${jawDeg}° is outside [${jawRange[0]}, ${jawRange[1]}]°`;
   return null;
 }
 

@@ -47,7 +47,11 @@ async function solve(m: Extract<SegmentRequest, { type: 'solve' }>) {
     const json = e.finishSegment(cancelled);
     const commands = new Float64Array(e.segmentPartCommands());
     const trail = new Float64Array(e.segmentPartTrail());
-    post({ type: 'part', json, commands, trail, snapshots }, [commands.buffer, trail.buffer, ...snapshots.map((s) => s.state.buffer)]);
+    post({ type: 'part', json, commands, trail, snapshots }, [
+      commands.buffer,
+      trail.buffer,
+      ...snapshots.map((s) => s.state.buffer),
+    ]);
   } finally {
     e.free();
   }

@@ -10,9 +10,9 @@ use super::commands::invert_report;
 use super::{core, inversion_options, load_config, prepare_options, Fail};
 use crate::args::{Common, InvertArgs, PrepareArgs};
 use facedyn_core::inversion::track::{Constraint, InversionOptions};
-use facedyn_core::preprocess::PrepareOptions;
 use facedyn_core::io::csv::CsvOptions;
 use facedyn_core::link::{self, LinkInfo};
+use facedyn_core::preprocess::PrepareOptions;
 use facedyn_core::{ModelConfig, Study};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -39,7 +39,16 @@ pub struct Row {
 impl Row {
     /// A file with no result.
     fn failed(file: &Path, name: &str, status: String) -> Row {
-        Row { file: file.display().to_string(), name: name.into(), status, frames: None, rms_median_mm: None, mean_rho_tracked: None, mean_rho_held_out: None, frames_per_second: None }
+        Row {
+            file: file.display().to_string(),
+            name: name.into(),
+            status,
+            frames: None,
+            rms_median_mm: None,
+            mean_rho_tracked: None,
+            mean_rho_held_out: None,
+            frames_per_second: None,
+        }
     }
 }
 
@@ -48,7 +57,10 @@ impl Row {
 pub fn discover(inputs: &[PathBuf], out: &Path) -> Result<Vec<(PathBuf, String)>, Fail> {
     let mut files = Vec::new();
     fn walk(dir: &Path, out: &Path, files: &mut Vec<PathBuf>) -> Result<(), Fail> {
-        let mut entries: Vec<PathBuf> = std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?.filter_map(|e| e.ok().map(|e| e.path())).collect();
+        let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
+            .map_err(|e| format!("{}: {e}", dir.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .collect();
         entries.sort();
         for p in entries {
             let hidden = p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with('.'));
@@ -57,7 +69,11 @@ pub fn discover(inputs: &[PathBuf], out: &Path) -> Result<Vec<(PathBuf, String)>
             }
             if p.is_dir() {
                 walk(&p, out, files)?;
-            } else if p.extension().and_then(|e| e.to_str()).is_some_and(|e| EXTENSIONS.contains(&e.to_ascii_lowercase().as_str())) {
+            } else if p
+                .extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
+            {
                 files.push(p);
             }
         }
@@ -75,7 +91,11 @@ pub fn discover(inputs: &[PathBuf], out: &Path) -> Result<Vec<(PathBuf, String)>
     let mut named = Vec::new();
     let mut used = std::collections::BTreeSet::new();
     for f in files {
-        let stem = f.file_stem().and_then(|s| s.to_str()).unwrap_or("recording").replace(|c: char| !(c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.'), "_");
+        let stem = f
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("recording")
+            .replace(|c: char| !(c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.'), "_");
         let mut name = stem.clone();
         let mut k = 2;
         while !used.insert(name.clone()) {
@@ -109,7 +129,15 @@ fn row_from_report(file: &Path, name: &str, v: &serde_json::Value) -> Row {
 }
 
 /// Inverts one recording into `out`; the report is written last.
-fn one(file: &Path, name: &str, out: &Path, config: &ModelConfig, o: &PrepareOptions, io: &InversionOptions, frames_done: &AtomicU64) -> Result<serde_json::Value, Fail> {
+fn one(
+    file: &Path,
+    name: &str,
+    out: &Path,
+    config: &ModelConfig,
+    o: &PrepareOptions,
+    io: &InversionOptions,
+    frames_done: &AtomicU64,
+) -> Result<serde_json::Value, Fail> {
     let mut study = Study::new(config).map_err(core)?;
     let bytes = std::fs::read(file).map_err(|e| e.to_string())?;
     study.import(&bytes, None, &CsvOptions::default()).map_err(core)?;
@@ -123,21 +151,43 @@ fn one(file: &Path, name: &str, out: &Path, config: &ModelConfig, o: &PrepareOpt
         })
         .map_err(core)?;
     let secs = t0.elapsed().as_secs_f64();
-    let (cmds, jaw, rate) = (study.commands().to_vec(), study.jaw()[..study.commands().len()].to_vec(), study.rate_hz());
+    let (cmds, jaw, rate) =
+        (study.commands().to_vec(), study.jaw()[..study.commands().len()].to_vec(), study.rate_hz());
     // the jaw's translation (a 3-DOF jaw) in two more columns, only when it moves
     let shift = study.jaw_translates();
-    let mut csv = format!("frame,time_s,{},jaw_deg{}\n", study.model().control_names().join(","), if shift { ",jaw_protrusion_mm,jaw_lateral_mm" } else { "" });
+    let mut csv = format!(
+        "frame,time_s,{},jaw_deg{}\n",
+        study.model().control_names().join(","),
+        if shift { ",jaw_protrusion_mm,jaw_lateral_mm" } else { "" }
+    );
     for (k, u) in cmds.iter().enumerate() {
-        let extra = if shift { format!(",{},{}", jaw[k].protrusion * 1e3, jaw[k].lateral * 1e3) } else { String::new() };
-        csv.push_str(&format!("{k},{},{},{}{extra}\n", k as f64 / rate, u.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","), jaw[k].angle.to_degrees()));
+        let extra =
+            if shift { format!(",{},{}", jaw[k].protrusion * 1e3, jaw[k].lateral * 1e3) } else { String::new() };
+        csv.push_str(&format!(
+            "{k},{},{},{}{extra}\n",
+            k as f64 / rate,
+            u.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","),
+            jaw[k].angle.to_degrees()
+        ));
     }
     write_atomic(&out.join(format!("{name}.commands.csv")), &csv)?;
     // a link replays with one of the muscle sets, on the default face or the talker's (adapted) one: a
     // hand-made config's commands get none
     if let (false, Some(set)) = (cmds.is_empty(), study.model().config.muscle_set()) {
         let manipulation = serde_json::json!({"amplitude": o.amplitude, "timeScale": o.time_scale, "frameRange": o.frame_range, "lowpassHz": o.lowpass_hz, "source": file.file_name().and_then(|n| n.to_str()).unwrap_or("")});
-        let info = LinkInfo { model_version: env!("CARGO_PKG_VERSION").into(), rate_hz: rate, command_scale: 1.0, view_mode: "face".into(), muscles: set.name().into(), manipulation, face: study.model().config.adapt.clone() };
-        write_atomic(&out.join(format!("{name}.link.txt")), &format!("#{}\n", link::encode(&cmds, &jaw, &info).map_err(core)?))?;
+        let info = LinkInfo {
+            model_version: env!("CARGO_PKG_VERSION").into(),
+            rate_hz: rate,
+            command_scale: 1.0,
+            view_mode: "face".into(),
+            muscles: set.name().into(),
+            manipulation,
+            face: study.model().config.adapt.clone(),
+        };
+        write_atomic(
+            &out.join(format!("{name}.link.txt")),
+            &format!("#{}\n", link::encode(&cmds, &jaw, &info).map_err(core)?),
+        )?;
     }
     let report = invert_report(&file.display().to_string(), &study, secs)?;
     write_atomic(&out.join(format!("{name}.report.json")), &report.to_string())?;
@@ -155,9 +205,20 @@ fn csv_cell(s: &str) -> String {
 /// Writes `summary.csv` and `summary.json`.
 pub fn write_summary(out: &Path, rows: &[Row]) -> Result<(), Fail> {
     let f = |x: Option<f64>| x.map(|v| format!("{v}")).unwrap_or_default();
-    let mut csv = String::from("file,name,status,frames,rms_median_mm,mean_rho_tracked,mean_rho_held_out,frames_per_second\n");
+    let mut csv =
+        String::from("file,name,status,frames,rms_median_mm,mean_rho_tracked,mean_rho_held_out,frames_per_second\n");
     for r in rows {
-        csv.push_str(&format!("{},{},{},{},{},{},{},{}\n", csv_cell(&r.file), csv_cell(&r.name), csv_cell(&r.status), r.frames.map(|x| x.to_string()).unwrap_or_default(), f(r.rms_median_mm), f(r.mean_rho_tracked), f(r.mean_rho_held_out), f(r.frames_per_second)));
+        csv.push_str(&format!(
+            "{},{},{},{},{},{},{},{}\n",
+            csv_cell(&r.file),
+            csv_cell(&r.name),
+            csv_cell(&r.status),
+            r.frames.map(|x| x.to_string()).unwrap_or_default(),
+            f(r.rms_median_mm),
+            f(r.mean_rho_tracked),
+            f(r.mean_rho_held_out),
+            f(r.frames_per_second)
+        ));
     }
     write_atomic(&out.join("summary.csv"), &csv)?;
     write_atomic(&out.join("summary.json"), &serde_json::to_string_pretty(rows).map_err(|e| e.to_string())?)
@@ -207,7 +268,9 @@ pub fn as_flags(c: &Common, a: &PrepareArgs, ia: &InvertArgs) -> Vec<String> {
         }
     };
     let list = |l: &Vec<String>| (!l.is_empty()).then(|| l.join(","));
-    let path = |p: &Option<PathBuf>| p.as_ref().map(|p| std::fs::canonicalize(p).unwrap_or_else(|_| p.clone()).display().to_string());
+    let path = |p: &Option<PathBuf>| {
+        p.as_ref().map(|p| std::fs::canonicalize(p).unwrap_or_else(|_| p.clone()).display().to_string())
+    };
     put("config", path(&c.config));
     put("options", path(&a.options));
     put("head", list(&a.head));
@@ -244,7 +307,17 @@ pub fn as_flags(c: &Common, a: &PrepareArgs, ia: &InvertArgs) -> Vec<String> {
 
 /// `batch`.
 #[allow(clippy::too_many_arguments)]
-pub fn batch(c: &Common, inputs: &[PathBuf], out: &Path, jobs: Option<usize>, force: bool, slurm: bool, summary_only: bool, a: &PrepareArgs, ia: &InvertArgs) -> Result<(), Fail> {
+pub fn batch(
+    c: &Common,
+    inputs: &[PathBuf],
+    out: &Path,
+    jobs: Option<usize>,
+    force: bool,
+    slurm: bool,
+    summary_only: bool,
+    a: &PrepareArgs,
+    ia: &InvertArgs,
+) -> Result<(), Fail> {
     let files = discover(inputs, out)?;
     if files.is_empty() {
         return Err("batch: no recording found (c3d, trc, csv, tsv, txt, dat, ndf, n3d)".into());
@@ -258,8 +331,15 @@ pub fn batch(c: &Common, inputs: &[PathBuf], out: &Path, jobs: Option<usize>, fo
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().map_err(|e| e.to_string())?;
-    let bar = if std::io::stderr().is_terminal() && !c.json { ProgressBar::new(files.len() as u64) } else { ProgressBar::hidden() };
-    bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} files · {msg} · ETA {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    let bar = if std::io::stderr().is_terminal() && !c.json {
+        ProgressBar::new(files.len() as u64)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} files · {msg} · ETA {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
     let plain = !std::io::stderr().is_terminal() && !c.json;
     let frames_done = AtomicU64::new(0);
     let t0 = Instant::now();
@@ -269,9 +349,18 @@ pub fn batch(c: &Common, inputs: &[PathBuf], out: &Path, jobs: Option<usize>, fo
             .par_iter()
             .map(|(file, name)| {
                 let report_path = out.join(format!("{name}.report.json"));
-                let kept = if force { None } else { std::fs::read_to_string(&report_path).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok()) };
+                let kept = if force {
+                    None
+                } else {
+                    std::fs::read_to_string(&report_path)
+                        .ok()
+                        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                };
                 let row = match kept {
-                    Some(v) => Row { status: format!("{} (kept)", row_from_report(file, name, &v).status), ..row_from_report(file, name, &v) },
+                    Some(v) => Row {
+                        status: format!("{} (kept)", row_from_report(file, name, &v).status),
+                        ..row_from_report(file, name, &v)
+                    },
                     None if summary_only => Row::failed(file, name, "not done".into()),
                     None => match one(file, name, out, &config, &o, &io, &frames_done) {
                         Ok(v) => row_from_report(file, name, &v),
@@ -293,9 +382,16 @@ pub fn batch(c: &Common, inputs: &[PathBuf], out: &Path, jobs: Option<usize>, fo
     let seconds = t0.elapsed().as_secs_f64();
     let failed = rows.iter().filter(|r| r.status.starts_with("error")).count();
     if c.json {
-        println!("{}", serde_json::json!({"files": rows.len(), "failed": failed, "jobs": jobs, "seconds": seconds, "out": out.display().to_string(), "rows": rows}));
+        println!(
+            "{}",
+            serde_json::json!({"files": rows.len(), "failed": failed, "jobs": jobs, "seconds": seconds, "out": out.display().to_string(), "rows": rows})
+        );
     } else {
-        println!("{} files ({failed} failed) in {seconds:.1} s on {jobs} threads → {}", rows.len(), out.join("summary.csv").display());
+        println!(
+            "{} files ({failed} failed) in {seconds:.1} s on {jobs} threads → {}",
+            rows.len(),
+            out.join("summary.csv").display()
+        );
     }
     Ok(())
 }

@@ -17,7 +17,8 @@ pub fn forward(c: &Common, frames: usize) -> Result<(), Fail> {
     let (mut face, mut paper) = (load_config(c)?, load_config(c)?);
     face.set_muscles(facedyn_core::MuscleSet::Face);
     paper.set_muscles(facedyn_core::MuscleSet::Paper);
-    let (whole, lower) = (bench_forward(&face, frames).map_err(core)?.0, bench_forward(&paper, frames).map_err(core)?.0);
+    let (whole, lower) =
+        (bench_forward(&face, frames).map_err(core)?.0, bench_forward(&paper, frames).map_err(core)?.0);
     let out = serde_json::json!({
         "native_ms_per_frame": base.0, "nodes": base.1,
         "native_ms_per_frame_2x": dbl.0, "nodes_2x": dbl.1,
@@ -90,15 +91,30 @@ pub fn parallel(c: &Common, r: &crate::args::ReadArgs, segments: usize, overlap:
     let frames = study.frames();
     let nodes: Vec<u32> = study.tracked().iter().chain(study.held_out()).map(|p| p.1).collect();
     let tracked: Vec<(usize, u32)> = study.tracked().to_vec();
-    let targets: Vec<Vec<glam::DVec3>> = study.targets().iter().map(|f| tracked.iter().map(|&(m, _)| f[m]).collect()).collect();
+    let targets: Vec<Vec<glam::DVec3>> =
+        study.targets().iter().map(|f| tracked.iter().map(|&(m, _)| f[m]).collect()).collect();
     let fit = |states: &[Vec<glam::DVec3>]| -> Vec<f64> {
-        states.iter().zip(&targets).map(|(s, t)| {
-            let d: Vec<f64> = t.iter().enumerate().filter(|(_, m)| m.is_finite()).map(|(i, m)| (s[i] - *m).length_squared()).collect();
-            (d.iter().sum::<f64>() / d.len().max(1) as f64).sqrt() * 1e3
-        }).collect()
+        states
+            .iter()
+            .zip(&targets)
+            .map(|(s, t)| {
+                let d: Vec<f64> = t
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, m)| m.is_finite())
+                    .map(|(i, m)| (s[i] - *m).length_squared())
+                    .collect();
+                (d.iter().sum::<f64>() / d.len().max(1) as f64).sqrt() * 1e3
+            })
+            .collect()
     };
-    let rms_between = |a: &[glam::DVec3], b: &[glam::DVec3]| (a.iter().zip(b).map(|(p, q)| (*p - *q).length_squared()).sum::<f64>() / a.len().max(1) as f64).sqrt() * 1e3;
-    let median = |mut v: Vec<f64>| { v.sort_by(f64::total_cmp); v.get(v.len() / 2).copied().unwrap_or(f64::NAN) };
+    let rms_between = |a: &[glam::DVec3], b: &[glam::DVec3]| {
+        (a.iter().zip(b).map(|(p, q)| (*p - *q).length_squared()).sum::<f64>() / a.len().max(1) as f64).sqrt() * 1e3
+    };
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+    };
 
     study.start_inversion(&opt).map_err(core)?;
     let t0 = Instant::now();
@@ -122,19 +138,36 @@ pub fn parallel(c: &Common, r: &crate::args::ReadArgs, segments: usize, overlap:
     // over the frames after the first boundary (the first segment is the sequential run itself)
     let from = plan.get(1).map_or(frames, |s| s.start);
     let diff: Vec<f64> = seq_states[from..].iter().zip(&par_states[from..]).map(|(a, b)| rms_between(a, b)).collect();
-    let (fit_seq, fit_par) = (fit(&seq_states.iter().map(|s| s[..nt].to_vec()).collect::<Vec<_>>()), fit(&par_states.iter().map(|s| s[..nt].to_vec()).collect::<Vec<_>>()));
+    let (fit_seq, fit_par) = (
+        fit(&seq_states.iter().map(|s| s[..nt].to_vec()).collect::<Vec<_>>()),
+        fit(&par_states.iter().map(|s| s[..nt].to_vec()).collect::<Vec<_>>()),
+    );
     let dfit: Vec<f64> = fit_seq[from..].iter().zip(&fit_par[from..]).map(|(a, b)| (a - b).abs()).collect();
     // the yardstick: the sequential run resumed at the first boundary
-    let yard = plan.get(1).map(|s| -> Result<(f64, f64), Fail> {
-        let end = (s.start + (s.end - s.start)).min(frames);
-        let mut inv = track::Inversion::resume(model, &model.rest_state(), &tracked.iter().map(|p| p.1).collect::<Vec<_>>(), &opt, &seq_cmds[..s.start], &targets[..s.start], &jaw).map_err(core)?;
-        for f in s.start..end {
-            inv.solve_frame(model, &targets[f], jaw[f]).map_err(core)?;
-        }
-        let st = track::replay_nodes(model, &model.rest_state(), &inv.result.commands, &jaw, &nodes).map_err(core)?;
-        let d: Vec<f64> = (s.start..inv.result.commands.len()).map(|f| rms_between(&st[f], &seq_states[f])).collect();
-        Ok((d.iter().copied().fold(0.0, f64::max), median(d)))
-    }).transpose()?;
+    let yard = plan
+        .get(1)
+        .map(|s| -> Result<(f64, f64), Fail> {
+            let end = (s.start + (s.end - s.start)).min(frames);
+            let mut inv = track::Inversion::resume(
+                model,
+                &model.rest_state(),
+                &tracked.iter().map(|p| p.1).collect::<Vec<_>>(),
+                &opt,
+                &seq_cmds[..s.start],
+                &targets[..s.start],
+                &jaw,
+            )
+            .map_err(core)?;
+            for f in s.start..end {
+                inv.solve_frame(model, &targets[f], jaw[f]).map_err(core)?;
+            }
+            let st =
+                track::replay_nodes(model, &model.rest_state(), &inv.result.commands, &jaw, &nodes).map_err(core)?;
+            let d: Vec<f64> =
+                (s.start..inv.result.commands.len()).map(|f| rms_between(&st[f], &seq_states[f])).collect();
+            Ok((d.iter().copied().fold(0.0, f64::max), median(d)))
+        })
+        .transpose()?;
     let out = serde_json::json!({
         "file": r.file.display().to_string(), "frames": frames, "segments": plan.len(), "workers": plan.len(), "overlap_frames": overlap,
         "seconds_sequential": t_seq, "seconds_parallel": t_par, "over_sequential": t_par / t_seq,
@@ -206,4 +239,3 @@ fn study(base: &ModelConfig) -> Result<Vec<(u32, f64, f64, f64, f64)>, CoreError
     }
     Ok(rows)
 }
-

@@ -16,8 +16,17 @@ pub fn info(c: &Common) -> Result<(), Fail> {
     if c.json {
         return print_json(&info);
     }
-    println!("nodes {} ({} per layer, {} mobile), springs {}, prisms {}, muscles {}, controls {}", info.nodes, info.nodes_per_layer, info.mobile_nodes, info.springs, info.prisms, info.muscles, info.controls);
-    println!("dt {:.3} ms, {} substeps per frame at {} Hz; factor nnz {}", info.dt_s * 1e3, info.substeps_per_frame, info.frame_rate_hz, info.factor_nnz);
+    println!(
+        "nodes {} ({} per layer, {} mobile), springs {}, prisms {}, muscles {}, controls {}",
+        info.nodes, info.nodes_per_layer, info.mobile_nodes, info.springs, info.prisms, info.muscles, info.controls
+    );
+    println!(
+        "dt {:.3} ms, {} substeps per frame at {} Hz; factor nnz {}",
+        info.dt_s * 1e3,
+        info.substeps_per_frame,
+        info.frame_rate_hz,
+        info.factor_nnz
+    );
     Ok(())
 }
 
@@ -57,7 +66,11 @@ pub fn simulate(c: &Common, frames: usize, seed: u64) -> Result<(), Fail> {
 pub fn experiment1(c: &Common, a: &InvertArgs, frames: usize) -> Result<(), Fail> {
     // the paper's first analysis: Powell unconstrained; Gauss-Newton in the box
     // (the paper's unregularised cost: the synthetic data are exactly identifiable)
-    let opt = crate::inversion_options_from(a, |s| if s == Solver::Powell { Constraint::None } else { Constraint::Bounds }, facedyn_core::inversion::track::InversionOptions::new(Solver::GaussNewton, Constraint::Bounds))?;
+    let opt = crate::inversion_options_from(
+        a,
+        |s| if s == Solver::Powell { Constraint::None } else { Constraint::Bounds },
+        facedyn_core::inversion::track::InversionOptions::new(Solver::GaussNewton, Constraint::Bounds),
+    )?;
     if !(3..=36).contains(&frames) {
         return Err("--frames: 3 to 36".into());
     }
@@ -69,7 +82,10 @@ pub fn experiment1(c: &Common, a: &InvertArgs, frames: usize) -> Result<(), Fail
         v["seconds"] = serde_json::json!(seconds);
         return print_json(&v);
     }
-    println!("Experiment 1 ({:?}, constraint {:?}): {} frames, {:.1} evaluations per frame, {:.2} s", opt.solver, opt.constraint, r.frames, r.evals_per_frame, seconds);
+    println!(
+        "Experiment 1 ({:?}, constraint {:?}): {} frames, {:.1} evaluations per frame, {:.2} s",
+        opt.solver, opt.constraint, r.frames, r.evals_per_frame, seconds
+    );
     if let Some(s) = &r.stopped {
         println!("  stopped: {s}");
     }
@@ -78,11 +94,17 @@ pub fn experiment1(c: &Common, a: &InvertArgs, frames: usize) -> Result<(), Fail
         println!("  {:8} {:6.3}  ({:5.2})", row.control, row.r, row.paper);
     }
     let t2 = &r.table2;
-    println!("Table II 3-D correlation of the replay: tracked mean {:.3} (paper 0.895), held-out mean {:.3} (paper 0.851)", t2.mean_tracked, t2.mean_held_out);
+    println!(
+        "Table II 3-D correlation of the replay: tracked mean {:.3} (paper 0.895), held-out mean {:.3} (paper 0.851)",
+        t2.mean_tracked, t2.mean_held_out
+    );
     let line = |v: &[(u32, f64)]| v.iter().map(|(id, rho)| format!(" {id}:{rho:.3}")).collect::<String>();
     println!("{}  | held out:\n{}", line(&t2.tracked), line(&t2.held_out));
     let t = &r.table3;
-    println!("Table III RMS (mm): min {:.4} q1 {:.4} median {:.4} q3 {:.4} max {:.4}; movement {:.3}", t.min, t.q1, t.median, t.q3, t.max, t.movement);
+    println!(
+        "Table III RMS (mm): min {:.4} q1 {:.4} median {:.4} q3 {:.4} max {:.4}; movement {:.3}",
+        t.min, t.q1, t.median, t.q3, t.max, t.movement
+    );
     println!("          paper: median 0.293 (positive 0.339), max 0.490 (0.663), movement 2.024");
     Ok(())
 }
@@ -94,7 +116,16 @@ pub fn import(c: &Common, r: &ReadArgs) -> Result<(), Fail> {
     if c.json {
         return print_json(&facedyn_core::io::summary_json(f, t));
     }
-    println!("{}: {}, {} markers, {} frames at {} Hz, {}, {} missing samples", r.file.display(), f.as_str(), t.markers(), t.frames(), t.rate_hz, t.units.as_str(), t.missing_samples());
+    println!(
+        "{}: {}, {} markers, {} frames at {} Hz, {}, {} missing samples",
+        r.file.display(),
+        f.as_str(),
+        t.markers(),
+        t.frames(),
+        t.rate_hz,
+        t.units.as_str(),
+        t.missing_samples()
+    );
     for w in &t.warnings {
         println!("  warning: {w}");
     }
@@ -126,11 +157,20 @@ pub fn prepare(c: &Common, r: &ReadArgs, a: &PrepareArgs, out: Option<&Path>) ->
     }
     if !p.head_residual_mm.is_empty() {
         let h = &p.head_residual;
-        println!("  head-fit residual (mm): min {:.3}, median {:.3}, p95 {:.3}, max {:.3}", h.min, h.median, h.p95, h.max);
+        println!(
+            "  head-fit residual (mm): min {:.3}, median {:.3}, p95 {:.3}, max {:.3}",
+            h.min, h.median, h.p95, h.max
+        );
     }
     println!("  gaps: {}", p.gaps.len());
     for g in p.gaps.iter().take(20) {
-        println!("    {} from frame {} for {} frames{}", g.marker, g.first, g.length, if g.filled { " (filled)" } else { "" });
+        println!(
+            "    {} from frame {} for {} frames{}",
+            g.marker,
+            g.first,
+            g.length,
+            if g.filled { " (filled)" } else { "" }
+        );
     }
     for c in &p.correspondences {
         println!("  {:<16} node {:>3}  {:>6.2} mm  {:?}", c.name, c.node, c.distance_mm, c.role);
@@ -175,30 +215,66 @@ fn print_setup(p: &facedyn_core::preprocess::Prepared) {
     if s.head.is_empty() {
         println!("    --head       none: no head-motion correction");
     } else {
-        println!("    --head       {}{}{}", s.head.join(","), from(s.head_from), s.head_rigidity_mm.map(|r| format!(", distances within {r:.2} mm")).unwrap_or_default());
+        println!(
+            "    --head       {}{}{}",
+            s.head.join(","),
+            from(s.head_from),
+            s.head_rigidity_mm.map(|r| format!(", distances within {r:.2} mm")).unwrap_or_default()
+        );
     }
     println!("    --rest-frame {}{}", s.rest_frame, from(s.rest_from));
-    println!("    --jaw        {}{}", if s.jaw.is_empty() { if s.jaw_from == "none" { "none found in the data".to_string() } else { "none: the jaw at rest".to_string() } } else { s.jaw.join(",") }, from(s.jaw_from));
+    println!(
+        "    --jaw        {}{}",
+        if s.jaw.is_empty() {
+            if s.jaw_from == "none" {
+                "none found in the data".to_string()
+            } else {
+                "none: the jaw at rest".to_string()
+            }
+        } else {
+            s.jaw.join(",")
+        },
+        from(s.jaw_from)
+    );
     if !s.jaw.is_empty() {
         let (a, pr, la, r) = (&p.jaw_deg, &p.jaw_protrusion_mm, &p.jaw_lateral_mm, &p.jaw_residual_mm);
         if p.jaw_dof == 3 {
             println!("    --jaw-dof    3: angle {:.1}…{:.1}°, protrusion {:.1}…{:.1} mm, lateral {:.1}…{:.1} mm; the markers {:.2} mm (median) from the rigid pose", a.min, a.max, pr.min, pr.max, la.min, la.max, r.median);
         } else {
-            println!("    --jaw-dof    1: angle {:.1}…{:.1}°; the markers {:.2} mm (median) from the hinge's pose", a.min, a.max, r.median);
+            println!(
+                "    --jaw-dof    1: angle {:.1}…{:.1}°; the markers {:.2} mm (median) from the hinge's pose",
+                a.min, a.max, r.median
+            );
         }
     }
     if let Some(a) = &s.axes {
         println!("    face axes    up ({:.2}, {:.2}, {:.2}), forward ({:.2}, {:.2}, {:.2}) in the file's axes (mirror residual {:.1} mm; up's sign from the {})", a.up[0], a.up[1], a.up[2], a.forward[0], a.forward[1], a.forward[2], a.mirror_residual_mm, if a.up_from == "lab-axis" { "lab's vertical axis" } else { "head markers' side" });
     }
     if !s.landmarks.is_empty() {
-        println!("    landmarks    {} ({})", s.landmarks.iter().map(|(m, n)| format!("{m}→{n}")).collect::<Vec<_>>().join(", "), s.landmarks_from);
+        println!(
+            "    landmarks    {} ({})",
+            s.landmarks.iter().map(|(m, n)| format!("{m}→{n}")).collect::<Vec<_>>().join(", "),
+            s.landmarks_from
+        );
     }
-    let tracked: Vec<String> = p.correspondences.iter().filter(|c| c.role == facedyn_core::preprocess::Role::Tracked).map(|c| format!("{}:{} ({:.1} mm)", c.name, c.node, c.distance_mm)).collect();
+    let tracked: Vec<String> = p
+        .correspondences
+        .iter()
+        .filter(|c| c.role == facedyn_core::preprocess::Role::Tracked)
+        .map(|c| format!("{}:{} ({:.1} mm)", c.name, c.node, c.distance_mm))
+        .collect();
     println!("    --track      {}", if tracked.is_empty() { "none".to_string() } else { tracked.join(",") });
 }
 
 /// `invert`.
-pub fn invert(c: &Common, r: &ReadArgs, a: &PrepareArgs, ia: &InvertArgs, segments: usize, overlap: usize) -> Result<(), Fail> {
+pub fn invert(
+    c: &Common,
+    r: &ReadArgs,
+    a: &PrepareArgs,
+    ia: &InvertArgs,
+    segments: usize,
+    overlap: usize,
+) -> Result<(), Fail> {
     let (mut study, _) = study_with(c, r)?;
     let path = r.file.display().to_string();
     study.prepare(&prepare_options(a)?).map_err(|e| format!("{path}: {e}"))?;
@@ -222,7 +298,10 @@ pub fn invert(c: &Common, r: &ReadArgs, a: &PrepareArgs, ia: &InvertArgs, segmen
         study
             .run(&mut |rep| {
                 if !json && (rep.frame + 1) % 50 == 0 {
-                    eprintln!("  frame {} RMS {:.3} mm, {} evals ({})", rep.frame, rep.rms_mm, rep.evals, rep.termination);
+                    eprintln!(
+                        "  frame {} RMS {:.3} mm, {} evals ({})",
+                        rep.frame, rep.rms_mm, rep.evals, rep.termination
+                    );
                 }
                 true
             })
@@ -237,7 +316,10 @@ pub fn invert(c: &Common, r: &ReadArgs, a: &PrepareArgs, ia: &InvertArgs, segmen
     let inv = study.inversion().ok_or("no inversion")?;
     let (done, total) = (inv.result.commands.len(), study.frames());
     let evals_per_frame = inv.result.evals as f64 / done.max(1) as f64;
-    println!("{path}: {done} of {total} frames inverted in {secs:.1} s ({:.1} frames/s), {evals_per_frame:.1} evals/frame", done as f64 / secs);
+    println!(
+        "{path}: {done} of {total} frames inverted in {secs:.1} s ({:.1} frames/s), {evals_per_frame:.1} evals/frame",
+        done as f64 / secs
+    );
     print_setup(study.prepared().ok_or("no preparation")?);
     if inv.solves_jaw() {
         let j = solved_jaw_deg(&study);
@@ -247,11 +329,20 @@ pub fn invert(c: &Common, r: &ReadArgs, a: &PrepareArgs, ia: &InvertArgs, segmen
         println!("  stopped: {s}");
     }
     if let Some(t3) = &ev.table3 {
-        println!("  RMS (mm): min {:.3} q1 {:.3} median {:.3} q3 {:.3} max {:.3}; movement {:.2} mm", t3.min, t3.q1, t3.median, t3.q3, t3.max, t3.movement);
+        println!(
+            "  RMS (mm): min {:.3} q1 {:.3} median {:.3} q3 {:.3} max {:.3}; movement {:.2} mm",
+            t3.min, t3.q1, t3.median, t3.q3, t3.max, t3.movement
+        );
     }
     for (label, list) in [("tracked", &ev.tracked), ("held-out", &ev.held_out)] {
         for f in list.iter() {
-            println!("  {label:<9} {:<14} node {:>3}  rho {}  rms {} mm", f.marker, f.node, opt_f(f.rho, 3), opt_f(f.rms_mm, 2));
+            println!(
+                "  {label:<9} {:<14} node {:>3}  rho {}  rms {} mm",
+                f.marker,
+                f.node,
+                opt_f(f.rho, 3),
+                opt_f(f.rms_mm, 2)
+            );
         }
     }
     println!("  mean rho: tracked {}, held-out {}", opt_f(ev.mean_rho_tracked, 3), opt_f(ev.mean_rho_held_out, 3));
@@ -261,14 +352,23 @@ pub fn invert(c: &Common, r: &ReadArgs, a: &PrepareArgs, ia: &InvertArgs, segmen
 /// `emg`: the EMG's commands drive the face; with `--markers`, the recording is inverted by a study and
 /// both fits are compared (Table IV: r between the EMG and the inverted commands per control).
 #[allow(clippy::too_many_arguments)]
-pub fn emg(c: &Common, path: &Path, emg_rate: Option<f64>, cutoff: f64, markers: Option<&Path>, a: &PrepareArgs, ia: &InvertArgs) -> Result<(), Fail> {
+pub fn emg(
+    c: &Common,
+    path: &Path,
+    emg_rate: Option<f64>,
+    cutoff: f64,
+    markers: Option<&Path>,
+    a: &PrepareArgs,
+    ia: &InvertArgs,
+) -> Result<(), Fail> {
     let shown = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| format!("{shown}: {e}"))?;
     let cfg = load_config(c)?;
     let emg = facedyn_core::emg::read_csv(&text, emg_rate, &cfg.controls).map_err(|e| format!("{shown}: {e}"))?;
     let mut study = Study::new(&cfg).map_err(core)?;
     let rate = study.model().config.integrator.frame_rate_hz;
-    let (cmds, env) = facedyn_core::emg::commands(&emg, rate, cutoff, &cfg.controls).map_err(|e| format!("{shown}: {e}"))?;
+    let (cmds, env) =
+        facedyn_core::emg::commands(&emg, rate, cutoff, &cfg.controls).map_err(|e| format!("{shown}: {e}"))?;
     let mut out = serde_json::json!({"file": shown, "emg_rate_hz": emg.rate_hz, "envelope": env});
     let mut frames_used = cmds.len();
     let mut jaw = vec![facedyn_core::JawPose::default(); cmds.len()];
@@ -301,13 +401,23 @@ pub fn emg(c: &Common, path: &Path, emg_rate: Option<f64>, cutoff: f64, markers:
     }
     let model = study.model();
     let probe = [0u32, 17, 61, 291];
-    let replayed = facedyn_core::inversion::track::replay_nodes(model, &model.rest_state(), &cmds[..frames_used], &jaw, &probe).map_err(core)?;
-    let range = |j: usize| -> f64 { replayed.iter().map(|f| f[j].distance(model.rest[probe[j] as usize]) * 1000.0).fold(0.0, f64::max) };
+    let replayed =
+        facedyn_core::inversion::track::replay_nodes(model, &model.rest_state(), &cmds[..frames_used], &jaw, &probe)
+            .map_err(core)?;
+    let range = |j: usize| -> f64 {
+        replayed.iter().map(|f| f[j].distance(model.rest[probe[j] as usize]) * 1000.0).fold(0.0, f64::max)
+    };
     out["forward"] = serde_json::json!({"frames": frames_used, "max_displacement_mm": {"upper_lip_0": range(0), "lower_lip_17": range(1), "right_corner_61": range(2), "left_corner_291": range(3)}});
     if c.json {
         return print_json(&out);
     }
-    println!("{shown}: {} channels at {} Hz → {} frames of commands (low-pass {} Hz)", emg.names.len(), emg.rate_hz, env.frames, env.cutoff_hz);
+    println!(
+        "{shown}: {} channels at {} Hz → {} frames of commands (low-pass {} Hz)",
+        emg.names.len(),
+        emg.rate_hz,
+        env.frames,
+        env.cutoff_hz
+    );
     println!("  forward: {}", out["forward"]);
     if let Some(rows) = out["table4"].as_array() {
         println!("  Table IV (r, EMG vs inverted commands):");

@@ -106,7 +106,11 @@ pub fn inversion_options(a: &InvertArgs, constraint: impl Fn(Solver) -> Constrai
 }
 
 /// As [`inversion_options`], from `base` when no options file is given (Experiment 1: the paper's cost).
-pub fn inversion_options_from(a: &InvertArgs, constraint: impl Fn(Solver) -> Constraint, base: InversionOptions) -> Result<InversionOptions, Fail> {
+pub fn inversion_options_from(
+    a: &InvertArgs,
+    constraint: impl Fn(Solver) -> Constraint,
+    base: InversionOptions,
+) -> Result<InversionOptions, Fail> {
     let mut o: InversionOptions = match &a.inversion_options {
         Some(p) => read_json(p)?,
         None => base,
@@ -155,14 +159,20 @@ fn run(cli: Cli) -> Result<(), Fail> {
         Command::StudyDt(c) => bench::study_dt(&c),
         Command::Experiment1 { common, invert, frames } => commands::experiment1(&common, &invert, frames),
         Command::BenchInversion => bench::inversion(),
-        Command::BenchParallel { common, read, segments, overlap } => bench::parallel(&common, &read, segments, overlap),
+        Command::BenchParallel { common, read, segments, overlap } => {
+            bench::parallel(&common, &read, segments, overlap)
+        }
         Command::Import { common, read } => commands::import(&common, &read),
         Command::Prepare { common, read, prepare, out } => commands::prepare(&common, &read, &prepare, out.as_deref()),
-        Command::Invert { common, read, prepare, invert, segments, overlap } => commands::invert(&common, &read, &prepare, &invert, segments as usize, overlap),
+        Command::Invert { common, read, prepare, invert, segments, overlap } => {
+            commands::invert(&common, &read, &prepare, &invert, segments as usize, overlap)
+        }
         Command::Batch { common, inputs, out, jobs, force, slurm, summary_only, prepare, invert } => {
             batch::batch(&common, &inputs, &out, jobs, force, slurm, summary_only, &prepare, &invert)
         }
-        Command::Emg { common, file, emg_rate, cutoff, markers, prepare, invert } => commands::emg(&common, &file, emg_rate, cutoff, markers.as_deref(), &prepare, &invert),
+        Command::Emg { common, file, emg_rate, cutoff, markers, prepare, invert } => {
+            commands::emg(&common, &file, emg_rate, cutoff, markers.as_deref(), &prepare, &invert)
+        }
     }
 }
 
