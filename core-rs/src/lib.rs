@@ -12,12 +12,14 @@
 //! - [`face`]: a convenience owner of model, workspace and state;
 //! - [`io`]: marker file formats; [`preprocess`]: from a recording to inversion targets;
 //! - [`inversion`]: the solvers and the per-frame inversion; [`evaluation`] and [`metrics`]: the fit;
+//! - [`calibrate`]: the model fitted to a talker (a profile of strength gains);
 //! - [`study`]: the whole job, recording → report, behind the CLI and the `Engine`;
 //! - `wasm` (feature `wasm`): the one `Engine` type exported to JavaScript.
 //!
 //! Units: SI and f64 inside; millimetres only in user-facing reports.
 #![warn(missing_docs)]
 
+pub mod calibrate;
 pub mod config;
 pub mod emg;
 pub mod error;

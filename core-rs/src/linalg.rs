@@ -383,8 +383,84 @@ pub fn dense_cholesky_solve(s: &mut [f64], k: usize, b: &mut [f64]) -> bool {
     true
 }
 
+/// The eigen-decomposition of a symmetric `n`×`n` matrix `a` (row-major, destroyed): eigenvalues in
+/// decreasing order and the matching unit eigenvectors as the columns of an `n`×`n` row-major matrix.
+/// Cyclic Jacobi rotations: hand-written like [`dense_cholesky_solve`] because it is needed once per
+/// evaluation on a matrix of a hundred or so rows (the principal components of the markers), and the
+/// same operations in the same order on every target keep the figures bit-identical natively and in wasm.
+pub fn symmetric_eigen(a: &mut [f64], n: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut v = vec![0.0; n * n];
+    for i in 0..n {
+        v[i * n + i] = 1.0;
+    }
+    let total: f64 = a.iter().map(|x| x * x).sum();
+    for _sweep in 0..60 {
+        let off: f64 = (0..n)
+            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
+            .map(|(i, j)| a[i * n + j] * a[i * n + j])
+            .sum();
+        if !(off > 1e-30 * total) {
+            break;
+        }
+        for p in 0..n {
+            for q in p + 1..n {
+                let apq = a[p * n + q];
+                if apq == 0.0 {
+                    continue;
+                }
+                let theta = (a[q * n + q] - a[p * n + p]) / (2.0 * apq);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let t = if theta == 0.0 { 1.0 } else { t };
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for k in 0..n {
+                    let (akp, akq) = (a[k * n + p], a[k * n + q]);
+                    a[k * n + p] = c * akp - s * akq;
+                    a[k * n + q] = s * akp + c * akq;
+                }
+                for k in 0..n {
+                    let (apk, aqk) = (a[p * n + k], a[q * n + k]);
+                    a[p * n + k] = c * apk - s * aqk;
+                    a[q * n + k] = s * apk + c * aqk;
+                }
+                for k in 0..n {
+                    let (vkp, vkq) = (v[k * n + p], v[k * n + q]);
+                    v[k * n + p] = c * vkp - s * vkq;
+                    v[k * n + q] = s * vkp + c * vkq;
+                }
+            }
+        }
+    }
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| a[j * n + j].total_cmp(&a[i * n + i]).then(i.cmp(&j)));
+    let values = order.iter().map(|&i| a[i * n + i]).collect();
+    let mut vectors = vec![0.0; n * n];
+    for (col, &i) in order.iter().enumerate() {
+        for k in 0..n {
+            vectors[k * n + col] = v[k * n + i];
+        }
+    }
+    (values, vectors)
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn symmetric_eigen_reconstructs_the_matrix() {
+        let n = 7;
+        let b: Vec<f64> = (0..n * n).map(|i| ((i * 37 % 11) as f64 - 5.0) * 0.3).collect();
+        // a = bᵀ b: symmetric, positive semi-definite
+        let a: Vec<f64> = (0..n * n).map(|ij| (0..n).map(|k| b[k * n + ij / n] * b[k * n + ij % n]).sum()).collect();
+        let (vals, vecs) = symmetric_eigen(&mut a.clone(), n);
+        assert!(vals.windows(2).all(|w| w[0] >= w[1]), "{vals:?}");
+        for i in 0..n {
+            for j in 0..n {
+                let r: f64 = (0..n).map(|k| vecs[i * n + k] * vals[k] * vecs[j * n + k]).sum();
+                assert!((r - a[i * n + j]).abs() < 1e-9, "({i},{j}): {r} vs {}", a[i * n + j]);
+            }
+        }
+    }
+
     use super::*;
 
     /// A 2-D grid Laplacian plus a diagonal shift, solved and checked by multiplying back.

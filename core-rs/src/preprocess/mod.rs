@@ -174,6 +174,10 @@ pub struct Prepared {
     pub setup: Setup,
     /// The adaptation to the talker, when asked for.
     pub adapt: Option<Adaptation>,
+    /// How the targets' displacements were scaled along each model axis (model metres per talker metre):
+    /// the registration's per-axis scale on the default face, 1 on the adapted face (motion unscaled).
+    /// Dividing a target-space difference by it gives the talker's millimetres (the evaluation does).
+    pub target_scale: [f64; 3],
     /// Steps applied, in order, for the stimulus description.
     pub steps: Vec<String>,
     /// Warnings.
@@ -304,6 +308,24 @@ fn gaps_stage(t: &mut Trajectory, first: usize, o: &PrepareOptions, steps: &mut 
     gaps
 }
 
+/// The frames the data-driven setup may look at: the whole recording, or (with `o.fit_until_s`) a copy
+/// of its first part, so that a test part chooses nothing (its frame indices are the recording's).
+fn fitting_part<'a>(t: &'a Trajectory, o: &PrepareOptions) -> std::borrow::Cow<'a, Trajectory> {
+    let n = t.frames();
+    let keep = o.fit_until_s.map_or(n, |s| ((s * t.rate_hz + 1e-9).floor() as usize + 1).clamp(2, n));
+    if keep >= n {
+        return std::borrow::Cow::Borrowed(t);
+    }
+    let m = t.markers();
+    std::borrow::Cow::Owned(Trajectory {
+        names: t.names.clone(),
+        rate_hz: t.rate_hz,
+        units: t.units,
+        data: t.data[..keep * m * 3].to_vec(),
+        warnings: Vec::new(),
+    })
+}
+
 /// Motion about frame `rf` scaled by `amplitude`.
 fn scale_motion(t: &mut Trajectory, rf: usize, amplitude: f64) {
     let (m, n) = (t.markers(), t.frames());
@@ -354,8 +376,9 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     }
     let gaps = gaps_stage(&mut t, first, o, &mut steps);
     // the setup from the data: head, rest frame, axes, landmarks, jaw (names are never read)
-    let spread = auto::pair_spread(&t);
-    let f0 = o.reference_frame.unwrap_or_else(|| auto::fullest_frame(&t));
+    let fit = fitting_part(&t, o);
+    let spread = auto::pair_spread(&fit);
+    let f0 = o.reference_frame.unwrap_or_else(|| auto::fullest_frame(&fit));
     let frame0: Vec<DVec3> = (0..m).map(|k| pt(&t.data, m, f0, k)).collect();
     let present0: Vec<DVec3> = frame0.iter().copied().filter(|p| present(*p)).collect();
     let axes0 = if o.anatomical.is_empty() {
@@ -384,7 +407,7 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     }
     let (head, head_from, head_rigidity_mm) = match &o.head {
         Some(h) => (finds(h, "head")?, if h.is_empty() { "none" } else { "options" }, None),
-        None => match auto::head_set_upper(&t, &spread, &q0, floor, f0) {
+        None => match auto::head_set_upper(&fit, &spread, &q0, floor, f0) {
             Some(h) => (h.markers, "data", Some(h.rigidity_mm)),
             None => {
                 warnings.push("no three markers of the upper face keep their distances within 3 mm: no head-motion correction (give --head if the head moved)".into());
@@ -436,9 +459,10 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
                 .unwrap_or_default()
         ));
     }
-    let rf = o
-        .reference_frame
-        .unwrap_or_else(|| auto::rest_frame(&t, marks0.chin.zip(axes0).map(|(c, a)| (c, a.r.transpose() * DVec3::Y))));
+    let fit = fitting_part(&t, o);
+    let rf = o.reference_frame.unwrap_or_else(|| {
+        auto::rest_frame(&fit, marks0.chin.zip(axes0).map(|(c, a)| (c, a.r.transpose() * DVec3::Y)))
+    });
     if o.reference_frame.is_none() {
         steps.push(format!("rest frame {rf}{} (the most neutral posture: of the frames closest to every marker's median position, the jaw most closed)", if first > 0 { format!(" (file frame {})", rf + first) } else { String::new() }));
     }
@@ -466,7 +490,8 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     }
     // the rest pose (for registration and the rest offset) before resampling
     let rest: Vec<DVec3> = (0..m).map(|k| pt(&t.data, m, rf, k)).collect();
-    let motion = auto::motion(&t, &rest);
+    let fit = fitting_part(&t, o);
+    let motion = auto::motion(&fit, &rest);
     // the face's axes and landmarks at rest, from the data
     let axes = if o.anatomical.is_empty() {
         auto::face_axes(
@@ -480,7 +505,7 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     let q = face(&axes, &rest);
     let marks = if axes.is_some() { auto::landmarks(&q, &spread) } else { auto::Landmarks::default() };
     let auto_jaw: Vec<usize> = if o.jaw.is_none() {
-        auto::jaw_set(&t, &rest, axes.map_or(DMat3::IDENTITY, |a| a.r), &q, &spread, &motion, &marks)
+        auto::jaw_set(&fit, &rest, axes.map_or(DMat3::IDENTITY, |a| a.r), &q, &spread, &motion, &marks)
             .into_iter()
             .filter(|k| !head.contains(k))
             .collect()
@@ -626,7 +651,9 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     let jaw_residual_mm = summary(&jaw_res.iter().map(|v| v * 1e3).collect::<Vec<_>>());
     let head_pose = head_track.map(|(h, refs)| head_poses(&h, &refs, &jaw_sim)).unwrap_or_default();
     let q = DQuat::from_mat3(&sim.r);
+    let target_scale = if adapted.is_some() { [1.0; 3] } else { sim.d.to_array() };
     Ok(Prepared {
+        target_scale,
         names: t0.names.clone(),
         rate_hz: rate_out,
         data,

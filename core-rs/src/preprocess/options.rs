@@ -58,6 +58,12 @@ pub struct PrepareOptions {
     /// registration on markers whose names say what they are (see [`LANDMARK_HINTS`](super::LANDMARK_HINTS)) if at least 4
     /// are found and no correspondences are given. Default true.
     pub name_hints: bool,
+    /// The data-driven setup (head set, rest frame, face axes, landmarks, jaw set, hence the
+    /// registration, the correspondences and the warp) looks only at the recording's first
+    /// `fit_until_s` seconds (file time, after `frame_range`'s crop); the frames after it are prepared the
+    /// same way but choose nothing. What a test split sets to its training part. Default (absent or
+    /// null): the whole recording. Bounds: ≥ 0 s.
+    pub fit_until_s: Option<f64>,
 }
 
 impl Default for PrepareOptions {
@@ -68,6 +74,7 @@ impl Default for PrepareOptions {
             anatomical: Vec::new(),
             frame_range: None,
             fill_gaps: 0,
+            fit_until_s: None,
             amplitude: 1.0,
             time_scale: 1.0,
             lowpass_hz: None,
@@ -111,6 +118,9 @@ impl PrepareOptions {
                     self.jaw_dof
                 ),
             ));
+        }
+        if let Some(t) = self.fit_until_s.filter(|t| !(t.is_finite() && *t >= 0.0)) {
+            return Err(bad("fit_until_s", format!("{t} s: must be a time ≥ 0 s into the recording")));
         }
         if self.fill_gaps > 1000 {
             return Err(bad("fill_gaps", format!("{} frames: at most 1000", self.fill_gaps)));

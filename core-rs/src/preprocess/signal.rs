@@ -83,13 +83,18 @@ pub fn lowpass(t: &mut Trajectory, cutoff_hz: f64) -> Result<()> {
     Ok(())
 }
 
+/// The frames [`resample`] makes of `n` frames at `rate_in`.
+pub fn resampled_frames(n: usize, rate_in: f64, rate_out: f64, time_scale: f64) -> usize {
+    let duration = (n.max(1) - 1) as f64 / rate_in * time_scale;
+    (duration * rate_out + 1e-9).floor() as usize + 1
+}
+
 /// Resamples to `rate_out` with output frame j at file time `j / rate_out / time_scale`… i.e. playback
 /// time scaled by `time_scale`. Catmull-Rom cubic between present samples, linear at the ends of a run,
 /// missing when either neighbour is missing.
 pub fn resample(t: &Trajectory, rate_out: f64, time_scale: f64) -> Trajectory {
     let (m, n) = (t.markers(), t.frames());
-    let duration = (n - 1) as f64 / t.rate_hz * time_scale;
-    let nout = (duration * rate_out + 1e-9).floor() as usize + 1;
+    let nout = resampled_frames(n, t.rate_hz, rate_out, time_scale);
     let mut data = vec![f64::NAN; nout * m * 3];
     for j in 0..nout {
         let u = j as f64 / rate_out / time_scale * t.rate_hz;

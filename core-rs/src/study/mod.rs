@@ -27,7 +27,7 @@
 
 use crate::config::ModelConfig;
 use crate::error::{CoreError, Result};
-use crate::evaluation::{evaluate, Evaluation};
+use crate::evaluation::{evaluate, Compare, Evaluation, Split, SplitOptions};
 
 use crate::inversion::track::{FrameReport, Inversion, InversionOptions, Stop};
 use crate::io::{csv::CsvOptions, Format, Trajectory};
@@ -41,7 +41,7 @@ pub use snapshot::StudySnapshot;
 
 /// The targets an inversion fits: per frame, per marker, a position in the model's frame (m, NaN =
 /// missing), with the jaw angle per frame and the roles of the markers.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 struct Targets {
     names: Vec<String>,
     rate_hz: f64,
@@ -49,6 +49,22 @@ struct Targets {
     jaw: Vec<JawPose>,
     tracked: Vec<(usize, u32)>,
     held_out: Vec<(usize, u32)>,
+    /// The scale the targets' displacements carry (model metres per talker metre, per model axis).
+    scale: [f64; 3],
+}
+
+impl Default for Targets {
+    fn default() -> Self {
+        Targets {
+            names: Vec::new(),
+            rate_hz: 0.0,
+            frames: Vec::new(),
+            jaw: Vec::new(),
+            tracked: Vec::new(),
+            held_out: Vec::new(),
+            scale: [1.0; 3],
+        }
+    }
 }
 
 /// A study: the model, the recording, its preparation, the targets and their inversion.
@@ -66,6 +82,14 @@ pub struct Study {
     /// Per solved frame, the tracked then held-out nodes' positions, kept as the inversion goes (its
     /// states are the replay's), so that the evaluation needs no second pass.
     trail: Vec<Vec<DVec3>>,
+    /// How the preparation splits a take into training and test parts (None: no split).
+    split_options: Option<SplitOptions>,
+    /// The split of the targets' frames the last preparation made.
+    split: Option<Split>,
+    /// The default face's config before any profile.
+    base: ModelConfig,
+    /// The talker's profile applied to both faces, if any.
+    profile: Option<crate::calibrate::Profile>,
 }
 
 impl Study {
@@ -77,6 +101,8 @@ impl Study {
     /// A study on a model already built.
     pub fn with_model(model: Model) -> Self {
         Study {
+            base: model.config.clone(),
+            profile: None,
             generic: model,
             adapted: None,
             recording: None,
@@ -85,6 +111,8 @@ impl Study {
             inversion: None,
             reference: None,
             trail: Vec::new(),
+            split_options: None,
+            split: None,
         }
     }
 
@@ -140,7 +168,8 @@ impl Study {
     /// On error the targets loaded before stay.
     pub fn prepare(&mut self, o: &PrepareOptions) -> Result<&Prepared> {
         let raw = self.recording().ok_or_else(|| CoreError::arg("prepare", "import a recording first"))?;
-        let mut p = prepare(raw, &self.generic, o)?;
+        let (split, o) = self.split_for(raw, o)?;
+        let mut p = prepare(raw, &self.generic, &o)?;
         let model_rate = self.generic.config.integrator.frame_rate_hz;
         if (p.rate_hz - model_rate).abs() > 1e-9 {
             return Err(CoreError::arg("rate_hz", format!("{} Hz; the model runs at {model_rate} Hz", p.rate_hz)));
@@ -164,10 +193,12 @@ impl Study {
             jaw: p.jaw.clone(),
             tracked: p.pairs(Role::Tracked),
             held_out: p.pairs(Role::HeldOut),
+            scale: p.target_scale,
         };
         self.inversion = None;
         self.reference = None;
         self.adapted = adapted;
+        self.split = split;
         Ok(self.prepared.insert(p))
     }
 
@@ -220,9 +251,11 @@ impl Study {
             jaw: vec![JawPose::default(); n],
             tracked: Vec::new(),
             held_out: Vec::new(),
+            scale: [1.0; 3],
         };
         self.adapted = None;
         self.prepared = None;
+        self.split = None;
         self.inversion = None;
         self.reference = None;
         Ok(n)
@@ -479,15 +512,7 @@ impl Study {
         let inv = self.inversion.as_ref().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
         let rms: Vec<f64> = inv.result.reports.iter().map(|r| r.rms_mm).collect();
         if self.trail.len() == inv.result.commands.len() {
-            let t = &self.targets;
-            return Ok(crate::evaluation::evaluate_states(
-                &t.frames,
-                &t.names,
-                &self.trail,
-                &rms,
-                &t.tracked,
-                &t.held_out,
-            ));
+            return Ok(crate::evaluation::evaluate_states(&self.compare(), &self.trail, &inv.result.commands, &rms));
         }
         self.evaluate_commands(&inv.result.commands, &rms)
     }
@@ -501,16 +526,88 @@ impl Study {
                 format!("{} frames of commands for {} frames of targets", commands.len(), self.frames()),
             ));
         }
-        evaluate(
-            self.model(),
-            &self.targets.frames,
-            &self.targets.names,
-            &self.targets.jaw,
-            commands,
-            rms_mm,
-            &self.targets.tracked,
-            &self.targets.held_out,
-        )
+        evaluate(self.model(), &self.compare(), &self.targets.jaw, commands, rms_mm)
+    }
+
+    /// What the evaluation compares: the targets, their scale, the pairs, the split and the fit's free
+    /// numbers per frame (the commands and the jaw's degrees of freedom, from its markers or solved).
+    fn compare(&self) -> Compare<'_> {
+        let t = &self.targets;
+        let solved = self.inversion.as_ref().is_some_and(|i| i.solves_jaw());
+        let jaw = match &self.prepared {
+            _ if solved => 1,
+            Some(p) if !p.setup.jaw.is_empty() => p.jaw_dof as usize,
+            _ => 0,
+        };
+        Compare {
+            targets: &t.frames,
+            names: &t.names,
+            scale: DVec3::from_array(t.scale),
+            tracked: &t.tracked,
+            held_out: &t.held_out,
+            split: self.split,
+            free: self.model().nc() + jaw,
+        }
+    }
+
+    /// Sets how the next preparations split a take (None: no split). A split's preparation chooses its
+    /// setup from the training part only, and the evaluation reports both parts with their floors.
+    pub fn set_split(&mut self, o: Option<SplitOptions>) -> Result<()> {
+        if let Some(o) = &o {
+            o.validate()?;
+        }
+        self.split_options = o;
+        Ok(())
+    }
+
+    /// Applies a talker's profile (None: the default face's physics) to the default face and to the
+    /// adapted one; the targets stay (the geometry is unchanged), the inversion is dropped. On error
+    /// nothing changes.
+    pub fn set_profile(&mut self, profile: Option<crate::calibrate::Profile>) -> Result<()> {
+        let cfg = match &profile {
+            Some(p) => p.apply(&self.base)?,
+            None => self.base.clone(),
+        };
+        let generic = Model::new(&cfg)?;
+        let adapted = match &self.adapted {
+            Some(a) => {
+                let mut c = cfg.clone();
+                c.adapt = a.config.adapt.clone();
+                Some(Model::new(&c)?)
+            }
+            None => None,
+        };
+        (self.generic, self.adapted, self.profile) = (generic, adapted, profile);
+        self.inversion = None;
+        self.trail.clear();
+        Ok(())
+    }
+
+    /// The profile applied, if any.
+    pub fn profile(&self) -> Option<&crate::calibrate::Profile> {
+        self.profile.as_ref()
+    }
+
+    /// The split the last preparation made, if any.
+    pub fn split(&self) -> Option<Split> {
+        self.split
+    }
+
+    /// The split of the frames `o` will prepare from `raw` (at the output rate), and the options with
+    /// `fit_until_s` at the training part's end, when a split is set.
+    fn split_for(&self, raw: &crate::io::Trajectory, o: &PrepareOptions) -> Result<(Option<Split>, PrepareOptions)> {
+        let Some(so) = &self.split_options else { return Ok((None, o.clone())) };
+        let n = o.frame_range.map_or(raw.frames(), |[a, b]| (b + 1).saturating_sub(a));
+        let rate_out = o.rate_hz.unwrap_or(self.generic.config.integrator.frame_rate_hz);
+        let same = (raw.rate_hz - rate_out).abs() <= 1e-9 && o.time_scale == 1.0;
+        let nout =
+            if same { n } else { crate::preprocess::signal::resampled_frames(n, raw.rate_hz, rate_out, o.time_scale) };
+        let split = Split::new(nout, rate_out, so)?;
+        let until = (split.train[1].saturating_sub(1)) as f64 / rate_out / o.time_scale;
+        Ok((
+            Some(split),
+            PrepareOptions { fit_until_s: Some(o.fit_until_s.map_or(until, |t| t.min(until))), ..o.clone() },
+        ))
     }
 
     /// The inversion's report as JSON: frames, evaluations, why it stopped, the per-frame RMS and

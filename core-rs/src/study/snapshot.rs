@@ -29,6 +29,10 @@ pub struct StudySnapshot {
     pub held_out: Vec<(usize, u32)>,
     /// The inversion's options and solved commands, if one was started.
     pub inversion: Option<(InversionOptions, Vec<Vec<f64>>)>,
+    /// The scale of the targets' displacements (model metres per talker metre, per model axis), so that
+    /// a restored study reports in the talker's millimetres; absent: 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_scale: Option<[f64; 3]>,
 }
 
 impl Study {
@@ -44,6 +48,7 @@ impl Study {
             tracked: t.tracked.clone(),
             held_out: t.held_out.clone(),
             inversion: self.inversion.as_ref().map(|i| (i.options().clone(), i.result.commands.clone())),
+            target_scale: (t.scale != [1.0; 3]).then_some(t.scale),
         }
     }
 
@@ -77,6 +82,15 @@ impl Study {
                 .map(|(k, &angle)| JawPose { angle, protrusion: shift(k)[0], lateral: shift(k)[1] })
                 .collect(),
         )?;
+        if let Some(sc) = s.target_scale {
+            if !sc.iter().all(|v| v.is_finite() && *v > 0.0) {
+                return Err(CoreError::Decode {
+                    what: "study snapshot".into(),
+                    reason: format!("target_scale {sc:?} must be three positive numbers"),
+                });
+            }
+            self.targets.scale = sc;
+        }
         if !s.tracked.is_empty() {
             self.set_correspondences(s.tracked.clone(), s.held_out.clone())?;
         }

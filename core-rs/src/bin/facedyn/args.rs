@@ -98,6 +98,15 @@ pub struct PrepareArgs {
     /// Playback time scale (2 = twice as slow).
     #[arg(long, allow_negative_numbers = true, value_name = "X")]
     pub time_scale: Option<f64>,
+    /// Judge the fit on time it has not seen: the last F of the frames (e.g. 0.3) are a test part, 1 s
+    /// after the training part; the setup is chosen from the training part and the report gives
+    /// `evaluation.train` and `evaluation.test` with the data-only floors. Each part needs ≥ 2 s.
+    #[arg(long, allow_negative_numbers = true, value_name = "F")]
+    pub test_split: Option<f64>,
+    /// A talker's profile (`facedyn calibrate … --out talker.json`): the strength gains fitted to the
+    /// talker, applied to the face before the inversion.
+    #[arg(long, value_name = "FILE.json")]
+    pub profile: Option<PathBuf>,
 }
 
 /// How the inversion runs (every field of `InversionOptions`; a JSON file gives the rest).

@@ -7,8 +7,10 @@
 //! so running the batch again resumes it. `--slurm` prints an array-job script for a cluster instead.
 
 use super::commands::invert_report;
-use super::{core, inversion_options, load_config, prepare_options, Fail};
+use super::{core, inversion_options, load_config, prepare_options, read_profile, split_options, Fail};
 use crate::args::{Common, InvertArgs, PrepareArgs};
+use facedyn_core::calibrate::Profile;
+use facedyn_core::evaluation::SplitOptions;
 use facedyn_core::inversion::track::{Constraint, InversionOptions};
 use facedyn_core::io::csv::CsvOptions;
 use facedyn_core::link::{self, LinkInfo};
@@ -135,10 +137,14 @@ fn one(
     out: &Path,
     config: &ModelConfig,
     o: &PrepareOptions,
+    split: Option<SplitOptions>,
+    profile: Option<&Profile>,
     io: &InversionOptions,
     frames_done: &AtomicU64,
 ) -> Result<serde_json::Value, Fail> {
     let mut study = Study::new(config).map_err(core)?;
+    study.set_split(split).map_err(core)?;
+    study.set_profile(profile.cloned()).map_err(core)?;
     let bytes = std::fs::read(file).map_err(|e| e.to_string())?;
     study.import(&bytes, None, &CsvOptions::default()).map_err(core)?;
     study.prepare(o).map_err(core)?;
@@ -284,6 +290,8 @@ pub fn as_flags(c: &Common, a: &PrepareArgs, ia: &InvertArgs) -> Vec<String> {
     put("reference-frame", a.reference_frame.map(|x| x.to_string()));
     put("amplitude", a.amplitude.map(|x| x.to_string()));
     put("time-scale", a.time_scale.map(|x| x.to_string()));
+    put("test-split", a.test_split.map(|x| x.to_string()));
+    put("profile", path(&a.profile));
     put("adapt-smoothing", a.adapt_smoothing.map(|x| x.to_string()));
     put("inversion-options", path(&ia.inversion_options));
     put("solver", ia.solver.clone());
@@ -324,6 +332,11 @@ pub fn batch(
     }
     // the options are read and checked once, before any work
     let (config, o, io) = (load_config(c)?, prepare_options(a)?, inversion_options(ia, |_| Constraint::Bounds)?);
+    let split = split_options(a);
+    let profile = read_profile(a)?;
+    if let Some(s) = &split {
+        s.validate().map_err(|e| format!("--test-split: {e}"))?;
+    }
     if slurm {
         print!("{}", slurm_script(&files, out, &as_flags(c, a, ia)));
         return Ok(());
@@ -362,7 +375,7 @@ pub fn batch(
                         ..row_from_report(file, name, &v)
                     },
                     None if summary_only => Row::failed(file, name, "not done".into()),
-                    None => match one(file, name, out, &config, &o, &io, &frames_done) {
+                    None => match one(file, name, out, &config, &o, split, profile.as_ref(), &io, &frames_done) {
                         Ok(v) => row_from_report(file, name, &v),
                         Err(e) => Row::failed(file, name, format!("error: {e}")),
                     },

@@ -2,7 +2,9 @@
 //! adapters over [`Study`]: import → prepare → (correspondences from the preparation) → invert →
 //! evaluate.
 
-use super::{core, inversion_options, load_config, prepare_options, print_json, study_with, Fail};
+use super::{
+    core, inversion_options, load_config, prepare_options, print_json, read_profile, split_options, study_with, Fail,
+};
 use crate::args::{Common, InvertArgs, PrepareArgs, ReadArgs};
 use facedyn_core::inversion::track::{Constraint, Solver};
 use facedyn_core::{Face, Study};
@@ -277,6 +279,8 @@ pub fn invert(
 ) -> Result<(), Fail> {
     let (mut study, _) = study_with(c, r)?;
     let path = r.file.display().to_string();
+    study.set_split(split_options(a)).map_err(|e| format!("--test-split: {e}"))?;
+    study.set_profile(read_profile(a)?).map_err(|e| format!("--profile: {e}"))?;
     study.prepare(&prepare_options(a)?).map_err(|e| format!("{path}: {e}"))?;
     let opt = inversion_options(ia, |_| Constraint::Bounds)?;
     study.start_inversion(&opt).map_err(core)?;

@@ -61,6 +61,20 @@ pub fn study_with(c: &Common, r: &ReadArgs) -> Result<(Study, Format), Fail> {
     Ok((study, f))
 }
 
+/// The profile `--profile` names, read and checked.
+pub fn read_profile(a: &PrepareArgs) -> Result<Option<facedyn_core::calibrate::Profile>, Fail> {
+    let Some(p) = &a.profile else { return Ok(None) };
+    let text = std::fs::read_to_string(p).map_err(|e| format!("--profile {}: {e}", p.display()))?;
+    facedyn_core::calibrate::Profile::from_json(&text)
+        .map(Some)
+        .map_err(|e| format!("--profile {}: {e}", p.display()).into())
+}
+
+/// The test split `--test-split` asks for, if any.
+pub fn split_options(a: &PrepareArgs) -> Option<facedyn_core::evaluation::SplitOptions> {
+    a.test_split.map(facedyn_core::evaluation::SplitOptions::with_fraction)
+}
+
 pub fn prepare_options(a: &PrepareArgs) -> Result<PrepareOptions, Fail> {
     let mut o: PrepareOptions = match &a.options {
         Some(p) => read_json(p)?,

@@ -1,0 +1,282 @@
+//! The evaluation of solved commands, used by [`crate::study::Study`]: per-marker 3-D correlation
+//! (eq. 7) for tracked and held-out markers apart, per-marker RMS, the Table III summary — all in the
+//! **talker's millimetres** (the targets' displacements divided by the scale the preparation gave them,
+//! whatever face is used; the model's millimetres only in `table3_model_mm`) — and, with a test split,
+//! the same figures for the training and the test part beside the data-only floor ([`floor`]).
+
+pub mod floor;
+pub mod split;
+
+use crate::inversion::track::replay_nodes;
+use crate::metrics::{corr3_checked, rms_between, rms_summary, RmsSummary};
+use crate::{Model, Result};
+use floor::{frame_rms, median, PcaFloor};
+use glam::DVec3;
+use serde::Serialize;
+pub use split::{Split, SplitOptions};
+
+/// A command at or above this share of its upper bound counts as at the bound.
+pub const AT_BOUND: f64 = 0.98;
+
+/// The size of the second data-only floor reported beside the one with the fit's own number of free
+/// numbers: 7, where the paper's 11–20 % of the movement sits on unseen time.
+pub const SMALL_FLOOR_K: usize = 7;
+
+/// One marker's fit.
+#[derive(Debug, Clone, Serialize)]
+pub struct MarkerFit {
+    /// Marker name.
+    pub marker: String,
+    /// Node it is compared with.
+    pub node: u32,
+    /// 3-D correlation (eq. 7) between the marker and node trajectories (None when undefined: a
+    /// marker missing in some frame, or fewer than 3 frames).
+    pub rho: Option<f64>,
+    /// RMS distance marker – node over the frames (mm, talker's).
+    pub rms_mm: Option<f64>,
+}
+
+/// The figures of one part of a split take (mm, talker's).
+#[derive(Debug, Clone, Serialize)]
+pub struct Part {
+    /// Its frames, `[first, end)`.
+    pub frames: [usize; 2],
+    /// Table III summary of the per-frame RMS of the tracked markers, and their movement.
+    pub table3: Option<RmsSummary>,
+    /// The RMS median over the whole take's movement (the scale the paper's percentages use; a quiet
+    /// test part would look worse over its own).
+    pub rms_over_movement: Option<f64>,
+    /// The RMS median over the part's own movement (`table3.movement`).
+    pub rms_over_part_movement: Option<f64>,
+    /// Mean ρ of the tracked markers over the part.
+    pub mean_rho_tracked: Option<f64>,
+    /// Mean ρ of the held-out markers over the part.
+    pub mean_rho_held_out: Option<f64>,
+    /// RMS median (per frame over the held-out markers) of the held-out markers.
+    pub held_out_rms_mm: Option<f64>,
+    /// The free numbers per frame of the fit (commands + jaw degrees of freedom): the floor's k.
+    pub pca_k: usize,
+    /// The data-only floor with `pca_k` components learned on the training part: its RMS median.
+    pub pca_floor_mm: Option<f64>,
+    /// The RMS median over the floor.
+    pub over_pca_floor: Option<f64>,
+    /// The floor with [`SMALL_FLOOR_K`] components: its RMS median.
+    pub pca7_mm: Option<f64>,
+    /// The floor's prediction of the held-out markers from the tracked ones: its RMS median.
+    pub pca_held_out_rms_mm: Option<f64>,
+    /// The held-out markers' RMS over the floor's prediction's.
+    pub held_out_over_pca: Option<f64>,
+    /// The share of the part's frames in which some command is at its bound (≥ [`AT_BOUND`]).
+    pub commands_at_bound: Option<f64>,
+}
+
+/// The evaluation of an inversion.
+#[derive(Debug, Clone, Serialize)]
+pub struct Evaluation {
+    /// `"talker_mm"`: every figure but `table3_model_mm` is in the talker's millimetres.
+    pub units: &'static str,
+    /// Frames evaluated.
+    pub frames: usize,
+    /// Tracked markers.
+    pub tracked: Vec<MarkerFit>,
+    /// Held-out markers.
+    pub held_out: Vec<MarkerFit>,
+    /// Mean ρ of tracked markers (those defined).
+    pub mean_rho_tracked: Option<f64>,
+    /// Mean ρ of held-out markers.
+    pub mean_rho_held_out: Option<f64>,
+    /// Table III summary of the per-frame RMS of the tracked markers (mm, talker's).
+    pub table3: Option<RmsSummary>,
+    /// The same in the model's millimetres (what the inversion minimised; equal to `table3` on the
+    /// adapted face, whose motion is unscaled).
+    pub table3_model_mm: Option<RmsSummary>,
+    /// The training part's figures, with a test split.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub train: Option<Part>,
+    /// The test part's figures, with a test split.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub test: Option<Part>,
+}
+
+/// What an evaluation compares: the targets (frames × markers, model frame, m), the marker names, the
+/// scale the targets' displacements carry (model metres per talker metre, per model axis), the
+/// (marker, node) pairs, and with a split the commands and the fit's free numbers per frame.
+pub struct Compare<'a> {
+    /// The targets.
+    pub targets: &'a [Vec<DVec3>],
+    /// Marker names.
+    pub names: &'a [String],
+    /// [`crate::preprocess::Prepared::target_scale`] (1 for targets already in the talker's units).
+    pub scale: DVec3,
+    /// Tracked pairs.
+    pub tracked: &'a [(usize, u32)],
+    /// Held-out pairs.
+    pub held_out: &'a [(usize, u32)],
+    /// The test split, if any.
+    pub split: Option<Split>,
+    /// The free numbers per frame (the floor's k).
+    pub free: usize,
+}
+
+/// Per-frame targets of `pairs` (marker, node) from frames × markers points.
+pub fn targets(traj: &[Vec<DVec3>], pairs: &[(usize, u32)]) -> Vec<Vec<DVec3>> {
+    traj.iter().map(|f| pairs.iter().map(|&(m, _)| f[m]).collect()).collect()
+}
+
+/// The points of both sides in the talker's mm: data and fit, frames × pairs, for tracked and held-out.
+struct TalkerPoints {
+    data: [Vec<Vec<DVec3>>; 2],
+    fit: [Vec<Vec<DVec3>>; 2],
+}
+
+impl Compare<'_> {
+    fn talker_points(&self, states: &[Vec<DVec3>]) -> TalkerPoints {
+        let tm = |p: DVec3| p / self.scale * 1000.0;
+        let n = states.len();
+        let side = |pairs: &[(usize, u32)], offset: usize| -> (Vec<Vec<DVec3>>, Vec<Vec<DVec3>>) {
+            let data = (0..n).map(|k| pairs.iter().map(|&(mk, _)| tm(self.targets[k][mk])).collect()).collect();
+            let fit = (0..n).map(|k| (0..pairs.len()).map(|j| tm(states[k][offset + j])).collect()).collect();
+            (data, fit)
+        };
+        let (dt, ft) = side(self.tracked, 0);
+        let (dh, fh) = side(self.held_out, self.tracked.len());
+        TalkerPoints { data: [dt, dh], fit: [ft, fh] }
+    }
+}
+
+/// Each pair's fit over `frames`.
+fn fits(
+    p: &TalkerPoints,
+    side: usize,
+    names: &[String],
+    pairs: &[(usize, u32)],
+    frames: std::ops::Range<usize>,
+) -> Vec<MarkerFit> {
+    pairs
+        .iter()
+        .enumerate()
+        .map(|(j, &(mk, node))| {
+            let a: Vec<DVec3> = frames.clone().map(|k| p.data[side][k][j]).collect();
+            let b: Vec<DVec3> = frames.clone().map(|k| p.fit[side][k][j]).collect();
+            let rho = if a.iter().all(|p| p.is_finite()) { corr3_checked(&a, &b) } else { None };
+            MarkerFit { marker: names[mk].clone(), node, rho, rms_mm: rms_between(&a, &b) }
+        })
+        .collect()
+}
+
+fn mean(v: &[MarkerFit]) -> Option<f64> {
+    let r: Vec<f64> = v.iter().filter_map(|f| f.rho).collect();
+    if r.is_empty() {
+        None
+    } else {
+        Some(r.iter().sum::<f64>() / r.len() as f64)
+    }
+}
+
+/// Table III over `frames`: the tracked markers' per-frame RMS and their movement.
+fn table3(p: &TalkerPoints, frames: std::ops::Range<usize>) -> Option<RmsSummary> {
+    let rms: Vec<f64> = frames.clone().filter_map(|k| frame_rms(&p.data[0][k], &p.fit[0][k])).collect();
+    let markers = p.data[0].first().map_or(0, |f| f.len());
+    let moving: Vec<Vec<DVec3>> = (0..markers)
+        .map(|j| frames.clone().map(|k| p.data[0][k][j]).filter(|q| q.is_finite()).collect::<Vec<_>>())
+        .filter(|t| t.len() > 1)
+        .collect();
+    (rms.len() > 1 && !moving.is_empty()).then(|| rms_summary(&rms, &moving))
+}
+
+fn ratio(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    a.zip(b).map(|(a, b)| a / b).filter(|r| r.is_finite())
+}
+
+/// One part's figures beside the floors learned on the training part.
+fn part(
+    c: &Compare,
+    p: &TalkerPoints,
+    frames: std::ops::Range<usize>,
+    floors: &[Option<PcaFloor>; 2],
+    commands: &[Vec<f64>],
+    take_movement: Option<f64>,
+) -> Part {
+    let t3 = table3(p, frames.clone());
+    let held = fits(p, 1, c.names, c.held_out, frames.clone());
+    let tracked = fits(p, 0, c.names, c.tracked, frames.clone());
+    let held_out_rms_mm =
+        median(&mut frames.clone().filter_map(|k| frame_rms(&p.data[1][k], &p.fit[1][k])).collect::<Vec<_>>());
+    let judge = |f: &Option<PcaFloor>| f.as_ref().and_then(|f| f.judge(&p.data[0], &p.data[1], frames.clone()));
+    let (big, small) = (judge(&floors[0]), judge(&floors[1]));
+    let rms = t3.as_ref().map(|t| t.median);
+    let pca_floor_mm = big.map(|f| f.rms_median_mm);
+    let pca_held_out_rms_mm = big.and_then(|f| f.held_out_rms_mm);
+    let cmds = &commands[frames.start.min(commands.len())..frames.end.min(commands.len())];
+    Part {
+        frames: [frames.start, frames.end],
+        rms_over_movement: ratio(rms, take_movement),
+        rms_over_part_movement: t3.as_ref().map(|t| t.median / t.movement).filter(|r| r.is_finite()),
+        table3: t3,
+        mean_rho_tracked: mean(&tracked),
+        mean_rho_held_out: mean(&held),
+        held_out_over_pca: ratio(held_out_rms_mm, pca_held_out_rms_mm),
+        held_out_rms_mm,
+        pca_k: floors[0].as_ref().map_or(c.free, |f| f.k),
+        over_pca_floor: ratio(rms, pca_floor_mm),
+        pca_floor_mm,
+        pca7_mm: small.map(|f| f.rms_median_mm),
+        pca_held_out_rms_mm,
+        commands_at_bound: (!cmds.is_empty())
+            .then(|| cmds.iter().filter(|u| u.iter().any(|&v| v >= AT_BOUND)).count() as f64 / cmds.len() as f64),
+    }
+}
+
+/// Replays `commands` from rest with `jaw` and compares with the recording; `rms_mm` per frame in the
+/// model's mm (the inversion's; empty: none) for `table3_model_mm`.
+pub fn evaluate<J: Copy + Into<crate::JawPose>>(
+    model: &Model,
+    c: &Compare,
+    jaw: &[J],
+    commands: &[Vec<f64>],
+    rms_mm: &[f64],
+) -> Result<Evaluation> {
+    let nodes: Vec<u32> = c.tracked.iter().chain(c.held_out).map(|p| p.1).collect();
+    let replayed = replay_nodes(model, &model.rest_state(), commands, &jaw[..commands.len()], &nodes)?;
+    Ok(evaluate_states(c, &replayed, commands, rms_mm))
+}
+
+/// Compares the recording with node positions already at hand: `states[k][j]` is frame k's position of
+/// the j-th node of `tracked` then `held_out` (e.g. kept by the inversion as it went: its states are
+/// the replay's, bit for bit, so no second pass is needed).
+pub fn evaluate_states(c: &Compare, states: &[Vec<DVec3>], commands: &[Vec<f64>], rms_mm: &[f64]) -> Evaluation {
+    let n = states.len();
+    let p = c.talker_points(states);
+    let tracked = fits(&p, 0, c.names, c.tracked, 0..n);
+    let held_out = fits(&p, 1, c.names, c.held_out, 0..n);
+    let model_mm: Vec<Vec<DVec3>> = c
+        .tracked
+        .iter()
+        .map(|&(mk, _)| (0..n).map(|k| c.targets[k][mk] * 1000.0).filter(|p| p.is_finite()).collect())
+        .collect();
+    let table3_model_mm = (n > 1 && rms_mm.len() == n).then(|| rms_summary(rms_mm, &model_mm));
+    // a split judges only what was inverted: both parts must lie in the frames solved
+    let split = c.split.filter(|s| s.test[1] <= n);
+    let table3 = table3(&p, 0..n);
+    let movement = table3.as_ref().map(|t| t.movement);
+    let (train, test) = match split {
+        Some(s) => {
+            let floors = [c.free, SMALL_FLOOR_K].map(|k| PcaFloor::learn(&p.data[0], &p.data[1], s.train(), k));
+            let judge = |r| part(c, &p, r, &floors, commands, movement);
+            (Some(judge(s.train())), Some(judge(s.test())))
+        }
+        None => (None, None),
+    };
+    Evaluation {
+        units: "talker_mm",
+        frames: n,
+        mean_rho_tracked: mean(&tracked),
+        mean_rho_held_out: mean(&held_out),
+        table3,
+        table3_model_mm,
+        tracked,
+        held_out,
+        train,
+        test,
+    }
+}
