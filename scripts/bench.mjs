@@ -1,11 +1,13 @@
 // `npm run bench [-- --json]`: the forward simulation's speed natively and in wasm under Node, measured in
 // one run and interleaved (native, wasm, native, wasm; the faster of each pair is kept) because these
 // machines are shared and noisy; then the inversion per solver, and the browser budgets
-// (scripts/bench-browser.mjs; --no-browser skips them, BENCH_LONG_FRAMES sets the long recording's
-// length, default 36,000 frames). Prints one JSON object with --json.
+// (scripts/bench-browser.mjs; --no-browser skips them; BENCH_LONG_FRAMES sets the long recording's
+// length, default 36,000 frames; BENCH_LONG_NATIVE=1 adds its ~10-minute native run), and the real
+// talkers (scripts/bench-real.mjs). Prints one JSON object with --json.
 import { execFileSync } from 'node:child_process';
 import { existsSync, readFileSync, statSync, unlinkSync, writeFileSync } from 'node:fs';
 import { longTrc } from './long-trc.mjs';
+import { realTalkers } from './bench-real.mjs';
 import { fileURLToPath } from 'node:url';
 import os from 'node:os';
 
@@ -128,44 +130,18 @@ const batch = {
 };
 log(`batch: ${seconds1.toFixed(1)} s on 1 thread, ${secondsN.toFixed(1)} s on ${jobsN}`);
 
-// Real talkers: the four AnimFace takes inverted in full with three markers held out and no other
-// option, on the talker-adapted face (`real`) and on the default face (`real_generic`).
-log('the AnimFace takes, adapted and default face…');
-function realTake(take, adapt) {
-  const args = [
-    'invert',
-    `${takes}/${take}.trc`,
-    '--held-out',
-    'Mouth_UpR1,Mouth_DownR,Chin_R2',
-    '--json',
-    ...(adapt ? ['--adapt'] : []),
-  ];
-  const r = JSON.parse(execFileSync(bin, args, { encoding: 'utf8', maxBuffer: 1 << 26 }));
-  const e = r.evaluation;
-  const a = r.preparation.adapt;
-  return {
-    rms_median_mm: e.table3?.median ?? null,
-    movement_mm: e.table3?.movement ?? null,
-    mean_rho_tracked: e.mean_rho_tracked,
-    mean_rho_held_out: e.mean_rho_held_out,
-    rest_residual_mm: a ? a.rest_residual_mm : r.preparation.registration.rms_mm,
-    held_out_rest_residual_mm: a ? a.held_out_rest_residual_mm : null,
-    frames: r.frames,
-    frames_per_second: +r.frames_per_second.toFixed(1),
-  };
-}
-const real = {};
-const realGeneric = {};
-for (const take of ['JawMoCap', 'CheeksMoCap', 'EyebrowsMoCap', 'NoseMoCap']) {
-  real[take] = realTake(take, true);
-  realGeneric[take] = realTake(take, false);
-}
+// Real talkers (scripts/bench-real.mjs): judged on the last 30 % of each take, in the talker's mm,
+// beside the data-only floor; the default face, the adapted face, calibrated, and a profile from the
+// other takes.
+log('the AnimFace takes: default face, adapted, calibrated, profile from the other takes (two at a time)…');
+const realAll = await realTalkers(bin, takes);
 
 // One long recording on every core: the 10-minute recording (BENCH_LONG_FRAMES) inverted
 // sequentially and in one segment per core, natively (`facedyn bench-parallel`), in one run.
 const longFrames = Number(process.env.BENCH_LONG_FRAMES ?? '36000');
+// the native long run takes ~10 minutes of its own: only when BENCH_LONG_NATIVE=1
 let parallelLong = null;
-if (longFrames > 0) {
+if (longFrames > 0 && process.env.BENCH_LONG_NATIVE === '1') {
   log(`the ${longFrames}-frame recording, sequential then one segment per core (~10 min)…`);
   const path = `${os.tmpdir()}/facedyn-bench-long-${longFrames}.trc`;
   writeFileSync(path, longTrc(shared, longFrames));
@@ -216,8 +192,7 @@ const out = {
   batch,
   parallel_long: parallelLong,
   export: exportBench,
-  real,
-  real_generic: realGeneric,
+  ...realAll,
   inversion,
   forward: {
     native_ms_per_frame: +nativeMs.toFixed(4),

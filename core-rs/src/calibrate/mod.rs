@@ -2,6 +2,7 @@
 //! per control) are fitted to a take's training part by alternating with the inversion, and kept as a
 //! [`Profile`] that applies to every take of the same talker.
 
+pub mod corrective;
 pub mod profile;
 
 pub use profile::Profile;

@@ -25,6 +25,10 @@ pub struct Profile {
     /// The recordings and frames it was fitted on, for the record (free text).
     #[serde(default)]
     pub fitted_on: Vec<String>,
+    /// The command-driven corrective learned at the tracked markers' nodes
+    /// ([`super::corrective`]); absent: the physics alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corrective: Option<super::corrective::Field>,
 }
 
 impl Profile {
@@ -34,6 +38,7 @@ impl Profile {
             version: PROFILE_VERSION,
             gains: controls.iter().map(|c| (c.clone(), 1.0)).collect(),
             fitted_on: Vec::new(),
+            corrective: None,
         }
     }
 
@@ -91,6 +96,16 @@ impl Profile {
         let mut c = config.clone();
         for m in c.muscles.iter_mut() {
             m.f_max_n *= self.gain(&config.controls[m.control]);
+        }
+        if let Some(f) = &self.corrective {
+            let features = super::corrective::feature_count(config.controls.len());
+            if f.features != features || f.b.len() != 3 * f.nodes.len() * features || !f.b.iter().all(|v| v.is_finite())
+            {
+                return Err(CoreError::arg(
+                    "profile.corrective",
+                    format!("{} features and {} values for {} nodes: this model needs {features} features (its controls, the jaw's 3 and a constant), finite", f.features, f.b.len(), f.nodes.len()),
+                ));
+            }
         }
         Ok(c)
     }

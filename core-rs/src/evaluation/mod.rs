@@ -96,6 +96,51 @@ pub struct Evaluation {
     /// The test part's figures, with a test split.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub test: Option<Part>,
+    /// With a profile's corrective: the fit without it and its share of the motion.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub corrective: Option<CorrectiveShare>,
+}
+
+/// What a profile's corrective adds: the same commands on the physics alone, and the correction's
+/// size (mm, talker's).
+#[derive(Debug, Clone, Serialize)]
+pub struct CorrectiveShare {
+    /// Table III of the tracked markers without the corrective.
+    pub without_table3: Option<RmsSummary>,
+    /// The training part's RMS median without it.
+    pub without_train_rms_mm: Option<f64>,
+    /// The test part's RMS median without it.
+    pub without_test_rms_mm: Option<f64>,
+    /// The test part's held-out RMS median without it.
+    pub without_test_held_out_rms_mm: Option<f64>,
+    /// The correction at the tracked markers: per-frame RMS, median over the test part (over all frames
+    /// without a split).
+    pub correction_rms_mm: Option<f64>,
+    /// That over the take's movement.
+    pub correction_over_movement: Option<f64>,
+}
+
+impl CorrectiveShare {
+    /// The share from the evaluation without the corrective and the corrections (frames × tracked
+    /// markers, m, model frame) over `frames`.
+    pub fn new(without: &Evaluation, c: &Compare, corrections: &[Vec<DVec3>], frames: std::ops::Range<usize>) -> Self {
+        let zero = vec![DVec3::ZERO; c.tracked.len()];
+        let mut rms: Vec<f64> = frames
+            .filter_map(|k| {
+                let mm: Vec<DVec3> = corrections[k][..c.tracked.len()].iter().map(|v| *v / c.scale * 1000.0).collect();
+                frame_rms(&mm, &zero)
+            })
+            .collect();
+        let correction_rms_mm = median(&mut rms);
+        CorrectiveShare {
+            without_table3: without.table3.clone(),
+            without_train_rms_mm: without.train.as_ref().and_then(|p| p.table3.as_ref().map(|t| t.median)),
+            without_test_rms_mm: without.test.as_ref().and_then(|p| p.table3.as_ref().map(|t| t.median)),
+            without_test_held_out_rms_mm: without.test.as_ref().and_then(|p| p.held_out_rms_mm),
+            correction_over_movement: ratio(correction_rms_mm, without.table3.as_ref().map(|t| t.movement)),
+            correction_rms_mm,
+        }
+    }
 }
 
 /// What an evaluation compares: the targets (frames × markers, model frame, m), the marker names, the
@@ -278,5 +323,6 @@ pub fn evaluate_states(c: &Compare, states: &[Vec<DVec3>], commands: &[Vec<f64>]
         held_out,
         train,
         test,
+        corrective: None,
     }
 }

@@ -35,7 +35,11 @@ use crate::model::{JawPose, Model};
 use crate::preprocess::{prepare, PrepareOptions, Prepared, Role};
 use glam::DVec3;
 
+mod calibrate;
+mod diagnose;
+pub use calibrate::{calibrate, CalibrateOptions, Calibration};
 mod parallel;
+pub use diagnose::Diagnosis;
 mod snapshot;
 pub use snapshot::StudySnapshot;
 
@@ -90,6 +94,11 @@ pub struct Study {
     base: ModelConfig,
     /// The talker's profile applied to both faces, if any.
     profile: Option<crate::calibrate::Profile>,
+    /// The profile's corrective spread over every epidermal node (indexed by node), if it has one.
+    field: Option<crate::calibrate::corrective::Field>,
+    /// With a profile: the default face without it, which recordings are prepared against (the
+    /// preparation's choices do not depend on the talker's strengths).
+    plain: Option<Model>,
 }
 
 impl Study {
@@ -103,6 +112,8 @@ impl Study {
         Study {
             base: model.config.clone(),
             profile: None,
+            field: None,
+            plain: None,
             generic: model,
             adapted: None,
             recording: None,
@@ -169,7 +180,7 @@ impl Study {
     pub fn prepare(&mut self, o: &PrepareOptions) -> Result<&Prepared> {
         let raw = self.recording().ok_or_else(|| CoreError::arg("prepare", "import a recording first"))?;
         let (split, o) = self.split_for(raw, o)?;
-        let mut p = prepare(raw, &self.generic, &o)?;
+        let mut p = prepare(raw, self.plain.as_ref().unwrap_or(&self.generic), &o)?;
         let model_rate = self.generic.config.integrator.frame_rate_hz;
         if (p.rate_hz - model_rate).abs() > 1e-9 {
             return Err(CoreError::arg("rate_hz", format!("{} Hz; the model runs at {model_rate} Hz", p.rate_hz)));
@@ -199,6 +210,7 @@ impl Study {
         self.reference = None;
         self.adapted = adapted;
         self.split = split;
+        self.field = self.spread_field(self.profile.as_ref(), self.model())?;
         Ok(self.prepared.insert(p))
     }
 
@@ -511,10 +523,21 @@ impl Study {
     pub fn evaluate(&self) -> Result<Evaluation> {
         let inv = self.inversion.as_ref().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
         let rms: Vec<f64> = inv.result.reports.iter().map(|r| r.rms_mm).collect();
-        if self.trail.len() == inv.result.commands.len() {
-            return Ok(crate::evaluation::evaluate_states(&self.compare(), &self.trail, &inv.result.commands, &rms));
+        let cmds = &inv.result.commands;
+        if self.trail.len() != cmds.len() {
+            return self.evaluate_commands(cmds, &rms);
         }
-        self.evaluate_commands(&inv.result.commands, &rms)
+        let c = self.compare();
+        let Some(corrections) = self.corrections(cmds) else {
+            return Ok(crate::evaluation::evaluate_states(&c, &self.trail, cmds, &rms));
+        };
+        let corrected: Vec<Vec<DVec3>> =
+            self.trail.iter().zip(&corrections).map(|(s, d)| s.iter().zip(d).map(|(a, b)| *a + *b).collect()).collect();
+        let mut ev = crate::evaluation::evaluate_states(&c, &corrected, cmds, &rms);
+        let without = crate::evaluation::evaluate_states(&c, &self.trail, cmds, &[]);
+        let part = self.split.filter(|s| s.test[1] <= cmds.len()).map_or(0..cmds.len(), |s| s.test());
+        ev.corrective = Some(crate::evaluation::CorrectiveShare::new(&without, &c, &corrections, part));
+        Ok(ev)
     }
 
     /// Any commands (e.g. EMG-driven) replayed and compared with the markers; `rms_mm` per frame for
@@ -527,6 +550,23 @@ impl Study {
             ));
         }
         evaluate(self.model(), &self.compare(), &self.targets.jaw, commands, rms_mm)
+    }
+
+    /// The profile's corrective at the evaluated nodes (tracked then held-out) for each frame's commands
+    /// and jaw, when it has one.
+    fn corrections(&self, commands: &[Vec<f64>]) -> Option<Vec<Vec<DVec3>>> {
+        let field = self.field.as_ref()?;
+        let nodes = self.evaluated_nodes();
+        Some(
+            commands
+                .iter()
+                .zip(&self.targets.jaw)
+                .map(|(u, jaw)| {
+                    let x = crate::calibrate::corrective::features(u, *jaw);
+                    nodes.iter().map(|&v| field.at(v as usize, &x)).collect()
+                })
+                .collect(),
+        )
     }
 
     /// What the evaluation compares: the targets, their scale, the pairs, the split and the fit's free
@@ -577,10 +617,32 @@ impl Study {
             }
             None => None,
         };
-        (self.generic, self.adapted, self.profile) = (generic, adapted, profile);
+        let field = self.spread_field(profile.as_ref(), adapted.as_ref().unwrap_or(&generic))?;
+        let plain = match (&profile, self.plain.take()) {
+            (None, _) => None,
+            (Some(_), Some(p)) => Some(p),
+            (Some(_), None) => Some(Model::new(&self.base)?),
+        };
+        (self.generic, self.adapted, self.profile, self.field, self.plain) = (generic, adapted, profile, field, plain);
         self.inversion = None;
         self.trail.clear();
         Ok(())
+    }
+
+    /// A profile's corrective spread over every epidermal node of `face`.
+    fn spread_field(
+        &self,
+        profile: Option<&crate::calibrate::Profile>,
+        face: &Model,
+    ) -> Result<Option<crate::calibrate::corrective::Field>> {
+        let Some(f) = profile.and_then(|p| p.corrective.as_ref()) else { return Ok(None) };
+        if let Some(v) = f.nodes.iter().find(|&&v| v as usize >= face.ns) {
+            return Err(CoreError::arg(
+                "profile.corrective",
+                format!("node {v} is not an epidermal node (0 … {})", face.ns - 1),
+            ));
+        }
+        Ok(Some(f.spread(face, &(0..face.ns as u32).collect::<Vec<_>>())?))
     }
 
     /// The profile applied, if any.

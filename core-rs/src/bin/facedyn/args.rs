@@ -109,6 +109,18 @@ pub struct PrepareArgs {
     pub profile: Option<PathBuf>,
 }
 
+/// What a calibration fits (`CalibrateOptions`).
+#[derive(Args, Clone, Default)]
+pub struct CalibrateArgs {
+    /// Rounds of strength gains (0 … 5; default 2).
+    #[arg(long, value_name = "N")]
+    pub gain_rounds: Option<usize>,
+    /// No corrective: the physics alone (default: a corrective linear in the commands and the jaw is
+    /// learned on the training residuals and added to the animation after the inversion).
+    #[arg(long)]
+    pub no_corrective: bool,
+}
+
 /// How the inversion runs (every field of `InversionOptions`; a JSON file gives the rest).
 #[derive(Args, Clone, Default)]
 pub struct InvertArgs {
@@ -246,6 +258,45 @@ pub enum Command {
         /// Frames each segment is warmed up over before its first kept frame (default 60, 1 s at 60 Hz).
         #[arg(long, default_value_t = facedyn_core::inversion::segments::DEFAULT_OVERLAP, value_name = "FRAMES")]
         overlap: usize,
+        /// Calibrate the face to this talker on the take's training part (`--test-split`, else every
+        /// frame) before inverting it in full; `--profile-out` keeps the profile.
+        #[arg(long)]
+        calibrate: bool,
+        #[command(flatten)]
+        calibration: CalibrateArgs,
+        /// Where `--calibrate` writes the profile.
+        #[arg(long, value_name = "talker.json")]
+        profile_out: Option<PathBuf>,
+    },
+    /// A talker's profile fitted to the training part of one or more takes (every frame without
+    /// `--test-split`): strength gains, then a corrective linear in the commands and the jaw
+    Calibrate {
+        #[command(flatten)]
+        common: Common,
+        /// The talker's recordings.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Where the profile is written (JSON).
+        #[arg(long, value_name = "talker.json")]
+        out: PathBuf,
+        #[command(flatten)]
+        calibrate: CalibrateArgs,
+        #[command(flatten)]
+        prepare: PrepareArgs,
+        #[command(flatten)]
+        invert: InvertArgs,
+    },
+    /// What limits the fit of one recording: the preparation's noise, the model's static reach with the
+    /// command bound raised, the model's gain per axis, a linear corrective's share (a test split, default 0.3)
+    Diagnose {
+        #[command(flatten)]
+        common: Common,
+        #[command(flatten)]
+        read: ReadArgs,
+        #[command(flatten)]
+        prepare: PrepareArgs,
+        #[command(flatten)]
+        invert: InvertArgs,
     },
     /// Every recording of folders or files → commands, report and stimulus link each, and a summary.
     Batch {

@@ -5,7 +5,7 @@
 use super::{
     core, inversion_options, load_config, prepare_options, print_json, read_profile, split_options, study_with, Fail,
 };
-use crate::args::{Common, InvertArgs, PrepareArgs, ReadArgs};
+use crate::args::{CalibrateArgs, Common, InvertArgs, PrepareArgs, ReadArgs};
 use facedyn_core::inversion::track::{Constraint, Solver};
 use facedyn_core::{Face, Study};
 use std::path::Path;
@@ -276,6 +276,7 @@ pub fn invert(
     ia: &InvertArgs,
     segments: usize,
     overlap: usize,
+    calibrate: Option<(&CalibrateArgs, Option<&Path>)>,
 ) -> Result<(), Fail> {
     let (mut study, _) = study_with(c, r)?;
     let path = r.file.display().to_string();
@@ -283,6 +284,10 @@ pub fn invert(
     study.set_profile(read_profile(a)?).map_err(|e| format!("--profile: {e}"))?;
     study.prepare(&prepare_options(a)?).map_err(|e| format!("{path}: {e}"))?;
     let opt = inversion_options(ia, |_| Constraint::Bounds)?;
+    let calibration = match calibrate {
+        Some((ca, out)) => Some(super::calibrate::calibrate_one(&mut study, ca, &opt, out, c.json)?),
+        None => None,
+    };
     study.start_inversion(&opt).map_err(core)?;
     let t0 = Instant::now();
     let json = c.json;
@@ -312,7 +317,10 @@ pub fn invert(
             .map_err(core)?;
     }
     let secs = t0.elapsed().as_secs_f64();
-    let report = invert_report(&path, &study, secs)?;
+    let mut report = invert_report(&path, &study, secs)?;
+    if let Some(cal) = &calibration {
+        report["calibration"] = cal.clone();
+    }
     if json {
         return print_json(&report);
     }

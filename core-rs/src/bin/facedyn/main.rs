@@ -5,6 +5,7 @@
 mod args;
 mod batch;
 mod bench;
+mod calibrate;
 mod commands;
 
 use args::{Cli, Command, Common, InvertArgs, PrepareArgs, ReadArgs};
@@ -167,6 +168,7 @@ pub fn print_json(v: &impl serde::Serialize) -> Result<(), Fail> {
 fn run(cli: Cli) -> Result<(), Fail> {
     match cli.command {
         Command::Info(c) => commands::info(&c),
+        Command::Diagnose { common, read, prepare, invert } => calibrate::diagnose(&common, &read, &prepare, &invert),
         Command::Anatomy(c) => commands::anatomy(&c),
         Command::Simulate { common, frames, seed } => commands::simulate(&common, frames, seed),
         Command::BenchForward { common, frames } => bench::forward(&common, frames),
@@ -178,8 +180,12 @@ fn run(cli: Cli) -> Result<(), Fail> {
         }
         Command::Import { common, read } => commands::import(&common, &read),
         Command::Prepare { common, read, prepare, out } => commands::prepare(&common, &read, &prepare, out.as_deref()),
-        Command::Invert { common, read, prepare, invert, segments, overlap } => {
-            commands::invert(&common, &read, &prepare, &invert, segments as usize, overlap)
+        Command::Invert { common, read, prepare, invert, segments, overlap, calibrate, calibration, profile_out } => {
+            let cal = calibrate.then_some((&calibration, profile_out.as_deref()));
+            commands::invert(&common, &read, &prepare, &invert, segments as usize, overlap, cal)
+        }
+        Command::Calibrate { common, files, out, calibrate, prepare, invert } => {
+            calibrate::calibrate(&common, &files, &out, &calibrate, &prepare, &invert)
         }
         Command::Batch { common, inputs, out, jobs, force, slurm, summary_only, prepare, invert } => {
             batch::batch(&common, &inputs, &out, jobs, force, slurm, summary_only, &prepare, &invert)

@@ -1,0 +1,151 @@
+//! The commands that judge and fit the model to a talker: `diagnose` (what limits a fit) and
+//! `calibrate` (a profile of the talker's strength gains fitted on the training part).
+
+use super::{
+    core, inversion_options, load_config, prepare_options, print_json, read_profile, split_options, study_with, Fail,
+};
+use crate::args::{CalibrateArgs, Common, InvertArgs, PrepareArgs, ReadArgs};
+use facedyn_core::inversion::track::{Constraint, InversionOptions};
+use facedyn_core::study::{CalibrateOptions, Calibration};
+use facedyn_core::Study;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// A study of the file prepared with a test split (`--test-split`, default 0.3) and the profile asked
+/// for, inverted in full.
+fn split_study(c: &Common, r: &ReadArgs, a: &PrepareArgs, ia: &InvertArgs) -> Result<Study, Fail> {
+    let (mut study, _) = study_with(c, r)?;
+    let path = r.file.display().to_string();
+    study.set_split(Some(split_options(a).unwrap_or_default())).map_err(|e| format!("--test-split: {e}"))?;
+    study.set_profile(read_profile(a)?).map_err(|e| format!("--profile: {e}"))?;
+    study.prepare(&prepare_options(a)?).map_err(|e| format!("{path}: {e}"))?;
+    study.start_inversion(&inversion_options(ia, |_| Constraint::Bounds)?).map_err(core)?;
+    study.run(&mut |_| true).map_err(core)?;
+    Ok(study)
+}
+
+/// `diagnose`.
+pub fn diagnose(c: &Common, r: &ReadArgs, a: &PrepareArgs, ia: &InvertArgs) -> Result<(), Fail> {
+    let study = split_study(c, r, a, ia)?;
+    let d = study.diagnose().map_err(core)?;
+    if c.json {
+        return print_json(
+            &serde_json::json!({"file": r.file.display().to_string(), "diagnosis": d, "evaluation": study.evaluate().map_err(core)?}),
+        );
+    }
+    let f = |x: Option<f64>| x.map_or("-".into(), |v| format!("{v:.2}"));
+    println!("{}: what limits the fit (talker's mm)", r.file.display());
+    println!(
+        "  head set's non-rigidity {:.2} mm, jaw markers off the rigid mandible {:.2} mm (medians)",
+        d.head_residual_mm, d.jaw_residual_mm
+    );
+    println!("  widest {} training frames: inverted {} mm; held still 1 s:", d.widest_frames.len(), f(d.widest_rms_mm));
+    for rch in &d.reach {
+        println!(
+            "    commands ≤ {}: {} mm{}",
+            rch.upper,
+            f(rch.rms_mm),
+            if rch.failed > 0 { format!(" ({} frames blew up)", rch.failed) } else { String::new() }
+        );
+    }
+    println!(
+        "  model on data slope per axis (pooled over the markers): x {} y {} z {}",
+        f(d.slope_pooled[0]),
+        f(d.slope_pooled[1]),
+        f(d.slope_pooled[2])
+    );
+    println!(
+        "  test part: {} mm; with a corrective linear in commands and jaw learned on the training part: {} mm",
+        f(d.test_rms_mm),
+        f(d.test_rms_corrected_mm)
+    );
+    Ok(())
+}
+
+/// The options `--gain-rounds` and `--corrective-rounds` give.
+fn calibrate_options(ca: &CalibrateArgs) -> CalibrateOptions {
+    let d = CalibrateOptions::default();
+    CalibrateOptions { gain_rounds: ca.gain_rounds.unwrap_or(d.gain_rounds), corrective: !ca.no_corrective }
+}
+
+/// Progress on stderr (the JSON goes to stdout).
+fn progress(json: bool) -> impl FnMut(&str, f64) -> bool {
+    move |stage, f| {
+        if !json {
+            eprintln!("  calibrating: {stage} done ({:.0} %)", f * 100.0);
+        }
+        true
+    }
+}
+
+/// The report's `calibration` section.
+fn calibration_json(c: &Calibration, secs: f64) -> serde_json::Value {
+    serde_json::json!({"seconds": secs, "frames": c.frames, "rounds": c.rounds,
+        "gains": c.profile.gains, "corrective": c.profile.corrective.as_ref().map(|f| serde_json::json!({"nodes": f.nodes.len(), "features": f.features, "ridge": f.ridge}))})
+}
+
+/// `invert --calibrate`: the study's own training part calibrates it; the profile is kept with it (and
+/// written to `out`). Returns the report's `calibration` section.
+pub fn calibrate_one(
+    study: &mut Study,
+    ca: &CalibrateArgs,
+    opt: &InversionOptions,
+    out: Option<&Path>,
+    json: bool,
+) -> Result<serde_json::Value, Fail> {
+    let t0 = Instant::now();
+    let cal =
+        facedyn_core::study::calibrate(std::slice::from_mut(study), opt, &calibrate_options(ca), &mut progress(json))
+            .map_err(core)?;
+    if let Some(p) = out {
+        std::fs::write(p, cal.profile.to_json()).map_err(|e| format!("{}: {e}", p.display()))?;
+    }
+    Ok(calibration_json(&cal, t0.elapsed().as_secs_f64()))
+}
+
+/// `calibrate`: one profile from every file's training part.
+pub fn calibrate(
+    c: &Common,
+    files: &[PathBuf],
+    out: &Path,
+    ca: &CalibrateArgs,
+    a: &PrepareArgs,
+    ia: &InvertArgs,
+) -> Result<(), Fail> {
+    let (config, o, opt) = (load_config(c)?, prepare_options(a)?, inversion_options(ia, |_| Constraint::Bounds)?);
+    let mut studies = Vec::new();
+    for f in files {
+        let mut s = Study::new(&config).map_err(core)?;
+        let bytes = std::fs::read(f).map_err(|e| format!("{}: {e}", f.display()))?;
+        s.import(&bytes, None, &Default::default()).map_err(|e| format!("{}: {e}", f.display()))?;
+        s.set_split(split_options(a)).map_err(|e| format!("--test-split: {e}"))?;
+        s.prepare(&o).map_err(|e| format!("{}: {e}", f.display()))?;
+        studies.push(s);
+    }
+    let t0 = Instant::now();
+    let mut cal = facedyn_core::study::calibrate(&mut studies, &opt, &calibrate_options(ca), &mut progress(c.json))
+        .map_err(core)?;
+    cal.profile.fitted_on =
+        files.iter().zip(&studies).map(|(f, s)| format!("{}: frames {:?}", f.display(), s.training_frames())).collect();
+    std::fs::write(out, cal.profile.to_json()).map_err(|e| format!("{}: {e}", out.display()))?;
+    let v = calibration_json(&cal, t0.elapsed().as_secs_f64());
+    if c.json {
+        return print_json(&v);
+    }
+    println!(
+        "{}: profile of {} training frames from {} takes in {:.1} s",
+        out.display(),
+        cal.frames,
+        files.len(),
+        v["seconds"]
+    );
+    for r in &cal.rounds {
+        println!(
+            "  {:<12} training RMS {} mm{}",
+            r.stage,
+            r.train_rms_mm.map_or("-".into(), |x| format!("{x:.3}")),
+            if r.kept { "" } else { " (not kept)" }
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,107 @@
+// The real talkers' part of `npm run bench`: the four AnimFace takes judged on time no fitting stage
+// saw (the last 30 % of each take after a 1-s gap, `--test-split 0.3`), three markers held out, every
+// figure in the talker's millimetres beside the data-only floor of the same size (PCA with k = the fit's
+// free numbers, learned on the training part).
+//   real_generic     the default face;
+//   real             the face adapted to the talker (a thin-plate-spline warp);
+//   real_calibrated  the default face calibrated on the take's own training part (`--calibrate`);
+//   real_profile     the default face with a profile calibrated on the other three takes (all of their
+//                    frames), the take's own test part judged as above.
+// Takes run two at a time (one per core of the benchmark machine).
+import { execFile } from 'node:child_process';
+import { promisify } from 'node:util';
+import os from 'node:os';
+
+const run = promisify(execFile);
+export const TAKES = ['JawMoCap', 'CheeksMoCap', 'EyebrowsMoCap', 'NoseMoCap'];
+const HELD_OUT = ['--held-out', 'Mouth_UpR1,Mouth_DownR,Chin_R2'];
+
+const r3 = (v) => (v == null || !Number.isFinite(v) ? null : +v.toPrecision(4));
+
+/// The keys of one take's test part (and a few of the whole take's).
+function figures(r, calibrationSeconds) {
+  const e = r.evaluation;
+  const test = e.test ?? {};
+  const train = e.train ?? {};
+  const c = e.corrective;
+  const testRms = test.table3?.median ?? null;
+  const trainRms = train.table3?.median ?? null;
+  return {
+    rms_median_mm: r3(testRms),
+    movement_mm: r3(e.table3?.movement),
+    rms_over_movement: r3(test.rms_over_movement),
+    pca_floor_mm: r3(test.pca_floor_mm),
+    over_pca_floor: r3(test.over_pca_floor),
+    pca7_mm: r3(test.pca7_mm),
+    pca_k: test.pca_k ?? null,
+    mean_rho_tracked: r3(test.mean_rho_tracked),
+    mean_rho_held_out: r3(test.mean_rho_held_out),
+    held_out_rms_mm: r3(test.held_out_rms_mm),
+    pca_held_out_rms_mm: r3(test.pca_held_out_rms_mm),
+    commands_at_bound: r3(test.commands_at_bound),
+    train_rms_median_mm: r3(trainRms),
+    test_over_train: r3(testRms != null && trainRms ? testRms / trainRms : null),
+    all_rms_median_mm: r3(e.table3?.median),
+    all_rms_median_model_mm: r3(e.table3_model_mm?.median),
+    without_corrective_rms_mm: c ? r3(c.without_test_rms_mm) : null,
+    correction_rms_mm: c ? r3(c.correction_rms_mm) : null,
+    calibration_s: calibrationSeconds == null ? null : r3(calibrationSeconds),
+    frames: r.frames,
+    frames_per_second: +r.frames_per_second.toFixed(1),
+  };
+}
+
+async function invert(bin, file, extra) {
+  const { stdout } = await run(bin, ['invert', file, ...HELD_OUT, '--test-split', '0.3', '--json', ...extra], {
+    encoding: 'utf8',
+    maxBuffer: 1 << 26,
+  });
+  return JSON.parse(stdout);
+}
+
+async function profileFromOthers(bin, takes, take, dir) {
+  const out = `${dir}/facedyn-bench-profile-${take}.json`;
+  const others = TAKES.filter((t) => t !== take).map((t) => `${takes}/${t}.trc`);
+  const t0 = performance.now();
+  await run(bin, ['calibrate', ...others, ...HELD_OUT, '--out', out, '--json'], {
+    encoding: 'utf8',
+    maxBuffer: 1 << 26,
+  });
+  return { out, seconds: (performance.now() - t0) / 1000 };
+}
+
+/// At most `n` of `jobs` (functions returning promises) at once, results in order.
+async function pool(jobs, n) {
+  const results = new Array(jobs.length);
+  let next = 0;
+  const worker = async () => {
+    while (next < jobs.length) {
+      const k = next++;
+      results[k] = await jobs[k]();
+    }
+  };
+  await Promise.all(Array.from({ length: Math.min(n, jobs.length) }, worker));
+  return results;
+}
+
+export async function realTalkers(bin, takes) {
+  const jobs = [];
+  const out = { real_generic: {}, real: {}, real_calibrated: {}, real_profile: {} };
+  for (const take of TAKES) {
+    const file = `${takes}/${take}.trc`;
+    jobs.push(async () => (out.real_generic[take] = figures(await invert(bin, file, []))));
+    jobs.push(async () => (out.real[take] = figures(await invert(bin, file, ['--adapt']))));
+    jobs.push(async () => {
+      const r = await invert(bin, file, ['--calibrate']);
+      out.real_calibrated[take] = figures(r, r.calibration?.seconds);
+    });
+    jobs.push(async () => {
+      const p = await profileFromOthers(bin, takes, take, os.tmpdir());
+      out.real_profile[take] = figures(await invert(bin, file, ['--profile', p.out]), p.seconds);
+    });
+  }
+  await pool(jobs, Math.max(1, os.cpus().length));
+  // in take order, whatever order the jobs finished in
+  for (const k of Object.keys(out)) out[k] = Object.fromEntries(TAKES.map((t) => [t, out[k][t]]));
+  return out;
+}
