@@ -1,12 +1,12 @@
 //! PM section II, Experiment 1: synthetic triangle-wave commands on all 16 muscles, 11 nodes tracked on
 //! one side, 8 held out on the other; inversion, replay, and Tables I–III beside the paper's numbers.
 
-use crate::config::{ModelConfig, MuscleSet};
 use crate::error::Result;
+use crate::physics::config::{ModelConfig, MuscleSet};
 
 use crate::inversion::track::{invert, replay, InversionOptions, Targets};
-use crate::metrics::{corr3, pearson, rms_between, rms_summary, RmsSummary};
-use crate::model::Model;
+use crate::math::metrics::{corr3, pearson, rms_between, rms_summary, RmsSummary};
+use crate::physics::model::Model;
 use glam::DVec3;
 use serde::Serialize;
 

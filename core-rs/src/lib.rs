@@ -1,53 +1,43 @@
 //! # facedyn core
 //!
-//! A physical model of the lower face and its dynamic inversion, after Pitermann & Munhall (2001),
-//! "An inverse dynamics approach to face animation", JASA 110(3):1570–1580:
+//! A physical model of the face and its dynamic inversion, after Pitermann & Munhall (2001), "An
+//! inverse dynamics approach to face animation", JASA 110(3):1570–1580. The layers, from the ground up:
 //!
-//! - [`mesh`]: the default face (MediaPipe canonical face, 468 vertices) and its geometry;
-//! - [`config`]: every parameter with its default, bounds and units;
-//! - [`model`]: the three-layer mass-spring tissue, prisms, 16 Hill muscles on 7 controls, the jaw;
-//! - [`hill`]: Hill curves and the activation filter of eq. (1); [`forces`]: springs, prisms, muscles;
-//! - [`integrator`]: the state, one data frame of simulation, snapshots, energy;
-//! - [`linalg`]: the sparse Cholesky factor behind the implicit step;
-//! - [`face`]: a convenience owner of model, workspace and state;
+//! - [`math`]: the sparse and dense solvers, the default face's mesh, the thin-plate spline, the
+//!   paper's fit metrics;
+//! - [`physics`]: every parameter with its default, bounds and units ([`physics::config`]); the
+//!   three-layer tissue, the muscles and the jaw ([`physics::model`]); the force laws; one data frame of
+//!   simulation ([`physics::integrator`]);
 //! - [`io`]: marker file formats; [`preprocess`]: from a recording to inversion targets;
-//! - [`inversion`]: the solvers and the per-frame inversion; [`evaluation`] and [`metrics`]: the fit;
-//! - [`calibrate`]: the model fitted to a talker (a profile of strength gains);
-//! - [`study`]: the whole job, recording → report, behind the CLI and the `Engine`;
+//! - [`inversion`]: the solvers and the per-frame inversion; [`evaluation`]: the fit, in the talker's
+//!   millimetres, with a test split and the data-only floor;
+//! - [`calibrate`]: a talker's profile (strength gains, a corrective); [`emg`], [`experiment`], [`link`];
+//! - [`study`]: the whole job, recording → report, behind the CLI and the `Engine` (and the
+//!   calibration loop);
 //! - `wasm` (feature `wasm`): the one `Engine` type exported to JavaScript.
 //!
-//! Units: SI and f64 inside; millimetres only in user-facing reports.
+//! Units: SI and f64 inside; millimetres (the talker's) only in user-facing reports.
 #![warn(missing_docs)]
 
+// the layers, from the ground up: each depends only on those above it in this list
 pub mod calibrate;
-pub mod config;
 pub mod emg;
 pub mod error;
 pub mod evaluation;
 pub mod experiment;
-pub mod face;
-pub mod forces;
-pub mod hill;
-pub mod integrator;
 pub mod inversion;
 pub mod io;
-pub mod linalg;
 pub mod link;
-pub mod mesh;
-pub mod metrics;
-pub mod model;
-mod muscle_damping;
+pub mod math;
+pub mod physics;
 pub mod preprocess;
-pub mod probe;
-pub mod snapshot;
 pub mod study;
-pub mod warp;
 #[cfg(feature = "wasm")]
 pub mod wasm;
 
-pub use config::{ModelConfig, MuscleSet, PAPER_CONTROLS};
 pub use error::{CoreError, Result};
-pub use face::Face;
-pub use integrator::{State, Workspace};
-pub use model::{JawPose, Model};
+pub use physics::config::{ModelConfig, MuscleSet, PAPER_CONTROLS};
+pub use physics::face::Face;
+pub use physics::integrator::{State, Workspace};
+pub use physics::model::{JawPose, Model};
 pub use study::Study;

@@ -38,7 +38,7 @@ pub struct LinkInfo {
     pub manipulation: serde_json::Value,
     /// The talker's face the commands play on (the warp of the face they were inverted on, when the
     /// preparation adapted it); `None`: the default face.
-    pub face: Option<crate::config::AdaptConfig>,
+    pub face: Option<crate::physics::config::AdaptConfig>,
 }
 
 /// JavaScript's `Math.round` (halves toward +∞), so that both encoders quantise alike.
@@ -237,7 +237,7 @@ mod tests {
         assert_eq!(quantize_jaw(&back), q);
         // a talker's face travels in the header as the page reads it: [[node, [x, y, z]], …] and the
         // smoothing, the coordinates exactly (shortest round-trip decimals)
-        let face = crate::config::AdaptConfig {
+        let face = crate::physics::config::AdaptConfig {
             landmarks: vec![(1, [0.1, -0.02, 1.0 / 3.0]), (13, [0.0, 0.01, 0.05])],
             smoothing_m: 0.0005,
         };

@@ -3,11 +3,12 @@
 //! recovers the talker's face, and inverting it fits the markers (and follows the commands as far as
 //! they are identifiable).
 mod common;
-use facedyn_core::config::AdaptConfig;
 use facedyn_core::inversion::track::{Constraint, InversionOptions, Solver};
 use facedyn_core::io::{Format, Trajectory, Units};
+use facedyn_core::math::metrics;
+use facedyn_core::physics::config::AdaptConfig;
 use facedyn_core::preprocess::PrepareOptions;
-use facedyn_core::{metrics, Model, ModelConfig, MuscleSet, Study};
+use facedyn_core::{Model, ModelConfig, MuscleSet, Study};
 use glam::DVec3;
 
 /// Every 13th epidermal node, and the mouth and chin landmarks.

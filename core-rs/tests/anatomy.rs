@@ -1,5 +1,5 @@
 //! The forward model at rest, under each control and with the jaw: what issue #2 asks the face to do.
-use facedyn_core::probe::hold_control;
+use facedyn_core::physics::probe::hold_control;
 use facedyn_core::{Face, ModelConfig, MuscleSet};
 use glam::DVec3;
 
@@ -91,7 +91,7 @@ fn jaw_opening_lowers_chin_and_lip_without_inverting_prisms() {
     let skull17 = f.state.x[2 * f.model.ns + 17] - f.model.rest[2 * f.model.ns + 17];
     assert!((d(17) / 1000.0 - skull17).length() < 0.5 * skull17.length(), "lower lip lags its bone");
     for (k, p) in f.model.prisms.iter().enumerate() {
-        let v = facedyn_core::model::prism_volume(&p.map(|n| f.state.x[n as usize]));
+        let v = facedyn_core::physics::model::prism_volume(&p.map(|n| f.state.x[n as usize]));
         assert!(v > 0.0, "prism {k} inverted (volume {v:e})");
     }
 }
@@ -242,7 +242,7 @@ fn the_whole_faces_lip_muscles_reach_a_real_lips_range() {
         f.model
             .prisms
             .iter()
-            .filter(|p| facedyn_core::model::prism_volume(&p.map(|n| f.state.x[n as usize])) <= 0.0)
+            .filter(|p| facedyn_core::physics::model::prism_volume(&p.map(|n| f.state.x[n as usize])) <= 0.0)
             .count()
     };
     // both on the whole face's integrator (`MuscleSet::implicit_factor`), so that only the insertion differs

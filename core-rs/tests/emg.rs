@@ -63,7 +63,7 @@ fn emg_envelope_recovers_the_commands_and_table4_is_reported() {
     for c in 0..NC {
         let a: Vec<f64> = cmds.iter().map(|u| u[c]).collect();
         let b: Vec<f64> = env.iter().map(|u| u[c]).collect();
-        let r = facedyn_core::metrics::pearson(&a, &b);
+        let r = facedyn_core::math::metrics::pearson(&a, &b);
         assert!(r > 0.9, "control {c}: envelope r {r}");
     }
     // Markers from the model driven by the true commands; invert; Table IV = r(EMG commands, inverted).
@@ -85,7 +85,7 @@ fn emg_envelope_recovers_the_commands_and_table4_is_reported() {
     .unwrap();
     let table4: Vec<f64> = (0..NC)
         .map(|c| {
-            facedyn_core::metrics::pearson(
+            facedyn_core::math::metrics::pearson(
                 &env.iter().map(|u| u[c]).collect::<Vec<_>>(),
                 &r.commands.iter().map(|u| u[c]).collect::<Vec<_>>(),
             )

@@ -4,7 +4,7 @@ mod common;
 use facedyn_core::evaluation::SplitOptions;
 use facedyn_core::inversion::track::InversionOptions;
 use facedyn_core::io::{Format, Trajectory};
-use facedyn_core::metrics::sd3;
+use facedyn_core::math::metrics::sd3;
 use facedyn_core::preprocess::PrepareOptions;
 use facedyn_core::{Face, ModelConfig, Study};
 use glam::DVec3;

@@ -1,7 +1,7 @@
 //! The default face asset (our extraction from @mediapipe/face_mesh) against the shared reference OBJ.
 mod common;
 use common::shared;
-use facedyn_core::mesh::CANONICAL_FACE_JSON;
+use facedyn_core::math::mesh::CANONICAL_FACE_JSON;
 
 #[test]
 fn asset_matches_the_reference_obj() {

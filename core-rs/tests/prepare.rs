@@ -314,7 +314,7 @@ fn the_moving_region_of_a_model_that_blows_up_under_every_control_at_once() {
     let mut cfg = facedyn_core::ModelConfig::default();
     cfg.integrator.implicit_factor = 0.5;
     cfg.integrator.implicit_sphincter_damping = false;
-    let model = facedyn_core::model::Model::new(&cfg).unwrap();
+    let model = facedyn_core::physics::model::Model::new(&cfg).unwrap();
     let (mut ws, mut s) = (model.workspace(), model.rest_state());
     let full = vec![1.0; model.nc()];
     assert!(
@@ -322,8 +322,9 @@ fn the_moving_region_of_a_model_that_blows_up_under_every_control_at_once() {
         "the premise: every control at once blows this model up"
     );
     let region = prepare::mobile_region(&model);
-    let default =
-        prepare::mobile_region(&facedyn_core::model::Model::new(&facedyn_core::ModelConfig::default()).unwrap());
+    let default = prepare::mobile_region(
+        &facedyn_core::physics::model::Model::new(&facedyn_core::ModelConfig::default()).unwrap(),
+    );
     for (v, what) in [(105usize, "brow"), (0, "upper lip"), (61, "corner"), (205, "cheek"), (159, "upper lid")] {
         assert!(region[v] && default[v], "{what} (node {v}): {} here, {} on the default face", region[v], default[v]);
     }

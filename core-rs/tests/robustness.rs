@@ -5,7 +5,8 @@ use facedyn_core::{CoreError, Face, ModelConfig};
 /// shared drive of `probe::random_drive`.
 fn random_run(cfg: &ModelConfig, frames: usize, seed: u64) -> (Face, Vec<f64>) {
     let mut face = Face::new(cfg).unwrap();
-    let (cmds, jaws) = facedyn_core::probe::random_drive(frames, seed, face.model.jaw.range[1], face.model.nc());
+    let (cmds, jaws) =
+        facedyn_core::physics::probe::random_drive(frames, seed, face.model.jaw.range[1], face.model.nc());
     let mut energy = Vec::with_capacity(frames);
     for k in 0..frames {
         face.step_frame(&cmds[k], jaws[k]).unwrap();

@@ -43,7 +43,7 @@ fn bilateral_controls_drive_each_side_apart_and_together_are_the_whole_face() {
     assert_eq!(bi.model.control_names()[3], "LAO+ZYG_L");
     assert_eq!(bi.model.muscles.len(), sym.model.muscles.len());
     assert_eq!(ModelConfig::with_muscles(MuscleSet::FaceBilateral).muscle_set(), Some(MuscleSet::FaceBilateral));
-    let (cmds, jaws) = facedyn_core::probe::random_drive(30, 11, sym.model.jaw.range[1], nc);
+    let (cmds, jaws) = facedyn_core::physics::probe::random_drive(30, 11, sym.model.jaw.range[1], nc);
     for k in 0..30 {
         sym.step_frame(&cmds[k], jaws[k]).unwrap();
         let both: Vec<f64> = cmds[k].iter().flat_map(|&c| [c, c]).collect();

@@ -9,9 +9,9 @@
 //! held back).
 
 use crate::error::Result;
-use crate::linalg::dense_cholesky_solve;
-use crate::model::{JawPose, Model};
-use crate::warp::Tps;
+use crate::math::linalg::dense_cholesky_solve;
+use crate::math::warp::Tps;
+use crate::physics::model::{JawPose, Model};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 

@@ -3,8 +3,8 @@
 //! changes the model, never the commands' meaning: a command stays a share of its muscles' (now the
 //! talker's) maximum force in [0, 1], so amplitude scaling, retiming and another face still work.
 
-use crate::config::ModelConfig;
 use crate::error::{CoreError, Result};
+use crate::physics::config::ModelConfig;
 use serde::{Deserialize, Serialize};
 
 /// The profile format's version.

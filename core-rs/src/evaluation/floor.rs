@@ -4,7 +4,7 @@
 //! the best any per-frame fit with `k` free numbers can do if the motion is linear in them. The held-out
 //! markers are predicted from the same coefficients by a linear map learned on the training part.
 
-use crate::linalg::{dense_cholesky_solve, symmetric_eigen};
+use crate::math::linalg::{dense_cholesky_solve, symmetric_eigen};
 use glam::DVec3;
 use serde::Serialize;
 use std::ops::Range;
@@ -194,7 +194,7 @@ pub fn median(v: &mut Vec<f64>) -> Option<f64> {
         return None;
     }
     v.sort_by(f64::total_cmp);
-    Some(crate::metrics::quantile(v, 0.5))
+    Some(crate::math::metrics::quantile(v, 0.5))
 }
 
 #[cfg(test)]

@@ -8,7 +8,7 @@ pub mod floor;
 pub mod split;
 
 use crate::inversion::track::replay_nodes;
-use crate::metrics::{corr3_checked, rms_between, rms_summary, RmsSummary};
+use crate::math::metrics::{corr3_checked, rms_between, rms_summary, RmsSummary};
 use crate::{Model, Result};
 use floor::{frame_rms, median, PcaFloor};
 use glam::DVec3;

@@ -89,10 +89,10 @@ pub fn finite_difference_jacobian<P: Residuals>(
 }
 
 /// Solves the small symmetric positive definite system A x = b (n × n, row-major; its lower triangle
-/// is read) by [`crate::linalg::dense_cholesky_solve`] on copies. None when A is not positive definite.
+/// is read) by [`crate::math::linalg::dense_cholesky_solve`] on copies. None when A is not positive definite.
 pub fn solve_spd(a: &[f64], b: &[f64], n: usize) -> Option<Vec<f64>> {
     let (mut s, mut x) = (a[..n * n].to_vec(), b[..n].to_vec());
-    crate::linalg::dense_cholesky_solve(&mut s, n, &mut x).then_some(x)
+    crate::math::linalg::dense_cholesky_solve(&mut s, n, &mut x).then_some(x)
 }
 
 /// The damped, box-aware Gauss-Newton step from `x` with residuals `r` and Jacobian `j` (m × n).

@@ -23,8 +23,8 @@
 
 use super::track::{FrameReport, Inversion, InversionOptions, InversionResult, Stop};
 use crate::error::{CoreError, Result};
-use crate::integrator::State;
-use crate::model::{JawPose, Model};
+use crate::physics::integrator::State;
+use crate::physics::model::{JawPose, Model};
 use glam::DVec3;
 
 /// Default warm-up before each segment's first kept frame (frames; 1 s at 60 Hz). Bounds: 0 … frames.

@@ -12,8 +12,8 @@ use super::powell::{powell, PowellOptions};
 use super::problem::{Problem, Residuals};
 use super::Termination;
 use crate::error::{CoreError, Result};
-use crate::integrator::{State, Workspace};
-use crate::model::{JawPose, Model};
+use crate::physics::integrator::{State, Workspace};
+use crate::physics::model::{JawPose, Model};
 use glam::DVec3;
 use serde::Serialize;
 
@@ -234,7 +234,7 @@ fn tracking_cost(r: &[f64], n3: usize) -> f64 {
 /// RMS (mm) of `nodes` of `s` against `target` (NaN = missing, dropped); 0 with no marker present.
 pub fn frame_rms_mm(s: &State, nodes: &[u32], target: &[DVec3]) -> f64 {
     let at: Vec<DVec3> = nodes.iter().map(|&v| s.x[v as usize]).collect();
-    crate::metrics::rms_between(target, &at).map_or(0.0, |r| r * 1000.0)
+    crate::math::metrics::rms_between(target, &at).map_or(0.0, |r| r * 1000.0)
 }
 
 /// A running inversion: solves one frame per call (so that a worker can report progress and cancel

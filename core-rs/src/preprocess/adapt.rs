@@ -2,7 +2,7 @@
 
 use super::{bad, kabsch, present, register, Correspondence, Role};
 use crate::error::Result;
-use crate::model::{Jaw, Model};
+use crate::physics::model::{Jaw, Model};
 use glam::DVec3;
 use serde::Serialize;
 
@@ -11,7 +11,7 @@ use serde::Serialize;
 #[derive(Debug, Clone, Serialize)]
 pub struct Adaptation {
     /// The warp (`ModelConfig::adapt`).
-    pub config: crate::config::AdaptConfig,
+    pub config: crate::physics::config::AdaptConfig,
     /// RMS distance (mm) of the tracked markers at rest to their warped nodes (0 up to the smoothing).
     pub rest_residual_mm: f64,
     /// RMS distance (mm) of the held-out markers at rest to the nearest node of the warped face (they
@@ -56,7 +56,7 @@ pub(crate) fn adaptation(
     let landmarks: Vec<(u32, [f64; 3])> = by_node.iter().map(|(n, (_, _, p))| (*n, p.to_array())).collect();
     let src: Vec<DVec3> = landmarks.iter().map(|(n, _)| model.rest[*n as usize]).collect();
     let dst: Vec<DVec3> = landmarks.iter().map(|(_, p)| DVec3::from_array(*p)).collect();
-    let f = crate::warp::Tps::fit(&src, &dst, smoothing_m)?;
+    let f = crate::math::warp::Tps::fit(&src, &dst, smoothing_m)?;
     let rms = |d: &[f64]| (!d.is_empty()).then(|| (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt() * 1e3);
     let rest_residual_mm = rms(&tracked
         .iter()
@@ -80,6 +80,6 @@ pub(crate) fn adaptation(
     let mut hinge = model.jaw.clone();
     hinge.axis = (f.jacobian(hinge.point) * hinge.axis).normalize_or_zero();
     hinge.point = f.apply(hinge.point);
-    let config = crate::config::AdaptConfig { landmarks, smoothing_m };
+    let config = crate::physics::config::AdaptConfig { landmarks, smoothing_m };
     Ok((Adaptation { config, rest_residual_mm, held_out_rest_residual_mm: rms(&held) }, rigid, hinge))
 }

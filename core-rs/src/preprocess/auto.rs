@@ -32,7 +32,7 @@ fn sample(n: usize) -> Vec<usize> {
 
 fn pct(v: &mut [f64], p: f64) -> f64 {
     v.sort_by(f64::total_cmp);
-    crate::metrics::quantile(v, p)
+    crate::math::metrics::quantile(v, p)
 }
 
 /// For every pair of markers, how much their distance varies over the take (m): the 97.5th minus the

@@ -4,7 +4,7 @@
 
 use super::register::Similarity;
 use super::{present, pt, set, Correspondence, Role};
-use crate::model::Model;
+use crate::physics::model::Model;
 use glam::DVec3;
 
 /// Epidermal nodes the model can move: those displaced more than 3 mm after 0.4 s of every control at
@@ -41,16 +41,9 @@ pub fn mobile_region(model: &Model) -> Vec<bool> {
     (0..ns).map(|v| model.jaw.weight.get(v).is_some_and(|w| *w > 0.05) || moved[v]).collect()
 }
 
-/// The epidermal node nearest to `p` and its distance (m).
+/// The epidermal node nearest to `p` and its distance (m): [`Model::nearest_node`].
 pub fn nearest_node(model: &Model, p: DVec3) -> (u32, f64) {
-    let mut best = (0u32, f64::INFINITY);
-    for v in 0..model.ns {
-        let d = model.rest[v].distance_squared(p);
-        if d < best.1 {
-            best = (v as u32, d);
-        }
-    }
-    (best.0, best.1.sqrt())
+    model.nearest_node(p)
 }
 
 /// Each marker's node and role, and the RMS (mm) of the tracked markers' rest distances to their

@@ -11,7 +11,7 @@
 
 use super::register::Similarity;
 use super::{present, pt};
-use crate::model::{Jaw, JawPose};
+use crate::physics::model::{Jaw, JawPose};
 use glam::DVec3;
 
 /// Least spread (m) of the jaw markers' rest positions for a translation to be fitted.

@@ -34,7 +34,7 @@ pub use signal::{filtfilt, lowpass, resample};
 
 use crate::error::{CoreError, Result};
 use crate::io::Trajectory;
-use crate::model::{JawPose, Model};
+use crate::physics::model::{JawPose, Model};
 use glam::{DMat3, DQuat, DVec3};
 use serde::Serialize;
 
@@ -122,7 +122,7 @@ pub(crate) fn summary(v: &[f64]) -> Summary {
         return Summary::default();
     }
     s.sort_by(f64::total_cmp);
-    let q = |p: f64| crate::metrics::quantile(&s, p);
+    let q = |p: f64| crate::math::metrics::quantile(&s, p);
     Summary { min: s[0], median: q(0.5), p95: q(0.95), max: s[s.len() - 1] }
 }
 

@@ -2,10 +2,9 @@
 //! and an offset t — the paper's two-marker per-axis scaling, or iterated nearest-node least squares
 //! from a grid of starts (optionally anchored on markers whose names say what they are).
 
-use super::correspond::nearest_node;
 use super::kabsch;
 use crate::error::{CoreError, Result};
-use crate::model::Model;
+use crate::physics::model::Model;
 use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
@@ -218,12 +217,12 @@ pub fn least_squares(
                 .iter()
                 .map(|&k| match pairs.iter().find(|c| c.0 == k) {
                     Some(c) => model.rest[c.1 as usize],
-                    None => model.rest[nearest_node(model, apply(r, d, tr, rest[k])).0 as usize],
+                    None => model.rest[model.nearest_node(apply(r, d, tr, rest[k])).0 as usize],
                 })
                 .collect();
             (r, d, tr) = fit_similarity(&p, &q, r, d);
         }
-        let e = p.iter().map(|x| nearest_node(model, apply(r, d, tr, *x)).1.powi(2)).sum::<f64>();
+        let e = p.iter().map(|x| model.nearest_node(apply(r, d, tr, *x)).1.powi(2)).sum::<f64>();
         (r, d, tr, e)
     };
     let mut best = (DMat3::IDENTITY, DVec3::ONE, DVec3::ZERO, f64::INFINITY);
@@ -250,7 +249,7 @@ pub fn least_squares(
         let lower: Vec<usize> = usable
             .iter()
             .copied()
-            .filter(|&k| region[nearest_node(model, apply(r, d, tr, rest[k])).0 as usize])
+            .filter(|&k| region[model.nearest_node(apply(r, d, tr, rest[k])).0 as usize])
             .collect();
         if lower.len() >= 4 {
             let set = if anchored { with_anchors(&lower) } else { lower };

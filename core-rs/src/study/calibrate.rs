@@ -168,7 +168,7 @@ fn next_gains(profile: &Profile, controls: &[String], fits: &[TrainingFit]) -> V
         .map(|(c, name)| {
             let mut v: Vec<f64> = fits.iter().flat_map(|f| f.commands.iter().map(move |u| u[c])).collect();
             v.sort_by(f64::total_cmp);
-            let q95 = if v.is_empty() { 0.0 } else { crate::metrics::quantile(&v, 0.95) };
+            let q95 = if v.is_empty() { 0.0 } else { crate::math::metrics::quantile(&v, 0.95) };
             let g = profile.gain(name);
             let g = if q95 > TARGET_Q95 { (g * q95 / TARGET_Q95).clamp(GAIN_BOUNDS[0], GAIN_BOUNDS[1]) } else { g };
             (name.clone(), g)

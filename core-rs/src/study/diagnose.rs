@@ -169,7 +169,7 @@ impl Study {
                     .zip(&target)
                     .map(|(r, t)| if r.is_finite() { *r + (*t - *r) * a } else { *t })
                     .collect();
-                let pose = crate::model::JawPose {
+                let pose = crate::physics::model::JawPose {
                     angle: jaw.angle * a,
                     protrusion: jaw.protrusion * a,
                     lateral: jaw.lateral * a,

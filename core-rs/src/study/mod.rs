@@ -25,18 +25,20 @@
 //! # Ok::<(), facedyn_core::CoreError>(())
 //! ```
 
-use crate::config::ModelConfig;
 use crate::error::{CoreError, Result};
-use crate::evaluation::{evaluate, Compare, Evaluation, Split, SplitOptions};
+use crate::evaluation::{Split, SplitOptions};
+use crate::physics::config::ModelConfig;
 
 use crate::inversion::track::{FrameReport, Inversion, InversionOptions, Stop};
 use crate::io::{csv::CsvOptions, Format, Trajectory};
-use crate::model::{JawPose, Model};
+use crate::physics::model::{JawPose, Model};
 use crate::preprocess::{prepare, PrepareOptions, Prepared, Role};
 use glam::DVec3;
 
 mod calibrate;
 mod diagnose;
+mod evaluate;
+mod profile;
 pub use calibrate::{calibrate, CalibrateOptions, Calibration};
 mod parallel;
 pub use diagnose::Diagnosis;
@@ -130,7 +132,7 @@ impl Study {
     /// A study on the default face built from `config` and the face adapted to a talker by `adapt` (what
     /// a stimulus link made on a talker's face carries), before any recording: [`Study::model`] is the
     /// talker's, [`Study::generic_model`] the default. The warp is checked like a preparation's.
-    pub fn with_adaptation(config: &ModelConfig, adapt: crate::config::AdaptConfig) -> Result<Self> {
+    pub fn with_adaptation(config: &ModelConfig, adapt: crate::physics::config::AdaptConfig) -> Result<Self> {
         let mut cfg = config.clone();
         cfg.adapt = Some(adapt);
         let adapted = Model::new(&cfg)?;
@@ -278,7 +280,7 @@ impl Study {
     /// commands (for Table I).
     pub fn load_experiment1(&mut self) -> Result<Vec<Vec<f64>>> {
         use crate::experiment::{synthetic_recording, HELD_OUT, TRACKED};
-        if self.generic.config.muscle_set() != Some(crate::config::MuscleSet::Paper) {
+        if self.generic.config.muscle_set() != Some(crate::physics::config::MuscleSet::Paper) {
             return Err(CoreError::arg("experiment 1", "the paper's Experiment 1 drives the paper's 16 muscles on 7 controls: use a study on the paper's muscle set (--muscles paper)"));
         }
         let (synth, markers) = synthetic_recording(&self.generic)?;
@@ -516,206 +518,5 @@ impl Study {
     /// The solved commands so far.
     pub fn commands(&self) -> &[Vec<f64>] {
         self.inversion.as_ref().map_or(&[], |i| &i.result.commands)
-    }
-
-    /// The inversion's evaluation: the solved commands replayed and compared with every tracked and
-    /// held-out marker.
-    pub fn evaluate(&self) -> Result<Evaluation> {
-        let inv = self.inversion.as_ref().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
-        let rms: Vec<f64> = inv.result.reports.iter().map(|r| r.rms_mm).collect();
-        let cmds = &inv.result.commands;
-        if self.trail.len() != cmds.len() {
-            return self.evaluate_commands(cmds, &rms);
-        }
-        let c = self.compare();
-        let Some(corrections) = self.corrections(cmds) else {
-            return Ok(crate::evaluation::evaluate_states(&c, &self.trail, cmds, &rms));
-        };
-        let corrected: Vec<Vec<DVec3>> =
-            self.trail.iter().zip(&corrections).map(|(s, d)| s.iter().zip(d).map(|(a, b)| *a + *b).collect()).collect();
-        let mut ev = crate::evaluation::evaluate_states(&c, &corrected, cmds, &rms);
-        let without = crate::evaluation::evaluate_states(&c, &self.trail, cmds, &[]);
-        let part = self.split.filter(|s| s.test[1] <= cmds.len()).map_or(0..cmds.len(), |s| s.test());
-        ev.corrective = Some(crate::evaluation::CorrectiveShare::new(&without, &c, &corrections, part));
-        Ok(ev)
-    }
-
-    /// Any commands (e.g. EMG-driven) replayed and compared with the markers; `rms_mm` per frame for
-    /// the Table III summary (empty: none).
-    pub fn evaluate_commands(&self, commands: &[Vec<f64>], rms_mm: &[f64]) -> Result<Evaluation> {
-        if commands.len() > self.frames() {
-            return Err(CoreError::arg(
-                "commands",
-                format!("{} frames of commands for {} frames of targets", commands.len(), self.frames()),
-            ));
-        }
-        evaluate(self.model(), &self.compare(), &self.targets.jaw, commands, rms_mm)
-    }
-
-    /// The profile's corrective at the evaluated nodes (tracked then held-out) for each frame's commands
-    /// and jaw, when it has one.
-    fn corrections(&self, commands: &[Vec<f64>]) -> Option<Vec<Vec<DVec3>>> {
-        let field = self.field.as_ref()?;
-        let nodes = self.evaluated_nodes();
-        Some(
-            commands
-                .iter()
-                .zip(&self.targets.jaw)
-                .map(|(u, jaw)| {
-                    let x = crate::calibrate::corrective::features(u, *jaw);
-                    nodes.iter().map(|&v| field.at(v as usize, &x)).collect()
-                })
-                .collect(),
-        )
-    }
-
-    /// What the evaluation compares: the targets, their scale, the pairs, the split and the fit's free
-    /// numbers per frame (the commands and the jaw's degrees of freedom, from its markers or solved).
-    fn compare(&self) -> Compare<'_> {
-        let t = &self.targets;
-        let solved = self.inversion.as_ref().is_some_and(|i| i.solves_jaw());
-        let jaw = match &self.prepared {
-            _ if solved => 1,
-            Some(p) if !p.setup.jaw.is_empty() => p.jaw_dof as usize,
-            _ => 0,
-        };
-        Compare {
-            targets: &t.frames,
-            names: &t.names,
-            scale: DVec3::from_array(t.scale),
-            tracked: &t.tracked,
-            held_out: &t.held_out,
-            split: self.split,
-            free: self.model().nc() + jaw,
-        }
-    }
-
-    /// Sets how the next preparations split a take (None: no split). A split's preparation chooses its
-    /// setup from the training part only, and the evaluation reports both parts with their floors.
-    pub fn set_split(&mut self, o: Option<SplitOptions>) -> Result<()> {
-        if let Some(o) = &o {
-            o.validate()?;
-        }
-        self.split_options = o;
-        Ok(())
-    }
-
-    /// Applies a talker's profile (None: the default face's physics) to the default face and to the
-    /// adapted one; the targets stay (the geometry is unchanged), the inversion is dropped. On error
-    /// nothing changes.
-    pub fn set_profile(&mut self, profile: Option<crate::calibrate::Profile>) -> Result<()> {
-        let cfg = match &profile {
-            Some(p) => p.apply(&self.base)?,
-            None => self.base.clone(),
-        };
-        let generic = Model::new(&cfg)?;
-        let adapted = match &self.adapted {
-            Some(a) => {
-                let mut c = cfg.clone();
-                c.adapt = a.config.adapt.clone();
-                Some(Model::new(&c)?)
-            }
-            None => None,
-        };
-        let field = self.spread_field(profile.as_ref(), adapted.as_ref().unwrap_or(&generic))?;
-        let plain = match (&profile, self.plain.take()) {
-            (None, _) => None,
-            (Some(_), Some(p)) => Some(p),
-            (Some(_), None) => Some(Model::new(&self.base)?),
-        };
-        (self.generic, self.adapted, self.profile, self.field, self.plain) = (generic, adapted, profile, field, plain);
-        self.inversion = None;
-        self.trail.clear();
-        Ok(())
-    }
-
-    /// A profile's corrective spread over every epidermal node of `face`.
-    fn spread_field(
-        &self,
-        profile: Option<&crate::calibrate::Profile>,
-        face: &Model,
-    ) -> Result<Option<crate::calibrate::corrective::Field>> {
-        let Some(f) = profile.and_then(|p| p.corrective.as_ref()) else { return Ok(None) };
-        if let Some(v) = f.nodes.iter().find(|&&v| v as usize >= face.ns) {
-            return Err(CoreError::arg(
-                "profile.corrective",
-                format!("node {v} is not an epidermal node (0 … {})", face.ns - 1),
-            ));
-        }
-        Ok(Some(f.spread(face, &(0..face.ns as u32).collect::<Vec<_>>())?))
-    }
-
-    /// The profile applied, if any.
-    pub fn profile(&self) -> Option<&crate::calibrate::Profile> {
-        self.profile.as_ref()
-    }
-
-    /// The split the last preparation made, if any.
-    pub fn split(&self) -> Option<Split> {
-        self.split
-    }
-
-    /// The split of the frames `o` will prepare from `raw` (at the output rate), and the options with
-    /// `fit_until_s` at the training part's end, when a split is set.
-    fn split_for(&self, raw: &crate::io::Trajectory, o: &PrepareOptions) -> Result<(Option<Split>, PrepareOptions)> {
-        let Some(so) = &self.split_options else { return Ok((None, o.clone())) };
-        let n = o.frame_range.map_or(raw.frames(), |[a, b]| (b + 1).saturating_sub(a));
-        let rate_out = o.rate_hz.unwrap_or(self.generic.config.integrator.frame_rate_hz);
-        let same = (raw.rate_hz - rate_out).abs() <= 1e-9 && o.time_scale == 1.0;
-        let nout =
-            if same { n } else { crate::preprocess::signal::resampled_frames(n, raw.rate_hz, rate_out, o.time_scale) };
-        let split = Split::new(nout, rate_out, so)?;
-        let until = (split.train[1].saturating_sub(1)) as f64 / rate_out / o.time_scale;
-        Ok((
-            Some(split),
-            PrepareOptions { fit_until_s: Some(o.fit_until_s.map_or(until, |t| t.min(until))), ..o.clone() },
-        ))
-    }
-
-    /// The inversion's report as JSON: frames, evaluations, why it stopped, the per-frame RMS and
-    /// termination, and the evaluation (what `facedyn invert --json` prints under `evaluation` and the
-    /// `Engine`'s `inversionReportJson` returns).
-    pub fn report_json(&self) -> Result<serde_json::Value> {
-        let inv = self.inversion.as_ref().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
-        let ev = self.evaluate()?;
-        let r = &inv.result;
-        // the jaw the commands play with over the frames inverted: [min, max] of each component
-        let poses = &self.targets.jaw[..r.commands.len().min(self.targets.jaw.len())];
-        let span = |f: &dyn Fn(&JawPose) -> f64| -> Option<[f64; 2]> {
-            poses
-                .iter()
-                .map(f)
-                .fold(None, |a: Option<[f64; 2]>, v| Some(a.map_or([v, v], |[lo, hi]| [lo.min(v), hi.max(v)])))
-        };
-        let jaw = serde_json::json!({
-            "solved": inv.solves_jaw(),
-            "deg": span(&|p| p.angle.to_degrees()),
-            "protrusion_mm": span(&|p| p.protrusion * 1e3),
-            "lateral_mm": span(&|p| p.lateral * 1e3),
-        });
-        Ok(serde_json::json!({
-            "frames": r.commands.len(), "total_frames": self.frames(), "evals": r.evals, "stopped": r.stopped, "jaw": jaw,
-            "rms_mm": r.reports.iter().map(|x| x.rms_mm).collect::<Vec<_>>(),
-            "termination": r.reports.iter().map(|x| x.termination).collect::<Vec<_>>(),
-            "table3": ev.table3, "tracked": ev.tracked, "held_out": ev.held_out,
-            "mean_rho_tracked": ev.mean_rho_tracked, "mean_rho_held_out": ev.mean_rho_held_out,
-            "table1": self.table1(),
-        }))
-    }
-
-    /// With a synthetic recording's true commands: per control, Pearson r between them and the
-    /// inverted ones (the paper's Table I; `null` where undefined), else `null`.
-    pub fn table1(&self) -> Option<Vec<(String, Option<f64>)>> {
-        let (truth, cmds) = (self.reference.as_ref()?, self.commands());
-        let n = cmds.len().min(truth.len());
-        let rows = (0..self.model().nc())
-            .map(|c| {
-                let a: Vec<f64> = truth[..n].iter().map(|u| u[c]).collect();
-                let b: Vec<f64> = cmds[..n].iter().map(|u| u[c]).collect();
-                let r = crate::metrics::pearson(&a, &b);
-                (self.model().control_names()[c].clone(), r.is_finite().then_some(r))
-            })
-            .collect();
-        Some(rows)
     }
 }

@@ -3,7 +3,7 @@
 use super::Study;
 use crate::error::{CoreError, Result};
 use crate::inversion::track::InversionOptions;
-use crate::model::JawPose;
+use crate::physics::model::JawPose;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 

@@ -17,11 +17,11 @@
 //! Every error is a JS `Error` carrying [`CoreError`]'s message; nothing here panics on user input.
 #![allow(non_snake_case)]
 
-use crate::config::ModelConfig;
 use crate::error::CoreError;
-use crate::integrator::{State, Workspace};
 use crate::inversion::segments::{Part, SegmentRun};
 use crate::inversion::track::InversionOptions;
+use crate::physics::config::ModelConfig;
+use crate::physics::integrator::{State, Workspace};
 use crate::preprocess::PrepareOptions;
 use crate::study::Study;
 use glam::DVec3;
@@ -158,7 +158,8 @@ impl Engine {
             )));
         }
         let landmarks = nodes.iter().zip(xyz.chunks(3)).map(|(&n, p)| (n, [p[0], p[1], p[2]])).collect();
-        let study = Study::with_adaptation(&cfg, crate::config::AdaptConfig { landmarks, smoothing_m }).map_err(js)?;
+        let study =
+            Study::with_adaptation(&cfg, crate::physics::config::AdaptConfig { landmarks, smoothing_m }).map_err(js)?;
         Ok(Engine::on(study))
     }
 
@@ -170,7 +171,7 @@ impl Engine {
     /// The full config of the default face with a muscle set (`paper` or `face`), as JSON: what
     /// `new Engine(…)` takes to build that face.
     pub fn configJsonFor(set: &str) -> Result<String, JsError> {
-        let set = crate::config::MuscleSet::parse(set).map_err(js)?;
+        let set = crate::physics::config::MuscleSet::parse(set).map_err(js)?;
         to_json(&ModelConfig::with_muscles(set))
     }
 
@@ -284,7 +285,7 @@ impl Engine {
     /// Runs the shared deterministic random drive (see `probe::random_drive`) for `frames` frames from rest.
     pub fn simulateRandom(&mut self, frames: u32, seed: u32) -> Result<(), JsError> {
         self.reset();
-        let (cmds, jaws) = crate::probe::random_drive(
+        let (cmds, jaws) = crate::physics::probe::random_drive(
             frames as usize,
             seed as u64,
             self.study.model().jaw.range[1],
@@ -298,7 +299,7 @@ impl Engine {
 
     /// Prepares the shared random drive for `stepPrepared` (benchmarks time each frame from JS).
     pub fn prepareRandomDrive(&mut self, frames: u32, seed: u32) {
-        self.drive = crate::probe::random_drive(
+        self.drive = crate::physics::probe::random_drive(
             frames as usize,
             seed as u64,
             self.study.model().jaw.range[1],
@@ -602,19 +603,19 @@ impl Engine {
 
     /// The dynamic state as bytes ("FDS2", node count, then little-endian f64s).
     pub fn snapshot(&self) -> Vec<u8> {
-        crate::snapshot::encode(&self.state)
+        crate::physics::snapshot::encode(&self.state)
     }
 
     /// The running inversion's state after its last solved frame, in `snapshot`'s format: playback can
     /// restore it (the inversion's states are the replay's, bit for bit).
     pub fn inversionSnapshot(&self) -> Result<Vec<u8>, JsError> {
         let inv = self.study.inversion().ok_or_else(|| js(CoreError::arg("inversion", "no inversion running")))?;
-        Ok(crate::snapshot::encode(inv.state()))
+        Ok(crate::physics::snapshot::encode(inv.state()))
     }
 
     /// Restores a state saved by `snapshot` on a model of the same size.
     pub fn restore(&mut self, bytes: &[u8]) -> Result<(), JsError> {
-        let s = crate::snapshot::decode(bytes, &self.state).map_err(js)?;
+        let s = crate::physics::snapshot::decode(bytes, &self.state).map_err(js)?;
         self.state.copy_from(&s);
         Ok(())
     }

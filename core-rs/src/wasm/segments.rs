@@ -84,7 +84,7 @@ impl Engine {
     /// a mm of the stitched commands' replay from rest once the warm-up has passed).
     pub fn segmentSnapshot(&self) -> Result<Vec<u8>, JsError> {
         let run = self.segment.as_ref().ok_or_else(|| js(CoreError::arg("segment", "start a segment first")))?;
-        Ok(crate::snapshot::encode(run.state()))
+        Ok(crate::physics::snapshot::encode(run.state()))
     }
 
     /// Ends the segment (cancelled when `cancel`) and returns its part's JSON; its commands and trail

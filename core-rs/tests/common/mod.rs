@@ -22,7 +22,7 @@ pub fn read_shared(rel: &str) -> (Format, Trajectory) {
 /// Markers on model nodes (mm), moving with the seed-11 random drive (jaw up to 0.1 rad); names
 /// `N<node>`; the face is back at rest afterwards.
 pub fn markers_on_nodes(face: &mut Face, nodes: &[u32], frames: usize) -> Trajectory {
-    let (cmds, jaws) = facedyn_core::probe::random_drive(frames, 11, 0.1, face.model.nc());
+    let (cmds, jaws) = facedyn_core::physics::probe::random_drive(frames, 11, 0.1, face.model.nc());
     let mut data = Vec::new();
     for (c, jaw) in cmds.iter().zip(&jaws) {
         face.step_frame(c, *jaw).unwrap();

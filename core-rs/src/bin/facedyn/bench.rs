@@ -2,8 +2,8 @@
 
 use super::{core, load_config, print_json, Fail};
 use crate::args::Common;
-use facedyn_core::config::ModelConfig;
 use facedyn_core::inversion::track::{Constraint, InversionOptions, Solver};
+use facedyn_core::physics::config::ModelConfig;
 use facedyn_core::{CoreError, Face};
 use std::time::Instant;
 
@@ -187,7 +187,7 @@ pub const DOUBLE_NODES_Y: f64 = -0.02;
 
 fn bench_forward(cfg: &ModelConfig, frames: usize) -> Result<(f64, usize), CoreError> {
     let mut face = Face::new(cfg)?;
-    let (cmds, jaws) = facedyn_core::probe::random_drive(frames, 7, face.model.jaw.range[1], face.model.nc());
+    let (cmds, jaws) = facedyn_core::physics::probe::random_drive(frames, 7, face.model.jaw.range[1], face.model.nc());
     // warm-up (caches, branch predictors), then time every frame from rest
     for k in 0..frames.min(20) {
         face.step_frame(&cmds[k], jaws[k])?;

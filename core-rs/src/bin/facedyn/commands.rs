@@ -34,7 +34,7 @@ pub fn info(c: &Common) -> Result<(), Fail> {
 
 /// `anatomy`.
 pub fn anatomy(c: &Common) -> Result<(), Fail> {
-    let probes = facedyn_core::probe::anatomy(&load_config(c)?).map_err(core)?;
+    let probes = facedyn_core::physics::probe::anatomy(&load_config(c)?).map_err(core)?;
     if c.json {
         return print_json(&probes);
     }
@@ -50,7 +50,8 @@ pub fn anatomy(c: &Common) -> Result<(), Fail> {
 /// `simulate`.
 pub fn simulate(c: &Common, frames: usize, seed: u64) -> Result<(), Fail> {
     let mut face = Face::new(&load_config(c)?).map_err(core)?;
-    let (cmds, jaws) = facedyn_core::probe::random_drive(frames, seed, face.model.jaw.range[1], face.model.nc());
+    let (cmds, jaws) =
+        facedyn_core::physics::probe::random_drive(frames, seed, face.model.jaw.range[1], face.model.nc());
     for k in 0..frames {
         face.step_frame(&cmds[k], jaws[k]).map_err(core)?;
     }
@@ -400,7 +401,7 @@ pub fn emg(
             .map(|k| {
                 let e: Vec<f64> = cmds[..n].iter().map(|u| u[k]).collect();
                 let i: Vec<f64> = inverted.iter().map(|u| u[k]).collect();
-                let rr = facedyn_core::metrics::pearson(&e, &i);
+                let rr = facedyn_core::math::metrics::pearson(&e, &i);
                 serde_json::json!({"control": cfg.controls[k], "r": rr.is_finite().then_some(rr)})
             })
             .collect();

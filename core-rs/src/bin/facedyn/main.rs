@@ -46,7 +46,7 @@ pub fn load_config(c: &Common) -> Result<ModelConfig, Fail> {
         }
         // any config's controls split into their right and left halves (the whole face's is the
         // `face-bilateral` set, which links and the page know)
-        let (controls, muscles) = facedyn_core::config::bilateral(&cfg.controls, &cfg.muscles);
+        let (controls, muscles) = facedyn_core::physics::config::bilateral(&cfg.controls, &cfg.muscles);
         (cfg.controls, cfg.muscles) = (controls, muscles);
     }
     Ok(cfg)

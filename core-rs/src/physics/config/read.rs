@@ -51,7 +51,7 @@ impl ModelConfig {
                 cfg.integrator.implicit_sphincter_damping = set.implicit_sphincter_damping();
             }
         }
-        cfg.validate(crate::mesh::SurfaceMesh::canonical_face().len())?;
+        cfg.validate(crate::math::mesh::SurfaceMesh::canonical_face().len())?;
         Ok(cfg)
     }
 

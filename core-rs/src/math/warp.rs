@@ -14,7 +14,7 @@
 //! linear-algebra dependency.
 //!
 //! ```
-//! use facedyn_core::warp::Tps;
+//! use facedyn_core::math::warp::Tps;
 //! use glam::DVec3;
 //! let src = [DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z, DVec3::ONE];
 //! let dst: Vec<DVec3> = src.iter().map(|p| *p * 1.1 + DVec3::new(0.0, 0.01, 0.0)).collect();

@@ -11,7 +11,7 @@ use serde::Deserialize;
 use std::collections::BTreeMap;
 
 /// The default face asset, embedded at compile time.
-pub const CANONICAL_FACE_JSON: &str = include_str!("../assets/canonical_face.json");
+pub const CANONICAL_FACE_JSON: &str = include_str!("../../assets/canonical_face.json");
 
 /// A triangle surface with its unique edges.
 #[derive(Debug, Clone)]

@@ -15,7 +15,7 @@
 //! The activity a may be negative: PM's unconstrained inversion allowed negative "filtered EMG", and the
 //! force is linear in a so that the constraint modes of the inversion mean what they say.
 
-use crate::config::HillConfig;
+use crate::physics::config::HillConfig;
 
 /// Hill curves with their constants.
 #[derive(Debug, Clone, Copy)]

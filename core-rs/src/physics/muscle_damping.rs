@@ -4,8 +4,8 @@
 //! Woodbury correction of each substep's velocity step (see [`Model::implicit_muscles`]). The scheme
 //! itself is in `integrator.rs`.
 
-use crate::forces::{term_weights, MuscleDirections};
-use crate::model::Model;
+use crate::physics::forces::{term_weights, MuscleDirections};
+use crate::physics::model::Model;
 use glam::DVec3;
 
 /// The muscles' lines of action and force-velocity rates this substep, and the implicit correction's
@@ -86,7 +86,7 @@ impl Model {
     /// precomputed and the directions d of the present shape (a first version scaled the rest state's
     /// Uᵀ A⁻¹ U by |u|; under real commands the mismatch, as the lines of action turned, blew the
     /// inversions up: EyebrowsMoCap at frame 141, none in 300 frames with the exact coupling).
-    /// ∂F/∂l̇ is the Hill curve's secant ([`crate::hill::HillCurves::force_and_rate`]): tens of kg/s at
+    /// ∂F/∂l̇ is the Hill curve's secant ([`crate::physics::hill::HillCurves::force_and_rate`]): tens of kg/s at
     /// full activity over a few nodes of 0.23 g, which an explicit step of 2.8 ms could not carry —
     /// every control held at full command chattered at the Nyquist rate (0.13–0.94 m/s at its
     /// insertion after 0.5 s, measured 2026-12-16) where the linear muscles now come to rest
@@ -139,7 +139,7 @@ impl Model {
         for (r, &mr) in ws.active.iter().enumerate() {
             s[r * k + r] += 1.0 / (h * ws.dirs.rate[mr]);
         }
-        if !crate::linalg::dense_cholesky_solve(s, k, &mut ws.rhs[..k]) {
+        if !crate::math::linalg::dense_cholesky_solve(s, k, &mut ws.rhs[..k]) {
             return;
         }
         if !self.term_response.is_empty() && ws.active.iter().all(|&m| self.muscles[m].origin.is_none()) {
@@ -172,8 +172,8 @@ impl Model {
 
 #[cfg(test)]
 mod sphincter_response_tests {
-    use crate::config::ModelConfig;
-    use crate::model::Model;
+    use crate::physics::config::ModelConfig;
+    use crate::physics::model::Model;
 
     /// The sphincters' correction from their precomputed responses (`Model::term_response`) is the
     /// second sparse solve's, up to rounding: the lips' orbicularis held at full command for 10 frames.

@@ -22,11 +22,11 @@
 //! # Ok::<(), facedyn_core::CoreError>(())
 //! ```
 
-use crate::config::{ModelConfig, MuscleKind};
 use crate::error::Result;
-use crate::hill::{ActivationFilter, HillCurves};
-use crate::linalg::SparseCholesky;
-use crate::mesh::SurfaceMesh;
+use crate::math::linalg::SparseCholesky;
+use crate::math::mesh::SurfaceMesh;
+use crate::physics::config::{ModelConfig, MuscleKind};
+use crate::physics::hill::{ActivationFilter, HillCurves};
 use glam::{DMat3, DVec3};
 use serde::Serialize;
 
@@ -269,7 +269,7 @@ pub struct Model {
     /// Factor of the implicit matrix.
     pub(crate) factor: SparseCholesky,
     /// The muscles' terms' weights coupled through the implicit matrix A, wᵢᵀ A⁻¹ wⱼ (row-major, one
-    /// row and column per term of [`crate::forces::MuscleDirections::term_start`]; A is isotropic, so
+    /// row and column per term of [`crate::physics::forces::MuscleDirections::term_start`]; A is isotropic, so
     /// Uᵀ A⁻¹ U = Σ (dᵢ·dⱼ) wᵢᵀ A⁻¹ wⱼ over the terms' present directions): what the integrator's
     /// implicit force-velocity term needs besides the factor. Empty when that term is off.
     pub(crate) term_coupling: Vec<f64>,
@@ -338,7 +338,7 @@ pub struct MuscleInfo {
     pub f_max_n: f64,
 }
 
-pub use crate::forces::{prism_volume, prism_volume_and_gradient};
+pub use crate::math::prism::{prism_volume, prism_volume_and_gradient};
 
 impl Model {
     /// Builds the model on the default face.
@@ -455,6 +455,18 @@ impl Model {
             term_row: Vec::new(),
         }
         .with_muscle_coupling())
+    }
+
+    /// The epidermal node nearest to `p` (m, model frame) at rest, and its distance (m).
+    pub fn nearest_node(&self, p: DVec3) -> (u32, f64) {
+        let mut best = (0u32, f64::INFINITY);
+        for v in 0..self.ns {
+            let d = self.rest[v].distance_squared(p);
+            if d < best.1 {
+                best = (v as u32, d);
+            }
+        }
+        (best.0, best.1.sqrt())
     }
 
     /// Number of controls (the length of a command vector).

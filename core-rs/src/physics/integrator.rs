@@ -53,9 +53,11 @@
 //! transcendental functions (ln, exp) round differently.
 
 use crate::error::{CoreError, Result};
-use crate::forces::{add_muscle_forces, prism_volume, prism_volume_and_gradient, spring_energy, spring_tension};
-use crate::model::{JawPose, Model};
-use crate::muscle_damping::ForceVelocityScratch;
+use crate::physics::forces::{
+    add_muscle_forces, prism_volume, prism_volume_and_gradient, spring_energy, spring_tension,
+};
+use crate::physics::model::{JawPose, Model};
+use crate::physics::muscle_damping::ForceVelocityScratch;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 

@@ -3,11 +3,11 @@
 //! the implicit matrix with its factor.
 
 use super::{law, Eye, Jaw, Model, Muscle, SpringLayer, Springs, Zone};
-use crate::config::{AdaptConfig, EyeConfig, JawConfig, ModelConfig, MuscleKind, TissueConfig};
 use crate::error::{CoreError, Result};
-use crate::forces::{prism_volume, prism_volume_and_gradient};
-use crate::linalg::{SparseCholesky, SymmetricTriplets};
-use crate::mesh::SurfaceMesh;
+use crate::math::linalg::{SparseCholesky, SymmetricTriplets};
+use crate::math::mesh::SurfaceMesh;
+use crate::math::prism::{prism_volume, prism_volume_and_gradient};
+use crate::physics::config::{AdaptConfig, EyeConfig, JawConfig, ModelConfig, MuscleKind, TissueConfig};
 use glam::DVec3;
 
 /// Node id of surface vertex `v` in `layer` (0 epidermis, 1 fascia, 2 skull).
@@ -385,7 +385,7 @@ pub(super) fn muscles(cfg: &ModelConfig, base: &SurfaceMesh, rest: &[DVec3], ns:
     for def in &cfg.muscles {
         for side in ["R", "L"] {
             // a one-sided definition (the bilateral set) builds its side only
-            if def.side.is_some_and(|s| (s == crate::config::Side::Right) != (side == "R")) {
+            if def.side.is_some_and(|s| (s == crate::physics::config::Side::Right) != (side == "R")) {
                 continue;
             }
             let m = |idv: u32| if side == "R" { idv } else { mirror[idv as usize] };
@@ -530,7 +530,7 @@ pub(super) fn adapt(
     let ns = surface.len();
     let src: Vec<DVec3> = a.landmarks.iter().map(|(v, _)| rest[*v as usize]).collect();
     let dst: Vec<DVec3> = a.landmarks.iter().map(|(_, p)| DVec3::from_array(*p)).collect();
-    let f = crate::warp::Tps::fit(&src, &dst, a.smoothing_m)
+    let f = crate::math::warp::Tps::fit(&src, &dst, a.smoothing_m)
         .map_err(|e| CoreError::config("adapt.landmarks", e.to_string()))?;
     let rest: Vec<DVec3> = rest.iter().map(|p| f.apply(*p)).collect();
     surface.vertices.copy_from_slice(&rest[..ns]);

@@ -1,9 +1,9 @@
 //! Standard probes of the forward model, shared by the CLI, the tests and the benchmark:
 //! per-control anatomy (displacement of landmarks under full activation) and the jaw.
 
-use crate::config::ModelConfig;
 use crate::error::Result;
-use crate::face::Face;
+use crate::physics::config::ModelConfig;
+use crate::physics::face::Face;
 
 use glam::DVec3;
 use serde::Serialize;

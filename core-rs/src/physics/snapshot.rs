@@ -4,7 +4,7 @@
 //! "FDS1" (before the 3-DOF jaw: no shift) is still read, its shift zero.
 
 use crate::error::{CoreError, Result};
-use crate::integrator::State;
+use crate::physics::integrator::State;
 use glam::DVec3;
 
 const MAGIC: &[u8; 4] = b"FDS2";

@@ -1,9 +1,9 @@
 //! [`Face`]: a model with its workspace and current state, the simple way to drive a simulation.
 
-use crate::config::ModelConfig;
 use crate::error::Result;
-use crate::integrator::{State, Workspace};
-use crate::model::Model;
+use crate::physics::config::ModelConfig;
+use crate::physics::integrator::{State, Workspace};
+use crate::physics::model::Model;
 
 /// A model, its scratch space and its current state.
 #[derive(Debug, Clone)]

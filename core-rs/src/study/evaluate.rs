@@ -1,0 +1,130 @@
+//! The study's evaluation and report: the inversion compared with the recording in the talker's
+//! millimetres (with a profile's corrective added after the inversion, and the fit without it), Table I
+//! for a synthetic recording, and the report the Engine returns.
+
+use super::Study;
+use crate::error::{CoreError, Result};
+use crate::evaluation::{evaluate, Compare, Evaluation};
+use crate::physics::model::JawPose;
+use glam::DVec3;
+
+impl Study {
+    /// The inversion's evaluation: the solved commands replayed and compared with every tracked and
+    /// held-out marker.
+    pub fn evaluate(&self) -> Result<Evaluation> {
+        let inv = self.inversion.as_ref().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
+        let rms: Vec<f64> = inv.result.reports.iter().map(|r| r.rms_mm).collect();
+        let cmds = &inv.result.commands;
+        if self.trail.len() != cmds.len() {
+            return self.evaluate_commands(cmds, &rms);
+        }
+        let c = self.compare();
+        let Some(corrections) = self.corrections(cmds) else {
+            return Ok(crate::evaluation::evaluate_states(&c, &self.trail, cmds, &rms));
+        };
+        let corrected: Vec<Vec<DVec3>> =
+            self.trail.iter().zip(&corrections).map(|(s, d)| s.iter().zip(d).map(|(a, b)| *a + *b).collect()).collect();
+        let mut ev = crate::evaluation::evaluate_states(&c, &corrected, cmds, &rms);
+        let without = crate::evaluation::evaluate_states(&c, &self.trail, cmds, &[]);
+        let part = self.split.filter(|s| s.test[1] <= cmds.len()).map_or(0..cmds.len(), |s| s.test());
+        ev.corrective = Some(crate::evaluation::CorrectiveShare::new(&without, &c, &corrections, part));
+        Ok(ev)
+    }
+
+    /// Any commands (e.g. EMG-driven) replayed and compared with the markers; `rms_mm` per frame for
+    /// the Table III summary (empty: none).
+    pub fn evaluate_commands(&self, commands: &[Vec<f64>], rms_mm: &[f64]) -> Result<Evaluation> {
+        if commands.len() > self.frames() {
+            return Err(CoreError::arg(
+                "commands",
+                format!("{} frames of commands for {} frames of targets", commands.len(), self.frames()),
+            ));
+        }
+        evaluate(self.model(), &self.compare(), &self.targets.jaw, commands, rms_mm)
+    }
+
+    /// The profile's corrective at the evaluated nodes (tracked then held-out) for each frame's commands
+    /// and jaw, when it has one.
+    pub(crate) fn corrections(&self, commands: &[Vec<f64>]) -> Option<Vec<Vec<DVec3>>> {
+        let field = self.field.as_ref()?;
+        let nodes = self.evaluated_nodes();
+        Some(
+            commands
+                .iter()
+                .zip(&self.targets.jaw)
+                .map(|(u, jaw)| {
+                    let x = crate::calibrate::corrective::features(u, *jaw);
+                    nodes.iter().map(|&v| field.at(v as usize, &x)).collect()
+                })
+                .collect(),
+        )
+    }
+
+    /// What the evaluation compares: the targets, their scale, the pairs, the split and the fit's free
+    /// numbers per frame (the commands and the jaw's degrees of freedom, from its markers or solved).
+    pub(crate) fn compare(&self) -> Compare<'_> {
+        let t = &self.targets;
+        let solved = self.inversion.as_ref().is_some_and(|i| i.solves_jaw());
+        let jaw = match &self.prepared {
+            _ if solved => 1,
+            Some(p) if !p.setup.jaw.is_empty() => p.jaw_dof as usize,
+            _ => 0,
+        };
+        Compare {
+            targets: &t.frames,
+            names: &t.names,
+            scale: DVec3::from_array(t.scale),
+            tracked: &t.tracked,
+            held_out: &t.held_out,
+            split: self.split,
+            free: self.model().nc() + jaw,
+        }
+    }
+
+    /// The inversion's report as JSON: frames, evaluations, why it stopped, the per-frame RMS and
+    /// termination, and the evaluation (what `facedyn invert --json` prints under `evaluation` and the
+    /// `Engine`'s `inversionReportJson` returns).
+    pub fn report_json(&self) -> Result<serde_json::Value> {
+        let inv = self.inversion.as_ref().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
+        let ev = self.evaluate()?;
+        let r = &inv.result;
+        // the jaw the commands play with over the frames inverted: [min, max] of each component
+        let poses = &self.targets.jaw[..r.commands.len().min(self.targets.jaw.len())];
+        let span = |f: &dyn Fn(&JawPose) -> f64| -> Option<[f64; 2]> {
+            poses
+                .iter()
+                .map(f)
+                .fold(None, |a: Option<[f64; 2]>, v| Some(a.map_or([v, v], |[lo, hi]| [lo.min(v), hi.max(v)])))
+        };
+        let jaw = serde_json::json!({
+            "solved": inv.solves_jaw(),
+            "deg": span(&|p| p.angle.to_degrees()),
+            "protrusion_mm": span(&|p| p.protrusion * 1e3),
+            "lateral_mm": span(&|p| p.lateral * 1e3),
+        });
+        Ok(serde_json::json!({
+            "frames": r.commands.len(), "total_frames": self.frames(), "evals": r.evals, "stopped": r.stopped, "jaw": jaw,
+            "rms_mm": r.reports.iter().map(|x| x.rms_mm).collect::<Vec<_>>(),
+            "termination": r.reports.iter().map(|x| x.termination).collect::<Vec<_>>(),
+            "table3": ev.table3, "tracked": ev.tracked, "held_out": ev.held_out,
+            "mean_rho_tracked": ev.mean_rho_tracked, "mean_rho_held_out": ev.mean_rho_held_out,
+            "table1": self.table1(),
+        }))
+    }
+
+    /// With a synthetic recording's true commands: per control, Pearson r between them and the
+    /// inverted ones (the paper's Table I; `null` where undefined), else `null`.
+    pub fn table1(&self) -> Option<Vec<(String, Option<f64>)>> {
+        let (truth, cmds) = (self.reference.as_ref()?, self.commands());
+        let n = cmds.len().min(truth.len());
+        let rows = (0..self.model().nc())
+            .map(|c| {
+                let a: Vec<f64> = truth[..n].iter().map(|u| u[c]).collect();
+                let b: Vec<f64> = cmds[..n].iter().map(|u| u[c]).collect();
+                let r = crate::math::metrics::pearson(&a, &b);
+                (self.model().control_names()[c].clone(), r.is_finite().then_some(r))
+            })
+            .collect();
+        Some(rows)
+    }
+}

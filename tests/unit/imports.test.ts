@@ -1,0 +1,99 @@
+// The core's layers stay layers: no module of core-rs/src (the CLI's bin/ aside) reaches, through the
+// paths it names (`crate::…`, `super::…`), a module that reaches it back.
+import { readFileSync, readdirSync, statSync } from 'node:fs';
+import { describe, expect, it } from 'vitest';
+
+const src = new URL('../../core-rs/src/', import.meta.url).pathname;
+
+/// Every module of the crate (`a::b` for a/b.rs or a/b/mod.rs) with its source, tests cut off.
+function modules(dir = src, prefix: string[] = []): Map<string, string> {
+  const out = new Map<string, string>();
+  for (const name of readdirSync(dir)) {
+    const path = `${dir}${name}`;
+    if (statSync(path).isDirectory()) {
+      if (name === 'bin') continue;
+      for (const [k, v] of modules(`${path}/`, [...prefix, name])) out.set(k, v);
+    } else if (name.endsWith('.rs')) {
+      const stem = name.slice(0, -3);
+      const parts = stem === 'mod' || stem === 'lib' ? prefix : [...prefix, stem];
+      const text = readFileSync(path, 'utf8')
+        .split('#[cfg(test)]')[0]
+        .replace(/\/\/.*$/gm, '');
+      out.set(parts.join('::'), text);
+    }
+  }
+  return out;
+}
+
+/// The module each named path lands in (the longest prefix that is a module), parents excluded.
+export function edges(mods: Map<string, string>): Map<string, Set<string>> {
+  const resolve = (path: string) => {
+    const parts = path.split('::');
+    for (let i = parts.length; i > 0; i--) {
+      const c = parts.slice(0, i).join('::');
+      if (mods.has(c)) return c;
+    }
+    return null;
+  };
+  const out = new Map<string, Set<string>>();
+  for (const [m, text] of mods) {
+    const to = new Set<string>();
+    const add = (t: string | null) => {
+      if (t !== null && t !== m && !m.startsWith(`${t}::`)) to.add(t);
+    };
+    for (const r of text.matchAll(/crate::((?:\w+::)*\w+)/g)) add(resolve(r[1]));
+    const parent = m.split('::').slice(0, -1).join('::');
+    for (const r of text.matchAll(/\bsuper::((?:\w+::)*\w+)/g)) add(resolve(parent ? `${parent}::${r[1]}` : r[1]));
+    out.set(m, to);
+  }
+  return out;
+}
+
+/// The strongly connected components of more than one module (Tarjan).
+export function cycles(g: Map<string, Set<string>>): string[][] {
+  let n = 0;
+  const index = new Map<string, number>();
+  const low = new Map<string, number>();
+  const stack: string[] = [];
+  const on = new Set<string>();
+  const found: string[][] = [];
+  const visit = (v: string) => {
+    index.set(v, n);
+    low.set(v, n++);
+    stack.push(v);
+    on.add(v);
+    for (const w of g.get(v) ?? []) {
+      if (!index.has(w)) {
+        visit(w);
+        low.set(v, Math.min(low.get(v)!, low.get(w)!));
+      } else if (on.has(w)) low.set(v, Math.min(low.get(v)!, index.get(w)!));
+    }
+    if (low.get(v) === index.get(v)) {
+      const c: string[] = [];
+      let w: string;
+      do {
+        w = stack.pop()!;
+        on.delete(w);
+        c.push(w);
+      } while (w !== v);
+      if (c.length > 1) found.push(c.sort());
+    }
+  };
+  for (const v of g.keys()) if (!index.has(v)) visit(v);
+  return found;
+}
+
+describe("the core's modules", () => {
+  it('form no import circle', () => {
+    expect(cycles(edges(modules()))).toEqual([]);
+  });
+
+  it('a circle is found (the check can fail)', () => {
+    const m = new Map([
+      ['a', 'use crate::b::x;'],
+      ['b', 'fn f() { crate::a::y() }'],
+      ['c', 'use crate::a;'],
+    ]);
+    expect(cycles(edges(m))).toEqual([['a', 'b']]);
+  });
+});
