@@ -1,0 +1,165 @@
+// `node scripts/results.mjs [--check]`: docs/results.md and docs/fit.svg from the committed benchmark
+// runs (docs/bench/*.json, one `npm run -s bench -- --json [--no-browser]` output each, named
+// DATE-model-VERSION.json) and the notes of the runs before them (docs/bench/history.md). --check fails
+// when the committed files differ from what the runs give (tests/unit/docs.test.ts runs it).
+import { readFileSync, readdirSync, writeFileSync } from 'node:fs';
+import { fileURLToPath } from 'node:url';
+
+const root = fileURLToPath(new URL('..', import.meta.url));
+const dir = `${root}docs/bench`;
+const TAKES = ['JawMoCap', 'CheeksMoCap', 'EyebrowsMoCap', 'NoseMoCap'];
+// PM 2001's real-speech figures: RMS median over movement (Table III, experiments 2 and 3)
+const PAPER = [0.11, 0.2];
+
+const f = (v, d = 2) => (v == null || !Number.isFinite(v) ? '–' : v.toFixed(d));
+const pct = (v) => (v == null || !Number.isFinite(v) ? '–' : `${Math.round(v * 100)} %`);
+
+export function runs() {
+  return readdirSync(dir)
+    .filter((n) => n.endsWith('.json'))
+    .sort()
+    .map((name) => ({
+      name,
+      version: name.match(/model-(\d+\.\d+\.\d+)/)?.[1] ?? '?',
+      b: JSON.parse(readFileSync(`${dir}/${name}`, 'utf8')),
+    }));
+}
+
+function fitTable(set) {
+  const rows = [
+    "| take | train (mm) | test (mm) | floor k (mm) | test / floor | floor k=7 (mm) | test / movement | ρ held-out | held-out (mm) | floor's held-out (mm) | at bound |",
+    '|---|---|---|---|---|---|---|---|---|---|---|',
+  ];
+  for (const t of TAKES) {
+    const r = set?.[t];
+    if (!r) continue;
+    rows.push(
+      `| ${t} | ${f(r.train_rms_median_mm)} | **${f(r.rms_median_mm)}** | ${f(r.pca_floor_mm)} (k=${r.pca_k ?? '–'}) | ${f(r.over_pca_floor)} | ${f(r.pca7_mm)} | ${pct(r.rms_over_movement)} | ${f(r.mean_rho_held_out, 3)} | ${f(r.held_out_rms_mm)} | ${f(r.pca_held_out_rms_mm)} | ${pct(r.commands_at_bound)} |`,
+    );
+  }
+  return rows.join('\n');
+}
+
+function speedTable(all) {
+  const rows = [
+    '| run | forward native (ms/frame) | wasm ÷ native | 2× nodes | Gauss-Newton ÷ forward | evals/frame | Exp. 1 RMS (mm) | wasm bytes | real takes (frames/s) |',
+    '|---|---|---|---|---|---|---|---|---|',
+  ];
+  for (const { name, b } of all) {
+    const gn = b.inversion?.['gauss-newton']?.native;
+    const fps = TAKES.map((t) => b.real_generic?.[t]?.frames_per_second).filter((x) => x != null);
+    rows.push(
+      `| ${name.replace('.json', '')} | ${f(b.forward?.native_ms_per_frame)} | ${f(b.forward?.wasm_over_native)} | ${f(b.forward?.scaling_2x_nodes)} | ${f(gn?.over_forward)} | ${f(gn?.evals_per_frame)} | ${gn?.rms_median_mm ?? '–'} | ${b.wasm_bytes?.toLocaleString('en') ?? '–'} | ${fps.length ? `${Math.min(...fps).toFixed(0)}–${Math.max(...fps).toFixed(0)}` : '–'} |`,
+    );
+  }
+  return rows.join('\n');
+}
+
+/// Bars per take: the test RMS over the movement for the default face and calibrated, the floor, and
+/// the paper's band.
+export function svg(b) {
+  const W = 640,
+    H = 260,
+    left = 50,
+    top = 20,
+    bottom = 40,
+    plotH = H - top - bottom;
+  const max = 0.5;
+  const y = (v) => top + plotH * (1 - Math.min(v, max) / max);
+  const series = [
+    ['default face', 'real_generic', '#8a8a8a'],
+    ['calibrated', 'real_calibrated', '#2f6fb5'],
+    ['floor (PCA, k = free numbers)', 'floor', '#3a9a5b'],
+  ];
+  const groupW = (W - left - 10) / TAKES.length;
+  const barW = groupW / (series.length + 1);
+  let out = `<svg xmlns="http://www.w3.org/2000/svg" width="${W}" height="${H}" viewBox="0 0 ${W} ${H}" font-family="sans-serif" font-size="11">\n`;
+  out += `<rect x="${left}" y="${y(PAPER[1])}" width="${W - left - 10}" height="${y(PAPER[0]) - y(PAPER[1])}" fill="#f3e3b5"/>\n`;
+  out += `<text x="${left + 4}" y="12">shaded: the paper on real speech, 11–20 % of the movement</text>\n`;
+  for (let v = 0; v <= max + 1e-9; v += 0.1) {
+    out += `<line x1="${left}" x2="${W - 10}" y1="${y(v)}" y2="${y(v)}" stroke="#ddd"/><text x="${left - 4}" y="${y(v) + 4}" text-anchor="end">${Math.round(v * 100)} %</text>\n`;
+  }
+  TAKES.forEach((t, i) => {
+    const x0 = left + i * groupW + barW / 2;
+    series.forEach(([, key, colour], j) => {
+      const r = key === 'floor' ? b.real_generic?.[t] : b[key]?.[t];
+      const mov = b.real_generic?.[t]?.movement_mm;
+      const v = key === 'floor' ? (r?.pca_floor_mm ?? NaN) / mov : r?.rms_over_movement;
+      if (!Number.isFinite(v)) return;
+      out += `<rect x="${(x0 + j * barW).toFixed(1)}" y="${y(v).toFixed(1)}" width="${(barW - 2).toFixed(1)}" height="${(top + plotH - y(v)).toFixed(1)}" fill="${colour}"/>\n`;
+    });
+    out += `<text x="${(x0 + (series.length * barW) / 2).toFixed(1)}" y="${H - bottom + 16}" text-anchor="middle">${t}</text>\n`;
+  });
+  series.forEach(([label, , colour], j) => {
+    out += `<rect x="${left + 10 + j * 180}" y="${H - 14}" width="10" height="10" fill="${colour}"/><text x="${left + 24 + j * 180}" y="${H - 5}">${label}</text>\n`;
+  });
+  out += `<text x="12" y="${top + plotH / 2}" transform="rotate(-90 12 ${top + plotH / 2})" text-anchor="middle">test RMS ÷ movement</text>\n</svg>\n`;
+  return out;
+}
+
+export function markdown(all) {
+  const latest = all[all.length - 1];
+  const b = latest.b;
+  const history = readFileSync(`${dir}/history.md`, 'utf8');
+  return `# Results
+
+Generated by \`node scripts/results.mjs\` from the benchmark runs committed in \`docs/bench/\` (one
+\`npm run -s bench -- --json\` output each; this machine: ${b.machine?.cpus ?? '?'} cores, ${b.machine?.cpu ?? '?'}). Do not
+edit by hand: a test regenerates it and compares.
+
+## Real talkers (latest run: ${latest.name.replace('.json', '')}, model ${latest.version})
+
+The four AnimFace takes of one talker, three markers held out (Mouth_UpR1, Mouth_DownR, Chin_R2), judged
+on the **test part** — the last 30 % of each take after a 1-s gap, which no fitting stage sees — in the
+talker's millimetres, beside the **data-only floor**: PCA of the tracked markers learned on the training
+part with k = the fit's free numbers (its 20 commands and the jaw's degrees of freedom), each test frame's
+coefficients fitted to its markers. "test / movement" is over the whole take's movement, as the paper's
+percentages are. How it is measured: [inversion.md](inversion.md).
+
+![test RMS over the movement per take](fit.svg)
+
+**Default face** (\`real_generic\`):
+
+${fitTable(b.real_generic)}
+
+**Calibrated on the take's own training part** (\`real_calibrated\`: strength gains, then the corrective
+added after the inversion):
+
+${fitTable(b.real_calibrated)}
+
+**A profile from the other three takes** (\`real_profile\`, calibrated on all their frames):
+
+${fitTable(b.real_profile)}
+
+**The face adapted to the talker by the warp** (\`real\`):
+
+${fitTable(b.real)}
+
+Calibration time (s, natively, one core each): ${TAKES.map((t) => `${t} ${f(b.real_calibrated?.[t]?.calibration_s, 1)}`).join(', ')}.
+Without the corrective, the calibrated commands give ${TAKES.map((t) => `${t} ${f(b.real_calibrated?.[t]?.without_corrective_rms_mm)}`).join(', ')} mm on
+the test part; the correction's own size there is ${TAKES.map((t) => f(b.real_calibrated?.[t]?.correction_rms_mm)).join(' / ')} mm.
+
+## Speed by run
+
+${speedTable(all)}
+
+${history}`;
+}
+
+const check = process.argv.includes('--check');
+if (process.argv[1] === fileURLToPath(import.meta.url)) {
+  const all = runs();
+  const md = markdown(all);
+  const pic = svg(all[all.length - 1].b);
+  if (check) {
+    const same =
+      readFileSync(`${root}docs/results.md`, 'utf8') === md && readFileSync(`${root}docs/fit.svg`, 'utf8') === pic;
+    if (!same) {
+      console.error('docs/results.md or docs/fit.svg differ from docs/bench/: run node scripts/results.mjs');
+      process.exit(1);
+    }
+  } else {
+    writeFileSync(`${root}docs/results.md`, md);
+    writeFileSync(`${root}docs/fit.svg`, pic);
+  }
+}
