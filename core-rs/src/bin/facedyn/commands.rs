@@ -139,6 +139,7 @@ pub fn import(c: &Common, r: &ReadArgs) -> Result<(), Fail> {
 pub fn prepare(c: &Common, r: &ReadArgs, a: &PrepareArgs, out: Option<&Path>) -> Result<(), Fail> {
     let (mut study, _) = study_with(c, r)?;
     let path = r.file.display().to_string();
+    study.set_split(split_options(a)).map_err(|e| format!("--test-split: {e}"))?;
     study.prepare(&prepare_options(a)?).map_err(|e| format!("{path}: {e}"))?;
     if let Some(out) = out {
         let tr = facedyn_core::io::Trajectory {
