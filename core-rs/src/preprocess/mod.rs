@@ -18,6 +18,7 @@ pub mod adapt;
 pub mod auto;
 pub mod correspond;
 pub mod gaps;
+pub mod head;
 pub mod jaw;
 pub mod options;
 mod prepare;

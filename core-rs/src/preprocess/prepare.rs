@@ -5,6 +5,7 @@
 //! stages before it left in a [`Work`]; `prepare` only composes them.
 
 use super::auto::{self, FaceAxes, Landmarks};
+use super::head;
 use super::{
     adapt, bad, check, correspond, crop, fitting_part, gaps_stage, head_poses, jaw, list, mask_glitches, present, pt,
     register, rigid, scale_motion, summary, Correspondence, PrepareOptions, Prepared, Registration, RegistrationReport,
@@ -121,7 +122,7 @@ fn find_head(w: &mut Work) -> Result<HeadSetup> {
     }
     let (head, head_from, head_rigidity_mm) = match &o.head {
         Some(h) => (w.finds(h, "head")?, if h.is_empty() { "none" } else { "options" }, None),
-        None => match auto::head_set_upper(&fit, &spread, &q0, floor, f0) {
+        None => match head::head_set_upper(&fit, &spread, &q0, floor, f0) {
             Some(h) => (h.markers, "data", Some(h.rigidity_mm)),
             None => {
                 w.warnings.push("no three markers of the upper face keep their distances within 3 mm: no head-motion correction (give --head if the head moved)".into());
