@@ -13,6 +13,7 @@
 //!
 //! Every solver returns a typed [`Termination`], carried in each frame's report to the CLI and the UI.
 
+mod frame;
 pub mod gauss_newton;
 pub mod line_search;
 pub mod options;

@@ -21,7 +21,7 @@
 //! Deterministic: a segment's result depends on the targets, the options, K and the overlap, not on
 //! the threads or their order.
 
-use super::track::{FrameReport, Inversion, InversionOptions, InversionResult, Stop};
+use super::track::{FrameReport, Inversion, InversionOptions, InversionResult, Recovery, Stop};
 use crate::error::{CoreError, Result};
 use crate::physics::integrator::State;
 use crate::physics::model::{JawPose, Model};
@@ -146,11 +146,19 @@ impl SegmentRun {
         let reports: Vec<FrameReport> =
             r.reports.iter().skip(warm).map(|x| FrameReport { frame: x.frame + seg.warm_from, ..x.clone() }).collect();
         let stopped = r.stopped.as_ref().map(|s| s.offset(seg.warm_from, seg.start));
+        // (a recovery in the warm-up is of a frame the part does not keep)
+        let recoveries = r
+            .recoveries
+            .iter()
+            .filter(|x| x.frame >= warm)
+            .map(|x| Recovery { frame: x.frame + seg.warm_from, ..x.clone() })
+            .collect();
         let result = InversionResult {
             commands: r.commands[r.commands.len() - kept..].to_vec(),
             reports,
             evals: r.evals,
             stopped,
+            recoveries,
         };
         Part { segment: seg, result, trail: self.trail, inversion: Some(self.inv) }
     }
@@ -202,6 +210,7 @@ pub fn stitch(mut parts: Vec<Part>, base: Inversion) -> Result<(Inversion, Vec<V
     let mut trail = Vec::new();
     let mut evals = 0;
     let mut stopped = None;
+    let mut recoveries = Vec::new();
     let mut last = None;
     for (i, p) in parts.drain(..).enumerate() {
         if p.segment.start != commands.len() {
@@ -213,6 +222,7 @@ pub fn stitch(mut parts: Vec<Part>, base: Inversion) -> Result<(Inversion, Vec<V
         evals += p.result.evals;
         commands.extend(p.result.commands);
         reports.extend(p.result.reports);
+        recoveries.extend(p.result.recoveries);
         trail.extend(p.trail);
         let ended = commands.len() < p.segment.end || p.result.stopped.is_some();
         stopped = p.result.stopped;
@@ -222,7 +232,7 @@ pub fn stitch(mut parts: Vec<Part>, base: Inversion) -> Result<(Inversion, Vec<V
         }
     }
     let mut inv = last.unwrap_or(base);
-    inv.set_result(InversionResult { commands, reports, evals, stopped });
+    inv.set_result(InversionResult { commands, reports, evals, stopped, recoveries });
     Ok((inv, trail))
 }
 
@@ -246,6 +256,9 @@ pub struct PartWire {
     /// Per kept frame, the jaw angle solved with the commands (rad), when the inversion solves the jaw.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub jaw: Vec<f64>,
+    /// Frames recovered from a safer seed (in the recording's frames).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub recoveries: Vec<Recovery>,
 }
 
 /// [`Stop`] with its fields, for [`PartWire`] (the fields as in [`Stop`]).
@@ -292,6 +305,7 @@ impl Part {
         (s.warm_from, s.start, s.end) = (s.warm_from + by, s.start + by, s.end + by);
         self.result.reports.iter_mut().for_each(|r| r.frame += by);
         self.result.stopped = self.result.stopped.take().map(|x| x.offset(by, 0));
+        self.result.recoveries.iter_mut().for_each(|r| r.frame += by);
     }
 
     /// The part's JSON (see [`PartWire`]; its commands and trail cross beside it as flat arrays).
@@ -305,6 +319,7 @@ impl Part {
             frames: r.reports.iter().map(|x| (x.rms_mm, x.evals, x.iters, x.termination)).collect(),
             stopped: r.stopped.as_ref().map(StopWire::from),
             jaw: r.reports.iter().filter_map(|x| x.jaw_rad).collect(),
+            recoveries: r.recoveries.clone(),
         };
         serde_json::to_string(&w).unwrap_or_default()
     }
@@ -353,7 +368,13 @@ impl Part {
             .chunks(3 * keep.max(1))
             .map(|f| f.chunks(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect())
             .collect();
-        let result = InversionResult { commands: cmds, reports, evals: w.evals, stopped: w.stopped.map(Stop::from) };
+        let result = InversionResult {
+            commands: cmds,
+            reports,
+            evals: w.evals,
+            stopped: w.stopped.map(Stop::from),
+            recoveries: w.recoveries,
+        };
         Ok(Part {
             segment: Segment { warm_from: w.warm_from, start: w.start, end: w.end },
             result,

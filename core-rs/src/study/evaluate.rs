@@ -103,7 +103,7 @@ impl Study {
             "lateral_mm": span(&|p| p.lateral * 1e3),
         });
         Ok(serde_json::json!({
-            "frames": r.commands.len(), "total_frames": self.frames(), "evals": r.evals, "stopped": r.stopped, "jaw": jaw,
+            "frames": r.commands.len(), "total_frames": self.frames(), "evals": r.evals, "stopped": r.stopped, "recoveries": r.recoveries, "jaw": jaw,
             "rms_mm": r.reports.iter().map(|x| x.rms_mm).collect::<Vec<_>>(),
             "termination": r.reports.iter().map(|x| x.termination).collect::<Vec<_>>(),
             "table3": ev.table3, "tracked": ev.tracked, "held_out": ev.held_out,

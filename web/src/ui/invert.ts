@@ -136,12 +136,22 @@ export function onInverted(e: Extract<Event, { type: 'inverted' }>) {
   setExports(e.jaw.length > 0);
   const n = e.jaw.length;
   const fps = n / Math.max(1e-3, e.elapsedMs / 1000);
-  status.textContent = e.stopped
-    ? `stopped: ${e.stopped} — ${n} frames kept`
-    : `inverted ${n} frames in ${(e.elapsedMs / 1000).toFixed(1)} s (${fps.toFixed(0)} frames/s) — playing`;
+  status.textContent =
+    (e.stopped
+      ? `stopped: ${e.stopped} — ${n} frames kept`
+      : `inverted ${n} frames in ${(e.elapsedMs / 1000).toFixed(1)} s (${fps.toFixed(0)} frames/s) — playing`) +
+    recoveryNote(report.recoveries);
   if (e.stopped && !/cancelled/.test(e.stopped)) showError('inversion', e.stopped);
   body.invertDone = String(n);
   body.invertFps = fps.toFixed(1);
   openSection('sec-results');
   persist('done');
+}
+
+/** The frames the core solved again from a safer seed after their first try failed, said in one line. */
+function recoveryNote(recoveries: { frame: number; seed: string }[] | undefined): string {
+  if (!recoveries?.length) return '';
+  const shown = recoveries.slice(0, 3).map((r) => `${r.frame} (from ${r.seed})`);
+  const more = recoveries.length > 3 ? ` and ${recoveries.length - 3} more` : '';
+  return ` — ${recoveries.length} frame(s) solved again after a failed try: ${shown.join(', ')}${more}`;
 }

@@ -198,7 +198,7 @@ pub fn invert_report(path: &str, study: &Study, secs: f64) -> Result<serde_json:
     let done = inv.result.commands.len();
     let adapt = p.adapt.as_ref().map(|a| serde_json::json!({"landmarks": a.config.landmarks.len(), "rest_residual_mm": a.rest_residual_mm, "held_out_rest_residual_mm": a.held_out_rest_residual_mm}));
     Ok(serde_json::json!({"file": path, "frames": done, "total_frames": study.frames(), "seconds": secs,
-        "frames_per_second": done as f64 / secs.max(1e-9), "evals_per_frame": inv.result.evals as f64 / done.max(1) as f64, "stopped": inv.result.stopped,
+        "frames_per_second": done as f64 / secs.max(1e-9), "evals_per_frame": inv.result.evals as f64 / done.max(1) as f64, "stopped": inv.result.stopped, "recoveries": inv.result.recoveries,
         "evaluation": ev, "preparation": {"setup": p.setup, "steps": p.steps, "registration": p.registration, "adapt": adapt, "head_residual": p.head_residual, "jaw_deg": p.jaw_deg, "jaw_dof": p.jaw_dof, "jaw_protrusion_mm": p.jaw_protrusion_mm, "jaw_lateral_mm": p.jaw_lateral_mm, "jaw_residual_mm": p.jaw_residual_mm, "warnings": p.warnings},
         "jaw_solved": inv.solves_jaw().then(|| solved_jaw_deg(study))}))
 }
