@@ -5,7 +5,7 @@
 //   resident memory of all chromium processes (sampled every second from /proc) and the inversion's
 //   frames per second are reported.
 // Usage: node scripts/bench-browser.mjs [--json] [--long-frames N]   (N = 0 skips the long run)
-import { chromium } from 'playwright-core';
+import { launchChromium } from './chromium.mjs';
 import { readFileSync, readdirSync, existsSync, writeFileSync, unlinkSync } from 'node:fs';
 import os from 'node:os';
 import { execFileSync } from 'node:child_process';
@@ -58,20 +58,7 @@ function rssOfTree(rootPid, byType = null) {
 if (!existsSync(`${root}dist/index.html`)) throw new Error('dist/ is missing: run `npm run build` first');
 const server = await startServer(0, true);
 const url = `http://127.0.0.1:${server.address().port}/`;
-const browser = await chromium.launch({
-  executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
-  args: [
-    '--no-sandbox',
-    '--disable-gpu',
-    '--disable-quic',
-    '--no-first-run',
-    '--disable-background-networking',
-    '--disable-component-update',
-    '--disable-sync',
-    '--use-angle=swiftshader',
-    '--enable-unsafe-swiftshader',
-  ],
-});
+const browser = await launchChromium();
 const out = {};
 try {
   const times = [];

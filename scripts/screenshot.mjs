@@ -1,7 +1,7 @@
 // `node scripts/screenshot.mjs`: the README's picture (docs/app.png) — the built site (dist/, `npm run
 // build` first) in headless chromium, JawMoCap's first 600 frames loaded, prepared and inverted, the face
 // paused on a wide frame with its panels beside it. Uses Debian's chromium, as the e2e test does.
-import { chromium } from 'playwright-core';
+import { launchChromium } from './chromium.mjs';
 import { readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
 import { startServer } from './serve.mjs';
@@ -9,10 +9,7 @@ import { startServer } from './serve.mjs';
 const root = fileURLToPath(new URL('..', import.meta.url));
 const shared = process.env.FACEDYN_SHARED ?? `${root}../shared`;
 const server = await startServer(0, true);
-const browser = await chromium.launch({
-  executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
-  args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking'],
-});
+const browser = await launchChromium();
 try {
   const page = await (await browser.newContext({ viewport: { width: 1280, height: 800 } })).newPage();
   await page.goto(`http://127.0.0.1:${server.address().port}/`);

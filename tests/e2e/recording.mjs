@@ -1,0 +1,255 @@
+// A recording in the page: one that fails to prepare, JawMoCap inverted to the end, the face adapted
+// to the talker, markers re-corresponded by clicking the face.
+import { readFileSync } from 'node:fs';
+import { OUT, assert, check, loadJawMoCap } from './harness.mjs';
+
+/** Runs this part's checks in order (`t`: the run's browser, page and what the checks share). */
+export async function run({ browser, context, page, problems }) {
+  await check(
+    'a recording that fails to prepare shows its error and nothing of the demo; the app stays usable',
+    async () => {
+      // two markers: it imports, but three are needed to register it to the face
+      const two =
+        'PathFileType\t4\t(X/Y/Z)\ttwo.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n60\t60\t3\t2\tmm\nFrame#\tTime\tP\t\t\tQ\t\t\n\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n\n1\t0\t1\t2\t3\t40\t2\t3\n2\t0.0167\t1\t2.5\t3\t40\t2\t3\n3\t0.0333\t1\t3\t3\t40\t2\t3\n';
+      await page.setInputFiles('#file', { name: 'two.trc', mimeType: 'text/plain', buffer: Buffer.from(two) });
+      await page.waitForFunction(() => /^prepare: /.test(document.getElementById('error').textContent ?? ''), null, {
+        timeout: 10000,
+      });
+      const msg = await page.textContent('#error');
+      assert(/at least 3/.test(msg ?? ''), `message: ${msg}`);
+      const d = await page.evaluate(() => ({ ...document.body.dataset }));
+      assert(
+        d.prepared === undefined && d.invertDone === undefined && d.rmsMedian === undefined,
+        `stale values shown: ${JSON.stringify(d)}`,
+      );
+      const rows = await page.$$eval('#corr tbody tr td:first-child', (s) => s.map((x) => x.textContent));
+      assert(rows.length === 0, `the correspondence table still lists ${rows.slice(0, 4)}`);
+      assert(await page.isDisabled('#invert'), 'Invert is enabled with nothing prepared');
+      assert(!/n0|n37/.test((await page.textContent('#results')) ?? ''), 'the demo results are still shown');
+    },
+  );
+
+  await check(
+    'JawMoCap (first 300 frames, head and jaw found in the data) inverts in the browser to the end',
+    async () => {
+      await loadJawMoCap(page);
+      const head = await page.$$eval('#head option:checked', (o) => o.map((x) => x.value));
+      assert(head.length >= 3 && !head.some((n) => /^(Mouth|Chin)/.test(n)), `head markers ${head}`);
+      const jaw = await page.$$eval('#jaw option:checked', (o) => o.map((x) => x.value));
+      assert(jaw.includes('Chin'), `jaw markers ${jaw}`);
+      // three chin markers: the jaw turns, protrudes and shifts sideways (3 DOF)
+      assert((await page.evaluate(() => document.body.dataset.jawDof)) === '3', 'the jaw is not 3-DOF');
+      const chosen = (await page.textContent('#setup-chosen')) ?? '';
+      assert(/found in the data/.test(chosen) && /rest frame: \d+/.test(chosen), `the setup shown: ${chosen}`);
+      const roles = await page.$$eval('#corr select', (s) => s.map((x) => x.value));
+      const names = await page.$$eval('#corr tbody tr td:first-child', (s) => s.map((x) => x.textContent));
+      const tracked = names.filter((n, i) => roles[i] === 'tracked');
+      assert(
+        ['Mouth_Up', 'Mouth_Down', 'Mouth_Lend', 'Mouth_Rend', 'Chin'].every((n) => tracked.includes(n)),
+        `tracked: ${tracked}`,
+      );
+      // the filter box: words of the name and role, all of them
+      await page.fill('#corr-filter', 'mouth tracked');
+      const shown = await page.$$eval('#corr tbody tr:not([hidden]) td:first-child', (s) =>
+        s.map((x) => x.textContent),
+      );
+      assert(shown.length > 0 && shown.every((n) => /^Mouth/.test(n) && tracked.includes(n)), `filtered: ${shown}`);
+      await page.fill('#corr-filter', '');
+      const t0 = Date.now();
+      await page.click('#invert');
+      await page.waitForFunction(() => Number(document.body.dataset.progressDone ?? 0) >= 20, null, { timeout: 60000 });
+      const p0 = Date.now();
+      await page.evaluate(() => 1 + 1);
+      const pingMs = Date.now() - p0;
+      assert(pingMs < 250, `the page took ${pingMs} ms to answer while inverting`);
+      await page.waitForFunction(() => document.body.dataset.invertDone === '300', null, { timeout: 180000 });
+      const s = (Date.now() - t0) / 1000;
+      const fps = await page.evaluate(() => document.body.dataset.invertFps);
+      const rms = Number(await page.evaluate(() => document.body.dataset.rmsMedian));
+      const rho = await page.evaluate(() => document.body.dataset.meanRhoHeldOut);
+      const rows = await page.$$eval('#results table', (t) => t.length);
+      assert(rows >= 3, 'result tables missing');
+      assert(rms > 0 && rms < 3, `RMS median ${rms} mm`);
+      const jawLine = (await page.textContent('#results')) ?? '';
+      assert(
+        /jaw: .*protrusion .* mm, sideways .* mm/.test(jawLine),
+        `the results do not show the jaw's translation: ${jawLine.slice(0, 200)}`,
+      );
+      console.log(
+        `    JawMoCap 300 frames: ${s.toFixed(1)} s wall, ${fps} frames/s in the worker, RMS median ${rms.toFixed(3)} mm, held-out mean ρ ${Number(rho).toFixed(3)}; page answered in ${pingMs} ms while inverting`,
+      );
+      await page.screenshot({ path: new URL('jawmocap.png', OUT).pathname });
+    },
+  );
+
+  await check(
+    "the markers' replayed nodes export as C3D and TRC: every frame, the markers' names, the same points",
+    async () => {
+      const file = async (id) => {
+        const [dl] = await Promise.all([page.waitForEvent('download', { timeout: 30000 }), page.click(id)]);
+        return { name: dl.suggestedFilename(), bytes: readFileSync(await dl.path()) };
+      };
+      const c3d = await file('#export-c3d');
+      const trc = await file('#export-trc');
+      assert(/\.c3d$/.test(c3d.name) && /\.trc$/.test(trc.name), `downloads ${c3d.name}, ${trc.name}`);
+      const b = c3d.bytes;
+      const word = (k) => b.readUInt16LE(2 * (k - 1));
+      const lines = trc.bytes.toString('utf8').split('\n');
+      const [, , frames, markers] = lines[2].split('\t').map(Number);
+      const names = lines[3].split('\t').slice(2).filter(Boolean);
+      assert(b[1] === 0x50 && word(4) === 1 && word(5) === 300, `C3D header: frames ${word(4)} … ${word(5)}`);
+      assert(
+        b.readFloatLE(12) < 0 && word(2) === markers && frames === 300,
+        `${word(2)} points, TRC ${markers} × ${frames}`,
+      );
+      assert(names.includes('Mouth_Up') && names.includes('Chin'), `TRC names ${names.slice(0, 5)}`);
+      // the first frame's first point: the C3D's float32 and the TRC's decimal agree to 0.001 mm
+      const data = (word(9) - 1) * 512;
+      const first = lines[6].split('\t').slice(2, 5).map(Number);
+      const worst = Math.max(...first.map((v, a) => Math.abs(v - b.readFloatLE(data + 4 * a))));
+      assert(worst <= 1e-3 && Math.abs(first[0]) + Math.abs(first[1]) > 1, `C3D vs TRC: ${worst} mm (${first})`);
+      console.log(`    C3D ${b.length} bytes and TRC: ${markers} markers × ${frames} frames`);
+    },
+  );
+
+  await check(
+    'the face adapted to the talker is inverted and replayed, and the toggle replays it on the default face',
+    async () => {
+      const prepareAgain = async () => {
+        await page.evaluate(() => delete document.body.dataset.prepared);
+        await page.click('#prepare');
+        await page.waitForFunction(() => Number(document.body.dataset.prepared ?? 0) === 300, null, { timeout: 30000 });
+      };
+      assert(await page.isDisabled('#show-generic'), 'the default-face toggle is enabled on the default face');
+      await page.check('#adapt');
+      await prepareAgain();
+      const steps = (await page.textContent('#prepare-report')) ?? '';
+      assert(/model adapted to the talker/.test(steps), 'no adaptation step in the report');
+      assert(!(await page.isDisabled('#show-generic')), 'the toggle stays disabled on the adapted face');
+      await page.click('#invert');
+      await page.waitForFunction(() => document.body.dataset.invertDone === '300', null, { timeout: 120000 });
+      const talker = await page.evaluate(() => window.facedynPositionsAt(150));
+      await page.check('#show-generic');
+      const generic = await page.evaluate(() => window.facedynPositionsAt(150));
+      await page.uncheck('#show-generic');
+      const back = await page.evaluate(() => window.facedynPositionsAt(150));
+      let d = 0;
+      for (let v = 0; v < talker.length / 3; v++)
+        d += Math.hypot(
+          talker[3 * v] - generic[3 * v],
+          talker[3 * v + 1] - generic[3 * v + 1],
+          talker[3 * v + 2] - generic[3 * v + 2],
+        );
+      d = (d / (talker.length / 3)) * 1000;
+      assert(d > 1, `the default face is only ${d.toFixed(3)} mm from the talker's at frame 150`);
+      assert(
+        back.every((x, i) => x === talker[i]),
+        "back on the talker's face, frame 150 is not the same",
+      );
+      const rms = Number(await page.evaluate(() => document.body.dataset.rmsMedian));
+      console.log(
+        `    adapted: RMS median ${rms.toFixed(3)} mm (300 frames); frame 150 replayed on the default face is ${d.toFixed(2)} mm from the talker's (mean over nodes)`,
+      );
+      // the link carries the talker's face: a fresh context rebuilds it and replays bit for bit, and the
+      // stimulus panel there offers the default face (the same commands on another face)
+      await page.evaluate(() => (document.getElementById('sec-stimulus').open = true));
+      assert(
+        (await page.inputValue('#stim-face')) === 'talker' && !(await page.isDisabled('#stim-face')),
+        "the stimulus panel does not offer the talker's face",
+      );
+      await page.evaluate(() => delete document.body.dataset.link);
+      await page.click('#copy-link');
+      await page.waitForFunction(() => !!document.body.dataset.link, null, { timeout: 5000 });
+      const faceLink = await page.evaluate(() => document.body.dataset.link);
+      const a = await page.evaluate(() => window.facedynPositionsAt(150));
+      const ctxF = await browser.newContext({ viewport: { width: 800, height: 600 } });
+      const pf = await ctxF.newPage();
+      pf.on('pageerror', (e) => problems.push(`page error (face link): ${e.message}`));
+      await pf.goto(faceLink);
+      await pf.waitForFunction(() => document.body.dataset.stimulus === '300', null, { timeout: 30000 });
+      const b = await pf.evaluate(() => window.facedynPositionsAt(150));
+      let diff = 0;
+      for (let i = 0; i < a.length; i++) if (a[i] !== b[i]) diff++;
+      assert(
+        a.length === b.length && diff === 0,
+        `the talker's face from the link: ${diff} of ${a.length} coordinates differ at frame 150`,
+      );
+      assert(
+        (await pf.inputValue('#stim-face')) === 'talker' && !(await pf.isDisabled('#stim-face')),
+        "the link's page does not offer its talker's face",
+      );
+      await pf.evaluate(() => (document.getElementById('sec-stimulus').open = true));
+      await pf.selectOption('#stim-face', 'default');
+      const c = await pf.evaluate(() => window.facedynPositionsAt(150));
+      let dc = 0;
+      for (let v = 0; v < b.length / 3; v++)
+        dc += Math.hypot(b[3 * v] - c[3 * v], b[3 * v + 1] - c[3 * v + 1], b[3 * v + 2] - c[3 * v + 2]);
+      dc = (dc / (b.length / 3)) * 1000;
+      assert(
+        dc > 1 && (await pf.isChecked('#show-generic')),
+        `the link's commands on the default face are only ${dc.toFixed(3)} mm from the talker's`,
+      );
+      console.log(
+        `    the talker's face travels in the link (${faceLink.length} characters): 0 of ${a.length} coordinates differ at frame 150; on the default face there ${dc.toFixed(2)} mm away`,
+      );
+      // the embeddable player rebuilds the talker's face too
+      await pf.goto(faceLink.replace('/#', '/embed.html#'));
+      await pf.waitForFunction(() => document.body.dataset.playerReady === '300', null, { timeout: 30000 });
+      await ctxF.close();
+      await page.evaluate(() => (document.getElementById('sec-stimulus').open = false));
+      await page.uncheck('#adapt');
+      await prepareAgain();
+      assert(await page.isDisabled('#show-generic'), 'the toggle stays enabled after preparing without adaptation');
+    },
+  );
+
+  await check(
+    'a marker is re-corresponded by clicking the face, its mirror marker is offered the mirror node, a marker is picked in 3-D',
+    async () => {
+      const rowIdx = await page.$$eval('#corr tbody tr td:first-child', (s) =>
+        s.findIndex((x) => x.textContent === 'Mouth_Up'),
+      );
+      await page.click(`#corr tbody tr:nth-child(${rowIdx + 1}) button:text("pick")`);
+      const box = await page.locator('#viewport canvas').boundingBox();
+      await page.mouse.click(box.x + box.width * 0.5, box.y + box.height * 0.55);
+      await page.waitForFunction((i) => /→ node \d+/.test(document.getElementById('status').textContent), rowIdx, {
+        timeout: 5000,
+      });
+      const status = await page.textContent('#status');
+      assert(/Mouth_Up → node \d+/.test(status), status);
+      // a marker off the midline: its mirror marker is offered the mirror node
+      const lend = await page.$$eval('#corr tbody tr td:first-child', (s) =>
+        s.findIndex((x) => x.textContent === 'Mouth_Lend'),
+      );
+      await page.click(`#corr tbody tr:nth-child(${lend + 1}) button:text("pick")`);
+      await page.mouse.click(box.x + box.width * 0.56, box.y + box.height * 0.6);
+      await page.waitForSelector('#mirror-offer:not([hidden])', { timeout: 5000 });
+      const offer = await page.textContent('#mirror-offer');
+      assert(/Also set Mouth_Rend → node \d+ \(the mirror of Mouth_Lend → \d+\)/.test(offer), offer);
+      await page.click('#mirror-yes');
+      await page.waitForFunction(
+        () => /Mouth_Rend → node \d+ \(mirror\)/.test(document.getElementById('status').textContent),
+        null,
+        { timeout: 5000 },
+      );
+      console.log(`    mirror offer: ${offer.replace(/ yes no$/, '')}`);
+      // a marker clicked in 3-D is selected (scan the face until a click lands on one), then the face sets its node
+      let picked = null;
+      for (let y = 0.3; y <= 0.8 && !picked; y += 0.02) {
+        for (let x = 0.3; x <= 0.7 && !picked; x += 0.02) {
+          await page.mouse.click(box.x + box.width * x, box.y + box.height * y);
+          const st = (await page.textContent('#status')) ?? '';
+          if (/selected: click the face/.test(st)) picked = st;
+        }
+      }
+      assert(picked, 'no click on the face selected a marker');
+      const name = picked.split(' (')[0];
+      const sel = await page.$$eval('#corr tbody tr.sel td:first-child', (s) => s.map((x) => x.textContent));
+      assert(sel.length === 1 && sel[0] === name, `the table selects ${sel}, the status says ${name}`);
+      // unselect it with its row's button (the face click that would follow is tested above)
+      await page.click('#corr tbody tr.sel button:text("click face…")');
+      assert((await page.$$eval('#corr tbody tr.sel', (r) => r.length)) === 0, 'still selected');
+      console.log(`    3-D pick: ${picked}`);
+    },
+  );
+}
