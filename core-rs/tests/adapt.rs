@@ -57,6 +57,7 @@ fn a_warped_talker_is_recovered_and_so_are_its_commands() {
         units: Units::Mm,
         data,
         warnings: vec![],
+        not_markers: vec![],
     };
     let mut study = Study::new(&ModelConfig::with_muscles(MuscleSet::Paper)).unwrap();
     study.set_recording(Format::Csv, t);

@@ -53,6 +53,10 @@ fn a_corrupt_file_is_reported_and_the_others_complete_then_a_rerun_resumes() {
         "ForeHead_M,ForeHead_L,ForeHead_R,NoseTop",
         "--held-out",
         "Mouth_DownR",
+        "--export",
+        "c3d",
+        "--export-nodes",
+        "lips",
     ]);
     assert!(ok, "{log}");
     let rows = summary(&out);
@@ -70,6 +74,11 @@ fn a_corrupt_file_is_reported_and_the_others_complete_then_a_rerun_resumes() {
     assert!(a["rms_median_mm"].as_f64().unwrap() < 5.0 && a["mean_rho_held_out"].as_f64().is_some());
     let commands = std::fs::read_to_string(out.join("a.commands.csv")).unwrap();
     assert_eq!(commands.lines().count(), 91);
+    // the resynthesised lips as C3D: every inverted frame, at the take's rate, nodes by id
+    let face = facedyn_core::io::c3d::read(&std::fs::read(out.join("a.face.c3d")).unwrap()).unwrap();
+    assert_eq!((face.frames(), face.rate_hz), (90, 60.0));
+    assert!(face.markers() > 10 && face.names.iter().all(|n| n.starts_with('N')), "{:?}", face.names);
+    assert!(!out.join("a.face.trc").exists());
     let link = std::fs::read_to_string(out.join("a.link.txt")).unwrap();
     assert!(link.starts_with("#s=1."));
     // the page's decoder reads it (tests/unit/native-link.test.ts, after this)

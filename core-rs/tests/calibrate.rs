@@ -35,6 +35,7 @@ fn talker() -> (Trajectory, Vec<u32>) {
         units: Units::Mm,
         data,
         warnings: vec![],
+        not_markers: vec![],
     };
     (t, nodes)
 }

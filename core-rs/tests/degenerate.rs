@@ -1,5 +1,5 @@
 //! Degenerate recordings get warnings, refusals or masks, never nonsense: a recording that does not
-//! move, coordinates past ±10 m, a one-frame tracking glitch.
+//! move, coordinates past ±50 m, a one-frame tracking glitch.
 mod common;
 use facedyn_core::inversion::track::InversionOptions;
 use facedyn_core::io::{trc, Format};
@@ -51,15 +51,32 @@ fn a_recording_that_does_not_move_is_warned_about_and_has_no_correlation() {
 }
 
 #[test]
-fn coordinates_past_ten_metres_are_refused_with_the_marker_and_frame() {
+fn samples_past_fifty_metres_are_masked_with_the_marker_frames_and_count() {
     let mut t = jaw_take(10);
     let m = t.markers();
-    t.data[(7 * m + 3) * 3 + 1] = 1e308;
-    let e = facedyn_core::io::trc::read(&trc::write(&t, "x.trc")).unwrap_err().to_string();
-    assert!(e.contains(&format!("marker `{}` at frame 7", t.names[3])) && e.contains("10 m"), "{e}");
-    // in metres, in the model's frame: the Study refuses it too
+    for f in [2, 3, 4, 7] {
+        t.data[(f * m + 3) * 3 + 1] = 1e308;
+    }
+    // a hand 10.0009 m from the origin of a large capture volume is a real sample (the old bound refused it)
+    t.data[(5 * m + 2) * 3] = 10_000.9;
+    let r = facedyn_core::io::trc::read(&trc::write(&t, "x.trc")).unwrap();
+    let w = r.warnings.iter().find(|w| w.contains(&format!("`{}`", t.names[3]))).expect("a warning naming the marker");
+    assert!(w.contains("4 sample(s)") && w.contains("frames 2–4, 7") && w.contains("50 m"), "{w}");
+    assert_eq!(r.warnings.iter().filter(|w| w.contains("beyond")).count(), 1, "{:?}", r.warnings);
+    for f in 0..10 {
+        let masked = [2, 3, 4, 7].contains(&f);
+        assert_eq!(r.data[(f * m + 3) * 3].is_nan(), masked, "frame {f}");
+    }
+    assert_eq!(r.data[(5 * m + 2) * 3], 10_000.9);
+    assert_eq!(r.missing_samples(), t.missing_samples() + 4);
+    // no usable sample left: refused, saying why
+    let mut all = t.clone();
+    all.data.iter_mut().for_each(|v| *v = 1e300);
+    let e = facedyn_core::io::trc::read(&trc::write(&all, "x.trc")).unwrap_err().to_string();
+    assert!(e.contains("no usable marker") && e.contains("50 m"), "{e}");
+    // in metres, in the model's frame: the Study refuses it, naming the frame and marker
     let mut s = Study::new(&ModelConfig::default()).unwrap();
-    let frames = vec![vec![glam::DVec3::new(0.0, 11.0, 0.0)], vec![glam::DVec3::ZERO]];
+    let frames = vec![vec![glam::DVec3::new(0.0, 51.0, 0.0)], vec![glam::DVec3::ZERO]];
     let e = s.load_targets(vec!["A".into()], 60.0, frames).unwrap_err().to_string();
     assert!(e.contains("frame 0") && e.contains("`A`"), "{e}");
 }

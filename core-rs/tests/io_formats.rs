@@ -63,6 +63,49 @@ fn c3d_every_processor_and_data_format_round_trips() {
     }
 }
 
+/// A gait lab's C3D: markers, then model outputs stored as POINT entries (an angle, a moment at 25,165, a
+/// power) and a garbage channel — read as the field's readers read it.
+#[test]
+fn c3d_point_entries_that_are_not_markers_are_kept_apart_and_garbage_is_masked() {
+    let names = ["LASI", "LKneeAngles", "LHipMomentAbs", "RASI", "LAnklePower", "Channel152"];
+    let mut t = common::small(&names, 6, 100.0);
+    t.data[(3 * 6 + 2) * 3] = 25_165.0e3; // a moment in N·mm, far beyond any marker
+    for f in 0..6 {
+        t.data[(f * 6 + 5) * 3 + 2] = if f % 2 == 0 { 9.9e12 } else { -7.0e11 };
+        // garbage every frame
+    }
+    let lists = vec![
+        ("ANGLES", vec!["LKneeAngles".to_string()]),
+        ("MOMENTS", vec!["LHipMomentAbs".to_string()]),
+        ("POWERS", vec!["LAnklePower".to_string()]),
+    ];
+    let r = c3d::read(&c3d::write_float_intel_with(&t, &lists)).unwrap();
+    assert_eq!(r.names, vec!["LASI", "RASI", "Channel152"]);
+    let kinds: Vec<(&str, &str)> = r.not_markers.iter().map(|n| (n.name.as_str(), n.kind.as_str())).collect();
+    assert_eq!(kinds, vec![("LKneeAngles", "angle"), ("LHipMomentAbs", "moment"), ("LAnklePower", "power")]);
+    // the markers' numbers are the markers' own (not shifted by the entries taken out)
+    assert_eq!(r.data[3], t.data[3 * 3] as f32 as f64);
+    // the garbage channel: every sample masked, one warning naming it, its frames and count
+    let w: Vec<&String> = r.warnings.iter().filter(|w| w.contains("beyond")).collect();
+    assert_eq!(w.len(), 1, "{:?}", r.warnings);
+    assert!(w[0].contains("`Channel152`") && w[0].contains("6 sample(s)") && w[0].contains("frames 0–5"), "{}", w[0]);
+    assert!((0..6).all(|f| r.data[(f * 3 + 2) * 3].is_nan()));
+    // the summary shows them apart
+    let s = facedyn_core::io::summary_json(Format::C3d, &r);
+    assert_eq!(s["markers"], 3);
+    assert_eq!(s["not_markers"][1]["name"], "LHipMomentAbs");
+    // per-point units (as NDI writes them): a point in degrees is not a marker
+    let units = vec!["mm".to_string(), "deg".into(), "mm".into(), "mm".into(), "mm".into(), "mm".into()];
+    let r = c3d::read(&c3d::write_float_intel_with(&t, &[("UNITS", units)])).unwrap();
+    assert_eq!(r.not_markers.len(), 1);
+    assert_eq!((r.not_markers[0].name.as_str(), r.not_markers[0].kind.as_str()), ("LKneeAngles", "unit deg"));
+    assert_eq!(r.units, Units::Mm);
+    // a file of nothing but angles is refused, saying so
+    let lists = vec![("ANGLES", names.iter().map(|s| s.to_string()).collect())];
+    let e = c3d::read(&c3d::write_float_intel_with(&t, &lists)).unwrap_err().to_string();
+    assert!(e.contains("no marker") && e.contains("6 3-D points"), "{e}");
+}
+
 #[test]
 fn ndi_float_file_round_trips_and_reads_the_missing_code() {
     let t = synth();
@@ -141,6 +184,7 @@ fn bad_input_gets_a_clear_error_naming_where() {
     let ndi_ok = "Number of frames: 2\nFrequency: 50\nUnits: mm\n\nFrame\tA x\tA y\tA z\tB x\tB y\tB z\t\n1\t1\t2\t3\t4\t5\t6\t\n2\t1\t2\t3\t4\t5\t6\t\n";
     assert!(read_bytes(ndi_ok.as_bytes(), None, &Default::default()).is_ok());
     let c3d_ok = c3d::write_float_intel(&synth());
+    let c3d_data_start = (c3d_ok[16] as usize - 1) * 512; // header word 9: the data section's block
     let cases: Vec<(&str, Vec<u8>, Option<Format>, &[&str])> = vec![
         ("0 bytes", vec![], None, &["empty"]),
         ("0-byte C3D", vec![], Some(Format::C3d), &["empty"]),
@@ -166,7 +210,7 @@ fn bad_input_gets_a_clear_error_naming_where() {
             Some(Format::C3d),
             &["processor"],
         ),
-        ("C3D with no data", c3d_ok[..1536].to_vec(), Some(Format::C3d), &["no complete frame"]),
+        ("C3D with no data", c3d_ok[..c3d_data_start].to_vec(), Some(Format::C3d), &["no complete frame"]),
         ("NDI float truncated header", vec![32u8; 100], Some(Format::NdiFloat), &["byte", "256"]),
         (
             "NDI float wrong filetype",

@@ -115,7 +115,14 @@ fn resampling_and_zero_phase_lowpass() {
             + if hi { 3.0 * (2.0 * std::f64::consts::PI * 30.0 * t).sin() } else { 0.0 }
     };
     let data: Vec<f64> = (0..n).flat_map(|f| [sig(f as f64 / 100.0, true), 0.0, 0.0]).collect();
-    let mut t = Trajectory { names: vec!["A".into()], rate_hz: 100.0, units: Units::Mm, data, warnings: vec![] };
+    let mut t = Trajectory {
+        names: vec!["A".into()],
+        rate_hz: 100.0,
+        units: Units::Mm,
+        data,
+        warnings: vec![],
+        not_markers: vec![],
+    };
     prepare::lowpass(&mut t, 8.0).unwrap();
     let mut worst: f64 = 0.0;
     for f in 30..n - 30 {
@@ -195,6 +202,7 @@ fn jaw_angle_from_chin_markers() {
         units: Units::Mm,
         data,
         warnings: vec![],
+        not_markers: vec![],
     };
     let o = PrepareOptions {
         reference_frame: Some(0),
@@ -249,6 +257,7 @@ fn a_three_dof_jaw_is_recovered_from_three_jaw_markers() {
         units: Units::Mm,
         data,
         warnings: vec![],
+        not_markers: vec![],
     };
     let o = PrepareOptions {
         reference_frame: Some(0),

@@ -206,9 +206,7 @@ pub fn read(text: &str, opts: &CsvOptions) -> Result<Trajectory> {
             u
         }
     };
-    let t = Trajectory { names, rate_hz: rate, units, data, warnings };
-    t.validate()?;
-    Ok(t)
+    Trajectory { names, rate_hz: rate, units, data, warnings, not_markers: Vec::new() }.finish()
 }
 
 /// A lower-case column title that names the time column (`time`, `time (s)`, `time [s]`, `t`, `time_s`).

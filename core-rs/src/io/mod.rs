@@ -63,6 +63,19 @@ pub struct Trajectory {
     pub data: Vec<f64>,
     /// Things worth knowing that are not errors (e.g. fewer frames than the header declares).
     pub warnings: Vec<String>,
+    /// Entries of the file that are not markers (a C3D's angles, forces, moments, powers, scalars, or a
+    /// point whose unit is not a length): kept apart from `names`/`data`, shown, never tracked.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub not_markers: Vec<NotMarker>,
+}
+
+/// A file entry that is not a marker, and why it is not.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct NotMarker {
+    /// Its label in the file.
+    pub name: String,
+    /// What it is: `angle`, `force`, `moment`, `power`, `scalar`, `reaction`, or `unit <u>`.
+    pub kind: String,
 }
 
 impl Trajectory {
@@ -82,6 +95,49 @@ impl Trajectory {
     pub fn missing_samples(&self) -> usize {
         self.data.chunks(3).filter(|p| p.iter().any(|v| v.is_nan())).count()
     }
+    /// What every reader ends with: implausible samples masked as missing (a warning per marker), the
+    /// invariants checked, and the file refused only when no usable sample remains.
+    pub fn finish(mut self) -> Result<Self> {
+        self.mask_implausible();
+        self.validate()?;
+        if self.data.iter().all(|v| v.is_nan()) {
+            return Err(CoreError::Decode {
+                what: "trajectory".into(),
+                reason: format!(
+                    "no usable marker: all {} samples of the {} markers are missing or beyond ±{MAX_COORDINATE_M} m",
+                    self.frames() * self.markers(),
+                    self.markers()
+                ),
+            });
+        }
+        Ok(self)
+    }
+
+    /// Masks as missing every sample with a coordinate that is infinite or beyond ±`MAX_COORDINATE_M`
+    /// (a corrupt sample, a channel that is not a marker, or the wrong units), one warning per marker
+    /// naming the frames (0-based) and the count.
+    pub fn mask_implausible(&mut self) {
+        let (m, limit) = (self.markers(), MAX_COORDINATE_M / self.units.to_metres());
+        if m == 0 || self.data.len() % (3 * m) != 0 {
+            return; // validate() says what is wrong
+        }
+        let mut frames_of: Vec<Vec<usize>> = vec![Vec::new(); m];
+        for (i, p) in self.data.chunks_mut(3).enumerate() {
+            if p.iter().any(|v| v.is_infinite() || v.abs() > limit) {
+                frames_of[i % m].push(i / m);
+                p.fill(f64::NAN);
+            }
+        }
+        for (k, frames) in frames_of.iter().enumerate().filter(|(_, f)| !f.is_empty()) {
+            self.warnings.push(format!(
+                "marker `{}`: {} sample(s) beyond ±{MAX_COORDINATE_M} m read as missing (frames {})",
+                self.names[k],
+                frames.len(),
+                frame_ranges(frames, 6)
+            ));
+        }
+    }
+
     /// Checks the invariants every adapter must deliver.
     pub fn validate(&self) -> Result<()> {
         if self.names.is_empty() {
@@ -122,8 +178,26 @@ impl Trajectory {
     }
 }
 
-/// Largest coordinate accepted (m).
-pub const MAX_COORDINATE_M: f64 = 10.0;
+/// Largest coordinate a marker sample may have (m): generous, for large capture volumes (a hand 10 m from
+/// the origin is a real sample); a sample beyond it is read as missing by every reader.
+pub const MAX_COORDINATE_M: f64 = 50.0;
+
+/// Sorted frame indices as ranges, `3–5, 9, 12–40`, the first `max` ranges and `… (N more)`.
+fn frame_ranges(frames: &[usize], max: usize) -> String {
+    let mut ranges: Vec<(usize, usize)> = Vec::new();
+    for &f in frames {
+        match ranges.last_mut() {
+            Some((_, b)) if *b + 1 == f => *b = f,
+            _ => ranges.push((f, f)),
+        }
+    }
+    let mut out: Vec<String> =
+        ranges.iter().take(max).map(|&(a, b)| if a == b { a.to_string() } else { format!("{a}–{b}") }).collect();
+    if ranges.len() > max {
+        out.push(format!("… ({} more ranges)", ranges.len() - max));
+    }
+    out.join(", ")
+}
 
 /// Rejects empty and duplicate marker names (the reason, for the caller to place).
 pub(crate) fn check_names(names: &[String]) -> std::result::Result<(), String> {
@@ -287,5 +361,6 @@ pub fn summary_json(format: Format, t: &Trajectory) -> serde_json::Value {
     serde_json::json!({
         "format": format.as_str(), "markers": t.markers(), "frames": t.frames(), "rate_hz": t.rate_hz,
         "units": t.units.as_str(), "missing_samples": t.missing_samples(), "names": t.names, "warnings": t.warnings,
+        "not_markers": t.not_markers,
     })
 }

@@ -139,9 +139,7 @@ pub fn read_export(text: &str) -> Result<Trajectory> {
             warnings.push(format!("the header declares {d} frames; {frames} are present (read as present)"));
         }
     }
-    let t = Trajectory { names, rate_hz: rate, units, data, warnings };
-    t.validate()?;
-    Ok(t)
+    Trajectory { names, rate_hz: rate, units, data, warnings, not_markers: Vec::new() }.finish()
 }
 
 /// Missing-marker threshold of the float file (the value written is −3.697314e+28).
@@ -214,9 +212,7 @@ pub fn read_float_file(b: &[u8]) -> Result<Trajectory> {
         }
     }
     let names = (1..=m).map(|k| format!("Marker_{k:02}")).collect();
-    let t = Trajectory { names, rate_hz: freq, units: Units::Mm, data, warnings };
-    t.validate()?;
-    Ok(t)
+    Trajectory { names, rate_hz: freq, units: Units::Mm, data, warnings, not_markers: Vec::new() }.finish()
 }
 
 /// Writes an NDI float file (for tests): missing samples as −3.697314e+28.

@@ -88,9 +88,7 @@ pub fn read(text: &str) -> Result<Trajectory> {
     if frames as u64 != declared_frames {
         warnings.push(format!("the header declares {declared_frames} frames; {frames} are present (read as present)"));
     }
-    let t = Trajectory { names, rate_hz: rate, units, data, warnings };
-    t.validate()?;
-    Ok(t)
+    Trajectory { names, rate_hz: rate, units, data, warnings, not_markers: Vec::new() }.finish()
 }
 
 /// Writes a trajectory as TRC (tab-delimited; missing samples as empty cells; shortest round-trip

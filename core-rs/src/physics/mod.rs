@@ -12,4 +12,5 @@ pub mod integrator;
 pub mod model;
 pub(crate) mod muscle_damping;
 pub mod probe;
+pub mod regions;
 pub mod snapshot;

@@ -133,7 +133,14 @@ mod tests {
         for &(f, dy) in at {
             data[3 * f + 1] += dy;
         }
-        Trajectory { names: vec!["M".into()], rate_hz: 100.0, units: Units::Mm, data, warnings: vec![] }
+        Trajectory {
+            names: vec!["M".into()],
+            rate_hz: 100.0,
+            units: Units::Mm,
+            data,
+            warnings: vec![],
+            not_markers: vec![],
+        }
     }
 
     #[test]

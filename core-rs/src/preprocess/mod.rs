@@ -284,6 +284,7 @@ fn crop(t0: &Trajectory, o: &PrepareOptions, steps: &mut Vec<String>) -> Result<
         units: o.units.unwrap_or(t0.units),
         data: t0.data[first * 3 * m..(last + 1) * 3 * m].to_vec(),
         warnings: Vec::new(),
+        not_markers: Vec::new(),
     };
     if o.frame_range.is_some() {
         steps.push(format!("frames {first} … {last} of {n0}"));
@@ -326,6 +327,7 @@ fn fitting_part<'a>(t: &'a Trajectory, o: &PrepareOptions) -> std::borrow::Cow<'
         units: t.units,
         data: t.data[..keep * m * 3].to_vec(),
         warnings: Vec::new(),
+        not_markers: Vec::new(),
     })
 }
 

@@ -162,7 +162,17 @@ fn remove_head(w: &mut Work, hs: &HeadSetup) -> Result<(Vec<f64>, HeadTrack)> {
             })
             .collect();
         let names = (0..4).map(|k| format!("head{k}")).collect();
-        track = Some((Trajectory { names, rate_hz: w.t.rate_hz, units: w.t.units, data, warnings: Vec::new() }, refs));
+        track = Some((
+            Trajectory {
+                names,
+                rate_hz: w.t.rate_hz,
+                units: w.t.units,
+                data,
+                warnings: Vec::new(),
+                not_markers: Vec::new(),
+            },
+            refs,
+        ));
     }
     if lost > 0 {
         w.warnings.push(format!("{lost} frames have fewer than 3 head markers: marked missing"));
@@ -275,7 +285,14 @@ fn resample_to(w: &mut Work, rate_out: f64, head_track: &mut HeadTrack) -> Traje
     let units = w.t.units;
     let t = std::mem::replace(
         &mut w.t,
-        Trajectory { names: Vec::new(), rate_hz: rate_out, units, data: Vec::new(), warnings: Vec::new() },
+        Trajectory {
+            names: Vec::new(),
+            rate_hz: rate_out,
+            units,
+            data: Vec::new(),
+            warnings: Vec::new(),
+            not_markers: Vec::new(),
+        },
     );
     if (t.rate_hz - rate_out).abs() <= 1e-9 && o.time_scale == 1.0 {
         return t;

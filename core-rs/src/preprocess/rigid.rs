@@ -184,6 +184,7 @@ mod tests {
             units: crate::io::Units::M,
             data: frames.iter().flatten().flat_map(|p| p.to_array()).collect(),
             warnings: vec![],
+            not_markers: vec![],
         }
     }
 

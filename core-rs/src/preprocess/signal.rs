@@ -124,5 +124,12 @@ pub fn resample(t: &Trajectory, rate_out: f64, time_scale: f64) -> Trajectory {
             set(&mut data, m, j, k, p);
         }
     }
-    Trajectory { names: t.names.clone(), rate_hz: rate_out, units: t.units, data, warnings: Vec::new() }
+    Trajectory {
+        names: t.names.clone(),
+        rate_hz: rate_out,
+        units: t.units,
+        data,
+        warnings: Vec::new(),
+        not_markers: Vec::new(),
+    }
 }

@@ -38,6 +38,8 @@ use glam::DVec3;
 mod calibrate;
 mod diagnose;
 mod evaluate;
+mod export;
+pub use export::NodeChoice;
 mod profile;
 pub use calibrate::{calibrate, CalibrateOptions, Calibration};
 mod parallel;

@@ -27,6 +27,7 @@ use crate::study::Study;
 use glam::DVec3;
 use wasm_bindgen::prelude::*;
 
+mod geometry;
 mod segments;
 
 fn js(e: CoreError) -> JsError {
@@ -185,82 +186,6 @@ impl Engine {
     /// Model counts and settings as JSON (see `ModelInfo`).
     pub fn infoJson(&self) -> String {
         serde_json::to_string(&self.study.model().info()).unwrap_or_default()
-    }
-
-    /// Epidermal vertex count (length of `writePositions`'s array is 3 × this).
-    pub fn vertexCount(&self) -> u32 {
-        self.study.model().ns as u32
-    }
-
-    /// Each epidermal node's mirror partner: the node nearest to its rest position mirrored about the
-    /// midline (x → −x); a node on the midline is its own.
-    pub fn mirrorNodes(&self) -> Vec<u32> {
-        let m = self.study.model();
-        (0..m.ns)
-            .map(|v| crate::preprocess::correspond::nearest_node(m, m.rest[v] * glam::DVec3::new(-1.0, 1.0, 1.0)).0)
-            .collect()
-    }
-
-    /// The epidermal nodes of a point-light region (`lips`, `jaw`, `cheeks`, `brows`; anything else:
-    /// every node), on the default face's landmarks (MediaPipe ids, both sides): the lips — within 5 mm
-    /// of the orbicularis chains' landmarks; the jaw — the mandible (jaw weight ≥ 0.5) below the lips;
-    /// the cheeks — within 14 mm of 50/280, 205/425, 187/411; the brows — within 7 mm of 70/300, 63/293,
-    /// 105/334, 66/296, 107/336.
-    pub fn regionNodes(&self, region: &str) -> Vec<u32> {
-        let m = self.study.model();
-        let near = |ids: &[u32], r: f64| -> Vec<u32> {
-            let pts: Vec<glam::DVec3> =
-                ids.iter().filter(|&&i| (i as usize) < m.ns).map(|&i| m.rest[i as usize]).collect();
-            (0..m.ns as u32).filter(|&v| pts.iter().any(|p| p.distance(m.rest[v as usize]) <= r)).collect()
-        };
-        match region {
-            "lips" => near(
-                &[
-                    61, 185, 40, 39, 37, 0, 267, 269, 270, 409, 291, 146, 91, 181, 84, 17, 314, 405, 321, 375, 78, 308,
-                    13, 14,
-                ],
-                0.005,
-            ),
-            "jaw" => {
-                let lip_y = m.rest.get(17).map_or(0.0, |p| p.y);
-                (0..m.ns as u32)
-                    .filter(|&v| {
-                        m.jaw.weight.get(v as usize).is_some_and(|w| *w >= 0.5) && m.rest[v as usize].y < lip_y
-                    })
-                    .collect()
-            }
-            "cheeks" => near(&[50, 280, 205, 425, 187, 411], 0.014),
-            "brows" => near(&[70, 300, 63, 293, 105, 334, 66, 296, 107, 336], 0.007),
-            _ => (0..m.ns as u32).collect(),
-        }
-    }
-
-    /// Triangle indices of the epidermis, 3 per triangle.
-    pub fn triangleIndices(&self) -> Vec<u32> {
-        self.study.model().surface.triangles.iter().flatten().copied().collect()
-    }
-
-    /// The eyeballs of the shown face, 7 numbers each (centre x y z, radius, gaze x y z; metres), right
-    /// then left; empty for a face without eyes (the paper's).
-    pub fn eyes(&self) -> Vec<f64> {
-        self.shown()
-            .eyes
-            .iter()
-            .flat_map(|e| [e.center.x, e.center.y, e.center.z, e.radius, e.gaze.x, e.gaze.y, e.gaze.z])
-            .collect()
-    }
-
-    /// The shown face's jaw hinge: a point on the axis then the unit axis (metres; a positive angle
-    /// about it opens the mouth), then the unit protrusion direction (the lateral shift runs along the
-    /// axis).
-    pub fn jawHinge(&self) -> Vec<f64> {
-        let j = &self.shown().jaw;
-        vec![j.point.x, j.point.y, j.point.z, j.axis.x, j.axis.y, j.axis.z, j.forward.x, j.forward.y, j.forward.z]
-    }
-
-    /// Texture coordinates, 2 per epidermal vertex.
-    pub fn uvs(&self) -> Vec<f32> {
-        self.study.model().surface.uv.iter().flat_map(|u| [u[0] as f32, u[1] as f32]).collect()
     }
 
     /// Simulates one data frame with one command per control and the jaw angle (rad) reached at its end.
@@ -577,28 +502,27 @@ impl Engine {
         Ok(())
     }
 
-    /// Number of muscle line segments (origin→insertion, or one per chain link).
-    pub fn muscleSegmentCount(&self) -> u32 {
-        self.shown().muscle_segments(&self.state.x).len() as u32
-    }
-
-    /// Muscle index of each segment.
-    pub fn muscleSegmentOwners(&self) -> Vec<u32> {
-        self.shown().muscle_segments(&self.state.x).iter().map(|s| s.0 as u32).collect()
-    }
-
-    /// Fills `out` (6 floats per segment) with the segments' end points; returns the segment count.
-    pub fn writeMuscleLines(&self, out: &mut [f32]) -> Result<u32, JsError> {
-        let segs = self.shown().muscle_segments(&self.state.x);
-        if out.len() != 6 * segs.len() {
-            return Err(js(CoreError::arg("out", format!("expected {} values, got {}", 6 * segs.len(), out.len()))));
+    /// A motion file of points other tools open: `format` `c3d` (Intel float C3D) or `trc` (OpenSim's, as
+    /// UTF-8), the points named by `names_json` (a JSON array of strings), at `rate_hz`, from `data_mm`
+    /// (frames × points × 3, mm). Refused: an unknown format, names that are not unique, data that is not
+    /// frames × points × 3, a rate that is not positive.
+    pub fn motionFile(format: &str, names_json: &str, rate_hz: f64, data_mm: &[f64]) -> Result<Vec<u8>, JsError> {
+        let names: Vec<String> = serde_json::from_str(names_json)
+            .map_err(|e| js(CoreError::arg("names", format!("a JSON array of strings: {e}"))))?;
+        let t = crate::io::Trajectory {
+            names,
+            rate_hz,
+            units: crate::io::Units::Mm,
+            data: data_mm.to_vec(),
+            warnings: Vec::new(),
+            not_markers: Vec::new(),
+        };
+        t.validate().map_err(js)?;
+        match format {
+            "c3d" => crate::io::c3d::write(&t).map_err(js),
+            "trc" => Ok(crate::io::trc::write(&t, "facedyn.trc").into_bytes()),
+            f => Err(js(CoreError::arg("format", format!("`{f}`: c3d or trc")))),
         }
-        for (k, (_, a, b)) in segs.iter().enumerate() {
-            for (c, v) in a.to_array().iter().chain(b.to_array().iter()).enumerate() {
-                out[6 * k + c] = *v as f32;
-            }
-        }
-        Ok(segs.len() as u32)
     }
 
     /// The dynamic state as bytes ("FDS2", node count, then little-endian f64s).

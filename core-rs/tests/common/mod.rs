@@ -37,6 +37,7 @@ pub fn markers_on_nodes(face: &mut Face, nodes: &[u32], frames: usize) -> Trajec
         units: Units::Mm,
         data,
         warnings: vec![],
+        not_markers: vec![],
     }
 }
 
@@ -62,5 +63,6 @@ pub fn small(names: &[&str], frames: usize, rate_hz: f64) -> Trajectory {
         units: Units::Mm,
         data,
         warnings: vec![],
+        not_markers: vec![],
     }
 }

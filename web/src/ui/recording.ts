@@ -115,6 +115,7 @@ export function onImported(summaryJson: string, name: string, restore: Record<st
     names: string[];
     warnings: string[];
     gaps: { marker: string; first: number; length: number }[];
+    not_markers?: { name: string; kind: string }[];
   };
   if (!S.pendingFile || S.pendingFile.name !== name) return;
   S.rec = { name, bytes: S.pendingFile.bytes, format: S.pendingFile.format, summary: s };
@@ -129,6 +130,7 @@ export function onImported(summaryJson: string, name: string, restore: Record<st
       ['rate', `${s.rate_hz} Hz`],
       ['units', s.units],
       ['missing', `${s.missing_samples} samples in ${s.gaps.length} gaps`],
+      ...notMarkersRow(s.not_markers),
     ]),
     ...s.warnings.map((w) => el('p', { class: 'warn' }, `⚠ ${w}`)),
   );
@@ -162,4 +164,12 @@ export function onImportFailed(message: string) {
   showError('recording', message);
   openSection('sec-recording');
   status.textContent = S.rec ? `kept ${S.rec.name}` : S.prep?.demo ? 'kept the demo' : 'no recording loaded';
+}
+
+/** The file's entries that are not markers (a C3D's angles, moments, …): listed, never tracked. */
+function notMarkersRow(list: { name: string; kind: string }[] | undefined): [string, string][] {
+  if (!list?.length) return [];
+  const shown = list.slice(0, 8).map((n) => `${n.name} (${n.kind})`);
+  const more = list.length > 8 ? ` and ${list.length - 8} more` : '';
+  return [['not markers', `${list.length}, never tracked: ${shown.join(', ')}${more}`]];
 }

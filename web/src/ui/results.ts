@@ -55,6 +55,8 @@ export function drawResultPlots() {
 const EXPORTS = [
   'export-commands',
   'export-nodes',
+  'export-c3d',
+  'export-trc',
   'export-report',
   'copy-link',
   'video',
@@ -190,6 +192,24 @@ $('export-nodes').addEventListener('click', async () => {
   }
   download(`${baseName()}-nodes.csv`, lines.join('\n') + '\n', 'text/csv');
 });
+/** The markers' replayed nodes as a motion file other tools open, under the markers' names. */
+async function exportMotion(format: 'c3d' | 'trc') {
+  const { result, prep } = S;
+  if (!result || !prep) return;
+  const p = pairs();
+  const list = [...p.tracked, ...p.heldOut];
+  try {
+    const e = await client.request(
+      { type: 'motionFile', format, nodes: list.map((x) => x[1]), names: list.map(([k]) => prep.names[k]), id: 0 },
+      'motionFile',
+    );
+    download(`${baseName()}-face.${format}`, e.bytes, format === 'c3d' ? 'application/octet-stream' : 'text/plain');
+  } catch (err) {
+    showError('export', err instanceof Error ? err.message : String(err));
+  }
+}
+$('export-c3d').addEventListener('click', () => exportMotion('c3d'));
+$('export-trc').addEventListener('click', () => exportMotion('trc'));
 $('export-report').addEventListener('click', () => {
   const { result, rec, prep, info } = S;
   if (!result) return;

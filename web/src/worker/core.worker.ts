@@ -27,6 +27,7 @@ import {
 } from './protocol';
 import { SegmentPool } from './pool';
 import { Playback } from './playback';
+import { demoEvent, motionFileEvent, preparedEvent } from './readout';
 
 let engine: Engine | null = null;
 let info: ModelInfo | null = null;
@@ -491,18 +492,9 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
       case 'prepare': {
         if (!engine) throw new Error('the model is not ready yet');
         dropJob();
-        const reportJson = engine.prepare(msg.optionsJson);
+        const { event, transfer } = preparedEvent(engine, msg.optionsJson);
         prepared = true;
-        const jaw = new Float64Array(engine.jawSeries());
-        const markers = engine.markerCount();
-        const t = new Float32Array(jaw.length * markers * 3);
-        engine.writeTargetsF32(t);
-        const headPose = new Float64Array(engine.headPose());
-        const jawShift = new Float64Array(engine.jawShiftSeries());
-        post({ type: 'prepared', reportJson, targets: t, markers, frames: jaw.length, jaw, jawShift, headPose }, [
-          t.buffer,
-          headPose.buffer,
-        ]);
+        post(event, transfer);
         break;
       }
       case 'loadDemo': {
@@ -510,13 +502,9 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         // the paper's Experiment 1 is defined on the paper's muscles
         if (info?.muscle_set !== 'paper' || builtFace) build('paper', null);
         dropJob();
-        const json = engine.loadExperiment1();
         prepared = false;
-        const frames = JSON.parse(json).frames as number;
-        const markers = engine.markerCount();
-        const t = new Float32Array(frames * markers * 3);
-        engine.writeTargetsF32(t);
-        post({ type: 'demo', json, targets: t, markers, frames }, [t.buffer]);
+        const { event, transfer } = demoEvent(engine);
+        post(event, transfer);
         break;
       }
       case 'setCorrespondences': {
@@ -587,31 +575,21 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         pb.resimulate();
         break;
       case 'frameAt': {
-        // Positions (f64, metres) after frame `frame` of the playback, re-simulated from rest: the
-        // stimulus-link test compares these bit for bit.
         if (!engine || pb.frames === 0) throw new Error('nothing to play');
         const k = Math.max(0, Math.min(pb.frames - 1, msg.frame));
-        pb.replayTo(k);
-        const out = new Float64Array(engine.vertexCount() * 3);
-        engine.writePositionsF64(out);
-        post({ type: 'positionsAt', id: msg.id, frame: k, positions: out });
+        post({ type: 'positionsAt', id: msg.id, frame: k, positions: pb.positionsAt(engine, k) });
         break;
       }
       case 'nodeTrajectories': {
-        // Replayed positions (m) of the given nodes for every frame, frames × nodes × 3.
         if (!engine || pb.frames === 0) throw new Error('nothing to export: invert first');
-        const n = pb.frames;
-        const out = new Float64Array(n * msg.nodes.length * 3);
-        const all = new Float64Array(engine.vertexCount() * 3);
-        engine.reset();
-        for (let f = 0; f < n; f++) {
-          pb.step(engine, f);
-          engine.writePositionsF64(all);
-          msg.nodes.forEach((v, j) => out.set(all.subarray(3 * v, 3 * v + 3), (f * msg.nodes.length + j) * 3));
-        }
-        engine.reset();
-        pb.frame = -1;
-        post({ type: 'nodeTrajectories', id: msg.id, data: out, frames: n }, [out.buffer]);
+        const out = pb.nodeTrajectories(engine, msg.nodes);
+        post({ type: 'nodeTrajectories', id: msg.id, data: out, frames: pb.frames }, [out.buffer]);
+        break;
+      }
+      case 'motionFile': {
+        if (!engine || pb.frames === 0) throw new Error('nothing to export: invert first');
+        const { event, transfer } = motionFileEvent(engine, pb, msg, info?.frame_rate_hz ?? 60);
+        post(event, transfer);
         break;
       }
     }

@@ -123,6 +123,31 @@ export class Playback {
     this.frame = k;
   }
 
+  /** The positions (f64, metres) after frame `k`, re-simulated from rest: the stimulus-link test compares
+   * these bit for bit. */
+  positionsAt(engine: Engine, k: number): Float64Array {
+    this.replayTo(k);
+    const out = new Float64Array(engine.vertexCount() * 3);
+    engine.writePositionsF64(out);
+    return out;
+  }
+
+  /** The replayed positions (m) of `nodes` for every frame, frames × nodes × 3, from rest (the engine left
+   * at rest). */
+  nodeTrajectories(engine: Engine, nodes: number[]): Float64Array {
+    const out = new Float64Array(this.frames * nodes.length * 3);
+    const all = new Float64Array(engine.vertexCount() * 3);
+    engine.reset();
+    for (let f = 0; f < this.frames; f++) {
+      this.step(engine, f);
+      engine.writePositionsF64(all);
+      nodes.forEach((v, j) => out.set(all.subarray(3 * v, 3 * v + 3), (f * nodes.length + j) * 3));
+    }
+    engine.reset();
+    this.frame = -1;
+    return out;
+  }
+
   /** Replays up to `budgetMs` of the frames past the snapshots a parallel run left, keeping a snapshot
    * every SNAP_EVERY frames (the playback's own state is put back as it was). */
   fillSnapshots(budgetMs: number) {

@@ -115,6 +115,8 @@ export type Request = V &
     | { type: 'showGenericFace'; on: boolean }
     | { type: 'frameAt'; frame: number; id: number }
     | { type: 'nodeTrajectories'; nodes: number[]; id: number }
+    /** the replayed `nodes` as a motion file (C3D or TRC, mm, the model's frame), under `names` */
+    | { type: 'motionFile'; format: 'c3d' | 'trc'; nodes: number[]; names: string[]; id: number }
   );
 
 /** A parallel inversion of a long recording (issue #14): the core worker solves the first segment and
@@ -304,6 +306,7 @@ export type Event =
   | { type: 'stimulus'; frames: number }
   | { type: 'positionsAt'; id: number; frame: number; positions: Float64Array }
   | { type: 'nodeTrajectories'; id: number; data: Float64Array; frames: number }
+  | { type: 'motionFile'; id: number; bytes: Uint8Array<ArrayBuffer>; frames: number }
   /** `id`: the request it answers, when it failed one that expects a reply */
   | { type: 'error'; where: string; message: string; id?: number };
 

@@ -109,6 +109,36 @@ pub struct PrepareArgs {
     pub profile: Option<PathBuf>,
 }
 
+/// The resynthesised face written as motion data other tools open.
+#[derive(Args, Clone, Default)]
+pub struct ExportArgs {
+    /// Write the resynthesised nodes as C3D (POINT group, mm, frames 1-based).
+    #[arg(long, value_name = "FILE.c3d")]
+    pub export_c3d: Option<PathBuf>,
+    /// Write the resynthesised nodes as TRC (OpenSim's marker format, mm).
+    #[arg(long, value_name = "FILE.trc")]
+    pub export_trc: Option<PathBuf>,
+    /// Which nodes: `markers` (default: the nodes matched to the recording's markers, under their
+    /// names), `all` (every skin node, `N<id>`), or a region: `lips`, `jaw`, `cheeks`, `brows`.
+    #[arg(long, default_value = "markers", value_name = "markers|all|REGION")]
+    pub export_nodes: String,
+    /// The exports' frame rate (Hz; default the recording's, the inverted frames resampled to it).
+    #[arg(long, allow_negative_numbers = true, value_name = "HZ")]
+    pub export_rate: Option<f64>,
+}
+
+/// The resynthesised face of every file of a batch, as motion data.
+#[derive(Args, Clone, Default)]
+pub struct BatchExportArgs {
+    /// Also write `<name>.face.c3d` and/or `<name>.face.trc`: the resynthesised nodes (mm, the model's
+    /// frame, the recording's rate), as `invert --export-c3d / --export-trc` writes them.
+    #[arg(long = "export", value_delimiter = ',', value_name = "c3d,trc", value_parser = ["c3d", "trc"])]
+    pub formats: Vec<String>,
+    /// Which nodes: `markers` (default), `all` or a region (as `invert --export-nodes`).
+    #[arg(long = "export-nodes", default_value = "markers", value_name = "markers|all|REGION")]
+    pub nodes: String,
+}
+
 /// What a calibration fits (`CalibrateOptions`).
 #[derive(Args, Clone, Default)]
 pub struct CalibrateArgs {
@@ -267,6 +297,8 @@ pub enum Command {
         /// Where `--calibrate` writes the profile.
         #[arg(long, value_name = "talker.json")]
         profile_out: Option<PathBuf>,
+        #[command(flatten)]
+        export: ExportArgs,
     },
     /// A talker's profile fitted to the training part of one or more takes (every frame without
     /// `--test-split`): strength gains, then a corrective linear in the commands and the jaw
@@ -324,6 +356,8 @@ pub enum Command {
         prepare: PrepareArgs,
         #[command(flatten)]
         invert: InvertArgs,
+        #[command(flatten)]
+        export: BatchExportArgs,
     },
     /// EMG → commands (rectify, low-pass, resample); forward; Table IV with --markers.
     Emg {

@@ -1,6 +1,7 @@
 //! `facedyn batch`: a corpus in one command. Every recording found (any supported format, recursively)
 //! is inverted by a `Study` on its own thread (rayon; `--jobs`, default all cores) and leaves
-//! `OUT/<name>.commands.csv`, `<name>.link.txt` and, written last, `<name>.report.json`; then
+//! `OUT/<name>.commands.csv`, `<name>.link.txt`, with `--export c3d,trc` `<name>.face.c3d` / `.face.trc`,
+//! and, written last, `<name>.report.json`; then
 //! `OUT/summary.csv` and `summary.json` (one row per file, bad files included with their error).
 //! Every file is written to a temporary name and renamed, so an interrupted batch (Ctrl-C) leaves each
 //! finished file complete and none half-written; a file whose report exists is skipped unless `--force`,
@@ -8,7 +9,7 @@
 
 use super::commands::invert_report;
 use super::{core, inversion_options, load_config, prepare_options, read_profile, split_options, Fail};
-use crate::args::{Common, InvertArgs, PrepareArgs};
+use crate::args::{BatchExportArgs, Common, InvertArgs, PrepareArgs};
 use facedyn_core::calibrate::Profile;
 use facedyn_core::evaluation::SplitOptions;
 use facedyn_core::inversion::track::{Constraint, InversionOptions};
@@ -140,6 +141,7 @@ fn one(
     split: Option<SplitOptions>,
     profile: Option<&Profile>,
     io: &InversionOptions,
+    export: &BatchExportArgs,
     frames_done: &AtomicU64,
 ) -> Result<serde_json::Value, Fail> {
     let mut study = Study::new(config).map_err(core)?;
@@ -195,7 +197,12 @@ fn one(
             &format!("#{}\n", link::encode(&cmds, &jaw, &info).map_err(core)?),
         )?;
     }
-    let report = invert_report(&file.display().to_string(), &study, secs)?;
+    let mut report = invert_report(&file.display().to_string(), &study, secs)?;
+    let exports = super::export::for_batch(export, out, name);
+    let written = super::export::write(&study, &exports, &super::export::choice(&exports)?)?;
+    if !written.is_empty() {
+        report["exports"] = serde_json::Value::Array(written);
+    }
     write_atomic(&out.join(format!("{name}.report.json")), &report.to_string())?;
     Ok(report)
 }
@@ -325,6 +332,7 @@ pub fn batch(
     summary_only: bool,
     a: &PrepareArgs,
     ia: &InvertArgs,
+    export: &BatchExportArgs,
 ) -> Result<(), Fail> {
     let files = discover(inputs, out)?;
     if files.is_empty() {
@@ -337,8 +345,13 @@ pub fn batch(
     if let Some(s) = &split {
         s.validate().map_err(|e| format!("--test-split: {e}"))?;
     }
+    super::export::choice(&super::export::for_batch(export, out, ""))?;
     if slurm {
-        print!("{}", slurm_script(&files, out, &as_flags(c, a, ia)));
+        let mut flags = as_flags(c, a, ia);
+        if !export.formats.is_empty() {
+            flags.extend(["--export".into(), export.formats.join(","), "--export-nodes".into(), export.nodes.clone()]);
+        }
+        print!("{}", slurm_script(&files, out, &flags));
         return Ok(());
     }
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
@@ -375,7 +388,8 @@ pub fn batch(
                         ..row_from_report(file, name, &v)
                     },
                     None if summary_only => Row::failed(file, name, "not done".into()),
-                    None => match one(file, name, out, &config, &o, split, profile.as_ref(), &io, &frames_done) {
+                    None => match one(file, name, out, &config, &o, split, profile.as_ref(), &io, export, &frames_done)
+                    {
                         Ok(v) => row_from_report(file, name, &v),
                         Err(e) => Row::failed(file, name, format!("error: {e}")),
                     },

@@ -5,7 +5,7 @@
 use super::{
     core, inversion_options, load_config, prepare_options, print_json, read_profile, split_options, study_with, Fail,
 };
-use crate::args::{CalibrateArgs, Common, InvertArgs, PrepareArgs, ReadArgs};
+use crate::args::{CalibrateArgs, Common, ExportArgs, InvertArgs, PrepareArgs, ReadArgs};
 use facedyn_core::inversion::track::{Constraint, Solver};
 use facedyn_core::{Face, Study};
 use std::path::Path;
@@ -129,6 +129,10 @@ pub fn import(c: &Common, r: &ReadArgs) -> Result<(), Fail> {
         t.units.as_str(),
         t.missing_samples()
     );
+    if !t.not_markers.is_empty() {
+        let list: Vec<String> = t.not_markers.iter().map(|n| format!("{} ({})", n.name, n.kind)).collect();
+        println!("  not markers (shown, never tracked): {}", list.join(", "));
+    }
     for w in &t.warnings {
         println!("  warning: {w}");
     }
@@ -148,6 +152,7 @@ pub fn prepare(c: &Common, r: &ReadArgs, a: &PrepareArgs, out: Option<&Path>) ->
             units: facedyn_core::io::Units::Mm,
             data: study.targets().iter().flatten().flat_map(|p| (*p * 1e3).to_array()).collect(),
             warnings: vec![],
+            not_markers: vec![],
         };
         std::fs::write(out, facedyn_core::io::csv::write(&tr)).map_err(|e| format!("{}: {e}", out.display()))?;
     }
@@ -279,7 +284,9 @@ pub fn invert(
     segments: usize,
     overlap: usize,
     calibrate: Option<(&CalibrateArgs, Option<&Path>)>,
+    export: &ExportArgs,
 ) -> Result<(), Fail> {
+    let choice = super::export::choice(export)?; // a bad choice is said before the inversion runs
     let (mut study, _) = study_with(c, r)?;
     let path = r.file.display().to_string();
     study.set_split(split_options(a)).map_err(|e| format!("--test-split: {e}"))?;
@@ -323,6 +330,10 @@ pub fn invert(
     if let Some(cal) = &calibration {
         report["calibration"] = cal.clone();
     }
+    let written = super::export::write(&study, export, &choice)?;
+    if !written.is_empty() {
+        report["exports"] = serde_json::Value::Array(written.clone());
+    }
     if json {
         return print_json(&report);
     }
@@ -360,6 +371,17 @@ pub fn invert(
         }
     }
     println!("  mean rho: tracked {}, held-out {}", opt_f(ev.mean_rho_tracked, 3), opt_f(ev.mean_rho_held_out, 3));
+    for w in &written {
+        let text = |k: &str| w[k].as_str().unwrap_or_default().to_string();
+        println!(
+            "  wrote {} ({}: {} points, {} frames at {} Hz)",
+            text("file"),
+            text("format"),
+            w["points"],
+            w["frames"],
+            w["rate_hz"]
+        );
+    }
     Ok(())
 }
 

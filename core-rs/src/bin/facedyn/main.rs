@@ -7,6 +7,7 @@ mod batch;
 mod bench;
 mod calibrate;
 mod commands;
+mod export;
 
 use args::{Cli, Command, Common, InvertArgs, PrepareArgs, ReadArgs};
 use clap::Parser;
@@ -180,15 +181,26 @@ fn run(cli: Cli) -> Result<(), Fail> {
         }
         Command::Import { common, read } => commands::import(&common, &read),
         Command::Prepare { common, read, prepare, out } => commands::prepare(&common, &read, &prepare, out.as_deref()),
-        Command::Invert { common, read, prepare, invert, segments, overlap, calibrate, calibration, profile_out } => {
+        Command::Invert {
+            common,
+            read,
+            prepare,
+            invert,
+            segments,
+            overlap,
+            calibrate,
+            calibration,
+            profile_out,
+            export,
+        } => {
             let cal = calibrate.then_some((&calibration, profile_out.as_deref()));
-            commands::invert(&common, &read, &prepare, &invert, segments as usize, overlap, cal)
+            commands::invert(&common, &read, &prepare, &invert, segments as usize, overlap, cal, &export)
         }
         Command::Calibrate { common, files, out, calibrate, prepare, invert } => {
             calibrate::calibrate(&common, &files, &out, &calibrate, &prepare, &invert)
         }
-        Command::Batch { common, inputs, out, jobs, force, slurm, summary_only, prepare, invert } => {
-            batch::batch(&common, &inputs, &out, jobs, force, slurm, summary_only, &prepare, &invert)
+        Command::Batch { common, inputs, out, jobs, force, slurm, summary_only, prepare, invert, export } => {
+            batch::batch(&common, &inputs, &out, jobs, force, slurm, summary_only, &prepare, &invert, &export)
         }
         Command::Emg { common, file, emg_rate, cutoff, markers, prepare, invert } => {
             commands::emg(&common, &file, emg_rate, cutoff, markers.as_deref(), &prepare, &invert)

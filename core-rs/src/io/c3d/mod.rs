@@ -10,9 +10,12 @@
 //! (never by computed lengths), frame counts from the header, POINT:FRAMES (int or float) or
 //! POINT:LONG_FRAMES, and a declared frame count that disagrees with the bytes present.
 
-use super::{Trajectory, Units};
+use super::{NotMarker, Trajectory, Units};
 use crate::error::{CoreError, Result};
 use std::collections::BTreeMap;
+
+mod write;
+pub use write::{write, write_float_intel, write_float_intel_with, write_variant};
 
 fn err(offset: usize, reason: impl Into<String>) -> CoreError {
     CoreError::Decode { what: format!("C3D byte {offset}"), reason: reason.into() }
@@ -20,9 +23,9 @@ fn err(offset: usize, reason: impl Into<String>) -> CoreError {
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Processor {
-    Intel,
-    Dec,
-    Mips,
+    Intel = 84,
+    Dec = 85,
+    Mips = 86,
 }
 
 struct Bytes<'a> {
@@ -295,6 +298,7 @@ pub fn read(bytes: &[u8]) -> Result<Trajectory> {
             labels.extend(v.strings());
         }
     }
+    let kinds = point_kinds(&params, &labels, points);
     let mut names = Vec::with_capacity(points);
     let mut seen = std::collections::BTreeSet::new();
     for i in 0..points {
@@ -312,10 +316,19 @@ pub fn read(bytes: &[u8]) -> Result<Trajectory> {
         }
         names.push(n);
     }
-    // Usually one string; NDI writes one per point (`mm  ` × 54): the first non-empty one decides.
+    let (names, not_markers) = split_markers(names, &kinds);
+    if names.is_empty() {
+        return Err(err(
+            2,
+            format!(
+                "the file has no marker: its {points} 3-D points are all angles, forces, moments, powers or scalars"
+            ),
+        ));
+    }
+    // Usually one string; NDI writes one per point (`mm  ` × 54): the first non-empty length unit decides.
     let units = params
         .get("POINT:UNITS")
-        .and_then(|v| v.strings().into_iter().find(|s| !s.is_empty()))
+        .and_then(|v| v.strings().into_iter().find(|s| Units::parse(s).is_some()))
         .and_then(|s| Units::parse(&s))
         .unwrap_or_else(|| {
             warnings.push("POINT:UNITS missing or unknown; assuming mm".into());
@@ -327,7 +340,7 @@ pub fn read(bytes: &[u8]) -> Result<Trajectory> {
     let mut bad = 0usize;
     for f in 0..frames {
         let base = dstart + f * frame_bytes;
-        for p in 0..points {
+        for p in (0..points).filter(|&p| kinds[p].is_none()) {
             let at = base + p * 4 * word;
             let (xyz, resid): ([f64; 3], i32) = if float {
                 let x = b.f32(at)? as f64;
@@ -356,131 +369,52 @@ pub fn read(bytes: &[u8]) -> Result<Trajectory> {
     if bad > 0 {
         warnings.push(format!("{bad} samples had non-finite coordinates and were read as missing"));
     }
-    let t = Trajectory { names, rate_hz: rate, units, data, warnings };
-    t.validate()?;
-    Ok(t)
+    Trajectory { names, rate_hz: rate, units, data, warnings, not_markers }.finish()
 }
 
-/// Writes a minimal Intel float C3D (points only) — used to build test files of every variant.
-pub fn write_float_intel(t: &Trajectory) -> Vec<u8> {
-    write_impl(t, Processor::Intel, true)
-}
+/// The POINT parameters that list entries which are not markers, and the kind each says.
+const NOT_MARKER_LISTS: [(&str, &str); 6] = [
+    ("POINT:ANGLES", "angle"),
+    ("POINT:FORCES", "force"),
+    ("POINT:MOMENTS", "moment"),
+    ("POINT:POWERS", "power"),
+    ("POINT:SCALARS", "scalar"),
+    ("POINT:REACTIONS", "reaction"),
+];
 
-/// Writes a minimal integer-format C3D in the given processor format ("intel", "dec", "mips"),
-/// scale chosen from the data range. For tests of the reader's variants.
-pub fn write_variant(t: &Trajectory, processor: &str, float: bool) -> Vec<u8> {
-    let p = match processor {
-        "dec" => Processor::Dec,
-        "mips" => Processor::Mips,
-        _ => Processor::Intel,
-    };
-    write_impl(t, p, float)
-}
-
-fn encode_f32(v: f32, p: Processor) -> [u8; 4] {
-    match p {
-        Processor::Intel => v.to_le_bytes(),
-        Processor::Mips => v.to_be_bytes(),
-        Processor::Dec => {
-            let a = (v * 4.0).to_le_bytes();
-            [a[2], a[3], a[0], a[1]]
-        }
-    }
-}
-
-fn write_impl(t: &Trajectory, p: Processor, float: bool) -> Vec<u8> {
-    let (m, n) = (t.markers(), t.frames());
-    let i16b = |v: i16| if p == Processor::Mips { v.to_be_bytes() } else { v.to_le_bytes() };
-    let max = t.data.iter().filter(|v| v.is_finite()).fold(0.0f64, |a, v| a.max(v.abs()));
-    let iscale = if max > 0.0 { (max / 30000.0) as f32 } else { 0.1 };
-    let scale: f32 = if float { -iscale.max(0.001) } else { iscale.max(1e-6) };
-    // Parameter section: 2 blocks from block 2; data from block 4.
-    let mut par: Vec<u8> = vec![
-        1,
-        0x50,
-        2,
-        83 + match p {
-            Processor::Intel => 1,
-            Processor::Dec => 2,
-            Processor::Mips => 3,
-        },
-    ];
-    let mut rec = |name: &str, id: i8, body: Vec<u8>, last: bool| {
-        par.push(name.len() as u8);
-        par.push(id as u8);
-        par.extend_from_slice(name.as_bytes());
-        let off = if last { 0 } else { (body.len() + 2) as i16 };
-        par.extend_from_slice(&i16b(off));
-        par.extend_from_slice(&body);
-    };
-    rec("POINT", -1, vec![0], false);
-    let num_i16 = |v: i16| {
-        let mut b = vec![2u8, 0];
-        b.extend_from_slice(&i16b(v));
-        b.push(0);
-        b
-    };
-    let num_f32 = |v: f32| {
-        let mut b = vec![4u8, 0];
-        b.extend_from_slice(&encode_f32(v, p));
-        b.push(0);
-        b
-    };
-    rec("USED", 1, num_i16(m as i16), false);
-    rec("SCALE", 1, num_f32(scale), false);
-    rec("RATE", 1, num_f32(t.rate_hz as f32), false);
-    rec("FRAMES", 1, num_i16(n as u16 as i16), false);
-    rec("DATA_START", 1, num_i16(4), false);
-    let w = t.names.iter().map(|s| s.len()).max().unwrap_or(1).max(1);
-    let mut lab = vec![0xffu8, 2, w as u8, m as u8];
-    for s in &t.names {
-        let mut b = s.as_bytes().to_vec();
-        b.resize(w, b' ');
-        lab.extend_from_slice(&b);
-    }
-    lab.push(0);
-    rec("LABELS", 1, lab, false);
-    let mut un = vec![0xffu8, 1, 2];
-    un.extend_from_slice(t.units.as_str().as_bytes());
-    un.resize(5, b' ');
-    un.push(0);
-    rec("UNITS", 1, un, true);
-    par.resize(1024, 0);
-    let mut out = vec![0u8; 512];
-    out[0] = 2;
-    out[1] = 0x50;
-    let put16 = |o: &mut Vec<u8>, word: usize, v: u16| {
-        let b = i16b(v as i16);
-        o[2 * (word - 1)] = b[0];
-        o[2 * (word - 1) + 1] = b[1];
-    };
-    put16(&mut out, 2, m as u16);
-    put16(&mut out, 3, 0);
-    put16(&mut out, 4, 1);
-    put16(&mut out, 5, n.min(65535) as u16);
-    put16(&mut out, 9, 4);
-    out[12..16].copy_from_slice(&encode_f32(scale, p));
-    out[20..24].copy_from_slice(&encode_f32(t.rate_hz as f32, p));
-    out.extend_from_slice(&par);
-    for f in 0..n {
-        for k in 0..m {
-            let q = &t.data[(f * m + k) * 3..(f * m + k) * 3 + 3];
-            let missing = q.iter().any(|v| v.is_nan());
-            if float {
-                for a in 0..3 {
-                    out.extend_from_slice(&encode_f32(if missing { 0.0 } else { q[a] as f32 }, p));
-                }
-                out.extend_from_slice(&encode_f32(if missing { -1.0 } else { 0.0 }, p));
-            } else {
-                for a in 0..3 {
-                    let v = if missing { 0 } else { (q[a] / scale as f64).round() as i16 };
-                    out.extend_from_slice(&i16b(v));
-                }
-                out.extend_from_slice(&i16b(if missing { -1 } else { 0 }));
+/// For each 3-D point, what it is when it is not a marker: named in one of the POINT lists of angles,
+/// forces, moments, powers, scalars or reactions (by label), or given its own unit that is not a length
+/// (files that write POINT:UNITS once per point). `None` for a marker.
+fn point_kinds(params: &BTreeMap<String, Value>, labels: &[String], points: usize) -> Vec<Option<String>> {
+    let mut kinds: Vec<Option<String>> = vec![None; points];
+    for (key, kind) in NOT_MARKER_LISTS {
+        let Some(listed) = params.get(key).map(Value::strings) else { continue };
+        for (i, l) in labels.iter().enumerate().take(points) {
+            if !l.is_empty() && kinds[i].is_none() && listed.iter().any(|x| x == l) {
+                kinds[i] = Some(kind.to_string());
             }
         }
     }
-    let pad = (512 - out.len() % 512) % 512;
-    out.extend(std::iter::repeat_n(0u8, pad));
-    out
+    let units = params.get("POINT:UNITS").map(Value::strings).unwrap_or_default();
+    if units.len() == points && points > 1 {
+        for (i, u) in units.iter().enumerate() {
+            if kinds[i].is_none() && !u.is_empty() && Units::parse(u).is_none() {
+                kinds[i] = Some(format!("unit {u}"));
+            }
+        }
+    }
+    kinds
+}
+
+/// The labels of the markers, and the entries that are not markers kept apart.
+fn split_markers(names: Vec<String>, kinds: &[Option<String>]) -> (Vec<String>, Vec<NotMarker>) {
+    let mut markers = Vec::with_capacity(names.len());
+    let mut others = Vec::new();
+    for (name, kind) in names.into_iter().zip(kinds) {
+        match kind {
+            None => markers.push(name),
+            Some(k) => others.push(NotMarker { name, kind: k.clone() }),
+        }
+    }
+    (markers, others)
 }

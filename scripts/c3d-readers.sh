@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# The field's C3D readers (ezc3d and the `c3d` package, pinned) open facedyn's exports: a virtual
+# environment in target/ (made once, nothing installed globally), the CLI's exports of JawMoCap (the
+# markers' nodes at 60 Hz; every skin node resampled to 100 Hz, past 255 labels), then
+# tests/readers/c3d_readers.py. Prints "c3d-readers: N passed, M failed".
+set -euo pipefail
+cd "$(dirname "$0")/.."
+S="${FACEDYN_SHARED:-$(cd .. && pwd)/shared}"
+VENV=target/venv-readers
+if [ ! -x "$VENV/bin/python" ] || ! "$VENV/bin/python" -c 'import c3d, ezc3d' 2>/dev/null; then
+  rm -rf "$VENV"
+  if ! python3 -m venv "$VENV" 2>/dev/null; then
+    # Debian's python3 keeps venv in its own package
+    [ "$(id -u)" -eq 0 ] || { echo "[c3d-readers] python3 -m venv failed; install python3-venv" >&2; exit 1; }
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3-venv >/dev/null
+    rm -rf "$VENV"; python3 -m venv "$VENV"
+  fi
+  "$VENV/bin/pip" install -q c3d==0.6.0 ezc3d==1.7.2
+fi
+F=core-rs/target/ci/facedyn
+[ -x "$F" ] || (cd core-rs && cargo build --profile ci --bin facedyn)
+OUT=target/c3d-readers
+mkdir -p "$OUT"
+"$F" invert "$S/data/animface/JawMoCap.trc" --range 0:299 --export-c3d "$OUT/markers.c3d" --export-trc "$OUT/markers.trc" --json > /dev/null
+"$F" invert "$S/data/animface/JawMoCap.trc" --range 0:119 --export-nodes all --export-rate 100 --export-c3d "$OUT/all.c3d" --export-trc "$OUT/all.trc" --json > /dev/null
+"$VENV/bin/python" tests/readers/c3d_readers.py "$OUT/markers.c3d" "$OUT/markers.trc" "$OUT/all.c3d" "$OUT/all.trc"

@@ -1,0 +1,54 @@
+// What the core worker reads out of the engine after a preparation or the demo's loading (the report, the
+// targets as f32 for the markers drawn on the page, and the jaw and head series) and the playback's nodes
+// as a motion file — one event each, with the buffers it transfers. Split out of `core.worker.ts`, which keeps the messages and the modes.
+import { Engine } from '../core-pkg/facedyn_core.js';
+import type { Playback } from './playback';
+import type { Event, Request } from './protocol';
+
+/** One event for the page and the buffers it hands over. */
+export interface Readout {
+  event: Event;
+  transfer: Transferable[];
+}
+
+/** The targets of the engine's recording, frames × markers × 3 as f32 (m). */
+function targetsF32(engine: Engine, frames: number, markers: number): Float32Array {
+  const t = new Float32Array(frames * markers * 3);
+  engine.writeTargetsF32(t);
+  return t;
+}
+
+/** Prepares the engine's recording with `optionsJson`; the `prepared` event. */
+export function preparedEvent(engine: Engine, optionsJson: string): Readout {
+  const reportJson = engine.prepare(optionsJson);
+  const jaw = new Float64Array(engine.jawSeries());
+  const markers = engine.markerCount();
+  const targets = targetsF32(engine, jaw.length, markers);
+  const headPose = new Float64Array(engine.headPose());
+  const jawShift = new Float64Array(engine.jawShiftSeries());
+  return {
+    event: { type: 'prepared', reportJson, targets, markers, frames: jaw.length, jaw, jawShift, headPose },
+    transfer: [targets.buffer, headPose.buffer],
+  };
+}
+
+/** Loads the paper's Experiment 1 as the engine's recording; the `demo` event. */
+export function demoEvent(engine: Engine): Readout {
+  const json = engine.loadExperiment1();
+  const frames = JSON.parse(json).frames as number;
+  const markers = engine.markerCount();
+  const targets = targetsF32(engine, frames, markers);
+  return { event: { type: 'demo', json, targets, markers, frames }, transfer: [targets.buffer] };
+}
+
+/** The playback's `nodes` replayed from rest as a motion file (C3D or TRC, mm, the model's frame) at `rateHz`. */
+export function motionFileEvent(
+  engine: Engine,
+  pb: Playback,
+  msg: Extract<Request, { type: 'motionFile' }>,
+  rateHz: number,
+): Readout {
+  const mm = pb.nodeTrajectories(engine, msg.nodes).map((v) => v * 1000);
+  const bytes = new Uint8Array(Engine.motionFile(msg.format, JSON.stringify(msg.names), rateHz, mm));
+  return { event: { type: 'motionFile', id: msg.id, bytes, frames: pb.frames }, transfer: [bytes.buffer] };
+}
