@@ -1,9 +1,11 @@
 //! The ground math under the physics and the data: the sparse and dense solvers ([`linalg`]), the
 //! default face's mesh and its geometry ([`mesh`]), the thin-plate spline ([`warp`]), a prism's volume
-//! ([`prism`]) and the fit metrics of the paper ([`metrics`]). Depends on nothing else of the crate.
+//! ([`prism`]), the fit metrics of the paper ([`metrics`]) and vector lengths with the hardware square root
+//! ([`vector`]). Depends on nothing else of the crate.
 
 pub mod linalg;
 pub mod mesh;
 pub mod metrics;
 pub mod prism;
+pub mod vector;
 pub mod warp;

@@ -3,6 +3,7 @@
 //! volume (its geometry in [`crate::math::prism`]), and the muscles acting on their insertion zones.
 
 pub use crate::math::prism::{prism_volume, prism_volume_and_gradient};
+use crate::math::vector;
 use crate::physics::model::{law, Model};
 use glam::DVec3;
 
@@ -141,10 +142,10 @@ fn line_of_action(
             let cv = Model::zone_point(z, v);
             let (xo, vo) = (x[o as usize], v[o as usize]);
             let d = c - xo;
-            let l = d.length();
+            let l = vector::length(d);
             let mut mean = DVec3::ZERO;
             for ((&n, &w), e) in z.nodes.iter().zip(&z.weights).zip(out.iter_mut()) {
-                *e = (n, (xo - x[n as usize]).normalize_or_zero(), w);
+                *e = (n, vector::normalize_or_zero(xo - x[n as usize]), w);
                 mean += e.1 * w;
             }
             terms[0] = mean;
@@ -159,10 +160,10 @@ fn line_of_action(
                 let p = Model::zone_point(&m.zones[q], x);
                 let pv = Model::zone_point(&m.zones[q], v);
                 let d = p - prev;
-                let l = d.length();
+                let l = vector::length(d);
                 len += l;
                 ldot += d.dot(pv - prev_v) / l;
-                let e = d.normalize_or_zero();
+                let e = vector::normalize_or_zero(d);
                 terms[q - 1] = e;
                 for (zq, sign) in [(q - 1, 1.0), (q, -1.0)] {
                     let z = &m.zones[zq];

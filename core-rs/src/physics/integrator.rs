@@ -53,6 +53,7 @@
 //! transcendental functions (ln, exp) round differently.
 
 use crate::error::{CoreError, Result};
+use crate::math::vector;
 use crate::physics::forces::{
     add_muscle_forces, prism_volume, prism_volume_and_gradient, spring_energy, spring_tension,
 };
@@ -303,7 +304,7 @@ impl Model {
                 let vi = *v.get_unchecked(i);
                 let vj = *v.get_unchecked(j);
                 let d = xj - xi;
-                let l = d.length();
+                let l = vector::length(d);
                 let t = spring_tension(lw, k, l0, l, beta, eps_c);
                 if q < ms {
                     let fi = d * (t / l) + (vj - vi) * (r + h * ki);
@@ -442,7 +443,7 @@ impl Model {
             for (&n, &dmin) in eye.nodes.iter().zip(&eye.min_dist) {
                 let n = n as usize;
                 let d = x[n] - eye.center;
-                let l = d.length();
+                let l = vector::length(d);
                 if l < dmin && l > 0.0 {
                     let u = d / l;
                     x[n] = eye.center + u * dmin;
