@@ -21,7 +21,7 @@ set +e
 step format bash -c 'npx prettier --check . && cd core-rs && cargo fmt --check && echo "formatted"'
 step cargo bash -c 'cd core-rs && cargo test --profile ci --features wasm'
 step wasm-build bash scripts/build-wasm.sh
-step native-reference bash -c 'S="${FACEDYN_SHARED:-$PWD/../shared}"; cd core-rs && ./target/ci/facedyn simulate --frames 60 --seed 5 --json > target/native-sim.json && ./target/ci/facedyn experiment1 --json > target/native-exp1.json && ./target/ci/facedyn invert "$S/data/animface/NoseMoCap.trc" --range 0:179 --held-out Mouth_UpR1,Mouth_DownR,Chin_R2 --json > target/native-nose.json && echo "native references written"'
+step native-reference bash -c 'S="${FACEDYN_SHARED:-$PWD/../shared}"; cd core-rs && ./target/ci/facedyn simulate --frames 60 --seed 5 --json > target/native-sim.json && ./target/ci/facedyn experiment1 --json > target/native-exp1.json && ./target/ci/facedyn invert "$S/data/animface/NoseMoCap.trc" --range 0:179 --held-out Mouth_UpR1,Mouth_DownR,Chin_R2 --json > target/native-nose.json && ./target/ci/facedyn invert "$S/data/animface/JawMoCap.trc" --range 0:479 --held-out Mouth_UpR1,Mouth_DownR,Chin_R2 --test-split 0.3 --calibrate --json > target/native-calibrated.json && echo "native references written"'
 step c3d-readers bash scripts/c3d-readers.sh
 step vitest npx vitest run
 step typecheck bash -c 'npx tsc --noEmit -p web/tsconfig.json && npx tsc --noEmit -p web/tsconfig.worker.json'

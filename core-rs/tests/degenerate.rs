@@ -26,7 +26,7 @@ fn invert(t: facedyn_core::io::Trajectory) -> (Study, serde_json::Value) {
     s.prepare(&o).unwrap();
     s.start_inversion(&InversionOptions::default()).unwrap();
     s.run(&mut |_| true).unwrap();
-    let r = s.report_json().unwrap();
+    let r: serde_json::Value = serde_json::from_str(&s.report_json().unwrap()).unwrap();
     (s, r)
 }
 
@@ -42,11 +42,11 @@ fn a_recording_that_does_not_move_is_warned_about_and_has_no_correlation() {
     let w = &s.prepared().unwrap().warnings;
     assert!(w.iter().any(|x| x.contains("does not move")), "{w:?}");
     for list in ["tracked", "held_out"] {
-        for fit in r[list].as_array().unwrap() {
+        for fit in r["evaluation"][list].as_array().unwrap() {
             assert!(fit["rho"].is_null(), "{}: ρ {} for a marker that does not move", fit["marker"], fit["rho"]);
         }
     }
-    assert!(r["mean_rho_tracked"].is_null() && r["mean_rho_held_out"].is_null());
+    assert!(r["evaluation"]["mean_rho_tracked"].is_null() && r["evaluation"]["mean_rho_held_out"].is_null());
     assert_eq!(r["frames"], 60);
 }
 
@@ -95,7 +95,8 @@ fn a_one_frame_glitch_is_masked_and_the_inversion_goes_on() {
     assert_eq!(r["frames"], frames, "the inversion ran to the end: {}", r["stopped"]);
     assert!(r["stopped"].is_null());
     let (_, rc) = invert(clean);
-    let (a, b) = (r["table3"]["median"].as_f64().unwrap(), rc["table3"]["median"].as_f64().unwrap());
+    let (a, b) =
+        (r["evaluation"]["table3"]["median"].as_f64().unwrap(), rc["evaluation"]["table3"]["median"].as_f64().unwrap());
     assert!((a - b).abs() < 0.05, "RMS median {a} mm with the glitch masked vs {b} mm without it");
     assert!(r["rms_mm"].as_array().unwrap().iter().all(|v| v.as_f64().is_some_and(|x| x < 10.0)));
 }

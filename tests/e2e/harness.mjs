@@ -42,3 +42,10 @@ export async function loadJawMoCap(p, frames = 300) {
   await p.click('#prepare');
   await p.waitForFunction((n) => Number(document.body.dataset.prepared ?? 0) === n, frames, { timeout: 30000 });
 }
+
+/** Presses Prepare again and waits for this preparation's `frames`. */
+export async function prepareAgain(p, frames) {
+  await p.evaluate(() => delete document.body.dataset.prepared);
+  await p.click('#prepare');
+  await p.waitForFunction((n) => Number(document.body.dataset.prepared ?? 0) === n, frames, { timeout: 30000 });
+}

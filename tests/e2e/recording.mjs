@@ -1,7 +1,8 @@
 // A recording in the page: one that fails to prepare, JawMoCap inverted to the end, the face adapted
 // to the talker, markers re-corresponded by clicking the face.
 import { readFileSync } from 'node:fs';
-import { OUT, assert, check, loadJawMoCap } from './harness.mjs';
+import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
+import { OUT, assert, check, loadJawMoCap, prepareAgain } from './harness.mjs';
 
 /** Runs this part's checks in order (`t`: the run's browser, page and what the checks share). */
 export async function run({ browser, context, page, problems }) {
@@ -58,10 +59,18 @@ export async function run({ browser, context, page, problems }) {
       const t0 = Date.now();
       await page.click('#invert');
       await page.waitForFunction(() => Number(document.body.dataset.progressDone ?? 0) >= 20, null, { timeout: 60000 });
-      const p0 = Date.now();
-      await page.evaluate(() => 1 + 1);
-      const pingMs = Date.now() - p0;
-      assert(pingMs < 250, `the page took ${pingMs} ms to answer while inverting`);
+      // the median of five answers, 100 ms apart: one answer can wait behind a software-GL frame on a
+      // loaded machine (350-520 ms measured on this shared machine when it ran 1.8 times slower than
+      // usual); a main thread that the inversion blocked answers seconds late every time
+      const pings = [];
+      for (let k = 0; k < 5; k++) {
+        const p0 = Date.now();
+        await page.evaluate(() => 1 + 1);
+        pings.push(Date.now() - p0);
+        await new Promise((r) => setTimeout(r, 100));
+      }
+      const pingMs = pings.sort((a, b) => a - b)[2];
+      assert(pingMs < 1000, `the page took ${pings.join(', ')} ms to answer while inverting`);
       await page.waitForFunction(() => document.body.dataset.invertDone === '300', null, { timeout: 180000 });
       const s = (Date.now() - t0) / 1000;
       const fps = await page.evaluate(() => document.body.dataset.invertFps);
@@ -113,16 +122,105 @@ export async function run({ browser, context, page, problems }) {
   );
 
   await check(
+    "the replayed face exports as an animated glTF that three.js's GLTFLoader reads: 468 vertices, one morph target per frame, the jaw",
+    async () => {
+      const [dl] = await Promise.all([page.waitForEvent('download', { timeout: 60000 }), page.click('#export-glb')]);
+      assert(/\.glb$/.test(dl.suggestedFilename()), `download ${dl.suggestedFilename()}`);
+      const bytes = readFileSync(await dl.path());
+      const buf = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.length);
+      const gltf = await new Promise((resolve, reject) => new GLTFLoader().parse(buf, '', resolve, reject));
+      const skin = gltf.scene.getObjectByName('skin');
+      assert(skin?.geometry.getAttribute('position').count === 468, 'the skin is not the 468-vertex epidermis');
+      const targets = skin.geometry.morphAttributes.position;
+      assert(targets?.length === 300, `${targets?.length} morph targets for 300 frames`);
+      const clip = gltf.animations[0];
+      assert(clip && Math.abs(clip.duration - 299 / 60) < 1e-4, `animation of ${clip?.duration} s`);
+      const jawTracks = clip.tracks.filter((t) => /^lowerJaw\.(quaternion|position)$/.test(t.name));
+      assert(jawTracks.length === 2 && jawTracks[0].times.length === 300, 'the jaw is not animated per frame');
+      assert(gltf.scene.getObjectByName('lowerJaw')?.children.length > 0, 'no lower teeth');
+      // frame 150 as the page replays it: frame 0's shape plus its target, to float32's rounding
+      const want = await page.evaluate(() => window.facedynPositionsAt(150));
+      const base = skin.geometry.getAttribute('position').array;
+      const d = targets[150].array;
+      let worst = 0;
+      for (let i = 0; i < 3 * 468; i++) worst = Math.max(worst, Math.abs(base[i] + d[i] - want[i]));
+      assert(worst < 1e-6, `frame 150 is ${worst * 1000} mm from the page's replay`);
+      console.log(
+        `    glTF: ${bytes.length} bytes, 300 morph targets, ${clip.tracks.length} tracks; frame 150 within ${(worst * 1e9).toFixed(1)} nm`,
+      );
+    },
+  );
+
+  await check(
+    'with a test part the results give it apart beside the floor; Calibrate fits the talker on the training part, Cancel leaves the face as it was',
+    async () => {
+      const invert = async () => {
+        await page.click('#invert');
+        await page.waitForFunction(() => document.body.dataset.invertDone === '480', null, { timeout: 120000 });
+        return Number(await page.evaluate(() => document.body.dataset.testRmsMedian));
+      };
+      // 300 frames are too few for a 30 % test part: the core says why
+      await page.fill('#test-split', '30');
+      await page.click('#prepare');
+      await page.waitForFunction(() => /^prepare: /.test(document.getElementById('error').textContent ?? ''), null, {
+        timeout: 10000,
+      });
+      const why = (await page.textContent('#error')) ?? '';
+      assert(/each part needs at least 2 s/.test(why), `the error: ${why}`);
+      await page.fill('#last', '479');
+      await prepareAgain(page, 480);
+      const before = await invert();
+      const parts = (await page.textContent('#results')) ?? '';
+      assert(/Training and test parts/.test(parts) && /over floor/.test(parts), 'no training and test parts shown');
+      assert(before > 0 && before < 10, `test part RMS median ${before} mm`);
+      // Cancel: nothing applied, the buttons back
+      await page.click('#calibrate');
+      await page.waitForFunction(() => document.body.dataset.calibrating === '1', null, { timeout: 5000 });
+      await page.click('#calibrate-cancel');
+      await page.waitForFunction(() => document.body.dataset.calibrating === '', null, { timeout: 10000 });
+      const cancelled = (await page.textContent('#calibrate-text')) ?? '';
+      assert(/cancelled/.test(cancelled), `after Cancel: ${cancelled}`);
+      assert(
+        !(await page.isDisabled('#calibrate')) && (await page.isDisabled('#calibrate-clear')),
+        'buttons after Cancel',
+      );
+      assert((await page.evaluate(() => document.body.dataset.calibrated)) === '', 'calibrated after Cancel');
+      const t0 = Date.now();
+      await page.click('#calibrate');
+      await page.waitForFunction(() => document.body.dataset.calibrated === '1', null, { timeout: 240000 });
+      const secs = (Date.now() - t0) / 1000;
+      const said = (await page.textContent('#calibrate-text')) ?? '';
+      assert(/calibrated on 276 training frames/.test(said), `the calibration says: ${said}`);
+      assert(!(await page.textContent('#results'))?.includes('Training and test'), 'the old results are still shown');
+      const after = await invert();
+      assert(after > 0 && after < 10, `test part RMS median after calibrating ${after} mm`);
+      console.log(
+        `    JawMoCap 480 frames, 30 % test part: test RMS median ${before.toFixed(3)} mm on the default face, ${after.toFixed(3)} mm calibrated (${secs.toFixed(1)} s in the page); ${said}`,
+      );
+      // a reload restores the calibration with the work: the same test figures
+      await page.reload();
+      await page.waitForFunction(() => document.body.dataset.restored === 'done', null, { timeout: 60000 });
+      await page.waitForFunction(() => document.body.dataset.invertDone === '480', null, { timeout: 120000 });
+      const restored = await page.evaluate(() => ({ ...document.body.dataset }));
+      assert(restored.calibrated === '1', 'the calibration was not restored');
+      assert(Number(restored.testRmsMedian) === after, `after the reload: ${restored.testRmsMedian} mm, not ${after}`);
+      // back to the default face's physics, and no test part for what follows
+      await page.click('#calibrate-clear');
+      await page.waitForFunction(() => document.body.dataset.calibrated === '', null, { timeout: 5000 });
+      await page.fill('#test-split', '0');
+      await page.fill('#last', '299');
+      await prepareAgain(page, 300);
+      await page.click('#invert');
+      await page.waitForFunction(() => document.body.dataset.invertDone === '300', null, { timeout: 120000 });
+    },
+  );
+
+  await check(
     'the face adapted to the talker is inverted and replayed, and the toggle replays it on the default face',
     async () => {
-      const prepareAgain = async () => {
-        await page.evaluate(() => delete document.body.dataset.prepared);
-        await page.click('#prepare');
-        await page.waitForFunction(() => Number(document.body.dataset.prepared ?? 0) === 300, null, { timeout: 30000 });
-      };
       assert(await page.isDisabled('#show-generic'), 'the default-face toggle is enabled on the default face');
       await page.check('#adapt');
-      await prepareAgain();
+      await prepareAgain(page, 300);
       const steps = (await page.textContent('#prepare-report')) ?? '';
       assert(/model adapted to the talker/.test(steps), 'no adaptation step in the report');
       assert(!(await page.isDisabled('#show-generic')), 'the toggle stays disabled on the adapted face');
@@ -198,7 +296,7 @@ export async function run({ browser, context, page, problems }) {
       await ctxF.close();
       await page.evaluate(() => (document.getElementById('sec-stimulus').open = false));
       await page.uncheck('#adapt');
-      await prepareAgain();
+      await prepareAgain(page, 300);
       assert(await page.isDisabled('#show-generic'), 'the toggle stays enabled after preparing without adaptation');
     },
   );

@@ -5,7 +5,14 @@ import { describe, expect, it } from 'vitest';
 import { STEPS, createPipeline, signal } from '../../web/src/state/store';
 import { S, store } from '../../web/src/app/state';
 
-type V = { recording: string; preparation: string; correspondences: string; inversion: string; stimulus: string };
+type V = {
+  recording: string;
+  preparation: string;
+  correspondences: string;
+  calibration: string;
+  inversion: string;
+  stimulus: string;
+};
 
 function filled() {
   const p = createPipeline<V>();
@@ -28,7 +35,7 @@ describe('the pipeline', () => {
   it('clear(step) empties it and what follows', () => {
     const p = filled();
     p.clear('correspondences');
-    expect(STEPS.map((s) => p.get(s))).toEqual(['recording-1', 'preparation-1', null, null, null]);
+    expect(STEPS.map((s) => p.get(s))).toEqual(['recording-1', 'preparation-1', null, null, null, null]);
   });
 
   it('tells the subscribers, the later steps first, and unsubscribes', () => {
@@ -36,7 +43,13 @@ describe('the pipeline', () => {
     const heard: string[] = [];
     const offs = STEPS.map((s) => p.subscribe(s, (v) => heard.push(`${s}=${v}`)));
     p.set('preparation', 'preparation-2');
-    expect(heard).toEqual(['stimulus=null', 'inversion=null', 'correspondences=null', 'preparation=preparation-2']);
+    expect(heard).toEqual([
+      'stimulus=null',
+      'inversion=null',
+      'calibration=null',
+      'correspondences=null',
+      'preparation=preparation-2',
+    ]);
     heard.length = 0;
     // already empty steps are not announced again
     p.set('preparation', 'preparation-3');

@@ -197,18 +197,20 @@ describe('Engine', () => {
     const w = JSON.parse(e.inversionReportJson()) as {
       frames: number;
       evals: number;
-      tracked: Fit[];
-      held_out: Fit[];
-      table3: { median: number };
+      evaluation: { tracked: Fit[]; held_out: Fit[]; table3: { median: number } };
     };
     e.free();
     expect(w.frames).toBe(180);
     expect(native.frames).toBe(180);
-    expect(w.tracked.map((f) => f.marker)).toEqual(native.evaluation.tracked.map((f) => f.marker));
-    expect(w.tracked.length).toBeGreaterThan(10);
-    expect(w.tracked.map((f) => [f.rms_mm, f.rho])).toEqual(native.evaluation.tracked.map((f) => [f.rms_mm, f.rho]));
-    expect(w.held_out.map((f) => [f.rms_mm, f.rho])).toEqual(native.evaluation.held_out.map((f) => [f.rms_mm, f.rho]));
-    expect(w.table3.median).toBe(native.evaluation.table3.median);
+    expect(w.evaluation.tracked.map((f) => f.marker)).toEqual(native.evaluation.tracked.map((f) => f.marker));
+    expect(w.evaluation.tracked.length).toBeGreaterThan(10);
+    expect(w.evaluation.tracked.map((f) => [f.rms_mm, f.rho])).toEqual(
+      native.evaluation.tracked.map((f) => [f.rms_mm, f.rho]),
+    );
+    expect(w.evaluation.held_out.map((f) => [f.rms_mm, f.rho])).toEqual(
+      native.evaluation.held_out.map((f) => [f.rms_mm, f.rho]),
+    );
+    expect(w.evaluation.table3.median).toBe(native.evaluation.table3.median);
     expect(w.evals / w.frames).toBe(native.evals_per_frame);
   });
 });

@@ -85,8 +85,8 @@ describe('import and prepare in wasm', () => {
     expect(next.frame).toBe(20); // 0-based: the 21st frame
     const rep = JSON.parse(f.inversionReportJson());
     expect(rep.frames).toBe(21);
-    expect(rep.held_out[0].marker).toBe('Mouth_DownR');
-    expect(Number.isFinite(rep.table3.median)).toBe(true);
+    expect(rep.evaluation.held_out[0].marker).toBe('Mouth_DownR');
+    expect(Number.isFinite(rep.evaluation.table3.median)).toBe(true);
     expect(() => f.resumeInversion('{}', new Float64Array(5))).toThrow(/frames × 7/);
     e.free();
     f.free();

@@ -57,13 +57,16 @@ describe('inversion in wasm', () => {
     // lowest 0.71-0.86). The bounds are that spread, not one lucky draw of it (0.073 mm and 0.965 before
     // the split). A broken inversion is still caught: holding the commands at rest gives the take's
     // movement, 1.6 mm.
-    expect(rep.table3.median).toBeLessThan(0.5);
-    const rhos = [...rep.tracked, ...rep.held_out].map((t: { rho: number }) => t.rho);
+    expect(rep.evaluation.table3.median).toBeLessThan(0.5);
+    const rhos = [...rep.evaluation.tracked, ...rep.evaluation.held_out].map((t: { rho: number }) => t.rho);
     console.log(
       JSON.stringify(
-        [...rep.tracked, ...rep.held_out].map((t: { marker: string; rho: number }) => [t.marker, +t.rho.toFixed(3)]),
+        [...rep.evaluation.tracked, ...rep.evaluation.held_out].map((t: { marker: string; rho: number }) => [
+          t.marker,
+          +t.rho.toFixed(3),
+        ]),
       ),
-      JSON.stringify(rep.table3),
+      JSON.stringify(rep.evaluation.table3),
     );
     expect(rhos.reduce((a: number, b: number) => a + b, 0) / rhos.length).toBeGreaterThan(0.85);
     // measured 2026-12-16 (model 0.3.0): mean 0.884, lowest 0.756, RMS median 0.268 mm

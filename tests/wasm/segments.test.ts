@@ -83,7 +83,7 @@ describe('a parallel inversion in wasm', () => {
     expect(rep.stopped).toBeNull();
     expect(rep.rms_mm.length).toBe(240);
     expect(rep.rms_mm.every((v: number) => Number.isFinite(v) && v < 10)).toBe(true);
-    expect(rep.held_out.length).toBe(1);
+    expect(rep.evaluation.held_out.length).toBe(1);
     expect(Array.from(a.inversionCommands().slice(120 * 20))).toEqual(Array.from(commands));
     a.free();
     b.free();

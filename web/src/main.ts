@@ -18,11 +18,13 @@ import { onImported, onImportFailed } from './ui/recording';
 import { onPrepared, onPrepareFailed } from './ui/prepare';
 import { markerViews } from './ui/correspondences';
 import { onInverted, onProgress } from './ui/invert';
+import { onCalibrated, onCalibrationProgress } from './ui/calibrate';
 import { createResultPlots, drawResultPlots, markPlots } from './ui/results';
 import { openLink } from './ui/stimulus';
 import './ui/export';
 import './ui/photo';
 import './ui/bundle';
+import { createGlbExport } from './ui/glb-export';
 import { onDemo, pushCommands, startDemo, toExplore, tourStep } from './ui/explorer';
 
 /** The worker built its engine: at start, and again on another muscle set (the demo's, a link's, the
@@ -103,6 +105,8 @@ function onFrame(e: Extract<Event, { type: 'frame' }>) {
   ]);
 }
 
+createGlbExport();
+
 // the worker's events, each to the panel that owns it
 client.on('ready', onReady);
 client.on('frame', onFrame);
@@ -115,6 +119,8 @@ client.on('prepared', (e) => onPrepared(e.reportJson, e.targets, e.markers, e.fr
 client.on('demo', onDemo);
 client.on('progress', onProgress);
 client.on('inverted', onInverted);
+client.on('calibrationProgress', onCalibrationProgress);
+client.on('calibrated', onCalibrated);
 client.on('stimulus', (e) => setTransport(e.frames));
 client.on('error', (e) => {
   if (e.where === 'importFile') return onImportFailed(e.message);

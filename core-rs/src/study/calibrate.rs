@@ -196,8 +196,26 @@ fn learn_field(fits: &[TrainingFit]) -> Option<Field> {
 
 /// Fits a profile to the training parts of `studies` (each prepared, with or without a split), starting
 /// from the default face; `progress(stage, fraction)` may return false to cancel. The studies are left
-/// with the profile applied and their inversions dropped.
+/// with the profile applied and their inversions dropped; on an error (a cancel included) each keeps the
+/// profile it had (its inversion is dropped).
 pub fn calibrate(
+    studies: &mut [Study],
+    opt: &InversionOptions,
+    o: &CalibrateOptions,
+    progress: &mut dyn FnMut(&str, f64) -> bool,
+) -> Result<Calibration> {
+    let before: Vec<Option<Profile>> = studies.iter().map(|s| s.profile().cloned()).collect();
+    let fitted = fit(studies, opt, o, progress);
+    if fitted.is_err() {
+        for (s, p) in studies.iter_mut().zip(before) {
+            // the profile was applied to this study before: it applies again
+            let _ = s.set_profile(p);
+        }
+    }
+    fitted
+}
+
+fn fit(
     studies: &mut [Study],
     opt: &InversionOptions,
     o: &CalibrateOptions,

@@ -1,11 +1,10 @@
 //! The study's evaluation and report: the inversion compared with the recording in the talker's
 //! millimetres (with a profile's corrective added after the inversion, and the fit without it), Table I
-//! for a synthetic recording, and the report the Engine returns.
+//! for a synthetic recording (the report that carries them is `report.rs`).
 
 use super::Study;
 use crate::error::{CoreError, Result};
 use crate::evaluation::{evaluate, Compare, Evaluation};
-use crate::physics::model::JawPose;
 use glam::DVec3;
 
 impl Study {
@@ -79,37 +78,6 @@ impl Study {
             split: self.split,
             free: self.model().nc() + jaw,
         }
-    }
-
-    /// The inversion's report as JSON: frames, evaluations, why it stopped, the per-frame RMS and
-    /// termination, and the evaluation (what `facedyn invert --json` prints under `evaluation` and the
-    /// `Engine`'s `inversionReportJson` returns).
-    pub fn report_json(&self) -> Result<serde_json::Value> {
-        let inv = self.inversion.as_ref().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
-        let ev = self.evaluate()?;
-        let r = &inv.result;
-        // the jaw the commands play with over the frames inverted: [min, max] of each component
-        let poses = &self.targets.jaw[..r.commands.len().min(self.targets.jaw.len())];
-        let span = |f: &dyn Fn(&JawPose) -> f64| -> Option<[f64; 2]> {
-            poses
-                .iter()
-                .map(f)
-                .fold(None, |a: Option<[f64; 2]>, v| Some(a.map_or([v, v], |[lo, hi]| [lo.min(v), hi.max(v)])))
-        };
-        let jaw = serde_json::json!({
-            "solved": inv.solves_jaw(),
-            "deg": span(&|p| p.angle.to_degrees()),
-            "protrusion_mm": span(&|p| p.protrusion * 1e3),
-            "lateral_mm": span(&|p| p.lateral * 1e3),
-        });
-        Ok(serde_json::json!({
-            "frames": r.commands.len(), "total_frames": self.frames(), "evals": r.evals, "stopped": r.stopped, "recoveries": r.recoveries, "jaw": jaw,
-            "rms_mm": r.reports.iter().map(|x| x.rms_mm).collect::<Vec<_>>(),
-            "termination": r.reports.iter().map(|x| x.termination).collect::<Vec<_>>(),
-            "table3": ev.table3, "tracked": ev.tracked, "held_out": ev.held_out,
-            "mean_rho_tracked": ev.mean_rho_tracked, "mean_rho_held_out": ev.mean_rho_held_out,
-            "table1": self.table1(),
-        }))
     }
 
     /// With a synthetic recording's true commands: per control, Pearson r between them and the

@@ -63,6 +63,12 @@ impl Study {
         Ok(Some(f.spread(face, &(0..face.ns as u32).collect::<Vec<_>>())?))
     }
 
+    /// The model config the study was made on, before any profile or adaptation: what another study of
+    /// the same recording starts from.
+    pub fn base_config(&self) -> &crate::physics::config::ModelConfig {
+        &self.base
+    }
+
     /// The profile applied, if any.
     pub fn profile(&self) -> Option<&crate::calibrate::Profile> {
         self.profile.as_ref()

@@ -27,6 +27,7 @@ use crate::study::Study;
 use glam::DVec3;
 use wasm_bindgen::prelude::*;
 
+mod calibrate;
 mod geometry;
 mod segments;
 
@@ -432,11 +433,10 @@ impl Engine {
         self.study.commands().iter().flatten().copied().collect()
     }
 
-    /// Replays the solved commands and reports, as JSON: per-frame RMS (mm) and solver termination, the
-    /// Table III summary, the 3-D correlation (eq. 7) of every tracked and held-out marker, evaluations,
-    /// and why the run stopped.
+    /// The inversion's report as JSON (`Study::report`: the schema `facedyn invert --json` prints, in
+    /// docs/report.md): the run, the evaluation in the talker's millimetres, what the preparation chose.
     pub fn inversionReportJson(&self) -> Result<String, JsError> {
-        Ok(self.study.report_json().map_err(js)?.to_string())
+        self.study.report_json().map_err(js)
     }
 
     /// Back to rest.

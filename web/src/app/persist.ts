@@ -1,6 +1,6 @@
 // Persistence of the work in IndexedDB (store.ts): saved after each step and during an inversion;
 // restored on load, an interrupted inversion resuming from its last saved frame.
-import { S } from './state';
+import { S, store } from './state';
 import { loadWork, saveWork, type Work } from './saved-work';
 import { $, body, setWeights, showError, status } from '../ui/page';
 import { importBytes } from '../ui/recording';
@@ -17,6 +17,7 @@ export function persist(state: Work['status']) {
     format: rec.format,
     prepareOptions: S.lastPrepareOptions,
     correspondences: pairs(),
+    calibration: store.get('calibration'),
     invertOptions: result?.options ?? null,
     commands: result ? Float64Array.from(result.commands) : null,
     muscles: S.info?.muscle_set ?? 'face',
@@ -34,6 +35,7 @@ export async function restoreWork(): Promise<boolean> {
   if (!w) return false;
   status.textContent = `restoring ${w.fileName}…`;
   S.savedCorrespondences = w.correspondences;
+  S.savedCalibration = w.calibration ?? null;
   if (w.invertOptions) {
     ($('solver') as HTMLSelectElement).value = w.invertOptions.solver;
     ($('constraint') as HTMLSelectElement).value = w.invertOptions.constraint;

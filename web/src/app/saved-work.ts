@@ -1,7 +1,7 @@
 // The working state kept in IndexedDB so that a reload or a crash loses nothing: the recording's bytes,
-// the preparation options, correspondences, inversion options, and the commands solved so far (an
+// the preparation options, correspondences, the talker's calibration, inversion options, and the commands solved so far (an
 // interrupted inversion resumes from its last completed frame). One record, key "work".
-import { CONTROLS_OF, type MuscleSet } from '../worker/protocol';
+import { CONTROLS_OF, type CalibrationResult, type MuscleSet } from '../worker/protocol';
 
 export interface Work {
   version: 1;
@@ -16,6 +16,8 @@ export interface Work {
     w_size: number;
     w_change: number;
   } | null;
+  /** the talker's profile the commands were solved on (absent or null: the default face's physics) */
+  calibration?: CalibrationResult | null;
   /** frames × controls solved so far */
   commands: Float64Array | null;
   /** the muscle set it was prepared and inverted on (absent: saved before the whole face, the paper's) */

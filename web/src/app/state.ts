@@ -1,7 +1,7 @@
 // The page's state, in one typed object that the panels share (none keeps its own copy): the results
 // of the steps live in the pipeline (`state/store.ts`; setting one clears the later ones), the rest here.
 import type { MusclePanel } from '../ui/muscle-panel';
-import type { Face, InvertOptions, ModelInfo, Pair, Region, Role } from '../worker/protocol';
+import type { CalibrationResult, Face, InvertOptions, ModelInfo, Pair, Region, Role } from '../worker/protocol';
 import type { Stimulus } from './link';
 import { createPipeline } from '../state/store';
 
@@ -49,6 +49,8 @@ export const store = createPipeline<{
   recording: Recording;
   preparation: Prepared;
   correspondences: { tracked: Pair[]; heldOut: Pair[] };
+  /** the talker's profile fitted to the preparation's training part, applied in the worker */
+  calibration: CalibrationResult;
   inversion: Result;
   stimulus: Stimulus;
 }>();
@@ -107,6 +109,8 @@ export const S = {
   nodes: [] as number[],
   selected: -1,
   savedCorrespondences: null as { tracked: Pair[]; heldOut: Pair[] } | null,
+  /** a restored session's calibration, applied once its recording is prepared again */
+  savedCalibration: null as CalibrationResult | null,
   inverting: false,
   /** The inversion run the page follows (its worker events carry it); 0: none. A run the page left
    * (a new recording, preparation or correspondences) keeps reporting until the worker stops it:

@@ -1,10 +1,11 @@
 // The page's pipeline of results, one named signal per step: the recording → its preparation → the
-// correspondences → the inversion → the stimulus. Setting a step clears every step after it (each is
-// derived from the ones before: nothing of an earlier recording, or of the demo, survives a new one),
-// and every change is announced to the step's subscribers (the panels, which redraw from it). A step's
-// value may be updated in place with `touch` (an inversion's progress) without clearing the later ones.
+// correspondences → the talker's calibration → the inversion → the stimulus. Setting a step clears every
+// step after it (each is derived from the ones before: nothing of an earlier recording, or of the demo,
+// survives a new one), and every change is announced to the step's subscribers (the panels, which redraw
+// from it). A step's value may be updated in place with `touch` (an inversion's progress) without
+// clearing the later ones.
 //
-// Hand-written: five signals with an order are these lines; a signals library (preact's, solid's)
+// Hand-written: six signals with an order are these lines; a signals library (preact's, solid's)
 // would bring a dependency graph and scheduling this page does not need.
 
 /** A value with a name that can be read, set and subscribed to. */
@@ -38,7 +39,7 @@ export function signal<T>(name: string, initial: T): Signal<T> {
 }
 
 /** The steps in order. */
-export const STEPS = ['recording', 'preparation', 'correspondences', 'inversion', 'stimulus'] as const;
+export const STEPS = ['recording', 'preparation', 'correspondences', 'calibration', 'inversion', 'stimulus'] as const;
 export type Step = (typeof STEPS)[number];
 
 /** A pipeline over the value types `V` (one per step; `null` = not done). */

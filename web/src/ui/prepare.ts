@@ -8,6 +8,7 @@ import { el, fmt } from './dom';
 import { $, body, clearError, num, openSection, send, showError, status, viewer } from './page';
 import { applyCorrespondences, markerViews, renderCorrespondences } from './correspondences';
 import { dropInversion, startInversion } from './invert';
+import { restoreCalibration } from './calibrate';
 import { stopTour } from './explorer';
 import { setDefaultFace, setHeadChoice } from './transport';
 
@@ -29,6 +30,8 @@ function prepareOptions(): Record<string, unknown> {
     amplitude: num('amplitude'),
     time_scale: num('time-scale'),
     adapt: ($('adapt') as HTMLInputElement).checked,
+    // the page's own key (the core's split is set beside the options): the share kept out of every fit
+    test_split: num('test-split') / 100,
   };
   if (lp !== '' && Number(lp) > 0) o.lowpass_hz = Number(lp);
   return o;
@@ -38,12 +41,16 @@ function prepareOptions(): Record<string, unknown> {
 export function runPrepare(options: Record<string, unknown> | null) {
   clearError();
   S.lastPrepareOptions = options ?? prepareOptions();
+  const { test_split, ...core } = S.lastPrepareOptions;
+  const testSplit = typeof test_split === 'number' ? test_split : 0;
+  if (!Number.isFinite(testSplit) || testSplit < 0 || testSplit >= 1)
+    return showError('prepare', `the test part must be between 0 and 90 %, got ${100 * testSplit} %`);
   for (const k of ['frame_range', 'fill_gaps', 'amplitude', 'time_scale']) {
     const v = S.lastPrepareOptions[k];
     if (Array.isArray(v) ? !v.every((x) => Number.isInteger(x) && x >= 0) : !Number.isFinite(v as number))
       return showError('prepare', `${k.replace('_', ' ')} is not a valid number`);
   }
-  send({ type: 'prepare', optionsJson: JSON.stringify(S.lastPrepareOptions) });
+  send({ type: 'prepare', optionsJson: JSON.stringify(core), testSplit });
 }
 $('prepare').addEventListener('click', () => runPrepare(null));
 
@@ -148,6 +155,10 @@ export function onPrepared(
     applyCorrespondences(S.savedCorrespondences);
     S.savedCorrespondences = null;
   }
+  if (S.savedCalibration) {
+    restoreCalibration(S.savedCalibration);
+    S.savedCalibration = null;
+  }
   persist('prepared');
   if (S.pendingResume) {
     const resume = S.pendingResume;
@@ -187,6 +198,7 @@ export function clearAfterRecording() {
 export function onPrepareFailed(message: string) {
   showError('prepare', message);
   S.pendingResume = null;
+  S.savedCalibration = null;
   if (!S.prep) {
     $('prepare-report').replaceChildren(
       el('p', { class: 'warn' }, `⚠ ${message}`),

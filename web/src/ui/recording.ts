@@ -37,6 +37,7 @@ async function loadFile(f: File) {
   const bytes = await f.arrayBuffer();
   status.textContent = `reading ${f.name}…`;
   S.pendingResume = null;
+  S.savedCalibration = null;
   importBytes(f.name, bytes, 'auto');
 }
 // another muscle set: the recording (if any) is imported again on it and prepared anew
@@ -44,6 +45,7 @@ $('muscles').addEventListener('change', () => {
   const rec = S.rec;
   if (rec && !S.prep?.demo) {
     S.pendingResume = null;
+    S.savedCalibration = null;
     status.textContent = `preparing ${rec.name} again on the ${chosenMuscles() === 'face' ? 'whole face' : "paper's muscles"}…`;
     importBytes(rec.name, rec.bytes, rec.format);
   } else if (S.info?.muscle_set !== chosenMuscles()) {
@@ -101,6 +103,9 @@ export function applyPrepareOptionsToForm(o: Record<string, unknown>) {
   ] as const) {
     if (typeof o[k] === 'number') ($(id) as HTMLInputElement).value = String(o[k]);
   }
+  ($('test-split') as HTMLInputElement).value = String(
+    Math.round(100 * (typeof o.test_split === 'number' ? o.test_split : 0)),
+  );
 }
 
 /** The worker read the file: show its summary, fill the prepare form, prepare. */
@@ -161,6 +166,7 @@ export function onImported(summaryJson: string, name: string, restore: Record<st
 export function onImportFailed(message: string) {
   S.pendingFile = null;
   S.pendingResume = null;
+  S.savedCalibration = null;
   showError('recording', message);
   openSection('sec-recording');
   status.textContent = S.rec ? `kept ${S.rec.name}` : S.prep?.demo ? 'kept the demo' : 'no recording loaded';

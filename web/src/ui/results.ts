@@ -3,7 +3,7 @@
 // core's report), and the exports.
 import { S, store } from '../app/state';
 import { MODEL_ID } from '../app/link';
-import type { Event, Fit, InversionReport } from '../worker/protocol';
+import type { EvaluationPart, Event, Fit, InversionReport } from '../worker/protocol';
 import { download, el, fmt, table } from './dom';
 import { createPlot, controlColors, type Plot } from './plots';
 import { $, body, client, showError } from './page';
@@ -57,6 +57,7 @@ const EXPORTS = [
   'export-nodes',
   'export-c3d',
   'export-trc',
+  'export-glb',
   'export-report',
   'copy-link',
   'video',
@@ -88,14 +89,15 @@ store.subscribe('stimulus', (v) => {
 export function renderResults() {
   if (!S.result?.report) return;
   const r = S.result.report as unknown as InversionReport;
-  const t3 = r.table3;
+  const ev = r.evaluation;
+  const t3 = ev.table3;
   const fits = (list: Fit[]) =>
     table(
       ['marker', 'node', 'ρ (eq. 7)', 'RMS mm'],
       list.map((f) => [f.marker, String(f.node), fmt(f.rho), fmt(f.rms_mm, 2)]),
     );
   const parts: Node[] = [
-    el('h3', {}, 'RMS error per frame (Table III)'),
+    el('h3', {}, "RMS error per frame (Table III, the talker's mm)"),
     t3
       ? table(
           ['min', 'Q1', 'median', 'Q3', 'max', 'movement'],
@@ -111,11 +113,12 @@ export function renderResults() {
           ),
         ]
       : []),
-    el('h3', {}, `Tracked markers — mean ρ ${fmt(r.mean_rho_tracked)}`),
-    fits(r.tracked),
-    el('h3', {}, `Held-out markers — mean ρ ${fmt(r.mean_rho_held_out)}`),
-    r.held_out.length
-      ? fits(r.held_out)
+    ...splitParts(ev.train, ev.test),
+    el('h3', {}, `Tracked markers — mean ρ ${fmt(ev.mean_rho_tracked)}`),
+    fits(ev.tracked),
+    el('h3', {}, `Held-out markers — mean ρ ${fmt(ev.mean_rho_held_out)}`),
+    ev.held_out.length
+      ? fits(ev.held_out)
       : el(
           'p',
           { class: 'hint' },
@@ -132,8 +135,46 @@ export function renderResults() {
       ),
     );
   $('results').replaceChildren(...parts);
-  body.meanRhoHeldOut = String(r.mean_rho_held_out ?? '');
+  body.meanRhoHeldOut = String(ev.mean_rho_held_out ?? '');
   body.rmsMedian = String(t3?.median ?? '');
+  body.testRmsMedian = String(ev.test?.table3?.median ?? '');
+}
+
+/** With a test split: the part the fit saw and the part it did not, each beside the data-only floor
+ * (PCA of the training part's displacements with as many numbers per frame as the fit has). */
+function splitParts(train: EvaluationPart | null, test: EvaluationPart | null): Node[] {
+  if (!train || !test) return [];
+  const row = (name: string, p: EvaluationPart) => [
+    name,
+    `${p.frames[0]}–${p.frames[1] - 1}`,
+    fmt(p.table3?.median ?? null, 2),
+    p.rms_over_movement === null ? '–' : `${Math.round(100 * p.rms_over_movement)} %`,
+    fmt(p.pca_floor_mm, 2),
+    p.over_pca_floor === null ? '–' : `×${fmt(p.over_pca_floor, 2)}`,
+    fmt(p.mean_rho_tracked),
+    fmt(p.mean_rho_held_out),
+  ];
+  return [
+    el('h3', {}, 'Training and test parts'),
+    el(
+      'p',
+      { class: 'hint' },
+      'The preparation chose its setup, and a calibration its parameters, on the training part only: the test part is motion no fitting stage saw. The floor is the best data-only linear model with as many numbers per frame as the fit (PCA of the training part).',
+    ),
+    table(
+      [
+        'part',
+        'frames',
+        'RMS median mm',
+        'of movement',
+        `floor mm (k = ${test.pca_k})`,
+        'over floor',
+        'ρ tracked',
+        'ρ held-out',
+      ],
+      [row('training', train), row('test', test)],
+    ),
+  ];
 }
 
 function csvName(s: string) {

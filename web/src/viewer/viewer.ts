@@ -12,6 +12,18 @@ export interface MarkerView {
   selected: boolean;
 }
 
+/** The face's parts as the view holds them (live objects: an export clones what it changes). */
+export interface FaceParts {
+  skin: THREE.Mesh;
+  eyes: THREE.Object3D;
+  /** the upper teeth and the mouth's cavity */
+  upper: THREE.Object3D;
+  /** the lower teeth and the tongue, on a node at the hinge */
+  lower: THREE.Object3D;
+  /** the jaw's hinge: a point, the unit axis, the unit protrusion direction (m) */
+  hinge: { point: THREE.Vector3; axis: THREE.Vector3; protrusion: THREE.Vector3 };
+}
+
 export interface Viewer {
   setMesh(triangles: Uint32Array, vertexCount: number, segmentOwners: Uint32Array, muscleControls: number[]): void;
   update(positions: Float32Array, muscleLines: Float32Array, activations: Float64Array): void;
@@ -49,6 +61,8 @@ export interface Viewer {
   /** Called with a marker's index when it is clicked (within 8 px on screen) while no marker is
    * selected; with one selected, clicks go to the face (to set its node). */
   onMarkerPick(cb: (marker: number) => void): void;
+  /** The face's parts, for an export (`gltf.ts`). */
+  parts(): FaceParts;
   canvas: HTMLCanvasElement;
   dispose(): void;
 }
@@ -453,6 +467,13 @@ export function createViewer(host: HTMLElement): Viewer {
     onMarkerPick(cb) {
       markerPickCb = cb;
     },
+    parts: () => ({
+      skin: mesh,
+      eyes,
+      upper: upperTeeth,
+      lower: lowerPivot,
+      hinge: { point: hingePoint.clone(), axis: hingeAxis.clone(), protrusion: protrusionDir.clone() },
+    }),
     canvas: renderer.domElement,
     renderOffscreen(w, h) {
       if (!off || off.canvas.width !== w || off.canvas.height !== h) {

@@ -12,7 +12,6 @@ import {
   MAX_SEGMENTS,
   PARALLEL_MIN_FRAMES,
   PROTOCOL_VERSION,
-  REGIONS,
   SEGMENT_OVERLAP,
   SNAP_EVERY,
   allFinite,
@@ -22,12 +21,12 @@ import {
   type FrameReport,
   type ModelInfo,
   type MuscleSet,
-  type Region,
   type Request,
 } from './protocol';
-import { SegmentPool } from './pool';
+import { SegmentPool, segmentSource } from './pool';
 import { Playback } from './playback';
-import { demoEvent, motionFileEvent, preparedEvent } from './readout';
+import { demoEvent, motionFileEvent, preparedEvent, readyEvent } from './readout';
+import { Calibration } from './calibration';
 
 let engine: Engine | null = null;
 let info: ModelInfo | null = null;
@@ -70,6 +69,16 @@ let prepared = false;
 
 /** The playback of the last inversion or stimulus. */
 const pb = new Playback(() => engine, nc);
+const calibration = new Calibration(
+  () => engine,
+  (e) => post(e),
+  () => {
+    // the physics changed: the inversion and its playback are dropped
+    dropJob();
+    pb.clear();
+    mode = 'explore';
+  },
+);
 
 function post(e: Event, transfer: Transferable[] = []) {
   (self as unknown as Worker).postMessage(e, transfer);
@@ -197,25 +206,10 @@ function invertChunk(job: Job) {
     fail('inversion', err);
     finished = err instanceof Error ? err.message : String(err);
   }
-  const solved = job.own + (job.pool?.framesSolved ?? 0);
-  const workers = job.pool ? job.pool.size + 1 : 1;
   if (last) {
     const showFace = performance.now() - lastInvertFrame > 150;
     if (showFace) lastInvertFrame = performance.now();
-    post({
-      type: 'progress',
-      run: job.run,
-      done: last.frame + 1,
-      solved,
-      workers,
-      total: job.total,
-      rms: last.rms_mm,
-      evals: job.evals,
-      elapsedMs: performance.now() - job.t0,
-      from,
-      newCommands: Float64Array.from(fresh),
-      rmsSeries,
-    });
+    postProgress(job, last.frame + 1, last.rms_mm, from, Float64Array.from(fresh), rmsSeries);
     // the solved face at ~7 frames per second: drawing costs the inversion time (software GL)
     if (showFace) send('invert', last.frame, 0, true);
   }
@@ -227,26 +221,40 @@ function invertChunk(job: Job) {
     // the first segment is done: wait for the others, then stitch
     job.ownSnapshot ??= engine.inversionSnapshot();
     const pool = job.pool!;
-    if (!last)
-      post({
-        type: 'progress',
-        run: job.run,
-        done: job.own,
-        solved,
-        workers,
-        total: job.total,
-        rms: NaN,
-        evals: job.evals,
-        elapsedMs: performance.now() - job.t0,
-        from: job.own,
-        newCommands: new Float64Array(0),
-        rmsSeries: [],
-      });
+    if (!last) postProgress(job, job.own, NaN, job.own, new Float64Array(0), []);
     if (pool.complete) return stitch(job);
     setTimeout(() => invertChunk(job), 100);
     return;
   }
   setTimeout(() => invertChunk(job), 0);
+}
+
+/** The job's progress: frames `done` from frame 0 on, those of `newCommands` from `from` on. */
+function postProgress(
+  job: Job,
+  done: number,
+  rms: number,
+  from: number,
+  newCommands: Float64Array,
+  rmsSeries: number[],
+) {
+  const solved = job.own + (job.pool?.framesSolved ?? 0);
+  const workers = job.pool ? job.pool.size + 1 : 1;
+  const elapsedMs = performance.now() - job.t0;
+  post({
+    type: 'progress',
+    run: job.run,
+    done,
+    solved,
+    workers,
+    total: job.total,
+    rms,
+    evals: job.evals,
+    elapsedMs,
+    from,
+    newCommands,
+    rmsSeries,
+  });
 }
 
 /** Starts the segment workers of a parallel run when the recording is long enough and the machine
@@ -256,25 +264,7 @@ function startPool(job: Job, optionsJson: string, most = MAX_SEGMENTS) {
   if (!engine || !info || !prepared || cores < 2 || job.total < PARALLEL_MIN_FRAMES) return;
   const plan = JSON.parse(engine.segmentPlanJson(cores, SEGMENT_OVERLAP)) as [number, number, number][];
   if (plan.length < 2) return;
-  const s = JSON.parse(engine.segmentSourceJson()) as {
-    config: unknown;
-    names: string[];
-    correspondences: unknown;
-    rate_hz: number;
-    options?: unknown;
-  };
-  const e = engine;
-  const src = {
-    configJson: JSON.stringify(s.config),
-    namesJson: JSON.stringify(s.names),
-    correspondencesJson: JSON.stringify(s.correspondences),
-    rateHz: s.rate_hz,
-    // as the study runs them (a solved jaw decided from the preparation, which the segment workers lack)
-    optionsJson: s.options ? JSON.stringify(s.options) : optionsJson,
-    targets: (from: number, to: number) => new Float64Array(e.targetsRange(from, to)),
-    jaw: new Float64Array(e.jawSeries()),
-    jawShift: new Float64Array(e.jawShiftSeries()),
-  };
+  const src = segmentSource(engine, optionsJson);
   job.pool = new SegmentPool(plan, src, (why) => poolFailed(job, why));
   job.ownEnd = plan[0][2];
 }
@@ -369,18 +359,6 @@ function finishInversion(stopped: string | null) {
 }
 
 /** The shown face's epidermis at rest. */
-function restPositions(): Float32Array {
-  const out = new Float32Array(engine!.vertexCount() * 3);
-  engine!.writePositions(out);
-  return out;
-}
-
-/** The core's inversion defaults for a recording: the page's form takes them from here. */
-function recordingDefaults(): { w_size: number; w_change: number } {
-  const o = JSON.parse(Engine.recordingInversionOptionsJson()) as { w_size: number; w_change: number };
-  return { w_size: o.w_size, w_change: o.w_change };
-}
-
 /** (Re)builds the engine on a muscle set and announces it ('ready'): everything of the previous engine
  * (recording, inversion, playback) is dropped with it. */
 /** `faceKey` of the talker's face the engine was built with ('' = the default face alone). */
@@ -397,6 +375,7 @@ function build(muscles: MuscleSet, face: Face | null) {
     : new Engine(Engine.configJsonFor(muscles));
   builtFace = faceKey(face);
   dropJob();
+  calibration.reset();
   engine?.free();
   engine = next;
   prepared = false;
@@ -411,22 +390,7 @@ function build(muscles: MuscleSet, face: Face | null) {
   bufferLengths = { positions: n, muscleLines: m };
   pool.length = 0;
   for (let k = 0; k < 3; k++) pool.push({ positions: new Float32Array(n), muscleLines: new Float32Array(m) });
-  post({
-    type: 'ready',
-    info,
-    triangles: new Uint32Array(engine.triangleIndices()),
-    segmentOwners: new Uint32Array(engine.muscleSegmentOwners()),
-    mirror: new Uint32Array(engine.mirrorNodes()),
-    regions: Object.fromEntries(REGIONS.map((r) => [r, new Uint32Array(engine!.regionNodes(r))])) as Record<
-      Region,
-      Uint32Array
-    >,
-    eyes: new Float64Array(engine.eyes()),
-    jawHinge: new Float64Array(engine.jawHinge()),
-    rest: restPositions(),
-    faceKey: builtFace,
-    recordingDefaults: recordingDefaults(),
-  });
+  post(readyEvent(engine, info, builtFace));
   if (timer) clearInterval(timer);
   timer = setInterval(tick, 1000 / info.frame_rate_hz);
 }
@@ -485,6 +449,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         if (!engine) throw new Error('the model is not ready yet');
         dropJob();
         const summaryJson = engine.importFile(new Uint8Array(msg.bytes), msg.format, msg.rateHz);
+        calibration.imported(msg.bytes, msg.format, msg.rateHz);
         prepared = false;
         post({ type: 'imported', summaryJson, name: msg.name });
         break;
@@ -492,7 +457,9 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
       case 'prepare': {
         if (!engine) throw new Error('the model is not ready yet');
         dropJob();
+        engine.setTestSplit(msg.testSplit ?? 0);
         const { event, transfer } = preparedEvent(engine, msg.optionsJson);
+        calibration.prepared(msg.optionsJson, msg.testSplit ?? 0);
         prepared = true;
         post(event, transfer);
         break;
@@ -503,13 +470,17 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         if (info?.muscle_set !== 'paper' || builtFace) build('paper', null);
         dropJob();
         prepared = false;
+        engine.setTestSplit(0);
+        calibration.prepared(null, 0);
         const { event, transfer } = demoEvent(engine);
         post(event, transfer);
         break;
       }
       case 'setCorrespondences': {
         dropJob();
-        engine?.setCorrespondences(JSON.stringify({ tracked: msg.tracked, heldOut: msg.heldOut }));
+        const json = JSON.stringify({ tracked: msg.tracked, heldOut: msg.heldOut });
+        engine?.setCorrespondences(json);
+        calibration.correspondences(json);
         break;
       }
       case 'invert': {
@@ -535,6 +506,20 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
       }
       case 'cancel':
         if (invertJob) invertJob.cancelled = true;
+        break;
+      case 'calibrate':
+        dropJob();
+        calibration.start(msg.options, msg.calibrateJson);
+        break;
+      case 'cancelCalibration':
+        calibration.cancel();
+        break;
+      case 'setProfile':
+        dropJob();
+        calibration.apply(msg.json);
+        break;
+      case 'clearCalibration':
+        calibration.clear();
         break;
       case 'play':
         pb.playing = msg.playing;

@@ -2,6 +2,7 @@
 // later segment of the plan, each sent the model's config, the correspondences, the options and only
 // its segment's targets; their frames solved and their parts are collected here, and a failure ends
 // the pool (the core worker then goes on alone). See SegmentRequest in protocol.ts and segment.worker.ts.
+import type { Engine } from '../core-pkg/facedyn_core.js';
 import type { SegmentEvent, SegmentRequest } from './protocol';
 
 export type Part = Extract<SegmentEvent, { type: 'part' }>;
@@ -19,6 +20,28 @@ export interface Source {
   jaw: Float64Array;
   /** 2 per frame, or empty (the jaw only turns) */
   jawShift: Float64Array;
+}
+
+/** The source of a parallel run of the engine's study with these options. */
+export function segmentSource(e: Engine, optionsJson: string): Source {
+  const s = JSON.parse(e.segmentSourceJson()) as {
+    config: unknown;
+    names: string[];
+    correspondences: unknown;
+    rate_hz: number;
+    options?: unknown;
+  };
+  return {
+    configJson: JSON.stringify(s.config),
+    namesJson: JSON.stringify(s.names),
+    correspondencesJson: JSON.stringify(s.correspondences),
+    rateHz: s.rate_hz,
+    // as the study runs them (a solved jaw decided from the preparation, which the segment workers lack)
+    optionsJson: s.options ? JSON.stringify(s.options) : optionsJson,
+    targets: (from: number, to: number) => new Float64Array(e.targetsRange(from, to)),
+    jaw: new Float64Array(e.jawSeries()),
+    jawShift: new Float64Array(e.jawShiftSeries()),
+  };
 }
 
 export class SegmentPool {

@@ -96,7 +96,8 @@ export type Request = V &
     | { type: 'explore' }
     | { type: 'returnBuffer'; positions: Float32Array; muscleLines: Float32Array }
     | { type: 'importFile'; bytes: ArrayBuffer; name: string; format: string; rateHz: number }
-    | { type: 'prepare'; optionsJson: string }
+    /** `testSplit`: the share of the last frames kept out of every fit (0 or absent: none) */
+    | { type: 'prepare'; optionsJson: string; testSplit?: number }
     | { type: 'loadDemo' }
     | { type: 'setCorrespondences'; tracked: Pair[]; heldOut: Pair[] }
     /** `run` names the run: its progress and end carry it, so that the page can drop a run it left */
@@ -108,6 +109,14 @@ export type Request = V &
         /** segments at most (default: one per core, ≤ MAX_SEGMENTS; 1: sequential) */ segments?: number;
       }
     | { type: 'cancel' }
+    /** fits the talker's profile to the prepared recording's training part in a worker of its own (see
+     * CalibrateRequest); answered by 'calibrationProgress' events and 'calibrated' */
+    | { type: 'calibrate'; options: InvertOptions; calibrateJson: string }
+    | { type: 'cancelCalibration' }
+    /** back to the default face's physics */
+    | { type: 'clearCalibration' }
+    /** applies a profile fitted before (a restored session's `CalibrationResult.profile`) */
+    | { type: 'setProfile'; json: string }
     | { type: 'play'; playing: boolean; speed: number }
     | { type: 'seek'; frame: number }
     | { type: 'loadStimulus'; commands: Float64Array; jaw: Float64Array; jawShift?: Float64Array; commandScale: number }
@@ -150,6 +159,33 @@ export type SegmentEvent =
       snapshots: { frame: number; state: Uint8Array }[];
     }
   | { type: 'error'; message: string };
+
+/** A calibration (the page's "Calibrate to this talker"): the core worker hands a worker of its own
+ * what it needs to prepare the same recording the same way (the model config before any profile, the
+ * file's bytes, the preparation's options and split, the correspondences set since), and the worker
+ * fits the profile (`Engine.calibrate`, the CLI's `invert --calibrate`); the core worker applies it.
+ * Cancel ends the worker: the user's engine is never blocked. */
+export interface CalibrateRequest {
+  configJson: string;
+  bytes: ArrayBuffer;
+  format: string;
+  rateHz: number;
+  prepareJson: string;
+  testSplit: number;
+  /** null: the preparation's own */ correspondencesJson: string | null;
+  optionsJson: string;
+  calibrateJson: string;
+}
+export type CalibrateEvent =
+  | { type: 'progress'; stage: string; fraction: number }
+  | { type: 'done'; json: string }
+  | { type: 'error'; message: string };
+/** `Engine.calibrate`'s result (the core's `Calibration`). */
+export interface CalibrationResult {
+  profile: { gains: [string, number][]; corrective?: unknown };
+  rounds: { stage: string; train_rms_mm: number | null; kept: boolean }[];
+  frames: number;
+}
 
 /** Playback keeps the state after every SNAP_EVERY-th frame (frame k with k + 1 a multiple of it). */
 export const SNAP_EVERY = 120;
@@ -203,13 +239,47 @@ export interface Fit {
   rho: number | null;
   rms_mm: number | null;
 }
-/** `Engine.inversionReportJson()` (as far as the page reads it). */
-export interface InversionReport {
-  table3: Record<string, number> | null;
-  tracked: Fit[];
-  held_out: Fit[];
+/** Table III's summary of the per-frame RMS (mm) and the take's movement. */
+export interface RmsSummary {
+  min: number;
+  q1: number;
+  median: number;
+  q3: number;
+  max: number;
+  movement: number;
+}
+/** A part of a split take (the core's `evaluation::Part`): its fit beside the data-only floors. */
+export interface EvaluationPart {
+  frames: [number, number];
+  table3: RmsSummary | null;
+  rms_over_movement: number | null;
   mean_rho_tracked: number | null;
   mean_rho_held_out: number | null;
+  held_out_rms_mm: number | null;
+  pca_k: number;
+  pca_floor_mm: number | null;
+  over_pca_floor: number | null;
+  pca7_mm: number | null;
+  commands_at_bound: number | null;
+}
+/** `Engine.inversionReportJson()`, the core's `Report` (docs/report.md), as far as the page reads it. */
+export interface InversionReport {
+  frames: number;
+  stopped: string | null;
+  recoveries: { frame: number; seed: string; cause: string }[];
+  evaluation: {
+    /** `talker mm`: every figure in the recording's millimetres after head correction */
+    units: string;
+    table3: RmsSummary | null;
+    table3_model_mm: RmsSummary | null;
+    tracked: Fit[];
+    held_out: Fit[];
+    mean_rho_tracked: number | null;
+    mean_rho_held_out: number | null;
+    /** with a test split (`testSplit`): the part the fit saw and the part it did not */
+    train: EvaluationPart | null;
+    test: EvaluationPart | null;
+  };
   table1: [string, number | null][] | null;
   /** The jaw the commands play with over the frames inverted ([min, max]; `solved`: by the inversion). */
   jaw?: {
@@ -304,6 +374,16 @@ export type Event =
       elapsedMs: number;
     }
   | { type: 'stimulus'; frames: number }
+  | { type: 'calibrationProgress'; stage: string; fraction: number; elapsedMs: number }
+  /** `resultJson`: a `CalibrationResult`, now applied (the inversion is dropped: invert again); null
+   * when it ended otherwise (`ended`: cancelled, failed — the error said why — or cleared: the
+   * default face's physics) */
+  | {
+      type: 'calibrated';
+      resultJson: string | null;
+      ended: 'done' | 'cancelled' | 'failed' | 'cleared';
+      elapsedMs: number;
+    }
   | { type: 'positionsAt'; id: number; frame: number; positions: Float64Array }
   | { type: 'nodeTrajectories'; id: number; data: Float64Array; frames: number }
   | { type: 'motionFile'; id: number; bytes: Uint8Array<ArrayBuffer>; frames: number }

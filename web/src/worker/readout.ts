@@ -1,9 +1,9 @@
-// What the core worker reads out of the engine after a preparation or the demo's loading (the report, the
+// What the core worker reads out of the engine once built (the face's geometry), after a preparation or the demo's loading (the report, the
 // targets as f32 for the markers drawn on the page, and the jaw and head series) and the playback's nodes
 // as a motion file — one event each, with the buffers it transfers. Split out of `core.worker.ts`, which keeps the messages and the modes.
 import { Engine } from '../core-pkg/facedyn_core.js';
 import type { Playback } from './playback';
-import type { Event, Request } from './protocol';
+import { REGIONS, type Event, type ModelInfo, type Region, type Request } from './protocol';
 
 /** One event for the page and the buffers it hands over. */
 export interface Readout {
@@ -51,4 +51,28 @@ export function motionFileEvent(
   const mm = pb.nodeTrajectories(engine, msg.nodes).map((v) => v * 1000);
   const bytes = new Uint8Array(Engine.motionFile(msg.format, JSON.stringify(msg.names), rateHz, mm));
   return { event: { type: 'motionFile', id: msg.id, bytes, frames: pb.frames }, transfer: [bytes.buffer] };
+}
+
+/** The engine just built, for the page: its description, the face's geometry at rest and the core's
+ * inversion defaults for a recording (the form takes them from here). */
+export function readyEvent(engine: Engine, info: ModelInfo, faceKey: string): Event {
+  const rest = new Float32Array(engine.vertexCount() * 3);
+  engine.writePositions(rest);
+  const o = JSON.parse(Engine.recordingInversionOptionsJson()) as { w_size: number; w_change: number };
+  return {
+    type: 'ready',
+    info,
+    triangles: new Uint32Array(engine.triangleIndices()),
+    segmentOwners: new Uint32Array(engine.muscleSegmentOwners()),
+    mirror: new Uint32Array(engine.mirrorNodes()),
+    regions: Object.fromEntries(REGIONS.map((r) => [r, new Uint32Array(engine.regionNodes(r))])) as Record<
+      Region,
+      Uint32Array
+    >,
+    eyes: new Float64Array(engine.eyes()),
+    jawHinge: new Float64Array(engine.jawHinge()),
+    rest,
+    faceKey,
+    recordingDefaults: { w_size: o.w_size, w_change: o.w_change },
+  };
 }

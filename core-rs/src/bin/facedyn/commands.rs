@@ -194,26 +194,11 @@ fn opt_f(x: Option<f64>, digits: usize) -> String {
     x.map(|v| format!("{v:.digits$}")).unwrap_or("-".into())
 }
 
-/// What `facedyn invert --json` prints (and `facedyn batch` writes as `<name>.report.json`) for a study
-/// whose inversion ran `secs` seconds.
+/// The take's report (`Study::report`, the one schema of the CLI, the batch and the page) as JSON, to
+/// which the caller adds its calibration and exports.
 pub fn invert_report(path: &str, study: &Study, secs: f64) -> Result<serde_json::Value, Fail> {
-    let ev = study.evaluate().map_err(core)?;
-    let inv = study.inversion().ok_or("no inversion")?;
-    let p = study.prepared().ok_or("no preparation")?;
-    let done = inv.result.commands.len();
-    let adapt = p.adapt.as_ref().map(|a| serde_json::json!({"landmarks": a.config.landmarks.len(), "rest_residual_mm": a.rest_residual_mm, "held_out_rest_residual_mm": a.held_out_rest_residual_mm}));
-    Ok(serde_json::json!({"file": path, "frames": done, "total_frames": study.frames(), "seconds": secs,
-        "frames_per_second": done as f64 / secs.max(1e-9), "evals_per_frame": inv.result.evals as f64 / done.max(1) as f64, "stopped": inv.result.stopped, "recoveries": inv.result.recoveries,
-        "evaluation": ev, "preparation": {"setup": p.setup, "steps": p.steps, "registration": p.registration, "adapt": adapt, "head_residual": p.head_residual, "jaw_deg": p.jaw_deg, "jaw_dof": p.jaw_dof, "jaw_protrusion_mm": p.jaw_protrusion_mm, "jaw_lateral_mm": p.jaw_lateral_mm, "jaw_residual_mm": p.jaw_residual_mm, "warnings": p.warnings},
-        "jaw_solved": inv.solves_jaw().then(|| solved_jaw_deg(study))}))
-}
-
-/// The solved jaw's angle summary (degrees) over the frames inverted.
-fn solved_jaw_deg(study: &Study) -> serde_json::Value {
-    let n = study.commands().len();
-    let a: Vec<f64> = study.jaw()[..n].iter().map(|p| p.angle.to_degrees()).collect();
-    let (lo, hi) = a.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(*v), h.max(*v)));
-    serde_json::json!({"min_deg": lo.is_finite().then_some(lo), "max_deg": hi.is_finite().then_some(hi)})
+    let r = study.report(Some(path.to_string()), Some(secs)).map_err(core)?;
+    serde_json::to_value(&r).map_err(|e| e.to_string())
 }
 
 /// What the preparation chose, for a user to check and correct (each line names the option).
@@ -347,8 +332,9 @@ pub fn invert(
     );
     print_setup(study.prepared().ok_or("no preparation")?);
     if inv.solves_jaw() {
-        let j = solved_jaw_deg(&study);
-        println!("    jaw          solved by the inversion beside the commands (no jaw markers; --solve-jaw off keeps it at rest): {:.1} … {:.1}°", j["min_deg"].as_f64().unwrap_or(0.0), j["max_deg"].as_f64().unwrap_or(0.0));
+        let [lo, hi] =
+            report["jaw"]["deg"].as_array().map_or([0.0; 2], |a| [0, 1].map(|i| a[i].as_f64().unwrap_or(0.0)));
+        println!("    jaw          solved by the inversion beside the commands (no jaw markers; --solve-jaw off keeps it at rest): {lo:.1} … {hi:.1}°");
     }
     if let Some(s) = &inv.result.stopped {
         println!("  stopped: {s}");

@@ -1,0 +1,111 @@
+// 4 · Invert, "Calibrate to this talker": the talker's profile (muscle strengths, a corrective) fitted
+// to the prepared recording's training part in a worker of its own (worker/calibration.ts), with
+// progress and Cancel; the profile is applied in the core worker and the inversion is run again on it.
+import { S, store } from '../app/state';
+import { checkInvertOptions, type CalibrationResult, type Event } from '../worker/protocol';
+import { fmt } from './dom';
+import { $, body, clearError, send, showError, status } from './page';
+import { dropInversion, invertOptions } from './invert';
+import { persist } from '../app/persist';
+
+let running = false;
+
+function setButtons() {
+  ($('calibrate') as HTMLButtonElement).disabled = running;
+  ($('calibrate-cancel') as HTMLButtonElement).disabled = !running;
+  ($('calibrate-clear') as HTMLButtonElement).disabled = running || !store.get('calibration');
+  ($('calibrate-progress') as HTMLProgressElement).hidden = !running;
+}
+
+function start() {
+  if (!S.prep || S.prep.demo)
+    return showError(
+      'calibrate',
+      'prepare a recording first (the demo is synthetic: there is no talker to calibrate to)',
+    );
+  if (S.inverting) return showError('calibrate', 'an inversion is running: cancel it first');
+  const o = invertOptions();
+  const problem = checkInvertOptions(o);
+  if (problem) return showError('calibrate', problem);
+  clearError();
+  dropInversion();
+  store.clear('calibration');
+  running = true;
+  setButtons();
+  ($('calibrate-progress') as HTMLProgressElement).value = 0;
+  $('calibrate-text').textContent = 'calibrating: inverting the training part on the default face…';
+  body.calibrated = '';
+  body.calibrating = '1';
+  send({ type: 'calibrate', options: o, calibrateJson: '{}' });
+}
+$('calibrate').addEventListener('click', start);
+$('calibrate-cancel').addEventListener('click', () => send({ type: 'cancelCalibration' }));
+$('calibrate-clear').addEventListener('click', () => {
+  dropInversion();
+  store.clear('calibration');
+  send({ type: 'clearCalibration' });
+});
+
+/** A restored session's calibration, applied to its recording prepared again. */
+export function restoreCalibration(r: CalibrationResult) {
+  store.set('calibration', r);
+  send({ type: 'setProfile', json: JSON.stringify(r.profile) });
+  $('calibrate-text').textContent = `restored: ${describe(r, NaN)}`;
+  body.calibrated = '1';
+  setButtons();
+}
+
+export function onCalibrationProgress(e: Extract<Event, { type: 'calibrationProgress' }>) {
+  if (!running) return;
+  ($('calibrate-progress') as HTMLProgressElement).value = e.fraction;
+  $('calibrate-text').textContent =
+    `calibrating: ${e.stage} done (${Math.round(100 * e.fraction)} %) · ${(e.elapsedMs / 1000).toFixed(1)} s`;
+}
+
+export function onCalibrated(e: Extract<Event, { type: 'calibrated' }>) {
+  const was = running;
+  running = false;
+  body.calibrating = '';
+  if (!e.resultJson) {
+    if (was)
+      $('calibrate-text').textContent =
+        e.ended === 'cancelled'
+          ? `calibration cancelled after ${(e.elapsedMs / 1000).toFixed(1)} s: the face keeps the default face's physics`
+          : e.ended === 'failed'
+            ? 'the calibration failed (see the message above): the face is unchanged'
+            : '';
+    setButtons();
+    return;
+  }
+  const r = JSON.parse(e.resultJson) as CalibrationResult;
+  store.set('calibration', r);
+  $('calibrate-text').textContent = describe(r, e.elapsedMs);
+  status.textContent = "calibrated to the talker: invert again to see the fit on the talker's face";
+  body.calibrated = '1';
+  setButtons();
+  persist('prepared');
+}
+
+/** What the calibration fitted and what each round gave on the training part. */
+function describe(r: CalibrationResult, ms: number): string {
+  const gains = r.profile.gains.filter(([, g]) => g !== 1).map(([c, g]) => `${c} ×${fmt(g, 2)}`);
+  const rounds = r.rounds
+    .map((x) => `${x.stage} ${fmt(x.train_rms_mm, 2)} mm${x.kept ? '' : ' (not kept)'}`)
+    .join(' → ');
+  const split = typeof S.lastPrepareOptions.test_split === 'number' && S.lastPrepareOptions.test_split > 0;
+  return (
+    `calibrated on ${r.frames} training frames${Number.isFinite(ms) ? ` in ${(ms / 1000).toFixed(1)} s` : ''}: ${rounds} (RMS median, talker's mm); ` +
+    `strengths ${gains.length ? gains.join(', ') : "the default face's"}${r.profile.corrective ? ', with the corrective' : ''}. ` +
+    (split
+      ? 'The results of the next inversion give the test part apart: motion the calibration did not see.'
+      : 'No test part was set (2 · Prepare): the next figures are measured on the frames the calibration saw.')
+  );
+}
+
+// a new recording, preparation or correspondences clear the calibration (the worker drops its profile)
+store.subscribe('calibration', (v) => {
+  if (v) return;
+  body.calibrated = '';
+  if (!running) $('calibrate-text').textContent = '';
+  setButtons();
+});

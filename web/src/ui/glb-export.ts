@@ -1,0 +1,38 @@
+// 5 · Results, "glTF": the replayed face as an animated .glb (viewer/gltf.ts) — what is shown: the
+// talker's face or the default one, at the command scale set. The exporter is loaded when first asked
+// for, so that the first view does not wait for it.
+import { S } from '../app/state';
+import { body, client, showError, status, viewer, $ } from './page';
+import { download } from './dom';
+import { baseName } from './stimulus';
+
+async function exportGlb() {
+  const { result, info } = S;
+  if (!result?.done || !result.jaw || !info) return showError('export', 'nothing to export: invert first');
+  try {
+    const { faceGlb, MAX_GLB_FRAMES } = await import('../viewer/gltf');
+    const n = result.jaw.length;
+    if (n > MAX_GLB_FRAMES)
+      throw new Error(
+        `${n} frames: a glTF export holds at most ${MAX_GLB_FRAMES} (one morph target each); set a shorter frame range`,
+      );
+    status.textContent = `exporting ${n} frames as glTF…`;
+    const nodes = Array.from({ length: info.nodes_per_layer }, (_, v) => v);
+    const e = await client.request({ type: 'nodeTrajectories', nodes, id: 0 }, 'nodeTrajectories');
+    const bytes = await faceGlb(viewer.parts(), {
+      positions: e.data,
+      jaw: result.jaw,
+      jawShift: result.jawShift ?? null,
+      rateHz: info.frame_rate_hz,
+    });
+    download(`${baseName()}-face.glb`, bytes, 'model/gltf-binary');
+    body.glbBytes = String(bytes.byteLength);
+    status.textContent = `glTF written: ${n} frames, ${(bytes.byteLength / 2 ** 20).toFixed(1)} MB`;
+  } catch (err) {
+    showError('export', err instanceof Error ? err.message : String(err));
+  }
+}
+
+export function createGlbExport() {
+  $('export-glb').addEventListener('click', () => void exportGlb());
+}
