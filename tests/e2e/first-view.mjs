@@ -49,14 +49,25 @@ export async function run({ page, url }) {
     await page.waitForTimeout(600);
     const rest = Number(await page.evaluate(() => document.body.dataset.cornerY));
     await page.fill('#ctl-1', '1');
-    await page.waitForTimeout(800);
+    // the face follows within a few hundred ms; a loaded machine steps slower: wait up to 10 s, then judge
+    await page
+      .waitForFunction((r) => Number(document.body.dataset.cornerY) - r > 1.0, rest, { timeout: 10000 })
+      .catch(() => {});
     const up = Number(await page.evaluate(() => document.body.dataset.cornerY));
     assert(up - rest > 1.0, `corner moved ${(up - rest).toFixed(3)} mm (rest ${rest}, now ${up})`);
     const bar = await page.evaluate(() => document.querySelectorAll('.slider .bar span')[1].style.width);
     assert(parseFloat(bar) > 90, `activity bar ${bar}`);
     await page.screenshot({ path: new URL('smile.png', OUT).pathname });
     await page.fill('#ctl-jaw', '15');
-    await page.waitForTimeout(800);
+    await page
+      .waitForFunction(
+        () => /jaw15\.0°/.test((document.getElementById('readout')?.textContent ?? '').replace(/\s+/g, '')),
+        null,
+        {
+          timeout: 10000,
+        },
+      )
+      .catch(() => {});
     const jaw = await page.textContent('#readout');
     assert(/jaw15\.0°/.test((jaw ?? '').replace(/\s+/g, '')), `readout: ${jaw}`);
     await page.click('#sec-explore summary');

@@ -1,6 +1,6 @@
 // A recording in the page: one that fails to prepare, JawMoCap inverted to the end, the face adapted
 // to the talker, markers re-corresponded by clicking the face.
-import { readFileSync } from 'node:fs';
+import { existsSync, readFileSync } from 'node:fs';
 import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
 import { OUT, assert, check, loadJawMoCap, prepareAgain } from './harness.mjs';
 
@@ -159,59 +159,91 @@ export async function run({ browser, context, page, problems }) {
         await page.waitForFunction(() => document.body.dataset.invertDone === '480', null, { timeout: 120000 });
         return Number(await page.evaluate(() => document.body.dataset.testRmsMedian));
       };
-      // 300 frames are too few for a 30 % test part: the core says why
-      await page.fill('#test-split', '30');
-      await page.click('#prepare');
-      await page.waitForFunction(() => /^prepare: /.test(document.getElementById('error').textContent ?? ''), null, {
-        timeout: 10000,
-      });
-      const why = (await page.textContent('#error')) ?? '';
-      assert(/each part needs at least 2 s/.test(why), `the error: ${why}`);
-      await page.fill('#last', '479');
-      await prepareAgain(page, 480);
-      const before = await invert();
-      const parts = (await page.textContent('#results')) ?? '';
-      assert(/Training and test parts/.test(parts) && /over floor/.test(parts), 'no training and test parts shown');
-      assert(before > 0 && before < 10, `test part RMS median ${before} mm`);
-      // Cancel: nothing applied, the buttons back
-      await page.click('#calibrate');
-      await page.waitForFunction(() => document.body.dataset.calibrating === '1', null, { timeout: 5000 });
-      await page.click('#calibrate-cancel');
-      await page.waitForFunction(() => document.body.dataset.calibrating === '', null, { timeout: 10000 });
-      const cancelled = (await page.textContent('#calibrate-text')) ?? '';
-      assert(/cancelled/.test(cancelled), `after Cancel: ${cancelled}`);
-      assert(
-        !(await page.isDisabled('#calibrate')) && (await page.isDisabled('#calibrate-clear')),
-        'buttons after Cancel',
-      );
-      assert((await page.evaluate(() => document.body.dataset.calibrated)) === '', 'calibrated after Cancel');
-      const t0 = Date.now();
-      await page.click('#calibrate');
-      await page.waitForFunction(() => document.body.dataset.calibrated === '1', null, { timeout: 240000 });
-      const secs = (Date.now() - t0) / 1000;
-      const said = (await page.textContent('#calibrate-text')) ?? '';
-      assert(/calibrated on 276 training frames/.test(said), `the calibration says: ${said}`);
-      assert(!(await page.textContent('#results'))?.includes('Training and test'), 'the old results are still shown');
-      const after = await invert();
-      assert(after > 0 && after < 10, `test part RMS median after calibrating ${after} mm`);
-      console.log(
-        `    JawMoCap 480 frames, 30 % test part: test RMS median ${before.toFixed(3)} mm on the default face, ${after.toFixed(3)} mm calibrated (${secs.toFixed(1)} s in the page); ${said}`,
-      );
-      // a reload restores the calibration with the work: the same test figures
-      await page.reload();
-      await page.waitForFunction(() => document.body.dataset.restored === 'done', null, { timeout: 60000 });
-      await page.waitForFunction(() => document.body.dataset.invertDone === '480', null, { timeout: 120000 });
-      const restored = await page.evaluate(() => ({ ...document.body.dataset }));
-      assert(restored.calibrated === '1', 'the calibration was not restored');
-      assert(Number(restored.testRmsMedian) === after, `after the reload: ${restored.testRmsMedian} mm, not ${after}`);
-      // back to the default face's physics, and no test part for what follows
-      await page.click('#calibrate-clear');
-      await page.waitForFunction(() => document.body.dataset.calibrated === '', null, { timeout: 5000 });
-      await page.fill('#test-split', '0');
-      await page.fill('#last', '299');
-      await prepareAgain(page, 300);
-      await page.click('#invert');
-      await page.waitForFunction(() => document.body.dataset.invertDone === '300', null, { timeout: 120000 });
+      try {
+        // a weight the core refuses: its message, and the form usable again
+        const wChange = await page.inputValue('#w-change');
+        await page.fill('#w-change', '5');
+        await page.click('#invert');
+        await page.waitForFunction(() => /^invert: /.test(document.getElementById('error').textContent ?? ''), null, {
+          timeout: 10000,
+        });
+        const refused = (await page.textContent('#error')) ?? '';
+        assert(/w_change.*between 0 and 1 m²/.test(refused), `the error: ${refused}`);
+        assert(!(await page.isDisabled('#invert')) && (await page.isDisabled('#cancel')), 'Invert not usable again');
+        await page.fill('#w-change', wChange);
+        // 300 frames are too few for a 30 % test part: the core says why
+        await page.fill('#test-split', '30');
+        await page.click('#prepare');
+        await page.waitForFunction(() => /^prepare: /.test(document.getElementById('error').textContent ?? ''), null, {
+          timeout: 10000,
+        });
+        const why = (await page.textContent('#error')) ?? '';
+        assert(/each part needs at least 2 s/.test(why), `the error: ${why}`);
+        await page.fill('#last', '479');
+        await prepareAgain(page, 480);
+        const before = await invert();
+        const parts = (await page.textContent('#results')) ?? '';
+        assert(/Training and test parts/.test(parts) && /over floor/.test(parts), 'no training and test parts shown');
+        assert(before > 0 && before < 10, `test part RMS median ${before} mm`);
+        // Cancel: nothing applied, the buttons back
+        await page.click('#calibrate');
+        await page.waitForFunction(() => document.body.dataset.calibrating === '1', null, { timeout: 5000 });
+        await page.click('#calibrate-cancel');
+        await page.waitForFunction(() => document.body.dataset.calibrating === '', null, { timeout: 10000 });
+        const cancelled = (await page.textContent('#calibrate-text')) ?? '';
+        assert(/cancelled/.test(cancelled), `after Cancel: ${cancelled}`);
+        assert(
+          !(await page.isDisabled('#calibrate')) && (await page.isDisabled('#calibrate-clear')),
+          'buttons after Cancel',
+        );
+        assert((await page.evaluate(() => document.body.dataset.calibrated)) === '', 'calibrated after Cancel');
+        const t0 = Date.now();
+        await page.click('#calibrate');
+        await page.waitForFunction(() => document.body.dataset.calibrated === '1', null, { timeout: 240000 });
+        const secs = (Date.now() - t0) / 1000;
+        const said = (await page.textContent('#calibrate-text')) ?? '';
+        assert(/calibrated on 276 training frames/.test(said), `the calibration says: ${said}`);
+        assert(!(await page.textContent('#results'))?.includes('Training and test'), 'the old results are still shown');
+        await page.evaluate(() => delete document.body.dataset.savedFrames);
+        const after = await invert();
+        // the work saved with its frames before the reload
+        await page.waitForFunction(() => document.body.dataset.savedFrames === '480', null, { timeout: 30000 });
+        assert(after > 0 && after < 10, `test part RMS median after calibrating ${after} mm`);
+        // the page's whole path (the form, the workers) gives the command line's figure to the bit
+        // (`facedyn invert --test-split 0.3 --calibrate` on the same frames, written by scripts/test.sh)
+        const ref = new URL('../../core-rs/target/native-calibrated.json', import.meta.url);
+        assert(existsSync(ref), `${ref.pathname} is missing (scripts/test.sh writes it)`);
+        const native = JSON.parse(readFileSync(ref, 'utf8')).evaluation.test.table3.median;
+        assert(after === native, `the page's calibrated test RMS ${after} mm, the CLI's ${native} mm`);
+        console.log(
+          `    JawMoCap 480 frames, 30 % test part: test RMS median ${before.toFixed(3)} mm on the default face, ${after.toFixed(3)} mm calibrated (${secs.toFixed(1)} s in the page); ${said}`,
+        );
+        // a reload restores the calibration with the work: the same test figures
+        await page.reload();
+        // saved as done, or as inverting with every frame (the last write may be the progress's): it replays
+        await page.waitForFunction(() => ['done', 'inverting'].includes(document.body.dataset.restored ?? ''), null, {
+          timeout: 60000,
+        });
+        await page.waitForFunction(() => document.body.dataset.invertDone === '480', null, { timeout: 120000 });
+        const restored = await page.evaluate(() => ({ ...document.body.dataset }));
+        assert(restored.calibrated === '1', 'the calibration was not restored');
+        assert(
+          Number(restored.testRmsMedian) === after,
+          `after the reload: ${restored.testRmsMedian} mm, not ${after}`,
+        );
+      } finally {
+        // back to the default face's physics, 300 frames and no test part for what follows, pass or fail
+        if (await page.evaluate(() => document.body.dataset.calibrating === '1')) await page.click('#calibrate-cancel');
+        if (!(await page.isDisabled('#calibrate-clear'))) {
+          await page.click('#calibrate-clear');
+          await page.waitForFunction(() => document.body.dataset.calibrated === '', null, { timeout: 5000 });
+        }
+        await page.fill('#test-split', '0');
+        await page.fill('#last', '299');
+        await prepareAgain(page, 300);
+        await page.click('#invert');
+        await page.waitForFunction(() => document.body.dataset.invertDone === '300', null, { timeout: 120000 });
+      }
     },
   );
 

@@ -90,6 +90,7 @@ describe('inversion in wasm', () => {
     expect(() => e.startInversion('{"solver":"newton"}')).toThrow(/options\.solver/);
     expect(() => e.startInversion('{"solvr":"powell"}')).toThrow(/unknown field `solvr`/);
     expect(() => e.startInversion('{"w_size":-1}')).toThrow(/options\.w_size/);
+    expect(() => e.startInversion('{"w_change":2}')).toThrow(/options\.w_change.*between 0 and 1 m²/);
     expect(() => e.startInversion('{"lower":2,"upper":1}')).toThrow(/options\.lower/);
     e.free();
   });

@@ -17,7 +17,7 @@ import {
 import { onImported, onImportFailed } from './ui/recording';
 import { onPrepared, onPrepareFailed } from './ui/prepare';
 import { markerViews } from './ui/correspondences';
-import { onInverted, onProgress } from './ui/invert';
+import { onInvertFailed, onInverted, onProgress } from './ui/invert';
 import { onCalibrated, onCalibrationProgress } from './ui/calibrate';
 import { createResultPlots, drawResultPlots, markPlots } from './ui/results';
 import { openLink } from './ui/stimulus';
@@ -125,6 +125,7 @@ client.on('stimulus', (e) => setTransport(e.frames));
 client.on('error', (e) => {
   if (e.where === 'importFile') return onImportFailed(e.message);
   if (e.where === 'prepare') return onPrepareFailed(e.message);
+  if (e.where === 'invert') return onInvertFailed(e.message);
   showError(e.where, e.message);
 });
 worker.onerror = (ev) => showError('worker', ev.message || 'the core worker failed to start');

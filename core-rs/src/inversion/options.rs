@@ -67,14 +67,14 @@ pub struct InversionOptions {
     /// Upper bound of the box. Default 1.
     pub upper: f64,
     /// Weight of Σ u² (activation size: the effort term of static optimisation), m². Default 1e-6
-    /// ([`REAL_W_SIZE`]; 0 in [`InversionOptions::new`], the paper's cost). Bounds: ≥ 0.
+    /// ([`REAL_W_SIZE`]; 0 in [`InversionOptions::new`], the paper's cost). Bounds: 0 … [`MAX_WEIGHT_M2`].
     pub w_size: f64,
     /// Weight of Σ (u − u_prev)² (change from the previous frame), m². Default 1e-7
-    /// ([`REAL_W_CHANGE`]; 0 in [`InversionOptions::new`], the paper's cost). Bounds: ≥ 0.
+    /// ([`REAL_W_CHANGE`]; 0 in [`InversionOptions::new`], the paper's cost). Bounds: 0 … [`MAX_WEIGHT_M2`].
     pub w_change: f64,
     /// Weight of Σ (u − 2 u_prev + u_prev2)² (the commands' second difference: a discrete
     /// minimum-acceleration cost, after the paper's section V suggestion of minimum-jerk costs), m².
-    /// Default 0. Bounds: ≥ 0.
+    /// Default 0. Bounds: 0 … [`MAX_WEIGHT_M2`].
     pub w_accel: f64,
     /// Powell's fractional tolerance on a sweep's cost decrease (NR ftol). Default 1e-8. Bounds: (0, 1).
     pub powell_ftol: f64,
@@ -115,6 +115,11 @@ pub struct InversionOptions {
     /// ... or when a command's magnitude exceeds this. Default 1000. Bounds: > 0.
     pub divergence_command: f64,
 }
+
+/// The largest regularisation weight (m²): at 1 m² a command of 0.001 costs as much as a 1 mm miss, so
+/// every command is held at rest; beyond it a weight only hides a typing error. The page and the CLI
+/// show the message of this one check.
+pub const MAX_WEIGHT_M2: f64 = 1.0;
 
 /// The default for recordings: Gauss-Newton in the box [0, 1] with `w_size` = [`REAL_W_SIZE`], `w_change`
 /// = [`REAL_W_CHANGE`] and no predicted-decrease stop (see `min_predicted_decrease`).
@@ -198,21 +203,13 @@ impl InversionOptions {
             self.lower.is_finite() && self.upper.is_finite() && self.lower <= self.upper,
             format!("lower {} must be finite and ≤ upper {}", self.lower, self.upper),
         )?;
-        field(
-            "w_size",
-            self.w_size >= 0.0 && self.w_size.is_finite(),
-            format!("{}: must be a finite weight ≥ 0", self.w_size),
-        )?;
-        field(
-            "w_change",
-            self.w_change >= 0.0 && self.w_change.is_finite(),
-            format!("{}: must be a finite weight ≥ 0", self.w_change),
-        )?;
-        field(
-            "w_accel",
-            self.w_accel >= 0.0 && self.w_accel.is_finite(),
-            format!("{}: must be a finite weight ≥ 0", self.w_accel),
-        )?;
+        for (name, w) in [("w_size", self.w_size), ("w_change", self.w_change), ("w_accel", self.w_accel)] {
+            field(
+                name,
+                (0.0..=MAX_WEIGHT_M2).contains(&w),
+                format!("{w}: a weight is between 0 and {MAX_WEIGHT_M2} m²"),
+            )?;
+        }
         field(
             "powell_ftol",
             self.powell_ftol > 0.0 && self.powell_ftol < 1.0,

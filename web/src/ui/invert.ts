@@ -75,6 +75,20 @@ export function startInversion(resume: Float64Array | null) {
 $('invert').addEventListener('click', () => startInversion(null));
 $('cancel').addEventListener('click', () => send({ type: 'cancel' }));
 
+/** The core refused to start the inversion (its options, the correspondences): its message is shown and
+ * the form is back as it was. */
+export function onInvertFailed(message: string) {
+  if (S.inverting) {
+    S.inverting = false;
+    S.run = 0;
+    S.result = null;
+    ($('cancel') as HTMLButtonElement).disabled = true;
+    ($('invert') as HTMLButtonElement).disabled = false;
+    status.textContent = 'the inversion did not start';
+  }
+  showError('invert', message);
+}
+
 export function onProgress(e: Extract<Event, { type: 'progress' }>) {
   const result = S.result;
   if (!result || e.run !== S.run) return;

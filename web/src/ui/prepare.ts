@@ -18,8 +18,10 @@ const plots: { head: Plot | null } = { head: null };
 function prepareOptions(): Record<string, unknown> {
   const multi = (id: string) => Array.from(($(id) as HTMLSelectElement).selectedOptions).map((o) => o.value);
   const lp = ($('lowpass') as HTMLInputElement).value;
-  // none chosen: the core finds the head and jaw markers (and the rest frame) in the data
-  const pick = (id: string) => (multi(id).length ? multi(id) : null);
+  // none chosen, or the core's last choice: the core finds the head and jaw markers (and the rest
+  // frame) in the data again — from the training part alone when there is a test part, so a choice
+  // made on frames that are now test frames is never carried over
+  const pick = (id: string) => (multi(id).length && $(id).dataset.chosen !== 'data' ? multi(id) : null);
   const o: Record<string, unknown> = {
     head: pick('head'),
     jaw: pick('jaw'),
@@ -53,6 +55,8 @@ export function runPrepare(options: Record<string, unknown> | null) {
   send({ type: 'prepare', optionsJson: JSON.stringify(core), testSplit });
 }
 $('prepare').addEventListener('click', () => runPrepare(null));
+// the user's own head or jaw set: kept for the next preparations (the core's is found again each time)
+for (const id of ['head', 'jaw']) $(id).addEventListener('change', () => ($(id).dataset.chosen = 'user'));
 
 /** What the core chose, and the form set to it, so that changing one choice keeps the others. */
 function setupView(s: PrepReport['setup']) {
@@ -63,6 +67,8 @@ function setupView(s: PrepReport['setup']) {
   ] as const) {
     for (const o of Array.from(($(id) as HTMLSelectElement).options)) o.selected = names.includes(o.value);
   }
+  $('head').dataset.chosen = s.head_from === 'options' ? 'user' : 'data';
+  $('jaw').dataset.chosen = s.jaw_from === 'options' ? 'user' : 'data';
   return el(
     'div',
     { id: 'setup-chosen', class: 'hint' },

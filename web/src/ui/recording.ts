@@ -88,6 +88,8 @@ export function applyPrepareOptionsToForm(o: Record<string, unknown>) {
   };
   setMulti('head', o.head);
   setMulti('jaw', o.jaw);
+  // a saved set is the user's; none saved: the core finds it in the data
+  for (const id of ['head', 'jaw'] as const) $(id).dataset.chosen = Array.isArray(o[id]) ? 'user' : 'data';
   setMulti('held', o.held_out);
   ($('adapt') as HTMLInputElement).checked = o.adapt === true;
   const fr = o.frame_range as [number, number] | undefined;

@@ -411,8 +411,9 @@ export function checkCommands(
 export function checkInvertOptions(o: InvertOptions): string | null {
   if (!['gauss-newton', 'powell'].includes(o.solver)) return `unknown solver ${o.solver}`;
   if (!['bounds', 'positive', 'none'].includes(o.constraint)) return `unknown constraint ${o.constraint}`;
+  // the weights' bounds are the core's (`InversionOptions::validate`): its message is shown
   for (const k of ['w_size', 'w_change'] as const) {
-    if (!Number.isFinite(o[k]) || o[k] < 0 || o[k] > 1e6) return `${k} must be a number between 0 and 1e6, got ${o[k]}`;
+    if (!Number.isFinite(o[k])) return `${k} is not a number`;
   }
   return null;
 }
