@@ -45,6 +45,10 @@ describe('calibration in the page', () => {
     );
     expect(stages[0]).toMatch(/^default face /);
     expect(e.profileJson()).not.toBe('');
+    // the profile through JSON (the page hands it from worker to worker, and saves it) is the same bits
+    const direct = e.profileJson();
+    e.setProfileJson(JSON.stringify(c.profile));
+    expect(e.profileJson()).toBe(direct);
     e.startInversion(Engine.recordingInversionOptionsJson());
     while (e.invertNextFrame() !== 'null');
     const r = JSON.parse(e.inversionReportJson());
