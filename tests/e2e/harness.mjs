@@ -38,9 +38,7 @@ export async function loadJawMoCap(p, frames = 300) {
   await p.fill('#last', String(frames - 1));
   await p.selectOption('#held', ['Mouth_UpR1', 'Mouth_DownR', 'Chin_R2']);
   // wait for this preparation, not the automatic one after the import (both may have the same frames)
-  await p.evaluate(() => delete document.body.dataset.prepared);
-  await p.click('#prepare');
-  await p.waitForFunction((n) => Number(document.body.dataset.prepared ?? 0) === n, frames, { timeout: 30000 });
+  await prepareAgain(p, frames);
 }
 
 /** Presses Prepare again and waits for this preparation's `frames`. */

@@ -10,12 +10,11 @@ async function exportGlb() {
   const { result, info } = S;
   if (!result?.done || !result.jaw || !info) return showError('export', 'nothing to export: invert first');
   try {
-    const { faceGlb, MAX_GLB_FRAMES } = await import('../viewer/gltf');
+    const { faceGlb, glbFramesProblem } = await import('../viewer/gltf');
     const n = result.jaw.length;
-    if (n > MAX_GLB_FRAMES)
-      throw new Error(
-        `${n} frames: a glTF export holds at most ${MAX_GLB_FRAMES} (one morph target each); set a shorter frame range`,
-      );
+    // refused before the worker replays every vertex of every frame
+    const problem = glbFramesProblem(n);
+    if (problem) throw new Error(problem);
     status.textContent = `exporting ${n} frames as glTF…`;
     const nodes = Array.from({ length: info.nodes_per_layer }, (_, v) => v);
     const e = await client.request({ type: 'nodeTrajectories', nodes, id: 0 }, 'nodeTrajectories');

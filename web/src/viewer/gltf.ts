@@ -22,15 +22,20 @@ export interface FaceMotion {
 /** A glTF carries one morph target per frame: at most this many (30 s at 60 Hz, ~25 MB). */
 export const MAX_GLB_FRAMES = 1800;
 
+/** Why `n` frames cannot go into one glTF, or null when they can. */
+export function glbFramesProblem(n: number): string | null {
+  if (n < 1) return 'nothing to export: invert first';
+  if (n > MAX_GLB_FRAMES)
+    return `${n} frames: a glTF export holds at most ${MAX_GLB_FRAMES} (one morph target each); set a shorter frame range`;
+  return null;
+}
+
 /** The .glb's bytes. Throws (saying why) on a motion that does not fit the face or is too long. */
 export async function faceGlb(parts: FaceParts, m: FaceMotion): Promise<ArrayBuffer> {
   const n = m.jaw.length;
   const vertices = parts.skin.geometry.getAttribute('position').count;
-  if (n < 1) throw new Error('nothing to export: invert first');
-  if (n > MAX_GLB_FRAMES)
-    throw new Error(
-      `${n} frames: a glTF export holds at most ${MAX_GLB_FRAMES} (one morph target each); set a shorter frame range`,
-    );
+  const problem = glbFramesProblem(n);
+  if (problem) throw new Error(problem);
   if (m.positions.length !== n * vertices * 3)
     throw new Error(`${m.positions.length / 3} positions for ${n} frames of ${vertices} vertices`);
   if (!(m.rateHz > 0)) throw new Error(`frame rate ${m.rateHz} Hz`);

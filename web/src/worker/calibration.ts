@@ -24,23 +24,20 @@ export class Calibration {
   /** A recording was imported (its bytes are kept, not copied: the worker gets a copy); a profile
    * belongs to the talker and the preparation it was fitted on, so it goes. */
   imported(bytes: ArrayBuffer, format: string, rateHz: number) {
-    this.stop();
-    this.dropProfile();
+    this.upstreamChanged();
     this.source = { bytes, format, rateHz };
     this.prep = null;
     this.corr = null;
   }
   /** The recording was prepared (null: targets that are not a recording, e.g. the demo). */
   prepared(optionsJson: string | null, testSplit: number) {
-    this.stop();
-    this.dropProfile();
+    this.upstreamChanged();
     this.prep = optionsJson === null ? null : { optionsJson, testSplit };
     this.corr = null;
   }
   /** The user set the correspondences. */
   correspondences(json: string) {
-    this.stop();
-    this.dropProfile();
+    this.upstreamChanged();
     this.corr = json;
   }
   /** The engine was rebuilt: nothing of the old one's recording stays. */
@@ -136,6 +133,12 @@ export class Calibration {
     this.stop();
     this.post({ type: 'error', where: 'calibrate', message });
     this.post({ type: 'calibrated', resultJson: null, ended: 'failed', elapsedMs: performance.now() - this.t0 });
+  }
+
+  /** What the calibration was fitted on changed: a running one ends and an applied profile goes. */
+  private upstreamChanged() {
+    this.stop();
+    this.dropProfile();
   }
 
   /** Removes an applied profile before the engine's targets change (no event: the page clears its
