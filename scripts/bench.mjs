@@ -14,6 +14,8 @@ import os from 'node:os';
 const root = fileURLToPath(new URL('..', import.meta.url));
 const json = process.argv.includes('--json');
 const frames = 240;
+// Powell's frames timed in wasm (see the inversion below)
+const POWELL_WASM_FRAMES = 6;
 const log = (...a) => {
   if (!json) console.log(...a);
 };
@@ -61,9 +63,28 @@ for (let r = 0; r < 2; r++) {
 }
 const best = (f) => Math.min(...runs.map(f));
 const nativeMs = best((r) => r.n.native_ms_per_frame);
+// one core natively (the force pass's two parts one after the other, as in wasm, which has no threads)
+const nativeOneCore = best((r) => r.n.one_core_ms_per_frame);
 const native2x = best((r) => r.n.native_ms_per_frame_2x);
 const wasmMs = best((r) => r.w.ms);
 const wasm2x = best((r) => r.w2.ms);
+// where a forward frame's time goes, by phase, in both builds (physics/profile.rs): the run whose
+// one-core total is the least
+function wasmProfile() {
+  const e = new Engine('{"version":1}');
+  const p = JSON.parse(e.forwardProfileJson(frames));
+  e.free();
+  return p;
+}
+const leastTotal = (ps) => ps.reduce((a, b) => (b.total_ms < a.total_ms ? b : a));
+const roundPhases = (p) => ({
+  total_ms: +p.total_ms.toFixed(4),
+  ...Object.fromEntries(Object.entries(p.phases_ms).map(([k, v]) => [k, +v.toFixed(4)])),
+});
+const profile = {
+  native: roundPhases(leastTotal(runs.map((r) => r.n.profile))),
+  wasm: roundPhases(leastTotal([wasmProfile(), wasmProfile()])),
+};
 // Inversion: Experiment 1 with each solver (box constraint), natively and in wasm; over_forward divides
 // the inversion's time per data frame by one forward frame's time measured in the same run.
 log('inverting Experiment 1 with each solver, native then wasm (Powell takes a few minutes)…');
@@ -71,16 +92,23 @@ const inv = JSON.parse(execFileSync(bin, ['bench-inversion'], { encoding: 'utf8'
 const inversion = {};
 for (const solver of ['gauss-newton', 'powell']) {
   const n = inv[solver];
-  const w = JSON.parse(Engine.experiment1Json(solver, 'bounds'));
-  // the inversion alone, as natively: the frame loop on Experiment 1's targets
+  // the inversion alone, as natively: the frame loop on Experiment 1's targets. Powell (~1,000
+  // evaluations a frame, ~2.5 min in wasm for the 36 frames) is timed on its first POWELL_WASM_FRAMES
+  // frames only, with their evaluations; its figures over the whole experiment are the native ones
+  // (tests/wasm checks that the two builds give the same bits)
   const e = new Engine(Engine.configJsonFor('paper'));
   e.loadExperiment1();
   e.startInversion(Engine.paperInversionOptionsJson(solver, 'bounds'));
-  let solved = 0;
+  const limit = solver === 'powell' ? POWELL_WASM_FRAMES : Infinity;
+  let [solved, evals, report] = [0, 0, null];
   const t0 = performance.now();
-  while (e.invertNextFrame() !== 'null') solved++;
+  while (solved < limit && (report = e.invertNextFrame()) !== 'null') {
+    evals += JSON.parse(report).evals;
+    solved++;
+  }
   const wms = (performance.now() - t0) / Math.max(1, solved);
   e.free();
+  const w = solver === 'powell' ? null : JSON.parse(Engine.experiment1Json(solver, 'bounds'));
   inversion[solver] = {
     native: {
       evals_per_frame: +n.evals_per_frame.toFixed(2),
@@ -89,10 +117,11 @@ for (const solver of ['gauss-newton', 'powell']) {
       rms_median_mm: +n.rms_median_mm.toPrecision(3),
     },
     wasm: {
-      evals_per_frame: +w.evals_per_frame.toFixed(2),
+      frames_timed: solved,
+      evals_per_frame: +(evals / Math.max(1, solved)).toFixed(2),
       ms_per_frame: +wms.toFixed(3),
       over_forward: +(wms / wasmMs).toFixed(2),
-      rms_median_mm: +w.table3.median.toPrecision(3),
+      rms_median_mm: w ? +w.table3.median.toPrecision(3) : null,
     },
   };
   log(
@@ -198,6 +227,11 @@ const out = {
     native_ms_per_frame: +nativeMs.toFixed(4),
     wasm_ms_per_frame: +wasmMs.toFixed(4),
     wasm_over_native: +(wasmMs / nativeMs).toFixed(3),
+    one_core_ms_per_frame: +nativeOneCore.toFixed(4),
+    // the same work on one core each side: what is left of the gap once the native build's second
+    // core is taken away
+    wasm_over_native_one_core: +(wasmMs / nativeOneCore).toFixed(3),
+    profile,
     scaling_2x_nodes: +(native2x / nativeMs).toFixed(3),
     scaling_2x_nodes_wasm: +(wasm2x / wasmMs).toFixed(3),
     // the whole face's muscles and eyes against the paper's muscles, native, in the same run (issue #11: ≤ 1.3)

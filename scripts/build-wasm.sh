@@ -8,7 +8,7 @@ OUT=web/src/core-pkg
 ( cd core-rs && cargo build --release --target wasm32-unknown-unknown --features wasm --lib )
 wasm-bindgen --target web --out-dir "$OUT" core-rs/target/wasm32-unknown-unknown/release/facedyn_core.wasm
 node_modules/.bin/wasm-opt -O3 \
-  --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext --enable-mutable-globals \
+  --enable-simd --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext --enable-mutable-globals \
   --enable-reference-types --enable-multivalue \
   "$OUT/facedyn_core_bg.wasm" -o "$OUT/facedyn_core_bg.wasm"
 echo "[build-wasm] $OUT/facedyn_core_bg.wasm: $(stat -c %s "$OUT/facedyn_core_bg.wasm") bytes after wasm-opt"

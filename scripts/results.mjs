@@ -42,15 +42,28 @@ function fitTable(set) {
 
 function speedTable(all) {
   const rows = [
-    '| run | forward native (ms/frame) | wasm ÷ native | 2× nodes | Gauss-Newton ÷ forward | evals/frame | Exp. 1 RMS (mm) | wasm bytes | real takes (frames/s) |',
-    '|---|---|---|---|---|---|---|---|---|',
+    '| run | forward native (ms/frame) | wasm ÷ native | one core | wasm ÷ native, one core | 2× nodes | Gauss-Newton ÷ forward | evals/frame | Exp. 1 RMS (mm) | wasm bytes | real takes (frames/s) |',
+    '|---|---|---|---|---|---|---|---|---|---|---|',
   ];
   for (const { name, b } of all) {
     const gn = b.inversion?.['gauss-newton']?.native;
     const fps = TAKES.map((t) => b.real_generic?.[t]?.frames_per_second).filter((x) => x != null);
     rows.push(
-      `| ${name.replace('.json', '')} | ${f(b.forward?.native_ms_per_frame)} | ${f(b.forward?.wasm_over_native)} | ${f(b.forward?.scaling_2x_nodes)} | ${f(gn?.over_forward)} | ${f(gn?.evals_per_frame)} | ${gn?.rms_median_mm ?? '–'} | ${b.wasm_bytes?.toLocaleString('en') ?? '–'} | ${fps.length ? `${Math.min(...fps).toFixed(0)}–${Math.max(...fps).toFixed(0)}` : '–'} |`,
+      `| ${name.replace('.json', '')} | ${f(b.forward?.native_ms_per_frame)} | ${f(b.forward?.wasm_over_native)} | ${f(b.forward?.one_core_ms_per_frame)} | ${f(b.forward?.wasm_over_native_one_core)} | ${f(b.forward?.scaling_2x_nodes)} | ${f(gn?.over_forward)} | ${f(gn?.evals_per_frame)} | ${gn?.rms_median_mm ?? '–'} | ${b.wasm_bytes?.toLocaleString('en') ?? '–'} | ${fps.length ? `${Math.min(...fps).toFixed(0)}–${Math.max(...fps).toFixed(0)}` : '–'} |`,
     );
+  }
+  return rows.join('\n');
+}
+
+/// The latest run's forward profile: ms per 60 Hz frame by phase, natively and in wasm, one core each.
+function profileTable(b) {
+  const p = b.forward?.profile;
+  if (!p) return 'No per-phase profile in this run.';
+  const keys = Object.keys(p.native).filter((k) => k !== 'total_ms');
+  const rows = ['| phase | native (ms) | wasm (ms) | wasm ÷ native |', '|---|---|---|---|'];
+  for (const k of [...keys, 'total_ms']) {
+    const [n, w] = [p.native[k], p.wasm?.[k]];
+    rows.push(`| ${k === 'total_ms' ? '**total**' : k} | ${f(n, 3)} | ${f(w, 3)} | ${f(w / n)} |`);
   }
   return rows.join('\n');
 }
@@ -142,6 +155,17 @@ the test part; the correction's own size there is ${TAKES.map((t) => f(b.real_ca
 ## Speed by run
 
 ${speedTable(all)}
+
+"wasm ÷ native" compares the wasm module (one thread: WebAssembly in a worker has none) with the native
+build, whose force pass runs its two parts on two cores; "one core" is the native frame with both parts
+on one core, and the ratio beside it the gap that remains between the builds. This shared machine's own
+speed varies from day to day (a frame of the same native arithmetic took 1.4 ms on two cores on 2026-12-20 and 2.5–3.9
+ms on 2026-12-22): compare the ratios measured within one run, not times across runs.
+
+**Where a forward frame's time goes** (latest run; \`physics/profile.rs\`: each phase of every substep
+timed, one core each side, mean ms per 60 Hz frame; the clock's own cost is in the figures):
+
+${profileTable(b)}
 
 ${history}`;
 }

@@ -2,7 +2,7 @@
 //! biphasic in tension, logarithmic in compression, PM eq. 2 and the dermal-fatty law), the prisms'
 //! volume (its geometry in [`crate::math::prism`]), and the muscles acting on their insertion zones.
 
-pub use crate::math::prism::{prism_volume, prism_volume_and_gradient};
+pub use crate::math::prism::{prism_volume, prism_volume_and_gradient, prism_volume_and_gradient_pair};
 use crate::math::vector;
 use crate::physics::model::{law, Model};
 use glam::DVec3;

@@ -54,11 +54,10 @@
 
 use crate::error::{CoreError, Result};
 use crate::math::vector;
-use crate::physics::forces::{
-    add_muscle_forces, prism_volume, prism_volume_and_gradient, spring_energy, spring_tension,
-};
+use crate::physics::forces::{prism_volume, spring_energy};
 use crate::physics::model::{JawPose, Model};
 use crate::physics::muscle_damping::ForceVelocityScratch;
+use crate::physics::profile::{Lap, Phase};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -98,38 +97,32 @@ impl State {
     }
 }
 
+/// The mandible's pose at the end of a substep and its rates over it.
+#[derive(Debug, Clone, Copy)]
+struct JawStep {
+    /// The jaw's angle (rad) and its rate (rad/s).
+    theta: f64,
+    theta_dot: f64,
+    /// The mandible's translation (m) and its rate (m/s), in the model's frame.
+    shift: DVec3,
+    shift_dot: DVec3,
+}
+
 /// Scratch buffers for stepping (no allocation per step).
 #[derive(Debug, Clone)]
 pub struct Workspace {
-    f: Vec<DVec3>,
+    pub(crate) f: Vec<DVec3>,
     /// The first part of the force pass (springs `0..Model::spring_split`), added to `f`.
-    f_a: Vec<DVec3>,
+    pub(crate) f_a: Vec<DVec3>,
     backup: Option<State>,
     /// Surface vertices on the mandible (weight > 0) and their weights.
     mandible: Vec<(u32, f64)>,
     /// Per surface vertex, the jaw rotation of its column this substep (identity off the mandible).
-    rot: Vec<glam::DMat3>,
+    pub(crate) rot: Vec<glam::DMat3>,
     /// Scratch of the sparse solve (the factor itself is the model's, never written).
     work: Vec<DVec3>,
     /// The implicit force-velocity term's scratch.
-    fv: ForceVelocityScratch,
-}
-
-/// Runs `a` and `b`: at once when called on a rayon worker thread (the CLI runs its commands on one; a
-/// batch's files run on them), else one after the other — on a thread of its own (a segment of
-/// `Study::invert_segments`, a test, a library caller outside a pool) and in the wasm module, which has
-/// no threads. rayon::join called from outside a pool would hand both halves to the pool's workers and
-/// block the caller on every substep; a segment already has a core of its own. They write disjoint
-/// buffers, so the result does not depend on which way they ran.
-#[inline]
-fn join2(a: impl FnOnce() + Send, b: impl FnOnce() + Send) {
-    #[cfg(not(target_arch = "wasm32"))]
-    if rayon::current_thread_index().is_some() {
-        rayon::join(a, b);
-        return;
-    }
-    a();
-    b();
+    pub(crate) fv: ForceVelocityScratch,
 }
 
 impl Model {
@@ -179,6 +172,19 @@ impl Model {
 
     /// [`Model::step_frame`] with the jaw's pose.
     pub fn step_frame_pose(&self, ws: &mut Workspace, s: &mut State, commands: &[f64], pose: JawPose) -> Result<()> {
+        self.step_frame_lapped(ws, s, commands, pose, &mut ())
+    }
+
+    /// [`Model::step_frame_pose`], telling `lap` as each phase ends (the per-phase profile,
+    /// [`crate::physics::profile`]; `()` tells nothing and compiles to the plain step).
+    pub(crate) fn step_frame_lapped<L: Lap>(
+        &self,
+        ws: &mut Workspace,
+        s: &mut State,
+        commands: &[f64],
+        pose: JawPose,
+        lap: &mut L,
+    ) -> Result<()> {
         let jaw_angle = pose.angle;
         let shift = pose.shift();
         let nc = self.nc();
@@ -261,11 +267,13 @@ impl Model {
         let theta_dot = (jaw_angle - theta0) / frame_t;
         let shift0 = s.jaw_shift;
         let shift_dot = self.jaw.translation([(shift[0] - shift0[0]) / frame_t, (shift[1] - shift0[1]) / frame_t]);
+        lap.lap(Phase::Checks);
         for step in 0..self.substeps {
             let a = (step + 1) as f64 / self.substeps as f64;
             let theta = theta0 + (jaw_angle - theta0) * a;
             let shift_now = [shift0[0] + (shift[0] - shift0[0]) * a, shift0[1] + (shift[1] - shift0[1]) * a];
-            if !self.substep(ws, s, theta, theta_dot, self.jaw.translation(shift_now), shift_dot) {
+            let jaw = JawStep { theta, theta_dot, shift: self.jaw.translation(shift_now), shift_dot };
+            if !self.substep(ws, s, jaw, lap) {
                 if let Some(b) = &ws.backup {
                     s.copy_from(b);
                 }
@@ -278,153 +286,65 @@ impl Model {
         Ok(())
     }
 
-    /// The tension and damping forces of springs `range` (ids into `self.springs`) added to `f`.
-    #[inline]
-    fn spring_forces(&self, range: std::ops::Range<usize>, x: &[DVec3], v: &[DVec3], f: &mut [DVec3], h: f64) {
-        let sp = &self.springs;
-        let (r, beta, eps_c) = (self.damping, self.dermal_beta, self.dermal_eps_c);
-        let ms = self.mobile_springs;
-        debug_assert!(
-            x.len() == 3 * self.ns && v.len() == 3 * self.ns && f.len() == 3 * self.ns && range.end <= sp.i.len()
-        );
-        // SAFETY (all unchecked accesses below): every spring end is a node id < 3·ns, checked when
-        // the model was built (`Model::new`), and x, v, f all have 3·ns entries.
-        let springs = sp.i[range.clone()]
-            .iter()
-            .zip(&sp.j[range.clone()])
-            .zip(&sp.rest[range.clone()])
-            .zip(&sp.k[range.clone()])
-            .zip(&sp.law[range.clone()])
-            .zip(&self.k_implicit[range.clone()]);
-        for (q, (((((&i, &j), &l0), &k), &lw), &ki)) in (range.start..).zip(springs) {
-            let (i, j) = (i as usize, j as usize);
-            unsafe {
-                let xi = *x.get_unchecked(i);
-                let xj = *x.get_unchecked(j);
-                let vi = *v.get_unchecked(i);
-                let vj = *v.get_unchecked(j);
-                let d = xj - xi;
-                let l = vector::length(d);
-                let t = spring_tension(lw, k, l0, l, beta, eps_c);
-                if q < ms {
-                    let fi = d * (t / l) + (vj - vi) * (r + h * ki);
-                    *f.get_unchecked_mut(i) += fi;
-                    *f.get_unchecked_mut(j) -= fi;
-                } else {
-                    *f.get_unchecked_mut(i) += d * (t / l) + (vj - vi) * r - vi * (h * ki);
-                }
-            }
+    /// One substep, phase by phase; returns false when a non-finite value appeared.
+    fn substep<L: Lap>(&self, ws: &mut Workspace, s: &mut State, jaw: JawStep, lap: &mut L) -> bool {
+        let shift = jaw.shift;
+        self.move_mandible(ws, s, jaw);
+        lap.lap(Phase::Mandible);
+        // activation filter (exact for the held command)
+        for c in 0..s.command.len() {
+            self.filter.step(s.command[c], &mut s.filt_y[c], &mut s.act[c]);
         }
+        lap.lap(Phase::Activation);
+        self.force_pass(ws, s, shift, lap);
+        self.implicit_step(ws, s, lap);
+        self.skull_contact(&ws.rot, s);
+        self.eye_contact(s);
+        lap.lap(Phase::Contacts);
+        let ok = self.within_bounds(s);
+        lap.lap(Phase::Checks);
+        ok
     }
 
-    /// The prisms' volume-preservation forces, with their share of the implicit matrix, added to `f`.
-    #[inline]
-    fn prism_forces(&self, x: &[DVec3], v: &[DVec3], f: &mut [DVec3], h: f64) {
-        let nm = 2 * self.ns;
-        let kv = self.volume_modulus;
-        if kv > 0.0 {
-            debug_assert!(x.len() == 3 * self.ns && v.len() == 3 * self.ns && f.len() == 3 * self.ns);
-            for ((p, &v0), &w) in self.prisms.iter().zip(&self.prism_rest_volume).zip(&self.prism_pair_k) {
-                // SAFETY: every prism corner is a node id < 3·ns, checked when the model was built
-                // (`Model::new`), and x, v, f all have 3·ns entries.
-                let pts = p.map(|k| unsafe { *x.get_unchecked(k as usize) });
-                let (vol, g) = prism_volume_and_gradient(&pts);
-                let s_ = -kv * (vol - v0) / v0;
-                // the implicit matrix's share for this prism: −h K̃ v with K̃ its complete-graph Laplacian
-                let mut vsum = DVec3::ZERO;
-                for &n in p {
-                    if (n as usize) < nm {
-                        vsum += unsafe { *v.get_unchecked(n as usize) };
-                    }
-                }
-                let hw = h * w;
-                for c in 0..6 {
-                    let n = p[c] as usize;
-                    if n < nm {
-                        unsafe {
-                            *f.get_unchecked_mut(n) += g[c] * s_ - (*v.get_unchecked(n) * 6.0 - vsum) * hw;
-                        }
-                    }
-                }
-            }
-        }
-    }
-
-    /// One substep; returns false when a non-finite value appeared.
-    fn substep(
-        &self,
-        ws: &mut Workspace,
-        s: &mut State,
-        theta: f64,
-        theta_dot: f64,
-        shift: DVec3,
-        shift_dot: DVec3,
-    ) -> bool {
+    /// The kinematic mandible: skull nodes at the end of the substep (implicit in the skull motion);
+    /// each mandible vertex's rotation is kept in `ws.rot` for the rest of the substep.
+    fn move_mandible(&self, ws: &mut Workspace, s: &mut State, jaw: JawStep) {
+        let JawStep { theta, theta_dot, shift, shift_dot } = jaw;
         let ns = self.ns;
-        let nm = 2 * ns;
-        let h = self.dt;
-        let x = &mut s.x;
-        let v = &mut s.v;
-        // 1. kinematic mandible: skull nodes at the end of the substep (implicit in the skull motion)
-        // (each mandible vertex's rotation is computed once here and reused below)
         for &(vert, w) in &ws.mandible {
             let r = self.jaw.rotation(w * theta);
             ws.rot[vert as usize] = r;
             let k = 2 * ns + vert as usize;
             let p = self.jaw.point + r * (self.rest[k] - self.jaw.point);
-            x[k] = p + shift * w;
-            v[k] = self.jaw.axis.cross(p - self.jaw.point) * (w * theta_dot) + shift_dot * w;
+            s.x[k] = p + shift * w;
+            s.v[k] = self.jaw.axis.cross(p - self.jaw.point) * (w * theta_dot) + shift_dot * w;
         }
-        let rot = &ws.rot;
-        // 2. activation filter (exact for the held command)
-        for c in 0..s.command.len() {
-            self.filter.step(s.command[c], &mut s.filt_y[c], &mut s.act[c]);
-        }
-        // 3. forces, in two parts that run at once natively (`join2`): the first `spring_split` springs
-        // into `f_a`; the other springs, the prisms, the fascia's restoration and the muscles into `f`;
-        // then f += f_a. The split is fixed by the model, not by the threads there are, so the sum (and
-        // every result) is the same bit for bit on one core, on two, and in the wasm module.
-        let (xs, vs): (&[DVec3], &[DVec3]) = (x, v);
-        let split = self.spring_split;
-        let (f, f_a, fv) = (&mut ws.f, &mut ws.f_a, &mut ws.fv);
-        join2(
-            || {
-                f_a[..nm].iter_mut().for_each(|e| *e = DVec3::ZERO);
-                self.spring_forces(0..split, xs, vs, f_a, h);
-            },
-            || {
-                f[..nm].iter_mut().for_each(|e| *e = DVec3::ZERO);
-                self.spring_forces(split..self.springs.i.len(), xs, vs, f, h);
-                self.prism_forces(xs, vs, f, h);
-                // nodal restoration of fascia nodes toward their rest place in the (jaw-rotated) skull frame
-                for vert in 0..ns {
-                    let k = ns + vert;
-                    let w = self.jaw.weight[vert];
-                    let target = if w > 0.0 {
-                        self.jaw.point + rot[vert] * (self.rest[k] - self.jaw.point) + shift * w
-                    } else {
-                        self.rest[k]
-                    };
-                    f[k] += (target - xs[k]) * self.restoration_k[vert];
-                }
-                add_muscle_forces(self, f, xs, vs, &s.act, rot, &mut fv.dirs);
-            },
-        );
-        for k in 0..nm {
-            f[k] += f_a[k];
-        }
-        // 4. implicit solve
+    }
+
+    /// The implicit solve of the scheme (the module's comment) with the muscles' implicit damping, then
+    /// v and x advanced by it.
+    fn implicit_step<L: Lap>(&self, ws: &mut Workspace, s: &mut State, lap: &mut L) {
+        let nm = 2 * self.ns;
+        let h = self.dt;
+        let (f, x, v) = (&mut ws.f, &mut s.x, &mut s.v);
         for k in 0..nm {
             f[k] = (f[k] - v[k] * (h * self.diag_stiffness[k])) * h;
         }
         self.factor.solve3(&mut f[..nm], &mut ws.work);
+        lap.lap(Phase::Solve);
         self.implicit_muscles(&mut ws.fv, &mut f[..nm], &mut ws.work, h);
-        let mut ok = true;
+        lap.lap(Phase::MuscleDamping);
         for k in 0..nm {
             v[k] += f[k];
             x[k] += v[k] * h;
         }
-        // 5. skull non-penetration: fascia nodes stay above the skull surface under them
+        lap.lap(Phase::Update);
+    }
+
+    /// Skull non-penetration: fascia nodes stay above the skull surface under them.
+    fn skull_contact(&self, rot: &[glam::DMat3], s: &mut State) {
+        let ns = self.ns;
+        let (x, v) = (&mut s.x, &mut s.v);
         for vert in 0..ns {
             let (fi, si) = (ns + vert, 2 * ns + vert);
             let n = rot[vert] * self.skull_normal[vert];
@@ -438,7 +358,11 @@ impl Model {
                 }
             }
         }
-        // 6. the eyeballs: no eyelid node inside its globe (the lid slides on it)
+    }
+
+    /// The eyeballs: no eyelid node inside its globe (the lid slides on it).
+    fn eye_contact(&self, s: &mut State) {
+        let (x, v) = (&mut s.x, &mut s.v);
         for eye in &self.eyes {
             for (&n, &dmin) in eye.nodes.iter().zip(&eye.min_dist) {
                 let n = n as usize;
@@ -454,11 +378,18 @@ impl Model {
                 }
             }
         }
-        // A node 10 cm from its rest place is an explosion (huge commands), not a face: fail the step
-        // like a non-finite value, so that callers (the inversion's trial commands) see an error.
+    }
+
+    /// Whether every mobile node is finite and within 10 cm of its rest place: a node that far is an
+    /// explosion (huge commands), not a face, and fails the step like a non-finite value, so that
+    /// callers (the inversion's trial commands) see an error.
+    fn within_bounds(&self, s: &State) -> bool {
         const MAX_DISPLACEMENT_SQ: f64 = 0.1 * 0.1;
-        for k in 0..nm {
-            ok &= x[k].is_finite() && v[k].is_finite() && (x[k] - self.rest[k]).length_squared() < MAX_DISPLACEMENT_SQ;
+        let mut ok = true;
+        for k in 0..2 * self.ns {
+            ok &= s.x[k].is_finite()
+                && s.v[k].is_finite()
+                && (s.x[k] - self.rest[k]).length_squared() < MAX_DISPLACEMENT_SQ;
         }
         ok
     }

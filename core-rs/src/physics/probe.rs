@@ -4,6 +4,8 @@
 use crate::error::Result;
 use crate::physics::config::ModelConfig;
 use crate::physics::face::Face;
+use crate::physics::model::{JawPose, Model};
+use crate::physics::profile::{Phase, PhaseTimer};
 
 use glam::DVec3;
 use serde::Serialize;
@@ -103,4 +105,36 @@ pub fn random_drive(frames: usize, seed: u64, jaw_max: f64, nc: usize) -> (Vec<V
         jaws.push(jaw);
     }
     (cmds, jaws)
+}
+
+/// A forward frame's time by phase (ms per 60 Hz frame, the mean over the frames timed, one core).
+#[derive(Debug, Clone, Serialize)]
+pub struct ForwardProfile {
+    /// Frames timed (after 20 frames of warm-up).
+    pub frames: usize,
+    /// ms per frame, per phase ([`Phase::key`]).
+    pub phases_ms: std::collections::BTreeMap<&'static str, f64>,
+    /// Their sum: a one-core frame, with the clock's own cost in it.
+    pub total_ms: f64,
+}
+
+/// Profiles `frames` frames of `model` under the benchmark's random drive (seed 7, as
+/// `bench-forward` and `Engine.prepareRandomDrive`), from rest, timed by `clock` (ms).
+pub fn profile_forward(model: &Model, frames: usize, clock: impl FnMut() -> f64) -> Result<ForwardProfile> {
+    let (cmds, jaws) = crate::physics::probe::random_drive(frames, 7, model.jaw.range[1], model.nc());
+    let mut timer = PhaseTimer::new(clock);
+    let mut ws = model.workspace();
+    let mut state = model.rest_state();
+    for k in 0..frames.min(20) {
+        model.step_frame_lapped(&mut ws, &mut state, &cmds[k], JawPose::from(jaws[k]), &mut timer)?;
+    }
+    state = model.rest_state();
+    timer.ms = [0.0; Phase::ALL.len()];
+    for k in 0..frames {
+        timer.restart();
+        model.step_frame_lapped(&mut ws, &mut state, &cmds[k], JawPose::from(jaws[k]), &mut timer)?;
+    }
+    let per = |ms: f64| ms / frames.max(1) as f64;
+    let phases_ms = Phase::ALL.iter().map(|&p| (p.key(), per(timer.ms[p as usize]))).collect();
+    Ok(ForwardProfile { frames, phases_ms, total_ms: per(timer.ms.iter().sum()) })
 }

@@ -27,6 +27,7 @@ use crate::study::Study;
 use glam::DVec3;
 use wasm_bindgen::prelude::*;
 
+mod bench;
 mod calibrate;
 mod geometry;
 mod segments;
@@ -221,26 +222,6 @@ impl Engine {
             self.stepFrame(&cmds[k], jaws[k])?;
         }
         Ok(())
-    }
-
-    /// Prepares the shared random drive for `stepPrepared` (benchmarks time each frame from JS).
-    pub fn prepareRandomDrive(&mut self, frames: u32, seed: u32) {
-        self.drive = crate::physics::probe::random_drive(
-            frames as usize,
-            seed as u64,
-            self.study.model().jaw.range[1],
-            self.study.model().nc(),
-        );
-    }
-
-    /// Steps frame `k` of the prepared drive.
-    pub fn stepPrepared(&mut self, k: u32) -> Result<(), JsError> {
-        let k = k as usize;
-        if k >= self.drive.0.len() {
-            return Err(js(CoreError::arg("k", format!("the prepared drive has {} frames", self.drive.0.len()))));
-        }
-        let (c, j) = (self.drive.0[k].clone(), self.drive.1[k]);
-        self.stepFrame(&c, j)
     }
 
     /// Runs the paper's Experiment 1 (`solver`: "powell" | "gauss-newton"; `constraint`: "none" |

@@ -19,6 +19,17 @@ pub fn forward(c: &Common, frames: usize) -> Result<(), Fail> {
     paper.set_muscles(facedyn_core::MuscleSet::Paper);
     let (whole, lower) =
         (bench_forward(&face, frames).map_err(core)?.0, bench_forward(&paper, frames).map_err(core)?.0);
+    // one core: the same frames on a thread outside rayon's pool, where the force pass's two parts run
+    // one after the other, as in the wasm module (physics/integrator.rs, `join2`)
+    let cfg = load_config(c)?;
+    let one_core = std::thread::scope(|s| s.spawn(|| bench_forward(&cfg, frames)).join())
+        .map_err(|_| "the one-core forward benchmark's thread panicked".to_string())?
+        .map_err(core)?
+        .0;
+    let model = facedyn_core::Model::new(&cfg).map_err(core)?;
+    let t0 = Instant::now();
+    let profile = facedyn_core::physics::probe::profile_forward(&model, frames, || t0.elapsed().as_secs_f64() * 1e3)
+        .map_err(core)?;
     let out = serde_json::json!({
         "native_ms_per_frame": base.0, "nodes": base.1,
         "native_ms_per_frame_2x": dbl.0, "nodes_2x": dbl.1,
@@ -26,6 +37,7 @@ pub fn forward(c: &Common, frames: usize) -> Result<(), Fail> {
         "scaling_2x_nodes": dbl.0 / base.0,
         "whole_face_ms_per_frame": whole, "paper_muscles_ms_per_frame": lower,
         "whole_face_over_paper": whole / lower,
+        "one_core_ms_per_frame": one_core, "profile": profile,
     });
     if c.json {
         println!("{out}");
@@ -57,16 +69,23 @@ pub fn inversion() -> Result<(), Fail> {
     for (name, solver) in [("gauss-newton", Solver::GaussNewton), ("powell", Solver::Powell)] {
         let opt = InversionOptions::new(solver, Constraint::Bounds);
         // the inversion alone (what over_forward compares): the study's frame loop on Experiment 1's
-        // targets, without building the model, synthesising the recording or replaying for the tables
-        let mut study = facedyn_core::Study::new(&paper).map_err(core)?;
-        study.load_experiment1().map_err(core)?;
-        study.start_inversion(&opt).map_err(core)?;
-        let t0 = Instant::now();
-        study.run(&mut |_| true).map_err(core)?;
-        let ms = t0.elapsed().as_secs_f64() * 1e3 / study.commands().len().max(1) as f64;
+        // targets, without building the model, synthesising the recording or replaying for the tables.
+        // Powell (~1,000 evaluations a frame) is timed on the whole experiment instead, which it
+        // dominates (the rest is < 0.1 % of it): one run of it, not two, keeps the benchmark short
+        let ms_loop = if solver == Solver::Powell {
+            None
+        } else {
+            let mut study = facedyn_core::Study::new(&paper).map_err(core)?;
+            study.load_experiment1().map_err(core)?;
+            study.start_inversion(&opt).map_err(core)?;
+            let t0 = Instant::now();
+            study.run(&mut |_| true).map_err(core)?;
+            Some(t0.elapsed().as_secs_f64() * 1e3 / study.commands().len().max(1) as f64)
+        };
         let t0 = Instant::now();
         let r = facedyn_core::experiment::experiment1(&opt).map_err(core)?;
         let ms_all = t0.elapsed().as_secs_f64() * 1e3 / r.frames.max(1) as f64;
+        let ms = ms_loop.unwrap_or(ms_all);
         out.insert(name.into(), serde_json::json!({
             "constraint": "bounds", "frames": r.frames, "evals_per_frame": r.evals_per_frame,
             "ms_per_frame": ms, "over_forward": ms / fwd, "experiment_ms_per_frame": ms_all, "rms_median_mm": r.table3.median,
