@@ -7,16 +7,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 S="${FACEDYN_SHARED:-$(cd .. && pwd)/shared}"
 VENV=target/venv-readers
-if [ ! -x "$VENV/bin/python" ] || ! "$VENV/bin/python" -c 'import c3d, ezc3d' 2>/dev/null; then
-  rm -rf "$VENV"
-  if ! python3 -m venv "$VENV" 2>/dev/null; then
-    # Debian's python3 keeps venv in its own package
-    [ "$(id -u)" -eq 0 ] || { echo "[c3d-readers] python3 -m venv failed; install python3-venv" >&2; exit 1; }
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3-venv >/dev/null
-    rm -rf "$VENV"; python3 -m venv "$VENV"
-  fi
-  "$VENV/bin/pip" install -q c3d==0.6.0 ezc3d==1.7.2
-fi
+source scripts/venv.sh
+venv "$VENV" 'import c3d, ezc3d' c3d==0.6.0 ezc3d==1.7.2
 F=core-rs/target/ci/facedyn
 [ -x "$F" ] || (cd core-rs && cargo build --profile ci --bin facedyn)
 OUT=target/c3d-readers

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Every test of the project, as `npm test` runs it: the format check (prettier, rustfmt), cargo (unit, integration and doctests, with the
 # `wasm` feature so that the Engine's doctest runs natively too), the wasm build under
-# Node (vitest, the same module the browser loads), the field's C3D readers on the CLI's exports (a venv in target/), the TypeScript unit tests, a type check, and the
+# Node (vitest, the same module the browser loads), the field's C3D readers on the CLI's exports (a venv in target/), the Python package against the CLI (another venv), the TypeScript unit tests, a type check, and the
 # browser end-to-end test in headless Chromium. Ends with one line "tests: N passed, M failed".
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -18,11 +18,12 @@ step() { # name, command...
 set -e
 bash scripts/setup.sh
 set +e
-step format bash -c 'npx prettier --check . && cd core-rs && cargo fmt --check && echo "formatted"'
+step format bash -c 'npx prettier --check . && (cd core-rs && cargo fmt --check) && (cd python && cargo fmt --check) && echo "formatted"'
 step cargo bash -c 'cd core-rs && cargo test --profile ci --features wasm'
 step wasm-build bash scripts/build-wasm.sh
 step native-reference bash -c 'S="${FACEDYN_SHARED:-$PWD/../shared}"; cd core-rs && ./target/ci/facedyn simulate --frames 60 --seed 5 --json > target/native-sim.json && ./target/ci/facedyn experiment1 --json > target/native-exp1.json && ./target/ci/facedyn invert "$S/data/animface/NoseMoCap.trc" --range 0:179 --held-out Mouth_UpR1,Mouth_DownR,Chin_R2 --json > target/native-nose.json && ./target/ci/facedyn invert "$S/data/animface/JawMoCap.trc" --range 0:479 --held-out Mouth_UpR1,Mouth_DownR,Chin_R2 --test-split 0.3 --calibrate --json > target/native-calibrated.json && echo "native references written"'
 step c3d-readers bash scripts/c3d-readers.sh
+step python bash scripts/test-python.sh
 step vitest npx vitest run
 step typecheck bash -c 'npx tsc --noEmit -p web/tsconfig.json && npx tsc --noEmit -p web/tsconfig.worker.json'
 step e2e bash -c 'bash scripts/setup-browser.sh && npx vite build --config web/vite.config.ts && node tests/e2e/run.mjs'
@@ -37,6 +38,9 @@ passed=$((passed + ${vp:-0})); failed=$((failed + ${vf:-0}))
 r=$(grep -E "^c3d-readers: [0-9]+ passed, [0-9]+ failed" "$LOG/c3d-readers.log" | tail -1)
 rp=$(echo "$r" | sed -n 's/^c3d-readers: \([0-9]*\) passed.*/\1/p'); rf=$(echo "$r" | sed -n 's/.* \([0-9]*\) failed.*/\1/p')
 passed=$((passed + ${rp:-0})); failed=$((failed + ${rf:-0}))
+y=$(grep -E "^python: [0-9]+ passed, [0-9]+ failed" "$LOG/python.log" | tail -1)
+yp=$(echo "$y" | sed -n 's/^python: \([0-9]*\) passed.*/\1/p'); yf=$(echo "$y" | sed -n 's/.* \([0-9]*\) failed.*/\1/p')
+passed=$((passed + ${yp:-0})); failed=$((failed + ${yf:-0}))
 e=$(grep -E "^e2e: [0-9]+ passed, [0-9]+ failed" "$LOG/e2e.log" | tail -1)
 ep=$(echo "$e" | sed -n 's/^e2e: \([0-9]*\) passed, \([0-9]*\) failed.*/\1/p'); ef=$(echo "$e" | sed -n 's/^e2e: \([0-9]*\) passed, \([0-9]*\) failed.*/\2/p')
 passed=$((passed + ${ep:-0})); failed=$((failed + ${ef:-0}))

@@ -41,3 +41,7 @@ pub use physics::face::Face;
 pub use physics::integrator::{State, Workspace};
 pub use physics::model::{JawPose, Model};
 pub use study::Study;
+
+/// The model version: stimulus links carry it, and a link made by another version is refused rather
+/// than replayed slightly differently.
+pub const MODEL_VERSION: &str = env!("CARGO_PKG_VERSION");

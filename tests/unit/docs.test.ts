@@ -14,7 +14,7 @@ const pages = [
     .map((n) => `docs/${n}`),
 ];
 // paths inside the repository; build outputs (made by npm start / npm test) are not in a checkout
-const TOP = /^(core-rs|web|scripts|tests|docs|public|\.ci)\//;
+const TOP = /^(core-rs|web|scripts|tests|docs|public|python|\.ci)\//;
 const BUILT = /^(core-rs\/target|core-rs\/pkg|web\/src\/core-pkg|dist)\b/;
 
 /// Backticked words and link targets that look like paths of the tree.

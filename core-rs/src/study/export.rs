@@ -8,7 +8,9 @@ use super::Study;
 use crate::error::{CoreError, Result};
 use crate::inversion::track::replay_nodes;
 use crate::io::{Trajectory, Units};
+use crate::link::{self, LinkInfo};
 use crate::physics::regions::{region_nodes, REGIONS};
+use crate::preprocess::PrepareOptions;
 
 /// Which skin nodes are exported.
 #[derive(Debug, Clone, PartialEq)]
@@ -37,6 +39,30 @@ impl NodeChoice {
 }
 
 impl Study {
+    /// The stimulus link that replays the inversion's commands and jaw in the page (the fragment after
+    /// `#`), with the preparation's manipulations `o` and the file's name `source` shown beside it; `None`
+    /// when nothing is inverted or the model's muscles are not a set links know (a hand-made config's).
+    /// A link replays on the default face or on the talker's (adapted) one.
+    pub fn stimulus_link(&self, o: &PrepareOptions, source: &str) -> Result<Option<String>> {
+        let cmds = self.commands();
+        let Some(set) = self.model().config.muscle_set() else { return Ok(None) };
+        if cmds.is_empty() {
+            return Ok(None);
+        }
+        let manipulation = serde_json::json!({"amplitude": o.amplitude, "timeScale": o.time_scale,
+            "frameRange": o.frame_range, "lowpassHz": o.lowpass_hz, "source": source});
+        let info = LinkInfo {
+            model_version: crate::MODEL_VERSION.into(),
+            rate_hz: self.rate_hz(),
+            command_scale: 1.0,
+            view_mode: "face".into(),
+            muscles: set.name().into(),
+            manipulation,
+            face: self.model().config.adapt.clone(),
+        };
+        link::encode(cmds, &self.jaw()[..cmds.len()], &info).map(Some)
+    }
+
     /// The chosen nodes and their names, refused when the choice holds none.
     fn export_nodes(&self, choice: &NodeChoice) -> Result<(Vec<u32>, Vec<String>)> {
         let m = self.model();

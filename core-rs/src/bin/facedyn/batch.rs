@@ -14,7 +14,6 @@ use facedyn_core::calibrate::Profile;
 use facedyn_core::evaluation::SplitOptions;
 use facedyn_core::inversion::track::{Constraint, InversionOptions};
 use facedyn_core::io::csv::CsvOptions;
-use facedyn_core::link::{self, LinkInfo};
 use facedyn_core::preprocess::PrepareOptions;
 use facedyn_core::{ModelConfig, Study};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -179,23 +178,9 @@ fn one(
         ));
     }
     write_atomic(&out.join(format!("{name}.commands.csv")), &csv)?;
-    // a link replays with one of the muscle sets, on the default face or the talker's (adapted) one: a
-    // hand-made config's commands get none
-    if let (false, Some(set)) = (cmds.is_empty(), study.model().config.muscle_set()) {
-        let manipulation = serde_json::json!({"amplitude": o.amplitude, "timeScale": o.time_scale, "frameRange": o.frame_range, "lowpassHz": o.lowpass_hz, "source": file.file_name().and_then(|n| n.to_str()).unwrap_or("")});
-        let info = LinkInfo {
-            model_version: env!("CARGO_PKG_VERSION").into(),
-            rate_hz: rate,
-            command_scale: 1.0,
-            view_mode: "face".into(),
-            muscles: set.name().into(),
-            manipulation,
-            face: study.model().config.adapt.clone(),
-        };
-        write_atomic(
-            &out.join(format!("{name}.link.txt")),
-            &format!("#{}\n", link::encode(&cmds, &jaw, &info).map_err(core)?),
-        )?;
+    let source = file.file_name().and_then(|n| n.to_str()).unwrap_or("");
+    if let Some(link) = study.stimulus_link(o, source).map_err(core)? {
+        write_atomic(&out.join(format!("{name}.link.txt")), &format!("#{link}\n"))?;
     }
     let mut report = invert_report(&file.display().to_string(), &study, secs)?;
     let exports = super::export::for_batch(export, out, name);
