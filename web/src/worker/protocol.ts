@@ -13,12 +13,15 @@
 
 export const PROTOCOL_VERSION = 2;
 
-/** The model description sent once after the worker has built the engine. */
+/** The model description sent once after the worker has built the engine (the Engine's `infoJson`;
+ * tests/wasm/types.test.ts checks these fields and their types against it). */
 export interface ModelInfo {
   nodes: number;
   nodes_per_layer: number;
   mobile_nodes: number;
   springs: number;
+  /** springs per tissue layer (epidermis, dermal_fatty, fascia, muscle_layer) */
+  springs_by_layer: Record<string, number>;
   prisms: number;
   triangles: number;
   muscles: number;
@@ -30,6 +33,8 @@ export interface ModelInfo {
   dt_s: number;
   substeps_per_frame: number;
   frame_rate_hz: number;
+  /** non-zeros of the implicit matrix's sparse factor */
+  factor_nnz: number;
   jaw_range_deg: [number, number];
   version: string;
 }
@@ -53,6 +58,8 @@ export function faceKey(face: Face | null | undefined): string {
   return face ? JSON.stringify(face) : '';
 }
 
+/** The inversion options the page sets: a subset of the core's `InversionOptions` (the rest take the
+ * core's defaults; tests/wasm/types.test.ts checks the names and the unions against the core). */
 export interface InvertOptions {
   solver: 'gauss-newton' | 'powell';
   constraint: 'bounds' | 'positive' | 'none';
