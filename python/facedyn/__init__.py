@@ -96,6 +96,31 @@ class Study:
         self.stopped = self._s.invert(json.dumps(options), progress, every)
         return self.report()
 
+    def calibrate(
+        self,
+        *,
+        gain_rounds: int = 2,
+        corrective: bool = True,
+        progress: Optional[Callable[[str, float], Optional[bool]]] = None,
+        **options: Any,
+    ) -> Dict[str, Any]:
+        """Calibrates the face to the talker on the prepared recording's training part (all of it
+        without a test split): ``gain_rounds`` rounds of strength gains per control (0 … 5), then,
+        with ``corrective``, a correction linear in the commands and the jaw learned on the training
+        residuals (added after the inversion). ``options`` are the inversions' (as :meth:`invert`).
+        ``progress(stage, fraction)`` after each stage; ``False`` cancels (the study keeps the profile
+        it had). Returns ``{"profile", "rounds", "frames"}``; the profile stays applied, so the next
+        :meth:`invert` runs on the calibrated face (what ``facedyn invert --calibrate`` does)."""
+        calibrate = json.dumps({"gain_rounds": gain_rounds, "corrective": corrective})
+        return json.loads(self._s.calibrate(json.dumps(options), calibrate, progress))
+
+    @property
+    def profile(self) -> Optional[Dict[str, Any]]:
+        """The talker's profile applied (from :meth:`calibrate` or ``prepare(profile=…)``), if any;
+        ``json.dumps`` of it is what ``facedyn calibrate --out`` writes."""
+        text = self._s.profile_json()
+        return json.loads(text) if text else None
+
     @property
     def controls(self) -> List[str]:
         """The controls' names: the columns of :attr:`commands`."""

@@ -6,7 +6,7 @@
 use facedyn_core::inversion::track::InversionOptions;
 use facedyn_core::io::{csv::CsvOptions, Format};
 use facedyn_core::preprocess::PrepareOptions;
-use facedyn_core::study::NodeChoice;
+use facedyn_core::study::{CalibrateOptions, NodeChoice};
 use facedyn_core::{ModelConfig, MuscleSet};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -146,6 +146,45 @@ impl Study {
             return Err(e);
         }
         Ok(stop.map(|s| format!("{s:?}")))
+    }
+
+    /// Fits a talker's profile (strength gains, then the corrective) to the prepared recording's
+    /// training part with the inversion options `options_json` and the calibration's
+    /// `calibrate_json` (`CalibrateOptions`' fields: `gain_rounds`, `corrective`); `progress(stage,
+    /// fraction)` after each stage, `False` cancels. Returns `{"profile", "rounds", "frames"}` as JSON;
+    /// the study keeps the profile applied (on an error or a cancel, the one it had).
+    #[pyo3(signature = (options_json, calibrate_json, progress=None))]
+    fn calibrate(
+        &mut self,
+        py: Python<'_>,
+        options_json: &str,
+        calibrate_json: &str,
+        progress: Option<Bound<'_, PyAny>>,
+    ) -> PyResult<String> {
+        let opt = InversionOptions::from_json(options_json).map_err(err)?;
+        let co = CalibrateOptions::from_json(calibrate_json).map_err(err)?;
+        let mut raised: Option<PyErr> = None;
+        let mut go = |stage: &str, fraction: f64| {
+            let asked = py.check_signals().and_then(|_| match &progress {
+                Some(cb) => cb.call1((stage, fraction)).map(|r| r.extract::<bool>().unwrap_or(true)),
+                None => Ok(true),
+            });
+            asked.unwrap_or_else(|e| {
+                raised = Some(e);
+                false
+            })
+        };
+        let fitted = facedyn_core::study::calibrate(std::slice::from_mut(&mut self.inner), &opt, &co, &mut go);
+        self.seconds = None;
+        if let Some(e) = raised {
+            return Err(e);
+        }
+        serde_json::to_string(&fitted.map_err(err)?).map_err(err)
+    }
+
+    /// The profile applied (JSON), if any.
+    fn profile_json(&self) -> Option<String> {
+        self.inner.profile().map(|p| p.to_json())
     }
 
     /// The controls' names (the commands' columns).

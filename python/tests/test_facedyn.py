@@ -84,6 +84,40 @@ class Example(unittest.TestCase):
         self.assertEqual(self.ns["study"].link(), link)
 
 
+class Calibrated(unittest.TestCase):
+    def test_calibrated_on_the_training_part_the_test_figures_are_the_clis(self):
+        # what npm test's native-reference step writes (facedyn invert … --test-split 0.3 --calibrate)
+        ref = os.path.join(ROOT, "core-rs", "target", "native-calibrated.json")
+        args = ["invert", JAW, "--range", "0:479", "--held-out", ",".join(HELD_OUT), "--test-split", "0.3"]
+        if os.path.exists(ref) and os.path.getmtime(ref) >= os.path.getmtime(CLI):
+            with open(ref) as f:
+                expected = json.load(f)
+        else:
+            out, err, code = cli(*args, "--calibrate", "--json")
+            self.assertEqual(code, 0, err)
+            expected = json.loads(out)
+        study = facedyn.read(JAW)
+        study.prepare(frame_range=[0, 479], held_out=HELD_OUT, test_split=0.3)
+        stages = []
+        cal = study.calibrate(progress=lambda stage, fraction: stages.append((stage, fraction)))
+        self.assertEqual(cal["frames"], expected["calibration"]["frames"])
+        fractions = [f for _, f in stages]
+        self.assertTrue(stages and fractions == sorted(fractions) and 0 < fractions[-1] <= 1, stages)
+        self.assertEqual(study.profile, cal["profile"])
+        report = study.invert()
+        for part in ("train", "test"):
+            got, want = report["evaluation"][part], expected["evaluation"][part]
+            self.assertEqual(got["table3"]["median"].hex(), want["table3"]["median"].hex(), part)
+        # a cancel keeps the profile the study had
+        with self.assertRaises(facedyn.FacedynError) as e:
+            study.calibrate(progress=lambda stage, fraction: False)
+        self.assertIn("cancelled", str(e.exception))
+        self.assertEqual(study.profile, cal["profile"])
+        with self.assertRaises(facedyn.FacedynError) as e:
+            study.calibrate(gain_rounds=9)
+        self.assertIn("gain_rounds", str(e.exception))
+
+
 class BadInput(unittest.TestCase):
     def test_a_bad_file_raises_with_the_cores_message(self):
         with tempfile.TemporaryDirectory() as d:

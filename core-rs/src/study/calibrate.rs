@@ -46,6 +46,14 @@ impl Default for CalibrateOptions {
 }
 
 impl CalibrateOptions {
+    /// Reads options from JSON (`{}` = the defaults; an unknown field is refused), checked: the error
+    /// names the field.
+    pub fn from_json(text: &str) -> Result<Self> {
+        let o: CalibrateOptions = crate::error::from_json_fields(text, "calibrate options")?;
+        o.validate()?;
+        Ok(o)
+    }
+
     /// Checks the bounds; the error names the field.
     pub fn validate(&self) -> Result<()> {
         if self.gain_rounds > 5 {

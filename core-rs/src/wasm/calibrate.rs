@@ -7,7 +7,6 @@
 
 use super::{js, to_json, Engine};
 use crate::calibrate::Profile;
-use crate::error::CoreError;
 use crate::inversion::track::InversionOptions;
 use crate::study::CalibrateOptions;
 use wasm_bindgen::prelude::*;
@@ -48,8 +47,7 @@ impl Engine {
         progress: &Progress,
     ) -> Result<String, JsError> {
         let opt = InversionOptions::from_json(inversion_options_json).map_err(js)?;
-        let co: CalibrateOptions = serde_json::from_str(calibrate_options_json)
-            .map_err(|e| js(CoreError::arg("calibrate options", e.to_string())))?;
+        let co = CalibrateOptions::from_json(calibrate_options_json).map_err(js)?;
         let mut go = |stage: &str, fraction: f64| progress.report(&JsValue::NULL, stage, fraction) != JsValue::FALSE;
         let c = crate::study::calibrate(std::slice::from_mut(&mut self.study), &opt, &co, &mut go);
         // the face was rebuilt either way (the profile fitted, or the one before it back)
