@@ -152,6 +152,14 @@ class Study:
         training and test parts with a test split (docs/report.md)."""
         return json.loads(self._s.report_json())
 
+    def diagnose(self) -> Dict[str, Any]:
+        """What limits the fit, as ``facedyn diagnose`` measures it (docs/inversion.md): the
+        preparation's own noise (the head set's non-rigidity, the jaw markers off a rigid mandible),
+        the static reach on the widest training frames with the command bound raised, the model-on-data
+        slope per axis, and what a corrective linear in the commands would take off the test part.
+        Needs ``prepare(test_split=…)`` and every frame inverted."""
+        return json.loads(self._s.diagnose_json())
+
     def link(self) -> Optional[str]:
         """The stimulus link that replays this inversion in the page: append it after ``#`` to the
         page's address. ``None`` when the model's muscles are not a set links know."""

@@ -228,6 +228,13 @@ impl Study {
         serde_json::to_string(&r).map_err(err)
     }
 
+    /// What limits the fit (`facedyn diagnose`): the preparation's own noise, the static reach with
+    /// the command bound raised, the model's gain per axis, a linear corrective's share; as JSON.
+    /// Needs a test split and every frame inverted.
+    fn diagnose_json(&self) -> PyResult<String> {
+        serde_json::to_string(&self.inner.diagnose().map_err(err)?).map_err(err)
+    }
+
     /// The stimulus link that replays the inversion in the page (the fragment after `#`), or `None`
     /// when the model's muscles are not a set links know.
     fn stimulus_link(&self) -> PyResult<Option<String>> {

@@ -108,6 +108,11 @@ class Calibrated(unittest.TestCase):
         for part in ("train", "test"):
             got, want = report["evaluation"][part], expected["evaluation"][part]
             self.assertEqual(got["table3"]["median"].hex(), want["table3"]["median"].hex(), part)
+        # what limits the fit, on this split inversion (the CLI's `facedyn diagnose` computes the same)
+        d = study.diagnose()
+        self.assertGreater(d["head_residual_mm"], 0)
+        self.assertEqual(len(d["slope_pooled"]), 3)
+        self.assertTrue(d["reach"] and all(r["upper"] >= 1 for r in d["reach"]))
         # a cancel keeps the profile the study had
         with self.assertRaises(facedyn.FacedynError) as e:
             study.calibrate(progress=lambda stage, fraction: False)
@@ -149,6 +154,9 @@ class BadInput(unittest.TestCase):
             study.nodes("elbows")
         with self.assertRaises(facedyn.FacedynError):
             facedyn.Study(muscles="tentacles")
+        with self.assertRaises(facedyn.FacedynError) as e:
+            study.diagnose()
+        self.assertIn("test split", str(e.exception))
 
     def test_progress_can_stop_the_inversion_and_keeps_what_was_solved(self):
         study = facedyn.read(JAW)

@@ -216,7 +216,7 @@ pub enum Command {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
-    /// Median ms per 60 Hz frame on the default and a ~2×-node mesh.
+    /// Median ms per 60 Hz frame (the default and a ~2×-node mesh; two cores and one) and its time by phase.
     BenchForward {
         #[command(flatten)]
         common: Common,
