@@ -29,6 +29,25 @@ fn bytes<'py>(py: Python<'py>, values: impl Iterator<Item = f64>) -> Bound<'py, 
     PyBytes::new(py, &raw)
 }
 
+/// Whether a long run goes on after asking the user's `progress` callback with `args`: Ctrl-C, the
+/// callback's exception (kept in `raised`, raised once the run has stopped) or its `False` end the run;
+/// any other answer (`None` included) goes on.
+fn ask<'py>(
+    py: Python<'py>,
+    progress: Option<&Bound<'py, PyAny>>,
+    args: impl pyo3::call::PyCallArgs<'py>,
+    raised: &mut Option<PyErr>,
+) -> bool {
+    let asked = py.check_signals().and_then(|_| match progress {
+        Some(cb) => cb.call1(args).map(|r| r.extract::<bool>().unwrap_or(true)),
+        None => Ok(true),
+    });
+    asked.unwrap_or_else(|e| {
+        *raised = Some(e);
+        false
+    })
+}
+
 /// One recording, its preparation and its inversion on one face (the core's `Study`).
 #[pyclass(unsendable, module = "facedyn._facedyn")]
 pub struct Study {
@@ -127,18 +146,7 @@ impl Study {
                 if done % every != 0 && done != total {
                     return true;
                 }
-                // Ctrl-C, or the callback's exception or `False`, ends the run after this frame
-                let asked = py.check_signals().and_then(|_| match &progress {
-                    Some(cb) => cb.call1((done, total)).map(|r| r.extract::<bool>().unwrap_or(true)),
-                    None => Ok(true),
-                });
-                match asked {
-                    Ok(go) => go,
-                    Err(e) => {
-                        raised = Some(e);
-                        false
-                    }
-                }
+                ask(py, progress.as_ref(), (done, total), &mut raised)
             })
             .map_err(err)?;
         self.seconds = Some(t0.elapsed().as_secs_f64());
@@ -164,16 +172,7 @@ impl Study {
         let opt = InversionOptions::from_json(options_json).map_err(err)?;
         let co = CalibrateOptions::from_json(calibrate_json).map_err(err)?;
         let mut raised: Option<PyErr> = None;
-        let mut go = |stage: &str, fraction: f64| {
-            let asked = py.check_signals().and_then(|_| match &progress {
-                Some(cb) => cb.call1((stage, fraction)).map(|r| r.extract::<bool>().unwrap_or(true)),
-                None => Ok(true),
-            });
-            asked.unwrap_or_else(|e| {
-                raised = Some(e);
-                false
-            })
-        };
+        let mut go = |stage: &str, fraction: f64| ask(py, progress.as_ref(), (stage, fraction), &mut raised);
         let fitted = facedyn_core::study::calibrate(std::slice::from_mut(&mut self.inner), &opt, &co, &mut go);
         self.seconds = None;
         if let Some(e) = raised {

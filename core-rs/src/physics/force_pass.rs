@@ -7,7 +7,7 @@
 use crate::math::lanes::{Vector3, F2, V2};
 use crate::math::vector;
 use crate::physics::forces::{
-    add_muscle_forces, prism_volume_and_gradient, prism_volume_and_gradient_pair, spring_tension,
+    add_muscle_forces, prism_volume_and_gradient, prism_volume_and_gradient_pair, spring_tension, MuscleDirections,
 };
 use crate::physics::integrator::{State, Workspace};
 use crate::physics::model::Model;
@@ -39,41 +39,45 @@ impl Model {
     /// module, and under the profile (which runs the parts one after the other to time each).
     pub(crate) fn force_pass<L: Lap>(&self, ws: &mut Workspace, s: &State, shift: DVec3, lap: &mut L) {
         let nm = 2 * self.ns;
-        let h = self.dt;
-        let (xs, vs, act) = (&s.x[..], &s.v[..], &s.act[..]);
         let split = self.spring_split;
         let (f, f_a, fv, rot) = (&mut ws.f, &mut ws.f_a, &mut ws.fv, &ws.rot[..]);
         let part_a = |f_a: &mut [DVec3]| {
             f_a[..nm].iter_mut().for_each(|e| *e = DVec3::ZERO);
-            self.spring_forces(0..split, xs, vs, f_a, h);
+            self.spring_forces(0..split, &s.x, &s.v, f_a, self.dt);
         };
         if L::TIMED {
             part_a(f_a);
-            f[..nm].iter_mut().for_each(|e| *e = DVec3::ZERO);
-            self.spring_forces(split..self.springs.i.len(), xs, vs, f, h);
-            lap.lap(Phase::Springs);
-            self.prism_forces(xs, vs, f, h);
-            lap.lap(Phase::Prisms);
-            self.restoration_forces(xs, rot, shift, f);
-            lap.lap(Phase::Restoration);
-            add_muscle_forces(self, f, xs, vs, act, rot, &mut fv.dirs);
-            lap.lap(Phase::Muscles);
+            self.force_part_b(s, rot, shift, f, &mut fv.dirs, lap);
         } else {
-            join2(
-                || part_a(f_a),
-                || {
-                    f[..nm].iter_mut().for_each(|e| *e = DVec3::ZERO);
-                    self.spring_forces(split..self.springs.i.len(), xs, vs, f, h);
-                    self.prism_forces(xs, vs, f, h);
-                    self.restoration_forces(xs, rot, shift, f);
-                    add_muscle_forces(self, f, xs, vs, act, rot, &mut fv.dirs);
-                },
-            );
+            join2(|| part_a(f_a), || self.force_part_b(s, rot, shift, f, &mut fv.dirs, &mut ()));
         }
         for k in 0..nm {
             f[k] += f_a[k];
         }
         lap.lap(Phase::Springs);
+    }
+
+    /// The force pass's second part into `f`: the springs from `spring_split` on, the prisms, the
+    /// fascia's restoration and the muscles, telling `lap` as each ends.
+    fn force_part_b<L: Lap>(
+        &self,
+        s: &State,
+        rot: &[glam::DMat3],
+        shift: DVec3,
+        f: &mut [DVec3],
+        dirs: &mut MuscleDirections,
+        lap: &mut L,
+    ) {
+        let (xs, vs, h) = (&s.x[..], &s.v[..], self.dt);
+        f[..2 * self.ns].iter_mut().for_each(|e| *e = DVec3::ZERO);
+        self.spring_forces(self.spring_split..self.springs.i.len(), xs, vs, f, h);
+        lap.lap(Phase::Springs);
+        self.prism_forces(xs, vs, f, h);
+        lap.lap(Phase::Prisms);
+        self.restoration_forces(xs, rot, shift, f);
+        lap.lap(Phase::Restoration);
+        add_muscle_forces(self, f, xs, vs, &s.act, rot, dirs);
+        lap.lap(Phase::Muscles);
     }
 
     /// Nodal restoration of the fascia nodes toward their rest place in the (jaw-rotated) skull frame,

@@ -9,7 +9,8 @@ use std::time::Instant;
 
 /// `bench-forward`.
 pub fn forward(c: &Common, frames: usize) -> Result<(), Fail> {
-    let base = bench_forward(&load_config(c)?, frames).map_err(core)?;
+    let cfg = load_config(c)?;
+    let base = bench_forward(&cfg, frames).map_err(core)?;
     let mut c2 = load_config(c)?;
     c2.mesh.refine_below_y_m = Some(DOUBLE_NODES_Y);
     let dbl = bench_forward(&c2, frames).map_err(core)?;
@@ -20,8 +21,7 @@ pub fn forward(c: &Common, frames: usize) -> Result<(), Fail> {
     let (whole, lower) =
         (bench_forward(&face, frames).map_err(core)?.0, bench_forward(&paper, frames).map_err(core)?.0);
     // one core: the same frames on a thread outside rayon's pool, where the force pass's two parts run
-    // one after the other, as in the wasm module (physics/integrator.rs, `join2`)
-    let cfg = load_config(c)?;
+    // one after the other, as in the wasm module (physics/force_pass.rs, `join2`)
     let one_core = std::thread::scope(|s| s.spawn(|| bench_forward(&cfg, frames)).join())
         .map_err(|_| "the one-core forward benchmark's thread panicked".to_string())?
         .map_err(core)?
