@@ -1,6 +1,7 @@
 // Stimuli: the link replayed bit for bit in a fresh context, frame-exact export and a stimulus set,
 // the embeddable player under Player.js, the jsPsych example, and a take whose jaw is solved.
 import { OUT, assert, check, jawTrc } from './harness.mjs';
+import { checkSetFiles } from './set-files.mjs';
 import { writeFileSync } from 'node:fs';
 import os from 'node:os';
 
@@ -169,7 +170,19 @@ export async function run({ browser, context, page, url, shared, problems }) {
       const [cs, vm] = [await p3.inputValue('#cmd-scale'), await p3.inputValue('#view-mode')];
       assert(cs === '0.5' && vm === 'points', `row 4's link opens with scale ${cs}, view ${vm}`);
       console.log(`    stimulus set: 4 stimuli in the manifest; row 4's link opens at command scale ${cs}, ${vm}`);
-      await shared.ctx2.close();
+      await p3.close();
+    },
+  );
+
+  await check(
+    'a 2 × 2 stimulus set as files: 4 videos of exactly round(duration × fps) frames, their timing CSVs and a manifest naming them, in one zip after a Cancel and a resume that keeps the rows written; npm run render writes the same set from the manifest alone',
+    async () => {
+      try {
+        assert(shared.p2, 'no stimulus page from the checks before');
+        await checkSetFiles(shared.p2, new URL('tone.wav', OUT).pathname);
+      } finally {
+        await shared.ctx2?.close();
+      }
     },
   );
 

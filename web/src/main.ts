@@ -22,6 +22,7 @@ import { onCalibrated, onCalibrationProgress } from './ui/calibrate';
 import { createResultPlots, drawResultPlots, markPlots } from './ui/results';
 import { openLink } from './ui/stimulus';
 import './ui/export';
+import './ui/set-files';
 import './ui/photo';
 import './ui/bundle';
 import { createGlbExport } from './ui/glb-export';

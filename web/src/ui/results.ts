@@ -52,20 +52,19 @@ export function drawResultPlots() {
   plots.rms.set(x, [result.rms.slice(0, n)]);
 }
 
-const EXPORTS = [
+/** The exports a stimulus alone makes (a link opened: no fit, no recording's markers). */
+export const STIMULUS_EXPORTS = [
   'export-commands',
-  'export-nodes',
-  'export-c3d',
-  'export-trc',
-  'export-glb',
-  'export-report',
   'copy-link',
   'video',
   'pngs',
   'export-video',
   'export-set',
+  'export-set-files',
   'export-bundle',
 ];
+/** Every export an inversion makes. */
+const EXPORTS = [...STIMULUS_EXPORTS, 'export-nodes', 'export-c3d', 'export-trc', 'export-glb', 'export-report'];
 export function setExports(on: boolean, ids: string[] = EXPORTS) {
   for (const id of ids) ($(id) as HTMLButtonElement).disabled = !on;
 }

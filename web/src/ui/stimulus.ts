@@ -13,9 +13,10 @@ import {
   MODEL_ID,
   type Stimulus,
 } from '../app/link';
+import { manifestCsv, setRows, type SetRow } from '../app/stimulus-set';
 import { download } from './dom';
 import { $, body, clearError, num, openSection, send, showError, status, viewer, waitFrame } from './page';
-import { drawResultPlots, setExports } from './results';
+import { drawResultPlots, setExports, STIMULUS_EXPORTS } from './results';
 import { headAvailable, headSeries, play, seek, setHeadChoice, setTransport } from './transport';
 import { invertOptions } from './invert';
 import { faceKey, type Face, type Region } from '../worker/protocol';
@@ -100,117 +101,35 @@ $('copy-link').addEventListener('click', async () => {
     status.textContent = 'stimulus link ready (copy it from the box)';
   }
 });
-/** The faces and head motions a set can cross: `shown` (as the stimulus is now), or each named; `talker`
- * and head motion `on` only where there is one. */
-export interface SetChoices {
-  facesText: string;
-  headsText: string;
-  talker: Face | null;
-  head: Float64Array | null;
-}
-
-/** Every combination of the set's levels: one link each, and a manifest CSV (one row per stimulus) that
- * an experiment script or the jsPsych plugin reads. Bad levels are refused by name. */
-export function stimulusSet(
-  base: Stimulus,
-  scalesText: string,
-  viewsText: string,
-  offsetsText: string,
-  origin: string,
-  more: SetChoices = { facesText: 'shown', headsText: 'shown', talker: null, head: null },
-): string {
-  const list = (t: string) =>
-    t
-      .split(',')
-      .map((x) => x.trim())
-      .filter(Boolean);
-  const scales = list(scalesText).map(Number);
-  const bad = scales.find((v) => !(Number.isFinite(v) && v >= 0 && v <= 3));
-  if (scales.length === 0 || bad !== undefined)
-    throw new Error(`command scales: ${bad ?? 'none'} is not a number between 0 and 3`);
-  const views = list(viewsText);
-  const badView = views.find((v) => v !== 'face' && v !== 'points');
-  if (views.length === 0 || badView !== undefined) throw new Error(`views: ${badView ?? 'none'} is not face or points`);
-  const offsets = list(offsetsText).map(Number);
-  const badOff = offsets.find((v) => !(Number.isFinite(v) && Math.abs(v) <= 10000));
-  if (offsets.length === 0 || badOff !== undefined)
-    throw new Error(`audio offsets: ${badOff ?? 'none'} is not a number of milliseconds (|x| ≤ 10000)`);
-  const faces = list(more.facesText);
-  const badFace = faces.find((v) => !['shown', 'talker', 'default'].includes(v));
-  if (faces.length === 0 || badFace !== undefined)
-    throw new Error(`faces: ${badFace ?? 'none'} is not shown, talker or default`);
-  if (faces.includes('talker') && !more.talker)
-    throw new Error(
-      "faces: there is no talker's face (prepare with “adapt the face to the talker”, or open a link made on one)",
+/** The set the stimulus panel's levels make of the current stimulus (its rows and links); a message
+ * when a level is refused or there is nothing inverted. */
+export function currentSetRows(): SetRow[] | string {
+  const s = currentStimulus();
+  if (!s) return 'invert a recording first';
+  const v = (id: string) => ($(id) as HTMLInputElement).value;
+  try {
+    return setRows(
+      s,
+      {
+        scales: v('set-scales'),
+        views: v('set-views'),
+        offsets: v('set-offsets'),
+        faces: v('set-faces'),
+        heads: v('set-heads'),
+      },
+      `${location.origin}${location.pathname}`,
+      { talker: S.talkerFace(), head: headAvailable() },
     );
-  const heads = list(more.headsText);
-  const badHead = heads.find((v) => !['shown', 'on', 'off'].includes(v));
-  if (heads.length === 0 || badHead !== undefined)
-    throw new Error(`head motion: ${badHead ?? 'none'} is not shown, on or off`);
-  if (heads.includes('on') && !more.head)
-    throw new Error("head motion: the recording's head motion was not kept (no head markers)");
-  const { face: shownFace, head: shownHead, ...plain } = base;
-  const withFace = (f: string) =>
-    f === 'shown' ? (shownFace ? { face: shownFace } : {}) : f === 'talker' ? { face: more.talker! } : {};
-  const withHead = (h: string) =>
-    h === 'shown' ? (shownHead ? { head: shownHead } : {}) : h === 'on' ? { head: quantizePose(more.head!) } : {};
-  const rows = ['file,link,command_scale,view,audio_offset_ms,duration_s,frames,face,head_motion'];
-  const frames = base.jaw.length;
-  let k = 0;
-  for (const scale of scales)
-    for (const view of views as ('face' | 'points')[])
-      for (const face of faces)
-        for (const head of heads)
-          for (const off of offsets) {
-            k++;
-            const s: Stimulus = {
-              ...plain,
-              ...withFace(face),
-              ...withHead(head),
-              commandScale: scale,
-              view: { ...base.view, mode: view },
-            };
-            const link = `${origin}#${encodeStimulus(s)}`;
-            rows.push(
-              [
-                `stimulus-${String(k).padStart(3, '0')}`,
-                link,
-                scale,
-                view,
-                off,
-                (frames / base.rateHz).toFixed(4),
-                frames,
-                s.face ? 'talker' : 'default',
-                s.head ? 'on' : 'off',
-              ].join(','),
-            );
-          }
-  return rows.join('\n') + '\n';
+  } catch (e) {
+    return e instanceof Error ? e.message : String(e);
+  }
 }
 $('export-set').addEventListener('click', () => {
-  const s = currentStimulus();
-  if (!s) return showError('stimulus set', 'invert a recording first');
-  try {
-    const more = {
-      facesText: ($('set-faces') as HTMLInputElement).value,
-      headsText: ($('set-heads') as HTMLInputElement).value,
-      talker: S.talkerFace(),
-      head: headAvailable(),
-    };
-    const csv = stimulusSet(
-      s,
-      ($('set-scales') as HTMLInputElement).value,
-      ($('set-views') as HTMLInputElement).value,
-      ($('set-offsets') as HTMLInputElement).value,
-      `${location.origin}${location.pathname}`,
-      more,
-    );
-    download(`${baseName()}-set-manifest.csv`, csv, 'text/csv');
-    status.textContent = `stimulus set: ${csv.trim().split('\n').length - 1} stimuli in the manifest`;
-    body.setSize = String(csv.trim().split('\n').length - 1);
-  } catch (e) {
-    showError('stimulus set', e instanceof Error ? e.message : String(e));
-  }
+  const rows = currentSetRows();
+  if (typeof rows === 'string') return showError('stimulus set', rows);
+  download(`${baseName()}-set-manifest.csv`, manifestCsv(rows), 'text/csv');
+  status.textContent = `stimulus set: ${rows.length} stimuli in the manifest`;
+  body.setSize = String(rows.length);
 });
 $('cmd-scale').addEventListener('change', () => {
   const v = num('cmd-scale');
@@ -281,7 +200,7 @@ export function openLink(hash: string, rebuild = false): boolean {
     S.playing = true;
     setTransport(s.jaw.length);
     drawResultPlots();
-    setExports(true, ['export-commands', 'copy-link', 'video', 'pngs', 'export-video', 'export-set', 'export-bundle']);
+    setExports(true, STIMULUS_EXPORTS);
     const m = s.manipulation;
     status.textContent = `stimulus: ${s.jaw.length} frames (${(s.jaw.length / s.rateHz).toFixed(1)} s)${m.source ? ` from ${m.source}` : ''}`;
     $('stimulus-text').textContent =

@@ -492,16 +492,18 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         mode = 'invert';
         invertSnapshots = new Map();
         const total = engine.jawSeries().length;
-        invertJob = {
+        // the chunk is scheduled with this job, not with whatever `invertJob` holds when it fires (a
+        // message handled meanwhile may have dropped it: the chunk then does nothing)
+        const job: Job = (invertJob = {
           run: msg.run,
           total,
           t0: performance.now(),
           cancelled: false,
           evals: 0,
           own: msg.resume ? msg.resume.length / nc() : 0,
-        };
-        if (!msg.resume || msg.resume.length === 0) startPool(invertJob, opts, msg.segments);
-        setTimeout(() => invertChunk(invertJob!), 0);
+        });
+        if (!msg.resume || msg.resume.length === 0) startPool(job, opts, msg.segments);
+        setTimeout(() => invertChunk(job), 0);
         break;
       }
       case 'cancel':
