@@ -87,27 +87,36 @@ function kept(out, rows, text, settingsKey) {
   return new Set(rows.filter((r) => ext(r) && present.has(`${r.file}-timing.csv`)).map((r) => r.file));
 }
 
-/** Opens one row's link in a fresh page and exports its video; returns the codec (`mp4:avc+aac`). */
-async function renderRow(context, site, row, o) {
-  const page = await context.newPage();
-  const problems = [];
-  page.on('pageerror', (e) => problems.push(e.message));
-  try {
-    await page.goto(`${site}${row.link.slice(row.link.indexOf('#'))}`);
-    await page.waitForFunction(
-      (n) => document.body.dataset.stimulus === String(n) || !!document.body.dataset.linkError,
-      row.frames,
-      { timeout: 120000 },
-    );
-    const linkError = await page.evaluate(() => document.body.dataset.lastError);
-    if (linkError) throw new Error(linkError);
+/** Opens one row's link in `page` (loaded the first time; then by its hash, as a link pasted into the
+ * open page) and exports its video there; returns the codec (`mp4:avc+aac`). */
+async function renderRow(page, site, row, o) {
+  const hash = row.link.slice(row.link.indexOf('#'));
+  const fresh = !page.url().startsWith(site);
+  if (fresh) await page.goto(`${site}${hash}`);
+  else
+    await page.evaluate((h) => {
+      delete document.body.dataset.stimulus;
+      location.hash = h;
+    }, hash);
+  await page.waitForFunction(
+    (n) => document.body.dataset.stimulus === String(n) || !!document.body.dataset.lastError,
+    row.frames,
+    { timeout: 120000 },
+  );
+  const linkError = await page.evaluate(() => document.body.dataset.lastError);
+  if (linkError) throw new Error(linkError);
+  if (fresh) {
+    // the audio, fps and size stay chosen across the links opened after
     await page.evaluate(() => (document.getElementById('sec-stimulus').open = true));
     if (o.audio) await page.setInputFiles('#audio', o.audio);
-    await page.fill('#audio-offset', String(row.audioOffsetMs / 1000));
     await page.selectOption('#export-fps', String(o.fps));
     await page.selectOption('#export-size', o.size.join('x'));
-    const downloads = [];
-    page.on('download', (d) => downloads.push(d));
+  }
+  await page.fill('#audio-offset', String(row.audioOffsetMs / 1000));
+  const downloads = [];
+  const saved = (d) => downloads.push(d);
+  page.on('download', saved);
+  try {
     await page.evaluate(() => delete document.body.dataset.exportFrames);
     await page.click('#export-video');
     await page.waitForFunction(() => !!document.body.dataset.exportFrames || !!document.body.dataset.lastError, null, {
@@ -116,19 +125,17 @@ async function renderRow(context, site, row, o) {
     const err = await page.evaluate(() => document.body.dataset.lastError);
     if (err) throw new Error(err);
     for (let i = 0; i < 100 && downloads.length < 2; i++) await new Promise((r) => setTimeout(r, 100));
-    const video = downloads.find((d) => /\.(mp4|webm)$/.test(d.suggestedFilename()));
-    const timing = downloads.find((d) => /-timing\.csv$/.test(d.suggestedFilename()));
-    if (!video || !timing) throw new Error(`the page saved ${downloads.map((d) => d.suggestedFilename()).join(', ')}`);
-    const ext = video.suggestedFilename().split('.').pop();
-    // the timing CSV first: a row counts as written once its video is there
-    await timing.saveAs(join(o.out, `${row.file}-timing.csv`));
-    await video.saveAs(join(o.out, `${row.file}.${ext}`));
-    return await page.evaluate(() => document.body.dataset.exportCodec);
-  } catch (e) {
-    throw new Error(`${row.file}: ${e.message}${problems.length ? ` (${problems.join('; ')})` : ''}`);
   } finally {
-    await page.close();
+    page.off('download', saved);
   }
+  const video = downloads.find((d) => /\.(mp4|webm)$/.test(d.suggestedFilename()));
+  const timing = downloads.find((d) => /-timing\.csv$/.test(d.suggestedFilename()));
+  if (!video || !timing) throw new Error(`the page saved ${downloads.map((d) => d.suggestedFilename()).join(', ')}`);
+  const ext = video.suggestedFilename().split('.').pop();
+  // the timing CSV first: a row counts as written once its video is there too
+  await timing.saveAs(join(o.out, `${row.file}-timing.csv`));
+  await video.saveAs(join(o.out, `${row.file}.${ext}`));
+  return page.evaluate(() => document.body.dataset.exportCodec);
 }
 
 async function main() {
@@ -160,9 +167,16 @@ async function main() {
     mkdirSync(o.out, { recursive: true });
     let codec = null;
     const t0 = Date.now();
+    const page = await context.newPage();
+    const problems = [];
+    page.on('pageerror', (e) => problems.push(e.message));
     for (const [k, row] of rows.entries()) {
       if (have.has(row.file)) continue;
-      codec = await renderRow(context, site, row, o);
+      try {
+        codec = await renderRow(page, site, row, o);
+      } catch (e) {
+        fail(`${row.file}: ${e.message}${problems.length ? ` (${problems.join('; ')})` : ''}`);
+      }
       console.log(`  ${row.file}: ${codec} (${k + 1} of ${rows.length}, ${((Date.now() - t0) / 1000).toFixed(0)} s)`);
     }
     const old = existsSync(join(o.out, 'set.json')) ? JSON.parse(readFileSync(join(o.out, 'set.json'), 'utf8')) : null;

@@ -10,10 +10,13 @@ mkdir -p target
 LOG=target/test-logs
 rm -rf "$LOG"; mkdir -p "$LOG"
 failed_step=""
+step_times=""
 step() { # name, command...
   local name=$1; shift
+  local t0=$SECONDS
   echo "=== $name"
   if ! "$@" 2>&1 | tee "$LOG/$name.log"; then failed_step="${failed_step} $name"; fi
+  step_times="${step_times} $name $((SECONDS - t0))s"
 }
 set -e
 bash scripts/setup.sh
@@ -45,6 +48,7 @@ e=$(grep -E "^e2e: [0-9]+ passed, [0-9]+ failed" "$LOG/e2e.log" | tail -1)
 ep=$(echo "$e" | sed -n 's/^e2e: \([0-9]*\) passed, \([0-9]*\) failed.*/\1/p'); ef=$(echo "$e" | sed -n 's/^e2e: \([0-9]*\) passed, \([0-9]*\) failed.*/\2/p')
 passed=$((passed + ${ep:-0})); failed=$((failed + ${ef:-0}))
 if [ -n "$failed_step" ] && [ "$failed" -eq 0 ]; then failed=1; fi
+echo "step times:$step_times"
 [ -n "$failed_step" ] && echo "failed steps:$failed_step"
 echo "tests: $passed passed, $failed failed"
 [ -z "$failed_step" ] && [ "$failed" -eq 0 ]

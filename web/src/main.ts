@@ -149,6 +149,12 @@ async function boot() {
   if (params.has('fresh') || !(await restoreWork())) startDemo();
 }
 
+// a link pasted into the address bar of the open page (only the hash changes: no reload) opens as if
+// loaded; the page's own link writes (Copy link, a bundle) replace the hash without this event
+window.addEventListener('hashchange', () => {
+  if (S.info && location.hash.length > 1) openLink(location.hash);
+});
+
 // a stimulus link's own muscle set from the start; otherwise the whole face (the demo rebuilds on the
 // paper's, which it is defined on)
 send({ type: 'init', muscles: linkMuscles(location.hash) ?? 'face', face: linkFace(location.hash) });

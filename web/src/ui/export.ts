@@ -24,7 +24,7 @@ import {
 } from 'mediabunny';
 import { S } from '../app/state';
 import { download } from './dom';
-import { $, body, num, showError, status, viewer, waitFrame } from './page';
+import { $, body, client, num, showError, status, viewer, waitFrame } from './page';
 import { seek } from './transport';
 import { baseName, currentStimulus } from './stimulus';
 
@@ -131,6 +131,9 @@ export async function renderVideo(
   const audio = audioBuffer && enc.audio ? new AudioSampleSource({ codec: enc.audio, bitrate: QUALITY_HIGH }) : null;
   if (audio) output.addAudioTrack(audio);
   const timing = ['frame,time_s,data_frame'];
+  // a round trip to the worker first: every frame of what it played before (another stimulus, just
+  // replaced) has then arrived, and none can stand in for a frame asked for below
+  await client.request({ type: 'frameAt', frame: 0, id: 0 }, 'positionsAt');
   await output.start();
   // the worker simulates frame i + 1 while frame i is encoded (`add` captures the canvas at once)
   const ask = (i: number) => {
