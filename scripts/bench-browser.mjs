@@ -152,12 +152,29 @@ try {
     const baseTypes = typesAt();
     let peakRenderer = baseTypes.renderer ?? 0;
     let peakTypes = baseTypes;
-    const sampler = setInterval(() => {
+    // what the renderer holds: each worker's wasm memory (`facedynWasmBytes`, web/src/worker/wasm-memory.ts)
+    // and the main thread's JS heap, read when the renderer is at its peak
+    const mb = (v) => (v === null || v === undefined ? null : +(v / 2 ** 20).toFixed(0));
+    const probe = async () => ({
+      workers_wasm_mb: (
+        await Promise.all(
+          page.workers().map((w) => w.evaluate(() => self.facedynWasmBytes?.() ?? null).catch(() => null)),
+        )
+      )
+        .filter((v) => v !== null)
+        .map(mb),
+      main_thread_js_heap_mb: mb(
+        await page.evaluate(() => performance.memory?.usedJSHeapSize ?? null).catch(() => null),
+      ),
+    });
+    let peakProbe = null;
+    const sampler = setInterval(async () => {
       peak = Math.max(peak, chromiumRss());
       const t = typesAt();
       if ((t.renderer ?? 0) > peakRenderer) {
         peakRenderer = t.renderer;
         peakTypes = t;
+        peakProbe = await probe();
       }
     }, 3000);
     const trc = Buffer.from(longTrc(shared, LONG));
@@ -214,6 +231,8 @@ try {
         Object.entries(baseTypes).map(([k, v]) => [k, +(v / 2 ** 20).toFixed(0)]),
       ),
       main_thread_js_heap_mb: heap ? +(heap / 2 ** 20).toFixed(0) : null,
+      at_renderer_peak: peakProbe,
+      at_end: await probe(),
     };
     log(JSON.stringify(out.long));
     await ctx.close();

@@ -110,7 +110,31 @@ export function svg(b) {
   return out;
 }
 
-export function markdown(all) {
+/// The browser runs (docs/bench/browser/*.json, one `node scripts/bench-browser.mjs --json` output each).
+export function browserRuns() {
+  const d = `${dir}/browser`;
+  return readdirSync(d)
+    .filter((n) => n.endsWith('.json'))
+    .sort()
+    .map((name) => ({ name, b: JSON.parse(readFileSync(`${d}/${name}`, 'utf8')) }));
+}
+
+function browserTable(runs) {
+  const rows = [
+    '| run | first view (s) | export ÷ real time | 10-min recording inverted (s) | frames/s | peak, all processes (MB) | idle (MB) | renderer peak (MB) | core worker wasm (MB) | main thread JS heap at the peak (MB) |',
+    '|---|---|---|---|---|---|---|---|---|---|',
+  ];
+  for (const { name, b } of runs) {
+    const l = b.long ?? {};
+    const wasm = l.at_renderer_peak?.workers_wasm_mb;
+    rows.push(
+      `| ${name.replace('.json', '')} | ${f(b.first_view_ms / 1000)} | ${f(b.export?.over_real_time)} | ${f(l.invert_s, 0)} | ${f(l.invert_frames_per_s, 0)} | **${l.peak_pss_mb_all_chromium_processes ?? '–'}** | ${l.idle_pss_mb_before_loading ?? '–'} | ${l.peak_renderer_pss_mb ?? '–'} | ${wasm?.length ? wasm.join(' + ') : '–'} | ${l.at_renderer_peak?.main_thread_js_heap_mb ?? '–'} |`,
+    );
+  }
+  return rows.join('\n');
+}
+
+export function markdown(all, browser = browserRuns()) {
   const latest = all[all.length - 1];
   const b = latest.b;
   const history = readFileSync(`${dir}/history.md`, 'utf8');
@@ -166,6 +190,17 @@ ms on 2026-12-22): compare the ratios measured within one run, not times across 
 timed, one core each side, mean ms per 60 Hz frame; the clock's own cost is in the figures):
 
 ${profileTable(b)}
+
+## In the browser
+
+\`node scripts/bench-browser.mjs --json\` (headless Debian chromium, SwiftShader; \`npm run bench\` runs it
+unless \`--no-browser\`): the first view of the built site (median of 3), the frame-exact export of the
+300-frame stimulus at 60 fps, and a 10-minute recording (JawMoCap ping-ponged to 36,000 frames, a 36.8 MB
+TRC) loaded, prepared, inverted in two workers and played, with the peak PSS of chromium's processes and,
+at the renderer's peak, each page worker's wasm memory (\`facedynWasmBytes\`) and the main thread's JS
+heap. Budgets: first view ≤ 1 s, the long recording ≤ 90 s and ≤ 800 MB.
+
+${browserTable(browser)}
 
 ${history}`;
 }

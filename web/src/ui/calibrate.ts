@@ -24,6 +24,7 @@ function start() {
       'prepare a recording first (the demo is synthetic: there is no talker to calibrate to)',
     );
   if (S.inverting) return showError('calibrate', 'an inversion is running: cancel it first');
+  if (!S.rec) return showError('calibrate', 'the recording is not loaded: import it again');
   const o = invertOptions();
   const problem = checkInvertOptions(o);
   if (problem) return showError('calibrate', problem);
@@ -36,7 +37,8 @@ function start() {
   $('calibrate-text').textContent = 'calibrating: inverting the training part on the default face…';
   body.calibrated = '';
   body.calibrating = '1';
-  send({ type: 'calibrate', options: o, calibrateJson: '{}' });
+  const bytes = S.rec.bytes.slice(0);
+  send({ type: 'calibrate', options: o, calibrateJson: '{}', bytes }, [bytes]);
 }
 $('calibrate').addEventListener('click', start);
 $('calibrate-cancel').addEventListener('click', () => send({ type: 'cancelCalibration' }));

@@ -2,6 +2,7 @@
 // same way on an engine of its own, fits the talker's profile to its training part and posts it. The
 // fit is one synchronous call (seconds to a minute); Cancel ends the worker.
 import init, { Engine } from '../core-pkg/facedyn_core.js';
+import { exposeWasmMemory } from './wasm-memory';
 import type { CalibrateEvent, CalibrateRequest } from './protocol';
 
 function post(e: CalibrateEvent) {
@@ -9,7 +10,7 @@ function post(e: CalibrateEvent) {
 }
 
 async function calibrate(m: CalibrateRequest) {
-  await init();
+  exposeWasmMemory((await init()).memory);
   const e = new Engine(m.configJson);
   try {
     e.importFile(new Uint8Array(m.bytes), m.format, m.rateHz);

@@ -8,7 +8,9 @@ import type { CalibrateEvent, CalibrateRequest, Event, InvertOptions } from './p
 type Post = (e: Event) => void;
 
 export class Calibration {
-  private source: { bytes: ArrayBuffer; format: string; rateHz: number } | null = null;
+  /** how the recording was imported; its bytes come with the request to calibrate (the page holds
+   * them: a copy kept here for a calibration that may never come was 37 MB for a 10-minute TRC) */
+  private source: { format: string; rateHz: number } | null = null;
   private prep: { optionsJson: string; testSplit: number } | null = null;
   private corr: string | null = null;
   private worker: Worker | null = null;
@@ -21,11 +23,11 @@ export class Calibration {
     private readonly changed: () => void,
   ) {}
 
-  /** A recording was imported (its bytes are kept, not copied: the worker gets a copy); a profile
-   * belongs to the talker and the preparation it was fitted on, so it goes. */
-  imported(bytes: ArrayBuffer, format: string, rateHz: number) {
+  /** A recording was imported; a profile belongs to the talker and the preparation it was fitted on,
+   * so it goes. */
+  imported(format: string, rateHz: number) {
     this.upstreamChanged();
-    this.source = { bytes, format, rateHz };
+    this.source = { format, rateHz };
     this.prep = null;
     this.corr = null;
   }
@@ -48,17 +50,18 @@ export class Calibration {
     this.corr = null;
   }
 
-  /** Starts a calibration of the prepared recording with these inversion options. */
-  start(options: InvertOptions, calibrateJson: string) {
+  /** Starts a calibration of the prepared recording (`bytes`: the file imported, as the page holds it)
+   * with these inversion options. */
+  start(options: InvertOptions, calibrateJson: string, bytes: ArrayBuffer) {
     try {
-      this.spawn(options, calibrateJson);
+      this.spawn(options, calibrateJson, bytes);
     } catch (err) {
       this.post({ type: 'calibrated', resultJson: null, ended: 'failed', elapsedMs: 0 });
       throw err;
     }
   }
 
-  private spawn(options: InvertOptions, calibrateJson: string) {
+  private spawn(options: InvertOptions, calibrateJson: string, bytes: ArrayBuffer) {
     const engine = this.engine();
     if (!engine) throw new Error('the model is not ready yet');
     if (!this.source || !this.prep)
@@ -66,7 +69,7 @@ export class Calibration {
     if (this.worker) throw new Error('a calibration is already running');
     const req: CalibrateRequest = {
       configJson: engine.baseConfigJson(),
-      bytes: this.source.bytes.slice(0),
+      bytes,
       format: this.source.format,
       rateHz: this.source.rateHz,
       prepareJson: this.prep.optionsJson,

@@ -8,6 +8,7 @@
 //   result is bit-identical to stepping from rest; after a parallel run, past the first segment, the
 //   segments' own states serve until the exact replay, filled a little per tick, replaces them).
 import init, { Engine } from '../core-pkg/facedyn_core.js';
+import { exposeWasmMemory } from './wasm-memory';
 import {
   MAX_SEGMENTS,
   PARALLEL_MIN_FRAMES,
@@ -405,7 +406,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
     switch (msg.type) {
       case 'init':
       case 'setMuscles': {
-        await init();
+        exposeWasmMemory((await init()).memory);
         build(msg.muscles, msg.face ?? null);
         break;
       }
@@ -449,7 +450,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         if (!engine) throw new Error('the model is not ready yet');
         dropJob();
         const summaryJson = engine.importFile(new Uint8Array(msg.bytes), msg.format, msg.rateHz);
-        calibration.imported(msg.bytes, msg.format, msg.rateHz);
+        calibration.imported(msg.format, msg.rateHz);
         prepared = false;
         post({ type: 'imported', summaryJson, name: msg.name });
         break;
@@ -511,7 +512,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         break;
       case 'calibrate':
         dropJob();
-        calibration.start(msg.options, msg.calibrateJson);
+        calibration.start(msg.options, msg.calibrateJson, msg.bytes);
         break;
       case 'cancelCalibration':
         calibration.cancel();

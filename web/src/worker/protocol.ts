@@ -118,7 +118,8 @@ export type Request = V &
     | { type: 'cancel' }
     /** fits the talker's profile to the prepared recording's training part in a worker of its own (see
      * CalibrateRequest); answered by 'calibrationProgress' events and 'calibrated' */
-    | { type: 'calibrate'; options: InvertOptions; calibrateJson: string }
+    /** `bytes`: the recording's file as imported (the worker keeps no copy of it) */
+    | { type: 'calibrate'; options: InvertOptions; calibrateJson: string; bytes: ArrayBuffer }
     | { type: 'cancelCalibration' }
     /** back to the default face's physics */
     | { type: 'clearCalibration' }

@@ -3,6 +3,7 @@
 // correspondences, and solves the segment (its warm-up included) in chunks of ~100 ms, posting the
 // frames solved and reading Cancel between chunks; then posts the part (numbered in the recording).
 import init, { Engine } from '../core-pkg/facedyn_core.js';
+import { exposeWasmMemory } from './wasm-memory';
 import { SNAP_EVERY, type SegmentEvent, type SegmentRequest } from './protocol';
 
 let cancelled = false;
@@ -12,11 +13,13 @@ function post(e: SegmentEvent, transfer: Transferable[] = []) {
 }
 
 async function solve(m: Extract<SegmentRequest, { type: 'solve' }>) {
-  await init();
+  exposeWasmMemory((await init()).memory);
   const e = new Engine(m.configJson);
   const [off, start, end] = m.segment;
   try {
     e.loadTrajectory(m.targets, m.namesJson, m.rateHz);
+    // the engine holds its own copy: the message's (18 MB for half of a 10-minute take) can go
+    (m as { targets: Float64Array | null }).targets = null;
     e.setJawPoses(m.jaw, m.jawShift);
     e.setCorrespondences(m.correspondencesJson);
     // this engine's frames begin at the warm-up's first
