@@ -8,7 +8,7 @@ pub mod floor;
 pub mod split;
 
 use crate::inversion::track::replay_nodes;
-use crate::math::metrics::{corr3_checked, rms_between, rms_summary, RmsSummary};
+use crate::math::metrics::{corr3_checked, rms_between, rms_summary_of_sds, sd3, RmsSummary};
 use crate::{Model, Result};
 use floor::{frame_rms, median, PcaFloor};
 use glam::DVec3;
@@ -168,24 +168,43 @@ pub fn targets(traj: &[Vec<DVec3>], pairs: &[(usize, u32)]) -> Vec<Vec<DVec3>> {
     traj.iter().map(|f| pairs.iter().map(|&(m, _)| f[m]).collect()).collect()
 }
 
-/// The points of both sides in the talker's mm: data and fit, frames × pairs, for tracked and held-out.
-struct TalkerPoints {
+/// The points of both sides in the talker's mm, frames × pairs, for tracked and held-out: the data
+/// kept as series (the floor reads them frame by frame), the fit read from the states where they are
+/// (the same arithmetic, without a second copy: 0.5 KB a frame on a face's markers).
+struct TalkerPoints<'a> {
     data: [Vec<Vec<DVec3>>; 2],
-    fit: [Vec<Vec<DVec3>>; 2],
+    states: &'a [Vec<DVec3>],
+    /// where each side's nodes begin in a state (tracked, then held-out)
+    offset: [usize; 2],
+    width: [usize; 2],
+    scale: DVec3,
+}
+
+impl TalkerPoints<'_> {
+    /// Frame `k`'s fit of the `j`-th pair of `side`.
+    fn fit(&self, side: usize, k: usize, j: usize) -> DVec3 {
+        self.states[k][self.offset[side] + j] / self.scale * 1000.0
+    }
+    /// Frame `k`'s fit of every pair of `side`.
+    fn fit_frame(&self, side: usize, k: usize) -> Vec<DVec3> {
+        (0..self.width[side]).map(|j| self.fit(side, k, j)).collect()
+    }
 }
 
 impl Compare<'_> {
-    fn talker_points(&self, states: &[Vec<DVec3>]) -> TalkerPoints {
+    fn talker_points<'s>(&self, states: &'s [Vec<DVec3>]) -> TalkerPoints<'s> {
         let tm = |p: DVec3| p / self.scale * 1000.0;
         let n = states.len();
-        let side = |pairs: &[(usize, u32)], offset: usize| -> (Vec<Vec<DVec3>>, Vec<Vec<DVec3>>) {
-            let data = (0..n).map(|k| pairs.iter().map(|&(mk, _)| tm(self.targets[k][mk])).collect()).collect();
-            let fit = (0..n).map(|k| (0..pairs.len()).map(|j| tm(states[k][offset + j])).collect()).collect();
-            (data, fit)
+        let data = |pairs: &[(usize, u32)]| -> Vec<Vec<DVec3>> {
+            (0..n).map(|k| pairs.iter().map(|&(mk, _)| tm(self.targets[k][mk])).collect()).collect()
         };
-        let (dt, ft) = side(self.tracked, 0);
-        let (dh, fh) = side(self.held_out, self.tracked.len());
-        TalkerPoints { data: [dt, dh], fit: [ft, fh] }
+        TalkerPoints {
+            data: [data(self.tracked), data(self.held_out)],
+            states,
+            offset: [0, self.tracked.len()],
+            width: [self.tracked.len(), self.held_out.len()],
+            scale: self.scale,
+        }
     }
 }
 
@@ -202,7 +221,7 @@ fn fits(
         .enumerate()
         .map(|(j, &(mk, node))| {
             let a: Vec<DVec3> = frames.clone().map(|k| p.data[side][k][j]).collect();
-            let b: Vec<DVec3> = frames.clone().map(|k| p.fit[side][k][j]).collect();
+            let b: Vec<DVec3> = frames.clone().map(|k| p.fit(side, k, j)).collect();
             let rho = if a.iter().all(|p| p.is_finite()) { corr3_checked(&a, &b) } else { None };
             MarkerFit { marker: names[mk].clone(), node, rho, rms_mm: rms_between(&a, &b) }
         })
@@ -220,13 +239,15 @@ fn mean(v: &[MarkerFit]) -> Option<f64> {
 
 /// Table III over `frames`: the tracked markers' per-frame RMS and their movement.
 fn table3(p: &TalkerPoints, frames: std::ops::Range<usize>) -> Option<RmsSummary> {
-    let rms: Vec<f64> = frames.clone().filter_map(|k| frame_rms(&p.data[0][k], &p.fit[0][k])).collect();
+    let rms: Vec<f64> = frames.clone().filter_map(|k| frame_rms(&p.data[0][k], &p.fit_frame(0, k))).collect();
     let markers = p.data[0].first().map_or(0, |f| f.len());
-    let moving: Vec<Vec<DVec3>> = (0..markers)
+    // one marker's series at a time: the standard deviation of each that moves
+    let sds: Vec<f64> = (0..markers)
         .map(|j| frames.clone().map(|k| p.data[0][k][j]).filter(|q| q.is_finite()).collect::<Vec<_>>())
         .filter(|t| t.len() > 1)
+        .map(|t| sd3(&t))
         .collect();
-    (rms.len() > 1 && !moving.is_empty()).then(|| rms_summary(&rms, &moving))
+    (rms.len() > 1 && !sds.is_empty()).then(|| rms_summary_of_sds(&rms, sds.into_iter()))
 }
 
 fn ratio(a: Option<f64>, b: Option<f64>) -> Option<f64> {
@@ -246,7 +267,7 @@ fn part(
     let held = fits(p, 1, c.names, c.held_out, frames.clone());
     let tracked = fits(p, 0, c.names, c.tracked, frames.clone());
     let held_out_rms_mm =
-        median(&mut frames.clone().filter_map(|k| frame_rms(&p.data[1][k], &p.fit[1][k])).collect::<Vec<_>>());
+        median(&mut frames.clone().filter_map(|k| frame_rms(&p.data[1][k], &p.fit_frame(1, k))).collect::<Vec<_>>());
     let judge = |f: &Option<PcaFloor>| f.as_ref().and_then(|f| f.judge(&p.data[0], &p.data[1], frames.clone()));
     let (big, small) = (judge(&floors[0]), judge(&floors[1]));
     let rms = t3.as_ref().map(|t| t.median);
@@ -294,12 +315,12 @@ pub fn evaluate_states(c: &Compare, states: &[Vec<DVec3>], commands: &[Vec<f64>]
     let p = c.talker_points(states);
     let tracked = fits(&p, 0, c.names, c.tracked, 0..n);
     let held_out = fits(&p, 1, c.names, c.held_out, 0..n);
-    let model_mm: Vec<Vec<DVec3>> = c
-        .tracked
-        .iter()
-        .map(|&(mk, _)| (0..n).map(|k| c.targets[k][mk] * 1000.0).filter(|p| p.is_finite()).collect())
-        .collect();
-    let table3_model_mm = (n > 1 && rms_mm.len() == n).then(|| rms_summary(rms_mm, &model_mm));
+    // the model's mm: one marker's series at a time
+    let model_sd = |&(mk, _): &(usize, u32)| {
+        sd3(&(0..n).map(|k| c.targets[k][mk] * 1000.0).filter(|p| p.is_finite()).collect::<Vec<_>>())
+    };
+    let table3_model_mm =
+        (n > 1 && rms_mm.len() == n).then(|| rms_summary_of_sds(rms_mm, c.tracked.iter().map(model_sd)));
     // a split judges only what was inverted: both parts must lie in the frames solved
     let split = c.split.filter(|s| s.test[1] <= n);
     let table3 = table3(&p, 0..n);

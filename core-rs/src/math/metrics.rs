@@ -114,9 +114,15 @@ pub fn quantile(sorted: &[f64], q: f64) -> f64 {
 
 /// Table III summary from per-frame RMS values (mm) and the tracked nodes' trajectories (mm).
 pub fn rms_summary(rms_mm: &[f64], tracked_mm: &[Vec<DVec3>]) -> RmsSummary {
+    rms_summary_of_sds(rms_mm, tracked_mm.iter().map(|t| sd3(t)))
+}
+
+/// [`rms_summary`] from each tracked marker's [`sd3`], for a caller that builds one marker's series at a
+/// time (a long recording's every series at once is ~0.4 KB a frame).
+pub fn rms_summary_of_sds(rms_mm: &[f64], sds: impl Iterator<Item = f64>) -> RmsSummary {
     let mut s = rms_mm.to_vec();
     s.sort_by(f64::total_cmp);
-    let sds: Vec<f64> = tracked_mm.iter().map(|t| sd3(t)).collect();
+    let sds: Vec<f64> = sds.collect();
     let movement = 2.0 * (sds.iter().map(|x| x * x).sum::<f64>() / sds.len() as f64).sqrt();
     RmsSummary {
         min: s[0],
