@@ -11,7 +11,7 @@ import { promisify } from 'node:util';
 
 const sha = (bytes) => createHash('sha256').update(bytes).digest('hex');
 
-/** Video frames in `bytes` and where its audio starts (s), by mediabunny's demuxer in Node. */
+/** Video frames in `bytes` and whether it has an audio track, by mediabunny's demuxer in Node. */
 async function demux(bytes) {
   const { Input, ALL_FORMATS, BufferSource, EncodedPacketSink } = await import('mediabunny');
   const input = new Input({ source: new BufferSource(bytes), formats: ALL_FORMATS });

@@ -222,8 +222,7 @@ async function exportSetFiles() {
         await restore();
       }
     });
-    const written = rowsToWrite(rows, await names(dest.dir), enc.format);
-    const inFolder = rows.length - written.length;
+    const inFolder = rows.length - rowsToWrite(rows, await names(dest.dir), enc.format).length;
     if (!complete) {
       body.setCancelled = String(inFolder);
       status.textContent = `stimulus set cancelled: ${inFolder} of ${rows.length} stimuli written (Export set as videos again resumes it)`;
