@@ -33,6 +33,10 @@ pub enum CoreError {
         /// What is wrong with it.
         reason: String,
     },
+    /// A stimulus link cannot be made or read: the message says what is wrong and where (as the page
+    /// shows it).
+    #[error("{0}")]
+    Link(String),
     /// A snapshot or other binary blob could not be decoded.
     #[error("could not decode {what}: {reason}")]
     Decode {

@@ -142,7 +142,8 @@ class Study:
         model's frame (x to the talker's left, y up, z forward), shape (frames, points, 3), at the
         recording's rate or ``rate_hz``. ``which``: ``"markers"`` (the nodes matched to the markers,
         under the markers' names), ``"all"`` (every skin node, ``N<id>``) or a region (``lips``,
-        ``jaw``, ``cheeks``, ``brows``). Returns (names, positions)."""
+        ``jaw``, ``cheeks``, ``brows``). With a talker's profile (``calibrate``, ``profile=``), its
+        corrective is added, as the report's figures add it. Returns (names, positions)."""
         names, _rate, raw, shape = self._s.resynthesised(which, rate_hz)
         return names, _array(raw, shape)
 

@@ -231,6 +231,7 @@ export async function run({ browser, context, page, problems }) {
           Number(restored.testRmsMedian) === after,
           `after the reload: ${restored.testRmsMedian} mm, not ${after}`,
         );
+        await checkCorrectionDrawn(page, browser, problems);
       } finally {
         // back to the default face's physics, 300 frames and no test part for what follows, pass or fail
         if (await page.evaluate(() => document.body.dataset.calibrating === '1')) await page.click('#calibrate-cancel');
@@ -382,4 +383,53 @@ export async function run({ browser, context, page, problems }) {
       console.log(`    3-D pick: ${picked}`);
     },
   );
+}
+
+/** The calibrated face is drawn as its figures measure it (the physics plus the profile's corrective),
+ * the physics alone with *draw the corrective* off; a link made of it carries the profile and replays
+ * the same face, corrective included, bit for bit in a fresh context. */
+async function checkCorrectionDrawn(page, browser, problems) {
+  assert(!(await page.isDisabled('#show-correction')), 'no corrective to draw after calibrating');
+  const at = () => page.evaluate(() => window.facedynPositionsAt(150));
+  const drawn = await at();
+  await page.uncheck('#show-correction');
+  const physics = await at();
+  let moved = 0;
+  let most = 0;
+  for (let v = 0; v < drawn.length / 3; v++) {
+    const d = Math.hypot(...[0, 1, 2].map((k) => drawn[3 * v + k] - physics[3 * v + k]));
+    if (d > 0) moved++;
+    most = Math.max(most, d);
+  }
+  assert(moved > 100 && most > 1e-4 && most < 0.01, `the corrective moves ${moved} nodes, at most ${most} m`);
+  await page.check('#show-correction');
+  const again = await at();
+  assert(
+    again.every((v, i) => v === drawn[i]),
+    'the corrective drawn again is not the same face',
+  );
+  await page.click('#sec-stimulus summary');
+  await page.evaluate(() => delete document.body.dataset.link);
+  await page.click('#copy-link');
+  await page.waitForFunction(() => !!document.body.dataset.link, null, { timeout: 10000 });
+  const link = await page.evaluate(() => document.body.dataset.link);
+  // from the link on, the page plays what the link holds (the commands quantised); the address keeps
+  // no link for the checks that follow (a reload would open it)
+  const linked = await at();
+  await page.evaluate(() => history.replaceState(null, '', location.pathname + location.search));
+  const ctx = await browser.newContext({ viewport: { width: 800, height: 600 } });
+  try {
+    const p = await ctx.newPage();
+    p.on('pageerror', (e) => problems.push(`page error (calibrated link): ${e.message}`));
+    await p.goto(link);
+    await p.waitForFunction(() => document.body.dataset.stimulus === '480', null, { timeout: 60000 });
+    const replayed = await p.evaluate(() => window.facedynPositionsAt(150));
+    const differ = replayed.filter((v, i) => v !== linked[i]).length;
+    assert(differ === 0, `${differ} of ${drawn.length} coordinates differ in the calibrated link's replay`);
+    console.log(
+      `    the corrective drawn: ${moved} of ${drawn.length / 3} nodes moved, at most ${(most * 1000).toFixed(2)} mm at frame 150; the link (${link.length} characters, with the profile) replays it bit for bit`,
+    );
+  } finally {
+    await ctx.close();
+  }
 }

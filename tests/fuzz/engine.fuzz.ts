@@ -7,16 +7,13 @@
 import { describe, expect, it } from 'vitest';
 import { readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
-import {
-  decodeStimulus,
-  encodeStimulus,
-  LinkError,
-  MODEL_ID,
-  quantizeCommands,
-  quantizeJaw,
-  quantizePose,
-} from '../../web/src/app/link';
+import { LinkError } from '../../web/src/app/link';
+import { decodeStimulus, encodeStimulus as linkOf } from '../../web/src/worker/link-codec';
 import { loadCore } from '../wasm/load';
+import { paperStimulus } from '../wasm/stimulus-fixture';
+
+loadCore();
+const encodeStimulus = (s: Parameters<typeof linkOf>[0]) => linkOf(s).hash;
 
 const SECONDS = Number(process.env.FUZZ_SECONDS ?? 10);
 const SEED = Number(process.env.FUZZ_SEED ?? Date.now() % 2 ** 31);
@@ -53,22 +50,15 @@ describe('fuzz', () => {
     const frames = 120;
     const c = new Float64Array(7 * frames).map((_, i) => Math.abs(Math.sin(i * 0.37)));
     const j = new Float64Array(frames).map((_, i) => 0.1 * Math.sin(i * 0.05));
-    const good = encodeStimulus({
-      model: { id: MODEL_ID, version: '0.1.0' },
-      rateHz: 60,
-      muscles: 'paper',
-      commands: quantizeCommands(c),
-      jaw: quantizeJaw(j),
-      commandScale: 1,
-      view: { mode: 'face' },
-      manipulation: { amplitude: 1, timeScale: 1, frameRange: null, lowpassHz: null, source: 'fuzz' },
-    });
+    const good = encodeStimulus(
+      paperStimulus(c, j, {
+        manipulation: { amplitude: 1, timeScale: 1, frameRange: null, lowpassHz: null, source: 'fuzz' },
+      }),
+    );
     // and one that carries a talker's face and the head's motion
-    const head = quantizePose(
-      Float64Array.from(
-        { length: 7 * frames },
-        (_, i) => [0, Math.sin(0.01 * Math.floor(i / 7)), 0, Math.cos(0.01 * Math.floor(i / 7)), 0.001, 0, 0][i % 7],
-      ),
+    const head = Float64Array.from(
+      { length: 7 * frames },
+      (_, i) => [0, Math.sin(0.01 * Math.floor(i / 7)), 0, Math.cos(0.01 * Math.floor(i / 7)), 0.001, 0, 0][i % 7],
     );
     const face = {
       landmarks: [0, 13, 14, 61, 291].map(

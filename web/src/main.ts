@@ -1,7 +1,6 @@
 // Composition root: the worker's events are routed to the panels (`ui/`), which share one state
 // object (`app/state.ts`); the page boots on a stimulus link, the saved work or the demo.
 import { S } from './app/state';
-import { linkFace, linkMuscles } from './app/link';
 import { restoreWork } from './app/persist';
 import { poseAt, type Event, type Face } from './worker/protocol';
 import { createMusclePanel } from './ui/muscle-panel';
@@ -142,7 +141,7 @@ worker.onerror = (ev) => showError('worker', ev.message || 'the core worker fail
 async function boot() {
   const hash = location.hash;
   if (hash.startsWith('#s=') || hash.length > 1) {
-    if (openLink(hash)) return;
+    if (await openLink(hash)) return;
   }
   const params = new URLSearchParams(location.search);
   if (params.has('still')) return;
@@ -152,9 +151,9 @@ async function boot() {
 // a link pasted into the address bar of the open page (only the hash changes: no reload) opens as if
 // loaded; the page's own link writes (Copy link, a bundle) replace the hash without this event
 window.addEventListener('hashchange', () => {
-  if (S.info && location.hash.length > 1) openLink(location.hash);
+  if (S.info && location.hash.length > 1) void openLink(location.hash);
 });
 
-// a stimulus link's own muscle set from the start; otherwise the whole face (the demo rebuilds on the
-// paper's, which it is defined on)
-send({ type: 'init', muscles: linkMuscles(location.hash) ?? 'face', face: linkFace(location.hash) });
+// a stimulus link's own muscle set and face from the start (the worker reads them from the link);
+// otherwise the whole face (the demo rebuilds on the paper's, which it is defined on)
+send({ type: 'init', muscles: 'face', ...(location.hash.length > 1 ? { link: location.hash } : {}) });

@@ -1,14 +1,14 @@
 //! The resynthesised face as motion data other tools open: the inverted commands replayed from rest and
 //! the chosen skin nodes kept, as a [`Trajectory`] that the C3D and TRC writers take. The coordinates are
 //! the model's frame (x to the talker's left, y up, z forward), in millimetres, one frame per inverted
-//! frame at the study's rate (resampled to another rate when asked). The commands are the physics' own:
-//! a profile's corrective is not added.
+//! frame at the study's rate (resampled to another rate when asked). With a talker's profile, its
+//! corrective is added to the physics' nodes (as the evaluation and the page's playback add it).
 
 use super::Study;
 use crate::error::{CoreError, Result};
 use crate::inversion::track::replay_nodes;
 use crate::io::{Trajectory, Units};
-use crate::link::{self, LinkInfo};
+use crate::link::{self, Manipulation, ModelRef, Stimulus, StimulusMeta, View};
 use crate::physics::regions::{region_nodes, REGIONS};
 use crate::preprocess::PrepareOptions;
 
@@ -49,18 +49,33 @@ impl Study {
         if cmds.is_empty() {
             return Ok(None);
         }
-        let manipulation = serde_json::json!({"amplitude": o.amplitude, "timeScale": o.time_scale,
-            "frameRange": o.frame_range, "lowpassHz": o.lowpass_hz, "source": source});
-        let info = LinkInfo {
-            model_version: crate::MODEL_VERSION.into(),
+        let jaw = &self.jaw()[..cmds.len()];
+        let meta = StimulusMeta {
+            model: ModelRef { id: link::MODEL_ID.into(), version: crate::MODEL_VERSION.into() },
             rate_hz: self.rate_hz(),
-            command_scale: 1.0,
-            view_mode: "face".into(),
-            muscles: set.name().into(),
-            manipulation,
+            muscles: set,
             face: self.model().config.adapt.clone(),
+            profile: self.profile().cloned(),
+            command_scale: 1.0,
+            view: View { mode: "face".into(), ..View::default() },
+            manipulation: Manipulation {
+                amplitude: o.amplitude,
+                time_scale: o.time_scale,
+                frame_range: o.frame_range.map(|[a, b]| [a as f64, b as f64]),
+                lowpass_hz: o.lowpass_hz,
+                source: source.into(),
+            },
         };
-        link::encode(cmds, &self.jaw()[..cmds.len()], &info).map(Some)
+        // the translation's series only when the jaw translates (a hinge's links stay as they were)
+        let shifts = jaw.iter().any(|p| p.shift() != [0.0; 2]);
+        let stimulus = Stimulus {
+            meta,
+            commands: cmds.concat(),
+            jaw: jaw.iter().map(|p| p.angle).collect(),
+            jaw_shift: shifts.then(|| jaw.iter().flat_map(|p| [p.protrusion, p.lateral]).collect()),
+            head: None,
+        };
+        link::encode(&stimulus).map(Some)
     }
 
     /// The chosen nodes and their names, refused when the choice holds none.
@@ -100,7 +115,16 @@ impl Study {
         }
         let (nodes, names) = self.export_nodes(choice)?;
         let m = self.model();
-        let frames = replay_nodes(m, &m.rest_state(), commands, self.jaw(), &nodes)?;
+        let mut frames = replay_nodes(m, &m.rest_state(), commands, self.jaw(), &nodes)?;
+        // a profile's corrective, as the evaluation and the page's playback add it
+        if let Some(field) = self.corrective() {
+            for (k, points) in frames.iter_mut().enumerate() {
+                let x = crate::calibrate::corrective::features(&commands[k], self.jaw()[k]);
+                for (p, &v) in points.iter_mut().zip(&nodes) {
+                    *p += field.at(v as usize, &x);
+                }
+            }
+        }
         let data: Vec<f64> = frames.iter().flatten().flat_map(|p| (*p * 1000.0).to_array()).collect();
         let t = Trajectory {
             names,

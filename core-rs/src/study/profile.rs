@@ -69,6 +69,12 @@ impl Study {
         &self.base
     }
 
+    /// The profile's corrective spread over every epidermal node (indexed by node), if it has one: what
+    /// the evaluation adds to the physics' nodes.
+    pub fn corrective(&self) -> Option<&crate::calibrate::corrective::Field> {
+        self.field.as_ref()
+    }
+
     /// The profile applied, if any.
     pub fn profile(&self) -> Option<&crate::calibrate::Profile> {
         self.profile.as_ref()

@@ -29,7 +29,9 @@ use wasm_bindgen::prelude::*;
 
 mod bench;
 mod calibrate;
+mod correction;
 mod geometry;
+mod link;
 mod segments;
 
 fn js(e: CoreError) -> JsError {
@@ -75,6 +77,10 @@ pub struct Engine {
     parts: Vec<Part>,
     /// The recording's frame this engine's targets begin at (a segment worker's), for its part.
     segment_offset: usize,
+    /// The features (commands, jaw) of the frame shown, for a profile's corrective, and whether it is
+    /// drawn (`correction.rs`).
+    shown_features: Option<Vec<f64>>,
+    correction_shown: bool,
 }
 
 /// Correspondences as sent by the UI.
@@ -115,6 +121,8 @@ impl Engine {
             part: None,
             parts: Vec::new(),
             segment_offset: 0,
+            shown_features: None,
+            correction_shown: true,
         }
     }
 
@@ -206,7 +214,9 @@ impl Engine {
     ) -> Result<(), JsError> {
         let m = if self.generic_view { self.study.generic_model() } else { self.study.model() };
         let pose = crate::JawPose { angle: jaw_angle_rad, protrusion: protrusion_m, lateral: lateral_m };
-        m.step_frame(&mut self.ws, &mut self.state, commands, pose).map_err(js)
+        m.step_frame(&mut self.ws, &mut self.state, commands, pose).map_err(js)?;
+        self.correct_for(commands, pose);
+        Ok(())
     }
 
     /// Runs the shared deterministic random drive (see `probe::random_drive`) for `frames` frames from rest.
@@ -423,6 +433,7 @@ impl Engine {
     /// Back to rest.
     pub fn reset(&mut self) {
         self.state = self.shown().rest_state();
+        self.shown_features = None;
     }
 
     /// Runs the explorer and playback on the default face (`true`) or the study's (the talker's when
@@ -465,7 +476,7 @@ impl Engine {
 
     /// Fills `out` (length 3 × vertexCount) with the epidermal positions in metres.
     pub fn writePositions(&self, out: &mut [f32]) -> Result<(), JsError> {
-        write_f32(&self.state.x[..self.shown().ns], out)
+        write_f32(&self.shown_positions(), out)
     }
 
     /// Like `writePositions`, in f64 (for exact comparisons).
@@ -477,7 +488,7 @@ impl Engine {
                 format!("expected a Float64Array of {} values, got {}", 3 * ns, out.len()),
             )));
         }
-        for (v, p) in self.state.x[..ns].iter().enumerate() {
+        for (v, p) in self.shown_positions().iter().enumerate() {
             out[3 * v..3 * v + 3].copy_from_slice(&p.to_array());
         }
         Ok(())
@@ -522,6 +533,8 @@ impl Engine {
     pub fn restore(&mut self, bytes: &[u8]) -> Result<(), JsError> {
         let s = crate::physics::snapshot::decode(bytes, &self.state).map_err(js)?;
         self.state.copy_from(&s);
+        // the frame's corrective follows its commands: `correctFor` (or the next step) gives them
+        self.shown_features = None;
         Ok(())
     }
 }

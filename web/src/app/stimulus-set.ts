@@ -1,9 +1,9 @@
 // A stimulus set: every combination of its levels (command scales × views × faces × head motions × audio
-// offsets) as a row — a stimulus and its link —, the manifest CSV an experiment script or the jsPsych
+// offsets) as a row — a stimulus and its link (made by the core: `encode`) —, the manifest CSV an experiment script or the jsPsych
 // plugin reads, and the files of a set exported as videos (`stimulus-001.mp4` and
 // `stimulus-001-timing.csv` per row, `manifest.csv` naming them in its `video` column). Pure: the page
 // (`ui/set-files.ts`) and `npm run render` (`scripts/render.mjs`) both write what this names.
-import { encodeStimulus, quantizePose, type Stimulus } from './link';
+import type { Stimulus } from './link';
 import type { Face } from '../worker/protocol';
 
 /** The set's levels as the user typed them, comma-separated. */
@@ -21,10 +21,13 @@ export interface SetChoices {
   talker: Face | null;
   head: Float64Array | null;
 }
+/** Makes a stimulus's link: its hash (`s=1.…`) and the stimulus quantised as the link holds it. */
+export type LinkMaker = (s: Stimulus) => Promise<{ hash: string; stimulus: Stimulus }>;
 /** One stimulus of a set. */
 export interface SetRow {
   /** the row's file stem, `stimulus-001` … */
   file: string;
+  /** as its link holds it (quantised) */
   stimulus: Stimulus;
   link: string;
   audioOffsetMs: number;
@@ -56,8 +59,15 @@ function levels(what: string, text: string, ok: (v: string) => boolean, expected
   return v;
 }
 
-/** Every combination of the set's levels, in the manifest's order; bad levels are refused by name. */
-export function setRows(base: Stimulus, text: SetLevels, origin: string, more: SetChoices): SetRow[] {
+/** Every combination of the set's levels, in the manifest's order, each with its link (`encode`); bad
+ * levels are refused by name. */
+export async function setRows(
+  base: Stimulus,
+  text: SetLevels,
+  origin: string,
+  more: SetChoices,
+  encode: LinkMaker,
+): Promise<SetRow[]> {
   const number = (lo: number, hi: number) => (x: string) => Number.isFinite(Number(x)) && +x >= lo && +x <= hi;
   const scales = levels('command scales', text.scales, number(0, 3), 'a number between 0 and 3').map(Number);
   const views = levels('views', text.views, (v) => v === 'face' || v === 'points', 'face or points');
@@ -84,22 +94,22 @@ export function setRows(base: Stimulus, text: SetLevels, origin: string, more: S
   const withFace = (f: string) =>
     f === 'shown' ? (shownFace ? { face: shownFace } : {}) : f === 'talker' ? { face: more.talker! } : {};
   const withHead = (h: string) =>
-    h === 'shown' ? (shownHead ? { head: shownHead } : {}) : h === 'on' ? { head: quantizePose(more.head!) } : {};
+    h === 'shown' ? (shownHead ? { head: shownHead } : {}) : h === 'on' ? { head: more.head! } : {};
   const rows: SetRow[] = [];
   for (const scale of scales)
     for (const view of views as ('face' | 'points')[])
       for (const face of faces)
         for (const head of heads)
           for (const off of offsets) {
-            const stimulus: Stimulus = {
+            const { hash, stimulus } = await encode({
               ...plain,
               ...withFace(face),
               ...withHead(head),
               commandScale: scale,
               view: { ...base.view, mode: view },
-            };
+            });
             const file = `stimulus-${String(rows.length + 1).padStart(3, '0')}`;
-            rows.push({ file, stimulus, link: `${origin}#${encodeStimulus(stimulus)}`, audioOffsetMs: off });
+            rows.push({ file, stimulus, link: `${origin}#${hash}`, audioOffsetMs: off });
           }
   return rows;
 }

@@ -10,8 +10,15 @@
 // For scripts and tests: `document.body.dataset` `playerReady` (frames), `playerFrame` (last frame
 // shown), `playerEnded` (times played to the end), `playerError`, `playerPhoto` (`468`: textured).
 import { createViewer } from '../viewer/viewer';
-import { LinkError, decodeStimulus, linkFace, linkMuscles } from '../app/link';
-import { PROTOCOL_VERSION, faceKey, poseAt, type Event, type Msg, type Request } from '../worker/protocol';
+import {
+  PROTOCOL_VERSION,
+  faceKey,
+  loadStimulusMsg,
+  poseAt,
+  type Event,
+  type Msg,
+  type Request,
+} from '../worker/protocol';
 import { Receiver } from './playerjs';
 import { MAX_BUNDLE, readBundle, uvFromLandmarks } from '../app/bundle-format';
 
@@ -24,6 +31,8 @@ const send = (r: Msg, transfer: Transferable[] = []) =>
 
 /** The link played: the hash, or a bundle's; and a bundle's photo. */
 const src = { hash: location.hash, photo: null as { canvas: HTMLCanvasElement; points: Float32Array } | null };
+/** The engine the worker built last (its model, regions and face). */
+let ready: Extract<Event, { type: 'ready' }> | null = null;
 const st = {
   frames: 0,
   rate: 60,
@@ -104,30 +113,25 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
         viewer.setTexture(src.photo.canvas, uvFromLandmarks(src.photo.points, e.info.nodes_per_layer));
         body.playerPhoto = '468';
       }
-      try {
-        const s = decodeStimulus(src.hash, { modelVersion: e.info.version, rateHz: e.info.frame_rate_hz });
-        // the link's muscle set: the worker rebuilds its engine and says 'ready' again on it
-        if (s.muscles !== e.info.muscle_set || faceKey(s.face) !== e.faceKey)
-          return send({ type: 'setMuscles', muscles: s.muscles, face: s.face ?? null });
-        st.rate = s.rateHz;
-        st.head = s.head ?? null;
-        viewer.setMode(s.view.mode);
-        viewer.setLook({ background: s.view.background ?? null, dotPx: s.view.dotPx ?? 4 });
-        if (s.view.dots) viewer.setDotNodes(e.regions[s.view.dots]);
-        send({
-          type: 'loadStimulus',
-          commands: s.commands,
-          jaw: s.jaw,
-          jawShift: s.jawShift,
-          commandScale: s.commandScale,
-        });
-      } catch (err) {
-        fail(
-          err instanceof LinkError
-            ? err.message
-            : `could not read the stimulus link (${err instanceof Error ? err.message : String(err)})`,
-        );
-      }
+      // the link read by the core, for this engine's model (answered by 'link')
+      ready = e;
+      send({ type: 'decodeLink', id: 1, hash: src.hash });
+      return;
+    }
+    case 'link': {
+      if (e.error !== null || !e.stimulus || !ready) return fail(e.error ?? 'could not read the stimulus link');
+      const s = e.stimulus;
+      // the link's muscle set: the worker rebuilds its engine and says 'ready' again on it
+      if (s.muscles !== ready.info.muscle_set || faceKey(s.face) !== ready.faceKey)
+        return send({ type: 'setMuscles', muscles: s.muscles, face: s.face ?? null });
+      // the talker's calibration the stimulus plays with
+      if (s.profile) send({ type: 'setProfile', json: JSON.stringify(s.profile) });
+      st.rate = s.rateHz;
+      st.head = s.head ?? null;
+      viewer.setMode(s.view.mode);
+      viewer.setLook({ background: s.view.background ?? null, dotPx: s.view.dotPx ?? 4 });
+      if (s.view.dots) viewer.setDotNodes(ready.regions[s.view.dots]);
+      send(loadStimulusMsg(s));
       return;
     }
     case 'stimulus':
@@ -178,8 +182,8 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
   }
 };
 worker.onerror = (ev) => fail(ev.message || 'the core worker failed to start');
-// the link's own muscle set from the start (the face is built once)
-/** A bundle from this site (`?bundle=`), read before the engine is built on its link. */
+/** A bundle from this site (`?bundle=`), read before the engine is built on its link (the worker builds
+ * the link's own muscle set and face from the start: the face is built once). */
 async function start() {
   const b = new URLSearchParams(location.search).get('bundle');
   if (b) {
@@ -196,6 +200,6 @@ async function start() {
       return fail(`bundle: ${e instanceof Error ? e.message : String(e)}`);
     }
   }
-  send({ type: 'init', muscles: linkMuscles(src.hash) ?? 'face', face: linkFace(src.hash) });
+  send({ type: 'init', muscles: 'face', link: src.hash });
 }
 void start();

@@ -1,12 +1,15 @@
 // An example jsPsych 8 experiment with the facedyn plugin: one short synthetic utterance (a smile that
-// opens into a rounded vowel, the jaw opening 8°) made into a stimulus link here, shown three times —
+// opens into a rounded vowel, the jaw opening 8°) made into a stimulus link here by the core (its wasm
+// module loaded on this page: `encodeStimulus`), shown three times —
 // amplitude 1.0 with the audio in sync, amplitude 0.5 with the audio 100 ms late, amplitude 1.0 with
 // it 100 ms early — with F / J as the response keys; then the data collected, as a table
 // (`#experiment-data`; `document.body.dataset.experimentDone` = trials).
 import { initJsPsych } from 'jspsych';
 import 'jspsych/css/jspsych.css';
 import FacedynPlugin from './plugin-facedyn';
-import { MODEL_ID, encodeStimulus, quantizeCommands, quantizeJaw } from '../app/link';
+import init from '../core-pkg/facedyn_core.js';
+import { MODEL_ID } from '../app/link';
+import { encodeStimulus } from '../worker/link-codec';
 
 declare const __FACEDYN_VERSION__: string;
 
@@ -29,12 +32,12 @@ function link(scale: number): string {
     muscles: 'paper',
     model: { id: MODEL_ID, version: __FACEDYN_VERSION__ },
     rateHz: RATE,
-    commands: quantizeCommands(commands),
-    jaw: quantizeJaw(jaw),
+    commands,
+    jaw,
     commandScale: scale,
     view: { mode: 'face' },
     manipulation: { amplitude: 1, timeScale: 1, frameRange: null, lowpassHz: null, source: 'example utterance' },
-  });
+  }).hash;
 }
 
 /** A 150 ms tone at 220 Hz as a WAV file (the "speech"). */
@@ -100,18 +103,22 @@ const jsPsych = initJsPsych({
     document.body.dataset.experimentDone = String(rows.length);
   },
 });
-const trials = [
-  { amplitude: 1.0, audio_offset_ms: 0 },
-  { amplitude: 0.5, audio_offset_ms: 100 },
-  { amplitude: 1.0, audio_offset_ms: -100 },
-].map((c) => ({
-  type: FacedynPlugin,
-  stimulus: link(c.amplitude),
-  audio,
-  audio_offset_ms: c.audio_offset_ms,
-  choices: ['f', 'j'],
-  response_ends_trial: false,
-  prompt: '<p>Press F or J while the face speaks.</p>',
-  data: { amplitude: c.amplitude },
-}));
-void jsPsych.run(trials);
+async function run() {
+  await init();
+  const trials = [
+    { amplitude: 1.0, audio_offset_ms: 0 },
+    { amplitude: 0.5, audio_offset_ms: 100 },
+    { amplitude: 1.0, audio_offset_ms: -100 },
+  ].map((c) => ({
+    type: FacedynPlugin,
+    stimulus: link(c.amplitude),
+    audio,
+    audio_offset_ms: c.audio_offset_ms,
+    choices: ['f', 'j'],
+    response_ends_trial: false,
+    prompt: '<p>Press F or J while the face speaks.</p>',
+    data: { amplitude: c.amplitude },
+  }));
+  await jsPsych.run(trials);
+}
+void run();

@@ -4,19 +4,18 @@
 // plays, textured. Every file is checked before anything is replaced.
 import { strToU8, zipSync } from 'fflate';
 import { MAX_BUNDLE, readBundle } from '../app/bundle-format';
-import { S } from '../app/state';
 import { download } from './dom';
-import { $, body, showError, status } from './page';
+import { $, body, client, showError, status } from './page';
 import { applyPhoto, photo } from './photo';
 import { baseName, currentStimulus, openLink } from './stimulus';
-import { encodeStimulus } from '../app/link';
+import { makeLink } from '../app/link';
 
 $('export-bundle').addEventListener('click', async () => {
   const s = currentStimulus();
   if (!s) return showError('bundle', 'invert a recording or open a stimulus first');
   let files: Record<string, Uint8Array>;
   try {
-    files = { 'stimulus.txt': strToU8(`#${encodeStimulus(s)}\n`) };
+    files = { 'stimulus.txt': strToU8(`#${(await makeLink(client, s)).hash}\n`) };
   } catch (e) {
     return showError('bundle', e instanceof Error ? e.message : String(e));
   }
@@ -43,10 +42,9 @@ $('bundle').addEventListener('change', async (ev) => {
     );
   try {
     const b = await readBundle(new Uint8Array(await file.arrayBuffer()));
-    // the bundle's stimulus replaces what the page had: the recording and everything after it
-    S.rec = null;
-    S.prep = null;
-    if (!openLink(b.hash, true)) return;
+    // the bundle's stimulus replaces what the page had (the recording and everything after it) once
+    // its link is read
+    if (!(await openLink(b.hash, true))) return;
     history.replaceState(null, '', b.hash);
     if (b.photo) applyPhoto(b.photo.canvas, b.photo.points);
     body.bundle = b.photo ? 'photo' : 'link';

@@ -15,6 +15,8 @@ function setButtons() {
   ($('calibrate-cancel') as HTMLButtonElement).disabled = !running;
   ($('calibrate-clear') as HTMLButtonElement).disabled = running || !store.get('calibration');
   ($('calibrate-progress') as HTMLProgressElement).hidden = !running;
+  // the corrective is drawn with the physics unless turned off (the figures include it)
+  ($('show-correction') as HTMLInputElement).disabled = running || !store.get('calibration')?.profile.corrective;
 }
 
 function start() {
@@ -41,6 +43,11 @@ function start() {
   send({ type: 'calibrate', options: o, calibrateJson: '{}', bytes }, [bytes]);
 }
 $('calibrate').addEventListener('click', start);
+$('show-correction').addEventListener('change', (ev) => {
+  const on = (ev.target as HTMLInputElement).checked;
+  send({ type: 'showCorrection', on });
+  body.correctionShown = on ? '1' : '0';
+});
 $('calibrate-cancel').addEventListener('click', () => send({ type: 'cancelCalibration' }));
 $('calibrate-clear').addEventListener('click', () => {
   dropInversion();
@@ -106,6 +113,7 @@ function describe(r: CalibrationResult, ms: number): string {
 
 // a new recording, preparation or correspondences clear the calibration (the worker drops its profile)
 store.subscribe('calibration', (v) => {
+  setButtons();
   if (v) return;
   body.calibrated = '';
   if (!running) $('calibrate-text').textContent = '';

@@ -195,7 +195,7 @@ async function renderRows(
 
 async function exportSetFiles() {
   if (job.running || !S.info) return;
-  const rows = currentSetRows();
+  const rows = await currentSetRows();
   if (typeof rows === 'string') return showError('stimulus set', rows);
   const audio = await chosenAudio();
   if (typeof audio === 'string') return showError('audio', audio);

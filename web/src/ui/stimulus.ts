@@ -1,25 +1,15 @@
 // 6 · Stimulus: a command scale, the stimulus link (decoded when the page opens with one), a WebM of
 // the face or the point-light display with the speech audio at an offset, or a PNG sequence.
 import { zipSync } from 'fflate';
-import { S } from '../app/state';
-import {
-  decodeStimulus,
-  encodeStimulus,
-  quantizeCommands,
-  quantizeJaw,
-  quantizeJawShift,
-  quantizePose,
-  LinkError,
-  MODEL_ID,
-  type Stimulus,
-} from '../app/link';
+import { S, store } from '../app/state';
+import { LinkError, MODEL_ID, makeLink, readLink, type Stimulus } from '../app/link';
 import { manifestCsv, setRows, type SetRow } from '../app/stimulus-set';
 import { download } from './dom';
-import { $, body, clearError, num, openSection, send, showError, status, viewer, waitFrame } from './page';
+import { $, body, clearError, client, num, openSection, send, showError, status, viewer, waitFrame } from './page';
 import { drawResultPlots, setExports, STIMULUS_EXPORTS } from './results';
 import { headAvailable, headSeries, play, seek, setHeadChoice, setTransport } from './transport';
 import { invertOptions } from './invert';
-import { faceKey, type Face, type Region } from '../worker/protocol';
+import { faceKey, loadStimulusMsg, type Face, type Region } from '../worker/protocol';
 
 /** The file name stem of exports. */
 export function baseName() {
@@ -28,8 +18,11 @@ export function baseName() {
     .replace(/[^A-Za-z0-9_-]/g, '_');
 }
 
+/** The stimulus the page plays: the link's it opened or made (quantised as the link holds it), else the
+ * inversion's (made into a link, it is quantised: `makeLink`). */
 export function currentStimulus(): Stimulus | null {
   const { info, result } = S;
+  const calibration = store.get('calibration');
   if (!info) return null;
   if (S.stimulus) return S.stimulus;
   if (!result?.done || !result.jaw) return null;
@@ -45,9 +38,11 @@ export function currentStimulus(): Stimulus | null {
     muscles: info.muscle_set ?? 'face',
     ...faceShown(),
     ...headShown(),
-    commands: quantizeCommands(Float64Array.from(result.commands)),
-    jaw: quantizeJaw(result.jaw),
-    ...(result.jawShift?.length ? { jawShift: quantizeJawShift(result.jawShift) } : {}),
+    // the talker's calibration the face plays with travels with it
+    ...(calibration ? { profile: calibration.profile } : {}),
+    commands: Float64Array.from(result.commands),
+    jaw: result.jaw,
+    ...(result.jawShift?.length ? { jawShift: result.jawShift } : {}),
     commandScale: num('cmd-scale'),
     view: { mode: ($('view-mode') as HTMLSelectElement).value as 'face' | 'points', ...look() },
     manipulation: {
@@ -64,7 +59,7 @@ export function currentStimulus(): Stimulus | null {
  * chosen (or there is none). */
 function headShown(): { head?: Float64Array } {
   const h = headSeries();
-  return h ? { head: quantizePose(h) } : {};
+  return h ? { head: h } : {};
 }
 function faceShown(): { face?: Face } {
   const face = S.talkerFace();
@@ -76,18 +71,23 @@ $('copy-link').addEventListener('click', async () => {
   if (!cur) return showError('stimulus', 'invert a recording first');
   // the face chosen now (a link opened on a talker's face may be replayed on the default one)
   const { face: _face, head: _head, ...rest } = cur;
-  const s: Stimulus = { ...rest, ...faceShown(), ...headShown() };
-  s.commandScale = num('cmd-scale');
-  s.view.mode = ($('view-mode') as HTMLSelectElement).value as 'face' | 'points';
+  const mode = ($('view-mode') as HTMLSelectElement).value as 'face' | 'points';
+  let s: Stimulus = {
+    ...rest,
+    ...faceShown(),
+    ...headShown(),
+    commandScale: num('cmd-scale'),
+    view: { ...rest.view, mode },
+  };
   let hash: string;
   try {
-    hash = encodeStimulus(s);
+    ({ hash, stimulus: s } = await makeLink(client, s));
   } catch (e) {
     return showError('stimulus link', e instanceof Error ? e.message : String(e));
   }
   // from now on the app plays exactly what the link holds (the quantised commands)
   S.stimulus = s;
-  send({ type: 'loadStimulus', commands: s.commands, jaw: s.jaw, jawShift: s.jawShift, commandScale: s.commandScale });
+  send(loadStimulusMsg(s));
   history.replaceState(null, '', `#${hash}`);
   const url = location.href;
   ($('link-out') as HTMLInputElement).value = url;
@@ -101,14 +101,14 @@ $('copy-link').addEventListener('click', async () => {
     status.textContent = 'stimulus link ready (copy it from the box)';
   }
 });
-/** The set the stimulus panel's levels make of the current stimulus (its rows and links); a message
- * when a level is refused or there is nothing inverted. */
-export function currentSetRows(): SetRow[] | string {
+/** The set the stimulus panel's levels make of the current stimulus (its rows and links, made by the
+ * core); a message when a level is refused, a link cannot be made, or there is nothing inverted. */
+export async function currentSetRows(): Promise<SetRow[] | string> {
   const s = currentStimulus();
   if (!s) return 'invert a recording first';
   const v = (id: string) => ($(id) as HTMLInputElement).value;
   try {
-    return setRows(
+    return await setRows(
       s,
       {
         scales: v('set-scales'),
@@ -119,13 +119,14 @@ export function currentSetRows(): SetRow[] | string {
       },
       `${location.origin}${location.pathname}`,
       { talker: S.talkerFace(), head: headAvailable() },
+      (x) => makeLink(client, x),
     );
   } catch (e) {
     return e instanceof Error ? e.message : String(e);
   }
 }
-$('export-set').addEventListener('click', () => {
-  const rows = currentSetRows();
+$('export-set').addEventListener('click', async () => {
+  const rows = await currentSetRows();
   if (typeof rows === 'string') return showError('stimulus set', rows);
   download(`${baseName()}-set-manifest.csv`, manifestCsv(rows), 'text/csv');
   status.textContent = `stimulus set: ${rows.length} stimuli in the manifest`;
@@ -160,12 +161,26 @@ $('bg-color').addEventListener('input', applyLook);
 $('dot-px').addEventListener('change', applyLook);
 $('dot-region').addEventListener('change', applyLook);
 
-/** Opens a stimulus link; false (with the error shown) when it cannot be read. */
-export function openLink(hash: string, rebuild = false): boolean {
+/** Opens a stimulus link (`rebuild`: a bundle's, which replaces the recording and rebuilds the engine);
+ * false (with the error shown, and nothing of the page changed) when it cannot be read. */
+export async function openLink(hash: string, rebuild = false): Promise<boolean> {
   const info = S.info;
   if (!info) return false;
   try {
-    const s = decodeStimulus(hash, { modelVersion: info.version, rateHz: info.frame_rate_hz });
+    const s = await readLink(client, hash);
+    if (rebuild) {
+      // a bundle's stimulus replaces the recording and everything after it
+      S.rec = null;
+      S.prep = null;
+    }
+    // the engine plays with the link's profile, or with none (setting it clears the later steps)
+    if (s.profile) {
+      store.set('calibration', { profile: s.profile, rounds: [], frames: 0 });
+      send({ type: 'setProfile', json: JSON.stringify(s.profile) });
+    } else if (store.get('calibration')) {
+      store.clear('calibration');
+      send({ type: 'clearCalibration' });
+    }
     // the link's commands are the inversion its stimulus follows (set first: setting a step clears the later ones)
     S.result = {
       commands: Array.from(s.commands),
@@ -189,13 +204,7 @@ export function openLink(hash: string, rebuild = false): boolean {
     // the link's muscle set and face first (the worker rebuilds its engine and says 'ready' before it plays)
     if (rebuild || s.muscles !== info.muscle_set || faceKey(s.face) !== faceKey(S.engineFace))
       send({ type: 'setMuscles', muscles: s.muscles, face: s.face ?? null });
-    send({
-      type: 'loadStimulus',
-      commands: s.commands,
-      jaw: s.jaw,
-      jawShift: s.jawShift,
-      commandScale: s.commandScale,
-    });
+    send(loadStimulusMsg(s));
     S.mode = 'playback';
     S.playing = true;
     setTransport(s.jaw.length);

@@ -8,6 +8,7 @@
 //   result is bit-identical to stepping from rest; after a parallel run, past the first segment, the
 //   segments' own states serve until the exact replay, filled a little per tick, replaces them).
 import init, { Engine } from '../core-pkg/facedyn_core.js';
+import { linkReply, linkSetup } from './link-codec';
 import { exposeWasmMemory } from './wasm-memory';
 import {
   MAX_SEGMENTS,
@@ -407,9 +408,16 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
       case 'init':
       case 'setMuscles': {
         exposeWasmMemory((await init()).memory);
-        build(msg.muscles, msg.face ?? null);
+        // a link's own muscle set and face from the start (the face is built once)
+        const need = msg.type === 'init' && msg.link ? linkSetup(msg.link) : null;
+        build(need?.muscles ?? msg.muscles, need ? need.face : (msg.face ?? null));
         break;
       }
+      case 'encodeLink':
+      case 'decodeLink':
+        if (!info) throw new Error('the model is not ready yet');
+        post(linkReply(msg, { modelVersion: info.version, rateHz: info.frame_rate_hz }));
+        break;
       case 'setCommands':
         commands = Float64Array.from(msg.commands);
         jawRad = (msg.jawDeg * Math.PI) / 180;
@@ -557,9 +565,12 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
         pb.resimulate();
         break;
       case 'showGenericFace':
-        // the same commands on the default face (or back on the talker's): playback re-simulated
+      case 'showCorrection':
+        // the same commands on the default face (or back on the talker's), or with the profile's
+        // corrective drawn or not: the frame shown re-simulated
         if (!engine) break;
-        engine.setShowGenericFace(msg.on);
+        if (msg.type === 'showGenericFace') engine.setShowGenericFace(msg.on);
+        else engine.setCorrectionShown(msg.on);
         pb.resimulate();
         break;
       case 'frameAt': {

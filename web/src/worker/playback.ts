@@ -68,6 +68,11 @@ export class Playback {
       this.step(engine, f);
       if ((f + 1) % SNAP_EVERY === 0 && !this.snapshots.has(f)) this.snapshots.set(f, engine.snapshot());
     }
+    // a frame restored from its snapshot, not stepped: a profile's corrective follows its commands
+    if (from === k && k >= 0) {
+      const [p, l] = this.jawShift.length ? [this.jawShift[2 * k], this.jawShift[2 * k + 1]] : [0, 0];
+      engine.correctFor(this.scaled(k), this.jaw[k], p, l);
+    }
     this.frame = k;
   }
 

@@ -11,7 +11,7 @@
 //   when the jaw only turns (the paper's hinge);
 // - eyes: Float64Array, 7 per eyeball (centre xyz, radius, gaze xyz; metres), none on the paper's face.
 
-export const PROTOCOL_VERSION = 2;
+export const PROTOCOL_VERSION = 3;
 
 /** The model description sent once after the worker has built the engine (the Engine's `infoJson`;
  * tests/wasm/types.test.ts checks these fields and their types against it). */
@@ -58,6 +58,46 @@ export function faceKey(face: Face | null | undefined): string {
   return face ? JSON.stringify(face) : '';
 }
 
+/** A stimulus: what a link holds (the core's `link::Stimulus`: core-rs/src/link/mod.rs documents the
+ * format). The core writes and reads links (`encodeLink` / `decodeLink`); the page asks its worker. */
+export interface Stimulus {
+  model: { id: string; version: string };
+  rateHz: number;
+  /** The muscle set the commands drive; a link without one is the paper's. */
+  muscles: MuscleSet;
+  /** The talker's face the stimulus plays on; absent: the default face. */
+  face?: Face;
+  /** The talker's profile it plays with (strength gains, a corrective: a calibration's); absent: the
+   * default face's physics. */
+  profile?: CalibrationResult['profile'];
+  /** frames × the set's controls (CONTROLS_OF) */
+  commands: Float64Array;
+  /** frames, rad */
+  jaw: Float64Array;
+  /** The 3-DOF jaw's translation: 2 per frame (protrusion, lateral shift; m); absent: the jaw only turns. */
+  jawShift?: Float64Array;
+  /** The recording's own head motion re-applied: 7 per frame (unit quaternion x y z w, translation m,
+   * model frame); absent: the face stays still. */
+  head?: Float64Array;
+  commandScale: number;
+  /** The view; `background` (`#rrggbb`), `dotPx` (1 … 20 px) and `dots` (a region) are optional. */
+  view: { mode: 'face' | 'points'; background?: string; dotPx?: number; dots?: Region };
+  /** what was done to the recording before and after inversion (free-form, shown to the user) */
+  manipulation: {
+    amplitude: number;
+    timeScale: number;
+    frameRange: [number, number] | null;
+    lowpassHz: number | null;
+    source: string;
+  };
+}
+/** The request that makes the worker play a stimulus (answered by 'stimulus' once it holds it). */
+export function loadStimulusMsg(s: Pick<Stimulus, 'commands' | 'jaw' | 'jawShift' | 'commandScale'>): Msg {
+  return { type: 'loadStimulus', commands: s.commands, jaw: s.jaw, jawShift: s.jawShift, commandScale: s.commandScale };
+}
+/** A link that cannot be made or read: the message (the core's) says what is wrong. */
+export class LinkError extends Error {}
+
 /** The inversion options the page sets: a subset of the core's `InversionOptions` (the rest take the
  * core's defaults; tests/wasm/types.test.ts checks the names and the unions against the core). */
 export interface InvertOptions {
@@ -93,8 +133,14 @@ export interface FrameReport {
 type V = { v: typeof PROTOCOL_VERSION };
 export type Request = V &
   /** `face`: a talker's face to build beside the default one (a stimulus link's); none = the default face */
+  /** `link`: a stimulus link's hash: the engine is built on the muscle set and face it needs (when it is a
+   * readable link; otherwise on `muscles` and `face`) */
   (
-    | { type: 'init'; muscles: MuscleSet; face?: Face | null }
+    | { type: 'init'; muscles: MuscleSet; face?: Face | null; link?: string }
+    /** a stimulus's link, and the stimulus quantised as the link holds it; answered by 'link' */
+    | { type: 'encodeLink'; id: number; stimulus: Stimulus }
+    /** a link's stimulus, for this engine's model version and rate; answered by 'link' */
+    | { type: 'decodeLink'; id: number; hash: string }
     /** rebuilds the engine on another muscle set or face (everything of the old one is dropped); answered by 'ready' */
     | { type: 'setMuscles'; muscles: MuscleSet; face?: Face | null }
     | { type: 'setCommands'; commands: number[]; jawDeg: number }
@@ -130,6 +176,8 @@ export type Request = V &
     | { type: 'loadStimulus'; commands: Float64Array; jaw: Float64Array; jawShift?: Float64Array; commandScale: number }
     | { type: 'setCommandScale'; scale: number }
     | { type: 'showGenericFace'; on: boolean }
+    /** draws a talker's profile's corrective with the physics (the default) or the physics alone */
+    | { type: 'showCorrection'; on: boolean }
     | { type: 'frameAt'; frame: number; id: number }
     | { type: 'nodeTrajectories'; nodes: number[]; id: number }
     /** the replayed `nodes` as a motion file (C3D or TRC, mm, the model's frame), under `names` */
@@ -393,6 +441,8 @@ export type Event =
       elapsedMs: number;
     }
   | { type: 'positionsAt'; id: number; frame: number; positions: Float64Array }
+  /** the answer to encodeLink / decodeLink: the hash (`s=1.…`) and the stimulus, or the core's message */
+  | { type: 'link'; id: number; hash: string; stimulus: Stimulus | null; error: string | null }
   | { type: 'nodeTrajectories'; id: number; data: Float64Array; frames: number }
   | { type: 'motionFile'; id: number; bytes: Uint8Array<ArrayBuffer>; frames: number }
   /** `id`: the request it answers, when it failed one that expects a reply */

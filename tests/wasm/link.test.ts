@@ -1,21 +1,19 @@
-// Stimulus links: encode → decode round trip (exact after quantisation), size, and malformed links
-// rejected with a clear message.
+// Stimulus links through the core (core-rs/src/link/, reached as the page's worker reaches it:
+// web/src/worker/link-codec.ts over the wasm module): encode → decode round trip (exact after
+// quantisation), size, the format's golden bytes, and malformed links rejected with a clear message.
 import { describe, expect, it } from 'vitest';
 import { deflateSync, inflateSync } from 'fflate';
-import {
-  decodeStimulus,
-  encodeStimulus,
-  linkFace,
-  linkMuscles,
-  quantizeCommands,
-  quantizePose,
-  quantizeJaw,
-  quantizeJawShift,
-  LinkError,
-  MODEL_ID,
-  MAX_LINK_CHARS,
-  type Stimulus,
-} from '../../web/src/app/link';
+import { loadCore } from './load';
+import { decodeStimulus, encodeStimulus as linkOf, linkSetup } from '../../web/src/worker/link-codec';
+import { LinkError, MODEL_ID, type Stimulus } from '../../web/src/app/link';
+
+loadCore();
+const MAX_LINK_CHARS = 400_000;
+/** The link's hash; the stimulus as the link holds it (quantised); what a link needs built first. */
+const encodeStimulus = (s: Stimulus) => linkOf(s).hash;
+const quantized = (s: Stimulus) => linkOf(s).stimulus;
+const linkMuscles = (hash: string) => linkSetup(hash)?.muscles ?? null;
+const linkFace = (hash: string) => linkSetup(hash)?.face ?? null;
 
 const EXPECT = { modelVersion: '0.1.0', rateHz: 60 };
 
@@ -26,16 +24,16 @@ function stimulus(frames: number): Stimulus {
     for (let k = 0; k < 7; k++) c[7 * f + k] = Math.max(0, Math.sin(0.05 * f * (k + 1)) * 0.9 + 0.01 * k);
     j[f] = 0.1 * Math.sin(0.03 * f);
   }
-  return {
+  return quantized({
     model: { id: MODEL_ID, version: '0.1.0' },
     rateHz: 60,
     muscles: 'paper',
-    commands: quantizeCommands(c),
-    jaw: quantizeJaw(j),
+    commands: c,
+    jaw: j,
     commandScale: 0.8,
     view: { mode: 'points' },
     manipulation: { amplitude: 1.5, timeScale: 2, frameRange: [10, 189], lowpassHz: 12, source: 'JawMoCap.trc' },
-  };
+  });
 }
 
 const b64 = (bytes: Uint8Array) =>
@@ -126,7 +124,7 @@ describe('stimulus link', () => {
   it('carries the whole face’s 20 controls, and refuses a set or a count it does not know', () => {
     const frames = 30;
     const c = new Float64Array(20 * frames).map((_, i) => Math.abs(Math.sin(i * 0.11)));
-    const s: Stimulus = { ...stimulus(frames), muscles: 'face', commands: quantizeCommands(c) };
+    const s: Stimulus = quantized({ ...stimulus(frames), muscles: 'face', commands: c });
     const d = decodeStimulus(`#${encodeStimulus(s)}`, EXPECT);
     expect(d.muscles).toBe('face');
     expect(Array.from(d.commands)).toEqual(Array.from(s.commands));
@@ -173,7 +171,7 @@ describe('stimulus link', () => {
   it('quantisation is what the link keeps: decode(encode(x)) = quantize(x) bit for bit', () => {
     const c = Float64Array.from({ length: 70 }, (_, i) => ((i * 0.6180339887498949) % 1) * 1.2 - 0.1);
     const j = Float64Array.from({ length: 10 }, (_, i) => ((i * 0.7548776662466927) % 1) * 0.5);
-    const s = { ...stimulus(10), commands: quantizeCommands(c), jaw: quantizeJaw(j) };
+    const s = quantized({ ...stimulus(10), commands: c, jaw: j });
     const d = decodeStimulus(encodeStimulus(s), EXPECT);
     for (let i = 0; i < 70; i++) expect(Object.is(d.commands[i], s.commands[i])).toBe(true);
     for (let i = 0; i < 10; i++) expect(Object.is(d.jaw[i], s.jaw[i])).toBe(true);
@@ -303,7 +301,7 @@ describe('the jaw in the link', () => {
     const j = Float64Array.from({ length: 40 }, (_, f) =>
       f < 5 ? lim * (f + 1) : f < 20 ? 5 * lim : Math.max(0, 5 * lim - lim * (f - 19)),
     );
-    const q = quantizeJaw(j);
+    const q = quantized({ ...stimulus(40), jaw: j }).jaw;
     let [pq, pj] = [0, 0];
     q.forEach((v, f) => {
       expect(Math.abs(v - pq)).toBeLessThanOrEqual(Math.abs(j[f] - pj) + 1e-12);
@@ -318,8 +316,8 @@ describe('the jaw in the link', () => {
           Math.abs(v - (f ? j[f - 1] : 0)),
       ),
     ).toBe(true);
-    expect(Array.from(quantizeJaw(q))).toEqual(Array.from(q));
-    const s = { ...stimulus(40), jaw: q, commands: quantizeCommands(new Float64Array(7 * 40)) };
+    expect(Array.from(quantized({ ...stimulus(40), jaw: q }).jaw)).toEqual(Array.from(q));
+    const s = { ...stimulus(40), jaw: q, commands: new Float64Array(7 * 40) };
     expect(Array.from(decodeStimulus('#' + encodeStimulus(s), EXPECT).jaw)).toEqual(Array.from(q));
   });
 });
@@ -331,7 +329,7 @@ describe("the 3-DOF jaw's translation in the link", () => {
     const sh = new Float64Array(2 * frames);
     for (let f = 0; f < frames; f++)
       sh.set([Math.min(0.0025 * (f + 1), 0.006) - (f > 60 ? 0.00004 * (f - 60) : 0), -0.000013 * f], 2 * f);
-    const q = quantizeJawShift(sh);
+    const q = quantized({ ...stimulus(frames), jawShift: sh }).jawShift!;
     let [pq, pj] = [
       [0, 0],
       [0, 0],
@@ -342,7 +340,7 @@ describe("the 3-DOF jaw's translation in the link", () => {
         expect(Math.abs(q[2 * f + c] - sh[2 * f + c])).toBeLessThan(2e-6);
         [pq[c], pj[c]] = [q[2 * f + c], sh[2 * f + c]];
       }
-    expect(Array.from(quantizeJawShift(q))).toEqual(Array.from(q));
+    expect(Array.from(quantized({ ...stimulus(frames), jawShift: q }).jawShift!)).toEqual(Array.from(q));
     const s = { ...stimulus(frames), jawShift: q };
     const d = decodeStimulus('#' + encodeStimulus(s), EXPECT);
     expect(Array.from(d.jawShift!)).toEqual(Array.from(q));
@@ -402,7 +400,7 @@ describe("the head's motion in the link", () => {
         7 * f,
       );
     }
-    return quantizePose(p);
+    return quantized({ ...stimulus(frames), head: p }).head!;
   }
   it('round-trips exactly when re-applied, and is absent otherwise', () => {
     const s = { ...stimulus(120), head: pose(120) };
@@ -431,7 +429,7 @@ describe("the head's motion in the link", () => {
         7 * f,
       );
     }
-    const big = { ...stimulus(frames), head: quantizePose(h) };
+    const big = { ...stimulus(frames), head: h };
     expect(() => encodeStimulus(big)).toThrow(
       /links of at most 400000 are opened: shorten it \(the frame range\) or leave the head motion out/,
     );
@@ -472,5 +470,35 @@ describe('stimulus link, corrupted at every character', () => {
       }
     }
     expect(refused).toBeGreaterThan(data.length / 2);
+  });
+});
+
+describe("a talker's profile in the link", () => {
+  it('travels exactly (gains and corrective), and one of another muscle set is refused', () => {
+    const f = 7 + 4;
+    const profile = {
+      version: 1,
+      gains: [
+        ['LLS', 1],
+        ['LAO+ZYG', 1.2345678901234567],
+      ] as [string, number][],
+      fitted_on: ['JawMoCap.trc frames 0-335'],
+      corrective: {
+        features: f,
+        ridge: 0.01,
+        nodes: [13, 61],
+        b: Array.from({ length: 3 * 2 * f }, (_, i) => (Math.sin(i * 0.7548776662466927) * 1e-3) / 3),
+      },
+    };
+    const d = decodeStimulus(encodeStimulus({ ...stimulus(30), profile }), EXPECT);
+    expect(d.profile).toEqual(profile);
+    const b = (d.profile!.corrective as { b: number[] }).b;
+    expect(b.every((v, i) => Object.is(v, profile.corrective.b[i]))).toBe(true);
+    expect(() => encodeStimulus({ ...stimulus(30), profile: { ...profile, gains: [['FROmed', 1]] } })).toThrow(
+      /gain for FROmed, not a control of the paper set/,
+    );
+    expect(() =>
+      decodeStimulus(raw(payload({ ...goodHeader, profile: { version: 1, gains: 3 } }, new Array(8).fill(0))), EXPECT),
+    ).toThrow(/the link's profile is not a profile/);
   });
 });

@@ -1,8 +1,11 @@
 // A stimulus set's rows, manifest and files: every combination in order, links that decode to what the
 // row says, the `video` column, the manifest read back (and refused by line), and which rows a resume
-// keeps.
+// keeps. The links are the core's (as the page's worker makes them).
 import { describe, expect, it } from 'vitest';
-import { decodeStimulus, MODEL_ID, quantizeCommands, quantizeJaw, type Stimulus } from '../../web/src/app/link';
+import type { Stimulus } from '../../web/src/app/link';
+import { decodeStimulus, encodeStimulus } from '../../web/src/worker/link-codec';
+import { loadCore } from './load';
+import { paperStimulus } from './stimulus-fixture';
 import {
   MANIFEST_COLUMNS,
   manifestCsv,
@@ -13,26 +16,23 @@ import {
   videoName,
 } from '../../web/src/app/stimulus-set';
 
+loadCore();
+const encode = async (s: Stimulus) => encodeStimulus(s);
+
 function base(frames = 120): Stimulus {
   const c = new Float64Array(7 * frames).map((_, i) => 0.5 + 0.4 * Math.sin(0.01 * i));
   const j = new Float64Array(frames).map((_, f) => 0.1 * Math.sin(0.03 * f));
-  return {
-    model: { id: MODEL_ID, version: '0.1.0' },
-    rateHz: 60,
-    muscles: 'paper',
-    commands: quantizeCommands(c),
-    jaw: quantizeJaw(j),
-    commandScale: 1,
+  return paperStimulus(c, j, {
     view: { mode: 'face', dotPx: 4 },
     manipulation: { amplitude: 1, timeScale: 1, frameRange: null, lowpassHz: null, source: 'take.trc' },
-  };
+  });
 }
 const levels = { scales: '1, 0.5', views: 'face, points', offsets: '0, 120', faces: 'shown', heads: 'shown' };
 const none = { talker: null, head: null };
 
 describe('stimulus set', () => {
-  it('crosses every level in the manifest order, each link decoding to its row', () => {
-    const rows = setRows(base(), levels, 'https://lab.example/facedyn/', none);
+  it('crosses every level in the manifest order, each link decoding to its row', async () => {
+    const rows = await setRows(base(), levels, 'https://lab.example/facedyn/', none, encode);
     expect(rows.map((r) => r.file)).toEqual(Array.from({ length: 8 }, (_, k) => `stimulus-00${k + 1}`));
     expect(rows.map((r) => [r.stimulus.commandScale, r.stimulus.view.mode, r.audioOffsetMs])).toEqual([
       [1, 'face', 0],
@@ -46,20 +46,23 @@ describe('stimulus set', () => {
     ]);
     const s = decodeStimulus(rows[6].link.slice(rows[6].link.indexOf('#')), { modelVersion: '0.1.0', rateHz: 60 });
     expect([s.commandScale, s.view.mode, s.jaw.length]).toEqual([0.5, 'points', 120]);
-    expect(Array.from(s.commands)).toEqual(Array.from(base().commands));
+    // the row holds the stimulus as its link does: quantised, to the bit
+    expect(Array.from(s.commands)).toEqual(Array.from(rows[6].stimulus.commands));
+    expect(Array.from(s.commands)).toEqual(Array.from(encodeStimulus(base()).stimulus.commands));
+    expect(s.commands.some((v, i) => v !== base().commands[i])).toBe(true);
   });
 
-  it('refuses a bad level by name, and a talker face or head motion there is none of', () => {
-    const at = (o: Partial<typeof levels>) => () => setRows(base(), { ...levels, ...o }, 'x/', none);
-    expect(at({ scales: '1, 4' })).toThrow('command scales: 4 is not a number between 0 and 3');
-    expect(at({ views: 'face, side' })).toThrow('views: side is not face or points');
-    expect(at({ offsets: '' })).toThrow('audio offsets: none is not');
-    expect(at({ faces: 'talker' })).toThrow("faces: there is no talker's face");
-    expect(at({ heads: 'on' })).toThrow("head motion: the recording's head motion was not kept");
+  it('refuses a bad level by name, and a talker face or head motion there is none of', async () => {
+    const at = (o: Partial<typeof levels>) => expect(setRows(base(), { ...levels, ...o }, 'x/', none, encode)).rejects;
+    await at({ scales: '1, 4' }).toThrow('command scales: 4 is not a number between 0 and 3');
+    await at({ views: 'face, side' }).toThrow('views: side is not face or points');
+    await at({ offsets: '' }).toThrow('audio offsets: none is not');
+    await at({ faces: 'talker' }).toThrow("faces: there is no talker's face");
+    await at({ heads: 'on' }).toThrow("head motion: the recording's head motion was not kept");
   });
 
-  it('writes a manifest with a video column that reads back, and refuses a broken one by line', () => {
-    const rows = setRows(base(), levels, 'https://lab.example/', none);
+  it('writes a manifest with a video column that reads back, and refuses a broken one by line', async () => {
+    const rows = await setRows(base(), levels, 'https://lab.example/', none, encode);
     const plain = manifestCsv(rows);
     expect(plain.split('\n')[0]).toBe(MANIFEST_COLUMNS.join(','));
     const csv = manifestCsv(rows, 'mp4');
@@ -92,8 +95,8 @@ describe('stimulus set', () => {
     expect(() => parseManifest('file,link,frames\na,#s=1,3\n')).toThrow('no column audio_offset_ms');
   });
 
-  it('keeps on resume exactly the rows whose video and timing CSV are both there', () => {
-    const rows = setRows(base(), levels, 'x/', none);
+  it('keeps on resume exactly the rows whose video and timing CSV are both there', async () => {
+    const rows = await setRows(base(), levels, 'x/', none, encode);
     const present = new Set([
       videoName('stimulus-001', 'mp4'),
       timingName('stimulus-001'),

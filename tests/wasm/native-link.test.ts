@@ -1,12 +1,16 @@
-// A stimulus link written by the core (facedyn batch, in core-rs/tests/batch.rs, run before this by
-// `npm test`) is read by the page's decoder: the two encoders are one format.
+// A stimulus link written by the native CLI (facedyn batch, in core-rs/tests/batch.rs, run before this
+// by `npm test`) is read by the page's worker's decoder (the core's, compiled to wasm).
 import { describe, expect, it } from 'vitest';
 import { readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
-import { decodeStimulus, MODEL_ID } from '../../web/src/app/link';
+import { MODEL_ID } from '../../web/src/app/link';
+import { decodeStimulus } from '../../web/src/worker/link-codec';
+import { loadCore } from './load';
 import { CONTROLS_OF } from '../../web/src/worker/protocol';
 
-describe('a link made by the core', () => {
+loadCore();
+
+describe('a link made by the native CLI', () => {
   it('decodes in the page to the batch recording’s 90 frames', () => {
     const path = fileURLToPath(new URL('../../core-rs/target/native-link.txt', import.meta.url));
     const link = readFileSync(path, 'utf8').trim();
