@@ -34,6 +34,9 @@ export async function run({ browser, context, page, problems }) {
     'JawMoCap (first 300 frames, head and jaw found in the data) inverts in the browser to the end',
     async () => {
       await loadJawMoCap(page);
+      // nothing of the demo's playback stays on the transport once the recording is prepared
+      const label = (await page.textContent('#frame-label')) ?? '';
+      assert(!/\/ 36\b/.test(label), `the transport still shows the demo: ${label}`);
       const head = await page.$$eval('#head option:checked', (o) => o.map((x) => x.value));
       assert(head.length >= 3 && !head.some((n) => /^(Mouth|Chin)/.test(n)), `head markers ${head}`);
       const jaw = await page.$$eval('#jaw option:checked', (o) => o.map((x) => x.value));

@@ -1,5 +1,7 @@
 // The core's layers stay layers: no module of core-rs/src (the CLI's bin/ aside) reaches, through the
-// paths it names (`crate::…`, `super::…`), a module that reaches it back.
+// paths it names (`crate::…`, `super::…`), a module that reaches it back. Nor does a module of the page
+// (web/src) reach, through what it imports at run time (`import type` aside), one that imports it back:
+// panels read shared values from app/ and are wired by main.ts.
 import { readFileSync, readdirSync, statSync } from 'node:fs';
 import { describe, expect, it } from 'vitest';
 
@@ -82,6 +84,39 @@ export function cycles(g: Map<string, Set<string>>): string[][] {
   for (const v of g.keys()) if (!index.has(v)) visit(v);
   return found;
 }
+
+const web = new URL('../../web/src/', import.meta.url).pathname;
+
+/** The page's modules (paths under web/src without `.ts`) and the modules each imports at run time. */
+export function webImports(dir = web): Map<string, Set<string>> {
+  const out = new Map<string, Set<string>>();
+  const walk = (d: string) => {
+    for (const name of readdirSync(d)) {
+      const path = `${d}${name}`;
+      if (statSync(path).isDirectory()) walk(`${path}/`);
+      else if (name.endsWith('.ts') && !name.endsWith('.d.ts')) {
+        const text = readFileSync(path, 'utf8');
+        const to = new Set<string>();
+        for (const m of text.matchAll(/^import\s+(?!type\s)(?:[^;]*?\sfrom\s+)?'(\.[^']+)'/gms)) {
+          const target = new URL(m[1].replace(/\.ts$/, '') + '.ts', `file://${path}`).pathname;
+          to.add(target.slice(web.length, -3));
+        }
+        out.set(path.slice(web.length, -3), to);
+      }
+    }
+  };
+  walk(dir);
+  return out;
+}
+
+describe("the page's modules", () => {
+  it('form no import circle', () => {
+    const g = webImports();
+    expect(g.size).toBeGreaterThan(40);
+    expect(g.get('main')?.has('ui/recording')).toBe(true);
+    expect(cycles(g)).toEqual([]);
+  });
+});
 
 describe("the core's modules", () => {
   it('form no import circle', () => {

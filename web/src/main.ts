@@ -1,11 +1,25 @@
-// Composition root: the worker's events are routed to the panels (`ui/`), which share one state
-// object (`app/state.ts`); the page boots on a stimulus link, the saved work or the demo.
+// Composition root: creates the viewer, the core worker and the panels (`ui/`, each `createXPanel`;
+// nothing runs when a module is imported), routes the worker's events to the panels, which share one
+// state object (`app/state.ts`); the page boots on a stimulus link, the saved work or the demo.
 import { S } from './app/state';
 import { restoreWork } from './app/persist';
 import { poseAt, type Event, type Face } from './worker/protocol';
 import { createMusclePanel } from './ui/muscle-panel';
-import { $, body, client, frameShown, send, setReadout, showError, status, viewer, worker } from './ui/page';
 import {
+  $,
+  body,
+  client,
+  createPage,
+  frameShown,
+  send,
+  setReadout,
+  showError,
+  status,
+  viewer,
+  worker,
+} from './ui/page';
+import {
+  createTransportPanel,
   headAvailable,
   headSeries,
   setDefaultFace,
@@ -13,19 +27,19 @@ import {
   setTransport,
   showOnTransport,
 } from './ui/transport';
-import { onImported, onImportFailed } from './ui/recording';
-import { onPrepared, onPrepareFailed } from './ui/prepare';
-import { markerViews } from './ui/correspondences';
-import { onInvertFailed, onInverted, onProgress } from './ui/invert';
-import { onCalibrated, onCalibrationProgress } from './ui/calibrate';
-import { createResultPlots, drawResultPlots, markPlots } from './ui/results';
-import { openLink } from './ui/stimulus';
-import './ui/export';
-import './ui/set-files';
-import './ui/photo';
-import './ui/bundle';
+import { createRecordingPanel, importBytes, onImported, onImportFailed } from './ui/recording';
+import { createPreparePanel, onPrepared, onPrepareFailed } from './ui/prepare';
+import { createCorrespondencesPanel, markerViews } from './ui/correspondences';
+import { createInvertPanel, onInvertFailed, onInverted, onProgress } from './ui/invert';
+import { createCalibratePanel, onCalibrated, onCalibrationProgress } from './ui/calibrate';
+import { createResultPlots, createResultsPanel, drawResultPlots, markPlots } from './ui/results';
+import { createStimulusPanel, openLink } from './ui/stimulus';
+import { createExportPanel } from './ui/export';
+import { createSetFilesPanel } from './ui/set-files';
+import { createPhotoPanel } from './ui/photo';
+import { createBundlePanel } from './ui/bundle';
 import { createGlbExport } from './ui/glb-export';
-import { onDemo, pushCommands, startDemo, toExplore, tourStep } from './ui/explorer';
+import { createExplorerPanel, onDemo, pushCommands, startDemo, toExplore, tourStep } from './ui/explorer';
 
 /** The worker built its engine: at start, and again on another muscle set (the demo's, a link's, the
  * user's choice), when the model-dependent views are rebuilt and the rest of the state is left to the
@@ -105,7 +119,23 @@ function onFrame(e: Extract<Event, { type: 'frame' }>) {
   ]);
 }
 
+// the viewer and the worker, then the panels, wired once in the page's order (no module does anything
+// when it is imported)
+createPage();
+createRecordingPanel();
+createPreparePanel();
+createCorrespondencesPanel();
+createInvertPanel();
+createCalibratePanel();
+createResultsPanel();
+createStimulusPanel();
+createExportPanel();
+createSetFilesPanel();
+createPhotoPanel();
+createBundlePanel();
 createGlbExport();
+createTransportPanel();
+createExplorerPanel();
 
 // the worker's events, each to the panel that owns it
 client.on('ready', onReady);
@@ -145,7 +175,7 @@ async function boot() {
   }
   const params = new URLSearchParams(location.search);
   if (params.has('still')) return;
-  if (params.has('fresh') || !(await restoreWork())) startDemo();
+  if (params.has('fresh') || !(await restoreWork(importBytes))) startDemo();
 }
 
 // a link pasted into the address bar of the open page (only the hash changes: no reload) opens as if

@@ -3,8 +3,8 @@
 import { S, store } from './state';
 import { loadWork, saveWork, type Work } from './saved-work';
 import { $, body, setWeights, showError, status } from '../ui/page';
-import { importBytes } from '../ui/recording';
-import { pairs } from '../ui/correspondences';
+import type { MuscleSet } from '../worker/protocol';
+import { pairs } from './derived';
 
 export function persist(state: Work['status']) {
   const { rec, prep, result } = S;
@@ -29,8 +29,11 @@ export function persist(state: Work['status']) {
   );
 }
 
-/** Restores the saved work, if any: the file is imported again and the rest follows the events. */
-export async function restoreWork(): Promise<boolean> {
+/** Restores the saved work, if any: the file is imported again (`reimport`: the recording panel's
+ * import, given by the composition root) and the rest follows the events. */
+export async function restoreWork(
+  reimport: (name: string, bytes: ArrayBuffer, format: string, muscles: MuscleSet) => void,
+): Promise<boolean> {
   const w = await loadWork();
   if (!w) return false;
   status.textContent = `restoring ${w.fileName}…`;
@@ -44,7 +47,7 @@ export async function restoreWork(): Promise<boolean> {
   if (w.status !== 'prepared' && w.commands) S.pendingResume = w.commands;
   S.restoringOptions = w.prepareOptions;
   // work saved before the whole face was on the paper's muscles
-  importBytes(w.fileName, w.bytes, w.format, w.muscles ?? 'paper');
+  reimport(w.fileName, w.bytes, w.format, w.muscles ?? 'paper');
   body.restored = w.status;
   return true;
 }

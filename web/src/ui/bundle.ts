@@ -7,49 +7,52 @@ import { MAX_BUNDLE, readBundle } from '../app/bundle-format';
 import { download } from './dom';
 import { $, body, client, showError, status } from './page';
 import { applyPhoto, photo } from './photo';
-import { baseName, currentStimulus, openLink } from './stimulus';
+import { currentStimulus, openLink } from './stimulus';
+import { baseName } from '../app/derived';
 import { makeLink } from '../app/link';
 
-$('export-bundle').addEventListener('click', async () => {
-  const s = currentStimulus();
-  if (!s) return showError('bundle', 'invert a recording or open a stimulus first');
-  let files: Record<string, Uint8Array>;
-  try {
-    files = { 'stimulus.txt': strToU8(`#${(await makeLink(client, s)).hash}\n`) };
-  } catch (e) {
-    return showError('bundle', e instanceof Error ? e.message : String(e));
-  }
-  const p = photo.current;
-  if (p) {
-    const png = await new Promise<Blob | null>((r) => p.canvas.toBlob(r, 'image/png'));
-    if (!png) return showError('bundle', 'the photo could not be written as PNG');
-    files['texture.png'] = new Uint8Array(await png.arrayBuffer());
-    files['landmarks.json'] = strToU8(JSON.stringify(Array.from(p.points)));
-  }
-  download(`${baseName()}-bundle.zip`, zipSync(files, { level: 6 }), 'application/zip');
-  status.textContent = `bundle saved: the stimulus link${p ? ', the photo and its landmarks' : ' (no photo: it plays untextured)'}`;
-});
-
-$('bundle').addEventListener('change', async (ev) => {
-  const input = ev.target as HTMLInputElement;
-  const file = input.files?.[0];
-  input.value = '';
-  if (!file) return;
-  if (file.size > MAX_BUNDLE)
-    return showError(
-      'bundle',
-      `${file.name} is ${(file.size / 2 ** 20).toFixed(0)} MB; bundles over ${MAX_BUNDLE >> 20} MB are refused`,
-    );
-  try {
-    const b = await readBundle(new Uint8Array(await file.arrayBuffer()));
-    // the bundle's stimulus replaces what the page had (the recording and everything after it) once
-    // its link is read
-    if (!(await openLink(b.hash, true))) return;
-    history.replaceState(null, '', b.hash);
-    if (b.photo) applyPhoto(b.photo.canvas, b.photo.points);
-    body.bundle = b.photo ? 'photo' : 'link';
-    status.textContent = `bundle ${file.name}: the stimulus${b.photo ? ', textured from its photo' : ''}`;
-  } catch (e) {
-    showError('bundle', e instanceof Error ? e.message : String(e));
-  }
-});
+/** Wires *Export bundle* and *open a bundle* (main.ts calls it once). */
+export function createBundlePanel() {
+  $('export-bundle').addEventListener('click', async () => {
+    const s = currentStimulus();
+    if (!s) return showError('bundle', 'invert a recording or open a stimulus first');
+    let files: Record<string, Uint8Array>;
+    try {
+      files = { 'stimulus.txt': strToU8(`#${(await makeLink(client, s)).hash}\n`) };
+    } catch (e) {
+      return showError('bundle', e instanceof Error ? e.message : String(e));
+    }
+    const p = photo.current;
+    if (p) {
+      const png = await new Promise<Blob | null>((r) => p.canvas.toBlob(r, 'image/png'));
+      if (!png) return showError('bundle', 'the photo could not be written as PNG');
+      files['texture.png'] = new Uint8Array(await png.arrayBuffer());
+      files['landmarks.json'] = strToU8(JSON.stringify(Array.from(p.points)));
+    }
+    download(`${baseName()}-bundle.zip`, zipSync(files, { level: 6 }), 'application/zip');
+    status.textContent = `bundle saved: the stimulus link${p ? ', the photo and its landmarks' : ' (no photo: it plays untextured)'}`;
+  });
+  $('bundle').addEventListener('change', async (ev) => {
+    const input = ev.target as HTMLInputElement;
+    const file = input.files?.[0];
+    input.value = '';
+    if (!file) return;
+    if (file.size > MAX_BUNDLE)
+      return showError(
+        'bundle',
+        `${file.name} is ${(file.size / 2 ** 20).toFixed(0)} MB; bundles over ${MAX_BUNDLE >> 20} MB are refused`,
+      );
+    try {
+      const b = await readBundle(new Uint8Array(await file.arrayBuffer()));
+      // the bundle's stimulus replaces what the page had (the recording and everything after it) once
+      // its link is read
+      if (!(await openLink(b.hash, true))) return;
+      history.replaceState(null, '', b.hash);
+      if (b.photo) applyPhoto(b.photo.canvas, b.photo.points);
+      body.bundle = b.photo ? 'photo' : 'link';
+      status.textContent = `bundle ${file.name}: the stimulus${b.photo ? ', textured from its photo' : ''}`;
+    } catch (e) {
+      showError('bundle', e instanceof Error ? e.message : String(e));
+    }
+  });
+}

@@ -42,18 +42,6 @@ function start() {
   const bytes = S.rec.bytes.slice(0);
   send({ type: 'calibrate', options: o, calibrateJson: '{}', bytes }, [bytes]);
 }
-$('calibrate').addEventListener('click', start);
-$('show-correction').addEventListener('change', (ev) => {
-  const on = (ev.target as HTMLInputElement).checked;
-  send({ type: 'showCorrection', on });
-  body.correctionShown = on ? '1' : '0';
-});
-$('calibrate-cancel').addEventListener('click', () => send({ type: 'cancelCalibration' }));
-$('calibrate-clear').addEventListener('click', () => {
-  dropInversion();
-  store.clear('calibration');
-  send({ type: 'clearCalibration' });
-});
 
 /** A restored session's calibration, applied to its recording prepared again. */
 export function restoreCalibration(r: CalibrationResult) {
@@ -111,11 +99,26 @@ function describe(r: CalibrationResult, ms: number): string {
   );
 }
 
-// a new recording, preparation or correspondences clear the calibration (the worker drops its profile)
-store.subscribe('calibration', (v) => {
-  setButtons();
-  if (v) return;
-  body.calibrated = '';
-  if (!running) $('calibrate-text').textContent = '';
-  setButtons();
-});
+/** Wires Calibrate to this talker, its Cancel, the default face's physics, draw the corrective (main.ts calls it once). */
+export function createCalibratePanel() {
+  $('calibrate').addEventListener('click', start);
+  $('show-correction').addEventListener('change', (ev) => {
+    const on = (ev.target as HTMLInputElement).checked;
+    send({ type: 'showCorrection', on });
+    body.correctionShown = on ? '1' : '0';
+  });
+  $('calibrate-cancel').addEventListener('click', () => send({ type: 'cancelCalibration' }));
+  $('calibrate-clear').addEventListener('click', () => {
+    dropInversion();
+    store.clear('calibration');
+    send({ type: 'clearCalibration' });
+  });
+  // a new recording, preparation or correspondences clear the calibration (the worker drops its profile)
+  store.subscribe('calibration', (v) => {
+    setButtons();
+    if (v) return;
+    body.calibrated = '';
+    if (!running) $('calibrate-text').textContent = '';
+    setButtons();
+  });
+}

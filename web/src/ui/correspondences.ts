@@ -8,18 +8,7 @@ import { el, fmt, table } from './dom';
 import { $, clearError, send, showError, status, viewer } from './page';
 import type { PrepReport } from '../worker/protocol';
 import { dropInversion } from './invert';
-
-/** The tracked and held-out (marker, node) pairs. */
-export function pairs(): { tracked: Pair[]; heldOut: Pair[] } {
-  const t: Pair[] = [];
-  const h: Pair[] = [];
-  S.roles.forEach((r, k) => {
-    if (S.nodes[k] < 0) return;
-    if (r === 'tracked') t.push([k, S.nodes[k]]);
-    else if (r === 'held-out') h.push([k, S.nodes[k]]);
-  });
-  return { tracked: t, heldOut: h };
-}
+import { pairs } from '../app/derived';
 
 /** The markers of `frame` for the viewer. */
 export function markerViews(frame: number): MarkerView[] {
@@ -119,29 +108,6 @@ function applyFilter() {
       (tr as HTMLElement).hidden = !words.every((w) => text.includes(w));
     });
 }
-$('corr-filter').addEventListener('input', applyFilter);
-
-viewer.onPick((v) => {
-  if (!S.prep || S.selected < 0 || !S.info) return;
-  const k = S.selected;
-  S.nodes[k] = v;
-  if (S.roles[k] === 'unused' || S.roles[k] === 'head') S.roles[k] = 'tracked';
-  status.textContent = `${S.prep.names[k]} → node ${v}`;
-  S.selected = -1;
-  correspondencesChanged();
-  offerMirror(k, v);
-});
-
-// a marker clicked in 3-D is selected as if its row's "pick" had been pressed: the next click on the
-// face sets its node
-viewer.onMarkerPick((k) => {
-  if (!S.prep || k >= S.prep.names.length) return;
-  S.selected = k;
-  renderCorrespondences();
-  viewer.setMarkers(markerViews(Math.max(0, S.showFrame)));
-  status.textContent = `${S.prep.names[k]} (${S.roles[k]}${S.nodes[k] >= 0 ? `, node ${S.nodes[k]}` : ''}) selected: click the face to set its node`;
-  $('corr').querySelectorAll('tbody tr')[k]?.scrollIntoView({ block: 'nearest' });
-});
 
 /** The marker on the other side of the face from marker `k` at the rest frame: the one nearest to
  * its position mirrored about the model's midline (x → −x), within 12 mm; −1 when none. */
@@ -194,4 +160,29 @@ function offerMirror(k: number, v: number) {
     correspondencesChanged();
   });
   no.addEventListener('click', () => (box.hidden = true));
+}
+
+/** Wires 3 · Correspondences: the filter and the face's picks (main.ts calls it once). */
+export function createCorrespondencesPanel() {
+  $('corr-filter').addEventListener('input', applyFilter);
+  viewer.onPick((v) => {
+    if (!S.prep || S.selected < 0 || !S.info) return;
+    const k = S.selected;
+    S.nodes[k] = v;
+    if (S.roles[k] === 'unused' || S.roles[k] === 'head') S.roles[k] = 'tracked';
+    status.textContent = `${S.prep.names[k]} → node ${v}`;
+    S.selected = -1;
+    correspondencesChanged();
+    offerMirror(k, v);
+  });
+  // a marker clicked in 3-D is selected as if its row's "pick" had been pressed: the next click on the
+  // face sets its node
+  viewer.onMarkerPick((k) => {
+    if (!S.prep || k >= S.prep.names.length) return;
+    S.selected = k;
+    renderCorrespondences();
+    viewer.setMarkers(markerViews(Math.max(0, S.showFrame)));
+    status.textContent = `${S.prep.names[k]} (${S.roles[k]}${S.nodes[k] >= 0 ? `, node ${S.nodes[k]}` : ''}) selected: click the face to set its node`;
+    $('corr').querySelectorAll('tbody tr')[k]?.scrollIntoView({ block: 'nearest' });
+  });
 }

@@ -8,7 +8,7 @@ import { renderCorrespondences } from './correspondences';
 import { startInversion } from './invert';
 import { setResultsEmpty } from './results';
 
-export function stopTour() {
+function stopTour() {
   S.tourStart = null;
 }
 
@@ -83,14 +83,17 @@ export function tourStep() {
   status.textContent = `tour: ${pose.label}`;
 }
 
-$('reset').addEventListener('click', () => {
-  toExplore();
-  stopTour();
-  status.textContent = 'rest';
-  S.panel?.set(new Array<number>(nc()).fill(0), 0);
-  send({ type: 'reset' });
-});
-$('tour').addEventListener('click', () => {
-  toExplore();
-  S.tourStart = performance.now();
-});
+/** Wires the explorer's Reset and Tour (main.ts calls it once). */
+export function createExplorerPanel() {
+  $('reset').addEventListener('click', () => {
+    toExplore();
+    stopTour();
+    status.textContent = 'rest';
+    S.panel?.set(new Array<number>(nc()).fill(0), 0);
+    send({ type: 'reset' });
+  });
+  $('tour').addEventListener('click', () => {
+    toExplore();
+    S.tourStart = performance.now();
+  });
+}

@@ -26,7 +26,8 @@ import { S } from '../app/state';
 import { download } from './dom';
 import { $, body, client, num, showError, status, viewer, waitFrame } from './page';
 import { seek } from './transport';
-import { baseName, currentStimulus } from './stimulus';
+import { currentStimulus } from './stimulus';
+import { baseName } from '../app/derived';
 
 /** The one export running (a video or a set's videos); Cancel sets `cancelled`. */
 export const job = { cancelled: false, running: false };
@@ -244,5 +245,8 @@ async function exportVideo() {
   }
 }
 
-$('export-video').addEventListener('click', () => void exportVideo());
-$('export-cancel').addEventListener('click', () => (job.cancelled = true));
+/** Wires *Export video* and its Cancel (main.ts calls it once). */
+export function createExportPanel() {
+  $('export-video').addEventListener('click', () => void exportVideo());
+  $('export-cancel').addEventListener('click', () => (job.cancelled = true));
+}

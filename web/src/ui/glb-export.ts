@@ -4,7 +4,7 @@
 import { S } from '../app/state';
 import { body, client, showError, status, viewer, $ } from './page';
 import { download } from './dom';
-import { baseName } from './stimulus';
+import { baseName } from '../app/derived';
 
 async function exportGlb() {
   const { result, info } = S;

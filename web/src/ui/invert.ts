@@ -4,10 +4,9 @@ import { persist } from '../app/persist';
 import { checkInvertOptions, type Event, type InvertOptions } from '../worker/protocol';
 import { fmt } from './dom';
 import { $, body, clearError, nc, num, openSection, send, showError, status } from './page';
-import { pairs } from './correspondences';
 import { drawResultPlots, renderResults, setExports } from './results';
 import { setTransport } from './transport';
-import { stopTour } from './explorer';
+import { pairs } from '../app/derived';
 
 /** The form's inversion options. */
 export function invertOptions(): InvertOptions {
@@ -42,7 +41,7 @@ export function startInversion(resume: Float64Array | null) {
   if (problem) return showError('invert', problem);
   if (pairs().tracked.length === 0) return showError('invert', 'no tracked marker: set at least one correspondence');
   clearError();
-  stopTour();
+  S.tourStart = null; // the explorer's tour ends
   S.stimulus = null;
   S.result = {
     commands: resume ? Array.from(resume) : [],
@@ -72,8 +71,6 @@ export function startInversion(resume: Float64Array | null) {
   body.invertDone = '';
   persist('inverting');
 }
-$('invert').addEventListener('click', () => startInversion(null));
-$('cancel').addEventListener('click', () => send({ type: 'cancel' }));
 
 /** The core refused to start the inversion (its options, the correspondences): its message is shown and
  * the form is back as it was. */
@@ -168,4 +165,10 @@ function recoveryNote(recoveries: { frame: number; seed: string }[] | undefined)
   const shown = recoveries.slice(0, 3).map((r) => `${r.frame} (from ${r.seed})`);
   const more = recoveries.length > 3 ? ` and ${recoveries.length - 3} more` : '';
   return ` — ${recoveries.length} frame(s) solved again after a failed try: ${shown.join(', ')}${more}`;
+}
+
+/** Wires 4 · Invert's Invert and Cancel (main.ts calls it once). */
+export function createInvertPanel() {
+  $('invert').addEventListener('click', () => startInversion(null));
+  $('cancel').addEventListener('click', () => send({ type: 'cancel' }));
 }

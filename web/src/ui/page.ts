@@ -1,6 +1,6 @@
 // What every panel uses: element lookup, the status line and error box, the `document.body.dataset`
 // automation surface, the 3-D viewer, and the worker client (typed requests, replies by id, waits for a
-// played frame).
+// played frame). Nothing is created when it is imported: main.ts calls `createPage`.
 import { createViewer } from '../viewer/viewer';
 import { el } from './dom';
 import type { Msg } from '../worker/protocol';
@@ -37,11 +37,16 @@ export function setReadout(rows: [string, string][]) {
   $('readout').replaceChildren(...rows.flatMap(([k, v]) => [el('dt', {}, k), el('dd', {}, v)]));
 }
 
-export const viewer = createViewer($('viewport'));
-
-// ---- the worker client ----
-export const worker = new Worker(new URL('../worker/core.worker.ts', import.meta.url), { type: 'module' });
-export const client = new CoreClient(worker);
+// ---- the viewer and the worker client, made by `createPage` ----
+export let viewer: ReturnType<typeof createViewer>;
+export let worker: Worker;
+export let client: CoreClient;
+/** Creates the 3-D viewer and the core worker with its client: main.ts, once, before the panels. */
+export function createPage() {
+  viewer = createViewer($('viewport'));
+  worker = new Worker(new URL('../worker/core.worker.ts', import.meta.url), { type: 'module' });
+  client = new CoreClient(worker);
+}
 export type { Msg };
 export const send = (r: Msg, transfer: Transferable[] = []) => client.send(r, transfer);
 

@@ -14,17 +14,6 @@ const waiting = new Map<number, { resolve: (p: Float32Array) => void; reject: (e
 let nextId = 1;
 let readyResolve: (() => void) | null = null;
 
-window.addEventListener('message', (ev: MessageEvent) => {
-  if (!frame || ev.origin !== location.origin || ev.source !== frame.el.contentWindow) return;
-  const m = ev.data as { type?: string; id?: number; points?: unknown; message?: unknown };
-  if (m?.type === 'ready') return readyResolve?.();
-  const w = typeof m?.id === 'number' ? waiting.get(m.id) : undefined;
-  if (!w) return;
-  waiting.delete(m.id!);
-  if (m.type === 'landmarks' && m.points instanceof Float32Array && m.points.length === 2 * 468) w.resolve(m.points);
-  else w.reject(new Error(typeof m.message === 'string' ? m.message : 'the face mesh gave no landmarks'));
-});
-
 function landmarksFrame() {
   if (!frame) {
     const el = document.createElement('iframe');
@@ -62,43 +51,56 @@ export function applyPhoto(canvas: HTMLCanvasElement, points: Float32Array) {
   body.photo = '468';
 }
 
-$('photo').addEventListener('change', async (ev) => {
-  const input = ev.target as HTMLInputElement;
-  const file = input.files?.[0];
-  if (!file) return;
-  delete body.photo;
-  delete body.photoError;
-  let bitmap: ImageBitmap;
-  try {
-    bitmap = await createImageBitmap(file);
-  } catch {
-    body.photoError = '1';
-    return showError('photo', `${file.name} is not an image this browser can read`);
-  }
-  // the texture, at most 2048 pixels a side
-  const k = Math.min(1, MAX_SIDE / Math.max(bitmap.width, bitmap.height));
-  const canvas = document.createElement('canvas');
-  [canvas.width, canvas.height] = [
-    Math.max(1, Math.round(bitmap.width * k)),
-    Math.max(1, Math.round(bitmap.height * k)),
-  ];
-  canvas.getContext('2d')!.drawImage(bitmap, 0, 0, canvas.width, canvas.height);
-  status.textContent = `finding the face in ${file.name}…`;
-  try {
-    applyPhoto(canvas, await photoLandmarks(bitmap));
-    status.textContent = `the face is textured from ${file.name} (468 landmarks found)`;
-  } catch (e) {
-    body.photoError = '1';
-    showError('photo', e instanceof Error ? e.message : String(e));
-  } finally {
-    input.value = '';
-  }
-});
-
-$('photo-clear').addEventListener('click', () => {
-  viewer.setTexture(null, null);
-  photo.current = null;
-  ($('photo-clear') as HTMLButtonElement).disabled = true;
-  delete body.photo;
-  status.textContent = 'the photo texture is removed';
-});
+/** Wires the face photo: its file input, its removal, and the landmark finder's replies (main.ts calls it
+ * once). */
+export function createPhotoPanel() {
+  window.addEventListener('message', (ev: MessageEvent) => {
+    if (!frame || ev.origin !== location.origin || ev.source !== frame.el.contentWindow) return;
+    const m = ev.data as { type?: string; id?: number; points?: unknown; message?: unknown };
+    if (m?.type === 'ready') return readyResolve?.();
+    const w = typeof m?.id === 'number' ? waiting.get(m.id) : undefined;
+    if (!w) return;
+    waiting.delete(m.id!);
+    if (m.type === 'landmarks' && m.points instanceof Float32Array && m.points.length === 2 * 468) w.resolve(m.points);
+    else w.reject(new Error(typeof m.message === 'string' ? m.message : 'the face mesh gave no landmarks'));
+  });
+  $('photo').addEventListener('change', async (ev) => {
+    const input = ev.target as HTMLInputElement;
+    const file = input.files?.[0];
+    if (!file) return;
+    delete body.photo;
+    delete body.photoError;
+    let bitmap: ImageBitmap;
+    try {
+      bitmap = await createImageBitmap(file);
+    } catch {
+      body.photoError = '1';
+      return showError('photo', `${file.name} is not an image this browser can read`);
+    }
+    // the texture, at most 2048 pixels a side
+    const k = Math.min(1, MAX_SIDE / Math.max(bitmap.width, bitmap.height));
+    const canvas = document.createElement('canvas');
+    [canvas.width, canvas.height] = [
+      Math.max(1, Math.round(bitmap.width * k)),
+      Math.max(1, Math.round(bitmap.height * k)),
+    ];
+    canvas.getContext('2d')!.drawImage(bitmap, 0, 0, canvas.width, canvas.height);
+    status.textContent = `finding the face in ${file.name}…`;
+    try {
+      applyPhoto(canvas, await photoLandmarks(bitmap));
+      status.textContent = `the face is textured from ${file.name} (468 landmarks found)`;
+    } catch (e) {
+      body.photoError = '1';
+      showError('photo', e instanceof Error ? e.message : String(e));
+    } finally {
+      input.value = '';
+    }
+  });
+  $('photo-clear').addEventListener('click', () => {
+    viewer.setTexture(null, null);
+    photo.current = null;
+    ($('photo-clear') as HTMLButtonElement).disabled = true;
+    delete body.photo;
+    status.textContent = 'the photo texture is removed';
+  });
+}

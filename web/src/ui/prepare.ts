@@ -9,7 +9,6 @@ import { $, body, clearError, num, openSection, send, showError, status, viewer 
 import { applyCorrespondences, markerViews, renderCorrespondences } from './correspondences';
 import { dropInversion, startInversion } from './invert';
 import { restoreCalibration } from './calibrate';
-import { stopTour } from './explorer';
 import { setDefaultFace, setHeadChoice } from './transport';
 
 /** The core's preparation report (`Prepared::report_json`). */
@@ -54,9 +53,6 @@ export function runPrepare(options: Record<string, unknown> | null) {
   }
   send({ type: 'prepare', optionsJson: JSON.stringify(core), testSplit });
 }
-$('prepare').addEventListener('click', () => runPrepare(null));
-// the user's own head or jaw set: kept for the next preparations (the core's is found again each time)
-for (const id of ['head', 'jaw']) $(id).addEventListener('change', () => ($(id).dataset.chosen = 'user'));
 
 /** What the core chose, and the form set to it, so that changing one choice keeps the others. */
 function setupView(s: PrepReport['setup']) {
@@ -99,7 +95,7 @@ export function onPrepared(
   headPose: Float64Array,
 ) {
   const r = JSON.parse(reportJson) as PrepReport;
-  stopTour();
+  S.tourStart = null; // the explorer's tour ends
   S.prep = {
     names: r.correspondences.map((c) => c.name),
     targets,
@@ -173,17 +169,9 @@ export function onPrepared(
   }
 }
 
-// a preparation cleared: its frame count leaves the automation surface with it
-store.subscribe('preparation', (v) => {
-  if (!v) {
-    delete body.prepared;
-    delete body.jawDof;
-  }
-});
-
 /** A new recording: nothing prepared, inverted or played of the one before (or of the demo) stays. */
 export function clearAfterRecording() {
-  stopTour();
+  S.tourStart = null; // the explorer's tour ends
   S.prep = null;
   S.roles = [];
   S.nodes = [];
@@ -216,4 +204,18 @@ export function onPrepareFailed(message: string) {
     );
     $('corr').replaceChildren(el('p', { class: 'hint' }, 'Nothing to correspond yet: the recording is not prepared.'));
   }
+}
+
+/** Wires 2 · Prepare: Prepare, the user's head and jaw choices, the redraw on a new preparation (main.ts calls it once). */
+export function createPreparePanel() {
+  $('prepare').addEventListener('click', () => runPrepare(null));
+  // the user's own head or jaw set: kept for the next preparations (the core's is found again each time)
+  for (const id of ['head', 'jaw']) $(id).addEventListener('change', () => ($(id).dataset.chosen = 'user'));
+  // a preparation cleared: its frame count leaves the automation surface with it
+  store.subscribe('preparation', (v) => {
+    if (!v) {
+      delete body.prepared;
+      delete body.jawDof;
+    }
+  });
 }

@@ -40,45 +40,7 @@ async function loadFile(f: File) {
   S.savedCalibration = null;
   importBytes(f.name, bytes, 'auto');
 }
-// another muscle set: the recording (if any) is imported again on it and prepared anew
-$('muscles').addEventListener('change', () => {
-  const rec = S.rec;
-  if (rec && !S.prep?.demo) {
-    S.pendingResume = null;
-    S.savedCalibration = null;
-    status.textContent = `preparing ${rec.name} again on the ${chosenMuscles() === 'face' ? 'whole face' : "paper's muscles"}…`;
-    importBytes(rec.name, rec.bytes, rec.format);
-  } else if (S.info?.muscle_set !== chosenMuscles()) {
-    // the demo (or nothing) on another set: the explorer on the new face, nothing of the demo left
-    clearAfterRecording();
-    $('prepare-report').replaceChildren();
-    $('summary').replaceChildren();
-    send({ type: 'setMuscles', muscles: chosenMuscles() });
-    status.textContent = `muscle explorer on the ${chosenMuscles() === 'face' ? 'whole face' : "paper's muscles"}`;
-  }
-});
-$('file').addEventListener('change', (ev) => {
-  const f = (ev.target as HTMLInputElement).files?.[0];
-  if (f) void loadFile(f);
-});
 const drop = $('drop');
-drop.addEventListener('dragover', (e) => {
-  e.preventDefault();
-  drop.classList.add('over');
-});
-drop.addEventListener('dragleave', () => drop.classList.remove('over'));
-drop.addEventListener('drop', (e) => {
-  e.preventDefault();
-  drop.classList.remove('over');
-  const f = e.dataTransfer?.files?.[0];
-  if (f) void loadFile(f);
-});
-$('demo').addEventListener('click', () => startDemo());
-$('clear-work').addEventListener('click', async () => {
-  await clearWork();
-  history.replaceState(null, '', location.pathname + location.search);
-  location.reload();
-});
 
 /** Puts saved preparation options back in the form (a restored session). */
 export function applyPrepareOptionsToForm(o: Record<string, unknown>) {
@@ -180,4 +142,46 @@ function notMarkersRow(list: { name: string; kind: string }[] | undefined): [str
   const shown = list.slice(0, 8).map((n) => `${n.name} (${n.kind})`);
   const more = list.length > 8 ? ` and ${list.length - 8} more` : '';
   return [['not markers', `${list.length}, never tracked: ${shown.join(', ')}${more}`]];
+}
+
+/** Wires 1 · Recording: the muscle set, the file input and the drop zone, the demo, Clear saved work (main.ts calls it once). */
+export function createRecordingPanel() {
+  // another muscle set: the recording (if any) is imported again on it and prepared anew
+  $('muscles').addEventListener('change', () => {
+    const rec = S.rec;
+    if (rec && !S.prep?.demo) {
+      S.pendingResume = null;
+      S.savedCalibration = null;
+      status.textContent = `preparing ${rec.name} again on the ${chosenMuscles() === 'face' ? 'whole face' : "paper's muscles"}…`;
+      importBytes(rec.name, rec.bytes, rec.format);
+    } else if (S.info?.muscle_set !== chosenMuscles()) {
+      // the demo (or nothing) on another set: the explorer on the new face, nothing of the demo left
+      clearAfterRecording();
+      $('prepare-report').replaceChildren();
+      $('summary').replaceChildren();
+      send({ type: 'setMuscles', muscles: chosenMuscles() });
+      status.textContent = `muscle explorer on the ${chosenMuscles() === 'face' ? 'whole face' : "paper's muscles"}`;
+    }
+  });
+  $('file').addEventListener('change', (ev) => {
+    const f = (ev.target as HTMLInputElement).files?.[0];
+    if (f) void loadFile(f);
+  });
+  drop.addEventListener('dragover', (e) => {
+    e.preventDefault();
+    drop.classList.add('over');
+  });
+  drop.addEventListener('dragleave', () => drop.classList.remove('over'));
+  drop.addEventListener('drop', (e) => {
+    e.preventDefault();
+    drop.classList.remove('over');
+    const f = e.dataTransfer?.files?.[0];
+    if (f) void loadFile(f);
+  });
+  $('demo').addEventListener('click', () => startDemo());
+  $('clear-work').addEventListener('click', async () => {
+    await clearWork();
+    history.replaceState(null, '', location.pathname + location.search);
+    location.reload();
+  });
 }

@@ -7,9 +7,8 @@ import type { EvaluationPart, Event, Fit, InversionReport } from '../worker/prot
 import { download, el, fmt, table } from './dom';
 import { createPlot, controlColors, type Plot } from './plots';
 import { $, body, client, showError } from './page';
-import { pairs } from './correspondences';
 import { seek } from './transport';
-import { baseName } from './stimulus';
+import { baseName, pairs } from '../app/derived';
 
 const plots: { act: Plot | null; rms: Plot | null } = { act: null, rms: null };
 
@@ -72,18 +71,6 @@ export function setResultsEmpty() {
   $('results').replaceChildren(el('p', { class: 'hint' }, 'Invert a recording to see the fit.'));
   setExports(false);
 }
-
-// an inversion cleared (a new recording, preparation, correspondences, or the demo): none of its
-// figures stays on the page or in the automation surface
-store.subscribe('inversion', (v) => {
-  if (v) return;
-  setResultsEmpty();
-  for (const k of ['invertDone', 'invertFps', 'rmsMedian', 'meanRhoHeldOut', 'progressDone', 'invertWorkers'])
-    delete body[k];
-});
-store.subscribe('stimulus', (v) => {
-  if (!v) delete body.stimulus;
-});
 
 export function renderResults() {
   if (!S.result?.report) return;
@@ -179,59 +166,6 @@ function splitParts(train: EvaluationPart | null, test: EvaluationPart | null): 
 function csvName(s: string) {
   return /[",\n]/.test(s) ? `"${s.replace(/"/g, '""')}"` : s;
 }
-$('export-commands').addEventListener('click', () => {
-  const { result, info } = S;
-  if (!result || !info) return;
-  const n = result.commands.length / info.controls;
-  const jaw = result.jaw ?? new Float64Array(n);
-  // the 3-DOF jaw's translation in two more columns (as `facedyn batch` writes them), only when it moves
-  const shift = result.jawShift?.length ? result.jawShift : null;
-  const lines = [
-    [
-      'frame',
-      'time_s',
-      ...info.control_names,
-      'jaw_deg',
-      ...(shift ? ['jaw_protrusion_mm', 'jaw_lateral_mm'] : []),
-    ].join(','),
-  ];
-  for (let k = 0; k < n; k++)
-    lines.push(
-      [
-        k,
-        (k / info.frame_rate_hz).toString(),
-        ...result.commands.slice(info.controls * k, info.controls * (k + 1)),
-        ((jaw[k] * 180) / Math.PI).toString(),
-        ...(shift ? [(shift[2 * k] * 1000).toString(), (shift[2 * k + 1] * 1000).toString()] : []),
-      ].join(','),
-    );
-  download(`${baseName()}-commands.csv`, lines.join('\n') + '\n', 'text/csv');
-});
-$('export-nodes').addEventListener('click', async () => {
-  const { result, prep, info } = S;
-  if (!result || !prep || !info) return;
-  const p = pairs();
-  const list = [...p.tracked, ...p.heldOut];
-  let e: Extract<Event, { type: 'nodeTrajectories' }>;
-  try {
-    e = await client.request({ type: 'nodeTrajectories', nodes: list.map((x) => x[1]), id: 0 }, 'nodeTrajectories');
-  } catch (err) {
-    return showError('export', err instanceof Error ? err.message : String(err));
-  }
-  const head = [
-    'frame',
-    'time_s',
-    ...list.flatMap(([k, n]) => ['x', 'y', 'z'].map((a) => csvName(`${prep.names[k]}@${n}_${a}_mm`))),
-  ];
-  const lines = [head.join(',')];
-  for (let f = 0; f < e.frames; f++) {
-    const row: (string | number)[] = [f, f / info.frame_rate_hz];
-    for (let j = 0; j < list.length; j++)
-      for (let a = 0; a < 3; a++) row.push(e.data[(f * list.length + j) * 3 + a] * 1000);
-    lines.push(row.join(','));
-  }
-  download(`${baseName()}-nodes.csv`, lines.join('\n') + '\n', 'text/csv');
-});
 /** The markers' replayed nodes as a motion file other tools open, under the markers' names. */
 async function exportMotion(format: 'c3d' | 'trc') {
   const { result, prep } = S;
@@ -248,19 +182,87 @@ async function exportMotion(format: 'c3d' | 'trc') {
     showError('export', err instanceof Error ? err.message : String(err));
   }
 }
-$('export-c3d').addEventListener('click', () => exportMotion('c3d'));
-$('export-trc').addEventListener('click', () => exportMotion('trc'));
-$('export-report').addEventListener('click', () => {
-  const { result, rec, prep, info } = S;
-  if (!result) return;
-  const report = {
-    facedyn: { model: MODEL_ID, version: info?.version },
-    recording: rec ? { name: rec.name, ...rec.summary } : prep?.demo ? 'demo: Experiment 1 (synthetic)' : null,
-    preparation: { options: S.lastPrepareOptions, report: prep?.report ?? null },
-    correspondences: { ...pairs(), names: prep?.names },
-    inversion: { options: result.options, seconds: result.elapsedMs / 1000, report: result.report },
-    created: new Date().toISOString(),
-    prep: { frames: prep?.frames },
-  };
-  download(`${baseName()}-report.json`, JSON.stringify(report, null, 1), 'application/json');
-});
+
+/** Wires 5 · Results: its redraws on the inversion and the stimulus, and its exports (main.ts calls it once). */
+export function createResultsPanel() {
+  // an inversion cleared (a new recording, preparation, correspondences, or the demo): none of its
+  // figures stays on the page or in the automation surface
+  store.subscribe('inversion', (v) => {
+    if (v) return;
+    setResultsEmpty();
+    for (const k of ['invertDone', 'invertFps', 'rmsMedian', 'meanRhoHeldOut', 'progressDone', 'invertWorkers'])
+      delete body[k];
+  });
+  store.subscribe('stimulus', (v) => {
+    if (!v) delete body.stimulus;
+  });
+  $('export-commands').addEventListener('click', () => {
+    const { result, info } = S;
+    if (!result || !info) return;
+    const n = result.commands.length / info.controls;
+    const jaw = result.jaw ?? new Float64Array(n);
+    // the 3-DOF jaw's translation in two more columns (as `facedyn batch` writes them), only when it moves
+    const shift = result.jawShift?.length ? result.jawShift : null;
+    const lines = [
+      [
+        'frame',
+        'time_s',
+        ...info.control_names,
+        'jaw_deg',
+        ...(shift ? ['jaw_protrusion_mm', 'jaw_lateral_mm'] : []),
+      ].join(','),
+    ];
+    for (let k = 0; k < n; k++)
+      lines.push(
+        [
+          k,
+          (k / info.frame_rate_hz).toString(),
+          ...result.commands.slice(info.controls * k, info.controls * (k + 1)),
+          ((jaw[k] * 180) / Math.PI).toString(),
+          ...(shift ? [(shift[2 * k] * 1000).toString(), (shift[2 * k + 1] * 1000).toString()] : []),
+        ].join(','),
+      );
+    download(`${baseName()}-commands.csv`, lines.join('\n') + '\n', 'text/csv');
+  });
+  $('export-nodes').addEventListener('click', async () => {
+    const { result, prep, info } = S;
+    if (!result || !prep || !info) return;
+    const p = pairs();
+    const list = [...p.tracked, ...p.heldOut];
+    let e: Extract<Event, { type: 'nodeTrajectories' }>;
+    try {
+      e = await client.request({ type: 'nodeTrajectories', nodes: list.map((x) => x[1]), id: 0 }, 'nodeTrajectories');
+    } catch (err) {
+      return showError('export', err instanceof Error ? err.message : String(err));
+    }
+    const head = [
+      'frame',
+      'time_s',
+      ...list.flatMap(([k, n]) => ['x', 'y', 'z'].map((a) => csvName(`${prep.names[k]}@${n}_${a}_mm`))),
+    ];
+    const lines = [head.join(',')];
+    for (let f = 0; f < e.frames; f++) {
+      const row: (string | number)[] = [f, f / info.frame_rate_hz];
+      for (let j = 0; j < list.length; j++)
+        for (let a = 0; a < 3; a++) row.push(e.data[(f * list.length + j) * 3 + a] * 1000);
+      lines.push(row.join(','));
+    }
+    download(`${baseName()}-nodes.csv`, lines.join('\n') + '\n', 'text/csv');
+  });
+  $('export-c3d').addEventListener('click', () => exportMotion('c3d'));
+  $('export-trc').addEventListener('click', () => exportMotion('trc'));
+  $('export-report').addEventListener('click', () => {
+    const { result, rec, prep, info } = S;
+    if (!result) return;
+    const report = {
+      facedyn: { model: MODEL_ID, version: info?.version },
+      recording: rec ? { name: rec.name, ...rec.summary } : prep?.demo ? 'demo: Experiment 1 (synthetic)' : null,
+      preparation: { options: S.lastPrepareOptions, report: prep?.report ?? null },
+      correspondences: { ...pairs(), names: prep?.names },
+      inversion: { options: result.options, seconds: result.elapsedMs / 1000, report: result.report },
+      created: new Date().toISOString(),
+      prep: { frames: prep?.frames },
+    };
+    download(`${baseName()}-report.json`, JSON.stringify(report, null, 1), 'application/json');
+  });
+}

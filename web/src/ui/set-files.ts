@@ -29,7 +29,8 @@ import {
 import { download } from './dom';
 import { $, body, client, send, showError, status, viewer } from './page';
 import { chooseEncoding, chosenAudio, job, renderVideo, stimulusView, type Encoding } from './export';
-import { baseName, currentSetRows } from './stimulus';
+import { currentSetRows } from './stimulus';
+import { baseName } from '../app/derived';
 import { setDefaultFace, setHeadChoice, setTransport } from './transport';
 
 /** Where a set's files go: a folder (the user's, or the staging one of a zip). */
@@ -246,13 +247,17 @@ async function exportSetFiles() {
   }
 }
 
-$('export-set-files').addEventListener('click', () => void exportSetFiles());
-$('set-cancel').addEventListener('click', () => (job.cancelled = true));
-// a browser without a folder picker writes one zip (the choice says so)
-if (!folderPicker()) {
-  const target = $('set-target') as HTMLSelectElement;
-  target.value = 'zip';
-  target.disabled = true;
+/** Wires *Export set as videos*, its Cancel and the destination's choice, and gives `npm run render` the
+ * page's manifest reader (main.ts calls it once). */
+export function createSetFilesPanel() {
+  $('export-set-files').addEventListener('click', () => void exportSetFiles());
+  $('set-cancel').addEventListener('click', () => (job.cancelled = true));
+  // a browser without a folder picker writes one zip (the choice says so)
+  if (!folderPicker()) {
+    const target = $('set-target') as HTMLSelectElement;
+    target.value = 'zip';
+    target.disabled = true;
+  }
+  // for `npm run render`: the manifest read by the page's own checks (rows, or an error naming the line)
+  (window as unknown as { facedynReadManifest: (t: string) => ManifestRow[] }).facedynReadManifest = parseManifest;
 }
-// for `npm run render`: the manifest read by the page's own checks (rows, or an error naming the line)
-(window as unknown as { facedynReadManifest: (t: string) => ManifestRow[] }).facedynReadManifest = parseManifest;

@@ -10,13 +10,7 @@ import { drawResultPlots, setExports, STIMULUS_EXPORTS } from './results';
 import { headAvailable, headSeries, play, seek, setHeadChoice, setTransport } from './transport';
 import { invertOptions } from './invert';
 import { faceKey, loadStimulusMsg, type Face, type Region } from '../worker/protocol';
-
-/** The file name stem of exports. */
-export function baseName() {
-  return (S.rec?.name ?? (S.stimulus?.manipulation.source || 'facedyn-demo'))
-    .replace(/\.[^.]*$/, '')
-    .replace(/[^A-Za-z0-9_-]/g, '_');
-}
+import { baseName } from '../app/derived';
 
 /** The stimulus the page plays: the link's it opened or made (quantised as the link holds it), else the
  * inversion's (made into a link, it is quantised: `makeLink`). */
@@ -66,41 +60,6 @@ function faceShown(): { face?: Face } {
   return face && !($('show-generic') as HTMLInputElement).checked ? { face } : {};
 }
 
-$('copy-link').addEventListener('click', async () => {
-  const cur = currentStimulus();
-  if (!cur) return showError('stimulus', 'invert a recording first');
-  // the face chosen now (a link opened on a talker's face may be replayed on the default one)
-  const { face: _face, head: _head, ...rest } = cur;
-  const mode = ($('view-mode') as HTMLSelectElement).value as 'face' | 'points';
-  let s: Stimulus = {
-    ...rest,
-    ...faceShown(),
-    ...headShown(),
-    commandScale: num('cmd-scale'),
-    view: { ...rest.view, mode },
-  };
-  let hash: string;
-  try {
-    ({ hash, stimulus: s } = await makeLink(client, s));
-  } catch (e) {
-    return showError('stimulus link', e instanceof Error ? e.message : String(e));
-  }
-  // from now on the app plays exactly what the link holds (the quantised commands)
-  S.stimulus = s;
-  send(loadStimulusMsg(s));
-  history.replaceState(null, '', `#${hash}`);
-  const url = location.href;
-  ($('link-out') as HTMLInputElement).value = url;
-  $('stimulus-text').textContent =
-    `link: ${url.length} characters for ${s.jaw.length} frames (${(s.jaw.length / s.rateHz).toFixed(1)} s)`;
-  body.link = url;
-  try {
-    await navigator.clipboard.writeText(url);
-    status.textContent = 'stimulus link copied';
-  } catch {
-    status.textContent = 'stimulus link ready (copy it from the box)';
-  }
-});
 /** The set the stimulus panel's levels make of the current stimulus (its rows and links, made by the
  * core); a message when a level is refused, a link cannot be made, or there is nothing inverted. */
 export async function currentSetRows(): Promise<SetRow[] | string> {
@@ -125,21 +84,6 @@ export async function currentSetRows(): Promise<SetRow[] | string> {
     return e instanceof Error ? e.message : String(e);
   }
 }
-$('export-set').addEventListener('click', async () => {
-  const rows = await currentSetRows();
-  if (typeof rows === 'string') return showError('stimulus set', rows);
-  download(`${baseName()}-set-manifest.csv`, manifestCsv(rows), 'text/csv');
-  status.textContent = `stimulus set: ${rows.length} stimuli in the manifest`;
-  body.setSize = String(rows.length);
-});
-$('cmd-scale').addEventListener('change', () => {
-  const v = num('cmd-scale');
-  if (!Number.isFinite(v) || v < 0 || v > 3)
-    return showError('stimulus', `command scale must be between 0 and 3, got ${v}`);
-  clearError();
-  if (S.stimulus) S.stimulus.commandScale = v;
-  send({ type: 'setCommandScale', scale: v });
-});
 
 /** The stimulus panel's look: a background only when changed from the default, the dot size. */
 function look(): { background?: string; dotPx: number; dots?: Region } {
@@ -157,9 +101,6 @@ function applyLook() {
   viewer.setLook({ background: l.background ?? null, dotPx: l.dotPx });
   viewer.setDotNodes(l.dots && S.regions ? S.regions[l.dots] : null);
 }
-$('bg-color').addEventListener('input', applyLook);
-$('dot-px').addEventListener('change', applyLook);
-$('dot-region').addEventListener('change', applyLook);
 
 /** Opens a stimulus link (`rebuild`: a bundle's, which replaces the recording and rebuilds the engine);
  * false (with the error shown, and nothing of the page changed) when it cannot be read. */
@@ -227,68 +168,126 @@ export async function openLink(hash: string, rebuild = false): Promise<boolean> 
   }
 }
 
-$('video').addEventListener('click', async () => {
-  const s = currentStimulus();
-  if (!s || !S.info) return;
-  if (typeof MediaRecorder === 'undefined')
-    return showError('video', 'this browser has no MediaRecorder; use the PNG sequence');
-  const n = s.jaw.length;
-  const stream = viewer.canvas.captureStream(S.info.frame_rate_hz);
-  const audioFile = ($('audio') as HTMLInputElement).files?.[0];
-  let audioCtx: AudioContext | null = null;
-  let src: AudioBufferSourceNode | null = null;
-  if (audioFile) {
+/** Wires 6 · Stimulus: the link, the set's manifest, the command scale, the look, the WebM and the PNG sequence (main.ts calls it once). */
+export function createStimulusPanel() {
+  $('copy-link').addEventListener('click', async () => {
+    const cur = currentStimulus();
+    if (!cur) return showError('stimulus', 'invert a recording first');
+    // the face chosen now (a link opened on a talker's face may be replayed on the default one)
+    const { face: _face, head: _head, ...rest } = cur;
+    const mode = ($('view-mode') as HTMLSelectElement).value as 'face' | 'points';
+    let s: Stimulus = {
+      ...rest,
+      ...faceShown(),
+      ...headShown(),
+      commandScale: num('cmd-scale'),
+      view: { ...rest.view, mode },
+    };
+    let hash: string;
     try {
-      audioCtx = new AudioContext();
-      const buf = await audioCtx.decodeAudioData(await audioFile.arrayBuffer());
-      src = audioCtx.createBufferSource();
-      src.buffer = buf;
-      const dest = audioCtx.createMediaStreamDestination();
-      src.connect(dest);
-      stream.addTrack(dest.stream.getAudioTracks()[0]);
+      ({ hash, stimulus: s } = await makeLink(client, s));
     } catch (e) {
-      return showError('audio', `could not decode ${audioFile.name}: ${e instanceof Error ? e.message : String(e)}`);
+      return showError('stimulus link', e instanceof Error ? e.message : String(e));
     }
-  }
-  const mime =
-    ['video/webm;codecs=vp9,opus', 'video/webm;codecs=vp8,opus', 'video/webm'].find((m) =>
-      MediaRecorder.isTypeSupported(m),
-    ) ?? 'video/webm';
-  const recorder = new MediaRecorder(stream, { mimeType: mime });
-  const chunks: Blob[] = [];
-  recorder.ondataavailable = (ev) => ev.data.size && chunks.push(ev.data);
-  const stopped = new Promise((r) => (recorder.onstop = r));
-  seek(0);
-  await waitFrame(0);
-  recorder.start();
-  const offset = num('audio-offset') || 0;
-  if (src && audioCtx) src.start(audioCtx.currentTime + Math.max(0, offset), Math.max(0, -offset));
-  play(true, 1);
-  status.textContent = `recording video: ${(n / s.rateHz).toFixed(1)} s…`;
-  await new Promise((r) => setTimeout(r, (n / s.rateHz) * 1000 + 150));
-  recorder.stop();
-  await stopped;
-  // the canvas capture ends with the recording: a live capture track makes every later render read the
-  // canvas back (the app, and an export after it, ran 4–5 × slower)
-  for (const t of stream.getTracks()) t.stop();
-  src?.stop();
-  void audioCtx?.close();
-  download(`${baseName()}-stimulus.webm`, new Blob(chunks, { type: mime }), mime);
-  status.textContent = 'video saved';
-});
-$('pngs').addEventListener('click', async () => {
-  const s = currentStimulus();
-  if (!s) return;
-  const n = Math.min(s.jaw.length, 3000);
-  const files: Record<string, Uint8Array> = {};
-  for (let f = 0; f < n; f++) {
-    seek(f);
-    await waitFrame(f);
-    const blob = await new Promise<Blob | null>((r) => viewer.canvas.toBlob(r, 'image/png'));
-    if (blob) files[`frame-${String(f).padStart(5, '0')}.png`] = new Uint8Array(await blob.arrayBuffer());
-    if (f % 30 === 0) status.textContent = `PNG ${f + 1} / ${n}`;
-  }
-  download(`${baseName()}-frames.zip`, zipSync(files, { level: 0 }), 'application/zip');
-  status.textContent =
-    n < s.jaw.length ? `saved the first ${n} frames as PNG (the sequence is capped at 3000)` : `saved ${n} PNG frames`;
-});
+    // from now on the app plays exactly what the link holds (the quantised commands)
+    S.stimulus = s;
+    send(loadStimulusMsg(s));
+    history.replaceState(null, '', `#${hash}`);
+    const url = location.href;
+    ($('link-out') as HTMLInputElement).value = url;
+    $('stimulus-text').textContent =
+      `link: ${url.length} characters for ${s.jaw.length} frames (${(s.jaw.length / s.rateHz).toFixed(1)} s)`;
+    body.link = url;
+    try {
+      await navigator.clipboard.writeText(url);
+      status.textContent = 'stimulus link copied';
+    } catch {
+      status.textContent = 'stimulus link ready (copy it from the box)';
+    }
+  });
+  $('export-set').addEventListener('click', async () => {
+    const rows = await currentSetRows();
+    if (typeof rows === 'string') return showError('stimulus set', rows);
+    download(`${baseName()}-set-manifest.csv`, manifestCsv(rows), 'text/csv');
+    status.textContent = `stimulus set: ${rows.length} stimuli in the manifest`;
+    body.setSize = String(rows.length);
+  });
+  $('cmd-scale').addEventListener('change', () => {
+    const v = num('cmd-scale');
+    if (!Number.isFinite(v) || v < 0 || v > 3)
+      return showError('stimulus', `command scale must be between 0 and 3, got ${v}`);
+    clearError();
+    if (S.stimulus) S.stimulus.commandScale = v;
+    send({ type: 'setCommandScale', scale: v });
+  });
+  $('bg-color').addEventListener('input', applyLook);
+  $('dot-px').addEventListener('change', applyLook);
+  $('dot-region').addEventListener('change', applyLook);
+  $('video').addEventListener('click', async () => {
+    const s = currentStimulus();
+    if (!s || !S.info) return;
+    if (typeof MediaRecorder === 'undefined')
+      return showError('video', 'this browser has no MediaRecorder; use the PNG sequence');
+    const n = s.jaw.length;
+    const stream = viewer.canvas.captureStream(S.info.frame_rate_hz);
+    const audioFile = ($('audio') as HTMLInputElement).files?.[0];
+    let audioCtx: AudioContext | null = null;
+    let src: AudioBufferSourceNode | null = null;
+    if (audioFile) {
+      try {
+        audioCtx = new AudioContext();
+        const buf = await audioCtx.decodeAudioData(await audioFile.arrayBuffer());
+        src = audioCtx.createBufferSource();
+        src.buffer = buf;
+        const dest = audioCtx.createMediaStreamDestination();
+        src.connect(dest);
+        stream.addTrack(dest.stream.getAudioTracks()[0]);
+      } catch (e) {
+        return showError('audio', `could not decode ${audioFile.name}: ${e instanceof Error ? e.message : String(e)}`);
+      }
+    }
+    const mime =
+      ['video/webm;codecs=vp9,opus', 'video/webm;codecs=vp8,opus', 'video/webm'].find((m) =>
+        MediaRecorder.isTypeSupported(m),
+      ) ?? 'video/webm';
+    const recorder = new MediaRecorder(stream, { mimeType: mime });
+    const chunks: Blob[] = [];
+    recorder.ondataavailable = (ev) => ev.data.size && chunks.push(ev.data);
+    const stopped = new Promise((r) => (recorder.onstop = r));
+    seek(0);
+    await waitFrame(0);
+    recorder.start();
+    const offset = num('audio-offset') || 0;
+    if (src && audioCtx) src.start(audioCtx.currentTime + Math.max(0, offset), Math.max(0, -offset));
+    play(true, 1);
+    status.textContent = `recording video: ${(n / s.rateHz).toFixed(1)} s…`;
+    await new Promise((r) => setTimeout(r, (n / s.rateHz) * 1000 + 150));
+    recorder.stop();
+    await stopped;
+    // the canvas capture ends with the recording: a live capture track makes every later render read the
+    // canvas back (the app, and an export after it, ran 4–5 × slower)
+    for (const t of stream.getTracks()) t.stop();
+    src?.stop();
+    void audioCtx?.close();
+    download(`${baseName()}-stimulus.webm`, new Blob(chunks, { type: mime }), mime);
+    status.textContent = 'video saved';
+  });
+  $('pngs').addEventListener('click', async () => {
+    const s = currentStimulus();
+    if (!s) return;
+    const n = Math.min(s.jaw.length, 3000);
+    const files: Record<string, Uint8Array> = {};
+    for (let f = 0; f < n; f++) {
+      seek(f);
+      await waitFrame(f);
+      const blob = await new Promise<Blob | null>((r) => viewer.canvas.toBlob(r, 'image/png'));
+      if (blob) files[`frame-${String(f).padStart(5, '0')}.png`] = new Uint8Array(await blob.arrayBuffer());
+      if (f % 30 === 0) status.textContent = `PNG ${f + 1} / ${n}`;
+    }
+    download(`${baseName()}-frames.zip`, zipSync(files, { level: 0 }), 'application/zip');
+    status.textContent =
+      n < s.jaw.length
+        ? `saved the first ${n} frames as PNG (the sequence is capped at 3000)`
+        : `saved ${n} PNG frames`;
+  });
+}

@@ -1,5 +1,5 @@
 // Transport: play/pause (space), the scrub bar, speed, view mode, markers and muscle lines.
-import { S } from '../app/state';
+import { S, store } from '../app/state';
 import { $, send, viewer } from './page';
 
 const scrub = $('scrub') as HTMLInputElement;
@@ -34,12 +34,12 @@ export function play(on: boolean, at = speed()) {
   send({ type: 'play', playing: on, speed: at });
 }
 
-$('play').addEventListener('click', () => {
-  play(!S.playing);
-  setTransport(transportFrames());
-});
-scrub.addEventListener('input', () => seek(Number(scrub.value)));
-$('speed').addEventListener('change', () => send({ type: 'play', playing: S.playing, speed: speed() }));
+/** Frames there are to play: the stimulus's, else the inversion's so far; none before an inversion. */
+function playable(): number {
+  const r = S.result;
+  return S.stimulus?.jaw.length ?? (r && S.info ? r.commands.length / S.info.controls : 0);
+}
+
 /** The stimulus panel's head-motion choice: `available` when the preparation kept the head's motion
  * (or the link carries it); `on` sets it (undefined keeps it). */
 export function setHeadChoice(available: boolean, on?: boolean) {
@@ -69,27 +69,50 @@ export function setDefaultFace(on: boolean, available = !($('show-generic') as H
   choice.value = on || !available ? 'default' : 'talker';
   send({ type: 'showGenericFace', on: on && available });
 }
-$('show-generic').addEventListener('change', (ev) => setDefaultFace((ev.target as HTMLInputElement).checked));
-$('stim-face').addEventListener('change', (ev) => setDefaultFace((ev.target as HTMLSelectElement).value === 'default'));
-$('view-mode').addEventListener('change', () =>
-  viewer.setMode(($('view-mode') as HTMLSelectElement).value as 'face' | 'points'),
-);
-($('show-markers') as HTMLInputElement).addEventListener('change', (ev) =>
-  viewer.setMarkersVisible((ev.target as HTMLInputElement).checked),
-);
-($('show-muscles') as HTMLInputElement).addEventListener('change', (ev) =>
-  viewer.setMusclesVisible((ev.target as HTMLInputElement).checked),
-);
-document.addEventListener('keydown', (e) => {
-  if (
-    e.code === 'Space' &&
-    !(
-      e.target instanceof HTMLInputElement ||
-      e.target instanceof HTMLSelectElement ||
-      e.target instanceof HTMLButtonElement
-    )
-  ) {
-    e.preventDefault();
-    $('play').click();
-  }
-});
+
+/** Wires the transport: play, the scrub bar, speed, the view's choices, the keyboard, and the span that follows what there is to play (main.ts calls it once). */
+export function createTransportPanel() {
+  // the transport follows what there is to play: nothing of the demo (or of the run before) stays shown
+  // once a recording is prepared or an inversion dropped
+  for (const step of ['preparation', 'inversion', 'stimulus'] as const)
+    store.subscribe(step, () => {
+      const n = playable();
+      setTransport(n);
+      if (n === 0) {
+        scrub.value = '0';
+        $('frame-label').textContent = '';
+      }
+    });
+  $('play').addEventListener('click', () => {
+    play(!S.playing);
+    setTransport(transportFrames());
+  });
+  scrub.addEventListener('input', () => seek(Number(scrub.value)));
+  $('speed').addEventListener('change', () => send({ type: 'play', playing: S.playing, speed: speed() }));
+  $('show-generic').addEventListener('change', (ev) => setDefaultFace((ev.target as HTMLInputElement).checked));
+  $('stim-face').addEventListener('change', (ev) =>
+    setDefaultFace((ev.target as HTMLSelectElement).value === 'default'),
+  );
+  $('view-mode').addEventListener('change', () =>
+    viewer.setMode(($('view-mode') as HTMLSelectElement).value as 'face' | 'points'),
+  );
+  ($('show-markers') as HTMLInputElement).addEventListener('change', (ev) =>
+    viewer.setMarkersVisible((ev.target as HTMLInputElement).checked),
+  );
+  ($('show-muscles') as HTMLInputElement).addEventListener('change', (ev) =>
+    viewer.setMusclesVisible((ev.target as HTMLInputElement).checked),
+  );
+  document.addEventListener('keydown', (e) => {
+    if (
+      e.code === 'Space' &&
+      !(
+        e.target instanceof HTMLInputElement ||
+        e.target instanceof HTMLSelectElement ||
+        e.target instanceof HTMLButtonElement
+      )
+    ) {
+      e.preventDefault();
+      $('play').click();
+    }
+  });
+}
