@@ -1,11 +1,13 @@
 // The page's calibration (Engine.setTestSplit, Engine.calibrate, Engine.setProfileJson) against
 // `facedyn invert --test-split 0.3 --calibrate` on the same 480 frames of JawMoCap (scripts/test.sh
-// writes the CLI's report): the same rounds, gains and test-part figures, bit for bit; and its bad
+// writes the CLI's report): the same rounds, gains and test-part figures, bit for bit; the page's copies
+// of the report's and the calibration's types (protocol.ts) against what the core emits; and its bad
 // input.
 import { describe, expect, it } from 'vitest';
 import { existsSync, readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
 import { loadCore } from './load';
+import { mismatches } from './fields';
 
 const Engine = loadCore();
 const shared = process.env.FACEDYN_SHARED ?? fileURLToPath(new URL('../../../shared', import.meta.url));
@@ -53,6 +55,27 @@ describe('calibration in the page', () => {
     while (e.invertNextFrame() !== 'null');
     const r = JSON.parse(e.inversionReportJson());
     expect(r.evaluation.units).toMatch(/talker/);
+    // the page's copies of the report's and the calibration's types hold what the core emits
+    const nested = {
+      table3: 'RmsSummary',
+      table3_model_mm: 'RmsSummary',
+      tracked: 'Fit',
+      held_out: 'Fit',
+      train: 'EvaluationPart',
+      test: 'EvaluationPart',
+    };
+    expect(mismatches('InversionReport', r, nested)).toEqual([]);
+    expect(mismatches('CalibrationResult', c)).toEqual([]);
+    // (the check can fail: a part that is not one, a field gone, a number that is a string)
+    const { frames: _frames, ...noFrames } = r;
+    expect(mismatches('InversionReport', { ...noFrames, evaluation: { ...r.evaluation, train: 3 } }, nested)).toEqual([
+      'InversionReport.frames: missing (number)',
+      'InversionReport.evaluation.train: not an object',
+    ]);
+    const t = { ...r.evaluation.test, table3: { ...r.evaluation.test.table3, median: '1' } };
+    expect(mismatches('InversionReport', { ...r, evaluation: { ...r.evaluation, test: t } }, nested)).toEqual([
+      'InversionReport.evaluation.test.table3.median: "1" is not number',
+    ]);
     for (const part of ['train', 'test'] as const) {
       expect(r.evaluation[part].table3.median).toBe(native.evaluation[part].table3.median);
       expect(r.evaluation[part].over_pca_floor).toBe(native.evaluation[part].over_pca_floor);

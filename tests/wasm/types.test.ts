@@ -4,63 +4,10 @@
 // every value of its unions is one the core takes (a value outside them is refused). A field renamed,
 // added or dropped on either side fails here instead of in a user's page.
 import { describe, expect, it } from 'vitest';
-import { readFileSync } from 'node:fs';
-import { fileURLToPath } from 'node:url';
 import { loadCore } from './load';
+import { fits, interfaceFields, protocol } from './fields';
 
 const Engine = loadCore();
-const protocol = readFileSync(fileURLToPath(new URL('../../web/src/worker/protocol.ts', import.meta.url)), 'utf8');
-
-/** The fields of `interface name { … }` in `source` with their type text (comments dropped). */
-export function interfaceFields(source: string, name: string): Map<string, string> {
-  const start = source.indexOf(`export interface ${name} {`);
-  if (start < 0) throw new Error(`interface ${name} not found`);
-  let depth = 0;
-  let end = start;
-  for (let i = source.indexOf('{', start); i < source.length; i++) {
-    if (source[i] === '{') depth++;
-    if (source[i] === '}' && --depth === 0) {
-      end = i;
-      break;
-    }
-  }
-  const body = source
-    .slice(source.indexOf('{', start) + 1, end)
-    .replace(/\/\*[\s\S]*?\*\//g, '')
-    .replace(/\/\/.*$/gm, '');
-  const fields = new Map<string, string>();
-  // top-level `name: type;` entries (a nested `{ … }` type stays whole)
-  let d = 0;
-  let entry = '';
-  for (const ch of body) {
-    if (ch === '{' || ch === '[' || ch === '(') d++;
-    if (ch === '}' || ch === ']' || ch === ')') d--;
-    if (ch === ';' && d === 0) {
-      const m = /^\s*([a-z_A-Z]\w*)\??\s*:\s*([\s\S]+?)\s*$/.exec(entry);
-      if (m) fields.set(m[1], m[2]);
-      entry = '';
-    } else entry += ch;
-  }
-  return fields;
-}
-
-/** Whether a JSON value fits a TypeScript type text of the kinds protocol.ts uses. */
-function fits(value: unknown, type: string): boolean {
-  return type.split('|').some((alt) => {
-    const t = alt.trim();
-    if (t === 'number') return typeof value === 'number';
-    if (t === 'string') return typeof value === 'string';
-    if (t === 'boolean') return typeof value === 'boolean';
-    if (t === 'null') return value === null;
-    if (t === 'string[]') return Array.isArray(value) && value.every((v) => typeof v === 'string');
-    if (t === '[number, number]') return Array.isArray(value) && value.length === 2 && value.every(Number.isFinite);
-    if (t.startsWith('Record<string, number>'))
-      return typeof value === 'object' && value !== null && Object.values(value).every((v) => typeof v === 'number');
-    if (t.startsWith('{') && t.endsWith('}[]')) return Array.isArray(value);
-    if (/^'[^']*'$/.test(t)) return value === t.slice(1, -1);
-    return /^[A-Z]\w*$/.test(t); // a named type (e.g. MuscleSet): checked by its own test
-  });
-}
 
 describe('the page’s copies of the core’s types', () => {
   it('finds fields as TypeScript writes them (the check can fail)', () => {
