@@ -12,8 +12,20 @@ use wasm_bindgen::prelude::*;
 impl Engine {
     /// The shown face's epidermal nodes, with the corrective when there is one to draw.
     pub(super) fn shown_positions(&self) -> Cow<'_, [DVec3]> {
-        let x = &self.state.x[..self.shown().ns];
-        match (self.correction_shown, self.study.corrective(), &self.shown_features) {
+        self.with_correction(&self.state.x[..self.shown().ns], self.shown_features.as_deref())
+    }
+
+    /// The running inversion's face after its last solved frame, with that frame's corrective.
+    pub(super) fn inversion_positions<'a>(&'a self, x: &'a [DVec3]) -> Cow<'a, [DVec3]> {
+        let (u, jaw) = (self.study.commands(), self.study.jaw());
+        let last = u.len().checked_sub(1).filter(|&k| k < jaw.len());
+        let f = last.and_then(|k| self.study.corrective().map(|_| features(&u[k], jaw[k])));
+        self.with_correction(x, f.as_deref())
+    }
+
+    /// `x` plus the corrective at features `f`, when there is one to draw.
+    fn with_correction<'a>(&self, x: &'a [DVec3], f: Option<&[f64]>) -> Cow<'a, [DVec3]> {
+        match (self.correction_shown, self.study.corrective(), f) {
             (true, Some(field), Some(f)) => {
                 Cow::Owned(x.iter().enumerate().map(|(v, p)| *p + field.at(v, f)).collect())
             }
@@ -96,5 +108,32 @@ mod tests {
         e.correctFor(&u, angle, 0.0, 0.0);
         e.writePositionsF64(&mut restored).unwrap();
         assert_eq!(restored, with);
+    }
+
+    #[test]
+    fn a_running_inversion_is_drawn_with_its_last_frames_corrective() {
+        let mut e = Engine::new(&Engine::configJsonFor("paper").unwrap()).unwrap();
+        e.loadExperiment1().unwrap();
+        let controls = crate::physics::config::MuscleSet::Paper.controls();
+        let f = crate::calibrate::corrective::feature_count(controls.len());
+        let nodes = vec![13u32, 61, 291, 152, 33];
+        let b = (0..3 * nodes.len() * f).map(|i| 1e-4 * ((i % 7) as f64 - 3.0)).collect();
+        let corrective = Some(Field { features: f, ridge: 1.0, nodes, b });
+        e.setProfileJson(&Profile { corrective, ..Profile::neutral(&controls) }.to_json()).unwrap();
+        e.startInversion("{}").unwrap();
+        for _ in 0..3 {
+            e.invertNextFrame().unwrap();
+        }
+        let ns = e.vertexCount() as usize;
+        let mut out = vec![0f32; 3 * ns];
+        e.writeInversionPositions(&mut out).unwrap();
+        let (u, jaw) = (e.study.commands().last().unwrap().clone(), e.study.jaw()[2]);
+        let x = features(&u, jaw);
+        let (state, field) = (e.study.inversion().unwrap().state(), e.study.corrective().unwrap());
+        for v in 0..ns {
+            let want = state.x[v] + field.at(v, &x);
+            assert_eq!(&out[3 * v..3 * v + 3], &[want.x as f32, want.y as f32, want.z as f32], "node {v}");
+        }
+        assert!(field.at(13, &x).length() > 0.0);
     }
 }

@@ -309,7 +309,7 @@ impl Engine {
         let Some(inv) = self.study.inversion() else {
             return Err(js(CoreError::arg("inversion", "no inversion running")));
         };
-        write_f32(&inv.state().x[..self.study.model().ns], out)
+        write_f32(&self.inversion_positions(&inv.state().x[..self.study.model().ns]), out)
     }
 
     /// The loaded targets (model frame, metres), frames × markers × 3, NaN = missing.

@@ -2,11 +2,12 @@
 // - explore: steps the simulation at the data rate with the sliders' commands;
 // - invert: solves one frame per call in chunks of ~40 ms, posting progress and the solved face, and
 //   reading messages (Cancel) between chunks;
-// - playback: re-simulates the solved commands (× a command scale) from rest (`playback.ts`). Only commands, jaw angles
-//   and a state snapshot every SNAP_EVERY frames are kept — never every vertex of every frame — and a
-//   seek restores the nearest snapshot and steps forward (the simulation is deterministic, so the
-//   result is bit-identical to stepping from rest; after a parallel run, past the first segment, the
-//   segments' own states serve until the exact replay, filled a little per tick, replaces them).
+// - playback: re-simulates the solved commands (× a command scale) from rest (`playback.ts`, driven by
+//   `playback-messages.ts`). Only commands, jaw angles and a state snapshot every SNAP_EVERY frames
+//   are kept — never every vertex of every frame — and a seek restores the nearest snapshot and steps
+//   forward (the simulation is deterministic, so the result is bit-identical to stepping from rest;
+//   after a parallel run, past the first segment, the segments' own states serve until the exact
+//   replay, filled a little per tick, replaces them).
 import init, { Engine } from '../core-pkg/facedyn_core.js';
 import { linkReply, linkSetup } from './link-codec';
 import { exposeWasmMemory } from './wasm-memory';
@@ -27,8 +28,9 @@ import {
 } from './protocol';
 import { SegmentPool, segmentSource } from './pool';
 import { Playback } from './playback';
-import { demoEvent, motionFileEvent, preparedEvent, readyEvent } from './readout';
+import { demoEvent, preparedEvent, readyEvent } from './readout';
 import { Calibration } from './calibration';
+import { playbackMessage, type PlaybackHost } from './playback-messages';
 
 let engine: Engine | null = null;
 let info: ModelInfo | null = null;
@@ -397,6 +399,63 @@ function build(muscles: MuscleSet, face: Face | null) {
   timer = setInterval(tick, 1000 / info.frame_rate_hz);
 }
 
+/** The explorer's messages and the display buffers' return: true when `msg` was one. */
+function explorerMessage(msg: Request): boolean {
+  switch (msg.type) {
+    case 'setCommands':
+      commands = Float64Array.from(msg.commands);
+      jawRad = (msg.jawDeg * Math.PI) / 180;
+      return true;
+    case 'explore':
+      if (invertJob) {
+        invertJob.cancelled = true;
+        invertJob.toExplore = true;
+      }
+      if (mode !== 'explore') {
+        engine?.reset();
+        jawNow = 0;
+      }
+      mode = 'explore';
+      return true;
+    case 'reset':
+      engine?.reset();
+      commands = new Float64Array(nc());
+      jawRad = 0;
+      jawNow = 0;
+      pb.frame = -1;
+      return true;
+    case 'run':
+      running = msg.running;
+      return true;
+    case 'returnBuffer':
+      // a buffer of an engine built before the last 'ready' (another muscle set) is dropped
+      if (msg.muscleLines.length !== bufferLengths.muscleLines || msg.positions.length !== bufferLengths.positions)
+        return true;
+      pool.push({ positions: msg.positions, muscleLines: msg.muscleLines });
+      if (owed && mode === 'playback' && owed.frame === pb.frame) {
+        const o = owed;
+        owed = null;
+        send('playback', o.frame, o.ms);
+      } else owed = null;
+      return true;
+    default:
+      return false;
+  }
+}
+
+/** What the playback's messages act on (`playback-messages.ts`). */
+const playbackHost: PlaybackHost = {
+  engine: () => engine,
+  pb,
+  toPlayback: () => (mode = 'playback'),
+  isPlayback: () => mode === 'playback',
+  show: (frame, ms) => send('playback', frame, ms),
+  post,
+  dropJob,
+  nc,
+  rateHz: () => info?.frame_rate_hz ?? 60,
+};
+
 self.onmessage = async (ev: MessageEvent<Request>) => {
   const msg = ev.data;
   if (!msg || msg.v !== PROTOCOL_VERSION) {
@@ -404,6 +463,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
     return;
   }
   try {
+    if (playbackMessage(msg, playbackHost) || explorerMessage(msg)) return;
     switch (msg.type) {
       case 'init':
       case 'setMuscles': {
@@ -417,42 +477,6 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
       case 'decodeLink':
         if (!info) throw new Error('the model is not ready yet');
         post(linkReply(msg, { modelVersion: info.version, rateHz: info.frame_rate_hz }));
-        break;
-      case 'setCommands':
-        commands = Float64Array.from(msg.commands);
-        jawRad = (msg.jawDeg * Math.PI) / 180;
-        break;
-      case 'explore':
-        if (invertJob) {
-          invertJob.cancelled = true;
-          invertJob.toExplore = true;
-        }
-        if (mode !== 'explore') {
-          engine?.reset();
-          jawNow = 0;
-        }
-        mode = 'explore';
-        break;
-      case 'reset':
-        engine?.reset();
-        commands = new Float64Array(nc());
-        jawRad = 0;
-        jawNow = 0;
-        pb.frame = -1;
-        break;
-      case 'run':
-        running = msg.running;
-        break;
-      case 'returnBuffer':
-        // a buffer of an engine built before the last 'ready' (another muscle set) is dropped
-        if (msg.muscleLines.length !== bufferLengths.muscleLines || msg.positions.length !== bufferLengths.positions)
-          break;
-        pool.push({ positions: msg.positions, muscleLines: msg.muscleLines });
-        if (owed && mode === 'playback' && owed.frame === pb.frame) {
-          const o = owed;
-          owed = null;
-          send('playback', o.frame, o.ms);
-        } else owed = null;
         break;
       case 'importFile': {
         if (!engine) throw new Error('the model is not ready yet');
@@ -532,65 +556,6 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
       case 'clearCalibration':
         calibration.clear();
         break;
-      case 'play':
-        pb.playing = msg.playing;
-        pb.speed = Math.max(0.05, Math.min(4, msg.speed));
-        if (mode !== 'playback' && pb.frames > 0) mode = 'playback';
-        break;
-      case 'seek': {
-        if (pb.frames === 0) break;
-        mode = 'playback';
-        const k = Math.max(0, Math.min(pb.frames - 1, Math.round(msg.frame)));
-        const t0 = performance.now();
-        pb.goTo(k);
-        send('playback', k, performance.now() - t0);
-        break;
-      }
-      case 'loadStimulus': {
-        if (msg.commands.length !== nc() * msg.jaw.length)
-          throw new Error(
-            `${msg.commands.length / nc()} command frames of ${nc()} controls for ${msg.jaw.length} jaw angles`,
-          );
-        dropJob();
-        pb.scale = msg.commandScale;
-        pb.start(msg.commands, msg.jaw, msg.jawShift);
-        mode = 'playback';
-        post({ type: 'stimulus', frames: msg.jaw.length });
-        break;
-      }
-      case 'setCommandScale':
-        if (!Number.isFinite(msg.scale) || msg.scale < 0 || msg.scale > 3)
-          throw new Error(`command scale must be between 0 and 3, got ${msg.scale}`);
-        pb.scale = msg.scale;
-        pb.resimulate();
-        break;
-      case 'showGenericFace':
-      case 'showCorrection':
-        // the same commands on the default face (or back on the talker's), or with the profile's
-        // corrective drawn or not: the frame shown re-simulated
-        if (!engine) break;
-        if (msg.type === 'showGenericFace') engine.setShowGenericFace(msg.on);
-        else engine.setCorrectionShown(msg.on);
-        pb.resimulate();
-        break;
-      case 'frameAt': {
-        if (!engine || pb.frames === 0) throw new Error('nothing to play');
-        const k = Math.max(0, Math.min(pb.frames - 1, msg.frame));
-        post({ type: 'positionsAt', id: msg.id, frame: k, positions: pb.positionsAt(engine, k) });
-        break;
-      }
-      case 'nodeTrajectories': {
-        if (!engine || pb.frames === 0) throw new Error('nothing to export: invert first');
-        const out = pb.nodeTrajectories(engine, msg.nodes);
-        post({ type: 'nodeTrajectories', id: msg.id, data: out, frames: pb.frames }, [out.buffer]);
-        break;
-      }
-      case 'motionFile': {
-        if (!engine || pb.frames === 0) throw new Error('nothing to export: invert first');
-        const { event, transfer } = motionFileEvent(engine, pb, msg, info?.frame_rate_hz ?? 60);
-        post(event, transfer);
-        break;
-      }
     }
   } catch (err) {
     fail(msg.type, err, 'id' in msg ? msg.id : undefined);
