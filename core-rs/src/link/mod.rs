@@ -161,11 +161,12 @@ fn err(msg: impl Into<String>) -> CoreError {
 
 /// A number as JavaScript's `String` writes it (integers without `.0`), for messages and headers.
 pub(crate) fn js_num(v: f64) -> String {
-    if v.fract() == 0.0 && v.abs() < 1e15 {
-        format!("{}", v as i64)
-    } else {
-        format!("{v}")
-    }
+    js_integer(v).map_or_else(|| format!("{v}"), |i| i.to_string())
+}
+
+/// `v` as the integer JavaScript writes for it (no `.0`), when it is one within f64's exact range.
+pub(crate) fn js_integer(v: f64) -> Option<i64> {
+    (v.fract() == 0.0 && v.abs() < 9.0e15).then_some(v as i64)
 }
 
 /// Checks the view's fields (both directions use it: a link that encodes also decodes).

@@ -32,6 +32,7 @@ import { chooseEncoding, chosenAudio, job, renderVideo, stimulusView, type Encod
 import { currentSetRows } from './stimulus';
 import { baseName } from '../app/derived';
 import { setDefaultFace, setHeadChoice, setTransport } from './transport';
+import { loadStimulusMsg } from '../worker/protocol';
 
 /** Where a set's files go: a folder (the user's, or the staging one of a zip). */
 interface Destination {
@@ -121,7 +122,7 @@ function loadCommands(commands: Float64Array, jaw: Float64Array, jawShift: Float
       off();
       resolve();
     });
-    send({ type: 'loadStimulus', commands, jaw, jawShift, commandScale: scale });
+    send(loadStimulusMsg({ commands, jaw, jawShift, commandScale: scale }));
   });
 }
 
