@@ -11,12 +11,18 @@ LOG=target/test-logs
 rm -rf "$LOG"; mkdir -p "$LOG"
 failed_step=""
 step_times=""
-step() { # name, command...
+cpu_now() { # sets CPU to the CPU time (user + system) of the children waited for so far, in whole seconds
+  times > "$LOG/.times" # `times` in this shell: in a subshell it would count only the subshell's children
+  CPU=$(tail -1 "$LOG/.times" | awk '{ t = 0; for (i = 1; i <= 2; i++) { split($i, a, "m"); t += a[1] * 60 + a[2] } printf "%d", t }')
+}
+step() { # name, command... (the step's wall time and, after the slash, its CPU time)
   local name=$1; shift
-  local t0=$SECONDS
+  local t0=$SECONDS c0
+  cpu_now; c0=$CPU
   echo "=== $name"
   if ! "$@" 2>&1 | tee "$LOG/$name.log"; then failed_step="${failed_step} $name"; fi
-  step_times="${step_times} $name $((SECONDS - t0))s"
+  cpu_now
+  step_times="${step_times} $name $((SECONDS - t0))s/$((CPU - c0))s"
 }
 set -e
 bash scripts/setup.sh
