@@ -1,7 +1,7 @@
 // The core's layers stay layers: no module of core-rs/src (the CLI's bin/ aside) reaches, through the
 // paths it names (`crate::…`, `super::…`), a module that reaches it back. Nor does a module of the page
 // (web/src) reach, through what it imports at run time (`import type` aside), one that imports it back:
-// panels read shared values from app/ and are wired by main.ts.
+// panels read and write the model in app/, are wired by main.ts, and never import one another.
 import { readFileSync, readdirSync, statSync } from 'node:fs';
 import { describe, expect, it } from 'vitest';
 
@@ -115,6 +115,16 @@ describe("the page's modules", () => {
     expect(g.size).toBeGreaterThan(40);
     expect(g.get('main')?.has('ui/recording')).toBe(true);
     expect(cycles(g)).toEqual([]);
+  });
+
+  it('have panels that import no other panel (the panels: what main.ts imports from ui/ but the page)', () => {
+    const g = webImports();
+    const panels = [...(g.get('main') ?? [])].filter((m) => m.startsWith('ui/') && m !== 'ui/page');
+    expect(panels.length).toBeGreaterThan(10);
+    const crossing = panels.flatMap((p) =>
+      [...(g.get(p) ?? [])].filter((q) => panels.includes(q)).map((q) => `${p} → ${q}`),
+    );
+    expect(crossing).toEqual([]);
   });
 });
 

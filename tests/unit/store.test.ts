@@ -1,9 +1,13 @@
-// The page's pipeline of results (web/src/state/store.ts) and the state facade over it
-// (web/src/app/state.ts), without a browser: setting a step clears every later one and keeps the
-// earlier ones, subscribers hear each change, a change in place clears nothing.
+// The page's pipeline of results (web/src/state/store.ts) and its model over it (web/src/app/app.ts),
+// without a browser: setting a step clears every later one and keeps the earlier ones, subscribers hear
+// each change, a change in place clears nothing; a command has one handler; a restored piece is taken
+// once; the correspondences are derived from the table, not stored.
 import { describe, expect, it } from 'vitest';
 import { STEPS, createPipeline, signal } from '../../web/src/state/store';
-import { S, store } from '../../web/src/app/state';
+import { command, createApp, takeRestoring, NOTHING_TO_RESTORE } from '../../web/src/app/app';
+import { applyCorrespondences, clearAfterRecording, dropInversion } from '../../web/src/app/actions';
+import { pairs } from '../../web/src/app/derived';
+import type { Msg } from '../../web/src/worker/protocol';
 
 type V = {
   recording: string;
@@ -78,7 +82,7 @@ describe('the pipeline', () => {
   });
 });
 
-describe('the page state over the pipeline', () => {
+describe("the page's model", () => {
   const rec = { name: 'a.trc', bytes: new ArrayBuffer(1), format: 'trc', summary: {} };
   const prep = {
     names: ['M01'],
@@ -100,28 +104,93 @@ describe('the page state over the pipeline', () => {
   };
 
   it('a new recording leaves nothing of the one before', () => {
-    S.rec = rec;
-    S.prep = prep;
-    store.set('correspondences', { tracked: [[0, 1]], heldOut: [] });
-    S.result = result;
-    expect([S.rec, S.prep, S.result].every((v) => v !== null)).toBe(true);
-    S.rec = { ...rec, name: 'b.trc' };
-    expect([S.prep, store.get('correspondences'), S.result, S.stimulus]).toEqual([null, null, null, null]);
-    expect(S.rec?.name).toBe('b.trc');
+    const { steps } = createApp();
+    steps.set('recording', rec);
+    steps.set('preparation', prep);
+    steps.set('correspondences', { tracked: [[0, 1]], heldOut: [] });
+    steps.set('inversion', result);
+    expect(['recording', 'preparation', 'inversion'].every((k) => steps.get(k as 'recording') !== null)).toBe(true);
+    steps.set('recording', { ...rec, name: 'b.trc' });
+    expect([steps.get('preparation'), steps.get('correspondences'), steps.get('inversion')]).toEqual([
+      null,
+      null,
+      null,
+    ]);
+    expect(steps.get('recording')?.name).toBe('b.trc');
   });
 
   it('new correspondences drop the inversion, not the preparation', () => {
-    S.prep = prep;
-    S.result = result;
-    store.set('correspondences', { tracked: [[0, 2]], heldOut: [] });
-    expect(S.prep).toBe(prep);
-    expect(S.result).toBeNull();
+    const { steps } = createApp();
+    steps.set('preparation', prep);
+    steps.set('inversion', result);
+    steps.set('correspondences', { tracked: [[0, 2]], heldOut: [] });
+    expect(steps.get('preparation')).toBe(prep);
+    expect(steps.get('inversion')).toBeNull();
   });
 
   it('a new inversion drops the stimulus made from the last one', () => {
-    S.result = result;
-    store.set('stimulus', {} as never);
-    S.result = { ...result, commands: [1] };
-    expect(S.stimulus).toBeNull();
+    const { steps } = createApp();
+    steps.set('inversion', result);
+    steps.set('stimulus', {} as never);
+    steps.set('inversion', { ...result, commands: [1] });
+    expect(steps.get('stimulus')).toBeNull();
+  });
+
+  it('dropping the inversion stops a running one and clears its run; a new recording clears the table', () => {
+    const app = createApp();
+    const sent: Msg[] = [];
+    app.steps.set('recording', rec);
+    app.steps.set('preparation', prep);
+    app.markers.set({ roles: ['tracked'], nodes: [5] });
+    app.selected.set(0);
+    app.steps.set('inversion', { ...result, done: false });
+    app.run.set({ id: 3, inverting: true, resumedFrom: 0 });
+    const runs: number[] = [];
+    app.run.subscribe((r) => runs.push(r.id));
+    dropInversion(app, (m) => sent.push(m));
+    expect(sent.map((m) => m.type)).toEqual(['cancel']);
+    expect([app.steps.get('inversion'), runs]).toEqual([null, [0]]);
+    // not running: nothing to cancel
+    dropInversion(app, (m) => sent.push(m));
+    expect(sent.length).toBe(1);
+    clearAfterRecording(app, (m) => sent.push(m));
+    expect([app.steps.get('preparation'), app.markers.get(), app.selected.get(), app.mode.get()]).toEqual([
+      null,
+      { roles: [], nodes: [] },
+      -1,
+      'explore',
+    ]);
+    expect(app.steps.get('recording')).toBe(rec);
+  });
+
+  it("the correspondences are the table's tracked and held-out markers with a node", () => {
+    const app = createApp();
+    app.markers.set({ roles: ['tracked', 'held-out', 'head', 'tracked', 'unused'], nodes: [4, 7, 9, -1, 2] });
+    expect(pairs(app)).toEqual({ tracked: [[0, 4]], heldOut: [[1, 7]] });
+    // saved correspondences replace the roles (head markers stay head) once there is a preparation
+    const sent: Msg[] = [];
+    applyCorrespondences(app, (m) => sent.push(m), { tracked: [[4, 11]], heldOut: [] });
+    expect(sent).toEqual([]);
+    app.steps.set('preparation', prep);
+    applyCorrespondences(app, (m) => sent.push(m), { tracked: [[4, 11]], heldOut: [[0, 3]] });
+    expect(app.markers.get().roles).toEqual(['held-out', 'unused', 'head', 'unused', 'tracked']);
+    expect(pairs(app)).toEqual({ tracked: [[4, 11]], heldOut: [[0, 3]] });
+    expect(sent.map((m) => m.type)).toEqual(['setCorrespondences']);
+  });
+
+  it('a command has one handler, and says so when it has none', () => {
+    const c = command<number, number>('double');
+    expect(() => c.call(1)).toThrow(/double has no handler/);
+    c.handle((x) => 2 * x);
+    expect(c.call(21)).toBe(42);
+    expect(() => c.handle((x) => x)).toThrow(/double has a handler already/);
+  });
+
+  it("a restored session's piece is taken once", () => {
+    const app = createApp();
+    const resume = new Float64Array([1, 2]);
+    app.restoring.set({ ...NOTHING_TO_RESTORE, resume });
+    expect(takeRestoring(app, 'resume')).toBe(resume);
+    expect(takeRestoring(app, 'resume')).toBeNull();
   });
 });

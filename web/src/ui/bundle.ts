@@ -6,15 +6,14 @@ import { strToU8, zipSync } from 'fflate';
 import { MAX_BUNDLE, readBundle } from '../app/bundle-format';
 import { download } from './dom';
 import { $, body, client, showError, status } from './page';
-import { applyPhoto, photo } from './photo';
-import { currentStimulus, openLink } from './stimulus';
+import type { App } from '../app/app';
 import { baseName } from '../app/derived';
 import { makeLink } from '../app/link';
 
 /** Wires *Export bundle* and *open a bundle* (main.ts calls it once). */
-export function createBundlePanel() {
+export function createBundlePanel(app: App) {
   $('export-bundle').addEventListener('click', async () => {
-    const s = currentStimulus();
+    const s = app.commands.stimulus.call();
     if (!s) return showError('bundle', 'invert a recording or open a stimulus first');
     let files: Record<string, Uint8Array>;
     try {
@@ -22,14 +21,14 @@ export function createBundlePanel() {
     } catch (e) {
       return showError('bundle', e instanceof Error ? e.message : String(e));
     }
-    const p = photo.current;
+    const p = app.photo.get();
     if (p) {
       const png = await new Promise<Blob | null>((r) => p.canvas.toBlob(r, 'image/png'));
       if (!png) return showError('bundle', 'the photo could not be written as PNG');
       files['texture.png'] = new Uint8Array(await png.arrayBuffer());
       files['landmarks.json'] = strToU8(JSON.stringify(Array.from(p.points)));
     }
-    download(`${baseName()}-bundle.zip`, zipSync(files, { level: 6 }), 'application/zip');
+    download(`${baseName(app)}-bundle.zip`, zipSync(files, { level: 6 }), 'application/zip');
     status.textContent = `bundle saved: the stimulus link${p ? ', the photo and its landmarks' : ' (no photo: it plays untextured)'}`;
   });
   $('bundle').addEventListener('change', async (ev) => {
@@ -46,9 +45,9 @@ export function createBundlePanel() {
       const b = await readBundle(new Uint8Array(await file.arrayBuffer()));
       // the bundle's stimulus replaces what the page had (the recording and everything after it) once
       // its link is read
-      if (!(await openLink(b.hash, true))) return;
+      if (!(await app.commands.openLink.call({ hash: b.hash, rebuild: true }))) return;
       history.replaceState(null, '', b.hash);
-      if (b.photo) applyPhoto(b.photo.canvas, b.photo.points);
+      if (b.photo) app.photo.set(b.photo);
       body.bundle = b.photo ? 'photo' : 'link';
       status.textContent = `bundle ${file.name}: the stimulus${b.photo ? ', textured from its photo' : ''}`;
     } catch (e) {

@@ -1,13 +1,14 @@
 // 5 · Results, "glTF": the replayed face as an animated .glb (viewer/gltf.ts) — what is shown: the
 // talker's face or the default one, at the command scale set. The exporter is loaded when first asked
 // for, so that the first view does not wait for it.
-import { S } from '../app/state';
+import type { App } from '../app/app';
 import { body, client, showError, status, viewer, $ } from './page';
 import { download } from './dom';
 import { baseName } from '../app/derived';
 
-async function exportGlb() {
-  const { result, info } = S;
+async function exportGlb(app: App) {
+  const result = app.steps.get('inversion');
+  const info = app.engine.get()?.info;
   if (!result?.done || !result.jaw || !info) return showError('export', 'nothing to export: invert first');
   try {
     const { faceGlb, glbFramesProblem } = await import('../viewer/gltf');
@@ -24,7 +25,7 @@ async function exportGlb() {
       jawShift: result.jawShift ?? null,
       rateHz: info.frame_rate_hz,
     });
-    download(`${baseName()}-face.glb`, bytes, 'model/gltf-binary');
+    download(`${baseName(app)}-face.glb`, bytes, 'model/gltf-binary');
     body.glbBytes = String(bytes.byteLength);
     status.textContent = `glTF written: ${n} frames, ${(bytes.byteLength / 2 ** 20).toFixed(1)} MB`;
   } catch (err) {
@@ -32,6 +33,7 @@ async function exportGlb() {
   }
 }
 
-export function createGlbExport() {
-  $('export-glb').addEventListener('click', () => void exportGlb());
+/** Wires 5 · Results' glTF export (main.ts calls it once). */
+export function createGlbExport(app: App) {
+  $('export-glb').addEventListener('click', () => void exportGlb(app));
 }

@@ -5,19 +5,9 @@ import { createViewer } from '../viewer/viewer';
 import { el } from './dom';
 import type { Msg } from '../worker/protocol';
 import { CoreClient } from '../worker/client';
-import { S } from '../app/state';
 
 export const $ = <T extends HTMLElement = HTMLElement>(id: string) => document.getElementById(id) as T;
 export const num = (id: string) => Number(($(id) as HTMLInputElement).value);
-/** Writes the inversion form's two weights (m²), both in one notation (String() writes 0.000001 but
- * 1e-7): the demo's 0, a recording's core defaults, a restored session's own. */
-export function setWeights(w_size: number, w_change: number) {
-  const text = (v: number) => (v !== 0 && Math.abs(v) < 1e-3 ? v.toExponential() : String(v));
-  ($('w-size') as HTMLInputElement).value = text(w_size);
-  ($('w-change') as HTMLInputElement).value = text(w_change);
-}
-/** Controls of the model the worker runs (the length of one frame's commands). */
-export const nc = () => S.info?.controls ?? 7;
 export const status = $('status');
 export const body = document.body.dataset;
 const errorBox = $('error');

@@ -5,7 +5,7 @@
 // without it.
 //
 // For scripts and tests: `document.body.dataset.photo` (landmarks found, "468") and `photoError`.
-import { S } from '../app/state';
+import type { App } from '../app/app';
 import { uvFromLandmarks } from '../app/bundle-format';
 import { $, body, showError, status, viewer } from './page';
 
@@ -40,20 +40,19 @@ export async function photoLandmarks(image: ImageBitmap): Promise<Float32Array> 
 
 const MAX_SIDE = 2048;
 
-/** The photo the face is textured from, and its landmarks (for a bundle), or null. */
-export const photo = { current: null as { canvas: HTMLCanvasElement; points: Float32Array } | null };
-
-/** Textures the face from `canvas` with its landmarks `points`. */
-export function applyPhoto(canvas: HTMLCanvasElement, points: Float32Array) {
-  viewer.setTexture(canvas, uvFromLandmarks(points, S.info?.nodes_per_layer ?? 468));
-  photo.current = { canvas, points };
-  ($('photo-clear') as HTMLButtonElement).disabled = false;
-  body.photo = '468';
-}
-
-/** Wires the face photo: its file input, its removal, and the landmark finder's replies (main.ts calls it
- * once). */
-export function createPhotoPanel() {
+/** Wires the face photo: its file input, its removal, and the landmark finder's replies; the face is
+ * textured from the model's photo (this panel's, or a bundle's) (main.ts calls it once). */
+export function createPhotoPanel(app: App) {
+  app.photo.subscribe((p) => {
+    if (p) {
+      viewer.setTexture(p.canvas, uvFromLandmarks(p.points, app.engine.get()?.info.nodes_per_layer ?? 468));
+      body.photo = '468';
+    } else {
+      viewer.setTexture(null, null);
+      delete body.photo;
+    }
+    ($('photo-clear') as HTMLButtonElement).disabled = !p;
+  });
   window.addEventListener('message', (ev: MessageEvent) => {
     if (!frame || ev.origin !== location.origin || ev.source !== frame.el.contentWindow) return;
     const m = ev.data as { type?: string; id?: number; points?: unknown; message?: unknown };
@@ -87,7 +86,7 @@ export function createPhotoPanel() {
     canvas.getContext('2d')!.drawImage(bitmap, 0, 0, canvas.width, canvas.height);
     status.textContent = `finding the face in ${file.name}…`;
     try {
-      applyPhoto(canvas, await photoLandmarks(bitmap));
+      app.photo.set({ canvas, points: await photoLandmarks(bitmap) });
       status.textContent = `the face is textured from ${file.name} (468 landmarks found)`;
     } catch (e) {
       body.photoError = '1';
@@ -97,10 +96,7 @@ export function createPhotoPanel() {
     }
   });
   $('photo-clear').addEventListener('click', () => {
-    viewer.setTexture(null, null);
-    photo.current = null;
-    ($('photo-clear') as HTMLButtonElement).disabled = true;
-    delete body.photo;
+    app.photo.set(null);
     status.textContent = 'the photo texture is removed';
   });
 }

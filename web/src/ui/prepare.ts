@@ -1,18 +1,13 @@
 // 2 · Prepare: the form's options go to the core's preparation; its report (steps, head-fit residual,
-// jaw range, gaps, warnings) is shown and the prepared targets become what is inverted.
-import { S, store } from '../app/state';
-import type { PrepReport } from '../worker/protocol';
-import { persist } from '../app/persist';
+// jaw range, gaps, warnings) is shown and the prepared targets become what is inverted. Handles the
+// command `prepare`.
+import { NOTHING_TO_RESTORE, takeRestoring, type App } from '../app/app';
+import type { Event, PrepReport } from '../worker/protocol';
+import { applyCorrespondences, dropInversion } from '../app/actions';
+import { markerViews } from '../app/derived';
 import { createPlot, type Plot } from './plots';
 import { el, fmt } from './dom';
-import { $, body, clearError, num, openSection, send, showError, status, viewer } from './page';
-import { applyCorrespondences, markerViews, renderCorrespondences } from './correspondences';
-import { dropInversion, startInversion } from './invert';
-import { restoreCalibration } from './calibrate';
-import { setDefaultFace, setHeadChoice } from './transport';
-
-/** The core's preparation report (`Prepared::report_json`). */
-const plots: { head: Plot | null } = { head: null };
+import { $, body, clearError, client, num, openSection, send, showError, status, viewer } from './page';
 
 function prepareOptions(): Record<string, unknown> {
   const multi = (id: string) => Array.from(($(id) as HTMLSelectElement).selectedOptions).map((o) => o.value);
@@ -38,16 +33,17 @@ function prepareOptions(): Record<string, unknown> {
   return o;
 }
 
-/** Prepares with `options` (null: the form's). */
-export function runPrepare(options: Record<string, unknown> | null) {
+/** Prepares with `options` (null: the form's); a message when an option is not valid. */
+function prepare(app: App, options: Record<string, unknown> | null) {
   clearError();
-  S.lastPrepareOptions = options ?? prepareOptions();
-  const { test_split, ...core } = S.lastPrepareOptions;
+  const o = options ?? prepareOptions();
+  app.prepareOptions.set(o);
+  const { test_split, ...core } = o;
   const testSplit = typeof test_split === 'number' ? test_split : 0;
   if (!Number.isFinite(testSplit) || testSplit < 0 || testSplit >= 1)
     return showError('prepare', `the test part must be between 0 and 90 %, got ${100 * testSplit} %`);
   for (const k of ['frame_range', 'fill_gaps', 'amplitude', 'time_scale']) {
-    const v = S.lastPrepareOptions[k];
+    const v = o[k];
     if (Array.isArray(v) ? !v.every((x) => Number.isInteger(x) && x >= 0) : !Number.isFinite(v as number))
       return showError('prepare', `${k.replace('_', ' ')} is not a valid number`);
   }
@@ -84,34 +80,9 @@ function setupView(s: PrepReport['setup']) {
   );
 }
 
-/** The worker prepared the recording: show the report, load the targets, clear what followed. */
-export function onPrepared(
-  reportJson: string,
-  targets: Float32Array,
-  markers: number,
-  nFrames: number,
-  jaw: Float64Array,
-  jawShift: Float64Array,
-  headPose: Float64Array,
-) {
-  const r = JSON.parse(reportJson) as PrepReport;
-  S.tourStart = null; // the explorer's tour ends
-  S.prep = {
-    names: r.correspondences.map((c) => c.name),
-    targets,
-    markers,
-    frames: nFrames,
-    jaw,
-    jawShift,
-    report: r as unknown as Record<string, unknown>,
-    demo: false,
-    headPose,
-  };
-  S.roles = r.correspondences.map((c) => c.role);
-  S.nodes = r.correspondences.map((c) => c.node);
-  S.selected = -1;
-  dropInversion();
-  $('prepare-report').replaceChildren(
+/** The preparation report's view: its steps, the setup chosen, the head fit, the jaw, the warnings. */
+function reportView(r: PrepReport): Node[] {
+  return [
     el('ol', { class: 'steps' }, ...r.steps.map((s) => el('li', {}, s))),
     setupView(r.setup),
     r.head_residual_mm_per_frame.length
@@ -127,95 +98,98 @@ export function onPrepared(
       `jaw: ${fmt(r.jaw_deg.min, 1)}° … ${fmt(r.jaw_deg.max, 1)}°${r.jaw_dof === 3 && r.jaw_protrusion_mm && r.jaw_lateral_mm ? `, protrusion ${fmt(r.jaw_protrusion_mm.min, 1)} … ${fmt(r.jaw_protrusion_mm.max, 1)} mm, sideways ${fmt(r.jaw_lateral_mm.min, 1)} … ${fmt(r.jaw_lateral_mm.max, 1)} mm` : ''}${r.jaw_residual_mm && r.setup.jaw.length ? ` (the jaw markers ${fmt(r.jaw_residual_mm.median)} mm from the ${r.jaw_dof === 3 ? 'rigid' : 'hinge'} pose, median)` : ''}; gaps: ${r.gaps.length}`,
     ),
     ...r.warnings.map((w) => el('p', { class: 'warn' }, `⚠ ${w}`)),
-  );
-  if (r.head_residual_mm_per_frame.length && S.info) {
-    plots.head ??= createPlot($('plot-head'), 'head-fit residual per frame', ['residual'], ['#b07cff'], 'mm');
-    const rate = (S.rec?.summary.rate_hz as number) ?? S.info.frame_rate_hz;
-    plots.head.set(
-      r.head_residual_mm_per_frame.map((_, k) => k / rate),
-      [r.head_residual_mm_per_frame],
-    );
-  }
-  // the talker's face is shown once adapted; the toggle replays on the default face
-  setDefaultFace(false, !!(r as unknown as { adapt?: unknown }).adapt);
-  setHeadChoice(headPose.length > 0, false);
-  renderCorrespondences();
-  openSection('sec-corr');
-  openSection('sec-invert');
-  ($('invert') as HTMLButtonElement).disabled = false;
-  const nTracked = S.roles.filter((x) => x === 'tracked').length;
-  status.textContent =
-    nTracked > 0
-      ? `prepared: ${nFrames} frames, ${nTracked} tracked markers — press Invert`
-      : `prepared: ${nFrames} frames; no marker is tracked yet — pick a marker in the table, then click the face`;
-  body.prepared = String(nFrames);
-  body.jawDof = String(r.jaw_dof ?? 1);
-  S.mode = 'explore';
-  viewer.setMarkers(markerViews(0));
-  S.showFrame = 0;
-  if (S.savedCorrespondences) {
-    applyCorrespondences(S.savedCorrespondences);
-    S.savedCorrespondences = null;
-  }
-  if (S.savedCalibration) {
-    restoreCalibration(S.savedCalibration);
-    S.savedCalibration = null;
-  }
-  persist('prepared');
-  if (S.pendingResume) {
-    const resume = S.pendingResume;
-    S.pendingResume = null;
-    startInversion(resume);
-  }
+  ];
 }
 
-/** A new recording: nothing prepared, inverted or played of the one before (or of the demo) stays. */
-export function clearAfterRecording() {
-  S.tourStart = null; // the explorer's tour ends
-  S.prep = null;
-  S.roles = [];
-  S.nodes = [];
-  S.selected = -1;
-  dropInversion();
-  S.stimulus = null;
-  S.mode = 'explore';
-  send({ type: 'explore' });
-  viewer.setMarkers([]);
-  $('prepare-report').replaceChildren(el('p', { class: 'hint' }, 'preparing…'));
-  $('corr').replaceChildren(el('p', { class: 'hint' }, 'The correspondences appear once the recording is prepared.'));
-  // the preparation's and the inversion's figures went with them (their subscriptions); not the frame shown
-  delete body.playFrame;
-  ($('invert') as HTMLButtonElement).disabled = true;
-}
+/** Wires 2 · Prepare: Prepare, the user's head and jaw choices, the worker's preparation and its report
+ * (main.ts calls it once). */
+export function createPreparePanel(app: App) {
+  let headPlot: Plot | null = null;
 
-/** The preparation failed: say so and what to do next; nothing stale is shown. */
-export function onPrepareFailed(message: string) {
-  showError('prepare', message);
-  S.pendingResume = null;
-  S.savedCalibration = null;
-  if (!S.prep) {
-    $('prepare-report').replaceChildren(
-      el('p', { class: 'warn' }, `⚠ ${message}`),
-      el(
-        'p',
-        { class: 'hint' },
-        'Change the options above (head markers, frame range, low-pass) and press Prepare again.',
-      ),
-    );
-    $('corr').replaceChildren(el('p', { class: 'hint' }, 'Nothing to correspond yet: the recording is not prepared.'));
-  }
-}
+  /** The worker prepared the recording: show the report, load the targets, clear what followed, and
+   * take a restored session's correspondences, calibration and inversion to resume. */
+  const prepared = (e: Extract<Event, { type: 'prepared' }>) => {
+    const r = JSON.parse(e.reportJson) as PrepReport;
+    app.steps.set('preparation', {
+      names: r.correspondences.map((c) => c.name),
+      targets: e.targets,
+      markers: e.markers,
+      frames: e.frames,
+      jaw: e.jaw,
+      jawShift: e.jawShift,
+      report: r as unknown as Record<string, unknown>,
+      demo: false,
+      headPose: e.headPose,
+    });
+    app.markers.set({ roles: r.correspondences.map((c) => c.role), nodes: r.correspondences.map((c) => c.node) });
+    app.selected.set(-1);
+    dropInversion(app, send);
+    $('prepare-report').replaceChildren(...reportView(r));
+    const info = app.engine.get()?.info;
+    headPlot?.set([], [[]]);
+    if (r.head_residual_mm_per_frame.length && info) {
+      headPlot ??= createPlot($('plot-head'), 'head-fit residual per frame', ['residual'], ['#b07cff'], 'mm');
+      const rate = (app.steps.get('recording')?.summary.rate_hz as number) ?? info.frame_rate_hz;
+      headPlot.set(
+        r.head_residual_mm_per_frame.map((_, k) => k / rate),
+        [r.head_residual_mm_per_frame],
+      );
+    }
+    // the talker's face is shown once adapted; the toggle replays on the default face
+    app.defaultFace.set({ available: !!(r as unknown as { adapt?: unknown }).adapt, on: false });
+    app.head.set({ available: e.headPose.length > 0, on: false });
+    openSection('sec-corr');
+    openSection('sec-invert');
+    const nTracked = app.markers.get().roles.filter((x) => x === 'tracked').length;
+    status.textContent =
+      nTracked > 0
+        ? `prepared: ${e.frames} frames, ${nTracked} tracked markers — press Invert`
+        : `prepared: ${e.frames} frames; no marker is tracked yet — pick a marker in the table, then click the face`;
+    body.prepared = String(e.frames);
+    body.jawDof = String(r.jaw_dof ?? 1);
+    app.mode.set('explore');
+    app.frame.set(0);
+    viewer.setMarkers(markerViews(app, 0));
+    const correspondences = takeRestoring(app, 'correspondences');
+    if (correspondences) applyCorrespondences(app, send, correspondences);
+    const calibration = takeRestoring(app, 'calibration');
+    if (calibration) app.commands.restoreCalibration.call(calibration);
+    const resume = takeRestoring(app, 'resume');
+    if (resume) app.commands.invert.call(resume);
+  };
 
-/** Wires 2 · Prepare: Prepare, the user's head and jaw choices, the redraw on a new preparation (main.ts calls it once). */
-export function createPreparePanel() {
-  $('prepare').addEventListener('click', () => runPrepare(null));
+  /** The preparation failed: say so and what to do next; nothing stale is shown. */
+  const failed = (message: string) => {
+    showError('prepare', message);
+    app.restoring.set(NOTHING_TO_RESTORE);
+    if (!app.steps.get('preparation'))
+      $('prepare-report').replaceChildren(
+        el('p', { class: 'warn' }, `⚠ ${message}`),
+        el(
+          'p',
+          { class: 'hint' },
+          'Change the options above (head markers, frame range, low-pass) and press Prepare again.',
+        ),
+      );
+  };
+
+  app.commands.prepare.handle((o) => prepare(app, o));
+  client.on('prepared', prepared);
+  client.on('error', (e) => {
+    if (e.where === 'prepare') failed(e.message);
+  });
+  $('prepare').addEventListener('click', () => prepare(app, null));
   // the user's own head or jaw set: kept for the next preparations (the core's is found again each time)
   for (const id of ['head', 'jaw']) $(id).addEventListener('change', () => ($(id).dataset.chosen = 'user'));
-  // a preparation cleared: its frame count leaves the automation surface with it
-  store.subscribe('preparation', (v) => {
-    if (!v) {
-      delete body.prepared;
-      delete body.jawDof;
-    }
+  // a preparation cleared: its report and its frame count leave the page (a recording being read is
+  // being prepared)
+  app.steps.subscribe('preparation', (v) => {
+    if (v) return;
+    delete body.prepared;
+    delete body.jawDof;
+    headPlot?.set([], [[]]);
+    $('prepare-report').replaceChildren(
+      ...(app.steps.get('recording') ? [el('p', { class: 'hint' }, 'preparing…')] : []),
+    );
   });
 }

@@ -1,11 +1,10 @@
 // 1 · Recording: a file chosen or dropped is sent to the worker; its summary fills the panel and the
-// prepare form's marker lists, and the preparation runs.
-import { S } from '../app/state';
+// prepare form's marker lists, and the preparation runs. Handles the command `importBytes`.
+import { NOTHING_TO_RESTORE, takeRestoring, type App } from '../app/app';
+import { clearAfterRecording, setWeights } from '../app/actions';
 import { clearWork } from '../app/saved-work';
 import { dl, el } from './dom';
-import { $, clearError, openSection, send, setWeights, showError, status } from './page';
-import { clearAfterRecording, runPrepare } from './prepare';
-import { startDemo } from './explorer';
+import { $, clearError, client, openSection, send, showError, status } from './page';
 import { MUSCLE_SETS, type MuscleSet } from '../worker/protocol';
 
 const MAX_FILE_BYTES = 512 * 1024 * 1024;
@@ -15,32 +14,6 @@ export function chosenMuscles(): MuscleSet {
   const v = ($('muscles') as HTMLSelectElement).value;
   return (MUSCLE_SETS as readonly string[]).includes(v) ? (v as MuscleSet) : 'face';
 }
-
-/** Sends a recording's bytes to the worker, on the chosen muscle set (the engine is rebuilt first when
- * it is on another one). */
-export function importBytes(name: string, bytes: ArrayBuffer, format: string, muscles: MuscleSet = chosenMuscles()) {
-  ($('muscles') as HTMLSelectElement).value = muscles;
-  if (S.info?.muscle_set !== muscles) send({ type: 'setMuscles', muscles });
-  const copy = bytes.slice(0);
-  send({ type: 'importFile', bytes: copy, name, format, rateHz: 0 }, [copy]);
-  S.pendingFile = { name, bytes, format };
-}
-
-async function loadFile(f: File) {
-  clearError();
-  if (f.size === 0) return showError('recording', `${f.name} is empty (0 bytes)`);
-  if (f.size > MAX_FILE_BYTES)
-    return showError(
-      'recording',
-      `${f.name} is ${(f.size / 2 ** 20).toFixed(0)} MB; at most ${MAX_FILE_BYTES / 2 ** 20} MB are accepted`,
-    );
-  const bytes = await f.arrayBuffer();
-  status.textContent = `reading ${f.name}…`;
-  S.pendingResume = null;
-  S.savedCalibration = null;
-  importBytes(f.name, bytes, 'auto');
-}
-const drop = $('drop');
 
 /** Puts saved preparation options back in the form (a restored session). */
 export function applyPrepareOptionsToForm(o: Record<string, unknown>) {
@@ -72,25 +45,31 @@ export function applyPrepareOptionsToForm(o: Record<string, unknown>) {
   );
 }
 
-/** The worker read the file: show its summary, fill the prepare form, prepare. */
-export function onImported(summaryJson: string, name: string, restore: Record<string, unknown> | null) {
-  const s = JSON.parse(summaryJson) as {
-    format: string;
-    markers: number;
-    frames: number;
-    rate_hz: number;
-    units: string;
-    missing_samples: number;
-    names: string[];
-    warnings: string[];
-    gaps: { marker: string; first: number; length: number }[];
-    not_markers?: { name: string; kind: string }[];
-  };
-  if (!S.pendingFile || S.pendingFile.name !== name) return;
-  S.rec = { name, bytes: S.pendingFile.bytes, format: S.pendingFile.format, summary: s };
-  S.pendingFile = null;
-  clearAfterRecording();
-  $('summary').replaceChildren(
+/** The file's entries that are not markers (a C3D's angles, moments, …): listed, never tracked. */
+function notMarkersRow(list: { name: string; kind: string }[] | undefined): [string, string][] {
+  if (!list?.length) return [];
+  const shown = list.slice(0, 8).map((n) => `${n.name} (${n.kind})`);
+  const more = list.length > 8 ? ` and ${list.length - 8} more` : '';
+  return [['not markers', `${list.length}, never tracked: ${shown.join(', ')}${more}`]];
+}
+
+/** The worker's summary of a file it read. */
+interface Summary {
+  format: string;
+  markers: number;
+  frames: number;
+  rate_hz: number;
+  units: string;
+  missing_samples: number;
+  names: string[];
+  warnings: string[];
+  gaps: { marker: string; first: number; length: number }[];
+  not_markers?: { name: string; kind: string }[];
+}
+
+/** The summary's table and warnings. */
+function summaryView(name: string, s: Summary): Node[] {
+  return [
     dl([
       ['file', name],
       ['format', s.format],
@@ -102,71 +81,115 @@ export function onImported(summaryJson: string, name: string, restore: Record<st
       ...notMarkersRow(s.not_markers),
     ]),
     ...s.warnings.map((w) => el('p', { class: 'warn' }, `⚠ ${w}`)),
-  );
-  // the prepare form: marker lists, nothing chosen — the core finds the head and jaw markers in the data
-  // (never from the names) and the report selects what it chose
-  const fill = (id: string) => {
-    const sel = $(id) as HTMLSelectElement;
-    sel.replaceChildren(...s.names.map((n) => el('option', { value: n }, n)));
-  };
-  fill('head');
-  fill('jaw');
-  fill('held');
-  // a recording: the regularisation chosen by held-out error (the demo sets 0; a restored session
-  // keeps its own)
-  if (!restore && S.recordingDefaults) setWeights(S.recordingDefaults.w_size, S.recordingDefaults.w_change);
+  ];
+}
+
+/** The prepare form for a new file: its marker lists with nothing chosen (the core finds the head and
+ * jaw markers in the data, never from the names, and the report selects what it chose), all frames. */
+function fillPrepareForm(s: Summary) {
+  for (const id of ['head', 'jaw', 'held'])
+    ($(id) as HTMLSelectElement).replaceChildren(...s.names.map((n) => el('option', { value: n }, n)));
   ($('first') as HTMLInputElement).value = '0';
   ($('last') as HTMLInputElement).value = String(s.frames - 1);
   ($('last') as HTMLInputElement).max = String(s.frames - 1);
-  openSection('sec-prepare');
-  status.textContent = `${name}: ${s.markers} markers, ${s.frames} frames — preparing…`;
-  if (restore) {
-    applyPrepareOptionsToForm(restore);
-    runPrepare(restore);
-  } else runPrepare(null);
 }
 
-/** The worker could not read the file: say so and keep what was loaded. */
-export function onImportFailed(message: string) {
-  S.pendingFile = null;
-  S.pendingResume = null;
-  S.savedCalibration = null;
-  showError('recording', message);
-  openSection('sec-recording');
-  status.textContent = S.rec ? `kept ${S.rec.name}` : S.prep?.demo ? 'kept the demo' : 'no recording loaded';
-}
+/** Wires 1 · Recording: the muscle set, the file input and the drop zone, the demo, Clear saved work,
+ * the worker's reading of a file (main.ts calls it once). */
+export function createRecordingPanel(app: App) {
+  /** the file sent to the worker, until it is read */
+  let pending: { name: string; bytes: ArrayBuffer; format: string } | null = null;
 
-/** The file's entries that are not markers (a C3D's angles, moments, …): listed, never tracked. */
-function notMarkersRow(list: { name: string; kind: string }[] | undefined): [string, string][] {
-  if (!list?.length) return [];
-  const shown = list.slice(0, 8).map((n) => `${n.name} (${n.kind})`);
-  const more = list.length > 8 ? ` and ${list.length - 8} more` : '';
-  return [['not markers', `${list.length}, never tracked: ${shown.join(', ')}${more}`]];
-}
+  /** Sends a recording's bytes to the worker, on the chosen muscle set (the engine is rebuilt first
+   * when it is on another one). */
+  const importBytes = (name: string, bytes: ArrayBuffer, format: string, muscles: MuscleSet = chosenMuscles()) => {
+    ($('muscles') as HTMLSelectElement).value = muscles;
+    if (app.engine.get()?.info.muscle_set !== muscles) send({ type: 'setMuscles', muscles });
+    const copy = bytes.slice(0);
+    send({ type: 'importFile', bytes: copy, name, format, rateHz: 0 }, [copy]);
+    pending = { name, bytes, format };
+  };
 
-/** Wires 1 · Recording: the muscle set, the file input and the drop zone, the demo, Clear saved work (main.ts calls it once). */
-export function createRecordingPanel() {
+  const loadFile = async (f: File) => {
+    clearError();
+    if (f.size === 0) return showError('recording', `${f.name} is empty (0 bytes)`);
+    if (f.size > MAX_FILE_BYTES)
+      return showError(
+        'recording',
+        `${f.name} is ${(f.size / 2 ** 20).toFixed(0)} MB; at most ${MAX_FILE_BYTES / 2 ** 20} MB are accepted`,
+      );
+    const bytes = await f.arrayBuffer();
+    status.textContent = `reading ${f.name}…`;
+    app.restoring.set(NOTHING_TO_RESTORE);
+    importBytes(f.name, bytes, 'auto');
+  };
+
+  /** The worker read the file: show its summary, fill the prepare form, prepare. */
+  const imported = (summaryJson: string, name: string) => {
+    const s = JSON.parse(summaryJson) as Summary;
+    if (!pending || pending.name !== name) return;
+    const restore = takeRestoring(app, 'prepareOptions');
+    app.steps.set('recording', {
+      name,
+      bytes: pending.bytes,
+      format: pending.format,
+      summary: s as unknown as Record<string, unknown>,
+    });
+    pending = null;
+    clearAfterRecording(app, send);
+    $('summary').replaceChildren(...summaryView(name, s));
+    fillPrepareForm(s);
+    // a recording: the regularisation chosen by held-out error (the demo sets 0; a restored session
+    // keeps its own)
+    const defaults = app.engine.get()?.recordingDefaults;
+    if (!restore && defaults) setWeights(app, defaults.w_size, defaults.w_change);
+    openSection('sec-prepare');
+    status.textContent = `${name}: ${s.markers} markers, ${s.frames} frames — preparing…`;
+    if (restore) applyPrepareOptionsToForm(restore);
+    app.commands.prepare.call(restore);
+  };
+
+  /** The worker could not read the file: say so and keep what was loaded. */
+  const failed = (message: string) => {
+    pending = null;
+    app.restoring.set(NOTHING_TO_RESTORE);
+    showError('recording', message);
+    openSection('sec-recording');
+    const rec = app.steps.get('recording');
+    status.textContent = rec
+      ? `kept ${rec.name}`
+      : app.steps.get('preparation')?.demo
+        ? 'kept the demo'
+        : 'no recording loaded';
+  };
+
+  app.commands.importBytes.handle(({ name, bytes, format, muscles }) => importBytes(name, bytes, format, muscles));
+  client.on('imported', (e) => imported(e.summaryJson, e.name));
+  client.on('error', (e) => {
+    if (e.where === 'importFile') failed(e.message);
+  });
   // another muscle set: the recording (if any) is imported again on it and prepared anew
   $('muscles').addEventListener('change', () => {
-    const rec = S.rec;
-    if (rec && !S.prep?.demo) {
-      S.pendingResume = null;
-      S.savedCalibration = null;
-      status.textContent = `preparing ${rec.name} again on the ${chosenMuscles() === 'face' ? 'whole face' : "paper's muscles"}…`;
+    const rec = app.steps.get('recording');
+    const muscles = chosenMuscles();
+    const which = muscles === 'face' ? 'whole face' : "paper's muscles";
+    if (rec && !app.steps.get('preparation')?.demo) {
+      app.restoring.set(NOTHING_TO_RESTORE);
+      status.textContent = `preparing ${rec.name} again on the ${which}…`;
       importBytes(rec.name, rec.bytes, rec.format);
-    } else if (S.info?.muscle_set !== chosenMuscles()) {
+    } else if (app.engine.get()?.info.muscle_set !== muscles) {
       // the demo (or nothing) on another set: the explorer on the new face, nothing of the demo left
-      clearAfterRecording();
-      $('prepare-report').replaceChildren();
+      clearAfterRecording(app, send);
       $('summary').replaceChildren();
-      send({ type: 'setMuscles', muscles: chosenMuscles() });
-      status.textContent = `muscle explorer on the ${chosenMuscles() === 'face' ? 'whole face' : "paper's muscles"}`;
+      send({ type: 'setMuscles', muscles });
+      status.textContent = `muscle explorer on the ${which}`;
     }
   });
   $('file').addEventListener('change', (ev) => {
     const f = (ev.target as HTMLInputElement).files?.[0];
     if (f) void loadFile(f);
   });
+  const drop = $('drop');
   drop.addEventListener('dragover', (e) => {
     e.preventDefault();
     drop.classList.add('over');
@@ -178,7 +201,7 @@ export function createRecordingPanel() {
     const f = e.dataTransfer?.files?.[0];
     if (f) void loadFile(f);
   });
-  $('demo').addEventListener('click', () => startDemo());
+  $('demo').addEventListener('click', () => app.commands.demo.call());
   $('clear-work').addEventListener('click', async () => {
     await clearWork();
     history.replaceState(null, '', location.pathname + location.search);

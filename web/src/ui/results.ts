@@ -1,58 +1,16 @@
 // 5 · Results: the commands and jaw per frame and the RMS over time (click a plot to seek), the
 // Table III summary, per-marker ρ for tracked and held-out markers, Table I for the demo (from the
 // core's report), and the exports.
-import { S, store } from '../app/state';
+import type { App, Result } from '../app/app';
 import { MODEL_ID } from '../app/link';
-import type { EvaluationPart, Event, Fit, InversionReport } from '../worker/protocol';
+import type { EvaluationPart, Event, Fit, InversionReport, ModelInfo } from '../worker/protocol';
 import { download, el, fmt, table } from './dom';
 import { createPlot, controlColors, type Plot } from './plots';
 import { $, body, client, showError } from './page';
-import { seek } from './transport';
 import { baseName, pairs } from '../app/derived';
 
-const plots: { act: Plot | null; rms: Plot | null } = { act: null, rms: null };
-
-/** Creates the result plots for the model's controls (again when the worker rebuilds its engine on
- * another muscle set). */
-export function createResultPlots() {
-  if (!S.info) return;
-  plots.act?.destroy();
-  plots.rms?.destroy();
-  plots.act = createPlot(
-    $('plot-act'),
-    'commands (inverted)',
-    [...S.info.control_names, 'jaw (°/10)'],
-    [...controlColors(S.info.controls), '#ffffff'],
-    'M̄',
-    (i) => seek(i),
-  );
-  plots.rms = createPlot($('plot-rms'), 'RMS error of the tracked markers', ['RMS'], ['#ff6b6b'], 'mm', (i) => seek(i));
-}
-/** Marks frame `k` on the plots. */
-export function markPlots(k: number) {
-  plots.act?.mark(k);
-  plots.rms?.mark(k);
-}
-export function drawResultPlots() {
-  const { result, info } = S;
-  if (!result || !info || !plots.act || !plots.rms) return;
-  // commands of another muscle set than the engine's: drawn when the engine says 'ready' on theirs
-  if (result.commands.length % info.controls !== 0) return;
-  const n = result.commands.length / info.controls;
-  const x = Array.from({ length: n }, (_, k) => k / info.frame_rate_hz);
-  const ys = info.control_names.map((_, c) =>
-    Array.from({ length: n }, (_, k) => result.commands[info.controls * k + c]),
-  );
-  // the jaw the commands play with: the inversion's (solved when the recording had no jaw markers, or a
-  // link's) before the preparation's
-  const jaw = result.jaw ?? S.prep?.jaw ?? new Float64Array(n);
-  ys.push(Array.from({ length: n }, (_, k) => ((jaw[k] ?? 0) * 180) / Math.PI / 10));
-  plots.act.set(x, ys);
-  plots.rms.set(x, [result.rms.slice(0, n)]);
-}
-
 /** The exports a stimulus alone makes (a link opened: no fit, no recording's markers). */
-export const STIMULUS_EXPORTS = [
+const STIMULUS_EXPORTS = [
   'export-commands',
   'copy-link',
   'video',
@@ -64,17 +22,19 @@ export const STIMULUS_EXPORTS = [
 ];
 /** Every export an inversion makes. */
 const EXPORTS = [...STIMULUS_EXPORTS, 'export-nodes', 'export-c3d', 'export-trc', 'export-glb', 'export-report'];
-export function setExports(on: boolean, ids: string[] = EXPORTS) {
+function setExports(on: boolean, ids: string[] = EXPORTS) {
   for (const id of ids) ($(id) as HTMLButtonElement).disabled = !on;
 }
-export function setResultsEmpty() {
+function setResultsEmpty() {
   $('results').replaceChildren(el('p', { class: 'hint' }, 'Invert a recording to see the fit.'));
   setExports(false);
 }
 
-export function renderResults() {
-  if (!S.result?.report) return;
-  const r = S.result.report as unknown as InversionReport;
+/** The core's report of an inversion: Table III, the jaw, the training and test parts, ρ per marker,
+ * Table I for the demo. */
+function renderResults(result: Result) {
+  if (!result.report) return;
+  const r = result.report as unknown as InversionReport;
   const ev = r.evaluation;
   const t3 = ev.table3;
   const fits = (list: Fit[]) =>
@@ -167,37 +127,112 @@ function csvName(s: string) {
   return /[",\n]/.test(s) ? `"${s.replace(/"/g, '""')}"` : s;
 }
 /** The markers' replayed nodes as a motion file other tools open, under the markers' names. */
-async function exportMotion(format: 'c3d' | 'trc') {
-  const { result, prep } = S;
+async function exportMotion(app: App, format: 'c3d' | 'trc') {
+  const result = app.steps.get('inversion');
+  const prep = app.steps.get('preparation');
   if (!result || !prep) return;
-  const p = pairs();
+  const p = pairs(app);
   const list = [...p.tracked, ...p.heldOut];
   try {
     const e = await client.request(
       { type: 'motionFile', format, nodes: list.map((x) => x[1]), names: list.map(([k]) => prep.names[k]), id: 0 },
       'motionFile',
     );
-    download(`${baseName()}-face.${format}`, e.bytes, format === 'c3d' ? 'application/octet-stream' : 'text/plain');
+    download(`${baseName(app)}-face.${format}`, e.bytes, format === 'c3d' ? 'application/octet-stream' : 'text/plain');
   } catch (err) {
     showError('export', err instanceof Error ? err.message : String(err));
   }
 }
 
 /** Wires 5 · Results: its redraws on the inversion and the stimulus, and its exports (main.ts calls it once). */
-export function createResultsPanel() {
-  // an inversion cleared (a new recording, preparation, correspondences, or the demo): none of its
-  // figures stays on the page or in the automation surface
-  store.subscribe('inversion', (v) => {
-    if (v) return;
-    setResultsEmpty();
-    for (const k of ['invertDone', 'invertFps', 'rmsMedian', 'meanRhoHeldOut', 'progressDone', 'invertWorkers'])
-      delete body[k];
+export function createResultsPanel(app: App) {
+  const plots: { act: Plot | null; rms: Plot | null } = { act: null, rms: null };
+  const seek = (i: number) => app.commands.seek.call(i);
+
+  /** The result plots for the model's controls (made again when the worker rebuilds its engine on
+   * another muscle set). */
+  const createPlots = (info: ModelInfo) => {
+    plots.act?.destroy();
+    plots.rms?.destroy();
+    plots.act = createPlot(
+      $('plot-act'),
+      'commands (inverted)',
+      [...info.control_names, 'jaw (°/10)'],
+      [...controlColors(info.controls), '#ffffff'],
+      'M̄',
+      seek,
+    );
+    plots.rms = createPlot($('plot-rms'), 'RMS error of the tracked markers', ['RMS'], ['#ff6b6b'], 'mm', seek);
+  };
+
+  /** The commands, the jaw and the RMS per frame of the inversion (running or done) or the link. */
+  const drawPlots = () => {
+    const result = app.steps.get('inversion');
+    const info = app.engine.get()?.info;
+    if (!info || !plots.act || !plots.rms) return;
+    // nothing inverted (or the inversion cleared): no curve of the run before, or of the demo, stays
+    if (!result) {
+      plots.act.set(
+        [],
+        [...info.control_names, 'jaw'].map(() => []),
+      );
+      plots.rms.set([], [[]]);
+      return;
+    }
+    // commands of another muscle set than the engine's: drawn when the engine says 'ready' on theirs
+    if (result.commands.length % info.controls !== 0) return;
+    const n = result.commands.length / info.controls;
+    const x = Array.from({ length: n }, (_, k) => k / info.frame_rate_hz);
+    const ys = info.control_names.map((_, c) =>
+      Array.from({ length: n }, (_, k) => result.commands[info.controls * k + c]),
+    );
+    // the jaw the commands play with: the inversion's (solved when the recording had no jaw markers, or
+    // a link's) before the preparation's
+    const jaw = result.jaw ?? app.steps.get('preparation')?.jaw ?? new Float64Array(n);
+    ys.push(Array.from({ length: n }, (_, k) => ((jaw[k] ?? 0) * 180) / Math.PI / 10));
+    plots.act.set(x, ys);
+    plots.rms.set(x, [result.rms.slice(0, n)]);
+  };
+
+  app.engine.subscribe((engine) => {
+    if (!engine) return;
+    createPlots(engine.info);
+    drawPlots();
   });
-  store.subscribe('stimulus', (v) => {
+  app.frame.subscribe((k) => {
+    plots.act?.mark(k);
+    plots.rms?.mark(k);
+  });
+  // the inversion as it runs (changed in place) and done; a stimulus link's commands are one without a
+  // report or markers: only what a stimulus makes is exported. Cleared (a new recording, preparation,
+  // correspondences, or the demo): none of its figures stays on the page or in the automation surface
+  let lastPlot = 0;
+  app.steps.subscribe('inversion', (v) => {
+    // a running inversion's plots redraw at most every 400 ms
+    if (v && !v.done && performance.now() - lastPlot < 400) return;
+    lastPlot = performance.now();
+    drawPlots();
+    if (!v) {
+      setResultsEmpty();
+      for (const k of ['invertDone', 'invertFps', 'rmsMedian', 'meanRhoHeldOut', 'progressDone', 'invertWorkers'])
+        delete body[k];
+      return;
+    }
+    if (!v.done) return;
+    if (v.report) {
+      renderResults(v);
+      setExports((v.jaw?.length ?? 0) > 0);
+    } else {
+      setExports(false);
+      setExports(true, STIMULUS_EXPORTS);
+    }
+  });
+  app.steps.subscribe('stimulus', (v) => {
     if (!v) delete body.stimulus;
   });
   $('export-commands').addEventListener('click', () => {
-    const { result, info } = S;
+    const result = app.steps.get('inversion');
+    const info = app.engine.get()?.info;
     if (!result || !info) return;
     const n = result.commands.length / info.controls;
     const jaw = result.jaw ?? new Float64Array(n);
@@ -222,12 +257,14 @@ export function createResultsPanel() {
           ...(shift ? [(shift[2 * k] * 1000).toString(), (shift[2 * k + 1] * 1000).toString()] : []),
         ].join(','),
       );
-    download(`${baseName()}-commands.csv`, lines.join('\n') + '\n', 'text/csv');
+    download(`${baseName(app)}-commands.csv`, lines.join('\n') + '\n', 'text/csv');
   });
   $('export-nodes').addEventListener('click', async () => {
-    const { result, prep, info } = S;
+    const result = app.steps.get('inversion');
+    const prep = app.steps.get('preparation');
+    const info = app.engine.get()?.info;
     if (!result || !prep || !info) return;
-    const p = pairs();
+    const p = pairs(app);
     const list = [...p.tracked, ...p.heldOut];
     let e: Extract<Event, { type: 'nodeTrajectories' }>;
     try {
@@ -247,22 +284,25 @@ export function createResultsPanel() {
         for (let a = 0; a < 3; a++) row.push(e.data[(f * list.length + j) * 3 + a] * 1000);
       lines.push(row.join(','));
     }
-    download(`${baseName()}-nodes.csv`, lines.join('\n') + '\n', 'text/csv');
+    download(`${baseName(app)}-nodes.csv`, lines.join('\n') + '\n', 'text/csv');
   });
-  $('export-c3d').addEventListener('click', () => exportMotion('c3d'));
-  $('export-trc').addEventListener('click', () => exportMotion('trc'));
+  $('export-c3d').addEventListener('click', () => exportMotion(app, 'c3d'));
+  $('export-trc').addEventListener('click', () => exportMotion(app, 'trc'));
   $('export-report').addEventListener('click', () => {
-    const { result, rec, prep, info } = S;
+    const result = app.steps.get('inversion');
+    const rec = app.steps.get('recording');
+    const prep = app.steps.get('preparation');
+    const info = app.engine.get()?.info;
     if (!result) return;
     const report = {
       facedyn: { model: MODEL_ID, version: info?.version },
       recording: rec ? { name: rec.name, ...rec.summary } : prep?.demo ? 'demo: Experiment 1 (synthetic)' : null,
-      preparation: { options: S.lastPrepareOptions, report: prep?.report ?? null },
-      correspondences: { ...pairs(), names: prep?.names },
+      preparation: { options: app.prepareOptions.get(), report: prep?.report ?? null },
+      correspondences: { ...pairs(app), names: prep?.names },
       inversion: { options: result.options, seconds: result.elapsedMs / 1000, report: result.report },
       created: new Date().toISOString(),
       prep: { frames: prep?.frames },
     };
-    download(`${baseName()}-report.json`, JSON.stringify(report, null, 1), 'application/json');
+    download(`${baseName(app)}-report.json`, JSON.stringify(report, null, 1), 'application/json');
   });
 }

@@ -14,7 +14,7 @@
 // `setKept` (rows found already written), `setWritten` (rows rendered by this export), `setDone`
 // (`zip` or `folder` once the set is complete), `setCancelled` (rows in the destination after a Cancel).
 import { Zip, ZipPassThrough } from 'fflate';
-import { S } from '../app/state';
+import type { App } from '../app/app';
 import type { Stimulus } from '../app/link';
 import {
   MANIFEST_NAME,
@@ -28,10 +28,8 @@ import {
 } from '../app/stimulus-set';
 import { download } from './dom';
 import { $, body, client, send, showError, status, viewer } from './page';
-import { chooseEncoding, chosenAudio, job, renderVideo, stimulusView, type Encoding } from './export';
-import { currentSetRows } from './stimulus';
+import { chooseEncoding, chosenAudio, job, renderVideo, stimulusView, type Encoding } from './video';
 import { baseName } from '../app/derived';
-import { setDefaultFace, setHeadChoice, setTransport } from './transport';
 import { loadStimulusMsg } from '../worker/protocol';
 
 /** Where a set's files go: a folder (the user's, or the staging one of a zip). */
@@ -106,13 +104,13 @@ async function resumable(dest: Destination, rows: SetRow[], manifest: string, se
 }
 
 /** Makes the playback show one row as its link plays (the worker says 'stimulus' once it holds it). */
-async function showRow(s: Stimulus) {
-  S.stimulus = s;
+async function showRow(app: App, s: Stimulus) {
+  app.steps.set('stimulus', s);
   ($('cmd-scale') as HTMLInputElement).value = String(s.commandScale);
   ($('view-mode') as HTMLSelectElement).value = s.view.mode;
   viewer.setMode(s.view.mode);
-  setHeadChoice(!($('stim-head') as HTMLInputElement).disabled || !!s.head, !!s.head);
-  setDefaultFace(!s.face);
+  app.head.set({ available: app.head.get().available || !!s.head, on: !!s.head });
+  app.defaultFace.set({ ...app.defaultFace.get(), on: !s.face });
   await loadCommands(s.commands, s.jaw, s.jawShift, s.commandScale);
 }
 /** Loads commands into the playback and waits until the worker holds them. */
@@ -127,27 +125,27 @@ function loadCommands(commands: Float64Array, jaw: Float64Array, jawShift: Float
 }
 
 /** What the page played before the set, to play it again after. */
-function pageShown() {
-  const r = S.result;
+function pageShown(app: App) {
+  const r = app.steps.get('inversion');
   const before = {
-    stimulus: S.stimulus,
+    stimulus: app.steps.get('stimulus'),
     scale: ($('cmd-scale') as HTMLInputElement).value,
     mode: ($('view-mode') as HTMLSelectElement).value as 'face' | 'points',
-    generic: ($('show-generic') as HTMLInputElement).checked,
-    head: ($('stim-head') as HTMLInputElement).checked,
+    defaultFace: app.defaultFace.get(),
+    head: app.head.get(),
   };
   return async () => {
     ($('cmd-scale') as HTMLInputElement).value = before.scale;
     ($('view-mode') as HTMLSelectElement).value = before.mode;
     viewer.setMode(before.mode);
-    setDefaultFace(before.generic);
-    ($('stim-head') as HTMLInputElement).checked = before.head;
-    S.stimulus = before.stimulus;
+    app.defaultFace.set(before.defaultFace);
+    app.head.set(before.head);
+    // (the transport follows the stimulus step)
+    app.steps.set('stimulus', before.stimulus);
     const s = before.stimulus;
     if (s) await loadCommands(s.commands, s.jaw, s.jawShift, s.commandScale);
     else if (r?.jaw)
       await loadCommands(Float64Array.from(r.commands), r.jaw, r.jawShift ?? undefined, Number(before.scale));
-    setTransport(S.stimulus?.jaw.length ?? r?.jaw?.length ?? 0);
   };
 }
 
@@ -173,6 +171,7 @@ async function zipOf(dir: FileSystemDirectoryHandle, files: string[]): Promise<B
 
 /** Renders the rows still to write into the destination; false when cancelled. */
 async function renderRows(
+  app: App,
   dest: Destination,
   todo: SetRow[],
   enc: Encoding,
@@ -181,9 +180,9 @@ async function renderRows(
 ): Promise<boolean> {
   const progress = $('set-progress') as HTMLProgressElement;
   for (const [k, row] of todo.entries()) {
-    await showRow(row.stimulus);
+    await showRow(app, row.stimulus);
     const s = row.stimulus;
-    const out = await renderVideo(enc, s.jaw.length, s.rateHz, audio, row.audioOffsetMs / 1000, (i, n) => {
+    const out = await renderVideo(app, enc, s.jaw.length, s.rateHz, audio, row.audioOffsetMs / 1000, (i, n) => {
       progress.value = (k + i / n) / todo.length;
       status.textContent = `stimulus set: ${row.file} (${total - todo.length + k + 1} of ${total}), frame ${i + 1} / ${n}`;
     });
@@ -195,9 +194,9 @@ async function renderRows(
   return true;
 }
 
-async function exportSetFiles() {
-  if (job.running || !S.info) return;
-  const rows = await currentSetRows();
+async function exportSetFiles(app: App) {
+  if (job.running || !app.engine.get()) return;
+  const rows = await app.commands.setRows.call();
   if (typeof rows === 'string') return showError('stimulus set', rows);
   const audio = await chosenAudio();
   if (typeof audio === 'string') return showError('audio', audio);
@@ -207,7 +206,7 @@ async function exportSetFiles() {
   const manifest = manifestCsv(rows, enc.format);
   const audioName = ($('audio') as HTMLInputElement).files?.[0]?.name ?? null;
   const settings = JSON.stringify({ size: enc.size, fps: enc.fps, video: enc.video, audio: audioName }) + '\n';
-  const restore = pageShown();
+  const restore = pageShown(app);
   try {
     const dest = await destination(manifest, settings);
     if (!dest) return;
@@ -217,9 +216,9 @@ async function exportSetFiles() {
     body.setKept = String(rows.length - todo.length);
     await write(dest.dir, MANIFEST_NAME, manifest);
     await write(dest.dir, SETTINGS_NAME, settings);
-    const complete = await stimulusView('set-progress', 'set-cancel', async () => {
+    const complete = await stimulusView(app, 'set-progress', 'set-cancel', async () => {
       try {
-        return await renderRows(dest, todo, enc, audio, rows.length);
+        return await renderRows(app, dest, todo, enc, audio, rows.length);
       } finally {
         await restore();
       }
@@ -236,7 +235,7 @@ async function exportSetFiles() {
         SETTINGS_NAME,
         ...rows.flatMap((r) => [videoName(r.file, enc.format), timingName(r.file)]),
       ];
-      download(`${baseName()}-set.zip`, await zipOf(dest.dir, files), 'application/zip');
+      download(`${baseName(app)}-set.zip`, await zipOf(dest.dir, files), 'application/zip');
       // the staging folder goes once the zip is handed over (the download holds its own copy)
       await (await navigator.storage.getDirectory()).removeEntry(dest.dir.name, { recursive: true });
     }
@@ -250,8 +249,8 @@ async function exportSetFiles() {
 
 /** Wires *Export set as videos*, its Cancel and the destination's choice, and gives `npm run render` the
  * page's manifest reader (main.ts calls it once). */
-export function createSetFilesPanel() {
-  $('export-set-files').addEventListener('click', () => void exportSetFiles());
+export function createSetFilesPanel(app: App) {
+  $('export-set-files').addEventListener('click', () => void exportSetFiles(app));
   $('set-cancel').addEventListener('click', () => (job.cancelled = true));
   // a browser without a folder picker writes one zip (the choice says so)
   if (!folderPicker()) {

@@ -1,26 +1,25 @@
 // 6 · Stimulus: a command scale, the stimulus link (decoded when the page opens with one), a WebM of
 // the face or the point-light display with the speech audio at an offset, or a PNG sequence.
 import { zipSync } from 'fflate';
-import { S, store } from '../app/state';
+import type { App } from '../app/app';
 import { LinkError, MODEL_ID, makeLink, readLink, type Stimulus } from '../app/link';
 import { manifestCsv, setRows, type SetRow } from '../app/stimulus-set';
 import { download } from './dom';
 import { $, body, clearError, client, num, openSection, send, showError, status, viewer, waitFrame } from './page';
-import { drawResultPlots, setExports, STIMULUS_EXPORTS } from './results';
-import { headAvailable, headSeries, play, seek, setHeadChoice, setTransport } from './transport';
-import { invertOptions } from './invert';
 import { faceKey, loadStimulusMsg, type Face, type Region } from '../worker/protocol';
-import { baseName } from '../app/derived';
+import { baseName, headAvailable, headSeries, talkerFace } from '../app/derived';
 
 /** The stimulus the page plays: the link's it opened or made (quantised as the link holds it), else the
  * inversion's (made into a link, it is quantised: `makeLink`). */
-export function currentStimulus(): Stimulus | null {
-  const { info, result } = S;
-  const calibration = store.get('calibration');
+function currentStimulus(app: App): Stimulus | null {
+  const info = app.engine.get()?.info;
+  const result = app.steps.get('inversion');
+  const calibration = app.steps.get('calibration');
+  const stimulus = app.steps.get('stimulus');
   if (!info) return null;
-  if (S.stimulus) return S.stimulus;
+  if (stimulus) return stimulus;
   if (!result?.done || !result.jaw) return null;
-  const o = S.lastPrepareOptions as {
+  const o = app.prepareOptions.get() as {
     amplitude?: number;
     time_scale?: number;
     frame_range?: [number, number];
@@ -30,8 +29,8 @@ export function currentStimulus(): Stimulus | null {
     model: { id: MODEL_ID, version: info.version },
     rateHz: info.frame_rate_hz,
     muscles: info.muscle_set ?? 'face',
-    ...faceShown(),
-    ...headShown(),
+    ...faceShown(app),
+    ...headShown(app),
     // the talker's calibration the face plays with travels with it
     ...(calibration ? { profile: calibration.profile } : {}),
     commands: Float64Array.from(result.commands),
@@ -44,26 +43,26 @@ export function currentStimulus(): Stimulus | null {
       timeScale: o.time_scale ?? 1,
       frameRange: o.frame_range ?? null,
       lowpassHz: o.lowpass_hz ?? null,
-      source: S.rec?.name ?? (S.prep?.demo ? 'demo: Experiment 1' : ''),
+      source: app.steps.get('recording')?.name ?? (app.steps.get('preparation')?.demo ? 'demo: Experiment 1' : ''),
     },
   };
 }
 
 /** The face the playback runs on, as a stimulus carries it: the talker's unless the default face is
  * chosen (or there is none). */
-function headShown(): { head?: Float64Array } {
-  const h = headSeries();
+function headShown(app: App): { head?: Float64Array } {
+  const h = headSeries(app);
   return h ? { head: h } : {};
 }
-function faceShown(): { face?: Face } {
-  const face = S.talkerFace();
-  return face && !($('show-generic') as HTMLInputElement).checked ? { face } : {};
+function faceShown(app: App): { face?: Face } {
+  const face = talkerFace(app);
+  return face && !app.defaultFace.get().on ? { face } : {};
 }
 
 /** The set the stimulus panel's levels make of the current stimulus (its rows and links, made by the
  * core); a message when a level is refused, a link cannot be made, or there is nothing inverted. */
-export async function currentSetRows(): Promise<SetRow[] | string> {
-  const s = currentStimulus();
+async function currentSetRows(app: App): Promise<SetRow[] | string> {
+  const s = currentStimulus(app);
   if (!s) return 'invert a recording first';
   const v = (id: string) => ($(id) as HTMLInputElement).value;
   try {
@@ -77,7 +76,7 @@ export async function currentSetRows(): Promise<SetRow[] | string> {
         heads: v('set-heads'),
       },
       `${location.origin}${location.pathname}`,
-      { talker: S.talkerFace(), head: headAvailable() },
+      { talker: talkerFace(app), head: headAvailable(app) },
       (x) => makeLink(client, x),
     );
   } catch (e) {
@@ -96,23 +95,24 @@ function look(): { background?: string; dotPx: number; dots?: Region } {
     ...(region ? { dots: region } : {}),
   };
 }
-function applyLook() {
+function applyLook(app: App) {
   const l = look();
+  const regions = app.engine.get()?.regions;
   viewer.setLook({ background: l.background ?? null, dotPx: l.dotPx });
-  viewer.setDotNodes(l.dots && S.regions ? S.regions[l.dots] : null);
+  viewer.setDotNodes(l.dots && regions ? regions[l.dots] : null);
 }
 
 /** Opens a stimulus link (`rebuild`: a bundle's, which replaces the recording and rebuilds the engine);
  * false (with the error shown, and nothing of the page changed) when it cannot be read. */
-export async function openLink(hash: string, rebuild = false): Promise<boolean> {
-  const info = S.info;
-  if (!info) return false;
+async function openLink(app: App, hash: string, rebuild: boolean): Promise<boolean> {
+  const engine = app.engine.get();
+  const store = app.steps;
+  if (!engine) return false;
   try {
     const s = await readLink(client, hash);
     if (rebuild) {
       // a bundle's stimulus replaces the recording and everything after it
-      S.rec = null;
-      S.prep = null;
+      store.set('recording', null);
     }
     // the engine plays with the link's profile, or with none (setting it clears the later steps)
     if (s.profile) {
@@ -123,34 +123,31 @@ export async function openLink(hash: string, rebuild = false): Promise<boolean> 
       send({ type: 'clearCalibration' });
     }
     // the link's commands are the inversion its stimulus follows (set first: setting a step clears the later ones)
-    S.result = {
+    app.mode.set('playback');
+    app.playing.set(true);
+    store.set('inversion', {
       commands: Array.from(s.commands),
       rms: [],
       report: null,
       jaw: s.jaw,
       jawShift: s.jawShift ?? null,
       done: true,
-      options: invertOptions(),
+      options: app.invertOptions.get(),
       elapsedMs: 0,
-    };
-    S.stimulus = s;
+    });
+    store.set('stimulus', s);
     ($('cmd-scale') as HTMLInputElement).value = String(s.commandScale);
     ($('view-mode') as HTMLSelectElement).value = s.view.mode;
     viewer.setMode(s.view.mode);
     if (s.view.background) ($('bg-color') as HTMLInputElement).value = s.view.background;
     if (s.view.dotPx) ($('dot-px') as HTMLInputElement).value = String(s.view.dotPx);
     ($('dot-region') as HTMLSelectElement).value = s.view.dots ?? '';
-    applyLook();
-    setHeadChoice(!!s.head, !!s.head);
+    applyLook(app);
+    app.head.set({ available: !!s.head, on: !!s.head });
     // the link's muscle set and face first (the worker rebuilds its engine and says 'ready' before it plays)
-    if (rebuild || s.muscles !== info.muscle_set || faceKey(s.face) !== faceKey(S.engineFace))
+    if (rebuild || s.muscles !== engine.info.muscle_set || faceKey(s.face) !== faceKey(engine.face))
       send({ type: 'setMuscles', muscles: s.muscles, face: s.face ?? null });
     send(loadStimulusMsg(s));
-    S.mode = 'playback';
-    S.playing = true;
-    setTransport(s.jaw.length);
-    drawResultPlots();
-    setExports(true, STIMULUS_EXPORTS);
     const m = s.manipulation;
     status.textContent = `stimulus: ${s.jaw.length} frames (${(s.jaw.length / s.rateHz).toFixed(1)} s)${m.source ? ` from ${m.source}` : ''}`;
     $('stimulus-text').textContent =
@@ -168,18 +165,23 @@ export async function openLink(hash: string, rebuild = false): Promise<boolean> 
   }
 }
 
-/** Wires 6 · Stimulus: the link, the set's manifest, the command scale, the look, the WebM and the PNG sequence (main.ts calls it once). */
-export function createStimulusPanel() {
+/** Wires 6 · Stimulus: the link, the set's manifest, the command scale, the look, the WebM and the PNG
+ * sequence (main.ts calls it once). Handles the commands `openLink`, `stimulus` and `setRows`. */
+export function createStimulusPanel(app: App) {
+  const seek = (k: number) => app.commands.seek.call(k);
+  app.commands.openLink.handle(({ hash, rebuild }) => openLink(app, hash, rebuild));
+  app.commands.stimulus.handle(() => currentStimulus(app));
+  app.commands.setRows.handle(() => currentSetRows(app));
   $('copy-link').addEventListener('click', async () => {
-    const cur = currentStimulus();
+    const cur = currentStimulus(app);
     if (!cur) return showError('stimulus', 'invert a recording first');
     // the face chosen now (a link opened on a talker's face may be replayed on the default one)
     const { face: _face, head: _head, ...rest } = cur;
     const mode = ($('view-mode') as HTMLSelectElement).value as 'face' | 'points';
     let s: Stimulus = {
       ...rest,
-      ...faceShown(),
-      ...headShown(),
+      ...faceShown(app),
+      ...headShown(app),
       commandScale: num('cmd-scale'),
       view: { ...rest.view, mode },
     };
@@ -190,7 +192,7 @@ export function createStimulusPanel() {
       return showError('stimulus link', e instanceof Error ? e.message : String(e));
     }
     // from now on the app plays exactly what the link holds (the quantised commands)
-    S.stimulus = s;
+    app.steps.set('stimulus', s);
     send(loadStimulusMsg(s));
     history.replaceState(null, '', `#${hash}`);
     const url = location.href;
@@ -206,9 +208,9 @@ export function createStimulusPanel() {
     }
   });
   $('export-set').addEventListener('click', async () => {
-    const rows = await currentSetRows();
+    const rows = await currentSetRows(app);
     if (typeof rows === 'string') return showError('stimulus set', rows);
-    download(`${baseName()}-set-manifest.csv`, manifestCsv(rows), 'text/csv');
+    download(`${baseName(app)}-set-manifest.csv`, manifestCsv(rows), 'text/csv');
     status.textContent = `stimulus set: ${rows.length} stimuli in the manifest`;
     body.setSize = String(rows.length);
   });
@@ -217,19 +219,24 @@ export function createStimulusPanel() {
     if (!Number.isFinite(v) || v < 0 || v > 3)
       return showError('stimulus', `command scale must be between 0 and 3, got ${v}`);
     clearError();
-    if (S.stimulus) S.stimulus.commandScale = v;
+    const stimulus = app.steps.get('stimulus');
+    if (stimulus) stimulus.commandScale = v;
     send({ type: 'setCommandScale', scale: v });
   });
-  $('bg-color').addEventListener('input', applyLook);
-  $('dot-px').addEventListener('change', applyLook);
-  $('dot-region').addEventListener('change', applyLook);
+  for (const [id, ev] of [
+    ['bg-color', 'input'],
+    ['dot-px', 'change'],
+    ['dot-region', 'change'],
+  ])
+    $(id).addEventListener(ev, () => applyLook(app));
   $('video').addEventListener('click', async () => {
-    const s = currentStimulus();
-    if (!s || !S.info) return;
+    const s = currentStimulus(app);
+    const info = app.engine.get()?.info;
+    if (!s || !info) return;
     if (typeof MediaRecorder === 'undefined')
       return showError('video', 'this browser has no MediaRecorder; use the PNG sequence');
     const n = s.jaw.length;
-    const stream = viewer.canvas.captureStream(S.info.frame_rate_hz);
+    const stream = viewer.canvas.captureStream(info.frame_rate_hz);
     const audioFile = ($('audio') as HTMLInputElement).files?.[0];
     let audioCtx: AudioContext | null = null;
     let src: AudioBufferSourceNode | null = null;
@@ -259,7 +266,7 @@ export function createStimulusPanel() {
     recorder.start();
     const offset = num('audio-offset') || 0;
     if (src && audioCtx) src.start(audioCtx.currentTime + Math.max(0, offset), Math.max(0, -offset));
-    play(true, 1);
+    app.commands.play.call({ on: true, speed: 1 });
     status.textContent = `recording video: ${(n / s.rateHz).toFixed(1)} s…`;
     await new Promise((r) => setTimeout(r, (n / s.rateHz) * 1000 + 150));
     recorder.stop();
@@ -269,11 +276,11 @@ export function createStimulusPanel() {
     for (const t of stream.getTracks()) t.stop();
     src?.stop();
     void audioCtx?.close();
-    download(`${baseName()}-stimulus.webm`, new Blob(chunks, { type: mime }), mime);
+    download(`${baseName(app)}-stimulus.webm`, new Blob(chunks, { type: mime }), mime);
     status.textContent = 'video saved';
   });
   $('pngs').addEventListener('click', async () => {
-    const s = currentStimulus();
+    const s = currentStimulus(app);
     if (!s) return;
     const n = Math.min(s.jaw.length, 3000);
     const files: Record<string, Uint8Array> = {};
@@ -284,7 +291,7 @@ export function createStimulusPanel() {
       if (blob) files[`frame-${String(f).padStart(5, '0')}.png`] = new Uint8Array(await blob.arrayBuffer());
       if (f % 30 === 0) status.textContent = `PNG ${f + 1} / ${n}`;
     }
-    download(`${baseName()}-frames.zip`, zipSync(files, { level: 0 }), 'application/zip');
+    download(`${baseName(app)}-frames.zip`, zipSync(files, { level: 0 }), 'application/zip');
     status.textContent =
       n < s.jaw.length
         ? `saved the first ${n} frames as PNG (the sequence is capped at 3000)`

@@ -1,97 +1,99 @@
-// Transport: play/pause (space), the scrub bar, speed, view mode, markers and muscle lines.
-import { S, store } from '../app/state';
-import { $, send, viewer } from './page';
+// Transport: play/pause (space), the scrub bar, speed, view mode, markers and muscle lines, the default
+// face's toggle and the head-motion choice; the span follows what there is to play. Handles the
+// commands `seek` and `play`.
+import type { App, Choice } from '../app/app';
+import { $, body, client, send, viewer } from './page';
 
-const scrub = $('scrub') as HTMLInputElement;
 const speed = () => Number(($('speed') as HTMLSelectElement).value);
 
-/** The transport for `n` frames. */
-export function setTransport(n: number) {
-  scrub.max = String(Math.max(0, n - 1));
-  ($('play') as HTMLButtonElement).textContent = S.playing ? '❚❚' : '▶';
-}
-/** Frames the transport spans. */
-export function transportFrames() {
-  return Number(scrub.max) + 1;
-}
-/** Pauses and shows frame `k`. */
-export function seek(k: number) {
-  if (!S.result && !S.stimulus) return;
-  S.playing = false;
-  send({ type: 'play', playing: false, speed: speed() });
-  send({ type: 'seek', frame: k });
-  setTransport(transportFrames());
-}
-/** Shows frame `k` (0-based) on the scrub bar and its label. */
-export function showOnTransport(k: number) {
-  scrub.value = String(k);
-  $('frame-label').textContent = S.info
-    ? `${k + 1} / ${transportFrames()} · ${(k / S.info.frame_rate_hz).toFixed(2)} s`
-    : '';
-}
-export function play(on: boolean, at = speed()) {
-  S.playing = on;
-  send({ type: 'play', playing: on, speed: at });
-}
+/** Wires the transport (main.ts calls it once). */
+export function createTransportPanel(app: App) {
+  const scrub = $('scrub') as HTMLInputElement;
+  const info = () => app.engine.get()?.info;
 
-/** Frames there are to play: the stimulus's, else the inversion's so far; none before an inversion. */
-function playable(): number {
-  const r = S.result;
-  return S.stimulus?.jaw.length ?? (r && S.info ? r.commands.length / S.info.controls : 0);
-}
+  /** The transport for `n` frames (the play button shows what a press does). */
+  const span = (n: number) => {
+    scrub.max = String(Math.max(0, n - 1));
+    ($('play') as HTMLButtonElement).textContent = app.playing.get() ? '❚❚' : '▶';
+  };
+  const frames = () => Number(scrub.max) + 1;
 
-/** The stimulus panel's head-motion choice: `available` when the preparation kept the head's motion
- * (or the link carries it); `on` sets it (undefined keeps it). */
-export function setHeadChoice(available: boolean, on?: boolean) {
-  const box = $('stim-head') as HTMLInputElement;
-  box.disabled = !available;
-  box.checked = available && (on ?? box.checked);
-}
-/** The head's motion there is to re-apply: the stimulus's (a link's), else the preparation's; null
- * when there is none. */
-export function headAvailable(): Float64Array | null {
-  const s = S.stimulus?.head ?? S.prep?.headPose;
-  return s && s.length > 0 ? s : null;
-}
-/** The head's motion shown: what there is, when chosen; else null. */
-export function headSeries(): Float64Array | null {
-  return ($('stim-head') as HTMLInputElement).checked ? headAvailable() : null;
-}
+  /** Frames there are to play: the stimulus's, else the inversion's so far; none before an inversion. */
+  const playable = (): number => {
+    const r = app.steps.get('inversion');
+    const i = info();
+    return app.steps.get('stimulus')?.jaw.length ?? (r && i ? r.commands.length / i.controls : 0);
+  };
 
-/** Plays on the default face (`on`) or the talker's; the transport's toggle and the stimulus panel's
- * face choice both show it. `available`: whether there is a talker's face to choose (else both are
- * disabled, on the default face). */
-export function setDefaultFace(on: boolean, available = !($('show-generic') as HTMLInputElement).disabled) {
-  const toggle = $('show-generic') as HTMLInputElement;
-  const choice = $('stim-face') as HTMLSelectElement;
-  toggle.disabled = choice.disabled = !available;
-  toggle.checked = on && available;
-  choice.value = on || !available ? 'default' : 'talker';
-  send({ type: 'showGenericFace', on: on && available });
-}
+  /** Pauses and shows frame `k`. */
+  const seek = (k: number) => {
+    if (!app.steps.get('inversion') && !app.steps.get('stimulus')) return;
+    app.playing.set(false);
+    send({ type: 'play', playing: false, speed: speed() });
+    send({ type: 'seek', frame: k });
+  };
 
-/** Wires the transport: play, the scrub bar, speed, the view's choices, the keyboard, and the span that follows what there is to play (main.ts calls it once). */
-export function createTransportPanel() {
+  const play = (on: boolean, at = speed()) => {
+    app.playing.set(on);
+    send({ type: 'play', playing: on, speed: at });
+  };
+
+  /** Plays on the default face or the talker's: the toggle and the stimulus panel's face choice both
+   * show it (both disabled, on the default face, when there is no talker's face). */
+  const showDefaultFace = ({ available, on }: Choice) => {
+    const toggle = $('show-generic') as HTMLInputElement;
+    const choice = $('stim-face') as HTMLSelectElement;
+    toggle.disabled = choice.disabled = !available;
+    toggle.checked = on && available;
+    choice.value = on || !available ? 'default' : 'talker';
+    send({ type: 'showGenericFace', on: on && available });
+  };
+
+  /** The head-motion choice: enabled when there is head motion, checked when it is re-applied. */
+  const showHead = ({ available, on }: Choice) => {
+    const box = $('stim-head') as HTMLInputElement;
+    box.disabled = !available;
+    box.checked = available && on;
+  };
+
+  app.commands.seek.handle(seek);
+  app.commands.play.handle(({ on, speed: at }) => play(on, at));
   // the transport follows what there is to play: nothing of the demo (or of the run before) stays shown
   // once a recording is prepared or an inversion dropped
   for (const step of ['preparation', 'inversion', 'stimulus'] as const)
-    store.subscribe(step, () => {
+    app.steps.subscribe(step, () => {
       const n = playable();
-      setTransport(n);
+      span(n);
       if (n === 0) {
         scrub.value = '0';
         $('frame-label').textContent = '';
       }
     });
-  $('play').addEventListener('click', () => {
-    play(!S.playing);
-    setTransport(transportFrames());
+  app.steps.subscribe('preparation', (v) => {
+    if (!v) delete body.playFrame;
   });
+  app.playing.subscribe(() => span(frames()));
+  client.on('stimulus', (e) => span(e.frames));
+  // the frame shown, on the scrub bar and its label
+  app.frame.subscribe((k) => {
+    if (k < 0) return;
+    scrub.value = String(k);
+    const i = info();
+    $('frame-label').textContent = i ? `${k + 1} / ${frames()} · ${(k / i.frame_rate_hz).toFixed(2)} s` : '';
+  });
+  app.defaultFace.subscribe(showDefaultFace);
+  app.head.subscribe(showHead);
+  $('play').addEventListener('click', () => play(!app.playing.get()));
   scrub.addEventListener('input', () => seek(Number(scrub.value)));
-  $('speed').addEventListener('change', () => send({ type: 'play', playing: S.playing, speed: speed() }));
-  $('show-generic').addEventListener('change', (ev) => setDefaultFace((ev.target as HTMLInputElement).checked));
+  $('speed').addEventListener('change', () => send({ type: 'play', playing: app.playing.get(), speed: speed() }));
+  $('show-generic').addEventListener('change', (ev) =>
+    app.defaultFace.set({ ...app.defaultFace.get(), on: (ev.target as HTMLInputElement).checked }),
+  );
   $('stim-face').addEventListener('change', (ev) =>
-    setDefaultFace((ev.target as HTMLSelectElement).value === 'default'),
+    app.defaultFace.set({ ...app.defaultFace.get(), on: (ev.target as HTMLSelectElement).value === 'default' }),
+  );
+  $('stim-head').addEventListener('change', (ev) =>
+    app.head.set({ ...app.head.get(), on: (ev.target as HTMLInputElement).checked }),
   );
   $('view-mode').addEventListener('change', () =>
     viewer.setMode(($('view-mode') as HTMLSelectElement).value as 'face' | 'points'),
