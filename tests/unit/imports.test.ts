@@ -3,6 +3,7 @@
 // (web/src) reach, through what it imports at run time (`import type` aside), one that imports it back:
 // panels read and write the model in app/, are wired by main.ts, and never import one another.
 import { readFileSync, readdirSync, statSync } from 'node:fs';
+import ts from 'typescript';
 import { describe, expect, it } from 'vitest';
 
 const src = new URL('../../core-rs/src/', import.meta.url).pathname;
@@ -117,16 +118,96 @@ describe("the page's modules", () => {
     expect(cycles(g)).toEqual([]);
   });
 
-  it('have panels that import no other panel (the panels: what main.ts imports from ui/ but the page)', () => {
+  it('have panels that import no other panel: no file of ui/ imports another file of ui/', () => {
     const g = webImports();
-    const panels = [...(g.get('main') ?? [])].filter((m) => m.startsWith('ui/') && m !== 'ui/page');
+    const panels = [...g.keys()].filter((m) => m.startsWith('ui/'));
     expect(panels.length).toBeGreaterThan(10);
+    expect(
+      panels.every((p) => g.get('main')?.has(p)),
+      'main.ts wires every panel',
+    ).toBe(true);
     const crossing = panels.flatMap((p) =>
-      [...(g.get(p) ?? [])].filter((q) => panels.includes(q)).map((q) => `${p} → ${q}`),
+      [...(g.get(p) ?? [])].filter((q) => q.startsWith('ui/')).map((q) => `${p} → ${q}`),
     );
     expect(crossing).toEqual([]);
   });
+
+  it("do nothing when imported, but the entry points (the pages' scripts and the workers)", () => {
+    const entries = new Set(['main']);
+    for (const html of readdirSync(`${web}../`).filter((n) => n.endsWith('.html')))
+      for (const m of readFileSync(`${web}../${html}`, 'utf8').matchAll(/src="\.\/src\/([^"]+)\.ts"/g))
+        entries.add(m[1]);
+    const modules = [...webImports().keys()];
+    for (const m of modules) if (m.endsWith('.worker')) entries.add(m);
+    expect([...entries].sort()).toEqual(
+      expect.arrayContaining(['embed/embed', 'jspsych/example', 'main', 'worker/core.worker']),
+    );
+    const found = modules
+      .filter((m) => !entries.has(m))
+      .flatMap((m) => topLevelEffects(readFileSync(`${web}${m}.ts`, 'utf8')).map((e) => `${m}: ${e}`));
+    expect(found).toEqual([]);
+  });
+
+  it('an effect at import time is found (the check can fail)', () => {
+    const text = [
+      "import { x } from './x';",
+      'const MAX = 3 * 1024;',
+      'const waiting = new Map<number, string>();',
+      'export const f = () => document.title;',
+      "const box = document.getElementById('status');",
+      'const pipeline = createPipeline();',
+      "window.addEventListener('hashchange', f);",
+    ].join('\n');
+    expect(topLevelEffects(text)).toEqual([
+      "const box = document.getElementById('status');",
+      'const pipeline = createPipeline();',
+      "window.addEventListener('hashchange', f);",
+    ]);
+  });
 });
+
+/** The browser's globals a module would touch. */
+const WORLD = new Set([
+  'document',
+  'window',
+  'location',
+  'navigator',
+  'self',
+  'globalThis',
+  'localStorage',
+  'indexedDB',
+  'postMessage',
+  'addEventListener',
+  'fetch',
+]);
+/** Constructors that only allocate. */
+const PURE_NEW = new Set(['Map', 'Set', 'WeakMap', 'TextEncoder', 'TextDecoder', 'Error', 'RegExp']);
+
+/** A module's top-level statements that do something when it is imported: any statement but a
+ * declaration, and a variable whose initial value calls a function, constructs anything but a container,
+ * or reads the browser's globals (function bodies are not run at import: not looked into). */
+export function topLevelEffects(text: string): string[] {
+  const sf = ts.createSourceFile('m.ts', text, ts.ScriptTarget.ES2022, true);
+  const touches = (n: ts.Node): boolean => {
+    if (ts.isFunctionLike(n) || ts.isClassLike(n)) return false;
+    if (ts.isCallExpression(n) || ts.isTaggedTemplateExpression(n)) return true;
+    if (ts.isNewExpression(n) && !(ts.isIdentifier(n.expression) && PURE_NEW.has(n.expression.text))) return true;
+    if (ts.isIdentifier(n) && WORLD.has(n.text)) return true;
+    return ts.forEachChild(n, touches) ?? false;
+  };
+  const declaration = (st: ts.Statement) =>
+    ts.isImportDeclaration(st) ||
+    ts.isExportDeclaration(st) ||
+    ts.isFunctionDeclaration(st) ||
+    ts.isClassDeclaration(st) ||
+    ts.isInterfaceDeclaration(st) ||
+    ts.isTypeAliasDeclaration(st) ||
+    ts.isEnumDeclaration(st) ||
+    ts.isModuleDeclaration(st) ||
+    (ts.isVariableStatement(st) &&
+      st.declarationList.declarations.every((d) => !d.initializer || !touches(d.initializer)));
+  return sf.statements.filter((st) => !declaration(st)).map((st) => st.getText().split('\n')[0]);
+}
 
 describe("the core's modules", () => {
   it('form no import circle', () => {

@@ -6,7 +6,7 @@ import { createApp, type App } from './app/app';
 import { createPersistence, restoreWork } from './app/persist';
 import { headAvailable, headSeries, markerViews } from './app/derived';
 import { poseAt, type Event, type Face } from './worker/protocol';
-import { body, client, createPage, frameShown, send, setReadout, showError, status, viewer, worker } from './ui/page';
+import { body, client, createPage, frameShown, send, setReadout, showError, status, viewer, worker } from './page/page';
 import { createTransportPanel } from './ui/transport';
 import { createRecordingPanel } from './ui/recording';
 import { createPreparePanel } from './ui/prepare';

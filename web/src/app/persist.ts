@@ -4,7 +4,7 @@
 // them).
 import type { App } from './app';
 import { loadWork, saveWork, type Work } from './saved-work';
-import { body, showError, status } from '../ui/page';
+import { body, showError, status } from '../page/page';
 import { pairs } from './derived';
 import { setWeights } from './actions';
 

@@ -4,8 +4,8 @@
 // plays, textured. Every file is checked before anything is replaced.
 import { strToU8, zipSync } from 'fflate';
 import { MAX_BUNDLE, readBundle } from '../app/bundle-format';
-import { download } from './dom';
-import { $, body, client, showError, status } from './page';
+import { download } from '../page/dom';
+import { $, body, client, showError, status } from '../page/page';
 import type { App } from '../app/app';
 import { baseName } from '../app/derived';
 import { makeLink } from '../app/link';

@@ -3,8 +3,8 @@
 // progress and Cancel; the profile is applied in the core worker and the inversion is run again on it.
 import type { App } from '../app/app';
 import { checkInvertOptions, type CalibrationResult, type Event } from '../worker/protocol';
-import { fmt } from './dom';
-import { $, body, clearError, client, send, showError, status } from './page';
+import { fmt } from '../page/dom';
+import { $, body, clearError, client, send, showError, status } from '../page/page';
 import { dropInversion } from '../app/actions';
 
 /** What the calibration fitted and what each round gave on the training part. */

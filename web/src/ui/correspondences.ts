@@ -4,8 +4,8 @@
 import type { App, Role } from '../app/app';
 import { dropInversion } from '../app/actions';
 import { markerViews, pairs } from '../app/derived';
-import { el, fmt, table } from './dom';
-import { $, clearError, send, showError, status, viewer } from './page';
+import { el, fmt, table } from '../page/dom';
+import { $, clearError, send, showError, status, viewer } from '../page/page';
 import type { PrepReport } from '../worker/protocol';
 
 /** The marker on the other side of the face from marker `k` at the rest frame: the one nearest to

@@ -5,9 +5,9 @@ import { setWeights } from '../app/actions';
 import { controls } from '../app/derived';
 import { demoAt } from '../demo';
 import { checkCommands, type Event, type Pair } from '../worker/protocol';
-import { dl, el } from './dom';
-import { createMusclePanel, type MusclePanel } from './muscle-panel';
-import { $, clearError, client, send, showError, status, viewer } from './page';
+import { dl, el } from '../page/dom';
+import { createMusclePanel, type MusclePanel } from '../page/sliders';
+import { $, clearError, client, send, showError, status, viewer } from '../page/page';
 
 /** The demo's summary in 1 · Recording. */
 function demoSummary(frames: number): Node {

@@ -5,9 +5,9 @@
 // (seconds), `exportCodec`.
 import type { App } from '../app/app';
 import { baseName } from '../app/derived';
-import { download } from './dom';
-import { $, body, num, showError, status } from './page';
-import { chooseEncoding, chosenAudio, job, renderVideo, stimulusView } from './video';
+import { download } from '../page/dom';
+import { $, body, num, showError, status } from '../page/page';
+import { chooseEncoding, chosenAudio, job, renderVideo, stimulusView } from '../page/video';
 
 async function exportVideo(app: App) {
   const s = app.commands.stimulus.call();

@@ -2,8 +2,8 @@
 // talker's face or the default one, at the command scale set. The exporter is loaded when first asked
 // for, so that the first view does not wait for it.
 import type { App } from '../app/app';
-import { body, client, showError, status, viewer, $ } from './page';
-import { download } from './dom';
+import { body, client, showError, status, viewer, $ } from '../page/page';
+import { download } from '../page/dom';
 import { baseName } from '../app/derived';
 
 async function exportGlb(app: App) {

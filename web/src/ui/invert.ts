@@ -2,8 +2,8 @@
 // evaluations, time left) and Cancel. Handles the command `invert`.
 import type { App } from '../app/app';
 import { checkInvertOptions, type Event, type InvertOptions } from '../worker/protocol';
-import { fmt } from './dom';
-import { $, body, clearError, client, num, openSection, send, showError, status } from './page';
+import { fmt } from '../page/dom';
+import { $, body, clearError, client, num, openSection, send, showError, status } from '../page/page';
 import { controls, pairs } from '../app/derived';
 
 /** The frames the core solved again from a safer seed after their first try failed, said in one line. */

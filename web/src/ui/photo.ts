@@ -7,7 +7,7 @@
 // For scripts and tests: `document.body.dataset.photo` (landmarks found, "468") and `photoError`.
 import type { App } from '../app/app';
 import { uvFromLandmarks } from '../app/bundle-format';
-import { $, body, showError, status, viewer } from './page';
+import { $, body, showError, status, viewer } from '../page/page';
 
 let frame: { el: HTMLIFrameElement; ready: Promise<void> } | null = null;
 const waiting = new Map<number, { resolve: (p: Float32Array) => void; reject: (e: Error) => void }>();

@@ -5,9 +5,9 @@ import { NOTHING_TO_RESTORE, takeRestoring, type App } from '../app/app';
 import type { Event, PrepReport } from '../worker/protocol';
 import { applyCorrespondences, dropInversion } from '../app/actions';
 import { markerViews } from '../app/derived';
-import { createPlot, type Plot } from './plots';
-import { el, fmt } from './dom';
-import { $, body, clearError, client, num, openSection, send, showError, status, viewer } from './page';
+import { createPlot, type Plot } from '../page/plots';
+import { el, fmt } from '../page/dom';
+import { $, body, clearError, client, num, openSection, send, showError, status, viewer } from '../page/page';
 
 function prepareOptions(): Record<string, unknown> {
   const multi = (id: string) => Array.from(($(id) as HTMLSelectElement).selectedOptions).map((o) => o.value);

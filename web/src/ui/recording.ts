@@ -3,8 +3,8 @@
 import { NOTHING_TO_RESTORE, takeRestoring, type App } from '../app/app';
 import { clearAfterRecording, setWeights } from '../app/actions';
 import { clearWork } from '../app/saved-work';
-import { dl, el } from './dom';
-import { $, clearError, client, openSection, send, showError, status } from './page';
+import { dl, el } from '../page/dom';
+import { $, clearError, client, openSection, send, showError, status } from '../page/page';
 import { MUSCLE_SETS, type MuscleSet } from '../worker/protocol';
 
 const MAX_FILE_BYTES = 512 * 1024 * 1024;

@@ -4,9 +4,9 @@
 import type { App, Result } from '../app/app';
 import { MODEL_ID } from '../app/link';
 import type { EvaluationPart, Event, Fit, InversionReport, ModelInfo } from '../worker/protocol';
-import { download, el, fmt, table } from './dom';
-import { createPlot, controlColors, type Plot } from './plots';
-import { $, body, client, showError } from './page';
+import { download, el, fmt, table } from '../page/dom';
+import { createPlot, controlColors, type Plot } from '../page/plots';
+import { $, body, client, showError } from '../page/page';
 import { baseName, pairs } from '../app/derived';
 
 /** The exports a stimulus alone makes (a link opened: no fit, no recording's markers). */

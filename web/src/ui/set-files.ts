@@ -26,9 +26,9 @@ import {
   type ManifestRow,
   type SetRow,
 } from '../app/stimulus-set';
-import { download } from './dom';
-import { $, body, client, send, showError, status, viewer } from './page';
-import { chooseEncoding, chosenAudio, job, renderVideo, stimulusView, type Encoding } from './video';
+import { download } from '../page/dom';
+import { $, body, client, send, showError, status, viewer } from '../page/page';
+import { chooseEncoding, chosenAudio, job, renderVideo, stimulusView, type Encoding } from '../page/video';
 import { baseName } from '../app/derived';
 import { loadStimulusMsg } from '../worker/protocol';
 

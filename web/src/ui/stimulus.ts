@@ -4,8 +4,8 @@ import { zipSync } from 'fflate';
 import type { App } from '../app/app';
 import { LinkError, MODEL_ID, makeLink, readLink, type Stimulus } from '../app/link';
 import { manifestCsv, setRows, type SetRow } from '../app/stimulus-set';
-import { download } from './dom';
-import { $, body, clearError, client, num, openSection, send, showError, status, viewer, waitFrame } from './page';
+import { download } from '../page/dom';
+import { $, body, clearError, client, num, openSection, send, showError, status, viewer, waitFrame } from '../page/page';
 import { faceKey, loadStimulusMsg, type Face, type Region } from '../worker/protocol';
 import { baseName, headAvailable, headSeries, talkerFace } from '../app/derived';
 

@@ -2,7 +2,7 @@
 // face's toggle and the head-motion choice; the span follows what there is to play. Handles the
 // commands `seek` and `play`.
 import type { App, Choice } from '../app/app';
-import { $, body, client, send, viewer } from './page';
+import { $, body, client, send, viewer } from '../page/page';
 
 const speed = () => Number(($('speed') as HTMLSelectElement).value);
 

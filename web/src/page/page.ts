@@ -1,6 +1,7 @@
 // What every panel uses: element lookup, the status line and error box, the `document.body.dataset`
 // automation surface, the 3-D viewer, and the worker client (typed requests, replies by id, waits for a
-// played frame). Nothing is created when it is imported: main.ts calls `createPage`.
+// played frame). Nothing is looked up or created when it is imported: main.ts calls `createPage`
+// before it creates the panels.
 import { createViewer } from '../viewer/viewer';
 import { el } from './dom';
 import type { Msg } from '../worker/protocol';
@@ -8,9 +9,10 @@ import { CoreClient } from '../worker/client';
 
 export const $ = <T extends HTMLElement = HTMLElement>(id: string) => document.getElementById(id) as T;
 export const num = (id: string) => Number(($(id) as HTMLInputElement).value);
-export const status = $('status');
-export const body = document.body.dataset;
-const errorBox = $('error');
+/** The status line and the automation surface (`document.body.dataset`), set by `createPage`. */
+export let status: HTMLElement;
+export let body: DOMStringMap;
+let errorBox: HTMLElement;
 
 export function showError(where: string, message: string) {
   errorBox.hidden = false;
@@ -27,12 +29,15 @@ export function setReadout(rows: [string, string][]) {
   $('readout').replaceChildren(...rows.flatMap(([k, v]) => [el('dt', {}, k), el('dd', {}, v)]));
 }
 
-// ---- the viewer and the worker client, made by `createPage` ----
+// ---- the viewer and the worker client, made by `createPage` too ----
 export let viewer: ReturnType<typeof createViewer>;
 export let worker: Worker;
 export let client: CoreClient;
 /** Creates the 3-D viewer and the core worker with its client: main.ts, once, before the panels. */
 export function createPage() {
+  status = $('status');
+  body = document.body.dataset;
+  errorBox = $('error');
   viewer = createViewer($('viewport'));
   worker = new Worker(new URL('../worker/core.worker.ts', import.meta.url), { type: 'module' });
   client = new CoreClient(worker);
