@@ -24,17 +24,41 @@ step() { # name, command... (the step's wall time and, after the slash, its CPU 
   cpu_now
   step_times="${step_times} $name $((SECONDS - t0))s/$((CPU - c0))s"
 }
+# A step beside the foreground ones (two cores: a compile next to a test run that leaves one idle): its
+# output goes to its log alone and is printed when it is waited for; its wall time is its own, its CPU
+# time is counted in the step that waits for it.
+declare -A bg_pid=()
+declare -A bg_t0=()
+step_beside() { # name, command...
+  local name=$1; shift
+  echo "=== $name (beside the next steps)"
+  bg_t0[$name]=$SECONDS
+  ( "$@" > "$LOG/$name.log" 2>&1 ) &
+  bg_pid[$name]=$!
+}
+wait_step() { # name
+  local name=$1 rc
+  wait "${bg_pid[$name]}"; rc=$?
+  echo "=== $name (done)"
+  cat "$LOG/$name.log"
+  [ "$rc" -eq 0 ] || failed_step="${failed_step} $name"
+  step_times="${step_times} $name $((SECONDS - ${bg_t0[$name]}))s"
+}
 set -e
 bash scripts/setup.sh
 set +e
 step format bash -c 'npx prettier --check . && (cd core-rs && cargo fmt --check) && (cd python && cargo fmt --check) && echo "formatted"'
+# the wasm module is built beside cargo's tests (its own target directories: no lock between them)
+step_beside wasm-build bash scripts/build-wasm.sh
 step cargo bash -c 'cd core-rs && cargo test --profile ci --features wasm'
-step wasm-build bash scripts/build-wasm.sh
-step native-reference bash -c 'S="${FACEDYN_SHARED:-$PWD/../shared}"; cd core-rs && ./target/ci/facedyn simulate --frames 60 --seed 5 --json > target/native-sim.json && ./target/ci/facedyn experiment1 --json > target/native-exp1.json && ./target/ci/facedyn invert "$S/data/animface/NoseMoCap.trc" --range 0:179 --held-out Mouth_UpR1,Mouth_DownR,Chin_R2 --json > target/native-nose.json && ./target/ci/facedyn invert "$S/data/animface/JawMoCap.trc" --range 0:479 --held-out Mouth_UpR1,Mouth_DownR,Chin_R2 --test-split 0.3 --calibrate --json > target/native-calibrated.json && echo "native references written"'
-step c3d-readers bash scripts/c3d-readers.sh
-step python bash scripts/test-python.sh
+wait_step wasm-build
+step native-reference bash scripts/native-references.sh
+# the Python package (a build, then one test process) beside the wasm tests and the type check
+step_beside python bash scripts/test-python.sh
 step vitest npx vitest run
 step typecheck bash -c 'npx tsc --noEmit -p web/tsconfig.json && npx tsc --noEmit -p web/tsconfig.worker.json'
+step c3d-readers bash scripts/c3d-readers.sh
+wait_step python
 step e2e bash -c 'bash scripts/setup-browser.sh && npx vite build --config web/vite.config.ts && node tests/e2e/run.mjs'
 
 passed=0; failed=0
@@ -54,7 +78,8 @@ e=$(grep -E "^e2e: [0-9]+ passed, [0-9]+ failed" "$LOG/e2e.log" | tail -1)
 ep=$(echo "$e" | sed -n 's/^e2e: \([0-9]*\) passed, \([0-9]*\) failed.*/\1/p'); ef=$(echo "$e" | sed -n 's/^e2e: \([0-9]*\) passed, \([0-9]*\) failed.*/\2/p')
 passed=$((passed + ${ep:-0})); failed=$((failed + ${ef:-0}))
 if [ -n "$failed_step" ] && [ "$failed" -eq 0 ]; then failed=1; fi
-echo "step times:$step_times"
+cpu_now
+echo "step times:$step_times (wall/CPU; $((SECONDS / 60)) min $((SECONDS % 60)) s, ${CPU} s CPU in all)"
 [ -n "$failed_step" ] && echo "failed steps:$failed_step"
 echo "tests: $passed passed, $failed failed"
 [ -z "$failed_step" ] && [ "$failed" -eq 0 ]

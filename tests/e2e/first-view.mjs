@@ -1,9 +1,13 @@
 // The first view: the face, the demo inverted in the worker and playing, a lit canvas, the muscle
 // explorer, and a bad file's clear message.
-import { OUT, assert, check } from './harness.mjs';
+import { OUT, assert, check, newPage } from './harness.mjs';
 
-/** Runs this part's checks in order (`t`: the run's browser, page and what the checks share). */
-export async function run({ page, url }) {
+export const name = 'first-view';
+
+/** Runs this journey's checks in order, in a page of its own (`t`: the run's browser, site and errors). */
+export async function run(t) {
+  const { url } = t;
+  const { context, page } = await newPage(t, 'first view', { viewport: { width: 1280, height: 800 } });
   let firstViewMs = 0;
   await check('first view: the face loads, the Experiment 1 demo inverts in the worker and plays', async () => {
     const t0 = Date.now();
@@ -87,4 +91,5 @@ export async function run({ page, url }) {
       timeout: 10000,
     });
   });
+  await context.close();
 }

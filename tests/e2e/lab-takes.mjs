@@ -5,8 +5,11 @@ import { longTrc } from '../../scripts/long-trc.mjs';
 import { unlinkSync, writeFileSync } from 'node:fs';
 import os from 'node:os';
 
-/** Runs this part's checks in order (`t`: the run's browser, page and what the checks share). */
-export async function run({ browser, page, url, problems, sharedDir }) {
+export const name = 'lab-takes';
+
+/** Runs this journey's checks, each in a context of its own (`t`: the run's browser, site, errors and
+ * the shared data). */
+export async function run({ browser, url, problems, sharedDir }) {
   await check('a tampered link gets a clear message and the app still starts', async () => {
     const ctx3 = await browser.newContext();
     const p3 = await ctx3.newPage();

@@ -4,19 +4,22 @@ import { OUT, assert, check } from './harness.mjs';
 import { unlinkSync, writeFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
 
-/** Runs this part's checks in order (`t`: the run's browser, page and what the checks share). */
-export async function run({ browser, page, url, shared, problems }) {
+export const name = 'photo';
+
+/** Runs this journey's check in a context of its own (`t`: the run's browser, site, errors and JawMoCap's
+ * stimulus link). */
+export async function run({ browser, url, problems, link: stimulusLink }) {
   await check(
     "a photo textures the face: MediaPipe's face mesh (served by the site, in its own framed page) finds the 468 landmarks and the skin takes the photo's colours; a bundle carries the link and the photo to another page and to the embeddable player",
     async () => {
-      assert(shared.link, 'no stimulus link from the check before');
+      const link = await stimulusLink();
       const ctxP = await browser.newContext({ viewport: { width: 1000, height: 700 }, acceptDownloads: true });
       const pp = await ctxP.newPage();
       pp.on('pageerror', (e) => problems.push(`page error (photo): ${e.message}`));
       pp.on('console', (m) => {
         if (m.type() === 'error') problems.push(`console error (photo): ${m.text()}`);
       });
-      await pp.goto(shared.link);
+      await pp.goto(link);
       await pp.waitForFunction(() => document.body.dataset.stimulus === '300', null, { timeout: 30000 });
       if ((await pp.textContent('#play')) === '❚❚') await pp.click('#play');
       await pp.uncheck('#show-muscles');

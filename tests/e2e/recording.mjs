@@ -2,10 +2,16 @@
 // to the talker, markers re-corresponded by clicking the face.
 import { existsSync, readFileSync } from 'node:fs';
 import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
-import { OUT, assert, check, loadJawMoCap, prepareAgain } from './harness.mjs';
+import { OUT, assert, check, loadJawMoCap, newPage, openWithDemo, prepareAgain } from './harness.mjs';
 
-/** Runs this part's checks in order (`t`: the run's browser, page and what the checks share). */
-export async function run({ browser, context, page, problems }) {
+export const name = 'recording';
+
+/** Runs this journey's checks in order, in a page of its own that starts on the demo (`t`: the run's
+ * browser, site and errors). */
+export async function run(t) {
+  const { browser, problems } = t;
+  const { context, page } = await newPage(t, 'recording', { viewport: { width: 1280, height: 800 } });
+  await openWithDemo(page, t.url);
   await check(
     'a recording that fails to prepare shows its error and nothing of the demo; the app stays usable',
     async () => {
@@ -386,6 +392,7 @@ export async function run({ browser, context, page, problems }) {
       console.log(`    3-D pick: ${picked}`);
     },
   );
+  await context.close();
 }
 
 /** The calibrated face is drawn as its figures measure it (the physics plus the profile's corrective),

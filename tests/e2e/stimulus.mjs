@@ -1,34 +1,27 @@
-// Stimuli: the link replayed bit for bit in a fresh context, frame-exact export and a stimulus set,
-// the embeddable player under Player.js, the jsPsych example, and a take whose jaw is solved.
-import { OUT, assert, check, jawTrc } from './harness.mjs';
+// Stimuli: JawMoCap's link replayed bit for bit in a fresh context, as a video, frame-exact export with
+// the speech audio at an offset, a stimulus set's manifest, and the set as files.
+import { OUT, assert, check, jawMoCapLink, newPage, openStill } from './harness.mjs';
 import { checkSetFiles } from './set-files.mjs';
-import { writeFileSync } from 'node:fs';
-import os from 'node:os';
 
-/** Runs this part's checks in order (`t`: the run's browser, page and what the checks share). */
-export async function run({ browser, context, page, url, shared, problems }) {
+export const name = 'stimulus';
+
+/** Runs this journey's checks in order: a page makes the link, a page of another context opens it and
+ * the exports run there (`t`: the run's browser, site and errors). */
+export async function run(t) {
+  /** the context and page that opened the link */
+  let ctx2 = null;
+  let p2 = null;
   await check('stimulus link: a fresh browser context replays it bit for bit', async () => {
-    await page.waitForSelector('#invert:not([disabled])', { timeout: 60000 });
-    await page.click('#invert');
-    const started = await page.evaluate(() => document.body.dataset.invertDone);
-    assert(
-      started === '',
-      `the inversion did not start: ${await page.textContent('#error')} / ${await page.textContent('#status')}`,
-    );
-    await page.waitForFunction(() => document.body.dataset.invertDone === '300', null, { timeout: 180000 });
-    await page.click('#sec-stimulus summary');
-    await page.fill('#cmd-scale', '0.8');
-    await page.dispatchEvent('#cmd-scale', 'change');
-    await page.fill('#bg-color', '#204060');
-    await page.selectOption('#dot-region', 'lips');
-    await page.click('#copy-link');
-    await page.waitForFunction(() => !!document.body.dataset.link, null, { timeout: 5000 });
-    const link = await page.evaluate(() => document.body.dataset.link);
-    shared.link = link;
+    const maker = await newPage(t, 'stimulus', { viewport: { width: 1280, height: 800 } });
+    const page = maker.page;
+    await openStill(page, t.url);
+    const link = await jawMoCapLink(page);
+    t.rememberLink(link);
     const a = await page.evaluate(() => window.facedynPositionsAt(150));
-    const ctx2 = await browser.newContext({ viewport: { width: 1000, height: 700 }, acceptDownloads: true });
-    const p2 = await ctx2.newPage();
-    p2.on('pageerror', (e) => problems.push(`page error (link): ${e.message}`));
+    // the page it was made in is done with: its playback loop would share the two cores and the
+    // software renderer with the exports below and make their timing the machine's
+    await maker.context.close();
+    ({ context: ctx2, page: p2 } = await newPage(t, 'link'));
     await p2.goto(link);
     await p2.waitForFunction(() => document.body.dataset.stimulus === '300', null, { timeout: 30000 });
     const b = await p2.evaluate(() => window.facedynPositionsAt(150));
@@ -51,18 +44,12 @@ export async function run({ browser, context, page, url, shared, problems }) {
     const size = statSync(path).size;
     assert(/\.webm$/.test(dl.suggestedFilename()) && size > 10000, `video ${dl.suggestedFilename()} ${size} bytes`);
     console.log(`    video: ${dl.suggestedFilename()}, ${(size / 1024).toFixed(0)} KB for 5 s`);
-    shared.p2 = p2; // closed by the export check that follows
-    shared.ctx2 = ctx2;
   });
 
   await check(
     'frame-exact export: the 300-frame stimulus at 60 fps has exactly 300 frames and its audio starts at the offset; a 2 × 2 set exports a manifest whose links replay',
     async () => {
-      const p2 = shared.p2;
       assert(p2, 'no stimulus page from the check before');
-      // the first page is done with (nothing below uses it): its playback loop would share the two cores
-      // and the software renderer with the export and make its timing the machine's, not the export's
-      await page.goto('about:blank');
       // a 1 s tone as the speech audio, 100 ms late
       const { writeFileSync, readFileSync } = await import('node:fs');
       const rate = 48000,
@@ -145,7 +132,6 @@ export async function run({ browser, context, page, url, shared, problems }) {
         `timing CSV ${rows.length} lines`,
       );
       assert(Math.abs(audioStart - 0.1) <= 0.001, `the audio starts at ${audioStart} s, not 0.1 s`);
-      shared.exportSeconds = secs;
       // a 2 × 2 stimulus set: a manifest whose links replay what its rows say
       await p2.fill('#set-scales', '1, 0.5');
       await p2.fill('#set-views', 'face, points');
@@ -164,7 +150,7 @@ export async function run({ browser, context, page, url, shared, problems }) {
         last[2] === '0.5' && last[3] === 'points' && last[6] === '300',
         `row 4: ${lines[4].slice(0, 40)}… ${last.slice(2).join(',')}`,
       );
-      const p3 = await shared.ctx2.newPage();
+      const p3 = await ctx2.newPage();
       await p3.goto(last[1]);
       await p3.waitForFunction(() => document.body.dataset.stimulus === '300', null, { timeout: 30000 });
       const [cs, vm] = [await p3.inputValue('#cmd-scale'), await p3.inputValue('#view-mode')];
@@ -178,178 +164,11 @@ export async function run({ browser, context, page, url, shared, problems }) {
     'a 2 × 2 stimulus set as files: 4 videos of exactly round(duration × fps) frames, their timing CSVs and a manifest naming them, in one zip after a Cancel and a resume that keeps the rows written; npm run render writes the same set from the manifest alone',
     async () => {
       try {
-        assert(shared.p2, 'no stimulus page from the checks before');
-        await checkSetFiles(shared.p2, new URL('tone.wav', OUT).pathname);
+        assert(p2, 'no stimulus page from the checks before');
+        await checkSetFiles(p2, new URL('tone.wav', OUT).pathname);
       } finally {
-        await shared.ctx2?.close();
+        await ctx2?.close();
       }
-    },
-  );
-
-  await check(
-    'the embeddable player, framed by a page of another origin, speaks Player.js: ready, getDuration, play to ended',
-    async () => {
-      assert(shared.link.includes('#s='), 'no stimulus link from the check before');
-      const embedUrl = `${url}embed.html${shared.link.slice(shared.link.indexOf('#'))}`;
-      // the parent: another origin (another port), a few lines of the Player.js player side
-      const parentHtml = `<!doctype html><body><iframe id="f" src="${embedUrl}" width="320" height="240"></iframe><script>
-      window.log = [];
-      const f = document.getElementById('f');
-      const call = (method, value, listener) => f.contentWindow.postMessage(JSON.stringify({ context: 'player.js', method, value, listener }), '*');
-      window.addEventListener('message', (e) => { try { window.log.push(JSON.parse(e.data)); } catch { window.log.push({ bad: String(e.data) }); } });
-      f.addEventListener('load', () => { for (const ev of ['ready', 'play', 'ended']) call('addEventListener', ev, ev); });
-      window.call = call;
-    </script></body>`;
-      const { createServer } = await import('node:http');
-      const other = createServer((req, res) => res.writeHead(200, { 'content-type': 'text/html' }).end(parentHtml));
-      await new Promise((r) => other.listen(0, '127.0.0.1', r));
-      try {
-        const pp = await context.newPage();
-        pp.on('pageerror', (e) => problems.push(`page error (embed parent): ${e.message}`));
-        await pp.goto(`http://localhost:${other.address().port}/`);
-        const events = (name) => pp.evaluate((n) => window.log.filter((m) => m.event === n), name);
-        await pp.waitForFunction(() => window.log.some((m) => m.event === 'ready'), null, { timeout: 30000 });
-        const ready = (await events('ready'))[0];
-        assert(ready.context === 'player.js' && ready.value.methods.includes('getDuration'), JSON.stringify(ready));
-        // malformed calls are ignored: no answer, no error
-        await pp.evaluate(() => {
-          window.call('getDuration', undefined, 7);
-          window.call('nope');
-          window.call('setCurrentTime', 'x');
-        });
-        await pp.waitForFunction(() => window.log.some((m) => m.event === 'getDuration'), null, { timeout: 5000 });
-        const d = (await events('getDuration'))[0];
-        assert(
-          Math.abs(d.value - 5) < 1e-9 && d.listener === 7,
-          `getDuration answered ${JSON.stringify(d)} (the stimulus is 300 frames at 60 Hz)`,
-        );
-        await pp.evaluate(() => window.call('play'));
-        await pp.waitForFunction(() => window.log.some((m) => m.event === 'ended'), null, { timeout: 60000 });
-        assert((await events('play')).length === 1, 'one play event');
-        await pp.evaluate(() => window.call('getCurrentTime', undefined, 't'));
-        await pp.waitForFunction(() => window.log.some((m) => m.event === 'getCurrentTime'), null, { timeout: 5000 });
-        const t = (await events('getCurrentTime'))[0];
-        assert(t.value > 4.9, `at the end the time is ${t.value} s`);
-        const frame = pp.frames().find((f) => f.url().includes('embed.html'));
-        const shown = await frame.evaluate(() => [
-          document.body.dataset.playerReady,
-          document.body.dataset.playerEnded,
-        ]);
-        assert(shown[0] === '300' && shown[1] === '1', `embed dataset ${shown}`);
-        console.log(
-          `    embedded player: ready with ${shown[0]} frames, getDuration ${d.value} s, played to ended (time ${t.value.toFixed(3)} s)`,
-        );
-        await pp.close();
-      } finally {
-        other.close();
-      }
-    },
-  );
-
-  await check(
-    'the example jsPsych experiment runs its three trials (amplitude 1 / 0.5, audio ±100 ms) to the data table',
-    async () => {
-      const pe = await context.newPage();
-      pe.on('pageerror', (e) => problems.push(`page error (experiment): ${e.message}`));
-      await pe.goto(`${url}example-experiment.html`);
-      // answer F in the first trial once its face is playing
-      await pe.waitForFunction(() => !!document.querySelector('iframe'), null, { timeout: 30000 });
-      const player = await (await pe.waitForSelector('iframe')).contentFrame();
-      await player.waitForFunction(() => Number(document.body.dataset.playerFrame ?? 0) > 10, null, { timeout: 30000 });
-      await pe.keyboard.press('f');
-      await pe.waitForFunction(() => document.body.dataset.experimentDone === '3', null, { timeout: 90000 });
-      const rows = await pe.$$eval('#experiment-data tbody tr', (trs) =>
-        trs.map((tr) => Array.from(tr.children).map((td) => td.textContent)),
-      );
-      const head = await pe.$$eval('#experiment-data thead th', (th) => th.map((x) => x.textContent));
-      const col = (r, name) => r[head.indexOf(name)];
-      assert(rows.length === 3, `${rows.length} rows`);
-      assert(
-        rows.map((r) => col(r, 'amplitude')).join() === '1,0.5,1' &&
-          rows.map((r) => col(r, 'audio_offset_ms')).join() === '0,100,-100',
-        JSON.stringify(rows),
-      );
-      assert(
-        rows.every((r) => col(r, 'ended') === 'true' && Math.abs(Number(col(r, 'duration_s')) - 1.5) < 1e-9),
-        JSON.stringify(rows),
-      );
-      assert(
-        col(rows[0], 'response') === 'f' && Number(col(rows[0], 'rt')) > 0,
-        `first trial: response ${col(rows[0], 'response')}, rt ${col(rows[0], 'rt')}`,
-      );
-      console.log(
-        `    example experiment: 3 trials; trial 1 answered F at ${col(rows[0], 'rt')} ms after its first frame; audio played: ${rows.map((r) => col(r, 'audio_played')).join(', ')}`,
-      );
-      await pe.screenshot({ path: new URL('example-experiment.png', OUT).pathname });
-      await pe.close();
-    },
-  );
-
-  await check(
-    'a take without jaw markers (JawMoCap without its chin markers): the inversion solves the jaw beside the commands, in segments, and the playback opens the mouth',
-    async () => {
-      const ctx8 = await browser.newContext({ viewport: { width: 1000, height: 700 } });
-      const p8 = await ctx8.newPage();
-      p8.on('pageerror', (e) => problems.push(`page error (no jaw markers): ${e.message}`));
-      await p8.goto(url + '?fresh');
-      await p8.waitForFunction(
-        () => document.body.dataset.ready === '1' || Number(document.body.dataset.progressDone ?? 0) > 0,
-        null,
-        { timeout: 60000 },
-      );
-      // the Chin* columns taken out of the TRC: nothing below the lower lip rides with the jaw
-      const lines = (await import('node:fs')).readFileSync(jawTrc, 'utf8').split('\n');
-      const names = lines[3]
-        .split('\t')
-        .slice(2)
-        .filter((n) => n.trim() !== '');
-      const keep = names
-        .map((n, i) => [n, i])
-        .filter(([n]) => !n.startsWith('Chin'))
-        .map(([, i]) => i);
-      const hdr = lines[2].split('\t');
-      hdr[3] = String(keep.length);
-      const out = [
-        lines[0],
-        lines[1],
-        hdr.join('\t'),
-        ['Frame#', 'Time', ...keep.flatMap((i) => [names[i], '', ''])].join('\t'),
-        ['', '', ...keep.flatMap((_, j) => [`X${j + 1}`, `Y${j + 1}`, `Z${j + 1}`])].join('\t'),
-      ];
-      for (const l of lines.slice(5))
-        if (l.trim())
-          out.push(
-            [...l.split('\t').slice(0, 2), ...keep.flatMap((i) => l.split('\t').slice(2 + 3 * i, 5 + 3 * i))].join(
-              '\t',
-            ),
-          );
-      const path = `${os.tmpdir()}/facedyn-e2e-nojaw.trc`;
-      writeFileSync(path, out.join('\n') + '\n');
-      await p8.setInputFiles('#file', path);
-      await p8.waitForFunction(() => Number(document.body.dataset.prepared ?? 0) === 1590, null, { timeout: 60000 });
-      const chosen = (await p8.textContent('#setup-chosen')) ?? '';
-      assert(/no jaw markers found — the inversion solves the jaw/.test(chosen), `the setup shown: ${chosen}`);
-      await p8.click('#invert');
-      await p8.waitForFunction(() => document.body.dataset.invertDone === '1590', null, { timeout: 300000 });
-      const workers = Number(await p8.evaluate(() => document.body.dataset.invertWorkers));
-      const rms = Number(await p8.evaluate(() => document.body.dataset.rmsMedian));
-      // the lower lip (MediaPipe 17) at the take's wide openings, against frame 0: the mouth opens with
-      // the solved jaw (kept shut, the lip moves a few mm at most)
-      const lip = async (f) => (await p8.evaluate((f) => window.facedynPositionsAt(f), f))[3 * 17 + 1];
-      const y0 = await lip(0);
-      let drop = 0;
-      for (const f of [350, 400, 450, 600, 650, 950]) drop = Math.max(drop, (y0 - (await lip(f))) * 1000);
-      assert(drop > 8, `the lower lip drops by at most ${drop.toFixed(1)} mm`);
-      assert(rms > 0 && rms < 2, `RMS median ${rms} mm`);
-      const res = (await p8.textContent('#results')) ?? '';
-      assert(
-        /jaw: .*solved by the inversion beside the commands/.test(res),
-        `the results do not say the jaw was solved: ${res.slice(0, 200)}`,
-      );
-      console.log(
-        `    no jaw markers: solved in ${workers} worker(s), RMS median ${rms.toFixed(3)} mm, the lower lip drops ${drop.toFixed(1)} mm at the wide openings`,
-      );
-      await ctx8.close();
     },
   );
 }

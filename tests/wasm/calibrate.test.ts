@@ -5,17 +5,16 @@
 // input.
 import { describe, expect, it } from 'vitest';
 import { existsSync, readFileSync } from 'node:fs';
-import { fileURLToPath } from 'node:url';
 import { loadCore } from './load';
 import { mismatches } from './fields';
+import { dataFile, nativeReference } from './shared-data';
 
 const Engine = loadCore();
-const shared = process.env.FACEDYN_SHARED ?? fileURLToPath(new URL('../../../shared', import.meta.url));
 const PREPARE = JSON.stringify({ held_out: ['Mouth_UpR1', 'Mouth_DownR', 'Chin_R2'], frame_range: [0, 479] });
 
 function prepared(split: number) {
   const e = new Engine(Engine.defaultConfigJson());
-  e.importFile(readFileSync(`${shared}/data/animface/JawMoCap.trc`), 'auto', 0);
+  e.importFile(readFileSync(dataFile('animface/JawMoCap.trc')), 'auto', 0);
   e.setTestSplit(split);
   e.prepare(PREPARE);
   return e;
@@ -25,7 +24,7 @@ type Part = { table3: { median: number }; mean_rho_held_out: number | null; over
 
 describe('calibration in the page', () => {
   it('fits the same profile as the CLI and gives the same test-part figures, bit for bit', () => {
-    const ref = fileURLToPath(new URL('../../core-rs/target/native-calibrated.json', import.meta.url));
+    const ref = nativeReference('calibrated');
     expect(existsSync(ref), `${ref} (made by scripts/test.sh)`).toBe(true);
     const native = JSON.parse(readFileSync(ref, 'utf8')) as {
       calibration: { gains: [string, number][]; rounds: { train_rms_mm: number }[]; frames: number };
@@ -97,7 +96,7 @@ describe('calibration in the page', () => {
     e.free();
     // 300 frames: too short for a 30 % test part
     const s = new Engine(Engine.defaultConfigJson());
-    s.importFile(readFileSync(`${shared}/data/animface/JawMoCap.trc`), 'auto', 0);
+    s.importFile(readFileSync(dataFile('animface/JawMoCap.trc')), 'auto', 0);
     s.setTestSplit(0.3);
     expect(() => s.prepare(JSON.stringify({ frame_range: [0, 299] }))).toThrow(/each part needs at least 2 s/);
     s.free();

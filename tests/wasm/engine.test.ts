@@ -1,9 +1,9 @@
 // The wasm Engine under Node: the browser build, driven through its JS API.
 import { describe, expect, it } from 'vitest';
 import { existsSync, readFileSync } from 'node:fs';
-import { fileURLToPath } from 'node:url';
 import { loadCore } from './load';
 import { CONTROLS_OF } from '../../web/src/worker/protocol';
+import { dataFile, nativeReference } from './shared-data';
 
 const Engine = loadCore();
 /** The paper's 16 muscles on 7 controls (the tests of the paper's controls); `{"version":1}` is the
@@ -138,7 +138,7 @@ describe('Engine', () => {
     const b = run();
     expect(Array.from(a)).toEqual(Array.from(b));
     // scripts/test.sh writes the native result of the same drive (facedyn simulate --frames 60 --seed 5)
-    const ref = fileURLToPath(new URL('../../core-rs/target/native-sim.json', import.meta.url));
+    const ref = nativeReference('sim');
     expect(existsSync(ref), `${ref} (made by scripts/test.sh)`).toBe(true);
     const native = JSON.parse(readFileSync(ref, 'utf8')) as { epidermis: number[][] };
     let maxDiff = 0;
@@ -163,7 +163,7 @@ describe('Engine', () => {
     // the whole inversion (Gauss-Newton, its Jacobian and line of steps) on top of the forward: a
     // different last bit anywhere sends the chaotic face elsewhere within frames (with the platform's
     // libm: 4.83 against 4.89 evaluations per frame and a different RMS median)
-    const ref = fileURLToPath(new URL('../../core-rs/target/native-exp1.json', import.meta.url));
+    const ref = nativeReference('exp1');
     expect(existsSync(ref), `${ref} (made by scripts/test.sh)`).toBe(true);
     const native = JSON.parse(readFileSync(ref, 'utf8')) as { commands: number[][]; evals_per_frame: number };
     const wasm = JSON.parse(Engine.experiment1Json('gauss-newton', 'bounds')) as {
@@ -180,7 +180,7 @@ describe('Engine', () => {
   it('sets up and inverts a real take to the CLI’s figures, bit for bit', () => {
     // the page's path (import, the name-free setup, registration, targets, jaw, Gauss-Newton with the
     // recordings' weights) against `facedyn invert` on the same 180 frames (scripts/test.sh)
-    const ref = fileURLToPath(new URL('../../core-rs/target/native-nose.json', import.meta.url));
+    const ref = nativeReference('nose');
     expect(existsSync(ref), `${ref} (made by scripts/test.sh)`).toBe(true);
     type Fit = { marker: string; rms_mm: number; rho: number | null };
     const native = JSON.parse(readFileSync(ref, 'utf8')) as {
@@ -188,9 +188,8 @@ describe('Engine', () => {
       evals_per_frame: number;
       evaluation: { tracked: Fit[]; held_out: Fit[]; table3: { median: number } };
     };
-    const shared = process.env.FACEDYN_SHARED ?? fileURLToPath(new URL('../../../shared', import.meta.url));
     const e = new Engine(Engine.defaultConfigJson());
-    e.importFile(readFileSync(`${shared}/data/animface/NoseMoCap.trc`), 'auto', 0);
+    e.importFile(readFileSync(dataFile('animface/NoseMoCap.trc')), 'auto', 0);
     e.prepare(JSON.stringify({ held_out: ['Mouth_UpR1', 'Mouth_DownR', 'Chin_R2'], frame_range: [0, 179] }));
     e.startInversion(Engine.recordingInversionOptionsJson());
     while (e.invertNextFrame() !== 'null');

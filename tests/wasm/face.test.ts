@@ -1,13 +1,12 @@
 // A talker's face rebuilt from its landmarks (what a stimulus link carries): `Engine.newAdapted` gives
 // the face the preparation adapted, bit for bit, and refuses landmarks that do not make a face.
 import { readFileSync } from 'node:fs';
-import { fileURLToPath } from 'node:url';
 import { describe, expect, it } from 'vitest';
 import { loadCore } from './load';
+import { dataFile } from './shared-data';
 
 const Engine = loadCore();
-const shared = process.env.FACEDYN_SHARED ?? fileURLToPath(new URL('../../../shared', import.meta.url));
-const jaw = readFileSync(`${shared}/data/animface/JawMoCap.trc`);
+const jaw = readFileSync(dataFile('animface/JawMoCap.trc'));
 
 describe("a talker's face from its landmarks", () => {
   it('is the adapted face of the preparation, bit for bit, with the default face beside it', () => {

@@ -2,15 +2,14 @@
 // resumed inversion — the paths the web worker takes.
 import { describe, expect, it } from 'vitest';
 import { readFileSync } from 'node:fs';
-import { fileURLToPath } from 'node:url';
 import { loadCore } from './load';
+import { dataFile } from './shared-data';
 
 const Engine = loadCore();
 /** These tests drive the paper's 7 controls (Experiment 1 is defined on them). */
 const PAPER = Engine.configJsonFor('paper');
-const shared = process.env.FACEDYN_SHARED ?? fileURLToPath(new URL('../../../shared', import.meta.url));
-const jaw = readFileSync(`${shared}/data/animface/JawMoCap.trc`);
-const c3d = readFileSync(`${shared}/data/optotrak-c3d/Optotrak.c3d`);
+const jaw = readFileSync(dataFile('animface/JawMoCap.trc'));
+const c3d = readFileSync(dataFile('optotrak-c3d/Optotrak.c3d'));
 const HEAD = ['ForeHead_M', 'ForeHead_L', 'ForeHead_R', 'NoseTop'];
 
 describe('import and prepare in wasm', () => {

@@ -154,10 +154,13 @@ describe('stimulus link', () => {
   });
 
   it('encodes to the golden bytes of the format', () => {
-    expect(GOLDEN_HEADER.length).toBe(215);
     const link = encodeStimulus(goldenStimulus);
     expect(link.startsWith('s=1.')).toBe(true);
     const bytes = inflateSync(Buffer.from(link.slice(4).replace(/-/g, '+').replace(/_/g, '/'), 'base64'));
+    // the encoder's header, read by the length it wrote (two-byte zigzag varint), is the golden text: a
+    // differing header is named here rather than as a byte offset below
+    const headerLength = ((bytes[5] & 0x7f) | (bytes[6] << 7)) / 2;
+    expect(new TextDecoder().decode(bytes.subarray(7, 7 + headerLength))).toBe(GOLDEN_HEADER);
     expect(Array.from(bytes)).toEqual(GOLDEN);
   });
 

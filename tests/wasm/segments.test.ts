@@ -3,13 +3,12 @@
 // its warm-up, and the part crosses as JSON + two arrays; a part that does not fit is refused and
 // leaves the first engine's frames as they were.
 import { readFileSync } from 'node:fs';
-import { fileURLToPath } from 'node:url';
 import { describe, expect, it } from 'vitest';
 import { loadCore } from './load';
+import { dataFile } from './shared-data';
 
 const Engine = loadCore();
-const shared = process.env.FACEDYN_SHARED ?? fileURLToPath(new URL('../../../shared', import.meta.url));
-const jaw = readFileSync(`${shared}/data/animface/JawMoCap.trc`);
+const jaw = readFileSync(dataFile('animface/JawMoCap.trc'));
 const PREP = JSON.stringify({ frame_range: [0, 239], held_out: ['Mouth_UpR1'] });
 
 function prepared() {

@@ -43,134 +43,126 @@ function applyFilter(app: App) {
     });
 }
 
+/** The markers' roles or nodes were changed in place: the worker, the pipeline and the table hear it. */
+function changed(app: App) {
+  const p = pairs(app);
+  app.markers.touch();
+  if (p.tracked.length === 0) return showError('correspondences', 'at least one marker must be tracked');
+  clearError();
+  send({ type: 'setCorrespondences', ...p });
+  dropInversion(app, send);
+  app.steps.set('correspondences', p);
+}
+
+/** One marker's row: its name, role, node, distance, pick and clear. */
+function row(app: App, name: string, k: number, report: PrepReport | null) {
+  const { roles, nodes } = app.markers.get();
+  const selected = app.selected.get();
+  const sel = el(
+    'select',
+    { 'aria-label': `role of ${name}` },
+    ...(['tracked', 'held-out', 'head', 'unused'] as Role[]).map((r) =>
+      el('option', { value: r, selected: roles[k] === r }, r),
+    ),
+  );
+  sel.addEventListener('change', () => {
+    app.markers.get().roles[k] = sel.value as Role;
+    changed(app);
+  });
+  const pick = el(
+    'button',
+    { type: 'button', class: k === selected ? 'small on' : 'small', title: 'then click the face' },
+    k === selected ? 'click face…' : 'pick',
+  );
+  pick.addEventListener('click', () => app.selected.set(app.selected.get() === k ? -1 : k));
+  const clear = el('button', { type: 'button', class: 'small', title: 'no node: not used' }, '×');
+  clear.addEventListener('click', () => {
+    const m = app.markers.get();
+    m.nodes[k] = -1;
+    m.roles[k] = m.roles[k] === 'head' ? 'head' : 'unused';
+    changed(app);
+  });
+  const c = report?.correspondences?.[k];
+  return [
+    name,
+    sel,
+    nodes[k] >= 0 ? String(nodes[k]) : '–',
+    c && nodes[k] === c.node ? fmt(c.distance_mm, 1) : '',
+    pick,
+    clear,
+  ];
+}
+
+/** The table of markers, roles and nodes, and the markers over the face. */
+function render(app: App) {
+  const prep = app.steps.get('preparation');
+  viewer.setMarkers(markerViews(app, Math.max(0, app.frame.get())));
+  if (!prep) {
+    $('corr').replaceChildren(el('p', { class: 'hint' }, 'The correspondences appear once the recording is prepared.'));
+    return;
+  }
+  const report = prep.report as unknown as PrepReport | null;
+  const t = table(
+    ['marker', 'role', 'node', 'mm', '', ''],
+    prep.names.map((name, k) => row(app, name, k, report)),
+    'data corr',
+  );
+  t.querySelectorAll('tbody tr').forEach((tr, k) => tr.classList.toggle('sel', k === app.selected.get()));
+  $('corr').replaceChildren(t);
+  applyFilter(app);
+}
+
+/** After marker `k` was set to node `v`: offers its mirror marker the mirror node. */
+function offerMirror(app: App, k: number, v: number) {
+  const box = $('mirror-offer');
+  box.hidden = true;
+  const prep = app.steps.get('preparation');
+  const mirror = app.engine.get()?.mirror;
+  if (!prep || !mirror || v >= mirror.length) return;
+  const setup = (prep.report as { setup?: { rest_frame?: number } } | null)?.setup;
+  const fileRate = (app.steps.get('recording')?.summary.rate_hz as number | undefined) ?? 0;
+  const outRate = (prep.report as { rate_hz?: number } | null)?.rate_hz ?? 0;
+  const rf =
+    setup?.rest_frame !== undefined && fileRate > 0 && outRate > 0
+      ? Math.min(prep.frames - 1, Math.round((setup.rest_frame * outRate) / fileRate))
+      : 0;
+  const j = mirrorMarker(prep.targets, prep.markers, rf, k);
+  const w = mirror[v];
+  if (j < 0 || w === v || app.markers.get().nodes[j] === w) return;
+  const yes = el('button', { type: 'button', class: 'small', id: 'mirror-yes' }, 'yes');
+  const no = el('button', { type: 'button', class: 'small' }, 'no');
+  box.replaceChildren(`Also set ${prep.names[j]} → node ${w} (the mirror of ${prep.names[k]} → ${v})? `, yes, ' ', no);
+  box.hidden = false;
+  yes.addEventListener('click', () => {
+    box.hidden = true;
+    const m = app.markers.get();
+    m.nodes[j] = w;
+    if (m.roles[j] === 'unused' || m.roles[j] === 'head') m.roles[j] = 'tracked';
+    status.textContent = `${prep.names[j]} → node ${w} (mirror)`;
+    changed(app);
+  });
+  no.addEventListener('click', () => (box.hidden = true));
+}
+
 /** Wires 3 · Correspondences: the table, the filter, the face's picks, the mirror offer (main.ts calls
  * it once). */
 export function createCorrespondencesPanel(app: App) {
-  const markers = () => app.markers.get();
-
-  /** The markers' roles or nodes were changed in place: the worker, the pipeline and the table hear it. */
-  const changed = () => {
-    const p = pairs(app);
-    app.markers.touch();
-    if (p.tracked.length === 0) return showError('correspondences', 'at least one marker must be tracked');
-    clearError();
-    send({ type: 'setCorrespondences', ...p });
-    dropInversion(app, send);
-    app.steps.set('correspondences', p);
-  };
-
-  /** One marker's row: its name, role, node, distance, pick and clear. */
-  const row = (name: string, k: number, report: PrepReport | null) => {
-    const { roles, nodes } = markers();
-    const selected = app.selected.get();
-    const sel = el(
-      'select',
-      { 'aria-label': `role of ${name}` },
-      ...(['tracked', 'held-out', 'head', 'unused'] as Role[]).map((r) =>
-        el('option', { value: r, selected: roles[k] === r }, r),
-      ),
-    );
-    sel.addEventListener('change', () => {
-      markers().roles[k] = sel.value as Role;
-      changed();
-    });
-    const pick = el(
-      'button',
-      { type: 'button', class: k === selected ? 'small on' : 'small', title: 'then click the face' },
-      k === selected ? 'click face…' : 'pick',
-    );
-    pick.addEventListener('click', () => app.selected.set(app.selected.get() === k ? -1 : k));
-    const clear = el('button', { type: 'button', class: 'small', title: 'no node: not used' }, '×');
-    clear.addEventListener('click', () => {
-      const m = markers();
-      m.nodes[k] = -1;
-      m.roles[k] = m.roles[k] === 'head' ? 'head' : 'unused';
-      changed();
-    });
-    const c = report?.correspondences?.[k];
-    return [
-      name,
-      sel,
-      nodes[k] >= 0 ? String(nodes[k]) : '–',
-      c && nodes[k] === c.node ? fmt(c.distance_mm, 1) : '',
-      pick,
-      clear,
-    ];
-  };
-
-  /** The table of markers, roles and nodes, and the markers over the face. */
-  const render = () => {
-    const prep = app.steps.get('preparation');
-    viewer.setMarkers(markerViews(app, Math.max(0, app.frame.get())));
-    if (!prep) {
-      $('corr').replaceChildren(
-        el('p', { class: 'hint' }, 'The correspondences appear once the recording is prepared.'),
-      );
-      return;
-    }
-    const report = prep.report as unknown as PrepReport | null;
-    const t = table(
-      ['marker', 'role', 'node', 'mm', '', ''],
-      prep.names.map((name, k) => row(name, k, report)),
-      'data corr',
-    );
-    t.querySelectorAll('tbody tr').forEach((tr, k) => tr.classList.toggle('sel', k === app.selected.get()));
-    $('corr').replaceChildren(t);
-    applyFilter(app);
-  };
-
-  /** After marker `k` was set to node `v`: offers its mirror marker the mirror node. */
-  const offerMirror = (k: number, v: number) => {
-    const box = $('mirror-offer');
-    box.hidden = true;
-    const prep = app.steps.get('preparation');
-    const mirror = app.engine.get()?.mirror;
-    if (!prep || !mirror || v >= mirror.length) return;
-    const setup = (prep.report as { setup?: { rest_frame?: number } } | null)?.setup;
-    const fileRate = (app.steps.get('recording')?.summary.rate_hz as number | undefined) ?? 0;
-    const outRate = (prep.report as { rate_hz?: number } | null)?.rate_hz ?? 0;
-    const rf =
-      setup?.rest_frame !== undefined && fileRate > 0 && outRate > 0
-        ? Math.min(prep.frames - 1, Math.round((setup.rest_frame * outRate) / fileRate))
-        : 0;
-    const j = mirrorMarker(prep.targets, prep.markers, rf, k);
-    const w = mirror[v];
-    if (j < 0 || w === v || markers().nodes[j] === w) return;
-    const yes = el('button', { type: 'button', class: 'small', id: 'mirror-yes' }, 'yes');
-    const no = el('button', { type: 'button', class: 'small' }, 'no');
-    box.replaceChildren(
-      `Also set ${prep.names[j]} → node ${w} (the mirror of ${prep.names[k]} → ${v})? `,
-      yes,
-      ' ',
-      no,
-    );
-    box.hidden = false;
-    yes.addEventListener('click', () => {
-      box.hidden = true;
-      const m = markers();
-      m.nodes[j] = w;
-      if (m.roles[j] === 'unused' || m.roles[j] === 'head') m.roles[j] = 'tracked';
-      status.textContent = `${prep.names[j]} → node ${w} (mirror)`;
-      changed();
-    });
-    no.addEventListener('click', () => (box.hidden = true));
-  };
-
-  app.markers.subscribe(render);
-  app.selected.subscribe(render);
-  app.steps.subscribe('preparation', render);
+  const redraw = () => render(app);
+  app.markers.subscribe(redraw);
+  app.selected.subscribe(redraw);
+  app.steps.subscribe('preparation', redraw);
   $('corr-filter').addEventListener('input', () => applyFilter(app));
   viewer.onPick((v) => {
     const prep = app.steps.get('preparation');
     const k = app.selected.get();
     if (!prep || k < 0 || !app.engine.get()) return;
-    const m = markers();
+    const m = app.markers.get();
     m.nodes[k] = v;
     if (m.roles[k] === 'unused' || m.roles[k] === 'head') m.roles[k] = 'tracked';
     status.textContent = `${prep.names[k]} → node ${v}`;
     app.selected.set(-1);
-    changed();
-    offerMirror(k, v);
+    changed(app);
+    offerMirror(app, k, v);
   });
   // a marker clicked in 3-D is selected as if its row's "pick" had been pressed: the next click on the
   // face sets its node
@@ -178,7 +170,7 @@ export function createCorrespondencesPanel(app: App) {
     const prep = app.steps.get('preparation');
     if (!prep || k >= prep.names.length) return;
     app.selected.set(k);
-    const { roles, nodes } = markers();
+    const { roles, nodes } = app.markers.get();
     status.textContent = `${prep.names[k]} (${roles[k]}${nodes[k] >= 0 ? `, node ${nodes[k]}` : ''}) selected: click the face to set its node`;
     $('corr').querySelectorAll('tbody tr')[k]?.scrollIntoView({ block: 'nearest' });
   });

@@ -144,60 +144,145 @@ async function exportMotion(app: App, format: 'c3d' | 'trc') {
   }
 }
 
+/** The result plots: the commands and the jaw, the RMS per frame. */
+interface Plots {
+  act: Plot | null;
+  rms: Plot | null;
+}
+
+/** The result plots for the model's controls (made again when the worker rebuilds its engine on
+ * another muscle set). */
+function createPlots(app: App, plots: Plots, info: ModelInfo) {
+  const seek = (i: number) => app.commands.seek.call(i);
+  plots.act?.destroy();
+  plots.rms?.destroy();
+  plots.act = createPlot(
+    $('plot-act'),
+    'commands (inverted)',
+    [...info.control_names, 'jaw (°/10)'],
+    [...controlColors(info.controls), '#ffffff'],
+    'M̄',
+    seek,
+  );
+  plots.rms = createPlot($('plot-rms'), 'RMS error of the tracked markers', ['RMS'], ['#ff6b6b'], 'mm', seek);
+}
+
+/** The commands, the jaw and the RMS per frame of the inversion (running or done) or the link. */
+function drawPlots(app: App, plots: Plots) {
+  const result = app.steps.get('inversion');
+  const info = app.engine.get()?.info;
+  if (!info || !plots.act || !plots.rms) return;
+  // nothing inverted (or the inversion cleared): no curve of the run before, or of the demo, stays
+  if (!result) {
+    plots.act.set(
+      [],
+      [...info.control_names, 'jaw'].map(() => []),
+    );
+    plots.rms.set([], [[]]);
+    return;
+  }
+  // commands of another muscle set than the engine's: drawn when the engine says 'ready' on theirs
+  if (result.commands.length % info.controls !== 0) return;
+  const n = result.commands.length / info.controls;
+  const x = Array.from({ length: n }, (_, k) => k / info.frame_rate_hz);
+  const ys = info.control_names.map((_, c) =>
+    Array.from({ length: n }, (_, k) => result.commands[info.controls * k + c]),
+  );
+  // the jaw the commands play with: the inversion's (solved when the recording had no jaw markers, or
+  // a link's) before the preparation's
+  const jaw = result.jaw ?? app.steps.get('preparation')?.jaw ?? new Float64Array(n);
+  ys.push(Array.from({ length: n }, (_, k) => ((jaw[k] ?? 0) * 180) / Math.PI / 10));
+  plots.act.set(x, ys);
+  plots.rms.set(x, [result.rms.slice(0, n)]);
+}
+
+/** The commands per frame as CSV: time, each control, the jaw (and its translation when it moves). */
+function exportCommands(app: App) {
+  const result = app.steps.get('inversion');
+  const info = app.engine.get()?.info;
+  if (!result || !info) return;
+  const n = result.commands.length / info.controls;
+  const jaw = result.jaw ?? new Float64Array(n);
+  // the 3-DOF jaw's translation in two more columns (as `facedyn batch` writes them), only when it moves
+  const shift = result.jawShift?.length ? result.jawShift : null;
+  const lines = [
+    [
+      'frame',
+      'time_s',
+      ...info.control_names,
+      'jaw_deg',
+      ...(shift ? ['jaw_protrusion_mm', 'jaw_lateral_mm'] : []),
+    ].join(','),
+  ];
+  for (let k = 0; k < n; k++)
+    lines.push(
+      [
+        k,
+        (k / info.frame_rate_hz).toString(),
+        ...result.commands.slice(info.controls * k, info.controls * (k + 1)),
+        ((jaw[k] * 180) / Math.PI).toString(),
+        ...(shift ? [(shift[2 * k] * 1000).toString(), (shift[2 * k + 1] * 1000).toString()] : []),
+      ].join(','),
+    );
+  download(`${baseName(app)}-commands.csv`, lines.join('\n') + '\n', 'text/csv');
+}
+
+/** The tracked and held-out markers' replayed nodes per frame as CSV, in mm. */
+async function exportNodes(app: App) {
+  const result = app.steps.get('inversion');
+  const prep = app.steps.get('preparation');
+  const info = app.engine.get()?.info;
+  if (!result || !prep || !info) return;
+  const p = pairs(app);
+  const list = [...p.tracked, ...p.heldOut];
+  let e: Extract<Event, { type: 'nodeTrajectories' }>;
+  try {
+    e = await client.request({ type: 'nodeTrajectories', nodes: list.map((x) => x[1]), id: 0 }, 'nodeTrajectories');
+  } catch (err) {
+    return showError('export', err instanceof Error ? err.message : String(err));
+  }
+  const head = [
+    'frame',
+    'time_s',
+    ...list.flatMap(([k, n]) => ['x', 'y', 'z'].map((a) => csvName(`${prep.names[k]}@${n}_${a}_mm`))),
+  ];
+  const lines = [head.join(',')];
+  for (let f = 0; f < e.frames; f++) {
+    const row: (string | number)[] = [f, f / info.frame_rate_hz];
+    for (let j = 0; j < list.length; j++)
+      for (let a = 0; a < 3; a++) row.push(e.data[(f * list.length + j) * 3 + a] * 1000);
+    lines.push(row.join(','));
+  }
+  download(`${baseName(app)}-nodes.csv`, lines.join('\n') + '\n', 'text/csv');
+}
+
+/** Everything the inversion was made of and gave, as JSON: the recording, the preparation, the
+ * correspondences, the options and the core's report. */
+function exportReport(app: App) {
+  const result = app.steps.get('inversion');
+  const rec = app.steps.get('recording');
+  const prep = app.steps.get('preparation');
+  const info = app.engine.get()?.info;
+  if (!result) return;
+  const report = {
+    facedyn: { model: MODEL_ID, version: info?.version },
+    recording: rec ? { name: rec.name, ...rec.summary } : prep?.demo ? 'demo: Experiment 1 (synthetic)' : null,
+    preparation: { options: app.prepareOptions.get(), report: prep?.report ?? null },
+    correspondences: { ...pairs(app), names: prep?.names },
+    inversion: { options: result.options, seconds: result.elapsedMs / 1000, report: result.report },
+    created: new Date().toISOString(),
+    prep: { frames: prep?.frames },
+  };
+  download(`${baseName(app)}-report.json`, JSON.stringify(report, null, 1), 'application/json');
+}
+
 /** Wires 5 · Results: its redraws on the inversion and the stimulus, and its exports (main.ts calls it once). */
 export function createResultsPanel(app: App) {
-  const plots: { act: Plot | null; rms: Plot | null } = { act: null, rms: null };
-  const seek = (i: number) => app.commands.seek.call(i);
-
-  /** The result plots for the model's controls (made again when the worker rebuilds its engine on
-   * another muscle set). */
-  const createPlots = (info: ModelInfo) => {
-    plots.act?.destroy();
-    plots.rms?.destroy();
-    plots.act = createPlot(
-      $('plot-act'),
-      'commands (inverted)',
-      [...info.control_names, 'jaw (°/10)'],
-      [...controlColors(info.controls), '#ffffff'],
-      'M̄',
-      seek,
-    );
-    plots.rms = createPlot($('plot-rms'), 'RMS error of the tracked markers', ['RMS'], ['#ff6b6b'], 'mm', seek);
-  };
-
-  /** The commands, the jaw and the RMS per frame of the inversion (running or done) or the link. */
-  const drawPlots = () => {
-    const result = app.steps.get('inversion');
-    const info = app.engine.get()?.info;
-    if (!info || !plots.act || !plots.rms) return;
-    // nothing inverted (or the inversion cleared): no curve of the run before, or of the demo, stays
-    if (!result) {
-      plots.act.set(
-        [],
-        [...info.control_names, 'jaw'].map(() => []),
-      );
-      plots.rms.set([], [[]]);
-      return;
-    }
-    // commands of another muscle set than the engine's: drawn when the engine says 'ready' on theirs
-    if (result.commands.length % info.controls !== 0) return;
-    const n = result.commands.length / info.controls;
-    const x = Array.from({ length: n }, (_, k) => k / info.frame_rate_hz);
-    const ys = info.control_names.map((_, c) =>
-      Array.from({ length: n }, (_, k) => result.commands[info.controls * k + c]),
-    );
-    // the jaw the commands play with: the inversion's (solved when the recording had no jaw markers, or
-    // a link's) before the preparation's
-    const jaw = result.jaw ?? app.steps.get('preparation')?.jaw ?? new Float64Array(n);
-    ys.push(Array.from({ length: n }, (_, k) => ((jaw[k] ?? 0) * 180) / Math.PI / 10));
-    plots.act.set(x, ys);
-    plots.rms.set(x, [result.rms.slice(0, n)]);
-  };
-
+  const plots: Plots = { act: null, rms: null };
   app.engine.subscribe((engine) => {
     if (!engine) return;
-    createPlots(engine.info);
-    drawPlots();
+    createPlots(app, plots, engine.info);
+    drawPlots(app, plots);
   });
   app.frame.subscribe((k) => {
     plots.act?.mark(k);
@@ -211,7 +296,7 @@ export function createResultsPanel(app: App) {
     // a running inversion's plots redraw at most every 400 ms
     if (v && !v.done && performance.now() - lastPlot < 400) return;
     lastPlot = performance.now();
-    drawPlots();
+    drawPlots(app, plots);
     if (!v) {
       setResultsEmpty();
       for (const k of ['invertDone', 'invertFps', 'rmsMedian', 'meanRhoHeldOut', 'progressDone', 'invertWorkers'])
@@ -230,79 +315,9 @@ export function createResultsPanel(app: App) {
   app.steps.subscribe('stimulus', (v) => {
     if (!v) delete body.stimulus;
   });
-  $('export-commands').addEventListener('click', () => {
-    const result = app.steps.get('inversion');
-    const info = app.engine.get()?.info;
-    if (!result || !info) return;
-    const n = result.commands.length / info.controls;
-    const jaw = result.jaw ?? new Float64Array(n);
-    // the 3-DOF jaw's translation in two more columns (as `facedyn batch` writes them), only when it moves
-    const shift = result.jawShift?.length ? result.jawShift : null;
-    const lines = [
-      [
-        'frame',
-        'time_s',
-        ...info.control_names,
-        'jaw_deg',
-        ...(shift ? ['jaw_protrusion_mm', 'jaw_lateral_mm'] : []),
-      ].join(','),
-    ];
-    for (let k = 0; k < n; k++)
-      lines.push(
-        [
-          k,
-          (k / info.frame_rate_hz).toString(),
-          ...result.commands.slice(info.controls * k, info.controls * (k + 1)),
-          ((jaw[k] * 180) / Math.PI).toString(),
-          ...(shift ? [(shift[2 * k] * 1000).toString(), (shift[2 * k + 1] * 1000).toString()] : []),
-        ].join(','),
-      );
-    download(`${baseName(app)}-commands.csv`, lines.join('\n') + '\n', 'text/csv');
-  });
-  $('export-nodes').addEventListener('click', async () => {
-    const result = app.steps.get('inversion');
-    const prep = app.steps.get('preparation');
-    const info = app.engine.get()?.info;
-    if (!result || !prep || !info) return;
-    const p = pairs(app);
-    const list = [...p.tracked, ...p.heldOut];
-    let e: Extract<Event, { type: 'nodeTrajectories' }>;
-    try {
-      e = await client.request({ type: 'nodeTrajectories', nodes: list.map((x) => x[1]), id: 0 }, 'nodeTrajectories');
-    } catch (err) {
-      return showError('export', err instanceof Error ? err.message : String(err));
-    }
-    const head = [
-      'frame',
-      'time_s',
-      ...list.flatMap(([k, n]) => ['x', 'y', 'z'].map((a) => csvName(`${prep.names[k]}@${n}_${a}_mm`))),
-    ];
-    const lines = [head.join(',')];
-    for (let f = 0; f < e.frames; f++) {
-      const row: (string | number)[] = [f, f / info.frame_rate_hz];
-      for (let j = 0; j < list.length; j++)
-        for (let a = 0; a < 3; a++) row.push(e.data[(f * list.length + j) * 3 + a] * 1000);
-      lines.push(row.join(','));
-    }
-    download(`${baseName(app)}-nodes.csv`, lines.join('\n') + '\n', 'text/csv');
-  });
+  $('export-commands').addEventListener('click', () => exportCommands(app));
+  $('export-nodes').addEventListener('click', () => void exportNodes(app));
   $('export-c3d').addEventListener('click', () => exportMotion(app, 'c3d'));
   $('export-trc').addEventListener('click', () => exportMotion(app, 'trc'));
-  $('export-report').addEventListener('click', () => {
-    const result = app.steps.get('inversion');
-    const rec = app.steps.get('recording');
-    const prep = app.steps.get('preparation');
-    const info = app.engine.get()?.info;
-    if (!result) return;
-    const report = {
-      facedyn: { model: MODEL_ID, version: info?.version },
-      recording: rec ? { name: rec.name, ...rec.summary } : prep?.demo ? 'demo: Experiment 1 (synthetic)' : null,
-      preparation: { options: app.prepareOptions.get(), report: prep?.report ?? null },
-      correspondences: { ...pairs(app), names: prep?.names },
-      inversion: { options: result.options, seconds: result.elapsedMs / 1000, report: result.report },
-      created: new Date().toISOString(),
-      prep: { frames: prep?.frames },
-    };
-    download(`${baseName(app)}-report.json`, JSON.stringify(report, null, 1), 'application/json');
-  });
+  $('export-report').addEventListener('click', () => exportReport(app));
 }

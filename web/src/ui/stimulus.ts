@@ -5,7 +5,19 @@ import type { App } from '../app/app';
 import { LinkError, MODEL_ID, makeLink, readLink, type Stimulus } from '../app/link';
 import { manifestCsv, setRows, type SetRow } from '../app/stimulus-set';
 import { download } from '../page/dom';
-import { $, body, clearError, client, num, openSection, send, showError, status, viewer, waitFrame } from '../page/page';
+import {
+  $,
+  body,
+  clearError,
+  client,
+  num,
+  openSection,
+  send,
+  showError,
+  status,
+  viewer,
+  waitFrame,
+} from '../page/page';
 import { faceKey, loadStimulusMsg, type Face, type Region } from '../worker/protocol';
 import { baseName, headAvailable, headSeries, talkerFace } from '../app/derived';
 
@@ -165,48 +177,122 @@ async function openLink(app: App, hash: string, rebuild: boolean): Promise<boole
   }
 }
 
+/** Copy link: the stimulus as the page shows it now (its face, head motion, command scale and view)
+ * made into a link, which the page then plays exactly (its quantised commands). */
+async function copyLink(app: App) {
+  const cur = currentStimulus(app);
+  if (!cur) return showError('stimulus', 'invert a recording first');
+  // the face chosen now (a link opened on a talker's face may be replayed on the default one)
+  const { face: _face, head: _head, ...rest } = cur;
+  const mode = ($('view-mode') as HTMLSelectElement).value as 'face' | 'points';
+  let s: Stimulus = {
+    ...rest,
+    ...faceShown(app),
+    ...headShown(app),
+    commandScale: num('cmd-scale'),
+    view: { ...rest.view, mode },
+  };
+  let hash: string;
+  try {
+    ({ hash, stimulus: s } = await makeLink(client, s));
+  } catch (e) {
+    return showError('stimulus link', e instanceof Error ? e.message : String(e));
+  }
+  // from now on the app plays exactly what the link holds (the quantised commands)
+  app.steps.set('stimulus', s);
+  send(loadStimulusMsg(s));
+  history.replaceState(null, '', `#${hash}`);
+  const url = location.href;
+  ($('link-out') as HTMLInputElement).value = url;
+  $('stimulus-text').textContent =
+    `link: ${url.length} characters for ${s.jaw.length} frames (${(s.jaw.length / s.rateHz).toFixed(1)} s)`;
+  body.link = url;
+  try {
+    await navigator.clipboard.writeText(url);
+    status.textContent = 'stimulus link copied';
+  } catch {
+    status.textContent = 'stimulus link ready (copy it from the box)';
+  }
+}
+
+/** Record video: the stimulus played in real time into a WebM by MediaRecorder, with the speech audio at
+ * its offset (the frame-exact export is Export video). */
+async function recordVideo(app: App) {
+  const s = currentStimulus(app);
+  const info = app.engine.get()?.info;
+  if (!s || !info) return;
+  if (typeof MediaRecorder === 'undefined')
+    return showError('video', 'this browser has no MediaRecorder; use the PNG sequence');
+  const n = s.jaw.length;
+  const stream = viewer.canvas.captureStream(info.frame_rate_hz);
+  const audioFile = ($('audio') as HTMLInputElement).files?.[0];
+  let audioCtx: AudioContext | null = null;
+  let src: AudioBufferSourceNode | null = null;
+  if (audioFile) {
+    try {
+      audioCtx = new AudioContext();
+      const buf = await audioCtx.decodeAudioData(await audioFile.arrayBuffer());
+      src = audioCtx.createBufferSource();
+      src.buffer = buf;
+      const dest = audioCtx.createMediaStreamDestination();
+      src.connect(dest);
+      stream.addTrack(dest.stream.getAudioTracks()[0]);
+    } catch (e) {
+      return showError('audio', `could not decode ${audioFile.name}: ${e instanceof Error ? e.message : String(e)}`);
+    }
+  }
+  const mime =
+    ['video/webm;codecs=vp9,opus', 'video/webm;codecs=vp8,opus', 'video/webm'].find((m) =>
+      MediaRecorder.isTypeSupported(m),
+    ) ?? 'video/webm';
+  const recorder = new MediaRecorder(stream, { mimeType: mime });
+  const chunks: Blob[] = [];
+  recorder.ondataavailable = (ev) => ev.data.size && chunks.push(ev.data);
+  const stopped = new Promise((r) => (recorder.onstop = r));
+  app.commands.seek.call(0);
+  await waitFrame(0);
+  recorder.start();
+  const offset = num('audio-offset') || 0;
+  if (src && audioCtx) src.start(audioCtx.currentTime + Math.max(0, offset), Math.max(0, -offset));
+  app.commands.play.call({ on: true, speed: 1 });
+  status.textContent = `recording video: ${(n / s.rateHz).toFixed(1)} s…`;
+  await new Promise((r) => setTimeout(r, (n / s.rateHz) * 1000 + 150));
+  recorder.stop();
+  await stopped;
+  // the canvas capture ends with the recording: a live capture track makes every later render read the
+  // canvas back (the app, and an export after it, ran 4–5 × slower)
+  for (const t of stream.getTracks()) t.stop();
+  src?.stop();
+  void audioCtx?.close();
+  download(`${baseName(app)}-stimulus.webm`, new Blob(chunks, { type: mime }), mime);
+  status.textContent = 'video saved';
+}
+
+/** PNG sequence: every frame (at most 3000) as a PNG, in a zip. */
+async function savePngs(app: App) {
+  const s = currentStimulus(app);
+  if (!s) return;
+  const n = Math.min(s.jaw.length, 3000);
+  const files: Record<string, Uint8Array> = {};
+  for (let f = 0; f < n; f++) {
+    app.commands.seek.call(f);
+    await waitFrame(f);
+    const blob = await new Promise<Blob | null>((r) => viewer.canvas.toBlob(r, 'image/png'));
+    if (blob) files[`frame-${String(f).padStart(5, '0')}.png`] = new Uint8Array(await blob.arrayBuffer());
+    if (f % 30 === 0) status.textContent = `PNG ${f + 1} / ${n}`;
+  }
+  download(`${baseName(app)}-frames.zip`, zipSync(files, { level: 0 }), 'application/zip');
+  status.textContent =
+    n < s.jaw.length ? `saved the first ${n} frames as PNG (the sequence is capped at 3000)` : `saved ${n} PNG frames`;
+}
+
 /** Wires 6 · Stimulus: the link, the set's manifest, the command scale, the look, the WebM and the PNG
  * sequence (main.ts calls it once). Handles the commands `openLink`, `stimulus` and `setRows`. */
 export function createStimulusPanel(app: App) {
-  const seek = (k: number) => app.commands.seek.call(k);
   app.commands.openLink.handle(({ hash, rebuild }) => openLink(app, hash, rebuild));
   app.commands.stimulus.handle(() => currentStimulus(app));
   app.commands.setRows.handle(() => currentSetRows(app));
-  $('copy-link').addEventListener('click', async () => {
-    const cur = currentStimulus(app);
-    if (!cur) return showError('stimulus', 'invert a recording first');
-    // the face chosen now (a link opened on a talker's face may be replayed on the default one)
-    const { face: _face, head: _head, ...rest } = cur;
-    const mode = ($('view-mode') as HTMLSelectElement).value as 'face' | 'points';
-    let s: Stimulus = {
-      ...rest,
-      ...faceShown(app),
-      ...headShown(app),
-      commandScale: num('cmd-scale'),
-      view: { ...rest.view, mode },
-    };
-    let hash: string;
-    try {
-      ({ hash, stimulus: s } = await makeLink(client, s));
-    } catch (e) {
-      return showError('stimulus link', e instanceof Error ? e.message : String(e));
-    }
-    // from now on the app plays exactly what the link holds (the quantised commands)
-    app.steps.set('stimulus', s);
-    send(loadStimulusMsg(s));
-    history.replaceState(null, '', `#${hash}`);
-    const url = location.href;
-    ($('link-out') as HTMLInputElement).value = url;
-    $('stimulus-text').textContent =
-      `link: ${url.length} characters for ${s.jaw.length} frames (${(s.jaw.length / s.rateHz).toFixed(1)} s)`;
-    body.link = url;
-    try {
-      await navigator.clipboard.writeText(url);
-      status.textContent = 'stimulus link copied';
-    } catch {
-      status.textContent = 'stimulus link ready (copy it from the box)';
-    }
-  });
+  $('copy-link').addEventListener('click', () => void copyLink(app));
   $('export-set').addEventListener('click', async () => {
     const rows = await currentSetRows(app);
     if (typeof rows === 'string') return showError('stimulus set', rows);
@@ -229,72 +315,6 @@ export function createStimulusPanel(app: App) {
     ['dot-region', 'change'],
   ])
     $(id).addEventListener(ev, () => applyLook(app));
-  $('video').addEventListener('click', async () => {
-    const s = currentStimulus(app);
-    const info = app.engine.get()?.info;
-    if (!s || !info) return;
-    if (typeof MediaRecorder === 'undefined')
-      return showError('video', 'this browser has no MediaRecorder; use the PNG sequence');
-    const n = s.jaw.length;
-    const stream = viewer.canvas.captureStream(info.frame_rate_hz);
-    const audioFile = ($('audio') as HTMLInputElement).files?.[0];
-    let audioCtx: AudioContext | null = null;
-    let src: AudioBufferSourceNode | null = null;
-    if (audioFile) {
-      try {
-        audioCtx = new AudioContext();
-        const buf = await audioCtx.decodeAudioData(await audioFile.arrayBuffer());
-        src = audioCtx.createBufferSource();
-        src.buffer = buf;
-        const dest = audioCtx.createMediaStreamDestination();
-        src.connect(dest);
-        stream.addTrack(dest.stream.getAudioTracks()[0]);
-      } catch (e) {
-        return showError('audio', `could not decode ${audioFile.name}: ${e instanceof Error ? e.message : String(e)}`);
-      }
-    }
-    const mime =
-      ['video/webm;codecs=vp9,opus', 'video/webm;codecs=vp8,opus', 'video/webm'].find((m) =>
-        MediaRecorder.isTypeSupported(m),
-      ) ?? 'video/webm';
-    const recorder = new MediaRecorder(stream, { mimeType: mime });
-    const chunks: Blob[] = [];
-    recorder.ondataavailable = (ev) => ev.data.size && chunks.push(ev.data);
-    const stopped = new Promise((r) => (recorder.onstop = r));
-    seek(0);
-    await waitFrame(0);
-    recorder.start();
-    const offset = num('audio-offset') || 0;
-    if (src && audioCtx) src.start(audioCtx.currentTime + Math.max(0, offset), Math.max(0, -offset));
-    app.commands.play.call({ on: true, speed: 1 });
-    status.textContent = `recording video: ${(n / s.rateHz).toFixed(1)} s…`;
-    await new Promise((r) => setTimeout(r, (n / s.rateHz) * 1000 + 150));
-    recorder.stop();
-    await stopped;
-    // the canvas capture ends with the recording: a live capture track makes every later render read the
-    // canvas back (the app, and an export after it, ran 4–5 × slower)
-    for (const t of stream.getTracks()) t.stop();
-    src?.stop();
-    void audioCtx?.close();
-    download(`${baseName(app)}-stimulus.webm`, new Blob(chunks, { type: mime }), mime);
-    status.textContent = 'video saved';
-  });
-  $('pngs').addEventListener('click', async () => {
-    const s = currentStimulus(app);
-    if (!s) return;
-    const n = Math.min(s.jaw.length, 3000);
-    const files: Record<string, Uint8Array> = {};
-    for (let f = 0; f < n; f++) {
-      seek(f);
-      await waitFrame(f);
-      const blob = await new Promise<Blob | null>((r) => viewer.canvas.toBlob(r, 'image/png'));
-      if (blob) files[`frame-${String(f).padStart(5, '0')}.png`] = new Uint8Array(await blob.arrayBuffer());
-      if (f % 30 === 0) status.textContent = `PNG ${f + 1} / ${n}`;
-    }
-    download(`${baseName(app)}-frames.zip`, zipSync(files, { level: 0 }), 'application/zip');
-    status.textContent =
-      n < s.jaw.length
-        ? `saved the first ${n} frames as PNG (the sequence is capped at 3000)`
-        : `saved ${n} PNG frames`;
-  });
+  $('video').addEventListener('click', () => void recordVideo(app));
+  $('pngs').addEventListener('click', () => void savePngs(app));
 }
