@@ -24,7 +24,7 @@ step() { # name, command... (the step's wall time and, after the slash, its CPU 
   cpu_now
   step_times="${step_times} $name $((SECONDS - t0))s/$((CPU - c0))s"
 }
-# A step beside the foreground ones (two cores: a compile next to a test run that leaves one idle): its
+# A step beside the foreground ones (two cores: a test process next to a build or tests that leave one idle): its
 # output goes to its log alone and is printed when it is waited for; its wall time is its own, its CPU
 # time is counted in the step that waits for it.
 declare -A bg_pid=()
@@ -48,10 +48,9 @@ set -e
 bash scripts/setup.sh
 set +e
 step format bash -c 'npx prettier --check . && (cd core-rs && cargo fmt --check) && (cd python && cargo fmt --check) && echo "formatted"'
-# the wasm module is built beside cargo's tests (its own target directories: no lock between them)
-step_beside wasm-build bash scripts/build-wasm.sh
 step cargo bash -c 'cd core-rs && cargo test --profile ci --features wasm'
-wait_step wasm-build
+# (built beside cargo's tests it gained nothing: both compile on both cores)
+step wasm-build bash scripts/build-wasm.sh
 step native-reference bash scripts/native-references.sh
 # the Python package (a build, then one test process) beside the wasm tests and the type check
 step_beside python bash scripts/test-python.sh

@@ -134,7 +134,9 @@ export async function checkSetFiles(p, tone) {
     `    set as videos: ${names.length} files in the zip (4 × ${frames} frames, ${frames} timing rows each, set.json, manifest with a video column); cancelled with ${cancelled} rows written, resumed keeping ${kept} byte for byte; ${secs.toFixed(0)} s`,
   );
 
-  // npm run render: the same files from the manifest alone
+  // npm run render: the same files from the manifest alone (the page is done with: its playback would
+  // share the two cores with the render's own browser)
+  await p.goto('about:blank');
   const dir = fileURLToPath(new URL('render-set/', OUT));
   rmSync(dir, { recursive: true, force: true });
   mkdirSync(dir, { recursive: true });

@@ -6,6 +6,7 @@ use super::gauss_newton::{gauss_newton, GaussNewtonOptions};
 use super::powell::{powell, PowellOptions};
 use super::problem::{Problem, Residuals};
 use super::track::{Constraint, FrameReport, Inversion, InversionOptions, Recovery, Solver, Stop};
+use super::Termination;
 use crate::error::{CoreError, Result};
 use crate::physics::integrator::{State, Workspace};
 use crate::physics::model::{JawPose, Model};
@@ -216,7 +217,6 @@ impl Inversion {
         seed: Seed,
     ) -> std::result::Result<(FrameReport, Vec<f64>), Stop> {
         let k = self.result.commands.len();
-        let (opt, lo, hi) = (&self.opt, self.opt.lower, self.opt.upper);
         let nc = model.nc();
         let mut u = self.u.clone();
         seed.apply(&mut u[..nc]);
@@ -225,7 +225,11 @@ impl Inversion {
         // acceleration are reckoned from the seed, not from the commands that failed)
         let prev2 = if k >= 2 && seed.keeps_previous() { self.result.commands[k - 2].clone() } else { u.clone() };
         let jaw_var = self.solves_jaw().then(|| self.jaw_unknown(model));
-        let mut fp = FrameProblem {
+        // the Gauss-Newton seed: the previous answer extrapolated linearly from the two before (a smooth
+        // command series is then seeded closer than by the previous answer alone)
+        let before = (k >= 2 && seed == Seed::Usual)
+            .then(|| (self.result.commands[k - 1].as_slice(), self.result.commands[k - 2].as_slice()));
+        let fp = FrameProblem {
             model,
             ws: &mut self.ws,
             start: &self.cur,
@@ -237,97 +241,46 @@ impl Inversion {
             jaw_var,
             prev: u.clone(),
             prev2,
-            opt,
+            opt: &self.opt,
             sims: 0,
         };
         let n_present = fp.present();
-        let n3 = 3 * n_present;
-        let iters;
-        let termination;
-        let mut r = Vec::new();
-        match opt.solver {
-            Solver::Powell => {
-                let positive = opt.constraint == Constraint::Positive;
-                let po = PowellOptions {
-                    ftol: opt.powell_ftol,
-                    line_tol: opt.powell_line_tol,
-                    max_iter: 200,
-                    bounds: if opt.constraint == Constraint::Bounds {
-                        Some((vec![lo; u.len()], vec![hi; u.len()]))
-                    } else {
-                        None
-                    },
-                };
-                let res = {
-                    let mut rr = Vec::new();
-                    let fp = &mut fp;
-                    let cost = |x: &[f64]| -> f64 {
-                        if positive && x.iter().any(|v| *v < 0.0) {
-                            return 1e6 * (1.0 + x.iter().filter(|v| **v < 0.0).sum::<f64>().abs());
-                        }
-                        if !fp.residuals(x, &mut rr) {
-                            return f64::INFINITY;
-                        }
-                        rr.iter().map(|v| v * v).sum()
-                    };
-                    let mut pb = Problem::new(cost, opt.max_evals());
-                    powell(&mut pb, &u, self.direc.take(), &po)
-                };
-                iters = res.iters;
-                termination = res.termination;
-                self.direc = Some(res.direc);
-                u.copy_from_slice(&res.x);
-                if !fp.residuals(&u, &mut r) {
-                    r.clear();
-                }
-                fp.accept();
+        let solved = match self.opt.solver {
+            Solver::Powell => Ok(solve_powell(fp, &mut u, &mut self.direc)),
+            Solver::GaussNewton => solve_gauss_newton(fp, &mut u, before, &mut self.jac),
+        };
+        let (iters, termination, r, evals) = match solved {
+            Ok(s) => s,
+            Err(sims) => {
+                self.result.evals += sims;
+                return Err(Stop::DivergedAtSeed {
+                    frame: k,
+                    largest_command: u.iter().map(|v| v.abs()).fold(0.0, f64::max),
+                });
             }
-            Solver::GaussNewton => {
-                let bounds = if matches!(opt.constraint, Constraint::Bounds | Constraint::Positive) {
-                    Some((lo, hi))
-                } else {
-                    None
-                };
-                let clamp = |v: f64| if let Some((lo, hi)) = bounds { v.clamp(lo, hi) } else { v };
-                // seed: the previous answer extrapolated linearly from the two before (a smooth command
-                // series is then seeded closer than by the previous answer alone)
-                let n_done = self.result.commands.len();
-                let x: Vec<f64> = if n_done >= 2 && seed == Seed::Usual {
-                    let (a, b) = (&self.result.commands[n_done - 1], &self.result.commands[n_done - 2]);
-                    // (a solved jaw's variable, its velocity, is seeded with the last one)
-                    (0..a.len()).map(|c| clamp(2.0 * a[c] - b[c])).chain(u[a.len()..].iter().copied()).collect()
-                } else {
-                    u.iter().map(|v| clamp(*v)).collect()
-                };
-                let mut pb = Problem::new(fp, opt.max_evals());
-                if !pb.residuals(&x, &mut r) {
-                    self.result.evals += pb.inner.sims;
-                    return Err(Stop::DivergedAtSeed {
-                        frame: k,
-                        largest_command: u.iter().map(|v| v.abs()).fold(0.0, f64::max),
-                    });
-                }
-                pb.accept();
-                let go = GaussNewtonOptions {
-                    bounds,
-                    tol_cost: (opt.tol_rms_mm / 1000.0).powi(2) * n_present as f64,
-                    tol_rows: n3,
-                    broyden_on_reject: opt.broyden_on_reject,
-                    rejects_before_refresh: opt.rejects_before_refresh,
-                    fd_step: 1e-3,
-                    min_predicted_decrease: opt.min_predicted_decrease,
-                };
-                let res = gauss_newton(&mut pb, x, r, &mut self.jac, &go);
-                (iters, termination, r) = (res.iters, res.termination, res.r);
-                u.copy_from_slice(&res.x);
-                fp = pb.inner;
-            }
-        }
-        let evals = fp.sims;
+        };
         self.result.evals += evals;
-        let tracked = if r.len() >= n3 { tracking_cost(&r, n3) } else { f64::INFINITY };
+        let rms_mm = self.check_divergence(k, &r, n_present, &u[..nc], &u)?;
+        let jaw_rad = self.solves_jaw().then_some(self.best.jaw);
+        let commands = u[..nc].to_vec();
+        Ok((FrameReport { frame: k, rms_mm, evals, iters, termination, commands, jaw_rad }, u))
+    }
+
+    /// The frame's RMS over its present markers (mm), or why the fit is taken as diverged: an RMS or a
+    /// command past the options' limits, or a value that is not finite.
+    fn check_divergence(
+        &self,
+        k: usize,
+        r: &[f64],
+        n_present: usize,
+        commands: &[f64],
+        u: &[f64],
+    ) -> std::result::Result<f64, Stop> {
+        let opt = &self.opt;
+        let n3 = 3 * n_present;
+        let tracked = if r.len() >= n3 { tracking_cost(r, n3) } else { f64::INFINITY };
         let rms_mm = if n_present > 0 { (tracked / n_present as f64).sqrt() * 1000.0 } else { 0.0 };
-        let big = u[..nc].iter().map(|v| v.abs()).fold(0.0, f64::max);
+        let big = commands.iter().map(|v| v.abs()).fold(0.0, f64::max);
         if !rms_mm.is_finite()
             || rms_mm > opt.divergence_rms_mm
             || big > opt.divergence_command
@@ -340,10 +293,94 @@ impl Inversion {
                 limits: (opt.divergence_rms_mm, opt.divergence_command),
             });
         }
-        let jaw_rad = self.solves_jaw().then_some(self.best.jaw);
-        let commands = u[..nc].to_vec();
-        Ok((FrameReport { frame: k, rms_mm, evals, iters, termination, commands, jaw_rad }, u))
+        Ok(rms_mm)
     }
+}
+
+/// What a frame's solver gives: its iterations, why it stopped, the residuals at its answer, the
+/// simulations it ran.
+type Solved = (usize, Termination, Vec<f64>, usize);
+
+/// The frame solved by Powell's method (the paper's) from `u`, which becomes its answer; its search
+/// directions kept in `direc` for the next frame.
+fn solve_powell(mut fp: FrameProblem, u: &mut [f64], direc: &mut Option<Vec<Vec<f64>>>) -> Solved {
+    let opt = fp.opt;
+    let positive = opt.constraint == Constraint::Positive;
+    let po = PowellOptions {
+        ftol: opt.powell_ftol,
+        line_tol: opt.powell_line_tol,
+        max_iter: 200,
+        bounds: if opt.constraint == Constraint::Bounds {
+            Some((vec![opt.lower; u.len()], vec![opt.upper; u.len()]))
+        } else {
+            None
+        },
+    };
+    let res = {
+        let mut rr = Vec::new();
+        let fp = &mut fp;
+        let cost = |x: &[f64]| -> f64 {
+            if positive && x.iter().any(|v| *v < 0.0) {
+                return 1e6 * (1.0 + x.iter().filter(|v| **v < 0.0).sum::<f64>().abs());
+            }
+            if !fp.residuals(x, &mut rr) {
+                return f64::INFINITY;
+            }
+            rr.iter().map(|v| v * v).sum()
+        };
+        let mut pb = Problem::new(cost, opt.max_evals());
+        powell(&mut pb, u, direc.take(), &po)
+    };
+    *direc = Some(res.direc);
+    u.copy_from_slice(&res.x);
+    let mut r = Vec::new();
+    if !fp.residuals(u, &mut r) {
+        r.clear();
+    }
+    fp.accept();
+    (res.iters, res.termination, r, fp.sims)
+}
+
+/// The frame solved by Gauss-Newton from `u` (or, given the two answers before, their linear
+/// extrapolation), clamped to the bounds; `u` becomes its answer, the Jacobian is kept in `jac` for the
+/// next frame. Err(simulations spent) when the simulation fails at the seed.
+fn solve_gauss_newton(
+    fp: FrameProblem,
+    u: &mut [f64],
+    before: Option<(&[f64], &[f64])>,
+    jac: &mut Option<Vec<f64>>,
+) -> std::result::Result<Solved, usize> {
+    let opt = fp.opt;
+    let bounds = if matches!(opt.constraint, Constraint::Bounds | Constraint::Positive) {
+        Some((opt.lower, opt.upper))
+    } else {
+        None
+    };
+    let clamp = |v: f64| if let Some((lo, hi)) = bounds { v.clamp(lo, hi) } else { v };
+    let x: Vec<f64> = match before {
+        // (a solved jaw's variable, its velocity, is seeded with the last one)
+        Some((a, b)) => (0..a.len()).map(|c| clamp(2.0 * a[c] - b[c])).chain(u[a.len()..].iter().copied()).collect(),
+        None => u.iter().map(|v| clamp(*v)).collect(),
+    };
+    let n_present = fp.present();
+    let mut pb = Problem::new(fp, opt.max_evals());
+    let mut r = Vec::new();
+    if !pb.residuals(&x, &mut r) {
+        return Err(pb.inner.sims);
+    }
+    pb.accept();
+    let go = GaussNewtonOptions {
+        bounds,
+        tol_cost: (opt.tol_rms_mm / 1000.0).powi(2) * n_present as f64,
+        tol_rows: 3 * n_present,
+        broyden_on_reject: opt.broyden_on_reject,
+        rejects_before_refresh: opt.rejects_before_refresh,
+        fd_step: 1e-3,
+        min_predicted_decrease: opt.min_predicted_decrease,
+    };
+    let res = gauss_newton(&mut pb, x, r, jac, &go);
+    u.copy_from_slice(&res.x);
+    Ok((res.iters, res.termination, res.r, pb.inner.sims))
 }
 
 /// Where a frame's search starts.

@@ -70,6 +70,35 @@ pub fn read(text: &str, opts: &CsvOptions) -> Result<Trajectory> {
         return Err(err(1, "the file is empty"));
     }
     let lines: Vec<&str> = text.split('\n').map(|l| l.strip_suffix('\r').unwrap_or(l)).collect();
+    let pre = preamble(&lines, opts)?;
+    let hno = pre.header + 1;
+    let header = *lines.get(pre.header).ok_or_else(|| err(hno, "no header row"))?;
+    let delim = sniff_delimiter(header, lines.get(pre.header + 1).copied());
+    let columns = Columns::of(header, delim, hno)?;
+    super::check_names(&columns.names).map_err(|r| err(hno, r))?;
+    let (data, times) = rows(&lines, pre.header, delim, &columns)?;
+    let rate = frame_rate(pre.rate, &times, hno)?;
+    let mut warnings = Vec::new();
+    let units = match pre.units.or(columns.title_units) {
+        Some(u) => u,
+        None => {
+            let u = infer_units(&data, columns.names.len());
+            warnings.push(format!("units not given; inferred {} from the size of the marker cloud", u.as_str()));
+            u
+        }
+    };
+    Trajectory { names: columns.names, rate_hz: rate, units, data, warnings, not_markers: Vec::new() }.finish()
+}
+
+/// What the lines before the header say: `# rate_hz: 60`, `# units: mm` (the options given win), and
+/// the header's line index.
+struct Preamble {
+    rate: Option<f64>,
+    units: Option<Units>,
+    header: usize,
+}
+
+fn preamble(lines: &[&str], opts: &CsvOptions) -> Result<Preamble> {
     let mut rate = opts.rate_hz;
     let mut units = opts.units;
     let mut li = 0;
@@ -89,72 +118,91 @@ pub fn read(text: &str, opts: &CsvOptions) -> Result<Trajectory> {
         }
         li += 1;
     }
-    let hno = li + 1;
-    let header = *lines.get(li).ok_or_else(|| err(hno, "no header row"))?;
-    let delim = sniff_delimiter(header, lines.get(li + 1).copied());
-    let titles: Vec<&str> = header.split(delim).collect();
-    let mut frame_col = None;
-    let mut time_col = None;
-    let mut names: Vec<String> = Vec::new();
-    let mut cols: Vec<[Option<usize>; 3]> = Vec::new();
-    let mut title_units = None;
-    for (c, t) in titles.iter().enumerate() {
-        let tt = t.trim().trim_matches('"').trim();
-        let low = tt.to_ascii_lowercase();
-        if tt.is_empty() {
-            continue;
+    Ok(Preamble { rate, units, header: li })
+}
+
+/// The header's columns: the frame and time columns, each marker's x, y and z column, the units a title
+/// names.
+struct Columns {
+    count: usize,
+    time: Option<usize>,
+    names: Vec<String>,
+    xyz: Vec<[Option<usize>; 3]>,
+    title_units: Option<Units>,
+}
+
+impl Columns {
+    fn of(header: &str, delim: char, hno: usize) -> Result<Columns> {
+        let titles: Vec<&str> = header.split(delim).collect();
+        let mut frame_col = None;
+        let mut c = Columns { count: titles.len(), time: None, names: Vec::new(), xyz: Vec::new(), title_units: None };
+        for (i, t) in titles.iter().enumerate() {
+            let tt = t.trim().trim_matches('"').trim();
+            let low = tt.to_ascii_lowercase();
+            if tt.is_empty() {
+                continue;
+            }
+            if frame_col.is_none() && matches!(low.as_str(), "frame" | "frame#" | "frames" | "frame number") {
+                frame_col = Some(i);
+                continue;
+            }
+            if c.time.is_none() && is_time_title(&low) {
+                c.time = Some(i);
+                continue;
+            }
+            c.add_coordinate(i, tt, hno)?;
         }
-        if frame_col.is_none() && matches!(low.as_str(), "frame" | "frame#" | "frames" | "frame number") {
-            frame_col = Some(c);
-            continue;
+        if c.names.is_empty() {
+            return Err(err(hno, "no marker columns in the header"));
         }
-        if time_col.is_none() && is_time_title(&low) {
-            time_col = Some(c);
-            continue;
+        for (k, x) in c.xyz.iter().enumerate() {
+            if let Some(a) = x.iter().position(Option::is_none) {
+                return Err(err(hno, format!("marker `{}` has no {} column", c.names[k], ["x", "y", "z"][a])));
+            }
         }
+        Ok(c)
+    }
+
+    /// Column `i`, titled `tt`: a marker's coordinate (its marker added the first time).
+    fn add_coordinate(&mut self, i: usize, tt: &str, hno: usize) -> Result<()> {
         let (base, axis, u) = split_title(tt).ok_or_else(|| {
             err(
                 hno,
                 format!(
                     "column {}: `{tt}` is not `frame`, `time` or a marker coordinate (`name_x`, `name y`, `name.Z` …)",
-                    c + 1
+                    i + 1
                 ),
             )
         })?;
         if u.is_some() {
-            title_units = u;
+            self.title_units = u;
         }
-        let k = match names.iter().position(|n| *n == base) {
+        let k = match self.names.iter().position(|n| *n == base) {
             Some(k) => k,
             None => {
-                names.push(base.clone());
-                cols.push([None; 3]);
-                names.len() - 1
+                self.names.push(base.clone());
+                self.xyz.push([None; 3]);
+                self.names.len() - 1
             }
         };
-        if cols[k][axis].is_some() {
+        if self.xyz[k][axis].is_some() {
             return Err(err(
                 hno,
-                format!("column {}: duplicate column for marker `{base}` axis {}", c + 1, ["x", "y", "z"][axis]),
+                format!("column {}: duplicate column for marker `{base}` axis {}", i + 1, ["x", "y", "z"][axis]),
             ));
         }
-        cols[k][axis] = Some(c);
+        self.xyz[k][axis] = Some(i);
+        Ok(())
     }
-    if names.is_empty() {
-        return Err(err(hno, "no marker columns in the header"));
-    }
-    for (k, c) in cols.iter().enumerate() {
-        if let Some(a) = c.iter().position(Option::is_none) {
-            return Err(err(hno, format!("marker `{}` has no {} column", names[k], ["x", "y", "z"][a])));
-        }
-    }
-    super::check_names(&names).map_err(|r| err(hno, r))?;
-    let m = names.len();
+}
+
+/// The data rows after the header: every marker's coordinates per frame and the time column's values.
+fn rows(lines: &[&str], header: usize, delim: char, c: &Columns) -> Result<(Vec<f64>, Vec<f64>)> {
     let mut data = Vec::new();
     let mut times = Vec::new();
     let mut frames = 0usize;
-    let ncols = titles.len();
-    for (i, line) in lines.iter().enumerate().skip(li + 1) {
+    let ncols = c.count;
+    for (i, line) in lines.iter().enumerate().skip(header + 1) {
         let lineno = i + 1;
         if line.trim().is_empty() {
             continue;
@@ -164,7 +212,7 @@ pub fn read(text: &str, opts: &CsvOptions) -> Result<Trajectory> {
         if cells.len() != ncols && !trailing_empty {
             return Err(err(lineno, format!("{} cells, the header has {ncols}: a ragged row", cells.len())));
         }
-        if let Some(tc) = time_col {
+        if let Some(tc) = c.time {
             let s = cells[tc].trim();
             let t: f64 =
                 s.parse().map_err(|_| err(lineno, format!("column {}: time is not a number: `{s}`", tc + 1)))?;
@@ -173,20 +221,24 @@ pub fn read(text: &str, opts: &CsvOptions) -> Result<Trajectory> {
             }
             times.push(t);
         }
-        let row: Vec<&str> = cols.iter().flat_map(|c| c.iter().map(|o| cells[o.unwrap_or(0)])).collect();
+        let row: Vec<&str> = c.xyz.iter().flat_map(|x| x.iter().map(|o| cells[o.unwrap_or(0)])).collect();
         super::parse_cells(&row, &mut data, |j, why| {
-            err(lineno, format!("column {}: {why}", cols[j / 3][j % 3].unwrap_or(0) + 1))
+            err(lineno, format!("column {}: {why}", c.xyz[j / 3][j % 3].unwrap_or(0) + 1))
         })?;
         frames += 1;
     }
     if frames == 0 {
         return Err(err(lines.len(), "no data rows"));
     }
-    let mut warnings = Vec::new();
-    let rate = match rate {
+    Ok((data, times))
+}
+
+/// The frame rate: given (an option or the preamble), else from the time column.
+fn frame_rate(given: Option<f64>, times: &[f64], hno: usize) -> Result<f64> {
+    let rate = match given {
         Some(r) => r,
         None if times.len() >= 2 => {
-            rate_from_times(&times).ok_or_else(|| err(hno, "the time column does not increase"))?
+            rate_from_times(times).ok_or_else(|| err(hno, "the time column does not increase"))?
         }
         None => {
             return Err(err(
@@ -198,15 +250,7 @@ pub fn read(text: &str, opts: &CsvOptions) -> Result<Trajectory> {
     if !(rate.is_finite() && rate > 0.0) {
         return Err(err(hno, format!("frame rate must be a positive number of Hz, got {rate}")));
     }
-    let units = match units.or(title_units) {
-        Some(u) => u,
-        None => {
-            let u = infer_units(&data, m);
-            warnings.push(format!("units not given; inferred {} from the size of the marker cloud", u.as_str()));
-            u
-        }
-    };
-    Trajectory { names, rate_hz: rate, units, data, warnings, not_markers: Vec::new() }.finish()
+    Ok(rate)
 }
 
 /// A lower-case column title that names the time column (`time`, `time (s)`, `time [s]`, `t`, `time_s`).

@@ -21,11 +21,43 @@ pub fn looks_like_export(text: &str) -> bool {
 /// `Frame<d><M> x<d><M> y<d><M> z…`, rows that end with an extra delimiter, empty cell = missing.
 pub fn read_export(text: &str) -> Result<Trajectory> {
     let lines: Vec<&str> = text.split('\n').map(|l| l.strip_suffix('\r').unwrap_or(l)).collect();
+    let head = export_header(&lines)?;
+    let title_no = head.title + 1;
+    let title =
+        *lines.get(head.title).ok_or_else(|| err_line(title_no, "no column-title line (`Frame<TAB><marker> x …`)"))?;
+    let delim = if title.contains('\t') {
+        '\t'
+    } else if title.contains(',') {
+        ','
+    } else {
+        return Err(err_line(title_no, "column titles are neither tab- nor comma-separated"));
+    };
+    let names = marker_names(title, delim, title_no)?;
+    super::check_names(&names).map_err(|r| err_line(title_no, r))?;
+    let (data, frames) = export_rows(&lines, head.title, delim, names.len())?;
+    let mut warnings = Vec::new();
+    if let Some(d) = head.declared {
+        if d != frames as u64 {
+            warnings.push(format!("the header declares {d} frames; {frames} are present (read as present)"));
+        }
+    }
+    Trajectory { names, rate_hz: head.rate, units: head.units, data, warnings, not_markers: Vec::new() }.finish()
+}
+
+/// The export's header (`key: value` lines until the column titles): the frames declared, the rate, the
+/// units (mm when absent), and the column-title line's index.
+struct ExportHeader {
+    declared: Option<u64>,
+    rate: f64,
+    units: Units,
+    title: usize,
+}
+
+fn export_header(lines: &[&str]) -> Result<ExportHeader> {
     let mut declared: Option<u64> = None;
     let mut rate: Option<f64> = None;
     let mut units = None;
     let mut li = 0;
-    // Header: `key: value` lines until the column-title line.
     while li < lines.len() {
         let l = lines[li].trim();
         if l.is_empty() {
@@ -59,16 +91,11 @@ pub fn read_export(text: &str) -> Result<Trajectory> {
         li += 1;
     }
     let rate = rate.ok_or_else(|| err_line(li.min(lines.len()).max(1), "no `Frequency:` line in the header"))?;
-    let units = units.unwrap_or(Units::Mm);
-    let title_no = li + 1;
-    let title = *lines.get(li).ok_or_else(|| err_line(title_no, "no column-title line (`Frame<TAB><marker> x …`)"))?;
-    let delim = if title.contains('\t') {
-        '\t'
-    } else if title.contains(',') {
-        ','
-    } else {
-        return Err(err_line(title_no, "column titles are neither tab- nor comma-separated"));
-    };
+    Ok(ExportHeader { declared, rate, units: units.unwrap_or(Units::Mm), title: li })
+}
+
+/// The markers named by the column titles (`Frame`, then `<marker> x`, `<marker> y`, `<marker> z` each).
+fn marker_names(title: &str, delim: char, title_no: usize) -> Result<Vec<String>> {
     let cols: Vec<&str> = title.split(delim).map(str::trim).collect();
     if !cols.first().is_some_and(|c| c.eq_ignore_ascii_case("frame")) {
         return Err(err_line(
@@ -102,11 +129,14 @@ pub fn read_export(text: &str) -> Result<Trajectory> {
         }
         names.push(base.unwrap_or("").to_string());
     }
-    super::check_names(&names).map_err(|r| err_line(title_no, r))?;
-    let m = names.len();
+    Ok(names)
+}
+
+/// The rows after the column titles: `m` markers' coordinates per frame, and the frames read.
+fn export_rows(lines: &[&str], title: usize, delim: char, m: usize) -> Result<(Vec<f64>, usize)> {
     let mut data = Vec::new();
     let mut frames = 0usize;
-    for (i, line) in lines.iter().enumerate().skip(li + 1) {
+    for (i, line) in lines.iter().enumerate().skip(title + 1) {
         let lineno = i + 1;
         if line.trim().is_empty() {
             continue;
@@ -133,13 +163,7 @@ pub fn read_export(text: &str) -> Result<Trajectory> {
     if frames == 0 {
         return Err(err_line(lines.len(), "no data rows"));
     }
-    let mut warnings = Vec::new();
-    if let Some(d) = declared {
-        if d != frames as u64 {
-            warnings.push(format!("the header declares {d} frames; {frames} are present (read as present)"));
-        }
-    }
-    Trajectory { names, rate_hz: rate, units, data, warnings, not_markers: Vec::new() }.finish()
+    Ok((data, frames))
 }
 
 /// Missing-marker threshold of the float file (the value written is −3.697314e+28).

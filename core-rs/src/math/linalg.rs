@@ -173,6 +173,160 @@ fn factor_nnz(adj: &[Vec<u32>], perm: &[u32]) -> usize {
     nnz
 }
 
+/// The columns of the upper triangle of C = P A Pᵀ (entries (i, k) with i < k, by row, duplicates
+/// summed), for the ordering `perm` (new → old).
+type Columns = Vec<Vec<(u32, f64)>>;
+
+/// The fill-reducing ordering of `a`'s graph: nested dissection on the rows' positions or minimum
+/// degree, whichever fills the factor less (new → old).
+fn fill_reducing_order(a: &SymmetricTriplets, pos: &[DVec3]) -> Vec<u32> {
+    let n = a.diag.len();
+    let mut adj = vec![Vec::new(); n];
+    for &(i, j, _) in &a.off {
+        adj[i as usize].push(j);
+        adj[j as usize].push(i);
+    }
+    let mut ids: Vec<u32> = (0..n as u32).collect();
+    let mut nd = Vec::with_capacity(n);
+    let mut mark = vec![0u32; n];
+    let mut stamp = 0;
+    nested_dissection(&mut ids, pos, &adj, &mut nd, &mut mark, &mut stamp);
+    let md = minimum_degree(&adj);
+    if factor_nnz(&adj, &md) < factor_nnz(&adj, &nd) {
+        md
+    } else {
+        nd
+    }
+}
+
+/// C = P A Pᵀ's upper triangle by columns, and its diagonal.
+fn permuted_upper(a: &SymmetricTriplets, perm: &[u32]) -> (Columns, Vec<f64>) {
+    let n = a.diag.len();
+    let mut inv = vec![0u32; n];
+    for (new, &old) in perm.iter().enumerate() {
+        inv[old as usize] = new as u32;
+    }
+    let mut cols: Columns = vec![Vec::new(); n];
+    for &(i, j, v) in &a.off {
+        let (pi, pj) = (inv[i as usize], inv[j as usize]);
+        let (r, c) = if pi < pj { (pi, pj) } else { (pj, pi) };
+        cols[c as usize].push((r, v));
+    }
+    for c in cols.iter_mut() {
+        c.sort_by_key(|e| e.0);
+        // sum duplicates
+        let mut merged: Vec<(u32, f64)> = Vec::with_capacity(c.len());
+        for &(r, v) in c.iter() {
+            match merged.last_mut() {
+                Some(last) if last.0 == r => last.1 += v,
+                _ => merged.push((r, v)),
+            }
+        }
+        *c = merged;
+    }
+    let diag = (0..n).map(|k| a.diag[perm[k] as usize]).collect();
+    (cols, diag)
+}
+
+/// The elimination tree (Liu), with path compression through `anc`: each column's parent (NONE: a root).
+fn elimination_tree(cols: &Columns) -> Vec<u32> {
+    let n = cols.len();
+    let mut parent = vec![NONE; n];
+    let mut anc = vec![NONE; n];
+    for (k, col) in cols.iter().enumerate() {
+        for &(i0, _) in col {
+            etree_link(&mut parent, &mut anc, i0, k as u32);
+        }
+    }
+    parent
+}
+
+/// The row pattern of L(k, :) into `stack` (ereach): the paths from column k's entries up the tree to
+/// the nodes already flagged for row k, each pushed so that the stack read backwards is topologically
+/// ordered.
+fn ereach(k: usize, cols: &Columns, parent: &[u32], flag: &mut [u32], stack: &mut Vec<u32>) {
+    stack.clear();
+    flag[k] = k as u32;
+    for &(i0, _) in &cols[k] {
+        let mut path = Vec::new();
+        let mut i = i0;
+        while flag[i as usize] != k as u32 {
+            path.push(i);
+            flag[i as usize] = k as u32;
+            i = parent[i as usize];
+        }
+        while let Some(p) = path.pop() {
+            stack.push(p);
+        }
+    }
+}
+
+/// The start of each column of L in its arrays (column k's entries are lp[k] .. lp[k + 1], the
+/// diagonal first), from the row patterns.
+fn column_starts(cols: &Columns, parent: &[u32]) -> Vec<u32> {
+    let n = cols.len();
+    let mut flag = vec![NONE; n];
+    let mut counts = vec![1u32; n]; // diagonal
+    let mut stack = Vec::new();
+    for k in 0..n {
+        ereach(k, cols, parent, &mut flag, &mut stack);
+        for &i in &stack {
+            counts[i as usize] += 1;
+        }
+    }
+    let mut lp = vec![0u32; n + 1];
+    for k in 0..n {
+        lp[k + 1] = lp[k] + counts[k];
+    }
+    lp
+}
+
+/// The numeric factor, row by row (up-looking): L's row indices and values in the columns `lp` gives;
+/// an error at the first pivot that is not positive.
+fn up_looking_factor(cols: &Columns, diag: &[f64], parent: &[u32], lp: &[u32]) -> Result<(Vec<u32>, Vec<f64>)> {
+    let n = cols.len();
+    let nnz = lp[n] as usize;
+    let mut li = vec![0u32; nnz];
+    let mut lx = vec![0.0f64; nnz];
+    let mut next: Vec<u32> = lp[..n].to_vec();
+    let mut x = vec![0.0f64; n];
+    let mut flag = vec![NONE; n];
+    let mut stack = Vec::new();
+    for k in 0..n {
+        ereach(k, cols, parent, &mut flag, &mut stack);
+        for &(i, v) in &cols[k] {
+            x[i as usize] = v;
+        }
+        let mut d = diag[k];
+        // the stack holds, for every entry, the path from it toward the root; reading it back to
+        // front gives a topological order (every node after the nodes below it in the tree)
+        for t in (0..stack.len()).rev() {
+            let i = stack[t] as usize;
+            let lki = x[i] / lx[lp[i] as usize];
+            x[i] = 0.0;
+            for p in (lp[i] + 1) as usize..next[i] as usize {
+                x[li[p] as usize] -= lx[p] * lki;
+            }
+            d -= lki * lki;
+            let p = next[i] as usize;
+            next[i] += 1;
+            li[p] = k as u32;
+            lx[p] = lki;
+        }
+        if d <= 0.0 || !d.is_finite() {
+            return Err(CoreError::arg("matrix", format!("not positive definite at pivot {k}")));
+        }
+        let p = next[k] as usize;
+        next[k] += 1;
+        li[p] = k as u32;
+        lx[p] = d.sqrt();
+    }
+    if li.iter().any(|&r| r as usize >= n) {
+        return Err(CoreError::arg("matrix", "factor row index out of range"));
+    }
+    Ok((li, lx))
+}
+
 impl SparseCholesky {
     /// Factorises `a` (n × n) using `pos` (one point per row) for the ordering.
     pub fn new(a: &SymmetricTriplets, pos: &[DVec3]) -> Result<Self> {
@@ -180,120 +334,11 @@ impl SparseCholesky {
         if pos.len() != n {
             return Err(CoreError::arg("pos", "one position per matrix row is needed"));
         }
-        let mut adj = vec![Vec::new(); n];
-        for &(i, j, _) in &a.off {
-            adj[i as usize].push(j);
-            adj[j as usize].push(i);
-        }
-        let mut ids: Vec<u32> = (0..n as u32).collect();
-        let mut nd = Vec::with_capacity(n);
-        let mut mark = vec![0u32; n];
-        let mut stamp = 0;
-        nested_dissection(&mut ids, pos, &adj, &mut nd, &mut mark, &mut stamp);
-        // keep whichever ordering fills the factor less
-        let md = minimum_degree(&adj);
-        let perm = if factor_nnz(&adj, &md) < factor_nnz(&adj, &nd) { md } else { nd };
-        let mut inv = vec![0u32; n];
-        for (new, &old) in perm.iter().enumerate() {
-            inv[old as usize] = new as u32;
-        }
-        // Upper triangle of C = P A Pᵀ by columns: entries (i, k) with i < k.
-        let mut cols: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
-        for &(i, j, v) in &a.off {
-            let (pi, pj) = (inv[i as usize], inv[j as usize]);
-            let (r, c) = if pi < pj { (pi, pj) } else { (pj, pi) };
-            cols[c as usize].push((r, v));
-        }
-        for c in cols.iter_mut() {
-            c.sort_by_key(|e| e.0);
-            // sum duplicates
-            let mut merged: Vec<(u32, f64)> = Vec::with_capacity(c.len());
-            for &(r, v) in c.iter() {
-                match merged.last_mut() {
-                    Some(last) if last.0 == r => last.1 += v,
-                    _ => merged.push((r, v)),
-                }
-            }
-            *c = merged;
-        }
-        let diag: Vec<f64> = (0..n).map(|k| a.diag[perm[k] as usize]).collect();
-        // elimination tree (Liu), with path compression through `anc`
-        let mut parent = vec![NONE; n];
-        let mut anc = vec![NONE; n];
-        for k in 0..n {
-            for &(i0, _) in &cols[k] {
-                etree_link(&mut parent, &mut anc, i0, k as u32);
-            }
-        }
-        // row patterns via ereach: count entries per column
-        let mut flag = vec![NONE; n];
-        let mut counts = vec![1u32; n]; // diagonal
-        let ereach = |k: usize, flag: &mut Vec<u32>, stack: &mut Vec<u32>| {
-            stack.clear();
-            flag[k] = k as u32;
-            for &(i0, _) in &cols[k] {
-                let mut path = Vec::new();
-                let mut i = i0;
-                while flag[i as usize] != k as u32 {
-                    path.push(i);
-                    flag[i as usize] = k as u32;
-                    i = parent[i as usize];
-                }
-                // push in reverse so that the stack is topologically ordered when read backwards
-                while let Some(p) = path.pop() {
-                    stack.push(p);
-                }
-            }
-        };
-        let mut stack = Vec::new();
-        for k in 0..n {
-            ereach(k, &mut flag, &mut stack);
-            for &i in &stack {
-                counts[i as usize] += 1;
-            }
-        }
-        let mut lp = vec![0u32; n + 1];
-        for k in 0..n {
-            lp[k + 1] = lp[k] + counts[k];
-        }
-        let nnz = lp[n] as usize;
-        let mut li = vec![0u32; nnz];
-        let mut lx = vec![0.0f64; nnz];
-        let mut next: Vec<u32> = lp[..n].to_vec();
-        let mut x = vec![0.0f64; n];
-        flag.iter_mut().for_each(|f| *f = NONE);
-        for k in 0..n {
-            ereach(k, &mut flag, &mut stack);
-            for &(i, v) in &cols[k] {
-                x[i as usize] = v;
-            }
-            let mut d = diag[k];
-            // the stack holds, for every entry, the path from it toward the root; reading it back to
-            // front gives a topological order (every node after the nodes below it in the tree)
-            for t in (0..stack.len()).rev() {
-                let i = stack[t] as usize;
-                let lki = x[i] / lx[lp[i] as usize];
-                x[i] = 0.0;
-                for p in (lp[i] + 1) as usize..next[i] as usize {
-                    x[li[p] as usize] -= lx[p] * lki;
-                }
-                d -= lki * lki;
-                let p = next[i] as usize;
-                next[i] += 1;
-                li[p] = k as u32;
-                lx[p] = lki;
-            }
-            if d <= 0.0 || !d.is_finite() {
-                return Err(CoreError::arg("matrix", format!("not positive definite at pivot {k}")));
-            }
-            let p = next[k] as usize;
-            next[k] += 1;
-            li[p] = k as u32;
-            lx[p] = d.sqrt();
-        }
-        if li.iter().any(|&r| r as usize >= n) {
-            return Err(CoreError::arg("matrix", "factor row index out of range"));
-        }
+        let perm = fill_reducing_order(a, pos);
+        let (cols, diag) = permuted_upper(a, &perm);
+        let parent = elimination_tree(&cols);
+        let lp = column_starts(&cols, &parent);
+        let (li, lx) = up_looking_factor(&cols, &diag, &parent, &lp)?;
         Ok(SparseCholesky { n, perm, lp, li, lx })
     }
 

@@ -1,6 +1,9 @@
-// The 3-D view: the epidermis as a shaded, smooth-normal mesh and the muscles as coloured lines.
+// The 3-D view: the epidermis as a shaded, smooth-normal mesh and the muscles as coloured lines, the
+// markers over it, the eyes and teeth; the scene is made by `stage.ts`, the eyes and teeth by
+// `anatomy.ts`.
 import * as THREE from 'three';
-import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
+import { buildEyes, buildTeeth } from './anatomy';
+import { createStage, type Stage } from './stage';
 
 /** A marker shown over the face: its measured position, the node it is compared with, its role. */
 export interface MarkerView {
@@ -111,419 +114,332 @@ export function activationColor(a: number, out: THREE.Color): THREE.Color {
   return out.setRGB(0.25 + 0.75 * t, 0.45 + 0.1 * t - 0.35 * t * t, 0.9 - 0.8 * t);
 }
 
-export function createViewer(host: HTMLElement): Viewer {
-  const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
-  renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
-  host.appendChild(renderer.domElement);
-  const scene = new THREE.Scene();
-  scene.background = new THREE.Color(0x101418);
-  const camera = new THREE.PerspectiveCamera(30, 1, 0.005, 5);
-  camera.position.set(0.09, 0.0, 0.42);
-  const controls = new OrbitControls(camera, renderer.domElement);
-  controls.target.set(0, -0.01, 0.02);
-  controls.enableDamping = false;
-  controls.addEventListener('change', () => render());
-  scene.add(new THREE.HemisphereLight(0xfff4e8, 0x202830, 1.2));
-  const key = new THREE.DirectionalLight(0xffffff, 2.0);
-  key.position.set(0.3, 0.4, 0.6);
-  scene.add(key);
-  const fill = new THREE.DirectionalLight(0xb0c8ff, 0.6);
-  fill.position.set(-0.5, -0.1, 0.3);
-  scene.add(fill);
-
-  // the face and all that rides with it (eyes, teeth, muscles, markers, dots), moved by the head's own
-  // motion when a stimulus re-applies it
-  const head = new THREE.Group();
-  scene.add(head);
-  const geometry = new THREE.BufferGeometry();
-  // the skin's colour per vertex (the lips tinted), times the material's white
-  const skin = new THREE.MeshStandardMaterial({
-    color: 0xffffff,
-    vertexColors: true,
-    roughness: 0.65,
-    metalness: 0.0,
-    side: THREE.DoubleSide,
-  });
-  const mesh = new THREE.Mesh(geometry, skin);
-  head.add(mesh);
-  const lineGeom = new THREE.BufferGeometry();
-  const lines = new THREE.LineSegments(
-    lineGeom,
-    new THREE.LineBasicMaterial({ vertexColors: true, depthTest: false, transparent: true, opacity: 0.9 }),
-  );
-  lines.renderOrder = 1;
-  // the lines' bounding sphere would be computed once from the zero-filled buffers: never cull them
-  lines.frustumCulled = false;
-  head.add(lines);
-  // markers (spheres as points), error lines, and the point-light dots
-  const markerGeom = new THREE.BufferGeometry();
-  const markerPts = new THREE.Points(
-    markerGeom,
-    new THREE.PointsMaterial({ size: 7, sizeAttenuation: false, vertexColors: true, depthTest: false }),
-  );
-  markerPts.renderOrder = 2;
-  markerPts.frustumCulled = false;
-  head.add(markerPts);
-  const errGeom = new THREE.BufferGeometry();
-  const errLines = new THREE.LineSegments(errGeom, new THREE.LineBasicMaterial({ color: 0xff5050, depthTest: false }));
-  errLines.renderOrder = 2;
-  errLines.frustumCulled = false;
-  head.add(errLines);
-  const dotGeom = new THREE.BufferGeometry();
-  const dotMaterial = new THREE.PointsMaterial({ size: 4, sizeAttenuation: false, color: 0xffffff });
-  const dots = new THREE.Points(dotGeom, dotMaterial);
-  const look = { background: null as string | null, mode: 'face' as 'face' | 'points' };
-  const background = () => new THREE.Color(look.background ?? (look.mode === 'points' ? 0x000000 : 0x101418));
-  dots.visible = false;
-  dots.frustumCulled = false;
-  head.add(dots);
-  // the eyeballs: a white globe, an iris and a pupil facing the gaze (drawn behind the lids' skin)
-  const eyes = new THREE.Group();
-  head.add(eyes);
-  const sclera = new THREE.MeshStandardMaterial({ color: 0xf2eee8, roughness: 0.35 });
-  const iris = new THREE.MeshStandardMaterial({ color: 0x5a7a8c, roughness: 0.5, side: THREE.DoubleSide });
-  const pupil = new THREE.MeshBasicMaterial({ color: 0x080808, side: THREE.DoubleSide });
-  // the teeth: an upper row on the skull and a lower row on the mandible (its group turns about the hinge)
-  const enamel = new THREE.MeshStandardMaterial({ color: 0xece6d6, roughness: 0.45, side: THREE.DoubleSide });
-  // the cavity's inner wall only: what lies inside it (the tongue) shows in front of its far side
-  const cavityMaterial = new THREE.MeshBasicMaterial({ color: 0x1c0f10, side: THREE.BackSide });
-  const tongueMaterial = new THREE.MeshStandardMaterial({ color: 0xa8524f, roughness: 0.55 });
-  const upperTeeth = new THREE.Group();
-  const lowerPivot = new THREE.Group();
-  const lowerTeeth = new THREE.Group();
-  lowerPivot.add(lowerTeeth);
-  head.add(upperTeeth, lowerPivot);
-  const hingeAxis = new THREE.Vector3(1, 0, 0);
-  const hingePoint = new THREE.Vector3();
-  const protrusionDir = new THREE.Vector3(0, 0, 1);
-  let markers: MarkerView[] = [];
-  let markersVisible = true;
-  let pickCb: ((v: number) => void) | null = null;
-  let markerPickCb: ((k: number) => void) | null = null;
-  let vertexCount = 0;
-  let owners = new Uint32Array(0);
-  let controlOf: number[] = [];
-  const tmp = new THREE.Color();
-
-  function resize() {
-    const w = host.clientWidth || 640;
-    const h = host.clientHeight || 480;
-    renderer.setSize(w, h, false);
-    camera.aspect = w / h;
-    camera.updateProjectionMatrix();
-    render();
-  }
-  let screenPaused = false;
-  let off: {
+/** What the view holds beside its scene. */
+interface ViewState {
+  markers: MarkerView[];
+  markersVisible: boolean;
+  pickCb: ((v: number) => void) | null;
+  markerPickCb: ((k: number) => void) | null;
+  vertexCount: number;
+  /** each muscle-line segment's muscle, and each muscle's control */
+  owners: Uint32Array;
+  controlOf: number[];
+  screenPaused: boolean;
+  look: { background: string | null; mode: 'face' | 'points' };
+  /** a colour to compute in */
+  tmp: THREE.Color;
+  /** the export's renderer, canvas and camera, kept while its size is asked for */
+  off: {
     renderer: THREE.WebGLRenderer;
     canvas: OffscreenCanvas | HTMLCanvasElement;
     camera: THREE.PerspectiveCamera;
-  } | null = null;
-  function render() {
-    // Nothing is drawn before the mesh exists: a first draw without normals would make three.js
-    // compile (and keep) a flat-shading program for the skin.
-    if (!geometry.index || screenPaused) return;
-    renderer.render(scene, camera);
-  }
-  function drawMarkers() {
-    if (!markersVisible) return;
-    const pos = geometry.getAttribute('position') as THREE.BufferAttribute | undefined;
-    const shown = markers.filter((m) => m.p !== null);
-    const mp = new Float32Array(shown.length * 3);
-    const mc = new Float32Array(shown.length * 3);
-    const el: number[] = [];
-    shown.forEach((m, i) => {
-      mp.set(m.p!, 3 * i);
-      tmp.setHex(m.selected ? 0xffffff : ROLE_COLOR[m.role]);
-      mc.set([tmp.r, tmp.g, tmp.b], 3 * i);
-      if (pos && m.node >= 0 && m.node < vertexCount && (m.role === 'tracked' || m.role === 'held-out' || m.selected)) {
-        el.push(...m.p!, pos.getX(m.node), pos.getY(m.node), pos.getZ(m.node));
-      }
-    });
-    markerGeom.setAttribute('position', new THREE.BufferAttribute(mp, 3));
-    markerGeom.setAttribute('color', new THREE.BufferAttribute(mc, 3));
-    errGeom.setAttribute('position', new THREE.BufferAttribute(new Float32Array(el), 3));
-  }
-  // Picking: a click (not a drag) on the skin → the nearest vertex of the hit triangle.
-  const ray = new THREE.Raycaster();
-  let down: { x: number; y: number } | null = null;
-  renderer.domElement.addEventListener('pointerdown', (e) => (down = { x: e.clientX, y: e.clientY }));
-  renderer.domElement.addEventListener('pointerup', (e) => {
-    if (!down || Math.hypot(e.clientX - down.x, e.clientY - down.y) > 4 || !geometry.index) return;
-    const r = renderer.domElement.getBoundingClientRect();
-    if (markerPickCb && markersVisible && !markers.some((m) => m.selected)) {
-      // the marker drawn nearest the click, if within 8 px
-      let bestK = -1;
-      let bestPx = 8;
-      const v = new THREE.Vector3();
-      markers.forEach((m, k) => {
-        if (!m.p) return;
-        v.set(m.p[0], m.p[1], m.p[2]).applyMatrix4(head.matrixWorld).project(camera);
-        const px = Math.hypot(
-          ((v.x + 1) / 2) * r.width + r.left - e.clientX,
-          ((1 - v.y) / 2) * r.height + r.top - e.clientY,
-        );
-        if (v.z < 1 && px < bestPx) [bestK, bestPx] = [k, px];
-      });
-      if (bestK >= 0) return markerPickCb(bestK);
+  } | null;
+}
+
+/** Draws the scene — nothing before the mesh exists (a first draw without normals would make three.js
+ * compile, and keep, a flat-shading program for the skin) or while the screen is paused. */
+function render(s: Stage, st: ViewState) {
+  if (!s.geometry.index || st.screenPaused) return;
+  s.renderer.render(s.scene, s.camera);
+}
+
+/** The markers as coloured points, and lines from the tracked and held-out ones to their nodes. */
+function drawMarkers(s: Stage, st: ViewState) {
+  if (!st.markersVisible) return;
+  const pos = s.geometry.getAttribute('position') as THREE.BufferAttribute | undefined;
+  const shown = st.markers.filter((m) => m.p !== null);
+  const mp = new Float32Array(shown.length * 3);
+  const mc = new Float32Array(shown.length * 3);
+  const el: number[] = [];
+  shown.forEach((m, i) => {
+    mp.set(m.p!, 3 * i);
+    const c = st.tmp.setHex(m.selected ? 0xffffff : ROLE_COLOR[m.role]);
+    mc.set([c.r, c.g, c.b], 3 * i);
+    if (
+      pos &&
+      m.node >= 0 &&
+      m.node < st.vertexCount &&
+      (m.role === 'tracked' || m.role === 'held-out' || m.selected)
+    ) {
+      el.push(...m.p!, pos.getX(m.node), pos.getY(m.node), pos.getZ(m.node));
     }
-    if (!pickCb) return;
-    ray.setFromCamera(
-      new THREE.Vector2(((e.clientX - r.left) / r.width) * 2 - 1, -((e.clientY - r.top) / r.height) * 2 + 1),
-      camera,
-    );
-    const hit = ray.intersectObject(mesh, false)[0];
-    if (!hit || !hit.face) return;
-    const pos = geometry.getAttribute('position') as THREE.BufferAttribute;
-    let best = -1;
-    let bd = Infinity;
-    for (const v of [hit.face.a, hit.face.b, hit.face.c]) {
-      const d = hit.point.distanceToSquared(new THREE.Vector3(pos.getX(v), pos.getY(v), pos.getZ(v)));
-      if (d < bd) {
-        bd = d;
-        best = v;
-      }
-    }
-    if (best >= 0) pickCb(best);
   });
+  s.markerGeom.setAttribute('position', new THREE.BufferAttribute(mp, 3));
+  s.markerGeom.setAttribute('color', new THREE.BufferAttribute(mc, 3));
+  s.errGeom.setAttribute('position', new THREE.BufferAttribute(new Float32Array(el), 3));
+}
+
+/** The marker drawn nearest the click at (x, y) on screen, within 8 px; −1: none. */
+function markerAt(s: Stage, st: ViewState, r: DOMRect, x: number, y: number): number {
+  let bestK = -1;
+  let bestPx = 8;
+  const v = new THREE.Vector3();
+  st.markers.forEach((m, k) => {
+    if (!m.p) return;
+    v.set(m.p[0], m.p[1], m.p[2]).applyMatrix4(s.head.matrixWorld).project(s.camera);
+    const px = Math.hypot(((v.x + 1) / 2) * r.width + r.left - x, ((1 - v.y) / 2) * r.height + r.top - y);
+    if (v.z < 1 && px < bestPx) [bestK, bestPx] = [k, px];
+  });
+  return bestK;
+}
+
+/** The skin's vertex nearest the point of the hit triangle under (x, y) on screen; −1: none. */
+function vertexAt(s: Stage, r: DOMRect, x: number, y: number): number {
+  const ray = new THREE.Raycaster();
+  ray.setFromCamera(new THREE.Vector2(((x - r.left) / r.width) * 2 - 1, -((y - r.top) / r.height) * 2 + 1), s.camera);
+  const hit = ray.intersectObject(s.mesh, false)[0];
+  if (!hit || !hit.face) return -1;
+  const pos = s.geometry.getAttribute('position') as THREE.BufferAttribute;
+  let best = -1;
+  let bd = Infinity;
+  for (const v of [hit.face.a, hit.face.b, hit.face.c]) {
+    const d = hit.point.distanceToSquared(new THREE.Vector3(pos.getX(v), pos.getY(v), pos.getZ(v)));
+    if (d < bd) {
+      bd = d;
+      best = v;
+    }
+  }
+  return best;
+}
+
+/** Picking: a click (not a drag) on a marker (while none is selected) picks it, else on the skin the
+ * nearest vertex of the hit triangle. */
+function bindPicking(s: Stage, st: ViewState) {
+  const canvas = s.renderer.domElement;
+  let down: { x: number; y: number } | null = null;
+  canvas.addEventListener('pointerdown', (e) => (down = { x: e.clientX, y: e.clientY }));
+  canvas.addEventListener('pointerup', (e) => {
+    if (!down || Math.hypot(e.clientX - down.x, e.clientY - down.y) > 4 || !s.geometry.index) return;
+    const r = canvas.getBoundingClientRect();
+    if (st.markerPickCb && st.markersVisible && !st.markers.some((m) => m.selected)) {
+      const k = markerAt(s, st, r, e.clientX, e.clientY);
+      if (k >= 0) return st.markerPickCb(k);
+    }
+    if (!st.pickCb) return;
+    const v = vertexAt(s, r, e.clientX, e.clientY);
+    if (v >= 0) st.pickCb(v);
+  });
+}
+
+/** The face's buffers for `positions` of the skin and the muscle lines coloured by their activation. */
+function updateFace(
+  s: Stage,
+  st: ViewState,
+  positions: Float32Array,
+  muscleLines: Float32Array,
+  activations: Float64Array,
+) {
+  const pos = s.geometry.getAttribute('position') as THREE.BufferAttribute;
+  (pos.array as Float32Array).set(positions);
+  pos.needsUpdate = true;
+  s.geometry.computeVertexNormals();
+  s.geometry.computeBoundingSphere();
+  const lp = s.lineGeom.getAttribute('position') as THREE.BufferAttribute;
+  (lp.array as Float32Array).set(muscleLines);
+  lp.needsUpdate = true;
+  const lc = s.lineGeom.getAttribute('color') as THREE.BufferAttribute;
+  const col = lc.array as Float32Array;
+  for (let k = 0; k < st.owners.length; k++) {
+    const c = activationColor(activations[st.controlOf[st.owners[k]]] ?? 0, st.tmp);
+    for (let e = 0; e < 2; e++) {
+      col[6 * k + 3 * e] = c.r;
+      col[6 * k + 3 * e + 1] = c.g;
+      col[6 * k + 3 * e + 2] = c.b;
+    }
+  }
+  lc.needsUpdate = true;
+}
+
+/** The scene as the view shows it, into an offscreen canvas of `w` × `h` (a renderer of its own, kept
+ * while the size stays). */
+function renderOffscreen(s: Stage, st: ViewState, w: number, h: number) {
+  if (!st.off || st.off.canvas.width !== w || st.off.canvas.height !== h) {
+    st.off?.renderer.dispose();
+    // an OffscreenCanvas where there is one: it is never composited into the page
+    const canvas =
+      typeof OffscreenCanvas !== 'undefined'
+        ? new OffscreenCanvas(w, h)
+        : Object.assign(document.createElement('canvas'), { width: w, height: h });
+    const r = new THREE.WebGLRenderer({ canvas, antialias: false });
+    r.setPixelRatio(1);
+    r.setSize(w, h, false);
+    st.off = { renderer: r, canvas, camera: s.camera.clone() };
+  }
+  st.off.camera.copy(s.camera);
+  st.off.camera.aspect = w / h;
+  st.off.camera.updateProjectionMatrix();
+  st.off.renderer.render(s.scene, st.off.camera);
+  return st.off.canvas;
+}
+
+/** The skin textured from a photo (`image` with its `uv`), or untextured. */
+function setTexture(s: Stage, st: ViewState, image: HTMLCanvasElement | null, uv: Float32Array | null) {
+  s.skin.map?.dispose();
+  if (image && uv && uv.length === 2 * st.vertexCount) {
+    const tex = new THREE.CanvasTexture(image);
+    tex.colorSpace = THREE.SRGBColorSpace;
+    s.geometry.setAttribute('uv', new THREE.BufferAttribute(uv, 2));
+    s.skin.map = tex;
+    // the photo's own colours: no tint on top
+    s.skin.vertexColors = false;
+  } else {
+    s.skin.map = null;
+    s.skin.vertexColors = true;
+    s.geometry.deleteAttribute('uv');
+  }
+  s.skin.needsUpdate = true;
+}
+
+/** What the face shows: its mesh and motion, the markers, the eyes, teeth, jaw and head's pose. */
+function faceApi(s: Stage, st: ViewState, draw: () => void) {
+  return {
+    setMesh(triangles: Uint32Array, vertexCount: number, segmentOwners: Uint32Array, muscleControls: number[]) {
+      st.vertexCount = vertexCount;
+      s.geometry.setIndex(new THREE.BufferAttribute(Uint32Array.from(triangles), 1));
+      s.geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(vertexCount * 3), 3));
+      s.geometry.setAttribute('normal', new THREE.BufferAttribute(new Float32Array(vertexCount * 3), 3));
+      s.geometry.setAttribute('color', new THREE.BufferAttribute(skinColors(vertexCount), 3));
+      s.skin.needsUpdate = true;
+      st.owners = Uint32Array.from(segmentOwners);
+      st.controlOf = muscleControls;
+      s.lineGeom.setAttribute('position', new THREE.BufferAttribute(new Float32Array(st.owners.length * 6), 3));
+      s.lineGeom.setAttribute('color', new THREE.BufferAttribute(new Float32Array(st.owners.length * 6), 3));
+      s.dotGeom.setAttribute('position', s.geometry.getAttribute('position'));
+    },
+    update(positions: Float32Array, muscleLines: Float32Array, activations: Float64Array) {
+      updateFace(s, st, positions, muscleLines, activations);
+      drawMarkers(s, st);
+      draw();
+    },
+    setMarkers(m: MarkerView[]) {
+      st.markers = m;
+      drawMarkers(s, st);
+      draw();
+    },
+    setEyes(e: Float64Array) {
+      buildEyes(s, e);
+      draw();
+    },
+    setTeeth(rest: Float32Array, hinge: Float64Array) {
+      buildTeeth(s, rest, hinge);
+      draw();
+    },
+    setJaw(rad: number, shift?: [number, number]) {
+      s.lowerPivot.quaternion.setFromAxisAngle(s.hinge.axis, rad);
+      // the mandible's translation moves the pivot (the row rides on it)
+      const [p, l] = shift && Number.isFinite(shift[0]) && Number.isFinite(shift[1]) ? shift : [0, 0];
+      s.lowerPivot.position.copy(s.hinge.point).addScaledVector(s.hinge.protrusion, p).addScaledVector(s.hinge.axis, l);
+    },
+    setHeadPose(p: ArrayLike<number> | null) {
+      if (p && p.length >= 7 && Array.from(p).every(Number.isFinite)) {
+        s.head.quaternion.set(p[0], p[1], p[2], p[3]).normalize();
+        s.head.position.set(p[4], p[5], p[6]);
+      } else {
+        s.head.quaternion.identity();
+        s.head.position.set(0, 0, 0);
+      }
+      s.head.updateMatrixWorld();
+    },
+    setTexture(image: HTMLCanvasElement | null, uv: Float32Array | null) {
+      setTexture(s, st, image, uv);
+      draw();
+    },
+    parts: (): FaceParts => ({
+      skin: s.mesh,
+      eyes: s.eyes,
+      upper: s.upperTeeth,
+      lower: s.lowerPivot,
+      hinge: { point: s.hinge.point.clone(), axis: s.hinge.axis.clone(), protrusion: s.hinge.protrusion.clone() },
+    }),
+  };
+}
+
+/** How the face is shown: the mode and look, what is visible, picking, the screen and the export. */
+function viewApi(s: Stage, st: ViewState, draw: () => void) {
+  const background = () => new THREE.Color(st.look.background ?? (st.look.mode === 'points' ? 0x000000 : 0x101418));
+  return {
+    setMarkersVisible(v: boolean) {
+      st.markersVisible = v;
+      s.markerPts.visible = v;
+      s.errLines.visible = v;
+      draw();
+    },
+    setMusclesVisible(v: boolean) {
+      s.lines.visible = v;
+      draw();
+    },
+    setMode(m: 'face' | 'points') {
+      const points = m === 'points';
+      st.look.mode = m;
+      s.mesh.visible = !points;
+      s.eyes.visible = !points;
+      s.upperTeeth.visible = s.lowerPivot.visible = !points;
+      s.dots.visible = points;
+      s.scene.background = background();
+      if (points) s.lines.visible = false;
+      draw();
+    },
+    setDotNodes(nodes: Uint32Array | null) {
+      s.dotGeom.setIndex(nodes ? new THREE.BufferAttribute(nodes, 1) : null);
+      draw();
+    },
+    setLook(l: { background: string | null; dotPx: number }) {
+      st.look.background = l.background;
+      s.dotMaterial.size = Math.max(1, Math.min(20, l.dotPx));
+      s.scene.background = background();
+      draw();
+    },
+    onPick(cb: (vertex: number) => void) {
+      st.pickCb = cb;
+    },
+    onMarkerPick(cb: (marker: number) => void) {
+      st.markerPickCb = cb;
+    },
+    canvas: s.renderer.domElement,
+    renderOffscreen: (w: number, h: number) => renderOffscreen(s, st, w, h),
+    pauseScreen(on: boolean) {
+      st.screenPaused = on;
+      if (!on) draw();
+    },
+  };
+}
+
+export function createViewer(host: HTMLElement): Viewer {
+  const st: ViewState = {
+    markers: [],
+    markersVisible: true,
+    pickCb: null,
+    markerPickCb: null,
+    vertexCount: 0,
+    owners: new Uint32Array(0),
+    controlOf: [],
+    screenPaused: false,
+    look: { background: null, mode: 'face' },
+    tmp: new THREE.Color(),
+    off: null,
+  };
+  const s = createStage(host, () => draw());
+  const draw = () => render(s, st);
+  const resize = () => {
+    const w = host.clientWidth || 640;
+    const h = host.clientHeight || 480;
+    s.renderer.setSize(w, h, false);
+    s.camera.aspect = w / h;
+    s.camera.updateProjectionMatrix();
+    draw();
+  };
+  bindPicking(s, st);
   const ro = new ResizeObserver(resize);
   ro.observe(host);
   resize();
-
   return {
-    setMesh(triangles, vertexCount_, segmentOwners, muscleControls) {
-      vertexCount = vertexCount_;
-      geometry.setIndex(new THREE.BufferAttribute(Uint32Array.from(triangles), 1));
-      geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(vertexCount * 3), 3));
-      geometry.setAttribute('normal', new THREE.BufferAttribute(new Float32Array(vertexCount * 3), 3));
-      geometry.setAttribute('color', new THREE.BufferAttribute(skinColors(vertexCount), 3));
-      skin.needsUpdate = true;
-      owners = Uint32Array.from(segmentOwners);
-      controlOf = muscleControls;
-      lineGeom.setAttribute('position', new THREE.BufferAttribute(new Float32Array(owners.length * 6), 3));
-      lineGeom.setAttribute('color', new THREE.BufferAttribute(new Float32Array(owners.length * 6), 3));
-      dotGeom.setAttribute('position', geometry.getAttribute('position'));
-    },
-    update(positions, muscleLines, activations) {
-      const pos = geometry.getAttribute('position') as THREE.BufferAttribute;
-      (pos.array as Float32Array).set(positions);
-      pos.needsUpdate = true;
-      geometry.computeVertexNormals();
-      geometry.computeBoundingSphere();
-      const lp = lineGeom.getAttribute('position') as THREE.BufferAttribute;
-      (lp.array as Float32Array).set(muscleLines);
-      lp.needsUpdate = true;
-      const lc = lineGeom.getAttribute('color') as THREE.BufferAttribute;
-      const col = lc.array as Float32Array;
-      for (let s = 0; s < owners.length; s++) {
-        activationColor(activations[controlOf[owners[s]]] ?? 0, tmp);
-        for (let e = 0; e < 2; e++) {
-          col[6 * s + 3 * e] = tmp.r;
-          col[6 * s + 3 * e + 1] = tmp.g;
-          col[6 * s + 3 * e + 2] = tmp.b;
-        }
-      }
-      lc.needsUpdate = true;
-      drawMarkers();
-      render();
-    },
-    setMarkers(m) {
-      markers = m;
-      drawMarkers();
-      render();
-    },
-    setMarkersVisible(v) {
-      markersVisible = v;
-      markerPts.visible = v;
-      errLines.visible = v;
-      render();
-    },
-    setMode(m) {
-      const points = m === 'points';
-      look.mode = m;
-      mesh.visible = !points;
-      eyes.visible = !points;
-      upperTeeth.visible = lowerPivot.visible = !points;
-      dots.visible = points;
-      scene.background = background();
-      if (points) lines.visible = false;
-      render();
-    },
-    setEyes(e) {
-      eyes.children.forEach((c) => (c as THREE.Mesh).geometry?.dispose());
-      eyes.clear();
-      for (let k = 0; k + 7 <= e.length; k += 7) {
-        const c = new THREE.Vector3(e[k], e[k + 1], e[k + 2]);
-        const r = e[k + 3];
-        const g = new THREE.Vector3(e[k + 4], e[k + 5], e[k + 6]).normalize();
-        const ball = new THREE.Mesh(new THREE.SphereGeometry(r, 32, 24), sclera);
-        ball.position.copy(c);
-        eyes.add(ball);
-        // the iris (a 5.8 mm radius disc) and the pupil (1.8 mm) on the globe's front, facing the gaze
-        for (const [radius, mat, lift] of [
-          [0.0058, iris, 0.00005],
-          [0.0018, pupil, 0.0001],
-        ] as const) {
-          const h = Math.sqrt(Math.max(0, r * r - radius * radius));
-          const disc = new THREE.Mesh(new THREE.CircleGeometry(radius, 32), mat);
-          disc.position.copy(c).addScaledVector(g, h + lift + (r - h));
-          disc.lookAt(disc.position.clone().add(g));
-          eyes.add(disc);
-        }
-      }
-      render();
-    },
-    setTeeth(rest, hinge) {
-      for (const g of [upperTeeth, lowerTeeth]) {
-        g.children.forEach((c) => (c as THREE.Mesh).geometry?.dispose());
-        g.clear();
-      }
-      const p = (v: number) => new THREE.Vector3(rest[3 * v], rest[3 * v + 1], rest[3 * v + 2]);
-      // the inner lip lines (MediaPipe), corner to corner without the corners themselves
-      const UPPER = [191, 80, 81, 82, 13, 312, 311, 310, 415];
-      const LOWER = [95, 88, 178, 87, 14, 317, 402, 318, 324];
-      const row = (ids: number[], up: boolean) => {
-        const g = new THREE.Group();
-        const edgeY = p(up ? 13 : 14).y;
-        for (let k = 0; k < ids.length; k++) {
-          const a = p(ids[k]);
-          // one tooth per lip point, just behind the lip's inner edge: the upper row's edge 4 mm below the
-          // upper lip's inner line (the incisal display of a relaxed mouth; at rest the rows meet), the
-          // lower row's 1.5 mm above the lower lip's, 9 mm tall into the lip, narrower toward the back
-          const w = k === 0 || k === ids.length - 1 ? 0.0045 : 0.0055;
-          const geom = new THREE.BoxGeometry(w * 0.92, 0.009, 0.004);
-          const tooth = new THREE.Mesh(geom, enamel);
-          const y = up ? edgeY - 0.004 + 0.0045 : edgeY + 0.0015 - 0.0045;
-          tooth.position.set(a.x * 0.9, y, a.z - 0.0045 - 0.002 * Math.abs(k - (ids.length - 1) / 2));
-          // turned with the arch: face the outward direction in the horizontal plane
-          const side =
-            ids[Math.min(ids.length - 1, k + 1)] === ids[k]
-              ? 0
-              : Math.atan2(
-                  p(ids[Math.min(ids.length - 1, k + 1)]).z - p(ids[Math.max(0, k - 1)]).z,
-                  p(ids[Math.min(ids.length - 1, k + 1)]).x - p(ids[Math.max(0, k - 1)]).x,
-                );
-          tooth.rotation.y = -side;
-          g.add(tooth);
-        }
-        return g;
-      };
-      if (rest.length < 3 * 468) return render();
-      upperTeeth.add(row(UPPER, true));
-      lowerTeeth.add(row(LOWER, false));
-      // the mouth's dark cavity behind the teeth, so that the background never shows through an open
-      // mouth: an ellipsoid inside the head (44 mm wide, 64 tall, 26 deep), its front 11 mm behind the
-      // lips, deep enough that the jaw's skin does not pass through it
-      const cavity = new THREE.Mesh(new THREE.SphereGeometry(1, 24, 16), cavityMaterial);
-      cavity.scale.set(0.022, 0.032, 0.013);
-      cavity.position.set(0, (p(13).y + p(14).y) / 2 - 0.005, p(13).z - 0.024);
-      upperTeeth.add(cavity);
-      // the tongue at rest on the mouth's floor, behind the lower teeth and turning with them: a flattened
-      // ellipsoid 34 mm wide, 10 mm thick, 30 mm long, its tip 8 mm behind the lower lip, its top 2 mm
-      // below the lower teeth's edge, inside the cavity (hidden with the mouth closed; it shows as the jaw
-      // opens)
-      const tongue = new THREE.Mesh(new THREE.SphereGeometry(1, 24, 12), tongueMaterial);
-      tongue.scale.set(0.017, 0.005, 0.015);
-      tongue.position.set(0, p(14).y + 0.0015 - 0.002 - 0.005, p(14).z - 0.008 - 0.015);
-      lowerTeeth.add(tongue);
-      // the lower row about the hinge: the pivot sits on the axis, the row offset back from it
-      const point = new THREE.Vector3(hinge[0], hinge[1], hinge[2]);
-      hingeAxis.set(hinge[3], hinge[4], hinge[5]).normalize();
-      if (hinge.length >= 9) protrusionDir.set(hinge[6], hinge[7], hinge[8]).normalize();
-      hingePoint.copy(point);
-      lowerPivot.position.copy(point);
-      lowerTeeth.position.copy(point).multiplyScalar(-1);
-      render();
-    },
-    setJaw(rad, shift) {
-      lowerPivot.quaternion.setFromAxisAngle(hingeAxis, rad);
-      // the mandible's translation moves the pivot (the row rides on it)
-      const [p, l] = shift && Number.isFinite(shift[0]) && Number.isFinite(shift[1]) ? shift : [0, 0];
-      lowerPivot.position.copy(hingePoint).addScaledVector(protrusionDir, p).addScaledVector(hingeAxis, l);
-    },
-    setHeadPose(p) {
-      if (p && p.length >= 7 && Array.from(p).every(Number.isFinite)) {
-        head.quaternion.set(p[0], p[1], p[2], p[3]).normalize();
-        head.position.set(p[4], p[5], p[6]);
-      } else {
-        head.quaternion.identity();
-        head.position.set(0, 0, 0);
-      }
-      head.updateMatrixWorld();
-    },
-    setDotNodes(nodes) {
-      dotGeom.setIndex(nodes ? new THREE.BufferAttribute(nodes, 1) : null);
-      render();
-    },
-    setLook(l) {
-      look.background = l.background;
-      dotMaterial.size = Math.max(1, Math.min(20, l.dotPx));
-      scene.background = background();
-      render();
-    },
-    onPick(cb) {
-      pickCb = cb;
-    },
-    onMarkerPick(cb) {
-      markerPickCb = cb;
-    },
-    parts: () => ({
-      skin: mesh,
-      eyes,
-      upper: upperTeeth,
-      lower: lowerPivot,
-      hinge: { point: hingePoint.clone(), axis: hingeAxis.clone(), protrusion: protrusionDir.clone() },
-    }),
-    canvas: renderer.domElement,
-    renderOffscreen(w, h) {
-      if (!off || off.canvas.width !== w || off.canvas.height !== h) {
-        off?.renderer.dispose();
-        // an OffscreenCanvas where there is one: it is never composited into the page
-        const canvas =
-          typeof OffscreenCanvas !== 'undefined'
-            ? new OffscreenCanvas(w, h)
-            : Object.assign(document.createElement('canvas'), { width: w, height: h });
-        const r = new THREE.WebGLRenderer({ canvas, antialias: false });
-        r.setPixelRatio(1);
-        r.setSize(w, h, false);
-        off = { renderer: r, canvas, camera: camera.clone() };
-      }
-      off.camera.copy(camera);
-      off.camera.aspect = w / h;
-      off.camera.updateProjectionMatrix();
-      off.renderer.render(scene, off.camera);
-      return off.canvas;
-    },
-    setTexture(image, uv) {
-      skin.map?.dispose();
-      if (image && uv && uv.length === 2 * vertexCount) {
-        const tex = new THREE.CanvasTexture(image);
-        tex.colorSpace = THREE.SRGBColorSpace;
-        geometry.setAttribute('uv', new THREE.BufferAttribute(uv, 2));
-        skin.map = tex;
-        // the photo's own colours: no tint on top
-        skin.vertexColors = false;
-      } else {
-        skin.map = null;
-        skin.vertexColors = true;
-        geometry.deleteAttribute('uv');
-      }
-      skin.needsUpdate = true;
-      render();
-    },
-    pauseScreen(on) {
-      screenPaused = on;
-      if (!on) render();
-    },
-    setMusclesVisible(v) {
-      lines.visible = v;
-      render();
-    },
+    ...faceApi(s, st, draw),
+    ...viewApi(s, st, draw),
     dispose() {
-      off?.renderer.dispose();
+      st.off?.renderer.dispose();
       ro.disconnect();
-      controls.dispose();
-      renderer.dispose();
+      s.controls.dispose();
+      s.renderer.dispose();
     },
   };
 }

@@ -187,6 +187,31 @@ fn parse_value(b: &Bytes, at: usize) -> Result<Value> {
 
 /// Reads a C3D file's bytes.
 pub fn read(bytes: &[u8]) -> Result<Trajectory> {
+    let (b, pstart) = open(bytes)?;
+    let header = Header::read(&b)?;
+    let mut warnings = Vec::new();
+    let params = parameters(&b, pstart, &mut warnings)?;
+    let layout = Layout::of(&params, &header, &mut warnings)?;
+    let frames = frame_count(bytes, &params, &header, &layout, &mut warnings)?;
+    let (names, kinds) = point_names(&params, layout.points, &mut warnings);
+    let (names, not_markers) = split_markers(names, &kinds);
+    if names.is_empty() {
+        return Err(err(
+            2,
+            format!(
+                "the file has no marker: its {} 3-D points are all angles, forces, moments, powers or scalars",
+                layout.points
+            ),
+        ));
+    }
+    let units = units(&params, &mut warnings);
+    let data = samples(&b, &layout, frames, &kinds, &mut warnings)?;
+    Trajectory { names, rate_hz: layout.rate, units, data, warnings, not_markers }.finish()
+}
+
+/// The file checked as a C3D (its size, its key byte, its parameter section's processor type): its
+/// bytes with their processor's byte order, and where the parameter section starts.
+fn open(bytes: &[u8]) -> Result<(Bytes<'_>, usize)> {
     if bytes.is_empty() {
         return Err(err(0, "the file is empty"));
     }
@@ -210,45 +235,100 @@ pub fn read(bytes: &[u8]) -> Result<Trajectory> {
         86 => Processor::Mips,
         p => return Err(err(pstart + 3, format!("unknown processor type {p} (84 Intel, 85 DEC, 86 MIPS)"))),
     };
-    let b = Bytes { b: bytes, proc_ };
-    let mut warnings = Vec::new();
-    let w = |k: usize| b.u16(2 * (k - 1));
-    let h_points = w(2)? as usize;
-    let h_analog = w(3)? as usize;
-    let h_first = w(4)? as u64;
-    let h_last = w(5)? as u64;
-    let h_scale = b.f32(12)? as f64;
-    let h_data = w(9)? as usize;
-    let h_rate = b.f32(20)? as f64;
-    let params = parameters(&b, pstart, &mut warnings)?;
-    let num = |k: &str| params.get(k).and_then(Value::first);
+    Ok((Bytes { b: bytes, proc_ }, pstart))
+}
 
-    let points = num("POINT:USED").map(|v| v as i64 as u16 as usize).unwrap_or(h_points);
-    if points != h_points {
-        warnings.push(format!("POINT:USED is {points} but the header says {h_points}; using POINT:USED"));
+/// The header's words the reader uses (the parameters, when present, take precedence).
+struct Header {
+    points: usize,
+    /// analog values per 3-D frame (channels × samples per frame)
+    analog: usize,
+    first: u64,
+    last: u64,
+    scale: f64,
+    data_block: usize,
+    rate: f64,
+}
+
+impl Header {
+    fn read(b: &Bytes) -> Result<Header> {
+        let w = |k: usize| b.u16(2 * (k - 1));
+        Ok(Header {
+            points: w(2)? as usize,
+            analog: w(3)? as usize,
+            first: w(4)? as u64,
+            last: w(5)? as u64,
+            scale: b.f32(12)? as f64,
+            data_block: w(9)? as usize,
+            rate: b.f32(20)? as f64,
+        })
     }
-    if points == 0 {
-        return Err(err(2, "the file has no 3-D points (POINT:USED = 0)"));
+
+    /// The frames the header's first…last range holds.
+    fn frames(&self) -> u64 {
+        (self.last + 1).saturating_sub(self.first)
     }
-    let scale = num("POINT:SCALE").unwrap_or(h_scale);
-    if !scale.is_finite() || scale == 0.0 {
-        return Err(err(12, format!("POINT:SCALE must be a non-zero number, got {scale}")));
+}
+
+type Params = BTreeMap<String, Value>;
+
+fn number(params: &Params, key: &str) -> Option<f64> {
+    params.get(key).and_then(Value::first)
+}
+
+/// How the 3-D points are stored: how many, integer or float at which scale, at what rate, from where.
+struct Layout {
+    points: usize,
+    scale: f64,
+    float: bool,
+    rate: f64,
+    data_block: usize,
+    /// the data section's first byte
+    start: usize,
+    /// bytes a frame takes (its points and its analog samples)
+    frame_bytes: usize,
+    /// bytes a value takes (4 float, 2 integer)
+    word: usize,
+}
+
+impl Layout {
+    fn of(params: &Params, h: &Header, warnings: &mut Vec<String>) -> Result<Layout> {
+        let points = number(params, "POINT:USED").map(|v| v as i64 as u16 as usize).unwrap_or(h.points);
+        if points != h.points {
+            warnings.push(format!("POINT:USED is {points} but the header says {}; using POINT:USED", h.points));
+        }
+        if points == 0 {
+            return Err(err(2, "the file has no 3-D points (POINT:USED = 0)"));
+        }
+        let scale = number(params, "POINT:SCALE").unwrap_or(h.scale);
+        if !scale.is_finite() || scale == 0.0 {
+            return Err(err(12, format!("POINT:SCALE must be a non-zero number, got {scale}")));
+        }
+        let rate = number(params, "POINT:RATE").unwrap_or(h.rate);
+        if !(rate.is_finite() && rate > 0.0) {
+            return Err(err(20, format!("frame rate must be a positive number of Hz, got {rate}")));
+        }
+        let data_block = number(params, "POINT:DATA_START")
+            .map(|v| v as i64 as u16 as usize)
+            .filter(|&v| v > 0)
+            .unwrap_or(h.data_block);
+        if data_block == 0 {
+            return Err(err(16, "data start block is 0"));
+        }
+        let float = scale < 0.0;
+        let word = if float { 4 } else { 2 };
+        let frame_bytes = (points * 4 + h.analog) * word;
+        Ok(Layout { points, scale, float, rate, data_block, start: (data_block - 1) * 512, frame_bytes, word })
     }
-    let float = scale < 0.0;
-    let rate = num("POINT:RATE").unwrap_or(h_rate);
-    if !(rate.is_finite() && rate > 0.0) {
-        return Err(err(20, format!("frame rate must be a positive number of Hz, got {rate}")));
-    }
-    let data_block = num("POINT:DATA_START").map(|v| v as i64 as u16 as usize).filter(|&v| v > 0).unwrap_or(h_data);
-    if data_block == 0 {
-        return Err(err(16, "data start block is 0"));
-    }
-    let dstart = (data_block - 1) * 512;
-    // Analog values per 3-D frame: header word 3 is channels × samples per frame.
-    let analog_per_frame = h_analog;
-    let declared: u64 = if let Some(lf) = num("POINT:LONG_FRAMES").filter(|v| *v > 0.0) {
+}
+
+/// The frames to read: those declared (POINT:LONG_FRAMES, POINT:FRAMES or the header's range, reconciled
+/// as the vendors write them) that the data section holds, trailing padding left out; said in a warning
+/// when they differ.
+fn frame_count(bytes: &[u8], params: &Params, h: &Header, l: &Layout, warnings: &mut Vec<String>) -> Result<usize> {
+    let declared: u64 = if let Some(lf) = number(params, "POINT:LONG_FRAMES").filter(|v| *v > 0.0) {
         lf as u64
-    } else if let Some(f) = num("POINT:FRAMES") {
+    } else if let Some(f) = number(params, "POINT:FRAMES") {
         // Stored as int16 (read unsigned) or as a float (c3d.org sample36).
         if f < 0.0 {
             (f as i64 as u16) as u64
@@ -256,19 +336,20 @@ pub fn read(bytes: &[u8]) -> Result<Trajectory> {
             f as u64
         }
     } else {
-        (h_last + 1).saturating_sub(h_first)
+        h.frames()
     };
-    let hdr_declared = (h_last + 1).saturating_sub(h_first);
+    let hdr_declared = h.frames();
     let declared = if declared == 0 { hdr_declared } else { declared };
-    let word = if float { 4 } else { 2 };
-    let frame_bytes = (points * 4 + analog_per_frame) * word;
-    let avail = bytes.len().saturating_sub(dstart);
-    let present = (avail / frame_bytes) as u64;
+    let avail = bytes.len().saturating_sub(l.start);
+    let present = (avail / l.frame_bytes) as u64;
     // Some vendors' files declare one frame more in POINT:FRAMES than the header's first…last range,
     // with the data section padded to whole blocks: the extra "frame" is block padding. When the data
     // hold the header's range, trust it (the header cannot be trusted past 65535 frames: u16).
     let declared = if hdr_declared > 0 && declared != hdr_declared && declared <= 65535 && present >= hdr_declared {
-        warnings.push(format!("POINT:FRAMES says {declared} frames, the header's frame range {h_first} … {h_last} holds {hdr_declared}: read {hdr_declared}"));
+        warnings.push(format!(
+            "POINT:FRAMES says {declared} frames, the header's frame range {} … {} holds {hdr_declared}: read {hdr_declared}",
+            h.first, h.last
+        ));
         hdr_declared
     } else {
         declared
@@ -277,9 +358,8 @@ pub fn read(bytes: &[u8]) -> Result<Trajectory> {
     if present < declared {
         // The data section is padded to whole 512-byte blocks: trailing all-zero frames of a file that
         // ends early are padding, not data.
-        while frames > 0
-            && bytes[dstart + (frames - 1) * frame_bytes..dstart + frames * frame_bytes].iter().all(|&x| x == 0)
-        {
+        let frame = |f: usize| &bytes[l.start + f * l.frame_bytes..l.start + (f + 1) * l.frame_bytes];
+        while frames > 0 && frame(frames - 1).iter().all(|&x| x == 0) {
             frames -= 1;
         }
         warnings.push(format!(
@@ -288,17 +368,27 @@ pub fn read(bytes: &[u8]) -> Result<Trajectory> {
         ));
     }
     if frames == 0 {
-        return Err(err(dstart, format!("no complete frame: the data section (block {data_block}) holds {avail} bytes, a frame needs {frame_bytes}")));
+        return Err(err(
+            l.start,
+            format!(
+                "no complete frame: the data section (block {}) holds {avail} bytes, a frame needs {}",
+                l.data_block, l.frame_bytes
+            ),
+        ));
     }
+    Ok(frames)
+}
 
-    // Labels: POINT:LABELS, then LABELS2, LABELS3 … for more than 255 points.
+/// Every point's name (POINT:LABELS, then LABELS2, LABELS3 … past 255 points; `PointNNN` without one; a
+/// duplicate renamed, with a warning) and what it is when it is not a marker.
+fn point_names(params: &Params, points: usize, warnings: &mut Vec<String>) -> (Vec<String>, Vec<Option<String>>) {
     let mut labels: Vec<String> = Vec::new();
     for key in ["POINT:LABELS", "POINT:LABELS2", "POINT:LABELS3", "POINT:LABELS4"] {
         if let Some(v) = params.get(key) {
             labels.extend(v.strings());
         }
     }
-    let kinds = point_kinds(&params, &labels, points);
+    let kinds = point_kinds(params, &labels, points);
     let mut names = Vec::with_capacity(points);
     let mut seen = std::collections::BTreeSet::new();
     for i in 0..points {
@@ -316,33 +406,39 @@ pub fn read(bytes: &[u8]) -> Result<Trajectory> {
         }
         names.push(n);
     }
-    let (names, not_markers) = split_markers(names, &kinds);
-    if names.is_empty() {
-        return Err(err(
-            2,
-            format!(
-                "the file has no marker: its {points} 3-D points are all angles, forces, moments, powers or scalars"
-            ),
-        ));
-    }
-    // Usually one string; NDI writes one per point (`mm  ` × 54): the first non-empty length unit decides.
-    let units = params
+    (names, kinds)
+}
+
+/// The length unit: usually one string; NDI writes one per point (`mm  ` × 54): the first non-empty
+/// length unit decides; none: mm, with a warning.
+fn units(params: &Params, warnings: &mut Vec<String>) -> Units {
+    params
         .get("POINT:UNITS")
         .and_then(|v| v.strings().into_iter().find(|s| Units::parse(s).is_some()))
         .and_then(|s| Units::parse(&s))
         .unwrap_or_else(|| {
             warnings.push("POINT:UNITS missing or unknown; assuming mm".into());
             Units::Mm
-        });
+        })
+}
 
-    let mut data = Vec::with_capacity(frames * points * 3);
-    let abs_scale = scale.abs();
+/// The markers' coordinates, frame by frame (points that are not markers skipped); a negative residual
+/// or a non-finite coordinate is a missing sample (NaN).
+fn samples(
+    b: &Bytes,
+    l: &Layout,
+    frames: usize,
+    kinds: &[Option<String>],
+    warnings: &mut Vec<String>,
+) -> Result<Vec<f64>> {
+    let mut data = Vec::with_capacity(frames * l.points * 3);
+    let abs_scale = l.scale.abs();
     let mut bad = 0usize;
     for f in 0..frames {
-        let base = dstart + f * frame_bytes;
-        for p in (0..points).filter(|&p| kinds[p].is_none()) {
-            let at = base + p * 4 * word;
-            let (xyz, resid): ([f64; 3], i32) = if float {
+        let base = l.start + f * l.frame_bytes;
+        for p in (0..l.points).filter(|&p| kinds[p].is_none()) {
+            let at = base + p * 4 * l.word;
+            let (xyz, resid): ([f64; 3], i32) = if l.float {
                 let x = b.f32(at)? as f64;
                 let y = b.f32(at + 4)? as f64;
                 let z = b.f32(at + 8)? as f64;
@@ -369,7 +465,7 @@ pub fn read(bytes: &[u8]) -> Result<Trajectory> {
     if bad > 0 {
         warnings.push(format!("{bad} samples had non-finite coordinates and were read as missing"));
     }
-    Trajectory { names, rate_hz: rate, units, data, warnings, not_markers }.finish()
+    Ok(data)
 }
 
 /// The POINT parameters that list entries which are not markers, and the kind each says.

@@ -57,6 +57,18 @@ impl ModelConfig {
 
     /// Checks every value against its bounds; `n_vertices` bounds the landmark ids.
     pub fn validate(&self, n_vertices: usize) -> Result<()> {
+        self.validate_controls()?;
+        self.validate_tissue()?;
+        self.validate_hill()?;
+        self.validate_muscles(n_vertices)?;
+        self.validate_eyes()?;
+        self.validate_jaw()?;
+        self.validate_adapt(n_vertices)?;
+        self.validate_integrator()
+    }
+
+    /// The version read, and the controls: 1 … MAX_CONTROLS, each named once.
+    fn validate_controls(&self) -> Result<()> {
         if self.version != CONFIG_VERSION {
             return Err(CoreError::config(
                 "version",
@@ -74,6 +86,11 @@ impl ModelConfig {
                 return Err(CoreError::config(format!("controls[{c}]"), format!("`{name}` is empty or named twice")));
             }
         }
+        Ok(())
+    }
+
+    /// The mesh's refinement and the tissue's constants.
+    fn validate_tissue(&self) -> Result<()> {
         if let Some(y) = self.mesh.refine_below_y_m {
             check("mesh.refine_below_y_m", y, -0.1, 0.1, false, "m")?;
         }
@@ -92,6 +109,11 @@ impl ModelConfig {
         check("tissue.dermal_fraction", t.dermal_fraction, 0.1, 0.9, false, "")?;
         check("tissue.normal_smoothing_passes", t.normal_smoothing_passes as f64, 0.0, 200.0, false, "")?;
         check("tissue.skull_clearance_fraction", t.skull_clearance_fraction, 0.0, 0.9, false, "")?;
+        Ok(())
+    }
+
+    /// The Hill muscle model's constants.
+    fn validate_hill(&self) -> Result<()> {
         let h = &self.hill;
         check("hill.gamma", h.gamma, 0.01, 10.0, false, "")?;
         check("hill.k_pe", h.k_pe, 0.1, 20.0, false, "")?;
@@ -100,6 +122,11 @@ impl ModelConfig {
         check("hill.f_len", h.f_len, 1.0, 3.0, false, "")?;
         check("hill.v_max_per_s", h.v_max_per_s, 0.1, 100.0, false, "1/s")?;
         check("hill.tau_s", h.tau_s, 1e-4, 1.0, false, "s")?;
+        Ok(())
+    }
+
+    /// Every muscle: its name, its control, its force, its landmarks (vertices of the face); every control drives a muscle.
+    fn validate_muscles(&self, n_vertices: usize) -> Result<()> {
         if self.muscles.is_empty() {
             return Err(CoreError::config("muscles", "at least one muscle is needed"));
         }
@@ -159,6 +186,11 @@ impl ModelConfig {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// The eyes and lids, when the face has them.
+    fn validate_eyes(&self) -> Result<()> {
         if let Some(e) = &self.eyes {
             check("eyes.radius_mm", e.radius_mm, 5.0, 20.0, false, "mm")?;
             check("eyes.lid_binding", e.lid_binding, 0.001, 1.0, false, "")?;
@@ -166,6 +198,11 @@ impl ModelConfig {
             check("eyes.lid_thickness_mm", e.lid_thickness_mm, 0.5, 6.0, false, "mm")?;
             check("eyes.lid_skin_stiffness", e.lid_skin_stiffness, 0.01, 1.0, false, "")?;
         }
+        Ok(())
+    }
+
+    /// The jaw: its axis, its region, its ranges and speeds.
+    fn validate_jaw(&self) -> Result<()> {
         let j = &self.jaw;
         for (q, v) in j.axis_point_m.iter().enumerate() {
             check(&format!("jaw.axis_point_m[{q}]"), *v, -1.0, 1.0, false, "m")?;
@@ -191,6 +228,11 @@ impl ModelConfig {
         check("jaw.lateral_range_mm[0]", j.lateral_range_mm[0], -20.0, 0.0, false, "mm (≤ 0: rest is in range)")?;
         check("jaw.lateral_range_mm[1]", j.lateral_range_mm[1], 0.0, 20.0, false, "mm (≥ 0)")?;
         check("jaw.max_shift_speed_mm_per_s", j.max_shift_speed_mm_per_s, 1.0, 5000.0, false, "mm/s")?;
+        Ok(())
+    }
+
+    /// The adaptation's landmarks: at least 4, each on an epidermal node, in metres.
+    fn validate_adapt(&self, n_vertices: usize) -> Result<()> {
         if let Some(a) = &self.adapt {
             check("adapt.smoothing_m", a.smoothing_m, 0.0, 0.1, false, "m")?;
             if a.landmarks.len() < 4 {
@@ -211,6 +253,11 @@ impl ModelConfig {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// The integrator: the frame rate, the implicit factor, the substeps.
+    fn validate_integrator(&self) -> Result<()> {
         let i = &self.integrator;
         check("integrator.frame_rate_hz", i.frame_rate_hz, 1.0, 2000.0, false, "Hz")?;
         check("integrator.implicit_factor", i.implicit_factor, 0.5, 2.0, false, "")?;
