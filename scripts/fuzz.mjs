@@ -1,5 +1,5 @@
 // `npm run fuzz -- --minutes M` (default 5): every parser (the Rust proptest properties of
-// core-rs/tests/fuzz.rs, run again and again with fresh random seeds), the stimulus-link decoder and
+// core-rs/tests/it/fuzz.rs, run again and again with fresh random seeds), the stimulus-link decoder and
 // random sequences of wasm Engine calls (tests/fuzz/engine.fuzz.ts), for M minutes in all: 60 % on the
 // parsers, 20 % each on the decoder and the Engine. Prints the cases run per part and exits non-zero
 // on the first failure (with the seed to replay it).
@@ -19,7 +19,7 @@ const run = (cmd, args, opts = {}) =>
 
 console.log(`fuzz: ${minutes} min — building`);
 run('bash', ['scripts/build-wasm.sh']);
-run('cargo', ['test', '--profile', 'ci', '--test', 'fuzz', '--no-run'], { cwd: `${root}core-rs` });
+run('cargo', ['test', '--profile', 'ci', '--test', 'it', '--no-run'], { cwd: `${root}core-rs` });
 
 // 1. parsers: repeat the proptest run until its share of the time is spent
 const parserSeconds = 0.6 * total;
@@ -27,7 +27,8 @@ const cases = 20000;
 const t0 = Date.now();
 let runs = 0;
 while (runs === 0 || (Date.now() - t0) / 1000 < parserSeconds) {
-  const out = run('cargo', ['test', '--profile', 'ci', '--test', 'fuzz', '--quiet'], {
+  // (the integration tests' binary, its `fuzz` module alone)
+  const out = run('cargo', ['test', '--profile', 'ci', '--test', 'it', '--quiet', '--', 'fuzz::'], {
     cwd: `${root}core-rs`,
     env: { ...process.env, FACEDYN_FUZZ_CASES: String(cases) },
   });

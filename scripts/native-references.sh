@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../core-rs"
 S="${FACEDYN_SHARED:-$(cd ../.. && pwd)/shared}"
 F=./target/ci/facedyn
-[ -x "$F" ] || cargo build --profile ci --bin facedyn
+[ -x "$F" ] || cargo build --profile ci --features wasm --bin facedyn
 HELD=Mouth_UpR1,Mouth_DownR,Chin_R2
 "$F" simulate --frames 60 --seed 5 --json > target/native-sim.json
 "$F" experiment1 --json > target/native-exp1.json

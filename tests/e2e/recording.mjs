@@ -42,7 +42,7 @@ export async function run(t) {
       await loadJawMoCap(page);
       // nothing of the demo's playback stays on the transport once the recording is prepared
       const label = (await page.textContent('#frame-label')) ?? '';
-      assert(!/\/ 36\b/.test(label), `the transport still shows the demo: ${label}`);
+      assert(label === '', `the transport shows a frame with nothing to play: ${label}`);
       const head = await page.$$eval('#head option:checked', (o) => o.map((x) => x.value));
       assert(head.length >= 3 && !head.some((n) => /^(Mouth|Chin)/.test(n)), `head markers ${head}`);
       const jaw = await page.$$eval('#jaw option:checked', (o) => o.map((x) => x.value));

@@ -2,7 +2,8 @@
 // works on its own after `npm install` — the wasm module the browser loads (web/src/core-pkg, by
 // scripts/build-wasm.sh) and the native build's answers they compare with bit for bit
 // (core-rs/target/native-*.json, by scripts/native-references.sh; the stimulus link `facedyn batch`
-// writes, by its cargo test). `npm test` makes them all before.
+// writes, by its cargo test). `npm test` makes them all before. Built as `npm test` builds them (the
+// `wasm` feature): the crate's rlib has one name for both builds, so another build would replace it.
 import { execFileSync } from 'node:child_process';
 import { existsSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
@@ -24,9 +25,13 @@ export default function setup() {
   if (missing.length) build(missing.join(', '), 'scripts/native-references.sh');
   if (!existsSync(`${root}${LINK}`)) {
     console.log(`[vitest setup] ${LINK} missing: the batch test that writes it`);
-    execFileSync('cargo', ['test', '--profile', 'ci', '--test', 'batch', '--', 'a_corrupt_file'], {
-      cwd: `${root}core-rs`,
-      stdio: 'inherit',
-    });
+    execFileSync(
+      'cargo',
+      ['test', '--profile', 'ci', '--features', 'wasm', '--test', 'it', '--', 'batch::a_corrupt_file'],
+      {
+        cwd: `${root}core-rs`,
+        stdio: 'inherit',
+      },
+    );
   }
 }

@@ -1,4 +1,4 @@
-// A stimulus link written by the native CLI (facedyn batch, in core-rs/tests/batch.rs, run before this
+// A stimulus link written by the native CLI (facedyn batch, in core-rs/tests/it/batch.rs, run before this
 // by `npm test`) is read by the page's worker's decoder (the core's, compiled to wasm).
 import { describe, expect, it } from 'vitest';
 import { readFileSync } from 'node:fs';

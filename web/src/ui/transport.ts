@@ -76,7 +76,8 @@ export function createTransportPanel(app: App) {
   client.on('stimulus', (e) => span(e.frames));
   // the frame shown, on the scrub bar and its label
   app.frame.subscribe((k) => {
-    if (k < 0) return;
+    // (a preparation sets the frame to 0 with nothing to play yet: the transport stays empty)
+    if (k < 0 || playable() === 0) return;
     scrub.value = String(k);
     const i = info();
     $('frame-label').textContent = i ? `${k + 1} / ${frames()} · ${(k / i.frame_rate_hz).toFixed(2)} s` : '';

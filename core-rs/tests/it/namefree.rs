@@ -3,7 +3,7 @@
 //! nodes as the original, and the same fit; a face recorded with its mouth open in frame 0 gets a rest
 //! frame elsewhere and a jaw that stays in range; a recording tilted away from every lab axis still
 //! finds its face's up.
-mod common;
+use crate::common;
 use facedyn_core::inversion::track::InversionOptions;
 use facedyn_core::io::{Format, Trajectory};
 use facedyn_core::preprocess::{PrepareOptions, Prepared, Role};

@@ -1,6 +1,5 @@
 //! Issue #4: head-motion correction, gaps, resampling and low-pass, registration to the model, jaw angle.
-mod common;
-use common::shared;
+use crate::common::{self, shared};
 use facedyn_core::io::{trc, Trajectory, Units};
 use facedyn_core::preprocess::{self as prepare, prepare, PrepareOptions, Registration, Role};
 use facedyn_core::{Face, JawPose};

@@ -2,7 +2,7 @@
 //! proptest (not cargo-fuzz: it needs a nightly toolchain and libFuzzer, and this runs inside `cargo
 //! test` in CI). Case counts: FACEDYN_FUZZ_CASES (default 3000 per property); the closing note of issue
 //! #4 states a longer run.
-mod common;
+use crate::common;
 use facedyn_core::io::{c3d, csv, ndi, read_bytes, trc, Format};
 use proptest::prelude::*;
 

@@ -1,6 +1,6 @@
 //! Issue #4: C3D, NDI (export and float file) and CSV import on the shared fixtures and on files made
 //! here in every variant; content sniffing; round trips; bad input named by line, column or byte.
-mod common;
+use crate::common;
 use facedyn_core::io::{c3d, csv, detect, ndi, read_bytes, trc, Format, Trajectory, Units};
 
 fn read_file(rel: &str) -> (Format, Trajectory) {

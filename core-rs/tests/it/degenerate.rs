@@ -1,6 +1,6 @@
 //! Degenerate recordings get warnings, refusals or masks, never nonsense: a recording that does not
 //! move, coordinates past ±50 m, a one-frame tracking glitch.
-mod common;
+use crate::common;
 use facedyn_core::inversion::track::InversionOptions;
 use facedyn_core::io::{trc, Format};
 use facedyn_core::preprocess::PrepareOptions;

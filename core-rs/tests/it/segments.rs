@@ -1,7 +1,7 @@
 //! One long recording on several cores (issue #14): segments planned, inverted at once, stitched; the
 //! stitched run against the sequential one on a real take; a divergence in a later segment.
 
-mod common;
+use crate::common;
 
 use facedyn_core::inversion::segments::{plan, Segment, DEFAULT_OVERLAP};
 use facedyn_core::inversion::track::{replay_nodes, Inversion, InversionOptions, Stop};

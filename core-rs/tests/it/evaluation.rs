@@ -1,6 +1,6 @@
 //! The evaluation protocol: figures in the talker's millimetres whatever scale the registration gave the
 //! targets, and a blocked test split whose training part alone chooses the setup.
-mod common;
+use crate::common;
 use facedyn_core::evaluation::SplitOptions;
 use facedyn_core::inversion::track::InversionOptions;
 use facedyn_core::io::{Format, Trajectory};

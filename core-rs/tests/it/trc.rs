@@ -1,6 +1,5 @@
 //! Issue #4 (first part): TRC import on the AnimFace recordings, round trip, and bad input.
-mod common;
-use common::shared;
+use crate::common::shared;
 use facedyn_core::io::{trc, Units};
 
 #[test]

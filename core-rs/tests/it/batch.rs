@@ -1,6 +1,6 @@
 //! `facedyn batch`: a folder of recordings with a corrupt one completes the others and reports it; an
 //! interrupted batch resumes without redoing finished files; `--slurm` prints a script bash accepts.
-mod common;
+use crate::common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

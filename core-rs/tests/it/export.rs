@@ -2,7 +2,7 @@
 //! back by the project's readers (same points, rate, labels and frames), the C3D's header and parameter
 //! section as the specification lays them out, the points where the face put the markers, and bad
 //! choices refused with a message.
-mod common;
+use crate::common;
 use facedyn_core::io::{c3d, csv, trc, Trajectory};
 use facedyn_core::study::NodeChoice;
 use facedyn_core::{ModelConfig, MuscleSet, Study};

@@ -1,6 +1,5 @@
 //! The default face asset (our extraction from @mediapipe/face_mesh) against the shared reference OBJ.
-mod common;
-use common::shared;
+use crate::common::shared;
 use facedyn_core::math::mesh::CANONICAL_FACE_JSON;
 
 #[test]

@@ -2,7 +2,6 @@
 //! by known commands) is recorded at some of its nodes; adapting the default face to that recording
 //! recovers the talker's face, and inverting it fits the markers (and follows the commands as far as
 //! they are identifiable).
-mod common;
 use facedyn_core::inversion::track::{Constraint, InversionOptions, Solver};
 use facedyn_core::io::{Format, Trajectory, Units};
 use facedyn_core::math::metrics;
