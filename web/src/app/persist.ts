@@ -6,7 +6,6 @@ import type { App } from './app';
 import { loadWork, saveWork, type Work } from './saved-work';
 import { body, showError, status } from '../page/page';
 import { pairs } from './derived';
-import { setWeights } from './actions';
 
 /** What the model holds to save: the recording, its preparation options, the correspondences, the
  * calibration, the inversion's options and commands so far, and where the work stands — null for the
@@ -64,14 +63,8 @@ export async function restoreWork(app: App): Promise<boolean> {
   const w = await loadWork();
   if (!w) return false;
   status.textContent = `restoring ${w.fileName}…`;
-  if (w.invertOptions) {
-    app.invertOptions.set({
-      ...app.invertOptions.get(),
-      solver: w.invertOptions.solver,
-      constraint: w.invertOptions.constraint,
-    });
-    setWeights(app, w.invertOptions.w_size, w.invertOptions.w_change);
-  }
+  // the saved run's options, whole (the form shows them)
+  if (w.invertOptions) app.invertOptions.set({ ...w.invertOptions });
   app.restoring.set({
     prepareOptions: w.prepareOptions,
     correspondences: w.correspondences,
