@@ -349,12 +349,34 @@ impl Landmarks {
     }
 }
 
-/// Landmarks from the rest positions in face axes `q` (x left, y up, z forward, m; NaN = absent) and
+/// Within this distance (m) of the mirror plane a marker is on the midline.
+const MIDLINE_M: f64 = 0.006;
+/// Up to this distance (m), a marker that has no mirror partner is on the midline too: the lower face's
+/// midline can sit a few millimetres off the plane the whole face's symmetry gives (AnimFace's NoseMoCap:
+/// the upper lip's marker 6.1 mm off it, its neighbours 18 mm out on either side).
+const MIDLINE_UNPAIRED_M: f64 = 0.012;
+
+/// Whether marker `k` (face axes, x lateral) is on the midline: within [`MIDLINE_M`] of the mirror plane,
+/// or within [`MIDLINE_UNPAIRED_M`] and the marker nearest its mirror image is itself.
+fn on_midline(q: &[DVec3], k: usize) -> bool {
+    let p = q[k];
+    if !present(p) || p.x.abs() >= MIDLINE_UNPAIRED_M {
+        return false;
+    }
+    if p.x.abs() < MIDLINE_M {
+        return true;
+    }
+    let image = DVec3::new(-p.x, p.y, p.z);
+    let own = image.distance(p);
+    q.iter().enumerate().all(|(j, r)| j == k || !present(*r) || r.distance(image) > own)
+}
+
+/// Landmarks from positions in face axes `q` (a prepared take's: every marker's median position) (x left, y up, z forward, m; NaN = absent) and
 /// the pair spreads (how the lips part). Thresholds are in millimetres of an adult face.
 pub fn landmarks(q: &[DVec3], spread: &[f64]) -> Landmarks {
     let m = q.len();
     let mut l = Landmarks::default();
-    let mut mid: Vec<usize> = (0..m).filter(|&k| present(q[k]) && q[k].x.abs() < 0.006).collect();
+    let mut mid: Vec<usize> = (0..m).filter(|&k| on_midline(q, k)).collect();
     mid.sort_by(|a, b| q[*b].y.total_cmp(&q[*a].y).then(a.cmp(b)));
     // the nose tip: the most forward midline marker, 8 mm in front of every midline marker below it
     // that is within 60 mm (the lips and chin sit behind it)
@@ -485,4 +507,44 @@ pub fn jaw_set(
         return Vec::new();
     }
     v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A face in face axes (m) whose upper lip's marker sits 6.5 mm off the mirror plane, as NoseMoCap's
+    /// does, with markers 18 mm out on either side of it.
+    fn face() -> Vec<DVec3> {
+        vec![
+            DVec3::new(0.0, 0.058, 0.016),     // 0 brows' centre
+            DVec3::new(0.002, 0.004, 0.045),   // 1 nose tip
+            DVec3::new(0.0065, -0.022, 0.026), // 2 upper lip, off the plane
+            DVec3::new(-0.018, -0.027, 0.022), // 3 upper lip, right
+            DVec3::new(0.025, -0.023, 0.020),  // 4 upper lip, left
+            DVec3::new(0.004, -0.062, 0.021),  // 5 lower lip
+            DVec3::new(0.030, -0.044, 0.012),  // 6 corner, left
+            DVec3::new(-0.031, -0.046, 0.012), // 7 corner, right
+            DVec3::new(0.002, -0.087, 0.008),  // 8 chin
+        ]
+    }
+
+    #[test]
+    fn an_unpaired_marker_a_few_mm_off_the_plane_is_on_the_midline_and_a_mirrored_pair_is_not() {
+        let q = face();
+        let m = q.len();
+        let mut spread = vec![0.0005; m * m];
+        spread[2 * m + 5] = 0.010;
+        spread[5 * m + 2] = 0.010;
+        let l = landmarks(&q, &spread);
+        assert_eq!(
+            (l.nose_tip, l.upper_lip, l.lower_lip, l.chin, l.corner_left, l.corner_right),
+            (Some(1), Some(2), Some(5), Some(8), Some(6), Some(7))
+        );
+        // the same marker with a mirror partner at −6.5 mm: two paramedian markers, neither on the midline
+        let mut paired = q.clone();
+        paired.push(DVec3::new(-0.0065, -0.022, 0.026));
+        assert!(!on_midline(&paired, 2) && !on_midline(&paired, m));
+        assert!(on_midline(&paired, 5) && !on_midline(&paired, 6), "within 6 mm always; a corner never");
+    }
 }

@@ -257,7 +257,11 @@ fn face_at_rest(w: &mut Work, hs: &HeadSetup, rf: usize) -> FaceAtRest {
         None
     };
     let q = in_face(&axes, &rest);
-    let marks = if axes.is_some() { auto::landmarks(&q, &hs.spread) } else { Landmarks::default() };
+    // a marker's identity is the take's, not a frame's: the landmarks are found on every marker's median
+    // position over the fitting part (one frame's posture, even the most neutral, can carry the upper
+    // lip 9 mm off the midline)
+    let typical = in_face(&axes, &auto::median_pose(&fit));
+    let marks = if axes.is_some() { auto::landmarks(&typical, &hs.spread) } else { Landmarks::default() };
     let auto_jaw: Vec<usize> = if o.jaw.is_none() {
         auto::jaw_set(&fit, &rest, axes.map_or(DMat3::IDENTITY, |a| a.r), &q, &hs.spread, &motion, &marks)
             .into_iter()
