@@ -99,6 +99,10 @@ const receiver = new Receiver({
 worker.onmessage = (ev: MessageEvent<Event>) => {
   const e = ev.data;
   switch (e.type) {
+    case 'building':
+      // the shaders' first compile and draw while the worker builds the face
+      viewer.warmUp();
+      break;
     case 'ready': {
       viewer.setMesh(
         e.triangles,

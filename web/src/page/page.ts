@@ -38,8 +38,9 @@ export function createPage() {
   status = $('status');
   body = document.body.dataset;
   errorBox = $('error');
-  viewer = createViewer($('viewport'));
+  // the worker first: it fetches and compiles the wasm module while the page builds its view
   worker = new Worker(new URL('../worker/core.worker.ts', import.meta.url), { type: 'module' });
+  viewer = createViewer($('viewport'));
   client = new CoreClient(worker);
 }
 export type { Msg };

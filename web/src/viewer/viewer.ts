@@ -4,6 +4,7 @@
 import * as THREE from 'three';
 import { buildEyes, buildTeeth } from './anatomy';
 import { createStage, type Stage } from './stage';
+import { warmUp } from './warm-up';
 
 /** A marker shown over the face: its measured position, the node it is compared with, its role. */
 export interface MarkerView {
@@ -67,6 +68,8 @@ export interface Viewer {
   /** The face's parts, for an export (`gltf.ts`). */
   parts(): FaceParts;
   canvas: HTMLCanvasElement;
+  /** Compiles and draws once every material the first frame uses (`warm-up.ts`): while the engine is built. */
+  warmUp(): void;
   dispose(): void;
 }
 
@@ -435,6 +438,9 @@ export function createViewer(host: HTMLElement): Viewer {
   return {
     ...faceApi(s, st, draw),
     ...viewApi(s, st, draw),
+    warmUp() {
+      warmUp(s);
+    },
     dispose() {
       st.off?.renderer.dispose();
       ro.disconnect();

@@ -32,6 +32,11 @@ import { demoEvent, preparedEvent, readyEvent } from './readout';
 import { Calibration } from './calibration';
 import { playbackMessage, type PlaybackHost } from './playback-messages';
 
+/** The wasm module, fetched and compiled as soon as the worker starts (before the page's `init`: the
+ * page builds its view meanwhile); a failure is reported by the first message that needs it. */
+const wasmReady = init();
+wasmReady.catch(() => {});
+
 let engine: Engine | null = null;
 let info: ModelInfo | null = null;
 let commands = new Float64Array(0);
@@ -467,7 +472,8 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
     switch (msg.type) {
       case 'init':
       case 'setMuscles': {
-        exposeWasmMemory((await init()).memory);
+        post({ type: 'building' });
+        exposeWasmMemory((await wasmReady).memory);
         // a link's own muscle set and face from the start (the face is built once)
         const need = msg.type === 'init' && msg.link ? linkSetup(msg.link) : null;
         build(need?.muscles ?? msg.muscles, need ? need.face : (msg.face ?? null));

@@ -360,6 +360,9 @@ type DistributiveOmit<T, K extends PropertyKey> = T extends unknown ? Omit<T, K>
 export type Msg = DistributiveOmit<Request, 'v'>;
 
 export type Event =
+  /** the worker has the page's `init` (or `setMuscles`) and builds the engine: the page may now do its own
+   * start-up work without holding the message back (a busy page delays a starting worker's first messages) */
+  | { type: 'building' }
   | {
       type: 'ready';
       info: ModelInfo;
