@@ -3,7 +3,7 @@
 //! displacement of the marker from its rest frame, PM section IV.A).
 
 use super::register::Similarity;
-use super::{present, pt, set, Correspondence, Role};
+use super::{present, Correspondence, Role};
 use crate::physics::model::Model;
 use glam::DVec3;
 
@@ -95,51 +95,48 @@ pub fn assign(
     (correspondences, rms_mm)
 }
 
-/// The inversion targets (m, frames × markers × 3, NaN = missing) from the resampled data `rs`
-/// (`frames` × `m`): tracked and held-out markers are their node's rest plus the registered
-/// displacement from `rest`; the others their registered positions.
-pub fn targets(
+/// The inversion targets (m, frames × markers × 3, NaN = missing) made in place from the resampled
+/// data `data` (frames × `m` × 3): tracked and held-out markers are their node's rest plus the registered
+/// displacement from `rest`; the others with a correspondence their registered positions; a marker
+/// without one is missing.
+pub fn targets_in_place(
     model: &Model,
-    rs: &[f64],
-    frames: usize,
+    data: &mut [f64],
     m: usize,
     rest: &[DVec3],
     sim: &Similarity,
     correspondences: &[Correspondence],
-) -> Vec<f64> {
-    let mut data = vec![f64::NAN; frames * m * 3];
-    for f in 0..frames {
-        for c in correspondences {
-            let k = c.marker;
-            let p = pt(rs, m, f, k);
-            if !present(p) {
-                continue;
-            }
-            let out = if c.role == Role::Tracked || c.role == Role::HeldOut {
-                if !present(rest[k]) {
-                    continue;
-                }
-                model.rest[c.node as usize] + sim.linear(p - rest[k])
-            } else {
-                sim.apply(p)
+) {
+    // each marker's correspondence (the last, if one were given twice)
+    let mut of: Vec<Option<&Correspondence>> = vec![None; m];
+    for c in correspondences {
+        of[c.marker] = Some(c);
+    }
+    for frame in data.chunks_exact_mut(m * 3) {
+        for (k, v) in frame.chunks_exact_mut(3).enumerate() {
+            let p = DVec3::new(v[0], v[1], v[2]);
+            let out = match of[k] {
+                Some(c) if present(p) => match c.role {
+                    Role::Tracked | Role::HeldOut if present(rest[k]) => {
+                        model.rest[c.node as usize] + sim.linear(p - rest[k])
+                    }
+                    Role::Tracked | Role::HeldOut => DVec3::NAN,
+                    _ => sim.apply(p),
+                },
+                _ => DVec3::NAN,
             };
-            set(&mut data, m, f, k, out);
+            v.copy_from_slice(&out.to_array());
         }
     }
-    data
 }
 
-/// The targets of an adapted model: every marker where it is, registered rigidly (m, frames × markers ×
-/// 3, NaN = missing) — the adapted face sits on the markers at rest, so their motion is used as it is.
-pub fn absolute_targets(rs: &[f64], frames: usize, m: usize, rigid: &Similarity) -> Vec<f64> {
-    let mut data = vec![f64::NAN; frames * m * 3];
-    for f in 0..frames {
-        for k in 0..m {
-            let p = pt(rs, m, f, k);
-            if present(p) {
-                set(&mut data, m, f, k, rigid.apply(p));
-            }
-        }
+/// The targets of an adapted model made in place: every marker where it is, registered rigidly (m,
+/// frames × markers × 3, NaN = missing) — the adapted face sits on the markers at rest, so their motion
+/// is used as it is.
+pub fn absolute_targets_in_place(data: &mut [f64], rigid: &Similarity) {
+    for v in data.chunks_exact_mut(3) {
+        let p = DVec3::new(v[0], v[1], v[2]);
+        let out = if present(p) { rigid.apply(p) } else { DVec3::NAN };
+        v.copy_from_slice(&out.to_array());
     }
-    data
 }

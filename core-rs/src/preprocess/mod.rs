@@ -209,6 +209,27 @@ impl Prepared {
         let m = self.names.len();
         self.data[f * 3 * m..(f + 1) * 3 * m].chunks(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect()
     }
+
+    /// Takes the points out as per-frame positions (the same as [`Prepared::frame`] of every frame),
+    /// handing the flat buffer back to the allocator as it is read — from its end, a tenth at a time — so
+    /// that the two copies never coexist whole (a 10-minute recording is 35 MB; in wasm, memory once
+    /// grown is never returned, so the preparation's peak is what a page keeps).
+    pub fn take_frames(&mut self) -> Vec<Vec<DVec3>> {
+        let m3 = 3 * self.names.len();
+        let mut data = std::mem::take(&mut self.data);
+        let frames = if m3 == 0 { 0 } else { data.len() / m3 };
+        let chunk = (frames / 10).max(1);
+        let mut out = Vec::with_capacity(frames);
+        for f in (0..frames).rev() {
+            out.push(data[f * m3..(f + 1) * m3].chunks(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect());
+            data.truncate(f * m3);
+            if f % chunk == 0 {
+                data.shrink_to_fit();
+            }
+        }
+        out.reverse();
+        out
+    }
 }
 
 /// Each frame's head pose in the model's frame from the four points riding with the head (`refs`: where

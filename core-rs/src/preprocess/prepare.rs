@@ -421,9 +421,8 @@ fn correspond_to(
     Ok((correspondences, rms_mm))
 }
 
-/// What the jaw's stage fits to.
+/// What the jaw's stage fits to, and how the targets are made.
 struct Targets {
-    data: Vec<f64>,
     hinge: Jaw,
     jaw_sim: register::Similarity,
     adapted: Option<Adapted>,
@@ -431,36 +430,46 @@ struct Targets {
 
 type Adapted = (adapt::Adaptation, register::Similarity, Jaw);
 
-/// Stage 10: the targets — displacements from rest scaled onto the default face's nodes, or, with
-/// `adapt`, the face warped onto the markers at rest and the motion used unscaled.
+/// Stage 10: how the targets are made — displacements from rest scaled onto the default face's nodes,
+/// or, with `adapt`, the face warped onto the markers at rest and the motion used unscaled.
 fn targets(
     w: &mut Work,
     model: &Model,
     face: &FaceAtRest,
     reg: &Registered,
-    rs: &Trajectory,
     correspondences: &mut [Correspondence],
 ) -> Result<Targets> {
-    let (nout, m) = (rs.frames(), w.markers());
     let adapted = if w.o.adapt {
         Some(adapt::adaptation(model, &face.rest, correspondences, w.o.adapt_smoothing_m)?)
     } else {
         None
     };
     Ok(match adapted {
-        None => Targets {
-            data: correspond::targets(model, &rs.data, nout, m, &face.rest, &reg.sim, correspondences),
-            hinge: model.jaw.clone(),
-            jaw_sim: reg.sim,
-            adapted: None,
-        },
+        None => Targets { hinge: model.jaw.clone(), jaw_sim: reg.sim, adapted: None },
         Some((a, rigid, hinge)) => {
             let held = a.held_out_rest_residual_mm.map(|x| format!(", held-out markers {x:.2} mm")).unwrap_or_default();
             w.steps.push(format!("model adapted to the talker: warped onto {} markers at rest (registered rigidly, motion unscaled): tracked markers {:.2} mm from their nodes{held}", a.config.landmarks.len(), a.rest_residual_mm));
-            let data = correspond::absolute_targets(&rs.data, nout, m, &rigid);
-            Targets { data, hinge: hinge.clone(), jaw_sim: rigid, adapted: Some((a, rigid, hinge)) }
+            Targets { hinge: hinge.clone(), jaw_sim: rigid, adapted: Some((a, rigid, hinge)) }
         }
     })
+}
+
+/// Stage 12: the recording's data turned into the targets in place (the last stage that reads it: a
+/// 10-minute recording is 35 MB, and a second buffer for the targets set the preparation's peak).
+fn into_targets(
+    model: &Model,
+    face: &FaceAtRest,
+    reg: &Registered,
+    tg: &Targets,
+    mut data: Vec<f64>,
+    m: usize,
+    correspondences: &[Correspondence],
+) -> Vec<f64> {
+    match &tg.adapted {
+        None => correspond::targets_in_place(model, &mut data, m, &face.rest, &reg.sim, correspondences),
+        Some((_, rigid, _)) => correspond::absolute_targets_in_place(&mut data, rigid),
+    }
+    data
 }
 
 /// The jaw's pose per frame, its markers and where they came from.
@@ -512,7 +521,7 @@ fn jaw_pose(w: &mut Work, face: &FaceAtRest, tg: &Targets, rs: &Trajectory, rate
 
 /// Runs the preparation on a recording for a model: crop and units, gaps, head motion, rest frame,
 /// anatomical frame, amplitude, low-pass, the face at rest, resampling, registration, correspondences and
-/// roles, targets, jaw.
+/// roles, the targets' making, jaw, the targets.
 pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Prepared> {
     let (mut w, rate_out) = begin(t0, model, o)?;
     let gaps = gaps_stage(&mut w.t, w.first, o, &mut w.steps);
@@ -524,8 +533,10 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
     let rs = resample_to(&mut w, rate_out, &mut head_track);
     let reg = register_to(&mut w, model, &face, rf)?;
     let (mut correspondences, rms_mm) = correspond_to(&mut w, model, &face, &reg, &hs.head)?;
-    let tg = targets(&mut w, model, &face, &reg, &rs, &mut correspondences)?;
+    let tg = targets(&mut w, model, &face, &reg, &mut correspondences)?;
     let jf = jaw_pose(&mut w, &face, &tg, &rs, rate_out)?;
+    let frames = rs.frames();
+    let data = into_targets(model, &face, &reg, &tg, rs.data, w.markers(), &correspondences);
     let names = |ids: &[usize]| ids.iter().map(|&k| t0.names[k].clone()).collect();
     let per = |f: &dyn Fn(&JawPose) -> f64| summary(&jf.poses.iter().map(f).collect::<Vec<_>>());
     let sim = reg.sim;
@@ -533,7 +544,7 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
         target_scale: if tg.adapted.is_some() { [1.0; 3] } else { sim.d.to_array() },
         names: t0.names.clone(),
         rate_hz: rate_out,
-        frames: rs.frames(),
+        frames,
         jaw_deg: per(&|v| v.angle.to_degrees()),
         jaw_protrusion_mm: per(&|v| v.protrusion * 1e3),
         jaw_lateral_mm: per(&|v| v.lateral * 1e3),
@@ -564,7 +575,7 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
             landmarks_from: if reg.anchored { reg.anchored_by } else { "none" },
         },
         adapt: tg.adapted.map(|a| a.0),
-        data: tg.data,
+        data,
         jaw: jf.poses,
         steps: w.steps,
         warnings: w.warnings,

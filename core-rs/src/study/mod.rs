@@ -200,9 +200,8 @@ impl Study {
             }
             None => None,
         };
-        let frames = (0..p.frames).map(|f| p.frame(f)).collect();
         // the points now live in the targets: the report keeps no second copy (35 MB for 10 minutes)
-        p.data = Vec::new();
+        let frames = p.take_frames();
         self.targets = Targets {
             names: p.names.clone(),
             rate_hz: p.rate_hz,
