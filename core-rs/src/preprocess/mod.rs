@@ -217,7 +217,7 @@ impl Prepared {
     pub fn take_frames(&mut self) -> Vec<Vec<DVec3>> {
         let m3 = 3 * self.names.len();
         let mut data = std::mem::take(&mut self.data);
-        let frames = if m3 == 0 { 0 } else { data.len() / m3 };
+        let frames = data.len().checked_div(m3).unwrap_or(0);
         let chunk = (frames / 10).max(1);
         let mut out = Vec::with_capacity(frames);
         for f in (0..frames).rev() {

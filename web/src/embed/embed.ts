@@ -100,7 +100,7 @@ worker.onmessage = (ev: MessageEvent<Event>) => {
   const e = ev.data;
   switch (e.type) {
     case 'building':
-      // the shaders' first compile and draw while the worker builds the face
+      // the shaders' first compile and draw while the worker builds the face (the first build's)
       viewer.warmUp();
       break;
     case 'ready': {

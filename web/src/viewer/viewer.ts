@@ -68,7 +68,8 @@ export interface Viewer {
   /** The face's parts, for an export (`gltf.ts`). */
   parts(): FaceParts;
   canvas: HTMLCanvasElement;
-  /** Compiles and draws once every material the first frame uses (`warm-up.ts`): while the engine is built. */
+  /** Compiles and draws once every material the first frame uses (`warm-up.ts`), while the engine is
+   * built; later calls do nothing. */
   warmUp(): void;
   dispose(): void;
 }
@@ -131,6 +132,8 @@ interface ViewState {
   look: { background: string | null; mode: 'face' | 'points' };
   /** a colour to compute in */
   tmp: THREE.Color;
+  /** the first frame's shaders compiled and drawn (`warmUp`) */
+  warmed: boolean;
   /** the export's renderer, canvas and camera, kept while its size is asked for */
   off: {
     renderer: THREE.WebGLRenderer;
@@ -419,6 +422,7 @@ export function createViewer(host: HTMLElement): Viewer {
     screenPaused: false,
     look: { background: null, mode: 'face' },
     tmp: new THREE.Color(),
+    warmed: false,
     off: null,
   };
   const s = createStage(host, () => draw());
@@ -439,6 +443,9 @@ export function createViewer(host: HTMLElement): Viewer {
     ...faceApi(s, st, draw),
     ...viewApi(s, st, draw),
     warmUp() {
+      // once: later builds (another muscle set) reuse the programs, and the clear would blank a face shown
+      if (st.warmed) return;
+      st.warmed = true;
       warmUp(s);
     },
     dispose() {
