@@ -207,7 +207,7 @@ impl Prepared {
     /// Frame `f`'s targets as points.
     pub fn frame(&self, f: usize) -> Vec<DVec3> {
         let m = self.names.len();
-        self.data[f * 3 * m..(f + 1) * 3 * m].chunks(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect()
+        points(&self.data[f * 3 * m..(f + 1) * 3 * m])
     }
 
     /// Takes the points out as per-frame positions (the same as [`Prepared::frame`] of every frame),
@@ -221,7 +221,7 @@ impl Prepared {
         let chunk = (frames / 10).max(1);
         let mut out = Vec::with_capacity(frames);
         for f in (0..frames).rev() {
-            out.push(data[f * m3..(f + 1) * m3].chunks(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect());
+            out.push(points(&data[f * m3..(f + 1) * m3]));
             data.truncate(f * m3);
             if f % chunk == 0 {
                 data.shrink_to_fit();
@@ -230,6 +230,11 @@ impl Prepared {
         out.reverse();
         out
     }
+}
+
+/// Flat x, y, z triples as points.
+fn points(xyz: &[f64]) -> Vec<DVec3> {
+    xyz.chunks(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect()
 }
 
 /// Each frame's head pose in the model's frame from the four points riding with the head (`refs`: where

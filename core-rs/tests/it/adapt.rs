@@ -2,8 +2,9 @@
 //! by known commands) is recorded at some of its nodes; adapting the default face to that recording
 //! recovers the talker's face, and inverting it fits the markers (and follows the commands as far as
 //! they are identifiable).
+use crate::common;
 use facedyn_core::inversion::track::{Constraint, InversionOptions, Solver};
-use facedyn_core::io::{Format, Trajectory, Units};
+use facedyn_core::io::Format;
 use facedyn_core::math::metrics;
 use facedyn_core::physics::config::AdaptConfig;
 use facedyn_core::preprocess::PrepareOptions;
@@ -50,14 +51,7 @@ fn a_warped_talker_is_recovered_and_so_are_its_commands() {
     // the rest frame first: the recording starts at rest
     let rest_frame: Vec<f64> = nodes.iter().flat_map(|&v| (talker.rest[v as usize] * 1000.0).to_array()).collect();
     let data = [rest_frame, data].concat();
-    let t = Trajectory {
-        names: nodes.iter().map(|v| format!("N{v}")).collect(),
-        rate_hz: 60.0,
-        units: Units::Mm,
-        data,
-        warnings: vec![],
-        not_markers: vec![],
-    };
+    let t = common::node_recording(&nodes, data);
     let mut study = Study::new(&ModelConfig::with_muscles(MuscleSet::Paper)).unwrap();
     study.set_recording(Format::Csv, t);
     // the rest frame is given: the drive never comes back to rest, so the data's most neutral frame is not it

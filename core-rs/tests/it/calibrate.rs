@@ -1,9 +1,10 @@
 //! Calibration on a synthetic talker: the default face driven by known commands, its markers displaced
 //! by a known field linear in those commands (what this face's muscles cannot do); calibrated on the
 //! training part, the test part fits better, and the held-out markers take no part in the fit.
+use crate::common;
 use facedyn_core::evaluation::SplitOptions;
 use facedyn_core::inversion::track::InversionOptions;
-use facedyn_core::io::{Format, Trajectory, Units};
+use facedyn_core::io::{Format, Trajectory};
 use facedyn_core::preprocess::PrepareOptions;
 use facedyn_core::study::{calibrate, CalibrateOptions};
 use facedyn_core::{Face, ModelConfig, Study};
@@ -29,14 +30,7 @@ fn talker() -> (Trajectory, Vec<u32>) {
             data.extend((*r + (p - *r) * (1.0 + 0.4 * low)).to_array());
         }
     }
-    let t = Trajectory {
-        names: nodes.iter().map(|v| format!("N{v}")).collect(),
-        rate_hz: 60.0,
-        units: Units::Mm,
-        data,
-        warnings: vec![],
-        not_markers: vec![],
-    };
+    let t = common::node_recording(&nodes, data);
     (t, nodes)
 }
 

@@ -195,14 +195,7 @@ fn jaw_angle_from_chin_markers() {
             data.extend((q * 1000.0).to_array());
         }
     }
-    let t = Trajectory {
-        names: nodes.iter().map(|v| format!("N{v}")).collect(),
-        rate_hz: 60.0,
-        units: Units::Mm,
-        data,
-        warnings: vec![],
-        not_markers: vec![],
-    };
+    let t = common::node_recording(&nodes, data);
     let o = PrepareOptions {
         reference_frame: Some(0),
         jaw: Some(vec!["N152".into(), "N199".into()]),
@@ -250,14 +243,7 @@ fn a_three_dof_jaw_is_recovered_from_three_jaw_markers() {
             data.extend((x * 1000.0).to_array());
         }
     }
-    let t = Trajectory {
-        names: nodes.iter().map(|v| format!("N{v}")).collect(),
-        rate_hz: 60.0,
-        units: Units::Mm,
-        data,
-        warnings: vec![],
-        not_markers: vec![],
-    };
+    let t = common::node_recording(&nodes, data);
     let o = PrepareOptions {
         reference_frame: Some(0),
         head: Some(vec![]),

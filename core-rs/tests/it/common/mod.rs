@@ -31,6 +31,11 @@ pub fn markers_on_nodes(face: &mut Face, nodes: &[u32], frames: usize) -> Trajec
         }
     }
     face.reset();
+    node_recording(nodes, data)
+}
+
+/// A recording of markers named `N<node>` on `nodes`, at 60 Hz, in mm: `data` is frames × nodes × 3.
+pub fn node_recording(nodes: &[u32], data: Vec<f64>) -> Trajectory {
     Trajectory {
         names: nodes.iter().map(|v| format!("N{v}")).collect(),
         rate_hz: 60.0,
