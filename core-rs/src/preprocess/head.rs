@@ -1,6 +1,8 @@
 //! The head markers, found in the data alone: a rigid set of ≥ 3 markers of the upper face (pairwise
 //! distances constant over the take, robust to gaps: percentiles over the frames where both are
-//! present) relative to which the rest of the face moves least ([`head_set_upper`]).
+//! present) — a rigid body when there is one (markers whose distances vary no more than their own
+//! frame-to-frame noise: a headband, glasses, a head-mounted frame), else the set relative to which
+//! the rest of the face moves least ([`head_set_upper`]).
 
 use super::auto::{pct, sample};
 use super::{kabsch, present, pt};
@@ -20,6 +22,117 @@ pub struct HeadSet {
     pub markers: Vec<usize>,
     /// The largest pairwise distance spread within the set (mm): how rigid it is.
     pub rigidity_mm: f64,
+    /// Which rule chose it: `rigid body` or `least residual motion`.
+    pub rule: &'static str,
+}
+
+/// A pair of markers is on one rigid body when its distance's spread (the 95 % range,
+/// [`super::auto::pair_spread`]) is at most this many times its frame-to-frame noise
+/// ([`distance_jitter`]). White noise alone gives 2 × 1.96 ≈ 3.9; measured: a synthetic headband's
+/// pairs (0.1 mm noise per coordinate on JawMoCap) 3.7–4.0, the skin pairs of the four AnimFace takes
+/// 65 and more (their forehead markers' distances drift by 0.9–2.4 mm over a take, on noise of
+/// 0.004–0.03 mm). Filtered data (less frame-to-frame noise) fail it and fall back to the other rule.
+const RIGID_NOISE_RATIO: f64 = 8.0;
+
+/// ... and at most this spread (m): beyond a millimetre, a set is skin, however noisy the system.
+const RIGID_BODY_MAX_SPREAD: f64 = 0.001;
+
+/// For every pair of markers, the frame-to-frame noise of their distance (m): the RMS of the
+/// distance's second difference over the consecutive frames about the sampled ones, over √6 (white
+/// noise of σ per frame has a second difference of RMS σ √6); NaN with fewer than 10 such triples.
+/// Row-major `m × m`.
+fn distance_jitter(t: &Trajectory) -> Vec<f64> {
+    let (m, n) = (t.markers(), t.frames());
+    let centres: Vec<usize> = sample(n).into_iter().filter(|&f| f >= 1 && f + 1 < n).collect();
+    let mut out = vec![f64::NAN; m * m];
+    for i in 0..m {
+        for j in i + 1..m {
+            let dist = |f: usize| {
+                let (a, b) = (pt(&t.data, m, f, i), pt(&t.data, m, f, j));
+                if present(a) && present(b) {
+                    a.distance(b)
+                } else {
+                    f64::NAN
+                }
+            };
+            let (mut sum, mut count) = (0.0, 0usize);
+            for &f in &centres {
+                let dd = dist(f + 1) - 2.0 * dist(f) + dist(f - 1);
+                if dd.is_finite() {
+                    sum += dd * dd;
+                    count += 1;
+                }
+            }
+            if count >= 10 {
+                let v = (sum / count as f64 / 6.0).sqrt();
+                out[i * m + j] = v;
+                out[j * m + i] = v;
+            }
+        }
+    }
+    out
+}
+
+/// Whether a set of markers spans a plane (not collinear): the largest triangle on its centroid
+/// exceeds 1e-4 m² (10 cm² — three markers a few centimetres apart).
+fn spans_a_plane(set: &[usize], q: &[DVec3]) -> bool {
+    let p: Vec<DVec3> = set.iter().map(|&k| q[k]).collect();
+    let c = p.iter().copied().sum::<DVec3>() / p.len() as f64;
+    let area =
+        p.iter().map(|a| p.iter().map(|b| (*a - c).cross(*b - c).length()).fold(0.0, f64::max)).fold(0.0, f64::max);
+    set.len() >= 3 && area > 1e-4
+}
+
+/// The rigid bodies among the `candidate` markers: sets grown greedily from every pair on one rigid
+/// body (`RIGID_NOISE_RATIO`), a marker joining when it is on one with every member; ≥ 3 markers
+/// spanning a plane (at their places `q`), each once, with its largest spread (m).
+fn rigid_bodies(t: &Trajectory, spread: &[f64], candidate: &[bool], q: &[DVec3]) -> Vec<(Vec<usize>, f64)> {
+    let m = t.markers();
+    let jitter = distance_jitter(t);
+    let rigid = |a: usize, b: usize| {
+        let (s, j) = (spread[a * m + b], jitter[a * m + b]);
+        s <= RIGID_BODY_MAX_SPREAD && s <= RIGID_NOISE_RATIO * j
+    };
+    let mut bodies: Vec<(Vec<usize>, f64)> = Vec::new();
+    for i in 0..m {
+        for j in i + 1..m {
+            if !(candidate[i] && candidate[j] && rigid(i, j)) {
+                continue;
+            }
+            let mut set = vec![i, j];
+            while let Some((k, _)) = (0..m)
+                .filter(|&k| candidate[k] && !set.contains(&k) && set.iter().all(|&a| rigid(a, k)))
+                .map(|k| (k, worst(spread, m, &set, k)))
+                .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+            {
+                set.push(k);
+            }
+            set.sort_unstable();
+            if spans_a_plane(&set, q) && !bodies.iter().any(|(b, _)| *b == set) {
+                let w = set.iter().map(|&a| worst(spread, m, &set, a)).fold(0.0, f64::max);
+                bodies.push((set, w));
+            }
+        }
+    }
+    bodies
+}
+
+/// The markers on a rigid body (a headband, glasses, a jaw splint: not skin) of the markers present
+/// at `p` (their places in one frame): the face's axes and landmarks are found without them.
+pub fn rigid_body_markers(t: &Trajectory, spread: &[f64], p: &[DVec3]) -> Vec<bool> {
+    let candidate: Vec<bool> = p.iter().map(|x| present(*x)).collect();
+    let mut on = vec![false; t.markers()];
+    for (set, _) in rigid_bodies(t, spread, &candidate, p) {
+        set.into_iter().for_each(|k| on[k] = true);
+    }
+    on
+}
+
+/// The largest rigid body among the `candidate` markers ([`rigid_bodies`]), then the most rigid.
+fn rigid_body(t: &Trajectory, spread: &[f64], candidate: &[bool], q: &[DVec3]) -> Option<(Vec<usize>, f64)> {
+    rigid_bodies(t, spread, candidate, q)
+        .into_iter()
+        .min_by(|a, b| b.0.len().cmp(&a.0.len()).then(a.1.total_cmp(&b.1)).then(a.0.cmp(&b.0)))
 }
 
 /// A set's largest pairwise spread.
@@ -67,12 +180,15 @@ fn residual_motion(t: &Trajectory, set: &[usize], f0: usize, frames: &[usize]) -
 
 /// The head markers, among the upper face — at or above `floor` (m, in face axes `q`: the nose tip's
 /// height, else 10 mm above the upper lip, when the landmarks show them), else at or above the median
-/// height of the markers; skin below
-/// moves with the mouth and the jaw, and a face whose lower half happens to keep still must not be
-/// taken for the skull. Markers whose `q` is NaN are not candidates. Of the rigid sets (≥ 3 markers, not collinear, pairwise
-/// distances within 0.5 … 3 mm, grown greedily from every pair), the one relative to which the rest of
-/// the face moves least — skin moves on the skull by millimetres, so the skull is the frame that
-/// explains the most motion. A larger set wins a near tie (within 5 %). `f0` is the reference frame.
+/// height of the markers; skin below moves with the mouth and the jaw, and a face whose lower half
+/// happens to keep still must not be taken for the skull. Markers whose `q` is NaN are not candidates.
+/// A rigid body there (≥ 3 markers spanning a plane whose distances vary within their own noise,
+/// [`RIGID_NOISE_RATIO`]; the largest) is the head, unless the face moves on it more than twice as
+/// much as on the best set below (then it is not riding the head). Else, of the rigid sets (≥ 3
+/// markers, not collinear, pairwise distances within 0.5 … 3 mm, grown greedily from every pair), the
+/// one relative to which the rest of the face moves least — skin moves on the skull by millimetres,
+/// so the skull is the frame that explains the most motion; a larger set wins a near tie (within
+/// 5 %). `f0` is the reference frame.
 pub fn head_set_upper(t: &Trajectory, spread: &[f64], q: &[DVec3], floor: Option<f64>, f0: usize) -> Option<HeadSet> {
     let mut ys: Vec<f64> = q.iter().filter(|p| present(**p)).map(|p| p.y).collect();
     if ys.len() < 3 {
@@ -99,13 +215,7 @@ pub fn head_set_upper(t: &Trajectory, spread: &[f64], q: &[DVec3], floor: Option
                     set.push(k);
                 }
                 set.sort_unstable();
-                let p: Vec<DVec3> = set.iter().map(|&k| q[k]).collect();
-                let c = p.iter().copied().sum::<DVec3>() / p.len() as f64;
-                let area = p
-                    .iter()
-                    .map(|a| p.iter().map(|b| (*a - c).cross(*b - c).length()).fold(0.0, f64::max))
-                    .fold(0.0, f64::max);
-                if set.len() >= 3 && area > 1e-4 && !candidates.iter().any(|(s, _)| *s == set) {
+                if spans_a_plane(&set, q) && !candidates.iter().any(|(s, _)| *s == set) {
                     let w = set
                         .iter()
                         .flat_map(|&a| set.iter().map(move |&b| (a, b)))
@@ -127,9 +237,31 @@ pub fn head_set_upper(t: &Trajectory, spread: &[f64], q: &[DVec3], floor: Option
         })
         .collect();
     let emin = scored.iter().map(|c| c.2).fold(f64::INFINITY, f64::min);
+    if let Some((set, w)) = rigid_body(t, spread, &upper, q) {
+        // a rigid body that the face moves on as on a skull (not an object standing in the room
+        // while the head moves): within twice the best set's residual motion
+        if residual_motion(t, &set, f0, &frames) <= 2.0 * emin {
+            return Some(HeadSet { markers: set, rigidity_mm: w * 1e3, rule: "rigid body" });
+        }
+    }
     scored
         .into_iter()
         .filter(|c| c.2 <= emin * 1.05)
         .max_by(|a, b| a.0.len().cmp(&b.0.len()).then(b.2.total_cmp(&a.2)).then(b.0.cmp(&a.0)))
-        .map(|(s, w, _)| HeadSet { markers: s, rigidity_mm: w * 1e3 })
+        .map(|(s, w, _)| HeadSet { markers: s, rigidity_mm: w * 1e3, rule: "least residual motion" })
+}
+
+/// The places `p` of the markers on skin: those on a rigid body (`off`: a headband, glasses, a jaw
+/// splint) NaN — unless fewer than the face's axes need would be left, then `p` as it is.
+pub(super) fn skin(p: &[DVec3], off: &[bool]) -> Vec<DVec3> {
+    let left = p.iter().zip(off).filter(|(x, o)| present(**x) && !**o).count();
+    if left < super::auto::MIN_AXES_MARKERS {
+        return p.to_vec();
+    }
+    p.iter().zip(off).map(|(x, o)| if *o { DVec3::NAN } else { *x }).collect()
+}
+
+/// The markers of [`skin`] that are present.
+pub(super) fn present_skin(p: &[DVec3], off: &[bool]) -> Vec<DVec3> {
+    skin(p, off).into_iter().filter(|x| present(*x)).collect()
 }

@@ -89,6 +89,10 @@ pub struct Setup {
     pub head_from: &'static str,
     /// Found in the data: the largest pairwise distance spread within the set (mm).
     pub head_rigidity_mm: Option<f64>,
+    /// Found in the data: the rule that chose them — `rigid body` (markers whose distances vary
+    /// within their own noise: a headband, glasses) or `least residual motion` (the skin set relative
+    /// to which the rest of the face moves least).
+    pub head_rule: Option<&'static str>,
     /// The rest frame (0-based, in the kept frames).
     pub rest_frame: usize,
     /// Where it came from.

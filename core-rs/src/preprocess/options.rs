@@ -11,7 +11,8 @@ use serde::{Deserialize, Serialize};
 #[serde(default, deny_unknown_fields)]
 pub struct PrepareOptions {
     /// Head markers (≥ 3) for head-motion correction; `[]` = no correction. Default (absent or null):
-    /// found in the data (the largest rigid set of the upper face, [`super::head::head_set_upper`]).
+    /// found in the data (a rigid body of the upper face — a headband, glasses —, else the rigid set of
+    /// skin relative to which the rest of the face moves least, [`super::head::head_set_upper`]).
     pub head: Option<Vec<String>>,
     /// The rest frame, 0-based: the pose the model's rest stands for (targets are displacements from
     /// it), and the head pose everything is referred to. Default (absent or null): the most neutral

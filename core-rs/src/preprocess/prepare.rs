@@ -86,7 +86,11 @@ struct HeadSetup {
     head: Vec<usize>,
     head_from: &'static str,
     head_rigidity_mm: Option<f64>,
+    head_rule: Option<&'static str>,
     spread: Vec<f64>,
+    /// The markers on a rigid body (`head::rigid_body_markers`), left out of the face's axes and
+    /// landmarks.
+    off_face: Vec<bool>,
     f0: usize,
     axes0: Option<FaceAxes>,
     marks0: Landmarks,
@@ -100,14 +104,15 @@ fn find_head(w: &mut Work) -> Result<HeadSetup> {
     let spread = auto::pair_spread(&fit);
     let f0 = o.reference_frame.unwrap_or_else(|| auto::fullest_frame(&fit));
     let frame0: Vec<DVec3> = (0..m).map(|k| pt(&w.t.data, m, f0, k)).collect();
-    let present0: Vec<DVec3> = frame0.iter().copied().filter(|p| present(*p)).collect();
+    let off_face = head::rigid_body_markers(&fit, &spread, &frame0);
     let axes0 = if o.anatomical.is_empty() {
-        auto::face_axes(&present0, auto::most_rigid_point(&spread, &frame0))
+        auto::face_axes(&head::present_skin(&frame0, &off_face), auto::most_rigid_point(&spread, &frame0))
     } else {
         None
     };
     let mut q0 = in_face(&axes0, &frame0);
-    let marks0 = if axes0.is_some() { auto::landmarks(&q0, &spread) } else { Landmarks::default() };
+    let marks0 =
+        if axes0.is_some() { auto::landmarks(&head::skin(&q0, &off_face), &spread) } else { Landmarks::default() };
     let excluded: Vec<usize> = o
         .correspondences
         .iter()
@@ -120,17 +125,17 @@ fn find_head(w: &mut Work) -> Result<HeadSetup> {
     for &k in &excluded {
         q0[k] = DVec3::NAN;
     }
-    let (head, head_from, head_rigidity_mm) = match &o.head {
-        Some(h) => (w.finds(h, "head")?, if h.is_empty() { "none" } else { "options" }, None),
+    let (head, head_from, head_rigidity_mm, head_rule) = match &o.head {
+        Some(h) => (w.finds(h, "head")?, if h.is_empty() { "none" } else { "options" }, None, None),
         None => match head::head_set_upper(&fit, &spread, &q0, floor, f0) {
-            Some(h) => (h.markers, "data", Some(h.rigidity_mm)),
+            Some(h) => (h.markers, "data", Some(h.rigidity_mm), Some(h.rule)),
             None => {
                 w.warnings.push("no three markers of the upper face keep their distances within 3 mm: no head-motion correction (give --head if the head moved)".into());
-                (Vec::new(), "none", None)
+                (Vec::new(), "none", None, None)
             }
         },
     };
-    Ok(HeadSetup { head, head_from, head_rigidity_mm, spread, f0, axes0, marks0 })
+    Ok(HeadSetup { head, head_from, head_rigidity_mm, head_rule, spread, off_face, f0, axes0, marks0 })
 }
 
 /// The head's own motion, kept to be re-applied to a stimulus: four points riding with the head and
@@ -182,7 +187,10 @@ fn remove_head(w: &mut Work, hs: &HeadSetup) -> Result<(Vec<f64>, HeadTrack)> {
         "head motion removed (rigid fit of {} to frame {f0}{})",
         names.join(", "),
         hs.head_rigidity_mm
-            .map(|r| format!("; found in the data, pairwise distances within {r:.2} mm"))
+            .map(|r| format!(
+                "; found in the data ({}), pairwise distances within {r:.2} mm",
+                hs.head_rule.unwrap_or("")
+            ))
             .unwrap_or_default()
     ));
     Ok((res, track))
@@ -249,7 +257,7 @@ fn face_at_rest(w: &mut Work, hs: &HeadSetup, rf: usize) -> FaceAtRest {
     let motion = auto::motion(&fit, &rest);
     let axes = if o.anatomical.is_empty() {
         auto::face_axes(
-            &rest.iter().copied().filter(|p| present(*p)).collect::<Vec<_>>(),
+            &head::present_skin(&rest, &hs.off_face),
             hs.axes0.map(|a| a.origin + a.r.transpose() * DVec3::Y),
         )
         .or(hs.axes0)
@@ -260,7 +268,7 @@ fn face_at_rest(w: &mut Work, hs: &HeadSetup, rf: usize) -> FaceAtRest {
     // a marker's identity is the take's, not a frame's: the landmarks are found on every marker's median
     // position over the fitting part (one frame's posture, even the most neutral, can carry the upper
     // lip 9 mm off the midline)
-    let typical = in_face(&axes, &auto::median_pose(&fit));
+    let typical = head::skin(&in_face(&axes, &auto::median_pose(&fit)), &hs.off_face);
     let marks = if axes.is_some() { auto::landmarks(&typical, &hs.spread) } else { Landmarks::default() };
     let auto_jaw: Vec<usize> = if o.jaw.is_none() {
         auto::jaw_set(&fit, &rest, axes.map_or(DMat3::IDENTITY, |a| a.r), &q, &hs.spread, &motion, &marks)
@@ -566,6 +574,7 @@ pub fn prepare(t0: &Trajectory, model: &Model, o: &PrepareOptions) -> Result<Pre
             head: names(&hs.head),
             head_from: hs.head_from,
             head_rigidity_mm: hs.head_rigidity_mm,
+            head_rule: hs.head_rule,
             rest_frame: rf,
             rest_from: if o.reference_frame.is_some() { "options" } else { "data" },
             jaw: names(&jf.ids),

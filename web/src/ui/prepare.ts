@@ -67,7 +67,7 @@ function setupView(s: PrepReport['setup']) {
     el(
       'p',
       {},
-      `head: ${s.head.length ? s.head.join(', ') : 'none'}${from(s.head_from)}${s.head_rigidity_mm != null ? `, distances within ${fmt(s.head_rigidity_mm)} mm` : ''}`,
+      `head: ${s.head.length ? s.head.join(', ') : 'none'}${from(s.head_from)}${s.head_rule === 'rigid body' ? ', a rigid body' : ''}${s.head_rigidity_mm != null ? `, distances within ${fmt(s.head_rigidity_mm)} mm` : ''}`,
     ),
     el(
       'p',

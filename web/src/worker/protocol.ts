@@ -279,6 +279,8 @@ export interface PrepReport {
     head: string[];
     head_from: string;
     head_rigidity_mm: number | null;
+    /** Found in the data: `rigid body` (a headband, glasses) or `least residual motion` (skin). */
+    head_rule: string | null;
     rest_frame: number;
     rest_from: string;
     jaw: string[];

@@ -210,9 +210,10 @@ fn print_setup(p: &facedyn_core::preprocess::Prepared) {
         println!("    --head       none: no head-motion correction");
     } else {
         println!(
-            "    --head       {}{}{}",
+            "    --head       {}{}{}{}",
             s.head.join(","),
             from(s.head_from),
+            s.head_rule.map(|r| format!(", a {r}").replace("a least", "the set of least")).unwrap_or_default(),
             s.head_rigidity_mm.map(|r| format!(", distances within {r:.2} mm")).unwrap_or_default()
         );
     }
