@@ -222,7 +222,11 @@ fn fits(
         .map(|(j, &(mk, node))| {
             let a: Vec<DVec3> = frames.clone().map(|k| p.data[side][k][j]).collect();
             let b: Vec<DVec3> = frames.clone().map(|k| p.fit(side, k, j)).collect();
-            let rho = if a.iter().all(|p| p.is_finite()) { corr3_checked(&a, &b) } else { None };
+            // over the frames where the marker is present (a recording's gaps), when they are at
+            // least half of the part's: a correlation over a few frames would say little
+            let (a_, b_): (Vec<DVec3>, Vec<DVec3>) =
+                a.iter().zip(&b).filter(|(x, y)| x.is_finite() && y.is_finite()).map(|(x, y)| (*x, *y)).unzip();
+            let rho = if 2 * a_.len() >= a.len() { corr3_checked(&a_, &b_) } else { None };
             MarkerFit { marker: names[mk].clone(), node, rho, rms_mm: rms_between(&a, &b) }
         })
         .collect()

@@ -363,12 +363,15 @@ fn solve_gauss_newton(
         None => u.iter().map(|v| clamp(*v)).collect(),
     };
     let n_present = fp.present();
+    let present: Vec<bool> = fp.target.iter().map(|m| m.is_finite()).collect();
     let mut pb = Problem::new(fp, opt.max_evals());
     let mut r = Vec::new();
     if !pb.residuals(&x, &mut r) {
         return Err(pb.inner.sims);
     }
     pb.accept();
+    let rows = CarriedRows { present: &present, extra: r.len() - 3 * n_present, n: x.len() };
+    let mut sub = jac.as_ref().and_then(|full| rows.of(full));
     let go = GaussNewtonOptions {
         bounds,
         tol_cost: (opt.tol_rms_mm / 1000.0).powi(2) * n_present as f64,
@@ -378,9 +381,58 @@ fn solve_gauss_newton(
         fd_step: 1e-3,
         min_predicted_decrease: opt.min_predicted_decrease,
     };
-    let res = gauss_newton(&mut pb, x, r, jac, &go);
+    let res = gauss_newton(&mut pb, x, r, &mut sub, &go);
+    *jac = sub.map(|sub| rows.scatter(jac.take(), &sub));
     u.copy_from_slice(&res.x);
     Ok((res.iters, res.termination, res.r, pb.inner.sims))
+}
+
+/// The Jacobian carried from frame to frame has a row for every tracked marker (3 each, then the
+/// regularisation's `extra` rows), whether present or not; a frame's solver sees the rows of the
+/// markers it has. A gap in the recording (a marker lost, then back) then keeps the Jacobian instead
+/// of recomputing it by finite differences at each change of the present set (n simulations each
+/// time: on JawMoCap with three gaps of 2–15 frames per marker, the calibration ran 2× longer);
+/// a lost marker's rows wait as they were, NaN until first known. With every marker present the
+/// rows are the solver's own, so a recording without gaps gives the same bits as before.
+struct CarriedRows<'a> {
+    present: &'a [bool],
+    extra: usize,
+    n: usize,
+}
+
+impl CarriedRows<'_> {
+    fn full_len(&self) -> usize {
+        (3 * self.present.len() + self.extra) * self.n
+    }
+
+    /// The present markers' rows and the extra rows of the carried Jacobian `full`; None when it has
+    /// another size or one of those rows is not known yet.
+    fn of(&self, full: &[f64]) -> Option<Vec<f64>> {
+        if full.len() != self.full_len() {
+            return None;
+        }
+        let rn = 3 * self.n;
+        let mut sub = Vec::with_capacity(self.full_len());
+        for (k, _) in self.present.iter().enumerate().filter(|(_, p)| **p) {
+            sub.extend_from_slice(&full[k * rn..(k + 1) * rn]);
+        }
+        sub.extend_from_slice(&full[self.present.len() * rn..]);
+        sub.iter().all(|v| !v.is_nan()).then_some(sub)
+    }
+
+    /// `sub` (the solver's rows) written into the carried Jacobian `old` (a new one, every row
+    /// unknown, when there is none of this size).
+    fn scatter(&self, old: Option<Vec<f64>>, sub: &[f64]) -> Vec<f64> {
+        let mut full = old.filter(|f| f.len() == self.full_len()).unwrap_or_else(|| vec![f64::NAN; self.full_len()]);
+        let rn = 3 * self.n;
+        let mut at = 0;
+        for (k, _) in self.present.iter().enumerate().filter(|(_, p)| **p) {
+            full[k * rn..(k + 1) * rn].copy_from_slice(&sub[at..at + rn]);
+            at += rn;
+        }
+        full[self.present.len() * rn..].copy_from_slice(&sub[at..]);
+        full
+    }
 }
 
 /// Where a frame's search starts.

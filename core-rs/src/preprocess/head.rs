@@ -28,11 +28,14 @@ pub struct HeadSet {
 
 /// A pair of markers is on one rigid body when its distance's spread (the 95 % range,
 /// [`super::auto::pair_spread`]) is at most this many times its frame-to-frame noise
-/// ([`distance_jitter`]). White noise alone gives 2 × 1.96 ≈ 3.9; measured: a synthetic headband's
-/// pairs (0.1 mm noise per coordinate on JawMoCap) 3.7–4.0, the skin pairs of the four AnimFace takes
-/// 65 and more (their forehead markers' distances drift by 0.9–2.4 mm over a take, on noise of
-/// 0.004–0.03 mm). Filtered data (less frame-to-frame noise) fail it and fall back to the other rule.
-const RIGID_NOISE_RATIO: f64 = 8.0;
+/// ([`distance_jitter`]). White noise alone gives 2 × 1.96 ≈ 3.9; measured on JawMoCap with a
+/// synthetic headband (0.1 mm noise per coordinate): 3.7–4.0 at its 60 Hz, 8.1–9.0 once resampled to
+/// 100 Hz by linear interpolation (which smooths the noise); the skin pairs of the four AnimFace takes
+/// 65 and more (their forehead markers' distances drift by 0.9–2.4 mm over a take on 0.004–0.03 mm of
+/// noise). Skin that keeps its distances within its noise moves rigidly with the head and counts as
+/// head (JawMoCap's forehead with 0.1 mm of noise added). Heavily filtered data (little frame-to-frame
+/// noise left) fail it and fall back to the other rule.
+const RIGID_NOISE_RATIO: f64 = 12.0;
 
 /// ... and at most this spread (m): beyond a millimetre, a set is skin, however noisy the system.
 const RIGID_BODY_MAX_SPREAD: f64 = 0.001;

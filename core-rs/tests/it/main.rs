@@ -14,6 +14,7 @@ mod evaluation;
 mod export;
 mod face_asset;
 mod fuzz;
+mod gaps;
 mod headband;
 mod inversion;
 mod io_formats;
