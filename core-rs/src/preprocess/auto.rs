@@ -84,13 +84,16 @@ pub fn median_pose(t: &Trajectory) -> Vec<DVec3> {
         .collect()
 }
 
-/// The most neutral frame of a head-corrected recording: of the frames whose markers are closest to
-/// their median positions (RMS over the markers present, a missing one counted at the largest distance
-/// of that frame; the best quarter), the one with the jaw most closed — `chin` (marker, the face's up)
-/// highest — or, without a chin, the closest of all. The first on a tie.
+/// The most neutral frame of a head-corrected recording: among the fullest frames ([`fullest_frames`]:
+/// a marker missing at rest has no rest position, so none of its displacements can be a target), of
+/// the frames whose markers are closest to their median positions (RMS over the markers present, a
+/// missing one counted at the largest distance of that frame; the best quarter), the one with the jaw
+/// most closed — `chin` (marker, the face's up) highest — or, without a chin, the closest of all. The
+/// first on a tie.
 pub fn rest_frame(t: &Trajectory, chin: Option<(usize, DVec3)>) -> usize {
     let (m, n) = (t.markers(), t.frames());
     let med = median_pose(t);
+    let full = fullest_frames(t);
     let score = |f: usize| -> Option<f64> {
         let mut worst: f64 = 0.0;
         let (mut sum, mut cnt, mut missing) = (0.0, 0usize, 0usize);
@@ -110,7 +113,7 @@ pub fn rest_frame(t: &Trajectory, chin: Option<(usize, DVec3)>) -> usize {
         }
         (cnt >= 3).then(|| ((sum + missing as f64 * worst) / (cnt + missing) as f64).sqrt())
     };
-    let scores: Vec<(usize, f64)> = (0..n).filter_map(|f| score(f).map(|s| (f, s))).collect();
+    let scores: Vec<(usize, f64)> = (0..n).filter(|&f| full[f]).filter_map(|f| score(f).map(|s| (f, s))).collect();
     if scores.is_empty() {
         return 0;
     }
@@ -423,6 +426,23 @@ pub fn landmarks(q: &[DVec3], spread: &[f64]) -> Landmarks {
         (l.corner_left, l.corner_right) = sides;
     }
     l
+}
+
+/// The frames with the most markers present that are at least 5 % of the take: those where as many
+/// markers are present as in the fullest frame, or, when they are fewer, one marker fewer, and so on.
+pub fn fullest_frames(t: &Trajectory) -> Vec<bool> {
+    let (m, n) = (t.markers(), t.frames());
+    let count: Vec<usize> = (0..n).map(|f| (0..m).filter(|&k| present(pt(&t.data, m, f, k))).count()).collect();
+    let mut at_least = vec![0usize; m + 2];
+    for &c in &count {
+        at_least[c] += 1;
+    }
+    for c in (0..=m).rev() {
+        at_least[c] += at_least[c + 1];
+    }
+    let need = (n as f64 * 0.05).ceil() as usize;
+    let c = (0..=m).rev().find(|&c| at_least[c] >= need.max(1)).unwrap_or(0);
+    count.iter().map(|&k| k >= c).collect()
 }
 
 /// The frame with the most markers present (the first of them).

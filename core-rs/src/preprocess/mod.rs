@@ -28,7 +28,8 @@ pub mod signal;
 
 pub use adapt::Adaptation;
 pub use correspond::mobile_region;
-pub use gaps::{fill_gaps, find_gaps, mask_glitches, Gap, Glitch};
+pub(crate) use gaps::warn_masked;
+pub use gaps::{fill_gaps, find_gaps, mask_glitches, mask_spikes, Gap, Glitch};
 pub use options::PrepareOptions;
 pub use prepare::prepare;
 pub use register::{Registration, RegistrationReport, LANDMARK_HINTS};
@@ -43,6 +44,10 @@ use serde::Serialize;
 
 /// A single-frame jump past this (m) is a tracking glitch, not motion.
 pub const GLITCH_M: f64 = 0.02;
+/// A sample this far (m) from its marker's running median over ±30 ms, plus 10 × the marker's median
+/// deviation, is a tracking spike ([`mask_spikes`]): the four AnimFace takes' largest deviation is
+/// 2.5 mm (a blink), a two-frame reflection on a head marker is enough to turn the whole face.
+pub const SPIKE_M: f64 = 0.006;
 /// A recording whose markers all stay within this (m) of the rest frame does not move.
 pub const STILL_M: f64 = 1e-5;
 

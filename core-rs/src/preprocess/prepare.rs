@@ -7,9 +7,9 @@
 use super::auto::{self, FaceAxes, Landmarks};
 use super::head;
 use super::{
-    adapt, bad, check, correspond, crop, fitting_part, gaps_stage, head_poses, jaw, list, mask_glitches, present, pt,
-    register, rigid, scale_motion, summary, Correspondence, PrepareOptions, Prepared, Registration, RegistrationReport,
-    Role, Setup, GLITCH_M, STILL_M,
+    adapt, bad, check, correspond, crop, fitting_part, gaps_stage, head_poses, jaw, list, mask_glitches, mask_spikes,
+    present, pt, register, rigid, scale_motion, summary, warn_masked, Correspondence, PrepareOptions, Prepared,
+    Registration, RegistrationReport, Role, Setup, GLITCH_M, SPIKE_M, STILL_M,
 };
 use super::{lowpass, resample};
 use crate::error::Result;
@@ -63,20 +63,12 @@ fn begin<'a>(t0: &'a Trajectory, model: &Model, o: &'a PrepareOptions) -> Result
     }
     let mut warnings = t0.warnings.clone();
     let glitches = mask_glitches(&mut t, GLITCH_M, 1e3);
-    if !glitches.is_empty() {
-        let list: Vec<String> = glitches
-            .iter()
-            .take(8)
-            .map(|g| format!("{} at frame {} ({:.0} mm)", g.marker, g.frame + first, g.jump_mm))
-            .collect();
-        warnings.push(format!(
-            "{} single-frame jumps over {:.0} mm (tracking glitches) masked as missing: {}{}",
-            glitches.len(),
-            GLITCH_M * 1e3,
-            list.join(", "),
-            if glitches.len() > 8 { ", …" } else { "" }
-        ));
-    }
+    let what = format!("single-frame jumps over {:.0} mm (tracking glitches)", GLITCH_M * 1e3);
+    warn_masked(&mut warnings, &glitches, first, &what);
+    let spikes = mask_spikes(&mut t, SPIKE_M, 1e3);
+    let what =
+        format!("samples over {:.0} mm off their marker's path for a frame or two (tracking spikes)", SPIKE_M * 1e3);
+    warn_masked(&mut warnings, &spikes, first, &what);
     Ok((Work { t0, o, t, first, steps, warnings }, rate_out))
 }
 
@@ -364,7 +356,12 @@ fn register_to(w: &mut Work, model: &Model, face: &FaceAtRest, rf: usize) -> Res
             ),
         ));
     }
-    let mut anchors: Vec<(usize, u32)> = if chosen.is_empty() { face.marks.pairs() } else { Vec::new() };
+    // a landmark (found on the take's median pose) missing from the reference frame anchors nothing
+    let mut anchors: Vec<(usize, u32)> = if chosen.is_empty() {
+        face.marks.pairs().into_iter().filter(|p| present(rest[p.0])).collect()
+    } else {
+        Vec::new()
+    };
     let mut anchored_by = "the data";
     if anchors.len() < 3 && chosen.is_empty() && o.name_hints {
         let hinted: Vec<(usize, u32)> =
@@ -397,6 +394,10 @@ fn register_to(w: &mut Work, model: &Model, face: &FaceAtRest, rf: usize) -> Res
             (register::Similarity { r: s.r * rot, d: s.d, t: s.t }, "least-squares")
         }
     };
+    if !(sim.r.is_finite() && sim.d.is_finite() && sim.t.is_finite()) {
+        let why = format!("no finite {method} registration from the markers of the reference frame {rf}: give another with --rest-frame, or correspondences");
+        return Err(bad("registration", why));
+    }
     Ok(Registered { sim, method, held, chosen, fixed, anchors, anchored_by, anchored, region })
 }
 
