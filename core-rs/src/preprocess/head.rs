@@ -254,6 +254,36 @@ pub fn head_set_upper(t: &Trajectory, spread: &[f64], q: &[DVec3], floor: Option
         .map(|(s, w, _)| HeadSet { markers: s, rigidity_mm: w * 1e3, rule: "least residual motion" })
 }
 
+/// The head set found in the data, among the markers above the nose tip (else 10 mm above the upper
+/// lip; the heights of frame `f0`'s landmarks, in the face's axes); when none is rigid there (a
+/// layout without forehead markers), among those at or above the markers' median height — the nose
+/// and the cheeks — with a warning that says so.
+pub(super) fn head_set(
+    fit: &Trajectory,
+    spread: &[f64],
+    q0: &[DVec3],
+    (nose_tip_y, upper_lip_y): (Option<f64>, Option<f64>),
+    f0: usize,
+    warnings: &mut Vec<String>,
+) -> Option<HeadSet> {
+    let above_lip = upper_lip_y.map(|y| y + 0.01);
+    let floor = nose_tip_y.or(above_lip);
+    if let Some(h) = head_set_upper(fit, spread, q0, floor, f0) {
+        return Some(h);
+    }
+    // the markers at or above the median height (the rule without landmarks), when that is lower
+    let mut ys: Vec<f64> = q0.iter().filter(|p| present(**p)).map(|p| p.y).collect();
+    if ys.len() < 3 {
+        return None;
+    }
+    let median = super::auto::pct(&mut ys, 0.5);
+    let _ = floor.filter(|f| median < *f)?;
+    let h = head_set_upper(fit, spread, q0, None, f0)?;
+    let names: Vec<&str> = h.markers.iter().map(|&k| fit.names[k].as_str()).collect();
+    warnings.push(format!("no three markers of the upper face keep their distances within 3 mm: the head markers are taken from lower down ({}: the nose, the cheeks), whose skin moves a little with the face — give --head if the head moved", names.join(", ")));
+    Some(h)
+}
+
 /// The places `p` of the markers on skin: those on a rigid body (`off`: a headband, glasses, a jaw
 /// splint) NaN — unless fewer than the face's axes need would be left, then `p` as it is.
 pub(super) fn skin(p: &[DVec3], off: &[bool]) -> Vec<DVec3> {

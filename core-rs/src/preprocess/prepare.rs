@@ -113,13 +113,13 @@ fn find_head(w: &mut Work) -> Result<HeadSetup> {
         .filter_map(|n| w.t0.names.iter().position(|x| x == n))
         .chain(marks0.pairs().into_iter().filter(|p| p.1 != auto::NODE_NOSE_TIP).map(|p| p.0))
         .collect();
-    let floor = marks0.nose_tip.map(|k| q0[k].y).or(marks0.upper_lip.map(|k| q0[k].y + 0.01));
+    let heights = (marks0.nose_tip.map(|k| q0[k].y), marks0.upper_lip.map(|k| q0[k].y));
     for &k in &excluded {
         q0[k] = DVec3::NAN;
     }
     let (head, head_from, head_rigidity_mm, head_rule) = match &o.head {
         Some(h) => (w.finds(h, "head")?, if h.is_empty() { "none" } else { "options" }, None, None),
-        None => match head::head_set_upper(&fit, &spread, &q0, floor, f0) {
+        None => match head::head_set(&fit, &spread, &q0, heights, f0, &mut w.warnings) {
             Some(h) => (h.markers, "data", Some(h.rigidity_mm), Some(h.rule)),
             None => {
                 w.warnings.push("no three markers of the upper face keep their distances within 3 mm: no head-motion correction (give --head if the head moved)".into());

@@ -3,8 +3,10 @@
 //! 30-mm sway), names saying nothing. The band is the head: all six of its markers are head markers
 //! (none tracked as skin), the face's axes and landmarks are found on the face, not on the band, and
 //! as many markers are tracked as on the original. The same six markers standing still in the room
-//! while the head moves are not taken for it.
+//! while the head moves are not taken for it. A layout with no marker above the nose, under the same
+//! head motion, takes its head markers from the nose and the cheeks and says so.
 use crate::common;
+use facedyn_core::inversion::track::InversionOptions;
 use facedyn_core::io::{Format, Trajectory};
 use facedyn_core::preprocess::{kabsch, PrepareOptions, Prepared, Role};
 use facedyn_core::{ModelConfig, Study};
@@ -122,4 +124,33 @@ fn a_rigid_body_standing_still_while_the_head_moves_is_not_the_head() {
     let band: Vec<String> = (m..m + BAND).map(|k| format!("M{:02}", k + 1)).collect();
     assert_eq!(p.setup.head_rule, Some("least residual motion"));
     assert!(p.setup.head.len() >= 3 && p.setup.head.iter().all(|n| !band.contains(n)), "{:?}", p.setup.head);
+}
+
+/// Markers `keep` of `t` only.
+fn only(t: &Trajectory, keep: &[usize]) -> Trajectory {
+    let m = t.markers();
+    let data =
+        t.data.chunks(3 * m).flat_map(|f| keep.iter().flat_map(move |&k| f[3 * k..3 * k + 3].to_vec())).collect();
+    Trajectory { names: keep.iter().map(|&k| t.names[k].clone()).collect(), data, ..t.clone() }
+}
+
+#[test]
+fn a_layout_without_upper_face_markers_takes_its_head_from_the_nose_and_cheeks_and_says_so() {
+    let (t, forehead) = jawmocap();
+    // the nose (10–13), the cheeks (22–27), the mouth and the chin (28–40): nothing above the nose
+    let keep: Vec<usize> = (10..14).chain(22..41).collect();
+    let moved = only(&with_headband(&t, &forehead, true), &keep);
+    let mut s = Study::new(&ModelConfig::default()).unwrap();
+    s.set_recording(Format::Trc, moved);
+    let p = s.prepare(&PrepareOptions { name_hints: false, ..Default::default() }).unwrap().clone();
+    println!("{:?}\n{:?}", p.setup, p.warnings);
+    assert!(p.setup.head.len() >= 3, "a head set: {:?}", p.setup.head);
+    assert!(p.warnings.iter().any(|w| w.contains("taken from lower down")), "{:?}", p.warnings);
+    s.truncate(600).unwrap();
+    s.start_inversion(&InversionOptions::default()).unwrap();
+    s.run(&mut |_| true).unwrap();
+    let rep = s.report(None, None).unwrap();
+    assert!(rep.stopped.is_none() && rep.frames == 600, "{:?}", rep.stopped);
+    let median = s.evaluate().unwrap().table3.unwrap().median;
+    assert!(median < 3.0, "RMS median {median:.2} mm under a 15° nod and a 20° turn");
 }
