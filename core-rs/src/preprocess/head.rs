@@ -40,6 +40,10 @@ const RIGID_NOISE_RATIO: f64 = 12.0;
 /// ... and at most this spread (m): beyond a millimetre, a set is skin, however noisy the system.
 const RIGID_BODY_MAX_SPREAD: f64 = 0.001;
 
+/// A rigid body whose markers all stay within this (m, 95th percentile) of their median place in the
+/// room does not move: an object standing there, not a head rig (a seated talker's head sways by more).
+const STILL_BODY_M: f64 = 0.001;
+
 /// For every pair of markers, the frame-to-frame noise of their distance (m): the RMS of the
 /// distance's second difference over the consecutive frames about the sampled ones, over √6 (white
 /// noise of σ per frame has a second difference of RMS σ √6); NaN with fewer than 10 such triples.
@@ -186,8 +190,9 @@ fn residual_motion(t: &Trajectory, set: &[usize], f0: usize, frames: &[usize]) -
 /// height of the markers; skin below moves with the mouth and the jaw, and a face whose lower half
 /// happens to keep still must not be taken for the skull. Markers whose `q` is NaN are not candidates.
 /// A rigid body there (≥ 3 markers spanning a plane whose distances vary within their own noise,
-/// [`RIGID_NOISE_RATIO`]; the largest) is the head, unless the face moves on it more than twice as
-/// much as on the best set below (then it is not riding the head). Else, of the rigid sets (≥ 3
+/// [`RIGID_NOISE_RATIO`]; the largest) is the head — unless it stands still in the room
+/// ([`STILL_BODY_M`]) while the face moves on it more than twice as much as on the best set below
+/// (an object beside a head that moves). Else, of the rigid sets (≥ 3
 /// markers, not collinear, pairwise distances within 0.5 … 3 mm, grown greedily from every pair), the
 /// one relative to which the rest of the face moves least — skin moves on the skull by millimetres,
 /// so the skull is the frame that explains the most motion; a larger set wins a near tie (within
@@ -241,9 +246,11 @@ pub fn head_set_upper(t: &Trajectory, spread: &[f64], q: &[DVec3], floor: Option
         .collect();
     let emin = scored.iter().map(|c| c.2).fold(f64::INFINITY, f64::min);
     if let Some((set, w)) = rigid_body(t, spread, &upper, q) {
-        // a rigid body that the face moves on as on a skull (not an object standing in the room
-        // while the head moves): within twice the best set's residual motion
-        if residual_motion(t, &set, f0, &frames) <= 2.0 * emin {
+        // a rigid body that moves rides the head; one standing in the room is the head's frame only
+        // while the head keeps still: then the face moves on it little more than on the best skin set
+        let motion = super::auto::motion(t, &super::auto::median_pose(t));
+        let still = set.iter().all(|&k| motion[k] <= STILL_BODY_M);
+        if !still || residual_motion(t, &set, f0, &frames) <= 2.0 * emin {
             return Some(HeadSet { markers: set, rigidity_mm: w * 1e3, rule: "rigid body" });
         }
     }
