@@ -48,7 +48,7 @@ const STILL_BODY_M: f64 = 0.001;
 /// distance's second difference over the consecutive frames about the sampled ones, over √6 (white
 /// noise of σ per frame has a second difference of RMS σ √6); NaN with fewer than 10 such triples.
 /// Row-major `m × m`.
-fn distance_jitter(t: &Trajectory) -> Vec<f64> {
+pub(super) fn distance_jitter(t: &Trajectory) -> Vec<f64> {
     let (m, n) = (t.markers(), t.frames());
     let centres: Vec<usize> = sample(n).into_iter().filter(|&f| f >= 1 && f + 1 < n).collect();
     let mut out = vec![f64::NAN; m * m];
@@ -90,12 +90,12 @@ fn spans_a_plane(set: &[usize], q: &[DVec3]) -> bool {
     set.len() >= 3 && area > 1e-4
 }
 
-/// The rigid bodies among the `candidate` markers: sets grown greedily from every pair on one rigid
-/// body (`RIGID_NOISE_RATIO`), a marker joining when it is on one with every member; ≥ 3 markers
-/// spanning a plane (at their places `q`), each once, with its largest spread (m).
-fn rigid_bodies(t: &Trajectory, spread: &[f64], candidate: &[bool], q: &[DVec3]) -> Vec<(Vec<usize>, f64)> {
-    let m = t.markers();
-    let jitter = distance_jitter(t);
+/// The rigid bodies among the `candidate` markers (at places `q`), from the pair spreads and their
+/// frame-to-frame noise (`jitter`, [`distance_jitter`]): sets grown from every pair on one rigid body
+/// (`RIGID_NOISE_RATIO`), a marker joining when it is on one with every member; ≥ 3 markers spanning
+/// a plane, each once, with its largest spread (m).
+fn rigid_bodies(spread: &[f64], jitter: &[f64], candidate: &[bool], q: &[DVec3]) -> Vec<(Vec<usize>, f64)> {
+    let m = q.len();
     let rigid = |a: usize, b: usize| {
         let (s, j) = (spread[a * m + b], jitter[a * m + b]);
         s <= RIGID_BODY_MAX_SPREAD && s <= RIGID_NOISE_RATIO * j
@@ -106,17 +106,9 @@ fn rigid_bodies(t: &Trajectory, spread: &[f64], candidate: &[bool], q: &[DVec3])
             if !(candidate[i] && candidate[j] && rigid(i, j)) {
                 continue;
             }
-            let mut set = vec![i, j];
-            while let Some((k, _)) = (0..m)
-                .filter(|&k| candidate[k] && !set.contains(&k) && set.iter().all(|&a| rigid(a, k)))
-                .map(|k| (k, worst(spread, m, &set, k)))
-                .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
-            {
-                set.push(k);
-            }
-            set.sort_unstable();
+            let set = grow(spread, m, [i, j], |set, k| candidate[k] && set.iter().all(|&a| rigid(a, k)));
             if spans_a_plane(&set, q) && !bodies.iter().any(|(b, _)| *b == set) {
-                let w = set.iter().map(|&a| worst(spread, m, &set, a)).fold(0.0, f64::max);
+                let w = set_spread(spread, m, &set);
                 bodies.push((set, w));
             }
         }
@@ -126,23 +118,43 @@ fn rigid_bodies(t: &Trajectory, spread: &[f64], candidate: &[bool], q: &[DVec3])
 
 /// The markers on a rigid body (a headband, glasses, a jaw splint: not skin) of the markers present
 /// at `p` (their places in one frame): the face's axes and landmarks are found without them.
-pub fn rigid_body_markers(t: &Trajectory, spread: &[f64], p: &[DVec3]) -> Vec<bool> {
+pub fn rigid_body_markers(spread: &[f64], jitter: &[f64], p: &[DVec3]) -> Vec<bool> {
     let candidate: Vec<bool> = p.iter().map(|x| present(*x)).collect();
-    let mut on = vec![false; t.markers()];
-    for (set, _) in rigid_bodies(t, spread, &candidate, p) {
+    let mut on = vec![false; p.len()];
+    for (set, _) in rigid_bodies(spread, jitter, &candidate, p) {
         set.into_iter().for_each(|k| on[k] = true);
     }
     on
 }
 
 /// The largest rigid body among the `candidate` markers ([`rigid_bodies`]), then the most rigid.
-fn rigid_body(t: &Trajectory, spread: &[f64], candidate: &[bool], q: &[DVec3]) -> Option<(Vec<usize>, f64)> {
-    rigid_bodies(t, spread, candidate, q)
+fn rigid_body(spread: &[f64], jitter: &[f64], candidate: &[bool], q: &[DVec3]) -> Option<(Vec<usize>, f64)> {
+    rigid_bodies(spread, jitter, candidate, q)
         .into_iter()
         .min_by(|a, b| b.0.len().cmp(&a.0.len()).then(a.1.total_cmp(&b.1)).then(a.0.cmp(&b.0)))
 }
 
-/// A set's largest pairwise spread.
+/// A set grown greedily from the pair `seed`: while some marker `joins` it, the one whose largest
+/// spread to the set is least (the lowest index on a tie) is added. Sorted.
+fn grow(spread: &[f64], m: usize, seed: [usize; 2], joins: impl Fn(&[usize], usize) -> bool) -> Vec<usize> {
+    let mut set = seed.to_vec();
+    while let Some((k, _)) = (0..m)
+        .filter(|&k| !set.contains(&k) && joins(&set, k))
+        .map(|k| (k, worst(spread, m, &set, k)))
+        .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+    {
+        set.push(k);
+    }
+    set.sort_unstable();
+    set
+}
+
+/// A set's largest pairwise spread (m).
+fn set_spread(spread: &[f64], m: usize, set: &[usize]) -> f64 {
+    set.iter().map(|&a| worst(spread, m, set, a)).fold(0.0, f64::max)
+}
+
+/// The largest spread between marker `k` and the members of `set` (infinite when one is unknown).
 fn worst(s: &[f64], m: usize, set: &[usize], k: usize) -> f64 {
     set.iter().map(|&i| s[i * m + k]).fold(0.0, |a: f64, b| if b.is_nan() { f64::INFINITY } else { a.max(b) })
 }
@@ -197,7 +209,14 @@ fn residual_motion(t: &Trajectory, set: &[usize], f0: usize, frames: &[usize]) -
 /// one relative to which the rest of the face moves least — skin moves on the skull by millimetres,
 /// so the skull is the frame that explains the most motion; a larger set wins a near tie (within
 /// 5 %). `f0` is the reference frame.
-pub fn head_set_upper(t: &Trajectory, spread: &[f64], q: &[DVec3], floor: Option<f64>, f0: usize) -> Option<HeadSet> {
+pub fn head_set_upper(
+    t: &Trajectory,
+    spread: &[f64],
+    jitter: &[f64],
+    q: &[DVec3],
+    floor: Option<f64>,
+    f0: usize,
+) -> Option<HeadSet> {
     let mut ys: Vec<f64> = q.iter().filter(|p| present(**p)).map(|p| p.y).collect();
     if ys.len() < 3 {
         return None;
@@ -205,6 +224,20 @@ pub fn head_set_upper(t: &Trajectory, spread: &[f64], q: &[DVec3], floor: Option
     let ymed = floor.unwrap_or_else(|| pct(&mut ys, 0.5));
     let m = t.markers();
     let upper: Vec<bool> = (0..m).map(|k| present(q[k]) && q[k].y >= ymed && present(pt(&t.data, m, f0, k))).collect();
+    let frames = scoring_frames(t);
+    let body = |(set, w): (Vec<usize>, f64)| HeadSet { markers: set, rigidity_mm: w * 1e3, rule: "rigid body" };
+    // a rigid body that moves rides the head; one standing in the room is the head's frame only while
+    // the head keeps still: then the face moves on it little more than on the best skin set (below)
+    let still_body = match rigid_body(spread, jitter, &upper, q) {
+        Some((set, w)) => {
+            let motion = super::auto::motion(t, &super::auto::median_pose(t));
+            if !set.iter().all(|&k| motion[k] <= STILL_BODY_M) {
+                return Some(body((set, w)));
+            }
+            Some((set, w))
+        }
+        None => None,
+    };
     let mut candidates: Vec<(Vec<usize>, f64)> = Vec::new();
     let mut tol = 0.0005;
     while tol <= 0.003 + 1e-12 {
@@ -213,30 +246,15 @@ pub fn head_set_upper(t: &Trajectory, spread: &[f64], q: &[DVec3], floor: Option
                 if !(upper[i] && upper[j]) || !(spread[i * m + j] <= tol) {
                     continue;
                 }
-                let mut set = vec![i, j];
-                while let Some((k, _)) = (0..m)
-                    .filter(|k| upper[*k] && !set.contains(k))
-                    .map(|k| (k, worst(spread, m, &set, k)))
-                    .filter(|(_, w)| *w <= tol)
-                    .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
-                {
-                    set.push(k);
-                }
-                set.sort_unstable();
+                let set = grow(spread, m, [i, j], |set, k| upper[k] && worst(spread, m, set, k) <= tol);
                 if spans_a_plane(&set, q) && !candidates.iter().any(|(s, _)| *s == set) {
-                    let w = set
-                        .iter()
-                        .flat_map(|&a| set.iter().map(move |&b| (a, b)))
-                        .filter(|(a, b)| a < b)
-                        .map(|(a, b)| spread[a * m + b])
-                        .fold(0.0, f64::max);
+                    let w = set_spread(spread, m, &set);
                     candidates.push((set, w));
                 }
             }
         }
         tol *= 1.5;
     }
-    let frames = scoring_frames(t);
     let scored: Vec<(Vec<usize>, f64, f64)> = candidates
         .into_iter()
         .map(|(s, w)| {
@@ -245,14 +263,8 @@ pub fn head_set_upper(t: &Trajectory, spread: &[f64], q: &[DVec3], floor: Option
         })
         .collect();
     let emin = scored.iter().map(|c| c.2).fold(f64::INFINITY, f64::min);
-    if let Some((set, w)) = rigid_body(t, spread, &upper, q) {
-        // a rigid body that moves rides the head; one standing in the room is the head's frame only
-        // while the head keeps still: then the face moves on it little more than on the best skin set
-        let motion = super::auto::motion(t, &super::auto::median_pose(t));
-        let still = set.iter().all(|&k| motion[k] <= STILL_BODY_M);
-        if !still || residual_motion(t, &set, f0, &frames) <= 2.0 * emin {
-            return Some(HeadSet { markers: set, rigidity_mm: w * 1e3, rule: "rigid body" });
-        }
+    if let Some((set, w)) = still_body.filter(|(set, _)| residual_motion(t, set, f0, &frames) <= 2.0 * emin) {
+        return Some(body((set, w)));
     }
     scored
         .into_iter()
@@ -268,24 +280,22 @@ pub fn head_set_upper(t: &Trajectory, spread: &[f64], q: &[DVec3], floor: Option
 pub(super) fn head_set(
     fit: &Trajectory,
     spread: &[f64],
+    jitter: &[f64],
     q0: &[DVec3],
     (nose_tip_y, upper_lip_y): (Option<f64>, Option<f64>),
     f0: usize,
     warnings: &mut Vec<String>,
 ) -> Option<HeadSet> {
-    let above_lip = upper_lip_y.map(|y| y + 0.01);
-    let floor = nose_tip_y.or(above_lip);
-    if let Some(h) = head_set_upper(fit, spread, q0, floor, f0) {
+    let floor = nose_tip_y.or(upper_lip_y.map(|y| y + 0.01));
+    if let Some(h) = head_set_upper(fit, spread, jitter, q0, floor, f0) {
         return Some(h);
     }
     // the markers at or above the median height (the rule without landmarks), when that is lower
     let mut ys: Vec<f64> = q0.iter().filter(|p| present(**p)).map(|p| p.y).collect();
-    if ys.len() < 3 {
+    if ys.len() < 3 || !floor.is_some_and(|f| super::auto::pct(&mut ys, 0.5) < f) {
         return None;
     }
-    let median = super::auto::pct(&mut ys, 0.5);
-    let _ = floor.filter(|f| median < *f)?;
-    let h = head_set_upper(fit, spread, q0, None, f0)?;
+    let h = head_set_upper(fit, spread, jitter, q0, None, f0)?;
     let names: Vec<&str> = h.markers.iter().map(|&k| fit.names[k].as_str()).collect();
     warnings.push(format!("no three markers of the upper face keep their distances within 3 mm: the head markers are taken from lower down ({}: the nose, the cheeks), whose skin moves a little with the face — give --head if the head moved", names.join(", ")));
     Some(h)

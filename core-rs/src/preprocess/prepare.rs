@@ -96,7 +96,8 @@ fn find_head(w: &mut Work) -> Result<HeadSetup> {
     let spread = auto::pair_spread(&fit);
     let f0 = o.reference_frame.unwrap_or_else(|| auto::fullest_frame(&fit));
     let frame0: Vec<DVec3> = (0..m).map(|k| pt(&w.t.data, m, f0, k)).collect();
-    let off_face = head::rigid_body_markers(&fit, &spread, &frame0);
+    let jitter = head::distance_jitter(&fit);
+    let off_face = head::rigid_body_markers(&spread, &jitter, &frame0);
     let axes0 = if o.anatomical.is_empty() {
         auto::face_axes(&head::present_skin(&frame0, &off_face), auto::most_rigid_point(&spread, &frame0))
     } else {
@@ -119,7 +120,7 @@ fn find_head(w: &mut Work) -> Result<HeadSetup> {
     }
     let (head, head_from, head_rigidity_mm, head_rule) = match &o.head {
         Some(h) => (w.finds(h, "head")?, if h.is_empty() { "none" } else { "options" }, None, None),
-        None => match head::head_set(&fit, &spread, &q0, heights, f0, &mut w.warnings) {
+        None => match head::head_set(&fit, &spread, &jitter, &q0, heights, f0, &mut w.warnings) {
             Some(h) => (h.markers, "data", Some(h.rigidity_mm), Some(h.rule)),
             None => {
                 w.warnings.push("no three markers of the upper face keep their distances within 3 mm: no head-motion correction (give --head if the head moved)".into());

@@ -213,7 +213,11 @@ fn print_setup(p: &facedyn_core::preprocess::Prepared) {
             "    --head       {}{}{}{}",
             s.head.join(","),
             from(s.head_from),
-            s.head_rule.map(|r| format!(", a {r}").replace("a least", "the set of least")).unwrap_or_default(),
+            match s.head_rule {
+                Some("rigid body") => ", a rigid body",
+                Some(_) => ", the set of least residual motion",
+                None => "",
+            },
             s.head_rigidity_mm.map(|r| format!(", distances within {r:.2} mm")).unwrap_or_default()
         );
     }
