@@ -90,6 +90,9 @@ const profile = {
 log('inverting Experiment 1 with each solver, native then wasm (Powell takes a few minutes)…');
 const inv = JSON.parse(execFileSync(bin, ['bench-inversion'], { encoding: 'utf8', maxBuffer: 1 << 26 }));
 const inversion = {};
+// Experiment 1 runs on the paper's muscles: its wasm over_forward divides by that model's wasm forward
+// frame (the whole face's would flatter it by ~1.2×), timed here as the native one is in bench-inversion
+const wasmPaperMs = Math.min(wasm(Engine.configJsonFor('paper')).ms, wasm(Engine.configJsonFor('paper')).ms);
 for (const solver of ['gauss-newton', 'powell']) {
   const n = inv[solver];
   // the inversion alone, as natively: the frame loop on Experiment 1's targets. Powell (~1,000
@@ -115,13 +118,19 @@ for (const solver of ['gauss-newton', 'powell']) {
       ms_per_frame: +n.ms_per_frame.toFixed(3),
       over_forward: +n.over_forward.toFixed(2),
       rms_median_mm: +n.rms_median_mm.toPrecision(3),
+      // on one core (the force pass's two parts one after the other, as in wasm); Gauss-Newton only
+      one_core_ms_per_frame: n.one_core_ms_per_frame == null ? null : +n.one_core_ms_per_frame.toFixed(3),
+      one_core_over_forward: n.one_core_over_forward == null ? null : +n.one_core_over_forward.toFixed(2),
     },
     wasm: {
       frames_timed: solved,
       evals_per_frame: +(evals / Math.max(1, solved)).toFixed(2),
       ms_per_frame: +wms.toFixed(3),
-      over_forward: +(wms / wasmMs).toFixed(2),
+      over_forward: +(wms / wasmPaperMs).toFixed(2),
       rms_median_mm: w ? +w.table3.median.toPrecision(3) : null,
+      // per data frame against the native build on its pool and on one core (the same evaluations)
+      over_native: solver === 'powell' ? null : +(wms / n.ms_per_frame).toFixed(3),
+      over_native_one_core: n.one_core_ms_per_frame == null ? null : +(wms / n.one_core_ms_per_frame).toFixed(3),
     },
   };
   log(
@@ -231,6 +240,8 @@ const out = {
     // the same work on one core each side: what is left of the gap once the native build's second
     // core is taken away
     wasm_over_native_one_core: +(wasmMs / nativeOneCore).toFixed(3),
+    // the paper's muscles (Experiment 1's model) in wasm: what the wasm inversion's over_forward divides by
+    wasm_paper_ms_per_frame: +wasmPaperMs.toFixed(4),
     profile,
     scaling_2x_nodes: +(native2x / nativeMs).toFixed(3),
     scaling_2x_nodes_wasm: +(wasm2x / wasmMs).toFixed(3),

@@ -42,14 +42,15 @@ function fitTable(set) {
 
 function speedTable(all) {
   const rows = [
-    '| run | forward native (ms/frame) | wasm ÷ native | one core | wasm ÷ native, one core | 2× nodes | Gauss-Newton ÷ forward | evals/frame | Exp. 1 RMS (mm) | wasm bytes | real takes (frames/s) |',
-    '|---|---|---|---|---|---|---|---|---|---|---|',
+    '| run | forward native (ms/frame) | wasm ÷ native | one core | wasm ÷ native, one core | 2× nodes | Gauss-Newton ÷ forward | evals/frame | Gauss-Newton wasm ÷ native (one core) | Exp. 1 RMS (mm) | wasm bytes | real takes (frames/s) |',
+    '|---|---|---|---|---|---|---|---|---|---|---|---|',
   ];
   for (const { name, b } of all) {
     const gn = b.inversion?.['gauss-newton']?.native;
+    const gnw = b.inversion?.['gauss-newton']?.wasm;
     const fps = TAKES.map((t) => b.real_generic?.[t]?.frames_per_second).filter((x) => x != null);
     rows.push(
-      `| ${name.replace('.json', '')} | ${f(b.forward?.native_ms_per_frame)} | ${f(b.forward?.wasm_over_native)} | ${f(b.forward?.one_core_ms_per_frame)} | ${f(b.forward?.wasm_over_native_one_core)} | ${f(b.forward?.scaling_2x_nodes)} | ${f(gn?.over_forward)} | ${f(gn?.evals_per_frame)} | ${gn?.rms_median_mm ?? '–'} | ${b.wasm_bytes?.toLocaleString('en') ?? '–'} | ${fps.length ? `${Math.min(...fps).toFixed(0)}–${Math.max(...fps).toFixed(0)}` : '–'} |`,
+      `| ${name.replace('.json', '')} | ${f(b.forward?.native_ms_per_frame)} | ${f(b.forward?.wasm_over_native)} | ${f(b.forward?.one_core_ms_per_frame)} | ${f(b.forward?.wasm_over_native_one_core)} | ${f(b.forward?.scaling_2x_nodes)} | ${f(gn?.over_forward)} | ${f(gn?.evals_per_frame)} | ${f(gnw?.over_native ?? gnw?.ms_per_frame / gn?.ms_per_frame)} (${f(gnw?.over_native_one_core)}) | ${gn?.rms_median_mm ?? '–'} | ${b.wasm_bytes?.toLocaleString('en') ?? '–'} | ${fps.length ? `${Math.min(...fps).toFixed(0)}–${Math.max(...fps).toFixed(0)}` : '–'} |`,
     );
   }
   return rows.join('\n');
@@ -182,7 +183,10 @@ ${speedTable(all)}
 
 "wasm ÷ native" compares the wasm module (one thread: WebAssembly in a worker has none) with the native
 build, whose force pass runs its two parts on two cores; "one core" is the native frame with both parts
-on one core, and the ratio beside it the gap that remains between the builds. This shared machine's own
+on one core, and the ratio beside it the gap that remains between the builds. "Gauss-Newton wasm ÷
+native" is Experiment 1's inversion per data frame in wasm over the native one on its pool, and in
+brackets over the native one on one core (the same evaluations; from the runs that timed it); its wasm
+"÷ forward" divides by the paper model's wasm frame, the model it inverts. This shared machine's own
 speed varies from day to day (a frame of the same native arithmetic took 1.4 ms on two cores on 2026-12-20 and 2.5–3.9
 ms on 2026-12-22): compare the ratios measured within one run, not times across runs.
 

@@ -1,6 +1,6 @@
 // The wasm Engine under Node: the browser build, driven through its JS API.
 import { describe, expect, it } from 'vitest';
-import { existsSync, readFileSync } from 'node:fs';
+import { existsSync, readFileSync, statSync } from 'node:fs';
 import { loadCore } from './load';
 import { CONTROLS_OF } from '../../web/src/worker/protocol';
 import { dataFile, nativeReference } from './shared-data';
@@ -11,6 +11,11 @@ const Engine = loadCore();
 const PAPER = Engine.configJsonFor('paper');
 
 describe('Engine', () => {
+  it('is a module within its budget: 1.25 MB after wasm-opt (the brief’s, what the page downloads)', () => {
+    const bytes = statSync(new URL('../../web/src/core-pkg/facedyn_core_bg.wasm', import.meta.url)).size;
+    expect(bytes).toBeLessThanOrEqual(1_250_000);
+  });
+
   it('builds the default face (the whole face) and the paper’s, and reports their counts', () => {
     const e = new Engine('{"version":1}');
     const info = JSON.parse(e.infoJson());

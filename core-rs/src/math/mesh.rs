@@ -10,8 +10,20 @@ use glam::DVec3;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 
-/// The default face asset, embedded at compile time.
-pub const CANONICAL_FACE_JSON: &str = include_str!("../../assets/canonical_face.json");
+/// The default face asset (`assets/canonical_face.json`), embedded at compile time as raw DEFLATE
+/// (`build.rs`: a tenth of the wasm module's data section as text).
+const CANONICAL_FACE_DEFLATE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/canonical_face.json.deflate"));
+
+/// The default face asset's JSON text, inflated once on first use.
+pub fn canonical_face_json() -> &'static str {
+    static TEXT: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    TEXT.get_or_init(|| {
+        // our own build's bytes (build.rs): failing here is a build defect
+        let bytes =
+            miniz_oxide::inflate::decompress_to_vec(CANONICAL_FACE_DEFLATE).expect("the embedded face asset inflates");
+        String::from_utf8(bytes).expect("the embedded face asset is UTF-8")
+    })
+}
 
 /// A triangle surface with its unique edges.
 #[derive(Debug, Clone)]
@@ -37,7 +49,7 @@ impl SurfaceMesh {
     /// The embedded MediaPipe canonical face.
     pub fn canonical_face() -> Self {
         // The asset is produced by our own script and checked by tests; failing here is a build defect.
-        Self::from_json(CANONICAL_FACE_JSON).expect("embedded canonical face asset is valid").symmetrized()
+        Self::from_json(canonical_face_json()).expect("embedded canonical face asset is valid").symmetrized()
     }
 
     /// Parses a face asset (`{"vertices": [[x,y,z]...], "uv": [[u,v]...], "triangles": [[a,b,c]...]}`, metres).

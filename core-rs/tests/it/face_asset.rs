@@ -1,12 +1,12 @@
 //! The default face asset (our extraction from @mediapipe/face_mesh) against the shared reference OBJ.
 use crate::common::shared;
-use facedyn_core::math::mesh::CANONICAL_FACE_JSON;
+use facedyn_core::math::mesh::canonical_face_json;
 
 #[test]
 fn asset_matches_the_reference_obj() {
     let path = shared().join("data/face-mesh-reference/canonical_face_468v_852f_open_mouth_eyes.obj");
     let obj = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let asset: serde_json::Value = serde_json::from_str(CANONICAL_FACE_JSON).unwrap();
+    let asset: serde_json::Value = serde_json::from_str(canonical_face_json()).unwrap();
     let verts = asset["vertices"].as_array().unwrap();
     let tris = asset["triangles"].as_array().unwrap();
     let mut v = Vec::new();

@@ -22,10 +22,7 @@ pub fn forward(c: &Common, frames: usize) -> Result<(), Fail> {
         (bench_forward(&face, frames).map_err(core)?.0, bench_forward(&paper, frames).map_err(core)?.0);
     // one core: the same frames on a thread outside rayon's pool, where the force pass's two parts run
     // one after the other, as in the wasm module (physics/force_pass.rs, `join2`)
-    let one_core = std::thread::scope(|s| s.spawn(|| bench_forward(&cfg, frames)).join())
-        .map_err(|_| "the one-core forward benchmark's thread panicked".to_string())?
-        .map_err(core)?
-        .0;
+    let one_core = on_one_core(|| bench_forward(&cfg, frames).map_err(core))?.0;
     let model = facedyn_core::Model::new(&cfg).map_err(core)?;
     let t0 = Instant::now();
     let profile = facedyn_core::physics::probe::profile_forward(&model, frames, || t0.elapsed().as_secs_f64() * 1e3)
@@ -61,26 +58,24 @@ pub fn study_dt(c: &Common) -> Result<(), Fail> {
 }
 
 /// `bench-inversion`: Experiment 1 with each solver, and the forward cost of one frame (of the paper's
-/// model, the one Experiment 1 runs on) measured in the same run.
+/// model, the one Experiment 1 runs on) measured in the same run — on the CLI's pool (the force pass's
+/// two parts at once) and, for Gauss-Newton, on one core too (a thread outside the pool, the parts one
+/// after the other, as in the wasm module: what the wasm figures compare with).
 pub fn inversion() -> Result<(), Fail> {
-    let fwd = bench_forward(&ModelConfig::with_muscles(facedyn_core::MuscleSet::Paper), 120).map_err(core)?.0;
-    let mut out = serde_json::Map::new();
     let paper = ModelConfig::with_muscles(facedyn_core::MuscleSet::Paper);
+    let fwd = bench_forward(&paper, 120).map_err(core)?.0;
+    let fwd_one_core = on_one_core(|| bench_forward(&paper, 120).map_err(core))?.0;
+    let mut out = serde_json::Map::new();
     for (name, solver) in [("gauss-newton", Solver::GaussNewton), ("powell", Solver::Powell)] {
         let opt = InversionOptions::new(solver, Constraint::Bounds);
         // the inversion alone (what over_forward compares): the study's frame loop on Experiment 1's
         // targets, without building the model, synthesising the recording or replaying for the tables.
         // Powell (~1,000 evaluations a frame) is timed on the whole experiment instead, which it
         // dominates (the rest is < 0.1 % of it): one run of it, not two, keeps the benchmark short
-        let ms_loop = if solver == Solver::Powell {
-            None
+        let (ms_loop, ms_one_core) = if solver == Solver::Powell {
+            (None, None)
         } else {
-            let mut study = facedyn_core::Study::new(&paper).map_err(core)?;
-            study.load_experiment1().map_err(core)?;
-            study.start_inversion(&opt).map_err(core)?;
-            let t0 = Instant::now();
-            study.run(&mut |_| true).map_err(core)?;
-            Some(t0.elapsed().as_secs_f64() * 1e3 / study.commands().len().max(1) as f64)
+            (Some(experiment1_loop_ms(&paper, &opt)?), Some(on_one_core(|| experiment1_loop_ms(&paper, &opt))?))
         };
         let t0 = Instant::now();
         let r = facedyn_core::experiment::experiment1(&opt).map_err(core)?;
@@ -90,10 +85,27 @@ pub fn inversion() -> Result<(), Fail> {
             "constraint": "bounds", "frames": r.frames, "evals_per_frame": r.evals_per_frame,
             "ms_per_frame": ms, "over_forward": ms / fwd, "experiment_ms_per_frame": ms_all, "rms_median_mm": r.table3.median,
             "rho_tracked": r.table2.mean_tracked, "rho_held_out": r.table2.mean_held_out, "stopped": r.stopped,
+            "one_core_ms_per_frame": ms_one_core, "one_core_over_forward": ms_one_core.map(|m| m / fwd_one_core),
         }));
     }
     out.insert("forward_ms_per_frame".into(), serde_json::json!(fwd));
+    out.insert("forward_one_core_ms_per_frame".into(), serde_json::json!(fwd_one_core));
     print_json(&serde_json::Value::Object(out))
+}
+
+/// Experiment 1's frame loop (the study's, on its targets) with `opt`: ms per data frame.
+fn experiment1_loop_ms(paper: &ModelConfig, opt: &InversionOptions) -> Result<f64, Fail> {
+    let mut study = facedyn_core::Study::new(paper).map_err(core)?;
+    study.load_experiment1().map_err(core)?;
+    study.start_inversion(opt).map_err(core)?;
+    let t0 = Instant::now();
+    study.run(&mut |_| true).map_err(core)?;
+    Ok(t0.elapsed().as_secs_f64() * 1e3 / study.commands().len().max(1) as f64)
+}
+
+/// `f` on a thread outside rayon's pool: one core (physics/force_pass.rs, `join2`).
+fn on_one_core<T: Send>(f: impl FnOnce() -> Result<T, Fail> + Send) -> Result<T, Fail> {
+    std::thread::scope(|s| s.spawn(f).join()).map_err(|_| "a one-core benchmark's thread panicked".to_string())?
 }
 
 /// `bench-parallel`: the recording inverted sequentially, then in `segments` segments at once (one
