@@ -87,6 +87,9 @@ pub struct Evaluation {
     pub mean_rho_held_out: Option<f64>,
     /// Table III summary of the per-frame RMS of the tracked markers (mm, talker's).
     pub table3: Option<RmsSummary>,
+    /// Each frame's RMS over the tracked markers present (mm, talker's; null: none present): the
+    /// series `table3` summarises, and what the page plots.
+    pub frame_rms_mm: Vec<Option<f64>>,
     /// The same in the model's millimetres (what the inversion minimised; equal to `table3` on the
     /// adapted face, whose motion is unscaled).
     pub table3_model_mm: Option<RmsSummary>,
@@ -328,6 +331,7 @@ pub fn evaluate_states(c: &Compare, states: &[Vec<DVec3>], commands: &[Vec<f64>]
     // a split judges only what was inverted: both parts must lie in the frames solved
     let split = c.split.filter(|s| s.test[1] <= n);
     let table3 = table3(&p, 0..n);
+    let frame_rms_mm = (0..n).map(|k| frame_rms(&p.data[0][k], &p.fit_frame(0, k))).collect();
     let movement = table3.as_ref().map(|t| t.movement);
     let (train, test) = match split {
         Some(s) => {
@@ -343,6 +347,7 @@ pub fn evaluate_states(c: &Compare, states: &[Vec<DVec3>], commands: &[Vec<f64>]
         mean_rho_tracked: mean(&tracked),
         mean_rho_held_out: mean(&held_out),
         table3,
+        frame_rms_mm,
         table3_model_mm,
         tracked,
         held_out,

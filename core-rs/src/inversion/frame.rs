@@ -263,7 +263,7 @@ impl Inversion {
         let rms_mm = self.check_divergence(k, &r, n_present, &u[..nc], &u)?;
         let jaw_rad = self.solves_jaw().then_some(self.best.jaw);
         let commands = u[..nc].to_vec();
-        Ok((FrameReport { frame: k, rms_mm, evals, iters, termination, commands, jaw_rad }, u))
+        Ok((FrameReport { frame: k, rms_mm, evals, iters, termination, commands, jaw_rad, rms_talker_mm: None }, u))
     }
 
     /// The frame's RMS over its present markers (mm), or why the fit is taken as diverged: an RMS or a

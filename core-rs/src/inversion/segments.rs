@@ -362,6 +362,7 @@ impl Part {
                 termination,
                 commands: cmds[k].clone(),
                 jaw_rad: w.jaw.get(k).copied(),
+                rms_talker_mm: None,
             })
             .collect();
         let trail = trail

@@ -32,6 +32,11 @@ pub struct FrameReport {
     /// The jaw angle solved with them (rad), when the inversion solves the jaw.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub jaw_rad: Option<f64>,
+    /// The frame's RMS over the tracked markers present in the **talker's** mm, with a profile's
+    /// corrective added — the evaluation's figure for the frame (`Evaluation::frame_rms_mm`), set by the
+    /// study that solved it (`rms_mm` is the solver's, in the targets' space: the model's mm).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rms_talker_mm: Option<f64>,
 }
 
 /// Why a run ended before its last frame.
@@ -255,6 +260,7 @@ impl Inversion {
                 termination: Termination::Replayed,
                 commands: c.clone(),
                 jaw_rad,
+                rms_talker_mm: None,
             });
             inv.u[..c.len()].copy_from_slice(c);
         }

@@ -42,6 +42,27 @@ impl Study {
         evaluate(self.model(), &self.compare(), &self.targets.jaw, commands, rms_mm)
     }
 
+    /// Frame `k`'s RMS over the tracked markers present in the talker's mm, from the tracked nodes'
+    /// positions `at` (model metres, tracked order) after commands `u`, with the profile's corrective
+    /// added: the same arithmetic as the evaluation's (`Evaluation::frame_rms_mm`), so a frame's figure
+    /// in the page's progress is the one its results give.
+    pub(crate) fn talker_rms_mm(&self, k: usize, at: &[DVec3], u: &[f64]) -> Option<f64> {
+        let scale = DVec3::from_array(self.targets.scale);
+        let tm = |p: DVec3| p / scale * 1000.0;
+        let x = self.field.as_ref().map(|_| crate::calibrate::corrective::features(u, self.targets.jaw[k]));
+        let tracked = &self.targets.tracked;
+        let data: Vec<DVec3> = tracked.iter().map(|&(mk, _)| tm(self.targets.frames[k][mk])).collect();
+        let fit: Vec<DVec3> = tracked
+            .iter()
+            .zip(at)
+            .map(|(&(_, v), &p)| match (&self.field, &x) {
+                (Some(f), Some(x)) => tm(p + f.at(v as usize, x)),
+                _ => tm(p),
+            })
+            .collect();
+        crate::evaluation::floor::frame_rms(&data, &fit)
+    }
+
     /// The profile's corrective at the evaluated nodes (tracked then held-out) for each frame's commands
     /// and jaw, when it has one.
     pub(crate) fn corrections(&self, commands: &[Vec<f64>]) -> Option<Vec<Vec<DVec3>>> {

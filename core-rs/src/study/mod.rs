@@ -496,9 +496,11 @@ impl Study {
         let nodes = self.evaluated_nodes();
         let model = self.adapted.as_ref().unwrap_or(&self.generic);
         let inv = self.inversion.as_mut().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
-        let rep = inv.solve_frame(model, &target, jaw)?;
-        if let Some(r) = &rep {
-            self.trail.push(nodes.iter().map(|&v| inv.state().x[v as usize]).collect());
+        let mut rep = inv.solve_frame(model, &target, jaw)?;
+        if let Some(r) = &mut rep {
+            let at: Vec<DVec3> = nodes.iter().map(|&v| inv.state().x[v as usize]).collect();
+            r.rms_talker_mm = self.talker_rms_mm(k, &at, &r.commands);
+            self.trail.push(at);
             self.keep_solved_jaw(std::slice::from_ref(r));
         }
         Ok(rep)

@@ -5,6 +5,7 @@ use super::Study;
 use crate::error::{CoreError, Result};
 use crate::inversion::segments::{self, Part, Segment, SegmentRun};
 use crate::inversion::track::{FrameReport, Inversion, InversionOptions};
+use glam::DVec3;
 
 impl Study {
     /// Starts one segment of the whole recording ([`crate::inversion::segments`]) on the current
@@ -40,7 +41,12 @@ impl Study {
         if f >= self.frames() {
             return Err(CoreError::arg("segment", format!("frame {f} beyond the {} frames loaded", self.frames())));
         }
-        run.step(self.model(), &self.tracked_targets(f), self.targets.jaw[f])
+        let mut rep = run.step(self.model(), &self.tracked_targets(f), self.targets.jaw[f])?;
+        if let Some(r) = &mut rep {
+            let at: Vec<DVec3> = self.targets.tracked.iter().map(|&(_, v)| run.state().x[v as usize]).collect();
+            r.rms_talker_mm = self.talker_rms_mm(f, &at, &r.commands);
+        }
+        Ok(rep)
     }
 
     /// Solves a whole segment: the pieces of a parallel run. `progress(frames)` after each frame may

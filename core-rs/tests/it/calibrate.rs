@@ -50,10 +50,19 @@ fn study(t: Trajectory, nodes: &[u32], held: &[String]) -> Study {
     s
 }
 
+/// The test part's RMS median; each frame's talker RMS as it was solved is checked against the
+/// evaluation's (with a profile's corrective added in both).
 fn test_rms(s: &mut Study) -> f64 {
     s.start_inversion(&InversionOptions::default()).unwrap();
-    s.run(&mut |_| true).unwrap();
-    s.evaluate().unwrap().test.unwrap().table3.unwrap().median
+    let mut live = Vec::new();
+    s.run(&mut |r| {
+        live.push(r.rms_talker_mm);
+        true
+    })
+    .unwrap();
+    let ev = s.evaluate().unwrap();
+    assert_eq!(live, ev.frame_rms_mm, "the frames' talker RMS as solved against the evaluation's");
+    ev.test.unwrap().table3.unwrap().median
 }
 
 #[test]

@@ -55,9 +55,20 @@ fn figures_are_in_the_talkers_millimetres_whatever_the_registrations_scale() {
     assert!(p.target_scale.iter().all(|s| *s < 0.95), "the registration shrinks this talker: {:?}", p.target_scale);
     study.truncate(40).unwrap();
     study.start_inversion(&InversionOptions::default()).unwrap();
-    study.run(&mut |_| true).unwrap();
+    let mut live = Vec::new();
+    study
+        .run(&mut |r| {
+            live.push((r.rms_talker_mm, r.rms_mm));
+            true
+        })
+        .unwrap();
     let ev = study.evaluate().unwrap();
     assert_eq!(ev.units, "talker_mm");
+    // each frame's figure as it is solved (the page's progress) is the evaluation's, to the bit, and
+    // not the solver's model-space one
+    let frames: Vec<Option<f64>> = live.iter().map(|l| l.0).collect();
+    assert_eq!(frames, ev.frame_rms_mm, "the frames' talker RMS as solved against the evaluation's");
+    assert!(live.iter().all(|(t, m)| t.unwrap() > *m), "the talker's mm are larger here: {live:?}");
     let tracked: Vec<usize> = study.tracked().iter().map(|p| p.0).collect();
     let mut first = t.clone();
     first.data.truncate(40 * 3 * t.markers());

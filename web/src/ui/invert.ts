@@ -137,7 +137,8 @@ function inverted(app: App, e: Extract<Event, { type: 'inverted' }>) {
   }
   app.steps.set('inversion', {
     commands: Array.from(e.commands),
-    rms: report.rms_mm ?? [],
+    // the talker's mm, as the progress showed them and the results' Table III summarises them
+    rms: (report.evaluation?.frame_rms_mm ?? report.rms_mm ?? []).map((v: number | null) => v ?? NaN),
     report,
     jaw: e.jaw,
     jawShift: e.jawShift,

@@ -208,7 +208,7 @@ function invertChunk(job: Job) {
       if ((last!.frame + 1) % SNAP_EVERY === 0) invertSnapshots.set(last!.frame, engine.inversionSnapshot());
       if (from < 0) from = last!.frame;
       fresh.push(...last!.commands);
-      rmsSeries.push(last!.rms_mm);
+      rmsSeries.push(talkerRms(last!));
       job.evals += last!.evals;
     }
   } catch (err) {
@@ -218,7 +218,7 @@ function invertChunk(job: Job) {
   if (last) {
     const showFace = performance.now() - lastInvertFrame > 150;
     if (showFace) lastInvertFrame = performance.now();
-    postProgress(job, last.frame + 1, last.rms_mm, from, Float64Array.from(fresh), rmsSeries);
+    postProgress(job, last.frame + 1, talkerRms(last), from, Float64Array.from(fresh), rmsSeries);
     // the solved face at ~7 frames per second: drawing costs the inversion time (software GL)
     if (showFace) send('invert', last.frame, 0, true);
   }
@@ -236,6 +236,12 @@ function invertChunk(job: Job) {
     return;
   }
   setTimeout(() => invertChunk(job), 0);
+}
+
+/** A frame's RMS as the results give it: in the talker's mm (the solver's own is in the targets'
+ * space, the model's mm on the default face; a NaN — no tracked marker present — stays a gap). */
+function talkerRms(r: FrameReport): number {
+  return r.rms_talker_mm ?? NaN;
 }
 
 /** The job's progress: frames `done` from frame 0 on, those of `newCommands` from `from` on. */

@@ -123,7 +123,10 @@ export type Termination =
 /** One solved frame, as the core's `invertNextFrame` reports it (frames are 0-based). */
 export interface FrameReport {
   frame: number;
+  /** the solver's RMS, in the targets' space (the model's mm on the default face) */
   rms_mm: number;
+  /** the frame's RMS in the talker's mm (with a profile's corrective): what the results give it */
+  rms_talker_mm?: number;
   evals: number;
   iters: number;
   termination: Termination;
