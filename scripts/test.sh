@@ -49,17 +49,15 @@ bash scripts/setup.sh
 set +e
 step format bash -c 'npx prettier --check . && (cd core-rs && cargo fmt --check) && (cd python && cargo fmt --check) && echo "formatted"'
 step cargo bash -c 'cd core-rs && cargo test --profile ci --features wasm'
-# (built beside cargo's tests it gained nothing: both compile on both cores.) The wasm module's
-# link-time optimisation runs on one core for most of its build: the Python package (a build, then one
-# test process) and the field's C3D readers (the CLI's exports, cargo's build) run beside it
-# (a failure of either fails the step; each prints its own count)
-step_beside python bash -c 'bash scripts/test-python.sh; a=$?; bash scripts/c3d-readers.sh > target/test-logs/c3d-readers.log 2>&1; b=$?; [ $a -eq 0 ] && [ $b -eq 0 ]'
+# (built beside cargo's tests it gained nothing: both compile on both cores)
 step wasm-build bash scripts/build-wasm.sh
 step native-reference bash scripts/native-references.sh
+# the Python package (a build, then one test process) beside the wasm tests and the type check
+step_beside python bash scripts/test-python.sh
 step vitest npx vitest run
 step typecheck bash -c 'npx tsc --noEmit -p web/tsconfig.json && npx tsc --noEmit -p web/tsconfig.worker.json'
+step c3d-readers bash scripts/c3d-readers.sh
 wait_step python
-cat "$LOG/c3d-readers.log"
 step e2e bash -c 'bash scripts/setup-browser.sh && npx vite build --config web/vite.config.ts && node tests/e2e/run.mjs'
 
 passed=0; failed=0

@@ -42,7 +42,9 @@ pub struct FrameReport {
 /// Why a run ended before its last frame.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Stop {
-    /// The simulation failed already with the previous frame's commands, at `frame`.
+    /// The simulation failed at `frame` from the previous frame's commands, and from every recovery
+    /// seed after them (halfway to rest, rest): what the frames before left (the muscles' filtered
+    /// activation, the jaw's pose) cannot be carried through the frame.
     DivergedAtSeed {
         /// Frame (0-based).
         frame: usize,
@@ -72,7 +74,7 @@ impl std::fmt::Display for Stop {
         match *self {
             Stop::DivergedAtSeed { frame, largest_command } => write!(
                 f,
-                "the inversion diverged at frame {frame}: the previous frame's commands (largest |command| {largest_command:.3e}) make the simulation fail; the {frame} frames before it are kept"
+                "the inversion diverged at frame {frame}: the simulation fails there from the previous frame's commands (largest |command| {largest_command:.3e}) and from every safer start tried after them, rest included — the activation and the jaw's pose the frames before left cannot be carried through it (a take whose jaw reaches its protrusion or lateral bounds may run with the jaw's rotation alone: --jaw-dof 1, in the page jaw motion \"turn only\"); the {frame} frames before it are kept"
             ),
             Stop::Diverged { frame, rms_mm, largest_command, limits } => write!(
                 f,
