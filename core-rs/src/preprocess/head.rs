@@ -228,16 +228,13 @@ pub fn head_set_upper(
     let body = |(set, w): (Vec<usize>, f64)| HeadSet { markers: set, rigidity_mm: w * 1e3, rule: "rigid body" };
     // a rigid body that moves rides the head; one standing in the room is the head's frame only while
     // the head keeps still: then the face moves on it little more than on the best skin set (below)
-    let still_body = match rigid_body(spread, jitter, &upper, q) {
-        Some((set, w)) => {
-            let motion = super::auto::motion(t, &super::auto::median_pose(t));
-            if !set.iter().all(|&k| motion[k] <= STILL_BODY_M) {
-                return Some(body((set, w)));
-            }
-            Some((set, w))
+    let still_body = rigid_body(spread, jitter, &upper, q);
+    if let Some((set, _)) = &still_body {
+        let motion = super::auto::motion(t, &super::auto::median_pose(t));
+        if !set.iter().all(|&k| motion[k] <= STILL_BODY_M) {
+            return still_body.map(body);
         }
-        None => None,
-    };
+    }
     let mut candidates: Vec<(Vec<usize>, f64)> = Vec::new();
     let mut tol = 0.0005;
     while tol <= 0.003 + 1e-12 {

@@ -49,35 +49,28 @@ impl Study {
     pub(crate) fn talker_rms_mm(&self, k: usize, at: &[DVec3], u: &[f64]) -> Option<f64> {
         let scale = DVec3::from_array(self.targets.scale);
         let tm = |p: DVec3| p / scale * 1000.0;
-        let x = self.field.as_ref().map(|_| crate::calibrate::corrective::features(u, self.targets.jaw[k]));
-        let tracked = &self.targets.tracked;
-        let data: Vec<DVec3> = tracked.iter().map(|&(mk, _)| tm(self.targets.frames[k][mk])).collect();
-        let fit: Vec<DVec3> = tracked
-            .iter()
-            .zip(at)
-            .map(|(&(_, v), &p)| match (&self.field, &x) {
-                (Some(f), Some(x)) => tm(p + f.at(v as usize, x)),
-                _ => tm(p),
-            })
-            .collect();
+        let tracked: Vec<u32> = self.targets.tracked.iter().map(|p| p.1).collect();
+        let fit: Vec<DVec3> = match self.correction(k, u, &tracked) {
+            Some(c) => at.iter().zip(&c).map(|(p, d)| tm(*p + *d)).collect(),
+            None => at.iter().map(|p| tm(*p)).collect(),
+        };
+        let data: Vec<DVec3> = self.targets.tracked.iter().map(|&(mk, _)| tm(self.targets.frames[k][mk])).collect();
         crate::evaluation::floor::frame_rms(&data, &fit)
     }
 
     /// The profile's corrective at the evaluated nodes (tracked then held-out) for each frame's commands
     /// and jaw, when it has one.
     pub(crate) fn corrections(&self, commands: &[Vec<f64>]) -> Option<Vec<Vec<DVec3>>> {
-        let field = self.field.as_ref()?;
+        self.field.as_ref()?;
         let nodes = self.evaluated_nodes();
-        Some(
-            commands
-                .iter()
-                .zip(&self.targets.jaw)
-                .map(|(u, jaw)| {
-                    let x = crate::calibrate::corrective::features(u, *jaw);
-                    nodes.iter().map(|&v| field.at(v as usize, &x)).collect()
-                })
-                .collect(),
-        )
+        commands.iter().take(self.targets.jaw.len()).enumerate().map(|(k, u)| self.correction(k, u, &nodes)).collect()
+    }
+
+    /// The profile's corrective at `nodes` for frame `k`'s commands `u` and jaw, when it has one.
+    fn correction(&self, k: usize, u: &[f64], nodes: &[u32]) -> Option<Vec<DVec3>> {
+        let field = self.field.as_ref()?;
+        let x = crate::calibrate::corrective::features(u, self.targets.jaw[k]);
+        Some(nodes.iter().map(|&v| field.at(v as usize, &x)).collect())
     }
 
     /// What the evaluation compares: the targets, their scale, the pairs, the split and the fit's free
