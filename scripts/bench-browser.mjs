@@ -1,5 +1,6 @@
 // Browser budgets, measured in headless Debian chromium on the built site (dist/):
-// - first view: page load → first simulated frame on screen (median of 3 fresh contexts);
+// - first view: page load → first simulated frame on screen (median of 3 fresh contexts; and when its
+//   message reached the page, `first_frame_message_ms`, the measure of the runs before 2026-12-24-3);
 // - a long recording: JawMoCap.trc played forward and backward until LONG_FRAMES frames (default
 //   36,000 = 10 min at 60 Hz), loaded, prepared, inverted to the end in the worker and played; the peak
 //   resident memory of all chromium processes (sampled every second from /proc) and the inversion's
@@ -61,20 +62,28 @@ const url = `http://127.0.0.1:${server.address().port}/`;
 const browser = await launchChromium();
 const out = {};
 try {
+  // the first view ends when the face is on the screen: the first simulated frame's message handled
+  // (its figures on the page), then two animation frames, the second of which runs once the frame
+  // holding the draw has been committed (with software GL the commit waits for the draw)
   const times = [];
+  const arrived = [];
   for (let r = 0; r < 3; r++) {
     const ctx = await browser.newContext({ viewport: { width: 1280, height: 800 } });
     const page = await ctx.newPage();
     const t0 = Date.now();
     await page.goto(url + '?still');
     await page.waitForFunction(() => Number(document.body.dataset.frames ?? 0) >= 1, null, { timeout: 30000 });
+    arrived.push(Date.now() - t0);
+    await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
     times.push(Date.now() - t0);
     await ctx.close();
   }
   times.sort((a, b) => a - b);
+  arrived.sort((a, b) => a - b);
   out.first_view_ms = times[1];
   out.first_view_ms_runs = times;
-  log(`first view: ${times.join(', ')} ms`);
+  out.first_frame_message_ms = arrived[1];
+  log(`first view: ${times.join(', ')} ms (the first frame's message: ${arrived.join(', ')} ms)`);
 
   // The frame-exact export (issue #13's `export` key): the 300-frame stimulus of JawMoCap (frames
   // 0–299, written by `facedyn batch` as the link a lab would share) rendered offline at 60 fps and

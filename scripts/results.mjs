@@ -198,7 +198,9 @@ ${profileTable(b)}
 ## In the browser
 
 \`node scripts/bench-browser.mjs --json\` (headless Debian chromium, SwiftShader; \`npm run bench\` runs it
-unless \`--no-browser\`): the first view of the built site (median of 3), the frame-exact export of the
+unless \`--no-browser\`): the first view of the built site (median of 3; from 2026-12-24-3 until the first
+simulated frame is on the screen, before it until that frame's message reached the page, some 0.1–0.4 s
+sooner with software GL), the frame-exact export of the
 300-frame stimulus at 60 fps, and a 10-minute recording (JawMoCap ping-ponged to 36,000 frames, a 36.8 MB
 TRC) loaded, prepared, inverted in two workers and played, with the peak PSS of chromium's processes and,
 at the renderer's peak, each page worker's wasm memory (\`facedynWasmBytes\`) and the main thread's JS

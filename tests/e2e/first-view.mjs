@@ -14,6 +14,8 @@ export async function run(t) {
     await page.goto(url);
     await page.waitForFunction(() => document.body.dataset.ready === '1', null, { timeout: 20000 });
     await page.waitForFunction(() => Number(document.body.dataset.frames ?? 0) >= 1, null, { timeout: 20000 });
+    // on the screen: the frame holding its draw committed (as `npm run bench` measures it)
+    await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
     firstViewMs = Date.now() - t0;
     await page.waitForFunction(() => document.body.dataset.invertDone === '36', null, { timeout: 60000 });
     const demoMs = Date.now() - t0;

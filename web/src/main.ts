@@ -126,8 +126,6 @@ createPersistence(app);
 // the engine and its frames; each panel listens to the worker events it owns
 let frames = 0;
 client.on('ready', (e) => onReady(app, e));
-// the shaders' first compile and draw while the worker builds the face (the first build's)
-client.on('building', () => viewer.warmUp());
 client.on('frame', (e) => onFrame(app, e, ++frames));
 // registered last: the frame's buffers go back to the worker's pool once every listener has read them
 client.on('frame', (e) =>

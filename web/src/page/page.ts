@@ -38,7 +38,10 @@ export function createPage() {
   status = $('status');
   body = document.body.dataset;
   errorBox = $('error');
-  // the worker first: it fetches and compiles the wasm module while the page builds its view
+  // the worker first: it fetches and compiles the wasm module while the page builds its view. No
+  // shader warm-up: drawing specks while the worker builds the face (with every material, as the
+  // embeddable player does) made the first frame's message arrive sooner but the face reach the screen
+  // later in headless Chromium, 1.35 s against 1.24 s (medians of 8 fresh pages each, interleaved)
   worker = new Worker(new URL('../worker/core.worker.ts', import.meta.url), { type: 'module' });
   viewer = createViewer($('viewport'));
   client = new CoreClient(worker);

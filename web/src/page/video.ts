@@ -5,22 +5,13 @@
 // offset (a positive offset starts it later; a negative one drops its first part), and a per-frame
 // timing CSV is made beside the video. The one renderer: Export video (`export.ts`) and a stimulus
 // set's videos (`set-files.ts`, and so `npm run render`) both use it.
-import {
-  AudioSample,
-  AudioSampleSource,
-  BufferTarget,
-  CanvasSource,
-  Mp4OutputFormat,
-  Output,
-  QUALITY_HIGH,
-  WebMOutputFormat,
-  getFirstEncodableAudioCodec,
-  getFirstEncodableVideoCodec,
-  type AudioCodec,
-  type VideoCodec,
-} from 'mediabunny';
+import type { AudioCodec, AudioSampleSource, VideoCodec } from 'mediabunny';
 import type { App } from '../app/app';
 import { $, client, num, viewer, waitFrame } from './page';
+
+/** mediabunny (the muxer and WebCodecs' codec choice), loaded with the first export: a third of the
+ * page's script, which the first view does not need. */
+const muxer = () => import('mediabunny');
 
 /** The one export running (a video or a set's videos); Cancel sets `cancelled`. */
 export const job = { cancelled: false, running: false };
@@ -62,6 +53,7 @@ export async function chooseEncoding(withAudio: boolean): Promise<Encoding | str
   if (typeof size === 'string') return size;
   const fps = num('export-fps');
   const [w, h] = size;
+  const { getFirstEncodableAudioCodec, getFirstEncodableVideoCodec } = await muxer();
   const choices = [
     ['mp4', ['avc'], ['aac']],
     ['webm', ['vp9', 'vp8'], ['opus']],
@@ -109,6 +101,8 @@ export async function renderVideo(
   const { fps } = enc;
   const [w, h] = enc.size;
   const n = outputFrames(dataFrames, rateHz, fps);
+  const mb = await muxer();
+  const { AudioSampleSource, BufferTarget, CanvasSource, Mp4OutputFormat, Output, QUALITY_HIGH, WebMOutputFormat } = mb;
   // every frame is rendered as the view shows it by a renderer of its own into an offscreen canvas of
   // the chosen size, even (H.264 refuses odd sizes), and that canvas is encoded: nothing is copied
   // from the page's view, which is not redrawn meanwhile (with software GL the multisampled view
@@ -153,9 +147,9 @@ export async function renderVideo(
     timing.push(`${i},${t.toFixed(6)},${dataFrameAt(t, rateHz, dataFrames)}`);
     if (i % 10 === 0) progress(i, n);
   }
-  const audioStart = audio && audioBuffer ? await addAudio(audio, audioBuffer, offsetS, n / fps) : null;
+  const audioStart = audio && audioBuffer ? await addAudio(mb, audio, audioBuffer, offsetS, n / fps) : null;
   await output.finalize();
-  const bytes = (output.target as BufferTarget).buffer;
+  const bytes = (output.target as InstanceType<typeof BufferTarget>).buffer;
   if (!bytes) throw new Error('the muxer produced no file');
   const codec = `${enc.format}:${enc.video}${enc.audio && audio ? `+${enc.audio}` : ''}`;
   return { bytes, timing: timing.join('\n') + '\n', frames: n, codec, audioStart };
@@ -163,7 +157,13 @@ export async function renderVideo(
 
 /** Adds the speech audio at `offset` (s; positive: it starts later; negative: its first |offset| s are
  * dropped), cut at the video's end; returns where it starts (s), or null when none of it is left. */
-async function addAudio(audio: AudioSampleSource, buf: AudioBuffer, offset: number, duration: number) {
+async function addAudio(
+  mb: Awaited<ReturnType<typeof muxer>>,
+  audio: AudioSampleSource,
+  buf: AudioBuffer,
+  offset: number,
+  duration: number,
+) {
   const skip = Math.max(0, -offset);
   const start = Math.max(0, offset);
   const sr = buf.sampleRate;
@@ -175,7 +175,7 @@ async function addAudio(audio: AudioSampleSource, buf: AudioBuffer, offset: numb
   src.connect(ctx.destination);
   src.start(0, skip);
   const cut = await ctx.startRendering();
-  for (const sample of AudioSample.fromAudioBuffer(cut, start)) {
+  for (const sample of mb.AudioSample.fromAudioBuffer(cut, start)) {
     await audio.add(sample);
     sample.close();
   }

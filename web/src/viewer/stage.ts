@@ -40,10 +40,30 @@ export interface Stage {
   hinge: { point: THREE.Vector3; axis: THREE.Vector3; protrusion: THREE.Vector3 };
 }
 
+/** The view's WebGL 2 context: multisampled where a GPU draws it; on a software rasteriser (what the
+ * browser reports with `failIfMajorPerformanceCaveat`: no GPU, a blocklisted driver, a remote desktop)
+ * at one pixel per CSS pixel and without multisampling, which there costs as much as the rest of the
+ * frame (SwiftShader, the 1280 × 800 page: 135 ms per frame with it, 70 without). The drawing buffer is
+ * kept for the screenshots and the checks that read it. */
+function glContext(): { context: WebGL2RenderingContext; software: boolean } {
+  const canvas = document.createElement('canvas');
+  const fast = canvas.getContext('webgl2', {
+    antialias: true,
+    preserveDrawingBuffer: true,
+    failIfMajorPerformanceCaveat: true,
+  });
+  if (fast) return { context: fast, software: false };
+  const slow = canvas.getContext('webgl2', { antialias: false, preserveDrawingBuffer: true });
+  if (!slow) throw new Error('this browser cannot draw WebGL 2 (turn hardware acceleration on, or update it)');
+  return { context: slow, software: true };
+}
+
 /** The renderer in `host`, the camera and its orbit controls (`onChange`: redraw), the lights. */
 function view(host: HTMLElement, onChange: () => void) {
-  const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
-  renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
+  const { context, software } = glContext();
+  const renderer = new THREE.WebGLRenderer({ canvas: context.canvas as HTMLCanvasElement, context });
+  renderer.setPixelRatio(Math.min(window.devicePixelRatio, software ? 1 : 2));
+  renderer.domElement.dataset.gl = software ? 'software' : 'hardware';
   host.appendChild(renderer.domElement);
   const scene = new THREE.Scene();
   scene.background = new THREE.Color(0x101418);
