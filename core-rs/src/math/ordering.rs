@@ -78,7 +78,9 @@ fn nested_dissection(
 /// each step eliminates a node of least degree and joins its neighbours into a clique. Quadratic in the
 /// worst case, fine for the few thousand nodes of a face and done once per model. The neighbour sets are
 /// sorted vectors merged in place of ordered sets: the same sets, so the same order, at a fifth of the
-/// time (a tree insert per clique edge was 42 % of building the face).
+/// time (a tree insert per clique edge was 42 % of building the face). The node to eliminate is found by
+/// a scan of the degrees, not a tree of (degree, id) kept up to date at every merge: the same node, the
+/// ordering of the face 6.9 → 5.0 ms natively (the largest step of its build; the merges are the rest).
 fn minimum_degree(adj: &[Vec<u32>]) -> Vec<u32> {
     let n = adj.len();
     let mut g: Vec<Vec<u32>> = adj
@@ -90,52 +92,66 @@ fn minimum_degree(adj: &[Vec<u32>]) -> Vec<u32> {
             s
         })
         .collect();
-    let mut alive = vec![true; n];
+    // the degree of each node still in the graph; usize::MAX once it is eliminated
+    let mut degree: Vec<usize> = g.iter().map(Vec::len).collect();
     let mut order = Vec::with_capacity(n);
-    // buckets by degree for the selection
-    let mut by_degree: std::collections::BTreeSet<(usize, u32)> = (0..n).map(|i| (g[i].len(), i as u32)).collect();
     let mut merged = Vec::new();
-    while let Some((d, v)) = by_degree.pop_first() {
-        debug_assert_eq!(d, g[v as usize].len());
-        alive[v as usize] = false;
-        order.push(v);
-        let nb: Vec<u32> = std::mem::take(&mut g[v as usize]).into_iter().filter(|&u| alive[u as usize]).collect();
+    while let Some(v) = least_degree(&degree) {
+        degree[v] = usize::MAX;
+        order.push(v as u32);
+        let nb: Vec<u32> =
+            std::mem::take(&mut g[v]).into_iter().filter(|&u| degree[u as usize] != usize::MAX).collect();
         for &u in &nb {
             let gu = &mut g[u as usize];
-            by_degree.remove(&(gu.len(), u));
-            // N(u) ← (N(u) ∪ nb) ∖ {u, v}: both sorted, merged
-            merged.clear();
-            let (mut i, mut j) = (0, 0);
-            while i < gu.len() || j < nb.len() {
-                let next = match (gu.get(i), nb.get(j)) {
-                    (Some(&a), Some(&b)) if a == b => {
-                        i += 1;
-                        j += 1;
-                        a
-                    }
-                    (Some(&a), Some(&b)) if a < b => {
-                        i += 1;
-                        a
-                    }
-                    (Some(_), Some(&b)) | (None, Some(&b)) => {
-                        j += 1;
-                        b
-                    }
-                    (Some(&a), None) => {
-                        i += 1;
-                        a
-                    }
-                    (None, None) => unreachable!(),
-                };
-                if next != u && next != v {
-                    merged.push(next);
-                }
-            }
+            merge_clique(gu, &nb, u, v as u32, &mut merged);
             std::mem::swap(gu, &mut merged);
-            by_degree.insert((gu.len(), u));
+            degree[u as usize] = gu.len();
         }
     }
     order
+}
+
+/// The node of least degree, the lowest id among equals (what a tree of (degree, id) pops first);
+/// None when every node has been eliminated.
+fn least_degree(degree: &[usize]) -> Option<usize> {
+    let mut best: Option<(usize, usize)> = None;
+    for (i, &d) in degree.iter().enumerate() {
+        if d != usize::MAX && best.is_none_or(|(bd, _)| d < bd) {
+            best = Some((d, i));
+        }
+    }
+    best.map(|(_, i)| i)
+}
+
+/// `out` ← (`gu` ∪ `nb`) ∖ {`u`, `v`}, both sorted, merged.
+fn merge_clique(gu: &[u32], nb: &[u32], u: u32, v: u32, out: &mut Vec<u32>) {
+    out.clear();
+    let (mut i, mut j) = (0, 0);
+    while i < gu.len() || j < nb.len() {
+        let next = match (gu.get(i), nb.get(j)) {
+            (Some(&a), Some(&b)) if a == b => {
+                i += 1;
+                j += 1;
+                a
+            }
+            (Some(&a), Some(&b)) if a < b => {
+                i += 1;
+                a
+            }
+            (Some(_), Some(&b)) | (None, Some(&b)) => {
+                j += 1;
+                b
+            }
+            (Some(&a), None) => {
+                i += 1;
+                a
+            }
+            (None, None) => unreachable!(),
+        };
+        if next != u && next != v {
+            out.push(next);
+        }
+    }
 }
 
 /// Non-zeros of the Cholesky factor for an ordering (symbolic elimination via the elimination tree's
