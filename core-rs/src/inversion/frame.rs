@@ -169,7 +169,8 @@ impl Inversion {
     /// A frame whose simulation fails from its seed, or whose fit passes the divergence limits, is
     /// tried again from the last good state with safer seeds ([`Seed::RECOVERY`]: the previous answer
     /// itself, then halfway to rest, then rest; the Jacobian and search directions rebuilt); the run
-    /// stops only when none succeeds. Each recovery is reported in `result.recoveries`.
+    /// goes back and solves the frames before it again under a lower command ceiling (`rewind.rs`), and
+    /// stops only when none of that succeeds. Each recovery is reported in `result.recoveries`.
     pub fn solve_frame_pose(&mut self, model: &Model, target: &[DVec3], jaw: JawPose) -> Result<Option<FrameReport>> {
         if self.done {
             return Ok(None);
@@ -180,6 +181,7 @@ impl Inversion {
                 format!("{} positions for {} tracked nodes", target.len(), self.nodes.len()),
             ));
         }
+        self.remember_start(target, jaw);
         let first = match self.attempt(model, target, jaw, Seed::Usual) {
             Ok(solved) => return Ok(Some(self.keep(solved))),
             Err(stop) => stop,
@@ -191,6 +193,12 @@ impl Inversion {
                 let frame = self.result.commands.len();
                 self.result.recoveries.push(Recovery { frame, seed: seed.name().into(), cause: first.to_string() });
                 return Ok(Some(self.keep(solved)));
+            }
+        }
+        // the state the frame starts from may be what fails: the run rewound, the stretch solved again
+        if self.ceiling_applies() {
+            if let Some(Some(rep)) = self.rewind(model, &first.to_string())? {
+                return Ok(Some(rep));
             }
         }
         self.done = true;
@@ -263,7 +271,20 @@ impl Inversion {
         let rms_mm = self.check_divergence(k, &r, n_present, &u[..nc], &u)?;
         let jaw_rad = self.solves_jaw().then_some(self.best.jaw);
         let commands = u[..nc].to_vec();
-        Ok((FrameReport { frame: k, rms_mm, evals, iters, termination, commands, jaw_rad, rms_talker_mm: None }, u))
+        Ok((
+            FrameReport {
+                frame: k,
+                rms_mm,
+                evals,
+                iters,
+                termination,
+                commands,
+                jaw_rad,
+                rms_talker_mm: None,
+                rewound_from: None,
+            },
+            u,
+        ))
     }
 
     /// The frame's RMS over its present markers (mm), or why the fit is taken as diverged: an RMS or a

@@ -9,6 +9,8 @@
 //! - [`gauss_newton`]: bounded Gauss-Newton / Levenberg-Marquardt with a carried Jacobian;
 //! - [`options`]: [`InversionOptions`](options::InversionOptions), with the solver and constraint;
 //! - [`track`]: the face's frame problem, the stepwise [`Inversion`](track::Inversion) and the frame loop;
+//!   `rewind.rs`: a run gone back past a frame no start gets through, the stretch solved again under a
+//!   lower command ceiling;
 //! - [`segments`]: one long recording cut into segments inverted apart (on several cores) and stitched.
 //!
 //! Every solver returns a typed [`Termination`], carried in each frame's report to the CLI and the UI.
@@ -19,6 +21,7 @@ pub mod line_search;
 pub mod options;
 pub mod powell;
 pub mod problem;
+mod rewind;
 pub mod segments;
 pub mod track;
 

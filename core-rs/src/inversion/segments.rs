@@ -126,10 +126,21 @@ impl SegmentRun {
     pub fn step(&mut self, model: &Model, target: &[DVec3], jaw: JawPose) -> Result<Option<FrameReport>> {
         let Some(f) = self.next_frame() else { return Ok(None) };
         let Some(rep) = self.inv.solve_frame(model, target, jaw)? else { return Ok(None) };
+        // frames a rewind solved again (numbered in the segment's run): the trail from them on replaced
+        let resolved = self.inv.take_resolved();
+        let rewound_from = resolved.first().map(|r| self.seg.warm_from + r.0);
+        if let Some(first) = rewound_from {
+            self.trail.truncate(first.saturating_sub(self.seg.start));
+        }
+        for (local, x) in resolved {
+            if self.seg.warm_from + local >= self.seg.start {
+                self.trail.push(self.keep.iter().map(|&n| x[n as usize]).collect());
+            }
+        }
         if f >= self.seg.start {
             self.trail.push(self.keep.iter().map(|&n| self.inv.state().x[n as usize]).collect());
         }
-        Ok(Some(FrameReport { frame: f, ..rep }))
+        Ok(Some(FrameReport { frame: f, rewound_from, ..rep }))
     }
 
     /// Ends the segment as cancelled (what is solved is kept).
@@ -363,6 +374,7 @@ impl Part {
                 commands: cmds[k].clone(),
                 jaw_rad: w.jaw.get(k).copied(),
                 rms_talker_mm: None,
+                rewound_from: None,
             })
             .collect();
         let trail = trail

@@ -13,6 +13,7 @@ use crate::physics::integrator::{State, Workspace};
 use crate::physics::model::{JawPose, Model};
 use glam::DVec3;
 use serde::Serialize;
+use std::collections::VecDeque;
 
 /// One frame's outcome.
 #[derive(Debug, Clone, Serialize)]
@@ -37,6 +38,10 @@ pub struct FrameReport {
     /// study that solved it (`rms_mm` is the solver's, in the targets' space: the model's mm).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rms_talker_mm: Option<f64>,
+    /// The first frame a rewind solved again before this one (`rewind.rs`): what the caller recorded of
+    /// the frames from it on (a trail, snapshots, progress) is out of date, the run's results are not.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rewound_from: Option<usize>,
 }
 
 /// Why a run ended before its last frame.
@@ -156,6 +161,46 @@ pub fn frame_rms_mm(s: &State, nodes: &[u32], target: &[DVec3]) -> f64 {
     crate::math::metrics::rms_between(target, &at).map_or(0.0, |r| r * 1000.0)
 }
 
+/// A frame as it was about to be solved: its start, the solver's variables, its targets and jaw.
+#[derive(Debug, Clone)]
+pub(super) struct Start {
+    pub(super) frame: usize,
+    pub(super) state: State,
+    pub(super) u: Vec<f64>,
+    pub(super) target: Vec<DVec3>,
+    pub(super) jaw: JawPose,
+}
+
+/// The stretch being solved again under a ceiling.
+#[derive(Debug, Clone)]
+pub(super) struct Ceiling {
+    /// index into the ceilings tried (`rewind.rs`)
+    pub(super) level: usize,
+    /// the last frame it holds for
+    pub(super) until: usize,
+    /// the options' own upper bound, put back after `until`
+    pub(super) upper: f64,
+}
+
+/// The run as it was before its first rewind: put back if the rewinds fail too.
+#[derive(Debug, Clone)]
+pub(super) struct Before {
+    pub(super) commands: Vec<Vec<f64>>,
+    pub(super) reports: Vec<FrameReport>,
+    pub(super) recoveries: Vec<Recovery>,
+    pub(super) cur: State,
+}
+
+/// A rewind's memory (`rewind.rs`): the last frames' starts, the active ceiling, what was solved again.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Rewinds {
+    pub(super) starts: VecDeque<Start>,
+    pub(super) ceiling: Option<Ceiling>,
+    pub(super) before: Option<Before>,
+    /// The frames solved again since the caller last took them: each frame's positions of every node.
+    pub(super) resolved: Vec<(usize, Vec<DVec3>)>,
+}
+
 /// A running inversion: solves one frame per call (so that a worker can report progress and cancel
 /// between frames), seeding each frame with the previous answer.
 #[derive(Debug, Clone)]
@@ -170,6 +215,8 @@ pub struct Inversion {
     pub(super) jac: Option<Vec<f64>>,
     pub(super) direc: Option<Vec<Vec<f64>>>,
     pub(super) done: bool,
+    /// The last frames' starts and the active ceiling, for a rewind (`rewind.rs`).
+    pub(super) rewinds: Rewinds,
     /// Everything solved so far.
     pub result: InversionResult,
 }
@@ -200,6 +247,7 @@ impl Inversion {
             jac: None,
             direc: None,
             done: false,
+            rewinds: Default::default(),
             result: InversionResult {
                 commands: Vec::new(),
                 reports: Vec::new(),
@@ -263,6 +311,7 @@ impl Inversion {
                 commands: c.clone(),
                 jaw_rad,
                 rms_talker_mm: None,
+                rewound_from: None,
             });
             inv.u[..c.len()].copy_from_slice(c);
         }

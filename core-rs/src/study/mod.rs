@@ -497,13 +497,34 @@ impl Study {
         let model = self.adapted.as_ref().unwrap_or(&self.generic);
         let inv = self.inversion.as_mut().ok_or_else(|| CoreError::arg("inversion", "start an inversion first"))?;
         let mut rep = inv.solve_frame(model, &target, jaw)?;
+        let resolved = inv.take_resolved();
         if let Some(r) = &mut rep {
+            r.rewound_from = self.keep_resolved(&nodes, resolved);
+            let inv = self.inversion.as_ref().expect("the inversion just stepped");
             let at: Vec<DVec3> = nodes.iter().map(|&v| inv.state().x[v as usize]).collect();
-            r.rms_talker_mm = self.talker_rms_mm(k, &at, &r.commands);
+            r.rms_talker_mm = self.talker_rms_mm(r.frame, &at, &r.commands);
             self.trail.push(at);
             self.keep_solved_jaw(std::slice::from_ref(r));
         }
         Ok(rep)
+    }
+
+    /// The frames a rewind solved again before the frame just solved (`Inversion::take_resolved`):
+    /// the trail from the first of them on replaced by their states, their reports' talker RMS
+    /// computed again; the first such frame, if any.
+    fn keep_resolved(&mut self, nodes: &[u32], resolved: Vec<(usize, Vec<DVec3>)>) -> Option<usize> {
+        let first = resolved.first()?.0;
+        self.trail.truncate(first);
+        for (f, x) in resolved {
+            let at: Vec<DVec3> = nodes.iter().map(|&v| x[v as usize]).collect();
+            let commands = self.inversion.as_ref().map(|i| i.result.commands[f].clone()).unwrap_or_default();
+            let rms = self.talker_rms_mm(f, &at, &commands);
+            if let Some(r) = self.inversion.as_mut().and_then(|i| i.result.reports.get_mut(f)) {
+                r.rms_talker_mm = rms;
+            }
+            self.trail.push(at);
+        }
+        Some(first)
     }
 
     /// Solves every remaining frame; `progress` after each may return false to cancel (what is done

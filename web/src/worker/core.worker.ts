@@ -203,6 +203,7 @@ function invertChunk(job: Job) {
       }
       last = JSON.parse(r);
       job.own = last!.frame + 1;
+      dropRewound(invertSnapshots, last!.rewound_from);
       // the inversion passes through every state of the replay: keep a snapshot every SNAP_EVERY frames
       // (frames are 0-based: the snapshot after frame k, for k + 1 a multiple of SNAP_EVERY)
       if ((last!.frame + 1) % SNAP_EVERY === 0) invertSnapshots.set(last!.frame, engine.inversionSnapshot());
@@ -236,6 +237,12 @@ function invertChunk(job: Job) {
     return;
   }
   setTimeout(() => invertChunk(job), 0);
+}
+
+/** After a rewind (the core solved frames from `from` on again): the snapshots after them are gone. */
+function dropRewound(snapshots: Map<number, Uint8Array>, from: number | undefined) {
+  if (from === undefined) return;
+  for (const f of [...snapshots.keys()]) if (f >= from) snapshots.delete(f);
 }
 
 /** A frame's RMS as the results give it: in the talker's mm (the solver's own is in the targets'

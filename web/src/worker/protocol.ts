@@ -127,6 +127,8 @@ export interface FrameReport {
   rms_mm: number;
   /** the frame's RMS in the talker's mm (with a profile's corrective): what the results give it */
   rms_talker_mm?: number;
+  /** the first frame a rewind solved again before this one: snapshots from it on are out of date */
+  rewound_from?: number;
   evals: number;
   iters: number;
   termination: Termination;

@@ -4,7 +4,7 @@
 // frames solved and reading Cancel between chunks; then posts the part (numbered in the recording).
 import init, { Engine } from '../core-pkg/facedyn_core.js';
 import { exposeWasmMemory } from './wasm-memory';
-import { SNAP_EVERY, type SegmentEvent, type SegmentRequest } from './protocol';
+import { SNAP_EVERY, type FrameReport, type SegmentEvent, type SegmentRequest } from './protocol';
 
 let cancelled = false;
 
@@ -32,10 +32,14 @@ async function solve(m: Extract<SegmentRequest, { type: 'solve' }>) {
       const t0 = performance.now();
       let over = false;
       while (performance.now() - t0 < 100) {
-        if (cancelled || e.segmentStep() === 'null') {
+        const r = cancelled ? 'null' : e.segmentStep();
+        if (r === 'null') {
           over = true;
           break;
         }
+        // a rewind solved frames from `rewound_from` on again: the snapshots after them are out of date
+        const rewound = (JSON.parse(r) as FrameReport).rewound_from;
+        if (rewound !== undefined) snapshots.splice(0, snapshots.length, ...snapshots.filter((s) => s.frame < rewound));
         local++;
         // the frames kept (the warm-up's are not counted)
         solved = Math.max(0, local - (start - off) + 1);
