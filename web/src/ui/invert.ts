@@ -9,7 +9,8 @@ import { controls, pairs } from '../app/derived';
 /** The frames the core solved again from a safer seed after their first try failed, said in one line. */
 function recoveryNote(recoveries: { frame: number; seed: string }[] | undefined): string {
   if (!recoveries?.length) return '';
-  const shown = recoveries.slice(0, 3).map((r) => `${r.frame} (from ${r.seed})`);
+  // a seed's name, or a rewind's account of itself (`rewound 30 frames: …`)
+  const shown = recoveries.slice(0, 3).map((r) => `${r.frame} (${/^rewound/.test(r.seed) ? '' : 'from '}${r.seed})`);
   const more = recoveries.length > 3 ? ` and ${recoveries.length - 3} more` : '';
   return ` — ${recoveries.length} frame(s) solved again after a failed try: ${shown.join(', ')}${more}`;
 }
