@@ -226,6 +226,9 @@ impl Inversion {
     ) -> std::result::Result<(FrameReport, Vec<f64>), Stop> {
         let k = self.result.commands.len();
         let nc = model.nc();
+        // the options as asked, with a rewind's command ceiling while it holds (`rewind.rs`)
+        let lowered = self.rewinds.ceiling.as_ref().map(|c| InversionOptions { upper: c.value, ..self.opt.clone() });
+        let opt = lowered.as_ref().unwrap_or(&self.opt);
         let mut u = self.u.clone();
         seed.apply(&mut u[..nc]);
         // the frame before the previous one (the previous one again at the start: no acceleration); a
@@ -249,7 +252,7 @@ impl Inversion {
             jaw_var,
             prev: u.clone(),
             prev2,
-            opt: &self.opt,
+            opt,
             sims: 0,
         };
         let n_present = fp.present();

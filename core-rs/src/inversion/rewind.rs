@@ -22,8 +22,7 @@ impl Inversion {
     /// Remembers the start of the frame about to be solved, and lifts a ceiling whose stretch is over.
     pub(super) fn remember_start(&mut self, target: &[DVec3], jaw: JawPose) {
         let frame = self.result.commands.len();
-        if let Some(c) = self.rewinds.ceiling.as_ref().filter(|c| frame > c.until) {
-            self.opt.upper = c.upper;
+        if self.rewinds.ceiling.as_ref().is_some_and(|c| frame > c.until) {
             self.rewinds.ceiling = None;
             self.rewinds.before = None;
         }
@@ -56,7 +55,6 @@ impl Inversion {
         if level >= CEILINGS.len() || first >= failed {
             return Ok(None);
         }
-        let upper = self.rewinds.ceiling.as_ref().map_or(self.opt.upper, |c| c.upper);
         if self.rewinds.before.is_none() {
             self.rewinds.before = Some(Before {
                 commands: self.result.commands.clone(),
@@ -65,9 +63,8 @@ impl Inversion {
                 cur: self.cur.clone(),
             });
         }
-        let ceiling = (CEILINGS[level] * upper).max(self.opt.lower);
-        self.rewinds.ceiling = Some(Ceiling { level, until: failed + REWIND_FRAMES, upper });
-        self.opt.upper = ceiling;
+        let ceiling = (CEILINGS[level] * self.opt.upper).max(self.opt.lower);
+        self.rewinds.ceiling = Some(Ceiling { level, until: failed + REWIND_FRAMES, value: ceiling });
         let stretch: Vec<Start> = self.rewinds.starts.drain(..).collect();
         self.go_back_to(&stretch[0]);
         self.result.recoveries.push(Recovery {
@@ -121,9 +118,7 @@ impl Inversion {
             self.cur.copy_from(&b.cur);
             self.best.copy_from(&b.cur);
         }
-        if let Some(c) = self.rewinds.ceiling.take() {
-            self.opt.upper = c.upper;
-        }
+        self.rewinds.ceiling = None;
         self.rewinds.resolved.clear();
         self.rewinds.starts.clear();
         None
@@ -175,9 +170,10 @@ mod tests {
         for _ in 0..REWIND_FRAMES {
             inv.solve_frame(model, &target, 0.0).unwrap().expect("the next frames are solved");
         }
-        assert_eq!(inv.opt.upper, 0.5);
+        assert_eq!(inv.rewinds.ceiling.as_ref().map(|c| c.value), Some(0.5));
+        assert_eq!(inv.options().upper, 1.0, "the options as asked, whatever the ceiling");
         inv.solve_frame(model, &target, 0.0).unwrap().unwrap();
-        assert_eq!(inv.opt.upper, 1.0);
+        assert!(inv.rewinds.ceiling.is_none());
     }
 
     #[test]
@@ -194,7 +190,7 @@ mod tests {
         assert_eq!(inv.result.commands, before);
         assert!(inv.result.stopped.as_ref().is_some_and(|s| s.to_string().contains("frame 5")));
         assert!(inv.result.recoveries.iter().all(|r| !r.seed.starts_with("rewound")));
-        assert_eq!(inv.opt.upper, 1.0);
+        assert!(inv.rewinds.ceiling.is_none());
         assert!(inv.take_resolved().is_empty());
     }
 }

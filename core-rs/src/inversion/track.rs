@@ -178,8 +178,8 @@ pub(super) struct Ceiling {
     pub(super) level: usize,
     /// the last frame it holds for
     pub(super) until: usize,
-    /// the options' own upper bound, put back after `until`
-    pub(super) upper: f64,
+    /// the commands' upper bound meanwhile (the options keep their own)
+    pub(super) value: f64,
 }
 
 /// The run as it was before its first rewind: put back if the rewinds fail too.
