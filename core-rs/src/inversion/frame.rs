@@ -196,10 +196,8 @@ impl Inversion {
             }
         }
         // the state the frame starts from may be what fails: the run rewound, the stretch solved again
-        if self.ceiling_applies() {
-            if let Some(Some(rep)) = self.rewind(model, &first.to_string())? {
-                return Ok(Some(rep));
-            }
+        if let Some(rep) = self.rewind(model, &first.to_string())? {
+            return Ok(Some(rep));
         }
         self.done = true;
         self.result.stopped = Some(first);

@@ -18,6 +18,9 @@ pub(super) const REWIND_FRAMES: usize = 30;
 /// The command ceilings a rewound stretch is solved again under, in turn (× the options' upper bound).
 const CEILINGS: [f64; 3] = [0.5, 0.25, 0.0];
 
+/// How a rewind's recovery begins (its `seed`): what tells it from a seed's.
+const REWOUND: &str = "rewound";
+
 impl Inversion {
     /// Remembers the start of the frame about to be solved, and lifts a ceiling whose stretch is over.
     pub(super) fn remember_start(&mut self, target: &[DVec3], jaw: JawPose) {
@@ -26,16 +29,24 @@ impl Inversion {
             self.rewinds.ceiling = None;
             self.rewinds.before = None;
         }
-        let start = Start { frame, state: self.cur.clone(), u: self.u.clone(), target: target.to_vec(), jaw };
+        // once the ring is full, the oldest start's buffers take the new one (no allocation per frame)
+        let start = if self.rewinds.starts.len() > REWIND_FRAMES {
+            let mut s = self.rewinds.starts.pop_front().expect("a full ring");
+            s.frame = frame;
+            s.state.copy_from(&self.cur);
+            s.u.clone_from(&self.u);
+            s.target.clone_from_slice(target);
+            s.jaw = jaw;
+            s
+        } else {
+            Start { frame, state: self.cur.clone(), u: self.u.clone(), target: target.to_vec(), jaw }
+        };
         self.rewinds.starts.push_back(start);
-        while self.rewinds.starts.len() > REWIND_FRAMES + 1 {
-            self.rewinds.starts.pop_front();
-        }
     }
 
     /// Whether a ceiling bounds the commands: the box of `Bounds`, or Gauss-Newton's projection under
     /// `Positive`; and not with a solved jaw, whose variable the box bounds too.
-    pub(super) fn ceiling_applies(&self) -> bool {
+    fn ceiling_applies(&self) -> bool {
         let boxed = match self.opt.constraint {
             Constraint::Bounds => true,
             Constraint::Positive => self.opt.solver == Solver::GaussNewton,
@@ -46,13 +57,13 @@ impl Inversion {
 
     /// The frame remembered last failed from every start: the run goes back to the oldest start kept
     /// and solves the stretch again, and the failed frame, under the next ceiling. The failed frame's
-    /// report when that gets through (`Ok(None)` and the run as before its first rewind when nothing
-    /// does: the caller then stops as it would have).
-    pub(super) fn rewind(&mut self, model: &Model, cause: &str) -> Result<Option<Option<FrameReport>>> {
+    /// report when that gets through; `Ok(None)` when no rewind can be tried or none gets through, the
+    /// run then as before its first rewind (the caller stops as it would have).
+    pub(super) fn rewind(&mut self, model: &Model, cause: &str) -> Result<Option<FrameReport>> {
         let level = self.rewinds.ceiling.as_ref().map_or(0, |c| c.level + 1);
         let Some(first) = self.rewinds.starts.front().map(|s| s.frame) else { return Ok(None) };
         let failed = self.result.commands.len();
-        if level >= CEILINGS.len() || first >= failed {
+        if !self.ceiling_applies() || level >= CEILINGS.len() || first >= failed {
             return Ok(None);
         }
         if self.rewinds.before.is_none() {
@@ -71,27 +82,26 @@ impl Inversion {
             frame: failed,
             // no frame numbers: a segment's are its own until its result is stitched
             seed: format!(
-                "rewound {} frames: they, this frame and the {REWIND_FRAMES} after it solved again with every \
+                "{REWOUND} {} frames: they, this frame and the {REWIND_FRAMES} after it solved again with every \
                  command ≤ {ceiling}",
                 failed - first
             ),
             cause: cause.into(),
         });
+        // frame by frame up to the failed one (a frame that fails again rewinds from the same start,
+        // under the next ceiling, and returns once it is solved: the loop goes on after it)
         let mut last = None;
         for s in &stretch {
-            // a frame solved by a rewind within this one (its stretch re-solved from the same start)
-            if s.frame < self.result.commands.len() {
-                continue;
-            }
-            match self.solve_frame_pose(model, &s.target, s.jaw)? {
-                Some(rep) => last = Some(rep),
-                None => return Ok(Some(self.give_up())),
-            }
+            let Some(rep) = self.solve_frame_pose(model, &s.target, s.jaw)? else {
+                self.give_up();
+                return Ok(None);
+            };
             if s.frame < failed {
                 self.rewinds.resolved.push((s.frame, self.cur.x.clone()));
             }
+            last = Some(rep);
         }
-        Ok(Some(last))
+        Ok(last)
     }
 
     /// Back to the start of `s`: its state and variables, the frames from it on dropped (and their
@@ -102,7 +112,7 @@ impl Inversion {
         self.u.clone_from(&s.u);
         self.result.commands.truncate(s.frame);
         self.result.reports.truncate(s.frame);
-        self.result.recoveries.retain(|r| r.frame < s.frame || r.seed.starts_with("rewound"));
+        self.result.recoveries.retain(|r| r.frame < s.frame || r.seed.starts_with(REWOUND));
         self.rewinds.resolved.retain(|(f, _)| *f < s.frame);
         self.jac = None;
         self.direc = None;
@@ -110,7 +120,7 @@ impl Inversion {
 
     /// The rewinds failed too: the run as it was before the first, stopped (by the caller) where it
     /// stopped then.
-    fn give_up(&mut self) -> Option<FrameReport> {
+    fn give_up(&mut self) {
         if let Some(b) = self.rewinds.before.take() {
             self.result.commands = b.commands;
             self.result.reports = b.reports;
@@ -121,7 +131,6 @@ impl Inversion {
         self.rewinds.ceiling = None;
         self.rewinds.resolved.clear();
         self.rewinds.starts.clear();
-        None
     }
 
     /// The frames a rewind solved again since the last call, each with every node's position after it

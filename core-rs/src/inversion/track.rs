@@ -138,7 +138,8 @@ pub struct InversionResult {
 pub struct Recovery {
     /// Frame (0-based; in the recording's frames once a segment's result is stitched).
     pub frame: usize,
-    /// The seed that solved it: `previous answer`, `halfway to rest` or `rest`.
+    /// The seed that solved it: `previous answer`, `halfway to rest` or `rest`; or a rewind's account
+    /// of itself (`rewound N frames: …`, `rewind.rs`).
     pub seed: String,
     /// Why the usual seed failed.
     pub cause: String,
