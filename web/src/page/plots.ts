@@ -1,6 +1,8 @@
-// Time-series plots (uPlot: small, fast, made for this). A click on a plot seeks to that frame.
+// Time-series plots (uPlot: small, fast, made for this). A click on a plot seeks to that frame. A run
+// longer than the plot is wide is drawn as each pixel column's range (envelope.ts).
 import uPlot from 'uplot';
 import 'uplot/dist/uPlot.min.css';
+import { envelope, type Points } from './envelope';
 
 const PAPER_COLORS = ['#4fd1ff', '#ff9f43', '#ff6b6b', '#a29bfe', '#55efc4', '#ffeaa7', '#fd79a8'];
 
@@ -12,8 +14,19 @@ export function controlColors(n: number): string[] {
   );
 }
 
+/** A run's series: `frames` frames at `rateHz`, `value(s, k)` series s at frame k (NaN: a gap). */
+export interface Run {
+  frames: number;
+  rateHz: number;
+  value(s: number, k: number): number;
+}
+
+/** No run: the plot is empty. */
+export const NO_RUN: Run = { frames: 0, rateHz: 1, value: () => NaN };
+
 export interface Plot {
-  set(x: number[], ys: (number | null)[][]): void;
+  /** Draws the run (read at once: the plot keeps what it draws, not the run). */
+  set(run: Run): void;
   mark(frame: number): void;
   destroy(): void;
 }
@@ -27,7 +40,10 @@ export function createPlot(
   onSeek?: (idx: number) => void,
 ): Plot {
   const width = () => Math.max(240, host.clientWidth || 400);
+  /** the frame marked, and the points drawn (the frame of each, the run's rate) */
   let current = -1;
+  let shown: Points = { x: [], ys: names.map(() => []), frames: [] };
+  let rate = 1;
   const opts: uPlot.Options = {
     title,
     width: width(),
@@ -46,8 +62,9 @@ export function createPlot(
     hooks: {
       draw: [
         (u: uPlot) => {
-          if (current < 0 || !u.data[0] || current >= u.data[0].length) return;
-          const x = Math.round(u.valToPos(u.data[0][current] as number, 'x', true));
+          const n = shown.frames.length;
+          if (current < 0 || n === 0 || current > shown.frames[n - 1]) return;
+          const x = Math.round(u.valToPos(current / rate, 'x', true));
           const ctx = u.ctx;
           ctx.save();
           ctx.strokeStyle = '#ffffff';
@@ -64,14 +81,23 @@ export function createPlot(
   const u = new uPlot(opts, [[], ...names.map(() => [])], host);
   u.over.addEventListener('click', () => {
     const i = u.cursor.idx;
-    if (onSeek && i !== null && i !== undefined) onSeek(i);
+    if (onSeek && i !== null && i !== undefined && i < shown.frames.length) onSeek(shown.frames[i]);
   });
-  const ro = new ResizeObserver(() => u.setSize({ width: width(), height: 150 }));
+  let last: Run = NO_RUN;
+  const draw = (run: Run) => {
+    last = run;
+    rate = run.rateHz;
+    shown = envelope(run.frames, run.rateHz, names.length, run.value, u.bbox.width / devicePixelRatio || width());
+    u.setData([shown.x, ...shown.ys] as uPlot.AlignedData);
+  };
+  const ro = new ResizeObserver(() => {
+    u.setSize({ width: width(), height: 150 });
+    // a run drawn by columns is drawn again for the new width
+    if (shown.frames.length < last.frames) draw(last);
+  });
   ro.observe(host);
   return {
-    set(x, ys) {
-      u.setData([x, ...ys] as uPlot.AlignedData);
-    },
+    set: draw,
     mark(frame) {
       if (frame === current) return;
       current = frame;

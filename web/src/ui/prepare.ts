@@ -5,7 +5,7 @@ import { NOTHING_TO_RESTORE, takeRestoring, type App } from '../app/app';
 import type { Event, PrepReport } from '../worker/protocol';
 import { applyCorrespondences, dropInversion } from '../app/actions';
 import { markerViews } from '../app/derived';
-import { createPlot, type Plot } from '../page/plots';
+import { createPlot, NO_RUN, type Plot } from '../page/plots';
 import { el, fmt } from '../page/dom';
 import { $, body, clearError, client, num, openSection, send, showError, status, viewer } from '../page/page';
 
@@ -126,14 +126,12 @@ export function createPreparePanel(app: App) {
     dropInversion(app, send);
     $('prepare-report').replaceChildren(...reportView(r));
     const info = app.engine.get()?.info;
-    headPlot?.set([], [[]]);
-    if (r.head_residual_mm_per_frame.length && info) {
+    headPlot?.set(NO_RUN);
+    const residual = r.head_residual_mm_per_frame;
+    if (residual.length && info) {
       headPlot ??= createPlot($('plot-head'), 'head-fit residual per frame', ['residual'], ['#b07cff'], 'mm');
       const rate = (app.steps.get('recording')?.summary.rate_hz as number) ?? info.frame_rate_hz;
-      headPlot.set(
-        r.head_residual_mm_per_frame.map((_, k) => k / rate),
-        [r.head_residual_mm_per_frame],
-      );
+      headPlot.set({ frames: residual.length, rateHz: rate, value: (_, k) => residual[k] ?? NaN });
     }
     // the talker's face is shown once adapted; the toggle replays on the default face
     app.defaultFace.set({ available: !!(r as unknown as { adapt?: unknown }).adapt, on: false });
@@ -187,7 +185,7 @@ export function createPreparePanel(app: App) {
     if (v) return;
     delete body.prepared;
     delete body.jawDof;
-    headPlot?.set([], [[]]);
+    headPlot?.set(NO_RUN);
     $('prepare-report').replaceChildren(
       ...(app.steps.get('recording') ? [el('p', { class: 'hint' }, 'preparing…')] : []),
     );

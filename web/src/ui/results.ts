@@ -5,7 +5,7 @@ import type { App, Result } from '../app/app';
 import { MODEL_ID } from '../app/link';
 import type { EvaluationPart, Event, Fit, InversionReport, ModelInfo } from '../worker/protocol';
 import { download, el, fmt, table } from '../page/dom';
-import { createPlot, controlColors, type Plot } from '../page/plots';
+import { createPlot, controlColors, NO_RUN, type Plot } from '../page/plots';
 import { $, body, client, showError } from '../page/page';
 import { baseName, pairs } from '../app/derived';
 
@@ -174,26 +174,22 @@ function drawPlots(app: App, plots: Plots) {
   if (!info || !plots.act || !plots.rms) return;
   // nothing inverted (or the inversion cleared): no curve of the run before, or of the demo, stays
   if (!result) {
-    plots.act.set(
-      [],
-      [...info.control_names, 'jaw'].map(() => []),
-    );
-    plots.rms.set([], [[]]);
+    plots.act.set(NO_RUN);
+    plots.rms.set(NO_RUN);
     return;
   }
   // commands of another muscle set than the engine's: drawn when the engine says 'ready' on theirs
-  if (result.commands.length % info.controls !== 0) return;
-  const n = result.commands.length / info.controls;
-  const x = Array.from({ length: n }, (_, k) => k / info.frame_rate_hz);
-  const ys = info.control_names.map((_, c) =>
-    Array.from({ length: n }, (_, k) => result.commands[info.controls * k + c]),
-  );
+  const nc = info.controls;
+  if (result.commands.length % nc !== 0) return;
+  const frames = result.commands.length / nc;
   // the jaw the commands play with: the inversion's (solved when the recording had no jaw markers, or
-  // a link's) before the preparation's
-  const jaw = result.jaw ?? app.steps.get('preparation')?.jaw ?? new Float64Array(n);
-  ys.push(Array.from({ length: n }, (_, k) => ((jaw[k] ?? 0) * 180) / Math.PI / 10));
-  plots.act.set(x, ys);
-  plots.rms.set(x, [result.rms.slice(0, n)]);
+  // a link's) before the preparation's; in tenths of a degree beside the commands
+  const jaw = result.jaw ?? app.steps.get('preparation')?.jaw ?? null;
+  const jawTenths = (k: number) => ((jaw?.[k] ?? 0) * 180) / Math.PI / 10;
+  const rateHz = info.frame_rate_hz;
+  plots.act.set({ frames, rateHz, value: (c, k) => (c < nc ? result.commands[nc * k + c] : jawTenths(k)) });
+  const rms = result.rms;
+  plots.rms.set({ frames, rateHz, value: (_, k) => rms[k] ?? NaN });
 }
 
 /** The commands per frame as CSV: time, each control, the jaw (and its translation when it moves). */
