@@ -83,7 +83,7 @@ describe('the pipeline', () => {
 });
 
 describe("the page's model", () => {
-  const rec = { name: 'a.trc', bytes: new ArrayBuffer(1), format: 'trc', summary: {} };
+  const rec = { name: 'a.trc', bytes: new Blob(['a']), format: 'trc', summary: {} };
   const prep = {
     names: ['M01'],
     targets: new Float32Array(3),

@@ -25,7 +25,9 @@ export type { Role };
 /** The imported recording (its bytes kept for persistence and a calibration). */
 export interface Recording {
   name: string;
-  bytes: ArrayBuffer;
+  /** the file as picked (or saved): read again when needed, not held in the page's memory (38.5 MB
+   * for a 10-minute TRC) */
+  bytes: Blob;
   format: string;
   summary: Record<string, unknown>;
 }
@@ -151,7 +153,7 @@ export function command<A, R = void>(name: string): Command<A, R> {
 /** The commands, each with the panel that handles it. */
 export interface Commands {
   /** 1 · Recording: imports a file's bytes on a muscle set (the chosen one when absent) */
-  importBytes: Command<{ name: string; bytes: ArrayBuffer; format: string; muscles?: MuscleSet }>;
+  importBytes: Command<{ name: string; bytes: Blob; format: string; muscles?: MuscleSet }>;
   /** 2 · Prepare: prepares with these options (null: the form's) */
   prepare: Command<Record<string, unknown> | null>;
   /** 4 · Invert: starts an inversion (or resumes one after the frames given) */

@@ -20,6 +20,18 @@ export function pairs(app: App): { tracked: Pair[]; heldOut: Pair[] } {
 }
 
 /** The controls of the model the worker runs (the length of one frame's commands). */
+/** The recording's bytes, read from its file (an error that says so when the file cannot be read
+ * any more, e.g. changed or removed on the disk since it was picked). */
+export async function recordingBytes(rec: { name: string; bytes: Blob }): Promise<ArrayBuffer> {
+  try {
+    return await rec.bytes.arrayBuffer();
+  } catch (e) {
+    throw new Error(
+      `${rec.name} cannot be read again (${e instanceof Error ? e.message : String(e)}): was it changed or removed? Load it again`,
+    );
+  }
+}
+
 export function controls(app: App): number {
   return app.engine.get()?.info.controls ?? 7;
 }

@@ -24,7 +24,8 @@ export function work(app: App): Work | null {
     correspondences: pairs(app),
     calibration: app.steps.get('calibration'),
     invertOptions: result?.options ?? null,
-    commands: result ? Float64Array.from(result.commands) : null,
+    // the run's own array (the save copies the blocks that changed)
+    commands: result ? result.commands : null,
     muscles: app.engine.get()?.info.muscle_set ?? 'face',
     status: !result ? 'prepared' : result.done ? 'done' : 'inverting',
     savedAt: Date.now(),

@@ -6,7 +6,8 @@ import { CONTROLS_OF, type CalibrationResult, type MuscleSet } from '../worker/p
 export interface Work {
   version: 1;
   fileName: string;
-  bytes: ArrayBuffer;
+  /** the recording's file (saved before as its bytes: an ArrayBuffer, read back as a Blob) */
+  bytes: Blob;
   format: string;
   prepareOptions: Record<string, unknown>;
   correspondences: { tracked: [number, number][]; heldOut: [number, number][] } | null;
@@ -18,8 +19,8 @@ export interface Work {
   } | null;
   /** the talker's profile the commands were solved on (absent or null: the default face's physics) */
   calibration?: CalibrationResult | null;
-  /** frames × controls solved so far */
-  commands: Float64Array | null;
+  /** frames × controls solved so far (saved as they are when a save runs) */
+  commands: ArrayLike<number> | null;
   /** the muscle set it was prepared and inverted on (absent: saved before the whole face, the paper's) */
   muscles?: MuscleSet;
   /** 'inverting' while a run is going (resume it), 'done' when finished or cancelled */
@@ -58,16 +59,37 @@ async function tx<T>(mode: IDBTransactionMode, f: (s: IDBObjectStore) => IDBRequ
   });
 }
 
-// Two records: "work" (the file and settings, written when they change) and "progress" (the solved
-// commands and the status, small, written after every chunk of solved frames).
-export async function loadWork(): Promise<Work | null> {
+// Records: "work" (the file and settings, written when they change), "progress" (the status and how
+// many commands are saved, written after every chunk of solved frames) and the commands themselves in
+// blocks of BLOCK values, keys ["commands", 0], ["commands", 1], …: a save writes only the blocks that
+// changed since the one before (the newest frames; a rewind's or a stitch's earlier ones), not the
+// whole run (5.8 MB for a 10-minute take, copied and stored every 150 ms).
+const BLOCK = 1 << 16;
+const blockKey = (k: number) => ['commands', k];
+const blocksFrom = (k: number) => IDBKeyRange.bound(blockKey(k), ['commands', Infinity]);
+
+interface Progress {
+  fileName: string;
+  status: Work['status'];
+  /** values saved in blocks (absent: `commands` held them whole, as saved before the blocks) */
+  length?: number;
+  commands?: Float64Array | null;
+}
+
+/** The work as saved, its commands read back whole. */
+export type SavedWork = Omit<Work, 'commands'> & { commands: Float64Array | null };
+
+export async function loadWork(): Promise<SavedWork | null> {
   try {
-    const w = (await tx('readonly', (s) => s.get('work'))) as Work | undefined;
-    if (!w || w.version !== 1 || !(w.bytes instanceof ArrayBuffer)) return null;
-    const p = (await tx('readonly', (s) => s.get('progress'))) as
-      { fileName: string; commands: Float64Array | null; status: Work['status'] } | undefined;
+    const stored = (await tx('readonly', (s) => s.get('work'))) as
+      (Omit<SavedWork, 'bytes'> & { bytes: Blob | ArrayBuffer }) | undefined;
+    if (!stored || stored.version !== 1) return null;
+    const bytes = stored.bytes instanceof ArrayBuffer ? new Blob([stored.bytes]) : stored.bytes;
+    if (!(bytes instanceof Blob)) return null;
+    const w: SavedWork = { ...stored, bytes };
+    const p = (await tx('readonly', (s) => s.get('progress'))) as Progress | undefined;
     if (p && p.fileName === w.fileName) {
-      w.commands = p.commands;
+      w.commands = p.length === undefined ? (p.commands ?? null) : await loadBlocks(p.length);
       w.status = p.status;
     }
     return w;
@@ -76,8 +98,24 @@ export async function loadWork(): Promise<Work | null> {
   }
 }
 
-let lastBytes: ArrayBuffer | null = null;
+/** The saved commands, `length` values from their blocks (null when a block is missing). */
+async function loadBlocks(length: number): Promise<Float64Array | null> {
+  const blocks = (await tx('readonly', (s) => s.getAll(blocksFrom(0)))) as Float64Array[];
+  if (blocks.length !== Math.ceil(length / BLOCK)) return null;
+  const out = new Float64Array(length);
+  for (let k = 0; k * BLOCK < length; k++) {
+    const b = blocks[k];
+    if (!(b instanceof Float64Array) || b.length !== Math.min(BLOCK, length - k * BLOCK)) return null;
+    out.set(b, k * BLOCK);
+  }
+  return out;
+}
+
+let lastBytes: Blob | null = null;
 let lastSettings = '';
+/** The commands as saved in the blocks (the first `savedLength` values), to find the blocks that changed. */
+let saved: Float64Array | null = null;
+let savedLength = -1;
 let inFlight: Promise<void> | null = null;
 let queued: Work | null = null;
 /** Saves, coalescing: while a save runs, only the newest request waits; resolves with the frames saved. */
@@ -100,12 +138,59 @@ async function writeWork(w: Work): Promise<void> {
   if (w.bytes !== lastBytes || settings !== lastSettings) {
     lastBytes = w.bytes;
     lastSettings = settings;
+    // another recording or other settings: every block is written again
+    savedLength = -1;
     await tx('readwrite', (s) => s.put({ ...w, commands: null, savedAt: Date.now() }, 'work'));
   }
-  await tx('readwrite', (s) => s.put({ fileName: w.fileName, commands, status }, 'progress'));
+  const length = commands?.length ?? 0;
+  // copied now: the run's commands grow in place while the save runs
+  const blocks = changedBlocks(commands ?? [], length).map((k) => [k, blockOf(commands!, k)] as const);
+  const before = savedLength;
+  await tx('readwrite', (s) => {
+    for (const [k, b] of blocks) s.put(b, blockKey(k));
+    // blocks past the end (a shorter run than the one before, or another work's) go
+    if (before < 0 || before > length) s.delete(blocksFrom(Math.ceil(length / BLOCK)));
+    const p: Progress = { fileName: w.fileName, status, length };
+    return s.put(p, 'progress');
+  });
+  remember(blocks, length);
+}
+
+/** The values of block k, copied. */
+function blockOf(values: ArrayLike<number>, k: number): Float64Array {
+  const from = k * BLOCK;
+  const out = new Float64Array(Math.min(values.length, from + BLOCK) - from);
+  for (let i = 0; i < out.length; i++) out[i] = values[from + i];
+  return out;
+}
+
+/** The blocks whose values differ from the saved ones (all of them when nothing is known saved). */
+function changedBlocks(values: ArrayLike<number>, length: number): number[] {
+  const out: number[] = [];
+  for (let k = 0; k * BLOCK < length; k++) {
+    const from = k * BLOCK;
+    const to = Math.min(length, from + BLOCK);
+    let same = savedLength >= 0 && Math.min(savedLength, from + BLOCK) === to;
+    for (let i = from; same && i < to; i++) same = values[i] === saved![i];
+    if (!same) out.push(k);
+  }
+  return out;
+}
+
+/** Keeps the saved values beside the store's. */
+function remember(blocks: (readonly [number, Float64Array])[], length: number) {
+  if (!saved || saved.length < length) {
+    const grown = new Float64Array(Math.max(length, 2 * (saved?.length ?? 0)));
+    if (saved && savedLength > 0) grown.set(saved.subarray(0, savedLength));
+    saved = grown;
+  }
+  for (const [k, b] of blocks) saved.set(b, k * BLOCK);
+  savedLength = length;
 }
 
 export async function clearWork(): Promise<void> {
   await tx('readwrite', (s) => s.delete('work'));
   await tx('readwrite', (s) => s.delete('progress'));
+  await tx('readwrite', (s) => s.delete(blocksFrom(0)));
+  savedLength = -1;
 }

@@ -6,6 +6,7 @@ import { checkInvertOptions, type CalibrationResult, type Event } from '../worke
 import { fmt } from '../page/dom';
 import { $, body, clearError, client, send, showError, status } from '../page/page';
 import { dropInversion } from '../app/actions';
+import { recordingBytes } from '../app/derived';
 
 /** What the calibration fitted and what each round gave on the training part. */
 function describe(app: App, r: CalibrationResult, ms: number): string {
@@ -38,7 +39,7 @@ export function createCalibratePanel(app: App) {
     ($('show-correction') as HTMLInputElement).disabled = running || !store.get('calibration')?.profile.corrective;
   };
 
-  const start = () => {
+  const start = async () => {
     const prep = app.steps.get('preparation');
     const rec = app.steps.get('recording');
     if (!prep || prep.demo)
@@ -51,6 +52,14 @@ export function createCalibratePanel(app: App) {
     const o = app.invertOptions.get();
     const problem = checkInvertOptions(o);
     if (problem) return showError('calibrate', problem);
+    let bytes: ArrayBuffer;
+    try {
+      bytes = await recordingBytes(rec);
+    } catch (e) {
+      return showError('calibrate', e instanceof Error ? e.message : String(e));
+    }
+    // another start, an inversion or a new recording while the file was read: this one is dropped
+    if (running || app.run.get().inverting || app.steps.get('recording') !== rec) return;
     clearError();
     dropInversion(app, send);
     store.clear('calibration');
@@ -60,7 +69,6 @@ export function createCalibratePanel(app: App) {
     $('calibrate-text').textContent = 'calibrating: inverting the training part on the default face…';
     body.calibrated = '';
     body.calibrating = '1';
-    const bytes = rec.bytes.slice(0);
     send({ type: 'calibrate', options: o, calibrateJson: '{}', bytes }, [bytes]);
   };
 

@@ -2,6 +2,7 @@
 // prepare form's marker lists, and the preparation runs. Handles the command `importBytes`.
 import { NOTHING_TO_RESTORE, takeRestoring, type App } from '../app/app';
 import { clearAfterRecording, setWeights } from '../app/actions';
+import { recordingBytes } from '../app/derived';
 import { clearWork } from '../app/saved-work';
 import { dl, el } from '../page/dom';
 import { $, clearError, client, openSection, send, showError, status } from '../page/page';
@@ -98,16 +99,22 @@ function fillPrepareForm(s: Summary) {
  * the worker's reading of a file (main.ts calls it once). */
 export function createRecordingPanel(app: App) {
   /** the file sent to the worker, until it is read */
-  let pending: { name: string; bytes: ArrayBuffer; format: string } | null = null;
+  let pending: { name: string; bytes: Blob; format: string } | null = null;
 
   /** Sends a recording's bytes to the worker, on the chosen muscle set (the engine is rebuilt first
    * when it is on another one). */
-  const importBytes = (name: string, bytes: ArrayBuffer, format: string, muscles: MuscleSet = chosenMuscles()) => {
+  const importBytes = async (name: string, bytes: Blob, format: string, muscles: MuscleSet = chosenMuscles()) => {
     ($('muscles') as HTMLSelectElement).value = muscles;
     if (app.engine.get()?.info.muscle_set !== muscles) send({ type: 'setMuscles', muscles });
-    const copy = bytes.slice(0);
-    send({ type: 'importFile', bytes: copy, name, format, rateHz: 0 }, [copy]);
     pending = { name, bytes, format };
+    let copy: ArrayBuffer;
+    try {
+      copy = await recordingBytes({ name, bytes });
+    } catch (e) {
+      return failed(e instanceof Error ? e.message : String(e));
+    }
+    // handed over: the page keeps the file, not its bytes
+    if (pending?.bytes === bytes) send({ type: 'importFile', bytes: copy, name, format, rateHz: 0 }, [copy]);
   };
 
   const loadFile = async (f: File) => {
@@ -118,10 +125,9 @@ export function createRecordingPanel(app: App) {
         'recording',
         `${f.name} is ${(f.size / 2 ** 20).toFixed(0)} MB; at most ${MAX_FILE_BYTES / 2 ** 20} MB are accepted`,
       );
-    const bytes = await f.arrayBuffer();
     status.textContent = `reading ${f.name}…`;
     app.restoring.set(NOTHING_TO_RESTORE);
-    importBytes(f.name, bytes, 'auto');
+    await importBytes(f.name, f, 'auto');
   };
 
   /** The worker read the file: show its summary, fill the prepare form, prepare. */
