@@ -40,6 +40,14 @@ export function fmt(x: number | null | undefined, digits = 3): string {
   return x.toFixed(digits);
 }
 
+/** A plain array of the numbers, by a loop: `Array.from` goes through the iterator, which boxes each
+ * number (58 bytes of garbage per value measured: 42 MB for a 10-minute run's commands). */
+export function numbers(values: ArrayLike<number>): number[] {
+  const out: number[] = new Array<number>(values.length);
+  for (let i = 0; i < values.length; i++) out[i] = values[i];
+  return out;
+}
+
 export function download(name: string, data: BlobPart, type: string) {
   const url = URL.createObjectURL(new Blob([data], { type }));
   const a = el('a', { href: url, download: name });

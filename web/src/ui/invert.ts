@@ -2,7 +2,7 @@
 // evaluations, time left) and Cancel.
 import type { App } from '../app/app';
 import { checkInvertOptions, type Event, type InvertOptions } from '../worker/protocol';
-import { fmt } from '../page/dom';
+import { fmt, numbers } from '../page/dom';
 import { $, body, clearError, client, num, openSection, send, showError, status } from '../page/page';
 import { controls, pairs } from '../app/derived';
 
@@ -57,7 +57,7 @@ function start(app: App, counters: Counters, resume: Float64Array | null) {
   clearError();
   app.steps.set('stimulus', null);
   app.steps.set('inversion', {
-    commands: resume ? Array.from(resume) : [],
+    commands: resume ? numbers(resume) : [],
     rms: [],
     report: null,
     jaw: null,
@@ -137,7 +137,7 @@ function inverted(app: App, e: Extract<Event, { type: 'inverted' }>) {
     app.playing.set(true);
   }
   app.steps.set('inversion', {
-    commands: Array.from(e.commands),
+    commands: numbers(e.commands),
     // the talker's mm, as the progress showed them and the results' Table III summarises them
     rms: (report.evaluation?.frame_rms_mm ?? report.rms_mm ?? []).map((v: number | null) => v ?? NaN),
     report,

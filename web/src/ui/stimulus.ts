@@ -4,7 +4,7 @@ import { zipSync } from 'fflate';
 import type { App } from '../app/app';
 import { LinkError, MODEL_ID, makeLink, readLink, type Stimulus } from '../app/link';
 import { manifestCsv, setRows, type SetRow } from '../app/stimulus-set';
-import { download } from '../page/dom';
+import { download, numbers } from '../page/dom';
 import {
   $,
   body,
@@ -138,7 +138,7 @@ async function openLink(app: App, hash: string, rebuild: boolean): Promise<boole
     app.mode.set('playback');
     app.playing.set(true);
     store.set('inversion', {
-      commands: Array.from(s.commands),
+      commands: numbers(s.commands),
       rms: [],
       report: null,
       jaw: s.jaw,
