@@ -181,7 +181,7 @@ describe('fuzz', () => {
       ['stepFrame', () => e.stepFrame(arr(r.pick([7, 7, 7, 6])), r.pick([0, 0.05, 0.3, -1, NaN]))],
       ['snapshot/restore', () => e.restore(r.next() < 0.5 ? e.snapshot() : mutate(r, e.snapshot()))],
       ['writePositions', () => e.writePositions(new Float32Array(r.pick([3 * 468, 10])))],
-      ['writeTargetsF32', () => e.writeTargetsF32(new Float32Array(r.int(100)))],
+      ['writeTargetsF32', () => e.writeTargetsF32(r.int(50), new Float32Array(r.int(100)))],
       ['writeInversionPositions', () => e.writeInversionPositions(new Float32Array(3 * 468))],
       ['reset', () => e.reset()],
       // the parallel inversion's pieces: plans, segments, parts (mutated or not), stitching

@@ -63,6 +63,16 @@ describe('import and prepare in wasm', () => {
       r.correspondences.filter((c: { role: string }) => c.role === 'held-out').map((c: { name: string }) => c.name),
     ).toEqual(['Mouth_DownR']);
     expect(e.targets().length).toBe(40 * 41 * 3);
+    // read in blocks of frames (as the page reads them), the same numbers as f32; a part frame refused
+    const f32 = new Float32Array(40 * 41 * 3);
+    for (const [a, b] of [
+      [0, 7],
+      [7, 40],
+    ])
+      e.writeTargetsF32(a, f32.subarray(a * 123, b * 123));
+    expect(f32).toEqual(Float32Array.from(e.targets()));
+    expect(() => e.writeTargetsF32(39, new Float32Array(2 * 123))).toThrow(/not whole frames of the 40 loaded/);
+    expect(() => e.writeTargetsF32(0, new Float32Array(100))).toThrow(/not whole frames/);
     expect(e.jawSeries().length).toBe(40);
     e.startInversion('{}');
     for (let k = 0; k < 20; k++) expect(e.invertNextFrame()).not.toBe('null');

@@ -211,11 +211,9 @@ fn settle(model: &Model, start: &State, jaw: JawPose) -> Result<State> {
 /// Stitches the parts (in order, contiguous): their kept frames up to the first part that stopped
 /// early (its frames before the stop kept, the later parts dropped), the evaluations summed. Returns
 /// the run (its state the last part's, or `base`'s when that part came without one) and the trail.
+/// The parts are checked ([`check_stitch`]) before any is taken apart.
 pub fn stitch(mut parts: Vec<Part>, base: Inversion) -> Result<(Inversion, Vec<Vec<DVec3>>)> {
-    let Some(first) = parts.first() else { return Err(CoreError::arg("segments", "no part to stitch")) };
-    if first.segment.start != 0 {
-        return Err(CoreError::arg("segments", "the first part does not start at frame 0"));
-    }
+    check_stitch(&parts)?;
     let mut commands = Vec::new();
     let mut reports = Vec::new();
     let mut trail = Vec::new();
@@ -223,13 +221,7 @@ pub fn stitch(mut parts: Vec<Part>, base: Inversion) -> Result<(Inversion, Vec<V
     let mut stopped = None;
     let mut recoveries = Vec::new();
     let mut last = None;
-    for (i, p) in parts.drain(..).enumerate() {
-        if p.segment.start != commands.len() {
-            return Err(CoreError::arg(
-                "segments",
-                format!("part {i} starts at frame {}, not {}", p.segment.start, commands.len()),
-            ));
-        }
+    for p in parts.drain(..) {
         evals += p.result.evals;
         commands.extend(p.result.commands);
         reports.extend(p.result.reports);
@@ -245,6 +237,29 @@ pub fn stitch(mut parts: Vec<Part>, base: Inversion) -> Result<(Inversion, Vec<V
     let mut inv = last.unwrap_or(base);
     inv.set_result(InversionResult { commands, reports, evals, stopped, recoveries });
     Ok((inv, trail))
+}
+
+/// Whether the parts stitch: the first starts at frame 0 and each at the frame after the one before
+/// it, up to the first that stopped early.
+pub fn check_stitch(parts: &[Part]) -> Result<()> {
+    let Some(first) = parts.first() else { return Err(CoreError::arg("segments", "no part to stitch")) };
+    if first.segment.start != 0 {
+        return Err(CoreError::arg("segments", "the first part does not start at frame 0"));
+    }
+    let mut frames = 0;
+    for (i, p) in parts.iter().enumerate() {
+        if p.segment.start != frames {
+            return Err(CoreError::arg(
+                "segments",
+                format!("part {i} starts at frame {}, not {frames}", p.segment.start),
+            ));
+        }
+        frames += p.result.commands.len();
+        if frames < p.segment.end || p.result.stopped.is_some() {
+            break;
+        }
+    }
+    Ok(())
 }
 
 /// A part as it crosses from one worker to another: this JSON, with the commands (kept frames ×

@@ -117,7 +117,7 @@ impl Serialize for Stop {
 }
 
 /// A whole inversion.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct InversionResult {
     /// Commands per frame solved (as many as frames completed).
     pub commands: Vec<Vec<f64>>,

@@ -76,20 +76,42 @@ impl Study {
             return Err(CoreError::arg("segments", "the inversion was resumed: its frames have no states to stitch"));
         }
         let opt = inv.options().clone();
+        let end = n.max(parts.first().map_or(n, |p| p.segment.start));
+        // the study's run becomes the first part (moved, not copied: a 10-minute run's first half is
+        // ~30 MB, which a copy added to the module's memory for good)
+        let mut inv = self.inversion.take().expect("checked above");
         let own = Part {
-            segment: Segment { warm_from: 0, start: 0, end: n.max(parts.first().map_or(n, |p| p.segment.start)) },
-            result: inv.result.clone(),
-            trail: self.trail.clone(),
-            inversion: self.inversion.clone(),
+            segment: Segment { warm_from: 0, start: 0, end },
+            result: std::mem::take(&mut inv.result),
+            trail: std::mem::take(&mut self.trail),
+            inversion: Some(inv),
         };
         let mut all = vec![own];
         all.extend(parts);
         // on error (parts of other targets, a gap) the study's own inversion is kept
-        self.set_stitched(&opt, all)
+        let base = match self.stitch_base(&opt, &all) {
+            Ok(base) => base,
+            Err(e) => {
+                let own = all.swap_remove(0);
+                let mut inv = own.inversion.expect("the study's own");
+                inv.result = own.result;
+                self.inversion = Some(inv);
+                self.trail = own.trail;
+                return Err(e);
+            }
+        };
+        self.keep_stitched(all, base)
     }
 
     /// Makes the stitched parts the study's inversion (the evaluation uses their states).
     pub fn set_stitched(&mut self, opt: &InversionOptions, parts: Vec<Part>) -> Result<()> {
+        let base = self.stitch_base(opt, &parts)?;
+        self.keep_stitched(parts, base)
+    }
+
+    /// The inversion a stitch of `parts` ends in when its last part came without one, once the parts
+    /// are known to stitch on these targets (an error says which does not).
+    fn stitch_base(&self, opt: &InversionOptions, parts: &[Part]) -> Result<Inversion> {
         let nodes = self.tracked_nodes()?;
         let keep = self.evaluated_nodes().len();
         if let Some(p) = parts.iter().find(|p| p.trail.iter().any(|t| t.len() != keep) || p.segment.end > self.frames())
@@ -99,7 +121,12 @@ impl Study {
                 format!("the part {:?} was not solved on these targets", p.segment),
             ));
         }
-        let base = Inversion::new(self.model(), &self.model().rest_state(), &nodes, &self.resolved_options(opt))?;
+        segments::check_stitch(parts)?;
+        Inversion::new(self.model(), &self.model().rest_state(), &nodes, &self.resolved_options(opt))
+    }
+
+    /// The checked parts stitched into the study's inversion.
+    fn keep_stitched(&mut self, parts: Vec<Part>, base: Inversion) -> Result<()> {
         let (inv, trail) = segments::stitch(parts, base)?;
         self.keep_solved_jaw(&inv.result.reports);
         self.inversion = Some(inv);

@@ -314,20 +314,30 @@ impl Engine {
 
     /// The loaded targets (model frame, metres), frames × markers × 3, NaN = missing.
     pub fn targets(&self) -> Vec<f64> {
-        self.study.targets().iter().flat_map(|f| f.iter().flat_map(|p| p.to_array())).collect()
+        xyz(self.study.targets())
     }
 
-    /// Fills `out` (Float32Array, frames × markers × 3) with the loaded targets (m, NaN = missing),
-    /// without the intermediate Float64Array of `targets()` (35 MB for a 10-minute recording).
-    pub fn writeTargetsF32(&self, out: &mut [f32]) -> Result<(), JsError> {
-        let n: usize = self.study.targets().iter().map(|f| 3 * f.len()).sum();
-        if out.len() != n {
-            return Err(js(CoreError::arg("out", format!("expected {n} values, got {}", out.len()))));
+    /// Fills `out` (Float32Array, a whole number of frames × markers × 3) with the loaded targets from
+    /// frame `from` on (m, NaN = missing). The page reads them in blocks of frames: the argument is
+    /// copied into the module's memory and back, so a 10-minute recording's 17.7 MB at once would
+    /// raise the module's memory, which never shrinks, by as much.
+    pub fn writeTargetsF32(&self, from: u32, out: &mut [f32]) -> Result<(), JsError> {
+        let targets = self.study.targets();
+        let per = 3 * self.study.names().len();
+        let from = from as usize;
+        let frames = if per == 0 { 0 } else { out.len() / per };
+        if per == 0 || out.len() % per != 0 || from + frames > targets.len() {
+            return Err(js(CoreError::arg(
+                "out",
+                format!(
+                    "{} values from frame {from} are not whole frames of the {} loaded ({per} values each)",
+                    out.len(),
+                    targets.len()
+                ),
+            )));
         }
-        for (i, p) in self.study.targets().iter().flatten().enumerate() {
-            out[3 * i] = p.x as f32;
-            out[3 * i + 1] = p.y as f32;
-            out[3 * i + 2] = p.z as f32;
+        for (o, p) in out.chunks_exact_mut(3).zip(targets[from..from + frames].iter().flatten()) {
+            o.copy_from_slice(&[p.x as f32, p.y as f32, p.z as f32]);
         }
         Ok(())
     }
@@ -421,7 +431,7 @@ impl Engine {
 
     /// The solved commands so far, frames × controls.
     pub fn inversionCommands(&self) -> Vec<f64> {
-        self.study.commands().iter().flatten().copied().collect()
+        self.study.commands().concat()
     }
 
     /// The inversion's report as JSON (`Study::report`: the schema `facedyn invert --json` prints, in
@@ -537,4 +547,15 @@ impl Engine {
         self.shown_features = None;
         Ok(())
     }
+}
+
+/// Points per frame as one flat array (x, y, z of each in turn), allocated once at its size: a
+/// collected `flat_map` grows by doubling, up to twice its size for a 10-minute recording's frames.
+pub(crate) fn xyz<P: AsRef<[DVec3]>>(frames: &[P]) -> Vec<f64> {
+    let n: usize = frames.iter().map(|f| 3 * f.as_ref().len()).sum();
+    let mut out = Vec::with_capacity(n);
+    for p in frames.iter().flat_map(|f| f.as_ref()) {
+        out.extend_from_slice(&p.to_array());
+    }
+    out
 }

@@ -66,7 +66,7 @@ impl Engine {
                 format!("{from} … {to} is not a range of the {} frames loaded", self.study.frames()),
             )));
         }
-        Ok(self.study.targets()[from..to].iter().flat_map(|f| f.iter().flat_map(|p| p.to_array())).collect())
+        Ok(super::xyz(&self.study.targets()[from..to]))
     }
 
     /// Solves the segment's next frame; its report as JSON (the frame numbered in the recording), or
@@ -102,12 +102,12 @@ impl Engine {
 
     /// The finished part's commands (kept frames × controls).
     pub fn segmentPartCommands(&self) -> Vec<f64> {
-        self.part.as_ref().map_or(Vec::new(), |p| p.result.commands.iter().flatten().copied().collect())
+        self.part.as_ref().map_or(Vec::new(), |p| p.result.commands.concat())
     }
 
     /// The finished part's trail (kept frames × evaluated nodes × 3, m).
     pub fn segmentPartTrail(&self) -> Vec<f64> {
-        self.part.as_ref().map_or(Vec::new(), |p| p.trail.iter().flatten().flat_map(|v| v.to_array()).collect())
+        self.part.as_ref().map_or(Vec::new(), |p| super::xyz(&p.trail))
     }
 
     /// Adds a part solved by another worker (`finishSegment`'s JSON, commands and trail), checked

@@ -4,6 +4,7 @@
 // the pool (the core worker then goes on alone). See SegmentRequest in protocol.ts and segment.worker.ts.
 import type { Engine } from '../core-pkg/facedyn_core.js';
 import type { SegmentEvent, SegmentRequest } from './protocol';
+import { targetsF64 } from './readout';
 
 export type Part = Extract<SegmentEvent, { type: 'part' }>;
 
@@ -38,7 +39,7 @@ export function segmentSource(e: Engine, optionsJson: string): Source {
     rateHz: s.rate_hz,
     // as the study runs them (a solved jaw decided from the preparation, which the segment workers lack)
     optionsJson: s.options ? JSON.stringify(s.options) : optionsJson,
-    targets: (from: number, to: number) => new Float64Array(e.targetsRange(from, to)),
+    targets: (from: number, to: number) => targetsF64(e, from, to),
     jaw: new Float64Array(e.jawSeries()),
     jawShift: new Float64Array(e.jawShiftSeries()),
   };

@@ -11,10 +11,24 @@ export interface Readout {
   transfer: Transferable[];
 }
 
+/** Frames read out of the engine at a time: a block's copy in the module's memory stays small. */
+const BLOCK_FRAMES = 1024;
+
 /** The targets of the engine's recording, frames × markers × 3 as f32 (m). */
 function targetsF32(engine: Engine, frames: number, markers: number): Float32Array {
   const t = new Float32Array(frames * markers * 3);
-  engine.writeTargetsF32(t);
+  for (let f = 0; f < frames; f += BLOCK_FRAMES)
+    engine.writeTargetsF32(f, t.subarray(3 * markers * f, 3 * markers * Math.min(frames, f + BLOCK_FRAMES)));
+  return t;
+}
+
+/** The targets of frames from … to (f64, frames × markers × 3), read in blocks (see `targetsF32`). */
+export function targetsF64(engine: Engine, from: number, to: number): Float64Array {
+  if (from >= to) return new Float64Array(engine.targetsRange(from, to)); // the engine's error
+  const per = 3 * engine.markerCount();
+  const t = new Float64Array((to - from) * per);
+  for (let f = from; f < to; f += BLOCK_FRAMES)
+    t.set(engine.targetsRange(f, Math.min(to, f + BLOCK_FRAMES)), (f - from) * per);
   return t;
 }
 
