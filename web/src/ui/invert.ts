@@ -77,6 +77,9 @@ function start(app: App, counters: Counters, resume: Float64Array | null) {
     resume: resume ?? undefined,
     run: id,
     segments: Number.isInteger(cap) && cap >= 1 ? cap : undefined,
+    // on a software rasteriser each draw of the solved face takes ~70 ms of a core the inversion's workers
+    // share: shown twice a second, a 6,000-frame take inverted 16–26 % sooner on two cores (measured)
+    faceEveryMs: document.querySelector<HTMLCanvasElement>('canvas[data-gl]')?.dataset.gl === 'software' ? 500 : 150,
   });
   status.textContent = resume ? `resuming the inversion after frame ${resume.length / controls(app)}…` : 'inverting…';
   body.invertDone = '';

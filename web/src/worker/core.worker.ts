@@ -70,6 +70,8 @@ interface Job {
   ownEnd?: number;
   pool?: SegmentPool;
   ownSnapshot?: Uint8Array;
+  /** the solved face shown at most this often (ms) */
+  faceEveryMs: number;
 }
 let invertJob: Job | null = null;
 /** True while the engine's targets are a prepared recording (a parallel run needs one; the demo and a
@@ -217,10 +219,10 @@ function invertChunk(job: Job) {
     finished = err instanceof Error ? err.message : String(err);
   }
   if (last) {
-    const showFace = performance.now() - lastInvertFrame > 150;
+    const showFace = performance.now() - lastInvertFrame > job.faceEveryMs;
     if (showFace) lastInvertFrame = performance.now();
     postProgress(job, last.frame + 1, talkerRms(last), from, Float64Array.from(fresh), rmsSeries);
-    // the solved face at ~7 frames per second: drawing costs the inversion time (software GL)
+    // the solved face a few times a second: drawing costs the inversion time (software GL)
     if (showFace) send('invert', last.frame, 0, true);
   }
   if (finished !== undefined) {
@@ -553,6 +555,7 @@ self.onmessage = async (ev: MessageEvent<Request>) => {
           cancelled: false,
           evals: 0,
           own: msg.resume ? msg.resume.length / nc() : 0,
+          faceEveryMs: Number.isFinite(msg.faceEveryMs) ? Math.min(5000, Math.max(0, msg.faceEveryMs!)) : 150,
         });
         if (!msg.resume || msg.resume.length === 0) startPool(job, opts, msg.segments);
         setTimeout(() => invertChunk(job), 0);

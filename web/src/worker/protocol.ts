@@ -165,6 +165,9 @@ export type Request = V &
         resume?: Float64Array;
         run: number;
         /** segments at most (default: one per core, ≤ MAX_SEGMENTS; 1: sequential) */ segments?: number;
+        /** the solved face is shown at most this often (ms; default 150): a software rasteriser's draw
+         * takes the inversion's cores */
+        faceEveryMs?: number;
       }
     | { type: 'cancel' }
     /** fits the talker's profile to the prepared recording's training part in a worker of its own (see
