@@ -208,6 +208,18 @@ heap. Budgets: first view ≤ 1 s, the long recording ≤ 90 s and ≤ 800 MB.
 
 ${browserTable(browser)}
 
+**Where the long recording's memory goes** (\`node scripts/memory-timeline.mjs\`: every 3 s the PSS of each
+chromium process type, each worker's wasm memory and the main thread's heap, then a forced collection;
+2026-12-24, the build of run 2026-12-24-4 but for the face's rate while inverting): chromium idle with the page ~500 MB (browser 125, GPU
+process ~105–130, utility and zygote 83, the renderer 175–190); while the two workers invert, the core
+worker's wasm 84–96 MB and the segment worker's 38–42 MB, the main thread's heap 31–55 MB; the peak comes
+at the stitch (the second half's commands, trail and snapshots handed to the core worker, the report and
+the playback started): the core worker's wasm 135 MB for good (a module's memory never shrinks), the main
+thread's heap ~100 MB of which ~55 MB is garbage a collection frees (all processes 921 MB at the peak of
+that run, 811–829 MB after the collection). What is held per frame: the recording and its preparation in the module (~2 KB: two
+copies of 41 markers × 3 × f64), the inversion's commands, reports and trail (~1 KB), the targets drawn
+on the page (0.5 KB as f32) and the playback's snapshots (0.56 KB).
+
 ${history}`;
 }
 
