@@ -325,8 +325,8 @@ impl Engine {
         let targets = self.study.targets();
         let per = 3 * self.study.names().len();
         let from = from as usize;
-        let frames = if per == 0 { 0 } else { out.len() / per };
-        if per == 0 || out.len() % per != 0 || from + frames > targets.len() {
+        let frames = out.len() / per.max(1);
+        if per == 0 || out.len() != frames * per || from + frames > targets.len() {
             return Err(js(CoreError::arg(
                 "out",
                 format!(
@@ -336,8 +336,8 @@ impl Engine {
                 ),
             )));
         }
-        for (o, p) in out.chunks_exact_mut(3).zip(targets[from..from + frames].iter().flatten()) {
-            o.copy_from_slice(&[p.x as f32, p.y as f32, p.z as f32]);
+        for (frame, o) in targets[from..from + frames].iter().zip(out.chunks_exact_mut(per)) {
+            write_f32(frame, o)?;
         }
         Ok(())
     }

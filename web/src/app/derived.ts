@@ -19,7 +19,6 @@ export function pairs(app: App): { tracked: Pair[]; heldOut: Pair[] } {
   return { tracked: t, heldOut: h };
 }
 
-/** The controls of the model the worker runs (the length of one frame's commands). */
 /** The recording's bytes, read from its file (an error that says so when the file cannot be read
  * any more, e.g. changed or removed on the disk since it was picked). */
 export async function recordingBytes(rec: { name: string; bytes: Blob }): Promise<ArrayBuffer> {
@@ -32,6 +31,7 @@ export async function recordingBytes(rec: { name: string; bytes: Blob }): Promis
   }
 }
 
+/** The controls of the model the worker runs (the length of one frame's commands). */
 export function controls(app: App): number {
   return app.engine.get()?.info.controls ?? 7;
 }

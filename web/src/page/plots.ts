@@ -40,10 +40,10 @@ export function createPlot(
   onSeek?: (idx: number) => void,
 ): Plot {
   const width = () => Math.max(240, host.clientWidth || 400);
-  /** the frame marked, and the points drawn (the frame of each, the run's rate) */
+  /** the frame marked, the run drawn, and its points (the frame of each) */
   let current = -1;
+  let last: Run = NO_RUN;
   let shown: Points = { x: [], ys: names.map(() => []), frames: [] };
-  let rate = 1;
   const opts: uPlot.Options = {
     title,
     width: width(),
@@ -64,7 +64,7 @@ export function createPlot(
         (u: uPlot) => {
           const n = shown.frames.length;
           if (current < 0 || n === 0 || current > shown.frames[n - 1]) return;
-          const x = Math.round(u.valToPos(current / rate, 'x', true));
+          const x = Math.round(u.valToPos(current / last.rateHz, 'x', true));
           const ctx = u.ctx;
           ctx.save();
           ctx.strokeStyle = '#ffffff';
@@ -83,10 +83,8 @@ export function createPlot(
     const i = u.cursor.idx;
     if (onSeek && i !== null && i !== undefined && i < shown.frames.length) onSeek(shown.frames[i]);
   });
-  let last: Run = NO_RUN;
   const draw = (run: Run) => {
     last = run;
-    rate = run.rateHz;
     shown = envelope(run.frames, run.rateHz, names.length, run.value, u.bbox.width / devicePixelRatio || width());
     u.setData([shown.x, ...shown.ys] as uPlot.AlignedData);
   };
