@@ -5,6 +5,7 @@
 import 'fake-indexeddb/auto';
 import { describe, expect, it, vi } from 'vitest';
 import { clearWork, loadWork, saveWork, type Work } from '../../web/src/app/saved-work';
+import { CONTROLS_OF } from '../../web/src/worker/protocol';
 
 const BLOCK = 1 << 16;
 
@@ -70,6 +71,27 @@ describe('saved work', () => {
     ]);
     await clearWork();
     expect(await loadWork()).toBeNull();
+  });
+
+  it('reports the frames written, not those solved while the save ran', async () => {
+    await clearWork();
+    const controls = CONTROLS_OF.face;
+    const run: number[] = Array.from({ length: 10 * controls }, (_, i) => i);
+    let reported = -1;
+    let done = false;
+    const saving = saveWork(work(run as unknown as Float64Array, new Blob(['grows'])), (n) => (reported = n));
+    void saving.then(() => (done = true));
+    // the run grows in place, a frame a task, while the save's transactions wait
+    let grown = 0;
+    while (!done) {
+      for (let i = 0; i < controls; i++) run.push(i);
+      grown++;
+      await new Promise((r) => setTimeout(r, 0));
+    }
+    const w = await loadWork();
+    expect(grown).toBeGreaterThan(1);
+    expect(w?.commands?.length).toBe(reported * controls);
+    expect(reported).toBeLessThan(run.length / controls);
   });
 
   it('reads work saved before the blocks: the bytes as an ArrayBuffer, the commands whole', async () => {

@@ -126,13 +126,15 @@ export function saveWork(w: Work, onSaved?: (frames: number) => void): Promise<v
     while (queued) {
       const next = queued;
       queued = null;
-      await writeWork(next);
-      onSaved?.(next.commands ? next.commands.length / CONTROLS_OF[next.muscles ?? 'paper'] : 0);
+      // the frames written, not the run's length now: its commands grow in place while a save runs
+      const length = await writeWork(next);
+      onSaved?.(length / CONTROLS_OF[next.muscles ?? 'paper']);
     }
   })().finally(() => (inFlight = null));
   return inFlight;
 }
-async function writeWork(w: Work): Promise<void> {
+/** Writes the work; resolves with the number of command values written. */
+async function writeWork(w: Work): Promise<number> {
   const { commands, status, ...rest } = w;
   const settings = JSON.stringify({ ...rest, bytes: undefined, savedAt: undefined });
   if (w.bytes !== lastBytes || settings !== lastSettings) {
@@ -154,6 +156,7 @@ async function writeWork(w: Work): Promise<void> {
     return s.put(p, 'progress');
   });
   remember(blocks, length);
+  return length;
 }
 
 /** The values of block k, copied. */
