@@ -77,21 +77,26 @@ describe('saved work', () => {
     await clearWork();
     const controls = CONTROLS_OF.face;
     const run: number[] = Array.from({ length: 10 * controls }, (_, i) => i);
+    // the run grows in place while the save's last transaction is open (five frames solved meanwhile)
+    const put = IDBObjectStore.prototype.put;
+    const spy = vi.spyOn(IDBObjectStore.prototype, 'put').mockImplementation(function (
+      this: IDBObjectStore,
+      value: unknown,
+      key?: IDBValidKey,
+    ) {
+      if (key === 'progress') for (let i = 0; i < 5 * controls; i++) run.push(i);
+      return put.call(this, value, key);
+    });
     let reported = -1;
-    let done = false;
-    const saving = saveWork(work(run as unknown as Float64Array, new Blob(['grows'])), (n) => (reported = n));
-    void saving.then(() => (done = true));
-    // the run grows in place, a frame a task, while the save's transactions wait
-    let grown = 0;
-    while (!done) {
-      for (let i = 0; i < controls; i++) run.push(i);
-      grown++;
-      await new Promise((r) => setTimeout(r, 0));
+    try {
+      await saveWork(work(run as unknown as Float64Array, new Blob(['grows'])), (n) => (reported = n));
+    } finally {
+      spy.mockRestore();
     }
     const w = await loadWork();
-    expect(grown).toBeGreaterThan(1);
-    expect(w?.commands?.length).toBe(reported * controls);
-    expect(reported).toBeLessThan(run.length / controls);
+    expect(run.length).toBe(15 * controls);
+    expect(reported).toBe(10);
+    expect(w?.commands?.length).toBe(10 * controls);
   });
 
   it('reads work saved before the blocks: the bytes as an ArrayBuffer, the commands whole', async () => {
