@@ -6,7 +6,10 @@
 //   real             the face adapted to the talker (a thin-plate-spline warp);
 //   real_calibrated  the default face calibrated on the take's own training part (`--calibrate`);
 //   real_profile     the default face with a profile calibrated on the other three takes (all of their
-//                    frames), the take's own test part judged as above.
+//                    frames), the take's own test part judged as above;
+//   real_reach       what limits the default face (`facedyn diagnose`): the test part inverted, with
+//                    every command at zero (the jaw alone), and the jaw alone's residual fitted by the
+//                    muscles' directions pulling and of either sign.
 // Takes run two at a time (one per core of the benchmark machine).
 import { execFile } from 'node:child_process';
 import { promisify } from 'node:util';
@@ -59,6 +62,23 @@ async function invert(bin, file, extra) {
   return JSON.parse(stdout);
 }
 
+async function reach(bin, file) {
+  const { stdout } = await run(bin, ['diagnose', file, ...HELD_OUT, '--test-split', '0.3', '--json'], {
+    encoding: 'utf8',
+    maxBuffer: 1 << 26,
+  });
+  const d = JSON.parse(stdout).diagnosis;
+  const m = d.muscle_reach;
+  return {
+    test_rms_mm: r3(d.test_rms_mm),
+    jaw_only_mm: r3(m.jaw_only_mm),
+    pull_mm: r3(m.pull_mm),
+    any_sign_mm: r3(m.any_sign_mm),
+    corrected_mm: r3(d.test_rms_corrected_mm),
+    slope_pooled: d.slope_pooled.map(r3),
+  };
+}
+
 async function profileFromOthers(bin, takes, take, dir) {
   const out = `${dir}/facedyn-bench-profile-${take}.json`;
   const others = TAKES.filter((t) => t !== take).map((t) => `${takes}/${t}.trc`);
@@ -86,7 +106,7 @@ async function pool(jobs, n) {
 
 export async function realTalkers(bin, takes) {
   const jobs = [];
-  const out = { real_generic: {}, real: {}, real_calibrated: {}, real_profile: {} };
+  const out = { real_generic: {}, real: {}, real_calibrated: {}, real_profile: {}, real_reach: {} };
   for (const take of TAKES) {
     const file = `${takes}/${take}.trc`;
     jobs.push(async () => (out.real_generic[take] = figures(await invert(bin, file, []))));
@@ -99,6 +119,7 @@ export async function realTalkers(bin, takes) {
       const p = await profileFromOthers(bin, takes, take, os.tmpdir());
       out.real_profile[take] = figures(await invert(bin, file, ['--profile', p.out]), p.seconds);
     });
+    jobs.push(async () => (out.real_reach[take] = await reach(bin, file)));
   }
   await pool(jobs, Math.max(1, os.cpus().length));
   // in take order, whatever order the jobs finished in

@@ -40,6 +40,21 @@ function fitTable(set) {
   return rows.join('\n');
 }
 
+function reachTable(set, generic) {
+  const rows = [
+    '| take | inverted (mm) | the jaw alone (mm) | muscles pulling (mm) | either sign (mm) | floor k (mm) | slope x / y / z |',
+    '|---|---|---|---|---|---|---|',
+  ];
+  for (const t of TAKES) {
+    const r = set?.[t];
+    if (!r) continue;
+    rows.push(
+      `| ${t} | ${f(r.test_rms_mm)} | ${f(r.jaw_only_mm)} | ${f(r.pull_mm)} | ${f(r.any_sign_mm)} | ${f(generic?.[t]?.pca_floor_mm)} | ${(r.slope_pooled ?? []).map((x) => f(x)).join(' / ')} |`,
+    );
+  }
+  return rows.join('\n');
+}
+
 function speedTable(all) {
   const rows = [
     '| run | forward native (ms/frame) | wasm ÷ native | one core | wasm ÷ native, one core | 2× nodes | Gauss-Newton ÷ forward | evals/frame | Gauss-Newton wasm ÷ native (one core) | Exp. 1 RMS (mm) | wasm bytes | real takes (frames/s) |',
@@ -176,7 +191,19 @@ ${fitTable(b.real)}
 Calibration time (s, natively, one core each): ${TAKES.map((t) => `${t} ${f(b.real_calibrated?.[t]?.calibration_s, 1)}`).join(', ')}.
 Without the corrective, the calibrated commands give ${TAKES.map((t) => `${t} ${f(b.real_calibrated?.[t]?.without_corrective_rms_mm)}`).join(', ')} mm on
 the test part; the correction's own size there is ${TAKES.map((t) => f(b.real_calibrated?.[t]?.correction_rms_mm)).join(' / ')} mm.
+${
+  b.real_reach
+    ? `
+**What limits the default face** (\`real_reach\`, \`facedyn diagnose\`; test part): the take with every
+command at zero (the jaw alone, as the data drive it), and what the jaw alone leaves fitted frame by frame
+by the muscles' own directions (each control's settled displacement at rest) with coefficients ≥ 0 — the
+muscles pull — and of either sign, as if they could push; the slope of the model's motion on the data's
+per axis (1 = full amplitude):
 
+${reachTable(b.real_reach, b.real_generic)}
+`
+    : ''
+}
 ## Speed by run
 
 ${speedTable(all)}

@@ -157,8 +157,9 @@ class Study:
         """What limits the fit, as ``facedyn diagnose`` measures it (docs/inversion.md): the
         preparation's own noise (the head set's non-rigidity, the jaw markers off a rigid mandible),
         the static reach on the widest training frames with the command bound raised, the model-on-data
-        slope per axis, and what a corrective linear in the commands would take off the test part.
-        Needs ``prepare(test_split=…)`` and every frame inverted."""
+        slope per axis, what a corrective linear in the commands would take off the test part, and
+        what the muscles can add to the jaw (``muscle_reach``: the jaw alone, and its residual fitted
+        by the muscles' directions pulling and of either sign). Needs ``prepare(test_split=…)`` and every frame inverted."""
         return json.loads(self._s.diagnose_json())
 
     def link(self) -> Optional[str]:

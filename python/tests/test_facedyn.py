@@ -113,6 +113,8 @@ class Calibrated(unittest.TestCase):
         self.assertGreater(d["head_residual_mm"], 0)
         self.assertEqual(len(d["slope_pooled"]), 3)
         self.assertTrue(d["reach"] and all(r["upper"] >= 1 for r in d["reach"]))
+        r = d["muscle_reach"]
+        self.assertTrue(0 < r["any_sign_mm"] <= r["pull_mm"] + 1e-9 and r["pull_mm"] <= r["jaw_only_mm"] + 1e-9, r)
         # a cancel keeps the profile the study had
         with self.assertRaises(facedyn.FacedynError) as e:
             study.calibrate(progress=lambda stage, fraction: False)

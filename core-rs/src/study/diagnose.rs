@@ -3,7 +3,9 @@
 //! model's reach (the widest training frames held still, the command bound raised: strength or
 //! direction?), the model's gain per marker and axis (the slope of its motion on the data's), and how
 //! much a corrective linear in the commands and the jaw would take off the test part (a direction the
-//! muscles cannot produce). All in the talker's millimetres.
+//! muscles cannot produce), with what the muscles can add to the jaw at all ([`super::reach`]: the
+//! jaw alone, and its residual fitted by the muscles' directions pulling and of either sign). All in
+//! the talker's millimetres.
 
 use super::Study;
 use crate::calibrate::corrective::{features, Field};
@@ -56,6 +58,9 @@ pub struct Diagnosis {
     pub test_rms_corrected_mm: Option<f64>,
     /// The ridge weight the corrective chose inside the training part.
     pub corrective_ridge: Option<f64>,
+    /// What the muscles can add to the jaw on the test part (no inversion: the jaw alone, and the
+    /// muscles' directions fitted to what it leaves, pulling and of either sign).
+    pub muscle_reach: super::MuscleReach,
 }
 
 impl Study {
@@ -128,6 +133,7 @@ impl Study {
             test_rms_mm: test_rms,
             test_rms_corrected_mm: corrected,
             corrective_ridge: corrective.map(|c| c.ridge),
+            muscle_reach: self.muscle_reach()?,
         })
     }
 

@@ -45,7 +45,9 @@ mod report;
 pub use calibrate::{calibrate, CalibrateOptions, Calibration};
 pub use report::{AdaptSummary, JawSpan, PreparationSummary, Report};
 mod parallel;
+mod reach;
 pub use diagnose::Diagnosis;
+pub use reach::MuscleReach;
 mod snapshot;
 pub use snapshot::StudySnapshot;
 

@@ -20,6 +20,7 @@ mod inversion;
 mod io_formats;
 mod namefree;
 mod prepare;
+mod reach;
 mod robustness;
 mod segments;
 mod symmetry;

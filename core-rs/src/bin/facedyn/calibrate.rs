@@ -59,6 +59,13 @@ pub fn diagnose(c: &Common, r: &ReadArgs, a: &PrepareArgs, ia: &InvertArgs) -> R
         f(d.test_rms_mm),
         f(d.test_rms_corrected_mm)
     );
+    let r = &d.muscle_reach;
+    println!(
+        "  what the muscles can add (test part): the jaw alone {} mm; its residual fitted by the muscles' directions pulling {} mm, of either sign {} mm",
+        f(r.jaw_only_mm),
+        f(r.pull_mm),
+        f(r.any_sign_mm)
+    );
     Ok(())
 }
 
