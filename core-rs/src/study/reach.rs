@@ -62,8 +62,9 @@ impl Study {
         let m = self.model();
         let zero = vec![vec![0.0; m.nc()]; frames.end];
         let jaw_only = replay_nodes(m, &m.rest_state(), &zero, &self.targets.jaw[..frames.end], &nodes)?;
-        let columns = self.directions(&nodes)?;
-        let cols: Vec<Vec<DVec3>> = columns.iter().map(|c| c.iter().map(|v| tm(*v)).collect()).collect();
+        let cols: Vec<Vec<DVec3>> =
+            self.directions(&nodes)?.into_iter().map(|c| c.into_iter().map(tm).collect()).collect();
+        let zeros = vec![DVec3::ZERO; t];
         let (mut alone, mut pull, mut any) = (Vec::new(), Vec::new(), Vec::new());
         for k in frames.clone() {
             let data: Vec<DVec3> = self.tracked_targets(k).into_iter().map(tm).collect();
@@ -71,10 +72,8 @@ impl Study {
             alone.extend(frame_rms(&data, &jaw));
             let residual: Vec<DVec3> = data.iter().zip(&jaw).map(|(d, j)| *d - *j).collect();
             let present: Vec<usize> = (0..t).filter(|&j| residual[j].is_finite()).collect();
-            let zeros = vec![DVec3::ZERO; t];
-            for (fit, out) in
-                [(fit_pull(&cols, &residual, &present), &mut pull), (fit_any(&cols, &residual, &present), &mut any)]
-            {
+            let (ata, atr) = normal(&cols, &residual, &present);
+            for (fit, out) in [(fit_pull(&ata, &atr), &mut pull), (fit_any(&ata, &atr), &mut any)] {
                 let shown: Vec<DVec3> = (0..t).map(|j| residual[j] - combine(&cols, &fit, j)).collect();
                 out.extend(frame_rms(&shown, &zeros));
             }
@@ -131,22 +130,22 @@ fn normal(cols: &[Vec<DVec3>], r: &[DVec3], present: &[usize]) -> (Vec<f64>, Vec
     (ata, atr)
 }
 
-/// The least-squares coefficients of either sign (zero when the system cannot be solved).
-fn fit_any(cols: &[Vec<DVec3>], r: &[DVec3], present: &[usize]) -> Vec<f64> {
-    let (mut ata, mut w) = normal(cols, r, present);
-    if dense_cholesky_solve(&mut ata, cols.len(), &mut w) {
+/// The least-squares coefficients of either sign from the normal equations (zero when they cannot
+/// be solved).
+fn fit_any(ata: &[f64], atr: &[f64]) -> Vec<f64> {
+    let (mut a, mut w) = (ata.to_vec(), atr.to_vec());
+    if dense_cholesky_solve(&mut a, atr.len(), &mut w) {
         w
     } else {
-        vec![0.0; cols.len()]
+        vec![0.0; atr.len()]
     }
 }
 
-/// The least-squares coefficients ≥ 0, by cyclic coordinate descent (each coordinate's exact minimum
-/// given the others, clipped at zero: converges for a positive definite AᵀA). Hand-written: 20
-/// unknowns, no library of the project's has a bounded least squares.
-fn fit_pull(cols: &[Vec<DVec3>], r: &[DVec3], present: &[usize]) -> Vec<f64> {
-    let (ata, atr) = normal(cols, r, present);
-    let c = cols.len();
+/// The least-squares coefficients ≥ 0 from the normal equations, by cyclic coordinate descent (each
+/// coordinate's exact minimum given the others, clipped at zero: converges for a positive definite
+/// AᵀA). Hand-written: 20 unknowns, no library of the project's has a bounded least squares.
+fn fit_pull(ata: &[f64], atr: &[f64]) -> Vec<f64> {
+    let c = atr.len();
     let mut w = vec![0.0; c];
     for _ in 0..SWEEPS {
         let mut moved = 0.0f64;

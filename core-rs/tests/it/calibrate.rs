@@ -2,10 +2,8 @@
 //! by a known field linear in those commands (what this face's muscles cannot do); calibrated on the
 //! training part, the test part fits better, and the held-out markers take no part in the fit.
 use crate::common;
-use facedyn_core::evaluation::SplitOptions;
 use facedyn_core::inversion::track::InversionOptions;
-use facedyn_core::io::{Format, Trajectory};
-use facedyn_core::preprocess::PrepareOptions;
+use facedyn_core::io::Trajectory;
 use facedyn_core::study::{calibrate, CalibrateOptions};
 use facedyn_core::{Face, ModelConfig, Study};
 
@@ -34,22 +32,6 @@ fn talker() -> (Trajectory, Vec<u32>) {
     (t, nodes)
 }
 
-fn study(t: Trajectory, nodes: &[u32], held: &[String]) -> Study {
-    let mut s = Study::new(&ModelConfig::default()).unwrap();
-    s.set_split(Some(SplitOptions::default())).unwrap();
-    s.set_recording(Format::Csv, t);
-    let o = PrepareOptions {
-        head: Some(Vec::new()),
-        jaw: Some(Vec::new()),
-        reference_frame: Some(0),
-        correspondences: nodes.iter().map(|v| (format!("N{v}"), *v)).filter(|c| !held.contains(&c.0)).collect(),
-        held_out: held.to_vec(),
-        ..Default::default()
-    };
-    s.prepare(&o).unwrap();
-    s
-}
-
 /// The test part's RMS median; each frame's talker RMS as it was solved is checked against the
 /// evaluation's (with a profile's corrective added in both).
 fn test_rms(s: &mut Study) -> f64 {
@@ -69,7 +51,7 @@ fn test_rms(s: &mut Study) -> f64 {
 fn the_corrective_learns_what_the_muscles_cannot_do_and_never_reads_the_held_out_markers() {
     let (t, nodes) = talker();
     let held: Vec<String> = [3, 7, 11].iter().map(|&k| format!("N{}", nodes[k])).collect();
-    let mut s = study(t.clone(), &nodes, &held);
+    let mut s = common::split_node_study(t.clone(), &nodes, &held);
     let before = test_rms(&mut s);
     let mut calls = 0;
     let cal = calibrate(
@@ -103,7 +85,7 @@ fn the_corrective_learns_what_the_muscles_cannot_do_and_never_reads_the_held_out
             frame[3 * k + 2] += 3.0 * (f as f64 * 0.1).sin();
         }
     }
-    let mut s2 = study(moved, &nodes, &held);
+    let mut s2 = common::split_node_study(moved, &nodes, &held);
     let cal2 = calibrate(
         std::slice::from_mut(&mut s2),
         &InversionOptions::default(),

@@ -4,9 +4,6 @@
 //! the fit of either sign does not (measured: the own motion 2.21 mm from rest, 0.67 pulling, 0.45 of
 //! either sign; turned, 2.09 pulling and 0.45).
 use crate::common;
-use facedyn_core::evaluation::SplitOptions;
-use facedyn_core::io::Format;
-use facedyn_core::preprocess::PrepareOptions;
 use facedyn_core::{Face, ModelConfig, Study};
 
 const FRAMES: usize = 420;
@@ -27,18 +24,7 @@ fn study(sign: f64) -> Study {
             data.extend((*r + (face.state.x[v as usize] * 1000.0 - *r) * sign).to_array());
         }
     }
-    let mut s = Study::new(&ModelConfig::default()).unwrap();
-    s.set_split(Some(SplitOptions::default())).unwrap();
-    s.set_recording(Format::Csv, common::node_recording(&nodes, data));
-    let o = PrepareOptions {
-        head: Some(Vec::new()),
-        jaw: Some(Vec::new()),
-        reference_frame: Some(0),
-        correspondences: nodes.iter().map(|v| (format!("N{v}"), *v)).collect(),
-        ..Default::default()
-    };
-    s.prepare(&o).unwrap();
-    s
+    common::split_node_study(common::node_recording(&nodes, data), &nodes, &[])
 }
 
 #[test]

@@ -2,8 +2,10 @@
 //! model (markers on nodes moving with a known drive) or by hand (a few markers with a missing sample).
 #![allow(dead_code)]
 
+use facedyn_core::evaluation::SplitOptions;
 use facedyn_core::io::{read_bytes, Format, Trajectory, Units};
-use facedyn_core::Face;
+use facedyn_core::preprocess::PrepareOptions;
+use facedyn_core::{Face, ModelConfig, Study};
 use std::path::PathBuf;
 
 /// `../shared` beside the repository (or `$FACEDYN_SHARED`).
@@ -44,6 +46,25 @@ pub fn node_recording(nodes: &[u32], data: Vec<f64>) -> Trajectory {
         warnings: vec![],
         not_markers: vec![],
     }
+}
+
+/// A study of the default face on a recording of markers on `nodes` (`node_recording`'s), prepared
+/// with the default test split, no head or jaw markers, frame 0 as the rest frame, each marker on its
+/// node, the `held` ones held out.
+pub fn split_node_study(t: Trajectory, nodes: &[u32], held: &[String]) -> Study {
+    let mut s = Study::new(&ModelConfig::default()).unwrap();
+    s.set_split(Some(SplitOptions::default())).unwrap();
+    s.set_recording(Format::Csv, t);
+    let o = PrepareOptions {
+        head: Some(Vec::new()),
+        jaw: Some(Vec::new()),
+        reference_frame: Some(0),
+        correspondences: nodes.iter().map(|v| (format!("N{v}"), *v)).filter(|c| !held.contains(&c.0)).collect(),
+        held_out: held.to_vec(),
+        ..Default::default()
+    };
+    s.prepare(&o).unwrap();
+    s
 }
 
 /// A small recording made by hand: `markers` markers, `frames` frames at `rate_hz`, mm, the sample of
