@@ -49,6 +49,8 @@ function figures(r, calibrationSeconds) {
     without_corrective_rms_mm: c ? r3(c.without_test_rms_mm) : null,
     correction_rms_mm: c ? r3(c.correction_rms_mm) : null,
     calibration_s: calibrationSeconds == null ? null : r3(calibrationSeconds),
+    // the tissue scales the calibration kept (null: the default face's, or no calibration)
+    tissue: r.calibration?.tissue ?? null,
     frames: r.frames,
     frames_per_second: +r.frames_per_second.toFixed(1),
   };

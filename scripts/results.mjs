@@ -8,6 +8,16 @@ import { fileURLToPath } from 'node:url';
 const root = fileURLToPath(new URL('..', import.meta.url));
 const dir = `${root}docs/bench`;
 const TAKES = ['JawMoCap', 'CheeksMoCap', 'EyebrowsMoCap', 'NoseMoCap'];
+/// The tissue scales each calibration kept, when the run recorded them (runs before 2026-12-24-6 did not).
+function tissueLine(takes) {
+  if (!takes || !TAKES.some((t) => takes[t] && 'tissue' in takes[t])) return '';
+  const one = (t) => {
+    const s = takes[t]?.tissue;
+    return `${t} ${s ? `muscle layer × ${s.muscle_layer}, volume × ${s.volume}` : "the default face's"}`;
+  };
+  return `\nTissue kept: ${TAKES.map(one).join('; ')}.`;
+}
+
 // PM 2001's real-speech figures: RMS median over movement (Table III, experiments 2 and 3)
 const PAPER = [0.11, 0.2];
 
@@ -175,7 +185,7 @@ percentages are. How it is measured: [inversion.md](inversion.md).
 
 ${fitTable(b.real_generic)}
 
-**Calibrated on the take's own training part** (\`real_calibrated\`: strength gains, then the corrective
+**Calibrated on the take's own training part** (\`real_calibrated\`: the tissue's stiffness, strength gains, then the corrective
 added after the inversion):
 
 ${fitTable(b.real_calibrated)}
@@ -188,7 +198,7 @@ ${fitTable(b.real_profile)}
 
 ${fitTable(b.real)}
 
-Calibration time (s, natively, one core each): ${TAKES.map((t) => `${t} ${f(b.real_calibrated?.[t]?.calibration_s, 1)}`).join(', ')}.
+Calibration time (s, natively, one core each): ${TAKES.map((t) => `${t} ${f(b.real_calibrated?.[t]?.calibration_s, 1)}`).join(', ')}.${tissueLine(b.real_calibrated)}
 Without the corrective, the calibrated commands give ${TAKES.map((t) => `${t} ${f(b.real_calibrated?.[t]?.without_corrective_rms_mm)}`).join(', ')} mm on
 the test part; the correction's own size there is ${TAKES.map((t) => f(b.real_calibrated?.[t]?.correction_rms_mm)).join(' / ')} mm.
 ${

@@ -101,17 +101,20 @@ class Study:
         *,
         gain_rounds: int = 2,
         corrective: bool = True,
+        tissue: bool = True,
         progress: Optional[Callable[[str, float], Optional[bool]]] = None,
         **options: Any,
     ) -> Dict[str, Any]:
         """Calibrates the face to the talker on the prepared recording's training part (all of it
-        without a test split): ``gain_rounds`` rounds of strength gains per control (0 … 5), then,
+        without a test split): with ``tissue``, the muscle layer's and the volume's stiffness softened
+        step by step while the training RMS falls; ``gain_rounds`` rounds of strength gains per
+        control (0 … 5); then,
         with ``corrective``, a correction linear in the commands and the jaw learned on the training
         residuals (added after the inversion). ``options`` are the inversions' (as :meth:`invert`).
         ``progress(stage, fraction)`` after each stage; ``False`` cancels (the study keeps the profile
         it had). Returns ``{"profile", "rounds", "frames"}``; the profile stays applied, so the next
         :meth:`invert` runs on the calibrated face (what ``facedyn invert --calibrate`` does)."""
-        calibrate = json.dumps({"gain_rounds": gain_rounds, "corrective": corrective})
+        calibrate = json.dumps({"gain_rounds": gain_rounds, "corrective": corrective, "tissue": tissue})
         return json.loads(self._s.calibrate(json.dumps(options), calibrate, progress))
 
     @property

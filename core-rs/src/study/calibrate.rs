@@ -2,11 +2,19 @@
 //! alternating with the inversion (block-coordinate descent: the commands with the parameters fixed,
 //! then the parameters with the commands fixed).
 //!
-//! 1. **Strength gains.** A control whose commands sit at the top of their range cannot reach the data:
+//! 1. **The tissue's stiffness** ([`TISSUE_PATH`]): the muscle layer and the tissue's volume modulus
+//!    softened together, step by step along a path, while the training RMS falls by 1 % a step — each
+//!    step judged with the commands free of the effort term (`fit_tissue` says why). A softer layer
+//!    under the skin lets a muscle's pull spread and the skin slide over the skull, so it changes the
+//!    directions the muscles move the markers in, which the gains cannot (measured on the four
+//!    AnimFace takes before it was a stage: the residual left by the muscles' pulling directions,
+//!    `Study::muscle_reach`, fell 3–18 % on three takes at the path's first two steps and rose on
+//!    EyebrowsMoCap's; each take's own training part chooses).
+//! 2. **Strength gains.** A control whose commands sit at the top of their range cannot reach the data:
 //!    its gain on its muscles' force rises until the 95th percentile of its training commands is
 //!    [`TARGET_Q95`] (the product gain × command is what the data identify; this fixes the command's
 //!    scale), within [`GAIN_BOUNDS`]; a round is kept only if the training RMS falls.
-//! 2. **The corrective** ([`crate::calibrate::corrective`]): what the physics misses at the tracked
+//! 3. **The corrective** ([`crate::calibrate::corrective`]): what the physics misses at the tracked
 //!    markers, linear in the commands and the jaw, learned on the training residuals of the commands the
 //!    physics found. It is added *after* the inversion, never inside it: inside, the commands learned to
 //!    drive the corrective instead of the muscles (measured on the four AnimFace takes: JawMoCap's
@@ -18,7 +26,7 @@
 
 use super::Study;
 use crate::calibrate::corrective::{features, Field};
-use crate::calibrate::profile::GAIN_BOUNDS;
+use crate::calibrate::profile::{TissueScales, GAIN_BOUNDS};
 use crate::calibrate::Profile;
 use crate::error::{CoreError, Result};
 use crate::evaluation::floor::{frame_rms, median};
@@ -29,6 +37,13 @@ use serde::{Deserialize, Serialize};
 /// The 95th percentile a control's training commands are brought to by its gain.
 pub const TARGET_Q95: f64 = 0.8;
 
+/// The tissue stage's steps (muscle layer, volume modulus scales), tried in order from the default
+/// face's (1, 1): the volume softened faster than the layer (on its own it changed the muscles'
+/// directions more). A third step, (0.07, 0.0125), diverged on the training part of three of the four
+/// AnimFace takes. Every step keeps the skin's and the dermis' springs and the restoration to the skull as they are, so
+/// the face still returns to rest.
+pub const TISSUE_PATH: [(f64, f64); 2] = [(0.33, 0.2), (0.15, 0.05)];
+
 /// What a calibration fits.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -37,11 +52,14 @@ pub struct CalibrateOptions {
     pub gain_rounds: usize,
     /// Learn the corrective. Default true.
     pub corrective: bool,
+    /// Fit the tissue's stiffness (the muscle layer's and the volume's scales along [`TISSUE_PATH`]).
+    /// Default true.
+    pub tissue: bool,
 }
 
 impl Default for CalibrateOptions {
     fn default() -> Self {
-        CalibrateOptions { gain_rounds: 2, corrective: true }
+        CalibrateOptions { gain_rounds: 2, corrective: true, tissue: true }
     }
 }
 
@@ -66,7 +84,9 @@ impl CalibrateOptions {
 /// One round's figure.
 #[derive(Debug, Clone, Serialize)]
 pub struct Round {
-    /// `gains` or `corrective`.
+    /// `default face`; `tissue: the default, commands free` and `tissue: softer, commands free` (the
+    /// tissue stage's judging runs, without the effort term), then `tissue` (the tissue kept, with the
+    /// inversion's own cost); `gains`; `corrective`.
     pub stage: &'static str,
     /// The training part's RMS median (mm, talker's) after the round's inversion, pooled over the takes.
     pub train_rms_mm: Option<f64>,
@@ -164,6 +184,49 @@ fn invert_all(studies: &mut [Study], profile: &Profile, opt: &InversionOptions) 
         .collect()
 }
 
+/// The tissue stage: the first `steps` of [`TISSUE_PATH`] judged against the default tissue with the
+/// commands free of the effort term (`w_size` 0; the change term stays). With it, a softer face
+/// needs smaller commands for the same motion and so pays less effort: the stage would soften the
+/// face for the prior's sake (measured: a synthetic talker made by the default face itself fitted at
+/// 0.92 mm by the default face and 0.80 by one of the path's first step; commands free, 0.22 against
+/// 0.64). Returns the scales kept, if any; `tick` after each step.
+fn fit_tissue(
+    studies: &mut [Study],
+    profile: &Profile,
+    opt: &InversionOptions,
+    steps: usize,
+    rounds: &mut Vec<Round>,
+    tick: &mut dyn FnMut() -> Result<()>,
+) -> Result<Option<TissueScales>> {
+    if steps == 0 {
+        return Ok(None);
+    }
+    let judge = InversionOptions { w_size: 0.0, ..opt.clone() };
+    let mut best = invert_all(studies, profile, &judge)?;
+    rounds.push(Round { stage: "tissue: the default, commands free", train_rms_mm: pooled_rms(&best), kept: true });
+    let mut kept = None;
+    for &(muscle_layer, volume) in &TISSUE_PATH[..steps] {
+        let t = TissueScales { muscle_layer, volume };
+        let trial = Profile { tissue: Some(t), ..profile.clone() };
+        // a tissue the training part does not get through (a diverging run) is a step not taken
+        let trial_fits = invert_all(studies, &trial, &judge).ok().filter(|f| same_frames(f, &best));
+        let after = trial_fits.as_ref().and_then(|f| pooled_rms(f));
+        let better = matches!((pooled_rms(&best), after), (Some(b), Some(a)) if a < 0.99 * b);
+        rounds.push(Round { stage: "tissue: softer, commands free", train_rms_mm: after, kept: better });
+        tick()?;
+        match trial_fits {
+            Some(f) if better => (best, kept) = (f, Some(t)),
+            _ => break,
+        }
+    }
+    Ok(kept)
+}
+
+/// Whether two sets of training fits reached the same frames (a run that stopped early did not).
+fn same_frames(a: &[TrainingFit], b: &[TrainingFit]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.phi.len() == y.phi.len())
+}
+
 fn pooled_rms(fits: &[TrainingFit]) -> Option<f64> {
     median(&mut fits.iter().flat_map(|f| f.rms_mm.iter().copied()).collect())
 }
@@ -233,7 +296,8 @@ fn fit(
     Study::check_calibration(studies)?;
     let controls = studies[0].base.controls.clone();
     let mut profile = Profile::neutral(&controls);
-    let total = (1 + o.gain_rounds + o.corrective as usize) as f64;
+    let tissue_steps = if o.tissue { TISSUE_PATH.len() } else { 0 };
+    let total = (1 + tissue_steps + o.gain_rounds + o.corrective as usize) as f64;
     let mut step = 0.0;
     let mut tick = |stage: &str, step: &mut f64| -> Result<()> {
         *step += 1.0;
@@ -246,6 +310,11 @@ fn fit(
     let mut fits = invert_all(studies, &profile, opt)?;
     let mut rounds = vec![Round { stage: "default face", train_rms_mm: pooled_rms(&fits), kept: true }];
     tick("default face", &mut step)?;
+    if let Some(t) = fit_tissue(studies, &profile, opt, tissue_steps, &mut rounds, &mut || tick("tissue", &mut step))? {
+        profile.tissue = Some(t);
+        fits = invert_all(studies, &profile, opt)?;
+        rounds.push(Round { stage: "tissue", train_rms_mm: pooled_rms(&fits), kept: true });
+    }
     for _ in 0..o.gain_rounds {
         let gains = next_gains(&profile, &controls, &fits);
         if gains == profile.gains {

@@ -42,7 +42,7 @@ mod export;
 pub use export::NodeChoice;
 mod profile;
 mod report;
-pub use calibrate::{calibrate, CalibrateOptions, Calibration};
+pub use calibrate::{calibrate, CalibrateOptions, Calibration, TISSUE_PATH};
 pub use report::{AdaptSummary, JawSpan, PreparationSummary, Report};
 mod parallel;
 mod reach;

@@ -2,9 +2,11 @@
 //! by a known field linear in those commands (what this face's muscles cannot do); calibrated on the
 //! training part, the test part fits better, and the held-out markers take no part in the fit.
 use crate::common;
+use facedyn_core::calibrate::profile::TissueScales;
+use facedyn_core::calibrate::Profile;
 use facedyn_core::inversion::track::InversionOptions;
 use facedyn_core::io::Trajectory;
-use facedyn_core::study::{calibrate, CalibrateOptions};
+use facedyn_core::study::{calibrate, CalibrateOptions, TISSUE_PATH};
 use facedyn_core::{Face, ModelConfig, Study};
 
 const FRAMES: usize = 480;
@@ -68,10 +70,15 @@ fn the_corrective_learns_what_the_muscles_cannot_do_and_never_reads_the_held_out
     assert!(cal.profile.corrective.is_some());
     let after = test_rms(&mut s);
     let ev = s.evaluate().unwrap();
-    let share = ev.corrective.as_ref().unwrap();
+    let share = ev.corrective.clone().unwrap();
+    // the profile's physics alone (its tissue and gains, no corrective) gives the same commands
+    let physics = Profile { corrective: None, ..cal.profile.clone() };
+    s.set_profile(Some(physics)).unwrap();
+    let physics_only = test_rms(&mut s);
+    s.set_profile(Some(cal.profile.clone())).unwrap();
     assert_eq!(
         share.without_test_rms_mm.map(|x| (x * 1e9).round()),
-        Some((before * 1e9).round()),
+        Some((physics_only * 1e9).round()),
         "the commands are the physics' own"
     );
     println!("test RMS {before:.3} mm before, {after:.3} mm calibrated; rounds {:?}", cal.rounds);
@@ -104,4 +111,45 @@ fn the_corrective_learns_what_the_muscles_cannot_do_and_never_reads_the_held_out
     .unwrap_err()
     .to_string();
     assert!(e.contains("cancelled"), "{e}");
+}
+
+/// A talker made by the model with a softer tissue under the skin (the tissue stage's second step),
+/// driven by known commands, markers on every 23rd node; and one made by the default face.
+fn tissue_talker(tissue: Option<TissueScales>) -> (Study, Vec<u32>) {
+    let mut cfg = ModelConfig::default();
+    if let Some(t) = tissue {
+        cfg.tissue.muscle_layer_n_per_m *= t.muscle_layer;
+        cfg.tissue.volume_modulus_pa *= t.volume;
+    }
+    let mut face = Face::new(&cfg).unwrap();
+    let nodes: Vec<u32> = (0..face.model.ns as u32).step_by(23).collect();
+    let nc = face.model.nc();
+    let mut data = Vec::new();
+    for f in 0..420 {
+        let t = f as f64 / 60.0;
+        let u: Vec<f64> = (0..nc).map(|c| 0.3 - 0.25 * (t * (0.9 + 0.11 * c as f64) + 0.5 * c as f64).cos()).collect();
+        face.step_frame(&u, 0.0).unwrap();
+        data.extend(nodes.iter().flat_map(|&v| (face.state.x[v as usize] * 1000.0).to_array()));
+    }
+    (common::split_node_study(common::node_recording(&nodes, data), &nodes, &[]), nodes)
+}
+
+#[test]
+fn the_tissue_stage_finds_a_softer_talker_and_leaves_the_default_face_as_it_is() {
+    let only_tissue = CalibrateOptions { gain_rounds: 0, corrective: false, tissue: true };
+    let (a, b) = TISSUE_PATH[1];
+    let soft = TissueScales { muscle_layer: a, volume: b };
+    let (mut s, _) = tissue_talker(Some(soft));
+    let before = test_rms(&mut s);
+    let cal =
+        calibrate(std::slice::from_mut(&mut s), &InversionOptions::default(), &only_tissue, &mut |_, _| true).unwrap();
+    let after = test_rms(&mut s);
+    println!("soft talker: test RMS {before:.4} mm on the default face, {after:.4} calibrated; {:?}", cal.rounds);
+    assert_eq!(cal.profile.tissue, Some(soft), "the talker's tissue: {:?}", cal.rounds);
+    assert!(after < 0.5 * before, "test RMS {after:.4} mm calibrated against {before:.4} mm");
+    let (mut d, _) = tissue_talker(None);
+    let cal =
+        calibrate(std::slice::from_mut(&mut d), &InversionOptions::default(), &only_tissue, &mut |_, _| true).unwrap();
+    println!("default talker: {:?}", cal.rounds);
+    assert_eq!(cal.profile.tissue, None, "the default face's own motion needs no other tissue: {:?}", cal.rounds);
 }

@@ -1,4 +1,4 @@
-// 4 · Invert, "Calibrate to this talker": the talker's profile (muscle strengths, a corrective) fitted
+// 4 · Invert, "Calibrate to this talker": the talker's profile (tissue stiffness, muscle strengths, a corrective) fitted
 // to the prepared recording's training part in a worker of its own (worker/calibration.ts), with
 // progress and Cancel; the profile is applied in the core worker and the inversion is run again on it.
 import type { App } from '../app/app';
@@ -14,10 +14,12 @@ function describe(app: App, r: CalibrationResult, ms: number): string {
   const rounds = r.rounds
     .map((x) => `${x.stage} ${fmt(x.train_rms_mm, 2)} mm${x.kept ? '' : ' (not kept)'}`)
     .join(' → ');
+  const t = r.profile.tissue;
+  const tissue = t ? `; tissue: muscle layer ×${fmt(t.muscle_layer, 2)}, volume ×${fmt(t.volume, 2)}` : '';
   const split = app.prepareOptions.get().test_split;
   return (
     `calibrated on ${r.frames} training frames${Number.isFinite(ms) ? ` in ${(ms / 1000).toFixed(1)} s` : ''}: ${rounds} (RMS median, talker's mm); ` +
-    `strengths ${gains.length ? gains.join(', ') : "the default face's"}${r.profile.corrective ? ', with the corrective' : ''}. ` +
+    `strengths ${gains.length ? gains.join(', ') : "the default face's"}${tissue}${r.profile.corrective ? ', with the corrective' : ''}. ` +
     (typeof split === 'number' && split > 0
       ? 'The results of the next inversion give the test part apart: motion the calibration did not see.'
       : 'No test part was set (2 · Prepare): the next figures are measured on the frames the calibration saw.')

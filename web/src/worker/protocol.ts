@@ -246,7 +246,12 @@ export type CalibrateEvent =
   | { type: 'error'; message: string };
 /** `Engine.calibrate`'s result (the core's `Calibration`). */
 export interface CalibrationResult {
-  profile: { gains: [string, number][]; corrective?: unknown };
+  profile: {
+    gains: [string, number][];
+    /** the tissue's stiffness scales (muscle layer, volume modulus); absent: the default face's */
+    tissue?: { muscle_layer: number; volume: number };
+    corrective?: unknown;
+  };
   rounds: { stage: string; train_rms_mm: number | null; kept: boolean }[];
   frames: number;
 }

@@ -103,8 +103,8 @@ pub struct PrepareArgs {
     /// `evaluation.train` and `evaluation.test` with the data-only floors. Each part needs ≥ 2 s.
     #[arg(long, allow_negative_numbers = true, value_name = "F")]
     pub test_split: Option<f64>,
-    /// A talker's profile (`facedyn calibrate … --out talker.json`): the strength gains fitted to the
-    /// talker, applied to the face before the inversion.
+    /// A talker's profile (`facedyn calibrate … --out talker.json`): the tissue's stiffness and the
+    /// strength gains fitted to the talker, applied to the face before the inversion.
     #[arg(long, value_name = "FILE.json")]
     pub profile: Option<PathBuf>,
 }
@@ -149,6 +149,10 @@ pub struct CalibrateArgs {
     /// learned on the training residuals and added to the animation after the inversion).
     #[arg(long)]
     pub no_corrective: bool,
+    /// No tissue stage: the default face's tissue stiffness (default: the muscle layer and the volume
+    /// modulus softened step by step while the training RMS falls).
+    #[arg(long)]
+    pub no_tissue: bool,
 }
 
 /// How the inversion runs (every field of `InversionOptions`; a JSON file gives the rest).
@@ -301,7 +305,8 @@ pub enum Command {
         export: ExportArgs,
     },
     /// A talker's profile fitted to the training part of one or more takes (every frame without
-    /// `--test-split`): strength gains, then a corrective linear in the commands and the jaw
+    /// `--test-split`): the tissue's stiffness, strength gains, then a corrective linear in the commands
+    /// and the jaw
     Calibrate {
         #[command(flatten)]
         common: Common,

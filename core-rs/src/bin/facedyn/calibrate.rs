@@ -72,7 +72,11 @@ pub fn diagnose(c: &Common, r: &ReadArgs, a: &PrepareArgs, ia: &InvertArgs) -> R
 /// The options `--gain-rounds` and `--corrective-rounds` give.
 fn calibrate_options(ca: &CalibrateArgs) -> CalibrateOptions {
     let d = CalibrateOptions::default();
-    CalibrateOptions { gain_rounds: ca.gain_rounds.unwrap_or(d.gain_rounds), corrective: !ca.no_corrective }
+    CalibrateOptions {
+        gain_rounds: ca.gain_rounds.unwrap_or(d.gain_rounds),
+        corrective: !ca.no_corrective,
+        tissue: !ca.no_tissue,
+    }
 }
 
 /// Progress on stderr (the JSON goes to stdout).
@@ -88,7 +92,7 @@ fn progress(json: bool) -> impl FnMut(&str, f64) -> bool {
 /// The report's `calibration` section.
 fn calibration_json(c: &Calibration, secs: f64) -> serde_json::Value {
     serde_json::json!({"seconds": secs, "frames": c.frames, "rounds": c.rounds,
-        "gains": c.profile.gains, "corrective": c.profile.corrective.as_ref().map(|f| serde_json::json!({"nodes": f.nodes.len(), "features": f.features, "ridge": f.ridge}))})
+        "gains": c.profile.gains, "tissue": c.profile.tissue, "corrective": c.profile.corrective.as_ref().map(|f| serde_json::json!({"nodes": f.nodes.len(), "features": f.features, "ridge": f.ridge}))})
 }
 
 /// `invert --calibrate`: the study's own training part calibrates it; the profile is kept with it (and
