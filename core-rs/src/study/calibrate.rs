@@ -40,8 +40,8 @@ pub const TARGET_Q95: f64 = 0.8;
 /// The tissue stage's steps (muscle layer, volume modulus scales), tried in order from the default
 /// face's (1, 1): the volume softened faster than the layer (on its own it changed the muscles'
 /// directions more). A third step, (0.07, 0.0125), diverged on the training part of three of the four
-/// AnimFace takes. Every step keeps the skin's and the dermis' springs and the restoration to the skull as they are, so
-/// the face still returns to rest.
+/// AnimFace takes. Every step keeps the skin's and the dermis' springs and the restoration to the
+/// skull as they are, so the face still returns to rest.
 pub const TISSUE_PATH: [(f64, f64); 2] = [(0.33, 0.2), (0.15, 0.05)];
 
 /// What a calibration fits.
@@ -188,7 +188,7 @@ fn invert_all(studies: &mut [Study], profile: &Profile, opt: &InversionOptions) 
 /// commands free of the effort term (`w_size` 0; the change term stays). With it, a softer face
 /// needs smaller commands for the same motion and so pays less effort: the stage would soften the
 /// face for the prior's sake (measured: a synthetic talker made by the default face itself fitted at
-/// 0.92 mm by the default face and 0.80 by one of the path's first step; commands free, 0.22 against
+/// 0.92 mm by the default face and 0.80 by the path's first step; commands free, 0.22 against
 /// 0.64). Returns the scales kept, if any; `tick` after each step.
 fn fit_tissue(
     studies: &mut [Study],
