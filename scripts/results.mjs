@@ -8,7 +8,7 @@ import { fileURLToPath } from 'node:url';
 const root = fileURLToPath(new URL('..', import.meta.url));
 const dir = `${root}docs/bench`;
 const TAKES = ['JawMoCap', 'CheeksMoCap', 'EyebrowsMoCap', 'NoseMoCap'];
-/// The tissue scales each calibration kept, when the run recorded them (runs before 2026-12-24-6 did not).
+/// The tissue scales each calibration kept, when the run recorded them (runs before 2026-12-25-1 did not).
 function tissueLine(takes) {
   if (!takes || !TAKES.some((t) => takes[t] && 'tissue' in takes[t])) return '';
   const one = (t) => {

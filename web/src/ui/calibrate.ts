@@ -11,11 +11,19 @@ import { recordingBytes } from '../app/derived';
 /** What the calibration fitted and what each round gave on the training part. */
 function describe(app: App, r: CalibrationResult, ms: number): string {
   const gains = r.profile.gains.filter(([, g]) => g !== 1).map(([c, g]) => `${c} ×${fmt(g, 2)}`);
+  // the tissue stage's judging runs (no effort term, so not comparable with the others) are summed up
+  // by what they kept
   const rounds = r.rounds
+    .filter((x) => !x.stage.startsWith('tissue: '))
     .map((x) => `${x.stage} ${fmt(x.train_rms_mm, 2)} mm${x.kept ? '' : ' (not kept)'}`)
     .join(' → ');
+  const judged = r.rounds.some((x) => x.stage.startsWith('tissue: '));
   const t = r.profile.tissue;
-  const tissue = t ? `; tissue: muscle layer ×${fmt(t.muscle_layer, 2)}, volume ×${fmt(t.volume, 2)}` : '';
+  const tissue = t
+    ? `; tissue softened: muscle layer ×${fmt(t.muscle_layer, 2)}, volume ×${fmt(t.volume, 2)}`
+    : judged
+      ? "; the default face's tissue (a softer one fitted no better)"
+      : '';
   const split = app.prepareOptions.get().test_split;
   return (
     `calibrated on ${r.frames} training frames${Number.isFinite(ms) ? ` in ${(ms / 1000).toFixed(1)} s` : ''}: ${rounds} (RMS median, talker's mm); ` +
