@@ -104,6 +104,7 @@ class Calibrated(unittest.TestCase):
         fractions = [f for _, f in stages]
         self.assertTrue(stages and fractions == sorted(fractions) and 0 < fractions[-1] <= 1, stages)
         self.assertEqual(study.profile, cal["profile"])
+        self.assertEqual(cal["profile"].get("tissue"), expected["calibration"].get("tissue"), "the CLI's tissue")
         report = study.invert()
         for part in ("train", "test"):
             got, want = report["evaluation"][part], expected["evaluation"][part]
