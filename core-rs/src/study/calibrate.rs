@@ -203,7 +203,8 @@ fn fit_tissue(
     }
     let judge = InversionOptions { w_size: 0.0, ..opt.clone() };
     let mut best = invert_all(studies, profile, &judge)?;
-    rounds.push(Round { stage: "tissue: the default, commands free", train_rms_mm: pooled_rms(&best), kept: true });
+    let mut best_rms = pooled_rms(&best);
+    rounds.push(Round { stage: "tissue: the default, commands free", train_rms_mm: best_rms, kept: true });
     let mut kept = None;
     for &(muscle_layer, volume) in &TISSUE_PATH[..steps] {
         let t = TissueScales { muscle_layer, volume };
@@ -211,11 +212,11 @@ fn fit_tissue(
         // a tissue the training part does not get through (a diverging run) is a step not taken
         let trial_fits = invert_all(studies, &trial, &judge).ok().filter(|f| same_frames(f, &best));
         let after = trial_fits.as_ref().and_then(|f| pooled_rms(f));
-        let better = matches!((pooled_rms(&best), after), (Some(b), Some(a)) if a < 0.99 * b);
+        let better = matches!((best_rms, after), (Some(b), Some(a)) if a < 0.99 * b);
         rounds.push(Round { stage: "tissue: softer, commands free", train_rms_mm: after, kept: better });
         tick()?;
         match trial_fits {
-            Some(f) if better => (best, kept) = (f, Some(t)),
+            Some(f) if better => (best, best_rms, kept) = (f, after, Some(t)),
             _ => break,
         }
     }

@@ -116,11 +116,8 @@ fn the_corrective_learns_what_the_muscles_cannot_do_and_never_reads_the_held_out
 /// A talker made by the model with a softer tissue under the skin (the tissue stage's second step),
 /// driven by known commands, markers on every 23rd node; and one made by the default face.
 fn tissue_talker(tissue: Option<TissueScales>) -> (Study, Vec<u32>) {
-    let mut cfg = ModelConfig::default();
-    if let Some(t) = tissue {
-        cfg.tissue.muscle_layer_n_per_m *= t.muscle_layer;
-        cfg.tissue.volume_modulus_pa *= t.volume;
-    }
+    let base = ModelConfig::default();
+    let cfg = Profile { tissue, ..Profile::neutral(&base.controls) }.apply(&base).unwrap();
     let mut face = Face::new(&cfg).unwrap();
     let nodes: Vec<u32> = (0..face.model.ns as u32).step_by(23).collect();
     let nc = face.model.nc();

@@ -13,11 +13,12 @@ function describe(app: App, r: CalibrationResult, ms: number): string {
   const gains = r.profile.gains.filter(([, g]) => g !== 1).map(([c, g]) => `${c} ×${fmt(g, 2)}`);
   // the tissue stage's judging runs (no effort term, so not comparable with the others) are summed up
   // by what they kept
+  const judging = (x: CalibrationResult['rounds'][number]) => x.stage.startsWith('tissue: ');
   const rounds = r.rounds
-    .filter((x) => !x.stage.startsWith('tissue: '))
+    .filter((x) => !judging(x))
     .map((x) => `${x.stage} ${fmt(x.train_rms_mm, 2)} mm${x.kept ? '' : ' (not kept)'}`)
     .join(' → ');
-  const judged = r.rounds.some((x) => x.stage.startsWith('tissue: '));
+  const judged = r.rounds.some(judging);
   const t = r.profile.tissue;
   const tissue = t
     ? `; tissue softened: muscle layer ×${fmt(t.muscle_layer, 2)}, volume ×${fmt(t.volume, 2)}`
