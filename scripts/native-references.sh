@@ -8,9 +8,15 @@ S="${FACEDYN_SHARED:-$(cd ../.. && pwd)/shared}"
 F=./target/ci/facedyn
 [ -x "$F" ] || cargo build --profile ci --features wasm --bin facedyn
 HELD=Mouth_UpR1,Mouth_DownR,Chin_R2
-"$F" simulate --frames 60 --seed 5 --json > target/native-sim.json
-"$F" experiment1 --json > target/native-exp1.json
-"$F" invert "$S/data/animface/NoseMoCap.trc" --range 0:179 --held-out "$HELD" --json > target/native-nose.json
-"$F" invert "$S/data/animface/JawMoCap.trc" --range 0:479 --held-out "$HELD" --test-split 0.3 --calibrate --json \
-  > target/native-calibrated.json
+# each written whole, then renamed: the Python test, beside this step, reads native-calibrated.json
+# when it is there
+write() { # name, CLI arguments…
+  local out=target/native-$1.json
+  shift
+  "$F" "$@" --json > "$out.tmp" && mv "$out.tmp" "$out"
+}
+write sim simulate --frames 60 --seed 5
+write exp1 experiment1
+write nose invert "$S/data/animface/NoseMoCap.trc" --range 0:179 --held-out "$HELD"
+write calibrated invert "$S/data/animface/JawMoCap.trc" --range 0:479 --held-out "$HELD" --test-split 0.3 --calibrate
 echo "native references written"

@@ -5,8 +5,9 @@
 //! free per-frame residual): the animation stays a function of the commands, and scaling or retiming
 //! them scales or retimes it. It is added to the physics after the inversion (the commands are the
 //! physics' own best fit; see `study::calibrate` for why not inside it). Off unless a calibration fits
-//! one; its share of the motion and the fit without it are always reported. The ridge weight is chosen inside the training part (its last fifth
-//! held back).
+//! one; its share of the motion and the fit without it are always reported. The ridge weight is
+//! chosen inside the training part: on one take, its last fifth held back; on several, each take left
+//! out in turn, each with an offset of its own that the field does not keep (`Field::learn_across`).
 
 use crate::error::Result;
 use crate::math::linalg::dense_cholesky_solve;
@@ -90,6 +91,46 @@ fn ridge_fit(residuals: &[Vec<DVec3>], phi: &[Vec<f64>], frames: &[usize], ridge
     Some(b)
 }
 
+/// The ridge weight of [`RIDGES`] whose fits on each fold's first frames best predict its second (the
+/// squared error summed over the folds; a take's own offset, fitted on no frame of a fold, is 0 there),
+/// and the fit with it on `frames`.
+fn learn_judged(
+    nodes: &[u32],
+    residuals: &[Vec<DVec3>],
+    phi: &[Vec<f64>],
+    frames: &[usize],
+    folds: &[(Vec<usize>, Vec<usize>)],
+) -> Option<(f64, Vec<f64>)> {
+    if residuals.first()?.len() != nodes.len() {
+        return None;
+    }
+    let f = phi.first()?.len();
+    let predict = |b: &[f64], j: usize, x: &[f64]| {
+        let row = |d: usize| b[(3 * j + d) * f..(3 * j + d + 1) * f].iter().zip(x).map(|(b, x)| b * x).sum::<f64>();
+        DVec3::new(row(0), row(1), row(2))
+    };
+    let mut best = (f64::INFINITY, RIDGES[0]);
+    for &ridge in &RIDGES {
+        let mut e = 0.0;
+        for (fit, val) in folds {
+            let Some(b) = ridge_fit(residuals, phi, fit, ridge) else {
+                e = f64::INFINITY;
+                break;
+            };
+            e += val
+                .iter()
+                .flat_map(|&k| (0..nodes.len()).map(move |j| (k, j)))
+                .filter(|&(k, j)| residuals[k][j].is_finite())
+                .map(|(k, j)| (residuals[k][j] - predict(&b, j, &phi[k])).length_squared())
+                .sum::<f64>();
+        }
+        if e < best.0 {
+            best = (e, ridge);
+        }
+    }
+    Some((best.1, ridge_fit(residuals, phi, frames, best.1)?))
+}
+
 impl Field {
     /// The correction at the `i`-th node of [`Field::nodes`] for features `x` (m, model frame).
     pub fn at(&self, i: usize, x: &[f64]) -> DVec3 {
@@ -110,31 +151,59 @@ impl Field {
         train: std::ops::Range<usize>,
     ) -> Option<Field> {
         let frames: Vec<usize> = train.collect();
-        if frames.len() < 30 || residuals.first()?.len() != nodes.len() {
+        if frames.len() < 30 {
             return None;
         }
         // the last fifth judges the first four fifths, a guard of GUARD frames between them (frames next
         // to each other are nearly the same frame: without the guard the smallest ridge always wins)
         let cut = frames.len() * 4 / 5;
         let guard = GUARD.min(frames.len() / 10);
-        let (fit, val) = (&frames[..cut - guard], &frames[cut..]);
+        let folds = [(frames[..cut - guard].to_vec(), frames[cut..].to_vec())];
+        let (ridge, b) = learn_judged(nodes, residuals, phi, &frames, &folds)?;
+        Some(Field { features: phi[0].len(), ridge, nodes: nodes.to_vec(), b })
+    }
+
+    /// [`Field::learn`] on the training frames of several takes (`takes`: each take's frames, ranges
+    /// into `residuals`), for the talker's other takes. Each take has an offset of its own (its
+    /// preparation's: the markers' registration, the head set), so the constant feature is replaced by
+    /// one per take while fitting and the field keeps none (0); the ridge weight is the one that best
+    /// predicts each take from the others with no offset (leave one take out: what a take the profile
+    /// was not fitted on gets). Measured on the AnimFace takes (a profile from three, the fourth's test
+    /// part): one shared offset and the ridge judged on the last fifth made EyebrowsMoCap worse than
+    /// the default face (1.74 → 2.03 mm; ridge left out 1.95; no offset 1.71). One take: [`Field::learn`].
+    pub fn learn_across(
+        nodes: &[u32],
+        residuals: &[Vec<DVec3>],
+        phi: &[Vec<f64>],
+        takes: &[std::ops::Range<usize>],
+    ) -> Option<Field> {
+        if takes.len() < 2 {
+            return Self::learn(nodes, residuals, phi, takes.first()?.clone());
+        }
+        let frames: Vec<usize> = takes.iter().flat_map(|t| t.clone()).collect();
         let f = phi.first()?.len();
-        let mut best = (f64::INFINITY, RIDGES[0]);
-        for &ridge in &RIDGES {
-            let Some(b) = ridge_fit(residuals, phi, fit, ridge) else { continue };
-            let c = Field { features: f, ridge, nodes: nodes.to_vec(), b };
-            let e: f64 = val
-                .iter()
-                .flat_map(|&k| (0..nodes.len()).map(move |j| (k, j)))
-                .filter(|&(k, j)| residuals[k][j].is_finite())
-                .map(|(k, j)| (residuals[k][j] - c.at(j, &phi[k])).length_squared())
-                .sum();
-            if e < best.0 {
-                best = (e, ridge);
+        if frames.len() < 30 || f < 1 {
+            return None;
+        }
+        // the features with the constant (the last) replaced by the take's indicator
+        let mut wide = vec![Vec::new(); phi.len()];
+        for (t, range) in takes.iter().enumerate() {
+            for k in range.clone() {
+                let x = &phi[k];
+                wide[k] = x[..f - 1].iter().copied().chain((0..takes.len()).map(|c| (c == t) as u8 as f64)).collect();
             }
         }
-        let b = ridge_fit(residuals, phi, &frames, best.1)?;
-        Some(Field { features: f, ridge: best.1, nodes: nodes.to_vec(), b })
+        let folds: Vec<(Vec<usize>, Vec<usize>)> = (0..takes.len())
+            .map(|out| {
+                let fit = takes.iter().enumerate().filter(|(t, _)| *t != out).flat_map(|(_, r)| r.clone()).collect();
+                (fit, takes[out].clone().collect())
+            })
+            .collect();
+        let (ridge, b) = learn_judged(nodes, residuals, &wide, &frames, &folds)?;
+        // per row: the slopes, then a constant of 0 in place of the takes' offsets
+        let fw = f - 1 + takes.len();
+        let b = b.chunks(fw).flat_map(|row| row[..f - 1].iter().copied().chain([0.0])).collect();
+        Some(Field { features: f, ridge, nodes: nodes.to_vec(), b })
     }
 
     /// The field spread to other epidermal nodes of `model`: each feature's displacement, known at this
@@ -204,5 +273,33 @@ mod tests {
         let r = c.restrict(&[9, 4]);
         assert_eq!(r.at(0, &phi[5]), c.at(1, &phi[5]));
         assert_eq!(r.at(1, &phi[5]), DVec3::ZERO);
+    }
+
+    #[test]
+    fn across_takes_each_take_keeps_its_own_offset_and_the_field_keeps_the_response() {
+        // two takes of one talker: the same response, 3 mm along x per unit of the command, each with an
+        // offset of its own along y (+2 / −2 mm: its preparation's) and its own range of the command
+        let (n, slope) = (200, 0.003);
+        let mut phi = Vec::new();
+        let mut residuals = Vec::new();
+        for (lo, offset) in [(0.0, 0.002), (0.5, -0.002)] {
+            for k in 0..n {
+                let u = lo + 0.25 * ((k as f64 * 0.07).sin() + 1.0);
+                phi.push(vec![u, 1.0]);
+                residuals.push(vec![DVec3::new(slope * u, offset, 0.0)]);
+            }
+        }
+        let c = Field::learn_across(&[7], &residuals, &phi, &[0..n, n..2 * n]).unwrap();
+        let response = |c: &Field| c.at(0, &[1.0, 1.0]) - c.at(0, &[0.0, 1.0]);
+        // the response, and no offset: a take the profile was not fitted on gets the response alone
+        let r = response(&c);
+        assert!((r.x - slope).abs() < 0.02 * slope && r.y.abs() < 0.01 * slope, "response {r}");
+        assert_eq!(c.at(0, &[0.0, 1.0]), DVec3::ZERO);
+        // one offset shared by both takes (their frames pooled as one) turns the offsets' difference
+        // into a response along y of −8 mm per unit
+        let pooled = response(&Field::learn(&[7], &residuals, &phi, 0..2 * n).unwrap());
+        assert!(pooled.y < -0.5 * slope, "pooled response {pooled}");
+        // one take: as `learn`
+        assert_eq!(Field::learn_across(&[7], &residuals, &phi, &[0..n]), Field::learn(&[7], &residuals, &phi, 0..n));
     }
 }

@@ -249,21 +249,23 @@ fn next_gains(profile: &Profile, controls: &[String], fits: &[TrainingFit]) -> V
 }
 
 /// The corrective learned on every take's training residuals: one field over the union of their
-/// tracked nodes (a take without a node leaves its rows missing).
+/// tracked nodes (a take without a node leaves its rows missing), its ridge judged by leave one take
+/// out when there are several ([`Field::learn_across`]).
 fn learn_field(fits: &[TrainingFit]) -> Option<Field> {
     let mut nodes: Vec<u32> = fits.iter().flat_map(|f| f.nodes.iter().copied()).collect();
     nodes.sort_unstable();
     nodes.dedup();
-    let (mut residuals, mut phi) = (Vec::new(), Vec::new());
+    let (mut residuals, mut phi, mut takes) = (Vec::new(), Vec::new(), Vec::new());
     for f in fits {
         let at: Vec<Option<usize>> = nodes.iter().map(|v| f.nodes.iter().position(|n| n == v)).collect();
+        let start = residuals.len();
         for (r, x) in f.residuals.iter().zip(&f.phi) {
             residuals.push(at.iter().map(|j| j.map_or(DVec3::NAN, |j| r[j])).collect());
             phi.push(x.clone());
         }
+        takes.push(start..residuals.len());
     }
-    let n = residuals.len();
-    Field::learn(&nodes, &residuals, &phi, 0..n)
+    Field::learn_across(&nodes, &residuals, &phi, &takes)
 }
 
 /// Fits a profile to the training parts of `studies` (each prepared, with or without a split), starting
