@@ -50,11 +50,10 @@ set +e
 step format bash -c 'npx prettier --check . && (cd core-rs && cargo fmt --check) && (cd python && cargo fmt --check) && echo "formatted"'
 step cargo bash -c 'cd core-rs && cargo test --profile ci --features wasm'
 # (built beside cargo's tests it gained nothing: both compile on both cores)
-# the Python package (a build, then one test process on one core) beside the wasm build, whose last
-# minute (the module's LTO and wasm-opt) leaves a core idle, and the wasm tests after it
-step_beside python bash scripts/test-python.sh
 step wasm-build bash scripts/build-wasm.sh
 step native-reference bash scripts/native-references.sh
+# the Python package (a build, then one test process) beside the wasm tests and the type check
+step_beside python bash scripts/test-python.sh
 step vitest npx vitest run
 step typecheck bash -c 'npx tsc --noEmit -p web/tsconfig.json && npx tsc --noEmit -p web/tsconfig.worker.json'
 step c3d-readers bash scripts/c3d-readers.sh
