@@ -174,14 +174,20 @@ impl Study {
     }
 }
 
+/// Each take's training part inverted with `profile`, the takes at once on rayon's pool when called from
+/// it natively (the CLI's `calibrate` of several takes: each take's inversion is its own, so the result
+/// is the same bits in any order), one after the other elsewhere (the wasm module has no threads).
 fn invert_all(studies: &mut [Study], profile: &Profile, opt: &InversionOptions) -> Result<Vec<TrainingFit>> {
-    studies
-        .iter_mut()
-        .map(|s| {
-            s.set_profile(Some(profile.clone()))?;
-            s.invert_training(opt)
-        })
-        .collect()
+    let one = |s: &mut Study| {
+        s.set_profile(Some(profile.clone()))?;
+        s.invert_training(opt)
+    };
+    #[cfg(not(target_arch = "wasm32"))]
+    if studies.len() > 1 && rayon::current_thread_index().is_some() {
+        use rayon::prelude::*;
+        return studies.par_iter_mut().map(one).collect();
+    }
+    studies.iter_mut().map(one).collect()
 }
 
 /// The tissue stage: the first `steps` of [`TISSUE_PATH`] judged against the default tissue with the

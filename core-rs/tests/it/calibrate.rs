@@ -150,3 +150,26 @@ fn the_tissue_stage_finds_a_softer_talker_and_leaves_the_default_face_as_it_is()
     println!("default talker: {:?}", cal.rounds);
     assert_eq!(cal.profile.tissue, None, "the default face's own motion needs no other tissue: {:?}", cal.rounds);
 }
+
+#[test]
+fn several_takes_calibrate_to_the_same_bits_one_after_the_other_and_at_once() {
+    // two takes (the talker with other markers held out): outside a pool their training parts are
+    // inverted one after the other, on rayon's pool at once (the CLI's `calibrate` of several takes)
+    let (t, nodes) = talker();
+    let held = |ks: [usize; 3]| ks.iter().map(|&k| format!("N{}", nodes[k])).collect::<Vec<_>>();
+    let takes = || {
+        vec![
+            common::split_node_study(t.clone(), &nodes, &held([3, 7, 11])),
+            common::split_node_study(t.clone(), &nodes, &held([2, 5, 9])),
+        ]
+    };
+    let (o, opt) = (CalibrateOptions { gain_rounds: 0, corrective: true, tissue: false }, InversionOptions::default());
+    let mut a = takes();
+    let one = calibrate(&mut a, &opt, &o, &mut |_, _| true).unwrap();
+    let mut b = takes();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let both = pool.install(|| calibrate(&mut b, &opt, &o, &mut |_, _| true)).unwrap();
+    assert!(one.profile.corrective.is_some());
+    assert_eq!(one.profile, both.profile);
+    assert_eq!(format!("{:?}", one.rounds), format!("{:?}", both.rounds));
+}
