@@ -105,10 +105,6 @@ fn learn_judged(
         return None;
     }
     let f = phi.first()?.len();
-    let predict = |b: &[f64], j: usize, x: &[f64]| {
-        let row = |d: usize| b[(3 * j + d) * f..(3 * j + d + 1) * f].iter().zip(x).map(|(b, x)| b * x).sum::<f64>();
-        DVec3::new(row(0), row(1), row(2))
-    };
     let mut best = (f64::INFINITY, RIDGES[0]);
     for &ridge in &RIDGES {
         let mut e = 0.0;
@@ -117,11 +113,12 @@ fn learn_judged(
                 e = f64::INFINITY;
                 break;
             };
+            let c = Field { features: f, ridge, nodes: nodes.to_vec(), b };
             e += val
                 .iter()
                 .flat_map(|&k| (0..nodes.len()).map(move |j| (k, j)))
                 .filter(|&(k, j)| residuals[k][j].is_finite())
-                .map(|(k, j)| (residuals[k][j] - predict(&b, j, &phi[k])).length_squared())
+                .map(|(k, j)| (residuals[k][j] - c.at(j, &phi[k])).length_squared())
                 .sum::<f64>();
         }
         if e < best.0 {
@@ -190,7 +187,11 @@ impl Field {
         for (t, range) in takes.iter().enumerate() {
             for k in range.clone() {
                 let x = &phi[k];
-                wide[k] = x[..f - 1].iter().copied().chain((0..takes.len()).map(|c| (c == t) as u8 as f64)).collect();
+                wide[k] = x[..f - 1]
+                    .iter()
+                    .copied()
+                    .chain((0..takes.len()).map(|c| if c == t { 1.0 } else { 0.0 }))
+                    .collect();
             }
         }
         let folds: Vec<(Vec<usize>, Vec<usize>)> = (0..takes.len())
