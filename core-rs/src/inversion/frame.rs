@@ -4,6 +4,7 @@
 
 use super::gauss_newton::{gauss_newton, GaussNewtonOptions};
 use super::powell::{powell, PowellOptions};
+use super::predict::Predictable;
 use super::problem::{Problem, Residuals};
 use super::track::{Constraint, FrameReport, Inversion, InversionOptions, Recovery, Solver, Stop};
 use super::Termination;
@@ -61,11 +62,9 @@ impl Residuals for FrameProblem<'_> {
         r.clear();
         self.trial.copy_from(self.start);
         // the commands, and the jaw's angle when it is an unknown too (the last variable)
-        let (u, jaw, v) = match self.jaw_var {
-            Some(j) => {
-                (&x[..x.len() - 1], JawPose { angle: j.angle(x[x.len() - 1]), ..self.jaw }, Some(x[x.len() - 1]))
-            }
-            None => (x, self.jaw, None),
+        let (u, jaw) = match self.jaw_var {
+            Some(j) => (&x[..x.len() - 1], JawPose { angle: j.angle(x[x.len() - 1]), ..self.jaw }),
+            None => (x, self.jaw),
         };
         if self.model.step_frame(self.ws, self.trial, u, jaw).is_err() {
             return false;
@@ -77,6 +76,35 @@ impl Residuals for FrameProblem<'_> {
                 r.extend_from_slice(&[d.x, d.y, d.z]);
             }
         }
+        self.regularisation_rows(x, r);
+        true
+    }
+
+    fn accept(&mut self) {
+        self.best.copy_from(self.trial);
+    }
+}
+
+impl FrameProblem<'_> {
+    fn present(&self) -> usize {
+        self.target.iter().filter(|m| m.is_finite()).count()
+    }
+}
+
+impl Predictable for FrameProblem<'_> {
+    fn targets(&self) -> &[DVec3] {
+        self.target
+    }
+
+    fn previous(&self) -> &[f64] {
+        &self.prev
+    }
+
+    fn regularisation_rows(&self, x: &[f64], r: &mut Vec<f64>) {
+        let (u, v) = match self.jaw_var {
+            Some(_) => (&x[..x.len() - 1], Some(x[x.len() - 1])),
+            None => (x, None),
+        };
         // the regularisation weighs the commands only (`prev`, `prev2` hold them first)
         if self.opt.w_size > 0.0 {
             let s = self.opt.w_size.sqrt();
@@ -93,17 +121,6 @@ impl Residuals for FrameProblem<'_> {
         if let Some(v) = v {
             r.push(JAW_STILL_WEIGHT.sqrt() * (v - 0.5));
         }
-        true
-    }
-
-    fn accept(&mut self) {
-        self.best.copy_from(self.trial);
-    }
-}
-
-impl FrameProblem<'_> {
-    fn present(&self) -> usize {
-        self.target.iter().filter(|m| m.is_finite()).count()
     }
 }
 
@@ -238,6 +255,8 @@ impl Inversion {
         // command series is then seeded closer than by the previous answer alone)
         let before = (k >= 2 && seed == Seed::Usual)
             .then(|| (self.result.commands[k - 1].as_slice(), self.result.commands[k - 2].as_slice()));
+        // the first step's residual predicted instead of simulated, when asked for (`predict.rs`)
+        let predicted = (seed == Seed::Usual && opt.predict_first_step).then(|| self.extrapolated_nodes(k)).flatten();
         let fp = FrameProblem {
             model,
             ws: &mut self.ws,
@@ -256,7 +275,7 @@ impl Inversion {
         let n_present = fp.present();
         let solved = match self.opt.solver {
             Solver::Powell => Ok(solve_powell(fp, &mut u, &mut self.direc)),
-            Solver::GaussNewton => solve_gauss_newton(fp, &mut u, before, &mut self.jac),
+            Solver::GaussNewton => solve_gauss_newton(fp, &mut u, before, predicted, &mut self.jac),
         };
         let (iters, termination, r, evals) = match solved {
             Ok(s) => s,
@@ -370,6 +389,7 @@ fn solve_gauss_newton(
     fp: FrameProblem,
     u: &mut [f64],
     before: Option<(&[f64], &[f64])>,
+    predicted: Option<Vec<DVec3>>,
     jac: &mut Option<Vec<f64>>,
 ) -> std::result::Result<Solved, usize> {
     let opt = fp.opt;
@@ -386,14 +406,28 @@ fn solve_gauss_newton(
     };
     let n_present = fp.present();
     let present: Vec<bool> = fp.target.iter().map(|m| m.is_finite()).collect();
-    let mut pb = Problem::new(fp, opt.max_evals());
-    let mut r = Vec::new();
-    if !pb.residuals(&x, &mut r) {
-        return Err(pb.inner.sims);
-    }
-    pb.accept();
-    let rows = CarriedRows { present: &present, extra: r.len() - 3 * n_present, n: x.len() };
+    let mut reg = Vec::new();
+    fp.regularisation_rows(&x, &mut reg);
+    let rows = CarriedRows { present: &present, extra: reg.len(), n: x.len() };
     let mut sub = jac.as_ref().and_then(|full| rows.of(full));
+    let mut pb = Problem::new(fp, opt.max_evals());
+    // the first step from a predicted residual (`predict.rs`), else from the seed's simulated one
+    let first = match (&predicted, &sub) {
+        (Some(at), Some(j)) => super::predict::simulate_predicted_step(&mut pb, &x, at, j, bounds),
+        _ => None,
+    };
+    let from_prediction = first.is_some();
+    let (x, r) = match first {
+        Some(xr) => xr,
+        None => {
+            let mut r = Vec::new();
+            if !pb.residuals(&x, &mut r) {
+                return Err(pb.inner.sims);
+            }
+            pb.accept();
+            (x, r)
+        }
+    };
     let go = GaussNewtonOptions {
         bounds,
         tol_cost: (opt.tol_rms_mm / 1000.0).powi(2) * n_present as f64,
@@ -401,7 +435,12 @@ fn solve_gauss_newton(
         broyden_on_reject: opt.broyden_on_reject,
         rejects_before_refresh: opt.rejects_before_refresh,
         fd_step: 1e-3,
-        min_predicted_decrease: opt.min_predicted_decrease,
+        min_predicted_decrease: if from_prediction {
+            opt.min_predicted_decrease.max(super::predict::STOP_AFTER_PREDICTED_STEP)
+        } else {
+            opt.min_predicted_decrease
+        },
+        stop_from_first: from_prediction,
     };
     let res = gauss_newton(&mut pb, x, r, &mut sub, &go);
     *jac = sub.map(|sub| rows.scatter(jac.take(), &sub));

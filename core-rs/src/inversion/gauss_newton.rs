@@ -28,6 +28,9 @@ pub struct GaussNewtonOptions {
     /// linear model |r + J δ|², is below this — from the second iteration on (the first step of a call is
     /// always tried: a Jacobian carried from the last call may be stale). 0 = off.
     pub min_predicted_decrease: f64,
+    /// Apply `min_predicted_decrease` from the first iteration too: the call starts where a step with
+    /// this Jacobian has just been taken (`predict.rs`), so it is not stale.
+    pub stop_from_first: bool,
 }
 
 impl Default for GaussNewtonOptions {
@@ -40,6 +43,7 @@ impl Default for GaussNewtonOptions {
             rejects_before_refresh: 4,
             fd_step: 1e-3,
             min_predicted_decrease: 0.0,
+            stop_from_first: false,
         }
     }
 }
@@ -96,7 +100,7 @@ pub fn solve_spd(a: &[f64], b: &[f64], n: usize) -> Option<Vec<f64>> {
 }
 
 /// The damped, box-aware Gauss-Newton step from `x` with residuals `r` and Jacobian `j` (m × n).
-fn step(j: &[f64], r: &[f64], x: &[f64], lambda: f64, bounds: Option<(f64, f64)>) -> Vec<f64> {
+pub(crate) fn damped_step(j: &[f64], r: &[f64], x: &[f64], lambda: f64, bounds: Option<(f64, f64)>) -> Vec<f64> {
     let (n, m) = (x.len(), r.len());
     let mut free = vec![true; n];
     let mut step = vec![0.0; n];
@@ -184,14 +188,14 @@ pub fn gauss_newton<P: Residuals>(
         }
         iters += 1;
         let Some(j) = jac.as_ref() else { break Termination::JacobianFailed };
-        let d = step(j, &r, &x, lambda, opt.bounds);
+        let d = damped_step(j, &r, &x, lambda, opt.bounds);
         let xn: Vec<f64> = (0..n).map(|c| clamp(x[c] + d[c])).collect();
         let dx: Vec<f64> = (0..n).map(|c| xn[c] - x[c]).collect();
         let dn = dx.iter().map(|v| v * v).sum::<f64>();
         if dn < 1e-24 {
             break Termination::SmallStep;
         }
-        if opt.min_predicted_decrease > 0.0 && iters > 1 {
+        if opt.min_predicted_decrease > 0.0 && (iters > 1 || opt.stop_from_first) {
             // the step the linear model says is not worth a simulation
             let pred: f64 = (0..m).map(|i| (r[i] + (0..n).map(|c| j[i * n + c] * dx[c]).sum::<f64>()).powi(2)).sum();
             if (cost - pred) / cost < opt.min_predicted_decrease {

@@ -20,6 +20,7 @@ pub mod gauss_newton;
 pub mod line_search;
 pub mod options;
 pub mod powell;
+mod predict;
 pub mod problem;
 mod rewind;
 pub mod segments;

@@ -105,6 +105,12 @@ pub struct InversionOptions {
     /// 0.61 → 0.56): a Jacobian carried over 20 redundant controls under-predicts what a real take's
     /// frame can still gain. Bounds: 0 … 0.5.
     pub min_predicted_decrease: f64,
+    /// Gauss-Newton: take a frame's first step from a residual predicted by the last frames' motion
+    /// and the carried Jacobian instead of simulating its seed (`inversion/predict.rs`). Default
+    /// false. Measured on the four AnimFace takes: 21–38 % fewer evaluations per frame (2.27–3.44 →
+    /// 1.53–2.49), the test RMS median within 1 % on three takes and 2 % above on NoseMoCap; not for
+    /// exact targets (Experiment 1's RMS median 0.0003 → 0.12 mm).
+    pub predict_first_step: bool,
     /// Solve the jaw's angle per frame as one more unknown beside the commands (within the jaw's range
     /// and its speed limit; its translation stays as given): `true` / `false` force it; `null` (default)
     /// = when the recording has no jaw markers (the study decides; an inversion outside a study keeps
@@ -170,6 +176,7 @@ impl InversionOptions {
             broyden_on_reject: true,
             rejects_before_refresh: 4,
             min_predicted_decrease: 0.01,
+            predict_first_step: false,
             solve_jaw: None,
             divergence_rms_mm: 20.0,
             divergence_command: 1000.0,

@@ -195,3 +195,38 @@ fn with_no_jaw_markers_the_jaw_is_solved_beside_the_commands() {
     let w2 = again.iter().zip(&truth).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max).to_degrees();
     assert!(w2 <= 0.3, "resumed: the jaw within 0.3° (worst {w2:.3}°)");
 }
+
+#[test]
+fn a_predicted_first_step_saves_simulations_at_the_same_fit() {
+    // JawMoCap's first eight seconds on the default face, the recordings' defaults, with a test split;
+    // each frame's first step from the predicted residual instead of a simulated seed: fewer
+    // simulations (measured on the whole four takes: 21-38 % fewer), the test part's fit as close as
+    // the usual search's own spread (docs/inversion.md)
+    use facedyn_core::evaluation::SplitOptions;
+    use facedyn_core::io::Format;
+    use facedyn_core::preprocess::PrepareOptions;
+    use facedyn_core::Study;
+    let (_, mut t) = crate::common::read_shared("data/animface/JawMoCap.trc");
+    t.data.truncate(480 * 3 * t.markers());
+    let run = |opt: &InversionOptions| {
+        let mut s = Study::new(&ModelConfig::default()).unwrap();
+        s.set_split(Some(SplitOptions::default())).unwrap();
+        s.set_recording(Format::Trc, t.clone());
+        s.prepare(&PrepareOptions::default()).unwrap();
+        s.start_inversion(opt).unwrap();
+        s.run(&mut |_| true).unwrap();
+        let report = s.report(None, None).unwrap();
+        let test = s.evaluate().unwrap().test.unwrap().table3.expect("a test part with markers");
+        let ones = s.inversion().map_or(0, |i| i.result.reports.iter().filter(|f| f.evals == 1).count());
+        (report.evals_per_frame, test.median, ones)
+    };
+    let usual = InversionOptions::default();
+    assert!(!usual.predict_first_step, "off by default");
+    let (ea, ma, ones_a) = run(&usual);
+    let (eb, mb, ones_b) = run(&InversionOptions { predict_first_step: true, ..usual });
+    eprintln!("usual {ea:.2} evaluations per frame, test RMS median {ma:.4} mm; predicted {eb:.2}, {mb:.4} mm");
+    assert_eq!(ones_a, 0, "the usual search simulates its seed and at least one step");
+    assert!(ones_b >= 480 / 5, "{ones_b} frames solved by one simulation");
+    assert!(eb < 0.85 * ea, "{eb:.2} evaluations per frame predicted against {ea:.2}");
+    assert!((mb - ma).abs() <= 0.02 * ma, "test RMS median {mb:.4} mm predicted against {ma:.4}");
+}

@@ -296,11 +296,16 @@ pub fn as_flags(c: &Common, a: &PrepareArgs, ia: &InvertArgs) -> Vec<String> {
     put("line-tol", ia.line_tol.map(|x| x.to_string()));
     put("tol-rms", ia.tol_rms.map(|x| x.to_string()));
     put("rejects", ia.rejects.map(|x| x.to_string()));
+    put("min-predicted-decrease", ia.min_predicted_decrease.map(|x| x.to_string()));
+    put("solve-jaw", ia.solve_jaw.clone());
     if a.adapt {
         v.push("--adapt".into());
     }
     if ia.no_broyden_on_reject {
         v.push("--no-broyden-on-reject".into());
+    }
+    if ia.predict_first_step {
+        v.push("--predict-first-step".into());
     }
     v
 }

@@ -150,6 +150,9 @@ pub fn inversion_options_from(
     if a.no_broyden_on_reject {
         o.broyden_on_reject = false;
     }
+    if a.predict_first_step {
+        o.predict_first_step = true;
+    }
     match a.solve_jaw.as_deref() {
         None => {}
         Some("auto") => o.solve_jaw = None,

@@ -1,0 +1,112 @@
+//! A frame's first Gauss-Newton step taken from a predicted residual instead of a simulated one
+//! (`InversionOptions::predict_first_step`, off by default): fewer forward frames per data frame.
+//!
+//! A frame's usual search simulates its seed (the previous commands extrapolated) only to learn the
+//! residual its first step is computed from; on a real take that step then gains less than 0.1 % of
+//! the cost in most frames, so most frames cost two simulations. The seed's residual can be predicted
+//! without one: the tracked nodes keep the velocity they had over the last frame (2 y₋₁ − y₋₂) and
+//! move by the carried Jacobian times the seed's change of the variables; the regularisation rows
+//! are exact. The step from that prediction is simulated, its point becomes the frame's start, and
+//! the search goes on from there while a next step is predicted to gain at least
+//! [`STOP_AFTER_PREDICTED_STEP`] of the cost. Every residual the search keeps is a simulated one: a
+//! wrong prediction costs accuracy in the step it chose, never a figure for a point not simulated.
+//!
+//! Measured on the four AnimFace takes (default face, test parts, talker's mm, three runs each with
+//! the Jacobian's difference step at 0.8, 1.0 and 1.2 × 10⁻³ to see each figure's spread; 2026-12-25):
+//! evaluations per frame 2.27 / 2.46 / 2.20 / 3.44 → 1.79 / 1.53 / 1.79 / 2.49 (Jaw / Cheeks /
+//! Eyebrows / Nose); the test RMS median's mean over the three runs 1.932 / 3.681 / 1.745 / 4.189 →
+//! 1.932 / 3.650 / 1.756 / 4.271 mm (the usual search's own spread over the three: ±0.4 / 0.8 / 0.2 /
+//! 1.0 %; NoseMoCap's test part starts in a stretch the face misses by 9 mm, and the predicted steps
+//! leave it more slowly). The seed's residual is predicted to 0.02–0.07 mm RMS (against 1.6 mm of
+//! residual). Designs measured and not kept: no rule for the frame after a busy one (NoseMoCap 4.18 /
+//! 4.79 / 4.34 mm); a quadratic extrapolation of the nodes (4.33 / 5.37 / 4.22); Broyden's update from
+//! the predicted step (the prediction's error then enters the Jacobian: NoseMoCap 8.9 mm); a predicted
+//! step on every other frame only (2.07 / 1.82 / 1.93 / 2.85 evaluations). On Experiment 1 (exact
+//! targets, 7 controls) it stops frames early: RMS median 0.0003 → 0.12 mm — it is not for that.
+
+use super::problem::{Problem, Residuals};
+use super::track::Inversion;
+use glam::DVec3;
+
+/// What a predicted step needs of a frame's problem (the frame's problem in `frame.rs`).
+pub(super) trait Predictable: Residuals {
+    /// The markers the frame is fitted to (NaN = missing), one per tracked node.
+    fn targets(&self) -> &[DVec3];
+    /// The previous frame's answer (the variables the change is reckoned from).
+    fn previous(&self) -> &[f64];
+    /// The regularisation rows at `x` appended to `r` (no simulation: they weigh the variables only).
+    fn regularisation_rows(&self, x: &[f64], r: &mut Vec<f64>);
+}
+
+/// After the predicted step a frame stops when the next step's predicted relative decrease of the
+/// cost is below this (or the options' `min_predicted_decrease`, the larger). Measured, each without
+/// the busy-frame rule below, with 1e-3
+/// (1.16 / 1.12 / 1.11 / 1.16 evaluations per frame, JawMoCap's test RMS 1.94 → 2.11 mm), 1e-4 (1.47
+/// … 1.59; EyebrowsMoCap 1.75 → 1.88), 1e-5 (kept) and 1e-6 (2.05 / 1.96 / 2.12 / 2.94: the gain gone).
+pub(super) const STOP_AFTER_PREDICTED_STEP: f64 = 1e-5;
+
+/// A frame after one that took more simulations than this simulates its seed (the usual search): a
+/// frame that needed more than one step after its prediction (a stretch the face misses, a Jacobian
+/// gone stale) is not followed by another prediction, and the seed's step updates the Jacobian.
+const BUSY_FRAME_EVALUATIONS: usize = 2;
+
+impl Inversion {
+    /// The tracked nodes' positions at the end of the next frame (`frame`) if they kept the velocity
+    /// of the last one: 2 y₋₁ − y₋₂ from the current state and the previous frame's start. None before
+    /// two frames are solved in a row (at the start, after a rewind) and after a busy frame
+    /// ([`BUSY_FRAME_EVALUATIONS`]).
+    pub(super) fn extrapolated_nodes(&self, frame: usize) -> Option<Vec<DVec3>> {
+        let starts = &self.rewinds.starts;
+        let n = starts.len();
+        let busy = self.result.reports.last().is_none_or(|r| r.evals > BUSY_FRAME_EVALUATIONS);
+        if busy || frame < 2 || n < 2 || starts[n - 1].frame != frame || starts[n - 2].frame + 1 != frame {
+            return None;
+        }
+        let before = &starts[n - 2].state.x;
+        Some(self.nodes.iter().map(|&v| self.cur.x[v as usize] * 2.0 - before[v as usize]).collect())
+    }
+}
+
+/// The residuals predicted at `x` (the seed) from the extrapolated nodes `at`: per present marker
+/// the extrapolated node plus the Jacobian `j` (the solver's rows, m × n) times the change `x − prev`,
+/// minus the marker; then the regularisation rows, exact.
+fn predicted_residuals<P: Predictable>(fp: &P, x: &[f64], at: &[DVec3], j: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    let dx: Vec<f64> = x.iter().zip(fp.previous()).map(|(a, b)| a - b).collect();
+    let mut r = Vec::with_capacity(j.len() / n.max(1));
+    for (k, m) in fp.targets().iter().enumerate() {
+        if m.is_finite() {
+            let d = at[k] - *m;
+            r.extend_from_slice(&[d.x, d.y, d.z]);
+        }
+    }
+    for (i, ri) in r.iter_mut().enumerate() {
+        *ri += (0..n).map(|c| j[i * n + c] * dx[c]).sum::<f64>();
+    }
+    fp.regularisation_rows(x, &mut r);
+    r
+}
+
+/// The first step from the residuals predicted at the seed `x`, simulated: its point and residuals
+/// (accepted as the frame's start), or None when its simulation fails or gives another residual
+/// count (the caller then simulates the seed, as without a prediction).
+pub(super) fn simulate_predicted_step<P: Predictable>(
+    pb: &mut Problem<P>,
+    x: &[f64],
+    at: &[DVec3],
+    j: &[f64],
+    bounds: Option<(f64, f64)>,
+) -> Option<(Vec<f64>, Vec<f64>)> {
+    let rp = predicted_residuals(&pb.inner, x, at, j);
+    if rp.len() * x.len() != j.len() {
+        return None;
+    }
+    let d = super::gauss_newton::damped_step(j, &rp, x, 1e-9, bounds);
+    let clamp = |v: f64| bounds.map_or(v, |(lo, hi)| v.clamp(lo, hi));
+    let x1: Vec<f64> = x.iter().zip(&d).map(|(a, s)| clamp(a + s)).collect();
+    let mut r = Vec::new();
+    (pb.residuals(&x1, &mut r) && r.len() == rp.len()).then(|| {
+        pb.accept();
+        (x1, r)
+    })
+}
