@@ -7,6 +7,8 @@
 //   real_calibrated  the default face calibrated on the take's own training part (`--calibrate`);
 //   real_profile     the default face with a profile calibrated on the other three takes (all of their
 //                    frames), the take's own test part judged as above;
+//   real_generic_predicted  the default face with each frame's first step from a predicted residual
+//                    (`--predict-first-step`, an option: fewer simulations per frame);
 //   real_reach       what limits the default face (`facedyn diagnose`): the test part inverted, with
 //                    every command at zero (the jaw alone), and the jaw alone's residual fitted by the
 //                    muscles' directions pulling and of either sign.
@@ -53,6 +55,7 @@ function figures(r, calibrationSeconds) {
     tissue: r.calibration?.tissue ?? null,
     frames: r.frames,
     frames_per_second: +r.frames_per_second.toFixed(1),
+    evals_per_frame: r3(r.evals_per_frame),
   };
 }
 
@@ -108,10 +111,20 @@ async function pool(jobs, n) {
 
 export async function realTalkers(bin, takes) {
   const jobs = [];
-  const out = { real_generic: {}, real: {}, real_calibrated: {}, real_profile: {}, real_reach: {} };
+  const out = {
+    real_generic: {},
+    real_generic_predicted: {},
+    real: {},
+    real_calibrated: {},
+    real_profile: {},
+    real_reach: {},
+  };
   for (const take of TAKES) {
     const file = `${takes}/${take}.trc`;
     jobs.push(async () => (out.real_generic[take] = figures(await invert(bin, file, []))));
+    jobs.push(
+      async () => (out.real_generic_predicted[take] = figures(await invert(bin, file, ['--predict-first-step']))),
+    );
     jobs.push(async () => (out.real[take] = figures(await invert(bin, file, ['--adapt']))));
     jobs.push(async () => {
       const r = await invert(bin, file, ['--calibrate']);

@@ -81,6 +81,22 @@ function speedTable(all) {
   return rows.join('\n');
 }
 
+/// The default face's evaluations per frame and speed on the real takes, with and without the
+/// predicted first step (`real_generic_predicted`, from the runs that measured it).
+function predictedLine(b) {
+  const p = b.real_generic_predicted;
+  if (!p) return '';
+  const g = b.real_generic;
+  const per = (set, key, d) => TAKES.map((t) => f(set?.[t]?.[key], d)).join(' / ');
+  return `
+
+Real takes on the default face (latest run; ${TAKES.join(' / ')}): ${per(g, 'evals_per_frame')} evaluations
+per frame at ${per(g, 'frames_per_second', 0)} frames/s, test RMS median ${per(g, 'rms_median_mm')} mm; with
+\`--predict-first-step\` (an option, [inversion.md](inversion.md)) ${per(p, 'evals_per_frame')} at
+${per(p, 'frames_per_second', 0)} frames/s, ${per(p, 'rms_median_mm')} mm (each take's two runs at once with
+the others' on two cores, so the frames/s are noisy).`;
+}
+
 /// The latest run's forward profile: ms per 60 Hz frame by phase, natively and in wasm, one core each.
 function profileTable(b) {
   const p = b.forward?.profile;
@@ -216,7 +232,7 @@ ${reachTable(b.real_reach, b.real_generic)}
 }
 ## Speed by run
 
-${speedTable(all)}
+${speedTable(all)}${predictedLine(b)}
 
 "wasm ÷ native" compares the wasm module (one thread: WebAssembly in a worker has none) with the native
 build, whose force pass runs its two parts on two cores; "one core" is the native frame with both parts

@@ -7,6 +7,7 @@
 //! - [`line_search`]: NR's `mnbrak` and `brent`;
 //! - [`powell`]: Powell's direction set (the paper's method), with an optional box;
 //! - [`gauss_newton`]: bounded Gauss-Newton / Levenberg-Marquardt with a carried Jacobian;
+//!   `predict.rs`: a frame's first step from a predicted residual (an option);
 //! - [`options`]: [`InversionOptions`](options::InversionOptions), with the solver and constraint;
 //! - [`track`]: the face's frame problem, the stepwise [`Inversion`](track::Inversion) and the frame loop;
 //!   `rewind.rs`: a run gone back past a frame no start gets through, the stretch solved again under a
