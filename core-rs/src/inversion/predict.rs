@@ -8,21 +8,32 @@
 //! move by the carried Jacobian times the seed's change of the variables; the regularisation rows
 //! are exact. The step from that prediction is simulated, its point becomes the frame's start, and
 //! the search goes on from there while a next step is predicted to gain at least
-//! [`STOP_AFTER_PREDICTED_STEP`] of the cost. Every residual the search keeps is a simulated one: a
-//! wrong prediction costs accuracy in the step it chose, never a figure for a point not simulated.
+//! [`STOP_AFTER_PREDICTED_STEP`] of the cost. The frame after a busy one ([`BUSY_FRAME_EVALUATIONS`])
+//! or a badly missed one ([`MISSED_FRAME_RATIO`]) simulates its seed. Every residual the search keeps
+//! is a simulated one: a wrong prediction costs accuracy in the step it chose, never a figure for a
+//! point not simulated.
 //!
-//! Measured on the four AnimFace takes (default face, test parts, talker's mm, three runs each with
-//! the Jacobian's difference step at 0.8, 1.0 and 1.2 × 10⁻³ to see each figure's spread; 2026-12-25):
-//! evaluations per frame 2.27 / 2.46 / 2.20 / 3.44 → 1.79 / 1.53 / 1.79 / 2.49 (Jaw / Cheeks /
-//! Eyebrows / Nose); the test RMS median's mean over the three runs 1.932 / 3.681 / 1.745 / 4.189 →
-//! 1.932 / 3.650 / 1.756 / 4.271 mm (the usual search's own spread over the three: ±0.4 / 0.8 / 0.2 /
-//! 1.0 %; NoseMoCap's test part starts in a stretch the face misses by 9 mm, and the predicted steps
-//! leave it more slowly). The seed's residual is predicted to 0.02–0.07 mm RMS (against 1.6 mm of
-//! residual). Designs measured and not kept: no rule for the frame after a busy one (NoseMoCap 4.18 /
-//! 4.79 / 4.34 mm); a quadratic extrapolation of the nodes (4.33 / 5.37 / 4.22); Broyden's update from
-//! the predicted step (the prediction's error then enters the Jacobian: NoseMoCap 8.9 mm); a predicted
-//! step on every other frame only (2.07 / 1.82 / 1.93 / 2.85 evaluations). On Experiment 1 (exact
-//! targets, 7 controls) it stops frames early: RMS median 0.0003 → 0.12 mm — it is not for that.
+//! Measured on the four AnimFace takes (default face, test parts, talker's mm; three runs each, with
+//! the Jacobian's difference step at 0.8, 1.0 and 1.2 × 10⁻³, to see each figure's spread; 2026-12-25),
+//! means of the three, Jaw / Cheeks / Eyebrows / Nose: evaluations per frame 2.30 / 2.44 / 2.26 / 3.39
+//! → 1.86 / 1.60 / 1.87 / 2.84; test RMS median 1.932 / 3.681 / 1.745 / 4.189 → 1.933 / 3.643 / 1.752 /
+//! 4.206 mm; held-out ρ 0.680 / 0.789 / 0.114 / 0.577 → 0.684 / 0.782 / 0.104 / 0.572 (the usual
+//! search's own spread over the three runs: RMS ±0.4 / 0.8 / 0.2 / 1.0 %, ρ ±0.1 / 0.4 / 40 / 0.6 %).
+//! The seed's residual is predicted to 0.02–0.07 mm RMS (against 1.6 mm of residual). Designs
+//! measured and not kept: no rule for the frame after a busy one (NoseMoCap 4.18 / 4.79 / 4.34 mm);
+//! the busy rule alone (4.44 / 4.15 / 4.23); a quadratic extrapolation of the nodes (4.33 / 5.37 /
+//! 4.22); Broyden's update from the predicted step (the prediction's error then enters the Jacobian:
+//! NoseMoCap 8.9 mm); a predicted step on every other frame only (2.07 / 1.82 / 1.93 / 2.85
+//! evaluations).
+//!
+//! Why it is not the default: a frame that stops after its predicted step leaves the redundant
+//! controls where the path put them, so the result remembers its start for longer. JawMoCap's 600
+//! frames in two segments (`tests/it/segments.rs`): the second segment's per-frame fit differs from
+//! the sequential run's by 0.070 mm on average (the sequential run resumed at its frame 300: 0.030)
+//! and the skin by 0.36 mm median (0.16); with every seed simulated 0.026 mm and 0.20 mm (0.12). A
+//! calibration on a node-made take (`tests/it/calibrate.rs`) ends at 0.849 mm on its test part
+//! against 0.772 (from 1.386 and 1.303 before it). On Experiment 1 (exact targets, the paper's cost)
+//! frames end early: RMS median 0.0005 → 0.09 mm.
 
 use super::problem::{Problem, Residuals};
 use super::track::Inversion;
@@ -40,15 +51,25 @@ pub(super) trait Predictable: Residuals {
 
 /// After the predicted step a frame stops when the next step's predicted relative decrease of the
 /// cost is below this (or the options' `min_predicted_decrease`, the larger). Measured, each without
-/// the busy-frame rule below, with 1e-3
+/// the two rules below, with 1e-3
 /// (1.16 / 1.12 / 1.11 / 1.16 evaluations per frame, JawMoCap's test RMS 1.94 → 2.11 mm), 1e-4 (1.47
 /// … 1.59; EyebrowsMoCap 1.75 → 1.88), 1e-5 (kept) and 1e-6 (2.05 / 1.96 / 2.12 / 2.94: the gain gone).
 pub(super) const STOP_AFTER_PREDICTED_STEP: f64 = 1e-5;
 
 /// A frame after one that took more simulations than this simulates its seed (the usual search): a
-/// frame that needed more than one step after its prediction (a stretch the face misses, a Jacobian
-/// gone stale) is not followed by another prediction, and the seed's step updates the Jacobian.
+/// frame that needed more than one step after its prediction (a Jacobian gone stale) is not followed
+/// by another prediction, and the seed's step updates the Jacobian.
 const BUSY_FRAME_EVALUATIONS: usize = 2;
+
+/// A frame after one whose RMS is above this many times the median of the last [`RECENT_FRAMES`]
+/// frames' simulates its seed: where the face misses the markers by far more than it usually does
+/// (NoseMoCap's frames 700–790: 9 mm against 3–4), predicted steps leave the stretch more slowly
+/// (NoseMoCap's test RMS 4.19 → 4.27 mm without this rule, 4.21 with it; 1.25 × gave 4.21 at 0.1 more
+/// evaluations per frame on every take).
+const MISSED_FRAME_RATIO: f64 = 1.5;
+
+/// The frames whose median RMS a frame's is compared with ([`MISSED_FRAME_RATIO`]; from the 30th on).
+const RECENT_FRAMES: usize = 300;
 
 impl Inversion {
     /// The tracked nodes' positions at the end of the next frame (`frame`) if they kept the velocity
@@ -59,11 +80,29 @@ impl Inversion {
         let starts = &self.rewinds.starts;
         let n = starts.len();
         let busy = self.result.reports.last().is_none_or(|r| r.evals > BUSY_FRAME_EVALUATIONS);
-        if busy || frame < 2 || n < 2 || starts[n - 1].frame != frame || starts[n - 2].frame + 1 != frame {
+        if busy
+            || self.last_frame_missed()
+            || frame < 2
+            || n < 2
+            || starts[n - 1].frame != frame
+            || starts[n - 2].frame + 1 != frame
+        {
             return None;
         }
         let before = &starts[n - 2].state.x;
         Some(self.nodes.iter().map(|&v| self.cur.x[v as usize] * 2.0 - before[v as usize]).collect())
+    }
+
+    /// Whether the last frame's RMS is above [`MISSED_FRAME_RATIO`] × the recent frames' median.
+    fn last_frame_missed(&self) -> bool {
+        let reports = &self.result.reports;
+        let k = reports.len();
+        if k < 30 {
+            return false;
+        }
+        let mut recent: Vec<f64> = reports[k.saturating_sub(RECENT_FRAMES)..].iter().map(|r| r.rms_mm).collect();
+        recent.sort_by(f64::total_cmp);
+        reports[k - 1].rms_mm > MISSED_FRAME_RATIO * recent[recent.len() / 2]
     }
 }
 
