@@ -61,10 +61,10 @@ impl Residuals for FrameProblem<'_> {
         self.sims += 1;
         r.clear();
         self.trial.copy_from(self.start);
-        // the commands, and the jaw's angle when it is an unknown too (the last variable)
-        let (u, jaw) = match self.jaw_var {
-            Some(j) => (&x[..x.len() - 1], JawPose { angle: j.angle(x[x.len() - 1]), ..self.jaw }),
-            None => (x, self.jaw),
+        let (u, v) = self.split(x);
+        let jaw = match (self.jaw_var, v) {
+            (Some(j), Some(v)) => JawPose { angle: j.angle(v), ..self.jaw },
+            _ => self.jaw,
         };
         if self.model.step_frame(self.ws, self.trial, u, jaw).is_err() {
             return false;
@@ -89,6 +89,14 @@ impl FrameProblem<'_> {
     fn present(&self) -> usize {
         self.target.iter().filter(|m| m.is_finite()).count()
     }
+
+    /// The commands in `x`, and the jaw's variable when it is an unknown too (the last one).
+    fn split<'x>(&self, x: &'x [f64]) -> (&'x [f64], Option<f64>) {
+        match self.jaw_var {
+            Some(_) => (&x[..x.len() - 1], Some(x[x.len() - 1])),
+            None => (x, None),
+        }
+    }
 }
 
 impl Predictable for FrameProblem<'_> {
@@ -101,10 +109,7 @@ impl Predictable for FrameProblem<'_> {
     }
 
     fn regularisation_rows(&self, x: &[f64], r: &mut Vec<f64>) {
-        let (u, v) = match self.jaw_var {
-            Some(_) => (&x[..x.len() - 1], Some(x[x.len() - 1])),
-            None => (x, None),
-        };
+        let (u, v) = self.split(x);
         // the regularisation weighs the commands only (`prev`, `prev2` hold them first)
         if self.opt.w_size > 0.0 {
             let s = self.opt.w_size.sqrt();

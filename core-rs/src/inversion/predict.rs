@@ -79,14 +79,9 @@ impl Inversion {
     pub(super) fn extrapolated_nodes(&self, frame: usize) -> Option<Vec<DVec3>> {
         let starts = &self.rewinds.starts;
         let n = starts.len();
+        let in_a_row = frame >= 2 && n >= 2 && starts[n - 1].frame == frame && starts[n - 2].frame + 1 == frame;
         let busy = self.result.reports.last().is_none_or(|r| r.evals > BUSY_FRAME_EVALUATIONS);
-        if busy
-            || self.last_frame_missed()
-            || frame < 2
-            || n < 2
-            || starts[n - 1].frame != frame
-            || starts[n - 2].frame + 1 != frame
-        {
+        if !in_a_row || busy || self.last_frame_missed() {
             return None;
         }
         let before = &starts[n - 2].state.x;
@@ -101,8 +96,9 @@ impl Inversion {
             return false;
         }
         let mut recent: Vec<f64> = reports[k.saturating_sub(RECENT_FRAMES)..].iter().map(|r| r.rms_mm).collect();
-        recent.sort_by(f64::total_cmp);
-        reports[k - 1].rms_mm > MISSED_FRAME_RATIO * recent[recent.len() / 2]
+        let mid = recent.len() / 2;
+        let (_, median, _) = recent.select_nth_unstable_by(mid, f64::total_cmp);
+        reports[k - 1].rms_mm > MISSED_FRAME_RATIO * *median
     }
 }
 
