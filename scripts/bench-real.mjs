@@ -119,25 +119,40 @@ export async function realTalkers(bin, takes) {
     real_profile: {},
     real_reach: {},
   };
+  // each job's wall-clock seconds, summed by kind
+  const seconds = Object.fromEntries(Object.keys(out).map((k) => [k, 0]));
+  const timed = (kind, job) => async () => {
+    const t0 = performance.now();
+    await job();
+    seconds[kind] += (performance.now() - t0) / 1000;
+  };
   for (const take of TAKES) {
     const file = `${takes}/${take}.trc`;
-    jobs.push(async () => (out.real_generic[take] = figures(await invert(bin, file, []))));
+    jobs.push(timed('real_generic', async () => (out.real_generic[take] = figures(await invert(bin, file, [])))));
     jobs.push(
-      async () => (out.real_generic_predicted[take] = figures(await invert(bin, file, ['--predict-first-step']))),
+      timed(
+        'real_generic_predicted',
+        async () => (out.real_generic_predicted[take] = figures(await invert(bin, file, ['--predict-first-step']))),
+      ),
     );
-    jobs.push(async () => (out.real[take] = figures(await invert(bin, file, ['--adapt']))));
-    jobs.push(async () => {
-      const r = await invert(bin, file, ['--calibrate']);
-      out.real_calibrated[take] = figures(r, r.calibration?.seconds);
-    });
-    jobs.push(async () => {
-      const p = await profileFromOthers(bin, takes, take, os.tmpdir());
-      out.real_profile[take] = figures(await invert(bin, file, ['--profile', p.out]), p.seconds);
-    });
-    jobs.push(async () => (out.real_reach[take] = await reach(bin, file)));
+    jobs.push(timed('real', async () => (out.real[take] = figures(await invert(bin, file, ['--adapt'])))));
+    jobs.push(
+      timed('real_calibrated', async () => {
+        const r = await invert(bin, file, ['--calibrate']);
+        out.real_calibrated[take] = figures(r, r.calibration?.seconds);
+      }),
+    );
+    jobs.push(
+      timed('real_profile', async () => {
+        const p = await profileFromOthers(bin, takes, take, os.tmpdir());
+        out.real_profile[take] = figures(await invert(bin, file, ['--profile', p.out]), p.seconds);
+      }),
+    );
+    jobs.push(timed('real_reach', async () => (out.real_reach[take] = await reach(bin, file))));
   }
   await pool(jobs, Math.max(1, os.cpus().length));
   // in take order, whatever order the jobs finished in
   for (const k of Object.keys(out)) out[k] = Object.fromEntries(TAKES.map((t) => [t, out[k][t]]));
-  return out;
+  for (const k of Object.keys(seconds)) seconds[k] = +seconds[k].toFixed(1);
+  return { ...out, seconds };
 }

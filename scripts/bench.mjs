@@ -20,12 +20,24 @@ const log = (...a) => {
   if (!json) console.log(...a);
 };
 
+// each part's wall-clock seconds (`seconds` in the output): what the whole run's length is made of
+const seconds = {};
+const startedAt = performance.now();
+let partStart = startedAt;
+const partDone = (name) => {
+  const now = performance.now();
+  seconds[name] = +((now - partStart) / 1000).toFixed(1);
+  partStart = now;
+};
+
 const bin = `${root}core-rs/target/release/facedyn`;
 log('building the native CLI and the wasm module…');
 execFileSync('cargo', ['build', '--release', '--quiet'], { cwd: `${root}core-rs`, stdio: json ? 'ignore' : 'inherit' });
 const wasmPath = `${root}web/src/core-pkg/facedyn_core_bg.wasm`;
 execFileSync('bash', [`${root}scripts/build-wasm.sh`], { stdio: json ? 'ignore' : 'inherit' });
 if (!existsSync(wasmPath)) throw new Error(`${wasmPath} missing after the build`);
+
+partDone('build');
 
 const { initSync, Engine } = await import(`${root}web/src/core-pkg/facedyn_core.js`);
 initSync({ module: readFileSync(wasmPath) });
@@ -85,6 +97,7 @@ const profile = {
   native: roundPhases(leastTotal(runs.map((r) => r.n.profile))),
   wasm: roundPhases(leastTotal([wasmProfile(), wasmProfile()])),
 };
+partDone('forward');
 // Inversion: Experiment 1 with each solver (box constraint), natively and in wasm; over_forward divides
 // the inversion's time per data frame by one forward frame's time measured in the same run.
 log('inverting Experiment 1 with each solver, native then wasm (Powell takes a few minutes)…');
@@ -142,6 +155,7 @@ inversion.gauss_newton_evals_over_powell = +(inv['gauss-newton'].evals_per_frame
 );
 
 // A corpus: the four AnimFace takes by `facedyn batch`, one thread then every core, in one run.
+partDone('inversion');
 log('facedyn batch on the AnimFace takes, 1 thread then all cores…');
 const shared = process.env.FACEDYN_SHARED ?? `${root}../shared`;
 const takes = `${shared}/data/animface`;
@@ -172,7 +186,9 @@ log(`batch: ${seconds1.toFixed(1)} s on 1 thread, ${secondsN.toFixed(1)} s on ${
 // beside the data-only floor; the default face, the adapted face, calibrated, and a profile from the
 // other takes.
 log('the AnimFace takes: default face, adapted, calibrated, profile from the other takes (two at a time)…');
-const realAll = await realTalkers(bin, takes);
+partDone('batch');
+const { seconds: realJobSeconds, ...realAll } = await realTalkers(bin, takes);
+partDone('real');
 
 // One long recording on every core: the 10-minute recording (BENCH_LONG_FRAMES) inverted
 // sequentially and in one segment per core, natively (`facedyn bench-parallel`), in one run.
@@ -207,6 +223,8 @@ if (longFrames > 0 && process.env.BENCH_LONG_NATIVE === '1') {
   log(`parallel_long: ${JSON.stringify(parallelLong.native)}`);
 }
 
+if (parallelLong) partDone('parallel_long');
+
 // Browser budgets (first view; the 10-minute recording's memory), unless --no-browser.
 let browser = null;
 if (!process.argv.includes('--no-browser')) {
@@ -220,6 +238,11 @@ if (!process.argv.includes('--no-browser')) {
     }),
   );
 }
+
+if (browser) partDone('browser');
+seconds.total = +((performance.now() - startedAt) / 1000).toFixed(1);
+// the real takes' jobs by kind, each job's own wall-clock seconds summed (two run at once)
+seconds.real_jobs = realJobSeconds;
 
 if (parallelLong && browser?.parallel_long) parallelLong.browser = browser.parallel_long;
 // issue #13's key: the frame-exact export of the 300-frame stimulus, seconds ÷ its duration
@@ -254,5 +277,6 @@ const out = {
   },
   wasm_bytes: statSync(wasmPath).size,
   machine: { cpus: os.cpus().length, cpu: os.cpus()[0]?.model, node: process.version },
+  seconds,
 };
 console.log(json ? JSON.stringify(out) : JSON.stringify(out, null, 2));

@@ -97,6 +97,22 @@ ${per(p, 'frames_per_second', 0)} frames/s, ${per(p, 'rms_median_mm')} mm (each 
 the others' on two cores, so the frames/s are noisy).`;
 }
 
+/// How long the latest run took, by part (`seconds`, from the runs that timed it).
+function durationLine(b) {
+  const s = b.seconds;
+  if (!s) return '';
+  const parts = ['build', 'forward', 'inversion', 'batch', 'real', 'parallel_long', 'browser']
+    .filter((k) => s[k] != null)
+    .map((k) => `${k} ${f(s[k], 0)}`)
+    .join(', ');
+  const jobs = Object.entries(s.real_jobs ?? {})
+    .map(([k, v]) => `${k} ${f(v, 0)}`)
+    .join(', ');
+  return `
+
+The latest run took ${f(s.total, 0)} s (${parts}); the real takes' jobs, two at a time, ${jobs} s of their own.`;
+}
+
 /// The latest run's forward profile: ms per 60 Hz frame by phase, natively and in wasm, one core each.
 function profileTable(b) {
   const p = b.forward?.profile;
@@ -232,7 +248,7 @@ ${reachTable(b.real_reach, b.real_generic)}
 }
 ## Speed by run
 
-${speedTable(all)}${predictedLine(b)}
+${speedTable(all)}${predictedLine(b)}${durationLine(b)}
 
 "wasm ÷ native" compares the wasm module (one thread: WebAssembly in a worker has none) with the native
 build, whose force pass runs its two parts on two cores; "one core" is the native frame with both parts

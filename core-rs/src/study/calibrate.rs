@@ -156,6 +156,25 @@ impl Study {
         Ok(fit)
     }
 
+    /// `fit` (this study's training part, inverted before its profile had the corrective it has now)
+    /// judged again with that corrective: the inversion never sees it, so the commands and the
+    /// physics' residuals are the fit's and only its RMS changes — computed here as
+    /// [`Study::invert_training`] computes it, without inverting the training part again.
+    fn judge_with_corrective(&self, fit: &mut TrainingFit) {
+        let Some(field) = self.field.as_ref() else { return };
+        let scale = DVec3::from_array(self.targets.scale);
+        fit.rms_mm = fit
+            .residuals
+            .iter()
+            .zip(&fit.phi)
+            .filter_map(|(res, x)| {
+                let shown: Vec<DVec3> =
+                    res.iter().zip(&fit.nodes).map(|(r, &v)| (*r - field.at(v as usize, x)) / scale * 1000.0).collect();
+                frame_rms(&shown, &vec![DVec3::ZERO; shown.len()])
+            })
+            .collect();
+    }
+
     /// The shape of a calibration's inputs: the same model (controls) in every study, each prepared.
     fn check_calibration(studies: &[Study]) -> Result<()> {
         let first = studies.first().ok_or_else(|| CoreError::arg("calibrate", "no take"))?;
@@ -344,7 +363,10 @@ fn fit(
         if let Some(field) = learn_field(&fits) {
             // the same commands (the inversion does not see the corrective): only the figure changes
             profile.corrective = Some(field);
-            fits = invert_all(studies, &profile, opt)?;
+            for (s, f) in studies.iter_mut().zip(&mut fits) {
+                s.set_profile(Some(profile.clone()))?;
+                s.judge_with_corrective(f);
+            }
             rounds.push(Round { stage: "corrective", train_rms_mm: pooled_rms(&fits), kept: true });
         }
         tick("corrective", &mut step)?;
