@@ -6,7 +6,7 @@
 //   real             the face adapted to the talker (a thin-plate-spline warp);
 //   real_calibrated  the default face calibrated on the take's own training part (`--calibrate`);
 //   real_profile     the default face with a profile calibrated on the other three takes (all of their
-//                    frames), the take's own test part judged as above;
+//                    frames; `facedyn calibrate --leave-one-out`), the take's own test part judged as above;
 //   real_generic_predicted  the default face with each frame's first step from a predicted residual
 //                    (`--predict-first-step`, an option: fewer simulations per frame);
 //   real_reach       what limits the default face (`facedyn diagnose`): the test part inverted, with
@@ -84,15 +84,17 @@ async function reach(bin, file) {
   };
 }
 
-async function profileFromOthers(bin, takes, take, dir) {
-  const out = `${dir}/facedyn-bench-profile-${take}.json`;
-  const others = TAKES.filter((t) => t !== take).map((t) => `${takes}/${t}.trc`);
-  const t0 = performance.now();
-  await run(bin, ['calibrate', ...others, ...HELD_OUT, '--out', out, '--json'], {
+/// Each take's profile calibrated on the other three (all of their frames), by one `facedyn calibrate
+/// --leave-one-out` (the same profiles as four calibrations apart; the inversions they share run once).
+async function profilesFromOthers(bin, takes, dir) {
+  const out = `${dir}/facedyn-bench-profiles`;
+  const files = TAKES.map((t) => `${takes}/${t}.trc`);
+  const { stdout } = await run(bin, ['calibrate', ...files, ...HELD_OUT, '--leave-one-out', '--out', out, '--json'], {
     encoding: 'utf8',
     maxBuffer: 1 << 26,
   });
-  return { out, seconds: (performance.now() - t0) / 1000 };
+  const r = JSON.parse(stdout);
+  return Object.fromEntries(TAKES.map((t, k) => [t, r.profiles[k].out]));
 }
 
 /// At most `n` of `jobs` (functions returning promises) at once, results in order.
@@ -142,13 +144,29 @@ export async function realTalkers(bin, takes) {
         out.real_calibrated[take] = figures(r, r.calibration?.seconds);
       }),
     );
+    jobs.push(timed('real_reach', async () => (out.real_reach[take] = await reach(bin, file))));
+  }
+  // the profiles first (the longest job), each take inverted with its own after the other jobs
+  let ready;
+  const profiles = new Promise((resolve, reject) => (ready = { resolve, reject }));
+  jobs.unshift(
+    timed('real_profile', async () => {
+      try {
+        ready.resolve(await profilesFromOthers(bin, takes, os.tmpdir()));
+      } catch (e) {
+        ready.reject(e);
+        throw e;
+      }
+    }),
+  );
+  for (const take of TAKES) {
+    const file = `${takes}/${take}.trc`;
     jobs.push(
       timed('real_profile', async () => {
-        const p = await profileFromOthers(bin, takes, take, os.tmpdir());
-        out.real_profile[take] = figures(await invert(bin, file, ['--profile', p.out]), p.seconds);
+        const p = (await profiles)[take];
+        out.real_profile[take] = figures(await invert(bin, file, ['--profile', p]));
       }),
     );
-    jobs.push(timed('real_reach', async () => (out.real_reach[take] = await reach(bin, file))));
   }
   await pool(jobs, Math.max(1, os.cpus().length));
   // in take order, whatever order the jobs finished in

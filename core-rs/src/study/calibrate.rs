@@ -106,6 +106,7 @@ pub struct Calibration {
 }
 
 /// What a training inversion leaves for the parameters' fit.
+#[derive(Clone)]
 struct TrainingFit {
     nodes: Vec<u32>,
     residuals: Vec<Vec<DVec3>>,
@@ -193,10 +194,54 @@ impl Study {
     }
 }
 
-/// Each take's training part inverted with `profile`, the takes at once on rayon's pool when called from
-/// it natively (the CLI's `calibrate` of several takes: each take's inversion is its own, so the result
-/// is the same bits in any order), one after the other elsewhere (the wasm module has no threads).
-fn invert_all(studies: &mut [Study], profile: &Profile, opt: &InversionOptions) -> Result<Vec<TrainingFit>> {
+/// The takes a calibration pools: each one's place among the takes given (what a leave-one-out
+/// calibration's subsets share), and the training fits already made, when they are kept.
+struct Pool<'m> {
+    ids: Vec<usize>,
+    memo: Option<&'m mut Memo>,
+}
+
+/// Training fits already made, by take, profile and options: the subsets of a leave-one-out
+/// calibration share the stages that do not depend on which takes are pooled (the default face, the
+/// tissue's trials), and each such inversion runs once. An inversion from rest is a function of the
+/// take, the profile and the options alone, so a fit reused is the bits a new one would be.
+#[derive(Default)]
+struct Memo {
+    fits: Vec<(usize, Profile, InversionOptions, TrainingFit)>,
+    /// Take inversions run and reused.
+    run: usize,
+    reused: usize,
+}
+
+/// Each take's training part inverted with `profile` (or reused from the pool's memo).
+fn invert_all(
+    studies: &mut [Study],
+    pool: &mut Pool,
+    profile: &Profile,
+    opt: &InversionOptions,
+) -> Result<Vec<TrainingFit>> {
+    let Some(memo) = pool.memo.as_deref_mut() else {
+        return invert_each(studies.iter_mut().collect(), profile, opt);
+    };
+    let find = |memo: &Memo, id: usize| memo.fits.iter().position(|(i, p, o, _)| *i == id && p == profile && o == opt);
+    let missing: Vec<bool> = pool.ids.iter().map(|&id| find(memo, id).is_none()).collect();
+    let to_run: Vec<&mut Study> = studies.iter_mut().zip(&missing).filter(|(_, &m)| m).map(|(s, _)| s).collect();
+    let n_run = to_run.len();
+    let fresh = invert_each(to_run, profile, opt)?;
+    let ids_run = pool.ids.iter().zip(&missing).filter(|(_, &m)| m).map(|(&id, _)| id);
+    for (id, f) in ids_run.zip(fresh) {
+        memo.fits.push((id, profile.clone(), opt.clone(), f));
+    }
+    memo.run += n_run;
+    memo.reused += pool.ids.len() - n_run;
+    Ok(pool.ids.iter().map(|&id| memo.fits[find(memo, id).expect("just made")].3.clone()).collect())
+}
+
+/// Each of `studies`' training part inverted with `profile`, the takes at once on rayon's pool when
+/// called from it natively (the CLI's `calibrate` of several takes: each take's inversion is its own,
+/// so the result is the same bits in any order), one after the other elsewhere (the wasm module has no
+/// threads).
+fn invert_each(studies: Vec<&mut Study>, profile: &Profile, opt: &InversionOptions) -> Result<Vec<TrainingFit>> {
     let one = |s: &mut Study| {
         s.set_profile(Some(profile.clone()))?;
         s.invert_training(opt)
@@ -204,9 +249,9 @@ fn invert_all(studies: &mut [Study], profile: &Profile, opt: &InversionOptions) 
     #[cfg(not(target_arch = "wasm32"))]
     if studies.len() > 1 && rayon::current_thread_index().is_some() {
         use rayon::prelude::*;
-        return studies.par_iter_mut().map(one).collect();
+        return studies.into_par_iter().map(one).collect();
     }
-    studies.iter_mut().map(one).collect()
+    studies.into_iter().map(one).collect()
 }
 
 /// The tissue stage: the first `steps` of [`TISSUE_PATH`] judged against the default tissue with the
@@ -217,6 +262,7 @@ fn invert_all(studies: &mut [Study], profile: &Profile, opt: &InversionOptions) 
 /// 0.64). Returns the scales kept, if any; `tick` after each step.
 fn fit_tissue(
     studies: &mut [Study],
+    pool: &mut Pool,
     profile: &Profile,
     opt: &InversionOptions,
     steps: usize,
@@ -227,7 +273,7 @@ fn fit_tissue(
         return Ok(None);
     }
     let judge = InversionOptions { w_size: 0.0, ..opt.clone() };
-    let mut best = invert_all(studies, profile, &judge)?;
+    let mut best = invert_all(studies, pool, profile, &judge)?;
     let mut best_rms = pooled_rms(&best);
     rounds.push(Round { stage: "tissue: the default, commands free", train_rms_mm: best_rms, kept: true });
     let mut kept = None;
@@ -235,7 +281,7 @@ fn fit_tissue(
         let t = TissueScales { muscle_layer, volume };
         let trial = Profile { tissue: Some(t), ..profile.clone() };
         // a tissue the training part does not get through (a diverging run) is a step not taken
-        let trial_fits = invert_all(studies, &trial, &judge).ok().filter(|f| same_frames(f, &best));
+        let trial_fits = invert_all(studies, pool, &trial, &judge).ok().filter(|f| same_frames(f, &best));
         let after = trial_fits.as_ref().and_then(|f| pooled_rms(f));
         let better = matches!((best_rms, after), (Some(b), Some(a)) if a < 0.99 * b);
         rounds.push(Round { stage: "tissue: softer, commands free", train_rms_mm: after, kept: better });
@@ -304,18 +350,73 @@ pub fn calibrate(
     progress: &mut dyn FnMut(&str, f64) -> bool,
 ) -> Result<Calibration> {
     let before: Vec<Option<Profile>> = studies.iter().map(|s| s.profile().cloned()).collect();
-    let fitted = fit(studies, opt, o, progress);
+    let mut pool = Pool { ids: (0..studies.len()).collect(), memo: None };
+    let fitted = fit(studies, &mut pool, opt, o, progress);
     if fitted.is_err() {
-        for (s, p) in studies.iter_mut().zip(before) {
-            // the profile was applied to this study before: it applies again
-            let _ = s.set_profile(p);
-        }
+        restore(studies, before);
     }
     fitted
 }
 
+/// Puts each study's profile back as it was.
+fn restore(studies: &mut [Study], before: Vec<Option<Profile>>) {
+    for (s, p) in studies.iter_mut().zip(before) {
+        // the profile was applied to this study before: it applies again
+        let _ = s.set_profile(p);
+    }
+}
+
+/// Each take's profile fitted to the training parts of the others (leave one take out): what a take
+/// of the talker that the profile was not fitted on gets.
+#[derive(Debug, Clone, Serialize)]
+pub struct LeaveOneOut {
+    /// Per take, in order, the calibration on the other takes.
+    pub calibrations: Vec<Calibration>,
+    /// Take inversions of the training parts run.
+    pub inversions_run: usize,
+    /// ... and reused from another calibration of the set.
+    pub inversions_reused: usize,
+}
+
+/// [`calibrate`] once per take on the other takes (in their order), each the same bits as a
+/// calibration of those takes alone, with the inversions the calibrations share (the default face's,
+/// the tissue's trials, a same gains round) run once. At least two takes. The studies keep the
+/// profiles they had; `progress` as [`calibrate`]'s, over the whole.
+pub fn calibrate_leave_one_out(
+    studies: &mut [Study],
+    opt: &InversionOptions,
+    o: &CalibrateOptions,
+    progress: &mut dyn FnMut(&str, f64) -> bool,
+) -> Result<LeaveOneOut> {
+    let n = studies.len();
+    if n < 2 {
+        return Err(CoreError::arg("calibrate", format!("leave one take out needs two takes or more, not {n}")));
+    }
+    let before: Vec<Option<Profile>> = studies.iter().map(|s| s.profile().cloned()).collect();
+    let mut memo = Memo::default();
+    let mut calibrations = Vec::new();
+    for k in 0..n {
+        // take k last, the others in their order: the subset is the first n − 1
+        studies[k..].rotate_left(1);
+        let mut pool = Pool { ids: (0..n).filter(|&i| i != k).collect(), memo: Some(&mut memo) };
+        let mut part = |stage: &str, f: f64| progress(stage, (k as f64 + f) / n as f64);
+        let fitted = fit(&mut studies[..n - 1], &mut pool, opt, o, &mut part);
+        studies[k..].rotate_right(1);
+        match fitted {
+            Ok(c) => calibrations.push(c),
+            Err(e) => {
+                restore(studies, before);
+                return Err(e);
+            }
+        }
+    }
+    restore(studies, before);
+    Ok(LeaveOneOut { calibrations, inversions_run: memo.run, inversions_reused: memo.reused })
+}
+
 fn fit(
     studies: &mut [Study],
+    pool: &mut Pool,
     opt: &InversionOptions,
     o: &CalibrateOptions,
     progress: &mut dyn FnMut(&str, f64) -> bool,
@@ -335,12 +436,14 @@ fn fit(
             Err(CoreError::arg("calibrate", "cancelled"))
         }
     };
-    let mut fits = invert_all(studies, &profile, opt)?;
+    let mut fits = invert_all(studies, pool, &profile, opt)?;
     let mut rounds = vec![Round { stage: "default face", train_rms_mm: pooled_rms(&fits), kept: true }];
     tick("default face", &mut step)?;
-    if let Some(t) = fit_tissue(studies, &profile, opt, tissue_steps, &mut rounds, &mut || tick("tissue", &mut step))? {
+    if let Some(t) =
+        fit_tissue(studies, pool, &profile, opt, tissue_steps, &mut rounds, &mut || tick("tissue", &mut step))?
+    {
         profile.tissue = Some(t);
-        fits = invert_all(studies, &profile, opt)?;
+        fits = invert_all(studies, pool, &profile, opt)?;
         rounds.push(Round { stage: "tissue", train_rms_mm: pooled_rms(&fits), kept: true });
     }
     for _ in 0..o.gain_rounds {
@@ -349,7 +452,7 @@ fn fit(
             break;
         }
         let trial = Profile { gains, ..profile.clone() };
-        let trial_fits = invert_all(studies, &trial, opt)?;
+        let trial_fits = invert_all(studies, pool, &trial, opt)?;
         let (before, after) = (pooled_rms(&fits), pooled_rms(&trial_fits));
         let kept = matches!((before, after), (Some(b), Some(a)) if a < 0.99 * b);
         rounds.push(Round { stage: "gains", train_rms_mm: after, kept });

@@ -42,7 +42,7 @@ mod export;
 pub use export::NodeChoice;
 mod profile;
 mod report;
-pub use calibrate::{calibrate, CalibrateOptions, Calibration, TISSUE_PATH};
+pub use calibrate::{calibrate, calibrate_leave_one_out, CalibrateOptions, Calibration, LeaveOneOut, TISSUE_PATH};
 pub use report::{AdaptSummary, JawSpan, PreparationSummary, Report};
 mod parallel;
 mod reach;

@@ -6,7 +6,7 @@ use facedyn_core::calibrate::profile::TissueScales;
 use facedyn_core::calibrate::Profile;
 use facedyn_core::inversion::track::InversionOptions;
 use facedyn_core::io::Trajectory;
-use facedyn_core::study::{calibrate, CalibrateOptions, TISSUE_PATH};
+use facedyn_core::study::{calibrate, calibrate_leave_one_out, CalibrateOptions, TISSUE_PATH};
 use facedyn_core::{Face, ModelConfig, Study};
 
 const FRAMES: usize = 480;
@@ -172,4 +172,31 @@ fn several_takes_calibrate_to_the_same_bits_one_after_the_other_and_at_once() {
     assert!(one.profile.corrective.is_some());
     assert_eq!(one.profile, both.profile);
     assert_eq!(format!("{:?}", one.rounds), format!("{:?}", both.rounds));
+}
+
+#[test]
+fn each_takes_profile_from_the_others_is_the_one_their_own_calibration_gives() {
+    // three takes (the talker, other markers held out in each), left out one at a time: each profile is
+    // the bits of a calibration of the other two alone, and each take's inversion on the default face
+    // runs once for the two calibrations it is in
+    let (t, nodes) = talker();
+    let held = |ks: [usize; 3]| ks.iter().map(|&k| format!("N{}", nodes[k])).collect::<Vec<_>>();
+    let takes = || {
+        Vec::from([[3, 7, 11], [2, 5, 9], [1, 4, 8]].map(|ks| common::split_node_study(t.clone(), &nodes, &held(ks))))
+    };
+    let (o, opt) = (CalibrateOptions { gain_rounds: 0, corrective: true, tissue: false }, InversionOptions::default());
+    let mut all = takes();
+    let loo = calibrate_leave_one_out(&mut all, &opt, &o, &mut |_, _| true).unwrap();
+    assert_eq!(loo.calibrations.len(), 3);
+    for k in 0..3 {
+        let mut others: Vec<Study> = takes().into_iter().enumerate().filter(|&(i, _)| i != k).map(|(_, s)| s).collect();
+        let own = calibrate(&mut others, &opt, &o, &mut |_, _| true).unwrap();
+        assert!(own.profile.corrective.is_some());
+        assert_eq!(loo.calibrations[k].profile, own.profile, "take {k} left out");
+        assert_eq!(format!("{:?}", loo.calibrations[k].rounds), format!("{:?}", own.rounds), "take {k} left out");
+    }
+    assert_eq!((loo.inversions_run, loo.inversions_reused), (3, 3), "each take's default-face inversion once");
+    assert!(all.iter().all(|s| s.profile().is_none()), "the studies keep the profiles they had");
+    let err = calibrate_leave_one_out(&mut all[..1], &opt, &o, &mut |_, _| true).unwrap_err().to_string();
+    assert!(err.contains("two takes"), "{err}");
 }

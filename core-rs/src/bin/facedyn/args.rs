@@ -316,9 +316,14 @@ pub enum Command {
         /// The talker's recordings.
         #[arg(required = true)]
         files: Vec<PathBuf>,
-        /// Where the profile is written (JSON).
+        /// Where the profile is written (JSON); with `--leave-one-out`, a folder for the profiles.
         #[arg(long, value_name = "talker.json")]
         out: PathBuf,
+        /// One profile per file, fitted to the other files (leave one take out: what a take the profile
+        /// was not fitted on gets), written to the folder `--out` as FILE-STEM.json; the inversions the
+        /// calibrations share run once, and each profile is the one `calibrate` of the others gives
+        #[arg(long)]
+        leave_one_out: bool,
         #[command(flatten)]
         calibrate: CalibrateArgs,
         #[command(flatten)]

@@ -114,16 +114,9 @@ pub fn calibrate_one(
     Ok(calibration_json(&cal, t0.elapsed().as_secs_f64()))
 }
 
-/// `calibrate`: one profile from every file's training part.
-pub fn calibrate(
-    c: &Common,
-    files: &[PathBuf],
-    out: &Path,
-    ca: &CalibrateArgs,
-    a: &PrepareArgs,
-    ia: &InvertArgs,
-) -> Result<(), Fail> {
-    let (config, o, opt) = (load_config(c)?, prepare_options(a)?, inversion_options(ia, |_| Constraint::Bounds)?);
+/// Each file read and prepared (with the split asked for) for a calibration.
+fn prepared_studies(c: &Common, files: &[PathBuf], a: &PrepareArgs) -> Result<Vec<Study>, Fail> {
+    let (config, o) = (load_config(c)?, prepare_options(a)?);
     let mut studies = Vec::new();
     for f in files {
         let mut s = Study::new(&config).map_err(core)?;
@@ -133,11 +126,50 @@ pub fn calibrate(
         s.prepare(&o).map_err(|e| format!("{}: {e}", f.display()))?;
         studies.push(s);
     }
+    Ok(studies)
+}
+
+/// What a profile was fitted on: each file and its training frames.
+fn fitted_on<'a>(takes: impl Iterator<Item = (&'a PathBuf, &'a Study)>) -> Vec<String> {
+    takes.map(|(f, s)| format!("{}: frames {:?}", f.display(), s.training_frames())).collect()
+}
+
+/// The rounds of a calibration, one line each.
+fn print_rounds(cal: &Calibration) {
+    for r in &cal.rounds {
+        println!(
+            "  {:<12} training RMS {} mm{}",
+            r.stage,
+            r.train_rms_mm.map_or("-".into(), |x| format!("{x:.3}")),
+            if r.kept { "" } else { " (not kept)" }
+        );
+    }
+}
+
+/// `calibrate`: one profile from every file's training part, or with `leave_one_out` one per file from
+/// the others'.
+pub fn calibrate(
+    c: &Common,
+    files: &[PathBuf],
+    out: &Path,
+    leave_one_out: bool,
+    ca: &CalibrateArgs,
+    a: &PrepareArgs,
+    ia: &InvertArgs,
+) -> Result<(), Fail> {
+    if leave_one_out && files.len() < 2 {
+        return Err("--leave-one-out: two files or more (each profile is fitted on the others)".into());
+    }
+    let paths = if leave_one_out { leave_one_out_paths(files, out)? } else { Vec::new() };
+    let opt = inversion_options(ia, |_| Constraint::Bounds)?;
+    let mut studies = prepared_studies(c, files, a)?;
+    if leave_one_out {
+        return write_leave_one_out(c, files, &paths, out, ca, &opt, &mut studies);
+    }
     let t0 = Instant::now();
     let mut cal = facedyn_core::study::calibrate(&mut studies, &opt, &calibrate_options(ca), &mut progress(c.json))
         .map_err(core)?;
-    cal.profile.fitted_on =
-        files.iter().zip(&studies).map(|(f, s)| format!("{}: frames {:?}", f.display(), s.training_frames())).collect();
+    cal.profile.fitted_on = fitted_on(files.iter().zip(&studies));
     std::fs::write(out, cal.profile.to_json()).map_err(|e| format!("{}: {e}", out.display()))?;
     let v = calibration_json(&cal, t0.elapsed().as_secs_f64());
     if c.json {
@@ -150,13 +182,70 @@ pub fn calibrate(
         files.len(),
         v["seconds"]
     );
-    for r in &cal.rounds {
-        println!(
-            "  {:<12} training RMS {} mm{}",
-            r.stage,
-            r.train_rms_mm.map_or("-".into(), |x| format!("{x:.3}")),
-            if r.kept { "" } else { " (not kept)" }
+    print_rounds(&cal);
+    Ok(())
+}
+
+/// Where `calibrate --leave-one-out` writes each file's profile: `dir`/STEM.json, refused when two
+/// files share a stem (one profile would overwrite the other).
+fn leave_one_out_paths(files: &[PathBuf], dir: &Path) -> Result<Vec<PathBuf>, Fail> {
+    let mut paths: Vec<PathBuf> = Vec::new();
+    for f in files {
+        let stem = f.file_stem().ok_or_else(|| format!("{}: no file name", f.display()))?;
+        let p = dir.join(format!("{}.json", stem.to_string_lossy()));
+        if paths.contains(&p) {
+            return Err(format!(
+                "{}: another file has the same name; its profile would overwrite this one's",
+                f.display()
+            ));
+        }
+        paths.push(p);
+    }
+    Ok(paths)
+}
+
+/// `calibrate --leave-one-out`: each file's profile from the other files' training parts, written to
+/// `paths` in the folder `out`.
+fn write_leave_one_out(
+    c: &Common,
+    files: &[PathBuf],
+    paths: &[PathBuf],
+    out: &Path,
+    ca: &CalibrateArgs,
+    opt: &InversionOptions,
+    studies: &mut [Study],
+) -> Result<(), Fail> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let t0 = Instant::now();
+    let loo = facedyn_core::study::calibrate_leave_one_out(studies, opt, &calibrate_options(ca), &mut progress(c.json))
+        .map_err(core)?;
+    let secs = t0.elapsed().as_secs_f64();
+    let mut profiles = Vec::new();
+    for (k, mut cal) in loo.calibrations.into_iter().enumerate() {
+        let others = files.iter().zip(studies.iter()).enumerate().filter(|&(i, _)| i != k).map(|(_, p)| p);
+        cal.profile.fitted_on = fitted_on(others);
+        std::fs::write(&paths[k], cal.profile.to_json()).map_err(|e| format!("{}: {e}", paths[k].display()))?;
+        let mut v = calibration_json(&cal, f64::NAN);
+        v["left_out"] = files[k].display().to_string().into();
+        v["out"] = paths[k].display().to_string().into();
+        v.as_object_mut().map(|o| o.remove("seconds"));
+        if !c.json {
+            println!(
+                "{}: profile for {} from the other files' {} training frames",
+                paths[k].display(),
+                files[k].display(),
+                cal.frames
+            );
+            print_rounds(&cal);
+        }
+        profiles.push(v);
+    }
+    let (run, reused) = (loo.inversions_run, loo.inversions_reused);
+    if c.json {
+        return print_json(
+            &serde_json::json!({"seconds": secs, "inversions_run": run, "inversions_reused": reused, "profiles": profiles}),
         );
     }
+    println!("{} profiles in {secs:.1} s: {run} training inversions run, {reused} reused", files.len());
     Ok(())
 }

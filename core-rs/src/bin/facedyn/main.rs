@@ -199,8 +199,8 @@ fn run(cli: Cli) -> Result<(), Fail> {
             let cal = calibrate.then_some((&calibration, profile_out.as_deref()));
             commands::invert(&common, &read, &prepare, &invert, segments as usize, overlap, cal, &export)
         }
-        Command::Calibrate { common, files, out, calibrate, prepare, invert } => {
-            calibrate::calibrate(&common, &files, &out, &calibrate, &prepare, &invert)
+        Command::Calibrate { common, files, out, leave_one_out, calibrate, prepare, invert } => {
+            calibrate::calibrate(&common, &files, &out, leave_one_out, &calibrate, &prepare, &invert)
         }
         Command::Batch { common, inputs, out, jobs, force, slurm, summary_only, prepare, invert, export } => {
             batch::batch(&common, &inputs, &out, jobs, force, slurm, summary_only, &prepare, &invert, &export)
