@@ -213,6 +213,65 @@ struct Memo {
     reused: usize,
 }
 
+impl Memo {
+    /// Where take `id`'s fit with `profile` and `opt` is, if it was made.
+    fn find(&self, id: usize, profile: &Profile, opt: &InversionOptions) -> Option<usize> {
+        self.fits.iter().position(|(i, p, o, _)| *i == id && p == profile && o == opt)
+    }
+}
+
+/// Whether rayon's pool, called from, has more threads than `takes` (never in the wasm module).
+fn spare_threads(takes: usize) -> bool {
+    #[cfg(not(target_arch = "wasm32"))]
+    return rayon::current_thread_index().is_some() && rayon::current_num_threads() > takes;
+    #[cfg(target_arch = "wasm32")]
+    return {
+        let _ = takes;
+        false
+    };
+}
+
+/// The fits the next stages may need (`jobs`: each a profile and options, for every take), made now
+/// at once on rayon's pool — each take's study forked per job — when the pool has more threads than
+/// there are takes (one take calibrated on a machine of several cores) and the pool keeps fits: the
+/// default face's inversions and the tissue's trials do not depend on one another, only the choice
+/// between them does. A trial the choice never reaches costs a core's time, not the calibration's.
+/// The fits are the bits the stages would make (an inversion from rest depends on the take, the profile
+/// and the options alone); one that fails is left for its stage to make and report.
+fn prefetch(studies: &[Study], pool: &mut Pool, jobs: &[(Profile, InversionOptions)]) {
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        use rayon::prelude::*;
+        let Some(memo) = pool.memo.as_deref_mut() else { return };
+        if !spare_threads(studies.len()) {
+            return;
+        }
+        let todo: Vec<(usize, usize)> = (0..studies.len())
+            .flat_map(|i| (0..jobs.len()).map(move |j| (i, j)))
+            .filter(|&(i, j)| memo.find(pool.ids[i], &jobs[j].0, &jobs[j].1).is_none())
+            .collect();
+        if todo.len() < 2 {
+            return;
+        }
+        let fits: Vec<Result<TrainingFit>> = todo
+            .par_iter()
+            .map(|&(i, j)| {
+                let mut s = studies[i].fork();
+                s.set_profile(Some(jobs[j].0.clone()))?;
+                s.invert_training(&jobs[j].1)
+            })
+            .collect();
+        for (&(i, j), f) in todo.iter().zip(fits) {
+            if let Ok(f) = f {
+                memo.fits.push((pool.ids[i], jobs[j].0.clone(), jobs[j].1.clone(), f));
+                memo.run += 1;
+            }
+        }
+    }
+    #[cfg(target_arch = "wasm32")]
+    let _ = (studies, pool, jobs);
+}
+
 /// Each take's training part inverted with `profile` (or reused from the pool's memo).
 fn invert_all(
     studies: &mut [Study],
@@ -223,7 +282,7 @@ fn invert_all(
     let Some(memo) = pool.memo.as_deref_mut() else {
         return invert_each(studies.iter_mut().collect(), profile, opt);
     };
-    let find = |memo: &Memo, id: usize| memo.fits.iter().position(|(i, p, o, _)| *i == id && p == profile && o == opt);
+    let find = |memo: &Memo, id: usize| memo.find(id, profile, opt);
     let missing: Vec<bool> = pool.ids.iter().map(|&id| find(memo, id).is_none()).collect();
     let to_run: Vec<&mut Study> = studies.iter_mut().zip(&missing).filter(|(_, &m)| m).map(|(s, _)| s).collect();
     let n_run = to_run.len();
@@ -273,6 +332,14 @@ fn fit_tissue(
         return Ok(None);
     }
     let judge = InversionOptions { w_size: 0.0, ..opt.clone() };
+    let trials: Vec<(Profile, InversionOptions)> = TISSUE_PATH[..steps]
+        .iter()
+        .map(|&(muscle_layer, volume)| {
+            let t = TissueScales { muscle_layer, volume };
+            (Profile { tissue: Some(t), ..profile.clone() }, judge.clone())
+        })
+        .collect();
+    prefetch(studies, pool, &trials);
     let mut best = invert_all(studies, pool, profile, &judge)?;
     let mut best_rms = pooled_rms(&best);
     rounds.push(Round { stage: "tissue: the default, commands free", train_rms_mm: best_rms, kept: true });
@@ -350,7 +417,11 @@ pub fn calibrate(
     progress: &mut dyn FnMut(&str, f64) -> bool,
 ) -> Result<Calibration> {
     let before: Vec<Option<Profile>> = studies.iter().map(|s| s.profile().cloned()).collect();
-    let mut pool = Pool { ids: (0..studies.len()).collect(), memo: None };
+    // with threads to spare the fits are kept, so that the stages' independent inversions can run at
+    // once (`prefetch`)
+    let mut memo = Memo::default();
+    let memo = spare_threads(studies.len()).then_some(&mut memo);
+    let mut pool = Pool { ids: (0..studies.len()).collect(), memo };
     let fitted = fit(studies, &mut pool, opt, o, progress);
     if fitted.is_err() {
         restore(studies, before);
@@ -436,6 +507,10 @@ fn fit(
             Err(CoreError::arg("calibrate", "cancelled"))
         }
     };
+    if o.tissue {
+        let judge = InversionOptions { w_size: 0.0, ..opt.clone() };
+        prefetch(studies, pool, &[(profile.clone(), opt.clone()), (profile.clone(), judge)]);
+    }
     let mut fits = invert_all(studies, pool, &profile, opt)?;
     let mut rounds = vec![Round { stage: "default face", train_rms_mm: pooled_rms(&fits), kept: true }];
     tick("default face", &mut step)?;

@@ -135,6 +135,29 @@ impl Study {
         }
     }
 
+    /// A copy of the study with no inversion (the same recording, preparation, targets, split and
+    /// profile): what a calibration inverts beside the study itself, each on a core of its own (natively:
+    /// the wasm module has one).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub(crate) fn fork(&self) -> Study {
+        Study {
+            base: self.base.clone(),
+            profile: self.profile.clone(),
+            field: self.field.clone(),
+            plain: self.plain.clone(),
+            generic: self.generic.clone(),
+            adapted: self.adapted.clone(),
+            recording: self.recording.clone(),
+            prepared: self.prepared.clone(),
+            targets: self.targets.clone(),
+            inversion: None,
+            reference: self.reference.clone(),
+            trail: Vec::new(),
+            split_options: self.split_options,
+            split: self.split,
+        }
+    }
+
     /// A study on the default face built from `config` and the face adapted to a talker by `adapt` (what
     /// a stimulus link made on a talker's face carries), before any recording: [`Study::model`] is the
     /// talker's, [`Study::generic_model`] the default. The warp is checked like a preparation's.

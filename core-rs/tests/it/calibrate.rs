@@ -200,3 +200,22 @@ fn each_takes_profile_from_the_others_is_the_one_their_own_calibration_gives() {
     let err = calibrate_leave_one_out(&mut all[..1], &opt, &o, &mut |_, _| true).unwrap_err().to_string();
     assert!(err.contains("two takes"), "{err}");
 }
+
+#[test]
+fn one_take_calibrates_to_the_same_bits_with_its_tissue_trials_at_once() {
+    // on rayon's pool with a thread to spare, the default face's inversions and the tissue's trials
+    // run at once on forks of the take (`prefetch`; the default talker: the second trial is made and
+    // not needed); outside it one after the other
+    let only_tissue = CalibrateOptions { gain_rounds: 0, corrective: false, tissue: true };
+    let opt = InversionOptions::default();
+    let (mut s, _) = tissue_talker(None);
+    let alone = calibrate(std::slice::from_mut(&mut s), &opt, &only_tissue, &mut |_, _| true).unwrap();
+    let (mut t, _) = tissue_talker(None);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let at_once =
+        pool.install(|| calibrate(std::slice::from_mut(&mut t), &opt, &only_tissue, &mut |_, _| true)).unwrap();
+    assert_eq!(alone.profile.tissue, None, "{:?}", alone.rounds);
+    assert_eq!(alone.profile, at_once.profile);
+    assert_eq!(format!("{:?}", alone.rounds), format!("{:?}", at_once.rounds));
+    assert_eq!(s.profile(), t.profile(), "each take left with the profile fitted");
+}
