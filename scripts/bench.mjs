@@ -154,8 +154,8 @@ inversion.gauss_newton_evals_over_powell = +(inv['gauss-newton'].evals_per_frame
   4,
 );
 
-// A corpus: the four AnimFace takes by `facedyn batch`, one thread then every core, in one run.
 partDone('inversion');
+// A corpus: the four AnimFace takes by `facedyn batch`, one thread then every core, in one run.
 log('facedyn batch on the AnimFace takes, 1 thread then all cores…');
 const shared = process.env.FACEDYN_SHARED ?? `${root}../shared`;
 const takes = `${shared}/data/animface`;
@@ -181,12 +181,12 @@ const batch = {
   n_over_1: +(secondsN / seconds1).toFixed(3),
 };
 log(`batch: ${seconds1.toFixed(1)} s on 1 thread, ${secondsN.toFixed(1)} s on ${jobsN}`);
+partDone('batch');
 
 // Real talkers (scripts/bench-real.mjs): judged on the last 30 % of each take, in the talker's mm,
 // beside the data-only floor; the default face, the adapted face, calibrated, and a profile from the
 // other takes.
 log('the AnimFace takes: default face, adapted, calibrated, profile from the other takes (two at a time)…');
-partDone('batch');
 const { seconds: realJobSeconds, ...realAll } = await realTalkers(bin, takes);
 partDone('real');
 

@@ -132,7 +132,6 @@ impl Study {
         }
         let n = self.commands().len().min(train.end);
         let t = self.targets.tracked.len();
-        let scale = DVec3::from_array(self.targets.scale);
         let cmds = self.commands()[..n].to_vec();
         let mut fit = TrainingFit {
             nodes: self.targets.tracked.iter().map(|p| p.1).collect(),
@@ -141,39 +140,33 @@ impl Study {
             commands: Vec::new(),
             rms_mm: Vec::new(),
         };
-        let corrections = self.corrections(&cmds);
         for k in train.start..n {
             let data = self.tracked_targets(k);
-            let res: Vec<DVec3> = (0..t).map(|j| data[j] - self.trail[k][j]).collect();
-            let shown: Vec<DVec3> = match &corrections {
-                Some(c) => (0..t).map(|j| (res[j] - c[k][j]) / scale * 1000.0).collect(),
-                None => res.iter().map(|v| *v / scale * 1000.0).collect(),
-            };
-            fit.rms_mm.extend(frame_rms(&shown, &vec![DVec3::ZERO; t]));
+            fit.residuals.push((0..t).map(|j| data[j] - self.trail[k][j]).collect());
             fit.phi.push(features(&cmds[k], self.targets.jaw[k]));
             fit.commands.push(cmds[k].clone());
-            fit.residuals.push(res);
         }
+        fit.rms_mm = self.training_rms_mm(&fit);
         Ok(fit)
     }
 
-    /// `fit` (this study's training part, inverted before its profile had the corrective it has now)
-    /// judged again with that corrective: the inversion never sees it, so the commands and the
-    /// physics' residuals are the fit's and only its RMS changes — computed here as
-    /// [`Study::invert_training`] computes it, without inverting the training part again.
-    fn judge_with_corrective(&self, fit: &mut TrainingFit) {
-        let Some(field) = self.field.as_ref() else { return };
+    /// Each frame of `fit` with a tracked marker present, its RMS in the talker's mm with the study's
+    /// corrective (if it has one) at the frame's commands and jaw taken off the physics' residuals:
+    /// the figure the rounds compare. The inversion never sees the corrective, so a fit made before
+    /// the profile had one is judged with it here without inverting the training part again.
+    fn training_rms_mm(&self, fit: &TrainingFit) -> Vec<f64> {
         let scale = DVec3::from_array(self.targets.scale);
-        fit.rms_mm = fit
-            .residuals
-            .iter()
-            .zip(&fit.phi)
-            .filter_map(|(res, x)| {
-                let shown: Vec<DVec3> =
-                    res.iter().zip(&fit.nodes).map(|(r, &v)| (*r - field.at(v as usize, x)) / scale * 1000.0).collect();
-                frame_rms(&shown, &vec![DVec3::ZERO; shown.len()])
-            })
-            .collect();
+        let field = self.field.as_ref();
+        let frame = |(res, x): (&Vec<DVec3>, &Vec<f64>)| {
+            let shown: Vec<DVec3> = match field {
+                Some(f) => {
+                    res.iter().zip(&fit.nodes).map(|(r, &v)| (*r - f.at(v as usize, x)) / scale * 1000.0).collect()
+                }
+                None => res.iter().map(|r| *r / scale * 1000.0).collect(),
+            };
+            frame_rms(&shown, &vec![DVec3::ZERO; shown.len()])
+        };
+        fit.residuals.iter().zip(&fit.phi).filter_map(frame).collect()
     }
 
     /// The shape of a calibration's inputs: the same model (controls) in every study, each prepared.
@@ -220,15 +213,15 @@ impl Memo {
     }
 }
 
-/// Whether rayon's pool, called from, has more threads than `takes` (never in the wasm module).
+/// Whether rayon's pool, called from, has more threads than `takes` (never in the wasm module: it has
+/// one thread, and `prefetch` is a no-op there).
+#[cfg(not(target_arch = "wasm32"))]
 fn spare_threads(takes: usize) -> bool {
-    #[cfg(not(target_arch = "wasm32"))]
-    return rayon::current_thread_index().is_some() && rayon::current_num_threads() > takes;
-    #[cfg(target_arch = "wasm32")]
-    return {
-        let _ = takes;
-        false
-    };
+    rayon::current_thread_index().is_some() && rayon::current_num_threads() > takes
+}
+#[cfg(target_arch = "wasm32")]
+fn spare_threads(_takes: usize) -> bool {
+    false
 }
 
 /// The fits the next stages may need (`jobs`: each a profile and options, for every take), made now
@@ -238,39 +231,37 @@ fn spare_threads(takes: usize) -> bool {
 /// between them does. A trial the choice never reaches costs a core's time, not the calibration's.
 /// The fits are the bits the stages would make (an inversion from rest depends on the take, the profile
 /// and the options alone); one that fails is left for its stage to make and report.
+#[cfg(not(target_arch = "wasm32"))]
 fn prefetch(studies: &[Study], pool: &mut Pool, jobs: &[(Profile, InversionOptions)]) {
-    #[cfg(not(target_arch = "wasm32"))]
-    {
-        use rayon::prelude::*;
-        let Some(memo) = pool.memo.as_deref_mut() else { return };
-        if !spare_threads(studies.len()) {
-            return;
-        }
-        let todo: Vec<(usize, usize)> = (0..studies.len())
-            .flat_map(|i| (0..jobs.len()).map(move |j| (i, j)))
-            .filter(|&(i, j)| memo.find(pool.ids[i], &jobs[j].0, &jobs[j].1).is_none())
-            .collect();
-        if todo.len() < 2 {
-            return;
-        }
-        let fits: Vec<Result<TrainingFit>> = todo
-            .par_iter()
-            .map(|&(i, j)| {
-                let mut s = studies[i].fork();
-                s.set_profile(Some(jobs[j].0.clone()))?;
-                s.invert_training(&jobs[j].1)
-            })
-            .collect();
-        for (&(i, j), f) in todo.iter().zip(fits) {
-            if let Ok(f) = f {
-                memo.fits.push((pool.ids[i], jobs[j].0.clone(), jobs[j].1.clone(), f));
-                memo.run += 1;
-            }
+    use rayon::prelude::*;
+    let Some(memo) = pool.memo.as_deref_mut() else { return };
+    if !spare_threads(studies.len()) {
+        return;
+    }
+    let todo: Vec<(usize, usize)> = (0..studies.len())
+        .flat_map(|i| (0..jobs.len()).map(move |j| (i, j)))
+        .filter(|&(i, j)| memo.find(pool.ids[i], &jobs[j].0, &jobs[j].1).is_none())
+        .collect();
+    if todo.len() < 2 {
+        return;
+    }
+    let fits: Vec<Result<TrainingFit>> = todo
+        .par_iter()
+        .map(|&(i, j)| {
+            let mut s = studies[i].fork();
+            s.set_profile(Some(jobs[j].0.clone()))?;
+            s.invert_training(&jobs[j].1)
+        })
+        .collect();
+    for (&(i, j), f) in todo.iter().zip(fits) {
+        if let Ok(f) = f {
+            memo.fits.push((pool.ids[i], jobs[j].0.clone(), jobs[j].1.clone(), f));
+            memo.run += 1;
         }
     }
-    #[cfg(target_arch = "wasm32")]
-    let _ = (studies, pool, jobs);
 }
+#[cfg(target_arch = "wasm32")]
+fn prefetch(_: &[Study], _: &mut Pool, _: &[(Profile, InversionOptions)]) {}
 
 /// Each take's training part inverted with `profile` (or reused from the pool's memo).
 fn invert_all(
@@ -331,12 +322,12 @@ fn fit_tissue(
     if steps == 0 {
         return Ok(None);
     }
-    let judge = InversionOptions { w_size: 0.0, ..opt.clone() };
+    let judge = commands_free(opt);
     let trials: Vec<(Profile, InversionOptions)> = TISSUE_PATH[..steps]
         .iter()
         .map(|&(muscle_layer, volume)| {
-            let t = TissueScales { muscle_layer, volume };
-            (Profile { tissue: Some(t), ..profile.clone() }, judge.clone())
+            let tissue = Some(TissueScales { muscle_layer, volume });
+            (Profile { tissue, ..profile.clone() }, judge.clone())
         })
         .collect();
     prefetch(studies, pool, &trials);
@@ -344,21 +335,24 @@ fn fit_tissue(
     let mut best_rms = pooled_rms(&best);
     rounds.push(Round { stage: "tissue: the default, commands free", train_rms_mm: best_rms, kept: true });
     let mut kept = None;
-    for &(muscle_layer, volume) in &TISSUE_PATH[..steps] {
-        let t = TissueScales { muscle_layer, volume };
-        let trial = Profile { tissue: Some(t), ..profile.clone() };
+    for (trial, _) in &trials {
         // a tissue the training part does not get through (a diverging run) is a step not taken
-        let trial_fits = invert_all(studies, pool, &trial, &judge).ok().filter(|f| same_frames(f, &best));
+        let trial_fits = invert_all(studies, pool, trial, &judge).ok().filter(|f| same_frames(f, &best));
         let after = trial_fits.as_ref().and_then(|f| pooled_rms(f));
         let better = matches!((best_rms, after), (Some(b), Some(a)) if a < 0.99 * b);
         rounds.push(Round { stage: "tissue: softer, commands free", train_rms_mm: after, kept: better });
         tick()?;
         match trial_fits {
-            Some(f) if better => (best, best_rms, kept) = (f, after, Some(t)),
+            Some(f) if better => (best, best_rms, kept) = (f, after, trial.tissue),
             _ => break,
         }
     }
     Ok(kept)
+}
+
+/// The tissue stage's judge: `opt` with the commands free of the effort term (`fit_tissue` says why).
+fn commands_free(opt: &InversionOptions) -> InversionOptions {
+    InversionOptions { w_size: 0.0, ..opt.clone() }
 }
 
 /// Whether two sets of training fits reached the same frames (a run that stopped early did not).
@@ -508,8 +502,7 @@ fn fit(
         }
     };
     if o.tissue {
-        let judge = InversionOptions { w_size: 0.0, ..opt.clone() };
-        prefetch(studies, pool, &[(profile.clone(), opt.clone()), (profile.clone(), judge)]);
+        prefetch(studies, pool, &[(profile.clone(), opt.clone()), (profile.clone(), commands_free(opt))]);
     }
     let mut fits = invert_all(studies, pool, &profile, opt)?;
     let mut rounds = vec![Round { stage: "default face", train_rms_mm: pooled_rms(&fits), kept: true }];
@@ -543,7 +536,7 @@ fn fit(
             profile.corrective = Some(field);
             for (s, f) in studies.iter_mut().zip(&mut fits) {
                 s.set_profile(Some(profile.clone()))?;
-                s.judge_with_corrective(f);
+                f.rms_mm = s.training_rms_mm(f);
             }
             rounds.push(Round { stage: "corrective", train_rms_mm: pooled_rms(&fits), kept: true });
         }

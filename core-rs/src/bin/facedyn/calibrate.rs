@@ -89,10 +89,14 @@ fn progress(json: bool) -> impl FnMut(&str, f64) -> bool {
     }
 }
 
-/// The report's `calibration` section.
-fn calibration_json(c: &Calibration, secs: f64) -> serde_json::Value {
-    serde_json::json!({"seconds": secs, "frames": c.frames, "rounds": c.rounds,
-        "gains": c.profile.gains, "tissue": c.profile.tissue, "corrective": c.profile.corrective.as_ref().map(|f| serde_json::json!({"nodes": f.nodes.len(), "features": f.features, "ridge": f.ridge}))})
+/// The report's `calibration` section (`seconds` when the calibration was timed alone).
+fn calibration_json(c: &Calibration, secs: Option<f64>) -> serde_json::Value {
+    let mut v = serde_json::json!({"frames": c.frames, "rounds": c.rounds,
+        "gains": c.profile.gains, "tissue": c.profile.tissue, "corrective": c.profile.corrective.as_ref().map(|f| serde_json::json!({"nodes": f.nodes.len(), "features": f.features, "ridge": f.ridge}))});
+    if let Some(s) = secs {
+        v["seconds"] = s.into();
+    }
+    v
 }
 
 /// `invert --calibrate`: the study's own training part calibrates it; the profile is kept with it (and
@@ -111,7 +115,7 @@ pub fn calibrate_one(
     if let Some(p) = out {
         std::fs::write(p, cal.profile.to_json()).map_err(|e| format!("{}: {e}", p.display()))?;
     }
-    Ok(calibration_json(&cal, t0.elapsed().as_secs_f64()))
+    Ok(calibration_json(&cal, Some(t0.elapsed().as_secs_f64())))
 }
 
 /// Each file read and prepared (with the split asked for) for a calibration.
@@ -171,7 +175,7 @@ pub fn calibrate(
         .map_err(core)?;
     cal.profile.fitted_on = fitted_on(files.iter().zip(&studies));
     std::fs::write(out, cal.profile.to_json()).map_err(|e| format!("{}: {e}", out.display()))?;
-    let v = calibration_json(&cal, t0.elapsed().as_secs_f64());
+    let v = calibration_json(&cal, Some(t0.elapsed().as_secs_f64()));
     if c.json {
         return print_json(&v);
     }
@@ -225,10 +229,9 @@ fn write_leave_one_out(
         let others = files.iter().zip(studies.iter()).enumerate().filter(|&(i, _)| i != k).map(|(_, p)| p);
         cal.profile.fitted_on = fitted_on(others);
         std::fs::write(&paths[k], cal.profile.to_json()).map_err(|e| format!("{}: {e}", paths[k].display()))?;
-        let mut v = calibration_json(&cal, f64::NAN);
+        let mut v = calibration_json(&cal, None);
         v["left_out"] = files[k].display().to_string().into();
         v["out"] = paths[k].display().to_string().into();
-        v.as_object_mut().map(|o| o.remove("seconds"));
         if !c.json {
             println!(
                 "{}: profile for {} from the other files' {} training frames",
