@@ -107,10 +107,12 @@ pub struct InversionOptions {
     pub min_predicted_decrease: f64,
     /// Gauss-Newton: take a frame's first step from a residual predicted by the last frames' motion
     /// and the carried Jacobian instead of simulating its seed (`inversion/predict.rs`). Default
-    /// false. Measured on the four AnimFace takes (means of three runs): 16–34 % fewer evaluations per
-    /// frame (2.26–3.39 → 1.60–2.84), the test RMS median and held-out ρ within 1 %; but a run then
-    /// remembers its start for longer (a segment of a long take fits 2× farther from the sequential
-    /// run), and exact targets are fitted less closely (Experiment 1's RMS median 0.0005 → 0.09 mm).
+    /// false. Measured on the four AnimFace takes (one run): 13–29 % fewer evaluations per frame
+    /// (2.20–3.44 → 1.74–2.71), the test RMS median within 1.2 % (CheeksMoCap's 3 % lower), held-out ρ
+    /// within 2.2 % (but EyebrowsMoCap's, ~0.1 either way); a segment of a long take fits as close to
+    /// the sequential run as the usual search's does (every eighth frame simulates its seed). A
+    /// calibration on its commands fits worse (a node-made talker's test part 0.920 mm against 0.772),
+    /// and exact targets are fitted less closely (Experiment 1's RMS median 0.0005 → 0.09 mm).
     pub predict_first_step: bool,
     /// Solve the jaw's angle per frame as one more unknown beside the commands (within the jaw's range
     /// and its speed limit; its translation stays as given): `true` / `false` force it; `null` (default)

@@ -9,7 +9,7 @@
 //! are exact. The step from that prediction is simulated, its point becomes the frame's start, and
 //! the search goes on from there while a next step is predicted to gain at least
 //! [`STOP_AFTER_PREDICTED_STEP`] of the cost. The frame after a busy one ([`BUSY_FRAME_EVALUATIONS`])
-//! or a badly missed one ([`MISSED_FRAME_RATIO`]) simulates its seed. Every residual the search keeps
+//! or a badly missed one ([`MISSED_FRAME_RATIO`]), and every [`SEEDED_EVERY`]th, simulates its seed. Every residual the search keeps
 //! is a simulated one: a wrong prediction costs accuracy in the step it chose, never a figure for a
 //! point not simulated.
 //!
@@ -26,14 +26,17 @@
 //! NoseMoCap 8.9 mm); a predicted step on every other frame only (2.07 / 1.82 / 1.93 / 2.85
 //! evaluations).
 //!
-//! Why it is not the default: a frame that stops after its predicted step leaves the redundant
-//! controls where the path put them, so the result remembers its start for longer. JawMoCap's 600
-//! frames in two segments (`tests/it/segments.rs`): the second segment's per-frame fit differs from
-//! the sequential run's by 0.070 mm on average (the sequential run resumed at its frame 300: 0.030)
-//! and the skin by 0.36 mm median (0.16); with every seed simulated 0.026 mm and 0.20 mm (0.12). A
-//! calibration on a node-made take (`tests/it/calibrate.rs`) ends at 0.849 mm on its test part
-//! against 0.772 (from 1.386 and 1.303 before it). On Experiment 1 (exact targets, the paper's cost)
-//! frames end early: RMS median 0.0005 → 0.09 mm.
+//! With a seed simulated every eighth frame too (2026-12-25, one run; the usual search, then the
+//! prediction without and with it): evaluations per frame 2.27 / 2.46 / 2.20 / 3.44 → 1.84 / 1.63 /
+//! 1.91 / 2.79 → 1.97 / 1.74 / 1.90 / 2.71, test RMS median 1.936 / 3.700 / 1.745 / 4.190 → 1.932 /
+//! 3.671 / 1.751 / 4.235 → 1.931 / 3.588 / 1.765 / 4.184 mm, held-out ρ 0.679 / 0.792 / 0.166 / 0.578
+//! → 0.689 / 0.788 / 0.180 / 0.564 → 0.683 / 0.786 / 0.080 / 0.565; and JawMoCap's 600 frames in two
+//! segments as close to the sequential run as the usual search's ([`SEEDED_EVERY`]).
+//!
+//! Why it is not the default: a calibration fitted to the commands it gives fits worse (a node-made
+//! take, `tests/it/calibrate.rs`: 0.920 mm on its test part against 0.772; 0.849 without the
+//! seeded frames), NoseMoCap's held-out ρ is 2 % lower, and on Experiment 1 (exact targets, the
+//! paper's cost) frames end early: RMS median 0.0005 → 0.09 mm.
 
 use super::problem::{Problem, Residuals};
 use super::track::Inversion;
@@ -68,6 +71,15 @@ const BUSY_FRAME_EVALUATIONS: usize = 2;
 /// evaluations per frame on every take).
 const MISSED_FRAME_RATIO: f64 = 1.5;
 
+/// Every this many frames (of the run's own count) a frame simulates its seed: the usual search's two
+/// simulations give the carried Jacobian a secant from this frame's own start, which predicted frames
+/// do not (their step's residual is not compared with a simulated one). Without it a run remembers
+/// its start for longer: JawMoCap's 600 frames in two segments (`tests/it/segments.rs`), the second
+/// segment's skin 0.363 mm (median) from the sequential run's, against 0.158 with it (the sequential
+/// run resumed at the boundary: 0.139; the usual search 0.195 against its own 0.124). Every 2nd
+/// frame 0.182, every 4th 0.183, every 8th 0.158 (kept: the fewest simulations).
+const SEEDED_EVERY: usize = 8;
+
 /// The frames whose median RMS a frame's is compared with ([`MISSED_FRAME_RATIO`]; from the 30th on).
 const RECENT_FRAMES: usize = 300;
 
@@ -81,7 +93,7 @@ impl Inversion {
         let n = starts.len();
         let in_a_row = frame >= 2 && n >= 2 && starts[n - 1].frame == frame && starts[n - 2].frame + 1 == frame;
         let busy = self.result.reports.last().is_none_or(|r| r.evals > BUSY_FRAME_EVALUATIONS);
-        if !in_a_row || busy || self.last_frame_missed() {
+        if !in_a_row || busy || frame % SEEDED_EVERY == 0 || self.last_frame_missed() {
             return None;
         }
         let before = &starts[n - 2].state.x;

@@ -50,9 +50,20 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 #[test]
 fn a_real_take_in_two_segments_fits_as_the_sequential_run_does() {
+    two_segments_fit_as_the_sequential_run(&InversionOptions::default());
+}
+
+#[test]
+fn with_the_predicted_first_step_too() {
+    // without the seed simulated every eighth frame (`inversion/predict.rs`) the second segment's skin
+    // was 0.363 mm (median) from the sequential run's, against 0.158 with it (resumed: 0.139)
+    two_segments_fit_as_the_sequential_run(&InversionOptions { predict_first_step: true, ..Default::default() });
+}
+
+fn two_segments_fit_as_the_sequential_run(opt: &InversionOptions) {
     let frames = 600;
     let mut study = jaw_take(frames);
-    let opt = InversionOptions::default();
+    let opt = opt.clone();
     study.start_inversion(&opt).unwrap();
     study.run(&mut |_| true).unwrap();
     let seq = study.commands().to_vec();

@@ -197,7 +197,7 @@ pub struct InvertArgs {
     /// Gauss-Newton: no Broyden update from rejected steps.
     #[arg(long)]
     pub no_broyden_on_reject: bool,
-    /// Gauss-Newton: each frame's first step from a residual predicted by the last frames' motion instead of a simulated seed (16–34 % fewer simulations on real takes, the fit within 1 %; a run remembers its start for longer; not for exact targets such as Experiment 1).
+    /// Gauss-Newton: each frame's first step from a residual predicted by the last frames' motion instead of a simulated seed (13–29 % fewer simulations on real takes, the test RMS within 1.2 %; not for a calibration or exact targets such as Experiment 1).
     #[arg(long)]
     pub predict_first_step: bool,
     /// Solve the jaw's angle per frame beside the commands: `auto` (default: when the recording has no
