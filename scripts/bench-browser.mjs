@@ -123,9 +123,10 @@ try {
       { timeout: 600000 },
     );
     const seconds = (Date.now() - t0) / 1000;
-    const [err, codec] = await page.evaluate(() => [
+    const [err, codec, phases] = await page.evaluate(() => [
       document.body.dataset.lastError ?? null,
       document.body.dataset.exportCodec ?? null,
+      document.body.dataset.exportPhasesMs ?? null,
     ]);
     out.export = {
       frames: 300,
@@ -134,6 +135,8 @@ try {
       codec,
       seconds: +seconds.toFixed(2),
       over_real_time: +(seconds / 5).toFixed(3),
+      // mean ms per output frame: waiting for the worker's frame, drawing it, handing it to the encoder
+      phases_ms_per_frame: phases ? JSON.parse(phases) : null,
       error: err,
     };
     log(`export: ${JSON.stringify(out.export)}`);

@@ -177,6 +177,14 @@ export function browserRuns() {
     .map((name) => ({ name, b: JSON.parse(readFileSync(`${d}/${name}`, 'utf8')) }));
 }
 
+/// The latest run's export by phase, when it recorded them (runs before 2026-12-25 did not).
+function exportLine(runs) {
+  const last = runs.filter(({ b }) => b.export?.phases_ms_per_frame).at(-1);
+  if (!last) return '';
+  const p = last.b.export.phases_ms_per_frame;
+  return `\nThe export by phase (${last.name.replace('.json', '')}, mean ms per output frame, ${last.b.export.codec}): waiting for the worker's frame ${f(p.frame)}, drawing it ${f(p.draw)}, handing it to the encoder ${f(p.encode)} (the canvas captured; a 60 fps frame lasts 16.67 ms).\n`;
+}
+
 function browserTable(runs) {
   const rows = [
     '| run | first view (s) | export ÷ real time | 10-min recording inverted (s) | frames/s | peak, all processes (MB) | idle (MB) | renderer peak (MB) | core worker wasm (MB) | main thread JS heap at the peak (MB) |',
@@ -276,7 +284,7 @@ at the renderer's peak, each page worker's wasm memory (\`facedynWasmBytes\`) an
 heap. Budgets: first view ≤ 1 s, the long recording ≤ 90 s and ≤ 800 MB.
 
 ${browserTable(browser)}
-
+${exportLine(browser)}
 **Where the long recording's memory goes** (\`node scripts/memory-timeline.mjs\`: every 3 s the PSS of each
 chromium process type, each worker's wasm memory and the main thread's heap, then a forced collection;
 2026-12-24, the build of run 2026-12-24-4 but for the face's rate while inverting): chromium idle with the page ~500 MB (browser 125, GPU

@@ -84,6 +84,10 @@ export interface Rendered {
   frames: number;
   codec: string;
   audioStart: number | null;
+  /** Mean ms per output frame spent waiting for the worker's frame (its simulation and message, less
+   * what overlapped the last frame's encoding), drawing it offscreen, and handing it to the encoder
+   * (the canvas captured and queued; the encoder's own work overlaps the next frames) */
+  phasesMs: { frame: number; draw: number; encode: number };
 }
 
 /** Renders the stimulus the playback holds (`dataFrames` at `rateHz`) frame by frame into a video in
@@ -124,7 +128,6 @@ export async function renderVideo(
   // replaced) has then arrived, and none can stand in for a frame asked for below
   await client.request({ type: 'frameAt', frame: 0, id: 0 }, 'positionsAt');
   await output.start();
-  // the worker simulates frame i + 1 while frame i is encoded (`add` captures the canvas at once)
   const ask = (i: number) => {
     const k = dataFrameAt(i / fps, rateHz, dataFrames);
     const shown = waitFrame(k);
@@ -132,6 +135,13 @@ export async function renderVideo(
     return shown;
   };
   let next = ask(0);
+  const spent = { frame: 0, draw: 0, encode: 0 };
+  let t0 = performance.now();
+  const lap = (phase: keyof typeof spent) => {
+    const t1 = performance.now();
+    spent[phase] += t1 - t0;
+    t0 = t1;
+  };
   for (let i = 0; i < n; i++) {
     if (job.cancelled) {
       await next;
@@ -140,10 +150,14 @@ export async function renderVideo(
     }
     const t = i / fps;
     await next;
+    lap('frame');
     viewer.renderOffscreen(w, h);
+    lap('draw');
+    // the worker simulates frame i + 1 while frame i is encoded (`add` captures the canvas at once)
     const added = video.add(t, 1 / fps);
     if (i + 1 < n) next = ask(i + 1);
     await added;
+    lap('encode');
     timing.push(`${i},${t.toFixed(6)},${dataFrameAt(t, rateHz, dataFrames)}`);
     if (i % 10 === 0) progress(i, n);
   }
@@ -152,7 +166,9 @@ export async function renderVideo(
   const bytes = (output.target as InstanceType<typeof BufferTarget>).buffer;
   if (!bytes) throw new Error('the muxer produced no file');
   const codec = `${enc.format}:${enc.video}${enc.audio && audio ? `+${enc.audio}` : ''}`;
-  return { bytes, timing: timing.join('\n') + '\n', frames: n, codec, audioStart };
+  const per = (v: number) => +(v / Math.max(1, n)).toFixed(2);
+  const phasesMs = { frame: per(spent.frame), draw: per(spent.draw), encode: per(spent.encode) };
+  return { bytes, timing: timing.join('\n') + '\n', frames: n, codec, audioStart, phasesMs };
 }
 
 /** Adds the speech audio at `offset` (s; positive: it starts later; negative: its first |offset| s are

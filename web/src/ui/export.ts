@@ -2,7 +2,8 @@
 // into a video file with exactly round(duration × fps) frames, and its per-frame timing CSV.
 //
 // For scripts and tests: `document.body.dataset.exportFrames` (frames written), `exportAudioStart`
-// (seconds), `exportCodec`.
+// (seconds), `exportCodec`, `exportPhasesMs` (JSON: mean ms per output frame waiting for the worker's
+// frame, drawing it and handing it to the encoder).
 import type { App } from '../app/app';
 import { baseName } from '../app/derived';
 import { download } from '../page/dom';
@@ -35,6 +36,7 @@ async function exportVideo(app: App) {
     if (out.audioStart !== null) body.exportAudioStart = String(out.audioStart);
     body.exportFrames = String(out.frames);
     body.exportCodec = out.codec;
+    body.exportPhasesMs = JSON.stringify(out.phasesMs);
     status.textContent = `exported ${out.frames} frames at ${enc.fps} fps (${enc.format.toUpperCase()}, ${enc.video}${out.audioStart !== null ? ` + ${enc.audio}, audio at ${offset >= 0 ? '+' : ''}${(offset * 1000).toFixed(0)} ms` : ''}) and the timing CSV`;
   } catch (e) {
     showError('export', e instanceof Error ? e.message : String(e));

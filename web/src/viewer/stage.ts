@@ -13,7 +13,7 @@ export interface Stage {
   /** the face and all that rides with it, moved by the head's own motion */
   head: THREE.Group;
   geometry: THREE.BufferGeometry;
-  skin: THREE.MeshStandardMaterial;
+  skin: THREE.MeshLambertMaterial;
   mesh: THREE.Mesh;
   lineGeom: THREE.BufferGeometry;
   lines: THREE.LineSegments;
@@ -93,12 +93,14 @@ function overlay<T extends THREE.Object3D>(o: T, order: number): T {
 /** The skin, the muscle lines, the markers, their error lines and the point-light dots. */
 function face(head: THREE.Group) {
   const geometry = new THREE.BufferGeometry();
-  // the skin's colour per vertex (the lips tinted), times the material's white
-  const skin = new THREE.MeshStandardMaterial({
+  // the skin's colour per vertex (the lips tinted), times the material's white. Lambert's diffuse
+  // shading: the physically based material it replaced (roughness 0.65, no metal) gave the skin almost
+  // no highlight and looked the same, but on a software rasteriser it cost as much again per pixel
+  // (SwiftShader, the 300-frame export at 640 × 480: the GPU process's CPU 14.0 → 8.2 s, the export
+  // 12.2 → 8.4 s)
+  const skin = new THREE.MeshLambertMaterial({
     color: 0xffffff,
     vertexColors: true,
-    roughness: 0.65,
-    metalness: 0.0,
     side: THREE.DoubleSide,
   });
   const mesh = new THREE.Mesh(geometry, skin);
