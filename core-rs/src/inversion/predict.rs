@@ -9,9 +9,9 @@
 //! are exact. The step from that prediction is simulated, its point becomes the frame's start, and
 //! the search goes on from there while a next step is predicted to gain at least
 //! [`STOP_AFTER_PREDICTED_STEP`] of the cost. The frame after a busy one ([`BUSY_FRAME_EVALUATIONS`])
-//! or a badly missed one ([`MISSED_FRAME_RATIO`]), and every [`SEEDED_EVERY`]th, simulates its seed. Every residual the search keeps
-//! is a simulated one: a wrong prediction costs accuracy in the step it chose, never a figure for a
-//! point not simulated.
+//! or a badly missed one ([`MISSED_FRAME_RATIO`]), and every [`SEEDED_EVERY`]th, simulates its seed.
+//! Every residual the search keeps is a simulated one: a wrong prediction costs accuracy in the step
+//! it chose, never a figure for a point not simulated.
 //!
 //! Measured on the four AnimFace takes (default face, test parts, talker's mm; three runs each, with
 //! the Jacobian's difference step at 0.8, 1.0 and 1.2 × 10⁻³, to see each figure's spread; 2026-12-25),
