@@ -119,8 +119,18 @@ export async function run(t) {
         .trim()
         .split('\n');
       const codec = await p2.evaluate(() => document.body.dataset.exportCodec);
+      // the export's time by phase, mean ms per frame (the benchmark reads them): each a finite time,
+      // together no more than the export took
+      const phases = JSON.parse((await p2.evaluate(() => document.body.dataset.exportPhasesMs)) ?? 'null');
+      const spent = phases ? [phases.frame, phases.draw, phases.encode] : [];
+      assert(
+        spent.length === 3 &&
+          spent.every((v) => Number.isFinite(v) && v >= 0) &&
+          (spent[0] + spent[1] + spent[2]) * 300 <= secs * 1000,
+        `the export's phases ${JSON.stringify(phases)} for ${secs.toFixed(1)} s`,
+      );
       console.log(
-        `    export: ${vid.suggestedFilename()} (${codec}), ${frames} video frames, audio from ${(audioStart * 1000).toFixed(2)} ms (first packet ${(first.timestamp * 1000).toFixed(2)} ms + priming ${(preSkip * 1000).toFixed(2)} ms), ${rows.length - 1} timing rows; ${secs.toFixed(1)} s for 5 s of stimulus (${(secs / 5).toFixed(2)} × real time)`,
+        `    export: ${vid.suggestedFilename()} (${codec}), ${frames} video frames, audio from ${(audioStart * 1000).toFixed(2)} ms (first packet ${(first.timestamp * 1000).toFixed(2)} ms + priming ${(preSkip * 1000).toFixed(2)} ms), ${rows.length - 1} timing rows; ${secs.toFixed(1)} s for 5 s of stimulus (${(secs / 5).toFixed(2)} × real time: ${phases.frame} ms per frame waiting for the worker's frame, ${phases.draw} drawing, ${phases.encode} to the encoder)`,
       );
       assert(frames === 300, `${frames} frames in the video`);
       assert(
