@@ -76,6 +76,19 @@ export async function run(t) {
       .catch(() => {});
     const jaw = await page.textContent('#readout');
     assert(/jaw15\.0°/.test((jaw ?? '').replace(/\s+/g, '')), `readout: ${jaw}`);
+    // a face at rest is neither stepped nor drawn again: no frame once it has settled (half a second
+    // still), and the next slider move brings the frames back
+    const frames = () => page.evaluate(() => Number(document.body.dataset.frames));
+    let settled = false;
+    let f0 = 0;
+    for (let i = 0; i < 20 && !settled; i++) {
+      f0 = await frames();
+      await page.waitForTimeout(800);
+      settled = (await frames()) === f0;
+    }
+    assert(settled, `the explorer at rest still draws (${f0} → ${await frames()} frames)`);
+    await page.fill('#ctl-jaw', '5');
+    await page.waitForFunction((f) => Number(document.body.dataset.frames) > f + 10, f0, { timeout: 10000 });
     await page.click('#sec-explore summary');
   });
 

@@ -31,6 +31,7 @@ import { Playback } from './playback';
 import { demoEvent, preparedEvent, readyEvent } from './readout';
 import { Calibration } from './calibration';
 import { playbackMessage, type PlaybackHost } from './playback-messages';
+import { Stillness } from './stillness';
 
 /** The wasm module, fetched and compiled as soon as the worker starts (before the page's `init`: the
  * page builds its view meanwhile); a failure is reported by the first message that needs it. */
@@ -46,6 +47,7 @@ let jawNow = 0; // the jaw the simulation is given, slewed toward the target
  * model refuses rotations faster than its jaw.max_speed_deg_per_s (240°/s by default). */
 const JAW_SLEW_RAD_PER_S = (180 * Math.PI) / 180;
 let running = true;
+const still = new Stillness();
 let owed: { frame: number; ms: number } | null = null;
 let mode: 'explore' | 'invert' | 'playback' = 'explore';
 const pool: { positions: Float32Array; muscleLines: Float32Array }[] = [];
@@ -88,6 +90,7 @@ const calibration = new Calibration(
     dropJob();
     pb.clear();
     mode = 'explore';
+    still.reset();
   },
 );
 
@@ -115,6 +118,7 @@ function send(kind: 'explore' | 'invert' | 'playback', frame: number, ms: number
   }
   if (fromInversion) engine.writeInversionPositions(buf.positions);
   else engine.writePositions(buf.positions);
+  if (kind === 'explore') still.note(buf.positions);
   engine.writeMuscleLines(buf.muscleLines);
   if (!allFinite(buf.positions)) {
     pool.push(buf);
@@ -146,6 +150,7 @@ function jawShiftMm(e: Engine): [number, number] {
 
 function tick() {
   if (!engine || !info || !running) return;
+  if (mode !== 'explore') still.reset(); // counted from when the explorer is entered
   if (mode === 'playback' && pb.fill) {
     try {
       pb.fillSnapshots(pb.playing ? 10 : 14);
@@ -156,6 +161,7 @@ function tick() {
   }
   if (mode === 'explore') {
     if (pool.length === 0) return;
+    if (still.resting && Math.abs(jawRad - jawNow) < 1e-12) return;
     const t0 = performance.now();
     try {
       const maxStep = JAW_SLEW_RAD_PER_S / info.frame_rate_hz;
@@ -304,7 +310,10 @@ function dropJob() {
   if (!invertJob) return;
   stopPool(invertJob);
   invertJob = null;
-  if (mode === 'invert') mode = 'explore';
+  if (mode === 'invert') {
+    mode = 'explore';
+    still.reset();
+  }
 }
 
 /** A segment worker failed: the core worker goes on alone from where it is (nothing solved is lost). */
@@ -378,6 +387,7 @@ function finishInversion(stopped: string | null) {
   // cancelled by a move to the explorer: what was solved is ready to play, the explorer stays on
   if (toExplore) {
     mode = 'explore';
+    still.reset();
     pb.playing = false;
   }
 }
@@ -408,6 +418,7 @@ function build(muscles: MuscleSet, face: Face | null) {
   jawRad = 0;
   jawNow = 0;
   mode = 'explore';
+  still.reset();
   pb.clear();
   const n = engine.vertexCount() * 3;
   const m = engine.muscleSegmentCount() * 6;
@@ -425,6 +436,7 @@ function explorerMessage(msg: Request): boolean {
     case 'setCommands':
       commands = Float64Array.from(msg.commands);
       jawRad = (msg.jawDeg * Math.PI) / 180;
+      still.reset();
       return true;
     case 'explore':
       if (invertJob) {
@@ -436,8 +448,10 @@ function explorerMessage(msg: Request): boolean {
         jawNow = 0;
       }
       mode = 'explore';
+      still.reset();
       return true;
     case 'reset':
+      still.reset();
       engine?.reset();
       commands = new Float64Array(nc());
       jawRad = 0;
