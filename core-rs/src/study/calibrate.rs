@@ -410,7 +410,7 @@ pub fn calibrate(
     o: &CalibrateOptions,
     progress: &mut dyn FnMut(&str, f64) -> bool,
 ) -> Result<Calibration> {
-    let before: Vec<Option<Profile>> = studies.iter().map(|s| s.profile().cloned()).collect();
+    let before = profiles(studies);
     // with threads to spare the fits are kept, so that the stages' independent inversions can run at
     // once (`prefetch`)
     let mut memo = Memo::default();
@@ -421,6 +421,11 @@ pub fn calibrate(
         restore(studies, before);
     }
     fitted
+}
+
+/// Each study's profile, for [`restore`].
+fn profiles(studies: &[Study]) -> Vec<Option<Profile>> {
+    studies.iter().map(|s| s.profile().cloned()).collect()
 }
 
 /// Puts each study's profile back as it was.
@@ -457,7 +462,7 @@ pub fn calibrate_leave_one_out(
     if n < 2 {
         return Err(CoreError::arg("calibrate", format!("leave one take out needs two takes or more, not {n}")));
     }
-    let before: Vec<Option<Profile>> = studies.iter().map(|s| s.profile().cloned()).collect();
+    let before = profiles(studies);
     let mut memo = Memo::default();
     let mut calibrations = Vec::new();
     for k in 0..n {

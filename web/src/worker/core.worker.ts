@@ -48,6 +48,11 @@ let jawNow = 0; // the jaw the simulation is given, slewed toward the target
 const JAW_SLEW_RAD_PER_S = (180 * Math.PI) / 180;
 let running = true;
 const still = new Stillness();
+/** The explorer from here on, its still frames counted afresh. */
+function enterExplorer() {
+  mode = 'explore';
+  still.reset();
+}
 let owed: { frame: number; ms: number } | null = null;
 let mode: 'explore' | 'invert' | 'playback' = 'explore';
 const pool: { positions: Float32Array; muscleLines: Float32Array }[] = [];
@@ -89,8 +94,7 @@ const calibration = new Calibration(
     // the physics changed: the inversion and its playback are dropped
     dropJob();
     pb.clear();
-    mode = 'explore';
-    still.reset();
+    enterExplorer();
   },
 );
 
@@ -150,7 +154,6 @@ function jawShiftMm(e: Engine): [number, number] {
 
 function tick() {
   if (!engine || !info || !running) return;
-  if (mode !== 'explore') still.reset(); // counted from when the explorer is entered
   if (mode === 'playback' && pb.fill) {
     try {
       pb.fillSnapshots(pb.playing ? 10 : 14);
@@ -310,10 +313,7 @@ function dropJob() {
   if (!invertJob) return;
   stopPool(invertJob);
   invertJob = null;
-  if (mode === 'invert') {
-    mode = 'explore';
-    still.reset();
-  }
+  if (mode === 'invert') enterExplorer();
 }
 
 /** A segment worker failed: the core worker goes on alone from where it is (nothing solved is lost). */
@@ -386,8 +386,7 @@ function finishInversion(stopped: string | null) {
   if (pb.scale === 1) pb.snapshots = snaps;
   // cancelled by a move to the explorer: what was solved is ready to play, the explorer stays on
   if (toExplore) {
-    mode = 'explore';
-    still.reset();
+    enterExplorer();
     pb.playing = false;
   }
 }
@@ -417,8 +416,7 @@ function build(muscles: MuscleSet, face: Face | null) {
   commands = new Float64Array(info.controls);
   jawRad = 0;
   jawNow = 0;
-  mode = 'explore';
-  still.reset();
+  enterExplorer();
   pb.clear();
   const n = engine.vertexCount() * 3;
   const m = engine.muscleSegmentCount() * 6;
@@ -447,8 +445,7 @@ function explorerMessage(msg: Request): boolean {
         engine?.reset();
         jawNow = 0;
       }
-      mode = 'explore';
-      still.reset();
+      enterExplorer();
       return true;
     case 'reset':
       still.reset();
