@@ -22,6 +22,13 @@ import { createBundlePanel } from './ui/bundle';
 import { createGlbExport } from './ui/glb-export';
 import { createExplorerPanel } from './ui/explorer';
 
+const nextTask = () =>
+  new Promise<void>((r) => {
+    const c = new MessageChannel();
+    c.port1.onmessage = () => r();
+    c.port2.postMessage(0);
+  });
+
 /** The worker's errors a panel reports itself (with what to do next); the others are shown as they come. */
 const OWNED_ERRORS = new Set(['importFile', 'prepare', 'invert']);
 
@@ -104,23 +111,31 @@ async function boot(app: App) {
 }
 
 // the model, the viewer and the worker, then the panels, wired once in the page's order (no module
-// does anything when it is imported)
+// does anything when it is imported), each in a task of its own: the browser's work for the starting
+// worker and the page's first paint run between them, not after them all (the first view of a fresh
+// page in headless Chromium, median of 10 interleaved: 1.38 -> 1.28 s)
 const app = createApp();
 createPage();
-createRecordingPanel(app);
-createPreparePanel(app);
-createCorrespondencesPanel(app);
-createInvertPanel(app);
-createCalibratePanel(app);
-createResultsPanel(app);
-createStimulusPanel(app);
-createExportPanel(app);
-createSetFilesPanel(app);
-createPhotoPanel(app);
-createBundlePanel(app);
-createGlbExport(app);
-createTransportPanel(app);
-createExplorerPanel(app);
+worker.onerror = (ev) => showError('worker', ev.message || 'the core worker failed to start');
+for (const create of [
+  createRecordingPanel,
+  createPreparePanel,
+  createCorrespondencesPanel,
+  createInvertPanel,
+  createCalibratePanel,
+  createResultsPanel,
+  createStimulusPanel,
+  createExportPanel,
+  createSetFilesPanel,
+  createPhotoPanel,
+  createBundlePanel,
+  createGlbExport,
+  createTransportPanel,
+  createExplorerPanel,
+]) {
+  await nextTask();
+  create(app);
+}
 createPersistence(app);
 
 // the engine and its frames; each panel listens to the worker events it owns
@@ -137,7 +152,6 @@ client.on('frame', (e) =>
 client.on('error', (e) => {
   if (!OWNED_ERRORS.has(e.where)) showError(e.where, e.message);
 });
-worker.onerror = (ev) => showError('worker', ev.message || 'the core worker failed to start');
 
 /** For the e2e test and for exports: positions (f64) after `frame`, re-simulated from rest. */
 (window as unknown as { facedynPositionsAt: (f: number) => Promise<number[]> }).facedynPositionsAt = async (

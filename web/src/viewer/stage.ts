@@ -154,14 +154,16 @@ function anatomy(head: THREE.Group) {
     // the eyeballs: a white globe, an iris and a pupil facing the gaze (drawn behind the lids' skin).
     // Front faces only (the discs face the gaze, the teeth are closed boxes): one program serves the
     // globe, the iris, the teeth and the tongue — each program costs the first view ~50-100 ms to link
-    // under software GL
-    sclera: new THREE.MeshStandardMaterial({ color: 0xf2eee8, roughness: 0.35 }),
-    iris: new THREE.MeshStandardMaterial({ color: 0x5a7a8c, roughness: 0.5 }),
+    // under software GL. Lambert, as the skin: matte, and cheaper to compile and to draw than the
+    // physically based material (the first view of a fresh page in headless Chromium, median of 12
+    // interleaved: 1.58 -> 1.51 s)
+    sclera: new THREE.MeshLambertMaterial({ color: 0xf2eee8 }),
+    iris: new THREE.MeshLambertMaterial({ color: 0x5a7a8c }),
     pupil: new THREE.MeshBasicMaterial({ color: 0x080808 }),
-    enamel: new THREE.MeshStandardMaterial({ color: 0xece6d6, roughness: 0.45 }),
+    enamel: new THREE.MeshLambertMaterial({ color: 0xece6d6 }),
     // the cavity's inner wall only: what lies inside it (the tongue) shows in front of its far side
     cavity: new THREE.MeshBasicMaterial({ color: 0x1c0f10, side: THREE.BackSide }),
-    tongue: new THREE.MeshStandardMaterial({ color: 0xa8524f, roughness: 0.55 }),
+    tongue: new THREE.MeshLambertMaterial({ color: 0xa8524f }),
   };
   const upperTeeth = new THREE.Group();
   const lowerPivot = new THREE.Group();

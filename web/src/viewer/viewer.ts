@@ -132,6 +132,8 @@ interface ViewState {
   look: { background: string | null; mode: 'face' | 'points' };
   /** a colour to compute in */
   tmp: THREE.Color;
+  /** the mesh has had positions since `setMesh` (until then nothing is drawn) */
+  positioned: boolean;
   /** the first frame's shaders compiled and drawn (`warmUp`) */
   warmed: boolean;
   /** the export's renderer, canvas and camera, kept while its size is asked for */
@@ -142,10 +144,12 @@ interface ViewState {
   } | null;
 }
 
-/** Draws the scene — nothing before the mesh exists (a first draw without normals would make three.js
- * compile, and keep, a flat-shading program for the skin) or while the screen is paused. */
+/** Draws the scene — nothing before the mesh has its first positions (a first draw without normals would
+ * make three.js compile, and keep, a flat-shading program for the skin; a draw of the mesh before them,
+ * as the eyes and teeth are placed, is a face collapsed to a point that the first frame redraws) or while
+ * the screen is paused. */
 function render(s: Stage, st: ViewState) {
-  if (!s.geometry.index || st.screenPaused) return;
+  if (!s.geometry.index || !st.positioned || st.screenPaused) return;
   s.renderer.render(s.scene, s.camera);
 }
 
@@ -238,6 +242,7 @@ function updateFace(
   const pos = s.geometry.getAttribute('position') as THREE.BufferAttribute;
   (pos.array as Float32Array).set(positions);
   pos.needsUpdate = true;
+  st.positioned = true;
   s.geometry.computeVertexNormals();
   s.geometry.computeBoundingSphere();
   const lp = s.lineGeom.getAttribute('position') as THREE.BufferAttribute;
@@ -301,6 +306,7 @@ function faceApi(s: Stage, st: ViewState, draw: () => void) {
   return {
     setMesh(triangles: Uint32Array, vertexCount: number, segmentOwners: Uint32Array, muscleControls: number[]) {
       st.vertexCount = vertexCount;
+      st.positioned = false;
       s.geometry.setIndex(new THREE.BufferAttribute(Uint32Array.from(triangles), 1));
       s.geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(vertexCount * 3), 3));
       s.geometry.setAttribute('normal', new THREE.BufferAttribute(new Float32Array(vertexCount * 3), 3));
@@ -422,6 +428,7 @@ export function createViewer(host: HTMLElement): Viewer {
     screenPaused: false,
     look: { background: null, mode: 'face' },
     tmp: new THREE.Color(),
+    positioned: false,
     warmed: false,
     off: null,
   };
