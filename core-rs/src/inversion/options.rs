@@ -98,10 +98,19 @@ pub struct InversionOptions {
     pub rejects_before_refresh: usize,
     /// Gauss-Newton: a frame stops (converged) when the next step's predicted relative decrease of the
     /// cost (by the linear model with the current Jacobian) is below this, from its second iteration
-    /// on; 0 = off. Default 0 for recordings, 0.01 in [`InversionOptions::new`] (the paper's cost).
+    /// on; 0 = off. Default 0 for recordings, 0.1 in [`InversionOptions::new`] (the paper's cost).
     /// Measured 2026-12-15: on Experiment 1, 0.01 cuts 7.31 → 4.75 evaluations per frame at the same fit
-    /// (RMS median 0.00024 → 0.00021 mm, ρ 0.997 both, Table I within 0.05); on the four AnimFace takes
-    /// it runs 1.6× faster but fits worse (EyebrowsMoCap RMS median 1.70 → 1.84 mm, held-out ρ
+    /// (RMS median 0.00024 → 0.00021 mm, ρ 0.997 both, Table I within 0.05). Measured 2026-12-25, 0.01
+    /// against 0.1: on Experiment 1's 36 frames 4.89 → 4.19 evaluations per frame, Table III median
+    /// 2.6e-4 → 4.7e-5 mm and max 0.363 → 0.148, Table I mean r 0.770 → 0.899, held-out ρ 0.990 → 0.999;
+    /// on 12, 24 and 30 frames of it 6.75 / 5.75 / 5.37 → 5.75 / 4.83 / 4.53 evaluations at a fit as
+    /// good or better; the warped synthetic talker of `tests/it/adapt.rs` 0.064 → 0.044 mm. A frame
+    /// driven to a residual of 1e-13 m by steps that each gain little picks, among the commands that fit
+    /// its end positions equally (they pin the command weakly: docs/inversion.md), one that the next
+    /// frames must undo. Larger thresholds are a draw from the chaotic spread: 0.3 and 0.5 save more on
+    /// Experiment 1 (4.11, 3.92 evaluations per frame, max 0.176, 0.114 mm) but fit the warped talker at
+    /// 0.058 and 0.103 mm, and 0.2 left one of its controls at r 0.18. On the four AnimFace takes
+    /// 0.01 ran 1.6× faster (2026-12-15) but fits worse (EyebrowsMoCap RMS median 1.70 → 1.84 mm, held-out ρ
     /// 0.61 → 0.56): a Jacobian carried over 20 redundant controls under-predicts what a real take's
     /// frame can still gain. Bounds: 0 … 0.5.
     pub min_predicted_decrease: f64,
@@ -178,7 +187,7 @@ impl InversionOptions {
             tol_rms_mm: 0.0,
             broyden_on_reject: true,
             rejects_before_refresh: 4,
-            min_predicted_decrease: 0.01,
+            min_predicted_decrease: 0.1,
             predict_first_step: false,
             solve_jaw: None,
             divergence_rms_mm: 20.0,

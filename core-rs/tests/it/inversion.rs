@@ -15,10 +15,12 @@ fn experiment1_with_gauss_newton_reaches_the_targets() {
 
 #[test]
 fn the_predicted_decrease_stop_saves_evaluations_at_the_same_fit() {
-    // Gauss-Newton's stop on a step the linear model says gains < 1 % (on by default for the paper's
-    // cost): fewer simulations per frame than running every frame to stagnation, the fit unchanged
+    // Gauss-Newton's stop on a step the linear model says gains < 10 % (on by default for the paper's
+    // cost): fewer simulations per frame than running every frame to stagnation, and than the 1 % it
+    // stopped at before (4.89 evaluations per frame), the fit no worse
     let on = InversionOptions::new(Solver::GaussNewton, Constraint::Bounds);
-    assert_eq!(on.min_predicted_decrease, 0.01);
+    assert_eq!(on.min_predicted_decrease, 0.1);
+    let one_percent = experiment1(&InversionOptions { min_predicted_decrease: 0.01, ..on.clone() }).unwrap();
     let off = InversionOptions { min_predicted_decrease: 0.0, ..on.clone() };
     let (a, b) = (experiment1(&on).unwrap(), experiment1(&off).unwrap());
     assert!(
@@ -33,6 +35,14 @@ fn the_predicted_decrease_stop_saves_evaluations_at_the_same_fit() {
     // both builds now share (a 1-ulp difference in the forward); 0.5 still catches a stop that ends
     // frames early (its median would leave 0.001 first)
     assert!(a.table3.median <= 0.001 && a.table3.max <= 0.5, "RMS median {} max {} mm", a.table3.median, a.table3.max);
+    assert!(
+        a.evals_per_frame < 0.9 * one_percent.evals_per_frame && a.table3.median <= one_percent.table3.median,
+        "{} evaluations per frame, median {} mm against {} and {} at 1 %",
+        a.evals_per_frame,
+        a.table3.median,
+        one_percent.evals_per_frame,
+        one_percent.table3.median
+    );
     assert!(InversionOptions::from_json(r#"{"min_predicted_decrease":0.6}"#)
         .unwrap_err()
         .to_string()

@@ -191,7 +191,7 @@ pub struct InvertArgs {
     /// Gauss-Newton: rejected steps before the Jacobian is recomputed.
     #[arg(long, value_name = "N")]
     pub rejects: Option<usize>,
-    /// Gauss-Newton: stop a frame when the next step's predicted relative decrease is below this (0 = off; default 0 for recordings, 0.01 for Experiment 1).
+    /// Gauss-Newton: stop a frame when the next step's predicted relative decrease is below this (0 = off; default 0 for recordings, 0.1 for Experiment 1).
     #[arg(long, allow_negative_numbers = true, value_name = "X")]
     pub min_predicted_decrease: Option<f64>,
     /// Gauss-Newton: no Broyden update from rejected steps.
