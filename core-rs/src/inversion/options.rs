@@ -109,10 +109,11 @@ pub struct InversionOptions {
     /// its end positions equally (they pin the command weakly: docs/inversion.md), one that the next
     /// frames must undo. Larger thresholds are a draw from the chaotic spread: 0.3 and 0.5 save more on
     /// Experiment 1 (4.11, 3.92 evaluations per frame, max 0.176, 0.114 mm) but fit the warped talker at
-    /// 0.058 and 0.103 mm, and 0.2 left one of its controls at r 0.18. On the four AnimFace takes
-    /// 0.01 ran 1.6× faster (2026-12-15) but fits worse (EyebrowsMoCap RMS median 1.70 → 1.84 mm, held-out ρ
-    /// 0.61 → 0.56): a Jacobian carried over 20 redundant controls under-predicts what a real take's
-    /// frame can still gain. Bounds: 0 … 0.5.
+    /// 0.058 and 0.103 mm, and 0.2 left one of its controls at r 0.18. On the four AnimFace takes 0.01
+    /// ran 1.6× faster (2026-12-15) but fitted worse (EyebrowsMoCap RMS median 1.70 → 1.84 mm, held-out
+    /// ρ 0.61 → 0.56), and 0.1 did too (2026-12-25: NoseMoCap's test RMS +2.2 %, docs/inversion.md): a
+    /// Jacobian carried over 20 redundant controls under-predicts what a real take's frame can still
+    /// gain. Bounds: 0 … 0.5.
     pub min_predicted_decrease: f64,
     /// Gauss-Newton: take a frame's first step from a residual predicted by the last frames' motion
     /// and the carried Jacobian instead of simulating its seed (`inversion/predict.rs`). Default

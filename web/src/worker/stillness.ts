@@ -1,11 +1,11 @@
-// The explorer at rest: once the face has moved less than STILL_M (the largest node displacement from
-// one frame to the next) for STILL_FRAMES frames in a row with the same commands and jaw, the core
-// worker neither steps nor sends (nor the page draws) it until they change. Stepping a face at rest
+// The explorer at rest: once no node coordinate has changed by STILL_M or more from one frame to the
+// next for STILL_FRAMES frames in a row with the same commands and jaw, the core worker neither steps
+// nor sends (nor the page draws) it until they change. Stepping a face at rest
 // changes nothing on the screen, and each frame drawn cost the page's processes ~1.8 cores of a 2-core
 // machine with software GL (SwiftShader: 15.3 s of the GPU process's CPU and 2.6 s of the page's per
 // 10 s of an idle explorer), a GPU and a battery elsewhere.
 
-/** A node displacement from one frame to the next below which the face has not moved (m). */
+/** A change of a node coordinate from one frame to the next below which the face has not moved (m). */
 export const STILL_M = 1e-7;
 /** Frames in a row without a move after which the face is at rest (half a second at 60 Hz). */
 export const STILL_FRAMES = 30;
