@@ -178,6 +178,7 @@ describe('fuzz', () => {
       ['invertNextFrame', () => e.invertNextFrame()],
       ['inversionReportJson', () => e.inversionReportJson()],
       ['inversionCommands', () => e.inversionCommands()],
+      ['inversionCommandsRange', () => e.inversionCommandsRange(r.int(300), r.pick([r.int(300), 0, 2 ** 32 - 1]))],
       ['stepFrame', () => e.stepFrame(arr(r.pick([7, 7, 7, 6])), r.pick([0, 0.05, 0.3, -1, NaN]))],
       ['snapshot/restore', () => e.restore(r.next() < 0.5 ? e.snapshot() : mutate(r, e.snapshot()))],
       ['writePositions', () => e.writePositions(new Float32Array(r.pick([3 * 468, 10])))],
@@ -208,6 +209,14 @@ describe('fuzz', () => {
             r.next() < 0.3 ? arr(c.length + 1) : c,
             t,
           );
+        },
+      ],
+      [
+        'addSegmentPartFrames',
+        () => {
+          const c = new Float64Array(e.segmentPartCommands());
+          const t = new Float64Array(e.segmentPartTrail());
+          return e.addSegmentPartFrames(r.next() < 0.3 ? arr(r.int(50)) : c, r.next() < 0.3 ? arr(r.int(50)) : t);
         },
       ],
       ['stitchSegments', () => e.stitchSegments()],

@@ -84,8 +84,42 @@ describe('a parallel inversion in wasm', () => {
     expect(rep.rms_mm.every((v: number) => Number.isFinite(v) && v < 10)).toBe(true);
     expect(rep.evaluation.held_out.length).toBe(1);
     expect(Array.from(a.inversionCommands().slice(120 * 20))).toEqual(Array.from(commands));
+    // read out a block of frames at a time (as the core worker does), clamped to the frames solved
+    expect(Array.from(a.inversionCommandsRange(100, 130))).toEqual(Array.from(a.inversionCommands().slice(2000, 2600)));
+    expect(a.inversionCommandsRange(230, 999).length).toBe(10 * 20);
+    expect(a.inversionCommandsRange(500, 600).length).toBe(0);
+
+    // the same part a block of frames at a time, as the core worker hands a long one over: the same bits
+    const d = prepared();
+    d.startInversion('{}');
+    for (let k = 0; k < 120; k++) d.invertNextFrame();
+    const per = trail.length / 120;
+    const block = (f: number, n: number): [Float64Array, Float64Array] => [
+      commands.subarray(20 * f, 20 * (f + n)),
+      trail.subarray(per * f, per * (f + n)),
+    ];
+    // a block that is not finite is refused, and the blocks taken before it go with it (were they kept,
+    // the part below would have 50 frames too many)
+    d.addSegmentPartFrames(...block(0, 50));
+    expect(() => d.addSegmentPartFrames(nan.subarray(0, 20), trail.subarray(0, per))).toThrow(/not finite/);
+    d.addSegmentPartFrames(...block(0, 50));
+    d.addSegmentPartFrames(...block(50, 50));
+    d.addSegmentPart(json, ...block(100, 20));
+    d.stitchSegments();
+    const blocked = JSON.parse(d.inversionReportJson());
+    expect(blocked.rms_mm).toEqual(rep.rms_mm);
+    expect(blocked.evaluation).toEqual(rep.evaluation);
+    expect(Array.from(d.inversionCommands())).toEqual(Array.from(a.inversionCommands()));
+    // blocks left by a run that never stitched are not the next run's
+    d.addSegmentPartFrames(...block(0, 50));
+    d.startInversion('{}');
+    for (let k = 0; k < 120; k++) d.invertNextFrame();
+    d.addSegmentPart(json, commands, trail);
+    d.stitchSegments();
+    expect(Array.from(d.inversionCommands())).toEqual(Array.from(a.inversionCommands()));
     a.free();
     b.free();
+    d.free();
   });
 
   it('refuses segments that do not fit the recording', () => {

@@ -171,11 +171,13 @@ pub fn targets(traj: &[Vec<DVec3>], pairs: &[(usize, u32)]) -> Vec<Vec<DVec3>> {
     traj.iter().map(|f| pairs.iter().map(|&(m, _)| f[m]).collect()).collect()
 }
 
-/// The points of both sides in the talker's mm, frames × pairs, for tracked and held-out: the data
-/// kept as series (the floor reads them frame by frame), the fit read from the states where they are
-/// (the same arithmetic, without a second copy: 0.5 KB a frame on a face's markers).
+/// The points of both sides in the talker's mm, frames × pairs, for tracked and held-out, read from
+/// the targets and the states where they are (the same arithmetic, without a copy: 0.5 KB a frame on a
+/// face's markers, 19 MB of a 10-minute run's module memory for good in a browser); only the floors of
+/// a split take read the data as series (`data`).
 struct TalkerPoints<'a> {
-    data: [Vec<Vec<DVec3>>; 2],
+    targets: &'a [Vec<DVec3>],
+    pairs: [&'a [(usize, u32)]; 2],
     states: &'a [Vec<DVec3>],
     /// where each side's nodes begin in a state (tracked, then held-out)
     offset: [usize; 2],
@@ -184,6 +186,18 @@ struct TalkerPoints<'a> {
 }
 
 impl TalkerPoints<'_> {
+    /// Frame `k`'s data of the `j`-th pair of `side`.
+    fn datum(&self, side: usize, k: usize, j: usize) -> DVec3 {
+        self.targets[k][self.pairs[side][j].0] / self.scale * 1000.0
+    }
+    /// Frame `k`'s data of every pair of `side`.
+    fn data_frame(&self, side: usize, k: usize) -> Vec<DVec3> {
+        (0..self.width[side]).map(|j| self.datum(side, k, j)).collect()
+    }
+    /// Every frame's data of `side`.
+    fn data(&self, side: usize) -> Vec<Vec<DVec3>> {
+        (0..self.states.len()).map(|k| self.data_frame(side, k)).collect()
+    }
     /// Frame `k`'s fit of the `j`-th pair of `side`.
     fn fit(&self, side: usize, k: usize, j: usize) -> DVec3 {
         self.states[k][self.offset[side] + j] / self.scale * 1000.0
@@ -195,14 +209,10 @@ impl TalkerPoints<'_> {
 }
 
 impl Compare<'_> {
-    fn talker_points<'s>(&self, states: &'s [Vec<DVec3>]) -> TalkerPoints<'s> {
-        let tm = |p: DVec3| p / self.scale * 1000.0;
-        let n = states.len();
-        let data = |pairs: &[(usize, u32)]| -> Vec<Vec<DVec3>> {
-            (0..n).map(|k| pairs.iter().map(|&(mk, _)| tm(self.targets[k][mk])).collect()).collect()
-        };
+    fn talker_points<'s>(&'s self, states: &'s [Vec<DVec3>]) -> TalkerPoints<'s> {
         TalkerPoints {
-            data: [data(self.tracked), data(self.held_out)],
+            targets: self.targets,
+            pairs: [self.tracked, self.held_out],
             states,
             offset: [0, self.tracked.len()],
             width: [self.tracked.len(), self.held_out.len()],
@@ -223,7 +233,7 @@ fn fits(
         .iter()
         .enumerate()
         .map(|(j, &(mk, node))| {
-            let a: Vec<DVec3> = frames.clone().map(|k| p.data[side][k][j]).collect();
+            let a: Vec<DVec3> = frames.clone().map(|k| p.datum(side, k, j)).collect();
             let b: Vec<DVec3> = frames.clone().map(|k| p.fit(side, k, j)).collect();
             // over the frames where the marker is present (a recording's gaps), when they are at
             // least half of the part's: a correlation over a few frames would say little
@@ -246,11 +256,11 @@ fn mean(v: &[MarkerFit]) -> Option<f64> {
 
 /// Table III over `frames`: the tracked markers' per-frame RMS and their movement.
 fn table3(p: &TalkerPoints, frames: std::ops::Range<usize>) -> Option<RmsSummary> {
-    let rms: Vec<f64> = frames.clone().filter_map(|k| frame_rms(&p.data[0][k], &p.fit_frame(0, k))).collect();
-    let markers = p.data[0].first().map_or(0, |f| f.len());
+    let rms: Vec<f64> = frames.clone().filter_map(|k| frame_rms(&p.data_frame(0, k), &p.fit_frame(0, k))).collect();
+    let markers = if p.states.is_empty() { 0 } else { p.width[0] };
     // one marker's series at a time: the standard deviation of each that moves
     let sds: Vec<f64> = (0..markers)
-        .map(|j| frames.clone().map(|k| p.data[0][k][j]).filter(|q| q.is_finite()).collect::<Vec<_>>())
+        .map(|j| frames.clone().map(|k| p.datum(0, k, j)).filter(|q| q.is_finite()).collect::<Vec<_>>())
         .filter(|t| t.len() > 1)
         .map(|t| sd3(&t))
         .collect();
@@ -265,6 +275,7 @@ fn ratio(a: Option<f64>, b: Option<f64>) -> Option<f64> {
 fn part(
     c: &Compare,
     p: &TalkerPoints,
+    data: &[Vec<Vec<DVec3>>; 2],
     frames: std::ops::Range<usize>,
     floors: &[Option<PcaFloor>; 2],
     commands: &[Vec<f64>],
@@ -273,9 +284,10 @@ fn part(
     let t3 = table3(p, frames.clone());
     let held = fits(p, 1, c.names, c.held_out, frames.clone());
     let tracked = fits(p, 0, c.names, c.tracked, frames.clone());
-    let held_out_rms_mm =
-        median(&mut frames.clone().filter_map(|k| frame_rms(&p.data[1][k], &p.fit_frame(1, k))).collect::<Vec<_>>());
-    let judge = |f: &Option<PcaFloor>| f.as_ref().and_then(|f| f.judge(&p.data[0], &p.data[1], frames.clone()));
+    let held_out_rms_mm = median(
+        &mut frames.clone().filter_map(|k| frame_rms(&p.data_frame(1, k), &p.fit_frame(1, k))).collect::<Vec<_>>(),
+    );
+    let judge = |f: &Option<PcaFloor>| f.as_ref().and_then(|f| f.judge(&data[0], &data[1], frames.clone()));
     let (big, small) = (judge(&floors[0]), judge(&floors[1]));
     let rms = t3.as_ref().map(|t| t.median);
     let pca_floor_mm = big.map(|f| f.rms_median_mm);
@@ -331,12 +343,13 @@ pub fn evaluate_states(c: &Compare, states: &[Vec<DVec3>], commands: &[Vec<f64>]
     // a split judges only what was inverted: both parts must lie in the frames solved
     let split = c.split.filter(|s| s.test[1] <= n);
     let table3 = table3(&p, 0..n);
-    let frame_rms_mm = (0..n).map(|k| frame_rms(&p.data[0][k], &p.fit_frame(0, k))).collect();
+    let frame_rms_mm = (0..n).map(|k| frame_rms(&p.data_frame(0, k), &p.fit_frame(0, k))).collect();
     let movement = table3.as_ref().map(|t| t.movement);
     let (train, test) = match split {
         Some(s) => {
-            let floors = [c.free, SMALL_FLOOR_K].map(|k| PcaFloor::learn(&p.data[0], &p.data[1], s.train(), k));
-            let judge = |r| part(c, &p, r, &floors, commands, movement);
+            let data = [p.data(0), p.data(1)];
+            let floors = [c.free, SMALL_FLOOR_K].map(|k| PcaFloor::learn(&data[0], &data[1], s.train(), k));
+            let judge = |r| part(c, &p, &data, r, &floors, commands, movement);
             (Some(judge(s.train())), Some(judge(s.test())))
         }
         None => (None, None),

@@ -353,29 +353,69 @@ impl Part {
     /// A part from its JSON ([`Part::wire_json`]), commands (kept frames × `nc` controls) and trail
     /// (kept frames × `keep` nodes × 3), checked against both.
     pub fn from_wire(json: &str, commands: &[f64], trail: &[f64], nc: usize, keep: usize) -> Result<Part> {
-        let w: PartWire = serde_json::from_str(json)
-            .map_err(|e| CoreError::Decode { what: "segment part".into(), reason: e.to_string() })?;
-        let n = w.frames.len();
-        let bad = |why: String| CoreError::Decode { what: "segment part".into(), reason: why };
-        if w.warm_from > w.start || w.start > w.end || w.start + n > w.end {
-            return Err(bad(format!("segment {} … {} (from {}) with {n} frames", w.start, w.end, w.warm_from)));
-        }
+        let mut frames = PartFrames::default();
+        frames.push(commands, trail, nc, keep)?;
+        frames.into_part(json, nc, keep)
+    }
+}
+
+fn bad_part(why: String) -> CoreError {
+    CoreError::Decode { what: "segment part".into(), reason: why }
+}
+
+/// The commands and trail of a part sent from another worker, taken a block of frames at a time: in a
+/// browser each call's arguments are copied into the module's memory, which never shrinks, so the
+/// second half of a 10-minute run (13 MB) in one call raised it by that much for good.
+#[derive(Debug, Default)]
+pub struct PartFrames {
+    commands: Vec<Vec<f64>>,
+    trail: Vec<Vec<DVec3>>,
+    command_values: usize,
+    trail_values: usize,
+}
+
+impl PartFrames {
+    /// Appends a block: commands (frames × `nc`) and trail (the same frames × `keep` nodes × 3), every
+    /// value finite.
+    pub fn push(&mut self, commands: &[f64], trail: &[f64], nc: usize, keep: usize) -> Result<()> {
+        let n = commands.len() / nc.max(1);
         if commands.len() != n * nc || trail.len() != n * keep * 3 {
-            return Err(bad(format!(
-                "{n} frames but {} command values ({nc} controls) and {} trail values ({keep} nodes)",
+            return Err(bad_part(format!(
+                "a block of {} command values ({nc} controls) and {} trail values ({keep} nodes) is not whole frames",
                 commands.len(),
                 trail.len()
             )));
         }
+        let seen = self.command_values + self.trail_values;
         if let Some(i) = commands.iter().chain(trail).position(|v| !v.is_finite()) {
-            return Err(bad(format!("value {i} is not finite")));
+            return Err(bad_part(format!("value {} is not finite", seen + i)));
+        }
+        self.command_values += commands.len();
+        self.trail_values += trail.len();
+        self.commands.extend(commands.chunks(nc.max(1)).map(<[f64]>::to_vec));
+        let points = |f: &[f64]| f.chunks(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect();
+        self.trail.extend(trail.chunks(3 * keep.max(1)).map(points));
+        Ok(())
+    }
+
+    /// The part: its JSON ([`Part::wire_json`]) with the blocks taken, checked against both.
+    pub fn into_part(self, json: &str, nc: usize, keep: usize) -> Result<Part> {
+        let w: PartWire = serde_json::from_str(json).map_err(|e| bad_part(e.to_string()))?;
+        let n = w.frames.len();
+        if w.warm_from > w.start || w.start > w.end || w.start + n > w.end {
+            return Err(bad_part(format!("segment {} … {} (from {}) with {n} frames", w.start, w.end, w.warm_from)));
+        }
+        if self.command_values != n * nc || self.trail_values != n * keep * 3 || self.commands.len() != n {
+            return Err(bad_part(format!(
+                "{n} frames but {} command values ({nc} controls) and {} trail values ({keep} nodes)",
+                self.command_values, self.trail_values
+            )));
         }
         if !(w.jaw.is_empty() || w.jaw.len() == n)
             || w.jaw.iter().any(|v| !v.is_finite() || v.abs() > std::f64::consts::PI)
         {
-            return Err(bad(format!("{n} frames but {} solved jaw angles (or one not an angle)", w.jaw.len())));
+            return Err(bad_part(format!("{n} frames but {} solved jaw angles (or one not an angle)", w.jaw.len())));
         }
-        let cmds: Vec<Vec<f64>> = commands.chunks(nc.max(1)).map(|c| c.to_vec()).collect();
         let reports = w
             .frames
             .iter()
@@ -386,18 +426,14 @@ impl Part {
                 evals,
                 iters,
                 termination,
-                commands: cmds[k].clone(),
+                commands: self.commands[k].clone(),
                 jaw_rad: w.jaw.get(k).copied(),
                 rms_talker_mm: None,
                 rewound_from: None,
             })
             .collect();
-        let trail = trail
-            .chunks(3 * keep.max(1))
-            .map(|f| f.chunks(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect())
-            .collect();
         let result = InversionResult {
-            commands: cmds,
+            commands: self.commands,
             reports,
             evals: w.evals,
             stopped: w.stopped.map(Stop::from),
@@ -406,7 +442,7 @@ impl Part {
         Ok(Part {
             segment: Segment { warm_from: w.warm_from, start: w.start, end: w.end },
             result,
-            trail,
+            trail: self.trail,
             inversion: None,
         })
     }

@@ -75,6 +75,8 @@ pub struct Engine {
     part: Option<Part>,
     /// Parts solved by other workers, to stitch after this engine's own inversion.
     parts: Vec<Part>,
+    /// The blocks of frames of the part `addSegmentPart` completes next.
+    part_frames: crate::inversion::segments::PartFrames,
     /// The recording's frame this engine's targets begin at (a segment worker's), for its part.
     segment_offset: usize,
     /// The features (commands, jaw) of the frame shown, for a profile's corrective, and whether it is
@@ -120,6 +122,7 @@ impl Engine {
             segment: None,
             part: None,
             parts: Vec::new(),
+            part_frames: Default::default(),
             segment_offset: 0,
             shown_features: None,
             correction_shown: true,
@@ -403,6 +406,9 @@ impl Engine {
     /// box [0, 1]; unknown fields are refused, bad values named).
     pub fn startInversion(&mut self, options_json: &str) -> Result<(), JsError> {
         let opt = InversionOptions::from_json(options_json).map_err(js)?;
+        // parts or blocks of an earlier parallel run that ended without its stitch are not this run's
+        self.parts.clear();
+        self.part_frames = Default::default();
         self.study.start_inversion(&opt).map_err(js)
     }
 
@@ -432,6 +438,15 @@ impl Engine {
     /// The solved commands so far, frames × controls.
     pub fn inversionCommands(&self) -> Vec<f64> {
         self.study.commands().concat()
+    }
+
+    /// The solved commands of frames `from` … `to` (clamped to the frames solved), frames × controls:
+    /// a long run's read out a block at a time (its whole 5.8 MB at once would stay in the module's
+    /// memory for good).
+    pub fn inversionCommandsRange(&self, from: u32, to: u32) -> Vec<f64> {
+        let c = self.study.commands();
+        let to = (to as usize).min(c.len());
+        c[(from as usize).min(to)..to].concat()
     }
 
     /// The inversion's report as JSON (`Study::report`: the schema `facedyn invert --json` prints, in

@@ -3,7 +3,6 @@
 
 use super::{js, to_json, Engine};
 use crate::error::CoreError;
-use crate::inversion::segments::Part;
 use crate::inversion::track::InversionOptions;
 use wasm_bindgen::prelude::*;
 
@@ -110,20 +109,44 @@ impl Engine {
         self.part.as_ref().map_or(Vec::new(), |p| super::xyz(&p.trail))
     }
 
-    /// Adds a part solved by another worker (`finishSegment`'s JSON, commands and trail), checked
-    /// against this study's controls and nodes.
+    /// Takes a block of frames of the part `addSegmentPart` completes next: its commands (frames ×
+    /// controls) and trail (frames × evaluated nodes × 3, m), so that a long part crosses into the
+    /// module a block at a time (each call's arguments are copied into its memory, which never
+    /// shrinks). On error the blocks taken are dropped.
+    pub fn addSegmentPartFrames(&mut self, commands: &[f64], trail: &[f64]) -> Result<(), JsError> {
+        let (nc, keep) = (self.study.model().nc(), self.evaluated_count());
+        let taken = self.part_frames.push(commands, trail, nc, keep);
+        if taken.is_err() {
+            self.part_frames = Default::default();
+        }
+        taken.map_err(js)
+    }
+
+    /// Adds a part solved by another worker (`finishSegment`'s JSON, and its commands and trail after
+    /// the blocks `addSegmentPartFrames` took, if any), checked against this study's controls and
+    /// nodes. The blocks are used up either way.
     pub fn addSegmentPart(&mut self, json: &str, commands: &[f64], trail: &[f64]) -> Result<(), JsError> {
-        let keep = self.study.tracked().len() + self.study.held_out().len();
-        let part = Part::from_wire(json, commands, trail, self.study.model().nc(), keep).map_err(js)?;
-        self.parts.push(part);
+        let (nc, keep) = (self.study.model().nc(), self.evaluated_count());
+        let mut frames = std::mem::take(&mut self.part_frames);
+        frames.push(commands, trail, nc, keep).map_err(js)?;
+        self.parts.push(frames.into_part(json, nc, keep).map_err(js)?);
         Ok(())
     }
 
     /// Stitches the added parts after this engine's own inversion (which solved the first segment);
-    /// the parts are dropped either way. On error the own inversion is kept.
+    /// the parts (and any blocks not made a part) are dropped either way. On error the own inversion
+    /// is kept.
     pub fn stitchSegments(&mut self) -> Result<(), JsError> {
+        self.part_frames = Default::default();
         let mut parts = std::mem::take(&mut self.parts);
         parts.sort_by_key(|p| p.segment.start);
         self.study.stitch_after_inversion(parts).map_err(js)
+    }
+}
+
+impl Engine {
+    /// The nodes a part's trail holds per frame: the tracked then held-out markers'.
+    fn evaluated_count(&self) -> usize {
+        self.study.tracked().len() + self.study.held_out().len()
     }
 }

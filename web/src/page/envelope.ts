@@ -2,6 +2,18 @@
 // columns, else each column's range (its least and greatest value, in the order they occur), so that
 // a 10-minute recording's 36,000 frames cost the plot two points per column instead of one per frame
 // and the picture is the same at the screen's resolution: every peak and trough stays.
+// The values are read from the run's arrays, not through a function per value: a function called for
+// each of a run's 756,000 values (21 series × 36,000 frames) boxed each one it returned, and the page's
+// redraws during a long inversion made ~12 MB of garbage each.
+
+/** One series of a run: at frame k, `values[offset + k * stride] × scale` (`null`, `undefined`, NaN
+ * or an index past the array's end: a gap). */
+export interface Series {
+  values: ArrayLike<number | null>;
+  offset?: number;
+  stride?: number;
+  scale?: number;
+}
 
 /** The points to plot: their times (s), each series' values (null: a gap), and the frame each point is. */
 export interface Points {
@@ -10,18 +22,11 @@ export interface Points {
   frames: number[];
 }
 
-/** `series` series over `frames` frames at `rateHz`, `value(s, k)` series s at frame k (NaN: a gap),
- * for a plot `columns` pixels wide. */
-export function envelope(
-  frames: number,
-  rateHz: number,
-  series: number,
-  value: (s: number, k: number) => number,
-  columns: number,
-): Points {
+/** `series` over `frames` frames at `rateHz`, for a plot `columns` pixels wide. */
+export function envelope(frames: number, rateHz: number, series: Series[], columns: number): Points {
   const cols = Math.max(1, Math.floor(columns));
-  if (frames <= 2 * cols) return everyFrame(frames, rateHz, series, value);
-  const out: Points = { x: [], ys: Array.from({ length: series }, () => []), frames: [] };
+  if (frames <= 2 * cols) return everyFrame(frames, rateHz, series);
+  const out: Points = { x: [], ys: series.map(() => []), frames: [] };
   for (let b = 0; b < cols; b++) {
     const from = Math.floor((b * frames) / cols);
     const to = Math.floor(((b + 1) * frames) / cols);
@@ -29,42 +34,48 @@ export function envelope(
     const mid = from + ((to - from) >> 1);
     out.frames.push(from, mid);
     out.x.push(from / rateHz, mid / rateHz);
-    for (let s = 0; s < series; s++) pushRange(out.ys[s], from, to, s, value);
   }
+  for (let s = 0; s < series.length; s++) pushColumns(out.ys[s], frames, cols, series[s]);
   return out;
 }
 
-function everyFrame(frames: number, rateHz: number, series: number, value: (s: number, k: number) => number): Points {
+function everyFrame(frames: number, rateHz: number, series: Series[]): Points {
   const x = Array.from({ length: frames }, (_, k) => k / rateHz);
-  const ys = Array.from({ length: series }, (_, s) =>
-    Array.from({ length: frames }, (_, k) => {
-      const v = value(s, k);
-      return Number.isFinite(v) ? v : null;
-    }),
-  );
+  const ys = series.map((sr) => {
+    const { values, offset = 0, stride = 1, scale = 1 } = sr;
+    return Array.from({ length: frames }, (_, k) => {
+      const v = values[offset + k * stride];
+      return typeof v === 'number' && Number.isFinite(v) ? v * scale : null;
+    });
+  });
   return { x, ys, frames: Array.from({ length: frames }, (_, k) => k) };
 }
 
-/** Pushes the least and the greatest value of series s over frames from … to (excluded), the one
- * that comes first first; a column with no finite value is a gap. */
-function pushRange(y: (number | null)[], from: number, to: number, s: number, value: (s: number, k: number) => number) {
-  let lo = Infinity;
-  let hi = -Infinity;
-  let kLo = -1;
-  let kHi = -1;
-  for (let k = from; k < to; k++) {
-    const v = value(s, k);
-    if (!Number.isFinite(v)) continue;
-    if (v < lo) {
-      lo = v;
-      kLo = k;
+/** Pushes each column's least and greatest value of the series, the one that comes first first; a
+ * column with no finite value is a gap. */
+function pushColumns(y: (number | null)[], frames: number, cols: number, sr: Series) {
+  const { values, offset = 0, stride = 1, scale = 1 } = sr;
+  for (let b = 0; b < cols; b++) {
+    const from = Math.floor((b * frames) / cols);
+    const to = Math.floor(((b + 1) * frames) / cols);
+    let lo = Infinity;
+    let hi = -Infinity;
+    let kLo = -1;
+    let kHi = -1;
+    for (let k = from; k < to; k++) {
+      const v = values[offset + k * stride];
+      if (typeof v !== 'number' || !Number.isFinite(v)) continue;
+      if (v < lo) {
+        lo = v;
+        kLo = k;
+      }
+      if (v > hi) {
+        hi = v;
+        kHi = k;
+      }
     }
-    if (v > hi) {
-      hi = v;
-      kHi = k;
-    }
+    if (kLo < 0) y.push(null, null);
+    else if (kLo <= kHi) y.push(lo * scale, hi * scale);
+    else y.push(hi * scale, lo * scale);
   }
-  if (kLo < 0) y.push(null, null);
-  else if (kLo <= kHi) y.push(lo, hi);
-  else y.push(hi, lo);
 }

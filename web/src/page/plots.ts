@@ -2,7 +2,7 @@
 // longer than the plot is wide is drawn as each pixel column's range (envelope.ts).
 import uPlot from 'uplot';
 import 'uplot/dist/uPlot.min.css';
-import { envelope, type Points } from './envelope';
+import { envelope, type Points, type Series } from './envelope';
 
 const PAPER_COLORS = ['#4fd1ff', '#ff9f43', '#ff6b6b', '#a29bfe', '#55efc4', '#ffeaa7', '#fd79a8'];
 
@@ -14,15 +14,17 @@ export function controlColors(n: number): string[] {
   );
 }
 
-/** A run's series: `frames` frames at `rateHz`, `value(s, k)` series s at frame k (NaN: a gap). */
+/** A run: `frames` frames at `rateHz`, one series per name of the plot (read from its arrays, see
+ * envelope.ts; a series left out is a gap). */
 export interface Run {
   frames: number;
   rateHz: number;
-  value(s: number, k: number): number;
+  series: Series[];
 }
 
 /** No run: the plot is empty. */
-export const NO_RUN: Run = { frames: 0, rateHz: 1, value: () => NaN };
+export const NO_RUN: Run = { frames: 0, rateHz: 1, series: [] };
+const GAP: Series = { values: [] };
 
 export interface Plot {
   /** Draws the run (read at once: the plot keeps what it draws, not the run). */
@@ -85,7 +87,8 @@ export function createPlot(
   });
   const draw = (run: Run) => {
     last = run;
-    shown = envelope(run.frames, run.rateHz, names.length, run.value, u.bbox.width / devicePixelRatio || width());
+    const series = names.map((_, i) => run.series[i] ?? GAP);
+    shown = envelope(run.frames, run.rateHz, series, u.bbox.width / devicePixelRatio || width());
     u.setData([shown.x, ...shown.ys] as uPlot.AlignedData);
   };
   const ro = new ResizeObserver(() => {

@@ -131,7 +131,7 @@ export function createPreparePanel(app: App) {
     if (residual.length && info) {
       headPlot ??= createPlot($('plot-head'), 'head-fit residual per frame', ['residual'], ['#b07cff'], 'mm');
       const rate = (app.steps.get('recording')?.summary.rate_hz as number) ?? info.frame_rate_hz;
-      headPlot.set({ frames: residual.length, rateHz: rate, value: (_, k) => residual[k] ?? NaN });
+      headPlot.set({ frames: residual.length, rateHz: rate, series: [{ values: residual }] });
     }
     // the talker's face is shown once adapted; the toggle replays on the default face
     app.defaultFace.set({ available: !!(r as unknown as { adapt?: unknown }).adapt, on: false });

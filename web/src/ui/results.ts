@@ -185,11 +185,11 @@ function drawPlots(app: App, plots: Plots) {
   // the jaw the commands play with: the inversion's (solved when the recording had no jaw markers, or
   // a link's) before the preparation's; in tenths of a degree beside the commands
   const jaw = result.jaw ?? app.steps.get('preparation')?.jaw ?? null;
-  const jawTenths = (k: number) => ((jaw?.[k] ?? 0) * 180) / Math.PI / 10;
+  const jawTenths = jaw ? { values: jaw, scale: 180 / Math.PI / 10 } : { values: [0], stride: 0 };
   const rateHz = info.frame_rate_hz;
-  plots.act.set({ frames, rateHz, value: (c, k) => (c < nc ? result.commands[nc * k + c] : jawTenths(k)) });
-  const rms = result.rms;
-  plots.rms.set({ frames, rateHz, value: (_, k) => rms[k] ?? NaN });
+  const commands = Array.from({ length: nc }, (_, c) => ({ values: result.commands, offset: c, stride: nc }));
+  plots.act.set({ frames, rateHz, series: [...commands, jawTenths] });
+  plots.rms.set({ frames, rateHz, series: [{ values: result.rms }] });
 }
 
 /** The commands per frame as CSV: time, each control, the jaw (and its translation when it moves). */

@@ -28,7 +28,7 @@ import {
 } from './protocol';
 import { SegmentPool, segmentSource } from './pool';
 import { Playback } from './playback';
-import { demoEvent, preparedEvent, readyEvent } from './readout';
+import { addSegmentPart, demoEvent, inversionCommands, preparedEvent, readyEvent } from './readout';
 import { Calibration } from './calibration';
 import { playbackMessage, type PlaybackHost } from './playback-messages';
 import { Stillness } from './stillness';
@@ -331,7 +331,7 @@ function stitch(job: Job) {
   const ownSnapshot = job.ownSnapshot;
   stopPool(job);
   try {
-    for (const p of parts) engine.addSegmentPart(p!.json, p!.commands, p!.trail);
+    for (const p of parts) addSegmentPart(engine, nc(), p!);
     engine.stitchSegments();
   } catch (err) {
     // the parts do not fit: the first segment's frames stay the inversion; go on alone
@@ -365,20 +365,18 @@ function finishInversion(stopped: string | null) {
     fail('report', err);
   }
   const report = JSON.parse(reportJson);
-  const cmds = new Float64Array(engine.inversionCommands());
-  const jaw = new Float64Array(engine.jawSeries()).slice(0, cmds.length / nc());
-  const jawShift = new Float64Array(engine.jawShiftSeries()).slice(0, 2 * jaw.length);
+  // each array copied once out of the module for the playback here and once for the page, that copy
+  // handed over (a 10-minute run's commands are 5.8 MB: every other copy was garbage at the run's peak)
+  const cmds = inversionCommands(engine, nc(), report.frames);
+  const jaw = engine.jawSeries().slice(0, cmds.length / nc());
+  const jawShift = engine.jawShiftSeries().slice(0, 2 * jaw.length);
   const why = stopped ?? report.stopped ?? null;
-  post({
-    type: 'inverted',
-    run,
-    reportJson,
-    commands: cmds.slice(),
-    jaw: jaw.slice(),
-    jawShift: jawShift.slice(),
-    stopped: why,
-    elapsedMs,
-  });
+  const page = { commands: cmds.slice(), jaw: jaw.slice(), jawShift: jawShift.slice() };
+  post({ type: 'inverted', run, reportJson, ...page, stopped: why, elapsedMs }, [
+    page.commands.buffer,
+    page.jaw.buffer,
+    page.jawShift.buffer,
+  ]);
   const snaps = invertSnapshots;
   invertSnapshots = new Map();
   pb.start(cmds, jaw, jawShift);

@@ -22,6 +22,36 @@ function targetsF32(engine: Engine, frames: number, markers: number): Float32Arr
   return t;
 }
 
+/** A segment worker's part handed to the engine a block of frames at a time (see `targetsF32`: the
+ * second half of a 10-minute run is 13 MB, which one call would have added to the module's memory). */
+export function addSegmentPart(
+  engine: Engine,
+  controls: number,
+  part: { json: string; commands: Float64Array; trail: Float64Array },
+) {
+  const { json, commands, trail } = part;
+  const frames = commands.length / controls;
+  const per = frames > 0 ? trail.length / frames : 0;
+  let f = 0;
+  // a part that is not whole frames goes in one call, for the engine to say what is wrong with it
+  if (Number.isInteger(frames) && Number.isInteger(per))
+    for (; f + BLOCK_FRAMES < frames; f += BLOCK_FRAMES) {
+      const to = f + BLOCK_FRAMES;
+      engine.addSegmentPartFrames(commands.subarray(controls * f, controls * to), trail.subarray(per * f, per * to));
+    }
+  engine.addSegmentPart(json, commands.subarray(controls * f), trail.subarray(per * f));
+}
+
+/** The inversion's commands, frames × controls, read in blocks (see `targetsF32`); `frames` solved,
+ * as its report says (not a whole number: all at once). */
+export function inversionCommands(engine: Engine, controls: number, frames: unknown): Float64Array {
+  if (typeof frames !== 'number' || !Number.isInteger(frames) || frames < 0) return engine.inversionCommands();
+  const out = new Float64Array(frames * controls);
+  for (let f = 0; f < frames; f += BLOCK_FRAMES)
+    out.set(engine.inversionCommandsRange(f, Math.min(frames, f + BLOCK_FRAMES)), f * controls);
+  return out;
+}
+
 /** The targets of frames from … to (f64, frames × markers × 3), read in blocks (see `targetsF32`). */
 export function targetsF64(engine: Engine, from: number, to: number): Float64Array {
   if (from >= to) return new Float64Array(engine.targetsRange(from, to)); // the engine's error
