@@ -295,7 +295,12 @@ the playback started): the core worker's wasm 135 MB for good (a module's memory
 thread's heap ~100 MB of which ~55 MB is garbage a collection frees (all processes 921 MB at the peak of
 that run, 811–829 MB after the collection). What is held per frame: the recording and its preparation in the module (~2 KB: two
 copies of 41 markers × 3 × f64), the inversion's commands, reports and trail (~1 KB), the targets drawn
-on the page (0.5 KB as f32) and the playback's snapshots (0.56 KB).
+on the page (0.5 KB as f32) and the playback's snapshots (0.56 KB). The core worker's module logged at
+each step of a run's end (2026-12-25, 36,000 frames): 95.8 MB when the first half is solved, 114.6 after
+the second half's part crossed in (1.04 KB a frame, a block of 1,024 frames at a time), 116.0 after the
+stitch, 119.1 after the report, and no more after the playback started; before that day's changes the
+report alone took it 19.4 MB higher (a per-frame copy of the data in the talker's millimetres) and the
+commands' read-out 5.5 MB more (135.4 MB).
 
 ${history}`;
 }
