@@ -300,7 +300,10 @@ each step of a run's end (2026-12-25, 36,000 frames): 95.8 MB when the first hal
 the second half's part crossed in (1.04 KB a frame, a block of 1,024 frames at a time), 116.0 after the
 stitch, 119.1 after the report, and no more after the playback started; before that day's changes the
 report alone took it 19.4 MB higher (a per-frame copy of the data in the talker's millimetres) and the
-commands' read-out 5.5 MB more (135.4 MB).
+commands' read-out 5.5 MB more (135.4 MB). With the frame reports no longer holding a second copy of the
+commands, 114 MB at the end (a timeline of the same day: all processes 822 MB at the peak, 752–770 MB
+after a forced collection; the main thread's heap ~100 MB at the peak, ~55 MB of it garbage — the run's
+commands made a JS array, the plots' last redraw, the report's message — that a collection frees).
 
 ${history}`;
 }

@@ -231,7 +231,7 @@ impl Inversion {
         self.cur.copy_from(&self.best);
         self.u.copy_from_slice(&u);
         self.result.commands.push(rep.commands.clone());
-        self.result.reports.push(rep.clone());
+        self.result.reports.push(FrameReport { commands: Vec::new(), ..rep.clone() });
         rep
     }
 

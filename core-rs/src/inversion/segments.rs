@@ -426,7 +426,7 @@ impl PartFrames {
                 evals,
                 iters,
                 termination,
-                commands: self.commands[k].clone(),
+                commands: Vec::new(),
                 jaw_rad: w.jaw.get(k).copied(),
                 rms_talker_mm: None,
                 rewound_from: None,

@@ -28,7 +28,8 @@ pub struct FrameReport {
     pub iters: usize,
     /// Why the solver stopped on this frame.
     pub termination: Termination,
-    /// The commands found.
+    /// The commands found (empty in a run's stored reports, [`InversionResult::reports`]: the run
+    /// keeps them once, in [`InversionResult::commands`]).
     pub commands: Vec<f64>,
     /// The jaw angle solved with them (rad), when the inversion solves the jaw.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -121,7 +122,8 @@ impl Serialize for Stop {
 pub struct InversionResult {
     /// Commands per frame solved (as many as frames completed).
     pub commands: Vec<Vec<f64>>,
-    /// Per-frame reports.
+    /// Per-frame reports, their `commands` left empty (they are `commands`: a second copy was 5.8 MB of
+    /// a 10-minute run, which a browser's module memory keeps for good).
     pub reports: Vec<FrameReport>,
     /// Total one-frame simulations.
     pub evals: usize,
@@ -309,7 +311,7 @@ impl Inversion {
                 evals: 0,
                 iters: 0,
                 termination: Termination::Replayed,
-                commands: c.clone(),
+                commands: Vec::new(),
                 jaw_rad,
                 rms_talker_mm: None,
                 rewound_from: None,
