@@ -227,11 +227,14 @@ impl Inversion {
     }
 
     /// Keeps a solved frame: its end state becomes the next frame's start, its answer the next seed.
-    fn keep(&mut self, (rep, u): (FrameReport, Vec<f64>)) -> FrameReport {
+    fn keep(&mut self, (mut rep, u): (FrameReport, Vec<f64>)) -> FrameReport {
         self.cur.copy_from(&self.best);
         self.u.copy_from_slice(&u);
-        self.result.commands.push(rep.commands.clone());
-        self.result.reports.push(FrameReport { commands: Vec::new(), ..rep.clone() });
+        // the stored report without its commands (the run keeps them once, in `commands`)
+        let commands = std::mem::take(&mut rep.commands);
+        self.result.reports.push(rep.clone());
+        rep.commands = commands.clone();
+        self.result.commands.push(commands);
         rep
     }
 
